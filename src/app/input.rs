@@ -1,0 +1,154 @@
+//! Mouse navigation and picking, as pure functions of the camera and the current frame: orbit, pan and
+//! zoom amounts from pointer motion, the CPU ray pick of the atom under a pixel, and double-click
+//! detection. No GL and no window in here, so all of it is unit-testable.
+
+use std::time::{Duration, Instant};
+
+use glam::DVec3;
+
+use crate::camera::Camera;
+
+/// Radians of orbit per pixel dragged.
+pub const ORBIT_PER_PIXEL: f64 = 0.008;
+
+/// Zoom factor per wheel line (distance × this per notch toward the scene).
+pub const ZOOM_PER_LINE: f64 = 0.85;
+
+/// Longest gap between the clicks of a double-click.
+pub const DOUBLE_CLICK_TIME: Duration = Duration::from_millis(400);
+
+/// Farthest, in pixels, the second click of a double-click may land from the first.
+pub const DOUBLE_CLICK_SLOP: f64 = 5.0;
+
+/// Turn the camera for a drag of (dx, dy) pixels: right turns the scene right, down tilts it down.
+pub fn orbit_drag(camera: &mut Camera, dx: f64, dy: f64) {
+    camera.orbit(-dx * ORBIT_PER_PIXEL, -dy * ORBIT_PER_PIXEL);
+}
+
+/// Slide the camera for a drag of (dx, dy) pixels in a viewport `height` pixels tall, so that the
+/// point at the target's depth stays under the cursor.
+pub fn pan_drag(camera: &mut Camera, dx: f64, dy: f64, height: u32) {
+    let angstrom_per_pixel = match camera.projection {
+        crate::camera::Projection::Perspective { .. } => {
+            2.0 * camera.distance() * camera.tan_half_fov_y() / f64::from(height.max(1))
+        }
+        crate::camera::Projection::Orthographic { height: h } => h / f64::from(height.max(1)),
+    };
+    camera.pan(-dx * angstrom_per_pixel, dy * angstrom_per_pixel);
+}
+
+/// Zoom by `lines` wheel notches (positive: closer) toward `toward` (a picked point, or the target).
+pub fn wheel_zoom(camera: &mut Camera, lines: f64, toward: DVec3) {
+    camera.zoom_toward(toward, ZOOM_PER_LINE.powf(lines.clamp(-10.0, 10.0)));
+}
+
+/// The nearest atom whose sphere the ray through pixel (x, y) of a `width`×`height` viewport hits,
+/// with the hit point: (atom index, world point). `radius(i)` gives atom i's radius.
+pub fn pick(
+    camera: &Camera,
+    positions: &[[f32; 3]],
+    radius: impl Fn(usize) -> f32,
+    pixel: (u32, u32),
+    viewport: (u32, u32),
+) -> Option<(usize, DVec3)> {
+    let (w, h) = viewport;
+    if w == 0 || h == 0 {
+        return None;
+    }
+    let (origin, dir) = camera.pixel_ray(pixel.0.min(w - 1), pixel.1.min(h - 1), w, h);
+    let mut best: Option<(usize, f64)> = None;
+    for (i, p) in positions.iter().enumerate() {
+        let c = DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+        let r = f64::from(radius(i));
+        let oc = origin - c;
+        let b = oc.dot(dir);
+        let q = oc - dir * b;
+        let disc = r * r - q.length_squared();
+        if disc < 0.0 {
+            continue;
+        }
+        let s = disc.sqrt();
+        // nearest root in front of the eye: −b − s, or −b + s from inside the sphere
+        let t = if -b - s > 0.0 { -b - s } else { -b + s };
+        if t > 0.0 && best.is_none_or(|(_, bt)| t < bt) {
+            best = Some((i, t));
+        }
+    }
+    best.map(|(i, t)| (i, origin + dir * t))
+}
+
+/// Recognises a double-click from a stream of clicks.
+#[derive(Debug, Clone, Default)]
+pub struct DoubleClick {
+    last: Option<(Instant, (f64, f64))>,
+}
+
+impl DoubleClick {
+    /// Record a click at `at` (pixels) and time `now`; true when it completes a double-click.
+    pub fn click(&mut self, now: Instant, at: (f64, f64)) -> bool {
+        let hit = self.last.is_some_and(|(t, p)| {
+            now.duration_since(t) <= DOUBLE_CLICK_TIME
+                && ((p.0 - at.0).powi(2) + (p.1 - at.1).powi(2)).sqrt() <= DOUBLE_CLICK_SLOP
+        });
+        self.last = if hit { None } else { Some((now, at)) };
+        hit
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene() -> (Camera, Vec<[f32; 3]>) {
+        let positions = vec![[0.0, 0.0, 0.0], [5.0, 0.0, 0.0], [0.0, 0.0, -5.0]];
+        let cam = Camera::fit(DVec3::new(-1.0, -1.0, -6.0), DVec3::new(6.0, 1.0, 1.0), 1.2, 1.0);
+        (cam, positions)
+    }
+
+    #[test]
+    fn pick_finds_the_nearest_sphere_under_the_pixel() {
+        let (mut cam, pos) = scene();
+        cam.target = DVec3::ZERO;
+        cam.eye = DVec3::new(0.0, 0.0, 30.0);
+        // the centre ray passes through atom 0 (z = 0) and atom 2 (z = −5): atom 0 is nearer
+        let (i, p) = pick(&cam, &pos, |_| 1.2, (50, 50), (101, 101)).unwrap();
+        assert_eq!(i, 0);
+        assert!((p.z - 1.2).abs() < 1e-2, "hit point on the front of the sphere, got {p}");
+        // a corner ray misses everything
+        assert!(pick(&cam, &pos, |_| 1.2, (0, 0), (101, 101)).is_none());
+        // from behind, atom 2 is the nearer one
+        cam.eye = DVec3::new(0.0, 0.0, -30.0);
+        assert_eq!(pick(&cam, &pos, |_| 1.2, (50, 50), (101, 101)).unwrap().0, 2);
+    }
+
+    #[test]
+    fn pan_keeps_the_view_direction_and_distance() {
+        let (mut cam, _) = scene();
+        let (f0, d0) = (cam.forward(), cam.distance());
+        pan_drag(&mut cam, 30.0, -12.0, 600);
+        assert!((cam.forward() - f0).length() < 1e-12);
+        assert!((cam.distance() - d0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn wheel_zoom_moves_toward_the_point() {
+        let (mut cam, _) = scene();
+        let d0 = cam.distance();
+        let target = cam.target;
+        wheel_zoom(&mut cam, 1.0, target);
+        assert!((cam.distance() - d0 * ZOOM_PER_LINE).abs() < 1e-9);
+        wheel_zoom(&mut cam, -1.0, target);
+        assert!((cam.distance() - d0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn double_click_needs_two_close_quick_clicks() {
+        let t0 = Instant::now();
+        let mut dc = DoubleClick::default();
+        assert!(!dc.click(t0, (10.0, 10.0)));
+        assert!(dc.click(t0 + Duration::from_millis(200), (11.0, 10.0)));
+        assert!(!dc.click(t0 + Duration::from_millis(300), (11.0, 10.0)), "a third click starts over");
+        assert!(!dc.click(t0 + Duration::from_millis(1000), (11.0, 10.0)), "too slow");
+        assert!(!dc.click(t0 + Duration::from_millis(1100), (40.0, 10.0)), "too far");
+    }
+}

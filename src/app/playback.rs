@@ -1,0 +1,346 @@
+//! Playback of a trajectory as a pure state machine: which frame is shown, when the next one is due,
+//! and what happens at the ends (loop, once, bounce). No GL, no window and no clock of its own in here:
+//! every call that depends on time takes `now`, so the logic is unit-testable and reproducible.
+//!
+//! Frames are skipped, never queued: when a tick comes late (decoding or drawing slower than the
+//! requested rate), playback jumps over the frames whose time has passed.
+
+use std::time::{Duration, Instant};
+
+/// What playback does when it reaches the last (or, bouncing back, the first) frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PlayMode {
+    /// Start again from the first frame.
+    #[default]
+    Loop,
+    /// Stop at the last frame.
+    Once,
+    /// Reverse direction at either end.
+    Bounce,
+}
+
+impl PlayMode {
+    /// All modes, in the order the panel lists them.
+    pub fn all() -> [PlayMode; 3] {
+        [PlayMode::Loop, PlayMode::Once, PlayMode::Bounce]
+    }
+
+    /// The word the panel shows.
+    pub fn name(self) -> &'static str {
+        match self {
+            PlayMode::Loop => "loop",
+            PlayMode::Once => "once",
+            PlayMode::Bounce => "bounce",
+        }
+    }
+}
+
+/// Default playback rate, frames per second.
+pub const DEFAULT_FPS: f64 = 10.0;
+
+/// The playback state: current frame, playing or paused, mode, rate and the time the next frame is due.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Playback {
+    frame_count: usize,
+    current: usize,
+    playing: bool,
+    mode: PlayMode,
+    fps: f64,
+    forward: bool,
+    due: Option<Instant>,
+    skipped: u64,
+}
+
+impl Playback {
+    /// Paused at frame 0 of `frame_count` frames, looping at [`DEFAULT_FPS`].
+    pub fn new(frame_count: usize) -> Self {
+        Playback {
+            frame_count,
+            current: 0,
+            playing: false,
+            mode: PlayMode::Loop,
+            fps: DEFAULT_FPS,
+            forward: true,
+            due: None,
+            skipped: 0,
+        }
+    }
+
+    /// The frame to show.
+    pub fn current(&self) -> usize {
+        self.current
+    }
+
+    /// Number of frames in the trajectory.
+    pub fn frame_count(&self) -> usize {
+        self.frame_count
+    }
+
+    /// Whether frames advance with time.
+    pub fn is_playing(&self) -> bool {
+        self.playing
+    }
+
+    /// What happens at the ends.
+    pub fn mode(&self) -> PlayMode {
+        self.mode
+    }
+
+    /// Requested rate, frames per second.
+    pub fn fps(&self) -> f64 {
+        self.fps
+    }
+
+    /// +1 while playing toward the last frame, −1 while bouncing back.
+    pub fn direction(&self) -> isize {
+        if self.forward { 1 } else { -1 }
+    }
+
+    /// Frames jumped over since the start because ticks came later than the rate asked for.
+    pub fn skipped(&self) -> u64 {
+        self.skipped
+    }
+
+    /// When the next frame is due; `None` while paused (nothing to wait for).
+    pub fn next_due(&self) -> Option<Instant> {
+        if self.playing { self.due } else { None }
+    }
+
+    fn period(&self) -> Duration {
+        Duration::from_secs_f64(1.0 / self.fps)
+    }
+
+    fn last_index(&self) -> usize {
+        self.frame_count.saturating_sub(1)
+    }
+
+    /// Start playing; the next frame is due one period after `now`. Playing "once" from the last frame
+    /// starts again at the first. A trajectory of one frame (or none) never plays.
+    pub fn play(&mut self, now: Instant) {
+        if self.frame_count < 2 {
+            return;
+        }
+        if self.mode == PlayMode::Once && self.current == self.last_index() {
+            self.current = 0;
+        }
+        self.playing = true;
+        self.due = Some(now + self.period());
+    }
+
+    /// Stop advancing.
+    pub fn pause(&mut self) {
+        self.playing = false;
+        self.due = None;
+    }
+
+    /// Play if paused, pause if playing.
+    pub fn toggle(&mut self, now: Instant) {
+        if self.playing { self.pause() } else { self.play(now) }
+    }
+
+    /// Change what happens at the ends. Leaving bounce turns the direction forward again.
+    pub fn set_mode(&mut self, mode: PlayMode) {
+        self.mode = mode;
+        if mode != PlayMode::Bounce {
+            self.forward = true;
+        }
+    }
+
+    /// Change the rate (clamped to 0.1–1000 fps); a playing trajectory's next frame is rescheduled.
+    pub fn set_fps(&mut self, fps: f64, now: Instant) {
+        self.fps = if fps.is_finite() { fps.clamp(0.1, 1000.0) } else { DEFAULT_FPS };
+        if self.playing {
+            self.due = Some(now + self.period());
+        }
+    }
+
+    /// Jump to frame `index` (clamped to the last frame). Playing continues from there.
+    pub fn seek(&mut self, index: usize) {
+        self.current = index.min(self.last_index());
+    }
+
+    /// Move `delta` frames (clamped at the ends) and pause, as a step key does.
+    pub fn step(&mut self, delta: isize) {
+        self.pause();
+        let target = self.current.saturating_add_signed(delta);
+        self.seek(target);
+    }
+
+    /// Go to the first frame.
+    pub fn first(&mut self) {
+        self.seek(0);
+    }
+
+    /// Go to the last frame.
+    pub fn last(&mut self) {
+        self.seek(self.last_index());
+    }
+
+    /// The trajectory grew or shrank (follow mode): keep the current frame where it still exists.
+    pub fn set_frame_count(&mut self, frame_count: usize) {
+        self.frame_count = frame_count;
+        self.current = self.current.min(self.last_index());
+        if frame_count < 2 {
+            self.pause();
+        }
+    }
+
+    /// Advance by as many frames as are due at `now`; returns whether the current frame changed. A
+    /// tick that comes n periods late moves n frames at once (n − 1 of them skipped).
+    pub fn tick(&mut self, now: Instant) -> bool {
+        let Some(due) = self.due.filter(|_| self.playing) else {
+            return false;
+        };
+        if now < due {
+            return false;
+        }
+        let period = self.period();
+        let late = now.duration_since(due).as_secs_f64();
+        let periods = 1 + (late / period.as_secs_f64()).floor() as u64;
+        self.due = Some(due + period.mul_f64(periods as f64));
+        // A tick later than a whole second is a stall (a window dragged, a laptop asleep): restart
+        // the clock rather than racing to catch up.
+        if late > 1.0 {
+            self.due = Some(now + period);
+        }
+        let before = self.current;
+        let moved = self.advance(periods);
+        self.skipped += moved.saturating_sub(1);
+        self.current != before
+    }
+
+    /// Move `n` frames under the current mode; returns how many frames were actually moved.
+    fn advance(&mut self, n: u64) -> u64 {
+        let last = self.last_index() as u64;
+        if last == 0 {
+            self.pause();
+            return 0;
+        }
+        let cur = self.current as u64;
+        match self.mode {
+            PlayMode::Loop => {
+                self.current = ((cur + n) % (last + 1)) as usize;
+                n
+            }
+            PlayMode::Once => {
+                let next = (cur + n).min(last);
+                self.current = next as usize;
+                if next == last {
+                    self.pause();
+                }
+                next - cur
+            }
+            PlayMode::Bounce => {
+                // Phase p in [0, 2·last): forward on [0, last), backward on [last, 2·last).
+                let cycle = 2 * last;
+                let phase = if self.forward { cur } else { cycle - cur };
+                let p = (phase + n) % cycle;
+                if p < last {
+                    self.current = p as usize;
+                    self.forward = true;
+                } else {
+                    self.current = (cycle - p) as usize;
+                    self.forward = false;
+                }
+                n
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at(t0: Instant, secs: f64) -> Instant {
+        t0 + Duration::from_secs_f64(secs)
+    }
+
+    #[test]
+    fn loop_wraps_to_the_first_frame() {
+        let t0 = Instant::now();
+        let mut p = Playback::new(3);
+        p.set_fps(10.0, t0);
+        p.play(t0);
+        let frames: Vec<usize> = (1..=4)
+            .map(|i| {
+                p.tick(at(t0, 0.1 * f64::from(i) + 0.001));
+                p.current()
+            })
+            .collect();
+        assert_eq!(frames, vec![1, 2, 0, 1]);
+        assert!(p.is_playing());
+    }
+
+    #[test]
+    fn once_stops_at_the_last_frame_and_replays_from_the_first() {
+        let t0 = Instant::now();
+        let mut p = Playback::new(3);
+        p.set_mode(PlayMode::Once);
+        p.play(t0);
+        for i in 1..=5 {
+            p.tick(at(t0, 0.1 * f64::from(i) + 0.001));
+        }
+        assert_eq!(p.current(), 2);
+        assert!(!p.is_playing());
+        assert_eq!(p.next_due(), None, "nothing is due once stopped");
+        p.play(at(t0, 1.0));
+        assert_eq!(p.current(), 0);
+    }
+
+    #[test]
+    fn bounce_reverses_at_both_ends() {
+        let t0 = Instant::now();
+        let mut p = Playback::new(3);
+        p.set_mode(PlayMode::Bounce);
+        p.play(t0);
+        let frames: Vec<usize> = (1..=6)
+            .map(|i| {
+                p.tick(at(t0, 0.1 * f64::from(i) + 0.001));
+                p.current()
+            })
+            .collect();
+        assert_eq!(frames, vec![1, 2, 1, 0, 1, 2]);
+    }
+
+    #[test]
+    fn late_ticks_skip_frames_instead_of_queueing_them() {
+        let t0 = Instant::now();
+        let mut p = Playback::new(100);
+        p.play(t0);
+        assert!(!p.tick(at(t0, 0.05)), "nothing is due before one period");
+        assert!(p.tick(at(t0, 0.55)));
+        assert_eq!(p.current(), 5);
+        assert_eq!(p.skipped(), 4);
+        let due = p.next_due().unwrap();
+        assert!(due > at(t0, 0.55) && due <= at(t0, 0.6 + 1e-6));
+    }
+
+    #[test]
+    fn step_and_seek_clamp_and_pause() {
+        let t0 = Instant::now();
+        let mut p = Playback::new(10);
+        p.play(t0);
+        p.step(-3);
+        assert_eq!(p.current(), 0);
+        assert!(!p.is_playing());
+        p.step(4);
+        assert_eq!(p.current(), 4);
+        p.seek(99);
+        assert_eq!(p.current(), 9);
+        p.first();
+        assert_eq!(p.current(), 0);
+        p.last();
+        assert_eq!(p.current(), 9);
+        p.set_frame_count(5);
+        assert_eq!(p.current(), 4);
+    }
+
+    #[test]
+    fn a_single_frame_never_plays() {
+        let mut p = Playback::new(1);
+        p.play(Instant::now());
+        assert!(!p.is_playing());
+        assert_eq!(p.next_due(), None);
+    }
+}

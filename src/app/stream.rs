@@ -1,0 +1,285 @@
+//! Frames streamed from disk by a background thread into a small bounded ring.
+//!
+//! The viewer says which frame it wants ([`FrameStream::request`]); the reader thread decodes that
+//! frame first (random access through [`TrajectoryReader::read_frame`], nothing in between), then reads
+//! ahead in the playing direction until the ring is full. A newer request overrides an older one, so a
+//! slow decoder makes playback skip frames rather than queue them. Memory is the ring: `capacity`
+//! frames, never the trajectory. No GL in here; the thread only decodes.
+
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use crate::io::{Frame, TrajectoryReader};
+
+/// Called from the reader thread whenever a frame has been decoded or the frame count changed; the
+/// window uses it to wake its event loop.
+pub type Notify = Box<dyn Fn() + Send + 'static>;
+
+/// Frames the ring holds by default.
+pub const DEFAULT_CAPACITY: usize = 4;
+
+struct Slot {
+    index: usize,
+    frame: Frame,
+    decode: Duration,
+}
+
+struct State {
+    wanted: usize,
+    step: isize,
+    wrap: bool,
+    frame_count: usize,
+    capacity: usize,
+    ring: Vec<Slot>,
+    spare: Vec<Frame>,
+    failed: Vec<usize>,
+    error: Option<String>,
+    refresh: bool,
+    quit: bool,
+    decoded: u64,
+    decode_total: Duration,
+}
+
+impl State {
+    /// The frames the ring should hold: the wanted one, then read-ahead in the playing direction.
+    fn window(&self) -> Vec<usize> {
+        let n = self.frame_count;
+        let mut out = Vec::with_capacity(self.capacity);
+        if n == 0 || self.wanted >= n {
+            return out;
+        }
+        let mut i = self.wanted;
+        for _ in 0..self.capacity.min(n) {
+            out.push(i);
+            let next = i as isize + self.step;
+            i = if (0..n as isize).contains(&next) {
+                next as usize
+            } else if self.wrap {
+                next.rem_euclid(n as isize) as usize
+            } else {
+                break;
+            };
+        }
+        out
+    }
+
+    fn next_job(&self) -> Option<usize> {
+        self.window().into_iter().find(|&i| !self.failed.contains(&i) && !self.ring.iter().any(|s| s.index == i))
+    }
+
+    /// A frame to decode into: a spare one, or the ring's slot that the window no longer needs.
+    fn buffer(&mut self) -> Frame {
+        if let Some(f) = self.spare.pop() {
+            return f;
+        }
+        if self.ring.len() >= self.capacity {
+            let keep = self.window();
+            let victim = self.ring.iter().position(|s| !keep.contains(&s.index)).unwrap_or(self.ring.len() - 1);
+            return self.ring.swap_remove(victim).frame;
+        }
+        Frame::default()
+    }
+}
+
+struct Shared {
+    state: Mutex<State>,
+    wake: Condvar,
+}
+
+impl Shared {
+    fn lock(&self) -> MutexGuard<'_, State> {
+        // A panic on the reader thread must not take the window down with it.
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// What [`FrameStream::copy_frame`] hands back besides the positions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Delivered {
+    /// How long the reader took to decode this frame.
+    pub decode: Duration,
+}
+
+/// Counters of the reader thread, for the statistics panel and the tests.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StreamStats {
+    /// Frames decoded since the start.
+    pub decoded: u64,
+    /// Mean decode time per frame.
+    pub mean_decode: Duration,
+    /// Frames held in the ring now.
+    pub held: usize,
+}
+
+/// A background reader of frames with a bounded ring. Dropping it stops and joins the thread.
+pub struct FrameStream {
+    shared: Arc<Shared>,
+    worker: Option<JoinHandle<()>>,
+}
+
+impl FrameStream {
+    /// Start the reader thread on `reader` with a ring of `capacity` frames (at least 1), wanting
+    /// frame 0 and reading ahead forward.
+    pub fn new(reader: Box<dyn TrajectoryReader>, capacity: usize, notify: Notify) -> FrameStream {
+        let capacity = capacity.max(1);
+        let shared = Arc::new(Shared {
+            state: Mutex::new(State {
+                wanted: 0,
+                step: 1,
+                wrap: true,
+                frame_count: reader.frame_count(),
+                capacity,
+                ring: Vec::with_capacity(capacity),
+                spare: Vec::new(),
+                failed: Vec::new(),
+                error: None,
+                refresh: false,
+                quit: false,
+                decoded: 0,
+                decode_total: Duration::ZERO,
+            }),
+            wake: Condvar::new(),
+        });
+        let for_thread = Arc::clone(&shared);
+        let worker = std::thread::Builder::new()
+            .name("atomcast-reader".into())
+            .spawn(move || run_reader(reader, &for_thread, &notify))
+            .ok();
+        if worker.is_none() {
+            shared.lock().error = Some("could not start the reader thread".into());
+        }
+        FrameStream { shared, worker }
+    }
+
+    /// Want frame `index` next, reading ahead by `step` frames at a time (−1 plays backward),
+    /// wrapping past the ends when `wrap`. Frames outside the new read-ahead window are dropped.
+    pub fn request(&self, index: usize, step: isize, wrap: bool) {
+        let mut s = self.shared.lock();
+        let step = if step < 0 { -1 } else { 1 };
+        if s.wanted == index && s.step == step && s.wrap == wrap {
+            return;
+        }
+        if s.wanted != index {
+            s.failed.clear();
+        }
+        s.wanted = index;
+        s.step = step;
+        s.wrap = wrap;
+        let keep = s.window();
+        let mut i = 0;
+        while i < s.ring.len() {
+            if keep.contains(&s.ring[i].index) {
+                i += 1;
+            } else {
+                let slot = s.ring.swap_remove(i);
+                s.spare.push(slot.frame);
+            }
+        }
+        drop(s);
+        self.shared.wake.notify_all();
+    }
+
+    /// Copy frame `index` into `out` if the ring holds it; `None` while it is still being read.
+    pub fn copy_frame(&self, index: usize, out: &mut Frame) -> Option<Delivered> {
+        let s = self.shared.lock();
+        let slot = s.ring.iter().find(|s| s.index == index)?;
+        out.positions.clear();
+        out.positions.extend_from_slice(&slot.frame.positions);
+        out.cell = slot.frame.cell;
+        out.time = slot.frame.time;
+        out.step = slot.frame.step;
+        Some(Delivered { decode: slot.decode })
+    }
+
+    /// Whether the ring holds frame `index` now.
+    pub fn has_frame(&self, index: usize) -> bool {
+        self.shared.lock().ring.iter().any(|s| s.index == index)
+    }
+
+    /// Frames in the trajectory as the reader knows them (grows after [`FrameStream::refresh`]).
+    pub fn frame_count(&self) -> usize {
+        self.shared.lock().frame_count
+    }
+
+    /// Ask the reader thread to look for frames appended to the file (follow mode).
+    pub fn refresh(&self) {
+        self.shared.lock().refresh = true;
+        self.shared.wake.notify_all();
+    }
+
+    /// The first read error not yet taken, once; failed frames are not retried until another frame is
+    /// requested.
+    pub fn take_error(&self) -> Option<String> {
+        self.shared.lock().error.take()
+    }
+
+    /// Counters of the reader thread.
+    pub fn stats(&self) -> StreamStats {
+        let s = self.shared.lock();
+        let mean_decode = if s.decoded == 0 { Duration::ZERO } else { s.decode_total.div_f64(s.decoded as f64) };
+        StreamStats { decoded: s.decoded, mean_decode, held: s.ring.len() }
+    }
+}
+
+impl Drop for FrameStream {
+    fn drop(&mut self) {
+        self.shared.lock().quit = true;
+        self.shared.wake.notify_all();
+        if let Some(w) = self.worker.take() {
+            let _ = w.join();
+        }
+    }
+}
+
+fn run_reader(mut reader: Box<dyn TrajectoryReader>, shared: &Shared, notify: &Notify) {
+    loop {
+        let mut s = shared.lock();
+        while !s.quit && !s.refresh && s.next_job().is_none() {
+            s = shared.wake.wait(s).unwrap_or_else(|e| e.into_inner());
+        }
+        if s.quit {
+            return;
+        }
+        if s.refresh {
+            s.refresh = false;
+            drop(s);
+            let result = reader.refresh();
+            let mut s = shared.lock();
+            match result {
+                Ok(n) => s.frame_count = n,
+                Err(e) => s.error = Some(e.to_string()),
+            }
+            drop(s);
+            notify();
+            continue;
+        }
+        let Some(index) = s.next_job() else { continue };
+        let mut frame = s.buffer();
+        drop(s);
+        let t0 = Instant::now();
+        let result = reader.read_frame(index, &mut frame);
+        let decode = t0.elapsed();
+        let mut s = shared.lock();
+        s.decoded += 1;
+        s.decode_total += decode;
+        match result {
+            Ok(()) => {
+                if s.window().contains(&index) {
+                    s.ring.push(Slot { index, frame, decode });
+                } else {
+                    s.spare.push(frame);
+                }
+            }
+            Err(e) => {
+                s.failed.push(index);
+                if s.error.is_none() {
+                    s.error = Some(e.to_string());
+                }
+                s.spare.push(frame);
+            }
+        }
+        drop(s);
+        notify();
+    }
+}

@@ -1,0 +1,230 @@
+//! The camera, in f64: the fitted default view of DESIGN.md §3, view and projection maths, and the ray
+//! through a pixel centre. No GL in here: the renderer, the viewer and the f64 reference ray caster all
+//! use this one definition, so an image is reproducible from its camera alone.
+
+use glam::{DMat4, DVec3};
+
+/// How the scene is projected.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Projection {
+    /// Perspective with a vertical field of view in degrees.
+    Perspective {
+        /// Vertical field of view, degrees.
+        fov_y_deg: f64,
+    },
+    /// Orthographic with a visible height in Å.
+    Orthographic {
+        /// Height of the visible area at any depth, Å.
+        height: f64,
+    },
+}
+
+/// A look-at camera with positions in f64 Å.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Camera {
+    /// Position of the eye.
+    pub eye: DVec3,
+    /// Point looked at (and orbited around).
+    pub target: DVec3,
+    /// Approximate up direction; made orthogonal to the view direction.
+    pub up: DVec3,
+    /// Perspective or orthographic.
+    pub projection: Projection,
+}
+
+/// Default vertical field of view, degrees.
+pub const DEFAULT_FOV_Y_DEG: f64 = 45.0;
+
+impl Camera {
+    /// The fitted view of DESIGN.md §3: target at the centre of the bounding box `lo..hi`, eye on +Z,
+    /// up +Y, vertical field 45°, distance R / sin(φ/2) with R half the box diagonal plus the largest
+    /// atom radius and φ the smaller of the vertical and horizontal fields.
+    pub fn fit(lo: DVec3, hi: DVec3, max_radius: f64, aspect: f64) -> Camera {
+        Self::fit_with_fov(lo, hi, max_radius, aspect, DEFAULT_FOV_Y_DEG)
+    }
+
+    /// [`Camera::fit`] with another vertical field of view.
+    pub fn fit_with_fov(lo: DVec3, hi: DVec3, max_radius: f64, aspect: f64, fov_y_deg: f64) -> Camera {
+        let target = (lo + hi) * 0.5;
+        let radius = (hi - lo).length() * 0.5 + max_radius;
+        let fov_y = fov_y_deg.to_radians();
+        let fov_x = 2.0 * ((fov_y * 0.5).tan() * aspect).atan();
+        let phi = fov_y.min(fov_x);
+        let distance = radius / (phi * 0.5).sin();
+        Camera {
+            eye: target + DVec3::new(0.0, 0.0, distance),
+            target,
+            up: DVec3::Y,
+            projection: Projection::Perspective { fov_y_deg },
+        }
+    }
+
+    /// Unit vector from the eye toward the target.
+    pub fn forward(&self) -> DVec3 {
+        (self.target - self.eye).normalize()
+    }
+
+    /// Orthonormal (right, up, back) basis of the eye; `back` points from the target to the eye.
+    pub fn basis(&self) -> (DVec3, DVec3, DVec3) {
+        let back = -self.forward();
+        let mut right = self.up.cross(back);
+        if right.length_squared() < 1e-24 {
+            // up parallel to the view direction: pick any perpendicular
+            right = back.any_orthonormal_vector();
+        }
+        let right = right.normalize();
+        let up = back.cross(right);
+        (right, up, back)
+    }
+
+    /// World → eye transform (right-handed, looking along −Z).
+    pub fn view_matrix(&self) -> DMat4 {
+        let (r, u, b) = self.basis();
+        DMat4::from_cols(
+            glam::DVec4::new(r.x, u.x, b.x, 0.0),
+            glam::DVec4::new(r.y, u.y, b.y, 0.0),
+            glam::DVec4::new(r.z, u.z, b.z, 0.0),
+            glam::DVec4::new(-r.dot(self.eye), -u.dot(self.eye), -b.dot(self.eye), 1.0),
+        )
+    }
+
+    /// The rotation part of [`Camera::view_matrix`] only: world directions → eye directions. Positions
+    /// relative to the eye (p − eye, computed in f64) go through this to reach eye space exactly.
+    pub fn view_rotation(&self) -> DMat4 {
+        let mut m = self.view_matrix();
+        m.w_axis = glam::DVec4::W;
+        m
+    }
+
+    /// Half the visible height at unit distance (perspective: tan(fov_y/2)).
+    pub fn tan_half_fov_y(&self) -> f64 {
+        match self.projection {
+            Projection::Perspective { fov_y_deg } => (fov_y_deg.to_radians() * 0.5).tan(),
+            Projection::Orthographic { .. } => 0.0,
+        }
+    }
+
+    /// OpenGL projection matrix (eye → clip, depth −1..1) with the given near and far planes.
+    pub fn projection_matrix(&self, aspect: f64, near: f64, far: f64) -> DMat4 {
+        match self.projection {
+            Projection::Perspective { fov_y_deg } => {
+                DMat4::perspective_rh_gl(fov_y_deg.to_radians(), aspect, near, far)
+            }
+            Projection::Orthographic { height } => {
+                let h = height * 0.5;
+                let w = h * aspect;
+                DMat4::orthographic_rh_gl(-w, w, -h, h, near, far)
+            }
+        }
+    }
+
+    /// The ray through the centre of pixel (x, y) of a `width`×`height` image, row 0 at the top:
+    /// (origin, unit direction) in world space.
+    pub fn pixel_ray(&self, x: u32, y: u32, width: u32, height: u32) -> (DVec3, DVec3) {
+        let (r, u, b) = self.basis();
+        let aspect = f64::from(width) / f64::from(height);
+        // normalised device coordinates of the pixel centre, y up
+        let ndc_x = (f64::from(x) + 0.5) / f64::from(width) * 2.0 - 1.0;
+        let ndc_y = 1.0 - (f64::from(y) + 0.5) / f64::from(height) * 2.0;
+        match self.projection {
+            Projection::Perspective { .. } => {
+                let t = self.tan_half_fov_y();
+                let dir = (r * (ndc_x * t * aspect) + u * (ndc_y * t) - b).normalize();
+                (self.eye, dir)
+            }
+            Projection::Orthographic { height } => {
+                let h = height * 0.5;
+                let origin = self.eye + r * (ndc_x * h * aspect) + u * (ndc_y * h);
+                (origin, -b)
+            }
+        }
+    }
+
+    /// Distance from the eye to the target.
+    pub fn distance(&self) -> f64 {
+        (self.target - self.eye).length()
+    }
+
+    /// Turn the eye around the target: `yaw` about the camera's up axis, `pitch` about its right axis
+    /// (radians). The up vector turns with the eye, so the camera never flips at the poles.
+    pub fn orbit(&mut self, yaw: f64, pitch: f64) {
+        let (r, u, _) = self.basis();
+        let rot = glam::DQuat::from_axis_angle(u, -yaw) * glam::DQuat::from_axis_angle(r, -pitch);
+        let offset = self.eye - self.target;
+        self.eye = self.target + rot * offset;
+        self.up = rot * u;
+    }
+
+    /// Move the eye toward (`factor` < 1) or away from (`factor` > 1) the point `toward`, keeping the
+    /// view direction; with `toward` the target this is a plain dolly zoom.
+    pub fn zoom_toward(&mut self, toward: DVec3, factor: f64) {
+        let factor = factor.max(1e-6);
+        self.eye = toward + (self.eye - toward) * factor;
+        self.target = toward + (self.target - toward) * factor;
+        if let Projection::Orthographic { height } = &mut self.projection {
+            *height *= factor;
+        }
+    }
+
+    /// Slide eye and target together by `dx` right and `dy` up (Å).
+    pub fn pan(&mut self, dx: f64, dy: f64) {
+        let (r, u, _) = self.basis();
+        let d = r * dx + u * dy;
+        self.eye += d;
+        self.target += d;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fitted_camera_follows_design_formula() {
+        let lo = DVec3::new(-1.0, -2.0, -3.0);
+        let hi = DVec3::new(3.0, 2.0, 1.0);
+        let cam = Camera::fit(lo, hi, 1.2, 4.0 / 3.0);
+        assert_eq!(cam.target, DVec3::new(1.0, 0.0, -1.0));
+        let r = (hi - lo).length() / 2.0 + 1.2;
+        // wider than tall: φ is the vertical field
+        let d = r / (22.5f64.to_radians()).sin();
+        assert!((cam.eye - (cam.target + DVec3::new(0.0, 0.0, d))).length() < 1e-12);
+        // taller than wide: φ is the horizontal field
+        let tall = Camera::fit(lo, hi, 1.2, 0.5);
+        let fov_x = 2.0 * ((22.5f64.to_radians()).tan() * 0.5).atan();
+        assert!((tall.distance() - r / (fov_x / 2.0).sin()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn centre_pixel_ray_looks_at_target_and_rows_go_down() {
+        let cam = Camera::fit(DVec3::ZERO, DVec3::ONE, 1.0, 1.0);
+        let (o, d) = cam.pixel_ray(50, 50, 101, 101);
+        assert_eq!(o, cam.eye);
+        assert!((d - DVec3::NEG_Z).length() < 1e-12);
+        let (_, top) = cam.pixel_ray(50, 0, 101, 101);
+        assert!(top.y > 0.0, "row 0 is the top of the image");
+    }
+
+    #[test]
+    fn view_matrix_maps_eye_to_origin_and_target_to_minus_z() {
+        let mut cam = Camera::fit(DVec3::ZERO, DVec3::splat(10.0), 1.0, 1.0);
+        cam.orbit(0.7, -0.4);
+        let v = cam.view_matrix();
+        assert!(v.transform_point3(cam.eye).length() < 1e-9);
+        let t = v.transform_point3(cam.target);
+        assert!(t.x.abs() < 1e-9 && t.y.abs() < 1e-9 && (t.z + cam.distance()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn orbit_over_the_pole_does_not_flip() {
+        let mut cam = Camera::fit(DVec3::ZERO, DVec3::ONE, 1.0, 1.0);
+        let d0 = cam.distance();
+        for _ in 0..100 {
+            cam.orbit(0.0, 0.05); // 5 rad in total: well past the pole
+            let (_, u, b) = cam.basis();
+            assert!(u.dot(b).abs() < 1e-9);
+            assert!((cam.up.normalize() - u).length() < 1e-9, "up follows the orbit");
+        }
+        assert!((cam.distance() - d0).abs() < 1e-9);
+    }
+}

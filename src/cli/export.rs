@@ -1,0 +1,77 @@
+//! `atomcast export`: write frames of any readable trajectory as XYZ (Å, element symbols, extended-XYZ
+//! `Lattice=` where there is a cell), or as GRO when the output is named `.gro`.
+//!
+//! Reads through [`crate::io::TrajectoryReader`] only; never writes over an input file.
+
+use std::io::{BufWriter, IsTerminal, Write};
+use std::path::PathBuf;
+
+use anyhow::Context;
+
+use crate::cli::FrameRange;
+use crate::io::{Format, Frame, gro, xyz};
+
+/// Arguments of `atomcast export`.
+#[derive(Debug, clap::Args)]
+pub struct ExportArgs {
+    /// One file, or a topology then a trajectory (`conf.gro traj.xtc`).
+    #[arg(required = true, num_args = 1..=2)]
+    pub files: Vec<PathBuf>,
+    /// The topology (names, elements) for the trajectory, instead of naming it first.
+    #[arg(long)]
+    pub top: Option<PathBuf>,
+    /// Frames to write, `A:B:S` as in Python slices (default: all).
+    #[arg(long)]
+    pub frames: Option<FrameRange>,
+    /// The output file (`.xyz`; `.gro` writes GRO).
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+/// Run the command.
+pub fn run(args: ExportArgs) -> anyhow::Result<()> {
+    let system = super::info::open(&args.files, args.top.as_deref())?;
+    let out_path = &args.output;
+    let inputs: Vec<PathBuf> = args.files.iter().chain(args.top.iter()).cloned().collect();
+    if let Ok(out) = out_path.canonicalize()
+        && inputs.iter().any(|p| p.canonicalize().ok().as_ref() == Some(&out))
+    {
+        anyhow::bail!("the output {} is one of the inputs", out_path.display());
+    }
+    let as_gro = Format::from_extension(out_path) == Some(Format::Gro);
+    let reader = system.trajectory.as_ref();
+    let range = args.frames.unwrap_or(FrameRange { start: 0, end: None, step: 1 });
+    let indices: Vec<usize> = range.indices(reader.frame_count()).collect();
+    if indices.is_empty() {
+        anyhow::bail!("no frames selected: the trajectory has {} frames", reader.frame_count());
+    }
+    let file = std::fs::File::create(out_path).with_context(|| format!("cannot create {}", out_path.display()))?;
+    let mut w = BufWriter::with_capacity(1 << 20, file);
+    let bar = if std::io::stderr().is_terminal() && indices.len() > 1 {
+        indicatif::ProgressBar::new(indices.len() as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let mut frame = Frame::default();
+    for &i in &indices {
+        reader.read_frame(i, &mut frame)?;
+        let title = match frame.time {
+            Some(t) if as_gro => format!("frame {i} t= {t}"),
+            _ => format!("frame {i}"),
+        };
+        let written = if as_gro {
+            gro::write_frame(&mut w, &system.topology, &frame, &title)
+        } else {
+            xyz::write_frame(&mut w, &system.topology, &frame, &title)
+        };
+        written.with_context(|| format!("cannot write {}", out_path.display()))?;
+        bar.inc(1);
+    }
+    w.flush().with_context(|| format!("cannot write {}", out_path.display()))?;
+    bar.finish_and_clear();
+    for warning in &system.warnings {
+        eprintln!("warning: {warning}");
+    }
+    eprintln!("wrote {} frames of {} atoms to {}", indices.len(), reader.atom_count(), out_path.display());
+    Ok(())
+}

@@ -1,0 +1,230 @@
+//! `atomcast generate …`: writes synthetic systems — the bundled sample (`sample`), random boxes
+//! (`random`) and real systems tiled to a million atoms (`tile`). Frames are streamed to the writer,
+//! never all held in memory. Progress shows only when stderr is a terminal.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::generate::{self, DropletParams};
+use crate::io::{self, Frame, Topology};
+
+/// Arguments of `atomcast generate`.
+#[derive(Debug, clap::Args)]
+pub struct GenerateArgs {
+    /// What to generate.
+    #[command(subcommand)]
+    pub kind: Kind,
+}
+
+/// The kinds of system `atomcast generate` writes.
+#[derive(Debug, clap::Subcommand)]
+pub enum Kind {
+    /// The bundled sample: a Lennard-Jones argon droplet that melts (droplet.gro + droplet.xtc).
+    Sample(SampleArgs),
+    /// Atoms uniformly at random in a cube, with small thermal jitter from frame to frame.
+    Random(RandomArgs),
+    /// A system tiled K times along its cell (e.g. adk_oplsaa.gro × 21 = 1,001,301 atoms).
+    Tile(TileArgs),
+}
+
+/// Arguments of `atomcast generate sample`.
+#[derive(Debug, clap::Args)]
+pub struct SampleArgs {
+    /// Folder to write droplet.gro and droplet.xtc into.
+    #[arg(long, default_value = "data")]
+    pub out_dir: PathBuf,
+    /// Number of argon atoms.
+    #[arg(long, default_value_t = DropletParams::default().atoms)]
+    pub atoms: usize,
+    /// Number of frames.
+    #[arg(long, default_value_t = DropletParams::default().frames)]
+    pub frames: usize,
+    /// Seed of the starting velocities.
+    #[arg(long, default_value_t = DropletParams::default().seed)]
+    pub seed: u64,
+}
+
+/// Arguments of `atomcast generate random`.
+#[derive(Debug, clap::Args)]
+pub struct RandomArgs {
+    /// Number of atoms.
+    #[arg(long)]
+    pub atoms: usize,
+    /// Number of frames.
+    #[arg(long, default_value_t = 1)]
+    pub frames: usize,
+    /// Atoms per Å³ (liquid water ≈ 0.1).
+    #[arg(long, default_value_t = 0.1)]
+    pub density: f64,
+    /// Seed of positions, elements and jitter.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output file; the format comes from the extension (xyz, gro, xtc, trr, dcd).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Also write the first frame as a GRO topology here (for binary outputs).
+    #[arg(long)]
+    pub write_top: Option<PathBuf>,
+}
+
+/// Arguments of `atomcast generate tile`.
+#[derive(Debug, clap::Args)]
+pub struct TileArgs {
+    /// The system to tile (GRO, PDB, XYZ): names, elements, and the frame when no --traj is given.
+    #[arg(long)]
+    pub top: PathBuf,
+    /// Its trajectory; its frames are tiled (cycled forwards and backwards when --frames asks for more).
+    #[arg(long)]
+    pub traj: Option<PathBuf>,
+    /// Number of copies; split into nx × ny × nz as close to a cube as its factors allow.
+    #[arg(long)]
+    pub copies: usize,
+    /// Number of frames to write (default: those of the source).
+    #[arg(long)]
+    pub frames: Option<usize>,
+    /// Output file; the format comes from the extension (xyz, gro, xtc, trr, dcd).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Also write the first tiled frame as a GRO topology here (for binary outputs).
+    #[arg(long)]
+    pub write_top: Option<PathBuf>,
+}
+
+/// Run the command.
+pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
+    match args.kind {
+        Kind::Sample(a) => {
+            let params = DropletParams { atoms: a.atoms, frames: a.frames, seed: a.seed, ..DropletParams::default() };
+            write_sample(&a.out_dir, &params)
+        }
+        Kind::Random(a) => {
+            let system = generate::random_box(a.atoms, a.density, a.seed);
+            if let Some(top) = &a.write_top {
+                write_frames(top, &system.topology, 1, |i, f| system.frame_into(i, f))?;
+            }
+            write_frames(&a.output, &system.topology, a.frames, |i, f| system.frame_into(i, f))
+        }
+        Kind::Tile(a) => tile_to_file(&a.top, a.traj.as_deref(), a.copies, a.frames, &a.output, a.write_top.as_deref()),
+    }
+}
+
+/// Simulate the droplet and write `dir/droplet.gro` (topology and first frame) and `dir/droplet.xtc`.
+pub fn write_sample(dir: &Path, params: &DropletParams) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let start = Instant::now();
+    let droplet = generate::lj_droplet(params);
+    eprintln!(
+        "simulated {} atoms × {} frames in {:.1} s (T {:.0} K → {:.0} K)",
+        params.atoms,
+        params.frames,
+        start.elapsed().as_secs_f64(),
+        droplet.energies.first().map_or(0.0, |e| e.temperature) * generate::ARGON_EPSILON_K,
+        droplet.energies.last().map_or(0.0, |e| e.temperature) * generate::ARGON_EPSILON_K,
+    );
+    let frames = &droplet.frames;
+    let copy = |i: usize, f: &mut Frame| {
+        if let Some(src) = frames.get(i) {
+            f.clone_from(src);
+        }
+    };
+    write_frames(&dir.join("droplet.gro"), &droplet.topology, 1, copy)?;
+    write_frames(&dir.join("droplet.xtc"), &droplet.topology, frames.len(), copy)
+}
+
+/// Tile `top` (frames from `traj`, or from `top` itself) `copies` times and write `frames` frames to
+/// `output`, plus the first tiled frame as GRO to `write_top` when given.
+pub fn tile_to_file(
+    top: &Path,
+    traj: Option<&Path>,
+    copies: usize,
+    frames: Option<usize>,
+    output: &Path,
+    write_top: Option<&Path>,
+) -> anyhow::Result<()> {
+    anyhow::ensure!(copies >= 1, "--copies must be at least 1");
+    let system = match traj {
+        Some(t) => io::open_system(Some(top), t)?,
+        None => io::open_system(None, top)?,
+    };
+    let source_frames = system.trajectory.frame_count();
+    anyhow::ensure!(source_frames > 0, "{} has no complete frame", system.trajectory.path().display());
+    let counts = generate::tile_counts(copies);
+    let topology = generate::tile_topology(&system.topology, counts);
+    let mut source = Frame::default();
+    system.trajectory.read_frame(0, &mut source)?;
+    // One lattice for every frame (the first frame's cell), so tiles never drift apart.
+    let vectors = generate::tile_vectors(&source);
+    eprintln!(
+        "tiling {} atoms {}×{}×{} → {} atoms",
+        system.topology.len(),
+        counts[0],
+        counts[1],
+        counts[2],
+        topology.len()
+    );
+    let count = frames.unwrap_or(source_frames);
+    let mut loaded = Some(0usize);
+    let mut failure: Option<io::Error> = None;
+    let mut frame_at = |i: usize, out: &mut Frame| {
+        let want = generate::ping_pong(i, source_frames);
+        if loaded != Some(want) {
+            match system.trajectory.read_frame(want, &mut source) {
+                Ok(()) => loaded = Some(want),
+                Err(e) => {
+                    failure.get_or_insert(e);
+                }
+            }
+        }
+        generate::tile_frame(&source, &vectors, counts, out);
+        // Consecutive times 1 ps apart, even where the source frames are cycled backwards.
+        out.time = Some(i as f64);
+        out.step = Some(i as i64);
+    };
+    if let Some(path) = write_top {
+        write_frames(path, &topology, 1, &mut frame_at)?;
+    }
+    write_frames(output, &topology, count, &mut frame_at)?;
+    if let Some(e) = failure {
+        // The file was written with a stale frame where the source failed: do not leave it behind.
+        let _ = std::fs::remove_file(output);
+        return Err(e.into());
+    }
+    Ok(())
+}
+
+/// Write `count` frames to `path` with a progress bar on a terminal, and report size and speed.
+pub fn write_frames(
+    path: &Path,
+    topology: &Topology,
+    count: usize,
+    frame_at: impl FnMut(usize, &mut Frame),
+) -> anyhow::Result<()> {
+    let bar = if std::io::stderr().is_terminal() {
+        let bar = ProgressBar::new(count as u64);
+        if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} frames, {eta} left") {
+            bar.set_style(style.progress_chars("=> "));
+        }
+        bar.set_message(path.display().to_string());
+        bar
+    } else {
+        ProgressBar::hidden()
+    };
+    let start = Instant::now();
+    generate::write_trajectory(path, topology, count, frame_at, |_| bar.inc(1))?;
+    bar.finish_and_clear();
+    let seconds = start.elapsed().as_secs_f64();
+    let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+    eprintln!(
+        "wrote {}: {} atoms × {} frames, {:.1} MB in {:.1} s",
+        path.display(),
+        topology.len(),
+        count,
+        bytes as f64 / 1e6,
+        seconds
+    );
+    Ok(())
+}

@@ -1,0 +1,226 @@
+//! `atomcast info`: what a trajectory holds — format, atoms, frames, element counts, cell, time
+//! range, the bounding box of frame 0 and any warnings — as text or one JSON object.
+//!
+//! Reads through [`crate::io::TrajectoryReader`] only, so every format works the same; it never
+//! changes the files it reads.
+
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::Context;
+use serde::Serialize;
+
+use crate::io::{self, Cell, Frame};
+
+/// Arguments of `atomcast info`.
+#[derive(Debug, clap::Args)]
+pub struct InfoArgs {
+    /// One file, or a topology then a trajectory (`conf.gro traj.xtc`).
+    #[arg(required = true, num_args = 1..=2)]
+    pub files: Vec<PathBuf>,
+    /// The topology (names, elements) for the trajectory, instead of naming it first.
+    #[arg(long)]
+    pub top: Option<PathBuf>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The periodic cell of frame 0: vectors (Å), lengths (Å) and angles α β γ (degrees).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CellInfo {
+    /// The box vectors a, b, c as rows.
+    pub vectors: Cell,
+    /// |a|, |b|, |c|.
+    pub lengths: [f64; 3],
+    /// α = ∠(b, c), β = ∠(a, c), γ = ∠(a, b).
+    pub angles: [f64; 3],
+}
+
+impl CellInfo {
+    /// Lengths and angles of a cell.
+    pub fn of(cell: Cell) -> CellInfo {
+        let v = cell.map(|r| r.map(f64::from));
+        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let len = |a: [f64; 3]| dot(a, a).sqrt();
+        let angle = |a: [f64; 3], b: [f64; 3]| {
+            let d = len(a) * len(b);
+            if d > 0.0 { (dot(a, b) / d).clamp(-1.0, 1.0).acos().to_degrees() } else { 0.0 }
+        };
+        let [a, b, c] = v;
+        CellInfo { vectors: cell, lengths: [len(a), len(b), len(c)], angles: [angle(b, c), angle(a, c), angle(a, b)] }
+    }
+}
+
+/// The time range of the trajectory in ps (first and last frame).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TimeRange {
+    /// Time of the first frame.
+    pub first: f64,
+    /// Time of the last frame.
+    pub last: f64,
+}
+
+/// An axis-aligned bounding box in Å.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BoundingBox {
+    /// Smallest x, y, z.
+    pub min: [f32; 3],
+    /// Largest x, y, z.
+    pub max: [f32; 3],
+}
+
+/// What `atomcast info` reports.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Info {
+    /// The files given.
+    pub files: Vec<String>,
+    /// The trajectory's format.
+    pub format: String,
+    /// The file the topology came from, if any.
+    pub topology: Option<String>,
+    /// Atoms per frame.
+    pub atoms: usize,
+    /// Complete frames.
+    pub frames: usize,
+    /// Element symbol (`X` for unknown) → number of atoms.
+    pub elements: BTreeMap<String, usize>,
+    /// Bonds the topology gives.
+    pub bonds: usize,
+    /// The cell of frame 0.
+    pub cell: Option<CellInfo>,
+    /// First and last frame time, where the file gives times.
+    pub time: Option<TimeRange>,
+    /// Bounding box of frame 0.
+    pub bbox: Option<BoundingBox>,
+    /// Problems that did not stop reading.
+    pub warnings: Vec<String>,
+}
+
+/// A spinner on stderr while `what` runs, only when stderr is a terminal.
+pub fn with_spinner<T>(message: String, what: impl FnOnce() -> T) -> T {
+    if !std::io::stderr().is_terminal() {
+        return what();
+    }
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_message(message);
+    bar.enable_steady_tick(Duration::from_millis(100));
+    let out = what();
+    bar.finish_and_clear();
+    out
+}
+
+/// Open what FILES and `--top` name, with a spinner on a terminal.
+pub fn open(files: &[PathBuf], top: Option<&Path>) -> anyhow::Result<io::System> {
+    let (top, traj) = io::split_files(files, top).map_err(anyhow::Error::msg)?;
+    let system = with_spinner(format!("indexing {}", traj.display()), || io::open_system(top, traj))?;
+    Ok(system)
+}
+
+/// Gather the report.
+pub fn gather(args: &InfoArgs) -> anyhow::Result<Info> {
+    let system = open(&args.files, args.top.as_deref())?;
+    let reader = system.trajectory.as_ref();
+    let mut elements = BTreeMap::new();
+    for a in &system.topology.atoms {
+        *elements.entry(a.element.symbol().to_string()).or_insert(0) += 1;
+    }
+    let (mut cell, mut time, mut bbox) = (None, None, None);
+    if reader.frame_count() > 0 {
+        let mut first = Frame::default();
+        reader.read_frame(0, &mut first).context("cannot read frame 0")?;
+        cell = first.cell.map(CellInfo::of);
+        bbox = first.bounding_box().map(|(min, max)| BoundingBox { min, max });
+        let last_index = reader.frame_count() - 1;
+        let last_time = if last_index == 0 {
+            first.time
+        } else {
+            let mut last = Frame::default();
+            reader.read_frame(last_index, &mut last).with_context(|| format!("cannot read frame {last_index}"))?;
+            last.time
+        };
+        time = first.time.zip(last_time).map(|(first, last)| TimeRange { first, last });
+    }
+    Ok(Info {
+        files: args.files.iter().map(|p| p.display().to_string()).collect(),
+        format: reader.format().to_string(),
+        topology: system.topology_path.as_ref().map(|p| p.display().to_string()),
+        atoms: reader.atom_count(),
+        frames: reader.frame_count(),
+        elements,
+        bonds: system.topology.bonds.len(),
+        cell,
+        time,
+        bbox,
+        warnings: system.warnings.clone(),
+    })
+}
+
+/// `12345678` → `12,345,678`.
+pub fn grouped(n: usize) -> String {
+    let s = n.to_string();
+    let mut out = String::new();
+    for (i, c) in s.chars().enumerate() {
+        if i > 0 && (s.len() - i).is_multiple_of(3) {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
+fn print_text(info: &Info) {
+    println!("file(s):   {}", info.files.join(" + "));
+    println!("format:    {}", info.format);
+    if let Some(t) = &info.topology {
+        println!("topology:  {t}");
+    }
+    println!("atoms:     {}", grouped(info.atoms));
+    println!("frames:    {}", grouped(info.frames));
+    let mut counts: Vec<(&String, &usize)> = info.elements.iter().collect();
+    counts.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
+    let list: Vec<String> = counts.iter().map(|(e, n)| format!("{e} {}", grouped(**n))).collect();
+    println!("elements:  {}", list.join(", "));
+    if info.bonds > 0 {
+        println!("bonds:     {}", grouped(info.bonds));
+    }
+    match &info.cell {
+        Some(c) => println!(
+            "cell:      a {:.3} b {:.3} c {:.3} Å, α {:.2}° β {:.2}° γ {:.2}°",
+            c.lengths[0], c.lengths[1], c.lengths[2], c.angles[0], c.angles[1], c.angles[2]
+        ),
+        None => println!("cell:      none"),
+    }
+    match &info.time {
+        Some(t) => println!("time:      {} – {} ps", short(t.first), short(t.last)),
+        None => println!("time:      not given"),
+    }
+    if let Some(b) = &info.bbox {
+        println!(
+            "bbox:      ({:.3}, {:.3}, {:.3}) – ({:.3}, {:.3}, {:.3}) Å (frame 0)",
+            b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2]
+        );
+    }
+    for w in &info.warnings {
+        println!("warning:   {w}");
+    }
+}
+
+/// Run the command.
+pub fn run(args: InfoArgs) -> anyhow::Result<()> {
+    let info = gather(&args)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&info)?);
+    } else {
+        print_text(&info);
+    }
+    Ok(())
+}
+
+/// A time for people: f32 times widened to f64 carry digits the file never had (900.0000610…).
+fn short(t: f64) -> String {
+    let s = format!("{:.4}", t);
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}

@@ -1,0 +1,130 @@
+//! The command line: `atomcast [FILES]` opens the viewer; subcommands inspect, convert, render,
+//! generate and benchmark. Errors reach the user once, here, as `error: …` and a non-zero exit.
+
+pub mod bench;
+pub mod export;
+pub mod generate;
+pub mod info;
+pub mod render;
+pub mod view;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// A fast, exact molecular-dynamics trajectory viewer.
+#[derive(Debug, Parser)]
+#[command(name = "atomcast", version, about, args_conflicts_with_subcommands = true)]
+pub struct Cli {
+    /// What to do; with none, open FILES in the viewer.
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    /// Viewer options, when no subcommand is given.
+    #[command(flatten)]
+    pub view: view::ViewArgs,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Open FILES in the viewer (the default).
+    View(view::ViewArgs),
+    /// Print atoms, frames, elements, cell, time range and bounding box.
+    Info(info::InfoArgs),
+    /// Write frames as XYZ (Å, element symbols).
+    Export(export::ExportArgs),
+    /// Render frames to PNG, headless.
+    Render(render::RenderArgs),
+    /// Write synthetic systems and trajectories (benchmark inputs, the bundled sample).
+    Generate(generate::GenerateArgs),
+    /// Measure reading, rendering, playback and accuracy; prints tables.
+    Bench(bench::BenchArgs),
+}
+
+/// Parse the command line, run it, and turn an error into `error: …` on stderr and exit status 1.
+pub fn main() -> ExitCode {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        None => view::run(cli.view),
+        Some(Command::View(a)) => view::run(a),
+        Some(Command::Info(a)) => info::run(a),
+        Some(Command::Export(a)) => export::run(a),
+        Some(Command::Render(a)) => render::run(a),
+        Some(Command::Generate(a)) => generate::run(a),
+        Some(Command::Bench(a)) => bench::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// A frame selection `A:B:S` (start, exclusive end, stride; each part optional), as in Python slices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FrameRange {
+    /// First frame.
+    pub start: usize,
+    /// One past the last frame; `None` for the end of the trajectory.
+    pub end: Option<usize>,
+    /// Step between frames (≥ 1).
+    pub step: usize,
+}
+
+impl std::str::FromStr for FrameRange {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let parts: Vec<&str> = s.split(':').collect();
+        let num = |p: &str, what: &str| -> Result<Option<usize>, String> {
+            if p.trim().is_empty() {
+                Ok(None)
+            } else {
+                p.trim().parse().map(Some).map_err(|_| format!("{what} `{p}` in `{s}` is not a frame number"))
+            }
+        };
+        let (start, end, step) = match parts.as_slice() {
+            [a] => {
+                let a = num(a, "frame")?.ok_or("empty frame range")?;
+                (Some(a), Some(a + 1), None)
+            }
+            [a, b] => (num(a, "start")?, num(b, "end")?, None),
+            [a, b, c] => (num(a, "start")?, num(b, "end")?, num(c, "step")?),
+            _ => return Err(format!("`{s}` is not A:B:S")),
+        };
+        let step = step.unwrap_or(1);
+        if step == 0 {
+            return Err("the step of a frame range must be at least 1".into());
+        }
+        Ok(FrameRange { start: start.unwrap_or(0), end, step })
+    }
+}
+
+impl FrameRange {
+    /// The frame indices selected out of `count`.
+    pub fn indices(&self, count: usize) -> impl Iterator<Item = usize> + use<> {
+        let end = self.end.unwrap_or(count).min(count);
+        (self.start..end).step_by(self.step)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FrameRange;
+
+    #[test]
+    fn frame_ranges_parse_like_slices() {
+        let r: FrameRange = "2:9:3".parse().unwrap();
+        assert_eq!(r.indices(100).collect::<Vec<_>>(), vec![2, 5, 8]);
+        let r: FrameRange = "::2".parse().unwrap();
+        assert_eq!(r.indices(5).collect::<Vec<_>>(), vec![0, 2, 4]);
+        let r: FrameRange = "4".parse().unwrap();
+        assert_eq!(r.indices(10).collect::<Vec<_>>(), vec![4]);
+        assert!("1:2:0".parse::<FrameRange>().is_err());
+        assert!("a:b".parse::<FrameRange>().is_err());
+        let r: FrameRange = "5:".parse().unwrap();
+        assert_eq!(r.indices(3).count(), 0);
+    }
+}

@@ -1,0 +1,206 @@
+//! `atomcast render`: draw frames of a system with one teaching stage's shaders on a headless GL
+//! context and write them as PNG. It reads the input through [`crate::io`] only and never changes it;
+//! with no view options the camera is the fitted default of DESIGN.md §3, so an image is reproducible.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use glam::DVec3;
+
+use crate::camera::{Camera, Projection};
+use crate::cli::FrameRange;
+use crate::io::{self, Frame};
+use crate::render::{DrawParams, Headless, RadiusChoice, ShaderVersion, SphereRenderer, element_colors};
+
+/// Arguments of `atomcast render`.
+#[derive(Debug, clap::Args)]
+pub struct RenderArgs {
+    /// One file, or a topology then a trajectory (`conf.gro traj.xtc`).
+    #[arg(required = true, num_args = 1..=2)]
+    pub files: Vec<PathBuf>,
+    /// The topology (names, elements) for the trajectory, instead of naming it first.
+    #[arg(long)]
+    pub top: Option<PathBuf>,
+    /// The frame to draw (0-based).
+    #[arg(long, conflicts_with = "frames")]
+    pub frame: Option<usize>,
+    /// Frames to draw, `A:B:S` (start, exclusive end, step); OUT is then a folder of numbered PNGs.
+    #[arg(long)]
+    pub frames: Option<FrameRange>,
+    /// Teaching stage whose shaders draw: v0, v1, v2, v3 or v4.
+    #[arg(long, default_value = "v4")]
+    pub shader: ShaderVersion,
+    /// Image size, `WIDTHxHEIGHT` in pixels.
+    #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Eye position `x,y,z` (Å); default: the fitted view.
+    #[arg(long, value_parser = parse_vec3)]
+    pub eye: Option<DVec3>,
+    /// Point looked at `x,y,z` (Å); default: the centre of frame 0's bounding box.
+    #[arg(long, value_parser = parse_vec3)]
+    pub target: Option<DVec3>,
+    /// Up direction `x,y,z`; default +Y.
+    #[arg(long, value_parser = parse_vec3)]
+    pub up: Option<DVec3>,
+    /// Vertical field of view in degrees; default 45.
+    #[arg(long)]
+    pub fov: Option<f64>,
+    /// Sphere radius in Å, or `vdw` for element van der Waals radii.
+    #[arg(long, default_value = "1.2")]
+    pub radius: RadiusChoice,
+    /// Background colour `R,G,B`, each 0–1.
+    #[arg(long, default_value = "0,0,0", value_parser = parse_color)]
+    pub background: [f32; 3],
+    /// Read the shaders from DIR/vN/VertexShader.vert and FragmentShader.frag instead of the built-in ones.
+    #[arg(long, value_name = "DIR")]
+    pub shader_dir: Option<PathBuf>,
+    /// Output PNG file (a folder with --frames).
+    #[arg(short = 'o', long = "output", value_name = "OUT")]
+    pub output: PathBuf,
+}
+
+/// Parse `WIDTHxHEIGHT`.
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s.split_once(['x', 'X', '×']).ok_or_else(|| format!("size `{s}` is not WIDTHxHEIGHT"))?;
+    let num = |p: &str| p.trim().parse::<u32>().ok().filter(|&v| (1..=16384).contains(&v));
+    match (num(w), num(h)) {
+        (Some(w), Some(h)) => Ok((w, h)),
+        _ => Err(format!("size `{s}` needs two whole numbers of pixels from 1 to 16384")),
+    }
+}
+
+/// Parse `x,y,z`.
+pub fn parse_vec3(s: &str) -> Result<DVec3, String> {
+    let parts: Vec<Result<f64, _>> = s.split(',').map(|p| p.trim().parse::<f64>()).collect();
+    match parts.as_slice() {
+        [Ok(x), Ok(y), Ok(z)] if x.is_finite() && y.is_finite() && z.is_finite() => Ok(DVec3::new(*x, *y, *z)),
+        _ => Err(format!("`{s}` is not three numbers x,y,z")),
+    }
+}
+
+/// Parse `R,G,B` with each part in 0–1.
+pub fn parse_color(s: &str) -> Result<[f32; 3], String> {
+    let v = parse_vec3(s)?;
+    if [v.x, v.y, v.z].iter().any(|c| !(0.0..=1.0).contains(c)) {
+        return Err(format!("colour `{s}` needs three numbers from 0 to 1"));
+    }
+    Ok([v.x as f32, v.y as f32, v.z as f32])
+}
+
+/// The view the options ask for: the fitted camera of frame 0 (bounding box, largest radius, aspect)
+/// with any of eye, target, up and field of view replaced.
+pub fn choose_camera(
+    frame0: &Frame,
+    max_radius: f64,
+    aspect: f64,
+    eye: Option<DVec3>,
+    target: Option<DVec3>,
+    up: Option<DVec3>,
+    fov: Option<f64>,
+) -> Camera {
+    let (lo, hi) = frame0
+        .bounding_box()
+        .map(|(lo, hi)| (DVec3::from(lo.map(f64::from)), DVec3::from(hi.map(f64::from))))
+        .unwrap_or((DVec3::ZERO, DVec3::ZERO));
+    let mut camera = match fov {
+        Some(f) => Camera::fit_with_fov(lo, hi, max_radius, aspect, f),
+        None => Camera::fit(lo, hi, max_radius, aspect),
+    };
+    if let Some(t) = target {
+        let offset = camera.eye - camera.target;
+        camera.target = t;
+        camera.eye = t + offset;
+    }
+    if let Some(e) = eye {
+        camera.eye = e;
+    }
+    if let Some(u) = up {
+        camera.up = u;
+    }
+    if let Some(f) = fov {
+        camera.projection = Projection::Perspective { fov_y_deg: f };
+    }
+    camera
+}
+
+/// Write RGBA8 pixels (row 0 at the top) as a PNG file.
+pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> anyhow::Result<()> {
+    let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, height);
+    encoder.set_color(png::ColorType::Rgba);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().with_context(|| format!("cannot write {}", path.display()))?;
+    writer.write_image_data(rgba).with_context(|| format!("cannot write {}", path.display()))?;
+    writer.finish().with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+/// Run the command.
+pub fn run(args: RenderArgs) -> anyhow::Result<()> {
+    let (top, traj) = io::split_files(&args.files, args.top.as_deref()).map_err(anyhow::Error::msg)?;
+    let system = io::open_system(top, traj)?;
+    for w in &system.warnings {
+        log::warn!("{w}");
+    }
+    let reader = system.trajectory.as_ref();
+    let count = reader.frame_count();
+    if count == 0 {
+        bail!("no complete frame to draw ({})", traj.display());
+    }
+    let indices: Vec<usize> = match (args.frame, args.frames) {
+        (Some(f), _) => vec![f],
+        (None, Some(r)) => r.indices(count).collect(),
+        (None, None) => vec![0],
+    };
+    if let Some(&bad) = indices.iter().find(|&&i| i >= count) {
+        bail!("frame {bad} does not exist: the trajectory has {count} frames ({})", traj.display());
+    }
+    if indices.is_empty() {
+        bail!("the frame range selects no frame of {count} ({})", traj.display());
+    }
+    let mut frame = Frame::default();
+    reader.read_frame(0, &mut frame)?;
+    let (width, height) = args.size;
+    let topology = &system.topology;
+    let camera = choose_camera(
+        &frame,
+        f64::from(args.radius.max_radius(topology)),
+        f64::from(width) / f64::from(height),
+        args.eye,
+        args.target,
+        args.up,
+        args.fov,
+    );
+
+    let headless = Headless::new(width, height).map_err(|e| anyhow::anyhow!("cannot render headless: {e}"))?;
+    let gl = headless.gl();
+    let mut renderer = SphereRenderer::new(gl).map_err(anyhow::Error::msg)?;
+    let result = (|| -> anyhow::Result<()> {
+        if let Some(dir) = &args.shader_dir {
+            renderer.reload_shaders(gl, Some(dir)).map_err(anyhow::Error::msg)?;
+        }
+        renderer.set_colors(gl, &element_colors(topology));
+        args.radius.apply(gl, &mut renderer, topology);
+        let mut params = DrawParams::new(camera, width, height, args.shader);
+        params.background = Some(args.background);
+        let many = args.frames.is_some() && args.frame.is_none();
+        if many {
+            std::fs::create_dir_all(&args.output)
+                .with_context(|| format!("cannot create the folder {}", args.output.display()))?;
+        }
+        for &i in &indices {
+            reader.read_frame(i, &mut frame)?;
+            renderer.set_positions(gl, &frame.positions);
+            headless.bind();
+            renderer.draw(gl, &params).map_err(anyhow::Error::msg)?;
+            let pixels = headless.read_rgba();
+            let out = if many { args.output.join(format!("{i:06}.png")) } else { args.output.clone() };
+            write_png(&out, width, height, &pixels)?;
+            log::info!("frame {i} → {}", out.display());
+        }
+        Ok(())
+    })();
+    renderer.destroy(gl);
+    headless.destroy();
+    result
+}

@@ -1,0 +1,456 @@
+//! CHARMM / NAMD / X-PLOR DCD trajectories: a reader (little or big endian, with or without unit
+//! cell, CHARMM or X-PLOR header) and a CHARMM little-endian writer. DCD stores Å; times are
+//! converted from AKMA units to ps.
+//!
+//! Layout (Fortran unformatted records, each framed by its byte length as a 32-bit marker): a header
+//! record `"CORD"` + 20 control integers (0: NSET, 1: ISTART, 2: NSAVC, 8: NAMNF fixed atoms, 9:
+//! DELTA, 10: has unit cell, 11: 4th dimension, 19: CHARMM version), a title record, an atom-count
+//! record, then per frame an optional unit-cell record of 6 doubles (A, cos γ, B, cos β, cos α, C —
+//! or the angles in degrees, as NAMD 2.5 wrote them; told apart as VMD's dcdplugin does) and one record
+//! each of X, Y and Z as 32-bit floats (and a 4th dimension, skipped). Every frame has the same size, so
+//! the frame count comes from the file size and opening reads nothing but the header.
+//!
+//! Refused, with a message saying so: fixed atoms (NAMNF > 0, which makes frames after the first
+//! shorter), 64-bit record markers, and header counts the file cannot hold — all before any
+//! allocation. `read_frame` takes `&self`: one positioned read of the whole frame, then a conversion of
+//! the raw floats, so frames decode in parallel near memory speed. Never panics on file data.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::os::unix::fs::FileExt;
+use std::path::{Path, PathBuf};
+
+use super::binary::{
+    BinaryFile, Bytes, Endian, cell_from_lengths_angles, lengths_cosines, size_positions, with_scratch,
+};
+use super::{Error, Format, Frame, Result, TrajectoryReader};
+
+/// One AKMA time unit in ps.
+const AKMA_PS: f64 = 0.048_888_21;
+
+/// An opened DCD file.
+#[derive(Debug)]
+pub struct DcdReader {
+    file: BinaryFile,
+    endian: Endian,
+    atoms: usize,
+    has_cell: bool,
+    /// Offset of the first frame.
+    first: u64,
+    /// Bytes of every frame.
+    frame_len: u64,
+    frames: usize,
+    nset: i64,
+    istart: i64,
+    nsavc: i64,
+    /// Time step in AKMA units.
+    delta: f64,
+    header_warnings: Vec<String>,
+    warnings: Vec<String>,
+}
+
+/// Read Fortran record `at`: its start marker, and where its payload starts; checks the end marker.
+fn record(file: &BinaryFile, endian: Endian, at: u64, file_len: u64, what: &str) -> Result<(u64, u64)> {
+    let path = file.path();
+    let mut m = [0u8; 4];
+    if at + 4 > file_len {
+        return Err(Error::at_byte(path, at, format!("the file ends before the {what} record")));
+    }
+    file.read_exact_at(&mut m, at)?;
+    let len = endian.i32(m);
+    let Ok(len) = u64::try_from(len) else {
+        return Err(Error::at_byte(path, at, format!("negative {what} record length {len}")));
+    };
+    if at + 8 + len > file_len {
+        return Err(Error::at_byte(
+            path,
+            at,
+            format!("the {what} record claims {len} bytes, more than the file holds ({file_len} bytes)"),
+        ));
+    }
+    file.read_exact_at(&mut m, at + 4 + len)?;
+    if endian.i32(m) as i64 != len as i64 {
+        return Err(Error::at_byte(
+            path,
+            at + 4 + len,
+            format!("the {what} record ends with length {} instead of {len}", endian.i32(m)),
+        ));
+    }
+    Ok((len, at + 4))
+}
+
+impl DcdReader {
+    /// Open the file and read its header.
+    pub fn open(path: &Path) -> Result<Self> {
+        let file = BinaryFile::open(path)?;
+        let file_len = file.size()?;
+        if file_len == 0 {
+            return Err(Error::in_file(path, "the file is empty"));
+        }
+        let mut head = [0u8; 92];
+        if file_len < 92 {
+            return Err(Error::at_byte(path, 0, format!("too short for a DCD header ({file_len} bytes)")));
+        }
+        file.read_exact_at(&mut head, 0)?;
+        let endian = if head.get(8..12) == Some(b"CORD") {
+            return Err(Error::at_byte(path, 0, "DCD files with 64-bit record markers are not supported"));
+        } else if head.starts_with(&84i32.to_le_bytes()) {
+            Endian::Little
+        } else if head.starts_with(&84i32.to_be_bytes()) {
+            Endian::Big
+        } else {
+            return Err(Error::at_byte(path, 0, "not a DCD file: the first record is not an 84-byte header"));
+        };
+        if head.get(4..8) != Some(b"CORD") {
+            return Err(Error::at_byte(path, 4, "not a coordinate DCD file: no \"CORD\" after the first marker"));
+        }
+        let (_, at) = record(&file, endian, 0, file_len, "header")?;
+        let mut r = Bytes::new(head.get(8..88).unwrap_or_default(), endian);
+        let mut icntrl = [0i32; 20];
+        for v in &mut icntrl {
+            *v = r.i32().unwrap_or(0);
+        }
+        let _ = at;
+        let [nset, istart, nsavc, _, _, _, _, _, namnf, _, cell_flag, four_d, .., version] = icntrl;
+        let charmm = version != 0;
+        let delta = if charmm {
+            f64::from(endian.f32(head.get(44..48).and_then(|b| b.try_into().ok()).unwrap_or_default()))
+        } else {
+            endian.f64(head.get(44..52).and_then(|b| b.try_into().ok()).unwrap_or_default())
+        };
+        if namnf != 0 {
+            return Err(Error::at_byte(
+                path,
+                40,
+                format!("DCD files with fixed atoms (NAMNF = {namnf}) are not supported"),
+            ));
+        }
+        let has_cell = charmm && cell_flag != 0;
+        let four_d = charmm && four_d != 0;
+
+        let (title_len, _) = record(&file, endian, 92, file_len, "title")?;
+        let atoms_at = 92 + 8 + title_len;
+        let (alen, apos) = record(&file, endian, atoms_at, file_len, "atom count")?;
+        if alen != 4 {
+            return Err(Error::at_byte(path, atoms_at, format!("the atom-count record is {alen} bytes, not 4")));
+        }
+        let mut m = [0u8; 4];
+        file.read_exact_at(&mut m, apos)?;
+        let natoms = endian.i32(m);
+        if natoms <= 0 {
+            return Err(Error::at_byte(path, apos, format!("invalid atom count {natoms}")));
+        }
+        let atoms = natoms as u64;
+        let first = atoms_at + 12;
+        let coord = 8 + 4 * atoms;
+        let frame_len = if has_cell { 56 } else { 0 } + coord * if four_d { 4 } else { 3 };
+        let body = file_len - first;
+        if body > 0 && frame_len > body {
+            return Err(Error::at_byte(
+                path,
+                apos,
+                format!("{atoms} atoms need {frame_len} bytes a frame, but the file holds only {body} bytes of frames"),
+            ));
+        }
+        // The first frame's records must be where this header says they are.
+        if body > 0 {
+            let x_at = first + if has_cell { 56 } else { 0 };
+            if has_cell {
+                file.read_exact_at(&mut m, first)?;
+                if endian.i32(m) != 48 {
+                    return Err(Error::at_byte(
+                        path,
+                        first,
+                        format!("the unit-cell record has length {}, not 48", endian.i32(m)),
+                    ));
+                }
+            }
+            file.read_exact_at(&mut m, x_at)?;
+            if i64::from(endian.i32(m)) != 4 * atoms as i64 {
+                return Err(Error::at_byte(
+                    path,
+                    x_at,
+                    format!("the X record has length {}, not 4 × {atoms} atoms", endian.i32(m)),
+                ));
+            }
+        }
+        let mut header_warnings = Vec::new();
+        if body == 0 {
+            header_warnings.push(format!("{} holds no frame", path.display()));
+        }
+        let mut me = DcdReader {
+            file,
+            endian,
+            atoms: atoms as usize,
+            has_cell,
+            first,
+            frame_len,
+            frames: 0,
+            nset: i64::from(nset),
+            istart: i64::from(istart),
+            nsavc: i64::from(nsavc),
+            delta,
+            header_warnings,
+            warnings: Vec::new(),
+        };
+        me.count(file_len);
+        Ok(me)
+    }
+
+    fn count(&mut self, file_len: u64) {
+        let body = file_len.saturating_sub(self.first);
+        self.frames = (body / self.frame_len) as usize;
+        let tail = body % self.frame_len;
+        self.warnings = self.header_warnings.clone();
+        let path = self.file.path().display();
+        if tail > 0 {
+            let at = self.first + self.frames as u64 * self.frame_len;
+            self.warnings.push(format!(
+                "incomplete frame at byte {at} ({tail} of {} bytes) ignored: the file is cut or still being written ({path})",
+                self.frame_len
+            ));
+        }
+        if self.nset > 0 && self.nset != self.frames as i64 {
+            self.warnings.push(format!(
+                "the header says {} frames, the file holds {} complete frames ({path})",
+                self.nset, self.frames
+            ));
+        }
+    }
+
+    /// Whether frames carry a unit cell.
+    pub fn has_cell(&self) -> bool {
+        self.has_cell
+    }
+
+    /// Byte order of the file.
+    pub fn endian(&self) -> Endian {
+        self.endian
+    }
+
+    fn decode(&self, at: u64, raw: &[u8], out: &mut Frame) -> Result<()> {
+        let path = self.file.path();
+        let n = self.atoms;
+        let mut r = Bytes::new(raw, self.endian);
+        let marker = |r: &mut Bytes, want: u64, what: &str| -> Result<()> {
+            let pos = r.pos() as u64;
+            let got = r.i32().unwrap_or(-1);
+            if i64::from(got) != want as i64 {
+                return Err(Error::at_byte(path, at + pos, format!("the {what} record has length {got}, not {want}")));
+            }
+            Ok(())
+        };
+        out.cell = None;
+        if self.has_cell {
+            marker(&mut r, 48, "unit-cell")?;
+            let mut u = [0f64; 6];
+            for v in &mut u {
+                *v = r.f64().unwrap_or(0.0);
+            }
+            marker(&mut r, 48, "unit-cell")?;
+            let [a, g, b, be, al, c] = u;
+            let cosines = [g, be, al].iter().all(|x| (-1.0..=1.0).contains(x));
+            let angle = |x: f64| if cosines { 90.0 - x.asin().to_degrees() } else { x };
+            if a > 0.0 && b > 0.0 && c > 0.0 {
+                out.cell = Some(cell_from_lengths_angles(a, b, c, angle(al), angle(be), angle(g)));
+            }
+        }
+        size_positions(&mut out.positions, n);
+        let endian = self.endian;
+        for (k, what) in ["X", "Y", "Z"].into_iter().enumerate() {
+            marker(&mut r, 4 * n as u64, what)?;
+            let bytes = r.take(4 * n).unwrap_or_default();
+            match endian {
+                Endian::Little => {
+                    for (p, c) in out.positions.iter_mut().zip(bytes.chunks_exact(4)) {
+                        if let (Some(v), Ok(b)) = (p.get_mut(k), <[u8; 4]>::try_from(c)) {
+                            *v = f32::from_le_bytes(b);
+                        }
+                    }
+                }
+                Endian::Big => {
+                    for (p, c) in out.positions.iter_mut().zip(bytes.chunks_exact(4)) {
+                        if let (Some(v), Ok(b)) = (p.get_mut(k), <[u8; 4]>::try_from(c)) {
+                            *v = f32::from_be_bytes(b);
+                        }
+                    }
+                }
+            }
+            marker(&mut r, 4 * n as u64, what)?;
+        }
+        Ok(())
+    }
+}
+
+impl TrajectoryReader for DcdReader {
+    fn path(&self) -> &Path {
+        self.file.path()
+    }
+    fn format(&self) -> Format {
+        Format::Dcd
+    }
+    fn atom_count(&self) -> usize {
+        self.atoms
+    }
+    fn frame_count(&self) -> usize {
+        self.frames
+    }
+    fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
+        if index >= self.frames {
+            return Err(Error::in_file(
+                self.file.path(),
+                format!("frame {index} asked for, the file has {} frames", self.frames),
+            ));
+        }
+        let at = self.first + index as u64 * self.frame_len;
+        with_scratch(self.frame_len as usize, |raw| {
+            self.file.read_exact_at(raw, at)?;
+            self.decode(at, raw, frame)
+        })?;
+        let step = self.istart + index as i64 * self.nsavc;
+        frame.step = (self.nsavc > 0).then_some(step);
+        frame.time = (self.nsavc > 0 && self.delta.is_finite() && self.delta != 0.0)
+            .then_some(step as f64 * self.delta * AKMA_PS);
+        Ok(())
+    }
+    fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+    fn refresh(&mut self) -> Result<usize> {
+        let len = self.file.size()?;
+        // A running NAMD updates NSET in the header: reread those 4 bytes, nothing else.
+        let mut m = [0u8; 4];
+        self.file.read_exact_at(&mut m, 8)?;
+        self.nset = i64::from(self.endian.i32(m));
+        self.count(len);
+        Ok(self.frames)
+    }
+}
+
+/// Writes CHARMM little-endian DCD files, with or without a unit cell.
+pub struct DcdWriter {
+    out: BufWriter<File>,
+    path: PathBuf,
+    atoms: usize,
+    with_cell: bool,
+    frames: i32,
+    /// (step, time) of the first two frames, to write ISTART, NSAVC and DELTA.
+    first: [Option<(i64, f64)>; 2],
+    buf: Vec<u8>,
+}
+
+impl DcdWriter {
+    /// Create (or truncate) `path` for frames of `atoms` atoms, with a unit cell per frame when
+    /// `with_cell`.
+    pub fn create(path: &Path, atoms: usize, with_cell: bool) -> Result<Self> {
+        let n = i32::try_from(atoms)
+            .ok()
+            .filter(|&n| n > 0 && (n as u64) * 4 < i32::MAX as u64)
+            .ok_or_else(|| Error::in_file(path, format!("{atoms} atoms cannot be written to a DCD file")))?;
+        let file = File::create(path).map_err(|e| Error::io(path, "cannot create", e))?;
+        let mut me = DcdWriter {
+            out: BufWriter::with_capacity(1 << 20, file),
+            path: path.to_path_buf(),
+            atoms,
+            with_cell,
+            frames: 0,
+            first: [None, None],
+            buf: Vec::new(),
+        };
+        let e = Endian::Little;
+        let mut h = Vec::with_capacity(300);
+        let int = |h: &mut Vec<u8>, v: i32| h.extend_from_slice(&e.i32_bytes(v));
+        int(&mut h, 84);
+        h.extend_from_slice(b"CORD");
+        let mut icntrl = [0i32; 20];
+        icntrl[1] = 0; // ISTART, NSAVC and DELTA are set by finish
+        icntrl[2] = 1;
+        icntrl[10] = i32::from(with_cell);
+        icntrl[19] = 24;
+        for v in icntrl {
+            int(&mut h, v);
+        }
+        int(&mut h, 84);
+        int(&mut h, 84);
+        int(&mut h, 1);
+        let mut title = [b' '; 80];
+        let text = b"* written by atomcast";
+        title.get_mut(..text.len()).unwrap_or_default().copy_from_slice(text);
+        h.extend_from_slice(&title);
+        int(&mut h, 84);
+        int(&mut h, 4);
+        int(&mut h, n);
+        int(&mut h, 4);
+        me.out.write_all(&h).map_err(|e| Error::io(path, "cannot write", e))?;
+        Ok(me)
+    }
+
+    /// Append one frame (positions and cell in Å).
+    pub fn write_frame(&mut self, frame: &Frame) -> Result<()> {
+        let n = self.atoms;
+        if frame.positions.len() != n {
+            return Err(Error::in_file(
+                &self.path,
+                format!("a frame of {} atoms given to a DCD file of {n} atoms", frame.positions.len()),
+            ));
+        }
+        if let Some(slot) = self.first.iter_mut().find(|s| s.is_none()) {
+            *slot = Some((frame.step.unwrap_or(self.frames as i64), frame.time.unwrap_or(0.0)));
+        }
+        let e = Endian::Little;
+        let b = &mut self.buf;
+        b.clear();
+        b.reserve(56 + 3 * (8 + 4 * n));
+        if self.with_cell {
+            let ([a, bl, c], [ca, cb, cg]) = lengths_cosines(&frame.cell.unwrap_or_default());
+            b.extend_from_slice(&e.i32_bytes(48));
+            for v in [a, cg, bl, cb, ca, c] {
+                b.extend_from_slice(&e.f64_bytes(v));
+            }
+            b.extend_from_slice(&e.i32_bytes(48));
+        }
+        let marker = e.i32_bytes(4 * n as i32);
+        for k in 0..3 {
+            b.extend_from_slice(&marker);
+            for p in &frame.positions {
+                b.extend_from_slice(&p.get(k).copied().unwrap_or(0.0).to_le_bytes());
+            }
+            b.extend_from_slice(&marker);
+        }
+        self.out.write_all(b).map_err(|e| Error::io(&self.path, "cannot write a frame to", e))?;
+        self.frames += 1;
+        Ok(())
+    }
+
+    /// Push the frames written so far to the file and bring the header's frame count, ISTART, NSAVC
+    /// and DELTA up to date (as NAMD does while it runs); the writer stays open.
+    pub fn flush(&mut self) -> Result<()> {
+        self.out.flush().map_err(|e| Error::io(&self.path, "cannot write", e))?;
+        self.patch_header(self.out.get_ref())
+    }
+
+    fn patch_header(&self, file: &File) -> Result<()> {
+        let path = &self.path;
+        let (istart, nsavc, delta) = match self.first {
+            [Some((s0, t0)), Some((s1, t1))] if s1 > s0 => {
+                (s0, s1 - s0, ((t1 - t0) / (s1 - s0) as f64 / AKMA_PS) as f32)
+            }
+            [Some((s0, _)), _] => (s0, 1, 0.0),
+            _ => (0, 1, 0.0),
+        };
+        let e = Endian::Little;
+        let fits = |v: i64| i32::try_from(v).unwrap_or(0);
+        let patch =
+            |at: u64, bytes: [u8; 4]| file.write_all_at(&bytes, at).map_err(|e| Error::io(path, "cannot write", e));
+        patch(8, e.i32_bytes(self.frames))?;
+        patch(12, e.i32_bytes(fits(istart)))?;
+        patch(16, e.i32_bytes(fits(nsavc)))?;
+        patch(20, e.i32_bytes(fits(istart + nsavc * i64::from(self.frames.max(1) - 1))))?;
+        patch(44, e.f32_bytes(delta))
+    }
+
+    /// Flush, and write the frame count, ISTART, NSAVC and DELTA into the header.
+    pub fn finish(mut self) -> Result<()> {
+        self.flush()
+    }
+}

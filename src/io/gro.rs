@@ -1,0 +1,324 @@
+//! GROMACS GRO: reader and writer.
+//!
+//! A frame is a title line (`t= …` gives the time in ps, `step= …` the step), an atom-count line, one
+//! fixed-column line per atom (residue number 5, residue name 5, atom name 5, atom number 5, then three
+//! coordinates of a width found from the decimal points, optional velocities) and a box line of 3 or 9
+//! numbers. Lengths are nm in the file and Å after reading. Numbers past 99,999 wrap in the file and are
+//! kept as written. The index scan parses only the count lines; large frames parse in parallel chunks.
+//! Never panics on file data.
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+
+use super::text::{self, FrameEntry, Lines, Scanner};
+use super::{Atom, Cell, Element, Error, Format, Frame, Result, Topology};
+
+/// The shortest atom line worth counting (20 columns of names and numbers).
+const MIN_ATOM_LINE: u64 = 21;
+/// Coordinates start at this 0-based column.
+const COORDS: usize = 20;
+
+/// An indexed GRO trajectory.
+pub struct GroReader {
+    path: PathBuf,
+    file: File,
+    atoms: usize,
+    frames: Vec<FrameEntry>,
+    warnings: Vec<String>,
+}
+
+impl GroReader {
+    /// Open and index the file: one scan that reads titles, counts and box lines and skips atom lines.
+    pub fn open(path: &Path) -> Result<Self> {
+        Self::index(path, usize::MAX)
+    }
+
+    fn index(path: &Path, max_frames: usize) -> Result<Self> {
+        let (mut scan, file) = Scanner::open(path)?;
+        if scan.file_len() == 0 {
+            return Err(Error::in_file(path, "the file is empty"));
+        }
+        let mut frames: Vec<FrameEntry> = Vec::new();
+        let mut warnings = Vec::new();
+        let mut atoms = 0usize;
+        while frames.len() < max_frames {
+            let (offset, line) = (scan.offset(), scan.line());
+            let Some(title) = scan.next_line(path)? else { break };
+            if !frames.is_empty() && text::trim(title).is_empty() {
+                continue;
+            }
+            let Some(count_line) = scan.next_line(path)? else {
+                let what = format!("frame {} is cut short after its title", frames.len());
+                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                break;
+            };
+            let Some(n) = text::parse_count(count_line) else {
+                let what = format!("expected the atom count of a GRO frame, found {}", text::shown(count_line));
+                text::index_damage(path, frames.len(), &mut warnings, line + 1, what)?;
+                break;
+            };
+            if let Some(what) = text::count_too_large(n, scan.remaining(), MIN_ATOM_LINE) {
+                text::index_damage(path, frames.len(), &mut warnings, line + 1, what)?;
+                break;
+            }
+            if !frames.is_empty() && n != atoms {
+                let what = format!("frame {} has {n} atoms where the first has {atoms}", frames.len());
+                text::index_damage(path, frames.len(), &mut warnings, line + 1, what)?;
+                break;
+            }
+            let got = scan.skip_lines(path, n as u64)?;
+            let box_line = if got == n as u64 { scan.next_line(path)?.is_some() } else { false };
+            if !box_line {
+                let what = format!(
+                    "frame {} is cut short: {n} atoms announced, the file ends after {got} atom lines{}",
+                    frames.len(),
+                    if got == n as u64 { " and no box line" } else { "" }
+                );
+                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                break;
+            }
+            atoms = n;
+            frames.push(FrameEntry { offset, len: scan.offset() - offset, line });
+        }
+        if frames.is_empty() {
+            return Err(Error::in_file(path, "no GRO frame found"));
+        }
+        Ok(GroReader { path: path.to_path_buf(), file, atoms, frames, warnings })
+    }
+}
+
+/// The parts of one GRO frame's bytes.
+struct FrameParts<'a> {
+    title: &'a [u8],
+    atom_region: &'a [u8],
+    box_line: &'a [u8],
+    box_line_number: u64,
+    /// Width of a coordinate field.
+    width: usize,
+}
+
+fn split_frame<'a>(path: &Path, buf: &'a [u8], first: u64, atoms: usize) -> Result<FrameParts<'a>> {
+    let mut lines = Lines::new(buf, first);
+    let (_, title) = lines.next().ok_or_else(|| Error::at_line(path, first, "missing the title line"))?;
+    let (n, count_line) = lines.next().ok_or_else(|| Error::at_line(path, first + 1, "missing the atom count"))?;
+    if text::parse_count(count_line) != Some(atoms) {
+        return Err(Error::at_line(
+            path,
+            n,
+            format!("expected the atom count {atoms}, found {}", text::shown(count_line)),
+        ));
+    }
+    let rest = lines.remainder();
+    let body = rest.strip_suffix(b"\n").unwrap_or(rest);
+    let box_start = memchr::memrchr(b'\n', body).map_or(0, |i| i + 1);
+    let (atom_region, box_line) = if atoms == 0 { (&[][..], body) } else { body.split_at(box_start) };
+    let box_line_number = first + 2 + atoms as u64;
+    let first_atom = Lines::new(atom_region, 0).next().map_or(&[][..], |(_, l)| l);
+    let width =
+        if atoms == 0 { 8 } else { coordinate_width(first_atom).map_err(|m| Error::at_line(path, first + 2, m))? };
+    Ok(FrameParts { title, atom_region, box_line, box_line_number, width })
+}
+
+/// The width of a coordinate field: the distance between the first two decimal points after column 20.
+fn coordinate_width(line: &[u8]) -> std::result::Result<usize, String> {
+    let coords = line.get(COORDS..).ok_or_else(|| too_short(line))?;
+    let p1 = memchr::memchr(b'.', coords).ok_or_else(|| too_short(line))?;
+    let p2 = coords.get(p1 + 1..).and_then(|r| memchr::memchr(b'.', r)).ok_or_else(|| too_short(line))? + 1;
+    if !(4..=30).contains(&p2) {
+        return Err(format!("cannot tell the width of the coordinate columns in {}", text::shown(line)));
+    }
+    Ok(p2)
+}
+
+fn too_short(line: &[u8]) -> String {
+    if text::trim(line).is_empty() {
+        "GRO atom line is blank".to_string()
+    } else {
+        format!("GRO atom line is too short or has no coordinates: {}", text::shown(line))
+    }
+}
+
+fn parse_atom_coords(line: &[u8], w: usize) -> std::result::Result<[f32; 3], String> {
+    if line.len() < COORDS + 3 * w {
+        return Err(too_short(line));
+    }
+    if text::trim(text::column(line, 10, 15)).is_empty() {
+        return Err(format!("the atom name (columns 11–15) is missing: {}", text::shown(line)));
+    }
+    let mut out = [0.0f32; 3];
+    for (k, (o, axis)) in out.iter_mut().zip(["x", "y", "z"]).enumerate() {
+        let f = text::column(line, COORDS + k * w, COORDS + (k + 1) * w);
+        let v = text::parse_f64(f)
+            .ok_or_else(|| format!("{axis} coordinate is not a finite number: {}", text::shown(f)))?;
+        *o = (v * 10.0) as f32;
+    }
+    Ok(out)
+}
+
+/// The box line: 3 numbers (rectangular) or 9 (triclinic, GROMACS order), nm → Å; all zeros is no box.
+fn parse_box(line: &[u8]) -> std::result::Result<Option<Cell>, String> {
+    let mut v = [0.0f64; 9];
+    let mut n = 0usize;
+    for t in text::tokens(line) {
+        let slot =
+            v.get_mut(n).ok_or_else(|| format!("the box line has more than 9 numbers: {}", text::shown(line)))?;
+        *slot = text::parse_f64(t)
+            .ok_or_else(|| format!("the box line holds {} where a number belongs", text::shown(t)))?;
+        n += 1;
+    }
+    let s = |x: f64| (x * 10.0) as f32;
+    let [v1x, v2y, v3z, v1y, v1z, v2x, v2z, v3x, v3y] = v;
+    let cell = match n {
+        3 | 9 => [[s(v1x), s(v1y), s(v1z)], [s(v2x), s(v2y), s(v2z)], [s(v3x), s(v3y), s(v3z)]],
+        _ => return Err(format!("the box line must hold 3 or 9 numbers, found {}", text::shown(line))),
+    };
+    Ok(if v.iter().all(|&x| x == 0.0) { None } else { Some(cell) })
+}
+
+impl super::TrajectoryReader for GroReader {
+    fn path(&self) -> &Path {
+        &self.path
+    }
+    fn format(&self) -> Format {
+        Format::Gro
+    }
+    fn atom_count(&self) -> usize {
+        self.atoms
+    }
+    fn frame_count(&self) -> usize {
+        self.frames.len()
+    }
+    fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
+        let entry = self.frames.get(index).ok_or_else(|| {
+            Error::in_file(&self.path, format!("frame {index} does not exist ({} frames)", self.frames.len()))
+        })?;
+        let buf = text::read_entry(&self.file, &self.path, entry)?;
+        let path = &self.path;
+        let parts = split_frame(path, &buf, entry.line, self.atoms)?;
+        let w = parts.width;
+        text::parse_lines(parts.atom_region, entry.line + 2, self.atoms, &mut frame.positions, |l| {
+            parse_atom_coords(l, w)
+        })
+        .map_err(|(n, m)| Error::at_line(path, n, m))?;
+        if frame.positions.len() != self.atoms {
+            return Err(Error::at_line(path, entry.line + 2, format!("expected {} atom lines", self.atoms)));
+        }
+        frame.cell = parse_box(parts.box_line).map_err(|m| Error::at_line(path, parts.box_line_number, m))?;
+        frame.time = text::value_after(parts.title, b"t=").and_then(text::parse_f64);
+        frame.step = text::value_after(parts.title, b"step=").and_then(text::parse_int);
+        Ok(())
+    }
+    fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+}
+
+fn parse_atom(line: &[u8], w: usize) -> std::result::Result<Atom, String> {
+    parse_atom_coords(line, w)?;
+    let residue_number = text::parse_int(text::column(line, 0, 5))
+        .ok_or_else(|| format!("the residue number (columns 1–5) is not a number: {}", text::shown(line)))?;
+    let residue_name = text::text(text::column(line, 5, 10));
+    let name = text::text(text::column(line, 10, 15));
+    let element = Element::guess_from_name(&name, &residue_name, false);
+    Ok(Atom { name, element, residue_name, residue_number, chain: String::new() })
+}
+
+/// Read the topology of the first frame (names, residues, elements guessed from names); only the
+/// first frame is scanned.
+pub fn read_topology(path: &Path) -> Result<Topology> {
+    let reader = GroReader::index(path, 1)?;
+    let entry = reader.frames.first().ok_or_else(|| Error::in_file(path, "no GRO frame found"))?;
+    let buf = text::read_entry(&reader.file, path, entry)?;
+    let parts = split_frame(path, &buf, entry.line, reader.atoms)?;
+    let w = parts.width;
+    let mut atoms = Vec::new();
+    text::parse_lines(parts.atom_region, entry.line + 2, reader.atoms, &mut atoms, |l| parse_atom(l, w))
+        .map_err(|(n, m)| Error::at_line(path, n, m))?;
+    if atoms.len() != reader.atoms {
+        return Err(Error::at_line(path, entry.line + 2, format!("expected {} atom lines", reader.atoms)));
+    }
+    Ok(Topology { atoms, bonds: Vec::new() })
+}
+
+fn clip(s: &str, n: usize) -> &str {
+    match s.char_indices().nth(n) {
+        Some((i, _)) => s.get(..i).unwrap_or(s),
+        None => s,
+    }
+}
+
+/// Write one frame as GRO: `%5d%-5s%5s%5d%8.3f%8.3f%8.3f` atom lines in nm, numbers wrapped mod
+/// 100,000, and a box line (3 numbers for a rectangular cell, 9 for a triclinic one, zeros for none).
+pub fn write_frame(
+    w: &mut impl std::io::Write,
+    topology: &Topology,
+    frame: &Frame,
+    title: &str,
+) -> std::io::Result<()> {
+    let title: String = title.chars().map(|c| if c == '\n' || c == '\r' { ' ' } else { c }).collect();
+    writeln!(w, "{title}")?;
+    writeln!(w, "{:5}", frame.positions.len())?;
+    let unknown = Atom::default();
+    for (i, p) in frame.positions.iter().enumerate() {
+        let a = topology.atoms.get(i).unwrap_or(&unknown);
+        let name = if a.name.trim().is_empty() { a.element.symbol() } else { clip(a.name.trim(), 5) };
+        let resname = if a.residue_name.trim().is_empty() { "UNK" } else { clip(a.residue_name.trim(), 5) };
+        writeln!(
+            w,
+            "{:>5}{:<5}{:>5}{:>5}{:8.3}{:8.3}{:8.3}",
+            a.residue_number.rem_euclid(100_000),
+            resname,
+            name,
+            (i + 1) % 100_000,
+            p[0] / 10.0,
+            p[1] / 10.0,
+            p[2] / 10.0
+        )?;
+    }
+    let c = frame.cell.unwrap_or_default();
+    let nm = |x: f32| x / 10.0;
+    let [[ax, ay, az], [bx, by, bz], [cx, cy, cz]] = c;
+    if [ay, az, bx, bz, cx, cy].iter().all(|&x| x == 0.0) {
+        writeln!(w, "{:10.5}{:10.5}{:10.5}", nm(ax), nm(by), nm(cz))
+    } else {
+        writeln!(
+            w,
+            "{:10.5}{:10.5}{:10.5}{:10.5}{:10.5}{:10.5}{:10.5}{:10.5}{:10.5}",
+            nm(ax),
+            nm(by),
+            nm(cz),
+            nm(ay),
+            nm(az),
+            nm(bx),
+            nm(bz),
+            nm(cx),
+            nm(cy)
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn width_follows_the_decimal_points() {
+        assert_eq!(coordinate_width(b"    1SOL     OW    1   0.230   0.628   0.113"), Ok(8));
+        assert_eq!(coordinate_width(b"    1SOL     OW    1   0.23000   0.62800   0.11300"), Ok(10));
+        assert!(coordinate_width(b"").is_err());
+        assert!(coordinate_width(b"    1SOL     OW    1").is_err());
+    }
+
+    #[test]
+    fn triclinic_box_is_in_gromacs_order() {
+        let c =
+            parse_box(b"   8.00170   8.00170   5.65806   0.00000   0.00000   0.00000   0.00000   4.00085   4.00085")
+                .unwrap()
+                .unwrap();
+        assert_eq!(c[0], [80.017, 0.0, 0.0]);
+        assert_eq!(c[1], [0.0, 80.017, 0.0]);
+        assert_eq!(c[2], [40.0085, 40.0085, 56.5806]);
+        assert_eq!(parse_box(b"0 0 0"), Ok(None));
+        assert!(parse_box(b"1 2").is_err());
+    }
+}

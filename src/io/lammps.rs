@@ -1,0 +1,336 @@
+//! LAMMPS text dumps (`dump atom` / `dump custom`): reader.
+//!
+//! A frame is `ITEM: TIMESTEP`, `ITEM: NUMBER OF ATOMS`, `ITEM: BOX BOUNDS` (orthogonal, or triclinic
+//! `xy xz yz` with bounds corrected for the tilt), optionally `ITEM: TIME`, then `ITEM: ATOMS` naming
+//! the columns in any order: `id`, `type`, `element`, and positions as `x y z`, `xu yu zu`
+//! (unwrapped), `xs ys zs` or `xsu ysu zsu` (scaled by the box). Atoms are reordered by `id`. Units are
+//! taken as Å ("real" and "metal"). Never panics on file data.
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+
+use super::text::{self, FrameEntry, Lines, Scanner};
+use super::{Atom, Cell, Element, Error, Format, Frame, Result, Topology};
+
+/// The shortest atom line worth counting (`1 1 0 0 0\n` is 10 bytes; be generous).
+const MIN_ATOM_LINE: u64 = 6;
+
+/// An indexed LAMMPS dump.
+pub struct LammpsDumpReader {
+    path: PathBuf,
+    file: File,
+    atoms: usize,
+    frames: Vec<FrameEntry>,
+    warnings: Vec<String>,
+}
+
+impl LammpsDumpReader {
+    /// Open and index the file: one scan over the `ITEM:` headers, skipping atom lines.
+    pub fn open(path: &Path) -> Result<Self> {
+        Self::index(path, usize::MAX)
+    }
+
+    fn index(path: &Path, max_frames: usize) -> Result<Self> {
+        let (mut scan, file) = Scanner::open(path)?;
+        if scan.file_len() == 0 {
+            return Err(Error::in_file(path, "the file is empty"));
+        }
+        let mut frames: Vec<FrameEntry> = Vec::new();
+        let mut warnings = Vec::new();
+        let mut atoms = 0usize;
+        'frames: while frames.len() < max_frames {
+            let (offset, line) = (scan.offset(), scan.line());
+            let Some(l) = scan.next_line(path)? else { break };
+            if text::trim(l).is_empty() {
+                continue;
+            }
+            if !l.starts_with(b"ITEM: TIMESTEP") {
+                let what = format!("expected `ITEM: TIMESTEP`, found {}", text::shown(l));
+                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                break;
+            }
+            let mut count = None;
+            loop {
+                let here = scan.line();
+                let Some(l) = scan.next_line(path)? else {
+                    let what = format!("frame {} is cut short before its atoms", frames.len());
+                    text::index_damage(path, frames.len(), &mut warnings, here, what)?;
+                    break 'frames;
+                };
+                if l.starts_with(b"ITEM: ATOMS") {
+                    break;
+                }
+                if l.starts_with(b"ITEM: NUMBER OF ATOMS") {
+                    let here = scan.line();
+                    count = scan.next_line(path)?.and_then(text::parse_count);
+                    if count.is_none() {
+                        let what = "expected the number of atoms after `ITEM: NUMBER OF ATOMS`";
+                        text::index_damage(path, frames.len(), &mut warnings, here, what)?;
+                        break 'frames;
+                    }
+                }
+            }
+            let Some(n) = count else {
+                let what = "the frame has no `ITEM: NUMBER OF ATOMS`";
+                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                break;
+            };
+            if let Some(what) = text::count_too_large(n, scan.remaining(), MIN_ATOM_LINE) {
+                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                break;
+            }
+            if !frames.is_empty() && n != atoms {
+                let what = format!("frame {} has {n} atoms where the first has {atoms}", frames.len());
+                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                break;
+            }
+            let got = scan.skip_lines(path, n as u64)?;
+            if got < n as u64 {
+                let what = format!(
+                    "frame {} is cut short: {n} atoms announced, the file ends after {got} atom lines",
+                    frames.len()
+                );
+                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                break;
+            }
+            atoms = n;
+            frames.push(FrameEntry { offset, len: scan.offset() - offset, line });
+        }
+        if frames.is_empty() {
+            return Err(Error::in_file(path, "no LAMMPS dump frame found"));
+        }
+        Ok(LammpsDumpReader { path: path.to_path_buf(), file, atoms, frames, warnings })
+    }
+}
+
+/// The simulation box: origin and the three edge vectors.
+#[derive(Debug, Clone, Copy)]
+struct SimBox {
+    origin: [f64; 3],
+    a: f64,
+    b: f64,
+    c: f64,
+    xy: f64,
+    xz: f64,
+    yz: f64,
+}
+
+impl SimBox {
+    fn cell(&self) -> Cell {
+        let f = |x: f64| x as f32;
+        [[f(self.a), 0.0, 0.0], [f(self.xy), f(self.b), 0.0], [f(self.xz), f(self.yz), f(self.c)]]
+    }
+
+    fn unscale(&self, s: [f64; 3]) -> [f64; 3] {
+        let [o0, o1, o2] = self.origin;
+        [o0 + s[0] * self.a + s[1] * self.xy + s[2] * self.xz, o1 + s[1] * self.b + s[2] * self.yz, o2 + s[2] * self.c]
+    }
+}
+
+/// The header of one frame and where its atom lines are.
+struct Header<'a> {
+    step: Option<i64>,
+    time: Option<f64>,
+    sim_box: Option<SimBox>,
+    columns: Vec<&'a [u8]>,
+    region: &'a [u8],
+    region_line: u64,
+}
+
+fn parse_box(path: &Path, lines: &mut Lines<'_>, head_line: u64, triclinic: bool) -> Result<SimBox> {
+    let mut v = [[0.0f64; 3]; 3];
+    for row in &mut v {
+        let (n, l) = lines.next().ok_or_else(|| Error::at_line(path, head_line, "the box bounds are cut short"))?;
+        let want = if triclinic { 3 } else { 2 };
+        let mut t = text::tokens(l);
+        for slot in row.iter_mut().take(want) {
+            let tok = t.next().unwrap_or(&[]);
+            *slot = text::parse_f64(tok).ok_or_else(|| {
+                Error::at_line(path, n, format!("a box bound is not a finite number: {}", text::shown(tok)))
+            })?;
+        }
+    }
+    let [[xlo_b, xhi_b, xy], [ylo_b, yhi_b, xz], [zlo, zhi, yz]] = v;
+    let xlo = xlo_b - 0f64.min(xy).min(xz).min(xy + xz);
+    let xhi = xhi_b - 0f64.max(xy).max(xz).max(xy + xz);
+    let ylo = ylo_b - 0f64.min(yz);
+    let yhi = yhi_b - 0f64.max(yz);
+    Ok(SimBox { origin: [xlo, ylo, zlo], a: xhi - xlo, b: yhi - ylo, c: zhi - zlo, xy, xz, yz })
+}
+
+fn value_line<'a>(lines: &mut Lines<'a>, n: u64) -> (u64, &'a [u8]) {
+    lines.next().unwrap_or((n + 1, &[]))
+}
+
+fn parse_header<'a>(path: &Path, buf: &'a [u8], first_line: u64, atoms: usize) -> Result<Header<'a>> {
+    let mut lines = Lines::new(buf, first_line);
+    let mut h = Header { step: None, time: None, sim_box: None, columns: Vec::new(), region: &[], region_line: 0 };
+    while let Some((n, l)) = lines.next() {
+        if l.starts_with(b"ITEM: TIMESTEP") {
+            let (m, v) = value_line(&mut lines, n);
+            h.step = Some(text::parse_int(v).ok_or_else(|| Error::at_line(path, m, "the timestep is not a number"))?);
+        } else if l.starts_with(b"ITEM: TIME") {
+            let (m, v) = value_line(&mut lines, n);
+            h.time = Some(text::parse_f64(v).ok_or_else(|| Error::at_line(path, m, "the time is not a number"))?);
+        } else if l.starts_with(b"ITEM: NUMBER OF ATOMS") {
+            let (m, v) = value_line(&mut lines, n);
+            if text::parse_count(v) != Some(atoms) {
+                return Err(Error::at_line(path, m, format!("expected {atoms} atoms, found {}", text::shown(v))));
+            }
+        } else if l.starts_with(b"ITEM: BOX BOUNDS") {
+            let triclinic = memchr::memmem::find(l, b"xy").is_some();
+            h.sim_box = Some(parse_box(path, &mut lines, n, triclinic)?);
+        } else if let Some(cols) = l.strip_prefix(b"ITEM: ATOMS") {
+            h.columns = text::tokens(cols).collect();
+            h.region_line = n + 1;
+            h.region = lines.remainder();
+            return Ok(h);
+        }
+    }
+    Err(Error::at_line(path, first_line, "the frame has no `ITEM: ATOMS` line"))
+}
+
+/// Where the wanted columns are.
+struct Columns {
+    id: Option<usize>,
+    element: Option<usize>,
+    kind: Option<usize>,
+    pos: [usize; 3],
+    scaled: bool,
+    /// One more than the largest column index used: a line must have at least this many fields.
+    needed: usize,
+}
+
+fn find_columns(path: &Path, line: u64, cols: &[&[u8]]) -> Result<Columns> {
+    let find = |name: &[u8]| cols.iter().position(|c| *c == name);
+    let sets: [([&[u8]; 3], bool); 4] = [
+        ([b"x", b"y", b"z"], false),
+        ([b"xu", b"yu", b"zu"], false),
+        ([b"xs", b"ys", b"zs"], true),
+        ([b"xsu", b"ysu", b"zsu"], true),
+    ];
+    for (names, scaled) in sets {
+        if let (Some(x), Some(y), Some(z)) = (find(names[0]), find(names[1]), find(names[2])) {
+            let (id, element, kind) = (find(b"id"), find(b"element"), find(b"type"));
+            let needed = [Some(x), Some(y), Some(z), id, element, kind].into_iter().flatten().max().unwrap_or(0) + 1;
+            return Ok(Columns { id, element, kind, pos: [x, y, z], scaled, needed });
+        }
+    }
+    Err(Error::at_line(
+        path,
+        line.saturating_sub(1),
+        "`ITEM: ATOMS` names no position columns (x y z, xu yu zu, xs ys zs or xsu ysu zsu)",
+    ))
+}
+
+/// The fields at columns `want` of one atom line (`usize::MAX` for a column not wanted: empty), with
+/// no allocation; an error when the line has fewer than `needed` fields.
+fn pick<const N: usize>(line: &[u8], want: [usize; N], needed: usize) -> std::result::Result<[&[u8]; N], String> {
+    let mut out: [&[u8]; N] = [&[]; N];
+    let mut seen = 0usize;
+    for (i, tok) in text::tokens(line).enumerate().take(needed) {
+        for (slot, &w) in out.iter_mut().zip(&want) {
+            if w == i {
+                *slot = tok;
+            }
+        }
+        seen = i + 1;
+    }
+    if seen < needed {
+        return Err(format!("expected at least {needed} columns, found {}", text::shown(line)));
+    }
+    Ok(out)
+}
+
+/// Put items in `id` order unless they already are.
+fn order_by_id<T>(items: &mut [(i64, T)]) {
+    if !items.windows(2).all(|w| matches!(w, [a, b] if a.0 <= b.0)) {
+        items.sort_by_key(|(id, _)| *id);
+    }
+}
+
+impl super::TrajectoryReader for LammpsDumpReader {
+    fn path(&self) -> &Path {
+        &self.path
+    }
+    fn format(&self) -> Format {
+        Format::LammpsDump
+    }
+    fn atom_count(&self) -> usize {
+        self.atoms
+    }
+    fn frame_count(&self) -> usize {
+        self.frames.len()
+    }
+    fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
+        let entry = self.frames.get(index).ok_or_else(|| {
+            Error::in_file(&self.path, format!("frame {index} does not exist ({} frames)", self.frames.len()))
+        })?;
+        let path = &self.path;
+        let buf = text::read_entry(&self.file, path, entry)?;
+        let h = parse_header(path, &buf, entry.line, self.atoms)?;
+        let cols = find_columns(path, h.region_line, &h.columns)?;
+        let sim_box = h.sim_box;
+        if cols.scaled && sim_box.is_none() {
+            return Err(Error::at_line(path, h.region_line - 1, "scaled coordinates without `ITEM: BOX BOUNDS`"));
+        }
+        let mut atoms: Vec<(i64, [f32; 3])> = Vec::new();
+        text::parse_lines(h.region, h.region_line, self.atoms, &mut atoms, |l| {
+            let [x, y, z, id] =
+                pick(l, [cols.pos[0], cols.pos[1], cols.pos[2], cols.id.unwrap_or(usize::MAX)], cols.needed)?;
+            let mut p = [0.0f64; 3];
+            for ((o, v), axis) in p.iter_mut().zip([x, y, z]).zip(["x", "y", "z"]) {
+                *o = text::parse_f64(v)
+                    .ok_or_else(|| format!("{axis} coordinate is not a finite number: {}", text::shown(v)))?;
+            }
+            if let (true, Some(b)) = (cols.scaled, sim_box) {
+                p = b.unscale(p);
+            }
+            let id = match cols.id {
+                Some(_) => {
+                    text::parse_int(id).ok_or_else(|| format!("the atom id is not a number: {}", text::shown(l)))?
+                }
+                None => 0,
+            };
+            Ok((id, p.map(|v| v as f32)))
+        })
+        .map_err(|(n, m)| Error::at_line(path, n, m))?;
+        if atoms.len() != self.atoms {
+            return Err(Error::at_line(path, h.region_line, format!("expected {} atom lines", self.atoms)));
+        }
+        order_by_id(&mut atoms);
+        frame.positions.clear();
+        frame.positions.extend(atoms.iter().map(|(_, p)| *p));
+        frame.cell = sim_box.map(|b| b.cell());
+        frame.time = h.time;
+        frame.step = h.step;
+        Ok(())
+    }
+    fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+}
+
+/// Read the atoms of the first frame in `id` order: element from the `element` column (else unknown),
+/// name the element or the `type` number.
+pub fn read_topology(path: &Path) -> Result<Topology> {
+    let reader = LammpsDumpReader::index(path, 1)?;
+    let entry = reader.frames.first().ok_or_else(|| Error::in_file(path, "no LAMMPS dump frame found"))?;
+    let buf = text::read_entry(&reader.file, path, entry)?;
+    let h = parse_header(path, &buf, entry.line, reader.atoms)?;
+    let cols = find_columns(path, h.region_line, &h.columns)?;
+    let mut atoms: Vec<(i64, Atom)> = Vec::new();
+    text::parse_lines(h.region, h.region_line, reader.atoms, &mut atoms, |l| {
+        let none = usize::MAX;
+        let [id, element, kind] =
+            pick(l, [cols.id.unwrap_or(none), cols.element.unwrap_or(none), cols.kind.unwrap_or(none)], cols.needed)?;
+        let id = text::parse_int(id).unwrap_or(0);
+        let element_field = cols.element.map(|_| text::text(element));
+        let element = element_field.as_deref().and_then(Element::from_symbol).unwrap_or(Element::UNKNOWN);
+        let name = element_field.or_else(|| cols.kind.map(|_| text::text(kind))).unwrap_or_default();
+        Ok((id, Atom { name, element, ..Atom::default() }))
+    })
+    .map_err(|(n, m)| Error::at_line(path, n, m))?;
+    order_by_id(&mut atoms);
+    Ok(Topology { atoms: atoms.into_iter().map(|(_, a)| a).collect(), bonds: Vec::new() })
+}

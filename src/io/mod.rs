@@ -1,0 +1,407 @@
+//! Trajectory and topology input. No GL in here, ever.
+//!
+//! Every reader builds a byte-offset index of its frames with one fast scan at open time, then serves
+//! any frame directly through [`TrajectoryReader::read_frame`], which takes `&self` so frames can be
+//! decoded in parallel (readers use positioned reads, never a shared cursor). Lengths are Å and times ps
+//! after reading, whatever the file stores.
+//!
+//! Errors name the file and the line (text) or byte offset (binary). Readers never panic on file data,
+//! never allocate more than the file could hold, and keep every complete frame before a damaged one.
+
+pub mod binary;
+pub mod dcd;
+pub mod elements;
+pub mod gro;
+pub mod index_cache;
+pub mod lammps;
+pub mod pdb;
+pub mod text;
+pub mod trr;
+pub mod xtc;
+pub mod xyz;
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+pub use elements::Element;
+
+/// A periodic cell: the three box vectors a, b, c as rows, in Å.
+pub type Cell = [[f32; 3]; 3];
+
+/// Where in a file something went wrong.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Location {
+    /// A 1-based line number in a text file.
+    Line(u64),
+    /// A 0-based byte offset in a binary file.
+    Byte(u64),
+    /// The file as a whole.
+    File,
+}
+
+/// An input error. Its `Display` is `<what> (<path>:<line>)` or `<what> (<path>: byte <offset>)`.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The operating system refused an operation on the file.
+    #[error("{what}: {source} ({})", path.display())]
+    Io {
+        /// What was being attempted.
+        what: String,
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The content of the file is malformed or unsupported.
+    #[error("{what} ({})", Self::place(path, *at))]
+    Format {
+        /// What is wrong.
+        what: String,
+        /// The file.
+        path: PathBuf,
+        /// Where in it.
+        at: Location,
+    },
+}
+
+impl Error {
+    /// A format error at a 1-based line of a text file.
+    pub fn at_line(path: &Path, line: u64, what: impl Into<String>) -> Self {
+        Error::Format { what: what.into(), path: path.to_path_buf(), at: Location::Line(line) }
+    }
+
+    /// A format error at a byte offset of a binary file.
+    pub fn at_byte(path: &Path, offset: u64, what: impl Into<String>) -> Self {
+        Error::Format { what: what.into(), path: path.to_path_buf(), at: Location::Byte(offset) }
+    }
+
+    /// A format error about the file as a whole.
+    pub fn in_file(path: &Path, what: impl Into<String>) -> Self {
+        Error::Format { what: what.into(), path: path.to_path_buf(), at: Location::File }
+    }
+
+    /// An I/O error while doing `what` on `path`.
+    pub fn io(path: &Path, what: impl Into<String>, source: std::io::Error) -> Self {
+        Error::Io { what: what.into(), path: path.to_path_buf(), source }
+    }
+
+    fn place(path: &Path, at: Location) -> String {
+        match at {
+            Location::Line(l) => format!("{}:{l}", path.display()),
+            Location::Byte(b) => format!("{}: byte {b}", path.display()),
+            Location::File => path.display().to_string(),
+        }
+    }
+}
+
+/// Result of an input operation.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// One atom of a [`Topology`].
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Atom {
+    /// Atom name as the file gives it, trimmed (`CA`, `OW`, …).
+    pub name: String,
+    /// Chemical element, given or guessed; [`Element::UNKNOWN`] where neither is possible.
+    pub element: Element,
+    /// Residue name (`ALA`, `SOL`, …), empty where the file has none.
+    pub residue_name: String,
+    /// Residue number as written (GRO and PDB wrap them; they are kept as written).
+    pub residue_number: i64,
+    /// Chain identifier, empty where the file has none.
+    pub chain: String,
+}
+
+/// The static description of a system: its atoms and bonds.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Topology {
+    /// Atoms, in file order (LAMMPS dumps: in `id` order).
+    pub atoms: Vec<Atom>,
+    /// Bonds as pairs of 0-based atom indices, where the file gives them (PDB `CONECT`).
+    pub bonds: Vec<[u32; 2]>,
+}
+
+impl Topology {
+    /// A topology of `n` atoms that nothing is known about (a bare trajectory).
+    pub fn unknown(n: usize) -> Self {
+        Topology { atoms: vec![Atom::default(); n], bonds: Vec::new() }
+    }
+
+    /// Number of atoms.
+    pub fn len(&self) -> usize {
+        self.atoms.len()
+    }
+
+    /// Whether there are no atoms.
+    pub fn is_empty(&self) -> bool {
+        self.atoms.is_empty()
+    }
+}
+
+/// One frame of a trajectory.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Frame {
+    /// Atom positions in Å.
+    pub positions: Vec<[f32; 3]>,
+    /// Periodic cell, where the file gives one.
+    pub cell: Option<Cell>,
+    /// Simulation time in ps, where known.
+    pub time: Option<f64>,
+    /// Integration step, where known.
+    pub step: Option<i64>,
+}
+
+impl Frame {
+    /// Axis-aligned bounding box (min, max) of the positions; `None` for an empty frame.
+    pub fn bounding_box(&self) -> Option<([f32; 3], [f32; 3])> {
+        let first = *self.positions.first()?;
+        let mut lo = first;
+        let mut hi = first;
+        for p in &self.positions {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        Some((lo, hi))
+    }
+}
+
+/// The file formats atomcast reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Format {
+    /// XYZ and extended XYZ.
+    Xyz,
+    /// Protein Data Bank.
+    Pdb,
+    /// GROMACS GRO.
+    Gro,
+    /// LAMMPS text dump.
+    LammpsDump,
+    /// GROMACS compressed XTC.
+    Xtc,
+    /// GROMACS TRR.
+    Trr,
+    /// CHARMM/NAMD DCD.
+    Dcd,
+}
+
+impl fmt::Display for Format {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Format::Xyz => "XYZ",
+            Format::Pdb => "PDB",
+            Format::Gro => "GRO",
+            Format::LammpsDump => "LAMMPS dump",
+            Format::Xtc => "XTC",
+            Format::Trr => "TRR",
+            Format::Dcd => "DCD",
+        })
+    }
+}
+
+impl Format {
+    /// The format an extension names, if any.
+    pub fn from_extension(path: &Path) -> Option<Format> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        Some(match ext.as_str() {
+            "xyz" | "extxyz" => Format::Xyz,
+            "pdb" | "ent" => Format::Pdb,
+            "gro" => Format::Gro,
+            "lammpstrj" | "dump" | "lammpsdump" => Format::LammpsDump,
+            "xtc" => Format::Xtc,
+            "trr" => Format::Trr,
+            "dcd" => Format::Dcd,
+            _ => return None,
+        })
+    }
+
+    /// The format the first bytes of a file look like, if any.
+    pub fn sniff(head: &[u8]) -> Option<Format> {
+        if head.len() >= 8 {
+            let be = i32::from_be_bytes([head[0], head[1], head[2], head[3]]);
+            if be == 1995 {
+                return Some(Format::Xtc);
+            }
+            if be == 1993 {
+                return Some(Format::Trr);
+            }
+            let le = i32::from_le_bytes([head[0], head[1], head[2], head[3]]);
+            if (le == 84 || be == 84) && head.get(4..8) == Some(b"CORD") {
+                return Some(Format::Dcd);
+            }
+            // 64-bit record markers (rare DCD variant)
+            if head.len() >= 12 && head.get(8..12) == Some(b"CORD") {
+                return Some(Format::Dcd);
+            }
+        }
+        let text = std::str::from_utf8(head).ok().or_else(|| {
+            // The head may end inside a multi-byte character.
+            let cut = head.len().saturating_sub(3);
+            std::str::from_utf8(head.get(..cut)?).ok()
+        })?;
+        if text.starts_with("ITEM:") {
+            return Some(Format::LammpsDump);
+        }
+        const PDB_RECORDS: [&str; 10] =
+            ["HEADER", "ATOM  ", "HETATM", "CRYST1", "MODEL ", "REMARK", "TITLE ", "COMPND", "EXPDTA", "AUTHOR"];
+        if text.lines().take(5).any(|l| PDB_RECORDS.iter().any(|r| l.starts_with(r))) {
+            return Some(Format::Pdb);
+        }
+        let mut lines = text.lines();
+        let first = lines.next()?;
+        let second = lines.next()?;
+        if first.trim().parse::<u64>().is_ok() {
+            return Some(Format::Xyz);
+        }
+        if second.trim().parse::<u64>().is_ok() {
+            return Some(Format::Gro);
+        }
+        None
+    }
+
+    /// Whether files of this format carry atom names or elements (a topology) of their own.
+    pub fn has_topology(self) -> bool {
+        matches!(self, Format::Xyz | Format::Pdb | Format::Gro | Format::LammpsDump)
+    }
+}
+
+/// A trajectory on disk, indexed and served frame by frame.
+///
+/// Implementations must be cheap to query and safe to share between threads: `read_frame` takes
+/// `&self` and uses positioned reads, so any number of frames can be decoded at once.
+pub trait TrajectoryReader: Send + Sync {
+    /// The file being read.
+    fn path(&self) -> &Path;
+    /// The format of the file.
+    fn format(&self) -> Format;
+    /// Number of atoms in every frame.
+    fn atom_count(&self) -> usize;
+    /// Number of complete frames found by the index scan.
+    fn frame_count(&self) -> usize;
+    /// Decode frame `index` into `frame`, reusing its allocations.
+    fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()>;
+    /// Problems found that did not stop the reader (a damaged tail, a skipped record, …).
+    fn warnings(&self) -> &[String];
+    /// Look for frames appended since the index was built (a simulation still writing), without
+    /// rescanning what is already indexed. Returns the new frame count.
+    fn refresh(&mut self) -> Result<usize> {
+        Ok(self.frame_count())
+    }
+}
+
+/// Iterate over every frame of a reader in order.
+pub fn frames(reader: &dyn TrajectoryReader) -> impl Iterator<Item = Result<Frame>> + '_ {
+    (0..reader.frame_count()).map(move |i| {
+        let mut frame = Frame::default();
+        reader.read_frame(i, &mut frame).map(|()| frame)
+    })
+}
+
+/// An opened system: a topology and the trajectory that moves it.
+pub struct System {
+    /// Atoms and bonds.
+    pub topology: Topology,
+    /// The frames.
+    pub trajectory: Box<dyn TrajectoryReader>,
+    /// The file the topology came from (the trajectory's own file where it carries one).
+    pub topology_path: Option<PathBuf>,
+    /// Warnings from opening (both files).
+    pub warnings: Vec<String>,
+}
+
+/// Decide the format of `path`: by extension, then by content where the extension is missing or lies.
+pub fn detect_format(path: &Path) -> Result<Format> {
+    use std::io::Read;
+    let mut head = Vec::with_capacity(1024);
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, "cannot open", e))?;
+    file.take(1024).read_to_end(&mut head).map_err(|e| Error::io(path, "cannot read", e))?;
+    if head.is_empty() {
+        return Err(Error::in_file(path, "the file is empty"));
+    }
+    let sniffed = Format::sniff(&head);
+    match (Format::from_extension(path), sniffed) {
+        // Binary formats have magic numbers: trust the content over the name.
+        (_, Some(s @ (Format::Xtc | Format::Trr | Format::Dcd))) => Ok(s),
+        (Some(e @ (Format::Xtc | Format::Trr | Format::Dcd)), _) => Ok(e),
+        // PDB records and LAMMPS `ITEM:` headers are unmistakable: trust them over a lying name.
+        (_, Some(s @ (Format::Pdb | Format::LammpsDump))) => Ok(s),
+        (Some(e), _) => Ok(e),
+        (None, Some(s)) => Ok(s),
+        (None, None) => Err(Error::in_file(path, "cannot tell the file format from its name or content")),
+    }
+}
+
+/// Open a trajectory file of any supported format.
+pub fn open_trajectory(path: &Path) -> Result<Box<dyn TrajectoryReader>> {
+    Ok(match detect_format(path)? {
+        Format::Xyz => Box::new(xyz::XyzReader::open(path)?),
+        Format::Pdb => Box::new(pdb::PdbReader::open(path)?),
+        Format::Gro => Box::new(gro::GroReader::open(path)?),
+        Format::LammpsDump => Box::new(lammps::LammpsDumpReader::open(path)?),
+        Format::Xtc => Box::new(xtc::XtcReader::open(path)?),
+        Format::Trr => Box::new(trr::TrrReader::open(path)?),
+        Format::Dcd => Box::new(dcd::DcdReader::open(path)?),
+    })
+}
+
+/// Read the topology a file carries (text formats: names and elements of the first frame).
+pub fn read_topology(path: &Path) -> Result<Topology> {
+    match detect_format(path)? {
+        Format::Xyz => xyz::read_topology(path),
+        Format::Pdb => pdb::read_topology(path),
+        Format::Gro => gro::read_topology(path),
+        Format::LammpsDump => lammps::read_topology(path),
+        f @ (Format::Xtc | Format::Trr | Format::Dcd) => {
+            Err(Error::in_file(path, format!("a {f} file carries no topology; give a GRO or PDB file with it")))
+        }
+    }
+}
+
+/// Open what a user names on the command line: one file, or a topology and a trajectory.
+///
+/// With `topology` given, atom names and elements come from it and the frames from `trajectory`; their
+/// atom counts must agree. A bare binary trajectory opens with atoms of unknown element.
+pub fn open_system(topology: Option<&Path>, trajectory: &Path) -> Result<System> {
+    let reader = open_trajectory(trajectory)?;
+    let mut warnings: Vec<String> = reader.warnings().to_vec();
+    let (topology, topology_path) = match topology {
+        Some(top) => {
+            let t = read_topology(top)?;
+            if t.len() != reader.atom_count() {
+                return Err(Error::in_file(
+                    trajectory,
+                    format!(
+                        "atom counts differ: {} has {} atoms, {} has {}",
+                        top.display(),
+                        t.len(),
+                        trajectory.display(),
+                        reader.atom_count()
+                    ),
+                ));
+            }
+            (t, Some(top.to_path_buf()))
+        }
+        None if reader.format().has_topology() => (read_topology(trajectory)?, Some(trajectory.to_path_buf())),
+        None => {
+            warnings.push(format!(
+                "{} has no topology: atoms are of unknown element (give a GRO or PDB file too)",
+                trajectory.display()
+            ));
+            (Topology::unknown(reader.atom_count()), None)
+        }
+    };
+    Ok(System { topology, trajectory: reader, topology_path, warnings })
+}
+
+/// Split command-line FILES into (topology, trajectory): one file is both; two are topology then
+/// trajectory, as in `vmd conf.gro traj.xtc`. `--top` is the other way to name the topology.
+pub fn split_files<'a>(files: &'a [PathBuf], top: Option<&'a Path>) -> Result<(Option<&'a Path>, &'a Path), String> {
+    match (files, top) {
+        ([traj], top) => Ok((top, traj.as_path())),
+        ([t, traj], None) => Ok((Some(t.as_path()), traj.as_path())),
+        ([_, _], Some(_)) => Err("give the topology either as the first file or with --top, not both".into()),
+        ([], _) => Err("no input file given".into()),
+        _ => Err("give at most two files: a topology and a trajectory".into()),
+    }
+}

@@ -1,0 +1,275 @@
+//! Protein Data Bank (PDB) files: reader.
+//!
+//! `ATOM`/`HETATM` records give the atoms (fixed columns; element from columns 77–78 or guessed from
+//! the name), `MODEL`/`ENDMDL` separate frames (an empty model is not a frame), `CRYST1` gives the
+//! cell, `CONECT` the bonds. Only the first alternate location is kept (altloc blank or the first
+//! letter seen in the file). Serial numbers past 99,999 (hexadecimal or `*****`) are tolerated. Other
+//! records are skipped. Coordinates are Å. Never panics on file data.
+
+use std::collections::HashMap;
+use std::fs::File;
+use std::path::{Path, PathBuf};
+
+use super::text::{self, FrameEntry, Lines, Scanner};
+use super::{Atom, Cell, Element, Error, Format, Frame, Result, Topology};
+
+/// An indexed PDB file: one frame per non-empty model, or one frame for a file without models.
+pub struct PdbReader {
+    path: PathBuf,
+    file: File,
+    atoms: usize,
+    frames: Vec<FrameEntry>,
+    warnings: Vec<String>,
+    /// The alternate location kept besides blank.
+    altloc: u8,
+    /// The first `CRYST1` of the file, for models that carry none.
+    cell: Option<Cell>,
+}
+
+fn is_atom_record(line: &[u8]) -> bool {
+    line.starts_with(b"ATOM") || line.starts_with(b"HETATM")
+}
+
+/// Whether an atom record's alternate location is kept; `chosen` is the first non-blank one seen.
+fn keep_altloc(line: &[u8], chosen: &mut u8) -> bool {
+    let alt = text::column(line, 16, 17).first().copied().unwrap_or(b' ');
+    if alt == b' ' {
+        return true;
+    }
+    if *chosen == 0 {
+        *chosen = alt;
+    }
+    alt == *chosen
+}
+
+/// The cell of a `CRYST1` record: a b c (Å) α β γ (degrees) → box vectors; the 1 Å cube that
+/// NMR and model files write as a placeholder is no cell.
+pub fn parse_cryst1(line: &[u8]) -> Option<Cell> {
+    let fixed: Option<Vec<f64>> = [(6, 15), (15, 24), (24, 33), (33, 40), (40, 47), (47, 54)]
+        .iter()
+        .map(|&(a, b)| text::parse_f64(text::column(line, a, b)))
+        .collect();
+    let v = fixed.or_else(|| text::tokens(line).skip(1).take(6).map(text::parse_f64).collect())?;
+    let [a, b, c, alpha, beta, gamma] = v.as_slice() else { return None };
+    if (*a - 1.0).abs() < 1e-6 && (*b - 1.0).abs() < 1e-6 && (*c - 1.0).abs() < 1e-6 {
+        return None;
+    }
+    if *a <= 0.0 || *b <= 0.0 || *c <= 0.0 {
+        return None;
+    }
+    Some(cell_from_lengths_angles(*a, *b, *c, *alpha, *beta, *gamma))
+}
+
+/// Box vectors (a along x, b in the xy plane) from lengths in Å and angles in degrees.
+pub fn cell_from_lengths_angles(a: f64, b: f64, c: f64, alpha: f64, beta: f64, gamma: f64) -> Cell {
+    let (ca, cb) = (alpha.to_radians().cos(), beta.to_radians().cos());
+    let (cg, sg) = (gamma.to_radians().cos(), gamma.to_radians().sin());
+    let sg = if sg.abs() < 1e-12 { 1e-12 } else { sg };
+    let cy = (ca - cb * cg) / sg;
+    let cz = (1.0 - cb * cb - cy * cy).max(0.0).sqrt();
+    [[a as f32, 0.0, 0.0], [(b * cg) as f32, (b * sg) as f32, 0.0], [(c * cb) as f32, (c * cy) as f32, (c * cz) as f32]]
+}
+
+/// A serial number: decimal, else hexadecimal (as VMD writes past 99,999); `None` for `*****`.
+fn parse_serial(field: &[u8]) -> Option<i64> {
+    text::parse_int(field).or_else(|| {
+        let t = std::str::from_utf8(text::trim(field)).ok()?;
+        i64::from_str_radix(t, 16).ok()
+    })
+}
+
+impl PdbReader {
+    /// Open and index the file: one scan over the record names.
+    pub fn open(path: &Path) -> Result<Self> {
+        let (mut scan, file) = Scanner::open(path)?;
+        if scan.file_len() == 0 {
+            return Err(Error::in_file(path, "the file is empty"));
+        }
+        let mut frames: Vec<FrameEntry> = Vec::new();
+        let mut warnings = Vec::new();
+        let (mut atoms, mut altloc, mut cell) = (0usize, 0u8, None);
+        // The frame being scanned: its start (offset, line) and atoms seen.
+        let (mut start, mut start_line, mut in_frame) = (0u64, 1u64, 0usize);
+        let mut stop = false;
+        let mut close = |end: u64, start: u64, line: u64, count: usize, frames: &mut Vec<FrameEntry>| -> Result<bool> {
+            if count == 0 {
+                return Ok(true);
+            }
+            if !frames.is_empty() && count != atoms {
+                let what = format!("model {} has {count} atoms where the first has {atoms}", frames.len() + 1);
+                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                return Ok(false);
+            }
+            atoms = count;
+            frames.push(FrameEntry { offset: start, len: end - start, line });
+            Ok(true)
+        };
+        loop {
+            let (offset, line_no) = (scan.offset(), scan.line());
+            let Some(line) = scan.next_line(path)? else { break };
+            if is_atom_record(line) {
+                if keep_altloc(line, &mut altloc) {
+                    in_frame += 1;
+                }
+            } else if line.starts_with(b"MODEL") {
+                if !close(offset, start, start_line, in_frame, &mut frames)? {
+                    stop = true;
+                    break;
+                }
+                (start, start_line, in_frame) = (offset, line_no, 0);
+            } else if line.starts_with(b"ENDMDL") {
+                let end = scan.offset();
+                if !close(end, start, start_line, in_frame, &mut frames)? {
+                    stop = true;
+                    break;
+                }
+                (start, start_line, in_frame) = (end, line_no + 1, 0);
+            } else if line.starts_with(b"END") {
+                break;
+            } else if cell.is_none() && line.starts_with(b"CRYST1") {
+                cell = parse_cryst1(line);
+            }
+        }
+        if !stop {
+            let end = scan.offset();
+            close(end, start, start_line, in_frame, &mut frames)?;
+        }
+        if frames.is_empty() {
+            return Err(Error::in_file(path, "no ATOM or HETATM records found"));
+        }
+        Ok(PdbReader { path: path.to_path_buf(), file, atoms, frames, warnings, altloc, cell })
+    }
+}
+
+impl super::TrajectoryReader for PdbReader {
+    fn path(&self) -> &Path {
+        &self.path
+    }
+    fn format(&self) -> Format {
+        Format::Pdb
+    }
+    fn atom_count(&self) -> usize {
+        self.atoms
+    }
+    fn frame_count(&self) -> usize {
+        self.frames.len()
+    }
+    fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
+        let entry = self.frames.get(index).ok_or_else(|| {
+            Error::in_file(&self.path, format!("frame {index} does not exist ({} frames)", self.frames.len()))
+        })?;
+        let buf = text::read_entry(&self.file, &self.path, entry)?;
+        frame.positions.clear();
+        frame.positions.reserve(self.atoms);
+        frame.cell = self.cell;
+        frame.time = None;
+        frame.step = None;
+        let mut altloc = self.altloc;
+        for (n, line) in Lines::new(&buf, entry.line) {
+            if is_atom_record(line) {
+                if !keep_altloc(line, &mut altloc) {
+                    continue;
+                }
+                let p = text::parse_xyz([
+                    text::column(line, 30, 38),
+                    text::column(line, 38, 46),
+                    text::column(line, 46, 54),
+                ])
+                .map_err(|m| Error::at_line(&self.path, n, m))?;
+                if frame.positions.len() == self.atoms {
+                    return Err(Error::at_line(&self.path, n, format!("more than {} atoms in this model", self.atoms)));
+                }
+                frame.positions.push(p);
+            } else if line.starts_with(b"CRYST1") {
+                frame.cell = parse_cryst1(line);
+            }
+        }
+        if frame.positions.len() != self.atoms {
+            return Err(Error::at_line(
+                &self.path,
+                entry.line,
+                format!("expected {} atoms in this model, found {}", self.atoms, frame.positions.len()),
+            ));
+        }
+        Ok(())
+    }
+    fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+}
+
+/// Read the atoms of the first model, and the bonds of `CONECT` records (serials mapped to indices).
+pub fn read_topology(path: &Path) -> Result<Topology> {
+    let reader = PdbReader::open(path)?;
+    let entry = reader.frames.first().ok_or_else(|| Error::in_file(path, "no ATOM or HETATM records found"))?;
+    let buf = text::read_entry(&reader.file, path, entry)?;
+    let mut atoms = Vec::with_capacity(reader.atoms);
+    let mut serials: HashMap<i64, u32> = HashMap::new();
+    let mut altloc = reader.altloc;
+    for (_, line) in Lines::new(&buf, entry.line) {
+        if !is_atom_record(line) || !keep_altloc(line, &mut altloc) {
+            continue;
+        }
+        let hetatm = line.starts_with(b"HETATM");
+        let raw_name = String::from_utf8_lossy(text::column(line, 12, 16));
+        let residue_name = text::text(text::column(line, 17, 21));
+        let element = Element::from_symbol(&String::from_utf8_lossy(text::column(line, 76, 78)))
+            .unwrap_or_else(|| Element::guess_from_name(&raw_name, &residue_name, hetatm));
+        if let (Some(s), Ok(i)) = (parse_serial(text::column(line, 6, 11)), u32::try_from(atoms.len())) {
+            serials.entry(s).or_insert(i);
+        }
+        atoms.push(Atom {
+            name: raw_name.trim().to_string(),
+            element,
+            residue_name,
+            residue_number: text::parse_int(text::column(line, 22, 26)).unwrap_or(0),
+            chain: text::text(text::column(line, 21, 22)),
+        });
+    }
+    if atoms.len() != reader.atoms {
+        return Err(Error::at_line(path, entry.line, format!("expected {} atoms in the first model", reader.atoms)));
+    }
+    let mut bonds = Vec::new();
+    let whole = text::read_all(path)?;
+    if memchr::memmem::find(&whole, b"CONECT").is_some() {
+        for (_, line) in Lines::new(&whole, 1) {
+            if !line.starts_with(b"CONECT") {
+                continue;
+            }
+            let Some(&from) = parse_serial(text::column(line, 6, 11)).and_then(|s| serials.get(&s)) else { continue };
+            for (a, b) in [(11, 16), (16, 21), (21, 26), (26, 31)] {
+                if let Some(&to) = parse_serial(text::column(line, a, b)).and_then(|s| serials.get(&s))
+                    && to != from
+                {
+                    bonds.push([from.min(to), from.max(to)]);
+                }
+            }
+        }
+        bonds.sort_unstable();
+        bonds.dedup();
+    }
+    Ok(Topology { atoms, bonds })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cryst1_gives_box_vectors() {
+        let c = parse_cryst1(b"CRYST1   62.800   62.800   83.500  90.00  90.00 120.00 P 61 2 2     12").unwrap();
+        assert!((c[0][0] - 62.8).abs() < 1e-4);
+        assert!((c[1][0] + 31.4).abs() < 1e-3);
+        assert!((c[1][1] - 62.8 * 3f32.sqrt() / 2.0).abs() < 1e-3);
+        assert!((c[2][2] - 83.5).abs() < 1e-4);
+        assert_eq!(parse_cryst1(b"CRYST1    1.000    1.000    1.000  90.00  90.00  90.00 P 1           1"), None);
+        assert_eq!(parse_cryst1(b"CRYST1"), None);
+    }
+
+    #[test]
+    fn serials_past_99999() {
+        assert_eq!(parse_serial(b"99999"), Some(99999));
+        assert_eq!(parse_serial(b"186A0"), Some(100_000));
+        assert_eq!(parse_serial(b"*****"), None);
+    }
+}

@@ -1,0 +1,463 @@
+//! Shared text machinery for every text reader (XYZ, PDB, GRO, LAMMPS dump): line splitting with
+//! memchr and 1-based line numbers, fixed-column slicing, whitespace tokens, fast number parsing
+//! (fast-float2) that refuses non-finite values, the index scanner, positioned frame reads, and
+//! parsing the atom lines of a large frame in parallel.
+//!
+//! Nothing here may panic on any bytes, allocate per line, or allocate more than the file holds.
+
+use std::fs::File;
+use std::io::{BufRead, BufReader};
+use std::os::unix::fs::FileExt;
+use std::path::Path;
+
+use rayon::prelude::*;
+
+use super::{Error, Result};
+
+/// Frames with more atom lines than this are parsed in parallel chunks.
+pub const PARALLEL_LINES: usize = 65_536;
+
+/// Where one frame lies in its file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FrameEntry {
+    /// Byte offset of the frame's first line.
+    pub offset: u64,
+    /// Length of the frame in bytes.
+    pub len: u64,
+    /// 1-based line number of the frame's first line.
+    pub line: u64,
+}
+
+/// The lines of a buffer, each with its 1-based number, without the `\n` or `\r\n` terminator.
+#[derive(Debug, Clone)]
+pub struct Lines<'a> {
+    rest: &'a [u8],
+    next: u64,
+}
+
+impl<'a> Lines<'a> {
+    /// Lines of `data`, the first numbered `first_line`.
+    pub fn new(data: &'a [u8], first_line: u64) -> Self {
+        Lines { rest: data, next: first_line }
+    }
+
+    /// The number the next line will have.
+    pub fn line_number(&self) -> u64 {
+        self.next
+    }
+
+    /// What has not been returned yet.
+    pub fn remainder(&self) -> &'a [u8] {
+        self.rest
+    }
+}
+
+impl<'a> Iterator for Lines<'a> {
+    type Item = (u64, &'a [u8]);
+
+    fn next(&mut self) -> Option<(u64, &'a [u8])> {
+        if self.rest.is_empty() {
+            return None;
+        }
+        let (line, rest) = match memchr::memchr(b'\n', self.rest) {
+            Some(i) => {
+                let (l, r) = self.rest.split_at(i);
+                (l, r.get(1..).unwrap_or(&[]))
+            }
+            None => (self.rest, &[][..]),
+        };
+        self.rest = rest;
+        let n = self.next;
+        self.next += 1;
+        Some((n, strip_cr(line)))
+    }
+}
+
+fn strip_cr(line: &[u8]) -> &[u8] {
+    line.strip_suffix(b"\r").unwrap_or(line)
+}
+
+/// Bytes `start..end` (0-based, end exclusive) of a line, clipped to the line: short lines give a
+/// shorter or empty field, never a panic.
+pub fn column(line: &[u8], start: usize, end: usize) -> &[u8] {
+    let len = line.len();
+    line.get(start.min(len)..end.min(len)).unwrap_or(&[])
+}
+
+/// A field trimmed of ASCII whitespace.
+pub fn trim(field: &[u8]) -> &[u8] {
+    field.trim_ascii()
+}
+
+/// A field as text, trimmed; non-UTF-8 bytes are replaced.
+pub fn text(field: &[u8]) -> String {
+    String::from_utf8_lossy(trim(field)).into_owned()
+}
+
+/// The whitespace-separated tokens of a line.
+pub fn tokens(line: &[u8]) -> Tokens<'_> {
+    Tokens { rest: line }
+}
+
+/// Iterator over whitespace-separated tokens; see [`tokens`].
+#[derive(Debug, Clone)]
+pub struct Tokens<'a> {
+    rest: &'a [u8],
+}
+
+impl<'a> Iterator for Tokens<'a> {
+    type Item = &'a [u8];
+
+    fn next(&mut self) -> Option<&'a [u8]> {
+        let start = self.rest.iter().position(|b| !b.is_ascii_whitespace())?;
+        let rest = self.rest.get(start..).unwrap_or(&[]);
+        let end = rest.iter().position(u8::is_ascii_whitespace).unwrap_or(rest.len());
+        let (tok, after) = rest.split_at(end);
+        self.rest = after;
+        Some(tok)
+    }
+}
+
+/// Parse a finite `f32` (surrounding whitespace allowed); `None` for anything else, NaN and infinities included.
+pub fn parse_f32(field: &[u8]) -> Option<f32> {
+    let t = trim(field);
+    if t.is_empty() {
+        return None;
+    }
+    fast_float2::parse::<f32, _>(t).ok().filter(|v| v.is_finite())
+}
+
+/// Parse a finite `f64` (surrounding whitespace allowed); `None` for anything else, NaN and infinities included.
+pub fn parse_f64(field: &[u8]) -> Option<f64> {
+    let t = trim(field);
+    if t.is_empty() {
+        return None;
+    }
+    fast_float2::parse::<f64, _>(t).ok().filter(|v| v.is_finite())
+}
+
+/// Parse a decimal integer with optional sign (surrounding whitespace allowed); `None` on overflow or junk.
+pub fn parse_int(field: &[u8]) -> Option<i64> {
+    let t = trim(field);
+    let (neg, digits) = match t.split_first() {
+        Some((b'-', d)) => (true, d),
+        Some((b'+', d)) => (false, d),
+        _ => (false, t),
+    };
+    if digits.is_empty() {
+        return None;
+    }
+    let mut v: i64 = 0;
+    for &b in digits {
+        if !b.is_ascii_digit() {
+            return None;
+        }
+        v = v.checked_mul(10)?.checked_sub(i64::from(b - b'0'))?;
+    }
+    if neg { Some(v) } else { v.checked_neg() }
+}
+
+/// Parse a non-negative count.
+pub fn parse_count(field: &[u8]) -> Option<usize> {
+    parse_int(field).and_then(|v| usize::try_from(v).ok())
+}
+
+/// How a field looks in an error message: quoted, at most 24 characters.
+pub fn shown(field: &[u8]) -> String {
+    let s = String::from_utf8_lossy(trim(field));
+    let mut out: String = s.chars().take(24).collect();
+    if s.chars().count() > 24 {
+        out.push('…');
+    }
+    format!("\"{out}\"")
+}
+
+/// Parse three finite coordinates from three fields, or say which one is wrong.
+pub fn parse_xyz(fields: [&[u8]; 3]) -> std::result::Result<[f32; 3], String> {
+    let mut out = [0.0f32; 3];
+    for ((o, f), axis) in out.iter_mut().zip(fields).zip(["x", "y", "z"]) {
+        *o = parse_f32(f).ok_or_else(|| format!("{axis} coordinate is not a finite number: {}", shown(f)))?;
+    }
+    Ok(out)
+}
+
+/// Read a whole file into memory.
+pub fn read_all(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).map_err(|e| Error::io(path, "cannot read", e))
+}
+
+/// Read the bytes of one indexed frame with a positioned read (no shared cursor).
+pub fn read_entry(file: &File, path: &Path, entry: &FrameEntry) -> Result<Vec<u8>> {
+    let len = usize::try_from(entry.len).map_err(|_| Error::at_line(path, entry.line, "frame too large"))?;
+    let mut buf = vec![0u8; len];
+    file.read_exact_at(&mut buf, entry.offset)
+        .map_err(|e| Error::io(path, format!("cannot read the frame at line {}", entry.line), e))?;
+    Ok(buf)
+}
+
+/// A forward scanner over a file for building frame indexes: reads lines it must look at, skips
+/// lines it need not parse by counting newlines with memchr.
+pub struct Scanner {
+    reader: BufReader<File>,
+    buf: Vec<u8>,
+    offset: u64,
+    line: u64,
+    len: u64,
+}
+
+impl Scanner {
+    /// Open `path` for scanning.
+    pub fn open(path: &Path) -> Result<(Scanner, File)> {
+        let file = File::open(path).map_err(|e| Error::io(path, "cannot open", e))?;
+        let len = file.metadata().map_err(|e| Error::io(path, "cannot stat", e))?.len();
+        let scan = file.try_clone().map_err(|e| Error::io(path, "cannot open", e))?;
+        let reader = BufReader::with_capacity(1 << 20, scan);
+        Ok((Scanner { reader, buf: Vec::new(), offset: 0, line: 1, len }, file))
+    }
+
+    /// Length of the file in bytes.
+    pub fn file_len(&self) -> u64 {
+        self.len
+    }
+
+    /// Byte offset of the next line.
+    pub fn offset(&self) -> u64 {
+        self.offset
+    }
+
+    /// 1-based number of the next line.
+    pub fn line(&self) -> u64 {
+        self.line
+    }
+
+    /// Bytes not yet scanned.
+    pub fn remaining(&self) -> u64 {
+        self.len.saturating_sub(self.offset)
+    }
+
+    /// The next line, without its terminator; `None` at the end of the file.
+    pub fn next_line(&mut self, path: &Path) -> Result<Option<&[u8]>> {
+        self.buf.clear();
+        let n = self.reader.read_until(b'\n', &mut self.buf).map_err(|e| Error::io(path, "cannot read", e))?;
+        if n == 0 {
+            return Ok(None);
+        }
+        self.offset += n as u64;
+        self.line += 1;
+        let line = self.buf.strip_suffix(b"\n").unwrap_or(&self.buf);
+        Ok(Some(strip_cr(line)))
+    }
+
+    /// Skip up to `count` lines without looking at them; returns how many were skipped (fewer at the
+    /// end of the file; a last line without a newline counts).
+    pub fn skip_lines(&mut self, path: &Path, count: u64) -> Result<u64> {
+        let mut skipped = 0u64;
+        let mut partial = false;
+        while skipped < count {
+            let chunk = self.reader.fill_buf().map_err(|e| Error::io(path, "cannot read", e))?;
+            if chunk.is_empty() {
+                if partial {
+                    skipped += 1;
+                    self.line += 1;
+                }
+                break;
+            }
+            let before = skipped;
+            let mut consumed = chunk.len();
+            for pos in memchr::memchr_iter(b'\n', chunk) {
+                skipped += 1;
+                if skipped == count {
+                    consumed = pos + 1;
+                    break;
+                }
+            }
+            partial = consumed == chunk.len() && chunk.last() != Some(&b'\n');
+            self.line += skipped - before;
+            self.reader.consume(consumed);
+            self.offset += consumed as u64;
+        }
+        Ok(skipped)
+    }
+}
+
+/// Parse every line of `region` (numbered from `first_line`) with `parse`, into `out`, in order.
+///
+/// Regions of more than [`PARALLEL_LINES`] expected lines are cut at line boundaries into chunks
+/// parsed on the rayon pool. An error carries the 1-based number of the offending line.
+pub fn parse_lines<T, F>(
+    region: &[u8],
+    first_line: u64,
+    expected: usize,
+    out: &mut Vec<T>,
+    parse: F,
+) -> std::result::Result<(), (u64, String)>
+where
+    T: Send,
+    F: Fn(&[u8]) -> std::result::Result<T, String> + Sync,
+{
+    out.clear();
+    if expected <= PARALLEL_LINES {
+        out.reserve(expected);
+        for (n, line) in Lines::new(region, first_line) {
+            out.push(parse(line).map_err(|m| (n, m))?);
+        }
+        return Ok(());
+    }
+    let pieces = (rayon::current_num_threads() * 4).max(2);
+    let target = region.len() / pieces + 1;
+    let mut bounds = vec![0usize];
+    let mut start = 0usize;
+    while start < region.len() {
+        let probe = start.saturating_add(target).min(region.len());
+        let end = match region.get(probe..).and_then(|r| memchr::memchr(b'\n', r)) {
+            Some(i) => probe + i + 1,
+            None => region.len(),
+        };
+        bounds.push(end);
+        start = end;
+    }
+    let chunks: Vec<&[u8]> =
+        bounds.windows(2).filter_map(|w| region.get(w.first().copied()?..w.get(1).copied()?)).collect();
+    let results: Vec<std::result::Result<Vec<T>, (usize, u64, String)>> = chunks
+        .par_iter()
+        .enumerate()
+        .map(|(ci, chunk)| {
+            let mut v = Vec::with_capacity(expected / pieces + 16);
+            for (n, line) in Lines::new(chunk, 0) {
+                v.push(parse(line).map_err(|m| (ci, n, m))?);
+            }
+            Ok(v)
+        })
+        .collect();
+    out.reserve(expected);
+    for r in results {
+        match r {
+            Ok(v) => out.extend(v),
+            Err((ci, n, m)) => {
+                let before = bounds.get(ci).copied().unwrap_or(0);
+                let lines_before = memchr::memchr_iter(b'\n', region.get(..before).unwrap_or(&[])).count() as u64;
+                return Err((first_line + lines_before + n, m));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Split `buf` after its first `count` lines: (those lines, the rest, number of lines found).
+pub fn split_lines(buf: &[u8], count: usize) -> (&[u8], &[u8], usize) {
+    let mut found = 0usize;
+    let mut end = 0usize;
+    if count == 0 {
+        return (&[], buf, 0);
+    }
+    for pos in memchr::memchr_iter(b'\n', buf) {
+        found += 1;
+        end = pos + 1;
+        if found == count {
+            let (a, b) = buf.split_at(end);
+            return (a, b, found);
+        }
+    }
+    if end < buf.len() {
+        found += 1;
+        end = buf.len();
+    }
+    let (a, b) = buf.split_at(end);
+    (a, b, found)
+}
+
+/// Decide what a problem met while indexing means: an error when no complete frame precedes it, else a
+/// warning (the complete frames before it stay readable).
+pub fn index_damage(
+    path: &Path,
+    complete: usize,
+    warnings: &mut Vec<String>,
+    line: u64,
+    what: impl Into<String>,
+) -> Result<()> {
+    let what = what.into();
+    if complete == 0 {
+        return Err(Error::at_line(path, line, what));
+    }
+    warnings.push(format!(
+        "{what} ({}:{line}); the {complete} complete frame{} before it {} kept",
+        path.display(),
+        if complete == 1 { "" } else { "s" },
+        if complete == 1 { "is" } else { "are" }
+    ));
+    Ok(())
+}
+
+/// Why an atom count cannot be right, if the rest of the file (`remaining` bytes) could not hold that
+/// many lines of at least `min_line_bytes` bytes: checked before anything is allocated for it.
+pub fn count_too_large(count: usize, remaining: u64, min_line_bytes: u64) -> Option<String> {
+    let most = remaining.saturating_add(1) / min_line_bytes.max(1);
+    (count as u64 > most)
+        .then(|| format!("the atom count {count} is more than the rest of the file ({remaining} bytes) could hold"))
+}
+
+/// The value of `key=` in a free-form title or comment line (`t= 10.0`, `step= 5`), as a token.
+pub fn value_after<'a>(line: &'a [u8], key: &[u8]) -> Option<&'a [u8]> {
+    let at = memchr::memmem::find(line, key)?;
+    tokens(line.get(at + key.len()..)?).next()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lines_are_numbered_and_stripped() {
+        let v: Vec<_> = Lines::new(b"a\r\nbb\n\nc", 1).collect();
+        assert_eq!(v, vec![(1, &b"a"[..]), (2, &b"bb"[..]), (3, &b""[..]), (4, &b"c"[..])]);
+    }
+
+    #[test]
+    fn columns_tolerate_short_lines_and_non_ascii() {
+        assert_eq!(column(b"abc", 1, 10), b"bc");
+        assert_eq!(column(b"abc", 5, 10), b"");
+        assert_eq!(column(b"abc", 2, 1), b"");
+        assert_eq!(column("é€ü".as_bytes(), 1, 4).len(), 3);
+    }
+
+    #[test]
+    fn numbers_parse_and_refuse_non_finite() {
+        assert_eq!(parse_f32(b"  1.5 "), Some(1.5));
+        assert_eq!(parse_f64(b"-2e3"), Some(-2000.0));
+        assert_eq!(parse_f32(b"nan"), None);
+        assert_eq!(parse_f32(b"inf"), None);
+        assert_eq!(parse_f32(b"1e39"), None);
+        assert_eq!(parse_f32(b"1.0x"), None);
+        assert_eq!(parse_f32(b""), None);
+        assert_eq!(parse_int(b" -42"), Some(-42));
+        assert_eq!(parse_int(b"9223372036854775808"), None);
+        assert_eq!(parse_int(b"-9223372036854775808"), Some(i64::MIN));
+        assert_eq!(parse_int(b"4a"), None);
+        assert_eq!(parse_count(b"-1"), None);
+    }
+
+    #[test]
+    fn tokens_split_on_whitespace() {
+        let v: Vec<_> = tokens(b"  H\t1.0  2 ").collect();
+        assert_eq!(v, vec![&b"H"[..], b"1.0", b"2"]);
+        assert_eq!(value_after(b"Generated t=  12.5 step= 3", b"t="), Some(&b"12.5"[..]));
+    }
+
+    #[test]
+    fn parallel_and_sequential_parsing_agree() {
+        let mut text = Vec::new();
+        for i in 0..(PARALLEL_LINES + 1000) {
+            text.extend_from_slice(format!("{i}\n").as_bytes());
+        }
+        let parse = |l: &[u8]| parse_int(l).ok_or_else(|| "bad".to_string());
+        let mut par = Vec::new();
+        parse_lines(&text, 1, PARALLEL_LINES + 1000, &mut par, parse).unwrap();
+        let mut seq = Vec::new();
+        parse_lines(&text, 1, 10, &mut seq, parse).unwrap();
+        assert_eq!(par, seq);
+        assert_eq!(par.len(), PARALLEL_LINES + 1000);
+        text.extend_from_slice(b"x\n");
+        let err = parse_lines(&text, 3, PARALLEL_LINES + 1001, &mut par, parse).unwrap_err();
+        assert_eq!(err.0, 3 + PARALLEL_LINES as u64 + 1000);
+    }
+}

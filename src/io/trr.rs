@@ -1,0 +1,306 @@
+//! GROMACS TRR trajectories (uncompressed big-endian XDR, single or double precision): an indexed
+//! reader and a single-precision writer. Lengths are nm in the file and Å here; times ps.
+//!
+//! A frame is a header (magic 1993, the version string, the byte sizes of each block, atoms, step,
+//! time, λ) followed by the blocks it announces: box, virial, pressure, positions, velocities, forces.
+//! The precision is told by the block sizes (4 or 8 bytes a number). Only the box and the positions
+//! are kept; frames without positions (velocities or forces only) are skipped, with a warning.
+//!
+//! Opening scans headers only (one small read a frame) and caches the index
+//! ([`super::index_cache`]); [`TrrReader::open_quick`] indexes frame 0 only and
+//! [`TrajectoryReader::refresh`] continues from the end of the last indexed frame (also how a file
+//! still being written is followed). `read_frame` takes `&self` and decodes one frame with one
+//! positioned read, so frames decode in parallel. Nothing here panics on file data or allocates on a
+//! size the file could not hold.
+
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use super::binary::{BinaryFile, Bytes, Endian, Indexed, Probe, cell_or_none, size_positions, with_scratch};
+use super::index_cache::IndexCache;
+use super::{Error, Format, Frame, Result, TrajectoryReader};
+
+const TAG: u32 = 2;
+const MAGIC: i32 = 1993;
+/// Longest header we read: magic, the version string (at most 128 bytes), 13 counts, two doubles.
+const MAX_HEADER: usize = 12 + 128 + 52 + 16;
+const MIN_FRAME: u64 = 84;
+
+/// What a TRR frame header says.
+#[derive(Debug, Clone, Copy)]
+struct Header {
+    /// Bytes of the header itself.
+    header_len: u64,
+    /// 8 for double precision, 4 for single.
+    real: u64,
+    atoms: u64,
+    step: i32,
+    time: f64,
+    box_size: u64,
+    /// Bytes of virial and pressure blocks, which come between the box and the positions.
+    before_x: u64,
+    x_size: u64,
+    /// The whole frame: header and every block.
+    len: u64,
+}
+
+fn parse_header(path: &Path, at: u64, b: &[u8]) -> Result<Option<Header>> {
+    let bad = |off: usize, what: String| Error::at_byte(path, at + off as u64, what);
+    let mut r = Bytes::new(b, Endian::Big);
+    let Some(magic) = r.i32() else { return Ok(None) };
+    if magic != MAGIC {
+        return Err(bad(0, format!("not a TRR frame: magic number {magic}, expected {MAGIC}")));
+    }
+    let (Some(_slen), Some(len)) = (r.i32(), r.i32()) else { return Ok(None) };
+    if !(0..=128).contains(&len) {
+        return Err(bad(8, format!("invalid version string length {len}")));
+    }
+    let len = len as usize;
+    if r.skip(len + (4 - len % 4) % 4).is_none() {
+        return Ok(None);
+    }
+    let counts_at = r.pos();
+    let mut c = [0i32; 13];
+    for v in &mut c {
+        let Some(x) = r.i32() else { return Ok(None) };
+        *v = x;
+    }
+    let [ir, e, bx, vir, pres, top, sym, x, v, f, natoms, step, _nre] = c;
+    if let Some(i) = c.iter().take(11).position(|&s| s < 0) {
+        return Err(bad(counts_at + 4 * i, format!("negative size or count {}", c.get(i).copied().unwrap_or(0))));
+    }
+    let atoms = natoms as u64;
+    let per_atom = |s: i32| if natoms > 0 { s as u64 / (3 * atoms) } else { 0 };
+    let real = if bx > 0 {
+        bx as u64 / 9
+    } else if x > 0 {
+        per_atom(x)
+    } else if v > 0 {
+        per_atom(v)
+    } else if f > 0 {
+        per_atom(f)
+    } else {
+        4
+    };
+    if real != 4 && real != 8 {
+        return Err(bad(
+            counts_at,
+            format!(
+                "block sizes fit neither single nor double precision ({bx} box bytes, {x} position bytes, {natoms} atoms)"
+            ),
+        ));
+    }
+    let matrix = |s: i32| s == 0 || s as u64 == 9 * real;
+    let vector = |s: i32| s == 0 || s as u64 == 3 * atoms * real;
+    if !(matrix(bx) && matrix(vir) && matrix(pres) && vector(x) && vector(v) && vector(f)) {
+        return Err(bad(
+            counts_at,
+            format!("block sizes ({bx} box, {x} position, {v} velocity, {f} force bytes) disagree with {natoms} atoms"),
+        ));
+    }
+    let time = if real == 8 { r.f64() } else { r.f32().map(f64::from) };
+    let (Some(time), Some(_lambda)) = (time, r.skip(real as usize)) else { return Ok(None) };
+    let header_len = r.pos() as u64;
+    let blocks: u64 = [ir, e, bx, vir, pres, top, sym, x, v, f].iter().map(|&s| s as u64).sum();
+    Ok(Some(Header {
+        header_len,
+        real,
+        atoms,
+        step,
+        time,
+        box_size: bx as u64,
+        before_x: (bx + vir + pres) as u64,
+        x_size: x as u64,
+        len: header_len + blocks,
+    }))
+}
+
+fn read_header_at(file: &BinaryFile, at: u64, file_len: u64) -> Result<Option<Header>> {
+    let mut buf = [0u8; MAX_HEADER];
+    let want = (file_len.saturating_sub(at)).min(MAX_HEADER as u64) as usize;
+    let got = file.read_some_at(buf.get_mut(..want).unwrap_or_default(), at)?;
+    parse_header(file.path(), at, buf.get(..got).unwrap_or_default())
+}
+
+fn probe(file: &BinaryFile, at: u64, file_len: u64) -> Result<Probe> {
+    Ok(match read_header_at(file, at, file_len)? {
+        None => Probe::Incomplete,
+        Some(h) if at.saturating_add(h.len) > file_len => Probe::Incomplete,
+        Some(h) if h.x_size == 0 => Probe::Skip { len: h.len },
+        Some(h) => Probe::Frame { len: h.len, atoms: h.atoms },
+    })
+}
+
+/// An indexed TRR file.
+#[derive(Debug)]
+pub struct TrrReader {
+    indexed: Indexed,
+    warnings: Vec<String>,
+}
+
+impl TrrReader {
+    /// Open and index the whole file (index cache as the environment says).
+    pub fn open(path: &Path) -> Result<Self> {
+        Self::open_with(path, &IndexCache::from_env(), false)
+    }
+
+    /// Open and index only the first frame; [`TrajectoryReader::refresh`] indexes the rest.
+    pub fn open_quick(path: &Path) -> Result<Self> {
+        Self::open_with(path, &IndexCache::from_env(), true)
+    }
+
+    /// Open with an explicit index cache; `quick` indexes only the first frame.
+    pub fn open_with(path: &Path, cache: &IndexCache, quick: bool) -> Result<Self> {
+        let indexed = Indexed::open(path, cache, TAG, MIN_FRAME, quick, probe)?;
+        let mut me = TrrReader { indexed, warnings: Vec::new() };
+        me.update_warnings();
+        Ok(me)
+    }
+
+    /// Whether the index reaches the end of the file.
+    pub fn index_complete(&self) -> bool {
+        self.indexed.complete
+    }
+
+    fn update_warnings(&mut self) {
+        self.warnings.clear();
+        if self.indexed.skipped > 0 {
+            self.warnings.push(format!(
+                "{} frames without positions skipped ({})",
+                self.indexed.skipped,
+                self.indexed.file.path().display()
+            ));
+        }
+        self.warnings.extend(self.indexed.tail_warning.iter().cloned());
+    }
+
+    fn decode(&self, at: u64, raw: &[u8], out: &mut Frame) -> Result<()> {
+        let path = self.indexed.file.path();
+        let h = match parse_header(path, at, raw)? {
+            Some(h) if h.atoms == self.indexed.index.atoms && h.x_size > 0 && h.len <= raw.len() as u64 => h,
+            _ => return Err(Error::at_byte(path, at, "the frame header changed since the file was indexed")),
+        };
+        let n = h.atoms as usize;
+        let block = |from: u64, size: u64| raw.get(from as usize..(from + size) as usize).unwrap_or_default();
+        let real = h.real as usize;
+        let number = |c: &[u8]| -> f32 {
+            match c.len() {
+                8 => c.try_into().map(|b| f64::from_be_bytes(b) as f32).unwrap_or(0.0),
+                _ => c.try_into().map(f32::from_be_bytes).unwrap_or(0.0),
+            }
+        };
+        let mut cell = [[0f32; 3]; 3];
+        let box_bytes = block(h.header_len, h.box_size);
+        for (v, c) in cell.iter_mut().flatten().zip(box_bytes.chunks_exact(real)) {
+            *v = number(c) * 10.0;
+        }
+        let x = block(h.header_len + h.before_x, h.x_size);
+        size_positions(&mut out.positions, n);
+        if real == 4 {
+            for (p, c) in out.positions.iter_mut().zip(x.chunks_exact(12)) {
+                if let Ok(b) = <[u8; 12]>::try_from(c) {
+                    let [a0, a1, a2, a3, b0, b1, b2, b3, c0, c1, c2, c3] = b;
+                    *p = [
+                        f32::from_be_bytes([a0, a1, a2, a3]) * 10.0,
+                        f32::from_be_bytes([b0, b1, b2, b3]) * 10.0,
+                        f32::from_be_bytes([c0, c1, c2, c3]) * 10.0,
+                    ];
+                }
+            }
+        } else {
+            for (p, c) in out.positions.iter_mut().zip(x.chunks_exact(24)) {
+                let mut it = c.chunks_exact(8).map(|v| (number(v) as f64 * 10.0) as f32);
+                *p = [it.next().unwrap_or(0.0), it.next().unwrap_or(0.0), it.next().unwrap_or(0.0)];
+            }
+        }
+        out.cell = if h.box_size > 0 { cell_or_none(cell) } else { None };
+        out.time = Some(h.time);
+        out.step = Some(i64::from(h.step));
+        Ok(())
+    }
+}
+
+impl TrajectoryReader for TrrReader {
+    fn path(&self) -> &Path {
+        self.indexed.file.path()
+    }
+    fn format(&self) -> Format {
+        Format::Trr
+    }
+    fn atom_count(&self) -> usize {
+        self.indexed.index.atoms as usize
+    }
+    fn frame_count(&self) -> usize {
+        self.indexed.index.offsets.len()
+    }
+    fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
+        let (at, next) = self.indexed.range(index)?;
+        with_scratch((next - at) as usize, |raw| {
+            self.indexed.file.read_exact_at(raw, at)?;
+            self.decode(at, raw, frame)
+        })
+    }
+    fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+    fn refresh(&mut self) -> Result<usize> {
+        let n = self.indexed.refresh()?;
+        self.update_warnings();
+        Ok(n)
+    }
+}
+
+/// Writes single-precision TRR files with a box and positions in every frame.
+pub struct TrrWriter {
+    out: BufWriter<std::fs::File>,
+    buf: Vec<u8>,
+    path: PathBuf,
+}
+
+impl TrrWriter {
+    /// Create (or truncate) `path`.
+    pub fn create(path: &Path) -> Result<Self> {
+        let file = std::fs::File::create(path).map_err(|e| Error::io(path, "cannot create", e))?;
+        Ok(TrrWriter { out: BufWriter::with_capacity(1 << 20, file), buf: Vec::new(), path: path.to_path_buf() })
+    }
+
+    /// Append one frame (positions and cell in Å; a missing cell is written as zeros).
+    pub fn write_frame(&mut self, frame: &Frame) -> Result<()> {
+        let n = frame.positions.len();
+        let x_size = i32::try_from(n.saturating_mul(12))
+            .map_err(|_| Error::in_file(&self.path, format!("{n} atoms do not fit a TRR frame")))?;
+        let step = frame.step.unwrap_or(0);
+        let step = i32::try_from(step)
+            .map_err(|_| Error::in_file(&self.path, format!("step {step} does not fit a TRR frame")))?;
+        let b = &mut self.buf;
+        b.clear();
+        let int = |b: &mut Vec<u8>, v: i32| b.extend_from_slice(&v.to_be_bytes());
+        int(b, MAGIC);
+        int(b, 13);
+        int(b, 12);
+        b.extend_from_slice(b"GMX_trn_file");
+        for v in [0, 0, 36, 0, 0, 0, 0, x_size, 0, 0, n as i32, step, 0] {
+            int(b, v);
+        }
+        b.extend_from_slice(&(frame.time.unwrap_or(0.0) as f32).to_be_bytes());
+        b.extend_from_slice(&0f32.to_be_bytes());
+        for v in frame.cell.unwrap_or_default().iter().flatten() {
+            b.extend_from_slice(&(v / 10.0).to_be_bytes());
+        }
+        b.reserve(12 * n);
+        for v in frame.positions.iter().flatten() {
+            b.extend_from_slice(&(v / 10.0).to_be_bytes());
+        }
+        self.out.write_all(b).map_err(|e| Error::io(&self.path, "cannot write a frame to", e))
+    }
+
+    /// Push the frames written so far to the file (for a reader following it); the writer stays open.
+    pub fn flush(&mut self) -> Result<()> {
+        self.out.flush().map_err(|e| Error::io(&self.path, "cannot write", e))
+    }
+
+    /// Flush everything to disk.
+    pub fn finish(mut self) -> Result<()> {
+        self.out.flush().map_err(|e| Error::io(&self.path, "cannot write", e))
+    }
+}

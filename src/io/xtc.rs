@@ -1,0 +1,338 @@
+//! GROMACS XTC trajectories (compressed positions, big-endian XDR): an indexed reader and a writer,
+//! both on the `molly` crate's codec. Lengths are nm in the file and Å here; times ps.
+//!
+//! Opening scans frame headers only — 92 bytes a frame (magic 1995 or 2023, atoms, step, time, box,
+//! atoms again, precision, the 28-byte integer range, the compressed byte count), then jumps over the
+//! compressed data — so a 1 GB file of 1M-atom frames costs ~250 small reads and no decoding. The
+//! index is cached (see [`super::index_cache`]), so reopening costs one small read.
+//! [`XtcReader::open_quick`] indexes only frame 0, for a viewer that wants a picture before the scan
+//! of a huge file ends; [`TrajectoryReader::refresh`] then continues the scan from the end of the last
+//! indexed frame, which is also how a file that a simulation is still writing is followed.
+//!
+//! `read_frame` takes `&self`: one positioned read of the frame's bytes into a per-thread buffer, then
+//! molly decodes it, so frames decode in parallel. It never panics on file data: molly can panic on
+//! garbage compressed data (its bit reader and table lookups are unchecked), so decoding runs under
+//! `catch_unwind` and a panic becomes an error naming the frame's byte offset.
+
+use std::cell::RefCell;
+use std::io::{BufWriter, Write};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::Path;
+
+use super::binary::{BinaryFile, Bytes, Endian, Indexed, Probe, cell_or_none, size_positions};
+use super::index_cache::IndexCache;
+use super::{Error, Format, Frame, Result, TrajectoryReader};
+
+const TAG: u32 = 1;
+/// Bytes from a frame's start to its compressed data (1995 magic; 2023 has an 8-byte count).
+const HEADER_1995: u64 = 92;
+/// The most atoms an XTC frame can hold (GROMACS xdrf.h).
+const MAX_ATOMS: u64 = molly::XTC_1995_MAX_NATOMS as u64;
+/// Fewest bytes of any frame: a header and no atom.
+const MIN_FRAME: u64 = 56;
+
+/// What a frame header says.
+struct Header {
+    magic: i32,
+    atoms: u64,
+    step: i32,
+    time: f32,
+    cell: [[f32; 3]; 3],
+    /// Positions per nm (compressed frames).
+    precision: f32,
+    /// The integer range of the compressed positions (min, max).
+    range: ([i32; 3], [i32; 3]),
+    /// Offset of the compressed bytes within the frame.
+    data_at: u64,
+    /// Whole frame, header included, padded.
+    len: u64,
+}
+
+/// Parse the header at the start of `b` (a frame's first bytes); `Ok(None)`: `b` is too short.
+fn parse_header(path: &Path, at: u64, b: &[u8]) -> Result<Option<Header>> {
+    let mut r = Bytes::new(b, Endian::Big);
+    let bad = |off: u64, what: String| Error::at_byte(path, at + off, what);
+    let (Some(magic), Some(atoms), Some(step), Some(time)) = (r.i32(), r.i32(), r.i32(), r.f32()) else {
+        return Ok(None);
+    };
+    if magic != 1995 && magic != 2023 {
+        return Err(bad(0, format!("not an XTC frame: magic number {magic}, expected 1995 or 2023")));
+    }
+    let Ok(atoms) = u64::try_from(atoms) else {
+        return Err(bad(4, format!("negative atom count {atoms}")));
+    };
+    if atoms > MAX_ATOMS {
+        return Err(bad(4, format!("atom count {atoms} exceeds what XTC can hold ({MAX_ATOMS})")));
+    }
+    let mut cell = [[0f32; 3]; 3];
+    for v in cell.iter_mut().flatten() {
+        let Some(x) = r.f32() else { return Ok(None) };
+        *v = x * 10.0;
+    }
+    let Some(again) = r.i32() else { return Ok(None) };
+    if u64::try_from(again).ok() != Some(atoms) {
+        return Err(bad(52, format!("the atom count is given as {atoms} and then as {again}")));
+    }
+    let mut precision = 0.0;
+    let mut range = ([0; 3], [0; 3]);
+    let mut data_at = MIN_FRAME;
+    let len = if atoms <= 9 {
+        MIN_FRAME + 12 * atoms
+    } else {
+        let Some(p) = r.f32() else { return Ok(None) };
+        precision = p;
+        for v in range.0.iter_mut().chain(range.1.iter_mut()) {
+            let Some(x) = r.i32() else { return Ok(None) };
+            *v = x;
+        }
+        let Some(small) = r.i32() else { return Ok(None) };
+        if !(precision.is_finite() && precision > 0.0) {
+            return Err(bad(56, format!("invalid precision {precision}")));
+        }
+        if !(9..73).contains(&small) {
+            return Err(bad(84, format!("invalid compression size index {small}")));
+        }
+        let nbytes = if magic == 1995 {
+            let Some(n) = r.i32() else { return Ok(None) };
+            n as u32 as u64
+        } else {
+            let Some(n) = r.u64() else { return Ok(None) };
+            n
+        };
+        // Every compressed atom takes at least 2 bits: a count above 4 per byte is a lie.
+        if atoms > nbytes.saturating_mul(4) {
+            return Err(bad(88, format!("{atoms} atoms cannot be held in {nbytes} bytes of compressed positions")));
+        }
+        data_at = r.pos() as u64;
+        data_at.saturating_add(nbytes).saturating_add((4 - nbytes % 4) % 4)
+    };
+    Ok(Some(Header { magic, atoms, step, time, cell, precision, range, data_at, len }))
+}
+
+fn probe(file: &BinaryFile, at: u64, file_len: u64) -> Result<Probe> {
+    let mut buf = [0u8; HEADER_1995 as usize + 4];
+    let want = (file_len - at).min(buf.len() as u64) as usize;
+    let got = file.read_some_at(buf.get_mut(..want).unwrap_or_default(), at)?;
+    match parse_header(file.path(), at, buf.get(..got).unwrap_or_default())? {
+        None => Ok(Probe::Incomplete),
+        Some(h) if at.saturating_add(h.len) > file_len => Ok(Probe::Incomplete),
+        Some(h) => Ok(Probe::Frame { len: h.len, atoms: h.atoms }),
+    }
+}
+
+/// Per-thread decoding state, reused frame after frame.
+struct Scratch {
+    raw: Vec<u8>,
+    codec: Vec<u8>,
+    frame: molly::Frame,
+}
+
+thread_local! {
+    static SCRATCH: RefCell<Scratch> =
+        RefCell::new(Scratch { raw: Vec::new(), codec: Vec::new(), frame: molly::Frame::default() });
+}
+
+/// An indexed XTC file.
+#[derive(Debug)]
+pub struct XtcReader {
+    indexed: Indexed,
+    warnings: Vec<String>,
+}
+
+impl XtcReader {
+    /// Open and index the whole file (index cache as the environment says).
+    pub fn open(path: &Path) -> Result<Self> {
+        Self::open_with(path, &IndexCache::from_env(), false)
+    }
+
+    /// Open and index only frame 0 (unless the cache holds the whole index): for showing frame 0 of a
+    /// huge file at once. [`TrajectoryReader::refresh`] indexes the rest.
+    pub fn open_quick(path: &Path) -> Result<Self> {
+        Self::open_with(path, &IndexCache::from_env(), true)
+    }
+
+    /// Open with an explicit index cache; `quick` indexes only frame 0.
+    pub fn open_with(path: &Path, cache: &IndexCache, quick: bool) -> Result<Self> {
+        let indexed = Indexed::open(path, cache, TAG, MIN_FRAME, quick, probe)?;
+        let mut me = XtcReader { indexed, warnings: Vec::new() };
+        me.update_warnings();
+        Ok(me)
+    }
+
+    /// Whether the index reaches the end of the file (false after [`XtcReader::open_quick`] until a
+    /// refresh).
+    pub fn index_complete(&self) -> bool {
+        self.indexed.complete
+    }
+
+    /// Byte offsets of the indexed frames.
+    pub fn offsets(&self) -> &[u64] {
+        &self.indexed.index.offsets
+    }
+
+    fn update_warnings(&mut self) {
+        self.warnings = self.indexed.tail_warning.iter().cloned().collect();
+    }
+
+    fn decode(&self, at: u64, raw: &[u8], s: &mut molly::Frame, codec: &mut Vec<u8>, out: &mut Frame) -> Result<()> {
+        let path = self.indexed.file.path();
+        let Some(h) = parse_header(path, at, raw)? else {
+            return Err(Error::at_byte(path, at, "the frame header is cut short"));
+        };
+        if h.len != raw.len() as u64 || h.atoms != self.indexed.index.atoms {
+            return Err(Error::at_byte(path, at, "the frame header changed since the file was indexed"));
+        }
+        let n = h.atoms as usize;
+        let positions = &mut s.positions;
+        if n <= 9 {
+            // Up to 9 atoms are stored uncompressed, in nm.
+            positions.clear();
+            let mut r = Bytes::new(raw.get(MIN_FRAME as usize..).unwrap_or_default(), Endian::Big);
+            for _ in 0..3 * n {
+                positions.push(r.f32().unwrap_or(f32::NAN));
+            }
+        } else {
+            let magic = if h.magic == 2023 { molly::Magic::Xtc2023 } else { molly::Magic::Xtc1995 };
+            let body = raw.get(MIN_FRAME as usize..).unwrap_or_default();
+            // molly panics on some garbage (see the module docs): contain it and report the frame.
+            let decoded = catch_unwind(AssertUnwindSafe(|| {
+                let mut reader = body;
+                molly::read_positions::<molly::buffer::UnBuffered, _>(
+                    &mut reader,
+                    n,
+                    codec,
+                    s,
+                    &molly::selection::AtomSelection::All,
+                    magic,
+                )
+            }));
+            let used = match decoded {
+                Ok(Ok(used)) => used as u64,
+                Ok(Err(e)) => {
+                    return Err(Error::at_byte(path, at, format!("cannot decode the compressed positions: {e}")));
+                }
+                Err(_) => return Err(Error::at_byte(path, at, "the compressed positions are damaged")),
+            };
+            // A valid stream is used to its last byte; damage shows as a different length, values
+            // outside the frame's integer range, or non-finite values.
+            let nbytes = h.len - h.data_at;
+            let pad = (4 - used % 4) % 4;
+            let (lo, hi) = h.range;
+            let inside = |v: &f32, k: usize| {
+                let q = f64::from(*v) * f64::from(h.precision);
+                v.is_finite() && q >= f64::from(lo[k]) - 1.0 && q <= f64::from(hi[k]) + 1.0
+            };
+            let positions = &s.positions;
+            if used + pad != nbytes
+                || positions.len() != 3 * n
+                || !positions.chunks_exact(3).all(|c| c.iter().enumerate().all(|(k, v)| inside(v, k)))
+            {
+                return Err(Error::at_byte(
+                    path,
+                    at,
+                    format!("the compressed positions are damaged (decoding used {used} of {nbytes} bytes)"),
+                ));
+            }
+        }
+        let s = &*s;
+        size_positions(&mut out.positions, n);
+        for (p, c) in out.positions.iter_mut().zip(s.positions.chunks_exact(3)) {
+            if let &[x, y, z] = c {
+                *p = [x * 10.0, y * 10.0, z * 10.0];
+            }
+        }
+        out.cell = cell_or_none(h.cell);
+        out.time = Some(f64::from(h.time));
+        out.step = Some(i64::from(h.step));
+        Ok(())
+    }
+}
+
+impl TrajectoryReader for XtcReader {
+    fn path(&self) -> &Path {
+        self.indexed.file.path()
+    }
+    fn format(&self) -> Format {
+        Format::Xtc
+    }
+    fn atom_count(&self) -> usize {
+        self.indexed.index.atoms as usize
+    }
+    fn frame_count(&self) -> usize {
+        self.indexed.index.offsets.len()
+    }
+    fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
+        let (at, next) = self.indexed.range(index)?;
+        let len = (next - at) as usize;
+        SCRATCH.with(|cell| {
+            let mut fresh;
+            let mut guard = cell.try_borrow_mut();
+            let s: &mut Scratch = match guard.as_deref_mut() {
+                Ok(s) => s,
+                Err(_) => {
+                    fresh = Scratch { raw: Vec::new(), codec: Vec::new(), frame: molly::Frame::default() };
+                    &mut fresh
+                }
+            };
+            s.raw.resize(len, 0);
+            self.indexed.file.read_exact_at(&mut s.raw, at)?;
+            self.decode(at, &s.raw, &mut s.frame, &mut s.codec, frame)
+        })
+    }
+    fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+    fn refresh(&mut self) -> Result<usize> {
+        let n = self.indexed.refresh()?;
+        self.update_warnings();
+        Ok(n)
+    }
+}
+
+/// Writes XTC files with molly's encoder, precision 1000 (0.001 nm = 0.01 Å) unless told otherwise.
+pub struct XtcWriter {
+    writer: molly::XTCWriter<BufWriter<std::fs::File>>,
+    frame: molly::Frame,
+    path: std::path::PathBuf,
+}
+
+impl XtcWriter {
+    /// Create (or truncate) `path`.
+    pub fn create(path: &Path) -> Result<Self> {
+        Self::with_precision(path, 1000.0)
+    }
+
+    /// Create `path`, storing positions to `1 / precision` nm.
+    pub fn with_precision(path: &Path, precision: f32) -> Result<Self> {
+        let file = std::fs::File::create(path).map_err(|e| Error::io(path, "cannot create", e))?;
+        let writer = molly::XTCWriter::new(BufWriter::with_capacity(1 << 20, file));
+        let frame = molly::Frame { precision, ..Default::default() };
+        Ok(XtcWriter { writer, frame, path: path.to_path_buf() })
+    }
+
+    /// Append one frame (positions in Å; step and time default to 0).
+    pub fn write_frame(&mut self, frame: &Frame) -> Result<()> {
+        let step = frame.step.unwrap_or(0);
+        let step = u32::try_from(step)
+            .map_err(|_| Error::in_file(&self.path, format!("step {step} does not fit an XTC frame")))?;
+        self.frame.step = step;
+        self.frame.time = frame.time.unwrap_or(0.0) as f32;
+        let cell = frame.cell.unwrap_or_default();
+        for (dst, src) in self.frame.boxvec.iter_mut().zip(cell.iter().flatten()) {
+            *dst = src / 10.0;
+        }
+        self.frame.positions.clear();
+        self.frame.positions.extend(frame.positions.iter().flatten().map(|v| v / 10.0));
+        self.writer.write_frame(&self.frame).map_err(|e| Error::io(&self.path, "cannot write a frame to", e))
+    }
+
+    /// Push the frames written so far to the file (for a reader following it); the writer stays open.
+    pub fn flush(&mut self) -> Result<()> {
+        self.writer.file.flush().map_err(|e| Error::io(&self.path, "cannot write", e))
+    }
+
+    /// Flush everything to disk.
+    pub fn finish(mut self) -> Result<()> {
+        self.writer.file.flush().map_err(|e| Error::io(&self.path, "cannot write", e))
+    }
+}

@@ -1,0 +1,337 @@
+//! XYZ and extended XYZ (ASE, OVITO, QUIP): reader and writer.
+//!
+//! A frame is a count line, a comment line and one line per atom (`symbol x y z …`). In extended
+//! XYZ the comment holds `key=value` pairs: `Lattice="ax ay az bx by bz cx cy cz"` (the cell),
+//! `Properties=species:S:1:pos:R:3:…` (where the columns are) and `Time=`. Coordinates are Å.
+//! The index scan counts lines and never parses an atom line. Never panics on file data.
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+
+use super::text::{self, FrameEntry, Lines, Scanner};
+use super::{Atom, Cell, Element, Error, Format, Frame, Result, Topology};
+
+/// The shortest possible atom line, `X 0 0 0\n`.
+const MIN_ATOM_LINE: u64 = 8;
+
+/// An indexed XYZ or extended XYZ trajectory.
+pub struct XyzReader {
+    path: PathBuf,
+    file: File,
+    atoms: usize,
+    frames: Vec<FrameEntry>,
+    warnings: Vec<String>,
+}
+
+/// Where the columns of an atom line are, and what the comment line says.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Layout {
+    species: usize,
+    pos: usize,
+    cell: Option<Cell>,
+    time: Option<f64>,
+    step: Option<i64>,
+}
+
+impl XyzReader {
+    /// Open and index the file: one scan that reads count lines and skips the rest.
+    pub fn open(path: &Path) -> Result<Self> {
+        let (mut scan, file) = Scanner::open(path)?;
+        if scan.file_len() == 0 {
+            return Err(Error::in_file(path, "the file is empty"));
+        }
+        let mut frames: Vec<FrameEntry> = Vec::new();
+        let mut warnings = Vec::new();
+        let mut atoms = 0usize;
+        loop {
+            let (offset, line) = (scan.offset(), scan.line());
+            let Some(l) = scan.next_line(path)? else { break };
+            if text::trim(l).is_empty() {
+                continue;
+            }
+            let mut toks = text::tokens(l);
+            let n = match (toks.next().and_then(text::parse_count), toks.next()) {
+                (Some(n), None) => n,
+                _ => {
+                    let what = format!("expected the atom count of an XYZ frame, found {}", text::shown(l));
+                    text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                    break;
+                }
+            };
+            if let Some(what) = text::count_too_large(n, scan.remaining(), MIN_ATOM_LINE) {
+                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                break;
+            }
+            if !frames.is_empty() && n != atoms {
+                let what = format!("frame {} has {n} atoms where the first has {atoms}", frames.len());
+                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                break;
+            }
+            let want = n as u64 + 1;
+            let got = scan.skip_lines(path, want)?;
+            if got < want {
+                let what = format!(
+                    "frame {} is cut short: {n} atoms announced, the file ends after {} atom lines",
+                    frames.len(),
+                    got.saturating_sub(1)
+                );
+                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                break;
+            }
+            atoms = n;
+            frames.push(FrameEntry { offset, len: scan.offset() - offset, line });
+        }
+        if frames.is_empty() {
+            return Err(Error::in_file(path, "no XYZ frame found"));
+        }
+        Ok(XyzReader { path: path.to_path_buf(), file, atoms, frames, warnings })
+    }
+}
+
+impl super::TrajectoryReader for XyzReader {
+    fn path(&self) -> &Path {
+        &self.path
+    }
+    fn format(&self) -> Format {
+        Format::Xyz
+    }
+    fn atom_count(&self) -> usize {
+        self.atoms
+    }
+    fn frame_count(&self) -> usize {
+        self.frames.len()
+    }
+    fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
+        let entry = self.frames.get(index).ok_or_else(|| {
+            Error::in_file(&self.path, format!("frame {index} does not exist ({} frames)", self.frames.len()))
+        })?;
+        let buf = text::read_entry(&self.file, &self.path, entry)?;
+        parse_frame(&self.path, &buf, entry.line, self.atoms, frame)
+    }
+    fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+}
+
+/// Split a frame into its count, its comment layout and the atom-line region.
+fn frame_head<'a>(path: &Path, buf: &'a [u8], first_line: u64, atoms: usize) -> Result<(Layout, &'a [u8])> {
+    let mut lines = Lines::new(buf, first_line);
+    let (n, count_line) = lines.next().ok_or_else(|| Error::at_line(path, first_line, "missing the count line"))?;
+    if text::parse_count(count_line) != Some(atoms) {
+        return Err(Error::at_line(
+            path,
+            n,
+            format!("expected the atom count {atoms}, found {}", text::shown(count_line)),
+        ));
+    }
+    let (n, comment) = lines.next().ok_or_else(|| Error::at_line(path, n + 1, "missing the comment line"))?;
+    let layout = parse_comment(comment).map_err(|m| Error::at_line(path, n, m))?;
+    Ok((layout, lines.remainder()))
+}
+
+fn parse_frame(path: &Path, buf: &[u8], first_line: u64, atoms: usize, frame: &mut Frame) -> Result<()> {
+    let (layout, region) = frame_head(path, buf, first_line, atoms)?;
+    let pos = layout.pos;
+    text::parse_lines(region, first_line + 2, atoms, &mut frame.positions, |l| {
+        let mut t = text::tokens(l);
+        let fields = t.nth(pos).zip(t.next()).zip(t.next());
+        let ((x, y), z) =
+            fields.ok_or_else(|| format!("expected at least {} columns, found {}", pos + 3, text::shown(l)))?;
+        text::parse_xyz([x, y, z])
+    })
+    .map_err(|(n, m)| Error::at_line(path, n, m))?;
+    if frame.positions.len() != atoms {
+        return Err(Error::at_line(
+            path,
+            first_line + 2 + frame.positions.len() as u64,
+            format!("expected {atoms} atom lines, found {}", frame.positions.len()),
+        ));
+    }
+    frame.cell = layout.cell;
+    frame.time = layout.time;
+    frame.step = layout.step;
+    Ok(())
+}
+
+/// `key=value` pairs of an extended-XYZ comment line (values may be double-quoted).
+fn key_values(line: &[u8]) -> Vec<(&[u8], &[u8])> {
+    let mut out = Vec::new();
+    let mut rest = line;
+    while let Some(start) = rest.iter().position(|b| !b.is_ascii_whitespace()) {
+        rest = rest.get(start..).unwrap_or(&[]);
+        let key_end = rest.iter().position(|&b| b == b'=' || b.is_ascii_whitespace()).unwrap_or(rest.len());
+        let (key, after) = rest.split_at(key_end);
+        match after.split_first() {
+            Some((b'=', value_on)) => {
+                let (value, next) = if let Some(quoted) = value_on.strip_prefix(b"\"") {
+                    let end = memchr::memchr(b'"', quoted).unwrap_or(quoted.len());
+                    let (v, n) = quoted.split_at(end);
+                    (v, n.get(1..).unwrap_or(&[]))
+                } else {
+                    let end = value_on.iter().position(u8::is_ascii_whitespace).unwrap_or(value_on.len());
+                    value_on.split_at(end)
+                };
+                out.push((key, value));
+                rest = next;
+            }
+            _ => rest = after,
+        }
+    }
+    out
+}
+
+fn parse_comment(comment: &[u8]) -> std::result::Result<Layout, String> {
+    let mut layout = Layout { species: 0, pos: 1, cell: None, time: None, step: None };
+    if memchr::memchr(b'=', comment).is_none() {
+        return Ok(layout);
+    }
+    for (key, value) in key_values(comment) {
+        if key.eq_ignore_ascii_case(b"Lattice") {
+            let v: Vec<f32> = text::tokens(value).map_while(text::parse_f32).collect();
+            if let [ax, ay, az, bx, by, bz, cx, cy, cz] = v.as_slice() {
+                layout.cell = Some([[*ax, *ay, *az], [*bx, *by, *bz], [*cx, *cy, *cz]]);
+            } else {
+                return Err(format!("Lattice must hold 9 finite numbers, found {}", text::shown(value)));
+            }
+        } else if key.eq_ignore_ascii_case(b"Properties") {
+            let parts: Vec<&[u8]> = value.split(|&b| b == b':').collect();
+            let (mut col, mut species, mut pos) = (0usize, None, None);
+            for p in parts.chunks(3) {
+                let [name, _kind, count] = p else {
+                    return Err(format!("Properties must be name:type:count triples, found {}", text::shown(value)));
+                };
+                let count = text::parse_count(count)
+                    .filter(|&c| c <= 1024)
+                    .ok_or_else(|| format!("bad column count in Properties: {}", text::shown(value)))?;
+                if name.eq_ignore_ascii_case(b"species") || (species.is_none() && name.eq_ignore_ascii_case(b"Z")) {
+                    species = Some(col);
+                }
+                if name.eq_ignore_ascii_case(b"pos") && count >= 3 {
+                    pos = Some(col);
+                }
+                col += count;
+            }
+            layout.pos = pos.ok_or_else(|| "Properties has no pos:R:3 column".to_string())?;
+            layout.species = species.unwrap_or(usize::MAX);
+        } else if key.eq_ignore_ascii_case(b"Time") {
+            layout.time = text::parse_f64(value);
+        } else if key.eq_ignore_ascii_case(b"step") || key.eq_ignore_ascii_case(b"timestep") {
+            layout.step = text::parse_int(value);
+        }
+    }
+    Ok(layout)
+}
+
+/// The element an XYZ species field names: a symbol, an atomic number, or a name to guess from.
+fn species_element(species: &[u8]) -> Element {
+    let s = String::from_utf8_lossy(text::trim(species));
+    if let Some(z) = text::parse_int(species) {
+        return Element::from_atomic_number(z);
+    }
+    Element::from_symbol(&s).unwrap_or_else(|| Element::guess_from_name(&s, "", false))
+}
+
+/// Read the topology of the first frame (atom names are the species column, elements from it).
+pub fn read_topology(path: &Path) -> Result<Topology> {
+    let reader = XyzReader::open_first(path)?;
+    let entry = reader.frames.first().ok_or_else(|| Error::in_file(path, "no XYZ frame found"))?;
+    let buf = text::read_entry(&reader.file, path, entry)?;
+    let (layout, region) = frame_head(path, &buf, entry.line, reader.atoms)?;
+    let mut atoms: Vec<Atom> = Vec::new();
+    text::parse_lines(region, entry.line + 2, reader.atoms, &mut atoms, |l| {
+        let species = if layout.species == usize::MAX { None } else { text::tokens(l).nth(layout.species) };
+        Ok(match species {
+            Some(s) => Atom { name: text::text(s), element: species_element(s), ..Atom::default() },
+            None => Atom::default(),
+        })
+    })
+    .map_err(|(n, m)| Error::at_line(path, n, m))?;
+    if atoms.len() != reader.atoms {
+        return Err(Error::at_line(path, entry.line + 2, format!("expected {} atom lines", reader.atoms)));
+    }
+    Ok(Topology { atoms, bonds: Vec::new() })
+}
+
+impl XyzReader {
+    /// Index only the first frame (for [`read_topology`]: no scan of the whole trajectory).
+    fn open_first(path: &Path) -> Result<Self> {
+        let (mut scan, file) = Scanner::open(path)?;
+        if scan.file_len() == 0 {
+            return Err(Error::in_file(path, "the file is empty"));
+        }
+        loop {
+            let (offset, line) = (scan.offset(), scan.line());
+            let Some(l) = scan.next_line(path)? else { return Err(Error::in_file(path, "no XYZ frame found")) };
+            if text::trim(l).is_empty() {
+                continue;
+            }
+            let mut toks = text::tokens(l);
+            let n = match (toks.next().and_then(text::parse_count), toks.next()) {
+                (Some(n), None) => n,
+                _ => {
+                    let what = format!("expected the atom count of an XYZ frame, found {}", text::shown(l));
+                    return Err(Error::at_line(path, line, what));
+                }
+            };
+            if let Some(what) = text::count_too_large(n, scan.remaining(), MIN_ATOM_LINE) {
+                return Err(Error::at_line(path, line, what));
+            }
+            let got = scan.skip_lines(path, n as u64 + 1)?;
+            if got < n as u64 + 1 {
+                return Err(Error::at_line(path, line, format!("the first frame is cut short: {n} atoms announced")));
+            }
+            let frames = vec![FrameEntry { offset, len: scan.offset() - offset, line }];
+            return Ok(XyzReader { path: path.to_path_buf(), file, atoms: n, frames, warnings: Vec::new() });
+        }
+    }
+}
+
+/// The symbol written for an atom: its element, else its name's first word, else `X`.
+fn atom_symbol(atom: Option<&Atom>) -> &str {
+    match atom {
+        Some(a) if a.element.is_known() => a.element.symbol(),
+        Some(a) => a.name.split_whitespace().next().unwrap_or("X"),
+        None => "X",
+    }
+}
+
+/// Write one frame as (extended) XYZ: element symbols, 5 decimals, `Lattice=` when there is a cell.
+pub fn write_frame(
+    w: &mut impl std::io::Write,
+    topology: &Topology,
+    frame: &Frame,
+    comment: &str,
+) -> std::io::Result<()> {
+    writeln!(w, "{}", frame.positions.len())?;
+    let comment: String = comment.chars().map(|c| if c == '\n' || c == '\r' { ' ' } else { c }).collect();
+    let mut head = String::new();
+    if let Some(c) = frame.cell {
+        let v: Vec<String> = c.iter().flatten().map(|x| format!("{x:.6}")).collect();
+        head.push_str(&format!("Lattice=\"{}\" Properties=species:S:1:pos:R:3 ", v.join(" ")));
+    }
+    if let Some(t) = frame.time {
+        head.push_str(&format!("Time={t} "));
+    }
+    writeln!(w, "{head}{comment}")?;
+    for (i, p) in frame.positions.iter().enumerate() {
+        writeln!(w, "{:<2} {:.5} {:.5} {:.5}", atom_symbol(topology.atoms.get(i)), p[0], p[1], p[2])?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn extended_comment_is_understood() {
+        let l =
+            parse_comment(br#"Lattice="10 0 0 0 11 0 0 0 12" Properties=id:I:1:species:S:1:pos:R:3 Time=2.5"#).unwrap();
+        assert_eq!(l.species, 1);
+        assert_eq!(l.pos, 2);
+        assert_eq!(l.cell, Some([[10.0, 0.0, 0.0], [0.0, 11.0, 0.0], [0.0, 0.0, 12.0]]));
+        assert_eq!(l.time, Some(2.5));
+        assert_eq!(parse_comment(b" frame 0 ").unwrap().pos, 1);
+        assert!(parse_comment(br#"Lattice="1 2 nan""#).is_err());
+    }
+}

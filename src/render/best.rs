@@ -1,0 +1,684 @@
+//! The `best` pipeline (DESIGN.md §2): eye-relative chunk coordinates, the tangent-plane quad proxy,
+//! cancellation-free ray–sphere roots and reversed-Z float depth. [`BestRenderer`] has the method shape
+//! of [`SphereRenderer`](super::SphereRenderer) so a caller can switch between them. It draws into
+//! whatever framebuffer is bound (reversed-Z needs a 32-bit float depth attachment:
+//! [`RenderTarget`](super::target::RenderTarget) with [`DepthFormat::Float32`](super::target::DepthFormat)
+//! or [`Headless`](super::Headless)); it never opens windows or reads files.
+//!
+//! The intermediate steps from v4 to `best` are kept as options ([`Variant`]): stress tests use them as
+//! controls that must fail, and `atomcast bench accuracy` measures each one.
+//!
+//! Per frame the GPU receives one vec4 per chunk (the chunk origin minus the eye, rotated into eye
+//! space, computed in f64); the per-atom f32 offsets are uploaded only when the frame changes.
+
+#![allow(unsafe_code)]
+
+use std::ffi::{CStr, c_void};
+
+use glam::{DMat3, DVec3};
+use glow::HasContext;
+
+use super::shaders::{GlslHeader, ShaderSource, build_program};
+use super::spheres::{CUBE_CORNERS, CUBE_INDICES, DEFAULT_RADIUS, DrawParams, RenderStats};
+use crate::camera::{Camera, Projection};
+use crate::intersect::RootForm;
+use crate::scene::{ChunkedPositions, DEFAULT_CHUNK_ATOMS, Update};
+
+/// Near plane of the reversed-Z path, Å. Reversed float depth keeps a relative precision of ~1e-7 at
+/// every distance, so this only sets where the near-plane cap cuts an atom the eye is in.
+pub const REVERSED_Z_NEAR: f64 = 0.5;
+
+/// Which proxy the vertex shader builds around each atom.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Proxy {
+    /// The tangent-plane quad: 4 corners, covers the silhouette at any field angle (`best`).
+    TangentQuad,
+    /// The v2 cube of side 2r (36 indices, 12 triangles).
+    Cube,
+    /// Control: an eye-facing square of half-size r in front of the centre; too small off-axis, so it
+    /// leaves holes at wide fields of view.
+    Billboard,
+}
+
+/// How depth is stored and tested.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DepthMode {
+    /// Reversed-Z: depth = near / −z, infinite far plane, cleared to 0, test GREATER (needs
+    /// `glClipControl` and a float depth buffer; falls back to `Standard { near: None }` without it).
+    Reversed,
+    /// The standard projection's depth, test LESS. `near: None` fits near and far tightly to the
+    /// scene; `Some(n)` fixes the near plane at `n` Å (far still fitted), as many viewers do.
+    Standard {
+        /// A fixed near plane, Å; `None`: fitted to the scene.
+        near: Option<f64>,
+    },
+}
+
+/// The options that take v4's maths to `best`, one at a time. [`Variant::BEST`] is the pipeline; the
+/// others exist to be measured against it and to show that the stress tests bite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Variant {
+    /// Root formula: [`RootForm::Stable`] in `best`; `EyeOrigin` and `ProxyStart` are the textbook and
+    /// v4 forms.
+    pub roots: RootForm,
+    /// Proxy shape.
+    pub proxy: Proxy,
+    /// Depth encoding.
+    pub depth: DepthMode,
+    /// Chunk origins relative to the eye in f64 (`true`, `best`); `false` hands the GPU world
+    /// coordinates in f32 and the eye's position in f32, as a model-view matrix does.
+    pub eye_relative: bool,
+    /// Draw atoms the eye is in or next to with the near-plane cap (`true`, `best`); `false` lets
+    /// their quad collapse (they vanish).
+    pub near_cap: bool,
+}
+
+impl Variant {
+    /// The `best` pipeline.
+    pub const BEST: Variant = Variant {
+        roots: RootForm::Stable,
+        proxy: Proxy::TangentQuad,
+        depth: DepthMode::Reversed,
+        eye_relative: true,
+        near_cap: true,
+    };
+
+    /// A short name for logs and tables, e.g. `best` or `roots=eye proxy=quad depth=std24@0.5`.
+    pub fn name(&self) -> String {
+        if *self == Variant::BEST {
+            return "best".into();
+        }
+        let roots = match self.roots {
+            RootForm::EyeOrigin => "eye",
+            RootForm::ProxyStart => "proxy",
+            RootForm::Stable => "stable",
+        };
+        let proxy = match self.proxy {
+            Proxy::TangentQuad => "quad",
+            Proxy::Cube => "cube",
+            Proxy::Billboard => "billboard",
+        };
+        let depth = match self.depth {
+            DepthMode::Reversed => "reversed".to_string(),
+            DepthMode::Standard { near: None } => "std-fitted".to_string(),
+            DepthMode::Standard { near: Some(n) } => format!("std@{n}"),
+        };
+        let mut s = format!("roots={roots} proxy={proxy} depth={depth}");
+        if !self.eye_relative {
+            s.push_str(" world-f32");
+        }
+        if !self.near_cap {
+            s.push_str(" no-cap");
+        }
+        s
+    }
+
+    fn defines(&self) -> String {
+        let mut s = String::new();
+        s.push_str(match self.proxy {
+            Proxy::TangentQuad => "#define PROXY_QUAD 1\n",
+            Proxy::Cube => "#define PROXY_CUBE 1\n",
+            Proxy::Billboard => "#define PROXY_BILLBOARD 1\n",
+        });
+        s.push_str(match self.roots {
+            RootForm::Stable => "#define ROOTS_STABLE 1\n",
+            RootForm::EyeOrigin => "#define ROOTS_EYE 1\n",
+            RootForm::ProxyStart => "#define ROOTS_PROXY 1\n",
+        });
+        if self.depth == DepthMode::Reversed {
+            s.push_str("#define DEPTH_REVERSED 1\n");
+        }
+        if self.near_cap {
+            s.push_str("#define NEAR_CAP 1\n");
+        }
+        s
+    }
+}
+
+impl Default for Variant {
+    fn default() -> Self {
+        Variant::BEST
+    }
+}
+
+/// `glClipControl`, loaded by hand (glow 0.17 has no wrapper). Present on GL 4.5 and with
+/// `GL_ARB_clip_control`.
+#[derive(Debug, Clone, Copy)]
+pub struct ClipControl {
+    function: unsafe extern "system" fn(u32, u32),
+}
+
+impl ClipControl {
+    /// Load it through a context's `get_proc_address` (the window's glutin display has one); `None`
+    /// where the context lacks clip control.
+    pub fn load(gl: &glow::Context, mut loader: impl FnMut(&CStr) -> *const c_void) -> Option<ClipControl> {
+        let v = gl.version();
+        let offered = (!v.is_embedded && (v.major, v.minor) >= (4, 5))
+            || gl.supported_extensions().contains("GL_ARB_clip_control");
+        if !offered {
+            return None;
+        }
+        let pointer = loader(c"glClipControl");
+        if pointer.is_null() {
+            return None;
+        }
+        let function = unsafe { std::mem::transmute::<*const c_void, unsafe extern "system" fn(u32, u32)>(pointer) };
+        Some(ClipControl { function })
+    }
+
+    /// Load it through EGL's `eglGetProcAddress` (for the headless context, whose display is private).
+    pub fn load_egl(gl: &glow::Context) -> Option<ClipControl> {
+        use glutin::api::egl::device::Device;
+        use glutin::api::egl::display::Display;
+        use glutin::prelude::GlDisplay;
+        let devices: Vec<Device> = Device::query_devices().ok()?.collect();
+        let device = devices
+            .iter()
+            .find(|d| d.extensions().contains("EGL_MESA_device_software"))
+            .or_else(|| devices.first())?;
+        let display = unsafe { Display::with_device(device, None) }.ok()?;
+        let found = ClipControl::load(gl, |name| display.get_proc_address(name));
+        // EGL hands back the same display to every caller; dropping ours could terminate the one the
+        // context lives on, so it is kept alive for the process.
+        std::mem::forget(display);
+        found
+    }
+
+    fn set(&self, origin: u32, depth: u32) {
+        unsafe { (self.function)(origin, depth) }
+    }
+}
+
+/// Radii: one constant for every atom, or one per atom (file order).
+#[derive(Debug, Clone, PartialEq)]
+enum Radii {
+    Uniform(f32),
+    PerAtom(Vec<f32>),
+}
+
+/// Corners of the quad template, as a triangle strip.
+const QUAD_CORNERS: [[f32; 3]; 4] = [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [-1.0, 1.0, 0.0], [1.0, 1.0, 0.0]];
+
+/// The `best` sphere renderer (see the module documentation).
+///
+/// Make it with [`BestRenderer::new`] on a current context, feed it colours, radii and positions,
+/// [`draw`](BestRenderer::draw) each frame, release it with [`destroy`](BestRenderer::destroy).
+pub struct BestRenderer {
+    vao_quad: glow::VertexArray,
+    vao_cube: glow::VertexArray,
+    quad_corners: glow::Buffer,
+    cube_corners: glow::Buffer,
+    cube_indices: glow::Buffer,
+    couleurs_attribute: glow::Buffer,
+    offsets_attribute: glow::Buffer,
+    radius_attribute: glow::Buffer,
+    index_attribute: glow::Buffer,
+    chunk_buffer: glow::Buffer,
+    chunk_texture: glow::Texture,
+    program: glow::Program,
+    header: GlslHeader,
+    requested: Variant,
+    variant: Variant,
+    clip_control: Option<ClipControl>,
+    chunks: ChunkedPositions,
+    colors: Vec<[f32; 3]>,
+    radii: Radii,
+    uploaded_static: bool,
+    stats: RenderStats,
+    pending_bytes: u64,
+}
+
+impl BestRenderer {
+    /// Make the buffers and build `variant`'s shaders on the current context. `clip_control` (from
+    /// [`ClipControl::load`] or [`ClipControl::load_egl`]) enables reversed-Z; without it a
+    /// [`DepthMode::Reversed`] variant falls back to standard depth with fitted planes (logged).
+    pub fn new(gl: &glow::Context, variant: Variant, clip_control: Option<ClipControl>) -> Result<BestRenderer, String> {
+        let header = GlslHeader::for_context(gl);
+        let effective = effective_variant(variant, clip_control.is_some());
+        let program = build_variant(gl, header, &effective)?;
+        let made = unsafe { Self::make_buffers(gl) };
+        let (vaos, buffers, chunk_texture) = match made {
+            Ok(m) => m,
+            Err(e) => {
+                unsafe { gl.delete_program(program) };
+                return Err(e);
+            }
+        };
+        let [vao_quad, vao_cube] = vaos;
+        let [
+            quad_corners,
+            cube_corners,
+            cube_indices,
+            couleurs_attribute,
+            offsets_attribute,
+            radius_attribute,
+            index_attribute,
+            chunk_buffer,
+        ] = buffers;
+        let template = (std::mem::size_of_val(&QUAD_CORNERS)
+            + std::mem::size_of_val(&CUBE_CORNERS)
+            + std::mem::size_of_val(&CUBE_INDICES)) as u64;
+        Ok(BestRenderer {
+            vao_quad,
+            vao_cube,
+            quad_corners,
+            cube_corners,
+            cube_indices,
+            couleurs_attribute,
+            offsets_attribute,
+            radius_attribute,
+            index_attribute,
+            chunk_buffer,
+            chunk_texture,
+            program,
+            header,
+            requested: variant,
+            variant: effective,
+            clip_control,
+            chunks: ChunkedPositions::default(),
+            colors: Vec::new(),
+            radii: Radii::Uniform(DEFAULT_RADIUS),
+            uploaded_static: false,
+            stats: RenderStats { bytes_uploaded: template, ..RenderStats::default() },
+            pending_bytes: template,
+        })
+    }
+
+    unsafe fn make_buffers(
+        gl: &glow::Context,
+    ) -> Result<([glow::VertexArray; 2], [glow::Buffer; 8], glow::Texture), String> {
+        unsafe {
+            let vaos = [gl.create_vertex_array()?, gl.create_vertex_array()?];
+            let mut b = Vec::new();
+            for _ in 0..8 {
+                b.push(gl.create_buffer()?);
+            }
+            let buffers = <[glow::Buffer; 8]>::try_from(b).map_err(|_| "buffer creation".to_string())?;
+            let [quad, cube, indices, colors, offsets, radii, index, chunk] = buffers;
+            for (vao, template) in [(vaos[0], quad), (vaos[1], cube)] {
+                gl.bind_vertex_array(Some(vao));
+                gl.bind_buffer(glow::ARRAY_BUFFER, Some(template));
+                if template == quad {
+                    gl.buffer_data_u8_slice(glow::ARRAY_BUFFER, bytemuck::cast_slice(&QUAD_CORNERS), glow::STATIC_DRAW);
+                } else {
+                    gl.buffer_data_u8_slice(glow::ARRAY_BUFFER, bytemuck::cast_slice(&CUBE_CORNERS), glow::STATIC_DRAW);
+                    gl.bind_buffer(glow::ELEMENT_ARRAY_BUFFER, Some(indices));
+                    gl.buffer_data_u8_slice(
+                        glow::ELEMENT_ARRAY_BUFFER,
+                        bytemuck::cast_slice(&CUBE_INDICES),
+                        glow::STATIC_DRAW,
+                    );
+                }
+                gl.enable_vertex_attrib_array(0);
+                gl.vertex_attrib_pointer_f32(0, 3, glow::FLOAT, false, 12, 0);
+                for (location, buffer, size) in [(1, colors, 3), (2, offsets, 3), (3, radii, 1)] {
+                    gl.bind_buffer(glow::ARRAY_BUFFER, Some(buffer));
+                    gl.vertex_attrib_pointer_f32(location, size, glow::FLOAT, false, size * 4, 0);
+                    gl.vertex_attrib_divisor(location, 1);
+                    gl.enable_vertex_attrib_array(location);
+                }
+                gl.bind_buffer(glow::ARRAY_BUFFER, Some(index));
+                gl.vertex_attrib_pointer_i32(4, 2, glow::UNSIGNED_INT, 8, 0);
+                gl.vertex_attrib_divisor(4, 1);
+                gl.enable_vertex_attrib_array(4);
+            }
+            gl.bind_vertex_array(None);
+            gl.bind_buffer(glow::ARRAY_BUFFER, None);
+            let texture = gl.create_texture()?;
+            gl.bind_buffer(glow::TEXTURE_BUFFER, Some(chunk));
+            gl.buffer_data_size(glow::TEXTURE_BUFFER, 16, glow::STREAM_DRAW);
+            gl.bind_texture(glow::TEXTURE_BUFFER, Some(texture));
+            gl.tex_buffer(glow::TEXTURE_BUFFER, glow::RGBA32F, Some(chunk));
+            gl.bind_texture(glow::TEXTURE_BUFFER, None);
+            gl.bind_buffer(glow::TEXTURE_BUFFER, None);
+            Ok((vaos, buffers, texture))
+        }
+    }
+
+    /// The variant asked for.
+    pub fn requested_variant(&self) -> Variant {
+        self.requested
+    }
+
+    /// The variant that draws: the one asked for, with reversed depth replaced by fitted standard
+    /// depth where `glClipControl` is missing.
+    pub fn variant(&self) -> Variant {
+        self.variant
+    }
+
+    /// Switch to another variant (rebuilds the program; the data stay).
+    pub fn set_variant(&mut self, gl: &glow::Context, variant: Variant) -> Result<(), String> {
+        let effective = effective_variant(variant, self.clip_control.is_some());
+        let program = build_variant(gl, self.header, &effective)?;
+        unsafe { gl.delete_program(self.program) };
+        self.program = program;
+        let world_changed = effective.eye_relative != self.variant.eye_relative;
+        self.requested = variant;
+        self.variant = effective;
+        if world_changed && !self.chunks.is_empty() {
+            self.upload_offsets(gl);
+        }
+        Ok(())
+    }
+
+    /// Whether depth is reversed-Z in a float buffer (`true`) or standard (`false`).
+    pub fn reversed_z(&self) -> bool {
+        self.variant.depth == DepthMode::Reversed
+    }
+
+    /// Set every atom's colour (linear RGB 0–1, file order). Uploaded only when it changed.
+    pub fn set_colors(&mut self, gl: &glow::Context, colors: &[[f32; 3]]) {
+        if colors == self.colors.as_slice() {
+            return;
+        }
+        self.colors = colors.to_vec();
+        if !self.chunks.is_empty() {
+            self.upload_colors(gl);
+        }
+    }
+
+    /// One radius (Å) for every atom; the default is [`DEFAULT_RADIUS`].
+    pub fn set_radius(&mut self, radius: f32) {
+        self.radii = Radii::Uniform(radius);
+    }
+
+    /// One radius per atom (Å, file order), e.g. van der Waals radii.
+    pub fn set_radii(&mut self, gl: &glow::Context, radii: &[f32]) {
+        self.radii = Radii::PerAtom(radii.to_vec());
+        if !self.chunks.is_empty() {
+            self.upload_radii(gl);
+        }
+    }
+
+    /// The largest radius in use (Å).
+    pub fn max_radius(&self) -> f32 {
+        match &self.radii {
+            Radii::Uniform(r) => *r,
+            Radii::PerAtom(r) => r.iter().copied().fold(0.0, f32::max),
+        }
+    }
+
+    /// One frame's positions (f32 Å, file order), as a [`Frame`](crate::io::Frame) holds them.
+    pub fn set_positions(&mut self, gl: &glow::Context, positions: &[[f32; 3]]) {
+        self.set_positions_f64(gl, &crate::scene::widen(positions));
+    }
+
+    /// One frame's positions in f64 Å (file order): far from the origin these keep what f32 loses.
+    /// Re-chunks when needed (then colours, radii and indices are uploaded again, permuted), and
+    /// uploads the f32 offsets: 12 bytes per atom.
+    pub fn set_positions_f64(&mut self, gl: &glow::Context, positions: &[DVec3]) {
+        let rebuilt = if self.chunks.len() != positions.len() || !self.uploaded_static {
+            self.chunks = ChunkedPositions::new(positions, DEFAULT_CHUNK_ATOMS);
+            true
+        } else {
+            self.chunks.update(positions) == Update::Rebuilt
+        };
+        if rebuilt || !self.uploaded_static {
+            self.upload_colors(gl);
+            self.upload_radii(gl);
+            let index: Vec<[u32; 2]> =
+                self.chunks.chunk_of().iter().zip(self.chunks.order()).map(|(&c, &i)| [c, i]).collect();
+            self.upload(gl, self.index_attribute, bytemuck::cast_slice(&index));
+            self.uploaded_static = true;
+        }
+        self.upload_offsets(gl);
+        self.stats.position_uploads += 1;
+    }
+
+    /// The chunks of the positions last set.
+    pub fn chunks(&self) -> &ChunkedPositions {
+        &self.chunks
+    }
+
+    /// Counters: bytes uploaded, draws, atoms.
+    pub fn stats(&self) -> RenderStats {
+        self.stats
+    }
+
+    /// Near and far planes that hold every atom for `camera`, from the chunks' bounding spheres.
+    pub fn fitted_clip_planes(&self, camera: &Camera) -> (f64, f64) {
+        let pad = f64::from(self.max_radius()).max(0.5) * 3f64.sqrt() + 1e-3;
+        let forward = camera.forward();
+        let mut z_lo = f64::INFINITY;
+        let mut z_hi = f64::NEG_INFINITY;
+        for c in self.chunks.chunks() {
+            let z = (c.center - camera.eye).dot(forward);
+            z_lo = z_lo.min(z - c.radius - pad);
+            z_hi = z_hi.max(z + c.radius + pad);
+        }
+        if !z_lo.is_finite() || !z_hi.is_finite() {
+            return (0.1, 100.0);
+        }
+        let near = z_lo.max(z_hi * 1e-4).max(1e-3);
+        (near, z_hi.max(near * 2.0))
+    }
+
+    /// Draw every atom into the bound framebuffer with the current variant. Fails for an orthographic
+    /// camera (not supported by `best` yet) and when colour or radius counts differ from the atoms.
+    pub fn draw(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String> {
+        let n = self.chunks.len();
+        if self.colors.len() != n {
+            return Err(format!("{} colours for {n} atom centres", self.colors.len()));
+        }
+        if let Radii::PerAtom(r) = &self.radii
+            && r.len() != n
+        {
+            return Err(format!("{} radii for {n} atom centres", r.len()));
+        }
+        let camera = params.camera;
+        let Projection::Perspective { fov_y_deg } = camera.projection else {
+            return Err("the best pipeline draws perspective views only (use v4 for --ortho)".into());
+        };
+        let aspect = params.aspect();
+        let tan_y = (fov_y_deg.to_radians() * 0.5).tan();
+        let tan_x = tan_y * aspect;
+        let (near, projection) = match self.variant.depth {
+            DepthMode::Reversed => {
+                let near = params.clip_planes.map_or(REVERSED_Z_NEAR, |(n, _)| n);
+                let f = 1.0 / tan_y;
+                #[rustfmt::skip]
+                let m = [
+                    (f / aspect) as f32, 0.0, 0.0, 0.0,
+                    0.0, f as f32, 0.0, 0.0,
+                    0.0, 0.0, 0.0, -1.0,
+                    0.0, 0.0, near as f32, 0.0,
+                ];
+                (near, m)
+            }
+            DepthMode::Standard { near: fixed } => {
+                let (fit_near, far) = params.clip_planes.unwrap_or_else(|| self.fitted_clip_planes(&camera));
+                let near = fixed.unwrap_or(fit_near).min(far * 0.5);
+                (near, camera.projection_matrix(aspect, near, far).as_mat4().to_cols_array())
+            }
+        };
+        let rotation = DMat3::from_mat4(camera.view_rotation());
+        let chunk_eye: Vec<[f32; 4]> = self
+            .chunks
+            .chunks()
+            .iter()
+            .map(|c| {
+                let origin = if self.variant.eye_relative { c.origin } else { DVec3::ZERO };
+                let e = if self.variant.eye_relative {
+                    rotation * (origin - camera.eye)
+                } else {
+                    // what an f32 model-view matrix does: the eye's translation rounded to f32
+                    let r32 = rotation.as_mat3();
+                    (r32 * (-camera.eye.as_vec3())).as_dvec3()
+                };
+                [e.x as f32, e.y as f32, e.z as f32, 0.0]
+            })
+            .collect();
+        let reversed = self.variant.depth == DepthMode::Reversed;
+        unsafe {
+            gl.bind_buffer(glow::TEXTURE_BUFFER, Some(self.chunk_buffer));
+            gl.buffer_data_u8_slice(glow::TEXTURE_BUFFER, bytemuck::cast_slice(&chunk_eye), glow::STREAM_DRAW);
+            gl.bind_buffer(glow::TEXTURE_BUFFER, None);
+            if let Some(cc) = self.clip_control {
+                cc.set(glow::LOWER_LEFT, if reversed { glow::ZERO_TO_ONE } else { glow::NEGATIVE_ONE_TO_ONE });
+            }
+            gl.viewport(0, 0, params.width as i32, params.height as i32);
+            gl.enable(glow::DEPTH_TEST);
+            gl.depth_func(if reversed { glow::GREATER } else { glow::LESS });
+            gl.depth_mask(true);
+            gl.disable(glow::BLEND);
+            if self.variant.proxy == Proxy::Cube {
+                gl.enable(glow::CULL_FACE);
+                gl.cull_face(glow::BACK);
+                gl.front_face(glow::CCW);
+            } else {
+                gl.disable(glow::CULL_FACE);
+            }
+            if let Some([r, g, b]) = params.background {
+                gl.clear_buffer_f32_slice(glow::COLOR, 0, &[r, g, b, 1.0]);
+                gl.clear_buffer_f32_slice(glow::DEPTH, 0, &[if reversed { 0.0 } else { 1.0 }]);
+                if gl.get_parameter_i32(glow::DRAW_BUFFER1) != glow::NONE as i32 {
+                    gl.clear_buffer_u32_slice(glow::COLOR, 1, &[0, 0, 0, 0]);
+                }
+            }
+            let program = self.program;
+            gl.use_program(Some(program));
+            let loc = |name: &str| gl.get_uniform_location(program, name);
+            gl.uniform_matrix_3_f32_slice(loc("ViewRotation").as_ref(), false, &rotation.as_mat3().to_cols_array());
+            gl.uniform_matrix_4_f32_slice(loc("Projection").as_ref(), false, &projection);
+            gl.uniform_1_f32(loc("Near").as_ref(), near as f32);
+            gl.uniform_2_f32(loc("TanHalfFov").as_ref(), tan_x as f32, tan_y as f32);
+            gl.uniform_3_f32_slice(loc("LightDirection").as_ref(), &params.light.direction);
+            gl.uniform_1_f32(loc("LightIntensity").as_ref(), params.light.intensity);
+            gl.uniform_1_i32(loc("ChunkEye").as_ref(), 0);
+            gl.active_texture(glow::TEXTURE0);
+            gl.bind_texture(glow::TEXTURE_BUFFER, Some(self.chunk_texture));
+            let cube = self.variant.proxy == Proxy::Cube;
+            gl.bind_vertex_array(Some(if cube { self.vao_cube } else { self.vao_quad }));
+            if let Radii::Uniform(r) = self.radii {
+                gl.disable_vertex_attrib_array(3);
+                gl.vertex_attrib_1_f32(3, r);
+            } else {
+                gl.enable_vertex_attrib_array(3);
+            }
+            if n > 0 {
+                if cube {
+                    gl.draw_elements_instanced(
+                        glow::TRIANGLES,
+                        CUBE_INDICES.len() as i32,
+                        glow::UNSIGNED_SHORT,
+                        0,
+                        n as i32,
+                    );
+                } else {
+                    gl.draw_arrays_instanced(glow::TRIANGLE_STRIP, 0, 4, n as i32);
+                }
+            }
+            gl.bind_vertex_array(None);
+            gl.bind_texture(glow::TEXTURE_BUFFER, None);
+            gl.use_program(None);
+            gl.depth_func(glow::LESS);
+            if let Some(cc) = self.clip_control {
+                cc.set(glow::LOWER_LEFT, glow::NEGATIVE_ONE_TO_ONE);
+            }
+        }
+        self.count_upload(chunk_eye.len() * 16);
+        self.stats.atoms = n;
+        self.stats.draws += 1;
+        self.stats.bytes_last_frame = self.pending_bytes;
+        self.pending_bytes = 0;
+        Ok(())
+    }
+
+    /// Release every GL object. Call with the context current; the renderer is unusable after.
+    pub fn destroy(self, gl: &glow::Context) {
+        unsafe {
+            gl.delete_program(self.program);
+            for b in [
+                self.quad_corners,
+                self.cube_corners,
+                self.cube_indices,
+                self.couleurs_attribute,
+                self.offsets_attribute,
+                self.radius_attribute,
+                self.index_attribute,
+                self.chunk_buffer,
+            ] {
+                gl.delete_buffer(b);
+            }
+            gl.delete_texture(self.chunk_texture);
+            gl.delete_vertex_array(self.vao_quad);
+            gl.delete_vertex_array(self.vao_cube);
+        }
+    }
+
+    fn upload_colors(&mut self, gl: &glow::Context) {
+        let permuted = self.chunks.permute(&self.colors);
+        self.upload(gl, self.couleurs_attribute, bytemuck::cast_slice(&permuted));
+        self.stats.color_uploads += 1;
+    }
+
+    fn upload_radii(&mut self, gl: &glow::Context) {
+        if let Radii::PerAtom(r) = &self.radii {
+            let permuted = self.chunks.permute(r);
+            self.upload(gl, self.radius_attribute, bytemuck::cast_slice(&permuted));
+        }
+    }
+
+    fn upload_offsets(&mut self, gl: &glow::Context) {
+        if self.variant.eye_relative {
+            let bytes: Vec<u8> = bytemuck::cast_slice(self.chunks.offsets()).to_vec();
+            self.upload(gl, self.offsets_attribute, &bytes);
+        } else {
+            let world: Vec<[f32; 3]> = (0..self.chunks.len())
+                .map(|k| {
+                    let p = self.chunks.position(k).unwrap_or_default();
+                    [p.x as f32, p.y as f32, p.z as f32]
+                })
+                .collect();
+            self.upload(gl, self.offsets_attribute, bytemuck::cast_slice(&world));
+        }
+    }
+
+    fn upload(&mut self, gl: &glow::Context, buffer: glow::Buffer, bytes: &[u8]) {
+        unsafe {
+            gl.bind_buffer(glow::ARRAY_BUFFER, Some(buffer));
+            gl.buffer_data_u8_slice(glow::ARRAY_BUFFER, bytes, glow::DYNAMIC_DRAW);
+            gl.bind_buffer(glow::ARRAY_BUFFER, None);
+        }
+        self.count_upload(bytes.len());
+    }
+
+    fn count_upload(&mut self, bytes: usize) {
+        self.stats.bytes_uploaded += bytes as u64;
+        self.pending_bytes += bytes as u64;
+    }
+}
+
+/// The shader files of `best` built into the binary.
+pub fn embedded_source() -> ShaderSource {
+    ShaderSource {
+        vertex: include_str!("../../shaders/best/VertexShader.vert").to_owned(),
+        fragment: include_str!("../../shaders/best/FragmentShader.frag").to_owned(),
+        vertex_path: "shaders/best/VertexShader.vert".into(),
+        fragment_path: "shaders/best/FragmentShader.frag".into(),
+    }
+}
+
+/// Compile `variant`'s program: the `#version` header, the variant's defines, then the files.
+pub fn build_variant(gl: &glow::Context, header: GlslHeader, variant: &Variant) -> Result<glow::Program, String> {
+    let source = embedded_source();
+    let prefix = format!("{}{}#line 1\n", header.text(), variant.defines());
+    let with = ShaderSource {
+        vertex: format!("{prefix}{}", source.vertex),
+        fragment: format!("{prefix}{}", source.fragment),
+        ..source
+    };
+    build_program(gl, header, &with).map_err(|e| format!("{e} [variant {}]", variant.name()))
+}
+
+fn effective_variant(variant: Variant, clip_control: bool) -> Variant {
+    if variant.depth == DepthMode::Reversed && !clip_control {
+        log::warn!("best: glClipControl is missing: standard depth with fitted near/far planes instead of reversed-Z");
+        Variant { depth: DepthMode::Standard { near: None }, ..variant }
+    } else {
+        if variant.depth == DepthMode::Reversed {
+            log::info!("best: reversed-Z depth (glClipControl ZERO_TO_ONE, depth test GREATER, infinite far plane)");
+        }
+        variant
+    }
+}

@@ -1,0 +1,248 @@
+//! Headless OpenGL: a surfaceless context on EGL's device platform (Mesa's software device, no X
+//! server, no GPU needed) and a framebuffer object to draw into and read back. Used by `atomcast
+//! render`, the benchmarks and the pixel tests. Nothing here opens a window, and a context that cannot
+//! be made is an `Err` with the reason, never a panic or a silent fallback.
+
+#![allow(unsafe_code)]
+
+use std::ffi::CString;
+
+use glow::HasContext;
+use glutin::api::egl::context::PossiblyCurrentContext;
+use glutin::api::egl::device::Device;
+use glutin::api::egl::display::Display;
+use glutin::config::{Api, ConfigSurfaceTypes, ConfigTemplateBuilder};
+use glutin::context::{ContextApi, ContextAttributesBuilder, GlProfile, Version};
+use glutin::prelude::*;
+
+/// A current, surfaceless GL context with an offscreen framebuffer: RGBA8 colour (attachment 0), an
+/// R32UI picking buffer (attachment 1: atom index + 1, 0 for background) and a 32-bit float depth
+/// buffer.
+pub struct Headless {
+    gl: glow::Context,
+    _context: PossiblyCurrentContext,
+    _display: Display,
+    framebuffer: glow::Framebuffer,
+    color: glow::Renderbuffer,
+    ids: glow::Renderbuffer,
+    depth: glow::Renderbuffer,
+    width: u32,
+    height: u32,
+    description: String,
+}
+
+impl Headless {
+    /// Make a context on the EGL software device (or, failing that, the first EGL device), core 4.5
+    /// where offered, else core 3.3, and a `width`×`height` framebuffer, bound.
+    pub fn new(width: u32, height: u32) -> Result<Headless, String> {
+        let width = width.max(1);
+        let height = height.max(1);
+        let devices: Vec<Device> = Device::query_devices()
+            .map_err(|e| format!("no EGL devices can be listed (is Mesa's libEGL installed?): {e}"))?
+            .collect();
+        let device = devices
+            .iter()
+            .find(|d| d.extensions().contains("EGL_MESA_device_software"))
+            .or_else(|| devices.first())
+            .ok_or("EGL lists no device: cannot make a headless OpenGL context")?;
+        let display = unsafe { Display::with_device(device, None) }
+            .map_err(|e| format!("cannot open an EGL display on the device: {e}"))?;
+        let template =
+            ConfigTemplateBuilder::new().with_surface_type(ConfigSurfaceTypes::empty()).with_api(Api::OPENGL).build();
+        let config = unsafe { display.find_configs(template) }
+            .map_err(|e| format!("no EGL config for OpenGL without a surface: {e}"))?
+            .next()
+            .ok_or("no EGL config for OpenGL without a surface")?;
+        let mut last_error = String::new();
+        let mut context = None;
+        for (major, minor) in [(4, 5), (3, 3)] {
+            let attributes = ContextAttributesBuilder::new()
+                .with_profile(GlProfile::Core)
+                .with_context_api(ContextApi::OpenGl(Some(Version::new(major, minor))))
+                .build(None);
+            match unsafe { display.create_context(&config, &attributes) } {
+                Ok(c) => {
+                    context = Some(c);
+                    break;
+                }
+                Err(e) => last_error = format!("core {major}.{minor}: {e}"),
+            }
+        }
+        let context = context.ok_or_else(|| format!("cannot create an OpenGL core context ({last_error})"))?;
+        let context =
+            context.make_current_surfaceless().map_err(|e| format!("cannot make the context current: {e}"))?;
+        let gl = unsafe {
+            glow::Context::from_loader_function(|name| match CString::new(name) {
+                Ok(c) => display.get_proc_address(&c),
+                Err(_) => std::ptr::null(),
+            })
+        };
+        let description = unsafe {
+            format!(
+                "{} / {} ({})",
+                gl.get_parameter_string(glow::VERSION),
+                gl.get_parameter_string(glow::RENDERER),
+                device.name().or(device.vendor()).unwrap_or("EGL device"),
+            )
+        };
+        log::info!("headless OpenGL: {description}");
+        let (framebuffer, color, ids, depth) = unsafe {
+            let framebuffer = gl.create_framebuffer()?;
+            let color = gl.create_renderbuffer()?;
+            let ids = gl.create_renderbuffer()?;
+            let depth = gl.create_renderbuffer()?;
+            (framebuffer, color, ids, depth)
+        };
+        let mut headless = Headless {
+            gl,
+            _context: context,
+            _display: display,
+            framebuffer,
+            color,
+            ids,
+            depth,
+            width,
+            height,
+            description,
+        };
+        headless.resize(width, height)?;
+        Ok(headless)
+    }
+
+    /// The GL functions of this context.
+    pub fn gl(&self) -> &glow::Context {
+        &self.gl
+    }
+
+    /// GL version, renderer and EGL device, for logs and benchmark headers.
+    pub fn description(&self) -> &str {
+        &self.description
+    }
+
+    /// Framebuffer width in pixels.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Framebuffer height in pixels.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// Reallocate the attachments at a new size and bind the framebuffer.
+    pub fn resize(&mut self, width: u32, height: u32) -> Result<(), String> {
+        let width = width.max(1);
+        let height = height.max(1);
+        let gl = &self.gl;
+        unsafe {
+            let max = gl.get_parameter_i32(glow::MAX_RENDERBUFFER_SIZE).max(1) as u32;
+            if width > max || height > max {
+                return Err(format!("{width}×{height} is larger than this GL's framebuffer limit of {max}"));
+            }
+            gl.bind_framebuffer(glow::FRAMEBUFFER, Some(self.framebuffer));
+            for (rb, format, attachment) in [
+                (self.color, glow::RGBA8, glow::COLOR_ATTACHMENT0),
+                (self.ids, glow::R32UI, glow::COLOR_ATTACHMENT1),
+                (self.depth, glow::DEPTH_COMPONENT32F, glow::DEPTH_ATTACHMENT),
+            ] {
+                gl.bind_renderbuffer(glow::RENDERBUFFER, Some(rb));
+                gl.renderbuffer_storage(glow::RENDERBUFFER, format, width as i32, height as i32);
+                gl.framebuffer_renderbuffer(glow::FRAMEBUFFER, attachment, glow::RENDERBUFFER, Some(rb));
+            }
+            gl.bind_renderbuffer(glow::RENDERBUFFER, None);
+            gl.draw_buffers(&[glow::COLOR_ATTACHMENT0, glow::COLOR_ATTACHMENT1]);
+            let status = gl.check_framebuffer_status(glow::FRAMEBUFFER);
+            if status != glow::FRAMEBUFFER_COMPLETE {
+                return Err(format!("the offscreen framebuffer is incomplete (status 0x{status:x})"));
+            }
+        }
+        self.width = width;
+        self.height = height;
+        Ok(())
+    }
+
+    /// Bind the offscreen framebuffer (after someone else bound another).
+    pub fn bind(&self) {
+        unsafe { self.gl.bind_framebuffer(glow::FRAMEBUFFER, Some(self.framebuffer)) };
+    }
+
+    /// Wait for every GL command to finish (`glFinish`), for timing.
+    pub fn finish(&self) {
+        unsafe { self.gl.finish() };
+    }
+
+    /// The colour attachment as RGBA8, row 0 at the top (PNG order), `width * height * 4` bytes.
+    pub fn read_rgba(&self) -> Vec<u8> {
+        let mut pixels = vec![0u8; self.width as usize * self.height as usize * 4];
+        self.read(glow::COLOR_ATTACHMENT0, glow::RGBA, glow::UNSIGNED_BYTE, &mut pixels);
+        flip_rows(&pixels, self.width as usize * 4)
+    }
+
+    /// The picking attachment, row 0 at the top: per pixel the atom index + 1, 0 where no atom is.
+    pub fn read_ids(&self) -> Vec<u32> {
+        let mut raw = vec![0u8; self.width as usize * self.height as usize * 4];
+        self.read(glow::COLOR_ATTACHMENT1, glow::RED_INTEGER, glow::UNSIGNED_INT, &mut raw);
+        let flipped = flip_rows(&raw, self.width as usize * 4);
+        flipped.chunks_exact(4).map(|c| u32::from_ne_bytes([c[0], c[1], c[2], c[3]])).collect()
+    }
+
+    /// The depth attachment (window depth 0–1), row 0 at the top.
+    pub fn read_depth(&self) -> Vec<f32> {
+        let mut raw = vec![0u8; self.width as usize * self.height as usize * 4];
+        unsafe {
+            let gl = &self.gl;
+            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(self.framebuffer));
+            gl.pixel_store_i32(glow::PACK_ALIGNMENT, 1);
+            gl.read_pixels(
+                0,
+                0,
+                self.width as i32,
+                self.height as i32,
+                glow::DEPTH_COMPONENT,
+                glow::FLOAT,
+                glow::PixelPackData::Slice(Some(&mut raw)),
+            );
+        }
+        let flipped = flip_rows(&raw, self.width as usize * 4);
+        flipped.chunks_exact(4).map(|c| f32::from_ne_bytes([c[0], c[1], c[2], c[3]])).collect()
+    }
+
+    fn read(&self, attachment: u32, format: u32, kind: u32, out: &mut [u8]) {
+        unsafe {
+            let gl = &self.gl;
+            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(self.framebuffer));
+            gl.read_buffer(attachment);
+            gl.pixel_store_i32(glow::PACK_ALIGNMENT, 1);
+            gl.read_pixels(
+                0,
+                0,
+                self.width as i32,
+                self.height as i32,
+                format,
+                kind,
+                glow::PixelPackData::Slice(Some(out)),
+            );
+            gl.read_buffer(glow::COLOR_ATTACHMENT0);
+        }
+    }
+
+    /// Release the framebuffer and its attachments; the context goes when `self` is dropped.
+    pub fn destroy(self) {
+        unsafe {
+            self.gl.bind_framebuffer(glow::FRAMEBUFFER, None);
+            self.gl.delete_framebuffer(self.framebuffer);
+            for rb in [self.color, self.ids, self.depth] {
+                self.gl.delete_renderbuffer(rb);
+            }
+        }
+    }
+}
+
+/// Reverse the order of rows (GL's bottom-up → top-down).
+fn flip_rows(pixels: &[u8], row_bytes: usize) -> Vec<u8> {
+    let mut out = Vec::with_capacity(pixels.len());
+    for row in pixels.chunks_exact(row_bytes.max(1)).rev() {
+        out.extend_from_slice(row);
+    }
+    out
+}

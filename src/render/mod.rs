@@ -1,0 +1,83 @@
+//! The renderer: the only code in atomcast that calls GL (through `glow`). The same code draws into
+//! the viewer's window and into a headless framebuffer; it never opens windows, reads trajectories or
+//! handles input.
+//!
+//! - [`shaders`]: the teaching stages v0–v4 ([`ShaderVersion`]), their shader files and how they are
+//!   compiled.
+//! - [`spheres`]: [`SphereRenderer`], the tutorial's four buffers, instanced, drawn in one call.
+//! - [`headless`]: a surfaceless EGL context and an offscreen framebuffer ([`Headless`]).
+//! - [`gl_util`]: small GL helpers shared by the above.
+
+pub mod gl_util;
+pub mod headless;
+pub mod shaders;
+pub mod spheres;
+pub mod best;
+pub mod target;
+
+pub use headless::Headless;
+pub use shaders::{GlslHeader, ShaderSource, ShaderVersion};
+pub use spheres::{DEFAULT_RADIUS, DrawParams, Light, RenderStats, SphereRenderer};
+
+use crate::io::Topology;
+
+/// How big each sphere is: one radius for all (`--radius 1.2`, the default) or element van der Waals
+/// radii (`--radius vdw`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RadiusChoice {
+    /// Every atom has this radius, Å.
+    Fixed(f32),
+    /// Each atom has its element's van der Waals radius.
+    Vdw,
+}
+
+impl Default for RadiusChoice {
+    fn default() -> Self {
+        RadiusChoice::Fixed(DEFAULT_RADIUS)
+    }
+}
+
+impl std::str::FromStr for RadiusChoice {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s.trim().eq_ignore_ascii_case("vdw") {
+            return Ok(RadiusChoice::Vdw);
+        }
+        match s.trim().parse::<f32>() {
+            Ok(r) if r.is_finite() && r > 0.0 => Ok(RadiusChoice::Fixed(r)),
+            _ => Err(format!("radius `{s}` is neither a positive number of Å nor `vdw`")),
+        }
+    }
+}
+
+impl RadiusChoice {
+    /// Per-atom radii for `topology` (Å).
+    pub fn radii(self, topology: &Topology) -> Vec<f32> {
+        match self {
+            RadiusChoice::Fixed(r) => vec![r; topology.len()],
+            RadiusChoice::Vdw => topology.atoms.iter().map(|a| a.element.vdw_radius()).collect(),
+        }
+    }
+
+    /// The largest radius for `topology` (Å), for fitting the camera.
+    pub fn max_radius(self, topology: &Topology) -> f32 {
+        match self {
+            RadiusChoice::Fixed(r) => r,
+            RadiusChoice::Vdw => topology.atoms.iter().map(|a| a.element.vdw_radius()).fold(0.0, f32::max),
+        }
+    }
+
+    /// Hand these radii to `renderer`: a constant for [`RadiusChoice::Fixed`], the per-atom buffer for
+    /// [`RadiusChoice::Vdw`].
+    pub fn apply(self, gl: &glow::Context, renderer: &mut SphereRenderer, topology: &Topology) {
+        match self {
+            RadiusChoice::Fixed(r) => renderer.set_radius(r),
+            RadiusChoice::Vdw => renderer.set_radii(gl, &self.radii(topology)),
+        }
+    }
+}
+
+/// Per-atom CPK (Jmol) colours, RGB 0–1, from the elements of `topology`.
+pub fn element_colors(topology: &Topology) -> Vec<[f32; 3]> {
+    topology.atoms.iter().map(|a| a.element.colour()).collect()
+}

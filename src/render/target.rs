@@ -1,0 +1,228 @@
+//! An offscreen render target for the `best` pipeline: colour (RGBA8, or RGBA32F to see NaN and
+//! values past 1), an R32UI picking buffer (atom index + 1) and a depth buffer that is 32-bit float
+//! (what reversed-Z needs) or 24-bit fixed (the window's kind, for comparisons). The viewer draws into
+//! it and blits the colour to the window, whose default framebuffer only has 24-bit depth. GL calls
+//! only; it never opens windows or contexts.
+
+#![allow(unsafe_code)]
+
+use glow::HasContext;
+
+/// Format of the colour attachment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ColorFormat {
+    /// 8 bits per channel, clamped to 0–1 on write.
+    Rgba8,
+    /// 32-bit float per channel: NaN, infinity and values past 1 survive, for stress tests.
+    Rgba32F,
+}
+
+/// Format of the depth attachment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DepthFormat {
+    /// `DEPTH_COMPONENT32F`: needed for reversed-Z.
+    Float32,
+    /// `DEPTH_COMPONENT24`: what a window's default framebuffer usually has.
+    Fixed24,
+}
+
+/// A framebuffer object with colour (attachment 0), picking ids (attachment 1) and depth.
+pub struct RenderTarget {
+    framebuffer: glow::Framebuffer,
+    color: glow::Renderbuffer,
+    ids: glow::Renderbuffer,
+    depth: glow::Renderbuffer,
+    width: u32,
+    height: u32,
+    color_format: ColorFormat,
+    depth_format: DepthFormat,
+}
+
+impl RenderTarget {
+    /// Make a `width`×`height` target with these formats; it is left bound.
+    pub fn new(
+        gl: &glow::Context,
+        width: u32,
+        height: u32,
+        color_format: ColorFormat,
+        depth_format: DepthFormat,
+    ) -> Result<RenderTarget, String> {
+        let (framebuffer, color, ids, depth) = unsafe {
+            (gl.create_framebuffer()?, gl.create_renderbuffer()?, gl.create_renderbuffer()?, gl.create_renderbuffer()?)
+        };
+        let mut target =
+            RenderTarget { framebuffer, color, ids, depth, width: 0, height: 0, color_format, depth_format };
+        if let Err(e) = target.resize(gl, width, height) {
+            target.destroy(gl);
+            return Err(e);
+        }
+        Ok(target)
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// The depth format.
+    pub fn depth_format(&self) -> DepthFormat {
+        self.depth_format
+    }
+
+    /// Reallocate the attachments at a new size (no-op when unchanged); leaves the target bound.
+    pub fn resize(&mut self, gl: &glow::Context, width: u32, height: u32) -> Result<(), String> {
+        let (width, height) = (width.max(1), height.max(1));
+        self.bind(gl);
+        if (width, height) == (self.width, self.height) {
+            return Ok(());
+        }
+        let color = match self.color_format {
+            ColorFormat::Rgba8 => glow::RGBA8,
+            ColorFormat::Rgba32F => glow::RGBA32F,
+        };
+        let depth = match self.depth_format {
+            DepthFormat::Float32 => glow::DEPTH_COMPONENT32F,
+            DepthFormat::Fixed24 => glow::DEPTH_COMPONENT24,
+        };
+        unsafe {
+            let max = gl.get_parameter_i32(glow::MAX_RENDERBUFFER_SIZE).max(1) as u32;
+            if width > max || height > max {
+                return Err(format!("{width}×{height} is larger than this GL's framebuffer limit of {max}"));
+            }
+            for (rb, format, attachment) in [
+                (self.color, color, glow::COLOR_ATTACHMENT0),
+                (self.ids, glow::R32UI, glow::COLOR_ATTACHMENT1),
+                (self.depth, depth, glow::DEPTH_ATTACHMENT),
+            ] {
+                gl.bind_renderbuffer(glow::RENDERBUFFER, Some(rb));
+                gl.renderbuffer_storage(glow::RENDERBUFFER, format, width as i32, height as i32);
+                gl.framebuffer_renderbuffer(glow::FRAMEBUFFER, attachment, glow::RENDERBUFFER, Some(rb));
+            }
+            gl.bind_renderbuffer(glow::RENDERBUFFER, None);
+            gl.draw_buffers(&[glow::COLOR_ATTACHMENT0, glow::COLOR_ATTACHMENT1]);
+            let status = gl.check_framebuffer_status(glow::FRAMEBUFFER);
+            if status != glow::FRAMEBUFFER_COMPLETE {
+                return Err(format!("the render target is incomplete (status 0x{status:x})"));
+            }
+        }
+        self.width = width;
+        self.height = height;
+        Ok(())
+    }
+
+    /// Bind as the draw and read framebuffer.
+    pub fn bind(&self, gl: &glow::Context) {
+        unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, Some(self.framebuffer)) };
+    }
+
+    /// Copy the colour into `destination` (`None`: the window's default framebuffer), scaled to
+    /// `width`×`height` at its origin; leaves `destination` bound.
+    pub fn blit_color_to(&self, gl: &glow::Context, destination: Option<glow::Framebuffer>, width: u32, height: u32) {
+        unsafe {
+            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(self.framebuffer));
+            gl.read_buffer(glow::COLOR_ATTACHMENT0);
+            gl.bind_framebuffer(glow::DRAW_FRAMEBUFFER, destination);
+            gl.blit_framebuffer(
+                0,
+                0,
+                self.width as i32,
+                self.height as i32,
+                0,
+                0,
+                width as i32,
+                height as i32,
+                glow::COLOR_BUFFER_BIT,
+                glow::NEAREST,
+            );
+            gl.bind_framebuffer(glow::FRAMEBUFFER, destination);
+        }
+    }
+
+    /// Colour as RGBA8, row 0 at the top (PNG order).
+    pub fn read_rgba8(&self, gl: &glow::Context) -> Vec<u8> {
+        let mut raw = vec![0u8; self.pixels() * 4];
+        self.read(gl, glow::COLOR_ATTACHMENT0, glow::RGBA, glow::UNSIGNED_BYTE, &mut raw);
+        flip_rows(&raw, self.width as usize * 4)
+    }
+
+    /// Colour as f32 RGBA (unclamped with [`ColorFormat::Rgba32F`]), row 0 at the top.
+    pub fn read_rgba_f32(&self, gl: &glow::Context) -> Vec<[f32; 4]> {
+        let mut raw = vec![0u8; self.pixels() * 16];
+        self.read(gl, glow::COLOR_ATTACHMENT0, glow::RGBA, glow::FLOAT, &mut raw);
+        flip_rows(&raw, self.width as usize * 16)
+            .chunks_exact(16)
+            .map(|c| {
+                let f = |k: usize| f32::from_ne_bytes([c[k], c[k + 1], c[k + 2], c[k + 3]]);
+                [f(0), f(4), f(8), f(12)]
+            })
+            .collect()
+    }
+
+    /// Picking ids (atom index + 1, 0 for background), row 0 at the top.
+    pub fn read_ids(&self, gl: &glow::Context) -> Vec<u32> {
+        let mut raw = vec![0u8; self.pixels() * 4];
+        self.read(gl, glow::COLOR_ATTACHMENT1, glow::RED_INTEGER, glow::UNSIGNED_INT, &mut raw);
+        flip_rows(&raw, self.width as usize * 4)
+            .chunks_exact(4)
+            .map(|c| u32::from_ne_bytes([c[0], c[1], c[2], c[3]]))
+            .collect()
+    }
+
+    /// Window depth (0–1) as f32, row 0 at the top.
+    pub fn read_depth(&self, gl: &glow::Context) -> Vec<f32> {
+        let mut raw = vec![0u8; self.pixels() * 4];
+        self.read(gl, glow::NONE, glow::DEPTH_COMPONENT, glow::FLOAT, &mut raw);
+        flip_rows(&raw, self.width as usize * 4)
+            .chunks_exact(4)
+            .map(|c| f32::from_ne_bytes([c[0], c[1], c[2], c[3]]))
+            .collect()
+    }
+
+    /// Release the framebuffer and its attachments.
+    pub fn destroy(self, gl: &glow::Context) {
+        unsafe {
+            gl.delete_framebuffer(self.framebuffer);
+            for rb in [self.color, self.ids, self.depth] {
+                gl.delete_renderbuffer(rb);
+            }
+        }
+    }
+
+    fn pixels(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+
+    fn read(&self, gl: &glow::Context, attachment: u32, format: u32, kind: u32, out: &mut [u8]) {
+        unsafe {
+            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(self.framebuffer));
+            if attachment != glow::NONE {
+                gl.read_buffer(attachment);
+            }
+            gl.pixel_store_i32(glow::PACK_ALIGNMENT, 1);
+            gl.read_pixels(
+                0,
+                0,
+                self.width as i32,
+                self.height as i32,
+                format,
+                kind,
+                glow::PixelPackData::Slice(Some(out)),
+            );
+            gl.read_buffer(glow::COLOR_ATTACHMENT0);
+        }
+    }
+}
+
+/// Reverse the order of rows (GL's bottom-up → top-down).
+fn flip_rows(pixels: &[u8], row_bytes: usize) -> Vec<u8> {
+    let mut out = Vec::with_capacity(pixels.len());
+    for row in pixels.chunks_exact(row_bytes.max(1)).rev() {
+        out.extend_from_slice(row);
+    }
+    out
+}

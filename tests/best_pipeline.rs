@@ -1,0 +1,178 @@
+//! The `best` pipeline on real molecules against the f64 reference caster: every variant compiles,
+//! the nearest atom per pixel matches, van der Waals radii work (in v2–v4 too), chunked positions
+//! follow a trajectory, and the shipped shader files are the embedded ones.
+
+use atomcast::camera::Camera;
+use atomcast::io::{self, Frame};
+use atomcast::intersect::RootForm;
+use atomcast::reference::{self, Shape};
+use atomcast::render::best::{BestRenderer, ClipControl, DepthMode, Proxy, Variant};
+use atomcast::render::target::{ColorFormat, DepthFormat, RenderTarget};
+use atomcast::render::{DrawParams, Headless, RadiusChoice, ShaderVersion, SphereRenderer, element_colors};
+use glam::DVec3;
+
+const PDB: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_open.pdb");
+const DCD: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_dims.dcd");
+
+fn headless() -> Headless {
+    Headless::new(64, 64).unwrap_or_else(|e| panic!("no headless OpenGL context: {e}"))
+}
+
+fn frame(system: &io::System, index: usize) -> Frame {
+    let mut f = Frame::default();
+    system.trajectory.read_frame(index, &mut f).unwrap();
+    f
+}
+
+fn fitted(f: &Frame, r: f64, w: u32, h: u32) -> Camera {
+    let (lo, hi) = f.bounding_box().unwrap();
+    let v = |p: [f32; 3]| DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+    Camera::fit(v(lo), v(hi), r, f64::from(w) / f64::from(h))
+}
+
+fn mismatches(a: &[u32], b: &[u32]) -> usize {
+    a.iter().zip(b).filter(|(x, y)| x != y).count()
+}
+
+#[test]
+fn every_variant_compiles_and_clip_control_loads() {
+    let h = headless();
+    let gl = h.gl();
+    let clip = ClipControl::load_egl(gl);
+    assert!(clip.is_some(), "llvmpipe offers GL 4.5: glClipControl must load ({})", h.description());
+    for roots in RootForm::ALL {
+        for proxy in [Proxy::TangentQuad, Proxy::Cube, Proxy::Billboard] {
+            for depth in [DepthMode::Reversed, DepthMode::Standard { near: None }] {
+                let v = Variant { roots, proxy, depth, eye_relative: roots == RootForm::Stable, near_cap: true };
+                let r = BestRenderer::new(gl, v, clip).unwrap_or_else(|e| panic!("{}: {e}", v.name()));
+                assert_eq!(r.variant(), v);
+                r.destroy(gl);
+            }
+        }
+    }
+    // without clip control, reversed depth falls back to fitted standard depth
+    let r = BestRenderer::new(gl, Variant::BEST, None).unwrap();
+    assert_eq!(r.variant().depth, DepthMode::Standard { near: None });
+    assert!(!r.reversed_z());
+    r.destroy(gl);
+}
+
+#[test]
+fn shipped_files_are_the_embedded_ones() {
+    let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders/best"));
+    let e = atomcast::render::best::embedded_source();
+    assert_eq!(std::fs::read_to_string(dir.join("VertexShader.vert")).unwrap(), e.vertex);
+    assert_eq!(std::fs::read_to_string(dir.join("FragmentShader.frag")).unwrap(), e.fragment);
+}
+
+/// Draw `positions` with per-atom `radii` through `best` and compare ids to the reference.
+fn best_vs_reference(h: &Headless, cam: &Camera, positions: &[[f32; 3]], radii: &[f32], colors: &[[f32; 3]]) -> (usize, usize) {
+    let gl = h.gl();
+    let (w, ht) = (320, 240);
+    let target = RenderTarget::new(gl, w, ht, ColorFormat::Rgba8, DepthFormat::Float32).unwrap();
+    let mut r = BestRenderer::new(gl, Variant::BEST, ClipControl::load_egl(gl)).unwrap();
+    r.set_colors(gl, colors);
+    r.set_radii(gl, radii);
+    r.set_positions(gl, positions);
+    target.bind(gl);
+    r.draw(gl, &DrawParams::new(*cam, w, ht, ShaderVersion::V4)).unwrap();
+    let ids = target.read_ids(gl);
+    let radii64: Vec<f64> = radii.iter().map(|&x| f64::from(x)).collect();
+    let reference = reference::cast(cam, w, ht, &reference::centres_of(positions), Shape::Spheres(&radii64));
+    let bad = mismatches(&ids, &reference.ids());
+    r.destroy(gl);
+    target.destroy(gl);
+    (bad, reference.covered_count())
+}
+
+#[test]
+fn nearest_atom_per_pixel_matches_the_reference_with_fixed_and_vdw_radii() {
+    let h = headless();
+    let system = io::open_system(None, std::path::Path::new(PDB)).unwrap();
+    let f = frame(&system, 0);
+    let colors = element_colors(&system.topology);
+    for choice in [RadiusChoice::Fixed(1.2), RadiusChoice::Vdw] {
+        let radii = choice.radii(&system.topology);
+        let cam = fitted(&f, f64::from(choice.max_radius(&system.topology)), 320, 240);
+        let (bad, covered) = best_vs_reference(&h, &cam, &f.positions, &radii, &colors);
+        eprintln!("{choice:?}: {bad} of {covered}");
+        assert!(covered > 8_000, "{choice:?}: the molecule fills the view ({covered})");
+        // pixels whose centre lies within float rounding of a silhouette or an intersection curve
+        assert!(bad * 1000 <= covered, "{choice:?}: {bad} of {covered} pixels name another atom");
+    }
+    // vdw radii differ from 1.2 Å, so the images must differ: the per-atom radii are really used
+    let fixed = vec![1.2f32; f.positions.len()];
+    let vdw = RadiusChoice::Vdw.radii(&system.topology);
+    assert!(vdw.iter().any(|&r| (r - 1.2).abs() > 0.1));
+    let cam = fitted(&f, 2.0, 320, 240);
+    let gl = h.gl();
+    let target = RenderTarget::new(gl, 320, 240, ColorFormat::Rgba8, DepthFormat::Float32).unwrap();
+    let mut r = BestRenderer::new(gl, Variant::BEST, ClipControl::load_egl(gl)).unwrap();
+    r.set_colors(gl, &colors);
+    r.set_positions(gl, &f.positions);
+    let mut images = Vec::new();
+    for radii in [&fixed, &vdw] {
+        r.set_radii(gl, radii);
+        target.bind(gl);
+        r.draw(gl, &DrawParams::new(cam, 320, 240, ShaderVersion::V4)).unwrap();
+        images.push(target.read_ids(gl));
+    }
+    assert!(mismatches(&images[0], &images[1]) > 1000);
+    r.destroy(gl);
+    target.destroy(gl);
+}
+
+#[test]
+fn sphere_renderer_v2_to_v4_honour_vdw_radii() {
+    let h = Headless::new(320, 240).unwrap_or_else(|e| panic!("no headless OpenGL context: {e}"));
+    let gl = h.gl();
+    let system = io::open_system(None, std::path::Path::new(PDB)).unwrap();
+    let f = frame(&system, 0);
+    let radii = RadiusChoice::Vdw.radii(&system.topology);
+    let radii64: Vec<f64> = radii.iter().map(|&x| f64::from(x)).collect();
+    let cam = fitted(&f, 2.0, 320, 240);
+    let reference = reference::cast(&cam, 320, 240, &reference::centres_of(&f.positions), Shape::Spheres(&radii64));
+    let mut s = SphereRenderer::new(gl).unwrap();
+    s.set_colors(gl, &element_colors(&system.topology));
+    RadiusChoice::Vdw.apply(gl, &mut s, &system.topology);
+    s.set_positions(gl, &f.positions);
+    let coverage: Vec<bool> = reference.coverage();
+    for v in [ShaderVersion::V2, ShaderVersion::V3, ShaderVersion::V4] {
+        h.bind();
+        s.draw(gl, &DrawParams::new(cam, 320, 240, v)).unwrap();
+        let ids = h.read_ids();
+        let covered_diff = ids.iter().zip(&coverage).filter(|(i, c)| (**i != 0) != **c).count();
+        assert!(covered_diff * 200 <= reference.covered_count(), "{v}: coverage differs in {covered_diff} pixels");
+    }
+    s.destroy(gl);
+}
+
+#[test]
+fn chunked_positions_follow_the_trajectory() {
+    let h = headless();
+    let gl = h.gl();
+    let system = io::open_system(Some(std::path::Path::new(PDB)), std::path::Path::new(DCD)).unwrap();
+    let colors = element_colors(&system.topology);
+    let f0 = frame(&system, 0);
+    let last = frame(&system, system.trajectory.frame_count() - 1);
+    let cam = fitted(&f0, 1.2, 320, 240);
+    let target = RenderTarget::new(gl, 320, 240, ColorFormat::Rgba8, DepthFormat::Float32).unwrap();
+    let mut r = BestRenderer::new(gl, Variant::BEST, ClipControl::load_egl(gl)).unwrap();
+    r.set_colors(gl, &colors);
+    r.set_radius(1.2);
+    r.set_positions(gl, &f0.positions);
+    let after_first = r.stats().bytes_uploaded;
+    r.set_positions(gl, &last.positions);
+    let per_frame = r.stats().bytes_uploaded - after_first;
+    assert_eq!(per_frame, 12 * f0.positions.len() as u64, "a new frame uploads only the offsets");
+    target.bind(gl);
+    r.draw(gl, &DrawParams::new(cam, 320, 240, ShaderVersion::V4)).unwrap();
+    let ids = target.read_ids(gl);
+    let reference = reference::cast(&cam, 320, 240, &reference::centres_of(&last.positions), Shape::Spheres(&vec![1.2; last.positions.len()]));
+    let bad = mismatches(&ids, &reference.ids());
+    let before = reference::cast(&cam, 320, 240, &reference::centres_of(&f0.positions), Shape::Spheres(&vec![1.2; f0.positions.len()]));
+    assert!(mismatches(&before.ids(), &reference.ids()) > 5000, "the frames differ");
+    assert!(bad * 1000 <= reference.covered_count(), "{bad} pixels differ from the last frame's reference");
+    r.destroy(gl);
+    target.destroy(gl);
+}

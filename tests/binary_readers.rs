@@ -1,0 +1,426 @@
+//! The binary trajectory readers (XTC, TRR, DCD) on real files from other tools, and round trips
+//! through atomcast's writers (plus a big-endian DCD and a double-precision TRR written by hand).
+
+#![allow(clippy::unwrap_used)] // helpers outside #[test] functions unwrap too
+
+use std::path::{Path, PathBuf};
+
+use atomcast::io::dcd::{DcdReader, DcdWriter};
+use atomcast::io::index_cache::IndexCache;
+use atomcast::io::trr::{TrrReader, TrrWriter};
+use atomcast::io::xtc::{XtcReader, XtcWriter};
+use atomcast::io::{Frame, TrajectoryReader};
+use rayon::prelude::*;
+
+fn data(name: &str) -> PathBuf {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/")).join(name)
+}
+
+/// A fresh folder of this test's own under the system temp folder.
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("atomcast-binary-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn xtc(path: &Path) -> XtcReader {
+    XtcReader::open_with(path, &IndexCache::disabled(), false).unwrap()
+}
+
+fn trr(path: &Path) -> TrrReader {
+    TrrReader::open_with(path, &IndexCache::disabled(), false).unwrap()
+}
+
+fn frame(r: &dyn TrajectoryReader, i: usize) -> Frame {
+    let mut f = Frame::default();
+    r.read_frame(i, &mut f).unwrap();
+    f
+}
+
+fn close(a: [f32; 3], b: [f32; 3], tol: f32) -> bool {
+    (0..3).all(|k| (a[k] - b[k]).abs() <= tol)
+}
+
+fn max_diff(a: &[[f32; 3]], b: &[[f32; 3]]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).flat_map(|(p, q)| (0..3).map(move |k| (p[k] - q[k]).abs())).fold(0.0, f32::max)
+}
+
+/// A deterministic test system: `n` atoms spread over ~50 Å, moving a little each frame.
+fn synthetic(n: usize, frames: usize, cell: bool) -> Vec<Frame> {
+    let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut rnd = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f32 / (1u64 << 53) as f32
+    };
+    let base: Vec<[f32; 3]> = (0..n).map(|_| [rnd() * 50.0, rnd() * 50.0 - 20.0, rnd() * 50.0]).collect();
+    (0..frames)
+        .map(|i| Frame {
+            positions: base.iter().map(|p| [p[0] + 0.3 * i as f32, p[1] - 0.1 * i as f32, p[2] + rnd()]).collect(),
+            cell: cell.then_some([[50.0 + i as f32, 0.0, 0.0], [10.0, 48.0, 0.0], [-5.0, 7.0, 45.5]]),
+            time: Some(2.5 * i as f64),
+            step: Some(1000 * i as i64),
+        })
+        .collect()
+}
+
+#[test]
+fn adk_xtc_matches_mdanalysis() {
+    let r = xtc(&data("adk_oplsaa.xtc"));
+    assert_eq!(r.atom_count(), 47_681);
+    assert_eq!(r.frame_count(), 10);
+    assert!(r.warnings().is_empty(), "{:?}", r.warnings());
+    let first = frame(&r, 0);
+    assert!(close(first.positions[0], [52.02, 43.56, 31.55], 0.01), "{:?}", first.positions[0]);
+    let last = frame(&r, 9);
+    let p = *last.positions.last().unwrap();
+    assert!(close(p, [72.25, 34.57, 51.08], 0.01), "{p:?}");
+    // Rhombic dodecahedron of 80.017 Å, angles 60/60/90: |a| = |b| = |c|, a·b = 0, a·c = |a|²/2.
+    let cell = first.cell.unwrap();
+    let len = |v: [f32; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let dot = |u: [f32; 3], v: [f32; 3]| u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+    for v in cell {
+        assert!((len(v) - 80.017).abs() < 0.01, "{cell:?}");
+    }
+    assert!(dot(cell[0], cell[1]).abs() < 0.1, "{cell:?}");
+    assert!((dot(cell[0], cell[2]) / (80.017f32 * 80.017) - 0.5).abs() < 1e-3, "{cell:?}");
+}
+
+#[test]
+fn adk_xtc_with_its_gro_through_open_system() {
+    let system = atomcast::io::open_system(Some(&data("adk_oplsaa.gro")), &data("adk_oplsaa.xtc")).unwrap();
+    assert_eq!(system.topology.len(), 47_681);
+    assert_eq!(system.trajectory.frame_count(), 10);
+}
+
+#[test]
+fn adk_dcd_matches_mdanalysis() {
+    let r = DcdReader::open(&data("adk_dims.dcd")).unwrap();
+    assert_eq!(r.atom_count(), 3341);
+    assert_eq!(r.frame_count(), 98);
+    assert!(!r.has_cell());
+    let f0 = frame(&r, 0);
+    assert!(close(f0.positions[0], [11.736, 8.501, -10.445], 0.001), "{:?}", f0.positions[0]);
+    let last = frame(&r, 97);
+    let p = *last.positions.last().unwrap();
+    assert!(close(p, [12.377, 14.945, -6.561], 0.001), "{p:?}");
+    assert_eq!(f0.cell, None);
+    // Its header announces 500 frames (NSET), the file holds 98: said, not hidden.
+    assert!(r.warnings().iter().any(|w| w.contains("500") && w.contains("98")), "{:?}", r.warnings());
+    // Through the format-detecting entry point too.
+    let any = atomcast::io::open_trajectory(&data("adk_dims.dcd")).unwrap();
+    assert_eq!(frame(any.as_ref(), 97).positions, last.positions);
+}
+
+#[test]
+fn tiny_xtc_and_trr_of_the_same_system_agree() {
+    let x = xtc(&data("xtc_test_only_10_frame_10_atoms.xtc"));
+    let t = trr(&data("trr_test_only_10_frame_10_atoms.trr"));
+    assert_eq!((x.atom_count(), x.frame_count()), (10, 10));
+    assert_eq!((t.atom_count(), t.frame_count()), (10, 10));
+    assert!(t.warnings().is_empty(), "{:?}", t.warnings());
+    for i in 0..10 {
+        let (a, b) = (frame(&x, i), frame(&t, i));
+        // XTC precision 1000 per nm: 0.005 Å of rounding, plus float noise.
+        assert!(max_diff(&a.positions, &b.positions) <= 0.006, "frame {i}");
+        assert_eq!(a.step, b.step, "frame {i}");
+        assert_eq!(a.step, Some(i as i64));
+        assert!((a.time.unwrap() - b.time.unwrap()).abs() < 1e-6, "frame {i}");
+        match (a.cell, b.cell) {
+            (Some(p), Some(q)) => assert!(max_diff(&p, &q) < 1e-4),
+            (p, q) => assert_eq!(p, q),
+        }
+    }
+    // The frames differ from each other (the test is not comparing constants).
+    assert_ne!(frame(&x, 0).positions, frame(&x, 1).positions);
+}
+
+#[test]
+fn empty_dcd_is_refused() {
+    let e = DcdReader::open(&data("bad/empty.dcd")).unwrap_err().to_string();
+    assert!(e.contains("empty") && e.contains("empty.dcd"), "{e}");
+    assert!(atomcast::io::open_trajectory(&data("bad/empty.dcd")).is_err());
+}
+
+#[test]
+fn xtc_round_trip() {
+    let dir = temp_dir("xtc");
+    let path = dir.join("t.xtc");
+    let frames = synthetic(500, 6, true);
+    let mut w = XtcWriter::create(&path).unwrap();
+    for f in &frames {
+        w.write_frame(f).unwrap();
+    }
+    w.finish().unwrap();
+    let r = xtc(&path);
+    assert_eq!((r.atom_count(), r.frame_count()), (500, 6));
+    for (i, f) in frames.iter().enumerate() {
+        let g = frame(&r, i);
+        assert!(max_diff(&f.positions, &g.positions) <= 0.0051, "frame {i}");
+        assert!(max_diff(&f.cell.unwrap(), &g.cell.unwrap()) < 1e-4);
+        assert_eq!(g.step, f.step);
+        assert_eq!(g.time, f.time);
+    }
+    // A tiny frame (≤ 9 atoms) is stored uncompressed.
+    let small = dir.join("s.xtc");
+    let frames = synthetic(4, 3, false);
+    let mut w = XtcWriter::create(&small).unwrap();
+    for f in &frames {
+        w.write_frame(f).unwrap();
+    }
+    w.finish().unwrap();
+    let r = xtc(&small);
+    assert_eq!((r.atom_count(), r.frame_count()), (4, 3));
+    assert!(max_diff(&frames[2].positions, &frame(&r, 2).positions) < 1e-4);
+    assert_eq!(frame(&r, 2).cell, None);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn trr_round_trip() {
+    let dir = temp_dir("trr");
+    let path = dir.join("t.trr");
+    let frames = synthetic(300, 5, true);
+    let mut w = TrrWriter::create(&path).unwrap();
+    for f in &frames {
+        w.write_frame(f).unwrap();
+    }
+    w.finish().unwrap();
+    let r = trr(&path);
+    assert_eq!((r.atom_count(), r.frame_count()), (300, 5));
+    for (i, f) in frames.iter().enumerate() {
+        let g = frame(&r, i);
+        assert!(max_diff(&f.positions, &g.positions) <= 1e-4, "frame {i}");
+        assert!(max_diff(&f.cell.unwrap(), &g.cell.unwrap()) < 1e-4);
+        assert_eq!((g.step, g.time), (f.step, f.time));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// One double-precision TRR frame with box, positions and velocities, written byte by byte.
+fn trr_double_frame(out: &mut Vec<u8>, step: i32, time: f64, cell: [[f64; 3]; 3], x: &[[f64; 3]]) {
+    let n = x.len() as i32;
+    let int = |o: &mut Vec<u8>, v: i32| o.extend_from_slice(&v.to_be_bytes());
+    int(out, 1993);
+    int(out, 13);
+    int(out, 12);
+    out.extend_from_slice(b"GMX_trn_file");
+    for v in [0, 0, 72, 0, 0, 0, 0, n * 24, n * 24, 0, n, step, 0] {
+        int(out, v);
+    }
+    out.extend_from_slice(&time.to_be_bytes());
+    out.extend_from_slice(&0.0f64.to_be_bytes());
+    for v in cell.iter().flatten() {
+        out.extend_from_slice(&v.to_be_bytes());
+    }
+    for p in x.iter().flatten() {
+        out.extend_from_slice(&p.to_be_bytes());
+    }
+    for p in x.iter().flatten() {
+        out.extend_from_slice(&(-p).to_be_bytes()); // velocities: not positions
+    }
+}
+
+#[test]
+fn double_precision_trr_written_by_hand() {
+    let dir = temp_dir("trr-double");
+    let path = dir.join("d.trr");
+    let x0 = [[0.1234567891, 1.5, -2.25], [3.0, 4.125, 5.0625], [0.0, 0.0, 7.75]];
+    let x1 = x0.map(|p| p.map(|v| v + 0.5));
+    let cell = [[3.0, 0.0, 0.0], [0.0, 4.0, 0.0], [0.5, 0.5, 5.0]];
+    let mut bytes = Vec::new();
+    trr_double_frame(&mut bytes, 10, 0.02, cell, &x0);
+    trr_double_frame(&mut bytes, 20, 0.04, cell, &x1);
+    std::fs::write(&path, &bytes).unwrap();
+    let r = trr(&path);
+    assert_eq!((r.atom_count(), r.frame_count()), (3, 2));
+    for (i, x) in [x0, x1].iter().enumerate() {
+        let f = frame(&r, i);
+        let want: Vec<[f32; 3]> = x.iter().map(|p| p.map(|v| (v * 10.0) as f32)).collect();
+        assert!(max_diff(&want, &f.positions) < 1e-5, "frame {i}: {:?}", f.positions);
+        assert_eq!(f.step, Some(10 * (i as i64 + 1)));
+        assert!((f.time.unwrap() - 0.02 * (i as f64 + 1.0)).abs() < 1e-12);
+        assert_eq!(f.cell.unwrap()[2], [5.0, 5.0, 50.0]);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn dcd_round_trip_with_and_without_cell() {
+    let dir = temp_dir("dcd");
+    for with_cell in [false, true] {
+        let path = dir.join(format!("t{with_cell}.dcd"));
+        let frames = synthetic(200, 4, with_cell);
+        let mut w = DcdWriter::create(&path, 200, with_cell).unwrap();
+        for f in &frames {
+            w.write_frame(f).unwrap();
+        }
+        w.finish().unwrap();
+        let r = DcdReader::open(&path).unwrap();
+        assert_eq!((r.atom_count(), r.frame_count(), r.has_cell()), (200, 4, with_cell));
+        assert!(r.warnings().is_empty(), "{:?}", r.warnings());
+        for (i, f) in frames.iter().enumerate() {
+            let g = frame(&r, i);
+            assert_eq!(g.positions, f.positions, "frame {i}");
+            assert_eq!(g.step, f.step);
+            assert!((g.time.unwrap() - f.time.unwrap()).abs() < 1e-4, "{:?} {:?}", g.time, f.time);
+            match (f.cell, g.cell) {
+                // Lengths and angles describe the cell up to a rotation: compare those.
+                (Some(a), Some(b)) => {
+                    let shape = |c: [[f32; 3]; 3]| {
+                        let d = |u: [f32; 3], v: [f32; 3]| u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+                        [d(c[0], c[0]), d(c[1], c[1]), d(c[2], c[2]), d(c[0], c[1]), d(c[0], c[2]), d(c[1], c[2])]
+                    };
+                    let (sa, sb) = (shape(a), shape(b));
+                    for k in 0..6 {
+                        assert!((sa[k] - sb[k]).abs() < 1e-3 * sa[k].abs().max(1.0), "{a:?} vs {b:?}");
+                    }
+                }
+                (None, None) => {}
+                other => panic!("cell mismatch {other:?}"),
+            }
+        }
+        assert_eq!(frame(&r, 0).cell.is_some(), with_cell);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A big-endian CHARMM DCD with a unit cell given as angles in degrees, written by hand.
+#[test]
+fn big_endian_dcd_written_by_hand() {
+    let dir = temp_dir("dcd-be");
+    let path = dir.join("be.dcd");
+    let n = 3usize;
+    let frames = [
+        [[1.0f32, 2.0, 3.0], [4.0, 5.5, -6.0], [7.25, 8.0, 9.0]],
+        [[1.5f32, 2.5, 3.5], [4.5, 6.0, -6.5], [7.75, 8.5, 9.5]],
+    ];
+    let mut b = Vec::new();
+    let int = |b: &mut Vec<u8>, v: i32| b.extend_from_slice(&v.to_be_bytes());
+    int(&mut b, 84);
+    b.extend_from_slice(b"CORD");
+    let mut icntrl = [0i32; 20];
+    icntrl[0] = 2; // NSET
+    icntrl[1] = 100; // ISTART
+    icntrl[2] = 50; // NSAVC
+    icntrl[10] = 1; // unit cell
+    icntrl[19] = 24; // CHARMM version
+    for (k, v) in icntrl.iter().enumerate() {
+        if k == 9 {
+            b.extend_from_slice(&0.5f32.to_be_bytes()); // DELTA
+        } else {
+            int(&mut b, *v);
+        }
+    }
+    int(&mut b, 84);
+    int(&mut b, 84);
+    int(&mut b, 1);
+    b.extend_from_slice(&[b'T'; 80]);
+    int(&mut b, 84);
+    int(&mut b, 4);
+    int(&mut b, n as i32);
+    int(&mut b, 4);
+    for f in &frames {
+        int(&mut b, 48);
+        for v in [20.0f64, 90.0, 30.0, 90.0, 90.0, 40.0] {
+            b.extend_from_slice(&v.to_be_bytes());
+        }
+        int(&mut b, 48);
+        for k in 0..3 {
+            int(&mut b, 4 * n as i32);
+            for p in f {
+                b.extend_from_slice(&p[k].to_be_bytes());
+            }
+            int(&mut b, 4 * n as i32);
+        }
+    }
+    std::fs::write(&path, &b).unwrap();
+    let r = DcdReader::open(&path).unwrap();
+    assert_eq!(r.endian(), atomcast::io::binary::Endian::Big);
+    assert_eq!((r.atom_count(), r.frame_count()), (3, 2));
+    for (i, want) in frames.iter().enumerate() {
+        let f = frame(&r, i);
+        assert_eq!(f.positions, want.to_vec());
+        assert_eq!(f.step, Some(100 + 50 * i as i64));
+        assert!((f.time.unwrap() - (100.0 + 50.0 * i as f64) * 0.5 * 0.04888821).abs() < 1e-6);
+        assert_eq!(f.cell, Some([[20.0, 0.0, 0.0], [0.0, 30.0, 0.0], [0.0, 0.0, 40.0]]));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn parallel_decoding_equals_sequential() {
+    let readers: Vec<Box<dyn TrajectoryReader>> = vec![
+        Box::new(xtc(&data("adk_oplsaa.xtc"))),
+        Box::new(DcdReader::open(&data("adk_dims.dcd")).unwrap()),
+        Box::new(trr(&data("trr_test_only_10_frame_10_atoms.trr"))),
+    ];
+    for r in &readers {
+        let sequential: Vec<Frame> = (0..r.frame_count()).map(|i| frame(r.as_ref(), i)).collect();
+        // Many threads, frames in scrambled order, each thread reusing its buffers.
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(4).build().unwrap();
+        let parallel: Vec<Frame> =
+            pool.install(|| (0..r.frame_count()).into_par_iter().rev().map(|i| frame(r.as_ref(), i)).collect());
+        let parallel: Vec<Frame> = parallel.into_iter().rev().collect();
+        assert_eq!(sequential, parallel, "{}", r.path().display());
+        assert_ne!(sequential[0], sequential[sequential.len() - 1]);
+    }
+}
+
+#[test]
+fn index_cache_is_used_and_a_corrupt_one_ignored() {
+    let dir = temp_dir("cache");
+    let cache_dir = dir.join("cache");
+    let cache = IndexCache::in_dir(&cache_dir);
+    let path = dir.join("c.xtc");
+    std::fs::copy(data("adk_oplsaa.xtc"), &path).unwrap();
+    let fresh = XtcReader::open_with(&path, &cache, false).unwrap();
+    let cached_files: Vec<_> = std::fs::read_dir(&cache_dir).unwrap().map(|e| e.unwrap().path()).collect();
+    assert_eq!(cached_files.len(), 1, "{cached_files:?}");
+    let again = XtcReader::open_with(&path, &cache, false).unwrap();
+    assert_eq!(again.offsets(), fresh.offsets());
+    assert_eq!(frame(&again, 9), frame(&fresh, 9));
+
+    // A cache file whose offsets lie (checksum recomputed would be needed to fool it; here we just
+    // scribble) is ignored, and the reader rescans.
+    let cache_file = &cached_files[0];
+    let mut bytes = std::fs::read(cache_file).unwrap();
+    let n = bytes.len();
+    for b in &mut bytes[n - 40..n - 8] {
+        *b = 0x5a;
+    }
+    std::fs::write(cache_file, &bytes).unwrap();
+    let scribbled = XtcReader::open_with(&path, &cache, false).unwrap();
+    assert_eq!(scribbled.offsets(), fresh.offsets());
+    std::fs::write(cache_file, b"garbage").unwrap();
+    assert_eq!(XtcReader::open_with(&path, &cache, false).unwrap().offsets(), fresh.offsets());
+
+    // A cache folder that cannot be written is not an error.
+    let blocked = dir.join("not-a-folder");
+    std::fs::write(&blocked, b"x").unwrap();
+    let r = XtcReader::open_with(&path, &IndexCache::in_dir(&blocked.join("index")), false).unwrap();
+    assert_eq!(r.frame_count(), 10);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn quick_open_indexes_frame_zero_then_refresh_the_rest() {
+    let path = data("adk_oplsaa.xtc");
+    let full = xtc(&path);
+    let mut quick = XtcReader::open_with(&path, &IndexCache::disabled(), true).unwrap();
+    assert_eq!(quick.frame_count(), 1);
+    assert!(!quick.index_complete());
+    assert_eq!(frame(&quick, 0), frame(&full, 0));
+    assert_eq!(quick.refresh().unwrap(), 10);
+    assert!(quick.index_complete());
+    assert_eq!(quick.offsets(), full.offsets());
+    assert_eq!(frame(&quick, 9), frame(&full, 9));
+
+    let mut t =
+        TrrReader::open_with(&data("trr_test_only_10_frame_10_atoms.trr"), &IndexCache::disabled(), true).unwrap();
+    assert_eq!(t.frame_count(), 1);
+    assert_eq!(t.refresh().unwrap(), 10);
+}

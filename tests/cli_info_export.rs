@@ -1,0 +1,194 @@
+//! `atomcast info` and `atomcast export`, run as the binary on real and malformed files: exit codes,
+//! `error: … (<path>:<line>)` on stderr, the JSON fields, and export → re-read round trips.
+
+#![allow(clippy::unwrap_used)] // helpers outside #[test] functions unwrap too
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use atomcast::io::{self, Frame};
+
+fn data(name: &str) -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data")).join(name)
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("atomcast-cli-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn atomcast(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_atomcast")).args(args).output().unwrap()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let out = atomcast(args);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn info_text_reports_atoms_frames_and_cell() {
+    let out = atomcast(&["info", s(&data("adk_oplsaa.gro"))]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("47,681"), "{text}");
+    assert!(text.contains("GRO"), "{text}");
+    assert!(text.contains("80.017"), "{text}");
+    assert!(text.contains("60.00°"), "{text}");
+}
+
+#[test]
+fn info_json_fields_on_a_pdb() {
+    let path = data("1hvr.pdb");
+    let v = json(&["info", s(&path), "--json"]);
+    assert_eq!(v["atoms"], 1890);
+    assert_eq!(v["frames"], 1);
+    assert_eq!(v["format"], "PDB");
+    assert!(v["warnings"].as_array().unwrap().is_empty());
+    // Element counts, read here from columns 77–78.
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut want = std::collections::BTreeMap::new();
+    for l in text.lines().filter(|l| l.starts_with("ATOM") || l.starts_with("HETATM")) {
+        *want.entry(l[76..78].trim().to_string()).or_insert(0u64) += 1;
+    }
+    let got: std::collections::BTreeMap<String, u64> =
+        v["elements"].as_object().unwrap().iter().map(|(k, n)| (k.to_ascii_uppercase(), n.as_u64().unwrap())).collect();
+    assert_eq!(got, want);
+    let lengths: Vec<f64> = v["cell"]["lengths"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let angles: Vec<f64> = v["cell"]["angles"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    for (g, w) in lengths.iter().chain(&angles).zip([62.8, 62.8, 83.5, 90.0, 90.0, 120.0]) {
+        assert!((g - w).abs() < 1e-3, "{lengths:?} {angles:?}");
+    }
+    // The bounding box of frame 0, against the reader.
+    let r = io::open_trajectory(&path).unwrap();
+    let mut f = Frame::default();
+    r.read_frame(0, &mut f).unwrap();
+    let (lo, hi) = f.bounding_box().unwrap();
+    for k in 0..3 {
+        assert!((v["bbox"]["min"][k].as_f64().unwrap() - f64::from(lo[k])).abs() < 1e-4);
+        assert!((v["bbox"]["max"][k].as_f64().unwrap() - f64::from(hi[k])).abs() < 1e-4);
+    }
+    assert!(v["time"].is_null());
+}
+
+#[test]
+fn info_json_time_range_and_topology_plus_trajectory() {
+    let d = temp_dir("time");
+    let gro = d.join("t.gro");
+    let one = "    1SOL     OW    1   0.230   0.628   0.113\n    1SOL    HW1    2   0.137   0.626   0.150\n";
+    std::fs::write(
+        &gro,
+        format!("w t= 1.5\n    2\n{one} 1 1 1\nw t= 2.5 step= 10\n    2\n{one} 1 1 1\nw t= 4\n    2\n{one} 1 1 1\n"),
+    )
+    .unwrap();
+    let v = json(&["info", "--json", s(&gro)]);
+    assert_eq!(v["frames"], 3);
+    assert_eq!(v["time"]["first"], 1.5);
+    assert_eq!(v["time"]["last"], 4.0);
+    assert_eq!(v["elements"]["O"], 1);
+    assert_eq!(v["elements"]["H"], 1);
+    // Topology then trajectory, and --top.
+    let xyz = data("2r9r-1b.xyz");
+    let v = json(&["info", "--json", s(&xyz), s(&xyz)]);
+    assert_eq!((v["atoms"].as_u64(), v["frames"].as_u64()), (Some(1284), Some(10)));
+    let v = json(&["info", "--json", "--top", s(&xyz), s(&xyz)]);
+    assert_eq!(v["frames"], 10);
+    let out = atomcast(&["info", "--top", s(&xyz), s(&xyz), s(&xyz)]);
+    assert!(!out.status.success());
+    // Atom counts that differ are refused.
+    let out = atomcast(&["info", s(&gro), s(&xyz)]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("atom counts differ"));
+}
+
+#[test]
+fn info_on_malformed_files_exits_1_naming_file_and_line() {
+    for name in ["bad/missing_atomname.gro", "bad/empty_atom.gro"] {
+        let p = data(name);
+        let out = atomcast(&["info", s(&p)]);
+        assert_eq!(out.status.code(), Some(1), "{name}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert!(err.starts_with("error: "), "{err}");
+        assert!(err.trim_end().ends_with(&format!("({}:3)", p.display())), "{err}");
+    }
+    let d = temp_dir("bad");
+    let p = d.join("nan.xyz");
+    std::fs::write(&p, "2\nc\nH 0 0 0\nH 0 NaN 0\n").unwrap();
+    let out = atomcast(&["info", "--json", s(&p)]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains(&format!("{}:4)", p.display())));
+    let out = atomcast(&["info", s(&d.join("does-not-exist.xyz"))]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("does-not-exist.xyz"));
+}
+
+#[test]
+fn info_reports_a_damaged_tail_as_a_warning() {
+    let d = temp_dir("tail");
+    let p = d.join("cut.xyz");
+    let bytes = std::fs::read(data("2r9r-1b.xyz")).unwrap();
+    std::fs::write(&p, &bytes[..bytes.len() - 1000]).unwrap();
+    let v = json(&["info", "--json", s(&p)]);
+    assert_eq!(v["frames"], 9);
+    let w = v["warnings"].as_array().unwrap();
+    assert_eq!(w.len(), 1);
+    assert!(w[0].as_str().unwrap().contains(&format!("{}:{}", p.display(), 9 * 1286 + 1)), "{w:?}");
+}
+
+#[test]
+fn export_selected_frames_round_trip() {
+    let d = temp_dir("export");
+    let src = data("nmr_neopetrosiamide.pdb");
+    let out_path = d.join("nmr.xyz");
+    let out = atomcast(&["export", s(&src), "--frames", "2:10:3", "-o", s(&out_path)]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let original = io::open_system(None, &src).unwrap();
+    let back = io::open_system(None, &out_path).unwrap();
+    assert_eq!(back.trajectory.frame_count(), 3);
+    assert_eq!(back.trajectory.atom_count(), 392);
+    let elements = |t: &io::Topology| t.atoms.iter().map(|a| a.element).collect::<Vec<_>>();
+    assert_eq!(elements(&back.topology), elements(&original.topology));
+    for (k, i) in [2usize, 5, 8].into_iter().enumerate() {
+        let (mut a, mut b) = (Frame::default(), Frame::default());
+        original.trajectory.read_frame(i, &mut a).unwrap();
+        back.trajectory.read_frame(k, &mut b).unwrap();
+        for (p, q) in a.positions.iter().zip(&b.positions) {
+            for c in 0..3 {
+                assert!((p[c] - q[c]).abs() < 1e-4, "frame {i}: {p:?} vs {q:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn export_keeps_the_cell_and_can_write_gro() {
+    let d = temp_dir("export-cell");
+    let src = data("adk_oplsaa.gro");
+    let xyz = d.join("adk.xyz");
+    assert!(atomcast(&["export", s(&src), "-o", s(&xyz)]).status.success());
+    let (a, b) = (io::open_trajectory(&src).unwrap(), io::open_trajectory(&xyz).unwrap());
+    let (mut fa, mut fb) = (Frame::default(), Frame::default());
+    a.read_frame(0, &mut fa).unwrap();
+    b.read_frame(0, &mut fb).unwrap();
+    assert_eq!(fa.cell, fb.cell);
+    assert!(fa.positions.iter().zip(&fb.positions).all(|(p, q)| (0..3).all(|c| (p[c] - q[c]).abs() < 1e-4)));
+    let gro = d.join("back.gro");
+    assert!(atomcast(&["export", s(&xyz), "-o", s(&gro)]).status.success());
+    let g = io::open_trajectory(&gro).unwrap();
+    let mut fg = Frame::default();
+    g.read_frame(0, &mut fg).unwrap();
+    assert!(fa.positions.iter().zip(&fg.positions).all(|(p, q)| (0..3).all(|c| (p[c] - q[c]).abs() < 5.01e-3)));
+    // Nothing selected, and a malformed input: exit 1.
+    let out = atomcast(&["export", s(&src), "--frames", "5:", "-o", s(&d.join("none.xyz"))]);
+    assert_eq!(out.status.code(), Some(1));
+    let bad = data("bad/empty_atom.gro");
+    let out = atomcast(&["export", s(&bad), "-o", s(&d.join("bad.xyz"))]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains(&format!("({}:3)", bad.display())));
+}

@@ -1,0 +1,304 @@
+//! Damaged binary trajectories, made by the test from real files in a temp folder: truncations at many
+//! offsets, noise inside XTC compressed data, and headers that lie about counts and sizes. The readers
+//! must keep every complete frame, warn with a byte offset, refuse what cannot be read, and never panic.
+
+#![allow(clippy::unwrap_used)] // helpers outside #[test] functions unwrap too
+
+use std::path::{Path, PathBuf};
+
+use atomcast::io::dcd::DcdReader;
+use atomcast::io::index_cache::IndexCache;
+use atomcast::io::trr::TrrReader;
+use atomcast::io::xtc::XtcReader;
+use atomcast::io::{Frame, TrajectoryReader};
+
+fn data(name: &str) -> PathBuf {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/")).join(name)
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("atomcast-damaged-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn open_xtc(p: &Path) -> atomcast::io::Result<XtcReader> {
+    XtcReader::open_with(p, &IndexCache::disabled(), false)
+}
+
+fn open_trr(p: &Path) -> atomcast::io::Result<TrrReader> {
+    TrrReader::open_with(p, &IndexCache::disabled(), false)
+}
+
+fn all_frames(r: &dyn TrajectoryReader) -> Vec<Frame> {
+    (0..r.frame_count())
+        .map(|i| {
+            let mut f = Frame::default();
+            r.read_frame(i, &mut f).unwrap();
+            f
+        })
+        .collect()
+}
+
+/// Cut `bytes` at each of `cuts`, open the copy, and check it against `ends` (the end offset of every
+/// frame of the intact file): every complete frame kept and equal, a warning naming the byte offset
+/// of the cut frame whenever the cut is inside a frame, an error when not even frame 0 is complete.
+fn check_truncations(
+    name: &str,
+    bytes: &[u8],
+    ends: &[u64],
+    header_end: u64,
+    intact: &[Frame],
+    cuts: impl Iterator<Item = usize>,
+    open: &dyn Fn(&Path) -> atomcast::io::Result<Box<dyn TrajectoryReader>>,
+) {
+    let dir = temp_dir(name);
+    let path = dir.join(name);
+    let mut checked = 0;
+    for cut in cuts {
+        std::fs::write(&path, &bytes[..cut]).unwrap();
+        let complete = ends.iter().filter(|&&e| e <= cut as u64).count();
+        match open(&path) {
+            Ok(r) => {
+                assert!(cut as u64 >= header_end, "cut {cut}: opened without a header");
+                assert_eq!(r.frame_count(), complete, "cut {cut}");
+                assert_eq!(all_frames(r.as_ref()), intact[..complete], "cut {cut}");
+                let on_boundary = cut as u64 == header_end || ends.contains(&(cut as u64));
+                if !on_boundary {
+                    let start = if complete == 0 { header_end } else { ends[complete - 1] };
+                    let needle = format!("byte {start}");
+                    assert!(
+                        r.warnings().iter().any(|w| w.contains(&needle) && w.contains("incomplete")),
+                        "cut {cut}: no warning naming {needle}: {:?}",
+                        r.warnings()
+                    );
+                }
+            }
+            Err(e) => {
+                assert!(complete == 0, "cut {cut}: {complete} complete frames refused: {e}");
+                let msg = e.to_string();
+                assert!(msg.contains(name), "cut {cut}: error does not name the file: {msg}");
+            }
+        }
+        checked += 1;
+    }
+    assert!(checked > 10);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn truncated_xtc_keeps_every_complete_frame() {
+    let src = data("adk_oplsaa.xtc");
+    let bytes = std::fs::read(&src).unwrap();
+    let full = open_xtc(&src).unwrap();
+    let intact = all_frames(&full);
+    let mut ends: Vec<u64> = full.offsets()[1..].to_vec();
+    ends.push(bytes.len() as u64);
+    let step = bytes.len() / 37;
+    let mut cuts: Vec<usize> = (1..bytes.len()).step_by(step).collect();
+    // Around every frame boundary, and inside the first header.
+    for &e in &ends {
+        let e = e as usize;
+        cuts.extend([e - 1, e, e + 1, e + 50].into_iter().filter(|&c| c > 0 && c < bytes.len()));
+    }
+    cuts.extend([4, 55, 56, 60, 91, 92, 93]);
+    check_truncations("cut.xtc", &bytes, &ends, 0, &intact, cuts.into_iter(), &|p| {
+        open_xtc(p).map(|r| Box::new(r) as Box<dyn TrajectoryReader>)
+    });
+}
+
+#[test]
+fn truncated_trr_keeps_every_complete_frame() {
+    let src = data("trr_test_only_10_frame_10_atoms.trr");
+    let bytes = std::fs::read(&src).unwrap();
+    let intact = all_frames(&open_trr(&src).unwrap());
+    // Every frame of this file is 84 + 36 + 3 × 120 = 480 bytes (header, box, x, v, f).
+    let ends: Vec<u64> = (1..=10).map(|i| 480 * i).collect();
+    assert_eq!(bytes.len(), 4800);
+    check_truncations("cut.trr", &bytes, &ends, 0, &intact, (1..bytes.len()).step_by(13), &|p| {
+        open_trr(p).map(|r| Box::new(r) as Box<dyn TrajectoryReader>)
+    });
+}
+
+#[test]
+fn truncated_dcd_keeps_every_complete_frame() {
+    let src = data("adk_dims.dcd");
+    let bytes = std::fs::read(&src).unwrap();
+    let intact = all_frames(&DcdReader::open(&src).unwrap());
+    // Header 92 bytes, a title of 3 lines (8 + 4 + 240), the atom count (12); frames 3 × (8 + 4 × 3341).
+    let header_end = 92 + 252 + 12;
+    let frame_len = 3 * (8 + 4 * 3341);
+    assert_eq!(bytes.len() as u64, header_end + 98 * frame_len);
+    let ends: Vec<u64> = (1..=98).map(|i| header_end + i * frame_len).collect();
+    let mut cuts: Vec<usize> = (1..bytes.len()).step_by(bytes.len() / 41).collect();
+    cuts.extend([91, 92, 200, 355, 356, 357, ends[0] as usize, ends[0] as usize + 1, ends[50] as usize - 1]);
+    check_truncations("cut.dcd", &bytes, &ends, header_end, &intact, cuts.into_iter(), &|p| {
+        DcdReader::open(p).map(|r| Box::new(r) as Box<dyn TrajectoryReader>)
+    });
+    // A cut exactly between frames still disagrees with the header's frame count: said.
+    let dir = temp_dir("dcd-boundary");
+    let p = dir.join("b.dcd");
+    std::fs::write(&p, &bytes[..ends[9] as usize]).unwrap();
+    let r = DcdReader::open(&p).unwrap();
+    assert_eq!(r.frame_count(), 10);
+    assert!(r.warnings().iter().any(|w| w.contains("10 complete frames")), "{:?}", r.warnings());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// xorshift64: deterministic noise.
+fn noise(seed: u64, n: usize) -> Vec<u8> {
+    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    (0..n)
+        .map(|_| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 24) as u8
+        })
+        .collect()
+}
+
+#[test]
+fn noise_in_xtc_compressed_data_is_an_error_for_that_frame_only() {
+    let src = data("adk_oplsaa.xtc");
+    let bytes = std::fs::read(&src).unwrap();
+    let full = open_xtc(&src).unwrap();
+    let intact = all_frames(&full);
+    let offsets = full.offsets().to_vec();
+    let dir = temp_dir("noise");
+    let path = dir.join("noisy.xtc");
+    let damaged = 5;
+    let at = offsets[damaged] as usize;
+    let frame_len = offsets[damaged + 1] as usize - at;
+    let mut errors = 0;
+    for seed in 0..40u64 {
+        // Noise of various lengths at various places inside the compressed bytes (they start at 92).
+        // XTC has no checksum: a single changed bit inside one coordinate's bits is undetectable by
+        // any reader, so the noise is long enough to scramble the run-length structure.
+        let len = [64usize, 256, 1000, 5000, 20_000][seed as usize % 5];
+        let start = at + 92 + (seed as usize * 7919) % (frame_len - 92 - len);
+        let mut copy = bytes.clone();
+        copy[start..start + len].copy_from_slice(&noise(seed, len));
+        if copy == bytes {
+            continue;
+        }
+        std::fs::write(&path, &copy).unwrap();
+        let r = open_xtc(&path).unwrap();
+        assert_eq!(r.frame_count(), 10, "seed {seed}");
+        for (i, want) in intact.iter().enumerate().take(damaged) {
+            let mut f = Frame::default();
+            r.read_frame(i, &mut f).unwrap();
+            assert_eq!(&f, want, "seed {seed}, frame {i}");
+        }
+        let mut f = Frame::default();
+        let Err(e) = r.read_frame(damaged, &mut f) else {
+            println!("seed {seed} len {len} start {}: damage not detected", start - at);
+            continue;
+        };
+        let msg = e.to_string();
+        assert!(msg.contains(&format!("byte {at}")) && msg.contains("noisy.xtc"), "seed {seed}: {msg}");
+        errors += 1;
+        // Later frames are intact, and still read.
+        let mut g = Frame::default();
+        r.read_frame(damaged + 1, &mut g).unwrap();
+        assert_eq!(g, intact[damaged + 1]);
+    }
+    assert_eq!(errors, 40);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn patched(name: &str, src: &[u8], patches: &[(usize, [u8; 4])]) -> PathBuf {
+    let dir = temp_dir(&format!("lie-{name}"));
+    let path = dir.join(name);
+    let mut b = src.to_vec();
+    for (at, v) in patches {
+        b[*at..*at + 4].copy_from_slice(v);
+    }
+    std::fs::write(&path, &b).unwrap();
+    path
+}
+
+fn assert_refused(r: atomcast::io::Result<impl TrajectoryReader>, wants: &[&str]) {
+    let msg = match r {
+        Ok(r) => panic!("opened with {} atoms, {} frames", r.atom_count(), r.frame_count()),
+        Err(e) => e.to_string(),
+    };
+    assert!(msg.contains("byte "), "{msg}");
+    for w in wants {
+        assert!(msg.contains(w), "{msg} lacks {w}");
+    }
+}
+
+#[test]
+fn lying_xtc_headers_are_refused_before_allocating() {
+    let src = std::fs::read(data("xtc_test_only_10_frame_10_atoms.xtc")).unwrap();
+    let huge = (i32::MAX).to_be_bytes();
+    let p = patched("huge.xtc", &src, &[(4, huge), (52, huge)]);
+    assert_refused(open_xtc(&p), &["huge.xtc"]);
+    let neg = (-5i32).to_be_bytes();
+    let p = patched("neg.xtc", &src, &[(4, neg), (52, neg)]);
+    assert_refused(open_xtc(&p), &["negative atom count -5", "byte 4"]);
+    // The two atom counts disagree.
+    let p = patched("two.xtc", &src, &[(4, 11i32.to_be_bytes())]);
+    assert_refused(open_xtc(&p), &["byte 52"]);
+    // A compressed byte count beyond the file.
+    let p = patched("nbytes.xtc", &src, &[(88, 0x7fff_fff0u32.to_be_bytes())]);
+    assert_refused(open_xtc(&p), &["byte 0"]);
+    // Millions of atoms in a few compressed bytes.
+    let many = 50_000_000i32.to_be_bytes();
+    let p = patched("many.xtc", &src, &[(4, many), (52, many)]);
+    assert_refused(open_xtc(&p), &["cannot be held", "byte 88"]);
+}
+
+#[test]
+fn lying_trr_headers_are_refused_before_allocating() {
+    let src = std::fs::read(data("trr_test_only_10_frame_10_atoms.trr")).unwrap();
+    // natoms is the 11th count after magic + 2 ints + 12 string bytes: byte 24 + 40 = 64.
+    let p = patched("huge.trr", &src, &[(64, i32::MAX.to_be_bytes())]);
+    assert_refused(open_trr(&p), &["huge.trr", "disagree"]);
+    let p = patched("neg.trr", &src, &[(64, (-1i32).to_be_bytes())]);
+    assert_refused(open_trr(&p), &["negative"]);
+    // A consistent but enormous frame: sizes and atoms scaled together, far past the file's end.
+    let n = 100_000_000i32;
+    let p = patched(
+        "big.trr",
+        &src,
+        &[(52, (n * 12).to_be_bytes()), (56, 0i32.to_be_bytes()), (60, 0i32.to_be_bytes()), (64, n.to_be_bytes())],
+    );
+    assert_refused(open_trr(&p), &["no complete frame"]);
+}
+
+#[test]
+fn lying_and_unsupported_dcd_headers_are_refused() {
+    let src = std::fs::read(data("adk_dims.dcd")).unwrap();
+    let natoms_at = 92 + 252 + 4;
+    let p = patched("huge.dcd", &src, &[(natoms_at, i32::MAX.to_le_bytes())]);
+    assert_refused(DcdReader::open(&p), &["huge.dcd", "2147483647 atoms"]);
+    let p = patched("neg.dcd", &src, &[(natoms_at, (-3i32).to_le_bytes())]);
+    assert_refused(DcdReader::open(&p), &["invalid atom count -3"]);
+    // An absurd title block size.
+    let p = patched("title.dcd", &src, &[(92, 0x7fff_0000i32.to_le_bytes())]);
+    assert_refused(DcdReader::open(&p), &["title record", "byte 92"]);
+    // Title start and end markers disagree.
+    let p = patched("mark.dcd", &src, &[(92, 84i32.to_le_bytes())]);
+    assert_refused(DcdReader::open(&p), &["title record ends"]);
+    // Fixed atoms (NAMNF) are not supported, and say so.
+    let p = patched("fixed.dcd", &src, &[(40, 100i32.to_le_bytes())]);
+    assert_refused(DcdReader::open(&p), &["fixed atoms", "not supported"]);
+    // A header that announces a unit cell the frames do not have.
+    let p = patched("cell.dcd", &src, &[(48, 1i32.to_le_bytes())]);
+    assert_refused(DcdReader::open(&p), &["unit-cell record"]);
+    // 64-bit record markers.
+    let mut b64 = Vec::new();
+    b64.extend_from_slice(&84u64.to_le_bytes());
+    b64.extend_from_slice(b"CORD");
+    b64.extend_from_slice(&[0u8; 200]);
+    let dir = temp_dir("dcd64");
+    let p = dir.join("m64.dcd");
+    std::fs::write(&p, &b64).unwrap();
+    assert_refused(DcdReader::open(&p), &["64-bit record markers", "not supported"]);
+    // Not a DCD at all.
+    std::fs::write(&p, [7u8; 300]).unwrap();
+    assert_refused(DcdReader::open(&p), &["not a DCD"]);
+}

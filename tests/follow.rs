@@ -1,0 +1,164 @@
+//! Following a trajectory that is still being written: frames appended after opening are picked up by
+//! `refresh`, which scans only from the end of the last indexed frame; a half-written frame is not
+//! counted until it is complete.
+
+#![allow(clippy::unwrap_used)] // helpers outside #[test] functions unwrap too
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use atomcast::io::dcd::{DcdReader, DcdWriter};
+use atomcast::io::index_cache::IndexCache;
+use atomcast::io::trr::{TrrReader, TrrWriter};
+use atomcast::io::xtc::{XtcReader, XtcWriter};
+use atomcast::io::{Frame, TrajectoryReader};
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("atomcast-follow-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn frames(n: usize, count: usize) -> Vec<Frame> {
+    (0..count)
+        .map(|i| Frame {
+            positions: (0..n)
+                .map(|a| {
+                    let a = a as f32;
+                    [a * 1.5 + i as f32, (a * 0.7).sin() * 20.0, 30.0 - a * 0.25 - i as f32 * 0.5]
+                })
+                .collect(),
+            cell: Some([[40.0, 0.0, 0.0], [0.0, 41.0, 0.0], [0.0, 0.0, 42.0]]),
+            time: Some(i as f64),
+            step: Some(10 * i as i64),
+        })
+        .collect()
+}
+
+fn read(r: &dyn TrajectoryReader, i: usize) -> Frame {
+    let mut f = Frame::default();
+    r.read_frame(i, &mut f).unwrap();
+    f
+}
+
+fn close(a: &Frame, b: &Frame, tol: f32) -> bool {
+    a.step == b.step
+        && a.positions.len() == b.positions.len()
+        && a.positions.iter().zip(&b.positions).all(|(p, q)| (0..3).all(|k| (p[k] - q[k]).abs() <= tol))
+}
+
+/// Writer-agnostic driver: `write(i)` appends frame i through a live writer and flushes.
+fn follow(
+    name: &str,
+    path: &Path,
+    want: &[Frame],
+    tol: f32,
+    mut write: impl FnMut(usize),
+    open: impl Fn(&Path) -> Box<dyn TrajectoryReader>,
+) {
+    for i in 0..3 {
+        write(i);
+    }
+    let mut r = open(path);
+    assert_eq!(r.frame_count(), 3, "{name}");
+
+    // Two more frames, then half of a third, as a simulation writes them.
+    write(3);
+    write(4);
+    let complete = std::fs::read(path).unwrap();
+    write(5);
+    let with_sixth = std::fs::read(path).unwrap();
+    let sixth = &with_sixth[complete.len()..];
+    std::fs::write(path, &complete).unwrap();
+    let mut f = std::fs::OpenOptions::new().append(true).open(path).unwrap();
+    f.write_all(&sixth[..sixth.len() / 2]).unwrap();
+    f.flush().unwrap();
+
+    // Prove that refresh does not reread what it indexed: scribble over frame 0's first bytes
+    // (DCD: inside frame 0's coordinates, after the header); refresh must not notice.
+    let scribble_at = if name == "dcd" { complete.len() - 5 * (sixth.len()) + 8 } else { 0 };
+    let mut bytes = std::fs::read(path).unwrap();
+    let saved: Vec<u8> = bytes[scribble_at..scribble_at + 4].to_vec();
+    bytes[scribble_at..scribble_at + 4].copy_from_slice(&[0xde, 0xad, 0xbe, 0xef]);
+    std::fs::write(path, &bytes).unwrap();
+
+    assert_eq!(r.refresh().unwrap(), 5, "{name}: the half-written frame must not count");
+    assert_eq!(r.frame_count(), 5);
+    assert!(r.warnings().iter().any(|w| w.contains("incomplete")), "{name}: {:?}", r.warnings());
+    for (i, w) in want.iter().enumerate().take(5).skip(1) {
+        assert!(close(&read(r.as_ref(), i), w, tol), "{name}: frame {i}");
+    }
+
+    // The rest of the frame arrives; frame 0 is put back.
+    bytes = with_sixth.clone();
+    bytes[scribble_at..scribble_at + 4].copy_from_slice(&saved);
+    std::fs::write(path, &bytes).unwrap();
+    assert_eq!(r.refresh().unwrap(), 6, "{name}");
+    assert!(r.warnings().iter().all(|w| !w.contains("incomplete")), "{name}: {:?}", r.warnings());
+    for (i, w) in want.iter().enumerate().take(6) {
+        assert!(close(&read(r.as_ref(), i), w, tol), "{name}: frame {i}");
+    }
+    // Nothing new: the count stays.
+    assert_eq!(r.refresh().unwrap(), 6);
+}
+
+#[test]
+fn follow_xtc() {
+    let dir = temp_dir("xtc");
+    let path = dir.join("run.xtc");
+    let want = frames(120, 6);
+    let mut w = XtcWriter::create(&path).unwrap();
+    follow(
+        "xtc",
+        &path,
+        &want,
+        0.0051,
+        |i| {
+            w.write_frame(&want[i]).unwrap();
+            w.flush().unwrap();
+        },
+        |p| Box::new(XtcReader::open_with(p, &IndexCache::disabled(), false).unwrap()),
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn follow_trr() {
+    let dir = temp_dir("trr");
+    let path = dir.join("run.trr");
+    let want = frames(50, 6);
+    let mut w = TrrWriter::create(&path).unwrap();
+    follow(
+        "trr",
+        &path,
+        &want,
+        1e-4,
+        |i| {
+            w.write_frame(&want[i]).unwrap();
+            w.flush().unwrap();
+        },
+        |p| Box::new(TrrReader::open_with(p, &IndexCache::disabled(), false).unwrap()),
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn follow_dcd() {
+    let dir = temp_dir("dcd");
+    let path = dir.join("run.dcd");
+    let want = frames(40, 6);
+    let mut w = DcdWriter::create(&path, 40, true).unwrap();
+    follow(
+        "dcd",
+        &path,
+        &want,
+        0.0,
+        |i| {
+            w.write_frame(&want[i]).unwrap();
+            w.flush().unwrap();
+        },
+        |p| Box::new(DcdReader::open(p).unwrap()),
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,0 +1,318 @@
+//! Tests of the synthetic systems: the melting Lennard-Jones droplet (determinism, energy, melting,
+//! checked against sums computed here), tiling (counts, exact translates), random boxes, and files
+//! written by `generate::write_trajectory` read back through `io::open_system`.
+
+#![allow(clippy::unwrap_used)] // helpers outside #[test] functions unwrap too: a failure is a test failure
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use atomcast::generate::{
+    self, ARGON_SIGMA, Droplet, DropletParams, RandomBox, lj_droplet, random_box, tile_counts, tiled,
+};
+use atomcast::io::{self, Frame, Topology};
+
+/// The bundled sample's droplet, simulated once for all tests.
+fn droplet() -> &'static Droplet {
+    static D: OnceLock<Droplet> = OnceLock::new();
+    D.get_or_init(|| lj_droplet(&DropletParams::default()))
+}
+
+fn small_params(seed: u64) -> DropletParams {
+    DropletParams { atoms: 300, frames: 12, steps_per_frame: 20, constant_energy_frames: 5, seed, ..Default::default() }
+}
+
+fn centre_of_mass(f: &Frame) -> [f64; 3] {
+    let n = f.positions.len() as f64;
+    let mut c = [0.0; 3];
+    for p in &f.positions {
+        for k in 0..3 {
+            c[k] += f64::from(p[k]) / n;
+        }
+    }
+    c
+}
+
+/// Mean-square displacement from frame `a` to frame `b` about their centres of mass, in σ².
+fn msd(a: &Frame, b: &Frame) -> f64 {
+    let (ca, cb) = (centre_of_mass(a), centre_of_mass(b));
+    let sum: f64 = a
+        .positions
+        .iter()
+        .zip(&b.positions)
+        .map(|(p, q)| (0..3).map(|k| ((f64::from(q[k]) - cb[k]) - (f64::from(p[k]) - ca[k])).powi(2)).sum::<f64>())
+        .sum();
+    sum / a.positions.len() as f64 / (ARGON_SIGMA * ARGON_SIGMA)
+}
+
+/// Lennard-Jones energy per atom of a frame, in ε, by a plain double loop over all pairs: 4(r⁻¹² − r⁻⁶)
+/// truncated at 2.5 σ and shifted to zero there.
+fn lj_energy_per_atom(f: &Frame) -> f64 {
+    let s: Vec<[f64; 3]> = f.positions.iter().map(|p| p.map(|x| f64::from(x) / ARGON_SIGMA)).collect();
+    let v = |r2: f64| 4.0 * (r2.powi(-6) - r2.powi(-3));
+    let rc2 = 2.5f64 * 2.5;
+    let mut total = 0.0;
+    for i in 0..s.len() {
+        for j in i + 1..s.len() {
+            let r2: f64 = (0..3).map(|k| (s[i][k] - s[j][k]).powi(2)).sum();
+            if r2 < rc2 {
+                total += v(r2) - v(rc2);
+            }
+        }
+    }
+    total / s.len() as f64
+}
+
+/// Fraction of atoms with exactly 12 neighbours closer than 1.35 σ (between the fcc first shell at
+/// 1.09 σ and the second at 1.54 σ): high in the crystal's interior, low in a liquid.
+fn twelve_coordinated(f: &Frame) -> f64 {
+    let cut2 = (1.35 * ARGON_SIGMA).powi(2);
+    let p = &f.positions;
+    let mut count = vec![0usize; p.len()];
+    for i in 0..p.len() {
+        for j in i + 1..p.len() {
+            let r2: f64 = (0..3).map(|k| (f64::from(p[i][k]) - f64::from(p[j][k])).powi(2)).sum();
+            if r2 < cut2 {
+                count[i] += 1;
+                count[j] += 1;
+            }
+        }
+    }
+    count.iter().filter(|&&c| c == 12).count() as f64 / p.len() as f64
+}
+
+#[test]
+fn droplet_is_deterministic_and_the_seed_matters() {
+    let a = lj_droplet(&small_params(5));
+    let b = lj_droplet(&small_params(5));
+    assert_eq!(a, b);
+    let c = lj_droplet(&small_params(6));
+    assert_eq!(a.frames[0], c.frames[0], "the starting crystal does not depend on the seed");
+    assert_ne!(a.frames.last(), c.frames.last(), "velocities do");
+    assert_eq!(a.frames.len(), 12);
+    assert_eq!(a.topology.len(), 300);
+}
+
+#[test]
+fn droplet_has_the_asked_shape_and_argon_atoms() {
+    let d = droplet();
+    let p = DropletParams::default();
+    assert_eq!(d.frames.len(), p.frames);
+    assert_eq!(d.energies.len(), p.frames);
+    assert_eq!(d.topology.len(), p.atoms);
+    assert!(d.topology.atoms.iter().all(|a| a.element == io::Element(18) && a.name == "AR"));
+    for (i, f) in d.frames.iter().enumerate() {
+        assert_eq!(f.positions.len(), p.atoms);
+        let expected = (i * p.steps_per_frame) as f64 * p.time_step * generate::ARGON_TAU_PS;
+        assert!((f.time.unwrap() - expected).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn droplet_atoms_stay_finite_and_inside_the_box() {
+    let d = droplet();
+    for f in &d.frames {
+        let side = f.cell.unwrap()[0][0];
+        for p in &f.positions {
+            assert!(p.iter().all(|x| x.is_finite() && *x > 0.0 && *x < side), "{p:?} outside 0..{side}");
+        }
+    }
+}
+
+#[test]
+fn droplet_conserves_energy_before_heating() {
+    let d = droplet();
+    let p = DropletParams::default();
+    let e0 = d.energies[0].total();
+    for e in &d.energies[..=p.constant_energy_frames] {
+        assert!(((e.total() - e0) / e0).abs() < 1e-3, "total energy {} drifted from {e0}", e.total());
+    }
+    // Kinetic energy does change (equipartition halves it), so the check above is not trivially met.
+    assert!(d.energies[p.constant_energy_frames].kinetic < 0.8 * d.energies[0].kinetic);
+    // The reported potential is the plain all-pairs sum (no wall energy yet: all atoms are inside).
+    for i in [0, p.constant_energy_frames / 2, p.constant_energy_frames] {
+        let reference = lj_energy_per_atom(&d.frames[i]);
+        let reported = d.energies[i].potential;
+        assert!(((reported - reference) / reference).abs() < 1e-5, "frame {i}: {reported} vs {reference}");
+    }
+}
+
+#[test]
+fn droplet_melts_when_heated() {
+    let d = droplet();
+    let p = DropletParams::default();
+    let first = &d.frames[0];
+    let cold = &d.frames[p.constant_energy_frames];
+    let last = d.frames.last().unwrap();
+    // A crystal only vibrates; a liquid diffuses.
+    let msd_cold = msd(first, cold);
+    let msd_hot = msd(first, last);
+    assert!(msd_cold < 0.02, "cold crystal moved {msd_cold} σ²");
+    assert!(msd_hot > 2.0, "heated droplet moved only {msd_hot} σ²");
+    // And its fcc order is lost.
+    let order_first = twelve_coordinated(first);
+    let order_cold = twelve_coordinated(cold);
+    let order_last = twelve_coordinated(last);
+    assert!(order_first > 0.6 && order_cold > 0.4, "fcc order {order_first}, {order_cold}");
+    assert!(order_last < 0.5 * order_cold, "fcc order {order_cold} → {order_last}");
+    // The thermostat heated it above argon's triple point (0.69 ε/k_B).
+    assert!(d.energies.last().unwrap().temperature > 0.7);
+}
+
+/// The tile translations computed here, independently of the library: i·a + j·b + k·c, x fastest.
+fn expected_shifts(cell: &[[f32; 3]; 3], counts: [usize; 3]) -> Vec<[f64; 3]> {
+    let mut v = Vec::new();
+    for k in 0..counts[2] {
+        for j in 0..counts[1] {
+            for i in 0..counts[0] {
+                v.push(std::array::from_fn(|d| {
+                    i as f64 * f64::from(cell[0][d])
+                        + j as f64 * f64::from(cell[1][d])
+                        + k as f64 * f64::from(cell[2][d])
+                }));
+            }
+        }
+    }
+    v
+}
+
+fn assert_exact_tiles(topology: &Topology, frame: &Frame, counts: [usize; 3]) {
+    let (t, f) = tiled(topology, frame, counts[0], counts[1], counts[2]);
+    let n = topology.len();
+    let copies = counts.iter().product::<usize>();
+    assert_eq!(t.len(), n * copies);
+    assert_eq!(f.positions.len(), n * copies);
+    let cell = frame.cell.unwrap();
+    let shifts = expected_shifts(&cell, counts);
+    for (tile, shift) in shifts.iter().enumerate() {
+        for i in 0..n {
+            let p = frame.positions[i];
+            let q = f.positions[tile * n + i];
+            for d in 0..3 {
+                // Exact up to the rounding of the sum to f32.
+                let exact = f64::from(p[d]) + shift[d];
+                let tolerance = exact.abs() * f64::from(f32::EPSILON);
+                assert!(
+                    (f64::from(q[d]) - exact).abs() <= tolerance,
+                    "tile {tile} atom {i}: {q:?} vs {p:?} + {shift:?}"
+                );
+            }
+            assert_eq!(t.atoms[tile * n + i].name, topology.atoms[i].name);
+            assert_eq!(t.atoms[tile * n + i].element, topology.atoms[i].element);
+        }
+    }
+    let tiled_cell = f.cell.unwrap();
+    for r in 0..3 {
+        for d in 0..3 {
+            assert!((tiled_cell[r][d] - cell[r][d] * counts[r] as f32).abs() <= 1e-3);
+        }
+    }
+}
+
+#[test]
+fn tiles_are_exact_translates_of_the_droplet() {
+    let d = lj_droplet(&small_params(1));
+    assert_exact_tiles(&d.topology, &d.frames[0], [3, 2, 2]);
+}
+
+#[test]
+fn adk_tiles_to_a_million_atoms() {
+    let system = io::open_system(None, &shared("adk_oplsaa.gro")).unwrap();
+    let mut frame = Frame::default();
+    system.trajectory.read_frame(0, &mut frame).unwrap();
+    assert_eq!(system.topology.len(), 47_681);
+    let counts = tile_counts(21);
+    assert_eq!(counts.iter().product::<usize>(), 21);
+    let (t, f) = tiled(&system.topology, &frame, counts[0], counts[1], counts[2]);
+    assert_eq!(t.len(), 1_001_301);
+    assert_eq!(f.positions.len(), 1_001_301);
+    // The triclinic (rhombic dodecahedron) cell is used as it is.
+    assert_exact_tiles(&system.topology, &frame, [2, 2, 1]);
+}
+
+#[test]
+fn random_box_is_reproducible_and_mixed() {
+    let a = random_box(20_000, 0.1, 3);
+    let b = random_box(20_000, 0.1, 3);
+    assert_eq!(a.base, b.base);
+    assert_eq!(a.frame(4), b.frame(4));
+    assert_ne!(a.frame(4), a.frame(5));
+    let side = (20_000f64 / 0.1).cbrt() as f32;
+    assert!((a.side - side).abs() < 1e-3);
+    assert!(a.base.iter().all(|p| p.iter().all(|x| (0.0..side).contains(x))));
+    for (z, share) in [(1u8, 0.45), (6, 0.30), (7, 0.08), (8, 0.15), (16, 0.02)] {
+        let got = a.topology.atoms.iter().filter(|at| at.element == io::Element(z)).count() as f64 / 20_000.0;
+        assert!((got - share).abs() < 0.015, "element {z}: share {got}, expected {share}");
+    }
+    // Jitter: Gaussian, 0.1 Å per axis around the base positions.
+    let f = a.frame(0);
+    let var = f.positions.iter().zip(&a.base).map(|(p, q)| (p[0] - q[0]).powi(2) as f64).sum::<f64>() / 20_000.0;
+    let sd = var.sqrt();
+    assert!((sd - f64::from(generate::RANDOM_JITTER)).abs() < 0.005, "jitter {sd}");
+}
+
+fn shared(name: &str) -> PathBuf {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data")).join(name)
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("atomcast-test-generate-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// Write `frames` to `path`, read it back (with `top` as topology where given) and compare.
+fn round_trip(path: &Path, top: Option<&Path>, topology: &Topology, frames: &[Frame], tolerance: f32) {
+    generate::write_trajectory(path, topology, frames.len(), |i, f| f.clone_from(&frames[i]), |_| {}).unwrap();
+    let system = io::open_system(top, path).unwrap();
+    assert_eq!(system.topology.len(), topology.len(), "{}", path.display());
+    assert_eq!(system.trajectory.frame_count(), frames.len(), "{}", path.display());
+    let mut back = Frame::default();
+    for (i, f) in frames.iter().enumerate() {
+        system.trajectory.read_frame(i, &mut back).unwrap();
+        assert_eq!(back.positions.len(), f.positions.len());
+        let worst = f
+            .positions
+            .iter()
+            .zip(&back.positions)
+            .flat_map(|(p, q)| (0..3).map(move |k| (p[k] - q[k]).abs()))
+            .fold(0.0f32, f32::max);
+        assert!(worst <= tolerance, "{} frame {i}: off by {worst} Å (tolerance {tolerance})", path.display());
+    }
+}
+
+#[test]
+fn written_files_read_back_within_their_precision() {
+    let d = lj_droplet(&small_params(2));
+    let frames = &d.frames[..4];
+    // GRO and XTC keep 0.001 nm: half a step is 0.005 Å, plus f32 rounding.
+    let gro = scratch("droplet.gro");
+    round_trip(&gro, None, &d.topology, frames, 0.0051);
+    round_trip(&scratch("droplet.xtc"), Some(&gro), &d.topology, frames, 0.0051);
+    round_trip(&scratch("droplet.xyz"), None, &d.topology, frames, 0.0051);
+    round_trip(&scratch("droplet.trr"), Some(&gro), &d.topology, frames, 1e-4);
+    round_trip(&scratch("droplet.dcd"), Some(&gro), &d.topology, frames, 1e-4);
+    // A random box of mixed elements keeps its elements through XYZ.
+    let rb: RandomBox = random_box(500, 0.1, 9);
+    let rframes: Vec<Frame> = (0..3).map(|i| rb.frame(i)).collect();
+    let xyz = scratch("random.xyz");
+    round_trip(&xyz, None, &rb.topology, &rframes, 0.0051);
+    let back = io::read_topology(&xyz).unwrap();
+    assert!(back.atoms.iter().zip(&rb.topology.atoms).all(|(a, b)| a.element == b.element));
+}
+
+#[test]
+fn bundled_sample_is_the_generated_droplet() {
+    let data = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data"));
+    let system = io::open_system(Some(&data.join("droplet.gro")), &data.join("droplet.xtc")).unwrap();
+    let d = droplet();
+    assert_eq!(system.topology.len(), d.topology.len());
+    assert_eq!(system.trajectory.frame_count(), d.frames.len());
+    // Frame 0 is the starting crystal, which is exact arithmetic; later frames depend on libm's ln
+    // and cos through the velocities, so only their count is compared.
+    let mut f = Frame::default();
+    system.trajectory.read_frame(0, &mut f).unwrap();
+    for (p, q) in f.positions.iter().zip(&d.frames[0].positions) {
+        assert!((0..3).all(|k| (p[k] - q[k]).abs() <= 0.0051), "{p:?} vs {q:?}");
+    }
+}

@@ -1,0 +1,111 @@
+//! `atomcast render` end to end: the PNG it writes has the fitted default camera of DESIGN.md §3
+//! exactly (checked against the f64 reference), `--frames` writes a folder of numbered PNGs, and bad
+//! input is an error naming the file.
+
+#![allow(clippy::unwrap_used)] // unwrap is fine in tests, helpers included
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use atomcast::camera::Camera;
+use atomcast::io::{self, Frame};
+use atomcast::reference::{self, Shape};
+use glam::DVec3;
+
+fn data(name: &str) -> PathBuf {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data")).join(name)
+}
+
+fn atomcast() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_atomcast"))
+}
+
+fn temp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("atomcast-render-cli-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn read_png(path: &Path) -> (u32, u32, Vec<u8>) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgba);
+    buf.truncate(info.buffer_size());
+    (info.width, info.height, buf)
+}
+
+#[test]
+fn default_view_is_the_fitted_camera_exactly() {
+    let dir = temp("fit");
+    let out = dir.join("v2.png");
+    let status = atomcast()
+        .args(["render", data("1hvr.pdb").to_str().unwrap(), "--shader", "v2", "--size", "400x300", "-o"])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let (w, h, rgba) = read_png(&out);
+    assert_eq!((w, h), (400, 300));
+
+    let system = io::open_system(None, &data("1hvr.pdb")).unwrap();
+    let mut frame = Frame::default();
+    system.trajectory.read_frame(0, &mut frame).unwrap();
+    let (lo, hi) = frame.bounding_box().unwrap();
+    let cam = Camera::fit(DVec3::from(lo.map(f64::from)), DVec3::from(hi.map(f64::from)), 1.2, 400.0 / 300.0);
+    let n = frame.positions.len();
+    let reference =
+        reference::cast(&cam, w, h, &reference::centres_of(&frame.positions), Shape::Spheres(&vec![1.2; n]));
+    let drawn: Vec<bool> = rgba.chunks_exact(4).map(|p| p[0] > 0 || p[1] > 0 || p[2] > 0).collect();
+    let (mut either, mut both) = (0, 0);
+    for (d, hit) in drawn.iter().zip(&reference.hits) {
+        either += usize::from(*d || hit.is_some());
+        both += usize::from(*d && hit.is_some());
+    }
+    assert!(either > 5000);
+    assert!(both as f64 / either as f64 >= 0.999, "{both} of {either} pixels agree with the fitted reference");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn frames_option_writes_numbered_pngs_and_the_molecule_moves() {
+    let dir = temp("frames");
+    let out = dir.join("movie");
+    let status = atomcast()
+        .arg("render")
+        .arg(data("adk_open.pdb"))
+        .arg(data("adk_dims.dcd"))
+        .args(["--frames", "0:90:45", "--shader", "v3", "--size", "160x120", "--background", "0.2,0.4,0.6", "-o"])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let mut names: Vec<String> =
+        std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    names.sort();
+    assert_eq!(names, ["000000.png", "000045.png"]);
+    let (_, _, a) = read_png(&out.join("000000.png"));
+    let (_, _, b) = read_png(&out.join("000045.png"));
+    assert_eq!(&a[..4], &[51, 102, 153, 255], "the corner pixel has the background colour");
+    assert_ne!(a, b, "frame 45 is not frame 0");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_input_is_an_error_naming_the_file() {
+    let dir = temp("bad");
+    let pdb = data("adk_open.pdb");
+    let run = |extra: &[&str]| {
+        let o = atomcast().arg("render").arg(&pdb).args(extra).arg("-o").arg(dir.join("x.png")).output().unwrap();
+        assert!(!o.status.success(), "{extra:?} must fail");
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let e = run(&["--frame", "7"]);
+    assert!(e.contains("frame 7") && e.contains("adk_open.pdb"), "{e}");
+    let e = run(&["--shader-dir", dir.join("none").to_str().unwrap()]);
+    assert!(e.contains("VertexShader.vert") && e.contains("none"), "{e}");
+    let e = run(&["--radius", "big"]);
+    assert!(e.contains("big"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}

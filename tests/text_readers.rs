@@ -1,0 +1,357 @@
+//! The text readers (XYZ, PDB, GRO, LAMMPS dump) on real files from ../shared/data, checked against the
+//! figures of its README and against values this test reads out of the files' own lines.
+
+#![allow(clippy::unwrap_used)] // helpers outside #[test] functions unwrap too
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use atomcast::io::{self, Element, Format, Frame, Topology, TrajectoryReader, gro, lammps, pdb, xyz};
+use rayon::prelude::*;
+
+fn data(name: &str) -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data")).join(name)
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("atomcast-text-readers-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn frame(r: &dyn TrajectoryReader, i: usize) -> Frame {
+    let mut f = Frame::default();
+    r.read_frame(i, &mut f).unwrap();
+    f
+}
+
+fn close(a: [f32; 3], b: [f64; 3], tol: f64) {
+    for k in 0..3 {
+        assert!((f64::from(a[k]) - b[k]).abs() <= tol, "{a:?} vs {b:?}");
+    }
+}
+
+fn lines(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path).unwrap().lines().map(str::to_string).collect()
+}
+
+#[test]
+fn gro_adk_atoms_first_atom_and_triclinic_box() {
+    let path = data("adk_oplsaa.gro");
+    let r = gro::GroReader::open(&path).unwrap();
+    assert_eq!(r.atom_count(), 47_681);
+    assert_eq!(r.frame_count(), 1);
+    let f = frame(&r, 0);
+    close(f.positions[0], [52.02, 43.56, 31.55], 1e-3);
+    // The box line, read here as the GRO manual orders it: v1x v2y v3z v1y v1z v2x v2z v3x v3y (nm).
+    let text = lines(&path);
+    let b: Vec<f64> = text.last().unwrap().split_whitespace().map(|t| t.parse::<f64>().unwrap() * 10.0).collect();
+    let cell = f.cell.unwrap();
+    close(cell[0], [b[0], b[3], b[4]], 1e-3);
+    close(cell[1], [b[5], b[1], b[6]], 1e-3);
+    close(cell[2], [b[7], b[8], b[2]], 1e-3);
+    assert!((f64::from(cell[0][0]) - 80.017).abs() < 1e-3);
+    // The last atom, from its own line.
+    let last = &text[text.len() - 2];
+    let want: Vec<f64> = last[20..44].split_whitespace().map(|t| t.parse::<f64>().unwrap() * 10.0).collect();
+    close(*f.positions.last().unwrap(), [want[0], want[1], want[2]], 1e-3);
+
+    let top = gro::read_topology(&path).unwrap();
+    assert_eq!(top.len(), 47_681);
+    assert_eq!((top.atoms[0].name.as_str(), top.atoms[0].residue_name.as_str()), ("N", "MET"));
+    assert_eq!(top.atoms[0].residue_number, 1);
+    assert_eq!(top.atoms[0].element, Element::N);
+    let na = top.atoms.last().unwrap();
+    assert_eq!((na.name.as_str(), na.residue_name.as_str(), na.element), ("NA", "NA+", Element(11)));
+    // Water: OW is oxygen, HW1/HW2 hydrogen.
+    for (a, l) in top.atoms.iter().zip(&text[2..]) {
+        match l[10..15].trim() {
+            "OW" => assert_eq!(a.element, Element::O),
+            "HW1" | "HW2" => assert_eq!(a.element, Element::H),
+            _ => {}
+        }
+    }
+}
+
+#[test]
+#[allow(clippy::approx_constant)] // 6.28 Å is the file's coordinate, not τ
+fn gro_multiframe_box_changes_and_time_is_absent() {
+    let path = data("two_water_gro_multiframe.gro");
+    let r = gro::GroReader::open(&path).unwrap();
+    assert_eq!((r.atom_count(), r.frame_count()), (6, 2));
+    let f0 = frame(&r, 0);
+    let f1 = frame(&r, 1);
+    assert_eq!(f0.cell.unwrap(), [[100.0, 0.0, 0.0], [0.0, 100.0, 0.0], [0.0, 0.0, 100.0]]);
+    assert_eq!(f1.cell.unwrap(), [[120.0, 0.0, 0.0], [0.0, 120.0, 0.0], [0.0, 0.0, 120.0]]);
+    close(f0.positions[0], [2.30, 6.28, 1.13], 1e-3);
+    close(f1.positions[0], [12.30, 16.28, 11.13], 1e-3);
+    let top = gro::read_topology(&path).unwrap();
+    let e: Vec<Element> = top.atoms.iter().map(|a| a.element).collect();
+    assert_eq!(e, [Element::O, Element::H, Element::H, Element::O, Element::H, Element::H]);
+}
+
+#[test]
+fn pdb_1hvr_cell_elements_and_bonds() {
+    let path = data("1hvr.pdb");
+    let r = pdb::PdbReader::open(&path).unwrap();
+    assert_eq!((r.atom_count(), r.frame_count()), (1890, 1));
+    let f = frame(&r, 0);
+    let (g, s) = (120f64.to_radians().cos(), 120f64.to_radians().sin());
+    let cell = f.cell.unwrap();
+    close(cell[0], [62.8, 0.0, 0.0], 1e-3);
+    close(cell[1], [62.8 * g, 62.8 * s, 0.0], 1e-3);
+    close(cell[2], [0.0, 0.0, 83.5], 1e-3);
+    let text = lines(&path);
+    let atom_lines: Vec<&String> = text.iter().filter(|l| l.starts_with("ATOM") || l.starts_with("HETATM")).collect();
+    for (p, l) in f.positions.iter().zip(&atom_lines).step_by(97) {
+        let c = |a: usize, b: usize| l[a..b].trim().parse::<f64>().unwrap();
+        close(*p, [c(30, 38), c(38, 46), c(46, 54)], 1e-3);
+    }
+    let top = pdb::read_topology(&path).unwrap();
+    let mut want = BTreeMap::new();
+    for l in &atom_lines {
+        *want.entry(l[76..78].trim().to_string()).or_insert(0) += 1;
+    }
+    let mut got = BTreeMap::new();
+    for a in &top.atoms {
+        *got.entry(a.element.symbol().to_ascii_uppercase()).or_insert(0) += 1;
+    }
+    assert_eq!(got, want);
+    assert_eq!(top.atoms[0].chain, atom_lines[0][21..22].trim());
+    assert_eq!(top.atoms[0].residue_name, atom_lines[0][17..20].trim());
+    assert!(!top.bonds.is_empty());
+    assert!(top.bonds.iter().all(|&[a, b]| a < b && (b as usize) < top.len()));
+    // The file's first CONECT record, read here: its first two serials are bonded.
+    let index_of =
+        |serial: i64| atom_lines.iter().position(|l| l[6..11].trim().parse::<i64>().unwrap() == serial).unwrap() as u32;
+    let conect = text.iter().find(|l| l.starts_with("CONECT")).unwrap();
+    let s: Vec<i64> = conect[6..].split_whitespace().map(|t| t.parse().unwrap()).collect();
+    let (a, b) = (index_of(s[0]), index_of(s[1]));
+    assert!(top.bonds.contains(&[a.min(b), a.max(b)]));
+}
+
+#[test]
+fn pdb_nmr_ensemble_has_24_models() {
+    let path = data("nmr_neopetrosiamide.pdb");
+    let r = pdb::PdbReader::open(&path).unwrap();
+    assert_eq!((r.atom_count(), r.frame_count()), (392, 24));
+    close(frame(&r, 0).positions[0], [-8.154, -0.523, -1.535], 1e-3);
+    let text = lines(&path);
+    let m24 = text.iter().position(|l| l.starts_with("MODEL") && l[5..].trim() == "24").unwrap();
+    let first = text[m24..].iter().find(|l| l.starts_with("ATOM")).unwrap();
+    let c = |a: usize, b: usize| first[a..b].trim().parse::<f64>().unwrap();
+    close(frame(&r, 23).positions[0], [c(30, 38), c(38, 46), c(46, 54)], 1e-3);
+}
+
+#[test]
+fn pdb_incomplete_gives_two_models_with_guessed_elements() {
+    let path = data("bad/incomplete.pdb");
+    let r = pdb::PdbReader::open(&path).unwrap();
+    assert_eq!((r.atom_count(), r.frame_count()), (3, 2));
+    close(frame(&r, 1).positions[2], [107.607, 102.968, 96.316], 1e-3);
+    let top = pdb::read_topology(&path).unwrap();
+    assert!(top.atoms.iter().all(|a| a.element == Element::C), "{:?}", top.atoms);
+    assert_eq!(top.atoms[1].residue_name, "VAL");
+}
+
+#[test]
+fn xyz_multiframe_counts_coordinates_and_elements() {
+    let path = data("2r9r-1b.xyz");
+    let r = xyz::XyzReader::open(&path).unwrap();
+    assert_eq!((r.atom_count(), r.frame_count()), (1284, 10));
+    let text = lines(&path);
+    for (fi, ai) in [(0usize, 0usize), (3, 5), (9, 1283)] {
+        let l = &text[fi * 1286 + 2 + ai];
+        let v: Vec<f64> = l.split_whitespace().skip(1).map(|t| t.parse().unwrap()).collect();
+        close(frame(&r, fi).positions[ai], [v[0], v[1], v[2]], 1e-3);
+    }
+    let top = xyz::read_topology(&path).unwrap();
+    let mut want = BTreeMap::new();
+    for l in &text[2..1286] {
+        *want.entry(l.split_whitespace().next().unwrap().to_string()).or_insert(0) += 1;
+    }
+    let mut got = BTreeMap::new();
+    for a in &top.atoms {
+        *got.entry(a.element.symbol().to_string()).or_insert(0) += 1;
+    }
+    assert_eq!(got, want);
+}
+
+/// Atom lines of every frame of a LAMMPS dump, as this test reads them: (id, columns by name).
+fn lammps_frames(path: &Path) -> Vec<Vec<(i64, BTreeMap<String, f64>)>> {
+    let text = lines(path);
+    let mut frames = Vec::new();
+    let mut i = 0;
+    while i < text.len() {
+        if text[i].starts_with("ITEM: NUMBER OF ATOMS") {
+            let n: usize = text[i + 1].trim().parse().unwrap();
+            let header = text[i + 2..].iter().position(|l| l.starts_with("ITEM: ATOMS")).unwrap() + i + 2;
+            let cols: Vec<&str> = text[header].split_whitespace().skip(2).collect();
+            let mut atoms: Vec<(i64, BTreeMap<String, f64>)> = text[header + 1..header + 1 + n]
+                .iter()
+                .map(|l| {
+                    let m: BTreeMap<String, f64> = cols
+                        .iter()
+                        .zip(l.split_whitespace())
+                        .map(|(c, v)| (c.to_string(), v.parse().unwrap()))
+                        .collect();
+                    (m["id"] as i64, m)
+                })
+                .collect();
+            atoms.sort_by_key(|a| a.0);
+            frames.push(atoms);
+            i = header + n;
+        }
+        i += 1;
+    }
+    frames
+}
+
+#[test]
+fn lammps_atoms_come_in_id_order() {
+    let path = data("image_vf.lammpstrj");
+    let r = lammps::LammpsDumpReader::open(&path).unwrap();
+    let want = lammps_frames(&path);
+    assert_eq!((r.atom_count(), r.frame_count()), (7, want.len()));
+    assert_eq!(want.len(), 3);
+    for (fi, atoms) in want.iter().enumerate() {
+        let f = frame(&r, fi);
+        assert_eq!(f.step, Some(fi as i64 * 1000));
+        for (p, (_, m)) in f.positions.iter().zip(atoms) {
+            close(*p, [m["x"], m["y"], m["z"]], 1e-4);
+        }
+    }
+    let top = lammps::read_topology(&path).unwrap();
+    let types: Vec<String> = want[0].iter().map(|(_, m)| format!("{}", m["type"])).collect();
+    assert_eq!(top.atoms.iter().map(|a| a.name.clone()).collect::<Vec<_>>(), types);
+    assert!(top.atoms.iter().all(|a| a.element == Element::UNKNOWN));
+}
+
+#[test]
+fn lammps_triclinic_scaled_coordinates_are_unscaled() {
+    let path = data("albite_triclinic.dump");
+    let r = lammps::LammpsDumpReader::open(&path).unwrap();
+    assert_eq!((r.atom_count(), r.frame_count()), (17, 1));
+    let text = lines(&path);
+    let b = text.iter().position(|l| l.starts_with("ITEM: BOX BOUNDS xy xz yz")).unwrap();
+    let row = |k: usize| -> Vec<f64> { text[b + 1 + k].split_whitespace().map(|t| t.parse().unwrap()).collect() };
+    let (x, y, z) = (row(0), row(1), row(2));
+    let (xy, xz, yz) = (x[2], y[2], z[2]);
+    // LAMMPS docs (Howto triclinic): the bounds include the tilt.
+    let xlo = x[0] - [0.0, xy, xz, xy + xz].into_iter().fold(f64::INFINITY, f64::min);
+    let xhi = x[1] - [0.0, xy, xz, xy + xz].into_iter().fold(f64::NEG_INFINITY, f64::max);
+    let ylo = y[0] - 0f64.min(yz);
+    let yhi = y[1] - 0f64.max(yz);
+    let (zlo, zhi) = (z[0], z[1]);
+    let f = frame(&r, 0);
+    let cell = f.cell.unwrap();
+    close(cell[0], [xhi - xlo, 0.0, 0.0], 1e-4);
+    close(cell[1], [xy, yhi - ylo, 0.0], 1e-4);
+    close(cell[2], [xz, yz, zhi - zlo], 1e-4);
+    for (p, (_, m)) in f.positions.iter().zip(&lammps_frames(&path)[0]) {
+        let (s0, s1, s2) = (m["xs"], m["ys"], m["zs"]);
+        let want =
+            [xlo + s0 * (xhi - xlo) + s1 * xy + s2 * xz, ylo + s1 * (yhi - ylo) + s2 * yz, zlo + s2 * (zhi - zlo)];
+        close(*p, want, 1e-3);
+    }
+}
+
+#[test]
+fn frames_read_in_parallel_equal_frames_read_in_sequence() {
+    for name in ["2r9r-1b.xyz", "nmr_neopetrosiamide.pdb", "image_vf.lammpstrj", "two_water_gro_multiframe.gro"] {
+        let r = io::open_trajectory(&data(name)).unwrap();
+        let seq: Vec<Frame> = io::frames(r.as_ref()).map(Result::unwrap).collect();
+        let par: Vec<Frame> = (0..r.frame_count()).into_par_iter().map(|i| frame(r.as_ref(), i)).collect();
+        assert_eq!(seq, par, "{name}");
+        assert_eq!(seq.len(), r.frame_count());
+    }
+}
+
+/// A system big enough for the parallel chunk parser, written by the writers under test.
+fn big_system(n: usize) -> (Topology, Frame) {
+    let names = [("OW", Element::O), ("HW1", Element::H), ("HW2", Element::H)];
+    let atoms = (0..n)
+        .map(|i| io::Atom {
+            name: names[i % 3].0.to_string(),
+            element: names[i % 3].1,
+            residue_name: "SOL".into(),
+            residue_number: (i / 3 + 1) as i64,
+            chain: String::new(),
+        })
+        .collect();
+    let positions =
+        (0..n).map(|i| [(i % 97) as f32 * 1.37, (i % 89) as f32 * 2.11 - 50.0, (i / 1000) as f32 * 0.73]).collect();
+    let cell = Some([[130.0, 0.0, 0.0], [0.0, 190.0, 0.0], [10.0, 20.0, 80.0]]);
+    (Topology { atoms, bonds: Vec::new() }, Frame { positions, cell, time: Some(4.0), step: None })
+}
+
+#[test]
+fn large_frames_round_trip_through_the_writers_and_parallel_parser() {
+    let dir = temp_dir("big");
+    let n = 150_001;
+    let (top, f) = big_system(n);
+    let gro_path = dir.join("big.gro");
+    let xyz_path = dir.join("big.xyz");
+    {
+        let mut w = std::io::BufWriter::new(std::fs::File::create(&gro_path).unwrap());
+        gro::write_frame(&mut w, &top, &f, "big t= 4.0").unwrap();
+        gro::write_frame(&mut w, &top, &f, "big t= 5.0").unwrap();
+        let mut w = std::io::BufWriter::new(std::fs::File::create(&xyz_path).unwrap());
+        xyz::write_frame(&mut w, &top, &f, "big").unwrap();
+    }
+    let r = gro::GroReader::open(&gro_path).unwrap();
+    assert_eq!((r.atom_count(), r.frame_count()), (n, 2));
+    let g = frame(&r, 1);
+    assert_eq!(g.time, Some(5.0));
+    for (a, b) in g.positions.iter().zip(&f.positions) {
+        close(*a, b.map(f64::from), 5.01e-3);
+    }
+    let gc = g.cell.unwrap();
+    for (got, want) in gc.iter().zip(f.cell.unwrap()) {
+        close(*got, want.map(f64::from), 1e-4);
+    }
+    let gt = gro::read_topology(&gro_path).unwrap();
+    assert_eq!(gt.len(), n);
+    assert_eq!(gt.atoms[100_000].element, top.atoms[100_000].element);
+    assert_eq!(gt.atoms[n - 1].residue_number, (top.atoms[n - 1].residue_number) % 100_000);
+
+    let r = xyz::XyzReader::open(&xyz_path).unwrap();
+    let x = frame(&r, 0);
+    assert_eq!(x.cell, f.cell);
+    assert_eq!(x.time, Some(4.0));
+    for (a, b) in x.positions.iter().zip(&f.positions) {
+        close(*a, b.map(f64::from), 1e-4);
+    }
+    let xt = xyz::read_topology(&xyz_path).unwrap();
+    assert!(xt.atoms.iter().zip(&top.atoms).all(|(a, b)| a.element == b.element));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn format_is_detected_by_content_when_the_extension_lies() {
+    let dir = temp_dir("detect");
+    for name in ["copy.dat", "copy.xyz", "copy"] {
+        let p = dir.join(name);
+        std::fs::copy(data("1hvr.pdb"), &p).unwrap();
+        assert_eq!(io::detect_format(&p).unwrap(), Format::Pdb, "{name}");
+        let s = io::open_system(None, &p).unwrap();
+        assert_eq!((s.trajectory.atom_count(), s.topology.len()), (1890, 1890));
+    }
+    let p = dir.join("dump.xyz");
+    std::fs::copy(data("image_vf.lammpstrj"), &p).unwrap();
+    assert_eq!(io::open_trajectory(&p).unwrap().format(), Format::LammpsDump);
+    let p = dir.join("water.dat");
+    std::fs::copy(data("two_water_gro_multiframe.gro"), &p).unwrap();
+    assert_eq!(io::open_trajectory(&p).unwrap().frame_count(), 2);
+    let p = dir.join("frames.txt");
+    std::fs::copy(data("2r9r-1b.xyz"), &p).unwrap();
+    assert_eq!(io::open_trajectory(&p).unwrap().frame_count(), 10);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn gro_topology_with_a_pdb_trajectory_share_atom_order() {
+    // adk_open.pdb and adk_oplsaa.gro are different systems: open_system must refuse the pairing.
+    let err = io::open_system(Some(&data("adk_oplsaa.gro")), &data("adk_open.pdb")).err().unwrap();
+    assert!(err.to_string().contains("atom counts differ"), "{err}");
+}

@@ -1,0 +1,187 @@
+//! The background frame stream: it decodes the wanted frame first, reads ahead only a bounded ring,
+//! seeks straight to a scrubbed frame without decoding the ones in between, and follows a growing file.
+//! The reader here is a counting stand-in whose frame i has every atom at (i, 0, 0), so each delivered
+//! frame can be checked against its index.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use atomcast::app::stream::FrameStream;
+use atomcast::io::{Format, Frame, Result, TrajectoryReader};
+
+struct Counting {
+    path: PathBuf,
+    frames: usize,
+    grown: usize,
+    broken_from: usize,
+    log: Arc<Mutex<Vec<usize>>>,
+    gate: Arc<AtomicUsize>,
+}
+
+impl TrajectoryReader for Counting {
+    fn path(&self) -> &Path {
+        &self.path
+    }
+    fn format(&self) -> Format {
+        Format::Xyz
+    }
+    fn atom_count(&self) -> usize {
+        3
+    }
+    fn frame_count(&self) -> usize {
+        self.frames
+    }
+    fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
+        // wait while the test holds the gate closed, so it can change its request meanwhile
+        while self.gate.load(Ordering::SeqCst) == 0 {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        self.log.lock().unwrap().push(index);
+        frame.positions.clear();
+        frame.positions.resize(3, [index as f32, 0.0, 0.0]);
+        frame.time = Some(index as f64 * 2.0);
+        if index >= self.broken_from {
+            return Err(atomcast::io::Error::in_file(&self.path, format!("no frame {index}")));
+        }
+        Ok(())
+    }
+    fn warnings(&self) -> &[String] {
+        &[]
+    }
+    fn refresh(&mut self) -> Result<usize> {
+        self.frames = self.grown;
+        Ok(self.frames)
+    }
+}
+
+struct Rig {
+    stream: FrameStream,
+    log: Arc<Mutex<Vec<usize>>>,
+    gate: Arc<AtomicUsize>,
+    ready: mpsc::Receiver<()>,
+}
+
+fn rig(frames: usize, grown: usize, capacity: usize, open: bool) -> Rig {
+    rig_broken(frames, grown, usize::MAX, capacity, open)
+}
+
+fn rig_broken(frames: usize, grown: usize, broken_from: usize, capacity: usize, open: bool) -> Rig {
+    let log = Arc::new(Mutex::new(Vec::new()));
+    let gate = Arc::new(AtomicUsize::new(usize::from(open)));
+    let reader = Counting {
+        path: "counting.xyz".into(),
+        frames,
+        grown,
+        broken_from,
+        log: Arc::clone(&log),
+        gate: Arc::clone(&gate),
+    };
+    let (tx, ready) = mpsc::channel();
+    let tx = Mutex::new(tx);
+    let stream = FrameStream::new(
+        Box::new(reader),
+        capacity,
+        Box::new(move || {
+            let _ = tx.lock().unwrap().send(());
+        }),
+    );
+    Rig { stream, log, gate, ready }
+}
+
+impl Rig {
+    /// Wait for notifications until `done` holds.
+    fn wait_until(&self, mut done: impl FnMut(&FrameStream) -> bool) {
+        while !done(&self.stream) {
+            self.ready.recv().expect("the reader thread stopped");
+        }
+    }
+}
+
+/// Once the ring is full the reader thread does nothing: no decode happens while we wait.
+fn assert_idle(r: &Rig) {
+    let before = r.stream.stats().decoded;
+    std::thread::sleep(Duration::from_millis(200));
+    assert_eq!(r.stream.stats().decoded, before, "the reader kept decoding: {:?}", r.log.lock().unwrap());
+}
+
+#[test]
+fn wanted_frame_comes_first_then_a_bounded_read_ahead() {
+    let r = rig(100, 100, 4, true);
+    r.stream.request(10, 1, true);
+    r.wait_until(|s| s.stats().held == 4);
+    let mut f = Frame::default();
+    for i in 10..14 {
+        assert!(r.stream.copy_frame(i, &mut f).is_some(), "frame {i} read ahead");
+        assert_eq!(f.positions, vec![[i as f32, 0.0, 0.0]; 3]);
+        assert_eq!(f.time, Some(i as f64 * 2.0));
+    }
+    assert!(r.stream.copy_frame(14, &mut f).is_none(), "the ring holds 4 frames, no more");
+    assert_idle(&r);
+    let log = r.log.lock().unwrap().clone();
+    // frame 0 may have been decoded before the request arrived; after it, only 10..14
+    let after: Vec<usize> = log.iter().copied().skip_while(|&i| i != 10).collect();
+    assert_eq!(after, vec![10, 11, 12, 13]);
+    assert!(log.len() <= 8, "bounded work: {log:?}");
+}
+
+#[test]
+fn scrubbing_decodes_the_target_and_nothing_in_between() {
+    let r = rig(1000, 1000, 3, false);
+    // while the reader is held, the user drags the slider across many frames
+    for i in (0..900).step_by(7) {
+        r.stream.request(i, 1, false);
+    }
+    r.stream.request(900, 1, false);
+    r.gate.store(1, Ordering::SeqCst);
+    r.wait_until(|s| s.has_frame(900) && s.stats().held == 3);
+    let log = r.log.lock().unwrap().clone();
+    // at most the one frame that was already being decoded when the drag began, then 900, 901, 902
+    let tail: Vec<usize> = log.iter().copied().skip_while(|&i| i != 900).collect();
+    assert_eq!(tail, vec![900, 901, 902]);
+    assert!(log.len() <= 4, "decoded {log:?}");
+}
+
+#[test]
+fn backward_read_ahead_and_no_wrap_at_the_end() {
+    let r = rig(10, 10, 3, true);
+    r.stream.request(1, -1, false);
+    r.wait_until(|s| s.has_frame(0) && s.has_frame(1));
+    assert_idle(&r);
+    assert!(!r.stream.has_frame(9), "once (no wrap) does not read past the first frame");
+    r.stream.request(9, 1, true);
+    r.wait_until(|s| s.has_frame(9) && s.has_frame(0) && s.has_frame(1));
+    assert_eq!(r.stream.stats().held, 3);
+}
+
+#[test]
+fn refresh_picks_up_appended_frames() {
+    let r = rig(5, 8, 2, true);
+    assert_eq!(r.stream.frame_count(), 5);
+    r.stream.refresh();
+    r.wait_until(|s| s.frame_count() == 8);
+    r.stream.request(7, 1, false);
+    r.wait_until(|s| s.has_frame(7));
+}
+
+#[test]
+fn failing_frames_are_reported_once_and_not_retried() {
+    let r = rig_broken(5, 8, 5, 2, true);
+    r.stream.refresh();
+    r.wait_until(|s| s.frame_count() == 8);
+    // the reader now claims 8 frames but cannot decode 5..8; frames 0 and 1 were read at the start
+    r.stream.request(6, 1, false);
+    let mut err = None;
+    r.wait_until(|s| {
+        err = err.take().or_else(|| s.take_error());
+        err.is_some() && s.stats().decoded >= 4
+    });
+    assert!(err.unwrap().contains("no frame 6"));
+    assert_idle(&r);
+    // frame 7 (read ahead) failed too; each failure is reported once, then nothing
+    let rest: Vec<String> = std::iter::from_fn(|| r.stream.take_error()).collect();
+    assert!(rest.len() <= 1 && rest.iter().all(|e| e.contains("no frame 7")), "{rest:?}");
+    assert_eq!(r.log.lock().unwrap().iter().filter(|&&i| i == 6).count(), 1, "frame 6 tried once");
+}

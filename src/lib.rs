@@ -12,6 +12,7 @@
 
 pub mod app;
 pub mod camera;
+pub mod culling;
 pub mod cli;
 pub mod generate;
 pub mod intersect;

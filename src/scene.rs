@@ -113,7 +113,10 @@ impl ChunkedPositions {
     pub fn update(&mut self, positions: &[DVec3]) -> Update {
         if positions.len() == self.order.len() {
             self.refresh(positions);
-            let grown = self.chunks.iter().any(|c| !(c.radius <= c.built_radius * REBUILD_GROWTH + REBUILD_SLACK));
+            let grown = self
+                .chunks
+                .iter()
+                .any(|c| c.radius.is_nan() || c.radius > c.built_radius * REBUILD_GROWTH + REBUILD_SLACK);
             if !grown {
                 return Update::Offsets;
             }

@@ -2,9 +2,11 @@
 //! the nearest atom per pixel matches, van der Waals radii work (in v2–v4 too), chunked positions
 //! follow a trajectory, and the shipped shader files are the embedded ones.
 
+#![allow(clippy::unwrap_used)] // test helpers, not only #[test] fns, unwrap
+
 use atomcast::camera::Camera;
-use atomcast::io::{self, Frame};
 use atomcast::intersect::RootForm;
+use atomcast::io::{self, Frame};
 use atomcast::reference::{self, Shape};
 use atomcast::render::best::{BestRenderer, ClipControl, DepthMode, Proxy, Variant};
 use atomcast::render::target::{ColorFormat, DepthFormat, RenderTarget};
@@ -66,7 +68,13 @@ fn shipped_files_are_the_embedded_ones() {
 }
 
 /// Draw `positions` with per-atom `radii` through `best` and compare ids to the reference.
-fn best_vs_reference(h: &Headless, cam: &Camera, positions: &[[f32; 3]], radii: &[f32], colors: &[[f32; 3]]) -> (usize, usize) {
+fn best_vs_reference(
+    h: &Headless,
+    cam: &Camera,
+    positions: &[[f32; 3]],
+    radii: &[f32],
+    colors: &[[f32; 3]],
+) -> (usize, usize) {
     let gl = h.gl();
     let (w, ht) = (320, 240);
     let target = RenderTarget::new(gl, w, ht, ColorFormat::Rgba8, DepthFormat::Float32).unwrap();
@@ -168,9 +176,21 @@ fn chunked_positions_follow_the_trajectory() {
     target.bind(gl);
     r.draw(gl, &DrawParams::new(cam, 320, 240, ShaderVersion::V4)).unwrap();
     let ids = target.read_ids(gl);
-    let reference = reference::cast(&cam, 320, 240, &reference::centres_of(&last.positions), Shape::Spheres(&vec![1.2; last.positions.len()]));
+    let reference = reference::cast(
+        &cam,
+        320,
+        240,
+        &reference::centres_of(&last.positions),
+        Shape::Spheres(&vec![1.2; last.positions.len()]),
+    );
     let bad = mismatches(&ids, &reference.ids());
-    let before = reference::cast(&cam, 320, 240, &reference::centres_of(&f0.positions), Shape::Spheres(&vec![1.2; f0.positions.len()]));
+    let before = reference::cast(
+        &cam,
+        320,
+        240,
+        &reference::centres_of(&f0.positions),
+        Shape::Spheres(&vec![1.2; f0.positions.len()]),
+    );
     assert!(mismatches(&before.ids(), &reference.ids()) > 5000, "the frames differ");
     assert!(bad * 1000 <= reference.covered_count(), "{bad} pixels differ from the last frame's reference");
     r.destroy(gl);

@@ -7,6 +7,8 @@
 //!
 //! GL tests fail (never skip) when no headless context can be made.
 
+#![allow(clippy::unwrap_used)] // test helpers, not only #[test] fns, unwrap
+
 use atomcast::camera::{Camera, Projection};
 use atomcast::intersect::RootForm;
 use atomcast::io::{self, Frame};
@@ -67,11 +69,12 @@ fn telephoto_errors(h: &Headless, variant: Variant, distance: f64) -> (usize, us
     let reference = reference::cast(&cam, w, ht, &centres, Shape::Spheres(&wide(&radii)));
     // a 32-bit float depth stores depth to a relative 2⁻²⁴: closer surfaces than this are a tie
     let band = 4.0 * distance * f64::from(f32::EPSILON);
+    let ref_ids = reference.ids();
     let (mut front, mut coverage) = (0, 0);
     for y in 0..ht {
         for x in 0..w {
             let k = (y * w + x) as usize;
-            let want = reference.ids()[k];
+            let want = ref_ids[k];
             let got = img.ids[k];
             if (want != 0) != (got != 0) {
                 coverage += 1;
@@ -215,7 +218,11 @@ fn near_scene() -> (Vec<DVec3>, Vec<f32>) {
     let mut radii = vec![1.5f32, 2.0];
     for i in 0..400 {
         let f = f64::from(i);
-        centres.push(DVec3::new((f * 0.618).fract() * 40.0 - 20.0, (f * 0.414).fract() * 40.0 - 20.0, -3.0 - (f * 0.732).fract() * 30.0));
+        centres.push(DVec3::new(
+            (f * 0.618).fract() * 40.0 - 20.0,
+            (f * 0.414).fract() * 40.0 - 20.0,
+            -3.0 - (f * 0.732).fract() * 30.0,
+        ));
         radii.push(0.3 + (i % 5) as f32 * 0.4);
     }
     (centres, radii)
@@ -225,7 +232,12 @@ fn near_scene() -> (Vec<DVec3>, Vec<f32>) {
 fn near_errors(h: &Headless, variant: Variant, fov: f64) -> (usize, usize) {
     let (w, ht) = (320, 240);
     let (centres, radii) = near_scene();
-    let cam = Camera { eye: DVec3::ZERO, target: DVec3::NEG_Z, up: DVec3::Y, projection: Projection::Perspective { fov_y_deg: fov } };
+    let cam = Camera {
+        eye: DVec3::ZERO,
+        target: DVec3::NEG_Z,
+        up: DVec3::Y,
+        projection: Projection::Perspective { fov_y_deg: fov },
+    };
     let img = render(h, variant, &cam, &centres, &radii, w, ht);
     let bad_values = img.rgba.iter().flatten().chain(&img.depth).filter(|v| !v.is_finite()).count();
     let mut missing_cap = 0;
@@ -261,11 +273,26 @@ fn grazing_rays_and_an_eye_inside_an_atom_give_no_nan_and_a_cap() {
 fn holes(h: &Headless, variant: Variant, fov: f64) -> (usize, usize) {
     let (w, ht) = (320, 240);
     let aspect = f64::from(w) / f64::from(ht);
-    let cam = Camera { eye: DVec3::ZERO, target: DVec3::NEG_Z, up: DVec3::Y, projection: Projection::Perspective { fov_y_deg: fov } };
+    let cam = Camera {
+        eye: DVec3::ZERO,
+        target: DVec3::NEG_Z,
+        up: DVec3::Y,
+        projection: Projection::Perspective { fov_y_deg: fov },
+    };
     let t = (fov.to_radians() * 0.5).tan();
     let mut centres = Vec::new();
     let mut radii = Vec::new();
-    for (nx, ny) in [(-0.9, -0.9), (0.9, -0.9), (-0.9, 0.9), (0.9, 0.9), (1.0, 0.0), (-1.0, 0.3), (0.2, 1.0), (0.0, -1.0), (0.0, 0.0)] {
+    for (nx, ny) in [
+        (-0.9, -0.9),
+        (0.9, -0.9),
+        (-0.9, 0.9),
+        (0.9, 0.9),
+        (1.0, 0.0),
+        (-1.0, 0.3),
+        (0.2, 1.0),
+        (0.0, -1.0),
+        (0.0, 0.0),
+    ] {
         for (k, depth) in [8.0, 20.0].into_iter().enumerate() {
             centres.push(DVec3::new(nx * t * aspect * depth, ny * t * depth, -depth));
             radii.push((0.08 * t * depth) as f32 * (1.0 + k as f32 * 0.5));

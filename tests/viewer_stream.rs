@@ -3,6 +3,8 @@
 //! The reader here is a counting stand-in whose frame i has every atom at (i, 0, 0), so each delivered
 //! frame can be checked against its index.
 
+#![allow(clippy::unwrap_used)] // test helpers: a failed unwrap is a failed test
+
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;

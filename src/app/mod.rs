@@ -5,5 +5,9 @@
 
 pub mod appearance;
 pub mod input;
+pub mod panel;
 pub mod playback;
 pub mod stream;
+pub mod window;
+
+pub use window::{BenchFigures, BenchScript, RunReport, ViewerOptions, run};

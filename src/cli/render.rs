@@ -10,7 +10,7 @@ use glam::DVec3;
 use crate::camera::{Camera, Projection};
 use crate::cli::FrameRange;
 use crate::io::{self, Frame};
-use crate::render::{DrawParams, Headless, RadiusChoice, ShaderVersion, SphereRenderer, element_colors};
+use crate::render::{DrawParams, Headless, MoleculeRenderer, RadiusChoice, ShaderVersion, element_colors};
 
 /// Arguments of `atomcast render`.
 #[derive(Debug, clap::Args)]
@@ -27,8 +27,8 @@ pub struct RenderArgs {
     /// Frames to draw, `A:B:S` (start, exclusive end, step); OUT is then a folder of numbered PNGs.
     #[arg(long)]
     pub frames: Option<FrameRange>,
-    /// Teaching stage whose shaders draw: v0, v1, v2, v3 or v4.
-    #[arg(long, default_value = "v4")]
+    /// Shader version that draws: `best` (exact anywhere), or a teaching stage v0, v1, v2, v3, v4.
+    #[arg(long, default_value = "best")]
     pub shader: ShaderVersion,
     /// Image size, `WIDTHxHEIGHT` in pixels.
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
@@ -174,13 +174,13 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
 
     let headless = Headless::new(width, height).map_err(|e| anyhow::anyhow!("cannot render headless: {e}"))?;
     let gl = headless.gl();
-    let mut renderer = SphereRenderer::new(gl).map_err(anyhow::Error::msg)?;
+    let mut renderer = MoleculeRenderer::new(gl, headless.clip_control()).map_err(anyhow::Error::msg)?;
     let result = (|| -> anyhow::Result<()> {
         if let Some(dir) = &args.shader_dir {
             renderer.reload_shaders(gl, Some(dir)).map_err(anyhow::Error::msg)?;
         }
-        renderer.set_colors(gl, &element_colors(topology));
-        args.radius.apply(gl, &mut renderer, topology);
+        renderer.set_colors(&element_colors(topology));
+        args.radius.apply_to(&mut renderer, topology);
         let mut params = DrawParams::new(camera, width, height, args.shader);
         params.background = Some(args.background);
         let many = args.frames.is_some() && args.frame.is_none();
@@ -190,7 +190,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         }
         for &i in &indices {
             reader.read_frame(i, &mut frame)?;
-            renderer.set_positions(gl, &frame.positions);
+            renderer.set_positions(&frame.positions);
             headless.bind();
             renderer.draw(gl, &params).map_err(anyhow::Error::msg)?;
             let pixels = headless.read_rgba();

@@ -1,13 +1,160 @@
-//! `atomcast view` (being written).
+//! `atomcast view FILES` (also plain `atomcast FILES`): open the viewer window. Reads the first frame
+//! before the window opens, so a bad file is reported as `error: …` without a window flashing up.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context as _, anyhow, bail};
+
+use crate::app::appearance::{ColorMode, RadiusMode};
+use crate::app::{ViewerOptions, playback::PlayMode};
+use crate::io::{Frame, System};
+use crate::render::{RadiusChoice, ShaderVersion};
+
+/// The bundled sample opened when no file is given.
+pub const SAMPLE_TOPOLOGY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data/droplet.gro");
+/// The bundled sample's trajectory.
+pub const SAMPLE_TRAJECTORY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data/droplet.xtc");
 
 /// Arguments of `atomcast view`.
-#[derive(Debug, clap::Args)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct ViewArgs {
-    /// A structure or trajectory, or a topology followed by a trajectory.
-    pub files: Vec<std::path::PathBuf>,
+    /// A structure or trajectory, or a topology followed by a trajectory; none opens the bundled
+    /// sample.
+    pub files: Vec<PathBuf>,
+    /// The topology (names and elements), when FILES is a bare trajectory.
+    #[arg(long)]
+    pub top: Option<PathBuf>,
+    /// Shader stage to start with: v0 … v4.
+    #[arg(long, default_value = "v4", value_parser = parse_version)]
+    pub shader: ShaderVersion,
+    /// Load shaders from DIR/<version>/ and reload them when they change.
+    #[arg(long, value_name = "DIR")]
+    pub shader_dir: Option<PathBuf>,
+    /// Start playing.
+    #[arg(long)]
+    pub play: bool,
+    /// Frame to start at.
+    #[arg(long, default_value_t = 0)]
+    pub frame: usize,
+    /// Playback rate, frames per second.
+    #[arg(long, default_value_t = crate::app::playback::DEFAULT_FPS)]
+    pub fps: f64,
+    /// What playback does at the end: loop, once or bounce.
+    #[arg(long, default_value = "loop", value_parser = parse_mode)]
+    pub mode: PlayMode,
+    /// Window size in pixels, WxH.
+    #[arg(long, default_value = "1280x800", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Sphere radius in Å, or `vdw` for van der Waals radii.
+    #[arg(long, default_value = "1.2")]
+    pub radius: RadiusChoice,
+    /// Colour by element, uniform, residue or chain.
+    #[arg(long, default_value = "element", value_parser = parse_color)]
+    pub color: ColorMode,
+    /// Save the window's image to PATH after `--after-frames` redraws and exit.
+    #[arg(long, value_name = "PATH")]
+    pub screenshot: Option<PathBuf>,
+    /// Redraws before `--screenshot` is taken.
+    #[arg(long, default_value_t = 3)]
+    pub after_frames: u32,
+}
+
+fn parse_version(s: &str) -> Result<ShaderVersion, String> {
+    ShaderVersion::all()
+        .iter()
+        .copied()
+        .find(|v| v.name().eq_ignore_ascii_case(s.trim()))
+        .ok_or_else(|| format!("`{s}` is not a shader version (v0 … v4)"))
+}
+
+fn parse_mode(s: &str) -> Result<PlayMode, String> {
+    PlayMode::all()
+        .into_iter()
+        .find(|m| m.name() == s.trim())
+        .ok_or_else(|| format!("`{s}` is not loop, once or bounce"))
+}
+
+fn parse_color(s: &str) -> Result<ColorMode, String> {
+    ColorMode::all()
+        .into_iter()
+        .find(|m| m.name() == s.trim())
+        .ok_or_else(|| format!("`{s}` is not element, uniform, residue or chain"))
+}
+
+/// Parse `WxH` (both at least 1).
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("size `{s}` is not WxH"))?;
+    let w: u32 = w.trim().parse().map_err(|_| format!("width in `{s}` is not a number"))?;
+    let h: u32 = h.trim().parse().map_err(|_| format!("height in `{s}` is not a number"))?;
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        return Err(format!("size `{s}` must be between 1x1 and 16384x16384"));
+    }
+    Ok((w, h))
+}
+
+/// Open the system FILES names (or the bundled sample) and read its first frame.
+pub fn open(files: &[PathBuf], top: Option<&Path>) -> anyhow::Result<(Vec<PathBuf>, System, Frame)> {
+    let files: Vec<PathBuf> = if files.is_empty() && top.is_none() {
+        for f in [SAMPLE_TOPOLOGY, SAMPLE_TRAJECTORY] {
+            if !Path::new(f).exists() {
+                bail!("no file given and the bundled sample is missing ({f}); make it with `atomcast generate sample`")
+            }
+        }
+        vec![PathBuf::from(SAMPLE_TOPOLOGY), PathBuf::from(SAMPLE_TRAJECTORY)]
+    } else {
+        files.to_vec()
+    };
+    let (topology, trajectory) = crate::io::split_files(&files, top).map_err(|e| anyhow!(e))?;
+    let system = crate::io::open_system(topology, trajectory)?;
+    for w in &system.warnings {
+        log::warn!("{w}");
+    }
+    if system.trajectory.frame_count() == 0 {
+        bail!("no complete frame in {}", trajectory.display());
+    }
+    let mut first = Frame::default();
+    system.trajectory.read_frame(0, &mut first).with_context(|| "cannot read the first frame".to_string())?;
+    Ok((files, system, first))
+}
+
+impl ViewArgs {
+    /// The viewer options these arguments ask for.
+    pub fn options(&self, files: Vec<PathBuf>) -> ViewerOptions {
+        let (radius_mode, radius) = match self.radius {
+            RadiusChoice::Fixed(r) => (RadiusMode::Fixed, r),
+            RadiusChoice::Vdw => (RadiusMode::VanDerWaals, crate::app::appearance::DEFAULT_RADIUS),
+        };
+        ViewerOptions {
+            files,
+            size: self.size,
+            version: self.shader,
+            play: self.play,
+            frame: self.frame,
+            fps: self.fps,
+            mode: self.mode,
+            radius,
+            radius_mode,
+            color_mode: self.color,
+            shader_dir: self.shader_dir.clone(),
+            screenshot: self.screenshot.clone(),
+            after_frames: self.after_frames,
+            bench: None,
+        }
+    }
 }
 
 /// Run the command.
-pub fn run(_args: ViewArgs) -> anyhow::Result<()> {
-    anyhow::bail!("atomcast view is not written yet")
+pub fn run(args: ViewArgs) -> anyhow::Result<()> {
+    let (files, system, first) = open(&args.files, args.top.as_deref())?;
+    if args.frame >= system.trajectory.frame_count() {
+        bail!(
+            "--frame {} is past the last frame ({} frames in {})",
+            args.frame,
+            system.trajectory.frame_count(),
+            system.trajectory.path().display()
+        );
+    }
+    let options = args.options(files);
+    crate::app::run(system, first, options)?;
+    Ok(())
 }

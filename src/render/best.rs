@@ -172,10 +172,8 @@ impl ClipControl {
         use glutin::api::egl::display::Display;
         use glutin::prelude::GlDisplay;
         let devices: Vec<Device> = Device::query_devices().ok()?.collect();
-        let device = devices
-            .iter()
-            .find(|d| d.extensions().contains("EGL_MESA_device_software"))
-            .or_else(|| devices.first())?;
+        let device =
+            devices.iter().find(|d| d.extensions().contains("EGL_MESA_device_software")).or_else(|| devices.first())?;
         let display = unsafe { Display::with_device(device, None) }.ok()?;
         let found = ClipControl::load(gl, |name| display.get_proc_address(name));
         // EGL hands back the same display to every caller; dropping ours could terminate the one the
@@ -232,7 +230,11 @@ impl BestRenderer {
     /// Make the buffers and build `variant`'s shaders on the current context. `clip_control` (from
     /// [`ClipControl::load`] or [`ClipControl::load_egl`]) enables reversed-Z; without it a
     /// [`DepthMode::Reversed`] variant falls back to standard depth with fitted planes (logged).
-    pub fn new(gl: &glow::Context, variant: Variant, clip_control: Option<ClipControl>) -> Result<BestRenderer, String> {
+    pub fn new(
+        gl: &glow::Context,
+        variant: Variant,
+        clip_control: Option<ClipControl>,
+    ) -> Result<BestRenderer, String> {
         let header = GlslHeader::for_context(gl);
         let effective = effective_variant(variant, clip_control.is_some());
         let program = build_variant(gl, header, &effective)?;
@@ -453,6 +455,25 @@ impl BestRenderer {
         (near, z_hi.max(near * 2.0))
     }
 
+    /// The near plane and the far plane (`None`: infinite, reversed-Z) that [`BestRenderer::draw`]
+    /// uses for `params`.
+    pub fn depth_planes(&self, params: &DrawParams) -> (f64, Option<f64>) {
+        match self.variant.depth {
+            DepthMode::Reversed => (params.clip_planes.map_or(REVERSED_Z_NEAR, |(n, _)| n), None),
+            DepthMode::Standard { near: fixed } => {
+                let (fit_near, far) = params.clip_planes.unwrap_or_else(|| self.fitted_clip_planes(&params.camera));
+                (fixed.unwrap_or(fit_near).min(far * 0.5), Some(far))
+            }
+        }
+    }
+
+    /// The eye-space distance along the view axis (−z, Å) that a depth-buffer value `depth` written
+    /// by [`BestRenderer::draw`] with `params` stands for.
+    pub fn eye_depth(&self, params: &DrawParams, depth: f32) -> f64 {
+        let (near, far) = self.depth_planes(params);
+        eye_depth_of(f64::from(depth), near, far)
+    }
+
     /// Draw every atom into the bound framebuffer with the current variant. Fails for an orthographic
     /// camera (not supported by `best` yet) and when colour or radius counts differ from the atoms.
     pub fn draw(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String> {
@@ -472,9 +493,9 @@ impl BestRenderer {
         let aspect = params.aspect();
         let tan_y = (fov_y_deg.to_radians() * 0.5).tan();
         let tan_x = tan_y * aspect;
-        let (near, projection) = match self.variant.depth {
-            DepthMode::Reversed => {
-                let near = params.clip_planes.map_or(REVERSED_Z_NEAR, |(n, _)| n);
+        let (near, far) = self.depth_planes(params);
+        let projection = match far {
+            None => {
                 let f = 1.0 / tan_y;
                 #[rustfmt::skip]
                 let m = [
@@ -483,13 +504,9 @@ impl BestRenderer {
                     0.0, 0.0, 0.0, -1.0,
                     0.0, 0.0, near as f32, 0.0,
                 ];
-                (near, m)
+                m
             }
-            DepthMode::Standard { near: fixed } => {
-                let (fit_near, far) = params.clip_planes.unwrap_or_else(|| self.fitted_clip_planes(&camera));
-                let near = fixed.unwrap_or(fit_near).min(far * 0.5);
-                (near, camera.projection_matrix(aspect, near, far).as_mat4().to_cols_array())
-            }
+            Some(far) => camera.projection_matrix(aspect, near, far).as_mat4().to_cols_array(),
         };
         let rotation = DMat3::from_mat4(camera.view_rotation());
         let chunk_eye: Vec<[f32; 4]> = self
@@ -680,5 +697,17 @@ fn effective_variant(variant: Variant, clip_control: bool) -> Variant {
             log::info!("best: reversed-Z depth (glClipControl ZERO_TO_ONE, depth test GREATER, infinite far plane)");
         }
         variant
+    }
+}
+
+/// −z (Å) of a window depth `depth` under reversed-Z (`far: None`: depth = near / −z) or the standard
+/// GL projection with planes `near`, `far`.
+pub fn eye_depth_of(depth: f64, near: f64, far: Option<f64>) -> f64 {
+    match far {
+        None => near / depth,
+        Some(far) => {
+            let ndc = 2.0 * depth - 1.0;
+            2.0 * near * far / ((far + near) - ndc * (far - near))
+        }
     }
 }

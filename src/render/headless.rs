@@ -114,6 +114,12 @@ impl Headless {
         &self.gl
     }
 
+    /// `glClipControl` of this context, where it has one (reversed-Z for `best`).
+    pub fn clip_control(&self) -> Option<super::best::ClipControl> {
+        use glutin::prelude::GlDisplay;
+        super::best::ClipControl::load(&self.gl, |name| self._display.get_proc_address(name))
+    }
+
     /// GL version, renderer and EGL device, for logs and benchmark headers.
     pub fn description(&self) -> &str {
         &self.description

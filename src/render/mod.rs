@@ -10,12 +10,15 @@
 
 pub mod gl_util;
 pub mod headless;
+pub mod molecule;
 pub mod shaders;
 pub mod spheres;
 pub mod best;
+pub mod deferred;
 pub mod target;
 
 pub use headless::Headless;
+pub use molecule::MoleculeRenderer;
 pub use shaders::{GlslHeader, ShaderSource, ShaderVersion};
 pub use spheres::{DEFAULT_RADIUS, DrawParams, Light, RenderStats, SphereRenderer};
 
@@ -73,6 +76,14 @@ impl RadiusChoice {
         match self {
             RadiusChoice::Fixed(r) => renderer.set_radius(r),
             RadiusChoice::Vdw => renderer.set_radii(gl, &self.radii(topology)),
+        }
+    }
+
+    /// [`RadiusChoice::apply`] for a [`MoleculeRenderer`] (every version).
+    pub fn apply_to(self, renderer: &mut MoleculeRenderer, topology: &Topology) {
+        match self {
+            RadiusChoice::Fixed(r) => renderer.set_radius(r),
+            RadiusChoice::Vdw => renderer.set_radii(&self.radii(topology)),
         }
     }
 }

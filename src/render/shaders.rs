@@ -33,11 +33,26 @@ pub enum ShaderVersion {
     V3,
     /// Nearest hit, normal, lighting, `gl_FragDepth`: lit spheres that intersect correctly.
     V4,
+    /// The state of the art (DESIGN.md §2): eye-relative chunks, tangent-plane quad, cancellation-free
+    /// roots, reversed-Z float depth. Drawn by [`BestRenderer`](super::best::BestRenderer).
+    Best,
 }
 
 impl ShaderVersion {
-    /// Every version, in teaching order.
+    /// Every version: the teaching stages in order, then `best`.
     pub fn all() -> &'static [ShaderVersion] {
+        &[
+            ShaderVersion::V0,
+            ShaderVersion::V1,
+            ShaderVersion::V2,
+            ShaderVersion::V3,
+            ShaderVersion::V4,
+            ShaderVersion::Best,
+        ]
+    }
+
+    /// The tutorial's stages v0–v4, which [`SphereRenderer`](super::SphereRenderer) draws.
+    pub fn stages() -> &'static [ShaderVersion] {
         &[ShaderVersion::V0, ShaderVersion::V1, ShaderVersion::V2, ShaderVersion::V3, ShaderVersion::V4]
     }
 
@@ -49,6 +64,7 @@ impl ShaderVersion {
             ShaderVersion::V2 => "v2",
             ShaderVersion::V3 => "v3",
             ShaderVersion::V4 => "v4",
+            ShaderVersion::Best => "best",
         }
     }
 
@@ -62,12 +78,15 @@ impl ShaderVersion {
             ShaderVersion::V2 => "cube scaled to enclose the sphere, ray-sphere test, discard on a miss: flat discs",
             ShaderVersion::V3 => "the v2 shaders fed a new frame each step: the molecule moves",
             ShaderVersion::V4 => "nearest hit, normal and Blinn-Phong light, gl_FragDepth: lit, intersecting spheres",
+            ShaderVersion::Best => {
+                "tangent-plane quad, cancellation-free roots, reversed-Z float depth, eye-relative: exact anywhere"
+            }
         }
     }
 
     /// Whether the fragment shader ray-casts a sphere (v2 on); v0 and v1 draw the cubes themselves.
     pub fn ray_casts(self) -> bool {
-        matches!(self, ShaderVersion::V2 | ShaderVersion::V3 | ShaderVersion::V4)
+        matches!(self, ShaderVersion::V2 | ShaderVersion::V3 | ShaderVersion::V4 | ShaderVersion::Best)
     }
 
     /// The shader files built into the binary (`shaders/<name>/` at build time).
@@ -93,6 +112,7 @@ impl ShaderVersion {
                 include_str!("../../shaders/v4/VertexShader.vert"),
                 include_str!("../../shaders/v4/FragmentShader.frag"),
             ),
+            ShaderVersion::Best => return super::best::embedded_source(),
         };
         let place = |file: &str| PathBuf::from(format!("shaders/{}/{file}", self.name()));
         ShaderSource {

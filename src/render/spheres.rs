@@ -168,7 +168,7 @@ impl SphereRenderer {
             }
         );
         let mut programs = Vec::new();
-        for &v in ShaderVersion::all() {
+        for &v in ShaderVersion::stages() {
             match build_program(gl, header, &v.embedded()) {
                 Ok(p) => programs.push((v, p)),
                 Err(e) => {

@@ -1,18 +1,29 @@
-//! `atomcast bench render`: frame time of each teaching stage on a headless context, and the bytes
-//! uploaded per frame, printed as a table. Frames are read into memory first, so reading never counts;
-//! each measured frame is upload + draw + `glFinish`. Figures only: nothing here asserts a speed.
+//! `atomcast bench render`: frame time on a headless context, printed as tables. Frames are read (or
+//! generated) into memory first, so reading never counts; each measured frame is upload + draw +
+//! `glFinish`, and every case of a scene runs in the same process. Figures only: nothing here asserts
+//! a speed.
 //!
-//! To add a variant (a culling scheme, another pipeline), add a [`Case`] to [`cases`]; every case is
-//! measured the same way.
+//! - The teaching stages v0–v4 ([`cases`]), for a scene given as files.
+//! - The `best` pipelines ([`pipelines`]): forward, deferred with each culling step, the final fast
+//!   path static and with the trajectory playing, and the FLOOR — the deferred shading pass alone over
+//!   a filled G-buffer, one lighting evaluation per covered pixel. Each row gives its ratio to the
+//!   floor, atoms submitted against total, and fragment-shader invocations per covered pixel
+//!   (`GL_ARB_pipeline_statistics_query`) where the driver has them.
+//! - `--plot FILE`: frame time against atom count (random boxes) for forward, final and floor, as PNG.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, bail};
+use anyhow::{Context, anyhow, bail};
+use glam::DVec3;
 
+use crate::camera::Camera;
 use crate::cli::render::{choose_camera, parse_size};
-use crate::io::{self, Frame};
+use crate::generate;
+use crate::io::{self, Frame, Topology};
 use crate::reference::{self, Shape};
+use crate::render::best::{BestRenderer, ClipControl, Variant};
+use crate::render::deferred::{Culling, DeferredRenderer, fragment_invocations, pipeline_statistics};
 use crate::render::{DrawParams, Headless, RadiusChoice, ShaderVersion, SphereRenderer, element_colors};
 
 /// The default scene: the 47,681-atom solvated adenylate kinase and its 10-frame XTC.
@@ -21,17 +32,22 @@ const DEFAULT_SCENE: [&str; 2] = [
     concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_oplsaa.xtc"),
 ];
 
+/// Density of the synthetic random boxes, atoms per Å³ (liquid water ≈ 0.1).
+pub const SYNTHETIC_DENSITY: f64 = 0.1;
+
 /// Arguments of `atomcast bench render`.
 #[derive(Debug, clap::Args)]
 pub struct RenderArgs {
-    /// The system: one file, or a topology then a trajectory (default: adk_oplsaa.gro + .xtc).
+    /// The system: one file, or a topology then a trajectory (default: adk_oplsaa.gro + .xtc);
+    /// `synthetic:N` for a random box of N atoms (density 0.1 Å⁻³, jittered frames); `tiled:N` for
+    /// the adk system tiled until it has at least N atoms.
     #[arg(long, num_args = 1..=2)]
     pub scene: Vec<PathBuf>,
     /// Image size, `WIDTHxHEIGHT`.
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
     pub size: (u32, u32),
     /// Measured frames per case (the median is reported), after the warm-up.
-    #[arg(long, default_value_t = 7)]
+    #[arg(long, default_value_t = 11)]
     pub frames: usize,
     /// Unmeasured frames drawn first.
     #[arg(long, default_value_t = 2)]
@@ -39,9 +55,29 @@ pub struct RenderArgs {
     /// Sphere radius in Å, or `vdw`.
     #[arg(long, default_value = "1.2")]
     pub radius: RadiusChoice,
-    /// Also time the f64 CPU reference ray caster at this size (`none` to skip).
+    /// Also time the f64 CPU reference ray caster at this size (`none` to skip; files only).
     #[arg(long, default_value = "512x384")]
     pub reference: String,
+    /// Views of the pipeline table: `fitted` (DESIGN.md §3) and/or `inside` (the eye inside the
+    /// system, 0.3 of its depth in front of the centre, looking at the centre).
+    #[arg(long, value_delimiter = ',', default_value = "fitted")]
+    pub view: Vec<String>,
+    /// Skip the table of teaching stages.
+    #[arg(long)]
+    pub skip_stages: bool,
+    /// Skip the pipeline table.
+    #[arg(long)]
+    pub skip_pipelines: bool,
+    /// Frames of the trajectory that the "playing" row cycles through (kept in memory).
+    #[arg(long, default_value_t = 4)]
+    pub trajectory_frames: usize,
+    /// Write a PNG plot of frame time against atom count (random boxes of `--sweep` sizes, fitted
+    /// view): forward `best`, the final fast path, and the floor.
+    #[arg(long, value_name = "PNG")]
+    pub plot: Option<PathBuf>,
+    /// Atom counts of the plot's random boxes.
+    #[arg(long, value_delimiter = ',', default_value = "10000,30000,100000,300000,1000000")]
+    pub sweep: Vec<usize>,
 }
 
 /// One row of the table: what is drawn and how frames are fed.
@@ -76,47 +112,183 @@ pub struct Timing {
     pub bytes_per_frame: u64,
 }
 
+impl Timing {
+    fn from_times(mut times: Vec<Duration>, bytes_per_frame: u64) -> Timing {
+        times.sort();
+        Timing {
+            median: times.get(times.len() / 2).copied().unwrap_or_default(),
+            min: times.first().copied().unwrap_or_default(),
+            max: times.last().copied().unwrap_or_default(),
+            bytes_per_frame,
+        }
+    }
+}
+
+/// A system held in memory for the benchmark: its topology, colours, radii and a few frames.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// What the scene is, for the tables.
+    pub label: String,
+    /// Atoms.
+    pub topology: Topology,
+    /// Frames in memory (frame 0 is the static one).
+    pub frames: Vec<Frame>,
+    /// Whether the scene came from files (the teaching-stage table and the reference run need one).
+    pub from_files: bool,
+}
+
+impl Scene {
+    /// Load or make the scene `spec` names (see [`RenderArgs::scene`]), keeping up to `max_frames`.
+    pub fn load(spec: &[PathBuf], max_frames: usize) -> anyhow::Result<Scene> {
+        let max_frames = max_frames.max(1);
+        let text = spec.first().and_then(|p| p.to_str()).unwrap_or_default();
+        if spec.len() == 1
+            && let Some(n) = text.strip_prefix("synthetic:")
+        {
+            let n: usize = n.parse().map_err(|_| anyhow!("`{text}`: N of synthetic:N must be a whole number"))?;
+            return Ok(Scene::synthetic(n, max_frames));
+        }
+        if spec.len() == 1
+            && let Some(n) = text.strip_prefix("tiled:")
+        {
+            let n: usize = n.parse().map_err(|_| anyhow!("`{text}`: N of tiled:N must be a whole number"))?;
+            let adk: Vec<PathBuf> = DEFAULT_SCENE.iter().map(PathBuf::from).collect();
+            let base = Scene::from_files(&adk, max_frames)?;
+            let per = base.topology.len().max(1);
+            let counts = generate::tile_counts(n.div_ceil(per).max(1));
+            let first = base.frames.first().context("no frame")?;
+            let vectors = generate::tile_vectors(first);
+            let frames = base
+                .frames
+                .iter()
+                .map(|f| {
+                    let mut out = Frame::default();
+                    generate::tile_frame(f, &vectors, counts, &mut out);
+                    out
+                })
+                .collect();
+            let topology = generate::tile_topology(&base.topology, counts);
+            return Ok(Scene {
+                label: format!("adk tiled {}×{}×{} ({} atoms)", counts[0], counts[1], counts[2], topology.len()),
+                topology,
+                frames,
+                from_files: false,
+            });
+        }
+        Scene::from_files(spec, max_frames)
+    }
+
+    /// A random box of `n` atoms with `frames` jittered frames.
+    pub fn synthetic(n: usize, frames: usize) -> Scene {
+        let b = generate::random_box(n, SYNTHETIC_DENSITY, 1);
+        Scene {
+            label: format!("random box ({n} atoms)"),
+            frames: (0..frames.max(1)).map(|k| b.frame(k)).collect(),
+            topology: b.topology,
+            from_files: false,
+        }
+    }
+
+    fn from_files(spec: &[PathBuf], max_frames: usize) -> anyhow::Result<Scene> {
+        let files: Vec<PathBuf> =
+            if spec.is_empty() { DEFAULT_SCENE.iter().map(PathBuf::from).collect() } else { spec.to_vec() };
+        let (top, traj) = io::split_files(&files, None).map_err(anyhow::Error::msg)?;
+        let system = io::open_system(top, traj)?;
+        let reader = system.trajectory.as_ref();
+        if reader.frame_count() == 0 {
+            bail!("no complete frame ({})", traj.display());
+        }
+        let frames: Vec<Frame> = (0..reader.frame_count().min(max_frames))
+            .map(|i| {
+                let mut f = Frame::default();
+                reader.read_frame(i, &mut f).map(|()| f)
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(Scene {
+            label: format!("{} ({} atoms)", traj.display(), system.topology.len()),
+            topology: system.topology,
+            frames,
+            from_files: true,
+        })
+    }
+
+    /// The camera of a named view (`fitted` or `inside`) at `aspect`.
+    pub fn camera(&self, view: &str, max_radius: f64, aspect: f64) -> anyhow::Result<Camera> {
+        let first = self.frames.first().context("no frame")?;
+        let fitted = choose_camera(first, max_radius, aspect, None, None, None, None);
+        match view {
+            "fitted" => Ok(fitted),
+            "inside" => {
+                let (lo, hi) = first.bounding_box().context("no atoms")?;
+                let (lo, hi) = (DVec3::from(lo.map(f64::from)), DVec3::from(hi.map(f64::from)));
+                let centre = (lo + hi) * 0.5;
+                let mut c = fitted;
+                c.target = centre;
+                c.eye = centre + DVec3::new(0.0, 0.0, (hi.z - lo.z) * 0.3);
+                Ok(c)
+            }
+            other => bail!("unknown view `{other}` (fitted or inside)"),
+        }
+    }
+}
+
 /// Run the benchmark.
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
-    let files: Vec<PathBuf> =
-        if args.scene.is_empty() { DEFAULT_SCENE.iter().map(PathBuf::from).collect() } else { args.scene.clone() };
-    let (top, traj) = io::split_files(&files, None).map_err(anyhow::Error::msg)?;
-    let system = io::open_system(top, traj)?;
-    let reader = system.trajectory.as_ref();
-    if reader.frame_count() == 0 {
-        bail!("no complete frame ({})", traj.display());
-    }
-    let frames: Vec<Frame> = (0..reader.frame_count().min(16))
-        .map(|i| {
-            let mut f = Frame::default();
-            reader.read_frame(i, &mut f).map(|()| f)
-        })
-        .collect::<Result<_, _>>()?;
-    let first = frames.first().context("no frame read")?;
-    let topology = &system.topology;
     let (width, height) = args.size;
+    let headless = Headless::new(width, height).map_err(|e| anyhow!("cannot render headless: {e}"))?;
+    let result = run_on(&headless, &args);
+    headless.destroy();
+    result
+}
+
+fn run_on(headless: &Headless, args: &RenderArgs) -> anyhow::Result<()> {
+    let (width, height) = args.size;
+    let need_frames = if args.skip_pipelines { 16 } else { args.trajectory_frames.max(16) };
+    if !(args.skip_stages && args.skip_pipelines) || args.plot.is_none() {
+        let scene = Scene::load(&args.scene, need_frames)?;
+        println!(
+            "bench render: {}, {} frames in memory, {width}×{height}, {}",
+            scene.label,
+            scene.frames.len(),
+            headless.description()
+        );
+        if scene.from_files && !args.skip_stages {
+            stage_table(headless, &scene, args)?;
+        }
+        if !args.skip_pipelines {
+            for view in &args.view {
+                let rows = pipelines(headless, &scene, view, args)?;
+                print_pipelines(&scene, view, &rows);
+            }
+        }
+        if scene.from_files && args.reference != "none" {
+            reference_timing(&scene, args)?;
+        }
+    }
+    if let Some(path) = &args.plot {
+        sweep_plot(headless, path, args)?;
+    }
+    Ok(())
+}
+
+fn stage_table(headless: &Headless, scene: &Scene, args: &RenderArgs) -> anyhow::Result<()> {
+    let gl = headless.gl();
+    let (width, height) = args.size;
+    let topology = &scene.topology;
+    let first = scene.frames.first().context("no frame")?;
     let max_radius = f64::from(args.radius.max_radius(topology));
     let camera = choose_camera(first, max_radius, f64::from(width) / f64::from(height), None, None, None, None);
-
-    let headless = Headless::new(width, height).map_err(|e| anyhow::anyhow!("cannot render headless: {e}"))?;
-    let gl = headless.gl();
     let mut renderer = SphereRenderer::new(gl).map_err(anyhow::Error::msg)?;
     renderer.set_colors(gl, &element_colors(topology));
     args.radius.apply(gl, &mut renderer, topology);
-    println!(
-        "bench render: {} atoms, {} frames in memory, {width}×{height}, {} ({})",
-        topology.len(),
-        frames.len(),
-        headless.description(),
-        traj.display()
-    );
+    println!("teaching stages:");
     println!(
         "{:<6} {:>10} {:>10} {:>10} {:>14} {:>8} {:>20}",
         "case", "median ms", "min ms", "max ms", "bytes/frame", "B/atom", "tutorial bytes/frame"
     );
     let result = (|| -> anyhow::Result<()> {
         for case in cases() {
-            let t = measure(&headless, &mut renderer, &case, &frames, &camera, &args)?;
+            let t = measure(headless, &mut renderer, &case, &scene.frames, &camera, args)?;
             // the exercise's layout re-sends the centre once per proxy vertex (8 per cube)
             let tutorial = if case.stream { topology.len() as u64 * 8 * 12 } else { 0 };
             println!(
@@ -133,23 +305,301 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         Ok(())
     })();
     renderer.destroy(gl);
-    headless.destroy();
-    result?;
+    result
+}
 
-    if args.reference != "none" {
-        let (rw, rh) = parse_size(&args.reference).map_err(anyhow::Error::msg)?;
-        let cam = choose_camera(first, max_radius, f64::from(rw) / f64::from(rh), None, None, None, None);
-        let centres = reference::centres_of(&first.positions);
-        let radii: Vec<f64> = args.radius.radii(topology).into_iter().map(f64::from).collect();
-        let start = Instant::now();
-        let image = reference::cast(&cam, rw, rh, &centres, Shape::Spheres(&radii));
+fn reference_timing(scene: &Scene, args: &RenderArgs) -> anyhow::Result<()> {
+    let (rw, rh) = parse_size(&args.reference).map_err(anyhow::Error::msg)?;
+    let first = scene.frames.first().context("no frame")?;
+    let topology = &scene.topology;
+    let max_radius = f64::from(args.radius.max_radius(topology));
+    let cam = choose_camera(first, max_radius, f64::from(rw) / f64::from(rh), None, None, None, None);
+    let centres = reference::centres_of(&first.positions);
+    let radii: Vec<f64> = args.radius.radii(topology).into_iter().map(f64::from).collect();
+    let start = Instant::now();
+    let image = reference::cast(&cam, rw, rh, &centres, Shape::Spheres(&radii));
+    println!(
+        "reference ray caster (f64 CPU, {} threads): {rw}×{rh} in {:.3} s, {} pixels covered",
+        rayon::current_num_threads(),
+        start.elapsed().as_secs_f64(),
+        image.covered_count()
+    );
+    Ok(())
+}
+
+/// One row of the pipeline table.
+#[derive(Debug, Clone)]
+pub struct PipelineRow {
+    /// Row label.
+    pub label: String,
+    /// Frame times.
+    pub timing: Timing,
+    /// Atoms handed to the GPU per frame.
+    pub atoms_submitted: usize,
+    /// Atoms in the scene.
+    pub atoms: usize,
+    /// Fragment-shader invocations of one frame, where the driver counts them.
+    pub fragment_invocations: Option<u64>,
+    /// Pixels covered by an atom in the final image.
+    pub covered: usize,
+    /// Whether this row is the floor.
+    pub floor: bool,
+}
+
+/// What a pipeline row draws.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Pipeline {
+    Forward,
+    Deferred(Culling),
+    Playing(Culling),
+    Floor,
+}
+
+impl Pipeline {
+    fn label(self) -> String {
+        match self {
+            Pipeline::Forward => "best forward".into(),
+            Pipeline::Deferred(c) if c == Culling::ALL => "final: deferred+frustum+occlusion".into(),
+            Pipeline::Deferred(c) => format!("deferred, culling {}", c.name()),
+            Pipeline::Playing(_) => "final, trajectory playing".into(),
+            Pipeline::Floor => "FLOOR: shading pass alone".into(),
+        }
+    }
+}
+
+/// Every pipeline row for `scene` in `view`, all measured on one context.
+pub fn pipelines(headless: &Headless, scene: &Scene, view: &str, args: &RenderArgs) -> anyhow::Result<Vec<PipelineRow>> {
+    let list = [
+        Pipeline::Forward,
+        Pipeline::Deferred(Culling::NONE),
+        Pipeline::Deferred(Culling { frustum: true, occlusion: false, front_to_back: false }),
+        Pipeline::Deferred(Culling { frustum: true, occlusion: false, front_to_back: true }),
+        Pipeline::Deferred(Culling::ALL),
+        Pipeline::Playing(Culling::ALL),
+        Pipeline::Floor,
+    ];
+    measure_pipelines(headless, scene, view, args, &list)
+}
+
+fn measure_pipelines(
+    headless: &Headless,
+    scene: &Scene,
+    view: &str,
+    args: &RenderArgs,
+    list: &[Pipeline],
+) -> anyhow::Result<Vec<PipelineRow>> {
+    let gl = headless.gl();
+    let (width, height) = (headless.width(), headless.height());
+    let topology = &scene.topology;
+    let max_radius = f64::from(args.radius.max_radius(topology));
+    let camera = scene.camera(view, max_radius, f64::from(width) / f64::from(height))?;
+    let params = DrawParams::new(camera, width, height, ShaderVersion::V4);
+    let colors = element_colors(topology);
+    let radii = args.radius.radii(topology);
+    let clip = ClipControl::load_egl(gl);
+    let stats = pipeline_statistics(gl);
+    let first = scene.frames.first().context("no frame")?;
+    let playing: Vec<&Frame> = scene.frames.iter().take(args.trajectory_frames.max(2)).collect();
+    let mut rows = Vec::new();
+    let mut forward = BestRenderer::new(gl, Variant::BEST, clip).map_err(anyhow::Error::msg)?;
+    let mut fast = match DeferredRenderer::new(gl, clip, Culling::ALL) {
+        Ok(f) => f,
+        Err(e) => {
+            forward.destroy(gl);
+            bail!(e);
+        }
+    };
+    let result = (|| -> anyhow::Result<()> {
+        forward.set_colors(gl, &colors);
+        fast.set_colors(&colors);
+        match args.radius {
+            RadiusChoice::Fixed(r) => {
+                forward.set_radius(r);
+                fast.set_radius(r);
+            }
+            RadiusChoice::Vdw => {
+                forward.set_radii(gl, &radii);
+                fast.set_radii(&radii);
+            }
+        }
+        let mut covered = 0;
+        for &p in list {
+            match p {
+                Pipeline::Forward => forward.set_positions(gl, &first.positions),
+                Pipeline::Deferred(_) => fast.set_positions(gl, &first.positions),
+                Pipeline::Floor => {
+                    fast.set_culling(Culling::ALL);
+                    fast.set_positions(gl, &first.positions);
+                    headless.bind();
+                    fast.draw(gl, &params).map_err(anyhow::Error::msg)?;
+                }
+                Pipeline::Playing(_) => {}
+            }
+            let mut draw = |i: usize| -> anyhow::Result<(usize, u64)> {
+                headless.bind();
+                match p {
+                    Pipeline::Forward => {
+                        forward.draw(gl, &params).map_err(anyhow::Error::msg)?;
+                        Ok((topology.len(), forward.stats().bytes_last_frame))
+                    }
+                    Pipeline::Deferred(c) => {
+                        fast.set_culling(c);
+                        fast.draw(gl, &params).map_err(anyhow::Error::msg)?;
+                        Ok((fast.report().atoms_submitted, fast.report().bytes_uploaded))
+                    }
+                    Pipeline::Playing(c) => {
+                        fast.set_culling(c);
+                        let f = playing.get(i % playing.len()).copied().unwrap_or(first);
+                        fast.set_positions(gl, &f.positions);
+                        fast.draw(gl, &params).map_err(anyhow::Error::msg)?;
+                        Ok((fast.report().atoms_submitted, fast.report().bytes_uploaded))
+                    }
+                    Pipeline::Floor => {
+                        fast.shade_only(gl, &params).map_err(anyhow::Error::msg)?;
+                        Ok((0, 0))
+                    }
+                }
+            };
+            let mut times = Vec::with_capacity(args.frames.max(1));
+            let mut last = (0, 0);
+            for i in 0..args.warmup + args.frames.max(1) {
+                headless.finish();
+                let start = Instant::now();
+                last = draw(i)?;
+                headless.finish();
+                if i >= args.warmup {
+                    times.push(start.elapsed());
+                }
+            }
+            let fragment_invocations = if stats {
+                let (drawn, n) = fragment_invocations(gl, || draw(args.warmup + args.frames.max(1)));
+                drawn?;
+                n
+            } else {
+                None
+            };
+            if p == Pipeline::Deferred(Culling::ALL) {
+                covered = headless.read_ids().iter().filter(|&&i| i != 0).count();
+            }
+            rows.push(PipelineRow {
+                label: p.label(),
+                timing: Timing::from_times(times, last.1),
+                atoms_submitted: last.0,
+                atoms: topology.len(),
+                fragment_invocations,
+                covered: 0,
+                floor: p == Pipeline::Floor,
+            });
+        }
+        for r in &mut rows {
+            r.covered = covered;
+        }
+        Ok(())
+    })();
+    forward.destroy(gl);
+    fast.destroy(gl);
+    result.map(|()| rows)
+}
+
+fn print_pipelines(scene: &Scene, view: &str, rows: &[PipelineRow]) {
+    let floor = rows.iter().find(|r| r.floor).map(|r| r.timing.median.as_secs_f64()).unwrap_or(0.0);
+    let covered = rows.first().map_or(0, |r| r.covered);
+    println!("pipelines: {}, view {view}, {covered} pixels covered", scene.label);
+    println!(
+        "{:<36} {:>10} {:>9} {:>9} {:>8} {:>20} {:>11} {:>12}",
+        "case", "median ms", "min ms", "max ms", "×floor", "atoms submitted", "FS inv/px", "bytes/frame"
+    );
+    for r in rows {
+        let inv = match r.fragment_invocations {
+            Some(n) if r.covered > 0 => format!("{:.2}", n as f64 / r.covered as f64),
+            _ => "n/a".into(),
+        };
+        let ratio = if floor > 0.0 { r.timing.median.as_secs_f64() / floor } else { f64::NAN };
         println!(
-            "reference ray caster (f64 CPU, {} threads): {rw}×{rh} in {:.3} s, {} pixels covered",
-            rayon::current_num_threads(),
-            start.elapsed().as_secs_f64(),
-            image.covered_count()
+            "{:<36} {:>10.2} {:>9.2} {:>9.2} {:>8.2} {:>20} {:>11} {:>12}",
+            r.label,
+            r.timing.median.as_secs_f64() * 1e3,
+            r.timing.min.as_secs_f64() * 1e3,
+            r.timing.max.as_secs_f64() * 1e3,
+            ratio,
+            if r.floor { "—".to_string() } else { format!("{}/{}", r.atoms_submitted, r.atoms) },
+            inv,
+            r.timing.bytes_per_frame
         );
     }
+}
+
+fn sweep_plot(headless: &Headless, path: &Path, args: &RenderArgs) -> anyhow::Result<()> {
+    let list = [Pipeline::Forward, Pipeline::Deferred(Culling::ALL), Pipeline::Floor];
+    let mut series: Vec<(usize, [f64; 3])> = Vec::new();
+    println!("sweep (random boxes, fitted view, {}×{}): atoms, forward ms, final ms, floor ms", headless.width(), headless.height());
+    for &n in &args.sweep {
+        let scene = Scene::synthetic(n, 1);
+        let rows = measure_pipelines(headless, &scene, "fitted", args, &list)?;
+        let ms = |k: usize| rows.get(k).map_or(f64::NAN, |r| r.timing.median.as_secs_f64() * 1e3);
+        let v = [ms(0), ms(1), ms(2)];
+        println!("{n:>9} {:>10.2} {:>10.2} {:>10.2}", v[0], v[1], v[2]);
+        series.push((n, v));
+    }
+    plot_frame_times(path, &series, headless.width(), headless.height(), headless.description())?;
+    println!("plot written to {}", path.display());
+    Ok(())
+}
+
+/// Font the plot's text is drawn with (loaded at run time).
+const PLOT_FONT: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+
+fn plot_frame_times(path: &Path, series: &[(usize, [f64; 3])], width: u32, height: u32, device: &str) -> anyhow::Result<()> {
+    use plotters::prelude::*;
+    let bytes = std::fs::read(PLOT_FONT).with_context(|| format!("the plot needs a TrueType font ({PLOT_FONT})"))?;
+    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+    plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+        .map_err(|_| anyhow!("not a usable TrueType font ({PLOT_FONT})"))?;
+    let e = |e: &dyn std::fmt::Display| anyhow!("cannot draw the plot: {e} ({})", path.display());
+    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(&x))?;
+    let lo_n = series.iter().map(|s| s.0).min().unwrap_or(1).max(1) as f64;
+    let hi_n = series.iter().map(|s| s.0).max().unwrap_or(10).max(2) as f64;
+    let finite = || series.iter().flat_map(|s| s.1).filter(|v| v.is_finite() && *v > 0.0);
+    let lo_t = finite().fold(f64::INFINITY, f64::min).min(1.0) * 0.7;
+    let hi_t = finite().fold(0.0, f64::max).max(2.0) * 1.4;
+    let caption = format!("frame time vs atoms, random boxes, fitted view, {width}×{height}");
+    let mut chart = ChartBuilder::on(&root)
+        .caption(caption, ("sans-serif", 20))
+        .margin(14)
+        .x_label_area_size(44)
+        .y_label_area_size(64)
+        .build_cartesian_2d((lo_n * 0.8..hi_n * 1.25).log_scale(), (lo_t..hi_t).log_scale())
+        .map_err(|x| e(&x))?;
+    chart
+        .configure_mesh()
+        .x_desc(format!("atoms ({})", device.split(" (").next().unwrap_or(device)))
+        .y_desc("median frame time, ms (log)")
+        .draw()
+        .map_err(|x| e(&x))?;
+    let names = ["forward best", "final: deferred + frustum + occlusion culling", "floor: shading pass alone"];
+    for (k, name) in names.iter().enumerate() {
+        let colour = Palette99::pick(k).to_rgba();
+        let points: Vec<(f64, f64)> = series
+            .iter()
+            .filter_map(|(n, v)| v.get(k).filter(|t| t.is_finite() && **t > 0.0).map(|&t| (*n as f64, t)))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(points.clone(), colour.stroke_width(2)))
+            .map_err(|x| e(&x))?
+            .label(*name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+        chart.draw_series(points.iter().map(|&p| Circle::new(p, 4, colour.filled()))).map_err(|x| e(&x))?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .label_font(("sans-serif", 14))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|x| e(&x))?;
+    root.present().map_err(|x| e(&x))?;
     Ok(())
 }
 

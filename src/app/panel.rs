@@ -1,0 +1,303 @@
+//! The egui side panel: shader version, playback, appearance, light, statistics, file facts, shader
+//! reload and follow. It only edits a [`PanelState`] and reports [`PanelActions`]; the window applies
+//! them (uploads, reloads). No GL in here, so the panel's logic runs under `egui_kittest` with no
+//! renderer.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use crate::app::appearance::{ColorMode, DEFAULT_RADIUS, RadiusMode};
+use crate::app::playback::{PlayMode, Playback};
+use crate::render::{Light, ShaderVersion};
+
+/// Figures the statistics section shows, filled in by the window each frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Statistics {
+    /// Frames drawn per second, averaged over the last redraws.
+    pub fps: f64,
+    /// CPU time of one redraw (panel, upload, draw, swap).
+    pub frame_time: Duration,
+    /// Time the reader took to decode the frame shown.
+    pub decode_time: Duration,
+    /// Bytes sent to the GPU for the last frame.
+    pub bytes_per_frame: u64,
+    /// Atoms drawn by the last draw.
+    pub atoms_drawn: usize,
+    /// Trajectory frames skipped because playback asked for more than was delivered.
+    pub skipped: u64,
+}
+
+/// What the file section shows.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FileFacts {
+    /// The files opened, as the user named them.
+    pub files: Vec<PathBuf>,
+    /// Atoms in the system.
+    pub atoms: usize,
+    /// Periodic cell of the frame shown (box vectors as rows, Å).
+    pub cell: Option<[[f32; 3]; 3]>,
+    /// Simulation time of the frame shown, ps.
+    pub time: Option<f64>,
+}
+
+/// Everything the panel edits or shows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PanelState {
+    /// The shader stage drawing.
+    pub version: ShaderVersion,
+    /// Frame, play/pause, mode and rate.
+    pub playback: Playback,
+    /// The radius slider, Å (fixed radius, or the scale of van der Waals radii relative to 1.2 Å).
+    pub radius: f32,
+    /// Fixed or van der Waals radii.
+    pub radius_mode: RadiusMode,
+    /// How atoms are coloured.
+    pub color_mode: ColorMode,
+    /// Light of v4.
+    pub light: Light,
+    /// Whether the trajectory is re-scanned periodically for appended frames.
+    pub follow: bool,
+    /// Whether the help overlay is shown.
+    pub show_help: bool,
+    /// The `--shader-dir` folder, when shaders are loaded from files (enables reloading).
+    pub shader_dir: Option<PathBuf>,
+    /// The driver's log of the last failed shader reload; `None` after a good one.
+    pub shader_error: Option<String>,
+    /// One line of news (a screenshot saved, a read error).
+    pub status: String,
+    /// The statistics section.
+    pub stats: Statistics,
+    /// The file section.
+    pub facts: FileFacts,
+}
+
+impl PanelState {
+    /// The state for a system of `frame_count` frames: v4, paused at frame 0, radius 1.2 Å, element
+    /// colours, the default light.
+    pub fn new(frame_count: usize) -> Self {
+        PanelState {
+            version: ShaderVersion::V4,
+            playback: Playback::new(frame_count),
+            radius: DEFAULT_RADIUS,
+            radius_mode: RadiusMode::Fixed,
+            color_mode: ColorMode::Element,
+            light: Light::default(),
+            follow: false,
+            show_help: false,
+            shader_dir: None,
+            shader_error: None,
+            status: String::new(),
+            stats: Statistics::default(),
+            facts: FileFacts::default(),
+        }
+    }
+}
+
+/// What the user asked for that the panel cannot do itself.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct PanelActions {
+    /// Rebuild the shaders from `--shader-dir`.
+    pub reload_shaders: bool,
+    /// Return to the fitted view.
+    pub fit_view: bool,
+    /// Save a screenshot.
+    pub screenshot: bool,
+}
+
+/// Width the side panel opens with, points.
+pub const PANEL_WIDTH: f32 = 300.0;
+
+/// Show the panel as a left side panel of `ui`, editing `state`; `now` schedules playback.
+pub fn show_side_panel(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) -> PanelActions {
+    egui::Panel::left("atomcast-panel")
+        .default_size(PANEL_WIDTH)
+        .resizable(true)
+        .show(ui, |ui| egui::ScrollArea::vertical().show(ui, |ui| show_contents(ui, state, now)).inner)
+        .inner
+}
+
+/// The panel's contents, into any `ui`.
+pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) -> PanelActions {
+    let mut actions = PanelActions::default();
+    ui.heading("atomcast");
+
+    egui::CollapsingHeader::new("Shader version")
+        .default_open(true)
+        .show(ui, |ui| {
+            for &v in ShaderVersion::all() {
+                ui.radio_value(&mut state.version, v, v.name());
+                ui.indent(v.name(), |ui| ui.small(v.summary()));
+            }
+            if let Some(dir) = &state.shader_dir {
+                ui.separator();
+                ui.label(format!("shaders from {}", dir.display()));
+                if ui.button("Reload shaders").clicked() {
+                    actions.reload_shaders = true;
+                }
+                match &state.shader_error {
+                    None => {
+                        ui.label("shaders compiled");
+                    }
+                    Some(log) => {
+                        ui.colored_label(
+                            egui::Color32::LIGHT_RED,
+                            "compile error (the last good program keeps drawing):",
+                        );
+                        egui::ScrollArea::vertical().id_salt("shader-log").max_height(160.0).show(ui, |ui| {
+                            ui.add(egui::Label::new(egui::RichText::new(log).monospace().small()).wrap());
+                        });
+                    }
+                }
+            }
+        })
+        .header_response
+        .on_hover_text("keys 0-4");
+
+    egui::CollapsingHeader::new("Playback").default_open(true).show(ui, |ui| playback_section(ui, state, now));
+
+    egui::CollapsingHeader::new("Appearance").default_open(true).show(ui, |ui| {
+        ui.add(egui::Slider::new(&mut state.radius, 0.2..=4.0).text("radius (Å)"));
+        ui.horizontal(|ui| {
+            for m in [RadiusMode::Fixed, RadiusMode::VanDerWaals] {
+                ui.radio_value(&mut state.radius_mode, m, m.name());
+            }
+        });
+        ui.label("colour by");
+        ui.horizontal(|ui| {
+            for m in ColorMode::all() {
+                ui.radio_value(&mut state.color_mode, m, m.name());
+            }
+        });
+        ui.add_enabled_ui(state.version == ShaderVersion::V4, |ui| {
+            ui.label("light (v4, eye space)");
+            ui.horizontal(|ui| {
+                for (axis, v) in ["x", "y", "z"].iter().zip(state.light.direction.iter_mut()) {
+                    ui.add(egui::DragValue::new(v).speed(0.02).range(-1.0..=1.0).prefix(format!("{axis} ")));
+                }
+            });
+            ui.add(egui::Slider::new(&mut state.light.intensity, 0.0..=2.0).text("intensity"));
+        });
+        if ui.button("Fitted view (R)").clicked() {
+            actions.fit_view = true;
+        }
+        if ui.button("Screenshot (S)").clicked() {
+            actions.screenshot = true;
+        }
+        ui.checkbox(&mut state.show_help, "help (H)");
+    });
+
+    egui::CollapsingHeader::new("Statistics").default_open(true).show(ui, |ui| {
+        let s = state.stats;
+        ui.label(format!("{:.1} fps", s.fps));
+        ui.label(format!("frame time {:.2} ms", s.frame_time.as_secs_f64() * 1e3));
+        ui.label(format!("decode {:.2} ms per frame", s.decode_time.as_secs_f64() * 1e3));
+        ui.label(format!("{} uploaded per frame", human_bytes(s.bytes_per_frame)));
+        ui.label(format!("{} atoms drawn", s.atoms_drawn));
+        ui.label(format!("{} frames skipped", s.skipped));
+    });
+
+    egui::CollapsingHeader::new("File").default_open(true).show(ui, |ui| {
+        let f = &state.facts;
+        for p in &f.files {
+            ui.label(p.display().to_string());
+        }
+        ui.label(format!("{} atoms, {} frames", f.atoms, state.playback.frame_count()));
+        match f.cell {
+            Some(c) => {
+                for (name, row) in ["a", "b", "c"].iter().zip(c) {
+                    ui.label(format!("{name} = ({:.2}, {:.2}, {:.2}) Å", row[0], row[1], row[2]));
+                }
+            }
+            None => {
+                ui.label("no periodic cell");
+            }
+        }
+        ui.checkbox(&mut state.follow, "follow (look for appended frames)");
+    });
+
+    if !state.status.is_empty() {
+        ui.separator();
+        ui.label(&state.status);
+    }
+    actions
+}
+
+fn playback_section(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) {
+    let p = &mut state.playback;
+    ui.horizontal(|ui| {
+        if ui.button("First").clicked() {
+            p.first();
+        }
+        if ui.button("Back").clicked() {
+            p.step(-1);
+        }
+        let label = if p.is_playing() { "Pause" } else { "Play" };
+        if ui.button(label).clicked() {
+            p.toggle(now);
+        }
+        if ui.button("Step").clicked() {
+            p.step(1);
+        }
+        if ui.button("Last").clicked() {
+            p.last();
+        }
+    });
+    ui.horizontal(|ui| {
+        for m in PlayMode::all() {
+            if ui.radio(p.mode() == m, m.name()).clicked() {
+                p.set_mode(m);
+            }
+        }
+    });
+    let mut fps = p.fps();
+    if ui.add(egui::Slider::new(&mut fps, 0.5..=120.0).logarithmic(true).text("fps")).changed() {
+        p.set_fps(fps, now);
+    }
+    let last = p.frame_count().saturating_sub(1);
+    let mut frame = p.current();
+    if ui.add_enabled(last > 0, egui::Slider::new(&mut frame, 0..=last).text("frame")).changed() {
+        p.seek(frame);
+    }
+    let time = match state.facts.time {
+        Some(t) => format!(", t = {t:.2} ps"),
+        None => String::new(),
+    };
+    ui.label(format!("frame {} of {}{time}", p.current(), p.frame_count()));
+}
+
+/// The help overlay: every key and mouse action.
+pub const HELP: &str = "\
+left drag      orbit around the target
+right/middle drag  pan
+wheel          zoom toward the atom under the cursor
+double-click   recentre on the atom
+Space          play / pause
+Left / Right   step one frame
+Home / End     first / last frame
+0-4            shader version v0-v4
+R              fitted view
+S              screenshot (PNG)
+H or F1        this help";
+
+/// Show the help overlay in the middle of the scene when `state.show_help`.
+pub fn show_help(ctx: &egui::Context, state: &mut PanelState) {
+    if !state.show_help {
+        return;
+    }
+    egui::Window::new("Help")
+        .collapsible(false)
+        .resizable(false)
+        .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
+        .open(&mut state.show_help)
+        .show(ctx, |ui| ui.label(egui::RichText::new(HELP).monospace()));
+}
+
+fn human_bytes(b: u64) -> String {
+    if b >= 1 << 20 {
+        format!("{:.2} MiB", b as f64 / f64::from(1u32 << 20))
+    } else if b >= 1 << 10 {
+        format!("{:.1} KiB", b as f64 / 1024.0)
+    } else {
+        format!("{b} B")
+    }
+}

@@ -1,0 +1,892 @@
+//! The viewer window: a winit 0.30 event loop, a glutin 0.32 context made through glutin-winit, egui
+//! through egui_glow, and the [`Viewer`] that ties input, panel, playback and streaming to the
+//! renderer. GL is called here only to make the context, clear, and read the window back for
+//! screenshots; spheres are drawn by [`crate::render::SphereRenderer`]. No file parsing in here.
+//!
+//! Redraws happen only on input, when egui asks, when a playing frame is due (`WaitUntil`) or when the
+//! reader delivers a frame that is wanted; a paused, idle window sleeps in `ControlFlow::Wait`.
+
+#![allow(unsafe_code)]
+
+use std::num::NonZeroU32;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant, SystemTime};
+
+use anyhow::{Context as _, anyhow};
+use glam::DVec3;
+use glow::HasContext;
+use glutin::config::{ConfigTemplateBuilder, GlConfig};
+use glutin::context::{ContextApi, ContextAttributesBuilder, GlProfile, NotCurrentGlContext, PossiblyCurrentContext};
+use glutin::display::{GetGlDisplay, GlDisplay};
+use glutin::surface::{GlSurface, Surface, SwapInterval, WindowSurface};
+use glutin_winit::{DisplayBuilder, GlWindow};
+use raw_window_handle::HasWindowHandle;
+use winit::application::ApplicationHandler;
+use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop, EventLoopProxy};
+use winit::keyboard::{Key, NamedKey};
+use winit::window::{Window, WindowId};
+
+use crate::app::appearance::{self, ColorMode, RadiusMode};
+use crate::app::input::{self, DoubleClick};
+use crate::app::panel::{self, PanelState};
+use crate::app::playback::PlayMode;
+use crate::app::stream::{DEFAULT_CAPACITY, FrameStream};
+use crate::camera::Camera;
+use crate::io::{Frame, System};
+use crate::render::{DrawParams, ShaderVersion, SphereRenderer};
+
+/// Background of the scene (linear RGB).
+pub const BACKGROUND: [f32; 3] = [0.08, 0.09, 0.11];
+
+/// A scripted run for `atomcast bench playback`: draw static, then playing, then sit paused and idle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BenchScript {
+    /// Redraws to time in each of the static and playing phases.
+    pub frames: u32,
+    /// How long to sit paused and idle while measuring CPU time.
+    pub idle: Duration,
+}
+
+/// Figures a [`BenchScript`] run measured.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BenchFigures {
+    /// Mean redraw interval with the view static (the same frame redrawn), seconds.
+    pub static_frame: f64,
+    /// Mean redraw interval while playing (a new frame streamed and uploaded each redraw), seconds.
+    pub playing_frame: f64,
+    /// Trajectory frames shown during the playing phase.
+    pub playing_shown: u64,
+    /// CPU seconds (user + system, the whole process) used while paused and idle.
+    pub idle_cpu: f64,
+    /// Wall seconds of the idle phase.
+    pub idle_wall: f64,
+    /// Redraws during the idle phase.
+    pub idle_redraws: u64,
+}
+
+/// How the viewer starts and, for tests and benchmarks, when it stops.
+#[derive(Debug, Clone)]
+pub struct ViewerOptions {
+    /// The files, for the title and the panel.
+    pub files: Vec<PathBuf>,
+    /// Inner size of the window in physical pixels.
+    pub size: (u32, u32),
+    /// The shader stage to start with.
+    pub version: ShaderVersion,
+    /// Start playing.
+    pub play: bool,
+    /// Frame to start at.
+    pub frame: usize,
+    /// Playback rate, frames per second.
+    pub fps: f64,
+    /// Loop, once or bounce.
+    pub mode: PlayMode,
+    /// Radius slider value, Å.
+    pub radius: f32,
+    /// Fixed or van der Waals radii.
+    pub radius_mode: RadiusMode,
+    /// Colour mode.
+    pub color_mode: ColorMode,
+    /// Load shaders from this folder (and watch it) instead of the embedded ones.
+    pub shader_dir: Option<PathBuf>,
+    /// Save the window's image here after `after_frames` redraws, then exit.
+    pub screenshot: Option<PathBuf>,
+    /// Redraws before the screenshot.
+    pub after_frames: u32,
+    /// Run a benchmark script instead of waiting for the user.
+    pub bench: Option<BenchScript>,
+}
+
+impl Default for ViewerOptions {
+    fn default() -> Self {
+        ViewerOptions {
+            files: Vec::new(),
+            size: (1280, 800),
+            version: ShaderVersion::V4,
+            play: false,
+            frame: 0,
+            fps: crate::app::playback::DEFAULT_FPS,
+            mode: PlayMode::Loop,
+            radius: appearance::DEFAULT_RADIUS,
+            radius_mode: RadiusMode::Fixed,
+            color_mode: ColorMode::Element,
+            shader_dir: None,
+            screenshot: None,
+            after_frames: 3,
+            bench: None,
+        }
+    }
+}
+
+/// What a run of the viewer reports when its window closes.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RunReport {
+    /// Redraws made.
+    pub redraws: u64,
+    /// Benchmark figures, when a [`BenchScript`] ran.
+    pub bench: Option<BenchFigures>,
+}
+
+/// Events the event loop receives from other threads.
+#[derive(Debug, Clone, Copy)]
+enum UserEvent {
+    /// The reader thread decoded a frame or found new ones.
+    Stream,
+    /// egui wants a repaint after this delay.
+    Repaint(Duration),
+}
+
+/// Open the window on `system` (its first frame already read into `first`) and run until it closes.
+pub fn run(system: System, first: Frame, options: ViewerOptions) -> anyhow::Result<RunReport> {
+    let event_loop = EventLoop::<UserEvent>::with_user_event().build().context("cannot open a window")?;
+    let proxy = event_loop.create_proxy();
+    let stream_proxy = proxy.clone();
+    let stream = FrameStream::new(
+        system.trajectory,
+        DEFAULT_CAPACITY,
+        Box::new(move || {
+            let _ = stream_proxy.send_event(UserEvent::Stream);
+        }),
+    );
+    let mut viewer = Viewer::new(system.topology, first, stream, options, proxy);
+    event_loop.run_app(&mut viewer).context("the window's event loop failed")?;
+    if let Some(e) = viewer.fatal.take() {
+        return Err(e);
+    }
+    Ok(RunReport { redraws: viewer.redraws, bench: viewer.bench.map(|b| b.figures) })
+}
+
+/// The window, context, egui and renderer: made when the event loop resumes.
+///
+/// Fields drop in order: the GL surface and context go before the window they were made on.
+struct Gfx {
+    renderer: SphereRenderer,
+    egui: egui_glow::EguiGlow,
+    gl: Arc<glow::Context>,
+    surface: Surface<WindowSurface>,
+    context: PossiblyCurrentContext,
+    window: Window,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum BenchPhase {
+    Warmup(u32),
+    Static(u32),
+    Playing(u32),
+    Idle,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct BenchState {
+    script: BenchScript,
+    phase: BenchPhase,
+    phase_start: Instant,
+    cpu_start: f64,
+    shown_start: u64,
+    redraws_start: u64,
+    figures: BenchFigures,
+}
+
+struct Viewer {
+    options: ViewerOptions,
+    topology: crate::io::Topology,
+    stream: FrameStream,
+    proxy: EventLoopProxy<UserEvent>,
+    gfx: Option<Gfx>,
+    state: PanelState,
+    camera: Camera,
+    /// Bounding box of frame 0 and largest radius, for the fitted view.
+    fit_box: (DVec3, DVec3),
+    /// The frame on screen and its index.
+    frame: Frame,
+    shown: Option<usize>,
+    shown_count: u64,
+    /// Appearance last uploaded: colours and radii go to the GPU only when these change.
+    applied_colors: Option<ColorMode>,
+    applied_radii: Option<(RadiusMode, f32)>,
+    radii: Vec<f32>,
+    cursor: (f64, f64),
+    drag: Option<MouseButton>,
+    double_click: DoubleClick,
+    egui_repaint_at: Option<Instant>,
+    last_redraw: Option<Instant>,
+    fps_avg: f64,
+    redraws: u64,
+    drawn_frames: u32,
+    shader_stamp: Vec<Option<SystemTime>>,
+    next_shader_poll: Option<Instant>,
+    next_refresh: Option<Instant>,
+    bench: Option<BenchState>,
+    pending_screenshot: Option<PathBuf>,
+    idle_start_redraws: u64,
+    fatal: Option<anyhow::Error>,
+}
+
+/// How often the shader folder is checked for changed files.
+const SHADER_POLL: Duration = Duration::from_millis(500);
+/// How often follow mode looks for appended frames.
+const FOLLOW_POLL: Duration = Duration::from_secs(1);
+
+impl Viewer {
+    fn new(
+        topology: crate::io::Topology,
+        first: Frame,
+        stream: FrameStream,
+        options: ViewerOptions,
+        proxy: EventLoopProxy<UserEvent>,
+    ) -> Viewer {
+        let mut state = PanelState::new(stream.frame_count());
+        state.version = options.version;
+        state.radius = options.radius;
+        state.radius_mode = options.radius_mode;
+        state.color_mode = options.color_mode;
+        state.shader_dir = options.shader_dir.clone();
+        state.playback.set_mode(options.mode);
+        state.playback.set_fps(options.fps, Instant::now());
+        state.playback.seek(options.frame);
+        state.facts.files = options.files.clone();
+        state.facts.atoms = topology.len();
+        state.facts.cell = first.cell;
+        state.facts.time = first.time;
+        if options.play {
+            state.playback.play(Instant::now());
+        }
+        let (lo, hi) = first.bounding_box().unwrap_or(([0.0; 3], [0.0; 3]));
+        let fit_box = (DVec3::from_array(lo.map(f64::from)), DVec3::from_array(hi.map(f64::from)));
+        let aspect = f64::from(options.size.0.max(1)) / f64::from(options.size.1.max(1));
+        let camera = Camera::fit(fit_box.0, fit_box.1, f64::from(options.radius), aspect);
+        let bench = options.bench.map(|script| BenchState {
+            script,
+            phase: BenchPhase::Warmup(5),
+            phase_start: Instant::now(),
+            cpu_start: 0.0,
+            shown_start: 0,
+            redraws_start: 0,
+            figures: BenchFigures::default(),
+        });
+        Viewer {
+            options,
+            topology,
+            stream,
+            proxy,
+            gfx: None,
+            state,
+            camera,
+            fit_box,
+            frame: first,
+            shown: Some(0),
+            shown_count: 0,
+            applied_colors: None,
+            applied_radii: None,
+            radii: Vec::new(),
+            cursor: (0.0, 0.0),
+            drag: None,
+            double_click: DoubleClick::default(),
+            egui_repaint_at: None,
+            last_redraw: None,
+            fps_avg: 0.0,
+            redraws: 0,
+            drawn_frames: 0,
+            shader_stamp: Vec::new(),
+            next_shader_poll: None,
+            next_refresh: None,
+            bench,
+            pending_screenshot: None,
+            idle_start_redraws: 0,
+            fatal: None,
+        }
+    }
+
+    fn fail(&mut self, event_loop: &ActiveEventLoop, e: anyhow::Error) {
+        self.fatal.get_or_insert(e);
+        event_loop.exit();
+    }
+
+    fn size(&self) -> (u32, u32) {
+        match &self.gfx {
+            Some(g) => g.window.inner_size().into(),
+            None => self.options.size,
+        }
+    }
+
+    fn fit_view(&mut self) {
+        let (w, h) = self.size();
+        let aspect = f64::from(w.max(1)) / f64::from(h.max(1));
+        let max_r = self.radii.iter().copied().fold(self.state.radius, f32::max);
+        self.camera = Camera::fit(self.fit_box.0, self.fit_box.1, f64::from(max_r), aspect);
+    }
+
+    fn request_redraw(&self) {
+        if let Some(g) = &self.gfx {
+            g.window.request_redraw();
+        }
+    }
+
+    /// Whether redraws should follow each other without waiting (scripted runs).
+    fn continuous(&self) -> bool {
+        self.options.screenshot.is_some() || self.bench.is_some_and(|b| b.phase != BenchPhase::Idle)
+    }
+
+    /// The frame the reader should deliver, and the direction to read ahead.
+    fn request_wanted(&self) {
+        let p = &self.state.playback;
+        let wrap = p.is_playing() && p.mode() == PlayMode::Loop;
+        self.stream.request(p.current(), p.direction(), wrap);
+    }
+
+    fn pick_at_cursor(&self) -> Option<(usize, DVec3)> {
+        let (w, h) = self.size();
+        let r = self.state.radius;
+        let radii = &self.radii;
+        let pixel = (self.cursor.0.max(0.0) as u32, self.cursor.1.max(0.0) as u32);
+        input::pick(&self.camera, &self.frame.positions, |i| radii.get(i).copied().unwrap_or(r), pixel, (w, h))
+    }
+
+    fn handle_key(&mut self, key: &Key, event_loop: &ActiveEventLoop) {
+        let now = Instant::now();
+        let p = &mut self.state.playback;
+        match key {
+            Key::Named(NamedKey::Space) => p.toggle(now),
+            Key::Named(NamedKey::ArrowLeft) => p.step(-1),
+            Key::Named(NamedKey::ArrowRight) => p.step(1),
+            Key::Named(NamedKey::Home) => p.first(),
+            Key::Named(NamedKey::End) => p.last(),
+            Key::Named(NamedKey::F1) => self.state.show_help = !self.state.show_help,
+            Key::Named(NamedKey::Escape) => {
+                if self.state.show_help {
+                    self.state.show_help = false;
+                } else {
+                    event_loop.exit();
+                }
+            }
+            Key::Character(c) => match c.as_str() {
+                "0" | "1" | "2" | "3" | "4" => {
+                    let k = usize::from(c.as_bytes().first().copied().unwrap_or(b'0') - b'0');
+                    if let Some(&v) = ShaderVersion::all().get(k) {
+                        self.state.version = v;
+                    }
+                }
+                "r" | "R" => self.fit_view(),
+                "s" | "S" => self.save_screenshot_now(),
+                "h" | "H" => self.state.show_help = !self.state.show_help,
+                _ => return,
+            },
+            _ => return,
+        }
+        self.request_redraw();
+    }
+
+    fn save_screenshot_now(&mut self) {
+        let stamp = SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+        let path = PathBuf::from(format!("atomcast-{stamp}.png"));
+        // Draw once more so the image is of a complete frame, then read the back buffer.
+        self.pending_screenshot = Some(path);
+    }
+}
+
+impl Viewer {
+    /// Make the window, the GL context, egui and the renderer.
+    fn create_gfx(&mut self, event_loop: &ActiveEventLoop) -> anyhow::Result<Gfx> {
+        let (w, h) = self.options.size;
+        let title = match self.options.files.last() {
+            Some(f) => format!("atomcast — {}", f.display()),
+            None => "atomcast".to_string(),
+        };
+        let attributes = Window::default_attributes()
+            .with_title(title)
+            .with_inner_size(winit::dpi::PhysicalSize::new(w.max(1), h.max(1)));
+        let template = ConfigTemplateBuilder::new().with_depth_size(24).with_alpha_size(8);
+        let (window, config) = DisplayBuilder::new()
+            .with_window_attributes(Some(attributes.clone()))
+            .build(event_loop, template, |configs| {
+                configs
+                    .reduce(|a, b| if b.depth_size() > a.depth_size() && b.num_samples() == 0 { b } else { a })
+                    .ok_or(())
+                    .unwrap_or_else(|()| unreachable_config())
+            })
+            .map_err(|e| anyhow!("no OpenGL configuration for a window: {e}"))?;
+        let display = config.display();
+        let window = match window {
+            Some(w) => w,
+            None => glutin_winit::finalize_window(event_loop, attributes, &config)
+                .map_err(|e| anyhow!("cannot create the window: {e}"))?,
+        };
+        let handle = window.window_handle().map_err(|e| anyhow!("no window handle: {e}"))?.as_raw();
+        let core = ContextAttributesBuilder::new()
+            .with_profile(GlProfile::Core)
+            .with_context_api(ContextApi::OpenGl(Some(glutin::context::Version::new(3, 3))))
+            .build(Some(handle));
+        let any = ContextAttributesBuilder::new().build(Some(handle));
+        let not_current =
+            unsafe { display.create_context(&config, &core).or_else(|_| display.create_context(&config, &any)) }
+                .map_err(|e| anyhow!("cannot create an OpenGL 3.3 context: {e}"))?;
+        let surface_attributes =
+            window.build_surface_attributes(Default::default()).map_err(|e| anyhow!("no window surface: {e}"))?;
+        let surface = unsafe { display.create_window_surface(&config, &surface_attributes) }
+            .map_err(|e| anyhow!("cannot create the window surface: {e}"))?;
+        let context =
+            not_current.make_current(&surface).map_err(|e| anyhow!("cannot make the context current: {e}"))?;
+        // Vsync where the driver offers it; Xvfb's llvmpipe may not, which is fine.
+        let _ = surface.set_swap_interval(&context, SwapInterval::Wait(NonZeroU32::MIN));
+        let gl = unsafe { glow::Context::from_loader_function_cstr(|s| display.get_proc_address(s)) };
+        let gl = Arc::new(gl);
+        let egui = egui_glow::EguiGlow::new(event_loop, Arc::clone(&gl), None, None, true);
+        let repaint_proxy = egui::mutex::Mutex::new(self.proxy.clone());
+        egui.egui_ctx.set_request_repaint_callback(move |info| {
+            let _ = repaint_proxy.lock().send_event(UserEvent::Repaint(info.delay));
+        });
+        let mut renderer = SphereRenderer::new(&gl).map_err(|e| anyhow!("cannot build the shaders: {e}"))?;
+        if let Some(dir) = &self.options.shader_dir {
+            self.state.shader_error = renderer.reload_shaders(&gl, Some(dir)).err();
+            self.shader_stamp = shader_stamp(dir);
+            self.next_shader_poll = Some(Instant::now() + SHADER_POLL);
+        }
+        renderer.set_positions(&gl, &self.frame.positions);
+        Ok(Gfx { window, surface, context, gl, egui, renderer })
+    }
+
+    /// Upload what changed: the frame shown (centres only), colours and radii when their choice did.
+    fn upload(&mut self) {
+        let Some(g) = &mut self.gfx else { return };
+        let wanted = self.state.playback.current();
+        if self.shown != Some(wanted)
+            && let Some(d) = self.stream.copy_frame(wanted, &mut self.frame)
+        {
+            g.renderer.set_positions(&g.gl, &self.frame.positions);
+            self.shown = Some(wanted);
+            self.shown_count += 1;
+            self.state.stats.decode_time = d.decode;
+            self.state.facts.cell = self.frame.cell;
+            self.state.facts.time = self.frame.time;
+        }
+        if self.applied_colors != Some(self.state.color_mode) {
+            g.renderer.set_colors(&g.gl, &appearance::colours(&self.topology, self.state.color_mode));
+            self.applied_colors = Some(self.state.color_mode);
+        }
+        let radii_choice = (self.state.radius_mode, self.state.radius);
+        if self.applied_radii != Some(radii_choice) {
+            match self.state.radius_mode {
+                RadiusMode::Fixed => {
+                    g.renderer.set_radius(self.state.radius);
+                    self.radii.clear();
+                }
+                RadiusMode::VanDerWaals => {
+                    self.radii = appearance::radii(&self.topology, RadiusMode::VanDerWaals, self.state.radius);
+                    g.renderer.set_radii(&g.gl, &self.radii);
+                }
+            }
+            self.applied_radii = Some(radii_choice);
+        }
+    }
+
+    fn redraw(&mut self, event_loop: &ActiveEventLoop) {
+        let started = Instant::now();
+        if let Some(b) = &mut self.bench {
+            bench_before_redraw(b, &mut self.state, started, self.shown_count, self.redraws);
+        }
+        self.state.playback.tick(started);
+        self.request_wanted();
+        self.upload();
+        if let Some(e) = self.stream.take_error() {
+            self.state.status = format!("read error: {e}");
+        }
+        let Some(g) = &mut self.gfx else { return };
+        let (w, h): (u32, u32) = g.window.inner_size().into();
+        if w == 0 || h == 0 {
+            return; // minimised: nothing to draw into
+        }
+        let mut actions = panel::PanelActions::default();
+        let state = &mut self.state;
+        g.egui.run(&g.window, |ui| {
+            actions = panel::show_side_panel(ui, state, started);
+            panel::show_help(ui.ctx(), state);
+        });
+        if actions.reload_shaders {
+            self.reload_shaders();
+        }
+        if actions.fit_view {
+            self.fit_view();
+        }
+        if actions.screenshot {
+            self.save_screenshot_now();
+        }
+        self.upload();
+        let Some(g) = &mut self.gfx else { return };
+        let mut params = DrawParams::new(self.camera, w, h, self.state.version);
+        params.background = Some(BACKGROUND);
+        params.light = self.state.light;
+        unsafe {
+            g.gl.bind_framebuffer(glow::FRAMEBUFFER, None);
+            g.gl.disable(glow::SCISSOR_TEST);
+        }
+        if let Err(e) = g.renderer.draw(&g.gl, &params) {
+            self.state.status = format!("draw error: {e}");
+        }
+        g.egui.paint(&g.window);
+        self.redraws += 1;
+        self.drawn_frames += 1;
+        // screenshots read the back buffer before it is swapped
+        let scripted = self.options.screenshot.clone().filter(|_| self.drawn_frames > self.options.after_frames);
+        if let Some(path) = self.pending_screenshot.take() {
+            self.state.status = match save_png(&g.gl, w, h, &path) {
+                Ok(()) => format!("saved {}", path.display()),
+                Err(e) => format!("screenshot failed: {e:#}"),
+            };
+        }
+        if let Some(path) = &scripted
+            && (self.shown == Some(self.state.playback.current()) || self.state.playback.is_playing())
+        {
+            let result = save_png(&g.gl, w, h, path);
+            if let Err(e) = result {
+                self.fail(event_loop, e);
+            } else {
+                event_loop.exit();
+            }
+            return;
+        }
+        if let Err(e) = g.surface.swap_buffers(&g.context) {
+            log::warn!("swap failed: {e}");
+        }
+        let s = g.renderer.stats();
+        if let Some(prev) = self.last_redraw {
+            let dt = started.duration_since(prev).as_secs_f64();
+            if dt > 0.0 {
+                let inst = 1.0 / dt;
+                self.fps_avg = if self.fps_avg == 0.0 { inst } else { 0.9 * self.fps_avg + 0.1 * inst };
+            }
+        }
+        self.last_redraw = Some(started);
+        self.state.stats.fps = self.fps_avg;
+        self.state.stats.frame_time = started.elapsed();
+        self.state.stats.bytes_per_frame = s.bytes_last_frame;
+        self.state.stats.atoms_drawn = s.atoms;
+        self.state.stats.skipped = self.state.playback.skipped();
+        if let Some(b) = &mut self.bench {
+            let arming = b.phase == BenchPhase::Idle && b.redraws_start != u64::MAX;
+            if bench_after_redraw(b, started) {
+                event_loop.exit();
+            }
+            if arming {
+                self.idle_start_redraws = self.redraws;
+            }
+        }
+    }
+
+    fn reload_shaders(&mut self) {
+        let (Some(g), Some(dir)) = (&mut self.gfx, &self.options.shader_dir) else { return };
+        self.state.shader_error = g.renderer.reload_shaders(&g.gl, Some(dir)).err();
+        self.state.status = match &self.state.shader_error {
+            None => "shaders reloaded".into(),
+            Some(_) => "shader reload failed; the last good program keeps drawing".into(),
+        };
+        self.shader_stamp = shader_stamp(dir);
+    }
+
+    /// Periodic work (shader folder, follow) and the control flow until the next thing is due.
+    fn schedule(&mut self, event_loop: &ActiveEventLoop) {
+        let now = Instant::now();
+        if let (Some(t), Some(dir)) = (self.next_shader_poll, self.options.shader_dir.clone())
+            && now >= t
+        {
+            if shader_stamp(&dir) != self.shader_stamp {
+                self.reload_shaders();
+                self.request_redraw();
+            }
+            self.next_shader_poll = Some(now + SHADER_POLL);
+        }
+        if self.state.follow {
+            let t = *self.next_refresh.get_or_insert(now + FOLLOW_POLL);
+            if now >= t {
+                self.stream.refresh();
+                self.next_refresh = Some(now + FOLLOW_POLL);
+            }
+        } else {
+            self.next_refresh = None;
+        }
+        if self.continuous() {
+            self.request_redraw();
+            event_loop.set_control_flow(ControlFlow::Poll);
+            return;
+        }
+        let mut wake: Option<Instant> = None;
+        let mut consider = |t: Option<Instant>| {
+            if let Some(t) = t {
+                wake = Some(wake.map_or(t, |w| w.min(t)));
+            }
+        };
+        consider(self.state.playback.next_due());
+        consider(self.egui_repaint_at);
+        consider(self.next_shader_poll);
+        consider(self.next_refresh);
+        if let Some(b) = &self.bench {
+            consider(Some(b.phase_start + b.script.idle));
+        }
+        event_loop.set_control_flow(match wake {
+            Some(t) => ControlFlow::WaitUntil(t),
+            None => ControlFlow::Wait,
+        });
+    }
+}
+
+fn unreachable_config() -> glutin::config::Config {
+    // glutin-winit never calls the picker with no configurations; it reports an error instead.
+    panic!("glutin offered no OpenGL configuration")
+}
+
+impl ApplicationHandler<UserEvent> for Viewer {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.gfx.is_some() {
+            return;
+        }
+        match self.create_gfx(event_loop) {
+            Ok(g) => {
+                self.gfx = Some(g);
+                self.fit_view();
+                self.request_redraw();
+            }
+            Err(e) => self.fail(event_loop, e),
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        if matches!(event, WindowEvent::RedrawRequested) {
+            // not handed to egui: it answers every redraw with a request for another
+            self.redraw(event_loop);
+            return;
+        }
+        let Some(g) = &mut self.gfx else { return };
+        let response = g.egui.on_window_event(&g.window, &event);
+        if response.repaint {
+            g.window.request_redraw();
+        }
+        let ctx = g.egui.egui_ctx.clone();
+        match event {
+            WindowEvent::CloseRequested => event_loop.exit(),
+            WindowEvent::Resized(size) => {
+                if let (Some(w), Some(h)) = (NonZeroU32::new(size.width), NonZeroU32::new(size.height)) {
+                    g.surface.resize(&g.context, w, h);
+                    g.window.request_redraw();
+                }
+            }
+            WindowEvent::ScaleFactorChanged { .. } => g.window.request_redraw(),
+            WindowEvent::CursorMoved { position, .. } => {
+                let (dx, dy) = (position.x - self.cursor.0, position.y - self.cursor.1);
+                self.cursor = (position.x, position.y);
+                let h = g.window.inner_size().height;
+                match self.drag {
+                    Some(MouseButton::Left) => input::orbit_drag(&mut self.camera, dx, dy),
+                    Some(MouseButton::Right | MouseButton::Middle) => input::pan_drag(&mut self.camera, dx, dy, h),
+                    _ => return,
+                }
+                g.window.request_redraw();
+            }
+            WindowEvent::MouseInput { state, button, .. } => match state {
+                ElementState::Pressed if !response.consumed && !ctx.is_pointer_over_egui() => {
+                    self.drag = Some(button);
+                    if button == MouseButton::Left
+                        && self.double_click.click(Instant::now(), self.cursor)
+                        && let Some((i, _)) = self.pick_at_cursor()
+                        && let Some(c) = self.frame.positions.get(i)
+                    {
+                        // the picked atom's centre becomes the target; the eye keeps its offset
+                        let shift = DVec3::from_array(c.map(f64::from)) - self.camera.target;
+                        self.camera.target += shift;
+                        self.camera.eye += shift;
+                        self.request_redraw();
+                    }
+                }
+                ElementState::Released => self.drag = None,
+                ElementState::Pressed => {}
+            },
+            WindowEvent::MouseWheel { delta, .. } if !response.consumed && !ctx.is_pointer_over_egui() => {
+                let lines = match delta {
+                    MouseScrollDelta::LineDelta(_, y) => f64::from(y),
+                    MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
+                };
+                let toward = self.pick_at_cursor().map_or(self.camera.target, |(_, p)| p);
+                input::wheel_zoom(&mut self.camera, lines, toward);
+                self.request_redraw();
+            }
+            WindowEvent::KeyboardInput { event, .. }
+                if event.state == ElementState::Pressed && !response.consumed && !ctx.egui_wants_keyboard_input() =>
+            {
+                self.handle_key(&event.logical_key, event_loop);
+            }
+            _ => {}
+        }
+    }
+
+    fn user_event(&mut self, _event_loop: &ActiveEventLoop, event: UserEvent) {
+        match event {
+            UserEvent::Stream => {
+                let n = self.stream.frame_count();
+                if n != self.state.playback.frame_count() {
+                    self.state.playback.set_frame_count(n);
+                    self.request_redraw();
+                }
+                let wanted = self.state.playback.current();
+                if self.shown != Some(wanted) && self.stream.has_frame(wanted) {
+                    self.request_redraw();
+                }
+            }
+            UserEvent::Repaint(delay) => {
+                if delay.is_zero() {
+                    self.request_redraw();
+                } else {
+                    self.egui_repaint_at = Instant::now().checked_add(delay);
+                }
+            }
+        }
+    }
+
+    fn new_events(&mut self, event_loop: &ActiveEventLoop, cause: winit::event::StartCause) {
+        if let winit::event::StartCause::ResumeTimeReached { .. } = cause {
+            let now = Instant::now();
+            let due = |t: Option<Instant>| t.is_some_and(|t| t <= now);
+            if due(self.state.playback.next_due()) || due(self.egui_repaint_at) {
+                self.egui_repaint_at = None;
+                self.request_redraw();
+            }
+            let redraws = self.redraws;
+            if let Some(b) = &mut self.bench
+                && bench_idle_done(b, now, redraws, self.idle_start_redraws)
+            {
+                event_loop.exit();
+            }
+        }
+    }
+
+    fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
+        self.schedule(event_loop);
+    }
+
+    fn exiting(&mut self, _event_loop: &ActiveEventLoop) {
+        if let Some(mut g) = self.gfx.take() {
+            g.egui.destroy();
+            g.renderer.destroy(&g.gl);
+        }
+    }
+}
+
+/// Advance the benchmark script before a redraw.
+fn bench_before_redraw(b: &mut BenchState, state: &mut PanelState, now: Instant, shown: u64, redraws: u64) {
+    match b.phase {
+        BenchPhase::Warmup(0) => {
+            b.phase = BenchPhase::Static(b.script.frames);
+            b.phase_start = now;
+            state.playback.pause();
+        }
+        BenchPhase::Static(0) => {
+            b.figures.static_frame = now.duration_since(b.phase_start).as_secs_f64() / f64::from(b.script.frames);
+            b.phase = BenchPhase::Playing(b.script.frames);
+            b.phase_start = now;
+            b.shown_start = shown;
+            // one trajectory frame due per redraw at any realistic redraw rate
+            state.playback.set_fps(1000.0, now);
+            state.playback.play(now);
+        }
+        BenchPhase::Playing(0) => {
+            b.figures.playing_frame = now.duration_since(b.phase_start).as_secs_f64() / f64::from(b.script.frames);
+            b.figures.playing_shown = shown - b.shown_start;
+            state.playback.pause();
+            b.phase = BenchPhase::Idle;
+            b.phase_start = now;
+            b.redraws_start = redraws;
+        }
+        BenchPhase::Idle => {}
+        _ => {}
+    }
+}
+
+/// Count a redraw of the benchmark script; true when the script is done.
+fn bench_after_redraw(b: &mut BenchState, now: Instant) -> bool {
+    match &mut b.phase {
+        BenchPhase::Warmup(n) | BenchPhase::Static(n) | BenchPhase::Playing(n) => {
+            *n = n.saturating_sub(1);
+            false
+        }
+        BenchPhase::Idle => {
+            if b.redraws_start == u64::MAX {
+                return false;
+            }
+            // the idle clock starts once the paused frame is on screen
+            b.phase_start = Instant::now().max(now);
+            b.cpu_start = process_cpu_seconds();
+            b.redraws_start = u64::MAX;
+            false
+        }
+    }
+}
+
+/// End the benchmark's idle phase when its time is up: true when the script is done.
+fn bench_idle_done(b: &mut BenchState, now: Instant, redraws: u64, idle_start_redraws: u64) -> bool {
+    if b.phase != BenchPhase::Idle || b.redraws_start != u64::MAX {
+        return false;
+    }
+    let wall = now.duration_since(b.phase_start);
+    if wall < b.script.idle {
+        return false;
+    }
+    b.figures.idle_cpu = process_cpu_seconds() - b.cpu_start;
+    b.figures.idle_wall = wall.as_secs_f64();
+    b.figures.idle_redraws = redraws - idle_start_redraws;
+    true
+}
+
+/// CPU seconds (user + system) this process has used, from `/proc/self/stat` (what `getrusage`
+/// reports for RUSAGE_SELF, at clock-tick resolution); 0 where it cannot be read.
+pub fn process_cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else { return 0.0 };
+    // fields after the command name, which is in parentheses and may contain spaces
+    let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else { return 0.0 };
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    // utime and stime are fields 14 and 15 of the whole line: 12 and 13 after the name
+    let ticks = |k: usize| fields.get(k).and_then(|f| f.parse::<f64>().ok()).unwrap_or(0.0);
+    (ticks(11) + ticks(12)) / 100.0
+}
+
+/// Modification times of every version's shader files under `dir`.
+fn shader_stamp(dir: &Path) -> Vec<Option<SystemTime>> {
+    ShaderVersion::all()
+        .iter()
+        .flat_map(|v| ["VertexShader.vert", "FragmentShader.frag"].map(|f| dir.join(v.name()).join(f)))
+        .map(|p| std::fs::metadata(p).and_then(|m| m.modified()).ok())
+        .collect()
+}
+
+/// Read the default framebuffer's back buffer (`w`×`h`) and save it as an RGB PNG, row 0 at the top.
+fn save_png(gl: &glow::Context, w: u32, h: u32, path: &Path) -> anyhow::Result<()> {
+    let mut rgba = vec![0u8; w as usize * h as usize * 4];
+    unsafe {
+        gl.bind_framebuffer(glow::READ_FRAMEBUFFER, None);
+        gl.read_buffer(glow::BACK);
+        gl.pixel_store_i32(glow::PACK_ALIGNMENT, 1);
+        gl.read_pixels(
+            0,
+            0,
+            w as i32,
+            h as i32,
+            glow::RGBA,
+            glow::UNSIGNED_BYTE,
+            glow::PixelPackData::Slice(Some(&mut rgba)),
+        );
+    }
+    let row = w as usize * 4;
+    let mut rgb = Vec::with_capacity(w as usize * h as usize * 3);
+    for y in (0..h as usize).rev() {
+        let line = rgba.get(y * row..(y + 1) * row).unwrap_or(&[]);
+        for px in line.chunks_exact(4) {
+            rgb.extend_from_slice(px.get(..3).unwrap_or(&[0, 0, 0]));
+        }
+    }
+    let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let mut writer = enc.write_header().with_context(|| format!("cannot write {}", path.display()))?;
+    writer.write_image_data(&rgb).with_context(|| format!("cannot write {}", path.display()))?;
+    writer.finish().with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}

@@ -1,0 +1,70 @@
+//! `atomcast bench playback`: in a real window (needs DISPLAY; Xvfb will do), the mean frame time while
+//! playing (a new frame streamed, uploaded and drawn each redraw) against the same view static (the
+//! same frame redrawn), as a ratio measured in one process, and the CPU seconds a paused, idle window
+//! uses over 5 s. Prints figures; asserts nothing.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::anyhow;
+
+use crate::app::{BenchScript, ViewerOptions};
+
+/// Arguments of `atomcast bench playback`.
+#[derive(Debug, clap::Args)]
+pub struct PlaybackArgs {
+    /// A trajectory, or a topology then a trajectory; none: the bundled sample.
+    pub files: Vec<PathBuf>,
+    /// Redraws timed in each of the static and playing phases.
+    #[arg(long, default_value_t = 60)]
+    pub frames: u32,
+    /// Seconds to sit paused and idle while measuring CPU time.
+    #[arg(long, default_value_t = 5.0)]
+    pub idle: f64,
+    /// Window size, WxH.
+    #[arg(long, default_value = "1280x800", value_parser = crate::cli::view::parse_size)]
+    pub size: (u32, u32),
+}
+
+/// Run the benchmark and print its table.
+pub fn run(args: PlaybackArgs) -> anyhow::Result<()> {
+    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
+        anyhow::bail!("bench playback needs a window: set DISPLAY (e.g. run it under `xvfb-run`)");
+    }
+    let (files, system, first) = crate::cli::view::open(&args.files, None)?;
+    let atoms = system.topology.len();
+    let frames_in_file = system.trajectory.frame_count();
+    let options = ViewerOptions {
+        files: files.clone(),
+        size: args.size,
+        bench: Some(BenchScript { frames: args.frames.max(1), idle: Duration::from_secs_f64(args.idle.max(0.1)) }),
+        ..ViewerOptions::default()
+    };
+    let report = crate::app::run(system, first, options)?;
+    let f = report.bench.ok_or_else(|| anyhow!("the benchmark script did not finish"))?;
+    let names: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
+    println!(
+        "bench playback: {} ({atoms} atoms, {frames_in_file} frames), window {}x{}",
+        names.join(" + "),
+        args.size.0,
+        args.size.1
+    );
+    println!("| phase | mean frame time | redraws/s |");
+    println!("|---|---:|---:|");
+    println!("| static (same frame) | {:.2} ms | {:.1} |", f.static_frame * 1e3, 1.0 / f.static_frame.max(1e-9));
+    println!(
+        "| playing (new frame each redraw) | {:.2} ms | {:.1} |",
+        f.playing_frame * 1e3,
+        1.0 / f.playing_frame.max(1e-9)
+    );
+    println!("playing / static frame time: {:.2}×", f.playing_frame / f.static_frame.max(1e-12));
+    println!("trajectory frames shown while playing: {} of {} redraws", f.playing_shown, args.frames.max(1));
+    println!(
+        "paused and idle: {:.3} CPU s over {:.2} s wall ({:.2} % of one core), {} redraws",
+        f.idle_cpu,
+        f.idle_wall,
+        100.0 * f.idle_cpu / f.idle_wall.max(1e-9),
+        f.idle_redraws
+    );
+    Ok(())
+}

@@ -1,0 +1,184 @@
+//! [`MoleculeRenderer`]: one front for every shader version. The teaching stages v0–v4 draw through
+//! [`SphereRenderer`] (the tutorial's four buffers), `best` through [`BestRenderer`] (eye-relative
+//! chunks, tangent-plane quads, reversed-Z). Callers — `atomcast render`, the viewer, the benchmarks —
+//! feed colours, radii and frames once and switch versions freely; only the renderer that draws gets
+//! the data, so a frame still costs one upload of its positions (12 bytes per atom).
+//!
+//! Like the renderers it wraps, it draws into whatever framebuffer is bound and is released by an
+//! explicit [`destroy`](MoleculeRenderer::destroy).
+
+use std::path::Path;
+
+use super::best::{BestRenderer, ClipControl, Variant};
+use super::shaders::ShaderVersion;
+use super::spheres::{DEFAULT_RADIUS, DrawParams, RenderStats, SphereRenderer};
+
+/// Which of the two renderers has the current data.
+#[derive(Debug, Clone, Copy, Default)]
+struct Fresh {
+    colors: bool,
+    radii: bool,
+    positions: bool,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Radii {
+    Uniform(f32),
+    PerAtom(Vec<f32>),
+}
+
+/// Draws atoms with any [`ShaderVersion`] (see the module documentation).
+pub struct MoleculeRenderer {
+    stages: SphereRenderer,
+    best: BestRenderer,
+    colors: Vec<[f32; 3]>,
+    radii: Radii,
+    positions: Vec<[f32; 3]>,
+    stages_fresh: Fresh,
+    best_fresh: Fresh,
+    last: ShaderVersion,
+}
+
+impl MoleculeRenderer {
+    /// Build both renderers on the current context. `clip_control` (from [`ClipControl::load`])
+    /// enables reversed-Z for `best`; without it `best` falls back to fitted standard depth.
+    pub fn new(gl: &glow::Context, clip_control: Option<ClipControl>) -> Result<MoleculeRenderer, String> {
+        let stages = SphereRenderer::new(gl)?;
+        let best = match BestRenderer::new(gl, Variant::BEST, clip_control) {
+            Ok(b) => b,
+            Err(e) => {
+                stages.destroy(gl);
+                return Err(e);
+            }
+        };
+        Ok(MoleculeRenderer {
+            stages,
+            best,
+            colors: Vec::new(),
+            radii: Radii::Uniform(DEFAULT_RADIUS),
+            positions: Vec::new(),
+            stages_fresh: Fresh::default(),
+            best_fresh: Fresh::default(),
+            last: ShaderVersion::Best,
+        })
+    }
+
+    /// Set every atom's colour (linear RGB 0–1). Nothing is uploaded until a draw needs it, and
+    /// nothing at all when the colours did not change.
+    pub fn set_colors(&mut self, colors: &[[f32; 3]]) {
+        if colors != self.colors.as_slice() {
+            self.colors = colors.to_vec();
+            self.stages_fresh.colors = false;
+            self.best_fresh.colors = false;
+        }
+    }
+
+    /// One radius (Å) for every atom.
+    pub fn set_radius(&mut self, radius: f32) {
+        self.set_radii_choice(Radii::Uniform(radius));
+    }
+
+    /// One radius per atom (Å), e.g. van der Waals radii.
+    pub fn set_radii(&mut self, radii: &[f32]) {
+        self.set_radii_choice(Radii::PerAtom(radii.to_vec()));
+    }
+
+    fn set_radii_choice(&mut self, radii: Radii) {
+        if radii != self.radii {
+            self.radii = radii;
+            self.stages_fresh.radii = false;
+            self.best_fresh.radii = false;
+        }
+    }
+
+    /// One frame's atom centres (Å). Uploaded (12 bytes per atom) by the next draw.
+    pub fn set_positions(&mut self, positions: &[[f32; 3]]) {
+        self.positions.clear();
+        self.positions.extend_from_slice(positions);
+        self.stages_fresh.positions = false;
+        self.best_fresh.positions = false;
+    }
+
+    /// The atom centres last set.
+    pub fn positions(&self) -> &[[f32; 3]] {
+        &self.positions
+    }
+
+    /// The largest radius in use (Å).
+    pub fn max_radius(&self) -> f32 {
+        match &self.radii {
+            Radii::Uniform(r) => *r,
+            Radii::PerAtom(r) => r.iter().copied().fold(0.0, f32::max),
+        }
+    }
+
+    /// Rebuild the teaching stages' programs from `dir/<version>/` (`None`: the embedded files),
+    /// keeping each version's last good program on error.
+    pub fn reload_shaders(&mut self, gl: &glow::Context, dir: Option<&Path>) -> Result<(), String> {
+        self.stages.reload_shaders(gl, dir)
+    }
+
+    /// Draw every atom with `params.version` into the bound framebuffer, uploading first whatever that
+    /// version's renderer lacks.
+    pub fn draw(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String> {
+        self.last = params.version;
+        if params.version == ShaderVersion::Best {
+            let fresh = &mut self.best_fresh;
+            if !fresh.colors {
+                self.best.set_colors(gl, &self.colors);
+                fresh.colors = true;
+            }
+            if !fresh.radii {
+                match &self.radii {
+                    Radii::Uniform(r) => self.best.set_radius(*r),
+                    Radii::PerAtom(r) => self.best.set_radii(gl, r),
+                }
+                fresh.radii = true;
+            }
+            if !fresh.positions {
+                self.best.set_positions(gl, &self.positions);
+                fresh.positions = true;
+            }
+            self.best.draw(gl, params)
+        } else {
+            let fresh = &mut self.stages_fresh;
+            if !fresh.colors {
+                self.stages.set_colors(gl, &self.colors);
+                fresh.colors = true;
+            }
+            if !fresh.radii {
+                match &self.radii {
+                    Radii::Uniform(r) => self.stages.set_radius(*r),
+                    Radii::PerAtom(r) => self.stages.set_radii(gl, r),
+                }
+                fresh.radii = true;
+            }
+            if !fresh.positions {
+                self.stages.set_positions(gl, &self.positions);
+                fresh.positions = true;
+            }
+            self.stages.draw(gl, params)
+        }
+    }
+
+    /// Counters of the renderer that drew last.
+    pub fn stats(&self) -> RenderStats {
+        if self.last == ShaderVersion::Best { self.best.stats() } else { self.stages.stats() }
+    }
+
+    /// The teaching stages' renderer.
+    pub fn stages(&self) -> &SphereRenderer {
+        &self.stages
+    }
+
+    /// The `best` renderer.
+    pub fn best(&self) -> &BestRenderer {
+        &self.best
+    }
+
+    /// Release every GL object (context current).
+    pub fn destroy(self, gl: &glow::Context) {
+        self.stages.destroy(gl);
+        self.best.destroy(gl);
+    }
+}

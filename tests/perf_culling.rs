@@ -1,0 +1,181 @@
+//! The fast path changes the cost, never the picture: culled frames equal unculled ones pixel for
+//! pixel (colour and picking id), and the deferred image equals the forward `best` image (ids
+//! identical, colours within 1/255 per channel on ≥ 99.9 % of pixels). Scenes: the adk system and a
+//! 100k-atom random box, fitted, and a view from inside the box. No timing here (that is
+//! `atomcast bench render`).
+
+use atomcast::camera::Camera;
+use atomcast::generate;
+use atomcast::io::{self, Frame};
+use atomcast::render::best::{BestRenderer, ClipControl, Variant};
+use atomcast::render::deferred::{Culling, DeferredRenderer, FAST_CHUNK_ATOMS};
+use atomcast::scene::DEFAULT_CHUNK_ATOMS;
+use atomcast::render::{DrawParams, Headless, ShaderVersion, element_colors};
+use glam::DVec3;
+
+const GRO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_oplsaa.gro");
+const XTC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_oplsaa.xtc");
+const W: u32 = 640;
+const H: u32 = 360;
+
+struct Image {
+    rgba: Vec<u8>,
+    ids: Vec<u32>,
+}
+
+fn headless() -> Headless {
+    Headless::new(W, H).unwrap_or_else(|e| panic!("no headless OpenGL context: {e}"))
+}
+
+fn fitted(positions: &[[f32; 3]]) -> Camera {
+    let f = Frame { positions: positions.to_vec(), ..Frame::default() };
+    let (lo, hi) = f.bounding_box().unwrap();
+    let v = |p: [f32; 3]| DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+    Camera::fit(v(lo), v(hi), 1.2, f64::from(W) / f64::from(H))
+}
+
+fn deferred(
+    h: &Headless,
+    culling: Culling,
+    chunk_atoms: usize,
+    cam: &Camera,
+    pos: &[[f32; 3]],
+    colors: &[[f32; 3]],
+) -> (Image, atomcast::render::deferred::FrameReport) {
+    let gl = h.gl();
+    let mut r = DeferredRenderer::new(gl, ClipControl::load_egl(gl), culling).unwrap();
+    r.set_chunk_atoms(chunk_atoms);
+    r.set_colors(colors);
+    r.set_positions(gl, pos);
+    h.bind();
+    r.draw(gl, &DrawParams::new(*cam, W, H, ShaderVersion::V4)).unwrap();
+    let report = r.report();
+    r.destroy(gl);
+    (Image { rgba: h.read_rgba(), ids: h.read_ids() }, report)
+}
+
+fn forward(h: &Headless, cam: &Camera, pos: &[[f32; 3]], colors: &[[f32; 3]]) -> Image {
+    let gl = h.gl();
+    let mut r = BestRenderer::new(gl, Variant::BEST, ClipControl::load_egl(gl)).unwrap();
+    r.set_colors(gl, colors);
+    r.set_positions(gl, pos);
+    h.bind();
+    r.draw(gl, &DrawParams::new(*cam, W, H, ShaderVersion::V4)).unwrap();
+    r.destroy(gl);
+    Image { rgba: h.read_rgba(), ids: h.read_ids() }
+}
+
+fn differing(a: &Image, b: &Image) -> (usize, usize) {
+    let ids = a.ids.iter().zip(&b.ids).filter(|(x, y)| x != y).count();
+    let rgba = a.rgba.chunks_exact(4).zip(b.rgba.chunks_exact(4)).filter(|(x, y)| x != y).count();
+    (ids, rgba)
+}
+
+/// Culling on against culling off (same front-to-back order, and storage order), then deferred
+/// against forward. Returns the full-culling report.
+fn check_scene(name: &str, cam: &Camera, pos: &[[f32; 3]], colors: &[[f32; 3]]) -> atomcast::render::deferred::FrameReport {
+    let h = headless();
+    let (culled, report) = deferred(&h, Culling::ALL, FAST_CHUNK_ATOMS, cam, pos, colors);
+    let covered = culled.ids.iter().filter(|&&i| i != 0).count();
+    assert!(covered > 1000, "{name}: only {covered} pixels covered: the view is wrong");
+    let ordered = Culling { frustum: false, occlusion: false, front_to_back: true };
+    let (all_ordered, _) = deferred(&h, ordered, FAST_CHUNK_ATOMS, cam, pos, colors);
+    assert_eq!(differing(&culled, &all_ordered), (0, 0), "{name}: culled vs unculled (front to back); {report:?}");
+    let (all_stored, r_none) = deferred(&h, Culling::NONE, FAST_CHUNK_ATOMS, cam, pos, colors);
+    assert_eq!(r_none.atoms_submitted, pos.len());
+    assert_eq!(differing(&culled, &all_stored), (0, 0), "{name}: culled vs unculled (storage order)");
+
+    // against forward best with the same chunks (so each centre is rounded to f32 the same way)
+    let (culled, _) = deferred(&h, Culling::ALL, DEFAULT_CHUNK_ATOMS, cam, pos, colors);
+    let fwd = forward(&h, cam, pos, colors);
+    let (ids, _) = differing(&culled, &fwd);
+    assert_eq!(ids, 0, "{name}: deferred ids differ from forward best on {ids} pixels");
+    let far = culled
+        .rgba
+        .chunks_exact(4)
+        .zip(fwd.rgba.chunks_exact(4))
+        .filter(|(a, b)| a.iter().zip(b.iter()).any(|(x, y)| x.abs_diff(*y) > 1))
+        .count();
+    let total = (W * H) as usize;
+    if std::env::var("PERF_DEBUG").is_ok() {
+        let mut shown = 0;
+        for (i, (a, b)) in culled.rgba.chunks_exact(4).zip(fwd.rgba.chunks_exact(4)).enumerate() {
+            if a.iter().zip(b.iter()).any(|(x, y)| x.abs_diff(*y) > 1) && shown < 30 && i % 7 == 0 {
+                shown += 1;
+                eprintln!("{} {} {:?} {:?} id {}", i % W as usize, i / W as usize, a, b, culled.ids[i]);
+            }
+        }
+    }
+    assert!(
+        far as f64 <= 0.001 * total as f64,
+        "{name}: {far} of {total} pixels differ from forward best by more than 1/255"
+    );
+    h.destroy();
+    report
+}
+
+#[test]
+fn adk_fitted_culled_equals_unculled_and_deferred_equals_forward() {
+    let system = io::open_system(Some(std::path::Path::new(GRO)), std::path::Path::new(XTC)).unwrap();
+    let mut f = Frame::default();
+    system.trajectory.read_frame(0, &mut f).unwrap();
+    let colors = element_colors(&system.topology);
+    let report = check_scene("adk fitted", &fitted(&f.positions), &f.positions, &colors);
+    assert!(report.chunks_hidden > 0, "occlusion culled nothing in a 47k-atom solvated box: {report:?}");
+}
+
+#[test]
+fn random_box_fitted_and_inside_views_are_unchanged_by_culling() {
+    let b = generate::random_box(100_000, 0.1, 7);
+    let frame = b.frame(0);
+    let colors = element_colors(&b.topology);
+    let report = check_scene("100k box fitted", &fitted(&frame.positions), &frame.positions, &colors);
+    assert!(report.atoms_submitted < frame.positions.len() * 3 / 5, "occlusion should drop much of a dense box: {report:?}");
+
+    let s = f64::from(b.side);
+    let centre = DVec3::splat(s * 0.5);
+    let mut inside = fitted(&frame.positions);
+    inside.target = centre;
+    inside.eye = centre + DVec3::new(0.0, 0.0, s * 0.3);
+    let report = check_scene("100k box inside", &inside, &frame.positions, &colors);
+    assert!(report.chunks_outside > 0, "from inside, the frustum test must drop chunks behind the eye: {report:?}");
+}
+
+#[test]
+fn culled_frames_follow_a_trajectory() {
+    // positions change frame to frame: the chunks are kept (bounds updated) and the image still
+    // equals the unculled one
+    let b = generate::random_box(40_000, 0.1, 3);
+    let colors = element_colors(&b.topology);
+    let h = headless();
+    let gl = h.gl();
+    let mut culled = DeferredRenderer::new(gl, ClipControl::load_egl(gl), Culling::ALL).unwrap();
+    let mut plain = DeferredRenderer::new(gl, ClipControl::load_egl(gl), Culling::NONE).unwrap();
+    culled.set_colors(&colors);
+    plain.set_colors(&colors);
+    let cam = fitted(&b.base);
+    let params = DrawParams::new(cam, W, H, ShaderVersion::V4);
+    let mut order = None;
+    let mut hidden = 0;
+    for k in 0..4 {
+        let f = b.frame(k);
+        culled.set_positions(gl, &f.positions);
+        plain.set_positions(gl, &f.positions);
+        let o = culled.chunks().order().to_vec();
+        if let Some(prev) = &order {
+            assert_eq!(prev, &o, "frame {k}: thermal jitter must not re-split the chunks");
+        }
+        order = Some(o);
+        h.bind();
+        culled.draw(gl, &params).unwrap();
+        let a = Image { rgba: h.read_rgba(), ids: h.read_ids() };
+        plain.draw(gl, &params).unwrap();
+        let c = Image { rgba: h.read_rgba(), ids: h.read_ids() };
+        assert_eq!(differing(&a, &c), (0, 0), "frame {k}");
+        hidden += culled.report().chunks_hidden;
+    }
+    assert!(hidden > 0, "occlusion never culled: {:?}", culled.report());
+    culled.destroy(gl);
+    plain.destroy(gl);
+    h.destroy();
+}

@@ -1,0 +1,152 @@
+//! The viewer binary end to end under Xvfb: `--screenshot` saves the window's image at the requested
+//! size, and the scene area shows atoms for v0, v2 and v4 and while playing. Fails (never skips) when
+//! Xvfb is missing.
+
+#![allow(clippy::unwrap_used)] // test helpers: a failed unwrap is a failed test
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+const GRO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_oplsaa.gro");
+const XTC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_oplsaa.xtc");
+// adenylate kinase centred near the origin, where v0 puts its one cube
+const PDB: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_open.pdb");
+const DCD: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_dims.dcd");
+
+/// An Xvfb server on a display number nobody uses; killed on drop.
+struct Xvfb {
+    child: Child,
+    display: String,
+}
+
+impl Xvfb {
+    fn start() -> Xvfb {
+        // each test process takes its own range, so parallel test binaries do not collide
+        let base = 100 + (std::process::id() % 400) as u32 * 2;
+        for n in base..base + 200 {
+            if Path::new(&format!("/tmp/.X{n}-lock")).exists() || Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() {
+                continue;
+            }
+            let child = Command::new("Xvfb")
+                .args([format!(":{n}").as_str(), "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn();
+            let mut child = match child {
+                Ok(c) => c,
+                Err(e) => panic!("cannot run Xvfb ({e}); install the `xvfb` package (.ci/run does)"),
+            };
+            let socket = format!("/tmp/.X11-unix/X{n}");
+            for _ in 0..200 {
+                if Path::new(&socket).exists() {
+                    return Xvfb { child, display: format!(":{n}") };
+                }
+                if child.try_wait().ok().flatten().is_some() {
+                    break; // lost a race for this display number: try the next
+                }
+                std::thread::sleep(Duration::from_millis(25));
+            }
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+        panic!("Xvfb did not start on any free display");
+    }
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn out_path(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("atomcast-viewer-e2e-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// Run the viewer with `args` and return the screenshot's (width, height, RGB bytes).
+fn screenshot(x: &Xvfb, name: &str, args: &[&str]) -> (u32, u32, Vec<u8>) {
+    let png_path = out_path(name);
+    let out = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args(args)
+        .args(["--screenshot", png_path.to_str().unwrap()])
+        .env("DISPLAY", &x.display)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "viewer failed: {}", String::from_utf8_lossy(&out.stderr));
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png_path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    buf.truncate(info.buffer_size());
+    (info.width, info.height, buf)
+}
+
+/// Pixels of the scene area (right of the panel) that differ clearly from the background, which is
+/// taken from the top-right corner pixel (no atom is drawn there in a fitted view).
+fn atom_pixels(w: u32, h: u32, rgb: &[u8]) -> usize {
+    let px = |x: u32, y: u32| {
+        let i = ((y * w + x) * 3) as usize;
+        [rgb[i], rgb[i + 1], rgb[i + 2]]
+    };
+    let bg = px(w - 1, 0);
+    let mut n = 0;
+    for y in 0..h {
+        for x in (w * 2 / 5)..w {
+            let p = px(x, y);
+            if p.iter().zip(bg).any(|(a, b)| a.abs_diff(b) > 40) {
+                n += 1;
+            }
+        }
+    }
+    n
+}
+
+#[test]
+fn screenshots_have_the_window_size_and_show_atoms_for_each_version() {
+    let x = Xvfb::start();
+    let scene = |w: u32, h: u32| (w - w * 2 / 5) as usize * h as usize;
+    for (version, min_share) in [("v2", 0.05), ("v4", 0.05)] {
+        let (w, h, rgb) =
+            screenshot(&x, &format!("{version}.png"), &[GRO, XTC, "--shader", version, "--size", "900x600"]);
+        assert_eq!((w, h), (900, 600), "{version}");
+        let n = atom_pixels(w, h, &rgb);
+        assert!(n as f64 > min_share * scene(w, h) as f64, "{version}: only {n} atom pixels");
+    }
+    // v0 draws every atom as the unit cube at the origin: a small square, no more
+    let (w, h, rgb) = screenshot(&x, "v0.png", &["view", PDB, DCD, "--shader", "v0", "--size", "900x600"]);
+    assert_eq!((w, h), (900, 600));
+    let n = atom_pixels(w, h, &rgb);
+    assert!(n > 0 && (n as f64) < 0.01 * scene(w, h) as f64, "v0: {n} pixels");
+}
+
+#[test]
+fn playing_and_seeking_still_show_atoms() {
+    let x = Xvfb::start();
+    let (w, h, playing) = screenshot(
+        &x,
+        "playing.png",
+        &[GRO, XTC, "--play", "--fps", "60", "--after-frames", "20", "--size", "640x480"],
+    );
+    assert_eq!((w, h), (640, 480));
+    assert!(atom_pixels(w, h, &playing) > 10_000);
+    let (_, _, first) = screenshot(&x, "frame0.png", &[GRO, XTC, "--size", "640x480"]);
+    let (_, _, last) = screenshot(&x, "frame9.png", &[GRO, XTC, "--frame", "9", "--size", "640x480"]);
+    assert!(atom_pixels(w, h, &last) > 10_000);
+    // the atoms moved between frame 0 and frame 9: the scene pixels differ
+    let differing = first.chunks(3).zip(last.chunks(3)).filter(|(a, b)| a != b).count();
+    assert!(differing > 1000, "frames 0 and 9 look the same ({differing} pixels differ)");
+}
+
+#[test]
+fn a_bad_file_is_an_error_naming_it_not_a_window() {
+    let bad = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/bad/empty.dcd");
+    let out = Command::new(env!("CARGO_BIN_EXE_atomcast")).arg(bad).env_remove("DISPLAY").output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.starts_with("error: ") && err.contains("empty.dcd"), "{err}");
+}

@@ -1,0 +1,116 @@
+//! The viewer's egui panel, driven through egui_kittest with no renderer: switching shader versions,
+//! playback buttons at both ends in loop, once and bounce, and seeking with the frame slider.
+
+#![allow(clippy::unwrap_used)] // test helpers: a failed unwrap is a failed test
+
+use std::time::{Duration, Instant};
+
+use atomcast::app::panel::{PanelState, show_side_panel};
+use atomcast::app::playback::PlayMode;
+use atomcast::render::ShaderVersion;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+
+fn harness(frames: usize) -> Harness<'static, PanelState> {
+    Harness::builder().with_size(egui::vec2(420.0, 1400.0)).build_ui_state(
+        |ui, state: &mut PanelState| {
+            show_side_panel(ui, state, Instant::now());
+        },
+        PanelState::new(frames),
+    )
+}
+
+#[test]
+fn clicking_a_version_switches_the_shader_and_shows_its_summary() {
+    let mut h = harness(10);
+    assert_eq!(h.state().version, ShaderVersion::V4);
+    for &v in ShaderVersion::all() {
+        h.get_by_label(v.name()).click();
+        h.run();
+        assert_eq!(h.state().version, v);
+        // each version's one-line summary is on the panel
+        h.get_by_label(v.summary());
+    }
+}
+
+#[test]
+fn step_buttons_stop_at_both_ends() {
+    let mut h = harness(3);
+    h.get_by_label("Back").click();
+    h.run();
+    assert_eq!(h.state().playback.current(), 0, "no frame before the first");
+    for _ in 0..4 {
+        h.get_by_label("Step").click();
+        h.run();
+    }
+    assert_eq!(h.state().playback.current(), 2, "no frame after the last");
+    h.get_by_label("First").click();
+    h.run();
+    assert_eq!(h.state().playback.current(), 0);
+    h.get_by_label("Last").click();
+    h.run();
+    assert_eq!(h.state().playback.current(), 2);
+}
+
+/// Press the mode's radio button, go to the last frame, press Play, and advance time by one period.
+fn play_past_the_end(mode: &str) -> PanelState {
+    let mut h = harness(3);
+    h.get_by_label(mode).click();
+    h.run();
+    h.get_by_label("Last").click();
+    h.run();
+    h.get_by_label("Play").click();
+    h.run();
+    h.get_by_label("Pause"); // the button turns into Pause (get_by_label panics when absent)
+    let mut state = h.state().clone();
+    let due = state.playback.next_due();
+    if let Some(due) = due {
+        state.playback.tick(due + Duration::from_millis(1));
+    }
+    state
+}
+
+#[test]
+fn playing_at_the_end_loops_stops_or_bounces() {
+    let looped = play_past_the_end("loop");
+    assert_eq!(looped.playback.mode(), PlayMode::Loop);
+    assert_eq!(looped.playback.current(), 0, "loop wraps to the first frame");
+    assert!(looped.playback.is_playing());
+
+    // once, started at the last frame, starts over from the first and moves on
+    let once = play_past_the_end("once");
+    assert_eq!(once.playback.mode(), PlayMode::Once);
+    assert_eq!(once.playback.current(), 1);
+
+    let bounced = play_past_the_end("bounce");
+    assert_eq!(bounced.playback.mode(), PlayMode::Bounce);
+    assert_eq!(bounced.playback.current(), 1, "bounce turns back from the last frame");
+    assert_eq!(bounced.playback.direction(), -1);
+}
+
+#[test]
+fn once_stops_on_the_last_frame_and_the_button_says_play_again() {
+    let mut h = harness(3);
+    h.get_by_label("once").click();
+    h.run();
+    h.get_by_label("Play").click();
+    h.run();
+    let mut t = Instant::now();
+    for _ in 0..5 {
+        t += Duration::from_millis(150);
+        h.state_mut().playback.tick(t);
+    }
+    h.run();
+    assert_eq!(h.state().playback.current(), 2);
+    assert!(!h.state().playback.is_playing());
+    h.get_by_label("Play");
+}
+
+#[test]
+fn the_frame_slider_seeks() {
+    let mut h = harness(50);
+    h.get_by_role_and_label(egui::accesskit::Role::Slider, "frame").set_value_accesskit(37.0);
+    h.run();
+    assert_eq!(h.state().playback.current(), 37);
+    h.get_by_label("frame 37 of 50");
+}

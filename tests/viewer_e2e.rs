@@ -21,36 +21,24 @@ struct Xvfb {
 }
 
 impl Xvfb {
+    /// Start Xvfb on a display number it picks itself (`-displayfd`), so parallel tests never race
+    /// for one.
     fn start() -> Xvfb {
-        // each test process takes its own range, so parallel test binaries do not collide
-        let base = 100 + (std::process::id() % 400) as u32 * 2;
-        for n in base..base + 200 {
-            if Path::new(&format!("/tmp/.X{n}-lock")).exists() || Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() {
-                continue;
-            }
-            let child = Command::new("Xvfb")
-                .args([format!(":{n}").as_str(), "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
-                .stdout(Stdio::null())
-                .stderr(Stdio::null())
-                .spawn();
-            let mut child = match child {
-                Ok(c) => c,
-                Err(e) => panic!("cannot run Xvfb ({e}); install the `xvfb` package (.ci/run does)"),
-            };
-            let socket = format!("/tmp/.X11-unix/X{n}");
-            for _ in 0..200 {
-                if Path::new(&socket).exists() {
-                    return Xvfb { child, display: format!(":{n}") };
-                }
-                if child.try_wait().ok().flatten().is_some() {
-                    break; // lost a race for this display number: try the next
-                }
-                std::thread::sleep(Duration::from_millis(25));
-            }
-            let _ = child.kill();
-            let _ = child.wait();
-        }
-        panic!("Xvfb did not start on any free display");
+        use std::io::BufRead;
+        let child = Command::new("Xvfb")
+            .args(["-displayfd", "1", "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn();
+        let mut child = match child {
+            Ok(c) => c,
+            Err(e) => panic!("cannot run Xvfb ({e}); install the `xvfb` package (.ci/run does)"),
+        };
+        let mut line = String::new();
+        let stdout = child.stdout.take().unwrap();
+        std::io::BufReader::new(stdout).read_line(&mut line).unwrap();
+        let n: u32 = line.trim().parse().unwrap_or_else(|_| panic!("Xvfb did not report a display: {line:?}"));
+        Xvfb { child, display: format!(":{n}") }
     }
 }
 

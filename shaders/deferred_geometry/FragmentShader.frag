@@ -2,14 +2,16 @@
 // FragmentShader.frag), but it writes only reversed-Z depth and the atom's slot + 1. No lighting here:
 // the shading pass lights each covered pixel once.
 //
-// VISIBILITY (when the context has 64-bit atomics): the depth test runs before this shader
-// (early_fragment_tests) against the PREPASS bound and writes nothing, so hidden fragments cost no
-// shader work; each survivor computes its true depth and keeps the nearest hit per pixel with one
-// atomicMax of (depth bits << 32 | slot + 1) in the visibility buffer (positive floats order as their
-// bits do; a tie goes to the larger slot, whatever the drawing order). PREPASS: no work at all.
+// VISIBILITY: the depth test runs before this shader (early_fragment_tests) against the PREPASS bound
+// and writes nothing, so hidden fragments cost no shader work. The survivors are drawn twice: at
+// Stage 0 each keeps the nearest depth per pixel with atomicMax on its bits (positive floats order as
+// their bits do); at Stage 1 the fragment whose depth equals the kept one stores its slot + 1
+// (atomicMax again, so a tie goes to the larger slot whatever the drawing order). Both stages are one
+// program, so the depth is computed by the same code, bit for bit. PREPASS: no work at all.
 
 uniform float Near;
 uniform int ViewportWidth;
+uniform int Stage;
 
 in vec3 P;
 in vec3 O;
@@ -21,7 +23,7 @@ void main() {}
 #else
 #if defined(VISIBILITY)
 layout(early_fragment_tests) in;
-layout(std430, binding = 0) buffer Visibility { uint64_t Nearest[]; };
+layout(std430, binding = 0) buffer Visibility { uint Nearest[]; };  // per pixel: slot + 1, depth bits
 #else
 layout(location = 0) out uint SlotId;  // slot + 1 (0 = background)
 #ifdef ATOMCAST_GL4
@@ -52,8 +54,13 @@ void main() {
     float depth = Near / -S.z;
 #if defined(VISIBILITY)
     ivec2 pixel = ivec2(gl_FragCoord.xy);
-    uint64_t packed = (uint64_t(floatBitsToUint(depth)) << 32) | uint64_t(SlotOut + 1u);
-    atomicMax(Nearest[pixel.y * ViewportWidth + pixel.x], packed);
+    int entry = 2 * (pixel.y * ViewportWidth + pixel.x);
+    uint bits = floatBitsToUint(depth);
+    if (Stage == 0) {
+        atomicMax(Nearest[entry + 1], bits);
+    } else if (bits == Nearest[entry + 1]) {
+        atomicMax(Nearest[entry], SlotOut + 1u);
+    }
 #else
     SlotId = SlotOut + 1u;
     gl_FragDepth = depth;

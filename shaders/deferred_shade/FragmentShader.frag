@@ -2,8 +2,8 @@
 // hit's reversed-Z depth; the hit is rebuilt on the pixel's ray at that depth (S.z = -Near / depth), the
 // centre is fetched by slot, and the colour is the best pipeline's Blinn-Phong (same function, same
 // constants). A hit inside its own atom is the near-plane cap, lit facing the viewer as in `best`.
-// VISIBILITY: slot + 1 and the depth bits come from the visibility buffer instead (low and high 32
-// bits of each entry), which this pass clears behind it for the next frame when ResetVisibility is set.
+// VISIBILITY: slot + 1 and the depth bits come from the visibility buffer instead (the two words of
+// each entry), which this pass clears behind it for the next frame when ResetVisibility is set.
 
 #ifdef VISIBILITY
 layout(std430, binding = 0) buffer Visibility { uvec2 Nearest[]; };

@@ -72,11 +72,11 @@ pub struct PanelState {
 }
 
 impl PanelState {
-    /// The state for a system of `frame_count` frames: v4, paused at frame 0, radius 1.2 Å, element
+    /// The state for a system of `frame_count` frames: best, paused at frame 0, radius 1.2 Å, element
     /// colours, the default light.
     pub fn new(frame_count: usize) -> Self {
         PanelState {
-            version: ShaderVersion::V4,
+            version: ShaderVersion::Best,
             playback: Playback::new(frame_count),
             radius: DEFAULT_RADIUS,
             radius_mode: RadiusMode::Fixed,
@@ -94,7 +94,7 @@ impl PanelState {
 }
 
 /// What the user asked for that the panel cannot do itself.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PanelActions {
     /// Rebuild the shaders from `--shader-dir`.
     pub reload_shaders: bool,
@@ -102,6 +102,8 @@ pub struct PanelActions {
     pub fit_view: bool,
     /// Save a screenshot.
     pub screenshot: bool,
+    /// Right edge of the side panel, points: the scene is drawn to the right of it.
+    pub panel_right: f32,
 }
 
 /// Width the side panel opens with, points.
@@ -109,11 +111,11 @@ pub const PANEL_WIDTH: f32 = 300.0;
 
 /// Show the panel as a left side panel of `ui`, editing `state`; `now` schedules playback.
 pub fn show_side_panel(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) -> PanelActions {
-    egui::Panel::left("atomcast-panel")
+    let shown = egui::Panel::left("atomcast-panel")
         .default_size(PANEL_WIDTH)
         .resizable(true)
-        .show(ui, |ui| egui::ScrollArea::vertical().show(ui, |ui| show_contents(ui, state, now)).inner)
-        .inner
+        .show(ui, |ui| egui::ScrollArea::vertical().show(ui, |ui| show_contents(ui, state, now)).inner);
+    PanelActions { panel_right: shown.response.rect.right(), ..shown.inner }
 }
 
 /// The panel's contents, into any `ui`.
@@ -151,7 +153,7 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             }
         })
         .header_response
-        .on_hover_text("keys 0-4");
+        .on_hover_text("keys 0-4, 5 for best");
 
     egui::CollapsingHeader::new("Playback").default_open(true).show(ui, |ui| playback_section(ui, state, now));
 
@@ -168,8 +170,8 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
                 ui.radio_value(&mut state.color_mode, m, m.name());
             }
         });
-        ui.add_enabled_ui(state.version == ShaderVersion::V4, |ui| {
-            ui.label("light (v4, eye space)");
+        ui.add_enabled_ui(matches!(state.version, ShaderVersion::V4 | ShaderVersion::Best), |ui| {
+            ui.label("light (v4 and best, eye space)");
             ui.horizontal(|ui| {
                 for (axis, v) in ["x", "y", "z"].iter().zip(state.light.direction.iter_mut()) {
                     ui.add(egui::DragValue::new(v).speed(0.02).range(-1.0..=1.0).prefix(format!("{axis} ")));
@@ -274,7 +276,7 @@ double-click   recentre on the atom
 Space          play / pause
 Left / Right   step one frame
 Home / End     first / last frame
-0-4            shader version v0-v4
+0-4, 5         shader version v0-v4, best
 R              fitted view
 S              screenshot (PNG)
 H or F1        this help";

@@ -1,7 +1,10 @@
 //! The viewer window: a winit 0.30 event loop, a glutin 0.32 context made through glutin-winit, egui
 //! through egui_glow, and the [`Viewer`] that ties input, panel, playback and streaming to the
 //! renderer. GL is called here only to make the context, clear, and read the window back for
-//! screenshots; spheres are drawn by [`crate::render::SphereRenderer`]. No file parsing in here.
+//! screenshots; spheres are drawn by [`crate::render::MoleculeRenderer`] into an offscreen
+//! [`RenderTarget`] with a 32-bit float depth buffer (what `best`'s reversed-Z needs; the window's own
+//! depth buffer has 24 bits), whose colour is copied into the window to the right of the panel. No
+//! file parsing in here.
 //!
 //! Redraws happen only on input, when egui asks, when a playing frame is due (`WaitUntil`) or when the
 //! reader delivers a frame that is wanted; a paused, idle window sleeps in `ControlFlow::Wait`.
@@ -35,7 +38,9 @@ use crate::app::playback::PlayMode;
 use crate::app::stream::{DEFAULT_CAPACITY, FrameStream};
 use crate::camera::Camera;
 use crate::io::{Frame, System};
-use crate::render::{DrawParams, ShaderVersion, SphereRenderer};
+use crate::render::best::ClipControl;
+use crate::render::target::{ColorFormat, DepthFormat, RenderTarget};
+use crate::render::{DrawParams, MoleculeRenderer, ShaderVersion};
 
 /// Background of the scene (linear RGB).
 pub const BACKGROUND: [f32; 3] = [0.08, 0.09, 0.11];
@@ -104,7 +109,7 @@ impl Default for ViewerOptions {
         ViewerOptions {
             files: Vec::new(),
             size: (1280, 800),
-            version: ShaderVersion::V4,
+            version: ShaderVersion::Best,
             play: false,
             frame: 0,
             fps: crate::app::playback::DEFAULT_FPS,
@@ -162,7 +167,9 @@ pub fn run(system: System, first: Frame, options: ViewerOptions) -> anyhow::Resu
 ///
 /// Fields drop in order: the GL surface and context go before the window they were made on.
 struct Gfx {
-    renderer: SphereRenderer,
+    renderer: MoleculeRenderer,
+    /// Where the scene is drawn before it is copied into the window.
+    target: RenderTarget,
     egui: egui_glow::EguiGlow,
     gl: Arc<glow::Context>,
     surface: Surface<WindowSurface>,
@@ -208,6 +215,10 @@ struct Viewer {
     applied_radii: Option<(RadiusMode, f32)>,
     radii: Vec<f32>,
     cursor: (f64, f64),
+    /// Physical pixels covered by the side panel on the left; the scene starts here.
+    scene_left: u32,
+    /// Whether the view was fitted to the scene area (the panel's width is known after a frame).
+    fitted_to_scene: bool,
     drag: Option<MouseButton>,
     double_click: DoubleClick,
     egui_repaint_at: Option<Instant>,
@@ -282,6 +293,8 @@ impl Viewer {
             applied_radii: None,
             radii: Vec::new(),
             cursor: (0.0, 0.0),
+            scene_left: 0,
+            fitted_to_scene: false,
             drag: None,
             double_click: DoubleClick::default(),
             egui_repaint_at: None,
@@ -311,8 +324,14 @@ impl Viewer {
         }
     }
 
-    fn fit_view(&mut self) {
+    /// Size of the scene area: the window less the side panel.
+    fn scene_size(&self) -> (u32, u32) {
         let (w, h) = self.size();
+        (w.saturating_sub(self.scene_left).max(1), h)
+    }
+
+    fn fit_view(&mut self) {
+        let (w, h) = self.scene_size();
         let aspect = f64::from(w.max(1)) / f64::from(h.max(1));
         let max_r = self.radii.iter().copied().fold(self.state.radius, f32::max);
         self.camera = Camera::fit(self.fit_box.0, self.fit_box.1, f64::from(max_r), aspect);
@@ -337,10 +356,14 @@ impl Viewer {
     }
 
     fn pick_at_cursor(&self) -> Option<(usize, DVec3)> {
-        let (w, h) = self.size();
+        let (w, h) = self.scene_size();
         let r = self.state.radius;
         let radii = &self.radii;
-        let pixel = (self.cursor.0.max(0.0) as u32, self.cursor.1.max(0.0) as u32);
+        let x = self.cursor.0 - f64::from(self.scene_left);
+        if x < 0.0 {
+            return None;
+        }
+        let pixel = (x as u32, self.cursor.1.max(0.0) as u32);
         input::pick(&self.camera, &self.frame.positions, |i| radii.get(i).copied().unwrap_or(r), pixel, (w, h))
     }
 
@@ -362,7 +385,7 @@ impl Viewer {
                 }
             }
             Key::Character(c) => match c.as_str() {
-                "0" | "1" | "2" | "3" | "4" => {
+                "0" | "1" | "2" | "3" | "4" | "5" => {
                     let k = usize::from(c.as_bytes().first().copied().unwrap_or(b'0') - b'0');
                     if let Some(&v) = ShaderVersion::all().get(k) {
                         self.state.version = v;
@@ -437,14 +460,18 @@ impl Viewer {
         egui.egui_ctx.set_request_repaint_callback(move |info| {
             let _ = repaint_proxy.lock().send_event(UserEvent::Repaint(info.delay));
         });
-        let mut renderer = SphereRenderer::new(&gl).map_err(|e| anyhow!("cannot build the shaders: {e}"))?;
+        let clip_control = ClipControl::load(&gl, |s| display.get_proc_address(s));
+        let mut renderer =
+            MoleculeRenderer::new(&gl, clip_control).map_err(|e| anyhow!("cannot build the shaders: {e}"))?;
+        let target = RenderTarget::new(&gl, w.max(1), h.max(1), ColorFormat::Rgba8, DepthFormat::Float32)
+            .map_err(|e| anyhow!("cannot make the scene's framebuffer: {e}"))?;
         if let Some(dir) = &self.options.shader_dir {
             self.state.shader_error = renderer.reload_shaders(&gl, Some(dir)).err();
             self.shader_stamp = shader_stamp(dir);
             self.next_shader_poll = Some(Instant::now() + SHADER_POLL);
         }
-        renderer.set_positions(&gl, &self.frame.positions);
-        Ok(Gfx { window, surface, context, gl, egui, renderer })
+        renderer.set_positions(&self.frame.positions);
+        Ok(Gfx { window, surface, context, gl, egui, renderer, target })
     }
 
     /// Upload what changed: the frame shown (centres only), colours and radii when their choice did.
@@ -454,7 +481,7 @@ impl Viewer {
         if self.shown != Some(wanted)
             && let Some(d) = self.stream.copy_frame(wanted, &mut self.frame)
         {
-            g.renderer.set_positions(&g.gl, &self.frame.positions);
+            g.renderer.set_positions(&self.frame.positions);
             self.shown = Some(wanted);
             self.shown_count += 1;
             self.state.stats.decode_time = d.decode;
@@ -462,7 +489,7 @@ impl Viewer {
             self.state.facts.time = self.frame.time;
         }
         if self.applied_colors != Some(self.state.color_mode) {
-            g.renderer.set_colors(&g.gl, &appearance::colours(&self.topology, self.state.color_mode));
+            g.renderer.set_colors(&appearance::colours(&self.topology, self.state.color_mode));
             self.applied_colors = Some(self.state.color_mode);
         }
         let radii_choice = (self.state.radius_mode, self.state.radius);
@@ -474,7 +501,7 @@ impl Viewer {
                 }
                 RadiusMode::VanDerWaals => {
                     self.radii = appearance::radii(&self.topology, RadiusMode::VanDerWaals, self.state.radius);
-                    g.renderer.set_radii(&g.gl, &self.radii);
+                    g.renderer.set_radii(&self.radii);
                 }
             }
             self.applied_radii = Some(radii_choice);
@@ -503,6 +530,15 @@ impl Viewer {
             actions = panel::show_side_panel(ui, state, started);
             panel::show_help(ui.ctx(), state);
         });
+        let ppp = f64::from(g.egui.egui_ctx.pixels_per_point());
+        let panel_px = (f64::from(actions.panel_right) * ppp).round().clamp(0.0, f64::from(w.saturating_sub(1)));
+        if self.scene_left != panel_px as u32 {
+            self.scene_left = panel_px as u32;
+            if !self.fitted_to_scene {
+                self.fit_view();
+            }
+        }
+        self.fitted_to_scene = true;
         if actions.reload_shaders {
             self.reload_shaders();
         }
@@ -514,16 +550,24 @@ impl Viewer {
         }
         self.upload();
         let Some(g) = &mut self.gfx else { return };
-        let mut params = DrawParams::new(self.camera, w, h, self.state.version);
+        let scene_w = w.saturating_sub(self.scene_left).max(1);
+        let mut params = DrawParams::new(self.camera, scene_w, h, self.state.version);
         params.background = Some(BACKGROUND);
         params.light = self.state.light;
         unsafe {
-            g.gl.bind_framebuffer(glow::FRAMEBUFFER, None);
             g.gl.disable(glow::SCISSOR_TEST);
         }
-        if let Err(e) = g.renderer.draw(&g.gl, &params) {
+        let drawn = g.target.resize(&g.gl, scene_w, h).and_then(|()| g.renderer.draw(&g.gl, &params));
+        if let Err(e) = drawn {
             self.state.status = format!("draw error: {e}");
         }
+        unsafe {
+            g.gl.bind_framebuffer(glow::FRAMEBUFFER, None);
+            g.gl.viewport(0, 0, w as i32, h as i32);
+            g.gl.clear_color(BACKGROUND[0], BACKGROUND[1], BACKGROUND[2], 1.0);
+            g.gl.clear(glow::COLOR_BUFFER_BIT | glow::DEPTH_BUFFER_BIT);
+        }
+        g.target.blit_color_to_window_at(&g.gl, self.scene_left, 0);
         g.egui.paint(&g.window);
         self.redraws += 1;
         self.drawn_frames += 1;
@@ -766,6 +810,7 @@ impl ApplicationHandler<UserEvent> for Viewer {
         if let Some(mut g) = self.gfx.take() {
             g.egui.destroy();
             g.renderer.destroy(&g.gl);
+            g.target.destroy(&g.gl);
         }
     }
 }

@@ -24,8 +24,8 @@ pub struct ViewArgs {
     /// The topology (names and elements), when FILES is a bare trajectory.
     #[arg(long)]
     pub top: Option<PathBuf>,
-    /// Shader stage to start with: v0 … v4.
-    #[arg(long, default_value = "v4", value_parser = parse_version)]
+    /// Shader version to start with: best, or a teaching stage v0 … v4.
+    #[arg(long, default_value = "best", value_parser = parse_version)]
     pub shader: ShaderVersion,
     /// Load shaders from DIR/<version>/ and reload them when they change.
     #[arg(long, value_name = "DIR")]
@@ -64,7 +64,7 @@ fn parse_version(s: &str) -> Result<ShaderVersion, String> {
         .iter()
         .copied()
         .find(|v| v.name().eq_ignore_ascii_case(s.trim()))
-        .ok_or_else(|| format!("`{s}` is not a shader version (v0 … v4)"))
+        .ok_or_else(|| format!("`{s}` is not a shader version (v0 … v4, best)"))
 }
 
 fn parse_mode(s: &str) -> Result<PlayMode, String> {

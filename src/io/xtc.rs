@@ -195,17 +195,19 @@ impl XtcReader {
             let magic = if h.magic == 2023 { molly::Magic::Xtc2023 } else { molly::Magic::Xtc1995 };
             let body = raw.get(MIN_FRAME as usize..).unwrap_or_default();
             // molly panics on some garbage (see the module docs): contain it and report the frame.
-            let decoded = catch_unwind(AssertUnwindSafe(|| {
-                let mut reader = body;
-                molly::read_positions::<molly::buffer::UnBuffered, _>(
-                    &mut reader,
-                    n,
-                    codec,
-                    s,
-                    &molly::selection::AtomSelection::All,
-                    magic,
-                )
-            }));
+            let decoded = quietly(|| {
+                catch_unwind(AssertUnwindSafe(|| {
+                    let mut reader = body;
+                    molly::read_positions::<molly::buffer::UnBuffered, _>(
+                        &mut reader,
+                        n,
+                        codec,
+                        s,
+                        &molly::selection::AtomSelection::All,
+                        magic,
+                    )
+                }))
+            });
             let used = match decoded {
                 Ok(Ok(used)) => used as u64,
                 Ok(Err(e)) => {
@@ -335,4 +337,28 @@ impl XtcWriter {
     pub fn finish(mut self) -> Result<()> {
         self.writer.file.flush().map_err(|e| Error::io(&self.path, "cannot write", e))
     }
+}
+
+thread_local! {
+    /// Set while this thread decodes untrusted data under `catch_unwind`.
+    static DECODING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Run `f` with the panic message of a contained decoder panic silenced on this thread only: the
+/// panic becomes an error naming the frame, and the user should not also see a Rust backtrace hint.
+/// Panics anywhere else (other threads, other code) still print as usual.
+fn quietly<T>(f: impl FnOnce() -> T) -> T {
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !DECODING.with(std::cell::Cell::get) {
+                previous(info);
+            }
+        }));
+    });
+    DECODING.with(|d| d.set(true));
+    let out = f();
+    DECODING.with(|d| d.set(false));
+    out
 }

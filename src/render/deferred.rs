@@ -33,10 +33,13 @@ use crate::culling::{DepthTiles, ViewVolume};
 use crate::scene::{ChunkedPositions, Update};
 
 /// Atoms per chunk of the fast path: smaller than the forward path's chunks, so culling is finer.
-pub const FAST_CHUNK_ATOMS: usize = 512;
+pub const FAST_CHUNK_ATOMS: usize = 64;
 
 /// Side, in pixels, of the tiles of the occlusion test's farthest-depth grid.
-pub const OCCLUSION_TILE: u32 = 8;
+pub const OCCLUSION_TILE: u32 = 4;
+
+/// Most geometry rounds of the occlusion test (each but the last reads the depth back).
+pub const OCCLUSION_ROUNDS: usize = 4;
 
 /// Which culling the fast path does. Every combination draws the same image.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -123,9 +126,6 @@ struct VisibilityPath {
     buffer: glow::Buffer,
     pixels: usize,
 }
-
-/// Extensions the visibility path's shaders need.
-const VISIBILITY_EXTENSIONS: [&str; 2] = ["GL_ARB_gpu_shader_int64", "GL_NV_shader_atomic_int64"];
 
 /// Per-atom radii: one for all, or one per atom (file order).
 #[derive(Debug, Clone, PartialEq)]
@@ -239,7 +239,7 @@ impl DeferredRenderer {
                 radii_tex: tex(glow::R32F)?,
                 geometry,
                 shade,
-                use_visibility: visibility.is_some(),
+                use_visibility: false,
                 visibility,
                 keep_buffers: false,
                 visibility_dirty: true,
@@ -270,8 +270,9 @@ impl DeferredRenderer {
 
     /// Whether the geometry is resolved through the visibility path: a depth prepass of each atom's
     /// inscribed square (llvmpipe's early depth test on), then the true hits of the fragments that
-    /// survive it, kept per pixel by a 64-bit `atomicMax`. Needs `GL_NV_shader_atomic_int64`; without
-    /// it (or when turned off) the geometry pass writes `gl_FragDepth`, paying for every fragment.
+    /// survive it, kept per pixel by `atomicMax` in a storage buffer (nearest depth, then the slot
+    /// that has it). Needs GLSL 4.50 (storage buffers, early fragment tests); without it (or when
+    /// turned off) the geometry pass writes `gl_FragDepth`, paying for every fragment.
     pub fn uses_visibility(&self) -> bool {
         self.use_visibility && self.visibility.is_some()
     }
@@ -389,6 +390,21 @@ impl DeferredRenderer {
         self.static_dirty = false;
     }
 
+    fn ensure_visibility_buffer(&mut self, gl: &glow::Context, g: GBuffer, v: VisibilityPath) {
+        let pixels = g.width as usize * g.height as usize;
+        if v.pixels == pixels && !self.visibility_dirty {
+            return;
+        }
+        let zeros = vec![0u8; pixels * 8];
+        unsafe {
+            gl.bind_buffer(glow::SHADER_STORAGE_BUFFER, Some(v.buffer));
+            gl.buffer_data_u8_slice(glow::SHADER_STORAGE_BUFFER, &zeros, glow::DYNAMIC_COPY);
+            gl.bind_buffer(glow::SHADER_STORAGE_BUFFER, None);
+        }
+        self.visibility = Some(VisibilityPath { pixels, ..v });
+        self.visibility_dirty = false;
+    }
+
     fn ensure_gbuffer(&mut self, gl: &glow::Context, width: u32, height: u32) -> Result<GBuffer, String> {
         if let Some(g) = self.gbuffer
             && (g.width, g.height) == (width, height)
@@ -446,6 +462,7 @@ impl DeferredRenderer {
         self.geometry_pass(gl, params, &frame, g);
         unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, target) };
         self.shade_pass(gl, params, &frame, g, true);
+        self.visibility_dirty = self.keep_buffers;
         self.report.bytes_uploaded = std::mem::take(&mut self.pending_bytes);
         Ok(())
     }
@@ -574,7 +591,13 @@ impl DeferredRenderer {
             gl.disable(glow::BLEND);
             gl.disable(glow::CULL_FACE);
         }
-        self.bind_tables(gl, self.geometry, frame, params);
+        let visibility = if self.uses_visibility() { self.visibility } else { None };
+        if let Some(v) = visibility {
+            self.ensure_visibility_buffer(gl, g, v);
+            unsafe { gl.color_mask(false, false, false, false) };
+        }
+        let first_program = visibility.map_or(self.geometry, |v| v.prepass);
+        self.bind_tables(gl, first_program, frame, params);
         unsafe { gl.bind_vertex_array(Some(self.quad_vao)) };
         // rounds: draw the nearest `batch` surviving chunks, read the depth back, drop what it hides
         let mut slots = std::mem::take(&mut self.slot_list);
@@ -608,7 +631,7 @@ impl DeferredRenderer {
                 }
                 self.pending_bytes += bytes.len() as u64;
             }
-            if !self.culling.occlusion || next >= pending.len() || rounds >= 4 {
+            if !self.culling.occlusion || next >= pending.len() || rounds >= OCCLUSION_ROUNDS {
                 batch = pending.len();
                 continue;
             }
@@ -629,9 +652,36 @@ impl DeferredRenderer {
             pending = merged;
             hidden += before - pending.len();
             batch *= 2;
-            unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, Some(g.framebuffer)) };
+            unsafe {
+                gl.bind_framebuffer(glow::FRAMEBUFFER, Some(g.framebuffer));
+                gl.bind_vertex_array(Some(self.quad_vao));
+            }
+        }
+        if let Some(v) = visibility
+            && !slots.is_empty()
+        {
+            // the true hits of the fragments the prepass did not hide, all slots in one draw
+            self.bind_tables(gl, v.resolve, frame, params);
+            unsafe {
+                gl.bind_vertex_array(Some(self.quad_vao));
+                gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.slots));
+                gl.vertex_attrib_pointer_i32(1, 1, glow::UNSIGNED_INT, 4, 0);
+                gl.bind_buffer(glow::ARRAY_BUFFER, None);
+                let w = gl.get_uniform_location(v.resolve, "ViewportWidth");
+                gl.uniform_1_i32(w.as_ref(), g.width as i32);
+                gl.bind_buffer_base(glow::SHADER_STORAGE_BUFFER, 0, Some(v.buffer));
+                gl.depth_mask(false);
+                let stage = gl.get_uniform_location(v.resolve, "Stage");
+                for k in 0..2 {
+                    gl.uniform_1_i32(stage.as_ref(), k);
+                    gl.draw_arrays_instanced(glow::TRIANGLE_STRIP, 0, 4, slots.len() as i32);
+                    gl.memory_barrier(glow::SHADER_STORAGE_BARRIER_BIT);
+                }
+                gl.depth_mask(true);
+            }
         }
         unsafe {
+            gl.color_mask(true, true, true, true);
             gl.bind_vertex_array(None);
             gl.vertex_attrib_pointer_i32(1, 1, glow::UNSIGNED_INT, 4, 0);
         }
@@ -662,8 +712,14 @@ impl DeferredRenderer {
             gl.enable(glow::DEPTH_TEST);
             gl.depth_func(glow::ALWAYS);
             gl.depth_mask(true);
-            self.bind_tables(gl, self.shade, frame, params);
-            let loc = |name: &str| gl.get_uniform_location(self.shade, name);
+            let visibility = if self.uses_visibility() { self.visibility } else { None };
+            let program = visibility.map_or(self.shade, |v| v.shade);
+            self.bind_tables(gl, program, frame, params);
+            let loc = |name: &str| gl.get_uniform_location(program, name);
+            if let Some(v) = visibility {
+                gl.bind_buffer_base(glow::SHADER_STORAGE_BUFFER, 0, Some(v.buffer));
+                gl.uniform_1_i32(loc("ResetVisibility").as_ref(), i32::from(clear && !self.keep_buffers));
+            }
             gl.active_texture(glow::TEXTURE0 + UNIT_IDS);
             gl.bind_texture(glow::TEXTURE_2D, Some(g.ids));
             gl.uniform_1_i32(loc("SlotIds").as_ref(), UNIT_IDS as i32);
@@ -673,6 +729,7 @@ impl DeferredRenderer {
             gl.bind_vertex_array(Some(self.empty_vao));
             gl.draw_arrays(glow::TRIANGLES, 0, 3);
             gl.bind_vertex_array(None);
+            gl.bind_buffer_base(glow::SHADER_STORAGE_BUFFER, 0, None);
             for unit in [UNIT_IDS, UNIT_DEPTH] {
                 gl.active_texture(glow::TEXTURE0 + unit);
                 gl.bind_texture(glow::TEXTURE_2D, None);
@@ -712,6 +769,14 @@ impl DeferredRenderer {
         }
         if let Some(g) = self.gbuffer {
             delete_gbuffer(gl, g);
+        }
+        if let Some(v) = self.visibility {
+            unsafe {
+                for p in [v.prepass, v.resolve, v.shade] {
+                    gl.delete_program(p);
+                }
+                gl.delete_buffer(v.buffer);
+            }
         }
     }
 }
@@ -808,6 +873,39 @@ pub fn fragment_invocations<R>(gl: &glow::Context, work: impl FnOnce() -> R) -> 
         n
     };
     (out, Some(n))
+}
+
+/// Compile `source` with the context's header, then `defines`, then the files.
+fn build_with(gl: &glow::Context, header: GlslHeader, source: &ShaderSource, defines: &str) -> Result<glow::Program, String> {
+    let prefix = format!("{}{defines}#line 1\n", header.text());
+    let with = ShaderSource {
+        vertex: format!("{prefix}{}", source.vertex),
+        fragment: format!("{prefix}{}", source.fragment),
+        ..source.clone()
+    };
+    build_program(gl, header, &with)
+}
+
+/// The visibility path's programs and buffer, where the context has GLSL 4.50.
+fn make_visibility(gl: &glow::Context, header: GlslHeader) -> Option<VisibilityPath> {
+    if header != GlslHeader::Core450 {
+        log::info!("deferred: no GLSL 4.50: the geometry pass writes gl_FragDepth");
+        return None;
+    }
+    let built = (|| -> Result<VisibilityPath, String> {
+        let prepass = build_with(gl, header, &geometry_source(), "#define PREPASS 1\n")?;
+        let resolve = build_with(gl, header, &geometry_source(), "#define VISIBILITY 1\n")?;
+        let shade = build_with(gl, header, &shade_source(), "#define VISIBILITY 1\n")?;
+        let buffer = unsafe { gl.create_buffer()? };
+        Ok(VisibilityPath { prepass, resolve, shade, buffer, pixels: 0 })
+    })();
+    match built {
+        Ok(v) => Some(v),
+        Err(e) => {
+            log::warn!("deferred: the visibility path does not build, using gl_FragDepth: {e}");
+            None
+        }
+    }
 }
 
 /// The geometry pass's shader files, built into the binary.

@@ -120,6 +120,19 @@ impl RenderTarget {
         unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, Some(self.framebuffer)) };
     }
 
+    /// Copy the colour, pixel for pixel, into the window's default framebuffer with its lower-left
+    /// corner at (`x`, `y`) (GL window coordinates); leaves the default framebuffer bound.
+    pub fn blit_color_to_window_at(&self, gl: &glow::Context, x: u32, y: u32) {
+        unsafe {
+            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(self.framebuffer));
+            gl.read_buffer(glow::COLOR_ATTACHMENT0);
+            gl.bind_framebuffer(glow::DRAW_FRAMEBUFFER, None);
+            let (x, y, w, h) = (x as i32, y as i32, self.width as i32, self.height as i32);
+            gl.blit_framebuffer(0, 0, w, h, x, y, x + w, y + h, glow::COLOR_BUFFER_BIT, glow::NEAREST);
+            gl.bind_framebuffer(glow::FRAMEBUFFER, None);
+        }
+    }
+
     /// Copy the colour into `destination` (`None`: the window's default framebuffer), scaled to
     /// `width`×`height` at its origin; leaves `destination` bound.
     pub fn blit_color_to(&self, gl: &glow::Context, destination: Option<glow::Framebuffer>, width: u32, height: u32) {

@@ -63,7 +63,10 @@ impl ViewVolume {
             return false;
         }
         let side = |t: f64, a: f64| (a + t * center.z) / (1.0 + t * t).sqrt() <= radius;
-        side(self.tan_x, center.x) && side(self.tan_x, -center.x) && side(self.tan_y, center.y) && side(self.tan_y, -center.y)
+        side(self.tan_x, center.x)
+            && side(self.tan_x, -center.x)
+            && side(self.tan_y, center.y)
+            && side(self.tan_y, -center.y)
     }
 
     /// The pixel rectangle `[x0, x1) × [y0, y1)` (GL window coordinates, y up) that holds every pixel
@@ -75,7 +78,8 @@ impl ViewVolume {
         if z_near <= 2.0 * self.near {
             return None;
         }
-        let (mut lo_x, mut hi_x, mut lo_y, mut hi_y) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        let (mut lo_x, mut hi_x, mut lo_y, mut hi_y) =
+            (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
         for z in [z_near, z_far] {
             for x in [center.x - radius, center.x + radius] {
                 let v = x / (z * self.tan_x);
@@ -189,11 +193,11 @@ mod tests {
     #[test]
     fn tiles_hide_only_what_lies_behind_every_pixel() {
         let (w, h) = (32, 16);
-        let mut depth = vec![0.1f32; (w * h) as usize];
+        let mut depth = vec![0.125f32; (w * h) as usize];
         depth[(3 * w + 20) as usize] = 0.0; // one background pixel in tile (2, 0)
         let t = DepthTiles::new(&depth, w, h, 8);
         assert!(t.hides([0, 16, 0, 16], 0.05));
-        assert!(!t.hides([0, 16, 0, 16], 0.1), "equal depth is not hidden");
+        assert!(!t.hides([0, 16, 0, 16], 0.125), "equal depth is not hidden");
         assert!(!t.hides([16, 24, 0, 8], 0.05), "the tile with background");
         assert!(t.hides([24, 32, 0, 16], 0.05));
     }

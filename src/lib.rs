@@ -12,8 +12,8 @@
 
 pub mod app;
 pub mod camera;
-pub mod culling;
 pub mod cli;
+pub mod culling;
 pub mod generate;
 pub mod intersect;
 pub mod io;

@@ -21,7 +21,12 @@ fn stable_form_misclassifies_nothing_at_any_distance_or_angle() {
             // depth is exact to a few f32 steps of the distance itself
             let step = (ratio * RADIUS) as f32;
             let ulp = f64::from(f32::from_bits(step.to_bits() + 1) - step);
-            assert!(t.max_depth_error <= 8.0 * ulp + 1e-5, "D/r = {ratio}: depth error {} > {}", t.max_depth_error, 8.0 * ulp);
+            assert!(
+                t.max_depth_error <= 8.0 * ulp + 1e-5,
+                "D/r = {ratio}: depth error {} > {}",
+                t.max_depth_error,
+                8.0 * ulp
+            );
         }
     }
 }

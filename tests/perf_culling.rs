@@ -4,13 +4,15 @@
 //! 100k-atom random box, fitted, and a view from inside the box. No timing here (that is
 //! `atomcast bench render`).
 
+#![allow(clippy::unwrap_used)] // test helpers, not only #[test] fns, unwrap
+
 use atomcast::camera::Camera;
 use atomcast::generate;
 use atomcast::io::{self, Frame};
 use atomcast::render::best::{BestRenderer, ClipControl, Variant};
 use atomcast::render::deferred::{Culling, DeferredRenderer, FAST_CHUNK_ATOMS};
-use atomcast::scene::DEFAULT_CHUNK_ATOMS;
 use atomcast::render::{DrawParams, Headless, ShaderVersion, element_colors};
+use atomcast::scene::DEFAULT_CHUNK_ATOMS;
 use glam::DVec3;
 
 const GRO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_oplsaa.gro");
@@ -57,6 +59,7 @@ fn deferred(
 fn forward(h: &Headless, cam: &Camera, pos: &[[f32; 3]], colors: &[[f32; 3]]) -> Image {
     let gl = h.gl();
     let mut r = BestRenderer::new(gl, Variant::BEST, ClipControl::load_egl(gl)).unwrap();
+    r.set_fast_path(gl, false).unwrap(); // the forward pass, which the fast path must match
     r.set_colors(gl, colors);
     r.set_positions(gl, pos);
     h.bind();
@@ -73,7 +76,12 @@ fn differing(a: &Image, b: &Image) -> (usize, usize) {
 
 /// Culling on against culling off (same front-to-back order, and storage order), then deferred
 /// against forward. Returns the full-culling report.
-fn check_scene(name: &str, cam: &Camera, pos: &[[f32; 3]], colors: &[[f32; 3]]) -> atomcast::render::deferred::FrameReport {
+fn check_scene(
+    name: &str,
+    cam: &Camera,
+    pos: &[[f32; 3]],
+    colors: &[[f32; 3]],
+) -> atomcast::render::deferred::FrameReport {
     let h = headless();
     let (culled, report) = deferred(&h, Culling::ALL, FAST_CHUNK_ATOMS, cam, pos, colors);
     let covered = culled.ids.iter().filter(|&&i| i != 0).count();
@@ -120,8 +128,29 @@ fn adk_fitted_culled_equals_unculled_and_deferred_equals_forward() {
     let mut f = Frame::default();
     system.trajectory.read_frame(0, &mut f).unwrap();
     let colors = element_colors(&system.topology);
-    let report = check_scene("adk fitted", &fitted(&f.positions), &f.positions, &colors);
+    let cam = fitted(&f.positions);
+    let report = check_scene("adk fitted", &cam, &f.positions, &colors);
     assert!(report.chunks_hidden > 0, "occlusion culled nothing in a 47k-atom solvated box: {report:?}");
+
+    // the early-depth visibility path (an option) draws the same image
+    let h = headless();
+    let gl = h.gl();
+    let (plain, _) = deferred(&h, Culling::ALL, FAST_CHUNK_ATOMS, &cam, &f.positions, &colors);
+    let mut r = DeferredRenderer::new(gl, ClipControl::load_egl(gl), Culling::ALL).unwrap();
+    assert!(r.visibility_available(), "GL 4.5 offers storage buffers and early fragment tests");
+    r.set_visibility(true);
+    r.set_colors(&colors);
+    r.set_positions(gl, &f.positions);
+    h.bind();
+    r.draw(gl, &DrawParams::new(cam, W, H, ShaderVersion::V4)).unwrap();
+    assert!(r.uses_visibility());
+    let vis = Image { rgba: h.read_rgba(), ids: h.read_ids() };
+    r.destroy(gl);
+    // ties differ: where two spheres have the very same f32 depth (along their intersection curves)
+    // the gl_FragDepth path keeps the first drawn, the visibility path the larger slot
+    let (ids, rgba) = differing(&plain, &vis);
+    assert!(ids <= 10 && rgba <= 10, "visibility path against the gl_FragDepth path: {ids} ids, {rgba} colours differ");
+    h.destroy();
 }
 
 #[test]
@@ -130,7 +159,10 @@ fn random_box_fitted_and_inside_views_are_unchanged_by_culling() {
     let frame = b.frame(0);
     let colors = element_colors(&b.topology);
     let report = check_scene("100k box fitted", &fitted(&frame.positions), &frame.positions, &colors);
-    assert!(report.atoms_submitted < frame.positions.len() * 3 / 5, "occlusion should drop much of a dense box: {report:?}");
+    assert!(
+        report.atoms_submitted < frame.positions.len() * 3 / 5,
+        "occlusion should drop much of a dense box: {report:?}"
+    );
 
     let s = f64::from(b.side);
     let centre = DVec3::splat(s * 0.5);
@@ -177,5 +209,37 @@ fn culled_frames_follow_a_trajectory() {
     assert!(hidden > 0, "occlusion never culled: {:?}", culled.report());
     culled.destroy(gl);
     plain.destroy(gl);
+    h.destroy();
+}
+
+#[test]
+fn best_renderer_fast_path_draws_the_deferred_image() {
+    let b = generate::random_box(30_000, 0.1, 5);
+    let frame = b.frame(0);
+    let colors = element_colors(&b.topology);
+    let cam = fitted(&frame.positions);
+    let h = headless();
+    let gl = h.gl();
+    let (direct, _) = deferred(&h, Culling::ALL, FAST_CHUNK_ATOMS, &cam, &frame.positions, &colors);
+    let mut r = BestRenderer::new(gl, Variant::BEST, ClipControl::load_egl(gl)).unwrap();
+    assert!(r.fast_path(), "best draws through the fast path by default");
+    r.set_fast_path(gl, false).unwrap();
+    r.set_colors(gl, &colors);
+    r.set_positions(gl, &frame.positions);
+    // switched on after the data arrived: it must pick them up
+    r.set_fast_path(gl, true).unwrap();
+    assert!(r.fast_path());
+    h.bind();
+    r.draw(gl, &DrawParams::new(cam, W, H, ShaderVersion::V4)).unwrap();
+    let through_best = Image { rgba: h.read_rgba(), ids: h.read_ids() };
+    assert!(r.stats().atoms < frame.positions.len(), "the fast path culls: {:?}", r.stats());
+    // ids identical; colours within 1/255 (the positions were rebuilt from the forward path's chunks,
+    // origin + f32 offset, so a centre can differ in its last bit)
+    assert_eq!(differing(&direct, &through_best).0, 0);
+    let far = direct.rgba.iter().zip(&through_best.rgba).filter(|(a, b)| a.abs_diff(**b) > 1).count();
+    assert_eq!(far, 0, "colours differ by more than 1/255");
+    r.set_fast_path(gl, false).unwrap();
+    assert!(!r.fast_path());
+    r.destroy(gl);
     h.destroy();
 }

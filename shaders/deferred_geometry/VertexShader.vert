@@ -55,6 +55,13 @@ void main() {
     bool degenerate = d - r < Near || -nearest_z < Near;
     P = c + rel;
     O = rel;
+    // an atom wholly behind the near plane, or wholly outside a side plane of the view volume,
+    // draws nothing (best's shader would draw it as a full-screen quad that its fragments discard)
+    vec2 side = (abs(c.xy) - TanHalfFov * -c.z) / sqrt(1.0 + TanHalfFov * TanHalfFov);
+    if (c.z - r > -Near || side.x > r * 1.001 || side.y > r * 1.001) {
+        gl_Position = vec4(2.0, 2.0, 2.0, 1.0);
+        return;
+    }
     if (degenerate) {
         float z = Near * 1.001;
         P = vec3(Corner.x * TanHalfFov.x * z * 1.01, Corner.y * TanHalfFov.y * z * 1.01, -z);

@@ -182,7 +182,7 @@ impl ClipControl {
         found
     }
 
-    fn set(&self, origin: u32, depth: u32) {
+    pub(crate) fn set(&self, origin: u32, depth: u32) {
         unsafe { (self.function)(origin, depth) }
     }
 }
@@ -224,6 +224,7 @@ pub struct BestRenderer {
     uploaded_static: bool,
     stats: RenderStats,
     pending_bytes: u64,
+    fast: Option<super::deferred::DeferredRenderer>,
 }
 
 impl BestRenderer {
@@ -260,7 +261,7 @@ impl BestRenderer {
         let template = (std::mem::size_of_val(&QUAD_CORNERS)
             + std::mem::size_of_val(&CUBE_CORNERS)
             + std::mem::size_of_val(&CUBE_INDICES)) as u64;
-        Ok(BestRenderer {
+        let mut renderer = BestRenderer {
             vao_quad,
             vao_cube,
             quad_corners,
@@ -283,7 +284,15 @@ impl BestRenderer {
             uploaded_static: false,
             stats: RenderStats { bytes_uploaded: template, ..RenderStats::default() },
             pending_bytes: template,
-        })
+            fast: None,
+        };
+        if variant == Variant::BEST && clip_control.is_some() {
+            // the fast path by default (docs/performance.md); the forward pass stays for the others
+            if let Err(e) = renderer.set_fast_path(gl, true) {
+                log::warn!("best: the deferred fast path is unavailable, drawing forward: {e}");
+            }
+        }
+        Ok(renderer)
     }
 
     unsafe fn make_buffers(
@@ -374,6 +383,9 @@ impl BestRenderer {
             return;
         }
         self.colors = colors.to_vec();
+        if let Some(f) = &mut self.fast {
+            f.set_colors(colors);
+        }
         if !self.chunks.is_empty() {
             self.upload_colors(gl);
         }
@@ -382,11 +394,17 @@ impl BestRenderer {
     /// One radius (Å) for every atom; the default is [`DEFAULT_RADIUS`].
     pub fn set_radius(&mut self, radius: f32) {
         self.radii = Radii::Uniform(radius);
+        if let Some(f) = &mut self.fast {
+            f.set_radius(radius);
+        }
     }
 
     /// One radius per atom (Å, file order), e.g. van der Waals radii.
     pub fn set_radii(&mut self, gl: &glow::Context, radii: &[f32]) {
         self.radii = Radii::PerAtom(radii.to_vec());
+        if let Some(f) = &mut self.fast {
+            f.set_radii(radii);
+        }
         if !self.chunks.is_empty() {
             self.upload_radii(gl);
         }
@@ -409,6 +427,9 @@ impl BestRenderer {
     /// Re-chunks when needed (then colours, radii and indices are uploaded again, permuted), and
     /// uploads the f32 offsets: 12 bytes per atom.
     pub fn set_positions_f64(&mut self, gl: &glow::Context, positions: &[DVec3]) {
+        if let Some(f) = &mut self.fast {
+            f.set_positions_f64(gl, positions);
+        }
         let rebuilt = if self.chunks.len() != positions.len() || !self.uploaded_static {
             self.chunks = ChunkedPositions::new(positions, DEFAULT_CHUNK_ATOMS);
             true
@@ -485,6 +506,15 @@ impl BestRenderer {
             && r.len() != n
         {
             return Err(format!("{} radii for {n} atom centres", r.len()));
+        }
+        if self.variant == Variant::BEST
+            && let Some(f) = &mut self.fast
+        {
+            f.draw(gl, params)?;
+            self.stats.atoms = f.report().atoms_submitted;
+            self.stats.draws += 1;
+            self.stats.bytes_last_frame = f.report().bytes_uploaded;
+            return Ok(());
         }
         let camera = params.camera;
         let Projection::Perspective { fov_y_deg } = camera.projection else {
@@ -601,8 +631,49 @@ impl BestRenderer {
         Ok(())
     }
 
+    /// Draw [`Variant::BEST`] through the fast path ([`DeferredRenderer`](super::deferred::DeferredRenderer):
+    /// culled chunks, a geometry pass, one shading pass; same image, see docs/performance.md) when
+    /// `on`, or through this renderer's forward pass. Needs `glClipControl`. Other variants always
+    /// draw forward. While on, positions go to both paths (the forward one stays ready).
+    pub fn set_fast_path(&mut self, gl: &glow::Context, on: bool) -> Result<(), String> {
+        if !on {
+            if let Some(f) = self.fast.take() {
+                f.destroy(gl);
+            }
+            return Ok(());
+        }
+        if self.fast.is_some() {
+            return Ok(());
+        }
+        let mut f = super::deferred::DeferredRenderer::new(gl, self.clip_control, super::deferred::Culling::ALL)?;
+        f.set_colors(&self.colors);
+        match &self.radii {
+            Radii::Uniform(r) => f.set_radius(*r),
+            Radii::PerAtom(r) => f.set_radii(r),
+        }
+        if !self.chunks.is_empty() {
+            let mut positions = vec![DVec3::ZERO; self.chunks.len()];
+            for (k, &i) in self.chunks.order().iter().enumerate() {
+                if let (Some(slot), Some(p)) = (positions.get_mut(i as usize), self.chunks.position(k)) {
+                    *slot = p;
+                }
+            }
+            f.set_positions_f64(gl, &positions);
+        }
+        self.fast = Some(f);
+        Ok(())
+    }
+
+    /// Whether [`Variant::BEST`] draws through the fast path ([`BestRenderer::set_fast_path`]).
+    pub fn fast_path(&self) -> bool {
+        self.fast.is_some()
+    }
+
     /// Release every GL object. Call with the context current; the renderer is unusable after.
     pub fn destroy(self, gl: &glow::Context) {
+        if let Some(f) = self.fast {
+            f.destroy(gl);
+        }
         unsafe {
             gl.delete_program(self.program);
             for b in [

@@ -14,6 +14,8 @@
 //!   whose nearest possible depth is behind the farthest depth already drawn over its whole screen
 //!   rectangle ([`DepthTiles`]); it repeats in a few rounds of growing size. Both tests are
 //!   conservative, so the image is the one drawing everything would give, pixel for pixel.
+//! - an optional visibility path ([`DeferredRenderer::set_visibility`], off by default because it is
+//!   slower on llvmpipe): an early-depth prepass plus `atomicMax` resolve (see the shader files).
 //!
 //! GPU data: per atom slot (chunk order) offsets, chunk index, colour, radius and file index live in
 //! buffer textures uploaded when they change (offsets: 12 bytes per atom per new frame); per frame the
@@ -186,7 +188,11 @@ pub struct DeferredRenderer {
 impl DeferredRenderer {
     /// Build both programs and the buffers on the current context. Reversed-Z needs `glClipControl`:
     /// without `clip_control` this is an `Err` (use the forward `best` path there).
-    pub fn new(gl: &glow::Context, clip_control: Option<ClipControl>, culling: Culling) -> Result<DeferredRenderer, String> {
+    pub fn new(
+        gl: &glow::Context,
+        clip_control: Option<ClipControl>,
+        culling: Culling,
+    ) -> Result<DeferredRenderer, String> {
         let clip_control = clip_control.ok_or("the deferred path needs glClipControl (GL 4.5 or ARB_clip_control)")?;
         let header = GlslHeader::for_context(gl);
         let geometry = build_with(gl, header, &geometry_source(), "")?;
@@ -336,15 +342,14 @@ impl DeferredRenderer {
     /// (only offsets and bounding spheres change, [`ChunkedPositions::update`]) and rebuilt when one
     /// has grown; then the per-atom tables are uploaded again in the new order.
     pub fn set_positions_f64(&mut self, gl: &glow::Context, positions: &[DVec3]) {
-        let rebuilt = if self.static_dirty
-            || self.chunks.len() != positions.len()
-            || self.chunks.max_atoms() != self.chunk_atoms
-        {
-            self.chunks = ChunkedPositions::new(positions, self.chunk_atoms);
-            true
-        } else {
-            self.chunks.update(positions) == Update::Rebuilt
-        };
+        let rebuilt =
+            if self.static_dirty || self.chunks.len() != positions.len() || self.chunks.max_atoms() != self.chunk_atoms
+            {
+                self.chunks = ChunkedPositions::new(positions, self.chunk_atoms);
+                true
+            } else {
+                self.chunks.update(positions) == Update::Rebuilt
+            };
         if rebuilt || self.static_dirty {
             self.upload_static(gl);
         }
@@ -551,7 +556,11 @@ impl DeferredRenderer {
             };
             gl.uniform_1_i32(loc("PerAtomRadius").as_ref(), i32::from(per_atom));
             gl.uniform_1_f32(loc("UniformRadius").as_ref(), uniform);
-            gl.uniform_matrix_3_f32_slice(loc("ViewRotation").as_ref(), false, &frame.rotation.as_mat3().to_cols_array());
+            gl.uniform_matrix_3_f32_slice(
+                loc("ViewRotation").as_ref(),
+                false,
+                &frame.rotation.as_mat3().to_cols_array(),
+            );
             gl.uniform_matrix_4_f32_slice(loc("Projection").as_ref(), false, &frame.projection);
             gl.uniform_1_f32(loc("Near").as_ref(), frame.volume.near as f32);
             gl.uniform_2_f32(loc("TanHalfFov").as_ref(), frame.volume.tan_x as f32, frame.volume.tan_y as f32);
@@ -581,7 +590,7 @@ impl DeferredRenderer {
         }
         unsafe {
             gl.bind_framebuffer(glow::FRAMEBUFFER, Some(g.framebuffer));
-            self.clip_control_set(gl, true);
+            self.clip_control_set(true);
             gl.viewport(0, 0, g.width as i32, g.height as i32);
             gl.clear_buffer_u32_slice(glow::COLOR, 0, &[0, 0, 0, 0]);
             gl.clear_buffer_f32_slice(glow::DEPTH, 0, &[0.0]);
@@ -700,7 +709,7 @@ impl DeferredRenderer {
 
     fn shade_pass(&self, gl: &glow::Context, params: &DrawParams, frame: &FrameSetup, g: GBuffer, clear: bool) {
         unsafe {
-            self.clip_control_set(gl, true);
+            self.clip_control_set(true);
             gl.viewport(0, 0, params.width as i32, params.height as i32);
             if clear && let Some([r, gr, b]) = params.background {
                 gl.clear_buffer_f32_slice(glow::COLOR, 0, &[r, gr, b, 1.0]);
@@ -741,16 +750,12 @@ impl DeferredRenderer {
             gl.active_texture(glow::TEXTURE0);
             gl.use_program(None);
             gl.depth_func(glow::LESS);
-            self.clip_control_set(gl, false);
+            self.clip_control_set(false);
         }
     }
 
-    fn clip_control_set(&self, _gl: &glow::Context, reversed: bool) {
-        let _ = self.clip_control;
-        // TEMPORARY until best.rs exposes ClipControl::set: the same entry point, loaded through EGL.
-        if let Some(f) = temp_clip_control() {
-            unsafe { f(glow::LOWER_LEFT, if reversed { glow::ZERO_TO_ONE } else { glow::NEGATIVE_ONE_TO_ONE }) }
-        }
+    fn clip_control_set(&self, reversed: bool) {
+        self.clip_control.set(glow::LOWER_LEFT, if reversed { glow::ZERO_TO_ONE } else { glow::NEGATIVE_ONE_TO_ONE });
     }
 
     /// Release every GL object. Call with the context current; the renderer is unusable after.
@@ -819,24 +824,6 @@ fn read_depth(gl: &glow::Context, g: GBuffer) -> Vec<f32> {
     raw
 }
 
-type ClipFn = unsafe extern "system" fn(u32, u32);
-
-fn temp_clip_control() -> Option<ClipFn> {
-    static FOUND: std::sync::OnceLock<Option<usize>> = std::sync::OnceLock::new();
-    let address = *FOUND.get_or_init(|| {
-        use glutin::api::egl::device::Device;
-        use glutin::api::egl::display::Display;
-        use glutin::prelude::GlDisplay;
-        let devices: Vec<Device> = Device::query_devices().ok()?.collect();
-        let device = devices.iter().find(|d| d.extensions().contains("EGL_MESA_device_software")).or_else(|| devices.first())?;
-        let display = unsafe { Display::with_device(device, None) }.ok()?;
-        let p = display.get_proc_address(c"glClipControl");
-        std::mem::forget(display);
-        if p.is_null() { None } else { Some(p as usize) }
-    });
-    address.map(|a| unsafe { std::mem::transmute::<usize, ClipFn>(a) })
-}
-
 fn delete_gbuffer(gl: &glow::Context, g: GBuffer) {
     unsafe {
         gl.delete_framebuffer(g.framebuffer);
@@ -852,7 +839,8 @@ pub const FRAGMENT_SHADER_INVOCATIONS: u32 = 0x82F4;
 /// `GL_ARB_pipeline_statistics_query`).
 pub fn pipeline_statistics(gl: &glow::Context) -> bool {
     let v = gl.version();
-    gl.supported_extensions().contains("GL_ARB_pipeline_statistics_query") || (!v.is_embedded && (v.major, v.minor) >= (4, 6))
+    gl.supported_extensions().contains("GL_ARB_pipeline_statistics_query")
+        || (!v.is_embedded && (v.major, v.minor) >= (4, 6))
 }
 
 /// Run `work` (GL calls) and count the fragment-shader invocations it causes; `None` for the count
@@ -876,7 +864,12 @@ pub fn fragment_invocations<R>(gl: &glow::Context, work: impl FnOnce() -> R) -> 
 }
 
 /// Compile `source` with the context's header, then `defines`, then the files.
-fn build_with(gl: &glow::Context, header: GlslHeader, source: &ShaderSource, defines: &str) -> Result<glow::Program, String> {
+fn build_with(
+    gl: &glow::Context,
+    header: GlslHeader,
+    source: &ShaderSource,
+    defines: &str,
+) -> Result<glow::Program, String> {
     let prefix = format!("{}{defines}#line 1\n", header.text());
     let with = ShaderSource {
         vertex: format!("{prefix}{}", source.vertex),
@@ -892,13 +885,26 @@ fn make_visibility(gl: &glow::Context, header: GlslHeader) -> Option<VisibilityP
         log::info!("deferred: no GLSL 4.50: the geometry pass writes gl_FragDepth");
         return None;
     }
+    let mut made: Vec<glow::Program> = Vec::new();
     let built = (|| -> Result<VisibilityPath, String> {
-        let prepass = build_with(gl, header, &geometry_source(), "#define PREPASS 1\n")?;
-        let resolve = build_with(gl, header, &geometry_source(), "#define VISIBILITY 1\n")?;
-        let shade = build_with(gl, header, &shade_source(), "#define VISIBILITY 1\n")?;
+        for (source, defines) in [
+            (geometry_source(), "#define PREPASS 1\n"),
+            (geometry_source(), "#define VISIBILITY 1\n"),
+            (shade_source(), "#define VISIBILITY 1\n"),
+        ] {
+            made.push(build_with(gl, header, &source, defines)?);
+        }
         let buffer = unsafe { gl.create_buffer()? };
-        Ok(VisibilityPath { prepass, resolve, shade, buffer, pixels: 0 })
+        match made.as_slice() {
+            &[prepass, resolve, shade] => Ok(VisibilityPath { prepass, resolve, shade, buffer, pixels: 0 }),
+            _ => Err("visibility programs".into()),
+        }
     })();
+    if built.is_err() {
+        for p in made {
+            unsafe { gl.delete_program(p) };
+        }
+    }
     match built {
         Ok(v) => Some(v),
         Err(e) => {

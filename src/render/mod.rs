@@ -8,13 +8,13 @@
 //! - [`headless`]: a surfaceless EGL context and an offscreen framebuffer ([`Headless`]).
 //! - [`gl_util`]: small GL helpers shared by the above.
 
+pub mod best;
+pub mod deferred;
 pub mod gl_util;
 pub mod headless;
 pub mod molecule;
 pub mod shaders;
 pub mod spheres;
-pub mod best;
-pub mod deferred;
 pub mod target;
 
 pub use headless::Headless;

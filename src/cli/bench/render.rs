@@ -91,9 +91,9 @@ pub struct Case {
     pub stream: bool,
 }
 
-/// The cases measured: every teaching stage; v3 streams the trajectory's frames.
+/// The cases measured: every teaching stage (v0–v4); v3 streams the trajectory's frames.
 pub fn cases() -> Vec<Case> {
-    ShaderVersion::all()
+    ShaderVersion::stages()
         .iter()
         .map(|&v| Case { label: v.name().to_owned(), version: v, stream: v == ShaderVersion::V3 })
         .collect()
@@ -368,7 +368,12 @@ impl Pipeline {
 }
 
 /// Every pipeline row for `scene` in `view`, all measured on one context.
-pub fn pipelines(headless: &Headless, scene: &Scene, view: &str, args: &RenderArgs) -> anyhow::Result<Vec<PipelineRow>> {
+pub fn pipelines(
+    headless: &Headless,
+    scene: &Scene,
+    view: &str,
+    args: &RenderArgs,
+) -> anyhow::Result<Vec<PipelineRow>> {
     let list = [
         Pipeline::Forward,
         Pipeline::Deferred(Culling::NONE),
@@ -378,6 +383,14 @@ pub fn pipelines(headless: &Headless, scene: &Scene, view: &str, args: &RenderAr
         Pipeline::Playing(Culling::ALL),
         Pipeline::Floor,
     ];
+    if view == "inside" {
+        // best's forward shader turns every atom beside or behind the eye into a full-screen quad
+        // (its near-plane cap), so from inside a large system one frame takes minutes: not measured
+        println!(
+            "(view inside: best forward not measured: its near-plane cap draws every atom beside or behind the eye full screen)"
+        );
+        return measure_pipelines(headless, scene, view, args, list.get(1..).unwrap_or_default());
+    }
     measure_pipelines(headless, scene, view, args, &list)
 }
 
@@ -410,6 +423,7 @@ fn measure_pipelines(
         }
     };
     let result = (|| -> anyhow::Result<()> {
+        forward.set_fast_path(gl, false).map_err(anyhow::Error::msg)?;
         forward.set_colors(gl, &colors);
         fast.set_colors(&colors);
         match args.radius {
@@ -532,7 +546,11 @@ fn print_pipelines(scene: &Scene, view: &str, rows: &[PipelineRow]) {
 fn sweep_plot(headless: &Headless, path: &Path, args: &RenderArgs) -> anyhow::Result<()> {
     let list = [Pipeline::Forward, Pipeline::Deferred(Culling::ALL), Pipeline::Floor];
     let mut series: Vec<(usize, [f64; 3])> = Vec::new();
-    println!("sweep (random boxes, fitted view, {}×{}): atoms, forward ms, final ms, floor ms", headless.width(), headless.height());
+    println!(
+        "sweep (random boxes, fitted view, {}×{}): atoms, forward ms, final ms, floor ms",
+        headless.width(),
+        headless.height()
+    );
     for &n in &args.sweep {
         let scene = Scene::synthetic(n, 1);
         let rows = measure_pipelines(headless, &scene, "fitted", args, &list)?;
@@ -549,7 +567,13 @@ fn sweep_plot(headless: &Headless, path: &Path, args: &RenderArgs) -> anyhow::Re
 /// Font the plot's text is drawn with (loaded at run time).
 const PLOT_FONT: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 
-fn plot_frame_times(path: &Path, series: &[(usize, [f64; 3])], width: u32, height: u32, device: &str) -> anyhow::Result<()> {
+fn plot_frame_times(
+    path: &Path,
+    series: &[(usize, [f64; 3])],
+    width: u32,
+    height: u32,
+    device: &str,
+) -> anyhow::Result<()> {
     use plotters::prelude::*;
     let bytes = std::fs::read(PLOT_FONT).with_context(|| format!("the plot needs a TrueType font ({PLOT_FONT})"))?;
     let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
@@ -573,7 +597,7 @@ fn plot_frame_times(path: &Path, series: &[(usize, [f64; 3])], width: u32, heigh
         .map_err(|x| e(&x))?;
     chart
         .configure_mesh()
-        .x_desc(format!("atoms ({})", device.split(" (").next().unwrap_or(device)))
+        .x_desc(format!("atoms ({})", device.split(" / ").nth(1).and_then(|d| d.split(" (").next()).unwrap_or(device)))
         .y_desc("median frame time, ms (log)")
         .draw()
         .map_err(|x| e(&x))?;

@@ -170,9 +170,12 @@ fn chunked_positions_follow_the_trajectory() {
     r.set_radius(1.2);
     r.set_positions(gl, &f0.positions);
     let after_first = r.stats().bytes_uploaded;
-    r.set_positions(gl, &last.positions);
+    // the next frame keeps the chunks: only the offsets go up (a jump to a far-off conformation may
+    // re-split chunks, which uploads the permuted tables once)
+    r.set_positions(gl, &frame(&system, 1).positions);
     let per_frame = r.stats().bytes_uploaded - after_first;
     assert_eq!(per_frame, 12 * f0.positions.len() as u64, "a new frame uploads only the offsets");
+    r.set_positions(gl, &last.positions);
     target.bind(gl);
     r.draw(gl, &DrawParams::new(cam, 320, 240, ShaderVersion::V4)).unwrap();
     let ids = target.read_ids(gl);

@@ -23,7 +23,7 @@ fn harness(frames: usize) -> Harness<'static, PanelState> {
 #[test]
 fn clicking_a_version_switches_the_shader_and_shows_its_summary() {
     let mut h = harness(10);
-    assert_eq!(h.state().version, ShaderVersion::V4);
+    assert_eq!(h.state().version, ShaderVersion::Best, "best is the default");
     for &v in ShaderVersion::all() {
         h.get_by_label(v.name()).click();
         h.run();

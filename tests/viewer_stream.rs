@@ -97,7 +97,11 @@ impl Rig {
     /// Wait for notifications until `done` holds.
     fn wait_until(&self, mut done: impl FnMut(&FrameStream) -> bool) {
         while !done(&self.stream) {
-            self.ready.recv().expect("the reader thread stopped");
+            // a guard against a hung test, not a speed limit: the reader answers in microseconds
+            match self.ready.recv_timeout(Duration::from_secs(60)) {
+                Ok(()) => {}
+                Err(e) => panic!("the stream never got there ({e}); reads: {:?}", self.log.lock().unwrap()),
+            }
         }
     }
 }
@@ -171,6 +175,8 @@ fn refresh_picks_up_appended_frames() {
 #[test]
 fn failing_frames_are_reported_once_and_not_retried() {
     let r = rig_broken(5, 8, 5, 2, true);
+    // let the reader fill its ring (frames 0 and 1) before the file grows
+    r.wait_until(|s| s.stats().decoded >= 2);
     r.stream.refresh();
     r.wait_until(|s| s.frame_count() == 8);
     // the reader now claims 8 frames but cannot decode 5..8; frames 0 and 1 were read at the start

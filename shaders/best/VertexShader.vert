@@ -66,6 +66,14 @@ void main() {
 #endif
     P = c + rel;
     O = rel;
+    // An atom wholly nearer than the near plane, or wholly outside a side plane of the view volume,
+    // draws nothing: its quad may reach the near plane (an atom beside or behind the eye), and the cap
+    // below would otherwise turn it into a full-screen quad whose every fragment is discarded.
+    vec2 side = (abs(c.xy) - TanHalfFov * -c.z) / sqrt(1.0 + TanHalfFov * TanHalfFov);
+    if (c.z - r > -Near || side.x > r * 1.001 || side.y > r * 1.001) {
+        gl_Position = vec4(2.0, 2.0, 2.0, 1.0);
+        return;
+    }
 #ifdef NEAR_CAP
     if (degenerate) {
         float z = Near * 1.001;

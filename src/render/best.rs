@@ -222,6 +222,9 @@ pub struct BestRenderer {
     colors: Vec<[f32; 3]>,
     radii: Radii,
     uploaded_static: bool,
+    /// Positions the forward pass has not been given yet: while the fast path draws, frames go to it
+    /// alone, and the forward buffers catch up only if a forward draw comes (12 bytes per atom a frame).
+    forward_pending: Option<Vec<DVec3>>,
     stats: RenderStats,
     pending_bytes: u64,
     fast: Option<super::deferred::DeferredRenderer>,
@@ -282,6 +285,7 @@ impl BestRenderer {
             colors: Vec::new(),
             radii: Radii::Uniform(DEFAULT_RADIUS),
             uploaded_static: false,
+            forward_pending: None,
             stats: RenderStats { bytes_uploaded: template, ..RenderStats::default() },
             pending_bytes: template,
             fast: None,
@@ -428,8 +432,23 @@ impl BestRenderer {
     /// uploads the f32 offsets: 12 bytes per atom.
     pub fn set_positions_f64(&mut self, gl: &glow::Context, positions: &[DVec3]) {
         if let Some(f) = &mut self.fast {
+            let before = f.pending_upload();
             f.set_positions_f64(gl, positions);
+            let sent = f.pending_upload().saturating_sub(before);
+            if self.variant == Variant::BEST {
+                self.forward_pending = Some(positions.to_vec());
+                self.count_upload(sent as usize);
+                self.stats.position_uploads += 1;
+                return;
+            }
         }
+        self.forward_pending = None;
+        self.upload_forward(gl, positions);
+    }
+
+    /// Chunk `positions` for the forward pass and upload their offsets (and, after a re-chunk, the
+    /// permuted colours, radii and indices).
+    fn upload_forward(&mut self, gl: &glow::Context, positions: &[DVec3]) {
         let rebuilt = if self.chunks.len() != positions.len() || !self.uploaded_static {
             self.chunks = ChunkedPositions::new(positions, DEFAULT_CHUNK_ATOMS);
             true
@@ -498,6 +517,22 @@ impl BestRenderer {
     /// Draw every atom into the bound framebuffer with the current variant. Fails for an orthographic
     /// camera (not supported by `best` yet) and when colour or radius counts differ from the atoms.
     pub fn draw(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String> {
+        if self.variant == Variant::BEST
+            && let Some(f) = &mut self.fast
+        {
+            f.draw(gl, params)?;
+            let sent = f.report().bytes_uploaded;
+            // positions were counted when they were set; add what the draw itself sent
+            self.stats.bytes_uploaded += sent.saturating_sub(self.pending_bytes);
+            self.stats.atoms = f.report().atoms_submitted;
+            self.stats.draws += 1;
+            self.stats.bytes_last_frame = sent;
+            self.pending_bytes = 0;
+            return Ok(());
+        }
+        if let Some(p) = self.forward_pending.take() {
+            self.upload_forward(gl, &p);
+        }
         let n = self.chunks.len();
         if self.colors.len() != n {
             return Err(format!("{} colours for {n} atom centres", self.colors.len()));
@@ -506,15 +541,6 @@ impl BestRenderer {
             && r.len() != n
         {
             return Err(format!("{} radii for {n} atom centres", r.len()));
-        }
-        if self.variant == Variant::BEST
-            && let Some(f) = &mut self.fast
-        {
-            f.draw(gl, params)?;
-            self.stats.atoms = f.report().atoms_submitted;
-            self.stats.draws += 1;
-            self.stats.bytes_last_frame = f.report().bytes_uploaded;
-            return Ok(());
         }
         let camera = params.camera;
         let Projection::Perspective { fov_y_deg } = camera.projection else {
@@ -634,7 +660,7 @@ impl BestRenderer {
     /// Draw [`Variant::BEST`] through the fast path ([`DeferredRenderer`](super::deferred::DeferredRenderer):
     /// culled chunks, a geometry pass, one shading pass; same image, see docs/performance.md) when
     /// `on`, or through this renderer's forward pass. Needs `glClipControl`. Other variants always
-    /// draw forward. While on, positions go to both paths (the forward one stays ready).
+    /// draw forward. While on, frames go to the fast path only; the forward pass catches up if it draws.
     pub fn set_fast_path(&mut self, gl: &glow::Context, on: bool) -> Result<(), String> {
         if !on {
             if let Some(f) = self.fast.take() {
@@ -651,7 +677,9 @@ impl BestRenderer {
             Radii::Uniform(r) => f.set_radius(*r),
             Radii::PerAtom(r) => f.set_radii(r),
         }
-        if !self.chunks.is_empty() {
+        if let Some(p) = &self.forward_pending {
+            f.set_positions_f64(gl, p);
+        } else if !self.chunks.is_empty() {
             let mut positions = vec![DVec3::ZERO; self.chunks.len()];
             for (k, &i) in self.chunks.order().iter().enumerate() {
                 if let (Some(slot), Some(p)) = (positions.get_mut(i as usize), self.chunks.position(k)) {

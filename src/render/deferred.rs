@@ -365,6 +365,11 @@ impl DeferredRenderer {
     }
 
     /// What the last draw did.
+    /// Bytes sent to the GPU since the last draw (a new frame's offsets, tables after a re-chunk).
+    pub fn pending_upload(&self) -> u64 {
+        self.pending_bytes
+    }
+
     pub fn report(&self) -> FrameReport {
         self.report
     }

@@ -102,6 +102,8 @@ pub struct ViewerOptions {
     pub after_frames: u32,
     /// Run a benchmark script instead of waiting for the user.
     pub bench: Option<BenchScript>,
+    /// Start in follow mode: pick up frames a running simulation appends.
+    pub follow: bool,
 }
 
 impl Default for ViewerOptions {
@@ -121,6 +123,7 @@ impl Default for ViewerOptions {
             screenshot: None,
             after_frames: 3,
             bench: None,
+            follow: false,
         }
     }
 }
@@ -254,6 +257,7 @@ impl Viewer {
         state.radius_mode = options.radius_mode;
         state.color_mode = options.color_mode;
         state.shader_dir = options.shader_dir.clone();
+        state.follow = options.follow;
         state.playback.set_mode(options.mode);
         state.playback.set_fps(options.fps, Instant::now());
         state.playback.seek(options.frame);

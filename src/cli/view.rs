@@ -57,6 +57,10 @@ pub struct ViewArgs {
     /// Redraws before `--screenshot` is taken.
     #[arg(long, default_value_t = 3)]
     pub after_frames: u32,
+    /// Follow a trajectory that a running simulation is still writing: frames it appends are picked
+    /// up (once a second) without reading the file again from the start. The panel has the same toggle.
+    #[arg(long)]
+    pub follow: bool,
 }
 
 fn parse_version(s: &str) -> Result<ShaderVersion, String> {
@@ -139,6 +143,7 @@ impl ViewArgs {
             screenshot: self.screenshot.clone(),
             after_frames: self.after_frames,
             bench: None,
+            follow: self.follow,
         }
     }
 }

@@ -697,7 +697,6 @@ impl DeferredRenderer {
         unsafe {
             gl.color_mask(true, true, true, true);
             gl.bind_vertex_array(None);
-            gl.vertex_attrib_pointer_i32(1, 1, glow::UNSIGNED_INT, 4, 0);
         }
         self.report = FrameReport {
             atoms: self.chunks.len(),

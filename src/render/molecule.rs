@@ -122,42 +122,11 @@ impl MoleculeRenderer {
     /// version's renderer lacks.
     pub fn draw(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String> {
         self.last = params.version;
+        let data = (&self.colors, &self.radii, &self.positions);
         if params.version == ShaderVersion::Best {
-            let fresh = &mut self.best_fresh;
-            if !fresh.colors {
-                self.best.set_colors(gl, &self.colors);
-                fresh.colors = true;
-            }
-            if !fresh.radii {
-                match &self.radii {
-                    Radii::Uniform(r) => self.best.set_radius(*r),
-                    Radii::PerAtom(r) => self.best.set_radii(gl, r),
-                }
-                fresh.radii = true;
-            }
-            if !fresh.positions {
-                self.best.set_positions(gl, &self.positions);
-                fresh.positions = true;
-            }
-            self.best.draw(gl, params)
+            sync_and_draw(&mut self.best, &mut self.best_fresh, data, gl, params)
         } else {
-            let fresh = &mut self.stages_fresh;
-            if !fresh.colors {
-                self.stages.set_colors(gl, &self.colors);
-                fresh.colors = true;
-            }
-            if !fresh.radii {
-                match &self.radii {
-                    Radii::Uniform(r) => self.stages.set_radius(*r),
-                    Radii::PerAtom(r) => self.stages.set_radii(gl, r),
-                }
-                fresh.radii = true;
-            }
-            if !fresh.positions {
-                self.stages.set_positions(gl, &self.positions);
-                fresh.positions = true;
-            }
-            self.stages.draw(gl, params)
+            sync_and_draw(&mut self.stages, &mut self.stages_fresh, data, gl, params)
         }
     }
 
@@ -181,4 +150,63 @@ impl MoleculeRenderer {
         self.stages.destroy(gl);
         self.best.destroy(gl);
     }
+}
+
+/// What [`MoleculeRenderer`] needs of the renderers it wraps (both have these methods).
+trait Backend {
+    fn set_colors(&mut self, gl: &glow::Context, colors: &[[f32; 3]]);
+    fn set_radius(&mut self, radius: f32);
+    fn set_radii(&mut self, gl: &glow::Context, radii: &[f32]);
+    fn set_positions(&mut self, gl: &glow::Context, positions: &[[f32; 3]]);
+    fn draw(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String>;
+}
+
+macro_rules! backend {
+    ($t:ty) => {
+        impl Backend for $t {
+            fn set_colors(&mut self, gl: &glow::Context, colors: &[[f32; 3]]) {
+                <$t>::set_colors(self, gl, colors)
+            }
+            fn set_radius(&mut self, radius: f32) {
+                <$t>::set_radius(self, radius)
+            }
+            fn set_radii(&mut self, gl: &glow::Context, radii: &[f32]) {
+                <$t>::set_radii(self, gl, radii)
+            }
+            fn set_positions(&mut self, gl: &glow::Context, positions: &[[f32; 3]]) {
+                <$t>::set_positions(self, gl, positions)
+            }
+            fn draw(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String> {
+                <$t>::draw(self, gl, params)
+            }
+        }
+    };
+}
+backend!(SphereRenderer);
+backend!(BestRenderer);
+
+/// Give `backend` whatever of (colours, radii, positions) it has not had yet, then draw.
+fn sync_and_draw(
+    backend: &mut impl Backend,
+    fresh: &mut Fresh,
+    (colors, radii, positions): (&Vec<[f32; 3]>, &Radii, &Vec<[f32; 3]>),
+    gl: &glow::Context,
+    params: &DrawParams,
+) -> Result<(), String> {
+    if !fresh.colors {
+        backend.set_colors(gl, colors);
+        fresh.colors = true;
+    }
+    if !fresh.radii {
+        match radii {
+            Radii::Uniform(r) => backend.set_radius(*r),
+            Radii::PerAtom(r) => backend.set_radii(gl, r),
+        }
+        fresh.radii = true;
+    }
+    if !fresh.positions {
+        backend.set_positions(gl, positions);
+        fresh.positions = true;
+    }
+    backend.draw(gl, params)
 }

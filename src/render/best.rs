@@ -18,6 +18,7 @@ use std::ffi::{CStr, c_void};
 use glam::{DMat3, DVec3};
 use glow::HasContext;
 
+use super::Radii;
 use super::shaders::{GlslHeader, ShaderSource, build_program};
 use super::spheres::{CUBE_CORNERS, CUBE_INDICES, DEFAULT_RADIUS, DrawParams, RenderStats};
 use crate::camera::{Camera, Projection};
@@ -185,13 +186,6 @@ impl ClipControl {
     pub(crate) fn set(&self, origin: u32, depth: u32) {
         unsafe { (self.function)(origin, depth) }
     }
-}
-
-/// Radii: one constant for every atom, or one per atom (file order).
-#[derive(Debug, Clone, PartialEq)]
-enum Radii {
-    Uniform(f32),
-    PerAtom(Vec<f32>),
 }
 
 /// Corners of the quad template, as a triangle strip.
@@ -416,10 +410,7 @@ impl BestRenderer {
 
     /// The largest radius in use (Å).
     pub fn max_radius(&self) -> f32 {
-        match &self.radii {
-            Radii::Uniform(r) => *r,
-            Radii::PerAtom(r) => r.iter().copied().fold(0.0, f32::max),
-        }
+        self.radii.max()
     }
 
     /// One frame's positions (f32 Å, file order), as a [`Frame`](crate::io::Frame) holds them.

@@ -27,6 +27,7 @@
 use glam::{DMat3, DVec3};
 use glow::HasContext;
 
+use super::Radii;
 use super::best::{ClipControl, REVERSED_Z_NEAR};
 use super::shaders::{GlslHeader, ShaderSource, build_program};
 use super::spheres::{DEFAULT_RADIUS, DrawParams};
@@ -127,13 +128,6 @@ struct VisibilityPath {
     shade: glow::Program,
     buffer: glow::Buffer,
     pixels: usize,
-}
-
-/// Per-atom radii: one for all, or one per atom (file order).
-#[derive(Debug, Clone, PartialEq)]
-enum Radii {
-    Uniform(f32),
-    PerAtom(Vec<f32>),
 }
 
 /// Quad template corners, as a triangle strip.
@@ -327,10 +321,7 @@ impl DeferredRenderer {
 
     /// The largest radius in use (Å).
     pub fn max_radius(&self) -> f32 {
-        match &self.radii {
-            Radii::Uniform(r) => *r,
-            Radii::PerAtom(r) => r.iter().copied().fold(0.0, f32::max),
-        }
+        self.radii.max()
     }
 
     /// One frame's positions (f32 Å, file order).

@@ -24,6 +24,25 @@ pub use spheres::{DEFAULT_RADIUS, DrawParams, Light, RenderStats, SphereRenderer
 
 use crate::io::Topology;
 
+/// The radii a renderer holds: one for every atom, or one per atom (file order), Å.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Radii {
+    /// Every atom has this radius.
+    Uniform(f32),
+    /// One radius per atom.
+    PerAtom(Vec<f32>),
+}
+
+impl Radii {
+    /// The largest radius.
+    pub fn max(&self) -> f32 {
+        match self {
+            Radii::Uniform(r) => *r,
+            Radii::PerAtom(r) => r.iter().copied().fold(0.0, f32::max),
+        }
+    }
+}
+
 /// How big each sphere is: one radius for all (`--radius 1.2`, the default) or element van der Waals
 /// radii (`--radius vdw`).
 #[derive(Debug, Clone, Copy, PartialEq)]

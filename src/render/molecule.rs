@@ -9,6 +9,7 @@
 
 use std::path::Path;
 
+use super::Radii;
 use super::best::{BestRenderer, ClipControl, Variant};
 use super::shaders::ShaderVersion;
 use super::spheres::{DEFAULT_RADIUS, DrawParams, RenderStats, SphereRenderer};
@@ -19,12 +20,6 @@ struct Fresh {
     colors: bool,
     radii: bool,
     positions: bool,
-}
-
-#[derive(Debug, Clone, PartialEq)]
-enum Radii {
-    Uniform(f32),
-    PerAtom(Vec<f32>),
 }
 
 /// Draws atoms with any [`ShaderVersion`] (see the module documentation).
@@ -106,10 +101,7 @@ impl MoleculeRenderer {
 
     /// The largest radius in use (Å).
     pub fn max_radius(&self) -> f32 {
-        match &self.radii {
-            Radii::Uniform(r) => *r,
-            Radii::PerAtom(r) => r.iter().copied().fold(0.0, f32::max),
-        }
+        self.radii.max()
     }
 
     /// Rebuild the teaching stages' programs from `dir/<version>/` (`None`: the embedded files),

@@ -8,7 +8,7 @@ use atomcast::camera::Camera;
 use atomcast::intersect::RootForm;
 use atomcast::io::{self, Frame};
 use atomcast::reference::{self, Shape};
-use atomcast::render::best::{BestRenderer, ClipControl, DepthMode, Proxy, Variant};
+use atomcast::render::best::{BestRenderer, DepthMode, Proxy, Variant};
 use atomcast::render::target::{ColorFormat, DepthFormat, RenderTarget};
 use atomcast::render::{DrawParams, Headless, RadiusChoice, ShaderVersion, SphereRenderer, element_colors};
 use glam::DVec3;
@@ -40,7 +40,7 @@ fn mismatches(a: &[u32], b: &[u32]) -> usize {
 fn every_variant_compiles_and_clip_control_loads() {
     let h = headless();
     let gl = h.gl();
-    let clip = ClipControl::load_egl(gl);
+    let clip = h.clip_control();
     assert!(clip.is_some(), "llvmpipe offers GL 4.5: glClipControl must load ({})", h.description());
     for roots in RootForm::ALL {
         for proxy in [Proxy::TangentQuad, Proxy::Cube, Proxy::Billboard] {
@@ -78,7 +78,7 @@ fn best_vs_reference(
     let gl = h.gl();
     let (w, ht) = (320, 240);
     let target = RenderTarget::new(gl, w, ht, ColorFormat::Rgba8, DepthFormat::Float32).unwrap();
-    let mut r = BestRenderer::new(gl, Variant::BEST, ClipControl::load_egl(gl)).unwrap();
+    let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
     r.set_colors(gl, colors);
     r.set_radii(gl, radii);
     r.set_positions(gl, positions);
@@ -115,7 +115,7 @@ fn nearest_atom_per_pixel_matches_the_reference_with_fixed_and_vdw_radii() {
     let cam = fitted(&f, 2.0, 320, 240);
     let gl = h.gl();
     let target = RenderTarget::new(gl, 320, 240, ColorFormat::Rgba8, DepthFormat::Float32).unwrap();
-    let mut r = BestRenderer::new(gl, Variant::BEST, ClipControl::load_egl(gl)).unwrap();
+    let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
     r.set_colors(gl, &colors);
     r.set_positions(gl, &f.positions);
     let mut images = Vec::new();
@@ -165,7 +165,7 @@ fn chunked_positions_follow_the_trajectory() {
     let last = frame(&system, system.trajectory.frame_count() - 1);
     let cam = fitted(&f0, 1.2, 320, 240);
     let target = RenderTarget::new(gl, 320, 240, ColorFormat::Rgba8, DepthFormat::Float32).unwrap();
-    let mut r = BestRenderer::new(gl, Variant::BEST, ClipControl::load_egl(gl)).unwrap();
+    let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
     r.set_colors(gl, &colors);
     r.set_radius(1.2);
     r.set_positions(gl, &f0.positions);

@@ -13,7 +13,7 @@ use atomcast::camera::{Camera, Projection};
 use atomcast::intersect::RootForm;
 use atomcast::io::{self, Frame};
 use atomcast::reference::{self, Shape, ray_sphere};
-use atomcast::render::best::{BestRenderer, ClipControl, DepthMode, Proxy, Variant};
+use atomcast::render::best::{BestRenderer, DepthMode, Proxy, Variant};
 use atomcast::render::target::{ColorFormat, DepthFormat, RenderTarget};
 use atomcast::render::{DrawParams, Headless, ShaderVersion};
 use glam::DVec3;
@@ -38,7 +38,7 @@ fn render(h: &Headless, variant: Variant, cam: &Camera, centres: &[DVec3], radii
         _ => DepthFormat::Float32,
     };
     let target = RenderTarget::new(gl, w, ht, ColorFormat::Rgba32F, depth).unwrap();
-    let mut r = BestRenderer::new(gl, variant, ClipControl::load_egl(gl)).unwrap();
+    let mut r = BestRenderer::new(gl, variant, h.clip_control()).unwrap();
     let colors: Vec<[f32; 3]> = (0..centres.len()).map(|i| [0.3 + 0.1 * (i % 7) as f32, 0.5, 0.8]).collect();
     r.set_colors(gl, &colors);
     r.set_radii(gl, radii);

@@ -9,7 +9,7 @@
 use atomcast::camera::Camera;
 use atomcast::generate;
 use atomcast::io::{self, Frame};
-use atomcast::render::best::{BestRenderer, ClipControl, Variant};
+use atomcast::render::best::{BestRenderer, Variant};
 use atomcast::render::deferred::{Culling, DeferredRenderer, FAST_CHUNK_ATOMS};
 use atomcast::render::{DrawParams, Headless, ShaderVersion, element_colors};
 use atomcast::scene::DEFAULT_CHUNK_ATOMS;
@@ -45,7 +45,7 @@ fn deferred(
     colors: &[[f32; 3]],
 ) -> (Image, atomcast::render::deferred::FrameReport) {
     let gl = h.gl();
-    let mut r = DeferredRenderer::new(gl, ClipControl::load_egl(gl), culling).unwrap();
+    let mut r = DeferredRenderer::new(gl, h.clip_control(), culling).unwrap();
     r.set_chunk_atoms(chunk_atoms);
     r.set_colors(colors);
     r.set_positions(gl, pos);
@@ -58,7 +58,7 @@ fn deferred(
 
 fn forward(h: &Headless, cam: &Camera, pos: &[[f32; 3]], colors: &[[f32; 3]]) -> Image {
     let gl = h.gl();
-    let mut r = BestRenderer::new(gl, Variant::BEST, ClipControl::load_egl(gl)).unwrap();
+    let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
     r.set_fast_path(gl, false).unwrap(); // the forward pass, which the fast path must match
     r.set_colors(gl, colors);
     r.set_positions(gl, pos);
@@ -136,7 +136,7 @@ fn adk_fitted_culled_equals_unculled_and_deferred_equals_forward() {
     let h = headless();
     let gl = h.gl();
     let (plain, _) = deferred(&h, Culling::ALL, FAST_CHUNK_ATOMS, &cam, &f.positions, &colors);
-    let mut r = DeferredRenderer::new(gl, ClipControl::load_egl(gl), Culling::ALL).unwrap();
+    let mut r = DeferredRenderer::new(gl, h.clip_control(), Culling::ALL).unwrap();
     assert!(r.visibility_available(), "GL 4.5 offers storage buffers and early fragment tests");
     r.set_visibility(true);
     r.set_colors(&colors);
@@ -181,8 +181,8 @@ fn culled_frames_follow_a_trajectory() {
     let colors = element_colors(&b.topology);
     let h = headless();
     let gl = h.gl();
-    let mut culled = DeferredRenderer::new(gl, ClipControl::load_egl(gl), Culling::ALL).unwrap();
-    let mut plain = DeferredRenderer::new(gl, ClipControl::load_egl(gl), Culling::NONE).unwrap();
+    let mut culled = DeferredRenderer::new(gl, h.clip_control(), Culling::ALL).unwrap();
+    let mut plain = DeferredRenderer::new(gl, h.clip_control(), Culling::NONE).unwrap();
     culled.set_colors(&colors);
     plain.set_colors(&colors);
     let cam = fitted(&b.base);
@@ -221,7 +221,7 @@ fn best_renderer_fast_path_draws_the_deferred_image() {
     let h = headless();
     let gl = h.gl();
     let (direct, _) = deferred(&h, Culling::ALL, FAST_CHUNK_ATOMS, &cam, &frame.positions, &colors);
-    let mut r = BestRenderer::new(gl, Variant::BEST, ClipControl::load_egl(gl)).unwrap();
+    let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
     assert!(r.fast_path(), "best draws through the fast path by default");
     r.set_fast_path(gl, false).unwrap();
     r.set_colors(gl, &colors);

@@ -167,22 +167,6 @@ impl ClipControl {
         Some(ClipControl { function })
     }
 
-    /// Load it through EGL's `eglGetProcAddress` (for the headless context, whose display is private).
-    pub fn load_egl(gl: &glow::Context) -> Option<ClipControl> {
-        use glutin::api::egl::device::Device;
-        use glutin::api::egl::display::Display;
-        use glutin::prelude::GlDisplay;
-        let devices: Vec<Device> = Device::query_devices().ok()?.collect();
-        let device =
-            devices.iter().find(|d| d.extensions().contains("EGL_MESA_device_software")).or_else(|| devices.first())?;
-        let display = unsafe { Display::with_device(device, None) }.ok()?;
-        let found = ClipControl::load(gl, |name| display.get_proc_address(name));
-        // EGL hands back the same display to every caller; dropping ours could terminate the one the
-        // context lives on, so it is kept alive for the process.
-        std::mem::forget(display);
-        found
-    }
-
     pub(crate) fn set(&self, origin: u32, depth: u32) {
         unsafe { (self.function)(origin, depth) }
     }
@@ -226,7 +210,7 @@ pub struct BestRenderer {
 
 impl BestRenderer {
     /// Make the buffers and build `variant`'s shaders on the current context. `clip_control` (from
-    /// [`ClipControl::load`] or [`ClipControl::load_egl`]) enables reversed-Z; without it a
+    /// [`ClipControl::load`], e.g. through [`Headless::clip_control`](super::Headless::clip_control)) enables reversed-Z; without it a
     /// [`DepthMode::Reversed`] variant falls back to standard depth with fitted planes (logged).
     pub fn new(
         gl: &glow::Context,

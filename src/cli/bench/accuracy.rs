@@ -237,7 +237,7 @@ fn score(drawn: &Drawn, reference: &reference::ReferenceImage, cam: &Camera) -> 
 /// Run the benchmark: print the table, write the plot (and the Markdown file).
 pub fn run(args: AccuracyArgs) -> anyhow::Result<()> {
     let headless = Headless::new(64, 64).map_err(|e| anyhow!("no headless OpenGL context: {e}"))?;
-    let clip = ClipControl::load_egl(headless.gl());
+    let clip = headless.clip_control();
     let bench = Bench { headless: &headless, clip };
     let (w, h) = args.size;
     let centres = cluster();

@@ -22,7 +22,7 @@ use crate::cli::render::{choose_camera, parse_size};
 use crate::generate;
 use crate::io::{self, Frame, Topology};
 use crate::reference::{self, Shape};
-use crate::render::best::{BestRenderer, ClipControl, Variant};
+use crate::render::best::{BestRenderer, Variant};
 use crate::render::deferred::{Culling, DeferredRenderer, fragment_invocations, pipeline_statistics};
 use crate::render::{DrawParams, Headless, RadiusChoice, ShaderVersion, SphereRenderer, element_colors};
 
@@ -409,7 +409,7 @@ fn measure_pipelines(
     let params = DrawParams::new(camera, width, height, ShaderVersion::V4);
     let colors = element_colors(topology);
     let radii = args.radius.radii(topology);
-    let clip = ClipControl::load_egl(gl);
+    let clip = headless.clip_control();
     let stats = pipeline_statistics(gl);
     let first = scene.frames.first().context("no frame")?;
     let playing: Vec<&Frame> = scene.frames.iter().take(args.trajectory_frames.max(2)).collect();

@@ -177,6 +177,17 @@ impl ChunkedPositions {
         Some(chunk.origin + DVec3::new(f64::from(o[0]), f64::from(o[1]), f64::from(o[2])))
     }
 
+    /// Every atom centre in the file's order, f64 Å (chunk origin + f32 offset: what the GPU draws).
+    pub fn positions_in_file_order(&self) -> Vec<DVec3> {
+        let mut positions = vec![DVec3::ZERO; self.len()];
+        for (k, &i) in self.order().iter().enumerate() {
+            if let (Some(slot), Some(p)) = (positions.get_mut(i as usize), self.position(k)) {
+                *slot = p;
+            }
+        }
+        positions
+    }
+
     /// Bounding box of every atom centre, f64 Å; `None` when empty.
     pub fn bounds(&self) -> Option<(DVec3, DVec3)> {
         bounds(self.chunks.iter().flat_map(|c| [c.center - DVec3::splat(c.radius), c.center + DVec3::splat(c.radius)]))

@@ -199,3 +199,34 @@ fn chunked_positions_follow_the_trajectory() {
     r.destroy(gl);
     target.destroy(gl);
 }
+
+#[test]
+fn the_forward_pass_catches_up_with_frames_only_the_fast_path_had() {
+    let h = headless();
+    let gl = h.gl();
+    let system = io::open_system(Some(std::path::Path::new(PDB)), std::path::Path::new(DCD)).unwrap();
+    let (f0, f1) = (frame(&system, 0), frame(&system, 97));
+    let cam = fitted(&f0, 1.2, 320, 240);
+    let params = DrawParams::new(cam, 320, 240, ShaderVersion::Best);
+    let target = RenderTarget::new(gl, 320, 240, ColorFormat::Rgba8, DepthFormat::Float32).unwrap();
+    let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
+    assert!(r.fast_path(), "llvmpipe has glClipControl: best draws through the fast path");
+    r.set_colors(gl, &element_colors(&system.topology));
+    r.set_positions(gl, &f0.positions);
+    target.bind(gl);
+    r.draw(gl, &params).unwrap();
+    // a new frame goes to the fast path alone …
+    r.set_positions(gl, &f1.positions);
+    r.draw(gl, &params).unwrap();
+    let fast = target.read_ids(gl);
+    // … and the forward pass draws that frame, not the first, once the fast path is switched off
+    r.set_fast_path(gl, false).unwrap();
+    r.draw(gl, &params).unwrap();
+    let forward = target.read_ids(gl);
+    let covered = fast.iter().filter(|&&i| i != 0).count();
+    assert!(covered > 1000);
+    assert!(mismatches(&fast, &forward) * 1000 <= covered, "{} of {covered} differ", mismatches(&fast, &forward));
+    r.destroy(gl);
+    target.destroy(gl);
+    h.destroy();
+}

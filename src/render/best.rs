@@ -200,9 +200,9 @@ pub struct BestRenderer {
     colors: Vec<[f32; 3]>,
     radii: Radii,
     uploaded_static: bool,
-    /// Positions the forward pass has not been given yet: while the fast path draws, frames go to it
-    /// alone, and the forward buffers catch up only if a forward draw comes (12 bytes per atom a frame).
-    forward_pending: Option<Vec<DVec3>>,
+    /// Whether the fast path has a newer frame than the forward buffers: while it draws, frames go to
+    /// it alone, and the forward pass catches up from its chunks only if a forward draw comes.
+    forward_stale: bool,
     stats: RenderStats,
     pending_bytes: u64,
     fast: Option<super::deferred::DeferredRenderer>,
@@ -263,7 +263,7 @@ impl BestRenderer {
             colors: Vec::new(),
             radii: Radii::Uniform(DEFAULT_RADIUS),
             uploaded_static: false,
-            forward_pending: None,
+            forward_stale: false,
             stats: RenderStats { bytes_uploaded: template, ..RenderStats::default() },
             pending_bytes: template,
             fast: None,
@@ -411,13 +411,13 @@ impl BestRenderer {
             f.set_positions_f64(gl, positions);
             let sent = f.pending_upload().saturating_sub(before);
             if self.variant == Variant::BEST {
-                self.forward_pending = Some(positions.to_vec());
+                self.forward_stale = true;
                 self.count_upload(sent as usize);
                 self.stats.position_uploads += 1;
                 return;
             }
         }
-        self.forward_pending = None;
+        self.forward_stale = false;
         self.upload_forward(gl, positions);
     }
 
@@ -505,18 +505,9 @@ impl BestRenderer {
             self.pending_bytes = 0;
             return Ok(());
         }
-        if let Some(p) = self.forward_pending.take() {
-            self.upload_forward(gl, &p);
-        }
+        self.catch_up_forward(gl);
         let n = self.chunks.len();
-        if self.colors.len() != n {
-            return Err(format!("{} colours for {n} atom centres", self.colors.len()));
-        }
-        if let Radii::PerAtom(r) = &self.radii
-            && r.len() != n
-        {
-            return Err(format!("{} radii for {n} atom centres", r.len()));
-        }
+        self.radii.check_counts(self.colors.len(), n)?;
         let camera = params.camera;
         let Projection::Perspective { fov_y_deg } = camera.projection else {
             return Err("the best pipeline draws perspective views only (use v4 for --ortho)".into());
@@ -638,6 +629,7 @@ impl BestRenderer {
     /// draw forward. While on, frames go to the fast path only; the forward pass catches up if it draws.
     pub fn set_fast_path(&mut self, gl: &glow::Context, on: bool) -> Result<(), String> {
         if !on {
+            self.catch_up_forward(gl);
             if let Some(f) = self.fast.take() {
                 f.destroy(gl);
             }
@@ -652,19 +644,22 @@ impl BestRenderer {
             Radii::Uniform(r) => f.set_radius(*r),
             Radii::PerAtom(r) => f.set_radii(r),
         }
-        if let Some(p) = &self.forward_pending {
-            f.set_positions_f64(gl, p);
-        } else if !self.chunks.is_empty() {
-            let mut positions = vec![DVec3::ZERO; self.chunks.len()];
-            for (k, &i) in self.chunks.order().iter().enumerate() {
-                if let (Some(slot), Some(p)) = (positions.get_mut(i as usize), self.chunks.position(k)) {
-                    *slot = p;
-                }
-            }
-            f.set_positions_f64(gl, &positions);
+        if !self.chunks.is_empty() {
+            f.set_positions_f64(gl, &self.chunks.positions_in_file_order());
         }
         self.fast = Some(f);
         Ok(())
+    }
+
+    /// Give the forward pass the frame that only the fast path has had (its chunks hold the
+    /// positions), before the forward pass draws or the fast path goes away.
+    fn catch_up_forward(&mut self, gl: &glow::Context) {
+        if !std::mem::take(&mut self.forward_stale) {
+            return;
+        }
+        if let Some(positions) = self.fast.as_ref().map(|f| f.chunks().positions_in_file_order()) {
+            self.upload_forward(gl, &positions);
+        }
     }
 
     /// Whether [`Variant::BEST`] draws through the fast path ([`BestRenderer::set_fast_path`]).

@@ -483,14 +483,7 @@ impl DeferredRenderer {
 
     fn prepare_uniforms(&self, params: &DrawParams) -> Result<FrameSetup, String> {
         let n = self.chunks.len();
-        if self.colors.len() != n {
-            return Err(format!("{} colours for {n} atom centres", self.colors.len()));
-        }
-        if let Radii::PerAtom(r) = &self.radii
-            && r.len() != n
-        {
-            return Err(format!("{} radii for {n} atom centres", r.len()));
-        }
+        self.radii.check_counts(self.colors.len(), n)?;
         let camera = params.camera;
         let Projection::Perspective { fov_y_deg } = camera.projection else {
             return Err("the best pipeline draws perspective views only (use v4 for --ortho)".into());

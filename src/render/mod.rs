@@ -34,6 +34,17 @@ pub enum Radii {
 }
 
 impl Radii {
+    /// `Err` unless `colors` colours and these radii both fit `atoms` atom centres.
+    pub fn check_counts(&self, colors: usize, atoms: usize) -> Result<(), String> {
+        if colors != atoms {
+            return Err(format!("{colors} colours for {atoms} atom centres"));
+        }
+        match self {
+            Radii::PerAtom(r) if r.len() != atoms => Err(format!("{} radii for {atoms} atom centres", r.len())),
+            _ => Ok(()),
+        }
+    }
+
     /// The largest radius.
     pub fn max(&self) -> f32 {
         match self {

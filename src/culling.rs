@@ -127,33 +127,34 @@ impl DepthTiles {
     /// Tiles of a `width`×`height` depth image given bottom row first (as `glReadPixels` returns it).
     /// Pixels past the end of `depth` count as background.
     pub fn new(depth: &[f32], width: u32, height: u32, tile: u32) -> DepthTiles {
+        use rayon::prelude::*;
         let tile = tile.max(1);
         let columns = width.div_ceil(tile);
         let rows = height.div_ceil(tile);
         let mut farthest = vec![f32::INFINITY; columns as usize * rows as usize];
-        for y in 0..height {
-            let row = (y / tile) as usize * columns as usize;
-            let start = y as usize * width as usize;
-            let line = depth.get(start..start + width as usize);
-            for x in 0..width {
-                let d = line.and_then(|l| l.get(x as usize)).copied().unwrap_or(0.0);
-                if let Some(slot) = farthest.get_mut(row + (x / tile) as usize) {
-                    *slot = slot.min(d);
+        let (w, t) = (width as usize, tile as usize);
+        // one row of tiles per task: the minimum over its `tile` lines of pixels, `tile` pixels at a time
+        farthest.par_chunks_mut(columns.max(1) as usize).enumerate().for_each(|(r, out)| {
+            for y in r * t..((r + 1) * t).min(height as usize) {
+                let line = depth.get(y * w..(y + 1) * w);
+                for (c, slot) in out.iter_mut().enumerate() {
+                    let x0 = c * t;
+                    let x1 = (x0 + t).min(w);
+                    let m = match line.and_then(|l| l.get(x0..x1)) {
+                        Some(px) => px.iter().copied().fold(f32::INFINITY, f32::min),
+                        None => 0.0,
+                    };
+                    *slot = slot.min(m);
                 }
             }
-        }
+        });
         DepthTiles { tile, columns, rows, farthest }
     }
 
     /// Whether every tile that meets the pixel rectangle `[x0, x1) × [y0, y1)` already holds depth
     /// strictly nearer than `depth` at all of its pixels.
     pub fn hides(&self, rect: [u32; 4], depth: f64) -> bool {
-        let [x0, x1, y0, y1] = rect;
-        if x0 >= x1 || y0 >= y1 {
-            return false;
-        }
-        let (c0, c1) = (x0 / self.tile, ((x1 - 1) / self.tile).min(self.columns.saturating_sub(1)));
-        let (r0, r1) = (y0 / self.tile, ((y1 - 1) / self.tile).min(self.rows.saturating_sub(1)));
+        let Some((c0, c1, r0, r1)) = self.tile_range(rect) else { return false };
         for r in r0..=r1 {
             for c in c0..=c1 {
                 match self.farthest.get((r * self.columns + c) as usize) {
@@ -163,6 +164,45 @@ impl DepthTiles {
             }
         }
         true
+    }
+
+    /// The part of the pixel rectangle `[x0, x1) × [y0, y1)` where something at `depth` could still
+    /// show: the rectangle clipped to the bounding box of its tiles that do not hide `depth`. `None`
+    /// when every tile hides it ([`DepthTiles::hides`]). Outside the returned rectangle every pixel
+    /// already holds nearer depth.
+    pub fn unhidden(&self, rect: [u32; 4], depth: f64) -> Option<[u32; 4]> {
+        let Some((c0, c1, r0, r1)) = self.tile_range(rect) else { return Some(rect) };
+        let (mut lo_c, mut hi_c, mut lo_r, mut hi_r) = (u32::MAX, 0, u32::MAX, 0);
+        for r in r0..=r1 {
+            for c in c0..=c1 {
+                match self.farthest.get((r * self.columns + c) as usize) {
+                    Some(&f) if f64::from(f) > depth => {}
+                    _ => {
+                        lo_c = lo_c.min(c);
+                        hi_c = hi_c.max(c);
+                        lo_r = lo_r.min(r);
+                        hi_r = hi_r.max(r);
+                    }
+                }
+            }
+        }
+        if lo_c > hi_c {
+            return None;
+        }
+        let [x0, x1, y0, y1] = rect;
+        let t = self.tile;
+        Some([x0.max(lo_c * t), x1.min((hi_c + 1) * t), y0.max(lo_r * t), y1.min((hi_r + 1) * t)])
+    }
+
+    /// Columns and rows of the tiles that meet a pixel rectangle; `None` when it is empty.
+    fn tile_range(&self, rect: [u32; 4]) -> Option<(u32, u32, u32, u32)> {
+        let [x0, x1, y0, y1] = rect;
+        if x0 >= x1 || y0 >= y1 {
+            return None;
+        }
+        let (c0, c1) = (x0 / self.tile, ((x1 - 1) / self.tile).min(self.columns.saturating_sub(1)));
+        let (r0, r1) = (y0 / self.tile, ((y1 - 1) / self.tile).min(self.rows.saturating_sub(1)));
+        Some((c0, c1, r0, r1))
     }
 }
 
@@ -200,6 +240,11 @@ mod tests {
         assert!(!t.hides([0, 16, 0, 16], 0.125), "equal depth is not hidden");
         assert!(!t.hides([16, 24, 0, 8], 0.05), "the tile with background");
         assert!(t.hides([24, 32, 0, 16], 0.05));
+        // what can still show: only the tile with the background pixel
+        assert_eq!(t.unhidden([0, 32, 0, 16], 0.05), Some([16, 24, 0, 8]));
+        assert_eq!(t.unhidden([18, 30, 2, 12], 0.05), Some([18, 24, 2, 8]));
+        assert_eq!(t.unhidden([24, 32, 0, 16], 0.05), None);
+        assert_eq!(t.unhidden([0, 32, 0, 16], 0.125), Some([0, 32, 0, 16]), "equal depth shows");
     }
 
     #[test]

@@ -26,6 +26,7 @@
 //! against the frustum; for occlusion, draw the bounding spheres of the chunks first.
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 /// Default largest number of atoms in one chunk.
 pub const DEFAULT_CHUNK_ATOMS: usize = 2048;
@@ -36,6 +37,51 @@ pub const REBUILD_GROWTH: f64 = 2.0;
 
 /// Absolute slack, Å, of the rebuild rule (so that tiny chunks do not rebuild on thermal motion).
 pub const REBUILD_SLACK: f64 = 2.0;
+
+/// [`ChunkedPositions::update`] rebuilds only when the chunks grown past the rule hold more than
+/// this fraction of the atoms. A few grown chunks (a water molecule wrapped through the periodic box
+/// makes its chunk span the box) only cull worse; re-splitting a million atoms every frame for them
+/// costs far more.
+pub const REBUILD_FRACTION: f64 = 0.125;
+
+/// Positions the chunks can be built from: a frame's f32 Å or f64 Å, in the file's order, read in
+/// place (no widened copy).
+pub trait Positions: Sync {
+    /// Number of atoms.
+    fn count(&self) -> usize;
+    /// Position of atom `i` in f64 Å; `None` past the end.
+    fn at(&self, i: usize) -> Option<DVec3>;
+}
+
+impl Positions for [DVec3] {
+    fn count(&self) -> usize {
+        self.len()
+    }
+    fn at(&self, i: usize) -> Option<DVec3> {
+        self.get(i).copied()
+    }
+}
+
+impl<T: Sync> Positions for Vec<T>
+where
+    [T]: Positions,
+{
+    fn count(&self) -> usize {
+        self.as_slice().count()
+    }
+    fn at(&self, i: usize) -> Option<DVec3> {
+        self.as_slice().at(i)
+    }
+}
+
+impl Positions for [[f32; 3]] {
+    fn count(&self) -> usize {
+        self.len()
+    }
+    fn at(&self, i: usize) -> Option<DVec3> {
+        self.get(i).map(|p| DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])))
+    }
+}
 
 /// One spatial chunk of atoms (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -74,19 +120,19 @@ pub struct ChunkedPositions {
 }
 
 impl ChunkedPositions {
-    /// Chunks of at most `max_atoms` atoms (at least 1) over `positions` (f64 Å, file order).
-    pub fn new(positions: &[DVec3], max_atoms: usize) -> ChunkedPositions {
+    /// Chunks of at most `max_atoms` atoms (at least 1) over `positions` (file order).
+    pub fn new<P: Positions + ?Sized>(positions: &P, max_atoms: usize) -> ChunkedPositions {
         let max_atoms = max_atoms.max(1);
-        let mut order: Vec<u32> = (0..positions.len() as u32).collect();
+        let mut order: Vec<u32> = (0..positions.count() as u32).collect();
         let mut ranges = Vec::new();
         split(positions, &mut order, 0, max_atoms, &mut ranges);
         ranges.sort_unstable();
         let mut chunks = Vec::with_capacity(ranges.len());
-        let mut chunk_of = vec![0u32; positions.len()];
+        let mut chunk_of = vec![0u32; positions.count()];
         for (k, &(start, len)) in ranges.iter().enumerate() {
             let members = order.get(start..start + len).unwrap_or_default();
-            let (lo, hi) = bounds(members.iter().filter_map(|&i| positions.get(i as usize).copied()))
-                .unwrap_or((DVec3::ZERO, DVec3::ZERO));
+            let (lo, hi) =
+                bounds(members.iter().filter_map(|&i| positions.at(i as usize))).unwrap_or((DVec3::ZERO, DVec3::ZERO));
             let origin = (lo + hi) * 0.5;
             for slot in chunk_of.iter_mut().skip(start).take(len) {
                 *slot = k as u32;
@@ -101,33 +147,26 @@ impl ChunkedPositions {
         chunked
     }
 
-    /// [`ChunkedPositions::new`] from a frame's f32 positions.
-    pub fn from_f32(positions: &[[f32; 3]], max_atoms: usize) -> ChunkedPositions {
-        ChunkedPositions::new(&widen(positions), max_atoms)
-    }
-
-    /// Take a new frame's positions (file order). With the same atom count and no chunk grown past
-    /// [`REBUILD_GROWTH`] × its built radius + [`REBUILD_SLACK`], the chunks and order are kept and
-    /// only the offsets and bounding spheres change (one pass, no allocation); otherwise the chunks
+    /// Take a new frame's positions (file order). With the same atom count, the chunks and order
+    /// are kept and only the offsets and bounding spheres change (one pass over the atoms, on every
+    /// core, no allocation per atom), unless the chunks grown past [`REBUILD_GROWTH`] × their built
+    /// radius + [`REBUILD_SLACK`] hold more than [`REBUILD_FRACTION`] of the atoms: then the chunks
     /// are rebuilt.
-    pub fn update(&mut self, positions: &[DVec3]) -> Update {
-        if positions.len() == self.order.len() {
+    pub fn update<P: Positions + ?Sized>(&mut self, positions: &P) -> Update {
+        if positions.count() == self.order.len() {
             self.refresh(positions);
-            let grown = self
+            let grown: usize = self
                 .chunks
                 .iter()
-                .any(|c| c.radius.is_nan() || c.radius > c.built_radius * REBUILD_GROWTH + REBUILD_SLACK);
-            if !grown {
+                .filter(|c| c.radius.is_nan() || c.radius > c.built_radius * REBUILD_GROWTH + REBUILD_SLACK)
+                .map(|c| c.len)
+                .sum();
+            if grown as f64 <= REBUILD_FRACTION * self.order.len() as f64 {
                 return Update::Offsets;
             }
         }
         *self = ChunkedPositions::new(positions, self.max_atoms.max(1));
         Update::Rebuilt
-    }
-
-    /// [`ChunkedPositions::update`] from a frame's f32 positions.
-    pub fn update_f32(&mut self, positions: &[[f32; 3]]) -> Update {
-        self.update(&widen(positions))
     }
 
     /// The chunks, in chunk order.
@@ -193,22 +232,32 @@ impl ChunkedPositions {
         bounds(self.chunks.iter().flat_map(|c| [c.center - DVec3::splat(c.radius), c.center + DVec3::splat(c.radius)]))
     }
 
-    fn refresh(&mut self, positions: &[DVec3]) {
+    fn refresh<P: Positions + ?Sized>(&mut self, positions: &P) {
         self.offsets.resize(self.order.len(), [0.0; 3]);
+        // the chunks are consecutive ranges of the chunk order: pair each with its offsets
+        let mut work = Vec::with_capacity(self.chunks.len());
+        let mut rest = self.offsets.as_mut_slice();
         for chunk in &mut self.chunks {
-            let range = chunk.start..chunk.start + chunk.len;
-            let members = self.order.get(range.clone()).unwrap_or_default();
-            let points = || members.iter().filter_map(|&i| positions.get(i as usize).copied());
+            let (mine, tail) = rest.split_at_mut(chunk.len.min(rest.len()));
+            rest = tail;
+            work.push((chunk, mine));
+        }
+        let order = &self.order;
+        work.into_par_iter().with_min_len(64).for_each(|(chunk, offsets)| {
+            let members = order.get(chunk.start..chunk.start + chunk.len).unwrap_or_default();
+            let points = || members.iter().filter_map(|&i| positions.at(i as usize));
             let (lo, hi) = bounds(points()).unwrap_or((chunk.origin, chunk.origin));
             let center = (lo + hi) * 0.5;
-            let radius = points().map(|p| p.distance(center)).fold(0.0, f64::max);
-            chunk.center = center;
-            chunk.radius = radius;
-            for (slot, &i) in self.offsets.get_mut(range).unwrap_or_default().iter_mut().zip(members) {
-                let p = positions.get(i as usize).copied().unwrap_or(chunk.origin) - chunk.origin;
-                *slot = [p.x as f32, p.y as f32, p.z as f32];
+            let mut radius2: f64 = 0.0;
+            for (slot, &i) in offsets.iter_mut().zip(members) {
+                let p = positions.at(i as usize).unwrap_or(chunk.origin);
+                radius2 = radius2.max(p.distance_squared(center));
+                let o = p - chunk.origin;
+                *slot = [o.x as f32, o.y as f32, o.z as f32];
             }
-        }
+            chunk.center = center;
+            chunk.radius = radius2.sqrt();
+        });
     }
 }
 
@@ -226,14 +275,20 @@ fn bounds(points: impl Iterator<Item = DVec3>) -> Option<(DVec3, DVec3)> {
 
 /// Median-split `order` (whose first element sits at `offset` of the whole order) into ranges of at
 /// most `max_atoms`, pushing (start, len) of each leaf.
-fn split(positions: &[DVec3], order: &mut [u32], offset: usize, max_atoms: usize, out: &mut Vec<(usize, usize)>) {
+fn split<P: Positions + ?Sized>(
+    positions: &P,
+    order: &mut [u32],
+    offset: usize,
+    max_atoms: usize,
+    out: &mut Vec<(usize, usize)>,
+) {
     if order.len() <= max_atoms {
         if !order.is_empty() {
             out.push((offset, order.len()));
         }
         return;
     }
-    let at = |i: u32| positions.get(i as usize).copied().unwrap_or(DVec3::ZERO);
+    let at = |i: u32| positions.at(i as usize).unwrap_or(DVec3::ZERO);
     let (lo, hi) = bounds(order.iter().map(|&i| at(i)).filter(|p| p.is_finite())).unwrap_or((DVec3::ZERO, DVec3::ZERO));
     let extent = hi - lo;
     let axis = if extent.x >= extent.y && extent.x >= extent.z {
@@ -294,10 +349,25 @@ mod tests {
         assert_eq!(c.update(&moved), Update::Offsets);
         assert_eq!(c.order(), order.as_slice());
         assert!((c.position(7).unwrap() - moved[c.order()[7] as usize]).length() < 1e-5);
+        // one atom wrapped through the box: its chunk grows, the others are kept
         let mut jumped = moved.clone();
         jumped[0] += DVec3::splat(500.0);
+        assert_eq!(c.update(&jumped), Update::Offsets);
+        let k = c.order().iter().position(|&i| i == 0).unwrap();
+        assert!((c.position(k).unwrap() - jumped[0]).length() < 1e-4);
+        let grown = c.chunks()[c.chunk_of()[k] as usize];
+        assert!(jumped[0].distance(grown.center) <= grown.radius + 1e-9, "the bounds still hold the atom");
+        // every fourth atom wrapped: more than REBUILD_FRACTION of the atoms in grown chunks
+        for p in jumped.iter_mut().step_by(4) {
+            *p += DVec3::splat(500.0);
+        }
         assert_eq!(c.update(&jumped), Update::Rebuilt);
         assert!((c.position(0).unwrap() - jumped[c.order()[0] as usize]).length() < 1e-4);
+        // f32 input reads the same positions
+        let narrow: Vec<[f32; 3]> = jumped.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect();
+        let mut d = c.clone();
+        assert_eq!(d.update(narrow.as_slice()), Update::Offsets);
+        assert!((d.position(5).unwrap() - c.position(5).unwrap()).length() < 1e-3);
         assert_eq!(c.update(&jumped[..10]), Update::Rebuilt);
         assert_eq!(c.len(), 10);
     }

@@ -74,6 +74,31 @@ fn differing(a: &Image, b: &Image) -> (usize, usize) {
     (ids, rgba)
 }
 
+/// How many pixels' ids differ between `a` and `b`; `Err` with the first pixel where they differ
+/// although all four neighbours in both images hold the same id as that pixel (a difference inside
+/// an atom's disc, not on an edge between two ids).
+fn edge_only_differences(a: &[u32], b: &[u32]) -> Result<usize, (usize, usize)> {
+    let (w, h) = (W as usize, H as usize);
+    let mut count = 0;
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            if a[i] == b[i] {
+                continue;
+            }
+            count += 1;
+            let neighbours = [(x.wrapping_sub(1), y), (x + 1, y), (x, y.wrapping_sub(1)), (x, y + 1)];
+            let on_edge = neighbours
+                .iter()
+                .any(|&(nx, ny)| nx >= w || ny >= h || a[ny * w + nx] != a[i] || b[ny * w + nx] != b[i]);
+            if !on_edge {
+                return Err((x, y));
+            }
+        }
+    }
+    Ok(count)
+}
+
 /// Culling on against culling off (same front-to-back order, and storage order), then deferred
 /// against forward. Returns the full-culling report.
 fn check_scene(
@@ -86,7 +111,7 @@ fn check_scene(
     let (culled, report) = deferred(&h, Culling::ALL, FAST_CHUNK_ATOMS, cam, pos, colors);
     let covered = culled.ids.iter().filter(|&&i| i != 0).count();
     assert!(covered > 1000, "{name}: only {covered} pixels covered: the view is wrong");
-    let ordered = Culling { frustum: false, occlusion: false, front_to_back: true };
+    let ordered = Culling { front_to_back: true, ..Culling::NONE };
     let (all_ordered, _) = deferred(&h, ordered, FAST_CHUNK_ATOMS, cam, pos, colors);
     assert_eq!(differing(&culled, &all_ordered), (0, 0), "{name}: culled vs unculled (front to back); {report:?}");
     let (all_stored, r_none) = deferred(&h, Culling::NONE, FAST_CHUNK_ATOMS, cam, pos, colors);
@@ -96,8 +121,13 @@ fn check_scene(
     // against forward best with the same chunks (so each centre is rounded to f32 the same way)
     let (culled, _) = deferred(&h, Culling::ALL, DEFAULT_CHUNK_ATOMS, cam, pos, colors);
     let fwd = forward(&h, cam, pos, colors);
-    let (ids, _) = differing(&culled, &fwd);
-    assert_eq!(ids, 0, "{name}: deferred ids differ from forward best on {ids} pixels");
+    // the fast path rounds each centre to f32 once from f64 (forward best adds two f32 terms) and
+    // points rebuild the pixel's ray from gl_FragCoord: an id may differ only where the answer
+    // hangs on the last bit, a pixel centre on a silhouette or on the curve where two spheres meet
+    let edge = edge_only_differences(&culled.ids, &fwd.ids);
+    assert!(edge.is_ok(), "{name}: deferred ids differ from forward best off the edges: {edge:?}");
+    let ids = edge.unwrap_or(0);
+    assert!(ids as f64 <= 1e-4 * (W * H) as f64, "{name}: deferred ids differ from forward best on {ids} pixels");
     let far = culled
         .rgba
         .chunks_exact(4)
@@ -132,24 +162,24 @@ fn adk_fitted_culled_equals_unculled_and_deferred_equals_forward() {
     let report = check_scene("adk fitted", &cam, &f.positions, &colors);
     assert!(report.chunks_hidden > 0, "occlusion culled nothing in a 47k-atom solvated box: {report:?}");
 
-    // the early-depth visibility path (an option) draws the same image
+    // every atom a quad (no points) draws the same image
     let h = headless();
     let gl = h.gl();
     let (plain, _) = deferred(&h, Culling::ALL, FAST_CHUNK_ATOMS, &cam, &f.positions, &colors);
     let mut r = DeferredRenderer::new(gl, h.clip_control(), Culling::ALL).unwrap();
-    assert!(r.visibility_available(), "GL 4.5 offers storage buffers and early fragment tests");
-    r.set_visibility(true);
+    r.set_points(false);
     r.set_colors(&colors);
     r.set_positions(gl, &f.positions);
     h.bind();
     r.draw(gl, &DrawParams::new(cam, W, H, ShaderVersion::V4)).unwrap();
-    assert!(r.uses_visibility());
-    let vis = Image { rgba: h.read_rgba(), ids: h.read_ids() };
+    assert_eq!(r.report().atoms_as_points, 0);
+    let quads = Image { rgba: h.read_rgba(), ids: h.read_ids() };
     r.destroy(gl);
-    // ties differ: where two spheres have the very same f32 depth (along their intersection curves)
-    // the gl_FragDepth path keeps the first drawn, the visibility path the larger slot
-    let (ids, rgba) = differing(&plain, &vis);
-    assert!(ids <= 10 && rgba <= 10, "visibility path against the gl_FragDepth path: {ids} ids, {rgba} colours differ");
+    let edge = edge_only_differences(&plain.ids, &quads.ids);
+    assert!(edge.is_ok(), "points against quads: ids differ off the edges: {edge:?}");
+    let ids = edge.unwrap_or(0);
+    assert!(ids as f64 <= 1e-4 * (W * H) as f64, "points against quads: {ids} ids differ");
+    assert!(report.atoms_as_points > report.atoms_submitted / 2, "small atoms are points: {report:?}");
     h.destroy();
 }
 

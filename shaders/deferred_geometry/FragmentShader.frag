@@ -1,46 +1,46 @@
 // deferred geometry pass: the best pipeline's cancellation-free ray-sphere root (shaders/best/
-// FragmentShader.frag), but it writes only reversed-Z depth and the atom's slot + 1. No lighting here:
-// the shading pass lights each covered pixel once.
+// FragmentShader.frag), but it writes only reversed-Z depth and the drawn atom's index + 1. No lighting
+// here: the shading pass lights each covered pixel once.
 //
-// VISIBILITY: the depth test runs before this shader (early_fragment_tests) against the PREPASS bound
-// and writes nothing, so hidden fragments cost no shader work. The survivors are drawn twice: at
-// Stage 0 each keeps the nearest depth per pixel with atomicMax on its bits (positive floats order as
-// their bits do); at Stage 1 the fragment whose depth equals the kept one stores its slot + 1
-// (atomicMax again, so a tie goes to the larger slot whatever the drawing order). Both stages are one
-// program, so the depth is computed by the same code, bit for bit. PREPASS: no work at all.
+// Quads: the ray starts on the tangent-plane quad (P, interpolated) with O = P - C, small and exact.
+// POINTS: the ray is the pixel's, rebuilt from gl_FragCoord; it starts a radius in front of its point
+// of closest approach to the centre, so O is again small (|O| <= sqrt(2) r where it hits) and the same
+// root applies. The start lies outside the sphere, so c2 >= 0 and t is the near root.
 
 uniform float Near;
-uniform int ViewportWidth;
-uniform int Stage;
+uniform vec2 TanHalfFov;
+uniform vec2 Viewport;
 
 in vec3 P;
 in vec3 O;
+flat in vec3 C;
 flat in float R;
-flat in uint SlotOut;
+flat in uint Index;
 
-#if defined(PREPASS)
-void main() {}
-#else
-#if defined(VISIBILITY)
-layout(early_fragment_tests) in;
-layout(std430, binding = 0) buffer Visibility { uint Nearest[]; };  // per pixel: slot + 1, depth bits
-#else
-layout(location = 0) out uint SlotId;  // slot + 1 (0 = background)
+layout(location = 0) out uint DrawnId;  // index in the frame's stream + 1 (0 = background)
 #ifdef ATOMCAST_GL4
 layout(depth_less) out float gl_FragDepth;
 #endif
-#endif
 
 void main() {
+#ifdef POINTS
+    vec2 ndc = gl_FragCoord.xy / Viewport * 2.0 - 1.0;
+    vec3 d = normalize(vec3(ndc * TanHalfFov, -1.0));
+    vec3 o = (dot(C, d) - R) * d - C;
+    vec3 start = C + o;
+#else
     vec3 d = normalize(P);
+    vec3 o = O;
+    vec3 start = P;
+#endif
     float r2 = R * R;
-    float b = dot(O, d);
-    vec3 perp = O - b * d;
+    float b = dot(o, d);
+    vec3 perp = o - b * d;
     float delta = r2 - dot(perp, perp);
     if (delta < 0.0) {
         discard;
     }
-    float c2 = dot(O, O) - r2;
+    float c2 = dot(o, o) - r2;
     float t = 0.0;
     if (c2 > 0.0) {
         float s = b >= 0.0 ? 1.0 : -1.0;
@@ -50,20 +50,7 @@ void main() {
             discard;
         }
     }
-    vec3 S = P + t * d;
-    float depth = Near / -S.z;
-#if defined(VISIBILITY)
-    ivec2 pixel = ivec2(gl_FragCoord.xy);
-    int entry = 2 * (pixel.y * ViewportWidth + pixel.x);
-    uint bits = floatBitsToUint(depth);
-    if (Stage == 0) {
-        atomicMax(Nearest[entry + 1], bits);
-    } else if (bits == Nearest[entry + 1]) {
-        atomicMax(Nearest[entry], SlotOut + 1u);
-    }
-#else
-    SlotId = SlotOut + 1u;
-    gl_FragDepth = depth;
-#endif
+    vec3 S = start + t * d;
+    DrawnId = Index + 1u;
+    gl_FragDepth = Near / -S.z;
 }
-#endif

@@ -1,56 +1,69 @@
-// deferred geometry pass: the best pipeline's tangent-plane quad (shaders/best/VertexShader.vert), fed
-// by vertex pulling. Each instance is one atom *slot* (its index in chunk order); the slots of the
-// chunks that survive culling are streamed per frame in front-to-back order, and the atom's offset,
-// chunk and radius are fetched from buffer textures that change only when the frame does.
+// deferred geometry pass: one atom per vertex (POINTS) or per instance (quads). The CPU sends only the
+// atoms that survived culling, each as its centre in eye space (computed in f64, rounded once) and its
+// slot (index in chunk order); the radius comes from a buffer texture by slot.
 //
-// PREPASS (the visibility path's first pass): instead of the tangent quad, the square inscribed in the
-// sphere's central disc, in the plane through the centre facing the eye (half-size 0.7 r < r/sqrt 2).
-// Every ray through that square meets the sphere in front of the plane, so the square's own depth,
-// written with no fragment shader work and llvmpipe's early depth test on, is a conservative bound:
-// the visible surface at each pixel is at least that near. Atoms near the eye are left out of it.
+// POINTS (small atoms on screen): the point's square covers the sphere's exact screen rectangle. Per
+// axis, the planes through the eye tangent to the sphere have slopes (c z +- r sqrt(c^2 + z^2 - r^2)) /
+// (z^2 - r^2), z the centre's distance in front of the eye. The point sits at the rectangle's middle,
+// at the depth of the sphere's nearest point (so the shader's depth is never nearer: depth_less).
+// Where the CPU found that the depth drawn so far hides all of the atom but a rectangle (Clip), the
+// square covers only that rectangle.
+// Quads: the best pipeline's tangent-plane quad (shaders/best/VertexShader.vert).
 
-layout(location = 0) in vec3 Corner;  // template: quad corners (+-1, +-1, 0)
-layout(location = 1) in uint Slot;    // atom index in chunk order (per instance)
+layout(location = 0) in vec3 Centre;  // eye space, A
+layout(location = 1) in uint Slot;
+#ifdef POINTS
+layout(location = 2) in uvec4 Clip;  // pixels x0, x1, y0, y1 the point must cover; all 0: the whole atom
+#endif
 
-uniform samplerBuffer ChunkEye;  // per chunk: (origin - eye) in eye space, computed in f64
-uniform samplerBuffer Offsets;   // per slot: atom centre minus its chunk's origin, world axes (A)
-uniform usamplerBuffer ChunkOf;  // per slot: chunk index
-uniform samplerBuffer Radii;     // per slot: radius (A), when PerAtomRadius
+uniform samplerBuffer Radii;  // per slot: radius (A), when PerAtomRadius
 uniform bool PerAtomRadius;
 uniform float UniformRadius;
-uniform mat3 ViewRotation;
 uniform mat4 Projection;
 uniform float Near;
 uniform vec2 TanHalfFov;
+uniform vec2 Viewport;
+uniform int BaseIndex;  // index of this draw's first atom in the frame's stream
 
 out vec3 P;
 out vec3 O;
+flat out vec3 C;
 flat out float R;
-flat out uint SlotOut;
+flat out uint Index;
 
 void main() {
-    int k = int(Slot);
-    vec3 c = texelFetch(ChunkEye, int(texelFetch(ChunkOf, k).r)).xyz + ViewRotation * texelFetch(Offsets, k).xyz;
-    float r = PerAtomRadius ? texelFetch(Radii, k).r : UniformRadius;
+    vec3 c = Centre;
+    float r = PerAtomRadius ? texelFetch(Radii, int(Slot)).r : UniformRadius;
+    C = c;
     R = r;
-    SlotOut = Slot;
+#ifdef POINTS
+    Index = uint(BaseIndex + gl_VertexID);
+    float z = -c.z;
+    float denom = z * z - r * r;
+    vec2 half_size = r * sqrt(c.xy * c.xy + denom) / denom;  // tangent units
+    vec2 middle = c.xy * (z / denom);
+    vec2 pixels = half_size / TanHalfFov * Viewport;  // full width and height
+    gl_PointSize = max(pixels.x, pixels.y) + 2.0;
+    P = vec3(0.0);
+    O = vec3(0.0);
+    gl_Position = vec4(middle / TanHalfFov, Near / (z - r), 1.0);
+    if (Clip.y > Clip.x) {
+        // only this rectangle can still show the atom (the depth drawn before hides the rest)
+        vec2 lo = vec2(Clip.xz);
+        vec2 hi = vec2(Clip.yw);
+        gl_PointSize = max(hi.x - lo.x, hi.y - lo.y);
+        gl_Position.xy = (lo + hi) / Viewport - 1.0;
+    }
+#else
+    Index = uint(BaseIndex + gl_InstanceID);
+    vec2 corner = vec2(float(gl_VertexID & 1), float(gl_VertexID >> 1)) * 2.0 - 1.0;
     float d = length(c);
     vec3 n = c / d;
     vec3 helper = abs(n.y) < 0.9 ? vec3(0.0, 1.0, 0.0) : vec3(1.0, 0.0, 0.0);
     vec3 u = normalize(cross(helper, n));
     vec3 v = cross(n, u);
-#ifdef PREPASS
-    P = c + 0.7 * r * (Corner.x * u + Corner.y * v);
-    O = P - c;
-    // the square's nearest corner must stay well beyond the near plane; otherwise draw nothing
-    if (d - r < 2.0 * Near) {
-        P = vec3(0.0, 0.0, -1.0);
-    }
-    gl_Position = Projection * vec4(P, 1.0);
-    return;
-#endif
     float h = r * (d - r) / sqrt(d * d - r * r);
-    vec3 rel = -r * n + h * (Corner.x * u + Corner.y * v);
+    vec3 rel = -r * n + h * (corner.x * u + corner.y * v);
     float nearest_z = c.z - r * n.z + h * (abs(u.z) + abs(v.z));
     bool degenerate = d - r < Near || -nearest_z < Near;
     P = c + rel;
@@ -63,9 +76,10 @@ void main() {
         return;
     }
     if (degenerate) {
-        float z = Near * 1.001;
-        P = vec3(Corner.x * TanHalfFov.x * z * 1.01, Corner.y * TanHalfFov.y * z * 1.01, -z);
+        float zn = Near * 1.001;
+        P = vec3(corner.x * TanHalfFov.x * zn * 1.01, corner.y * TanHalfFov.y * zn * 1.01, -zn);
         O = P - c;
     }
     gl_Position = Projection * vec4(P, 1.0);
+#endif
 }

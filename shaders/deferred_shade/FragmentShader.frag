@@ -1,26 +1,17 @@
-// deferred shading pass: every covered pixel once. The geometry pass left the atom's slot + 1 and the
-// hit's reversed-Z depth; the hit is rebuilt on the pixel's ray at that depth (S.z = -Near / depth), the
-// centre is fetched by slot, and the colour is the best pipeline's Blinn-Phong (same function, same
-// constants). A hit inside its own atom is the near-plane cap, lit facing the viewer as in `best`.
-// VISIBILITY: slot + 1 and the depth bits come from the visibility buffer instead (the two words of
-// each entry), which this pass clears behind it for the next frame when ResetVisibility is set.
+// deferred shading pass: every covered pixel once. The geometry pass left the index + 1 of the atom
+// it drew there (in this frame's stream of drawn atoms) and the hit's reversed-Z depth; the hit is
+// rebuilt on the pixel's ray at that depth (S.z = -Near / depth), the centre and slot come from the
+// stream, colour and radius by slot, and the colour is the best pipeline's Blinn-Phong (same function,
+// same constants). A hit inside its own atom is the near-plane cap, lit facing the viewer as in `best`.
 
-#ifdef VISIBILITY
-layout(std430, binding = 0) buffer Visibility { uvec2 Nearest[]; };
-uniform bool ResetVisibility;
-#else
-uniform usampler2D SlotIds;
+uniform usampler2D Ids;          // per pixel: index of the covering atom in the frame's stream + 1
 uniform sampler2D Depth;
-#endif
-uniform samplerBuffer ChunkEye;
-uniform samplerBuffer Offsets;
-uniform usamplerBuffer ChunkOf;
-uniform samplerBuffer Colors;
+uniform usamplerBuffer Drawn;    // per drawn atom: eye-space centre (float bits), slot
+uniform samplerBuffer Colors;    // per slot
 uniform usamplerBuffer Order;    // per slot: atom index in the file's order
-uniform samplerBuffer Radii;
+uniform samplerBuffer Radii;     // per slot
 uniform bool PerAtomRadius;
 uniform float UniformRadius;
-uniform mat3 ViewRotation;
 uniform float Near;
 uniform vec2 TanHalfFov;
 uniform vec2 Viewport;
@@ -43,23 +34,14 @@ vec3 light(vec3 colour, vec3 position, vec3 normal) {
 
 void main() {
     ivec2 pixel = ivec2(gl_FragCoord.xy);
-#ifdef VISIBILITY
-    int entry = pixel.y * int(Viewport.x) + pixel.x;
-    uvec2 nearest = Nearest[entry];
-    if (ResetVisibility && nearest.x != 0u) {
-        Nearest[entry] = uvec2(0u);
-    }
-    uint id = nearest.x;
-    float depth = uintBitsToFloat(nearest.y);
-#else
-    uint id = texelFetch(SlotIds, pixel, 0).r;
+    uint id = texelFetch(Ids, pixel, 0).r;
     float depth = texelFetch(Depth, pixel, 0).r;
-#endif
     if (id == 0u) {
         discard;
     }
-    int k = int(id - 1u);
-    vec3 c = texelFetch(ChunkEye, int(texelFetch(ChunkOf, k).r)).xyz + ViewRotation * texelFetch(Offsets, k).xyz;
+    uvec4 atom = texelFetch(Drawn, int(id - 1u));
+    vec3 c = uintBitsToFloat(atom.xyz);
+    int k = int(atom.w);
     float r = PerAtomRadius ? texelFetch(Radii, k).r : UniformRadius;
     vec2 ndc = gl_FragCoord.xy / Viewport * 2.0 - 1.0;
     vec3 d = normalize(vec3(ndc * TanHalfFov, -1.0));

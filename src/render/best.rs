@@ -23,7 +23,7 @@ use super::shaders::{GlslHeader, ShaderSource, build_program};
 use super::spheres::{CUBE_CORNERS, CUBE_INDICES, DEFAULT_RADIUS, DrawParams, RenderStats};
 use crate::camera::{Camera, Projection};
 use crate::intersect::RootForm;
-use crate::scene::{ChunkedPositions, DEFAULT_CHUNK_ATOMS, Update};
+use crate::scene::{ChunkedPositions, DEFAULT_CHUNK_ATOMS, Positions, Update};
 
 /// Near plane of the reversed-Z path, Å. Reversed float depth keeps a relative precision of ~1e-7 at
 /// every distance, so this only sets where the near-plane cap cuts an atom the eye is in.
@@ -399,16 +399,20 @@ impl BestRenderer {
 
     /// One frame's positions (f32 Å, file order), as a [`Frame`](crate::io::Frame) holds them.
     pub fn set_positions(&mut self, gl: &glow::Context, positions: &[[f32; 3]]) {
-        self.set_positions_f64(gl, &crate::scene::widen(positions));
+        self.take_positions(gl, positions);
     }
 
     /// One frame's positions in f64 Å (file order): far from the origin these keep what f32 loses.
     /// Re-chunks when needed (then colours, radii and indices are uploaded again, permuted), and
     /// uploads the f32 offsets: 12 bytes per atom.
     pub fn set_positions_f64(&mut self, gl: &glow::Context, positions: &[DVec3]) {
+        self.take_positions(gl, positions);
+    }
+
+    fn take_positions<P: Positions + ?Sized>(&mut self, gl: &glow::Context, positions: &P) {
         if let Some(f) = &mut self.fast {
             let before = f.pending_upload();
-            f.set_positions_f64(gl, positions);
+            f.take_positions(gl, positions);
             let sent = f.pending_upload().saturating_sub(before);
             if self.variant == Variant::BEST {
                 self.forward_stale = true;
@@ -423,8 +427,8 @@ impl BestRenderer {
 
     /// Chunk `positions` for the forward pass and upload their offsets (and, after a re-chunk, the
     /// permuted colours, radii and indices).
-    fn upload_forward(&mut self, gl: &glow::Context, positions: &[DVec3]) {
-        let rebuilt = if self.chunks.len() != positions.len() || !self.uploaded_static {
+    fn upload_forward<P: Positions + ?Sized>(&mut self, gl: &glow::Context, positions: &P) {
+        let rebuilt = if self.chunks.len() != positions.count() || !self.uploaded_static {
             self.chunks = ChunkedPositions::new(positions, DEFAULT_CHUNK_ATOMS);
             true
         } else {

@@ -1,31 +1,38 @@
-//! The fast path of the `best` pipeline for large systems on a software rasterizer: cull chunks of
-//! atoms on the CPU, draw the survivors front to back in a geometry pass that writes only depth and
-//! the atom's slot, then light every covered pixel once in a full-screen shading pass. It draws the
-//! same image as [`BestRenderer`](super::best::BestRenderer) (same proxy, same roots, same reversed-Z
-//! depth, same lighting); it never opens windows or reads files.
+//! The fast path of the `best` pipeline for large systems on a software rasterizer: decide on the
+//! CPU, atom by atom, what could still be seen; draw only that in a geometry pass that writes depth
+//! and an index; then light every covered pixel once in a full-screen shading pass. It draws the same
+//! image as [`BestRenderer`](super::best::BestRenderer) (same roots, same reversed-Z depth, same
+//! lighting); it never opens windows or reads files.
 //!
-//! Why (DESIGN.md §2): on llvmpipe a sphere costs ≈ 1 µs in the vertex front end and writing
-//! `gl_FragDepth` turns off the early depth test, so a forward pass pays for every fragment of every
-//! sphere, hidden or not. Here
-//! - the geometry pass runs the ray–sphere root only (no lighting) for the fragments it rasterizes;
-//! - the shading pass costs one lighting evaluation per covered pixel;
-//! - frustum culling drops chunks whose bounding sphere is outside the view volume;
-//! - occlusion culling draws the nearest chunks first, reads the depth back, and drops every chunk
-//!   whose nearest possible depth is behind the farthest depth already drawn over its whole screen
-//!   rectangle ([`DepthTiles`]); it repeats in a few rounds of growing size. Both tests are
-//!   conservative, so the image is the one drawing everything would give, pixel for pixel.
-//! - an optional visibility path ([`DeferredRenderer::set_visibility`], off by default because it is
-//!   slower on llvmpipe): an early-depth prepass plus `atomicMax` resolve (see the shader files).
+//! Why (DESIGN.md §2, docs/performance.md): on llvmpipe every sphere handed to the GPU costs
+//! ≈ 0.3–1 µs in the single-threaded vertex front end, and writing `gl_FragDepth` turns the early
+//! depth test off, so each rasterized fragment of each submitted sphere is shaded, hidden or not. So
+//! the work is to submit as few spheres as possible, as cheaply as possible:
+//! - **frustum culling** of chunks (bounding spheres) and then of single atoms;
+//! - **temporal seeding**: the atoms seen in the last frame are drawn first (with this frame's
+//!   positions and camera), the depth is read back, and every other atom is then tested against the
+//!   farthest depth per 4×4-pixel tile ([`DepthTiles`]): first per chunk, then per atom. An atom whose
+//!   nearest possible depth lies behind every tile its screen rectangle touches is left out. The test
+//!   is conservative, so the image is the one drawing everything gives, pixel for pixel; the seed only
+//!   decides how much the test can drop. Without a seed (first frame, after a re-chunk) the nearest
+//!   chunks are drawn first, in a few rounds of growing size.
+//! - **points for small atoms**: an atom whose screen rectangle is at most [`POINT_MAX_PIXELS`] wide
+//!   and lies on screen is one `GL_POINTS` vertex whose square covers its projected ellipse (the
+//!   fragment shader rebuilds the pixel's ray from `gl_FragCoord`); the others are the forward path's
+//!   tangent-plane quads (instanced). A point costs llvmpipe about a third of an instanced quad.
+//! - the geometry pass runs the ray–sphere root only; the shading pass lights each covered pixel
+//!   once.
 //!
-//! GPU data: per atom slot (chunk order) offsets, chunk index, colour, radius and file index live in
-//! buffer textures uploaded when they change (offsets: 12 bytes per atom per new frame); per frame the
-//! GPU receives the chunk origins relative to the eye (16 bytes per chunk) and the slots to draw
-//! (4 bytes per submitted atom).
+//! GPU data: per atom slot (chunk order) colour, radius and file index live in buffer textures that
+//! change only with the atoms. Per frame the GPU receives only the atoms it draws, 16 bytes each: the
+//! centre in eye space (computed in f64 from the chunk origin and the f32 offset, rounded once) and the
+//! slot. A new trajectory frame therefore costs no upload of its own, only the chunk update on the CPU.
 
 #![allow(unsafe_code)]
 
 use glam::{DMat3, DVec3};
 use glow::HasContext;
+use rayon::prelude::*;
 
 use super::Radii;
 use super::best::{ClipControl, REVERSED_Z_NEAR};
@@ -33,35 +40,47 @@ use super::shaders::{GlslHeader, ShaderSource, build_program};
 use super::spheres::{DEFAULT_RADIUS, DrawParams};
 use crate::camera::Projection;
 use crate::culling::{DepthTiles, ViewVolume};
-use crate::scene::{ChunkedPositions, Update};
+use crate::scene::{ChunkedPositions, Positions, Update};
 
-/// Atoms per chunk of the fast path: smaller than the forward path's chunks, so culling is finer.
+/// Atoms per chunk of the fast path: small, so that the chunk test drops most hidden atoms before
+/// the per-atom test.
 pub const FAST_CHUNK_ATOMS: usize = 64;
 
 /// Side, in pixels, of the tiles of the occlusion test's farthest-depth grid.
 pub const OCCLUSION_TILE: u32 = 4;
 
-/// Most geometry rounds of the occlusion test (each but the last reads the depth back).
+/// Most depth read-backs per frame.
 pub const OCCLUSION_ROUNDS: usize = 4;
+
+/// The depth is read back again before a round once this many atoms were drawn since the last read.
+pub const REREAD_ATOMS: usize = 512;
+
+/// Widest screen rectangle, in pixels, of an atom drawn as a point (llvmpipe's points go to 255).
+pub const POINT_MAX_PIXELS: f64 = 96.0;
+
+/// A drawn rectangle that stands for "the whole atom".
+const WHOLE: [u32; 4] = [0, u32::MAX, 0, u32::MAX];
 
 /// Which culling the fast path does. Every combination draws the same image.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Culling {
-    /// Drop chunks outside the view volume.
+    /// Drop chunks, then atoms, outside the view volume.
     pub frustum: bool,
-    /// Drop chunks hidden behind what the nearer chunks drew (rounds with depth read-back).
+    /// Drop chunks, then atoms, hidden behind what is already drawn (rounds with depth read-back).
     pub occlusion: bool,
     /// Draw chunks nearest first (always on when `occlusion` is).
     pub front_to_back: bool,
+    /// Start from the atoms the last frame showed (with `occlusion`).
+    pub temporal: bool,
 }
 
 impl Culling {
     /// Everything on: what the fast path uses by default.
-    pub const ALL: Culling = Culling { frustum: true, occlusion: true, front_to_back: true };
+    pub const ALL: Culling = Culling { frustum: true, occlusion: true, front_to_back: true, temporal: true };
     /// Nothing culled, chunks in storage order.
-    pub const NONE: Culling = Culling { frustum: false, occlusion: false, front_to_back: false };
+    pub const NONE: Culling = Culling { frustum: false, occlusion: false, front_to_back: false, temporal: false };
 
-    /// A short name for tables: `none`, `frustum`, `frustum+occlusion`, …
+    /// A short name for tables: `none`, `frustum`, `frustum+occlusion+temporal`, …
     pub fn name(&self) -> String {
         let mut parts = Vec::new();
         if self.frustum {
@@ -69,6 +88,9 @@ impl Culling {
         }
         if self.occlusion {
             parts.push("occlusion");
+            if self.temporal {
+                parts.push("temporal");
+            }
         } else if self.front_to_back {
             parts.push("front-to-back");
         }
@@ -89,18 +111,32 @@ pub struct FrameReport {
     pub atoms: usize,
     /// Atoms handed to the GPU (after culling).
     pub atoms_submitted: usize,
+    /// Of those, atoms drawn as points (the rest are quads).
+    pub atoms_as_points: usize,
+    /// Atoms drawn first because the last frame showed them.
+    pub atoms_seeded: usize,
+    /// Atoms dropped one by one (outside the view volume or hidden) in chunks that were kept.
+    pub atoms_culled: usize,
     /// Chunks in the scene.
     pub chunks: usize,
-    /// Chunks drawn.
-    pub chunks_drawn: usize,
     /// Chunks dropped by the frustum test.
     pub chunks_outside: usize,
-    /// Chunks dropped by the occlusion test.
+    /// Chunks dropped whole by the occlusion test.
     pub chunks_hidden: usize,
     /// Geometry rounds (each but the last ends in a depth read-back).
     pub rounds: usize,
-    /// Bytes sent to the GPU for this frame (positions when new, chunk origins, slots).
+    /// Bytes sent to the GPU for this frame (atoms drawn; tables after a change).
     pub bytes_uploaded: u64,
+}
+
+/// One atom handed to the geometry pass: its centre in eye space (Å, f64 rounded once to f32) and its
+/// slot (index in chunk order). The stream of these is both the vertex input of the geometry pass and,
+/// as a buffer texture, what the shading pass looks the covering atom up in.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+struct DrawnAtom {
+    centre: [f32; 3],
+    slot: u32,
 }
 
 /// A buffer and the buffer texture that reads it.
@@ -110,7 +146,8 @@ struct TexBuffer {
     texture: glow::Texture,
 }
 
-/// The geometry pass's framebuffer: slot ids (R32UI) and reversed-Z depth (32-bit float), as textures.
+/// The geometry pass's framebuffer: drawn-atom index + 1 (R32UI) and reversed-Z depth (32-bit
+/// float), as textures.
 #[derive(Debug, Clone, Copy)]
 struct GBuffer {
     framebuffer: glow::Framebuffer,
@@ -120,28 +157,51 @@ struct GBuffer {
     height: u32,
 }
 
-/// The programs and buffer of the visibility path (see [`DeferredRenderer::uses_visibility`]).
-#[derive(Debug, Clone, Copy)]
-struct VisibilityPath {
-    prepass: glow::Program,
-    resolve: glow::Program,
-    shade: glow::Program,
-    buffer: glow::Buffer,
-    pixels: usize,
-}
-
-/// Quad template corners, as a triangle strip.
-const QUAD_CORNERS: [[f32; 3]; 4] = [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [-1.0, 1.0, 0.0], [1.0, 1.0, 0.0]];
-
 /// Texture units of the shading and geometry programs.
 const UNIT_IDS: u32 = 0;
 const UNIT_DEPTH: u32 = 1;
-const UNIT_CHUNK_EYE: u32 = 2;
-const UNIT_OFFSETS: u32 = 3;
-const UNIT_CHUNK_OF: u32 = 4;
+const UNIT_DRAWN: u32 = 2;
 const UNIT_COLORS: u32 = 5;
 const UNIT_ORDER: u32 = 6;
 const UNIT_RADII: u32 = 7;
+
+/// A chunk that passed the frustum test: sort key (distance of its nearest point), index, eye-space
+/// bounding sphere.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    key: f64,
+    chunk: usize,
+    centre: DVec3,
+    radius: f64,
+}
+
+/// The atoms one round hands to the GPU, and what it left out.
+#[derive(Debug, Default)]
+struct RoundAtoms {
+    points: Vec<DrawnAtom>,
+    /// Per point: the pixel rectangle `x0, x1, y0, y1` its square must cover, where the depth drawn
+    /// so far hides the rest of the atom; all 0 for the whole atom.
+    point_rects: Vec<[u16; 4]>,
+    quads: Vec<DrawnAtom>,
+    atoms_culled: usize,
+    chunks_hidden: usize,
+}
+
+impl RoundAtoms {
+    fn push_point(&mut self, atom: DrawnAtom, rect: Option<[u32; 4]>) {
+        self.points.push(atom);
+        let narrow = |v: u32| v.min(u32::from(u16::MAX)) as u16;
+        self.point_rects.push(rect.map_or([0; 4], |r| r.map(narrow)));
+    }
+
+    fn append(&mut self, other: RoundAtoms) {
+        self.points.extend(other.points);
+        self.point_rects.extend(other.point_rects);
+        self.quads.extend(other.quads);
+        self.atoms_culled += other.atoms_culled;
+        self.chunks_hidden += other.chunks_hidden;
+    }
+}
 
 /// The deferred, culled sphere renderer (see the module documentation).
 ///
@@ -150,22 +210,22 @@ const UNIT_RADII: u32 = 7;
 /// picking ids at attachment 1 if present, a 32-bit float depth buffer), release it with
 /// [`destroy`](DeferredRenderer::destroy).
 pub struct DeferredRenderer {
-    quad_vao: glow::VertexArray,
+    points_vao: glow::VertexArray,
+    /// Per drawn point: the pixel rectangle it covers (location 2 of the points VAO).
+    point_rects: glow::Buffer,
+    point_rects_capacity: usize,
+    quads_vao: glow::VertexArray,
     empty_vao: glow::VertexArray,
-    quad_corners: glow::Buffer,
-    slots: glow::Buffer,
-    chunk_eye: TexBuffer,
-    offsets: TexBuffer,
-    chunk_of: TexBuffer,
+    drawn_tex: TexBuffer,
     colors_tex: TexBuffer,
     order: TexBuffer,
     radii_tex: TexBuffer,
-    geometry: glow::Program,
+    geometry_points: glow::Program,
+    geometry_quads: glow::Program,
     shade: glow::Program,
-    visibility: Option<VisibilityPath>,
-    use_visibility: bool,
     keep_buffers: bool,
-    visibility_dirty: bool,
+    use_points: bool,
+    point_max: f64,
     gbuffer: Option<GBuffer>,
     clip_control: ClipControl,
     culling: Culling,
@@ -173,14 +233,26 @@ pub struct DeferredRenderer {
     chunks: ChunkedPositions,
     colors: Vec<[f32; 3]>,
     radii: Radii,
+    /// Per slot: the radius in chunk order (per-atom radii only).
+    slot_radii: Vec<f32>,
     static_dirty: bool,
     pending_bytes: u64,
     report: FrameReport,
-    slot_list: Vec<u32>,
+    /// This frame's stream, as uploaded (drawn-atom index → slot, for the seed).
+    drawn: Vec<DrawnAtom>,
+    drawn_capacity: usize,
+    /// Slots the last frame showed, valid for the current chunk order.
+    seed: Vec<u32>,
+    /// Per slot: the pixel rectangle it has been drawn over this frame (valid where `marks` holds
+    /// this frame's mark); the depth hides it everywhere else it could have shown.
+    drawn_rects: Vec<[u32; 4]>,
+    /// Per slot: the mark of the last frame that drew it (or saw it, for the seed).
+    marks: Vec<u32>,
+    mark: u32,
 }
 
 impl DeferredRenderer {
-    /// Build both programs and the buffers on the current context. Reversed-Z needs `glClipControl`:
+    /// Build the programs and buffers on the current context. Reversed-Z needs `glClipControl`:
     /// without `clip_control` this is an `Err` (use the forward `best` path there).
     pub fn new(
         gl: &glow::Context,
@@ -189,32 +261,29 @@ impl DeferredRenderer {
     ) -> Result<DeferredRenderer, String> {
         let clip_control = clip_control.ok_or("the deferred path needs glClipControl (GL 4.5 or ARB_clip_control)")?;
         let header = GlslHeader::for_context(gl);
-        let geometry = build_with(gl, header, &geometry_source(), "")?;
-        let shade = match build_with(gl, header, &shade_source(), "") {
-            Ok(p) => p,
-            Err(e) => {
-                unsafe { gl.delete_program(geometry) };
-                return Err(e);
+        let mut programs = Vec::new();
+        for (source, defines) in
+            [(geometry_source(), "#define POINTS 1\n"), (geometry_source(), ""), (shade_source(), "")]
+        {
+            match build_with(gl, header, &source, defines) {
+                Ok(p) => programs.push(p),
+                Err(e) => {
+                    for p in programs {
+                        unsafe { gl.delete_program(p) };
+                    }
+                    return Err(e);
+                }
             }
+        }
+        let [geometry_points, geometry_quads, shade] = programs.as_slice() else {
+            return Err("deferred programs".into());
         };
-        let visibility = make_visibility(gl, header);
+        let point_max = unsafe {
+            let mut range = [1.0f32; 2];
+            gl.get_parameter_f32_slice(glow::POINT_SIZE_RANGE, &mut range);
+            f64::from(range[1] - 4.0).min(POINT_MAX_PIXELS)
+        };
         unsafe {
-            let quad_vao = gl.create_vertex_array()?;
-            let empty_vao = gl.create_vertex_array()?;
-            let quad_corners = gl.create_buffer()?;
-            let slots = gl.create_buffer()?;
-            gl.bind_vertex_array(Some(quad_vao));
-            gl.bind_buffer(glow::ARRAY_BUFFER, Some(quad_corners));
-            gl.buffer_data_u8_slice(glow::ARRAY_BUFFER, bytemuck::cast_slice(&QUAD_CORNERS), glow::STATIC_DRAW);
-            gl.enable_vertex_attrib_array(0);
-            gl.vertex_attrib_pointer_f32(0, 3, glow::FLOAT, false, 12, 0);
-            gl.bind_buffer(glow::ARRAY_BUFFER, Some(slots));
-            gl.buffer_data_size(glow::ARRAY_BUFFER, 4, glow::STREAM_DRAW);
-            gl.vertex_attrib_pointer_i32(1, 1, glow::UNSIGNED_INT, 4, 0);
-            gl.vertex_attrib_divisor(1, 1);
-            gl.enable_vertex_attrib_array(1);
-            gl.bind_vertex_array(None);
-            gl.bind_buffer(glow::ARRAY_BUFFER, None);
             let tex = |format: u32| -> Result<TexBuffer, String> {
                 let buffer = gl.create_buffer()?;
                 let texture = gl.create_texture()?;
@@ -226,23 +295,45 @@ impl DeferredRenderer {
                 gl.bind_buffer(glow::TEXTURE_BUFFER, None);
                 Ok(TexBuffer { buffer, texture })
             };
+            let drawn_tex = tex(glow::RGBA32UI)?;
+            let point_rects = gl.create_buffer()?;
+            // both geometry VAOs read the stream: centre at location 0, slot at location 1; per vertex
+            // for points, per instance for quads
+            let stream_vao = |divisor: u32| -> Result<glow::VertexArray, String> {
+                let vao = gl.create_vertex_array()?;
+                gl.bind_vertex_array(Some(vao));
+                gl.bind_buffer(glow::ARRAY_BUFFER, Some(drawn_tex.buffer));
+                gl.enable_vertex_attrib_array(0);
+                gl.vertex_attrib_pointer_f32(0, 3, glow::FLOAT, false, 16, 0);
+                gl.vertex_attrib_divisor(0, divisor);
+                gl.enable_vertex_attrib_array(1);
+                gl.vertex_attrib_pointer_i32(1, 1, glow::UNSIGNED_INT, 16, 12);
+                gl.vertex_attrib_divisor(1, divisor);
+                if divisor == 0 {
+                    gl.bind_buffer(glow::ARRAY_BUFFER, Some(point_rects));
+                    gl.enable_vertex_attrib_array(2);
+                    gl.vertex_attrib_pointer_i32(2, 4, glow::UNSIGNED_SHORT, 8, 0);
+                }
+                gl.bind_vertex_array(None);
+                gl.bind_buffer(glow::ARRAY_BUFFER, None);
+                Ok(vao)
+            };
             Ok(DeferredRenderer {
-                quad_vao,
-                empty_vao,
-                quad_corners,
-                slots,
-                chunk_eye: tex(glow::RGBA32F)?,
-                offsets: tex(glow::RGB32F)?,
-                chunk_of: tex(glow::R32UI)?,
+                points_vao: stream_vao(0)?,
+                point_rects,
+                point_rects_capacity: 0,
+                quads_vao: stream_vao(1)?,
+                empty_vao: gl.create_vertex_array()?,
+                drawn_tex,
                 colors_tex: tex(glow::RGB32F)?,
                 order: tex(glow::R32UI)?,
                 radii_tex: tex(glow::R32F)?,
-                geometry,
-                shade,
-                use_visibility: false,
-                visibility,
+                geometry_points: *geometry_points,
+                geometry_quads: *geometry_quads,
+                shade: *shade,
                 keep_buffers: false,
-                visibility_dirty: true,
+                use_points: true,
+                point_max,
                 gbuffer: None,
                 clip_control,
                 culling,
@@ -250,10 +341,16 @@ impl DeferredRenderer {
                 chunks: ChunkedPositions::default(),
                 colors: Vec::new(),
                 radii: Radii::Uniform(DEFAULT_RADIUS),
+                slot_radii: Vec::new(),
                 static_dirty: true,
                 pending_bytes: 0,
                 report: FrameReport::default(),
-                slot_list: Vec::new(),
+                drawn: Vec::new(),
+                drawn_capacity: 0,
+                seed: Vec::new(),
+                drawn_rects: Vec::new(),
+                marks: Vec::new(),
+                mark: 0,
             })
         }
     }
@@ -268,27 +365,19 @@ impl DeferredRenderer {
         self.culling = culling;
     }
 
-    /// Whether the geometry is resolved through the visibility path: a depth prepass of each atom's
-    /// inscribed square (llvmpipe's early depth test on), then the true hits of the fragments that
-    /// survive it, kept per pixel by `atomicMax` in a storage buffer (nearest depth, then the slot
-    /// that has it). Needs GLSL 4.50 (storage buffers, early fragment tests); without it (or when
-    /// turned off) the geometry pass writes `gl_FragDepth`, paying for every fragment.
-    pub fn uses_visibility(&self) -> bool {
-        self.use_visibility && self.visibility.is_some()
+    /// Whether small atoms are drawn as points (the default) or every atom as a quad; the image does
+    /// not change.
+    pub fn set_points(&mut self, on: bool) {
+        self.use_points = on;
     }
 
-    /// Whether this context offers the visibility path.
-    pub fn visibility_available(&self) -> bool {
-        self.visibility.is_some()
-    }
-
-    /// Turn the visibility path on or off (where available); the image does not change.
-    pub fn set_visibility(&mut self, on: bool) {
-        self.use_visibility = on;
+    /// Forget the atoms the last frame showed, so that the next draw starts cold (benchmarks).
+    pub fn forget_seed(&mut self) {
+        self.seed.clear();
     }
 
     /// Keep the G-buffer of the last draw intact for [`shade_only`](DeferredRenderer::shade_only)
-    /// (benchmarks); the next draw then clears it in full instead of behind the shading pass.
+    /// (benchmarks).
     pub fn set_keep_buffers(&mut self, keep: bool) {
         self.keep_buffers = keep;
     }
@@ -326,28 +415,41 @@ impl DeferredRenderer {
 
     /// One frame's positions (f32 Å, file order).
     pub fn set_positions(&mut self, gl: &glow::Context, positions: &[[f32; 3]]) {
-        self.set_positions_f64(gl, &crate::scene::widen(positions));
+        self.take_positions(gl, positions);
     }
 
-    /// One frame's positions in f64 Å (file order). The chunks are kept while the trajectory plays
-    /// (only offsets and bounding spheres change, [`ChunkedPositions::update`]) and rebuilt when one
-    /// has grown; then the per-atom tables are uploaded again in the new order.
+    /// One frame's positions in f64 Å (file order).
     pub fn set_positions_f64(&mut self, gl: &glow::Context, positions: &[DVec3]) {
-        let rebuilt =
-            if self.static_dirty || self.chunks.len() != positions.len() || self.chunks.max_atoms() != self.chunk_atoms
-            {
-                self.chunks = ChunkedPositions::new(positions, self.chunk_atoms);
-                true
-            } else {
-                self.chunks.update(positions) == Update::Rebuilt
-            };
+        self.take_positions(gl, positions);
+    }
+
+    /// The chunks are kept while the trajectory plays (only offsets and bounding spheres change, on
+    /// the CPU: [`ChunkedPositions::update`]) and rebuilt when many have grown; then the per-atom
+    /// tables are uploaded again in the new order. Nothing per frame goes to the GPU here: the draw
+    /// sends the centres of the atoms it draws.
+    pub(crate) fn take_positions<P: Positions + ?Sized>(&mut self, gl: &glow::Context, positions: &P) {
+        // the seed, as atoms of the file, survives a re-chunk
+        let seed_atoms: Vec<u32> =
+            self.seed.iter().filter_map(|&slot| self.chunks.order().get(slot as usize).copied()).collect();
+        let rebuilt = if self.static_dirty
+            || self.chunks.len() != positions.count()
+            || self.chunks.max_atoms() != self.chunk_atoms
+        {
+            self.chunks = ChunkedPositions::new(positions, self.chunk_atoms);
+            true
+        } else {
+            self.chunks.update(positions) == Update::Rebuilt
+        };
         if rebuilt || self.static_dirty {
             self.upload_static(gl);
+            let mut slot_of = vec![u32::MAX; self.chunks.len()];
+            for (slot, &atom) in self.chunks.order().iter().enumerate() {
+                if let Some(s) = slot_of.get_mut(atom as usize) {
+                    *s = slot as u32;
+                }
+            }
+            self.seed.extend(seed_atoms.iter().filter_map(|&a| slot_of.get(a as usize).copied()));
         }
-        let offsets = self.offsets.buffer;
-        let bytes: &[u8] = bytemuck::cast_slice(self.chunks.offsets());
-        upload(gl, offsets, bytes);
-        self.pending_bytes += bytes.len() as u64;
     }
 
     /// The chunks of the positions last set.
@@ -355,12 +457,12 @@ impl DeferredRenderer {
         &self.chunks
     }
 
-    /// What the last draw did.
-    /// Bytes sent to the GPU since the last draw (a new frame's offsets, tables after a re-chunk).
+    /// Bytes sent to the GPU since the last draw (tables after a re-chunk or a colour change).
     pub fn pending_upload(&self) -> u64 {
         self.pending_bytes
     }
 
+    /// What the last draw did.
     pub fn report(&self) -> FrameReport {
         self.report
     }
@@ -371,39 +473,25 @@ impl DeferredRenderer {
         let mut bytes = 0;
         for (t, data) in [
             (self.colors_tex.buffer, bytemuck::cast_slice::<[f32; 3], u8>(&colors)),
-            (self.chunk_of.buffer, bytemuck::cast_slice(self.chunks.chunk_of())),
             (self.order.buffer, bytemuck::cast_slice(self.chunks.order())),
         ] {
             upload(gl, t, data);
             bytes += data.len();
         }
-        if let Radii::PerAtom(r) = &self.radii {
-            let permuted = self.chunks.permute(r);
-            upload(gl, self.radii_tex.buffer, bytemuck::cast_slice(&permuted));
+        self.slot_radii = match &self.radii {
+            Radii::PerAtom(r) => self.chunks.permute(r),
+            Radii::Uniform(_) => Vec::new(),
+        };
+        if !self.slot_radii.is_empty() {
+            upload(gl, self.radii_tex.buffer, bytemuck::cast_slice(&self.slot_radii));
             bytes += n * 4;
         }
-        unsafe {
-            gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.slots));
-            gl.buffer_data_size(glow::ARRAY_BUFFER, (n.max(1) * 4) as i32, glow::STREAM_DRAW);
-            gl.bind_buffer(glow::ARRAY_BUFFER, None);
-        }
+        self.marks = vec![0; n];
+        self.drawn_rects = vec![WHOLE; n];
+        self.mark = 0;
+        self.seed.clear();
         self.pending_bytes += bytes as u64;
         self.static_dirty = false;
-    }
-
-    fn ensure_visibility_buffer(&mut self, gl: &glow::Context, g: GBuffer, v: VisibilityPath) {
-        let pixels = g.width as usize * g.height as usize;
-        if v.pixels == pixels && !self.visibility_dirty {
-            return;
-        }
-        let zeros = vec![0u8; pixels * 8];
-        unsafe {
-            gl.bind_buffer(glow::SHADER_STORAGE_BUFFER, Some(v.buffer));
-            gl.buffer_data_u8_slice(glow::SHADER_STORAGE_BUFFER, &zeros, glow::DYNAMIC_COPY);
-            gl.bind_buffer(glow::SHADER_STORAGE_BUFFER, None);
-        }
-        self.visibility = Some(VisibilityPath { pixels, ..v });
-        self.visibility_dirty = false;
     }
 
     fn ensure_gbuffer(&mut self, gl: &glow::Context, width: u32, height: u32) -> Result<GBuffer, String> {
@@ -415,6 +503,7 @@ impl DeferredRenderer {
         if let Some(g) = self.gbuffer.take() {
             delete_gbuffer(gl, g);
         }
+        self.seed.clear();
         unsafe {
             let framebuffer = gl.create_framebuffer()?;
             let ids = gl.create_texture()?;
@@ -463,7 +552,11 @@ impl DeferredRenderer {
         self.geometry_pass(gl, params, &frame, g);
         unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, target) };
         self.shade_pass(gl, params, &frame, g, true);
-        self.visibility_dirty = self.keep_buffers;
+        if self.culling.occlusion && self.culling.temporal {
+            self.remember_seen(gl, g);
+        } else {
+            self.seed.clear();
+        }
         self.report.bytes_uploaded = std::mem::take(&mut self.pending_bytes);
         Ok(())
     }
@@ -508,18 +601,12 @@ impl DeferredRenderer {
         if self.static_dirty && !self.chunks.is_empty() {
             self.upload_static(gl);
         }
-        let chunk_eye: Vec<[f32; 4]> = self
-            .chunks
-            .chunks()
-            .iter()
-            .map(|c| {
-                let e = frame.volume.to_eye(c.origin);
-                [e.x as f32, e.y as f32, e.z as f32, 0.0]
-            })
-            .collect();
-        let bytes: &[u8] = bytemuck::cast_slice(&chunk_eye);
-        upload(gl, self.chunk_eye.buffer, bytes);
-        self.pending_bytes += bytes.len() as u64;
+        let n = self.chunks.len();
+        if self.marks.len() != n || self.drawn_rects.len() != n {
+            self.marks = vec![0; n];
+            self.drawn_rects = vec![WHOLE; n];
+            self.seed.clear();
+        }
         Ok(frame)
     }
 
@@ -528,9 +615,7 @@ impl DeferredRenderer {
             gl.use_program(Some(program));
             let loc = |name: &str| gl.get_uniform_location(program, name);
             for (unit, t, name) in [
-                (UNIT_CHUNK_EYE, self.chunk_eye, "ChunkEye"),
-                (UNIT_OFFSETS, self.offsets, "Offsets"),
-                (UNIT_CHUNK_OF, self.chunk_of, "ChunkOf"),
+                (UNIT_DRAWN, self.drawn_tex, "Drawn"),
                 (UNIT_COLORS, self.colors_tex, "Colors"),
                 (UNIT_ORDER, self.order, "Order"),
                 (UNIT_RADII, self.radii_tex, "Radii"),
@@ -545,11 +630,6 @@ impl DeferredRenderer {
             };
             gl.uniform_1_i32(loc("PerAtomRadius").as_ref(), i32::from(per_atom));
             gl.uniform_1_f32(loc("UniformRadius").as_ref(), uniform);
-            gl.uniform_matrix_3_f32_slice(
-                loc("ViewRotation").as_ref(),
-                false,
-                &frame.rotation.as_mat3().to_cols_array(),
-            );
             gl.uniform_matrix_4_f32_slice(loc("Projection").as_ref(), false, &frame.projection);
             gl.uniform_1_f32(loc("Near").as_ref(), frame.volume.near as f32);
             gl.uniform_2_f32(loc("TanHalfFov").as_ref(), frame.volume.tan_x as f32, frame.volume.tan_y as f32);
@@ -559,23 +639,127 @@ impl DeferredRenderer {
         }
     }
 
+    /// The atoms of `chunks` (eye-space bounding spheres) that could still show, sorted into points
+    /// and quads: atoms already drawn this frame are skipped; with `tiles`, chunks and then atoms
+    /// hidden behind them are dropped; with the frustum test on, atoms outside the view are dropped.
+    fn collect(&self, frame: &FrameSetup, chunks: &[Candidate], tiles: Option<&DepthTiles>) -> RoundAtoms {
+        let volume = &frame.volume;
+        let uniform_radius = match &self.radii {
+            Radii::Uniform(r) => Some(f64::from(*r)),
+            Radii::PerAtom(_) => None,
+        };
+        let classifier = Classifier { volume: *volume, point_max: if self.use_points { self.point_max } else { 0.0 } };
+        let mark = self.mark;
+        let per_block = |block: &[Candidate]| -> RoundAtoms {
+            let mut out = RoundAtoms::default();
+            for cand in block {
+                let Some(chunk) = self.chunks.chunks().get(cand.chunk) else { continue };
+                if let Some(t) = tiles
+                    && let Some(rect) = volume.pixel_bounds(cand.centre, cand.radius)
+                    && t.hides(rect, volume.nearest_depth(cand.centre, cand.radius))
+                {
+                    out.chunks_hidden += 1;
+                    continue;
+                }
+                let origin = volume.to_eye(chunk.origin);
+                let range = chunk.start..chunk.start + chunk.len;
+                let offsets = self.chunks.offsets().get(range.clone()).unwrap_or_default();
+                for (slot, o) in range.zip(offsets) {
+                    let drawn_over =
+                        (self.marks.get(slot) == Some(&mark)).then(|| self.drawn_rects.get(slot)).flatten();
+                    if drawn_over == Some(&WHOLE) {
+                        continue;
+                    }
+                    let r =
+                        uniform_radius.unwrap_or_else(|| f64::from(self.slot_radii.get(slot).copied().unwrap_or(0.0)));
+                    let centre = eye_centre(origin, &frame.rotation, o);
+                    if self.culling.frustum && !volume.sphere_visible(centre, r) {
+                        out.atoms_culled += 1;
+                        continue;
+                    }
+                    let footprint = classifier.footprint(centre, r);
+                    // where the depth drawn so far leaves something of the atom to show
+                    let mut clip = None;
+                    if let (Some(t), Some(f)) = (tiles, &footprint) {
+                        match t.unhidden(f.rect, volume.nearest_depth(centre, r)) {
+                            None => {
+                                out.atoms_culled += 1;
+                                continue;
+                            }
+                            Some(u) if drawn_over.is_some_and(|d| contains(d, &u)) => continue,
+                            Some(u) if u != f.rect => clip = Some(u),
+                            Some(_) => {}
+                        }
+                    } else if drawn_over.is_some() {
+                        continue;
+                    }
+                    let atom =
+                        DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], slot: slot as u32 };
+                    match (footprint, clip) {
+                        (Some(_), Some(u)) if classifier.fits_point(u) => out.push_point(atom, Some(u)),
+                        (Some(f), _) if f.point => out.push_point(atom, None),
+                        _ => out.quads.push(atom),
+                    }
+                }
+            }
+            out
+        };
+        let parts: Vec<RoundAtoms> = chunks.par_chunks(64).map(per_block).collect();
+        let mut all = RoundAtoms::default();
+        for p in parts {
+            all.append(p);
+        }
+        all
+    }
+
+    /// The seed: the atoms the last frame showed, at this frame's positions, as one round.
+    fn collect_seed(&self, frame: &FrameSetup) -> RoundAtoms {
+        let volume = &frame.volume;
+        let classifier = Classifier { volume: *volume, point_max: if self.use_points { self.point_max } else { 0.0 } };
+        let mut out = RoundAtoms::default();
+        let uniform_radius = match &self.radii {
+            Radii::Uniform(r) => Some(f64::from(*r)),
+            Radii::PerAtom(_) => None,
+        };
+        let chunks = self.chunks.chunks();
+        for &slot in &self.seed {
+            let k = slot as usize;
+            let (Some(chunk), Some(o)) =
+                (self.chunks.chunk_of().get(k).and_then(|&c| chunks.get(c as usize)), self.chunks.offsets().get(k))
+            else {
+                continue;
+            };
+            let centre = eye_centre(volume.to_eye(chunk.origin), &frame.rotation, o);
+            let r =
+                uniform_radius.unwrap_or_else(|| f64::from(self.slot_radii.get(slot as usize).copied().unwrap_or(0.0)));
+            if !volume.sphere_visible(centre, r) {
+                continue;
+            }
+            let atom = DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], slot };
+            match classifier.footprint(centre, r) {
+                Some(f) if f.point => out.push_point(atom, None),
+                _ => out.quads.push(atom),
+            }
+        }
+        out
+    }
+
     fn geometry_pass(&mut self, gl: &glow::Context, params: &DrawParams, frame: &FrameSetup, g: GBuffer) {
         let volume = frame.volume;
         let pad = f64::from(self.max_radius()) + 0.01;
-        let mut candidates: Vec<(f64, usize, DVec3, f64)> = Vec::with_capacity(self.chunks.chunks().len());
+        let mut candidates: Vec<Candidate> = Vec::with_capacity(self.chunks.chunks().len());
         let mut outside = 0;
         for (k, c) in self.chunks.chunks().iter().enumerate() {
             let centre = volume.to_eye(c.center);
-            let rho = c.radius + pad;
-            if self.culling.frustum && !volume.sphere_visible(centre, rho) {
+            let radius = c.radius + pad;
+            if self.culling.frustum && !volume.sphere_visible(centre, radius) {
                 outside += 1;
                 continue;
             }
-            candidates.push((-(centre.z + rho), k, centre, rho));
+            candidates.push(Candidate { key: -(centre.z + radius), chunk: k, centre, radius });
         }
-        let ordered = self.culling.front_to_back || self.culling.occlusion;
-        if ordered {
-            candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        if self.culling.front_to_back || self.culling.occlusion {
+            candidates.sort_by(|a, b| a.key.total_cmp(&b.key));
         }
         unsafe {
             gl.bind_framebuffer(glow::FRAMEBUFFER, Some(g.framebuffer));
@@ -588,111 +772,191 @@ impl DeferredRenderer {
             gl.depth_mask(true);
             gl.disable(glow::BLEND);
             gl.disable(glow::CULL_FACE);
+            gl.enable(glow::PROGRAM_POINT_SIZE);
         }
-        let visibility = if self.uses_visibility() { self.visibility } else { None };
-        if let Some(v) = visibility {
-            self.ensure_visibility_buffer(gl, g, v);
-            unsafe { gl.color_mask(false, false, false, false) };
+        self.mark = self.mark.wrapping_add(1);
+        if self.mark == 0 {
+            self.marks.fill(0);
+            self.mark = 1;
         }
-        let first_program = visibility.map_or(self.geometry, |v| v.prepass);
-        self.bind_tables(gl, first_program, frame, params);
-        unsafe { gl.bind_vertex_array(Some(self.quad_vao)) };
-        // rounds: draw the nearest `batch` surviving chunks, read the depth back, drop what it hides
-        let mut slots = std::mem::take(&mut self.slot_list);
-        slots.clear();
-        let mut hidden = 0;
-        let mut drawn = 0;
-        let mut rounds = 0;
+        let mut drawn = std::mem::take(&mut self.drawn);
+        drawn.clear();
+        let mut report = FrameReport {
+            atoms: self.chunks.len(),
+            chunks: self.chunks.chunks().len(),
+            chunks_outside: outside,
+            ..FrameReport::default()
+        };
+        let seeded = self.culling.occlusion && self.culling.temporal && !self.seed.is_empty();
+        // rounds: the seed first, then the chunks nearest first in batches of growing size, each
+        // tested against the depth read back after the rounds before (re-read once enough new atoms
+        // were drawn since: an older read is still conservative, only less sharp)
         let mut next = 0;
         let mut batch = if self.culling.occlusion { candidates.len().div_ceil(8).max(1) } else { candidates.len() };
-        let mut pending: Vec<(f64, usize, DVec3, f64)> = candidates;
-        while next < pending.len() {
-            let end = (next + batch).min(pending.len());
-            let round_start = slots.len();
-            for &(_, k, _, _) in pending.get(next..end).unwrap_or_default() {
-                if let Some(c) = self.chunks.chunks().get(k) {
-                    slots.extend(c.start as u32..(c.start + c.len) as u32);
-                }
+        let mut tiles: Option<DepthTiles> = None;
+        let mut unread = 0;
+        let mut reads = 0;
+        if seeded {
+            let round = self.collect_seed(frame);
+            report.atoms_seeded = round.points.len() + round.quads.len();
+            unread += self.draw_and_mark(gl, params, frame, &mut drawn, &round, &mut report);
+        }
+        while next < candidates.len() {
+            if self.culling.occlusion
+                && unread > 0
+                && (tiles.is_none() || unread >= REREAD_ATOMS)
+                && reads < OCCLUSION_ROUNDS
+            {
+                let depth = read_depth(gl, g);
+                tiles = Some(DepthTiles::new(&depth, g.width, g.height, OCCLUSION_TILE));
+                unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, Some(g.framebuffer)) };
+                unread = 0;
+                reads += 1;
             }
-            drawn += end - next;
+            let end = if reads >= OCCLUSION_ROUNDS { candidates.len() } else { (next + batch).min(candidates.len()) };
+            let round = self.collect(frame, candidates.get(next..end).unwrap_or_default(), tiles.as_ref());
             next = end;
-            rounds += 1;
-            let count = slots.len() - round_start;
-            if count > 0 {
-                let bytes: &[u8] = bytemuck::cast_slice(slots.get(round_start..).unwrap_or_default());
-                unsafe {
-                    gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.slots));
-                    gl.buffer_sub_data_u8_slice(glow::ARRAY_BUFFER, (round_start * 4) as i32, bytes);
-                    gl.vertex_attrib_pointer_i32(1, 1, glow::UNSIGNED_INT, 4, (round_start * 4) as i32);
-                    gl.bind_buffer(glow::ARRAY_BUFFER, None);
-                    gl.draw_arrays_instanced(glow::TRIANGLE_STRIP, 0, 4, count as i32);
-                }
-                self.pending_bytes += bytes.len() as u64;
+            batch *= 2;
+            unread += self.draw_and_mark(gl, params, frame, &mut drawn, &round, &mut report);
+        }
+        report.atoms_submitted = drawn.len();
+        self.report = report;
+        self.drawn = drawn;
+        unsafe { gl.bind_vertex_array(None) };
+    }
+
+    /// Count, mark and draw one round; returns the atoms it drew.
+    fn draw_and_mark(
+        &mut self,
+        gl: &glow::Context,
+        params: &DrawParams,
+        frame: &FrameSetup,
+        drawn: &mut Vec<DrawnAtom>,
+        round: &RoundAtoms,
+        report: &mut FrameReport,
+    ) -> usize {
+        report.rounds += 1;
+        report.atoms_culled += round.atoms_culled;
+        report.chunks_hidden += round.chunks_hidden;
+        report.atoms_as_points += round.points.len();
+        let whole = round.quads.iter().map(|a| (a, [0u16; 4]));
+        for (a, r) in round.points.iter().zip(round.point_rects.iter().copied()).chain(whole) {
+            let slot = a.slot as usize;
+            if let (Some(m), Some(d)) = (self.marks.get_mut(slot), self.drawn_rects.get_mut(slot)) {
+                *m = self.mark;
+                *d = if r == [0; 4] { WHOLE } else { r.map(u32::from) };
             }
-            if !self.culling.occlusion || next >= pending.len() || rounds >= OCCLUSION_ROUNDS {
-                batch = pending.len();
+        }
+        self.draw_round(gl, params, frame, drawn, round);
+        round.points.len() + round.quads.len()
+    }
+
+    /// Append one round's atoms to the stream (points, then quads) and draw them.
+    fn draw_round(
+        &mut self,
+        gl: &glow::Context,
+        params: &DrawParams,
+        frame: &FrameSetup,
+        drawn: &mut Vec<DrawnAtom>,
+        round: &RoundAtoms,
+    ) {
+        let base = drawn.len();
+        drawn.extend_from_slice(&round.points);
+        drawn.extend_from_slice(&round.quads);
+        let count = drawn.len() - base;
+        if count == 0 {
+            return;
+        }
+        let bytes: &[u8] = bytemuck::cast_slice(drawn.get(base..).unwrap_or_default());
+        unsafe {
+            gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.drawn_tex.buffer));
+            if drawn.len() > self.drawn_capacity {
+                // grow (keeping what earlier rounds wrote: re-send it all)
+                self.drawn_capacity = drawn.len().next_power_of_two().max(1024);
+                gl.buffer_data_size(glow::ARRAY_BUFFER, (self.drawn_capacity * 16) as i32, glow::STREAM_DRAW);
+                gl.buffer_sub_data_u8_slice(glow::ARRAY_BUFFER, 0, bytemuck::cast_slice(drawn.as_slice()));
+            } else {
+                gl.buffer_sub_data_u8_slice(glow::ARRAY_BUFFER, (base * 16) as i32, bytes);
+            }
+            gl.bind_buffer(glow::ARRAY_BUFFER, None);
+        }
+        self.pending_bytes += bytes.len() as u64;
+        // the points' rectangles, at the same positions as the points in the stream
+        let rects: &[u8] = bytemuck::cast_slice(&round.point_rects);
+        if !rects.is_empty() {
+            unsafe {
+                gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.point_rects));
+                if drawn.len() > self.point_rects_capacity {
+                    self.point_rects_capacity = self.drawn_capacity;
+                    gl.buffer_data_size(glow::ARRAY_BUFFER, (self.point_rects_capacity * 8) as i32, glow::STREAM_DRAW);
+                }
+                gl.buffer_sub_data_u8_slice(glow::ARRAY_BUFFER, (base * 8) as i32, rects);
+                gl.bind_buffer(glow::ARRAY_BUFFER, None);
+            }
+            self.pending_bytes += rects.len() as u64;
+        }
+        for (program, vao, start, n, points) in [
+            (self.geometry_points, self.points_vao, base, round.points.len(), true),
+            (self.geometry_quads, self.quads_vao, base + round.points.len(), round.quads.len(), false),
+        ] {
+            if n == 0 {
                 continue;
             }
-            let depth = read_depth(gl, g);
-            let tiles = DepthTiles::new(&depth, g.width, g.height, OCCLUSION_TILE);
-            let before = pending.len();
-            let (done, rest) = pending.split_at(next);
-            let kept: Vec<_> = rest
-                .iter()
-                .copied()
-                .filter(|&(_, _, centre, rho)| match volume.pixel_bounds(centre, rho) {
-                    Some(rect) => !tiles.hides(rect, volume.nearest_depth(centre, rho)),
-                    None => true,
-                })
-                .collect();
-            let mut merged = done.to_vec();
-            merged.extend(kept);
-            pending = merged;
-            hidden += before - pending.len();
-            batch *= 2;
+            self.bind_tables(gl, program, frame, params);
             unsafe {
-                gl.bind_framebuffer(glow::FRAMEBUFFER, Some(g.framebuffer));
-                gl.bind_vertex_array(Some(self.quad_vao));
-            }
-        }
-        if let Some(v) = visibility
-            && !slots.is_empty()
-        {
-            // the true hits of the fragments the prepass did not hide, all slots in one draw
-            self.bind_tables(gl, v.resolve, frame, params);
-            unsafe {
-                gl.bind_vertex_array(Some(self.quad_vao));
-                gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.slots));
-                gl.vertex_attrib_pointer_i32(1, 1, glow::UNSIGNED_INT, 4, 0);
-                gl.bind_buffer(glow::ARRAY_BUFFER, None);
-                let w = gl.get_uniform_location(v.resolve, "ViewportWidth");
-                gl.uniform_1_i32(w.as_ref(), g.width as i32);
-                gl.bind_buffer_base(glow::SHADER_STORAGE_BUFFER, 0, Some(v.buffer));
-                gl.depth_mask(false);
-                let stage = gl.get_uniform_location(v.resolve, "Stage");
-                for k in 0..2 {
-                    gl.uniform_1_i32(stage.as_ref(), k);
-                    gl.draw_arrays_instanced(glow::TRIANGLE_STRIP, 0, 4, slots.len() as i32);
-                    gl.memory_barrier(glow::SHADER_STORAGE_BARRIER_BIT);
+                gl.uniform_1_i32(gl.get_uniform_location(program, "BaseIndex").as_ref(), start as i32);
+                gl.bind_vertex_array(Some(vao));
+                gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.drawn_tex.buffer));
+                gl.vertex_attrib_pointer_f32(0, 3, glow::FLOAT, false, 16, (start * 16) as i32);
+                gl.vertex_attrib_pointer_i32(1, 1, glow::UNSIGNED_INT, 16, (start * 16 + 12) as i32);
+                if points {
+                    gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.point_rects));
+                    gl.vertex_attrib_pointer_i32(2, 4, glow::UNSIGNED_SHORT, 8, (start * 8) as i32);
                 }
-                gl.depth_mask(true);
+                gl.bind_buffer(glow::ARRAY_BUFFER, None);
+                if points {
+                    gl.draw_arrays(glow::POINTS, 0, n as i32);
+                } else {
+                    gl.draw_arrays_instanced(glow::TRIANGLE_STRIP, 0, 4, n as i32);
+                }
             }
         }
+    }
+
+    /// Read the G-buffer's ids back and keep the slots they show as the next frame's seed.
+    fn remember_seen(&mut self, gl: &glow::Context, g: GBuffer) {
+        let mut ids = vec![0u32; g.width as usize * g.height as usize];
         unsafe {
-            gl.color_mask(true, true, true, true);
-            gl.bind_vertex_array(None);
+            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(g.framebuffer));
+            gl.read_buffer(glow::COLOR_ATTACHMENT0);
+            gl.pixel_store_i32(glow::PACK_ALIGNMENT, 4);
+            gl.read_pixels(
+                0,
+                0,
+                g.width as i32,
+                g.height as i32,
+                glow::RED_INTEGER,
+                glow::UNSIGNED_INT,
+                glow::PixelPackData::Slice(Some(bytemuck::cast_slice_mut(&mut ids))),
+            );
+            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, None);
         }
-        self.report = FrameReport {
-            atoms: self.chunks.len(),
-            atoms_submitted: slots.len(),
-            chunks: self.chunks.chunks().len(),
-            chunks_drawn: drawn,
-            chunks_outside: outside,
-            chunks_hidden: hidden,
-            rounds,
-            bytes_uploaded: 0,
-        };
-        self.slot_list = slots;
+        self.mark = self.mark.wrapping_add(1).max(1);
+        self.seed.clear();
+        let mut last = 0;
+        for &id in &ids {
+            if id == 0 || id == last {
+                continue;
+            }
+            last = id;
+            let Some(atom) = self.drawn.get(id as usize - 1) else { continue };
+            if let Some(m) = self.marks.get_mut(atom.slot as usize)
+                && *m != self.mark
+            {
+                *m = self.mark;
+                self.seed.push(atom.slot);
+            }
+        }
     }
 
     fn shade_pass(&self, gl: &glow::Context, params: &DrawParams, frame: &FrameSetup, g: GBuffer, clear: bool) {
@@ -709,35 +973,30 @@ impl DeferredRenderer {
             gl.enable(glow::DEPTH_TEST);
             gl.depth_func(glow::ALWAYS);
             gl.depth_mask(true);
-            let visibility = if self.uses_visibility() { self.visibility } else { None };
-            let program = visibility.map_or(self.shade, |v| v.shade);
+            let program = self.shade;
             self.bind_tables(gl, program, frame, params);
             let loc = |name: &str| gl.get_uniform_location(program, name);
-            if let Some(v) = visibility {
-                gl.bind_buffer_base(glow::SHADER_STORAGE_BUFFER, 0, Some(v.buffer));
-                gl.uniform_1_i32(loc("ResetVisibility").as_ref(), i32::from(clear && !self.keep_buffers));
-            }
             gl.active_texture(glow::TEXTURE0 + UNIT_IDS);
             gl.bind_texture(glow::TEXTURE_2D, Some(g.ids));
-            gl.uniform_1_i32(loc("SlotIds").as_ref(), UNIT_IDS as i32);
+            gl.uniform_1_i32(loc("Ids").as_ref(), UNIT_IDS as i32);
             gl.active_texture(glow::TEXTURE0 + UNIT_DEPTH);
             gl.bind_texture(glow::TEXTURE_2D, Some(g.depth));
             gl.uniform_1_i32(loc("Depth").as_ref(), UNIT_DEPTH as i32);
             gl.bind_vertex_array(Some(self.empty_vao));
             gl.draw_arrays(glow::TRIANGLES, 0, 3);
             gl.bind_vertex_array(None);
-            gl.bind_buffer_base(glow::SHADER_STORAGE_BUFFER, 0, None);
             for unit in [UNIT_IDS, UNIT_DEPTH] {
                 gl.active_texture(glow::TEXTURE0 + unit);
                 gl.bind_texture(glow::TEXTURE_2D, None);
             }
-            for unit in [UNIT_CHUNK_EYE, UNIT_OFFSETS, UNIT_CHUNK_OF, UNIT_COLORS, UNIT_ORDER, UNIT_RADII] {
+            for unit in [UNIT_DRAWN, UNIT_COLORS, UNIT_ORDER, UNIT_RADII] {
                 gl.active_texture(glow::TEXTURE0 + unit);
                 gl.bind_texture(glow::TEXTURE_BUFFER, None);
             }
             gl.active_texture(glow::TEXTURE0);
             gl.use_program(None);
             gl.depth_func(glow::LESS);
+            gl.disable(glow::PROGRAM_POINT_SIZE);
             self.clip_control_set(false);
         }
     }
@@ -749,27 +1008,20 @@ impl DeferredRenderer {
     /// Release every GL object. Call with the context current; the renderer is unusable after.
     pub fn destroy(self, gl: &glow::Context) {
         unsafe {
-            gl.delete_program(self.geometry);
-            gl.delete_program(self.shade);
-            gl.delete_vertex_array(self.quad_vao);
-            gl.delete_vertex_array(self.empty_vao);
-            gl.delete_buffer(self.quad_corners);
-            gl.delete_buffer(self.slots);
-            for t in [self.chunk_eye, self.offsets, self.chunk_of, self.colors_tex, self.order, self.radii_tex] {
+            for p in [self.geometry_points, self.geometry_quads, self.shade] {
+                gl.delete_program(p);
+            }
+            for v in [self.points_vao, self.quads_vao, self.empty_vao] {
+                gl.delete_vertex_array(v);
+            }
+            gl.delete_buffer(self.point_rects);
+            for t in [self.drawn_tex, self.colors_tex, self.order, self.radii_tex] {
                 gl.delete_buffer(t.buffer);
                 gl.delete_texture(t.texture);
             }
         }
         if let Some(g) = self.gbuffer {
             delete_gbuffer(gl, g);
-        }
-        if let Some(v) = self.visibility {
-            unsafe {
-                for p in [v.prepass, v.resolve, v.shade] {
-                    gl.delete_program(p);
-                }
-                gl.delete_buffer(v.buffer);
-            }
         }
     }
 }
@@ -780,6 +1032,77 @@ struct FrameSetup {
     volume: ViewVolume,
     projection: [f32; 16],
     rotation: DMat3,
+}
+
+/// Whether pixel rectangle `outer` holds `inner`.
+fn contains(outer: &[u32; 4], inner: &[u32; 4]) -> bool {
+    outer[0] <= inner[0] && inner[1] <= outer[1] && outer[2] <= inner[2] && inner[3] <= outer[3]
+}
+
+/// An atom's centre in eye space, in f64: its chunk's origin in eye space plus its rotated f32 offset.
+/// Every path computes it this way, so an atom is drawn at the same f32 centre whichever round draws
+/// it.
+fn eye_centre(origin_eye: DVec3, rotation: &DMat3, offset: &[f32; 3]) -> DVec3 {
+    origin_eye + *rotation * DVec3::new(f64::from(offset[0]), f64::from(offset[1]), f64::from(offset[2]))
+}
+
+/// Where an atom lands on screen, and whether it may be a point.
+#[derive(Debug, Clone, Copy)]
+struct Footprint {
+    /// Pixel rectangle `[x0, x1) × [y0, y1)`, clamped to the viewport, one pixel of margin.
+    rect: [u32; 4],
+    /// Small and on screen: one `GL_POINTS` vertex can cover it.
+    point: bool,
+}
+
+/// Computes [`Footprint`]s for one view.
+#[derive(Debug, Clone, Copy)]
+struct Classifier {
+    volume: ViewVolume,
+    /// Widest rectangle drawn as a point, pixels (0: no points).
+    point_max: f64,
+}
+
+impl Classifier {
+    /// Whether a point may cover the pixel rectangle (it lies in the viewport, so the point's
+    /// centre does too).
+    fn fits_point(&self, rect: [u32; 4]) -> bool {
+        let [x0, x1, y0, y1] = rect;
+        f64::from((x1 - x0).max(y1 - y0)) <= self.point_max && x0 < x1 && y0 < y1
+    }
+
+    /// The exact screen rectangle of the eye-space sphere (`centre`, `r`): per axis, the planes
+    /// through the eye tangent to it have slopes `(c·z ± r·√(c² + z² − r²)) / (z² − r²)` (z the
+    /// distance in front of the eye). `None` when the sphere reaches within `2 × near` of the eye
+    /// (no rectangle worth having; such an atom is a quad and is never culled by depth).
+    fn footprint(&self, centre: DVec3, r: f64) -> Option<Footprint> {
+        let v = &self.volume;
+        let z = -centre.z;
+        if z - r <= 2.0 * v.near {
+            return None;
+        }
+        let denom = z * z - r * r;
+        let axis = |c: f64, tan: f64, size: f64| {
+            let half = r * (c * c + denom).sqrt() / denom;
+            let mid = c * z / denom;
+            let px = |t: f64| (t / tan * 0.5 + 0.5) * size;
+            (px(mid - half), px(mid + half))
+        };
+        let (w, h) = (f64::from(v.width), f64::from(v.height));
+        let (x0, x1) = axis(centre.x, v.tan_x, w);
+        let (y0, y1) = axis(centre.y, v.tan_y, h);
+        let (mx, my) = ((x0 + x1) * 0.5, (y0 + y1) * 0.5);
+        let point =
+            (x1 - x0).max(y1 - y0) <= self.point_max && mx >= 1.0 && mx <= w - 1.0 && my >= 1.0 && my <= h - 1.0;
+        let lo_x = (x0.floor() - 1.0).max(0.0);
+        let hi_x = (x1.ceil() + 1.0).min(w);
+        let lo_y = (y0.floor() - 1.0).max(0.0);
+        let hi_y = (y1.ceil() + 1.0).min(h);
+        if !(lo_x < hi_x && lo_y < hi_y) {
+            return Some(Footprint { rect: [0, 0, 0, 0], point: false });
+        }
+        Some(Footprint { rect: [lo_x as u32, hi_x as u32, lo_y as u32, hi_y as u32], point })
+    }
 }
 
 fn upload(gl: &glow::Context, buffer: glow::Buffer, bytes: &[u8]) {
@@ -865,41 +1188,6 @@ fn build_with(
         ..source.clone()
     };
     build_program(gl, header, &with)
-}
-
-/// The visibility path's programs and buffer, where the context has GLSL 4.50.
-fn make_visibility(gl: &glow::Context, header: GlslHeader) -> Option<VisibilityPath> {
-    if header != GlslHeader::Core450 {
-        log::info!("deferred: no GLSL 4.50: the geometry pass writes gl_FragDepth");
-        return None;
-    }
-    let mut made: Vec<glow::Program> = Vec::new();
-    let built = (|| -> Result<VisibilityPath, String> {
-        for (source, defines) in [
-            (geometry_source(), "#define PREPASS 1\n"),
-            (geometry_source(), "#define VISIBILITY 1\n"),
-            (shade_source(), "#define VISIBILITY 1\n"),
-        ] {
-            made.push(build_with(gl, header, &source, defines)?);
-        }
-        let buffer = unsafe { gl.create_buffer()? };
-        match made.as_slice() {
-            &[prepass, resolve, shade] => Ok(VisibilityPath { prepass, resolve, shade, buffer, pixels: 0 }),
-            _ => Err("visibility programs".into()),
-        }
-    })();
-    if built.is_err() {
-        for p in made {
-            unsafe { gl.delete_program(p) };
-        }
-    }
-    match built {
-        Ok(v) => Some(v),
-        Err(e) => {
-            log::warn!("deferred: the visibility path does not build, using gl_FragDepth: {e}");
-            None
-        }
-    }
 }
 
 /// The geometry pass's shader files, built into the binary.

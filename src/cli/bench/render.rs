@@ -351,6 +351,10 @@ pub struct PipelineRow {
 enum Pipeline {
     Forward,
     Deferred(Culling),
+    /// Everything on, but every atom a quad (no points).
+    QuadsOnly,
+    /// Everything on, the camera orbiting 1° per frame (the seed is always one frame old).
+    Orbiting,
     Playing(Culling),
     Floor,
 }
@@ -359,8 +363,10 @@ impl Pipeline {
     fn label(self) -> String {
         match self {
             Pipeline::Forward => "best forward".into(),
-            Pipeline::Deferred(c) if c == Culling::ALL => "final: deferred+frustum+occlusion".into(),
+            Pipeline::Deferred(c) if c == Culling::ALL => "final: deferred, all culling, points".into(),
             Pipeline::Deferred(c) => format!("deferred, culling {}", c.name()),
+            Pipeline::QuadsOnly => "final but quads only".into(),
+            Pipeline::Orbiting => "final, orbiting 1°/frame".into(),
             Pipeline::Playing(_) => "final, trajectory playing".into(),
             Pipeline::Floor => "FLOOR: shading pass alone".into(),
         }
@@ -377,9 +383,12 @@ pub fn pipelines(
     let list = [
         Pipeline::Forward,
         Pipeline::Deferred(Culling::NONE),
-        Pipeline::Deferred(Culling { frustum: true, occlusion: false, front_to_back: false }),
-        Pipeline::Deferred(Culling { frustum: true, occlusion: false, front_to_back: true }),
+        Pipeline::Deferred(Culling { frustum: true, ..Culling::NONE }),
+        Pipeline::Deferred(Culling { frustum: true, front_to_back: true, ..Culling::NONE }),
+        Pipeline::Deferred(Culling { temporal: false, ..Culling::ALL }),
+        Pipeline::QuadsOnly,
         Pipeline::Deferred(Culling::ALL),
+        Pipeline::Orbiting,
         Pipeline::Playing(Culling::ALL),
         Pipeline::Floor,
     ];
@@ -440,7 +449,9 @@ fn measure_pipelines(
         for &p in list {
             match p {
                 Pipeline::Forward => forward.set_positions(gl, &first.positions),
-                Pipeline::Deferred(_) => fast.set_positions(gl, &first.positions),
+                Pipeline::Deferred(_) | Pipeline::QuadsOnly | Pipeline::Orbiting => {
+                    fast.set_positions(gl, &first.positions)
+                }
                 Pipeline::Floor => {
                     fast.set_culling(Culling::ALL);
                     fast.set_positions(gl, &first.positions);
@@ -459,6 +470,21 @@ fn measure_pipelines(
                     Pipeline::Deferred(c) => {
                         fast.set_culling(c);
                         fast.draw(gl, &params).map_err(anyhow::Error::msg)?;
+                        Ok((fast.report().atoms_submitted, fast.report().bytes_uploaded))
+                    }
+                    Pipeline::QuadsOnly => {
+                        fast.set_culling(Culling::ALL);
+                        fast.set_points(false);
+                        let drawn = fast.draw(gl, &params).map_err(anyhow::Error::msg);
+                        fast.set_points(true);
+                        drawn?;
+                        Ok((fast.report().atoms_submitted, fast.report().bytes_uploaded))
+                    }
+                    Pipeline::Orbiting => {
+                        fast.set_culling(Culling::ALL);
+                        let mut orbiting = params;
+                        orbiting.camera.orbit((i as f64).to_radians(), 0.0);
+                        fast.draw(gl, &orbiting).map_err(anyhow::Error::msg)?;
                         Ok((fast.report().atoms_submitted, fast.report().bytes_uploaded))
                     }
                     Pipeline::Playing(c) => {

@@ -273,3 +273,43 @@ fn best_renderer_fast_path_draws_the_deferred_image() {
     r.destroy(gl);
     h.destroy();
 }
+
+#[test]
+fn an_orbiting_camera_with_the_seed_gives_the_unculled_image_every_frame() {
+    // the seed is the last frame's visible atoms; as the view turns it goes stale, and the per-atom
+    // tests must still draw whatever it misses
+    let b = generate::random_box(40_000, 0.1, 11);
+    let frame = b.frame(0);
+    let colors = element_colors(&b.topology);
+    let h = headless();
+    let gl = h.gl();
+    let mut culled = DeferredRenderer::new(gl, h.clip_control(), Culling::ALL).unwrap();
+    let mut plain = DeferredRenderer::new(gl, h.clip_control(), Culling::NONE).unwrap();
+    for r in [&mut culled, &mut plain] {
+        r.set_colors(&colors);
+        r.set_positions(gl, &frame.positions);
+    }
+    let mut cam = fitted(&frame.positions);
+    cam.zoom_toward(cam.target, 0.6);
+    let mut seeded = 0;
+    for k in 0..6 {
+        cam.orbit(4f64.to_radians(), 1f64.to_radians());
+        let params = DrawParams::new(cam, W, H, ShaderVersion::V4);
+        h.bind();
+        culled.draw(gl, &params).unwrap();
+        let a = Image { rgba: h.read_rgba(), ids: h.read_ids() };
+        plain.draw(gl, &params).unwrap();
+        let c = Image { rgba: h.read_rgba(), ids: h.read_ids() };
+        assert_eq!(differing(&a, &c), (0, 0), "frame {k}: {:?}", culled.report());
+        let report = culled.report();
+        if k > 0 {
+            assert!(report.atoms_seeded > 0, "frame {k}: the seed is used: {report:?}");
+            assert!(report.atoms_submitted < frame.positions.len() / 2, "frame {k}: {report:?}");
+        }
+        seeded += report.atoms_seeded;
+    }
+    assert!(seeded > 0);
+    culled.destroy(gl);
+    plain.destroy(gl);
+    h.destroy();
+}

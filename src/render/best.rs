@@ -403,8 +403,9 @@ impl BestRenderer {
     }
 
     /// One frame's positions in f64 Å (file order): far from the origin these keep what f32 loses.
-    /// Re-chunks when needed (then colours, radii and indices are uploaded again, permuted), and
-    /// uploads the f32 offsets: 12 bytes per atom.
+    /// Re-chunks when needed (then colours, radii and indices are uploaded again, permuted). The
+    /// forward pass uploads the f32 offsets (12 bytes per atom); the fast path uploads nothing here
+    /// (its draw sends the atoms it draws).
     pub fn set_positions_f64(&mut self, gl: &glow::Context, positions: &[DVec3]) {
         self.take_positions(gl, positions);
     }

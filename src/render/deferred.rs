@@ -223,7 +223,6 @@ pub struct DeferredRenderer {
     geometry_points: glow::Program,
     geometry_quads: glow::Program,
     shade: glow::Program,
-    keep_buffers: bool,
     use_points: bool,
     point_max: f64,
     gbuffer: Option<GBuffer>,
@@ -331,7 +330,6 @@ impl DeferredRenderer {
                 geometry_points: *geometry_points,
                 geometry_quads: *geometry_quads,
                 shade: *shade,
-                keep_buffers: false,
                 use_points: true,
                 point_max,
                 gbuffer: None,
@@ -374,12 +372,6 @@ impl DeferredRenderer {
     /// Forget the atoms the last frame showed, so that the next draw starts cold (benchmarks).
     pub fn forget_seed(&mut self) {
         self.seed.clear();
-    }
-
-    /// Keep the G-buffer of the last draw intact for [`shade_only`](DeferredRenderer::shade_only)
-    /// (benchmarks).
-    pub fn set_keep_buffers(&mut self, keep: bool) {
-        self.keep_buffers = keep;
     }
 
     /// Largest number of atoms per chunk (default [`FAST_CHUNK_ATOMS`]); re-chunks at the next

@@ -1060,7 +1060,7 @@ impl Classifier {
     /// centre does too).
     fn fits_point(&self, rect: [u32; 4]) -> bool {
         let [x0, x1, y0, y1] = rect;
-        f64::from((x1 - x0).max(y1 - y0)) <= self.point_max && x0 < x1 && y0 < y1
+        x0 < x1 && y0 < y1 && f64::from((x1 - x0).max(y1 - y0)) <= self.point_max
     }
 
     /// The exact screen rectangle of the eye-space sphere (`centre`, `r`): per axis, the planes

@@ -69,39 +69,49 @@ impl ViewVolume {
             && side(self.tan_y, -center.y)
     }
 
-    /// The pixel rectangle `[x0, x1) × [y0, y1)` (GL window coordinates, y up) that holds every pixel
-    /// centre the eye-space sphere can cover, clamped to the viewport, with one pixel of margin; `None`
-    /// when the sphere reaches within `2 × near` of the eye (no bound worth having) or falls outside.
-    pub fn pixel_bounds(&self, center: DVec3, radius: f64) -> Option<[u32; 4]> {
-        let z_near = -(center.z + radius);
-        let z_far = -(center.z - radius);
-        if z_near <= 2.0 * self.near {
+    /// The exact screen rectangle of the eye-space sphere, in pixels (GL window coordinates, y up,
+    /// not clamped to the viewport): `[x0, x1, y0, y1]`. Per axis, the planes through the eye tangent
+    /// to the sphere have slopes `(c·z ± r·√(c² + z² − r²)) / (z² − r²)`, z the centre's distance in
+    /// front of the eye. `None` when the sphere reaches within `2 × near` of the eye (no rectangle
+    /// worth having).
+    pub fn screen_extent(&self, center: DVec3, radius: f64) -> Option<[f64; 4]> {
+        let z = -center.z;
+        if z - radius <= 2.0 * self.near {
             return None;
         }
-        let (mut lo_x, mut hi_x, mut lo_y, mut hi_y) =
-            (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-        for z in [z_near, z_far] {
-            for x in [center.x - radius, center.x + radius] {
-                let v = x / (z * self.tan_x);
-                lo_x = lo_x.min(v);
-                hi_x = hi_x.max(v);
-            }
-            for y in [center.y - radius, center.y + radius] {
-                let v = y / (z * self.tan_y);
-                lo_y = lo_y.min(v);
-                hi_y = hi_y.max(v);
-            }
-        }
+        let denom = z * z - radius * radius;
+        let axis = |c: f64, tan: f64, size: f64| {
+            let half = radius * (c * c + denom).sqrt() / denom;
+            let mid = c * z / denom;
+            let px = |t: f64| (t / tan * 0.5 + 0.5) * size;
+            (px(mid - half), px(mid + half))
+        };
+        let (x0, x1) = axis(center.x, self.tan_x, f64::from(self.width));
+        let (y0, y1) = axis(center.y, self.tan_y, f64::from(self.height));
+        Some([x0, x1, y0, y1])
+    }
+
+    /// The pixel rectangle `[x0, x1) × [y0, y1)` that holds every pixel centre of a
+    /// [`screen_extent`](ViewVolume::screen_extent), with one pixel of margin, clamped to the
+    /// viewport; `None` when it falls outside.
+    pub fn clamp_extent(&self, extent: [f64; 4]) -> Option<[u32; 4]> {
+        let [x0, x1, y0, y1] = extent;
         let (w, h) = (f64::from(self.width), f64::from(self.height));
-        let px = |ndc: f64, size: f64| (ndc * 0.5 + 0.5) * size;
-        let x0 = (px(lo_x, w).floor() - 1.0).max(0.0);
-        let x1 = (px(hi_x, w).ceil() + 1.0).min(w);
-        let y0 = (px(lo_y, h).floor() - 1.0).max(0.0);
-        let y1 = (px(hi_y, h).ceil() + 1.0).min(h);
+        let x0 = (x0.floor() - 1.0).max(0.0);
+        let x1 = (x1.ceil() + 1.0).min(w);
+        let y0 = (y0.floor() - 1.0).max(0.0);
+        let y1 = (y1.ceil() + 1.0).min(h);
         if !(x0 < x1 && y0 < y1) {
             return None;
         }
         Some([x0 as u32, x1 as u32, y0 as u32, y1 as u32])
+    }
+
+    /// The pixel rectangle `[x0, x1) × [y0, y1)` (GL window coordinates, y up) that holds every pixel
+    /// centre the eye-space sphere can cover, clamped to the viewport, with one pixel of margin; `None`
+    /// when the sphere reaches within `2 × near` of the eye (no bound worth having) or falls outside.
+    pub fn pixel_bounds(&self, center: DVec3, radius: f64) -> Option<[u32; 4]> {
+        self.clamp_extent(self.screen_extent(center, radius)?)
     }
 
     /// The largest reversed-Z depth any point of the eye-space sphere can have (its nearest point),

@@ -248,6 +248,9 @@ pub struct DeferredRenderer {
     /// Per slot: the mark of the last frame that drew it (or saw it, for the seed).
     marks: Vec<u32>,
     mark: u32,
+    /// Read-back buffers, kept between frames (a screen of depth or ids each).
+    depth_readback: Vec<f32>,
+    ids_readback: Vec<u32>,
 }
 
 impl DeferredRenderer {
@@ -349,6 +352,8 @@ impl DeferredRenderer {
                 drawn_rects: Vec::new(),
                 marks: Vec::new(),
                 mark: 0,
+                depth_readback: Vec::new(),
+                ids_readback: Vec::new(),
             })
         }
     }
@@ -631,16 +636,33 @@ impl DeferredRenderer {
         }
     }
 
+    /// Radius of the atom at `slot`, Å.
+    fn radius_of(&self, slot: usize) -> f64 {
+        match &self.radii {
+            Radii::Uniform(r) => f64::from(*r),
+            Radii::PerAtom(_) => f64::from(self.slot_radii.get(slot).copied().unwrap_or(0.0)),
+        }
+    }
+
+    fn classifier(&self, frame: &FrameSetup) -> Classifier {
+        Classifier { volume: frame.volume, point_max: if self.use_points { self.point_max } else { 0.0 } }
+    }
+
+    /// A fresh mark for `marks` (a wrap clears them all).
+    fn next_mark(&mut self) {
+        self.mark = self.mark.wrapping_add(1);
+        if self.mark == 0 {
+            self.marks.fill(0);
+            self.mark = 1;
+        }
+    }
+
     /// The atoms of `chunks` (eye-space bounding spheres) that could still show, sorted into points
     /// and quads: atoms already drawn this frame are skipped; with `tiles`, chunks and then atoms
     /// hidden behind them are dropped; with the frustum test on, atoms outside the view are dropped.
     fn collect(&self, frame: &FrameSetup, chunks: &[Candidate], tiles: Option<&DepthTiles>) -> RoundAtoms {
         let volume = &frame.volume;
-        let uniform_radius = match &self.radii {
-            Radii::Uniform(r) => Some(f64::from(*r)),
-            Radii::PerAtom(_) => None,
-        };
-        let classifier = Classifier { volume: *volume, point_max: if self.use_points { self.point_max } else { 0.0 } };
+        let classifier = self.classifier(frame);
         let mark = self.mark;
         let per_block = |block: &[Candidate]| -> RoundAtoms {
             let mut out = RoundAtoms::default();
@@ -662,8 +684,7 @@ impl DeferredRenderer {
                     if drawn_over == Some(&WHOLE) {
                         continue;
                     }
-                    let r =
-                        uniform_radius.unwrap_or_else(|| f64::from(self.slot_radii.get(slot).copied().unwrap_or(0.0)));
+                    let r = self.radius_of(slot);
                     let centre = eye_centre(origin, &frame.rotation, o);
                     if self.culling.frustum && !volume.sphere_visible(centre, r) {
                         out.atoms_culled += 1;
@@ -707,12 +728,8 @@ impl DeferredRenderer {
     /// The seed: the atoms the last frame showed, at this frame's positions, as one round.
     fn collect_seed(&self, frame: &FrameSetup) -> RoundAtoms {
         let volume = &frame.volume;
-        let classifier = Classifier { volume: *volume, point_max: if self.use_points { self.point_max } else { 0.0 } };
+        let classifier = self.classifier(frame);
         let mut out = RoundAtoms::default();
-        let uniform_radius = match &self.radii {
-            Radii::Uniform(r) => Some(f64::from(*r)),
-            Radii::PerAtom(_) => None,
-        };
         let chunks = self.chunks.chunks();
         for &slot in &self.seed {
             let k = slot as usize;
@@ -722,8 +739,7 @@ impl DeferredRenderer {
                 continue;
             };
             let centre = eye_centre(volume.to_eye(chunk.origin), &frame.rotation, o);
-            let r =
-                uniform_radius.unwrap_or_else(|| f64::from(self.slot_radii.get(slot as usize).copied().unwrap_or(0.0)));
+            let r = self.radius_of(k);
             if !volume.sphere_visible(centre, r) {
                 continue;
             }
@@ -766,11 +782,7 @@ impl DeferredRenderer {
             gl.disable(glow::CULL_FACE);
             gl.enable(glow::PROGRAM_POINT_SIZE);
         }
-        self.mark = self.mark.wrapping_add(1);
-        if self.mark == 0 {
-            self.marks.fill(0);
-            self.mark = 1;
-        }
+        self.next_mark();
         let mut drawn = std::mem::take(&mut self.drawn);
         drawn.clear();
         let mut report = FrameReport {
@@ -791,7 +803,7 @@ impl DeferredRenderer {
         if seeded {
             let round = self.collect_seed(frame);
             report.atoms_seeded = round.points.len() + round.quads.len();
-            unread += self.draw_and_mark(gl, params, frame, &mut drawn, &round, &mut report);
+            unread += self.draw_round(gl, params, frame, &mut drawn, &round, &mut report);
         }
         while next < candidates.len() {
             if self.culling.occlusion
@@ -799,8 +811,8 @@ impl DeferredRenderer {
                 && (tiles.is_none() || unread >= REREAD_ATOMS)
                 && reads < OCCLUSION_ROUNDS
             {
-                let depth = read_depth(gl, g);
-                tiles = Some(DepthTiles::new(&depth, g.width, g.height, OCCLUSION_TILE));
+                read_depth(gl, g, &mut self.depth_readback);
+                tiles = Some(DepthTiles::new(&self.depth_readback, g.width, g.height, OCCLUSION_TILE));
                 unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, Some(g.framebuffer)) };
                 unread = 0;
                 reads += 1;
@@ -809,7 +821,7 @@ impl DeferredRenderer {
             let round = self.collect(frame, candidates.get(next..end).unwrap_or_default(), tiles.as_ref());
             next = end;
             batch *= 2;
-            unread += self.draw_and_mark(gl, params, frame, &mut drawn, &round, &mut report);
+            unread += self.draw_round(gl, params, frame, &mut drawn, &round, &mut report);
         }
         report.atoms_submitted = drawn.len();
         self.report = report;
@@ -817,8 +829,9 @@ impl DeferredRenderer {
         unsafe { gl.bind_vertex_array(None) };
     }
 
-    /// Count, mark and draw one round; returns the atoms it drew.
-    fn draw_and_mark(
+    /// Count one round in the report, mark its atoms as drawn (and over which rectangle), append
+    /// them to the stream (points, then quads) and draw them; returns how many it drew.
+    fn draw_round(
         &mut self,
         gl: &glow::Context,
         params: &DrawParams,
@@ -839,25 +852,12 @@ impl DeferredRenderer {
                 *d = if r == [0; 4] { WHOLE } else { r.map(u32::from) };
             }
         }
-        self.draw_round(gl, params, frame, drawn, round);
-        round.points.len() + round.quads.len()
-    }
-
-    /// Append one round's atoms to the stream (points, then quads) and draw them.
-    fn draw_round(
-        &mut self,
-        gl: &glow::Context,
-        params: &DrawParams,
-        frame: &FrameSetup,
-        drawn: &mut Vec<DrawnAtom>,
-        round: &RoundAtoms,
-    ) {
         let base = drawn.len();
         drawn.extend_from_slice(&round.points);
         drawn.extend_from_slice(&round.quads);
         let count = drawn.len() - base;
         if count == 0 {
-            return;
+            return 0;
         }
         let bytes: &[u8] = bytemuck::cast_slice(drawn.get(base..).unwrap_or_default());
         unsafe {
@@ -913,11 +913,13 @@ impl DeferredRenderer {
                 }
             }
         }
+        count
     }
 
     /// Read the G-buffer's ids back and keep the slots they show as the next frame's seed.
     fn remember_seen(&mut self, gl: &glow::Context, g: GBuffer) {
-        let mut ids = vec![0u32; g.width as usize * g.height as usize];
+        let mut ids = std::mem::take(&mut self.ids_readback);
+        ids.resize(g.width as usize * g.height as usize, 0);
         unsafe {
             gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(g.framebuffer));
             gl.read_buffer(glow::COLOR_ATTACHMENT0);
@@ -929,11 +931,11 @@ impl DeferredRenderer {
                 g.height as i32,
                 glow::RED_INTEGER,
                 glow::UNSIGNED_INT,
-                glow::PixelPackData::Slice(Some(bytemuck::cast_slice_mut(&mut ids))),
+                glow::PixelPackData::Slice(Some(bytemuck::cast_slice_mut(ids.as_mut_slice()))),
             );
             gl.bind_framebuffer(glow::READ_FRAMEBUFFER, None);
         }
-        self.mark = self.mark.wrapping_add(1).max(1);
+        self.next_mark();
         self.seed.clear();
         let mut last = 0;
         for &id in &ids {
@@ -949,6 +951,7 @@ impl DeferredRenderer {
                 self.seed.push(atom.slot);
             }
         }
+        self.ids_readback = ids;
     }
 
     fn shade_pass(&self, gl: &glow::Context, params: &DrawParams, frame: &FrameSetup, g: GBuffer, clear: bool) {
@@ -1063,37 +1066,20 @@ impl Classifier {
         x0 < x1 && y0 < y1 && f64::from((x1 - x0).max(y1 - y0)) <= self.point_max
     }
 
-    /// The exact screen rectangle of the eye-space sphere (`centre`, `r`): per axis, the planes
-    /// through the eye tangent to it have slopes `(c·z ± r·√(c² + z² − r²)) / (z² − r²)` (z the
-    /// distance in front of the eye). `None` when the sphere reaches within `2 × near` of the eye
-    /// (no rectangle worth having; such an atom is a quad and is never culled by depth).
+    /// Where the eye-space sphere (`centre`, `r`) lands ([`ViewVolume::screen_extent`]), and whether
+    /// it may be a point. `None` near the eye (such an atom is a quad and is never culled by depth).
     fn footprint(&self, centre: DVec3, r: f64) -> Option<Footprint> {
         let v = &self.volume;
-        let z = -centre.z;
-        if z - r <= 2.0 * v.near {
-            return None;
-        }
-        let denom = z * z - r * r;
-        let axis = |c: f64, tan: f64, size: f64| {
-            let half = r * (c * c + denom).sqrt() / denom;
-            let mid = c * z / denom;
-            let px = |t: f64| (t / tan * 0.5 + 0.5) * size;
-            (px(mid - half), px(mid + half))
-        };
+        let extent = v.screen_extent(centre, r)?;
+        let [x0, x1, y0, y1] = extent;
         let (w, h) = (f64::from(v.width), f64::from(v.height));
-        let (x0, x1) = axis(centre.x, v.tan_x, w);
-        let (y0, y1) = axis(centre.y, v.tan_y, h);
         let (mx, my) = ((x0 + x1) * 0.5, (y0 + y1) * 0.5);
         let point =
             (x1 - x0).max(y1 - y0) <= self.point_max && mx >= 1.0 && mx <= w - 1.0 && my >= 1.0 && my <= h - 1.0;
-        let lo_x = (x0.floor() - 1.0).max(0.0);
-        let hi_x = (x1.ceil() + 1.0).min(w);
-        let lo_y = (y0.floor() - 1.0).max(0.0);
-        let hi_y = (y1.ceil() + 1.0).min(h);
-        if !(lo_x < hi_x && lo_y < hi_y) {
-            return Some(Footprint { rect: [0, 0, 0, 0], point: false });
-        }
-        Some(Footprint { rect: [lo_x as u32, hi_x as u32, lo_y as u32, hi_y as u32], point })
+        Some(match v.clamp_extent(extent) {
+            Some(rect) => Footprint { rect, point },
+            None => Footprint { rect: [0; 4], point: false },
+        })
     }
 }
 
@@ -1109,8 +1095,9 @@ fn upload(gl: &glow::Context, buffer: glow::Buffer, bytes: &[u8]) {
     }
 }
 
-fn read_depth(gl: &glow::Context, g: GBuffer) -> Vec<f32> {
-    let mut raw = vec![0f32; g.width as usize * g.height as usize];
+/// Read the G-buffer's depth into `raw` (resized to the screen).
+fn read_depth(gl: &glow::Context, g: GBuffer, raw: &mut Vec<f32>) {
+    raw.resize(g.width as usize * g.height as usize, 0.0);
     unsafe {
         gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(g.framebuffer));
         gl.pixel_store_i32(glow::PACK_ALIGNMENT, 4);
@@ -1121,10 +1108,9 @@ fn read_depth(gl: &glow::Context, g: GBuffer) -> Vec<f32> {
             g.height as i32,
             glow::DEPTH_COMPONENT,
             glow::FLOAT,
-            glow::PixelPackData::Slice(Some(bytemuck::cast_slice_mut(&mut raw))),
+            glow::PixelPackData::Slice(Some(bytemuck::cast_slice_mut(raw.as_mut_slice()))),
         );
     }
-    raw
 }
 
 fn delete_gbuffer(gl: &glow::Context, g: GBuffer) {

@@ -91,6 +91,23 @@ impl ViewVolume {
         Some([x0, x1, y0, y1])
     }
 
+    /// The pixels `[x0, x1) × [y0, y1)` whose centres lie within `margin` pixels of a
+    /// [`screen_extent`](ViewVolume::screen_extent), clamped to the viewport; empty (`x0 == x1` or
+    /// `y0 == y1`) when no pixel centre does. Rasterization samples pixel centres, so nothing of the
+    /// sphere is drawn outside it.
+    pub fn pixel_centres(&self, extent: [f64; 4], margin: f64) -> [u32; 4] {
+        let [x0, x1, y0, y1] = extent;
+        // pixel i has its centre at i + 0.5
+        let first = |lo: f64, size: u32| (lo - 0.5 - margin).ceil().clamp(0.0, f64::from(size));
+        let end = |hi: f64, size: u32| ((hi - 0.5 + margin).floor() + 1.0).clamp(0.0, f64::from(size));
+        let (a, b) = (first(x0, self.width), end(x1, self.width));
+        let (c, d) = (first(y0, self.height), end(y1, self.height));
+        if !(a < b && c < d) {
+            return [0; 4];
+        }
+        [a as u32, b as u32, c as u32, d as u32]
+    }
+
     /// The pixel rectangle `[x0, x1) × [y0, y1)` that holds every pixel centre of a
     /// [`screen_extent`](ViewVolume::screen_extent), with one pixel of margin, clamped to the
     /// viewport; `None` when it falls outside.
@@ -114,6 +131,39 @@ impl ViewVolume {
         self.clamp_extent(self.screen_extent(center, radius)?)
     }
 
+    /// For the world-axis box `half_extent` (Å) around the eye-space point `center`, grown by `pad`
+    /// on every side: the pixel rectangle that holds every pixel centre it can cover (as
+    /// [`clamp_extent`](ViewVolume::clamp_extent)) and the largest reversed-Z depth any point of it
+    /// can have. `None` when the box reaches within `2 × near` of the eye or falls outside the
+    /// viewport. The box is bounded by its eye-space bounding box, so this is conservative.
+    pub fn box_bounds(&self, center: DVec3, half_extent: DVec3, pad: f64) -> Option<([u32; 4], f64)> {
+        let r = self.rotation;
+        let abs = |v: DVec3| v.abs().dot(half_extent) + pad;
+        // rows of the rotation: how far the box reaches along each eye axis
+        let e = DVec3::new(abs(r.row(0)), abs(r.row(1)), abs(r.row(2)));
+        let d_near = -(center.z + e.z);
+        let d_far = -(center.z - e.z);
+        if d_near <= 2.0 * self.near {
+            return None;
+        }
+        // x / d over the box: smallest and largest tangent per axis
+        let range = |lo: f64, hi: f64| {
+            let a = if lo >= 0.0 { lo / d_far } else { lo / d_near };
+            let b = if hi >= 0.0 { hi / d_near } else { hi / d_far };
+            (a, b)
+        };
+        let (tx0, tx1) = range(center.x - e.x, center.x + e.x);
+        let (ty0, ty1) = range(center.y - e.y, center.y + e.y);
+        let px = |t: f64, tan: f64, size: u32| (t / tan * 0.5 + 0.5) * f64::from(size);
+        let rect = self.clamp_extent([
+            px(tx0, self.tan_x, self.width),
+            px(tx1, self.tan_x, self.width),
+            px(ty0, self.tan_y, self.height),
+            px(ty1, self.tan_y, self.height),
+        ])?;
+        Some((rect, self.near / d_near * (1.0 + 1e-4)))
+    }
+
     /// The largest reversed-Z depth any point of the eye-space sphere can have (its nearest point),
     /// with a relative margin for the f32 maths of the shaders.
     pub fn nearest_depth(&self, center: DVec3, radius: f64) -> f64 {
@@ -122,21 +172,33 @@ impl ViewVolume {
     }
 }
 
-/// Farthest depth per square tile of a reversed-Z depth image: for each tile of `tile`×`tile` pixels
-/// the smallest depth value in it (0 where any pixel is still background). A sphere whose nearest
-/// depth is below the value of every tile it can touch is hidden behind what is already drawn.
+/// A reversed-Z depth image read back from the GPU and its farthest depth per square tile: for each
+/// tile of `tile`×`tile` pixels the smallest depth value in it (0 where any pixel is still
+/// background). A sphere whose nearest depth is below the value of every tile it can touch is hidden
+/// behind what is already drawn ([`DepthTiles::hides`]); where it is not, the pixels themselves say
+/// exactly where it could still show ([`DepthTiles::front_pixels`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct DepthTiles {
     tile: u32,
     columns: u32,
     rows: u32,
     farthest: Vec<f32>,
+    width: u32,
+    height: u32,
+    depth: Vec<f32>,
 }
 
+/// How much larger than its radius a sphere is taken in [`DepthTiles::front_pixels`]: relative to
+/// its distance from the eye, plus an absolute Å. It covers the f32 maths of the GPU (a centre
+/// rounded once, a ray rebuilt from `gl_FragCoord`, a root near the silhouette), so that a pixel the
+/// GPU would draw in front is never called hidden.
+pub const FRONT_MARGIN: (f64, f64) = (1e-5, 1e-3);
+
 impl DepthTiles {
-    /// Tiles of a `width`×`height` depth image given bottom row first (as `glReadPixels` returns it).
-    /// Pixels past the end of `depth` count as background.
-    pub fn new(depth: &[f32], width: u32, height: u32, tile: u32) -> DepthTiles {
+    /// Tiles of a `width`×`height` depth image given bottom row first (as `glReadPixels` returns it);
+    /// the image is kept for [`DepthTiles::front_pixels`] (get it back with
+    /// [`DepthTiles::into_depth`]). Pixels past the end of `depth` count as background.
+    pub fn new(depth: Vec<f32>, width: u32, height: u32, tile: u32) -> DepthTiles {
         use rayon::prelude::*;
         let tile = tile.max(1);
         let columns = width.div_ceil(tile);
@@ -158,7 +220,56 @@ impl DepthTiles {
                 }
             }
         });
-        DepthTiles { tile, columns, rows, farthest }
+        DepthTiles { tile, columns, rows, farthest, width, height, depth }
+    }
+
+    /// The depth image, for reuse.
+    pub fn into_depth(self) -> Vec<f32> {
+        self.depth
+    }
+
+    /// The exact test, pixel by pixel: the bounding box of the pixels of `rect` whose centre's ray
+    /// meets the eye-space sphere (`centre`, `radius`) at a depth not behind the image's; `None` when
+    /// there is none, so nothing of the sphere inside `rect` can pass the depth test. The sphere is
+    /// taken [`FRONT_MARGIN`] larger, so that the answer is conservative. Pixels outside the image
+    /// count as background. For a sphere not wholly in front of the eye the answer is `rect`.
+    pub fn front_pixels(&self, volume: &ViewVolume, centre: DVec3, radius: f64, rect: [u32; 4]) -> Option<[u32; 4]> {
+        let [x0, x1, y0, y1] = rect;
+        if x0 >= x1 || y0 >= y1 {
+            return None;
+        }
+        let r = radius + FRONT_MARGIN.0 * centre.length() + FRONT_MARGIN.1;
+        // with the ray v = (a, b, −1) through a pixel centre (not normalised), a point s·v lies at
+        // eye depth s, so the near root s of |s·v − C| = r is the hit's depth: reversed-Z near / s
+        let cc = centre.length_squared() - r * r;
+        if cc <= 0.0 || centre.z >= 0.0 {
+            return Some(rect);
+        }
+        let (w, h) = (f64::from(volume.width), f64::from(volume.height));
+        let (mut lo_x, mut hi_x, mut lo_y, mut hi_y) = (u32::MAX, 0, u32::MAX, 0);
+        for y in y0..y1 {
+            let b = ((f64::from(y) + 0.5) / h * 2.0 - 1.0) * volume.tan_y;
+            let row = if y < self.height { self.depth.get((y * self.width) as usize..) } else { None };
+            for x in x0..x1 {
+                let a = ((f64::from(x) + 0.5) / w * 2.0 - 1.0) * volume.tan_x;
+                let q = a * centre.x + b * centre.y - centre.z;
+                let vv = a * a + b * b + 1.0;
+                let disc = q * q - vv * cc;
+                if disc < 0.0 || q <= 0.0 {
+                    continue;
+                }
+                let s = (q - disc.sqrt()) / vv;
+                let stored = if x < self.width { row.and_then(|r| r.get(x as usize)).copied() } else { None };
+                let stored = f64::from(stored.unwrap_or(0.0));
+                if volume.near / s >= stored {
+                    lo_x = lo_x.min(x);
+                    hi_x = hi_x.max(x);
+                    lo_y = lo_y.min(y);
+                    hi_y = hi_y.max(y);
+                }
+            }
+        }
+        (lo_x <= hi_x).then_some([lo_x, hi_x + 1, lo_y, hi_y + 1])
     }
 
     /// Whether every tile that meets the pixel rectangle `[x0, x1) × [y0, y1)` already holds depth
@@ -245,7 +356,7 @@ mod tests {
         let (w, h) = (32, 16);
         let mut depth = vec![0.125f32; (w * h) as usize];
         depth[(3 * w + 20) as usize] = 0.0; // one background pixel in tile (2, 0)
-        let t = DepthTiles::new(&depth, w, h, 8);
+        let t = DepthTiles::new(depth, w, h, 8);
         assert!(t.hides([0, 16, 0, 16], 0.05));
         assert!(!t.hides([0, 16, 0, 16], 0.125), "equal depth is not hidden");
         assert!(!t.hides([16, 24, 0, 8], 0.05), "the tile with background");
@@ -273,5 +384,133 @@ mod tests {
             assert!(px >= f64::from(x0) && px <= f64::from(x1) && py >= f64::from(y0) && py <= f64::from(y1));
         }
         assert!(v.pixel_bounds(DVec3::new(0.0, 0.0, -0.8), 0.5).is_none(), "too near to bound");
+    }
+    /// The pixel `(px, py)` a point in eye space lands on (continuous window coordinates).
+    fn project(v: &ViewVolume, p: DVec3) -> (f64, f64) {
+        let x = (p.x / (-p.z * v.tan_x) * 0.5 + 0.5) * f64::from(v.width);
+        let y = (p.y / (-p.z * v.tan_y) * 0.5 + 0.5) * f64::from(v.height);
+        (x, y)
+    }
+
+    /// Reversed-Z depth where the ray through the centre of pixel (x, y) first meets the sphere, by
+    /// the textbook quadratic on a unit direction (independent of `front_pixels`' form).
+    fn ray_depth(v: &ViewVolume, x: u32, y: u32, c: DVec3, r: f64) -> Option<f64> {
+        let a = ((f64::from(x) + 0.5) / f64::from(v.width) * 2.0 - 1.0) * v.tan_x;
+        let b = ((f64::from(y) + 0.5) / f64::from(v.height) * 2.0 - 1.0) * v.tan_y;
+        let d = DVec3::new(a, b, -1.0).normalize();
+        let half_b = d.dot(c);
+        let disc = half_b * half_b - (c.length_squared() - r * r);
+        if disc < 0.0 {
+            return None;
+        }
+        let t = half_b - disc.sqrt();
+        Some(v.near / (t * -d.z))
+    }
+
+    #[test]
+    fn pixel_centres_are_the_pixels_a_sphere_can_cover() {
+        let v = volume();
+        let c = DVec3::new(2.0, 1.0, -30.0);
+        let r = 0.9;
+        let rect = v.pixel_centres(v.screen_extent(c, r).unwrap(), 0.0);
+        // every pixel whose ray meets the sphere lies inside, and each edge row or column holds one
+        let (mut lo_x, mut hi_x, mut lo_y, mut hi_y) = (u32::MAX, 0, u32::MAX, 0);
+        for y in 0..v.height {
+            for x in 0..v.width {
+                if ray_depth(&v, x, y, c, r).is_some() {
+                    (lo_x, hi_x, lo_y, hi_y) = (lo_x.min(x), hi_x.max(x + 1), lo_y.min(y), hi_y.max(y + 1));
+                }
+            }
+        }
+        assert_eq!(rect, [lo_x, hi_x, lo_y, hi_y]);
+        // a sphere between pixel centres covers none
+        let tiny = DVec3::new(0.0, 0.0, -30.0);
+        let e = v.screen_extent(tiny, 0.01).unwrap();
+        assert_eq!(v.pixel_centres(e, 0.0), [0; 4], "{e:?}");
+    }
+
+    #[test]
+    fn box_bounds_hold_every_point_of_the_grown_box() {
+        let v = volume();
+        let centre = v.to_eye(DVec3::new(3.0, -1.0, 2.0));
+        let half = DVec3::new(2.0, 0.5, 1.0);
+        let pad = 0.7;
+        let (rect, depth) = v.box_bounds(centre, half, pad).unwrap();
+        let [x0, x1, y0, y1] = rect;
+        for i in 0..2000 {
+            // points of the world box grown by pad (a sphere of radius pad around each box point)
+            let f = |k: u32| ((i * 7919 + k * 104_729) % 1000) as f64 / 999.0 * 2.0 - 1.0;
+            let world = DVec3::new(f(1) * half.x, f(2) * half.y, f(3) * half.z);
+            let p = centre + v.rotation * world + DVec3::new(f(4), f(5), f(6)).normalize_or_zero() * pad;
+            let (px, py) = project(&v, p);
+            assert!(px >= f64::from(x0) && px <= f64::from(x1) && py >= f64::from(y0) && py <= f64::from(y1));
+            assert!(v.near / -p.z <= depth, "a point nearer than the bound");
+        }
+        // tighter than the bounding sphere of the same box for a flat box seen face on
+        let flat = DVec3::new(5.0, 5.0, 0.2);
+        let (_, d_box) = v.box_bounds(DVec3::new(0.0, 0.0, -40.0), flat, 0.0).unwrap();
+        assert!(d_box <= v.nearest_depth(DVec3::new(0.0, 0.0, -40.0), flat.length()));
+    }
+
+    #[test]
+    fn front_pixels_find_every_pixel_where_a_sphere_is_in_front() {
+        let v = volume();
+        let (w, h) = (v.width, v.height);
+        // the depth of a wall of spheres, cast pixel by pixel
+        let mut wall = Vec::new();
+        for i in 0..30 {
+            for j in 0..12 {
+                let x = f64::from(i) * 1.6 - 24.0 + f64::from(j % 2) * 0.8;
+                let y = f64::from(j) * 1.5 - 9.0;
+                wall.push(DVec3::new(x, y, -40.0 - f64::from((i * 7 + j * 3) % 5) * 0.3));
+            }
+        }
+        let mut depth = vec![0.0f32; (w * h) as usize];
+        for y in 0..h {
+            for x in 0..w {
+                let best = wall.iter().filter_map(|&c| ray_depth(&v, x, y, c, 1.0)).fold(0.0, f64::max);
+                depth[(y * w + x) as usize] = best as f32;
+            }
+        }
+        let tiles = DepthTiles::new(depth.clone(), w, h, 4);
+        let mut shown = 0;
+        let mut hidden = 0;
+        for k in 0..400 {
+            let c = DVec3::new(
+                f64::from(k % 20) * 2.1 - 20.0,
+                f64::from(k / 20) * 0.9 - 9.0,
+                -41.5 + f64::from(k % 7) * 0.4,
+            );
+            let r = 0.6 + f64::from(k % 3) * 0.3;
+            let rect = v.pixel_centres(v.screen_extent(c, r).unwrap(), 0.01);
+            let found = tiles.front_pixels(&v, c, r, rect);
+            // the pixels where the sphere really is in front of the wall
+            let mut truth: Option<[u32; 4]> = None;
+            for y in 0..h {
+                for x in 0..w {
+                    if let Some(d) = ray_depth(&v, x, y, c, r)
+                        && d > f64::from(depth[(y * w + x) as usize])
+                    {
+                        let t = truth.get_or_insert([x, x + 1, y, y + 1]);
+                        *t = [t[0].min(x), t[1].max(x + 1), t[2].min(y), t[3].max(y + 1)];
+                    }
+                }
+            }
+            match (truth, found) {
+                (None, None) => hidden += 1,
+                (Some(t), Some(f)) => {
+                    shown += 1;
+                    assert!(f[0] <= t[0] && t[1] <= f[1] && f[2] <= t[2] && t[3] <= f[3], "{k}: {f:?} misses {t:?}");
+                    // and not much more: the margin is a hundredth of an Å
+                    assert!(
+                        f[0] + 1 >= t[0] && t[1] + 1 >= f[1] && f[2] + 1 >= t[2] && t[3] + 1 >= f[3],
+                        "{k}: {f:?} ≫ {t:?}"
+                    );
+                }
+                (Some(t), None) => panic!("{k}: in front at {t:?} but called hidden"),
+                (None, Some(_)) => shown += 1, // within the margin: allowed, and rare
+            }
+        }
+        assert!(shown > 50 && hidden > 50, "the cases test both answers: {shown} shown, {hidden} hidden");
     }
 }

@@ -23,6 +23,13 @@ const H: u32 = 360;
 struct Image {
     rgba: Vec<u8>,
     ids: Vec<u32>,
+    depth: Vec<f32>,
+}
+
+impl Image {
+    fn read(h: &Headless) -> Image {
+        Image { rgba: h.read_rgba(), ids: h.read_ids(), depth: h.read_depth() }
+    }
 }
 
 fn headless() -> Headless {
@@ -53,7 +60,7 @@ fn deferred(
     r.draw(gl, &DrawParams::new(*cam, W, H, ShaderVersion::V4)).unwrap();
     let report = r.report();
     r.destroy(gl);
-    (Image { rgba: h.read_rgba(), ids: h.read_ids() }, report)
+    (Image::read(h), report)
 }
 
 fn forward(h: &Headless, cam: &Camera, pos: &[[f32; 3]], colors: &[[f32; 3]]) -> Image {
@@ -65,12 +72,20 @@ fn forward(h: &Headless, cam: &Camera, pos: &[[f32; 3]], colors: &[[f32; 3]]) ->
     h.bind();
     r.draw(gl, &DrawParams::new(*cam, W, H, ShaderVersion::V4)).unwrap();
     r.destroy(gl);
-    Image { rgba: h.read_rgba(), ids: h.read_ids() }
+    Image::read(h)
 }
 
+/// Pixels whose id, and pixels whose colour, differ between `a` and `b`, leaving out exact ties:
+/// where two atoms reach a pixel at bit-identical depth the depth test keeps the one drawn first, so
+/// a renderer that draws in another order may show the other (culling changes the order). Such a
+/// pixel has the same depth in both images; a pixel where culling lost the nearer atom does not.
+/// Fails if the ties are more than 10⁻⁴ of the pixels.
 fn differing(a: &Image, b: &Image) -> (usize, usize) {
-    let ids = a.ids.iter().zip(&b.ids).filter(|(x, y)| x != y).count();
-    let rgba = a.rgba.chunks_exact(4).zip(b.rgba.chunks_exact(4)).filter(|(x, y)| x != y).count();
+    let tie = |i: usize| a.ids[i] != b.ids[i] && a.depth[i] == b.depth[i] && a.depth[i] != 0.0;
+    let ties = (0..a.ids.len()).filter(|&i| tie(i)).count();
+    assert!(ties as f64 <= 1e-4 * a.ids.len() as f64, "{ties} pixels tie in depth");
+    let ids = (0..a.ids.len()).filter(|&i| a.ids[i] != b.ids[i] && !tie(i)).count();
+    let rgba = (0..a.ids.len()).filter(|&i| a.rgba[4 * i..4 * i + 4] != b.rgba[4 * i..4 * i + 4] && !tie(i)).count();
     (ids, rgba)
 }
 
@@ -173,7 +188,7 @@ fn adk_fitted_culled_equals_unculled_and_deferred_equals_forward() {
     h.bind();
     r.draw(gl, &DrawParams::new(cam, W, H, ShaderVersion::V4)).unwrap();
     assert_eq!(r.report().atoms_as_points, 0);
-    let quads = Image { rgba: h.read_rgba(), ids: h.read_ids() };
+    let quads = Image::read(&h);
     r.destroy(gl);
     let edge = edge_only_differences(&plain.ids, &quads.ids);
     assert!(edge.is_ok(), "points against quads: ids differ off the edges: {edge:?}");
@@ -230,9 +245,9 @@ fn culled_frames_follow_a_trajectory() {
         order = Some(o);
         h.bind();
         culled.draw(gl, &params).unwrap();
-        let a = Image { rgba: h.read_rgba(), ids: h.read_ids() };
+        let a = Image::read(&h);
         plain.draw(gl, &params).unwrap();
-        let c = Image { rgba: h.read_rgba(), ids: h.read_ids() };
+        let c = Image::read(&h);
         assert_eq!(differing(&a, &c), (0, 0), "frame {k}");
         hidden += culled.report().chunks_hidden;
     }
@@ -261,7 +276,7 @@ fn best_renderer_fast_path_draws_the_deferred_image() {
     assert!(r.fast_path());
     h.bind();
     r.draw(gl, &DrawParams::new(cam, W, H, ShaderVersion::V4)).unwrap();
-    let through_best = Image { rgba: h.read_rgba(), ids: h.read_ids() };
+    let through_best = Image::read(&h);
     assert!(r.stats().atoms < frame.positions.len(), "the fast path culls: {:?}", r.stats());
     // ids identical; colours within 1/255 (the positions were rebuilt from the forward path's chunks,
     // origin + f32 offset, so a centre can differ in its last bit)
@@ -297,9 +312,9 @@ fn an_orbiting_camera_with_the_seed_gives_the_unculled_image_every_frame() {
         let params = DrawParams::new(cam, W, H, ShaderVersion::V4);
         h.bind();
         culled.draw(gl, &params).unwrap();
-        let a = Image { rgba: h.read_rgba(), ids: h.read_ids() };
+        let a = Image::read(&h);
         plain.draw(gl, &params).unwrap();
-        let c = Image { rgba: h.read_rgba(), ids: h.read_ids() };
+        let c = Image::read(&h);
         assert_eq!(differing(&a, &c), (0, 0), "frame {k}: {:?}", culled.report());
         let report = culled.report();
         if k > 0 {

@@ -1,22 +1,22 @@
 // deferred geometry pass: one atom per vertex (POINTS) or per instance (quads). The CPU sends only the
 // atoms that survived culling, each as its centre in eye space (computed in f64, rounded once) and its
-// slot (index in chunk order); the radius comes from a buffer texture by slot.
+// index in the file; the radius comes from a buffer texture by that index.
 //
-// POINTS (small atoms on screen): the point's square covers the sphere's exact screen rectangle. Per
-// axis, the planes through the eye tangent to the sphere have slopes (c z +- r sqrt(c^2 + z^2 - r^2)) /
-// (z^2 - r^2), z the centre's distance in front of the eye. The point sits at the rectangle's middle,
-// at the depth of the sphere's nearest point (so the shader's depth is never nearer: depth_less).
-// Where the CPU found that the depth drawn so far hides all of the atom but a rectangle (Clip), the
-// square covers only that rectangle.
+// POINTS (small atoms on screen): the point's square covers the pixel rectangle Clip that the CPU
+// computed: the pixels whose centres lie inside the sphere's exact screen rectangle (per axis, the
+// planes through the eye tangent to the sphere have slopes (c z +- r sqrt(c^2 + z^2 - r^2)) /
+// (z^2 - r^2), z the centre's distance in front of the eye), or, where the depth drawn so far hides
+// the rest of the atom, only the pixels that could still show it. The point sits at the depth of the
+// sphere's nearest point (so the shader's depth is never nearer: depth_less).
 // Quads: the best pipeline's tangent-plane quad (shaders/best/VertexShader.vert).
 
 layout(location = 0) in vec3 Centre;  // eye space, A
-layout(location = 1) in uint Slot;
+layout(location = 1) in uint Atom;
 #ifdef POINTS
-layout(location = 2) in uvec4 Clip;  // pixels x0, x1, y0, y1 the point must cover; all 0: the whole atom
+layout(location = 2) in uvec4 Clip;  // pixels [x0, x1) x [y0, y1) the point must cover
 #endif
 
-uniform samplerBuffer Radii;  // per slot: radius (A), when PerAtomRadius
+uniform samplerBuffer Radii;  // per atom of the file: radius (A), when PerAtomRadius
 uniform bool PerAtomRadius;
 uniform float UniformRadius;
 uniform mat4 Projection;
@@ -33,27 +33,18 @@ flat out uint Index;
 
 void main() {
     vec3 c = Centre;
-    float r = PerAtomRadius ? texelFetch(Radii, int(Slot)).r : UniformRadius;
+    float r = PerAtomRadius ? texelFetch(Radii, int(Atom)).r : UniformRadius;
     C = c;
     R = r;
 #ifdef POINTS
     Index = uint(BaseIndex + gl_VertexID);
-    float z = -c.z;
-    float denom = z * z - r * r;
-    vec2 half_size = r * sqrt(c.xy * c.xy + denom) / denom;  // tangent units
-    vec2 middle = c.xy * (z / denom);
-    vec2 pixels = half_size / TanHalfFov * Viewport;  // full width and height
-    gl_PointSize = max(pixels.x, pixels.y) + 2.0;
+    // a square of side max(width, height) centred on the rectangle covers each of its pixel centres
+    vec2 lo = vec2(Clip.xz);
+    vec2 hi = vec2(Clip.yw);
+    gl_PointSize = max(hi.x - lo.x, hi.y - lo.y);
     P = vec3(0.0);
     O = vec3(0.0);
-    gl_Position = vec4(middle / TanHalfFov, Near / (z - r), 1.0);
-    if (Clip.y > Clip.x) {
-        // only this rectangle can still show the atom (the depth drawn before hides the rest)
-        vec2 lo = vec2(Clip.xz);
-        vec2 hi = vec2(Clip.yw);
-        gl_PointSize = max(hi.x - lo.x, hi.y - lo.y);
-        gl_Position.xy = (lo + hi) / Viewport - 1.0;
-    }
+    gl_Position = vec4((lo + hi) / Viewport - 1.0, Near / (-c.z - r), 1.0);
 #else
     Index = uint(BaseIndex + gl_InstanceID);
     vec2 corner = vec2(float(gl_VertexID & 1), float(gl_VertexID >> 1)) * 2.0 - 1.0;

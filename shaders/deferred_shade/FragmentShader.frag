@@ -1,15 +1,14 @@
 // deferred shading pass: every covered pixel once. The geometry pass left the index + 1 of the atom
 // it drew there (in this frame's stream of drawn atoms) and the hit's reversed-Z depth; the hit is
-// rebuilt on the pixel's ray at that depth (S.z = -Near / depth), the centre and slot come from the
-// stream, colour and radius by slot, and the colour is the best pipeline's Blinn-Phong (same function,
+// rebuilt on the pixel's ray at that depth (S.z = -Near / depth), the centre and the atom's index in
+// the file come from the stream, colour and radius by that index, and the colour is the best pipeline's Blinn-Phong (same function,
 // same constants). A hit inside its own atom is the near-plane cap, lit facing the viewer as in `best`.
 
 uniform usampler2D Ids;          // per pixel: index of the covering atom in the frame's stream + 1
 uniform sampler2D Depth;
-uniform usamplerBuffer Drawn;    // per drawn atom: eye-space centre (float bits), slot
-uniform samplerBuffer Colors;    // per slot
-uniform usamplerBuffer Order;    // per slot: atom index in the file's order
-uniform samplerBuffer Radii;     // per slot
+uniform usamplerBuffer Drawn;    // per drawn atom: eye-space centre (float bits), index in the file
+uniform samplerBuffer Colors;    // per atom of the file
+uniform samplerBuffer Radii;     // per atom of the file
 uniform bool PerAtomRadius;
 uniform float UniformRadius;
 uniform float Near;
@@ -54,6 +53,6 @@ void main() {
         normal = -d;
     }
     FragColor = vec4(light(texelFetch(Colors, k).rgb, S, normal), 1.0);
-    AtomId = texelFetch(Order, k).r + 1u;
+    AtomId = atom.w + 1u;
     gl_FragDepth = depth;
 }

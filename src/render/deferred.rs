@@ -8,25 +8,32 @@
 //! ≈ 0.3–1 µs in the single-threaded vertex front end, and writing `gl_FragDepth` turns the early
 //! depth test off, so each rasterized fragment of each submitted sphere is shaded, hidden or not. So
 //! the work is to submit as few spheres as possible, as cheaply as possible:
-//! - **frustum culling** of chunks (bounding spheres) and then of single atoms;
+//! - **frustum culling** of chunks (bounding spheres) and then of single atoms; an atom whose exact
+//!   screen rectangle holds no pixel centre draws nothing and is dropped too;
 //! - **temporal seeding**: the atoms seen in the last frame are drawn first (with this frame's
-//!   positions and camera), the depth is read back, and every other atom is then tested against the
-//!   farthest depth per 4×4-pixel tile ([`DepthTiles`]): first per chunk, then per atom. An atom whose
-//!   nearest possible depth lies behind every tile its screen rectangle touches is left out. The test
-//!   is conservative, so the image is the one drawing everything gives, pixel for pixel; the seed only
-//!   decides how much the test can drop. Without a seed (first frame, after a re-chunk) the nearest
-//!   chunks are drawn first, in a few rounds of growing size.
+//!   positions and camera), the depth is read back, and every other atom is then tested against it
+//!   ([`DepthTiles`]): first per chunk (its bounding sphere and box against the farthest depth per
+//!   4×4-pixel tile), then per atom (its rectangle against the tiles, then, for an atom of at most
+//!   [`EXACT_MAX_PIXELS`] left, each pixel's ray against the depth there:
+//!   [`DepthTiles::front_pixels`]). An atom that no pixel could show is left out, and one that some
+//!   could is drawn over the bounding box of those pixels only. Every test is conservative, so the
+//!   image is the one drawing everything gives, pixel for pixel (but where two atoms tie exactly in
+//!   depth: the first drawn wins there, and culling changes the order); the seed only decides how
+//!   much the tests can drop. Without a seed (first frame) the nearest chunks are drawn first, in a
+//!   few rounds of growing size.
 //! - **points for small atoms**: an atom whose screen rectangle is at most [`POINT_MAX_PIXELS`] wide
-//!   and lies on screen is one `GL_POINTS` vertex whose square covers its projected ellipse (the
-//!   fragment shader rebuilds the pixel's ray from `gl_FragCoord`); the others are the forward path's
-//!   tangent-plane quads (instanced). A point costs llvmpipe about a third of an instanced quad.
+//!   and lies on screen is one `GL_POINTS` vertex whose square covers exactly the pixels whose centres
+//!   lie in that rectangle (the fragment shader rebuilds the pixel's ray from `gl_FragCoord`); the
+//!   others are the forward path's tangent-plane quads (instanced). A point costs llvmpipe about a
+//!   third of an instanced quad.
 //! - the geometry pass runs the ray–sphere root only; the shading pass lights each covered pixel
 //!   once.
 //!
-//! GPU data: per atom slot (chunk order) colour, radius and file index live in buffer textures that
-//! change only with the atoms. Per frame the GPU receives only the atoms it draws, 16 bytes each: the
-//! centre in eye space (computed in f64 from the chunk origin and the f32 offset, rounded once) and the
-//! slot. A new trajectory frame therefore costs no upload of its own, only the chunk update on the CPU.
+//! GPU data: colour and radius per atom, in the file's order, live in buffer textures that change
+//! only with the atoms (not with a re-chunk). Per frame the GPU receives only the atoms it draws, 16
+//! bytes each (+8 for a point's pixel rectangle): the centre in eye space (computed in f64 from the
+//! chunk origin and the f32 offset, rounded once) and the atom's index in the file. A new trajectory
+//! frame therefore costs no upload of its own, only the chunk update on the CPU.
 
 #![allow(unsafe_code)]
 
@@ -55,8 +62,16 @@ pub const OCCLUSION_ROUNDS: usize = 4;
 /// The depth is read back again before a round once this many atoms were drawn since the last read.
 pub const REREAD_ATOMS: usize = 512;
 
+/// Largest pixel rectangle (pixels) that the per-atom occlusion test checks pixel by pixel (beyond
+/// it, the tiles alone decide).
+pub const EXACT_MAX_PIXELS: u64 = 1024;
+
 /// Widest screen rectangle, in pixels, of an atom drawn as a point (llvmpipe's points go to 255).
 pub const POINT_MAX_PIXELS: f64 = 96.0;
+
+/// Margin, in pixels, around an atom's exact screen rectangle within which a pixel centre counts as
+/// covered (the GPU's f32 ray is off by far less).
+const PIXEL_MARGIN: f64 = 0.01;
 
 /// A drawn rectangle that stands for "the whole atom".
 const WHOLE: [u32; 4] = [0, u32::MAX, 0, u32::MAX];
@@ -130,13 +145,13 @@ pub struct FrameReport {
 }
 
 /// One atom handed to the geometry pass: its centre in eye space (Å, f64 rounded once to f32) and its
-/// slot (index in chunk order). The stream of these is both the vertex input of the geometry pass and,
-/// as a buffer texture, what the shading pass looks the covering atom up in.
+/// index in the file. The stream of these is both the vertex input of the geometry pass and, as a
+/// buffer texture, what the shading pass looks the covering atom up in.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 struct DrawnAtom {
     centre: [f32; 3],
-    slot: u32,
+    atom: u32,
 }
 
 /// A buffer and the buffer texture that reads it.
@@ -162,41 +177,44 @@ const UNIT_IDS: u32 = 0;
 const UNIT_DEPTH: u32 = 1;
 const UNIT_DRAWN: u32 = 2;
 const UNIT_COLORS: u32 = 5;
-const UNIT_ORDER: u32 = 6;
 const UNIT_RADII: u32 = 7;
 
-/// A chunk that passed the frustum test: sort key (distance of its nearest point), index, eye-space
-/// bounding sphere.
+/// A chunk that passed the frustum test: sort key (distance of its nearest point), index, and for
+/// the occlusion test the pixel rectangle its atoms can cover and their largest possible depth
+/// (from its bounding sphere and box, whichever is tighter; `None` near the eye).
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
     key: f64,
     chunk: usize,
-    centre: DVec3,
-    radius: f64,
+    bounds: Option<([u32; 4], f64)>,
 }
 
 /// The atoms one round hands to the GPU, and what it left out.
 #[derive(Debug, Default)]
 struct RoundAtoms {
     points: Vec<DrawnAtom>,
-    /// Per point: the pixel rectangle `x0, x1, y0, y1` its square must cover, where the depth drawn
-    /// so far hides the rest of the atom; all 0 for the whole atom.
+    /// Per point: the pixel rectangle `x0, x1, y0, y1` its square must cover: every pixel whose
+    /// centre sees the atom, or only those the depth drawn so far does not hide.
     point_rects: Vec<[u16; 4]>,
+    /// Per point: whether its rectangle holds the whole atom.
+    point_whole: Vec<bool>,
     quads: Vec<DrawnAtom>,
     atoms_culled: usize,
     chunks_hidden: usize,
 }
 
 impl RoundAtoms {
-    fn push_point(&mut self, atom: DrawnAtom, rect: Option<[u32; 4]>) {
+    fn push_point(&mut self, atom: DrawnAtom, rect: [u32; 4], whole: bool) {
         self.points.push(atom);
         let narrow = |v: u32| v.min(u32::from(u16::MAX)) as u16;
-        self.point_rects.push(rect.map_or([0; 4], |r| r.map(narrow)));
+        self.point_rects.push(rect.map(narrow));
+        self.point_whole.push(whole);
     }
 
     fn append(&mut self, other: RoundAtoms) {
         self.points.extend(other.points);
         self.point_rects.extend(other.point_rects);
+        self.point_whole.extend(other.point_whole);
         self.quads.extend(other.quads);
         self.atoms_culled += other.atoms_culled;
         self.chunks_hidden += other.chunks_hidden;
@@ -218,7 +236,6 @@ pub struct DeferredRenderer {
     empty_vao: glow::VertexArray,
     drawn_tex: TexBuffer,
     colors_tex: TexBuffer,
-    order: TexBuffer,
     radii_tex: TexBuffer,
     geometry_points: glow::Program,
     geometry_quads: glow::Program,
@@ -234,7 +251,10 @@ pub struct DeferredRenderer {
     radii: Radii,
     /// Per slot: the radius in chunk order (per-atom radii only).
     slot_radii: Vec<f32>,
-    static_dirty: bool,
+    /// Per atom of the file: its slot (index in chunk order).
+    slot_of: Vec<u32>,
+    /// Colours or radii changed since they were uploaded.
+    tables_dirty: bool,
     pending_bytes: u64,
     report: FrameReport,
     /// This frame's stream, as uploaded (drawn-atom index → slot, for the seed).
@@ -328,7 +348,6 @@ impl DeferredRenderer {
                 empty_vao: gl.create_vertex_array()?,
                 drawn_tex,
                 colors_tex: tex(glow::RGB32F)?,
-                order: tex(glow::R32UI)?,
                 radii_tex: tex(glow::R32F)?,
                 geometry_points: *geometry_points,
                 geometry_quads: *geometry_quads,
@@ -343,7 +362,8 @@ impl DeferredRenderer {
                 colors: Vec::new(),
                 radii: Radii::Uniform(DEFAULT_RADIUS),
                 slot_radii: Vec::new(),
-                static_dirty: true,
+                slot_of: Vec::new(),
+                tables_dirty: true,
                 pending_bytes: 0,
                 report: FrameReport::default(),
                 drawn: Vec::new(),
@@ -383,14 +403,13 @@ impl DeferredRenderer {
     /// positions.
     pub fn set_chunk_atoms(&mut self, max_atoms: usize) {
         self.chunk_atoms = max_atoms.max(1);
-        self.static_dirty = true;
     }
 
     /// Set every atom's colour (linear RGB 0–1, file order).
     pub fn set_colors(&mut self, colors: &[[f32; 3]]) {
         if colors != self.colors.as_slice() {
             self.colors = colors.to_vec();
-            self.static_dirty = true;
+            self.tables_dirty = true;
         }
     }
 
@@ -402,7 +421,7 @@ impl DeferredRenderer {
     /// One radius per atom (Å, file order).
     pub fn set_radii(&mut self, radii: &[f32]) {
         self.radii = Radii::PerAtom(radii.to_vec());
-        self.static_dirty = true;
+        self.tables_dirty = true;
     }
 
     /// The largest radius in use (Å).
@@ -425,28 +444,49 @@ impl DeferredRenderer {
     /// tables are uploaded again in the new order. Nothing per frame goes to the GPU here: the draw
     /// sends the centres of the atoms it draws.
     pub(crate) fn take_positions<P: Positions + ?Sized>(&mut self, gl: &glow::Context, positions: &P) {
+        let t0 = std::time::Instant::now();
         // the seed, as atoms of the file, survives a re-chunk
         let seed_atoms: Vec<u32> =
             self.seed.iter().filter_map(|&slot| self.chunks.order().get(slot as usize).copied()).collect();
-        let rebuilt = if self.static_dirty
-            || self.chunks.len() != positions.count()
-            || self.chunks.max_atoms() != self.chunk_atoms
-        {
+        let rebuilt = if self.chunks.len() != positions.count() || self.chunks.max_atoms() != self.chunk_atoms {
             self.chunks = ChunkedPositions::new(positions, self.chunk_atoms);
             true
         } else {
             self.chunks.update(positions) == Update::Rebuilt
         };
-        if rebuilt || self.static_dirty {
-            self.upload_static(gl);
-            let mut slot_of = vec![u32::MAX; self.chunks.len()];
-            for (slot, &atom) in self.chunks.order().iter().enumerate() {
-                if let Some(s) = slot_of.get_mut(atom as usize) {
-                    *s = slot as u32;
-                }
-            }
-            self.seed.extend(seed_atoms.iter().filter_map(|&a| slot_of.get(a as usize).copied()));
+        if rebuilt {
+            self.rechunked(&seed_atoms);
         }
+        if self.tables_dirty {
+            self.upload_tables(gl);
+        }
+        log::trace!("positions: rebuilt {rebuilt}, {:?}", t0.elapsed());
+    }
+
+    /// After a re-chunk: the per-slot arrays of the CPU in the new order, the seed carried over.
+    /// The GPU's tables are in the file's order, so nothing is uploaded.
+    fn rechunked(&mut self, seed_atoms: &[u32]) {
+        let n = self.chunks.len();
+        self.slot_of.clear();
+        self.slot_of.resize(n, u32::MAX);
+        for (slot, &atom) in self.chunks.order().iter().enumerate() {
+            if let Some(s) = self.slot_of.get_mut(atom as usize) {
+                *s = slot as u32;
+            }
+        }
+        self.permute_radii();
+        self.marks = vec![0; n];
+        self.drawn_rects = vec![WHOLE; n];
+        self.mark = 0;
+        self.seed.clear();
+        self.seed.extend(seed_atoms.iter().filter_map(|&a| self.slot_of.get(a as usize).copied()));
+    }
+
+    fn permute_radii(&mut self) {
+        self.slot_radii = match &self.radii {
+            Radii::PerAtom(r) => self.chunks.permute(r),
+            Radii::Uniform(_) => Vec::new(),
+        };
     }
 
     /// The chunks of the positions last set.
@@ -464,31 +504,18 @@ impl DeferredRenderer {
         self.report
     }
 
-    fn upload_static(&mut self, gl: &glow::Context) {
-        let n = self.chunks.len();
-        let colors = self.chunks.permute(&self.colors);
-        let mut bytes = 0;
-        for (t, data) in [
-            (self.colors_tex.buffer, bytemuck::cast_slice::<[f32; 3], u8>(&colors)),
-            (self.order.buffer, bytemuck::cast_slice(self.chunks.order())),
-        ] {
-            upload(gl, t, data);
-            bytes += data.len();
+    /// Colours and radii to the GPU, in the file's order (they change only with the atoms).
+    fn upload_tables(&mut self, gl: &glow::Context) {
+        let colors: &[u8] = bytemuck::cast_slice(&self.colors);
+        upload(gl, self.colors_tex.buffer, colors);
+        let mut bytes = colors.len();
+        if let Radii::PerAtom(r) = &self.radii {
+            upload(gl, self.radii_tex.buffer, bytemuck::cast_slice(r));
+            bytes += r.len() * 4;
         }
-        self.slot_radii = match &self.radii {
-            Radii::PerAtom(r) => self.chunks.permute(r),
-            Radii::Uniform(_) => Vec::new(),
-        };
-        if !self.slot_radii.is_empty() {
-            upload(gl, self.radii_tex.buffer, bytemuck::cast_slice(&self.slot_radii));
-            bytes += n * 4;
-        }
-        self.marks = vec![0; n];
-        self.drawn_rects = vec![WHOLE; n];
-        self.mark = 0;
-        self.seed.clear();
+        self.permute_radii();
         self.pending_bytes += bytes as u64;
-        self.static_dirty = false;
+        self.tables_dirty = false;
     }
 
     fn ensure_gbuffer(&mut self, gl: &glow::Context, width: u32, height: u32) -> Result<GBuffer, String> {
@@ -544,16 +571,20 @@ impl DeferredRenderer {
     /// orthographic camera and when colour or radius counts differ from the atoms.
     pub fn draw(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String> {
         let target = unsafe { gl.get_parameter_framebuffer(glow::DRAW_FRAMEBUFFER_BINDING) };
+        let t0 = std::time::Instant::now();
         let frame = self.prepare(gl, params)?;
         let g = self.ensure_gbuffer(gl, params.width.max(1), params.height.max(1))?;
         self.geometry_pass(gl, params, &frame, g);
+        let t1 = t0.elapsed();
         unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, target) };
         self.shade_pass(gl, params, &frame, g, true);
+        let t2 = t0.elapsed();
         if self.culling.occlusion && self.culling.temporal {
             self.remember_seen(gl, g);
         } else {
             self.seed.clear();
         }
+        log::trace!("draw: geometry {t1:?}, shading {:?}, seed read-back {:?}", t2 - t1, t0.elapsed() - t2);
         self.report.bytes_uploaded = std::mem::take(&mut self.pending_bytes);
         Ok(())
     }
@@ -595,8 +626,8 @@ impl DeferredRenderer {
 
     fn prepare(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<FrameSetup, String> {
         let frame = self.prepare_uniforms(params)?;
-        if self.static_dirty && !self.chunks.is_empty() {
-            self.upload_static(gl);
+        if self.tables_dirty {
+            self.upload_tables(gl);
         }
         let n = self.chunks.len();
         if self.marks.len() != n || self.drawn_rects.len() != n {
@@ -614,7 +645,6 @@ impl DeferredRenderer {
             for (unit, t, name) in [
                 (UNIT_DRAWN, self.drawn_tex, "Drawn"),
                 (UNIT_COLORS, self.colors_tex, "Colors"),
-                (UNIT_ORDER, self.order, "Order"),
                 (UNIT_RADII, self.radii_tex, "Radii"),
             ] {
                 gl.active_texture(glow::TEXTURE0 + unit);
@@ -669,8 +699,8 @@ impl DeferredRenderer {
             for cand in block {
                 let Some(chunk) = self.chunks.chunks().get(cand.chunk) else { continue };
                 if let Some(t) = tiles
-                    && let Some(rect) = volume.pixel_bounds(cand.centre, cand.radius)
-                    && t.hides(rect, volume.nearest_depth(cand.centre, cand.radius))
+                    && let Some((rect, depth)) = cand.bounds
+                    && t.hides(rect, depth)
                 {
                     out.chunks_hidden += 1;
                     continue;
@@ -678,7 +708,8 @@ impl DeferredRenderer {
                 let origin = volume.to_eye(chunk.origin);
                 let range = chunk.start..chunk.start + chunk.len;
                 let offsets = self.chunks.offsets().get(range.clone()).unwrap_or_default();
-                for (slot, o) in range.zip(offsets) {
+                let atoms = self.chunks.order().get(range.clone()).unwrap_or_default();
+                for ((slot, o), &index) in range.zip(offsets).zip(atoms) {
                     let drawn_over =
                         (self.marks.get(slot) == Some(&mark)).then(|| self.drawn_rects.get(slot)).flatten();
                     if drawn_over == Some(&WHOLE) {
@@ -691,10 +722,20 @@ impl DeferredRenderer {
                         continue;
                     }
                     let footprint = classifier.footprint(centre, r);
+                    if self.culling.frustum && footprint.is_some_and(|f| area(f.rect) == 0) {
+                        // between pixel centres: no fragment could be drawn (a frustum test of
+                        // sorts: the sphere misses every pixel's ray)
+                        out.atoms_culled += 1;
+                        continue;
+                    }
                     // where the depth drawn so far leaves something of the atom to show
                     let mut clip = None;
                     if let (Some(t), Some(f)) = (tiles, &footprint) {
-                        match t.unhidden(f.rect, volume.nearest_depth(centre, r)) {
+                        // the tiles first (cheap), then the pixels left, one by one, if few
+                        let unhidden = t.unhidden(f.rect, volume.nearest_depth(centre, r)).and_then(|u| {
+                            if area(u) <= EXACT_MAX_PIXELS { t.front_pixels(volume, centre, r, u) } else { Some(u) }
+                        });
+                        match unhidden {
                             None => {
                                 out.atoms_culled += 1;
                                 continue;
@@ -706,11 +747,10 @@ impl DeferredRenderer {
                     } else if drawn_over.is_some() {
                         continue;
                     }
-                    let atom =
-                        DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], slot: slot as u32 };
+                    let atom = DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], atom: index };
                     match (footprint, clip) {
-                        (Some(_), Some(u)) if classifier.fits_point(u) => out.push_point(atom, Some(u)),
-                        (Some(f), _) if f.point => out.push_point(atom, None),
+                        (Some(_), Some(u)) if classifier.fits_point(u) => out.push_point(atom, u, false),
+                        (Some(f), _) if f.point => out.push_point(atom, f.rect, true),
                         _ => out.quads.push(atom),
                     }
                 }
@@ -743,9 +783,11 @@ impl DeferredRenderer {
             if !volume.sphere_visible(centre, r) {
                 continue;
             }
-            let atom = DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], slot };
+            let Some(&index) = self.chunks.order().get(k) else { continue };
+            let atom = DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], atom: index };
             match classifier.footprint(centre, r) {
-                Some(f) if f.point => out.push_point(atom, None),
+                Some(f) if area(f.rect) == 0 => {}
+                Some(f) if f.point => out.push_point(atom, f.rect, true),
                 _ => out.quads.push(atom),
             }
         }
@@ -764,11 +806,19 @@ impl DeferredRenderer {
                 outside += 1;
                 continue;
             }
-            candidates.push(Candidate { key: -(centre.z + radius), chunk: k, centre, radius });
+            // the tighter of the sphere's and the box's bounds (both hold every atom of the chunk)
+            let sphere = volume.pixel_bounds(centre, radius).map(|r| (r, volume.nearest_depth(centre, radius)));
+            let bounds = match (sphere, volume.box_bounds(centre, c.half_extent, pad)) {
+                (Some((a, da)), Some((b, db))) => Some((intersect(a, b), da.min(db))),
+                (s, b) => s.or(b),
+            };
+            candidates.push(Candidate { key: -(centre.z + radius), chunk: k, bounds });
         }
+        let tsort = std::time::Instant::now();
         if self.culling.front_to_back || self.culling.occlusion {
             candidates.sort_by(|a, b| a.key.total_cmp(&b.key));
         }
+        log::trace!("chunks sorted in {:?}", tsort.elapsed());
         unsafe {
             gl.bind_framebuffer(glow::FRAMEBUFFER, Some(g.framebuffer));
             self.clip_control_set(true);
@@ -801,7 +851,14 @@ impl DeferredRenderer {
         let mut unread = 0;
         let mut reads = 0;
         if seeded {
+            let t = std::time::Instant::now();
             let round = self.collect_seed(frame);
+            log::trace!(
+                "  seed collect {:?} seed {} -> {}",
+                t.elapsed(),
+                self.seed.len(),
+                round.points.len() + round.quads.len()
+            );
             report.atoms_seeded = round.points.len() + round.quads.len();
             unread += self.draw_round(gl, params, frame, &mut drawn, &round, &mut report);
         }
@@ -811,17 +868,36 @@ impl DeferredRenderer {
                 && (tiles.is_none() || unread >= REREAD_ATOMS)
                 && reads < OCCLUSION_ROUNDS
             {
-                read_depth(gl, g, &mut self.depth_readback);
-                tiles = Some(DepthTiles::new(&self.depth_readback, g.width, g.height, OCCLUSION_TILE));
+                let t = std::time::Instant::now();
+                let mut depth =
+                    tiles.take().map_or_else(|| std::mem::take(&mut self.depth_readback), DepthTiles::into_depth);
+                read_depth(gl, g, &mut depth);
+                let t1 = t.elapsed();
+                tiles = Some(DepthTiles::new(depth, g.width, g.height, OCCLUSION_TILE));
+                log::trace!("depth read back in {t1:?}, tiles in {:?}", t.elapsed() - t1);
                 unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, Some(g.framebuffer)) };
                 unread = 0;
                 reads += 1;
             }
             let end = if reads >= OCCLUSION_ROUNDS { candidates.len() } else { (next + batch).min(candidates.len()) };
+            let t = std::time::Instant::now();
             let round = self.collect(frame, candidates.get(next..end).unwrap_or_default(), tiles.as_ref());
+            let t1 = t.elapsed();
             next = end;
             batch *= 2;
             unread += self.draw_round(gl, params, frame, &mut drawn, &round, &mut report);
+            log::trace!(
+                "  collect {} chunks {:?} -> {} atoms, hidden chunks {} culled atoms {}, draw submit {:?}",
+                end,
+                t1,
+                round.points.len() + round.quads.len(),
+                round.chunks_hidden,
+                round.atoms_culled,
+                t.elapsed() - t1
+            );
+        }
+        if let Some(t) = tiles {
+            self.depth_readback = t.into_depth();
         }
         report.atoms_submitted = drawn.len();
         self.report = report;
@@ -844,12 +920,14 @@ impl DeferredRenderer {
         report.atoms_culled += round.atoms_culled;
         report.chunks_hidden += round.chunks_hidden;
         report.atoms_as_points += round.points.len();
-        let whole = round.quads.iter().map(|a| (a, [0u16; 4]));
-        for (a, r) in round.points.iter().zip(round.point_rects.iter().copied()).chain(whole) {
-            let slot = a.slot as usize;
+        let quads = round.quads.iter().map(|a| (a, WHOLE));
+        let points = round.points.iter().zip(&round.point_rects).zip(&round.point_whole);
+        let points = points.map(|((a, r), &whole)| (a, if whole { WHOLE } else { r.map(u32::from) }));
+        for (a, rect) in points.chain(quads) {
+            let slot = self.slot_of.get(a.atom as usize).copied().unwrap_or(u32::MAX) as usize;
             if let (Some(m), Some(d)) = (self.marks.get_mut(slot), self.drawn_rects.get_mut(slot)) {
                 *m = self.mark;
-                *d = if r == [0; 4] { WHOLE } else { r.map(u32::from) };
+                *d = rect;
             }
         }
         let base = drawn.len();
@@ -944,11 +1022,12 @@ impl DeferredRenderer {
             }
             last = id;
             let Some(atom) = self.drawn.get(id as usize - 1) else { continue };
-            if let Some(m) = self.marks.get_mut(atom.slot as usize)
+            let Some(&slot) = self.slot_of.get(atom.atom as usize) else { continue };
+            if let Some(m) = self.marks.get_mut(slot as usize)
                 && *m != self.mark
             {
                 *m = self.mark;
-                self.seed.push(atom.slot);
+                self.seed.push(slot);
             }
         }
         self.ids_readback = ids;
@@ -984,7 +1063,7 @@ impl DeferredRenderer {
                 gl.active_texture(glow::TEXTURE0 + unit);
                 gl.bind_texture(glow::TEXTURE_2D, None);
             }
-            for unit in [UNIT_DRAWN, UNIT_COLORS, UNIT_ORDER, UNIT_RADII] {
+            for unit in [UNIT_DRAWN, UNIT_COLORS, UNIT_RADII] {
                 gl.active_texture(glow::TEXTURE0 + unit);
                 gl.bind_texture(glow::TEXTURE_BUFFER, None);
             }
@@ -1010,7 +1089,7 @@ impl DeferredRenderer {
                 gl.delete_vertex_array(v);
             }
             gl.delete_buffer(self.point_rects);
-            for t in [self.drawn_tex, self.colors_tex, self.order, self.radii_tex] {
+            for t in [self.drawn_tex, self.colors_tex, self.radii_tex] {
                 gl.delete_buffer(t.buffer);
                 gl.delete_texture(t.texture);
             }
@@ -1029,6 +1108,17 @@ struct FrameSetup {
     rotation: DMat3,
 }
 
+/// The common part of two pixel rectangles (empty, `x0 >= x1` or `y0 >= y1`, when they miss).
+fn intersect(a: [u32; 4], b: [u32; 4]) -> [u32; 4] {
+    [a[0].max(b[0]), a[1].min(b[1]), a[2].max(b[2]), a[3].min(b[3])]
+}
+
+/// Pixels in a rectangle `[x0, x1) × [y0, y1)`.
+fn area(rect: [u32; 4]) -> u64 {
+    let [x0, x1, y0, y1] = rect;
+    u64::from(x1.saturating_sub(x0)) * u64::from(y1.saturating_sub(y0))
+}
+
 /// Whether pixel rectangle `outer` holds `inner`.
 fn contains(outer: &[u32; 4], inner: &[u32; 4]) -> bool {
     outer[0] <= inner[0] && inner[1] <= outer[1] && outer[2] <= inner[2] && inner[3] <= outer[3]
@@ -1044,7 +1134,9 @@ fn eye_centre(origin_eye: DVec3, rotation: &DMat3, offset: &[f32; 3]) -> DVec3 {
 /// Where an atom lands on screen, and whether it may be a point.
 #[derive(Debug, Clone, Copy)]
 struct Footprint {
-    /// Pixel rectangle `[x0, x1) × [y0, y1)`, clamped to the viewport, one pixel of margin.
+    /// Pixel rectangle `[x0, x1) × [y0, y1)` of the pixels whose centre lies within
+    /// [`PIXEL_MARGIN`] of the exact screen rectangle, clamped to the viewport; empty when the atom
+    /// falls between pixel centres (then it draws nothing).
     rect: [u32; 4],
     /// Small and on screen: one `GL_POINTS` vertex can cover it.
     point: bool,
@@ -1076,10 +1168,7 @@ impl Classifier {
         let (mx, my) = ((x0 + x1) * 0.5, (y0 + y1) * 0.5);
         let point =
             (x1 - x0).max(y1 - y0) <= self.point_max && mx >= 1.0 && mx <= w - 1.0 && my >= 1.0 && my <= h - 1.0;
-        Some(match v.clamp_extent(extent) {
-            Some(rect) => Footprint { rect, point },
-            None => Footprint { rect: [0; 4], point: false },
-        })
+        Some(Footprint { rect: v.pixel_centres(extent, PIXEL_MARGIN), point })
     }
 }
 

@@ -75,6 +75,10 @@ pub struct RenderArgs {
     /// view): forward `best`, the final fast path, and the floor.
     #[arg(long, value_name = "PNG")]
     pub plot: Option<PathBuf>,
+    /// Rows of the pipeline table to measure (the floor is always measured): `forward`, `none`,
+    /// `frustum`, `front-to-back`, `cold`, `quads`, `final`, `orbiting`, `playing`; default all.
+    #[arg(long, value_delimiter = ',')]
+    pub rows: Vec<String>,
     /// Atom counts of the plot's random boxes.
     #[arg(long, value_delimiter = ',', default_value = "10000,30000,100000,300000,1000000")]
     pub sweep: Vec<usize>,
@@ -360,6 +364,22 @@ enum Pipeline {
 }
 
 impl Pipeline {
+    /// The name `--rows` picks this row by.
+    fn key(self) -> &'static str {
+        match self {
+            Pipeline::Forward => "forward",
+            Pipeline::Deferred(c) if c == Culling::ALL => "final",
+            Pipeline::Deferred(c) if c.occlusion => "cold",
+            Pipeline::Deferred(c) if c.front_to_back => "front-to-back",
+            Pipeline::Deferred(c) if c.frustum => "frustum",
+            Pipeline::Deferred(_) => "none",
+            Pipeline::QuadsOnly => "quads",
+            Pipeline::Orbiting => "orbiting",
+            Pipeline::Playing(_) => "playing",
+            Pipeline::Floor => "floor",
+        }
+    }
+
     fn label(self) -> String {
         match self {
             Pipeline::Forward => "best forward".into(),
@@ -392,13 +412,22 @@ pub fn pipelines(
         Pipeline::Playing(Culling::ALL),
         Pipeline::Floor,
     ];
+    let known: Vec<&str> = list.iter().map(|p| p.key()).collect();
+    if let Some(bad) = args.rows.iter().find(|r| !known.contains(&r.as_str())) {
+        anyhow::bail!("--rows: unknown row `{bad}` (rows: {})", known.join(", "));
+    }
+    let list: Vec<Pipeline> = list
+        .into_iter()
+        .filter(|p| args.rows.is_empty() || *p == Pipeline::Floor || args.rows.iter().any(|r| r == p.key()))
+        .collect();
     if view == "inside" {
         // best's forward shader turns every atom beside or behind the eye into a full-screen quad
         // (its near-plane cap), so from inside a large system one frame takes minutes: not measured
         println!(
             "(view inside: best forward not measured: its near-plane cap draws every atom beside or behind the eye full screen)"
         );
-        return measure_pipelines(headless, scene, view, args, list.get(1..).unwrap_or_default());
+        let list: Vec<Pipeline> = list.into_iter().filter(|&p| p != Pipeline::Forward).collect();
+        return measure_pipelines(headless, scene, view, args, &list);
     }
     measure_pipelines(headless, scene, view, args, &list)
 }

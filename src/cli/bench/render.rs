@@ -347,7 +347,9 @@ pub struct PipelineRow {
     /// Pixels covered by an atom in the final image.
     pub covered: usize,
     /// Whether this row is the floor.
-    pub floor: bool,
+    pub is_floor: bool,
+    /// Median of the floor pass timed right after each of this row's frames.
+    pub floor: Duration,
 }
 
 /// What a pipeline row draws.
@@ -474,6 +476,11 @@ fn measure_pipelines(
                 fast.set_radii(&radii);
             }
         }
+        // the floor, timed after every frame of every row, runs over the fast path's G-buffer
+        fast.set_culling(Culling::ALL);
+        fast.set_positions(gl, &first.positions);
+        headless.bind();
+        fast.draw(gl, &params).map_err(anyhow::Error::msg)?;
         let mut covered = 0;
         for &p in list {
             match p {
@@ -489,7 +496,7 @@ fn measure_pipelines(
                 }
                 Pipeline::Playing(_) => {}
             }
-            let mut draw = |i: usize| -> anyhow::Result<(usize, u64)> {
+            let mut draw = |p: Pipeline, i: usize| -> anyhow::Result<(usize, u64)> {
                 headless.bind();
                 match p {
                     Pipeline::Forward => {
@@ -530,18 +537,28 @@ fn measure_pipelines(
                 }
             };
             let mut times = Vec::with_capacity(args.frames.max(1));
+            let mut floor_times = Vec::with_capacity(args.frames.max(1));
             let mut last = (0, 0);
-            for i in 0..args.warmup + args.frames.max(1) {
+            let timed = |work: &mut dyn FnMut() -> anyhow::Result<(usize, u64)>| {
                 headless.finish();
                 let start = Instant::now();
-                last = draw(i)?;
+                let out = work();
                 headless.finish();
+                out.map(|o| (o, start.elapsed()))
+            };
+            for i in 0..args.warmup + args.frames.max(1) {
+                let (out, t) = timed(&mut || draw(p, i))?;
+                last = out;
+                // the floor right after each frame, so that the ratio sees the same load on a
+                // shared machine (it draws over the G-buffer the fast path left: the same image)
+                let (_, floor) = timed(&mut || draw(Pipeline::Floor, 0))?;
                 if i >= args.warmup {
-                    times.push(start.elapsed());
+                    times.push(t);
+                    floor_times.push(floor);
                 }
             }
             let fragment_invocations = if stats {
-                let (drawn, n) = fragment_invocations(gl, || draw(args.warmup + args.frames.max(1)));
+                let (drawn, n) = fragment_invocations(gl, || draw(p, args.warmup + args.frames.max(1)));
                 drawn?;
                 n
             } else {
@@ -552,12 +569,13 @@ fn measure_pipelines(
             }
             rows.push(PipelineRow {
                 label: p.label(),
+                floor: Timing::from_times(floor_times, 0).median,
                 timing: Timing::from_times(times, last.1),
                 atoms_submitted: last.0,
                 atoms: topology.len(),
                 fragment_invocations,
                 covered: 0,
-                floor: p == Pipeline::Floor,
+                is_floor: p == Pipeline::Floor,
             });
         }
         for r in &mut rows {
@@ -571,7 +589,6 @@ fn measure_pipelines(
 }
 
 fn print_pipelines(scene: &Scene, view: &str, rows: &[PipelineRow]) {
-    let floor = rows.iter().find(|r| r.floor).map(|r| r.timing.median.as_secs_f64()).unwrap_or(0.0);
     let covered = rows.first().map_or(0, |r| r.covered);
     println!("pipelines: {}, view {view}, {covered} pixels covered", scene.label);
     println!(
@@ -583,6 +600,7 @@ fn print_pipelines(scene: &Scene, view: &str, rows: &[PipelineRow]) {
             Some(n) if r.covered > 0 => format!("{:.2}", n as f64 / r.covered as f64),
             _ => "n/a".into(),
         };
+        let floor = r.floor.as_secs_f64();
         let ratio = if floor > 0.0 { r.timing.median.as_secs_f64() / floor } else { f64::NAN };
         println!(
             "{:<36} {:>10.2} {:>9.2} {:>9.2} {:>8.2} {:>20} {:>11} {:>12}",
@@ -591,7 +609,7 @@ fn print_pipelines(scene: &Scene, view: &str, rows: &[PipelineRow]) {
             r.timing.min.as_secs_f64() * 1e3,
             r.timing.max.as_secs_f64() * 1e3,
             ratio,
-            if r.floor { "—".to_string() } else { format!("{}/{}", r.atoms_submitted, r.atoms) },
+            if r.is_floor { "—".to_string() } else { format!("{}/{}", r.atoms_submitted, r.atoms) },
             inv,
             r.timing.bytes_per_frame
         );

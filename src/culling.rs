@@ -28,6 +28,8 @@ pub struct ViewVolume {
     pub width: u32,
     /// Viewport height, pixels.
     pub height: u32,
+    /// `√(1 + tan_x²)` and `√(1 + tan_y²)`: the side planes' normalisers.
+    pub plane_norms: (f64, f64),
 }
 
 impl ViewVolume {
@@ -47,6 +49,7 @@ impl ViewVolume {
             near,
             width: width.max(1),
             height: height.max(1),
+            plane_norms: ((1.0 + tan_y * aspect * tan_y * aspect).sqrt(), (1.0 + tan_y * tan_y).sqrt()),
         })
     }
 
@@ -62,11 +65,25 @@ impl ViewVolume {
         if center.z - radius > -self.near {
             return false;
         }
-        let side = |t: f64, a: f64| (a + t * center.z) / (1.0 + t * t).sqrt() <= radius;
-        side(self.tan_x, center.x)
-            && side(self.tan_x, -center.x)
-            && side(self.tan_y, center.y)
-            && side(self.tan_y, -center.y)
+        let (nx, ny) = self.plane_norms;
+        let side = |t: f64, n: f64, a: f64| (a + t * center.z) / n <= radius;
+        side(self.tan_x, nx, center.x)
+            && side(self.tan_x, nx, -center.x)
+            && side(self.tan_y, ny, center.y)
+            && side(self.tan_y, ny, -center.y)
+    }
+
+    /// Whether all of the eye-space sphere lies inside the view volume (so everything in it does).
+    pub fn sphere_inside(&self, center: DVec3, radius: f64) -> bool {
+        if center.z + radius >= -self.near {
+            return false;
+        }
+        let (nx, ny) = self.plane_norms;
+        let side = |t: f64, n: f64, a: f64| (a + t * center.z) / n <= -radius;
+        side(self.tan_x, nx, center.x)
+            && side(self.tan_x, nx, -center.x)
+            && side(self.tan_y, ny, center.y)
+            && side(self.tan_y, ny, -center.y)
     }
 
     /// The exact screen rectangle of the eye-space sphere, in pixels (GL window coordinates, y up,
@@ -98,8 +115,8 @@ impl ViewVolume {
     pub fn pixel_centres(&self, extent: [f64; 4], margin: f64) -> [u32; 4] {
         let [x0, x1, y0, y1] = extent;
         // pixel i has its centre at i + 0.5
-        let first = |lo: f64, size: u32| (lo - 0.5 - margin).ceil().clamp(0.0, f64::from(size));
-        let end = |hi: f64, size: u32| ((hi - 0.5 + margin).floor() + 1.0).clamp(0.0, f64::from(size));
+        let first = |lo: f64, size: u32| ceil(lo - 0.5 - margin).clamp(0.0, f64::from(size));
+        let end = |hi: f64, size: u32| (floor(hi - 0.5 + margin) + 1.0).clamp(0.0, f64::from(size));
         let (a, b) = (first(x0, self.width), end(x1, self.width));
         let (c, d) = (first(y0, self.height), end(y1, self.height));
         if !(a < b && c < d) {
@@ -114,10 +131,10 @@ impl ViewVolume {
     pub fn clamp_extent(&self, extent: [f64; 4]) -> Option<[u32; 4]> {
         let [x0, x1, y0, y1] = extent;
         let (w, h) = (f64::from(self.width), f64::from(self.height));
-        let x0 = (x0.floor() - 1.0).max(0.0);
-        let x1 = (x1.ceil() + 1.0).min(w);
-        let y0 = (y0.floor() - 1.0).max(0.0);
-        let y1 = (y1.ceil() + 1.0).min(h);
+        let x0 = (floor(x0) - 1.0).max(0.0);
+        let x1 = (ceil(x1) + 1.0).min(w);
+        let y0 = (floor(y0) - 1.0).max(0.0);
+        let y1 = (ceil(y1) + 1.0).min(h);
         if !(x0 < x1 && y0 < y1) {
             return None;
         }
@@ -170,6 +187,22 @@ impl ViewVolume {
         let z_near = -(center.z + radius);
         if z_near <= 0.0 { f64::INFINITY } else { self.near / z_near * (1.0 + 1e-4) }
     }
+}
+
+/// `x.floor()` without a call into libm (x86-64 has no rounding instruction before SSE4.1): this
+/// runs a few times per atom per frame. NaN and values beyond ±2⁵² come back unchanged.
+fn floor(x: f64) -> f64 {
+    if x.abs() < 4.5e15 {
+        let t = x as i64 as f64;
+        if t > x { t - 1.0 } else { t }
+    } else {
+        x
+    }
+}
+
+/// `x.ceil()`, as [`floor`].
+fn ceil(x: f64) -> f64 {
+    -floor(-x)
 }
 
 /// A reversed-Z depth image read back from the GPU and its farthest depth per square tile: for each
@@ -246,11 +279,18 @@ impl DepthTiles {
             return Some(rect);
         }
         let (w, h) = (f64::from(volume.width), f64::from(volume.height));
+        // no point of the sphere is nearer than this: a pixel already nearer needs no root
+        let front = volume.near / (-centre.z - r);
         let (mut lo_x, mut hi_x, mut lo_y, mut hi_y) = (u32::MAX, 0, u32::MAX, 0);
         for y in y0..y1 {
             let b = ((f64::from(y) + 0.5) / h * 2.0 - 1.0) * volume.tan_y;
             let row = if y < self.height { self.depth.get((y * self.width) as usize..) } else { None };
             for x in x0..x1 {
+                let stored = if x < self.width { row.and_then(|r| r.get(x as usize)).copied() } else { None };
+                let stored = f64::from(stored.unwrap_or(0.0));
+                if stored > front && -centre.z > r {
+                    continue;
+                }
                 let a = ((f64::from(x) + 0.5) / w * 2.0 - 1.0) * volume.tan_x;
                 let q = a * centre.x + b * centre.y - centre.z;
                 let vv = a * a + b * b + 1.0;
@@ -259,8 +299,6 @@ impl DepthTiles {
                     continue;
                 }
                 let s = (q - disc.sqrt()) / vv;
-                let stored = if x < self.width { row.and_then(|r| r.get(x as usize)).copied() } else { None };
-                let stored = f64::from(stored.unwrap_or(0.0));
                 if volume.near / s >= stored {
                     lo_x = lo_x.min(x);
                     hi_x = hi_x.max(x);
@@ -349,6 +387,24 @@ mod tests {
         let d = (1.0 + v.tan_x * v.tan_x).sqrt();
         assert!(v.sphere_visible(DVec3::new(edge + 0.99 * d, 0.0, z), 1.0));
         assert!(!v.sphere_visible(DVec3::new(edge + 1.01 * d, 0.0, z), 1.0));
+    }
+
+    #[test]
+    fn inside_means_wholly_inside_and_floor_matches_std() {
+        let v = volume();
+        let centre = v.to_eye(DVec3::ZERO);
+        assert!(v.sphere_inside(centre, 1.0) && v.sphere_visible(centre, 1.0));
+        // straddling the right plane: visible, not inside
+        let z = -50.0;
+        let edge = DVec3::new(v.tan_x * -z, 0.0, z);
+        assert!(v.sphere_visible(edge, 1.0) && !v.sphere_inside(edge, 1.0));
+        assert!(!v.sphere_inside(DVec3::new(0.0, 0.0, -0.6), 0.5), "reaches the near plane");
+        for i in -2000..2000 {
+            let x = f64::from(i) * 0.37;
+            assert_eq!(floor(x), x.floor(), "{x}");
+            assert_eq!(ceil(x), x.ceil(), "{x}");
+        }
+        assert!(floor(f64::NAN).is_nan() && floor(1e300) == 1e300);
     }
 
     #[test]

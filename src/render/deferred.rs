@@ -179,13 +179,15 @@ const UNIT_DRAWN: u32 = 2;
 const UNIT_COLORS: u32 = 5;
 const UNIT_RADII: u32 = 7;
 
-/// A chunk that passed the frustum test: sort key (distance of its nearest point), index, and for
-/// the occlusion test the pixel rectangle its atoms can cover and their largest possible depth
+/// A chunk that passed the frustum test: sort key (distance of its nearest point), index, eye-space
+/// bounding sphere (atom radii included), and for the occlusion test the pixel rectangle its atoms can cover and their largest possible depth
 /// (from its bounding sphere and box, whichever is tighter; `None` near the eye).
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
     key: f64,
     chunk: usize,
+    centre: DVec3,
+    radius: f64,
     bounds: Option<([u32; 4], f64)>,
 }
 
@@ -706,6 +708,8 @@ impl DeferredRenderer {
                     continue;
                 }
                 let origin = volume.to_eye(chunk.origin);
+                // a chunk wholly in view needs no frustum test per atom
+                let test_frustum = self.culling.frustum && !volume.sphere_inside(cand.centre, cand.radius);
                 let range = chunk.start..chunk.start + chunk.len;
                 let offsets = self.chunks.offsets().get(range.clone()).unwrap_or_default();
                 let atoms = self.chunks.order().get(range.clone()).unwrap_or_default();
@@ -717,7 +721,7 @@ impl DeferredRenderer {
                     }
                     let r = self.radius_of(slot);
                     let centre = eye_centre(origin, &frame.rotation, o);
-                    if self.culling.frustum && !volume.sphere_visible(centre, r) {
+                    if test_frustum && !volume.sphere_visible(centre, r) {
                         out.atoms_culled += 1;
                         continue;
                     }
@@ -769,29 +773,38 @@ impl DeferredRenderer {
     fn collect_seed(&self, frame: &FrameSetup) -> RoundAtoms {
         let volume = &frame.volume;
         let classifier = self.classifier(frame);
-        let mut out = RoundAtoms::default();
         let chunks = self.chunks.chunks();
-        for &slot in &self.seed {
-            let k = slot as usize;
-            let (Some(chunk), Some(o)) =
-                (self.chunks.chunk_of().get(k).and_then(|&c| chunks.get(c as usize)), self.chunks.offsets().get(k))
-            else {
-                continue;
-            };
-            let centre = eye_centre(volume.to_eye(chunk.origin), &frame.rotation, o);
-            let r = self.radius_of(k);
-            if !volume.sphere_visible(centre, r) {
-                continue;
+        let per_part = |part: &[u32]| -> RoundAtoms {
+            let mut out = RoundAtoms::default();
+            for &slot in part {
+                let k = slot as usize;
+                let (Some(chunk), Some(o), Some(&index)) = (
+                    self.chunks.chunk_of().get(k).and_then(|&c| chunks.get(c as usize)),
+                    self.chunks.offsets().get(k),
+                    self.chunks.order().get(k),
+                ) else {
+                    continue;
+                };
+                let centre = eye_centre(volume.to_eye(chunk.origin), &frame.rotation, o);
+                let r = self.radius_of(k);
+                if !volume.sphere_visible(centre, r) {
+                    continue;
+                }
+                let atom = DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], atom: index };
+                match classifier.footprint(centre, r) {
+                    Some(f) if area(f.rect) == 0 => {}
+                    Some(f) if f.point => out.push_point(atom, f.rect, true),
+                    _ => out.quads.push(atom),
+                }
             }
-            let Some(&index) = self.chunks.order().get(k) else { continue };
-            let atom = DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], atom: index };
-            match classifier.footprint(centre, r) {
-                Some(f) if area(f.rect) == 0 => {}
-                Some(f) if f.point => out.push_point(atom, f.rect, true),
-                _ => out.quads.push(atom),
-            }
+            out
+        };
+        let parts: Vec<RoundAtoms> = self.seed.par_chunks(4096).map(per_part).collect();
+        let mut all = RoundAtoms::default();
+        for p in parts {
+            all.append(p);
         }
-        out
+        all
     }
 
     fn geometry_pass(&mut self, gl: &glow::Context, params: &DrawParams, frame: &FrameSetup, g: GBuffer) {
@@ -812,7 +825,7 @@ impl DeferredRenderer {
                 (Some((a, da)), Some((b, db))) => Some((intersect(a, b), da.min(db))),
                 (s, b) => s.or(b),
             };
-            candidates.push(Candidate { key: -(centre.z + radius), chunk: k, bounds });
+            candidates.push(Candidate { key: -(centre.z + radius), chunk: k, centre, radius, bounds });
         }
         let tsort = std::time::Instant::now();
         if self.culling.front_to_back || self.culling.occlusion {

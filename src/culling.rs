@@ -86,6 +86,17 @@ impl ViewVolume {
             && side(self.tan_y, ny, -center.y)
     }
 
+    /// The pixel (continuous window coordinates, y up) an eye-space point projects to; `None` behind
+    /// the eye.
+    pub fn project(&self, p: DVec3) -> Option<(f64, f64)> {
+        if p.z >= 0.0 {
+            return None;
+        }
+        let x = (p.x / (-p.z * self.tan_x) * 0.5 + 0.5) * f64::from(self.width);
+        let y = (p.y / (-p.z * self.tan_y) * 0.5 + 0.5) * f64::from(self.height);
+        Some((x, y))
+    }
+
     /// The exact screen rectangle of the eye-space sphere, in pixels (GL window coordinates, y up,
     /// not clamped to the viewport): `[x0, x1, y0, y1]`. Per axis, the planes through the eye tangent
     /// to the sphere have slopes `(c·z ± r·√(c² + z² − r²)) / (z² − r²)`, z the centre's distance in

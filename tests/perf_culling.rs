@@ -219,6 +219,49 @@ fn random_box_fitted_and_inside_views_are_unchanged_by_culling() {
 }
 
 #[test]
+fn frames_far_apart_re_chunk_and_still_equal_the_unculled_image() {
+    // adk's stored frames are 100 ps apart: the water moves several Å, the chunks are rebuilt every
+    // frame, and the first round is taken from the last frame's surface instead of its atoms
+    let system = io::open_system(Some(std::path::Path::new(GRO)), std::path::Path::new(XTC)).unwrap();
+    let colors = element_colors(&system.topology);
+    let h = headless();
+    let gl = h.gl();
+    let mut culled = DeferredRenderer::new(gl, h.clip_control(), Culling::ALL).unwrap();
+    let mut plain = DeferredRenderer::new(gl, h.clip_control(), Culling::NONE).unwrap();
+    culled.set_colors(&colors);
+    plain.set_colors(&colors);
+    let mut f = Frame::default();
+    system.trajectory.read_frame(0, &mut f).unwrap();
+    let params = DrawParams::new(fitted(&f.positions), W, H, ShaderVersion::V4);
+    let mut rebuilt = 0;
+    let mut order: Vec<u32> = Vec::new();
+    for k in 0..4 {
+        system.trajectory.read_frame(k, &mut f).unwrap();
+        culled.set_positions(gl, &f.positions);
+        plain.set_positions(gl, &f.positions);
+        let o = culled.chunks().order().to_vec();
+        if k > 0 && o != order {
+            rebuilt += 1;
+        }
+        order = o;
+        h.bind();
+        culled.draw(gl, &params).unwrap();
+        let a = Image::read(&h);
+        plain.draw(gl, &params).unwrap();
+        let c = Image::read(&h);
+        assert_eq!(differing(&a, &c), (0, 0), "frame {k}: {:?}", culled.report());
+        if k > 0 {
+            let r = culled.report();
+            assert!(r.atoms_seeded > 0 && r.atoms_submitted < f.positions.len() / 2, "frame {k}: {r:?}");
+        }
+    }
+    assert!(rebuilt >= 2, "the frames re-chunked only {rebuilt} times: the test misses its case");
+    culled.destroy(gl);
+    plain.destroy(gl);
+    h.destroy();
+}
+
+#[test]
 fn culled_frames_follow_a_trajectory() {
     // positions change frame to frame: the chunks are kept (bounds updated) and the image still
     // equals the unculled one

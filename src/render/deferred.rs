@@ -73,6 +73,10 @@ pub const POINT_MAX_PIXELS: f64 = 96.0;
 /// covered (the GPU's f32 ray is off by far less).
 const PIXEL_MARGIN: f64 = 0.01;
 
+/// After a re-chunk the first round draws the atoms whose nearest point lies at most this many
+/// radii behind the last frame's depth (the surface moves as the atoms do).
+const SURFACE_SLACK: f64 = 3.0;
+
 /// A drawn rectangle that stands for "the whole atom".
 const WHOLE: [u32; 4] = [0, u32::MAX, 0, u32::MAX];
 
@@ -264,6 +268,9 @@ pub struct DeferredRenderer {
     drawn_capacity: usize,
     /// Slots the last frame showed, valid for the current chunk order.
     seed: Vec<u32>,
+    /// The chunks were rebuilt since the seed was taken: the atoms moved far, so the seed says little
+    /// and the next draw starts from the atoms near the last frame's depth instead.
+    seed_stale: bool,
     /// Per slot: the pixel rectangle it has been drawn over this frame (valid where `marks` holds
     /// this frame's mark); the depth hides it everywhere else it could have shown.
     drawn_rects: Vec<[u32; 4]>,
@@ -371,6 +378,7 @@ impl DeferredRenderer {
                 drawn: Vec::new(),
                 drawn_capacity: 0,
                 seed: Vec::new(),
+                seed_stale: false,
                 drawn_rects: Vec::new(),
                 marks: Vec::new(),
                 mark: 0,
@@ -482,6 +490,7 @@ impl DeferredRenderer {
         self.mark = 0;
         self.seed.clear();
         self.seed.extend(seed_atoms.iter().filter_map(|&a| self.slot_of.get(a as usize).copied()));
+        self.seed_stale = !self.seed.is_empty();
     }
 
     fn permute_radii(&mut self) {
@@ -807,6 +816,57 @@ impl DeferredRenderer {
         all
     }
 
+    /// After a re-chunk (atoms moved far since the last frame): instead of the last frame's visible
+    /// atoms, the atoms of `chunks` whose nearest point lies at most a radius behind the depth the
+    /// last frame read back at their centre's pixel, which is where the surface was. Only a guess
+    /// of what shows (the rounds after test everything else), but a far better one than atoms that
+    /// have moved away.
+    fn collect_surface(&self, frame: &FrameSetup, chunks: &[Candidate], width: u32) -> RoundAtoms {
+        let volume = &frame.volume;
+        let classifier = self.classifier(frame);
+        let old = &self.depth_readback;
+        let per_block = |block: &[Candidate]| -> RoundAtoms {
+            let mut out = RoundAtoms::default();
+            for cand in block {
+                let Some(chunk) = self.chunks.chunks().get(cand.chunk) else { continue };
+                let origin = volume.to_eye(chunk.origin);
+                let range = chunk.start..chunk.start + chunk.len;
+                let offsets = self.chunks.offsets().get(range.clone()).unwrap_or_default();
+                let atoms = self.chunks.order().get(range.clone()).unwrap_or_default();
+                for ((slot, o), &index) in range.zip(offsets).zip(atoms) {
+                    let r = self.radius_of(slot);
+                    let centre = eye_centre(origin, &frame.rotation, o);
+                    let (Some(f), Some((px, py))) = (classifier.footprint(centre, r), volume.project(centre)) else {
+                        continue;
+                    };
+                    if area(f.rect) == 0 {
+                        continue;
+                    }
+                    let (w, h) = (width.max(1) as usize, old.len() / width.max(1) as usize);
+                    let (x, y) = ((px.max(0.0) as usize).min(w - 1), (py.max(0.0) as usize).min(h.max(1) - 1));
+                    let pixel = y * w + x;
+                    let surface = old.get(pixel).map_or(f64::INFINITY, |&d| volume.near / f64::from(d));
+                    if -centre.z - r > surface + SURFACE_SLACK * r {
+                        continue;
+                    }
+                    let atom = DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], atom: index };
+                    if f.point {
+                        out.push_point(atom, f.rect, true);
+                    } else {
+                        out.quads.push(atom);
+                    }
+                }
+            }
+            out
+        };
+        let parts: Vec<RoundAtoms> = chunks.par_chunks(64).map(per_block).collect();
+        let mut all = RoundAtoms::default();
+        for p in parts {
+            all.append(p);
+        }
+        all
+    }
+
     fn geometry_pass(&mut self, gl: &glow::Context, params: &DrawParams, frame: &FrameSetup, g: GBuffer) {
         let volume = frame.volume;
         let pad = f64::from(self.max_radius()) + 0.01;
@@ -865,7 +925,14 @@ impl DeferredRenderer {
         let mut reads = 0;
         if seeded {
             let t = std::time::Instant::now();
-            let round = self.collect_seed(frame);
+            let surface = std::mem::take(&mut self.seed_stale)
+                && self.depth_readback.len() == g.width as usize * g.height as usize;
+            let round = if surface {
+                let front = candidates.get(..candidates.len().div_ceil(4)).unwrap_or_default();
+                self.collect_surface(frame, front, g.width)
+            } else {
+                self.collect_seed(frame)
+            };
             log::trace!(
                 "  seed collect {:?} seed {} -> {}",
                 t.elapsed(),

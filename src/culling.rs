@@ -452,13 +452,6 @@ mod tests {
         }
         assert!(v.pixel_bounds(DVec3::new(0.0, 0.0, -0.8), 0.5).is_none(), "too near to bound");
     }
-    /// The pixel `(px, py)` a point in eye space lands on (continuous window coordinates).
-    fn project(v: &ViewVolume, p: DVec3) -> (f64, f64) {
-        let x = (p.x / (-p.z * v.tan_x) * 0.5 + 0.5) * f64::from(v.width);
-        let y = (p.y / (-p.z * v.tan_y) * 0.5 + 0.5) * f64::from(v.height);
-        (x, y)
-    }
-
     /// Reversed-Z depth where the ray through the centre of pixel (x, y) first meets the sphere, by
     /// the textbook quadratic on a unit direction (independent of `front_pixels`' form).
     fn ray_depth(v: &ViewVolume, x: u32, y: u32, c: DVec3, r: f64) -> Option<f64> {
@@ -509,7 +502,7 @@ mod tests {
             let f = |k: u32| ((i * 7919 + k * 104_729) % 1000) as f64 / 999.0 * 2.0 - 1.0;
             let world = DVec3::new(f(1) * half.x, f(2) * half.y, f(3) * half.z);
             let p = centre + v.rotation * world + DVec3::new(f(4), f(5), f(6)).normalize_or_zero() * pad;
-            let (px, py) = project(&v, p);
+            let (px, py) = v.project(p).unwrap();
             assert!(px >= f64::from(x0) && px <= f64::from(x1) && py >= f64::from(y0) && py <= f64::from(y1));
             assert!(v.near / -p.z <= depth, "a point nearer than the bound");
         }

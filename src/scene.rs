@@ -6,11 +6,11 @@
 //! The atoms are sorted along a Morton (Z-order) curve of a cubic grid over their bounding box, and
 //! the sorted list is cut like an octree: a run of more than `max_atoms` atoms is cut where the
 //! highest bit in which its first and last codes differ flips, that is at the middle plane of the
-//! grid cell that holds it. So each chunk is the atoms of one cell (or half-cell) of the grid: compact,
-//! at most `max_atoms` atoms, and fewer where the cell is sparse. Sorting a million codes on two
-//! cores takes ≈ 30 ms (a k-d tree of median cuts took 3–5 times longer), so a trajectory whose
-//! atoms move far between frames can afford a re-chunk per frame. (Runs of equal codes, atoms closer than a grid cell, fall back to
-//! median cuts across the longest side.) Each [`Chunk`] holds
+//! grid cell that holds it. So each chunk is the atoms of one cell (or half-cell) of the grid:
+//! compact, at most `max_atoms` atoms, and fewer where the cell is sparse. Sorting a million codes on
+//! two cores takes ≈ 30 ms (a k-d tree of median cuts took 3–5 times longer), so a trajectory whose
+//! atoms move far between frames can afford a re-chunk per frame. (Runs of equal codes, atoms closer
+//! than a grid cell, fall back to median cuts across the longest side.) Each [`Chunk`] holds
 //! - `origin`, in f64 Å: the position of one of its atoms when the chunks were built. It stays fixed
 //!   while the chunks are [updated](ChunkedPositions::update), so the offsets keep their meaning;
 //! - its atoms as one contiguous range `start .. start + len` of the *chunk order* (every per-atom

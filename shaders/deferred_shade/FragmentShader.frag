@@ -1,8 +1,9 @@
 // deferred shading pass: every covered pixel once. The geometry pass left the index + 1 of the atom
 // it drew there (in this frame's stream of drawn atoms) and the hit's reversed-Z depth; the hit is
 // rebuilt on the pixel's ray at that depth (S.z = -Near / depth), the centre and the atom's index in
-// the file come from the stream, colour and radius by that index, and the colour is the best pipeline's Blinn-Phong (same function,
-// same constants). A hit inside its own atom is the near-plane cap, lit facing the viewer as in `best`.
+// the file come from the stream, colour and radius by that index, and the colour is the best
+// pipeline's Blinn-Phong (same function, same constants). A hit inside its own atom is the near-plane
+// cap, lit facing the viewer as in `best`.
 
 uniform usampler2D Ids;          // per pixel: index of the covering atom in the frame's stream + 1
 uniform sampler2D Depth;

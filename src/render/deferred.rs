@@ -132,7 +132,8 @@ pub struct FrameReport {
     pub atoms_submitted: usize,
     /// Of those, atoms drawn as points (the rest are quads).
     pub atoms_as_points: usize,
-    /// Atoms drawn first because the last frame showed them.
+    /// Atoms drawn first because the last frame showed them (after a re-chunk: because they lie
+    /// near the last frame's depth).
     pub atoms_seeded: usize,
     /// Atoms dropped one by one (outside the view volume or hidden) in chunks that were kept.
     pub atoms_culled: usize,
@@ -184,8 +185,9 @@ const UNIT_COLORS: u32 = 5;
 const UNIT_RADII: u32 = 7;
 
 /// A chunk that passed the frustum test: sort key (distance of its nearest point), index, eye-space
-/// bounding sphere (atom radii included), and for the occlusion test the pixel rectangle its atoms can cover and their largest possible depth
-/// (from its bounding sphere and box, whichever is tighter; `None` near the eye).
+/// bounding sphere (atom radii included), and for the occlusion test the pixel rectangle its atoms
+/// can cover and their largest possible depth (from its bounding sphere and box, whichever is
+/// tighter; `None` near the eye).
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
     key: f64,
@@ -263,7 +265,7 @@ pub struct DeferredRenderer {
     tables_dirty: bool,
     pending_bytes: u64,
     report: FrameReport,
-    /// This frame's stream, as uploaded (drawn-atom index → slot, for the seed).
+    /// This frame's stream, as uploaded (drawn-atom index → atom, for the seed).
     drawn: Vec<DrawnAtom>,
     drawn_capacity: usize,
     /// Slots the last frame showed, valid for the current chunk order.
@@ -449,10 +451,10 @@ impl DeferredRenderer {
         self.take_positions(gl, positions);
     }
 
-    /// The chunks are kept while the trajectory plays (only offsets and bounding spheres change, on
-    /// the CPU: [`ChunkedPositions::update`]) and rebuilt when many have grown; then the per-atom
-    /// tables are uploaded again in the new order. Nothing per frame goes to the GPU here: the draw
-    /// sends the centres of the atoms it draws.
+    /// The chunks are kept while the trajectory plays (only offsets and bounds change, on the CPU:
+    /// [`ChunkedPositions::update`]) and rebuilt when many have grown; the GPU's colour and radius
+    /// tables are in the file's order, so neither sends anything to the GPU: the draw sends the
+    /// centres of the atoms it draws.
     pub(crate) fn take_positions<P: Positions + ?Sized>(&mut self, gl: &glow::Context, positions: &P) {
         let t0 = std::time::Instant::now();
         // the seed, as atoms of the file, survives a re-chunk
@@ -817,14 +819,15 @@ impl DeferredRenderer {
     }
 
     /// After a re-chunk (atoms moved far since the last frame): instead of the last frame's visible
-    /// atoms, the atoms of `chunks` whose nearest point lies at most a radius behind the depth the
-    /// last frame read back at their centre's pixel, which is where the surface was. Only a guess
+    /// atoms, the atoms of `chunks` whose nearest point lies at most [`SURFACE_SLACK`] radii behind the
+    /// depth the last frame read back at their centre's pixel, which is where the surface was. Only a guess
     /// of what shows (the rounds after test everything else), but a far better one than atoms that
     /// have moved away.
     fn collect_surface(&self, frame: &FrameSetup, chunks: &[Candidate], width: u32) -> RoundAtoms {
         let volume = &frame.volume;
         let classifier = self.classifier(frame);
         let old = &self.depth_readback;
+        let (w, h) = (width.max(1) as usize, (old.len() / width.max(1) as usize).max(1));
         let per_block = |block: &[Candidate]| -> RoundAtoms {
             let mut out = RoundAtoms::default();
             for cand in block {
@@ -842,8 +845,7 @@ impl DeferredRenderer {
                     if area(f.rect) == 0 {
                         continue;
                     }
-                    let (w, h) = (width.max(1) as usize, old.len() / width.max(1) as usize);
-                    let (x, y) = ((px.max(0.0) as usize).min(w - 1), (py.max(0.0) as usize).min(h.max(1) - 1));
+                    let (x, y) = ((px.max(0.0) as usize).min(w - 1), (py.max(0.0) as usize).min(h - 1));
                     let pixel = y * w + x;
                     let surface = old.get(pixel).map_or(f64::INFINITY, |&d| volume.near / f64::from(d));
                     if -centre.z - r > surface + SURFACE_SLACK * r {

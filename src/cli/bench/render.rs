@@ -425,9 +425,7 @@ pub fn pipelines(
     if view == "inside" {
         // best's forward shader turns every atom beside or behind the eye into a full-screen quad
         // (its near-plane cap), so from inside a large system one frame takes minutes: not measured
-        println!(
-            "(view inside: best forward not measured: its near-plane cap draws every atom beside or behind the eye full screen)"
-        );
+        println!("(view inside: best forward left out: from inside it still rasterizes every atom in view)");
         let list: Vec<Pipeline> = list.into_iter().filter(|&p| p != Pipeline::Forward).collect();
         return measure_pipelines(headless, scene, view, args, &list);
     }

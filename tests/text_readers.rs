@@ -91,6 +91,27 @@ fn gro_multiframe_box_changes_and_time_is_absent() {
 }
 
 #[test]
+fn gro_later_frame_with_an_empty_title_and_blank_lines_between_frames() {
+    // the real two-frame file, its second title blanked; then with blank lines between the frames
+    let src = std::fs::read_to_string(data("two_water_gro_multiframe.gro")).unwrap();
+    let second = src.find("This is step 2").unwrap();
+    let end_of_title = second + src[second..].find('\n').unwrap();
+    let blank_title = format!("{}{}", &src[..second], &src[end_of_title..]);
+    let with_gaps = format!("{}\n\n{}\n\n", &src[..second], &src[second..]);
+    let d = temp_dir("gro-blank");
+    for (name, text) in [("blank-title.gro", &blank_title), ("gaps.gro", &with_gaps)] {
+        let path = d.join(name);
+        std::fs::write(&path, text).unwrap();
+        let r = gro::GroReader::open(&path).unwrap();
+        assert_eq!((r.atom_count(), r.frame_count()), (6, 2), "{name}");
+        assert!(r.warnings().is_empty(), "{name}: {:?}", r.warnings());
+        close(frame(&r, 1).positions[0], [12.30, 16.28, 11.13], 1e-3);
+        assert_eq!(frame(&r, 1).cell.unwrap()[0], [120.0, 0.0, 0.0], "{name}");
+    }
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
 fn pdb_1hvr_cell_elements_and_bonds() {
     let path = data("1hvr.pdb");
     let r = pdb::PdbReader::open(&path).unwrap();

@@ -41,21 +41,44 @@ impl GroReader {
         let mut frames: Vec<FrameEntry> = Vec::new();
         let mut warnings = Vec::new();
         let mut atoms = 0usize;
-        while frames.len() < max_frames {
-            let (offset, line) = (scan.offset(), scan.line());
+        'frames: while frames.len() < max_frames {
+            let (mut offset, mut line) = (scan.offset(), scan.line());
             let Some(title) = scan.next_line(path)? else { break };
-            if !frames.is_empty() && text::trim(title).is_empty() {
-                continue;
-            }
-            let Some(count_line) = scan.next_line(path)? else {
+            let mut blank = text::trim(title).is_empty();
+            // Between later frames, blank lines may stand alone; but a blank line followed by the
+            // first frame's atom count is the next frame's (empty) title.
+            let count = loop {
+                let (o, l) = (scan.offset(), scan.line());
+                let Some(next) = scan.next_line(path)? else { break None };
+                let n = text::parse_count(next);
+                if frames.is_empty() || !blank || n == Some(atoms) {
+                    break Some(n.ok_or_else(|| text::shown(next)));
+                }
+                // the blank line only separated frames: `next` is the title
+                (offset, line, blank) = (o, l, text::trim(next).is_empty());
+                if blank {
+                    continue;
+                }
+                match scan.next_line(path)? {
+                    Some(c) => break Some(text::parse_count(c).ok_or_else(|| text::shown(c))),
+                    None => break None,
+                }
+            };
+            let Some(count) = count else {
+                if blank && !frames.is_empty() {
+                    break 'frames; // blank lines at the end of the file
+                }
                 let what = format!("frame {} is cut short after its title", frames.len());
                 text::index_damage(path, frames.len(), &mut warnings, line, what)?;
                 break;
             };
-            let Some(n) = text::parse_count(count_line) else {
-                let what = format!("expected the atom count of a GRO frame, found {}", text::shown(count_line));
-                text::index_damage(path, frames.len(), &mut warnings, line + 1, what)?;
-                break;
+            let n = match count {
+                Ok(n) => n,
+                Err(shown) => {
+                    let what = format!("expected the atom count of a GRO frame, found {shown}");
+                    text::index_damage(path, frames.len(), &mut warnings, line + 1, what)?;
+                    break;
+                }
             };
             if let Some(what) = text::count_too_large(n, scan.remaining(), MIN_ATOM_LINE) {
                 text::index_damage(path, frames.len(), &mut warnings, line + 1, what)?;

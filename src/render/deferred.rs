@@ -207,6 +207,8 @@ struct RoundAtoms {
     /// Per point: whether its rectangle holds the whole atom.
     point_whole: Vec<bool>,
     quads: Vec<DrawnAtom>,
+    /// Bounding box of the pixels the round's atoms can cover; `None` when it draws nothing.
+    bbox: Option<[u32; 4]>,
     atoms_culled: usize,
     chunks_hidden: usize,
 }
@@ -217,6 +219,17 @@ impl RoundAtoms {
         let narrow = |v: u32| v.min(u32::from(u16::MAX)) as u16;
         self.point_rects.push(rect.map(narrow));
         self.point_whole.push(whole);
+        self.cover(rect);
+    }
+
+    /// A quad over the pixel rectangle `rect` (`None`: it may cover anything, near the eye).
+    fn push_quad(&mut self, atom: DrawnAtom, rect: Option<[u32; 4]>) {
+        self.quads.push(atom);
+        self.cover(rect.unwrap_or(WHOLE));
+    }
+
+    fn cover(&mut self, rect: [u32; 4]) {
+        self.bbox = Some(self.bbox.map_or(rect, |b| union(b, rect)));
     }
 
     fn append(&mut self, other: RoundAtoms) {
@@ -224,6 +237,9 @@ impl RoundAtoms {
         self.point_rects.extend(other.point_rects);
         self.point_whole.extend(other.point_whole);
         self.quads.extend(other.quads);
+        if let Some(b) = other.bbox {
+            self.cover(b);
+        }
         self.atoms_culled += other.atoms_culled;
         self.chunks_hidden += other.chunks_hidden;
     }
@@ -279,6 +295,8 @@ pub struct DeferredRenderer {
     /// Per slot: the mark of the last frame that drew it (or saw it, for the seed).
     marks: Vec<u32>,
     mark: u32,
+    /// Bounding box of the pixels this frame's atoms can cover: the shading pass runs only there.
+    covered: Option<[u32; 4]>,
     /// Read-back buffers, kept between frames (a screen of depth or ids each).
     depth_readback: Vec<f32>,
     ids_readback: Vec<u32>,
@@ -384,6 +402,7 @@ impl DeferredRenderer {
                 drawn_rects: Vec::new(),
                 marks: Vec::new(),
                 mark: 0,
+                covered: None,
                 depth_readback: Vec::new(),
                 ids_readback: Vec::new(),
             })
@@ -590,7 +609,7 @@ impl DeferredRenderer {
         self.geometry_pass(gl, params, &frame, g);
         let t1 = t0.elapsed();
         unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, target) };
-        self.shade_pass(gl, params, &frame, g, true);
+        self.shade_pass(gl, params, &frame, g, true, self.covered);
         let t2 = t0.elapsed();
         if self.culling.occlusion && self.culling.temporal {
             self.remember_seen(gl, g);
@@ -611,7 +630,7 @@ impl DeferredRenderer {
             return Err("shade_only at another size than the last draw".into());
         }
         let frame = self.prepare_uniforms(params)?;
-        self.shade_pass(gl, params, &frame, g, false);
+        self.shade_pass(gl, params, &frame, g, false, Some(WHOLE));
         Ok(())
     }
 
@@ -766,7 +785,7 @@ impl DeferredRenderer {
                     match (footprint, clip) {
                         (Some(_), Some(u)) if classifier.fits_point(u) => out.push_point(atom, u, false),
                         (Some(f), _) if f.point => out.push_point(atom, f.rect, true),
-                        _ => out.quads.push(atom),
+                        _ => out.push_quad(atom, footprint.map(|f| f.rect)),
                     }
                 }
             }
@@ -805,7 +824,7 @@ impl DeferredRenderer {
                 match classifier.footprint(centre, r) {
                     Some(f) if area(f.rect) == 0 => {}
                     Some(f) if f.point => out.push_point(atom, f.rect, true),
-                    _ => out.quads.push(atom),
+                    f => out.push_quad(atom, f.map(|f| f.rect)),
                 }
             }
             out
@@ -855,7 +874,7 @@ impl DeferredRenderer {
                     if f.point {
                         out.push_point(atom, f.rect, true);
                     } else {
-                        out.quads.push(atom);
+                        out.push_quad(atom, Some(f.rect));
                     }
                 }
             }
@@ -908,6 +927,7 @@ impl DeferredRenderer {
             gl.enable(glow::PROGRAM_POINT_SIZE);
         }
         self.next_mark();
+        self.covered = None;
         let mut drawn = std::mem::take(&mut self.drawn);
         drawn.clear();
         let mut report = FrameReport {
@@ -999,6 +1019,9 @@ impl DeferredRenderer {
         report: &mut FrameReport,
     ) -> usize {
         report.rounds += 1;
+        if let Some(b) = round.bbox {
+            self.covered = Some(self.covered.map_or(b, |c| union(c, b)));
+        }
         report.atoms_culled += round.atoms_culled;
         report.chunks_hidden += round.chunks_hidden;
         report.atoms_as_points += round.points.len();
@@ -1115,7 +1138,17 @@ impl DeferredRenderer {
         self.ids_readback = ids;
     }
 
-    fn shade_pass(&self, gl: &glow::Context, params: &DrawParams, frame: &FrameSetup, g: GBuffer, clear: bool) {
+    /// Light the G-buffer's covered pixels into the bound framebuffer, over the pixel rectangle
+    /// `over` only (`None`: nothing was drawn; [`WHOLE`]: the whole screen, as the floor does).
+    fn shade_pass(
+        &self,
+        gl: &glow::Context,
+        params: &DrawParams,
+        frame: &FrameSetup,
+        g: GBuffer,
+        clear: bool,
+        over: Option<[u32; 4]>,
+    ) {
         unsafe {
             self.clip_control_set(true);
             gl.viewport(0, 0, params.width as i32, params.height as i32);
@@ -1125,6 +1158,18 @@ impl DeferredRenderer {
                 if gl.get_parameter_i32(glow::DRAW_BUFFER1) != glow::NONE as i32 {
                     gl.clear_buffer_u32_slice(glow::COLOR, 1, &[0, 0, 0, 0]);
                 }
+            }
+            let Some(over) = over.map(|r| intersect(r, [0, params.width, 0, params.height])) else {
+                gl.disable(glow::PROGRAM_POINT_SIZE);
+                self.clip_control_set(false);
+                return;
+            };
+            // the background needs no lighting: only the pixels the atoms can cover are run
+            let scissored = over != [0, params.width, 0, params.height];
+            if scissored {
+                let [x0, x1, y0, y1] = over;
+                gl.enable(glow::SCISSOR_TEST);
+                gl.scissor(x0 as i32, y0 as i32, x1.saturating_sub(x0) as i32, y1.saturating_sub(y0) as i32);
             }
             gl.enable(glow::DEPTH_TEST);
             gl.depth_func(glow::ALWAYS);
@@ -1153,6 +1198,9 @@ impl DeferredRenderer {
             gl.use_program(None);
             gl.depth_func(glow::LESS);
             gl.disable(glow::PROGRAM_POINT_SIZE);
+            if scissored {
+                gl.disable(glow::SCISSOR_TEST);
+            }
             self.clip_control_set(false);
         }
     }
@@ -1193,6 +1241,11 @@ struct FrameSetup {
 /// The common part of two pixel rectangles (empty, `x0 >= x1` or `y0 >= y1`, when they miss).
 fn intersect(a: [u32; 4], b: [u32; 4]) -> [u32; 4] {
     [a[0].max(b[0]), a[1].min(b[1]), a[2].max(b[2]), a[3].min(b[3])]
+}
+
+/// The bounding box of two pixel rectangles.
+fn union(a: [u32; 4], b: [u32; 4]) -> [u32; 4] {
+    [a[0].min(b[0]), a[1].max(b[1]), a[2].min(b[2]), a[3].max(b[3])]
 }
 
 /// Pixels in a rectangle `[x0, x1) × [y0, y1)`.

@@ -973,7 +973,7 @@ impl DeferredRenderer {
                 let t = std::time::Instant::now();
                 let mut depth =
                     tiles.take().map_or_else(|| std::mem::take(&mut self.depth_readback), DepthTiles::into_depth);
-                read_depth(gl, g, &mut depth);
+                read_depth(gl, g, &mut depth, self.covered);
                 let t1 = t.elapsed();
                 tiles = Some(DepthTiles::new(depth, g.width, g.height, OCCLUSION_TILE));
                 log::trace!("depth read back in {t1:?}, tiles in {:?}", t.elapsed() - t1);
@@ -1102,26 +1102,16 @@ impl DeferredRenderer {
     /// Read the G-buffer's ids back and keep the slots they show as the next frame's seed.
     fn remember_seen(&mut self, gl: &glow::Context, g: GBuffer) {
         let mut ids = std::mem::take(&mut self.ids_readback);
-        ids.resize(g.width as usize * g.height as usize, 0);
-        unsafe {
-            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(g.framebuffer));
-            gl.read_buffer(glow::COLOR_ATTACHMENT0);
-            gl.pixel_store_i32(glow::PACK_ALIGNMENT, 4);
-            gl.read_pixels(
-                0,
-                0,
-                g.width as i32,
-                g.height as i32,
-                glow::RED_INTEGER,
-                glow::UNSIGNED_INT,
-                glow::PixelPackData::Slice(Some(bytemuck::cast_slice_mut(ids.as_mut_slice()))),
-            );
-            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, None);
-        }
+        let covered = self.covered.map(|r| intersect(r, [0, g.width, 0, g.height]));
+        read_region(gl, g, Some(glow::COLOR_ATTACHMENT0), glow::RED_INTEGER, glow::UNSIGNED_INT, &mut ids, covered);
         self.next_mark();
         self.seed.clear();
+        // only the covered rectangle can hold ids
+        let [x0, x1, y0, y1] = covered.unwrap_or([0; 4]);
+        let w = g.width as usize;
+        let rows = (y0 as usize..y1 as usize).filter_map(|y| ids.get(y * w + x0 as usize..y * w + x1 as usize));
         let mut last = 0;
-        for &id in &ids {
+        for &id in rows.flatten() {
             if id == 0 || id == last {
                 continue;
             }
@@ -1319,21 +1309,49 @@ fn upload(gl: &glow::Context, buffer: glow::Buffer, bytes: &[u8]) {
     }
 }
 
-/// Read the G-buffer's depth into `raw` (resized to the screen).
-fn read_depth(gl: &glow::Context, g: GBuffer, raw: &mut Vec<f32>) {
-    raw.resize(g.width as usize * g.height as usize, 0.0);
+/// Read the G-buffer's depth into `raw` (a screen, bottom row first), over `covered` only: nothing
+/// was drawn outside it, so the rest is background (0).
+fn read_depth(gl: &glow::Context, g: GBuffer, raw: &mut Vec<f32>, covered: Option<[u32; 4]>) {
+    read_region(gl, g, None, glow::DEPTH_COMPONENT, glow::FLOAT, raw, covered);
+}
+
+/// Read a rectangle of the G-buffer (`attachment`, or its depth) into the screen-sized `buf` at its
+/// place (`GL_PACK_ROW_LENGTH`); every other pixel of `buf` is zero, the cleared value.
+fn read_region<T: bytemuck::Pod>(
+    gl: &glow::Context,
+    g: GBuffer,
+    attachment: Option<u32>,
+    format: u32,
+    kind: u32,
+    buf: &mut Vec<T>,
+    rect: Option<[u32; 4]>,
+) {
+    let w = g.width as usize;
+    buf.clear();
+    buf.resize(w * g.height as usize, T::zeroed());
+    let Some([x0, x1, y0, y1]) = rect.map(|r| intersect(r, [0, g.width, 0, g.height])) else { return };
+    if x0 >= x1 || y0 >= y1 {
+        return;
+    }
+    let Some(first) = buf.get_mut(y0 as usize * w + x0 as usize..) else { return };
     unsafe {
         gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(g.framebuffer));
+        if let Some(a) = attachment {
+            gl.read_buffer(a);
+        }
         gl.pixel_store_i32(glow::PACK_ALIGNMENT, 4);
+        gl.pixel_store_i32(glow::PACK_ROW_LENGTH, w as i32);
         gl.read_pixels(
-            0,
-            0,
-            g.width as i32,
-            g.height as i32,
-            glow::DEPTH_COMPONENT,
-            glow::FLOAT,
-            glow::PixelPackData::Slice(Some(bytemuck::cast_slice_mut(raw.as_mut_slice()))),
+            x0 as i32,
+            y0 as i32,
+            (x1 - x0) as i32,
+            (y1 - y0) as i32,
+            format,
+            kind,
+            glow::PixelPackData::Slice(Some(bytemuck::cast_slice_mut(first))),
         );
+        gl.pixel_store_i32(glow::PACK_ROW_LENGTH, 0);
+        gl.bind_framebuffer(glow::READ_FRAMEBUFFER, None);
     }
 }
 

@@ -43,6 +43,7 @@ use rayon::prelude::*;
 
 use super::Radii;
 use super::best::{ClipControl, REVERSED_Z_NEAR};
+use super::gl_util::read_pixels_into;
 use super::shaders::{GlslHeader, ShaderSource, build_program};
 use super::spheres::{DEFAULT_RADIUS, DrawParams};
 use crate::camera::Projection;
@@ -1315,8 +1316,8 @@ fn read_depth(gl: &glow::Context, g: GBuffer, raw: &mut Vec<f32>, covered: Optio
     read_region(gl, g, None, glow::DEPTH_COMPONENT, glow::FLOAT, raw, covered);
 }
 
-/// Read a rectangle of the G-buffer (`attachment`, or its depth) into the screen-sized `buf` at its
-/// place (`GL_PACK_ROW_LENGTH`); every other pixel of `buf` is zero, the cleared value.
+/// Read a rectangle of the G-buffer (`attachment`, or its depth) into the screen-sized `buf`; every
+/// other pixel of `buf` is zero, the cleared value.
 fn read_region<T: bytemuck::Pod>(
     gl: &glow::Context,
     g: GBuffer,
@@ -1326,33 +1327,7 @@ fn read_region<T: bytemuck::Pod>(
     buf: &mut Vec<T>,
     rect: Option<[u32; 4]>,
 ) {
-    let w = g.width as usize;
-    buf.clear();
-    buf.resize(w * g.height as usize, T::zeroed());
-    let Some([x0, x1, y0, y1]) = rect.map(|r| intersect(r, [0, g.width, 0, g.height])) else { return };
-    if x0 >= x1 || y0 >= y1 {
-        return;
-    }
-    let Some(first) = buf.get_mut(y0 as usize * w + x0 as usize..) else { return };
-    unsafe {
-        gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(g.framebuffer));
-        if let Some(a) = attachment {
-            gl.read_buffer(a);
-        }
-        gl.pixel_store_i32(glow::PACK_ALIGNMENT, 4);
-        gl.pixel_store_i32(glow::PACK_ROW_LENGTH, w as i32);
-        gl.read_pixels(
-            x0 as i32,
-            y0 as i32,
-            (x1 - x0) as i32,
-            (y1 - y0) as i32,
-            format,
-            kind,
-            glow::PixelPackData::Slice(Some(bytemuck::cast_slice_mut(first))),
-        );
-        gl.pixel_store_i32(glow::PACK_ROW_LENGTH, 0);
-        gl.bind_framebuffer(glow::READ_FRAMEBUFFER, None);
-    }
+    read_pixels_into(gl, g.framebuffer, attachment, (format, kind), (g.width, g.height), rect, buf);
 }
 
 fn delete_gbuffer(gl: &glow::Context, g: GBuffer) {

@@ -15,6 +15,8 @@ use glutin::config::{Api, ConfigSurfaceTypes, ConfigTemplateBuilder};
 use glutin::context::{ContextApi, ContextAttributesBuilder, GlProfile, Version};
 use glutin::prelude::*;
 
+use super::gl_util::read_image;
+
 /// A current, surfaceless GL context with an offscreen framebuffer: RGBA8 colour (attachment 0), an
 /// R32UI picking buffer (attachment 1: atom index + 1, 0 for background) and a 32-bit float depth
 /// buffer.
@@ -179,57 +181,22 @@ impl Headless {
 
     /// The colour attachment as RGBA8, row 0 at the top (PNG order), `width * height * 4` bytes.
     pub fn read_rgba(&self) -> Vec<u8> {
-        let mut pixels = vec![0u8; self.width as usize * self.height as usize * 4];
-        self.read(glow::COLOR_ATTACHMENT0, glow::RGBA, glow::UNSIGNED_BYTE, &mut pixels);
-        flip_rows(&pixels, self.width as usize * 4)
+        let rgba: Vec<[u8; 4]> = self.read(Some(glow::COLOR_ATTACHMENT0), (glow::RGBA, glow::UNSIGNED_BYTE));
+        bytemuck::cast_slice(&rgba).to_vec()
     }
 
     /// The picking attachment, row 0 at the top: per pixel the atom index + 1, 0 where no atom is.
     pub fn read_ids(&self) -> Vec<u32> {
-        let mut raw = vec![0u8; self.width as usize * self.height as usize * 4];
-        self.read(glow::COLOR_ATTACHMENT1, glow::RED_INTEGER, glow::UNSIGNED_INT, &mut raw);
-        let flipped = flip_rows(&raw, self.width as usize * 4);
-        flipped.chunks_exact(4).map(|c| u32::from_ne_bytes([c[0], c[1], c[2], c[3]])).collect()
+        self.read(Some(glow::COLOR_ATTACHMENT1), (glow::RED_INTEGER, glow::UNSIGNED_INT))
     }
 
     /// The depth attachment (window depth 0–1), row 0 at the top.
     pub fn read_depth(&self) -> Vec<f32> {
-        let mut raw = vec![0u8; self.width as usize * self.height as usize * 4];
-        unsafe {
-            let gl = &self.gl;
-            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(self.framebuffer));
-            gl.pixel_store_i32(glow::PACK_ALIGNMENT, 1);
-            gl.read_pixels(
-                0,
-                0,
-                self.width as i32,
-                self.height as i32,
-                glow::DEPTH_COMPONENT,
-                glow::FLOAT,
-                glow::PixelPackData::Slice(Some(&mut raw)),
-            );
-        }
-        let flipped = flip_rows(&raw, self.width as usize * 4);
-        flipped.chunks_exact(4).map(|c| f32::from_ne_bytes([c[0], c[1], c[2], c[3]])).collect()
+        self.read(None, (glow::DEPTH_COMPONENT, glow::FLOAT))
     }
 
-    fn read(&self, attachment: u32, format: u32, kind: u32, out: &mut [u8]) {
-        unsafe {
-            let gl = &self.gl;
-            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(self.framebuffer));
-            gl.read_buffer(attachment);
-            gl.pixel_store_i32(glow::PACK_ALIGNMENT, 1);
-            gl.read_pixels(
-                0,
-                0,
-                self.width as i32,
-                self.height as i32,
-                format,
-                kind,
-                glow::PixelPackData::Slice(Some(out)),
-            );
-            gl.read_buffer(glow::COLOR_ATTACHMENT0);
-        }
+    fn read<T: bytemuck::Pod>(&self, attachment: Option<u32>, format: (u32, u32)) -> Vec<T> {
+        read_image(&self.gl, self.framebuffer, attachment, format, (self.width, self.height))
     }
 
     /// Release the framebuffer and its attachments; the context goes when `self` is dropped.
@@ -242,13 +209,4 @@ impl Headless {
             }
         }
     }
-}
-
-/// Reverse the order of rows (GL's bottom-up → top-down).
-fn flip_rows(pixels: &[u8], row_bytes: usize) -> Vec<u8> {
-    let mut out = Vec::with_capacity(pixels.len());
-    for row in pixels.chunks_exact(row_bytes.max(1)).rev() {
-        out.extend_from_slice(row);
-    }
-    out
 }

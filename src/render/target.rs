@@ -8,6 +8,8 @@
 
 use glow::HasContext;
 
+use super::gl_util::read_image;
+
 /// Format of the colour attachment.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ColorFormat {
@@ -158,42 +160,23 @@ impl RenderTarget {
 
     /// Colour as RGBA8, row 0 at the top (PNG order).
     pub fn read_rgba8(&self, gl: &glow::Context) -> Vec<u8> {
-        let mut raw = vec![0u8; self.pixels() * 4];
-        self.read(gl, glow::COLOR_ATTACHMENT0, glow::RGBA, glow::UNSIGNED_BYTE, &mut raw);
-        flip_rows(&raw, self.width as usize * 4)
+        let rgba: Vec<[u8; 4]> = self.read(gl, Some(glow::COLOR_ATTACHMENT0), (glow::RGBA, glow::UNSIGNED_BYTE));
+        bytemuck::cast_slice(&rgba).to_vec()
     }
 
     /// Colour as f32 RGBA (unclamped with [`ColorFormat::Rgba32F`]), row 0 at the top.
     pub fn read_rgba_f32(&self, gl: &glow::Context) -> Vec<[f32; 4]> {
-        let mut raw = vec![0u8; self.pixels() * 16];
-        self.read(gl, glow::COLOR_ATTACHMENT0, glow::RGBA, glow::FLOAT, &mut raw);
-        flip_rows(&raw, self.width as usize * 16)
-            .chunks_exact(16)
-            .map(|c| {
-                let f = |k: usize| f32::from_ne_bytes([c[k], c[k + 1], c[k + 2], c[k + 3]]);
-                [f(0), f(4), f(8), f(12)]
-            })
-            .collect()
+        self.read(gl, Some(glow::COLOR_ATTACHMENT0), (glow::RGBA, glow::FLOAT))
     }
 
     /// Picking ids (atom index + 1, 0 for background), row 0 at the top.
     pub fn read_ids(&self, gl: &glow::Context) -> Vec<u32> {
-        let mut raw = vec![0u8; self.pixels() * 4];
-        self.read(gl, glow::COLOR_ATTACHMENT1, glow::RED_INTEGER, glow::UNSIGNED_INT, &mut raw);
-        flip_rows(&raw, self.width as usize * 4)
-            .chunks_exact(4)
-            .map(|c| u32::from_ne_bytes([c[0], c[1], c[2], c[3]]))
-            .collect()
+        self.read(gl, Some(glow::COLOR_ATTACHMENT1), (glow::RED_INTEGER, glow::UNSIGNED_INT))
     }
 
     /// Window depth (0–1) as f32, row 0 at the top.
     pub fn read_depth(&self, gl: &glow::Context) -> Vec<f32> {
-        let mut raw = vec![0u8; self.pixels() * 4];
-        self.read(gl, glow::NONE, glow::DEPTH_COMPONENT, glow::FLOAT, &mut raw);
-        flip_rows(&raw, self.width as usize * 4)
-            .chunks_exact(4)
-            .map(|c| f32::from_ne_bytes([c[0], c[1], c[2], c[3]]))
-            .collect()
+        self.read(gl, None, (glow::DEPTH_COMPONENT, glow::FLOAT))
     }
 
     /// Release the framebuffer and its attachments.
@@ -206,36 +189,7 @@ impl RenderTarget {
         }
     }
 
-    fn pixels(&self) -> usize {
-        self.width as usize * self.height as usize
+    fn read<T: bytemuck::Pod>(&self, gl: &glow::Context, attachment: Option<u32>, format: (u32, u32)) -> Vec<T> {
+        read_image(gl, self.framebuffer, attachment, format, (self.width, self.height))
     }
-
-    fn read(&self, gl: &glow::Context, attachment: u32, format: u32, kind: u32, out: &mut [u8]) {
-        unsafe {
-            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(self.framebuffer));
-            if attachment != glow::NONE {
-                gl.read_buffer(attachment);
-            }
-            gl.pixel_store_i32(glow::PACK_ALIGNMENT, 1);
-            gl.read_pixels(
-                0,
-                0,
-                self.width as i32,
-                self.height as i32,
-                format,
-                kind,
-                glow::PixelPackData::Slice(Some(out)),
-            );
-            gl.read_buffer(glow::COLOR_ATTACHMENT0);
-        }
-    }
-}
-
-/// Reverse the order of rows (GL's bottom-up → top-down).
-fn flip_rows(pixels: &[u8], row_bytes: usize) -> Vec<u8> {
-    let mut out = Vec::with_capacity(pixels.len());
-    for row in pixels.chunks_exact(row_bytes.max(1)).rev() {
-        out.extend_from_slice(row);
-    }
-    out
 }

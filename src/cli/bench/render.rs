@@ -6,9 +6,10 @@
 //! - The teaching stages v0–v4 ([`cases`]), for a scene given as files.
 //! - The `best` pipelines ([`pipelines`]): forward, deferred with each culling step, the final fast
 //!   path static and with the trajectory playing, and the FLOOR — the deferred shading pass alone over
-//!   a filled G-buffer, one lighting evaluation per covered pixel. Each row gives its ratio to the
-//!   floor, atoms submitted against total, and fragment-shader invocations per covered pixel
-//!   (`GL_ARB_pipeline_statistics_query`) where the driver has them.
+//!   a filled G-buffer, full screen, one lighting evaluation per covered pixel. The floor is timed
+//!   right after every frame of every row, and each row gives its median over the median of those
+//!   floors (same load on a shared machine), atoms submitted against total, and fragment-shader
+//!   invocations per covered pixel (`GL_ARB_pipeline_statistics_query`) where the driver has them.
 //! - `--plot FILE`: frame time against atom count (random boxes) for forward, final and floor, as PNG.
 
 use std::path::{Path, PathBuf};

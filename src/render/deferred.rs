@@ -48,7 +48,7 @@ use super::shaders::{GlslHeader, ShaderSource, build_program};
 use super::spheres::{DEFAULT_RADIUS, DrawParams};
 use crate::camera::Projection;
 use crate::culling::{DepthTiles, ViewVolume};
-use crate::scene::{ChunkedPositions, Positions, Update};
+use crate::scene::{Chunk, ChunkedPositions, Positions, Update};
 
 /// Atoms per chunk of the fast path: small, so that the chunk test drops most hidden atoms before
 /// the per-atom test.
@@ -285,7 +285,7 @@ pub struct DeferredRenderer {
     /// This frame's stream, as uploaded (drawn-atom index → atom, for the seed).
     drawn: Vec<DrawnAtom>,
     drawn_capacity: usize,
-    /// Slots the last frame showed, valid for the current chunk order.
+    /// The atoms (indices in the file) the last frame showed.
     seed: Vec<u32>,
     /// The chunks were rebuilt since the seed was taken: the atoms moved far, so the seed says little
     /// and the next draw starts from the atoms near the last frame's depth instead.
@@ -477,9 +477,6 @@ impl DeferredRenderer {
     /// centres of the atoms it draws.
     pub(crate) fn take_positions<P: Positions + ?Sized>(&mut self, gl: &glow::Context, positions: &P) {
         let t0 = std::time::Instant::now();
-        // the seed, as atoms of the file, survives a re-chunk
-        let seed_atoms: Vec<u32> =
-            self.seed.iter().filter_map(|&slot| self.chunks.order().get(slot as usize).copied()).collect();
         let rebuilt = if self.chunks.len() != positions.count() || self.chunks.max_atoms() != self.chunk_atoms {
             self.chunks = ChunkedPositions::new(positions, self.chunk_atoms);
             true
@@ -487,7 +484,7 @@ impl DeferredRenderer {
             self.chunks.update(positions) == Update::Rebuilt
         };
         if rebuilt {
-            self.rechunked(&seed_atoms);
+            self.rechunked();
         }
         if self.tables_dirty {
             self.upload_tables(gl);
@@ -495,9 +492,10 @@ impl DeferredRenderer {
         log::trace!("positions: rebuilt {rebuilt}, {:?}", t0.elapsed());
     }
 
-    /// After a re-chunk: the per-slot arrays of the CPU in the new order, the seed carried over.
-    /// The GPU's tables are in the file's order, so nothing is uploaded.
-    fn rechunked(&mut self, seed_atoms: &[u32]) {
+    /// After a re-chunk: the per-slot arrays of the CPU in the new order (the seed is kept as atoms
+    /// of the file, so it carries over). The GPU's tables are in the file's order, so nothing is
+    /// uploaded.
+    fn rechunked(&mut self) {
         let n = self.chunks.len();
         self.slot_of.clear();
         self.slot_of.resize(n, u32::MAX);
@@ -510,8 +508,6 @@ impl DeferredRenderer {
         self.marks = vec![0; n];
         self.drawn_rects = vec![WHOLE; n];
         self.mark = 0;
-        self.seed.clear();
-        self.seed.extend(seed_atoms.iter().filter_map(|&a| self.slot_of.get(a as usize).copied()));
         self.seed_stale = !self.seed.is_empty();
     }
 
@@ -699,6 +695,18 @@ impl DeferredRenderer {
         }
     }
 
+    /// The atoms of `chunk`: slot, index in the file, and centre in eye space (f64).
+    fn atoms_of<'a>(&'a self, chunk: &Chunk, frame: &'a FrameSetup) -> impl Iterator<Item = (usize, u32, DVec3)> + 'a {
+        let origin = frame.volume.to_eye(chunk.origin);
+        let range = chunk.start..chunk.start + chunk.len;
+        let offsets = self.chunks.offsets().get(range.clone()).unwrap_or_default();
+        let atoms = self.chunks.order().get(range.clone()).unwrap_or_default();
+        range
+            .zip(offsets)
+            .zip(atoms)
+            .map(move |((slot, o), &index)| (slot, index, eye_centre(origin, &frame.rotation, o)))
+    }
+
     /// Radius of the atom at `slot`, Å.
     fn radius_of(&self, slot: usize) -> f64 {
         match &self.radii {
@@ -738,20 +746,15 @@ impl DeferredRenderer {
                     out.chunks_hidden += 1;
                     continue;
                 }
-                let origin = volume.to_eye(chunk.origin);
                 // a chunk wholly in view needs no frustum test per atom
                 let test_frustum = self.culling.frustum && !volume.sphere_inside(cand.centre, cand.radius);
-                let range = chunk.start..chunk.start + chunk.len;
-                let offsets = self.chunks.offsets().get(range.clone()).unwrap_or_default();
-                let atoms = self.chunks.order().get(range.clone()).unwrap_or_default();
-                for ((slot, o), &index) in range.zip(offsets).zip(atoms) {
+                for (slot, index, centre) in self.atoms_of(chunk, frame) {
                     let drawn_over =
                         (self.marks.get(slot) == Some(&mark)).then(|| self.drawn_rects.get(slot)).flatten();
                     if drawn_over == Some(&WHOLE) {
                         continue;
                     }
                     let r = self.radius_of(slot);
-                    let centre = eye_centre(origin, &frame.rotation, o);
                     if test_frustum && !volume.sphere_visible(centre, r) {
                         out.atoms_culled += 1;
                         continue;
@@ -792,12 +795,7 @@ impl DeferredRenderer {
             }
             out
         };
-        let parts: Vec<RoundAtoms> = chunks.par_chunks(64).map(per_block).collect();
-        let mut all = RoundAtoms::default();
-        for p in parts {
-            all.append(p);
-        }
-        all
+        merged(chunks.par_chunks(64).map(per_block))
     }
 
     /// The seed: the atoms the last frame showed, at this frame's positions, as one round.
@@ -807,13 +805,12 @@ impl DeferredRenderer {
         let chunks = self.chunks.chunks();
         let per_part = |part: &[u32]| -> RoundAtoms {
             let mut out = RoundAtoms::default();
-            for &slot in part {
+            for &atom in part {
+                let Some(&slot) = self.slot_of.get(atom as usize) else { continue };
                 let k = slot as usize;
-                let (Some(chunk), Some(o), Some(&index)) = (
-                    self.chunks.chunk_of().get(k).and_then(|&c| chunks.get(c as usize)),
-                    self.chunks.offsets().get(k),
-                    self.chunks.order().get(k),
-                ) else {
+                let (Some(chunk), Some(o)) =
+                    (self.chunks.chunk_of().get(k).and_then(|&c| chunks.get(c as usize)), self.chunks.offsets().get(k))
+                else {
                     continue;
                 };
                 let centre = eye_centre(volume.to_eye(chunk.origin), &frame.rotation, o);
@@ -821,21 +818,16 @@ impl DeferredRenderer {
                 if !volume.sphere_visible(centre, r) {
                     continue;
                 }
-                let atom = DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], atom: index };
+                let drawn = DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], atom };
                 match classifier.footprint(centre, r) {
                     Some(f) if area(f.rect) == 0 => {}
-                    Some(f) if f.point => out.push_point(atom, f.rect, true),
-                    f => out.push_quad(atom, f.map(|f| f.rect)),
+                    Some(f) if f.point => out.push_point(drawn, f.rect, true),
+                    f => out.push_quad(drawn, f.map(|f| f.rect)),
                 }
             }
             out
         };
-        let parts: Vec<RoundAtoms> = self.seed.par_chunks(4096).map(per_part).collect();
-        let mut all = RoundAtoms::default();
-        for p in parts {
-            all.append(p);
-        }
-        all
+        merged(self.seed.par_chunks(4096).map(per_part))
     }
 
     /// After a re-chunk (atoms moved far since the last frame): instead of the last frame's visible
@@ -852,13 +844,8 @@ impl DeferredRenderer {
             let mut out = RoundAtoms::default();
             for cand in block {
                 let Some(chunk) = self.chunks.chunks().get(cand.chunk) else { continue };
-                let origin = volume.to_eye(chunk.origin);
-                let range = chunk.start..chunk.start + chunk.len;
-                let offsets = self.chunks.offsets().get(range.clone()).unwrap_or_default();
-                let atoms = self.chunks.order().get(range.clone()).unwrap_or_default();
-                for ((slot, o), &index) in range.zip(offsets).zip(atoms) {
+                for (slot, index, centre) in self.atoms_of(chunk, frame) {
                     let r = self.radius_of(slot);
-                    let centre = eye_centre(origin, &frame.rotation, o);
                     let (Some(f), Some((px, py))) = (classifier.footprint(centre, r), volume.project(centre)) else {
                         continue;
                     };
@@ -881,12 +868,7 @@ impl DeferredRenderer {
             }
             out
         };
-        let parts: Vec<RoundAtoms> = chunks.par_chunks(64).map(per_block).collect();
-        let mut all = RoundAtoms::default();
-        for p in parts {
-            all.append(p);
-        }
-        all
+        merged(chunks.par_chunks(64).map(per_block))
     }
 
     fn geometry_pass(&mut self, gl: &glow::Context, params: &DrawParams, frame: &FrameSetup, g: GBuffer) {
@@ -1100,7 +1082,7 @@ impl DeferredRenderer {
         count
     }
 
-    /// Read the G-buffer's ids back and keep the slots they show as the next frame's seed.
+    /// Read the G-buffer's ids back and keep the atoms they show as the next frame's seed.
     fn remember_seen(&mut self, gl: &glow::Context, g: GBuffer) {
         let mut ids = std::mem::take(&mut self.ids_readback);
         let covered = self.covered.map(|r| intersect(r, [0, g.width, 0, g.height]));
@@ -1123,7 +1105,7 @@ impl DeferredRenderer {
                 && *m != self.mark
             {
                 *m = self.mark;
-                self.seed.push(slot);
+                self.seed.push(atom.atom);
             }
         }
         self.ids_readback = ids;
@@ -1227,6 +1209,14 @@ struct FrameSetup {
     volume: ViewVolume,
     projection: [f32; 16],
     rotation: DMat3,
+}
+
+/// The rounds' atoms gathered in parallel, put together in order.
+fn merged(parts: impl IndexedParallelIterator<Item = RoundAtoms>) -> RoundAtoms {
+    parts.reduce(RoundAtoms::default, |mut all, part| {
+        all.append(part);
+        all
+    })
 }
 
 /// The common part of two pixel rectangles (empty, `x0 >= x1` or `y0 >= y1`, when they miss).

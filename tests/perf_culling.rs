@@ -114,6 +114,15 @@ fn edge_only_differences(a: &[u32], b: &[u32]) -> Result<usize, (usize, usize)> 
     Ok(count)
 }
 
+/// A fast-path renderer with every culling on and one with none, both coloured by `colors`.
+fn culled_and_plain(h: &Headless, colors: &[[f32; 3]]) -> (DeferredRenderer, DeferredRenderer) {
+    let mut culled = DeferredRenderer::new(h.gl(), h.clip_control(), Culling::ALL).unwrap();
+    let mut plain = DeferredRenderer::new(h.gl(), h.clip_control(), Culling::NONE).unwrap();
+    culled.set_colors(colors);
+    plain.set_colors(colors);
+    (culled, plain)
+}
+
 /// Culling on against culling off (same front-to-back order, and storage order), then deferred
 /// against forward. Returns the full-culling report.
 fn check_scene(
@@ -226,10 +235,7 @@ fn frames_far_apart_re_chunk_and_still_equal_the_unculled_image() {
     let colors = element_colors(&system.topology);
     let h = headless();
     let gl = h.gl();
-    let mut culled = DeferredRenderer::new(gl, h.clip_control(), Culling::ALL).unwrap();
-    let mut plain = DeferredRenderer::new(gl, h.clip_control(), Culling::NONE).unwrap();
-    culled.set_colors(&colors);
-    plain.set_colors(&colors);
+    let (mut culled, mut plain) = culled_and_plain(&h, &colors);
     let mut f = Frame::default();
     system.trajectory.read_frame(0, &mut f).unwrap();
     let params = DrawParams::new(fitted(&f.positions), W, H, ShaderVersion::V4);
@@ -269,10 +275,7 @@ fn culled_frames_follow_a_trajectory() {
     let colors = element_colors(&b.topology);
     let h = headless();
     let gl = h.gl();
-    let mut culled = DeferredRenderer::new(gl, h.clip_control(), Culling::ALL).unwrap();
-    let mut plain = DeferredRenderer::new(gl, h.clip_control(), Culling::NONE).unwrap();
-    culled.set_colors(&colors);
-    plain.set_colors(&colors);
+    let (mut culled, mut plain) = culled_and_plain(&h, &colors);
     let cam = fitted(&b.base);
     let params = DrawParams::new(cam, W, H, ShaderVersion::V4);
     let mut order = None;
@@ -341,10 +344,8 @@ fn an_orbiting_camera_with_the_seed_gives_the_unculled_image_every_frame() {
     let colors = element_colors(&b.topology);
     let h = headless();
     let gl = h.gl();
-    let mut culled = DeferredRenderer::new(gl, h.clip_control(), Culling::ALL).unwrap();
-    let mut plain = DeferredRenderer::new(gl, h.clip_control(), Culling::NONE).unwrap();
+    let (mut culled, mut plain) = culled_and_plain(&h, &colors);
     for r in [&mut culled, &mut plain] {
-        r.set_colors(&colors);
         r.set_positions(gl, &frame.positions);
     }
     let mut cam = fitted(&frame.positions);

@@ -202,12 +202,16 @@ struct Candidate {
 #[derive(Debug, Default)]
 struct RoundAtoms {
     points: Vec<DrawnAtom>,
+    /// Per point: its slot (index in chunk order).
+    point_slots: Vec<u32>,
     /// Per point: the pixel rectangle `x0, x1, y0, y1` its square must cover: every pixel whose
     /// centre sees the atom, or only those the depth drawn so far does not hide.
     point_rects: Vec<[u16; 4]>,
     /// Per point: whether its rectangle holds the whole atom.
     point_whole: Vec<bool>,
     quads: Vec<DrawnAtom>,
+    /// Per quad: its slot.
+    quad_slots: Vec<u32>,
     /// Bounding box of the pixels the round's atoms can cover; `None` when it draws nothing.
     bbox: Option<[u32; 4]>,
     atoms_culled: usize,
@@ -215,8 +219,9 @@ struct RoundAtoms {
 }
 
 impl RoundAtoms {
-    fn push_point(&mut self, atom: DrawnAtom, rect: [u32; 4], whole: bool) {
+    fn push_point(&mut self, slot: usize, atom: DrawnAtom, rect: [u32; 4], whole: bool) {
         self.points.push(atom);
+        self.point_slots.push(slot as u32);
         let narrow = |v: u32| v.min(u32::from(u16::MAX)) as u16;
         self.point_rects.push(rect.map(narrow));
         self.point_whole.push(whole);
@@ -224,8 +229,9 @@ impl RoundAtoms {
     }
 
     /// A quad over the pixel rectangle `rect` (`None`: it may cover anything, near the eye).
-    fn push_quad(&mut self, atom: DrawnAtom, rect: Option<[u32; 4]>) {
+    fn push_quad(&mut self, slot: usize, atom: DrawnAtom, rect: Option<[u32; 4]>) {
         self.quads.push(atom);
+        self.quad_slots.push(slot as u32);
         self.cover(rect.unwrap_or(WHOLE));
     }
 
@@ -235,9 +241,11 @@ impl RoundAtoms {
 
     fn append(&mut self, other: RoundAtoms) {
         self.points.extend(other.points);
+        self.point_slots.extend(other.point_slots);
         self.point_rects.extend(other.point_rects);
         self.point_whole.extend(other.point_whole);
         self.quads.extend(other.quads);
+        self.quad_slots.extend(other.quad_slots);
         if let Some(b) = other.bbox {
             self.cover(b);
         }
@@ -276,16 +284,17 @@ pub struct DeferredRenderer {
     radii: Radii,
     /// Per slot: the radius in chunk order (per-atom radii only).
     slot_radii: Vec<f32>,
-    /// Per atom of the file: its slot (index in chunk order).
-    slot_of: Vec<u32>,
     /// Colours or radii changed since they were uploaded.
     tables_dirty: bool,
     pending_bytes: u64,
     report: FrameReport,
-    /// This frame's stream, as uploaded (drawn-atom index → atom, for the seed).
+    /// This frame's stream, as uploaded (drawn-atom index → centre and atom).
     drawn: Vec<DrawnAtom>,
+    /// Per atom of the stream: its slot.
+    drawn_slots: Vec<u32>,
     drawn_capacity: usize,
-    /// The atoms (indices in the file) the last frame showed.
+    /// The atoms the last frame showed, as slots in increasing order (so that gathering them walks
+    /// the per-slot arrays forwards instead of jumping about them in screen order).
     seed: Vec<u32>,
     /// The chunks were rebuilt since the seed was taken: the atoms moved far, so the seed says little
     /// and the next draw starts from the atoms near the last frame's depth instead.
@@ -392,11 +401,11 @@ impl DeferredRenderer {
                 colors: Vec::new(),
                 radii: Radii::Uniform(DEFAULT_RADIUS),
                 slot_radii: Vec::new(),
-                slot_of: Vec::new(),
                 tables_dirty: true,
                 pending_bytes: 0,
                 report: FrameReport::default(),
                 drawn: Vec::new(),
+                drawn_slots: Vec::new(),
                 drawn_capacity: 0,
                 seed: Vec::new(),
                 seed_stale: false,
@@ -492,23 +501,17 @@ impl DeferredRenderer {
         log::trace!("positions: rebuilt {rebuilt}, {:?}", t0.elapsed());
     }
 
-    /// After a re-chunk: the per-slot arrays of the CPU in the new order (the seed is kept as atoms
-    /// of the file, so it carries over). The GPU's tables are in the file's order, so nothing is
+    /// After a re-chunk: the per-slot arrays of the CPU in the new order; the seed (slots of the old
+    /// order) gives way to the surface seed. The GPU's tables are in the file's order, so nothing is
     /// uploaded.
     fn rechunked(&mut self) {
         let n = self.chunks.len();
-        self.slot_of.clear();
-        self.slot_of.resize(n, u32::MAX);
-        for (slot, &atom) in self.chunks.order().iter().enumerate() {
-            if let Some(s) = self.slot_of.get_mut(atom as usize) {
-                *s = slot as u32;
-            }
-        }
         self.permute_radii();
         self.marks = vec![0; n];
         self.drawn_rects = vec![WHOLE; n];
         self.mark = 0;
         self.seed_stale = !self.seed.is_empty();
+        self.seed.clear();
     }
 
     fn permute_radii(&mut self) {
@@ -787,9 +790,9 @@ impl DeferredRenderer {
                     }
                     let atom = DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], atom: index };
                     match (footprint, clip) {
-                        (Some(_), Some(u)) if classifier.fits_point(u) => out.push_point(atom, u, false),
-                        (Some(f), _) if f.point => out.push_point(atom, f.rect, true),
-                        _ => out.push_quad(atom, footprint.map(|f| f.rect)),
+                        (Some(_), Some(u)) if classifier.fits_point(u) => out.push_point(slot, atom, u, false),
+                        (Some(f), _) if f.point => out.push_point(slot, atom, f.rect, true),
+                        _ => out.push_quad(slot, atom, footprint.map(|f| f.rect)),
                     }
                 }
             }
@@ -805,12 +808,13 @@ impl DeferredRenderer {
         let chunks = self.chunks.chunks();
         let per_part = |part: &[u32]| -> RoundAtoms {
             let mut out = RoundAtoms::default();
-            for &atom in part {
-                let Some(&slot) = self.slot_of.get(atom as usize) else { continue };
+            for &slot in part {
                 let k = slot as usize;
-                let (Some(chunk), Some(o)) =
-                    (self.chunks.chunk_of().get(k).and_then(|&c| chunks.get(c as usize)), self.chunks.offsets().get(k))
-                else {
+                let (Some(chunk), Some(o), Some(&atom)) = (
+                    self.chunks.chunk_of().get(k).and_then(|&c| chunks.get(c as usize)),
+                    self.chunks.offsets().get(k),
+                    self.chunks.order().get(k),
+                ) else {
                     continue;
                 };
                 let centre = eye_centre(volume.to_eye(chunk.origin), &frame.rotation, o);
@@ -821,8 +825,8 @@ impl DeferredRenderer {
                 let drawn = DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], atom };
                 match classifier.footprint(centre, r) {
                     Some(f) if area(f.rect) == 0 => {}
-                    Some(f) if f.point => out.push_point(drawn, f.rect, true),
-                    f => out.push_quad(drawn, f.map(|f| f.rect)),
+                    Some(f) if f.point => out.push_point(k, drawn, f.rect, true),
+                    f => out.push_quad(k, drawn, f.map(|f| f.rect)),
                 }
             }
             out
@@ -860,9 +864,9 @@ impl DeferredRenderer {
                     }
                     let atom = DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], atom: index };
                     if f.point {
-                        out.push_point(atom, f.rect, true);
+                        out.push_point(slot, atom, f.rect, true);
                     } else {
-                        out.push_quad(atom, Some(f.rect));
+                        out.push_quad(slot, atom, Some(f.rect));
                     }
                 }
             }
@@ -872,6 +876,7 @@ impl DeferredRenderer {
     }
 
     fn geometry_pass(&mut self, gl: &glow::Context, params: &DrawParams, frame: &FrameSetup, g: GBuffer) {
+        let t0 = std::time::Instant::now();
         let volume = frame.volume;
         let pad = f64::from(self.max_radius()) + 0.01;
         let mut candidates: Vec<Candidate> = Vec::with_capacity(self.chunks.chunks().len());
@@ -895,7 +900,7 @@ impl DeferredRenderer {
         if self.culling.front_to_back || self.culling.occlusion {
             candidates.sort_by(|a, b| a.key.total_cmp(&b.key));
         }
-        log::trace!("chunks sorted in {:?}", tsort.elapsed());
+        log::trace!("chunks bounded in {:?}, sorted in {:?}", tsort - t0, tsort.elapsed());
         unsafe {
             gl.bind_framebuffer(glow::FRAMEBUFFER, Some(g.framebuffer));
             self.clip_control_set(true);
@@ -909,17 +914,19 @@ impl DeferredRenderer {
             gl.disable(glow::CULL_FACE);
             gl.enable(glow::PROGRAM_POINT_SIZE);
         }
+        log::trace!("g-buffer cleared at {:?}", t0.elapsed());
         self.next_mark();
         self.covered = None;
         let mut drawn = std::mem::take(&mut self.drawn);
         drawn.clear();
+        self.drawn_slots.clear();
         let mut report = FrameReport {
             atoms: self.chunks.len(),
             chunks: self.chunks.chunks().len(),
             chunks_outside: outside,
             ..FrameReport::default()
         };
-        let seeded = self.culling.occlusion && self.culling.temporal && !self.seed.is_empty();
+        let seeded = self.culling.occlusion && self.culling.temporal && (self.seed_stale || !self.seed.is_empty());
         // rounds: the seed first, then the chunks nearest first in batches of growing size, each
         // tested against the depth read back after the rounds before (re-read once enough new atoms
         // were drawn since: an older read is still conservative, only less sharp)
@@ -930,11 +937,15 @@ impl DeferredRenderer {
         let mut reads = 0;
         if seeded {
             let t = std::time::Instant::now();
-            let surface = std::mem::take(&mut self.seed_stale)
-                && self.depth_readback.len() == g.width as usize * g.height as usize;
-            let round = if surface {
-                let front = candidates.get(..candidates.len().div_ceil(4)).unwrap_or_default();
-                self.collect_surface(frame, front, g.width)
+            // after a re-chunk the seed's slots mean nothing: the surface of the last frame's depth
+            // instead, or no seed where that is gone too (the size changed)
+            let round = if std::mem::take(&mut self.seed_stale) {
+                if self.depth_readback.len() == g.width as usize * g.height as usize {
+                    let front = candidates.get(..candidates.len().div_ceil(4)).unwrap_or_default();
+                    self.collect_surface(frame, front, g.width)
+                } else {
+                    RoundAtoms::default()
+                }
             } else {
                 self.collect_seed(frame)
             };
@@ -945,7 +956,9 @@ impl DeferredRenderer {
                 round.points.len() + round.quads.len()
             );
             report.atoms_seeded = round.points.len() + round.quads.len();
+            let t = std::time::Instant::now();
             unread += self.draw_round(gl, params, frame, &mut drawn, &round, &mut report);
+            log::trace!("  seed draw submit {:?}", t.elapsed());
         }
         while next < candidates.len() {
             if self.culling.occlusion
@@ -984,6 +997,7 @@ impl DeferredRenderer {
         if let Some(t) = tiles {
             self.depth_readback = t.into_depth();
         }
+        log::trace!("geometry pass {:?}", t0.elapsed());
         report.atoms_submitted = drawn.len();
         self.report = report;
         self.drawn = drawn;
@@ -1008,12 +1022,11 @@ impl DeferredRenderer {
         report.atoms_culled += round.atoms_culled;
         report.chunks_hidden += round.chunks_hidden;
         report.atoms_as_points += round.points.len();
-        let quads = round.quads.iter().map(|a| (a, WHOLE));
-        let points = round.points.iter().zip(&round.point_rects).zip(&round.point_whole);
-        let points = points.map(|((a, r), &whole)| (a, if whole { WHOLE } else { r.map(u32::from) }));
-        for (a, rect) in points.chain(quads) {
-            let slot = self.slot_of.get(a.atom as usize).copied().unwrap_or(u32::MAX) as usize;
-            if let (Some(m), Some(d)) = (self.marks.get_mut(slot), self.drawn_rects.get_mut(slot)) {
+        let quads = round.quad_slots.iter().map(|&s| (s, WHOLE));
+        let points = round.point_slots.iter().zip(&round.point_rects).zip(&round.point_whole);
+        let points = points.map(|((&s, r), &whole)| (s, if whole { WHOLE } else { r.map(u32::from) }));
+        for (slot, rect) in points.chain(quads) {
+            if let (Some(m), Some(d)) = (self.marks.get_mut(slot as usize), self.drawn_rects.get_mut(slot as usize)) {
                 *m = self.mark;
                 *d = rect;
             }
@@ -1021,6 +1034,8 @@ impl DeferredRenderer {
         let base = drawn.len();
         drawn.extend_from_slice(&round.points);
         drawn.extend_from_slice(&round.quads);
+        self.drawn_slots.extend_from_slice(&round.point_slots);
+        self.drawn_slots.extend_from_slice(&round.quad_slots);
         let count = drawn.len() - base;
         if count == 0 {
             return 0;
@@ -1082,14 +1097,14 @@ impl DeferredRenderer {
         count
     }
 
-    /// Read the G-buffer's ids back and keep the atoms they show as the next frame's seed.
+    /// Read the G-buffer's ids back and keep the atoms they show as the next frame's seed (their
+    /// slots, in increasing order).
     fn remember_seen(&mut self, gl: &glow::Context, g: GBuffer) {
         let mut ids = std::mem::take(&mut self.ids_readback);
         let covered = self.covered.map(|r| intersect(r, [0, g.width, 0, g.height]));
         read_region(gl, g, Some(glow::COLOR_ATTACHMENT0), glow::RED_INTEGER, glow::UNSIGNED_INT, &mut ids, covered);
-        self.next_mark();
-        self.seed.clear();
-        // only the covered rectangle can hold ids
+        // one bit per atom of the stream (small enough to stay in cache while the ids are scanned)
+        let mut shown = vec![0u64; self.drawn_slots.len().div_ceil(64)];
         let [x0, x1, y0, y1] = covered.unwrap_or([0; 4]);
         let w = g.width as usize;
         let rows = (y0 as usize..y1 as usize).filter_map(|y| ids.get(y * w + x0 as usize..y * w + x1 as usize));
@@ -1099,15 +1114,21 @@ impl DeferredRenderer {
                 continue;
             }
             last = id;
-            let Some(atom) = self.drawn.get(id as usize - 1) else { continue };
-            let Some(&slot) = self.slot_of.get(atom.atom as usize) else { continue };
-            if let Some(m) = self.marks.get_mut(slot as usize)
-                && *m != self.mark
-            {
-                *m = self.mark;
-                self.seed.push(atom.atom);
+            let i = id as usize - 1;
+            if let Some(word) = shown.get_mut(i / 64) {
+                *word |= 1 << (i % 64);
             }
         }
+        self.seed.clear();
+        let shown_slots = self
+            .drawn_slots
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| shown.get(i / 64).is_some_and(|word| word & (1 << (i % 64)) != 0));
+        self.seed.extend(shown_slots.map(|(_, &slot)| slot));
+        // an atom drawn twice (first over part of its pixels) shows once in the seed
+        self.seed.par_sort_unstable();
+        self.seed.dedup();
         self.ids_readback = ids;
     }
 

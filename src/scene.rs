@@ -49,6 +49,13 @@ pub const REBUILD_SLACK: f64 = 2.0;
 /// costs far more.
 pub const REBUILD_FRACTION: f64 = 0.125;
 
+/// [`ChunkedPositions::update`] first measures every this-many-th chunk only, to see whether the
+/// chunks must be rebuilt anyway.
+pub const SAMPLE_STRIDE: usize = 16;
+
+/// Fewest chunks in that sample for it to decide anything.
+pub const SAMPLE_MIN: usize = 64;
+
 /// Positions the chunks can be built from: a frame's f32 Å or f64 Å, in the file's order, read in
 /// place (no widened copy).
 pub trait Positions: Sync {
@@ -173,9 +180,11 @@ impl ChunkedPositions {
     /// are kept and only the offsets and bounding spheres change (one pass over the atoms, on every
     /// core, no allocation per atom), unless the chunks grown past [`REBUILD_GROWTH`] × their built
     /// radius + [`REBUILD_SLACK`] hold more than [`REBUILD_FRACTION`] of the atoms: then the chunks
-    /// are rebuilt.
+    /// are rebuilt. Where every [`SAMPLE_STRIDE`]-th chunk alone already shows twice that fraction
+    /// grown, the chunks are rebuilt at once, without the pass over every atom that would only be
+    /// thrown away.
     pub fn update<P: Positions + ?Sized>(&mut self, positions: &P) -> Update {
-        if positions.count() == self.order.len() {
+        if positions.count() == self.order.len() && !self.sample_says_rebuild(positions) {
             self.refresh(positions);
             let grown: usize = self
                 .chunks
@@ -189,6 +198,29 @@ impl ChunkedPositions {
         }
         *self = ChunkedPositions::new(positions, self.max_atoms.max(1));
         Update::Rebuilt
+    }
+
+    /// Whether every [`SAMPLE_STRIDE`]-th chunk, measured at `positions`, has more than twice
+    /// [`REBUILD_FRACTION`] of its atoms in chunks grown past the rebuild rule (`false` with fewer
+    /// than [`SAMPLE_MIN`] chunks in the sample: then the full pass is cheap).
+    fn sample_says_rebuild<P: Positions + ?Sized>(&self, positions: &P) -> bool {
+        let sample: Vec<&Chunk> = self.chunks.iter().step_by(SAMPLE_STRIDE).collect();
+        if sample.len() < SAMPLE_MIN {
+            return false;
+        }
+        let (grown, total) = sample
+            .par_iter()
+            .map(|c| {
+                let members = self.order.get(c.start..c.start + c.len).unwrap_or_default();
+                let at = |&i: &u32| positions.at(i as usize).unwrap_or(c.origin);
+                let (lo, hi) = bounds(members.iter().map(at)).unwrap_or((c.origin, c.origin));
+                let mid = (lo + hi) * 0.5;
+                let radius = members.iter().map(|i| at(i).distance_squared(mid)).fold(0.0f64, f64::max).sqrt();
+                let grown = radius.is_nan() || radius > c.built_radius * REBUILD_GROWTH + REBUILD_SLACK;
+                (if grown { c.len } else { 0 }, c.len)
+            })
+            .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+        grown as f64 > 2.0 * REBUILD_FRACTION * total as f64
     }
 
     /// The chunks, in chunk order.
@@ -452,6 +484,34 @@ mod tests {
             // the sphere holds every centre as drawn (origin + f32 offset)
             assert!(p.distance(ch.center) <= ch.radius + 1e-9);
         }
+    }
+
+    #[test]
+    fn the_sample_rebuilds_only_when_many_chunks_grew() {
+        // random positions: in `cloud`'s quasi-lattice every atom of a chunk can be among those
+        // moved, which moves the chunk whole instead of growing it
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut random = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let pos: Vec<DVec3> = (0..100_000).map(|_| DVec3::new(random(), random(), random()) * 100.0).collect();
+        let c = ChunkedPositions::new(&pos, 64);
+        assert!(c.chunks().len() >= SAMPLE_MIN * SAMPLE_STRIDE, "{} chunks", c.chunks().len());
+        let moved: Vec<DVec3> = pos.iter().map(|p| *p + DVec3::new(0.3, -0.2, 0.1)).collect();
+        assert!(!c.sample_says_rebuild(&moved));
+        let mut jumped = moved.clone();
+        jumped[0] += DVec3::splat(500.0);
+        assert!(!c.sample_says_rebuild(&jumped), "one wrapped atom");
+        for p in jumped.iter_mut().step_by(4) {
+            *p += DVec3::splat(500.0);
+        }
+        assert!(c.sample_says_rebuild(&jumped), "every fourth atom wrapped");
+        let mut d = c.clone();
+        assert_eq!(d.update(&jumped), Update::Rebuilt);
+        assert!((d.position(0).unwrap() - jumped[d.order()[0] as usize]).length() < 1e-4);
     }
 
     #[test]

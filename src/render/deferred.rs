@@ -507,9 +507,10 @@ impl DeferredRenderer {
     fn rechunked(&mut self) {
         let n = self.chunks.len();
         self.permute_radii();
-        self.marks = vec![0; n];
-        self.drawn_rects = vec![WHOLE; n];
-        self.mark = 0;
+        // no slot holds a mark newer than the last frame's, so the next frame's fresh mark makes
+        // every entry stale: nothing to clear
+        self.marks.resize(n, 0);
+        self.drawn_rects.resize(n, WHOLE);
         self.seed_stale = !self.seed.is_empty();
         self.seed.clear();
     }

@@ -336,6 +336,29 @@ impl DepthTiles {
         true
     }
 
+    /// Whether every pixel of the rectangle `[x0, x1) × [y0, y1)` already holds depth strictly
+    /// nearer than `depth` ([`DepthTiles::hides`] pixel by pixel: tighter, and slower for a large
+    /// rectangle). Pixels outside the image count as background.
+    pub fn hides_pixels(&self, rect: [u32; 4], depth: f64) -> bool {
+        let [x0, x1, y0, y1] = rect;
+        if x0 >= x1 || y0 >= y1 {
+            return true;
+        }
+        if x1 > self.width || y1 > self.height {
+            return false;
+        }
+        // the largest f32 not above `depth`: a stored f32 lies above it exactly when it lies above
+        // `depth` (so the loop compares f32s)
+        let mut limit = depth as f32;
+        if f64::from(limit) > depth {
+            limit = limit.next_down();
+        }
+        let w = self.width as usize;
+        (y0 as usize..y1 as usize).all(|y| {
+            self.depth.get(y * w + x0 as usize..y * w + x1 as usize).is_some_and(|row| row.iter().all(|&d| d > limit))
+        })
+    }
+
     /// The part of the pixel rectangle `[x0, x1) × [y0, y1)` where something at `depth` could still
     /// show: the rectangle clipped to the bounding box of its tiles that do not hide `depth`. `None`
     /// when every tile hides it ([`DepthTiles::hides`]). Outside the returned rectangle every pixel
@@ -433,6 +456,14 @@ mod tests {
         assert_eq!(t.unhidden([18, 30, 2, 12], 0.05), Some([18, 24, 2, 8]));
         assert_eq!(t.unhidden([24, 32, 0, 16], 0.05), None);
         assert_eq!(t.unhidden([0, 32, 0, 16], 0.125), Some([0, 32, 0, 16]), "equal depth shows");
+        // pixel by pixel: the tile with the background pixel hides all but that pixel
+        assert!(t.hides_pixels([16, 20, 0, 8], 0.05) && t.hides_pixels([21, 24, 0, 8], 0.05));
+        assert!(!t.hides_pixels([16, 24, 0, 8], 0.05) && !t.hides_pixels([20, 21, 3, 4], 0.05));
+        assert!(!t.hides_pixels([0, 8, 0, 8], 0.125), "equal depth is not hidden");
+        // a depth just either side of the stored f32: compared exactly
+        assert!(!t.hides_pixels([0, 8, 0, 8], 0.125 + 1e-12));
+        assert!(t.hides_pixels([0, 8, 0, 8], 0.125 - 1e-12));
+        assert!(!t.hides_pixels([24, 40, 0, 8], 0.05), "past the image is background");
     }
 
     #[test]

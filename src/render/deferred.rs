@@ -745,7 +745,7 @@ impl DeferredRenderer {
                 let Some(chunk) = self.chunks.chunks().get(cand.chunk) else { continue };
                 if let Some(t) = tiles
                     && let Some((rect, depth)) = cand.bounds
-                    && t.hides(rect, depth)
+                    && (t.hides(rect, depth) || (area(rect) <= EXACT_MAX_PIXELS && t.hides_pixels(rect, depth)))
                 {
                     out.chunks_hidden += 1;
                     continue;

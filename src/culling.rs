@@ -243,17 +243,30 @@ impl DepthTiles {
     /// the image is kept for [`DepthTiles::front_pixels`] (get it back with
     /// [`DepthTiles::into_depth`]). Pixels past the end of `depth` count as background.
     pub fn new(depth: Vec<f32>, width: u32, height: u32, tile: u32) -> DepthTiles {
+        DepthTiles::within(depth, width, height, tile, [0, width, 0, height])
+    }
+
+    /// As [`DepthTiles::new`], for an image that is background outside the pixel rectangle `[x0,
+    /// x1) × [y0, y1)` (a read-back of that rectangle only): the tiles outside it are not read.
+    pub fn within(depth: Vec<f32>, width: u32, height: u32, tile: u32, rect: [u32; 4]) -> DepthTiles {
         use rayon::prelude::*;
         let tile = tile.max(1);
         let columns = width.div_ceil(tile);
         let rows = height.div_ceil(tile);
-        let mut farthest = vec![f32::INFINITY; columns as usize * rows as usize];
+        let mut farthest = vec![0.0f32; columns as usize * rows as usize];
         let (w, t) = (width as usize, tile as usize);
+        let [x0, x1, y0, y1] = rect.map(|v| v as usize);
+        // the tiles that meet the rectangle; the others hold background only
+        let (c0, c1) = (x0 / t, x1.min(w).div_ceil(t));
+        let (r0, r1) = (y0 / t, y1.min(height as usize).div_ceil(t));
         // one row of tiles per task: the minimum over its `tile` lines of pixels, `tile` pixels at a time
-        farthest.par_chunks_mut(columns.max(1) as usize).enumerate().for_each(|(r, out)| {
+        let tile_rows = farthest.par_chunks_mut(columns.max(1) as usize).enumerate();
+        tile_rows.skip(r0).take(r1.saturating_sub(r0)).for_each(|(r, out)| {
+            let out = out.get_mut(c0..c1.min(out.len())).unwrap_or_default();
+            out.fill(f32::INFINITY);
             for y in r * t..((r + 1) * t).min(height as usize) {
                 let line = depth.get(y * w..(y + 1) * w);
-                for (c, slot) in out.iter_mut().enumerate() {
+                for (c, slot) in (c0..).zip(out.iter_mut()) {
                     let x0 = c * t;
                     let x1 = (x0 + t).min(w);
                     let m = match line.and_then(|l| l.get(x0..x1)) {
@@ -464,6 +477,17 @@ mod tests {
         assert!(!t.hides_pixels([0, 8, 0, 8], 0.125 + 1e-12));
         assert!(t.hides_pixels([0, 8, 0, 8], 0.125 - 1e-12));
         assert!(!t.hides_pixels([24, 40, 0, 8], 0.05), "past the image is background");
+        // tiles of an image read back over a rectangle only equal those of the whole image
+        let mut part = vec![0.0f32; (w * h) as usize];
+        for y in 5..13 {
+            for x in 3..29 {
+                part[(y * w + x) as usize] = 0.1 + 0.001 * (x + y) as f32;
+            }
+        }
+        let whole = DepthTiles::new(part.clone(), w, h, 4);
+        for rect in [[3, 29, 5, 13], [2, 30, 5, 16], [3, u32::MAX, 0, u32::MAX]] {
+            assert_eq!(DepthTiles::within(part.clone(), w, h, 4, rect), whole, "{rect:?}");
+        }
     }
 
     #[test]

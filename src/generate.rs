@@ -147,7 +147,7 @@ pub struct Droplet {
     pub wall_radius: f64,
 }
 
-/// Lennard-Jones pair energy truncated at [`CUTOFF`] and shifted to zero there, in ε, for r² in σ².
+/// Lennard-Jones pair energy truncated at `CUTOFF` (2.5 σ) and shifted to zero there, in ε, for r² in σ².
 pub fn lj_pair_energy(r2: f64) -> f64 {
     if r2 >= CUTOFF * CUTOFF {
         return 0.0;

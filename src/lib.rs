@@ -7,8 +7,8 @@
 //!   and into a headless framebuffer.
 //! - [`app`]: the window, mouse and keyboard input, and the egui panel.
 //!
-//! [`camera`] (view maths in f64) and [`reference`] (the f64 CPU ray caster used as ground truth) are
-//! GL-free too, shared by `render`, `app` and the tests.
+//! [`camera`] (view maths in f64) and [`reference`](mod@reference) (the f64 CPU ray caster used as
+//! ground truth) are GL-free too, shared by `render`, `app` and the tests.
 
 pub mod app;
 pub mod camera;

@@ -1,5 +1,5 @@
 //! The viewer window: a winit 0.30 event loop, a glutin 0.32 context made through glutin-winit, egui
-//! through egui_glow, and the [`Viewer`] that ties input, panel, playback and streaming to the
+//! through egui_glow, and the `Viewer` that ties input, panel, playback and streaming to the
 //! renderer. GL is called here only to make the context, clear, and read the window back for
 //! screenshots; spheres are drawn by [`crate::render::MoleculeRenderer`] into an offscreen
 //! [`RenderTarget`] with a 32-bit float depth buffer (what `best`'s reversed-Z needs; the window's own

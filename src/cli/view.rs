@@ -27,7 +27,7 @@ pub struct ViewArgs {
     /// Shader version to start with: best, or a teaching stage v0 … v4.
     #[arg(long, default_value = "best", value_parser = parse_version)]
     pub shader: ShaderVersion,
-    /// Load shaders from DIR/<version>/ and reload them when they change.
+    /// Load shaders from `DIR/<version>/` and reload them when they change.
     #[arg(long, value_name = "DIR")]
     pub shader_dir: Option<PathBuf>,
     /// Start playing.

@@ -899,7 +899,7 @@ impl DeferredRenderer {
         }
         let tsort = std::time::Instant::now();
         if self.culling.front_to_back || self.culling.occlusion {
-            candidates.sort_by(|a, b| a.key.total_cmp(&b.key));
+            candidates.sort_unstable_by(|a, b| a.key.total_cmp(&b.key));
         }
         log::trace!("chunks bounded in {:?}, sorted in {:?}", tsort - t0, tsort.elapsed());
         unsafe {
@@ -972,7 +972,8 @@ impl DeferredRenderer {
                     tiles.take().map_or_else(|| std::mem::take(&mut self.depth_readback), DepthTiles::into_depth);
                 read_depth(gl, g, &mut depth, self.covered);
                 let t1 = t.elapsed();
-                tiles = Some(DepthTiles::new(depth, g.width, g.height, OCCLUSION_TILE));
+                let read = self.covered.unwrap_or([0; 4]);
+                tiles = Some(DepthTiles::within(depth, g.width, g.height, OCCLUSION_TILE, read));
                 log::trace!("depth read back in {t1:?}, tiles in {:?}", t.elapsed() - t1);
                 unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, Some(g.framebuffer)) };
                 unread = 0;

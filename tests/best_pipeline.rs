@@ -174,13 +174,14 @@ fn chunked_positions_follow_the_trajectory() {
     let after_first = r.stats().bytes_uploaded;
     // the next frame keeps the chunks and uploads nothing by itself (a jump to a far-off
     // conformation may re-split chunks, which uploads the permuted tables once): the draw sends the
-    // eye-space centres of the atoms it draws, 16 bytes each (+ 8 for a clipped point)
+    // eye-space centres of the atoms it draws, 16 bytes each (+ 16 for a point: its rectangle, first
+    // atom and count, shared by the atoms of a cluster)
     r.set_positions(gl, &frame(&system, 1).positions);
     let per_frame = r.stats().bytes_uploaded - after_first;
     assert_eq!(per_frame, 0, "a new frame uploads nothing until it is drawn");
     r.draw(gl, &DrawParams::new(cam, 320, 240, ShaderVersion::V4)).unwrap();
     let sent = r.stats().bytes_last_frame;
-    assert!(sent > 0 && sent <= 24 * r.stats().atoms as u64, "{sent} bytes for {} atoms drawn", r.stats().atoms);
+    assert!(sent > 0 && sent <= 32 * r.stats().atoms as u64, "{sent} bytes for {} atoms drawn", r.stats().atoms);
     r.set_positions(gl, &last.positions);
     r.draw(gl, &DrawParams::new(cam, 320, 240, ShaderVersion::V4)).unwrap();
     let ids = target.read_ids(gl);

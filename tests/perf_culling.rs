@@ -208,6 +208,20 @@ fn adk_fitted_culled_equals_unculled_and_deferred_equals_forward() {
 }
 
 #[test]
+fn atoms_of_a_few_pixels_drawn_in_clusters_equal_unculled_and_forward() {
+    // adk from three times the fitted distance: atoms ≈ 2–3 px across, so points draw up to four
+    // neighbours at once; the image must still equal the unculled one and forward best's
+    let system = io::open_system(Some(std::path::Path::new(GRO)), std::path::Path::new(XTC)).unwrap();
+    let mut f = Frame::default();
+    system.trajectory.read_frame(0, &mut f).unwrap();
+    let colors = element_colors(&system.topology);
+    let mut cam = fitted(&f.positions);
+    cam.eye = cam.target + (cam.eye - cam.target) * 3.0;
+    let report = check_scene("adk far", &cam, &f.positions, &colors);
+    assert!(report.atoms_clustered > report.atoms_as_points / 2, "most small atoms are drawn in clusters: {report:?}");
+}
+
+#[test]
 fn random_box_fitted_and_inside_views_are_unchanged_by_culling() {
     let b = generate::random_box(100_000, 0.1, 7);
     let frame = b.frame(0);

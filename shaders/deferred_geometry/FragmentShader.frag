@@ -3,18 +3,27 @@
 // here: the shading pass lights each covered pixel once.
 //
 // Quads: the ray starts on the tangent-plane quad (P, interpolated) with O = P - C, small and exact.
-// POINTS: the ray is the pixel's, rebuilt from gl_FragCoord; it starts a radius in front of its point
-// of closest approach to the centre, so O is again small (|O| <= sqrt(2) r where it hits) and the same
-// root applies. The start lies outside the sphere, so c2 >= 0 and t is the near root.
+// POINTS: the ray is the pixel's, rebuilt from gl_FragCoord; for each atom of the cluster it starts a
+// radius in front of its point of closest approach to the centre, so O is again small (|O| <= sqrt(2)
+// r where it hits) and the same root applies; the nearest hit wins (the first atom on a tie, as if
+// each were drawn on its own in order). The start lies outside the sphere, so c2 >= 0 and t is the
+// near root.
 
 uniform float Near;
 uniform vec2 TanHalfFov;
 uniform vec2 Viewport;
 
-in vec3 P;
-in vec3 O;
+#ifdef CLUSTER
+flat in vec4 Spheres[4];
+flat in uint Count;
+#else
 flat in vec3 C;
 flat in float R;
+#endif
+#ifndef POINTS
+in vec3 P;
+in vec3 O;
+#endif
 flat in uint Index;
 
 layout(location = 0) out uint DrawnId;  // index in the frame's stream + 1 (0 = background)
@@ -22,23 +31,14 @@ layout(location = 0) out uint DrawnId;  // index in the frame's stream + 1 (0 = 
 layout(depth_less) out float gl_FragDepth;
 #endif
 
-void main() {
-#ifdef POINTS
-    vec2 ndc = gl_FragCoord.xy / Viewport * 2.0 - 1.0;
-    vec3 d = normalize(vec3(ndc * TanHalfFov, -1.0));
-    vec3 o = (dot(C, d) - R) * d - C;
-    vec3 start = C + o;
-#else
-    vec3 d = normalize(P);
-    vec3 o = O;
-    vec3 start = P;
-#endif
-    float r2 = R * R;
+// The ray d from `start`, with o = start - centre: the distance to the sphere's near hit, or -1.
+float near_hit(vec3 o, vec3 d, float r) {
+    float r2 = r * r;
     float b = dot(o, d);
     vec3 perp = o - b * d;
     float delta = r2 - dot(perp, perp);
     if (delta < 0.0) {
-        discard;
+        return -1.0;
     }
     float c2 = dot(o, o) - r2;
     float t = 0.0;
@@ -46,11 +46,52 @@ void main() {
         float s = b >= 0.0 ? 1.0 : -1.0;
         float q = -(b + s * sqrt(delta));
         t = min(c2 / q, q);
-        if (t < 0.0) {
-            discard;
+    }
+    return t;
+}
+
+void main() {
+#ifdef POINTS
+    vec2 ndc = gl_FragCoord.xy / Viewport * 2.0 - 1.0;
+    vec3 d = normalize(vec3(ndc * TanHalfFov, -1.0));
+#endif
+#ifdef CLUSTER
+    float best = 0.0;  // reversed-Z depth of the nearest hit so far (0: none)
+    uint which = 0u;
+    for (uint k = 0u; k < Count; k++) {
+        vec3 C = Spheres[k].xyz;
+        float R = Spheres[k].w;
+        vec3 o = (dot(C, d) - R) * d - C;
+        float t = near_hit(o, d, R);
+        if (t >= 0.0) {
+            vec3 S = C + o + t * d;
+            float depth = Near / -S.z;
+            if (depth > best) {
+                best = depth;
+                which = k;
+            }
         }
+    }
+    if (best == 0.0) {
+        discard;
+    }
+    DrawnId = Index + which + 1u;
+    gl_FragDepth = best;
+#else
+#ifdef POINTS
+    vec3 o = (dot(C, d) - R) * d - C;
+    vec3 start = C + o;
+#else
+    vec3 d = normalize(P);
+    vec3 o = O;
+    vec3 start = P;
+#endif
+    float t = near_hit(o, d, R);
+    if (t < 0.0) {
+        discard;
     }
     vec3 S = start + t * d;
     DrawnId = Index + 1u;
     gl_FragDepth = Near / -S.z;
+#endif
 }

@@ -25,13 +25,15 @@
 //!   and lies on screen is one `GL_POINTS` vertex whose square covers exactly the pixels whose centres
 //!   lie in that rectangle (the fragment shader rebuilds the pixel's ray from `gl_FragCoord`); the
 //!   others are the forward path's tangent-plane quads (instanced). A point costs llvmpipe about a
-//!   third of an instanced quad.
+//!   third of an instanced quad, and most of that before its first fragment, so neighbours of a few
+//!   pixels (up to [`CLUSTER_ATOMS`] that follow each other in the stream, within
+//!   [`CLUSTER_SIDE`] pixels) share one point whose fragment shader keeps the nearest of their hits.
 //! - the geometry pass runs the ray–sphere root only; the shading pass lights each covered pixel
 //!   once.
 //!
 //! GPU data: colour and radius per atom, in the file's order, live in buffer textures that change
 //! only with the atoms (not with a re-chunk). Per frame the GPU receives only the atoms it draws, 16
-//! bytes each (+8 for a point's pixel rectangle): the centre in eye space (computed in f64 from the
+//! bytes each (+16 per point: its pixel rectangle, first atom and count): the centre in eye space (computed in f64 from the
 //! chunk origin and the f32 offset, rounded once) and the atom's index in the file. A new trajectory
 //! frame therefore costs no upload of its own, only the chunk update on the CPU.
 
@@ -66,6 +68,14 @@ pub const REREAD_ATOMS: usize = 512;
 /// Largest pixel rectangle (pixels) that the per-atom occlusion test checks pixel by pixel (beyond
 /// it, the tiles alone decide).
 pub const EXACT_MAX_PIXELS: u64 = 1024;
+
+/// Most atoms drawn by one point (the fragment shader loops over them).
+pub const CLUSTER_ATOMS: usize = 4;
+
+/// Largest side, pixels, of the rectangle of a point that draws more than one atom. On llvmpipe a
+/// point costs ≈ 0.3 µs before its first fragment and a fragment ≈ 6 ns, so atoms of a few pixels are
+/// far cheaper drawn four at a time; larger ones are not.
+pub const CLUSTER_SIDE: u32 = 6;
 
 /// Widest screen rectangle, in pixels, of an atom drawn as a point (llvmpipe's points go to 255).
 pub const POINT_MAX_PIXELS: f64 = 96.0;
@@ -133,6 +143,8 @@ pub struct FrameReport {
     pub atoms_submitted: usize,
     /// Of those, atoms drawn as points (the rest are quads).
     pub atoms_as_points: usize,
+    /// Of those, atoms drawn by a point that draws more than one atom (a cluster).
+    pub atoms_clustered: usize,
     /// Atoms drawn first because the last frame showed them (after a re-chunk: because they lie
     /// near the last frame's depth).
     pub atoms_seeded: usize,
@@ -158,6 +170,41 @@ pub struct FrameReport {
 struct DrawnAtom {
     centre: [f32; 3],
     atom: u32,
+}
+
+/// One `GL_POINTS` vertex of the geometry pass: `count` (1 to [`CLUSTER_ATOMS`]) atoms that follow
+/// each other in the stream from `first`, and the pixel rectangle `x0, x1, y0, y1` that holds every
+/// pixel any of them must cover.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, bytemuck::Pod, bytemuck::Zeroable)]
+struct PointCluster {
+    clip: [u16; 4],
+    first: u32,
+    count: u32,
+}
+
+/// The points of a round (their rectangles; the first is the stream's atom `first`) gathered into
+/// clusters in stream order: the next point joins the current cluster while it has fewer than
+/// [`CLUSTER_ATOMS`] and the union of their rectangles stays within [`CLUSTER_SIDE`] pixels a side.
+fn clusters_of(rects: &[[u16; 4]], first: u32) -> Vec<PointCluster> {
+    let mut out = Vec::with_capacity(rects.len() / 2);
+    let mut current: Option<PointCluster> = None;
+    for (index, r) in (first..).zip(rects) {
+        if let Some(c) = &mut current {
+            let [x0, x1, y0, y1] = c.clip;
+            let u = [x0.min(r[0]), x1.max(r[1]), y0.min(r[2]), y1.max(r[3])];
+            let side = u32::from((u[1] - u[0]).max(u[3] - u[2]));
+            if (c.count as usize) < CLUSTER_ATOMS && side <= CLUSTER_SIDE {
+                c.clip = u;
+                c.count += 1;
+                continue;
+            }
+            out.push(*c);
+        }
+        current = Some(PointCluster { clip: *r, first: index, count: 1 });
+    }
+    out.extend(current);
+    out
 }
 
 /// A buffer and the buffer texture that reads it.
@@ -262,15 +309,18 @@ impl RoundAtoms {
 /// [`destroy`](DeferredRenderer::destroy).
 pub struct DeferredRenderer {
     points_vao: glow::VertexArray,
-    /// Per drawn point: the pixel rectangle it covers (location 2 of the points VAO).
-    point_rects: glow::Buffer,
-    point_rects_capacity: usize,
+    /// This frame's point clusters ([`PointCluster`], the vertices of the points VAO), each round's
+    /// after the last's.
+    point_clusters: glow::Buffer,
+    point_clusters_capacity: usize,
+    clusters_drawn: usize,
     quads_vao: glow::VertexArray,
     empty_vao: glow::VertexArray,
     drawn_tex: TexBuffer,
     colors_tex: TexBuffer,
     radii_tex: TexBuffer,
     geometry_points: glow::Program,
+    geometry_clusters: glow::Program,
     geometry_quads: glow::Program,
     shade: glow::Program,
     use_points: bool,
@@ -323,9 +373,12 @@ impl DeferredRenderer {
         let clip_control = clip_control.ok_or("the deferred path needs glClipControl (GL 4.5 or ARB_clip_control)")?;
         let header = GlslHeader::for_context(gl);
         let mut programs = Vec::new();
-        for (source, defines) in
-            [(geometry_source(), "#define POINTS 1\n"), (geometry_source(), ""), (shade_source(), "")]
-        {
+        for (source, defines) in [
+            (geometry_source(), "#define POINTS 1\n"),
+            (geometry_source(), "#define POINTS 1\n#define CLUSTER 1\n"),
+            (geometry_source(), ""),
+            (shade_source(), ""),
+        ] {
             match build_with(gl, header, &source, defines) {
                 Ok(p) => programs.push(p),
                 Err(e) => {
@@ -336,7 +389,7 @@ impl DeferredRenderer {
                 }
             }
         }
-        let [geometry_points, geometry_quads, shade] = programs.as_slice() else {
+        let [geometry_points, geometry_clusters, geometry_quads, shade] = programs.as_slice() else {
             return Err("deferred programs".into());
         };
         let point_max = unsafe {
@@ -357,38 +410,41 @@ impl DeferredRenderer {
                 Ok(TexBuffer { buffer, texture })
             };
             let drawn_tex = tex(glow::RGBA32UI)?;
-            let point_rects = gl.create_buffer()?;
-            // both geometry VAOs read the stream: centre at location 0, slot at location 1; per vertex
-            // for points, per instance for quads
-            let stream_vao = |divisor: u32| -> Result<glow::VertexArray, String> {
-                let vao = gl.create_vertex_array()?;
-                gl.bind_vertex_array(Some(vao));
-                gl.bind_buffer(glow::ARRAY_BUFFER, Some(drawn_tex.buffer));
-                gl.enable_vertex_attrib_array(0);
-                gl.vertex_attrib_pointer_f32(0, 3, glow::FLOAT, false, 16, 0);
-                gl.vertex_attrib_divisor(0, divisor);
-                gl.enable_vertex_attrib_array(1);
-                gl.vertex_attrib_pointer_i32(1, 1, glow::UNSIGNED_INT, 16, 12);
-                gl.vertex_attrib_divisor(1, divisor);
-                if divisor == 0 {
-                    gl.bind_buffer(glow::ARRAY_BUFFER, Some(point_rects));
-                    gl.enable_vertex_attrib_array(2);
-                    gl.vertex_attrib_pointer_i32(2, 4, glow::UNSIGNED_SHORT, 8, 0);
-                }
-                gl.bind_vertex_array(None);
-                gl.bind_buffer(glow::ARRAY_BUFFER, None);
-                Ok(vao)
-            };
+            // the quads read the stream, one atom per instance: centre at location 0, index in the
+            // file at location 1
+            let quads_vao = gl.create_vertex_array()?;
+            gl.bind_vertex_array(Some(quads_vao));
+            gl.bind_buffer(glow::ARRAY_BUFFER, Some(drawn_tex.buffer));
+            gl.enable_vertex_attrib_array(0);
+            gl.vertex_attrib_pointer_f32(0, 3, glow::FLOAT, false, 16, 0);
+            gl.vertex_attrib_divisor(0, 1);
+            gl.enable_vertex_attrib_array(1);
+            gl.vertex_attrib_pointer_i32(1, 1, glow::UNSIGNED_INT, 16, 12);
+            gl.vertex_attrib_divisor(1, 1);
+            // the points read their clusters, one per vertex: rectangle at location 0, first atom
+            // and count at location 1 (the atoms themselves from the stream's buffer texture)
+            let point_clusters = gl.create_buffer()?;
+            let points_vao = gl.create_vertex_array()?;
+            gl.bind_vertex_array(Some(points_vao));
+            gl.bind_buffer(glow::ARRAY_BUFFER, Some(point_clusters));
+            gl.enable_vertex_attrib_array(0);
+            gl.vertex_attrib_pointer_i32(0, 4, glow::UNSIGNED_SHORT, 16, 0);
+            gl.enable_vertex_attrib_array(1);
+            gl.vertex_attrib_pointer_i32(1, 2, glow::UNSIGNED_INT, 16, 8);
+            gl.bind_vertex_array(None);
+            gl.bind_buffer(glow::ARRAY_BUFFER, None);
             Ok(DeferredRenderer {
-                points_vao: stream_vao(0)?,
-                point_rects,
-                point_rects_capacity: 0,
-                quads_vao: stream_vao(1)?,
+                points_vao,
+                point_clusters,
+                point_clusters_capacity: 0,
+                clusters_drawn: 0,
+                quads_vao,
                 empty_vao: gl.create_vertex_array()?,
                 drawn_tex,
                 colors_tex: tex(glow::RGB32F)?,
                 radii_tex: tex(glow::R32F)?,
                 geometry_points: *geometry_points,
+                geometry_clusters: *geometry_clusters,
                 geometry_quads: *geometry_quads,
                 shade: *shade,
                 use_points: true,
@@ -921,6 +977,7 @@ impl DeferredRenderer {
         let mut drawn = std::mem::take(&mut self.drawn);
         drawn.clear();
         self.drawn_slots.clear();
+        self.clusters_drawn = 0;
         let mut report = FrameReport {
             atoms: self.chunks.len(),
             chunks: self.chunks.chunks().len(),
@@ -1056,44 +1113,62 @@ impl DeferredRenderer {
             gl.bind_buffer(glow::ARRAY_BUFFER, None);
         }
         self.pending_bytes += bytes.len() as u64;
-        // the points' rectangles, at the same positions as the points in the stream
-        let rects: &[u8] = bytemuck::cast_slice(&round.point_rects);
-        if !rects.is_empty() {
+        // the points, gathered into clusters of neighbours in the stream: the single atoms first,
+        // then the clusters of more (each kind has its own program)
+        let (mut clusters, more): (Vec<PointCluster>, Vec<PointCluster>) =
+            clusters_of(&round.point_rects, base as u32).into_iter().partition(|c| c.count == 1);
+        let singles = clusters.len();
+        clusters.extend(more);
+        report.atoms_clustered += clusters.iter().skip(singles).map(|c| c.count as usize).sum::<usize>();
+        let first_cluster = self.clusters_drawn;
+        if !clusters.is_empty() {
+            let bytes: &[u8] = bytemuck::cast_slice(&clusters);
             unsafe {
-                gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.point_rects));
-                if drawn.len() > self.point_rects_capacity {
-                    self.point_rects_capacity = self.drawn_capacity;
-                    gl.buffer_data_size(glow::ARRAY_BUFFER, (self.point_rects_capacity * 8) as i32, glow::STREAM_DRAW);
+                gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.point_clusters));
+                if first_cluster + clusters.len() > self.point_clusters_capacity {
+                    // a new store (the draws made from the old one keep it); this round's clusters
+                    // are written after the last round's, as always
+                    self.point_clusters_capacity = (first_cluster + clusters.len()).next_power_of_two().max(1024);
+                    let size = self.point_clusters_capacity * std::mem::size_of::<PointCluster>();
+                    gl.buffer_data_size(glow::ARRAY_BUFFER, size as i32, glow::STREAM_DRAW);
                 }
-                gl.buffer_sub_data_u8_slice(glow::ARRAY_BUFFER, (base * 8) as i32, rects);
+                let offset = first_cluster * std::mem::size_of::<PointCluster>();
+                gl.buffer_sub_data_u8_slice(glow::ARRAY_BUFFER, offset as i32, bytes);
                 gl.bind_buffer(glow::ARRAY_BUFFER, None);
             }
-            self.pending_bytes += rects.len() as u64;
+            self.pending_bytes += bytes.len() as u64;
+            self.clusters_drawn += clusters.len();
         }
-        for (program, vao, start, n, points) in [
-            (self.geometry_points, self.points_vao, base, round.points.len(), true),
-            (self.geometry_quads, self.quads_vao, base + round.points.len(), round.quads.len(), false),
+        let stride = std::mem::size_of::<PointCluster>();
+        for (program, from, n) in [
+            (self.geometry_points, first_cluster, singles),
+            (self.geometry_clusters, first_cluster + singles, clusters.len() - singles),
         ] {
             if n == 0 {
                 continue;
             }
             self.bind_tables(gl, program, frame, params);
             unsafe {
+                gl.bind_vertex_array(Some(self.points_vao));
+                gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.point_clusters));
+                gl.vertex_attrib_pointer_i32(0, 4, glow::UNSIGNED_SHORT, stride as i32, (from * stride) as i32);
+                gl.vertex_attrib_pointer_i32(1, 2, glow::UNSIGNED_INT, stride as i32, (from * stride + 8) as i32);
+                gl.bind_buffer(glow::ARRAY_BUFFER, None);
+                gl.draw_arrays(glow::POINTS, 0, n as i32);
+            }
+        }
+        let start = base + round.points.len();
+        if !round.quads.is_empty() {
+            let program = self.geometry_quads;
+            self.bind_tables(gl, program, frame, params);
+            unsafe {
                 gl.uniform_1_i32(gl.get_uniform_location(program, "BaseIndex").as_ref(), start as i32);
-                gl.bind_vertex_array(Some(vao));
+                gl.bind_vertex_array(Some(self.quads_vao));
                 gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.drawn_tex.buffer));
                 gl.vertex_attrib_pointer_f32(0, 3, glow::FLOAT, false, 16, (start * 16) as i32);
                 gl.vertex_attrib_pointer_i32(1, 1, glow::UNSIGNED_INT, 16, (start * 16 + 12) as i32);
-                if points {
-                    gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.point_rects));
-                    gl.vertex_attrib_pointer_i32(2, 4, glow::UNSIGNED_SHORT, 8, (start * 8) as i32);
-                }
                 gl.bind_buffer(glow::ARRAY_BUFFER, None);
-                if points {
-                    gl.draw_arrays(glow::POINTS, 0, n as i32);
-                } else {
-                    gl.draw_arrays_instanced(glow::TRIANGLE_STRIP, 0, 4, n as i32);
-                }
+                gl.draw_arrays_instanced(glow::TRIANGLE_STRIP, 0, 4, round.quads.len() as i32);
             }
         }
         count
@@ -1208,13 +1283,13 @@ impl DeferredRenderer {
     /// Release every GL object. Call with the context current; the renderer is unusable after.
     pub fn destroy(self, gl: &glow::Context) {
         unsafe {
-            for p in [self.geometry_points, self.geometry_quads, self.shade] {
+            for p in [self.geometry_points, self.geometry_clusters, self.geometry_quads, self.shade] {
                 gl.delete_program(p);
             }
             for v in [self.points_vao, self.quads_vao, self.empty_vao] {
                 gl.delete_vertex_array(v);
             }
-            gl.delete_buffer(self.point_rects);
+            gl.delete_buffer(self.point_clusters);
             for t in [self.drawn_tex, self.colors_tex, self.radii_tex] {
                 gl.delete_buffer(t.buffer);
                 gl.delete_texture(t.texture);

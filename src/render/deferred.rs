@@ -33,9 +33,10 @@
 //!
 //! GPU data: colour and radius per atom, in the file's order, live in buffer textures that change
 //! only with the atoms (not with a re-chunk). Per frame the GPU receives only the atoms it draws, 16
-//! bytes each (+16 per point: its pixel rectangle, first atom and count): the centre in eye space (computed in f64 from the
-//! chunk origin and the f32 offset, rounded once) and the atom's index in the file. A new trajectory
-//! frame therefore costs no upload of its own, only the chunk update on the CPU.
+//! bytes each (+16 per point: its pixel rectangle, first atom and count): the centre in eye space
+//! (computed in f64 from the chunk origin and the f32 offset, rounded once) and the atom's index in
+//! the file. A new trajectory frame therefore costs no upload of its own, only the chunk update on
+//! the CPU.
 
 #![allow(unsafe_code)]
 
@@ -69,7 +70,8 @@ pub const REREAD_ATOMS: usize = 512;
 /// it, the tiles alone decide).
 pub const EXACT_MAX_PIXELS: u64 = 1024;
 
-/// Most atoms drawn by one point (the fragment shader loops over them).
+/// Most atoms drawn by one point (the fragment shader loops over them; `Spheres[4]` in
+/// shaders/deferred_geometry holds this many).
 pub const CLUSTER_ATOMS: usize = 4;
 
 /// Largest side, pixels, of the rectangle of a point that draws more than one atom. On llvmpipe a
@@ -186,25 +188,29 @@ struct PointCluster {
 /// The points of a round (their rectangles; the first is the stream's atom `first`) gathered into
 /// clusters in stream order: the next point joins the current cluster while it has fewer than
 /// [`CLUSTER_ATOMS`] and the union of their rectangles stays within [`CLUSTER_SIDE`] pixels a side.
-fn clusters_of(rects: &[[u16; 4]], first: u32) -> Vec<PointCluster> {
-    let mut out = Vec::with_capacity(rects.len() / 2);
+/// Returns the points left alone, then the clusters of more than one (each kind has its program).
+fn clusters_of(rects: &[[u16; 4]], first: u32) -> (Vec<PointCluster>, Vec<PointCluster>) {
+    let (mut singles, mut clusters) = (Vec::with_capacity(rects.len()), Vec::new());
     let mut current: Option<PointCluster> = None;
+    let mut flush = |c: PointCluster| if c.count == 1 { singles.push(c) } else { clusters.push(c) };
     for (index, r) in (first..).zip(rects) {
         if let Some(c) = &mut current {
             let [x0, x1, y0, y1] = c.clip;
             let u = [x0.min(r[0]), x1.max(r[1]), y0.min(r[2]), y1.max(r[3])];
-            let side = u32::from((u[1] - u[0]).max(u[3] - u[2]));
+            let side = u32::from(u[1].saturating_sub(u[0]).max(u[3].saturating_sub(u[2])));
             if (c.count as usize) < CLUSTER_ATOMS && side <= CLUSTER_SIDE {
                 c.clip = u;
                 c.count += 1;
                 continue;
             }
-            out.push(*c);
+            flush(*c);
         }
         current = Some(PointCluster { clip: *r, first: index, count: 1 });
     }
-    out.extend(current);
-    out
+    if let Some(c) = current {
+        flush(c);
+    }
+    (singles, clusters)
 }
 
 /// A buffer and the buffer texture that reads it.
@@ -1115,8 +1121,7 @@ impl DeferredRenderer {
         self.pending_bytes += bytes.len() as u64;
         // the points, gathered into clusters of neighbours in the stream: the single atoms first,
         // then the clusters of more (each kind has its own program)
-        let (mut clusters, more): (Vec<PointCluster>, Vec<PointCluster>) =
-            clusters_of(&round.point_rects, base as u32).into_iter().partition(|c| c.count == 1);
+        let (mut clusters, more) = clusters_of(&round.point_rects, base as u32);
         let singles = clusters.len();
         clusters.extend(more);
         report.atoms_clustered += clusters.iter().skip(singles).map(|c| c.count as usize).sum::<usize>();

@@ -247,10 +247,11 @@ impl DepthTiles {
     }
 
     /// As [`DepthTiles::new`], for an image that is background outside the pixel rectangle `[x0,
-    /// x1) × [y0, y1)` (a read-back of that rectangle only): the tiles outside it are not read.
+    /// x1) × [y0, y1)` (a read-back of that rectangle only): the tiles outside it are not read. The
+    /// tile side is rounded up to a power of two.
     pub fn within(depth: Vec<f32>, width: u32, height: u32, tile: u32, rect: [u32; 4]) -> DepthTiles {
         use rayon::prelude::*;
-        let tile = tile.max(1);
+        let tile = tile.max(1).next_power_of_two();
         let columns = width.div_ceil(tile);
         let rows = height.div_ceil(tile);
         let mut farthest = vec![0.0f32; columns as usize * rows as usize];
@@ -302,12 +303,13 @@ impl DepthTiles {
         if cc <= 0.0 || centre.z >= 0.0 {
             return Some(rect);
         }
-        let (w, h) = (f64::from(volume.width), f64::from(volume.height));
+        // pixel centre → tangent: (i + 0.5) / size · 2 − 1, times the half-field tangent
+        let (sx, sy) = (2.0 / f64::from(volume.width), 2.0 / f64::from(volume.height));
         // no point of the sphere is nearer than this: a pixel already nearer needs no root
         let front = volume.near / (-centre.z - r);
         let (mut lo_x, mut hi_x, mut lo_y, mut hi_y) = (u32::MAX, 0, u32::MAX, 0);
         for y in y0..y1 {
-            let b = ((f64::from(y) + 0.5) / h * 2.0 - 1.0) * volume.tan_y;
+            let b = ((f64::from(y) + 0.5) * sy - 1.0) * volume.tan_y;
             let row = if y < self.height { self.depth.get((y * self.width) as usize..) } else { None };
             for x in x0..x1 {
                 let stored = if x < self.width { row.and_then(|r| r.get(x as usize)).copied() } else { None };
@@ -315,7 +317,7 @@ impl DepthTiles {
                 if stored > front && -centre.z > r {
                     continue;
                 }
-                let a = ((f64::from(x) + 0.5) / w * 2.0 - 1.0) * volume.tan_x;
+                let a = ((f64::from(x) + 0.5) * sx - 1.0) * volume.tan_x;
                 let q = a * centre.x + b * centre.y - centre.z;
                 let vv = a * a + b * b + 1.0;
                 let disc = q * q - vv * cc;
@@ -406,8 +408,10 @@ impl DepthTiles {
         if x0 >= x1 || y0 >= y1 {
             return None;
         }
-        let (c0, c1) = (x0 / self.tile, ((x1 - 1) / self.tile).min(self.columns.saturating_sub(1)));
-        let (r0, r1) = (y0 / self.tile, ((y1 - 1) / self.tile).min(self.rows.saturating_sub(1)));
+        // the tile side is a power of two: a shift, not a division, on every atom's test
+        let s = self.tile.trailing_zeros();
+        let (c0, c1) = (x0 >> s, ((x1 - 1) >> s).min(self.columns.saturating_sub(1)));
+        let (r0, r1) = (y0 >> s, ((y1 - 1) >> s).min(self.rows.saturating_sub(1)));
         Some((c0, c1, r0, r1))
     }
 }

@@ -423,13 +423,6 @@ pub fn pipelines(
         .into_iter()
         .filter(|p| args.rows.is_empty() || *p == Pipeline::Floor || args.rows.iter().any(|r| r == p.key()))
         .collect();
-    if view == "inside" {
-        // best's forward shader turns every atom beside or behind the eye into a full-screen quad
-        // (its near-plane cap), so from inside a large system one frame takes minutes: not measured
-        println!("(view inside: best forward left out: from inside it still rasterizes every atom in view)");
-        let list: Vec<Pipeline> = list.into_iter().filter(|&p| p != Pipeline::Forward).collect();
-        return measure_pipelines(headless, scene, view, args, &list);
-    }
     measure_pipelines(headless, scene, view, args, &list)
 }
 

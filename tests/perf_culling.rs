@@ -114,6 +114,14 @@ fn edge_only_differences(a: &[u32], b: &[u32]) -> Result<usize, (usize, usize)> 
     Ok(count)
 }
 
+/// Frame 0 of the adk trajectory and its element colours.
+fn adk_frame0() -> (Frame, Vec<[f32; 3]>) {
+    let system = io::open_system(Some(std::path::Path::new(GRO)), std::path::Path::new(XTC)).unwrap();
+    let mut f = Frame::default();
+    system.trajectory.read_frame(0, &mut f).unwrap();
+    (f, element_colors(&system.topology))
+}
+
 /// A fast-path renderer with every culling on and one with none, both coloured by `colors`.
 fn culled_and_plain(h: &Headless, colors: &[[f32; 3]]) -> (DeferredRenderer, DeferredRenderer) {
     let mut culled = DeferredRenderer::new(h.gl(), h.clip_control(), Culling::ALL).unwrap();
@@ -178,10 +186,7 @@ fn check_scene(
 
 #[test]
 fn adk_fitted_culled_equals_unculled_and_deferred_equals_forward() {
-    let system = io::open_system(Some(std::path::Path::new(GRO)), std::path::Path::new(XTC)).unwrap();
-    let mut f = Frame::default();
-    system.trajectory.read_frame(0, &mut f).unwrap();
-    let colors = element_colors(&system.topology);
+    let (f, colors) = adk_frame0();
     let cam = fitted(&f.positions);
     let report = check_scene("adk fitted", &cam, &f.positions, &colors);
     assert!(report.chunks_hidden > 0, "occlusion culled nothing in a 47k-atom solvated box: {report:?}");
@@ -211,10 +216,7 @@ fn adk_fitted_culled_equals_unculled_and_deferred_equals_forward() {
 fn atoms_of_a_few_pixels_drawn_in_clusters_equal_unculled_and_forward() {
     // adk from three times the fitted distance: atoms ≈ 2–3 px across, so points draw up to four
     // neighbours at once; the image must still equal the unculled one and forward best's
-    let system = io::open_system(Some(std::path::Path::new(GRO)), std::path::Path::new(XTC)).unwrap();
-    let mut f = Frame::default();
-    system.trajectory.read_frame(0, &mut f).unwrap();
-    let colors = element_colors(&system.topology);
+    let (f, colors) = adk_frame0();
     let mut cam = fitted(&f.positions);
     cam.eye = cam.target + (cam.eye - cam.target) * 3.0;
     let report = check_scene("adk far", &cam, &f.positions, &colors);

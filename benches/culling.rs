@@ -1,5 +1,6 @@
 //! CPU side of the fast path, per frame of a million-atom system: building the chunks (a re-chunk),
-//! updating them for a new frame, and the per-atom occlusion test. `cargo bench --bench culling`;
+//! updating them for a new frame, and the per-atom occlusion test (on a wall of spheres, and on the
+//! tiled adk system against its own depth image). `cargo bench --bench culling`;
 //! the GPU side is `atomcast bench render`.
 
 use atomcast::camera::Camera;
@@ -60,6 +61,81 @@ fn front_pixels(bencher: divan::Bencher) {
             if let Some(extent) = volume.screen_extent(c, 1.2)
                 && tiles.front_pixels(&volume, c, 1.2, volume.pixel_centres(extent, 0.01)).is_some()
             {
+                shown += 1;
+            }
+        }
+        shown
+    });
+}
+
+/// The tiled adk system (1,001,301 atoms, 1.2 Å spheres) fitted at 1280×720, with the depth image of
+/// all its atoms cast on the CPU: what the per-atom occlusion tests of a frame see, where most atoms
+/// lie just behind a porous surface of water.
+struct TiledScene {
+    volume: ViewVolume,
+    tiles: DepthTiles,
+    centres: Vec<DVec3>,
+}
+
+const RADIUS: f64 = 1.2;
+
+fn tiled_scene() -> TiledScene {
+    use atomcast::io::{self, Frame};
+    let gro = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_oplsaa.gro");
+    let path = std::path::Path::new(gro);
+    let reader = io::open_trajectory(path).expect("adk_oplsaa.gro");
+    let topology = io::read_topology(path).expect("adk topology");
+    let mut frame = Frame::default();
+    reader.read_frame(0, &mut frame).expect("frame 0");
+    let (_, tiled) = atomcast::generate::tiled(&topology, &frame, 7, 3, 1);
+    let points: Vec<DVec3> =
+        tiled.positions.iter().map(|p| DVec3::new(p[0].into(), p[1].into(), p[2].into())).collect();
+    let lo = points.iter().copied().fold(DVec3::INFINITY, DVec3::min);
+    let hi = points.iter().copied().fold(DVec3::NEG_INFINITY, DVec3::max);
+    let (w, h) = (1280, 720);
+    let camera = Camera::fit(lo, hi, RADIUS, f64::from(w) / f64::from(h));
+    let volume = ViewVolume::new(&camera, w, h, 0.1).expect("perspective");
+    let centres: Vec<DVec3> = points.iter().map(|&p| volume.to_eye(p)).collect();
+    // the nearest hit per pixel, reversed-Z (the ray through a pixel centre, as front_pixels casts it)
+    let mut depth = vec![0.0f32; (w * h) as usize];
+    for &c in &centres {
+        let Some(extent) = volume.screen_extent(c, RADIUS) else { continue };
+        let [x0, x1, y0, y1] = volume.pixel_centres(extent, 0.01);
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let a = ((f64::from(x) + 0.5) / f64::from(w) * 2.0 - 1.0) * volume.tan_x;
+                let b = ((f64::from(y) + 0.5) / f64::from(h) * 2.0 - 1.0) * volume.tan_y;
+                let v = DVec3::new(a, b, -1.0);
+                let (q, vv, cc) = (v.dot(c), v.length_squared(), c.length_squared() - RADIUS * RADIUS);
+                let disc = q * q - vv * cc;
+                if disc >= 0.0 && q > 0.0 {
+                    let d = (volume.near * vv / (q - disc.sqrt())) as f32;
+                    let px = &mut depth[(y * w + x) as usize];
+                    *px = px.max(d);
+                }
+            }
+        }
+    }
+    TiledScene { volume, tiles: DepthTiles::new(depth, w, h, 4), centres }
+}
+
+/// The per-atom occlusion chain of the fast path (screen rectangle, 4×4 tiles, then the pixels one
+/// by one) for every atom of the tiled adk system against its own depth image; returns how many
+/// could show.
+#[divan::bench(sample_count = 10)]
+fn occlusion_tests_tiled(bencher: divan::Bencher) {
+    let scene = tiled_scene();
+    let (v, tiles) = (&scene.volume, &scene.tiles);
+    bencher.bench(|| {
+        let mut shown = 0usize;
+        for &c in &scene.centres {
+            let Some(extent) = v.screen_extent(c, RADIUS) else { continue };
+            let rect = v.pixel_centres(extent, 0.01);
+            if rect[0] >= rect[1] || rect[2] >= rect[3] {
+                continue;
+            }
+            let unhidden = tiles.unhidden(rect, v.nearest_depth(c, RADIUS));
+            if unhidden.is_some_and(|u| tiles.front_pixels(v, c, RADIUS, u).is_some()) {
                 shown += 1;
             }
         }

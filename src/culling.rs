@@ -30,6 +30,8 @@ pub struct ViewVolume {
     pub height: u32,
     /// `√(1 + tan_x²)` and `√(1 + tan_y²)`: the side planes' normalisers.
     pub plane_norms: (f64, f64),
+    /// Pixels per unit of tangent along x and y: `width / (2 tan_x)`, `height / (2 tan_y)`.
+    pub pixels_per_tan: (f64, f64),
 }
 
 impl ViewVolume {
@@ -50,6 +52,7 @@ impl ViewVolume {
             width: width.max(1),
             height: height.max(1),
             plane_norms: ((1.0 + tan_y * aspect * tan_y * aspect).sqrt(), (1.0 + tan_y * tan_y).sqrt()),
+            pixels_per_tan: (f64::from(width.max(1)) * 0.5 / (tan_y * aspect), f64::from(height.max(1)) * 0.5 / tan_y),
         })
     }
 
@@ -108,14 +111,16 @@ impl ViewVolume {
             return None;
         }
         let denom = z * z - radius * radius;
-        let axis = |c: f64, tan: f64, size: f64| {
-            let half = radius * (c * c + denom).sqrt() / denom;
-            let mid = c * z / denom;
-            let px = |t: f64| (t / tan * 0.5 + 0.5) * size;
-            (px(mid - half), px(mid + half))
+        // one division per sphere (this runs for every atom tested)
+        let inv = 1.0 / denom;
+        let axis = |c: f64, per_tan: f64, size: u32| {
+            let half = radius * (c * c + denom).sqrt() * inv;
+            let mid = c * z * inv;
+            let centre = f64::from(size) * 0.5;
+            ((mid - half) * per_tan + centre, (mid + half) * per_tan + centre)
         };
-        let (x0, x1) = axis(center.x, self.tan_x, f64::from(self.width));
-        let (y0, y1) = axis(center.y, self.tan_y, f64::from(self.height));
+        let (x0, x1) = axis(center.x, self.pixels_per_tan.0, self.width);
+        let (y0, y1) = axis(center.y, self.pixels_per_tan.1, self.height);
         Some([x0, x1, y0, y1])
     }
 
@@ -125,15 +130,26 @@ impl ViewVolume {
     /// sphere is drawn outside it.
     pub fn pixel_centres(&self, extent: [f64; 4], margin: f64) -> [u32; 4] {
         let [x0, x1, y0, y1] = extent;
-        // pixel i has its centre at i + 0.5
-        let first = |lo: f64, size: u32| ceil(lo - 0.5 - margin).clamp(0.0, f64::from(size));
-        let end = |hi: f64, size: u32| (floor(hi - 0.5 + margin) + 1.0).clamp(0.0, f64::from(size));
+        if !(x0 <= x1 && y0 <= y1) {
+            return [0; 4]; // NaN
+        }
+        // pixel i has its centre at i + 0.5: the first centre at or after lo − margin and the
+        // last at or before hi + margin, clamped first (then a conversion rounds, no libm call)
+        let first = |lo: f64, size: u32| {
+            let v = (lo - 0.5 - margin).clamp(0.0, f64::from(size));
+            let t = v as u32;
+            if f64::from(t) < v { t + 1 } else { t }
+        };
+        let end = |hi: f64, size: u32| {
+            let v = hi - 0.5 + margin;
+            if v < 0.0 { 0 } else { (v.min(f64::from(size)) as u32 + 1).min(size) }
+        };
         let (a, b) = (first(x0, self.width), end(x1, self.width));
         let (c, d) = (first(y0, self.height), end(y1, self.height));
         if !(a < b && c < d) {
             return [0; 4];
         }
-        [a as u32, b as u32, c as u32, d as u32]
+        [a, b, c, d]
     }
 
     /// The pixel rectangle `[x0, x1) × [y0, y1)` that holds every pixel centre of a
@@ -305,27 +321,32 @@ impl DepthTiles {
         }
         // pixel centre → tangent: (i + 0.5) / size · 2 − 1, times the half-field tangent
         let (sx, sy) = (2.0 / f64::from(volume.width), 2.0 / f64::from(volume.height));
-        // no point of the sphere is nearer than this: a pixel already nearer needs no root
-        let front = volume.near / (-centre.z - r);
+        // no point of the sphere is nearer than this: a pixel already nearer needs no root (when
+        // the whole sphere lies in front of the eye)
+        let front = if -centre.z > r { volume.near / (-centre.z - r) } else { f64::INFINITY };
+        let near = volume.near;
         let (mut lo_x, mut hi_x, mut lo_y, mut hi_y) = (u32::MAX, 0, u32::MAX, 0);
         for y in y0..y1 {
             let b = ((f64::from(y) + 0.5) * sy - 1.0) * volume.tan_y;
+            let (qb, vb) = (b * centre.y - centre.z, b * b + 1.0);
             let row = if y < self.height { self.depth.get((y * self.width) as usize..) } else { None };
             for x in x0..x1 {
                 let stored = if x < self.width { row.and_then(|r| r.get(x as usize)).copied() } else { None };
                 let stored = f64::from(stored.unwrap_or(0.0));
-                if stored > front && -centre.z > r {
+                if stored > front {
                     continue;
                 }
                 let a = ((f64::from(x) + 0.5) * sx - 1.0) * volume.tan_x;
-                let q = a * centre.x + b * centre.y - centre.z;
-                let vv = a * a + b * b + 1.0;
+                let q = a * centre.x + qb;
+                let vv = a * a + vb;
                 let disc = q * q - vv * cc;
                 if disc < 0.0 || q <= 0.0 {
                     continue;
                 }
-                let s = (q - disc.sqrt()) / vv;
-                if volume.near / s >= stored {
+                // the near root s = (q − √disc) / vv is in front where near / s ≥ stored, that is
+                // stored·√disc ≥ stored·q − near·vv =: l (no root, no division: s > 0 as cc > 0)
+                let l = stored * q - near * vv;
+                if l <= 0.0 || l * l <= stored * stored * disc {
                     lo_x = lo_x.min(x);
                     hi_x = hi_x.max(x);
                     lo_y = lo_y.min(y);
@@ -546,6 +567,24 @@ mod tests {
         let tiny = DVec3::new(0.0, 0.0, -30.0);
         let e = v.screen_extent(tiny, 0.01).unwrap();
         assert_eq!(v.pixel_centres(e, 0.0), [0; 4], "{e:?}");
+        // against the definition, on extents across and beyond the edges, and NaN
+        let ends =
+            [-1e9, -3.2, -0.5, -0.485, 0.0, 0.515, 7.5, 7.485, 12.0, 89.5, 90.0, 90.6, 159.5, 159.515, 170.0, 1e9];
+        let inside = |lo: f64, hi: f64, size: u32| {
+            let mut i = (0..size).filter(|&i| lo - 0.01 <= f64::from(i) + 0.5 && f64::from(i) + 0.5 <= hi + 0.01);
+            i.next().map(|first| (first, i.next_back().unwrap_or(first) + 1))
+        };
+        for &x0 in &ends {
+            for &x1 in ends.iter().filter(|&&x1| x1 >= x0) {
+                let (y0, y1) = (x0 * 0.5, x1 * 0.5);
+                let want = match (inside(x0, x1, v.width), inside(y0, y1, v.height)) {
+                    (Some((a, b)), Some((c, d))) => [a, b, c, d],
+                    _ => [0; 4],
+                };
+                assert_eq!(v.pixel_centres([x0, x1, y0, y1], 0.01), want, "{x0} {x1}");
+            }
+        }
+        assert_eq!(v.pixel_centres([f64::NAN, 5.0, 1.0, 5.0], 0.01), [0; 4]);
     }
 
     #[test]

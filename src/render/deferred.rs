@@ -942,28 +942,7 @@ impl DeferredRenderer {
         let t0 = std::time::Instant::now();
         let volume = frame.volume;
         let pad = f64::from(self.max_radius()) + 0.01;
-        let mut candidates: Vec<Candidate> = Vec::with_capacity(self.chunks.chunks().len());
-        let mut outside = 0;
-        for (k, c) in self.chunks.chunks().iter().enumerate() {
-            let centre = volume.to_eye(c.center);
-            let radius = c.radius + pad;
-            if self.culling.frustum && !volume.sphere_visible(centre, radius) {
-                outside += 1;
-                continue;
-            }
-            // the tighter of the sphere's and the box's bounds (both hold every atom of the chunk)
-            let sphere = volume.pixel_bounds(centre, radius).map(|r| (r, volume.nearest_depth(centre, radius)));
-            let bounds = match (sphere, volume.box_bounds(centre, c.half_extent, pad)) {
-                (Some((a, da)), Some((b, db))) => Some((intersect(a, b), da.min(db))),
-                (s, b) => s.or(b),
-            };
-            candidates.push(Candidate { key: -(centre.z + radius), chunk: k, centre, radius, bounds });
-        }
-        let tsort = std::time::Instant::now();
-        if self.culling.front_to_back || self.culling.occlusion {
-            candidates.sort_unstable_by(|a, b| a.key.total_cmp(&b.key));
-        }
-        log::trace!("chunks bounded in {:?}, sorted in {:?}", tsort - t0, tsort.elapsed());
+        let culling = self.culling;
         unsafe {
             gl.bind_framebuffer(glow::FRAMEBUFFER, Some(g.framebuffer));
             self.clip_control_set(true);
@@ -984,35 +963,16 @@ impl DeferredRenderer {
         drawn.clear();
         self.drawn_slots.clear();
         self.clusters_drawn = 0;
-        let mut report = FrameReport {
-            atoms: self.chunks.len(),
-            chunks: self.chunks.chunks().len(),
-            chunks_outside: outside,
-            ..FrameReport::default()
-        };
-        let seeded = self.culling.occlusion && self.culling.temporal && (self.seed_stale || !self.seed.is_empty());
-        // rounds: the seed first, then the chunks nearest first in batches of growing size, each
-        // tested against the depth read back after the rounds before (re-read once enough new atoms
-        // were drawn since: an older read is still conservative, only less sharp)
-        let mut next = 0;
-        let mut batch = if self.culling.occlusion { candidates.len().div_ceil(8).max(1) } else { candidates.len() };
-        let mut tiles: Option<DepthTiles> = None;
+        let mut report =
+            FrameReport { atoms: self.chunks.len(), chunks: self.chunks.chunks().len(), ..FrameReport::default() };
+        let seeded = culling.occlusion && culling.temporal && (self.seed_stale || !self.seed.is_empty());
         let mut unread = 0;
-        let mut reads = 0;
-        if seeded {
+        // the chunk list (bounded, nearest first) is made on a second thread while this one hands
+        // the seed of the last frame's atoms to the GPU (llvmpipe's front end runs here, on one
+        // core); the surface seed after a re-chunk needs the list first
+        let (candidates, outside) = if seeded && !self.seed_stale {
             let t = std::time::Instant::now();
-            // after a re-chunk the seed's slots mean nothing: the surface of the last frame's depth
-            // instead, or no seed where that is gone too (the size changed)
-            let round = if std::mem::take(&mut self.seed_stale) {
-                if self.depth_readback.len() == g.width as usize * g.height as usize {
-                    let front = candidates.get(..candidates.len().div_ceil(4)).unwrap_or_default();
-                    self.collect_surface(frame, front, g.width)
-                } else {
-                    RoundAtoms::default()
-                }
-            } else {
-                self.collect_seed(frame)
-            };
+            let round = self.collect_seed(frame);
             log::trace!(
                 "  seed collect {:?} seed {} -> {}",
                 t.elapsed(),
@@ -1021,9 +981,42 @@ impl DeferredRenderer {
             );
             report.atoms_seeded = round.points.len() + round.quads.len();
             let t = std::time::Instant::now();
-            unread += self.draw_round(gl, params, frame, &mut drawn, &round, &mut report);
-            log::trace!("  seed draw submit {:?}", t.elapsed());
-        }
+            let chunks = std::mem::take(&mut self.chunks);
+            let list = std::thread::scope(|scope| {
+                let job = scope.spawn(|| chunk_list(chunks.chunks(), &volume, pad, culling));
+                unread += self.draw_round(gl, params, frame, &mut drawn, &round, &mut report);
+                job.join()
+            });
+            self.chunks = chunks;
+            log::trace!("  seed draw submit and chunk list {:?}", t.elapsed());
+            list.unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+        } else {
+            let list = chunk_list(self.chunks.chunks(), &volume, pad, culling);
+            if seeded {
+                // after a re-chunk the seed's slots mean nothing: the surface of the last frame's
+                // depth instead, or no seed where that is gone too (the size changed)
+                self.seed_stale = false;
+                let t = std::time::Instant::now();
+                let round = if self.depth_readback.len() == g.width as usize * g.height as usize {
+                    let front = list.0.get(..list.0.len().div_ceil(4)).unwrap_or_default();
+                    self.collect_surface(frame, front, g.width)
+                } else {
+                    RoundAtoms::default()
+                };
+                log::trace!("  surface seed collect {:?} -> {}", t.elapsed(), round.points.len() + round.quads.len());
+                report.atoms_seeded = round.points.len() + round.quads.len();
+                unread += self.draw_round(gl, params, frame, &mut drawn, &round, &mut report);
+            }
+            list
+        };
+        report.chunks_outside = outside;
+        // rounds: after the seed, the chunks nearest first in batches of growing size, each tested
+        // against the depth read back after the rounds before (re-read once enough new atoms were
+        // drawn since: an older read is still conservative, only less sharp)
+        let mut next = 0;
+        let mut batch = if culling.occlusion { candidates.len().div_ceil(8).max(1) } else { candidates.len() };
+        let mut tiles: Option<DepthTiles> = None;
+        let mut reads = 0;
         while next < candidates.len() {
             if self.culling.occlusion
                 && unread > 0
@@ -1315,6 +1308,35 @@ struct FrameSetup {
 }
 
 /// The rounds' atoms gathered in parallel, put together in order.
+/// The chunks that pass the frustum test (all of them without it), with their eye-space bounds,
+/// nearest first when `culling` occludes or orders; and how many were outside the view.
+fn chunk_list(chunks: &[Chunk], volume: &ViewVolume, pad: f64, culling: Culling) -> (Vec<Candidate>, usize) {
+    let t0 = std::time::Instant::now();
+    let mut candidates: Vec<Candidate> = Vec::with_capacity(chunks.len());
+    let mut outside = 0;
+    for (k, c) in chunks.iter().enumerate() {
+        let centre = volume.to_eye(c.center);
+        let radius = c.radius + pad;
+        if culling.frustum && !volume.sphere_visible(centre, radius) {
+            outside += 1;
+            continue;
+        }
+        // the tighter of the sphere's and the box's bounds (both hold every atom of the chunk)
+        let sphere = volume.pixel_bounds(centre, radius).map(|r| (r, volume.nearest_depth(centre, radius)));
+        let bounds = match (sphere, volume.box_bounds(centre, c.half_extent, pad)) {
+            (Some((a, da)), Some((b, db))) => Some((intersect(a, b), da.min(db))),
+            (s, b) => s.or(b),
+        };
+        candidates.push(Candidate { key: -(centre.z + radius), chunk: k, centre, radius, bounds });
+    }
+    let tsort = std::time::Instant::now();
+    if culling.front_to_back || culling.occlusion {
+        candidates.sort_unstable_by(|a, b| a.key.total_cmp(&b.key));
+    }
+    log::trace!("chunks bounded in {:?}, sorted in {:?}", tsort - t0, tsort.elapsed());
+    (candidates, outside)
+}
+
 fn merged(parts: impl IndexedParallelIterator<Item = RoundAtoms>) -> RoundAtoms {
     parts.reduce(RoundAtoms::default, |mut all, part| {
         all.append(part);

@@ -11,7 +11,9 @@
 //! - **frustum culling** of chunks (bounding spheres) and then of single atoms; an atom whose exact
 //!   screen rectangle holds no pixel centre draws nothing and is dropped too;
 //! - **temporal seeding**: the atoms seen in the last frame are drawn first (with this frame's
-//!   positions and camera), the depth is read back, and every other atom is then tested against it
+//!   positions and camera; the seed needs no chunk list, so a second thread bounds and sorts the
+//!   chunks while this one hands the seed to the GPU), the depth is read back, and every other atom
+//!   is then tested against it
 //!   ([`DepthTiles`]): first per chunk (its bounding sphere and box against the farthest depth per
 //!   4×4-pixel tile), then per atom (its rectangle against the tiles, then, for an atom of at most
 //!   [`EXACT_MAX_PIXELS`] left, each pixel's ray against the depth there:

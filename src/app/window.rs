@@ -561,10 +561,19 @@ impl Viewer {
         unsafe {
             g.gl.disable(glow::SCISSOR_TEST);
         }
-        let drawn = g.target.resize(&g.gl, scene_w, h).and_then(|()| g.renderer.draw(&g.gl, &params));
-        if let Err(e) = drawn {
-            self.state.status = format!("draw error: {e}");
+        if self.bench.is_some_and(|b| matches!(b.phase, BenchPhase::Static(_))) {
+            g.renderer.redraw_next(); // the benchmark times a full static frame
         }
+        // the scene is drawn again only when something it shows changed: a redraw for the panel
+        // alone (hover, a slider, the help) reuses the target's image
+        let drawn = g.target.resize(&g.gl, scene_w, h).and_then(|()| g.renderer.draw_if_changed(&g.gl, &params));
+        let scene_drawn = match drawn {
+            Ok(d) => d,
+            Err(e) => {
+                self.state.status = format!("draw error: {e}");
+                false
+            }
+        };
         unsafe {
             g.gl.bind_framebuffer(glow::FRAMEBUFFER, None);
             g.gl.viewport(0, 0, w as i32, h as i32);
@@ -608,7 +617,7 @@ impl Viewer {
         self.last_redraw = Some(started);
         self.state.stats.fps = self.fps_avg;
         self.state.stats.frame_time = started.elapsed();
-        self.state.stats.bytes_per_frame = s.bytes_last_frame;
+        self.state.stats.bytes_per_frame = if scene_drawn { s.bytes_last_frame } else { 0 };
         self.state.stats.atoms_drawn = s.atoms;
         self.state.stats.skipped = self.state.playback.skipped();
         if let Some(b) = &mut self.bench {

@@ -5,7 +5,10 @@
 //! the data, so a frame still costs one upload of its positions (12 bytes per atom).
 //!
 //! Like the renderers it wraps, it draws into whatever framebuffer is bound and is released by an
-//! explicit [`destroy`](MoleculeRenderer::destroy).
+//! explicit [`destroy`](MoleculeRenderer::destroy). A window that redraws for its panel alone can
+//! skip the scene: [`draw_if_changed`](MoleculeRenderer::draw_if_changed) draws only when the
+//! parameters or anything set since the last such draw differ (a paused million-atom system then
+//! costs the panel's redraws nothing but a blit).
 
 use std::path::Path;
 
@@ -32,6 +35,10 @@ pub struct MoleculeRenderer {
     stages_fresh: Fresh,
     best_fresh: Fresh,
     last: ShaderVersion,
+    /// Counts the changes of what a draw shows: atoms, colours, radii, shaders.
+    revision: u64,
+    /// The parameters and revision of the last [`MoleculeRenderer::draw_if_changed`] that drew.
+    drawn: Option<(DrawParams, u64)>,
 }
 
 impl MoleculeRenderer {
@@ -55,6 +62,8 @@ impl MoleculeRenderer {
             stages_fresh: Fresh::default(),
             best_fresh: Fresh::default(),
             last: ShaderVersion::Best,
+            revision: 0,
+            drawn: None,
         })
     }
 
@@ -63,6 +72,7 @@ impl MoleculeRenderer {
     pub fn set_colors(&mut self, colors: &[[f32; 3]]) {
         if colors != self.colors.as_slice() {
             self.colors = colors.to_vec();
+            self.revision += 1;
             self.stages_fresh.colors = false;
             self.best_fresh.colors = false;
         }
@@ -81,6 +91,7 @@ impl MoleculeRenderer {
     fn set_radii_choice(&mut self, radii: Radii) {
         if radii != self.radii {
             self.radii = radii;
+            self.revision += 1;
             self.stages_fresh.radii = false;
             self.best_fresh.radii = false;
         }
@@ -90,6 +101,7 @@ impl MoleculeRenderer {
     pub fn set_positions(&mut self, positions: &[[f32; 3]]) {
         self.positions.clear();
         self.positions.extend_from_slice(positions);
+        self.revision += 1;
         self.stages_fresh.positions = false;
         self.best_fresh.positions = false;
     }
@@ -107,12 +119,15 @@ impl MoleculeRenderer {
     /// Rebuild the teaching stages' programs from `dir/<version>/` (`None`: the embedded files),
     /// keeping each version's last good program on error.
     pub fn reload_shaders(&mut self, gl: &glow::Context, dir: Option<&Path>) -> Result<(), String> {
+        self.revision += 1;
         self.stages.reload_shaders(gl, dir)
     }
 
     /// Draw every atom with `params.version` into the bound framebuffer, uploading first whatever that
     /// version's renderer lacks.
     pub fn draw(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String> {
+        // this draw may go anywhere: whatever `draw_if_changed` left is no longer known to be there
+        self.drawn = None;
         self.last = params.version;
         let data = (&self.colors, &self.radii, &self.positions);
         if params.version == ShaderVersion::Best {
@@ -120,6 +135,23 @@ impl MoleculeRenderer {
         } else {
             sync_and_draw(&mut self.stages, &mut self.stages_fresh, data, gl, params)
         }
+    }
+
+    /// [`MoleculeRenderer::draw`], unless the last call of this drew the same `params` and nothing
+    /// was set since: then the bound framebuffer must still hold that image, and nothing is drawn.
+    /// Returns whether it drew. For a target that only these calls draw into (a window's scene).
+    pub fn draw_if_changed(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<bool, String> {
+        if self.drawn == Some((*params, self.revision)) {
+            return Ok(false);
+        }
+        self.draw(gl, params)?;
+        self.drawn = Some((*params, self.revision));
+        Ok(true)
+    }
+
+    /// Make the next [`MoleculeRenderer::draw_if_changed`] draw (say, to time a full frame).
+    pub fn redraw_next(&mut self) {
+        self.drawn = None;
     }
 
     /// Counters of the renderer that drew last.

@@ -85,3 +85,90 @@ fn a_broken_shader_names_its_file_and_keeps_the_last_good_program() {
     h.destroy();
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A copy of every shipped shader folder (the versions and the fast path's passes) in a fresh temp dir.
+fn copy_of_shaders(tag: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("atomcast-{tag}-{}", std::process::id()));
+    let src = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders"));
+    let folders = ShaderVersion::all().iter().map(|v| v.name()).chain(atomcast::render::deferred::PASS_FOLDERS);
+    for name in folders {
+        std::fs::create_dir_all(dir.join(name)).unwrap();
+        for f in [VERTEX_FILE, FRAGMENT_FILE] {
+            std::fs::copy(src.join(name).join(f), dir.join(name).join(f)).unwrap();
+        }
+    }
+    dir
+}
+
+/// Replace `from` by `to` in `dir/folder/file` (the text must be there).
+fn rewrite(dir: &std::path::Path, folder: &str, file: &str, from: &str, to: &str) {
+    let path = dir.join(folder).join(file);
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains(from), "{} holds `{from}`", path.display());
+    std::fs::write(&path, text.replace(from, to)).unwrap();
+}
+
+#[test]
+fn best_reloads_its_fast_path_and_forward_shaders_from_a_folder() {
+    use atomcast::camera::Camera;
+    use atomcast::render::best::{BestRenderer, Variant};
+    use atomcast::render::{DrawParams, ShaderVersion};
+    let h = headless();
+    let gl = h.gl();
+    let dir = copy_of_shaders("best-shaders");
+    // the fast path's shading pass and the forward pass paint every hit pure green and pure blue
+    let shade = "FragColor = vec4(light(texelFetch(Colors, k).rgb, S, normal), 1.0);";
+    rewrite(&dir, "deferred_shade", FRAGMENT_FILE, shade, "FragColor = vec4(0.0, 1.0, 0.0, 1.0);");
+    let forward = "FragColor = vec4(light(FlatColor, S, normal), 1.0);";
+    rewrite(&dir, "best", FRAGMENT_FILE, forward, "FragColor = vec4(0.0, 0.0, 1.0, 1.0);");
+
+    let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
+    assert!(r.fast_path(), "the fast path is on by default here");
+    r.set_colors(gl, &[[1.0, 0.0, 0.0]]);
+    r.set_positions(gl, &[[0.0, 0.0, 0.0]]);
+    let cam = Camera::fit(glam::DVec3::splat(-1.0), glam::DVec3::splat(1.0), 1.2, 64.0 / 48.0);
+    let params = DrawParams::new(cam, 64, 48, ShaderVersion::Best);
+    let centre = |h: &Headless| {
+        let px = h.read_rgba();
+        let i = (24 * 64 + 32) * 4;
+        [px[i], px[i + 1], px[i + 2]]
+    };
+    h.bind();
+    r.draw(gl, &params).unwrap();
+    let lit = centre(&h);
+    assert!(lit[0] > 50 && lit[1] < 50, "the built-in shaders light the red sphere: {lit:?}");
+
+    r.reload_shaders(gl, Some(&dir)).unwrap();
+    h.bind();
+    r.draw(gl, &params).unwrap();
+    assert_eq!(centre(&h), [0, 255, 0], "the fast path draws with the folder's shading pass");
+    r.set_fast_path(gl, false).unwrap();
+    h.bind();
+    r.draw(gl, &params).unwrap();
+    assert_eq!(centre(&h), [0, 0, 255], "the forward pass draws with the folder's best shader");
+
+    // a fast path made after the reload builds from the folder too
+    r.set_fast_path(gl, true).unwrap();
+    h.bind();
+    r.draw(gl, &params).unwrap();
+    assert_eq!(centre(&h), [0, 255, 0], "a new fast path keeps the folder's shaders");
+
+    // a broken geometry pass is named, and the last good programs keep drawing
+    rewrite(&dir, "deferred_geometry", FRAGMENT_FILE, "float t = 0.0;", "float t = undefined_name;");
+    let err = r.reload_shaders(gl, Some(&dir)).unwrap_err();
+    assert!(err.contains("deferred_geometry") && err.contains(FRAGMENT_FILE), "error names the file: {err}");
+    assert!(err.contains("undefined_name"), "error carries the driver's log: {err}");
+    assert!(!err.contains("/best/"), "the forward pass built: {err}");
+    h.bind();
+    r.draw(gl, &params).unwrap();
+    assert_eq!(centre(&h), [0, 255, 0], "the last good programs draw");
+
+    // and the built-in files come back with no folder
+    r.reload_shaders(gl, None).unwrap();
+    h.bind();
+    r.draw(gl, &params).unwrap();
+    assert_eq!(centre(&h), lit, "built-in again");
+    r.destroy(gl);
+    h.destroy();
+    std::fs::remove_dir_all(&dir).ok();
+}

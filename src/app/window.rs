@@ -907,9 +907,9 @@ pub fn process_cpu_seconds() -> f64 {
 
 /// Modification times of every version's shader files under `dir`.
 fn shader_stamp(dir: &Path) -> Vec<Option<SystemTime>> {
-    ShaderVersion::all()
-        .iter()
-        .flat_map(|v| ["VertexShader.vert", "FragmentShader.frag"].map(|f| dir.join(v.name()).join(f)))
+    let folders = ShaderVersion::all().iter().map(|v| v.name()).chain(crate::render::deferred::PASS_FOLDERS);
+    folders
+        .flat_map(|name| ["VertexShader.vert", "FragmentShader.frag"].map(|f| dir.join(name).join(f)))
         .map(|p| std::fs::metadata(p).and_then(|m| m.modified()).ok())
         .collect()
 }

@@ -51,7 +51,8 @@ pub struct RenderArgs {
     /// Background colour `R,G,B`, each 0–1.
     #[arg(long, default_value = "0,0,0", value_parser = parse_color)]
     pub background: [f32; 3],
-    /// Read the shaders from DIR/vN/VertexShader.vert and FragmentShader.frag instead of the built-in ones.
+    /// Read the shaders from `DIR/<version>/VertexShader.vert` and `FragmentShader.frag` instead of the
+    /// built-in ones (`best` also from `DIR/deferred_geometry/` and `DIR/deferred_shade/`).
     #[arg(long, value_name = "DIR")]
     pub shader_dir: Option<PathBuf>,
     /// Output PNG file (a folder with --frames).

@@ -27,7 +27,8 @@ pub struct ViewArgs {
     /// Shader version to start with: best, or a teaching stage v0 … v4.
     #[arg(long, default_value = "best", value_parser = parse_version)]
     pub shader: ShaderVersion,
-    /// Load shaders from `DIR/<version>/` and reload them when they change.
+    /// Load shaders from `DIR/<version>/` and reload them when they change (`best` also reads its fast
+    /// path's passes from `DIR/deferred_geometry/` and `DIR/deferred_shade/`).
     #[arg(long, value_name = "DIR")]
     pub shader_dir: Option<PathBuf>,
     /// Start playing.

@@ -14,6 +14,7 @@
 #![allow(unsafe_code)]
 
 use std::ffi::{CStr, c_void};
+use std::path::{Path, PathBuf};
 
 use glam::{DMat3, DVec3};
 use glow::HasContext;
@@ -206,6 +207,9 @@ pub struct BestRenderer {
     stats: RenderStats,
     pending_bytes: u64,
     fast: Option<super::deferred::DeferredRenderer>,
+    /// Where the shaders were last reloaded from (`None`: the built-in files); a fast path made later
+    /// builds from there too.
+    shader_dir: Option<PathBuf>,
 }
 
 impl BestRenderer {
@@ -267,6 +271,7 @@ impl BestRenderer {
             stats: RenderStats { bytes_uploaded: template, ..RenderStats::default() },
             pending_bytes: template,
             fast: None,
+            shader_dir: None,
         };
         if variant == Variant::BEST && clip_control.is_some() {
             // the fast path by default (docs/performance.md); the forward pass stays for the others
@@ -644,6 +649,11 @@ impl BestRenderer {
             return Ok(());
         }
         let mut f = super::deferred::DeferredRenderer::new(gl, self.clip_control, super::deferred::Culling::ALL)?;
+        if let Some(dir) = &self.shader_dir
+            && let Err(e) = f.reload_shaders(gl, Some(dir))
+        {
+            log::warn!("best: the fast path keeps its built-in shaders: {e}");
+        }
         f.set_colors(&self.colors);
         match &self.radii {
             Radii::Uniform(r) => f.set_radius(*r),
@@ -673,6 +683,31 @@ impl BestRenderer {
     }
 
     /// Release every GL object. Call with the context current; the renderer is unusable after.
+    /// Rebuild the shaders from `dir` (`None`: the built-in files): the forward pass from
+    /// `dir/best/`, the fast path's geometry and shading passes from `dir/deferred_geometry/` and
+    /// `dir/deferred_shade/`. A program that fails keeps its last good one; the error names the file
+    /// and carries the driver's log.
+    pub fn reload_shaders(&mut self, gl: &glow::Context, dir: Option<&Path>) -> Result<(), String> {
+        let mut errors = Vec::new();
+        let forward = super::shaders::ShaderVersion::Best
+            .source(dir)
+            .and_then(|source| build_variant_from(gl, self.header, &self.variant, source));
+        match forward {
+            Ok(p) => {
+                unsafe { gl.delete_program(self.program) };
+                self.program = p;
+            }
+            Err(e) => errors.push(e),
+        }
+        if let Some(f) = &mut self.fast
+            && let Err(e) = f.reload_shaders(gl, dir)
+        {
+            errors.push(e);
+        }
+        self.shader_dir = dir.map(Path::to_path_buf);
+        if errors.is_empty() { Ok(()) } else { Err(errors.join("\n")) }
+    }
+
     pub fn destroy(self, gl: &glow::Context) {
         if let Some(f) = self.fast {
             f.destroy(gl);
@@ -752,7 +787,16 @@ pub fn embedded_source() -> ShaderSource {
 
 /// Compile `variant`'s program: the `#version` header, the variant's defines, then the files.
 pub fn build_variant(gl: &glow::Context, header: GlslHeader, variant: &Variant) -> Result<glow::Program, String> {
-    let source = embedded_source();
+    build_variant_from(gl, header, variant, embedded_source())
+}
+
+/// [`build_variant`] from the files `source`.
+fn build_variant_from(
+    gl: &glow::Context,
+    header: GlslHeader,
+    variant: &Variant,
+    source: ShaderSource,
+) -> Result<glow::Program, String> {
     let prefix = format!("{}{}#line 1\n", header.text(), variant.defines());
     let with = ShaderSource {
         vertex: format!("{prefix}{}", source.vertex),

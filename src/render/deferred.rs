@@ -42,6 +42,8 @@
 
 #![allow(unsafe_code)]
 
+use std::path::Path;
+
 use glam::{DMat3, DVec3};
 use glow::HasContext;
 use rayon::prelude::*;
@@ -49,7 +51,7 @@ use rayon::prelude::*;
 use super::Radii;
 use super::best::{ClipControl, REVERSED_Z_NEAR};
 use super::gl_util::read_pixels_into;
-use super::shaders::{GlslHeader, ShaderSource, build_program};
+use super::shaders::{GlslHeader, ShaderSource, build_program, load_folder};
 use super::spheres::{DEFAULT_RADIUS, DrawParams};
 use crate::camera::Projection;
 use crate::culling::{DepthTiles, ViewVolume};
@@ -379,27 +381,7 @@ impl DeferredRenderer {
         culling: Culling,
     ) -> Result<DeferredRenderer, String> {
         let clip_control = clip_control.ok_or("the deferred path needs glClipControl (GL 4.5 or ARB_clip_control)")?;
-        let header = GlslHeader::for_context(gl);
-        let mut programs = Vec::new();
-        for (source, defines) in [
-            (geometry_source(), "#define POINTS 1\n"),
-            (geometry_source(), "#define POINTS 1\n#define CLUSTER 1\n"),
-            (geometry_source(), ""),
-            (shade_source(), ""),
-        ] {
-            match build_with(gl, header, &source, defines) {
-                Ok(p) => programs.push(p),
-                Err(e) => {
-                    for p in programs {
-                        unsafe { gl.delete_program(p) };
-                    }
-                    return Err(e);
-                }
-            }
-        }
-        let [geometry_points, geometry_clusters, geometry_quads, shade] = programs.as_slice() else {
-            return Err("deferred programs".into());
-        };
+        let [geometry_points, geometry_clusters, geometry_quads, shade] = build_passes(gl, None)?;
         let point_max = unsafe {
             let mut range = [1.0f32; 2];
             gl.get_parameter_f32_slice(glow::POINT_SIZE_RANGE, &mut range);
@@ -451,10 +433,10 @@ impl DeferredRenderer {
                 drawn_tex,
                 colors_tex: tex(glow::RGB32F)?,
                 radii_tex: tex(glow::R32F)?,
-                geometry_points: *geometry_points,
-                geometry_clusters: *geometry_clusters,
-                geometry_quads: *geometry_quads,
-                shade: *shade,
+                geometry_points,
+                geometry_clusters,
+                geometry_quads,
+                shade,
                 use_points: true,
                 point_max,
                 gbuffer: None,
@@ -481,6 +463,19 @@ impl DeferredRenderer {
                 ids_readback: Vec::new(),
             })
         }
+    }
+
+    /// Rebuild the geometry and shading passes from `dir/deferred_geometry/` and
+    /// `dir/deferred_shade/` (`None`: the built-in files). On an error nothing changes: the last good
+    /// programs keep drawing.
+    pub fn reload_shaders(&mut self, gl: &glow::Context, dir: Option<&Path>) -> Result<(), String> {
+        let [points, clusters, quads, shade] = build_passes(gl, dir)?;
+        for old in [self.geometry_points, self.geometry_clusters, self.geometry_quads, self.shade] {
+            unsafe { gl.delete_program(old) };
+        }
+        (self.geometry_points, self.geometry_clusters, self.geometry_quads, self.shade) =
+            (points, clusters, quads, shade);
+        Ok(())
     }
 
     /// The culling in use.
@@ -1487,6 +1482,38 @@ pub fn fragment_invocations<R>(gl: &glow::Context, work: impl FnOnce() -> R) -> 
 }
 
 /// Compile `source` with the context's header, then `defines`, then the files.
+/// The shader folders of the geometry and the shading pass (under `shaders/`, or a `--shader-dir`).
+pub const PASS_FOLDERS: [&str; 2] = ["deferred_geometry", "deferred_shade"];
+
+/// The programs of the geometry pass (points, point clusters, quads) and of the shading pass, from
+/// `dir/deferred_geometry/` and `dir/deferred_shade/` or (`None`) the built-in files; on an error,
+/// none (the ones made are deleted).
+fn build_passes(gl: &glow::Context, dir: Option<&Path>) -> Result<[glow::Program; 4], String> {
+    let header = GlslHeader::for_context(gl);
+    let (geometry, shade) = match dir {
+        Some(d) => (load_folder(d, PASS_FOLDERS[0])?, load_folder(d, PASS_FOLDERS[1])?),
+        None => (geometry_source(), shade_source()),
+    };
+    let mut programs = Vec::new();
+    for (source, defines) in [
+        (&geometry, "#define POINTS 1\n"),
+        (&geometry, "#define POINTS 1\n#define CLUSTER 1\n"),
+        (&geometry, ""),
+        (&shade, ""),
+    ] {
+        match build_with(gl, header, source, defines) {
+            Ok(p) => programs.push(p),
+            Err(e) => {
+                for p in programs {
+                    unsafe { gl.delete_program(p) };
+                }
+                return Err(e);
+            }
+        }
+    }
+    <[glow::Program; 4]>::try_from(programs).map_err(|_| "deferred programs".to_string())
+}
+
 fn build_with(
     gl: &glow::Context,
     header: GlslHeader,

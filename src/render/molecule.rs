@@ -116,11 +116,16 @@ impl MoleculeRenderer {
         self.radii.max()
     }
 
-    /// Rebuild the teaching stages' programs from `dir/<version>/` (`None`: the embedded files),
-    /// keeping each version's last good program on error.
+    /// Rebuild every program from `dir` (`None`: the embedded files): the teaching stages from
+    /// `dir/<version>/`, `best` from `dir/best/` and its fast path from `dir/deferred_geometry/` and
+    /// `dir/deferred_shade/`, keeping each program's last good one on error.
     pub fn reload_shaders(&mut self, gl: &glow::Context, dir: Option<&Path>) -> Result<(), String> {
         self.revision += 1;
-        self.stages.reload_shaders(gl, dir)
+        let errors: Vec<String> = [self.stages.reload_shaders(gl, dir), self.best.reload_shaders(gl, dir)]
+            .into_iter()
+            .filter_map(Result::err)
+            .collect();
+        if errors.is_empty() { Ok(()) } else { Err(errors.join("\n")) }
     }
 
     /// Draw every atom with `params.version` into the bound framebuffer, uploading first whatever that

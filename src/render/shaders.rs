@@ -126,16 +126,7 @@ impl ShaderVersion {
     /// The shader files of this version under `dir` (`dir/<name>/VertexShader.vert` and
     /// `FragmentShader.frag`), as `--shader-dir` names them.
     pub fn load_from_dir(self, dir: &Path) -> Result<ShaderSource, String> {
-        let folder = dir.join(self.name());
-        let read = |file: &str| -> Result<(String, PathBuf), String> {
-            let path = folder.join(file);
-            std::fs::read_to_string(&path)
-                .map(|s| (s, path.clone()))
-                .map_err(|e| format!("cannot read the {} shader: {e} ({})", self.name(), path.display()))
-        };
-        let (vertex, vertex_path) = read(VERTEX_FILE)?;
-        let (fragment, fragment_path) = read(FRAGMENT_FILE)?;
-        Ok(ShaderSource { vertex, fragment, vertex_path, fragment_path })
+        load_folder(dir, self.name())
     }
 
     /// [`ShaderVersion::load_from_dir`] when `dir` is given, else [`ShaderVersion::embedded`].
@@ -145,6 +136,20 @@ impl ShaderVersion {
             None => Ok(self.embedded()),
         }
     }
+}
+
+/// The two shader files of the folder `dir/<name>/` (`VertexShader.vert`, `FragmentShader.frag`).
+pub fn load_folder(dir: &Path, name: &str) -> Result<ShaderSource, String> {
+    let folder = dir.join(name);
+    let read = |file: &str| -> Result<(String, PathBuf), String> {
+        let path = folder.join(file);
+        std::fs::read_to_string(&path)
+            .map(|s| (s, path.clone()))
+            .map_err(|e| format!("cannot read the {name} shader: {e} ({})", path.display()))
+    };
+    let (vertex, vertex_path) = read(VERTEX_FILE)?;
+    let (fragment, fragment_path) = read(FRAGMENT_FILE)?;
+    Ok(ShaderSource { vertex, fragment, vertex_path, fragment_path })
 }
 
 impl fmt::Display for ShaderVersion {

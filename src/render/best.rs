@@ -682,7 +682,6 @@ impl BestRenderer {
         self.fast.is_some()
     }
 
-    /// Release every GL object. Call with the context current; the renderer is unusable after.
     /// Rebuild the shaders from `dir` (`None`: the built-in files): the forward pass from
     /// `dir/best/`, the fast path's geometry and shading passes from `dir/deferred_geometry/` and
     /// `dir/deferred_shade/`. A program that fails keeps its last good one; the error names the file
@@ -708,6 +707,7 @@ impl BestRenderer {
         if errors.is_empty() { Ok(()) } else { Err(errors.join("\n")) }
     }
 
+    /// Release every GL object. Call with the context current; the renderer is unusable after.
     pub fn destroy(self, gl: &glow::Context) {
         if let Some(f) = self.fast {
             f.destroy(gl);

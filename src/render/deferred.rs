@@ -1304,7 +1304,6 @@ struct FrameSetup {
     rotation: DMat3,
 }
 
-/// The rounds' atoms gathered in parallel, put together in order.
 /// The chunks that pass the frustum test (all of them without it), with their eye-space bounds,
 /// nearest first when `culling` occludes or orders; and how many were outside the view.
 fn chunk_list(chunks: &[Chunk], volume: &ViewVolume, pad: f64, culling: Culling) -> (Vec<Candidate>, usize) {
@@ -1334,6 +1333,7 @@ fn chunk_list(chunks: &[Chunk], volume: &ViewVolume, pad: f64, culling: Culling)
     (candidates, outside)
 }
 
+/// The rounds' atoms gathered in parallel, put together in order.
 fn merged(parts: impl IndexedParallelIterator<Item = RoundAtoms>) -> RoundAtoms {
     parts.reduce(RoundAtoms::default, |mut all, part| {
         all.append(part);
@@ -1481,7 +1481,6 @@ pub fn fragment_invocations<R>(gl: &glow::Context, work: impl FnOnce() -> R) -> 
     (out, Some(n))
 }
 
-/// Compile `source` with the context's header, then `defines`, then the files.
 /// The shader folders of the geometry and the shading pass (under `shaders/`, or a `--shader-dir`).
 pub const PASS_FOLDERS: [&str; 2] = ["deferred_geometry", "deferred_shade"];
 
@@ -1514,6 +1513,7 @@ fn build_passes(gl: &glow::Context, dir: Option<&Path>) -> Result<[glow::Program
     <[glow::Program; 4]>::try_from(programs).map_err(|_| "deferred programs".to_string())
 }
 
+/// Compile `source` with the context's header, then `defines`, then the files.
 fn build_with(
     gl: &glow::Context,
     header: GlslHeader,

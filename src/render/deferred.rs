@@ -68,7 +68,9 @@ pub const OCCLUSION_TILE: u32 = 4;
 pub const OCCLUSION_ROUNDS: usize = 4;
 
 /// The depth is read back again before a round once this many atoms were drawn since the last read.
-pub const REREAD_ATOMS: usize = 512;
+/// A read and its tiles cost ≈ 1–1.7 ms on a million atoms; on the tiled adk system the 1.9k atoms
+/// drawn after the seed change no later test, so at 512 two reads a frame were pure cost.
+pub const REREAD_ATOMS: usize = 2048;
 
 /// Largest pixel rectangle (pixels) that the per-atom occlusion test checks pixel by pixel (beyond
 /// it, the tiles alone decide).

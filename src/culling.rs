@@ -243,6 +243,9 @@ pub struct DepthTiles {
     columns: u32,
     rows: u32,
     farthest: Vec<f32>,
+    /// Per tile, the farthest depth of it and its neighbours right, above and above right (the
+    /// tiles that exist): one look-up answers for any rectangle within those 2×2 tiles.
+    farthest2: Vec<f32>,
     width: u32,
     height: u32,
     depth: Vec<f32>,
@@ -294,7 +297,18 @@ impl DepthTiles {
                 }
             }
         });
-        DepthTiles { tile, columns, rows, farthest, width, height, depth }
+        let (cols, rows_n) = (columns as usize, rows as usize);
+        let at = |c: usize, r: usize| if c < cols && r < rows_n { farthest.get(r * cols + c).copied() } else { None };
+        let farthest2 = (0..rows_n * cols)
+            .map(|i| {
+                let (c, r) = (i % cols, i / cols);
+                [at(c, r), at(c + 1, r), at(c, r + 1), at(c + 1, r + 1)]
+                    .into_iter()
+                    .flatten()
+                    .fold(f32::INFINITY, f32::min)
+            })
+            .collect();
+        DepthTiles { tile, columns, rows, farthest, farthest2, width, height, depth }
     }
 
     /// The depth image, for reuse.
@@ -401,6 +415,13 @@ impl DepthTiles {
     /// already holds nearer depth.
     pub fn unhidden(&self, rect: [u32; 4], depth: f64) -> Option<[u32; 4]> {
         let Some((c0, c1, r0, r1)) = self.tile_range(rect) else { return Some(rect) };
+        // within 2×2 tiles (most atoms of a few pixels): one look-up when they all hide it
+        if c1 <= c0 + 1
+            && r1 <= r0 + 1
+            && self.farthest2.get((r0 * self.columns + c0) as usize).is_some_and(|&f| f64::from(f) > depth)
+        {
+            return None;
+        }
         let (mut lo_c, mut hi_c, mut lo_r, mut hi_r) = (u32::MAX, 0, u32::MAX, 0);
         for r in r0..=r1 {
             for c in c0..=c1 {
@@ -513,6 +534,32 @@ mod tests {
         for rect in [[3, 29, 5, 13], [2, 30, 5, 16], [3, u32::MAX, 0, u32::MAX]] {
             assert_eq!(DepthTiles::within(part.clone(), w, h, 4, rect), whole, "{rect:?}");
         }
+    }
+
+    #[test]
+    fn unhidden_is_none_exactly_where_every_tile_hides() {
+        // a depth image of bumps and holes (background) on a 37×23 grid of 4-px tiles, odd edges
+        let (w, h) = (147u32, 90u32);
+        let depth: Vec<f32> = (0..w * h)
+            .map(|i| {
+                let (x, y) = (f64::from(i % w), f64::from(i / w));
+                let v = 0.5 + 0.3 * (x * 0.37).sin() * (y * 0.23).cos();
+                if (i * 7919) % 211 == 0 { 0.0 } else { v as f32 }
+            })
+            .collect();
+        let t = DepthTiles::new(depth, w, h, 4);
+        let (mut hidden, mut shown) = (0, 0);
+        for k in 0..4000u32 {
+            let (x0, y0) = ((k * 37) % (w + 6), (k * 53) % (h + 6));
+            let (dx, dy) = (1 + k % 9, 1 + (k / 9) % 9);
+            let rect = [x0, x0 + dx, y0, y0 + dy];
+            let d = 0.2 + f64::from(k % 50) * 0.01;
+            // the reference: every tile the rectangle meets, one by one
+            let want = t.hides(rect, d);
+            assert_eq!(t.unhidden(rect, d).is_none(), want, "{rect:?} at {d}");
+            if want { hidden += 1 } else { shown += 1 }
+        }
+        assert!(hidden > 200 && shown > 200, "both answers: {hidden} hidden, {shown} shown");
     }
 
     #[test]

@@ -76,6 +76,10 @@ pub const REREAD_ATOMS: usize = 2048;
 /// it, the tiles alone decide).
 pub const EXACT_MAX_PIXELS: u64 = 1024;
 
+/// From this many chunks on, the chunk list is made on a second thread while the seed is drawn
+/// (≈ 0.2 µs a chunk; a scoped thread here costs 16 µs at best and 87 µs on average).
+const CHUNK_LIST_THREAD: usize = 1024;
+
 /// Most atoms drawn by one point (the fragment shader loops over them; `Spheres[4]` in
 /// shaders/deferred_geometry holds this many).
 pub const CLUSTER_ATOMS: usize = 4;
@@ -980,15 +984,23 @@ impl DeferredRenderer {
             );
             report.atoms_seeded = round.points.len() + round.quads.len();
             let t = std::time::Instant::now();
-            let chunks = std::mem::take(&mut self.chunks);
-            let list = std::thread::scope(|scope| {
-                let job = scope.spawn(|| chunk_list(chunks.chunks(), &volume, pad, culling));
+            let list = if self.chunks.chunks().len() < CHUNK_LIST_THREAD {
+                // a thread costs more than so short a list
+                let list = chunk_list(self.chunks.chunks(), &volume, pad, culling);
                 unread += self.draw_round(gl, params, frame, &mut drawn, &round, &mut report);
-                job.join()
-            });
-            self.chunks = chunks;
+                list
+            } else {
+                let chunks = std::mem::take(&mut self.chunks);
+                let list = std::thread::scope(|scope| {
+                    let job = scope.spawn(|| chunk_list(chunks.chunks(), &volume, pad, culling));
+                    unread += self.draw_round(gl, params, frame, &mut drawn, &round, &mut report);
+                    job.join()
+                });
+                self.chunks = chunks;
+                list.unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            };
             log::trace!("  seed draw submit and chunk list {:?}", t.elapsed());
-            list.unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            list
         } else {
             let list = chunk_list(self.chunks.chunks(), &volume, pad, culling);
             if seeded {

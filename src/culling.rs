@@ -297,17 +297,17 @@ impl DepthTiles {
                 }
             }
         });
+        // a background tile's neighbourhood is background too: only the tiles read need the grid
         let (cols, rows_n) = (columns as usize, rows as usize);
         let at = |c: usize, r: usize| if c < cols && r < rows_n { farthest.get(r * cols + c).copied() } else { None };
-        let farthest2 = (0..rows_n * cols)
-            .map(|i| {
-                let (c, r) = (i % cols, i / cols);
-                [at(c, r), at(c + 1, r), at(c, r + 1), at(c + 1, r + 1)]
-                    .into_iter()
-                    .flatten()
-                    .fold(f32::INFINITY, f32::min)
-            })
-            .collect();
+        let mut farthest2 = vec![0.0f32; farthest.len()];
+        let grid_rows = farthest2.par_chunks_mut(cols.max(1)).enumerate();
+        grid_rows.skip(r0).take(r1.saturating_sub(r0)).for_each(|(r, out)| {
+            for (c, slot) in (c0..).zip(out.get_mut(c0..c1.min(out.len())).unwrap_or_default()) {
+                let around = [at(c, r), at(c + 1, r), at(c, r + 1), at(c + 1, r + 1)];
+                *slot = around.into_iter().flatten().fold(f32::INFINITY, f32::min);
+            }
+        });
         DepthTiles { tile, columns, rows, farthest, farthest2, width, height, depth }
     }
 

@@ -50,14 +50,7 @@ fn version_names_round_trip() {
 fn a_broken_shader_names_its_file_and_keeps_the_last_good_program() {
     let h = headless();
     let gl = h.gl();
-    let dir = std::env::temp_dir().join(format!("atomcast-broken-shaders-{}", std::process::id()));
-    let src = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders"));
-    for &v in ShaderVersion::all() {
-        std::fs::create_dir_all(dir.join(v.name())).unwrap();
-        for f in [VERTEX_FILE, FRAGMENT_FILE] {
-            std::fs::copy(src.join(v.name()).join(f), dir.join(v.name()).join(f)).unwrap();
-        }
-    }
+    let dir = copy_of_shaders("broken-shaders");
     let bad = dir.join("v4").join(FRAGMENT_FILE);
     let text = std::fs::read_to_string(&bad).unwrap().replace("float t =", "float t = undefined_name +");
     std::fs::write(&bad, text).unwrap();
@@ -128,30 +121,25 @@ fn best_reloads_its_fast_path_and_forward_shaders_from_a_folder() {
     r.set_positions(gl, &[[0.0, 0.0, 0.0]]);
     let cam = Camera::fit(glam::DVec3::splat(-1.0), glam::DVec3::splat(1.0), 1.2, 64.0 / 48.0);
     let params = DrawParams::new(cam, 64, 48, ShaderVersion::Best);
-    let centre = |h: &Headless| {
+    // draw into the headless framebuffer; the colour of its centre pixel
+    let centre = |r: &mut BestRenderer| {
+        h.bind();
+        r.draw(gl, &params).unwrap();
         let px = h.read_rgba();
         let i = (24 * 64 + 32) * 4;
         [px[i], px[i + 1], px[i + 2]]
     };
-    h.bind();
-    r.draw(gl, &params).unwrap();
-    let lit = centre(&h);
+    let lit = centre(&mut r);
     assert!(lit[0] > 50 && lit[1] < 50, "the built-in shaders light the red sphere: {lit:?}");
 
     r.reload_shaders(gl, Some(&dir)).unwrap();
-    h.bind();
-    r.draw(gl, &params).unwrap();
-    assert_eq!(centre(&h), [0, 255, 0], "the fast path draws with the folder's shading pass");
+    assert_eq!(centre(&mut r), [0, 255, 0], "the fast path draws with the folder's shading pass");
     r.set_fast_path(gl, false).unwrap();
-    h.bind();
-    r.draw(gl, &params).unwrap();
-    assert_eq!(centre(&h), [0, 0, 255], "the forward pass draws with the folder's best shader");
+    assert_eq!(centre(&mut r), [0, 0, 255], "the forward pass draws with the folder's best shader");
 
     // a fast path made after the reload builds from the folder too
     r.set_fast_path(gl, true).unwrap();
-    h.bind();
-    r.draw(gl, &params).unwrap();
-    assert_eq!(centre(&h), [0, 255, 0], "a new fast path keeps the folder's shaders");
+    assert_eq!(centre(&mut r), [0, 255, 0], "a new fast path keeps the folder's shaders");
 
     // a broken geometry pass is named, and the last good programs keep drawing
     rewrite(&dir, "deferred_geometry", FRAGMENT_FILE, "float t = 0.0;", "float t = undefined_name;");
@@ -159,15 +147,11 @@ fn best_reloads_its_fast_path_and_forward_shaders_from_a_folder() {
     assert!(err.contains("deferred_geometry") && err.contains(FRAGMENT_FILE), "error names the file: {err}");
     assert!(err.contains("undefined_name"), "error carries the driver's log: {err}");
     assert!(!err.contains("/best/"), "the forward pass built: {err}");
-    h.bind();
-    r.draw(gl, &params).unwrap();
-    assert_eq!(centre(&h), [0, 255, 0], "the last good programs draw");
+    assert_eq!(centre(&mut r), [0, 255, 0], "the last good programs draw");
 
     // and the built-in files come back with no folder
     r.reload_shaders(gl, None).unwrap();
-    h.bind();
-    r.draw(gl, &params).unwrap();
-    assert_eq!(centre(&h), lit, "built-in again");
+    assert_eq!(centre(&mut r), lit, "built-in again");
     r.destroy(gl);
     h.destroy();
     std::fs::remove_dir_all(&dir).ok();

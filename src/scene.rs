@@ -25,6 +25,17 @@
 //! *relative to the eye* (computed in f64 each frame), so an atom 10⁵ Å from the world origin is drawn
 //! as precisely as one at the origin.
 //!
+//! # Eager and lazy chunks
+//! [`ChunkedPositions::new`] makes every offset of every frame (the forward pass uploads them all).
+//! [`ChunkedPositions::new_lazy`] is for a renderer that reads the atoms of only some chunks: it
+//! keeps a copy of the frame and bounds each new one in a pass over the atoms in the *file's* order
+//! (a box per chunk, which stays in cache), and a chunk's offsets are made from the copy only where
+//! they are read. Gathering every atom in chunk order from a frame in the file's order misses the
+//! cache once per atom: a million atoms of a random box took 16.5–20.9 ms to update eagerly and
+//! 4.8–5.0 ms lazily (`cargo bench --bench culling -- update_chunks`). The lazy box is the box of the
+//! positions grown by [`OFFSET_ROUNDING`] of the offsets, so that it holds the centres as drawn, and
+//! its sphere is the box's circumscribed one.
+//!
 //! # Culling (for whoever adds it)
 //! A chunk is a unit of drawing: its atoms are one range of the per-atom GPU buffers, so drawing the
 //! visible chunks is drawing a list of ranges. Test `center` ± (`radius` + largest atom radius)
@@ -63,6 +74,51 @@ pub trait Positions: Sync {
     fn count(&self) -> usize;
     /// Position of atom `i` in f64 Å; `None` past the end.
     fn at(&self, i: usize) -> Option<DVec3>;
+    /// Copy every position into `into`, in the precision they have (its allocation is reused).
+    fn store(&self, into: &mut StoredFrame);
+}
+
+/// A frame's positions as they were given (f32 or f64 Å, file order): what chunks built by
+/// [`ChunkedPositions::new_lazy`] keep, to make offsets from only when a chunk's atoms are read.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StoredFrame {
+    /// f32 Å, as a trajectory file holds them.
+    F32(Vec<[f32; 3]>),
+    /// f64 Å.
+    F64(Vec<DVec3>),
+}
+
+impl Default for StoredFrame {
+    fn default() -> Self {
+        StoredFrame::F32(Vec::new())
+    }
+}
+
+impl Positions for StoredFrame {
+    fn count(&self) -> usize {
+        match self {
+            StoredFrame::F32(v) => v.len(),
+            StoredFrame::F64(v) => v.len(),
+        }
+    }
+    fn at(&self, i: usize) -> Option<DVec3> {
+        match self {
+            StoredFrame::F32(v) => v.as_slice().at(i),
+            StoredFrame::F64(v) => v.get(i).copied(),
+        }
+    }
+    fn store(&self, into: &mut StoredFrame) {
+        match self {
+            StoredFrame::F32(v) => v.as_slice().store(into),
+            StoredFrame::F64(v) => v.as_slice().store(into),
+        }
+    }
+}
+
+/// `into` made a copy of `from` (a million positions: two cores copy faster than one).
+fn copy_in_parallel<T: Copy + Default + Send + Sync>(from: &[T], into: &mut Vec<T>) {
+    into.resize(from.len(), T::default());
+    into.par_chunks_mut(1 << 16).zip(from.par_chunks(1 << 16)).for_each(|(to, part)| to.copy_from_slice(part));
 }
 
 impl Positions for [DVec3] {
@@ -71,6 +127,12 @@ impl Positions for [DVec3] {
     }
     fn at(&self, i: usize) -> Option<DVec3> {
         self.get(i).copied()
+    }
+    fn store(&self, into: &mut StoredFrame) {
+        match into {
+            StoredFrame::F64(v) => copy_in_parallel(self, v),
+            other => *other = StoredFrame::F64(self.to_vec()),
+        }
     }
 }
 
@@ -84,6 +146,9 @@ where
     fn at(&self, i: usize) -> Option<DVec3> {
         self.as_slice().at(i)
     }
+    fn store(&self, into: &mut StoredFrame) {
+        self.as_slice().store(into)
+    }
 }
 
 impl Positions for [[f32; 3]] {
@@ -92,6 +157,12 @@ impl Positions for [[f32; 3]] {
     }
     fn at(&self, i: usize) -> Option<DVec3> {
         self.get(i).map(|p| DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])))
+    }
+    fn store(&self, into: &mut StoredFrame) {
+        match into {
+            StoredFrame::F32(v) => copy_in_parallel(self, v),
+            other => *other = StoredFrame::F32(self.to_vec()),
+        }
     }
 }
 
@@ -132,11 +203,67 @@ pub struct ChunkedPositions {
     chunk_of: Vec<u32>,
     offsets: Vec<[f32; 3]>,
     max_atoms: usize,
+    /// Chunks built by [`ChunkedPositions::new_lazy`]: the frame, and which chunks hold its offsets.
+    lazy: Option<Lazy>,
 }
 
+/// What lazy chunks keep: a new frame is bounded in one pass in the file's order, and a chunk's
+/// offsets are made only where they are asked for.
+#[derive(Debug, Clone, Default, PartialEq)]
+struct Lazy {
+    frame: StoredFrame,
+    /// Per atom in the file's order: the index of its chunk.
+    chunk_of_file: Vec<u32>,
+    /// Per chunk: whether its entries of `offsets` are those of `frame`.
+    made: Vec<bool>,
+    /// Per run of the file: a box per chunk (kept between frames, to reuse the allocation).
+    boxes: Vec<Vec<(DVec3, DVec3)>>,
+    /// The last update rebuilt the chunks (or there was none yet): the next measures a sample
+    /// first, as eager chunks always do, since a trajectory whose atoms moved far tends to go on.
+    rebuilt: bool,
+}
+
+/// Relative rounding of a position's offset to f32 (2⁻²⁴), doubled for the f64 subtraction before
+/// it: the bounds of lazy chunks, taken of the positions, are grown by this much of each offset so
+/// that they hold the centres as drawn (origin + f32 offset).
+const OFFSET_ROUNDING: f64 = 1.0 / (1u64 << 23) as f64;
+
 impl ChunkedPositions {
-    /// Chunks of at most `max_atoms` atoms (at least 1) over `positions` (file order).
+    /// Chunks of at most `max_atoms` atoms (at least 1) over `positions` (file order), with every
+    /// offset made and exact bounding spheres.
     pub fn new<P: Positions + ?Sized>(positions: &P, max_atoms: usize) -> ChunkedPositions {
+        let mut chunked = ChunkedPositions::cut_into_chunks(positions, max_atoms);
+        let t0 = std::time::Instant::now();
+        chunked.refresh(positions);
+        for c in &mut chunked.chunks {
+            c.built_radius = c.radius;
+        }
+        log::trace!("chunks: refreshed {:?}", t0.elapsed());
+        chunked
+    }
+
+    /// Chunks as [`ChunkedPositions::new`] builds them (every offset made), whose later frames
+    /// are taken lazily: [`ChunkedPositions::update`] keeps a copy of the frame and bounds it in one
+    /// pass over the atoms in the file's order (each chunk's box, and the sphere round it), and a
+    /// chunk's offsets are made from the copy only where they are read
+    /// ([`ChunkedPositions::offset`], [`ChunkedPositions::gather_offsets`]) or all at once
+    /// ([`ChunkedPositions::make_offsets`]). This is for a renderer that reads the atoms of only
+    /// some chunks: gathering every atom in chunk order from a frame in the file's order is the
+    /// costly part of a new frame. A rebuild makes every offset, as `new` does: it gathers the
+    /// atoms in chunk order anyway.
+    pub fn new_lazy<P: Positions + ?Sized>(positions: &P, max_atoms: usize) -> ChunkedPositions {
+        let mut chunked = ChunkedPositions::new(positions, max_atoms);
+        for c in &mut chunked.chunks {
+            // what the lazy bounds of later frames measure: the box's circumscribed sphere
+            c.built_radius = c.half_extent.length();
+        }
+        chunked.lazy = Some(Lazy { made: vec![true; chunked.chunks.len()], rebuilt: true, ..Lazy::default() });
+        chunked
+    }
+
+    /// The chunks, order and `chunk_of` of `positions`, with each chunk's origin; no offsets and no
+    /// bounds yet.
+    fn cut_into_chunks<P: Positions + ?Sized>(positions: &P, max_atoms: usize) -> ChunkedPositions {
         let t0 = std::time::Instant::now();
         let max_atoms = max_atoms.max(1);
         let (mut order, codes) = morton_order(positions);
@@ -166,26 +293,42 @@ impl ChunkedPositions {
             parts.push((k as u32, mine));
         }
         parts.into_par_iter().with_min_len(256).for_each(|(k, slots)| slots.fill(k));
-        let mut chunked = ChunkedPositions { chunks, order, chunk_of, offsets: Vec::new(), max_atoms };
-        let t2 = t0.elapsed();
-        chunked.refresh(positions);
-        for c in &mut chunked.chunks {
-            c.built_radius = c.radius;
-        }
-        log::trace!("chunks: codes sorted {t1:?}, cut {:?}, refreshed {:?}", t2 - t1, t0.elapsed() - t2);
-        chunked
+        log::trace!("chunks: codes sorted {t1:?}, cut {:?}", t0.elapsed() - t1);
+        ChunkedPositions { chunks, order, chunk_of, offsets: Vec::new(), max_atoms, lazy: None }
     }
 
     /// Take a new frame's positions (file order). With the same atom count, the chunks and order
     /// are kept and only the offsets and bounding spheres change (one pass over the atoms, on every
-    /// core, no allocation per atom), unless the chunks grown past [`REBUILD_GROWTH`] × their built
-    /// radius + [`REBUILD_SLACK`] hold more than [`REBUILD_FRACTION`] of the atoms: then the chunks
-    /// are rebuilt. Where every [`SAMPLE_STRIDE`]-th chunk alone already shows twice that fraction
-    /// grown, the chunks are rebuilt at once, without the pass over every atom that would only be
-    /// thrown away.
+    /// core, no allocation per atom; lazy chunks make no offset here), unless the chunks grown past
+    /// [`REBUILD_GROWTH`] × their built radius + [`REBUILD_SLACK`] hold more than
+    /// [`REBUILD_FRACTION`] of the atoms: then the chunks are rebuilt, eager or lazy as they were.
+    /// For eager chunks, where every [`SAMPLE_STRIDE`]-th chunk alone already shows twice that
+    /// fraction grown, the chunks are rebuilt at once, without the pass over every atom that would
+    /// only be thrown away (lazy chunks bound a frame for less than the sample's gather costs).
     pub fn update<P: Positions + ?Sized>(&mut self, positions: &P) -> Update {
-        if positions.count() == self.order.len() && !self.sample_says_rebuild(positions) {
-            self.refresh(positions);
+        // lazy chunks are bounded in one pass cheaper than the sample's gather: they sample only
+        // after a rebuild
+        let sample = self.lazy.as_ref().is_none_or(|l| l.rebuilt);
+        if positions.count() == self.order.len() && !(sample && self.sample_says_rebuild(positions)) {
+            if let Some(lazy) = &mut self.lazy {
+                let t0 = std::time::Instant::now();
+                if lazy.chunk_of_file.len() != self.order.len() {
+                    lazy.chunk_of_file = vec![0; self.order.len()];
+                    for (&i, &c) in self.order.iter().zip(&self.chunk_of) {
+                        if let Some(slot) = lazy.chunk_of_file.get_mut(i as usize) {
+                            *slot = c;
+                        }
+                    }
+                }
+                positions.store(&mut lazy.frame);
+                lazy.made.fill(false);
+                lazy.rebuilt = false;
+                let t1 = t0.elapsed();
+                self.bound_in_file_order();
+                log::trace!("chunks: frame stored {t1:?}, bounded {:?}", t0.elapsed() - t1);
+            } else {
+                self.refresh(positions);
+            }
             let grown: usize = self
                 .chunks
                 .iter()
@@ -196,7 +339,11 @@ impl ChunkedPositions {
                 return Update::Offsets;
             }
         }
-        *self = ChunkedPositions::new(positions, self.max_atoms.max(1));
+        *self = if self.lazy.is_some() {
+            ChunkedPositions::new_lazy(positions, self.max_atoms)
+        } else {
+            ChunkedPositions::new(positions, self.max_atoms)
+        };
         Update::Rebuilt
     }
 
@@ -238,9 +385,118 @@ impl ChunkedPositions {
         &self.chunk_of
     }
 
-    /// Per atom in chunk order: its position minus its chunk's origin, f32 Å.
+    /// Per atom in chunk order: its position minus its chunk's origin, f32 Å. For lazy chunks
+    /// ([`ChunkedPositions::new_lazy`]) only the entries of chunks whose offsets are made hold it:
+    /// read those through [`ChunkedPositions::chunk_offsets`] or [`ChunkedPositions::offset`].
     pub fn offsets(&self) -> &[[f32; 3]] {
         &self.offsets
+    }
+
+    /// The offsets of chunk `index`'s atoms, if they are made (always, unless the chunks are lazy).
+    pub fn chunk_offsets(&self, index: usize) -> Option<&[[f32; 3]]> {
+        let chunk = self.chunks.get(index)?;
+        if let Some(lazy) = &self.lazy
+            && lazy.made.get(index) != Some(&true)
+        {
+            return None;
+        }
+        self.offsets.get(chunk.start..chunk.start + chunk.len)
+    }
+
+    /// The offset of the atom at chunk-order index `k` (position − its chunk's origin, f32 Å), made
+    /// or not.
+    pub fn offset(&self, k: usize) -> Option<[f32; 3]> {
+        let c = *self.chunk_of.get(k)? as usize;
+        match self.chunk_offsets(c) {
+            Some(made) => made.get(k.checked_sub(self.chunks.get(c)?.start)?).copied(),
+            None => self.atom_offset(self.chunks.get(c)?, *self.order.get(k)? as usize),
+        }
+    }
+
+    /// The offset from `chunk`'s origin of atom `index` (file order) in the frame lazy chunks keep,
+    /// as [`ChunkedPositions::make_offsets`] makes it; `None` for eager chunks (read
+    /// [`ChunkedPositions::offsets`]) or past the end.
+    pub fn atom_offset(&self, chunk: &Chunk, index: usize) -> Option<[f32; 3]> {
+        let o = self.lazy.as_ref()?.frame.at(index)? - chunk.origin;
+        Some([o.x as f32, o.y as f32, o.z as f32])
+    }
+
+    /// Into `into` (cleared first), the offsets of chunk `index`'s atoms, made or not, in one tight
+    /// loop: a gather from the frame keeps many reads in flight, where reading each atom inside
+    /// the work done with it keeps one.
+    pub fn gather_offsets(&self, index: usize, into: &mut Vec<[f32; 3]>) {
+        into.clear();
+        let Some(chunk) = self.chunks.get(index) else { return };
+        if let Some(made) = self.chunk_offsets(index) {
+            into.extend_from_slice(made);
+            return;
+        }
+        let members = self.order.get(chunk.start..chunk.start + chunk.len).unwrap_or_default();
+        self.gather_into(chunk, members, into);
+    }
+
+    /// Into `into` (appended), the offsets from `chunk`'s origin of the atoms `members` (file order)
+    /// in the frame lazy chunks keep; nothing for eager chunks.
+    fn gather_into(&self, chunk: &Chunk, members: &[u32], into: &mut Vec<[f32; 3]>) {
+        let Some(lazy) = &self.lazy else { return };
+        let offset = |p: DVec3| {
+            let o = p - chunk.origin;
+            [o.x as f32, o.y as f32, o.z as f32]
+        };
+        match &lazy.frame {
+            StoredFrame::F32(v) => {
+                into.extend(members.iter().map(|&i| offset(v.as_slice().at(i as usize).unwrap_or(DVec3::NAN))))
+            }
+            StoredFrame::F64(v) => {
+                into.extend(members.iter().map(|&i| offset(v.get(i as usize).copied().unwrap_or(DVec3::NAN))))
+            }
+        }
+    }
+
+    /// Into `into` (cleared first), the offsets of the atoms at chunk-order indices `slots`, made or
+    /// not (NaN past the end), gathered as [`ChunkedPositions::gather_offsets`] does.
+    pub fn gather_slot_offsets(&self, slots: &[u32], into: &mut Vec<[f32; 3]>) {
+        into.clear();
+        into.extend(slots.iter().map(|&k| {
+            let k = k as usize;
+            let c = self.chunk_of.get(k).map_or(usize::MAX, |&c| c as usize);
+            match (self.chunk_offsets(c), self.chunks.get(c)) {
+                (Some(_), _) => self.offsets.get(k).copied().unwrap_or([f32::NAN; 3]),
+                (None, Some(chunk)) => self
+                    .atom_offset(chunk, self.order.get(k).map_or(usize::MAX, |&i| i as usize))
+                    .unwrap_or([f32::NAN; 3]),
+                (None, None) => [f32::NAN; 3],
+            }
+        }));
+    }
+
+    /// Whether every chunk's offsets are made.
+    pub fn offsets_made(&self) -> bool {
+        self.lazy.as_ref().is_none_or(|l| l.made.iter().all(|&m| m))
+    }
+
+    /// Make the offsets of every lazy chunk that lacks them (one gather in chunk order, on every
+    /// core); the bounds stay as they are. Nothing to do for eager chunks.
+    pub fn make_offsets(&mut self) {
+        let Some(lazy) = &mut self.lazy else { return };
+        let mut work = Vec::with_capacity(self.chunks.len());
+        let mut rest = self.offsets.as_mut_slice();
+        for (chunk, made) in self.chunks.iter().zip(&mut lazy.made) {
+            let (mine, tail) = rest.split_at_mut(chunk.len.min(rest.len()));
+            rest = tail;
+            if !*made {
+                work.push((chunk, mine));
+                *made = true;
+            }
+        }
+        let (order, frame) = (&self.order, &lazy.frame);
+        work.into_par_iter().with_min_len(64).for_each(|(chunk, offsets)| {
+            let members = order.get(chunk.start..chunk.start + chunk.len).unwrap_or_default();
+            for (slot, &i) in offsets.iter_mut().zip(members) {
+                let o = frame.at(i as usize).unwrap_or(chunk.origin) - chunk.origin;
+                *slot = [o.x as f32, o.y as f32, o.z as f32];
+            }
+        });
     }
 
     /// Number of atoms.
@@ -266,8 +522,8 @@ impl ChunkedPositions {
     /// Position of the atom at chunk-order index `k`, f64 Å (origin + offset).
     pub fn position(&self, k: usize) -> Option<DVec3> {
         let chunk = self.chunks.get(*self.chunk_of.get(k)? as usize)?;
-        let o = self.offsets.get(k)?;
-        Some(chunk.origin + DVec3::new(f64::from(o[0]), f64::from(o[1]), f64::from(o[2])))
+        let o = self.offset(k)?;
+        Some(chunk.origin + widen_one(&o))
     }
 
     /// Every atom centre in the file's order, f64 Å (chunk origin + f32 offset: what the GPU draws).
@@ -284,6 +540,38 @@ impl ChunkedPositions {
     /// Bounding box of every atom centre, f64 Å; `None` when empty.
     pub fn bounds(&self) -> Option<(DVec3, DVec3)> {
         bounds(self.chunks.iter().flat_map(|c| [c.center - DVec3::splat(c.radius), c.center + DVec3::splat(c.radius)]))
+    }
+
+    /// Bound every chunk of lazy chunks at their frame, in one pass over the atoms in the file's
+    /// order: each core takes a run of the file and keeps a box per chunk (a few hundred kB for a
+    /// million atoms: it stays in cache, where the gather in chunk order would miss it once per
+    /// atom), then the boxes are merged per chunk. The box is grown by [`OFFSET_ROUNDING`] of the
+    /// offsets so that it holds the centres as drawn, and the sphere is the box's circumscribed one.
+    fn bound_in_file_order(&mut self) {
+        let Some(lazy) = &mut self.lazy else { return };
+        let chunks = self.chunks.len();
+        let boxes = &mut lazy.boxes;
+        match &lazy.frame {
+            StoredFrame::F32(v) => file_order_boxes(v.as_slice(), &lazy.chunk_of_file, chunks, boxes),
+            StoredFrame::F64(v) => file_order_boxes(v.as_slice(), &lazy.chunk_of_file, chunks, boxes),
+        }
+        self.chunks.par_iter_mut().enumerate().with_min_len(256).for_each(|(k, chunk)| {
+            let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+            for part in boxes.iter() {
+                if let Some(&(l, h)) = part.get(k) {
+                    lo = lo.min(l);
+                    hi = hi.max(h);
+                }
+            }
+            if !lo.cmple(hi).all() {
+                // no atom, or none with a number for a position
+                (lo, hi) = (chunk.origin, chunk.origin);
+            }
+            let reach = (lo - chunk.origin).abs().max((hi - chunk.origin).abs());
+            chunk.center = (lo + hi) * 0.5;
+            chunk.half_extent = (hi - lo) * 0.5 + reach * OFFSET_ROUNDING;
+            chunk.radius = chunk.half_extent.length();
+        });
     }
 
     fn refresh<P: Positions + ?Sized>(&mut self, positions: &P) {
@@ -319,6 +607,30 @@ impl ChunkedPositions {
             chunk.half_extent = (hi - lo) * 0.5;
         });
     }
+}
+
+/// Into `boxes`, per run of the file (one per core): the box of each of the `chunks` chunks' atoms
+/// in that run, (∞, −∞) where the run holds none. NaN coordinates are passed over by `min` and
+/// `max`.
+fn file_order_boxes<P: Positions + ?Sized>(
+    positions: &P,
+    chunk_of_file: &[u32],
+    chunks: usize,
+    boxes: &mut Vec<Vec<(DVec3, DVec3)>>,
+) {
+    let runs = rayon::current_num_threads().max(1);
+    let per_run = chunk_of_file.len().div_ceil(runs).max(1);
+    boxes.resize_with(chunk_of_file.len().div_ceil(per_run), Vec::new);
+    boxes.par_iter_mut().zip(chunk_of_file.par_chunks(per_run)).enumerate().for_each(|(r, (mine, run))| {
+        mine.clear();
+        mine.resize(chunks, (DVec3::INFINITY, DVec3::NEG_INFINITY));
+        for (i, &c) in (r * per_run..).zip(run) {
+            if let (Some(b), Some(p)) = (mine.get_mut(c as usize), positions.at(i)) {
+                b.0 = b.0.min(p);
+                b.1 = b.1.max(p);
+            }
+        }
+    });
 }
 
 /// f32 positions widened to f64 (exactly).
@@ -568,6 +880,87 @@ mod tests {
         bad[17] = DVec3::new(f64::NAN, 0.0, f64::INFINITY);
         let c = ChunkedPositions::new(&bad, 256);
         assert_eq!(c.chunks().iter().map(|ch| ch.len).sum::<usize>(), 3000);
+    }
+
+    /// Every centre as drawn (origin + f32 offset) lies in its chunk's box and sphere (to 10⁻⁹ Å:
+    /// the f64 differences of this check round by 10⁻¹¹ Å at 10⁵ Å; the offsets' f32 rounding there
+    /// is 10⁻⁷ Å).
+    fn assert_bounds_hold(c: &ChunkedPositions) {
+        for k in 0..c.len() {
+            let p = c.position(k).unwrap();
+            let ch = c.chunks()[c.chunk_of()[k] as usize];
+            let outside = ((p - ch.center).abs() - ch.half_extent).max_element();
+            assert!(outside <= 1e-9, "atom {k} is {outside:e} Å outside its chunk's box");
+            assert!(p.distance(ch.center) <= ch.radius + 1e-9, "atom {k} outside its chunk's sphere");
+        }
+    }
+
+    #[test]
+    fn lazy_chunks_give_the_eager_offsets_and_bounds_that_hold_them() {
+        // far from the origin, where the offsets' f32 rounding would put the extreme atoms of a
+        // chunk outside a box taken of the positions alone
+        let pos = cloud(20_000, DVec3::new(1e5, -3e4, 7e4));
+        let mut eager = ChunkedPositions::new(&pos, 64);
+        let mut lazy = ChunkedPositions::new_lazy(&pos, 64);
+        assert_eq!(lazy.order(), eager.order());
+        assert_eq!(lazy.chunk_of(), eager.chunk_of());
+        assert!(lazy.offsets_made(), "a build makes every offset");
+        let check = |eager: &ChunkedPositions, lazy: &ChunkedPositions| {
+            for k in 0..lazy.len() {
+                assert_eq!(lazy.offset(k), Some(eager.offsets()[k]), "slot {k}");
+            }
+            let mut a = Vec::new();
+            let mut b = Vec::new();
+            for i in 0..lazy.chunks().len() {
+                lazy.gather_offsets(i, &mut a);
+                eager.gather_offsets(i, &mut b);
+                assert_eq!(a, b, "chunk {i}");
+            }
+            let slots: Vec<u32> = (0..lazy.len() as u32).rev().step_by(7).collect();
+            lazy.gather_slot_offsets(&slots, &mut a);
+            assert!(slots.iter().zip(&a).all(|(&k, o)| eager.offsets()[k as usize] == *o));
+            assert_bounds_hold(lazy);
+        };
+        check(&eager, &lazy);
+        // a new frame: bounded again, offsets not made until asked for
+        let moved: Vec<DVec3> = pos.iter().enumerate().map(|(i, p)| *p + DVec3::splat((i % 7) as f64 * 0.05)).collect();
+        assert_eq!(eager.update(&moved), Update::Offsets);
+        assert_eq!(lazy.update(&moved), Update::Offsets);
+        assert!(lazy.chunk_offsets(3).is_none());
+        check(&eager, &lazy);
+        lazy.make_offsets();
+        assert!(lazy.offsets_made());
+        assert_eq!(lazy.offsets(), eager.offsets());
+        assert_eq!(lazy.chunk_offsets(3), eager.chunk_offsets(3));
+        // a frame of f32, then a jump that rebuilds: the lazy chunks stay lazy
+        let narrow: Vec<[f32; 3]> = moved.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect();
+        assert_eq!(lazy.update(narrow.as_slice()), Update::Offsets);
+        assert!((lazy.position(9).unwrap() - moved[lazy.order()[9] as usize]).length() < 0.02);
+        assert_bounds_hold(&lazy);
+        // a random half of the atoms jump (in `cloud`'s quasi-lattice a stride of the file can be
+        // whole chunks, which move instead of growing)
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let jumped: Vec<DVec3> = moved
+            .iter()
+            .map(|p| {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                if state & 1 == 1 { *p + DVec3::splat(500.0) } else { *p }
+            })
+            .collect();
+        assert_eq!(lazy.update(&jumped), Update::Rebuilt);
+        assert!(lazy.offsets_made(), "a rebuild makes every offset");
+        assert_eq!(eager.update(&jumped), Update::Rebuilt);
+        check(&eager, &lazy);
+        // the next frame, after the rebuild, is lazy again; a non-finite atom is passed over by
+        // the boxes
+        let mut bad = jumped.clone();
+        bad[11] = DVec3::NAN;
+        assert_eq!(lazy.update(&bad), Update::Offsets);
+        assert!(!lazy.offsets_made());
+        assert!(lazy.chunks().iter().all(|c| c.radius.is_finite()));
+        assert!(lazy.offset(lazy.order().iter().position(|&i| i == 11).unwrap()).unwrap()[0].is_nan());
     }
 
     #[test]

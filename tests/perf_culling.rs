@@ -312,6 +312,13 @@ fn culled_frames_follow_a_trajectory() {
         let c = Image::read(&h);
         assert_eq!(differing(&a, &c), (0, 0), "frame {k}");
         hidden += culled.report().chunks_hidden;
+        // a new frame's offsets (after the first, which builds the chunks) are gathered where the
+        // draw reads them, and made for every chunk by the second draw of the same frame (a paused
+        // trajectory): the same image
+        assert_eq!(culled.chunks().offsets_made(), k == 0, "frame {k}: offsets made before a second draw");
+        culled.draw(gl, &params).unwrap();
+        assert!(culled.chunks().offsets_made(), "frame {k}: the second draw made no offsets");
+        assert_eq!(differing(&Image::read(&h), &c), (0, 0), "frame {k}, drawn again");
     }
     assert!(hidden > 0, "occlusion never culled: {:?}", culled.report());
     culled.destroy(gl);

@@ -373,6 +373,9 @@ pub struct DeferredRenderer {
     mark: u32,
     /// Bounding box of the pixels this frame's atoms can cover: the shading pass runs only there.
     covered: Option<[u32; 4]>,
+    /// Draws since the positions were last set: the second draw of the same frame makes every
+    /// chunk's offsets (a paused trajectory is drawn again and again; a playing one never twice).
+    draws_of_frame: u32,
     /// Read-back buffers, kept between frames (a screen of depth or ids each).
     depth_readback: Vec<f32>,
     ids_readback: Vec<u32>,
@@ -465,6 +468,7 @@ impl DeferredRenderer {
                 marks: Vec::new(),
                 mark: 0,
                 covered: None,
+                draws_of_frame: 0,
                 depth_readback: Vec::new(),
                 ids_readback: Vec::new(),
             })
@@ -545,14 +549,15 @@ impl DeferredRenderer {
         self.take_positions(gl, positions);
     }
 
-    /// The chunks are kept while the trajectory plays (only offsets and bounds change, on the CPU:
-    /// [`ChunkedPositions::update`]) and rebuilt when many have grown; the GPU's colour and radius
+    /// The chunks are kept while the trajectory plays (only bounds change, on the CPU:
+    /// [`ChunkedPositions::update`] of lazy chunks) and rebuilt when many have grown; the GPU's colour and radius
     /// tables are in the file's order, so neither sends anything to the GPU: the draw sends the
     /// centres of the atoms it draws.
     pub(crate) fn take_positions<P: Positions + ?Sized>(&mut self, gl: &glow::Context, positions: &P) {
         let t0 = std::time::Instant::now();
+        self.draws_of_frame = 0;
         let rebuilt = if self.chunks.len() != positions.count() || self.chunks.max_atoms() != self.chunk_atoms {
-            self.chunks = ChunkedPositions::new(positions, self.chunk_atoms);
+            self.chunks = ChunkedPositions::new_lazy(positions, self.chunk_atoms);
             true
         } else {
             self.chunks.update(positions) == Update::Rebuilt
@@ -667,11 +672,21 @@ impl DeferredRenderer {
 
     /// Draw every atom into the bound framebuffer: cull, geometry pass, shading pass. Fails for an
     /// orthographic camera and when colour or radius counts differ from the atoms.
+    ///
+    /// The chunks are lazy ([`ChunkedPositions::new_lazy`]): a new frame's offsets are gathered
+    /// from it for the chunks whose atoms the draw reads, and not kept, so a playing trajectory
+    /// never gathers the atoms of the chunks the culling drops whole. The second draw of the same
+    /// positions (a paused trajectory, a turning camera) makes every chunk's offsets first, once.
     pub fn draw(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String> {
         let target = unsafe { gl.get_parameter_framebuffer(glow::DRAW_FRAMEBUFFER_BINDING) };
         let t0 = std::time::Instant::now();
         let frame = self.prepare(gl, params)?;
         let g = self.ensure_gbuffer(gl, params.width.max(1), params.height.max(1))?;
+        if self.draws_of_frame > 0 && !self.chunks.offsets_made() {
+            self.chunks.make_offsets();
+            log::trace!("offsets made in {:?}", t0.elapsed());
+        }
+        self.draws_of_frame = self.draws_of_frame.saturating_add(1);
         self.geometry_pass(gl, params, &frame, g);
         let t1 = t0.elapsed();
         unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, target) };
@@ -765,15 +780,34 @@ impl DeferredRenderer {
     }
 
     /// The atoms of `chunk`: slot, index in the file, and centre in eye space (f64).
-    fn atoms_of<'a>(&'a self, chunk: &Chunk, frame: &'a FrameSetup) -> impl Iterator<Item = (usize, u32, DVec3)> + 'a {
+    /// The atoms of chunk `index` with their `offsets` (from [`DeferredRenderer::offsets_of`]):
+    /// slot, index in the file, and centre in eye space (f64).
+    fn atoms_of<'a>(
+        &'a self,
+        chunk: &Chunk,
+        offsets: &'a [[f32; 3]],
+        frame: &'a FrameSetup,
+    ) -> impl Iterator<Item = (usize, u32, DVec3)> + 'a {
         let origin = frame.volume.to_eye(chunk.origin);
         let range = chunk.start..chunk.start + chunk.len;
-        let offsets = self.chunks.offsets().get(range.clone()).unwrap_or_default();
         let atoms = self.chunks.order().get(range.clone()).unwrap_or_default();
         range
             .zip(offsets)
             .zip(atoms)
             .map(move |((slot, o), &index)| (slot, index, eye_centre(origin, &frame.rotation, o)))
+    }
+
+    /// The offsets of chunk `index`: those made, or, while the positions are new (a playing
+    /// trajectory), gathered from the frame into `scratch` for the chunks whose atoms are read, and
+    /// not kept (see [`DeferredRenderer::draw`]).
+    fn offsets_of<'a>(&'a self, index: usize, scratch: &'a mut Vec<[f32; 3]>) -> &'a [[f32; 3]] {
+        match self.chunks.chunk_offsets(index) {
+            Some(made) => made,
+            None => {
+                self.chunks.gather_offsets(index, scratch);
+                scratch
+            }
+        }
     }
 
     /// Radius of the atom at `slot`, Å.
@@ -806,6 +840,7 @@ impl DeferredRenderer {
         let mark = self.mark;
         let per_block = |block: &[Candidate]| -> RoundAtoms {
             let mut out = RoundAtoms::default();
+            let mut scratch = Vec::new();
             for cand in block {
                 let Some(chunk) = self.chunks.chunks().get(cand.chunk) else { continue };
                 if let Some(t) = tiles
@@ -817,7 +852,7 @@ impl DeferredRenderer {
                 }
                 // a chunk wholly in view needs no frustum test per atom
                 let test_frustum = self.culling.frustum && !volume.sphere_inside(cand.centre, cand.radius);
-                for (slot, index, centre) in self.atoms_of(chunk, frame) {
+                for (slot, index, centre) in self.atoms_of(chunk, self.offsets_of(cand.chunk, &mut scratch), frame) {
                     let drawn_over =
                         (self.marks.get(slot) == Some(&mark)).then(|| self.drawn_rects.get(slot)).flatten();
                     if drawn_over == Some(&WHOLE) {
@@ -874,13 +909,13 @@ impl DeferredRenderer {
         let chunks = self.chunks.chunks();
         let per_part = |part: &[u32]| -> RoundAtoms {
             let mut out = RoundAtoms::default();
-            for &slot in part {
+            let mut offsets = Vec::new();
+            self.chunks.gather_slot_offsets(part, &mut offsets);
+            for (&slot, o) in part.iter().zip(&offsets) {
                 let k = slot as usize;
-                let (Some(chunk), Some(o), Some(&atom)) = (
-                    self.chunks.chunk_of().get(k).and_then(|&c| chunks.get(c as usize)),
-                    self.chunks.offsets().get(k),
-                    self.chunks.order().get(k),
-                ) else {
+                let (Some(chunk), Some(&atom)) =
+                    (self.chunks.chunk_of().get(k).and_then(|&c| chunks.get(c as usize)), self.chunks.order().get(k))
+                else {
                     continue;
                 };
                 let centre = eye_centre(volume.to_eye(chunk.origin), &frame.rotation, o);
@@ -912,9 +947,10 @@ impl DeferredRenderer {
         let (w, h) = (width.max(1) as usize, (old.len() / width.max(1) as usize).max(1));
         let per_block = |block: &[Candidate]| -> RoundAtoms {
             let mut out = RoundAtoms::default();
+            let mut scratch = Vec::new();
             for cand in block {
                 let Some(chunk) = self.chunks.chunks().get(cand.chunk) else { continue };
-                for (slot, index, centre) in self.atoms_of(chunk, frame) {
+                for (slot, index, centre) in self.atoms_of(chunk, self.offsets_of(cand.chunk, &mut scratch), frame) {
                     let r = self.radius_of(slot);
                     let (Some(f), Some((px, py))) = (classifier.footprint(centre, r), volume.project(centre)) else {
                         continue;

@@ -676,8 +676,98 @@ fn morton_order<P: Positions + ?Sized>(positions: &P) -> (Vec<u32>, Vec<u32>) {
             u64::from(code) << 32 | i as u64
         })
         .collect();
-    keys.par_sort_unstable();
+    let keys = sort_keys(keys);
     keys.into_par_iter().map(|k| (k as u32, (k >> 32) as u32)).unzip()
+}
+
+/// Bits of a Morton code by which [`sort_keys`] first splits the keys into buckets.
+const TOP_BITS: u32 = 8;
+
+/// Bits of a Morton code sorted per pass within a bucket by [`sort_keys`] (two passes).
+const LOW_BITS: u32 = (3 * MORTON_BITS - TOP_BITS).div_ceil(2);
+
+/// `keys` (a Morton code of 3 × [`MORTON_BITS`] bits above the low 32, the atom's index below)
+/// sorted ascending: a radix sort, stable, so equal codes keep their indices' order, which is the
+/// order of the keys as made (ascending indices), exactly what sorting the whole keys gives. One
+/// pass by the code's top [`TOP_BITS`] into buckets (each core scatters its run of the keys into
+/// its own part of every bucket), then each bucket (a few thousand keys, which stay in cache) by
+/// the rest in two passes, the buckets on every core.
+fn sort_keys(keys: Vec<u64>) -> Vec<u64> {
+    let low = |k: u64, pass: u32| (k >> (32 + pass * LOW_BITS)) as usize & ((1 << LOW_BITS) - 1);
+    let top = |k: u64| (k >> (32 + 2 * LOW_BITS)) as usize & ((1 << TOP_BITS) - 1);
+    let runs = rayon::current_num_threads().max(1);
+    let per_run = keys.len().div_ceil(runs).max(1);
+    let counts: Vec<Vec<usize>> = keys.par_chunks(per_run).map(|run| histogram(run, top, TOP_BITS)).collect();
+    // bucket-major: bucket 0 of run 0, of run 1, …, then bucket 1
+    let mut sorted = vec![0u64; keys.len()];
+    let mut parts: Vec<Vec<&mut [u64]>> = counts.iter().map(|_| Vec::with_capacity(1 << TOP_BITS)).collect();
+    let mut bucket_lengths = vec![0usize; 1 << TOP_BITS];
+    let mut rest = sorted.as_mut_slice();
+    for (b, length) in bucket_lengths.iter_mut().enumerate() {
+        for (run, mine) in counts.iter().zip(&mut parts) {
+            let n = run.get(b).copied().unwrap_or(0).min(rest.len());
+            let (part, tail) = rest.split_at_mut(n);
+            rest = tail;
+            mine.push(part);
+            *length += n;
+        }
+    }
+    keys.par_chunks(per_run).zip(parts).for_each(|(run, mut mine)| {
+        let mut next = vec![0usize; mine.len()];
+        for &k in run {
+            let b = top(k);
+            if let (Some(n), Some(part)) = (next.get_mut(b), mine.get_mut(b))
+                && let Some(slot) = part.get_mut(*n)
+            {
+                *slot = k;
+                *n += 1;
+            }
+        }
+    });
+    let mut buckets = Vec::with_capacity(bucket_lengths.len());
+    let mut rest = sorted.as_mut_slice();
+    for len in bucket_lengths {
+        let (bucket, tail) = rest.split_at_mut(len.min(rest.len()));
+        rest = tail;
+        if bucket.len() > 1 {
+            buckets.push(bucket);
+        }
+    }
+    buckets.into_par_iter().for_each_init(Vec::new, |scratch, bucket| {
+        scratch.resize(bucket.len(), 0);
+        scatter_by_digit(bucket, scratch, |k| low(k, 0));
+        scatter_by_digit(scratch, bucket, |k| low(k, 1));
+    });
+    sorted
+}
+
+/// Keys per value of `digit` (below `1 << bits`).
+fn histogram(keys: &[u64], digit: impl Fn(u64) -> usize, bits: u32) -> Vec<usize> {
+    let mut counts = vec![0usize; 1 << bits];
+    for &k in keys {
+        if let Some(c) = counts.get_mut(digit(k)) {
+            *c += 1;
+        }
+    }
+    counts
+}
+
+/// One stable counting-sort pass: `from` into `to` (as long) by `digit` (below `1 << LOW_BITS`).
+fn scatter_by_digit(from: &[u64], to: &mut [u64], digit: impl Fn(u64) -> usize) {
+    let mut next = Vec::with_capacity(1 << LOW_BITS);
+    let mut sum = 0;
+    for c in histogram(from, &digit, LOW_BITS) {
+        next.push(sum);
+        sum += c;
+    }
+    for &k in from {
+        if let Some(n) = next.get_mut(digit(k))
+            && let Some(slot) = to.get_mut(*n)
+        {
+            *slot = k;
+            *n += 1;
+        }
+    }
 }
 
 /// The low [`MORTON_BITS`] bits of `v`, two zero bits after each (`b9 0 0 b8 0 0 … b0`).
@@ -961,6 +1051,30 @@ mod tests {
         assert!(!lazy.offsets_made());
         assert!(lazy.chunks().iter().all(|c| c.radius.is_finite()));
         assert!(lazy.offset(lazy.order().iter().position(|&i| i == 11).unwrap()).unwrap()[0].is_nan());
+    }
+
+    #[test]
+    fn the_radix_sort_sorts_as_a_comparison_sort_does() {
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut keys: Vec<u64> = (0..200_000u64)
+            .map(|i| {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                // clumps of equal codes, codes in every digit, and the largest code
+                let code = match i % 5 {
+                    0 => 7,
+                    1 => (1 << 30) - 1,
+                    _ => state & ((1 << 30) - 1),
+                };
+                code << 32 | i
+            })
+            .collect();
+        keys.push(0);
+        let sorted = sort_keys(keys.clone());
+        keys.sort_unstable();
+        assert_eq!(sorted, keys);
+        assert!(sort_keys(Vec::new()).is_empty());
     }
 
     #[test]

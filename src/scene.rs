@@ -665,7 +665,7 @@ fn morton_order<P: Positions + ?Sized>(positions: &P) -> (Vec<u32>, Vec<u32>) {
         .unwrap_or((DVec3::ZERO, DVec3::ZERO));
     let cells = f64::from((1u32 << MORTON_BITS) - 1);
     let scale = cells / (hi - lo).max_element().max(1e-9);
-    let mut keys: Vec<u64> = (0..n)
+    let keys: Vec<u64> = (0..n)
         .into_par_iter()
         .with_min_len(4096)
         .map(|i| {

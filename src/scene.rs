@@ -7,9 +7,10 @@
 //! the sorted list is cut like an octree: a run of more than `max_atoms` atoms is cut where the
 //! highest bit in which its first and last codes differ flips, that is at the middle plane of the
 //! grid cell that holds it. So each chunk is the atoms of one cell (or half-cell) of the grid:
-//! compact, at most `max_atoms` atoms, and fewer where the cell is sparse. Sorting a million codes on
-//! two cores takes ≈ 30 ms (a k-d tree of median cuts took 3–5 times longer), so a trajectory whose
-//! atoms move far between frames can afford a re-chunk per frame. (Runs of equal codes, atoms closer
+//! compact, at most `max_atoms` atoms, and fewer where the cell is sparse. A radix sort orders a
+//! million codes in ≈ 8–10 ms on two cores (rayon's `par_sort_unstable` took 17–29 ms, a k-d tree of
+//! median cuts 3–5 times longer still), so a trajectory whose atoms move far between frames can
+//! afford a re-chunk per frame. (Runs of equal codes, atoms closer
 //! than a grid cell, fall back to median cuts across the longest side.) Each [`Chunk`] holds
 //! - `origin`, in f64 Å: the position of one of its atoms when the chunks were built. It stays fixed
 //!   while the chunks are [updated](ChunkedPositions::update), so the offsets keep their meaning;
@@ -362,7 +363,12 @@ impl ChunkedPositions {
                 let at = |&i: &u32| positions.at(i as usize).unwrap_or(c.origin);
                 let (lo, hi) = bounds(members.iter().map(at)).unwrap_or((c.origin, c.origin));
                 let mid = (lo + hi) * 0.5;
-                let radius = members.iter().map(|i| at(i).distance_squared(mid)).fold(0.0f64, f64::max).sqrt();
+                // the radius as this kind of chunks measures it (lazy: the box's circumscribed sphere)
+                let radius = if self.lazy.is_some() {
+                    (hi - lo).length() * 0.5
+                } else {
+                    members.iter().map(|i| at(i).distance_squared(mid)).fold(0.0f64, f64::max).sqrt()
+                };
                 let grown = radius.is_nan() || radius > c.built_radius * REBUILD_GROWTH + REBUILD_SLACK;
                 (if grown { c.len } else { 0 }, c.len)
             })

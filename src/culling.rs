@@ -444,6 +444,26 @@ impl DepthTiles {
         Some([x0.max(lo_c * t), x1.min((hi_c + 1) * t), y0.max(lo_r * t), y1.min((hi_r + 1) * t)])
     }
 
+    /// The farthest depth over every tile that meets the pixel rectangle `[x0, x1) × [y0, y1)`: a
+    /// sphere whose nearest depth lies below it, and whose pixels lie in the rectangle, is hidden
+    /// ([`DepthTiles::hides`] of any rectangle within it). 0 (nothing is below it) for an empty
+    /// rectangle, one that meets background, and one that reaches past the image.
+    pub fn farthest_within(&self, rect: [u32; 4]) -> f64 {
+        if rect[1] > self.width || rect[3] > self.height {
+            return 0.0;
+        }
+        let Some((c0, c1, r0, r1)) = self.tile_range(rect) else { return 0.0 };
+        let mut farthest = f32::INFINITY;
+        for r in r0..=r1 {
+            let row = (r * self.columns) as usize;
+            match self.farthest.get(row + c0 as usize..=row + c1 as usize) {
+                Some(tiles) => farthest = tiles.iter().copied().fold(farthest, f32::min),
+                None => return 0.0,
+            }
+        }
+        f64::from(farthest)
+    }
+
     /// Columns and rows of the tiles that meet a pixel rectangle; `None` when it is empty.
     fn tile_range(&self, rect: [u32; 4]) -> Option<(u32, u32, u32, u32)> {
         let [x0, x1, y0, y1] = rect;
@@ -560,6 +580,26 @@ mod tests {
             if want { hidden += 1 } else { shown += 1 }
         }
         assert!(hidden > 200 && shown > 200, "both answers: {hidden} hidden, {shown} shown");
+
+        // the farthest depth under a rectangle: below it every rectangle within it is hidden,
+        // and at it some tile of the rectangle is not
+        let mut below = 0;
+        for k in 0..2000u32 {
+            let (x0, y0) = ((k * 41) % (w + 6), (k * 29) % (h + 6));
+            let rect = [x0, x0 + 1 + k % 23, y0, y0 + 1 + (k / 23) % 17];
+            let f = t.farthest_within(rect);
+            if f == 0.0 {
+                continue;
+            }
+            below += 1;
+            assert!(t.hides(rect, f * (1.0 - 1e-7)), "{rect:?} below {f}");
+            assert!(!t.hides(rect, f), "{rect:?} at {f}");
+            let inner = [rect[0] + (rect[1] - rect[0]) / 3, rect[1], rect[2], rect[2] + 1];
+            assert!(t.hides(inner, f * (1.0 - 1e-7)), "{inner:?} within {rect:?}");
+        }
+        assert!(below > 500, "only {below} rectangles without background");
+        assert_eq!(t.farthest_within([5, 5, 0, 9]), 0.0, "an empty rectangle");
+        assert_eq!(t.farthest_within([140, 148, 0, 9]), 0.0, "past the image");
     }
 
     #[test]

@@ -852,6 +852,12 @@ impl DeferredRenderer {
                 }
                 // a chunk wholly in view needs no frustum test per atom
                 let test_frustum = self.culling.frustum && !volume.sphere_inside(cand.centre, cand.radius);
+                // an atom behind the farthest depth of every tile under its chunk is hidden wherever
+                // in the chunk's rectangle it lands: one comparison instead of its rectangle's tests
+                let floor = match (tiles, cand.bounds) {
+                    (Some(t), Some((rect, _))) => t.farthest_within(rect),
+                    _ => 0.0,
+                };
                 for (slot, index, centre) in self.atoms_of(chunk, self.offsets_of(cand.chunk, &mut scratch), frame) {
                     let drawn_over =
                         (self.marks.get(slot) == Some(&mark)).then(|| self.drawn_rects.get(slot)).flatten();
@@ -859,6 +865,11 @@ impl DeferredRenderer {
                         continue;
                     }
                     let r = self.radius_of(slot);
+                    let nearest = volume.nearest_depth(centre, r);
+                    if nearest < floor {
+                        out.atoms_culled += 1;
+                        continue;
+                    }
                     if test_frustum && !volume.sphere_visible(centre, r) {
                         out.atoms_culled += 1;
                         continue;
@@ -874,7 +885,7 @@ impl DeferredRenderer {
                     let mut clip = None;
                     if let (Some(t), Some(f)) = (tiles, &footprint) {
                         // the tiles first (cheap), then the pixels left, one by one, if few
-                        let unhidden = t.unhidden(f.rect, volume.nearest_depth(centre, r)).and_then(|u| {
+                        let unhidden = t.unhidden(f.rect, nearest).and_then(|u| {
                             if area(u) <= EXACT_MAX_PIXELS { t.front_pixels(volume, centre, r, u) } else { Some(u) }
                         });
                         match unhidden {

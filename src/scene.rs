@@ -34,7 +34,7 @@
 //! they are read. Gathering every atom in chunk order from a frame in the file's order misses the
 //! cache once per atom: a million atoms of a random box took 16.5–20.9 ms to update eagerly and
 //! 4.8–5.0 ms lazily (`cargo bench --bench culling -- update_chunks`). The lazy box is the box of the
-//! positions grown by [`OFFSET_ROUNDING`] of the offsets, so that it holds the centres as drawn, and
+//! positions grown by 2⁻²³ of the offsets, so that it holds the centres as drawn, and
 //! its sphere is the box's circumscribed one.
 //!
 //! # Culling (for whoever adds it)
@@ -190,7 +190,8 @@ pub struct Chunk {
 /// What [`ChunkedPositions::update`] did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Update {
-    /// Same chunks and order; only offsets and bounding spheres changed.
+    /// Same chunks and order; only offsets and bounds changed (lazy chunks: the bounds, and the
+    /// offsets are made when read).
     Offsets,
     /// The chunks were rebuilt: the order changed, so every per-atom array must be permuted again.
     Rebuilt,

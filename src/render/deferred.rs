@@ -38,7 +38,9 @@
 //! bytes each (+16 per point: its pixel rectangle, first atom and count): the centre in eye space
 //! (computed in f64 from the chunk origin and the f32 offset, rounded once) and the atom's index in
 //! the file. A new trajectory frame therefore costs no upload of its own, only the chunk update on
-//! the CPU.
+//! the CPU: the chunks are lazy ([`ChunkedPositions::new_lazy`]), so the update copies the frame and
+//! bounds each chunk in one pass in the file's order, and the draw gathers the offsets of only the
+//! chunks whose atoms it reads.
 
 #![allow(unsafe_code)]
 

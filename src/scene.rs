@@ -10,8 +10,8 @@
 //! compact, at most `max_atoms` atoms, and fewer where the cell is sparse. A radix sort orders a
 //! million codes in ≈ 8–10 ms on two cores (rayon's `par_sort_unstable` took 17–29 ms, a k-d tree of
 //! median cuts 3–5 times longer still), so a trajectory whose atoms move far between frames can
-//! afford a re-chunk per frame. (Runs of equal codes, atoms closer
-//! than a grid cell, fall back to median cuts across the longest side.) Each [`Chunk`] holds
+//! afford a re-chunk per frame. (Runs of equal codes, atoms closer than a grid cell, fall back to
+//! median cuts across the longest side.) Each [`Chunk`] holds
 //! - `origin`, in f64 Å: the position of one of its atoms when the chunks were built. It stays fixed
 //!   while the chunks are [updated](ChunkedPositions::update), so the offsets keep their meaning;
 //! - its atoms as one contiguous range `start .. start + len` of the *chunk order* (every per-atom
@@ -34,8 +34,8 @@
 //! they are read. Gathering every atom in chunk order from a frame in the file's order misses the
 //! cache once per atom: a million atoms of a random box took 16.5–20.9 ms to update eagerly and
 //! 4.8–5.0 ms lazily (`cargo bench --bench culling -- update_chunks`). The lazy box is the box of the
-//! positions grown by 2⁻²³ of the offsets, so that it holds the centres as drawn, and
-//! its sphere is the box's circumscribed one.
+//! positions grown by 2⁻²³ of the offsets, so that it holds the centres as drawn, and its sphere is
+//! the box's circumscribed one.
 //!
 //! # Culling (for whoever adds it)
 //! A chunk is a unit of drawing: its atoms are one range of the per-atom GPU buffers, so drawing the
@@ -306,7 +306,8 @@ impl ChunkedPositions {
     /// [`REBUILD_FRACTION`] of the atoms: then the chunks are rebuilt, eager or lazy as they were.
     /// For eager chunks, where every [`SAMPLE_STRIDE`]-th chunk alone already shows twice that
     /// fraction grown, the chunks are rebuilt at once, without the pass over every atom that would
-    /// only be thrown away (lazy chunks bound a frame for less than the sample's gather costs).
+    /// only be thrown away. Lazy chunks sample only right after a rebuild: their own pass costs
+    /// less than the sample's gather.
     pub fn update<P: Positions + ?Sized>(&mut self, positions: &P) -> Update {
         // lazy chunks are bounded in one pass cheaper than the sample's gather: they sample only
         // after a rebuild
@@ -424,8 +425,8 @@ impl ChunkedPositions {
     /// as [`ChunkedPositions::make_offsets`] makes it; `None` for eager chunks (read
     /// [`ChunkedPositions::offsets`]) or past the end.
     pub fn atom_offset(&self, chunk: &Chunk, index: usize) -> Option<[f32; 3]> {
-        let o = self.lazy.as_ref()?.frame.at(index)? - chunk.origin;
-        Some([o.x as f32, o.y as f32, o.z as f32])
+        let p = self.lazy.as_ref()?.frame.at(index)?;
+        Some(offset_from(chunk.origin, Some(p)))
     }
 
     /// Into `into` (cleared first), the offsets of chunk `index`'s atoms, made or not, in one tight
@@ -446,17 +447,10 @@ impl ChunkedPositions {
     /// in the frame lazy chunks keep; nothing for eager chunks.
     fn gather_into(&self, chunk: &Chunk, members: &[u32], into: &mut Vec<[f32; 3]>) {
         let Some(lazy) = &self.lazy else { return };
-        let offset = |p: DVec3| {
-            let o = p - chunk.origin;
-            [o.x as f32, o.y as f32, o.z as f32]
-        };
+        let o = chunk.origin;
         match &lazy.frame {
-            StoredFrame::F32(v) => {
-                into.extend(members.iter().map(|&i| offset(v.as_slice().at(i as usize).unwrap_or(DVec3::NAN))))
-            }
-            StoredFrame::F64(v) => {
-                into.extend(members.iter().map(|&i| offset(v.get(i as usize).copied().unwrap_or(DVec3::NAN))))
-            }
+            StoredFrame::F32(v) => into.extend(members.iter().map(|&i| offset_from(o, v.as_slice().at(i as usize)))),
+            StoredFrame::F64(v) => into.extend(members.iter().map(|&i| offset_from(o, v.get(i as usize).copied()))),
         }
     }
 
@@ -500,8 +494,7 @@ impl ChunkedPositions {
         work.into_par_iter().with_min_len(64).for_each(|(chunk, offsets)| {
             let members = order.get(chunk.start..chunk.start + chunk.len).unwrap_or_default();
             for (slot, &i) in offsets.iter_mut().zip(members) {
-                let o = frame.at(i as usize).unwrap_or(chunk.origin) - chunk.origin;
-                *slot = [o.x as f32, o.y as f32, o.z as f32];
+                *slot = offset_from(chunk.origin, frame.at(i as usize));
             }
         });
     }
@@ -638,6 +631,13 @@ fn file_order_boxes<P: Positions + ?Sized>(
             }
         }
     });
+}
+
+/// The f32 offset of position `p` from `origin` (NaN where there is no position), as every lazy
+/// offset is made.
+fn offset_from(origin: DVec3, p: Option<DVec3>) -> [f32; 3] {
+    let o = p.unwrap_or(DVec3::NAN) - origin;
+    [o.x as f32, o.y as f32, o.z as f32]
 }
 
 /// f32 positions widened to f64 (exactly).

@@ -552,9 +552,9 @@ impl DeferredRenderer {
     }
 
     /// The chunks are kept while the trajectory plays (only bounds change, on the CPU:
-    /// [`ChunkedPositions::update`] of lazy chunks) and rebuilt when many have grown; the GPU's colour and radius
-    /// tables are in the file's order, so neither sends anything to the GPU: the draw sends the
-    /// centres of the atoms it draws.
+    /// [`ChunkedPositions::update`] of lazy chunks) and rebuilt when many have grown; the GPU's
+    /// colour and radius tables are in the file's order, so neither sends anything to the GPU: the
+    /// draw sends the centres of the atoms it draws.
     pub(crate) fn take_positions<P: Positions + ?Sized>(&mut self, gl: &glow::Context, positions: &P) {
         let t0 = std::time::Instant::now();
         self.draws_of_frame = 0;
@@ -781,9 +781,8 @@ impl DeferredRenderer {
         }
     }
 
-    /// The atoms of `chunk`: slot, index in the file, and centre in eye space (f64).
-    /// The atoms of chunk `index` with their `offsets` (from [`DeferredRenderer::offsets_of`]):
-    /// slot, index in the file, and centre in eye space (f64).
+    /// The atoms of `chunk` with their `offsets` (from [`DeferredRenderer::offsets_of`]): slot,
+    /// index in the file, and centre in eye space (f64).
     fn atoms_of<'a>(
         &'a self,
         chunk: &Chunk,

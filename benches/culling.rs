@@ -31,33 +31,25 @@ fn build_chunks(bencher: divan::Bencher, n: usize) {
 /// Take the next frame into the same chunks (offsets and bounds; what a playing frame costs).
 #[divan::bench(args = SIZES, sample_count = 10)]
 fn update_chunks(bencher: divan::Bencher, n: usize) {
-    let (a, b) = frames(n);
-    let mut chunks = ChunkedPositions::new(a.as_slice(), 64);
-    let mut flip = false;
-    bencher.bench_local(|| {
-        flip = !flip;
-        chunks.update(if flip { b.as_slice() } else { a.as_slice() })
-    });
+    bench_updates(bencher, n, ChunkedPositions::new::<[[f32; 3]]>);
 }
 
 /// The same, into lazy chunks (`ChunkedPositions::new_lazy`: the frame copied and bounded in the
 /// file's order, no offset made), as the fast path takes a playing frame.
 #[divan::bench(args = SIZES, sample_count = 10)]
 fn update_chunks_lazy(bencher: divan::Bencher, n: usize) {
+    bench_updates(bencher, n, ChunkedPositions::new_lazy::<[[f32; 3]]>);
+}
+
+/// Frames 0 and 1 taken in turn into chunks that `build` made of frame 0.
+fn bench_updates(bencher: divan::Bencher, n: usize, build: fn(&[[f32; 3]], usize) -> ChunkedPositions) {
     let (a, b) = frames(n);
-    let mut chunks = ChunkedPositions::new_lazy(a.as_slice(), 64);
+    let mut chunks = build(a.as_slice(), 64);
     let mut flip = false;
     bencher.bench_local(|| {
         flip = !flip;
         chunks.update(if flip { b.as_slice() } else { a.as_slice() })
     });
-}
-
-/// A re-chunk into lazy chunks.
-#[divan::bench(args = SIZES, sample_count = 10)]
-fn build_chunks_lazy(bencher: divan::Bencher, n: usize) {
-    let (a, _) = frames(n);
-    bencher.bench(|| ChunkedPositions::new_lazy(a.as_slice(), 64));
 }
 
 /// The exact per-pixel test of 10,000 small spheres behind a wall at 1280×720.

@@ -556,9 +556,8 @@ mod tests {
         }
     }
 
-    #[test]
-    fn unhidden_is_none_exactly_where_every_tile_hides() {
-        // a depth image of bumps and holes (background) on a 37×23 grid of 4-px tiles, odd edges
+    /// A depth image of bumps and holes (background) on a 37×23 grid of 4-px tiles, odd edges.
+    fn bumpy_tiles() -> (DepthTiles, u32, u32) {
         let (w, h) = (147u32, 90u32);
         let depth: Vec<f32> = (0..w * h)
             .map(|i| {
@@ -567,7 +566,12 @@ mod tests {
                 if (i * 7919) % 211 == 0 { 0.0 } else { v as f32 }
             })
             .collect();
-        let t = DepthTiles::new(depth, w, h, 4);
+        (DepthTiles::new(depth, w, h, 4), w, h)
+    }
+
+    #[test]
+    fn unhidden_is_none_exactly_where_every_tile_hides() {
+        let (t, w, h) = bumpy_tiles();
         let (mut hidden, mut shown) = (0, 0);
         for k in 0..4000u32 {
             let (x0, y0) = ((k * 37) % (w + 6), (k * 53) % (h + 6));
@@ -580,9 +584,12 @@ mod tests {
             if want { hidden += 1 } else { shown += 1 }
         }
         assert!(hidden > 200 && shown > 200, "both answers: {hidden} hidden, {shown} shown");
+    }
 
-        // the farthest depth under a rectangle: below it every rectangle within it is hidden,
-        // and at it some tile of the rectangle is not
+    #[test]
+    fn below_the_farthest_depth_within_a_rectangle_every_rectangle_inside_is_hidden() {
+        // and at that depth some tile of the rectangle is not
+        let (t, w, h) = bumpy_tiles();
         let mut below = 0;
         for k in 0..2000u32 {
             let (x0, y0) = ((k * 41) % (w + 6), (k * 29) % (h + 6));

@@ -964,16 +964,17 @@ impl DeferredRenderer {
                 let Some(chunk) = self.chunks.chunks().get(cand.chunk) else { continue };
                 for (slot, index, centre) in self.atoms_of(chunk, self.offsets_of(cand.chunk, &mut scratch), frame) {
                     let r = self.radius_of(slot);
-                    let (Some(f), Some((px, py))) = (classifier.footprint(centre, r), volume.project(centre)) else {
-                        continue;
-                    };
-                    if area(f.rect) == 0 {
-                        continue;
-                    }
+                    // the depth at the centre's pixel first (most atoms lie deeper): the footprint
+                    // only for those near the surface
+                    let Some((px, py)) = volume.project(centre) else { continue };
                     let (x, y) = ((px.max(0.0) as usize).min(w - 1), (py.max(0.0) as usize).min(h - 1));
                     let pixel = y * w + x;
                     let surface = old.get(pixel).map_or(f64::INFINITY, |&d| volume.near / f64::from(d));
                     if -centre.z - r > surface + SURFACE_SLACK * r {
+                        continue;
+                    }
+                    let Some(f) = classifier.footprint(centre, r) else { continue };
+                    if area(f.rect) == 0 {
                         continue;
                     }
                     let atom = DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], atom: index };

@@ -722,7 +722,7 @@ impl DeferredRenderer {
         self.radii.check_counts(self.colors.len(), n)?;
         let camera = params.camera;
         let Projection::Perspective { fov_y_deg } = camera.projection else {
-            return Err("the best pipeline draws perspective views only (use v4 for --ortho)".into());
+            return Err("the best pipeline draws perspective views only (v4 draws orthographic ones)".into());
         };
         let aspect = params.aspect();
         let tan_y = (fov_y_deg.to_radians() * 0.5).tan();

@@ -95,8 +95,10 @@ impl ViewVolume {
         if p.z >= 0.0 {
             return None;
         }
-        let x = (p.x / (-p.z * self.tan_x) * 0.5 + 0.5) * f64::from(self.width);
-        let y = (p.y / (-p.z * self.tan_y) * 0.5 + 0.5) * f64::from(self.height);
+        // one division for both axes (this runs for every atom of the surface seed)
+        let inv = -1.0 / p.z;
+        let x = p.x * inv * self.pixels_per_tan.0 + f64::from(self.width) * 0.5;
+        let y = p.y * inv * self.pixels_per_tan.1 + f64::from(self.height) * 0.5;
         Some((x, y))
     }
 

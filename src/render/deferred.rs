@@ -969,8 +969,10 @@ impl DeferredRenderer {
                     let Some((px, py)) = volume.project(centre) else { continue };
                     let (x, y) = ((px.max(0.0) as usize).min(w - 1), (py.max(0.0) as usize).min(h - 1));
                     let pixel = y * w + x;
-                    let surface = old.get(pixel).map_or(f64::INFINITY, |&d| volume.near / f64::from(d));
-                    if -centre.z - r > surface + SURFACE_SLACK * r {
+                    // its nearest point more than the slack behind the old surface (near / d), with
+                    // no division: d · (that distance less the slack) > near; never on background
+                    let behind = -centre.z - (1.0 + SURFACE_SLACK) * r;
+                    if old.get(pixel).is_some_and(|&d| f64::from(d) * behind > volume.near) {
                         continue;
                     }
                     let Some(f) = classifier.footprint(centre, r) else { continue };

@@ -304,6 +304,15 @@ impl RoundAtoms {
         self.bbox = Some(self.bbox.map_or(rect, |b| union(b, rect)));
     }
 
+    fn reserve(&mut self, points: usize, quads: usize) {
+        self.points.reserve(points);
+        self.point_slots.reserve(points);
+        self.point_rects.reserve(points);
+        self.point_whole.reserve(points);
+        self.quads.reserve(quads);
+        self.quad_slots.reserve(quads);
+    }
+
     fn append(&mut self, other: RoundAtoms) {
         self.points.extend(other.points);
         self.point_slots.extend(other.point_slots);
@@ -1400,10 +1409,15 @@ fn chunk_list(chunks: &[Chunk], volume: &ViewVolume, pad: f64, culling: Culling)
 
 /// The rounds' atoms gathered in parallel, put together in order.
 fn merged(parts: impl IndexedParallelIterator<Item = RoundAtoms>) -> RoundAtoms {
-    parts.reduce(RoundAtoms::default, |mut all, part| {
+    // in one pass into room made once: a pairwise reduce would copy the seed's atoms once per level
+    let mut parts = parts.collect::<Vec<_>>().into_iter();
+    let Some(mut all) = parts.next() else { return RoundAtoms::default() };
+    let rest = parts.as_slice();
+    all.reserve(rest.iter().map(|p| p.points.len()).sum(), rest.iter().map(|p| p.quads.len()).sum());
+    for part in parts {
         all.append(part);
-        all
-    })
+    }
+    all
 }
 
 /// The common part of two pixel rectangles (empty, `x0 >= x1` or `y0 >= y1`, when they miss).

@@ -32,6 +32,8 @@ pub struct ViewVolume {
     pub plane_norms: (f64, f64),
     /// Pixels per unit of tangent along x and y: `width / (2 tan_x)`, `height / (2 tan_y)`.
     pub pixels_per_tan: (f64, f64),
+    /// Their inverses, tangent per pixel: `2 tan_x / width`, `2 tan_y / height`.
+    pub tan_per_pixel: (f64, f64),
 }
 
 impl ViewVolume {
@@ -53,6 +55,7 @@ impl ViewVolume {
             height: height.max(1),
             plane_norms: ((1.0 + tan_y * aspect * tan_y * aspect).sqrt(), (1.0 + tan_y * tan_y).sqrt()),
             pixels_per_tan: (f64::from(width.max(1)) * 0.5 / (tan_y * aspect), f64::from(height.max(1)) * 0.5 / tan_y),
+            tan_per_pixel: (2.0 * tan_y * aspect / f64::from(width.max(1)), 2.0 * tan_y / f64::from(height.max(1))),
         })
     }
 
@@ -335,15 +338,15 @@ impl DepthTiles {
         if cc <= 0.0 || centre.z >= 0.0 {
             return Some(rect);
         }
-        // pixel centre → tangent: (i + 0.5) / size · 2 − 1, times the half-field tangent
-        let (sx, sy) = (2.0 / f64::from(volume.width), 2.0 / f64::from(volume.height));
+        // pixel centre → tangent: ((i + 0.5) / size · 2 − 1) · tan = (i + 0.5) · (2 tan / size) − tan
+        let ((sx, sy), (tx, ty)) = (volume.tan_per_pixel, (volume.tan_x, volume.tan_y));
         // no point of the sphere is nearer than this: a pixel already nearer needs no root (when
         // the whole sphere lies in front of the eye)
         let front = if -centre.z > r { volume.near / (-centre.z - r) } else { f64::INFINITY };
         let near = volume.near;
         let (mut lo_x, mut hi_x, mut lo_y, mut hi_y) = (u32::MAX, 0, u32::MAX, 0);
         for y in y0..y1 {
-            let b = ((f64::from(y) + 0.5) * sy - 1.0) * volume.tan_y;
+            let b = (f64::from(y) + 0.5) * sy - ty;
             let (qb, vb) = (b * centre.y - centre.z, b * b + 1.0);
             let row = if y < self.height { self.depth.get((y * self.width) as usize..) } else { None };
             for x in x0..x1 {
@@ -352,7 +355,7 @@ impl DepthTiles {
                 if stored > front {
                     continue;
                 }
-                let a = ((f64::from(x) + 0.5) * sx - 1.0) * volume.tan_x;
+                let a = (f64::from(x) + 0.5) * sx - tx;
                 let q = a * centre.x + qb;
                 let vv = a * a + vb;
                 let disc = q * q - vv * cc;

@@ -1627,3 +1627,102 @@ pub fn shade_source() -> ShaderSource {
         fragment_path: "shaders/deferred_shade/FragmentShader.frag".into(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Pixel rectangles of `n` small atoms on a wandering path (neighbours in the stream are
+    /// mostly neighbours on screen, with a jump now and then), from a fixed linear congruential
+    /// sequence.
+    fn wandering_rects(n: usize) -> Vec<[u16; 4]> {
+        let mut state = 12345u64;
+        let mut next = move |m: u64| {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 33) % m
+        };
+        let (mut x, mut y) = (600i64, 300i64);
+        (0..n)
+            .map(|_| {
+                if next(50) == 0 {
+                    (x, y) = (next(1200) as i64, next(700) as i64);
+                }
+                x = (x + next(7) as i64 - 3).clamp(0, 1270);
+                y = (y + next(7) as i64 - 3).clamp(0, 710);
+                let (w, h) = (1 + next(5) as i64, 1 + next(5) as i64);
+                [x as u16, (x + w) as u16, y as u16, (y + h) as u16]
+            })
+            .collect()
+    }
+
+    fn union_of(rects: &[[u16; 4]]) -> [u16; 4] {
+        rects
+            .iter()
+            .fold([u16::MAX, 0, u16::MAX, 0], |u, r| [u[0].min(r[0]), u[1].max(r[1]), u[2].min(r[2]), u[3].max(r[3])])
+    }
+
+    fn side(r: [u16; 4]) -> u32 {
+        u32::from((r[1] - r[0]).max(r[3] - r[2]))
+    }
+
+    #[test]
+    fn clusters_cover_every_point_once_in_stream_order_and_close_only_at_a_limit() {
+        let rects = wandering_rects(20_000);
+        let first = 1000;
+        let (singles, clusters) = clusters_of(&rects, first);
+        assert!(singles.iter().all(|c| c.count == 1) && clusters.iter().all(|c| c.count > 1));
+        assert!(clusters.len() > rects.len() / 8, "neighbours on screen share points: {} clusters", clusters.len());
+        let mut groups: Vec<PointCluster> = singles.iter().chain(&clusters).copied().collect();
+        groups.sort_by_key(|c| c.first);
+        let mut next = first;
+        for (k, g) in groups.iter().enumerate() {
+            assert_eq!(g.first, next, "group {k} starts where the one before ended");
+            assert!(g.count as usize <= CLUSTER_ATOMS);
+            let start = (g.first - first) as usize;
+            let members = &rects[start..start + g.count as usize];
+            assert_eq!(g.clip, union_of(members), "group {k} covers the union of its atoms' rectangles");
+            if g.count > 1 {
+                assert!(side(g.clip) <= CLUSTER_SIDE, "group {k} is {} px wide", side(g.clip));
+            }
+            // greedy: a group that could have taken the next atom did
+            if let Some(after) = rects.get(start + g.count as usize)
+                && (g.count as usize) < CLUSTER_ATOMS
+            {
+                assert!(side(union_of(&[g.clip, *after])) > CLUSTER_SIDE, "group {k} closed early");
+            }
+            next += g.count;
+        }
+        assert_eq!(next, first + rects.len() as u32, "every point is drawn");
+        assert_eq!(clusters_of(&[], 7), (Vec::new(), Vec::new()));
+    }
+
+    #[test]
+    fn merged_parts_keep_their_order_and_counts() {
+        let part = |from: u32, n: u32, quads: &[u32]| {
+            let mut r = RoundAtoms::default();
+            for i in from..from + n {
+                let atom = DrawnAtom { centre: [i as f32, 0.0, -1.0], atom: i };
+                r.push_point(i as usize, atom, [i, i + 2, 5, 7], i % 2 == 0);
+            }
+            for &q in quads {
+                r.push_quad(q as usize, DrawnAtom { centre: [0.0; 3], atom: q }, None);
+            }
+            r.atoms_culled = n as usize;
+            r.chunks_hidden = 1;
+            r
+        };
+        let parts = vec![part(0, 300, &[]), part(300, 0, &[1300, 1301]), part(300, 500, &[1600]), part(800, 7, &[])];
+        let all = merged(parts.into_par_iter());
+        let points: Vec<u32> = all.points.iter().map(|a| a.atom).collect();
+        assert_eq!(points, (0..807).collect::<Vec<_>>());
+        assert_eq!(all.point_slots, (0..807).collect::<Vec<_>>());
+        assert_eq!(all.point_rects.len(), 807);
+        assert_eq!(all.point_whole.iter().filter(|&&w| w).count(), 404);
+        assert_eq!(all.quad_slots, vec![1300, 1301, 1600]);
+        assert_eq!(all.quads.len(), 3);
+        assert_eq!((all.atoms_culled, all.chunks_hidden), (807, 4));
+        assert_eq!(all.bbox, Some(WHOLE), "a quad without a rectangle may cover anything");
+        let none = merged(Vec::<RoundAtoms>::new().into_par_iter());
+        assert!(none.points.is_empty() && none.bbox.is_none());
+    }
+}

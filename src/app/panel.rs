@@ -13,13 +13,18 @@ use crate::render::{Light, ShaderVersion};
 /// Figures the statistics section shows, filled in by the window each frame.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Statistics {
-    /// Frames drawn per second, averaged over the last redraws.
+    /// Window redraws per second, averaged over the last redraws (a redraw for the panel alone
+    /// copies the last image of the scene).
     pub fps: f64,
-    /// CPU time of one redraw (panel, upload, draw, swap).
+    /// CPU time of the last redraw (panel, upload, draw, swap).
     pub frame_time: Duration,
+    /// Redraws per second that drew the scene (a new frame, camera, colour, …), averaged.
+    pub scene_fps: f64,
+    /// CPU time of the last redraw that drew the scene.
+    pub scene_time: Duration,
     /// Time the reader took to decode the frame shown.
     pub decode_time: Duration,
-    /// Bytes sent to the GPU for the last frame.
+    /// Bytes sent to the GPU by the last redraw that drew the scene.
     pub bytes_per_frame: u64,
     /// Atoms drawn by the last draw.
     pub atoms_drawn: usize,
@@ -190,8 +195,8 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
 
     egui::CollapsingHeader::new("Statistics").default_open(true).show(ui, |ui| {
         let s = state.stats;
-        ui.label(format!("{:.1} fps", s.fps));
-        ui.label(format!("frame time {:.2} ms", s.frame_time.as_secs_f64() * 1e3));
+        ui.label(format!("scene: {:.1} fps, {:.2} ms a frame", s.scene_fps, s.scene_time.as_secs_f64() * 1e3));
+        ui.label(format!("window: {:.1} redraws/s, last {:.2} ms", s.fps, s.frame_time.as_secs_f64() * 1e3));
         ui.label(format!("decode {:.2} ms per frame", s.decode_time.as_secs_f64() * 1e3));
         ui.label(format!("{} uploaded per frame", human_bytes(s.bytes_per_frame)));
         ui.label(format!("{} atoms drawn", s.atoms_drawn));

@@ -227,6 +227,9 @@ struct Viewer {
     egui_repaint_at: Option<Instant>,
     last_redraw: Option<Instant>,
     fps_avg: f64,
+    /// The last redraw that drew the scene, and the scene draws per second (averaged).
+    last_scene_draw: Option<Instant>,
+    scene_fps_avg: f64,
     redraws: u64,
     drawn_frames: u32,
     shader_stamp: Vec<Option<SystemTime>>,
@@ -304,6 +307,8 @@ impl Viewer {
             egui_repaint_at: None,
             last_redraw: None,
             fps_avg: 0.0,
+            last_scene_draw: None,
+            scene_fps_avg: 0.0,
             redraws: 0,
             drawn_frames: 0,
             shader_stamp: Vec::new(),
@@ -607,17 +612,18 @@ impl Viewer {
             log::warn!("swap failed: {e}");
         }
         let s = g.renderer.stats();
-        if let Some(prev) = self.last_redraw {
-            let dt = started.duration_since(prev).as_secs_f64();
-            if dt > 0.0 {
-                let inst = 1.0 / dt;
-                self.fps_avg = if self.fps_avg == 0.0 { inst } else { 0.9 * self.fps_avg + 0.1 * inst };
-            }
-        }
+        self.fps_avg = averaged_rate(self.fps_avg, self.last_redraw, started);
         self.last_redraw = Some(started);
         self.state.stats.fps = self.fps_avg;
         self.state.stats.frame_time = started.elapsed();
-        self.state.stats.bytes_per_frame = if scene_drawn { s.bytes_last_frame } else { 0 };
+        if scene_drawn {
+            // the scene's own rate: a redraw for the panel alone only copies the last image
+            self.scene_fps_avg = averaged_rate(self.scene_fps_avg, self.last_scene_draw, started);
+            self.last_scene_draw = Some(started);
+            self.state.stats.scene_fps = self.scene_fps_avg;
+            self.state.stats.scene_time = self.state.stats.frame_time;
+            self.state.stats.bytes_per_frame = s.bytes_last_frame;
+        }
         self.state.stats.atoms_drawn = s.atoms;
         self.state.stats.skipped = self.state.playback.skipped();
         if let Some(b) = &mut self.bench {
@@ -947,4 +953,43 @@ fn save_png(gl: &glow::Context, w: u32, h: u32, path: &Path) -> anyhow::Result<(
     writer.write_image_data(&rgb).with_context(|| format!("cannot write {}", path.display()))?;
     writer.finish().with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
+}
+
+/// A rate (per second) averaged over the intervals between events: `average` after one more event at
+/// `now`, the last at `last`. An interval longer than [`RATE_RESTART`] is left out (the viewer sleeps
+/// while nothing changes; that pause is not a slow frame).
+fn averaged_rate(average: f64, last: Option<Instant>, now: Instant) -> f64 {
+    let Some(last) = last else { return average };
+    let dt = now.duration_since(last).as_secs_f64();
+    if dt <= 0.0 || dt > RATE_RESTART {
+        return average;
+    }
+    let inst = 1.0 / dt;
+    if average == 0.0 { inst } else { 0.9 * average + 0.1 * inst }
+}
+
+/// Seconds between two events beyond which [`averaged_rate`] leaves the interval out.
+const RATE_RESTART: f64 = 2.0;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn the_averaged_rate_follows_the_intervals_and_leaves_out_a_pause() {
+        let t0 = Instant::now();
+        let at = |ms: u64| t0 + Duration::from_millis(ms);
+        assert_eq!(averaged_rate(0.0, None, t0), 0.0, "one event is no rate yet");
+        assert!((averaged_rate(0.0, Some(t0), at(50)) - 20.0).abs() < 1e-9, "the first interval sets it");
+        // events every 100 ms after a rate of 20/s: the average moves towards 10/s
+        let mut rate = 20.0;
+        for k in 1..=60 {
+            rate = averaged_rate(rate, Some(at(100 * (k - 1))), at(100 * k));
+        }
+        assert!((rate - 10.0).abs() < 0.05, "{rate}");
+        // five seconds asleep, then a draw: not a rate of 0.2/s
+        assert_eq!(averaged_rate(rate, Some(at(6000)), at(11_000)), rate);
+        assert_eq!(averaged_rate(rate, Some(at(6000)), at(6000)), rate, "no interval");
+    }
 }

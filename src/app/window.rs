@@ -956,20 +956,20 @@ fn save_png(gl: &glow::Context, w: u32, h: u32, path: &Path) -> anyhow::Result<(
 }
 
 /// A rate (per second) averaged over the intervals between events: `average` after one more event at
-/// `now`, the last at `last`. An interval longer than [`RATE_RESTART`] is left out (the viewer sleeps
+/// `now`, the last at `last`. An interval longer than [`LONGEST_AVERAGED_INTERVAL`] is left out (the viewer sleeps
 /// while nothing changes; that pause is not a slow frame).
 fn averaged_rate(average: f64, last: Option<Instant>, now: Instant) -> f64 {
     let Some(last) = last else { return average };
     let dt = now.duration_since(last).as_secs_f64();
-    if dt <= 0.0 || dt > RATE_RESTART {
+    if dt <= 0.0 || dt > LONGEST_AVERAGED_INTERVAL {
         return average;
     }
     let inst = 1.0 / dt;
     if average == 0.0 { inst } else { 0.9 * average + 0.1 * inst }
 }
 
-/// Seconds between two events beyond which [`averaged_rate`] leaves the interval out.
-const RATE_RESTART: f64 = 2.0;
+/// The longest interval, in seconds, that [`averaged_rate`] takes in.
+const LONGEST_AVERAGED_INTERVAL: f64 = 2.0;
 
 #[cfg(test)]
 mod tests {

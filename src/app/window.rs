@@ -956,8 +956,8 @@ fn save_png(gl: &glow::Context, w: u32, h: u32, path: &Path) -> anyhow::Result<(
 }
 
 /// A rate (per second) averaged over the intervals between events: `average` after one more event at
-/// `now`, the last at `last`. An interval longer than [`LONGEST_AVERAGED_INTERVAL`] is left out (the viewer sleeps
-/// while nothing changes; that pause is not a slow frame).
+/// `now`, the last at `last`. An interval longer than [`LONGEST_AVERAGED_INTERVAL`] is left out (the
+/// viewer sleeps while nothing changes; that pause is not a slow frame).
 fn averaged_rate(average: f64, last: Option<Instant>, now: Instant) -> f64 {
     let Some(last) = last else { return average };
     let dt = now.duration_since(last).as_secs_f64();

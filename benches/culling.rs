@@ -60,7 +60,7 @@ fn front_pixels(bencher: divan::Bencher) {
     let volume = ViewVolume::new(&camera, w, h, 0.1).expect("perspective");
     // a wall at the target's depth, and spheres 2 Å behind it
     let wall = volume.nearest_depth(volume.to_eye(DVec3::ZERO), 0.0) as f32;
-    let tiles = DepthTiles::new(vec![wall; (w * h) as usize], w, h, 4);
+    let tiles = DepthTiles::new(&vec![wall; (w * h) as usize], w, h, 4);
     let spheres: Vec<DVec3> = (0..10_000)
         .map(|i| {
             let f = f64::from(i);
@@ -128,7 +128,7 @@ fn tiled_scene() -> TiledScene {
             }
         }
     }
-    TiledScene { volume, tiles: DepthTiles::new(depth, w, h, 4), centres }
+    TiledScene { volume, tiles: DepthTiles::new(&depth, w, h, 4), centres }
 }
 
 /// The per-atom occlusion chain of the fast path (screen rectangle, 4×4 tiles, then the pixels one

@@ -7,6 +7,9 @@
 //! Depth is the `best` pipeline's reversed-Z: window depth = near / −z_eye, 0 at infinity, larger is
 //! nearer, test GREATER.
 
+use std::sync::atomic::AtomicU32;
+use std::sync::atomic::Ordering::Relaxed;
+
 use glam::{DMat3, DVec3};
 
 use crate::camera::{Camera, Projection};
@@ -242,7 +245,12 @@ fn ceil(x: f64) -> f64 {
 /// background). A sphere whose nearest depth is below the value of every tile it can touch is hidden
 /// behind what is already drawn ([`DepthTiles::hides`]); where it is not, the pixels themselves say
 /// exactly where it could still show ([`DepthTiles::front_pixels`]).
-#[derive(Debug, Clone, PartialEq)]
+///
+/// The image can be drawn into on the CPU as well ([`DepthTiles::draw_front`], from several threads
+/// at once): an atom accepted for drawing records the depth the GPU will write at least, so that
+/// atoms tested after it in the same round are tested against it too. Writes only make pixels
+/// nearer, so the tiles (not updated by them) stay conservative.
+#[derive(Debug)]
 pub struct DepthTiles {
     tile: u32,
     columns: u32,
@@ -253,71 +261,163 @@ pub struct DepthTiles {
     farthest2: Vec<f32>,
     width: u32,
     height: u32,
-    depth: Vec<f32>,
+    /// The depth per pixel as f32 bits (depths are ≥ 0, so their bits order as they do); atomic so
+    /// that the threads of a round can write it while others read it.
+    depth: Vec<AtomicU32>,
 }
 
-/// How much larger than its radius a sphere is taken in [`DepthTiles::front_pixels`]: relative to
-/// its distance from the eye, plus an absolute Å. It covers the f32 maths of the GPU (a centre
-/// rounded once, a ray rebuilt from `gl_FragCoord`, a root near the silhouette), so that a pixel the
-/// GPU would draw in front is never called hidden.
+impl PartialEq for DepthTiles {
+    fn eq(&self, other: &DepthTiles) -> bool {
+        let bits = |t: &DepthTiles| t.depth.iter().map(|p| p.load(Relaxed)).collect::<Vec<_>>();
+        (self.tile, self.columns, self.rows, self.width, self.height)
+            == (other.tile, other.columns, other.rows, other.width, other.height)
+            && self.farthest == other.farthest
+            && self.farthest2 == other.farthest2
+            && bits(self) == bits(other)
+    }
+}
+
+/// How much larger than its radius a sphere is taken in [`DepthTiles::front_pixels`] (and how much
+/// smaller where [`DepthTiles::draw_front`] writes its depth): relative to its distance from the
+/// eye, plus an absolute Å. It covers the f32 maths of the GPU (a centre rounded once, a ray rebuilt
+/// from `gl_FragCoord`, a root near the silhouette), so that a pixel the GPU would draw in front is
+/// never called hidden, and the depth recorded for an atom is never nearer than the GPU's.
 pub const FRONT_MARGIN: (f64, f64) = (1e-5, 1e-3);
+
+/// A `len`-pixel background image for [`DepthTiles::within`].
+pub fn blank_image(len: usize) -> Vec<AtomicU32> {
+    (0..len).map(|_| AtomicU32::new(0)).collect()
+}
 
 impl DepthTiles {
     /// Tiles of a `width`×`height` depth image given bottom row first (as `glReadPixels` returns it);
-    /// the image is kept for [`DepthTiles::front_pixels`] (get it back with
-    /// [`DepthTiles::into_depth`]). Pixels past the end of `depth` count as background.
-    pub fn new(depth: Vec<f32>, width: u32, height: u32, tile: u32) -> DepthTiles {
-        DepthTiles::within(depth, width, height, tile, [0, width, 0, height])
+    /// the image is copied for [`DepthTiles::front_pixels`]. Pixels past the end of `depth` count as
+    /// background.
+    pub fn new(depth: &[f32], width: u32, height: u32, tile: u32) -> DepthTiles {
+        let image = blank_image(width as usize * height as usize);
+        DepthTiles::within(depth, image, width, height, tile, [0, width, 0, height])
     }
 
     /// As [`DepthTiles::new`], for an image that is background outside the pixel rectangle `[x0,
     /// x1) × [y0, y1)` (a read-back of that rectangle only): the tiles outside it are not read. The
-    /// tile side is rounded up to a power of two.
-    pub fn within(depth: Vec<f32>, width: u32, height: u32, tile: u32, rect: [u32; 4]) -> DepthTiles {
+    /// tile side is rounded up to a power of two. `image` is the storage for the pixels: it must hold
+    /// background (0) outside the tiles that meet the rectangle; those are copied from `depth`. An
+    /// empty rectangle gives blank tiles over `image` as it is.
+    pub fn within(
+        depth: &[f32],
+        mut image: Vec<AtomicU32>,
+        width: u32,
+        height: u32,
+        tile: u32,
+        rect: [u32; 4],
+    ) -> DepthTiles {
         use rayon::prelude::*;
         let tile = tile.max(1).next_power_of_two();
         let columns = width.div_ceil(tile);
         let rows = height.div_ceil(tile);
-        let mut farthest = vec![0.0f32; columns as usize * rows as usize];
         let (w, t) = (width as usize, tile as usize);
+        image.resize_with(w * height as usize, || AtomicU32::new(0));
         let [x0, x1, y0, y1] = rect.map(|v| v as usize);
-        // the tiles that meet the rectangle; the others hold background only
+        // the pixels under the tiles that meet the rectangle into the image, a band of lines per
+        // task (background past `depth`); the image holds background outside them already
+        let (from, to) = (x0 / t * t, (x1.min(w).div_ceil(t) * t).min(w));
+        let (top, bottom) = (y0 / t * t, (y1.min(height as usize).div_ceil(t) * t).min(height as usize));
+        let lines = image.par_chunks(w.max(1)).enumerate().skip(top).take(bottom.saturating_sub(top));
+        lines.for_each(|(y, line)| {
+            let source = depth.get(y * w + from..y * w + to).unwrap_or_default();
+            for (i, p) in line.get(from..to).unwrap_or_default().iter().enumerate() {
+                p.store(source.get(i).map_or(0, |d| d.to_bits()), Relaxed);
+            }
+        });
+        let n = columns as usize * rows as usize;
+        let mut tiles = DepthTiles {
+            tile,
+            columns,
+            rows,
+            farthest: vec![0.0; n],
+            farthest2: vec![0.0; n],
+            width,
+            height,
+            depth: image,
+        };
+        tiles.refresh(rect);
+        tiles
+    }
+
+    /// Make the tiles that meet the pixel rectangle `[x0, x1) × [y0, y1)` again from the image (after
+    /// [`DepthTiles::draw_front`] drew into it); the others keep their values. Without it the tiles
+    /// stay conservative, only less sharp.
+    pub fn refresh(&mut self, rect: [u32; 4]) {
+        use rayon::prelude::*;
+        let (w, t) = (self.width as usize, self.tile as usize);
+        let [x0, x1, y0, y1] = rect.map(|v| v as usize);
         let (c0, c1) = (x0 / t, x1.min(w).div_ceil(t));
-        let (r0, r1) = (y0 / t, y1.min(height as usize).div_ceil(t));
-        // one row of tiles per task: the minimum over its `tile` lines of pixels, `tile` pixels at a time
-        let tile_rows = farthest.par_chunks_mut(columns.max(1) as usize).enumerate();
+        let (r0, r1) = (y0 / t, y1.min(self.height as usize).div_ceil(t));
+        let (cols, rows) = (self.columns as usize, self.rows as usize);
+        let (pixels, height) = (self.depth.as_slice(), self.height as usize);
+        // one row of tiles per task: the minimum over its `tile` lines of pixels, `tile` at a time
+        let tile_rows = self.farthest.par_chunks_mut(cols.max(1)).enumerate();
         tile_rows.skip(r0).take(r1.saturating_sub(r0)).for_each(|(r, out)| {
             let out = out.get_mut(c0..c1.min(out.len())).unwrap_or_default();
             out.fill(f32::INFINITY);
-            for y in r * t..((r + 1) * t).min(height as usize) {
-                let line = depth.get(y * w..(y + 1) * w);
+            for y in r * t..((r + 1) * t).min(height) {
                 for (c, slot) in (c0..).zip(out.iter_mut()) {
-                    let x0 = c * t;
-                    let x1 = (x0 + t).min(w);
-                    let m = match line.and_then(|l| l.get(x0..x1)) {
-                        Some(px) => px.iter().copied().fold(f32::INFINITY, f32::min),
-                        None => 0.0,
-                    };
-                    *slot = slot.min(m);
+                    let (x0, x1) = (c * t, (c * t + t).min(w));
+                    let px = pixels.get(y * w + x0..y * w + x1).unwrap_or_default();
+                    *slot = px.iter().map(|p| f32::from_bits(p.load(Relaxed))).fold(*slot, f32::min);
                 }
             }
         });
-        // a background tile's neighbourhood is background too: only the tiles read need the grid
-        let (cols, rows_n) = (columns as usize, rows as usize);
-        let at = |c: usize, r: usize| if c < cols && r < rows_n { farthest.get(r * cols + c).copied() } else { None };
-        let mut farthest2 = vec![0.0f32; farthest.len()];
-        let grid_rows = farthest2.par_chunks_mut(cols.max(1)).enumerate();
+        // a background tile's neighbourhood is background too: only the tiles made need the grid
+        let farthest = &self.farthest;
+        let at = |c: usize, r: usize| if c < cols && r < rows { farthest.get(r * cols + c).copied() } else { None };
+        let grid_rows = self.farthest2.par_chunks_mut(cols.max(1)).enumerate();
         grid_rows.skip(r0).take(r1.saturating_sub(r0)).for_each(|(r, out)| {
             for (c, slot) in (c0..).zip(out.get_mut(c0..c1.min(out.len())).unwrap_or_default()) {
                 let around = [at(c, r), at(c + 1, r), at(c, r + 1), at(c + 1, r + 1)];
                 *slot = around.into_iter().flatten().fold(f32::INFINITY, f32::min);
             }
         });
-        DepthTiles { tile, columns, rows, farthest, farthest2, width, height, depth }
     }
 
-    /// The depth image, for reuse.
-    pub fn into_depth(self) -> Vec<f32> {
+    /// The image as f32 depths into `out` (resized to the image, background outside `rect`, which
+    /// must hold everything drawn into it).
+    pub fn copy_into(&self, out: &mut Vec<f32>, rect: [u32; 4]) {
+        let w = self.width as usize;
+        out.clear();
+        out.resize(w * self.height as usize, 0.0);
+        let [x0, x1, y0, y1] = rect.map(|v| v as usize);
+        let (x1, y1) = (x1.min(w), y1.min(self.height as usize));
+        for y in y0..y1 {
+            let (Some(from), Some(to)) = (self.depth.get(y * w + x0..y * w + x1), out.get_mut(y * w + x0..y * w + x1))
+            else {
+                continue;
+            };
+            for (o, p) in to.iter_mut().zip(from) {
+                *o = f32::from_bits(p.load(Relaxed));
+            }
+        }
+    }
+
+    /// The pixel storage as it is (with what was drawn into it), for the next read-back.
+    pub fn into_image(self) -> Vec<AtomicU32> {
+        self.depth
+    }
+
+    /// The pixel storage, for reuse: background again within `drawn` (the pixels the image may
+    /// hold anything in: the rectangles read back and drawn into), grown to whole tiles; the rest
+    /// is as it was.
+    pub fn into_blank_image(self, drawn: [u32; 4]) -> Vec<AtomicU32> {
+        let t = self.tile;
+        let [x0, x1, y0, y1] = drawn;
+        let (x0, x1) = ((x0 / t * t) as usize, (x1.min(self.width).div_ceil(t) * t).min(self.width) as usize);
+        let (y0, y1) = ((y0 / t * t) as usize, (y1.min(self.height).div_ceil(t) * t).min(self.height) as usize);
+        let w = self.width as usize;
+        for y in y0..y1 {
+            for p in self.depth.get(y * w + x0..y * w + x1).unwrap_or_default() {
+                p.store(0, Relaxed);
+            }
+        }
         self.depth
     }
 
@@ -327,17 +427,44 @@ impl DepthTiles {
     /// taken [`FRONT_MARGIN`] larger, so that the answer is conservative. Pixels outside the image
     /// count as background. For a sphere not wholly in front of the eye the answer is `rect`.
     pub fn front_pixels(&self, volume: &ViewVolume, centre: DVec3, radius: f64, rect: [u32; 4]) -> Option<[u32; 4]> {
+        self.scan::<false>(volume, centre, radius, rect)
+    }
+
+    /// [`DepthTiles::front_pixels`] for a sphere that will be drawn over (at least) the rectangle it
+    /// returns: at each pixel found in front it also records the depth of the sphere taken
+    /// [`FRONT_MARGIN`] *smaller*, rounded down to f32, where that is nearer than the pixel's. The GPU
+    /// writes at least that depth there, so a sphere behind it is hidden. Safe to call from several
+    /// threads at once: a write that loses a race leaves a farther depth, which is still
+    /// conservative.
+    pub fn draw_front(&self, volume: &ViewVolume, centre: DVec3, radius: f64, rect: [u32; 4]) -> Option<[u32; 4]> {
+        self.scan::<true>(volume, centre, radius, rect)
+    }
+
+    fn scan<const WRITE: bool>(
+        &self,
+        volume: &ViewVolume,
+        centre: DVec3,
+        radius: f64,
+        rect: [u32; 4],
+    ) -> Option<[u32; 4]> {
         let [x0, x1, y0, y1] = rect;
         if x0 >= x1 || y0 >= y1 {
             return None;
         }
-        let r = radius + FRONT_MARGIN.0 * centre.length() + FRONT_MARGIN.1;
+        let margin = FRONT_MARGIN.0 * centre.length() + FRONT_MARGIN.1;
+        let r = radius + margin;
         // with the ray v = (a, b, −1) through a pixel centre (not normalised), a point s·v lies at
         // eye depth s, so the near root s of |s·v − C| = r is the hit's depth: reversed-Z near / s
         let cc = centre.length_squared() - r * r;
         if cc <= 0.0 || centre.z >= 0.0 {
             return Some(rect);
         }
+        // the shrunk sphere whose depth is recorded: its near root is s = cs / (q + √disc), so its
+        // depth near / s = (q + √disc) · near / cs (no cancellation, one root per pixel)
+        let shrunk = radius - margin;
+        let cs = centre.length_squared() - shrunk * shrunk;
+        let write = WRITE && shrunk > 0.0;
+        let near_per_cs = volume.near / cs;
         // pixel centre → tangent: ((i + 0.5) / size · 2 − 1) · tan = (i + 0.5) · (2 tan / size) − tan
         let ((sx, sy), (tx, ty)) = (volume.tan_per_pixel, (volume.tan_x, volume.tan_y));
         // no point of the sphere is nearer than this: a pixel already nearer needs no root (when
@@ -350,8 +477,9 @@ impl DepthTiles {
             let (qb, vb) = (b * centre.y - centre.z, b * b + 1.0);
             let row = if y < self.height { self.depth.get((y * self.width) as usize..) } else { None };
             for x in x0..x1 {
-                let stored = if x < self.width { row.and_then(|r| r.get(x as usize)).copied() } else { None };
-                let stored = f64::from(stored.unwrap_or(0.0));
+                let cell = if x < self.width { row.and_then(|r| r.get(x as usize)) } else { None };
+                let bits = cell.map_or(0, |c| c.load(Relaxed));
+                let stored = f64::from(f32::from_bits(bits));
                 if stored > front {
                     continue;
                 }
@@ -370,6 +498,20 @@ impl DepthTiles {
                     hi_x = hi_x.max(x);
                     lo_y = lo_y.min(y);
                     hi_y = hi_y.max(y);
+                    if write && let Some(cell) = cell {
+                        let disc = q * q - vv * cs;
+                        if disc > 0.0 {
+                            let d = (q + disc.sqrt()) * near_per_cs;
+                            let mut f = d as f32;
+                            if f64::from(f) > d {
+                                f = f.next_down();
+                            }
+                            // depths are ≥ 0: their bits order as they do
+                            if f.to_bits() > bits {
+                                cell.store(f.to_bits(), Relaxed);
+                            }
+                        }
+                    }
                 }
             }
         }
@@ -409,8 +551,15 @@ impl DepthTiles {
             limit = limit.next_down();
         }
         let w = self.width as usize;
+        if limit < 0.0 {
+            return true;
+        }
+        // depths are ≥ 0: compare their bits
+        let limit = limit.to_bits();
         (y0 as usize..y1 as usize).all(|y| {
-            self.depth.get(y * w + x0 as usize..y * w + x1 as usize).is_some_and(|row| row.iter().all(|&d| d > limit))
+            self.depth
+                .get(y * w + x0 as usize..y * w + x1 as usize)
+                .is_some_and(|row| row.iter().all(|d| d.load(Relaxed) > limit))
         })
     }
 
@@ -530,7 +679,7 @@ mod tests {
         let (w, h) = (32, 16);
         let mut depth = vec![0.125f32; (w * h) as usize];
         depth[(3 * w + 20) as usize] = 0.0; // one background pixel in tile (2, 0)
-        let t = DepthTiles::new(depth, w, h, 8);
+        let t = DepthTiles::new(&depth, w, h, 8);
         assert!(t.hides([0, 16, 0, 16], 0.05));
         assert!(!t.hides([0, 16, 0, 16], 0.125), "equal depth is not hidden");
         assert!(!t.hides([16, 24, 0, 8], 0.05), "the tile with background");
@@ -555,9 +704,10 @@ mod tests {
                 part[(y * w + x) as usize] = 0.1 + 0.001 * (x + y) as f32;
             }
         }
-        let whole = DepthTiles::new(part.clone(), w, h, 4);
+        let whole = DepthTiles::new(&part, w, h, 4);
         for rect in [[3, 29, 5, 13], [2, 30, 5, 16], [3, u32::MAX, 0, u32::MAX]] {
-            assert_eq!(DepthTiles::within(part.clone(), w, h, 4, rect), whole, "{rect:?}");
+            let image = blank_image((w * h) as usize);
+            assert_eq!(DepthTiles::within(&part, image, w, h, 4, rect), whole, "{rect:?}");
         }
     }
 
@@ -571,7 +721,7 @@ mod tests {
                 if (i * 7919) % 211 == 0 { 0.0 } else { v as f32 }
             })
             .collect();
-        (DepthTiles::new(depth, w, h, 4), w, h)
+        (DepthTiles::new(&depth, w, h, 4), w, h)
     }
 
     #[test]
@@ -729,7 +879,7 @@ mod tests {
                 depth[(y * w + x) as usize] = best as f32;
             }
         }
-        let tiles = DepthTiles::new(depth.clone(), w, h, 4);
+        let tiles = DepthTiles::new(&depth, w, h, 4);
         let mut shown = 0;
         let mut hidden = 0;
         for k in 0..400 {
@@ -769,5 +919,53 @@ mod tests {
             }
         }
         assert!(shown > 50 && hidden > 50, "the cases test both answers: {shown} shown, {hidden} hidden");
+    }
+
+    #[test]
+    fn drawn_depth_is_never_nearer_than_the_sphere_and_hides_what_lies_behind() {
+        let v = volume();
+        let (w, h) = (v.width, v.height);
+        let mut tiles = DepthTiles::new(&vec![0.0; (w * h) as usize], w, h, 4);
+        // a wall of spheres drawn into the blank image, in an order that is not front to back
+        let mut wall = Vec::new();
+        for i in 0..24 {
+            for j in 0..10 {
+                let x = f64::from(i) * 1.5 - 18.0 + f64::from(j % 2) * 0.7;
+                let z = -40.0 - f64::from((i * 5 + j * 3) % 4) * 0.4;
+                wall.push(DVec3::new(x, f64::from(j) * 1.4 - 7.0, z));
+            }
+        }
+        let rect_of = |c: DVec3, r: f64| v.pixel_centres(v.screen_extent(c, r).unwrap(), 0.01);
+        for &c in &wall {
+            assert!(tiles.draw_front(&v, c, 1.0, rect_of(c, 1.0)).is_some(), "nothing hides the wall yet");
+        }
+        let mut image = Vec::new();
+        tiles.copy_into(&mut image, [0, w, 0, h]);
+        let (mut recorded, mut tight) = (0, 0);
+        for y in 0..h {
+            for x in 0..w {
+                let truth = wall.iter().filter_map(|&c| ray_depth(&v, x, y, c, 1.0)).fold(0.0, f64::max);
+                let d = f64::from(image[(y * w + x) as usize]);
+                // never nearer than what the GPU draws there (conservative), background off the wall
+                assert!(d <= truth, "({x}, {y}): recorded {d} nearer than {truth}");
+                recorded += usize::from(d > 0.0);
+                tight += usize::from(d > 0.0 && d >= truth * (1.0 - 1e-3));
+            }
+        }
+        assert!(recorded > 1000 && tight * 100 >= recorded * 99, "{tight} of {recorded} pixels within 0.1 %");
+        // a sphere a little behind the wall, within its silhouette, is hidden pixel by pixel; one
+        // in front is not
+        let behind = DVec3::new(0.3, 0.2, -43.0);
+        assert_eq!(tiles.front_pixels(&v, behind, 0.8, rect_of(behind, 0.8)), None);
+        let front = DVec3::new(0.3, 0.2, -37.0);
+        assert!(tiles.front_pixels(&v, front, 0.8, rect_of(front, 0.8)).is_some());
+        // the tiles know of the drawn depth only once made again from the image
+        let d_behind = v.nearest_depth(behind, 0.8);
+        assert!(tiles.unhidden(rect_of(behind, 0.8), d_behind).is_some(), "blank tiles hide nothing");
+        tiles.refresh([0, w, 0, h]);
+        assert_eq!(tiles.unhidden(rect_of(behind, 0.8), d_behind), None);
+        // and the storage comes back blank for the next frame
+        let blank = tiles.into_blank_image([0, w, 0, h]);
+        assert!(blank.iter().all(|p| p.load(Relaxed) == 0));
     }
 }

@@ -50,6 +50,21 @@ float near_hit(vec3 o, vec3 d, float r) {
     return t;
 }
 
+#ifdef POINTS
+// The reversed-Z depth of the pixel ray d's near hit on the sphere (C, R), or 0 where it misses:
+// the one expression for single points and clusters alike, so that an atom's depth does not hang on
+// whether it was drawn in a cluster (the compiler may fuse the two forms' arithmetic differently).
+float point_depth(vec3 C, float R, vec3 d) {
+    vec3 o = (dot(C, d) - R) * d - C;
+    float t = near_hit(o, d, R);
+    if (t < 0.0) {
+        return 0.0;
+    }
+    vec3 S = C + o + t * d;
+    return Near / -S.z;
+}
+#endif
+
 void main() {
 #ifdef POINTS
     vec2 ndc = gl_FragCoord.xy / Viewport * 2.0 - 1.0;
@@ -59,17 +74,10 @@ void main() {
     float best = 0.0;  // reversed-Z depth of the nearest hit so far (0: none)
     uint which = 0u;
     for (uint k = 0u; k < Count; k++) {
-        vec3 C = Spheres[k].xyz;
-        float R = Spheres[k].w;
-        vec3 o = (dot(C, d) - R) * d - C;
-        float t = near_hit(o, d, R);
-        if (t >= 0.0) {
-            vec3 S = C + o + t * d;
-            float depth = Near / -S.z;
-            if (depth > best) {
-                best = depth;
-                which = k;
-            }
+        float depth = point_depth(Spheres[k].xyz, Spheres[k].w, d);
+        if (depth > best) {
+            best = depth;
+            which = k;
         }
     }
     if (best == 0.0) {
@@ -77,20 +85,20 @@ void main() {
     }
     DrawnId = Index + which + 1u;
     gl_FragDepth = best;
-#else
-#ifdef POINTS
-    vec3 o = (dot(C, d) - R) * d - C;
-    vec3 start = C + o;
+#elif defined(POINTS)
+    float depth = point_depth(C, R, d);
+    if (depth == 0.0) {
+        discard;
+    }
+    DrawnId = Index + 1u;
+    gl_FragDepth = depth;
 #else
     vec3 d = normalize(P);
-    vec3 o = O;
-    vec3 start = P;
-#endif
-    float t = near_hit(o, d, R);
+    float t = near_hit(O, d, R);
     if (t < 0.0) {
         discard;
     }
-    vec3 S = start + t * d;
+    vec3 S = P + t * d;
     DrawnId = Index + 1u;
     gl_FragDepth = Near / -S.z;
 #endif

@@ -279,6 +279,9 @@ struct RoundAtoms {
     quad_slots: Vec<u32>,
     /// Bounding box of the pixels the round's atoms can cover; `None` when it draws nothing.
     bbox: Option<[u32; 4]>,
+    /// How many of its atoms did not record their depth in the CPU image
+    /// ([`DepthTiles::draw_front`]): until the depth is read back, the image lacks them.
+    unrecorded: usize,
     atoms_culled: usize,
     chunks_hidden: usize,
 }
@@ -313,6 +316,43 @@ impl RoundAtoms {
         self.quad_slots.reserve(quads);
     }
 
+    /// Test the points again, each over its rectangle (`test`: the part of it where the point can
+    /// still show, or `None`), and keep those that can, over that part. The bounding box is kept
+    /// (a little larger than needed, never smaller).
+    fn retest_points(&mut self, test: impl Fn(&DrawnAtom, u32, [u32; 4]) -> Option<[u32; 4]> + Sync) -> usize {
+        let rects: Vec<Option<[u32; 4]>> =
+            (self.points.par_iter(), self.point_slots.par_iter(), self.point_rects.par_iter())
+                .into_par_iter()
+                .map(|(atom, &slot, rect)| test(atom, slot, rect.map(u32::from)))
+                .collect();
+        let mut kept = 0;
+        for (i, rect) in rects.into_iter().enumerate() {
+            let Some(rect) = rect else { continue };
+            let (Some(&atom), Some(&slot), Some(&old), Some(&whole)) =
+                (self.points.get(i), self.point_slots.get(i), self.point_rects.get(i), self.point_whole.get(i))
+            else {
+                continue;
+            };
+            let narrow = rect.map(|v| v.min(u32::from(u16::MAX)) as u16);
+            if let (Some(p), Some(s), Some(r), Some(w)) = (
+                self.points.get_mut(kept),
+                self.point_slots.get_mut(kept),
+                self.point_rects.get_mut(kept),
+                self.point_whole.get_mut(kept),
+            ) {
+                (*p, *s, *r, *w) = (atom, slot, narrow, whole && narrow == old);
+            }
+            kept += 1;
+        }
+        let dropped = self.points.len() - kept;
+        self.points.truncate(kept);
+        self.point_slots.truncate(kept);
+        self.point_rects.truncate(kept);
+        self.point_whole.truncate(kept);
+        self.atoms_culled += dropped;
+        dropped
+    }
+
     fn append(&mut self, other: RoundAtoms) {
         self.points.extend(other.points);
         self.point_slots.extend(other.point_slots);
@@ -325,6 +365,7 @@ impl RoundAtoms {
         }
         self.atoms_culled += other.atoms_culled;
         self.chunks_hidden += other.chunks_hidden;
+        self.unrecorded += other.unrecorded;
     }
 }
 
@@ -389,6 +430,9 @@ pub struct DeferredRenderer {
     draws_of_frame: u32,
     /// Read-back buffers, kept between frames (a screen of depth or ids each).
     depth_readback: Vec<f32>,
+    /// The depth image the occlusion tests read and draw into ([`DepthTiles`]); background
+    /// between frames.
+    cpu_depth: Vec<std::sync::atomic::AtomicU32>,
     ids_readback: Vec<u32>,
 }
 
@@ -481,6 +525,7 @@ impl DeferredRenderer {
                 covered: None,
                 draws_of_frame: 0,
                 depth_readback: Vec::new(),
+                cpu_depth: Vec::new(),
                 ids_readback: Vec::new(),
             })
         }
@@ -893,10 +938,16 @@ impl DeferredRenderer {
                     }
                     // where the depth drawn so far leaves something of the atom to show
                     let mut clip = None;
+                    let mut recorded = false;
                     if let (Some(t), Some(f)) = (tiles, &footprint) {
-                        // the tiles first (cheap), then the pixels left, one by one, if few
+                        // the tiles first (cheap), then the pixels left, one by one, if few (and
+                        // then the atom's depth goes into the image, for the atoms after it)
                         let unhidden = t.unhidden(f.rect, nearest).and_then(|u| {
-                            if area(u) <= EXACT_MAX_PIXELS { t.front_pixels(volume, centre, r, u) } else { Some(u) }
+                            if area(u) > EXACT_MAX_PIXELS {
+                                return Some(u);
+                            }
+                            recorded = true;
+                            t.draw_front(volume, centre, r, u)
                         });
                         match unhidden {
                             None => {
@@ -911,8 +962,12 @@ impl DeferredRenderer {
                         continue;
                     }
                     let atom = DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], atom: index };
+                    // a point or a quad as drawing everything would make it (a point's ray is
+                    // rebuilt from the pixel, a quad's from its plane: their depths can differ in the
+                    // last bit), a point only over what can still show
+                    out.unrecorded += usize::from(!recorded);
                     match (footprint, clip) {
-                        (Some(_), Some(u)) if classifier.fits_point(u) => out.push_point(slot, atom, u, false),
+                        (Some(f), Some(u)) if f.point => out.push_point(slot, atom, u, false),
                         (Some(f), _) if f.point => out.push_point(slot, atom, f.rect, true),
                         _ => out.push_quad(slot, atom, footprint.map(|f| f.rect)),
                     }
@@ -920,7 +975,23 @@ impl DeferredRenderer {
             }
             out
         };
-        merged(chunks.par_chunks(64).map(per_block))
+        let mut round = merged(chunks.par_chunks(64).map(per_block));
+        if let Some(t) = tiles {
+            self.retest(&mut round, t, volume);
+        }
+        round
+    }
+
+    /// Test a round's points again against the depth they recorded ([`DepthTiles::draw_front`]: the
+    /// nearer ones may have come after), and drop those now hidden everywhere. Every pixel's nearest
+    /// recorded depth is its writer's, which still passes there, so what is drawn writes at least
+    /// what the image holds.
+    fn retest(&self, round: &mut RoundAtoms, tiles: &DepthTiles, volume: &ViewVolume) {
+        round.retest_points(|atom, slot, rect| {
+            // the centre as the GPU gets it (the margin covers the f32 either way)
+            let centre = DVec3::from(atom.centre.map(f64::from));
+            tiles.front_pixels(volume, centre, self.radius_of(slot as usize), rect)
+        });
     }
 
     /// The seed: the atoms the last frame showed, at this frame's positions, as one round.
@@ -953,7 +1024,9 @@ impl DeferredRenderer {
             }
             out
         };
-        merged(self.seed.par_chunks(4096).map(per_part))
+        let mut round = merged(self.seed.par_chunks(4096).map(per_part));
+        round.unrecorded = round.points.len() + round.quads.len();
+        round
     }
 
     /// After a re-chunk (atoms moved far since the last frame): instead of the last frame's visible
@@ -998,7 +1071,11 @@ impl DeferredRenderer {
             }
             out
         };
-        merged(chunks.par_chunks(64).map(per_block))
+        // no tests against one another here: writing their depth on the CPU (as the rounds do)
+        // halved the atoms drawn on the tiled trajectory, but cost more than drawing them
+        let mut round = merged(chunks.par_chunks(64).map(per_block));
+        round.unrecorded = round.points.len() + round.quads.len();
+        round
     }
 
     fn geometry_pass(&mut self, gl: &glow::Context, params: &DrawParams, frame: &FrameSetup, g: GBuffer) {
@@ -1030,6 +1107,8 @@ impl DeferredRenderer {
             FrameReport { atoms: self.chunks.len(), chunks: self.chunks.chunks().len(), ..FrameReport::default() };
         let seeded = culling.occlusion && culling.temporal && (self.seed_stale || !self.seed.is_empty());
         let mut unread = 0;
+        // of those, the atoms whose depth the CPU image lacks (the seed's)
+        let mut unrecorded = 0;
         // the chunk list (bounded, nearest first) is made on a second thread while this one hands
         // the seed of the last frame's atoms to the GPU (llvmpipe's front end runs here, on one
         // core); the surface seed after a re-chunk needs the list first
@@ -1048,12 +1127,14 @@ impl DeferredRenderer {
                 // a thread costs more than so short a list
                 let list = chunk_list(self.chunks.chunks(), &volume, pad, culling);
                 unread += self.draw_round(gl, params, frame, &mut drawn, &round, &mut report);
+                unrecorded += round.unrecorded;
                 list
             } else {
                 let chunks = std::mem::take(&mut self.chunks);
                 let list = std::thread::scope(|scope| {
                     let job = scope.spawn(|| chunk_list(chunks.chunks(), &volume, pad, culling));
                     unread += self.draw_round(gl, params, frame, &mut drawn, &round, &mut report);
+                    unrecorded += round.unrecorded;
                     job.join()
                 });
                 self.chunks = chunks;
@@ -1077,34 +1158,47 @@ impl DeferredRenderer {
                 log::trace!("  surface seed collect {:?} -> {}", t.elapsed(), round.points.len() + round.quads.len());
                 report.atoms_seeded = round.points.len() + round.quads.len();
                 unread += self.draw_round(gl, params, frame, &mut drawn, &round, &mut report);
+                unrecorded += round.unrecorded;
             }
             list
         };
         report.chunks_outside = outside;
         // rounds: after the seed, the chunks nearest first in batches of growing size, each tested
-        // against the depth read back after the rounds before (re-read once enough new atoms were
-        // drawn since: an older read is still conservative, only less sharp)
+        // against the depth drawn before it. That depth is read back from the GPU when the CPU
+        // image lacks some of it (the seed's atoms, and atoms too large to test pixel by pixel);
+        // otherwise the atoms drawn recorded their own, and the tiles are only made again from it.
+        // Either is done once enough new atoms were drawn since the last: an older depth is still
+        // conservative, only less sharp. Without a seed (the first frame of a view) the first
+        // round starts from blank tiles.
         let mut next = 0;
         let mut batch = if culling.occlusion { candidates.len().div_ceil(8).max(1) } else { candidates.len() };
         let mut tiles: Option<DepthTiles> = None;
         let mut reads = 0;
         while next < candidates.len() {
-            if self.culling.occlusion
-                && unread > 0
-                && (tiles.is_none() || unread >= REREAD_ATOMS)
-                && reads < OCCLUSION_ROUNDS
-            {
+            let stale = tiles.is_none() || unread >= REREAD_ATOMS;
+            if self.culling.occlusion && unrecorded > 0 && stale && reads < OCCLUSION_ROUNDS {
                 let t = std::time::Instant::now();
-                let mut depth =
-                    tiles.take().map_or_else(|| std::mem::take(&mut self.depth_readback), DepthTiles::into_depth);
-                read_depth(gl, g, &mut depth, self.covered);
+                read_depth(gl, g, &mut self.depth_readback, self.covered);
                 let t1 = t.elapsed();
                 let read = self.covered.unwrap_or([0; 4]);
-                tiles = Some(DepthTiles::within(depth, g.width, g.height, OCCLUSION_TILE, read));
+                // the read covers every pixel drawn, by the GPU or into the image, so far
+                let image = tiles.take().map_or_else(|| std::mem::take(&mut self.cpu_depth), DepthTiles::into_image);
+                tiles = Some(DepthTiles::within(&self.depth_readback, image, g.width, g.height, OCCLUSION_TILE, read));
                 log::trace!("depth read back in {t1:?}, tiles in {:?}", t.elapsed() - t1);
                 unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, Some(g.framebuffer)) };
-                unread = 0;
+                (unread, unrecorded) = (0, 0);
                 reads += 1;
+            } else if self.culling.occlusion && tiles.is_none() {
+                // nothing drawn yet (the image is background between frames)
+                let image = std::mem::take(&mut self.cpu_depth);
+                tiles = Some(DepthTiles::within(&[], image, g.width, g.height, OCCLUSION_TILE, [0; 4]));
+            } else if unread >= REREAD_ATOMS
+                && let Some(t) = tiles.as_mut()
+            {
+                let time = std::time::Instant::now();
+                t.refresh(self.covered.unwrap_or([0; 4]));
+                log::trace!("tiles made again from the image in {:?}", time.elapsed());
+                unread = 0;
             }
             let end = if reads >= OCCLUSION_ROUNDS { candidates.len() } else { (next + batch).min(candidates.len()) };
             let t = std::time::Instant::now();
@@ -1113,6 +1207,7 @@ impl DeferredRenderer {
             next = end;
             batch *= 2;
             unread += self.draw_round(gl, params, frame, &mut drawn, &round, &mut report);
+            unrecorded += round.unrecorded;
             log::trace!(
                 "  collect {} chunks {:?} -> {} atoms, hidden chunks {} culled atoms {}, draw submit {:?}",
                 end,
@@ -1124,7 +1219,13 @@ impl DeferredRenderer {
             );
         }
         if let Some(t) = tiles {
-            self.depth_readback = t.into_depth();
+            if reads == 0 {
+                // no depth was read back: the next frame's surface seed, should it need one, takes
+                // the image the atoms recorded instead
+                t.copy_into(&mut self.depth_readback, self.covered.unwrap_or([0; 4]));
+            }
+            // background again wherever this frame read or drew into it
+            self.cpu_depth = t.into_blank_image(self.covered.unwrap_or([0; 4]));
         }
         log::trace!("geometry pass {:?}", t0.elapsed());
         report.atoms_submitted = drawn.len();
@@ -1468,13 +1569,6 @@ struct Classifier {
 }
 
 impl Classifier {
-    /// Whether a point may cover the pixel rectangle (it lies in the viewport, so the point's
-    /// centre does too).
-    fn fits_point(&self, rect: [u32; 4]) -> bool {
-        let [x0, x1, y0, y1] = rect;
-        x0 < x1 && y0 < y1 && f64::from((x1 - x0).max(y1 - y0)) <= self.point_max
-    }
-
     /// Where the eye-space sphere (`centre`, `r`) lands ([`ViewVolume::screen_extent`]), and whether
     /// it may be a point. `None` near the eye (such an atom is a quad and is never culled by depth).
     fn footprint(&self, centre: DVec3, r: f64) -> Option<Footprint> {

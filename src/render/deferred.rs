@@ -23,6 +23,14 @@
 //!   depth: the first drawn wins there, and culling changes the order); the seed only decides how
 //!   much the tests can drop. Without a seed (first frame) the nearest chunks are drawn first, in a
 //!   few rounds of growing size.
+//! - **depth recorded on the CPU**: each atom a round accepts after its pixel test writes, into the
+//!   CPU's copy of the depth, the depth of its sphere shrunk by the test's margin
+//!   ([`DepthTiles::draw_front`]: never nearer than what the GPU will write), so the atoms tested
+//!   after it in the same round are tested against it; the round's points are then tested once more
+//!   against everything the round recorded. The depth is read back from the GPU only while the CPU
+//!   image lacks something drawn (the seed, atoms too large to test pixel by pixel); otherwise the
+//!   tiles are made again from the CPU image, without waiting for the GPU. So the first frame of a
+//!   view is culled almost as well as a seeded one.
 //! - **points for small atoms**: an atom whose screen rectangle is at most [`POINT_MAX_PIXELS`] wide
 //!   and lies on screen is one `GL_POINTS` vertex whose square covers exactly the pixels whose centres
 //!   lie in that rectangle (the fragment shader rebuilds the pixel's ray from `gl_FragCoord`); the

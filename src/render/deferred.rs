@@ -86,6 +86,11 @@ pub const REREAD_ATOMS: usize = 2048;
 /// it, the tiles alone decide).
 pub const EXACT_MAX_PIXELS: u64 = 1024;
 
+/// [`EXACT_MAX_PIXELS`] while the depth is only what the CPU recorded (the first frame of a view,
+/// before any read-back): testing large atoms pixel by pixel against a blank image costs more than
+/// it saves (from inside a box, where the nearest chunks' atoms are large).
+pub const BLANK_EXACT_MAX_PIXELS: u64 = 256;
+
 /// From this many chunks on, the chunk list is made on a second thread while the seed is drawn
 /// (≈ 0.2 µs a chunk; a scoped thread here costs 16 µs at best and 87 µs on average).
 const CHUNK_LIST_THREAD: usize = 1024;
@@ -897,7 +902,13 @@ impl DeferredRenderer {
     /// The atoms of `chunks` (eye-space bounding spheres) that could still show, sorted into points
     /// and quads: atoms already drawn this frame are skipped; with `tiles`, chunks and then atoms
     /// hidden behind them are dropped; with the frustum test on, atoms outside the view are dropped.
-    fn collect(&self, frame: &FrameSetup, chunks: &[Candidate], tiles: Option<&DepthTiles>) -> RoundAtoms {
+    fn collect(
+        &self,
+        frame: &FrameSetup,
+        chunks: &[Candidate],
+        tiles: Option<&DepthTiles>,
+        exact_max: u64,
+    ) -> RoundAtoms {
         let volume = &frame.volume;
         let classifier = self.classifier(frame);
         let mark = self.mark;
@@ -908,7 +919,7 @@ impl DeferredRenderer {
                 let Some(chunk) = self.chunks.chunks().get(cand.chunk) else { continue };
                 if let Some(t) = tiles
                     && let Some((rect, depth)) = cand.bounds
-                    && (t.hides(rect, depth) || (area(rect) <= EXACT_MAX_PIXELS && t.hides_pixels(rect, depth)))
+                    && (t.hides(rect, depth) || (area(rect) <= exact_max && t.hides_pixels(rect, depth)))
                 {
                     out.chunks_hidden += 1;
                     continue;
@@ -951,7 +962,7 @@ impl DeferredRenderer {
                         // the tiles first (cheap), then the pixels left, one by one, if few (and
                         // then the atom's depth goes into the image, for the atoms after it)
                         let unhidden = t.unhidden(f.rect, nearest).and_then(|u| {
-                            if area(u) > EXACT_MAX_PIXELS {
+                            if area(u) > exact_max {
                                 return Some(u);
                             }
                             recorded = true;
@@ -985,7 +996,7 @@ impl DeferredRenderer {
         };
         let mut round = merged(chunks.par_chunks(64).map(per_block));
         if let Some(t) = tiles {
-            self.retest(&mut round, t, volume);
+            self.retest(&mut round, t, volume, exact_max);
         }
         round
     }
@@ -994,8 +1005,11 @@ impl DeferredRenderer {
     /// nearer ones may have come after), and drop those now hidden everywhere. Every pixel's nearest
     /// recorded depth is its writer's, which still passes there, so what is drawn writes at least
     /// what the image holds.
-    fn retest(&self, round: &mut RoundAtoms, tiles: &DepthTiles, volume: &ViewVolume) {
+    fn retest(&self, round: &mut RoundAtoms, tiles: &DepthTiles, volume: &ViewVolume, exact_max: u64) {
         round.retest_points(|atom, slot, rect| {
+            if area(rect) > exact_max {
+                return Some(rect);
+            }
             // the centre as the GPU gets it (the margin covers the f32 either way)
             let centre = DVec3::from(atom.centre.map(f64::from));
             tiles.front_pixels(volume, centre, self.radius_of(slot as usize), rect)
@@ -1210,7 +1224,8 @@ impl DeferredRenderer {
             }
             let end = if reads >= OCCLUSION_ROUNDS { candidates.len() } else { (next + batch).min(candidates.len()) };
             let t = std::time::Instant::now();
-            let round = self.collect(frame, candidates.get(next..end).unwrap_or_default(), tiles.as_ref());
+            let exact_max = if reads == 0 { BLANK_EXACT_MAX_PIXELS } else { EXACT_MAX_PIXELS };
+            let round = self.collect(frame, candidates.get(next..end).unwrap_or_default(), tiles.as_ref(), exact_max);
             let t1 = t.elapsed();
             next = end;
             batch *= 2;

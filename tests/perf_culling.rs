@@ -10,7 +10,7 @@ use atomcast::camera::Camera;
 use atomcast::generate;
 use atomcast::io::{self, Frame};
 use atomcast::render::best::{BestRenderer, Variant};
-use atomcast::render::deferred::{Culling, DeferredRenderer, FAST_CHUNK_ATOMS};
+use atomcast::render::deferred::{Culling, DeferredRenderer, FAST_CHUNK_ATOMS, FrameReport};
 use atomcast::render::{DrawParams, Headless, ShaderVersion, element_colors};
 use atomcast::scene::DEFAULT_CHUNK_ATOMS;
 use glam::DVec3;
@@ -50,7 +50,7 @@ fn deferred(
     cam: &Camera,
     pos: &[[f32; 3]],
     colors: &[[f32; 3]],
-) -> (Image, atomcast::render::deferred::FrameReport) {
+) -> (Image, FrameReport) {
     let gl = h.gl();
     let mut r = DeferredRenderer::new(gl, h.clip_control(), culling).unwrap();
     r.set_chunk_atoms(chunk_atoms);
@@ -133,16 +133,14 @@ fn culled_and_plain(h: &Headless, colors: &[[f32; 3]]) -> (DeferredRenderer, Def
 
 /// Culling on against culling off (same front-to-back order, and storage order), then deferred
 /// against forward. Returns the full-culling report.
-fn check_scene(
-    name: &str,
-    cam: &Camera,
-    pos: &[[f32; 3]],
-    colors: &[[f32; 3]],
-) -> atomcast::render::deferred::FrameReport {
+/// Checks a first frame (no seed) of a view, culled, against the unculled and the forward images;
+/// returns its report and how many atoms its image shows.
+fn check_scene(name: &str, cam: &Camera, pos: &[[f32; 3]], colors: &[[f32; 3]]) -> (FrameReport, usize) {
     let h = headless();
     let (culled, report) = deferred(&h, Culling::ALL, FAST_CHUNK_ATOMS, cam, pos, colors);
     let covered = culled.ids.iter().filter(|&&i| i != 0).count();
     assert!(covered > 1000, "{name}: only {covered} pixels covered: the view is wrong");
+    let shown = culled.ids.iter().filter(|&&i| i != 0).collect::<std::collections::HashSet<_>>().len();
     let ordered = Culling { front_to_back: true, ..Culling::NONE };
     let (all_ordered, _) = deferred(&h, ordered, FAST_CHUNK_ATOMS, cam, pos, colors);
     assert_eq!(differing(&culled, &all_ordered), (0, 0), "{name}: culled vs unculled (front to back); {report:?}");
@@ -181,14 +179,26 @@ fn check_scene(
         "{name}: {far} of {total} pixels differ from forward best by more than 1/255"
     );
     h.destroy();
-    report
+    (report, shown)
+}
+
+/// A first frame tests its atoms against the depth of those accepted before them (recorded on the
+/// CPU), so it submits little more than its image shows; without that it submitted 2–5× as many.
+fn assert_first_frame_submits_about_what_shows(name: &str, (report, shown): (FrameReport, usize)) {
+    assert!(
+        report.atoms_submitted as f64 <= 1.25 * shown as f64,
+        "{name}: {} atoms submitted for {shown} shown: {report:?}",
+        report.atoms_submitted
+    );
 }
 
 #[test]
 fn adk_fitted_culled_equals_unculled_and_deferred_equals_forward() {
     let (f, colors) = adk_frame0();
     let cam = fitted(&f.positions);
-    let report = check_scene("adk fitted", &cam, &f.positions, &colors);
+    let checked = check_scene("adk fitted", &cam, &f.positions, &colors);
+    let report = checked.0;
+    assert_first_frame_submits_about_what_shows("adk fitted", checked);
     assert!(report.chunks_hidden > 0, "occlusion culled nothing in a 47k-atom solvated box: {report:?}");
 
     // every atom a quad (no points) draws the same image
@@ -219,7 +229,9 @@ fn atoms_of_a_few_pixels_drawn_in_clusters_equal_unculled_and_forward() {
     let (f, colors) = adk_frame0();
     let mut cam = fitted(&f.positions);
     cam.eye = cam.target + (cam.eye - cam.target) * 3.0;
-    let report = check_scene("adk far", &cam, &f.positions, &colors);
+    let checked = check_scene("adk far", &cam, &f.positions, &colors);
+    let report = checked.0;
+    assert_first_frame_submits_about_what_shows("adk far", checked);
     assert!(report.atoms_clustered > report.atoms_as_points / 2, "most small atoms are drawn in clusters: {report:?}");
 }
 
@@ -228,7 +240,9 @@ fn random_box_fitted_and_inside_views_are_unchanged_by_culling() {
     let b = generate::random_box(100_000, 0.1, 7);
     let frame = b.frame(0);
     let colors = element_colors(&b.topology);
-    let report = check_scene("100k box fitted", &fitted(&frame.positions), &frame.positions, &colors);
+    let checked = check_scene("100k box fitted", &fitted(&frame.positions), &frame.positions, &colors);
+    let report = checked.0;
+    assert_first_frame_submits_about_what_shows("100k box fitted", checked);
     assert!(
         report.atoms_submitted < frame.positions.len() * 3 / 5,
         "occlusion should drop much of a dense box: {report:?}"
@@ -239,7 +253,7 @@ fn random_box_fitted_and_inside_views_are_unchanged_by_culling() {
     let mut inside = fitted(&frame.positions);
     inside.target = centre;
     inside.eye = centre + DVec3::new(0.0, 0.0, s * 0.3);
-    let report = check_scene("100k box inside", &inside, &frame.positions, &colors);
+    let (report, _) = check_scene("100k box inside", &inside, &frame.positions, &colors);
     assert!(report.chunks_outside > 0, "from inside, the frustum test must drop chunks behind the eye: {report:?}");
 }
 

@@ -109,3 +109,34 @@ fn bad_input_is_an_error_naming_the_file() {
     assert!(e.contains("big"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The "N pixels covered" of `atomcast bench render`'s pipeline table, and the FS inv/px column of
+/// its first row.
+fn bench_rows(rows: &str) -> (usize, String) {
+    let out = atomcast()
+        .args(["bench", "render", "--skip-stages", "--scene", "synthetic:20000", "--size", "320x180"])
+        .args(["--frames", "1", "--warmup", "0", "--rows", rows])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "bench render --rows {rows} failed: {text}{}", String::from_utf8_lossy(&out.stderr));
+    let header = text.lines().find(|l| l.starts_with("pipelines:")).unwrap_or_else(|| panic!("no table: {text}"));
+    let covered = header.split(", ").last().and_then(|s| s.split(' ').next()).and_then(|n| n.parse().ok());
+    let first = text.lines().skip_while(|l| !l.starts_with("case")).nth(1).unwrap_or_default();
+    // columns from the right: bytes/frame, FS inv/px
+    let inv = first.split_whitespace().rev().nth(1).unwrap_or_default().to_string();
+    (covered.unwrap_or_else(|| panic!("no pixel count in {header:?}")), inv)
+}
+
+#[test]
+fn bench_render_counts_the_covered_pixels_whichever_rows_run() {
+    // the count (the denominator of "FS inv/px") used to be taken by the final row only: without
+    // it every row said 0 pixels covered and "n/a"
+    let (with_final, final_inv) = bench_rows("final");
+    let (without, playing_inv) = bench_rows("playing");
+    assert!(with_final > 1000, "the final image covers {with_final} pixels");
+    assert_eq!(without, with_final);
+    if final_inv != "n/a" {
+        assert!(playing_inv.parse::<f64>().is_ok_and(|v| v > 0.5), "playing row FS inv/px {playing_inv:?}");
+    }
+}

@@ -473,7 +473,8 @@ fn measure_pipelines(
         fast.set_positions(gl, &first.positions);
         headless.bind();
         fast.draw(gl, &params).map_err(anyhow::Error::msg)?;
-        let mut covered = 0;
+        // the pixels the final image covers (whichever rows were asked for)
+        let covered = headless.read_ids().iter().filter(|&&i| i != 0).count();
         for &p in list {
             match p {
                 Pipeline::Forward => forward.set_positions(gl, &first.positions),
@@ -556,9 +557,6 @@ fn measure_pipelines(
             } else {
                 None
             };
-            if p == Pipeline::Deferred(Culling::ALL) {
-                covered = headless.read_ids().iter().filter(|&&i| i != 0).count();
-            }
             rows.push(PipelineRow {
                 label: p.label(),
                 floor: Timing::from_times(floor_times, 0).median,

@@ -131,10 +131,9 @@ fn culled_and_plain(h: &Headless, colors: &[[f32; 3]]) -> (DeferredRenderer, Def
     (culled, plain)
 }
 
-/// Culling on against culling off (same front-to-back order, and storage order), then deferred
-/// against forward. Returns the full-culling report.
-/// Checks a first frame (no seed) of a view, culled, against the unculled and the forward images;
-/// returns its report and how many atoms its image shows.
+/// A first frame (no seed) of a view: culling on against culling off (same front-to-back order,
+/// and storage order), then deferred against forward. Returns the full-culling report and how many
+/// atoms its image shows.
 fn check_scene(name: &str, cam: &Camera, pos: &[[f32; 3]], colors: &[[f32; 3]]) -> (FrameReport, usize) {
     let h = headless();
     let (culled, report) = deferred(&h, Culling::ALL, FAST_CHUNK_ATOMS, cam, pos, colors);

@@ -447,11 +447,9 @@ impl ChunkedPositions {
     /// in the frame lazy chunks keep; nothing for eager chunks.
     fn gather_into(&self, chunk: &Chunk, members: &[u32], into: &mut Vec<[f32; 3]>) {
         let Some(lazy) = &self.lazy else { return };
-        let o = chunk.origin;
-        match &lazy.frame {
-            StoredFrame::F32(v) => into.extend(members.iter().map(|&i| offset_from(o, v.as_slice().at(i as usize)))),
-            StoredFrame::F64(v) => into.extend(members.iter().map(|&i| offset_from(o, v.get(i as usize).copied()))),
-        }
+        let start = into.len();
+        into.resize(start + members.len(), [0.0; 3]);
+        offsets_in_frame(&lazy.frame, chunk.origin, members, into.get_mut(start..).unwrap_or_default());
     }
 
     /// Into `into` (cleared first), the offsets of the atoms at chunk-order indices `slots`, made or
@@ -493,9 +491,7 @@ impl ChunkedPositions {
         let (order, frame) = (&self.order, &lazy.frame);
         work.into_par_iter().with_min_len(64).for_each(|(chunk, offsets)| {
             let members = order.get(chunk.start..chunk.start + chunk.len).unwrap_or_default();
-            for (slot, &i) in offsets.iter_mut().zip(members) {
-                *slot = offset_from(chunk.origin, frame.at(i as usize));
-            }
+            offsets_in_frame(frame, chunk.origin, members, offsets);
         });
     }
 
@@ -631,6 +627,23 @@ fn file_order_boxes<P: Positions + ?Sized>(
             }
         }
     });
+}
+
+/// Into `out`, one per atom of `members` (file order), the offsets from `origin` of those atoms in
+/// `frame`: one tight loop per precision (a gather keeps many reads in flight).
+fn offsets_in_frame(frame: &StoredFrame, origin: DVec3, members: &[u32], out: &mut [[f32; 3]]) {
+    match frame {
+        StoredFrame::F32(v) => {
+            for (o, &i) in out.iter_mut().zip(members) {
+                *o = offset_from(origin, v.as_slice().at(i as usize));
+            }
+        }
+        StoredFrame::F64(v) => {
+            for (o, &i) in out.iter_mut().zip(members) {
+                *o = offset_from(origin, v.get(i as usize).copied());
+            }
+        }
+    }
 }
 
 /// The f32 offset of position `p` from `origin` (NaN where there is no position), as every lazy

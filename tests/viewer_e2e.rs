@@ -129,6 +129,40 @@ fn playing_and_seeking_still_show_atoms() {
     assert!(differing > 1000, "frames 0 and 9 look the same ({differing} pixels differ)");
 }
 
+/// A trajectory whose frames take longer to read than the playback period still plays: playback
+/// waits for the frame it wants instead of running ahead of the reader. 200,000 random atoms, 24
+/// frames (more than the stream's ring holds), played at 1000 fps: a frame takes ≈ 10 ms to decode
+/// here, ten periods. Before the fix the wanted frame was always ahead of the one being decoded,
+/// and 0–1 of the frames read reached the screen in 60 redraws; now 17.
+#[test]
+fn playing_faster_than_frames_decode_still_shows_them() {
+    let dir = out_path("slow");
+    std::fs::create_dir_all(&dir).unwrap();
+    let (gro, xtc) = (dir.join("random.gro"), dir.join("random.xtc"));
+    let generated = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args(["generate", "random", "--atoms", "200000", "--frames", "24", "-o", xtc.to_str().unwrap()])
+        .args(["--write-top", gro.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(generated.status.success(), "generate failed: {}", String::from_utf8_lossy(&generated.stderr));
+    let x = Xvfb::start();
+    let png_path = dir.join("playing.png");
+    let out = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args([gro.to_str().unwrap(), xtc.to_str().unwrap(), "--play", "--fps", "1000", "--after-frames", "60"])
+        .args(["--size", "320x240", "--screenshot", png_path.to_str().unwrap()])
+        .env("DISPLAY", &x.display)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "viewer failed: {}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let shown: u64 = stdout
+        .split_once(" redraws (")
+        .and_then(|(_, rest)| rest.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no count of frames shown in {stdout:?}"));
+    assert!(shown >= 5, "only {shown} trajectory frames reached the screen in 60 redraws: {stdout}");
+}
+
 #[test]
 fn a_bad_file_is_an_error_naming_it_not_a_window() {
     let bad = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/bad/empty.dcd");

@@ -3,7 +3,9 @@
 //! every call that depends on time takes `now`, so the logic is unit-testable and reproducible.
 //!
 //! Frames are skipped, never queued: when a tick comes late (decoding or drawing slower than the
-//! requested rate), playback jumps over the frames whose time has passed.
+//! requested rate), playback jumps over the frames whose time has passed. The window ticks only once
+//! the frame wanted is on screen, so a reader slower than the rate sets the pace instead of being
+//! overtaken by it.
 
 use std::time::{Duration, Instant};
 

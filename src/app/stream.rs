@@ -197,6 +197,12 @@ impl FrameStream {
         self.shared.lock().ring.iter().any(|s| s.index == index)
     }
 
+    /// Whether reading frame `index` failed since it was last requested (see
+    /// [`FrameStream::take_error`]).
+    pub fn has_failed(&self, index: usize) -> bool {
+        self.shared.lock().failed.contains(&index)
+    }
+
     /// Frames in the trajectory as the reader knows them (grows after [`FrameStream::refresh`]).
     pub fn frame_count(&self) -> usize {
         self.shared.lock().frame_count

@@ -48,7 +48,7 @@ pub const BACKGROUND: [f32; 3] = [0.08, 0.09, 0.11];
 /// A scripted run for `atomcast bench playback`: draw static, then playing, then sit paused and idle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BenchScript {
-    /// Redraws to time in each of the static and playing phases.
+    /// Redraws to time in the static phase, and trajectory frames to show in the playing phase.
     pub frames: u32,
     /// How long to sit paused and idle while measuring CPU time.
     pub idle: Duration,
@@ -59,10 +59,13 @@ pub struct BenchScript {
 pub struct BenchFigures {
     /// Mean redraw interval with the view static (the same frame redrawn), seconds.
     pub static_frame: f64,
-    /// Mean redraw interval while playing (a new frame streamed and uploaded each redraw), seconds.
+    /// Mean time per trajectory frame while playing every frame in turn, each as soon as the last is
+    /// on screen (read by the stream, uploaded and drawn), seconds.
     pub playing_frame: f64,
     /// Trajectory frames shown during the playing phase.
     pub playing_shown: u64,
+    /// Redraws during the playing phase (a frame still being read is waited for, not redrawn for).
+    pub playing_redraws: u64,
     /// CPU seconds (user + system, the whole process) used while paused and idle.
     pub idle_cpu: f64,
     /// Wall seconds of the idle phase.
@@ -133,6 +136,8 @@ impl Default for ViewerOptions {
 pub struct RunReport {
     /// Redraws made.
     pub redraws: u64,
+    /// Trajectory frames put on screen after the first.
+    pub frames_shown: u64,
     /// Benchmark figures, when a [`BenchScript`] ran.
     pub bench: Option<BenchFigures>,
 }
@@ -163,7 +168,7 @@ pub fn run(system: System, first: Frame, options: ViewerOptions) -> anyhow::Resu
     if let Some(e) = viewer.fatal.take() {
         return Err(e);
     }
-    Ok(RunReport { redraws: viewer.redraws, bench: viewer.bench.map(|b| b.figures) })
+    Ok(RunReport { redraws: viewer.redraws, frames_shown: viewer.shown_count, bench: viewer.bench.map(|b| b.figures) })
 }
 
 /// The window, context, egui and renderer: made when the event loop resumes.
@@ -184,7 +189,7 @@ struct Gfx {
 enum BenchPhase {
     Warmup(u32),
     Static(u32),
-    Playing(u32),
+    Playing,
     Idle,
 }
 
@@ -196,6 +201,8 @@ struct BenchState {
     cpu_start: f64,
     shown_start: u64,
     redraws_start: u64,
+    /// Redraws of the playing phase.
+    playing_redraws: u64,
     figures: BenchFigures,
 }
 
@@ -282,6 +289,7 @@ impl Viewer {
             cpu_start: 0.0,
             shown_start: 0,
             redraws_start: 0,
+            playing_redraws: 0,
             figures: BenchFigures::default(),
         });
         Viewer {
@@ -354,7 +362,18 @@ impl Viewer {
 
     /// Whether redraws should follow each other without waiting (scripted runs).
     fn continuous(&self) -> bool {
-        self.options.screenshot.is_some() || self.bench.is_some_and(|b| b.phase != BenchPhase::Idle)
+        // the benchmark's playing phase redraws when a frame arrives, as playback does
+        self.options.screenshot.is_some()
+            || self.bench.is_some_and(|b| matches!(b.phase, BenchPhase::Warmup(_) | BenchPhase::Static(_)))
+    }
+
+    /// Whether the frame playback wants is on screen, or cannot be read (playback then moves past
+    /// it). Until it is, playback waits for it: a reader slower than the rate then sets the pace.
+    /// Without the wait the wanted frame ran ahead of every decode, and a trajectory whose frames
+    /// take longer to read than a period (a million atoms at 10 fps here) showed almost none.
+    fn wanted_on_screen(&self) -> bool {
+        let wanted = self.state.playback.current();
+        self.shown == Some(wanted) || self.stream.has_failed(wanted)
     }
 
     /// The frame the reader should deliver, and the direction to read ahead.
@@ -519,10 +538,13 @@ impl Viewer {
 
     fn redraw(&mut self, event_loop: &ActiveEventLoop) {
         let started = Instant::now();
+        let on_screen = self.wanted_on_screen();
         if let Some(b) = &mut self.bench {
-            bench_before_redraw(b, &mut self.state, started, self.shown_count, self.redraws);
+            bench_before_redraw(b, &mut self.state, started, self.shown_count, on_screen);
         }
-        self.state.playback.tick(started);
+        if on_screen {
+            self.state.playback.tick(started);
+        }
         self.request_wanted();
         self.upload();
         if let Some(e) = self.stream.take_error() {
@@ -634,6 +656,10 @@ impl Viewer {
             if arming {
                 self.idle_start_redraws = self.redraws;
             }
+            if matches!(b.phase, BenchPhase::Playing) && self.shown == Some(self.state.playback.current()) {
+                // on to the next frame (a frame still being read wakes the loop when it is)
+                self.request_redraw();
+            }
         }
     }
 
@@ -679,7 +705,8 @@ impl Viewer {
                 wake = Some(wake.map_or(t, |w| w.min(t)));
             }
         };
-        consider(self.state.playback.next_due());
+        let on_screen = self.wanted_on_screen();
+        consider(self.state.playback.next_due().filter(|_| on_screen));
         consider(self.egui_repaint_at);
         consider(self.next_shader_poll);
         consider(self.next_refresh);
@@ -808,7 +835,8 @@ impl ApplicationHandler<UserEvent> for Viewer {
         if let winit::event::StartCause::ResumeTimeReached { .. } = cause {
             let now = Instant::now();
             let due = |t: Option<Instant>| t.is_some_and(|t| t <= now);
-            if due(self.state.playback.next_due()) || due(self.egui_repaint_at) {
+            let playback_due = due(self.state.playback.next_due()) && self.wanted_on_screen();
+            if playback_due || due(self.egui_repaint_at) {
                 self.egui_repaint_at = None;
                 self.request_redraw();
             }
@@ -834,8 +862,11 @@ impl ApplicationHandler<UserEvent> for Viewer {
     }
 }
 
-/// Advance the benchmark script before a redraw.
-fn bench_before_redraw(b: &mut BenchState, state: &mut PanelState, now: Instant, shown: u64, redraws: u64) {
+/// Longest playing phase of the benchmark script (a reader that fails ends it early).
+const BENCH_PLAYING_LIMIT: Duration = Duration::from_secs(120);
+
+/// Advance the benchmark script before a redraw (`on_screen`: the frame playback wants is shown).
+fn bench_before_redraw(b: &mut BenchState, state: &mut PanelState, now: Instant, shown: u64, on_screen: bool) {
     match b.phase {
         BenchPhase::Warmup(0) => {
             b.phase = BenchPhase::Static(b.script.frames);
@@ -844,20 +875,25 @@ fn bench_before_redraw(b: &mut BenchState, state: &mut PanelState, now: Instant,
         }
         BenchPhase::Static(0) => {
             b.figures.static_frame = now.duration_since(b.phase_start).as_secs_f64() / f64::from(b.script.frames);
-            b.phase = BenchPhase::Playing(b.script.frames);
+            b.phase = BenchPhase::Playing;
             b.phase_start = now;
             b.shown_start = shown;
-            // one trajectory frame due per redraw at any realistic redraw rate
-            state.playback.set_fps(1000.0, now);
-            state.playback.play(now);
+            b.playing_redraws = 0;
         }
-        BenchPhase::Playing(0) => {
-            b.figures.playing_frame = now.duration_since(b.phase_start).as_secs_f64() / f64::from(b.script.frames);
-            b.figures.playing_shown = shown - b.shown_start;
-            state.playback.pause();
-            b.phase = BenchPhase::Idle;
-            b.phase_start = now;
-            b.redraws_start = redraws;
+        BenchPhase::Playing => {
+            let played = shown - b.shown_start;
+            if played >= u64::from(b.script.frames) || now.duration_since(b.phase_start) > BENCH_PLAYING_LIMIT {
+                b.figures.playing_frame = now.duration_since(b.phase_start).as_secs_f64() / played.max(1) as f64;
+                b.figures.playing_shown = played;
+                b.figures.playing_redraws = b.playing_redraws;
+                b.phase = BenchPhase::Idle;
+                b.phase_start = now;
+                b.redraws_start = 0;
+            } else if on_screen {
+                // every frame in turn, each as soon as the last is on screen
+                let p = &mut state.playback;
+                p.seek((p.current() + 1) % p.frame_count().max(1));
+            }
         }
         BenchPhase::Idle => {}
         _ => {}
@@ -867,8 +903,12 @@ fn bench_before_redraw(b: &mut BenchState, state: &mut PanelState, now: Instant,
 /// Count a redraw of the benchmark script; true when the script is done.
 fn bench_after_redraw(b: &mut BenchState, now: Instant) -> bool {
     match &mut b.phase {
-        BenchPhase::Warmup(n) | BenchPhase::Static(n) | BenchPhase::Playing(n) => {
+        BenchPhase::Warmup(n) | BenchPhase::Static(n) => {
             *n = n.saturating_sub(1);
+            false
+        }
+        BenchPhase::Playing => {
+            b.playing_redraws += 1;
             false
         }
         BenchPhase::Idle => {

@@ -161,6 +161,15 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
         );
     }
     let options = args.options(files);
-    crate::app::run(system, first, options)?;
+    let screenshot = options.screenshot.clone();
+    let report = crate::app::run(system, first, options)?;
+    if let Some(path) = screenshot {
+        println!(
+            "saved {} after {} redraws ({} trajectory frames shown after the first)",
+            path.display(),
+            report.redraws,
+            report.frames_shown
+        );
+    }
     Ok(())
 }

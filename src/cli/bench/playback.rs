@@ -1,7 +1,8 @@
-//! `atomcast bench playback`: in a real window (needs DISPLAY; Xvfb will do), the mean frame time while
-//! playing (a new frame streamed, uploaded and drawn each redraw) against the same view static (the
-//! same frame redrawn), as a ratio measured in one process, and the CPU seconds a paused, idle window
-//! uses over 5 s. Prints figures; asserts nothing.
+//! `atomcast bench playback`: in a real window (needs DISPLAY; Xvfb will do), the mean time per
+//! trajectory frame while playing every frame in turn, each as soon as the last is on screen (read by
+//! the stream thread, uploaded and drawn), against the same view static (the same frame redrawn), as a
+//! ratio measured in one process, and the CPU seconds a paused, idle window uses over 5 s. Prints
+//! figures; asserts nothing.
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -15,7 +16,7 @@ use crate::app::{BenchScript, ViewerOptions};
 pub struct PlaybackArgs {
     /// A trajectory, or a topology then a trajectory; none: the bundled sample.
     pub files: Vec<PathBuf>,
-    /// Redraws timed in each of the static and playing phases.
+    /// Redraws timed in the static phase, and trajectory frames shown in the playing phase.
     #[arg(long, default_value_t = 60)]
     pub frames: u32,
     /// Seconds to sit paused and idle while measuring CPU time.
@@ -53,12 +54,17 @@ pub fn run(args: PlaybackArgs) -> anyhow::Result<()> {
     println!("|---|---:|---:|");
     println!("| static (same frame) | {:.2} ms | {:.1} |", f.static_frame * 1e3, 1.0 / f.static_frame.max(1e-9));
     println!(
-        "| playing (new frame each redraw) | {:.2} ms | {:.1} |",
+        "| playing (every frame in turn, as fast as it is read and drawn) | {:.2} ms | {:.1} |",
         f.playing_frame * 1e3,
         1.0 / f.playing_frame.max(1e-9)
     );
     println!("playing / static frame time: {:.2}×", f.playing_frame / f.static_frame.max(1e-12));
-    println!("trajectory frames shown while playing: {} of {} redraws", f.playing_shown, args.frames.max(1));
+    println!(
+        "trajectory frames shown while playing: {} of {} asked for, in {} redraws",
+        f.playing_shown,
+        args.frames.max(1),
+        f.playing_redraws
+    );
     println!(
         "paused and idle: {:.3} CPU s over {:.2} s wall ({:.2} % of one core), {} redraws",
         f.idle_cpu,

@@ -367,6 +367,11 @@ impl Viewer {
             || self.bench.is_some_and(|b| matches!(b.phase, BenchPhase::Warmup(_) | BenchPhase::Static(_)))
     }
 
+    /// The positions of the frame shown (the renderer holds them once the window has one).
+    fn positions(&self) -> &[[f32; 3]] {
+        self.gfx.as_ref().map_or(&self.frame.positions, |g| g.renderer.positions())
+    }
+
     /// Whether the frame playback wants is on screen, or cannot be read (playback then moves past
     /// it). Until it is, playback waits for it: a reader slower than the rate then sets the pace.
     /// Without the wait the wanted frame ran ahead of every decode, and a trajectory whose frames
@@ -392,7 +397,7 @@ impl Viewer {
             return None;
         }
         let pixel = (x as u32, self.cursor.1.max(0.0) as u32);
-        input::pick(&self.camera, &self.frame.positions, |i| radii.get(i).copied().unwrap_or(r), pixel, (w, h))
+        input::pick(&self.camera, self.positions(), |i| radii.get(i).copied().unwrap_or(r), pixel, (w, h))
     }
 
     fn handle_key(&mut self, key: &Key, event_loop: &ActiveEventLoop) {
@@ -509,7 +514,9 @@ impl Viewer {
         if self.shown != Some(wanted)
             && let Some(d) = self.stream.copy_frame(wanted, &mut self.frame)
         {
-            g.renderer.set_positions(&self.frame.positions);
+            // the renderer takes the frame's positions, and `self.frame` keeps its old ones to
+            // read the next frame into
+            g.renderer.swap_positions(&mut self.frame.positions);
             self.shown = Some(wanted);
             self.shown_count += 1;
             self.state.stats.decode_time = d.decode;
@@ -778,7 +785,7 @@ impl ApplicationHandler<UserEvent> for Viewer {
                     if button == MouseButton::Left
                         && self.double_click.click(Instant::now(), self.cursor)
                         && let Some((i, _)) = self.pick_at_cursor()
-                        && let Some(c) = self.frame.positions.get(i)
+                        && let Some(c) = self.positions().get(i)
                     {
                         // the picked atom's centre becomes the target; the eye keeps its offset
                         let shift = DVec3::from_array(c.map(f64::from)) - self.camera.target;

@@ -106,6 +106,16 @@ impl MoleculeRenderer {
         self.best_fresh.positions = false;
     }
 
+    /// [`MoleculeRenderer::set_positions`] without the copy: the renderer takes `positions` and
+    /// leaves its last frame's in their place (an allocation to read the next frame into). A
+    /// million-atom frame is 12 MB.
+    pub fn swap_positions(&mut self, positions: &mut Vec<[f32; 3]>) {
+        std::mem::swap(&mut self.positions, positions);
+        self.revision += 1;
+        self.stages_fresh.positions = false;
+        self.best_fresh.positions = false;
+    }
+
     /// The atom centres last set.
     pub fn positions(&self) -> &[[f32; 3]] {
         &self.positions

@@ -1,6 +1,7 @@
 //! The viewer redraws its scene only when something the scene shows changed
 //! (`MoleculeRenderer::draw_if_changed`): a redraw for the panel alone draws nothing, and every
-//! change of atoms, colours, radii, camera, size, version or shaders draws again.
+//! change of atoms (set, or handed over by `swap_positions`), colours, radii, camera, size, version or
+//! shaders draws again.
 
 #![allow(clippy::unwrap_used)] // test helpers: a failed unwrap is a failed test
 
@@ -51,6 +52,23 @@ fn the_scene_is_drawn_again_only_when_what_it_shows_changed() {
     type Change<'a> = Box<dyn Fn(&mut MoleculeRenderer, &mut DrawParams) + 'a>;
     let mut changes: Vec<(&str, Change)> = vec![
         ("a new frame", Box::new(|r, _| r.set_positions(&b.positions))),
+        (
+            "a frame handed over",
+            Box::new(|r, _| {
+                let mut handed = a.positions.clone();
+                r.swap_positions(&mut handed);
+                assert_eq!(handed, b.positions, "the last frame's positions come back");
+                assert_eq!(r.positions(), a.positions.as_slice());
+            }),
+        ),
+        (
+            "and the next",
+            Box::new(|r, _| {
+                let mut handed = b.positions.clone();
+                r.swap_positions(&mut handed);
+                assert_eq!(handed, a.positions);
+            }),
+        ),
         ("other colours", Box::new(|r, _| r.set_colors(&vec![[0.2, 0.9, 0.1]; colors.len()]))),
         ("another radius", Box::new(|r, _| r.set_radius(1.5))),
         ("the camera", Box::new(move |_, p| p.camera = turned)),

@@ -1,6 +1,7 @@
 //! The viewer binary end to end under Xvfb: `--screenshot` saves the window's image at the requested
-//! size, and the scene area shows atoms for v0, v2 and v4 and while playing. Fails (never skips) when
-//! Xvfb is missing.
+//! size, and the scene area shows atoms for v0, v2 and v4 and while playing; playback keeps showing
+//! frames when they decode slower than its rate; `bench playback` times every frame it shows. Fails
+//! (never skips) when Xvfb is missing.
 
 #![allow(clippy::unwrap_used)] // test helpers: a failed unwrap is a failed test
 
@@ -161,6 +162,22 @@ fn playing_faster_than_frames_decode_still_shows_them() {
         .and_then(|n| n.parse().ok())
         .unwrap_or_else(|| panic!("no count of frames shown in {stdout:?}"));
     assert!(shown >= 5, "only {shown} trajectory frames reached the screen in 60 redraws: {stdout}");
+}
+
+/// `bench playback` times trajectory frames, not redraws: its playing phase shows every frame it
+/// asks for (it used to play at 1000 fps and count redraws, most of which showed no new frame).
+#[test]
+fn bench_playback_shows_every_frame_it_times() {
+    let x = Xvfb::start();
+    let out = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args(["bench", "playback", GRO, XTC, "--frames", "8", "--idle", "0.2", "--size", "320x240"])
+        .env("DISPLAY", &x.display)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "bench failed: {}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("frames shown while playing: 8 of 8 asked for"), "{stdout}");
+    assert!(stdout.contains("playing / static frame time: "), "{stdout}");
 }
 
 #[test]

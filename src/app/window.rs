@@ -889,7 +889,9 @@ fn bench_before_redraw(b: &mut BenchState, state: &mut PanelState, now: Instant,
         }
         BenchPhase::Playing => {
             let played = shown - b.shown_start;
-            if played >= u64::from(b.script.frames) || now.duration_since(b.phase_start) > BENCH_PLAYING_LIMIT {
+            let single = state.playback.frame_count() < 2; // nothing to play
+            if single || played >= u64::from(b.script.frames) || now.duration_since(b.phase_start) > BENCH_PLAYING_LIMIT
+            {
                 b.figures.playing_frame = now.duration_since(b.phase_start).as_secs_f64() / played.max(1) as f64;
                 b.figures.playing_shown = played;
                 b.figures.playing_redraws = b.playing_redraws;

@@ -53,12 +53,17 @@ pub fn run(args: PlaybackArgs) -> anyhow::Result<()> {
     println!("| phase | mean frame time | redraws/s |");
     println!("|---|---:|---:|");
     println!("| static (same frame) | {:.2} ms | {:.1} |", f.static_frame * 1e3, 1.0 / f.static_frame.max(1e-9));
-    println!(
-        "| playing (every frame in turn, as fast as it is read and drawn) | {:.2} ms | {:.1} |",
-        f.playing_frame * 1e3,
-        1.0 / f.playing_frame.max(1e-9)
-    );
-    println!("playing / static frame time: {:.2}×", f.playing_frame / f.static_frame.max(1e-12));
+    if f.playing_shown == 0 {
+        // a trajectory of one frame, or one whose frames could not be read
+        println!("| playing | — | — |");
+    } else {
+        println!(
+            "| playing (every frame in turn, as fast as it is read and drawn) | {:.2} ms | {:.1} |",
+            f.playing_frame * 1e3,
+            1.0 / f.playing_frame.max(1e-9)
+        );
+        println!("playing / static frame time: {:.2}×", f.playing_frame / f.static_frame.max(1e-12));
+    }
     println!(
         "trajectory frames shown while playing: {} of {} asked for, in {} redraws",
         f.playing_shown,

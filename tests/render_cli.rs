@@ -104,7 +104,10 @@ fn bad_input_is_an_error_naming_the_file() {
     let e = run(&["--frame", "7"]);
     assert!(e.contains("frame 7") && e.contains("adk_open.pdb"), "{e}");
     let e = run(&["--shader-dir", dir.join("none").to_str().unwrap()]);
-    assert!(e.contains("VertexShader.vert") && e.contains("none"), "{e}");
+    assert!(e.contains("not a folder") && e.contains("none"), "{e}");
+    std::fs::create_dir_all(dir.join("empty")).unwrap();
+    let e = run(&["--shader-dir", dir.join("empty").to_str().unwrap()]);
+    assert!(e.contains("holds none of the shader folders") && e.contains("empty"), "{e}");
     let e = run(&["--radius", "big"]);
     assert!(e.contains("big"), "{e}");
     std::fs::remove_dir_all(&dir).ok();

@@ -156,3 +156,56 @@ fn best_reloads_its_fast_path_and_forward_shaders_from_a_folder() {
     h.destroy();
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A shader folder need hold only the folders being edited: the others keep the built-in files. One
+/// that holds none of them is an error, not a silent fall back to the built-in shaders.
+#[test]
+fn a_shader_folder_with_only_some_folders_keeps_the_built_in_rest() {
+    use atomcast::camera::Camera;
+    use atomcast::render::best::{BestRenderer, Variant};
+    use atomcast::render::shaders::check_shader_dir;
+    use atomcast::render::{DrawParams, MoleculeRenderer};
+    let h = headless();
+    let gl = h.gl();
+    let dir = copy_of_shaders("some-shaders");
+    for name in ShaderVersion::all().iter().map(|v| v.name()).chain(["deferred_geometry"]) {
+        std::fs::remove_dir_all(dir.join(name)).unwrap();
+    }
+    // what is left: the fast path's shading pass, painting every hit green
+    let shade = "FragColor = vec4(light(texelFetch(Colors, k).rgb, S, normal), 1.0);";
+    rewrite(&dir, "deferred_shade", FRAGMENT_FILE, shade, "FragColor = vec4(0.0, 1.0, 0.0, 1.0);");
+    check_shader_dir(&dir).unwrap();
+
+    let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
+    r.set_colors(gl, &[[1.0, 0.0, 0.0]]);
+    r.set_positions(gl, &[[0.0, 0.0, 0.0]]);
+    let cam = Camera::fit(glam::DVec3::splat(-1.0), glam::DVec3::splat(1.0), 1.2, 64.0 / 48.0);
+    let params = DrawParams::new(cam, 64, 48, ShaderVersion::Best);
+    let centre = |r: &mut BestRenderer| {
+        h.bind();
+        r.draw(gl, &params).unwrap();
+        let px = h.read_rgba();
+        let i = (24 * 64 + 32) * 4;
+        [px[i], px[i + 1], px[i + 2]]
+    };
+    let lit = centre(&mut r);
+    r.reload_shaders(gl, Some(&dir)).unwrap();
+    assert_eq!(centre(&mut r), [0, 255, 0], "the folder's shading pass draws");
+    r.set_fast_path(gl, false).unwrap();
+    assert_eq!(centre(&mut r), lit, "the forward pass keeps the built-in best shader");
+    r.destroy(gl);
+    // every teaching stage loads from the same folder (built in) without an error
+    let mut m = MoleculeRenderer::new(gl, h.clip_control()).unwrap();
+    m.reload_shaders(gl, Some(&dir)).unwrap();
+    m.destroy(gl);
+
+    // a folder with none of them
+    let empty = std::env::temp_dir().join(format!("atomcast-no-shaders-{}", std::process::id()));
+    std::fs::create_dir_all(&empty).unwrap();
+    let err = check_shader_dir(&empty).unwrap_err();
+    assert!(err.contains("holds none of the shader folders") && err.contains("deferred_shade"), "{err}");
+    assert!(check_shader_dir(&empty.join("missing")).unwrap_err().contains("not a folder"));
+    h.destroy();
+    std::fs::remove_dir_all(&dir).ok();
+    std::fs::remove_dir_all(&empty).ok();
+}

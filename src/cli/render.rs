@@ -52,7 +52,8 @@ pub struct RenderArgs {
     #[arg(long, default_value = "0,0,0", value_parser = parse_color)]
     pub background: [f32; 3],
     /// Read the shaders from `DIR/<version>/VertexShader.vert` and `FragmentShader.frag` instead of the
-    /// built-in ones (`best` also from `DIR/deferred_geometry/` and `DIR/deferred_shade/`).
+    /// built-in ones (`best` also from `DIR/deferred_geometry/` and `DIR/deferred_shade/`); a folder
+    /// that `DIR` lacks keeps the built-in files.
     #[arg(long, value_name = "DIR")]
     pub shader_dir: Option<PathBuf>,
     /// Output PNG file (a folder with --frames).
@@ -178,6 +179,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let mut renderer = MoleculeRenderer::new(gl, headless.clip_control()).map_err(anyhow::Error::msg)?;
     let result = (|| -> anyhow::Result<()> {
         if let Some(dir) = &args.shader_dir {
+            crate::render::shaders::check_shader_dir(dir).map_err(anyhow::Error::msg)?;
             renderer.reload_shaders(gl, Some(dir)).map_err(anyhow::Error::msg)?;
         }
         renderer.set_colors(&element_colors(topology));

@@ -28,7 +28,8 @@ pub struct ViewArgs {
     #[arg(long, default_value = "best", value_parser = parse_version)]
     pub shader: ShaderVersion,
     /// Load shaders from `DIR/<version>/` and reload them when they change (`best` also reads its fast
-    /// path's passes from `DIR/deferred_geometry/` and `DIR/deferred_shade/`).
+    /// path's passes from `DIR/deferred_geometry/` and `DIR/deferred_shade/`); a folder that `DIR`
+    /// lacks keeps the built-in files.
     #[arg(long, value_name = "DIR")]
     pub shader_dir: Option<PathBuf>,
     /// Start playing.
@@ -159,6 +160,9 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
             system.trajectory.frame_count(),
             system.trajectory.path().display()
         );
+    }
+    if let Some(dir) = &args.shader_dir {
+        crate::render::shaders::check_shader_dir(dir).map_err(anyhow::Error::msg)?;
     }
     let options = args.options(files);
     let screenshot = options.screenshot.clone();

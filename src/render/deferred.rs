@@ -61,7 +61,7 @@ use rayon::prelude::*;
 use super::Radii;
 use super::best::{ClipControl, REVERSED_Z_NEAR};
 use super::gl_util::read_pixels_into;
-use super::shaders::{GlslHeader, ShaderSource, build_program, load_folder};
+use super::shaders::{GlslHeader, ShaderSource, build_program, folder_or_embedded};
 use super::spheres::{DEFAULT_RADIUS, DrawParams};
 use crate::camera::Projection;
 use crate::culling::{DepthTiles, ViewVolume};
@@ -1685,10 +1685,8 @@ pub const PASS_FOLDERS: [&str; 2] = ["deferred_geometry", "deferred_shade"];
 /// none (the ones made are deleted).
 fn build_passes(gl: &glow::Context, dir: Option<&Path>) -> Result<[glow::Program; 4], String> {
     let header = GlslHeader::for_context(gl);
-    let (geometry, shade) = match dir {
-        Some(d) => (load_folder(d, PASS_FOLDERS[0])?, load_folder(d, PASS_FOLDERS[1])?),
-        None => (geometry_source(), shade_source()),
-    };
+    let geometry = folder_or_embedded(dir, PASS_FOLDERS[0], geometry_source)?;
+    let shade = folder_or_embedded(dir, PASS_FOLDERS[1], shade_source)?;
     let mut programs = Vec::new();
     for (source, defines) in [
         (&geometry, "#define POINTS 1\n"),

@@ -129,12 +129,46 @@ impl ShaderVersion {
         load_folder(dir, self.name())
     }
 
-    /// [`ShaderVersion::load_from_dir`] when `dir` is given, else [`ShaderVersion::embedded`].
+    /// [`ShaderVersion::load_from_dir`] when `dir` is given and holds this version's folder, else
+    /// [`ShaderVersion::embedded`] ([`folder_or_embedded`]).
     pub fn source(self, dir: Option<&Path>) -> Result<ShaderSource, String> {
-        match dir {
-            Some(d) => self.load_from_dir(d),
-            None => Ok(self.embedded()),
-        }
+        folder_or_embedded(dir, self.name(), || self.embedded())
+    }
+}
+
+/// The two files of `dir/<name>/` when `dir` holds that folder, else `embedded()`: a `--shader-dir`
+/// need hold only the folders being edited (see [`check_shader_dir`] for one that holds none). An
+/// error when `dir` is not a folder at all.
+pub fn folder_or_embedded(
+    dir: Option<&Path>,
+    name: &str,
+    embedded: impl FnOnce() -> ShaderSource,
+) -> Result<ShaderSource, String> {
+    match dir {
+        Some(d) if !d.is_dir() => Err(format!("the shader folder {} is not a folder", d.display())),
+        Some(d) if d.join(name).exists() => load_folder(d, name),
+        _ => Ok(embedded()),
+    }
+}
+
+/// Every shader folder a `--shader-dir` may hold: one per version, and the fast path's two passes.
+pub fn shader_folders() -> Vec<&'static str> {
+    let mut names: Vec<&str> = ShaderVersion::all().iter().map(|v| v.name()).collect();
+    names.extend(super::deferred::PASS_FOLDERS);
+    names
+}
+
+/// An error unless `dir` is a folder that holds at least one of [`shader_folders`] (a mistyped
+/// `--shader-dir` would otherwise load nothing from it, silently).
+pub fn check_shader_dir(dir: &Path) -> Result<(), String> {
+    if !dir.is_dir() {
+        return Err(format!("--shader-dir {}: not a folder", dir.display()));
+    }
+    let names = shader_folders();
+    if names.iter().any(|n| dir.join(n).exists()) {
+        Ok(())
+    } else {
+        Err(format!("--shader-dir {} holds none of the shader folders {}", dir.display(), names.join(", ")))
     }
 }
 

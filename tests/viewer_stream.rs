@@ -120,17 +120,51 @@ fn wanted_frame_comes_first_then_a_bounded_read_ahead() {
     r.wait_until(|s| s.stats().held == 4);
     let mut f = Frame::default();
     for i in 10..14 {
-        assert!(r.stream.copy_frame(i, &mut f).is_some(), "frame {i} read ahead");
+        assert!(r.stream.take_frame(i, &mut f).is_some(), "frame {i} read ahead");
         assert_eq!(f.positions, vec![[i as f32, 0.0, 0.0]; 3]);
         assert_eq!(f.time, Some(i as f64 * 2.0));
     }
-    assert!(r.stream.copy_frame(14, &mut f).is_none(), "the ring holds 4 frames, no more");
+    assert!(r.stream.take_frame(14, &mut f).is_none(), "the ring holds 4 frames, no more");
     assert_idle(&r);
     let log = r.log.lock().unwrap().clone();
     // frame 0 may have been decoded before the request arrived; after it, only 10..14
     let after: Vec<usize> = log.iter().copied().skip_while(|&i| i != 10).collect();
     assert_eq!(after, vec![10, 11, 12, 13]);
     assert!(log.len() <= 8, "bounded work: {log:?}");
+}
+
+/// The window takes the frame it shows out of the ring (no copy): the reader does not decode it again
+/// while it is still wanted, and does once it is wanted again after another.
+#[test]
+fn a_taken_frame_is_read_again_only_when_wanted_again() {
+    let r = rig(20, 20, 3, true);
+    r.stream.request(5, 1, false);
+    r.wait_until(|s| s.stats().held == 3);
+    let mut f = Frame::default();
+    assert!(r.stream.take_frame(5, &mut f).is_some());
+    assert_eq!(f.positions, vec![[5.0, 0.0, 0.0]; 3]);
+    assert!(!r.stream.has_frame(5) && r.stream.take_frame(5, &mut f).is_none(), "taken once");
+    assert_idle(&r);
+    // on to frame 6 (read ahead), then back to 5, which is read again
+    r.stream.request(6, 1, false);
+    assert!(r.stream.take_frame(6, &mut f).is_some());
+    r.stream.request(5, 1, false);
+    r.wait_until(|s| s.has_frame(5));
+    assert!(r.stream.take_frame(5, &mut f).is_some());
+    assert_eq!(f.positions, vec![[5.0, 0.0, 0.0]; 3]);
+    assert_eq!(r.log.lock().unwrap().iter().filter(|&&i| i == 5).count(), 2, "{:?}", r.log.lock().unwrap());
+
+    // a loop of fewer frames than the ring holds keeps every frame in the read-ahead window: a taken
+    // one must still be read again when the loop comes back to it
+    let r = rig(3, 3, 4, true);
+    r.stream.request(0, 1, true);
+    r.wait_until(|s| s.stats().held == 3);
+    for i in [0, 1, 2, 0, 1] {
+        r.stream.request(i, 1, true);
+        r.wait_until(|s| s.has_frame(i));
+        assert!(r.stream.take_frame(i, &mut f).is_some(), "frame {i}");
+        assert_eq!(f.positions, vec![[i as f32, 0.0, 0.0]; 3]);
+    }
 }
 
 #[test]

@@ -23,6 +23,9 @@ struct Slot {
     index: usize,
     frame: Frame,
     decode: Duration,
+    /// [`FrameStream::take_frame`] moved the frame out (`frame` holds the taker's old storage): the
+    /// slot keeps the reader from decoding the frame again while it is still the one wanted.
+    taken: bool,
 }
 
 struct State {
@@ -94,7 +97,7 @@ impl Shared {
     }
 }
 
-/// What [`FrameStream::copy_frame`] hands back besides the positions.
+/// What [`FrameStream::take_frame`] hands back besides the frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Delivered {
     /// How long the reader took to decode this frame.
@@ -163,13 +166,15 @@ impl FrameStream {
         if s.wanted != index {
             s.failed.clear();
         }
+        let moved = s.wanted != index;
         s.wanted = index;
         s.step = step;
         s.wrap = wrap;
         let keep = s.window();
         let mut i = 0;
         while i < s.ring.len() {
-            if keep.contains(&s.ring[i].index) {
+            // a taken frame is gone: it waits in the ring only while it is the one wanted
+            if keep.contains(&s.ring[i].index) && !(moved && s.ring[i].taken) {
                 i += 1;
             } else {
                 let slot = s.ring.swap_remove(i);
@@ -180,21 +185,21 @@ impl FrameStream {
         self.shared.wake.notify_all();
     }
 
-    /// Copy frame `index` into `out` if the ring holds it; `None` while it is still being read.
-    pub fn copy_frame(&self, index: usize, out: &mut Frame) -> Option<Delivered> {
-        let s = self.shared.lock();
-        let slot = s.ring.iter().find(|s| s.index == index)?;
-        out.positions.clear();
-        out.positions.extend_from_slice(&slot.frame.positions);
-        out.cell = slot.frame.cell;
-        out.time = slot.frame.time;
-        out.step = slot.frame.step;
+    /// Move frame `index` into `out` if the ring holds it: the two frames' storage is swapped, so
+    /// nothing is copied (a million atoms are 12 MB) and the reader decodes later frames into what
+    /// `out` held. `None` while the frame is still being read, and once it was taken; it is read
+    /// again if it is wanted again after another.
+    pub fn take_frame(&self, index: usize, out: &mut Frame) -> Option<Delivered> {
+        let mut s = self.shared.lock();
+        let slot = s.ring.iter_mut().find(|s| s.index == index && !s.taken)?;
+        std::mem::swap(out, &mut slot.frame);
+        slot.taken = true;
         Some(Delivered { decode: slot.decode })
     }
 
-    /// Whether the ring holds frame `index` now.
+    /// Whether the ring holds frame `index` now (and it was not taken).
     pub fn has_frame(&self, index: usize) -> bool {
-        self.shared.lock().ring.iter().any(|s| s.index == index)
+        self.shared.lock().ring.iter().any(|s| s.index == index && !s.taken)
     }
 
     /// Whether reading frame `index` failed since it was last requested (see
@@ -272,7 +277,7 @@ fn run_reader(mut reader: Box<dyn TrajectoryReader>, shared: &Shared, notify: &N
         match result {
             Ok(()) => {
                 if s.window().contains(&index) {
-                    s.ring.push(Slot { index, frame, decode });
+                    s.ring.push(Slot { index, frame, decode, taken: false });
                 } else {
                     s.spare.push(frame);
                 }

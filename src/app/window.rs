@@ -512,10 +512,10 @@ impl Viewer {
         let Some(g) = &mut self.gfx else { return };
         let wanted = self.state.playback.current();
         if self.shown != Some(wanted)
-            && let Some(d) = self.stream.copy_frame(wanted, &mut self.frame)
+            && let Some(d) = self.stream.take_frame(wanted, &mut self.frame)
         {
-            // the renderer takes the frame's positions, and `self.frame` keeps its old ones to
-            // read the next frame into
+            // the frame moves from the stream to the renderer without a copy; its old positions
+            // go back to the stream with the next take, to decode into
             g.renderer.swap_positions(&mut self.frame.positions);
             self.shown = Some(wanted);
             self.shown_count += 1;

@@ -101,11 +101,33 @@ fn rewrite(dir: &std::path::Path, folder: &str, file: &str, from: &str, to: &str
     std::fs::write(&path, text.replace(from, to)).unwrap();
 }
 
+/// A `best` renderer of one red sphere at the origin, and the 64×48 fitted view of it.
+fn red_sphere(h: &Headless) -> (atomcast::render::best::BestRenderer, atomcast::render::DrawParams) {
+    use atomcast::render::best::{BestRenderer, Variant};
+    let gl = h.gl();
+    let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
+    r.set_colors(gl, &[[1.0, 0.0, 0.0]]);
+    r.set_positions(gl, &[[0.0, 0.0, 0.0]]);
+    let cam = atomcast::camera::Camera::fit(glam::DVec3::splat(-1.0), glam::DVec3::splat(1.0), 1.2, 64.0 / 48.0);
+    (r, atomcast::render::DrawParams::new(cam, 64, 48, ShaderVersion::Best))
+}
+
+/// Draw into the headless framebuffer; the colour of its centre pixel.
+fn centre_colour(
+    h: &Headless,
+    r: &mut atomcast::render::best::BestRenderer,
+    params: &atomcast::render::DrawParams,
+) -> [u8; 3] {
+    h.bind();
+    r.draw(h.gl(), params).unwrap();
+    let px = h.read_rgba();
+    let i = (24 * 64 + 32) * 4;
+    [px[i], px[i + 1], px[i + 2]]
+}
+
 #[test]
 fn best_reloads_its_fast_path_and_forward_shaders_from_a_folder() {
-    use atomcast::camera::Camera;
-    use atomcast::render::best::{BestRenderer, Variant};
-    use atomcast::render::{DrawParams, ShaderVersion};
+    use atomcast::render::best::BestRenderer;
     let h = headless();
     let gl = h.gl();
     let dir = copy_of_shaders("best-shaders");
@@ -115,20 +137,9 @@ fn best_reloads_its_fast_path_and_forward_shaders_from_a_folder() {
     let forward = "FragColor = vec4(light(FlatColor, S, normal), 1.0);";
     rewrite(&dir, "best", FRAGMENT_FILE, forward, "FragColor = vec4(0.0, 0.0, 1.0, 1.0);");
 
-    let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
+    let (mut r, params) = red_sphere(&h);
     assert!(r.fast_path(), "the fast path is on by default here");
-    r.set_colors(gl, &[[1.0, 0.0, 0.0]]);
-    r.set_positions(gl, &[[0.0, 0.0, 0.0]]);
-    let cam = Camera::fit(glam::DVec3::splat(-1.0), glam::DVec3::splat(1.0), 1.2, 64.0 / 48.0);
-    let params = DrawParams::new(cam, 64, 48, ShaderVersion::Best);
-    // draw into the headless framebuffer; the colour of its centre pixel
-    let centre = |r: &mut BestRenderer| {
-        h.bind();
-        r.draw(gl, &params).unwrap();
-        let px = h.read_rgba();
-        let i = (24 * 64 + 32) * 4;
-        [px[i], px[i + 1], px[i + 2]]
-    };
+    let centre = |r: &mut BestRenderer| centre_colour(&h, r, &params);
     let lit = centre(&mut r);
     assert!(lit[0] > 50 && lit[1] < 50, "the built-in shaders light the red sphere: {lit:?}");
 
@@ -161,10 +172,9 @@ fn best_reloads_its_fast_path_and_forward_shaders_from_a_folder() {
 /// that holds none of them is an error, not a silent fall back to the built-in shaders.
 #[test]
 fn a_shader_folder_with_only_some_folders_keeps_the_built_in_rest() {
-    use atomcast::camera::Camera;
-    use atomcast::render::best::{BestRenderer, Variant};
+    use atomcast::render::MoleculeRenderer;
+    use atomcast::render::best::BestRenderer;
     use atomcast::render::shaders::check_shader_dir;
-    use atomcast::render::{DrawParams, MoleculeRenderer};
     let h = headless();
     let gl = h.gl();
     let dir = copy_of_shaders("some-shaders");
@@ -176,18 +186,8 @@ fn a_shader_folder_with_only_some_folders_keeps_the_built_in_rest() {
     rewrite(&dir, "deferred_shade", FRAGMENT_FILE, shade, "FragColor = vec4(0.0, 1.0, 0.0, 1.0);");
     check_shader_dir(&dir).unwrap();
 
-    let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
-    r.set_colors(gl, &[[1.0, 0.0, 0.0]]);
-    r.set_positions(gl, &[[0.0, 0.0, 0.0]]);
-    let cam = Camera::fit(glam::DVec3::splat(-1.0), glam::DVec3::splat(1.0), 1.2, 64.0 / 48.0);
-    let params = DrawParams::new(cam, 64, 48, ShaderVersion::Best);
-    let centre = |r: &mut BestRenderer| {
-        h.bind();
-        r.draw(gl, &params).unwrap();
-        let px = h.read_rgba();
-        let i = (24 * 64 + 32) * 4;
-        [px[i], px[i + 1], px[i + 2]]
-    };
+    let (mut r, params) = red_sphere(&h);
+    let centre = |r: &mut BestRenderer| centre_colour(&h, r, &params);
     let lit = centre(&mut r);
     r.reload_shaders(gl, Some(&dir)).unwrap();
     assert_eq!(centre(&mut r), [0, 255, 0], "the folder's shading pass draws");

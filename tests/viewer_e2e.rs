@@ -133,8 +133,9 @@ fn playing_and_seeking_still_show_atoms() {
 /// A trajectory whose frames take longer to read than the playback period still plays: playback
 /// waits for the frame it wants instead of running ahead of the reader. 200,000 random atoms, 24
 /// frames (more than the stream's ring holds), played at 1000 fps: a frame takes ≈ 10 ms to decode
-/// here, ten periods. Before the fix the wanted frame was always ahead of the one being decoded,
-/// and 0–1 of the frames read reached the screen in 60 redraws; now 17.
+/// here, ten periods. While playing, a scripted screenshot redraws when a frame is due or arrives,
+/// so about every second redraw shows a new frame (28–30 of 60 here, however slow the decode).
+/// Before the fix the wanted frame was always ahead of the one being decoded: 1–2 of 60.
 #[test]
 fn playing_faster_than_frames_decode_still_shows_them() {
     let dir = out_path("slow");
@@ -161,7 +162,7 @@ fn playing_faster_than_frames_decode_still_shows_them() {
         .and_then(|(_, rest)| rest.split_whitespace().next())
         .and_then(|n| n.parse().ok())
         .unwrap_or_else(|| panic!("no count of frames shown in {stdout:?}"));
-    assert!(shown >= 5, "only {shown} trajectory frames reached the screen in 60 redraws: {stdout}");
+    assert!(shown >= 15, "only {shown} trajectory frames reached the screen in 60 redraws: {stdout}");
 }
 
 /// `bench playback` times trajectory frames, not redraws: its playing phase shows every frame it

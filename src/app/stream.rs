@@ -163,10 +163,10 @@ impl FrameStream {
         if s.wanted == index && s.step == step && s.wrap == wrap {
             return;
         }
-        if s.wanted != index {
+        let moved = s.wanted != index;
+        if moved {
             s.failed.clear();
         }
-        let moved = s.wanted != index;
         s.wanted = index;
         s.step = step;
         s.wrap = wrap;

@@ -362,9 +362,10 @@ impl Viewer {
 
     /// Whether redraws should follow each other without waiting (scripted runs).
     fn continuous(&self) -> bool {
-        // the benchmark's playing phase redraws when a frame arrives, as playback does
-        self.options.screenshot.is_some()
-            || self.bench.is_some_and(|b| matches!(b.phase, BenchPhase::Warmup(_) | BenchPhase::Static(_)))
+        // while playing, a scripted screenshot and the benchmark's playing phase redraw when a frame
+        // is due or arrives, as playback does: redraws in between would only take the reader's time
+        let still_screenshot = self.options.screenshot.is_some() && !self.state.playback.is_playing();
+        still_screenshot || self.bench.is_some_and(|b| matches!(b.phase, BenchPhase::Warmup(_) | BenchPhase::Static(_)))
     }
 
     /// The positions of the frame shown (the renderer holds them once the window has one).
@@ -962,8 +963,8 @@ pub fn process_cpu_seconds() -> f64 {
 
 /// Modification times of every version's shader files under `dir`.
 fn shader_stamp(dir: &Path) -> Vec<Option<SystemTime>> {
-    let folders = ShaderVersion::all().iter().map(|v| v.name()).chain(crate::render::deferred::PASS_FOLDERS);
-    folders
+    crate::render::shaders::shader_folders()
+        .into_iter()
         .flat_map(|name| ["VertexShader.vert", "FragmentShader.frag"].map(|f| dir.join(name).join(f)))
         .map(|p| std::fs::metadata(p).and_then(|m| m.modified()).ok())
         .collect()

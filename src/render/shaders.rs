@@ -145,7 +145,7 @@ pub fn folder_or_embedded(
     embedded: impl FnOnce() -> ShaderSource,
 ) -> Result<ShaderSource, String> {
     match dir {
-        Some(d) if !d.is_dir() => Err(format!("the shader folder {} is not a folder", d.display())),
+        Some(d) if !d.is_dir() => Err(format!("shader folder {}: not a folder", d.display())),
         Some(d) if d.join(name).exists() => load_folder(d, name),
         _ => Ok(embedded()),
     }

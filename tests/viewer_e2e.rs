@@ -135,7 +135,7 @@ fn playing_and_seeking_still_show_atoms() {
 /// frames (more than the stream's ring holds), played at 1000 fps: a frame takes ≈ 10 ms to decode
 /// here, ten periods. While playing, a scripted screenshot redraws when a frame is due or arrives,
 /// so about every second redraw shows a new frame (28–30 of 60 here, however slow the decode).
-/// Before the fix the wanted frame was always ahead of the one being decoded: 1–2 of 60.
+/// Before the fix the wanted frame was always ahead of the one being decoded: 0–2 of 60.
 #[test]
 fn playing_faster_than_frames_decode_still_shows_them() {
     let dir = out_path("slow");

@@ -382,6 +382,12 @@ impl Viewer {
         self.shown == Some(wanted) || self.stream.has_failed(wanted)
     }
 
+    /// When playback wants the next redraw: its next frame's due time, once the frame it wants now
+    /// is on screen (until then the reader wakes the loop when that frame arrives).
+    fn next_playback_wake(&self) -> Option<Instant> {
+        self.state.playback.next_due().filter(|_| self.wanted_on_screen())
+    }
+
     /// The frame the reader should deliver, and the direction to read ahead.
     fn request_wanted(&self) {
         let p = &self.state.playback;
@@ -713,8 +719,7 @@ impl Viewer {
                 wake = Some(wake.map_or(t, |w| w.min(t)));
             }
         };
-        let on_screen = self.wanted_on_screen();
-        consider(self.state.playback.next_due().filter(|_| on_screen));
+        consider(self.next_playback_wake());
         consider(self.egui_repaint_at);
         consider(self.next_shader_poll);
         consider(self.next_refresh);
@@ -843,8 +848,7 @@ impl ApplicationHandler<UserEvent> for Viewer {
         if let winit::event::StartCause::ResumeTimeReached { .. } = cause {
             let now = Instant::now();
             let due = |t: Option<Instant>| t.is_some_and(|t| t <= now);
-            let playback_due = due(self.state.playback.next_due()) && self.wanted_on_screen();
-            if playback_due || due(self.egui_repaint_at) {
+            if due(self.next_playback_wake()) || due(self.egui_repaint_at) {
                 self.egui_repaint_at = None;
                 self.request_redraw();
             }

@@ -332,7 +332,7 @@ impl RoundAtoms {
     /// Test the points again, each over its rectangle (`test`: the part of it where the point can
     /// still show, or `None`), and keep those that can, over that part. The bounding box is kept
     /// (a little larger than needed, never smaller).
-    fn retest_points(&mut self, test: impl Fn(&DrawnAtom, u32, [u32; 4]) -> Option<[u32; 4]> + Sync) -> usize {
+    fn retest_points(&mut self, test: impl Fn(&DrawnAtom, u32, [u32; 4]) -> Option<[u32; 4]> + Sync) {
         let rects: Vec<Option<[u32; 4]>> =
             (self.points.par_iter(), self.point_slots.par_iter(), self.point_rects.par_iter())
                 .into_par_iter()
@@ -363,7 +363,6 @@ impl RoundAtoms {
         self.point_rects.truncate(kept);
         self.point_whole.truncate(kept);
         self.atoms_culled += dropped;
-        dropped
     }
 
     fn append(&mut self, other: RoundAtoms) {

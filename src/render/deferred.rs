@@ -18,7 +18,8 @@
 //!   4×4-pixel tile), then per atom (its rectangle against the tiles, then, for an atom of at most
 //!   [`EXACT_MAX_PIXELS`] left, each pixel's ray against the depth there:
 //!   [`DepthTiles::front_pixels`]). An atom that no pixel could show is left out, and one that some
-//!   could is drawn over the bounding box of those pixels only. Every test is conservative, so the
+//!   could is drawn over the bounding box of those pixels only, and once: the depth drawn by then
+//!   hides the rest, and depth only grows nearer within a frame. Every test is conservative, so the
 //!   image is the one drawing everything gives, pixel for pixel (but where two atoms tie exactly in
 //!   depth: the first drawn wins there, and culling changes the order); the seed only decides how
 //!   much the tests can drop. Without a seed (first frame) the nearest chunks are drawn first, in a
@@ -285,8 +286,6 @@ struct RoundAtoms {
     /// Per point: the pixel rectangle `x0, x1, y0, y1` its square must cover: every pixel whose
     /// centre sees the atom, or only those the depth drawn so far does not hide.
     point_rects: Vec<[u16; 4]>,
-    /// Per point: whether its rectangle holds the whole atom.
-    point_whole: Vec<bool>,
     quads: Vec<DrawnAtom>,
     /// Per quad: its slot.
     quad_slots: Vec<u32>,
@@ -300,12 +299,11 @@ struct RoundAtoms {
 }
 
 impl RoundAtoms {
-    fn push_point(&mut self, slot: usize, atom: DrawnAtom, rect: [u32; 4], whole: bool) {
+    fn push_point(&mut self, slot: usize, atom: DrawnAtom, rect: [u32; 4]) {
         self.points.push(atom);
         self.point_slots.push(slot as u32);
         let narrow = |v: u32| v.min(u32::from(u16::MAX)) as u16;
         self.point_rects.push(rect.map(narrow));
-        self.point_whole.push(whole);
         self.cover(rect);
     }
 
@@ -324,7 +322,6 @@ impl RoundAtoms {
         self.points.reserve(points);
         self.point_slots.reserve(points);
         self.point_rects.reserve(points);
-        self.point_whole.reserve(points);
         self.quads.reserve(quads);
         self.quad_slots.reserve(quads);
     }
@@ -341,19 +338,14 @@ impl RoundAtoms {
         let mut kept = 0;
         for (i, rect) in rects.into_iter().enumerate() {
             let Some(rect) = rect else { continue };
-            let (Some(&atom), Some(&slot), Some(&old), Some(&whole)) =
-                (self.points.get(i), self.point_slots.get(i), self.point_rects.get(i), self.point_whole.get(i))
-            else {
+            let (Some(&atom), Some(&slot)) = (self.points.get(i), self.point_slots.get(i)) else {
                 continue;
             };
             let narrow = rect.map(|v| v.min(u32::from(u16::MAX)) as u16);
-            if let (Some(p), Some(s), Some(r), Some(w)) = (
-                self.points.get_mut(kept),
-                self.point_slots.get_mut(kept),
-                self.point_rects.get_mut(kept),
-                self.point_whole.get_mut(kept),
-            ) {
-                (*p, *s, *r, *w) = (atom, slot, narrow, whole && narrow == old);
+            if let (Some(p), Some(s), Some(r)) =
+                (self.points.get_mut(kept), self.point_slots.get_mut(kept), self.point_rects.get_mut(kept))
+            {
+                (*p, *s, *r) = (atom, slot, narrow);
             }
             kept += 1;
         }
@@ -361,7 +353,6 @@ impl RoundAtoms {
         self.points.truncate(kept);
         self.point_slots.truncate(kept);
         self.point_rects.truncate(kept);
-        self.point_whole.truncate(kept);
         self.atoms_culled += dropped;
     }
 
@@ -369,7 +360,6 @@ impl RoundAtoms {
         self.points.extend(other.points);
         self.point_slots.extend(other.point_slots);
         self.point_rects.extend(other.point_rects);
-        self.point_whole.extend(other.point_whole);
         self.quads.extend(other.quads);
         self.quad_slots.extend(other.quad_slots);
         if let Some(b) = other.bbox {
@@ -429,10 +419,9 @@ pub struct DeferredRenderer {
     /// The chunks were rebuilt since the seed was taken: the atoms moved far, so the seed says little
     /// and the next draw starts from the atoms near the last frame's depth instead.
     seed_stale: bool,
-    /// Per slot: the pixel rectangle it has been drawn over this frame (valid where `marks` holds
-    /// this frame's mark); the depth hides it everywhere else it could have shown.
-    drawn_rects: Vec<[u32; 4]>,
-    /// Per slot: the mark of the last frame that drew it (or saw it, for the seed).
+    /// Per slot: the mark of the last frame that drew it. An atom is drawn at most once a frame:
+    /// where a round draws it over part of its pixels, the depth drawn by then hides the rest,
+    /// and depth only grows nearer within a frame, so no later round could find more of it to show.
     marks: Vec<u32>,
     mark: u32,
     /// Bounding box of the pixels this frame's atoms can cover: the shading pass runs only there.
@@ -531,7 +520,6 @@ impl DeferredRenderer {
                 drawn_capacity: 0,
                 seed: Vec::new(),
                 seed_stale: false,
-                drawn_rects: Vec::new(),
                 marks: Vec::new(),
                 mark: 0,
                 covered: None,
@@ -648,7 +636,6 @@ impl DeferredRenderer {
         // no slot holds a mark newer than the last frame's, so the next frame's fresh mark makes
         // every entry stale: nothing to clear
         self.marks.resize(n, 0);
-        self.drawn_rects.resize(n, WHOLE);
         self.seed_stale = !self.seed.is_empty();
         self.seed.clear();
     }
@@ -811,9 +798,8 @@ impl DeferredRenderer {
             self.upload_tables(gl);
         }
         let n = self.chunks.len();
-        if self.marks.len() != n || self.drawn_rects.len() != n {
+        if self.marks.len() != n {
             self.marks = vec![0; n];
-            self.drawn_rects = vec![WHOLE; n];
             self.seed.clear();
         }
         Ok(frame)
@@ -932,9 +918,7 @@ impl DeferredRenderer {
                     _ => 0.0,
                 };
                 for (slot, index, centre) in self.atoms_of(chunk, self.offsets_of(cand.chunk, &mut scratch), frame) {
-                    let drawn_over =
-                        (self.marks.get(slot) == Some(&mark)).then(|| self.drawn_rects.get(slot)).flatten();
-                    if drawn_over == Some(&WHOLE) {
+                    if self.marks.get(slot) == Some(&mark) {
                         continue;
                     }
                     let r = self.radius_of(slot);
@@ -972,12 +956,9 @@ impl DeferredRenderer {
                                 out.atoms_culled += 1;
                                 continue;
                             }
-                            Some(u) if drawn_over.is_some_and(|d| contains(d, &u)) => continue,
                             Some(u) if u != f.rect => clip = Some(u),
                             Some(_) => {}
                         }
-                    } else if drawn_over.is_some() {
-                        continue;
                     }
                     let atom = DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], atom: index };
                     // a point or a quad as drawing everything would make it (a point's ray is
@@ -985,8 +966,8 @@ impl DeferredRenderer {
                     // last bit), a point only over what can still show
                     out.unrecorded += usize::from(!recorded);
                     match (footprint, clip) {
-                        (Some(f), Some(u)) if f.point => out.push_point(slot, atom, u, false),
-                        (Some(f), _) if f.point => out.push_point(slot, atom, f.rect, true),
+                        (Some(f), Some(u)) if f.point => out.push_point(slot, atom, u),
+                        (Some(f), _) if f.point => out.push_point(slot, atom, f.rect),
                         _ => out.push_quad(slot, atom, footprint.map(|f| f.rect)),
                     }
                 }
@@ -1039,7 +1020,7 @@ impl DeferredRenderer {
                 let drawn = DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], atom };
                 match classifier.footprint(centre, r) {
                     Some(f) if area(f.rect) == 0 => {}
-                    Some(f) if f.point => out.push_point(k, drawn, f.rect, true),
+                    Some(f) if f.point => out.push_point(k, drawn, f.rect),
                     f => out.push_quad(k, drawn, f.map(|f| f.rect)),
                 }
             }
@@ -1084,7 +1065,7 @@ impl DeferredRenderer {
                     }
                     let atom = DrawnAtom { centre: [centre.x as f32, centre.y as f32, centre.z as f32], atom: index };
                     if f.point {
-                        out.push_point(slot, atom, f.rect, true);
+                        out.push_point(slot, atom, f.rect);
                     } else {
                         out.push_quad(slot, atom, Some(f.rect));
                     }
@@ -1274,13 +1255,9 @@ impl DeferredRenderer {
         report.atoms_culled += round.atoms_culled;
         report.chunks_hidden += round.chunks_hidden;
         report.atoms_as_points += round.points.len();
-        let quads = round.quad_slots.iter().map(|&s| (s, WHOLE));
-        let points = round.point_slots.iter().zip(&round.point_rects).zip(&round.point_whole);
-        let points = points.map(|((&s, r), &whole)| (s, if whole { WHOLE } else { r.map(u32::from) }));
-        for (slot, rect) in points.chain(quads) {
-            if let (Some(m), Some(d)) = (self.marks.get_mut(slot as usize), self.drawn_rects.get_mut(slot as usize)) {
+        for &slot in round.point_slots.iter().chain(&round.quad_slots) {
+            if let Some(m) = self.marks.get_mut(slot as usize) {
                 *m = self.mark;
-                *d = rect;
             }
         }
         let base = drawn.len();
@@ -1395,9 +1372,8 @@ impl DeferredRenderer {
             .enumerate()
             .filter(|(i, _)| shown.get(i / 64).is_some_and(|word| word & (1 << (i % 64)) != 0));
         self.seed.extend(shown_slots.map(|(_, &slot)| slot));
-        // an atom drawn twice (first over part of its pixels) shows once in the seed
+        // each slot is drawn at most once a frame (`marks`): sorting is all the seed needs
         self.seed.par_sort_unstable();
-        self.seed.dedup();
         self.ids_readback = ids;
     }
 
@@ -1557,11 +1533,6 @@ fn union(a: [u32; 4], b: [u32; 4]) -> [u32; 4] {
 fn area(rect: [u32; 4]) -> u64 {
     let [x0, x1, y0, y1] = rect;
     u64::from(x1.saturating_sub(x0)) * u64::from(y1.saturating_sub(y0))
-}
-
-/// Whether pixel rectangle `outer` holds `inner`.
-fn contains(outer: &[u32; 4], inner: &[u32; 4]) -> bool {
-    outer[0] <= inner[0] && inner[1] <= outer[1] && outer[2] <= inner[2] && inner[3] <= outer[3]
 }
 
 /// An atom's centre in eye space, in f64: its chunk's origin in eye space plus its rotated f32 offset.
@@ -1816,7 +1787,7 @@ mod tests {
             let mut r = RoundAtoms::default();
             for i in from..from + n {
                 let atom = DrawnAtom { centre: [i as f32, 0.0, -1.0], atom: i };
-                r.push_point(i as usize, atom, [i, i + 2, 5, 7], i % 2 == 0);
+                r.push_point(i as usize, atom, [i, i + 2, 5, 7]);
             }
             for &q in quads {
                 r.push_quad(q as usize, DrawnAtom { centre: [0.0; 3], atom: q }, None);
@@ -1831,7 +1802,6 @@ mod tests {
         assert_eq!(points, (0..807).collect::<Vec<_>>());
         assert_eq!(all.point_slots, (0..807).collect::<Vec<_>>());
         assert_eq!(all.point_rects.len(), 807);
-        assert_eq!(all.point_whole.iter().filter(|&&w| w).count(), 404);
         assert_eq!(all.quad_slots, vec![1300, 1301, 1600]);
         assert_eq!(all.quads.len(), 3);
         assert_eq!((all.atoms_culled, all.chunks_hidden), (807, 4));

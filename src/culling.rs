@@ -440,6 +440,47 @@ impl DepthTiles {
         self.scan::<true>(volume, centre, radius, rect)
     }
 
+    /// For a sphere too large to test pixel by pixel that will be drawn over (at least) `rect`:
+    /// at each pixel of `rect` whose centre's ray meets the sphere taken [`FRONT_MARGIN`] smaller,
+    /// record the farthest depth any point of that sphere has, `near / (d + r)` (`d` the centre's
+    /// depth in front of the eye), rounded down to f32, where that is nearer than the pixel's. The
+    /// GPU's hit there lies in front of the sphere's far side, so it writes at least that depth, and
+    /// what lies behind it is hidden. One comparison per pixel, no root: the cheap bound for an atom
+    /// filling much of the screen, whose exact test would cost more than the atoms behind it.
+    /// Nothing for a sphere not wholly in front of the eye. Safe from several threads at once, as
+    /// [`DepthTiles::draw_front`] is.
+    pub fn draw_behind(&self, volume: &ViewVolume, centre: DVec3, radius: f64, rect: [u32; 4]) {
+        let margin = FRONT_MARGIN.0 * centre.length() + FRONT_MARGIN.1;
+        let shrunk = radius - margin;
+        let cs = centre.length_squared() - shrunk * shrunk;
+        if shrunk <= 0.0 || cs <= 0.0 || centre.z >= 0.0 {
+            return;
+        }
+        let far = volume.near / (-centre.z + shrunk);
+        let mut f = far as f32;
+        if f64::from(f) > far {
+            f = f.next_down();
+        }
+        let bits = f.to_bits();
+        let ((sx, sy), (tx, ty)) = (volume.tan_per_pixel, (volume.tan_x, volume.tan_y));
+        let [x0, x1, y0, y1] = rect;
+        let (x1, y1) = (x1.min(self.width), y1.min(self.height));
+        for y in y0..y1 {
+            let b = (f64::from(y) + 0.5) * sy - ty;
+            let (qb, vb) = (b * centre.y - centre.z, b * b + 1.0);
+            let w = self.width as usize;
+            let row = self.depth.get(y as usize * w + x0 as usize..y as usize * w + x1 as usize).unwrap_or_default();
+            for (x, cell) in (x0..).zip(row) {
+                let a = (f64::from(x) + 0.5) * sx - tx;
+                let q = a * centre.x + qb;
+                // the ray (a, b, −1) meets the shrunk sphere, in front of the eye
+                if q > 0.0 && q * q > (a * a + vb) * cs && bits > cell.load(Relaxed) {
+                    cell.store(bits, Relaxed);
+                }
+            }
+        }
+    }
+
     fn scan<const WRITE: bool>(
         &self,
         volume: &ViewVolume,
@@ -967,5 +1008,51 @@ mod tests {
         // and the storage comes back blank for the next frame
         let blank = tiles.into_blank_image([0, w, 0, h]);
         assert!(blank.iter().all(|p| p.load(Relaxed) == 0));
+    }
+
+    #[test]
+    fn a_large_spheres_far_side_is_never_nearer_than_it_and_hides_what_lies_behind() {
+        let v = volume();
+        let (w, h) = (v.width, v.height);
+        let tiles = DepthTiles::new(&vec![0.0; (w * h) as usize], w, h, 4);
+        // off the axis (its hits lie deeper than its centre at the far edge), filling much of the view
+        let (c, r) = (DVec3::new(-6.0, 3.0, -14.0), 5.0);
+        let rect = v.pixel_centres(v.screen_extent(c, r).unwrap(), 0.01);
+        tiles.draw_behind(&v, c, r, rect);
+        let mut image = Vec::new();
+        tiles.copy_into(&mut image, [0, w, 0, h]);
+        let (mut recorded, mut hit) = (0, 0);
+        for y in 0..h {
+            for x in 0..w {
+                let d = f64::from(image[(y * w + x) as usize]);
+                match ray_depth(&v, x, y, c, r) {
+                    Some(truth) => {
+                        hit += 1;
+                        assert!(d <= truth, "({x}, {y}): recorded {d} nearer than the hit {truth}");
+                        assert!(d == 0.0 || d >= v.near / (-c.z + r) * (1.0 - 1e-6), "({x}, {y}): {d}");
+                    }
+                    None => assert_eq!(d, 0.0, "({x}, {y}): recorded off the sphere"),
+                }
+                recorded += usize::from(d > 0.0);
+            }
+        }
+        assert!(recorded * 100 >= hit * 99 && hit > 3_000, "{recorded} of {hit} pixels the sphere covers");
+        // a sphere behind the far side, within the silhouette, is hidden pixel by pixel; one
+        // between the near and the far side is not
+        let behind = c * ((-c.z + r + 1.0) / -c.z);
+        assert_eq!(
+            tiles.front_pixels(&v, behind, 0.5, v.pixel_centres(v.screen_extent(behind, 0.5).unwrap(), 0.01)),
+            None
+        );
+        let inside = c * ((-c.z + 2.0) / -c.z);
+        assert!(
+            tiles.front_pixels(&v, inside, 0.5, v.pixel_centres(v.screen_extent(inside, 0.5).unwrap(), 0.01)).is_some()
+        );
+        // a sphere around the eye or behind it records nothing
+        tiles.draw_behind(&v, DVec3::new(0.0, 0.0, 3.0), 1.0, [0, w, 0, h]);
+        tiles.draw_behind(&v, DVec3::new(0.0, 0.0, -0.5), 1.0, [0, w, 0, h]);
+        let mut again = Vec::new();
+        tiles.copy_into(&mut again, [0, w, 0, h]);
+        assert_eq!(again, image);
     }
 }

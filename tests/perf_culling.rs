@@ -10,7 +10,7 @@ use atomcast::camera::Camera;
 use atomcast::generate;
 use atomcast::io::{self, Frame};
 use atomcast::render::best::{BestRenderer, Variant};
-use atomcast::render::deferred::{Culling, DeferredRenderer, FAST_CHUNK_ATOMS, FrameReport};
+use atomcast::render::deferred::{Culling, DeferredRenderer, FAST_CHUNK_ATOMS, FrameReport, NEAR_START_CHUNKS};
 use atomcast::render::{DrawParams, Headless, ShaderVersion, element_colors};
 use atomcast::scene::DEFAULT_CHUNK_ATOMS;
 use glam::DVec3;
@@ -252,8 +252,16 @@ fn random_box_fitted_and_inside_views_are_unchanged_by_culling() {
     let mut inside = fitted(&frame.positions);
     inside.target = centre;
     inside.eye = centre + DVec3::new(0.0, 0.0, s * 0.3);
-    let (report, _) = check_scene("100k box inside", &inside, &frame.positions, &colors);
+    let (report, shown) = check_scene("100k box inside", &inside, &frame.positions, &colors);
     assert!(report.chunks_outside > 0, "from inside, the frustum test must drop chunks behind the eye: {report:?}");
+    // the first frame from among the atoms: after its first small round (the nearest chunks, tested
+    // against a blank image), the far sides those large atoms recorded hide what lies behind them
+    // (it drew 5,915 atoms for 6 shown when it started with an eighth of the chunks)
+    assert!(
+        report.atoms_submitted <= NEAR_START_CHUNKS * FAST_CHUNK_ATOMS,
+        "100k box inside: {} atoms submitted for {shown} shown: {report:?}",
+        report.atoms_submitted
+    );
 }
 
 #[test]

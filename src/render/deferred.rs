@@ -92,6 +92,13 @@ pub const EXACT_MAX_PIXELS: u64 = 1024;
 /// it saves (from inside a box, where the nearest chunks' atoms are large).
 pub const BLANK_EXACT_MAX_PIXELS: u64 = 256;
 
+/// A frame that starts cold (no seed) with its nearest chunk's atoms wider than
+/// [`POINT_MAX_PIXELS`] (the eye among the atoms) starts with rounds of this many chunks, each
+/// tested against the depth the rounds before it recorded, large atoms' far sides included
+/// ([`DepthTiles::draw_behind`]), instead of an eighth of the chunks against a blank image. From
+/// inside the 1M box the first round drew 19.7k atoms, of which the screen shows ≈ 70.
+pub const NEAR_START_CHUNKS: usize = 8;
+
 /// From this many chunks on, the chunk list is made on a second thread while the seed is drawn
 /// (≈ 0.2 µs a chunk; a scoped thread here costs 16 µs at best and 87 µs on average).
 const CHUNK_LIST_THREAD: usize = 1024;
@@ -887,12 +894,15 @@ impl DeferredRenderer {
     /// The atoms of `chunks` (eye-space bounding spheres) that could still show, sorted into points
     /// and quads: atoms already drawn this frame are skipped; with `tiles`, chunks and then atoms
     /// hidden behind them are dropped; with the frustum test on, atoms outside the view are dropped.
+    /// Atoms of more than `exact_max` pixels record their far side's depth; with `far_side_enough`
+    /// that counts as their depth being in the CPU image (no read-back is needed for them).
     fn collect(
         &self,
         frame: &FrameSetup,
         chunks: &[Candidate],
         tiles: Option<&DepthTiles>,
         exact_max: u64,
+        far_side_enough: bool,
     ) -> RoundAtoms {
         let volume = &frame.volume;
         let classifier = self.classifier(frame);
@@ -946,6 +956,10 @@ impl DeferredRenderer {
                         // then the atom's depth goes into the image, for the atoms after it)
                         let unhidden = t.unhidden(f.rect, nearest).and_then(|u| {
                             if area(u) > exact_max {
+                                // too large to test pixel by pixel: its far side's depth, for the
+                                // atoms after it (the image still lacks its true depth)
+                                t.draw_behind(volume, centre, r, u);
+                                recorded = far_side_enough;
                                 return Some(u);
                             }
                             recorded = true;
@@ -1171,9 +1185,18 @@ impl DeferredRenderer {
         // otherwise the atoms drawn recorded their own, and the tiles are only made again from it.
         // Either is done once enough new atoms were drawn since the last: an older depth is still
         // conservative, only less sharp. Without a seed (the first frame of a view) the first
-        // round starts from blank tiles.
+        // round starts from blank tiles; from among the atoms, where the nearest are too large to
+        // test pixel by pixel, the rounds start at NEAR_START_CHUNKS chunks and the far sides those
+        // atoms record stand for their depth (the tiles are made again from the image after each).
         let mut next = 0;
         let mut batch = if culling.occlusion { candidates.len().div_ceil(8).max(1) } else { candidates.len() };
+        // a cold start among the atoms: small rounds, each against what the last recorded
+        let near_start = culling.occlusion
+            && report.atoms_seeded == 0
+            && candidates.first().is_some_and(|c| pad * volume.pixels_per_tan.1 > POINT_MAX_PIXELS * 0.5 * c.key);
+        if near_start {
+            batch = batch.min(NEAR_START_CHUNKS);
+        }
         let mut tiles: Option<DepthTiles> = None;
         let mut reads = 0;
         while next < candidates.len() {
@@ -1194,7 +1217,7 @@ impl DeferredRenderer {
                 // nothing drawn yet (the image is background between frames)
                 let image = std::mem::take(&mut self.cpu_depth);
                 tiles = Some(DepthTiles::within(&[], image, g.width, g.height, OCCLUSION_TILE, [0; 4]));
-            } else if unread >= REREAD_ATOMS
+            } else if (unread >= REREAD_ATOMS || (near_start && unread > 0))
                 && let Some(t) = tiles.as_mut()
             {
                 let time = std::time::Instant::now();
@@ -1205,7 +1228,13 @@ impl DeferredRenderer {
             let end = if reads >= OCCLUSION_ROUNDS { candidates.len() } else { (next + batch).min(candidates.len()) };
             let t = std::time::Instant::now();
             let exact_max = if reads == 0 { BLANK_EXACT_MAX_PIXELS } else { EXACT_MAX_PIXELS };
-            let round = self.collect(frame, candidates.get(next..end).unwrap_or_default(), tiles.as_ref(), exact_max);
+            let round = self.collect(
+                frame,
+                candidates.get(next..end).unwrap_or_default(),
+                tiles.as_ref(),
+                exact_max,
+                near_start,
+            );
             let t1 = t.elapsed();
             next = end;
             batch *= 2;

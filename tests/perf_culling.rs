@@ -380,6 +380,52 @@ fn best_renderer_fast_path_draws_the_deferred_image() {
 }
 
 #[test]
+fn a_camera_turning_among_the_atoms_gives_the_unculled_image_and_draws_about_what_shows() {
+    // from inside a box the nearest atoms fill the screen; as the view turns, the part that comes
+    // in is not in the seed, and its atoms are hundreds of pixels wide
+    let b = generate::random_box(100_000, 0.1, 7);
+    let frame = b.frame(0);
+    let colors = element_colors(&b.topology);
+    let h = headless();
+    let gl = h.gl();
+    let (mut culled, mut plain) = culled_and_plain(&h, &colors);
+    for r in [&mut culled, &mut plain] {
+        r.set_positions(gl, &frame.positions);
+    }
+    let s = f64::from(b.side);
+    let mut cam = fitted(&frame.positions);
+    cam.target = DVec3::splat(s * 0.5);
+    cam.eye = cam.target + DVec3::new(0.1, 0.1, 0.25) * s;
+    for k in 0..5 {
+        // about the box's centre, 1° a frame, as `bench render`'s orbiting row turns
+        cam.orbit(1f64.to_radians(), 0.0);
+        let nearest =
+            frame.positions.iter().map(|p| DVec3::from(p.map(f64::from)).distance(cam.eye)).fold(f64::MAX, f64::min);
+        assert!(nearest > 1.5, "frame {k}: the eye is {nearest} Å from an atom: the test wants it outside every one");
+        let params = DrawParams::new(cam, W, H, ShaderVersion::V4);
+        h.bind();
+        culled.draw(gl, &params).unwrap();
+        let a = Image::read(&h);
+        plain.draw(gl, &params).unwrap();
+        let c = Image::read(&h);
+        assert_eq!(differing(&a, &c), (0, 0), "frame {k}: {:?}", culled.report());
+        let shown = a.ids.iter().filter(|&&i| i != 0).collect::<std::collections::HashSet<_>>().len();
+        let report = culled.report();
+        // where the view has just come in the seed says nothing, and the nearest atoms there are
+        // hundreds of pixels wide: small rounds against their far sides drop what lies behind them
+        // (without those rounds in seeded frames, frame 2 drew 96 atoms for 26 shown)
+        assert!(
+            k == 0 || report.atoms_submitted <= 2 * shown,
+            "frame {k}: {} atoms submitted for {shown} shown: {report:?}",
+            report.atoms_submitted
+        );
+    }
+    culled.destroy(gl);
+    plain.destroy(gl);
+    h.destroy();
+}
+
+#[test]
 fn an_orbiting_camera_with_the_seed_gives_the_unculled_image_every_frame() {
     // the seed is the last frame's visible atoms; as the view turns it goes stale, and the per-atom
     // tests must still draw whatever it misses

@@ -92,11 +92,12 @@ pub const EXACT_MAX_PIXELS: u64 = 1024;
 /// it saves (from inside a box, where the nearest chunks' atoms are large).
 pub const BLANK_EXACT_MAX_PIXELS: u64 = 256;
 
-/// A frame that starts cold (no seed) with its nearest chunk's atoms wider than
-/// [`POINT_MAX_PIXELS`] (the eye among the atoms) starts with rounds of this many chunks, each
-/// tested against the depth the rounds before it recorded, large atoms' far sides included
-/// ([`DepthTiles::draw_behind`]), instead of an eighth of the chunks against a blank image. From
-/// inside the 1M box the first round drew 19.7k atoms, of which the screen shows ≈ 70.
+/// A frame whose nearest chunk holds atoms wider than [`POINT_MAX_PIXELS`] (the eye among the
+/// atoms) takes its chunks in rounds from this many on (doubling), each tested against the depth
+/// the rounds before it recorded, large atoms' far sides included ([`DepthTiles::draw_behind`]),
+/// instead of from an eighth of them. From inside the 1M box the first frame's first round drew
+/// 19.7k atoms against a blank image, of which the screen shows ≈ 70, and a turning camera drew
+/// ≈ 3k a frame where the view had just come in (the seed does not cover it).
 pub const NEAR_START_CHUNKS: usize = 8;
 
 /// From this many chunks on, the chunk list is made on a second thread while the seed is drawn
@@ -1185,16 +1186,15 @@ impl DeferredRenderer {
         // otherwise the atoms drawn recorded their own, and the tiles are only made again from it.
         // Either is done once enough new atoms were drawn since the last: an older depth is still
         // conservative, only less sharp. Without a seed (the first frame of a view) the first
-        // round starts from blank tiles; from among the atoms, where the nearest are too large to
+        // round starts from blank tiles. From among the atoms, where the nearest are too large to
         // test pixel by pixel, the rounds start at NEAR_START_CHUNKS chunks and the far sides those
         // atoms record stand for their depth (the tiles are made again from the image after each).
         let mut next = 0;
         let mut batch = if culling.occlusion { candidates.len().div_ceil(8).max(1) } else { candidates.len() };
-        // a cold start among the atoms: small rounds, each against what the last recorded
-        let near_start = culling.occlusion
-            && report.atoms_seeded == 0
+        // the eye among the atoms: small rounds, each against what the last recorded
+        let among_atoms = culling.occlusion
             && candidates.first().is_some_and(|c| pad * volume.pixels_per_tan.1 > POINT_MAX_PIXELS * 0.5 * c.key);
-        if near_start {
+        if among_atoms {
             batch = batch.min(NEAR_START_CHUNKS);
         }
         let mut tiles: Option<DepthTiles> = None;
@@ -1217,7 +1217,7 @@ impl DeferredRenderer {
                 // nothing drawn yet (the image is background between frames)
                 let image = std::mem::take(&mut self.cpu_depth);
                 tiles = Some(DepthTiles::within(&[], image, g.width, g.height, OCCLUSION_TILE, [0; 4]));
-            } else if (unread >= REREAD_ATOMS || (near_start && unread > 0))
+            } else if (unread >= REREAD_ATOMS || (among_atoms && unread > 0))
                 && let Some(t) = tiles.as_mut()
             {
                 let time = std::time::Instant::now();
@@ -1233,7 +1233,7 @@ impl DeferredRenderer {
                 candidates.get(next..end).unwrap_or_default(),
                 tiles.as_ref(),
                 exact_max,
-                near_start,
+                among_atoms,
             );
             let t1 = t.elapsed();
             next = end;

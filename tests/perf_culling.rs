@@ -379,29 +379,32 @@ fn best_renderer_fast_path_draws_the_deferred_image() {
     h.destroy();
 }
 
-#[test]
-fn a_camera_turning_among_the_atoms_gives_the_unculled_image_and_draws_about_what_shows() {
-    // from inside a box the nearest atoms fill the screen; as the view turns, the part that comes
-    // in is not in the seed, and its atoms are hundreds of pixels wide
-    let b = generate::random_box(100_000, 0.1, 7);
-    let frame = b.frame(0);
-    let colors = element_colors(&b.topology);
+/// One frame of an orbiting camera: where the camera was, what the culled renderer reported, and how
+/// many atoms the image shows.
+struct Orbited {
+    camera: Camera,
+    report: FrameReport,
+    shown: usize,
+}
+
+/// `steps` frames of `positions` drawn culled (with the seed of the frame before) and unculled while
+/// `cam` orbits its target by (`yaw`, `pitch`) radians a frame; every frame must give the same image.
+fn orbit_and_compare(
+    positions: &[[f32; 3]],
+    colors: &[[f32; 3]],
+    mut cam: Camera,
+    steps: usize,
+    (yaw, pitch): (f64, f64),
+) -> Vec<Orbited> {
     let h = headless();
     let gl = h.gl();
-    let (mut culled, mut plain) = culled_and_plain(&h, &colors);
+    let (mut culled, mut plain) = culled_and_plain(&h, colors);
     for r in [&mut culled, &mut plain] {
-        r.set_positions(gl, &frame.positions);
+        r.set_positions(gl, positions);
     }
-    let s = f64::from(b.side);
-    let mut cam = fitted(&frame.positions);
-    cam.target = DVec3::splat(s * 0.5);
-    cam.eye = cam.target + DVec3::new(0.1, 0.1, 0.25) * s;
-    for k in 0..5 {
-        // about the box's centre, 1° a frame, as `bench render`'s orbiting row turns
-        cam.orbit(1f64.to_radians(), 0.0);
-        let nearest =
-            frame.positions.iter().map(|p| DVec3::from(p.map(f64::from)).distance(cam.eye)).fold(f64::MAX, f64::min);
-        assert!(nearest > 1.5, "frame {k}: the eye is {nearest} Å from an atom: the test wants it outside every one");
+    let mut frames = Vec::new();
+    for k in 0..steps {
+        cam.orbit(yaw, pitch);
         let params = DrawParams::new(cam, W, H, ShaderVersion::V4);
         h.bind();
         culled.draw(gl, &params).unwrap();
@@ -410,7 +413,30 @@ fn a_camera_turning_among_the_atoms_gives_the_unculled_image_and_draws_about_wha
         let c = Image::read(&h);
         assert_eq!(differing(&a, &c), (0, 0), "frame {k}: {:?}", culled.report());
         let shown = a.ids.iter().filter(|&&i| i != 0).collect::<std::collections::HashSet<_>>().len();
-        let report = culled.report();
+        frames.push(Orbited { camera: cam, report: culled.report(), shown });
+    }
+    culled.destroy(gl);
+    plain.destroy(gl);
+    h.destroy();
+    frames
+}
+
+#[test]
+fn a_camera_turning_among_the_atoms_gives_the_unculled_image_and_draws_about_what_shows() {
+    // from inside a box the nearest atoms fill the screen; as the view turns, the part that comes
+    // in is not in the seed, and its atoms are hundreds of pixels wide
+    let b = generate::random_box(100_000, 0.1, 7);
+    let frame = b.frame(0);
+    let s = f64::from(b.side);
+    let mut cam = fitted(&frame.positions);
+    cam.target = DVec3::splat(s * 0.5);
+    cam.eye = cam.target + DVec3::new(0.1, 0.1, 0.25) * s;
+    // about the box's centre, 1° a frame, as `bench render`'s orbiting row turns
+    let frames = orbit_and_compare(&frame.positions, &element_colors(&b.topology), cam, 5, (1f64.to_radians(), 0.0));
+    for (k, Orbited { camera, report, shown }) in frames.iter().enumerate() {
+        let nearest =
+            frame.positions.iter().map(|p| DVec3::from(p.map(f64::from)).distance(camera.eye)).fold(f64::MAX, f64::min);
+        assert!(nearest > 1.5, "frame {k}: the eye is {nearest} Å from an atom: the test wants it outside every one");
         // where the view has just come in the seed says nothing, and the nearest atoms there are
         // hundreds of pixels wide: small rounds against their far sides drop what lies behind them
         // (without those rounds in seeded frames, frame 2 drew 96 atoms for 26 shown)
@@ -420,9 +446,6 @@ fn a_camera_turning_among_the_atoms_gives_the_unculled_image_and_draws_about_wha
             report.atoms_submitted
         );
     }
-    culled.destroy(gl);
-    plain.destroy(gl);
-    h.destroy();
 }
 
 #[test]
@@ -431,34 +454,12 @@ fn an_orbiting_camera_with_the_seed_gives_the_unculled_image_every_frame() {
     // tests must still draw whatever it misses
     let b = generate::random_box(40_000, 0.1, 11);
     let frame = b.frame(0);
-    let colors = element_colors(&b.topology);
-    let h = headless();
-    let gl = h.gl();
-    let (mut culled, mut plain) = culled_and_plain(&h, &colors);
-    for r in [&mut culled, &mut plain] {
-        r.set_positions(gl, &frame.positions);
-    }
     let mut cam = fitted(&frame.positions);
     cam.zoom_toward(cam.target, 0.6);
-    let mut seeded = 0;
-    for k in 0..6 {
-        cam.orbit(4f64.to_radians(), 1f64.to_radians());
-        let params = DrawParams::new(cam, W, H, ShaderVersion::V4);
-        h.bind();
-        culled.draw(gl, &params).unwrap();
-        let a = Image::read(&h);
-        plain.draw(gl, &params).unwrap();
-        let c = Image::read(&h);
-        assert_eq!(differing(&a, &c), (0, 0), "frame {k}: {:?}", culled.report());
-        let report = culled.report();
-        if k > 0 {
-            assert!(report.atoms_seeded > 0, "frame {k}: the seed is used: {report:?}");
-            assert!(report.atoms_submitted < frame.positions.len() / 2, "frame {k}: {report:?}");
-        }
-        seeded += report.atoms_seeded;
+    let turn = (4f64.to_radians(), 1f64.to_radians());
+    let frames = orbit_and_compare(&frame.positions, &element_colors(&b.topology), cam, 6, turn);
+    for (k, Orbited { report, .. }) in frames.iter().enumerate().skip(1) {
+        assert!(report.atoms_seeded > 0, "frame {k}: the seed is used: {report:?}");
+        assert!(report.atoms_submitted < frame.positions.len() / 2, "frame {k}: {report:?}");
     }
-    assert!(seeded > 0);
-    culled.destroy(gl);
-    plain.destroy(gl);
-    h.destroy();
 }

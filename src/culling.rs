@@ -465,10 +465,10 @@ impl DepthTiles {
         let ((sx, sy), (tx, ty)) = (volume.tan_per_pixel, (volume.tan_x, volume.tan_y));
         let [x0, x1, y0, y1] = rect;
         let (x1, y1) = (x1.min(self.width), y1.min(self.height));
+        let w = self.width as usize;
         for y in y0..y1 {
             let b = (f64::from(y) + 0.5) * sy - ty;
             let (qb, vb) = (b * centre.y - centre.z, b * b + 1.0);
-            let w = self.width as usize;
             let row = self.depth.get(y as usize * w + x0 as usize..y as usize * w + x1 as usize).unwrap_or_default();
             for (x, cell) in (x0..).zip(row) {
                 let a = (f64::from(x) + 0.5) * sx - tx;

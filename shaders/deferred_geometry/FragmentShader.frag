@@ -3,11 +3,13 @@
 // here: the shading pass lights each covered pixel once.
 //
 // Quads: the ray starts on the tangent-plane quad (P, interpolated) with O = P - C, small and exact.
-// POINTS: the ray is the pixel's, rebuilt from gl_FragCoord; for each atom of the cluster it starts a
-// radius in front of its point of closest approach to the centre, so O is again small (|O| <= sqrt(2)
-// r where it hits) and the same root applies; the nearest hit wins (the first atom on a tie, as if
-// each were drawn on its own in order). The start lies outside the sphere, so c2 >= 0 and t is the
-// near root.
+// POINTS: the ray is the pixel's, rebuilt from gl_FragCoord, from the eye. For each atom of the
+// cluster, `perp` is the small vector from the centre to the ray's point of closest approach, so the
+// near hit lies sqrt(r^2 - |perp|^2) before that point: a root without cancellation, since |perp|^2
+// comes from the small vector itself (what the quads' root gives when started a radius before the
+// closest approach, with its terms that cancel left out). The hit's z is the centre's plus small
+// terms. The nearest hit wins (the first atom on a tie, as if each were drawn on its own in order),
+// and only its depth is divided out.
 
 uniform float Near;
 uniform vec2 TanHalfFov;
@@ -51,17 +53,18 @@ float near_hit(vec3 o, vec3 d, float r) {
 }
 
 #ifdef POINTS
-// The reversed-Z depth of the pixel ray d's near hit on the sphere (C, R), or 0 where it misses:
-// the one expression for single points and clusters alike, so that an atom's depth does not hang on
-// whether it was drawn in a cluster (the compiler may fuse the two forms' arithmetic differently).
-float point_depth(vec3 C, float R, vec3 d) {
-    vec3 o = (dot(C, d) - R) * d - C;
-    float t = near_hit(o, d, R);
-    if (t < 0.0) {
-        return 0.0;
-    }
-    vec3 S = C + o + t * d;
-    return Near / -S.z;
+// The eye-space z of the pixel ray d's (unit) near hit on the sphere (C, R), or MISS: the one
+// expression for single points and clusters alike, so that an atom's depth does not hang on whether
+// it was drawn in a cluster (the compiler may fuse two forms' arithmetic differently). A point's
+// atom lies wholly in front of the eye, so every hit is nearer than MISS.
+const float MISS = -3.0e38;
+float point_hit(vec3 C, float R, vec3 d) {
+    vec3 o = dot(C, d) * d - C;
+    // o is off the perpendicular by the rounding of dot(C, d), a last bit of |C|: taking its own
+    // projection out again, in small numbers, puts the hit back on the ray
+    vec3 perp = o - dot(o, d) * d;
+    float delta = R * R - dot(perp, perp);
+    return delta < 0.0 ? MISS : C.z + (perp.z - sqrt(delta) * d.z);
 }
 #endif
 
@@ -71,27 +74,27 @@ void main() {
     vec3 d = normalize(vec3(ndc * TanHalfFov, -1.0));
 #endif
 #ifdef CLUSTER
-    float best = 0.0;  // reversed-Z depth of the nearest hit so far (0: none)
+    float nearest = MISS;  // z of the nearest hit so far
     uint which = 0u;
     for (uint k = 0u; k < Count; k++) {
-        float depth = point_depth(Spheres[k].xyz, Spheres[k].w, d);
-        if (depth > best) {
-            best = depth;
+        float hit = point_hit(Spheres[k].xyz, Spheres[k].w, d);
+        if (hit > nearest) {
+            nearest = hit;
             which = k;
         }
     }
-    if (best == 0.0) {
+    if (nearest == MISS) {
         discard;
     }
     DrawnId = Index + which + 1u;
-    gl_FragDepth = best;
+    gl_FragDepth = Near / -nearest;
 #elif defined(POINTS)
-    float depth = point_depth(C, R, d);
-    if (depth == 0.0) {
+    float hit = point_hit(C, R, d);
+    if (hit == MISS) {
         discard;
     }
     DrawnId = Index + 1u;
-    gl_FragDepth = depth;
+    gl_FragDepth = Near / -hit;
 #else
     vec3 d = normalize(P);
     float t = near_hit(O, d, R);

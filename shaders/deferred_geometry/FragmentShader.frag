@@ -12,8 +12,7 @@
 // and only its depth is divided out.
 
 uniform float Near;
-uniform vec2 TanHalfFov;
-uniform vec2 Viewport;
+uniform vec4 PixelRay;  // a pixel's ray at z = -1: xy * gl_FragCoord.xy + zw
 
 #ifdef CLUSTER
 flat in vec4 Spheres[4];
@@ -70,8 +69,7 @@ float point_hit(vec3 C, float R, vec3 d) {
 
 void main() {
 #ifdef POINTS
-    vec2 ndc = gl_FragCoord.xy / Viewport * 2.0 - 1.0;
-    vec3 d = normalize(vec3(ndc * TanHalfFov, -1.0));
+    vec3 d = normalize(vec3(gl_FragCoord.xy * PixelRay.xy + PixelRay.zw, -1.0));
 #endif
 #ifdef CLUSTER
     float nearest = MISS;  // z of the nearest hit so far

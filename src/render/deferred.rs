@@ -836,6 +836,10 @@ impl DeferredRenderer {
             gl.uniform_1_f32(loc("Near").as_ref(), frame.volume.near as f32);
             gl.uniform_2_f32(loc("TanHalfFov").as_ref(), frame.volume.tan_x as f32, frame.volume.tan_y as f32);
             gl.uniform_2_f32(loc("Viewport").as_ref(), params.width as f32, params.height as f32);
+            // a pixel's ray, x and y at z = -1: PixelRay.xy * gl_FragCoord.xy + PixelRay.zw
+            let v = &frame.volume;
+            let (sx, sy) = (2.0 * v.tan_x / f64::from(params.width), 2.0 * v.tan_y / f64::from(params.height));
+            gl.uniform_4_f32(loc("PixelRay").as_ref(), sx as f32, sy as f32, -v.tan_x as f32, -v.tan_y as f32);
             gl.uniform_3_f32_slice(loc("LightDirection").as_ref(), &params.light.direction);
             gl.uniform_1_f32(loc("LightIntensity").as_ref(), params.light.intensity);
         }

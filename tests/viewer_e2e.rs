@@ -1,12 +1,14 @@
 //! The viewer binary end to end under Xvfb: `--screenshot` saves the window's image at the requested
 //! size, and the scene area shows atoms for v0, v2 and v4 and while playing; playback keeps showing
-//! frames when they decode slower than its rate; `bench playback` times every frame it shows. Fails
-//! (never skips) when Xvfb is missing.
+//! frames when they decode slower than its rate; `bench playback` times every frame it shows; the
+//! mouse turns and zooms the view and S saves it (input sent by xdotool). Fails (never skips) when
+//! Xvfb or xdotool is missing.
 
 #![allow(clippy::unwrap_used)] // test helpers: a failed unwrap is a failed test
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
 
 const GRO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_oplsaa.gro");
 const XTC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_oplsaa.xtc");
@@ -65,13 +67,18 @@ fn screenshot(x: &Xvfb, name: &str, args: &[&str]) -> (u32, u32, Vec<u8>) {
         .output()
         .unwrap();
     assert!(out.status.success(), "viewer failed: {}", String::from_utf8_lossy(&out.stderr));
-    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png_path).unwrap()));
-    let mut reader = decoder.read_info().unwrap();
-    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
-    let info = reader.next_frame(&mut buf).unwrap();
+    read_png(&png_path).unwrap()
+}
+
+/// An RGB PNG's (width, height, bytes); `None` while it cannot be read whole (not yet written).
+fn read_png(path: &Path) -> Option<(u32, u32, Vec<u8>)> {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).ok()?));
+    let mut reader = decoder.read_info().ok()?;
+    let mut buf = vec![0; reader.output_buffer_size()?];
+    let info = reader.next_frame(&mut buf).ok()?;
     assert_eq!(info.color_type, png::ColorType::Rgb);
     buf.truncate(info.buffer_size());
-    (info.width, info.height, buf)
+    Some((info.width, info.height, buf))
 }
 
 /// Pixels of the scene area (right of the panel) that differ clearly from the background, which is
@@ -188,4 +195,137 @@ fn a_bad_file_is_an_error_naming_it_not_a_window() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.starts_with("error: ") && err.contains("empty.dcd"), "{err}");
+}
+
+/// `xdotool` on the test's display (XTest: the X server sees a real pointer and keyboard).
+fn xdotool(x: &Xvfb, args: &[&str]) {
+    let out = Command::new("xdotool")
+        .args(args)
+        .env("DISPLAY", &x.display)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run xdotool ({e}); install the `xdotool` package (.ci/run does)"));
+    assert!(out.status.success(), "xdotool {args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// A viewer started by a test, killed if the test fails before it exits.
+struct Running(Child);
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Press S in the viewer and wait (up to a minute) for the PNG it saves in its working directory
+/// `dir` (`atomcast-<seconds>.png`), which is then moved to `name` so that the next one, even in the
+/// same second, is a new file.
+fn saved_by_key(x: &Xvfb, dir: &Path, name: &str) -> (u32, u32, Vec<u8>) {
+    xdotool(x, &["key", "s"]);
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while Instant::now() < deadline {
+        let saved = std::fs::read_dir(dir).unwrap().filter_map(|e| e.ok()).map(|e| e.path()).find(|p| {
+            p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("atomcast-") && n.ends_with(".png"))
+        });
+        if let Some(path) = saved
+            && let Some(image) = read_png(&path)
+        {
+            std::fs::rename(&path, dir.join(name)).unwrap();
+            return image;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    panic!("S saved no screenshot in {} within a minute", dir.display());
+}
+
+/// Scene pixels (as [`atom_pixels`] counts them) that differ between two images of one size.
+fn differing_scene_pixels(w: u32, a: &[u8], b: &[u8]) -> usize {
+    a.chunks(3).zip(b.chunks(3)).enumerate().filter(|&(i, (p, q))| (i as u32 % w) >= w * 2 / 5 && p != q).count()
+}
+
+/// The mouse as a user drives it, through the X server and winit: a drag across the scene turns
+/// the view (the image changes), the same drag back undoes it (the image returns, to the last bit
+/// but for a few pixels); wheel notches toward the scene zoom in (more of the scene is atoms) and
+/// as many away zoom back out. Each image is the one S saves, as a user would take it. The maps from
+/// pixels and notches to angles and distances are checked in `app/input.rs`; this checks that the
+/// window delivers them.
+#[test]
+fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
+    let x = Xvfb::start();
+    let dir = out_path("mouse");
+    std::fs::create_dir_all(&dir).unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args([GRO, "--size", "800x500"])
+        .current_dir(&dir)
+        .env("DISPLAY", &x.display)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut viewer = Running(child);
+    // the window, once mapped (its title names the file)
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let window = loop {
+        let found = Command::new("xdotool").args(["search", "--name", "atomcast"]).env("DISPLAY", &x.display).output();
+        let found = found.unwrap_or_else(|e| panic!("cannot run xdotool ({e}); install the `xdotool` package"));
+        if let Some(id) = String::from_utf8_lossy(&found.stdout).split_whitespace().next() {
+            break id.to_string();
+        }
+        assert!(viewer.0.try_wait().unwrap().is_none(), "the viewer exited before its window showed");
+        assert!(Instant::now() < deadline, "no viewer window within a minute");
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    // no window manager: the keyboard goes to the window that has the focus
+    xdotool(&x, &["windowfocus", "--sync", &window]);
+    xdotool(&x, &["mousemove", "--window", &window, "560", "250"]);
+    let (w, h, start) = saved_by_key(&x, &dir, "start.png");
+    assert_eq!((w, h), (800, 500));
+    let atoms = atom_pixels(w, h, &start);
+    assert!(atoms > 10_000, "only {atoms} atom pixels at the start");
+
+    // drag with the left button, 120 px to the right in steps, as a hand would
+    let drag = |from: i32, to: i32| {
+        xdotool(&x, &["mousemove", "--window", &window, &from.to_string(), "250", "mousedown", "1"]);
+        for k in 1..=6 {
+            let at = from + (to - from) * k / 6;
+            xdotool(&x, &["mousemove", "--window", &window, &at.to_string(), "250"]);
+        }
+        xdotool(&x, &["mouseup", "1"]);
+    };
+    drag(500, 620);
+    let (_, _, turned) = saved_by_key(&x, &dir, "turned.png");
+    let changed = differing_scene_pixels(w, &start, &turned);
+    assert!(changed > atoms / 4, "a 120 px drag changed only {changed} pixels of {atoms} atom pixels");
+    assert!(atom_pixels(w, h, &turned) > 10_000, "the turned view shows no molecule");
+    drag(620, 500);
+    let (_, _, back) = saved_by_key(&x, &dir, "back.png");
+    let left = differing_scene_pixels(w, &start, &back);
+    assert!(left * 100 < atoms, "the drag back left {left} pixels differing (of {atoms} atom pixels)");
+
+    // three wheel notches toward the scene, then three away, over the molecule
+    xdotool(&x, &["mousemove", "--window", &window, "560", "250"]);
+    for _ in 0..3 {
+        xdotool(&x, &["click", "4"]);
+    }
+    let (_, _, near) = saved_by_key(&x, &dir, "near.png");
+    let closer = atom_pixels(w, h, &near);
+    assert!(closer as f64 > 1.5 * atoms as f64, "three notches in: {closer} atom pixels against {atoms}");
+    for _ in 0..3 {
+        xdotool(&x, &["click", "5"]);
+    }
+    let (_, _, out) = saved_by_key(&x, &dir, "out.png");
+    let again = atom_pixels(w, h, &out);
+    assert!(again.abs_diff(atoms) * 20 < atoms, "three notches out: {again} atom pixels against {atoms}");
+
+    // Escape closes the window
+    xdotool(&x, &["key", "Escape"]);
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let status = loop {
+        if let Some(s) = viewer.0.try_wait().unwrap() {
+            break s;
+        }
+        assert!(Instant::now() < deadline, "the viewer did not exit on Escape");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert!(status.success(), "the viewer exited with {status}");
 }

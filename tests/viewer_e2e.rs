@@ -217,25 +217,37 @@ impl Drop for Running {
     }
 }
 
-/// Press S in the viewer and wait (up to a minute) for the PNG it saves in its working directory
-/// `dir` (`atomcast-<seconds>.png`), which is then moved to `name` so that the next one, even in the
-/// same second, is a new file.
-fn saved_by_key(x: &Xvfb, dir: &Path, name: &str) -> (u32, u32, Vec<u8>) {
-    xdotool(x, &["key", "s"]);
+/// Wait (up to a minute) until `count` screenshots that S saved (`atomcast-….png`) lie whole in the
+/// viewer's working directory `dir`; their paths.
+fn screenshots_in(dir: &Path, count: usize) -> Vec<PathBuf> {
     let deadline = Instant::now() + Duration::from_secs(60);
     while Instant::now() < deadline {
-        let saved = std::fs::read_dir(dir).unwrap().filter_map(|e| e.ok()).map(|e| e.path()).find(|p| {
-            p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("atomcast-") && n.ends_with(".png"))
-        });
-        if let Some(path) = saved
-            && let Some(image) = read_png(&path)
-        {
-            std::fs::rename(&path, dir.join(name)).unwrap();
-            return image;
+        let saved: Vec<PathBuf> = std::fs::read_dir(dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .map(|e| e.path())
+            .filter(|p| {
+                let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+                name.starts_with("atomcast-") && name.ends_with(".png")
+            })
+            .collect();
+        if saved.len() >= count && saved.iter().all(|p| read_png(p).is_some()) {
+            return saved;
         }
         std::thread::sleep(Duration::from_millis(50));
     }
-    panic!("S saved no screenshot in {} within a minute", dir.display());
+    panic!("S did not save {count} screenshots in {} within a minute", dir.display());
+}
+
+/// Press S in the viewer, wait for the PNG it saves, and move it to `name` (so that the next one is
+/// looked for alone); its image.
+fn saved_by_key(x: &Xvfb, dir: &Path, name: &str) -> (u32, u32, Vec<u8>) {
+    xdotool(x, &["key", "s"]);
+    let saved = screenshots_in(dir, 1);
+    let path = saved.first().unwrap();
+    let image = read_png(path).unwrap();
+    std::fs::rename(path, dir.join(name)).unwrap();
+    image
 }
 
 /// Scene pixels (as [`atom_pixels`] counts them) that differ between two images of one size.
@@ -246,7 +258,8 @@ fn differing_scene_pixels(w: u32, a: &[u8], b: &[u8]) -> usize {
 /// The mouse as a user drives it, through the X server and winit: a drag across the scene turns
 /// the view (the image changes), the same drag back undoes it (the image returns, to the last bit
 /// but for a few pixels); wheel notches toward the scene zoom in (more of the scene is atoms) and
-/// as many away zoom back out. Each image is the one S saves, as a user would take it. The maps from
+/// as many away zoom back out; two screenshots in one second are two files. Each image is the one S
+/// saves, as a user would take it. The maps from
 /// pixels and notches to angles and distances are checked in `app/input.rs`; this checks that the
 /// window delivers them.
 #[test]
@@ -316,6 +329,13 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     let (_, _, out) = saved_by_key(&x, &dir, "out.png");
     let again = atom_pixels(w, h, &out);
     assert!(again.abs_diff(atoms) * 20 < atoms, "three notches out: {again} atom pixels against {atoms}");
+
+    // S twice, the second as soon as the first is saved (within the same second, mostly): two
+    // files, the first not written over
+    xdotool(&x, &["key", "s"]);
+    screenshots_in(&dir, 1);
+    xdotool(&x, &["key", "s"]);
+    assert_eq!(screenshots_in(&dir, 2).len(), 2);
 
     // Escape closes the window
     xdotool(&x, &["key", "Escape"]);

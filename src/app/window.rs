@@ -443,9 +443,8 @@ impl Viewer {
 
     fn save_screenshot_now(&mut self) {
         let stamp = SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
-        let path = PathBuf::from(format!("atomcast-{stamp}.png"));
         // Draw once more so the image is of a complete frame, then read the back buffer.
-        self.pending_screenshot = Some(path);
+        self.pending_screenshot = Some(screenshot_path(stamp, |p| p.exists()));
     }
 }
 
@@ -1022,6 +1021,20 @@ fn averaged_rate(average: f64, last: Option<Instant>, now: Instant) -> f64 {
     if average == 0.0 { inst } else { 0.9 * average + 0.1 * inst }
 }
 
+/// Where S saves: `atomcast-<unix seconds>.png` in the working folder, or, where that file is
+/// `taken` (a second screenshot within the same second), the first free of `atomcast-<seconds>-2.png`,
+/// `-3`, … (after 999 taken names, the last is written over).
+fn screenshot_path(stamp: u64, taken: impl Fn(&Path) -> bool) -> PathBuf {
+    let mut path = PathBuf::from(format!("atomcast-{stamp}.png"));
+    for k in 2..1000 {
+        if !taken(&path) {
+            break;
+        }
+        path = PathBuf::from(format!("atomcast-{stamp}-{k}.png"));
+    }
+    path
+}
+
 /// The longest interval, in seconds, that [`averaged_rate`] takes in.
 const LONGEST_AVERAGED_INTERVAL: f64 = 2.0;
 
@@ -1029,6 +1042,14 @@ const LONGEST_AVERAGED_INTERVAL: f64 = 2.0;
 mod tests {
     use super::*;
     use std::time::Duration;
+
+    #[test]
+    fn a_screenshot_within_the_same_second_gets_a_name_of_its_own() {
+        let taken = ["atomcast-100.png", "atomcast-100-2.png"].map(PathBuf::from);
+        assert_eq!(screenshot_path(100, |p| taken.iter().any(|t| t == p)), PathBuf::from("atomcast-100-3.png"));
+        assert_eq!(screenshot_path(101, |p| taken.iter().any(|t| t == p)), PathBuf::from("atomcast-101.png"));
+        assert_eq!(screenshot_path(7, |_| true), PathBuf::from("atomcast-7-999.png"));
+    }
 
     #[test]
     fn the_averaged_rate_follows_the_intervals_and_leaves_out_a_pause() {

@@ -8,6 +8,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::sync::{RwLock, RwLockReadGuard, RwLockWriteGuard};
 use std::time::{Duration, Instant};
 
 const GRO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_oplsaa.gro");
@@ -20,12 +21,31 @@ const DCD: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_dims.
 struct Xvfb {
     child: Child,
     display: String,
+    /// Held while the server lives: shared by the tests that may run side by side, or alone by
+    /// one that counts how often the viewer keeps up.
+    _shared: Option<RwLockReadGuard<'static, ()>>,
+    _alone: Option<RwLockWriteGuard<'static, ()>>,
 }
+
+/// The tests of this file run in parallel, each with a server and a viewer of its own. One that
+/// counts frames shown (a throughput under load) runs alone: with up to five other viewers
+/// beside it, it once saw 14 frames where it asks for 15 (28–30 alone).
+static TURNS: RwLock<()> = RwLock::new(());
 
 impl Xvfb {
     /// Start Xvfb on a display number it picks itself (`-displayfd`), so parallel tests never race
     /// for one.
     fn start() -> Xvfb {
+        Xvfb::start_with(Some(TURNS.read().unwrap_or_else(|e| e.into_inner())), None)
+    }
+
+    /// [`Xvfb::start`], once no other test of this file has a server, and none starts one until
+    /// this one is dropped.
+    fn start_alone() -> Xvfb {
+        Xvfb::start_with(None, Some(TURNS.write().unwrap_or_else(|e| e.into_inner())))
+    }
+
+    fn start_with(shared: Option<RwLockReadGuard<'static, ()>>, alone: Option<RwLockWriteGuard<'static, ()>>) -> Xvfb {
         use std::io::BufRead;
         let child = Command::new("Xvfb")
             .args(["-displayfd", "1", "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
@@ -40,7 +60,7 @@ impl Xvfb {
         let stdout = child.stdout.take().unwrap();
         std::io::BufReader::new(stdout).read_line(&mut line).unwrap();
         let n: u32 = line.trim().parse().unwrap_or_else(|_| panic!("Xvfb did not report a display: {line:?}"));
-        Xvfb { child, display: format!(":{n}") }
+        Xvfb { child, display: format!(":{n}"), _shared: shared, _alone: alone }
     }
 }
 
@@ -154,7 +174,7 @@ fn playing_faster_than_frames_decode_still_shows_them() {
         .output()
         .unwrap();
     assert!(generated.status.success(), "generate failed: {}", String::from_utf8_lossy(&generated.stderr));
-    let x = Xvfb::start();
+    let x = Xvfb::start_alone();
     let png_path = dir.join("playing.png");
     let out = Command::new(env!("CARGO_BIN_EXE_atomcast"))
         .args([gro.to_str().unwrap(), xtc.to_str().unwrap(), "--play", "--fps", "1000", "--after-frames", "60"])
@@ -217,11 +237,23 @@ impl Drop for Running {
     }
 }
 
-/// Wait (up to a minute) until `count` screenshots that S saved (`atomcast-….png`) lie whole in the
-/// viewer's working directory `dir`; their paths.
-fn screenshots_in(dir: &Path, count: usize) -> Vec<PathBuf> {
+/// What `poll` gives, asked every 50 ms until it gives something; fails the test naming `what` after
+/// a minute (a generous bound for a loaded machine: nothing here is timed).
+fn within_a_minute<T>(what: &str, mut poll: impl FnMut() -> Option<T>) -> T {
     let deadline = Instant::now() + Duration::from_secs(60);
-    while Instant::now() < deadline {
+    loop {
+        if let Some(v) = poll() {
+            return v;
+        }
+        assert!(Instant::now() < deadline, "{what} within a minute");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// Wait until `count` screenshots that S saved (`atomcast-….png`) lie whole in the viewer's
+/// working directory `dir`; their paths.
+fn screenshots_in(dir: &Path, count: usize) -> Vec<PathBuf> {
+    within_a_minute(&format!("S did not save {count} screenshots in {}", dir.display()), || {
         let saved: Vec<PathBuf> = std::fs::read_dir(dir)
             .unwrap()
             .filter_map(|e| e.ok())
@@ -231,12 +263,8 @@ fn screenshots_in(dir: &Path, count: usize) -> Vec<PathBuf> {
                 name.starts_with("atomcast-") && name.ends_with(".png")
             })
             .collect();
-        if saved.len() >= count && saved.iter().all(|p| read_png(p).is_some()) {
-            return saved;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    panic!("S did not save {count} screenshots in {} within a minute", dir.display());
+        (saved.len() >= count && saved.iter().all(|p| read_png(p).is_some())).then_some(saved)
+    })
 }
 
 /// Press S in the viewer, wait for the PNG it saves, and move it to `name` (so that the next one is
@@ -259,9 +287,8 @@ fn differing_scene_pixels(w: u32, a: &[u8], b: &[u8]) -> usize {
 /// the view (the image changes), the same drag back undoes it (the image returns, to the last bit
 /// but for a few pixels); wheel notches toward the scene zoom in (more of the scene is atoms) and
 /// as many away zoom back out; two screenshots in one second are two files. Each image is the one S
-/// saves, as a user would take it. The maps from
-/// pixels and notches to angles and distances are checked in `app/input.rs`; this checks that the
-/// window delivers them.
+/// saves, as a user would take it. The maps from pixels and notches to angles and distances are
+/// checked in `app/input.rs`; this checks that the window delivers them.
 #[test]
 fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     let x = Xvfb::start();
@@ -276,18 +303,13 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
         .spawn()
         .unwrap();
     let mut viewer = Running(child);
-    // the window, once mapped (its title names the file)
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let window = loop {
+    // the window, once mapped (its title names the file; a search that finds none fails)
+    let window = within_a_minute("no viewer window", || {
         let found = Command::new("xdotool").args(["search", "--name", "atomcast"]).env("DISPLAY", &x.display).output();
         let found = found.unwrap_or_else(|e| panic!("cannot run xdotool ({e}); install the `xdotool` package"));
-        if let Some(id) = String::from_utf8_lossy(&found.stdout).split_whitespace().next() {
-            break id.to_string();
-        }
         assert!(viewer.0.try_wait().unwrap().is_none(), "the viewer exited before its window showed");
-        assert!(Instant::now() < deadline, "no viewer window within a minute");
-        std::thread::sleep(Duration::from_millis(100));
-    };
+        String::from_utf8_lossy(&found.stdout).split_whitespace().next().map(str::to_string)
+    });
     // no window manager: the keyboard goes to the window that has the focus
     xdotool(&x, &["windowfocus", "--sync", &window]);
     xdotool(&x, &["mousemove", "--window", &window, "560", "250"]);
@@ -339,13 +361,6 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
 
     // Escape closes the window
     xdotool(&x, &["key", "Escape"]);
-    let deadline = Instant::now() + Duration::from_secs(30);
-    let status = loop {
-        if let Some(s) = viewer.0.try_wait().unwrap() {
-            break s;
-        }
-        assert!(Instant::now() < deadline, "the viewer did not exit on Escape");
-        std::thread::sleep(Duration::from_millis(50));
-    };
+    let status = within_a_minute("the viewer did not exit on Escape", || viewer.0.try_wait().unwrap());
     assert!(status.success(), "the viewer exited with {status}");
 }

@@ -463,3 +463,38 @@ fn an_orbiting_camera_with_the_seed_gives_the_unculled_image_every_frame() {
         assert!(report.atoms_submitted < frame.positions.len() / 2, "frame {k}: {report:?}");
     }
 }
+
+/// The benchmark's two floors light the same pixels the same way: the shading pass alone, over the
+/// whole screen, and the same pass behind an early depth test (the G-buffer's depth copied into the
+/// target first). Were the copy missing, the early test would pass nowhere and the image be blank.
+#[test]
+fn the_early_depth_floor_lights_what_the_floor_lights() {
+    let h = headless();
+    let gl = h.gl();
+    let (frame, colors) = adk_frame0();
+    let params = DrawParams::new(fitted(&frame.positions), W, H, ShaderVersion::V4);
+    let mut r = DeferredRenderer::new(gl, h.clip_control(), Culling::ALL).unwrap();
+    r.set_colors(&colors);
+    r.set_positions(gl, &frame.positions);
+    h.bind();
+    r.draw(gl, &params).unwrap();
+    let drawn = Image::read(&h);
+    r.shade_only(gl, &params).unwrap();
+    let floor = Image::read(&h);
+    // a blank target first (a renderer of no atoms clears it), so that nothing the floor left can
+    // pass for the early floor's work
+    let mut blank = DeferredRenderer::new(gl, h.clip_control(), Culling::ALL).unwrap();
+    blank.set_positions(gl, &[]);
+    h.bind();
+    blank.draw(gl, &params).unwrap();
+    blank.destroy(gl);
+    assert!(h.read_ids().iter().all(|&i| i == 0), "the target was not cleared");
+    r.shade_only_early_depth(gl, &params).unwrap();
+    let early = Image::read(&h);
+    r.destroy(gl);
+    let covered = drawn.ids.iter().filter(|&&i| i != 0).count();
+    assert!(covered > 10_000, "the fitted adk frame covers only {covered} pixels");
+    assert_eq!(differing(&drawn, &floor), (0, 0), "the floor differs from the frame it shades again");
+    assert_eq!(differing(&floor, &early), (0, 0), "the early-depth floor differs from the floor");
+    assert!(floor.depth == early.depth, "the early-depth floor left another depth");
+}

@@ -4,6 +4,11 @@
 // the file come from the stream, colour and radius by that index, and the colour is the best
 // pipeline's Blinn-Phong (same function, same constants). A hit inside its own atom is the near-plane
 // cap, lit facing the viewer as in `best`.
+//
+// EARLY_DEPTH (the benchmark's second floor): the target's depth already holds the G-buffer's, and
+// the triangle lies at the far plane with the depth test on, so the background fails the test
+// before the shader runs. Nothing here may then discard or write the depth (either turns an early
+// test into a late one).
 
 uniform usampler2D Ids;          // per pixel: index of the covering atom in the frame's stream + 1
 uniform sampler2D Depth;
@@ -36,9 +41,11 @@ void main() {
     ivec2 pixel = ivec2(gl_FragCoord.xy);
     uint id = texelFetch(Ids, pixel, 0).r;
     float depth = texelFetch(Depth, pixel, 0).r;
+#ifndef EARLY_DEPTH
     if (id == 0u) {
         discard;
     }
+#endif
     uvec4 atom = texelFetch(Drawn, int(id - 1u));
     vec3 c = uintBitsToFloat(atom.xyz);
     int k = int(atom.w);
@@ -55,5 +62,7 @@ void main() {
     }
     FragColor = vec4(light(texelFetch(Colors, k).rgb, S, normal), 1.0);
     AtomId = atom.w + 1u;
+#ifndef EARLY_DEPTH
     gl_FragDepth = depth;
+#endif
 }

@@ -127,6 +127,18 @@ const SURFACE_SLACK: f64 = 3.0;
 /// A drawn rectangle that stands for "the whole atom".
 const WHOLE: [u32; 4] = [0, u32::MAX, 0, u32::MAX];
 
+/// What a shading pass lights.
+#[derive(Debug, Clone, Copy)]
+enum Shading {
+    /// A frame: the target cleared first, then the pixels within the bounding box of those its
+    /// atoms can cover (none: nothing was drawn).
+    Frame(Option<[u32; 4]>),
+    /// The benchmark's floor: the whole screen, over what the last frame left.
+    Floor,
+    /// The floor behind an early depth test ([`DeferredRenderer::shade_only_early_depth`]).
+    EarlyFloor,
+}
+
 /// Which culling the fast path does. Every combination draws the same image.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Culling {
@@ -401,6 +413,8 @@ pub struct DeferredRenderer {
     geometry_clusters: glow::Program,
     geometry_quads: glow::Program,
     shade: glow::Program,
+    /// The shading pass behind an early depth test (the benchmark's second floor).
+    shade_early_depth: glow::Program,
     use_points: bool,
     point_max: f64,
     gbuffer: Option<GBuffer>,
@@ -454,7 +468,7 @@ impl DeferredRenderer {
         culling: Culling,
     ) -> Result<DeferredRenderer, String> {
         let clip_control = clip_control.ok_or("the deferred path needs glClipControl (GL 4.5 or ARB_clip_control)")?;
-        let [geometry_points, geometry_clusters, geometry_quads, shade] = build_passes(gl, None)?;
+        let [geometry_points, geometry_clusters, geometry_quads, shade, shade_early_depth] = build_passes(gl, None)?;
         let point_max = unsafe {
             let mut range = [1.0f32; 2];
             gl.get_parameter_f32_slice(glow::POINT_SIZE_RANGE, &mut range);
@@ -510,6 +524,7 @@ impl DeferredRenderer {
                 geometry_clusters,
                 geometry_quads,
                 shade,
+                shade_early_depth,
                 use_points: true,
                 point_max,
                 gbuffer: None,
@@ -543,13 +558,17 @@ impl DeferredRenderer {
     /// `dir/deferred_shade/` (`None`: the built-in files). On an error nothing changes: the last good
     /// programs keep drawing.
     pub fn reload_shaders(&mut self, gl: &glow::Context, dir: Option<&Path>) -> Result<(), String> {
-        let [points, clusters, quads, shade] = build_passes(gl, dir)?;
-        for old in [self.geometry_points, self.geometry_clusters, self.geometry_quads, self.shade] {
+        let programs = build_passes(gl, dir)?;
+        for old in self.programs() {
             unsafe { gl.delete_program(old) };
         }
-        (self.geometry_points, self.geometry_clusters, self.geometry_quads, self.shade) =
-            (points, clusters, quads, shade);
+        [self.geometry_points, self.geometry_clusters, self.geometry_quads, self.shade, self.shade_early_depth] =
+            programs;
         Ok(())
+    }
+
+    fn programs(&self) -> [glow::Program; 5] {
+        [self.geometry_points, self.geometry_clusters, self.geometry_quads, self.shade, self.shade_early_depth]
     }
 
     /// The culling in use.
@@ -753,7 +772,7 @@ impl DeferredRenderer {
         self.geometry_pass(gl, params, &frame, g);
         let t1 = t0.elapsed();
         unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, target) };
-        self.shade_pass(gl, params, &frame, g, true, self.covered);
+        self.shade_pass(gl, params, &frame, g, Shading::Frame(self.covered));
         let t2 = t0.elapsed();
         if self.culling.occlusion && self.culling.temporal {
             self.remember_seen(gl, g);
@@ -774,7 +793,22 @@ impl DeferredRenderer {
             return Err("shade_only at another size than the last draw".into());
         }
         let frame = self.prepare_uniforms(params)?;
-        self.shade_pass(gl, params, &frame, g, false, Some(WHOLE));
+        self.shade_pass(gl, params, &frame, g, Shading::Floor);
+        Ok(())
+    }
+
+    /// [`DeferredRenderer::shade_only`] behind an early depth test, the benchmark's second floor:
+    /// the G-buffer's depth is copied into the bound framebuffer's (which must be 32-bit float,
+    /// as [`DeferredRenderer::draw`] asks), then the full-screen triangle, at the far plane, passes
+    /// only where an atom was drawn, so llvmpipe skips the background in blocks of pixels before the
+    /// shader runs. The same pixels are lit, with the same lighting; the depth is the G-buffer's.
+    pub fn shade_only_early_depth(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String> {
+        let g = self.gbuffer.ok_or("shade_only_early_depth before any draw")?;
+        if (g.width, g.height) != (params.width.max(1), params.height.max(1)) {
+            return Err("shade_only_early_depth at another size than the last draw".into());
+        }
+        let frame = self.prepare_uniforms(params)?;
+        self.shade_pass(gl, params, &frame, g, Shading::EarlyFloor);
         Ok(())
     }
 
@@ -1412,15 +1446,12 @@ impl DeferredRenderer {
 
     /// Light the G-buffer's covered pixels into the bound framebuffer, over the pixel rectangle
     /// `over` only (`None`: nothing was drawn; [`WHOLE`]: the whole screen, as the floor does).
-    fn shade_pass(
-        &self,
-        gl: &glow::Context,
-        params: &DrawParams,
-        frame: &FrameSetup,
-        g: GBuffer,
-        clear: bool,
-        over: Option<[u32; 4]>,
-    ) {
+    fn shade_pass(&self, gl: &glow::Context, params: &DrawParams, frame: &FrameSetup, g: GBuffer, shading: Shading) {
+        let (clear, over, early_depth) = match shading {
+            Shading::Frame(over) => (true, over, false),
+            Shading::Floor => (false, Some(WHOLE), false),
+            Shading::EarlyFloor => (false, Some(WHOLE), true),
+        };
         unsafe {
             self.clip_control_set(true);
             gl.viewport(0, 0, params.width as i32, params.height as i32);
@@ -1444,9 +1475,22 @@ impl DeferredRenderer {
                 gl.scissor(x0 as i32, y0 as i32, x1.saturating_sub(x0) as i32, y1.saturating_sub(y0) as i32);
             }
             gl.enable(glow::DEPTH_TEST);
-            gl.depth_func(glow::ALWAYS);
-            gl.depth_mask(true);
-            let program = self.shade;
+            let program = if early_depth {
+                // the G-buffer's depth into the target's, then only where it is nearer than the far
+                // plane (0 in reversed Z), where the triangle lies: the covered pixels
+                let [x0, x1, y0, y1] = over.map(|v| v as i32);
+                let target = gl.get_parameter_framebuffer(glow::DRAW_FRAMEBUFFER_BINDING);
+                gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(g.framebuffer));
+                gl.blit_framebuffer(x0, y0, x1, y1, x0, y0, x1, y1, glow::DEPTH_BUFFER_BIT, glow::NEAREST);
+                gl.bind_framebuffer(glow::READ_FRAMEBUFFER, target);
+                gl.depth_func(glow::LESS);
+                gl.depth_mask(false);
+                self.shade_early_depth
+            } else {
+                gl.depth_func(glow::ALWAYS);
+                gl.depth_mask(true);
+                self.shade
+            };
             self.bind_tables(gl, program, frame, params);
             let loc = |name: &str| gl.get_uniform_location(program, name);
             gl.active_texture(glow::TEXTURE0 + UNIT_IDS);
@@ -1469,6 +1513,8 @@ impl DeferredRenderer {
             gl.active_texture(glow::TEXTURE0);
             gl.use_program(None);
             gl.depth_func(glow::LESS);
+            // (clears obey the depth mask)
+            gl.depth_mask(true);
             gl.disable(glow::PROGRAM_POINT_SIZE);
             if scissored {
                 gl.disable(glow::SCISSOR_TEST);
@@ -1484,7 +1530,7 @@ impl DeferredRenderer {
     /// Release every GL object. Call with the context current; the renderer is unusable after.
     pub fn destroy(self, gl: &glow::Context) {
         unsafe {
-            for p in [self.geometry_points, self.geometry_clusters, self.geometry_quads, self.shade] {
+            for p in self.programs() {
                 gl.delete_program(p);
             }
             for v in [self.points_vao, self.quads_vao, self.empty_vao] {
@@ -1686,7 +1732,7 @@ pub const PASS_FOLDERS: [&str; 2] = ["deferred_geometry", "deferred_shade"];
 /// The programs of the geometry pass (points, point clusters, quads) and of the shading pass, from
 /// `dir/deferred_geometry/` and `dir/deferred_shade/` or (`None`) the built-in files; on an error,
 /// none (the ones made are deleted).
-fn build_passes(gl: &glow::Context, dir: Option<&Path>) -> Result<[glow::Program; 4], String> {
+fn build_passes(gl: &glow::Context, dir: Option<&Path>) -> Result<[glow::Program; 5], String> {
     let header = GlslHeader::for_context(gl);
     let geometry = folder_or_embedded(dir, PASS_FOLDERS[0], geometry_source)?;
     let shade = folder_or_embedded(dir, PASS_FOLDERS[1], shade_source)?;
@@ -1696,6 +1742,7 @@ fn build_passes(gl: &glow::Context, dir: Option<&Path>) -> Result<[glow::Program
         (&geometry, "#define POINTS 1\n#define CLUSTER 1\n"),
         (&geometry, ""),
         (&shade, ""),
+        (&shade, "#define EARLY_DEPTH 1\n"),
     ] {
         match build_with(gl, header, source, defines) {
             Ok(p) => programs.push(p),
@@ -1707,7 +1754,7 @@ fn build_passes(gl: &glow::Context, dir: Option<&Path>) -> Result<[glow::Program
             }
         }
     }
-    <[glow::Program; 4]>::try_from(programs).map_err(|_| "deferred programs".to_string())
+    <[glow::Program; 5]>::try_from(programs).map_err(|_| "deferred programs".to_string())
 }
 
 /// Compile `source` with the context's header, then `defines`, then the files.

@@ -10,6 +10,10 @@
 //!   right after every frame of every row, and each row gives its median over the median of those
 //!   floors (same load on a shared machine), atoms submitted against total, and fragment-shader
 //!   invocations per covered pixel (`GL_ARB_pipeline_statistics_query`) where the driver has them.
+//!   A second floor, the EARLY FLOOR, is the same pass behind an early depth test (the G-buffer's
+//!   depth copied into the target first), so that the background costs next to nothing: each row's
+//!   "×early" is its median over that one's. A scene whose two floors do not light the same pixels
+//!   the same way is an error.
 //! - `--plot FILE`: frame time against atom count (random boxes) for forward, final and floor, as PNG.
 
 use std::path::{Path, PathBuf};
@@ -351,6 +355,8 @@ pub struct PipelineRow {
     pub is_floor: bool,
     /// Median of the floor pass timed right after each of this row's frames.
     pub floor: Duration,
+    /// Median of the early-depth floor, timed right after that.
+    pub early_floor: Duration,
 }
 
 /// What a pipeline row draws.
@@ -364,6 +370,8 @@ enum Pipeline {
     Orbiting,
     Playing(Culling),
     Floor,
+    /// The floor behind an early depth test: the background skipped before the shader runs.
+    EarlyFloor,
 }
 
 impl Pipeline {
@@ -380,7 +388,13 @@ impl Pipeline {
             Pipeline::Orbiting => "orbiting",
             Pipeline::Playing(_) => "playing",
             Pipeline::Floor => "floor",
+            Pipeline::EarlyFloor => "early-floor",
         }
+    }
+
+    /// Both floors are measured whatever `--rows` asks for.
+    fn is_floor(self) -> bool {
+        matches!(self, Pipeline::Floor | Pipeline::EarlyFloor)
     }
 
     fn label(self) -> String {
@@ -392,6 +406,7 @@ impl Pipeline {
             Pipeline::Orbiting => "final, orbiting 1°/frame".into(),
             Pipeline::Playing(_) => "final, trajectory playing".into(),
             Pipeline::Floor => "FLOOR: shading pass alone".into(),
+            Pipeline::EarlyFloor => "EARLY FLOOR: covered pixels only".into(),
         }
     }
 }
@@ -414,6 +429,7 @@ pub fn pipelines(
         Pipeline::Orbiting,
         Pipeline::Playing(Culling::ALL),
         Pipeline::Floor,
+        Pipeline::EarlyFloor,
     ];
     let known: Vec<&str> = list.iter().map(|p| p.key()).collect();
     if let Some(bad) = args.rows.iter().find(|r| !known.contains(&r.as_str())) {
@@ -421,7 +437,7 @@ pub fn pipelines(
     }
     let list: Vec<Pipeline> = list
         .into_iter()
-        .filter(|p| args.rows.is_empty() || *p == Pipeline::Floor || args.rows.iter().any(|r| r == p.key()))
+        .filter(|p| p.is_floor() || args.rows.is_empty() || args.rows.iter().any(|r| r == p.key()))
         .collect();
     measure_pipelines(headless, scene, view, args, &list)
 }
@@ -475,13 +491,26 @@ fn measure_pipelines(
         fast.draw(gl, &params).map_err(anyhow::Error::msg)?;
         // the pixels the final image covers (whichever rows were asked for)
         let covered = headless.read_ids().iter().filter(|&&i| i != 0).count();
+        // the early floor must light what the floor lights, or its time says nothing
+        let image = |shade: &mut dyn FnMut() -> Result<(), String>| -> anyhow::Result<(Vec<u8>, Vec<u32>)> {
+            headless.bind();
+            shade().map_err(anyhow::Error::msg)?;
+            Ok((headless.read_rgba(), headless.read_ids()))
+        };
+        let floor_image = image(&mut || fast.shade_only(gl, &params))?;
+        let early_image = image(&mut || fast.shade_only_early_depth(gl, &params))?;
+        let differ = floor_image.0.chunks(4).zip(early_image.0.chunks(4)).filter(|(a, b)| a != b).count()
+            + floor_image.1.iter().zip(&early_image.1).filter(|(a, b)| a != b).count();
+        if differ > 0 {
+            bail!("the early-depth floor's image differs from the floor's in {differ} pixels (colour or id)");
+        }
         for &p in list {
             match p {
                 Pipeline::Forward => forward.set_positions(gl, &first.positions),
                 Pipeline::Deferred(_) | Pipeline::QuadsOnly | Pipeline::Orbiting => {
                     fast.set_positions(gl, &first.positions)
                 }
-                Pipeline::Floor => {
+                Pipeline::Floor | Pipeline::EarlyFloor => {
                     fast.set_culling(Culling::ALL);
                     fast.set_positions(gl, &first.positions);
                     headless.bind();
@@ -527,10 +556,15 @@ fn measure_pipelines(
                         fast.shade_only(gl, &params).map_err(anyhow::Error::msg)?;
                         Ok((0, 0))
                     }
+                    Pipeline::EarlyFloor => {
+                        fast.shade_only_early_depth(gl, &params).map_err(anyhow::Error::msg)?;
+                        Ok((0, 0))
+                    }
                 }
             };
             let mut times = Vec::with_capacity(args.frames.max(1));
             let mut floor_times = Vec::with_capacity(args.frames.max(1));
+            let mut early_times = Vec::with_capacity(args.frames.max(1));
             let mut last = (0, 0);
             let timed = |work: &mut dyn FnMut() -> anyhow::Result<(usize, u64)>| {
                 headless.finish();
@@ -545,9 +579,11 @@ fn measure_pipelines(
                 // the floor right after each frame, so that the ratio sees the same load on a
                 // shared machine (it draws over the G-buffer the fast path left: the same image)
                 let (_, floor) = timed(&mut || draw(Pipeline::Floor, 0))?;
+                let (_, early) = timed(&mut || draw(Pipeline::EarlyFloor, 0))?;
                 if i >= args.warmup {
                     times.push(t);
                     floor_times.push(floor);
+                    early_times.push(early);
                 }
             }
             let fragment_invocations = if stats {
@@ -560,12 +596,13 @@ fn measure_pipelines(
             rows.push(PipelineRow {
                 label: p.label(),
                 floor: Timing::from_times(floor_times, 0).median,
+                early_floor: Timing::from_times(early_times, 0).median,
                 timing: Timing::from_times(times, last.1),
                 atoms_submitted: last.0,
                 atoms: topology.len(),
                 fragment_invocations,
                 covered: 0,
-                is_floor: p == Pipeline::Floor,
+                is_floor: p.is_floor(),
             });
         }
         for r in &mut rows {
@@ -582,23 +619,25 @@ fn print_pipelines(scene: &Scene, view: &str, rows: &[PipelineRow]) {
     let covered = rows.first().map_or(0, |r| r.covered);
     println!("pipelines: {}, view {view}, {covered} pixels covered", scene.label);
     println!(
-        "{:<36} {:>10} {:>9} {:>9} {:>8} {:>20} {:>11} {:>12}",
-        "case", "median ms", "min ms", "max ms", "×floor", "atoms submitted", "FS inv/px", "bytes/frame"
+        "{:<36} {:>10} {:>9} {:>9} {:>8} {:>8} {:>20} {:>11} {:>12}",
+        "case", "median ms", "min ms", "max ms", "×floor", "×early", "atoms submitted", "FS inv/px", "bytes/frame"
     );
+    let over = |t: Duration, floor: Duration| {
+        if floor > Duration::ZERO { t.as_secs_f64() / floor.as_secs_f64() } else { f64::NAN }
+    };
     for r in rows {
         let inv = match r.fragment_invocations {
             Some(n) if r.covered > 0 => format!("{:.2}", n as f64 / r.covered as f64),
             _ => "n/a".into(),
         };
-        let floor = r.floor.as_secs_f64();
-        let ratio = if floor > 0.0 { r.timing.median.as_secs_f64() / floor } else { f64::NAN };
         println!(
-            "{:<36} {:>10.2} {:>9.2} {:>9.2} {:>8.2} {:>20} {:>11} {:>12}",
+            "{:<36} {:>10.2} {:>9.2} {:>9.2} {:>8.2} {:>8.2} {:>20} {:>11} {:>12}",
             r.label,
             r.timing.median.as_secs_f64() * 1e3,
             r.timing.min.as_secs_f64() * 1e3,
             r.timing.max.as_secs_f64() * 1e3,
-            ratio,
+            over(r.timing.median, r.floor),
+            over(r.timing.median, r.early_floor),
             if r.is_floor { "—".to_string() } else { format!("{}/{}", r.atoms_submitted, r.atoms) },
             inv,
             r.timing.bytes_per_frame

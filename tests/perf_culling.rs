@@ -10,6 +10,7 @@ use atomcast::camera::Camera;
 use atomcast::generate;
 use atomcast::io::{self, Frame};
 use atomcast::render::best::{BestRenderer, Variant};
+use atomcast::render::gl_util::check_error;
 use atomcast::render::deferred::{Culling, DeferredRenderer, FAST_CHUNK_ATOMS, FrameReport, NEAR_START_CHUNKS};
 use atomcast::render::{DrawParams, Headless, ShaderVersion, element_colors};
 use atomcast::scene::DEFAULT_CHUNK_ATOMS;
@@ -489,7 +490,9 @@ fn the_early_depth_floor_lights_what_the_floor_lights() {
     blank.draw(gl, &params).unwrap();
     blank.destroy(gl);
     assert!(h.read_ids().iter().all(|&i| i == 0), "the target was not cleared");
+    check_error(gl, "before the early floor").unwrap();
     r.shade_only_early_depth(gl, &params).unwrap();
+    check_error(gl, "the early floor (the depth copy needs the same depth format)").unwrap();
     let early = Image::read(&h);
     r.destroy(gl);
     let covered = drawn.ids.iter().filter(|&&i| i != 0).count();

@@ -14,7 +14,8 @@
 //!   depth copied into the target first), so that the background costs next to nothing: each row's
 //!   "×early" is its median over that one's. A scene whose two floors do not light the same pixels
 //!   the same way is an error.
-//! - `--plot FILE`: frame time against atom count (random boxes) for forward, final and floor, as PNG.
+//! - `--plot FILE`: frame time against atom count (random boxes) for forward, final and both floors,
+//!   as PNG.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -77,7 +78,7 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 4)]
     pub trajectory_frames: usize,
     /// Write a PNG plot of frame time against atom count (random boxes of `--sweep` sizes, fitted
-    /// view): forward `best`, the final fast path, and the floor.
+    /// view): forward `best`, the final fast path, the floor and the early floor.
     #[arg(long, value_name = "PNG")]
     pub plot: Option<PathBuf>,
     /// Rows of the pipeline table to measure (the floor is always measured): `forward`, `none`,
@@ -647,9 +648,9 @@ fn print_pipelines(scene: &Scene, view: &str, rows: &[PipelineRow]) {
 
 fn sweep_plot(headless: &Headless, path: &Path, args: &RenderArgs) -> anyhow::Result<()> {
     let list = [Pipeline::Forward, Pipeline::Deferred(Culling::ALL), Pipeline::Floor];
-    let mut series: Vec<(usize, [f64; 3])> = Vec::new();
+    let mut series: Vec<(usize, [f64; 4])> = Vec::new();
     println!(
-        "sweep (random boxes, fitted view, {}×{}): atoms, forward ms, final ms, floor ms",
+        "sweep (random boxes, fitted view, {}×{}): atoms, forward ms, final ms, floor ms, early floor ms",
         headless.width(),
         headless.height()
     );
@@ -657,8 +658,10 @@ fn sweep_plot(headless: &Headless, path: &Path, args: &RenderArgs) -> anyhow::Re
         let scene = Scene::synthetic(n, 1);
         let rows = measure_pipelines(headless, &scene, "fitted", args, &list)?;
         let ms = |k: usize| rows.get(k).map_or(f64::NAN, |r| r.timing.median.as_secs_f64() * 1e3);
-        let v = [ms(0), ms(1), ms(2)];
-        println!("{n:>9} {:>10.2} {:>10.2} {:>10.2}", v[0], v[1], v[2]);
+        // the early floor as timed after each of the floor row's frames
+        let early = rows.get(2).map_or(f64::NAN, |r| r.early_floor.as_secs_f64() * 1e3);
+        let v = [ms(0), ms(1), ms(2), early];
+        println!("{n:>9} {:>10.2} {:>10.2} {:>10.2} {:>10.2}", v[0], v[1], v[2], v[3]);
         series.push((n, v));
     }
     plot_frame_times(path, &series, headless.width(), headless.height(), headless.description())?;
@@ -671,7 +674,7 @@ const PLOT_FONT: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 
 fn plot_frame_times(
     path: &Path,
-    series: &[(usize, [f64; 3])],
+    series: &[(usize, [f64; 4])],
     width: u32,
     height: u32,
     device: &str,
@@ -703,7 +706,12 @@ fn plot_frame_times(
         .y_desc("median frame time, ms (log)")
         .draw()
         .map_err(|x| e(&x))?;
-    let names = ["forward best", "final: deferred + frustum + occlusion culling", "floor: shading pass alone"];
+    let names = [
+        "forward best",
+        "final: deferred + frustum + occlusion culling",
+        "floor: shading pass alone",
+        "early floor: the same, background skipped",
+    ];
     for (k, name) in names.iter().enumerate() {
         let colour = Palette99::pick(k).to_rgba();
         let points: Vec<(f64, f64)> = series

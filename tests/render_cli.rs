@@ -114,7 +114,8 @@ fn bad_input_is_an_error_naming_the_file() {
 }
 
 /// The "N pixels covered" of `atomcast bench render`'s pipeline table, and the FS inv/px column of
-/// its first row.
+/// its first row. Both floors are rows of every table (the bench fails where the early floor's image
+/// differs from the floor's).
 fn bench_rows(rows: &str) -> (usize, String) {
     let out = atomcast()
         .args(["bench", "render", "--skip-stages", "--scene", "synthetic:20000", "--size", "320x180"])
@@ -124,6 +125,9 @@ fn bench_rows(rows: &str) -> (usize, String) {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "bench render --rows {rows} failed: {text}{}", String::from_utf8_lossy(&out.stderr));
     let header = text.lines().find(|l| l.starts_with("pipelines:")).unwrap_or_else(|| panic!("no table: {text}"));
+    for floor in ["FLOOR: shading pass alone", "EARLY FLOOR: covered pixels only"] {
+        assert!(text.lines().any(|l| l.starts_with(floor)), "no row {floor:?} in {text}");
+    }
     let covered = header.split(", ").last().and_then(|s| s.split(' ').next()).and_then(|n| n.parse().ok());
     let first = text.lines().skip_while(|l| !l.starts_with("case")).nth(1).unwrap_or_default();
     // columns from the right: bytes/frame, FS inv/px

@@ -1444,8 +1444,8 @@ impl DeferredRenderer {
         self.ids_readback = ids;
     }
 
-    /// Light the G-buffer's covered pixels into the bound framebuffer, over the pixel rectangle
-    /// `over` only (`None`: nothing was drawn; [`WHOLE`]: the whole screen, as the floor does).
+    /// Light the G-buffer's covered pixels into the bound framebuffer: a frame's within its pixel
+    /// rectangle only (none where nothing was drawn), a floor's over the whole screen ([`Shading`]).
     fn shade_pass(&self, gl: &glow::Context, params: &DrawParams, frame: &FrameSetup, g: GBuffer, shading: Shading) {
         let (clear, over, early_depth) = match shading {
             Shading::Frame(over) => (true, over, false),

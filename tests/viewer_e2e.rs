@@ -294,12 +294,14 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     let x = Xvfb::start();
     let dir = out_path("mouse");
     std::fs::create_dir_all(&dir).unwrap();
+    // the viewer's messages go to a file, so that a viewer that stops early says why
+    let log = dir.join("viewer.log");
     let child = Command::new(env!("CARGO_BIN_EXE_atomcast"))
         .args([GRO, "--size", "800x500"])
         .current_dir(&dir)
         .env("DISPLAY", &x.display)
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(std::fs::File::create(&log).unwrap())
         .spawn()
         .unwrap();
     let mut viewer = Running(child);
@@ -307,7 +309,10 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     let window = within_a_minute("no viewer window", || {
         let found = Command::new("xdotool").args(["search", "--name", "atomcast"]).env("DISPLAY", &x.display).output();
         let found = found.unwrap_or_else(|e| panic!("cannot run xdotool ({e}); install the `xdotool` package"));
-        assert!(viewer.0.try_wait().unwrap().is_none(), "the viewer exited before its window showed");
+        if let Some(status) = viewer.0.try_wait().unwrap() {
+            let said = std::fs::read_to_string(&log).unwrap_or_default();
+            panic!("the viewer exited ({status}) before its window showed:\n{said}");
+        }
         String::from_utf8_lossy(&found.stdout).split_whitespace().next().map(str::to_string)
     });
     // no window manager: the keyboard goes to the window that has the focus

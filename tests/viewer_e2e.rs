@@ -47,8 +47,11 @@ impl Xvfb {
 
     fn start_with(shared: Option<RwLockReadGuard<'static, ()>>, alone: Option<RwLockWriteGuard<'static, ()>>) -> Xvfb {
         use std::io::BufRead;
+        // `-noreset`: a server resets when its last client leaves, and a client that connects
+        // meanwhile is refused. A test polling with xdotool while its viewer starts made the viewer
+        // fail that way ("Failed to open connection to X server") once in a few dozen runs.
         let child = Command::new("Xvfb")
-            .args(["-displayfd", "1", "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
+            .args(["-displayfd", "1", "-noreset", "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn();

@@ -788,13 +788,7 @@ impl DeferredRenderer {
     /// the bound framebuffer (nothing cleared): one lighting evaluation per covered pixel, the floor
     /// any renderer of this image pays. For benchmarks.
     pub fn shade_only(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String> {
-        let g = self.gbuffer.ok_or("shade_only before any draw")?;
-        if (g.width, g.height) != (params.width.max(1), params.height.max(1)) {
-            return Err("shade_only at another size than the last draw".into());
-        }
-        let frame = self.prepare_uniforms(params)?;
-        self.shade_pass(gl, params, &frame, g, Shading::Floor);
-        Ok(())
+        self.shade_again(gl, params, Shading::Floor)
     }
 
     /// [`DeferredRenderer::shade_only`] behind an early depth test, the benchmark's second floor:
@@ -803,12 +797,17 @@ impl DeferredRenderer {
     /// only where an atom was drawn, so llvmpipe skips the background in blocks of pixels before the
     /// shader runs. The same pixels are lit, with the same lighting; the depth is the G-buffer's.
     pub fn shade_only_early_depth(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String> {
-        let g = self.gbuffer.ok_or("shade_only_early_depth before any draw")?;
+        self.shade_again(gl, params, Shading::EarlyFloor)
+    }
+
+    /// One of the floors' shading passes over the G-buffer the last draw left.
+    fn shade_again(&mut self, gl: &glow::Context, params: &DrawParams, shading: Shading) -> Result<(), String> {
+        let g = self.gbuffer.ok_or("a floor before any draw")?;
         if (g.width, g.height) != (params.width.max(1), params.height.max(1)) {
-            return Err("shade_only_early_depth at another size than the last draw".into());
+            return Err("a floor at another size than the last draw".into());
         }
         let frame = self.prepare_uniforms(params)?;
-        self.shade_pass(gl, params, &frame, g, Shading::EarlyFloor);
+        self.shade_pass(gl, params, &frame, g, shading);
         Ok(())
     }
 

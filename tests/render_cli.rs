@@ -1,6 +1,6 @@
 //! `atomcast render` end to end: the PNG it writes has the fitted default camera of DESIGN.md §3
-//! exactly (checked against the f64 reference), `--frames` writes a folder of numbered PNGs, and bad
-//! input is an error naming the file.
+//! exactly (checked against the f64 reference), `--frames` writes a folder of numbered PNGs, a file
+//! without elements is coloured by atom type, and bad input is an error naming the file.
 
 #![allow(clippy::unwrap_used)] // unwrap is fine in tests, helpers included
 
@@ -110,6 +110,46 @@ fn bad_input_is_an_error_naming_the_file() {
     assert!(e.contains("holds none of the shader folders") && e.contains("empty"), "{e}");
     let e = run(&["--radius", "big"]);
     assert!(e.contains("big"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The distinct colours of the drawn pixels (anything but the black background) of one render of
+/// `file` with `extra` arguments, flat-shaded (v2) so that each atom's colour is its own.
+fn drawn_colours(file: &str, extra: &[&str], out: &Path) -> std::collections::BTreeMap<[u8; 3], usize> {
+    let o = atomcast()
+        .arg("render")
+        .arg(data(file))
+        .args(["--shader", "v2", "--size", "320x240"])
+        .args(extra)
+        .arg("-o")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut colours = std::collections::BTreeMap::new();
+    for p in read_png(out).2.chunks_exact(4).filter(|p| p[..3] != [0, 0, 0]) {
+        *colours.entry([p[0], p[1], p[2]]).or_insert(0) += 1;
+    }
+    colours
+}
+
+#[test]
+fn a_lammps_dump_without_elements_is_coloured_by_type() {
+    // image_vf.lammpstrj: a `type` column (two atoms of type 1, five of type 2), no `element`
+    let dir = temp("types");
+    let by_default = drawn_colours("image_vf.lammpstrj", &[], &dir.join("default.png"));
+    let by_type = drawn_colours("image_vf.lammpstrj", &["--color", "type"], &dir.join("type.png"));
+    let by_element = drawn_colours("image_vf.lammpstrj", &["--color", "element"], &dir.join("element.png"));
+    assert_eq!(by_default, by_type, "the default for a file without elements");
+    assert_eq!(by_type.len(), 2, "one colour per type: {by_type:?}");
+    assert_eq!(by_element.len(), 1, "every atom the unknown element: {by_element:?}");
+    // a protein keeps its element colours by default
+    let pdb = drawn_colours("1hvr.pdb", &[], &dir.join("pdb.png"));
+    assert_eq!(pdb, drawn_colours("1hvr.pdb", &["--color", "element"], &dir.join("pdb_element.png")));
+    assert!(pdb.len() >= 4, "C, N, O, S at least: {pdb:?}");
+    let e = atomcast().args(["render", "--color", "mood", "-o", "x.png"]).arg(data("1hvr.pdb")).output().unwrap();
+    assert!(!e.status.success());
+    assert!(String::from_utf8_lossy(&e.stderr).contains("`mood` is not element"));
     std::fs::remove_dir_all(&dir).ok();
 }
 

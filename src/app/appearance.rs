@@ -1,5 +1,5 @@
-//! How atoms look: colour by element, uniformly, by residue or by chain, and radius fixed or van der
-//! Waals. Pure functions from the topology to per-atom arrays; no GL in here (the renderer uploads
+//! How atoms look: colour by element, uniformly, by residue, by chain or by atom type, and radius
+//! fixed or van der Waals. Pure functions from the topology to per-atom arrays; no GL in here (the renderer uploads
 //! what these return, and only when the choice changes).
 
 use crate::io::{Element, Topology};
@@ -16,12 +16,31 @@ pub enum ColorMode {
     Residue,
     /// A palette colour per chain.
     Chain,
+    /// A palette colour per atom type: the atom's name (a LAMMPS `type` number, a GRO or PDB atom
+    /// name), as OVITO colours particle types and VMD colours by `Name`.
+    Type,
 }
 
 impl ColorMode {
     /// All modes, in panel order.
-    pub fn all() -> [ColorMode; 4] {
-        [ColorMode::Element, ColorMode::Uniform, ColorMode::Residue, ColorMode::Chain]
+    pub fn all() -> [ColorMode; 5] {
+        [ColorMode::Element, ColorMode::Uniform, ColorMode::Residue, ColorMode::Chain, ColorMode::Type]
+    }
+
+    /// The mode a word names (`--color`).
+    pub fn parse(s: &str) -> Result<ColorMode, String> {
+        ColorMode::all()
+            .into_iter()
+            .find(|m| m.name() == s.trim())
+            .ok_or_else(|| format!("`{s}` is not element, uniform, residue, chain or type"))
+    }
+
+    /// The mode to start in when none is asked for: by element, unless the file names no element
+    /// and gives its atoms names (a LAMMPS dump with a `type` column only), then by type. Every atom
+    /// would otherwise be the unknown element's grey.
+    pub fn for_topology(topology: &Topology) -> ColorMode {
+        let named = topology.atoms.iter().any(|a| !a.name.is_empty());
+        if named && !topology.atoms.iter().any(|a| a.element.is_known()) { ColorMode::Type } else { ColorMode::Element }
     }
 
     /// The word the panel shows.
@@ -31,6 +50,7 @@ impl ColorMode {
             ColorMode::Uniform => "uniform",
             ColorMode::Residue => "residue",
             ColorMode::Chain => "chain",
+            ColorMode::Type => "type",
         }
     }
 }
@@ -114,6 +134,28 @@ pub fn colours(topology: &Topology, mode: ColorMode) -> Vec<[f32; 3]> {
                 })
                 .collect()
         }
+        ColorMode::Type => {
+            // the distinct names in order (numbers by value, so that LAMMPS type 1 takes the first
+            // colour, type 2 the second, in every file), then one lookup per atom
+            let mut names: Vec<&str> = topology.atoms.iter().map(|a| a.name.as_str()).collect();
+            names.sort_unstable_by(|a, b| type_order(a, b));
+            names.dedup();
+            topology
+                .atoms
+                .iter()
+                .map(|a| pick(names.binary_search_by(|n| type_order(n, &a.name)).unwrap_or(0)))
+                .collect()
+        }
+    }
+}
+
+/// The order of type names: integers first, by value, then the rest as text.
+fn type_order(a: &str, b: &str) -> std::cmp::Ordering {
+    match (a.parse::<u64>(), b.parse::<u64>()) {
+        (Ok(x), Ok(y)) => x.cmp(&y).then_with(|| a.cmp(b)),
+        (Ok(_), Err(_)) => std::cmp::Ordering::Less,
+        (Err(_), Ok(_)) => std::cmp::Ordering::Greater,
+        (Err(_), Err(_)) => a.cmp(b),
     }
 }
 
@@ -163,6 +205,32 @@ mod tests {
         assert_eq!(e[0], Element::C.colour());
         assert_eq!(e[1], Element::O.colour());
         assert_eq!(colours(&t, ColorMode::Uniform), vec![UNIFORM_COLOUR; 4]);
+    }
+
+    fn typed(name: &str) -> Atom {
+        Atom { name: name.into(), ..Atom::default() }
+    }
+
+    #[test]
+    fn type_colours_follow_the_name_and_number_types_by_value() {
+        // LAMMPS types as names, out of order, with type 10 after type 2 (not after "1" as text)
+        let t = Topology { atoms: ["2", "10", "1", "2", "OW"].map(typed).to_vec(), bonds: vec![] };
+        let c = colours(&t, ColorMode::Type);
+        assert_eq!(c[2], PALETTE[0], "type 1 takes the first colour");
+        assert_eq!(c[0], PALETTE[1]);
+        assert_eq!(c[0], c[3], "one type, one colour");
+        assert_eq!(c[1], PALETTE[2], "type 10 after type 2");
+        assert_eq!(c[4], PALETTE[3], "names after numbers");
+    }
+
+    #[test]
+    fn a_file_without_elements_starts_coloured_by_type() {
+        let lammps = Topology { atoms: ["1", "2"].map(typed).to_vec(), bonds: vec![] };
+        assert_eq!(ColorMode::for_topology(&lammps), ColorMode::Type);
+        let protein = Topology { atoms: vec![atom(Element::C, 1, "A"), typed("X1")], bonds: vec![] };
+        assert_eq!(ColorMode::for_topology(&protein), ColorMode::Element);
+        // a bare trajectory: no names either, nothing to tell the atoms apart by
+        assert_eq!(ColorMode::for_topology(&Topology::unknown(3)), ColorMode::Element);
     }
 
     #[test]

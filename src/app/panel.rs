@@ -170,7 +170,7 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             }
         });
         ui.label("colour by");
-        ui.horizontal(|ui| {
+        ui.horizontal_wrapped(|ui| {
             for m in ColorMode::all() {
                 ui.radio_value(&mut state.color_mode, m, m.name());
             }

@@ -95,8 +95,8 @@ pub struct ViewerOptions {
     pub radius: f32,
     /// Fixed or van der Waals radii.
     pub radius_mode: RadiusMode,
-    /// Colour mode.
-    pub color_mode: ColorMode,
+    /// Colour mode; `None`: [`ColorMode::for_topology`].
+    pub color_mode: Option<ColorMode>,
     /// Load shaders from this folder (and watch it) instead of the embedded ones.
     pub shader_dir: Option<PathBuf>,
     /// Save the window's image here after `after_frames` redraws, then exit.
@@ -121,7 +121,7 @@ impl Default for ViewerOptions {
             mode: PlayMode::Loop,
             radius: appearance::DEFAULT_RADIUS,
             radius_mode: RadiusMode::Fixed,
-            color_mode: ColorMode::Element,
+            color_mode: None,
             shader_dir: None,
             screenshot: None,
             after_frames: 3,
@@ -265,7 +265,7 @@ impl Viewer {
         state.version = options.version;
         state.radius = options.radius;
         state.radius_mode = options.radius_mode;
-        state.color_mode = options.color_mode;
+        state.color_mode = options.color_mode.unwrap_or_else(|| ColorMode::for_topology(&topology));
         state.shader_dir = options.shader_dir.clone();
         state.follow = options.follow;
         state.playback.set_mode(options.mode);

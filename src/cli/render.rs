@@ -7,10 +7,11 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use glam::DVec3;
 
+use crate::app::appearance::{ColorMode, colours};
 use crate::camera::{Camera, Projection};
 use crate::cli::FrameRange;
 use crate::io::{self, Frame};
-use crate::render::{DrawParams, Headless, MoleculeRenderer, RadiusChoice, ShaderVersion, element_colors};
+use crate::render::{DrawParams, Headless, MoleculeRenderer, RadiusChoice, ShaderVersion};
 
 /// Arguments of `atomcast render`.
 #[derive(Debug, clap::Args)]
@@ -48,6 +49,10 @@ pub struct RenderArgs {
     /// Sphere radius in Å, or `vdw` for element van der Waals radii.
     #[arg(long, default_value = "1.2")]
     pub radius: RadiusChoice,
+    /// Colour by element, uniform, residue, chain or type (the atom name: a LAMMPS type) [default:
+    /// element, or type when the file names no element]
+    #[arg(long, value_parser = ColorMode::parse)]
+    pub color: Option<ColorMode>,
     /// Background colour `R,G,B`, each 0–1.
     #[arg(long, default_value = "0,0,0", value_parser = parse_color)]
     pub background: [f32; 3],
@@ -182,7 +187,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             crate::render::shaders::check_shader_dir(dir).map_err(anyhow::Error::msg)?;
             renderer.reload_shaders(gl, Some(dir)).map_err(anyhow::Error::msg)?;
         }
-        renderer.set_colors(&element_colors(topology));
+        let mode = args.color.unwrap_or_else(|| ColorMode::for_topology(topology));
+        renderer.set_colors(&colours(topology, mode));
         args.radius.apply_to(&mut renderer, topology);
         let mut params = DrawParams::new(camera, width, height, args.shader);
         params.background = Some(args.background);

@@ -50,9 +50,10 @@ pub struct ViewArgs {
     /// Sphere radius in Å, or `vdw` for van der Waals radii.
     #[arg(long, default_value = "1.2")]
     pub radius: RadiusChoice,
-    /// Colour by element, uniform, residue or chain.
-    #[arg(long, default_value = "element", value_parser = parse_color)]
-    pub color: ColorMode,
+    /// Colour by element, uniform, residue, chain or type (the atom name: a LAMMPS type) [default:
+    /// element, or type when the file names no element]
+    #[arg(long, value_parser = ColorMode::parse)]
+    pub color: Option<ColorMode>,
     /// Save the window's image to PATH after `--after-frames` redraws and exit.
     #[arg(long, value_name = "PATH")]
     pub screenshot: Option<PathBuf>,
@@ -78,13 +79,6 @@ fn parse_mode(s: &str) -> Result<PlayMode, String> {
         .into_iter()
         .find(|m| m.name() == s.trim())
         .ok_or_else(|| format!("`{s}` is not loop, once or bounce"))
-}
-
-fn parse_color(s: &str) -> Result<ColorMode, String> {
-    ColorMode::all()
-        .into_iter()
-        .find(|m| m.name() == s.trim())
-        .ok_or_else(|| format!("`{s}` is not element, uniform, residue or chain"))
 }
 
 /// Parse `WxH` (both at least 1).

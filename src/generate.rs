@@ -432,6 +432,7 @@ pub fn lj_droplet(params: &DropletParams) -> Droplet {
         cell: Some(cell),
         time: Some((index * params.steps_per_frame) as f64 * params.time_step * ARGON_TAU_PS),
         step: Some((index * params.steps_per_frame) as i64),
+        ..Frame::default()
     };
 
     let mut frames = Vec::with_capacity(params.frames);

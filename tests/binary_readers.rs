@@ -63,6 +63,7 @@ fn synthetic(n: usize, frames: usize, cell: bool) -> Vec<Frame> {
             cell: cell.then_some([[50.0 + i as f32, 0.0, 0.0], [10.0, 48.0, 0.0], [-5.0, 7.0, 45.5]]),
             time: Some(2.5 * i as f64),
             step: Some(1000 * i as i64),
+            ..Frame::default()
         })
         .collect()
 }

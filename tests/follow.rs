@@ -32,6 +32,7 @@ fn frames(n: usize, count: usize) -> Vec<Frame> {
             cell: Some([[40.0, 0.0, 0.0], [0.0, 41.0, 0.0], [0.0, 0.0, 42.0]]),
             time: Some(i as f64),
             step: Some(10 * i as i64),
+            ..Frame::default()
         })
         .collect()
 }

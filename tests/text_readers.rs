@@ -269,6 +269,8 @@ fn lammps_triclinic_scaled_coordinates_are_unscaled() {
     close(cell[0], [xhi - xlo, 0.0, 0.0], 1e-4);
     close(cell[1], [xy, yhi - ylo, 0.0], 1e-4);
     close(cell[2], [xz, yz, zhi - zlo], 1e-4);
+    // the cell starts at (xlo, ylo, zlo), not at the origin
+    close(f.cell_origin, [xlo, ylo, zlo], 1e-4);
     for (p, (_, m)) in f.positions.iter().zip(&lammps_frames(&path)[0]) {
         let (s0, s1, s2) = (m["xs"], m["ys"], m["zs"]);
         let want =
@@ -303,7 +305,7 @@ fn big_system(n: usize) -> (Topology, Frame) {
     let positions =
         (0..n).map(|i| [(i % 97) as f32 * 1.37, (i % 89) as f32 * 2.11 - 50.0, (i / 1000) as f32 * 0.73]).collect();
     let cell = Some([[130.0, 0.0, 0.0], [0.0, 190.0, 0.0], [10.0, 20.0, 80.0]]);
-    (Topology { atoms, bonds: Vec::new() }, Frame { positions, cell, time: Some(4.0), step: None })
+    (Topology { atoms, bonds: Vec::new() }, Frame { positions, cell, time: Some(4.0), step: None, ..Frame::default() })
 }
 
 #[test]

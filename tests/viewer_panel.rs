@@ -1,10 +1,12 @@
 //! The viewer's egui panel, driven through egui_kittest with no renderer: switching shader versions,
-//! playback buttons at both ends in loop, once and bounce, and seeking with the frame slider.
+//! playback buttons at both ends in loop, once and bounce, seeking with the frame slider, the colour
+//! modes and the periodic cell's toggle.
 
 #![allow(clippy::unwrap_used)] // test helpers: a failed unwrap is a failed test
 
 use std::time::{Duration, Instant};
 
+use atomcast::app::appearance::ColorMode;
 use atomcast::app::panel::{PanelState, show_side_panel};
 use atomcast::app::playback::PlayMode;
 use atomcast::render::ShaderVersion;
@@ -113,4 +115,31 @@ fn the_frame_slider_seeks() {
     h.run();
     assert_eq!(h.state().playback.current(), 37);
     h.get_by_label("frame 37 of 50");
+}
+
+#[test]
+fn the_cell_toggle_works_only_where_the_file_gives_a_cell() {
+    let mut h = harness(3);
+    assert!(!h.state().show_cell, "off by default");
+    h.get_by_label("periodic cell (C)").click();
+    h.run();
+    assert!(!h.state().show_cell, "no periodic cell: the toggle is disabled");
+    h.state_mut().facts.cell = Some([[30.0, 0.0, 0.0], [0.0, 30.0, 0.0], [0.0, 0.0, 30.0]]);
+    h.run();
+    h.get_by_label("periodic cell (C)").click();
+    h.run();
+    assert!(h.state().show_cell);
+    h.get_by_label("periodic cell (C)").click();
+    h.run();
+    assert!(!h.state().show_cell);
+}
+
+#[test]
+fn every_colour_mode_is_a_button() {
+    let mut h = harness(3);
+    for m in ColorMode::all() {
+        h.get_by_label(m.name()).click();
+        h.run();
+        assert_eq!(h.state().color_mode, m);
+    }
 }

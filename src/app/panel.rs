@@ -62,6 +62,8 @@ pub struct PanelState {
     pub light: Light,
     /// Whether the trajectory is re-scanned periodically for appended frames.
     pub follow: bool,
+    /// Whether the periodic cell's edges are drawn (where the frame has a cell).
+    pub show_cell: bool,
     /// Whether the help overlay is shown.
     pub show_help: bool,
     /// The `--shader-dir` folder, when shaders are loaded from files (enables reloading).
@@ -88,6 +90,7 @@ impl PanelState {
             color_mode: ColorMode::Element,
             light: Light::default(),
             follow: false,
+            show_cell: false,
             show_help: false,
             shader_dir: None,
             shader_error: None,
@@ -184,6 +187,9 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             });
             ui.add(egui::Slider::new(&mut state.light.intensity, 0.0..=2.0).text("intensity"));
         });
+        let has_cell = state.facts.cell.is_some();
+        ui.add_enabled(has_cell, egui::Checkbox::new(&mut state.show_cell, "periodic cell (C)"))
+            .on_disabled_hover_text("the file gives no periodic cell");
         if ui.button("Fitted view (R)").clicked() {
             actions.fit_view = true;
         }
@@ -282,6 +288,7 @@ Space          play / pause
 Left / Right   step one frame
 Home / End     first / last frame
 0-4, 5         shader version v0-v4, best
+C              periodic cell on / off
 R              fitted view
 S              screenshot (PNG)
 H or F1        this help";

@@ -40,7 +40,7 @@ use crate::camera::Camera;
 use crate::io::{Frame, System};
 use crate::render::best::ClipControl;
 use crate::render::target::{ColorFormat, DepthFormat, RenderTarget};
-use crate::render::{DrawParams, MoleculeRenderer, ShaderVersion};
+use crate::render::{CellBox, DrawParams, MoleculeRenderer, ShaderVersion};
 
 /// Background of the scene (linear RGB).
 pub const BACKGROUND: [f32; 3] = [0.08, 0.09, 0.11];
@@ -107,6 +107,8 @@ pub struct ViewerOptions {
     pub bench: Option<BenchScript>,
     /// Start in follow mode: pick up frames a running simulation appends.
     pub follow: bool,
+    /// Start with the periodic cell's edges drawn.
+    pub cell: bool,
 }
 
 impl Default for ViewerOptions {
@@ -127,6 +129,7 @@ impl Default for ViewerOptions {
             after_frames: 3,
             bench: None,
             follow: false,
+            cell: false,
         }
     }
 }
@@ -216,6 +219,8 @@ struct Viewer {
     camera: Camera,
     /// Bounding box of frame 0 and largest radius, for the fitted view.
     fit_box: (DVec3, DVec3),
+    /// The periodic cell of the frame shown.
+    cell: Option<CellBox>,
     /// The frame on screen and its index.
     frame: Frame,
     shown: Option<usize>,
@@ -266,6 +271,7 @@ impl Viewer {
         state.radius = options.radius;
         state.radius_mode = options.radius_mode;
         state.color_mode = options.color_mode.unwrap_or_else(|| ColorMode::for_topology(&topology));
+        state.show_cell = options.cell;
         state.shader_dir = options.shader_dir.clone();
         state.follow = options.follow;
         state.playback.set_mode(options.mode);
@@ -301,6 +307,7 @@ impl Viewer {
             state,
             camera,
             fit_box,
+            cell: CellBox::of_frame(&first),
             frame: first,
             shown: Some(0),
             shown_count: 0,
@@ -431,6 +438,7 @@ impl Viewer {
                         self.state.version = v;
                     }
                 }
+                "c" | "C" => self.state.show_cell = !self.state.show_cell,
                 "r" | "R" => self.fit_view(),
                 "s" | "S" => self.save_screenshot_now(),
                 "h" | "H" => self.state.show_help = !self.state.show_help,
@@ -528,6 +536,7 @@ impl Viewer {
             self.state.stats.decode_time = d.decode;
             self.state.facts.cell = self.frame.cell;
             self.state.facts.time = self.frame.time;
+            self.cell = CellBox::of_frame(&self.frame);
         }
         if self.applied_colors != Some(self.state.color_mode) {
             g.renderer.set_colors(&appearance::colours(&self.topology, self.state.color_mode));
@@ -598,6 +607,7 @@ impl Viewer {
         let mut params = DrawParams::new(self.camera, scene_w, h, self.state.version);
         params.background = Some(BACKGROUND);
         params.light = self.state.light;
+        params.cell = self.cell.filter(|_| self.state.show_cell);
         unsafe {
             g.gl.disable(glow::SCISSOR_TEST);
         }

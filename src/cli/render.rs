@@ -11,7 +11,7 @@ use crate::app::appearance::{ColorMode, colours};
 use crate::camera::{Camera, Projection};
 use crate::cli::FrameRange;
 use crate::io::{self, Frame};
-use crate::render::{DrawParams, Headless, MoleculeRenderer, RadiusChoice, ShaderVersion};
+use crate::render::{CellBox, DrawParams, Headless, MoleculeRenderer, RadiusChoice, ShaderVersion};
 
 /// Arguments of `atomcast render`.
 #[derive(Debug, clap::Args)]
@@ -53,6 +53,9 @@ pub struct RenderArgs {
     /// element, or type when the file names no element]
     #[arg(long, value_parser = ColorMode::parse)]
     pub color: Option<ColorMode>,
+    /// Draw the periodic cell's edges over the atoms (where the file gives a cell).
+    #[arg(long)]
+    pub cell: bool,
     /// Background colour `R,G,B`, each 0–1.
     #[arg(long, default_value = "0,0,0", value_parser = parse_color)]
     pub background: [f32; 3],
@@ -200,6 +203,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         for &i in &indices {
             reader.read_frame(i, &mut frame)?;
             renderer.set_positions(&frame.positions);
+            params.cell = CellBox::of_frame(&frame).filter(|_| args.cell);
             headless.bind();
             renderer.draw(gl, &params).map_err(anyhow::Error::msg)?;
             let pixels = headless.read_rgba();

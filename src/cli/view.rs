@@ -64,6 +64,10 @@ pub struct ViewArgs {
     /// up (once a second) without reading the file again from the start. The panel has the same toggle.
     #[arg(long)]
     pub follow: bool,
+    /// Draw the periodic cell's edges (where the file gives a cell). The panel and the C key toggle
+    /// them.
+    #[arg(long)]
+    pub cell: bool,
 }
 
 fn parse_version(s: &str) -> Result<ShaderVersion, String> {
@@ -140,6 +144,7 @@ impl ViewArgs {
             after_frames: self.after_frames,
             bench: None,
             follow: self.follow,
+            cell: self.cell,
         }
     }
 }

@@ -145,6 +145,9 @@ pub struct Frame {
     pub positions: Vec<[f32; 3]>,
     /// Periodic cell, where the file gives one.
     pub cell: Option<Cell>,
+    /// The corner the cell's vectors start from, Å: the origin, except where the file places the
+    /// cell elsewhere (a LAMMPS dump's `xlo ylo zlo`).
+    pub cell_origin: [f32; 3],
     /// Simulation time in ps, where known.
     pub time: Option<f64>,
     /// Integration step, where known.

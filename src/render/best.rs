@@ -20,6 +20,7 @@ use glam::{DMat3, DVec3};
 use glow::HasContext;
 
 use super::Radii;
+use super::cell::{CellBox, Projected};
 use super::shaders::{GlslHeader, ShaderSource, build_program};
 use super::spheres::{CUBE_CORNERS, CUBE_INDICES, DEFAULT_RADIUS, DrawParams, RenderStats};
 use crate::camera::{Camera, Projection};
@@ -462,8 +463,9 @@ impl BestRenderer {
         self.stats
     }
 
-    /// Near and far planes that hold every atom for `camera`, from the chunks' bounding spheres.
-    pub fn fitted_clip_planes(&self, camera: &Camera) -> (f64, f64) {
+    /// Near and far planes that hold every atom (and `cell`'s corners) for `camera`, from the
+    /// chunks' bounding spheres.
+    pub fn fitted_clip_planes(&self, camera: &Camera, cell: Option<&CellBox>) -> (f64, f64) {
         let pad = f64::from(self.max_radius()).max(0.5) * 3f64.sqrt() + 1e-3;
         let forward = camera.forward();
         let mut z_lo = f64::INFINITY;
@@ -472,6 +474,10 @@ impl BestRenderer {
             let z = (c.center - camera.eye).dot(forward);
             z_lo = z_lo.min(z - c.radius - pad);
             z_hi = z_hi.max(z + c.radius + pad);
+        }
+        for c in cell.map(CellBox::corners).into_iter().flatten() {
+            let z = (c - camera.eye).dot(forward);
+            (z_lo, z_hi) = (z_lo.min(z - pad), z_hi.max(z + pad));
         }
         if !z_lo.is_finite() || !z_hi.is_finite() {
             return (0.1, 100.0);
@@ -486,7 +492,8 @@ impl BestRenderer {
         match self.variant.depth {
             DepthMode::Reversed => (params.clip_planes.map_or(REVERSED_Z_NEAR, |(n, _)| n), None),
             DepthMode::Standard { near: fixed } => {
-                let (fit_near, far) = params.clip_planes.unwrap_or_else(|| self.fitted_clip_planes(&params.camera));
+                let (fit_near, far) =
+                    params.clip_planes.unwrap_or_else(|| self.fitted_clip_planes(&params.camera, params.cell.as_ref()));
                 (fixed.unwrap_or(fit_near).min(far * 0.5), Some(far))
             }
         }
@@ -497,6 +504,23 @@ impl BestRenderer {
     pub fn eye_depth(&self, params: &DrawParams, depth: f32) -> f64 {
         let (near, far) = self.depth_planes(params);
         eye_depth_of(f64::from(depth), near, far)
+    }
+
+    /// The projection [`BestRenderer::draw`] draws `params` with, forward or through the fast path:
+    /// reversed-Z with an infinite far plane where the variant has it, else the standard depth of
+    /// [`BestRenderer::depth_planes`]. Perspective only.
+    pub fn projected(&self, params: &DrawParams) -> Result<Projected, String> {
+        let camera = params.camera;
+        let Projection::Perspective { fov_y_deg } = camera.projection else {
+            return Err("the best pipeline draws perspective views only (v4 draws orthographic ones)".into());
+        };
+        let aspect = params.aspect();
+        let (near, far) = self.depth_planes(params);
+        let projection = match far {
+            None => infinite_reversed(fov_y_deg, aspect, near),
+            Some(far) => camera.projection_matrix(aspect, near, far).as_mat4().to_cols_array(),
+        };
+        Ok(Projected { projection, reversed: far.is_none() })
     }
 
     /// Draw every atom into the bound framebuffer with the current variant. Fails for an orthographic
@@ -522,24 +546,10 @@ impl BestRenderer {
         let Projection::Perspective { fov_y_deg } = camera.projection else {
             return Err("the best pipeline draws perspective views only (v4 draws orthographic ones)".into());
         };
-        let aspect = params.aspect();
         let tan_y = (fov_y_deg.to_radians() * 0.5).tan();
-        let tan_x = tan_y * aspect;
-        let (near, far) = self.depth_planes(params);
-        let projection = match far {
-            None => {
-                let f = 1.0 / tan_y;
-                #[rustfmt::skip]
-                let m = [
-                    (f / aspect) as f32, 0.0, 0.0, 0.0,
-                    0.0, f as f32, 0.0, 0.0,
-                    0.0, 0.0, 0.0, -1.0,
-                    0.0, 0.0, near as f32, 0.0,
-                ];
-                m
-            }
-            Some(far) => camera.projection_matrix(aspect, near, far).as_mat4().to_cols_array(),
-        };
+        let tan_x = tan_y * params.aspect();
+        let (near, _) = self.depth_planes(params);
+        let projection = self.projected(params)?.projection;
         let rotation = DMat3::from_mat4(camera.view_rotation());
         let chunk_eye: Vec<[f32; 4]> = self
             .chunks
@@ -828,4 +838,18 @@ pub fn eye_depth_of(depth: f64, near: f64, far: Option<f64>) -> f64 {
             2.0 * near * far / ((far + near) - ndc * (far - near))
         }
     }
+}
+
+/// The reversed-Z projection with an infinite far plane (DESIGN.md §2), column-major: clip depth
+/// `near` and clip w `−z`, so that the depth is `near / (−z)`.
+pub(crate) fn infinite_reversed(fov_y_deg: f64, aspect: f64, near: f64) -> [f32; 16] {
+    let f = 1.0 / (fov_y_deg.to_radians() * 0.5).tan();
+    #[rustfmt::skip]
+    let m = [
+        (f / aspect) as f32, 0.0, 0.0, 0.0,
+        0.0, f as f32, 0.0, 0.0,
+        0.0, 0.0, 0.0, -1.0,
+        0.0, 0.0, near as f32, 0.0,
+    ];
+    m
 }

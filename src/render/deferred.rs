@@ -818,17 +818,8 @@ impl DeferredRenderer {
         let Projection::Perspective { fov_y_deg } = camera.projection else {
             return Err("the best pipeline draws perspective views only (v4 draws orthographic ones)".into());
         };
-        let aspect = params.aspect();
-        let tan_y = (fov_y_deg.to_radians() * 0.5).tan();
         let near = params.clip_planes.map_or(REVERSED_Z_NEAR, |(n, _)| n);
-        let f = 1.0 / tan_y;
-        #[rustfmt::skip]
-        let projection = [
-            (f / aspect) as f32, 0.0, 0.0, 0.0,
-            0.0, f as f32, 0.0, 0.0,
-            0.0, 0.0, 0.0, -1.0,
-            0.0, 0.0, near as f32, 0.0,
-        ];
+        let projection = super::best::infinite_reversed(fov_y_deg, params.aspect(), near);
         let volume = ViewVolume::new(&camera, params.width, params.height, near).ok_or("perspective only")?;
         Ok(FrameSetup { volume, projection, rotation: DMat3::from_mat4(camera.view_rotation()) })
     }

@@ -6,9 +6,11 @@
 //!   compiled.
 //! - [`spheres`]: [`SphereRenderer`], the tutorial's four buffers, instanced, drawn in one call.
 //! - [`headless`]: a surfaceless EGL context and an offscreen framebuffer ([`Headless`]).
+//! - [`cell`]: [`CellLines`], the periodic cell's edges over the atoms.
 //! - [`gl_util`]: small GL helpers shared by the above.
 
 pub mod best;
+pub mod cell;
 pub mod deferred;
 pub mod gl_util;
 pub mod headless;
@@ -17,6 +19,7 @@ pub mod shaders;
 pub mod spheres;
 pub mod target;
 
+pub use cell::{CellBox, CellLines};
 pub use headless::Headless;
 pub use molecule::MoleculeRenderer;
 pub use shaders::{GlslHeader, ShaderSource, ShaderVersion};

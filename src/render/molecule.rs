@@ -14,6 +14,7 @@ use std::path::Path;
 
 use super::Radii;
 use super::best::{BestRenderer, ClipControl, Variant};
+use super::cell::CellLines;
 use super::shaders::ShaderVersion;
 use super::spheres::{DEFAULT_RADIUS, DrawParams, RenderStats, SphereRenderer};
 
@@ -29,6 +30,8 @@ struct Fresh {
 pub struct MoleculeRenderer {
     stages: SphereRenderer,
     best: BestRenderer,
+    cell: CellLines,
+    clip_control: Option<ClipControl>,
     colors: Vec<[f32; 3]>,
     radii: Radii,
     positions: Vec<[f32; 3]>,
@@ -53,9 +56,19 @@ impl MoleculeRenderer {
                 return Err(e);
             }
         };
+        let cell = match CellLines::new(gl) {
+            Ok(c) => c,
+            Err(e) => {
+                stages.destroy(gl);
+                best.destroy(gl);
+                return Err(e);
+            }
+        };
         Ok(MoleculeRenderer {
             stages,
             best,
+            cell,
+            clip_control,
             colors: Vec::new(),
             radii: Radii::Uniform(DEFAULT_RADIUS),
             positions: Vec::new(),
@@ -139,17 +152,23 @@ impl MoleculeRenderer {
     }
 
     /// Draw every atom with `params.version` into the bound framebuffer, uploading first whatever that
-    /// version's renderer lacks.
+    /// version's renderer lacks, then `params.cell`'s edges over them.
     pub fn draw(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String> {
         // this draw may go anywhere: whatever `draw_if_changed` left is no longer known to be there
         self.drawn = None;
         self.last = params.version;
         let data = (&self.colors, &self.radii, &self.positions);
-        if params.version == ShaderVersion::Best {
-            sync_and_draw(&mut self.best, &mut self.best_fresh, data, gl, params)
+        let best = params.version == ShaderVersion::Best;
+        if best {
+            sync_and_draw(&mut self.best, &mut self.best_fresh, data, gl, params)?;
         } else {
-            sync_and_draw(&mut self.stages, &mut self.stages_fresh, data, gl, params)
+            sync_and_draw(&mut self.stages, &mut self.stages_fresh, data, gl, params)?;
         }
+        if let Some(cell) = &params.cell {
+            let projected = if best { self.best.projected(params)? } else { self.stages.projected(params) };
+            self.cell.draw(gl, cell, &params.camera, (params.width, params.height), projected, self.clip_control);
+        }
+        Ok(())
     }
 
     /// [`MoleculeRenderer::draw`], unless the last call of this drew the same `params` and nothing
@@ -188,6 +207,7 @@ impl MoleculeRenderer {
     pub fn destroy(self, gl: &glow::Context) {
         self.stages.destroy(gl);
         self.best.destroy(gl);
+        self.cell.destroy(gl);
     }
 }
 

@@ -20,6 +20,7 @@ use std::path::Path;
 use glam::{DMat4, DVec3, Mat4};
 use glow::HasContext;
 
+use super::cell::{CellBox, Projected};
 use super::shaders::{GlslHeader, ShaderVersion, build_program};
 use crate::camera::{Camera, Projection};
 
@@ -79,8 +80,10 @@ pub struct DrawParams {
     pub background: Option<[f32; 3]>,
     /// Light for v4.
     pub light: Light,
-    /// Near and far planes; `None` fits them to the atoms last uploaded.
+    /// Near and far planes; `None` fits them to the atoms last uploaded (and the cell).
     pub clip_planes: Option<(f64, f64)>,
+    /// The periodic cell to draw the edges of over the atoms; `None`: no cell.
+    pub cell: Option<CellBox>,
 }
 
 impl DrawParams {
@@ -94,6 +97,7 @@ impl DrawParams {
             background: Some([0.0, 0.0, 0.0]),
             light: Light::default(),
             clip_planes: None,
+            cell: None,
         }
     }
 
@@ -313,13 +317,16 @@ impl SphereRenderer {
     }
 
     /// Near and far planes that hold every proxy of the atoms last uploaded (and v0's cube at the
-    /// origin) for `camera`.
-    pub fn fitted_clip_planes(&self, camera: &Camera) -> (f64, f64) {
+    /// origin, and `cell`'s corners) for `camera`.
+    pub fn fitted_clip_planes(&self, camera: &Camera, cell: Option<&CellBox>) -> (f64, f64) {
         let pad = f64::from(self.max_radius()).max(0.5) * 3f64.sqrt() + 1e-3;
-        let (lo, hi) = match self.bounds {
+        let (mut lo, mut hi) = match self.bounds {
             Some((lo, hi)) => (lo.min(DVec3::ZERO), hi.max(DVec3::ZERO)),
             None => (DVec3::ZERO, DVec3::ZERO),
         };
+        for c in cell.map(CellBox::corners).into_iter().flatten() {
+            (lo, hi) = (lo.min(c), hi.max(c));
+        }
         let centre = (lo + hi) * 0.5;
         let radius = (hi - lo).length() * 0.5 + pad;
         let z = (centre - camera.eye).dot(camera.forward());
@@ -331,6 +338,14 @@ impl SphereRenderer {
             }
             Projection::Orthographic { .. } => (z - radius, (z + radius).max(z - radius + 1e-3)),
         }
+    }
+
+    /// The projection [`SphereRenderer::draw`] draws `params` with (standard depth).
+    pub fn projected(&self, params: &DrawParams) -> Projected {
+        let (near, far) =
+            params.clip_planes.unwrap_or_else(|| self.fitted_clip_planes(&params.camera, params.cell.as_ref()));
+        let projection = to_f32(params.camera.projection_matrix(params.aspect(), near, far)).to_cols_array();
+        Projected { projection, reversed: false }
     }
 
     /// Draw every atom with `params.version`'s shaders into the bound framebuffer. Fails only when
@@ -351,9 +366,8 @@ impl SphereRenderer {
             .find(|(v, _)| *v == params.version)
             .map(|(_, p)| *p)
             .ok_or_else(|| format!("no program for {}", params.version))?;
-        let (near, far) = params.clip_planes.unwrap_or_else(|| self.fitted_clip_planes(&params.camera));
         let model_view = to_f32(params.camera.view_matrix());
-        let projection = to_f32(params.camera.projection_matrix(params.aspect(), near, far));
+        let projection = Mat4::from_cols_array(&self.projected(params).projection);
         let light = params.light;
         unsafe {
             gl.viewport(0, 0, params.width as i32, params.height as i32);

@@ -1,0 +1,192 @@
+//! [`CellLines`]: the periodic cell's twelve edges, drawn as lines over the image the atoms left and
+//! depth-tested against it, in the projection and depth convention of the renderer that drew them
+//! (standard depth for v0–v4, reversed-Z for `best`). The corners are taken relative to the eye in
+//! f64 on the CPU, as `best` takes its chunk origins, so the box is where the atoms are however far
+//! the system lies from the origin. Shaders: `shaders/cell/`.
+
+// GL calls are unsafe in glow; this module draws.
+#![allow(unsafe_code)]
+
+use glam::{DMat3, DVec3};
+use glow::HasContext;
+
+use super::best::ClipControl;
+use super::shaders::{GlslHeader, ShaderSource, build_program};
+use crate::camera::Camera;
+use crate::io::Frame;
+
+/// A periodic cell in world space: a corner and the three edge vectors a, b, c, in Å.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CellBox {
+    /// The corner the vectors start from.
+    pub origin: DVec3,
+    /// The edge vectors a, b, c.
+    pub vectors: [DVec3; 3],
+}
+
+impl CellBox {
+    /// The cell of `frame`, where it has one with three non-zero vectors.
+    pub fn of_frame(frame: &Frame) -> Option<CellBox> {
+        let cell = frame.cell?;
+        let vectors = cell.map(|v| DVec3::from_array(v.map(f64::from)));
+        let usable = vectors.iter().all(|v| v.is_finite() && v.length_squared() > 0.0);
+        usable.then(|| CellBox { origin: DVec3::from_array(frame.cell_origin.map(f64::from)), vectors })
+    }
+
+    /// The eight corners: corner `k` is the origin plus the vectors whose bits are set in `k`
+    /// (bit 0: a, bit 1: b, bit 2: c).
+    pub fn corners(&self) -> [DVec3; 8] {
+        let [a, b, c] = self.vectors;
+        std::array::from_fn(|k| {
+            let pick = |bit: usize, v: DVec3| if k & (1 << bit) != 0 { v } else { DVec3::ZERO };
+            self.origin + pick(0, a) + pick(1, b) + pick(2, c)
+        })
+    }
+}
+
+/// The twelve edges as pairs of [`CellBox::corners`]: corners that differ in one bit.
+const EDGES: [u16; 24] = [0, 1, 2, 3, 4, 5, 6, 7, 0, 2, 1, 3, 4, 6, 5, 7, 0, 4, 1, 5, 2, 6, 3, 7];
+
+/// The colour of the edges: a light grey, seen on the viewer's dark background and on black.
+pub const CELL_COLOUR: [f32; 3] = [0.75, 0.75, 0.75];
+
+/// How the atoms were projected: what the edges must be drawn with to be depth-tested against them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Projected {
+    /// Eye space to clip space, column-major.
+    pub projection: [f32; 16],
+    /// Reversed-Z (depth 1 at the near plane, `GREATER` passes, clip depth 0 to 1) rather than the
+    /// standard depth (`LESS`, clip depth −1 to 1).
+    pub reversed: bool,
+}
+
+/// Draws a [`CellBox`] (see the module documentation).
+pub struct CellLines {
+    program: glow::Program,
+    vao: glow::VertexArray,
+    corners: glow::Buffer,
+    edges: glow::Buffer,
+}
+
+impl CellLines {
+    /// Build the program and buffers on the current context.
+    pub fn new(gl: &glow::Context) -> Result<CellLines, String> {
+        let source = ShaderSource {
+            vertex: include_str!("../../shaders/cell/VertexShader.vert").into(),
+            fragment: include_str!("../../shaders/cell/FragmentShader.frag").into(),
+            vertex_path: "shaders/cell/VertexShader.vert".into(),
+            fragment_path: "shaders/cell/FragmentShader.frag".into(),
+        };
+        let program = build_program(gl, GlslHeader::for_context(gl), &source)?;
+        unsafe {
+            let made = (gl.create_vertex_array(), gl.create_buffer(), gl.create_buffer());
+            let (Ok(vao), Ok(corners), Ok(edges)) = made else {
+                gl.delete_program(program);
+                return Err("cannot make the cell's buffers".into());
+            };
+            gl.bind_vertex_array(Some(vao));
+            gl.bind_buffer(glow::ARRAY_BUFFER, Some(corners));
+            gl.buffer_data_size(glow::ARRAY_BUFFER, 8 * 12, glow::DYNAMIC_DRAW);
+            gl.enable_vertex_attrib_array(0);
+            gl.vertex_attrib_pointer_f32(0, 3, glow::FLOAT, false, 12, 0);
+            gl.bind_buffer(glow::ELEMENT_ARRAY_BUFFER, Some(edges));
+            gl.buffer_data_u8_slice(glow::ELEMENT_ARRAY_BUFFER, bytemuck::cast_slice(&EDGES), glow::STATIC_DRAW);
+            gl.bind_vertex_array(None);
+            gl.bind_buffer(glow::ARRAY_BUFFER, None);
+            Ok(CellLines { program, vao, corners, edges })
+        }
+    }
+
+    /// Draw `cell`'s edges for `camera` into the bound framebuffer (viewport `width` × `height`),
+    /// over what the atoms drew with `projected`: depth-tested against them, depth not written.
+    /// `clip_control` must be there for a reversed-Z `projected`.
+    pub fn draw(
+        &self,
+        gl: &glow::Context,
+        cell: &CellBox,
+        camera: &Camera,
+        (width, height): (u32, u32),
+        projected: Projected,
+        clip_control: Option<ClipControl>,
+    ) {
+        let rotation = DMat3::from_mat4(camera.view_rotation());
+        let eye: [[f32; 3]; 8] = cell.corners().map(|c| (rotation * (c - camera.eye)).as_vec3().to_array());
+        unsafe {
+            if projected.reversed
+                && let Some(cc) = clip_control
+            {
+                cc.set(glow::LOWER_LEFT, glow::ZERO_TO_ONE);
+            }
+            gl.viewport(0, 0, width as i32, height as i32);
+            gl.enable(glow::DEPTH_TEST);
+            gl.depth_func(if projected.reversed { glow::GREATER } else { glow::LESS });
+            gl.depth_mask(false);
+            gl.disable(glow::BLEND);
+            gl.use_program(Some(self.program));
+            let loc = |name: &str| gl.get_uniform_location(self.program, name);
+            gl.uniform_matrix_4_f32_slice(loc("Projection").as_ref(), false, &projected.projection);
+            gl.uniform_3_f32_slice(loc("Colour").as_ref(), &CELL_COLOUR);
+            gl.bind_vertex_array(Some(self.vao));
+            gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.corners));
+            gl.buffer_sub_data_u8_slice(glow::ARRAY_BUFFER, 0, bytemuck::cast_slice(&eye));
+            gl.bind_buffer(glow::ARRAY_BUFFER, None);
+            gl.draw_elements(glow::LINES, EDGES.len() as i32, glow::UNSIGNED_SHORT, 0);
+            gl.bind_vertex_array(None);
+            gl.use_program(None);
+            gl.depth_mask(true);
+            gl.depth_func(glow::LESS);
+            if projected.reversed
+                && let Some(cc) = clip_control
+            {
+                cc.set(glow::LOWER_LEFT, glow::NEGATIVE_ONE_TO_ONE);
+            }
+        }
+    }
+
+    /// Release every GL object (context current).
+    pub fn destroy(self, gl: &glow::Context) {
+        unsafe {
+            gl.delete_program(self.program);
+            gl.delete_buffer(self.corners);
+            gl.delete_buffer(self.edges);
+            gl.delete_vertex_array(self.vao);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_edges_join_corners_one_vector_apart() {
+        let cell = CellBox {
+            origin: DVec3::new(-1.0, 2.0, 3.0),
+            vectors: [DVec3::new(10.0, 0.0, 0.0), DVec3::new(2.0, 11.0, 0.0), DVec3::new(-3.0, 1.0, 12.0)],
+        };
+        let corners = cell.corners();
+        assert_eq!(corners[0], cell.origin);
+        assert_eq!(corners[7], cell.origin + cell.vectors[0] + cell.vectors[1] + cell.vectors[2]);
+        let mut seen = std::collections::BTreeSet::new();
+        for pair in EDGES.chunks_exact(2) {
+            let (i, j) = (usize::from(pair[0]), usize::from(pair[1]));
+            assert_eq!((i ^ j).count_ones(), 1, "edge {i}–{j}");
+            let d = corners[j] - corners[i];
+            assert!(cell.vectors.contains(&d), "edge {i}–{j} is one of a, b, c");
+            assert!(seen.insert((i.min(j), i.max(j))));
+        }
+        assert_eq!(seen.len(), 12);
+    }
+
+    #[test]
+    fn a_frame_without_a_usable_cell_has_none() {
+        let mut frame =
+            Frame { cell: Some([[10.0, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 0.0, 10.0]]), ..Frame::default() };
+        frame.cell_origin = [1.0, 2.0, 3.0];
+        assert_eq!(CellBox::of_frame(&frame).map(|c| c.origin), Some(DVec3::new(1.0, 2.0, 3.0)));
+        frame.cell = Some([[10.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 10.0]]);
+        assert_eq!(CellBox::of_frame(&frame), None);
+        frame.cell = None;
+        assert_eq!(CellBox::of_frame(&frame), None);
+    }
+}

@@ -257,7 +257,7 @@ fn within_range(positions: &[f32], precision: f32, (lo, hi): ([i32; 3], [i32; 3]
             outside |= !(v >= lo[k] && v <= hi[k]);
         }
     }
-    !outside && positions.len() % 3 == 0
+    !outside && positions.len().is_multiple_of(3)
 }
 
 impl TrajectoryReader for XtcReader {

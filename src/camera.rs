@@ -140,6 +140,33 @@ impl Camera {
         }
     }
 
+    /// The same view in the other projection, showing at the target's depth what this one shows
+    /// there: perspective → orthographic of height 2·distance·tan(fov/2); orthographic → perspective
+    /// of [`DEFAULT_FOV_Y_DEG`], the eye moved along the view axis to the distance that shows the
+    /// height at the target.
+    pub fn toggled_projection(&self) -> Camera {
+        match self.projection {
+            Projection::Perspective { .. } => Camera {
+                projection: Projection::Orthographic { height: 2.0 * self.distance() * self.tan_half_fov_y() },
+                ..*self
+            },
+            Projection::Orthographic { height } => {
+                let distance = height * 0.5 / (DEFAULT_FOV_Y_DEG.to_radians() * 0.5).tan();
+                let back = (self.eye - self.target).normalize_or(DVec3::Z);
+                Camera {
+                    eye: self.target + back * distance,
+                    projection: Projection::Perspective { fov_y_deg: DEFAULT_FOV_Y_DEG },
+                    ..*self
+                }
+            }
+        }
+    }
+
+    /// Whether the projection is orthographic.
+    pub fn is_orthographic(&self) -> bool {
+        matches!(self.projection, Projection::Orthographic { .. })
+    }
+
     /// Distance from the eye to the target.
     pub fn distance(&self) -> f64 {
         (self.target - self.eye).length()
@@ -213,6 +240,29 @@ mod tests {
         assert!(v.transform_point3(cam.eye).length() < 1e-9);
         let t = v.transform_point3(cam.target);
         assert!(t.x.abs() < 1e-9 && t.y.abs() < 1e-9 && (t.z + cam.distance()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn toggling_the_projection_keeps_the_view_at_the_target_and_comes_back() {
+        let mut cam = Camera::fit(DVec3::ZERO, DVec3::splat(10.0), 1.0, 1.5);
+        cam.orbit(0.4, 0.2);
+        let ortho = cam.toggled_projection();
+        let Projection::Orthographic { height } = ortho.projection else { panic!("orthographic") };
+        // the visible height at the target's depth is the same in both
+        assert!((height - 2.0 * cam.distance() * (22.5f64.to_radians()).tan()).abs() < 1e-9);
+        assert_eq!((ortho.eye, ortho.target, ortho.up), (cam.eye, cam.target, cam.up));
+        let back = ortho.toggled_projection();
+        assert_eq!(back.projection, Projection::Perspective { fov_y_deg: DEFAULT_FOV_Y_DEG });
+        assert!((back.eye - cam.eye).length() < 1e-9, "{} against {}", back.eye, cam.eye);
+        // pixel rays through the corners meet the target plane at the same points
+        for (x, y) in [(0, 0), (99, 0), (0, 66), (99, 66)] {
+            let at_target = |c: &Camera| {
+                let (o, d) = c.pixel_ray(x, y, 100, 67);
+                let t = (c.target - o).dot(c.forward()) / d.dot(c.forward());
+                o + d * t
+            };
+            assert!((at_target(&cam) - at_target(&ortho)).length() < 1e-9);
+        }
     }
 
     #[test]

@@ -236,3 +236,55 @@ fn the_forward_pass_catches_up_with_frames_only_the_fast_path_had() {
     target.destroy(gl);
     h.destroy();
 }
+
+#[test]
+fn an_orthographic_view_matches_the_reference_in_best_and_v4() {
+    let h = headless();
+    let system = io::open_system(None, std::path::Path::new(PDB)).unwrap();
+    let f = frame(&system, 0);
+    let colors = element_colors(&system.topology);
+    let radii = RadiusChoice::Vdw.radii(&system.topology);
+    let mut cam = fitted(&f, 2.0, 320, 240);
+    cam.orbit(0.6, -0.3);
+    let ortho = cam.toggled_projection();
+    assert!(ortho.is_orthographic());
+    // best: the forward pass draws it (the fast path's culling is for rays from the eye)
+    let (bad, covered) = best_vs_reference(&h, &ortho, &f.positions, &radii, &colors);
+    eprintln!("best, orthographic: {bad} of {covered}");
+    assert!(covered > 8_000, "the molecule fills the view ({covered})");
+    assert!(bad * 1000 <= covered, "{bad} of {covered} pixels name another atom");
+    // the perspective image of the same camera is another image: the projection is really used
+    let (persp_bad, _) = {
+        let gl = h.gl();
+        let target = RenderTarget::new(gl, 320, 240, ColorFormat::Rgba8, DepthFormat::Float32).unwrap();
+        let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
+        r.set_colors(gl, &colors);
+        r.set_radii(gl, &radii);
+        r.set_positions(gl, &f.positions);
+        target.bind(gl);
+        r.draw(gl, &DrawParams::new(cam, 320, 240, ShaderVersion::Best)).unwrap();
+        let ids = target.read_ids(gl);
+        let radii64: Vec<f64> = radii.iter().map(|&x| f64::from(x)).collect();
+        let reference =
+            reference::cast(&ortho, 320, 240, &reference::centres_of(&f.positions), Shape::Spheres(&radii64));
+        r.destroy(gl);
+        target.destroy(gl);
+        (mismatches(&ids, &reference.ids()), ())
+    };
+    assert!(persp_bad > 20 * bad.max(50), "perspective against the orthographic reference: {persp_bad}");
+    // v4 draws the same view through its own orthographic path
+    let gl = h.gl();
+    let target = RenderTarget::new(gl, 320, 240, ColorFormat::Rgba8, DepthFormat::Float32).unwrap();
+    let mut s = SphereRenderer::new(gl).unwrap();
+    s.set_colors(gl, &colors);
+    s.set_radii(gl, &radii);
+    s.set_positions(gl, &f.positions);
+    target.bind(gl);
+    s.draw(gl, &DrawParams::new(ortho, 320, 240, ShaderVersion::V4)).unwrap();
+    let radii64: Vec<f64> = radii.iter().map(|&x| f64::from(x)).collect();
+    let reference = reference::cast(&ortho, 320, 240, &reference::centres_of(&f.positions), Shape::Spheres(&radii64));
+    let v4_bad = mismatches(&target.read_ids(gl), &reference.ids());
+    assert!(v4_bad * 1000 <= covered, "v4: {v4_bad} of {covered}");
+    s.destroy(gl);
+    target.destroy(gl);
+}

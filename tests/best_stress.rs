@@ -138,22 +138,26 @@ fn differing(a: &[u32], b: &[u32]) -> usize {
 fn a_molecule_far_from_the_origin_renders_as_at_the_origin() {
     let h = headless();
     let (centres, radii) = adk();
-    let cam = zoomed_adk_camera(&centres);
     let shift = DVec3::splat(1e5);
     let moved: Vec<DVec3> = centres.iter().map(|&p| p + shift).collect();
-    let mut far_cam = cam;
-    far_cam.eye += shift;
-    far_cam.target += shift;
     let (w, ht) = (400, 400);
-    for (variant, must_pass) in [(Variant::BEST, true), (Variant { eye_relative: false, ..Variant::BEST }, false)] {
-        let near = render(&h, variant, &cam, &centres, &radii, w, ht);
-        let far = render(&h, variant, &far_cam, &moved, &radii, w, ht);
-        let covered = near.ids.iter().filter(|&&i| i != 0).count();
-        assert!(covered > 50_000, "the molecule fills the view: {covered}");
-        let diff = differing(&near.ids, &far.ids);
-        eprintln!("{}: {diff} of {} pixels differ", variant.name(), w * ht);
-        let ok = diff * 1000 <= (w * ht) as usize;
-        assert_eq!(ok, must_pass, "{}: {diff} pixels differ between origin and 10⁵ Å", variant.name());
+    // in perspective and in the orthographic view of the same camera
+    for cam in [zoomed_adk_camera(&centres), zoomed_adk_camera(&centres).toggled_projection()] {
+        let mut far_cam = cam;
+        far_cam.eye += shift;
+        far_cam.target += shift;
+        let world_f32 = Variant { eye_relative: false, ..Variant::BEST };
+        for (variant, must_pass) in [(Variant::BEST, true), (world_f32, false)] {
+            let near = render(&h, variant, &cam, &centres, &radii, w, ht);
+            let far = render(&h, variant, &far_cam, &moved, &radii, w, ht);
+            let covered = near.ids.iter().filter(|&&i| i != 0).count();
+            assert!(covered > 50_000, "the molecule fills the view: {covered}");
+            let diff = differing(&near.ids, &far.ids);
+            let what = format!("{} {:?}", variant.name(), cam.projection);
+            eprintln!("{what}: {diff} of {} pixels differ", w * ht);
+            let ok = diff * 1000 <= (w * ht) as usize;
+            assert_eq!(ok, must_pass, "{what}: {diff} pixels differ between origin and 10⁵ Å");
+        }
     }
 }
 

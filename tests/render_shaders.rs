@@ -134,7 +134,7 @@ fn best_reloads_its_fast_path_and_forward_shaders_from_a_folder() {
     // the fast path's shading pass and the forward pass paint every hit pure green and pure blue
     let shade = "FragColor = vec4(light(texelFetch(Colors, k).rgb, S, normal), 1.0);";
     rewrite(&dir, "deferred_shade", FRAGMENT_FILE, shade, "FragColor = vec4(0.0, 1.0, 0.0, 1.0);");
-    let forward = "FragColor = vec4(light(FlatColor, S, normal), 1.0);";
+    let forward = "FragColor = vec4(light(FlatColor, view, normal), 1.0);";
     rewrite(&dir, "best", FRAGMENT_FILE, forward, "FragColor = vec4(0.0, 0.0, 1.0, 1.0);");
 
     let (mut r, params) = red_sphere(&h);

@@ -1,6 +1,6 @@
 //! The viewer's egui panel, driven through egui_kittest with no renderer: switching shader versions,
 //! playback buttons at both ends in loop, once and bounce, seeking with the frame slider, the colour
-//! modes and the periodic cell's toggle.
+//! modes, the orthographic and the periodic cell's toggles.
 
 #![allow(clippy::unwrap_used)] // test helpers: a failed unwrap is a failed test
 
@@ -142,4 +142,13 @@ fn every_colour_mode_is_a_button() {
         h.run();
         assert_eq!(h.state().color_mode, m);
     }
+}
+
+#[test]
+fn the_orthographic_toggle_switches_the_projection_flag() {
+    let mut h = harness(3);
+    assert!(!h.state().orthographic, "perspective by default");
+    h.get_by_label("orthographic (O)").click();
+    h.run();
+    assert!(h.state().orthographic);
 }

@@ -10,11 +10,15 @@
 //
 // Depth: reversed-Z (DEPTH_REVERSED): depth = Near / -S.z with an infinite far plane, cleared to 0 and
 // tested GREATER in a 32-bit float buffer; otherwise the standard projection of S.
+//
+// Orthographic: the ray is d = -z from P (the same roots), the viewer is at +z for the light, and the
+// depth is the projection's (reversed: linear, 1 at the near plane and 0 at the far one).
 
 uniform mat4 Projection;
 uniform float Near;
 uniform vec3 LightDirection;  // eye space, pointing from the scene toward the light
 uniform float LightIntensity; // 1.0 by default
+uniform bool Orthographic;    // parallel rays along -z
 
 in vec3 P;
 in vec3 O;
@@ -32,11 +36,10 @@ layout(depth_less) out float gl_FragDepth;     // the hit lies behind the proxy:
 layout(depth_greater) out float gl_FragDepth;
 #endif
 
-// Blinn-Phong with an ambient term, as v4; `position` is the eye-space point, the viewer at -position.
-vec3 light(vec3 colour, vec3 position, vec3 normal) {
+// Blinn-Phong with an ambient term, as v4; `view` points from the surface to the viewer.
+vec3 light(vec3 colour, vec3 view, vec3 normal) {
     vec3 n = normalize(normal);
     vec3 l = normalize(LightDirection);
-    vec3 view = normalize(-position);
     vec3 h = normalize(l + view);
     float diffuse = max(dot(n, l), 0.0);
     float specular = diffuse > 0.0 ? pow(max(dot(n, h), 0.0), 48.0) : 0.0;
@@ -45,7 +48,7 @@ vec3 light(vec3 colour, vec3 position, vec3 normal) {
 }
 
 void main() {
-    vec3 d = normalize(P);
+    vec3 d = Orthographic ? vec3(0.0, 0.0, -1.0) : normalize(P);
     float r2 = R * R;
     vec3 S;
     vec3 normal;
@@ -91,10 +94,11 @@ void main() {
     }
     S = P + t * d;
 #endif
-    FragColor = vec4(light(FlatColor, S, normal), 1.0);
+    vec3 view = Orthographic ? vec3(0.0, 0.0, 1.0) : normalize(-S);
+    FragColor = vec4(light(FlatColor, view, normal), 1.0);
     AtomId = AtomIndex + 1u;
 #ifdef DEPTH_REVERSED
-    gl_FragDepth = Near / -S.z;
+    gl_FragDepth = Orthographic ? (Projection * vec4(S, 1.0)).z : Near / -S.z;
 #else
     vec4 clip = Projection * vec4(S, 1.0);
     float ndc_z = clip.z / clip.w;

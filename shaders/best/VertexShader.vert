@@ -11,6 +11,10 @@
 // it. The offset O = P - c is formed from the small terms -r n + h (x u + y v), never by subtracting
 // two large vectors, and handed to the fragment shader as its own varying.
 //
+// Orthographic (Orthographic true): every ray runs along -z, so the square of half-size r facing the
+// viewer, through the sphere's nearest point, covers its silhouette exactly; HalfExtent is the half
+// width and height of the view in A.
+//
 // Eye near or inside the atom (the quad would reach the near plane): a quad over the whole screen just
 // beyond the near plane, from which the fragment shader casts the ray (a cap where the near plane cuts
 // the atom). The build prepends one define of each group: PROXY_QUAD | PROXY_CUBE | PROXY_BILLBOARD,
@@ -27,6 +31,8 @@ uniform mat3 ViewRotation;      // world directions -> eye directions
 uniform mat4 Projection;        // eye -> clip
 uniform float Near;             // near plane distance (A)
 uniform vec2 TanHalfFov;        // tan of half the horizontal and vertical fields of view
+uniform bool Orthographic;      // parallel rays along -z instead of rays from the eye
+uniform vec2 HalfExtent;        // orthographic: half the width and height of the view (A)
 
 out vec3 P;               // eye-space point on the proxy (the fragment's, interpolated)
 out vec3 O;               // P - C, from small terms only
@@ -53,29 +59,39 @@ void main() {
     rel = vec3(Corner.xy * r, r);
     degenerate = -(c.z + r) < Near;
 #else
-    float d = length(c);
-    vec3 n = c / d;
-    vec3 helper = abs(n.y) < 0.9 ? vec3(0.0, 1.0, 0.0) : vec3(1.0, 0.0, 0.0);
-    vec3 u = normalize(cross(helper, n));
-    vec3 v = cross(n, u);
-    float h = r * (d - r) / sqrt(d * d - r * r);
-    rel = -r * n + h * (Corner.x * u + Corner.y * v);
-    // the nearest corner of the quad (largest z) must stay beyond the near plane
-    float nearest_z = c.z - r * n.z + h * (abs(u.z) + abs(v.z));
-    degenerate = d - r < Near || -nearest_z < Near;
+    if (Orthographic) {
+        rel = vec3(Corner.xy * r, r);
+        degenerate = -(c.z + r) < Near;
+    } else {
+        float d = length(c);
+        vec3 n = c / d;
+        vec3 helper = abs(n.y) < 0.9 ? vec3(0.0, 1.0, 0.0) : vec3(1.0, 0.0, 0.0);
+        vec3 u = normalize(cross(helper, n));
+        vec3 v = cross(n, u);
+        float h = r * (d - r) / sqrt(d * d - r * r);
+        rel = -r * n + h * (Corner.x * u + Corner.y * v);
+        // the nearest corner of the quad (largest z) must stay beyond the near plane
+        float nearest_z = c.z - r * n.z + h * (abs(u.z) + abs(v.z));
+        degenerate = d - r < Near || -nearest_z < Near;
+    }
 #endif
     P = c + rel;
     O = rel;
     // An atom wholly nearer than the near plane, or wholly outside a side plane of the view volume,
     // draws nothing: its quad may reach the near plane (an atom beside or behind the eye), and the cap
     // below would otherwise turn it into a full-screen quad whose every fragment is discarded.
-    vec2 side = (abs(c.xy) - TanHalfFov * -c.z) / sqrt(1.0 + TanHalfFov * TanHalfFov);
+    vec2 side = Orthographic ? abs(c.xy) - HalfExtent
+                             : (abs(c.xy) - TanHalfFov * -c.z) / sqrt(1.0 + TanHalfFov * TanHalfFov);
     if (c.z - r > -Near || side.x > r * 1.001 || side.y > r * 1.001) {
         gl_Position = vec4(2.0, 2.0, 2.0, 1.0);
         return;
     }
 #ifdef NEAR_CAP
-    if (degenerate) {
+    if (degenerate && Orthographic) {
+        // the whole view, just beyond the near plane (which may lie behind the eye)
+        P = vec3(Corner.xy * HalfExtent * 1.01, -(Near + 1e-3 * max(abs(Near), 1.0)));
+        O = P - c;   // the cap is near the centre: small numbers
+    } else if (degenerate) {
         float z = Near * 1.001;
         P = vec3(Corner.x * TanHalfFov.x * z * 1.01, Corner.y * TanHalfFov.y * z * 1.01, -z);
         O = P - c;   // c is near the eye here: small numbers, no cancellation

@@ -1,12 +1,14 @@
 // v4: solve the ray-sphere system completely. With v = F - E (E = 0) and A = F,
 //     v.v t^2 + 2 v.(A - C) t + (A - C).(A - C) - r^2 = 0
 // has the nearest root t = (-v.(A - C) - sqrt(disc)) / v.v; the hit is S = A + t v, the normal S - C.
-// The colour is lit by light(colour, position, normal), and gl_FragDepth is written from S
+// The colour is lit by light(colour, view, normal), and gl_FragDepth is written from S
 // projected, so overlapping spheres cut each other where their surfaces really cross.
+// Orthographic: the rays are parallel, so v = (0, 0, -1) from every A = F; the same roots.
 
 uniform mat4 Projection;      // eye -> clip
 uniform vec3 LightDirection;  // eye space, unit, pointing from the scene toward the light
 uniform float LightIntensity; // 1.0 by default
+uniform bool Orthographic;    // parallel rays along -z instead of rays from the eye
 
 in vec3 F;
 flat in vec3 C;
@@ -22,11 +24,10 @@ layout(location = 1) out uint AtomId;   // picking target: atom index + 1 (0 = b
 layout(depth_greater) out float gl_FragDepth;
 #endif
 
-// Blinn-Phong with an ambient term; `position` is the eye-space point, so the viewer is at -position.
-vec3 light(vec3 colour, vec3 position, vec3 normal) {
+// Blinn-Phong with an ambient term; `view` points from the surface to the viewer.
+vec3 light(vec3 colour, vec3 view, vec3 normal) {
     vec3 n = normalize(normal);
     vec3 l = normalize(LightDirection);
-    vec3 view = normalize(-position);
     vec3 h = normalize(l + view);
     float diffuse = max(dot(n, l), 0.0);
     float specular = diffuse > 0.0 ? pow(max(dot(n, h), 0.0), 48.0) : 0.0;
@@ -35,7 +36,7 @@ vec3 light(vec3 colour, vec3 position, vec3 normal) {
 }
 
 void main() {
-    vec3 v = F;                 // F - E with E = 0
+    vec3 v = Orthographic ? vec3(0.0, 0.0, -1.0) : F;   // F - E with E = 0, or along -z
     vec3 ac = F - C;            // A - C with A = F
     float a = dot(v, v);
     float half_b = dot(v, ac);
@@ -47,7 +48,8 @@ void main() {
     float t = (-half_b - sqrt(discriminant)) / a;   // nearest of the two roots
     vec3 S = F + t * v;
     vec3 normal = S - C;
-    FragColor = vec4(clamp(light(FlatColor, S, normal), 0.0, 1.0), 1.0);
+    vec3 view = Orthographic ? vec3(0.0, 0.0, 1.0) : normalize(-S);
+    FragColor = vec4(clamp(light(FlatColor, view, normal), 0.0, 1.0), 1.0);
     AtomId = AtomIndex + 1u;
 
     vec4 clip = Projection * vec4(S, 1.0);

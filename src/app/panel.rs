@@ -64,6 +64,8 @@ pub struct PanelState {
     pub follow: bool,
     /// Whether the periodic cell's edges are drawn (where the frame has a cell).
     pub show_cell: bool,
+    /// Orthographic projection (parallel rays) instead of perspective.
+    pub orthographic: bool,
     /// Whether the help overlay is shown.
     pub show_help: bool,
     /// The `--shader-dir` folder, when shaders are loaded from files (enables reloading).
@@ -91,6 +93,7 @@ impl PanelState {
             light: Light::default(),
             follow: false,
             show_cell: false,
+            orthographic: false,
             show_help: false,
             shader_dir: None,
             shader_error: None,
@@ -187,6 +190,7 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             });
             ui.add(egui::Slider::new(&mut state.light.intensity, 0.0..=2.0).text("intensity"));
         });
+        ui.checkbox(&mut state.orthographic, "orthographic (O)");
         let has_cell = state.facts.cell.is_some();
         ui.add_enabled(has_cell, egui::Checkbox::new(&mut state.show_cell, "periodic cell (C)"))
             .on_disabled_hover_text("the file gives no periodic cell");
@@ -289,6 +293,7 @@ Left / Right   step one frame
 Home / End     first / last frame
 0-4, 5         shader version v0-v4, best
 C              periodic cell on / off
+O              orthographic / perspective
 R              fitted view
 S              screenshot (PNG)
 H or F1        this help";

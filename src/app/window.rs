@@ -109,6 +109,8 @@ pub struct ViewerOptions {
     pub follow: bool,
     /// Start with the periodic cell's edges drawn.
     pub cell: bool,
+    /// Start in an orthographic projection.
+    pub ortho: bool,
 }
 
 impl Default for ViewerOptions {
@@ -130,6 +132,7 @@ impl Default for ViewerOptions {
             bench: None,
             follow: false,
             cell: false,
+            ortho: false,
         }
     }
 }
@@ -272,6 +275,7 @@ impl Viewer {
         state.radius_mode = options.radius_mode;
         state.color_mode = options.color_mode.unwrap_or_else(|| ColorMode::for_topology(&topology));
         state.show_cell = options.cell;
+        state.orthographic = options.ortho;
         state.shader_dir = options.shader_dir.clone();
         state.follow = options.follow;
         state.playback.set_mode(options.mode);
@@ -359,6 +363,9 @@ impl Viewer {
         let aspect = f64::from(w.max(1)) / f64::from(h.max(1));
         let max_r = self.radii.iter().copied().fold(self.state.radius, f32::max);
         self.camera = Camera::fit(self.fit_box.0, self.fit_box.1, f64::from(max_r), aspect);
+        if self.state.orthographic {
+            self.camera = self.camera.toggled_projection();
+        }
     }
 
     fn request_redraw(&self) {
@@ -439,6 +446,7 @@ impl Viewer {
                     }
                 }
                 "c" | "C" => self.state.show_cell = !self.state.show_cell,
+                "o" | "O" => self.state.orthographic = !self.state.orthographic,
                 "r" | "R" => self.fit_view(),
                 "s" | "S" => self.save_screenshot_now(),
                 "h" | "H" => self.state.show_help = !self.state.show_help,
@@ -603,6 +611,9 @@ impl Viewer {
         }
         self.upload();
         let Some(g) = &mut self.gfx else { return };
+        if self.camera.is_orthographic() != self.state.orthographic {
+            self.camera = self.camera.toggled_projection();
+        }
         let scene_w = w.saturating_sub(self.scene_left).max(1);
         let mut params = DrawParams::new(self.camera, scene_w, h, self.state.version);
         params.background = Some(BACKGROUND);

@@ -53,6 +53,10 @@ pub struct RenderArgs {
     /// element, or type when the file names no element]
     #[arg(long, value_parser = ColorMode::parse)]
     pub color: Option<ColorMode>,
+    /// Orthographic projection (parallel rays): the view shows at the target's depth what the
+    /// perspective one would, at every depth.
+    #[arg(long, conflicts_with = "fov")]
+    pub ortho: bool,
     /// Draw the periodic cell's edges over the atoms (where the file gives a cell).
     #[arg(long)]
     pub cell: bool,
@@ -181,6 +185,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         args.up,
         args.fov,
     );
+    // the orthographic view that shows at the target what the perspective one shows there
+    let camera = if args.ortho { camera.toggled_projection() } else { camera };
 
     let headless = Headless::new(width, height).map_err(|e| anyhow::anyhow!("cannot render headless: {e}"))?;
     let gl = headless.gl();

@@ -64,6 +64,9 @@ pub struct ViewArgs {
     /// up (once a second) without reading the file again from the start. The panel has the same toggle.
     #[arg(long)]
     pub follow: bool,
+    /// Start in an orthographic projection (parallel rays). The panel and the O key toggle it.
+    #[arg(long)]
+    pub ortho: bool,
     /// Draw the periodic cell's edges (where the file gives a cell). The panel and the C key toggle
     /// them.
     #[arg(long)]
@@ -145,6 +148,7 @@ impl ViewArgs {
             bench: None,
             follow: self.follow,
             cell: self.cell,
+            ortho: self.ortho,
         }
     }
 }

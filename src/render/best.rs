@@ -466,6 +466,16 @@ impl BestRenderer {
     /// Near and far planes that hold every atom (and `cell`'s corners) for `camera`, from the
     /// chunks' bounding spheres.
     pub fn fitted_clip_planes(&self, camera: &Camera, cell: Option<&CellBox>) -> (f64, f64) {
+        let Some((z_lo, z_hi)) = self.depth_extent(camera, cell) else {
+            return (0.1, 100.0);
+        };
+        let near = z_lo.max(z_hi * 1e-4).max(1e-3);
+        (near, z_hi.max(near * 2.0))
+    }
+
+    /// The nearest and farthest distances along the view axis of every atom's proxy (and `cell`'s
+    /// corners), from the chunks' bounding spheres, behind the eye too; `None` with nothing to draw.
+    fn depth_extent(&self, camera: &Camera, cell: Option<&CellBox>) -> Option<(f64, f64)> {
         let pad = f64::from(self.max_radius()).max(0.5) * 3f64.sqrt() + 1e-3;
         let forward = camera.forward();
         let mut z_lo = f64::INFINITY;
@@ -479,16 +489,18 @@ impl BestRenderer {
             let z = (c - camera.eye).dot(forward);
             (z_lo, z_hi) = (z_lo.min(z - pad), z_hi.max(z + pad));
         }
-        if !z_lo.is_finite() || !z_hi.is_finite() {
-            return (0.1, 100.0);
-        }
-        let near = z_lo.max(z_hi * 1e-4).max(1e-3);
-        (near, z_hi.max(near * 2.0))
+        (z_lo.is_finite() && z_hi.is_finite()).then_some((z_lo, z_hi))
     }
 
     /// The near plane and the far plane (`None`: infinite, reversed-Z) that [`BestRenderer::draw`]
-    /// uses for `params`.
+    /// uses for `params`. An orthographic view has both, fitted to the atoms (and the cell) along the
+    /// view axis, behind the eye's plane too: parallel rays see what lies there.
     pub fn depth_planes(&self, params: &DrawParams) -> (f64, Option<f64>) {
+        if let Projection::Orthographic { .. } = params.camera.projection {
+            let fitted = || self.depth_extent(&params.camera, params.cell.as_ref()).unwrap_or((0.1, 100.0));
+            let (near, far) = params.clip_planes.unwrap_or_else(fitted);
+            return (near, Some(far.max(near + 1e-3)));
+        }
         match self.variant.depth {
             DepthMode::Reversed => (params.clip_planes.map_or(REVERSED_Z_NEAR, |(n, _)| n), None),
             DepthMode::Standard { near: fixed } => {
@@ -503,30 +515,39 @@ impl BestRenderer {
     /// by [`BestRenderer::draw`] with `params` stands for.
     pub fn eye_depth(&self, params: &DrawParams, depth: f32) -> f64 {
         let (near, far) = self.depth_planes(params);
-        eye_depth_of(f64::from(depth), near, far)
+        let depth = f64::from(depth);
+        match (params.camera.projection, far) {
+            // linear: reversed from 1 at the near plane to 0 at the far one, or the other way round
+            (Projection::Orthographic { .. }, Some(far)) if self.reversed_z() => far - depth * (far - near),
+            (Projection::Orthographic { .. }, Some(far)) => near + depth * (far - near),
+            _ => eye_depth_of(depth, near, far),
+        }
     }
 
     /// The projection [`BestRenderer::draw`] draws `params` with, forward or through the fast path:
-    /// reversed-Z with an infinite far plane where the variant has it, else the standard depth of
-    /// [`BestRenderer::depth_planes`]. Perspective only.
-    pub fn projected(&self, params: &DrawParams) -> Result<Projected, String> {
+    /// reversed-Z where the variant has it (an infinite far plane in perspective, linear between the
+    /// planes in an orthographic view), else the standard depth of [`BestRenderer::depth_planes`].
+    pub fn projected(&self, params: &DrawParams) -> Projected {
         let camera = params.camera;
-        let Projection::Perspective { fov_y_deg } = camera.projection else {
-            return Err("the best pipeline draws perspective views only (v4 draws orthographic ones)".into());
-        };
         let aspect = params.aspect();
         let (near, far) = self.depth_planes(params);
-        let projection = match far {
-            None => infinite_reversed(fov_y_deg, aspect, near),
-            Some(far) => camera.projection_matrix(aspect, near, far).as_mat4().to_cols_array(),
+        let reversed = self.reversed_z();
+        let far = far.unwrap_or(f64::INFINITY);
+        let projection = match camera.projection {
+            Projection::Perspective { fov_y_deg } if far.is_infinite() => infinite_reversed(fov_y_deg, aspect, near),
+            Projection::Orthographic { height } if reversed => orthographic_reversed(height, aspect, near, far),
+            _ => camera.projection_matrix(aspect, near, far).as_mat4().to_cols_array(),
         };
-        Ok(Projected { projection, reversed: far.is_none() })
+        Projected { projection, reversed }
     }
 
-    /// Draw every atom into the bound framebuffer with the current variant. Fails for an orthographic
-    /// camera (not supported by `best` yet) and when colour or radius counts differ from the atoms.
+    /// Draw every atom into the bound framebuffer with the current variant. Fails when colour or
+    /// radius counts differ from the atoms. An orthographic view is drawn by the forward pass (the
+    /// fast path's culling is for rays from the eye).
     pub fn draw(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String> {
+        let orthographic = matches!(params.camera.projection, Projection::Orthographic { .. });
         if self.variant == Variant::BEST
+            && !orthographic
             && let Some(f) = &mut self.fast
         {
             f.draw(gl, params)?;
@@ -543,13 +564,16 @@ impl BestRenderer {
         let n = self.chunks.len();
         self.radii.check_counts(self.colors.len(), n)?;
         let camera = params.camera;
-        let Projection::Perspective { fov_y_deg } = camera.projection else {
-            return Err("the best pipeline draws perspective views only (v4 draws orthographic ones)".into());
+        // perspective: the fields of view; orthographic: the view's half width and height, Å
+        let ((tan_x, tan_y), half_extent) = match camera.projection {
+            Projection::Perspective { fov_y_deg } => {
+                let tan_y = (fov_y_deg.to_radians() * 0.5).tan();
+                ((tan_y * params.aspect(), tan_y), (0.0, 0.0))
+            }
+            Projection::Orthographic { height } => ((0.0, 0.0), (height * 0.5 * params.aspect(), height * 0.5)),
         };
-        let tan_y = (fov_y_deg.to_radians() * 0.5).tan();
-        let tan_x = tan_y * params.aspect();
         let (near, _) = self.depth_planes(params);
-        let projection = self.projected(params)?.projection;
+        let projection = self.projected(params).projection;
         let rotation = DMat3::from_mat4(camera.view_rotation());
         let chunk_eye: Vec<[f32; 4]> = self
             .chunks
@@ -601,6 +625,8 @@ impl BestRenderer {
             gl.uniform_matrix_4_f32_slice(loc("Projection").as_ref(), false, &projection);
             gl.uniform_1_f32(loc("Near").as_ref(), near as f32);
             gl.uniform_2_f32(loc("TanHalfFov").as_ref(), tan_x as f32, tan_y as f32);
+            gl.uniform_1_i32(loc("Orthographic").as_ref(), i32::from(orthographic));
+            gl.uniform_2_f32(loc("HalfExtent").as_ref(), half_extent.0 as f32, half_extent.1 as f32);
             gl.uniform_3_f32_slice(loc("LightDirection").as_ref(), &params.light.direction);
             gl.uniform_1_f32(loc("LightIntensity").as_ref(), params.light.intensity);
             gl.uniform_1_i32(loc("ChunkEye").as_ref(), 0);
@@ -850,6 +876,21 @@ pub(crate) fn infinite_reversed(fov_y_deg: f64, aspect: f64, near: f64) -> [f32;
         0.0, f as f32, 0.0, 0.0,
         0.0, 0.0, 0.0, -1.0,
         0.0, 0.0, near as f32, 0.0,
+    ];
+    m
+}
+
+/// The orthographic projection of a view `height` Å high with reversed depth (clip depth 0 to 1),
+/// column-major: depth `(far + z) / (far − near)`, 1 at the near plane and 0 at the far one, linear.
+pub(crate) fn orthographic_reversed(height: f64, aspect: f64, near: f64, far: f64) -> [f32; 16] {
+    let (h, w) = (height * 0.5, height * 0.5 * aspect);
+    let depth = 1.0 / (far - near);
+    #[rustfmt::skip]
+    let m = [
+        (1.0 / w) as f32, 0.0, 0.0, 0.0,
+        0.0, (1.0 / h) as f32, 0.0, 0.0,
+        0.0, 0.0, depth as f32, 0.0,
+        0.0, 0.0, (far * depth) as f32, 1.0,
     ];
     m
 }

@@ -816,7 +816,9 @@ impl DeferredRenderer {
         self.radii.check_counts(self.colors.len(), n)?;
         let camera = params.camera;
         let Projection::Perspective { fov_y_deg } = camera.projection else {
-            return Err("the best pipeline draws perspective views only (v4 draws orthographic ones)".into());
+            return Err(
+                "the fast path draws perspective views only (BestRenderer draws orthographic ones forward)".into()
+            );
         };
         let near = params.clip_planes.map_or(REVERSED_Z_NEAR, |(n, _)| n);
         let projection = super::best::infinite_reversed(fov_y_deg, params.aspect(), near);

@@ -165,7 +165,7 @@ impl MoleculeRenderer {
             sync_and_draw(&mut self.stages, &mut self.stages_fresh, data, gl, params)?;
         }
         if let Some(cell) = &params.cell {
-            let projected = if best { self.best.projected(params)? } else { self.stages.projected(params) };
+            let projected = if best { self.best.projected(params) } else { self.stages.projected(params) };
             self.cell.draw(gl, cell, &params.camera, (params.width, params.height), projected, self.clip_control);
         }
         Ok(())

@@ -391,6 +391,7 @@ impl SphereRenderer {
             gl.uniform_matrix_4_f32_slice(loc("Projection").as_ref(), false, &projection.to_cols_array());
             gl.uniform_3_f32_slice(loc("LightDirection").as_ref(), &light.direction);
             gl.uniform_1_f32(loc("LightIntensity").as_ref(), light.intensity);
+            gl.uniform_1_i32(loc("Orthographic").as_ref(), i32::from(params.camera.is_orthographic()));
             gl.bind_vertex_array(Some(self.vao));
             match self.radii {
                 Radii::Uniform(r) => {

@@ -78,6 +78,35 @@ fn info_json_fields_on_a_pdb() {
 }
 
 #[test]
+fn info_gives_where_a_lammps_cell_starts() {
+    let path = data("albite_triclinic.dump");
+    let v = json(&["info", "--json", s(&path)]);
+    // LAMMPS docs (Howto triclinic): `xlo_bound = xlo + min(0, xy, xz, xy + xz)`, `ylo_bound = ylo + min(0, yz)`
+    let text = std::fs::read_to_string(&path).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip_while(|l| !l.starts_with("ITEM: BOX BOUNDS"))
+        .skip(1)
+        .take(3)
+        .map(|l| l.split_whitespace().map(|t| t.parse().unwrap()).collect())
+        .collect();
+    let (xy, xz, yz) = (rows[0][2], rows[1][2], rows[2][2]);
+    let want = [rows[0][0] - 0f64.min(xy).min(xz).min(xy + xz), rows[1][0] - 0f64.min(yz), rows[2][0]];
+    for (k, w) in want.iter().enumerate() {
+        let got = v["cell"]["origin"][k].as_f64().unwrap();
+        assert!((got - w).abs() < 1e-4, "origin {k}: {got} against {w}");
+    }
+    let out = atomcast(&["info", s(&path)]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains(&format!("from ({:.3}, ", want[0])), "{text}");
+    // a cell at the origin says so in the JSON, and nothing more in the text
+    let pdb = json(&["info", "--json", s(&data("1hvr.pdb"))]);
+    assert_eq!(pdb["cell"]["origin"], serde_json::json!([0.0, 0.0, 0.0]));
+    let out = atomcast(&["info", s(&data("1hvr.pdb"))]);
+    assert!(!String::from_utf8(out.stdout).unwrap().contains("from ("));
+}
+
+#[test]
 fn info_json_time_range_and_topology_plus_trajectory() {
     let d = temp_dir("time");
     let gro = d.join("t.gro");

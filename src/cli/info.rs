@@ -37,11 +37,14 @@ pub struct CellInfo {
     pub lengths: [f64; 3],
     /// α = ∠(b, c), β = ∠(a, c), γ = ∠(a, b).
     pub angles: [f64; 3],
+    /// The corner the vectors start from (Å): the origin, or where the file places the cell (a
+    /// LAMMPS dump's `xlo ylo zlo`).
+    pub origin: [f32; 3],
 }
 
 impl CellInfo {
-    /// Lengths and angles of a cell.
-    pub fn of(cell: Cell) -> CellInfo {
+    /// Lengths and angles of a cell whose vectors start at `origin`.
+    pub fn of(cell: Cell, origin: [f32; 3]) -> CellInfo {
         let v = cell.map(|r| r.map(f64::from));
         let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
         let len = |a: [f64; 3]| dot(a, a).sqrt();
@@ -50,7 +53,8 @@ impl CellInfo {
             if d > 0.0 { (dot(a, b) / d).clamp(-1.0, 1.0).acos().to_degrees() } else { 0.0 }
         };
         let [a, b, c] = v;
-        CellInfo { vectors: cell, lengths: [len(a), len(b), len(c)], angles: [angle(b, c), angle(a, c), angle(a, b)] }
+        let (lengths, angles) = ([len(a), len(b), len(c)], [angle(b, c), angle(a, c), angle(a, b)]);
+        CellInfo { vectors: cell, lengths, angles, origin }
     }
 }
 
@@ -131,7 +135,7 @@ pub fn gather(args: &InfoArgs) -> anyhow::Result<Info> {
     if reader.frame_count() > 0 {
         let mut first = Frame::default();
         reader.read_frame(0, &mut first).context("cannot read frame 0")?;
-        cell = first.cell.map(CellInfo::of);
+        cell = first.cell.map(|c| CellInfo::of(c, first.cell_origin));
         bbox = first.bounding_box().map(|(min, max)| BoundingBox { min, max });
         let last_index = reader.frame_count() - 1;
         let last_time = if last_index == 0 {
@@ -192,6 +196,9 @@ fn print_text(info: &Info) {
             c.lengths[0], c.lengths[1], c.lengths[2], c.angles[0], c.angles[1], c.angles[2]
         ),
         None => println!("cell:      none"),
+    }
+    if let Some(c) = info.cell.as_ref().filter(|c| c.origin != [0.0; 3]) {
+        println!("           from ({:.3}, {:.3}, {:.3}) Å", c.origin[0], c.origin[1], c.origin[2]);
     }
     match &info.time {
         Some(t) => println!("time:      {} – {} ps", short(t.first), short(t.last)),

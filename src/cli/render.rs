@@ -53,8 +53,8 @@ pub struct RenderArgs {
     /// element, or type when the file names no element]
     #[arg(long, value_parser = ColorMode::parse)]
     pub color: Option<ColorMode>,
-    /// Orthographic projection (parallel rays): the view shows at the target's depth what the
-    /// perspective one would, at every depth.
+    /// Orthographic projection (parallel rays), as high at every depth as the perspective view is
+    /// at the target's.
     #[arg(long, conflicts_with = "fov")]
     pub ortho: bool,
     /// Draw the periodic cell's edges over the atoms (where the file gives a cell).

@@ -1,6 +1,6 @@
 //! How atoms look: colour by element, uniformly, by residue, by chain or by atom type, and radius
-//! fixed or van der Waals. Pure functions from the topology to per-atom arrays; no GL in here (the renderer uploads
-//! what these return, and only when the choice changes).
+//! fixed or van der Waals. Pure functions from the topology to per-atom arrays; no GL in here (the
+//! renderer uploads what these return, and only when the choice changes).
 
 use crate::io::{Element, Topology};
 
@@ -137,14 +137,11 @@ pub fn colours(topology: &Topology, mode: ColorMode) -> Vec<[f32; 3]> {
         ColorMode::Type => {
             // the distinct names in order (numbers by value, so that LAMMPS type 1 takes the first
             // colour, type 2 the second, in every file), then one lookup per atom
-            let mut names: Vec<&str> = topology.atoms.iter().map(|a| a.name.as_str()).collect();
+            let distinct: std::collections::HashSet<&str> = topology.atoms.iter().map(|a| a.name.as_str()).collect();
+            let mut names: Vec<&str> = distinct.into_iter().collect();
             names.sort_unstable_by(|a, b| type_order(a, b));
-            names.dedup();
-            topology
-                .atoms
-                .iter()
-                .map(|a| pick(names.binary_search_by(|n| type_order(n, &a.name)).unwrap_or(0)))
-                .collect()
+            let rank: std::collections::HashMap<&str, usize> = names.iter().enumerate().map(|(k, &n)| (n, k)).collect();
+            topology.atoms.iter().map(|a| pick(rank.get(a.name.as_str()).copied().unwrap_or(0))).collect()
         }
     }
 }

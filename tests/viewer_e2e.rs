@@ -299,11 +299,12 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     std::fs::create_dir_all(&dir).unwrap();
     // the viewer's messages go to a file, so that a viewer that stops early says why
     let log = dir.join("viewer.log");
+    let said = dir.join("viewer.out");
     let child = Command::new(env!("CARGO_BIN_EXE_atomcast"))
         .args([GRO, "--size", "800x500"])
         .current_dir(&dir)
         .env("DISPLAY", &x.display)
-        .stdout(Stdio::null())
+        .stdout(std::fs::File::create(&said).unwrap())
         .stderr(std::fs::File::create(&log).unwrap())
         .spawn()
         .unwrap();
@@ -359,6 +360,33 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     let (_, _, out) = saved_by_key(&x, &dir, "out.png");
     let again = atom_pixels(w, h, &out);
     assert!(again.abs_diff(atoms) * 20 < atoms, "three notches out: {again} atom pixels against {atoms}");
+
+    // O: the orthographic view of the same camera, and back
+    xdotool(&x, &["key", "o"]);
+    let (_, _, ortho) = saved_by_key(&x, &dir, "ortho.png");
+    let changed = differing_scene_pixels(w, &out, &ortho);
+    assert!(changed > atoms / 10, "O changed only {changed} pixels of {again} atom pixels");
+    xdotool(&x, &["key", "o"]);
+    let (_, _, perspective) = saved_by_key(&x, &dir, "perspective.png");
+    let left = differing_scene_pixels(w, &out, &perspective);
+    assert!(left * 100 < again, "O twice left {left} pixels differing (of {again} atom pixels)");
+
+    // C: the periodic cell's edges (the GRO file has a cell), and off again
+    xdotool(&x, &["key", "c"]);
+    let (_, _, cell) = saved_by_key(&x, &dir, "cell.png");
+    let edges = differing_scene_pixels(w, &perspective, &cell);
+    assert!(edges > 200, "C drew only {edges} pixels of edges");
+    xdotool(&x, &["key", "c"]);
+    let (_, _, bare) = saved_by_key(&x, &dir, "bare.png");
+    assert_eq!(differing_scene_pixels(w, &perspective, &bare), 0, "C twice: the same image");
+
+    // a double-click on an atom recentres on it and names it
+    xdotool(&x, &["mousemove", "--window", &window, "560", "250", "click", "--repeat", "2", "--delay", "80", "1"]);
+    let named = within_a_minute("no picked atom printed", || {
+        let text = std::fs::read_to_string(&said).unwrap_or_default();
+        text.lines().find(|l| l.starts_with("picked atom ")).map(str::to_string)
+    });
+    assert!(named.contains(" at (") && named.contains('Å'), "{named}");
 
     // S twice, the second as soon as the first is saved (within the same second, mostly): two
     // files, the first not written over

@@ -66,6 +66,8 @@ pub struct PanelState {
     pub show_cell: bool,
     /// Orthographic projection (parallel rays) instead of perspective.
     pub orthographic: bool,
+    /// The atom last double-clicked, described ([`describe_atom`]).
+    pub picked: Option<String>,
     /// Whether the help overlay is shown.
     pub show_help: bool,
     /// The `--shader-dir` folder, when shaders are loaded from files (enables reloading).
@@ -94,6 +96,7 @@ impl PanelState {
             follow: false,
             show_cell: false,
             orthographic: false,
+            picked: None,
             show_help: false,
             shader_dir: None,
             shader_error: None,
@@ -213,6 +216,12 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
         ui.label(format!("{} frames skipped", s.skipped));
     });
 
+    if let Some(p) = &state.picked {
+        egui::CollapsingHeader::new("Picked atom").default_open(true).show(ui, |ui| {
+            ui.label(p);
+        });
+    }
+
     egui::CollapsingHeader::new("File").default_open(true).show(ui, |ui| {
         let f = &state.facts;
         for p in &f.files {
@@ -282,12 +291,35 @@ fn playback_section(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) {
     ui.label(format!("frame {} of {}{time}", p.current(), p.frame_count()));
 }
 
+/// One line on atom `index` (0-based, file order) of `topology` at `position` (Å), as VMD prints a
+/// picked atom: its number (1-based), name, element, residue, chain and position.
+pub fn describe_atom(topology: &crate::io::Topology, index: usize, position: [f32; 3]) -> String {
+    let [x, y, z] = position;
+    let mut s = format!("atom {}", index + 1);
+    if let Some(a) = topology.atoms.get(index) {
+        if !a.name.is_empty() {
+            s.push_str(&format!(" {}", a.name));
+        }
+        if a.element.is_known() {
+            s.push_str(&format!(" ({})", a.element.symbol()));
+        }
+        if !a.residue_name.is_empty() {
+            s.push_str(&format!(", {} {}", a.residue_name, a.residue_number));
+        }
+        if !a.chain.is_empty() {
+            s.push_str(&format!(", chain {}", a.chain));
+        }
+    }
+    s.push_str(&format!("\nat ({x:.3}, {y:.3}, {z:.3}) Å"));
+    s
+}
+
 /// The help overlay: every key and mouse action.
 pub const HELP: &str = "\
 left drag      orbit around the target
 right/middle drag  pan
 wheel          zoom toward the atom under the cursor
-double-click   recentre on the atom
+double-click   recentre on the atom (the panel names it)
 Space          play / pause
 Left / Right   step one frame
 Home / End     first / last frame
@@ -318,5 +350,29 @@ fn human_bytes(b: u64) -> String {
         format!("{:.1} KiB", b as f64 / 1024.0)
     } else {
         format!("{b} B")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::{Atom, Element, Topology};
+
+    #[test]
+    fn a_picked_atom_is_described_as_vmd_would() {
+        let ca = Atom {
+            name: "CA".into(),
+            element: Element::C,
+            residue_name: "ALA".into(),
+            residue_number: 45,
+            chain: "A".into(),
+        };
+        let t = Topology { atoms: vec![Atom::default(), ca], bonds: vec![] };
+        assert_eq!(
+            describe_atom(&t, 1, [1.0, -2.5, 3.25]),
+            "atom 2 CA (C), ALA 45, chain A\nat (1.000, -2.500, 3.250) Å"
+        );
+        // what a bare trajectory knows: the number and the position
+        assert_eq!(describe_atom(&t, 0, [0.0; 3]), "atom 1\nat (0.000, 0.000, 0.000) Å");
     }
 }

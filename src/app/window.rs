@@ -811,12 +811,16 @@ impl ApplicationHandler<UserEvent> for Viewer {
                     if button == MouseButton::Left
                         && self.double_click.click(Instant::now(), self.cursor)
                         && let Some((i, _)) = self.pick_at_cursor()
-                        && let Some(c) = self.positions().get(i)
+                        && let Some(&c) = self.positions().get(i)
                     {
                         // the picked atom's centre becomes the target; the eye keeps its offset
                         let shift = DVec3::from_array(c.map(f64::from)) - self.camera.target;
                         self.camera.target += shift;
                         self.camera.eye += shift;
+                        let picked = panel::describe_atom(&self.topology, i, c);
+                        // on the terminal too, as VMD prints a picked atom
+                        println!("picked {}", picked.replace('\n', " "));
+                        self.state.picked = Some(picked);
                         self.request_redraw();
                     }
                 }

@@ -284,6 +284,7 @@ fn an_orthographic_view_matches_the_reference_in_best_and_v4() {
     let radii64: Vec<f64> = radii.iter().map(|&x| f64::from(x)).collect();
     let reference = reference::cast(&ortho, 320, 240, &reference::centres_of(&f.positions), Shape::Spheres(&radii64));
     let v4_bad = mismatches(&target.read_ids(gl), &reference.ids());
+    eprintln!("v4, orthographic: {v4_bad} of {covered}");
     assert!(v4_bad * 1000 <= covered, "v4: {v4_bad} of {covered}");
     s.destroy(gl);
     target.destroy(gl);

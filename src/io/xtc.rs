@@ -244,7 +244,7 @@ impl XtcReader {
 
 /// Whether every decoded coordinate (nm, x y z in turn) is finite and inside the frame's integer
 /// range, one step of `precision` beyond it allowed. One pass without branches (a NaN fails both
-/// comparisons): a million atoms are checked in a few hundred µs, where testing each value in f64
+/// comparisons): a million atoms are checked in ≈ 1 ms, where testing each value in f64
 /// took a tenth of the frame's decode.
 fn within_range(positions: &[f32], precision: f32, (lo, hi): ([i32; 3], [i32; 3])) -> bool {
     let step = 1.0 / f64::from(precision);

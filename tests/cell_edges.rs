@@ -1,8 +1,9 @@
 //! The periodic cell's edges (`DrawParams::cell`) over the atoms, in each depth convention (the
 //! standard depth of v2 and v4, the reversed-Z of `best`'s fast path): an edge shows at the pixels
 //! the camera projects it to, except where an atom lies in front of it, and shows over an atom that
-//! lies behind it. `best` draws the same edges 10⁵ Å from the origin. GL tests fail with the reason
-//! when no headless context can be made; they never skip.
+//! lies behind it, in perspective and orthographic views. `best` draws the same edges 10⁵ Å from
+//! the origin, and a cell far larger than the atoms leaves their image as it was. GL tests fail
+//! with the reason when no headless context can be made; they never skip.
 
 #![allow(clippy::unwrap_used)] // unwrap is fine in tests, helpers included
 
@@ -25,10 +26,10 @@ fn cell(offset: DVec3) -> CellBox {
     CellBox { origin: offset, vectors: [DVec3::X * SIDE, DVec3::Y * SIDE, DVec3::Z * SIDE] }
 }
 
-fn camera(offset: DVec3) -> Camera {
+fn camera(offset: DVec3, orthographic: bool) -> Camera {
     let mut c = Camera::fit(offset, offset + DVec3::splat(SIDE), 2.5, f64::from(W) / f64::from(H));
     c.eye = offset + DVec3::new(10.0, 10.0, 70.0);
-    c
+    if orthographic { c.toggled_projection() } else { c }
 }
 
 /// The pixel (column, row from the top) that world point `p` projects to.
@@ -47,15 +48,15 @@ struct Drawn {
     ids: Vec<u32>,
 }
 
-fn draw(version: ShaderVersion, offset: DVec3, with_cell: bool) -> Drawn {
+fn draw(version: ShaderVersion, cam: Camera, offset: DVec3, cell: Option<CellBox>) -> Drawn {
     let h = Headless::new(W, H).unwrap_or_else(|e| panic!("no headless OpenGL context: {e}"));
     let gl = h.gl();
     let mut r = MoleculeRenderer::new(gl, h.clip_control()).unwrap();
     r.set_colors(&[[1.0, 0.0, 0.0]; 2]);
     r.set_radius(2.5);
     r.set_positions(&atoms(offset));
-    let mut params = DrawParams::new(camera(offset), W, H, version);
-    params.cell = with_cell.then(|| cell(offset));
+    let mut params = DrawParams::new(cam, W, H, version);
+    params.cell = cell;
     h.bind();
     r.draw(gl, &params).unwrap();
     let drawn = Drawn { rgba: h.read_rgba(), ids: h.read_ids() };
@@ -87,11 +88,14 @@ impl Drawn {
     }
 }
 
-fn check(version: ShaderVersion, offset: DVec3) {
-    let cam = camera(offset);
+fn check(version: ShaderVersion, offset: DVec3, orthographic: bool) {
+    let cam = camera(offset, false);
+    if orthographic {
+        return check_orthographic(version, offset);
+    }
     let at = |x: f64, y: f64, z: f64| pixel_of(&cam, offset + DVec3::new(x, y, z));
-    let d = draw(version, offset, true);
-    let what = format!("{version} at {offset}");
+    let d = draw(version, cam, offset, Some(cell(offset)));
+    let what = format!("{version} at {offset}, {:?}", cam.projection);
     // the front bottom edge, clear of atom 1 at both ends, hidden behind it in the middle
     for x in [2.0, 5.0, 15.0, 18.0] {
         assert!(d.edge_within(at(x, 0.0, SIDE), 1), "{what}: the front bottom edge at x = {x}");
@@ -104,20 +108,47 @@ fn check(version: ShaderVersion, offset: DVec3) {
     // a back edge, behind nothing
     assert!(d.edge_within(at(10.0, 0.0, 0.0), 1), "{what}: the back bottom edge");
     // and none of it without a cell
-    let bare = draw(version, offset, false);
+    let bare = draw(version, cam, offset, None);
     assert_eq!(bare.edge_pixels(), 0, "{what}: no cell asked for");
     assert!(d.edge_pixels() > 500, "{what}: {} edge pixels", d.edge_pixels());
+    // a cell ten million Å across leaves the atoms as they were: their depth range is their own
+    let huge = CellBox { origin: offset - DVec3::splat(5e6), vectors: [DVec3::X, DVec3::Y, DVec3::Z].map(|v| v * 1e7) };
+    let around = draw(version, cam, offset, Some(huge));
+    assert_eq!(around.ids, bare.ids, "{what}: the atoms under a huge cell");
+}
+
+/// Turned a little (so that the back edges do not project onto the front ones), orthographic: the
+/// back edges lie beyond the far plane, which is fitted to the atoms, and show all the same (the
+/// depth clamp); a huge cell leaves the atoms as they were.
+fn check_orthographic(version: ShaderVersion, offset: DVec3) {
+    let mut cam = camera(offset, false);
+    cam.orbit(0.35, 0.3);
+    let cam = cam.toggled_projection();
+    let at = |x: f64, y: f64, z: f64| pixel_of(&cam, offset + DVec3::new(x, y, z));
+    let what = format!("{version} at {offset}, {:?}", cam.projection);
+    let d = draw(version, cam, offset, Some(cell(offset)));
+    for x in [4.0, 16.0] {
+        assert!(d.edge_within(at(x, 0.0, 0.0), 1), "{what}: the back bottom edge at x = {x}");
+    }
+    assert!(d.edge_within(at(0.0, 10.0, 0.0), 1), "{what}: the back left edge");
+    let bare = draw(version, cam, offset, None);
+    assert_eq!(bare.edge_pixels(), 0, "{what}: no cell asked for");
+    let huge = CellBox { origin: offset - DVec3::splat(5e6), vectors: [DVec3::X, DVec3::Y, DVec3::Z].map(|v| v * 1e7) };
+    assert_eq!(draw(version, cam, offset, Some(huge)).ids, bare.ids, "{what}: the atoms under a huge cell");
 }
 
 #[test]
 fn the_teaching_stages_draw_the_cell_behind_and_in_front_of_atoms() {
     for version in [ShaderVersion::V2, ShaderVersion::V4] {
-        check(version, DVec3::ZERO);
+        check(version, DVec3::ZERO, false);
     }
+    check(ShaderVersion::V4, DVec3::ZERO, true);
 }
 
 #[test]
-fn best_draws_the_cell_in_reversed_z_near_the_origin_and_far_from_it() {
-    check(ShaderVersion::Best, DVec3::ZERO);
-    check(ShaderVersion::Best, DVec3::splat(1e5));
+fn best_draws_the_cell_in_reversed_z_near_the_origin_and_far_from_it_in_both_projections() {
+    check(ShaderVersion::Best, DVec3::ZERO, false);
+    check(ShaderVersion::Best, DVec3::splat(1e5), false);
+    check(ShaderVersion::Best, DVec3::ZERO, true);
+    check(ShaderVersion::Best, DVec3::splat(1e5), true);
 }

@@ -20,7 +20,7 @@ use glam::{DMat3, DVec3};
 use glow::HasContext;
 
 use super::Radii;
-use super::cell::{CellBox, Projected};
+use super::cell::Projected;
 use super::shaders::{GlslHeader, ShaderSource, build_program};
 use super::spheres::{CUBE_CORNERS, CUBE_INDICES, DEFAULT_RADIUS, DrawParams, RenderStats};
 use crate::camera::{Camera, Projection};
@@ -463,19 +463,18 @@ impl BestRenderer {
         self.stats
     }
 
-    /// Near and far planes that hold every atom (and `cell`'s corners) for `camera`, from the
-    /// chunks' bounding spheres.
-    pub fn fitted_clip_planes(&self, camera: &Camera, cell: Option<&CellBox>) -> (f64, f64) {
-        let Some((z_lo, z_hi)) = self.depth_extent(camera, cell) else {
+    /// Near and far planes that hold every atom for `camera`, from the chunks' bounding spheres.
+    pub fn fitted_clip_planes(&self, camera: &Camera) -> (f64, f64) {
+        let Some((z_lo, z_hi)) = self.depth_extent(camera) else {
             return (0.1, 100.0);
         };
         let near = z_lo.max(z_hi * 1e-4).max(1e-3);
         (near, z_hi.max(near * 2.0))
     }
 
-    /// The nearest and farthest distances along the view axis of every atom's proxy (and `cell`'s
-    /// corners), from the chunks' bounding spheres, behind the eye too; `None` with nothing to draw.
-    fn depth_extent(&self, camera: &Camera, cell: Option<&CellBox>) -> Option<(f64, f64)> {
+    /// The nearest and farthest distances along the view axis of every atom's proxy, from the
+    /// chunks' bounding spheres, behind the eye too; `None` with nothing to draw.
+    fn depth_extent(&self, camera: &Camera) -> Option<(f64, f64)> {
         let pad = f64::from(self.max_radius()).max(0.5) * 3f64.sqrt() + 1e-3;
         let forward = camera.forward();
         let mut z_lo = f64::INFINITY;
@@ -485,27 +484,22 @@ impl BestRenderer {
             z_lo = z_lo.min(z - c.radius - pad);
             z_hi = z_hi.max(z + c.radius + pad);
         }
-        for c in cell.map(CellBox::corners).into_iter().flatten() {
-            let z = (c - camera.eye).dot(forward);
-            (z_lo, z_hi) = (z_lo.min(z - pad), z_hi.max(z + pad));
-        }
         (z_lo.is_finite() && z_hi.is_finite()).then_some((z_lo, z_hi))
     }
 
     /// The near plane and the far plane (`None`: infinite, reversed-Z) that [`BestRenderer::draw`]
-    /// uses for `params`. An orthographic view has both, fitted to the atoms (and the cell) along the
-    /// view axis, behind the eye's plane too: parallel rays see what lies there.
+    /// uses for `params`. An orthographic view has both, fitted to the atoms along the view axis,
+    /// behind the eye's plane too: parallel rays see what lies there.
     pub fn depth_planes(&self, params: &DrawParams) -> (f64, Option<f64>) {
         if let Projection::Orthographic { .. } = params.camera.projection {
-            let fitted = || self.depth_extent(&params.camera, params.cell.as_ref()).unwrap_or((0.1, 100.0));
+            let fitted = || self.depth_extent(&params.camera).unwrap_or((0.1, 100.0));
             let (near, far) = params.clip_planes.unwrap_or_else(fitted);
             return (near, Some(far.max(near + 1e-3)));
         }
         match self.variant.depth {
             DepthMode::Reversed => (params.clip_planes.map_or(REVERSED_Z_NEAR, |(n, _)| n), None),
             DepthMode::Standard { near: fixed } => {
-                let (fit_near, far) =
-                    params.clip_planes.unwrap_or_else(|| self.fitted_clip_planes(&params.camera, params.cell.as_ref()));
+                let (fit_near, far) = params.clip_planes.unwrap_or_else(|| self.fitted_clip_planes(&params.camera));
                 (fixed.unwrap_or(fit_near).min(far * 0.5), Some(far))
             }
         }

@@ -3,6 +3,12 @@
 //! (standard depth for v0–v4, reversed-Z for `best`). The corners are taken relative to the eye in
 //! f64 on the CPU, as `best` takes its chunk origins, so the box is where the atoms are however far
 //! the system lies from the origin. Shaders: `shaders/cell/`.
+//!
+//! The near and far planes are the atoms' (a cell much larger than the atoms, or a damaged one,
+//! must not take their depth precision), so the edges are drawn with depth clamping: a part beyond
+//! the far plane gets the far plane's depth and shows wherever no atom is (the test passes on
+//! equal depths), a part nearer than the near plane gets the near plane's and shows over the
+//! atoms, which all lie behind it.
 
 // GL calls are unsafe in glow; this module draws.
 #![allow(unsafe_code)]
@@ -119,7 +125,8 @@ impl CellLines {
             }
             gl.viewport(0, 0, width as i32, height as i32);
             gl.enable(glow::DEPTH_TEST);
-            gl.depth_func(if projected.reversed { glow::GREATER } else { glow::LESS });
+            gl.enable(glow::DEPTH_CLAMP);
+            gl.depth_func(if projected.reversed { glow::GEQUAL } else { glow::LEQUAL });
             gl.depth_mask(false);
             gl.disable(glow::BLEND);
             gl.use_program(Some(self.program));
@@ -135,6 +142,7 @@ impl CellLines {
             gl.use_program(None);
             gl.depth_mask(true);
             gl.depth_func(glow::LESS);
+            gl.disable(glow::DEPTH_CLAMP);
             if projected.reversed
                 && let Some(cc) = clip_control
             {

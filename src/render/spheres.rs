@@ -80,7 +80,8 @@ pub struct DrawParams {
     pub background: Option<[f32; 3]>,
     /// Light for v4.
     pub light: Light,
-    /// Near and far planes; `None` fits them to the atoms last uploaded (and the cell).
+    /// Near and far planes; `None` fits them to the atoms last uploaded (the cell's edges are drawn
+    /// with depth clamping: they never widen the atoms' depth range).
     pub clip_planes: Option<(f64, f64)>,
     /// The periodic cell to draw the edges of over the atoms; `None`: no cell.
     pub cell: Option<CellBox>,
@@ -317,16 +318,13 @@ impl SphereRenderer {
     }
 
     /// Near and far planes that hold every proxy of the atoms last uploaded (and v0's cube at the
-    /// origin, and `cell`'s corners) for `camera`.
-    pub fn fitted_clip_planes(&self, camera: &Camera, cell: Option<&CellBox>) -> (f64, f64) {
+    /// origin) for `camera`.
+    pub fn fitted_clip_planes(&self, camera: &Camera) -> (f64, f64) {
         let pad = f64::from(self.max_radius()).max(0.5) * 3f64.sqrt() + 1e-3;
-        let (mut lo, mut hi) = match self.bounds {
+        let (lo, hi) = match self.bounds {
             Some((lo, hi)) => (lo.min(DVec3::ZERO), hi.max(DVec3::ZERO)),
             None => (DVec3::ZERO, DVec3::ZERO),
         };
-        for c in cell.map(CellBox::corners).into_iter().flatten() {
-            (lo, hi) = (lo.min(c), hi.max(c));
-        }
         let centre = (lo + hi) * 0.5;
         let radius = (hi - lo).length() * 0.5 + pad;
         let z = (centre - camera.eye).dot(camera.forward());
@@ -342,8 +340,7 @@ impl SphereRenderer {
 
     /// The projection [`SphereRenderer::draw`] draws `params` with (standard depth).
     pub fn projected(&self, params: &DrawParams) -> Projected {
-        let (near, far) =
-            params.clip_planes.unwrap_or_else(|| self.fitted_clip_planes(&params.camera, params.cell.as_ref()));
+        let (near, far) = params.clip_planes.unwrap_or_else(|| self.fitted_clip_planes(&params.camera));
         let projection = to_f32(params.camera.projection_matrix(params.aspect(), near, far)).to_cols_array();
         Projected { projection, reversed: false }
     }

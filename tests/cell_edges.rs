@@ -26,10 +26,10 @@ fn cell(offset: DVec3) -> CellBox {
     CellBox { origin: offset, vectors: [DVec3::X * SIDE, DVec3::Y * SIDE, DVec3::Z * SIDE] }
 }
 
-fn camera(offset: DVec3, orthographic: bool) -> Camera {
+fn camera(offset: DVec3) -> Camera {
     let mut c = Camera::fit(offset, offset + DVec3::splat(SIDE), 2.5, f64::from(W) / f64::from(H));
     c.eye = offset + DVec3::new(10.0, 10.0, 70.0);
-    if orthographic { c.toggled_projection() } else { c }
+    c
 }
 
 /// The pixel (column, row from the top) that world point `p` projects to.
@@ -88,11 +88,9 @@ impl Drawn {
     }
 }
 
-fn check(version: ShaderVersion, offset: DVec3, orthographic: bool) {
-    let cam = camera(offset, false);
-    if orthographic {
-        return check_orthographic(version, offset);
-    }
+/// Head on, in perspective: the edges in front of and behind the atoms.
+fn check_perspective(version: ShaderVersion, offset: DVec3) {
+    let cam = camera(offset);
     let at = |x: f64, y: f64, z: f64| pixel_of(&cam, offset + DVec3::new(x, y, z));
     let d = draw(version, cam, offset, Some(cell(offset)));
     let what = format!("{version} at {offset}, {:?}", cam.projection);
@@ -121,7 +119,7 @@ fn check(version: ShaderVersion, offset: DVec3, orthographic: bool) {
 /// back edges lie beyond the far plane, which is fitted to the atoms, and show all the same (the
 /// depth clamp); a huge cell leaves the atoms as they were.
 fn check_orthographic(version: ShaderVersion, offset: DVec3) {
-    let mut cam = camera(offset, false);
+    let mut cam = camera(offset);
     cam.orbit(0.35, 0.3);
     let cam = cam.toggled_projection();
     let at = |x: f64, y: f64, z: f64| pixel_of(&cam, offset + DVec3::new(x, y, z));
@@ -140,15 +138,15 @@ fn check_orthographic(version: ShaderVersion, offset: DVec3) {
 #[test]
 fn the_teaching_stages_draw_the_cell_behind_and_in_front_of_atoms() {
     for version in [ShaderVersion::V2, ShaderVersion::V4] {
-        check(version, DVec3::ZERO, false);
+        check_perspective(version, DVec3::ZERO);
     }
-    check(ShaderVersion::V4, DVec3::ZERO, true);
+    check_orthographic(ShaderVersion::V4, DVec3::ZERO);
 }
 
 #[test]
 fn best_draws_the_cell_in_reversed_z_near_the_origin_and_far_from_it_in_both_projections() {
-    check(ShaderVersion::Best, DVec3::ZERO, false);
-    check(ShaderVersion::Best, DVec3::splat(1e5), false);
-    check(ShaderVersion::Best, DVec3::ZERO, true);
-    check(ShaderVersion::Best, DVec3::splat(1e5), true);
+    for offset in [DVec3::ZERO, DVec3::splat(1e5)] {
+        check_perspective(ShaderVersion::Best, offset);
+        check_orthographic(ShaderVersion::Best, offset);
+    }
 }

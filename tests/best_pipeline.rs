@@ -67,6 +67,46 @@ fn shipped_files_are_the_embedded_ones() {
     assert_eq!(std::fs::read_to_string(dir.join("FragmentShader.frag")).unwrap(), e.fragment);
 }
 
+/// The ids `version` draws of `positions` (per-atom `radii`) with `cam` at 320×240: `best` through
+/// [`BestRenderer`], a teaching stage through [`SphereRenderer`].
+fn ids_of(
+    h: &Headless,
+    version: ShaderVersion,
+    cam: &Camera,
+    positions: &[[f32; 3]],
+    radii: &[f32],
+    colors: &[[f32; 3]],
+) -> Vec<u32> {
+    let gl = h.gl();
+    let target = RenderTarget::new(gl, 320, 240, ColorFormat::Rgba8, DepthFormat::Float32).unwrap();
+    target.bind(gl);
+    let params = DrawParams::new(*cam, 320, 240, version);
+    if version == ShaderVersion::Best {
+        let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
+        r.set_colors(gl, colors);
+        r.set_radii(gl, radii);
+        r.set_positions(gl, positions);
+        r.draw(gl, &params).unwrap();
+        r.destroy(gl);
+    } else {
+        let mut r = SphereRenderer::new(gl).unwrap();
+        r.set_colors(gl, colors);
+        r.set_radii(gl, radii);
+        r.set_positions(gl, positions);
+        r.draw(gl, &params).unwrap();
+        r.destroy(gl);
+    }
+    let ids = target.read_ids(gl);
+    target.destroy(gl);
+    ids
+}
+
+/// The f64 reference's ids of `positions` (per-atom `radii`) with `cam` at 320×240.
+fn reference_of(cam: &Camera, positions: &[[f32; 3]], radii: &[f32]) -> reference::ReferenceImage {
+    let radii64: Vec<f64> = radii.iter().map(|&x| f64::from(x)).collect();
+    reference::cast(cam, 320, 240, &reference::centres_of(positions), Shape::Spheres(&radii64))
+}
+
 /// Draw `positions` with per-atom `radii` through `best` and compare ids to the reference.
 fn best_vs_reference(
     h: &Headless,
@@ -75,22 +115,9 @@ fn best_vs_reference(
     radii: &[f32],
     colors: &[[f32; 3]],
 ) -> (usize, usize) {
-    let gl = h.gl();
-    let (w, ht) = (320, 240);
-    let target = RenderTarget::new(gl, w, ht, ColorFormat::Rgba8, DepthFormat::Float32).unwrap();
-    let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
-    r.set_colors(gl, colors);
-    r.set_radii(gl, radii);
-    r.set_positions(gl, positions);
-    target.bind(gl);
-    r.draw(gl, &DrawParams::new(*cam, w, ht, ShaderVersion::V4)).unwrap();
-    let ids = target.read_ids(gl);
-    let radii64: Vec<f64> = radii.iter().map(|&x| f64::from(x)).collect();
-    let reference = reference::cast(cam, w, ht, &reference::centres_of(positions), Shape::Spheres(&radii64));
-    let bad = mismatches(&ids, &reference.ids());
-    r.destroy(gl);
-    target.destroy(gl);
-    (bad, reference.covered_count())
+    let ids = ids_of(h, ShaderVersion::Best, cam, positions, radii, colors);
+    let reference = reference_of(cam, positions, radii);
+    (mismatches(&ids, &reference.ids()), reference.covered_count())
 }
 
 #[test]
@@ -248,44 +275,17 @@ fn an_orthographic_view_matches_the_reference_in_best_and_v4() {
     cam.orbit(0.6, -0.3);
     let ortho = cam.toggled_projection();
     assert!(ortho.is_orthographic());
-    // best: the forward pass draws it (the fast path's culling is for rays from the eye)
-    let (bad, covered) = best_vs_reference(&h, &ortho, &f.positions, &radii, &colors);
-    eprintln!("best, orthographic: {bad} of {covered}");
+    let reference = reference_of(&ortho, &f.positions, &radii);
+    let covered = reference.covered_count();
     assert!(covered > 8_000, "the molecule fills the view ({covered})");
-    assert!(bad * 1000 <= covered, "{bad} of {covered} pixels name another atom");
+    // best (its forward pass: the fast path's culling is for rays from the eye) and v4
+    for version in [ShaderVersion::Best, ShaderVersion::V4] {
+        let bad = mismatches(&ids_of(&h, version, &ortho, &f.positions, &radii, &colors), &reference.ids());
+        eprintln!("{version}, orthographic: {bad} of {covered}");
+        assert!(bad * 1000 <= covered, "{version}: {bad} of {covered} pixels name another atom");
+    }
     // the perspective image of the same camera is another image: the projection is really used
-    let (persp_bad, _) = {
-        let gl = h.gl();
-        let target = RenderTarget::new(gl, 320, 240, ColorFormat::Rgba8, DepthFormat::Float32).unwrap();
-        let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
-        r.set_colors(gl, &colors);
-        r.set_radii(gl, &radii);
-        r.set_positions(gl, &f.positions);
-        target.bind(gl);
-        r.draw(gl, &DrawParams::new(cam, 320, 240, ShaderVersion::Best)).unwrap();
-        let ids = target.read_ids(gl);
-        let radii64: Vec<f64> = radii.iter().map(|&x| f64::from(x)).collect();
-        let reference =
-            reference::cast(&ortho, 320, 240, &reference::centres_of(&f.positions), Shape::Spheres(&radii64));
-        r.destroy(gl);
-        target.destroy(gl);
-        (mismatches(&ids, &reference.ids()), ())
-    };
-    assert!(persp_bad > 20 * bad.max(50), "perspective against the orthographic reference: {persp_bad}");
-    // v4 draws the same view through its own orthographic path
-    let gl = h.gl();
-    let target = RenderTarget::new(gl, 320, 240, ColorFormat::Rgba8, DepthFormat::Float32).unwrap();
-    let mut s = SphereRenderer::new(gl).unwrap();
-    s.set_colors(gl, &colors);
-    s.set_radii(gl, &radii);
-    s.set_positions(gl, &f.positions);
-    target.bind(gl);
-    s.draw(gl, &DrawParams::new(ortho, 320, 240, ShaderVersion::V4)).unwrap();
-    let radii64: Vec<f64> = radii.iter().map(|&x| f64::from(x)).collect();
-    let reference = reference::cast(&ortho, 320, 240, &reference::centres_of(&f.positions), Shape::Spheres(&radii64));
-    let v4_bad = mismatches(&target.read_ids(gl), &reference.ids());
-    eprintln!("v4, orthographic: {v4_bad} of {covered}");
-    assert!(v4_bad * 1000 <= covered, "v4: {v4_bad} of {covered}");
-    s.destroy(gl);
-    target.destroy(gl);
+    let perspective =
+        mismatches(&ids_of(&h, ShaderVersion::Best, &cam, &f.positions, &radii, &colors), &reference.ids());
+    assert!(perspective * 2 > covered, "perspective against the orthographic reference: {perspective}");
 }

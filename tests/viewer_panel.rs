@@ -117,20 +117,23 @@ fn the_frame_slider_seeks() {
     h.get_by_label("frame 37 of 50");
 }
 
+/// Click the widget labelled `label` and let the panel take it.
+fn click(h: &mut Harness<'static, PanelState>, label: &str) {
+    h.get_by_label(label).click();
+    h.run();
+}
+
 #[test]
 fn the_cell_toggle_works_only_where_the_file_gives_a_cell() {
     let mut h = harness(3);
     assert!(!h.state().show_cell, "off by default");
-    h.get_by_label("periodic cell (C)").click();
-    h.run();
+    click(&mut h, "periodic cell (C)");
     assert!(!h.state().show_cell, "no periodic cell: the toggle is disabled");
     h.state_mut().facts.cell = Some([[30.0, 0.0, 0.0], [0.0, 30.0, 0.0], [0.0, 0.0, 30.0]]);
     h.run();
-    h.get_by_label("periodic cell (C)").click();
-    h.run();
+    click(&mut h, "periodic cell (C)");
     assert!(h.state().show_cell);
-    h.get_by_label("periodic cell (C)").click();
-    h.run();
+    click(&mut h, "periodic cell (C)");
     assert!(!h.state().show_cell);
 }
 
@@ -138,8 +141,7 @@ fn the_cell_toggle_works_only_where_the_file_gives_a_cell() {
 fn every_colour_mode_is_a_button() {
     let mut h = harness(3);
     for m in ColorMode::all() {
-        h.get_by_label(m.name()).click();
-        h.run();
+        click(&mut h, m.name());
         assert_eq!(h.state().color_mode, m);
     }
 }
@@ -148,7 +150,6 @@ fn every_colour_mode_is_a_button() {
 fn the_orthographic_toggle_switches_the_projection_flag() {
     let mut h = harness(3);
     assert!(!h.state().orthographic, "perspective by default");
-    h.get_by_label("orthographic (O)").click();
-    h.run();
+    click(&mut h, "orthographic (O)");
     assert!(h.state().orthographic);
 }

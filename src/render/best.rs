@@ -522,9 +522,15 @@ impl BestRenderer {
     /// reversed-Z where the variant has it (an infinite far plane in perspective, linear between the
     /// planes in an orthographic view), else the standard depth of [`BestRenderer::depth_planes`].
     pub fn projected(&self, params: &DrawParams) -> Projected {
+        let (near, far) = self.depth_planes(params);
+        self.projected_with(params, near, far)
+    }
+
+    /// [`BestRenderer::projected`] with the planes of [`BestRenderer::depth_planes`] already at hand
+    /// (fitting them reads every chunk).
+    fn projected_with(&self, params: &DrawParams, near: f64, far: Option<f64>) -> Projected {
         let camera = params.camera;
         let aspect = params.aspect();
-        let (near, far) = self.depth_planes(params);
         let reversed = self.reversed_z();
         let far = far.unwrap_or(f64::INFINITY);
         let projection = match camera.projection {
@@ -566,8 +572,8 @@ impl BestRenderer {
             }
             Projection::Orthographic { height } => ((0.0, 0.0), (height * 0.5 * params.aspect(), height * 0.5)),
         };
-        let (near, _) = self.depth_planes(params);
-        let projection = self.projected(params).projection;
+        let (near, far) = self.depth_planes(params);
+        let projection = self.projected_with(params, near, far).projection;
         let rotation = DMat3::from_mat4(camera.view_rotation());
         let chunk_eye: Vec<[f32; 4]> = self
             .chunks

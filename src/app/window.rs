@@ -362,10 +362,8 @@ impl Viewer {
         let (w, h) = self.scene_size();
         let aspect = f64::from(w.max(1)) / f64::from(h.max(1));
         let max_r = self.radii.iter().copied().fold(self.state.radius, f32::max);
+        // perspective; the redraw turns it orthographic where the panel asks
         self.camera = Camera::fit(self.fit_box.0, self.fit_box.1, f64::from(max_r), aspect);
-        if self.state.orthographic {
-            self.camera = self.camera.toggled_projection();
-        }
     }
 
     fn request_redraw(&self) {
@@ -611,6 +609,7 @@ impl Viewer {
         }
         self.upload();
         let Some(g) = &mut self.gfx else { return };
+        // the panel, the O key and --ortho set the projection; the camera follows it here, once
         if self.camera.is_orthographic() != self.state.orthographic {
             self.camera = self.camera.toggled_projection();
         }

@@ -20,3 +20,4 @@ pub mod io;
 pub mod reference;
 pub mod render;
 pub mod scene;
+pub mod select;

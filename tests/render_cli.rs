@@ -1,5 +1,5 @@
 //! `atomcast render` end to end: the PNG it writes has the fitted default camera of DESIGN.md §3
-//! exactly (checked against the f64 reference), `--frames` writes a folder of numbered PNGs, a file
+//! exactly (checked against the f64 reference), `--select` draws its atoms alone, `--frames` writes a folder of numbered PNGs, a file
 //! without elements is coloured by atom type, and bad input is an error naming the file.
 
 #![allow(clippy::unwrap_used)] // unwrap is fine in tests, helpers included
@@ -65,6 +65,63 @@ fn default_view_is_the_fitted_camera_exactly() {
     }
     assert!(either > 5000);
     assert!(both as f64 / either as f64 >= 0.999, "{both} of {either} pixels agree with the fitted reference");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `--select` draws only the atoms it names, in the fitted view of those atoms: HIV protease's
+/// chain B alone against the f64 reference cast over the chain B atoms that the test finds itself
+/// (column 22 of the PDB file's ATOM and HETATM records).
+#[test]
+fn a_selection_draws_its_atoms_alone_in_their_fitted_view() {
+    let dir = temp("select");
+    let out = dir.join("chain_b.png");
+    let pdb = data("1hvr.pdb");
+    let status = atomcast()
+        .arg("render")
+        .arg(&pdb)
+        .args(["--select", "chain B", "--shader", "v2", "--size", "400x300", "-o"])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let (w, h, rgba) = read_png(&out);
+    let text = std::fs::read_to_string(&pdb).unwrap();
+    let chains: Vec<u8> =
+        text.lines().filter(|l| l.starts_with("ATOM") || l.starts_with("HETATM")).map(|l| l.as_bytes()[21]).collect();
+    let system = io::open_system(None, &pdb).unwrap();
+    let mut frame = Frame::default();
+    system.trajectory.read_frame(0, &mut frame).unwrap();
+    assert_eq!(chains.len(), frame.positions.len());
+    let chain_b: Vec<[f32; 3]> =
+        frame.positions.iter().zip(&chains).filter(|&(_, &c)| c == b'B').map(|(p, _)| *p).collect();
+    assert_eq!(chain_b.len(), 922);
+    let only_b = Frame { positions: chain_b.clone(), ..Frame::default() };
+    let (lo, hi) = only_b.bounding_box().unwrap();
+    let cam = Camera::fit(DVec3::from(lo.map(f64::from)), DVec3::from(hi.map(f64::from)), 1.2, 400.0 / 300.0);
+    let reference = reference::cast(&cam, w, h, &reference::centres_of(&chain_b), Shape::Spheres(&vec![1.2; 922]));
+    let drawn: Vec<bool> = rgba.chunks_exact(4).map(|p| p[0] > 0 || p[1] > 0 || p[2] > 0).collect();
+    let (mut either, mut both) = (0, 0);
+    for (d, hit) in drawn.iter().zip(&reference.hits) {
+        either += usize::from(*d || hit.is_some());
+        both += usize::from(*d && hit.is_some());
+    }
+    assert!(either > 5000, "{either}");
+    assert!(both as f64 / either as f64 >= 0.999, "{both} of {either} pixels agree with chain B's reference");
+
+    // an expression that makes no sense, or matches nothing, is an error that says so
+    let run = |select: &str| {
+        let o = atomcast().arg("render").arg(&pdb).args(["--select", select, "-o"]).arg(dir.join("x.png")).output();
+        let o = o.unwrap();
+        assert!(!o.status.success(), "{select} must fail");
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let e = run("chain B and");
+    assert!(e.contains("selection `chain B and`: at the end"), "{e}");
+    let e = run("chain B or colour red");
+    assert!(e.contains("`colour` at column 12: unknown word"), "{e}");
+    let e = run("chain Q");
+    assert!(e.contains("matches none of the 1890 atoms of") && e.contains("1hvr.pdb"), "{e}");
+    assert!(!dir.join("x.png").exists(), "no image for a bad selection");
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -1,6 +1,7 @@
 //! The viewer binary end to end under Xvfb: `--screenshot` saves the window's image at the requested
 //! size, and the scene area shows atoms for v0, v2 and v4 and while playing; playback keeps showing
-//! frames when they decode slower than its rate; `bench playback` times every frame it shows; the
+//! frames when they decode slower than its rate; `--select` draws its atoms alone, frame after frame,
+//! and a double-click names the file's atom; `bench playback` times every frame it shows; the
 //! mouse turns and zooms the view and S saves it (input sent by xdotool). Fails (never skips) when
 //! Xvfb or xdotool is missing.
 
@@ -158,6 +159,17 @@ fn playing_and_seeking_still_show_atoms() {
     // the atoms moved between frame 0 and frame 9: the scene pixels differ
     let differing = first.chunks(3).zip(last.chunks(3)).filter(|(a, b)| a != b).count();
     assert!(differing > 1000, "frames 0 and 9 look the same ({differing} pixels differ)");
+    // with a selection, each frame read is gathered: the protein alone, and it moves too
+    let protein = |frame: &str| {
+        let name = format!("protein{frame}.png");
+        screenshot(&x, &name, &[GRO, XTC, "--select", "protein", "--frame", frame, "--size", "640x480"]).2
+    };
+    let (p0, p9) = (protein("0"), protein("9"));
+    assert!(atom_pixels(w, h, &p9) > 10_000);
+    let differing = p0.chunks(3).zip(p9.chunks(3)).filter(|(a, b)| a != b).count();
+    assert!(differing > 1000, "the protein looks the same in frames 0 and 9 ({differing} pixels differ)");
+    let hidden = last.chunks(3).zip(p9.chunks(3)).filter(|(a, b)| a != b).count();
+    assert!(hidden > 10_000, "frame 9 looks the same without its water ({hidden} pixels differ)");
 }
 
 /// A trajectory whose frames take longer to read than the playback period still plays: playback
@@ -286,23 +298,17 @@ fn differing_scene_pixels(w: u32, a: &[u8], b: &[u8]) -> usize {
     a.chunks(3).zip(b.chunks(3)).enumerate().filter(|&(i, (p, q))| (i as u32 % w) >= w * 2 / 5 && p != q).count()
 }
 
-/// The mouse as a user drives it, through the X server and winit: a drag across the scene turns
-/// the view (the image changes), the same drag back undoes it (the image returns, to the last bit
-/// but for a few pixels); wheel notches toward the scene zoom in (more of the scene is atoms) and
-/// as many away zoom back out; two screenshots in one second are two files. Each image is the one S
-/// saves, as a user would take it. The maps from pixels and notches to angles and distances are
-/// checked in `app/input.rs`; this checks that the window delivers them.
-#[test]
-fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
-    let x = Xvfb::start();
-    let dir = out_path("mouse");
-    std::fs::create_dir_all(&dir).unwrap();
-    // the viewer's messages go to a file, so that a viewer that stops early says why
+/// Start the viewer with `args` in `dir` (made here) on `x`, and wait for its window, focused (no
+/// window manager: the keyboard goes to the window that has the focus): the viewer, the window's
+/// id for xdotool, and the file its standard output goes to. Its messages go to files, so that a
+/// viewer that stops early says why.
+fn open_window(x: &Xvfb, dir: &Path, args: &[&str]) -> (Running, String, PathBuf) {
+    std::fs::create_dir_all(dir).unwrap();
     let log = dir.join("viewer.log");
     let said = dir.join("viewer.out");
     let child = Command::new(env!("CARGO_BIN_EXE_atomcast"))
-        .args([GRO, "--size", "800x500"])
-        .current_dir(&dir)
+        .args(args)
+        .current_dir(dir)
         .env("DISPLAY", &x.display)
         .stdout(std::fs::File::create(&said).unwrap())
         .stderr(std::fs::File::create(&log).unwrap())
@@ -319,8 +325,56 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
         }
         String::from_utf8_lossy(&found.stdout).split_whitespace().next().map(str::to_string)
     });
-    // no window manager: the keyboard goes to the window that has the focus
-    xdotool(&x, &["windowfocus", "--sync", &window]);
+    xdotool(x, &["windowfocus", "--sync", &window]);
+    (viewer, window, said)
+}
+
+/// The first line the viewer printed that starts with `start`, waited for.
+fn printed_line(said: &Path, start: &str) -> String {
+    within_a_minute(&format!("no line `{start}…` printed"), || {
+        let text = std::fs::read_to_string(said).unwrap_or_default();
+        text.lines().find(|l| l.starts_with(start)).map(str::to_string)
+    })
+}
+
+/// `--select` through the window: one atom of the adk system alone (atom 100, LEU 5's O), in the
+/// fitted view of it; a double-click on it names atom 100 as the GRO file gives it (the drawn
+/// atom's index maps back to the file's), at the file's position.
+#[test]
+fn a_selected_atom_is_drawn_alone_and_picked_by_its_number_in_the_file() {
+    let x = Xvfb::start();
+    let dir = out_path("select");
+    let (mut viewer, window, said) = open_window(&x, &dir, &[GRO, "--size", "800x500", "--select", "serial 100"]);
+    let (w, h, start) = saved_by_key(&x, &dir, "start.png");
+    // one atom fitted: a disc over much of the scene
+    let atoms = atom_pixels(w, h, &start);
+    assert!(atoms > 10_000, "only {atoms} atom pixels for the one atom selected");
+    xdotool(&x, &["mousemove", "--window", &window, "560", "250", "click", "--repeat", "2", "--delay", "80", "1"]);
+    let named = printed_line(&said, "picked atom ");
+    // the atom's line in the file (two header lines first), its fields by column, nm → Å
+    let gro = std::fs::read_to_string(GRO).unwrap();
+    let line = gro.lines().nth(2 + 99).unwrap();
+    let (resnum, resname, name) = (line[0..5].trim(), line[5..10].trim(), line[10..15].trim());
+    let nm = |a: usize| line[20 + 8 * a..28 + 8 * a].trim().parse::<f64>().unwrap() * 10.0;
+    let expected =
+        format!("picked atom 100 {name} (O), {resname} {resnum} at ({:.3}, {:.3}, {:.3}) Å", nm(0), nm(1), nm(2));
+    assert_eq!(named, expected);
+    xdotool(&x, &["key", "Escape"]);
+    let status = within_a_minute("the viewer did not exit on Escape", || viewer.0.try_wait().unwrap());
+    assert!(status.success(), "the viewer exited with {status}");
+}
+
+/// The mouse as a user drives it, through the X server and winit: a drag across the scene turns
+/// the view (the image changes), the same drag back undoes it (the image returns, to the last bit
+/// but for a few pixels); wheel notches toward the scene zoom in (more of the scene is atoms) and
+/// as many away zoom back out; two screenshots in one second are two files. Each image is the one S
+/// saves, as a user would take it. The maps from pixels and notches to angles and distances are
+/// checked in `app/input.rs`; this checks that the window delivers them.
+#[test]
+fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
+    let x = Xvfb::start();
+    let dir = out_path("mouse");
+    let (mut viewer, window, said) = open_window(&x, &dir, &[GRO, "--size", "800x500"]);
     xdotool(&x, &["mousemove", "--window", &window, "560", "250"]);
     let (w, h, start) = saved_by_key(&x, &dir, "start.png");
     assert_eq!((w, h), (800, 500));
@@ -382,10 +436,7 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
 
     // a double-click on an atom recentres on it and names it
     xdotool(&x, &["mousemove", "--window", &window, "560", "250", "click", "--repeat", "2", "--delay", "80", "1"]);
-    let named = within_a_minute("no picked atom printed", || {
-        let text = std::fs::read_to_string(&said).unwrap_or_default();
-        text.lines().find(|l| l.starts_with("picked atom ")).map(str::to_string)
-    });
+    let named = printed_line(&said, "picked atom ");
     assert!(named.contains(" at (") && named.contains('Å'), "{named}");
 
     // S twice, the second as soon as the first is saved (within the same second, mostly): two

@@ -153,3 +153,38 @@ fn the_orthographic_toggle_switches_the_projection_flag() {
     click(&mut h, "orthographic (O)");
     assert!(h.state().orthographic);
 }
+
+#[test]
+fn a_selection_is_applied_from_a_preset_or_by_enter_and_its_error_is_shown() {
+    let mut h = Harness::builder().with_size(egui::vec2(420.0, 1800.0)).build_ui_state(
+        |ui, (state, applied): &mut (PanelState, usize)| {
+            if show_side_panel(ui, state, Instant::now()).apply_selection {
+                *applied += 1;
+            }
+        },
+        (PanelState::new(3), 0),
+    );
+    assert_eq!(h.state().0.selection, "all");
+    // a preset sets the expression and asks for it at once
+    h.get_by_label("not water").click();
+    h.run();
+    assert_eq!((h.state().0.selection.as_str(), h.state().1), ("not water", 1));
+    // an expression typed in applies with Enter
+    h.state_mut().0.selection.clear();
+    h.run();
+    let field = h.get_by_role(egui::accesskit::Role::TextInput);
+    field.focus();
+    h.run();
+    h.get_by_role(egui::accesskit::Role::TextInput).type_text("resid 1 to 9");
+    h.run();
+    h.key_press(egui::Key::Enter);
+    h.run();
+    assert_eq!((h.state().0.selection.as_str(), h.state().1), ("resid 1 to 9", 2));
+    // what the viewer answers: how many atoms it draws, or why it refused
+    h.state_mut().0.facts.atoms = 47_681;
+    h.state_mut().0.facts.shown = 3_341;
+    h.state_mut().0.selection_error = Some("selection `x`: `x` at column 1: unknown word".into());
+    h.run();
+    h.get_by_label("3341 of 47681 atoms shown");
+    h.get_by_label("selection `x`: `x` at column 1: unknown word");
+}

@@ -39,6 +39,8 @@ pub struct FileFacts {
     pub files: Vec<PathBuf>,
     /// Atoms in the system.
     pub atoms: usize,
+    /// Of those, the atoms the selection draws.
+    pub shown: usize,
     /// Periodic cell of the frame shown (box vectors as rows, Å).
     pub cell: Option<[[f32; 3]; 3]>,
     /// Simulation time of the frame shown, ps.
@@ -66,6 +68,10 @@ pub struct PanelState {
     pub show_cell: bool,
     /// Orthographic projection (parallel rays) instead of perspective.
     pub orthographic: bool,
+    /// The atom selection being edited: an expression in VMD's words ([`crate::select`]).
+    pub selection: String,
+    /// Why the last selection applied was refused; `None` after a good one.
+    pub selection_error: Option<String>,
     /// The atom last double-clicked, described ([`describe_atom`]).
     pub picked: Option<String>,
     /// Whether the help overlay is shown.
@@ -96,6 +102,8 @@ impl PanelState {
             follow: false,
             show_cell: false,
             orthographic: false,
+            selection: "all".into(),
+            selection_error: None,
             picked: None,
             show_help: false,
             shader_dir: None,
@@ -116,9 +124,19 @@ pub struct PanelActions {
     pub fit_view: bool,
     /// Save a screenshot.
     pub screenshot: bool,
+    /// Draw only the atoms that [`PanelState::selection`] matches.
+    pub apply_selection: bool,
     /// Right edge of the side panel, points: the scene is drawn to the right of it.
     pub panel_right: f32,
 }
+
+/// Selections one click away on the panel.
+pub const SELECTION_PRESETS: [&str; 4] = ["all", "not water", "protein", "not hydrogen"];
+
+/// The selection words, for the panel's tooltip.
+const SELECTION_HELP: &str = "VMD's words: all, none, protein, backbone, water, hydrogen; \
+name, type, resname, element, chain (H* matches H1, HW2, …); index (from 0), serial (from 1), \
+resid (N or A to B); and, or, not, ( ). Enter applies.";
 
 /// Width the side panel opens with, points.
 pub const PANEL_WIDTH: f32 = 300.0;
@@ -205,6 +223,32 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
         }
         ui.checkbox(&mut state.show_help, "help (H)");
     });
+
+    egui::CollapsingHeader::new("Selection")
+        .default_open(true)
+        .show(ui, |ui| {
+            let edit =
+                ui.add(egui::TextEdit::singleline(&mut state.selection).hint_text("all").desired_width(f32::INFINITY));
+            let entered = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+            ui.horizontal_wrapped(|ui| {
+                if ui.button("Apply").clicked() || entered {
+                    actions.apply_selection = true;
+                }
+                for preset in SELECTION_PRESETS {
+                    if ui.small_button(preset).clicked() {
+                        state.selection = preset.into();
+                        actions.apply_selection = true;
+                    }
+                }
+            });
+            let f = &state.facts;
+            ui.label(format!("{} of {} atoms shown", f.shown, f.atoms));
+            if let Some(e) = &state.selection_error {
+                ui.add(egui::Label::new(egui::RichText::new(e).color(egui::Color32::LIGHT_RED)).wrap());
+            }
+        })
+        .header_response
+        .on_hover_text(SELECTION_HELP);
 
     egui::CollapsingHeader::new("Statistics").default_open(true).show(ui, |ui| {
         let s = state.stats;

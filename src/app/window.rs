@@ -41,6 +41,7 @@ use crate::io::{Frame, System};
 use crate::render::best::ClipControl;
 use crate::render::target::{ColorFormat, DepthFormat, RenderTarget};
 use crate::render::{CellBox, DrawParams, MoleculeRenderer, ShaderVersion};
+use crate::select::Selection;
 
 /// Background of the scene (linear RGB).
 pub const BACKGROUND: [f32; 3] = [0.08, 0.09, 0.11];
@@ -111,6 +112,8 @@ pub struct ViewerOptions {
     pub cell: bool,
     /// Start in an orthographic projection.
     pub ortho: bool,
+    /// Draw only these atoms (`None`: every atom).
+    pub selection: Option<Selection>,
 }
 
 impl Default for ViewerOptions {
@@ -133,6 +136,7 @@ impl Default for ViewerOptions {
             follow: false,
             cell: false,
             ortho: false,
+            selection: None,
         }
     }
 }
@@ -224,7 +228,13 @@ struct Viewer {
     fit_box: (DVec3, DVec3),
     /// The periodic cell of the frame shown.
     cell: Option<CellBox>,
-    /// The frame on screen and its index.
+    /// The atoms drawn; `None` while every atom is.
+    selection: Option<Selection>,
+    /// The positions of the selection's atoms, gathered from `frame` (swapped with the
+    /// renderer's, so the buffer is reused).
+    shown_positions: Vec<[f32; 3]>,
+    /// The frame on screen and its index. Its positions are those of every atom while some are
+    /// left out; otherwise they moved to the renderer (and this holds a buffer for the stream).
     frame: Frame,
     shown: Option<usize>,
     shown_count: u64,
@@ -256,6 +266,13 @@ struct Viewer {
     fatal: Option<anyhow::Error>,
 }
 
+/// The bounding box of `positions` (the origin for none), f64 Å: what the fitted view frames.
+fn fitted_box(positions: &[[f32; 3]]) -> (DVec3, DVec3) {
+    let lo = positions.iter().fold(DVec3::INFINITY, |m, p| m.min(DVec3::from_array(p.map(f64::from))));
+    let hi = positions.iter().fold(DVec3::NEG_INFINITY, |m, p| m.max(DVec3::from_array(p.map(f64::from))));
+    if lo.cmple(hi).all() { (lo, hi) } else { (DVec3::ZERO, DVec3::ZERO) }
+}
+
 /// How often the shader folder is checked for changed files.
 const SHADER_POLL: Duration = Duration::from_millis(500);
 /// How often follow mode looks for appended frames.
@@ -283,13 +300,16 @@ impl Viewer {
         state.playback.seek(options.frame);
         state.facts.files = options.files.clone();
         state.facts.atoms = topology.len();
+        state.facts.shown = options.selection.as_ref().map_or(topology.len(), Selection::len);
+        if let Some(s) = &options.selection {
+            state.selection = s.text().to_string();
+        }
         state.facts.cell = first.cell;
         state.facts.time = first.time;
         if options.play {
             state.playback.play(Instant::now());
         }
-        let (lo, hi) = first.bounding_box().unwrap_or(([0.0; 3], [0.0; 3]));
-        let fit_box = (DVec3::from_array(lo.map(f64::from)), DVec3::from_array(hi.map(f64::from)));
+        let fit_box = fitted_box(&first.positions);
         let aspect = f64::from(options.size.0.max(1)) / f64::from(options.size.1.max(1));
         let camera = Camera::fit(fit_box.0, fit_box.1, f64::from(options.radius), aspect);
         let bench = options.bench.map(|script| BenchState {
@@ -312,6 +332,8 @@ impl Viewer {
             camera,
             fit_box,
             cell: CellBox::of_frame(&first),
+            selection: None,
+            shown_positions: Vec::new(),
             frame: first,
             shown: Some(0),
             shown_count: 0,
@@ -364,6 +386,49 @@ impl Viewer {
         let max_r = self.radii.iter().copied().fold(self.state.radius, f32::max);
         // perspective; the redraw turns it orthographic where the panel asks
         self.camera = Camera::fit(self.fit_box.0, self.fit_box.1, f64::from(max_r), aspect);
+    }
+
+    /// Draw only the atoms the panel's selection matches (every atom for an empty one); a
+    /// selection that makes no sense or matches nothing is refused on the panel, and the atoms
+    /// drawn stay as they were. The camera stays too; the fitted view (R) frames the new atoms.
+    fn apply_selection(&mut self) {
+        let text = self.state.selection.trim();
+        let parsed = Selection::parse(if text.is_empty() { "all" } else { text }, &self.topology);
+        match parsed {
+            Ok(s) if s.is_empty() => {
+                self.state.selection_error = Some(format!("selection `{}` matches no atom", s.text()));
+            }
+            Ok(s) => {
+                self.state.selection_error = None;
+                self.show_atoms(s);
+            }
+            Err(e) => self.state.selection_error = Some(e),
+        }
+    }
+
+    /// Draw the atoms of `selection` alone (every atom where it matches them all), from the frame
+    /// shown on.
+    fn show_atoms(&mut self, selection: Selection) {
+        let Some(g) = &mut self.gfx else { return };
+        if self.selection.is_none() {
+            // every atom's positions are the renderer's: the frame keeps a copy from now on
+            self.frame.positions.clear();
+            self.frame.positions.extend_from_slice(g.renderer.positions());
+        }
+        self.selection = (!selection.is_everything()).then_some(selection);
+        match &self.selection {
+            Some(s) => {
+                s.gather(&self.frame.positions, &mut self.shown_positions);
+                g.renderer.swap_positions(&mut self.shown_positions);
+            }
+            None => g.renderer.set_positions(&self.frame.positions),
+        }
+        // colours and radii of the new atoms at the next upload
+        self.applied_colors = None;
+        self.applied_radii = None;
+        self.state.facts.shown = self.selection.as_ref().map_or(self.topology.len(), Selection::len);
+        self.fit_box = fitted_box(self.positions());
+        self.request_redraw();
     }
 
     fn request_redraw(&self) {
@@ -534,9 +599,15 @@ impl Viewer {
         if self.shown != Some(wanted)
             && let Some(d) = self.stream.take_frame(wanted, &mut self.frame)
         {
-            // the frame moves from the stream to the renderer without a copy; its old positions
-            // go back to the stream with the next take, to decode into
-            g.renderer.swap_positions(&mut self.frame.positions);
+            // the frame moves from the stream to the renderer without a copy (the selection's atoms
+            // are gathered first); its old positions go back to the stream with the next take
+            match &self.selection {
+                Some(s) => {
+                    s.gather(&self.frame.positions, &mut self.shown_positions);
+                    g.renderer.swap_positions(&mut self.shown_positions);
+                }
+                None => g.renderer.swap_positions(&mut self.frame.positions),
+            }
             self.shown = Some(wanted);
             self.shown_count += 1;
             self.state.stats.decode_time = d.decode;
@@ -545,7 +616,12 @@ impl Viewer {
             self.cell = CellBox::of_frame(&self.frame);
         }
         if self.applied_colors != Some(self.state.color_mode) {
-            g.renderer.set_colors(&appearance::colours(&self.topology, self.state.color_mode));
+            // coloured as a whole, so that a residue or type keeps its colour in any selection
+            let colours = appearance::colours(&self.topology, self.state.color_mode);
+            match &self.selection {
+                Some(s) => g.renderer.set_colors(&s.gathered(&colours)),
+                None => g.renderer.set_colors(&colours),
+            }
             self.applied_colors = Some(self.state.color_mode);
         }
         let radii_choice = (self.state.radius_mode, self.state.radius);
@@ -557,6 +633,9 @@ impl Viewer {
                 }
                 RadiusMode::VanDerWaals => {
                     self.radii = appearance::radii(&self.topology, RadiusMode::VanDerWaals, self.state.radius);
+                    if let Some(s) = &self.selection {
+                        self.radii = s.gathered(&self.radii);
+                    }
                     g.renderer.set_radii(&self.radii);
                 }
             }
@@ -606,6 +685,9 @@ impl Viewer {
         }
         if actions.screenshot {
             self.save_screenshot_now();
+        }
+        if actions.apply_selection {
+            self.apply_selection();
         }
         self.upload();
         let Some(g) = &mut self.gfx else { return };
@@ -765,6 +847,10 @@ impl ApplicationHandler<UserEvent> for Viewer {
         match self.create_gfx(event_loop) {
             Ok(g) => {
                 self.gfx = Some(g);
+                // `--select` takes the panel's way, so that the fitted view frames its atoms
+                if let Some(s) = self.options.selection.take() {
+                    self.show_atoms(s);
+                }
                 self.fit_view();
                 self.request_redraw();
             }
@@ -816,7 +902,8 @@ impl ApplicationHandler<UserEvent> for Viewer {
                         let shift = DVec3::from_array(c.map(f64::from)) - self.camera.target;
                         self.camera.target += shift;
                         self.camera.eye += shift;
-                        let picked = panel::describe_atom(&self.topology, i, c);
+                        let atom = self.selection.as_ref().and_then(|s| s.atoms().get(i)).map_or(i, |&a| a as usize);
+                        let picked = panel::describe_atom(&self.topology, atom, c);
                         // on the terminal too, as VMD prints a picked atom
                         println!("picked {}", picked.replace('\n', " "));
                         self.state.picked = Some(picked);

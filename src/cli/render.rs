@@ -12,6 +12,7 @@ use crate::camera::{Camera, Projection};
 use crate::cli::FrameRange;
 use crate::io::{self, Frame};
 use crate::render::{CellBox, DrawParams, Headless, MoleculeRenderer, RadiusChoice, ShaderVersion};
+use crate::select::Selection;
 
 /// Arguments of `atomcast render`.
 #[derive(Debug, clap::Args)]
@@ -60,6 +61,11 @@ pub struct RenderArgs {
     /// Draw the periodic cell's edges over the atoms (where the file gives a cell).
     #[arg(long)]
     pub cell: bool,
+    /// Draw only the atoms this selection matches, in VMD's words: `protein`, `not water`,
+    /// `name CA`, `resid 1 to 50 and backbone` (see `atomcast help view`); the fitted view frames
+    /// them.
+    #[arg(long, value_name = "EXPRESSION")]
+    pub select: Option<String>,
     /// Background colour `R,G,B`, each 0–1.
     #[arg(long, default_value = "0,0,0", value_parser = parse_color)]
     pub background: [f32; 3],
@@ -149,6 +155,16 @@ pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> anyhow::R
     Ok(())
 }
 
+/// The atoms `text` selects in `topology` (the atoms of `file`): an error where the expression
+/// makes no sense or matches no atom.
+pub fn shown_atoms(text: &str, topology: &io::Topology, file: &Path) -> anyhow::Result<Selection> {
+    let selection = Selection::parse(text, topology).map_err(anyhow::Error::msg)?;
+    if selection.is_empty() {
+        bail!("selection `{}` matches none of the {} atoms of {}", selection.text(), topology.len(), file.display());
+    }
+    Ok(selection)
+}
+
 /// Run the command.
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let (top, traj) = io::split_files(&args.files, args.top.as_deref()).map_err(anyhow::Error::msg)?;
@@ -172,10 +188,26 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     if indices.is_empty() {
         bail!("the frame range selects no frame of {count} ({})", traj.display());
     }
-    let mut frame = Frame::default();
-    reader.read_frame(0, &mut frame)?;
+    let selection = match &args.select {
+        Some(text) => Some(shown_atoms(text, &system.topology, traj)?),
+        None => None,
+    };
+    let shown_topology = selection.as_ref().map(|s| s.topology(&system.topology));
+    let topology = shown_topology.as_ref().unwrap_or(&system.topology);
+    // each frame as read, and the atoms of it drawn (the same frame without a selection)
+    let (mut read, mut frame) = (Frame::default(), Frame::default());
+    let mut read_shown = |i: usize, frame: &mut Frame| -> anyhow::Result<()> {
+        match &selection {
+            Some(s) => {
+                reader.read_frame(i, &mut read)?;
+                s.frame(&read, frame);
+            }
+            None => reader.read_frame(i, frame)?,
+        }
+        Ok(())
+    };
+    read_shown(0, &mut frame)?;
     let (width, height) = args.size;
-    let topology = &system.topology;
     let camera = choose_camera(
         &frame,
         f64::from(args.radius.max_radius(topology)),
@@ -196,8 +228,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             crate::render::shaders::check_shader_dir(dir).map_err(anyhow::Error::msg)?;
             renderer.reload_shaders(gl, Some(dir)).map_err(anyhow::Error::msg)?;
         }
-        let mode = args.color.unwrap_or_else(|| ColorMode::for_topology(topology));
-        renderer.set_colors(&colours(topology, mode));
+        // colours of the whole system, so that a residue or type keeps its colour in any selection
+        let mode = args.color.unwrap_or_else(|| ColorMode::for_topology(&system.topology));
+        let all_colours = colours(&system.topology, mode);
+        renderer.set_colors(&selection.as_ref().map_or(all_colours.clone(), |s| s.gathered(&all_colours)));
         args.radius.apply_to(&mut renderer, topology);
         let mut params = DrawParams::new(camera, width, height, args.shader);
         params.background = Some(args.background);
@@ -207,7 +241,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
                 .with_context(|| format!("cannot create the folder {}", args.output.display()))?;
         }
         for &i in &indices {
-            reader.read_frame(i, &mut frame)?;
+            read_shown(i, &mut frame)?;
             renderer.set_positions(&frame.positions);
             params.cell = CellBox::of_frame(&frame).filter(|_| args.cell);
             headless.bind();

@@ -71,6 +71,13 @@ pub struct ViewArgs {
     /// them.
     #[arg(long)]
     pub cell: bool,
+    /// Draw only the atoms this selection matches, in VMD's words: `protein`, `not water`,
+    /// `name CA CB`, `resid 1 to 50 and backbone`, `element C N`, `(chain A or chain B) and not
+    /// hydrogen`. Keywords: all, none, protein, backbone, water, hydrogen; fields: name, type,
+    /// resname, element, chain (`H*` matches any run), index (from 0), serial (from 1), resid (`A to
+    /// B`). The fitted view frames the atoms drawn; the panel changes the selection.
+    #[arg(long, value_name = "EXPRESSION")]
+    pub select: Option<String>,
 }
 
 fn parse_version(s: &str) -> Result<ShaderVersion, String> {
@@ -149,6 +156,7 @@ impl ViewArgs {
             follow: self.follow,
             cell: self.cell,
             ortho: self.ortho,
+            selection: None,
         }
     }
 }
@@ -167,7 +175,11 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     if let Some(dir) = &args.shader_dir {
         crate::render::shaders::check_shader_dir(dir).map_err(anyhow::Error::msg)?;
     }
-    let options = args.options(files);
+    let mut options = args.options(files);
+    if let Some(text) = &args.select {
+        let named = options.files.first().map_or_else(|| system.trajectory.path().to_path_buf(), PathBuf::clone);
+        options.selection = Some(super::render::shown_atoms(text, &system.topology, &named)?);
+    }
     let screenshot = options.screenshot.clone();
     let report = crate::app::run(system, first, options)?;
     if let Some(path) = screenshot {

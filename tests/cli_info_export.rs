@@ -221,3 +221,34 @@ fn export_keeps_the_cell_and_can_write_gro() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains(&format!("({}:3)", bad.display())));
 }
+
+/// `export --select "not water"` writes the atoms of the GRO file whose residue name (columns 6–10)
+/// is not SOL, as the file gives them, in order: the test reads those lines itself and compares
+/// the written file's lines field by field (the atom number, columns 16–20, is renumbered).
+#[test]
+fn export_writes_the_selected_atoms_as_the_file_gives_them() {
+    let dir = temp_dir("export-select");
+    let out = dir.join("dry.gro");
+    let gro = data("adk_oplsaa.gro");
+    let o = atomcast(&["export", s(&gro), "--select", "not water", "-o", s(&out)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let atom_lines = |text: &str| -> Vec<String> {
+        let n: usize = text.lines().nth(1).unwrap().trim().parse().unwrap();
+        text.lines().skip(2).take(n).map(str::to_string).collect()
+    };
+    let source = std::fs::read_to_string(&gro).unwrap();
+    let dry: Vec<String> = atom_lines(&source).into_iter().filter(|l| l[5..10].trim() != "SOL").collect();
+    assert!((3000..47_681).contains(&dry.len()), "the protein and its ions: {}", dry.len());
+    let written = atom_lines(&std::fs::read_to_string(&out).unwrap());
+    assert_eq!(written.len(), dry.len());
+    for (w, d) in written.iter().zip(&dry) {
+        // residue number and name, atom name; then the positions, as numbers
+        assert_eq!(&w[..15], &d[..15]);
+        let xyz = |l: &str| -> Vec<f64> { l[20..44].split_whitespace().map(|v| v.parse().unwrap()).collect() };
+        assert_eq!(xyz(w), xyz(d), "{w} against {d}");
+    }
+    let e = atomcast(&["export", s(&gro), "--select", "resname", "-o", s(&dir.join("x.xyz"))]);
+    assert!(!e.status.success());
+    assert!(String::from_utf8_lossy(&e.stderr).contains("`resname` needs at least one value"));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -3,6 +3,7 @@
 //!
 //! Reads through [`crate::io::TrajectoryReader`] only; never writes over an input file.
 
+use std::borrow::Cow;
 use std::io::{BufWriter, IsTerminal, Write};
 use std::path::PathBuf;
 
@@ -26,6 +27,9 @@ pub struct ExportArgs {
     /// The output file (`.xyz`; `.gro` writes GRO).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Write only the atoms this selection matches (VMD's words, as `atomcast view --select`).
+    #[arg(long, value_name = "EXPRESSION")]
+    pub select: Option<String>,
 }
 
 /// Run the command.
@@ -40,6 +44,16 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     }
     let as_gro = Format::from_extension(out_path) == Some(Format::Gro);
     let reader = system.trajectory.as_ref();
+    let selection = match &args.select {
+        Some(text) => Some(super::render::shown_atoms(text, &system.topology, reader.path())?),
+        None => None,
+    };
+    // the atoms written, and each frame of them (the frame read itself without a selection)
+    let topology = match &selection {
+        Some(s) => Cow::Owned(s.topology(&system.topology)),
+        None => Cow::Borrowed(&system.topology),
+    };
+    let mut shown = Frame::default();
     let range = args.frames.unwrap_or(FrameRange { start: 0, end: None, step: 1 });
     let indices: Vec<usize> = range.indices(reader.frame_count()).collect();
     if indices.is_empty() {
@@ -55,14 +69,21 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let mut frame = Frame::default();
     for &i in &indices {
         reader.read_frame(i, &mut frame)?;
+        let frame = match &selection {
+            Some(s) => {
+                s.frame(&frame, &mut shown);
+                &shown
+            }
+            None => &frame,
+        };
         let title = match frame.time {
             Some(t) if as_gro => format!("frame {i} t= {t}"),
             _ => format!("frame {i}"),
         };
         let written = if as_gro {
-            gro::write_frame(&mut w, &system.topology, &frame, &title)
+            gro::write_frame(&mut w, &topology, frame, &title)
         } else {
-            xyz::write_frame(&mut w, &system.topology, &frame, &title)
+            xyz::write_frame(&mut w, &topology, frame, &title)
         };
         written.with_context(|| format!("cannot write {}", out_path.display()))?;
         bar.inc(1);
@@ -72,6 +93,6 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     for warning in &system.warnings {
         eprintln!("warning: {warning}");
     }
-    eprintln!("wrote {} frames of {} atoms to {}", indices.len(), reader.atom_count(), out_path.display());
+    eprintln!("wrote {} frames of {} atoms to {}", indices.len(), topology.len(), out_path.display());
     Ok(())
 }

@@ -338,14 +338,16 @@ fn printed_line(said: &Path, start: &str) -> String {
 }
 
 /// `--select` through the window: one atom of the adk system alone (atom 100, LEU 5's O), in the
-/// fitted view of it; a double-click on it names atom 100 as the GRO file gives it (the drawn
+/// fitted view of it, on the background `--background` asks for; a double-click on it names atom 100 as the GRO file gives it (the drawn
 /// atom's index maps back to the file's), at the file's position.
 #[test]
 fn a_selected_atom_is_drawn_alone_and_picked_by_its_number_in_the_file() {
     let x = Xvfb::start();
     let dir = out_path("select");
-    let (mut viewer, window, said) = open_window(&x, &dir, &[GRO, "--size", "800x500", "--select", "serial 100"]);
+    let args = [GRO, "--size", "800x500", "--select", "serial 100", "--background", "1,1,1"];
+    let (mut viewer, window, said) = open_window(&x, &dir, &args);
     let (w, h, start) = saved_by_key(&x, &dir, "start.png");
+    assert_eq!(start[(w as usize - 1) * 3..w as usize * 3], [255, 255, 255], "a white background");
     // one atom fitted: a disc over much of the scene
     let atoms = atom_pixels(w, h, &start);
     assert!(atoms > 10_000, "only {atoms} atom pixels for the one atom selected");
@@ -438,6 +440,24 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     xdotool(&x, &["mousemove", "--window", &window, "560", "250", "click", "--repeat", "2", "--delay", "80", "1"]);
     let named = printed_line(&said, "picked atom ");
     assert!(named.contains(" at (") && named.contains('Å'), "{named}");
+    // a second atom: the distance between the two, as their printed positions give it
+    xdotool(&x, &["mousemove", "--window", &window, "600", "290", "click", "--repeat", "2", "--delay", "80", "1"]);
+    let distance = printed_line(&said, "distance atom ");
+    let text = std::fs::read_to_string(&said).unwrap();
+    let picked: Vec<(String, [f64; 3])> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("picked atom "))
+        .map(|l| {
+            let number = l.split_whitespace().next().unwrap().to_string();
+            let inside = l.rsplit_once('(').unwrap().1.split_once(')').unwrap().0;
+            let v: Vec<f64> = inside.split(", ").map(|c| c.parse().unwrap()).collect();
+            (number, [v[0], v[1], v[2]])
+        })
+        .collect();
+    assert_eq!(picked.len(), 2, "{text}");
+    let ((a, pa), (b, pb)) = (&picked[0], &picked[1]);
+    let d = (0..3).map(|k| (pa[k] - pb[k]).powi(2)).sum::<f64>().sqrt();
+    assert_eq!(distance, format!("distance atom {a} – atom {b}: {d:.3} Å"));
 
     // S twice, the second as soon as the first is saved (within the same second, mostly): two
     // files, the first not written over

@@ -74,6 +74,10 @@ pub struct PanelState {
     pub selection_error: Option<String>,
     /// The atom last double-clicked, described ([`describe_atom`]).
     pub picked: Option<String>,
+    /// The distance and angle of the last picks ([`measurements`]).
+    pub measured: Vec<String>,
+    /// The scene's background, RGB 0–1 as the framebuffer holds it (no sRGB conversion).
+    pub background: [f32; 3],
     /// Whether the help overlay is shown.
     pub show_help: bool,
     /// The `--shader-dir` folder, when shaders are loaded from files (enables reloading).
@@ -105,6 +109,8 @@ impl PanelState {
             selection: "all".into(),
             selection_error: None,
             picked: None,
+            measured: Vec::new(),
+            background: DEFAULT_BACKGROUND,
             show_help: false,
             shader_dir: None,
             shader_error: None,
@@ -129,6 +135,9 @@ pub struct PanelActions {
     /// Right edge of the side panel, points: the scene is drawn to the right of it.
     pub panel_right: f32,
 }
+
+/// The scene's background until the panel changes it (`--background` on the command line).
+pub const DEFAULT_BACKGROUND: [f32; 3] = [0.08, 0.09, 0.11];
 
 /// Selections one click away on the panel.
 pub const SELECTION_PRESETS: [&str; 4] = ["all", "not water", "protein", "not hydrogen"];
@@ -202,6 +211,14 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
                 ui.radio_value(&mut state.color_mode, m, m.name());
             }
         });
+        ui.horizontal(|ui| {
+            // the value is what the framebuffer holds (no sRGB conversion): a display colour
+            let mut bytes = state.background.map(|c| (c.clamp(0.0, 1.0) * 255.0).round() as u8);
+            if ui.color_edit_button_srgb(&mut bytes).changed() {
+                state.background = bytes.map(|b| f32::from(b) / 255.0);
+            }
+            ui.label("background");
+        });
         ui.add_enabled_ui(matches!(state.version, ShaderVersion::V4 | ShaderVersion::Best), |ui| {
             ui.label("light (v4 and best, eye space)");
             ui.horizontal(|ui| {
@@ -263,6 +280,9 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
     if let Some(p) = &state.picked {
         egui::CollapsingHeader::new("Picked atom").default_open(true).show(ui, |ui| {
             ui.label(p);
+            for m in &state.measured {
+                ui.label(m);
+            }
         });
     }
 
@@ -397,6 +417,28 @@ fn human_bytes(b: u64) -> String {
     }
 }
 
+/// What the last picks measure, as VMD's labels do: the distance between the last two (each atom
+/// by its number, 1-based, and its position when picked, Å), and the angle at the middle one of
+/// the last three. Nothing for a single pick.
+pub fn measurements(picks: &[(usize, [f32; 3])]) -> Vec<String> {
+    let at = |k: usize| {
+        picks
+            .len()
+            .checked_sub(k)
+            .and_then(|i| picks.get(i))
+            .map(|&(a, p)| (a + 1, glam::DVec3::from_array(p.map(f64::from))))
+    };
+    let mut out = Vec::new();
+    if let (Some((b, pb)), Some((a, pa))) = (at(2), at(1)) {
+        out.push(format!("distance atom {b} – atom {a}: {:.3} Å", pa.distance(pb)));
+        if let Some((c, pc)) = at(3) {
+            let angle = (pc - pb).angle_between(pa - pb).to_degrees();
+            out.push(format!("angle atom {c} – atom {b} – atom {a}: {angle:.2}°"));
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -418,5 +460,23 @@ mod tests {
         );
         // what a bare trajectory knows: the number and the position
         assert_eq!(describe_atom(&t, 0, [0.0; 3]), "atom 1\nat (0.000, 0.000, 0.000) Å");
+    }
+
+    #[test]
+    fn the_last_picks_give_a_distance_and_an_angle() {
+        assert!(measurements(&[]).is_empty());
+        assert!(measurements(&[(4, [0.0; 3])]).is_empty());
+        // a 3-4-5 triangle: atom 11 at the right angle
+        let two = [(4, [3.0, 0.0, 0.0]), (10, [0.0, 0.0, 0.0])];
+        assert_eq!(measurements(&two), ["distance atom 5 – atom 11: 3.000 Å"]);
+        let three = [(4, [3.0, 0.0, 0.0]), (10, [0.0, 0.0, 0.0]), (7, [0.0, 4.0, 0.0])];
+        assert_eq!(
+            measurements(&three),
+            ["distance atom 11 – atom 8: 4.000 Å", "angle atom 5 – atom 11 – atom 8: 90.00°"]
+        );
+        // only the last three count; a water's H–O–H
+        let (o, h1, h2) = ([0.0f32, 0.0, 0.0], [0.9572f32, 0.0, 0.0], [-0.239_987f32, 0.926_627, 0.0]);
+        let m = measurements(&[(0, [9.0; 3]), (1, h1), (0, o), (2, h2)]);
+        assert_eq!(m, ["distance atom 1 – atom 3: 0.957 Å", "angle atom 2 – atom 1 – atom 3: 104.52°"]);
     }
 }

@@ -43,9 +43,6 @@ use crate::render::target::{ColorFormat, DepthFormat, RenderTarget};
 use crate::render::{CellBox, DrawParams, MoleculeRenderer, ShaderVersion};
 use crate::select::Selection;
 
-/// Background of the scene (linear RGB).
-pub const BACKGROUND: [f32; 3] = [0.08, 0.09, 0.11];
-
 /// A scripted run for `atomcast bench playback`: draw static, then playing, then sit paused and idle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BenchScript {
@@ -114,6 +111,9 @@ pub struct ViewerOptions {
     pub ortho: bool,
     /// Draw only these atoms (`None`: every atom).
     pub selection: Option<Selection>,
+    /// The scene's background, RGB 0–1 as written to the framebuffer (`None`:
+    /// [`panel::DEFAULT_BACKGROUND`]).
+    pub background: Option<[f32; 3]>,
 }
 
 impl Default for ViewerOptions {
@@ -137,6 +137,7 @@ impl Default for ViewerOptions {
             cell: false,
             ortho: false,
             selection: None,
+            background: None,
         }
     }
 }
@@ -228,6 +229,8 @@ struct Viewer {
     fit_box: (DVec3, DVec3),
     /// The periodic cell of the frame shown.
     cell: Option<CellBox>,
+    /// The last three atoms double-clicked (file index) and their positions then.
+    picks: Vec<(usize, [f32; 3])>,
     /// The atoms drawn; `None` while every atom is.
     selection: Option<Selection>,
     /// The positions of the selection's atoms, gathered from `frame` (swapped with the
@@ -292,6 +295,7 @@ impl Viewer {
         state.radius_mode = options.radius_mode;
         state.color_mode = options.color_mode.unwrap_or_else(|| ColorMode::for_topology(&topology));
         state.show_cell = options.cell;
+        state.background = options.background.unwrap_or(panel::DEFAULT_BACKGROUND);
         state.orthographic = options.ortho;
         state.shader_dir = options.shader_dir.clone();
         state.follow = options.follow;
@@ -332,6 +336,7 @@ impl Viewer {
             camera,
             fit_box,
             cell: CellBox::of_frame(&first),
+            picks: Vec::new(),
             selection: None,
             shown_positions: Vec::new(),
             frame: first,
@@ -697,7 +702,7 @@ impl Viewer {
         }
         let scene_w = w.saturating_sub(self.scene_left).max(1);
         let mut params = DrawParams::new(self.camera, scene_w, h, self.state.version);
-        params.background = Some(BACKGROUND);
+        params.background = Some(self.state.background);
         params.light = self.state.light;
         params.cell = self.cell.filter(|_| self.state.show_cell);
         unsafe {
@@ -719,7 +724,8 @@ impl Viewer {
         unsafe {
             g.gl.bind_framebuffer(glow::FRAMEBUFFER, None);
             g.gl.viewport(0, 0, w as i32, h as i32);
-            g.gl.clear_color(BACKGROUND[0], BACKGROUND[1], BACKGROUND[2], 1.0);
+            let [r, gr, b] = self.state.background;
+            g.gl.clear_color(r, gr, b, 1.0);
             g.gl.clear(glow::COLOR_BUFFER_BIT | glow::DEPTH_BUFFER_BIT);
         }
         g.target.blit_color_to_window_at(&g.gl, self.scene_left, 0);
@@ -907,6 +913,14 @@ impl ApplicationHandler<UserEvent> for Viewer {
                         // on the terminal too, as VMD prints a picked atom
                         println!("picked {}", picked.replace('\n', " "));
                         self.state.picked = Some(picked);
+                        // the last three picks, for their distance and angle
+                        self.picks.push((atom, c));
+                        let old = self.picks.len().saturating_sub(3);
+                        self.picks.drain(..old);
+                        self.state.measured = panel::measurements(&self.picks);
+                        for m in &self.state.measured {
+                            println!("{m}");
+                        }
                         self.request_redraw();
                     }
                 }

@@ -78,6 +78,9 @@ pub struct ViewArgs {
     /// B`). The fitted view frames the atoms drawn; the panel changes the selection.
     #[arg(long, value_name = "EXPRESSION")]
     pub select: Option<String>,
+    /// Background colour `R,G,B`, each 0–1 (white for a figure: `1,1,1`); the panel changes it.
+    #[arg(long, value_parser = super::render::parse_color)]
+    pub background: Option<[f32; 3]>,
 }
 
 fn parse_version(s: &str) -> Result<ShaderVersion, String> {
@@ -157,6 +160,7 @@ impl ViewArgs {
             cell: self.cell,
             ortho: self.ortho,
             selection: None,
+            background: self.background,
         }
     }
 }

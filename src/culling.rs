@@ -6,6 +6,13 @@
 //!
 //! Depth is the `best` pipeline's reversed-Z: window depth = near / −z_eye, 0 at infinity, larger is
 //! nearer, test GREATER.
+//!
+//! A view is perspective (rays from the eye) or orthographic (parallel rays along −z). Both name a
+//! pixel's ray by two numbers `(a, b)`, `(i + 0.5) · tan_per_pixel − tan` per axis: its slope in a
+//! perspective view (the ray's points are `s · (a, b, −1)`), its offset in Å in an orthographic one
+//! (`(a, b, −s)`), where `s` is the point's depth in front of the eye. An orthographic volume keeps
+//! the same depth, `near / s`: its eye is put behind every atom ([`ViewVolume::orthographic`]), so
+//! that every test here reads the same depth image the same way.
 
 use std::sync::atomic::AtomicU32;
 use std::sync::atomic::Ordering::Relaxed;
@@ -14,26 +21,30 @@ use glam::{DMat3, DVec3};
 
 use crate::camera::{Camera, Projection};
 
-/// A perspective view as the culling tests need it: eye-space rotation, eye, field tangents, near.
+/// A view as the culling tests need it: eye-space rotation, eye, field tangents (or half extents),
+/// near.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ViewVolume {
     /// World directions → eye directions.
     pub rotation: DMat3,
     /// The eye, world Å (f64).
     pub eye: DVec3,
-    /// tan of half the horizontal field of view.
+    /// tan of half the horizontal field of view; orthographic: half the view's width, Å.
     pub tan_x: f64,
-    /// tan of half the vertical field of view.
+    /// tan of half the vertical field of view; orthographic: half the view's height, Å.
     pub tan_y: f64,
+    /// Parallel rays (an orthographic view) instead of rays from the eye.
+    pub orthographic: bool,
     /// Near plane distance, Å.
     pub near: f64,
     /// Viewport width, pixels.
     pub width: u32,
     /// Viewport height, pixels.
     pub height: u32,
-    /// `√(1 + tan_x²)` and `√(1 + tan_y²)`: the side planes' normalisers.
+    /// `√(1 + tan_x²)` and `√(1 + tan_y²)`: the side planes' normalisers (1 for parallel rays).
     pub plane_norms: (f64, f64),
-    /// Pixels per unit of tangent along x and y: `width / (2 tan_x)`, `height / (2 tan_y)`.
+    /// Pixels per unit of tangent (orthographic: per Å) along x and y: `width / (2 tan_x)`,
+    /// `height / (2 tan_y)`.
     pub pixels_per_tan: (f64, f64),
     /// Their inverses, tangent per pixel: `2 tan_x / width`, `2 tan_y / height`.
     pub tan_per_pixel: (f64, f64),
@@ -53,6 +64,7 @@ impl ViewVolume {
             eye: camera.eye,
             tan_x: tan_y * aspect,
             tan_y,
+            orthographic: false,
             near,
             width: width.max(1),
             height: height.max(1),
@@ -60,6 +72,42 @@ impl ViewVolume {
             pixels_per_tan: (f64::from(width.max(1)) * 0.5 / (tan_y * aspect), f64::from(height.max(1)) * 0.5 / tan_y),
             tan_per_pixel: (2.0 * tan_y * aspect / f64::from(width.max(1)), 2.0 * tan_y / f64::from(height.max(1))),
         })
+    }
+
+    /// The volume of an orthographic `camera` at `width`×`height` whose atoms lie, along the view
+    /// axis, no nearer to the camera's eye than `nearest` Å (behind it where negative): parallel rays
+    /// see the same wherever on the axis they start, so the volume's eye is moved back along it
+    /// until every atom lies at least [`ORTHOGRAPHIC_STANDOFF`] in front, and depth stays
+    /// `near / s` as in a perspective view. `None` for a perspective camera.
+    pub fn orthographic(camera: &Camera, width: u32, height: u32, near: f64, nearest: f64) -> Option<ViewVolume> {
+        let Projection::Orthographic { height: view_height } = camera.projection else {
+            return None;
+        };
+        let (w, h) = (f64::from(width.max(1)), f64::from(height.max(1)));
+        let half_y = view_height * 0.5;
+        let half_x = half_y * w / h;
+        let back = (nearest - ORTHOGRAPHIC_STANDOFF).min(0.0);
+        Some(ViewVolume {
+            rotation: DMat3::from_mat4(camera.view_rotation()),
+            eye: camera.eye + camera.forward() * back,
+            tan_x: half_x,
+            tan_y: half_y,
+            orthographic: true,
+            near,
+            width: width.max(1),
+            height: height.max(1),
+            plane_norms: (1.0, 1.0),
+            pixels_per_tan: (w * 0.5 / half_x, h * 0.5 / half_y),
+            tan_per_pixel: (2.0 * half_x / w, 2.0 * half_y / h),
+        })
+    }
+
+    /// Whether a sphere of `radius` at depth `depth` in front of the eye spans more than `pixels`
+    /// vertically (at any depth in an orthographic view; always at or behind the eye's plane in a
+    /// perspective one).
+    pub fn spans_more_than(&self, radius: f64, depth: f64, pixels: f64) -> bool {
+        let across = 2.0 * radius * self.pixels_per_tan.1;
+        if self.orthographic { across > pixels } else { across > pixels * depth }
     }
 
     /// A world point in eye space (the eye at the origin, looking along −z), in f64.
@@ -75,7 +123,9 @@ impl ViewVolume {
             return false;
         }
         let (nx, ny) = self.plane_norms;
-        let side = |t: f64, n: f64, a: f64| (a + t * center.z) / n <= radius;
+        // the distance past a side plane: x = ±tan·s (perspective), x = ±tan (orthographic)
+        let reach = if self.orthographic { -1.0 } else { center.z };
+        let side = |t: f64, n: f64, a: f64| (a + t * reach) / n <= radius;
         side(self.tan_x, nx, center.x)
             && side(self.tan_x, nx, -center.x)
             && side(self.tan_y, ny, center.y)
@@ -88,7 +138,8 @@ impl ViewVolume {
             return false;
         }
         let (nx, ny) = self.plane_norms;
-        let side = |t: f64, n: f64, a: f64| (a + t * center.z) / n <= -radius;
+        let reach = if self.orthographic { -1.0 } else { center.z };
+        let side = |t: f64, n: f64, a: f64| (a + t * reach) / n <= -radius;
         side(self.tan_x, nx, center.x)
             && side(self.tan_x, nx, -center.x)
             && side(self.tan_y, ny, center.y)
@@ -102,7 +153,7 @@ impl ViewVolume {
             return None;
         }
         // one division for both axes (this runs for every atom of the surface seed)
-        let inv = -1.0 / p.z;
+        let inv = if self.orthographic { 1.0 } else { -1.0 / p.z };
         let x = p.x * inv * self.pixels_per_tan.0 + f64::from(self.width) * 0.5;
         let y = p.y * inv * self.pixels_per_tan.1 + f64::from(self.height) * 0.5;
         Some((x, y))
@@ -117,6 +168,16 @@ impl ViewVolume {
         let z = -center.z;
         if z - radius <= 2.0 * self.near {
             return None;
+        }
+        if self.orthographic {
+            // parallel rays: the disc's own square
+            let axis = |c: f64, per: f64, size: u32| {
+                let centre = f64::from(size) * 0.5;
+                ((c - radius) * per + centre, (c + radius) * per + centre)
+            };
+            let (x0, x1) = axis(center.x, self.pixels_per_tan.0, self.width);
+            let (y0, y1) = axis(center.y, self.pixels_per_tan.1, self.height);
+            return Some([x0, x1, y0, y1]);
         }
         let denom = z * z - radius * radius;
         // one division per sphere (this runs for every atom tested)
@@ -198,8 +259,12 @@ impl ViewVolume {
         if d_near <= 2.0 * self.near {
             return None;
         }
-        // x / d over the box: smallest and largest tangent per axis
+        // x / d over the box: smallest and largest tangent per axis (x itself for parallel rays)
+        let orthographic = self.orthographic;
         let range = |lo: f64, hi: f64| {
+            if orthographic {
+                return (lo, hi);
+            }
             let a = if lo >= 0.0 { lo / d_far } else { lo / d_near };
             let b = if hi >= 0.0 { hi / d_near } else { hi / d_far };
             (a, b)
@@ -223,6 +288,10 @@ impl ViewVolume {
         if z_near <= 0.0 { f64::INFINITY } else { self.near / z_near * (1.0 + 1e-4) }
     }
 }
+
+/// How far in front of an orthographic volume's eye the nearest atom is put, Å
+/// ([`ViewVolume::orthographic`]).
+pub const ORTHOGRAPHIC_STANDOFF: f64 = 16.0;
 
 /// `x.floor()` without a call into libm (x86-64 has no rounding instruction before SSE4.1): this
 /// runs a few times per atom per frame. NaN and values beyond ±2⁵² come back unchanged.
@@ -466,6 +535,22 @@ impl DepthTiles {
         let [x0, x1, y0, y1] = rect;
         let (x1, y1) = (x1.min(self.width), y1.min(self.height));
         let w = self.width as usize;
+        if volume.orthographic {
+            // the ray (a, b, −s) meets the shrunk sphere where it passes within its radius
+            let r2 = shrunk * shrunk;
+            for y in y0..y1 {
+                let dy = (f64::from(y) + 0.5) * sy - ty - centre.y;
+                let row =
+                    self.depth.get(y as usize * w + x0 as usize..y as usize * w + x1 as usize).unwrap_or_default();
+                for (x, cell) in (x0..).zip(row) {
+                    let dx = (f64::from(x) + 0.5) * sx - tx - centre.x;
+                    if dx * dx + dy * dy < r2 && bits > cell.load(Relaxed) {
+                        cell.store(bits, Relaxed);
+                    }
+                }
+            }
+            return;
+        }
         for y in y0..y1 {
             let b = (f64::from(y) + 0.5) * sy - ty;
             let (qb, vb) = (b * centre.y - centre.z, b * b + 1.0);
@@ -491,6 +576,9 @@ impl DepthTiles {
         let [x0, x1, y0, y1] = rect;
         if x0 >= x1 || y0 >= y1 {
             return None;
+        }
+        if volume.orthographic {
+            return self.scan_parallel::<WRITE>(volume, centre, radius, rect);
         }
         let margin = FRONT_MARGIN.0 * centre.length() + FRONT_MARGIN.1;
         let r = radius + margin;
@@ -548,6 +636,72 @@ impl DepthTiles {
                                 f = f.next_down();
                             }
                             // depths are ≥ 0: their bits order as they do
+                            if f.to_bits() > bits {
+                                cell.store(f.to_bits(), Relaxed);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        (lo_x <= hi_x).then_some([lo_x, hi_x + 1, lo_y, hi_y + 1])
+    }
+
+    /// [`DepthTiles::scan`] for parallel rays: the ray (a, b, −s) through a pixel centre meets the
+    /// sphere at depth `s = d − √(r² − ρ²)` (d the centre's depth, ρ the ray's distance from the
+    /// centre's line of sight), reversed-Z `near / s`.
+    fn scan_parallel<const WRITE: bool>(
+        &self,
+        volume: &ViewVolume,
+        centre: DVec3,
+        radius: f64,
+        rect: [u32; 4],
+    ) -> Option<[u32; 4]> {
+        let [x0, x1, y0, y1] = rect;
+        let margin = FRONT_MARGIN.0 * centre.length() + FRONT_MARGIN.1;
+        let (r, shrunk) = (radius + margin, radius - margin);
+        let d = -centre.z;
+        if d <= r {
+            return Some(rect);
+        }
+        let write = WRITE && shrunk > 0.0;
+        let ((sx, sy), (tx, ty)) = (volume.tan_per_pixel, (volume.tan_x, volume.tan_y));
+        let near = volume.near;
+        // no point of the sphere is nearer than this: a pixel already nearer needs no root
+        let front = near / (d - r);
+        let (mut lo_x, mut hi_x, mut lo_y, mut hi_y) = (u32::MAX, 0, u32::MAX, 0);
+        for y in y0..y1 {
+            let dy = (f64::from(y) + 0.5) * sy - ty - centre.y;
+            let row = if y < self.height { self.depth.get((y * self.width) as usize..) } else { None };
+            for x in x0..x1 {
+                let cell = if x < self.width { row.and_then(|r| r.get(x as usize)) } else { None };
+                let bits = cell.map_or(0, |c| c.load(Relaxed));
+                let stored = f64::from(f32::from_bits(bits));
+                if stored > front {
+                    continue;
+                }
+                let dx = (f64::from(x) + 0.5) * sx - tx - centre.x;
+                let rho2 = dx * dx + dy * dy;
+                let disc = r * r - rho2;
+                if disc < 0.0 {
+                    continue;
+                }
+                // the near hit s = d − √disc is in front where near / s ≥ stored, that is
+                // stored·(d − √disc) ≤ near: l := stored·d − near ≤ stored·√disc
+                let l = stored * d - near;
+                if l <= 0.0 || l * l <= stored * stored * disc {
+                    lo_x = lo_x.min(x);
+                    hi_x = hi_x.max(x);
+                    lo_y = lo_y.min(y);
+                    hi_y = hi_y.max(y);
+                    if write && let Some(cell) = cell {
+                        let disc = shrunk * shrunk - rho2;
+                        if disc > 0.0 {
+                            let depth = near / (d - disc.sqrt());
+                            let mut f = depth as f32;
+                            if f64::from(f) > depth {
+                                f = f.next_down();
+                            }
                             if f.to_bits() > bits {
                                 cell.store(f.to_bits(), Relaxed);
                             }
@@ -682,6 +836,53 @@ mod tests {
         ViewVolume::new(&cam, 160, 90, 0.5).unwrap()
     }
 
+    /// [`volume`] and its orthographic counterpart (the same eye: every atom of the tests lies far
+    /// enough in front of it), for the tests that hold for both.
+    fn volumes() -> [ViewVolume; 2] {
+        let cam = Camera::fit(DVec3::splat(-10.0), DVec3::splat(10.0), 1.0, 16.0 / 9.0).toggled_projection();
+        [volume(), ViewVolume::orthographic(&cam, 160, 90, 0.5, 1e9).unwrap()]
+    }
+
+    /// The point `dz` Å deeper than `c` along its line of sight.
+    fn deeper(v: &ViewVolume, c: DVec3, dz: f64) -> DVec3 {
+        if v.orthographic { c - DVec3::Z * dz } else { c * ((-c.z + dz) / -c.z) }
+    }
+
+    #[test]
+    fn an_orthographic_volume_has_parallel_sides_and_its_eye_behind_every_atom() {
+        let cam = Camera::fit(DVec3::splat(-10.0), DVec3::splat(10.0), 1.0, 16.0 / 9.0).toggled_projection();
+        let v = ViewVolume::orthographic(&cam, 160, 90, 0.5, 1e9).unwrap();
+        assert_eq!(v.eye, cam.eye, "atoms all in front: the eye stays");
+        let Projection::Orthographic { height } = cam.projection else { panic!("orthographic") };
+        assert!((v.tan_y - height * 0.5).abs() < 1e-12 && (v.tan_x - height * 0.5 * 16.0 / 9.0).abs() < 1e-9);
+        // the sides do not widen with depth: a sphere just past a side is out at any depth
+        for z in [-5.0, -50.0, -5000.0] {
+            assert!(v.sphere_visible(DVec3::new(v.tan_x + 0.99, 0.0, z), 1.0), "{z}");
+            assert!(!v.sphere_visible(DVec3::new(v.tan_x + 1.01, 0.0, z), 1.0), "{z}");
+            assert!(v.sphere_inside(DVec3::new(v.tan_x - 1.01, 0.0, z), 1.0), "{z}");
+            assert!(!v.sphere_inside(DVec3::new(v.tan_x - 0.99, 0.0, z), 1.0), "{z}");
+            // a point maps to the same pixel at any depth
+            let (x, y) = v.project(DVec3::new(1.0, -2.0, z)).unwrap();
+            assert!(
+                (x - (80.0 + v.pixels_per_tan.0)).abs() < 1e-9 && (y - (45.0 - 2.0 * v.pixels_per_tan.1)).abs() < 1e-9
+            );
+        }
+        assert!(!v.sphere_visible(DVec3::new(0.0, 0.0, 5.0), 1.0), "behind the eye");
+        // atoms behind the camera's eye move the volume's eye back along the view axis
+        let back = ViewVolume::orthographic(&cam, 160, 90, 0.5, -30.0).unwrap();
+        let moved = (cam.eye - back.eye).dot(cam.forward());
+        assert!((moved - (30.0 + ORTHOGRAPHIC_STANDOFF)).abs() < 1e-9, "{moved}");
+        assert!(back.to_eye(cam.eye - cam.forward() * 30.0).z <= -ORTHOGRAPHIC_STANDOFF + 1e-9);
+        // an atom's span on the screen does not depend on its depth
+        assert!(v.spans_more_than(1.0, 1e6, 2.0 * v.pixels_per_tan.1 * 0.99));
+        assert!(!v.spans_more_than(1.0, 1e-6, 2.0 * v.pixels_per_tan.1 * 1.01));
+        assert!(ViewVolume::orthographic(&volume_camera(), 160, 90, 0.5, 0.0).is_none(), "perspective");
+    }
+
+    fn volume_camera() -> Camera {
+        Camera::fit(DVec3::splat(-10.0), DVec3::splat(10.0), 1.0, 16.0 / 9.0)
+    }
+
     #[test]
     fn frustum_keeps_what_is_in_view_and_drops_what_is_behind_or_beside() {
         let v = volume();
@@ -807,26 +1008,33 @@ mod tests {
 
     #[test]
     fn pixel_bounds_hold_the_projected_sphere() {
-        let v = volume();
-        let c = DVec3::new(3.0, -2.0, -40.0);
-        let r = 1.5;
-        let [x0, x1, y0, y1] = v.pixel_bounds(c, r).unwrap();
-        // sample points on the sphere and check their pixels fall inside
-        for i in 0..200 {
-            let a = i as f64 * 0.731;
-            let b = i as f64 * 0.377;
-            let p = c + r * DVec3::new(a.cos() * b.sin(), a.sin() * b.sin(), b.cos());
-            let px = (p.x / (-p.z * v.tan_x) * 0.5 + 0.5) * 160.0;
-            let py = (p.y / (-p.z * v.tan_y) * 0.5 + 0.5) * 90.0;
-            assert!(px >= f64::from(x0) && px <= f64::from(x1) && py >= f64::from(y0) && py <= f64::from(y1));
+        for v in volumes() {
+            let c = DVec3::new(3.0, -2.0, -40.0);
+            let r = 1.5;
+            let [x0, x1, y0, y1] = v.pixel_bounds(c, r).unwrap();
+            // sample points on the sphere and check their pixels fall inside
+            for i in 0..200 {
+                let a = i as f64 * 0.731;
+                let b = i as f64 * 0.377;
+                let p = c + r * DVec3::new(a.cos() * b.sin(), a.sin() * b.sin(), b.cos());
+                let (t, u) = if v.orthographic { (v.tan_x, v.tan_y) } else { (-p.z * v.tan_x, -p.z * v.tan_y) };
+                let px = (p.x / t * 0.5 + 0.5) * 160.0;
+                let py = (p.y / u * 0.5 + 0.5) * 90.0;
+                assert!(px >= f64::from(x0) && px <= f64::from(x1) && py >= f64::from(y0) && py <= f64::from(y1));
+            }
+            assert!(v.pixel_bounds(DVec3::new(0.0, 0.0, -0.8), 0.5).is_none(), "too near to bound");
         }
-        assert!(v.pixel_bounds(DVec3::new(0.0, 0.0, -0.8), 0.5).is_none(), "too near to bound");
     }
     /// Reversed-Z depth where the ray through the centre of pixel (x, y) first meets the sphere, by
     /// the textbook quadratic on a unit direction (independent of `front_pixels`' form).
     fn ray_depth(v: &ViewVolume, x: u32, y: u32, c: DVec3, r: f64) -> Option<f64> {
         let a = ((f64::from(x) + 0.5) / f64::from(v.width) * 2.0 - 1.0) * v.tan_x;
         let b = ((f64::from(y) + 0.5) / f64::from(v.height) * 2.0 - 1.0) * v.tan_y;
+        if v.orthographic {
+            // the ray from (a, b, 0) along −z: |(a, b, −s) − c|² = r²
+            let rho2 = (a - c.x).powi(2) + (b - c.y).powi(2);
+            return (rho2 <= r * r).then(|| v.near / (-c.z - (r * r - rho2).sqrt()));
+        }
         let d = DVec3::new(a, b, -1.0).normalize();
         let half_b = d.dot(c);
         let disc = half_b * half_b - (c.length_squared() - r * r);
@@ -839,220 +1047,239 @@ mod tests {
 
     #[test]
     fn pixel_centres_are_the_pixels_a_sphere_can_cover() {
-        let v = volume();
-        let c = DVec3::new(2.0, 1.0, -30.0);
-        let r = 0.9;
-        let rect = v.pixel_centres(v.screen_extent(c, r).unwrap(), 0.0);
-        // every pixel whose ray meets the sphere lies inside, and each edge row or column holds one
-        let (mut lo_x, mut hi_x, mut lo_y, mut hi_y) = (u32::MAX, 0, u32::MAX, 0);
-        for y in 0..v.height {
-            for x in 0..v.width {
-                if ray_depth(&v, x, y, c, r).is_some() {
-                    (lo_x, hi_x, lo_y, hi_y) = (lo_x.min(x), hi_x.max(x + 1), lo_y.min(y), hi_y.max(y + 1));
+        for v in volumes() {
+            let c = DVec3::new(2.0, 1.0, -30.0);
+            let r = 0.9;
+            let rect = v.pixel_centres(v.screen_extent(c, r).unwrap(), 0.0);
+            // every pixel whose ray meets the sphere lies inside, and each edge row or column holds one
+            let (mut lo_x, mut hi_x, mut lo_y, mut hi_y) = (u32::MAX, 0, u32::MAX, 0);
+            for y in 0..v.height {
+                for x in 0..v.width {
+                    if ray_depth(&v, x, y, c, r).is_some() {
+                        (lo_x, hi_x, lo_y, hi_y) = (lo_x.min(x), hi_x.max(x + 1), lo_y.min(y), hi_y.max(y + 1));
+                    }
                 }
             }
-        }
-        assert_eq!(rect, [lo_x, hi_x, lo_y, hi_y]);
-        // a sphere between pixel centres covers none
-        let tiny = DVec3::new(0.0, 0.0, -30.0);
-        let e = v.screen_extent(tiny, 0.01).unwrap();
-        assert_eq!(v.pixel_centres(e, 0.0), [0; 4], "{e:?}");
-        // against the definition, on extents across and beyond the edges, and NaN
-        let ends =
-            [-1e9, -3.2, -0.5, -0.485, 0.0, 0.515, 7.5, 7.485, 12.0, 89.5, 90.0, 90.6, 159.5, 159.515, 170.0, 1e9];
-        let inside = |lo: f64, hi: f64, size: u32| {
-            let mut i = (0..size).filter(|&i| lo - 0.01 <= f64::from(i) + 0.5 && f64::from(i) + 0.5 <= hi + 0.01);
-            i.next().map(|first| (first, i.next_back().unwrap_or(first) + 1))
-        };
-        for &x0 in &ends {
-            for &x1 in ends.iter().filter(|&&x1| x1 >= x0) {
-                let (y0, y1) = (x0 * 0.5, x1 * 0.5);
-                let want = match (inside(x0, x1, v.width), inside(y0, y1, v.height)) {
-                    (Some((a, b)), Some((c, d))) => [a, b, c, d],
-                    _ => [0; 4],
-                };
-                assert_eq!(v.pixel_centres([x0, x1, y0, y1], 0.01), want, "{x0} {x1}");
+            if v.orthographic {
+                // the disc's square: its corners' pixels may hold no hit (no row passes near enough)
+                let [a, b, c, d] = rect;
+                assert!(a <= lo_x && hi_x <= b && c <= lo_y && hi_y <= d, "{rect:?} ⊉ {:?}", [lo_x, hi_x, lo_y, hi_y]);
+                assert!(a + 1 >= lo_x && hi_x + 1 >= b && c + 1 >= lo_y && hi_y + 1 >= d, "{rect:?}");
+            } else {
+                assert_eq!(rect, [lo_x, hi_x, lo_y, hi_y]);
             }
+            // a sphere between pixel centres covers none
+            let tiny = DVec3::new(0.0, 0.0, -30.0);
+            let e = v.screen_extent(tiny, 0.01).unwrap();
+            assert_eq!(v.pixel_centres(e, 0.0), [0; 4], "{e:?}");
+            // against the definition, on extents across and beyond the edges, and NaN
+            let ends =
+                [-1e9, -3.2, -0.5, -0.485, 0.0, 0.515, 7.5, 7.485, 12.0, 89.5, 90.0, 90.6, 159.5, 159.515, 170.0, 1e9];
+            let inside = |lo: f64, hi: f64, size: u32| {
+                let mut i = (0..size).filter(|&i| lo - 0.01 <= f64::from(i) + 0.5 && f64::from(i) + 0.5 <= hi + 0.01);
+                i.next().map(|first| (first, i.next_back().unwrap_or(first) + 1))
+            };
+            for &x0 in &ends {
+                for &x1 in ends.iter().filter(|&&x1| x1 >= x0) {
+                    let (y0, y1) = (x0 * 0.5, x1 * 0.5);
+                    let want = match (inside(x0, x1, v.width), inside(y0, y1, v.height)) {
+                        (Some((a, b)), Some((c, d))) => [a, b, c, d],
+                        _ => [0; 4],
+                    };
+                    assert_eq!(v.pixel_centres([x0, x1, y0, y1], 0.01), want, "{x0} {x1}");
+                }
+            }
+            assert_eq!(v.pixel_centres([f64::NAN, 5.0, 1.0, 5.0], 0.01), [0; 4]);
         }
-        assert_eq!(v.pixel_centres([f64::NAN, 5.0, 1.0, 5.0], 0.01), [0; 4]);
     }
 
     #[test]
     fn box_bounds_hold_every_point_of_the_grown_box() {
-        let v = volume();
-        let centre = v.to_eye(DVec3::new(3.0, -1.0, 2.0));
-        let half = DVec3::new(2.0, 0.5, 1.0);
-        let pad = 0.7;
-        let (rect, depth) = v.box_bounds(centre, half, pad).unwrap();
-        let [x0, x1, y0, y1] = rect;
-        for i in 0..2000 {
-            // points of the world box grown by pad (a sphere of radius pad around each box point)
-            let f = |k: u32| ((i * 7919 + k * 104_729) % 1000) as f64 / 999.0 * 2.0 - 1.0;
-            let world = DVec3::new(f(1) * half.x, f(2) * half.y, f(3) * half.z);
-            let p = centre + v.rotation * world + DVec3::new(f(4), f(5), f(6)).normalize_or_zero() * pad;
-            let (px, py) = v.project(p).unwrap();
-            assert!(px >= f64::from(x0) && px <= f64::from(x1) && py >= f64::from(y0) && py <= f64::from(y1));
-            assert!(v.near / -p.z <= depth, "a point nearer than the bound");
+        for v in volumes() {
+            let centre = v.to_eye(DVec3::new(3.0, -1.0, 2.0));
+            let half = DVec3::new(2.0, 0.5, 1.0);
+            let pad = 0.7;
+            let (rect, depth) = v.box_bounds(centre, half, pad).unwrap();
+            let [x0, x1, y0, y1] = rect;
+            for i in 0..2000 {
+                // points of the world box grown by pad (a sphere of radius pad around each box point)
+                let f = |k: u32| ((i * 7919 + k * 104_729) % 1000) as f64 / 999.0 * 2.0 - 1.0;
+                let world = DVec3::new(f(1) * half.x, f(2) * half.y, f(3) * half.z);
+                let p = centre + v.rotation * world + DVec3::new(f(4), f(5), f(6)).normalize_or_zero() * pad;
+                let (px, py) = v.project(p).unwrap();
+                assert!(px >= f64::from(x0) && px <= f64::from(x1) && py >= f64::from(y0) && py <= f64::from(y1));
+                assert!(v.near / -p.z <= depth, "a point nearer than the bound");
+            }
+            // tighter than the bounding sphere of the same box for a flat box seen face on
+            let flat = DVec3::new(5.0, 5.0, 0.2);
+            let (_, d_box) = v.box_bounds(DVec3::new(0.0, 0.0, -40.0), flat, 0.0).unwrap();
+            assert!(d_box <= v.nearest_depth(DVec3::new(0.0, 0.0, -40.0), flat.length()));
         }
-        // tighter than the bounding sphere of the same box for a flat box seen face on
-        let flat = DVec3::new(5.0, 5.0, 0.2);
-        let (_, d_box) = v.box_bounds(DVec3::new(0.0, 0.0, -40.0), flat, 0.0).unwrap();
-        assert!(d_box <= v.nearest_depth(DVec3::new(0.0, 0.0, -40.0), flat.length()));
     }
 
     #[test]
     fn front_pixels_find_every_pixel_where_a_sphere_is_in_front() {
-        let v = volume();
-        let (w, h) = (v.width, v.height);
-        // the depth of a wall of spheres, cast pixel by pixel
-        let mut wall = Vec::new();
-        for i in 0..30 {
-            for j in 0..12 {
-                let x = f64::from(i) * 1.6 - 24.0 + f64::from(j % 2) * 0.8;
-                let y = f64::from(j) * 1.5 - 9.0;
-                wall.push(DVec3::new(x, y, -40.0 - f64::from((i * 7 + j * 3) % 5) * 0.3));
+        for v in volumes() {
+            let (w, h) = (v.width, v.height);
+            // the depth of a wall of spheres, cast pixel by pixel
+            let mut wall = Vec::new();
+            for i in 0..30 {
+                for j in 0..12 {
+                    let x = f64::from(i) * 1.6 - 24.0 + f64::from(j % 2) * 0.8;
+                    let y = f64::from(j) * 1.5 - 9.0;
+                    wall.push(DVec3::new(x, y, -40.0 - f64::from((i * 7 + j * 3) % 5) * 0.3));
+                }
             }
-        }
-        let mut depth = vec![0.0f32; (w * h) as usize];
-        for y in 0..h {
-            for x in 0..w {
-                let best = wall.iter().filter_map(|&c| ray_depth(&v, x, y, c, 1.0)).fold(0.0, f64::max);
-                depth[(y * w + x) as usize] = best as f32;
-            }
-        }
-        let tiles = DepthTiles::new(&depth, w, h, 4);
-        let mut shown = 0;
-        let mut hidden = 0;
-        for k in 0..400 {
-            let c = DVec3::new(
-                f64::from(k % 20) * 2.1 - 20.0,
-                f64::from(k / 20) * 0.9 - 9.0,
-                -41.5 + f64::from(k % 7) * 0.4,
-            );
-            let r = 0.6 + f64::from(k % 3) * 0.3;
-            let rect = v.pixel_centres(v.screen_extent(c, r).unwrap(), 0.01);
-            let found = tiles.front_pixels(&v, c, r, rect);
-            // the pixels where the sphere really is in front of the wall
-            let mut truth: Option<[u32; 4]> = None;
+            let mut depth = vec![0.0f32; (w * h) as usize];
             for y in 0..h {
                 for x in 0..w {
-                    if let Some(d) = ray_depth(&v, x, y, c, r)
-                        && d > f64::from(depth[(y * w + x) as usize])
-                    {
-                        let t = truth.get_or_insert([x, x + 1, y, y + 1]);
-                        *t = [t[0].min(x), t[1].max(x + 1), t[2].min(y), t[3].max(y + 1)];
+                    let best = wall.iter().filter_map(|&c| ray_depth(&v, x, y, c, 1.0)).fold(0.0, f64::max);
+                    depth[(y * w + x) as usize] = best as f32;
+                }
+            }
+            let tiles = DepthTiles::new(&depth, w, h, 4);
+            let mut shown = 0;
+            let mut hidden = 0;
+            for k in 0..400 {
+                let c = DVec3::new(
+                    f64::from(k % 20) * 2.1 - 20.0,
+                    f64::from(k / 20) * 0.9 - 9.0,
+                    -41.5 + f64::from(k % 7) * 0.4,
+                );
+                let r = 0.6 + f64::from(k % 3) * 0.3;
+                let rect = v.pixel_centres(v.screen_extent(c, r).unwrap(), 0.01);
+                let found = tiles.front_pixels(&v, c, r, rect);
+                // the pixels where the sphere really is in front of the wall
+                let mut truth: Option<[u32; 4]> = None;
+                for y in 0..h {
+                    for x in 0..w {
+                        if let Some(d) = ray_depth(&v, x, y, c, r)
+                            && d > f64::from(depth[(y * w + x) as usize])
+                        {
+                            let t = truth.get_or_insert([x, x + 1, y, y + 1]);
+                            *t = [t[0].min(x), t[1].max(x + 1), t[2].min(y), t[3].max(y + 1)];
+                        }
                     }
                 }
-            }
-            match (truth, found) {
-                (None, None) => hidden += 1,
-                (Some(t), Some(f)) => {
-                    shown += 1;
-                    assert!(f[0] <= t[0] && t[1] <= f[1] && f[2] <= t[2] && t[3] <= f[3], "{k}: {f:?} misses {t:?}");
-                    // and not much more: the margin is a hundredth of an Å
-                    assert!(
-                        f[0] + 1 >= t[0] && t[1] + 1 >= f[1] && f[2] + 1 >= t[2] && t[3] + 1 >= f[3],
-                        "{k}: {f:?} ≫ {t:?}"
-                    );
+                match (truth, found) {
+                    (None, None) => hidden += 1,
+                    (Some(t), Some(f)) => {
+                        shown += 1;
+                        assert!(
+                            f[0] <= t[0] && t[1] <= f[1] && f[2] <= t[2] && t[3] <= f[3],
+                            "{k}: {f:?} misses {t:?}"
+                        );
+                        // and not much more: the margin is a hundredth of an Å
+                        assert!(
+                            f[0] + 1 >= t[0] && t[1] + 1 >= f[1] && f[2] + 1 >= t[2] && t[3] + 1 >= f[3],
+                            "{k}: {f:?} ≫ {t:?}"
+                        );
+                    }
+                    (Some(t), None) => panic!("{k}: in front at {t:?} but called hidden"),
+                    (None, Some(_)) => shown += 1, // within the margin: allowed, and rare
                 }
-                (Some(t), None) => panic!("{k}: in front at {t:?} but called hidden"),
-                (None, Some(_)) => shown += 1, // within the margin: allowed, and rare
             }
+            assert!(shown > 50 && hidden > 50, "the cases test both answers: {shown} shown, {hidden} hidden");
         }
-        assert!(shown > 50 && hidden > 50, "the cases test both answers: {shown} shown, {hidden} hidden");
     }
 
     #[test]
     fn drawn_depth_is_never_nearer_than_the_sphere_and_hides_what_lies_behind() {
-        let v = volume();
-        let (w, h) = (v.width, v.height);
-        let mut tiles = DepthTiles::new(&vec![0.0; (w * h) as usize], w, h, 4);
-        // a wall of spheres drawn into the blank image, in an order that is not front to back
-        let mut wall = Vec::new();
-        for i in 0..24 {
-            for j in 0..10 {
-                let x = f64::from(i) * 1.5 - 18.0 + f64::from(j % 2) * 0.7;
-                let z = -40.0 - f64::from((i * 5 + j * 3) % 4) * 0.4;
-                wall.push(DVec3::new(x, f64::from(j) * 1.4 - 7.0, z));
+        for v in volumes() {
+            let (w, h) = (v.width, v.height);
+            let mut tiles = DepthTiles::new(&vec![0.0; (w * h) as usize], w, h, 4);
+            // a wall of spheres drawn into the blank image, in an order that is not front to back
+            let mut wall = Vec::new();
+            for i in 0..24 {
+                for j in 0..10 {
+                    let x = f64::from(i) * 1.5 - 18.0 + f64::from(j % 2) * 0.7;
+                    let z = -40.0 - f64::from((i * 5 + j * 3) % 4) * 0.4;
+                    wall.push(DVec3::new(x, f64::from(j) * 1.4 - 7.0, z));
+                }
             }
-        }
-        let rect_of = |c: DVec3, r: f64| v.pixel_centres(v.screen_extent(c, r).unwrap(), 0.01);
-        for &c in &wall {
-            assert!(tiles.draw_front(&v, c, 1.0, rect_of(c, 1.0)).is_some(), "nothing hides the wall yet");
-        }
-        let mut image = Vec::new();
-        tiles.copy_into(&mut image, [0, w, 0, h]);
-        let (mut recorded, mut tight) = (0, 0);
-        for y in 0..h {
-            for x in 0..w {
-                let truth = wall.iter().filter_map(|&c| ray_depth(&v, x, y, c, 1.0)).fold(0.0, f64::max);
-                let d = f64::from(image[(y * w + x) as usize]);
-                // never nearer than what the GPU draws there (conservative), background off the wall
-                assert!(d <= truth, "({x}, {y}): recorded {d} nearer than {truth}");
-                recorded += usize::from(d > 0.0);
-                tight += usize::from(d > 0.0 && d >= truth * (1.0 - 1e-3));
+            let rect_of = |c: DVec3, r: f64| v.pixel_centres(v.screen_extent(c, r).unwrap(), 0.01);
+            for &c in &wall {
+                assert!(tiles.draw_front(&v, c, 1.0, rect_of(c, 1.0)).is_some(), "nothing hides the wall yet");
             }
+            let mut image = Vec::new();
+            tiles.copy_into(&mut image, [0, w, 0, h]);
+            let (mut recorded, mut tight) = (0, 0);
+            for y in 0..h {
+                for x in 0..w {
+                    let truth = wall.iter().filter_map(|&c| ray_depth(&v, x, y, c, 1.0)).fold(0.0, f64::max);
+                    let d = f64::from(image[(y * w + x) as usize]);
+                    // never nearer than what the GPU draws there (conservative), background off the wall
+                    assert!(d <= truth, "({x}, {y}): recorded {d} nearer than {truth}");
+                    recorded += usize::from(d > 0.0);
+                    tight += usize::from(d > 0.0 && d >= truth * (1.0 - 1e-3));
+                }
+            }
+            assert!(recorded > 1000 && tight * 100 >= recorded * 99, "{tight} of {recorded} pixels within 0.1 %");
+            // a sphere a little behind the wall, within its silhouette, is hidden pixel by pixel; one
+            // in front is not
+            let behind = DVec3::new(0.3, 0.2, -43.0);
+            assert_eq!(tiles.front_pixels(&v, behind, 0.8, rect_of(behind, 0.8)), None);
+            let front = DVec3::new(0.3, 0.2, -37.0);
+            assert!(tiles.front_pixels(&v, front, 0.8, rect_of(front, 0.8)).is_some());
+            // the tiles know of the drawn depth only once made again from the image
+            let d_behind = v.nearest_depth(behind, 0.8);
+            assert!(tiles.unhidden(rect_of(behind, 0.8), d_behind).is_some(), "blank tiles hide nothing");
+            tiles.refresh([0, w, 0, h]);
+            assert_eq!(tiles.unhidden(rect_of(behind, 0.8), d_behind), None);
+            // and the storage comes back blank for the next frame
+            let blank = tiles.into_blank_image([0, w, 0, h]);
+            assert!(blank.iter().all(|p| p.load(Relaxed) == 0));
         }
-        assert!(recorded > 1000 && tight * 100 >= recorded * 99, "{tight} of {recorded} pixels within 0.1 %");
-        // a sphere a little behind the wall, within its silhouette, is hidden pixel by pixel; one
-        // in front is not
-        let behind = DVec3::new(0.3, 0.2, -43.0);
-        assert_eq!(tiles.front_pixels(&v, behind, 0.8, rect_of(behind, 0.8)), None);
-        let front = DVec3::new(0.3, 0.2, -37.0);
-        assert!(tiles.front_pixels(&v, front, 0.8, rect_of(front, 0.8)).is_some());
-        // the tiles know of the drawn depth only once made again from the image
-        let d_behind = v.nearest_depth(behind, 0.8);
-        assert!(tiles.unhidden(rect_of(behind, 0.8), d_behind).is_some(), "blank tiles hide nothing");
-        tiles.refresh([0, w, 0, h]);
-        assert_eq!(tiles.unhidden(rect_of(behind, 0.8), d_behind), None);
-        // and the storage comes back blank for the next frame
-        let blank = tiles.into_blank_image([0, w, 0, h]);
-        assert!(blank.iter().all(|p| p.load(Relaxed) == 0));
     }
 
     #[test]
     fn a_large_spheres_far_side_is_never_nearer_than_it_and_hides_what_lies_behind() {
-        let v = volume();
-        let (w, h) = (v.width, v.height);
-        let tiles = DepthTiles::new(&vec![0.0; (w * h) as usize], w, h, 4);
-        // off the axis (its hits lie deeper than its centre at the far edge), filling much of the view
-        let (c, r) = (DVec3::new(-6.0, 3.0, -14.0), 5.0);
-        let rect = v.pixel_centres(v.screen_extent(c, r).unwrap(), 0.01);
-        tiles.draw_behind(&v, c, r, rect);
-        let mut image = Vec::new();
-        tiles.copy_into(&mut image, [0, w, 0, h]);
-        let (mut recorded, mut hit) = (0, 0);
-        for y in 0..h {
-            for x in 0..w {
-                let d = f64::from(image[(y * w + x) as usize]);
-                match ray_depth(&v, x, y, c, r) {
-                    Some(truth) => {
-                        hit += 1;
-                        assert!(d <= truth, "({x}, {y}): recorded {d} nearer than the hit {truth}");
-                        assert!(d == 0.0 || d >= v.near / (-c.z + r) * (1.0 - 1e-6), "({x}, {y}): {d}");
+        for v in volumes() {
+            let (w, h) = (v.width, v.height);
+            let tiles = DepthTiles::new(&vec![0.0; (w * h) as usize], w, h, 4);
+            // off the axis (its hits lie deeper than its centre at the far edge), filling much of the view
+            let (c, r) = (DVec3::new(-6.0, 3.0, -14.0), 5.0);
+            let rect = v.pixel_centres(v.screen_extent(c, r).unwrap(), 0.01);
+            tiles.draw_behind(&v, c, r, rect);
+            let mut image = Vec::new();
+            tiles.copy_into(&mut image, [0, w, 0, h]);
+            let (mut recorded, mut hit) = (0, 0);
+            for y in 0..h {
+                for x in 0..w {
+                    let d = f64::from(image[(y * w + x) as usize]);
+                    match ray_depth(&v, x, y, c, r) {
+                        Some(truth) => {
+                            hit += 1;
+                            assert!(d <= truth, "({x}, {y}): recorded {d} nearer than the hit {truth}");
+                            assert!(d == 0.0 || d >= v.near / (-c.z + r) * (1.0 - 1e-6), "({x}, {y}): {d}");
+                        }
+                        None => assert_eq!(d, 0.0, "({x}, {y}): recorded off the sphere"),
                     }
-                    None => assert_eq!(d, 0.0, "({x}, {y}): recorded off the sphere"),
+                    recorded += usize::from(d > 0.0);
                 }
-                recorded += usize::from(d > 0.0);
             }
+            // (much of the view in perspective; the parallel rays' view is wider)
+            let least = if v.orthographic { 300 } else { 3_000 };
+            assert!(recorded * 100 >= hit * 99 && hit > least, "{recorded} of {hit} pixels the sphere covers");
+            // a sphere behind the far side, within the silhouette, is hidden pixel by pixel; one
+            // between the near and the far side is not
+            let behind = deeper(&v, c, r + 1.0);
+            assert_eq!(
+                tiles.front_pixels(&v, behind, 0.5, v.pixel_centres(v.screen_extent(behind, 0.5).unwrap(), 0.01)),
+                None
+            );
+            let inside = deeper(&v, c, 2.0);
+            assert!(
+                tiles
+                    .front_pixels(&v, inside, 0.5, v.pixel_centres(v.screen_extent(inside, 0.5).unwrap(), 0.01))
+                    .is_some()
+            );
+            // a sphere around the eye or behind it records nothing
+            tiles.draw_behind(&v, DVec3::new(0.0, 0.0, 3.0), 1.0, [0, w, 0, h]);
+            tiles.draw_behind(&v, DVec3::new(0.0, 0.0, -0.5), 1.0, [0, w, 0, h]);
+            let mut again = Vec::new();
+            tiles.copy_into(&mut again, [0, w, 0, h]);
+            assert_eq!(again, image);
         }
-        assert!(recorded * 100 >= hit * 99 && hit > 3_000, "{recorded} of {hit} pixels the sphere covers");
-        // a sphere behind the far side, within the silhouette, is hidden pixel by pixel; one
-        // between the near and the far side is not
-        let behind = c * ((-c.z + r + 1.0) / -c.z);
-        assert_eq!(
-            tiles.front_pixels(&v, behind, 0.5, v.pixel_centres(v.screen_extent(behind, 0.5).unwrap(), 0.01)),
-            None
-        );
-        let inside = c * ((-c.z + 2.0) / -c.z);
-        assert!(
-            tiles.front_pixels(&v, inside, 0.5, v.pixel_centres(v.screen_extent(inside, 0.5).unwrap(), 0.01)).is_some()
-        );
-        // a sphere around the eye or behind it records nothing
-        tiles.draw_behind(&v, DVec3::new(0.0, 0.0, 3.0), 1.0, [0, w, 0, h]);
-        tiles.draw_behind(&v, DVec3::new(0.0, 0.0, -0.5), 1.0, [0, w, 0, h]);
-        let mut again = Vec::new();
-        tiles.copy_into(&mut again, [0, w, 0, h]);
-        assert_eq!(again, image);
     }
 }

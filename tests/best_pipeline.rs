@@ -68,10 +68,23 @@ fn shipped_files_are_the_embedded_ones() {
 }
 
 /// The ids `version` draws of `positions` (per-atom `radii`) with `cam` at 320×240: `best` through
-/// [`BestRenderer`], a teaching stage through [`SphereRenderer`].
+/// [`BestRenderer`] (its fast path), a teaching stage through [`SphereRenderer`].
 fn ids_of(
     h: &Headless,
     version: ShaderVersion,
+    cam: &Camera,
+    positions: &[[f32; 3]],
+    radii: &[f32],
+    colors: &[[f32; 3]],
+) -> Vec<u32> {
+    ids_with(h, version, true, cam, positions, radii, colors)
+}
+
+/// [`ids_of`], `best` through its fast path or, with `fast_path` off, its forward pass.
+fn ids_with(
+    h: &Headless,
+    version: ShaderVersion,
+    fast_path: bool,
     cam: &Camera,
     positions: &[[f32; 3]],
     radii: &[f32],
@@ -83,6 +96,7 @@ fn ids_of(
     let params = DrawParams::new(*cam, 320, 240, version);
     if version == ShaderVersion::Best {
         let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
+        r.set_fast_path(gl, fast_path).unwrap();
         r.set_colors(gl, colors);
         r.set_radii(gl, radii);
         r.set_positions(gl, positions);
@@ -278,11 +292,16 @@ fn an_orthographic_view_matches_the_reference_in_best_and_v4() {
     let reference = reference_of(&ortho, &f.positions, &radii);
     let covered = reference.covered_count();
     assert!(covered > 8_000, "the molecule fills the view ({covered})");
-    // best (its forward pass: the fast path's culling is for rays from the eye) and v4
-    for version in [ShaderVersion::Best, ShaderVersion::V4] {
-        let bad = mismatches(&ids_of(&h, version, &ortho, &f.positions, &radii, &colors), &reference.ids());
-        eprintln!("{version}, orthographic: {bad} of {covered}");
-        assert!(bad * 1000 <= covered, "{version}: {bad} of {covered} pixels name another atom");
+    // best through its fast path and through its forward pass, and v4
+    for (version, fast, what) in [
+        (ShaderVersion::Best, true, "best"),
+        (ShaderVersion::Best, false, "best forward"),
+        (ShaderVersion::V4, false, "v4"),
+    ] {
+        let ids = ids_with(&h, version, fast, &ortho, &f.positions, &radii, &colors);
+        let bad = mismatches(&ids, &reference.ids());
+        eprintln!("{what}, orthographic: {bad} of {covered}");
+        assert!(bad * 1000 <= covered, "{what}: {bad} of {covered} pixels name another atom");
     }
     // the perspective image of the same camera is another image: the projection is really used
     let perspective =

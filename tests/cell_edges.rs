@@ -1,7 +1,8 @@
 //! The periodic cell's edges (`DrawParams::cell`) over the atoms, in each depth convention (the
 //! standard depth of v2 and v4, the reversed-Z of `best`'s fast path): an edge shows at the pixels
 //! the camera projects it to, except where an atom lies in front of it, and shows over an atom that
-//! lies behind it, in perspective and orthographic views. `best` draws the same edges 10⁵ Å from
+//! lies behind it, in perspective and orthographic views (there `best`'s fast path writes the depth
+//! of an eye moved behind the atoms, and the edges follow it). `best` draws the same edges 10⁵ Å from
 //! the origin, and a cell far larger than the atoms leaves their image as it was. GL tests fail
 //! with the reason when no headless context can be made; they never skip.
 
@@ -90,7 +91,12 @@ impl Drawn {
 
 /// Head on, in perspective: the edges in front of and behind the atoms.
 fn check_perspective(version: ShaderVersion, offset: DVec3) {
-    let cam = camera(offset);
+    check_head_on(version, camera(offset), offset);
+}
+
+/// Head on through `cam`: the edges in front of and behind the atoms (in an orthographic view the
+/// back edges lie under the front ones, so only a perspective one shows a back edge apart).
+fn check_head_on(version: ShaderVersion, cam: Camera, offset: DVec3) {
     let at = |x: f64, y: f64, z: f64| pixel_of(&cam, offset + DVec3::new(x, y, z));
     let d = draw(version, cam, offset, Some(cell(offset)));
     let what = format!("{version} at {offset}, {:?}", cam.projection);
@@ -104,11 +110,15 @@ fn check_perspective(version: ShaderVersion, offset: DVec3) {
     assert!(d.edge_within(at(10.0, SIDE, SIDE), 1), "{what}: the edge in front of atom 2");
     assert_eq!(d.id(at(10.0, SIDE - 1.5, SIDE)), 2, "{what}: atom 2 behind the edge");
     // a back edge, behind nothing
-    assert!(d.edge_within(at(10.0, 0.0, 0.0), 1), "{what}: the back bottom edge");
+    if !cam.is_orthographic() {
+        assert!(d.edge_within(at(10.0, 0.0, 0.0), 1), "{what}: the back bottom edge");
+    }
     // and none of it without a cell
     let bare = draw(version, cam, offset, None);
     assert_eq!(bare.edge_pixels(), 0, "{what}: no cell asked for");
-    assert!(d.edge_pixels() > 500, "{what}: {} edge pixels", d.edge_pixels());
+    // (head on in an orthographic view only the front square shows: 453 pixels)
+    let least = if cam.is_orthographic() { 400 } else { 500 };
+    assert!(d.edge_pixels() > least, "{what}: {} edge pixels", d.edge_pixels());
     // a cell ten million Å across leaves the atoms as they were: their depth range is their own
     let huge = CellBox { origin: offset - DVec3::splat(5e6), vectors: [DVec3::X, DVec3::Y, DVec3::Z].map(|v| v * 1e7) };
     let around = draw(version, cam, offset, Some(huge));
@@ -119,6 +129,7 @@ fn check_perspective(version: ShaderVersion, offset: DVec3) {
 /// back edges lie beyond the far plane, which is fitted to the atoms, and show all the same (the
 /// depth clamp); a huge cell leaves the atoms as they were.
 fn check_orthographic(version: ShaderVersion, offset: DVec3) {
+    check_head_on(version, camera(offset).toggled_projection(), offset);
     let mut cam = camera(offset);
     cam.orbit(0.35, 0.3);
     let cam = cam.toggled_projection();

@@ -222,6 +222,37 @@ fn adk_fitted_culled_equals_unculled_and_deferred_equals_forward() {
     h.destroy();
 }
 
+/// Orthographic views take the fast path too: parallel rays, the volume's eye moved behind every
+/// atom. Culled equals unculled and deferred equals forward best's orthographic image, for the adk
+/// system fitted, and for a box with the camera's eye inside it (parallel rays see the atoms behind
+/// the eye's plane too, as forward best draws them).
+#[test]
+fn orthographic_views_culled_equal_unculled_and_deferred_equals_forward() {
+    let (f, colors) = adk_frame0();
+    let cam = fitted(&f.positions).toggled_projection();
+    assert!(cam.is_orthographic());
+    let checked = check_scene("adk orthographic", &cam, &f.positions, &colors);
+    let report = checked.0;
+    assert_first_frame_submits_about_what_shows("adk orthographic", checked);
+    assert!(report.chunks_hidden > 0, "occlusion culled nothing in orthographic: {report:?}");
+    assert!(report.atoms_as_points > report.atoms_submitted / 2, "small atoms are points: {report:?}");
+
+    let b = generate::random_box(100_000, 0.1, 7);
+    let frame = b.frame(0);
+    let colors = element_colors(&b.topology);
+    let s = f64::from(b.side);
+    let centre = DVec3::splat(s * 0.5);
+    let mut inside = fitted(&frame.positions);
+    inside.target = centre;
+    inside.eye = centre + DVec3::new(0.0, 0.0, s * 0.3);
+    let inside = inside.toggled_projection();
+    let (report, _) = check_scene("100k box orthographic, eye inside", &inside, &frame.positions, &colors);
+    assert!(
+        report.atoms_submitted < frame.positions.len() / 4,
+        "occlusion should drop most of a dense box: {report:?}"
+    );
+}
+
 #[test]
 fn atoms_of_a_few_pixels_drawn_in_clusters_equal_unculled_and_forward() {
     // adk from three times the fitted distance: atoms ≈ 2–3 px across, so points draw up to four

@@ -132,7 +132,7 @@ fn best_reloads_its_fast_path_and_forward_shaders_from_a_folder() {
     let gl = h.gl();
     let dir = copy_of_shaders("best-shaders");
     // the fast path's shading pass and the forward pass paint every hit pure green and pure blue
-    let shade = "FragColor = vec4(light(texelFetch(Colors, k).rgb, S, normal), 1.0);";
+    let shade = "FragColor = vec4(light(texelFetch(Colors, k).rgb, view, normal), 1.0);";
     rewrite(&dir, "deferred_shade", FRAGMENT_FILE, shade, "FragColor = vec4(0.0, 1.0, 0.0, 1.0);");
     let forward = "FragColor = vec4(light(FlatColor, view, normal), 1.0);";
     rewrite(&dir, "best", FRAGMENT_FILE, forward, "FragColor = vec4(0.0, 0.0, 1.0, 1.0);");
@@ -182,7 +182,7 @@ fn a_shader_folder_with_only_some_folders_keeps_the_built_in_rest() {
         std::fs::remove_dir_all(dir.join(name)).unwrap();
     }
     // what is left: the fast path's shading pass, painting every hit green
-    let shade = "FragColor = vec4(light(texelFetch(Colors, k).rgb, S, normal), 1.0);";
+    let shade = "FragColor = vec4(light(texelFetch(Colors, k).rgb, view, normal), 1.0);";
     rewrite(&dir, "deferred_shade", FRAGMENT_FILE, shade, "FragColor = vec4(0.0, 1.0, 0.0, 1.0);");
     check_shader_dir(&dir).unwrap();
 

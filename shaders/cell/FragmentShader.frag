@@ -1,6 +1,13 @@
-// The cell's edges: one flat colour, and no atom in the picking target.
+// The cell's edges: one flat colour, and no atom in the picking target. DepthFromEye: the depth of
+// best's fast path in an orthographic view, Near / depth in front of its eye (which lies Shift behind
+// the camera's), nearest for what lies before that eye.
 
 uniform vec3 Colour;
+uniform bool DepthFromEye;
+uniform float Near;
+uniform float Shift;
+
+in float Depth;
 
 layout(location = 0) out vec4 FragColor;
 layout(location = 1) out uint AtomId;   // 0 = background: an edge is no atom
@@ -8,4 +15,5 @@ layout(location = 1) out uint AtomId;   // 0 = background: an edge is no atom
 void main() {
     FragColor = vec4(Colour, 1.0);
     AtomId = 0u;
+    gl_FragDepth = DepthFromEye ? Near / max(Depth + Shift, Near) : gl_FragCoord.z;
 }

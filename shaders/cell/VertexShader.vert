@@ -7,6 +7,9 @@ in vec3 Corner;
 
 uniform mat4 Projection;
 
+out float Depth;  // in front of the eye, A (affine along an edge in an orthographic view)
+
 void main() {
     gl_Position = Projection * vec4(Corner, 1.0);
+    Depth = -Corner.z;
 }

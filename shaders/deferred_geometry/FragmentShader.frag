@@ -12,7 +12,8 @@
 // and only its depth is divided out.
 
 uniform float Near;
-uniform vec4 PixelRay;  // a pixel's ray at z = -1: xy * gl_FragCoord.xy + zw
+uniform bool Orthographic;  // parallel rays along -z, each from its pixel's point (PixelRay) on z = 0
+uniform vec4 PixelRay;      // a pixel's ray at z = -1 (orthographic: its x, y): xy * gl_FragCoord.xy + zw
 
 #ifdef CLUSTER
 flat in vec4 Spheres[4];
@@ -58,6 +59,13 @@ float near_hit(vec3 o, vec3 d, float r) {
 // atom lies wholly in front of the eye, so every hit is nearer than MISS.
 const float MISS = -3.0e38;
 float point_hit(vec3 C, float R, vec3 d) {
+    if (Orthographic) {
+        // the ray through the pixel's point q = d.xy along -z: its distance from the centre's line of
+        // sight, and the near hit a root's height in front of the centre
+        vec2 perp = d.xy - C.xy;
+        float delta = R * R - dot(perp, perp);
+        return delta < 0.0 ? MISS : C.z + sqrt(delta);
+    }
     vec3 o = dot(C, d) * d - C;
     // o is off the perpendicular by the rounding of dot(C, d), a last bit of |C|: taking its own
     // projection out again, in small numbers, puts the hit back on the ray
@@ -69,7 +77,9 @@ float point_hit(vec3 C, float R, vec3 d) {
 
 void main() {
 #ifdef POINTS
-    vec3 d = normalize(vec3(gl_FragCoord.xy * PixelRay.xy + PixelRay.zw, -1.0));
+    // perspective: the pixel ray's direction; orthographic: the point it starts from, z = 0
+    vec2 q = gl_FragCoord.xy * PixelRay.xy + PixelRay.zw;
+    vec3 d = Orthographic ? vec3(q, 0.0) : normalize(vec3(q, -1.0));
 #endif
 #ifdef CLUSTER
     float nearest = MISS;  // z of the nearest hit so far
@@ -94,7 +104,7 @@ void main() {
     DrawnId = Index + 1u;
     gl_FragDepth = Near / -hit;
 #else
-    vec3 d = normalize(P);
+    vec3 d = Orthographic ? vec3(0.0, 0.0, -1.0) : normalize(P);
     float t = near_hit(O, d, R);
     if (t < 0.0) {
         discard;

@@ -12,7 +12,10 @@
 // show it. The point sits at the depth of the nearest point of its spheres (so the shader's depth is
 // never nearer: depth_less). On llvmpipe a point costs ~0.3 us before its first fragment, so atoms of
 // 3 px cost less drawn four to a point.
-// Quads: the best pipeline's tangent-plane quad (shaders/best/VertexShader.vert).
+// Quads: the best pipeline's tangent-plane quad (shaders/best/VertexShader.vert); in an orthographic
+// view (Orthographic), the sphere's own square facing the viewer, at its front, whose corners the
+// rays run through along -z: x and y map to the screen by the view's half extents (TanHalfFov holds
+// them), and the depth is the fragment shader's.
 
 #ifdef POINTS
 layout(location = 0) in uvec4 Clip;    // pixels [x0, x1) x [y0, y1) the point must cover
@@ -28,7 +31,8 @@ uniform bool PerAtomRadius;
 uniform float UniformRadius;
 uniform mat4 Projection;
 uniform float Near;
-uniform vec2 TanHalfFov;
+uniform bool Orthographic;
+uniform vec2 TanHalfFov;  // perspective: tan of half the field of view; orthographic: half extents, A
 uniform vec2 Viewport;
 uniform int BaseIndex;  // quads: index of this draw's first atom in the frame's stream
 
@@ -83,6 +87,17 @@ void main() {
     R = r;
     Index = uint(BaseIndex + gl_InstanceID);
     vec2 corner = vec2(float(gl_VertexID & 1), float(gl_VertexID >> 1)) * 2.0 - 1.0;
+    if (Orthographic) {
+        vec2 off_side = abs(c.xy) - TanHalfFov;
+        if (c.z - r > -Near || off_side.x > r * 1.001 || off_side.y > r * 1.001) {
+            gl_Position = vec4(2.0, 2.0, 2.0, 1.0);
+            return;
+        }
+        O = vec3(corner * r, r);
+        P = c + O;
+        gl_Position = vec4(P.xy / TanHalfFov, 0.5, 1.0);
+        return;
+    }
     float d = length(c);
     vec3 n = c / d;
     vec3 helper = abs(n.y) < 0.9 ? vec3(0.0, 1.0, 0.0) : vec3(1.0, 0.0, 0.0);

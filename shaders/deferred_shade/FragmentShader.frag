@@ -18,7 +18,8 @@ uniform samplerBuffer Radii;     // per atom of the file
 uniform bool PerAtomRadius;
 uniform float UniformRadius;
 uniform float Near;
-uniform vec2 TanHalfFov;
+uniform bool Orthographic;  // parallel rays: the pixel's ray starts at (ndc * TanHalfFov, 0)
+uniform vec2 TanHalfFov;    // perspective: tan of half the field of view; orthographic: half extents, A
 uniform vec2 Viewport;
 uniform vec3 LightDirection;
 uniform float LightIntensity;
@@ -26,10 +27,10 @@ uniform float LightIntensity;
 layout(location = 0) out vec4 FragColor;
 layout(location = 1) out uint AtomId;
 
-vec3 light(vec3 colour, vec3 position, vec3 normal) {
+// `view`: the unit vector from the hit toward the viewer
+vec3 light(vec3 colour, vec3 view, vec3 normal) {
     vec3 n = normalize(normal);
     vec3 l = normalize(LightDirection);
-    vec3 view = normalize(-position);
     vec3 h = normalize(l + view);
     float diffuse = max(dot(n, l), 0.0);
     float specular = diffuse > 0.0 ? pow(max(dot(n, h), 0.0), 48.0) : 0.0;
@@ -51,16 +52,18 @@ void main() {
     int k = int(atom.w);
     float r = PerAtomRadius ? texelFetch(Radii, k).r : UniformRadius;
     vec2 ndc = gl_FragCoord.xy / Viewport * 2.0 - 1.0;
-    vec3 d = normalize(vec3(ndc * TanHalfFov, -1.0));
+    vec3 d = Orthographic ? vec3(0.0, 0.0, -1.0) : normalize(vec3(ndc * TanHalfFov, -1.0));
     float z = Near / depth;
-    vec3 S = d * (z / -d.z);
+    vec3 S = Orthographic ? vec3(ndc * TanHalfFov, -z) : d * (z / -d.z);
     vec3 normal = S - c;
     // the near-plane cap: best starts the ray at z = -1.001 Near inside the atom, so its depth is
-    // exactly 1 / 1.001 there and the hit lies within the sphere
-    if (abs(depth - 1.0 / 1.001) < 1e-6 && dot(normal, normal) <= r * r * 1.0001) {
+    // exactly 1 / 1.001 there and the hit lies within the sphere (never in an orthographic view:
+    // its eye lies behind every atom)
+    if (!Orthographic && abs(depth - 1.0 / 1.001) < 1e-6 && dot(normal, normal) <= r * r * 1.0001) {
         normal = -d;
     }
-    FragColor = vec4(light(texelFetch(Colors, k).rgb, S, normal), 1.0);
+    vec3 view = Orthographic ? vec3(0.0, 0.0, 1.0) : normalize(-S);
+    FragColor = vec4(light(texelFetch(Colors, k).rgb, view, normal), 1.0);
     AtomId = atom.w + 1u;
 #ifndef EARLY_DEPTH
     gl_FragDepth = depth;

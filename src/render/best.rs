@@ -538,16 +538,22 @@ impl BestRenderer {
             Projection::Orthographic { height } if reversed => orthographic_reversed(height, aspect, near, far),
             _ => camera.projection_matrix(aspect, near, far).as_mat4().to_cols_array(),
         };
-        Projected { projection, reversed }
+        // the fast path's orthographic depth is `near / s` from an eye behind every atom
+        let depth_from_eye = match (&self.fast, camera.projection) {
+            (Some(f), Projection::Orthographic { .. }) if self.variant == Variant::BEST => {
+                f.view_volume(params).map(|v| (v.near as f32, (camera.eye - v.eye).dot(camera.forward()) as f32))
+            }
+            _ => None,
+        };
+        Projected { projection, reversed, depth_from_eye }
     }
 
-    /// Draw every atom into the bound framebuffer with the current variant. Fails when colour or
-    /// radius counts differ from the atoms. An orthographic view is drawn by the forward pass (the
-    /// fast path's culling is for rays from the eye).
+    /// Draw every atom into the bound framebuffer with the current variant (`best` through its
+    /// fast path where that is on, perspective or orthographic). Fails when colour or radius counts
+    /// differ from the atoms.
     pub fn draw(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String> {
         let orthographic = matches!(params.camera.projection, Projection::Orthographic { .. });
         if self.variant == Variant::BEST
-            && !orthographic
             && let Some(f) = &mut self.fast
         {
             f.draw(gl, params)?;

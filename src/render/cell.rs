@@ -64,6 +64,10 @@ pub struct Projected {
     /// Reversed-Z (depth 1 at the near plane, `GREATER` passes, clip depth 0 to 1) rather than the
     /// standard depth (`LESS`, clip depth −1 to 1).
     pub reversed: bool,
+    /// Depth `near / (s + shift)` per fragment instead of the projection's, `s` the point's depth in
+    /// front of the camera's eye: `best`'s fast path in an orthographic view, whose eye lies `shift`
+    /// Å behind the camera's ([`crate::culling::ViewVolume::orthographic`]); `(near, shift)`.
+    pub depth_from_eye: Option<(f32, f32)>,
 }
 
 /// Draws a [`CellBox`] (see the module documentation).
@@ -132,6 +136,10 @@ impl CellLines {
             gl.use_program(Some(self.program));
             let loc = |name: &str| gl.get_uniform_location(self.program, name);
             gl.uniform_matrix_4_f32_slice(loc("Projection").as_ref(), false, &projected.projection);
+            let (near, shift) = projected.depth_from_eye.unwrap_or((0.0, 0.0));
+            gl.uniform_1_i32(loc("DepthFromEye").as_ref(), i32::from(projected.depth_from_eye.is_some()));
+            gl.uniform_1_f32(loc("Near").as_ref(), near);
+            gl.uniform_1_f32(loc("Shift").as_ref(), shift);
             gl.uniform_3_f32_slice(loc("Colour").as_ref(), &CELL_COLOUR);
             gl.bind_vertex_array(Some(self.vao));
             gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.corners));

@@ -41,6 +41,10 @@
 //!   [`CLUSTER_SIDE`] pixels) share one point whose fragment shader keeps the nearest of their hits.
 //! - the geometry pass runs the ray–sphere root only; the shading pass lights each covered pixel
 //!   once.
+//! - **orthographic views** take the same path: the view volume has parallel sides and its eye is
+//!   moved back along the view axis behind every atom ([`ViewVolume::orthographic`]), so the depth
+//!   is `near / s` as in a perspective view and every test reads it the same way; the rays run along
+//!   −z from their pixel (points, quads, and the shading pass that rebuilds the hit).
 //!
 //! GPU data: colour and radius per atom, in the file's order, live in buffer textures that change
 //! only with the atoms (not with a re-chunk). Per frame the GPU receives only the atoms it draws, 16
@@ -752,8 +756,9 @@ impl DeferredRenderer {
         }
     }
 
-    /// Draw every atom into the bound framebuffer: cull, geometry pass, shading pass. Fails for an
-    /// orthographic camera and when colour or radius counts differ from the atoms.
+    /// Draw every atom into the bound framebuffer: cull, geometry pass, shading pass, in a
+    /// perspective or an orthographic view ([`DeferredRenderer::view_volume`]). Fails when colour or
+    /// radius counts differ from the atoms.
     ///
     /// The chunks are lazy ([`ChunkedPositions::new_lazy`]): a new frame's offsets are gathered
     /// from it for the chunks whose atoms the draw reads, and not kept, so a playing trajectory
@@ -815,15 +820,38 @@ impl DeferredRenderer {
         let n = self.chunks.len();
         self.radii.check_counts(self.colors.len(), n)?;
         let camera = params.camera;
-        let Projection::Perspective { fov_y_deg } = camera.projection else {
-            return Err(
-                "the fast path draws perspective views only (BestRenderer draws orthographic ones forward)".into()
-            );
-        };
         let near = params.clip_planes.map_or(REVERSED_Z_NEAR, |(n, _)| n);
-        let projection = super::best::infinite_reversed(fov_y_deg, params.aspect(), near);
-        let volume = ViewVolume::new(&camera, params.width, params.height, near).ok_or("perspective only")?;
-        Ok(FrameSetup { volume, projection, rotation: DMat3::from_mat4(camera.view_rotation()) })
+        let volume = self.view_volume(params).ok_or("no view volume for this camera")?;
+        let projection = match camera.projection {
+            Projection::Perspective { fov_y_deg } => super::best::infinite_reversed(fov_y_deg, params.aspect(), near),
+            // the quads of parallel rays map x and y by the half extents alone
+            Projection::Orthographic { .. } => [0.0; 16],
+        };
+        Ok(FrameSetup { volume, projection, rotation: volume.rotation })
+    }
+
+    /// The view volume the culling and the passes use for `params`: an orthographic one has its eye
+    /// moved behind every atom of the chunks ([`ViewVolume::orthographic`]).
+    pub fn view_volume(&self, params: &DrawParams) -> Option<ViewVolume> {
+        let camera = params.camera;
+        let near = params.clip_planes.map_or(REVERSED_Z_NEAR, |(n, _)| n);
+        match camera.projection {
+            Projection::Perspective { .. } => ViewVolume::new(&camera, params.width, params.height, near),
+            Projection::Orthographic { .. } => {
+                // parallel rays see what lies behind the camera's eye too: the nearest proxy along
+                // the view axis places the volume's eye
+                let pad = f64::from(self.max_radius()) + 0.01;
+                let forward = camera.forward();
+                let nearest = self
+                    .chunks
+                    .chunks()
+                    .iter()
+                    .map(|c| (c.center - camera.eye).dot(forward) - c.radius - pad)
+                    .fold(f64::INFINITY, f64::min);
+                let nearest = if nearest.is_finite() { nearest } else { 0.0 };
+                ViewVolume::orthographic(&camera, params.width, params.height, near, nearest)
+            }
+        }
     }
 
     fn prepare(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<FrameSetup, String> {
@@ -860,9 +888,11 @@ impl DeferredRenderer {
             gl.uniform_1_f32(loc("UniformRadius").as_ref(), uniform);
             gl.uniform_matrix_4_f32_slice(loc("Projection").as_ref(), false, &frame.projection);
             gl.uniform_1_f32(loc("Near").as_ref(), frame.volume.near as f32);
+            gl.uniform_1_i32(loc("Orthographic").as_ref(), i32::from(frame.volume.orthographic));
             gl.uniform_2_f32(loc("TanHalfFov").as_ref(), frame.volume.tan_x as f32, frame.volume.tan_y as f32);
             gl.uniform_2_f32(loc("Viewport").as_ref(), params.width as f32, params.height as f32);
-            // a pixel's ray, x and y at z = -1: PixelRay.xy * gl_FragCoord.xy + PixelRay.zw
+            // a pixel's ray, x and y at z = -1 (orthographic: its offset, Å): PixelRay.xy *
+            // gl_FragCoord.xy + PixelRay.zw
             let v = &frame.volume;
             let (sx, sy) = (2.0 * v.tan_x / f64::from(params.width), 2.0 * v.tan_y / f64::from(params.height));
             gl.uniform_4_f32(loc("PixelRay").as_ref(), sx as f32, sy as f32, -v.tan_x as f32, -v.tan_y as f32);
@@ -1223,7 +1253,7 @@ impl DeferredRenderer {
         let mut batch = if culling.occlusion { candidates.len().div_ceil(8).max(1) } else { candidates.len() };
         // the eye among the atoms: small rounds, each against what the last recorded
         let among_atoms = culling.occlusion
-            && candidates.first().is_some_and(|c| pad * volume.pixels_per_tan.1 > POINT_MAX_PIXELS * 0.5 * c.key);
+            && candidates.first().is_some_and(|c| volume.spans_more_than(pad, c.key, POINT_MAX_PIXELS));
         if among_atoms {
             batch = batch.min(NEAR_START_CHUNKS);
         }

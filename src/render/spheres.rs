@@ -342,7 +342,7 @@ impl SphereRenderer {
     pub fn projected(&self, params: &DrawParams) -> Projected {
         let (near, far) = params.clip_planes.unwrap_or_else(|| self.fitted_clip_planes(&params.camera));
         let projection = to_f32(params.camera.projection_matrix(params.aspect(), near, far)).to_cols_array();
-        Projected { projection, reversed: false }
+        Projected { projection, reversed: false, depth_from_eye: None }
     }
 
     /// Draw every atom with `params.version`'s shaders into the bound framebuffer. Fails only when

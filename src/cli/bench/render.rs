@@ -68,6 +68,10 @@ pub struct RenderArgs {
     /// system, 0.3 of its depth in front of the centre, looking at the centre).
     #[arg(long, value_delimiter = ',', default_value = "fitted")]
     pub view: Vec<String>,
+    /// The pipeline table's views in an orthographic projection (the height that shows at the
+    /// target what the perspective view shows there).
+    #[arg(long)]
+    pub ortho: bool,
     /// Skip the table of teaching stages.
     #[arg(long)]
     pub skip_stages: bool,
@@ -268,7 +272,7 @@ fn run_on(headless: &Headless, args: &RenderArgs) -> anyhow::Result<()> {
         if !args.skip_pipelines {
             for view in &args.view {
                 let rows = pipelines(headless, &scene, view, args)?;
-                print_pipelines(&scene, view, &rows);
+                print_pipelines(&scene, &format!("{view}{}", if args.ortho { " (orthographic)" } else { "" }), &rows);
             }
         }
         if scene.from_files && args.reference != "none" {
@@ -455,6 +459,7 @@ fn measure_pipelines(
     let topology = &scene.topology;
     let max_radius = f64::from(args.radius.max_radius(topology));
     let camera = scene.camera(view, max_radius, f64::from(width) / f64::from(height))?;
+    let camera = if args.ortho { camera.toggled_projection() } else { camera };
     let params = DrawParams::new(camera, width, height, ShaderVersion::V4);
     let colors = element_colors(topology);
     let radii = args.radius.radii(topology);

@@ -489,10 +489,13 @@ fn an_orbiting_camera_with_the_seed_gives_the_unculled_image_every_frame() {
     let mut cam = fitted(&frame.positions);
     cam.zoom_toward(cam.target, 0.6);
     let turn = (4f64.to_radians(), 1f64.to_radians());
-    let frames = orbit_and_compare(&frame.positions, &element_colors(&b.topology), cam, 6, turn);
-    for (k, Orbited { report, .. }) in frames.iter().enumerate().skip(1) {
-        assert!(report.atoms_seeded > 0, "frame {k}: the seed is used: {report:?}");
-        assert!(report.atoms_submitted < frame.positions.len() / 2, "frame {k}: {report:?}");
+    // and orthographic, whose volume's eye moves with the view (behind the atoms each frame)
+    for cam in [cam, cam.toggled_projection()] {
+        let frames = orbit_and_compare(&frame.positions, &element_colors(&b.topology), cam, 6, turn);
+        for (k, Orbited { report, .. }) in frames.iter().enumerate().skip(1) {
+            assert!(report.atoms_seeded > 0, "frame {k}: the seed is used: {report:?}");
+            assert!(report.atoms_submitted < frame.positions.len() / 2, "frame {k}: {report:?}");
+        }
     }
 }
 

@@ -1,7 +1,8 @@
 //! Atom selections in the words VMD uses: `protein`, `not water`, `name CA CB`, `resid 10 to 20`,
-//! `element C N and not hydrogen`, `(chain A or chain B) and backbone`. A [`Selection`] is the atoms
-//! (file indices, ascending) that an expression matches in a [`Topology`]; the viewer and
-//! `atomcast render` draw only those. No GL and no file reading here.
+//! `element C N and not hydrogen`, `(chain A or chain B) and backbone`, `same residue as within 5 of
+//! protein`. A [`Selection`] is the atoms (file indices, ascending) that an expression matches in a
+//! [`Topology`] at one frame's positions; the viewer and `atomcast render` draw only those. No GL
+//! and no file reading here.
 //!
 //! The grammar, loosest first:
 //!
@@ -9,6 +10,7 @@
 //! expression := term ("or" term)*
 //! term       := factor ("and" factor)*
 //! factor     := "not" factor | "(" expression ")" | KEYWORD | FIELD value+
+//!             | "within" DISTANCE "of" factor | "same" "residue" "as" factor
 //! KEYWORD    := all | none | protein | backbone | water | hydrogen
 //! FIELD      := name | type | resname | element | chain       (words; `*` matches any run)
 //!             | index | serial | resid                        (whole numbers, or `A to B`)
@@ -17,6 +19,10 @@
 //! `index` counts atoms from 0 in the file's order, `serial` from 1 (the number the viewer shows for
 //! a picked atom). `type` is `name` under LAMMPS's word. Names, residue names and chains compare as
 //! written; elements by symbol, in any case. A field takes values up to the next word of the grammar.
+//! `within D of X`: the atoms whose centre lies at most D Å from the centre of an atom of X (those
+//! included; no periodic images), at the positions given; `same residue as X`: every atom of a
+//! residue (chain, number and name) that holds an atom of X. Both bind as `not` does: `water and
+//! within 5 of protein`, `within 3 of (resname HEM and name FE)`.
 
 use std::collections::HashSet;
 
@@ -38,9 +44,9 @@ const PROTEIN: [&str; 39] = [
 const BACKBONE: [&str; 4] = ["N", "CA", "C", "O"];
 
 /// The words of the grammar that end a field's values.
-const GRAMMAR_WORDS: [&str; 17] = [
+const GRAMMAR_WORDS: [&str; 19] = [
     "and", "or", "not", "all", "none", "protein", "backbone", "water", "hydrogen", "name", "type", "resname",
-    "element", "chain", "index", "serial", "resid",
+    "element", "chain", "index", "serial", "resid", "within", "same",
 ];
 
 /// The atoms an expression matched (see the module documentation).
@@ -52,11 +58,12 @@ pub struct Selection {
 }
 
 impl Selection {
-    /// The atoms of `topology` that `text` matches. An error names the word and its column (from 1)
-    /// where the expression stops making sense.
-    pub fn parse(text: &str, topology: &Topology) -> Result<Selection, String> {
+    /// The atoms of `topology` that `text` matches, at `positions` (Å, file order: `within` measures
+    /// there). An error names the word and its column (from 1) where the expression stops making
+    /// sense.
+    pub fn parse(text: &str, topology: &Topology, positions: &[[f32; 3]]) -> Result<Selection, String> {
         let tokens = tokens(text);
-        let mut parser = Parser { text, tokens: &tokens, next: 0, topology };
+        let mut parser = Parser { text, tokens: &tokens, next: 0, topology, positions };
         let mask = parser.expression()?;
         if let Some(t) = parser.peek() {
             return Err(parser.error_at(t, "expected `and`, `or` or the end"));
@@ -157,6 +164,7 @@ struct Parser<'a> {
     tokens: &'a [Token<'a>],
     next: usize,
     topology: &'a Topology,
+    positions: &'a [[f32; 3]],
 }
 
 impl<'a> Parser<'a> {
@@ -219,6 +227,26 @@ impl<'a> Parser<'a> {
                     None => return Err(self.error_at_end("expected `)`")),
                 }
             }
+            "within" => {
+                let distance = match self.take() {
+                    Some(d) => match d.text.parse::<f64>() {
+                        Ok(v) if v.is_finite() && v >= 0.0 => v,
+                        _ => return Err(self.error_at(d, "`within` needs a distance in Å (a number, 0 or more)")),
+                    },
+                    None => return Err(self.error_at_end("`within` needs a distance in Å")),
+                };
+                self.expect("of", "`within D` needs `of`")?;
+                let of = self.factor()?;
+                within(self.positions, &of, distance)
+            }
+            "same" => {
+                self.expect("residue", "`same` needs `residue as`")?;
+                self.expect("as", "`same residue` needs `as`")?;
+                let of = self.factor()?;
+                let residues: HashSet<_> =
+                    atoms.iter().zip(&of).filter(|&(_, &m)| m).map(|(a, _)| residue_of(a)).collect();
+                each(&|a| residues.contains(&residue_of(a)))
+            }
             "all" => vec![true; atoms.len()],
             "none" => vec![false; atoms.len()],
             "protein" => each(&|a| is_protein(&a.residue_name)),
@@ -253,6 +281,15 @@ impl<'a> Parser<'a> {
             }
         };
         Ok(mask)
+    }
+
+    /// Take the word `word`, or fail with `what`.
+    fn expect(&mut self, word: &str, what: &str) -> Result<(), String> {
+        match self.take() {
+            Some(t) if t.text == word => Ok(()),
+            Some(t) => Err(self.error_at(t, what)),
+            None => Err(self.error_at_end(what)),
+        }
     }
 
     /// The values after `field`: the words up to the next word of the grammar or parenthesis (at
@@ -304,8 +341,44 @@ impl<'a> Parser<'a> {
     }
 }
 
+/// Per atom: whether its centre lies at most `distance` Å from the centre of an atom of `of` (atoms
+/// past the end of `positions`, and any coordinate not a number, are never within). A grid of cells
+/// `distance` wide holds `of`'s atoms, so each atom looks at the 27 cells around its own.
+fn within(positions: &[[f32; 3]], of: &[bool], distance: f64) -> Vec<bool> {
+    let at = |i: usize| positions.get(i).map(|p| glam::DVec3::from_array(p.map(f64::from))).filter(|p| p.is_finite());
+    let cell_size = distance.max(1e-3);
+    let cell = |p: glam::DVec3| (p / cell_size).floor().as_i64vec3();
+    let mut cells: std::collections::HashMap<glam::I64Vec3, Vec<glam::DVec3>> = std::collections::HashMap::new();
+    for (i, _) in of.iter().enumerate().filter(|&(_, &m)| m) {
+        if let Some(p) = at(i) {
+            cells.entry(cell(p)).or_default().push(p);
+        }
+    }
+    let d2 = distance * distance;
+    (0..of.len())
+        .map(|i| {
+            let Some(p) = at(i) else { return false };
+            let c = cell(p);
+            (-1..=1).any(|x| {
+                (-1..=1).any(|y| {
+                    (-1..=1).any(|z| {
+                        cells
+                            .get(&(c + glam::I64Vec3::new(x, y, z)))
+                            .is_some_and(|near| near.iter().any(|q| q.distance_squared(p) <= d2))
+                    })
+                })
+            })
+        })
+        .collect()
+}
+
 fn is_protein(residue_name: &str) -> bool {
     PROTEIN.contains(&residue_name)
+}
+
+/// What names an atom's residue: chain, number and name.
+fn residue_of(a: &crate::io::Atom) -> (&str, i64, &str) {
+    (&a.chain, a.residue_number, &a.residue_name)
 }
 
 /// The atom's word that a text field (`name`, `type`, `resname`, `chain`) compares.
@@ -365,8 +438,13 @@ mod tests {
         }
     }
 
+    /// The atoms of [`small`] on the x axis, 1 Å apart but for the iron, 3.5 Å past the last water.
+    fn small_positions() -> Vec<[f32; 3]> {
+        (0..10).map(|i| [i as f32 + if i == 9 { 2.5 } else { 0.0 }, 0.0, 0.0]).collect()
+    }
+
     fn atoms(text: &str) -> Vec<u32> {
-        match Selection::parse(text, &small()) {
+        match Selection::parse(text, &small(), &small_positions()) {
             Ok(s) => s.atoms().to_vec(),
             Err(e) => panic!("{e}"),
         }
@@ -395,6 +473,43 @@ mod tests {
     }
 
     #[test]
+    fn within_measures_from_the_atoms_of_its_selection_and_same_residue_completes_residues() {
+        // the iron at x = 11.5; the last water hydrogen at 8
+        assert_eq!(atoms("within 3.5 of resname HEM"), vec![8, 9]);
+        assert_eq!(atoms("within 3.4 of resname HEM"), vec![9]);
+        assert_eq!(atoms("water and within 1 of protein"), vec![6]);
+        assert_eq!(atoms("within 0 of index 3"), vec![3]);
+        assert_eq!(atoms("not within 2 of water"), vec![0, 1, 2, 3, 9]);
+        assert_eq!(atoms("same residue as within 1 of protein"), vec![0, 1, 2, 3, 4, 5, 6, 7, 8]);
+        assert_eq!(atoms("same residue as name HW2"), vec![6, 7, 8]);
+        assert_eq!(atoms("within 2 of (resname HEM or name N)"), vec![0, 1, 2, 9]);
+        // against every pair, on a cloud wider than the grid's cells
+        let cloud: Vec<[f32; 3]> = (0..300)
+            .map(|i| {
+                let f = |k: u32| ((i * 7919 + k * 104_729) % 1000) as f32 * 0.02;
+                [f(1), f(2), f(3)]
+            })
+            .collect();
+        let t = Topology { atoms: vec![crate::io::Atom::default(); 300], bonds: vec![] };
+        let of: Vec<bool> = (0..300).map(|i| i % 17 == 0).collect();
+        for d in [0.5, 1.7, 4.0] {
+            let brute: Vec<bool> = (0..300)
+                .map(|i| {
+                    let p = glam::Vec3::from_array(cloud[i]);
+                    (0..300).any(|j| of[j] && p.as_dvec3().distance(glam::Vec3::from_array(cloud[j]).as_dvec3()) <= d)
+                })
+                .collect();
+            assert_eq!(within(&cloud, &of, d), brute, "{d}");
+            let list: Vec<String> = (0..300).filter(|i| i % 17 == 0).map(|i| i.to_string()).collect();
+            let picked = Selection::parse(&format!("within {d} of index {}", list.join(" ")), &t, &cloud);
+            let want: Vec<u32> = (0..300).filter(|&i| brute[i as usize]).collect();
+            assert_eq!(picked.map(|s| s.atoms().to_vec()), Ok(want), "{d}");
+        }
+        // no position: never within
+        assert_eq!(within(&[[f32::NAN, 0.0, 0.0], [0.0; 3]], &[true, true], 1.0), [false, true]);
+    }
+
+    #[test]
     fn not_binds_tightest_then_and_then_or_and_parentheses_regroup() {
         // and before or: (protein and hydrogen) or resname HEM
         assert_eq!(atoms("protein and hydrogen or resname HEM"), vec![2, 9]);
@@ -409,7 +524,7 @@ mod tests {
     #[test]
     fn a_bad_expression_is_refused_with_the_word_and_its_column() {
         let t = small();
-        let err = |text: &str| Selection::parse(text, &t).err().unwrap_or_default();
+        let err = |text: &str| Selection::parse(text, &t, &small_positions()).err().unwrap_or_default();
         assert_eq!(
             err("protein and sugar"),
             format!(
@@ -428,6 +543,11 @@ mod tests {
             ("", "at the end: expected a keyword, a field or `(`"),
             ("water water", "`water` at column 7: expected `and`, `or` or the end"),
             ("name CA ) or water", "`)` at column 9: expected `and`, `or` or the end"),
+            ("within five of water", "`five` at column 8: `within` needs a distance in Å"),
+            ("within 5 water", "`water` at column 10: `within D` needs `of`"),
+            ("within 5 of", "at the end: expected a keyword"),
+            ("same resid as water", "`resid` at column 6: `same` needs `residue as`"),
+            ("same residue water", "`water` at column 14: `same residue` needs `as`"),
             ("not", "at the end: expected a keyword"),
         ];
         for (text, message) in cases {
@@ -438,7 +558,7 @@ mod tests {
 
     #[test]
     fn the_selection_gathers_per_atom_arrays_in_file_order() {
-        let s = match Selection::parse("name CA or resname HEM", &small()) {
+        let s = match Selection::parse("name CA or resname HEM", &small(), &[]) {
             Ok(s) => s,
             Err(e) => panic!("{e}"),
         };
@@ -448,11 +568,11 @@ mod tests {
         assert_eq!(s.gathered(&values), vec![101, 109]);
         // past the end of a shorter array: the default
         assert_eq!(s.gathered(&values[..5]), vec![101, 0]);
-        assert!(Selection::parse("all", &small()).is_ok_and(|s| s.is_everything()));
+        assert!(Selection::parse("all", &small(), &[]).is_ok_and(|s| s.is_everything()));
         // the topology of the matched atoms keeps the bonds between them, renumbered
         let mut t = small();
         t.bonds = vec![[0, 1], [1, 9], [6, 7], [1, 3]];
-        let sub = match Selection::parse("name CA CB or resname HEM", &t) {
+        let sub = match Selection::parse("name CA CB or resname HEM", &t, &[]) {
             Ok(s) => s.topology(&t),
             Err(e) => panic!("{e}"),
         };

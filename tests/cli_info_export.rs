@@ -225,6 +225,7 @@ fn export_keeps_the_cell_and_can_write_gro() {
 /// `export --select "not water"` writes the atoms of the GRO file whose residue name (columns 6–10)
 /// is not SOL, as the file gives them, in order: the test reads those lines itself and compares
 /// the written file's lines field by field (the atom number, columns 16–20, is renumbered).
+/// `within 6 of serial 1` writes the atoms the test finds within 6 Å of the first one.
 #[test]
 fn export_writes_the_selected_atoms_as_the_file_gives_them() {
     let dir = temp_dir("export-select");
@@ -246,6 +247,23 @@ fn export_writes_the_selected_atoms_as_the_file_gives_them() {
         assert_eq!(&w[..15], &d[..15]);
         let xyz = |l: &str| -> Vec<f64> { l[20..44].split_whitespace().map(|v| v.parse().unwrap()).collect() };
         assert_eq!(xyz(w), xyz(d), "{w} against {d}");
+    }
+    // `within` at the frame exported: the atoms within 6 Å of atom 1, by the file's own numbers
+    let near = dir.join("near.gro");
+    let o = atomcast(&["export", s(&gro), "--select", "within 6 of serial 1", "-o", s(&near)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let nm = |l: &str| -> Vec<f64> { l[20..44].split_whitespace().map(|v| v.parse::<f64>().unwrap() * 10.0).collect() };
+    let all = atom_lines(&source);
+    let first = nm(&all[0]);
+    let want: Vec<&String> = all
+        .iter()
+        .filter(|l| nm(l).iter().zip(&first).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt() <= 6.0)
+        .collect();
+    let got = atom_lines(&std::fs::read_to_string(&near).unwrap());
+    assert!(want.len() > 10, "{}", want.len());
+    assert_eq!(got.len(), want.len());
+    for (g, w) in got.iter().zip(want) {
+        assert_eq!(&g[..15], &w[..15]);
     }
     let e = atomcast(&["export", s(&gro), "--select", "resname", "-o", s(&dir.join("x.xyz"))]);
     assert!(!e.status.success());

@@ -398,7 +398,12 @@ impl Viewer {
     /// drawn stay as they were. The camera stays too; the fitted view (R) frames the new atoms.
     fn apply_selection(&mut self) {
         let text = self.state.selection.trim();
-        let parsed = Selection::parse(if text.is_empty() { "all" } else { text }, &self.topology);
+        // every atom's positions of the frame shown (`within` measures there)
+        let all = match (&self.selection, &self.gfx) {
+            (None, Some(g)) => g.renderer.positions(),
+            _ => &self.frame.positions,
+        };
+        let parsed = Selection::parse(if text.is_empty() { "all" } else { text }, &self.topology, all);
         match parsed {
             Ok(s) if s.is_empty() => {
                 self.state.selection_error = Some(format!("selection `{}` matches no atom", s.text()));

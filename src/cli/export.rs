@@ -44,8 +44,18 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     }
     let as_gro = Format::from_extension(out_path) == Some(Format::Gro);
     let reader = system.trajectory.as_ref();
+    let range = args.frames.unwrap_or(FrameRange { start: 0, end: None, step: 1 });
+    let indices: Vec<usize> = range.indices(reader.frame_count()).collect();
+    if indices.is_empty() {
+        anyhow::bail!("no frames selected: the trajectory has {} frames", reader.frame_count());
+    }
     let selection = match &args.select {
-        Some(text) => Some(super::render::shown_atoms(text, &system.topology, reader.path())?),
+        Some(text) => {
+            // made at the first frame written (`within` measures there)
+            let mut first = Frame::default();
+            reader.read_frame(indices.first().copied().unwrap_or(0), &mut first)?;
+            Some(super::render::shown_atoms(text, &system.topology, &first, reader.path())?)
+        }
         None => None,
     };
     // the atoms written, and each frame of them (the frame read itself without a selection)
@@ -54,11 +64,6 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
         None => Cow::Borrowed(&system.topology),
     };
     let mut shown = Frame::default();
-    let range = args.frames.unwrap_or(FrameRange { start: 0, end: None, step: 1 });
-    let indices: Vec<usize> = range.indices(reader.frame_count()).collect();
-    if indices.is_empty() {
-        anyhow::bail!("no frames selected: the trajectory has {} frames", reader.frame_count());
-    }
     let file = std::fs::File::create(out_path).with_context(|| format!("cannot create {}", out_path.display()))?;
     let mut w = BufWriter::with_capacity(1 << 20, file);
     let bar = if std::io::stderr().is_terminal() && indices.len() > 1 {

@@ -155,10 +155,10 @@ pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> anyhow::R
     Ok(())
 }
 
-/// The atoms `text` selects in `topology` (the atoms of `file`): an error where the expression
-/// makes no sense or matches no atom.
-pub fn shown_atoms(text: &str, topology: &io::Topology, file: &Path) -> anyhow::Result<Selection> {
-    let selection = Selection::parse(text, topology).map_err(anyhow::Error::msg)?;
+/// The atoms `text` selects in `topology` (the atoms of `file`) at `frame`: an error where the
+/// expression makes no sense or matches no atom.
+pub fn shown_atoms(text: &str, topology: &io::Topology, frame: &Frame, file: &Path) -> anyhow::Result<Selection> {
+    let selection = Selection::parse(text, topology, &frame.positions).map_err(anyhow::Error::msg)?;
     if selection.is_empty() {
         bail!("selection `{}` matches none of the {} atoms of {}", selection.text(), topology.len(), file.display());
     }
@@ -189,7 +189,12 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         bail!("the frame range selects no frame of {count} ({})", traj.display());
     }
     let selection = match &args.select {
-        Some(text) => Some(shown_atoms(text, &system.topology, traj)?),
+        Some(text) => {
+            // made at the first frame drawn (`within` measures there)
+            let mut first = Frame::default();
+            reader.read_frame(indices.first().copied().unwrap_or(0), &mut first)?;
+            Some(shown_atoms(text, &system.topology, &first, traj)?)
+        }
         None => None,
     };
     let shown_topology = selection.as_ref().map(|s| s.topology(&system.topology));

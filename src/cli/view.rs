@@ -75,7 +75,8 @@ pub struct ViewArgs {
     /// `name CA CB`, `resid 1 to 50 and backbone`, `element C N`, `(chain A or chain B) and not
     /// hydrogen`. Keywords: all, none, protein, backbone, water, hydrogen; fields: name, type,
     /// resname, element, chain (`H*` matches any run), index (from 0), serial (from 1), resid (`A to
-    /// B`). The fitted view frames the atoms drawn; the panel changes the selection.
+    /// B`); `within D of …` and `same residue as …` (at the first frame). The fitted view frames the
+    /// atoms drawn; the panel changes the selection.
     #[arg(long, value_name = "EXPRESSION")]
     pub select: Option<String>,
     /// Background colour `R,G,B`, each 0–1 (white for a figure: `1,1,1`); the panel changes it.
@@ -182,7 +183,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     let mut options = args.options(files);
     if let Some(text) = &args.select {
         let named = options.files.first().map_or_else(|| system.trajectory.path().to_path_buf(), PathBuf::clone);
-        options.selection = Some(super::render::shown_atoms(text, &system.topology, &named)?);
+        options.selection = Some(super::render::shown_atoms(text, &system.topology, &first, &named)?);
     }
     let screenshot = options.screenshot.clone();
     let report = crate::app::run(system, first, options)?;

@@ -76,9 +76,10 @@ impl ViewVolume {
 
     /// The volume of an orthographic `camera` at `width`×`height` whose atoms lie, along the view
     /// axis, no nearer to the camera's eye than `nearest` Å (behind it where negative): parallel rays
-    /// see the same wherever on the axis they start, so the volume's eye is moved back along it
-    /// until every atom lies at least [`ORTHOGRAPHIC_STANDOFF`] in front, and depth stays
-    /// `near / s` as in a perspective view. `None` for a perspective camera.
+    /// see the same wherever on the axis they start, so the volume's eye is moved along it to
+    /// [`ORTHOGRAPHIC_STANDOFF`] before the nearest atom (back, or forward from a distant camera,
+    /// which keeps the depth's f32 precision that of a near view), and depth stays `near / s` as in
+    /// a perspective view. `None` for a perspective camera.
     pub fn orthographic(camera: &Camera, width: u32, height: u32, near: f64, nearest: f64) -> Option<ViewVolume> {
         let Projection::Orthographic { height: view_height } = camera.projection else {
             return None;
@@ -86,7 +87,7 @@ impl ViewVolume {
         let (w, h) = (f64::from(width.max(1)), f64::from(height.max(1)));
         let half_y = view_height * 0.5;
         let half_x = half_y * w / h;
-        let back = (nearest - ORTHOGRAPHIC_STANDOFF).min(0.0);
+        let back = nearest - ORTHOGRAPHIC_STANDOFF;
         Some(ViewVolume {
             rotation: DMat3::from_mat4(camera.view_rotation()),
             eye: camera.eye + camera.forward() * back,
@@ -840,7 +841,7 @@ mod tests {
     /// enough in front of it), for the tests that hold for both.
     fn volumes() -> [ViewVolume; 2] {
         let cam = Camera::fit(DVec3::splat(-10.0), DVec3::splat(10.0), 1.0, 16.0 / 9.0).toggled_projection();
-        [volume(), ViewVolume::orthographic(&cam, 160, 90, 0.5, 1e9).unwrap()]
+        [volume(), ViewVolume::orthographic(&cam, 160, 90, 0.5, ORTHOGRAPHIC_STANDOFF).unwrap()]
     }
 
     /// The point `dz` Å deeper than `c` along its line of sight.
@@ -851,8 +852,8 @@ mod tests {
     #[test]
     fn an_orthographic_volume_has_parallel_sides_and_its_eye_behind_every_atom() {
         let cam = Camera::fit(DVec3::splat(-10.0), DVec3::splat(10.0), 1.0, 16.0 / 9.0).toggled_projection();
-        let v = ViewVolume::orthographic(&cam, 160, 90, 0.5, 1e9).unwrap();
-        assert_eq!(v.eye, cam.eye, "atoms all in front: the eye stays");
+        let v = ViewVolume::orthographic(&cam, 160, 90, 0.5, ORTHOGRAPHIC_STANDOFF).unwrap();
+        assert_eq!(v.eye, cam.eye, "the nearest atom at the standoff: the eye stays");
         let Projection::Orthographic { height } = cam.projection else { panic!("orthographic") };
         assert!((v.tan_y - height * 0.5).abs() < 1e-12 && (v.tan_x - height * 0.5 * 16.0 / 9.0).abs() < 1e-9);
         // the sides do not widen with depth: a sphere just past a side is out at any depth
@@ -868,11 +869,15 @@ mod tests {
             );
         }
         assert!(!v.sphere_visible(DVec3::new(0.0, 0.0, 5.0), 1.0), "behind the eye");
-        // atoms behind the camera's eye move the volume's eye back along the view axis
-        let back = ViewVolume::orthographic(&cam, 160, 90, 0.5, -30.0).unwrap();
-        let moved = (cam.eye - back.eye).dot(cam.forward());
-        assert!((moved - (30.0 + ORTHOGRAPHIC_STANDOFF)).abs() < 1e-9, "{moved}");
-        assert!(back.to_eye(cam.eye - cam.forward() * 30.0).z <= -ORTHOGRAPHIC_STANDOFF + 1e-9);
+        // atoms behind the camera's eye move the volume's eye back along the view axis, atoms far in
+        // front move it forward: the nearest atom at the standoff either way
+        for nearest in [-30.0, 1e4] {
+            let moved = ViewVolume::orthographic(&cam, 160, 90, 0.5, nearest).unwrap();
+            let shift = (moved.eye - cam.eye).dot(cam.forward());
+            assert!((shift - (nearest - ORTHOGRAPHIC_STANDOFF)).abs() < 1e-9, "{nearest}: {shift}");
+            let z = moved.to_eye(cam.eye + cam.forward() * nearest).z;
+            assert!((z + ORTHOGRAPHIC_STANDOFF).abs() < 1e-6, "{nearest}: {z}");
+        }
         // an atom's span on the screen does not depend on its depth
         assert!(v.spans_more_than(1.0, 1e6, 2.0 * v.pixels_per_tan.1 * 0.99));
         assert!(!v.spans_more_than(1.0, 1e-6, 2.0 * v.pixels_per_tan.1 * 1.01));

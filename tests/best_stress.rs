@@ -161,6 +161,44 @@ fn a_molecule_far_from_the_origin_renders_as_at_the_origin() {
     }
 }
 
+/// Parallel rays see the same from anywhere on the view axis: the orthographic view with its eye
+/// 10⁵ Å back gives the image of the eye near the molecule. `best`'s fast path puts its depth's eye
+/// before the nearest atom whatever the camera's (the forward pass, depth fitted between planes 10⁵ Å
+/// away, is printed for comparison).
+#[test]
+fn an_orthographic_view_from_far_along_its_axis_is_the_near_one() {
+    let h = headless();
+    let (centres, radii) = adk();
+    let (w, ht) = (400, 400);
+    let cam = zoomed_adk_camera(&centres).toggled_projection();
+    let mut far_cam = cam;
+    far_cam.eye -= cam.forward() * 1e5;
+    let near = render(&h, Variant::BEST, &cam, &centres, &radii, w, ht);
+    let far = render(&h, Variant::BEST, &far_cam, &centres, &radii, w, ht);
+    let covered = near.ids.iter().filter(|&&i| i != 0).count();
+    assert!(covered > 50_000, "the molecule fills the view: {covered}");
+    assert_eq!(differing(&near.ids, &far.ids), 0, "the fast path from 10⁵ Å back");
+    let gl = h.gl();
+    let forward = |cam: &Camera| {
+        let target = RenderTarget::new(gl, w, ht, ColorFormat::Rgba32F, DepthFormat::Float32).unwrap();
+        let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
+        r.set_fast_path(gl, false).unwrap();
+        r.set_radii(gl, &radii);
+        r.set_colors(gl, &vec![[0.5; 3]; centres.len()]);
+        r.set_positions_f64(gl, &centres);
+        target.bind(gl);
+        r.draw(gl, &DrawParams::new(*cam, w, ht, ShaderVersion::V4)).unwrap();
+        let ids = target.read_ids(gl);
+        r.destroy(gl);
+        target.destroy(gl);
+        ids
+    };
+    eprintln!(
+        "forward pass from 10⁵ Å back: {} of {covered} pixels differ",
+        differing(&forward(&cam), &forward(&far_cam))
+    );
+}
+
 /// Mean x (pixels) of the covered pixel centres: a sub-pixel measure of where the disc is.
 fn centroid_x(ids: &[u32], w: u32) -> f64 {
     let (mut sum, mut n) = (0.0, 0usize);

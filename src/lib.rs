@@ -17,6 +17,7 @@ pub mod culling;
 pub mod generate;
 pub mod intersect;
 pub mod io;
+pub mod pbc;
 pub mod reference;
 pub mod render;
 pub mod scene;

@@ -372,12 +372,13 @@ fn within(positions: &[[f32; 3]], of: &[bool], distance: f64) -> Vec<bool> {
         .collect()
 }
 
-fn is_protein(residue_name: &str) -> bool {
+/// Whether a residue name is an amino acid's (the `protein` keyword).
+pub(crate) fn is_protein(residue_name: &str) -> bool {
     PROTEIN.contains(&residue_name)
 }
 
 /// What names an atom's residue: chain, number and name.
-fn residue_of(a: &crate::io::Atom) -> (&str, i64, &str) {
+pub(crate) fn residue_of(a: &crate::io::Atom) -> (&str, i64, &str) {
     (&a.chain, a.residue_number, &a.residue_name)
 }
 

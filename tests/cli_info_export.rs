@@ -270,3 +270,56 @@ fn export_writes_the_selected_atoms_as_the_file_gives_them() {
     assert!(String::from_utf8_lossy(&e.stderr).contains("`resname` needs at least one value"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `export --whole` makes the molecules whole across the cell, as `gmx trjconv -pbc mol` does: in
+/// adk_oplsaa's frames the protein crosses the rhombic dodecahedron's faces. As the file gives them,
+/// some protein atom lies more than 30 Å from the atom before it (a jump through the cell); made
+/// whole, none lies more than 12 Å from it. The waters, which GROMACS wrote whole, stay whole (each
+/// a molecule of its own: every hydrogen within 1.1 Å of its oxygen). The distances are the test's
+/// own, from the text.
+#[test]
+fn export_whole_joins_the_molecules_that_cross_the_cell() {
+    let dir = temp_dir("export-whole");
+    let (gro, xtc) = (data("adk_oplsaa.gro"), data("adk_oplsaa.xtc"));
+    let nm = |l: &str| -> [f64; 3] {
+        let v: Vec<f64> = l[20..44].split_whitespace().map(|v| v.parse::<f64>().unwrap() * 10.0).collect();
+        [v[0], v[1], v[2]]
+    };
+    let d = |a: [f64; 3], b: [f64; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+    // each frame's atom lines of a GRO file written with `extra`
+    let frames_of = |extra: &[&str], name: &str| -> Vec<Vec<String>> {
+        let out = dir.join(name);
+        let mut args = vec!["export", s(&gro), s(&xtc), "--frames", "0:10:3", "-o", s(&out)];
+        args.extend_from_slice(extra);
+        let o = atomcast(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = std::fs::read_to_string(&out).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let mut frames = Vec::new();
+        let mut at = 0;
+        while at + 1 < lines.len() {
+            let n: usize = lines[at + 1].trim().parse().unwrap();
+            frames.push(lines[at + 2..at + 2 + n].iter().map(|l| l.to_string()).collect());
+            at += n + 3;
+        }
+        frames
+    };
+    let longest_step = |atoms: &[String]| atoms.windows(2).map(|w| d(nm(&w[0]), nm(&w[1]))).fold(0.0, f64::max);
+    let wrapped = frames_of(&["--select", "protein"], "wrapped.gro");
+    let whole = frames_of(&["--select", "protein", "--whole"], "whole.gro");
+    assert_eq!((wrapped.len(), whole.len()), (4, 4));
+    assert!(wrapped.iter().any(|f| longest_step(f) > 30.0), "the protein crosses the cell as written");
+    for (k, f) in whole.iter().enumerate() {
+        assert!(longest_step(f) < 12.0, "frame {k}: a step of {:.1} Å", longest_step(f));
+    }
+    for (k, f) in frames_of(&["--select", "water", "--whole"], "water.gro").iter().enumerate() {
+        for (i, line) in f.iter().enumerate() {
+            if line[10..15].trim() == "OW" {
+                for h in &f[i + 1..i + 3] {
+                    assert!(d(nm(line), nm(h)) < 1.1, "frame {k}: {line} / {h}");
+                }
+            }
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -436,6 +436,16 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     let (_, _, bare) = saved_by_key(&x, &dir, "bare.png");
     assert_eq!(differing_scene_pixels(w, &perspective, &bare), 0, "C twice: the same image");
 
+    // W: the molecules that cross the cell's faces in one piece (the protein's pieces move), and
+    // as the file gives them again
+    xdotool(&x, &["key", "w"]);
+    let (_, _, whole) = saved_by_key(&x, &dir, "whole.png");
+    let moved = differing_scene_pixels(w, &bare, &whole);
+    assert!(moved > 100, "W changed only {moved} pixels");
+    xdotool(&x, &["key", "w"]);
+    let (_, _, wrapped) = saved_by_key(&x, &dir, "wrapped.png");
+    assert_eq!(differing_scene_pixels(w, &bare, &wrapped), 0, "W twice: the same image");
+
     // a double-click on an atom recentres on it and names it
     xdotool(&x, &["mousemove", "--window", &window, "560", "250", "click", "--repeat", "2", "--delay", "80", "1"]);
     let named = printed_line(&said, "picked atom ");

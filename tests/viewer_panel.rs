@@ -188,3 +188,15 @@ fn a_selection_is_applied_from_a_preset_or_by_enter_and_its_error_is_shown() {
     h.get_by_label("3341 of 47681 atoms shown");
     h.get_by_label("selection `x`: `x` at column 1: unknown word");
 }
+
+#[test]
+fn the_whole_molecules_toggle_works_only_where_the_file_gives_a_cell() {
+    let mut h = harness(3);
+    assert!(!h.state().whole, "off by default");
+    click(&mut h, "whole molecules (W)");
+    assert!(!h.state().whole, "no periodic cell: the toggle is disabled");
+    h.state_mut().facts.cell = Some([[30.0, 0.0, 0.0], [0.0, 30.0, 0.0], [0.0, 0.0, 30.0]]);
+    h.run();
+    click(&mut h, "whole molecules (W)");
+    assert!(h.state().whole);
+}

@@ -66,6 +66,8 @@ pub struct PanelState {
     pub follow: bool,
     /// Whether the periodic cell's edges are drawn (where the frame has a cell).
     pub show_cell: bool,
+    /// Whether molecules are drawn whole across the periodic cell ([`crate::pbc`]).
+    pub whole: bool,
     /// Orthographic projection (parallel rays) instead of perspective.
     pub orthographic: bool,
     /// The atom selection being edited: an expression in VMD's words ([`crate::select`]).
@@ -105,6 +107,7 @@ impl PanelState {
             light: Light::default(),
             follow: false,
             show_cell: false,
+            whole: false,
             orthographic: false,
             selection: "all".into(),
             selection_error: None,
@@ -232,6 +235,9 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
         ui.checkbox(&mut state.orthographic, "orthographic (O)");
         let has_cell = state.facts.cell.is_some();
         ui.add_enabled(has_cell, egui::Checkbox::new(&mut state.show_cell, "periodic cell (C)"))
+            .on_disabled_hover_text("the file gives no periodic cell");
+        ui.add_enabled(has_cell, egui::Checkbox::new(&mut state.whole, "whole molecules (W)"))
+            .on_hover_text("molecules that cross the cell's faces in one piece, as gmx trjconv -pbc mol")
             .on_disabled_hover_text("the file gives no periodic cell");
         if ui.button("Fitted view (R)").clicked() {
             actions.fit_view = true;
@@ -390,6 +396,7 @@ Left / Right   step one frame
 Home / End     first / last frame
 0-4, 5         shader version v0-v4, best
 C              periodic cell on / off
+W              whole molecules on / off
 O              orthographic / perspective
 R              fitted view
 S              screenshot (PNG)

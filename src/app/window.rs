@@ -38,6 +38,7 @@ use crate::app::playback::PlayMode;
 use crate::app::stream::{DEFAULT_CAPACITY, FrameStream};
 use crate::camera::Camera;
 use crate::io::{Frame, System};
+use crate::pbc;
 use crate::render::best::ClipControl;
 use crate::render::target::{ColorFormat, DepthFormat, RenderTarget};
 use crate::render::{CellBox, DrawParams, MoleculeRenderer, ShaderVersion};
@@ -109,6 +110,8 @@ pub struct ViewerOptions {
     pub cell: bool,
     /// Start in an orthographic projection.
     pub ortho: bool,
+    /// Start with molecules made whole across the periodic cell.
+    pub whole: bool,
     /// Draw only these atoms (`None`: every atom).
     pub selection: Option<Selection>,
     /// The scene's background, RGB 0–1 as written to the framebuffer (`None`:
@@ -138,6 +141,7 @@ impl Default for ViewerOptions {
             ortho: false,
             selection: None,
             background: None,
+            whole: false,
         }
     }
 }
@@ -229,6 +233,13 @@ struct Viewer {
     fit_box: (DVec3, DVec3),
     /// The periodic cell of the frame shown.
     cell: Option<CellBox>,
+    /// The molecules of the topology, for making them whole across the cell.
+    molecules: pbc::Molecules,
+    /// Whether the positions drawn have their molecules made whole (what the panel asked for at
+    /// the last upload).
+    applied_whole: bool,
+    /// Every atom's positions made whole, where a selection is drawn of them (a buffer kept).
+    whole_positions: Vec<[f32; 3]>,
     /// The last three atoms double-clicked (file index) and their positions then.
     picks: Vec<(usize, [f32; 3])>,
     /// The atoms drawn; `None` while every atom is.
@@ -295,6 +306,7 @@ impl Viewer {
         state.radius_mode = options.radius_mode;
         state.color_mode = options.color_mode.unwrap_or_else(|| ColorMode::for_topology(&topology));
         state.show_cell = options.cell;
+        state.whole = options.whole;
         state.background = options.background.unwrap_or(panel::DEFAULT_BACKGROUND);
         state.orthographic = options.ortho;
         state.shader_dir = options.shader_dir.clone();
@@ -326,6 +338,7 @@ impl Viewer {
             playing_redraws: 0,
             figures: BenchFigures::default(),
         });
+        let molecules = pbc::Molecules::of(&topology);
         Viewer {
             options,
             topology,
@@ -336,6 +349,9 @@ impl Viewer {
             camera,
             fit_box,
             cell: CellBox::of_frame(&first),
+            molecules,
+            applied_whole: false,
+            whole_positions: Vec::new(),
             picks: Vec::new(),
             selection: None,
             shown_positions: Vec::new(),
@@ -399,11 +415,8 @@ impl Viewer {
     fn apply_selection(&mut self) {
         let text = self.state.selection.trim();
         // every atom's positions of the frame shown (`within` measures there)
-        let all = match (&self.selection, &self.gfx) {
-            (None, Some(g)) => g.renderer.positions(),
-            _ => &self.frame.positions,
-        };
-        let parsed = Selection::parse(if text.is_empty() { "all" } else { text }, &self.topology, all);
+        let all = self.all_positions_shown();
+        let parsed = Selection::parse(if text.is_empty() { "all" } else { text }, &self.topology, &all);
         match parsed {
             Ok(s) if s.is_empty() => {
                 self.state.selection_error = Some(format!("selection `{}` matches no atom", s.text()));
@@ -419,26 +432,76 @@ impl Viewer {
     /// Draw the atoms of `selection` alone (every atom where it matches them all), from the frame
     /// shown on.
     fn show_atoms(&mut self, selection: Selection) {
-        let Some(g) = &mut self.gfx else { return };
-        if self.selection.is_none() {
-            // every atom's positions are the renderer's: the frame keeps a copy from now on
-            self.frame.positions.clear();
-            self.frame.positions.extend_from_slice(g.renderer.positions());
+        if self.gfx.is_none() {
+            return;
         }
+        self.keep_full_frame();
         self.selection = (!selection.is_everything()).then_some(selection);
-        match &self.selection {
-            Some(s) => {
-                s.gather(&self.frame.positions, &mut self.shown_positions);
-                g.renderer.swap_positions(&mut self.shown_positions);
-            }
-            None => g.renderer.set_positions(&self.frame.positions),
-        }
+        self.present();
         // colours and radii of the new atoms at the next upload
         self.applied_colors = None;
         self.applied_radii = None;
         self.state.facts.shown = self.selection.as_ref().map_or(self.topology.len(), Selection::len);
         self.fit_box = fitted_box(self.positions());
         self.request_redraw();
+    }
+
+    /// Whether the renderer draws positions made from `frame` (molecules made whole, a selection)
+    /// rather than the frame's own, which then moved to it.
+    fn transformed(&self) -> bool {
+        self.selection.is_some() || self.applied_whole
+    }
+
+    /// Before a change of what is drawn: where the frame's positions moved to the renderer, the
+    /// frame takes a copy of them back (from then on it keeps every atom's, as the file gives them).
+    fn keep_full_frame(&mut self) {
+        if let Some(g) = &self.gfx
+            && !self.transformed()
+        {
+            self.frame.positions.clear();
+            self.frame.positions.extend_from_slice(g.renderer.positions());
+        }
+    }
+
+    /// Hand the renderer what it draws of `frame`: its positions, with the molecules made whole
+    /// where the panel asks (and the frame has a cell), then the selection's atoms.
+    fn present(&mut self) {
+        let Some(g) = &mut self.gfx else { return };
+        let cell = self.frame.cell.filter(|_| self.applied_whole);
+        let shown = &mut self.shown_positions;
+        match (&self.selection, cell) {
+            (Some(s), Some(cell)) => {
+                let whole = &mut self.whole_positions;
+                whole.clear();
+                whole.extend_from_slice(&self.frame.positions);
+                pbc::make_whole(whole, cell, &self.molecules);
+                s.gather(whole, shown);
+            }
+            (Some(s), None) => s.gather(&self.frame.positions, shown),
+            (None, cell) => {
+                shown.clear();
+                shown.extend_from_slice(&self.frame.positions);
+                if let Some(cell) = cell {
+                    pbc::make_whole(shown, cell, &self.molecules);
+                }
+            }
+        }
+        g.renderer.swap_positions(shown);
+    }
+
+    /// Every atom's positions as drawn (molecules made whole where they are), for `within`.
+    fn all_positions_shown(&self) -> std::borrow::Cow<'_, [[f32; 3]]> {
+        match (&self.selection, &self.gfx) {
+            (None, Some(g)) => std::borrow::Cow::Borrowed(g.renderer.positions()),
+            _ => match self.frame.cell.filter(|_| self.applied_whole) {
+                Some(cell) => {
+                    let mut whole = self.frame.positions.clone();
+                    pbc::make_whole(&mut whole, cell, &self.molecules);
+                    std::borrow::Cow::Owned(whole)
+                }
+                None => std::borrow::Cow::Borrowed(&self.frame.positions),
+            },
+        }
     }
 
     fn request_redraw(&self) {
@@ -519,6 +582,7 @@ impl Viewer {
                     }
                 }
                 "c" | "C" => self.state.show_cell = !self.state.show_cell,
+                "w" | "W" => self.state.whole = !self.state.whole,
                 "o" | "O" => self.state.orthographic = !self.state.orthographic,
                 "r" | "R" => self.fit_view(),
                 "s" | "S" => self.save_screenshot_now(),
@@ -604,19 +668,19 @@ impl Viewer {
 
     /// Upload what changed: the frame shown (centres only), colours and radii when their choice did.
     fn upload(&mut self) {
-        let Some(g) = &mut self.gfx else { return };
+        if self.gfx.is_none() {
+            return;
+        }
         let wanted = self.state.playback.current();
         if self.shown != Some(wanted)
             && let Some(d) = self.stream.take_frame(wanted, &mut self.frame)
         {
-            // the frame moves from the stream to the renderer without a copy (the selection's atoms
-            // are gathered first); its old positions go back to the stream with the next take
-            match &self.selection {
-                Some(s) => {
-                    s.gather(&self.frame.positions, &mut self.shown_positions);
-                    g.renderer.swap_positions(&mut self.shown_positions);
-                }
-                None => g.renderer.swap_positions(&mut self.frame.positions),
+            // the frame moves from the stream to the renderer without a copy, or what is drawn of
+            // it is made from it; its old positions go back to the stream with the next take
+            if self.transformed() {
+                self.present();
+            } else if let Some(g) = &mut self.gfx {
+                g.renderer.swap_positions(&mut self.frame.positions);
             }
             self.shown = Some(wanted);
             self.shown_count += 1;
@@ -625,6 +689,18 @@ impl Viewer {
             self.state.facts.time = self.frame.time;
             self.cell = CellBox::of_frame(&self.frame);
         }
+        if self.applied_whole != self.state.whole {
+            // molecules made whole (W, the panel), or as the file gives them again
+            self.keep_full_frame();
+            self.applied_whole = self.state.whole;
+            if self.transformed() {
+                self.present();
+            } else if let Some(g) = &mut self.gfx {
+                g.renderer.set_positions(&self.frame.positions);
+            }
+            self.fit_box = fitted_box(self.positions());
+        }
+        let Some(g) = &mut self.gfx else { return };
         if self.applied_colors != Some(self.state.color_mode) {
             // coloured as a whole, so that a residue or type keeps its colour in any selection
             let colours = appearance::colours(&self.topology, self.state.color_mode);

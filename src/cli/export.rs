@@ -30,6 +30,9 @@ pub struct ExportArgs {
     /// Write only the atoms this selection matches (VMD's words, as `atomcast view --select`).
     #[arg(long, value_name = "EXPRESSION")]
     pub select: Option<String>,
+    /// Make molecules whole across the periodic cell first (as `gmx trjconv -pbc mol`).
+    #[arg(long)]
+    pub whole: bool,
 }
 
 /// Run the command.
@@ -44,6 +47,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     }
     let as_gro = Format::from_extension(out_path) == Some(Format::Gro);
     let reader = system.trajectory.as_ref();
+    let molecules = if args.whole { crate::pbc::Molecules::of(&system.topology) } else { Default::default() };
     let range = args.frames.unwrap_or(FrameRange { start: 0, end: None, step: 1 });
     let indices: Vec<usize> = range.indices(reader.frame_count()).collect();
     if indices.is_empty() {
@@ -54,6 +58,9 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
             // made at the first frame written (`within` measures there)
             let mut first = Frame::default();
             reader.read_frame(indices.first().copied().unwrap_or(0), &mut first)?;
+            if args.whole {
+                crate::pbc::make_frame_whole(&mut first, &molecules);
+            }
             Some(super::render::shown_atoms(text, &system.topology, &first, reader.path())?)
         }
         None => None,
@@ -74,6 +81,9 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let mut frame = Frame::default();
     for &i in &indices {
         reader.read_frame(i, &mut frame)?;
+        if args.whole {
+            crate::pbc::make_frame_whole(&mut frame, &molecules);
+        }
         let frame = match &selection {
             Some(s) => {
                 s.frame(&frame, &mut shown);

@@ -66,6 +66,10 @@ pub struct RenderArgs {
     /// them.
     #[arg(long, value_name = "EXPRESSION")]
     pub select: Option<String>,
+    /// Make molecules whole across the periodic cell (as `gmx trjconv -pbc mol`): a molecule that
+    /// crosses a face shows in one piece.
+    #[arg(long)]
+    pub whole: bool,
     /// Background colour `R,G,B`, each 0–1.
     #[arg(long, default_value = "0,0,0", value_parser = parse_color)]
     pub background: [f32; 3],
@@ -188,11 +192,15 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     if indices.is_empty() {
         bail!("the frame range selects no frame of {count} ({})", traj.display());
     }
+    let molecules = if args.whole { crate::pbc::Molecules::of(&system.topology) } else { Default::default() };
     let selection = match &args.select {
         Some(text) => {
             // made at the first frame drawn (`within` measures there)
             let mut first = Frame::default();
             reader.read_frame(indices.first().copied().unwrap_or(0), &mut first)?;
+            if args.whole {
+                crate::pbc::make_frame_whole(&mut first, &molecules);
+            }
             Some(shown_atoms(text, &system.topology, &first, traj)?)
         }
         None => None,
@@ -205,9 +213,17 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         match &selection {
             Some(s) => {
                 reader.read_frame(i, &mut read)?;
+                if args.whole {
+                    crate::pbc::make_frame_whole(&mut read, &molecules);
+                }
                 s.frame(&read, frame);
             }
-            None => reader.read_frame(i, frame)?,
+            None => {
+                reader.read_frame(i, frame)?;
+                if args.whole {
+                    crate::pbc::make_frame_whole(frame, &molecules);
+                }
+            }
         }
         Ok(())
     };

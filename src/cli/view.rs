@@ -79,6 +79,10 @@ pub struct ViewArgs {
     /// atoms drawn; the panel changes the selection.
     #[arg(long, value_name = "EXPRESSION")]
     pub select: Option<String>,
+    /// Make molecules whole across the periodic cell (as `gmx trjconv -pbc mol`): a molecule that
+    /// crosses a face shows in one piece. The panel and the W key toggle it.
+    #[arg(long)]
+    pub whole: bool,
     /// Background colour `R,G,B`, each 0–1 (white for a figure: `1,1,1`); the panel changes it.
     #[arg(long, value_parser = super::render::parse_color)]
     pub background: Option<[f32; 3]>,
@@ -162,6 +166,7 @@ impl ViewArgs {
             ortho: self.ortho,
             selection: None,
             background: self.background,
+            whole: self.whole,
         }
     }
 }
@@ -182,6 +187,11 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     }
     let mut options = args.options(files);
     if let Some(text) = &args.select {
+        // made at the frame shown first, as drawn (`within` measures there)
+        let mut first = first.clone();
+        if args.whole {
+            crate::pbc::make_frame_whole(&mut first, &crate::pbc::Molecules::of(&system.topology));
+        }
         let named = options.files.first().map_or_else(|| system.trajectory.path().to_path_buf(), PathBuf::clone);
         options.selection = Some(super::render::shown_atoms(text, &system.topology, &first, &named)?);
     }

@@ -8,6 +8,7 @@
 //! so the first atom stays where the file put it and no bond of a run spans more than half the cell.
 
 use glam::{DMat3, DVec3};
+use rayon::prelude::*;
 
 use crate::io::Topology;
 
@@ -80,8 +81,19 @@ pub fn make_whole(positions: &mut [[f32; 3]], cell: [[f32; 3]; 3], molecules: &M
     }
     let inverse = m.inverse();
     let at = |p: &[f32; 3]| DVec3::from_array(p.map(f64::from));
+    // the molecules are consecutive runs: each its own slice, made whole on every core
+    let mut runs = Vec::with_capacity(molecules.len());
+    let mut rest = positions;
+    let mut taken = 0;
     for range in molecules.ranges() {
-        let Some(run) = positions.get_mut(range) else { continue };
+        let (Some(skip), Some(len)) = (range.start.checked_sub(taken), Some(range.len())) else { break };
+        let Some((_, tail)) = rest.split_at_mut_checked(skip) else { break };
+        let Some((run, tail)) = tail.split_at_mut_checked(len) else { break };
+        runs.push(run);
+        rest = tail;
+        taken = range.end;
+    }
+    runs.into_par_iter().with_min_len(256).for_each(|run| {
         let mut previous: Option<DVec3> = None;
         for p in run.iter_mut() {
             let here = at(p);
@@ -95,7 +107,7 @@ pub fn make_whole(positions: &mut [[f32; 3]], cell: [[f32; 3]; 3], molecules: &M
                 previous = Some(here);
             }
         }
-    }
+    });
 }
 
 #[cfg(test)]

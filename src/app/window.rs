@@ -582,7 +582,8 @@ impl Viewer {
                     }
                 }
                 "c" | "C" => self.state.show_cell = !self.state.show_cell,
-                "w" | "W" => self.state.whole = !self.state.whole,
+                // as the panel's toggle, only where the file gives a cell
+                "w" | "W" if self.state.facts.cell.is_some() => self.state.whole = !self.state.whole,
                 "o" | "O" => self.state.orthographic = !self.state.orthographic,
                 "r" | "R" => self.fit_view(),
                 "s" | "S" => self.save_screenshot_now(),

@@ -3,7 +3,6 @@
 //!
 //! Reads through [`crate::io::TrajectoryReader`] only; never writes over an input file.
 
-use std::borrow::Cow;
 use std::io::{BufWriter, IsTerminal, Write};
 use std::path::PathBuf;
 
@@ -47,30 +46,15 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     }
     let as_gro = Format::from_extension(out_path) == Some(Format::Gro);
     let reader = system.trajectory.as_ref();
-    let molecules = if args.whole { crate::pbc::Molecules::of(&system.topology) } else { Default::default() };
     let range = args.frames.unwrap_or(FrameRange { start: 0, end: None, step: 1 });
     let indices: Vec<usize> = range.indices(reader.frame_count()).collect();
     if indices.is_empty() {
         anyhow::bail!("no frames selected: the trajectory has {} frames", reader.frame_count());
     }
-    let selection = match &args.select {
-        Some(text) => {
-            // made at the first frame written (`within` measures there)
-            let mut first = Frame::default();
-            reader.read_frame(indices.first().copied().unwrap_or(0), &mut first)?;
-            if args.whole {
-                crate::pbc::make_frame_whole(&mut first, &molecules);
-            }
-            Some(super::render::shown_atoms(text, &system.topology, &first, reader.path())?)
-        }
-        None => None,
-    };
-    // the atoms written, and each frame of them (the frame read itself without a selection)
-    let topology = match &selection {
-        Some(s) => Cow::Owned(s.topology(&system.topology)),
-        None => Cow::Borrowed(&system.topology),
-    };
-    let mut shown = Frame::default();
+    // the selection made at the first frame written; the atoms written, as a topology
+    let mut shown =
+        super::Shown::new(args.whole, args.select.as_deref(), &system, indices.first().copied().unwrap_or(0))?;
+    let topology = shown.topology(&system.topology);
     let file = std::fs::File::create(out_path).with_context(|| format!("cannot create {}", out_path.display()))?;
     let mut w = BufWriter::with_capacity(1 << 20, file);
     let bar = if std::io::stderr().is_terminal() && indices.len() > 1 {
@@ -80,25 +64,15 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     };
     let mut frame = Frame::default();
     for &i in &indices {
-        reader.read_frame(i, &mut frame)?;
-        if args.whole {
-            crate::pbc::make_frame_whole(&mut frame, &molecules);
-        }
-        let frame = match &selection {
-            Some(s) => {
-                s.frame(&frame, &mut shown);
-                &shown
-            }
-            None => &frame,
-        };
+        shown.read(reader, i, &mut frame)?;
         let title = match frame.time {
             Some(t) if as_gro => format!("frame {i} t= {t}"),
             _ => format!("frame {i}"),
         };
         let written = if as_gro {
-            gro::write_frame(&mut w, &topology, frame, &title)
+            gro::write_frame(&mut w, &topology, &frame, &title)
         } else {
-            xyz::write_frame(&mut w, &topology, frame, &title)
+            xyz::write_frame(&mut w, &topology, &frame, &title)
         };
         written.with_context(|| format!("cannot write {}", out_path.display()))?;
         bar.inc(1);

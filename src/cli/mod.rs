@@ -110,6 +110,79 @@ impl FrameRange {
     }
 }
 
+/// What a command shows of each frame it reads: the molecules made whole (`--whole`), then the
+/// atoms a selection matches (`--select`).
+pub struct Shown {
+    molecules: Option<crate::pbc::Molecules>,
+    selection: Option<crate::select::Selection>,
+    /// The frame as read, where it is not the frame shown (a buffer kept).
+    read: crate::io::Frame,
+}
+
+impl Shown {
+    /// For `--whole` and `--select TEXT` over `system`: the selection is made at frame `first` as it
+    /// is shown (`within` measures there). An error where the expression makes no sense or matches
+    /// no atom.
+    pub fn new(whole: bool, select: Option<&str>, system: &crate::io::System, first: usize) -> anyhow::Result<Shown> {
+        let mut shown = Shown {
+            molecules: whole.then(|| crate::pbc::Molecules::of(&system.topology)),
+            selection: None,
+            read: crate::io::Frame::default(),
+        };
+        if let Some(text) = select {
+            let reader = system.trajectory.as_ref();
+            let mut frame = crate::io::Frame::default();
+            reader.read_frame(first, &mut frame)?;
+            if let Some(m) = &shown.molecules {
+                crate::pbc::make_frame_whole(&mut frame, m);
+            }
+            // named by the file the atoms' names came from
+            let named = system.topology_path.as_deref().unwrap_or(reader.path());
+            shown.selection = Some(render::shown_atoms(text, &system.topology, &frame, named)?);
+        }
+        Ok(shown)
+    }
+
+    /// The selection, where there is one.
+    pub fn into_selection(self) -> Option<crate::select::Selection> {
+        self.selection
+    }
+
+    /// The atoms shown, as a topology (`all` itself without a selection).
+    pub fn topology<'a>(&self, all: &'a crate::io::Topology) -> std::borrow::Cow<'a, crate::io::Topology> {
+        match &self.selection {
+            Some(s) => std::borrow::Cow::Owned(s.topology(all)),
+            None => std::borrow::Cow::Borrowed(all),
+        }
+    }
+
+    /// A per-atom array of the whole system, for the atoms shown.
+    pub fn per_atom<T: Copy + Default>(&self, all: &[T]) -> Vec<T> {
+        match &self.selection {
+            Some(s) => s.gathered(all),
+            None => all.to_vec(),
+        }
+    }
+
+    /// Read frame `index` of `reader` into `out` as it is shown.
+    pub fn read(
+        &mut self,
+        reader: &dyn crate::io::TrajectoryReader,
+        index: usize,
+        out: &mut crate::io::Frame,
+    ) -> anyhow::Result<()> {
+        let target = if self.selection.is_some() { &mut self.read } else { &mut *out };
+        reader.read_frame(index, target)?;
+        if let Some(m) = &self.molecules {
+            crate::pbc::make_frame_whole(target, m);
+        }
+        if let Some(s) = &self.selection {
+            s.frame(&self.read, out);
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::FrameRange;

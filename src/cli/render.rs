@@ -9,7 +9,7 @@ use glam::DVec3;
 
 use crate::app::appearance::{ColorMode, colours};
 use crate::camera::{Camera, Projection};
-use crate::cli::FrameRange;
+use crate::cli::{FrameRange, Shown};
 use crate::io::{self, Frame};
 use crate::render::{CellBox, DrawParams, Headless, MoleculeRenderer, RadiusChoice, ShaderVersion};
 use crate::select::Selection;
@@ -192,42 +192,12 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     if indices.is_empty() {
         bail!("the frame range selects no frame of {count} ({})", traj.display());
     }
-    let molecules = if args.whole { crate::pbc::Molecules::of(&system.topology) } else { Default::default() };
-    let selection = match &args.select {
-        Some(text) => {
-            // made at the first frame drawn (`within` measures there)
-            let mut first = Frame::default();
-            reader.read_frame(indices.first().copied().unwrap_or(0), &mut first)?;
-            if args.whole {
-                crate::pbc::make_frame_whole(&mut first, &molecules);
-            }
-            Some(shown_atoms(text, &system.topology, &first, traj)?)
-        }
-        None => None,
-    };
-    let shown_topology = selection.as_ref().map(|s| s.topology(&system.topology));
-    let topology = shown_topology.as_ref().unwrap_or(&system.topology);
-    // each frame as read, and the atoms of it drawn (the same frame without a selection)
-    let (mut read, mut frame) = (Frame::default(), Frame::default());
-    let mut read_shown = |i: usize, frame: &mut Frame| -> anyhow::Result<()> {
-        match &selection {
-            Some(s) => {
-                reader.read_frame(i, &mut read)?;
-                if args.whole {
-                    crate::pbc::make_frame_whole(&mut read, &molecules);
-                }
-                s.frame(&read, frame);
-            }
-            None => {
-                reader.read_frame(i, frame)?;
-                if args.whole {
-                    crate::pbc::make_frame_whole(frame, &molecules);
-                }
-            }
-        }
-        Ok(())
-    };
-    read_shown(0, &mut frame)?;
+    // the selection made at the first frame drawn; frame 0 as shown fits the camera
+    let mut shown = Shown::new(args.whole, args.select.as_deref(), &system, indices.first().copied().unwrap_or(0))?;
+    let shown_topology = shown.topology(&system.topology);
+    let topology = shown_topology.as_ref();
+    let mut frame = Frame::default();
+    shown.read(reader, 0, &mut frame)?;
     let (width, height) = args.size;
     let camera = choose_camera(
         &frame,
@@ -251,8 +221,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         }
         // colours of the whole system, so that a residue or type keeps its colour in any selection
         let mode = args.color.unwrap_or_else(|| ColorMode::for_topology(&system.topology));
-        let all_colours = colours(&system.topology, mode);
-        renderer.set_colors(&selection.as_ref().map_or(all_colours.clone(), |s| s.gathered(&all_colours)));
+        renderer.set_colors(&shown.per_atom(&colours(&system.topology, mode)));
         args.radius.apply_to(&mut renderer, topology);
         let mut params = DrawParams::new(camera, width, height, args.shader);
         params.background = Some(args.background);
@@ -262,7 +231,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
                 .with_context(|| format!("cannot create the folder {}", args.output.display()))?;
         }
         for &i in &indices {
-            read_shown(i, &mut frame)?;
+            shown.read(reader, i, &mut frame)?;
             renderer.set_positions(&frame.positions);
             params.cell = CellBox::of_frame(&frame).filter(|_| args.cell);
             headless.bind();

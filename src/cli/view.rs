@@ -186,15 +186,8 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
         crate::render::shaders::check_shader_dir(dir).map_err(anyhow::Error::msg)?;
     }
     let mut options = args.options(files);
-    if let Some(text) = &args.select {
-        // made at the frame shown first, as drawn (`within` measures there)
-        let mut first = first.clone();
-        if args.whole {
-            crate::pbc::make_frame_whole(&mut first, &crate::pbc::Molecules::of(&system.topology));
-        }
-        let named = options.files.first().map_or_else(|| system.trajectory.path().to_path_buf(), PathBuf::clone);
-        options.selection = Some(super::render::shown_atoms(text, &system.topology, &first, &named)?);
-    }
+    // the selection made at the frame the viewer starts at, as it is shown
+    options.selection = super::Shown::new(args.whole, args.select.as_deref(), &system, args.frame)?.into_selection();
     let screenshot = options.screenshot.clone();
     let report = crate::app::run(system, first, options)?;
     if let Some(path) = screenshot {

@@ -290,6 +290,50 @@ impl ViewVolume {
     }
 }
 
+/// The bounding box of the pixels a scan found.
+#[derive(Debug, Clone, Copy)]
+struct PixelBox {
+    lo_x: u32,
+    hi_x: u32,
+    lo_y: u32,
+    hi_y: u32,
+}
+
+impl Default for PixelBox {
+    fn default() -> Self {
+        PixelBox { lo_x: u32::MAX, hi_x: 0, lo_y: u32::MAX, hi_y: 0 }
+    }
+}
+
+impl PixelBox {
+    #[inline]
+    fn add(&mut self, x: u32, y: u32) {
+        self.lo_x = self.lo_x.min(x);
+        self.hi_x = self.hi_x.max(x);
+        self.lo_y = self.lo_y.min(y);
+        self.hi_y = self.hi_y.max(y);
+    }
+
+    /// `[x0, x1, y0, y1]`, `None` for no pixel.
+    fn rect(self) -> Option<[u32; 4]> {
+        (self.lo_x <= self.hi_x).then_some([self.lo_x, self.hi_x + 1, self.lo_y, self.hi_y + 1])
+    }
+}
+
+/// Into `cell` (holding `bits`), reversed-Z `depth` rounded down to f32, where that is nearer: never
+/// nearer than what the GPU writes for the same hit.
+#[inline]
+fn record_nearer(cell: &AtomicU32, bits: u32, depth: f64) {
+    let mut f = depth as f32;
+    if f64::from(f) > depth {
+        f = f.next_down();
+    }
+    // depths are ≥ 0: their bits order as they do
+    if f.to_bits() > bits {
+        cell.store(f.to_bits(), Relaxed);
+    }
+}
+
 /// How far in front of an orthographic volume's eye the nearest atom is put, Å
 /// ([`ViewVolume::orthographic`]).
 pub const ORTHOGRAPHIC_STANDOFF: f64 = 16.0;
@@ -601,7 +645,7 @@ impl DepthTiles {
         // the whole sphere lies in front of the eye)
         let front = if -centre.z > r { volume.near / (-centre.z - r) } else { f64::INFINITY };
         let near = volume.near;
-        let (mut lo_x, mut hi_x, mut lo_y, mut hi_y) = (u32::MAX, 0, u32::MAX, 0);
+        let mut found = PixelBox::default();
         for y in y0..y1 {
             let b = (f64::from(y) + 0.5) * sy - ty;
             let (qb, vb) = (b * centre.y - centre.z, b * b + 1.0);
@@ -624,28 +668,17 @@ impl DepthTiles {
                 // stored·√disc ≥ stored·q − near·vv =: l (no root, no division: s > 0 as cc > 0)
                 let l = stored * q - near * vv;
                 if l <= 0.0 || l * l <= stored * stored * disc {
-                    lo_x = lo_x.min(x);
-                    hi_x = hi_x.max(x);
-                    lo_y = lo_y.min(y);
-                    hi_y = hi_y.max(y);
+                    found.add(x, y);
                     if write && let Some(cell) = cell {
                         let disc = q * q - vv * cs;
                         if disc > 0.0 {
-                            let d = (q + disc.sqrt()) * near_per_cs;
-                            let mut f = d as f32;
-                            if f64::from(f) > d {
-                                f = f.next_down();
-                            }
-                            // depths are ≥ 0: their bits order as they do
-                            if f.to_bits() > bits {
-                                cell.store(f.to_bits(), Relaxed);
-                            }
+                            record_nearer(cell, bits, (q + disc.sqrt()) * near_per_cs);
                         }
                     }
                 }
             }
         }
-        (lo_x <= hi_x).then_some([lo_x, hi_x + 1, lo_y, hi_y + 1])
+        found.rect()
     }
 
     /// [`DepthTiles::scan`] for parallel rays: the ray (a, b, −s) through a pixel centre meets the
@@ -670,7 +703,7 @@ impl DepthTiles {
         let near = volume.near;
         // no point of the sphere is nearer than this: a pixel already nearer needs no root
         let front = near / (d - r);
-        let (mut lo_x, mut hi_x, mut lo_y, mut hi_y) = (u32::MAX, 0, u32::MAX, 0);
+        let mut found = PixelBox::default();
         for y in y0..y1 {
             let dy = (f64::from(y) + 0.5) * sy - ty - centre.y;
             let row = if y < self.height { self.depth.get((y * self.width) as usize..) } else { None };
@@ -691,27 +724,17 @@ impl DepthTiles {
                 // stored·(d − √disc) ≤ near: l := stored·d − near ≤ stored·√disc
                 let l = stored * d - near;
                 if l <= 0.0 || l * l <= stored * stored * disc {
-                    lo_x = lo_x.min(x);
-                    hi_x = hi_x.max(x);
-                    lo_y = lo_y.min(y);
-                    hi_y = hi_y.max(y);
+                    found.add(x, y);
                     if write && let Some(cell) = cell {
                         let disc = shrunk * shrunk - rho2;
                         if disc > 0.0 {
-                            let depth = near / (d - disc.sqrt());
-                            let mut f = depth as f32;
-                            if f64::from(f) > depth {
-                                f = f.next_down();
-                            }
-                            if f.to_bits() > bits {
-                                cell.store(f.to_bits(), Relaxed);
-                            }
+                            record_nearer(cell, bits, near / (d - disc.sqrt()));
                         }
                     }
                 }
             }
         }
-        (lo_x <= hi_x).then_some([lo_x, hi_x + 1, lo_y, hi_y + 1])
+        found.rect()
     }
 
     /// Whether every tile that meets the pixel rectangle `[x0, x1) × [y0, y1)` already holds depth

@@ -209,3 +209,52 @@ fn a_shader_folder_with_only_some_folders_keeps_the_built_in_rest() {
     std::fs::remove_dir_all(&dir).ok();
     std::fs::remove_dir_all(&empty).ok();
 }
+
+/// The cell's edges come from `DIR/cell/` too: a copy whose fragment shader paints them pure green
+/// draws green edges once reloaded (over a teaching stage and over `best`), the shipped files are
+/// the built-in ones, and a folder holding only `cell/` is a shader folder.
+#[test]
+fn the_cell_edges_reload_from_a_shader_folder() {
+    use atomcast::render::cell::{CELL_FOLDER, source};
+    use atomcast::render::shaders::check_shader_dir;
+    use atomcast::render::{CellBox, DrawParams, MoleculeRenderer};
+    let shipped = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders")).join(CELL_FOLDER);
+    assert_eq!(std::fs::read_to_string(shipped.join(FRAGMENT_FILE)).unwrap(), source().fragment);
+    assert_eq!(std::fs::read_to_string(shipped.join(VERTEX_FILE)).unwrap(), source().vertex);
+
+    let dir = std::env::temp_dir().join(format!("atomcast-cell-shaders-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join(CELL_FOLDER)).unwrap();
+    std::fs::write(dir.join(CELL_FOLDER).join(VERTEX_FILE), source().vertex).unwrap();
+    let green = source().fragment.replace("FragColor = vec4(Colour, 1.0);", "FragColor = vec4(0.0, 1.0, 0.0, 1.0);");
+    assert_ne!(green, source().fragment);
+    std::fs::write(dir.join(CELL_FOLDER).join(FRAGMENT_FILE), green).unwrap();
+    check_shader_dir(&dir).unwrap();
+
+    let h = headless();
+    let gl = h.gl();
+    let mut r = MoleculeRenderer::new(gl, h.clip_control()).unwrap();
+    r.set_colors(&[[1.0, 0.0, 0.0]]);
+    r.set_positions(&[[0.0, 0.0, 0.0]]);
+    let cam = atomcast::camera::Camera::fit(glam::DVec3::splat(-8.0), glam::DVec3::splat(8.0), 1.2, 64.0 / 48.0);
+    let cell = CellBox {
+        origin: glam::DVec3::splat(-6.0),
+        vectors: [glam::DVec3::X * 12.0, glam::DVec3::Y * 12.0, glam::DVec3::Z * 12.0],
+    };
+    let green_pixels = |r: &mut MoleculeRenderer, version: ShaderVersion| {
+        let mut params = DrawParams::new(cam, 64, 48, version);
+        params.cell = Some(cell);
+        h.bind();
+        r.draw(gl, &params).unwrap();
+        h.read_rgba().chunks_exact(4).filter(|p| p[..3] == [0, 255, 0]).count()
+    };
+    for version in [ShaderVersion::V2, ShaderVersion::Best] {
+        assert_eq!(green_pixels(&mut r, version), 0, "{version}: the built-in edges are grey");
+    }
+    r.reload_shaders(gl, Some(&dir)).unwrap();
+    for version in [ShaderVersion::V2, ShaderVersion::Best] {
+        assert!(green_pixels(&mut r, version) > 20, "{version}: the reloaded edges are green");
+    }
+    r.destroy(gl);
+    h.destroy();
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -74,8 +74,8 @@ pub struct RenderArgs {
     #[arg(long, default_value = "0,0,0", value_parser = parse_color)]
     pub background: [f32; 3],
     /// Read the shaders from `DIR/<version>/VertexShader.vert` and `FragmentShader.frag` instead of the
-    /// built-in ones (`best` also from `DIR/deferred_geometry/` and `DIR/deferred_shade/`); a folder
-    /// that `DIR` lacks keeps the built-in files.
+    /// built-in ones (`best` also from `DIR/deferred_geometry/` and `DIR/deferred_shade/`, the cell's
+    /// edges from `DIR/cell/`); a folder that `DIR` lacks keeps the built-in files.
     #[arg(long, value_name = "DIR")]
     pub shader_dir: Option<PathBuf>,
     /// Output PNG file (a folder with --frames).

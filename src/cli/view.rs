@@ -28,8 +28,8 @@ pub struct ViewArgs {
     #[arg(long, default_value = "best", value_parser = parse_version)]
     pub shader: ShaderVersion,
     /// Load shaders from `DIR/<version>/` and reload them when they change (`best` also reads its fast
-    /// path's passes from `DIR/deferred_geometry/` and `DIR/deferred_shade/`); a folder that `DIR`
-    /// lacks keeps the built-in files.
+    /// path's passes from `DIR/deferred_geometry/` and `DIR/deferred_shade/`, and the cell's edges
+    /// come from `DIR/cell/`); a folder that `DIR` lacks keeps the built-in files.
     #[arg(long, value_name = "DIR")]
     pub shader_dir: Option<PathBuf>,
     /// Start playing.

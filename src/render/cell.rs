@@ -70,6 +70,19 @@ pub struct Projected {
     pub depth_from_eye: Option<(f32, f32)>,
 }
 
+/// The folder of the cell's shaders, under `shaders/` and a `--shader-dir`.
+pub const CELL_FOLDER: &str = "cell";
+
+/// The cell's shader files, built into the binary.
+pub fn source() -> ShaderSource {
+    ShaderSource {
+        vertex: include_str!("../../shaders/cell/VertexShader.vert").into(),
+        fragment: include_str!("../../shaders/cell/FragmentShader.frag").into(),
+        vertex_path: "shaders/cell/VertexShader.vert".into(),
+        fragment_path: "shaders/cell/FragmentShader.frag".into(),
+    }
+}
+
 /// Draws a [`CellBox`] (see the module documentation).
 pub struct CellLines {
     program: glow::Program,
@@ -81,13 +94,7 @@ pub struct CellLines {
 impl CellLines {
     /// Build the program and buffers on the current context.
     pub fn new(gl: &glow::Context) -> Result<CellLines, String> {
-        let source = ShaderSource {
-            vertex: include_str!("../../shaders/cell/VertexShader.vert").into(),
-            fragment: include_str!("../../shaders/cell/FragmentShader.frag").into(),
-            vertex_path: "shaders/cell/VertexShader.vert".into(),
-            fragment_path: "shaders/cell/FragmentShader.frag".into(),
-        };
-        let program = build_program(gl, GlslHeader::for_context(gl), &source)?;
+        let program = build_program(gl, GlslHeader::for_context(gl), &source())?;
         unsafe {
             let made = (gl.create_vertex_array(), gl.create_buffer(), gl.create_buffer());
             let (Ok(vao), Ok(corners), Ok(edges)) = made else {
@@ -157,6 +164,16 @@ impl CellLines {
                 cc.set(glow::LOWER_LEFT, glow::NEGATIVE_ONE_TO_ONE);
             }
         }
+    }
+
+    /// Rebuild the program from `dir/cell/` (`None`, or a `dir` without that folder: the built-in
+    /// files). On an error the last good program keeps drawing.
+    pub fn reload_shaders(&mut self, gl: &glow::Context, dir: Option<&std::path::Path>) -> Result<(), String> {
+        let source = super::shaders::folder_or_embedded(dir, CELL_FOLDER, source)?;
+        let program = build_program(gl, GlslHeader::for_context(gl), &source)?;
+        unsafe { gl.delete_program(self.program) };
+        self.program = program;
+        Ok(())
     }
 
     /// Release every GL object (context current).

@@ -144,10 +144,11 @@ impl MoleculeRenderer {
     /// `dir/deferred_shade/`, keeping each program's last good one on error.
     pub fn reload_shaders(&mut self, gl: &glow::Context, dir: Option<&Path>) -> Result<(), String> {
         self.revision += 1;
-        let errors: Vec<String> = [self.stages.reload_shaders(gl, dir), self.best.reload_shaders(gl, dir)]
-            .into_iter()
-            .filter_map(Result::err)
-            .collect();
+        let errors: Vec<String> =
+            [self.stages.reload_shaders(gl, dir), self.best.reload_shaders(gl, dir), self.cell.reload_shaders(gl, dir)]
+                .into_iter()
+                .filter_map(Result::err)
+                .collect();
         if errors.is_empty() { Ok(()) } else { Err(errors.join("\n")) }
     }
 

@@ -151,10 +151,12 @@ pub fn folder_or_embedded(
     }
 }
 
-/// Every shader folder a `--shader-dir` may hold: one per version, and the fast path's two passes.
+/// Every shader folder a `--shader-dir` may hold: one per version, the fast path's two passes, and
+/// the cell's edges.
 pub fn shader_folders() -> Vec<&'static str> {
     let mut names: Vec<&str> = ShaderVersion::all().iter().map(|v| v.name()).collect();
     names.extend(super::deferred::PASS_FOLDERS);
+    names.push(super::cell::CELL_FOLDER);
     names
 }
 

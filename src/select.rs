@@ -63,7 +63,7 @@ impl Selection {
     /// sense.
     pub fn parse(text: &str, topology: &Topology, positions: &[[f32; 3]]) -> Result<Selection, String> {
         let tokens = tokens(text);
-        let mut parser = Parser { text, tokens: &tokens, next: 0, topology, positions };
+        let mut parser = Parser { text, tokens: &tokens, next: 0, topology, positions, depth: 0 };
         let mask = parser.expression()?;
         if let Some(t) = parser.peek() {
             return Err(parser.error_at(t, "expected `and`, `or` or the end"));
@@ -165,7 +165,12 @@ struct Parser<'a> {
     next: usize,
     topology: &'a Topology,
     positions: &'a [[f32; 3]],
+    /// How deep the factor being read is nested (`not`, `(`, `within`, `same`).
+    depth: usize,
 }
+
+/// The deepest nesting an expression may have (so that a pasted one cannot exhaust the stack).
+const MAX_DEPTH: usize = 200;
 
 impl<'a> Parser<'a> {
     fn peek(&self) -> Option<Token<'a>> {
@@ -211,6 +216,16 @@ impl<'a> Parser<'a> {
         let Some(t) = self.take() else {
             return Err(self.error_at_end("expected a keyword, a field or `(`"));
         };
+        if self.depth >= MAX_DEPTH {
+            return Err(self.error_at(t, &format!("nested more than {MAX_DEPTH} deep")));
+        }
+        self.depth += 1;
+        let mask = self.factor_at(t);
+        self.depth -= 1;
+        mask
+    }
+
+    fn factor_at(&mut self, t: Token<'a>) -> Result<Vec<bool>, String> {
         let atoms = &self.topology.atoms;
         let each = |f: &dyn Fn(&crate::io::Atom) -> bool| atoms.iter().map(f).collect::<Vec<bool>>();
         let mask = match t.text {
@@ -458,6 +473,7 @@ mod tests {
         assert_eq!(atoms("protein"), vec![0, 1, 2, 3, 4, 5]);
         assert_eq!(atoms("water"), vec![6, 7, 8]);
         assert_eq!(atoms("not water"), vec![0, 1, 2, 3, 4, 5, 9]);
+        assert_eq!(atoms("not not not water"), atoms("not water"));
         assert_eq!(atoms("backbone"), vec![0, 1, 4, 5]);
         assert_eq!(atoms("hydrogen"), vec![2, 7, 8]);
         assert_eq!(atoms("name CA CB"), vec![1, 3]);
@@ -551,6 +567,10 @@ mod tests {
             ("same residue water", "`water` at column 14: `same residue` needs `as`"),
             ("not", "at the end: expected a keyword"),
         ];
+        // a pasted expression nested deeper than the parser goes is refused, not a stack overflow
+        let deep = format!("{}water{}", "(".repeat(100_000), ")".repeat(100_000));
+        assert!(err(&deep).contains("nested more than 200 deep"), "{}", &err(&deep)[..80]);
+        assert!(err(&"not ".repeat(100_000)).contains("nested more than 200 deep"));
         for (text, message) in cases {
             let e = err(text);
             assert!(e.starts_with(&format!("selection `{text}`: {message}")), "{text}: {e}");

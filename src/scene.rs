@@ -77,6 +77,10 @@ pub trait Positions: Sync {
     fn at(&self, i: usize) -> Option<DVec3>;
     /// Copy every position into `into`, in the precision they have (its allocation is reused).
     fn store(&self, into: &mut StoredFrame);
+    /// The positions as f32 Å, where they are held so.
+    fn f32s(&self) -> Option<&[[f32; 3]]> {
+        None
+    }
 }
 
 /// A frame's positions as they were given (f32 or f64 Å, file order): what chunks built by
@@ -150,6 +154,9 @@ where
     fn store(&self, into: &mut StoredFrame) {
         self.as_slice().store(into)
     }
+    fn f32s(&self) -> Option<&[[f32; 3]]> {
+        self.as_slice().f32s()
+    }
 }
 
 impl Positions for [[f32; 3]] {
@@ -164,6 +171,9 @@ impl Positions for [[f32; 3]] {
             StoredFrame::F32(v) => copy_in_parallel(self, v),
             other => *other = StoredFrame::F32(self.to_vec()),
         }
+    }
+    fn f32s(&self) -> Option<&[[f32; 3]]> {
+        Some(self)
     }
 }
 
@@ -223,6 +233,57 @@ struct Lazy {
     /// The last update rebuilt the chunks (or there was none yet): the next measures a sample
     /// first, as eager chunks always do, since a trajectory whose atoms moved far tends to go on.
     rebuilt: bool,
+    /// The frame (f32) at which `exact` was measured, and per chunk its exact box then (lo, hi):
+    /// a later frame whose atoms all lie within [`DRIFT_MAX`] of it is bounded by those boxes grown
+    /// by the drift, without the pass in the file's order. Empty: none yet.
+    reference: Vec<[f32; 3]>,
+    exact: Vec<(DVec3, DVec3)>,
+    /// Frames to bound exactly before the drift is measured again: a trajectory whose atoms moved
+    /// past [`DRIFT_MAX`] tends to go on doing so, and then measuring it (and keeping a reference)
+    /// only costs.
+    drift_backoff: u32,
+    /// The drift the chunks' boxes were grown by at the last update (0 for exact boxes).
+    drift: f64,
+}
+
+/// Frames bounded exactly, without measuring the drift, after the drift was too large.
+const DRIFT_BACKOFF: u32 = 8;
+
+/// How far (Å, per axis) every atom may have moved from the reference frame for the chunks to be
+/// bounded by the reference's boxes grown by that much (see [`Lazy::reference`]).
+pub const DRIFT_MAX: f64 = 1.0;
+
+/// Into `frame`, a copy of `new`; the largest move of any atom from `reference` along any axis (∞
+/// where a coordinate is not a number), in the same pass over the atoms.
+fn store_with_drift(new: &[[f32; 3]], reference: &[[f32; 3]], frame: &mut StoredFrame) -> f64 {
+    if !matches!(frame, StoredFrame::F32(_)) {
+        *frame = StoredFrame::F32(Vec::new());
+    }
+    let StoredFrame::F32(into) = frame else { return f64::INFINITY };
+    into.resize(new.len(), [0.0; 3]);
+    into.par_chunks_mut(1 << 16)
+        .zip(new.par_chunks(1 << 16))
+        .zip(reference.par_chunks(1 << 16))
+        .map(|((to, part), old)| {
+            to.copy_from_slice(part);
+            let mut m = 0.0f32;
+            for (p, r) in part.iter().zip(old) {
+                for k in 0..3 {
+                    let d = (p[k] - r[k]).abs();
+                    // NaN compares false: a coordinate that is not a number counts as infinitely far
+                    m = if d <= m {
+                        m
+                    } else if d > m {
+                        d
+                    } else {
+                        f32::INFINITY
+                    };
+                }
+            }
+            m
+        })
+        .reduce(|| 0.0, f32::max)
+        .into()
 }
 
 /// Relative rounding of a position's offset to f32 (2⁻²⁴), doubled for the f64 subtraction before
@@ -323,19 +384,40 @@ impl ChunkedPositions {
                         }
                     }
                 }
-                positions.store(&mut lazy.frame);
+                let same = lazy.reference.len() == self.order.len() && lazy.exact.len() == self.chunks.len();
+                let drift = match positions.f32s() {
+                    Some(new) if same => store_with_drift(new, &lazy.reference, &mut lazy.frame),
+                    _ => {
+                        positions.store(&mut lazy.frame);
+                        f64::INFINITY
+                    }
+                };
+                if same && drift > DRIFT_MAX {
+                    lazy.drift_backoff = DRIFT_BACKOFF;
+                }
+                // a reference for the next frame, unless the chunks are new (they may be rebuilt at
+                // once) or the drift was too large of late
+                let keep_reference = !lazy.rebuilt && lazy.drift_backoff == 0;
+                lazy.drift_backoff = lazy.drift_backoff.saturating_sub(1);
                 lazy.made.fill(false);
                 lazy.rebuilt = false;
                 let t1 = t0.elapsed();
-                self.bound_in_file_order();
-                log::trace!("chunks: frame stored {t1:?}, bounded {:?}", t0.elapsed() - t1);
+                lazy.drift = if drift <= DRIFT_MAX { drift } else { 0.0 };
+                if drift <= DRIFT_MAX {
+                    self.bound_by_drift(drift);
+                } else {
+                    self.bound_in_file_order(keep_reference);
+                }
+                log::trace!("chunks: frame stored {t1:?}, bounded {:?} (drift {drift:.3})", t0.elapsed() - t1);
             } else {
                 self.refresh(positions);
             }
+            // boxes grown by the drift are larger than the atoms' own by up to √3 × the drift
+            let loose = self.lazy.as_ref().map_or(0.0, |l| l.drift * 3f64.sqrt());
             let grown: usize = self
                 .chunks
                 .iter()
-                .filter(|c| c.radius.is_nan() || c.radius > c.built_radius * REBUILD_GROWTH + REBUILD_SLACK)
+                .filter(|c| c.radius.is_nan() || c.radius - loose > c.built_radius * REBUILD_GROWTH + REBUILD_SLACK)
                 .map(|c| c.len)
                 .sum();
             if grown as f64 <= REBUILD_FRACTION * self.order.len() as f64 {
@@ -543,7 +625,7 @@ impl ChunkedPositions {
     /// million atoms: it stays in cache, where the gather in chunk order would miss it once per
     /// atom), then the boxes are merged per chunk. The box is grown by [`OFFSET_ROUNDING`] of the
     /// offsets so that it holds the centres as drawn, and the sphere is the box's circumscribed one.
-    fn bound_in_file_order(&mut self) {
+    fn bound_in_file_order(&mut self, keep_reference: bool) {
         let Some(lazy) = &mut self.lazy else { return };
         let chunks = self.chunks.len();
         let boxes = &mut lazy.boxes;
@@ -551,22 +633,38 @@ impl ChunkedPositions {
             StoredFrame::F32(v) => file_order_boxes(v.as_slice(), &lazy.chunk_of_file, chunks, boxes),
             StoredFrame::F64(v) => file_order_boxes(v.as_slice(), &lazy.chunk_of_file, chunks, boxes),
         }
-        self.chunks.par_iter_mut().enumerate().with_min_len(256).for_each(|(k, chunk)| {
-            let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
-            for part in boxes.iter() {
-                if let Some(&(l, h)) = part.get(k) {
-                    lo = lo.min(l);
-                    hi = hi.max(h);
+        lazy.exact.resize(chunks, (DVec3::ZERO, DVec3::ZERO));
+        self.chunks.par_iter_mut().zip(lazy.exact.par_iter_mut()).enumerate().with_min_len(256).for_each(
+            |(k, (chunk, exact))| {
+                let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+                for part in boxes.iter() {
+                    if let Some(&(l, h)) = part.get(k) {
+                        lo = lo.min(l);
+                        hi = hi.max(h);
+                    }
                 }
-            }
-            if !lo.cmple(hi).all() {
-                // no atom, or none with a number for a position
-                (lo, hi) = (chunk.origin, chunk.origin);
-            }
-            let reach = (lo - chunk.origin).abs().max((hi - chunk.origin).abs());
-            chunk.center = (lo + hi) * 0.5;
-            chunk.half_extent = (hi - lo) * 0.5 + reach * OFFSET_ROUNDING;
-            chunk.radius = chunk.half_extent.length();
+                if !lo.cmple(hi).all() {
+                    // no atom, or none with a number for a position
+                    (lo, hi) = (chunk.origin, chunk.origin);
+                }
+                *exact = (lo, hi);
+                bound_chunk(chunk, lo, hi);
+            },
+        );
+        // this frame is the reference of the next ones (f32 frames only)
+        match &lazy.frame {
+            StoredFrame::F32(v) if keep_reference => copy_in_parallel(v, &mut lazy.reference),
+            _ => lazy.reference.clear(),
+        }
+    }
+
+    /// Bound every chunk of lazy chunks by its exact box at the reference frame grown by `drift` Å
+    /// on every side: every atom moved at most that much along each axis since.
+    fn bound_by_drift(&mut self, drift: f64) {
+        let Some(lazy) = &self.lazy else { return };
+        let grow = DVec3::splat(drift);
+        self.chunks.par_iter_mut().zip(lazy.exact.par_iter()).with_min_len(256).for_each(|(chunk, &(lo, hi))| {
+            bound_chunk(chunk, lo - grow, hi + grow);
         });
     }
 
@@ -603,6 +701,15 @@ impl ChunkedPositions {
             chunk.half_extent = (hi - lo) * 0.5;
         });
     }
+}
+
+/// `chunk`'s bounds from the box `lo`–`hi` of its atoms' positions, grown by [`OFFSET_ROUNDING`] of
+/// the offsets so that it holds the centres as drawn; the sphere is the box's circumscribed one.
+fn bound_chunk(chunk: &mut Chunk, lo: DVec3, hi: DVec3) {
+    let reach = (lo - chunk.origin).abs().max((hi - chunk.origin).abs());
+    chunk.center = (lo + hi) * 0.5;
+    chunk.half_extent = (hi - lo) * 0.5 + reach * OFFSET_ROUNDING;
+    chunk.radius = chunk.half_extent.length();
 }
 
 /// Into `boxes`, per run of the file (one per core): the box of each of the `chunks` chunks' atoms
@@ -1033,6 +1140,59 @@ mod tests {
             let outside = ((p - ch.center).abs() - ch.half_extent).max_element();
             assert!(outside <= 1e-9, "atom {k} is {outside:e} Å outside its chunk's box");
             assert!(p.distance(ch.center) <= ch.radius + 1e-9, "atom {k} outside its chunk's sphere");
+        }
+    }
+
+    /// f32 frames whose atoms stay within [`DRIFT_MAX`] of a reference frame are bounded by its
+    /// boxes grown by the drift: they hold every atom, hold each exact box (as f64 frames, which
+    /// are always bounded exactly, measure it), and are no more than twice the largest drift larger
+    /// on any side. A position that is not a number, or a larger move, is bounded exactly again.
+    #[test]
+    fn small_moves_are_bounded_by_the_reference_boxes_grown_by_the_drift() {
+        // a grid of 20,000 atoms 1.5 Å apart, each nudged off it (no two alike)
+        let base: Vec<[f32; 3]> = (0..20_000)
+            .map(|i| {
+                let g = |n: usize, a: usize| (n as f32) * 1.5 + ((i * 7 + a * 13) % 10) as f32 * 0.03;
+                [300.0 + g(i % 40, 0), -50.0 + g(i / 40 % 25, 1), 20.0 + g(i / 1000, 2)]
+            })
+            .collect();
+        let frame = |k: usize, amplitude: f32| -> Vec<[f32; 3]> {
+            let f = |i: usize, a: usize| (((i * 31 + a * 17 + k * 7) % 11) as f32 / 10.0 - 0.5) * 2.0 * amplitude;
+            base.iter().enumerate().map(|(i, p)| [p[0] + f(i, 0), p[1] + f(i, 1), p[2] + f(i, 2)]).collect()
+        };
+        let mut fast = ChunkedPositions::new_lazy(base.as_slice(), 64);
+        let mut exact = ChunkedPositions::new_lazy(base.as_slice(), 64);
+        let mut grown = 0;
+        for k in 0..6 {
+            let f = frame(k, 0.4);
+            assert_eq!(fast.update(f.as_slice()), Update::Offsets);
+            assert_eq!(exact.update(&widen(&f)), Update::Offsets);
+            assert_bounds_hold(&fast);
+            for (a, b) in fast.chunks().iter().zip(exact.chunks()) {
+                let (lo_a, hi_a) = (a.center - a.half_extent, a.center + a.half_extent);
+                let (lo_b, hi_b) = (b.center - b.half_extent, b.center + b.half_extent);
+                assert!(lo_a.cmple(lo_b + 1e-9).all() && hi_a.cmpge(hi_b - 1e-9).all(), "frame {k}: a box lost atoms");
+                // the drift (≤ 0.8 Å here) on each side, plus what the exact box shrank since the
+                // reference (as much again)
+                assert!((lo_b - lo_a).max_element() <= 1.6 + 1e-6 && (hi_a - hi_b).max_element() <= 1.6 + 1e-6);
+                grown += usize::from(a.half_extent != b.half_extent);
+            }
+        }
+        assert!(grown > 1000, "the drift's boxes were taken ({grown} chunk-frames grown)");
+        // an atom without a number, then a move past DRIFT_MAX: exact again
+        let mut holed = frame(9, 0.4);
+        holed[5] = [f32::NAN; 3];
+        fast.update(holed.as_slice());
+        exact.update(&widen(&holed));
+        for (a, b) in fast.chunks().iter().zip(exact.chunks()) {
+            assert_eq!((a.center, a.half_extent), (b.center, b.half_extent));
+        }
+        let far = frame(10, 3.0);
+        fast.update(far.as_slice());
+        exact.update(&widen(&far));
+        assert_bounds_hold(&fast);
+        for (a, b) in fast.chunks().iter().zip(exact.chunks()) {
+            assert_eq!((a.center, a.half_extent), (b.center, b.half_extent));
         }
     }
 

@@ -362,7 +362,9 @@ impl ChunkedPositions {
 
     /// Take a new frame's positions (file order). With the same atom count, the chunks and order
     /// are kept and only the offsets and bounding spheres change (one pass over the atoms, on every
-    /// core, no allocation per atom; lazy chunks make no offset here), unless the chunks grown past
+    /// core, no allocation per atom; lazy chunks make no offset here, and bound an f32 frame whose
+    /// atoms all lie within [`DRIFT_MAX`] of their last exactly bounded frame by its boxes grown
+    /// by that drift, measured while the frame is copied), unless the chunks grown past
     /// [`REBUILD_GROWTH`] × their built radius + [`REBUILD_SLACK`] hold more than
     /// [`REBUILD_FRACTION`] of the atoms: then the chunks are rebuilt, eager or lazy as they were.
     /// For eager chunks, where every [`SAMPLE_STRIDE`]-th chunk alone already shows twice that

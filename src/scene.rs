@@ -250,7 +250,7 @@ struct Lazy {
 const DRIFT_BACKOFF: u32 = 8;
 
 /// How far (Å, per axis) every atom may have moved from the reference frame for the chunks to be
-/// bounded by the reference's boxes grown by that much (see [`Lazy::reference`]).
+/// bounded by the reference's boxes grown by that much ([`ChunkedPositions::update`] of lazy chunks).
 pub const DRIFT_MAX: f64 = 1.0;
 
 /// Into `frame`, a copy of `new`; the largest move of any atom from `reference` along any axis (∞

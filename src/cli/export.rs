@@ -26,12 +26,9 @@ pub struct ExportArgs {
     /// The output file (`.xyz`; `.gro` writes GRO).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Write only the atoms this selection matches (VMD's words, as `atomcast view --select`).
-    #[arg(long, value_name = "EXPRESSION")]
-    pub select: Option<String>,
-    /// Make molecules whole across the periodic cell first (as `gmx trjconv -pbc mol`).
-    #[arg(long)]
-    pub whole: bool,
+    /// `--select`, `--whole`.
+    #[command(flatten)]
+    pub shown: super::ShownArgs,
 }
 
 /// Run the command.
@@ -52,8 +49,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
         anyhow::bail!("no frames selected: the trajectory has {} frames", reader.frame_count());
     }
     // the selection made at the first frame written; the atoms written, as a topology
-    let mut shown =
-        super::Shown::new(args.whole, args.select.as_deref(), &system, indices.first().copied().unwrap_or(0))?;
+    let mut shown = super::Shown::new(&args.shown, &system, indices.first().copied().unwrap_or(0))?;
     let topology = shown.topology(&system.topology);
     let file = std::fs::File::create(out_path).with_context(|| format!("cannot create {}", out_path.display()))?;
     let mut w = BufWriter::with_capacity(1 << 20, file);

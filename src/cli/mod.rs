@@ -110,6 +110,23 @@ impl FrameRange {
     }
 }
 
+/// The options that choose what `view`, `render` and `export` show of each frame.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct ShownArgs {
+    /// Only the atoms this selection matches, in VMD's words: `protein`, `not water`, `name CA CB`,
+    /// `resid 1 to 50 and backbone`, `element C N`, `(chain A or chain B) and not hydrogen`.
+    /// Keywords: all, none, protein, backbone, water, hydrogen; fields: name, type, resname,
+    /// element, chain (`H*` matches any run), index (from 0), serial (from 1), resid (`A to B`);
+    /// `within D of …` and `same residue as …` (at the first frame shown). The fitted view frames
+    /// the atoms drawn.
+    #[arg(long, value_name = "EXPRESSION")]
+    pub select: Option<String>,
+    /// Make molecules whole across the periodic cell (as `gmx trjconv -pbc mol`): a molecule that
+    /// crosses a face shows in one piece.
+    #[arg(long)]
+    pub whole: bool,
+}
+
 /// What a command shows of each frame it reads: the molecules made whole (`--whole`), then the
 /// atoms a selection matches (`--select`).
 pub struct Shown {
@@ -120,10 +137,11 @@ pub struct Shown {
 }
 
 impl Shown {
-    /// For `--whole` and `--select TEXT` over `system`: the selection is made at frame `first` as it
+    /// For `args` (`--whole`, `--select TEXT`) over `system`: the selection is made at frame `first` as it
     /// is shown (`within` measures there). An error where the expression makes no sense or matches
     /// no atom.
-    pub fn new(whole: bool, select: Option<&str>, system: &crate::io::System, first: usize) -> anyhow::Result<Shown> {
+    pub fn new(args: &ShownArgs, system: &crate::io::System, first: usize) -> anyhow::Result<Shown> {
+        let (whole, select) = (args.whole, args.select.as_deref());
         let mut shown = Shown {
             molecules: whole.then(|| crate::pbc::Molecules::of(&system.topology)),
             selection: None,

@@ -61,15 +61,9 @@ pub struct RenderArgs {
     /// Draw the periodic cell's edges over the atoms (where the file gives a cell).
     #[arg(long)]
     pub cell: bool,
-    /// Draw only the atoms this selection matches, in VMD's words: `protein`, `not water`,
-    /// `name CA`, `resid 1 to 50 and backbone` (see `atomcast help view`); the fitted view frames
-    /// them.
-    #[arg(long, value_name = "EXPRESSION")]
-    pub select: Option<String>,
-    /// Make molecules whole across the periodic cell (as `gmx trjconv -pbc mol`): a molecule that
-    /// crosses a face shows in one piece.
-    #[arg(long)]
-    pub whole: bool,
+    /// `--select`, `--whole`.
+    #[command(flatten)]
+    pub shown: super::ShownArgs,
     /// Background colour `R,G,B`, each 0–1.
     #[arg(long, default_value = "0,0,0", value_parser = parse_color)]
     pub background: [f32; 3],
@@ -193,7 +187,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         bail!("the frame range selects no frame of {count} ({})", traj.display());
     }
     // the selection made at the first frame drawn; frame 0 as shown fits the camera
-    let mut shown = Shown::new(args.whole, args.select.as_deref(), &system, indices.first().copied().unwrap_or(0))?;
+    let mut shown = Shown::new(&args.shown, &system, indices.first().copied().unwrap_or(0))?;
     let shown_topology = shown.topology(&system.topology);
     let topology = shown_topology.as_ref();
     let mut frame = Frame::default();

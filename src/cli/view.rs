@@ -71,18 +71,9 @@ pub struct ViewArgs {
     /// them.
     #[arg(long)]
     pub cell: bool,
-    /// Draw only the atoms this selection matches, in VMD's words: `protein`, `not water`,
-    /// `name CA CB`, `resid 1 to 50 and backbone`, `element C N`, `(chain A or chain B) and not
-    /// hydrogen`. Keywords: all, none, protein, backbone, water, hydrogen; fields: name, type,
-    /// resname, element, chain (`H*` matches any run), index (from 0), serial (from 1), resid (`A to
-    /// B`); `within D of …` and `same residue as …` (at the first frame). The fitted view frames the
-    /// atoms drawn; the panel changes the selection.
-    #[arg(long, value_name = "EXPRESSION")]
-    pub select: Option<String>,
-    /// Make molecules whole across the periodic cell (as `gmx trjconv -pbc mol`): a molecule that
-    /// crosses a face shows in one piece. The panel and the W key toggle it.
-    #[arg(long)]
-    pub whole: bool,
+    /// `--select`, `--whole` (the panel, and the W key for `--whole`, change them).
+    #[command(flatten)]
+    pub shown: super::ShownArgs,
     /// Background colour `R,G,B`, each 0–1 (white for a figure: `1,1,1`); the panel changes it.
     #[arg(long, value_parser = super::render::parse_color)]
     pub background: Option<[f32; 3]>,
@@ -166,7 +157,7 @@ impl ViewArgs {
             ortho: self.ortho,
             selection: None,
             background: self.background,
-            whole: self.whole,
+            whole: self.shown.whole,
         }
     }
 }
@@ -187,7 +178,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     }
     let mut options = args.options(files);
     // the selection made at the frame the viewer starts at, as it is shown
-    options.selection = super::Shown::new(args.whole, args.select.as_deref(), &system, args.frame)?.into_selection();
+    options.selection = super::Shown::new(&args.shown, &system, args.frame)?.into_selection();
     let screenshot = options.screenshot.clone();
     let report = crate::app::run(system, first, options)?;
     if let Some(path) = screenshot {

@@ -55,6 +55,8 @@ pub struct Selection {
     text: String,
     atoms: Vec<u32>,
     total: usize,
+    /// The expression measures distances (`within`): its atoms depend on the frame.
+    moves: bool,
 }
 
 impl Selection {
@@ -63,13 +65,25 @@ impl Selection {
     /// sense.
     pub fn parse(text: &str, topology: &Topology, positions: &[[f32; 3]]) -> Result<Selection, String> {
         let tokens = tokens(text);
-        let mut parser = Parser { text, tokens: &tokens, next: 0, topology, positions, depth: 0 };
+        let mut parser = Parser { text, tokens: &tokens, next: 0, topology, positions, depth: 0, moves: false };
         let mask = parser.expression()?;
         if let Some(t) = parser.peek() {
             return Err(parser.error_at(t, "expected `and`, `or` or the end"));
         }
         let atoms = mask.iter().enumerate().filter(|&(_, &m)| m).map(|(i, _)| i as u32).collect();
-        Ok(Selection { text: text.trim().to_string(), atoms, total: topology.len() })
+        Ok(Selection { text: text.trim().to_string(), atoms, total: topology.len(), moves: parser.moves })
+    }
+
+    /// The same expression at another frame's `positions`: itself where its atoms cannot depend on
+    /// the frame (no `within`), as VMD's "update selection every frame" does.
+    pub fn at(&self, topology: &Topology, positions: &[[f32; 3]]) -> Result<Selection, String> {
+        if self.moves { Selection::parse(&self.text, topology, positions) } else { Ok(self.clone()) }
+    }
+
+    /// Whether the atoms matched depend on the frame (the expression measures distances with
+    /// `within`).
+    pub fn moves(&self) -> bool {
+        self.moves
     }
 
     /// The expression, as given (trimmed).
@@ -167,6 +181,8 @@ struct Parser<'a> {
     positions: &'a [[f32; 3]],
     /// How deep the factor being read is nested (`not`, `(`, `within`, `same`).
     depth: usize,
+    /// A `within` was read.
+    moves: bool,
 }
 
 /// The deepest nesting an expression may have (so that a pasted one cannot exhaust the stack).
@@ -252,6 +268,7 @@ impl<'a> Parser<'a> {
                 };
                 self.expect("of", "`within D` needs `of`")?;
                 let of = self.factor()?;
+                self.moves = true;
                 within(self.positions, &of, distance)
             }
             "same" => {
@@ -487,6 +504,29 @@ mod tests {
         assert_eq!(atoms("index 0 2 to 3"), vec![0, 2, 3]);
         assert_eq!(atoms("serial 1 to 2"), vec![0, 1]);
         assert_eq!(atoms("resid 2 to 3"), vec![4, 5, 6, 7, 8]);
+    }
+
+    #[test]
+    fn a_selection_that_measures_distances_is_made_again_at_another_frame_and_no_other_is() {
+        let (t, here) = (small(), small_positions());
+        let near = Selection::parse("water and within 1 of protein", &t, &here).unwrap();
+        assert!(near.moves());
+        assert_eq!(near.atoms(), [6]);
+        // the protein moved 10 Å away along x, the water stayed: no water within 1 Å of it
+        let away: Vec<[f32; 3]> =
+            here.iter().enumerate().map(|(i, p)| if i < 6 { [p[0] - 10.0, p[1], p[2]] } else { *p }).collect();
+        assert_eq!(near.at(&t, &away).map(|s| s.atoms().to_vec()), Ok(vec![]));
+        // the iron moved 1 Å off the water's oxygen (x = 6): √2 Å from the atoms at x = 5 and 7
+        let mut iron_near = here.clone();
+        iron_near[9] = [6.0, 1.0, 0.0];
+        let around = Selection::parse("within 1.5 of resname HEM", &t, &here).unwrap();
+        assert_eq!(around.at(&t, &iron_near).map(|s| s.atoms().to_vec()), Ok(vec![5, 6, 7, 9]));
+        // without `within` the atoms cannot depend on the frame: the same selection, not measured
+        for text in ["protein", "same residue as name HW2", "not (resid 2 to 3 or chain B)"] {
+            let s = Selection::parse(text, &t, &here).unwrap();
+            assert!(!s.moves(), "{text}");
+            assert_eq!(s.at(&t, &away), Ok(s.clone()), "{text}");
+        }
     }
 
     #[test]

@@ -271,6 +271,66 @@ fn export_writes_the_selected_atoms_as_the_file_gives_them() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// `export --select "water and within 3 of resid 1 to 3" --update-selection` writes, at each of
+/// four frames, the waters the test finds within 3 Å of the first three residues at that frame's
+/// positions (read by the XTC reader; the residues and names from the GRO's own columns). The shell
+/// changes from frame to frame; without `--update-selection` every frame keeps frame 0's atoms.
+#[test]
+fn export_update_selection_makes_a_within_selection_again_at_each_frame() {
+    let dir = temp_dir("export-update");
+    let (gro, xtc) = (data("adk_oplsaa.gro"), data("adk_oplsaa.xtc"));
+    let text = "water and within 3 of resid 1 to 3";
+    // each frame's atom lines: residue number and name, atom name (columns 1–15)
+    let frames_of = |extra: &[&str], name: &str| -> Vec<Vec<String>> {
+        let out = dir.join(name);
+        let mut args = vec!["export", s(&gro), s(&xtc), "--frames", "0:4", "--select", text, "-o", s(&out)];
+        args.extend_from_slice(extra);
+        let o = atomcast(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let written = std::fs::read_to_string(&out).unwrap();
+        let mut lines = written.lines();
+        let mut frames = Vec::new();
+        while lines.next().is_some() {
+            let n: usize = lines.next().unwrap().trim().parse().unwrap();
+            frames.push(lines.by_ref().take(n).map(|l| l[..15].to_string()).collect());
+            lines.next(); // the box
+        }
+        frames
+    };
+    let updated = frames_of(&["--update-selection"], "shell.gro");
+    let fixed = frames_of(&[], "fixed.gro");
+    // the reference: the GRO's columns name the atoms, the XTC reader gives each frame's positions
+    let source = std::fs::read_to_string(&gro).unwrap();
+    let n: usize = source.lines().nth(1).unwrap().trim().parse().unwrap();
+    let lines: Vec<&str> = source.lines().skip(2).take(n).collect();
+    let water: Vec<bool> = lines.iter().map(|l| l[5..10].trim() == "SOL").collect();
+    let first_residues: Vec<bool> =
+        lines.iter().map(|l| (1..=3).contains(&l[..5].trim().parse::<i64>().unwrap())).collect();
+    let reader = io::open_trajectory(&xtc).unwrap();
+    let mut frame = Frame::default();
+    let mut sets = Vec::new();
+    for (k, got) in updated.iter().enumerate() {
+        reader.read_frame(k, &mut frame).unwrap();
+        let p = |i: usize| glam::Vec3::from_array(frame.positions[i]).as_dvec3();
+        let centres: Vec<usize> = (0..n).filter(|&i| first_residues[i]).collect();
+        let want: Vec<String> = (0..n)
+            .filter(|&i| water[i] && centres.iter().any(|&j| p(i).distance(p(j)) <= 3.0))
+            .map(|i| lines[i][..15].to_string())
+            .collect();
+        assert!(!want.is_empty(), "frame {k}: some water touches the first residues");
+        assert_eq!(got, &want, "frame {k}");
+        sets.push(want);
+    }
+    assert!(sets.windows(2).any(|w| w[0] != w[1]), "the shell changes between the frames");
+    assert_eq!(fixed.len(), 4);
+    assert!(fixed.iter().all(|f| f == &sets[0]), "made once, at frame 0");
+    // it needs a selection to update
+    let o = atomcast(&["export", s(&gro), "--update-selection", "-o", s(&dir.join("x.gro"))]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--select"), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// `export --whole` makes the molecules whole across the cell, as `gmx trjconv -pbc mol` does: in
 /// adk_oplsaa's frames the protein crosses the rhombic dodecahedron's faces. As the file gives them,
 /// some protein atom lies more than 30 Å from the atom before it (a jump through the cell); made

@@ -149,6 +149,43 @@ fn frames_option_writes_numbered_pngs_and_the_molecule_moves() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// `render --frames --update-selection` draws at each frame the atoms the selection takes there,
+/// with their own colours and radii: frame k of the movie is, to the byte, the image of `render
+/// --frame k` (a selection made at frame k), with the same camera. Made once instead, frame 2 shows
+/// frame 0's atoms and differs.
+#[test]
+fn update_selection_draws_each_frame_with_the_atoms_it_takes_there() {
+    let dir = temp("update-selection");
+    let text = "resid 1 to 30 or (water and same residue as within 4 of resid 1 to 30)";
+    let render = |extra: &[&str], out: &Path| {
+        let o = atomcast()
+            .arg("render")
+            .arg(data("adk_oplsaa.gro"))
+            .arg(data("adk_oplsaa.xtc"))
+            .args(["--select", text, "--radius", "vdw", "--color", "residue", "--size", "240x180"])
+            .args(["--eye", "60,40,140", "--target", "60,40,28", "-o"])
+            .arg(out)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    let (movie, fixed) = (dir.join("movie"), dir.join("fixed"));
+    render(&["--frames", "0:3", "--update-selection"], &movie);
+    render(&["--frames", "0:3"], &fixed);
+    for k in 0..3 {
+        let single = dir.join(format!("single{k}.png"));
+        render(&["--frame", &k.to_string()], &single);
+        let (_, _, want) = read_png(&single);
+        let (_, _, got) = read_png(&movie.join(format!("{k:06}.png")));
+        assert!(got == want, "frame {k}: the movie's image is that of the selection made at frame {k}");
+    }
+    let (_, _, a) = read_png(&movie.join("000002.png"));
+    let (_, _, b) = read_png(&fixed.join("000002.png"));
+    assert!(a != b, "made once, at frame 0, the selection draws other atoms at frame 2");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn bad_input_is_an_error_naming_the_file() {
     let dir = temp("bad");

@@ -172,6 +172,63 @@ fn playing_and_seeking_still_show_atoms() {
     assert!(hidden > 10_000, "frame 9 looks the same without its water ({hidden} pixels differ)");
 }
 
+/// `--update-selection` in the window: played once to the end, a selection of the waters near the
+/// first residues is made again at every frame shown, and at the last one it holds the atoms the
+/// test finds itself there (the GRO's columns for residues, the XTC reader for positions): other
+/// atoms than at frame 0. The viewer's debug log says how many atoms it handed the renderer at each
+/// frame.
+#[test]
+fn a_selection_updated_every_frame_follows_the_waters() {
+    let text = "water and same residue as within 3 of resid 1 to 3";
+    // the test's own count of the atoms `text` takes at frame `k`
+    let gro = std::fs::read_to_string(GRO).unwrap();
+    let n: usize = gro.lines().nth(1).unwrap().trim().parse().unwrap();
+    let lines: Vec<&str> = gro.lines().skip(2).take(n).collect();
+    let residue = |i: usize| lines[i][..10].to_string();
+    let reader = atomcast::io::open_trajectory(Path::new(XTC)).unwrap();
+    let count_at = |k: usize| -> usize {
+        let mut frame = atomcast::io::Frame::default();
+        reader.read_frame(k, &mut frame).unwrap();
+        let p = |i: usize| glam::Vec3::from_array(frame.positions[i]);
+        let first: Vec<usize> =
+            (0..n).filter(|&i| (1..=3).contains(&lines[i][..5].trim().parse::<i64>().unwrap())).collect();
+        let near: std::collections::HashSet<String> = (0..n)
+            .filter(|&i| lines[i][5..10].trim() == "SOL" && first.iter().any(|&j| p(i).distance(p(j)) <= 3.0))
+            .map(residue)
+            .collect();
+        (0..n).filter(|&i| near.contains(&residue(i))).count()
+    };
+    let x = Xvfb::start();
+    let png_path = out_path("updated.png");
+    let out = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args([GRO, XTC, "--select", text, "--update-selection", "--play", "--mode", "once", "--fps", "1000"])
+        .args(["--after-frames", "80", "--size", "640x480", "--screenshot", png_path.to_str().unwrap()])
+        .env("DISPLAY", &x.display)
+        .env("RUST_LOG", "atomcast::app=debug")
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "viewer failed: {log}");
+    // "selection `…` made again at frame F: N atoms drawn", per frame shown
+    let made: Vec<(usize, usize)> = log
+        .lines()
+        .filter_map(|l| l.split_once("` made again at frame ").map(|(_, rest)| rest))
+        .map(|rest| {
+            let (frame, atoms) = rest.split_once(": ").unwrap();
+            (frame.parse().unwrap(), atoms.trim_end_matches(" atoms drawn").parse().unwrap())
+        })
+        .collect();
+    assert_eq!(made.last().map(|m| m.0), Some(9), "played to the last frame: {made:?}");
+    let (at0, at9) = (count_at(0), count_at(9));
+    assert_ne!(at0, at9, "the waters near the first residues change between frames 0 and 9");
+    assert_eq!(made.last().map(|m| m.1), Some(at9), "{made:?}");
+    for &(k, atoms) in &made {
+        assert_eq!(atoms, count_at(k), "frame {k}");
+    }
+    let (w, h, rgb) = read_png(&png_path).unwrap();
+    assert!(atom_pixels(w, h, &rgb) > 500, "the waters drawn");
+}
+
 /// A trajectory whose frames take longer to read than the playback period still plays: playback
 /// waits for the frame it wants instead of running ahead of the reader. 200,000 random atoms, 24
 /// frames (more than the stream's ring holds), played at 1000 fps: a frame takes ≈ 10 ms to decode

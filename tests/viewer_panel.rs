@@ -187,6 +187,11 @@ fn a_selection_is_applied_from_a_preset_or_by_enter_and_its_error_is_shown() {
     h.run();
     h.get_by_label("3341 of 47681 atoms shown");
     h.get_by_label("selection `x`: `x` at column 1: unknown word");
+    // VMD's "update selection every frame": off until asked for
+    assert!(!h.state().0.update_selection);
+    h.get_by_label("update every frame").click();
+    h.run();
+    assert!(h.state().0.update_selection);
 }
 
 #[test]

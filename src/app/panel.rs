@@ -74,6 +74,8 @@ pub struct PanelState {
     pub selection: String,
     /// Why the last selection applied was refused; `None` after a good one.
     pub selection_error: Option<String>,
+    /// Make a selection that measures distances (`within`) again at every frame shown.
+    pub update_selection: bool,
     /// The atom last double-clicked, described ([`describe_atom`]).
     pub picked: Option<String>,
     /// The distance and angle of the last picks ([`measurements`]).
@@ -111,6 +113,7 @@ impl PanelState {
             orthographic: false,
             selection: "all".into(),
             selection_error: None,
+            update_selection: false,
             picked: None,
             measured: Vec::new(),
             background: DEFAULT_BACKGROUND,
@@ -265,6 +268,9 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
                     }
                 }
             });
+            ui.checkbox(&mut state.update_selection, "update every frame").on_hover_text(
+                "make a selection with `within` again at each frame, as VMD's \"update selection every frame\"",
+            );
             let f = &state.facts;
             ui.label(format!("{} of {} atoms shown", f.shown, f.atoms));
             if let Some(e) = &state.selection_error {

@@ -114,6 +114,8 @@ pub struct ViewerOptions {
     pub whole: bool,
     /// Draw only these atoms (`None`: every atom).
     pub selection: Option<Selection>,
+    /// Make a selection that measures distances (`within`) again at every frame shown.
+    pub update_selection: bool,
     /// The scene's background, RGB 0–1 as written to the framebuffer (`None`:
     /// [`panel::DEFAULT_BACKGROUND`]).
     pub background: Option<[f32; 3]>,
@@ -140,6 +142,7 @@ impl Default for ViewerOptions {
             cell: false,
             ortho: false,
             selection: None,
+            update_selection: false,
             background: None,
             whole: false,
         }
@@ -320,6 +323,7 @@ impl Viewer {
         if let Some(s) = &options.selection {
             state.selection = s.text().to_string();
         }
+        state.update_selection = options.update_selection;
         state.facts.cell = first.cell;
         state.facts.time = first.time;
         if options.play {
@@ -444,6 +448,23 @@ impl Viewer {
         self.state.facts.shown = self.selection.as_ref().map_or(self.topology.len(), Selection::len);
         self.fit_box = fitted_box(self.positions());
         self.request_redraw();
+    }
+
+    /// Where the panel asks for it, make a selection that measures distances (`within`) again at
+    /// the new frame (VMD's "update selection every frame"): the atoms it takes there are drawn,
+    /// with their colours and radii, and the camera stays. No atom taken draws none. The
+    /// expression, where it was made again.
+    fn select_again(&mut self) -> Option<String> {
+        let s = self.selection.as_ref().filter(|s| self.state.update_selection && s.moves())?;
+        let again = s.at(&self.topology, &self.all_positions_shown()).ok()?;
+        let text = again.text().to_string();
+        if again.atoms() != s.atoms() {
+            self.state.facts.shown = again.len();
+            self.selection = Some(again);
+            self.applied_colors = None;
+            self.applied_radii = None;
+        }
+        Some(text)
     }
 
     /// Whether the renderer draws positions made from `frame` (molecules made whole, a selection)
@@ -678,10 +699,14 @@ impl Viewer {
         {
             // the frame moves from the stream to the renderer without a copy, or what is drawn of
             // it is made from it; its old positions go back to the stream with the next take
+            let again = self.select_again();
             if self.transformed() {
                 self.present();
             } else if let Some(g) = &mut self.gfx {
                 g.renderer.swap_positions(&mut self.frame.positions);
+            }
+            if let Some(text) = again {
+                log::debug!("selection `{text}` made again at frame {wanted}: {} atoms drawn", self.positions().len());
             }
             self.shown = Some(wanted);
             self.shown_count += 1;

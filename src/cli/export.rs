@@ -50,7 +50,9 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     }
     // the selection made at the first frame written; the atoms written, as a topology
     let mut shown = super::Shown::new(&args.shown, &system, indices.first().copied().unwrap_or(0))?;
-    let topology = shown.topology(&system.topology);
+    let mut topology = shown.topology(&system.topology);
+    // the fewest and most atoms a frame written holds (they differ with `--update-selection`)
+    let (mut fewest, mut most) = (usize::MAX, 0);
     let file = std::fs::File::create(out_path).with_context(|| format!("cannot create {}", out_path.display()))?;
     let mut w = BufWriter::with_capacity(1 << 20, file);
     let bar = if std::io::stderr().is_terminal() && indices.len() > 1 {
@@ -60,7 +62,10 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     };
     let mut frame = Frame::default();
     for &i in &indices {
-        shown.read(reader, i, &mut frame)?;
+        if shown.read(reader, &system.topology, i, &mut frame)? {
+            topology = shown.topology(&system.topology);
+        }
+        (fewest, most) = (fewest.min(topology.len()), most.max(topology.len()));
         let title = match frame.time {
             Some(t) if as_gro => format!("frame {i} t= {t}"),
             _ => format!("frame {i}"),
@@ -78,6 +83,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     for warning in &system.warnings {
         eprintln!("warning: {warning}");
     }
-    eprintln!("wrote {} frames of {} atoms to {}", indices.len(), topology.len(), out_path.display());
+    let atoms = if fewest < most { format!("{fewest} to {most}") } else { most.to_string() };
+    eprintln!("wrote {} frames of {atoms} atoms to {}", indices.len(), out_path.display());
     Ok(())
 }

@@ -117,10 +117,15 @@ pub struct ShownArgs {
     /// `resid 1 to 50 and backbone`, `element C N`, `(chain A or chain B) and not hydrogen`.
     /// Keywords: all, none, protein, backbone, water, hydrogen; fields: name, type, resname,
     /// element, chain (`H*` matches any run), index (from 0), serial (from 1), resid (`A to B`);
-    /// `within D of …` and `same residue as …` (at the first frame shown). The fitted view frames
-    /// the atoms drawn.
+    /// `within D of …` and `same residue as …` (at the first frame shown, unless
+    /// `--update-selection`). The fitted view frames the atoms drawn.
     #[arg(long, value_name = "EXPRESSION")]
     pub select: Option<String>,
+    /// Make a selection that measures distances (`within`) again at every frame, as VMD's "update
+    /// selection every frame" does: the waters `within 3 of protein` at each frame, so that the
+    /// atoms shown (or written) can differ from frame to frame.
+    #[arg(long, requires = "select")]
+    pub update_selection: bool,
     /// Make molecules whole across the periodic cell (as `gmx trjconv -pbc mol`): a molecule that
     /// crosses a face shows in one piece.
     #[arg(long)]
@@ -128,10 +133,12 @@ pub struct ShownArgs {
 }
 
 /// What a command shows of each frame it reads: the molecules made whole (`--whole`), then the
-/// atoms a selection matches (`--select`).
+/// atoms a selection matches (`--select`), made again at each frame with `--update-selection`.
 pub struct Shown {
     molecules: Option<crate::pbc::Molecules>,
     selection: Option<crate::select::Selection>,
+    /// Make a selection that moves again at each frame read.
+    update: bool,
     /// The frame as read, where it is not the frame shown (a buffer kept).
     read: crate::io::Frame,
 }
@@ -145,6 +152,7 @@ impl Shown {
         let mut shown = Shown {
             molecules: whole.then(|| crate::pbc::Molecules::of(&system.topology)),
             selection: None,
+            update: args.update_selection,
             read: crate::io::Frame::default(),
         };
         if let Some(text) = select {
@@ -182,22 +190,32 @@ impl Shown {
         }
     }
 
-    /// Read frame `index` of `reader` into `out` as it is shown.
+    /// Read frame `index` of `reader` (whose atoms `topology` names) into `out` as it is shown;
+    /// `true` where the selection, made again at this frame, took other atoms than at the frame
+    /// read before (per-atom arrays from [`Shown::per_atom`] and [`Shown::topology`] must then be
+    /// made again).
     pub fn read(
         &mut self,
         reader: &dyn crate::io::TrajectoryReader,
+        topology: &crate::io::Topology,
         index: usize,
         out: &mut crate::io::Frame,
-    ) -> anyhow::Result<()> {
+    ) -> anyhow::Result<bool> {
         let target = if self.selection.is_some() { &mut self.read } else { &mut *out };
         reader.read_frame(index, target)?;
         if let Some(m) = &self.molecules {
             crate::pbc::make_frame_whole(target, m);
         }
+        let mut changed = false;
+        if let Some(s) = self.selection.as_mut().filter(|s| self.update && s.moves()) {
+            let again = s.at(topology, &self.read.positions).map_err(anyhow::Error::msg)?;
+            changed = again.atoms() != s.atoms();
+            *s = again;
+        }
         if let Some(s) = &self.selection {
             s.frame(&self.read, out);
         }
-        Ok(())
+        Ok(changed)
     }
 }
 

@@ -188,14 +188,12 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     }
     // the selection made at the first frame drawn; frame 0 as shown fits the camera
     let mut shown = Shown::new(&args.shown, &system, indices.first().copied().unwrap_or(0))?;
-    let shown_topology = shown.topology(&system.topology);
-    let topology = shown_topology.as_ref();
     let mut frame = Frame::default();
-    shown.read(reader, 0, &mut frame)?;
+    shown.read(reader, &system.topology, 0, &mut frame)?;
     let (width, height) = args.size;
     let camera = choose_camera(
         &frame,
-        f64::from(args.radius.max_radius(topology)),
+        f64::from(args.radius.max_radius(&shown.topology(&system.topology))),
         f64::from(width) / f64::from(height),
         args.eye,
         args.target,
@@ -215,8 +213,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         }
         // colours of the whole system, so that a residue or type keeps its colour in any selection
         let mode = args.color.unwrap_or_else(|| ColorMode::for_topology(&system.topology));
-        renderer.set_colors(&shown.per_atom(&colours(&system.topology, mode)));
-        args.radius.apply_to(&mut renderer, topology);
+        let all_colours = colours(&system.topology, mode);
         let mut params = DrawParams::new(camera, width, height, args.shader);
         params.background = Some(args.background);
         let many = args.frames.is_some() && args.frame.is_none();
@@ -224,8 +221,13 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             std::fs::create_dir_all(&args.output)
                 .with_context(|| format!("cannot create the folder {}", args.output.display()))?;
         }
-        for &i in &indices {
-            shown.read(reader, i, &mut frame)?;
+        for (k, &i) in indices.iter().enumerate() {
+            // the colours and radii of the atoms shown: once, or again where the selection took
+            // other atoms at this frame (`--update-selection`)
+            if shown.read(reader, &system.topology, i, &mut frame)? || k == 0 {
+                renderer.set_colors(&shown.per_atom(&all_colours));
+                args.radius.apply_to(&mut renderer, &shown.topology(&system.topology));
+            }
             renderer.set_positions(&frame.positions);
             params.cell = CellBox::of_frame(&frame).filter(|_| args.cell);
             headless.bind();

@@ -156,6 +156,7 @@ impl ViewArgs {
             cell: self.cell,
             ortho: self.ortho,
             selection: None,
+            update_selection: self.shown.update_selection,
             background: self.background,
             whole: self.shown.whole,
         }

@@ -3,7 +3,8 @@
 //! shows in pieces on opposite sides. No GL and no file reading here.
 //!
 //! A molecule is a run of consecutive atoms ([`Molecules::of`]): one residue, or a chain of protein
-//! residues that follow each other (their peptide bonds; a GRO file names no bonds). Each atom of a
+//! residues that follow each other (their peptide bonds; a GRO file names no bonds), up to the
+//! residue that holds a C-terminal oxygen (a GRO file names no chains either). Each atom of a
 //! molecule after its first is moved by whole cell vectors to the image nearest the atom before it,
 //! so the first atom stays where the file put it and no bond of a run spans more than half the cell.
 
@@ -22,17 +23,24 @@ pub struct Molecules {
 
 impl Molecules {
     /// The molecules of `topology`: a new one starts where the residue (chain, number, name)
-    /// changes, unless both residues are amino acids of the same chain.
+    /// changes, unless both residues are amino acids of the same chain and the first holds no
+    /// C-terminal oxygen ([`C_TERMINAL_OXYGENS`]: two chains one after the other in a GRO file,
+    /// which names no chains, are two molecules).
     pub fn of(topology: &Topology) -> Molecules {
         let atoms = &topology.atoms;
         let residue = crate::select::residue_of;
         let mut starts = Vec::new();
+        // the residue of the atom before holds a C-terminal oxygen: its chain ends there
+        let mut chain_ends = false;
         for (i, a) in atoms.iter().enumerate() {
-            let starts_here = match i.checked_sub(1).and_then(|p| atoms.get(p)) {
+            let before = i.checked_sub(1).and_then(|p| atoms.get(p));
+            let new_residue = before.is_none_or(|b| residue(a) != residue(b));
+            let starts_here = match before {
                 None => true,
                 Some(b) => {
-                    residue(a) != residue(b)
+                    new_residue
                         && !(a.chain == b.chain
+                            && !chain_ends
                             && crate::select::is_protein(&a.residue_name)
                             && crate::select::is_protein(&b.residue_name))
                 }
@@ -40,6 +48,7 @@ impl Molecules {
             if starts_here {
                 starts.push(i as u32);
             }
+            chain_ends = (chain_ends && !new_residue) || C_TERMINAL_OXYGENS.contains(&a.name.as_str());
         }
         Molecules { starts, atoms: atoms.len() }
     }
@@ -60,6 +69,11 @@ impl Molecules {
         self.starts.iter().map(|&s| s as usize).zip(ends).map(|(s, e)| s..e.max(s))
     }
 }
+
+/// The names a protein's C-terminal carboxyl oxygens go by: the PDB's OXT, and GROMACS's (OC1 and
+/// OC2 in GROMOS, AMBER and CHARMM ports, O1 and O2 in OPLS-AA), CHARMM's OT1 and OT2. No amino
+/// acid's other atoms are named so.
+pub const C_TERMINAL_OXYGENS: [&str; 7] = ["OXT", "OC1", "OC2", "O1", "O2", "OT1", "OT2"];
 
 /// [`make_whole`] on `frame`'s positions, in its own cell (nothing without one).
 pub fn make_frame_whole(frame: &mut crate::io::Frame, molecules: &Molecules) {
@@ -145,6 +159,37 @@ mod tests {
         assert_eq!(ranges, [0..4, 4..6, 6..7, 7..8]);
         assert_eq!(m.len(), 4);
         assert!(Molecules::of(&Topology::default()).is_empty());
+    }
+
+    #[test]
+    fn a_protein_chain_ends_at_its_c_terminal_oxygens_though_no_chain_is_named() {
+        // two chains one after the other, as a GRO file gives them: the first ends with OPLS-AA's
+        // O1 and O2 (adk_oplsaa's GLY 214), the second with the PDB's OXT, then a third
+        for (first_end, second_end) in [(["O1", "O2"], "OXT"), (["OC1", "OC2"], "OT1")] {
+            let t = Topology {
+                atoms: vec![
+                    atom("N", "MET", 1),
+                    atom("C", "MET", 1),
+                    atom(first_end[0], "MET", 1),
+                    atom(first_end[1], "MET", 1),
+                    atom("N", "ALA", 2),
+                    atom("CA", "ALA", 2),
+                    atom("N", "GLY", 3),
+                    atom(second_end, "GLY", 3),
+                    atom("N", "LYS", 4),
+                    atom("OW", "SOL", 5),
+                ],
+                bonds: vec![],
+            };
+            let ranges: Vec<_> = Molecules::of(&t).ranges().collect();
+            assert_eq!(ranges, [0..4, 4..8, 8..9, 9..10], "{first_end:?} {second_end}");
+        }
+        // a residue's own oxygens (ASP's OD1 and OD2, the backbone O) end nothing
+        let t = Topology {
+            atoms: vec![atom("O", "ASP", 1), atom("OD1", "ASP", 1), atom("OD2", "ASP", 1), atom("N", "ALA", 2)],
+            bonds: vec![],
+        };
+        assert_eq!(Molecules::of(&t).len(), 1);
     }
 
     #[test]

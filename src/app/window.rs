@@ -241,6 +241,8 @@ struct Viewer {
     /// Whether the positions drawn have their molecules made whole (what the panel asked for at
     /// the last upload).
     applied_whole: bool,
+    /// The panel's "update every frame" as last applied.
+    applied_update: bool,
     /// Every atom's positions made whole, where a selection is drawn of them (a buffer kept).
     whole_positions: Vec<[f32; 3]>,
     /// The last three atoms double-clicked (file index) and their positions then.
@@ -324,6 +326,7 @@ impl Viewer {
             state.selection = s.text().to_string();
         }
         state.update_selection = options.update_selection;
+        let update_selection = options.update_selection;
         state.facts.cell = first.cell;
         state.facts.time = first.time;
         if options.play {
@@ -355,6 +358,7 @@ impl Viewer {
             cell: CellBox::of_frame(&first),
             molecules,
             applied_whole: false,
+            applied_update: update_selection,
             whole_positions: Vec::new(),
             picks: Vec::new(),
             selection: None,
@@ -450,23 +454,6 @@ impl Viewer {
         self.request_redraw();
     }
 
-    /// Where the panel asks for it, make a selection that measures distances (`within`) again at
-    /// the new frame (VMD's "update selection every frame"): the atoms it takes there are drawn,
-    /// with their colours and radii, and the camera stays. No atom taken draws none. The
-    /// expression, where it was made again.
-    fn select_again(&mut self) -> Option<String> {
-        let s = self.selection.as_ref().filter(|s| self.state.update_selection && s.moves())?;
-        let again = s.at(&self.topology, &self.all_positions_shown()).ok()?;
-        let text = again.text().to_string();
-        if again.atoms() != s.atoms() {
-            self.state.facts.shown = again.len();
-            self.selection = Some(again);
-            self.applied_colors = None;
-            self.applied_radii = None;
-        }
-        Some(text)
-    }
-
     /// Whether the renderer draws positions made from `frame` (molecules made whole, a selection)
     /// rather than the frame's own, which then moved to it.
     fn transformed(&self) -> bool {
@@ -485,29 +472,64 @@ impl Viewer {
     }
 
     /// Hand the renderer what it draws of `frame`: its positions, with the molecules made whole
-    /// where the panel asks (and the frame has a cell), then the selection's atoms.
-    fn present(&mut self) {
-        let Some(g) = &mut self.gfx else { return };
-        let cell = self.frame.cell.filter(|_| self.applied_whole);
-        let shown = &mut self.shown_positions;
-        match (&self.selection, cell) {
-            (Some(s), Some(cell)) => {
-                let whole = &mut self.whole_positions;
-                whole.clear();
-                whole.extend_from_slice(&self.frame.positions);
-                pbc::make_whole(whole, cell, &self.molecules);
-                s.gather(whole, shown);
+    /// where the panel asks (and the frame has a cell), then the selection's atoms. Where the panel
+    /// asks for it, a selection that measures distances (`within`) is first made again at those
+    /// positions (VMD's "update selection every frame"): the atoms it takes are drawn, their
+    /// colours and radii with them, and the camera stays; no atom taken draws none. The expression,
+    /// where it was made again.
+    fn present(&mut self) -> Option<String> {
+        let Viewer {
+            gfx,
+            frame,
+            selection,
+            whole_positions,
+            shown_positions: shown,
+            molecules,
+            topology,
+            state,
+            applied_colors,
+            applied_radii,
+            applied_whole,
+            ..
+        } = self;
+        let g = gfx.as_mut()?;
+        let cell = frame.cell.filter(|_| *applied_whole);
+        let mut again = None;
+        match selection {
+            Some(s) => {
+                let all: &[[f32; 3]] = match cell {
+                    Some(cell) => {
+                        whole_positions.clear();
+                        whole_positions.extend_from_slice(&frame.positions);
+                        pbc::make_whole(whole_positions, cell, molecules);
+                        whole_positions
+                    }
+                    None => &frame.positions,
+                };
+                if state.update_selection
+                    && s.moves()
+                    && let Ok(made) = s.at(topology, all)
+                {
+                    again = Some(made.text().to_string());
+                    if made.atoms() != s.atoms() {
+                        state.facts.shown = made.len();
+                        *s = made;
+                        *applied_colors = None;
+                        *applied_radii = None;
+                    }
+                }
+                s.gather(all, shown);
             }
-            (Some(s), None) => s.gather(&self.frame.positions, shown),
-            (None, cell) => {
+            None => {
                 shown.clear();
-                shown.extend_from_slice(&self.frame.positions);
+                shown.extend_from_slice(&frame.positions);
                 if let Some(cell) = cell {
-                    pbc::make_whole(shown, cell, &self.molecules);
+                    pbc::make_whole(shown, cell, molecules);
                 }
             }
         }
         g.renderer.swap_positions(shown);
+        again
     }
 
     /// Every atom's positions as drawn (molecules made whole where they are), for `within`.
@@ -699,9 +721,9 @@ impl Viewer {
         {
             // the frame moves from the stream to the renderer without a copy, or what is drawn of
             // it is made from it; its old positions go back to the stream with the next take
-            let again = self.select_again();
+            let mut again = None;
             if self.transformed() {
-                self.present();
+                again = self.present();
             } else if let Some(g) = &mut self.gfx {
                 g.renderer.swap_positions(&mut self.frame.positions);
             }
@@ -725,6 +747,13 @@ impl Viewer {
                 g.renderer.set_positions(&self.frame.positions);
             }
             self.fit_box = fitted_box(self.positions());
+        }
+        if self.applied_update != self.state.update_selection {
+            // "update every frame" turned on while paused: the selection is made again at once
+            self.applied_update = self.state.update_selection;
+            if self.selection.is_some() {
+                self.present();
+            }
         }
         let Some(g) = &mut self.gfx else { return };
         if self.applied_colors != Some(self.state.color_mode) {

@@ -11,10 +11,9 @@ fn data(name: &str) -> PathBuf {
     PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data")).join(name)
 }
 
-fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("atomcast-bad-input-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh folder under the system temp folder, removed when the guard drops (a panic included).
+fn temp_dir(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("atomcast-bad-input-{tag}-")).tempdir().unwrap()
 }
 
 fn write(dir: &Path, name: &str, content: &[u8]) -> PathBuf {
@@ -44,18 +43,18 @@ fn assert_error_at(result: Result<usize, io::Error>, path: &Path, line: u64) {
 #[test]
 fn count_larger_than_the_file_is_refused_before_allocating() {
     let d = temp_dir("count");
-    let p = write(&d, "huge.xyz", b"4000000000000\ncomment\nH 0 0 0\n");
+    let p = write(d.path(), "huge.xyz", b"4000000000000\ncomment\nH 0 0 0\n");
     assert_error_at(read_all(&p), &p, 1);
-    let p = write(&d, "huge.gro", b"title\n999999999\n    1SOL     OW    1   0.230   0.628   0.113\n 1 1 1\n");
+    let p = write(d.path(), "huge.gro", b"title\n999999999\n    1SOL     OW    1   0.230   0.628   0.113\n 1 1 1\n");
     assert_error_at(read_all(&p), &p, 2);
     let p = write(
-        &d,
+        d.path(),
         "huge.lammpstrj",
         b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n18446744073709551615\nITEM: ATOMS id x y z\n",
     );
     assert!(read_all(&p).unwrap_err().to_string().contains(&p.display().to_string()));
     let p = write(
-        &d,
+        d.path(),
         "huge2.lammpstrj",
         b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n900000000\nITEM: ATOMS id x y z\n1 0 0 0\n",
     );
@@ -65,20 +64,23 @@ fn count_larger_than_the_file_is_refused_before_allocating() {
 #[test]
 fn letters_where_numbers_belong() {
     let d = temp_dir("letters");
-    let p = write(&d, "a.xyz", b"2\ncomment\nH 1 2 3\nH 1 two 3\n");
+    let p = write(d.path(), "a.xyz", b"2\ncomment\nH 1 2 3\nH 1 two 3\n");
     assert_error_at(read_all(&p), &p, 4);
-    let p = write(&d, "a.gro", b"t\n    2\n    1SOL     OW    1   0.230   0.628   0.113\n    1SOL    HW1    2   0.137   x.626   0.150\n 1 1 1\n");
+    let p = write(d.path(), "a.gro", b"t\n    2\n    1SOL     OW    1   0.230   0.628   0.113\n    1SOL    HW1    2   0.137   x.626   0.150\n 1 1 1\n");
     assert_error_at(read_all(&p), &p, 4);
-    let p = write(&d, "b.gro", b"t\n    1\n    1SOL     OW    1   0.230   0.628   0.113\n 1 one 1\n");
+    let p = write(d.path(), "b.gro", b"t\n    1\n    1SOL     OW    1   0.230   0.628   0.113\n 1 one 1\n");
     assert_error_at(read_all(&p), &p, 4);
-    let p =
-        write(&d, "a.pdb", b"ATOM      1  N   ALA A   1      11.104   abcde  -8.000  1.00  0.00           N\nEND\n");
+    let p = write(
+        d.path(),
+        "a.pdb",
+        b"ATOM      1  N   ALA A   1      11.104   abcde  -8.000  1.00  0.00           N\nEND\n",
+    );
     assert_error_at(read_all(&p), &p, 1);
-    let p = write(&d, "a.lammpstrj", b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ATOMS id type x y z\n1 1 0 0 0\n2 1 0 q 0\n");
+    let p = write(d.path(), "a.lammpstrj", b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ATOMS id type x y z\n1 1 0 0 0\n2 1 0 q 0\n");
     assert_error_at(read_all(&p), &p, 11);
-    let p = write(&d, "b.lammpstrj", b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 x\n0 1\nITEM: ATOMS id type x y z\n1 1 0 0 0\n");
+    let p = write(d.path(), "b.lammpstrj", b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 x\n0 1\nITEM: ATOMS id type x y z\n1 1 0 0 0\n");
     assert_error_at(read_all(&p), &p, 7);
-    let p = write(&d, "c.xyz", b"two\ncomment\nH 1 2 3\n");
+    let p = write(d.path(), "c.xyz", b"two\ncomment\nH 1 2 3\n");
     assert_error_at(read_all(&p), &p, 1);
 }
 
@@ -92,17 +94,18 @@ fn binary_noise_in_a_text_file() {
         noise.push((x >> 16) as u8);
     }
     for name in ["noise.xyz", "noise.gro", "noise.pdb", "noise.lammpstrj"] {
-        let p = write(&d, name, &noise);
+        let p = write(d.path(), name, &noise);
         let e = read_all(&p).expect_err(name).to_string();
         assert!(e.contains(&p.display().to_string()), "{e}");
     }
-    let p = write(&d, "noise2.xyz", &[b"3\nc\n".as_slice(), &noise[..40], b"\n\xff\xfe 1 2\n\x00\x01\n"].concat());
+    let p =
+        write(d.path(), "noise2.xyz", &[b"3\nc\n".as_slice(), &noise[..40], b"\n\xff\xfe 1 2\n\x00\x01\n"].concat());
     assert!(read_all(&p).is_err());
     // Non-ASCII bytes inside fixed columns must not panic.
-    let p = write(&d, "utf.gro", "t\n    1\n    1SÖL    ÖW€    1   0.230   0.628   0.113\n 1 1 1\n".as_bytes());
+    let p = write(d.path(), "utf.gro", "t\n    1\n    1SÖL    ÖW€    1   0.230   0.628   0.113\n 1 1 1\n".as_bytes());
     let _ = read_all(&p);
     let p = write(
-        &d,
+        d.path(),
         "utf.pdb",
         "ATOM      1  Ñ€  ALA A   1      11.104   5.000  -8.000  1.00  0.00           Ö\nEND\n".as_bytes(),
     );
@@ -113,11 +116,11 @@ fn binary_noise_in_a_text_file() {
 fn empty_files_are_refused() {
     let d = temp_dir("empty");
     for name in ["e.xyz", "e.gro", "e.pdb", "e.lammpstrj"] {
-        let p = write(&d, name, b"");
+        let p = write(d.path(), name, b"");
         let e = read_all(&p).unwrap_err().to_string();
         assert!(e.contains(&p.display().to_string()) && e.contains("empty"), "{e}");
     }
-    let p = write(&d, "e.xyz", b"");
+    let p = write(d.path(), "e.xyz", b"");
     let e = xyz::XyzReader::open(&p).err().unwrap().to_string();
     assert!(e.contains(&p.display().to_string()) && e.contains("empty"), "{e}");
     let e = gro::GroReader::open(&p).err().unwrap().to_string();
@@ -125,52 +128,52 @@ fn empty_files_are_refused() {
     let e = io::open_trajectory(&data("bad/empty.dcd")).err().unwrap().to_string();
     assert!(e.contains("empty.dcd"), "{e}");
     // Only blank lines.
-    let p = write(&d, "blank.xyz", b"\n\n  \n");
+    let p = write(d.path(), "blank.xyz", b"\n\n  \n");
     assert!(read_all(&p).is_err());
 }
 
 #[test]
 fn a_single_frame_cut_short_is_refused_with_its_line() {
     let d = temp_dir("short");
-    let p = write(&d, "s.xyz", b"3\ncomment\nH 0 0 0\nH 1 1 1\n");
+    let p = write(d.path(), "s.xyz", b"3\ncomment\nH 0 0 0\nH 1 1 1\n");
     assert_error_at(read_all(&p), &p, 1);
     let p = write(
-        &d,
+        d.path(),
         "s.gro",
         b"t\n    3\n    1SOL     OW    1   0.230   0.628   0.113\n    1SOL    HW1    2   0.137   0.626   0.150\n",
     );
     assert_error_at(read_all(&p), &p, 1);
-    let p = write(&d, "s.lammpstrj", b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n3\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ATOMS id type x y z\n1 1 0 0 0\n");
+    let p = write(d.path(), "s.lammpstrj", b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n3\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ATOMS id type x y z\n1 1 0 0 0\n");
     assert_error_at(read_all(&p), &p, 1);
     // A line cut in the middle of its coordinates.
     let p = write(
-        &d,
+        d.path(),
         "s2.gro",
         b"t\n    2\n    1SOL     OW    1   0.230   0.628   0.113\n    1SOL    HW1    2   0.137   0.6\n 1 1 1\n",
     );
     assert_error_at(read_all(&p), &p, 4);
-    let p = write(&d, "s.pdb", b"ATOM      1  N   ALA A   1      11.104   5.000  -8.000  1.00  0.00           N\nATOM      2  CA  ALA A   1      11.104   5.0\n");
+    let p = write(d.path(), "s.pdb", b"ATOM      1  N   ALA A   1      11.104   5.000  -8.000  1.00  0.00           N\nATOM      2  CA  ALA A   1      11.104   5.0\n");
     assert_error_at(read_all(&p), &p, 2);
 }
 
 #[test]
 fn nan_and_infinite_coordinates_are_refused() {
     let d = temp_dir("nan");
-    let p = write(&d, "n.xyz", b"2\ncomment\nH 0 0 0\nH nan 0 0\n");
+    let p = write(d.path(), "n.xyz", b"2\ncomment\nH 0 0 0\nH nan 0 0\n");
     assert_error_at(read_all(&p), &p, 4);
-    let p = write(&d, "i.xyz", b"1\ncomment\nH 0 inf 0\n");
+    let p = write(d.path(), "i.xyz", b"1\ncomment\nH 0 inf 0\n");
     assert_error_at(read_all(&p), &p, 3);
-    let p = write(&d, "n.gro", b"t\n    1\n    1SOL     OW    1     NaN   0.628   0.113\n 1 1 1\n");
+    let p = write(d.path(), "n.gro", b"t\n    1\n    1SOL     OW    1     NaN   0.628   0.113\n 1 1 1\n");
     assert_error_at(read_all(&p), &p, 3);
     let p = write(
-        &d,
+        d.path(),
         "n.pdb",
         b"REMARK x\nATOM      1  N   ALA A   1         nan   5.000  -8.000  1.00  0.00           N\nEND\n",
     );
     assert_error_at(read_all(&p), &p, 2);
-    let p = write(&d, "n.lammpstrj", b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ATOMS id type x y z\n1 1 0 -inf 0\n");
+    let p = write(d.path(), "n.lammpstrj", b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ATOMS id type x y z\n1 1 0 -inf 0\n");
     assert_error_at(read_all(&p), &p, 10);
-    let p = write(&d, "n2.xyz", b"1\nLattice=\"1 0 0 0 nan 0 0 0 1\"\nH 0 0 0\n");
+    let p = write(d.path(), "n2.xyz", b"1\nLattice=\"1 0 0 0 nan 0 0 0 1\"\nH 0 0 0\n");
     assert_error_at(read_all(&p), &p, 2);
 }
 
@@ -203,7 +206,7 @@ fn a_damaged_last_frame_keeps_the_complete_frames() {
         ("two_water_gro_multiframe.gro", "t.gro"),
         ("image_vf.lammpstrj", "t.lammpstrj"),
     ] {
-        let (p, frames) = cut_inside_last_frame(&data(name), &d, out, 0.5);
+        let (p, frames) = cut_inside_last_frame(&data(name), d.path(), out, 0.5);
         let r = io::open_trajectory(&p).unwrap();
         assert_eq!(r.frame_count(), frames - 1, "{name}");
         let w = r.warnings().join("\n");
@@ -217,7 +220,7 @@ fn a_damaged_last_frame_keeps_the_complete_frames() {
         assert!(r.read_frame(frames - 1, &mut f).is_err());
     }
     // The damaged line is named: XYZ frame 9 of 2r9r starts at line 9 × 1286 + 1.
-    let (p, _) = cut_inside_last_frame(&data("2r9r-1b.xyz"), &d, "u.xyz", 0.3);
+    let (p, _) = cut_inside_last_frame(&data("2r9r-1b.xyz"), d.path(), "u.xyz", 0.3);
     let r = xyz::XyzReader::open(&p).unwrap();
     assert!(r.warnings()[0].contains(&format!("{}:{}", p.display(), 9 * 1286 + 1)), "{:?}", r.warnings());
 }
@@ -225,7 +228,7 @@ fn a_damaged_last_frame_keeps_the_complete_frames() {
 #[test]
 fn frames_with_a_different_atom_count_end_the_trajectory() {
     let d = temp_dir("count-change");
-    let p = write(&d, "c.xyz", b"1\na\nH 0 0 0\n1\nb\nH 1 1 1\n2\nc\nH 0 0 0\nH 1 1 1\n");
+    let p = write(d.path(), "c.xyz", b"1\na\nH 0 0 0\n1\nb\nH 1 1 1\n2\nc\nH 0 0 0\nH 1 1 1\n");
     let r = xyz::XyzReader::open(&p).unwrap();
     assert_eq!(r.frame_count(), 2);
     assert!(r.warnings()[0].contains(&format!("{}:7", p.display())), "{:?}", r.warnings());

@@ -16,12 +16,9 @@ fn data(name: &str) -> PathBuf {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/")).join(name)
 }
 
-/// A fresh folder of this test's own under the system temp folder.
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("atomcast-binary-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh folder under the system temp folder, removed when the guard drops (a panic included).
+fn temp_dir(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("atomcast-binary-{name}-")).tempdir().unwrap()
 }
 
 fn xtc(path: &Path) -> XtcReader {
@@ -149,7 +146,7 @@ fn empty_dcd_is_refused() {
 #[test]
 fn xtc_round_trip() {
     let dir = temp_dir("xtc");
-    let path = dir.join("t.xtc");
+    let path = dir.path().join("t.xtc");
     let frames = synthetic(500, 6, true);
     let mut w = XtcWriter::create(&path).unwrap();
     for f in &frames {
@@ -166,7 +163,7 @@ fn xtc_round_trip() {
         assert_eq!(g.time, f.time);
     }
     // A tiny frame (≤ 9 atoms) is stored uncompressed.
-    let small = dir.join("s.xtc");
+    let small = dir.path().join("s.xtc");
     let frames = synthetic(4, 3, false);
     let mut w = XtcWriter::create(&small).unwrap();
     for f in &frames {
@@ -177,13 +174,12 @@ fn xtc_round_trip() {
     assert_eq!((r.atom_count(), r.frame_count()), (4, 3));
     assert!(max_diff(&frames[2].positions, &frame(&r, 2).positions) < 1e-4);
     assert_eq!(frame(&r, 2).cell, None);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn trr_round_trip() {
     let dir = temp_dir("trr");
-    let path = dir.join("t.trr");
+    let path = dir.path().join("t.trr");
     let frames = synthetic(300, 5, true);
     let mut w = TrrWriter::create(&path).unwrap();
     for f in &frames {
@@ -198,7 +194,6 @@ fn trr_round_trip() {
         assert!(max_diff(&f.cell.unwrap(), &g.cell.unwrap()) < 1e-4);
         assert_eq!((g.step, g.time), (f.step, f.time));
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// One double-precision TRR frame with box, positions and velocities, written byte by byte.
@@ -228,7 +223,7 @@ fn trr_double_frame(out: &mut Vec<u8>, step: i32, time: f64, cell: [[f64; 3]; 3]
 #[test]
 fn double_precision_trr_written_by_hand() {
     let dir = temp_dir("trr-double");
-    let path = dir.join("d.trr");
+    let path = dir.path().join("d.trr");
     let x0 = [[0.1234567891, 1.5, -2.25], [3.0, 4.125, 5.0625], [0.0, 0.0, 7.75]];
     let x1 = x0.map(|p| p.map(|v| v + 0.5));
     let cell = [[3.0, 0.0, 0.0], [0.0, 4.0, 0.0], [0.5, 0.5, 5.0]];
@@ -246,14 +241,13 @@ fn double_precision_trr_written_by_hand() {
         assert!((f.time.unwrap() - 0.02 * (i as f64 + 1.0)).abs() < 1e-12);
         assert_eq!(f.cell.unwrap()[2], [5.0, 5.0, 50.0]);
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn dcd_round_trip_with_and_without_cell() {
     let dir = temp_dir("dcd");
     for with_cell in [false, true] {
-        let path = dir.join(format!("t{with_cell}.dcd"));
+        let path = dir.path().join(format!("t{with_cell}.dcd"));
         let frames = synthetic(200, 4, with_cell);
         let mut w = DcdWriter::create(&path, 200, with_cell).unwrap();
         for f in &frames {
@@ -286,14 +280,13 @@ fn dcd_round_trip_with_and_without_cell() {
         }
         assert_eq!(frame(&r, 0).cell.is_some(), with_cell);
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// A big-endian CHARMM DCD with a unit cell given as angles in degrees, written by hand.
 #[test]
 fn big_endian_dcd_written_by_hand() {
     let dir = temp_dir("dcd-be");
-    let path = dir.join("be.dcd");
+    let path = dir.path().join("be.dcd");
     let n = 3usize;
     let frames = [
         [[1.0f32, 2.0, 3.0], [4.0, 5.5, -6.0], [7.25, 8.0, 9.0]],
@@ -349,7 +342,6 @@ fn big_endian_dcd_written_by_hand() {
         assert!((f.time.unwrap() - (100.0 + 50.0 * i as f64) * 0.5 * 0.04888821).abs() < 1e-6);
         assert_eq!(f.cell, Some([[20.0, 0.0, 0.0], [0.0, 30.0, 0.0], [0.0, 0.0, 40.0]]));
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -374,9 +366,9 @@ fn parallel_decoding_equals_sequential() {
 #[test]
 fn index_cache_is_used_and_a_corrupt_one_ignored() {
     let dir = temp_dir("cache");
-    let cache_dir = dir.join("cache");
+    let cache_dir = dir.path().join("cache");
     let cache = IndexCache::in_dir(&cache_dir);
-    let path = dir.join("c.xtc");
+    let path = dir.path().join("c.xtc");
     std::fs::copy(data("adk_oplsaa.xtc"), &path).unwrap();
     let fresh = XtcReader::open_with(&path, &cache, false).unwrap();
     let cached_files: Vec<_> = std::fs::read_dir(&cache_dir).unwrap().map(|e| e.unwrap().path()).collect();
@@ -400,11 +392,10 @@ fn index_cache_is_used_and_a_corrupt_one_ignored() {
     assert_eq!(XtcReader::open_with(&path, &cache, false).unwrap().offsets(), fresh.offsets());
 
     // A cache folder that cannot be written is not an error.
-    let blocked = dir.join("not-a-folder");
+    let blocked = dir.path().join("not-a-folder");
     std::fs::write(&blocked, b"x").unwrap();
     let r = XtcReader::open_with(&path, &IndexCache::in_dir(&blocked.join("index")), false).unwrap();
     assert_eq!(r.frame_count(), 10);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -12,10 +12,9 @@ fn data(name: &str) -> PathBuf {
     PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data")).join(name)
 }
 
-fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("atomcast-cli-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh folder under the system temp folder, removed when the guard drops (a panic included).
+fn temp_dir(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("atomcast-cli-{tag}-")).tempdir().unwrap()
 }
 
 fn atomcast(args: &[&str]) -> Output {
@@ -109,7 +108,7 @@ fn info_gives_where_a_lammps_cell_starts() {
 #[test]
 fn info_json_time_range_and_topology_plus_trajectory() {
     let d = temp_dir("time");
-    let gro = d.join("t.gro");
+    let gro = d.path().join("t.gro");
     let one = "    1SOL     OW    1   0.230   0.628   0.113\n    1SOL    HW1    2   0.137   0.626   0.150\n";
     std::fs::write(
         &gro,
@@ -147,12 +146,12 @@ fn info_on_malformed_files_exits_1_naming_file_and_line() {
         assert!(err.trim_end().ends_with(&format!("({}:3)", p.display())), "{err}");
     }
     let d = temp_dir("bad");
-    let p = d.join("nan.xyz");
+    let p = d.path().join("nan.xyz");
     std::fs::write(&p, "2\nc\nH 0 0 0\nH 0 NaN 0\n").unwrap();
     let out = atomcast(&["info", "--json", s(&p)]);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains(&format!("{}:4)", p.display())));
-    let out = atomcast(&["info", s(&d.join("does-not-exist.xyz"))]);
+    let out = atomcast(&["info", s(&d.path().join("does-not-exist.xyz"))]);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("does-not-exist.xyz"));
 }
@@ -160,7 +159,7 @@ fn info_on_malformed_files_exits_1_naming_file_and_line() {
 #[test]
 fn info_reports_a_damaged_tail_as_a_warning() {
     let d = temp_dir("tail");
-    let p = d.join("cut.xyz");
+    let p = d.path().join("cut.xyz");
     let bytes = std::fs::read(data("2r9r-1b.xyz")).unwrap();
     std::fs::write(&p, &bytes[..bytes.len() - 1000]).unwrap();
     let v = json(&["info", "--json", s(&p)]);
@@ -174,7 +173,7 @@ fn info_reports_a_damaged_tail_as_a_warning() {
 fn export_selected_frames_round_trip() {
     let d = temp_dir("export");
     let src = data("nmr_neopetrosiamide.pdb");
-    let out_path = d.join("nmr.xyz");
+    let out_path = d.path().join("nmr.xyz");
     let out = atomcast(&["export", s(&src), "--frames", "2:10:3", "-o", s(&out_path)]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let original = io::open_system(None, &src).unwrap();
@@ -199,7 +198,7 @@ fn export_selected_frames_round_trip() {
 fn export_keeps_the_cell_and_can_write_gro() {
     let d = temp_dir("export-cell");
     let src = data("adk_oplsaa.gro");
-    let xyz = d.join("adk.xyz");
+    let xyz = d.path().join("adk.xyz");
     assert!(atomcast(&["export", s(&src), "-o", s(&xyz)]).status.success());
     let (a, b) = (io::open_trajectory(&src).unwrap(), io::open_trajectory(&xyz).unwrap());
     let (mut fa, mut fb) = (Frame::default(), Frame::default());
@@ -207,17 +206,17 @@ fn export_keeps_the_cell_and_can_write_gro() {
     b.read_frame(0, &mut fb).unwrap();
     assert_eq!(fa.cell, fb.cell);
     assert!(fa.positions.iter().zip(&fb.positions).all(|(p, q)| (0..3).all(|c| (p[c] - q[c]).abs() < 1e-4)));
-    let gro = d.join("back.gro");
+    let gro = d.path().join("back.gro");
     assert!(atomcast(&["export", s(&xyz), "-o", s(&gro)]).status.success());
     let g = io::open_trajectory(&gro).unwrap();
     let mut fg = Frame::default();
     g.read_frame(0, &mut fg).unwrap();
     assert!(fa.positions.iter().zip(&fg.positions).all(|(p, q)| (0..3).all(|c| (p[c] - q[c]).abs() < 5.01e-3)));
     // Nothing selected, and a malformed input: exit 1.
-    let out = atomcast(&["export", s(&src), "--frames", "5:", "-o", s(&d.join("none.xyz"))]);
+    let out = atomcast(&["export", s(&src), "--frames", "5:", "-o", s(&d.path().join("none.xyz"))]);
     assert_eq!(out.status.code(), Some(1));
     let bad = data("bad/empty_atom.gro");
-    let out = atomcast(&["export", s(&bad), "-o", s(&d.join("bad.xyz"))]);
+    let out = atomcast(&["export", s(&bad), "-o", s(&d.path().join("bad.xyz"))]);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains(&format!("({}:3)", bad.display())));
 }
@@ -229,7 +228,7 @@ fn export_keeps_the_cell_and_can_write_gro() {
 #[test]
 fn export_writes_the_selected_atoms_as_the_file_gives_them() {
     let dir = temp_dir("export-select");
-    let out = dir.join("dry.gro");
+    let out = dir.path().join("dry.gro");
     let gro = data("adk_oplsaa.gro");
     let o = atomcast(&["export", s(&gro), "--select", "not water", "-o", s(&out)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -249,7 +248,7 @@ fn export_writes_the_selected_atoms_as_the_file_gives_them() {
         assert_eq!(xyz(w), xyz(d), "{w} against {d}");
     }
     // `within` at the frame exported: the atoms within 6 Å of atom 1, by the file's own numbers
-    let near = dir.join("near.gro");
+    let near = dir.path().join("near.gro");
     let o = atomcast(&["export", s(&gro), "--select", "within 6 of serial 1", "-o", s(&near)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let nm = |l: &str| -> Vec<f64> { l[20..44].split_whitespace().map(|v| v.parse::<f64>().unwrap() * 10.0).collect() };
@@ -265,10 +264,9 @@ fn export_writes_the_selected_atoms_as_the_file_gives_them() {
     for (g, w) in got.iter().zip(want) {
         assert_eq!(&g[..15], &w[..15]);
     }
-    let e = atomcast(&["export", s(&gro), "--select", "resname", "-o", s(&dir.join("x.xyz"))]);
+    let e = atomcast(&["export", s(&gro), "--select", "resname", "-o", s(&dir.path().join("x.xyz"))]);
     assert!(!e.status.success());
     assert!(String::from_utf8_lossy(&e.stderr).contains("`resname` needs at least one value"));
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// `export --select "water and within 3 of resid 1 to 3" --update-selection` writes, at each of
@@ -282,7 +280,7 @@ fn export_update_selection_makes_a_within_selection_again_at_each_frame() {
     let text = "water and within 3 of resid 1 to 3";
     // each frame's atom lines: residue number and name, atom name (columns 1–15)
     let frames_of = |extra: &[&str], name: &str| -> Vec<Vec<String>> {
-        let out = dir.join(name);
+        let out = dir.path().join(name);
         let mut args = vec!["export", s(&gro), s(&xtc), "--frames", "0:4", "--select", text, "-o", s(&out)];
         args.extend_from_slice(extra);
         let o = atomcast(&args);
@@ -325,10 +323,9 @@ fn export_update_selection_makes_a_within_selection_again_at_each_frame() {
     assert_eq!(fixed.len(), 4);
     assert!(fixed.iter().all(|f| f == &sets[0]), "made once, at frame 0");
     // it needs a selection to update
-    let o = atomcast(&["export", s(&gro), "--update-selection", "-o", s(&dir.join("x.gro"))]);
+    let o = atomcast(&["export", s(&gro), "--update-selection", "-o", s(&dir.path().join("x.gro"))]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--select"), "{}", String::from_utf8_lossy(&o.stderr));
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// `export --whole` makes the molecules whole across the cell, as `gmx trjconv -pbc mol` does: in
@@ -348,7 +345,7 @@ fn export_whole_joins_the_molecules_that_cross_the_cell() {
     let d = |a: [f64; 3], b: [f64; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
     // each frame's atom lines of a GRO file written with `extra`
     let frames_of = |extra: &[&str], name: &str| -> Vec<Vec<String>> {
-        let out = dir.join(name);
+        let out = dir.path().join(name);
         let mut args = vec!["export", s(&gro), s(&xtc), "--frames", "0:10:3", "-o", s(&out)];
         args.extend_from_slice(extra);
         let o = atomcast(&args);
@@ -381,5 +378,4 @@ fn export_whole_joins_the_molecules_that_cross_the_cell() {
             }
         }
     }
-    std::fs::remove_dir_all(&dir).ok();
 }

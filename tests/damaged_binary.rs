@@ -16,11 +16,9 @@ fn data(name: &str) -> PathBuf {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/")).join(name)
 }
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("atomcast-damaged-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh folder under the system temp folder, removed when the guard drops (a panic included).
+fn temp_dir(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("atomcast-damaged-{name}-")).tempdir().unwrap()
 }
 
 fn open_xtc(p: &Path) -> atomcast::io::Result<XtcReader> {
@@ -54,7 +52,7 @@ fn check_truncations(
     open: &dyn Fn(&Path) -> atomcast::io::Result<Box<dyn TrajectoryReader>>,
 ) {
     let dir = temp_dir(name);
-    let path = dir.join(name);
+    let path = dir.path().join(name);
     let mut checked = 0;
     for cut in cuts {
         std::fs::write(&path, &bytes[..cut]).unwrap();
@@ -84,7 +82,6 @@ fn check_truncations(
         checked += 1;
     }
     assert!(checked > 10);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -138,12 +135,11 @@ fn truncated_dcd_keeps_every_complete_frame() {
     });
     // A cut exactly between frames still disagrees with the header's frame count: said.
     let dir = temp_dir("dcd-boundary");
-    let p = dir.join("b.dcd");
+    let p = dir.path().join("b.dcd");
     std::fs::write(&p, &bytes[..ends[9] as usize]).unwrap();
     let r = DcdReader::open(&p).unwrap();
     assert_eq!(r.frame_count(), 10);
     assert!(r.warnings().iter().any(|w| w.contains("10 complete frames")), "{:?}", r.warnings());
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// xorshift64: deterministic noise.
@@ -167,7 +163,7 @@ fn noise_in_xtc_compressed_data_is_an_error_for_that_frame_only() {
     let intact = all_frames(&full);
     let offsets = full.offsets().to_vec();
     let dir = temp_dir("noise");
-    let path = dir.join("noisy.xtc");
+    let path = dir.path().join("noisy.xtc");
     let damaged = 5;
     let at = offsets[damaged] as usize;
     let frame_len = offsets[damaged + 1] as usize - at;
@@ -205,11 +201,9 @@ fn noise_in_xtc_compressed_data_is_an_error_for_that_frame_only() {
         assert_eq!(g, intact[damaged + 1]);
     }
     assert_eq!(errors, 40);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
-fn patched(name: &str, src: &[u8], patches: &[(usize, [u8; 4])]) -> PathBuf {
-    let dir = temp_dir(&format!("lie-{name}"));
+fn patched(dir: &Path, name: &str, src: &[u8], patches: &[(usize, [u8; 4])]) -> PathBuf {
     let path = dir.join(name);
     let mut b = src.to_vec();
     for (at, v) in patches {
@@ -232,36 +226,39 @@ fn assert_refused(r: atomcast::io::Result<impl TrajectoryReader>, wants: &[&str]
 
 #[test]
 fn lying_xtc_headers_are_refused_before_allocating() {
+    let dir = temp_dir("lie-xtc");
     let src = std::fs::read(data("xtc_test_only_10_frame_10_atoms.xtc")).unwrap();
     let huge = (i32::MAX).to_be_bytes();
-    let p = patched("huge.xtc", &src, &[(4, huge), (52, huge)]);
+    let p = patched(dir.path(), "huge.xtc", &src, &[(4, huge), (52, huge)]);
     assert_refused(open_xtc(&p), &["huge.xtc"]);
     let neg = (-5i32).to_be_bytes();
-    let p = patched("neg.xtc", &src, &[(4, neg), (52, neg)]);
+    let p = patched(dir.path(), "neg.xtc", &src, &[(4, neg), (52, neg)]);
     assert_refused(open_xtc(&p), &["negative atom count -5", "byte 4"]);
     // The two atom counts disagree.
-    let p = patched("two.xtc", &src, &[(4, 11i32.to_be_bytes())]);
+    let p = patched(dir.path(), "two.xtc", &src, &[(4, 11i32.to_be_bytes())]);
     assert_refused(open_xtc(&p), &["byte 52"]);
     // A compressed byte count beyond the file.
-    let p = patched("nbytes.xtc", &src, &[(88, 0x7fff_fff0u32.to_be_bytes())]);
+    let p = patched(dir.path(), "nbytes.xtc", &src, &[(88, 0x7fff_fff0u32.to_be_bytes())]);
     assert_refused(open_xtc(&p), &["byte 0"]);
     // Millions of atoms in a few compressed bytes.
     let many = 50_000_000i32.to_be_bytes();
-    let p = patched("many.xtc", &src, &[(4, many), (52, many)]);
+    let p = patched(dir.path(), "many.xtc", &src, &[(4, many), (52, many)]);
     assert_refused(open_xtc(&p), &["cannot be held", "byte 88"]);
 }
 
 #[test]
 fn lying_trr_headers_are_refused_before_allocating() {
+    let dir = temp_dir("lie-trr");
     let src = std::fs::read(data("trr_test_only_10_frame_10_atoms.trr")).unwrap();
     // natoms is the 11th count after magic + 2 ints + 12 string bytes: byte 24 + 40 = 64.
-    let p = patched("huge.trr", &src, &[(64, i32::MAX.to_be_bytes())]);
+    let p = patched(dir.path(), "huge.trr", &src, &[(64, i32::MAX.to_be_bytes())]);
     assert_refused(open_trr(&p), &["huge.trr", "disagree"]);
-    let p = patched("neg.trr", &src, &[(64, (-1i32).to_be_bytes())]);
+    let p = patched(dir.path(), "neg.trr", &src, &[(64, (-1i32).to_be_bytes())]);
     assert_refused(open_trr(&p), &["negative"]);
     // A consistent but enormous frame: sizes and atoms scaled together, far past the file's end.
     let n = 100_000_000i32;
     let p = patched(
+        dir.path(),
         "big.trr",
         &src,
         &[(52, (n * 12).to_be_bytes()), (56, 0i32.to_be_bytes()), (60, 0i32.to_be_bytes()), (64, n.to_be_bytes())],
@@ -271,31 +268,31 @@ fn lying_trr_headers_are_refused_before_allocating() {
 
 #[test]
 fn lying_and_unsupported_dcd_headers_are_refused() {
+    let dir = temp_dir("lie-dcd");
     let src = std::fs::read(data("adk_dims.dcd")).unwrap();
     let natoms_at = 92 + 252 + 4;
-    let p = patched("huge.dcd", &src, &[(natoms_at, i32::MAX.to_le_bytes())]);
+    let p = patched(dir.path(), "huge.dcd", &src, &[(natoms_at, i32::MAX.to_le_bytes())]);
     assert_refused(DcdReader::open(&p), &["huge.dcd", "2147483647 atoms"]);
-    let p = patched("neg.dcd", &src, &[(natoms_at, (-3i32).to_le_bytes())]);
+    let p = patched(dir.path(), "neg.dcd", &src, &[(natoms_at, (-3i32).to_le_bytes())]);
     assert_refused(DcdReader::open(&p), &["invalid atom count -3"]);
     // An absurd title block size.
-    let p = patched("title.dcd", &src, &[(92, 0x7fff_0000i32.to_le_bytes())]);
+    let p = patched(dir.path(), "title.dcd", &src, &[(92, 0x7fff_0000i32.to_le_bytes())]);
     assert_refused(DcdReader::open(&p), &["title record", "byte 92"]);
     // Title start and end markers disagree.
-    let p = patched("mark.dcd", &src, &[(92, 84i32.to_le_bytes())]);
+    let p = patched(dir.path(), "mark.dcd", &src, &[(92, 84i32.to_le_bytes())]);
     assert_refused(DcdReader::open(&p), &["title record ends"]);
     // Fixed atoms (NAMNF) are not supported, and say so.
-    let p = patched("fixed.dcd", &src, &[(40, 100i32.to_le_bytes())]);
+    let p = patched(dir.path(), "fixed.dcd", &src, &[(40, 100i32.to_le_bytes())]);
     assert_refused(DcdReader::open(&p), &["fixed atoms", "not supported"]);
     // A header that announces a unit cell the frames do not have.
-    let p = patched("cell.dcd", &src, &[(48, 1i32.to_le_bytes())]);
+    let p = patched(dir.path(), "cell.dcd", &src, &[(48, 1i32.to_le_bytes())]);
     assert_refused(DcdReader::open(&p), &["unit-cell record"]);
     // 64-bit record markers.
     let mut b64 = Vec::new();
     b64.extend_from_slice(&84u64.to_le_bytes());
     b64.extend_from_slice(b"CORD");
     b64.extend_from_slice(&[0u8; 200]);
-    let dir = temp_dir("dcd64");
-    let p = dir.join("m64.dcd");
+    let p = dir.path().join("m64.dcd");
     std::fs::write(&p, &b64).unwrap();
     assert_refused(DcdReader::open(&p), &["64-bit record markers", "not supported"]);
     // Not a DCD at all.

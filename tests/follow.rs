@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used)] // helpers outside #[test] functions unwrap too
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use atomcast::io::dcd::{DcdReader, DcdWriter};
 use atomcast::io::index_cache::IndexCache;
@@ -13,11 +13,9 @@ use atomcast::io::trr::{TrrReader, TrrWriter};
 use atomcast::io::xtc::{XtcReader, XtcWriter};
 use atomcast::io::{Frame, TrajectoryReader};
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("atomcast-follow-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh folder under the system temp folder, removed when the guard drops (a panic included).
+fn temp_dir(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("atomcast-follow-{name}-")).tempdir().unwrap()
 }
 
 fn frames(n: usize, count: usize) -> Vec<Frame> {
@@ -107,7 +105,7 @@ fn follow(
 #[test]
 fn follow_xtc() {
     let dir = temp_dir("xtc");
-    let path = dir.join("run.xtc");
+    let path = dir.path().join("run.xtc");
     let want = frames(120, 6);
     let mut w = XtcWriter::create(&path).unwrap();
     follow(
@@ -121,13 +119,12 @@ fn follow_xtc() {
         },
         |p| Box::new(XtcReader::open_with(p, &IndexCache::disabled(), false).unwrap()),
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn follow_trr() {
     let dir = temp_dir("trr");
-    let path = dir.join("run.trr");
+    let path = dir.path().join("run.trr");
     let want = frames(50, 6);
     let mut w = TrrWriter::create(&path).unwrap();
     follow(
@@ -141,13 +138,12 @@ fn follow_trr() {
         },
         |p| Box::new(TrrReader::open_with(p, &IndexCache::disabled(), false).unwrap()),
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn follow_dcd() {
     let dir = temp_dir("dcd");
-    let path = dir.join("run.dcd");
+    let path = dir.path().join("run.dcd");
     let want = frames(40, 6);
     let mut w = DcdWriter::create(&path, 40, true).unwrap();
     follow(
@@ -161,5 +157,4 @@ fn follow_dcd() {
         },
         |p| Box::new(DcdReader::open(p).unwrap()),
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }

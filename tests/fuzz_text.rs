@@ -76,16 +76,15 @@ proptest! {
             let i = ((len as f64 * at) as usize).min(len - 1);
             bytes[i] = value;
         }
-        let dir = std::env::temp_dir().join(format!("atomcast-fuzz-text-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        // a folder of this case's own, removed when `dir` drops (a failed case included)
+        let dir = tempfile::Builder::new().prefix("atomcast-fuzz-text-").tempdir().unwrap();
         let n = CASE.fetch_add(1, Ordering::Relaxed);
-        let path = dir.join(format!("case{n}.{}", if renamed { "dat" } else { &ext }));
+        let path = dir.path().join(format!("case{n}.{}", if renamed { "dat" } else { &ext }));
         std::fs::write(&path, &bytes).unwrap();
         let errors = exercise(&path);
         // Every error names the file.
         if !errors.is_empty() {
             prop_assert!(errors.contains(&path.display().to_string()), "{}", errors);
         }
-        std::fs::remove_file(&path).unwrap();
     }
 }

@@ -255,10 +255,9 @@ fn shared(name: &str) -> PathBuf {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data")).join(name)
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("atomcast-test-generate-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+/// A fresh folder under the system temp folder, removed when the guard drops (a panic included).
+fn scratch() -> tempfile::TempDir {
+    tempfile::Builder::new().prefix("atomcast-test-generate-").tempdir().unwrap()
 }
 
 /// Write `frames` to `path`, read it back (with `top` as topology where given) and compare.
@@ -285,17 +284,18 @@ fn round_trip(path: &Path, top: Option<&Path>, topology: &Topology, frames: &[Fr
 fn written_files_read_back_within_their_precision() {
     let d = lj_droplet(&small_params(2));
     let frames = &d.frames[..4];
+    let dir = scratch();
     // GRO and XTC keep 0.001 nm: half a step is 0.005 Å, plus f32 rounding.
-    let gro = scratch("droplet.gro");
+    let gro = dir.path().join("droplet.gro");
     round_trip(&gro, None, &d.topology, frames, 0.0051);
-    round_trip(&scratch("droplet.xtc"), Some(&gro), &d.topology, frames, 0.0051);
-    round_trip(&scratch("droplet.xyz"), None, &d.topology, frames, 0.0051);
-    round_trip(&scratch("droplet.trr"), Some(&gro), &d.topology, frames, 1e-4);
-    round_trip(&scratch("droplet.dcd"), Some(&gro), &d.topology, frames, 1e-4);
+    round_trip(&dir.path().join("droplet.xtc"), Some(&gro), &d.topology, frames, 0.0051);
+    round_trip(&dir.path().join("droplet.xyz"), None, &d.topology, frames, 0.0051);
+    round_trip(&dir.path().join("droplet.trr"), Some(&gro), &d.topology, frames, 1e-4);
+    round_trip(&dir.path().join("droplet.dcd"), Some(&gro), &d.topology, frames, 1e-4);
     // A random box of mixed elements keeps its elements through XYZ.
     let rb: RandomBox = random_box(500, 0.1, 9);
     let rframes: Vec<Frame> = (0..3).map(|i| rb.frame(i)).collect();
-    let xyz = scratch("random.xyz");
+    let xyz = dir.path().join("random.xyz");
     round_trip(&xyz, None, &rb.topology, &rframes, 0.0051);
     let back = io::read_topology(&xyz).unwrap();
     assert!(back.atoms.iter().zip(&rb.topology.atoms).all(|(a, b)| a.element == b.element));

@@ -20,10 +20,9 @@ fn atomcast() -> Command {
     Command::new(env!("CARGO_BIN_EXE_atomcast"))
 }
 
-fn temp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("atomcast-render-cli-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh folder under the system temp folder, removed when the guard drops (a panic included).
+fn temp(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("atomcast-render-cli-{tag}-")).tempdir().unwrap()
 }
 
 fn read_png(path: &Path) -> (u32, u32, Vec<u8>) {
@@ -39,7 +38,7 @@ fn read_png(path: &Path) -> (u32, u32, Vec<u8>) {
 #[test]
 fn default_view_is_the_fitted_camera_exactly() {
     let dir = temp("fit");
-    let out = dir.join("v2.png");
+    let out = dir.path().join("v2.png");
     let status = atomcast()
         .args(["render", data("1hvr.pdb").to_str().unwrap(), "--shader", "v2", "--size", "400x300", "-o"])
         .arg(&out)
@@ -65,7 +64,6 @@ fn default_view_is_the_fitted_camera_exactly() {
     }
     assert!(either > 5000);
     assert!(both as f64 / either as f64 >= 0.999, "{both} of {either} pixels agree with the fitted reference");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// `--select` draws only the atoms it names, in the fitted view of those atoms: HIV protease's
@@ -74,7 +72,7 @@ fn default_view_is_the_fitted_camera_exactly() {
 #[test]
 fn a_selection_draws_its_atoms_alone_in_their_fitted_view() {
     let dir = temp("select");
-    let out = dir.join("chain_b.png");
+    let out = dir.path().join("chain_b.png");
     let pdb = data("1hvr.pdb");
     let status = atomcast()
         .arg("render")
@@ -110,7 +108,8 @@ fn a_selection_draws_its_atoms_alone_in_their_fitted_view() {
 
     // an expression that makes no sense, or matches nothing, is an error that says so
     let run = |select: &str| {
-        let o = atomcast().arg("render").arg(&pdb).args(["--select", select, "-o"]).arg(dir.join("x.png")).output();
+        let o =
+            atomcast().arg("render").arg(&pdb).args(["--select", select, "-o"]).arg(dir.path().join("x.png")).output();
         let o = o.unwrap();
         assert!(!o.status.success(), "{select} must fail");
         String::from_utf8_lossy(&o.stderr).into_owned()
@@ -121,14 +120,13 @@ fn a_selection_draws_its_atoms_alone_in_their_fitted_view() {
     assert!(e.contains("`colour` at column 12: unknown word"), "{e}");
     let e = run("chain Q");
     assert!(e.contains("matches none of the 1890 atoms of") && e.contains("1hvr.pdb"), "{e}");
-    assert!(!dir.join("x.png").exists(), "no image for a bad selection");
-    std::fs::remove_dir_all(&dir).ok();
+    assert!(!dir.path().join("x.png").exists(), "no image for a bad selection");
 }
 
 #[test]
 fn frames_option_writes_numbered_pngs_and_the_molecule_moves() {
     let dir = temp("frames");
-    let out = dir.join("movie");
+    let out = dir.path().join("movie");
     let status = atomcast()
         .arg("render")
         .arg(data("adk_open.pdb"))
@@ -146,7 +144,6 @@ fn frames_option_writes_numbered_pngs_and_the_molecule_moves() {
     let (_, _, b) = read_png(&out.join("000045.png"));
     assert_eq!(&a[..4], &[51, 102, 153, 255], "the corner pixel has the background colour");
     assert_ne!(a, b, "frame 45 is not frame 0");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// `render --frames --update-selection` draws at each frame the atoms the selection takes there,
@@ -170,11 +167,11 @@ fn update_selection_draws_each_frame_with_the_atoms_it_takes_there() {
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     };
-    let (movie, fixed) = (dir.join("movie"), dir.join("fixed"));
+    let (movie, fixed) = (dir.path().join("movie"), dir.path().join("fixed"));
     render(&["--frames", "0:3", "--update-selection"], &movie);
     render(&["--frames", "0:3"], &fixed);
     for k in 0..3 {
-        let single = dir.join(format!("single{k}.png"));
+        let single = dir.path().join(format!("single{k}.png"));
         render(&["--frame", &k.to_string()], &single);
         let (_, _, want) = read_png(&single);
         let (_, _, got) = read_png(&movie.join(format!("{k:06}.png")));
@@ -183,7 +180,6 @@ fn update_selection_draws_each_frame_with_the_atoms_it_takes_there() {
     let (_, _, a) = read_png(&movie.join("000002.png"));
     let (_, _, b) = read_png(&fixed.join("000002.png"));
     assert!(a != b, "made once, at frame 0, the selection draws other atoms at frame 2");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -191,20 +187,20 @@ fn bad_input_is_an_error_naming_the_file() {
     let dir = temp("bad");
     let pdb = data("adk_open.pdb");
     let run = |extra: &[&str]| {
-        let o = atomcast().arg("render").arg(&pdb).args(extra).arg("-o").arg(dir.join("x.png")).output().unwrap();
+        let o =
+            atomcast().arg("render").arg(&pdb).args(extra).arg("-o").arg(dir.path().join("x.png")).output().unwrap();
         assert!(!o.status.success(), "{extra:?} must fail");
         String::from_utf8_lossy(&o.stderr).into_owned()
     };
     let e = run(&["--frame", "7"]);
     assert!(e.contains("frame 7") && e.contains("adk_open.pdb"), "{e}");
-    let e = run(&["--shader-dir", dir.join("none").to_str().unwrap()]);
+    let e = run(&["--shader-dir", dir.path().join("none").to_str().unwrap()]);
     assert!(e.contains("not a folder") && e.contains("none"), "{e}");
-    std::fs::create_dir_all(dir.join("empty")).unwrap();
-    let e = run(&["--shader-dir", dir.join("empty").to_str().unwrap()]);
+    std::fs::create_dir_all(dir.path().join("empty")).unwrap();
+    let e = run(&["--shader-dir", dir.path().join("empty").to_str().unwrap()]);
     assert!(e.contains("holds none of the shader folders") && e.contains("empty"), "{e}");
     let e = run(&["--radius", "big"]);
     assert!(e.contains("big"), "{e}");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// The distinct colours of the drawn pixels (anything but the black background) of one render of
@@ -231,20 +227,19 @@ fn drawn_colours(file: &str, extra: &[&str], out: &Path) -> std::collections::BT
 fn a_lammps_dump_without_elements_is_coloured_by_type() {
     // image_vf.lammpstrj: a `type` column (two atoms of type 1, five of type 2), no `element`
     let dir = temp("types");
-    let by_default = drawn_colours("image_vf.lammpstrj", &[], &dir.join("default.png"));
-    let by_type = drawn_colours("image_vf.lammpstrj", &["--color", "type"], &dir.join("type.png"));
-    let by_element = drawn_colours("image_vf.lammpstrj", &["--color", "element"], &dir.join("element.png"));
+    let by_default = drawn_colours("image_vf.lammpstrj", &[], &dir.path().join("default.png"));
+    let by_type = drawn_colours("image_vf.lammpstrj", &["--color", "type"], &dir.path().join("type.png"));
+    let by_element = drawn_colours("image_vf.lammpstrj", &["--color", "element"], &dir.path().join("element.png"));
     assert_eq!(by_default, by_type, "the default for a file without elements");
     assert_eq!(by_type.len(), 2, "one colour per type: {by_type:?}");
     assert_eq!(by_element.len(), 1, "every atom the unknown element: {by_element:?}");
     // a protein keeps its element colours by default
-    let pdb = drawn_colours("1hvr.pdb", &[], &dir.join("pdb.png"));
-    assert_eq!(pdb, drawn_colours("1hvr.pdb", &["--color", "element"], &dir.join("pdb_element.png")));
+    let pdb = drawn_colours("1hvr.pdb", &[], &dir.path().join("pdb.png"));
+    assert_eq!(pdb, drawn_colours("1hvr.pdb", &["--color", "element"], &dir.path().join("pdb_element.png")));
     assert!(pdb.len() >= 4, "C, N, O, S at least: {pdb:?}");
     let e = atomcast().args(["render", "--color", "mood", "-o", "x.png"]).arg(data("1hvr.pdb")).output().unwrap();
     assert!(!e.status.success());
     assert!(String::from_utf8_lossy(&e.stderr).contains("`mood` is not element"));
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// The "N pixels covered" of `atomcast bench render`'s pipeline table, and the FS inv/px column of

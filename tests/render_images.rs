@@ -39,12 +39,14 @@ fn fitted(frame: &Frame, radius: f64) -> Camera {
     Camera::fit(DVec3::from(lo.map(f64::from)), DVec3::from(hi.map(f64::from)), radius, f64::from(W) / f64::from(H))
 }
 
-/// A copy of the shipped shader folders in a temp dir, with `from` replaced by `to` in one file.
-struct BrokenShaders(PathBuf);
+/// A copy of the shipped shader folders in a temp dir, with `from` replaced by `to` in one file; the
+/// folder is removed when this drops (a panic included).
+struct BrokenShaders(tempfile::TempDir);
 
 impl BrokenShaders {
     fn new(tag: &str, version: &str, file: &str, from: &str, to: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("atomcast-{tag}-{}", std::process::id()));
+        let temp = tempfile::Builder::new().prefix(&format!("atomcast-{tag}-")).tempdir().unwrap();
+        let dir = temp.path();
         for &v in ShaderVersion::all() {
             std::fs::create_dir_all(dir.join(v.name())).unwrap();
             for f in [VERTEX_FILE, FRAGMENT_FILE] {
@@ -55,13 +57,7 @@ impl BrokenShaders {
         let text = std::fs::read_to_string(&path).unwrap();
         assert!(text.contains(from), "`{from}` is in {}", path.display());
         std::fs::write(&path, text.replace(from, to)).unwrap();
-        BrokenShaders(dir)
-    }
-}
-
-impl Drop for BrokenShaders {
-    fn drop(&mut self) {
-        std::fs::remove_dir_all(&self.0).ok();
+        BrokenShaders(temp)
     }
 }
 
@@ -149,7 +145,7 @@ fn v2_coverage_matches_the_reference_and_a_wrong_radius_fails() {
     assert!(agreement >= 0.999, "v2 coverage agrees on {:.4} %", agreement * 100.0);
 
     let broken = BrokenShaders::new("v2-radius", "v2", FRAGMENT_FILE, "- R * R", "- 0.9 * R * R");
-    let bad = render(ShaderVersion::V2, &frame.positions, &colors, Radii::Uniform(1.2), cam, Some(&broken.0));
+    let bad = render(ShaderVersion::V2, &frame.positions, &colors, Radii::Uniform(1.2), cam, Some(broken.0.path()));
     let agreement = coverage_agreement(&bad.ids, &reference);
     assert!(agreement < 0.999, "a v2 with the wrong radius must fail the comparison ({agreement})");
 }
@@ -174,12 +170,12 @@ fn v4_coverage_and_front_atom_match_the_reference_and_broken_variants_fail() {
         "(-half_b - sqrt(discriminant))",
         "(-half_b + sqrt(discriminant))",
     );
-    let bad = render(ShaderVersion::V4, &frame.positions, &colors, Radii::Uniform(1.2), cam, Some(&far.0));
+    let bad = render(ShaderVersion::V4, &frame.positions, &colors, Radii::Uniform(1.2), cam, Some(far.0.path()));
     let front = front_atom_agreement(&bad.ids, &reference);
     assert!(front < 0.995, "a v4 that takes the far hit must fail the front-atom comparison ({front})");
 
     let small = BrokenShaders::new("v4-radius", "v4", FRAGMENT_FILE, "- R * R", "- 0.9 * R * R");
-    let bad = render(ShaderVersion::V4, &frame.positions, &colors, Radii::Uniform(1.2), cam, Some(&small.0));
+    let bad = render(ShaderVersion::V4, &frame.positions, &colors, Radii::Uniform(1.2), cam, Some(small.0.path()));
     let coverage = coverage_agreement(&bad.ids, &reference);
     assert!(coverage < 0.999, "a v4 with the wrong radius must fail the coverage comparison ({coverage})");
 }
@@ -226,13 +222,13 @@ fn v0_draws_one_unit_cube_at_the_origin_whatever_the_atom_count() {
     // a v0 that translates its corners (v1's vertex shader) is no longer one cube at the origin
     let broken =
         BrokenShaders::new("v0-translated", "v0", VERTEX_FILE, "in vec3 Color;", "in vec3 Color;\nin vec3 Trans;");
-    let text = std::fs::read_to_string(broken.0.join("v0").join(VERTEX_FILE)).unwrap();
+    let text = std::fs::read_to_string(broken.0.path().join("v0").join(VERTEX_FILE)).unwrap();
     std::fs::write(
-        broken.0.join("v0").join(VERTEX_FILE),
+        broken.0.path().join("v0").join(VERTEX_FILE),
         text.replace("vec4(Corner, 1.0)", "vec4(Corner + Trans, 1.0)"),
     )
     .unwrap();
-    let bad = render(ShaderVersion::V0, &frame.positions, &colors, Radii::Uniform(1.2), cam, Some(&broken.0));
+    let bad = render(ShaderVersion::V0, &frame.positions, &colors, Radii::Uniform(1.2), cam, Some(broken.0.path()));
     let agreement = coverage_agreement(&bad.ids, &reference);
     assert!(agreement < 0.999, "a translating v0 must fail ({agreement})");
 }
@@ -252,7 +248,7 @@ fn v1_draws_one_unit_cube_per_atom_at_its_centre() {
 
     // cubes of side 1.2 instead of 1
     let broken = BrokenShaders::new("v1-scaled", "v1", VERTEX_FILE, "Corner + Trans", "Corner * 1.2 + Trans");
-    let bad = render(ShaderVersion::V1, &frame.positions, &colors, Radii::Uniform(1.2), cam, Some(&broken.0));
+    let bad = render(ShaderVersion::V1, &frame.positions, &colors, Radii::Uniform(1.2), cam, Some(broken.0.path()));
     let coverage = coverage_agreement(&bad.ids, &reference);
     assert!(coverage < 0.999, "v1 with cubes of the wrong size must fail ({coverage})");
 }
@@ -315,13 +311,14 @@ fn overlapping_spheres_v2_shows_the_wrong_one_in_front_and_v4_the_right_one() {
     // v4 without its gl_FragDepth write falls back to proxy depth and must fail the same checks
     let broken =
         BrokenShaders::new("v4-no-depth", "v4", FRAGMENT_FILE, "gl_FragDepth = 0.5", "float unused_depth = 0.5");
-    let text = std::fs::read_to_string(broken.0.join("v4").join(FRAGMENT_FILE)).unwrap();
+    let text = std::fs::read_to_string(broken.0.path().join("v4").join(FRAGMENT_FILE)).unwrap();
     std::fs::write(
-        broken.0.join("v4").join(FRAGMENT_FILE),
+        broken.0.path().join("v4").join(FRAGMENT_FILE),
         text.replace("layout(depth_greater) out float gl_FragDepth;", ""),
     )
     .unwrap();
-    let bad = render(ShaderVersion::V4, &s.positions, &s.colors, Radii::PerAtom(&s.radii), s.camera, Some(&broken.0));
+    let bad =
+        render(ShaderVersion::V4, &s.positions, &s.colors, Radii::PerAtom(&s.radii), s.camera, Some(broken.0.path()));
     assert_eq!(bad.ids[i], 1, "without gl_FragDepth the big sphere wins again");
     assert!(front_atom_agreement(&bad.ids, &reference) < 0.995);
 }

@@ -51,12 +51,12 @@ fn a_broken_shader_names_its_file_and_keeps_the_last_good_program() {
     let h = headless();
     let gl = h.gl();
     let dir = copy_of_shaders("broken-shaders");
-    let bad = dir.join("v4").join(FRAGMENT_FILE);
+    let bad = dir.path().join("v4").join(FRAGMENT_FILE);
     let text = std::fs::read_to_string(&bad).unwrap().replace("float t =", "float t = undefined_name +");
     std::fs::write(&bad, text).unwrap();
 
     let mut r = SphereRenderer::new(gl).unwrap();
-    let err = r.reload_shaders(gl, Some(&dir)).unwrap_err();
+    let err = r.reload_shaders(gl, Some(dir.path())).unwrap_err();
     assert!(err.contains("v4") && err.contains(FRAGMENT_FILE), "error names the file: {err}");
     assert!(err.contains("undefined_name"), "error carries the driver's log: {err}");
     for v in ["v0", "v1", "v2", "v3"] {
@@ -72,16 +72,21 @@ fn a_broken_shader_names_its_file_and_keeps_the_last_good_program() {
     let centre = (24 * 64 + 32) * 4;
     assert!(px[centre] > 50, "the last good v4 program drew the red sphere: {:?}", &px[centre..centre + 4]);
 
-    let missing = r.reload_shaders(gl, Some(&dir.join("nowhere"))).unwrap_err();
+    let missing = r.reload_shaders(gl, Some(&dir.path().join("nowhere"))).unwrap_err();
     assert!(missing.contains("nowhere"), "{missing}");
     r.destroy(gl);
     h.destroy();
-    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A fresh folder under the system temp folder, removed when the guard drops (a panic included).
+fn temp_dir(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("atomcast-{tag}-")).tempdir().unwrap()
 }
 
 /// A copy of every shipped shader folder (the versions and the fast path's passes) in a fresh temp dir.
-fn copy_of_shaders(tag: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("atomcast-{tag}-{}", std::process::id()));
+fn copy_of_shaders(tag: &str) -> tempfile::TempDir {
+    let temp = temp_dir(tag);
+    let dir = temp.path();
     let src = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders"));
     let folders = ShaderVersion::all().iter().map(|v| v.name()).chain(atomcast::render::deferred::PASS_FOLDERS);
     for name in folders {
@@ -90,7 +95,7 @@ fn copy_of_shaders(tag: &str) -> std::path::PathBuf {
             std::fs::copy(src.join(name).join(f), dir.join(name).join(f)).unwrap();
         }
     }
-    dir
+    temp
 }
 
 /// Replace `from` by `to` in `dir/folder/file` (the text must be there).
@@ -133,9 +138,9 @@ fn best_reloads_its_fast_path_and_forward_shaders_from_a_folder() {
     let dir = copy_of_shaders("best-shaders");
     // the fast path's shading pass and the forward pass paint every hit pure green and pure blue
     let shade = "FragColor = vec4(light(texelFetch(Colors, k).rgb, view, normal), 1.0);";
-    rewrite(&dir, "deferred_shade", FRAGMENT_FILE, shade, "FragColor = vec4(0.0, 1.0, 0.0, 1.0);");
+    rewrite(dir.path(), "deferred_shade", FRAGMENT_FILE, shade, "FragColor = vec4(0.0, 1.0, 0.0, 1.0);");
     let forward = "FragColor = vec4(light(FlatColor, view, normal), 1.0);";
-    rewrite(&dir, "best", FRAGMENT_FILE, forward, "FragColor = vec4(0.0, 0.0, 1.0, 1.0);");
+    rewrite(dir.path(), "best", FRAGMENT_FILE, forward, "FragColor = vec4(0.0, 0.0, 1.0, 1.0);");
 
     let (mut r, params) = red_sphere(&h);
     assert!(r.fast_path(), "the fast path is on by default here");
@@ -143,7 +148,7 @@ fn best_reloads_its_fast_path_and_forward_shaders_from_a_folder() {
     let lit = centre(&mut r);
     assert!(lit[0] > 50 && lit[1] < 50, "the built-in shaders light the red sphere: {lit:?}");
 
-    r.reload_shaders(gl, Some(&dir)).unwrap();
+    r.reload_shaders(gl, Some(dir.path())).unwrap();
     assert_eq!(centre(&mut r), [0, 255, 0], "the fast path draws with the folder's shading pass");
     r.set_fast_path(gl, false).unwrap();
     assert_eq!(centre(&mut r), [0, 0, 255], "the forward pass draws with the folder's best shader");
@@ -153,8 +158,8 @@ fn best_reloads_its_fast_path_and_forward_shaders_from_a_folder() {
     assert_eq!(centre(&mut r), [0, 255, 0], "a new fast path keeps the folder's shaders");
 
     // a broken geometry pass is named, and the last good programs keep drawing
-    rewrite(&dir, "deferred_geometry", FRAGMENT_FILE, "float t = 0.0;", "float t = undefined_name;");
-    let err = r.reload_shaders(gl, Some(&dir)).unwrap_err();
+    rewrite(dir.path(), "deferred_geometry", FRAGMENT_FILE, "float t = 0.0;", "float t = undefined_name;");
+    let err = r.reload_shaders(gl, Some(dir.path())).unwrap_err();
     assert!(err.contains("deferred_geometry") && err.contains(FRAGMENT_FILE), "error names the file: {err}");
     assert!(err.contains("undefined_name"), "error carries the driver's log: {err}");
     assert!(!err.contains("/best/"), "the forward pass built: {err}");
@@ -165,7 +170,6 @@ fn best_reloads_its_fast_path_and_forward_shaders_from_a_folder() {
     assert_eq!(centre(&mut r), lit, "built-in again");
     r.destroy(gl);
     h.destroy();
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// A shader folder need hold only the folders being edited: the others keep the built-in files. One
@@ -179,35 +183,32 @@ fn a_shader_folder_with_only_some_folders_keeps_the_built_in_rest() {
     let gl = h.gl();
     let dir = copy_of_shaders("some-shaders");
     for name in ShaderVersion::all().iter().map(|v| v.name()).chain(["deferred_geometry"]) {
-        std::fs::remove_dir_all(dir.join(name)).unwrap();
+        std::fs::remove_dir_all(dir.path().join(name)).unwrap();
     }
     // what is left: the fast path's shading pass, painting every hit green
     let shade = "FragColor = vec4(light(texelFetch(Colors, k).rgb, view, normal), 1.0);";
-    rewrite(&dir, "deferred_shade", FRAGMENT_FILE, shade, "FragColor = vec4(0.0, 1.0, 0.0, 1.0);");
-    check_shader_dir(&dir).unwrap();
+    rewrite(dir.path(), "deferred_shade", FRAGMENT_FILE, shade, "FragColor = vec4(0.0, 1.0, 0.0, 1.0);");
+    check_shader_dir(dir.path()).unwrap();
 
     let (mut r, params) = red_sphere(&h);
     let centre = |r: &mut BestRenderer| centre_colour(&h, r, &params);
     let lit = centre(&mut r);
-    r.reload_shaders(gl, Some(&dir)).unwrap();
+    r.reload_shaders(gl, Some(dir.path())).unwrap();
     assert_eq!(centre(&mut r), [0, 255, 0], "the folder's shading pass draws");
     r.set_fast_path(gl, false).unwrap();
     assert_eq!(centre(&mut r), lit, "the forward pass keeps the built-in best shader");
     r.destroy(gl);
     // every teaching stage loads from the same folder (built in) without an error
     let mut m = MoleculeRenderer::new(gl, h.clip_control()).unwrap();
-    m.reload_shaders(gl, Some(&dir)).unwrap();
+    m.reload_shaders(gl, Some(dir.path())).unwrap();
     m.destroy(gl);
 
     // a folder with none of them
-    let empty = std::env::temp_dir().join(format!("atomcast-no-shaders-{}", std::process::id()));
-    std::fs::create_dir_all(&empty).unwrap();
-    let err = check_shader_dir(&empty).unwrap_err();
+    let empty = temp_dir("no-shaders");
+    let err = check_shader_dir(empty.path()).unwrap_err();
     assert!(err.contains("holds none of the shader folders") && err.contains("deferred_shade"), "{err}");
-    assert!(check_shader_dir(&empty.join("missing")).unwrap_err().contains("not a folder"));
+    assert!(check_shader_dir(&empty.path().join("missing")).unwrap_err().contains("not a folder"));
     h.destroy();
-    std::fs::remove_dir_all(&dir).ok();
-    std::fs::remove_dir_all(&empty).ok();
 }
 
 /// The cell's edges come from `DIR/cell/` too: a copy whose fragment shader paints them pure green
@@ -222,13 +223,13 @@ fn the_cell_edges_reload_from_a_shader_folder() {
     assert_eq!(std::fs::read_to_string(shipped.join(FRAGMENT_FILE)).unwrap(), source().fragment);
     assert_eq!(std::fs::read_to_string(shipped.join(VERTEX_FILE)).unwrap(), source().vertex);
 
-    let dir = std::env::temp_dir().join(format!("atomcast-cell-shaders-{}", std::process::id()));
-    std::fs::create_dir_all(dir.join(CELL_FOLDER)).unwrap();
-    std::fs::write(dir.join(CELL_FOLDER).join(VERTEX_FILE), source().vertex).unwrap();
+    let dir = temp_dir("cell-shaders");
+    std::fs::create_dir_all(dir.path().join(CELL_FOLDER)).unwrap();
+    std::fs::write(dir.path().join(CELL_FOLDER).join(VERTEX_FILE), source().vertex).unwrap();
     let green = source().fragment.replace("FragColor = vec4(Colour, 1.0);", "FragColor = vec4(0.0, 1.0, 0.0, 1.0);");
     assert_ne!(green, source().fragment);
-    std::fs::write(dir.join(CELL_FOLDER).join(FRAGMENT_FILE), green).unwrap();
-    check_shader_dir(&dir).unwrap();
+    std::fs::write(dir.path().join(CELL_FOLDER).join(FRAGMENT_FILE), green).unwrap();
+    check_shader_dir(dir.path()).unwrap();
 
     let h = headless();
     let gl = h.gl();
@@ -250,11 +251,10 @@ fn the_cell_edges_reload_from_a_shader_folder() {
     for version in [ShaderVersion::V2, ShaderVersion::Best] {
         assert_eq!(green_pixels(&mut r, version), 0, "{version}: the built-in edges are grey");
     }
-    r.reload_shaders(gl, Some(&dir)).unwrap();
+    r.reload_shaders(gl, Some(dir.path())).unwrap();
     for version in [ShaderVersion::V2, ShaderVersion::Best] {
         assert!(green_pixels(&mut r, version) > 20, "{version}: the reloaded edges are green");
     }
     r.destroy(gl);
     h.destroy();
-    std::fs::remove_dir_all(&dir).ok();
 }

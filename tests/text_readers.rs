@@ -13,10 +13,9 @@ fn data(name: &str) -> PathBuf {
     PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data")).join(name)
 }
 
-fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("atomcast-text-readers-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh folder under the system temp folder, removed when the guard drops (a panic included).
+fn temp_dir(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("atomcast-text-readers-{tag}-")).tempdir().unwrap()
 }
 
 fn frame(r: &dyn TrajectoryReader, i: usize) -> Frame {
@@ -100,7 +99,7 @@ fn gro_later_frame_with_an_empty_title_and_blank_lines_between_frames() {
     let with_gaps = format!("{}\n\n{}\n\n", &src[..second], &src[second..]);
     let d = temp_dir("gro-blank");
     for (name, text) in [("blank-title.gro", &blank_title), ("gaps.gro", &with_gaps)] {
-        let path = d.join(name);
+        let path = d.path().join(name);
         std::fs::write(&path, text).unwrap();
         let r = gro::GroReader::open(&path).unwrap();
         assert_eq!((r.atom_count(), r.frame_count()), (6, 2), "{name}");
@@ -108,7 +107,6 @@ fn gro_later_frame_with_an_empty_title_and_blank_lines_between_frames() {
         close(frame(&r, 1).positions[0], [12.30, 16.28, 11.13], 1e-3);
         assert_eq!(frame(&r, 1).cell.unwrap()[0], [120.0, 0.0, 0.0], "{name}");
     }
-    std::fs::remove_dir_all(&d).ok();
 }
 
 #[test]
@@ -313,8 +311,8 @@ fn large_frames_round_trip_through_the_writers_and_parallel_parser() {
     let dir = temp_dir("big");
     let n = 150_001;
     let (top, f) = big_system(n);
-    let gro_path = dir.join("big.gro");
-    let xyz_path = dir.join("big.xyz");
+    let gro_path = dir.path().join("big.gro");
+    let xyz_path = dir.path().join("big.xyz");
     {
         let mut w = std::io::BufWriter::new(std::fs::File::create(&gro_path).unwrap());
         gro::write_frame(&mut w, &top, &f, "big t= 4.0").unwrap();
@@ -347,29 +345,27 @@ fn large_frames_round_trip_through_the_writers_and_parallel_parser() {
     }
     let xt = xyz::read_topology(&xyz_path).unwrap();
     assert!(xt.atoms.iter().zip(&top.atoms).all(|(a, b)| a.element == b.element));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn format_is_detected_by_content_when_the_extension_lies() {
     let dir = temp_dir("detect");
     for name in ["copy.dat", "copy.xyz", "copy"] {
-        let p = dir.join(name);
+        let p = dir.path().join(name);
         std::fs::copy(data("1hvr.pdb"), &p).unwrap();
         assert_eq!(io::detect_format(&p).unwrap(), Format::Pdb, "{name}");
         let s = io::open_system(None, &p).unwrap();
         assert_eq!((s.trajectory.atom_count(), s.topology.len()), (1890, 1890));
     }
-    let p = dir.join("dump.xyz");
+    let p = dir.path().join("dump.xyz");
     std::fs::copy(data("image_vf.lammpstrj"), &p).unwrap();
     assert_eq!(io::open_trajectory(&p).unwrap().format(), Format::LammpsDump);
-    let p = dir.join("water.dat");
+    let p = dir.path().join("water.dat");
     std::fs::copy(data("two_water_gro_multiframe.gro"), &p).unwrap();
     assert_eq!(io::open_trajectory(&p).unwrap().frame_count(), 2);
-    let p = dir.join("frames.txt");
+    let p = dir.path().join("frames.txt");
     std::fs::copy(data("2r9r-1b.xyz"), &p).unwrap();
     assert_eq!(io::open_trajectory(&p).unwrap().frame_count(), 10);
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

@@ -75,15 +75,15 @@ impl Drop for Xvfb {
     }
 }
 
-fn out_path(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("atomcast-viewer-e2e-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+/// A fresh folder under the system temp folder, removed when the guard drops (a panic included).
+fn temp_dir() -> tempfile::TempDir {
+    tempfile::Builder::new().prefix("atomcast-viewer-e2e-").tempdir().unwrap()
 }
 
 /// Run the viewer with `args` and return the screenshot's (width, height, RGB bytes).
 fn screenshot(x: &Xvfb, name: &str, args: &[&str]) -> (u32, u32, Vec<u8>) {
-    let png_path = out_path(name);
+    let dir = temp_dir();
+    let png_path = dir.path().join(name);
     let out = Command::new(env!("CARGO_BIN_EXE_atomcast"))
         .args(args)
         .args(["--screenshot", png_path.to_str().unwrap()])
@@ -199,7 +199,8 @@ fn a_selection_updated_every_frame_follows_the_waters() {
         (0..n).filter(|&i| near.contains(&residue(i))).count()
     };
     let x = Xvfb::start();
-    let png_path = out_path("updated.png");
+    let dir = temp_dir();
+    let png_path = dir.path().join("updated.png");
     let out = Command::new(env!("CARGO_BIN_EXE_atomcast"))
         .args([GRO, XTC, "--select", text, "--update-selection", "--play", "--mode", "once", "--fps", "1000"])
         .args(["--after-frames", "80", "--size", "640x480", "--screenshot", png_path.to_str().unwrap()])
@@ -237,9 +238,8 @@ fn a_selection_updated_every_frame_follows_the_waters() {
 /// Before the fix the wanted frame was always ahead of the one being decoded: 0–2 of 60.
 #[test]
 fn playing_faster_than_frames_decode_still_shows_them() {
-    let dir = out_path("slow");
-    std::fs::create_dir_all(&dir).unwrap();
-    let (gro, xtc) = (dir.join("random.gro"), dir.join("random.xtc"));
+    let dir = temp_dir();
+    let (gro, xtc) = (dir.path().join("random.gro"), dir.path().join("random.xtc"));
     let generated = Command::new(env!("CARGO_BIN_EXE_atomcast"))
         .args(["generate", "random", "--atoms", "200000", "--frames", "24", "-o", xtc.to_str().unwrap()])
         .args(["--write-top", gro.to_str().unwrap()])
@@ -247,7 +247,7 @@ fn playing_faster_than_frames_decode_still_shows_them() {
         .unwrap();
     assert!(generated.status.success(), "generate failed: {}", String::from_utf8_lossy(&generated.stderr));
     let x = Xvfb::start_alone();
-    let png_path = dir.join("playing.png");
+    let png_path = dir.path().join("playing.png");
     let out = Command::new(env!("CARGO_BIN_EXE_atomcast"))
         .args([gro.to_str().unwrap(), xtc.to_str().unwrap(), "--play", "--fps", "1000", "--after-frames", "60"])
         .args(["--size", "320x240", "--screenshot", png_path.to_str().unwrap()])
@@ -355,12 +355,11 @@ fn differing_scene_pixels(w: u32, a: &[u8], b: &[u8]) -> usize {
     a.chunks(3).zip(b.chunks(3)).enumerate().filter(|&(i, (p, q))| (i as u32 % w) >= w * 2 / 5 && p != q).count()
 }
 
-/// Start the viewer with `args` in `dir` (made here) on `x`, and wait for its window, focused (no
+/// Start the viewer with `args` in `dir` on `x`, and wait for its window, focused (no
 /// window manager: the keyboard goes to the window that has the focus): the viewer, the window's
 /// id for xdotool, and the file its standard output goes to. Its messages go to files, so that a
 /// viewer that stops early says why.
 fn open_window(x: &Xvfb, dir: &Path, args: &[&str]) -> (Running, String, PathBuf) {
-    std::fs::create_dir_all(dir).unwrap();
     let log = dir.join("viewer.log");
     let said = dir.join("viewer.out");
     let child = Command::new(env!("CARGO_BIN_EXE_atomcast"))
@@ -400,10 +399,10 @@ fn printed_line(said: &Path, start: &str) -> String {
 #[test]
 fn a_selected_atom_is_drawn_alone_and_picked_by_its_number_in_the_file() {
     let x = Xvfb::start();
-    let dir = out_path("select");
+    let dir = temp_dir();
     let args = [GRO, "--size", "800x500", "--select", "serial 100", "--background", "1,1,1"];
-    let (mut viewer, window, said) = open_window(&x, &dir, &args);
-    let (w, h, start) = saved_by_key(&x, &dir, "start.png");
+    let (mut viewer, window, said) = open_window(&x, dir.path(), &args);
+    let (w, h, start) = saved_by_key(&x, dir.path(), "start.png");
     assert_eq!(start[(w as usize - 1) * 3..w as usize * 3], [255, 255, 255], "a white background");
     // one atom fitted: a disc over much of the scene
     let atoms = atom_pixels(w, h, &start);
@@ -432,10 +431,10 @@ fn a_selected_atom_is_drawn_alone_and_picked_by_its_number_in_the_file() {
 #[test]
 fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     let x = Xvfb::start();
-    let dir = out_path("mouse");
-    let (mut viewer, window, said) = open_window(&x, &dir, &[GRO, "--size", "800x500"]);
+    let dir = temp_dir();
+    let (mut viewer, window, said) = open_window(&x, dir.path(), &[GRO, "--size", "800x500"]);
     xdotool(&x, &["mousemove", "--window", &window, "560", "250"]);
-    let (w, h, start) = saved_by_key(&x, &dir, "start.png");
+    let (w, h, start) = saved_by_key(&x, dir.path(), "start.png");
     assert_eq!((w, h), (800, 500));
     let atoms = atom_pixels(w, h, &start);
     assert!(atoms > 10_000, "only {atoms} atom pixels at the start");
@@ -450,12 +449,12 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
         xdotool(&x, &["mouseup", "1"]);
     };
     drag(500, 620);
-    let (_, _, turned) = saved_by_key(&x, &dir, "turned.png");
+    let (_, _, turned) = saved_by_key(&x, dir.path(), "turned.png");
     let changed = differing_scene_pixels(w, &start, &turned);
     assert!(changed > atoms / 4, "a 120 px drag changed only {changed} pixels of {atoms} atom pixels");
     assert!(atom_pixels(w, h, &turned) > 10_000, "the turned view shows no molecule");
     drag(620, 500);
-    let (_, _, back) = saved_by_key(&x, &dir, "back.png");
+    let (_, _, back) = saved_by_key(&x, dir.path(), "back.png");
     let left = differing_scene_pixels(w, &start, &back);
     assert!(left * 100 < atoms, "the drag back left {left} pixels differing (of {atoms} atom pixels)");
 
@@ -464,43 +463,43 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     for _ in 0..3 {
         xdotool(&x, &["click", "4"]);
     }
-    let (_, _, near) = saved_by_key(&x, &dir, "near.png");
+    let (_, _, near) = saved_by_key(&x, dir.path(), "near.png");
     let closer = atom_pixels(w, h, &near);
     assert!(closer as f64 > 1.5 * atoms as f64, "three notches in: {closer} atom pixels against {atoms}");
     for _ in 0..3 {
         xdotool(&x, &["click", "5"]);
     }
-    let (_, _, out) = saved_by_key(&x, &dir, "out.png");
+    let (_, _, out) = saved_by_key(&x, dir.path(), "out.png");
     let again = atom_pixels(w, h, &out);
     assert!(again.abs_diff(atoms) * 20 < atoms, "three notches out: {again} atom pixels against {atoms}");
 
     // O: the orthographic view of the same camera, and back
     xdotool(&x, &["key", "o"]);
-    let (_, _, ortho) = saved_by_key(&x, &dir, "ortho.png");
+    let (_, _, ortho) = saved_by_key(&x, dir.path(), "ortho.png");
     let changed = differing_scene_pixels(w, &out, &ortho);
     assert!(changed > atoms / 10, "O changed only {changed} pixels of {again} atom pixels");
     xdotool(&x, &["key", "o"]);
-    let (_, _, perspective) = saved_by_key(&x, &dir, "perspective.png");
+    let (_, _, perspective) = saved_by_key(&x, dir.path(), "perspective.png");
     let left = differing_scene_pixels(w, &out, &perspective);
     assert!(left * 100 < again, "O twice left {left} pixels differing (of {again} atom pixels)");
 
     // C: the periodic cell's edges (the GRO file has a cell), and off again
     xdotool(&x, &["key", "c"]);
-    let (_, _, cell) = saved_by_key(&x, &dir, "cell.png");
+    let (_, _, cell) = saved_by_key(&x, dir.path(), "cell.png");
     let edges = differing_scene_pixels(w, &perspective, &cell);
     assert!(edges > 200, "C drew only {edges} pixels of edges");
     xdotool(&x, &["key", "c"]);
-    let (_, _, bare) = saved_by_key(&x, &dir, "bare.png");
+    let (_, _, bare) = saved_by_key(&x, dir.path(), "bare.png");
     assert_eq!(differing_scene_pixels(w, &perspective, &bare), 0, "C twice: the same image");
 
     // W: the molecules that cross the cell's faces in one piece (the protein's pieces move), and
     // as the file gives them again
     xdotool(&x, &["key", "w"]);
-    let (_, _, whole) = saved_by_key(&x, &dir, "whole.png");
+    let (_, _, whole) = saved_by_key(&x, dir.path(), "whole.png");
     let moved = differing_scene_pixels(w, &bare, &whole);
     assert!(moved > 100, "W changed only {moved} pixels");
     xdotool(&x, &["key", "w"]);
-    let (_, _, wrapped) = saved_by_key(&x, &dir, "wrapped.png");
+    let (_, _, wrapped) = saved_by_key(&x, dir.path(), "wrapped.png");
     assert_eq!(differing_scene_pixels(w, &bare, &wrapped), 0, "W twice: the same image");
 
     // a double-click on an atom recentres on it and names it
@@ -529,9 +528,9 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     // S twice, the second as soon as the first is saved (within the same second, mostly): two
     // files, the first not written over
     xdotool(&x, &["key", "s"]);
-    screenshots_in(&dir, 1);
+    screenshots_in(dir.path(), 1);
     xdotool(&x, &["key", "s"]);
-    assert_eq!(screenshots_in(&dir, 2).len(), 2);
+    assert_eq!(screenshots_in(dir.path(), 2).len(), 2);
 
     // Escape closes the window
     xdotool(&x, &["key", "Escape"]);

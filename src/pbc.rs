@@ -63,6 +63,18 @@ impl Molecules {
         self.starts.is_empty()
     }
 
+    /// Where the first `atoms` atoms end once every molecule they reach is whole: the end of the
+    /// molecule of atom `atoms − 1` (0 for none, the atom count for `atoms` beyond it). A prefix of
+    /// the frame that long can be made whole as far as those atoms.
+    pub fn cover(&self, atoms: usize) -> usize {
+        if atoms == 0 {
+            return 0;
+        }
+        // the molecules starting at or before atom `atoms − 1`; the next one's start ends it
+        let starting = self.starts.partition_point(|&s| (s as usize) < atoms);
+        self.starts.get(starting).map_or(self.atoms, |&s| s as usize)
+    }
+
     /// The atoms of each molecule, as index ranges.
     pub fn ranges(&self) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
         let ends = self.starts.iter().skip(1).map(|&s| s as usize).chain(std::iter::once(self.atoms));
@@ -158,6 +170,10 @@ mod tests {
         let ranges: Vec<_> = m.ranges().collect();
         assert_eq!(ranges, [0..4, 4..6, 6..7, 7..8]);
         assert_eq!(m.len(), 4);
+        // the first k atoms reach to the end of the molecule of atom k − 1
+        let covers: Vec<usize> = (0..=9).map(|k| m.cover(k)).collect();
+        assert_eq!(covers, [0, 4, 4, 4, 4, 6, 6, 7, 8, 8]);
+        assert_eq!(m.cover(usize::MAX), 8);
         assert!(Molecules::of(&Topology::default()).is_empty());
     }
 

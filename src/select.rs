@@ -96,6 +96,18 @@ impl Selection {
         &self.atoms
     }
 
+    /// How many atoms of each frame must be read to show the atoms matched (see
+    /// [`crate::io::TrajectoryReader::read_frame_atoms`]): up to the last of them, and on to the end
+    /// of its molecule where `molecules` are to be made whole; every atom (`usize::MAX`) where
+    /// the selection is made again at each frame (`update`), since `within` measures every atom.
+    pub fn atoms_read(&self, update: bool, molecules: Option<&crate::pbc::Molecules>) -> usize {
+        if update && self.moves {
+            return usize::MAX;
+        }
+        let end = self.atoms.last().map_or(0, |&a| a as usize + 1);
+        molecules.map_or(end, |m| m.cover(end))
+    }
+
     /// How many atoms matched.
     pub fn len(&self) -> usize {
         self.atoms.len()
@@ -481,6 +493,24 @@ mod tests {
             Ok(s) => s.atoms().to_vec(),
             Err(e) => panic!("{e}"),
         }
+    }
+
+    #[test]
+    fn a_selection_reads_each_frame_up_to_its_last_atom_or_molecule() {
+        let t = small();
+        let at = |text: &str| Selection::parse(text, &t, &small_positions()).unwrap();
+        let molecules = crate::pbc::Molecules::of(&t);
+        // atoms 0–3: ALA of chain A, its own molecule (GLY is chain B); then GLY, SOL, HEM
+        assert_eq!(at("name CA").atoms_read(false, None), 2);
+        assert_eq!(at("name CA").atoms_read(false, Some(&molecules)), 4);
+        assert_eq!(at("name OW").atoms_read(true, Some(&molecules)), 9);
+        assert_eq!(at("none").atoms_read(false, Some(&molecules)), 0);
+        assert_eq!(at("element fe").atoms_read(false, None), 10);
+        // made again at every frame, `within` measures every atom; not made again, its last atom
+        let shell = at("water and within 3.5 of name CB");
+        assert_eq!(shell.atoms(), [6]);
+        assert_eq!(shell.atoms_read(true, None), usize::MAX);
+        assert_eq!(shell.atoms_read(false, None), 7);
     }
 
     #[test]

@@ -230,6 +230,41 @@ fn a_selection_updated_every_frame_follows_the_waters() {
     assert!(atom_pixels(w, h, &rgb) > 500, "the waters drawn");
 }
 
+/// A selection of the protein, the first 3,341 atoms of the adk system, has the reader decode only
+/// those atoms of each XTC frame (its debug log says so), and the frame it played to looks, to the
+/// pixel, as it does when every atom of it is decoded: the same protein selected by an expression
+/// made again at every frame (`within` measures every atom, so the reader decodes them all).
+#[test]
+fn a_selection_of_the_first_atoms_decodes_only_them_and_draws_the_same() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let played = |name: &str, select: &[&str]| {
+        let png = dir.path().join(name);
+        let out = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+            .args([GRO, XTC, "--frame", "8", "--play", "--mode", "once", "--fps", "1000", "--after-frames", "40"])
+            .args(select)
+            .args(["--size", "640x480", "--screenshot", png.to_str().unwrap()])
+            .env("DISPLAY", &x.display)
+            .env("RUST_LOG", "atomcast::app=debug")
+            .output()
+            .unwrap();
+        let log = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "viewer failed: {log}");
+        (read_png(&png).unwrap(), log)
+    };
+    let ((w, h, part), log) = played("part.png", &["--select", "protein"]);
+    assert!(log.contains("the reader decodes the first 3341 atoms of each frame"), "{log}");
+    let every = ["--select", "protein and within 1000 of protein", "--update-selection"];
+    let ((_, _, whole), log) = played("whole.png", &every);
+    assert!(!log.contains("the reader decodes the first"), "{log}");
+    assert!(atom_pixels(w, h, &part) > 10_000, "the protein is drawn");
+    assert_eq!(differing_scene_pixels(w, &part, &whole), 0, "frame 9 decoded in part and whole");
+    // and it is frame 9, not the first frame shown
+    let (_, _, frame8) =
+        screenshot(&x, "frame8.png", &[GRO, XTC, "--select", "protein", "--frame", "8", "--size", "640x480"]);
+    assert!(differing_scene_pixels(w, &part, &frame8) > 1000, "the protein moved from frame 8 to 9");
+}
+
 /// A trajectory whose frames take longer to read than the playback period still plays: playback
 /// waits for the frame it wants instead of running ahead of the reader. 200,000 random atoms, 24
 /// frames (more than the stream's ring holds), played at 1000 fps: a frame takes ≈ 10 ms to decode

@@ -50,6 +50,12 @@ impl TrajectoryReader for Counting {
         }
         Ok(())
     }
+    fn read_frame_atoms(&self, index: usize, atoms: usize, frame: &mut Frame) -> Result<()> {
+        // as XTC's reader: only the first `atoms` atoms
+        self.read_frame(index, frame)?;
+        frame.positions.truncate(atoms);
+        Ok(())
+    }
     fn warnings(&self) -> &[String] {
         &[]
     }
@@ -131,6 +137,38 @@ fn wanted_frame_comes_first_then_a_bounded_read_ahead() {
     let after: Vec<usize> = log.iter().copied().skip_while(|&i| i != 10).collect();
     assert_eq!(after, vec![10, 11, 12, 13]);
     assert!(log.len() <= 8, "bounded work: {log:?}");
+}
+
+/// Where the window draws only the first atoms of each frame (a selection of the protein), the
+/// reader decodes only those; asked for more, it drops the frames held with fewer and reads them
+/// again, and a frame can be read whole at once beside the reader thread.
+#[test]
+fn frames_decode_only_the_atoms_asked_for() {
+    let r = rig(100, 100, 4, true);
+    r.stream.set_atoms(2);
+    r.stream.request(10, 1, true);
+    r.wait_until(|s| (10..14).all(|i| s.has_frame(i)));
+    let mut f = Frame::default();
+    assert!(r.stream.take_frame(10, &mut f).is_some());
+    assert_eq!(f.positions, vec![[10.0, 0.0, 0.0]; 2]);
+    // fewer atoms than held: nothing is read again
+    r.stream.set_atoms(1);
+    assert_idle(&r);
+    assert!(r.stream.take_frame(11, &mut f).is_some());
+    assert_eq!(f.positions.len(), 2);
+    // every atom: the frames of 2 atoms go, and are read again whole
+    let reads = r.log.lock().unwrap().len();
+    r.stream.set_atoms(usize::MAX);
+    r.wait_until(|s| s.has_frame(12) && s.has_frame(13));
+    assert!(r.stream.take_frame(12, &mut f).is_some());
+    assert_eq!(f.positions, vec![[12.0, 0.0, 0.0]; 3]);
+    let again: Vec<usize> = r.log.lock().unwrap()[reads..].to_vec();
+    assert!(again.contains(&12) && again.contains(&13), "read again: {again:?}");
+    // read whole now, on this thread
+    let mut whole = Frame::default();
+    r.stream.set_atoms(1);
+    r.stream.read_now(40, &mut whole).unwrap();
+    assert_eq!(whole.positions, vec![[40.0, 0.0, 0.0]; 3]);
 }
 
 /// The window takes the frame it shows out of the ring (no copy): the reader does not decode it again

@@ -5,8 +5,12 @@
 //! ahead in the playing direction until the ring is full. A newer request overrides an older one, so a
 //! slow decoder makes playback skip frames rather than queue them. Memory is the ring: `capacity`
 //! frames, never the trajectory. No GL in here; the thread only decodes.
+//!
+//! Where the viewer draws only atoms near the start of each frame (a selection of the protein,
+//! which comes first in a GROMACS system), [`FrameStream::set_atoms`] has the thread decode only
+//! that many atoms of each frame ([`TrajectoryReader::read_frame_atoms`]).
 
-use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard, RwLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -21,6 +25,8 @@ pub const DEFAULT_CAPACITY: usize = 4;
 
 struct Slot {
     index: usize,
+    /// The atoms asked for when it was decoded (its positions hold at least these).
+    atoms: usize,
     frame: Frame,
     decode: Duration,
     /// [`FrameStream::take_frame`] moved the frame out (`frame` holds the taker's old storage): the
@@ -33,6 +39,8 @@ struct State {
     step: isize,
     wrap: bool,
     frame_count: usize,
+    /// The atoms of each frame to decode (`usize::MAX`: every atom).
+    atoms: usize,
     capacity: usize,
     ring: Vec<Slot>,
     spare: Vec<Frame>,
@@ -88,12 +96,19 @@ impl State {
 struct Shared {
     state: Mutex<State>,
     wake: Condvar,
+    /// The reader: the thread decodes through it, [`FrameStream::read_now`] reads beside it
+    /// (frames are read through `&self`), and only a refresh takes it alone.
+    reader: RwLock<Box<dyn TrajectoryReader>>,
 }
 
 impl Shared {
     fn lock(&self) -> MutexGuard<'_, State> {
         // A panic on the reader thread must not take the window down with it.
         self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn reader(&self) -> std::sync::RwLockReadGuard<'_, Box<dyn TrajectoryReader>> {
+        self.reader.read().unwrap_or_else(|e| e.into_inner())
     }
 }
 
@@ -132,6 +147,7 @@ impl FrameStream {
                 step: 1,
                 wrap: true,
                 frame_count: reader.frame_count(),
+                atoms: usize::MAX,
                 capacity,
                 ring: Vec::with_capacity(capacity),
                 spare: Vec::new(),
@@ -143,11 +159,12 @@ impl FrameStream {
                 decode_total: Duration::ZERO,
             }),
             wake: Condvar::new(),
+            reader: RwLock::new(reader),
         });
         let for_thread = Arc::clone(&shared);
         let worker = std::thread::Builder::new()
             .name("atomcast-reader".into())
-            .spawn(move || run_reader(reader, &for_thread, &notify))
+            .spawn(move || run_reader(&for_thread, &notify))
             .ok();
         if worker.is_none() {
             shared.lock().error = Some("could not start the reader thread".into());
@@ -183,6 +200,39 @@ impl FrameStream {
         }
         drop(s);
         self.shared.wake.notify_all();
+    }
+
+    /// Decode only the first `atoms` atoms of each frame from now on (`usize::MAX`: every atom);
+    /// frames held that were decoded with fewer are dropped and read again.
+    pub fn set_atoms(&self, atoms: usize) {
+        let mut s = self.shared.lock();
+        if s.atoms == atoms {
+            return;
+        }
+        s.atoms = atoms;
+        if atoms == usize::MAX {
+            log::debug!("the reader decodes every atom of each frame");
+        } else {
+            log::debug!("the reader decodes the first {atoms} atoms of each frame");
+        }
+        let mut i = 0;
+        while i < s.ring.len() {
+            if s.ring[i].atoms >= atoms {
+                i += 1;
+            } else {
+                let slot = s.ring.swap_remove(i);
+                s.spare.push(slot.frame);
+            }
+        }
+        drop(s);
+        self.shared.wake.notify_all();
+    }
+
+    /// Read every atom of frame `index` into `out` now, on the calling thread (beside the reader
+    /// thread, which goes on): for a frame shown that was decoded only in part, when every atom
+    /// is wanted at once (a new selection measures every atom).
+    pub fn read_now(&self, index: usize, out: &mut Frame) -> Result<(), String> {
+        self.shared.reader().read_frame(index, out).map_err(|e| e.to_string())
     }
 
     /// Move frame `index` into `out` if the ring holds it: the two frames' storage is swapped, so
@@ -243,7 +293,7 @@ impl Drop for FrameStream {
     }
 }
 
-fn run_reader(mut reader: Box<dyn TrajectoryReader>, shared: &Shared, notify: &Notify) {
+fn run_reader(shared: &Shared, notify: &Notify) {
     loop {
         let mut s = shared.lock();
         while !s.quit && !s.refresh && s.next_job().is_none() {
@@ -255,7 +305,7 @@ fn run_reader(mut reader: Box<dyn TrajectoryReader>, shared: &Shared, notify: &N
         if s.refresh {
             s.refresh = false;
             drop(s);
-            let result = reader.refresh();
+            let result = shared.reader.write().unwrap_or_else(|e| e.into_inner()).refresh();
             let mut s = shared.lock();
             match result {
                 Ok(n) => s.frame_count = n,
@@ -267,17 +317,19 @@ fn run_reader(mut reader: Box<dyn TrajectoryReader>, shared: &Shared, notify: &N
         }
         let Some(index) = s.next_job() else { continue };
         let mut frame = s.buffer();
+        let atoms = s.atoms;
         drop(s);
         let t0 = Instant::now();
-        let result = reader.read_frame(index, &mut frame);
+        let result = shared.reader().read_frame_atoms(index, atoms, &mut frame);
         let decode = t0.elapsed();
         let mut s = shared.lock();
         s.decoded += 1;
         s.decode_total += decode;
         match result {
             Ok(()) => {
-                if s.window().contains(&index) {
-                    s.ring.push(Slot { index, frame, decode, taken: false });
+                // not a frame with fewer atoms than are wanted now
+                if s.window().contains(&index) && atoms >= s.atoms {
+                    s.ring.push(Slot { index, atoms, frame, decode, taken: false });
                 } else {
                     s.spare.push(frame);
                 }

@@ -421,8 +421,9 @@ impl Viewer {
     /// selection that makes no sense or matches nothing is refused on the panel, and the atoms
     /// drawn stay as they were. The camera stays too; the fitted view (R) frames the new atoms.
     fn apply_selection(&mut self) {
-        let text = self.state.selection.trim();
         // every atom's positions of the frame shown (`within` measures there)
+        self.read_every_atom();
+        let text = self.state.selection.trim();
         let all = self.all_positions_shown();
         let parsed = Selection::parse(if text.is_empty() { "all" } else { text }, &self.topology, &all);
         match parsed {
@@ -445,6 +446,7 @@ impl Viewer {
         }
         self.keep_full_frame();
         self.selection = (!selection.is_everything()).then_some(selection);
+        self.stream.set_atoms(self.atoms_decoded());
         self.present();
         // colours and radii of the new atoms at the next upload
         self.applied_colors = None;
@@ -452,6 +454,26 @@ impl Viewer {
         self.state.facts.shown = self.selection.as_ref().map_or(self.topology.len(), Selection::len);
         self.fit_box = fitted_box(self.positions());
         self.request_redraw();
+    }
+
+    /// How many atoms of each frame the stream decodes: up to the end of the molecule of the last
+    /// atom drawn (so that W can make it whole), every atom where none is left out or the
+    /// selection is made again at every frame.
+    fn atoms_decoded(&self) -> usize {
+        let update = self.state.update_selection;
+        self.selection.as_ref().map_or(usize::MAX, |s| s.atoms_read(update, Some(&self.molecules)))
+    }
+
+    /// Where the frame shown was decoded only in part ([`Viewer::atoms_decoded`]), read every
+    /// atom of it now: before a new selection measures it, or one is made again at every frame.
+    fn read_every_atom(&mut self) {
+        if self.frame.positions.len() >= self.topology.len() {
+            return;
+        }
+        let Some(index) = self.shown else { return };
+        if let Err(e) = self.stream.read_now(index, &mut self.frame) {
+            self.state.status = format!("read error: {e}");
+        }
     }
 
     /// Whether the renderer draws positions made from `frame` (molecules made whole, a selection)
@@ -506,8 +528,11 @@ impl Viewer {
                     }
                     None => &frame.positions,
                 };
+                // (not on a frame decoded in part before the update was asked for: the update
+                // reads that frame again whole)
                 if state.update_selection
                     && s.moves()
+                    && all.len() >= topology.len()
                     && let Ok(made) = s.at(topology, all)
                 {
                     again = Some(made.text().to_string());
@@ -751,7 +776,9 @@ impl Viewer {
         if self.applied_update != self.state.update_selection {
             // "update every frame" turned on while paused: the selection is made again at once
             self.applied_update = self.state.update_selection;
+            self.stream.set_atoms(self.atoms_decoded());
             if self.selection.is_some() {
+                self.read_every_atom();
                 self.present();
             }
         }

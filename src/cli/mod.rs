@@ -201,8 +201,9 @@ impl Shown {
         index: usize,
         out: &mut crate::io::Frame,
     ) -> anyhow::Result<bool> {
+        let atoms = self.selection.as_ref().map_or(usize::MAX, |s| s.atoms_read(self.update, self.molecules.as_ref()));
         let target = if self.selection.is_some() { &mut self.read } else { &mut *out };
-        reader.read_frame(index, target)?;
+        reader.read_frame_atoms(index, atoms, target)?;
         if let Some(m) = &self.molecules {
             crate::pbc::make_frame_whole(target, m);
         }

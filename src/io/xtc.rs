@@ -174,7 +174,17 @@ impl XtcReader {
         self.warnings = self.indexed.tail_warning.iter().cloned().collect();
     }
 
-    fn decode(&self, at: u64, raw: &[u8], s: &mut molly::Frame, codec: &mut Vec<u8>, out: &mut Frame) -> Result<()> {
+    /// Decode the frame at byte `at`, whose bytes are `raw`, into `out`: its first `atoms` atoms
+    /// (every atom where `atoms` reaches the count).
+    fn decode(
+        &self,
+        at: u64,
+        raw: &[u8],
+        atoms: usize,
+        s: &mut molly::Frame,
+        codec: &mut Vec<u8>,
+        out: &mut Frame,
+    ) -> Result<()> {
         let path = self.indexed.file.path();
         let Some(h) = parse_header(path, at, raw)? else {
             return Err(Error::at_byte(path, at, "the frame header is cut short"));
@@ -183,6 +193,9 @@ impl XtcReader {
             return Err(Error::at_byte(path, at, "the frame header changed since the file was indexed"));
         }
         let n = h.atoms as usize;
+        // Atoms are decoded one after the other: a prefix stops the decoder early.
+        let prefix = atoms < n;
+        let n_out = atoms.min(n);
         let positions = &mut s.positions;
         if n <= 9 {
             // Up to 9 atoms are stored uncompressed, in nm.
@@ -203,7 +216,11 @@ impl XtcReader {
                         n,
                         codec,
                         s,
-                        &molly::selection::AtomSelection::All,
+                        &if prefix {
+                            molly::selection::AtomSelection::Until(n_out as u32)
+                        } else {
+                            molly::selection::AtomSelection::All
+                        },
                         magic,
                     )
                 }))
@@ -215,12 +232,13 @@ impl XtcReader {
                 }
                 Err(_) => return Err(Error::at_byte(path, at, "the compressed positions are damaged")),
             };
-            // A valid stream is used to its last byte; damage shows as a different length, values
-            // outside the frame's integer range, or non-finite values.
+            // A valid stream is used to its last byte (a prefix, to no more than that); damage shows
+            // as a different length, values outside the frame's integer range, or non-finite values.
             let nbytes = h.len - h.data_at;
             let pad = (4 - used % 4) % 4;
+            let length_ok = if prefix { used <= nbytes } else { used + pad == nbytes };
             let positions = &s.positions;
-            if used + pad != nbytes || positions.len() != 3 * n || !within_range(positions, h.precision, h.range) {
+            if !length_ok || positions.len() != 3 * n_out || !within_range(positions, h.precision, h.range) {
                 return Err(Error::at_byte(
                     path,
                     at,
@@ -229,7 +247,7 @@ impl XtcReader {
             }
         }
         let s = &*s;
-        size_positions(&mut out.positions, n);
+        size_positions(&mut out.positions, s.positions.len() / 3);
         for (p, c) in out.positions.iter_mut().zip(s.positions.chunks_exact(3)) {
             if let &[x, y, z] = c {
                 *p = [x * 10.0, y * 10.0, z * 10.0];
@@ -274,6 +292,9 @@ impl TrajectoryReader for XtcReader {
         self.indexed.index.offsets.len()
     }
     fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
+        self.read_frame_atoms(index, usize::MAX, frame)
+    }
+    fn read_frame_atoms(&self, index: usize, atoms: usize, frame: &mut Frame) -> Result<()> {
         let (at, next) = self.indexed.range(index)?;
         let len = (next - at) as usize;
         SCRATCH.with(|cell| {
@@ -288,7 +309,7 @@ impl TrajectoryReader for XtcReader {
             };
             s.raw.resize(len, 0);
             self.indexed.file.read_exact_at(&mut s.raw, at)?;
-            self.decode(at, &s.raw, &mut s.frame, &mut s.codec, frame)
+            self.decode(at, &s.raw, atoms, &mut s.frame, &mut s.codec, frame)
         })
     }
     fn warnings(&self) -> &[String] {
@@ -375,7 +396,60 @@ fn quietly<T>(f: impl FnOnce() -> T) -> T {
 
 #[cfg(test)]
 mod tests {
-    use super::within_range;
+    use super::{XtcReader, within_range};
+    use crate::io::{Frame, TrajectoryReader};
+
+    const ADK: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_oplsaa.xtc");
+
+    fn bits(p: &[[f32; 3]]) -> Vec<[u32; 3]> {
+        p.iter().map(|a| a.map(f32::to_bits)).collect()
+    }
+
+    #[test]
+    fn the_first_atoms_of_a_frame_decode_as_in_the_whole_frame() {
+        let reader = XtcReader::open(ADK.as_ref()).unwrap();
+        let n = reader.atom_count();
+        assert_eq!(n, 47681);
+        let (mut whole, mut part) = (Frame::default(), Frame::default());
+        for i in [0, 4, reader.frame_count() - 1] {
+            reader.read_frame(i, &mut whole).unwrap();
+            // the protein is the first 3,341 atoms; 9 and 10 lie about molly's runs of small steps
+            for k in [0, 1, 9, 10, 3341, 3342, 20_000, n - 1, n, n + 7, usize::MAX] {
+                reader.read_frame_atoms(i, k, &mut part).unwrap();
+                let k = k.min(n);
+                assert!(part.positions.len() >= k, "frame {i}, {k} atoms: only {}", part.positions.len());
+                assert_eq!(bits(&part.positions[..k]), bits(&whole.positions[..k]), "frame {i}, {k} atoms");
+                assert_eq!((part.cell, part.time, part.step), (whole.cell, whole.time, whole.step));
+            }
+            // a prefix is all that is decoded: a selection of the protein holds no water
+            reader.read_frame_atoms(i, 3341, &mut part).unwrap();
+            assert_eq!(part.positions.len(), 3341);
+        }
+    }
+
+    #[test]
+    fn damage_after_the_atoms_asked_for_does_not_stop_them() {
+        let mut bytes = std::fs::read(ADK).unwrap();
+        let reader = XtcReader::open(ADK.as_ref()).unwrap();
+        let end_of_first = reader.offsets()[1] as usize;
+        let mut whole = Frame::default();
+        reader.read_frame(0, &mut whole).unwrap();
+        // the last 64 bytes of frame 0's compressed positions (its last waters) made noise
+        for (k, b) in bytes[end_of_first - 64..end_of_first].iter_mut().enumerate() {
+            *b = (k as u8).wrapping_mul(37) ^ 0x5a;
+        }
+        let dir = tempfile::Builder::new().prefix("atomcast-xtc-prefix-").tempdir().unwrap();
+        let path = dir.path().join("tail.xtc");
+        std::fs::write(&path, &bytes).unwrap();
+        let damaged = XtcReader::open(&path).unwrap();
+        let mut part = Frame::default();
+        let err = damaged.read_frame(0, &mut part).unwrap_err().to_string();
+        assert!(err.contains("damaged") && err.contains("byte 0"), "{err}");
+        damaged.read_frame_atoms(0, 3341, &mut part).unwrap();
+        assert_eq!(bits(&part.positions), bits(&whole.positions[..3341]));
+        // and the frames after it are whole
+        damaged.read_frame(1, &mut part).unwrap();
+    }
 
     #[test]
     fn decoded_values_outside_the_integer_range_or_not_finite_are_damage() {

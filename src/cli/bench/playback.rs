@@ -25,6 +25,9 @@ pub struct PlaybackArgs {
     /// Window size, WxH.
     #[arg(long, default_value = "1280x800", value_parser = crate::cli::view::parse_size)]
     pub size: (u32, u32),
+    /// What of each frame is drawn (`--select`, `--whole`), as `view` takes it.
+    #[command(flatten)]
+    pub shown: crate::cli::ShownArgs,
 }
 
 /// Run the benchmark and print its table.
@@ -35,17 +38,22 @@ pub fn run(args: PlaybackArgs) -> anyhow::Result<()> {
     let (files, system, first) = crate::cli::view::open(&args.files, None)?;
     let atoms = system.topology.len();
     let frames_in_file = system.trajectory.frame_count();
+    let selection = crate::cli::Shown::new(&args.shown, &system, 0)?.into_selection();
+    let shown = selection.as_ref().map_or(atoms, crate::select::Selection::len);
     let options = ViewerOptions {
         files: files.clone(),
         size: args.size,
         bench: Some(BenchScript { frames: args.frames.max(1), idle: Duration::from_secs_f64(args.idle.max(0.1)) }),
+        selection,
+        update_selection: args.shown.update_selection,
+        whole: args.shown.whole,
         ..ViewerOptions::default()
     };
     let report = crate::app::run(system, first, options)?;
     let f = report.bench.ok_or_else(|| anyhow!("the benchmark script did not finish"))?;
     let names: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
     println!(
-        "bench playback: {} ({atoms} atoms, {frames_in_file} frames), window {}x{}",
+        "bench playback: {} ({atoms} atoms, {shown} drawn, {frames_in_file} frames), window {}x{}",
         names.join(" + "),
         args.size.0,
         args.size.1

@@ -23,6 +23,10 @@ pub struct ReadArgs {
     /// Timed runs per file and mode; the table shows their median and the first.
     #[arg(long, default_value_t = 3)]
     pub repeat: usize,
+    /// Decode only the first N atoms of each frame, as a selection of them does (XTC's decoder
+    /// stops there; the other formats read the whole frame). Rates count the atoms decoded.
+    #[arg(long, value_name = "N")]
+    pub atoms: Option<usize>,
     /// Worker threads of the parallel runs (default: one per core).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -50,6 +54,10 @@ pub fn run(args: ReadArgs) -> anyhow::Result<()> {
     } else {
         "on (set ATOMCAST_NO_INDEX_CACHE=1 to make every open scan the file)"
     };
+    let prefix = args.atoms.unwrap_or(usize::MAX);
+    if let Some(n) = args.atoms {
+        println!("decoding the first {n} atoms of each frame only");
+    }
     println!(
         "reading every frame (open + decode), {repeat} runs per mode; rates in atom·frames/s, median (first run); \
          parallel on {threads} threads, sequential on 1; frame-index cache {cache}"
@@ -65,8 +73,8 @@ pub fn run(args: ReadArgs) -> anyhow::Result<()> {
         let mut shape = None;
         let mut checksums = Vec::new();
         for _ in 0..repeat {
-            let p = pool.install(|| read_all(path, true))?;
-            let s = single.install(|| read_all(path, false))?;
+            let p = pool.install(|| read_all(path, prefix, true))?;
+            let s = single.install(|| read_all(path, prefix, false))?;
             shape = Some((p.format, p.atoms, p.frames));
             checksums.push(p.checksum);
             checksums.push(s.checksum);
@@ -81,7 +89,7 @@ pub fn run(args: ReadArgs) -> anyhow::Result<()> {
             "{}: parallel and sequential reads gave different coordinates",
             path.display()
         );
-        let work = (atoms * frames) as f64;
+        let work = (atoms.min(prefix) * frames) as f64;
         let rate = |runs: &[Run]| -> (f64, f64) {
             let mut totals: Vec<f64> = runs.iter().map(|r| (r.open + r.read).as_secs_f64()).collect();
             let first = totals.first().copied().unwrap_or(f64::NAN);
@@ -125,12 +133,14 @@ struct Run {
     checksum: f64,
 }
 
-fn frame_sum(frame: &Frame) -> f64 {
-    frame.positions.iter().map(|p| f64::from(p[0]) + f64::from(p[1]) + f64::from(p[2])).sum()
+/// The sum of the first `atoms` atoms' coordinates (a reader may give more than asked for).
+fn frame_sum(frame: &Frame, atoms: usize) -> f64 {
+    frame.positions.iter().take(atoms).map(|p| f64::from(p[0]) + f64::from(p[1]) + f64::from(p[2])).sum()
 }
 
-/// Open `path` and decode every frame, on the current rayon pool when `parallel`.
-fn read_all(path: &Path, parallel: bool) -> anyhow::Result<Run> {
+/// Open `path` and decode the first `atoms` atoms of every frame, on the current rayon pool when
+/// `parallel`.
+fn read_all(path: &Path, atoms: usize, parallel: bool) -> anyhow::Result<Run> {
     let start = Instant::now();
     let reader = io::open_trajectory(path)?;
     let open = start.elapsed();
@@ -140,14 +150,16 @@ fn read_all(path: &Path, parallel: bool) -> anyhow::Result<Run> {
         let reader: &dyn TrajectoryReader = reader.as_ref();
         (0..n)
             .into_par_iter()
-            .map_init(Frame::default, |frame, i| reader.read_frame(i, frame).map(|()| frame_sum(frame)))
+            .map_init(Frame::default, |frame, i| {
+                reader.read_frame_atoms(i, atoms, frame).map(|()| frame_sum(frame, atoms))
+            })
             .collect::<io::Result<Vec<f64>>>()?
     } else {
         let mut frame = Frame::default();
         let mut sums = Vec::with_capacity(n);
         for i in 0..n {
-            reader.read_frame(i, &mut frame)?;
-            sums.push(frame_sum(&frame));
+            reader.read_frame_atoms(i, atoms, &mut frame)?;
+            sums.push(frame_sum(&frame, atoms));
         }
         sums
     };

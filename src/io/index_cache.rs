@@ -9,6 +9,10 @@
 //! frame count `u64`, end of the last frame `u64`, offsets `u64 × count`, FNV-1a-64 checksum `u64` of
 //! everything before it.
 //!
+//! Each time an index is written, the entries of trajectories that no longer exist are removed, so
+//! that the folder does not grow with every file that was opened once and deleted (temporary
+//! outputs, test runs).
+//!
 //! A cache file is never trusted: anything that fails validation (checksum, key, offsets not strictly
 //! increasing or past the end of the file) is ignored, and the reader rescans. Failing to write the
 //! cache (read-only home, full disk) is not an error. Nothing here panics or allocates more than the
@@ -135,6 +139,36 @@ impl IndexCache {
         if let Err(e) = result {
             log::debug!("cannot write the frame-index cache {}: {e}", file.display());
         }
+        if let Some(dir) = file.parent() {
+            prune(dir);
+        }
+    }
+}
+
+/// Remove the entries in `dir` whose trajectory no longer exists. Only files that begin as an
+/// entry does (`ACIX`, a version, a tag, a path) are looked at; what cannot be read is left.
+fn prune(dir: &Path) {
+    use std::io::Read;
+    use std::os::unix::ffi::OsStrExt;
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for entry in entries.flatten() {
+        let file = entry.path();
+        if file.extension().is_none_or(|e| e != "idx") {
+            continue;
+        }
+        // the head: magic, version, tag, path length, then the path (at most PATH_MAX bytes)
+        let mut head = Vec::with_capacity(16 + 4096);
+        let Ok(f) = std::fs::File::open(&file) else { continue };
+        if f.take(16 + 4096).read_to_end(&mut head).is_err() {
+            continue;
+        }
+        let Some((magic, rest)) = head.split_at_checked(4) else { continue };
+        let Some(len) = rest.get(8..12).and_then(|b| b.try_into().ok()).map(u32::from_le_bytes) else { continue };
+        let Some(path) = rest.get(12..12 + len as usize) else { continue };
+        let trajectory = Path::new(std::ffi::OsStr::from_bytes(path));
+        if magic == MAGIC && trajectory.is_absolute() && !trajectory.exists() {
+            let _ = std::fs::remove_file(&file);
+        }
     }
 }
 
@@ -195,6 +229,26 @@ mod tests {
 
     fn key() -> FileKey {
         FileKey { path: b"/data/run.xtc".to_vec(), size: 1000, mtime_ns: 42 }
+    }
+
+    #[test]
+    fn writing_an_index_removes_those_of_trajectories_deleted() {
+        let dir = tempfile::Builder::new().prefix("atomcast-index-cache-").tempdir().unwrap();
+        let cache = IndexCache::in_dir(&dir.path().join("cache"));
+        let index = FrameIndex { atoms: 1, offsets: vec![0], end: 8 };
+        let (kept, gone) = (dir.path().join("kept.xtc"), dir.path().join("gone.xtc"));
+        std::fs::write(&kept, [0u8; 8]).unwrap();
+        std::fs::write(&gone, [0u8; 8]).unwrap();
+        cache.store(&gone, 1, &index);
+        cache.store(&kept, 1, &index);
+        let entries = || std::fs::read_dir(cache.dir().unwrap()).unwrap().count();
+        assert_eq!(entries(), 2);
+        // a file that is not an entry is left alone
+        std::fs::write(cache.dir().unwrap().join("notes.idx"), b"not an index").unwrap();
+        std::fs::remove_file(&gone).unwrap();
+        cache.store(&kept, 1, &index);
+        assert_eq!(entries(), 2, "the deleted trajectory's entry went, the other file stayed");
+        assert_eq!(cache.load(&kept, 1, 8), Some(index));
     }
 
     #[test]

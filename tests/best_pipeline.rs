@@ -279,7 +279,7 @@ fn the_forward_pass_catches_up_with_frames_only_the_fast_path_had() {
 }
 
 #[test]
-fn an_orthographic_view_matches_the_reference_in_best_and_v4() {
+fn an_orthographic_view_matches_the_reference_in_every_ray_cast_version() {
     let h = headless();
     let system = io::open_system(None, std::path::Path::new(PDB)).unwrap();
     let f = frame(&system, 0);
@@ -302,6 +302,15 @@ fn an_orthographic_view_matches_the_reference_in_best_and_v4() {
         let bad = mismatches(&ids, &reference.ids());
         eprintln!("{what}, orthographic: {bad} of {covered}");
         assert!(bad * 1000 <= covered, "{what}: {bad} of {covered} pixels name another atom");
+    }
+    // v2 and v3 keep the proxy's depth (two spheres that overlap can show the wrong one), but their
+    // discs are the spheres' outlines: parallel rays, not rays from an eye the view does not have
+    let coverage = reference.coverage();
+    for version in [ShaderVersion::V2, ShaderVersion::V3] {
+        let ids = ids_with(&h, version, false, &ortho, &f.positions, &radii, &colors);
+        let bad = ids.iter().zip(&coverage).filter(|(i, c)| (**i != 0) != **c).count();
+        eprintln!("{version}, orthographic: coverage differs in {bad} of {covered}");
+        assert!(bad * 200 <= covered, "{version}: coverage differs in {bad} of {covered} pixels");
     }
     // the perspective image of the same camera is another image: the projection is really used
     let perspective =

@@ -10,7 +10,7 @@
 //! expression := term ("or" term)*
 //! term       := factor ("and" factor)*
 //! factor     := "not" factor | "(" expression ")" | KEYWORD | FIELD value+
-//!             | "within" DISTANCE "of" factor | "same" "residue" "as" factor
+//!             | ("within" | "pbwithin") DISTANCE "of" factor | "same" "residue" "as" factor
 //! KEYWORD    := all | none | protein | backbone | water | hydrogen
 //! FIELD      := name | type | resname | element | chain       (words; `*` matches any run)
 //!             | index | serial | resid                        (whole numbers, or `A to B`)
@@ -20,13 +20,17 @@
 //! a picked atom). `type` is `name` under LAMMPS's word. Names, residue names and chains compare as
 //! written; elements by symbol, in any case. A field takes values up to the next word of the grammar.
 //! `within D of X`: the atoms whose centre lies at most D Å from the centre of an atom of X (those
-//! included; no periodic images), at the positions given; `same residue as X`: every atom of a
-//! residue (chain, number and name) that holds an atom of X. Both bind as `not` does: `water and
+//! included; no periodic images), at the positions given; `pbwithin D of X`, as VMD's: the same
+//! with the periodic images of X in the frame's cell (triclinic too, and any D: as many layers of
+//! images as D reaches; `within` where the frame has no cell); `same residue as X`: every atom of a
+//! residue (chain, number and name) that holds an atom of X. They bind as `not` does: `water and
 //! within 5 of protein`, `within 3 of (resname HEM and name FE)`.
 
 use std::collections::HashSet;
 
-use crate::io::{Element, Frame, Topology};
+use glam::{DMat3, DVec3};
+
+use crate::io::{Cell, Element, Frame, Topology};
 
 /// Residue names of the water models in common use (GROMACS, AMBER, CHARMM, PDB).
 const WATER: [&str; 14] =
@@ -44,9 +48,9 @@ const PROTEIN: [&str; 39] = [
 const BACKBONE: [&str; 4] = ["N", "CA", "C", "O"];
 
 /// The words of the grammar that end a field's values.
-const GRAMMAR_WORDS: [&str; 19] = [
+const GRAMMAR_WORDS: [&str; 20] = [
     "and", "or", "not", "all", "none", "protein", "backbone", "water", "hydrogen", "name", "type", "resname",
-    "element", "chain", "index", "serial", "resid", "within", "same",
+    "element", "chain", "index", "serial", "resid", "within", "pbwithin", "same",
 ];
 
 /// The atoms an expression matched (see the module documentation).
@@ -61,11 +65,16 @@ pub struct Selection {
 
 impl Selection {
     /// The atoms of `topology` that `text` matches, at `positions` (Å, file order: `within` measures
-    /// there). An error names the word and its column (from 1) where the expression stops making
-    /// sense.
-    pub fn parse(text: &str, topology: &Topology, positions: &[[f32; 3]]) -> Result<Selection, String> {
+    /// there) in the periodic `cell` (`pbwithin`'s images). An error names the word and its column
+    /// (from 1) where the expression stops making sense.
+    pub fn parse(
+        text: &str,
+        topology: &Topology,
+        positions: &[[f32; 3]],
+        cell: Option<Cell>,
+    ) -> Result<Selection, String> {
         let tokens = tokens(text);
-        let mut parser = Parser { text, tokens: &tokens, next: 0, topology, positions, depth: 0, moves: false };
+        let mut parser = Parser { text, tokens: &tokens, next: 0, topology, positions, cell, depth: 0, moves: false };
         let mask = parser.expression()?;
         if let Some(t) = parser.peek() {
             return Err(parser.error_at(t, "expected `and`, `or` or the end"));
@@ -74,10 +83,10 @@ impl Selection {
         Ok(Selection { text: text.trim().to_string(), atoms, total: topology.len(), moves: parser.moves })
     }
 
-    /// The same expression at another frame's `positions`: itself where its atoms cannot depend on
-    /// the frame (no `within`), as VMD's "update selection every frame" does.
-    pub fn at(&self, topology: &Topology, positions: &[[f32; 3]]) -> Result<Selection, String> {
-        if self.moves { Selection::parse(&self.text, topology, positions) } else { Ok(self.clone()) }
+    /// The same expression at another frame's `positions` and `cell`: itself where its atoms cannot
+    /// depend on the frame (no `within`), as VMD's "update selection every frame" does.
+    pub fn at(&self, topology: &Topology, positions: &[[f32; 3]], cell: Option<Cell>) -> Result<Selection, String> {
+        if self.moves { Selection::parse(&self.text, topology, positions, cell) } else { Ok(self.clone()) }
     }
 
     /// Whether the atoms matched depend on the frame (the expression measures distances with
@@ -191,6 +200,7 @@ struct Parser<'a> {
     next: usize,
     topology: &'a Topology,
     positions: &'a [[f32; 3]],
+    cell: Option<Cell>,
     /// How deep the factor being read is nested (`not`, `(`, `within`, `same`).
     depth: usize,
     /// A `within` was read.
@@ -270,18 +280,33 @@ impl<'a> Parser<'a> {
                     None => return Err(self.error_at_end("expected `)`")),
                 }
             }
-            "within" => {
+            word @ ("within" | "pbwithin") => {
                 let distance = match self.take() {
                     Some(d) => match d.text.parse::<f64>() {
                         Ok(v) if v.is_finite() && v >= 0.0 => v,
-                        _ => return Err(self.error_at(d, "`within` needs a distance in Å (a number, 0 or more)")),
+                        _ => {
+                            return Err(
+                                self.error_at(d, &format!("`{word}` needs a distance in Å (a number, 0 or more)"))
+                            );
+                        }
                     },
-                    None => return Err(self.error_at_end("`within` needs a distance in Å")),
+                    None => return Err(self.error_at_end(&format!("`{word}` needs a distance in Å"))),
                 };
-                self.expect("of", "`within D` needs `of`")?;
+                self.expect("of", &format!("`{word} D` needs `of`"))?;
                 let of = self.factor()?;
                 self.moves = true;
-                within(self.positions, &of, distance)
+                let periodic = self.cell.filter(|_| word == "pbwithin").and_then(|c| PeriodicCell::new(c, distance));
+                match periodic {
+                    Some(cell) => match cell.within(self.positions, &of) {
+                        Some(mask) => mask,
+                        None => {
+                            return Err(
+                                self.error_at(t, &format!("{distance} Å reaches too many periodic images of the cell"))
+                            );
+                        }
+                    },
+                    None => within(self.positions, &of, distance),
+                }
             }
             "same" => {
                 self.expect("residue", "`same` needs `residue as`")?;
@@ -389,19 +414,33 @@ impl<'a> Parser<'a> {
 /// past the end of `positions`, and any coordinate not a number, are never within). A grid of cells
 /// `distance` wide holds `of`'s atoms, so each atom looks at the 27 cells around its own.
 fn within(positions: &[[f32; 3]], of: &[bool], distance: f64) -> Vec<bool> {
-    let at = |i: usize| positions.get(i).map(|p| glam::DVec3::from_array(p.map(f64::from))).filter(|p| p.is_finite());
+    let at = |i: usize| atom_at(positions, i);
+    let centres = of.iter().enumerate().filter(|&(_, &m)| m).filter_map(|(i, _)| at(i));
+    near_any(centres, (0..of.len()).map(at), distance)
+}
+
+/// Atom `i`'s centre, where it is given and a number.
+fn atom_at(positions: &[[f32; 3]], i: usize) -> Option<DVec3> {
+    positions.get(i).map(|p| DVec3::from_array(p.map(f64::from))).filter(|p| p.is_finite())
+}
+
+/// For each of `points` (none: false), whether it lies at most `distance` from one of `centres`: a
+/// grid of cells `distance` wide holds the centres, so each point looks at the 27 cells around its own.
+fn near_any(
+    centres: impl Iterator<Item = DVec3>,
+    points: impl Iterator<Item = Option<DVec3>>,
+    distance: f64,
+) -> Vec<bool> {
     let cell_size = distance.max(1e-3);
-    let cell = |p: glam::DVec3| (p / cell_size).floor().as_i64vec3();
-    let mut cells: std::collections::HashMap<glam::I64Vec3, Vec<glam::DVec3>> = std::collections::HashMap::new();
-    for (i, _) in of.iter().enumerate().filter(|&(_, &m)| m) {
-        if let Some(p) = at(i) {
-            cells.entry(cell(p)).or_default().push(p);
-        }
+    let cell = |p: DVec3| (p / cell_size).floor().as_i64vec3();
+    let mut cells: std::collections::HashMap<glam::I64Vec3, Vec<DVec3>> = std::collections::HashMap::new();
+    for p in centres {
+        cells.entry(cell(p)).or_default().push(p);
     }
     let d2 = distance * distance;
-    (0..of.len())
-        .map(|i| {
-            let Some(p) = at(i) else { return false };
+    points
+        .map(|p| {
+            let Some(p) = p else { return false };
             let c = cell(p);
             (-1..=1).any(|x| {
                 (-1..=1).any(|y| {
@@ -414,6 +453,70 @@ fn within(positions: &[[f32; 3]], of: &[bool], distance: f64) -> Vec<bool> {
             })
         })
         .collect()
+}
+
+/// A periodic cell for `pbwithin` at one distance: the atoms are wrapped into it, and the centres
+/// measured from are repeated in every image that lies within the distance of the cell.
+struct PeriodicCell {
+    /// The cell vectors as columns (`m · f` is the point at fractional coordinates `f`).
+    m: DMat3,
+    inverse: DMat3,
+    distance: f64,
+    /// Per axis, the distance as a fraction of the cell's height across that axis's faces.
+    margin: [f64; 3],
+}
+
+/// Images per centre beyond which `pbwithin` refuses (a distance many times the cell).
+const MAX_IMAGES: i64 = 1000;
+
+impl PeriodicCell {
+    /// `None` where the cell is degenerate (flat, or not numbers).
+    fn new(cell: Cell, distance: f64) -> Option<PeriodicCell> {
+        let rows = cell.map(|r| DVec3::from_array(r.map(f64::from)));
+        let m = DMat3::from_cols(rows[0], rows[1], rows[2]);
+        let volume = m.determinant().abs();
+        if !volume.is_finite() || volume < 1e-9 {
+            return None;
+        }
+        // the height across the faces spanned by the other two vectors
+        let height = |a: DVec3, b: DVec3| volume / a.cross(b).length();
+        let heights = [height(rows[1], rows[2]), height(rows[2], rows[0]), height(rows[0], rows[1])];
+        Some(PeriodicCell { m, inverse: m.inverse(), distance, margin: heights.map(|h| distance / h) })
+    }
+
+    /// The point `p` moved by whole cell vectors into the cell.
+    fn wrapped(&self, p: DVec3) -> DVec3 {
+        let f = self.inverse * p;
+        self.m * (f - f.floor())
+    }
+
+    /// [`within`] with the periodic images of `of`'s atoms; `None` where the distance reaches more
+    /// than [`MAX_IMAGES`] images of each.
+    fn within(&self, positions: &[[f32; 3]], of: &[bool]) -> Option<Vec<bool>> {
+        let layers = self.margin.map(|m| m.ceil() as i64);
+        if layers.iter().map(|&n| 2 * n + 1).product::<i64>() > MAX_IMAGES {
+            return None;
+        }
+        let [lx, ly, lz] = layers;
+        let inside = |g: DVec3| (0..3).all(|k| g[k] >= -self.margin[k] && g[k] <= 1.0 + self.margin[k]);
+        let mut images = Vec::new();
+        for p in of.iter().enumerate().filter(|&(_, &m)| m).filter_map(|(i, _)| atom_at(positions, i)) {
+            let f = self.inverse * p;
+            let f = f - f.floor();
+            for x in -lx..=lx {
+                for y in -ly..=ly {
+                    for z in -lz..=lz {
+                        let g = f + DVec3::new(x as f64, y as f64, z as f64);
+                        if inside(g) {
+                            images.push(self.m * g);
+                        }
+                    }
+                }
+            }
+        }
+        let points = (0..of.len()).map(|i| atom_at(positions, i).map(|p| self.wrapped(p)));
+        Some(near_any(images.into_iter(), points, self.distance))
+    }
 }
 
 /// Whether a residue name is an amino acid's (the `protein` keyword).
@@ -489,7 +592,7 @@ mod tests {
     }
 
     fn atoms(text: &str) -> Vec<u32> {
-        match Selection::parse(text, &small(), &small_positions()) {
+        match Selection::parse(text, &small(), &small_positions(), None) {
             Ok(s) => s.atoms().to_vec(),
             Err(e) => panic!("{e}"),
         }
@@ -498,7 +601,7 @@ mod tests {
     #[test]
     fn a_selection_reads_each_frame_up_to_its_last_atom_or_molecule() {
         let t = small();
-        let at = |text: &str| Selection::parse(text, &t, &small_positions()).unwrap();
+        let at = |text: &str| Selection::parse(text, &t, &small_positions(), None).unwrap();
         let molecules = crate::pbc::Molecules::of(&t);
         // atoms 0–3: ALA of chain A, its own molecule (GLY is chain B); then GLY, SOL, HEM
         assert_eq!(at("name CA").atoms_read(false, None), 2);
@@ -539,23 +642,104 @@ mod tests {
     #[test]
     fn a_selection_that_measures_distances_is_made_again_at_another_frame_and_no_other_is() {
         let (t, here) = (small(), small_positions());
-        let near = Selection::parse("water and within 1 of protein", &t, &here).unwrap();
+        let near = Selection::parse("water and within 1 of protein", &t, &here, None).unwrap();
         assert!(near.moves());
         assert_eq!(near.atoms(), [6]);
         // the protein moved 10 Å away along x, the water stayed: no water within 1 Å of it
         let away: Vec<[f32; 3]> =
             here.iter().enumerate().map(|(i, p)| if i < 6 { [p[0] - 10.0, p[1], p[2]] } else { *p }).collect();
-        assert_eq!(near.at(&t, &away).map(|s| s.atoms().to_vec()), Ok(vec![]));
+        assert_eq!(near.at(&t, &away, None).map(|s| s.atoms().to_vec()), Ok(vec![]));
         // the iron moved 1 Å off the water's oxygen (x = 6): √2 Å from the atoms at x = 5 and 7
         let mut iron_near = here.clone();
         iron_near[9] = [6.0, 1.0, 0.0];
-        let around = Selection::parse("within 1.5 of resname HEM", &t, &here).unwrap();
-        assert_eq!(around.at(&t, &iron_near).map(|s| s.atoms().to_vec()), Ok(vec![5, 6, 7, 9]));
+        let around = Selection::parse("within 1.5 of resname HEM", &t, &here, None).unwrap();
+        assert_eq!(around.at(&t, &iron_near, None).map(|s| s.atoms().to_vec()), Ok(vec![5, 6, 7, 9]));
         // without `within` the atoms cannot depend on the frame: the same selection, not measured
         for text in ["protein", "same residue as name HW2", "not (resid 2 to 3 or chain B)"] {
-            let s = Selection::parse(text, &t, &here).unwrap();
+            let s = Selection::parse(text, &t, &here, None).unwrap();
             assert!(!s.moves(), "{text}");
-            assert_eq!(s.at(&t, &away), Ok(s.clone()), "{text}");
+            assert_eq!(s.at(&t, &away, None), Ok(s.clone()), "{text}");
+        }
+    }
+
+    #[test]
+    fn pbwithin_measures_to_the_periodic_images_and_within_does_not() {
+        let t = small();
+        // a cubic cell of 10 Å: atom 0 at x = 0.5 and the iron (9) at x = 9.5 are 1 Å apart
+        // through the face at x = 0 (10 Å), 9 Å apart inside the cell
+        let mut p = small_positions();
+        p[0] = [0.5, 5.0, 5.0];
+        p[9] = [9.5, 5.0, 5.0];
+        for (i, q) in p.iter_mut().enumerate().take(9).skip(1) {
+            *q = [i as f32 + 1.0, 5.0, 5.0];
+        }
+        let cubic = Some([[10.0, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 0.0, 10.0]]);
+        let pick = |text: &str, cell| Selection::parse(text, &t, &p, cell).unwrap().atoms().to_vec();
+        assert_eq!(pick("within 1.2 of index 9", cubic), [8, 9]);
+        assert_eq!(pick("pbwithin 1.2 of index 9", cubic), [0, 8, 9]);
+        // without a cell it is `within`; it moves with the frame as `within` does
+        assert_eq!(pick("pbwithin 1.2 of index 9", None), [8, 9]);
+        assert!(Selection::parse("pbwithin 1 of index 9", &t, &p, cubic).unwrap().moves());
+        // the same cell shifted by whole vectors (atoms outside it) measures the same
+        let shifted: Vec<[f32; 3]> = p.iter().map(|q| [q[0] - 20.0, q[1] + 10.0, q[2] - 30.0]).collect();
+        let far = Selection::parse("pbwithin 1.2 of index 9", &t, &shifted, cubic).unwrap();
+        assert_eq!(far.atoms(), [0, 8, 9]);
+        // a distance of several cells: every image layer it reaches (cell 3 Å, 7 Å), then refused
+        let small_cell = Some([[3.0, 0.0, 0.0], [0.0, 3.0, 0.0], [0.0, 0.0, 3.0]]);
+        let lone = [[0.1f32, 0.1, 0.1], [1.6, 1.6, 1.6]];
+        let two = Topology { atoms: t.atoms[..2].to_vec(), bonds: Vec::new() };
+        let near = |d: f64, cell| Selection::parse(&format!("pbwithin {d} of index 0"), &two, &lone, cell);
+        assert_eq!(near(1.0, small_cell).unwrap().atoms(), [0]);
+        assert_eq!(near(2.6, small_cell).unwrap().atoms(), [0, 1]); // √3 · 1.5 = 2.60 to its nearest image
+        let tiny = Some([[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]]);
+        let err = near(7.0, tiny).unwrap_err();
+        assert!(err.contains("too many periodic images") && err.contains("column 1"), "{err}");
+        // a flat cell is no cell
+        assert_eq!(near(1.0, Some([[3.0, 0.0, 0.0], [6.0, 0.0, 0.0], [0.0, 0.0, 3.0]])).unwrap().atoms(), [0]);
+    }
+
+    /// `pbwithin` on the adk system's triclinic cell (a rhombic dodecahedron) against the test's
+    /// own count: every atom's distance to each atom of the protein residue nearest a face of the
+    /// cell, over the images shifted by −2 … 2 cell vectors along each axis, in f64.
+    #[test]
+    fn pbwithin_in_a_triclinic_cell_matches_every_image_counted_by_brute_force() {
+        let data = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/");
+        let gro = std::path::PathBuf::from(format!("{data}adk_oplsaa.gro"));
+        let xtc = std::path::PathBuf::from(format!("{data}adk_oplsaa.xtc"));
+        let system = crate::io::open_system(Some(&gro), &xtc).unwrap();
+        let mut frame = Frame::default();
+        system.trajectory.read_frame(5, &mut frame).unwrap();
+        let cell = frame.cell.unwrap();
+        assert!(cell[2][0] != 0.0, "a triclinic cell");
+        let t = &system.topology;
+        let v = cell.map(|r| DVec3::from_array(r.map(f64::from)));
+        let p = |i: usize| DVec3::from_array(frame.positions[i].map(f64::from));
+        // the protein atom nearest a face, in fractional coordinates of the cell
+        let inverse = DMat3::from_cols(v[0], v[1], v[2]).inverse();
+        let to_face = |i: usize| {
+            let f = inverse * p(i);
+            let f = f - f.floor();
+            f.min(DVec3::ONE - f).min_element()
+        };
+        let protein: Vec<usize> = (0..t.len()).filter(|&i| is_protein(&t.atoms[i].residue_name)).collect();
+        let nearest = protein.iter().copied().min_by(|&a, &b| to_face(a).total_cmp(&to_face(b))).unwrap();
+        let resid = t.atoms[nearest].residue_number;
+        let of: Vec<usize> = protein.iter().copied().filter(|&i| t.atoms[i].residue_number == resid).collect();
+        let shifts: Vec<DVec3> = (-2..=2)
+            .flat_map(|x| (-2..=2).flat_map(move |y| (-2..=2).map(move |z| (x, y, z))))
+            .map(|(x, y, z)| f64::from(x) * v[0] + f64::from(y) * v[1] + f64::from(z) * v[2])
+            .collect();
+        for d in [3.0, 8.0] {
+            let expected: Vec<u32> = (0..t.len())
+                .filter(|&i| of.iter().any(|&j| shifts.iter().any(|&s| (p(i) - p(j) - s).length() <= d)))
+                .map(|i| i as u32)
+                .collect();
+            let text = format!("pbwithin {d} of (protein and resid {resid})");
+            let got = Selection::parse(&text, t, &frame.positions, frame.cell).unwrap();
+            assert_eq!(got.atoms(), expected, "{text}");
+            let plain = format!("within {d} of (protein and resid {resid})");
+            let plain = Selection::parse(&plain, t, &frame.positions, frame.cell).unwrap();
+            assert!(plain.len() < got.len(), "{d} Å: the images reach atoms across the faces");
         }
     }
 
@@ -588,7 +772,7 @@ mod tests {
                 .collect();
             assert_eq!(within(&cloud, &of, d), brute, "{d}");
             let list: Vec<String> = (0..300).filter(|i| i % 17 == 0).map(|i| i.to_string()).collect();
-            let picked = Selection::parse(&format!("within {d} of index {}", list.join(" ")), &t, &cloud);
+            let picked = Selection::parse(&format!("within {d} of index {}", list.join(" ")), &t, &cloud, None);
             let want: Vec<u32> = (0..300).filter(|&i| brute[i as usize]).collect();
             assert_eq!(picked.map(|s| s.atoms().to_vec()), Ok(want), "{d}");
         }
@@ -611,7 +795,7 @@ mod tests {
     #[test]
     fn a_bad_expression_is_refused_with_the_word_and_its_column() {
         let t = small();
-        let err = |text: &str| Selection::parse(text, &t, &small_positions()).err().unwrap_or_default();
+        let err = |text: &str| Selection::parse(text, &t, &small_positions(), None).err().unwrap_or_default();
         assert_eq!(
             err("protein and sugar"),
             format!(
@@ -649,7 +833,7 @@ mod tests {
 
     #[test]
     fn the_selection_gathers_per_atom_arrays_in_file_order() {
-        let s = match Selection::parse("name CA or resname HEM", &small(), &[]) {
+        let s = match Selection::parse("name CA or resname HEM", &small(), &[], None) {
             Ok(s) => s,
             Err(e) => panic!("{e}"),
         };
@@ -659,11 +843,11 @@ mod tests {
         assert_eq!(s.gathered(&values), vec![101, 109]);
         // past the end of a shorter array: the default
         assert_eq!(s.gathered(&values[..5]), vec![101, 0]);
-        assert!(Selection::parse("all", &small(), &[]).is_ok_and(|s| s.is_everything()));
+        assert!(Selection::parse("all", &small(), &[], None).is_ok_and(|s| s.is_everything()));
         // the topology of the matched atoms keeps the bonds between them, renumbered
         let mut t = small();
         t.bonds = vec![[0, 1], [1, 9], [6, 7], [1, 3]];
-        let sub = match Selection::parse("name CA CB or resname HEM", &t, &[]) {
+        let sub = match Selection::parse("name CA CB or resname HEM", &t, &[], None) {
             Ok(s) => s.topology(&t),
             Err(e) => panic!("{e}"),
         };

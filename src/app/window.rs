@@ -425,7 +425,8 @@ impl Viewer {
         self.read_every_atom();
         let text = self.state.selection.trim();
         let all = self.all_positions_shown();
-        let parsed = Selection::parse(if text.is_empty() { "all" } else { text }, &self.topology, &all);
+        let parsed =
+            Selection::parse(if text.is_empty() { "all" } else { text }, &self.topology, &all, self.frame.cell);
         match parsed {
             Ok(s) if s.is_empty() => {
                 self.state.selection_error = Some(format!("selection `{}` matches no atom", s.text()));
@@ -533,7 +534,7 @@ impl Viewer {
                 if state.update_selection
                     && s.moves()
                     && all.len() >= topology.len()
-                    && let Ok(made) = s.at(topology, all)
+                    && let Ok(made) = s.at(topology, all, frame.cell)
                 {
                     again = Some(made.text().to_string());
                     if made.atoms() != s.atoms() {

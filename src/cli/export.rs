@@ -84,6 +84,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
         eprintln!("warning: {warning}");
     }
     let atoms = if fewest < most { format!("{fewest} to {most}") } else { most.to_string() };
-    eprintln!("wrote {} frames of {atoms} atoms to {}", indices.len(), out_path.display());
+    let frames = if indices.len() == 1 { "1 frame".to_string() } else { format!("{} frames", indices.len()) };
+    eprintln!("wrote {frames} of {atoms} atoms to {}", out_path.display());
     Ok(())
 }

@@ -117,7 +117,7 @@ pub struct ShownArgs {
     /// `resid 1 to 50 and backbone`, `element C N`, `(chain A or chain B) and not hydrogen`.
     /// Keywords: all, none, protein, backbone, water, hydrogen; fields: name, type, resname,
     /// element, chain (`H*` matches any run), index (from 0), serial (from 1), resid (`A to B`);
-    /// `within D of …` and `same residue as …` (at the first frame shown, unless
+    /// `within D of …`, `pbwithin D of …` (periodic images too) and `same residue as …` (at the first frame shown, unless
     /// `--update-selection`). The fitted view frames the atoms drawn.
     #[arg(long, value_name = "EXPRESSION")]
     pub select: Option<String>,
@@ -209,7 +209,7 @@ impl Shown {
         }
         let mut changed = false;
         if let Some(s) = self.selection.as_mut().filter(|s| self.update && s.moves()) {
-            let again = s.at(topology, &self.read.positions).map_err(anyhow::Error::msg)?;
+            let again = s.at(topology, &self.read.positions, self.read.cell).map_err(anyhow::Error::msg)?;
             changed = again.atoms() != s.atoms();
             *s = again;
         }

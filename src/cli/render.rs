@@ -156,7 +156,7 @@ pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> anyhow::R
 /// The atoms `text` selects in `topology` (the atoms of `file`) at `frame`: an error where the
 /// expression makes no sense or matches no atom.
 pub fn shown_atoms(text: &str, topology: &io::Topology, frame: &Frame, file: &Path) -> anyhow::Result<Selection> {
-    let selection = Selection::parse(text, topology, &frame.positions).map_err(anyhow::Error::msg)?;
+    let selection = Selection::parse(text, topology, &frame.positions, frame.cell).map_err(anyhow::Error::msg)?;
     if selection.is_empty() {
         bail!("selection `{}` matches none of the {} atoms of {}", selection.text(), topology.len(), file.display());
     }

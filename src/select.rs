@@ -14,10 +14,13 @@
 //! KEYWORD    := all | none | protein | backbone | water | hydrogen
 //! FIELD      := name | type | resname | element | chain       (words; `*` matches any run)
 //!             | index | serial | resid                        (whole numbers, or `A to B`)
+//!             | (index | serial | resid | x | y | z) OP NUMBER
+//! OP         := < | <= | > | >= | == | !=
 //! ```
 //!
 //! `index` counts atoms from 0 in the file's order, `serial` from 1 (the number the viewer shows for
-//! a picked atom). `type` is `name` under LAMMPS's word. Names, residue names and chains compare as
+//! a picked atom). `x`, `y` and `z` are the atom's coordinates (Å) at the frame given: `z > 40`
+//! cuts a slab, and moves with the frame as `within` does. `type` is `name` under LAMMPS's word. Names, residue names and chains compare as
 //! written; elements by symbol, in any case. A field takes values up to the next word of the grammar.
 //! `within D of X`: the atoms whose centre lies at most D Å from the centre of an atom of X (those
 //! included; no periodic images), at the positions given; `pbwithin D of X`, as VMD's: the same
@@ -48,10 +51,25 @@ const PROTEIN: [&str; 39] = [
 const BACKBONE: [&str; 4] = ["N", "CA", "C", "O"];
 
 /// The words of the grammar that end a field's values.
-const GRAMMAR_WORDS: [&str; 20] = [
+const GRAMMAR_WORDS: [&str; 23] = [
     "and", "or", "not", "all", "none", "protein", "backbone", "water", "hydrogen", "name", "type", "resname",
-    "element", "chain", "index", "serial", "resid", "within", "pbwithin", "same",
+    "element", "chain", "index", "serial", "resid", "x", "y", "z", "within", "pbwithin", "same",
 ];
+
+/// The comparisons a number field takes (`resid < 50`, `z >= 12.5`); `=` is `==`.
+const COMPARISONS: [&str; 7] = ["<", "<=", ">", ">=", "==", "=", "!="];
+
+/// Whether `value OP bound` holds for the comparison `op` (one of [`COMPARISONS`]).
+fn compare(op: &str, value: f64, bound: f64) -> bool {
+    match op {
+        "<" => value < bound,
+        "<=" => value <= bound,
+        ">" => value > bound,
+        ">=" => value >= bound,
+        "!=" => value != bound,
+        _ => value == bound,
+    }
+}
 
 /// The atoms an expression matched (see the module documentation).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -175,7 +193,15 @@ struct Token<'a> {
 fn tokens(text: &str) -> Vec<Token<'_>> {
     let mut out = Vec::new();
     let mut start = None;
+    let is_op = |c: char| matches!(c, '<' | '>' | '=' | '!');
     for (i, c) in text.char_indices() {
+        // a run of comparison characters is a word of its own (`resid<50`)
+        if let Some(s) = start
+            && text[s..i].chars().all(is_op) != is_op(c)
+        {
+            out.push(Token { text: &text[s..i], at: s });
+            start = None;
+        }
         let boundary = c.is_whitespace() || c == '(' || c == ')';
         if boundary {
             if let Some(s) = start.take() {
@@ -336,13 +362,25 @@ impl<'a> Parser<'a> {
                 each(&|a| wanted.contains(&a.element))
             }
             "index" | "serial" | "resid" => {
-                let ranges = self.ranges(t)?;
                 let value = |i: usize, a: &crate::io::Atom| match t.text {
                     "index" => i as i64,
                     "serial" => i as i64 + 1,
                     _ => a.residue_number,
                 };
-                atoms.iter().enumerate().map(|(i, a)| ranges.iter().any(|r| r.contains(&value(i, a)))).collect()
+                if let Some((op, bound)) = self.comparison(t, false)? {
+                    atoms.iter().enumerate().map(|(i, a)| compare(op, value(i, a) as f64, bound)).collect()
+                } else {
+                    let ranges = self.ranges(t)?;
+                    atoms.iter().enumerate().map(|(i, a)| ranges.iter().any(|r| r.contains(&value(i, a)))).collect()
+                }
+            }
+            "x" | "y" | "z" => {
+                let (op, bound) = self.comparison(t, true)?.ok_or_else(|| self.error_at(t, "needs a comparison"))?;
+                let axis = usize::from(t.text == "y") + 2 * usize::from(t.text == "z");
+                self.moves = true;
+                (0..atoms.len())
+                    .map(|i| atom_at(self.positions, i).is_some_and(|p| compare(op, p[axis], bound)))
+                    .collect()
             }
             _ => {
                 let what = if t.text == ")" { "unexpected `)`" } else { "unknown word" };
@@ -350,6 +388,31 @@ impl<'a> Parser<'a> {
             }
         };
         Ok(mask)
+    }
+
+    /// After `field`, a comparison and its number (`< 50`), where one follows; with `required`, an
+    /// error where none does.
+    fn comparison(&mut self, field: Token, required: bool) -> Result<Option<(&'a str, f64)>, String> {
+        let op = match self.peek() {
+            Some(o) if COMPARISONS.contains(&o.text) => o,
+            other if required => {
+                let what = format!("`{}` needs a comparison and a number (`{} > 10`)", field.text, field.text);
+                return Err(match other {
+                    Some(o) => self.error_at(o, &what),
+                    None => self.error_at_end(&what),
+                });
+            }
+            _ => return Ok(None),
+        };
+        self.take();
+        let what = format!("`{}` needs a number after it", op.text);
+        match self.take() {
+            Some(n) => match n.text.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(Some((op.text, v))),
+                _ => Err(self.error_at(n, &what)),
+            },
+            None => Err(self.error_at_end(&what)),
+        }
     }
 
     /// Take the word `word`, or fail with `what`.
@@ -663,6 +726,31 @@ mod tests {
     }
 
     #[test]
+    fn comparisons_of_numbers_and_coordinates_pick_as_vmd_does() {
+        assert_eq!(atoms("resid < 2"), [0, 1, 2, 3]);
+        assert_eq!(atoms("resid<2"), atoms("resid < 2"));
+        assert_eq!(atoms("resid >= 3"), [6, 7, 8, 9]);
+        assert_eq!(atoms("resid == 2"), [4, 5]);
+        assert_eq!(atoms("resid = 2"), [4, 5]);
+        assert_eq!(atoms("resid != 1 and not water"), [4, 5, 9]);
+        assert_eq!(atoms("index > 7"), [8, 9]);
+        assert_eq!(atoms("serial <= 2"), [0, 1]);
+        // small_positions: atom i at x = i, the iron at 11.5; y = z = 0
+        assert_eq!(atoms("x > 6.5"), [7, 8, 9]);
+        assert_eq!(atoms("x>=-1 and x<1.5"), [0, 1]);
+        assert_eq!(atoms("y == 0"), (0..10).collect::<Vec<_>>());
+        assert_eq!(atoms("z > 0"), Vec::<u32>::new());
+        assert_eq!(atoms("protein and not x < 3"), [3, 4, 5]);
+        let s = Selection::parse("x > 6.5", &small(), &small_positions(), None).unwrap();
+        assert!(s.moves(), "coordinates change with the frame");
+        let moved: Vec<[f32; 3]> = small_positions().iter().map(|p| [p[0] - 3.0, 0.0, 0.0]).collect();
+        assert_eq!(s.at(&small(), &moved, None).unwrap().atoms(), [9]);
+        assert!(!Selection::parse("resid < 2", &small(), &small_positions(), None).unwrap().moves());
+        // atoms past the positions given have no coordinates: no comparison holds
+        assert_eq!(Selection::parse("x > -100", &small(), &small_positions()[..3], None).unwrap().atoms(), [0, 1, 2]);
+    }
+
+    #[test]
     fn pbwithin_measures_to_the_periodic_images_and_within_does_not() {
         let t = small();
         // a cubic cell of 10 Å: atom 0 at x = 0.5 and the iron (9) at x = 9.5 are 1 Å apart
@@ -807,7 +895,11 @@ mod tests {
             ("name", "at the end: `name` needs at least one value"),
             ("name and water", "`and` at column 6: `name` needs at least one value"),
             ("resid 1 to", "`1` at column 7: `to` needs a number after it"),
-            ("index x", "`x` at column 7: not a whole number"),
+            ("index ten", "`ten` at column 7: not a whole number"),
+            ("x 5", "`5` at column 3: `x` needs a comparison and a number (`x > 10`)"),
+            ("z >", "at the end: `>` needs a number after it"),
+            ("resid < ten", "`ten` at column 9: `<` needs a number after it"),
+            ("resid < 5 6", "`6` at column 11: expected `and`, `or` or the end"),
             ("element Qq", "`Qq` at column 9: not an element symbol"),
             ("(protein", "at the end: expected `)`"),
             ("protein)", "`)` at column 8: expected `and`, `or` or the end"),

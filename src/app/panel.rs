@@ -151,7 +151,7 @@ pub const SELECTION_PRESETS: [&str; 4] = ["all", "not water", "protein", "not hy
 /// The selection words, for the panel's tooltip.
 const SELECTION_HELP: &str = "VMD's words: all, none, protein, backbone, water, hydrogen; \
 name, type, resname, element, chain (H* matches H1, HW2, …); index (from 0), serial (from 1), \
-resid (N or A to B); within D of …, pbwithin D of … (periodic images too), same residue as … (at the frame shown); and, or, not, ( ). \
+resid (N or A to B), and index, serial, resid, x, y, z with < <= > >= == != (z > 40); within D of …, pbwithin D of … (periodic images too), same residue as … (at the frame shown); and, or, not, ( ). \
 Enter applies.";
 
 /// Width the side panel opens with, points.
@@ -269,7 +269,7 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
                 }
             });
             ui.checkbox(&mut state.update_selection, "update every frame").on_hover_text(
-                "make a selection with `within` again at each frame, as VMD's \"update selection every frame\"",
+                "make a selection with `within` or x, y, z again at each frame, as VMD's \"update selection every frame\"",
             );
             let f = &state.facts;
             ui.label(format!("{} of {} atoms shown", f.shown, f.atoms));

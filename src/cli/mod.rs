@@ -116,12 +116,13 @@ pub struct ShownArgs {
     /// Only the atoms this selection matches, in VMD's words: `protein`, `not water`, `name CA CB`,
     /// `resid 1 to 50 and backbone`, `element C N`, `(chain A or chain B) and not hydrogen`.
     /// Keywords: all, none, protein, backbone, water, hydrogen; fields: name, type, resname,
-    /// element, chain (`H*` matches any run), index (from 0), serial (from 1), resid (`A to B`);
-    /// `within D of …`, `pbwithin D of …` (periodic images too) and `same residue as …` (at the first frame shown, unless
-    /// `--update-selection`). The fitted view frames the atoms drawn.
+    /// element, chain (`H*` matches any run), index (from 0), serial (from 1), resid (`A to B`,
+    /// or `resid < 50`); x, y, z (Å: `z > 40`); `within D of …`, `pbwithin D of …` (periodic
+    /// images too) and `same residue as …`. Coordinates and distances are those of the first
+    /// frame shown, unless `--update-selection`. The fitted view frames the atoms drawn.
     #[arg(long, value_name = "EXPRESSION")]
     pub select: Option<String>,
-    /// Make a selection that measures distances (`within`) again at every frame, as VMD's "update
+    /// Make a selection that measures the frame (`within`, `x > 10`) again at every frame, as VMD's "update
     /// selection every frame" does: the waters `within 3 of protein` at each frame, so that the
     /// atoms shown (or written) can differ from frame to frame.
     #[arg(long, requires = "select")]

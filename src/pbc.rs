@@ -98,31 +98,12 @@ pub fn make_frame_whole(frame: &mut crate::io::Frame, molecules: &Molecules) {
 /// whose vectors are the rows of `cell` (Å). Nothing moves where the cell is degenerate, or for an
 /// atom or neighbour whose position is not a number.
 pub fn make_whole(positions: &mut [[f32; 3]], cell: [[f32; 3]; 3], molecules: &Molecules) {
-    let rows = cell.map(|r| DVec3::from_array(r.map(f64::from)));
-    // columns: the cell vectors, so that m · f is the point at fractional coordinates f
-    let m = DMat3::from_cols(rows[0], rows[1], rows[2]);
-    let det = m.determinant();
-    if !det.is_finite() || det.abs() < 1e-9 {
-        return;
-    }
-    let inverse = m.inverse();
-    let at = |p: &[f32; 3]| DVec3::from_array(p.map(f64::from));
+    let Some((m, inverse)) = cell_matrix(cell) else { return };
     // the molecules are consecutive runs: each its own slice, made whole on every core
-    let mut runs = Vec::with_capacity(molecules.len());
-    let mut rest = positions;
-    let mut taken = 0;
-    for range in molecules.ranges() {
-        let (Some(skip), Some(len)) = (range.start.checked_sub(taken), Some(range.len())) else { break };
-        let Some((_, tail)) = rest.split_at_mut_checked(skip) else { break };
-        let Some((run, tail)) = tail.split_at_mut_checked(len) else { break };
-        runs.push(run);
-        rest = tail;
-        taken = range.end;
-    }
-    runs.into_par_iter().with_min_len(256).for_each(|run| {
+    runs(positions, molecules).into_par_iter().with_min_len(256).for_each(|run| {
         let mut previous: Option<DVec3> = None;
         for p in run.iter_mut() {
-            let here = at(p);
+            let here = at(*p);
             if let Some(before) = previous.filter(|_| here.is_finite()) {
                 let f = inverse * (here - before);
                 let shift = m * f.round();
@@ -134,6 +115,95 @@ pub fn make_whole(positions: &mut [[f32; 3]], cell: [[f32; 3]; 3], molecules: &M
             }
         }
     });
+}
+
+/// Move every molecule of `molecules` by whole cell vectors to its periodic image whose centre
+/// (the mean of its atoms) lies nearest `centre` (Å), then move every atom so that `centre` comes
+/// to the middle of the cell: as `gmx trjconv -pbc mol -center -ur compact`, once the molecules
+/// are whole ([`make_whole`] first). So the system fills the cell's compact shape (a rhombic
+/// dodecahedron's, for adk) around what was at `centre`, and the cell drawn holds it. Nothing
+/// moves where the cell is degenerate; a molecule with an atom whose position is not a number
+/// keeps its image.
+pub fn center_molecules(positions: &mut [[f32; 3]], cell: [[f32; 3]; 3], molecules: &Molecules, centre: DVec3) {
+    let Some((m, inverse)) = cell_matrix(cell) else { return };
+    if !centre.is_finite() {
+        return;
+    }
+    let middle = m * DVec3::splat(0.5) - centre;
+    runs(positions, molecules).into_par_iter().with_min_len(256).for_each(|run| {
+        let sum = run.iter().fold(DVec3::ZERO, |s, &p| s + at(p));
+        let c = sum / run.len().max(1) as f64 - centre;
+        if !c.is_finite() {
+            for p in run.iter_mut() {
+                *p = (at(*p) + middle).as_vec3().to_array();
+            }
+            return;
+        }
+        // the image the fractional rounding gives, or one of its neighbours in a skewed cell
+        let near = (inverse * c).round();
+        let mut best = (f64::INFINITY, DVec3::ZERO);
+        for k in (-1..=1)
+            .flat_map(|x| (-1..=1).flat_map(move |y| (-1..=1).map(move |z| DVec3::new(x as f64, y as f64, z as f64))))
+        {
+            let shift = m * (near + k);
+            let d = (c - shift).length_squared();
+            if d < best.0 {
+                best = (d, shift);
+            }
+        }
+        // and the centre to the middle of the cell
+        let shift = best.1 - middle;
+        for p in run.iter_mut() {
+            *p = (at(*p) - shift).as_vec3().to_array();
+        }
+    });
+}
+
+/// [`make_whole`], then, with `around` (atom indices), [`center_molecules`] on the centre of those
+/// atoms: what `--whole` and `--center` ask of each frame.
+pub fn arrange(positions: &mut [[f32; 3]], cell: [[f32; 3]; 3], molecules: &Molecules, around: Option<&[u32]>) {
+    make_whole(positions, cell, molecules);
+    if let Some(centre) = around.and_then(|atoms| centre_of(positions, atoms)) {
+        center_molecules(positions, cell, molecules, centre);
+    }
+}
+
+/// The mean position of `atoms` (indices into `positions`; those past its end or not numbers
+/// left out), `None` for none.
+pub fn centre_of(positions: &[[f32; 3]], atoms: &[u32]) -> Option<DVec3> {
+    let points = atoms.iter().filter_map(|&i| positions.get(i as usize)).map(|&p| at(p)).filter(|p| p.is_finite());
+    let (sum, n) = points.fold((DVec3::ZERO, 0usize), |(s, n), p| (s + p, n + 1));
+    (n > 0).then(|| sum / n as f64)
+}
+
+/// The cell's vectors (rows of `cell`, Å) as the columns of `m`, so that `m · f` is the point at
+/// fractional coordinates `f`, and its inverse; `None` where the cell is flat or not numbers.
+pub(crate) fn cell_matrix(cell: [[f32; 3]; 3]) -> Option<(DMat3, DMat3)> {
+    let rows = cell.map(|r| DVec3::from_array(r.map(f64::from)));
+    let m = DMat3::from_cols(rows[0], rows[1], rows[2]);
+    let det = m.determinant();
+    (det.is_finite() && det.abs() >= 1e-9).then(|| (m, m.inverse()))
+}
+
+fn at(p: [f32; 3]) -> DVec3 {
+    DVec3::from_array(p.map(f64::from))
+}
+
+/// The molecules' runs of `positions` (consecutive, in order), each its own slice; those that do
+/// not lie wholly inside `positions` (a prefix of the frame) are left out.
+fn runs<'a>(positions: &'a mut [[f32; 3]], molecules: &Molecules) -> Vec<&'a mut [[f32; 3]]> {
+    let mut runs = Vec::with_capacity(molecules.len());
+    let mut rest = positions;
+    let mut taken = 0;
+    for range in molecules.ranges() {
+        let (Some(skip), Some(len)) = (range.start.checked_sub(taken), Some(range.len())) else { break };
+        let Some((_, tail)) = rest.split_at_mut_checked(skip) else { break };
+        let Some((run, tail)) = tail.split_at_mut_checked(len) else { break };
+        runs.push(run);
+        rest = tail;
+        taken = range.end;
+    }
+    runs
 }
 
 #[cfg(test)]
@@ -237,5 +307,52 @@ mod tests {
         make_whole(&mut holed, cell, &Molecules { starts: vec![0], atoms: 3 });
         assert!(holed[1][0].is_nan());
         assert!((holed[2][0] - -0.5).abs() < 1e-5, "{:?}", holed[2]);
+    }
+
+    #[test]
+    fn molecules_are_put_in_the_image_nearest_the_centre_and_the_centre_in_the_middle() {
+        // a cubic cell of 10 Å; two-atom molecules (1 Å long along x) scattered over three cells
+        let cell = [[10.0f32, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 0.0, 10.0]];
+        let starts = [[1.0f32, 1.0, 1.0], [9.0, 9.5, 0.5], [-7.5, 3.0, 14.0], [25.0, -12.0, 4.0]];
+        let mut positions: Vec<[f32; 3]> = starts.iter().flat_map(|&[x, y, z]| [[x, y, z], [x + 1.0, y, z]]).collect();
+        let before = positions.clone();
+        let m = Molecules { starts: vec![0, 2, 4, 6], atoms: 8 };
+        // around the first molecule's centre: it comes to the middle of the cell, (5, 5, 5)
+        let centre = centre_of(&positions, &[0, 1]).unwrap();
+        assert_eq!(centre, DVec3::new(1.5, 1.0, 1.0));
+        center_molecules(&mut positions, cell, &m, centre);
+        let middle = DVec3::splat(5.0);
+        for (k, pair) in positions.chunks(2).enumerate() {
+            let c = (at(pair[0]) + at(pair[1])) / 2.0;
+            // within half a cell of the middle along each axis: the nearest image of a cube
+            assert!((c - middle).abs().max_element() <= 5.0, "molecule {k} at {c}");
+            // moved by whole cell vectors, and by the one shift that brought the centre to the middle
+            let moved = c - (at(before[2 * k]) + at(before[2 * k + 1])) / 2.0 - (middle - centre);
+            assert!((moved / 10.0 - (moved / 10.0).round()).abs().max_element() < 1e-5, "molecule {k}: {moved}");
+            // still in one piece
+            assert!((at(pair[1]) - at(pair[0]) - DVec3::X).length() < 1e-5);
+        }
+        assert!((centre_of(&positions, &[0, 1]).unwrap() - middle).length() < 1e-5);
+        // a triclinic cell: each molecule at its nearest image, as no neighbour image is nearer
+        let sheared = [[10.0f32, 0.0, 0.0], [6.0, 8.0, 0.0], [3.0, 3.0, 7.0]];
+        let (mat, _) = cell_matrix(sheared).unwrap();
+        let mut skewed = before.clone();
+        center_molecules(&mut skewed, sheared, &m, centre);
+        let middle = mat * DVec3::splat(0.5);
+        for pair in skewed.chunks(2) {
+            let c = (at(pair[0]) + at(pair[1])) / 2.0 - middle;
+            for k in (-2..=2).flat_map(|x| {
+                (-2..=2).flat_map(move |y| (-2..=2).map(move |z| DVec3::new(x as f64, y as f64, z as f64)))
+            }) {
+                assert!(c.length() <= (c - mat * k).length() + 1e-6, "{c} has a nearer image {k}");
+            }
+        }
+        // no cell (flat) moves nothing; a centre that is not a number neither
+        let mut flat = before.clone();
+        center_molecules(&mut flat, [[10.0, 0.0, 0.0], [20.0, 0.0, 0.0], [0.0, 0.0, 10.0]], &m, centre);
+        assert_eq!(flat, before);
+        center_molecules(&mut flat, cell, &m, DVec3::NAN);
+        assert_eq!(flat, before);
+        assert_eq!(centre_of(&before, &[]), None);
     }
 }

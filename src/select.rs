@@ -535,16 +535,12 @@ const MAX_IMAGES: i64 = 1000;
 impl PeriodicCell {
     /// `None` where the cell is degenerate (flat, or not numbers).
     fn new(cell: Cell, distance: f64) -> Option<PeriodicCell> {
-        let rows = cell.map(|r| DVec3::from_array(r.map(f64::from)));
-        let m = DMat3::from_cols(rows[0], rows[1], rows[2]);
+        let (m, inverse) = crate::pbc::cell_matrix(cell)?;
         let volume = m.determinant().abs();
-        if !volume.is_finite() || volume < 1e-9 {
-            return None;
-        }
         // the height across the faces spanned by the other two vectors
         let height = |a: DVec3, b: DVec3| volume / a.cross(b).length();
-        let heights = [height(rows[1], rows[2]), height(rows[2], rows[0]), height(rows[0], rows[1])];
-        Some(PeriodicCell { m, inverse: m.inverse(), distance, margin: heights.map(|h| distance / h) })
+        let heights = [height(m.y_axis, m.z_axis), height(m.z_axis, m.x_axis), height(m.x_axis, m.y_axis)];
+        Some(PeriodicCell { m, inverse, distance, margin: heights.map(|h| distance / h) })
     }
 
     /// The point `p` moved by whole cell vectors into the cell.

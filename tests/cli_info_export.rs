@@ -379,3 +379,88 @@ fn export_whole_joins_the_molecules_that_cross_the_cell() {
         }
     }
 }
+
+/// `--center protein` on adk's rhombic dodecahedron, as `gmx trjconv -pbc mol -center -ur compact`:
+/// at each frame written the protein's centre is the middle of the cell, and every molecule (the
+/// protein, each water, each ion: a residue here) lies at its periodic image nearest it, whole.
+/// Checked with the test's own arithmetic on the GRO that export wrote (nm, 3 decimals): no image
+/// of a molecule's centre by −1 … 1 cell vectors lies nearer the middle, and each molecule moved
+/// from where the XTC has it by whole cell vectors plus the one shift of the protein's centre.
+#[test]
+fn export_center_puts_each_molecule_nearest_the_protein() {
+    let dir = temp_dir("export-center");
+    let (gro, xtc) = (data("adk_oplsaa.gro"), data("adk_oplsaa.xtc"));
+    let out = dir.path().join("centred.gro");
+    let o = atomcast(&["export", s(&gro), s(&xtc), "--frames", "0:10:9", "--center", "protein", "-o", s(&out)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let n: usize = lines[1].trim().parse().unwrap();
+    let reader = atomcast::io::open_trajectory(&xtc).unwrap();
+    let v3 = |a: [f64; 3]| glam::DVec3::from_array(a);
+    for (k, frame_index) in [0usize, 9].into_iter().enumerate() {
+        let block = &lines[k * (n + 3)..(k + 1) * (n + 3)];
+        let atoms = &block[2..2 + n];
+        let position = |l: &str| {
+            let v: Vec<f64> = l[20..44].split_whitespace().map(|v| v.parse::<f64>().unwrap() * 10.0).collect();
+            v3([v[0], v[1], v[2]])
+        };
+        let b: Vec<f64> = block[n + 2].split_whitespace().map(|v| v.parse::<f64>().unwrap() * 10.0).collect();
+        // GROMACS order: v1(x) v2(y) v3(z) v1(y) v1(z) v2(x) v2(z) v3(x) v3(y)
+        let cell = glam::DMat3::from_cols(v3([b[0], b[3], b[4]]), v3([b[5], b[1], b[6]]), v3([b[7], b[8], b[2]]));
+        let middle = cell * glam::DVec3::splat(0.5);
+        let mut original = atomcast::io::Frame::default();
+        reader.read_frame(frame_index, &mut original).unwrap();
+        // molecules: the protein (the first 3,341 atoms), then one per residue
+        let mut molecules: Vec<std::ops::Range<usize>> = Vec::new();
+        molecules.push(0..3341);
+        let mut start = 3341;
+        for i in 3342..=n {
+            if i == n || atoms[i][..10] != atoms[start][..10] {
+                molecules.push(start..i);
+                start = i;
+            }
+        }
+        assert_eq!(molecules.len(), 1 + 11_084 + 4, "the protein, 11,084 four-site waters, 4 ions");
+        let mean = |r: &std::ops::Range<usize>, at: &dyn Fn(usize) -> glam::DVec3| {
+            r.clone().map(at).fold(glam::DVec3::ZERO, |s, p| s + p) / r.len() as f64
+        };
+        let written = |i: usize| position(atoms[i]);
+        let read = |i: usize| v3(original.positions[i].map(f64::from));
+        let protein = mean(&molecules[0], &written);
+        assert!(
+            (protein - middle).length() < 0.02,
+            "frame {frame_index}: the protein's centre {protein} against {middle}"
+        );
+        // the shift that brought the protein's centre (made whole) to the middle
+        let mut shift = None;
+        for r in &molecules {
+            let c = mean(r, &written) - middle;
+            for x in -1..=1 {
+                for y in -1..=1 {
+                    for z in -1..=1 {
+                        let image = c - cell * glam::DVec3::new(f64::from(x), f64::from(y), f64::from(z));
+                        assert!(
+                            c.length() <= image.length() + 0.02,
+                            "frame {frame_index}: {:?} has a nearer image",
+                            atoms[r.start]
+                        );
+                    }
+                }
+            }
+            // every atom moved by the same whole cell vectors plus the protein's shift
+            let moved = |i: usize| written(i) - read(i);
+            let s = *shift.get_or_insert_with(|| {
+                let m = moved(r.start);
+                m - cell * (cell.inverse() * m).round()
+            });
+            for i in r.clone() {
+                let lattice = cell.inverse() * (moved(i) - s);
+                assert!(
+                    (lattice - lattice.round()).abs().max_element() < 0.002,
+                    "frame {frame_index}, atom {i}: {lattice}"
+                );
+            }
+        }
+    }
+}

@@ -114,6 +114,9 @@ pub struct ViewerOptions {
     pub whole: bool,
     /// Draw only these atoms (`None`: every atom).
     pub selection: Option<Selection>,
+    /// Put each molecule, made whole, in its periodic image nearest the centre of these atoms
+    /// (`--center`), while molecules are made whole.
+    pub center: Option<Selection>,
     /// Make a selection that measures distances (`within`) again at every frame shown.
     pub update_selection: bool,
     /// The scene's background, RGB 0–1 as written to the framebuffer (`None`:
@@ -142,6 +145,7 @@ impl Default for ViewerOptions {
             cell: false,
             ortho: false,
             selection: None,
+            center: None,
             update_selection: false,
             background: None,
             whole: false,
@@ -249,6 +253,8 @@ struct Viewer {
     picks: Vec<(usize, [f32; 3])>,
     /// The atoms drawn; `None` while every atom is.
     selection: Option<Selection>,
+    /// The atoms whose centre the molecules are put around while they are made whole.
+    center: Option<Selection>,
     /// The positions of the selection's atoms, gathered from `frame` (swapped with the
     /// renderer's, so the buffer is reused).
     shown_positions: Vec<[f32; 3]>,
@@ -327,6 +333,7 @@ impl Viewer {
         }
         state.update_selection = options.update_selection;
         let update_selection = options.update_selection;
+        let center = options.center.clone();
         state.facts.cell = first.cell;
         state.facts.time = first.time;
         if options.play {
@@ -362,6 +369,7 @@ impl Viewer {
             whole_positions: Vec::new(),
             picks: Vec::new(),
             selection: None,
+            center,
             shown_positions: Vec::new(),
             frame: first,
             shown: Some(0),
@@ -462,7 +470,8 @@ impl Viewer {
     /// selection is made again at every frame.
     fn atoms_decoded(&self) -> usize {
         let update = self.state.update_selection;
-        self.selection.as_ref().map_or(usize::MAX, |s| s.atoms_read(update, Some(&self.molecules)))
+        let read = |s: &Selection| s.atoms_read(update, Some(&self.molecules));
+        self.selection.as_ref().map_or(usize::MAX, read).max(self.center.as_ref().map_or(0, read))
     }
 
     /// Where the frame shown was decoded only in part ([`Viewer::atoms_decoded`]), read every
@@ -508,6 +517,7 @@ impl Viewer {
             whole_positions,
             shown_positions: shown,
             molecules,
+            center,
             topology,
             state,
             applied_colors,
@@ -524,7 +534,7 @@ impl Viewer {
                     Some(cell) => {
                         whole_positions.clear();
                         whole_positions.extend_from_slice(&frame.positions);
-                        pbc::make_whole(whole_positions, cell, molecules);
+                        pbc::arrange(whole_positions, cell, molecules, center.as_ref().map(Selection::atoms));
                         whole_positions
                     }
                     None => &frame.positions,
@@ -550,7 +560,7 @@ impl Viewer {
                 shown.clear();
                 shown.extend_from_slice(&frame.positions);
                 if let Some(cell) = cell {
-                    pbc::make_whole(shown, cell, molecules);
+                    pbc::arrange(shown, cell, molecules, center.as_ref().map(Selection::atoms));
                 }
             }
         }
@@ -565,7 +575,7 @@ impl Viewer {
             _ => match self.frame.cell.filter(|_| self.applied_whole) {
                 Some(cell) => {
                     let mut whole = self.frame.positions.clone();
-                    pbc::make_whole(&mut whole, cell, &self.molecules);
+                    pbc::arrange(&mut whole, cell, &self.molecules, self.center.as_ref().map(Selection::atoms));
                     std::borrow::Cow::Owned(whole)
                 }
                 None => std::borrow::Cow::Borrowed(&self.frame.positions),

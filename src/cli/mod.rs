@@ -131,12 +131,19 @@ pub struct ShownArgs {
     /// crosses a face shows in one piece.
     #[arg(long)]
     pub whole: bool,
+    /// Put every molecule in its periodic image nearest the centre of the atoms this selection
+    /// matches, molecules made whole first (as `gmx trjconv -pbc mol -center -ur compact`): the
+    /// protein in one piece in the middle of its water. Needs a cell.
+    #[arg(long, value_name = "EXPRESSION")]
+    pub center: Option<String>,
 }
 
 /// What a command shows of each frame it reads: the molecules made whole (`--whole`), then the
 /// atoms a selection matches (`--select`), made again at each frame with `--update-selection`.
 pub struct Shown {
     molecules: Option<crate::pbc::Molecules>,
+    /// The atoms whose centre the molecules are put around (`--center`).
+    center: Option<crate::select::Selection>,
     selection: Option<crate::select::Selection>,
     /// Make a selection that moves again at each frame read.
     update: bool,
@@ -149,30 +156,44 @@ impl Shown {
     /// is shown (`within` measures there). An error where the expression makes no sense or matches
     /// no atom.
     pub fn new(args: &ShownArgs, system: &crate::io::System, first: usize) -> anyhow::Result<Shown> {
-        let (whole, select) = (args.whole, args.select.as_deref());
+        let (whole, select) = (args.whole || args.center.is_some(), args.select.as_deref());
         let mut shown = Shown {
             molecules: whole.then(|| crate::pbc::Molecules::of(&system.topology)),
+            center: None,
             selection: None,
             update: args.update_selection,
             read: crate::io::Frame::default(),
         };
-        if let Some(text) = select {
-            let reader = system.trajectory.as_ref();
-            let mut frame = crate::io::Frame::default();
-            reader.read_frame(first, &mut frame)?;
+        if select.is_none() && args.center.is_none() {
+            return Ok(shown);
+        }
+        let reader = system.trajectory.as_ref();
+        let mut frame = crate::io::Frame::default();
+        reader.read_frame(first, &mut frame)?;
+        // named by the file the atoms' names came from
+        let named = system.topology_path.as_deref().unwrap_or(reader.path());
+        if let Some(text) = &args.center {
+            anyhow::ensure!(
+                frame.cell.is_some(),
+                "--center needs a periodic cell, and frame {first} of {} has none",
+                reader.path().display()
+            );
             if let Some(m) = &shown.molecules {
                 crate::pbc::make_frame_whole(&mut frame, m);
             }
-            // named by the file the atoms' names came from
-            let named = system.topology_path.as_deref().unwrap_or(reader.path());
+            shown.center = Some(render::shown_atoms(text, &system.topology, &frame, named)?);
+        }
+        arrange(shown.molecules.as_ref(), shown.center.as_ref(), &mut frame);
+        if let Some(text) = select {
             shown.selection = Some(render::shown_atoms(text, &system.topology, &frame, named)?);
         }
         Ok(shown)
     }
 
-    /// The selection, where there is one.
-    pub fn into_selection(self) -> Option<crate::select::Selection> {
-        self.selection
+    /// The selection, and the atoms whose centre the molecules are put around (`--center`), where
+    /// there are some.
+    pub fn into_selections(self) -> (Option<crate::select::Selection>, Option<crate::select::Selection>) {
+        (self.selection, self.center)
     }
 
     /// The atoms shown, as a topology (`all` itself without a selection).
@@ -202,12 +223,12 @@ impl Shown {
         index: usize,
         out: &mut crate::io::Frame,
     ) -> anyhow::Result<bool> {
-        let atoms = self.selection.as_ref().map_or(usize::MAX, |s| s.atoms_read(self.update, self.molecules.as_ref()));
+        let molecules = self.molecules.as_ref();
+        let read = |s: &crate::select::Selection| s.atoms_read(self.update, molecules);
+        let atoms = self.selection.as_ref().map_or(usize::MAX, read).max(self.center.as_ref().map_or(0, read));
         let target = if self.selection.is_some() { &mut self.read } else { &mut *out };
         reader.read_frame_atoms(index, atoms, target)?;
-        if let Some(m) = &self.molecules {
-            crate::pbc::make_frame_whole(target, m);
-        }
+        arrange(molecules, self.center.as_ref(), target);
         let mut changed = false;
         if let Some(s) = self.selection.as_mut().filter(|s| self.update && s.moves()) {
             let again = s.at(topology, &self.read.positions, self.read.cell).map_err(anyhow::Error::msg)?;
@@ -218,6 +239,18 @@ impl Shown {
             s.frame(&self.read, out);
         }
         Ok(changed)
+    }
+}
+
+/// `frame`'s molecules made whole and put around the centre of `center`'s atoms, as `--whole` and
+/// `--center` ask (nothing without molecules or a cell).
+fn arrange(
+    molecules: Option<&crate::pbc::Molecules>,
+    center: Option<&crate::select::Selection>,
+    frame: &mut crate::io::Frame,
+) {
+    if let (Some(m), Some(cell)) = (molecules, frame.cell) {
+        crate::pbc::arrange(&mut frame.positions, cell, m, center.map(|c| c.atoms()));
     }
 }
 

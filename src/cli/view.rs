@@ -156,9 +156,10 @@ impl ViewArgs {
             cell: self.cell,
             ortho: self.ortho,
             selection: None,
+            center: None,
             update_selection: self.shown.update_selection,
             background: self.background,
-            whole: self.shown.whole,
+            whole: self.shown.whole || self.shown.center.is_some(),
         }
     }
 }
@@ -179,7 +180,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     }
     let mut options = args.options(files);
     // the selection made at the frame the viewer starts at, as it is shown
-    options.selection = super::Shown::new(&args.shown, &system, args.frame)?.into_selection();
+    (options.selection, options.center) = super::Shown::new(&args.shown, &system, args.frame)?.into_selections();
     let screenshot = options.screenshot.clone();
     let report = crate::app::run(system, first, options)?;
     if let Some(path) = screenshot {

@@ -38,15 +38,16 @@ pub fn run(args: PlaybackArgs) -> anyhow::Result<()> {
     let (files, system, first) = crate::cli::view::open(&args.files, None)?;
     let atoms = system.topology.len();
     let frames_in_file = system.trajectory.frame_count();
-    let selection = crate::cli::Shown::new(&args.shown, &system, 0)?.into_selection();
+    let (selection, center) = crate::cli::Shown::new(&args.shown, &system, 0)?.into_selections();
     let shown = selection.as_ref().map_or(atoms, crate::select::Selection::len);
     let options = ViewerOptions {
         files: files.clone(),
         size: args.size,
         bench: Some(BenchScript { frames: args.frames.max(1), idle: Duration::from_secs_f64(args.idle.max(0.1)) }),
         selection,
+        center,
         update_selection: args.shown.update_selection,
-        whole: args.shown.whole,
+        whole: args.shown.whole || args.shown.center.is_some(),
         ..ViewerOptions::default()
     };
     let report = crate::app::run(system, first, options)?;

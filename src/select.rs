@@ -77,7 +77,8 @@ pub struct Selection {
     text: String,
     atoms: Vec<u32>,
     total: usize,
-    /// The expression measures distances (`within`): its atoms depend on the frame.
+    /// The expression measures the frame (`within`, `pbwithin`, `x`, `y`, `z`): its atoms depend
+    /// on the frame.
     moves: bool,
 }
 
@@ -102,13 +103,14 @@ impl Selection {
     }
 
     /// The same expression at another frame's `positions` and `cell`: itself where its atoms cannot
-    /// depend on the frame (no `within`), as VMD's "update selection every frame" does.
+    /// depend on the frame (no `within`, `pbwithin`, `x`, `y` or `z`), as VMD's "update selection
+    /// every frame" does.
     pub fn at(&self, topology: &Topology, positions: &[[f32; 3]], cell: Option<Cell>) -> Result<Selection, String> {
         if self.moves { Selection::parse(&self.text, topology, positions, cell) } else { Ok(self.clone()) }
     }
 
-    /// Whether the atoms matched depend on the frame (the expression measures distances with
-    /// `within`).
+    /// Whether the atoms matched depend on the frame (the expression measures it: `within`,
+    /// `pbwithin`, `x`, `y`, `z`).
     pub fn moves(&self) -> bool {
         self.moves
     }
@@ -126,7 +128,7 @@ impl Selection {
     /// How many atoms of each frame must be read to show the atoms matched (see
     /// [`crate::io::TrajectoryReader::read_frame_atoms`]): up to the last of them, and on to the end
     /// of its molecule where `molecules` are to be made whole; every atom (`usize::MAX`) where
-    /// the selection is made again at each frame (`update`), since `within` measures every atom.
+    /// the selection is made again at each frame (`update`), since any atom may come in (`within` measures every atom).
     pub fn atoms_read(&self, update: bool, molecules: Option<&crate::pbc::Molecules>) -> usize {
         if update && self.moves {
             return usize::MAX;
@@ -229,7 +231,7 @@ struct Parser<'a> {
     cell: Option<Cell>,
     /// How deep the factor being read is nested (`not`, `(`, `within`, `same`).
     depth: usize,
-    /// A `within` was read.
+    /// A word that measures the frame was read (`within`, `pbwithin`, `x`, `y`, `z`).
     moves: bool,
 }
 
@@ -429,7 +431,10 @@ impl<'a> Parser<'a> {
     fn word_tokens(&mut self, field: Token) -> Result<Vec<Token<'a>>, String> {
         let mut out = Vec::new();
         while let Some(t) = self.peek() {
-            if t.text == "(" || t.text == ")" || GRAMMAR_WORDS.contains(&t.text) {
+            // x, y and z end the values only as fields, before a comparison (`chain x` is a chain)
+            let compared = self.tokens.get(self.next + 1).is_some_and(|n| COMPARISONS.contains(&n.text));
+            let field = GRAMMAR_WORDS.contains(&t.text) && (!matches!(t.text, "x" | "y" | "z") || compared);
+            if t.text == "(" || t.text == ")" || field {
                 break;
             }
             out.push(t);
@@ -530,7 +535,9 @@ struct PeriodicCell {
 }
 
 /// Images per centre beyond which `pbwithin` refuses (a distance many times the cell).
-const MAX_IMAGES: i64 = 1000;
+const MAX_IMAGES: f64 = 1000.0;
+/// Images in all beyond which `pbwithin` refuses (≈ 500 MB of centres and their grid).
+const MAX_IMAGES_IN_ALL: f64 = 2e7;
 
 impl PeriodicCell {
     /// `None` where the cell is degenerate (flat, or not numbers).
@@ -550,13 +557,19 @@ impl PeriodicCell {
     }
 
     /// [`within`] with the periodic images of `of`'s atoms; `None` where the distance reaches more
-    /// than [`MAX_IMAGES`] images of each.
+    /// than [`MAX_IMAGES`] images of each, or those images would be more than
+    /// [`MAX_IMAGES_IN_ALL`] (the cell comes from the file: it may be tiny, or nearly flat).
     fn within(&self, positions: &[[f32; 3]], of: &[bool]) -> Option<Vec<bool>> {
-        let layers = self.margin.map(|m| m.ceil() as i64);
-        if layers.iter().map(|&n| 2 * n + 1).product::<i64>() > MAX_IMAGES {
+        // in f64 first: a margin of 1e20 must be refused before it becomes an integer
+        let layers = self.margin.map(|m| 2.0 * m.ceil() + 1.0);
+        // the images a centre has inside the cell grown by the margins: its volume in cells
+        let per_centre = self.margin.iter().map(|m| 1.0 + 2.0 * m).product::<f64>();
+        let centres = of.iter().filter(|&&m| m).count() as f64;
+        let too_many = layers.iter().product::<f64>() > MAX_IMAGES || centres * per_centre > MAX_IMAGES_IN_ALL;
+        if too_many || !layers.iter().all(|l| l.is_finite()) {
             return None;
         }
-        let [lx, ly, lz] = layers;
+        let [lx, ly, lz] = self.margin.map(|m| m.ceil() as i64);
         let inside = |g: DVec3| (0..3).all(|k| g[k] >= -self.margin[k] && g[k] <= 1.0 + self.margin[k]);
         let mut images = Vec::new();
         for p in of.iter().enumerate().filter(|&(_, &m)| m).filter_map(|(i, _)| atom_at(positions, i)) {
@@ -737,6 +750,14 @@ mod tests {
         assert_eq!(atoms("y == 0"), (0..10).collect::<Vec<_>>());
         assert_eq!(atoms("z > 0"), Vec::<u32>::new());
         assert_eq!(atoms("protein and not x < 3"), [3, 4, 5]);
+        // a value x, y or z (a chain, an element) is a value: a field only before a comparison
+        let mut t = small();
+        t.atoms[9].chain = "x".into();
+        let pick = |text: &str| Selection::parse(text, &t, &small_positions(), None).unwrap().atoms().to_vec();
+        assert_eq!(pick("chain x"), [9]);
+        assert_eq!(pick("chain B x"), [4, 5, 9]);
+        assert_eq!(pick("chain x y z and x > 11"), [9]);
+        assert_eq!(pick("element y"), Vec::<u32>::new());
         let s = Selection::parse("x > 6.5", &small(), &small_positions(), None).unwrap();
         assert!(s.moves(), "coordinates change with the frame");
         let moved: Vec<[f32; 3]> = small_positions().iter().map(|p| [p[0] - 3.0, 0.0, 0.0]).collect();
@@ -778,6 +799,15 @@ mod tests {
         let tiny = Some([[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]]);
         let err = near(7.0, tiny).unwrap_err();
         assert!(err.contains("too many periodic images") && err.contains("column 1"), "{err}");
+        // a cell that is a sliver along one axis and huge along another: refused, not overflowed
+        let sliver = Some([[1.0, 0.0, 0.0], [0.0, 1e-20, 0.0], [0.0, 0.0, 1e20]]);
+        assert!(near(10.0, sliver).unwrap_err().contains("too many periodic images"));
+        // many centres, each with a few hundred images: refused before the memory is taken
+        let crowd: Vec<[f32; 3]> = (0..100_000).map(|i| [(i % 11) as f32 * 0.1, 0.5, 0.5]).collect();
+        let many = Topology { atoms: vec![t.atoms[0].clone(); crowd.len()], bonds: Vec::new() };
+        let cube = Some([[1.1, 0.0, 0.0], [0.0, 1.1, 0.0], [0.0, 0.0, 1.1]]);
+        let err = Selection::parse("pbwithin 4 of all", &many, &crowd, cube).unwrap_err();
+        assert!(err.contains("too many periodic images"), "{err}");
         // a flat cell is no cell
         assert_eq!(near(1.0, Some([[3.0, 0.0, 0.0], [6.0, 0.0, 0.0], [0.0, 0.0, 3.0]])).unwrap().atoms(), [0]);
     }

@@ -164,6 +164,8 @@ fn frames_decode_only_the_atoms_asked_for() {
     assert_eq!(f.positions, vec![[12.0, 0.0, 0.0]; 3]);
     let again: Vec<usize> = r.log.lock().unwrap()[reads..].to_vec();
     assert!(again.contains(&12) && again.contains(&13), "read again: {again:?}");
+    // but not the frames the window took, which it holds already
+    assert!(!again.contains(&10) && !again.contains(&11), "read again: {again:?}");
     // read whole now, on this thread
     let mut whole = Frame::default();
     r.stream.set_atoms(1);

@@ -25,7 +25,7 @@ pub const DEFAULT_CAPACITY: usize = 4;
 
 struct Slot {
     index: usize,
-    /// The atoms asked for when it was decoded (its positions hold at least these).
+    /// The atoms decoded: those asked for, or `usize::MAX` where the frame holds every atom.
     atoms: usize,
     frame: Frame,
     decode: Duration,
@@ -41,6 +41,8 @@ struct State {
     frame_count: usize,
     /// The atoms of each frame to decode (`usize::MAX`: every atom).
     atoms: usize,
+    /// The atoms of a whole frame.
+    atom_count: usize,
     capacity: usize,
     ring: Vec<Slot>,
     spare: Vec<Frame>,
@@ -148,6 +150,7 @@ impl FrameStream {
                 wrap: true,
                 frame_count: reader.frame_count(),
                 atoms: usize::MAX,
+                atom_count: reader.atom_count(),
                 capacity,
                 ring: Vec::with_capacity(capacity),
                 spare: Vec::new(),
@@ -203,7 +206,8 @@ impl FrameStream {
     }
 
     /// Decode only the first `atoms` atoms of each frame from now on (`usize::MAX`: every atom);
-    /// frames held that were decoded with fewer are dropped and read again.
+    /// frames held that were decoded with fewer are dropped and read again (but the one taken,
+    /// which the window has already).
     pub fn set_atoms(&self, atoms: usize) {
         let mut s = self.shared.lock();
         if s.atoms == atoms {
@@ -217,7 +221,7 @@ impl FrameStream {
         }
         let mut i = 0;
         while i < s.ring.len() {
-            if s.ring[i].atoms >= atoms {
+            if s.ring[i].atoms >= atoms || s.ring[i].taken {
                 i += 1;
             } else {
                 let slot = s.ring.swap_remove(i);
@@ -323,6 +327,8 @@ fn run_reader(shared: &Shared, notify: &Notify) {
         let result = shared.reader().read_frame_atoms(index, atoms, &mut frame);
         let decode = t0.elapsed();
         let mut s = shared.lock();
+        // a reader that gave every atom (most formats always do) gave more than was asked
+        let atoms = if frame.positions.len() >= s.atom_count { usize::MAX } else { atoms };
         s.decoded += 1;
         s.decode_total += decode;
         match result {

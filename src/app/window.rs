@@ -430,7 +430,10 @@ impl Viewer {
     /// drawn stay as they were. The camera stays too; the fitted view (R) frames the new atoms.
     fn apply_selection(&mut self) {
         // every atom's positions of the frame shown (`within` measures there)
-        self.read_every_atom();
+        if let Err(e) = self.read_every_atom() {
+            self.state.selection_error = Some(format!("cannot read every atom of the frame shown: {e}"));
+            return;
+        }
         let text = self.state.selection.trim();
         let all = self.all_positions_shown();
         let parsed =
@@ -476,14 +479,13 @@ impl Viewer {
 
     /// Where the frame shown was decoded only in part ([`Viewer::atoms_decoded`]), read every
     /// atom of it now: before a new selection measures it, or one is made again at every frame.
-    fn read_every_atom(&mut self) {
+    /// An error where that frame cannot be read whole (damaged after the atoms drawn).
+    fn read_every_atom(&mut self) -> Result<(), String> {
         if self.frame.positions.len() >= self.topology.len() {
-            return;
+            return Ok(());
         }
-        let Some(index) = self.shown else { return };
-        if let Err(e) = self.stream.read_now(index, &mut self.frame) {
-            self.state.status = format!("read error: {e}");
-        }
+        let Some(index) = self.shown else { return Ok(()) };
+        self.stream.read_now(index, &mut self.frame)
     }
 
     /// Whether the renderer draws positions made from `frame` (molecules made whole, a selection)
@@ -553,6 +555,11 @@ impl Viewer {
                         *applied_colors = None;
                         *applied_radii = None;
                     }
+                }
+                if s.atoms_read(false, None) > all.len() {
+                    // a frame read in part, short of the atoms drawn: keep the positions drawn
+                    log::warn!("frame of {} atoms, short of the {} atoms drawn: not drawn", all.len(), s.len());
+                    return again;
                 }
                 s.gather(all, shown);
             }
@@ -786,10 +793,17 @@ impl Viewer {
         }
         if self.applied_update != self.state.update_selection {
             // "update every frame" turned on while paused: the selection is made again at once
+            if self.state.update_selection
+                && self.selection.is_some()
+                && let Err(e) = self.read_every_atom()
+            {
+                // `within` cannot measure a frame it cannot read whole: the selection stays
+                self.state.update_selection = false;
+                self.state.status = format!("cannot make the selection again: {e}");
+            }
             self.applied_update = self.state.update_selection;
             self.stream.set_atoms(self.atoms_decoded());
             if self.selection.is_some() {
-                self.read_every_atom();
                 self.present();
             }
         }

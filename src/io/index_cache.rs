@@ -9,9 +9,11 @@
 //! frame count `u64`, end of the last frame `u64`, offsets `u64 × count`, FNV-1a-64 checksum `u64` of
 //! everything before it.
 //!
-//! Each time an index is written, the entries of trajectories that no longer exist are removed, so
-//! that the folder does not grow with every file that was opened once and deleted (temporary
-//! outputs, test runs).
+//! When an index is written, and no more than once a day (the mtime of a file `pruned` in the
+//! folder says when it last happened), the entries of trajectories that no longer exist are
+//! removed, so that the folder does not grow with every file that was opened once and deleted
+//! (temporary outputs, test runs). A trajectory that cannot be looked at (a permission, a mount
+//! that is gone) keeps its entry.
 //!
 //! A cache file is never trusted: anything that fails validation (checksum, key, offsets not strictly
 //! increasing or past the end of the file) is ignored, and the reader rescans. Failing to write the
@@ -29,7 +31,12 @@ const VERSION: u32 = 1;
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct IndexCache {
     dir: Option<PathBuf>,
+    /// How long after a prune of the folder the next may run.
+    prune_every: std::time::Duration,
 }
+
+/// How often the entries of deleted trajectories are looked for.
+const PRUNE_EVERY: std::time::Duration = std::time::Duration::from_secs(24 * 3600);
 
 /// The frame index of one trajectory file.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -85,17 +92,22 @@ impl IndexCache {
             Some(d) if !d.is_empty() => Some(PathBuf::from(d)),
             _ => dirs::cache_dir().map(|d| d.join("atomcast")),
         };
-        IndexCache { dir: base.map(|b| b.join("index")) }
+        IndexCache { dir: base.map(|b| b.join("index")), prune_every: PRUNE_EVERY }
     }
 
     /// No cache: every open scans.
     pub fn disabled() -> Self {
-        IndexCache { dir: None }
+        IndexCache { dir: None, prune_every: PRUNE_EVERY }
     }
 
     /// A cache kept in `dir` (created on the first write).
     pub fn in_dir(dir: &Path) -> Self {
-        IndexCache { dir: Some(dir.to_path_buf()) }
+        IndexCache { dir: Some(dir.to_path_buf()), prune_every: PRUNE_EVERY }
+    }
+
+    /// The same cache, looking for the entries of deleted trajectories at most once per `every`.
+    pub fn pruning_every(self, every: std::time::Duration) -> Self {
+        IndexCache { prune_every: every, ..self }
     }
 
     /// The folder the cache files go in, if caching is on.
@@ -140,7 +152,13 @@ impl IndexCache {
             log::debug!("cannot write the frame-index cache {}: {e}", file.display());
         }
         if let Some(dir) = file.parent() {
-            prune(dir);
+            let stamp = dir.join("pruned");
+            let since = std::fs::metadata(&stamp).and_then(|m| m.modified()).ok().and_then(|t| t.elapsed().ok());
+            if since.is_none_or(|s| s >= self.prune_every) {
+                // the stamp first: two processes writing at once need not both prune
+                let _ = std::fs::write(&stamp, b"");
+                prune(dir);
+            }
         }
     }
 }
@@ -166,7 +184,8 @@ fn prune(dir: &Path) {
         let Some(len) = rest.get(8..12).and_then(|b| b.try_into().ok()).map(u32::from_le_bytes) else { continue };
         let Some(path) = rest.get(12..12 + len as usize) else { continue };
         let trajectory = Path::new(std::ffi::OsStr::from_bytes(path));
-        if magic == MAGIC && trajectory.is_absolute() && !trajectory.exists() {
+        // only a trajectory known to be gone: not one that cannot be looked at now
+        if magic == MAGIC && trajectory.is_absolute() && matches!(trajectory.try_exists(), Ok(false)) {
             let _ = std::fs::remove_file(&file);
         }
     }
@@ -234,21 +253,31 @@ mod tests {
     #[test]
     fn writing_an_index_removes_those_of_trajectories_deleted() {
         let dir = tempfile::Builder::new().prefix("atomcast-index-cache-").tempdir().unwrap();
-        let cache = IndexCache::in_dir(&dir.path().join("cache"));
+        let cache = IndexCache::in_dir(&dir.path().join("cache")).pruning_every(std::time::Duration::ZERO);
         let index = FrameIndex { atoms: 1, offsets: vec![0], end: 8 };
         let (kept, gone) = (dir.path().join("kept.xtc"), dir.path().join("gone.xtc"));
         std::fs::write(&kept, [0u8; 8]).unwrap();
         std::fs::write(&gone, [0u8; 8]).unwrap();
         cache.store(&gone, 1, &index);
         cache.store(&kept, 1, &index);
-        let entries = || std::fs::read_dir(cache.dir().unwrap()).unwrap().count();
+        let entries = || {
+            let listing = std::fs::read_dir(cache.dir().unwrap()).unwrap();
+            listing.filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "idx")).count()
+        };
         assert_eq!(entries(), 2);
         // a file that is not an entry is left alone
         std::fs::write(cache.dir().unwrap().join("notes.idx"), b"not an index").unwrap();
         std::fs::remove_file(&gone).unwrap();
         cache.store(&kept, 1, &index);
         assert_eq!(entries(), 2, "the deleted trajectory's entry went, the other file stayed");
-        assert_eq!(cache.load(&kept, 1, 8), Some(index));
+        assert_eq!(cache.load(&kept, 1, 8), Some(index.clone()));
+        // at most once a day by default: an entry whose trajectory goes stays until then
+        let daily = IndexCache::in_dir(cache.dir().unwrap());
+        std::fs::write(&gone, [0u8; 8]).unwrap();
+        daily.store(&gone, 1, &index);
+        std::fs::remove_file(&gone).unwrap();
+        daily.store(&kept, 1, &index);
+        assert_eq!(entries(), 3, "pruned a moment ago: not again");
     }
 
     #[test]

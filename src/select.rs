@@ -128,7 +128,7 @@ impl Selection {
     /// How many atoms of each frame must be read to show the atoms matched (see
     /// [`crate::io::TrajectoryReader::read_frame_atoms`]): up to the last of them, and on to the end
     /// of its molecule where `molecules` are to be made whole; every atom (`usize::MAX`) where
-    /// the selection is made again at each frame (`update`), since any atom may come in (`within` measures every atom).
+    /// the selection is made again at each frame (`update`), since any atom may come in then.
     pub fn atoms_read(&self, update: bool, molecules: Option<&crate::pbc::Molecules>) -> usize {
         if update && self.moves {
             return usize::MAX;

@@ -371,7 +371,9 @@ fn index_cache_is_used_and_a_corrupt_one_ignored() {
     let path = dir.path().join("c.xtc");
     std::fs::copy(data("adk_oplsaa.xtc"), &path).unwrap();
     let fresh = XtcReader::open_with(&path, &cache, false).unwrap();
-    let cached_files: Vec<_> = std::fs::read_dir(&cache_dir).unwrap().map(|e| e.unwrap().path()).collect();
+    // one entry (beside the stamp that says when the folder was last pruned)
+    let listing = std::fs::read_dir(&cache_dir).unwrap().map(|e| e.unwrap().path());
+    let cached_files: Vec<_> = listing.filter(|p| p.extension().is_some_and(|x| x == "idx")).collect();
     assert_eq!(cached_files.len(), 1, "{cached_files:?}");
     let again = XtcReader::open_with(&path, &cache, false).unwrap();
     assert_eq!(again.offsets(), fresh.offsets());

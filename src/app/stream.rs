@@ -81,6 +81,13 @@ impl State {
         self.window().into_iter().find(|&i| !self.failed.contains(&i) && !self.ring.iter().any(|s| s.index == i))
     }
 
+    /// Keep the ring's slots that `keep` accepts; the others' frames become spare buffers.
+    fn keep_slots(&mut self, keep: impl Fn(&Slot) -> bool) {
+        let (kept, dropped): (Vec<Slot>, Vec<Slot>) = std::mem::take(&mut self.ring).into_iter().partition(keep);
+        self.ring = kept;
+        self.spare.extend(dropped.into_iter().map(|slot| slot.frame));
+    }
+
     /// A frame to decode into: a spare one, or the ring's slot that the window no longer needs.
     fn buffer(&mut self) -> Frame {
         if let Some(f) = self.spare.pop() {
@@ -191,16 +198,8 @@ impl FrameStream {
         s.step = step;
         s.wrap = wrap;
         let keep = s.window();
-        let mut i = 0;
-        while i < s.ring.len() {
-            // a taken frame is gone: it waits in the ring only while it is the one wanted
-            if keep.contains(&s.ring[i].index) && !(moved && s.ring[i].taken) {
-                i += 1;
-            } else {
-                let slot = s.ring.swap_remove(i);
-                s.spare.push(slot.frame);
-            }
-        }
+        // a taken frame is gone: it waits in the ring only while it is the one wanted
+        s.keep_slots(|slot| keep.contains(&slot.index) && !(moved && slot.taken));
         drop(s);
         self.shared.wake.notify_all();
     }
@@ -219,15 +218,7 @@ impl FrameStream {
         } else {
             log::debug!("the reader decodes the first {atoms} atoms of each frame");
         }
-        let mut i = 0;
-        while i < s.ring.len() {
-            if s.ring[i].atoms >= atoms || s.ring[i].taken {
-                i += 1;
-            } else {
-                let slot = s.ring.swap_remove(i);
-                s.spare.push(slot.frame);
-            }
-        }
+        s.keep_slots(|slot| slot.atoms >= atoms || slot.taken);
         drop(s);
         self.shared.wake.notify_all();
     }

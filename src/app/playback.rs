@@ -129,6 +129,14 @@ impl Playback {
         self.due = Some(now + self.period());
     }
 
+    /// While playing, count the next frame's period from `now` (what came before was not playing
+    /// time: the window opening and its first frame drawn), so that nothing is skipped for it.
+    pub fn restart_clock(&mut self, now: Instant) {
+        if self.playing {
+            self.due = Some(now + self.period());
+        }
+    }
+
     /// Stop advancing.
     pub fn pause(&mut self) {
         self.playing = false;
@@ -256,6 +264,29 @@ mod tests {
 
     fn at(t0: Instant, secs: f64) -> Instant {
         t0 + Duration::from_secs_f64(secs)
+    }
+
+    #[test]
+    fn a_clock_restarted_skips_nothing_for_the_time_before() {
+        let t0 = Instant::now();
+        let mut p = Playback::new(10);
+        p.set_fps(10.0, t0);
+        p.play(t0);
+        // the window took 0.75 s to show its first frame: 7 periods that were not playing time
+        p.restart_clock(at(t0, 0.75));
+        assert!(!p.tick(at(t0, 0.8)), "not due before a period from the restart");
+        assert!(p.tick(at(t0, 0.851)));
+        assert_eq!((p.current(), p.skipped()), (1, 0));
+        // without the restart the first tick moves 8 frames, 7 skipped
+        let mut q = Playback::new(10);
+        q.set_fps(10.0, t0);
+        q.play(t0);
+        q.tick(at(t0, 0.851));
+        assert_eq!((q.current(), q.skipped()), (8, 7));
+        // paused, it does nothing
+        q.pause();
+        q.restart_clock(at(t0, 2.0));
+        assert_eq!(q.next_due(), None);
     }
 
     #[test]

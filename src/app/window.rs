@@ -920,6 +920,10 @@ impl Viewer {
         g.egui.paint(&g.window);
         self.redraws += 1;
         self.drawn_frames += 1;
+        if self.redraws == 1 {
+            // `--play` counts its periods from the first frame on screen, not from the start
+            self.state.playback.restart_clock(Instant::now());
+        }
         // screenshots read the back buffer before it is swapped
         let scripted = self.options.screenshot.clone().filter(|_| self.drawn_frames > self.options.after_frames);
         if let Some(path) = self.pending_screenshot.take() {

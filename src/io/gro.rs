@@ -212,6 +212,11 @@ impl super::TrajectoryReader for GroReader {
         self.frames.len()
     }
     fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
+        self.read_frame_atoms(index, usize::MAX, frame)
+    }
+    /// Only the first `atoms` atom lines are parsed (the box line too): most of a large frame's
+    /// time is its numbers.
+    fn read_frame_atoms(&self, index: usize, atoms: usize, frame: &mut Frame) -> Result<()> {
         let entry = self.frames.get(index).ok_or_else(|| {
             Error::in_file(&self.path, format!("frame {index} does not exist ({} frames)", self.frames.len()))
         })?;
@@ -219,12 +224,12 @@ impl super::TrajectoryReader for GroReader {
         let path = &self.path;
         let parts = split_frame(path, &buf, entry.line, self.atoms)?;
         let w = parts.width;
-        text::parse_lines(parts.atom_region, entry.line + 2, self.atoms, &mut frame.positions, |l| {
-            parse_atom_coords(l, w)
-        })
-        .map_err(|(n, m)| Error::at_line(path, n, m))?;
-        if frame.positions.len() != self.atoms {
-            return Err(Error::at_line(path, entry.line + 2, format!("expected {} atom lines", self.atoms)));
+        let wanted = atoms.min(self.atoms);
+        let region = text::first_lines(parts.atom_region, wanted);
+        text::parse_lines(region, entry.line + 2, wanted, &mut frame.positions, |l| parse_atom_coords(l, w))
+            .map_err(|(n, m)| Error::at_line(path, n, m))?;
+        if frame.positions.len() != wanted {
+            return Err(Error::at_line(path, entry.line + 2, format!("expected {wanted} atom lines")));
         }
         frame.cell = parse_box(parts.box_line).map_err(|m| Error::at_line(path, parts.box_line_number, m))?;
         frame.time = text::value_after(parts.title, b"t=").and_then(text::parse_f64);
@@ -323,6 +328,33 @@ pub fn write_frame(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::TrajectoryReader;
+
+    #[test]
+    fn the_first_atoms_of_a_frame_parse_as_in_the_whole_frame() {
+        let adk = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_oplsaa.gro");
+        let reader = GroReader::open(adk.as_ref()).unwrap();
+        let n = reader.atom_count();
+        let (mut whole, mut part) = (Frame::default(), Frame::default());
+        reader.read_frame(0, &mut whole).unwrap();
+        for k in [0, 1, 2, 3341, n - 1, n, n + 5, usize::MAX] {
+            reader.read_frame_atoms(0, k, &mut part).unwrap();
+            assert_eq!(part.positions[..], whole.positions[..k.min(n)], "{k} atoms");
+            assert_eq!((part.cell, part.time, part.step), (whole.cell, whole.time, whole.step));
+        }
+        // a damaged atom line after the atoms asked for stops only the whole frame
+        let mut text = std::fs::read_to_string(adk).unwrap();
+        let at = text.find("11302NA+").unwrap();
+        text.replace_range(at + 20..at + 28, "  broken");
+        let dir = tempfile::Builder::new().prefix("atomcast-gro-prefix-").tempdir().unwrap();
+        let path = dir.path().join("tail.gro");
+        std::fs::write(&path, text).unwrap();
+        let damaged = GroReader::open(&path).unwrap();
+        let err = damaged.read_frame(0, &mut part).unwrap_err().to_string();
+        assert!(err.contains(&format!("tail.gro:{}", n + 2)), "{err}");
+        damaged.read_frame_atoms(0, 3341, &mut part).unwrap();
+        assert_eq!(part.positions[..], whole.positions[..3341]);
+    }
 
     #[test]
     fn width_follows_the_decimal_points() {

@@ -286,9 +286,10 @@ pub trait TrajectoryReader: Send + Sync {
     fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()>;
     /// Decode at least the first `atoms` atoms of frame `index` into `frame` (every atom where
     /// `atoms` reaches the count): its positions may then hold only those, the cell and times as
-    /// [`TrajectoryReader::read_frame`] gives them. A selection of atoms that all come before `atoms` need not pay for the rest of
-    /// each frame: XTC stores the atoms one after the other in one compressed stream, so its
-    /// reader stops decoding there. Other formats cost little to decode and read the whole frame.
+    /// [`TrajectoryReader::read_frame`] gives them. A selection of atoms that all come before
+    /// `atoms` need not pay for the rest of each frame: XTC stores the atoms one after the other
+    /// in one compressed stream, so its reader stops decoding there; GRO and XYZ parse only the
+    /// first atom lines. The binary formats cost little to decode and read the whole frame.
     fn read_frame_atoms(&self, index: usize, atoms: usize, frame: &mut Frame) -> Result<()> {
         let _ = atoms;
         self.read_frame(index, frame)

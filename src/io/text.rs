@@ -280,6 +280,18 @@ impl Scanner {
     }
 }
 
+/// The first `n` lines of `region`, with the newline that ends the last of them (all of it where
+/// it has no more).
+pub fn first_lines(region: &[u8], n: usize) -> &[u8] {
+    if n == 0 {
+        return &[];
+    }
+    match memchr::memchr_iter(b'\n', region).nth(n - 1) {
+        Some(end) => region.get(..end + 1).unwrap_or(region),
+        None => region,
+    }
+}
+
 /// Parse every line of `region` (numbered from `first_line`) with `parse`, into `out`, in order.
 ///
 /// Regions of more than [`PARALLEL_LINES`] expected lines are cut at line boundaries into chunks

@@ -102,11 +102,15 @@ impl super::TrajectoryReader for XyzReader {
         self.frames.len()
     }
     fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
+        self.read_frame_atoms(index, usize::MAX, frame)
+    }
+    /// Only the first `atoms` atom lines are parsed: most of a large frame's time is its numbers.
+    fn read_frame_atoms(&self, index: usize, atoms: usize, frame: &mut Frame) -> Result<()> {
         let entry = self.frames.get(index).ok_or_else(|| {
             Error::in_file(&self.path, format!("frame {index} does not exist ({} frames)", self.frames.len()))
         })?;
         let buf = text::read_entry(&self.file, &self.path, entry)?;
-        parse_frame(&self.path, &buf, entry.line, self.atoms, frame)
+        parse_frame(&self.path, &buf, entry.line, self.atoms, atoms, frame)
     }
     fn warnings(&self) -> &[String] {
         &self.warnings
@@ -129,9 +133,13 @@ fn frame_head<'a>(path: &Path, buf: &'a [u8], first_line: u64, atoms: usize) -> 
     Ok((layout, lines.remainder()))
 }
 
-fn parse_frame(path: &Path, buf: &[u8], first_line: u64, atoms: usize, frame: &mut Frame) -> Result<()> {
+/// Parse the frame in `buf` (of `atoms` atoms, its first line numbered `first_line`) into `frame`:
+/// only its first `wanted` atoms where that is fewer.
+fn parse_frame(path: &Path, buf: &[u8], first_line: u64, atoms: usize, wanted: usize, frame: &mut Frame) -> Result<()> {
     let (layout, region) = frame_head(path, buf, first_line, atoms)?;
     let pos = layout.pos;
+    let atoms = wanted.min(atoms);
+    let region = text::first_lines(region, atoms);
     text::parse_lines(region, first_line + 2, atoms, &mut frame.positions, |l| {
         let mut t = text::tokens(l);
         let fields = t.nth(pos).zip(t.next()).zip(t.next());
@@ -322,6 +330,23 @@ pub fn write_frame(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::TrajectoryReader;
+
+    #[test]
+    fn the_first_atoms_of_a_frame_parse_as_in_the_whole_frame() {
+        let file = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/2r9r-1b.xyz");
+        let reader = XyzReader::open(file.as_ref()).unwrap();
+        let n = reader.atom_count();
+        assert_eq!(n, 1284);
+        let (mut whole, mut part) = (Frame::default(), Frame::default());
+        for i in [0, 9] {
+            reader.read_frame(i, &mut whole).unwrap();
+            for k in [0, 1, 640, n - 1, n, usize::MAX] {
+                reader.read_frame_atoms(i, k, &mut part).unwrap();
+                assert_eq!(part.positions[..], whole.positions[..k.min(n)], "frame {i}, {k} atoms");
+            }
+        }
+    }
 
     #[test]
     fn extended_comment_is_understood() {

@@ -122,9 +122,9 @@ pub struct ShownArgs {
     /// frame shown, unless `--update-selection`. The fitted view frames the atoms drawn.
     #[arg(long, value_name = "EXPRESSION")]
     pub select: Option<String>,
-    /// Make a selection that measures the frame (`within`, `x > 10`) again at every frame, as VMD's "update
-    /// selection every frame" does: the waters `within 3 of protein` at each frame, so that the
-    /// atoms shown (or written) can differ from frame to frame.
+    /// Make a selection that measures the frame (`within`, `x > 10`) again at every frame, as
+    /// VMD's "update selection every frame" does: the waters `within 3 of protein` at each frame,
+    /// so that the atoms shown (or written) can differ from frame to frame.
     #[arg(long, requires = "select")]
     pub update_selection: bool,
     /// Make molecules whole across the periodic cell (as `gmx trjconv -pbc mol`): a molecule that
@@ -138,8 +138,9 @@ pub struct ShownArgs {
     pub center: Option<String>,
 }
 
-/// What a command shows of each frame it reads: the molecules made whole (`--whole`), then the
-/// atoms a selection matches (`--select`), made again at each frame with `--update-selection`.
+/// What a command shows of each frame it reads: the molecules made whole (`--whole`) and put
+/// around a centre (`--center`), then the atoms a selection matches (`--select`), made again at
+/// each frame with `--update-selection`. Of each frame only the atoms these need are read.
 pub struct Shown {
     molecules: Option<crate::pbc::Molecules>,
     /// The atoms whose centre the molecules are put around (`--center`).

@@ -204,4 +204,9 @@ fn the_whole_molecules_toggle_works_only_where_the_file_gives_a_cell() {
     h.run();
     click(&mut h, "whole molecules (W)");
     assert!(h.state().whole);
+    // `--center`: the panel says around which atoms the molecules are put
+    assert!(h.query_by_label("  around `protein` (--center)").is_none());
+    h.state_mut().center = Some("protein".into());
+    h.run();
+    h.get_by_label("  around `protein` (--center)");
 }

@@ -68,6 +68,8 @@ pub struct PanelState {
     pub show_cell: bool,
     /// Whether molecules are drawn whole across the periodic cell ([`crate::pbc`]).
     pub whole: bool,
+    /// The expression whose atoms' centre the whole molecules are put around (`--center`).
+    pub center: Option<String>,
     /// Orthographic projection (parallel rays) instead of perspective.
     pub orthographic: bool,
     /// The atom selection being edited: an expression in VMD's words ([`crate::select`]).
@@ -110,6 +112,7 @@ impl PanelState {
             follow: false,
             show_cell: false,
             whole: false,
+            center: None,
             orthographic: false,
             selection: "all".into(),
             selection_error: None,
@@ -243,6 +246,12 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
         ui.add_enabled(has_cell, egui::Checkbox::new(&mut state.whole, "whole molecules (W)"))
             .on_hover_text("molecules that cross the cell's faces in one piece, as gmx trjconv -pbc mol")
             .on_disabled_hover_text("the file gives no periodic cell");
+        if let Some(c) = state.center.as_deref().filter(|_| has_cell) {
+            ui.label(format!("  around `{c}` (--center)")).on_hover_text(
+                "each molecule in its periodic image nearest the centre of these atoms, and that centre \
+                 in the middle of the cell, as gmx trjconv -pbc mol -center -ur compact",
+            );
+        }
         if ui.button("Fitted view (R)").clicked() {
             actions.fit_view = true;
         }

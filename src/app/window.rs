@@ -318,6 +318,7 @@ impl Viewer {
         state.color_mode = options.color_mode.unwrap_or_else(|| ColorMode::for_topology(&topology));
         state.show_cell = options.cell;
         state.whole = options.whole;
+        state.center = options.center.as_ref().map(|c| c.text().to_string());
         state.background = options.background.unwrap_or(panel::DEFAULT_BACKGROUND);
         state.orthographic = options.ortho;
         state.shader_dir = options.shader_dir.clone();

@@ -138,6 +138,13 @@ pub struct ShownArgs {
     pub center: Option<String>,
 }
 
+impl ShownArgs {
+    /// Whether molecules are made whole: `--whole`, or `--center`, which needs them whole.
+    pub fn makes_whole(&self) -> bool {
+        self.whole || self.center.is_some()
+    }
+}
+
 /// What a command shows of each frame it reads: the molecules made whole (`--whole`) and put
 /// around a centre (`--center`), then the atoms a selection matches (`--select`), made again at
 /// each frame with `--update-selection`. Of each frame only the atoms these need are read.
@@ -157,7 +164,7 @@ impl Shown {
     /// is shown (`within` measures there). An error where the expression makes no sense or matches
     /// no atom.
     pub fn new(args: &ShownArgs, system: &crate::io::System, first: usize) -> anyhow::Result<Shown> {
-        let (whole, select) = (args.whole || args.center.is_some(), args.select.as_deref());
+        let (whole, select) = (args.makes_whole(), args.select.as_deref());
         let mut shown = Shown {
             molecules: whole.then(|| crate::pbc::Molecules::of(&system.topology)),
             center: None,
@@ -173,18 +180,23 @@ impl Shown {
         reader.read_frame(first, &mut frame)?;
         // named by the file the atoms' names came from
         let named = system.topology_path.as_deref().unwrap_or(reader.path());
-        if let Some(text) = &args.center {
-            anyhow::ensure!(
-                frame.cell.is_some(),
-                "--center needs a periodic cell, and frame {first} of {} has none",
-                reader.path().display()
-            );
-            if let Some(m) = &shown.molecules {
-                crate::pbc::make_frame_whole(&mut frame, m);
-            }
-            shown.center = Some(render::shown_atoms(text, &system.topology, &frame, named)?);
+        if let Some(m) = &shown.molecules {
+            crate::pbc::make_frame_whole(&mut frame, m);
         }
-        arrange(shown.molecules.as_ref(), shown.center.as_ref(), &mut frame);
+        // the centre's atoms are chosen on the molecules made whole, then the molecules put around them
+        if let (Some(text), Some(m)) = (&args.center, &shown.molecules) {
+            let Some(cell) = frame.cell else {
+                anyhow::bail!(
+                    "--center needs a periodic cell, and frame {first} of {} has none",
+                    reader.path().display()
+                )
+            };
+            let center = render::shown_atoms(text, &system.topology, &frame, named)?;
+            if let Some(centre) = crate::pbc::centre_of(&frame.positions, center.atoms()) {
+                crate::pbc::center_molecules(&mut frame.positions, cell, m, centre);
+            }
+            shown.center = Some(center);
+        }
         if let Some(text) = select {
             shown.selection = Some(render::shown_atoms(text, &system.topology, &frame, named)?);
         }

@@ -159,7 +159,7 @@ impl ViewArgs {
             center: None,
             update_selection: self.shown.update_selection,
             background: self.background,
-            whole: self.shown.whole || self.shown.center.is_some(),
+            whole: self.shown.makes_whole(),
         }
     }
 }

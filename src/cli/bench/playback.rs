@@ -47,7 +47,7 @@ pub fn run(args: PlaybackArgs) -> anyhow::Result<()> {
         selection,
         center,
         update_selection: args.shown.update_selection,
-        whole: args.shown.whole || args.shown.center.is_some(),
+        whole: args.shown.makes_whole(),
         ..ViewerOptions::default()
     };
     let report = crate::app::run(system, first, options)?;

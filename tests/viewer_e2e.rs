@@ -265,6 +265,42 @@ fn a_selection_of_the_first_atoms_decodes_only_them_and_draws_the_same() {
     assert!(differing_scene_pixels(w, &part, &frame8) > 1000, "the protein moved from frame 8 to 9");
 }
 
+/// Every frame is shown by default, as VMD, PyMOL and OVITO play: adk played once at 1000 fps,
+/// far faster than a frame is read and drawn here, puts each of its 9 frames after the first on
+/// screen and ends on the last. With `--skip-frames` playback keeps time instead, so it reaches
+/// the last frame having shown fewer (1–3 here; on a machine that draws within a millisecond it
+/// could show them all, so that count is only bounded).
+#[test]
+fn playing_shows_every_frame_unless_asked_to_skip() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let played = |name: &str, extra: &[&str]| {
+        let png = dir.path().join(name);
+        let out = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+            .args([GRO, XTC, "--play", "--mode", "once", "--fps", "1000", "--after-frames", "60"])
+            .args(extra)
+            .args(["--size", "640x480", "--screenshot", png.to_str().unwrap()])
+            .env("DISPLAY", &x.display)
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        assert!(out.status.success(), "viewer failed: {}", String::from_utf8_lossy(&out.stderr));
+        let shown: u64 = stdout
+            .split_once(" redraws (")
+            .and_then(|(_, rest)| rest.split_whitespace().next())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("no count of frames shown in {stdout:?}"));
+        (shown, read_png(&png).unwrap())
+    };
+    let (every, (w, _, last)) = played("every.png", &[]);
+    assert_eq!(every, 9, "frames shown after the first, playing every frame");
+    let (_, _, frame9) = screenshot(&x, "frame9.png", &[GRO, XTC, "--frame", "9", "--size", "640x480"]);
+    assert_eq!(differing_scene_pixels(w, &last, &frame9), 0, "played to the last frame");
+    let (skipping, (_, _, last)) = played("skipping.png", &["--skip-frames"]);
+    assert!((1..=9).contains(&skipping), "{skipping} frames shown after the first, skipping");
+    assert_eq!(differing_scene_pixels(w, &last, &frame9), 0, "skipping, played to the last frame too");
+}
+
 /// A trajectory whose frames take longer to read than the playback period still plays: playback
 /// waits for the frame it wants instead of running ahead of the reader. 200,000 random atoms, 24
 /// frames (more than the stream's ring holds), played at 1000 fps: a frame takes ≈ 10 ms to decode

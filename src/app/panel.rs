@@ -366,6 +366,14 @@ fn playback_section(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) {
     if ui.add(egui::Slider::new(&mut fps, 0.5..=120.0).logarithmic(true).text("fps")).changed() {
         p.set_fps(fps, now);
     }
+    let mut skip = p.skips_frames();
+    if ui
+        .checkbox(&mut skip, "skip frames to keep the rate")
+        .on_hover_text("off: every frame is shown, a slow one delays the next (as VMD plays)")
+        .changed()
+    {
+        p.set_skip_frames(skip);
+    }
     let last = p.frame_count().saturating_sub(1);
     let mut frame = p.current();
     if ui.add_enabled(last > 0, egui::Slider::new(&mut frame, 0..=last).text("frame")).changed() {

@@ -2,10 +2,12 @@
 //! and what happens at the ends (loop, once, bounce). No GL, no window and no clock of its own in here:
 //! every call that depends on time takes `now`, so the logic is unit-testable and reproducible.
 //!
-//! Frames are skipped, never queued: when a tick comes late (decoding or drawing slower than the
-//! requested rate), playback jumps over the frames whose time has passed. The window ticks only once
-//! the frame wanted is on screen, so a reader slower than the rate sets the pace instead of being
-//! overtaken by it.
+//! Every frame is shown, as VMD, PyMOL and OVITO play a trajectory: the rate is a ceiling, and when
+//! decoding or drawing is slower than it, the next frame follows as soon as the last is on screen.
+//! With [`Playback::set_skip_frames`] playback keeps time instead, as a video player does: a late
+//! tick jumps over the frames whose time has passed. Frames are never queued. The window ticks only
+//! once the frame wanted is on screen, so a reader slower than the rate sets the pace instead of
+//! being overtaken by it.
 
 use std::time::{Duration, Instant};
 
@@ -49,12 +51,13 @@ pub struct Playback {
     mode: PlayMode,
     fps: f64,
     forward: bool,
+    skip_frames: bool,
     due: Option<Instant>,
     skipped: u64,
 }
 
 impl Playback {
-    /// Paused at frame 0 of `frame_count` frames, looping at [`DEFAULT_FPS`].
+    /// Paused at frame 0 of `frame_count` frames, looping at [`DEFAULT_FPS`], every frame shown.
     pub fn new(frame_count: usize) -> Self {
         Playback {
             frame_count,
@@ -63,6 +66,7 @@ impl Playback {
             mode: PlayMode::Loop,
             fps: DEFAULT_FPS,
             forward: true,
+            skip_frames: false,
             due: None,
             skipped: 0,
         }
@@ -98,7 +102,20 @@ impl Playback {
         if self.forward { 1 } else { -1 }
     }
 
-    /// Frames jumped over since the start because ticks came later than the rate asked for.
+    /// Whether a late tick jumps over the frames whose time has passed (keeping time), rather than
+    /// showing the next frame.
+    pub fn skips_frames(&self) -> bool {
+        self.skip_frames
+    }
+
+    /// Keep time by skipping frames (`true`), or show every frame, as fast as they come but no
+    /// faster than the rate (`false`, the default).
+    pub fn set_skip_frames(&mut self, on: bool) {
+        self.skip_frames = on;
+    }
+
+    /// Frames jumped over since the start because ticks came later than the rate asked for (only
+    /// while [`Playback::skips_frames`]).
     pub fn skipped(&self) -> u64 {
         self.skipped
     }
@@ -195,8 +212,10 @@ impl Playback {
         }
     }
 
-    /// Advance by as many frames as are due at `now`; returns whether the current frame changed. A
-    /// tick that comes n periods late moves n frames at once (n − 1 of them skipped).
+    /// Advance by the frames due at `now`; returns whether the current frame changed. Showing every
+    /// frame, a tick moves one frame, and the next is due a period after this one was, or a period
+    /// from now if that has passed too: a late frame delays the ones after it instead of being made
+    /// up for by a burst. Skipping frames, a tick that comes n periods late moves n frames at once (n − 1 of them skipped).
     pub fn tick(&mut self, now: Instant) -> bool {
         let Some(due) = self.due.filter(|_| self.playing) else {
             return false;
@@ -206,8 +225,9 @@ impl Playback {
         }
         let period = self.period();
         let late = now.duration_since(due).as_secs_f64();
-        let periods = 1 + (late / period.as_secs_f64()).floor() as u64;
-        self.due = Some(due + period.mul_f64(periods as f64));
+        let periods = if self.skip_frames { 1 + (late / period.as_secs_f64()).floor() as u64 } else { 1 };
+        let next = due + period.mul_f64(periods as f64);
+        self.due = Some(if next > now { next } else { now + period });
         // A tick later than a whole second is a stall (a window dragged, a laptop asleep): restart
         // the clock rather than racing to catch up.
         if late > 1.0 {
@@ -279,6 +299,7 @@ mod tests {
         assert_eq!((p.current(), p.skipped()), (1, 0));
         // without the restart the first tick moves 8 frames, 7 skipped
         let mut q = Playback::new(10);
+        q.set_skip_frames(true);
         q.set_fps(10.0, t0);
         q.play(t0);
         q.tick(at(t0, 0.851));
@@ -340,6 +361,7 @@ mod tests {
     fn late_ticks_skip_frames_instead_of_queueing_them() {
         let t0 = Instant::now();
         let mut p = Playback::new(100);
+        p.set_skip_frames(true);
         p.play(t0);
         assert!(!p.tick(at(t0, 0.05)), "nothing is due before one period");
         assert!(p.tick(at(t0, 0.55)));
@@ -347,6 +369,31 @@ mod tests {
         assert_eq!(p.skipped(), 4);
         let due = p.next_due().unwrap();
         assert!(due > at(t0, 0.55) && due <= at(t0, 0.6 + 1e-6));
+    }
+
+    #[test]
+    fn every_frame_is_shown_when_ticks_come_late_and_no_burst_follows() {
+        let t0 = Instant::now();
+        let mut p = Playback::new(100);
+        assert!(!p.skips_frames(), "every frame by default, as VMD, PyMOL and OVITO play");
+        p.play(t0);
+        // drawing takes 0.35 s a frame at 10 fps: one frame a tick, nothing skipped
+        let shown: Vec<usize> = (1..=4)
+            .map(|i| {
+                assert!(p.tick(at(t0, 0.35 * f64::from(i))));
+                p.current()
+            })
+            .collect();
+        assert_eq!(shown, vec![1, 2, 3, 4]);
+        assert_eq!(p.skipped(), 0);
+        // drawing fast again, the rate is the ceiling: a period after the last frame changed, and
+        // no burst to make up for the late ones
+        assert_eq!(p.next_due(), Some(at(t0, 1.5)));
+        assert!(!p.tick(at(t0, 1.45)));
+        assert!(p.tick(at(t0, 1.501)));
+        assert!(!p.tick(at(t0, 1.59)));
+        assert!(p.tick(at(t0, 1.601)));
+        assert_eq!((p.current(), p.skipped()), (6, 0));
     }
 
     #[test]

@@ -88,6 +88,8 @@ pub struct ViewerOptions {
     pub frame: usize,
     /// Playback rate, frames per second.
     pub fps: f64,
+    /// Keep the rate by skipping frames, instead of showing every frame.
+    pub skip_frames: bool,
     /// Loop, once or bounce.
     pub mode: PlayMode,
     /// Radius slider value, Å.
@@ -133,6 +135,7 @@ impl Default for ViewerOptions {
             play: false,
             frame: 0,
             fps: crate::app::playback::DEFAULT_FPS,
+            skip_frames: false,
             mode: PlayMode::Loop,
             radius: appearance::DEFAULT_RADIUS,
             radius_mode: RadiusMode::Fixed,
@@ -324,6 +327,7 @@ impl Viewer {
         state.shader_dir = options.shader_dir.clone();
         state.follow = options.follow;
         state.playback.set_mode(options.mode);
+        state.playback.set_skip_frames(options.skip_frames);
         state.playback.set_fps(options.fps, Instant::now());
         state.playback.seek(options.frame);
         state.facts.files = options.files.clone();

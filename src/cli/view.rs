@@ -38,9 +38,14 @@ pub struct ViewArgs {
     /// Frame to start at.
     #[arg(long, default_value_t = 0)]
     pub frame: usize,
-    /// Playback rate, frames per second.
+    /// Playback rate, frames per second: a ceiling. Every frame is shown (as VMD, PyMOL and OVITO
+    /// play), and one that takes longer to read and draw delays the next
     #[arg(long, default_value_t = crate::app::playback::DEFAULT_FPS)]
     pub fps: f64,
+    /// Keep the rate by skipping the frames whose time passed while a slow one was read and drawn,
+    /// as a video player does. The panel has the same toggle
+    #[arg(long)]
+    pub skip_frames: bool,
     /// What playback does at the end: loop, once or bounce.
     #[arg(long, default_value = "loop", value_parser = parse_mode)]
     pub mode: PlayMode,
@@ -144,6 +149,7 @@ impl ViewArgs {
             play: self.play,
             frame: self.frame,
             fps: self.fps,
+            skip_frames: self.skip_frames,
             mode: self.mode,
             radius,
             radius_mode,

@@ -323,6 +323,8 @@ fn playing_faster_than_frames_decode_still_shows_them() {
         .args([gro.to_str().unwrap(), xtc.to_str().unwrap(), "--play", "--fps", "1000", "--after-frames", "60"])
         .args(["--size", "320x240", "--screenshot", png_path.to_str().unwrap()])
         .env("DISPLAY", &x.display)
+        // a file about to be deleted: no entry in the user's index cache
+        .env("ATOMCAST_NO_INDEX_CACHE", "1")
         .output()
         .unwrap();
     assert!(out.status.success(), "viewer failed: {}", String::from_utf8_lossy(&out.stderr));

@@ -441,7 +441,8 @@ mod tests {
         let dir = tempfile::Builder::new().prefix("atomcast-xtc-prefix-").tempdir().unwrap();
         let path = dir.path().join("tail.xtc");
         std::fs::write(&path, &bytes).unwrap();
-        let damaged = XtcReader::open(&path).unwrap();
+        // a file about to be deleted: no entry in the user's index cache
+        let damaged = XtcReader::open_with(&path, &super::IndexCache::disabled(), false).unwrap();
         let mut part = Frame::default();
         let err = damaged.read_frame(0, &mut part).unwrap_err().to_string();
         assert!(err.contains("damaged") && err.contains("byte 0"), "{err}");

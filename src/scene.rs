@@ -266,24 +266,32 @@ fn store_with_drift(new: &[[f32; 3]], reference: &[[f32; 3]], frame: &mut Stored
         .zip(reference.par_chunks(1 << 16))
         .map(|((to, part), old)| {
             to.copy_from_slice(part);
-            let mut m = 0.0f32;
-            for (p, r) in part.iter().zip(old) {
-                for k in 0..3 {
-                    let d = (p[k] - r[k]).abs();
-                    // NaN compares false: a coordinate that is not a number counts as infinitely far
-                    m = if d <= m {
-                        m
-                    } else if d > m {
-                        d
-                    } else {
-                        f32::INFINITY
-                    };
-                }
-            }
-            m
+            largest_difference(bytemuck::cast_slice(part), bytemuck::cast_slice(old))
         })
         .reduce(|| 0.0, f32::max)
         .into()
+}
+
+/// The largest |a − b| over the coordinates, infinite where either is not finite; in lanes of 8,
+/// so that it compiles to vector code (a `max` that passes NaN over, and a sum of 0 × d that is
+/// NaN where d is infinite or NaN, in place of a branch per coordinate).
+fn largest_difference(a: &[f32], b: &[f32]) -> f32 {
+    const LANES: usize = 8;
+    let (mut max, mut bad) = ([0.0f32; LANES], [0.0f32; LANES]);
+    let mut lanes = |a: &[f32], b: &[f32]| {
+        for ((m, n), (x, y)) in max.iter_mut().zip(&mut bad).zip(a.iter().zip(b)) {
+            let d = (x - y).abs();
+            *m = if d > *m { d } else { *m };
+            *n += d * 0.0;
+        }
+    };
+    let (ca, cb) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        lanes(x, y);
+    }
+    lanes(ra, rb);
+    if bad.iter().any(|n| n.is_nan()) { f32::INFINITY } else { max.into_iter().fold(0.0, f32::max) }
 }
 
 /// Relative rounding of a position's offset to f32 (2⁻²⁴), doubled for the f64 subtraction before
@@ -1195,6 +1203,35 @@ mod tests {
         assert_bounds_hold(&fast);
         for (a, b) in fast.chunks().iter().zip(exact.chunks()) {
             assert_eq!((a.center, a.half_extent), (b.center, b.half_extent));
+        }
+    }
+
+    #[test]
+    fn the_largest_difference_is_the_scalar_one_and_infinite_past_a_non_number() {
+        let a: Vec<f32> = (0..1003).map(|i| (i as f32 * 0.37).sin() * 50.0).collect();
+        let b: Vec<f32> =
+            (0..1003).map(|i| (i as f32 * 0.37).sin() * 50.0 + ((i * 7919) % 101) as f32 * 1e-3).collect();
+        let scalar = |a: &[f32], b: &[f32]| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0f32, |m, d| if d.is_finite() { m.max(d) } else { f32::INFINITY })
+        };
+        for n in [0, 1, 7, 8, 9, 1003] {
+            let (a, b) = (&a[..n], &b[..n]);
+            assert_eq!(largest_difference(a, b), scalar(a, b), "{n} coordinates");
+        }
+        // a NaN or an infinity anywhere, in either frame, in a full lane or the remainder
+        for (at, bad) in [(0, f32::NAN), (5, f32::INFINITY), (640, f32::NEG_INFINITY), (1002, f32::NAN)] {
+            for which in 0..2 {
+                let (mut x, mut y) = (a.clone(), b.clone());
+                if which == 0 {
+                    x[at] = bad
+                } else {
+                    y[at] = bad
+                }
+                assert_eq!(largest_difference(&x, &y), f32::INFINITY, "{bad} at {at}");
+            }
         }
     }
 

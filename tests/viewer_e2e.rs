@@ -265,6 +265,33 @@ fn a_selection_of_the_first_atoms_decodes_only_them_and_draws_the_same() {
     assert!(differing_scene_pixels(w, &part, &frame8) > 1000, "the protein moved from frame 8 to 9");
 }
 
+/// The atoms whole molecules are put around, typed on the panel (the field under *whole molecules
+/// (W)*, clicked where it lies in a 1280×800 window) and entered: in the fitted view (R) the scene
+/// is, to the pixel, the one `--center protein` opens with, whole molecules turned on with it.
+#[test]
+fn a_centre_typed_on_the_panel_draws_what_center_draws() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let (mut viewer, window, _) = open_window(&x, dir.path(), &[GRO, XTC, "--cell"]);
+    let (w, _, before) = saved_by_key(&x, dir.path(), "before.png");
+    xdotool(&x, &["mousemove", "--window", &window, "135", "780", "click", "1"]);
+    xdotool(&x, &["type", "--delay", "30", "protein"]);
+    xdotool(&x, &["key", "Return"]);
+    // the field gives the keyboard back once Enter is taken; S typed before that would go into it
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    // the camera stays; R frames the atoms where they now are, as --center's first view does
+    xdotool(&x, &["mousemove", "--window", &window, "800", "400"]);
+    xdotool(&x, &["key", "r"]);
+    let (_, _, typed) = saved_by_key(&x, dir.path(), "typed.png");
+    let (_, _, flag) = screenshot(&x, "flag.png", &[GRO, XTC, "--cell", "--center", "protein"]);
+    assert!(differing_scene_pixels(w, &before, &flag) > 10_000, "centring moved no molecule");
+    let differing = differing_scene_pixels(w, &typed, &flag);
+    assert_eq!(differing, 0, "typed on the panel and --center differ (is the field still at 135, 780?)");
+    xdotool(&x, &["key", "Escape"]);
+    let status = within_a_minute("the viewer did not exit on Escape", || viewer.0.try_wait().unwrap());
+    assert!(status.success(), "the viewer exited with {status}");
+}
+
 /// Every frame is shown by default, as VMD, PyMOL and OVITO play: adk played once at 1000 fps,
 /// far faster than a frame is read and drawn here, puts each of its 9 frames after the first on
 /// screen and ends on the last. With `--skip-frames` playback keeps time instead, so it reaches

@@ -204,9 +204,38 @@ fn the_whole_molecules_toggle_works_only_where_the_file_gives_a_cell() {
     h.run();
     click(&mut h, "whole molecules (W)");
     assert!(h.state().whole);
-    // `--center`: the panel says around which atoms the molecules are put
-    assert!(h.query_by_label("  around `protein` (--center)").is_none());
-    h.state_mut().center = Some("protein".into());
+}
+
+/// The atoms the whole molecules are put around (`--center`) are typed on the panel, under whole
+/// molecules, where the file gives a cell: Enter or *Centre* asks the viewer for them, and the
+/// viewer's refusal shows in red.
+#[test]
+fn the_centre_of_whole_molecules_is_typed_and_applied_with_enter_or_its_button() {
+    let mut h = Harness::builder().with_size(egui::vec2(420.0, 1800.0)).build_ui_state(
+        |ui, (state, applied): &mut (PanelState, usize)| {
+            if show_side_panel(ui, state, Instant::now()).apply_center {
+                *applied += 1;
+            }
+        },
+        (PanelState::new(3), 0),
+    );
+    assert!(h.query_by_label("Centre").is_none(), "no cell: nothing to centre in");
+    h.state_mut().0.facts.cell = Some([[30.0, 0.0, 0.0], [0.0, 30.0, 0.0], [0.0, 0.0, 30.0]]);
     h.run();
-    h.get_by_label("  around `protein` (--center)");
+    h.get_by_label("Centre").click();
+    h.run();
+    assert_eq!((h.state().0.center.as_str(), h.state().1), ("", 1), "empty: as the file has them");
+    // typed into its own text field (the selection's holds `all`), applied with Enter
+    let centre = || egui_kittest::kittest::by().role(egui::accesskit::Role::TextInput).value("");
+    h.get(centre()).focus();
+    h.run();
+    h.get(centre()).type_text("protein");
+    h.run();
+    h.key_press(egui::Key::Enter);
+    h.run();
+    assert_eq!((h.state().0.center.as_str(), h.state().1), ("protein", 2));
+    assert_eq!(h.state().0.selection, "all", "the selection's field is left as it was");
+    h.state_mut().0.center_error = Some("`resname XYZ` matches no atom to centre on".into());
+    h.run();
+    h.get_by_label("`resname XYZ` matches no atom to centre on");
 }

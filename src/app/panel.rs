@@ -68,8 +68,11 @@ pub struct PanelState {
     pub show_cell: bool,
     /// Whether molecules are drawn whole across the periodic cell ([`crate::pbc`]).
     pub whole: bool,
-    /// The expression whose atoms' centre the whole molecules are put around (`--center`).
-    pub center: Option<String>,
+    /// The expression, being edited, whose atoms' centre the whole molecules are put around
+    /// (`--center`); empty: none, the molecules stay where the file puts them.
+    pub center: String,
+    /// Why the centre's expression last applied was refused.
+    pub center_error: Option<String>,
     /// Orthographic projection (parallel rays) instead of perspective.
     pub orthographic: bool,
     /// The atom selection being edited: an expression in VMD's words ([`crate::select`]).
@@ -112,7 +115,8 @@ impl PanelState {
             follow: false,
             show_cell: false,
             whole: false,
-            center: None,
+            center: String::new(),
+            center_error: None,
             orthographic: false,
             selection: "all".into(),
             selection_error: None,
@@ -141,6 +145,9 @@ pub struct PanelActions {
     pub screenshot: bool,
     /// Draw only the atoms that [`PanelState::selection`] matches.
     pub apply_selection: bool,
+    /// Put the whole molecules around the atoms that [`PanelState::center`] matches (none where
+    /// it is empty).
+    pub apply_center: bool,
     /// Right edge of the side panel, points: the scene is drawn to the right of it.
     pub panel_right: f32,
 }
@@ -246,11 +253,24 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
         ui.add_enabled(has_cell, egui::Checkbox::new(&mut state.whole, "whole molecules (W)"))
             .on_hover_text("molecules that cross the cell's faces in one piece, as gmx trjconv -pbc mol")
             .on_disabled_hover_text("the file gives no periodic cell");
-        if let Some(c) = state.center.as_deref().filter(|_| has_cell) {
-            ui.label(format!("  around `{c}` (--center)")).on_hover_text(
-                "each molecule in its periodic image nearest the centre of these atoms, and that centre \
-                 in the middle of the cell, as gmx trjconv -pbc mol -center -ur compact",
-            );
+        if has_cell {
+            ui.horizontal(|ui| {
+                ui.label("  around");
+                let edit = ui
+                    .add(egui::TextEdit::singleline(&mut state.center).hint_text("as in the file").desired_width(110.0))
+                    .on_hover_text(
+                        "an expression (--center): each molecule in its periodic image nearest the centre of \
+                         these atoms, and that centre in the middle of the cell, as gmx trjconv -pbc mol \
+                         -center -ur compact; whole molecules go on with it",
+                    );
+                let entered = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+                if ui.small_button("Centre").clicked() || entered {
+                    actions.apply_center = true;
+                }
+            });
+            if let Some(e) = &state.center_error {
+                ui.add(egui::Label::new(egui::RichText::new(e).color(egui::Color32::LIGHT_RED)).wrap());
+            }
         }
         if ui.button("Fitted view (R)").clicked() {
             actions.fit_view = true;

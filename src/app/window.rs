@@ -321,7 +321,7 @@ impl Viewer {
         state.color_mode = options.color_mode.unwrap_or_else(|| ColorMode::for_topology(&topology));
         state.show_cell = options.cell;
         state.whole = options.whole;
-        state.center = options.center.as_ref().map(|c| c.text().to_string());
+        state.center = options.center.as_ref().map_or_else(String::new, |c| c.text().to_string());
         state.background = options.background.unwrap_or(panel::DEFAULT_BACKGROUND);
         state.orthographic = options.ortho;
         state.shader_dir = options.shader_dir.clone();
@@ -453,6 +453,54 @@ impl Viewer {
             }
             Err(e) => self.state.selection_error = Some(e),
         }
+    }
+
+    /// Put the whole molecules around the atoms the panel's centre expression matches, as
+    /// `--center` does, and turn whole molecules on; an empty expression puts them back where the
+    /// file has them. The expression is made on the frame shown with its molecules made whole. One
+    /// that makes no sense or matches nothing is refused on the panel, and the centre stays as it
+    /// was.
+    fn apply_center(&mut self) {
+        let text = self.state.center.trim().to_string();
+        self.keep_full_frame();
+        let center = if text.is_empty() {
+            None
+        } else {
+            let Some(cell) = self.frame.cell else {
+                self.state.center_error = Some("the frame shown has no periodic cell to centre in".into());
+                return;
+            };
+            if let Err(e) = self.read_every_atom() {
+                self.state.center_error = Some(format!("cannot read every atom of the frame shown: {e}"));
+                return;
+            }
+            let mut whole = self.frame.positions.clone();
+            pbc::arrange(&mut whole, cell, &self.molecules, None);
+            match Selection::parse(&text, &self.topology, &whole, Some(cell)) {
+                Ok(s) if s.is_empty() => {
+                    self.state.center_error = Some(format!("`{}` matches no atom to centre on", s.text()));
+                    return;
+                }
+                Ok(s) => Some(s),
+                Err(e) => {
+                    self.state.center_error = Some(e);
+                    return;
+                }
+            }
+        };
+        self.state.center_error = None;
+        self.center = center;
+        self.stream.set_atoms(self.atoms_decoded());
+        if self.center.is_some() {
+            // as --center, which makes the molecules whole first
+            self.state.whole = true;
+        }
+        if self.applied_whole {
+            // otherwise whole molecules, turned on above, present the frame at the next upload
+            self.present();
+            self.fit_box = fitted_box(self.positions());
+        }
+        self.request_redraw();
     }
 
     /// Draw the atoms of `selection` alone (every atom where it matches them all), from the frame
@@ -886,6 +934,9 @@ impl Viewer {
         }
         if actions.apply_selection {
             self.apply_selection();
+        }
+        if actions.apply_center {
+            self.apply_center();
         }
         self.upload();
         let Some(g) = &mut self.gfx else { return };

@@ -203,6 +203,36 @@ fn bad_input_is_an_error_naming_the_file() {
     assert!(e.contains("big"), "{e}");
 }
 
+/// `--light` is the panel's light: the default written out draws the same bytes; intensity 0
+/// leaves the ambient term alone, one flat colour per element (a handful of colours where the
+/// lit spheres have thousands of shades); a zero direction or a wrong count is refused.
+#[test]
+fn the_light_option_sets_the_direction_and_intensity_of_best() {
+    let dir = temp("light");
+    let pdb = data("adk_open.pdb");
+    let render = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let o = atomcast().arg("render").arg(&pdb).args(["--size", "320x240"]).args(extra).arg("-o").arg(&out).output();
+        let o = o.unwrap();
+        assert!(o.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&o.stderr));
+        read_png(&out).2
+    };
+    let colours = |rgba: &[u8]| -> std::collections::BTreeSet<[u8; 3]> {
+        rgba.chunks_exact(4).map(|p| [p[0], p[1], p[2]]).filter(|p| *p != [0, 0, 0]).collect()
+    };
+    let default = render("default.png", &[]);
+    assert_eq!(render("written.png", &["--light", "-0.4,0.6,1,1"]), default);
+    assert_eq!(render("three.png", &["--light", "-0.4,0.6,1"]), default, "intensity 1 where left out");
+    let (lit, flat) = (colours(&default).len(), colours(&render("flat.png", &["--light", "0,0,1,0"])).len());
+    assert!(lit > 500 && (1..=8).contains(&flat), "{lit} shades lit, {flat} colours at intensity 0");
+    for bad in ["0,0,0", "1,2", "1,2,3,-1", "a,b,c"] {
+        let o = atomcast().arg("render").arg(&pdb).args(["--light", bad, "-o"]).arg(dir.path().join("x.png")).output();
+        let o = o.unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && e.contains(bad) && e.contains("light"), "{bad}: {e}");
+    }
+}
+
 /// The distinct colours of the drawn pixels (anything but the black background) of one render of
 /// `file` with `extra` arguments, flat-shaded (v2) so that each atom's colour is its own.
 fn drawn_colours(file: &str, extra: &[&str], out: &Path) -> std::collections::BTreeMap<[u8; 3], usize> {

@@ -94,14 +94,19 @@ fn screenshot(x: &Xvfb, name: &str, args: &[&str]) -> (u32, u32, Vec<u8>) {
     read_png(&png_path).unwrap()
 }
 
-/// An RGB PNG's (width, height, bytes); `None` while it cannot be read whole (not yet written).
+/// An RGB or RGBA PNG's (width, height, RGB bytes); `None` while it cannot be read whole (not yet
+/// written).
 fn read_png(path: &Path) -> Option<(u32, u32, Vec<u8>)> {
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).ok()?));
     let mut reader = decoder.read_info().ok()?;
     let mut buf = vec![0; reader.output_buffer_size()?];
     let info = reader.next_frame(&mut buf).ok()?;
-    assert_eq!(info.color_type, png::ColorType::Rgb);
     buf.truncate(info.buffer_size());
+    match info.color_type {
+        png::ColorType::Rgb => {}
+        png::ColorType::Rgba => buf = buf.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect(),
+        other => panic!("{}: a {other:?} PNG", path.display()),
+    }
     Some((info.width, info.height, buf))
 }
 
@@ -287,6 +292,39 @@ fn a_centre_typed_on_the_panel_draws_what_center_draws() {
     assert!(differing_scene_pixels(w, &before, &flag) > 10_000, "centring moved no molecule");
     let differing = differing_scene_pixels(w, &typed, &flag);
     assert_eq!(differing, 0, "typed on the panel and --center differ (is the field still at 135, 780?)");
+    xdotool(&x, &["key", "Escape"]);
+    let status = within_a_minute("the viewer did not exit on Escape", || viewer.0.try_wait().unwrap());
+    assert!(status.success(), "the viewer exited with {status}");
+}
+
+/// I saves the scene alone at the panel's image size (1920×1080 here, not the window's), and
+/// prints the `atomcast render` command that draws it again: run by a shell, that command writes
+/// the same pixels. The view was turned by a drag first, and the window shows frame 3 of a
+/// selection coloured by residue with the cell, so each of those options has to be said.
+#[test]
+fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let args = [GRO, XTC, "--select", "protein and resid 1 to 120", "--color", "residue", "--cell", "--frame", "3"];
+    let (mut viewer, window, said) = open_window(&x, dir.path(), &args);
+    xdotool(&x, &["mousemove", "--window", &window, "800", "400", "mousedown", "1"]);
+    xdotool(&x, &["mousemove", "--window", &window, "870", "430", "mouseup", "1"]);
+    xdotool(&x, &["key", "i"]);
+    let line = printed_line(&said, "image ");
+    let (saved, command) = line.split_once(" (1920×1080), drawn again by: ").unwrap_or_else(|| panic!("{line}"));
+    let saved = dir.path().join(saved.trim_start_matches("image "));
+    let image = within_a_minute("the image was not written whole", || read_png(&saved));
+    assert_eq!((image.0, image.1), (1920, 1080));
+    std::fs::rename(&saved, dir.path().join("viewer.png")).unwrap();
+    let binary = env!("CARGO_BIN_EXE_atomcast");
+    let command = command.strip_prefix("atomcast ").unwrap_or_else(|| panic!("{command}"));
+    let out =
+        Command::new("sh").args(["-c", &format!("'{binary}' {command}")]).current_dir(dir.path()).output().unwrap();
+    assert!(out.status.success(), "{command}: {}", String::from_utf8_lossy(&out.stderr));
+    let again = read_png(&saved).unwrap();
+    assert!(atom_pixels(1920, 1080, &again.2) > 20_000, "the protein drawn");
+    let differing = image.2.chunks(3).zip(again.2.chunks(3)).filter(|(a, b)| a != b).count();
+    assert_eq!(differing, 0, "pixels differ between the window's image and `{command}`");
     xdotool(&x, &["key", "Escape"]);
     let status = within_a_minute("the viewer did not exit on Escape", || viewer.0.try_wait().unwrap());
     assert!(status.success(), "the viewer exited with {status}");

@@ -239,3 +239,27 @@ fn the_centre_of_whole_molecules_is_typed_and_applied_with_enter_or_its_button()
     h.run();
     h.get_by_label("`resname XYZ` matches no atom to centre on");
 }
+
+/// *Image (I)* asks the viewer for the scene alone, at the size its two fields hold (1920×1080
+/// until changed); the screenshot button asks for the window.
+#[test]
+fn the_image_button_asks_for_the_scene_at_the_size_of_its_fields() {
+    let mut h = Harness::builder().with_size(egui::vec2(420.0, 1800.0)).build_ui_state(
+        |ui, (state, images, screenshots): &mut (PanelState, usize, usize)| {
+            let actions = show_side_panel(ui, state, Instant::now());
+            *images += usize::from(actions.image);
+            *screenshots += usize::from(actions.screenshot);
+        },
+        (PanelState::new(3), 0, 0),
+    );
+    assert_eq!(h.state().0.image_size, [1920, 1080]);
+    h.get_by_label("Image (I)").click();
+    h.run();
+    assert_eq!((h.state().1, h.state().2), (1, 0));
+    h.get_by_label("Screenshot (S)").click();
+    h.run();
+    assert_eq!((h.state().1, h.state().2), (1, 1));
+    // the fields show the size
+    h.get_by_value("w 1920");
+    h.get_by_value("h 1080");
+}

@@ -4,6 +4,7 @@
 //! playback, streaming, input maths, panel logic — is GL-free and unit-testable.
 
 pub mod appearance;
+pub mod figure;
 pub mod input;
 pub mod panel;
 pub mod playback;

@@ -73,6 +73,8 @@ pub struct PanelState {
     pub center: String,
     /// Why the centre's expression last applied was refused.
     pub center_error: Option<String>,
+    /// Width and height of the image *Image (I)* saves, pixels.
+    pub image_size: [u32; 2],
     /// Orthographic projection (parallel rays) instead of perspective.
     pub orthographic: bool,
     /// The atom selection being edited: an expression in VMD's words ([`crate::select`]).
@@ -117,6 +119,7 @@ impl PanelState {
             whole: false,
             center: String::new(),
             center_error: None,
+            image_size: DEFAULT_IMAGE_SIZE,
             orthographic: false,
             selection: "all".into(),
             selection_error: None,
@@ -134,6 +137,12 @@ impl PanelState {
     }
 }
 
+/// The size of the image *Image (I)* saves until the panel changes it, pixels.
+pub const DEFAULT_IMAGE_SIZE: [u32; 2] = [1920, 1080];
+
+/// The largest side the panel offers for that image (GL may allow less), pixels.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+
 /// What the user asked for that the panel cannot do itself.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PanelActions {
@@ -148,6 +157,8 @@ pub struct PanelActions {
     /// Put the whole molecules around the atoms that [`PanelState::center`] matches (none where
     /// it is empty).
     pub apply_center: bool,
+    /// Save the scene alone at [`PanelState::image_size`].
+    pub image: bool,
     /// Right edge of the side panel, points: the scene is drawn to the right of it.
     pub panel_right: f32,
 }
@@ -275,9 +286,19 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
         if ui.button("Fitted view (R)").clicked() {
             actions.fit_view = true;
         }
-        if ui.button("Screenshot (S)").clicked() {
+        if ui.button("Screenshot (S)").on_hover_text("the window as it is, panel and all").clicked() {
             actions.screenshot = true;
         }
+        ui.horizontal(|ui| {
+            let image = ui.button("Image (I)").on_hover_text(
+                "the scene alone at this size, a PNG in the working folder; the terminal gets the \
+                 `atomcast render` command that draws it again",
+            );
+            actions.image = image.clicked();
+            let [w, h] = &mut state.image_size;
+            ui.add(egui::DragValue::new(w).range(16..=MAX_IMAGE_SIDE).speed(8.0).prefix("w "));
+            ui.add(egui::DragValue::new(h).range(16..=MAX_IMAGE_SIDE).speed(8.0).prefix("h "));
+        });
         ui.checkbox(&mut state.show_help, "help (H)");
     });
 

@@ -32,6 +32,7 @@ use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
 use crate::app::appearance::{self, ColorMode, RadiusMode};
+use crate::app::figure::RenderCommand;
 use crate::app::input::{self, DoubleClick};
 use crate::app::panel::{self, PanelState};
 use crate::app::playback::PlayMode;
@@ -179,6 +180,11 @@ enum UserEvent {
 /// Open the window on `system` (its first frame already read into `first`) and run until it closes.
 pub fn run(system: System, first: Frame, options: ViewerOptions) -> anyhow::Result<RunReport> {
     let event_loop = EventLoop::<UserEvent>::with_user_event().build().context("cannot open a window")?;
+    let trajectory = system.trajectory.path().to_path_buf();
+    let render_files = match system.topology_path {
+        Some(top) if top != trajectory => vec![top, trajectory],
+        _ => vec![trajectory],
+    };
     let proxy = event_loop.create_proxy();
     let stream_proxy = proxy.clone();
     let stream = FrameStream::new(
@@ -188,7 +194,7 @@ pub fn run(system: System, first: Frame, options: ViewerOptions) -> anyhow::Resu
             let _ = stream_proxy.send_event(UserEvent::Stream);
         }),
     );
-    let mut viewer = Viewer::new(system.topology, first, stream, options, proxy);
+    let mut viewer = Viewer::new(system.topology, render_files, first, stream, options, proxy);
     event_loop.run_app(&mut viewer).context("the window's event loop failed")?;
     if let Some(e) = viewer.fatal.take() {
         return Err(e);
@@ -290,6 +296,11 @@ struct Viewer {
     next_refresh: Option<Instant>,
     bench: Option<BenchState>,
     pending_screenshot: Option<PathBuf>,
+    /// Save the scene alone at the panel's image size at the next redraw (I, *Image*).
+    pending_image: bool,
+    /// The topology (where it is a file of its own) and the trajectory, as `atomcast render`
+    /// takes them.
+    render_files: Vec<PathBuf>,
     idle_start_redraws: u64,
     fatal: Option<anyhow::Error>,
 }
@@ -309,6 +320,7 @@ const FOLLOW_POLL: Duration = Duration::from_secs(1);
 impl Viewer {
     fn new(
         topology: crate::io::Topology,
+        render_files: Vec<PathBuf>,
         first: Frame,
         stream: FrameStream,
         options: ViewerOptions,
@@ -399,6 +411,8 @@ impl Viewer {
             next_refresh: None,
             bench,
             pending_screenshot: None,
+            pending_image: false,
+            render_files,
             idle_start_redraws: 0,
             fatal: None,
         }
@@ -726,6 +740,7 @@ impl Viewer {
                 "o" | "O" => self.state.orthographic = !self.state.orthographic,
                 "r" | "R" => self.fit_view(),
                 "s" | "S" => self.save_screenshot_now(),
+                "i" | "I" => self.pending_image = true,
                 "h" | "H" => self.state.show_help = !self.state.show_help,
                 _ => return,
             },
@@ -737,7 +752,7 @@ impl Viewer {
     fn save_screenshot_now(&mut self) {
         let stamp = SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
         // Draw once more so the image is of a complete frame, then read the back buffer.
-        self.pending_screenshot = Some(screenshot_path(stamp, |p| p.exists()));
+        self.pending_screenshot = Some(screenshot_path(stamp, "", |p| p.exists()));
     }
 }
 
@@ -932,6 +947,7 @@ impl Viewer {
         if actions.screenshot {
             self.save_screenshot_now();
         }
+        self.pending_image |= actions.image;
         if actions.apply_selection {
             self.apply_selection();
         }
@@ -965,6 +981,34 @@ impl Viewer {
                 false
             }
         };
+        if std::mem::take(&mut self.pending_image) {
+            // the scene alone at the panel's size, and the command that draws it again
+            let [width, height] = self.state.image_size;
+            let stamp = SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+            let path = screenshot_path(stamp, &format!("-{width}x{height}"), |p| p.exists());
+            let update = self.state.update_selection;
+            let whole = self.applied_whole && self.frame.cell.is_some();
+            let command = RenderCommand {
+                files: &self.render_files,
+                frame: self.shown.unwrap_or(0),
+                size: (width, height),
+                camera: params.camera,
+                version: params.version,
+                radius_mode: self.state.radius_mode,
+                radius: self.state.radius,
+                color: self.state.color_mode,
+                light: params.light,
+                background: self.state.background,
+                cell: params.cell.is_some(),
+                selection: self.selection.as_ref().map(Selection::text),
+                selection_measured_earlier: self.selection.as_ref().is_some_and(|s| s.moves() && !update),
+                update_selection: update,
+                whole,
+                center: self.center.as_ref().filter(|_| whole).map(Selection::text),
+                output: &path,
+            };
+            self.state.status = save_image(g, &DrawParams { width, height, ..params }, &command);
+        }
         unsafe {
             g.gl.bind_framebuffer(glow::FRAMEBUFFER, None);
             g.gl.viewport(0, 0, w as i32, h as i32);
@@ -1394,18 +1438,42 @@ fn averaged_rate(average: f64, last: Option<Instant>, now: Instant) -> f64 {
     if average == 0.0 { inst } else { 0.9 * average + 0.1 * inst }
 }
 
-/// Where S saves: `atomcast-<unix seconds>.png` in the working folder, or, where that file is
-/// `taken` (a second screenshot within the same second), the first free of `atomcast-<seconds>-2.png`,
-/// `-3`, … (after 999 taken names, the last is written over).
-fn screenshot_path(stamp: u64, taken: impl Fn(&Path) -> bool) -> PathBuf {
-    let mut path = PathBuf::from(format!("atomcast-{stamp}.png"));
+/// Where S saves: `atomcast-<unix seconds><suffix>.png` in the working folder (I's suffix is the
+/// image's size, `-1920x1080`), or, where that file is `taken` (a second one within the same
+/// second), the first free of `atomcast-<seconds><suffix>-2.png`, `-3`, … (after 999 taken names,
+/// the last is written over).
+fn screenshot_path(stamp: u64, suffix: &str, taken: impl Fn(&Path) -> bool) -> PathBuf {
+    let mut path = PathBuf::from(format!("atomcast-{stamp}{suffix}.png"));
     for k in 2..1000 {
         if !taken(&path) {
             break;
         }
-        path = PathBuf::from(format!("atomcast-{stamp}-{k}.png"));
+        path = PathBuf::from(format!("atomcast-{stamp}{suffix}-{k}.png"));
     }
     path
+}
+
+/// Draw the scene alone with `params` (the window's view at the image's size) into a target of
+/// its own, write it to `command`'s output, and print the command that draws it again (and what
+/// it cannot say); the panel's status line.
+fn save_image(g: &mut Gfx, params: &DrawParams, command: &RenderCommand) -> String {
+    let (width, height) = (params.width, params.height);
+    let path = command.output;
+    let saved = g
+        .renderer
+        .draw_image(&g.gl, params)
+        .map_err(anyhow::Error::msg)
+        .and_then(|rgba| crate::render::write_png(path, width, height, &rgba));
+    match saved {
+        Ok(()) => {
+            println!("image {} ({width}×{height}), drawn again by: {}", path.display(), command.line());
+            for missing in command.left_out() {
+                println!("  (which draws it without {missing})");
+            }
+            format!("saved {} ({width}×{height}); the terminal has the command that draws it again", path.display())
+        }
+        Err(e) => format!("image of {width}×{height} failed: {e:#}"),
+    }
 }
 
 /// The longest interval, in seconds, that [`averaged_rate`] takes in.
@@ -1419,9 +1487,11 @@ mod tests {
     #[test]
     fn a_screenshot_within_the_same_second_gets_a_name_of_its_own() {
         let taken = ["atomcast-100.png", "atomcast-100-2.png"].map(PathBuf::from);
-        assert_eq!(screenshot_path(100, |p| taken.iter().any(|t| t == p)), PathBuf::from("atomcast-100-3.png"));
-        assert_eq!(screenshot_path(101, |p| taken.iter().any(|t| t == p)), PathBuf::from("atomcast-101.png"));
-        assert_eq!(screenshot_path(7, |_| true), PathBuf::from("atomcast-7-999.png"));
+        assert_eq!(screenshot_path(100, "", |p| taken.iter().any(|t| t == p)), PathBuf::from("atomcast-100-3.png"));
+        assert_eq!(screenshot_path(101, "", |p| taken.iter().any(|t| t == p)), PathBuf::from("atomcast-101.png"));
+        assert_eq!(screenshot_path(7, "", |_| true), PathBuf::from("atomcast-7-999.png"));
+        let sized = |p: &Path| p == Path::new("atomcast-100-640x480.png");
+        assert_eq!(screenshot_path(100, "-640x480", sized), PathBuf::from("atomcast-100-640x480-2.png"));
     }
 
     #[test]

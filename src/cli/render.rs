@@ -11,7 +11,7 @@ use crate::app::appearance::{ColorMode, colours};
 use crate::camera::{Camera, Projection};
 use crate::cli::{FrameRange, Shown};
 use crate::io::{self, Frame};
-use crate::render::{CellBox, DrawParams, Headless, MoleculeRenderer, RadiusChoice, ShaderVersion};
+use crate::render::{CellBox, DrawParams, Headless, Light, MoleculeRenderer, RadiusChoice, ShaderVersion, write_png};
 use crate::select::Selection;
 
 /// Arguments of `atomcast render`.
@@ -36,13 +36,13 @@ pub struct RenderArgs {
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
     pub size: (u32, u32),
     /// Eye position `x,y,z` (Å); default: the fitted view.
-    #[arg(long, value_parser = parse_vec3)]
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
     pub eye: Option<DVec3>,
     /// Point looked at `x,y,z` (Å); default: the centre of frame 0's bounding box.
-    #[arg(long, value_parser = parse_vec3)]
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
     pub target: Option<DVec3>,
     /// Up direction `x,y,z`; default +Y.
-    #[arg(long, value_parser = parse_vec3)]
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
     pub up: Option<DVec3>,
     /// Vertical field of view in degrees; default 45.
     #[arg(long)]
@@ -67,6 +67,10 @@ pub struct RenderArgs {
     /// Background colour `R,G,B`, each 0–1.
     #[arg(long, default_value = "0,0,0", value_parser = parse_color)]
     pub background: [f32; 3],
+    /// Light of v4 and `best`: its direction `X,Y,Z` in eye space (from the scene toward the light;
+    /// +Z toward the viewer), and optionally a fourth number, the intensity [default: -0.4,0.6,1,1]
+    #[arg(long, value_parser = parse_light, allow_hyphen_values = true)]
+    pub light: Option<Light>,
     /// Read the shaders from `DIR/<version>/VertexShader.vert` and `FragmentShader.frag` instead of the
     /// built-in ones (`best` also from `DIR/deferred_geometry/` and `DIR/deferred_shade/`, the cell's
     /// edges from `DIR/cell/`); a folder that `DIR` lacks keeps the built-in files.
@@ -105,6 +109,25 @@ pub fn parse_color(s: &str) -> Result<[f32; 3], String> {
     Ok([v.x as f32, v.y as f32, v.z as f32])
 }
 
+/// Parse `X,Y,Z` or `X,Y,Z,INTENSITY`: a light direction in eye space (not all zero) and its
+/// intensity (0 or more; 1 where left out).
+pub fn parse_light(s: &str) -> Result<Light, String> {
+    let numbers: Vec<f32> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("light `{s}` needs a direction X,Y,Z and optionally an intensity, as numbers"))?;
+    let (direction, intensity) = match *numbers.as_slice() {
+        [x, y, z] => ([x, y, z], 1.0),
+        [x, y, z, i] => ([x, y, z], i),
+        _ => return Err(format!("light `{s}` needs 3 numbers (a direction) or 4 (and an intensity)")),
+    };
+    if direction.iter().chain([&intensity]).any(|v| !v.is_finite()) || direction == [0.0; 3] || intensity < 0.0 {
+        return Err(format!("light `{s}`: the direction must not be zero, and the intensity not negative"));
+    }
+    Ok(Light { direction, intensity })
+}
+
 /// The view the options ask for: the fitted camera of frame 0 (bounding box, largest radius, aspect)
 /// with any of eye, target, up and field of view replaced.
 pub fn choose_camera(
@@ -139,18 +162,6 @@ pub fn choose_camera(
         camera.projection = Projection::Perspective { fov_y_deg: f };
     }
     camera
-}
-
-/// Write RGBA8 pixels (row 0 at the top) as a PNG file.
-pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> anyhow::Result<()> {
-    let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, height);
-    encoder.set_color(png::ColorType::Rgba);
-    encoder.set_depth(png::BitDepth::Eight);
-    let mut writer = encoder.write_header().with_context(|| format!("cannot write {}", path.display()))?;
-    writer.write_image_data(rgba).with_context(|| format!("cannot write {}", path.display()))?;
-    writer.finish().with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
 }
 
 /// The atoms `text` selects in `topology` (the atoms of `file`) at `frame`: an error where the
@@ -216,6 +227,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         let all_colours = colours(&system.topology, mode);
         let mut params = DrawParams::new(camera, width, height, args.shader);
         params.background = Some(args.background);
+        params.light = args.light.unwrap_or_default();
         let many = args.frames.is_some() && args.frame.is_none();
         if many {
             std::fs::create_dir_all(&args.output)

@@ -25,6 +25,10 @@ pub use molecule::MoleculeRenderer;
 pub use shaders::{GlslHeader, ShaderSource, ShaderVersion};
 pub use spheres::{DEFAULT_RADIUS, DrawParams, Light, RenderStats, SphereRenderer};
 
+use std::path::Path;
+
+use anyhow::Context as _;
+
 use crate::io::Topology;
 
 /// The radii a renderer holds: one for every atom, or one per atom (file order), Å.
@@ -124,4 +128,16 @@ impl RadiusChoice {
 /// Per-atom CPK (Jmol) colours, RGB 0–1, from the elements of `topology`.
 pub fn element_colors(topology: &Topology) -> Vec<[f32; 3]> {
     topology.atoms.iter().map(|a| a.element.colour()).collect()
+}
+
+/// Write RGBA8 pixels (row 0 at the top) as a PNG file.
+pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> anyhow::Result<()> {
+    let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, height);
+    encoder.set_color(png::ColorType::Rgba);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().with_context(|| format!("cannot write {}", path.display()))?;
+    writer.write_image_data(rgba).with_context(|| format!("cannot write {}", path.display()))?;
+    writer.finish().with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
 }

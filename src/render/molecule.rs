@@ -17,6 +17,7 @@ use super::best::{BestRenderer, ClipControl, Variant};
 use super::cell::CellLines;
 use super::shaders::ShaderVersion;
 use super::spheres::{DEFAULT_RADIUS, DrawParams, RenderStats, SphereRenderer};
+use super::target::RenderTarget;
 
 /// Which of the two renderers has the current data.
 #[derive(Debug, Clone, Copy, Default)]
@@ -170,6 +171,14 @@ impl MoleculeRenderer {
             self.cell.draw(gl, cell, &params.camera, (params.width, params.height), projected, self.clip_control);
         }
         Ok(())
+    }
+
+    /// Draw as [`MoleculeRenderer::draw`] does into a target of its own, `params.width` ×
+    /// `params.height` (the window's view at any size, for a figure), and read it back: RGBA8, row
+    /// 0 at the top. The framebuffer bound before is bound again. An error where GL cannot make a
+    /// target that large.
+    pub fn draw_image(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<Vec<u8>, String> {
+        RenderTarget::draw_once(gl, params.width, params.height, || self.draw(gl, params))
     }
 
     /// [`MoleculeRenderer::draw`], unless the last call of this drew the same `params` and nothing

@@ -117,6 +117,24 @@ impl RenderTarget {
         Ok(())
     }
 
+    /// Make a `width`×`height` target (RGBA8 colour, 32-bit float depth), run `draw` with it bound,
+    /// read its colour back (RGBA8, row 0 at the top) and release it; the framebuffer bound before
+    /// is bound again. An error where GL cannot make a target that large (its framebuffer limit).
+    pub fn draw_once(
+        gl: &glow::Context,
+        width: u32,
+        height: u32,
+        draw: impl FnOnce() -> Result<(), String>,
+    ) -> Result<Vec<u8>, String> {
+        let bound = unsafe { gl.get_parameter_framebuffer(glow::FRAMEBUFFER_BINDING) };
+        let target = RenderTarget::new(gl, width, height, ColorFormat::Rgba8, DepthFormat::Float32)?;
+        target.bind(gl);
+        let drawn = draw().map(|()| target.read_rgba8(gl));
+        target.destroy(gl);
+        unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, bound) };
+        drawn
+    }
+
     /// Bind as the draw and read framebuffer.
     pub fn bind(&self, gl: &glow::Context) {
         unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, Some(self.framebuffer)) };

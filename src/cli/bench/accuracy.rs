@@ -313,7 +313,7 @@ pub fn run(args: AccuracyArgs) -> anyhow::Result<()> {
         let pixels = target.read_rgba8(gl);
         r.destroy(gl);
         target.destroy(gl);
-        crate::cli::render::write_png(path, pw, ph, &pixels)?;
+        crate::render::write_png(path, pw, ph, &pixels)?;
         println!("picture written to {}", path.display());
     }
     let covered = references.first().map_or(0, |(_, r)| r.covered_count());

@@ -1,0 +1,281 @@
+//! The `atomcast render` command that draws again, headless, the image the window saves at any size
+//! (I, or *Image* on the panel): the view and the appearance as options, as PyMOL's `get_view`
+//! gives a view to paste into a script. No GL and no window in here.
+
+use std::path::{Path, PathBuf};
+
+use crate::app::appearance::{ColorMode, DEFAULT_RADIUS, RadiusMode};
+use crate::camera::{Camera, DEFAULT_FOV_Y_DEG, Projection};
+use crate::render::{Light, ShaderVersion};
+
+/// Everything the window draws with that `atomcast render` has an option for.
+#[derive(Debug, Clone)]
+pub struct RenderCommand<'a> {
+    /// The topology (where it is a file of its own) and the trajectory.
+    pub files: &'a [PathBuf],
+    /// The frame shown (0-based).
+    pub frame: usize,
+    /// The image's size, pixels.
+    pub size: (u32, u32),
+    /// The view.
+    pub camera: Camera,
+    /// The shader version that draws.
+    pub version: ShaderVersion,
+    /// Fixed radius (Å), or the van der Waals radii scaled by `radius` / [`DEFAULT_RADIUS`].
+    pub radius_mode: RadiusMode,
+    /// The radius slider, Å.
+    pub radius: f32,
+    /// How the atoms are coloured.
+    pub color: ColorMode,
+    /// The light of v4 and `best`.
+    pub light: Light,
+    /// The background, RGB 0–1.
+    pub background: [f32; 3],
+    /// Whether the periodic cell's edges are drawn.
+    pub cell: bool,
+    /// The selection drawn (`None`: every atom).
+    pub selection: Option<&'a str>,
+    /// Whether the selection measures the frame (`within`, x, y, z) and was made when it was
+    /// applied, not at the frame shown (render makes it at `--frame`).
+    pub selection_measured_earlier: bool,
+    /// Whether the selection is made again at every frame.
+    pub update_selection: bool,
+    /// Whether molecules are made whole across the cell.
+    pub whole: bool,
+    /// The atoms whole molecules are put around.
+    pub center: Option<&'a str>,
+    /// Where the image is written.
+    pub output: &'a Path,
+}
+
+impl RenderCommand<'_> {
+    /// The command's words, unquoted, `atomcast` first. Numbers are written as Rust writes them
+    /// (the shortest text that reads back to the same value), so the view read back is this one.
+    pub fn words(&self) -> Vec<String> {
+        let mut w: Vec<String> = vec!["atomcast".into(), "render".into()];
+        w.extend(self.files.iter().map(|f| f.display().to_string()));
+        let vec3 = |v: glam::DVec3| format!("{},{},{}", v.x, v.y, v.z);
+        let c = &self.camera;
+        let (width, height) = self.size;
+        for (option, value) in [
+            ("--frame", self.frame.to_string()),
+            ("--size", format!("{width}x{height}")),
+            ("--eye", vec3(c.eye)),
+            ("--target", vec3(c.target)),
+            ("--up", vec3(c.up)),
+        ] {
+            w.extend([option.to_string(), value]);
+        }
+        match c.projection {
+            Projection::Perspective { fov_y_deg } if fov_y_deg != DEFAULT_FOV_Y_DEG => {
+                w.extend(["--fov".into(), fov_y_deg.to_string()]);
+            }
+            Projection::Perspective { .. } => {}
+            Projection::Orthographic { .. } => w.push("--ortho".into()),
+        }
+        if self.version != ShaderVersion::Best {
+            w.extend(["--shader".into(), self.version.name().into()]);
+        }
+        match self.radius_mode {
+            RadiusMode::Fixed => w.extend(["--radius".into(), self.radius.to_string()]),
+            RadiusMode::VanDerWaals => w.extend(["--radius".into(), "vdw".into()]),
+        }
+        w.extend(["--color".into(), self.color.name().into()]);
+        if self.light != Light::default() {
+            let Light { direction: [x, y, z], intensity } = self.light;
+            w.extend(["--light".into(), format!("{x},{y},{z},{intensity}")]);
+        }
+        let [r, g, b] = self.background;
+        w.extend(["--background".into(), format!("{r},{g},{b}")]);
+        if self.cell {
+            w.push("--cell".into());
+        }
+        if let Some(s) = self.selection {
+            w.extend(["--select".into(), s.into()]);
+            if self.update_selection {
+                w.push("--update-selection".into());
+            }
+        }
+        match (self.whole, self.center) {
+            (true, Some(c)) => w.extend(["--center".into(), c.into()]),
+            (true, None) => w.push("--whole".into()),
+            (false, _) => {}
+        }
+        w.extend(["-o".into(), self.output.display().to_string()]);
+        w
+    }
+
+    /// The command as one line for a POSIX shell.
+    pub fn line(&self) -> String {
+        self.words().iter().map(|w| shell_quoted(w)).collect::<Vec<_>>().join(" ")
+    }
+
+    /// What the window draws with that the command cannot say, so that its image differs: empty
+    /// where it draws the same.
+    pub fn left_out(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.selection_measured_earlier {
+            out.push(format!(
+                "the selection as it was made when applied: render measures `within` and x, y, z at frame {}",
+                self.frame
+            ));
+        }
+        if self.radius_mode == RadiusMode::VanDerWaals && self.radius != DEFAULT_RADIUS {
+            out.push(format!(
+                "the van der Waals radii at the slider's {} Å (render's `vdw` is them at its {DEFAULT_RADIUS} Å)",
+                self.radius
+            ));
+        }
+        if let Projection::Orthographic { height } = self.camera.projection {
+            // render's --ortho is as high as the 45° perspective view is at the target
+            let theirs = 2.0 * self.camera.distance() * (DEFAULT_FOV_Y_DEG.to_radians() * 0.5).tan();
+            if (height - theirs).abs() > 1e-9 * height.abs() {
+                out.push(format!("the orthographic view's height {height} Å (render's --ortho makes it {theirs} Å)"));
+            }
+        }
+        out
+    }
+}
+
+/// `word` as a POSIX shell reads it back: as it is where it holds only characters no shell
+/// treats specially, else in single quotes (a single quote in it written `'\''`).
+pub fn shell_quoted(word: &str) -> String {
+    let plain = |c: char| c.is_ascii_alphanumeric() || "_-+=.,:/@%".contains(c);
+    if !word.is_empty() && word.chars().all(plain) {
+        return word.to_string();
+    }
+    format!("'{}'", word.replace('\'', "'\\''"))
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use super::*;
+    use crate::cli::{Cli, Command};
+
+    /// The words of a POSIX shell line of plain and single-quoted words, and backslashes outside
+    /// quotes (what `shell_quoted` writes), as the shell splits them.
+    fn shell_words(line: &str) -> Vec<String> {
+        let (mut words, mut word, mut quoted, mut any) = (Vec::new(), String::new(), false, false);
+        let mut chars = line.chars();
+        while let Some(c) = chars.next() {
+            match (c, quoted) {
+                ('\\', false) => {
+                    word.extend(chars.next());
+                    any = true;
+                }
+                ('\'', _) => {
+                    quoted = !quoted;
+                    any = true;
+                }
+                (' ', false) => {
+                    if any {
+                        words.push(std::mem::take(&mut word));
+                    }
+                    any = false;
+                }
+                (c, _) => {
+                    word.push(c);
+                    any = true;
+                }
+            }
+        }
+        if any {
+            words.push(word);
+        }
+        words
+    }
+
+    fn command<'a>(files: &'a [PathBuf], output: &'a Path) -> RenderCommand<'a> {
+        RenderCommand {
+            files,
+            frame: 7,
+            size: (3840, 2160),
+            camera: Camera {
+                eye: glam::DVec3::new(-(0.1 + 0.2), -1e-7, 123_456.789_012_345_6),
+                target: glam::DVec3::new(-1.0 / 3.0, 2.0, -0.0),
+                up: glam::DVec3::new(-0.001, 0.999_999_5, -1e-3),
+                projection: Projection::Perspective { fov_y_deg: 30.000_000_1 },
+            },
+            version: ShaderVersion::V4,
+            radius_mode: RadiusMode::Fixed,
+            radius: 0.7,
+            color: ColorMode::Residue,
+            light: Light { direction: [-0.3, -0.2, 1.0], intensity: 0.75 },
+            background: [1.0, 0.95, 1.0 / 3.0],
+            cell: true,
+            selection: Some("protein and name CA 'C1*'"),
+            selection_measured_earlier: false,
+            update_selection: true,
+            whole: true,
+            center: Some("resname LIG"),
+            output,
+        }
+    }
+
+    /// The line, split as a shell splits it and read by atomcast's own command-line parser, gives
+    /// back every value to the bit: the view, the size, the appearance and the expressions with
+    /// their spaces and quotes.
+    #[test]
+    fn the_line_reads_back_as_the_same_render_options() {
+        let files = [PathBuf::from("my run/conf.gro"), PathBuf::from("traj's.xtc")];
+        let output = PathBuf::from("figure 1.png");
+        let c = command(&files, &output);
+        let words = shell_words(&c.line());
+        assert_eq!(words, c.words(), "{}", c.line());
+        let Ok(Cli { command: Some(Command::Render(args)), .. }) = Cli::try_parse_from(&words) else {
+            panic!("not a render command: {}", c.line())
+        };
+        assert_eq!(args.files, files);
+        assert_eq!((args.frame, args.size, args.shader), (Some(7), (3840, 2160), ShaderVersion::V4));
+        assert_eq!((args.eye, args.target, args.up), (Some(c.camera.eye), Some(c.camera.target), Some(c.camera.up)));
+        assert_eq!(args.fov.map(f64::to_bits), Some(30.000_000_1f64.to_bits()));
+        assert!(!args.ortho);
+        assert_eq!(args.radius, crate::render::RadiusChoice::Fixed(0.7));
+        assert_eq!(args.color, Some(ColorMode::Residue));
+        assert_eq!(args.light, Some(c.light));
+        assert_eq!(args.background, c.background);
+        assert!(args.cell);
+        assert_eq!(args.shown.select.as_deref(), Some("protein and name CA 'C1*'"));
+        assert!(args.shown.update_selection);
+        assert_eq!(args.shown.center.as_deref(), Some("resname LIG"));
+        assert_eq!(args.output, output);
+        assert!(c.left_out().is_empty(), "{:?}", c.left_out());
+    }
+
+    /// What render cannot say is named: van der Waals radii scaled by the slider, and an
+    /// orthographic height render's `--ortho` would not make. The defaults are left unsaid.
+    #[test]
+    fn what_render_cannot_say_is_named_and_defaults_are_left_out() {
+        let files = [PathBuf::from("a.pdb")];
+        let output = PathBuf::from("a.png");
+        let mut c = command(&files, &output);
+        (c.radius_mode, c.radius) = (RadiusMode::VanDerWaals, 1.8);
+        c.camera.projection = Projection::Orthographic { height: 10.0 };
+        c.selection_measured_earlier = true;
+        let said = c.left_out();
+        assert_eq!(said.len(), 3, "{said:?}");
+        assert!(said[0].contains("at frame 7"), "{said:?}");
+        assert!(said[1].contains("slider's 1.8 Å") && said[2].contains("height 10 Å"), "{said:?}");
+        c.selection_measured_earlier = false;
+        // the orthographic view O makes from the 45° one is render's
+        c.camera = Camera { projection: Projection::Perspective { fov_y_deg: DEFAULT_FOV_Y_DEG }, ..c.camera };
+        c.camera = c.camera.toggled_projection();
+        c.radius = DEFAULT_RADIUS;
+        assert!(c.left_out().is_empty(), "{:?}", c.left_out());
+        assert!(c.words().contains(&"--ortho".to_string()));
+        c.camera = c.camera.toggled_projection();
+        (c.version, c.light, c.selection, c.whole, c.cell) =
+            (ShaderVersion::Best, Light::default(), None, false, false);
+        let line = c.line();
+        for absent in
+            ["--fov", "--shader", "--light", "--select", "--update-selection", "--whole", "--center", "--cell"]
+        {
+            assert!(!line.contains(absent), "{absent} in {line}");
+        }
+        assert!(line.contains("--radius vdw"), "{line}");
+        assert_eq!(shell_quoted(""), "''");
+        assert_eq!(shell_quoted("it's"), "'it'\\''s'");
+    }
+}

@@ -282,6 +282,99 @@ fn dcd_round_trip_with_and_without_cell() {
     }
 }
 
+/// A DCD frame read for its first atoms only (the unit cell and the start of each of the X, Y
+/// and Z records) gives those atoms as the whole frame does, to the bit, with the same cell,
+/// step and time: on NAMD's adk_dims.dcd (no cell) and on a DCD written with one. Damage after
+/// them (the X record's closing marker) stops only the whole frame, which names its byte.
+#[test]
+fn dcd_frames_read_for_their_first_atoms_give_the_whole_frames_first_atoms() {
+    let bits = |f: &Frame| f.positions.iter().flatten().map(|v| v.to_bits()).collect::<Vec<u32>>();
+    let check = |r: &DcdReader, frames: &[usize]| {
+        let n = r.atom_count();
+        for &i in frames {
+            let whole = frame(r, i);
+            for k in [0, 1, 2, 7, n / 2, n - 1, n, n + 5] {
+                let mut part = Frame::default();
+                r.read_frame_atoms(i, k, &mut part).unwrap();
+                let want = Frame { positions: whole.positions[..k.min(n)].to_vec(), ..whole.clone() };
+                assert_eq!(bits(&part), bits(&want), "frame {i}, {k} atoms");
+                assert_eq!((part.cell, part.step, part.time), (whole.cell, whole.step, whole.time), "frame {i}");
+            }
+        }
+    };
+    let adk = DcdReader::open(&data("adk_dims.dcd")).unwrap();
+    assert_eq!(adk.atom_count(), 3341);
+    check(&adk, &[0, 50, 97]);
+    let dir = temp_dir("dcd-prefix");
+    let path = dir.path().join("cell.dcd");
+    let mut w = DcdWriter::create(&path, 200, true).unwrap();
+    for f in &synthetic(200, 3, true) {
+        w.write_frame(f).unwrap();
+    }
+    w.finish().unwrap();
+    let r = DcdReader::open(&path).unwrap();
+    assert!(frame(&r, 1).cell.is_some());
+    check(&r, &[0, 1, 2]);
+    // the X record's closing marker of frame 0 broken: after the 200 values it frames
+    let whole = frame(&r, 0);
+    let mut bytes = std::fs::read(&path).unwrap();
+    // three frames of a cell record (56 bytes) and three records of 200 floats (8 + 800 bytes)
+    let frame_len = 56 + 3 * (8 + 4 * 200);
+    let x_end = bytes.len() - 3 * frame_len + 56 + 4 + 4 * 200;
+    bytes[x_end..x_end + 4].copy_from_slice(&7i32.to_le_bytes());
+    let damaged_path = dir.path().join("damaged.dcd");
+    std::fs::write(&damaged_path, &bytes).unwrap();
+    let damaged = DcdReader::open(&damaged_path).unwrap();
+    let err = damaged.read_frame(0, &mut Frame::default()).unwrap_err().to_string();
+    assert!(err.contains(&format!("byte {x_end}")) && err.contains("X record"), "{err}");
+    let mut part = Frame::default();
+    damaged.read_frame_atoms(0, 150, &mut part).unwrap();
+    assert_eq!(part.positions, whole.positions[..150]);
+}
+
+/// A TRR frame read for its first atoms only (its header, box, virial and pressure, and those
+/// atoms' positions) gives them as the whole frame does, to the bit, with the same cell, step and
+/// time: on GROMACS's 10-atom test file and on a 200-atom file written here.
+#[test]
+fn trr_frames_read_for_their_first_atoms_give_the_whole_frames_first_atoms() {
+    let bits = |f: &Frame| f.positions.iter().flatten().map(|v| v.to_bits()).collect::<Vec<u32>>();
+    let check = |r: &TrrReader| {
+        let n = r.atom_count();
+        for i in 0..r.frame_count() {
+            let whole = frame(r, i);
+            for k in [0, 1, 2, n / 2, n - 1, n, n + 5] {
+                let mut part = Frame::default();
+                r.read_frame_atoms(i, k, &mut part).unwrap();
+                assert_eq!(bits(&part), bits(&whole)[..3 * k.min(n)], "frame {i}, {k} atoms");
+                assert_eq!((part.cell, part.step, part.time), (whole.cell, whole.step, whole.time), "frame {i}");
+            }
+        }
+    };
+    let gromacs = TrrReader::open_with(&data("trr_test_only_10_frame_10_atoms.trr"), &IndexCache::disabled(), false);
+    check(&gromacs.unwrap());
+    let dir = temp_dir("trr-prefix");
+    let path = dir.path().join("t.trr");
+    let mut w = TrrWriter::create(&path).unwrap();
+    for f in &synthetic(200, 3, true) {
+        w.write_frame(f).unwrap();
+    }
+    w.finish().unwrap();
+    let written = TrrReader::open_with(&path, &IndexCache::disabled(), false).unwrap();
+    assert_eq!((written.atom_count(), written.frame_count()), (200, 3));
+    check(&written);
+    // the file cut, after it was indexed, 150 atoms into the last frame's positions (each frame
+    // ends with them: a single-precision frame of 200 atoms holds 2,400 bytes of them): the
+    // whole frame is refused, its first 150 atoms are still read
+    let whole = frame(&written, 2);
+    let len = std::fs::metadata(&path).unwrap().len();
+    std::fs::OpenOptions::new().write(true).open(&path).unwrap().set_len(len - 50 * 12).unwrap();
+    let err = written.read_frame(2, &mut Frame::default()).unwrap_err().to_string();
+    assert!(err.contains("ends inside"), "{err}");
+    let mut part = Frame::default();
+    written.read_frame_atoms(2, 150, &mut part).unwrap();
+    assert_eq!(part.positions, whole.positions[..150]);
+}
+
 /// A big-endian CHARMM DCD with a unit cell given as angles in degrees, written by hand.
 #[test]
 fn big_endian_dcd_written_by_hand() {

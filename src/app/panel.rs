@@ -465,6 +465,8 @@ W              whole molecules on / off
 O              orthographic / perspective
 R              fitted view
 S              screenshot (PNG)
+I              image of the scene at the panel's size,
+               and the atomcast render command for it
 H or F1        this help";
 
 /// Show the help overlay in the middle of the scene when `state.show_help`.

@@ -229,56 +229,109 @@ impl DcdReader {
     }
 
     fn decode(&self, at: u64, raw: &[u8], out: &mut Frame) -> Result<()> {
-        let path = self.file.path();
         let n = self.atoms;
         let mut r = Bytes::new(raw, self.endian);
-        let marker = |r: &mut Bytes, want: u64, what: &str| -> Result<()> {
-            let pos = r.pos() as u64;
-            let got = r.i32().unwrap_or(-1);
-            if i64::from(got) != want as i64 {
-                return Err(Error::at_byte(path, at + pos, format!("the {what} record has length {got}, not {want}")));
-            }
-            Ok(())
-        };
-        out.cell = None;
-        if self.has_cell {
-            marker(&mut r, 48, "unit-cell")?;
-            let mut u = [0f64; 6];
-            for v in &mut u {
-                *v = r.f64().unwrap_or(0.0);
-            }
-            marker(&mut r, 48, "unit-cell")?;
-            let [a, g, b, be, al, c] = u;
-            let cosines = [g, be, al].iter().all(|x| (-1.0..=1.0).contains(x));
-            let angle = |x: f64| if cosines { 90.0 - x.asin().to_degrees() } else { x };
-            if a > 0.0 && b > 0.0 && c > 0.0 {
-                out.cell = Some(cell_from_lengths_angles(a, b, c, angle(al), angle(be), angle(g)));
-            }
-        }
+        out.cell = if self.has_cell { self.decode_cell(at, &mut r)? } else { None };
         size_positions(&mut out.positions, n);
-        let endian = self.endian;
         for (k, what) in ["X", "Y", "Z"].into_iter().enumerate() {
-            marker(&mut r, 4 * n as u64, what)?;
-            let bytes = r.take(4 * n).unwrap_or_default();
-            match endian {
-                Endian::Little => {
-                    for (p, c) in out.positions.iter_mut().zip(bytes.chunks_exact(4)) {
-                        if let (Some(v), Ok(b)) = (p.get_mut(k), <[u8; 4]>::try_from(c)) {
-                            *v = f32::from_le_bytes(b);
-                        }
-                    }
-                }
-                Endian::Big => {
-                    for (p, c) in out.positions.iter_mut().zip(bytes.chunks_exact(4)) {
-                        if let (Some(v), Ok(b)) = (p.get_mut(k), <[u8; 4]>::try_from(c)) {
-                            *v = f32::from_be_bytes(b);
-                        }
-                    }
-                }
-            }
-            marker(&mut r, 4 * n as u64, what)?;
+            self.marker(&mut r, at, 4 * n as u64, what)?;
+            fill_axis(self.endian, &mut out.positions, k, r.take(4 * n).unwrap_or_default());
+            self.marker(&mut r, at, 4 * n as u64, what)?;
         }
         Ok(())
+    }
+
+    /// The first `atoms` atoms (fewer than the file has) of the frame at byte `at`, with its cell:
+    /// the unit-cell record and, of each of the X, Y and Z records, its leading length marker and
+    /// its first `atoms` values, in at most four positioned reads. The rest of the frame is not
+    /// read, so damage there does not stop these atoms.
+    fn read_prefix(&self, at: u64, atoms: usize, out: &mut Frame) -> Result<()> {
+        let cell_len = if self.has_cell { 56 } else { 0 };
+        let record = 4 * self.atoms as u64 + 8;
+        let part = 4 + 4 * atoms;
+        with_scratch(cell_len + 3 * part, |raw| {
+            let (cell, axes) = raw.split_at_mut(cell_len);
+            if self.has_cell {
+                self.file.read_exact_at(cell, at)?;
+            }
+            let axis_at = |k: usize| at + cell_len as u64 + k as u64 * record;
+            for (k, chunk) in axes.chunks_exact_mut(part).enumerate() {
+                self.file.read_exact_at(chunk, axis_at(k))?;
+            }
+            out.cell = if self.has_cell { self.decode_cell(at, &mut Bytes::new(cell, self.endian))? } else { None };
+            size_positions(&mut out.positions, atoms);
+            for (k, (chunk, what)) in axes.chunks_exact(part).zip(["X", "Y", "Z"]).enumerate() {
+                let mut r = Bytes::new(chunk, self.endian);
+                self.marker(&mut r, axis_at(k), 4 * self.atoms as u64, what)?;
+                fill_axis(self.endian, &mut out.positions, k, r.take(4 * atoms).unwrap_or_default());
+            }
+            Ok(())
+        })
+    }
+
+    /// Read a record's length marker at `r` (whose start is byte `base` of the file): an error
+    /// naming its byte unless it is `want`.
+    fn marker(&self, r: &mut Bytes, base: u64, want: u64, what: &str) -> Result<()> {
+        let pos = r.pos() as u64;
+        let got = r.i32().unwrap_or(-1);
+        if i64::from(got) != want as i64 {
+            return Err(Error::at_byte(
+                self.file.path(),
+                base + pos,
+                format!("the {what} record has length {got}, not {want}"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The unit-cell record at `r` (whose start is byte `base` of the file), framed by its markers;
+    /// `None` where a length is not positive.
+    fn decode_cell(&self, base: u64, r: &mut Bytes) -> Result<Option<super::Cell>> {
+        self.marker(r, base, 48, "unit-cell")?;
+        let mut u = [0f64; 6];
+        for v in &mut u {
+            *v = r.f64().unwrap_or(0.0);
+        }
+        self.marker(r, base, 48, "unit-cell")?;
+        let [a, g, b, be, al, c] = u;
+        let cosines = [g, be, al].iter().all(|x| (-1.0..=1.0).contains(x));
+        let angle = |x: f64| if cosines { 90.0 - x.asin().to_degrees() } else { x };
+        Ok((a > 0.0 && b > 0.0 && c > 0.0).then(|| cell_from_lengths_angles(a, b, c, angle(al), angle(be), angle(g))))
+    }
+
+    /// Step and time of frame `index` (from the header's ISTART, NSAVC and DELTA).
+    fn stamp(&self, index: usize, frame: &mut Frame) {
+        let step = self.istart + index as i64 * self.nsavc;
+        frame.step = (self.nsavc > 0).then_some(step);
+        frame.time = (self.nsavc > 0 && self.delta.is_finite() && self.delta != 0.0)
+            .then_some(step as f64 * self.delta * AKMA_PS);
+    }
+
+    /// An error unless frame `index` exists; the byte it starts at.
+    fn frame_start(&self, index: usize) -> Result<u64> {
+        if index >= self.frames {
+            return Err(Error::in_file(
+                self.file.path(),
+                format!("frame {index} asked for, the file has {} frames", self.frames),
+            ));
+        }
+        Ok(self.first + index as u64 * self.frame_len)
+    }
+}
+
+/// Coordinate `k` (0: x, 1: y, 2: z) of `positions` from `bytes`, 32-bit floats in `endian` order
+/// (as many as both hold).
+fn fill_axis(endian: Endian, positions: &mut [[f32; 3]], k: usize, bytes: &[u8]) {
+    let value = |c: &[u8]| {
+        <[u8; 4]>::try_from(c).map(|b| match endian {
+            Endian::Little => f32::from_le_bytes(b),
+            Endian::Big => f32::from_be_bytes(b),
+        })
+    };
+    for (p, c) in positions.iter_mut().zip(bytes.chunks_exact(4)) {
+        if let (Some(v), Ok(x)) = (p.get_mut(k), value(c)) {
+            *v = x;
+        }
     }
 }
 
@@ -296,21 +349,23 @@ impl TrajectoryReader for DcdReader {
         self.frames
     }
     fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
-        if index >= self.frames {
-            return Err(Error::in_file(
-                self.file.path(),
-                format!("frame {index} asked for, the file has {} frames", self.frames),
-            ));
-        }
-        let at = self.first + index as u64 * self.frame_len;
+        let at = self.frame_start(index)?;
         with_scratch(self.frame_len as usize, |raw| {
             self.file.read_exact_at(raw, at)?;
             self.decode(at, raw, frame)
         })?;
-        let step = self.istart + index as i64 * self.nsavc;
-        frame.step = (self.nsavc > 0).then_some(step);
-        frame.time = (self.nsavc > 0 && self.delta.is_finite() && self.delta != 0.0)
-            .then_some(step as f64 * self.delta * AKMA_PS);
+        self.stamp(index, frame);
+        Ok(())
+    }
+    /// Only the first `atoms` atoms' values are read: the unit cell and the start of each
+    /// coordinate record ([`DcdReader::read_frame`] where that is every atom).
+    fn read_frame_atoms(&self, index: usize, atoms: usize, frame: &mut Frame) -> Result<()> {
+        if atoms >= self.atoms {
+            return self.read_frame(index, frame);
+        }
+        let at = self.frame_start(index)?;
+        self.read_prefix(at, atoms, frame)?;
+        self.stamp(index, frame);
         Ok(())
     }
     fn warnings(&self) -> &[String] {

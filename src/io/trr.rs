@@ -174,13 +174,16 @@ impl TrrReader {
         self.warnings.extend(self.indexed.tail_warning.iter().cloned());
     }
 
-    fn decode(&self, at: u64, raw: &[u8], out: &mut Frame) -> Result<()> {
+    /// The first `atoms` atoms (every atom where that is more) of the frame at byte `at`, whose
+    /// indexed length is `frame_len`, from `raw`: the frame's bytes from its start, at least up to
+    /// those atoms' positions.
+    fn decode(&self, at: u64, raw: &[u8], frame_len: u64, atoms: usize, out: &mut Frame) -> Result<()> {
         let path = self.indexed.file.path();
         let h = match parse_header(path, at, raw)? {
-            Some(h) if h.atoms == self.indexed.index.atoms && h.x_size > 0 && h.len <= raw.len() as u64 => h,
+            Some(h) if h.atoms == self.indexed.index.atoms && h.x_size > 0 && h.len <= frame_len => h,
             _ => return Err(Error::at_byte(path, at, "the frame header changed since the file was indexed")),
         };
-        let n = h.atoms as usize;
+        let n = (h.atoms as usize).min(atoms);
         let block = |from: u64, size: u64| raw.get(from as usize..(from + size) as usize).unwrap_or_default();
         let real = h.real as usize;
         let number = |c: &[u8]| -> f32 {
@@ -194,7 +197,7 @@ impl TrrReader {
         for (v, c) in cell.iter_mut().flatten().zip(box_bytes.chunks_exact(real)) {
             *v = number(c) * 10.0;
         }
-        let x = block(h.header_len + h.before_x, h.x_size);
+        let x = block(h.header_len + h.before_x, h.x_size.min(3 * h.real * n as u64));
         size_positions(&mut out.positions, n);
         if real == 4 {
             for (p, c) in out.positions.iter_mut().zip(x.chunks_exact(12)) {
@@ -237,7 +240,25 @@ impl TrajectoryReader for TrrReader {
         let (at, next) = self.indexed.range(index)?;
         with_scratch((next - at) as usize, |raw| {
             self.indexed.file.read_exact_at(raw, at)?;
-            self.decode(at, raw, frame)
+            self.decode(at, raw, next - at, usize::MAX, frame)
+        })
+    }
+    /// Only the frame up to the first `atoms` atoms' positions is read: its header (one small read
+    /// first, to learn where the positions start), box, virial and pressure blocks, and those
+    /// positions ([`TrrReader::read_frame`] where that is every atom).
+    fn read_frame_atoms(&self, index: usize, atoms: usize, frame: &mut Frame) -> Result<()> {
+        if atoms as u64 >= self.indexed.index.atoms {
+            return self.read_frame(index, frame);
+        }
+        let (at, next) = self.indexed.range(index)?;
+        let frame_len = next - at;
+        let needed = match read_header_at(&self.indexed.file, at, next)? {
+            Some(h) => h.header_len + h.before_x + 3 * h.real * atoms as u64,
+            None => frame_len,
+        };
+        with_scratch(needed.min(frame_len) as usize, |raw| {
+            self.indexed.file.read_exact_at(raw, at)?;
+            self.decode(at, raw, frame_len, atoms, frame)
         })
     }
     fn warnings(&self) -> &[String] {

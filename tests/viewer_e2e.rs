@@ -330,6 +330,39 @@ fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
     assert!(status.success(), "the viewer exited with {status}");
 }
 
+/// Ctrl+O gives the keyboard to the panel's field of files to open (it holds those shown): a
+/// path typed over them and entered opens that file in the same window, and its scene is, to the
+/// pixel, the one the viewer opens with on it. A file that does not exist is refused and the
+/// scene stays.
+#[test]
+fn ctrl_o_opens_other_files_in_the_same_window() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let hvr = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/1hvr.pdb");
+    let (mut viewer, _window, _) = open_window(&x, dir.path(), &[GRO, XTC]);
+    let (w, _, adk) = saved_by_key(&x, dir.path(), "adk.png");
+    let open = |path: &str| {
+        xdotool(&x, &["key", "ctrl+o"]);
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        xdotool(&x, &["key", "ctrl+a"]);
+        xdotool(&x, &["type", "--delay", "10", path]);
+        xdotool(&x, &["key", "Return"]);
+        // Enter gives the keyboard back; S typed before that would go into the field
+        std::thread::sleep(std::time::Duration::from_secs(1));
+    };
+    open(&format!("{}/none.pdb", dir.path().display()));
+    let (_, _, refused) = saved_by_key(&x, dir.path(), "refused.png");
+    assert_eq!(differing_scene_pixels(w, &adk, &refused), 0, "a missing file changed the scene");
+    open(hvr);
+    let (_, _, opened) = saved_by_key(&x, dir.path(), "opened.png");
+    let (_, _, fresh) = screenshot(&x, "fresh.png", &[hvr]);
+    assert!(differing_scene_pixels(w, &adk, &fresh) > 10_000, "1HVR looks like adk");
+    assert_eq!(differing_scene_pixels(w, &opened, &fresh), 0, "opened in the window and opened fresh differ");
+    xdotool(&x, &["key", "Escape"]);
+    let status = within_a_minute("the viewer did not exit on Escape", || viewer.0.try_wait().unwrap());
+    assert!(status.success(), "the viewer exited with {status}");
+}
+
 /// Every frame is shown by default, as VMD, PyMOL and OVITO play: adk played once at 1000 fps,
 /// far faster than a frame is read and drawn here, puts each of its 9 frames after the first on
 /// screen and ends on the last. With `--skip-frames` playback keeps time instead, so it reaches

@@ -172,10 +172,10 @@ fn a_selection_is_applied_from_a_preset_or_by_enter_and_its_error_is_shown() {
     // an expression typed in applies with Enter
     h.state_mut().0.selection.clear();
     h.run();
-    let field = h.get_by_role(egui::accesskit::Role::TextInput);
-    field.focus();
+    // the selection's field is the first text field (the files to open come last)
+    h.get_all_by_role(egui::accesskit::Role::TextInput).next().unwrap().focus();
     h.run();
-    h.get_by_role(egui::accesskit::Role::TextInput).type_text("resid 1 to 9");
+    h.get_all_by_role(egui::accesskit::Role::TextInput).next().unwrap().type_text("resid 1 to 9");
     h.run();
     h.key_press(egui::Key::Enter);
     h.run();
@@ -225,11 +225,12 @@ fn the_centre_of_whole_molecules_is_typed_and_applied_with_enter_or_its_button()
     h.get_by_label("Centre").click();
     h.run();
     assert_eq!((h.state().0.center.as_str(), h.state().1), ("", 1), "empty: as the file has them");
-    // typed into its own text field (the selection's holds `all`), applied with Enter
-    let centre = || egui_kittest::kittest::by().role(egui::accesskit::Role::TextInput).value("");
-    h.get(centre()).focus();
+    // typed into its own text field, the first empty one (the selection's holds `all`, the files
+    // to open come last), applied with Enter
+    let empty = || egui_kittest::kittest::by().role(egui::accesskit::Role::TextInput).value("");
+    h.get_all(empty()).next().unwrap().focus();
     h.run();
-    h.get(centre()).type_text("protein");
+    h.get_all(empty()).next().unwrap().type_text("protein");
     h.run();
     h.key_press(egui::Key::Enter);
     h.run();
@@ -262,4 +263,36 @@ fn the_image_button_asks_for_the_scene_at_the_size_of_its_fields() {
     // the fields show the size
     h.get_by_value("w 1920");
     h.get_by_value("h 1080");
+}
+
+/// The files to open are typed in the File section's field and asked for with Enter or *Open*;
+/// Ctrl+O (the viewer sets `focus_open`) gives that field the keyboard. Why the viewer refused
+/// them shows in red.
+#[test]
+fn files_to_open_are_typed_in_the_file_section_and_asked_for() {
+    let mut h = Harness::builder().with_size(egui::vec2(420.0, 1800.0)).build_ui_state(
+        |ui, (state, opened): &mut (PanelState, usize)| {
+            *opened += usize::from(show_side_panel(ui, state, Instant::now()).open);
+        },
+        (PanelState::new(3), 0),
+    );
+    h.get_by_label("Open").click();
+    h.run();
+    assert_eq!(h.state().1, 1);
+    // Ctrl+O: typing goes to the field at once
+    h.state_mut().0.focus_open = true;
+    h.run();
+    assert!(h.get_all_by_role(egui::accesskit::Role::TextInput).last().unwrap().is_focused());
+    h.event(egui::Event::Text("a".into()));
+    h.run();
+    assert_eq!(h.state().0.open, "a", "the field has the keyboard after focus_open");
+    h.state_mut().0.open = "conf.gro traj.xtc".into();
+    h.run();
+    assert!(!h.state().0.focus_open, "asked for once");
+    h.key_press(egui::Key::Enter);
+    h.run();
+    assert_eq!((h.state().0.open.as_str(), h.state().1), ("conf.gro traj.xtc", 2));
+    h.state_mut().0.open_error = Some("cannot open conf.gro".into());
+    h.run();
+    h.get_by_label("cannot open conf.gro");
 }

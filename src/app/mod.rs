@@ -11,4 +11,4 @@ pub mod playback;
 pub mod stream;
 pub mod window;
 
-pub use window::{BenchFigures, BenchScript, RunReport, ViewerOptions, run};
+pub use window::{BenchFigures, BenchScript, RunReport, ViewerOptions, open_files, run};

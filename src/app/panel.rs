@@ -75,6 +75,13 @@ pub struct PanelState {
     pub center_error: Option<String>,
     /// Width and height of the image *Image (I)* saves, pixels.
     pub image_size: [u32; 2],
+    /// The files to open in place of those shown (*Open*): a structure or trajectory, or a
+    /// topology then a trajectory, separated by spaces.
+    pub open: String,
+    /// Why the files last asked for could not be opened.
+    pub open_error: Option<String>,
+    /// Give the keyboard to the field of files to open at the next frame (Ctrl+O).
+    pub focus_open: bool,
     /// Orthographic projection (parallel rays) instead of perspective.
     pub orthographic: bool,
     /// The atom selection being edited: an expression in VMD's words ([`crate::select`]).
@@ -120,6 +127,9 @@ impl PanelState {
             center: String::new(),
             center_error: None,
             image_size: DEFAULT_IMAGE_SIZE,
+            open: String::new(),
+            open_error: None,
+            focus_open: false,
             orthographic: false,
             selection: "all".into(),
             selection_error: None,
@@ -159,6 +169,8 @@ pub struct PanelActions {
     pub apply_center: bool,
     /// Save the scene alone at [`PanelState::image_size`].
     pub image: bool,
+    /// Open the files [`PanelState::open`] names in place of those shown.
+    pub open: bool,
     /// Right edge of the side panel, points: the scene is drawn to the right of it.
     pub panel_right: f32,
 }
@@ -367,6 +379,25 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             }
         }
         ui.checkbox(&mut state.follow, "follow (look for appended frames)");
+        ui.horizontal(|ui| {
+            let edit = ui
+                .add(egui::TextEdit::singleline(&mut state.open).hint_text("conf.gro traj.xtc").desired_width(170.0))
+                .on_hover_text(
+                    "a structure or trajectory, or a topology then a trajectory, separated by spaces (Ctrl+O); \
+                     or drop a file on the window",
+                );
+            if std::mem::take(&mut state.focus_open) {
+                edit.request_focus();
+                edit.scroll_to_me(Some(egui::Align::Center));
+            }
+            let entered = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+            if ui.button("Open").clicked() || entered {
+                actions.open = true;
+            }
+        });
+        if let Some(e) = &state.open_error {
+            ui.add(egui::Label::new(egui::RichText::new(e).color(egui::Color32::LIGHT_RED)).wrap());
+        }
     });
 
     if !state.status.is_empty() {
@@ -467,6 +498,7 @@ R              fitted view
 S              screenshot (PNG)
 I              image of the scene at the panel's size,
                and the atomcast render command for it
+Ctrl+O         open other files (or drop one on the window)
 H or F1        this help";
 
 /// Show the help overlay in the middle of the scene when `state.show_help`.

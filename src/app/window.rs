@@ -28,7 +28,7 @@ use raw_window_handle::HasWindowHandle;
 use winit::application::ApplicationHandler;
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop, EventLoopProxy};
-use winit::keyboard::{Key, NamedKey};
+use winit::keyboard::{Key, KeyCode, NamedKey, PhysicalKey};
 use winit::window::{Window, WindowId};
 
 use crate::app::appearance::{self, ColorMode, RadiusMode};
@@ -177,24 +177,28 @@ enum UserEvent {
     Repaint(Duration),
 }
 
+/// Open `files` (one file, or a topology then a trajectory; `top` names the topology instead)
+/// and read their first frame, as the viewer opens them: an error naming the file where they
+/// cannot be read or hold no complete frame. What the readers warned of is logged.
+pub fn open_files(files: &[PathBuf], top: Option<&Path>) -> anyhow::Result<(System, Frame)> {
+    let (topology, trajectory) = crate::io::split_files(files, top).map_err(|e| anyhow!(e))?;
+    let system = crate::io::open_system(topology, trajectory)?;
+    for w in &system.warnings {
+        log::warn!("{w}");
+    }
+    if system.trajectory.frame_count() == 0 {
+        anyhow::bail!("no complete frame in {}", trajectory.display());
+    }
+    let mut first = Frame::default();
+    system.trajectory.read_frame(0, &mut first).with_context(|| "cannot read the first frame".to_string())?;
+    Ok((system, first))
+}
+
 /// Open the window on `system` (its first frame already read into `first`) and run until it closes.
 pub fn run(system: System, first: Frame, options: ViewerOptions) -> anyhow::Result<RunReport> {
     let event_loop = EventLoop::<UserEvent>::with_user_event().build().context("cannot open a window")?;
-    let trajectory = system.trajectory.path().to_path_buf();
-    let render_files = match system.topology_path {
-        Some(top) if top != trajectory => vec![top, trajectory],
-        _ => vec![trajectory],
-    };
     let proxy = event_loop.create_proxy();
-    let stream_proxy = proxy.clone();
-    let stream = FrameStream::new(
-        system.trajectory,
-        DEFAULT_CAPACITY,
-        Box::new(move || {
-            let _ = stream_proxy.send_event(UserEvent::Stream);
-        }),
-    );
-    let mut viewer = Viewer::new(system.topology, render_files, first, stream, options, proxy);
+    let mut viewer = Viewer::of_system(system, first, options, proxy);
     event_loop.run_app(&mut viewer).context("the window's event loop failed")?;
     if let Some(e) = viewer.fatal.take() {
         return Err(e);
@@ -298,6 +302,8 @@ struct Viewer {
     pending_screenshot: Option<PathBuf>,
     /// Save the scene alone at the panel's image size at the next redraw (I, *Image*).
     pending_image: bool,
+    /// Whether a Ctrl key is held.
+    ctrl: bool,
     /// The topology (where it is a file of its own) and the trajectory, as `atomcast render`
     /// takes them.
     render_files: Vec<PathBuf>,
@@ -318,6 +324,87 @@ const SHADER_POLL: Duration = Duration::from_millis(500);
 const FOLLOW_POLL: Duration = Duration::from_secs(1);
 
 impl Viewer {
+    /// The viewer of `system` (its first frame read into `first`), its frames read by a thread
+    /// of their own that wakes the event loop through `proxy`.
+    fn of_system(system: System, first: Frame, options: ViewerOptions, proxy: EventLoopProxy<UserEvent>) -> Viewer {
+        let trajectory = system.trajectory.path().to_path_buf();
+        let render_files = match system.topology_path {
+            Some(top) if top != trajectory => vec![top, trajectory],
+            _ => vec![trajectory],
+        };
+        let stream_proxy = proxy.clone();
+        let stream = FrameStream::new(
+            system.trajectory,
+            DEFAULT_CAPACITY,
+            Box::new(move || {
+                let _ = stream_proxy.send_event(UserEvent::Stream);
+            }),
+        );
+        Viewer::new(system.topology, render_files, first, stream, options, proxy)
+    }
+
+    /// Open `files` in this window in place of what it shows (the panel's *Open*, Ctrl+O, a file
+    /// dropped on it): the view fitted to them, every atom shown, at frame 0, paused. The shader
+    /// version, radius, projection, cell, background and playback settings stay. Files that
+    /// cannot be opened are refused on the panel, and what was shown stays.
+    fn open(&mut self, files: &[PathBuf]) {
+        match open_files(files, None) {
+            Ok((system, first)) => self.show_system(files, system, first),
+            Err(e) => self.state.open_error = Some(format!("{e:#}")),
+        }
+    }
+
+    /// Show `system`, opened from `files` (its first frame read into `first`), in place of what
+    /// this window shows ([`Viewer::open`]).
+    fn show_system(&mut self, files: &[PathBuf], system: System, first: Frame) {
+        let p = &self.state.playback;
+        let options = ViewerOptions {
+            files: files.to_vec(),
+            size: self.options.size,
+            version: self.state.version,
+            fps: p.fps(),
+            skip_frames: p.skips_frames(),
+            mode: p.mode(),
+            radius: self.state.radius,
+            radius_mode: self.state.radius_mode,
+            shader_dir: self.options.shader_dir.clone(),
+            cell: self.state.show_cell,
+            ortho: self.state.orthographic,
+            background: Some(self.state.background),
+            ..ViewerOptions::default()
+        };
+        let mut opened = Viewer::of_system(system, first, options, self.proxy.clone());
+        opened.gfx = self.gfx.take();
+        opened.scene_left = self.scene_left;
+        opened.state.image_size = self.state.image_size;
+        opened.state.light = self.state.light;
+        let named = files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(" ");
+        opened.state.status = format!("opened {named}");
+        // the old viewer's reader thread stops as it is dropped
+        *self = opened;
+        if let Some(g) = &mut self.gfx {
+            g.renderer.set_positions(&self.frame.positions);
+        }
+        self.fit_view();
+        self.request_redraw();
+    }
+
+    /// A file dropped on the window: a bare trajectory (XTC, TRR, DCD) that fits the topology
+    /// shown is opened with it, as VMD loads data into a molecule; anything else is opened alone.
+    fn open_dropped(&mut self, path: PathBuf) {
+        let bare = matches!(
+            crate::io::Format::from_extension(&path),
+            Some(crate::io::Format::Xtc | crate::io::Format::Trr | crate::io::Format::Dcd)
+        );
+        if let Some(top) = self.render_files.first().filter(|_| bare) {
+            let files = [top.clone(), path.clone()];
+            if let Ok((system, first)) = open_files(&files, None) {
+                return self.show_system(&files, system, first);
+            }
+        }
+        self.open(&[path]);
+    }
+
     fn new(
         topology: crate::io::Topology,
         render_files: Vec<PathBuf>,
@@ -343,6 +430,7 @@ impl Viewer {
         state.playback.set_fps(options.fps, Instant::now());
         state.playback.seek(options.frame);
         state.facts.files = options.files.clone();
+        state.open = options.files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(" ");
         state.facts.atoms = topology.len();
         state.facts.shown = options.selection.as_ref().map_or(topology.len(), Selection::len);
         if let Some(s) = &options.selection {
@@ -412,6 +500,7 @@ impl Viewer {
             bench,
             pending_screenshot: None,
             pending_image: false,
+            ctrl: false,
             render_files,
             idle_start_redraws: 0,
             fatal: None,
@@ -954,6 +1043,10 @@ impl Viewer {
         if actions.apply_center {
             self.apply_center();
         }
+        if actions.open {
+            let files: Vec<PathBuf> = self.state.open.split_whitespace().map(PathBuf::from).collect();
+            self.open(&files);
+        }
         self.upload();
         let Some(g) = &mut self.gfx else { return };
         // the panel, the O key and --ortho set the projection; the camera follows it here, once
@@ -1228,11 +1321,22 @@ impl ApplicationHandler<UserEvent> for Viewer {
                 input::wheel_zoom(&mut self.camera, lines, toward);
                 self.request_redraw();
             }
+            WindowEvent::ModifiersChanged(m) => self.ctrl = m.state().control_key(),
+            WindowEvent::KeyboardInput { event, .. }
+                if event.state == ElementState::Pressed
+                    && self.ctrl
+                    && event.physical_key == PhysicalKey::Code(KeyCode::KeyO) =>
+            {
+                // Ctrl+O: the keyboard to the panel's field of files to open
+                self.state.focus_open = true;
+                g.window.request_redraw();
+            }
             WindowEvent::KeyboardInput { event, .. }
                 if event.state == ElementState::Pressed && !response.consumed && !ctx.egui_wants_keyboard_input() =>
             {
                 self.handle_key(&event.logical_key, event_loop);
             }
+            WindowEvent::DroppedFile(path) => self.open_dropped(path),
             _ => {}
         }
     }

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context as _, anyhow, bail};
+use anyhow::bail;
 
 use crate::app::appearance::{ColorMode, RadiusMode};
 use crate::app::{ViewerOptions, playback::PlayMode};
@@ -122,16 +122,7 @@ pub fn open(files: &[PathBuf], top: Option<&Path>) -> anyhow::Result<(Vec<PathBu
     } else {
         files.to_vec()
     };
-    let (topology, trajectory) = crate::io::split_files(&files, top).map_err(|e| anyhow!(e))?;
-    let system = crate::io::open_system(topology, trajectory)?;
-    for w in &system.warnings {
-        log::warn!("{w}");
-    }
-    if system.trajectory.frame_count() == 0 {
-        bail!("no complete frame in {}", trajectory.display());
-    }
-    let mut first = Frame::default();
-    system.trajectory.read_frame(0, &mut first).with_context(|| "cannot read the first frame".to_string())?;
+    let (system, first) = crate::app::open_files(&files, top)?;
     Ok((files, system, first))
 }
 

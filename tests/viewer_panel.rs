@@ -296,3 +296,22 @@ fn files_to_open_are_typed_in_the_file_section_and_asked_for() {
     h.run();
     h.get_by_label("cannot open conf.gro");
 }
+
+/// The stride (VMD's step) is a field of the playback section: 1 until changed, and the step
+/// buttons then move that many frames.
+#[test]
+fn the_stride_field_sets_the_frames_a_step_moves() {
+    let mut h = harness(30);
+    h.get_by_value("stride 1");
+    h.state_mut().playback.set_stride(7);
+    h.run();
+    h.get_by_value("stride 7");
+    h.get_by_label("Step").click();
+    h.run();
+    h.get_by_label("Step").click();
+    h.run();
+    assert_eq!(h.state().playback.current(), 14);
+    h.get_by_label("Back").click();
+    h.run();
+    assert_eq!(h.state().playback.current(), 7);
+}

@@ -236,6 +236,23 @@ fn backward_read_ahead_and_no_wrap_at_the_end() {
     assert_eq!(r.stream.stats().held, 3);
 }
 
+/// Playing every third frame (a stride), the reader reads ahead every third frame, and past the
+/// end of a loop it goes on at frame 0, as playback does: not the frames in between.
+#[test]
+fn the_read_ahead_follows_the_stride_and_a_loop_to_frame_0() {
+    // the reader held until the request is in (it may be decoding frame 0, which is in the window)
+    let r = rig(10, 10, 4, false);
+    r.stream.request(3, 3, true);
+    r.gate.store(1, Ordering::SeqCst);
+    r.wait_until(|s| s.stats().held == 4);
+    assert_idle(&r);
+    for i in [3, 6, 9, 0] {
+        assert!(r.stream.has_frame(i), "frame {i} read ahead: {:?}", r.log.lock().unwrap());
+    }
+    let log = r.log.lock().unwrap().clone();
+    assert!(log.iter().all(|i| [0, 3, 6, 9].contains(i)) && log.len() == 4, "decoded {log:?}");
+}
+
 #[test]
 fn refresh_picks_up_appended_frames() {
     let r = rig(5, 8, 2, true);

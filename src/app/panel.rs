@@ -438,6 +438,16 @@ fn playback_section(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) {
     if ui.add(egui::Slider::new(&mut fps, 0.5..=120.0).logarithmic(true).text("fps")).changed() {
         p.set_fps(fps, now);
     }
+    let mut stride = p.stride();
+    let most = p.frame_count().max(1);
+    ui.horizontal(|ui| {
+        let drag = egui::DragValue::new(&mut stride).range(1..=most).prefix("stride ");
+        let hover = "the frames a tick and the step buttons move (VMD's step): 10 plays every tenth frame";
+        if ui.add(drag).on_hover_text(hover).changed() {
+            p.set_stride(stride);
+        }
+        ui.label("frames a step");
+    });
     let mut skip = p.skips_frames();
     if ui
         .checkbox(&mut skip, "skip frames to keep the rate")

@@ -51,6 +51,7 @@ pub struct Playback {
     mode: PlayMode,
     fps: f64,
     forward: bool,
+    stride: usize,
     skip_frames: bool,
     due: Option<Instant>,
     skipped: u64,
@@ -66,6 +67,7 @@ impl Playback {
             mode: PlayMode::Loop,
             fps: DEFAULT_FPS,
             forward: true,
+            stride: 1,
             skip_frames: false,
             due: None,
             skipped: 0,
@@ -100,6 +102,16 @@ impl Playback {
     /// +1 while playing toward the last frame, −1 while bouncing back.
     pub fn direction(&self) -> isize {
         if self.forward { 1 } else { -1 }
+    }
+
+    /// Frames each tick (and each step) moves: 1 shows every frame, 10 every tenth (VMD's step).
+    pub fn stride(&self) -> usize {
+        self.stride
+    }
+
+    /// Move `stride` frames a tick and a step (at least 1).
+    pub fn set_stride(&mut self, stride: usize) {
+        self.stride = stride.max(1);
     }
 
     /// Whether a late tick jumps over the frames whose time has passed (keeping time), rather than
@@ -186,10 +198,10 @@ impl Playback {
         self.current = index.min(self.last_index());
     }
 
-    /// Move `delta` frames (clamped at the ends) and pause, as a step key does.
+    /// Move `delta` strides (clamped at the ends) and pause, as a step key does.
     pub fn step(&mut self, delta: isize) {
         self.pause();
-        let target = self.current.saturating_add_signed(delta);
+        let target = self.current.saturating_add_signed(delta.saturating_mul(self.stride as isize));
         self.seek(target);
     }
 
@@ -239,42 +251,48 @@ impl Playback {
         self.current != before
     }
 
-    /// Move `n` frames under the current mode; returns how many frames were actually moved.
+    /// Move `n` strides under the current mode; returns how many were moved (fewer where "once"
+    /// reaches the last frame). Past an end a stride stops there: looping, the next is frame 0;
+    /// once, the last frame is shown and playback stops; bouncing, the end is shown and the
+    /// direction turns. `n` is at most about a second of periods (a later tick restarts the clock).
     fn advance(&mut self, n: u64) -> u64 {
-        let last = self.last_index() as u64;
+        let last = self.last_index();
         if last == 0 {
             self.pause();
             return 0;
         }
-        let cur = self.current as u64;
-        match self.mode {
-            PlayMode::Loop => {
-                self.current = ((cur + n) % (last + 1)) as usize;
-                n
-            }
-            PlayMode::Once => {
-                let next = (cur + n).min(last);
-                self.current = next as usize;
-                if next == last {
-                    self.pause();
+        let s = self.stride;
+        let mut moved = 0;
+        while moved < n {
+            let cur = self.current;
+            moved += 1;
+            match self.mode {
+                PlayMode::Loop => self.current = if cur + s > last { 0 } else { cur + s },
+                PlayMode::Once => {
+                    self.current = (cur + s).min(last);
+                    if self.current == last {
+                        self.pause();
+                        break;
+                    }
                 }
-                next - cur
-            }
-            PlayMode::Bounce => {
-                // Phase p in [0, 2·last): forward on [0, last), backward on [last, 2·last).
-                let cycle = 2 * last;
-                let phase = if self.forward { cur } else { cycle - cur };
-                let p = (phase + n) % cycle;
-                if p < last {
-                    self.current = p as usize;
-                    self.forward = true;
-                } else {
-                    self.current = (cycle - p) as usize;
-                    self.forward = false;
+                PlayMode::Bounce => {
+                    // at an end already (playing started there): turn first
+                    if cur == last {
+                        self.forward = false;
+                    } else if cur == 0 {
+                        self.forward = true;
+                    }
+                    self.current = if self.forward { (cur + s).min(last) } else { cur.saturating_sub(s) };
+                    // and turn on reaching one, so that the reader reads ahead the way back
+                    if self.current == last {
+                        self.forward = false;
+                    } else if self.current == 0 {
+                        self.forward = true;
+                    }
                 }
-                n
             }
         }
+        moved
     }
 }
 
@@ -394,6 +412,44 @@ mod tests {
         assert!(!p.tick(at(t0, 1.59)));
         assert!(p.tick(at(t0, 1.601)));
         assert_eq!((p.current(), p.skipped()), (6, 0));
+    }
+
+    /// A stride of 3 shows every third frame, as VMD's step does: looping it starts again at
+    /// frame 0, once it ends on the last frame whether a stride lands there or not, bouncing it
+    /// turns at either end; a late tick moves whole strides, and the step keys move one.
+    #[test]
+    fn a_stride_moves_that_many_frames_and_stops_at_the_ends() {
+        let t0 = Instant::now();
+        let played = |frames: usize, mode: PlayMode, stride: usize, ticks: u32| {
+            let mut p = Playback::new(frames);
+            p.set_mode(mode);
+            p.set_stride(stride);
+            p.play(t0);
+            let mut shown = vec![p.current()];
+            for i in 1..=ticks {
+                p.tick(at(t0, 0.1 * f64::from(i) + 0.001));
+                shown.push(p.current());
+            }
+            (shown, p.is_playing())
+        };
+        assert_eq!(played(10, PlayMode::Loop, 3, 6), (vec![0, 3, 6, 9, 0, 3, 6], true));
+        assert_eq!(played(10, PlayMode::Once, 3, 4), (vec![0, 3, 6, 9, 9], false));
+        assert_eq!(played(11, PlayMode::Once, 3, 5), (vec![0, 3, 6, 9, 10, 10], false));
+        assert_eq!(played(10, PlayMode::Bounce, 4, 7), (vec![0, 4, 8, 9, 5, 1, 0, 4], true));
+        // a tick three periods late, skipping frames: three strides at once, two skipped
+        let mut p = Playback::new(100);
+        p.set_stride(5);
+        p.set_skip_frames(true);
+        p.play(t0);
+        assert!(p.tick(at(t0, 0.301)));
+        assert_eq!((p.current(), p.skipped()), (15, 2));
+        // the step keys move a stride, clamped at the ends; 0 is taken as 1
+        p.step(1);
+        assert_eq!(p.current(), 20);
+        p.step(-5);
+        assert_eq!(p.current(), 0);
+        p.set_stride(0);
+        assert_eq!(p.stride(), 1);
     }
 
     #[test]

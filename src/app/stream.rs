@@ -69,7 +69,8 @@ impl State {
             i = if (0..n as isize).contains(&next) {
                 next as usize
             } else if self.wrap {
-                next.rem_euclid(n as isize) as usize
+                // as a looping playback goes on past the end: at the first frame (the last, backward)
+                if self.step > 0 { 0 } else { n - 1 }
             } else {
                 break;
             };
@@ -182,11 +183,12 @@ impl FrameStream {
         FrameStream { shared, worker }
     }
 
-    /// Want frame `index` next, reading ahead by `step` frames at a time (−1 plays backward),
-    /// wrapping past the ends when `wrap`. Frames outside the new read-ahead window are dropped.
+    /// Want frame `index` next, reading ahead by `step` frames at a time (−1 plays backward, 10
+    /// every tenth frame forward; 0 is taken as 1), wrapping past the ends to the first frame (the
+    /// last, backward) when `wrap`. Frames outside the new read-ahead window are dropped.
     pub fn request(&self, index: usize, step: isize, wrap: bool) {
         let mut s = self.shared.lock();
-        let step = if step < 0 { -1 } else { 1 };
+        let step = if step == 0 { 1 } else { step };
         if s.wanted == index && s.step == step && s.wrap == wrap {
             return;
         }

@@ -91,6 +91,8 @@ pub struct ViewerOptions {
     pub fps: f64,
     /// Keep the rate by skipping frames, instead of showing every frame.
     pub skip_frames: bool,
+    /// Frames each step of playback moves (1: every frame).
+    pub stride: usize,
     /// Loop, once or bounce.
     pub mode: PlayMode,
     /// Radius slider value, Å.
@@ -137,6 +139,7 @@ impl Default for ViewerOptions {
             frame: 0,
             fps: crate::app::playback::DEFAULT_FPS,
             skip_frames: false,
+            stride: 1,
             mode: PlayMode::Loop,
             radius: appearance::DEFAULT_RADIUS,
             radius_mode: RadiusMode::Fixed,
@@ -364,6 +367,7 @@ impl Viewer {
             version: self.state.version,
             fps: p.fps(),
             skip_frames: p.skips_frames(),
+            stride: p.stride(),
             mode: p.mode(),
             radius: self.state.radius,
             radius_mode: self.state.radius_mode,
@@ -427,6 +431,7 @@ impl Viewer {
         state.follow = options.follow;
         state.playback.set_mode(options.mode);
         state.playback.set_skip_frames(options.skip_frames);
+        state.playback.set_stride(options.stride);
         state.playback.set_fps(options.fps, Instant::now());
         state.playback.seek(options.frame);
         state.facts.files = options.files.clone();
@@ -784,7 +789,7 @@ impl Viewer {
     fn request_wanted(&self) {
         let p = &self.state.playback;
         let wrap = p.is_playing() && p.mode() == PlayMode::Loop;
-        self.stream.request(p.current(), p.direction(), wrap);
+        self.stream.request(p.current(), p.direction() * p.stride() as isize, wrap);
     }
 
     fn pick_at_cursor(&self) -> Option<(usize, DVec3)> {

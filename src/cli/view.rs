@@ -46,6 +46,10 @@ pub struct ViewArgs {
     /// as a video player does. The panel has the same toggle
     #[arg(long)]
     pub skip_frames: bool,
+    /// Frames each step of playback (and each step key) moves: 10 plays every tenth frame, as
+    /// VMD's step does. The panel sets it too
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    pub stride: u32,
     /// What playback does at the end: loop, once or bounce.
     #[arg(long, default_value = "loop", value_parser = parse_mode)]
     pub mode: PlayMode,
@@ -141,6 +145,7 @@ impl ViewArgs {
             frame: self.frame,
             fps: self.fps,
             skip_frames: self.skip_frames,
+            stride: self.stride as usize,
             mode: self.mode,
             radius,
             radius_mode,

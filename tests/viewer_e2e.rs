@@ -271,15 +271,22 @@ fn a_selection_of_the_first_atoms_decodes_only_them_and_draws_the_same() {
 }
 
 /// The atoms whole molecules are put around, typed on the panel (the field under *whole molecules
-/// (W)*, clicked where it lies in a 1280×800 window) and entered: in the fitted view (R) the scene
-/// is, to the pixel, the one `--center protein` opens with, whole molecules turned on with it.
+/// (W)*, clicked where the panel's trace log says it lies) and entered: in the fitted view (R) the
+/// scene is, to the pixel, the one `--center protein` opens with, whole molecules turned on with it.
 #[test]
 fn a_centre_typed_on_the_panel_draws_what_center_draws() {
     let x = Xvfb::start();
     let dir = temp_dir();
-    let (mut viewer, window, _) = open_window(&x, dir.path(), &[GRO, XTC, "--cell"]);
+    let args = [GRO, XTC, "--cell"];
+    let (mut viewer, window, _) = open_window_logging(&x, dir.path(), &args, "atomcast::app::panel=trace");
     let (w, _, before) = saved_by_key(&x, dir.path(), "before.png");
-    xdotool(&x, &["mousemove", "--window", &window, "135", "780", "click", "1"]);
+    // the last place the field was laid out at (points; one pixel each under Xvfb)
+    let log = std::fs::read_to_string(dir.path().join("viewer.log")).unwrap();
+    let at = log.lines().rev().find_map(|l| l.split_once("the centre's field at [")).map(|(_, rest)| rest);
+    let at = at.and_then(|r| r.split_once(']')).map(|(xy, _)| xy).unwrap_or_else(|| panic!("no field in {log}"));
+    let (fx, fy) = at.split_once(' ').unwrap();
+    let (fx, fy) = (fx.parse::<f32>().unwrap().round().to_string(), fy.parse::<f32>().unwrap().round().to_string());
+    xdotool(&x, &["mousemove", "--window", &window, &fx, &fy, "click", "1"]);
     xdotool(&x, &["type", "--delay", "30", "protein"]);
     xdotool(&x, &["key", "Return"]);
     // the field gives the keyboard back once Enter is taken; S typed before that would go into it
@@ -291,7 +298,7 @@ fn a_centre_typed_on_the_panel_draws_what_center_draws() {
     let (_, _, flag) = screenshot(&x, "flag.png", &[GRO, XTC, "--cell", "--center", "protein"]);
     assert!(differing_scene_pixels(w, &before, &flag) > 10_000, "centring moved no molecule");
     let differing = differing_scene_pixels(w, &typed, &flag);
-    assert_eq!(differing, 0, "typed on the panel and --center differ (is the field still at 135, 780?)");
+    assert_eq!(differing, 0, "typed on the panel (at {fx}, {fy}) and --center differ");
     xdotool(&x, &["key", "Escape"]);
     let status = within_a_minute("the viewer did not exit on Escape", || viewer.0.try_wait().unwrap());
     assert!(status.success(), "the viewer exited with {status}");
@@ -531,12 +538,18 @@ fn differing_scene_pixels(w: u32, a: &[u8], b: &[u8]) -> usize {
 /// id for xdotool, and the file its standard output goes to. Its messages go to files, so that a
 /// viewer that stops early says why.
 fn open_window(x: &Xvfb, dir: &Path, args: &[&str]) -> (Running, String, PathBuf) {
+    open_window_logging(x, dir, args, "warn")
+}
+
+/// [`open_window`] with `RUST_LOG` set to `filter` (the log goes to `viewer.log` in `dir`).
+fn open_window_logging(x: &Xvfb, dir: &Path, args: &[&str], filter: &str) -> (Running, String, PathBuf) {
     let log = dir.join("viewer.log");
     let said = dir.join("viewer.out");
     let child = Command::new(env!("CARGO_BIN_EXE_atomcast"))
         .args(args)
         .current_dir(dir)
         .env("DISPLAY", &x.display)
+        .env("RUST_LOG", filter)
         .stdout(std::fs::File::create(&said).unwrap())
         .stderr(std::fs::File::create(&log).unwrap())
         .spawn()

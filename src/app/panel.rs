@@ -286,6 +286,8 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
                          these atoms, and that centre in the middle of the cell, as gmx trjconv -pbc mol \
                          -center -ur compact; whole molecules go on with it",
                     );
+                // where it lies, for a test that types into it through the X server
+                log::trace!("the centre's field at {:?} points", edit.rect.center());
                 let entered = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
                 if ui.small_button("Centre").clicked() || entered {
                     actions.apply_center = true;

@@ -299,9 +299,7 @@ fn a_centre_typed_on_the_panel_draws_what_center_draws() {
     assert!(differing_scene_pixels(w, &before, &flag) > 10_000, "centring moved no molecule");
     let differing = differing_scene_pixels(w, &typed, &flag);
     assert_eq!(differing, 0, "typed on the panel (at {fx}, {fy}) and --center differ");
-    xdotool(&x, &["key", "Escape"]);
-    let status = within_a_minute("the viewer did not exit on Escape", || viewer.0.try_wait().unwrap());
-    assert!(status.success(), "the viewer exited with {status}");
+    close_with_escape(&x, &mut viewer);
 }
 
 /// I saves the scene alone at the panel's image size (1920×1080 here, not the window's), and
@@ -332,9 +330,7 @@ fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
     assert!(atom_pixels(1920, 1080, &again.2) > 20_000, "the protein drawn");
     let differing = image.2.chunks(3).zip(again.2.chunks(3)).filter(|(a, b)| a != b).count();
     assert_eq!(differing, 0, "pixels differ between the window's image and `{command}`");
-    xdotool(&x, &["key", "Escape"]);
-    let status = within_a_minute("the viewer did not exit on Escape", || viewer.0.try_wait().unwrap());
-    assert!(status.success(), "the viewer exited with {status}");
+    close_with_escape(&x, &mut viewer);
 }
 
 /// Ctrl+O gives the keyboard to the panel's field of files to open (it holds those shown): a
@@ -365,9 +361,7 @@ fn ctrl_o_opens_other_files_in_the_same_window() {
     let (_, _, fresh) = screenshot(&x, "fresh.png", &[hvr]);
     assert!(differing_scene_pixels(w, &adk, &fresh) > 10_000, "1HVR looks like adk");
     assert_eq!(differing_scene_pixels(w, &opened, &fresh), 0, "opened in the window and opened fresh differ");
-    xdotool(&x, &["key", "Escape"]);
-    let status = within_a_minute("the viewer did not exit on Escape", || viewer.0.try_wait().unwrap());
-    assert!(status.success(), "the viewer exited with {status}");
+    close_with_escape(&x, &mut viewer);
 }
 
 /// Every frame is shown by default, as VMD, PyMOL and OVITO play: adk played once at 1000 fps,
@@ -533,6 +527,13 @@ fn differing_scene_pixels(w: u32, a: &[u8], b: &[u8]) -> usize {
     a.chunks(3).zip(b.chunks(3)).enumerate().filter(|&(i, (p, q))| (i as u32 % w) >= w * 2 / 5 && p != q).count()
 }
 
+/// Press Escape in the viewer and wait for it to exit, successfully.
+fn close_with_escape(x: &Xvfb, viewer: &mut Running) {
+    xdotool(x, &["key", "Escape"]);
+    let status = within_a_minute("the viewer did not exit on Escape", || viewer.0.try_wait().unwrap());
+    assert!(status.success(), "the viewer exited with {status}");
+}
+
 /// Start the viewer with `args` in `dir` on `x`, and wait for its window, focused (no
 /// window manager: the keyboard goes to the window that has the focus): the viewer, the window's
 /// id for xdotool, and the file its standard output goes to. Its messages go to files, so that a
@@ -601,9 +602,7 @@ fn a_selected_atom_is_drawn_alone_and_picked_by_its_number_in_the_file() {
     let expected =
         format!("picked atom 100 {name} (O), {resname} {resnum} at ({:.3}, {:.3}, {:.3}) Å", nm(0), nm(1), nm(2));
     assert_eq!(named, expected);
-    xdotool(&x, &["key", "Escape"]);
-    let status = within_a_minute("the viewer did not exit on Escape", || viewer.0.try_wait().unwrap());
-    assert!(status.success(), "the viewer exited with {status}");
+    close_with_escape(&x, &mut viewer);
 }
 
 /// The mouse as a user drives it, through the X server and winit: a drag across the scene turns
@@ -717,7 +716,5 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     assert_eq!(screenshots_in(dir.path(), 2).len(), 2);
 
     // Escape closes the window
-    xdotool(&x, &["key", "Escape"]);
-    let status = within_a_minute("the viewer did not exit on Escape", || viewer.0.try_wait().unwrap());
-    assert!(status.success(), "the viewer exited with {status}");
+    close_with_escape(&x, &mut viewer);
 }

@@ -202,6 +202,43 @@ impl Camera {
     }
 }
 
+/// A view given on the command line (`--eye`, `--target`, `--up`, `--fov`), each part in place
+/// of the fitted view's: the options of `atomcast render` and `atomcast view`, and what the
+/// viewer's image (I) prints.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ViewChoice {
+    /// Eye position, Å.
+    pub eye: Option<DVec3>,
+    /// Point looked at, Å: the fitted eye keeps its offset from it unless `eye` is given too.
+    pub target: Option<DVec3>,
+    /// Up direction.
+    pub up: Option<DVec3>,
+    /// Vertical field of view, degrees (perspective).
+    pub fov: Option<f64>,
+}
+
+impl ViewChoice {
+    /// `fitted` with the parts given here in place of its own.
+    pub fn applied_to(&self, fitted: Camera) -> Camera {
+        let mut camera = fitted;
+        if let Some(t) = self.target {
+            let offset = camera.eye - camera.target;
+            camera.target = t;
+            camera.eye = t + offset;
+        }
+        if let Some(e) = self.eye {
+            camera.eye = e;
+        }
+        if let Some(u) = self.up {
+            camera.up = u;
+        }
+        if let Some(f) = self.fov {
+            camera.projection = Projection::Perspective { fov_y_deg: f };
+        }
+        camera
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

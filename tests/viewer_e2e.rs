@@ -333,6 +333,20 @@ fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
     close_with_escape(&x, &mut viewer);
 }
 
+/// `--eye`, `--target`, `--up` and `--fov` open the viewer at that view (as `atomcast render`
+/// takes them): the command its image (I) prints names the same view, to the digit.
+#[test]
+fn the_view_given_on_the_command_line_is_the_view_the_window_opens_at() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let view = ["--eye", "-30.5,20,-140.25", "--target", "10,-5.5,30", "--up", "0.1,1,-0.2", "--fov", "30"];
+    let (mut viewer, _window, said) = open_window(&x, dir.path(), &[&[PDB][..], &view[..]].concat());
+    xdotool(&x, &["key", "i"]);
+    let line = printed_line(&said, "image ");
+    assert!(line.contains(&view.join(" ")), "{line}");
+    close_with_escape(&x, &mut viewer);
+}
+
 /// Ctrl+O gives the keyboard to the panel's field of files to open (it holds those shown): a
 /// path typed over them and entered opens that file in the same window, and its scene is, to the
 /// pixel, the one the viewer opens with on it. A file that does not exist is refused and the

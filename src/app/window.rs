@@ -91,6 +91,9 @@ pub struct ViewerOptions {
     pub fps: f64,
     /// Keep the rate by skipping frames, instead of showing every frame.
     pub skip_frames: bool,
+    /// The view to start with, in place of the fitted one's parts (`--eye`, `--target`, `--up`,
+    /// `--fov`).
+    pub view: crate::camera::ViewChoice,
     /// Frames each step of playback moves (1: every frame).
     pub stride: usize,
     /// Loop, once or bounce.
@@ -139,6 +142,7 @@ impl Default for ViewerOptions {
             frame: 0,
             fps: crate::app::playback::DEFAULT_FPS,
             skip_frames: false,
+            view: crate::camera::ViewChoice::default(),
             stride: 1,
             mode: PlayMode::Loop,
             radius: appearance::DEFAULT_RADIUS,
@@ -535,7 +539,8 @@ impl Viewer {
         let aspect = f64::from(w.max(1)) / f64::from(h.max(1));
         let max_r = self.radii.iter().copied().fold(self.state.radius, f32::max);
         // perspective; the redraw turns it orthographic where the panel asks
-        self.camera = Camera::fit(self.fit_box.0, self.fit_box.1, f64::from(max_r), aspect);
+        let fov = self.options.view.fov.unwrap_or(crate::camera::DEFAULT_FOV_Y_DEG);
+        self.camera = Camera::fit_with_fov(self.fit_box.0, self.fit_box.1, f64::from(max_r), aspect, fov);
     }
 
     /// Draw only the atoms the panel's selection matches (every atom for an empty one); a
@@ -1029,6 +1034,9 @@ impl Viewer {
             self.scene_left = panel_px as u32;
             if !self.fitted_to_scene {
                 self.fit_view();
+                // the view the command line gave, in place of the fitted one's parts (once: R
+                // fits again)
+                self.camera = self.options.view.applied_to(self.camera);
             }
         }
         self.fitted_to_scene = true;

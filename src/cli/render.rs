@@ -8,7 +8,7 @@ use anyhow::{Context, bail};
 use glam::DVec3;
 
 use crate::app::appearance::{ColorMode, colours};
-use crate::camera::{Camera, Projection};
+use crate::camera::{Camera, ViewChoice};
 use crate::cli::{FrameRange, Shown};
 use crate::io::{self, Frame};
 use crate::render::{CellBox, DrawParams, Headless, Light, MoleculeRenderer, RadiusChoice, ShaderVersion, write_png};
@@ -130,38 +130,16 @@ pub fn parse_light(s: &str) -> Result<Light, String> {
 
 /// The view the options ask for: the fitted camera of frame 0 (bounding box, largest radius, aspect)
 /// with any of eye, target, up and field of view replaced.
-pub fn choose_camera(
-    frame0: &Frame,
-    max_radius: f64,
-    aspect: f64,
-    eye: Option<DVec3>,
-    target: Option<DVec3>,
-    up: Option<DVec3>,
-    fov: Option<f64>,
-) -> Camera {
+pub fn choose_camera(frame0: &Frame, max_radius: f64, aspect: f64, view: &ViewChoice) -> Camera {
     let (lo, hi) = frame0
         .bounding_box()
         .map(|(lo, hi)| (DVec3::from(lo.map(f64::from)), DVec3::from(hi.map(f64::from))))
         .unwrap_or((DVec3::ZERO, DVec3::ZERO));
-    let mut camera = match fov {
+    let fitted = match view.fov {
         Some(f) => Camera::fit_with_fov(lo, hi, max_radius, aspect, f),
         None => Camera::fit(lo, hi, max_radius, aspect),
     };
-    if let Some(t) = target {
-        let offset = camera.eye - camera.target;
-        camera.target = t;
-        camera.eye = t + offset;
-    }
-    if let Some(e) = eye {
-        camera.eye = e;
-    }
-    if let Some(u) = up {
-        camera.up = u;
-    }
-    if let Some(f) = fov {
-        camera.projection = Projection::Perspective { fov_y_deg: f };
-    }
-    camera
+    view.applied_to(fitted)
 }
 
 /// The atoms `text` selects in `topology` (the atoms of `file`) at `frame`: an error where the
@@ -202,14 +180,12 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let mut frame = Frame::default();
     shown.read(reader, &system.topology, 0, &mut frame)?;
     let (width, height) = args.size;
+    let view = ViewChoice { eye: args.eye, target: args.target, up: args.up, fov: args.fov };
     let camera = choose_camera(
         &frame,
         f64::from(args.radius.max_radius(&shown.topology(&system.topology))),
         f64::from(width) / f64::from(height),
-        args.eye,
-        args.target,
-        args.up,
-        args.fov,
+        &view,
     );
     // the orthographic view that shows at the target what the perspective one shows there
     let camera = if args.ortho { camera.toggled_projection() } else { camera };

@@ -24,6 +24,7 @@ use anyhow::{Context, anyhow, bail};
 use glam::DVec3;
 
 use crate::camera::Camera;
+use crate::camera::ViewChoice;
 use crate::cli::render::{choose_camera, parse_size};
 use crate::generate;
 use crate::io::{self, Frame, Topology};
@@ -229,7 +230,7 @@ impl Scene {
     /// The camera of a named view (`fitted` or `inside`) at `aspect`.
     pub fn camera(&self, view: &str, max_radius: f64, aspect: f64) -> anyhow::Result<Camera> {
         let first = self.frames.first().context("no frame")?;
-        let fitted = choose_camera(first, max_radius, aspect, None, None, None, None);
+        let fitted = choose_camera(first, max_radius, aspect, &ViewChoice::default());
         match view {
             "fitted" => Ok(fitted),
             "inside" => {
@@ -291,7 +292,7 @@ fn stage_table(headless: &Headless, scene: &Scene, args: &RenderArgs) -> anyhow:
     let topology = &scene.topology;
     let first = scene.frames.first().context("no frame")?;
     let max_radius = f64::from(args.radius.max_radius(topology));
-    let camera = choose_camera(first, max_radius, f64::from(width) / f64::from(height), None, None, None, None);
+    let camera = choose_camera(first, max_radius, f64::from(width) / f64::from(height), &ViewChoice::default());
     let mut renderer = SphereRenderer::new(gl).map_err(anyhow::Error::msg)?;
     renderer.set_colors(gl, &element_colors(topology));
     args.radius.apply(gl, &mut renderer, topology);
@@ -327,7 +328,7 @@ fn reference_timing(scene: &Scene, args: &RenderArgs) -> anyhow::Result<()> {
     let first = scene.frames.first().context("no frame")?;
     let topology = &scene.topology;
     let max_radius = f64::from(args.radius.max_radius(topology));
-    let cam = choose_camera(first, max_radius, f64::from(rw) / f64::from(rh), None, None, None, None);
+    let cam = choose_camera(first, max_radius, f64::from(rw) / f64::from(rh), &ViewChoice::default());
     let centres = reference::centres_of(&first.positions);
     let radii: Vec<f64> = args.radius.radii(topology).into_iter().map(f64::from).collect();
     let start = Instant::now();

@@ -257,3 +257,37 @@ fn out_of_range_frames_are_errors() {
     let r = lammps::LammpsDumpReader::open(&data("image_vf.lammpstrj")).unwrap();
     assert!(r.read_frame(usize::MAX, &mut f).is_err());
 }
+
+/// A number that is finite in f64 but past the f32 range (`9.73E56`, as one flipped byte of a dump
+/// made it; found by tests/fuzz_text.rs) is refused with its line rather than kept as an infinity:
+/// a coordinate of a LAMMPS dump or GRO file, a box bound, a GRO box; a PDB `CRYST1` that large
+/// gives no cell. The frames before it stay readable.
+#[test]
+fn numbers_past_the_f32_range_are_refused_with_their_line() {
+    let d = temp_dir("f32");
+    let dump = |x: &str, bound: &str| {
+        format!(
+            "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp pp\n0 10\n0 {bound}\n0 10\n\
+             ITEM: ATOMS id type x y z\n1 1 1 2 3\n\
+             ITEM: TIMESTEP\n1\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp pp\n0 10\n0 10\n0 10\n\
+             ITEM: ATOMS id type x y z\n1 1 {x} 2 3\n"
+        )
+    };
+    let p = write(d.path(), "x.lammpstrj", dump("9.73E56", "10").as_bytes());
+    let r = io::open_trajectory(&p).unwrap();
+    let mut f = Frame::default();
+    r.read_frame(0, &mut f).unwrap();
+    assert_eq!(f.positions, vec![[1.0, 2.0, 3.0]]);
+    let e = r.read_frame(1, &mut f).unwrap_err().to_string();
+    assert!(e.contains(&format!("{}:20)", p.display())) && e.contains("32-bit"), "{e}");
+    let p = write(d.path(), "box.lammpstrj", dump("1", "1e39").as_bytes());
+    let e = io::open_trajectory(&p).and_then(|r| r.read_frame(0, &mut f)).unwrap_err().to_string();
+    assert!(e.contains(&format!("{}:5)", p.display())) && e.contains("32-bit"), "{e}");
+    let gro = |x: &str, bx: &str| format!("t\n    1\n    1SOL     OW    1{x:>8}   0.628   0.113\n{bx}\n");
+    let p = write(d.path(), "x.gro", gro(" 9.7E38", "   3.0   3.0   3.0").as_bytes());
+    assert_error_at(read_all(&p), &p, 3);
+    let p = write(d.path(), "box.gro", gro("   0.230", "   3.0 9.7E38   3.0").as_bytes());
+    assert_error_at(read_all(&p), &p, 4);
+    let cryst = b"CRYST1 9.99E99   62.800   83.500  90.00  90.00 120.00 P 61 2 2     12\n";
+    assert_eq!(pdb::parse_cryst1(cryst), None);
+}

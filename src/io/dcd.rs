@@ -296,7 +296,10 @@ impl DcdReader {
         let [a, g, b, be, al, c] = u;
         let cosines = [g, be, al].iter().all(|x| (-1.0..=1.0).contains(x));
         let angle = |x: f64| if cosines { 90.0 - x.asin().to_degrees() } else { x };
-        Ok((a > 0.0 && b > 0.0 && c > 0.0).then(|| cell_from_lengths_angles(a, b, c, angle(al), angle(be), angle(g))))
+        let cell =
+            (a > 0.0 && b > 0.0 && c > 0.0).then(|| cell_from_lengths_angles(a, b, c, angle(al), angle(be), angle(g)));
+        // lengths past the f32 range make no cell
+        Ok(cell.filter(|c| c.iter().flatten().all(|v| v.is_finite())))
     }
 
     /// Step and time of frame `index` (from the header's ISTART, NSAVC and DELTA).

@@ -173,7 +173,8 @@ fn parse_atom_coords(line: &[u8], w: usize) -> std::result::Result<[f32; 3], Str
         let f = text::column(line, COORDS + k * w, COORDS + (k + 1) * w);
         let v = text::parse_f64(f)
             .ok_or_else(|| format!("{axis} coordinate is not a finite number: {}", text::shown(f)))?;
-        *o = (v * 10.0) as f32;
+        *o = text::finite_f32(v * 10.0)
+            .ok_or_else(|| format!("{axis} coordinate does not fit a 32-bit float in Å: {}", text::shown(f)))?;
     }
     Ok(out)
 }
@@ -186,7 +187,8 @@ fn parse_box(line: &[u8]) -> std::result::Result<Option<Cell>, String> {
         let slot =
             v.get_mut(n).ok_or_else(|| format!("the box line has more than 9 numbers: {}", text::shown(line)))?;
         *slot = text::parse_f64(t)
-            .ok_or_else(|| format!("the box line holds {} where a number belongs", text::shown(t)))?;
+            .filter(|&x| text::finite_f32(x * 10.0).is_some())
+            .ok_or_else(|| format!("the box line holds {} where a number of nm belongs", text::shown(t)))?;
         n += 1;
     }
     let s = |x: f64| (x * 10.0) as f32;

@@ -155,7 +155,13 @@ fn parse_box(path: &Path, lines: &mut Lines<'_>, head_line: u64, triclinic: bool
     let xhi = xhi_b - 0f64.max(xy).max(xz).max(xy + xz);
     let ylo = ylo_b - 0f64.min(yz);
     let yhi = yhi_b - 0f64.max(yz);
-    Ok(SimBox { origin: [xlo, ylo, zlo], a: xhi - xlo, b: yhi - ylo, c: zhi - zlo, xy, xz, yz })
+    let b = SimBox { origin: [xlo, ylo, zlo], a: xhi - xlo, b: yhi - ylo, c: zhi - zlo, xy, xz, yz };
+    // what the frame keeps, in f32
+    let kept = [b.origin[0], b.origin[1], b.origin[2], b.a, b.b, b.c, xy, xz, yz];
+    if kept.iter().any(|&v| text::finite_f32(v).is_none()) {
+        return Err(Error::at_line(path, head_line, "the box bounds below do not fit 32-bit floats"));
+    }
+    Ok(b)
 }
 
 fn value_line<'a>(lines: &mut Lines<'a>, n: u64) -> (u64, &'a [u8]) {
@@ -292,7 +298,12 @@ impl super::TrajectoryReader for LammpsDumpReader {
                 }
                 None => 0,
             };
-            Ok((id, p.map(|v| v as f32)))
+            let mut q = [0.0f32; 3];
+            for ((o, v), axis) in q.iter_mut().zip(p).zip(["x", "y", "z"]) {
+                *o = text::finite_f32(v)
+                    .ok_or_else(|| format!("{axis} = {v:e} Å does not fit a 32-bit float: {}", text::shown(l)))?;
+            }
+            Ok((id, q))
         })
         .map_err(|(n, m)| Error::at_line(path, n, m))?;
         if atoms.len() != self.atoms {

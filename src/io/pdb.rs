@@ -57,7 +57,9 @@ pub fn parse_cryst1(line: &[u8]) -> Option<Cell> {
     if *a <= 0.0 || *b <= 0.0 || *c <= 0.0 {
         return None;
     }
+    // lengths past the f32 range make no cell
     Some(cell_from_lengths_angles(*a, *b, *c, *alpha, *beta, *gamma))
+        .filter(|c| c.iter().flatten().all(|v| v.is_finite()))
 }
 
 /// Box vectors (a along x, b in the xy plane) from lengths in Å and angles in degrees.

@@ -136,6 +136,11 @@ pub fn parse_f64(field: &[u8]) -> Option<f64> {
     fast_float2::parse::<f64, _>(t).ok().filter(|v| v.is_finite())
 }
 
+/// `v` as an `f32`, where it is one (`None` past ±3.4·10³⁸, where the cast gives an infinity).
+pub fn finite_f32(v: f64) -> Option<f32> {
+    Some(v as f32).filter(|x| x.is_finite())
+}
+
 /// Parse a decimal integer with optional sign (surrounding whitespace allowed); `None` on overflow or junk.
 pub fn parse_int(field: &[u8]) -> Option<i64> {
     let t = trim(field);
@@ -441,6 +446,8 @@ mod tests {
         assert_eq!(parse_f32(b"1e39"), None);
         assert_eq!(parse_f32(b"1.0x"), None);
         assert_eq!(parse_f32(b""), None);
+        assert_eq!(finite_f32(-2.5), Some(-2.5));
+        assert_eq!((finite_f32(1e39), finite_f32(-1e39), finite_f32(f64::NAN)), (None, None, None));
         assert_eq!(parse_int(b" -42"), Some(-42));
         assert_eq!(parse_int(b"9223372036854775808"), None);
         assert_eq!(parse_int(b"-9223372036854775808"), Some(i64::MIN));

@@ -140,6 +140,29 @@ impl Camera {
         }
     }
 
+    /// Where world point `p` lands in a `width`×`height` image, in pixels from the top-left corner
+    /// (the centre of pixel (x, y) is (x + 0.5, y + 0.5)): the inverse of [`Camera::pixel_ray`].
+    /// `None` for a point at or behind the eye in a perspective view.
+    pub fn project(&self, p: DVec3, width: u32, height: u32) -> Option<[f64; 2]> {
+        let (r, u, b) = self.basis();
+        let (w, h) = (f64::from(width.max(1)), f64::from(height.max(1)));
+        let aspect = w / h;
+        let d = p - self.eye;
+        let (half_w, half_h) = match self.projection {
+            Projection::Perspective { .. } => {
+                let z = -d.dot(b);
+                if z <= 0.0 {
+                    return None;
+                }
+                let t = self.tan_half_fov_y();
+                (z * t * aspect, z * t)
+            }
+            Projection::Orthographic { height } => (height * 0.5 * aspect, height * 0.5),
+        };
+        let (ndc_x, ndc_y) = (d.dot(r) / half_w, d.dot(u) / half_h);
+        Some([(ndc_x + 1.0) * 0.5 * w, (1.0 - ndc_y) * 0.5 * h])
+    }
+
     /// The same view in the other projection, showing at the target's depth what this one shows
     /// there: perspective → orthographic of height 2·distance·tan(fov/2); orthographic → perspective
     /// of [`DEFAULT_FOV_Y_DEG`], the eye moved along the view axis to the distance that shows the
@@ -267,6 +290,22 @@ mod tests {
         assert!((d - DVec3::NEG_Z).length() < 1e-12);
         let (_, top) = cam.pixel_ray(50, 0, 101, 101);
         assert!(top.y > 0.0, "row 0 is the top of the image");
+    }
+
+    /// A point along the ray through a pixel's centre projects back onto that centre, in both
+    /// projections, turned and off-centre; a point behind the eye has no place.
+    #[test]
+    fn project_is_the_inverse_of_the_pixel_ray() {
+        let mut cam = Camera::fit(DVec3::new(-3.0, 1.0, 7.0), DVec3::new(40.0, 30.0, 20.0), 1.5, 1.6);
+        cam.orbit(0.9, -0.3);
+        for c in [cam, cam.toggled_projection()] {
+            for (x, y) in [(0, 0), (159, 0), (80, 50), (3, 99)] {
+                let (o, d) = c.pixel_ray(x, y, 160, 100);
+                let [px, py] = c.project(o + d * 37.5, 160, 100).unwrap();
+                assert!((px - (f64::from(x) + 0.5)).abs() < 1e-9 && (py - (f64::from(y) + 0.5)).abs() < 1e-9);
+            }
+        }
+        assert_eq!(cam.project(cam.eye - cam.forward(), 160, 100), None);
     }
 
     #[test]

@@ -347,6 +347,42 @@ fn the_view_given_on_the_command_line_is_the_view_the_window_opens_at() {
     close_with_escape(&x, &mut viewer);
 }
 
+/// The picks follow the trajectory, as VMD's labels do: two atoms of adk picked at frame 0, then
+/// → to frame 1, and the distance between them is measured again there (the window's debug log),
+/// as the test's own arithmetic on the DCD's frame 1 gives it.
+#[test]
+fn picked_atoms_are_measured_again_at_each_frame() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let (mut viewer, window, said) = open_window_logging(&x, dir.path(), &[PDB, DCD], "atomcast::app::window=debug");
+    for at in [["700", "400"], ["900", "300"]] {
+        xdotool(&x, &["mousemove", "--window", &window, at[0], at[1], "click", "--repeat", "2", "--delay", "80", "1"]);
+        std::thread::sleep(std::time::Duration::from_millis(300));
+    }
+    printed_line(&said, "distance atom ");
+    let text = std::fs::read_to_string(&said).unwrap();
+    let atoms: Vec<usize> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("picked atom "))
+        .map(|l| l.split_whitespace().next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(atoms.len(), 2, "{text}");
+    xdotool(&x, &["key", "Right"]);
+    let log = dir.path().join("viewer.log");
+    let line = within_a_minute("no distance measured at frame 1", || {
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        text.lines().find(|l| l.contains("distance atom") && l.ends_with("at frame 1")).map(str::to_string)
+    });
+    let dcd = atomcast::io::open_trajectory(Path::new(DCD)).unwrap();
+    let mut frame = atomcast::io::Frame::default();
+    dcd.read_frame(1, &mut frame).unwrap();
+    let p = |a: usize| glam::DVec3::from_array(frame.positions[a - 1].map(f64::from));
+    let (a, b) = (atoms[0], atoms[1]);
+    let want = format!("distance atom {a} – atom {b}: {:.3} Å at frame 1", p(a).distance(p(b)));
+    assert!(line.ends_with(&want), "{line}, expected {want}");
+    close_with_escape(&x, &mut viewer);
+}
+
 /// Ctrl+O gives the keyboard to the panel's field of files to open (it holds those shown): a
 /// path typed over them and entered opens that file in the same window, and its scene is, to the
 /// pixel, the one the viewer opens with on it. A file that does not exist is refused and the

@@ -315,3 +315,51 @@ fn the_stride_field_sets_the_frames_a_step_moves() {
     h.run();
     assert_eq!(h.state().playback.current(), 7);
 }
+
+/// The picks over the scene: a ring on each atom, a dashed line between each two picked one after
+/// the other with its length, and the angle at the middle one, as the terminal gives them; an atom
+/// behind the eye is not drawn, and nothing lies outside the scene.
+#[test]
+fn picks_are_marked_over_the_scene_with_their_distances_and_angle() {
+    use atomcast::app::panel::{PickMark, show_pick_marks};
+    use glam::DVec3;
+    let water = [DVec3::new(0.9572, 0.0, 0.0), DVec3::ZERO, DVec3::new(-0.2400, 0.9266, 0.0)];
+    let at = [egui::pos2(500.0, 300.0), egui::pos2(420.0, 300.0), egui::pos2(400.0, 220.0)];
+    let marks: Vec<Option<PickMark>> =
+        (0..3).map(|k| Some(PickMark { atom: k, at: at[k], position: water[k] })).collect();
+    let scene = egui::Rect::from_min_max(egui::pos2(300.0, 0.0), egui::pos2(800.0, 600.0));
+    let shapes_of = |marks: Vec<Option<PickMark>>| {
+        let mut h = Harness::builder().with_size(egui::vec2(800.0, 600.0)).build_ui(move |ui| {
+            show_pick_marks(ui.ctx(), scene, &marks);
+        });
+        h.run();
+        let texts: Vec<String> = h
+            .output()
+            .shapes
+            .iter()
+            .filter_map(|c| match &c.shape {
+                egui::Shape::Text(t) => Some(t.galley.text().to_string()),
+                _ => None,
+            })
+            .collect();
+        let circles = h.output().shapes.iter().filter(|c| matches!(c.shape, egui::Shape::Circle(_))).count();
+        // the marks' shapes (the harness paints a background of its own) are clipped to the scene
+        let marks = |s: &egui::Shape| {
+            matches!(s, egui::Shape::Circle(_) | egui::Shape::Text(_) | egui::Shape::LineSegment { .. })
+        };
+        let clipped = h.output().shapes.iter().filter(|c| marks(&c.shape)).all(|c| c.clip_rect == scene);
+        (texts, circles, clipped)
+    };
+    let (texts, circles, clipped) = shapes_of(marks.clone());
+    assert_eq!(circles, 3);
+    assert!(clipped, "painted outside the scene");
+    // a water's two O–H bonds and its H–O–H angle, each label twice (its shadow and itself)
+    let count = |label: &str| texts.iter().filter(|t| *t == label).count();
+    assert_eq!((count("0.96 Å"), count("104.5°"), texts.len()), (4, 2, 6), "{texts:?}");
+    // the first atom behind the eye: no ring, no line to it, no angle
+    let mut hidden = marks;
+    hidden[0] = None;
+    let (texts, circles, _) = shapes_of(hidden);
+    assert_eq!(circles, 2);
+    assert!(texts.iter().all(|t| !t.ends_with('°')) && texts.len() == 2, "{texts:?}");
+}

@@ -470,6 +470,56 @@ fn playback_section(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) {
     ui.label(format!("frame {} of {}{time}", p.current(), p.frame_count()));
 }
 
+/// A picked atom as the scene shows it: its number in the file (0-based), where its centre lands
+/// over the scene (egui points) and its position (Å).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PickMark {
+    /// The atom's index in the file.
+    pub atom: usize,
+    /// Where its centre lands, points.
+    pub at: egui::Pos2,
+    /// Its centre, Å.
+    pub position: glam::DVec3,
+}
+
+/// The colour of the picks' marks: the yellow of PyMOL's distance dashes.
+pub const PICK_COLOUR: egui::Color32 = egui::Color32::from_rgb(255, 214, 10);
+
+/// Over the scene, the picked atoms as VMD's and PyMOL's labels show them: a ring on each, a
+/// dashed line between each two picked one after the other with its length, and the angle at the
+/// middle one of three (`marks` oldest first; `None`: behind the eye, not drawn). They are painted
+/// over the atoms, never hidden by them, and only over the scene (`scene`, points).
+pub fn show_pick_marks(ctx: &egui::Context, scene: egui::Rect, marks: &[Option<PickMark>]) {
+    if marks.is_empty() {
+        return;
+    }
+    let layer = egui::LayerId::new(egui::Order::Background, egui::Id::unique("atomcast-picks"));
+    let painter = ctx.layer_painter(layer).with_clip_rect(scene);
+    let stroke = egui::Stroke::new(2.0, PICK_COLOUR);
+    let font = egui::FontId::proportional(14.0);
+    let label = |at: egui::Pos2, text: String| {
+        // a dark shadow under the text, for any background
+        painter.text(at + egui::vec2(1.0, 1.0), egui::Align2::CENTER_BOTTOM, &text, font.clone(), egui::Color32::BLACK);
+        painter.text(at, egui::Align2::CENTER_BOTTOM, text, font.clone(), PICK_COLOUR);
+    };
+    for m in marks.iter().flatten() {
+        painter.circle_stroke(m.at, 6.0, stroke);
+    }
+    for pair in marks.windows(2) {
+        if let [Some(a), Some(b)] = pair {
+            painter.extend(egui::Shape::dashed_line(&[a.at, b.at], stroke, 6.0, 4.0));
+            label(
+                a.at + (b.at - a.at) * 0.5 - egui::vec2(0.0, 4.0),
+                format!("{:.2} Å", a.position.distance(b.position)),
+            );
+        }
+    }
+    if let [Some(a), Some(b), Some(c)] = marks {
+        let angle = (a.position - b.position).angle_between(c.position - b.position).to_degrees();
+        label(b.at - egui::vec2(0.0, 10.0), format!("{angle:.1}°"));
+    }
+}
+
 /// One line on atom `index` (0-based, file order) of `topology` at `position` (Å), as VMD prints a
 /// picked atom: its number (1-based), name, element, residue, chain and position.
 pub fn describe_atom(topology: &crate::io::Topology, index: usize, position: [f32; 3]) -> String {

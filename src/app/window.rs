@@ -974,6 +974,7 @@ impl Viewer {
                 self.present();
             }
         }
+        self.refresh_picks();
         let Some(g) = &mut self.gfx else { return };
         if self.applied_colors != Some(self.state.color_mode) {
             // coloured as a whole, so that a residue or type keeps its colour in any selection
@@ -1003,6 +1004,48 @@ impl Viewer {
         }
     }
 
+    /// The picked atoms where the frame shown draws them (they follow the trajectory and whole
+    /// molecules, as VMD's labels do), and their distance and angle measured again there. An atom
+    /// no longer drawn keeps the position it had.
+    fn refresh_picks(&mut self) {
+        let Some(g) = &self.gfx else { return };
+        let drawn = g.renderer.positions();
+        let mut moved = false;
+        for (atom, p) in &mut self.picks {
+            let k = match &self.selection {
+                Some(s) => u32::try_from(*atom).ok().and_then(|a| s.atoms().binary_search(&a).ok()),
+                None => Some(*atom),
+            };
+            if let Some(&q) = k.and_then(|k| drawn.get(k))
+                && q != *p
+            {
+                *p = q;
+                moved = true;
+            }
+        }
+        if moved {
+            self.state.measured = panel::measurements(&self.picks);
+            for m in &self.state.measured {
+                log::debug!("{m} at frame {}", self.shown.unwrap_or(0));
+            }
+        }
+    }
+
+    /// Where the picked atoms' centres land over the scene, in egui's points (oldest first;
+    /// `None` behind the eye).
+    fn pick_marks(&self, scene: (u32, u32), pixels_per_point: f32) -> Vec<Option<panel::PickMark>> {
+        let ppp = f64::from(pixels_per_point.max(1e-3));
+        self.picks
+            .iter()
+            .map(|&(atom, p)| {
+                let position = DVec3::from_array(p.map(f64::from));
+                let [x, y] = self.camera.project(position, scene.0, scene.1)?;
+                let at = egui::pos2(((x + f64::from(self.scene_left)) / ppp) as f32, (y / ppp) as f32);
+                Some(panel::PickMark { atom, at, position })
+            })
+            .collect()
+    }
+
     fn redraw(&mut self, event_loop: &ActiveEventLoop) {
         let started = Instant::now();
         let on_screen = self.wanted_on_screen();
@@ -1023,9 +1066,17 @@ impl Viewer {
             return; // minimised: nothing to draw into
         }
         let mut actions = panel::PanelActions::default();
+        let ppp = g.egui.egui_ctx.pixels_per_point();
+        let marks = self.pick_marks(self.scene_size(), ppp);
+        let scene = egui::Rect::from_min_max(
+            egui::pos2(self.scene_left as f32 / ppp, 0.0),
+            egui::pos2(w as f32 / ppp, h as f32 / ppp),
+        );
+        let Some(g) = &mut self.gfx else { return };
         let state = &mut self.state;
         g.egui.run(&g.window, |ui| {
             actions = panel::show_side_panel(ui, state, started);
+            panel::show_pick_marks(ui.ctx(), scene, &marks);
             panel::show_help(ui.ctx(), state);
         });
         let ppp = f64::from(g.egui.egui_ctx.pixels_per_point());

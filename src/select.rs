@@ -92,7 +92,10 @@ impl Selection {
         positions: &[[f32; 3]],
         cell: Option<Cell>,
     ) -> Result<Selection, String> {
-        let tokens = tokens(text);
+        let tokens = tokens(text).map_err(|at| {
+            let column = text.get(..at).map_or(0, |s| s.chars().count()) + 1;
+            format!("selection `{}`: the quote at column {column} is not closed", text.trim())
+        })?;
         let mut parser = Parser { text, tokens: &tokens, next: 0, topology, positions, cell, depth: 0, moves: false };
         let mask = parser.expression()?;
         if let Some(t) = parser.peek() {
@@ -192,11 +195,28 @@ struct Token<'a> {
     at: usize,
 }
 
-fn tokens(text: &str) -> Vec<Token<'_>> {
+/// The words of `text`. A value in double quotes is one word whatever it holds (`name "O=C"`, a
+/// name with a space or a parenthesis), kept with its quotes so that it is never a word of the
+/// grammar; [`Parser::word_tokens`] takes them off. `Err`: the byte offset of a quote not closed.
+fn tokens(text: &str) -> Result<Vec<Token<'_>>, usize> {
     let mut out = Vec::new();
     let mut start = None;
     let is_op = |c: char| matches!(c, '<' | '>' | '=' | '!');
+    // the end of the quoted value being passed over
+    let mut quoted_until = 0;
     for (i, c) in text.char_indices() {
+        if i < quoted_until {
+            continue;
+        }
+        if c == '"' {
+            if let Some(s) = start.take() {
+                out.push(Token { text: &text[s..i], at: s });
+            }
+            let close = text.get(i + 1..).and_then(|rest| rest.find('"')).ok_or(i)?;
+            quoted_until = i + 1 + close + 1;
+            out.push(Token { text: &text[i..quoted_until], at: i });
+            continue;
+        }
         // a run of comparison characters is a word of its own (`resid<50`)
         if let Some(s) = start
             && text[s..i].chars().all(is_op) != is_op(c)
@@ -219,7 +239,7 @@ fn tokens(text: &str) -> Vec<Token<'_>> {
     if let Some(s) = start {
         out.push(Token { text: &text[s..], at: s });
     }
-    out
+    Ok(out)
 }
 
 struct Parser<'a> {
@@ -437,7 +457,9 @@ impl<'a> Parser<'a> {
             if t.text == "(" || t.text == ")" || field {
                 break;
             }
-            out.push(t);
+            // a quoted value is the text between its quotes
+            let text = t.text.strip_prefix('"').and_then(|v| v.strip_suffix('"')).unwrap_or(t.text);
+            out.push(Token { text, ..t });
             self.take();
         }
         if out.is_empty() {
@@ -686,6 +708,30 @@ mod tests {
         assert_eq!(shell.atoms(), [6]);
         assert_eq!(shell.atoms_read(true, None), usize::MAX);
         assert_eq!(shell.atoms_read(false, None), 7);
+    }
+
+    /// A value in double quotes is one word whatever it holds: a name with `=`, a space or a
+    /// parenthesis, or one spelt as a word of the grammar; a prime needs no quotes (`C1'`). A quote
+    /// not closed is refused with its column.
+    #[test]
+    fn quoted_values_are_one_word_and_never_the_grammars() {
+        let names = ["O=C", "A B", "C1'", "and", "X(2)"];
+        let t = Topology {
+            atoms: names.iter().enumerate().map(|(i, n)| atom(n, "LIG", i as i64 + 1, "", "C")).collect(),
+            bonds: Vec::new(),
+        };
+        let at = |text: &str| Selection::parse(text, &t, &[[0.0; 3]; 5], None).map(|s| s.atoms().to_vec());
+        assert_eq!(at(r#"name "O=C""#), Ok(vec![0]));
+        assert_eq!(at(r#"name "A B" "X(2)""#), Ok(vec![1, 4]));
+        assert_eq!(at("name C1'"), Ok(vec![2]));
+        assert_eq!(at(r#"name "and" or resid 1"#), Ok(vec![0, 3]));
+        assert_eq!(at(r#"not name "O=C" "A B" and resid < 4"#), Ok(vec![2]));
+        assert_eq!(at(r#"resid "2""#), Ok(vec![1]));
+        let e = at(r#"name "O=C"#).unwrap_err();
+        assert!(e.contains("quote at column 6 is not closed"), "{e}");
+        // a quoted word where a keyword belongs is not the keyword
+        let e = at(r#""name" CA"#).unwrap_err();
+        assert!(e.contains("unknown word"), "{e}");
     }
 
     #[test]

@@ -325,8 +325,7 @@ fn picks_are_marked_over_the_scene_with_their_distances_and_angle() {
     use glam::DVec3;
     let water = [DVec3::new(0.9572, 0.0, 0.0), DVec3::ZERO, DVec3::new(-0.2400, 0.9266, 0.0)];
     let at = [egui::pos2(500.0, 300.0), egui::pos2(420.0, 300.0), egui::pos2(400.0, 220.0)];
-    let marks: Vec<Option<PickMark>> =
-        (0..3).map(|k| Some(PickMark { atom: k, at: at[k], position: water[k] })).collect();
+    let marks: Vec<Option<PickMark>> = (0..3).map(|k| Some(PickMark { at: at[k], position: water[k] })).collect();
     let scene = egui::Rect::from_min_max(egui::pos2(300.0, 0.0), egui::pos2(800.0, 600.0));
     let shapes_of = |marks: Vec<Option<PickMark>>| {
         let mut h = Harness::builder().with_size(egui::vec2(800.0, 600.0)).build_ui(move |ui| {

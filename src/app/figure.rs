@@ -229,8 +229,9 @@ mod tests {
         };
         assert_eq!(args.files, files);
         assert_eq!((args.frame, args.size, args.shader), (Some(7), (3840, 2160), ShaderVersion::V4));
-        assert_eq!((args.eye, args.target, args.up), (Some(c.camera.eye), Some(c.camera.target), Some(c.camera.up)));
-        assert_eq!(args.fov.map(f64::to_bits), Some(30.000_000_1f64.to_bits()));
+        let view = args.camera.choice();
+        assert_eq!((view.eye, view.target, view.up), (Some(c.camera.eye), Some(c.camera.target), Some(c.camera.up)));
+        assert_eq!(view.fov.map(f64::to_bits), Some(30.000_000_1f64.to_bits()));
         assert!(!args.ortho);
         assert_eq!(args.radius, crate::render::RadiusChoice::Fixed(0.7));
         assert_eq!(args.color, Some(ColorMode::Residue));

@@ -471,12 +471,10 @@ fn playback_section(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) {
     ui.label(format!("frame {} of {}{time}", p.current(), p.frame_count()));
 }
 
-/// A picked atom as the scene shows it: its number in the file (0-based), where its centre lands
-/// over the scene (egui points) and its position (Å).
+/// A picked atom as the scene shows it: where its centre lands over the scene (egui points) and
+/// its position (Å).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PickMark {
-    /// The atom's index in the file.
-    pub atom: usize,
     /// Where its centre lands, points.
     pub at: egui::Pos2,
     /// Its centre, Å.

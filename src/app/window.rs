@@ -386,8 +386,7 @@ impl Viewer {
         opened.scene_left = self.scene_left;
         opened.state.image_size = self.state.image_size;
         opened.state.light = self.state.light;
-        let named = files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(" ");
-        opened.state.status = format!("opened {named}");
+        opened.state.status = format!("opened {}", files_line(files));
         // the old viewer's reader thread stops as it is dropped
         *self = opened;
         if let Some(g) = &mut self.gfx {
@@ -439,7 +438,7 @@ impl Viewer {
         state.playback.set_fps(options.fps, Instant::now());
         state.playback.seek(options.frame);
         state.facts.files = options.files.clone();
-        state.open = options.files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(" ");
+        state.open = files_line(&options.files);
         state.facts.atoms = topology.len();
         state.facts.shown = options.selection.as_ref().map_or(topology.len(), Selection::len);
         if let Some(s) = &options.selection {
@@ -849,9 +848,8 @@ impl Viewer {
     }
 
     fn save_screenshot_now(&mut self) {
-        let stamp = SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
         // Draw once more so the image is of a complete frame, then read the back buffer.
-        self.pending_screenshot = Some(screenshot_path(stamp, "", |p| p.exists()));
+        self.pending_screenshot = Some(screenshot_path(unix_seconds(), "", |p| p.exists()));
     }
 }
 
@@ -1037,11 +1035,11 @@ impl Viewer {
         let ppp = f64::from(pixels_per_point.max(1e-3));
         self.picks
             .iter()
-            .map(|&(atom, p)| {
+            .map(|&(_, p)| {
                 let position = DVec3::from_array(p.map(f64::from));
                 let [x, y] = self.camera.project(position, scene.0, scene.1)?;
                 let at = egui::pos2(((x + f64::from(self.scene_left)) / ppp) as f32, (y / ppp) as f32);
-                Some(panel::PickMark { atom, at, position })
+                Some(panel::PickMark { at, position })
             })
             .collect()
     }
@@ -1141,8 +1139,7 @@ impl Viewer {
         if std::mem::take(&mut self.pending_image) {
             // the scene alone at the panel's size, and the command that draws it again
             let [width, height] = self.state.image_size;
-            let stamp = SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
-            let path = screenshot_path(stamp, &format!("-{width}x{height}"), |p| p.exists());
+            let path = screenshot_path(unix_seconds(), &format!("-{width}x{height}"), |p| p.exists());
             let update = self.state.update_selection;
             let whole = self.applied_whole && self.frame.cell.is_some();
             let command = RenderCommand {
@@ -1604,6 +1601,16 @@ fn averaged_rate(average: f64, last: Option<Instant>, now: Instant) -> f64 {
     }
     let inst = 1.0 / dt;
     if average == 0.0 { inst } else { 0.9 * average + 0.1 * inst }
+}
+
+/// Seconds since 1970, as screenshots are named (0 on a clock set before it).
+fn unix_seconds() -> u64 {
+    SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0)
+}
+
+/// The files as one line, separated by spaces (the panel's field of files to open).
+fn files_line(files: &[PathBuf]) -> String {
+    files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(" ")
 }
 
 /// Where S saves: `atomcast-<unix seconds><suffix>.png` in the working folder (I's suffix is the

@@ -110,6 +110,31 @@ impl FrameRange {
     }
 }
 
+/// The view `view` opens at and `render` draws, each part in place of the fitted view's (the
+/// options the viewer's image, I, prints).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct CameraArgs {
+    /// Eye position `x,y,z` (Å); default: the fitted view.
+    #[arg(long, value_parser = render::parse_vec3, allow_hyphen_values = true)]
+    pub eye: Option<glam::DVec3>,
+    /// Point looked at `x,y,z` (Å); default: the centre of the atoms shown (frame 0's).
+    #[arg(long, value_parser = render::parse_vec3, allow_hyphen_values = true)]
+    pub target: Option<glam::DVec3>,
+    /// Up direction `x,y,z`; default +Y.
+    #[arg(long, value_parser = render::parse_vec3, allow_hyphen_values = true)]
+    pub up: Option<glam::DVec3>,
+    /// Vertical field of view in degrees; default 45.
+    #[arg(long)]
+    pub fov: Option<f64>,
+}
+
+impl CameraArgs {
+    /// The parts of the view these options give.
+    pub fn choice(&self) -> crate::camera::ViewChoice {
+        crate::camera::ViewChoice { eye: self.eye, target: self.target, up: self.up, fov: self.fov }
+    }
+}
+
 /// The options that choose what `view`, `render` and `export` show of each frame.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct ShownArgs {

@@ -35,18 +35,9 @@ pub struct RenderArgs {
     /// Image size, `WIDTHxHEIGHT` in pixels.
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
     pub size: (u32, u32),
-    /// Eye position `x,y,z` (Å); default: the fitted view.
-    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
-    pub eye: Option<DVec3>,
-    /// Point looked at `x,y,z` (Å); default: the centre of frame 0's bounding box.
-    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
-    pub target: Option<DVec3>,
-    /// Up direction `x,y,z`; default +Y.
-    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
-    pub up: Option<DVec3>,
-    /// Vertical field of view in degrees; default 45.
-    #[arg(long)]
-    pub fov: Option<f64>,
+    /// `--eye`, `--target`, `--up`, `--fov`.
+    #[command(flatten)]
+    pub camera: super::CameraArgs,
     /// Sphere radius in Å, or `vdw` for element van der Waals radii.
     #[arg(long, default_value = "1.2")]
     pub radius: RadiusChoice,
@@ -180,7 +171,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let mut frame = Frame::default();
     shown.read(reader, &system.topology, 0, &mut frame)?;
     let (width, height) = args.size;
-    let view = ViewChoice { eye: args.eye, target: args.target, up: args.up, fov: args.fov };
+    let view = args.camera.choice();
     let camera = choose_camera(
         &frame,
         f64::from(args.radius.max_radius(&shown.topology(&system.topology))),

@@ -53,19 +53,9 @@ pub struct ViewArgs {
     /// What playback does at the end: loop, once or bounce.
     #[arg(long, default_value = "loop", value_parser = parse_mode)]
     pub mode: PlayMode,
-    /// Eye position `x,y,z` (Å) to start with; default: the fitted view (as `atomcast render`'s,
-    /// whose command the viewer's image, I, prints)
-    #[arg(long, value_parser = super::render::parse_vec3, allow_hyphen_values = true)]
-    pub eye: Option<glam::DVec3>,
-    /// Point looked at `x,y,z` (Å) to start with; default: the centre of the atoms shown
-    #[arg(long, value_parser = super::render::parse_vec3, allow_hyphen_values = true)]
-    pub target: Option<glam::DVec3>,
-    /// Up direction `x,y,z` to start with; default +Y
-    #[arg(long, value_parser = super::render::parse_vec3, allow_hyphen_values = true)]
-    pub up: Option<glam::DVec3>,
-    /// Vertical field of view in degrees; default 45
-    #[arg(long)]
-    pub fov: Option<f64>,
+    /// `--eye`, `--target`, `--up`, `--fov`: the view to start with (R fits again).
+    #[command(flatten)]
+    pub camera: super::CameraArgs,
     /// Window size in pixels, WxH.
     #[arg(long, default_value = "1280x800", value_parser = parse_size)]
     pub size: (u32, u32),
@@ -158,7 +148,7 @@ impl ViewArgs {
             frame: self.frame,
             fps: self.fps,
             skip_frames: self.skip_frames,
-            view: crate::camera::ViewChoice { eye: self.eye, target: self.target, up: self.up, fov: self.fov },
+            view: self.camera.choice(),
             stride: self.stride as usize,
             mode: self.mode,
             radius,

@@ -91,17 +91,29 @@ struct TiledScene {
 
 const RADIUS: f64 = 1.2;
 
-fn tiled_scene() -> TiledScene {
+/// Frame `index` of adk_oplsaa.xtc (47,681 atoms), tiled 7×3×1: 1,001,301 atoms in the order the
+/// file lists them (each water's O, H, H, M one after the other).
+fn tiled_frame(index: usize) -> Vec<[f32; 3]> {
     use atomcast::io::{self, Frame};
-    let gro = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_oplsaa.gro");
-    let path = std::path::Path::new(gro);
-    let reader = io::open_trajectory(path).expect("adk_oplsaa.gro");
-    let topology = io::read_topology(path).expect("adk topology");
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/");
+    let gro = std::path::PathBuf::from(format!("{data}adk_oplsaa.gro"));
+    let topology = io::read_topology(&gro).expect("adk topology");
+    let reader = io::open_trajectory(std::path::Path::new(&format!("{data}adk_oplsaa.xtc"))).expect("adk_oplsaa.xtc");
     let mut frame = Frame::default();
-    reader.read_frame(0, &mut frame).expect("frame 0");
-    let (_, tiled) = atomcast::generate::tiled(&topology, &frame, 7, 3, 1);
-    let points: Vec<DVec3> =
-        tiled.positions.iter().map(|p| DVec3::new(p[0].into(), p[1].into(), p[2].into())).collect();
+    reader.read_frame(index, &mut frame).expect("a frame of adk_oplsaa.xtc");
+    atomcast::generate::tiled(&topology, &frame, 7, 3, 1).1.positions
+}
+
+/// A re-chunk of the tiled adk system (frames 100 ps apart re-chunk every frame), lazy chunks of
+/// 64 atoms, as the fast path makes them.
+#[divan::bench(sample_count = 10)]
+fn build_chunks_tiled(bencher: divan::Bencher) {
+    let frame = tiled_frame(1);
+    bencher.bench(|| ChunkedPositions::new_lazy(frame.as_slice(), 64));
+}
+
+fn tiled_scene() -> TiledScene {
+    let points: Vec<DVec3> = tiled_frame(0).iter().map(|p| DVec3::new(p[0].into(), p[1].into(), p[2].into())).collect();
     let lo = points.iter().copied().fold(DVec3::INFINITY, DVec3::min);
     let hi = points.iter().copied().fold(DVec3::NEG_INFINITY, DVec3::max);
     let (w, h) = (1280, 720);

@@ -3,8 +3,10 @@
 //! numbers.
 //!
 //! # What a chunk is
-//! The atoms are sorted along a Morton (Z-order) curve of a cubic grid over their bounding box, and
-//! the sorted list is cut like an octree: a run of more than `max_atoms` atoms is cut where the
+//! The atoms are sorted along a Morton (Z-order) curve of a cubic grid over their bounding box (a
+//! heavy atom and the hydrogens the file lists after it as one key, so that a water stays
+//! together and a solvated system sorts a third of the keys), and the sorted list is cut like an
+//! octree: a run of more than `max_atoms` atoms is cut where the
 //! highest bit in which its first and last codes differ flips, that is at the middle plane of the
 //! grid cell that holds it. So each chunk is the atoms of one cell (or half-cell) of the grid:
 //! compact, at most `max_atoms` atoms, and fewer where the cell is sparse. A radix sort orders a
@@ -782,40 +784,112 @@ fn widen_one(p: &[f32; 3]) -> DVec3 {
 /// Bits per axis of the Morton codes the chunks are cut by (a 1024³ grid over the bounding box).
 const MORTON_BITS: u32 = 10;
 
-/// The atoms (file indices) sorted by their Morton code on a cubic grid over their bounding box, and
-/// the sorted codes. Atoms with a non-finite position get code 0.
+/// A group (see [`groups`]) holds at most this many atoms (its sort key has two bits for the count).
+const GROUP_ATOMS: usize = 4;
+const _: () = assert!(GROUP_ATOMS >= 1 && GROUP_ATOMS <= 4);
+
+/// Every atom of a group lies within this distance, Å, of the group's first atom: a bond to a
+/// hydrogen (≈ 1 Å), not one between heavy atoms (C=O 1.23 Å, C–N 1.47 Å, C–C 1.53 Å).
+const GROUP_REACH: f64 = 1.2;
+
+/// Atoms per part of the file that [`groups`] takes on one core (each part starts a group).
+const GROUP_PART: usize = 1 << 16;
+
+/// The first atom (file index) of each group, ascending, then the atom count; and the bounding box
+/// of the finite positions (zero where none is). A group is up to [`GROUP_ATOMS`] consecutive atoms
+/// of the file within [`GROUP_REACH`] of the first: a heavy atom and the hydrogens a file lists
+/// after it, as GROMACS lists a water (O, H, H and TIP4P's M) or a CH₃. A group is sorted as one
+/// key and stays together in the chunk order, so a solvated system sorts a third of the keys and
+/// gathers each water's atoms from one place in the frame (the tiled adk system: 1,001,301 atoms
+/// in 267,662 groups). An atom without a finite position is a group of its own.
+fn groups<P: Positions + ?Sized>(positions: &P) -> (Vec<u32>, (DVec3, DVec3)) {
+    let n = positions.count();
+    let parts: Vec<(Vec<u32>, DVec3, DVec3)> = (0..n.div_ceil(GROUP_PART))
+        .into_par_iter()
+        .map(|part| {
+            let (from, to) = (part * GROUP_PART, ((part + 1) * GROUP_PART).min(n));
+            let mut starts = Vec::with_capacity((to - from) / 2 + 1);
+            let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+            let mut at_first: Option<DVec3> = None;
+            for i in from..to {
+                let p = positions.at(i).filter(|p| p.is_finite());
+                if let Some(p) = p {
+                    (lo, hi) = (lo.min(p), hi.max(p));
+                }
+                let joins = starts.last().is_some_and(|&first| i - (first as usize) < GROUP_ATOMS)
+                    && matches!((at_first, p), (Some(a), Some(b)) if a.distance_squared(b) <= GROUP_REACH * GROUP_REACH);
+                if !joins {
+                    starts.push(i as u32);
+                    at_first = p;
+                }
+            }
+            (starts, lo, hi)
+        })
+        .collect();
+    let mut starts = Vec::with_capacity(parts.iter().map(|p| p.0.len()).sum::<usize>() + 1);
+    let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+    for (part, l, h) in parts {
+        starts.extend(part);
+        (lo, hi) = (lo.min(l), hi.max(h));
+    }
+    starts.push(n as u32);
+    if !lo.cmple(hi).all() {
+        (lo, hi) = (DVec3::ZERO, DVec3::ZERO);
+    }
+    (starts, (lo, hi))
+}
+
+/// The atoms (file indices) sorted by the Morton code, on a cubic grid over their bounding box, of
+/// the first atom of their group ([`groups`]: a group keeps its file order), and the sorted codes.
+/// Groups whose first atom has a non-finite position get code 0.
 fn morton_order<P: Positions + ?Sized>(positions: &P) -> (Vec<u32>, Vec<u32>) {
     let n = positions.count();
-    let finite = |i: usize| positions.at(i).filter(|p| p.is_finite());
-    let (lo, hi) = (0..n)
-        .into_par_iter()
-        .with_min_len(4096)
-        .filter_map(finite)
-        .fold(|| None, |acc: Option<(DVec3, DVec3)>, p| Some(acc.map_or((p, p), |(l, h)| (l.min(p), h.max(p)))))
-        .reduce(
-            || None,
-            |a, b| match (a, b) {
-                (Some((l1, h1)), Some((l2, h2))) => Some((l1.min(l2), h1.max(h2))),
-                (a, b) => a.or(b),
-            },
-        )
-        .unwrap_or((DVec3::ZERO, DVec3::ZERO));
+    let (starts, (lo, hi)) = groups(positions);
     let cells = f64::from((1u32 << MORTON_BITS) - 1);
     let scale = cells / (hi - lo).max_element().max(1e-9);
-    let keys: Vec<u64> = (0..n)
-        .into_par_iter()
+    // a key per group: its code, its atoms less one (two bits), its first atom
+    let keys: Vec<u64> = starts
+        .par_windows(2)
         .with_min_len(4096)
-        .map(|i| {
-            let code = finite(i).map_or(0, |p| {
+        .map(|group| {
+            let (first, end) = (group.first().copied().unwrap_or(0), group.last().copied().unwrap_or(0));
+            let code = positions.at(first as usize).filter(|p| p.is_finite()).map_or(0, |p| {
                 let q = ((p - lo) * scale).clamp(DVec3::ZERO, DVec3::splat(cells));
                 spread(q.x as u32) << 2 | spread(q.y as u32) << 1 | spread(q.z as u32)
             });
-            u64::from(code) << 32 | i as u64
+            let extra = u64::from(end.saturating_sub(first).clamp(1, GROUP_ATOMS as u32) - 1);
+            u64::from(code) << CODE_SHIFT | extra << 32 | u64::from(first)
         })
         .collect();
     let keys = sort_keys(keys);
-    keys.into_par_iter().map(|k| (k as u32, (k >> 32) as u32)).unzip()
+    // each sorted group's atoms, in blocks of groups on every core: a block's atoms are one range
+    let group_of = |k: u64| (k as u32, ((k >> 32) & 3) as usize + 1, (k >> CODE_SHIFT) as u32);
+    let (mut order, mut codes) = (vec![0u32; n], vec![0u32; n]);
+    let mut blocks = Vec::with_capacity(keys.len().div_ceil(4096));
+    let (mut rest_order, mut rest_codes) = (order.as_mut_slice(), codes.as_mut_slice());
+    for block in keys.chunks(4096) {
+        let atoms: usize = block.iter().map(|&k| group_of(k).1).sum();
+        let atoms = atoms.min(rest_order.len());
+        let (o, tail_o) = rest_order.split_at_mut(atoms);
+        let (c, tail_c) = rest_codes.split_at_mut(atoms);
+        (rest_order, rest_codes) = (tail_o, tail_c);
+        blocks.push((block, o, c));
+    }
+    blocks.into_par_iter().for_each(|(block, order, codes)| {
+        let mut slots = order.iter_mut().zip(codes.iter_mut());
+        for &k in block {
+            let (first, len, code) = group_of(k);
+            for (atom, (o, c)) in (first..).zip(slots.by_ref().take(len)) {
+                *o = atom;
+                *c = code;
+            }
+        }
+    });
+    (order, codes)
 }
+
+/// A sort key holds the Morton code from this bit up (its top [`MORTON_BITS`] × 3 bits).
+const CODE_SHIFT: u32 = 64 - 3 * MORTON_BITS;
 
 /// Bits of a Morton code by which [`sort_keys`] first splits the keys into buckets.
 const TOP_BITS: u32 = 8;
@@ -823,15 +897,16 @@ const TOP_BITS: u32 = 8;
 /// Bits of a Morton code sorted per pass within a bucket by [`sort_keys`] (two passes).
 const LOW_BITS: u32 = (3 * MORTON_BITS - TOP_BITS).div_ceil(2);
 
-/// `keys` (a Morton code of 3 × [`MORTON_BITS`] bits above the low 32, the atom's index below)
-/// sorted ascending: a radix sort, stable, so equal codes keep their indices' order, which is the
-/// order of the keys as made (ascending indices), exactly what sorting the whole keys gives. One
+/// `keys` (a Morton code in the top 3 × [`MORTON_BITS`] bits, from [`CODE_SHIFT`] up; below it
+/// what the code sorts, here a group's atoms and first atom) sorted by the code: a radix sort,
+/// stable, so equal codes keep the order the keys were made in (ascending first atoms), which for
+/// keys whose low bits ascend is exactly what sorting the whole keys gives. One
 /// pass by the code's top [`TOP_BITS`] into buckets (each core scatters its run of the keys into
 /// its own part of every bucket), then each bucket (a few thousand keys, which stay in cache) by
 /// the rest in two passes, the buckets on every core.
 fn sort_keys(keys: Vec<u64>) -> Vec<u64> {
-    let low = |k: u64, pass: u32| (k >> (32 + pass * LOW_BITS)) as usize & ((1 << LOW_BITS) - 1);
-    let top = |k: u64| (k >> (32 + 2 * LOW_BITS)) as usize & ((1 << TOP_BITS) - 1);
+    let low = |k: u64, pass: u32| (k >> (CODE_SHIFT + pass * LOW_BITS)) as usize & ((1 << LOW_BITS) - 1);
+    let top = |k: u64| (k >> (CODE_SHIFT + 2 * LOW_BITS)) as usize & ((1 << TOP_BITS) - 1);
     let runs = rayon::current_num_threads().max(1);
     let per_run = keys.len().div_ceil(runs).max(1);
     let counts: Vec<Vec<usize>> = keys.par_chunks(per_run).map(|run| histogram(run, top, TOP_BITS)).collect();
@@ -1304,6 +1379,77 @@ mod tests {
     }
 
     #[test]
+    fn a_group_is_a_heavy_atom_and_the_hydrogens_listed_after_it() {
+        let nan = DVec3::new(f64::NAN, 0.0, 0.0);
+        let mut pos = vec![
+            // a TIP4P water: O, H, H, M
+            DVec3::ZERO,
+            DVec3::new(0.9572, 0.0, 0.0),
+            DVec3::new(-0.24, 0.927, 0.0),
+            DVec3::new(0.1, 0.1, 0.0),
+            // the next water's oxygen, 2.8 Å away, and its hydrogens
+            DVec3::new(2.8, 0.0, 0.0),
+            DVec3::new(3.7, 0.3, 0.0),
+            DVec3::new(2.6, 0.9, 0.0),
+            // a C–C bond (1.53 Å) is two groups; then an atom without a position, and an atom after it
+            DVec3::new(10.0, 0.0, 0.0),
+            DVec3::new(11.53, 0.0, 0.0),
+            nan,
+            DVec3::new(11.6, 0.0, 0.0),
+        ];
+        // six atoms at one point: a full group, then the rest
+        pos.extend([DVec3::splat(20.0); 6]);
+        let (starts, (lo, hi)) = groups(&pos);
+        assert_eq!(starts, [0, 4, 7, 8, 9, 10, 11, 15, 17]);
+        assert_eq!((lo, hi), (DVec3::new(-0.24, 0.0, 0.0), DVec3::splat(20.0)), "the box of the finite positions");
+        // many parts on several cores: every group is at most GROUP_ATOMS atoms, each within
+        // GROUP_REACH of the first, and the groups tile the file
+        let waters: Vec<DVec3> = cloud(100_000, DVec3::ZERO)
+            .into_iter()
+            .flat_map(|o| [o, o + DVec3::new(0.96, 0.0, 0.0), o + DVec3::new(-0.24, 0.93, 0.0)])
+            .collect();
+        let (starts, _) = groups(&waters);
+        assert_eq!(starts.first(), Some(&0));
+        assert_eq!(starts.last(), Some(&(waters.len() as u32)));
+        for g in starts.windows(2) {
+            let (a, b) = (g[0] as usize, g[1] as usize);
+            assert!(a < b && b - a <= GROUP_ATOMS, "group {a}..{b}");
+            assert!(waters[a..b].iter().all(|p| p.distance(waters[a]) <= GROUP_REACH));
+        }
+        assert!(starts.len() <= waters.len() / 3 + waters.len().div_ceil(GROUP_PART) + 1, "{} groups", starts.len());
+    }
+
+    #[test]
+    fn a_water_stays_together_in_the_chunk_order_and_in_one_chunk() {
+        // random oxygens (`cloud` repeats itself every 500 points: equal codes, cut by medians)
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut random = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let waters: Vec<DVec3> = (0..30_000)
+            .map(|_| DVec3::new(random(), random(), random()) * 67.0 - DVec3::splat(7.0))
+            .flat_map(|o| [o, o + DVec3::new(0.96, 0.0, 0.0), o + DVec3::new(-0.24, 0.93, 0.0)])
+            .collect();
+        for c in [ChunkedPositions::new(&waters, 64), ChunkedPositions::new_lazy(&waters, 64)] {
+            let mut slot = vec![0usize; waters.len()];
+            for (k, &i) in c.order().iter().enumerate() {
+                slot[i as usize] = k;
+            }
+            // each core's part of the file starts a group: a water across a part's start is two
+            for w in (0..30_000).filter(|w| (3 * w + 1..3 * w + 3).all(|b| b % GROUP_PART != 0)) {
+                let k = slot[3 * w];
+                assert_eq!((slot[3 * w + 1], slot[3 * w + 2]), (k + 1, k + 2), "water {w}");
+                assert_eq!(c.chunk_of()[k], c.chunk_of()[k + 2], "water {w} in one chunk");
+            }
+            assert!(c.chunks().iter().all(|ch| ch.len <= 64));
+            assert_bounds_hold(&c);
+        }
+    }
+
+    #[test]
     fn the_radix_sort_sorts_as_a_comparison_sort_does() {
         let mut state = 0x9e37_79b9_7f4a_7c15_u64;
         let mut keys: Vec<u64> = (0..200_000u64)
@@ -1317,7 +1463,7 @@ mod tests {
                     1 => (1 << 30) - 1,
                     _ => state & ((1 << 30) - 1),
                 };
-                code << 32 | i
+                code << CODE_SHIFT | i
             })
             .collect();
         keys.push(0);

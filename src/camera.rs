@@ -168,17 +168,23 @@ impl Camera {
     /// of [`DEFAULT_FOV_Y_DEG`], the eye moved along the view axis to the distance that shows the
     /// height at the target.
     pub fn toggled_projection(&self) -> Camera {
+        self.toggled_projection_with(DEFAULT_FOV_Y_DEG)
+    }
+
+    /// [`Camera::toggled_projection`], back to a perspective of `fov_y_deg` degrees (the viewer's
+    /// `--fov`) from an orthographic view.
+    pub fn toggled_projection_with(&self, fov_y_deg: f64) -> Camera {
         match self.projection {
             Projection::Perspective { .. } => Camera {
                 projection: Projection::Orthographic { height: 2.0 * self.distance() * self.tan_half_fov_y() },
                 ..*self
             },
             Projection::Orthographic { height } => {
-                let distance = height * 0.5 / (DEFAULT_FOV_Y_DEG.to_radians() * 0.5).tan();
+                let distance = height * 0.5 / (fov_y_deg.to_radians() * 0.5).tan();
                 let back = (self.eye - self.target).normalize_or(DVec3::Z);
                 Camera {
                     eye: self.target + back * distance,
-                    projection: Projection::Perspective { fov_y_deg: DEFAULT_FOV_Y_DEG },
+                    projection: Projection::Perspective { fov_y_deg },
                     ..*self
                 }
             }
@@ -327,8 +333,14 @@ mod tests {
         // the visible height at the target's depth is the same in both
         assert!((height - 2.0 * cam.distance() * (22.5f64.to_radians()).tan()).abs() < 1e-9);
         assert_eq!((ortho.eye, ortho.target, ortho.up), (cam.eye, cam.target, cam.up));
+        assert_eq!(cam.toggled_projection_with(12.5), ortho, "the angle is only for the way back");
         let back = ortho.toggled_projection();
         assert_eq!(back.projection, Projection::Perspective { fov_y_deg: DEFAULT_FOV_Y_DEG });
+        // back to a narrower perspective (a `--fov 20` view): farther, the same height at the target
+        let narrow = ortho.toggled_projection_with(20.0);
+        assert_eq!(narrow.projection, Projection::Perspective { fov_y_deg: 20.0 });
+        assert!((2.0 * narrow.distance() * narrow.tan_half_fov_y() - height).abs() < 1e-9);
+        assert!((narrow.target - cam.target).length() < 1e-12 && narrow.forward().dot(cam.forward()) > 1.0 - 1e-12);
         assert!((back.eye - cam.eye).length() < 1e-9, "{} against {}", back.eye, cam.eye);
         // pixel rays through the corners meet the target plane at the same points
         for (x, y) in [(0, 0), (99, 0), (0, 66), (99, 66)] {

@@ -344,6 +344,14 @@ fn the_view_given_on_the_command_line_is_the_view_the_window_opens_at() {
     xdotool(&x, &["key", "i"]);
     let line = printed_line(&said, "image ");
     assert!(line.contains(&view.join(" ")), "{line}");
+    // O to the orthographic view (an image taken there, so that it was drawn) and back: the
+    // perspective of `--fov 30` again, not of 45°
+    xdotool(&x, &["key", "o", "i"]);
+    let ortho = printed_line_number(&said, "image ", 1);
+    assert!(ortho.contains("--ortho") && !ortho.contains("--fov"), "{ortho}");
+    xdotool(&x, &["key", "o", "i"]);
+    let again = printed_line_number(&said, "image ", 2);
+    assert!(again.contains("--fov 30 ") && !again.contains("--ortho"), "{again}");
     close_with_escape(&x, &mut viewer);
 }
 
@@ -622,9 +630,14 @@ fn open_window_logging(x: &Xvfb, dir: &Path, args: &[&str], filter: &str) -> (Ru
 
 /// The first line the viewer printed that starts with `start`, waited for.
 fn printed_line(said: &Path, start: &str) -> String {
-    within_a_minute(&format!("no line `{start}…` printed"), || {
+    printed_line_number(said, start, 0)
+}
+
+/// The `n`-th (from 0) line the viewer printed that starts with `start`, waited for.
+fn printed_line_number(said: &Path, start: &str, n: usize) -> String {
+    within_a_minute(&format!("no line `{start}…` printed (number {n})"), || {
         let text = std::fs::read_to_string(said).unwrap_or_default();
-        text.lines().find(|l| l.starts_with(start)).map(str::to_string)
+        text.lines().filter(|l| l.starts_with(start)).nth(n).map(str::to_string)
     })
 }
 

@@ -1113,7 +1113,8 @@ impl Viewer {
         let Some(g) = &mut self.gfx else { return };
         // the panel, the O key and --ortho set the projection; the camera follows it here, once
         if self.camera.is_orthographic() != self.state.orthographic {
-            self.camera = self.camera.toggled_projection();
+            let fov = self.options.view.fov.unwrap_or(crate::camera::DEFAULT_FOV_Y_DEG);
+            self.camera = self.camera.toggled_projection_with(fov);
         }
         let scene_w = w.saturating_sub(self.scene_left).max(1);
         let mut params = DrawParams::new(self.camera, scene_w, h, self.state.version);

@@ -4,16 +4,16 @@
 //!
 //! # What a chunk is
 //! The atoms are sorted along a Morton (Z-order) curve of a cubic grid over their bounding box (a
-//! heavy atom and the hydrogens the file lists after it as one key, so that a water stays
-//! together and a solvated system sorts a third of the keys), and the sorted list is cut like an
-//! octree: a run of more than `max_atoms` atoms is cut where the
-//! highest bit in which its first and last codes differ flips, that is at the middle plane of the
-//! grid cell that holds it. So each chunk is the atoms of one cell (or half-cell) of the grid:
-//! compact, at most `max_atoms` atoms, and fewer where the cell is sparse. A radix sort orders a
-//! million codes in ≈ 8–10 ms on two cores (rayon's `par_sort_unstable` took 17–29 ms, a k-d tree of
-//! median cuts 3–5 times longer still), so a trajectory whose atoms move far between frames can
-//! afford a re-chunk per frame. (Runs of equal codes, atoms closer than a grid cell, fall back to
-//! median cuts across the longest side.) Each [`Chunk`] holds
+//! heavy atom and the hydrogens the file lists after it as one key, so that a water stays together
+//! and a solvated system sorts a third to a quarter of the keys), and the sorted list is cut like an
+//! octree: a run of more than `max_atoms` atoms is cut where the highest bit in which its first and
+//! last codes differ flips, that is at the middle plane of the grid cell that holds it. So each
+//! chunk is the atoms of one cell (or half-cell) of the grid: compact, at most `max_atoms` atoms,
+//! and fewer where the cell is sparse. A radix sort orders a million codes in ≈ 8–10 ms on two
+//! cores (rayon's `par_sort_unstable` took 17–29 ms, a k-d tree of median cuts 3–5 times longer
+//! still), so a trajectory whose atoms move far between frames can afford a re-chunk per frame.
+//! (Runs of equal codes, atoms closer than a grid cell, fall back to median cuts across the longest
+//! side.) Each [`Chunk`] holds
 //! - `origin`, in f64 Å: the position of one of its atoms when the chunks were built. It stays fixed
 //!   while the chunks are [updated](ChunkedPositions::update), so the offsets keep their meaning;
 //! - its atoms as one contiguous range `start .. start + len` of the *chunk order* (every per-atom
@@ -799,9 +799,10 @@ const GROUP_PART: usize = 1 << 16;
 /// of the finite positions (zero where none is). A group is up to [`GROUP_ATOMS`] consecutive atoms
 /// of the file within [`GROUP_REACH`] of the first: a heavy atom and the hydrogens a file lists
 /// after it, as GROMACS lists a water (O, H, H and TIP4P's M) or a CH₃. A group is sorted as one
-/// key and stays together in the chunk order, so a solvated system sorts a third of the keys and
-/// gathers each water's atoms from one place in the frame (the tiled adk system: 1,001,301 atoms
-/// in 267,662 groups). An atom without a finite position is a group of its own.
+/// key and stays together in the chunk order, so a solvated system sorts a third (TIP3P) to a
+/// quarter (TIP4P) of the keys and gathers each water's atoms from one place in the frame (the
+/// tiled adk system: 1,001,301 atoms in 267,662 groups). An atom without a finite position is a
+/// group of its own; each core's part of the file starts a group.
 fn groups<P: Positions + ?Sized>(positions: &P) -> (Vec<u32>, (DVec3, DVec3)) {
     let n = positions.count();
     let parts: Vec<(Vec<u32>, DVec3, DVec3)> = (0..n.div_ceil(GROUP_PART))

@@ -12,7 +12,8 @@
 //! factor     := "not" factor | "(" expression ")" | KEYWORD | FIELD value+
 //!             | ("within" | "pbwithin") DISTANCE "of" factor | "same" "residue" "as" factor
 //! KEYWORD    := all | none | protein | backbone | water | hydrogen
-//! FIELD      := name | type | resname | element | chain       (words; `*` matches any run)
+//! FIELD      := name | type | resname | element | chain       (words; `*` matches any run;
+//!                                                               'as written'; "a regex")
 //!             | index | serial | resid                        (whole numbers, or `A to B`)
 //!             | (index | serial | resid | x | y | z) OP NUMBER
 //! OP         := < | <= | > | >= | == | !=
@@ -20,8 +21,11 @@
 //!
 //! `index` counts atoms from 0 in the file's order, `serial` from 1 (the number the viewer shows for
 //! a picked atom). `x`, `y` and `z` are the atom's coordinates (Å) at the frame given: `z > 40`
-//! cuts a slab, and moves with the frame as `within` does. `type` is `name` under LAMMPS's word. Names, residue names and chains compare as
-//! written; elements by symbol, in any case. A field takes values up to the next word of the grammar.
+//! cuts a slab, and moves with the frame as `within` does. `type` is `name` under LAMMPS's word.
+//! Names, residue names and chains compare as written (`*` any run), or in single quotes exactly
+//! as written, or in double quotes by a regular expression of the whole value, as VMD's do
+//! (`name "C[AB]"` is `^(?:C[AB])$`); elements by symbol, in any case. A field takes values up
+//! to the next word of the grammar.
 //! `within D of X`: the atoms whose centre lies at most D Å from the centre of an atom of X (those
 //! included; no periodic images), at the positions given; `pbwithin D of X`, as VMD's: the same
 //! with the periodic images of X in the frame's cell (triclinic too, and any D: as many layers of
@@ -195,25 +199,35 @@ struct Token<'a> {
     at: usize,
 }
 
-/// The words of `text`. A value in double quotes is one word whatever it holds (`name "O=C"`, a
-/// name with a space or a parenthesis), kept with its quotes so that it is never a word of the
-/// grammar; [`Parser::word_tokens`] takes them off. `Err`: the byte offset of a quote not closed.
+/// The words of `text`. A value in quotes is one word whatever it holds (`name 'O=C'`, a name
+/// with a space or a parenthesis), kept with its quotes so that it is never a word of the grammar;
+/// [`Parser::word_tokens`] takes them off. A double quote closes at the next double quote; a
+/// single quote opens only where a word starts (`C1'` is a name with a prime) and closes at the
+/// next one that ends a word (`'C1''` is `C1'`). `Err`: the byte offset of a quote not closed.
 fn tokens(text: &str) -> Result<Vec<Token<'_>>, usize> {
     let mut out = Vec::new();
     let mut start = None;
     let is_op = |c: char| matches!(c, '<' | '>' | '=' | '!');
+    let ends_word = |c: Option<char>| c.is_none_or(|c| c.is_whitespace() || c == '(' || c == ')');
     // the end of the quoted value being passed over
     let mut quoted_until = 0;
     for (i, c) in text.char_indices() {
         if i < quoted_until {
             continue;
         }
-        if c == '"' {
+        if c == '"' || (c == '\'' && start.is_none()) {
             if let Some(s) = start.take() {
                 out.push(Token { text: &text[s..i], at: s });
             }
-            let close = text.get(i + 1..).and_then(|rest| rest.find('"')).ok_or(i)?;
-            quoted_until = i + 1 + close + 1;
+            let rest = text.get(i + 1..).unwrap_or_default();
+            let close = if c == '"' {
+                rest.find('"')
+            } else {
+                rest.match_indices('\'')
+                    .map(|(k, _)| k)
+                    .find(|&k| ends_word(rest.get(k + 1..).and_then(|r| r.chars().next())))
+            };
+            quoted_until = i + 1 + close.ok_or(i)? + 1;
             out.push(Token { text: &text[i..quoted_until], at: i });
             continue;
         }
@@ -371,9 +385,9 @@ impl<'a> Parser<'a> {
             "water" => each(&|a| WATER.contains(&a.residue_name.as_str())),
             "hydrogen" => each(&|a| a.element == Element::from_symbol("H").unwrap_or(Element::UNKNOWN)),
             "name" | "type" | "resname" | "chain" => {
-                let patterns = self.words(t)?;
+                let patterns = self.patterns(t)?;
                 let kind = t.text;
-                each(&|a| patterns.iter().any(|p| glob(p, text_field(a, kind))))
+                each(&|a| patterns.iter().any(|p| p.matches(text_field(a, kind))))
             }
             "element" => {
                 let mut wanted = HashSet::new();
@@ -458,8 +472,7 @@ impl<'a> Parser<'a> {
                 break;
             }
             // a quoted value is the text between its quotes
-            let text = t.text.strip_prefix('"').and_then(|v| v.strip_suffix('"')).unwrap_or(t.text);
-            out.push(Token { text, ..t });
+            out.push(Token { text: unquoted(t.text).0, ..t });
             self.take();
         }
         if out.is_empty() {
@@ -472,8 +485,25 @@ impl<'a> Parser<'a> {
         Ok(out)
     }
 
-    fn words(&mut self, field: Token) -> Result<Vec<&'a str>, String> {
-        Ok(self.word_tokens(field)?.into_iter().map(|t| t.text).collect())
+    /// The values after a text field: a word as a pattern where `*` is any run, a value in single
+    /// quotes as written, one in double quotes as a regular expression of the whole value (VMD's:
+    /// `name "C[AB]"`, `resname "GL."`).
+    fn patterns(&mut self, field: Token) -> Result<Vec<Pattern<'a>>, String> {
+        // the raw words (their quotes kept) of the values word_tokens takes
+        let first = self.next;
+        let values = self.word_tokens(field)?;
+        let raw = self.tokens.get(first..first + values.len()).unwrap_or_default();
+        values
+            .iter()
+            .zip(raw)
+            .map(|(v, r)| match unquoted(r.text).1 {
+                None => Ok(Pattern::Glob(v.text)),
+                Some('"') => regex::Regex::new(&format!("^(?:{})$", v.text)).map(Pattern::Regex).map_err(|e| {
+                    self.error_at(*r, &format!("not a regular expression ({})", first_line(&e.to_string())))
+                }),
+                Some(_) => Ok(Pattern::Literal(v.text)),
+            })
+            .collect()
     }
 
     /// Whole numbers and `A to B` ranges (inclusive) after `field`.
@@ -632,6 +662,45 @@ fn text_field<'a>(a: &'a crate::io::Atom, field: &str) -> &'a str {
     }
 }
 
+/// A value of a text field (see [`Parser::patterns`]).
+#[derive(Debug)]
+enum Pattern<'a> {
+    /// A word: `*` is any run of characters.
+    Glob(&'a str),
+    /// In single quotes: as written.
+    Literal(&'a str),
+    /// In double quotes: a regular expression, anchored at both ends.
+    Regex(regex::Regex),
+}
+
+impl Pattern<'_> {
+    fn matches(&self, text: &str) -> bool {
+        match self {
+            Pattern::Glob(p) => glob(p, text),
+            Pattern::Literal(p) => *p == text,
+            Pattern::Regex(r) => r.is_match(text),
+        }
+    }
+}
+
+/// The text between the quotes of a quoted word, and the quote; a word as it is, and `None`.
+fn unquoted(word: &str) -> (&str, Option<char>) {
+    for q in ['"', '\''] {
+        if let Some(v) = word.strip_prefix(q).and_then(|v| v.strip_suffix(q)) {
+            return (v, Some(q));
+        }
+    }
+    (word, None)
+}
+
+/// What a regex error says, without the lines that draw the pattern (and `^(?:` … `)$` with it).
+fn first_line(message: &str) -> &str {
+    match message.lines().find_map(|l| l.strip_prefix("error: ")) {
+        Some(said) => said,
+        None => message.lines().next().unwrap_or(message),
+    }
+}
+
 /// Whether `text` matches `pattern`, where `*` stands for any run of characters (none included).
 fn glob(pattern: &str, text: &str) -> bool {
     let Some((first, rest)) = pattern.split_once('*') else { return pattern == text };
@@ -710,28 +779,45 @@ mod tests {
         assert_eq!(shell.atoms_read(false, None), 7);
     }
 
-    /// A value in double quotes is one word whatever it holds: a name with `=`, a space or a
-    /// parenthesis, or one spelt as a word of the grammar; a prime needs no quotes (`C1'`). A quote
-    /// not closed is refused with its column.
+    /// A value in quotes is one word whatever it holds: a name with `=`, a space or a parenthesis,
+    /// or one spelt as a word of the grammar; a prime needs no quotes (`C1'`). In single quotes it
+    /// is the name as written (`*` too); in double quotes a regular expression of the whole name, as
+    /// VMD reads it. A quote not closed, and a pattern that is no regular expression, are refused
+    /// with their column.
     #[test]
     fn quoted_values_are_one_word_and_never_the_grammars() {
-        let names = ["O=C", "A B", "C1'", "and", "X(2)"];
+        let names = ["O=C", "A B", "C1'", "and", "X(2)", "C*", "CA", "CB", "OCA"];
         let t = Topology {
             atoms: names.iter().enumerate().map(|(i, n)| atom(n, "LIG", i as i64 + 1, "", "C")).collect(),
             bonds: Vec::new(),
         };
-        let at = |text: &str| Selection::parse(text, &t, &[[0.0; 3]; 5], None).map(|s| s.atoms().to_vec());
-        assert_eq!(at(r#"name "O=C""#), Ok(vec![0]));
-        assert_eq!(at(r#"name "A B" "X(2)""#), Ok(vec![1, 4]));
+        let at = |text: &str| Selection::parse(text, &t, &[[0.0; 3]; 9], None).map(|s| s.atoms().to_vec());
+        for q in ["'", "\""] {
+            assert_eq!(at(&format!("name {q}O=C{q}")), Ok(vec![0]), "{q}");
+            assert_eq!(at(&format!("name {q}and{q} or resid 1")), Ok(vec![0, 3]), "{q}");
+            assert_eq!(at(&format!("not name {q}O=C{q} {q}A B{q} and resid < 4")), Ok(vec![2]), "{q}");
+            assert_eq!(at(&format!("resid {q}2{q}")), Ok(vec![1]), "{q}");
+            let e = at(&format!("name {q}O=C")).unwrap_err();
+            assert!(e.contains("quote at column 6 is not closed"), "{e}");
+            // a quoted word where a keyword belongs is not the keyword
+            let e = at(&format!("{q}name{q} CA")).unwrap_err();
+            assert!(e.contains("unknown word"), "{e}");
+        }
+        assert_eq!(at(r#"name 'A B' 'X(2)'"#), Ok(vec![1, 4]));
         assert_eq!(at("name C1'"), Ok(vec![2]));
-        assert_eq!(at(r#"name "and" or resid 1"#), Ok(vec![0, 3]));
-        assert_eq!(at(r#"not name "O=C" "A B" and resid < 4"#), Ok(vec![2]));
-        assert_eq!(at(r#"resid "2""#), Ok(vec![1]));
-        let e = at(r#"name "O=C"#).unwrap_err();
-        assert!(e.contains("quote at column 6 is not closed"), "{e}");
-        // a quoted word where a keyword belongs is not the keyword
-        let e = at(r#""name" CA"#).unwrap_err();
-        assert!(e.contains("unknown word"), "{e}");
+        assert_eq!(at("name 'C1''"), Ok(vec![2]), "a prime at the end of a quoted name");
+        // a word: `*` is any run; in single quotes: the name `C*` alone
+        assert_eq!(at("name C*"), Ok(vec![2, 5, 6, 7]));
+        assert_eq!(at("name 'C*'"), Ok(vec![5]));
+        // double quotes: VMD's regular expressions, of the whole name (`^(…)$`)
+        assert_eq!(at(r#"name "C[AB]""#), Ok(vec![6, 7]));
+        assert_eq!(at(r#"name "CA|CB""#), Ok(vec![6, 7]), "the alternatives of the whole name");
+        assert_eq!(at(r#"name "C.*""#), Ok(vec![2, 5, 6, 7]));
+        assert_eq!(at(r#"name "A""#), Ok(vec![]), "no name holding an A matches without .*");
+        assert_eq!(at(r#"name ".*A.*""#), Ok(vec![1, 6, 8]));
+        assert_eq!(at(r#"name "X\(2\)" "O=C""#), Ok(vec![0, 4]));
+        let e = at(r#"resid 1 or name "C[AB""#).unwrap_err();
+        assert!(e.contains("column 17") && e.contains("not a regular expression") && e.contains("unclosed"), "{e}");
     }
 
     #[test]

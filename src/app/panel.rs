@@ -183,7 +183,8 @@ pub const SELECTION_PRESETS: [&str; 4] = ["all", "not water", "protein", "not hy
 
 /// The selection words, for the panel's tooltip.
 const SELECTION_HELP: &str = "VMD's words: all, none, protein, backbone, water, hydrogen; \
-name, type, resname, element, chain (H* matches H1, HW2, …; \"O=C\" in double quotes is one value); \
+name, type, resname, element, chain (H* matches H1, HW2, …; 'O=C' in single quotes is one value \
+as written; \"C[AB]\" in double quotes a regular expression); \
 index (from 0), serial (from 1), \
 resid (N or A to B), and index, serial, resid, x, y, z with < <= > >= == != (z > 40); \
 within D of …, pbwithin D of … (periodic images too), same residue as … (at the frame shown); \

@@ -141,10 +141,10 @@ pub struct ShownArgs {
     /// Only the atoms this selection matches, in VMD's words: `protein`, `not water`, `name CA CB`,
     /// `resid 1 to 50 and backbone`, `element C N`, `(chain A or chain B) and not hydrogen`.
     /// Keywords: all, none, protein, backbone, water, hydrogen; fields: name, type, resname,
-    /// element, chain (`H*` matches any run; `"O=C"` in double quotes is one value whatever it
-    /// holds), index (from 0), serial (from 1), resid (`A to B`,
-    /// or `resid < 50`); x, y, z (Å: `z > 40`); `within D of …`, `pbwithin D of …` (periodic
-    /// images too) and `same residue as …`. Coordinates and distances are those of the first
+    /// element, chain (`H*` matches any run; `'O=C'` in single quotes is one value as written,
+    /// `"C[AB]"` in double quotes a regular expression, as in VMD), index (from 0), serial (from
+    /// 1), resid (`A to B`, or `resid < 50`); x, y, z (Å: `z > 40`); `within D of …`, `pbwithin D
+    /// of …` (periodic images too) and `same residue as …`. Coordinates and distances are those of the first
     /// frame shown, unless `--update-selection`. The fitted view frames the atoms drawn.
     #[arg(long, value_name = "EXPRESSION")]
     pub select: Option<String>,

@@ -217,19 +217,6 @@ pub fn cell_or_none(cell: Cell) -> Option<Cell> {
     if cell.iter().flatten().all(|&v| v == 0.0) { None } else { Some(cell) }
 }
 
-/// Box vectors (rows, Å) from lengths (Å) and angles α (b,c), β (a,c), γ (a,b) in degrees.
-pub fn cell_from_lengths_angles(a: f64, b: f64, c: f64, alpha: f64, beta: f64, gamma: f64) -> Cell {
-    let (ca, cb, cg) = (alpha.to_radians().cos(), beta.to_radians().cos(), gamma.to_radians().cos());
-    // Exact right angles stay exactly zero.
-    let clean = |x: f64| if x.abs() < 1e-12 { 0.0 } else { x };
-    let (ca, cb, cg) = (clean(ca), clean(cb), clean(cg));
-    let sg = (1.0 - cg * cg).max(0.0).sqrt();
-    let cx = c * cb;
-    let cy = if sg > 0.0 { c * (ca - cb * cg) / sg } else { 0.0 };
-    let cz = (c * c - cx * cx - cy * cy).max(0.0).sqrt();
-    [[a as f32, 0.0, 0.0], [(b * cg) as f32, (b * sg) as f32, 0.0], [cx as f32, cy as f32, cz as f32]]
-}
-
 /// Lengths (Å) and the cosines of α (b,c), β (a,c), γ (a,b) of box vectors given as rows.
 pub fn lengths_cosines(cell: &Cell) -> ([f64; 3], [f64; 3]) {
     let v = cell.map(|r| r.map(f64::from));

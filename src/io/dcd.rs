@@ -20,10 +20,8 @@ use std::io::{BufWriter, Write};
 use std::os::unix::fs::FileExt;
 use std::path::{Path, PathBuf};
 
-use super::binary::{
-    BinaryFile, Bytes, Endian, cell_from_lengths_angles, lengths_cosines, size_positions, with_scratch,
-};
-use super::{Error, Format, Frame, Result, TrajectoryReader};
+use super::binary::{BinaryFile, Bytes, Endian, lengths_cosines, size_positions, with_scratch};
+use super::{Error, Format, Frame, Result, TrajectoryReader, cell_from_lengths_angles};
 
 /// One AKMA time unit in ps.
 const AKMA_PS: f64 = 0.048_888_21;

@@ -28,6 +28,21 @@ pub use elements::Element;
 /// A periodic cell: the three box vectors a, b, c as rows, in Å.
 pub type Cell = [[f32; 3]; 3];
 
+/// Box vectors (rows, Å: a along x, b in the xy plane) from lengths (Å) and angles α (b,c), β (a,c),
+/// γ (a,b) in degrees, as PDB's `CRYST1` and DCD's unit cell give them. A right angle is exactly one
+/// (its cosine, 6·10⁻¹⁷ in f64, is taken as zero), and γ of 0° or 180° makes no division by zero.
+pub fn cell_from_lengths_angles(a: f64, b: f64, c: f64, alpha: f64, beta: f64, gamma: f64) -> Cell {
+    let (ca, cb, cg) = (alpha.to_radians().cos(), beta.to_radians().cos(), gamma.to_radians().cos());
+    // Exact right angles stay exactly zero.
+    let clean = |x: f64| if x.abs() < 1e-12 { 0.0 } else { x };
+    let (ca, cb, cg) = (clean(ca), clean(cb), clean(cg));
+    let sg = (1.0 - cg * cg).max(0.0).sqrt();
+    let cx = c * cb;
+    let cy = if sg > 0.0 { c * (ca - cb * cg) / sg } else { 0.0 };
+    let cz = (c * c - cx * cx - cy * cy).max(0.0).sqrt();
+    [[a as f32, 0.0, 0.0], [(b * cg) as f32, (b * sg) as f32, 0.0], [cx as f32, cy as f32, cz as f32]]
+}
+
 /// Where in a file something went wrong.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Location {
@@ -416,5 +431,30 @@ pub fn split_files<'a>(files: &'a [PathBuf], top: Option<&'a Path>) -> Result<(O
         ([_, _], Some(_)) => Err("give the topology either as the first file or with --top, not both".into()),
         ([], _) => Err("no input file given".into()),
         _ => Err("give at most two files: a topology and a trajectory".into()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Right angles give exact zeros off the diagonal (as `CRYST1 … 90.00 90.00 90.00` means), and
+    /// any cell's vectors have the lengths and angles it was made from (the rhombic dodecahedron
+    /// GROMACS writes, a hexagonal cell); γ of 0° (a damaged file) still gives numbers.
+    #[test]
+    fn a_cell_from_lengths_and_angles_has_them() {
+        let cubic = cell_from_lengths_angles(80.017, 80.017, 80.017, 90.0, 90.0, 90.0);
+        assert_eq!(cubic, [[80.017, 0.0, 0.0], [0.0, 80.017, 0.0], [0.0, 0.0, 80.017]]);
+        for (lengths, angles) in [([80.0, 80.0, 80.0], [60.0, 60.0, 90.0]), ([45.2, 45.2, 62.8], [90.0, 90.0, 120.0])] {
+            let cell = cell_from_lengths_angles(lengths[0], lengths[1], lengths[2], angles[0], angles[1], angles[2]);
+            assert_eq!((cell[0][1], cell[0][2], cell[1][2]), (0.0, 0.0, 0.0), "a along x, b in the xy plane");
+            let (l, cosines) = binary::lengths_cosines(&cell);
+            for k in 0..3 {
+                assert!((l[k] - lengths[k]).abs() < 1e-4, "{l:?} against {lengths:?}");
+                assert!((cosines[k] - angles[k].to_radians().cos()).abs() < 1e-6, "{cosines:?} against {angles:?}");
+            }
+        }
+        let flat = cell_from_lengths_angles(10.0, 10.0, 10.0, 90.0, 90.0, 0.0);
+        assert!(flat.iter().flatten().all(|v| v.is_finite()), "{flat:?}");
     }
 }

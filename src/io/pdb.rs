@@ -11,7 +11,7 @@ use std::fs::File;
 use std::path::{Path, PathBuf};
 
 use super::text::{self, FrameEntry, Lines, Scanner};
-use super::{Atom, Cell, Element, Error, Format, Frame, Result, Topology};
+use super::{Atom, Cell, Element, Error, Format, Frame, Result, Topology, cell_from_lengths_angles};
 
 /// An indexed PDB file: one frame per non-empty model, or one frame for a file without models.
 pub struct PdbReader {
@@ -60,16 +60,6 @@ pub fn parse_cryst1(line: &[u8]) -> Option<Cell> {
     // lengths past the f32 range make no cell
     Some(cell_from_lengths_angles(*a, *b, *c, *alpha, *beta, *gamma))
         .filter(|c| c.iter().flatten().all(|v| v.is_finite()))
-}
-
-/// Box vectors (a along x, b in the xy plane) from lengths in Å and angles in degrees.
-pub fn cell_from_lengths_angles(a: f64, b: f64, c: f64, alpha: f64, beta: f64, gamma: f64) -> Cell {
-    let (ca, cb) = (alpha.to_radians().cos(), beta.to_radians().cos());
-    let (cg, sg) = (gamma.to_radians().cos(), gamma.to_radians().sin());
-    let sg = if sg.abs() < 1e-12 { 1e-12 } else { sg };
-    let cy = (ca - cb * cg) / sg;
-    let cz = (1.0 - cb * cb - cy * cy).max(0.0).sqrt();
-    [[a as f32, 0.0, 0.0], [(b * cg) as f32, (b * sg) as f32, 0.0], [(c * cb) as f32, (c * cy) as f32, (c * cz) as f32]]
 }
 
 /// A serial number: decimal, else hexadecimal (as VMD writes past 99,999); `None` for `*****`.

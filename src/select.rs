@@ -10,7 +10,8 @@
 //! expression := term ("or" term)*
 //! term       := factor ("and" factor)*
 //! factor     := "not" factor | "(" expression ")" | KEYWORD | FIELD value+
-//!             | ("within" | "pbwithin") DISTANCE "of" factor | "same" "residue" "as" factor
+//!             | ("within" | "exwithin" | "pbwithin") DISTANCE "of" factor
+//!             | "same" "residue" "as" factor
 //! KEYWORD    := all | none | protein | backbone | water | hydrogen
 //! FIELD      := name | type | resname | element | chain       (words; `*` matches any run;
 //!                                                               'as written'; "a regex")
@@ -27,7 +28,8 @@
 //! (`name "C[AB]"` is `^(?:C[AB])$`); elements by symbol, in any case. A field takes values up
 //! to the next word of the grammar.
 //! `within D of X`: the atoms whose centre lies at most D Å from the centre of an atom of X (those
-//! included; no periodic images), at the positions given; `pbwithin D of X`, as VMD's: the same
+//! included; no periodic images), at the positions given; `exwithin D of X`, as VMD's: the same
+//! without the atoms of X; `pbwithin D of X`, as VMD's: the same as `within`
 //! with the periodic images of X in the frame's cell (triclinic too, and any D: as many layers of
 //! images as D reaches; `within` where the frame has no cell); `same residue as X`: every atom of a
 //! residue (chain, number and name) that holds an atom of X. They bind as `not` does: `water and
@@ -55,9 +57,9 @@ const PROTEIN: [&str; 39] = [
 const BACKBONE: [&str; 4] = ["N", "CA", "C", "O"];
 
 /// The words of the grammar that end a field's values.
-const GRAMMAR_WORDS: [&str; 23] = [
+const GRAMMAR_WORDS: [&str; 24] = [
     "and", "or", "not", "all", "none", "protein", "backbone", "water", "hydrogen", "name", "type", "resname",
-    "element", "chain", "index", "serial", "resid", "x", "y", "z", "within", "pbwithin", "same",
+    "element", "chain", "index", "serial", "resid", "x", "y", "z", "within", "exwithin", "pbwithin", "same",
 ];
 
 /// The comparisons a number field takes (`resid < 50`, `z >= 12.5`); `=` is `==`.
@@ -342,7 +344,7 @@ impl<'a> Parser<'a> {
                     None => return Err(self.error_at_end("expected `)`")),
                 }
             }
-            word @ ("within" | "pbwithin") => {
+            word @ ("within" | "exwithin" | "pbwithin") => {
                 let distance = match self.take() {
                     Some(d) => match d.text.parse::<f64>() {
                         Ok(v) if v.is_finite() && v >= 0.0 => v,
@@ -367,6 +369,12 @@ impl<'a> Parser<'a> {
                             );
                         }
                     },
+                    None if word == "exwithin" => {
+                        // VMD's: within, the atoms of X themselves left out
+                        let mut near = within(self.positions, &of, distance);
+                        near.iter_mut().zip(&of).for_each(|(n, &o)| *n &= !o);
+                        near
+                    }
                     None => within(self.positions, &of, distance),
                 }
             }
@@ -1000,6 +1008,11 @@ mod tests {
         assert_eq!(atoms("same residue as within 1 of protein"), vec![0, 1, 2, 3, 4, 5, 6, 7, 8]);
         assert_eq!(atoms("same residue as name HW2"), vec![6, 7, 8]);
         assert_eq!(atoms("within 2 of (resname HEM or name N)"), vec![0, 1, 2, 9]);
+        // exwithin, VMD's: the same without the atoms measured from
+        assert_eq!(atoms("exwithin 3.5 of resname HEM"), vec![8]);
+        assert_eq!(atoms("exwithin 2 of (resname HEM or name N)"), vec![1, 2]);
+        assert_eq!(atoms("exwithin 0 of index 3"), Vec::<u32>::new());
+        assert_eq!(atoms("water and exwithin 1 of protein"), atoms("water and within 1 of protein"));
         // against every pair, on a cloud wider than the grid's cells
         let cloud: Vec<[f32; 3]> = (0..300)
             .map(|i| {

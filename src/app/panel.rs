@@ -187,7 +187,8 @@ name, type, resname, element, chain (H* matches H1, HW2, …; 'O=C' in single qu
 as written; \"C[AB]\" in double quotes a regular expression); \
 index (from 0), serial (from 1), \
 resid (N or A to B), and index, serial, resid, x, y, z with < <= > >= == != (z > 40); \
-within D of …, pbwithin D of … (periodic images too), same residue as … (at the frame shown); \
+within D of …, exwithin D of … (… left out), pbwithin D of … (periodic images too), \
+same residue as … (at the frame shown); \
 and, or, not, ( ). Enter applies.";
 
 /// Width the side panel opens with, points.

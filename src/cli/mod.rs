@@ -143,9 +143,10 @@ pub struct ShownArgs {
     /// Keywords: all, none, protein, backbone, water, hydrogen; fields: name, type, resname,
     /// element, chain (`H*` matches any run; `'O=C'` in single quotes is one value as written,
     /// `"C[AB]"` in double quotes a regular expression, as in VMD), index (from 0), serial (from
-    /// 1), resid (`A to B`, or `resid < 50`); x, y, z (Å: `z > 40`); `within D of …`, `pbwithin D
-    /// of …` (periodic images too) and `same residue as …`. Coordinates and distances are those of the first
-    /// frame shown, unless `--update-selection`. The fitted view frames the atoms drawn.
+    /// 1), resid (`A to B`, or `resid < 50`); x, y, z (Å: `z > 40`); `within D of …`, `exwithin D
+    /// of …` (without … itself), `pbwithin D of …` (periodic images too) and `same residue as …`.
+    /// Coordinates and distances are those of the first frame shown, unless `--update-selection`.
+    /// The fitted view frames the atoms drawn.
     #[arg(long, value_name = "EXPRESSION")]
     pub select: Option<String>,
     /// Make a selection that measures the frame (`within`, `x > 10`) again at every frame, as

@@ -1081,6 +1081,16 @@ fn split<P: Positions + ?Sized>(
 mod tests {
     use super::*;
 
+    /// Numbers uniform in [0, 1) from a xorshift generator started at `state` (not 0).
+    fn uniform(mut state: u64) -> impl FnMut() -> f64 {
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     fn cloud(n: usize, shift: DVec3) -> Vec<DVec3> {
         (0..n)
             .map(|i| {
@@ -1136,13 +1146,7 @@ mod tests {
     fn the_sample_rebuilds_only_when_many_chunks_grew() {
         // random positions: in `cloud`'s quasi-lattice every atom of a chunk can be among those
         // moved, which moves the chunk whole instead of growing it
-        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut random = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut random = uniform(0x9e37_79b9_7f4a_7c15);
         let pos: Vec<DVec3> = (0..100_000).map(|_| DVec3::new(random(), random(), random()) * 100.0).collect();
         let c = ChunkedPositions::new(&pos, 64);
         assert!(c.chunks().len() >= SAMPLE_MIN * SAMPLE_STRIDE, "{} chunks", c.chunks().len());
@@ -1423,13 +1427,7 @@ mod tests {
     #[test]
     fn a_water_stays_together_in_the_chunk_order_and_in_one_chunk() {
         // random oxygens (`cloud` repeats itself every 500 points: equal codes, cut by medians)
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut random = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut random = uniform(0x2545_f491_4f6c_dd1d);
         let waters: Vec<DVec3> = (0..30_000)
             .map(|_| DVec3::new(random(), random(), random()) * 67.0 - DVec3::splat(7.0))
             .flat_map(|o| [o, o + DVec3::new(0.96, 0.0, 0.0), o + DVec3::new(-0.24, 0.93, 0.0)])

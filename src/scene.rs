@@ -786,7 +786,7 @@ const MORTON_BITS: u32 = 10;
 
 /// A group (see [`groups`]) holds at most this many atoms (its sort key has two bits for the count).
 const GROUP_ATOMS: usize = 4;
-const _: () = assert!(GROUP_ATOMS >= 1 && GROUP_ATOMS <= 4);
+const _: () = assert!(GROUP_ATOMS >= 1 && GROUP_ATOMS <= 4 && CODE_SHIFT >= 34);
 
 /// Every atom of a group lies within this distance, Å, of the group's first atom: a bond to a
 /// hydrogen (≈ 1 Å), not one between heavy atoms (C=O 1.23 Å, C–N 1.47 Å, C–C 1.53 Å).

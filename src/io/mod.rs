@@ -29,8 +29,8 @@ pub use elements::Element;
 pub type Cell = [[f32; 3]; 3];
 
 /// Box vectors (rows, Å: a along x, b in the xy plane) from lengths (Å) and angles α (b,c), β (a,c),
-/// γ (a,b) in degrees, as PDB's `CRYST1` and DCD's unit cell give them. A right angle is exactly one
-/// (its cosine, 6·10⁻¹⁷ in f64, is taken as zero), and γ of 0° or 180° makes no division by zero.
+/// γ (a,b) in degrees, as PDB's `CRYST1` and DCD's unit cell give them. A right angle gives exact
+/// zeros (its cosine, 6·10⁻¹⁷ in f64, is taken as zero), and γ of 0° or 180° no division by zero.
 pub fn cell_from_lengths_angles(a: f64, b: f64, c: f64, alpha: f64, beta: f64, gamma: f64) -> Cell {
     let (ca, cb, cg) = (alpha.to_radians().cos(), beta.to_radians().cos(), gamma.to_radians().cos());
     // Exact right angles stay exactly zero.

@@ -12,7 +12,7 @@
 //! factor     := "not" factor | "(" expression ")" | KEYWORD | FIELD value+
 //!             | ("within" | "exwithin" | "pbwithin") DISTANCE "of" factor
 //!             | "same" "residue" "as" factor
-//! KEYWORD    := all | none | protein | backbone | water | hydrogen
+//! KEYWORD    := all | none | protein | backbone | sidechain | nucleic | ion | water | hydrogen
 //! FIELD      := name | type | resname | element | chain       (words; `*` matches any run;
 //!                                                               'as written'; "a regex")
 //!             | index | serial | resid                        (whole numbers, or `A to B`)
@@ -56,10 +56,63 @@ const PROTEIN: [&str; 39] = [
 /// Atom names of the protein backbone.
 const BACKBONE: [&str; 4] = ["N", "CA", "C", "O"];
 
+/// Atom names of a protein's main chain that are not its backbone: the amide and α hydrogens (H,
+/// HN, the N-terminal H1–H3; HA, glycine's HA2 and HA3) and the C-terminal oxygens. `sidechain` is
+/// what is left of a residue without these and the backbone, as GROMACS's SideChain group is.
+const MAIN_CHAIN_OTHERS: [&str; 13] =
+    ["H", "HN", "H1", "H2", "H3", "HA", "HA2", "HA3", "OXT", "OT1", "OT2", "OC1", "OC2"];
+
+/// Residue names of nucleic acids: PDB's RNA and DNA, CHARMM's, and AMBER's (with their 5′ and 3′
+/// ends).
+const NUCLEIC: [&str; 43] = [
+    "A", "C", "G", "T", "U", "DA", "DC", "DG", "DT", "DU", "RA", "RC", "RG", "RU", "ADE", "CYT", "GUA", "THY", "URA",
+    "DA5", "DA3", "DC5", "DC3", "DG5", "DG3", "DT5", "DT3", "RA5", "RA3", "RC5", "RC3", "RG5", "RG3", "RU5", "RU3",
+    "A5", "A3", "C5", "C3", "G5", "G3", "U5", "U3",
+];
+
+/// Atom names of the nucleic-acid backbone: the phosphate (both spellings of its oxygens) and the
+/// sugar's C3′, C4′, C5′, O3′ and O5′ (with the prime, or the old `*`), as VMD's `backbone` takes
+/// them.
+const NUCLEIC_BACKBONE: [&str; 15] =
+    ["P", "OP1", "OP2", "O1P", "O2P", "O3'", "O5'", "C3'", "C4'", "C5'", "O3*", "O5*", "C3*", "C4*", "C5*"];
+
+/// Residue names of monatomic ions (PDB, CHARMM, AMBER, GROMACS).
+const IONS: [&str; 36] = [
+    "NA", "CL", "K", "MG", "CA", "ZN", "LI", "RB", "CS", "F", "BR", "IOD", "SOD", "CLA", "POT", "CAL", "CES", "LIT",
+    "RUB", "MN", "CU", "CO", "NI", "CD", "HG", "BA", "SR", "FE2", "ZN2", "MG2", "CA2", "NA+", "CL-", "K+", "Na+",
+    "Cl-",
+];
+
 /// The words of the grammar that end a field's values.
-const GRAMMAR_WORDS: [&str; 24] = [
-    "and", "or", "not", "all", "none", "protein", "backbone", "water", "hydrogen", "name", "type", "resname",
-    "element", "chain", "index", "serial", "resid", "x", "y", "z", "within", "exwithin", "pbwithin", "same",
+const GRAMMAR_WORDS: [&str; 28] = [
+    "and",
+    "or",
+    "not",
+    "all",
+    "none",
+    "protein",
+    "backbone",
+    "sidechain",
+    "nucleic",
+    "ion",
+    "ions",
+    "water",
+    "hydrogen",
+    "name",
+    "type",
+    "resname",
+    "element",
+    "chain",
+    "index",
+    "serial",
+    "resid",
+    "x",
+    "y",
+    "z",
+    "within",
+    "exwithin",
+    "pbwithin",
+    "same",
 ];
 
 /// The comparisons a number field takes (`resid < 50`, `z >= 12.5`); `=` is `==`.
@@ -389,7 +442,17 @@ impl<'a> Parser<'a> {
             "all" => vec![true; atoms.len()],
             "none" => vec![false; atoms.len()],
             "protein" => each(&|a| is_protein(&a.residue_name)),
-            "backbone" => each(&|a| is_protein(&a.residue_name) && BACKBONE.contains(&a.name.as_str())),
+            "backbone" => each(&|a| {
+                let name = a.name.as_str();
+                (is_protein(&a.residue_name) && BACKBONE.contains(&name))
+                    || (NUCLEIC.contains(&a.residue_name.as_str()) && NUCLEIC_BACKBONE.contains(&name))
+            }),
+            "sidechain" => each(&|a| {
+                let name = a.name.as_str();
+                is_protein(&a.residue_name) && !BACKBONE.contains(&name) && !MAIN_CHAIN_OTHERS.contains(&name)
+            }),
+            "nucleic" => each(&|a| NUCLEIC.contains(&a.residue_name.as_str())),
+            "ion" | "ions" => each(&|a| IONS.contains(&a.residue_name.as_str())),
             "water" => each(&|a| WATER.contains(&a.residue_name.as_str())),
             "hydrogen" => each(&|a| a.element == Element::from_symbol("H").unwrap_or(Element::UNKNOWN)),
             "name" | "type" | "resname" | "chain" => {
@@ -826,6 +889,45 @@ mod tests {
         assert_eq!(at(r#"name "X\(2\)" "O=C""#), Ok(vec![0, 4]));
         let e = at(r#"resid 1 or name "C[AB""#).unwrap_err();
         assert!(e.contains("column 17") && e.contains("not a regular expression") && e.contains("unclosed"), "{e}");
+    }
+
+    /// `nucleic`, `ion` and `sidechain`, and `backbone` of a nucleic acid, as VMD and GROMACS
+    /// name them: a DNA residue (its phosphate and sugar backbone in either spelling, a base atom),
+    /// an RNA residue, a protein residue with its main-chain hydrogens, and the ions.
+    #[test]
+    fn nucleic_acids_ions_and_side_chains_are_keywords() {
+        let t = Topology {
+            atoms: vec![
+                atom("P", "DA", 1, "A", "P"),
+                atom("OP1", "DA", 1, "A", "O"),
+                atom("O5'", "DA", 1, "A", "O"),
+                atom("C1'", "DA", 1, "A", "C"),
+                atom("N9", "DA", 1, "A", "N"),
+                atom("O1P", "U", 2, "A", "O"),
+                atom("C4*", "U", 2, "A", "C"),
+                atom("N", "LYS", 3, "B", "N"),
+                atom("H", "LYS", 3, "B", "H"),
+                atom("CA", "LYS", 3, "B", "C"),
+                atom("HA", "LYS", 3, "B", "H"),
+                atom("CB", "LYS", 3, "B", "C"),
+                atom("NZ", "LYS", 3, "B", "N"),
+                atom("C", "LYS", 3, "B", "C"),
+                atom("OC1", "LYS", 3, "B", "O"),
+                atom("NA", "NA", 4, "", "Na"),
+                atom("CLA", "CLA", 5, "", "Cl"),
+                atom("OW", "SOL", 6, "", "O"),
+            ],
+            bonds: Vec::new(),
+        };
+        let at = |text: &str| Selection::parse(text, &t, &[[0.0; 3]; 18], None).unwrap().atoms().to_vec();
+        assert_eq!(at("nucleic"), [0, 1, 2, 3, 4, 5, 6]);
+        assert_eq!(at("backbone"), [0, 1, 2, 5, 6, 7, 9, 13]);
+        assert_eq!(at("nucleic and not backbone"), [3, 4]);
+        assert_eq!(at("sidechain"), [11, 12]);
+        assert_eq!(at("protein and not backbone and not sidechain"), [8, 10, 14]);
+        assert_eq!(at("ion"), [15, 16]);
+        assert_eq!(at("ions"), at("ion"));
+        assert_eq!(at("not (protein or nucleic or ion or water)"), Vec::<u32>::new());
     }
 
     #[test]

@@ -182,7 +182,8 @@ pub const DEFAULT_BACKGROUND: [f32; 3] = [0.08, 0.09, 0.11];
 pub const SELECTION_PRESETS: [&str; 4] = ["all", "not water", "protein", "not hydrogen"];
 
 /// The selection words, for the panel's tooltip.
-const SELECTION_HELP: &str = "VMD's words: all, none, protein, backbone, water, hydrogen; \
+const SELECTION_HELP: &str = "VMD's words: all, none, protein, backbone, sidechain, nucleic, ion, water, \
+hydrogen; \
 name, type, resname, element, chain (H* matches H1, HW2, …; 'O=C' in single quotes is one value \
 as written; \"C[AB]\" in double quotes a regular expression); \
 index (from 0), serial (from 1), \

@@ -303,8 +303,8 @@ pub trait TrajectoryReader: Send + Sync {
     /// `atoms` reaches the count): its positions may then hold only those, the cell and times as
     /// [`TrajectoryReader::read_frame`] gives them. A selection of atoms that all come before
     /// `atoms` need not pay for the rest of each frame: XTC stores the atoms one after the other
-    /// in one compressed stream, so its reader stops decoding there; GRO and XYZ parse only the
-    /// first atom lines; DCD and TRR read only the start of each coordinate record.
+    /// in one compressed stream, so its reader stops decoding there; GRO, PDB and XYZ parse only
+    /// the first atom lines; DCD and TRR read only the start of each coordinate record.
     fn read_frame_atoms(&self, index: usize, atoms: usize, frame: &mut Frame) -> Result<()> {
         let _ = atoms;
         self.read_frame(index, frame)

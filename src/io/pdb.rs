@@ -71,6 +71,52 @@ fn parse_serial(field: &[u8]) -> Option<i64> {
 }
 
 impl PdbReader {
+    /// The first `wanted` atoms (at most the model's) of model `index`, and its cell: the atoms of
+    /// the whole model are counted against the first's only where all of them are wanted.
+    fn read_model(&self, index: usize, wanted: usize, frame: &mut Frame) -> Result<()> {
+        let entry = self.frames.get(index).ok_or_else(|| {
+            Error::in_file(&self.path, format!("frame {index} does not exist ({} frames)", self.frames.len()))
+        })?;
+        let buf = text::read_entry(&self.file, &self.path, entry)?;
+        frame.positions.clear();
+        frame.positions.reserve(wanted);
+        frame.cell = self.cell;
+        frame.time = None;
+        frame.step = None;
+        let whole = wanted == self.atoms;
+        let mut altloc = self.altloc;
+        for (n, line) in Lines::new(&buf, entry.line) {
+            if is_atom_record(line) {
+                if frame.positions.len() == wanted && !whole {
+                    continue;
+                }
+                if !keep_altloc(line, &mut altloc) {
+                    continue;
+                }
+                let p = text::parse_xyz([
+                    text::column(line, 30, 38),
+                    text::column(line, 38, 46),
+                    text::column(line, 46, 54),
+                ])
+                .map_err(|m| Error::at_line(&self.path, n, m))?;
+                if frame.positions.len() == self.atoms {
+                    return Err(Error::at_line(&self.path, n, format!("more than {} atoms in this model", self.atoms)));
+                }
+                frame.positions.push(p);
+            } else if line.starts_with(b"CRYST1") {
+                frame.cell = parse_cryst1(line);
+            }
+        }
+        if frame.positions.len() != wanted {
+            return Err(Error::at_line(
+                &self.path,
+                entry.line,
+                format!("expected {wanted} atoms in this model, found {}", frame.positions.len()),
+            ));
+        }
+        Ok(())
+    }
+
     /// Open and index the file: one scan over the record names.
     pub fn open(path: &Path) -> Result<Self> {
         let (mut scan, file) = Scanner::open(path)?;
@@ -147,43 +193,12 @@ impl super::TrajectoryReader for PdbReader {
         self.frames.len()
     }
     fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
-        let entry = self.frames.get(index).ok_or_else(|| {
-            Error::in_file(&self.path, format!("frame {index} does not exist ({} frames)", self.frames.len()))
-        })?;
-        let buf = text::read_entry(&self.file, &self.path, entry)?;
-        frame.positions.clear();
-        frame.positions.reserve(self.atoms);
-        frame.cell = self.cell;
-        frame.time = None;
-        frame.step = None;
-        let mut altloc = self.altloc;
-        for (n, line) in Lines::new(&buf, entry.line) {
-            if is_atom_record(line) {
-                if !keep_altloc(line, &mut altloc) {
-                    continue;
-                }
-                let p = text::parse_xyz([
-                    text::column(line, 30, 38),
-                    text::column(line, 38, 46),
-                    text::column(line, 46, 54),
-                ])
-                .map_err(|m| Error::at_line(&self.path, n, m))?;
-                if frame.positions.len() == self.atoms {
-                    return Err(Error::at_line(&self.path, n, format!("more than {} atoms in this model", self.atoms)));
-                }
-                frame.positions.push(p);
-            } else if line.starts_with(b"CRYST1") {
-                frame.cell = parse_cryst1(line);
-            }
-        }
-        if frame.positions.len() != self.atoms {
-            return Err(Error::at_line(
-                &self.path,
-                entry.line,
-                format!("expected {} atoms in this model, found {}", self.atoms, frame.positions.len()),
-            ));
-        }
-        Ok(())
+        self.read_model(index, self.atoms, frame)
+    }
+    /// Only the first `atoms` atom records are parsed; the rest of the model is only looked through
+    /// for a `CRYST1` record.
+    fn read_frame_atoms(&self, index: usize, atoms: usize, frame: &mut Frame) -> Result<()> {
+        self.read_model(index, atoms.min(self.atoms), frame)
     }
     fn warnings(&self) -> &[String] {
         &self.warnings
@@ -246,6 +261,42 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::TrajectoryReader;
+
+    /// The first atoms of a model read alone are those of the whole model, with its cell; a damaged
+    /// atom record after them stops only the whole model (an NMR ensemble of 24 models).
+    #[test]
+    fn the_first_atoms_of_a_model_parse_as_in_the_whole_model() {
+        let nmr = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/nmr_neopetrosiamide.pdb");
+        let reader = PdbReader::open(nmr.as_ref()).unwrap();
+        let n = reader.atom_count();
+        let (mut whole, mut part) = (Frame::default(), Frame::default());
+        for model in [0, 5, 23] {
+            reader.read_frame(model, &mut whole).unwrap();
+            for k in [0, 1, 2, 40, n - 1, n, n + 5, usize::MAX] {
+                reader.read_frame_atoms(model, k, &mut part).unwrap();
+                assert_eq!(part.positions[..], whole.positions[..k.min(n)], "model {model}, {k} atoms");
+                assert_eq!(part.cell, whole.cell);
+            }
+        }
+        // the last atom record of the first model made no number: the model is refused at that
+        // line, its other atoms still read
+        let text = std::fs::read_to_string(nmr).unwrap();
+        let first_end = text.find("ENDMDL").unwrap();
+        let last = text[..first_end].rfind("\nATOM").unwrap() + 1;
+        let line = text[..last].lines().count() + 1;
+        let mut damaged = text.clone();
+        damaged.replace_range(last + 30..last + 38, "  broken");
+        let dir = tempfile::Builder::new().prefix("atomcast-pdb-prefix-").tempdir().unwrap();
+        let path = dir.path().join("tail.pdb");
+        std::fs::write(&path, damaged).unwrap();
+        let reader = PdbReader::open(&path).unwrap();
+        let err = reader.read_frame(0, &mut part).unwrap_err().to_string();
+        assert!(err.contains(&format!("tail.pdb:{line}")), "{err}");
+        reader.read_frame_atoms(0, n - 1, &mut part).unwrap();
+        PdbReader::open(nmr.as_ref()).unwrap().read_frame(0, &mut whole).unwrap();
+        assert_eq!(part.positions[..], whole.positions[..n - 1]);
+    }
 
     #[test]
     fn cryst1_gives_box_vectors() {

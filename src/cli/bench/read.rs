@@ -24,9 +24,8 @@ pub struct ReadArgs {
     #[arg(long, default_value_t = 3)]
     pub repeat: usize,
     /// Decode only the first N atoms of each frame, as a selection of them does (XTC's decoder
-    /// stops there, GRO and XYZ parse only their lines, DCD and TRR read only those atoms'
-    /// values; PDB, PDB ensembles and LAMMPS dumps read the whole frame). Rates count the atoms
-    /// asked for.
+    /// stops there, GRO, PDB and XYZ parse only their lines, DCD and TRR read only those atoms'
+    /// values; LAMMPS dumps read the whole frame). Rates count the atoms asked for.
     #[arg(long, value_name = "N")]
     pub atoms: Option<usize>,
     /// Worker threads of the parallel runs (default: one per core).

@@ -83,8 +83,8 @@ const IONS: [&str; 36] = [
     "Cl-",
 ];
 
-/// The words of the grammar that end a field's values.
-const GRAMMAR_WORDS: [&str; 28] = [
+/// The words of the grammar (keywords, fields and operators): they end a field's values.
+pub const GRAMMAR_WORDS: [&str; 28] = [
     "and",
     "or",
     "not",

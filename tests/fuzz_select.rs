@@ -3,38 +3,16 @@
 //! topology (ascending, in range) or is refused with a message that names the selection.
 
 use atomcast::io::{Atom, Element, Topology};
-use atomcast::select::Selection;
+use atomcast::select::{GRAMMAR_WORDS, Selection};
 use proptest::prelude::*;
 
-/// The pieces a random selection is made of.
-const PIECES: [&str; 44] = [
-    "and",
-    "or",
-    "not",
+/// What a random selection is made of besides the grammar's words ([`GRAMMAR_WORDS`], so that a
+/// word added to the grammar is fuzzed too): parentheses, the words after `same`, `within D` and
+/// ranges, comparisons, numbers, names, both quotes (alone and around values), a regex bracket
+/// and a non-ASCII letter.
+const EXTRA: [&str; 18] = [
     "(",
     ")",
-    "all",
-    "none",
-    "protein",
-    "backbone",
-    "sidechain",
-    "nucleic",
-    "ion",
-    "water",
-    "hydrogen",
-    "name",
-    "resname",
-    "chain",
-    "element",
-    "index",
-    "resid",
-    "serial",
-    "x",
-    "z",
-    "within",
-    "exwithin",
-    "pbwithin",
-    "same",
     "residue",
     "as",
     "of",
@@ -51,8 +29,12 @@ const PIECES: [&str; 44] = [
     "\"C[AB]\"",
     "'O=C'",
     "[",
-    "é",
 ];
+
+/// Piece `k` of the words and the extras, and a non-ASCII letter past them.
+fn piece(k: usize) -> &'static str {
+    GRAMMAR_WORDS.iter().chain(&EXTRA).nth(k).copied().unwrap_or("é")
+}
 
 /// A water, an alanine and a DNA residue, in a line 1 Å apart, in a cubic cell of 20 Å.
 fn system() -> (Topology, Vec<[f32; 3]>) {
@@ -85,12 +67,12 @@ proptest! {
 
     #[test]
     fn a_random_selection_selects_or_is_refused_by_name(
-        picks in proptest::collection::vec((0..PIECES.len(), any::<bool>()), 0..12),
+        picks in proptest::collection::vec((0..GRAMMAR_WORDS.len() + EXTRA.len() + 1, any::<bool>()), 0..12),
     ) {
         let (topology, positions) = system();
         let cell = Some([[20.0, 0.0, 0.0], [0.0, 20.0, 0.0], [0.0, 0.0, 20.0]]);
         // pieces with or without a space between them (`name"CA"`, `resid<3`)
-        let text: String = picks.iter().map(|&(k, space)| format!("{}{}", PIECES[k], if space { " " } else { "" })).collect();
+        let text: String = picks.iter().map(|&(k, space)| format!("{}{}", piece(k), if space { " " } else { "" })).collect();
         match Selection::parse(&text, &topology, &positions, cell) {
             Ok(s) => {
                 prop_assert!(s.atoms().windows(2).all(|w| w[0] < w[1]), "{text}: {:?}", s.atoms());

@@ -140,7 +140,7 @@ fn nearest_atom_per_pixel_matches_the_reference_with_fixed_and_vdw_radii() {
     let system = io::open_system(None, std::path::Path::new(PDB)).unwrap();
     let f = frame(&system, 0);
     let colors = element_colors(&system.topology);
-    for choice in [RadiusChoice::Fixed(1.2), RadiusChoice::Vdw] {
+    for choice in [RadiusChoice::Fixed(1.2), RadiusChoice::VDW] {
         let radii = choice.radii(&system.topology);
         let cam = fitted(&f, f64::from(choice.max_radius(&system.topology)), 320, 240);
         let (bad, covered) = best_vs_reference(&h, &cam, &f.positions, &radii, &colors);
@@ -151,7 +151,7 @@ fn nearest_atom_per_pixel_matches_the_reference_with_fixed_and_vdw_radii() {
     }
     // vdw radii differ from 1.2 Å, so the images must differ: the per-atom radii are really used
     let fixed = vec![1.2f32; f.positions.len()];
-    let vdw = RadiusChoice::Vdw.radii(&system.topology);
+    let vdw = RadiusChoice::VDW.radii(&system.topology);
     assert!(vdw.iter().any(|&r| (r - 1.2).abs() > 0.1));
     let cam = fitted(&f, 2.0, 320, 240);
     let gl = h.gl();
@@ -177,13 +177,13 @@ fn sphere_renderer_v2_to_v4_honour_vdw_radii() {
     let gl = h.gl();
     let system = io::open_system(None, std::path::Path::new(PDB)).unwrap();
     let f = frame(&system, 0);
-    let radii = RadiusChoice::Vdw.radii(&system.topology);
+    let radii = RadiusChoice::VDW.radii(&system.topology);
     let radii64: Vec<f64> = radii.iter().map(|&x| f64::from(x)).collect();
     let cam = fitted(&f, 2.0, 320, 240);
     let reference = reference::cast(&cam, 320, 240, &reference::centres_of(&f.positions), Shape::Spheres(&radii64));
     let mut s = SphereRenderer::new(gl).unwrap();
     s.set_colors(gl, &element_colors(&system.topology));
-    RadiusChoice::Vdw.apply(gl, &mut s, &system.topology);
+    RadiusChoice::VDW.apply(gl, &mut s, &system.topology);
     s.set_positions(gl, &f.positions);
     let coverage: Vec<bool> = reference.coverage();
     for v in [ShaderVersion::V2, ShaderVersion::V3, ShaderVersion::V4] {
@@ -284,7 +284,7 @@ fn an_orthographic_view_matches_the_reference_in_every_ray_cast_version() {
     let system = io::open_system(None, std::path::Path::new(PDB)).unwrap();
     let f = frame(&system, 0);
     let colors = element_colors(&system.topology);
-    let radii = RadiusChoice::Vdw.radii(&system.topology);
+    let radii = RadiusChoice::VDW.radii(&system.topology);
     let mut cam = fitted(&f, 2.0, 320, 240);
     cam.orbit(0.6, -0.3);
     let ortho = cam.toggled_projection();

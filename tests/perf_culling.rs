@@ -12,7 +12,7 @@ use atomcast::io::{self, Frame};
 use atomcast::render::best::{BestRenderer, Variant};
 use atomcast::render::deferred::{Culling, DeferredRenderer, FAST_CHUNK_ATOMS, FrameReport, NEAR_START_CHUNKS};
 use atomcast::render::gl_util::check_error;
-use atomcast::render::{DrawParams, Headless, ShaderVersion, element_colors};
+use atomcast::render::{DepthCue, DrawParams, Headless, ShaderVersion, element_colors};
 use atomcast::scene::DEFAULT_CHUNK_ATOMS;
 use glam::DVec3;
 
@@ -52,26 +52,41 @@ fn deferred(
     pos: &[[f32; 3]],
     colors: &[[f32; 3]],
 ) -> (Image, FrameReport) {
+    deferred_with(h, culling, chunk_atoms, &DrawParams::new(*cam, W, H, ShaderVersion::V4), pos, colors)
+}
+
+fn deferred_with(
+    h: &Headless,
+    culling: Culling,
+    chunk_atoms: usize,
+    params: &DrawParams,
+    pos: &[[f32; 3]],
+    colors: &[[f32; 3]],
+) -> (Image, FrameReport) {
     let gl = h.gl();
     let mut r = DeferredRenderer::new(gl, h.clip_control(), culling).unwrap();
     r.set_chunk_atoms(chunk_atoms);
     r.set_colors(colors);
     r.set_positions(gl, pos);
     h.bind();
-    r.draw(gl, &DrawParams::new(*cam, W, H, ShaderVersion::V4)).unwrap();
+    r.draw(gl, params).unwrap();
     let report = r.report();
     r.destroy(gl);
     (Image::read(h), report)
 }
 
 fn forward(h: &Headless, cam: &Camera, pos: &[[f32; 3]], colors: &[[f32; 3]]) -> Image {
+    forward_with(h, &DrawParams::new(*cam, W, H, ShaderVersion::V4), pos, colors)
+}
+
+fn forward_with(h: &Headless, params: &DrawParams, pos: &[[f32; 3]], colors: &[[f32; 3]]) -> Image {
     let gl = h.gl();
     let mut r = BestRenderer::new(gl, Variant::BEST, h.clip_control()).unwrap();
     r.set_fast_path(gl, false).unwrap(); // the forward pass, which the fast path must match
     r.set_colors(gl, colors);
     r.set_positions(gl, pos);
     h.bind();
-    r.draw(gl, &DrawParams::new(*cam, W, H, ShaderVersion::V4)).unwrap();
+    r.draw(gl, params).unwrap();
     r.destroy(gl);
     Image::read(h)
 }
@@ -151,6 +166,13 @@ fn check_scene(name: &str, cam: &Camera, pos: &[[f32; 3]], colors: &[[f32; 3]]) 
     // against forward best with the same chunks (so each centre is rounded to f32 the same way)
     let (culled, _) = deferred(&h, Culling::ALL, DEFAULT_CHUNK_ATOMS, cam, pos, colors);
     let fwd = forward(&h, cam, pos, colors);
+    assert_deferred_like_forward(name, &culled, &fwd);
+    h.destroy();
+    (report, shown)
+}
+
+/// The deferred image against forward best's: ids identical bar edges, colours within 1/255.
+fn assert_deferred_like_forward(name: &str, culled: &Image, fwd: &Image) {
     // the fast path rounds each centre to f32 once from f64 (forward best adds two f32 terms) and
     // points rebuild the pixel's ray from gl_FragCoord: an id may differ only where the answer
     // hangs on the last bit, a pixel centre on a silhouette or on the curve where two spheres meet
@@ -178,8 +200,6 @@ fn check_scene(name: &str, cam: &Camera, pos: &[[f32; 3]], colors: &[[f32; 3]]) 
         far as f64 <= 0.001 * total as f64,
         "{name}: {far} of {total} pixels differ from forward best by more than 1/255"
     );
-    h.destroy();
-    (report, shown)
 }
 
 /// A first frame tests its atoms against the depth of those accepted before them (recorded on the
@@ -251,6 +271,32 @@ fn orthographic_views_culled_equal_unculled_and_deferred_equals_forward() {
         report.atoms_submitted < frame.positions.len() / 4,
         "occlusion should drop most of a dense box: {report:?}"
     );
+}
+
+/// A depth cue blends toward the background with the distance from the camera's eye, whichever
+/// path draws: the deferred image equals forward best's with a strong cue on a grey background,
+/// in perspective and in an orthographic view (whose fast path takes depths from an eye moved
+/// behind every atom, and must shift the cue by as much). The cue changes most pixels.
+#[test]
+fn a_depth_cue_draws_the_same_in_the_deferred_and_forward_paths() {
+    let (f, colors) = adk_frame0();
+    let h = headless();
+    for cam in [fitted(&f.positions), fitted(&f.positions).toggled_projection()] {
+        let name = if cam.is_orthographic() { "adk orthographic, cued" } else { "adk perspective, cued" };
+        let (lo, hi) = Frame { positions: f.positions.clone(), ..Frame::default() }.bounding_box().unwrap();
+        let b = (DVec3::from(lo.map(f64::from)), DVec3::from(hi.map(f64::from)));
+        let mut params = DrawParams::new(cam, W, H, ShaderVersion::V4);
+        params.background = Some([0.5, 0.6, 0.7]);
+        let plain = forward_with(&h, &params, &f.positions, &colors);
+        params.depth_cue = Some(DepthCue::spanning(&cam, b, 1.2, 0.9, [0.5, 0.6, 0.7]));
+        let (culled, _) = deferred_with(&h, Culling::ALL, DEFAULT_CHUNK_ATOMS, &params, &f.positions, &colors);
+        let fwd = forward_with(&h, &params, &f.positions, &colors);
+        assert_deferred_like_forward(name, &culled, &fwd);
+        let changed = plain.rgba.chunks_exact(4).zip(fwd.rgba.chunks_exact(4)).filter(|(a, b)| a != b).count();
+        let covered = fwd.ids.iter().filter(|&&i| i != 0).count();
+        assert!(changed as f64 > 0.9 * covered as f64, "{name}: the cue changed {changed} of {covered} pixels");
+    }
+    h.destroy();
 }
 
 #[test]

@@ -1,5 +1,7 @@
 //! `atomcast render` end to end: the PNG it writes has the fitted default camera of DESIGN.md §3
-//! exactly (checked against the f64 reference), `--select` draws its atoms alone, `--frames` writes a folder of numbered PNGs, a file
+//! exactly (checked against the f64 reference), `--radius vdw:0.5` halves the van der Waals radii,
+//! `--depth-cue` blends toward the background with depth as its formula says,
+//! `--select` draws its atoms alone, `--frames` writes a folder of numbered PNGs, a file
 //! without elements is coloured by atom type, and bad input is an error naming the file.
 
 #![allow(clippy::unwrap_used)] // unwrap is fine in tests, helpers included
@@ -64,6 +66,131 @@ fn default_view_is_the_fitted_camera_exactly() {
     }
     assert!(either > 5000);
     assert!(both as f64 / either as f64 >= 0.999, "{both} of {either} pixels agree with the fitted reference");
+}
+
+/// `--radius vdw:0.5` draws the van der Waals radii at half their size, as VMD's sphere scale does:
+/// v2's discs of the render against the f64 reference cast of spheres of half each element's
+/// radius, in the view fitted to those radii. At full size they would cover far more pixels.
+#[test]
+fn scaled_van_der_waals_radii_match_the_reference() {
+    let dir = temp("vdw-scale");
+    let out = dir.path().join("half.png");
+    let o = atomcast()
+        .args(["render", data("1hvr.pdb").to_str().unwrap(), "--shader", "v2", "--size", "400x300"])
+        .args(["--radius", "vdw:0.5", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (w, h, rgba) = read_png(&out);
+
+    let system = io::open_system(None, &data("1hvr.pdb")).unwrap();
+    let mut frame = Frame::default();
+    system.trajectory.read_frame(0, &mut frame).unwrap();
+    let half: Vec<f64> = system.topology.atoms.iter().map(|a| 0.5 * f64::from(a.element.vdw_radius())).collect();
+    let largest = half.iter().copied().fold(0.0, f64::max);
+    let (lo, hi) = frame.bounding_box().unwrap();
+    let cam = Camera::fit(DVec3::from(lo.map(f64::from)), DVec3::from(hi.map(f64::from)), largest, 400.0 / 300.0);
+    let centres = reference::centres_of(&frame.positions);
+    let reference = reference::cast(&cam, w, h, &centres, Shape::Spheres(&half));
+    let full: Vec<f64> = half.iter().map(|r| 2.0 * r).collect();
+    let at_full = reference::cast(&cam, w, h, &centres, Shape::Spheres(&full));
+    let drawn: Vec<bool> = rgba.chunks_exact(4).map(|p| p[0] > 0 || p[1] > 0 || p[2] > 0).collect();
+    // the pixels either image covers, and the share of them both cover
+    let agreement = |hits: &[Option<reference::Hit>]| {
+        let (mut either, mut both) = (0, 0);
+        for (d, hit) in drawn.iter().zip(hits) {
+            either += usize::from(*d || hit.is_some());
+            both += usize::from(*d && hit.is_some());
+        }
+        (either, both as f64 / either.max(1) as f64)
+    };
+    let (either, share) = agreement(&reference.hits);
+    assert!(either > 5000 && share >= 0.999, "{share} of {either} pixels agree with the half-size reference");
+    let (_, at_full_share) = agreement(&at_full.hits);
+    assert!(at_full_share < 0.9, "{at_full_share} of the pixels agree with full-size radii too");
+    for bad in ["vdw:0", "vdw:x", "vdw:-1", "1.2:3"] {
+        let o = atomcast().arg("render").arg(data("1hvr.pdb")).args(["--radius", bad, "-o"]).arg(&out).output();
+        let o = o.unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && e.contains(bad), "{bad}: {e}");
+    }
+}
+
+/// `--depth-cue=0.6` on white blends each lit pixel toward the background by 0.6 × its depth's
+/// share of the atoms' depth: from the front of their bounding box (grown by the radius), as the
+/// camera sees it, to its back. Each pixel of the cued image is the uncued image's blended so, at
+/// the depth the f64 reference finds along that pixel's ray. `--depth-cue=1.5` is refused.
+#[test]
+fn the_depth_cue_blends_toward_the_background_with_depth() {
+    let dir = temp("depth-cue");
+    let pdb = data("adk_open.pdb");
+    let (w, h) = (400u32, 300u32);
+    let render = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let o = atomcast()
+            .arg("render")
+            .arg(&pdb)
+            .args(["--size", "400x300", "--background", "1,1,1"])
+            .args(extra)
+            .arg("-o")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&o.stderr));
+        read_png(&out).2
+    };
+    let plain = render("plain.png", &[]);
+    let cued = render("cued.png", &["--depth-cue=0.6"]);
+    assert_eq!(render("zero.png", &["--depth-cue=0"]), plain, "a cue of strength 0 changes nothing");
+
+    let system = io::open_system(None, &pdb).unwrap();
+    let mut frame = Frame::default();
+    system.trajectory.read_frame(0, &mut frame).unwrap();
+    let (lo, hi) = frame.bounding_box().unwrap();
+    let (lo, hi) = (DVec3::from(lo.map(f64::from)), DVec3::from(hi.map(f64::from)));
+    let cam = Camera::fit(lo, hi, 1.2, f64::from(w) / f64::from(h));
+    let forward = cam.forward();
+    let depths: Vec<f64> = (0..8)
+        .map(|k| {
+            let pick = |bit: usize, a: f64, b: f64| if k & bit == 0 { a - 1.2 } else { b + 1.2 };
+            let corner = DVec3::new(pick(1, lo.x, hi.x), pick(2, lo.y, hi.y), pick(4, lo.z, hi.z));
+            (corner - cam.eye).dot(forward)
+        })
+        .collect();
+    let start = depths.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
+    let end = depths.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let n = frame.positions.len();
+    let reference =
+        reference::cast(&cam, w, h, &reference::centres_of(&frame.positions), Shape::Spheres(&vec![1.2; n]));
+    let (mut checked, mut off, mut shares) = (0, 0, Vec::new());
+    for y in 0..h {
+        for x in 0..w {
+            let Some(hit) = reference.at(x, y) else { continue };
+            let i = ((y * w + x) * 4) as usize;
+            let (p, c) = (&plain[i..i + 3], &cued[i..i + 3]);
+            if p == [255, 255, 255] {
+                continue; // an edge pixel the reference hits and the image does not
+            }
+            let (origin, ray) = cam.pixel_ray(x, y, w, h);
+            let z = (origin + ray * hit.t - cam.eye).dot(forward);
+            let share = 0.6 * ((z - start) / (end - start)).clamp(0.0, 1.0);
+            shares.push(share);
+            checked += 1;
+            let expected = p.iter().map(|&v| f64::from(v) * (1.0 - share) + 255.0 * share);
+            if expected.zip(c).any(|(e, &v)| (e - f64::from(v)).abs() > 2.0) {
+                off += 1;
+            }
+        }
+    }
+    shares.sort_by(f64::total_cmp);
+    let spread = shares.last().unwrap() - shares.first().unwrap();
+    assert!(checked > 5000 && spread > 0.2, "{checked} pixels, blends from {shares:?}");
+    assert!(off as f64 <= 0.002 * checked as f64, "{off} of {checked} pixels off the depth cue's blend");
+    let o = atomcast().arg("render").arg(&pdb).args(["--depth-cue=1.5", "-o"]).arg(dir.path().join("x.png")).output();
+    let o = o.unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("1.5"), "{e}");
 }
 
 /// `--select` draws only the atoms it names, in the fitted view of those atoms: HIV protease's

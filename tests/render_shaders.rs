@@ -137,9 +137,9 @@ fn best_reloads_its_fast_path_and_forward_shaders_from_a_folder() {
     let gl = h.gl();
     let dir = copy_of_shaders("best-shaders");
     // the fast path's shading pass and the forward pass paint every hit pure green and pure blue
-    let shade = "FragColor = vec4(light(texelFetch(Colors, k).rgb, view, normal), 1.0);";
+    let shade = "FragColor = vec4(cued(light(texelFetch(Colors, k).rgb, view, normal), -S.z), 1.0);";
     rewrite(dir.path(), "deferred_shade", FRAGMENT_FILE, shade, "FragColor = vec4(0.0, 1.0, 0.0, 1.0);");
-    let forward = "FragColor = vec4(light(FlatColor, view, normal), 1.0);";
+    let forward = "FragColor = vec4(cued(light(FlatColor, view, normal), -S.z), 1.0);";
     rewrite(dir.path(), "best", FRAGMENT_FILE, forward, "FragColor = vec4(0.0, 0.0, 1.0, 1.0);");
 
     let (mut r, params) = red_sphere(&h);
@@ -186,7 +186,7 @@ fn a_shader_folder_with_only_some_folders_keeps_the_built_in_rest() {
         std::fs::remove_dir_all(dir.path().join(name)).unwrap();
     }
     // what is left: the fast path's shading pass, painting every hit green
-    let shade = "FragColor = vec4(light(texelFetch(Colors, k).rgb, view, normal), 1.0);";
+    let shade = "FragColor = vec4(cued(light(texelFetch(Colors, k).rgb, view, normal), -S.z), 1.0);";
     rewrite(dir.path(), "deferred_shade", FRAGMENT_FILE, shade, "FragColor = vec4(0.0, 1.0, 0.0, 1.0);");
     check_shader_dir(dir.path()).unwrap();
 

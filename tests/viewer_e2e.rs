@@ -305,18 +305,31 @@ fn a_centre_typed_on_the_panel_draws_what_center_draws() {
 /// I saves the scene alone at the panel's image size (1920×1080 here, not the window's), and
 /// prints the `atomcast render` command that draws it again: run by a shell, that command writes
 /// the same pixels. The view was turned by a drag first, and the window shows frame 3 of a
-/// selection coloured by residue with the cell, so each of those options has to be said.
+/// selection coloured by residue with the cell and a depth cue, so each of those options has to be
+/// said.
 #[test]
 fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
     let x = Xvfb::start();
     let dir = temp_dir();
-    let args = [GRO, XTC, "--select", "protein and resid 1 to 120", "--color", "residue", "--cell", "--frame", "3"];
+    let args = [
+        GRO,
+        XTC,
+        "--select",
+        "protein and resid 1 to 120",
+        "--color",
+        "residue",
+        "--cell",
+        "--frame",
+        "3",
+        "--depth-cue=0.5",
+    ];
     let (mut viewer, window, said) = open_window(&x, dir.path(), &args);
     xdotool(&x, &["mousemove", "--window", &window, "800", "400", "mousedown", "1"]);
     xdotool(&x, &["mousemove", "--window", &window, "870", "430", "mouseup", "1"]);
     xdotool(&x, &["key", "i"]);
     let line = printed_line(&said, "image ");
     let (saved, command) = line.split_once(" (1920×1080), drawn again by: ").unwrap_or_else(|| panic!("{line}"));
+    assert!(line.contains(" --depth-cue=0.5 "), "{line}");
     let saved = dir.path().join(saved.trim_start_matches("image "));
     let image = within_a_minute("the image was not written whole", || read_png(&saved));
     assert_eq!((image.0, image.1), (1920, 1080));
@@ -737,6 +750,15 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     xdotool(&x, &["key", "c"]);
     let (_, _, bare) = saved_by_key(&x, dir.path(), "bare.png");
     assert_eq!(differing_scene_pixels(w, &perspective, &bare), 0, "C twice: the same image");
+
+    // D: the depth cue darkens the atoms toward the (dark) background, and off again
+    xdotool(&x, &["key", "d"]);
+    let (_, _, cued) = saved_by_key(&x, dir.path(), "cued.png");
+    let faded = differing_scene_pixels(w, &bare, &cued);
+    assert!(faded > again / 2, "D changed only {faded} pixels of {again} atom pixels");
+    xdotool(&x, &["key", "d"]);
+    let (_, _, uncued) = saved_by_key(&x, dir.path(), "uncued.png");
+    assert_eq!(differing_scene_pixels(w, &bare, &uncued), 0, "D twice: the same image");
 
     // W: the molecules that cross the cell's faces in one piece (the protein's pieces move), and
     // as the file gives them again

@@ -19,6 +19,8 @@ uniform float Near;
 uniform vec3 LightDirection;  // eye space, pointing from the scene toward the light
 uniform float LightIntensity; // 1.0 by default
 uniform bool Orthographic;    // parallel rays along -z
+uniform vec3 CueColour;        // depth cueing: the colour blended toward (the background)
+uniform vec3 CueRange;         // its start (distance from the eye along the view, Å), 1 / its length, its strength (0: off)
 
 in vec3 P;
 in vec3 O;
@@ -45,6 +47,13 @@ vec3 light(vec3 colour, vec3 view, vec3 normal) {
     float specular = diffuse > 0.0 ? pow(max(dot(n, h), 0.0), 48.0) : 0.0;
     float ambient = 0.25;
     return colour * (ambient + 0.75 * LightIntensity * diffuse) + vec3(0.35 * LightIntensity * specular);
+}
+
+// depth cueing (VMD's linear depth cue, PyMOL's fog): toward CueColour with the distance `z` from the
+// eye along the view
+vec3 cued(vec3 colour, float z) {
+    float t = clamp((z - CueRange.x) * CueRange.y, 0.0, 1.0);
+    return mix(colour, CueColour, CueRange.z * t);
 }
 
 void main() {
@@ -95,7 +104,7 @@ void main() {
     S = P + t * d;
 #endif
     vec3 view = Orthographic ? vec3(0.0, 0.0, 1.0) : normalize(-S);
-    FragColor = vec4(light(FlatColor, view, normal), 1.0);
+    FragColor = vec4(cued(light(FlatColor, view, normal), -S.z), 1.0);
     AtomId = AtomIndex + 1u;
 #ifdef DEPTH_REVERSED
     gl_FragDepth = Orthographic ? (Projection * vec4(S, 1.0)).z : Near / -S.z;

@@ -23,6 +23,8 @@ uniform vec2 TanHalfFov;    // perspective: tan of half the field of view; ortho
 uniform vec2 Viewport;
 uniform vec3 LightDirection;
 uniform float LightIntensity;
+uniform vec3 CueColour;        // depth cueing: the colour blended toward (the background)
+uniform vec3 CueRange;         // its start (distance from the eye along the view, Å), 1 / its length, its strength (0: off)
 
 layout(location = 0) out vec4 FragColor;
 layout(location = 1) out uint AtomId;
@@ -36,6 +38,13 @@ vec3 light(vec3 colour, vec3 view, vec3 normal) {
     float specular = diffuse > 0.0 ? pow(max(dot(n, h), 0.0), 48.0) : 0.0;
     float ambient = 0.25;
     return colour * (ambient + 0.75 * LightIntensity * diffuse) + vec3(0.35 * LightIntensity * specular);
+}
+
+// depth cueing (VMD's linear depth cue, PyMOL's fog): toward CueColour with the distance `z` from the
+// eye along the view
+vec3 cued(vec3 colour, float z) {
+    float t = clamp((z - CueRange.x) * CueRange.y, 0.0, 1.0);
+    return mix(colour, CueColour, CueRange.z * t);
 }
 
 void main() {
@@ -63,7 +72,7 @@ void main() {
         normal = -d;
     }
     vec3 view = Orthographic ? vec3(0.0, 0.0, 1.0) : normalize(-S);
-    FragColor = vec4(light(texelFetch(Colors, k).rgb, view, normal), 1.0);
+    FragColor = vec4(cued(light(texelFetch(Colors, k).rgb, view, normal), -S.z), 1.0);
     AtomId = atom.w + 1u;
 #ifndef EARLY_DEPTH
     gl_FragDepth = depth;

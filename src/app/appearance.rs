@@ -2,7 +2,8 @@
 //! fixed or van der Waals. Pure functions from the topology to per-atom arrays; no GL in here (the
 //! renderer uploads what these return, and only when the choice changes).
 
-use crate::io::{Element, Topology};
+use crate::io::Topology;
+use crate::render::RadiusChoice;
 
 /// How atoms are coloured.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -156,25 +157,25 @@ fn type_order(a: &str, b: &str) -> std::cmp::Ordering {
     }
 }
 
-/// Per-atom radii in Å: `radius` for all, or van der Waals radii scaled by `radius / 1.2`.
-pub fn radii(topology: &Topology, mode: RadiusMode, radius: f32) -> Vec<f32> {
+/// What the window's radius and mode stand for: `radius` for all, or the van der Waals radii scaled
+/// by `radius / 1.2` (the slider at 1.2 Å gives them as they are).
+pub fn radius_choice(mode: RadiusMode, radius: f32) -> RadiusChoice {
     match mode {
-        RadiusMode::Fixed => vec![radius; topology.len()],
-        RadiusMode::VanDerWaals => {
-            let scale = radius / DEFAULT_RADIUS;
-            topology.atoms.iter().map(|a| vdw(a.element) * scale).collect()
-        }
+        RadiusMode::Fixed => RadiusChoice::Fixed(radius),
+        RadiusMode::VanDerWaals => RadiusChoice::Vdw(radius / DEFAULT_RADIUS),
     }
 }
 
-fn vdw(e: Element) -> f32 {
-    if e.is_known() { e.vdw_radius() } else { Element::DEFAULT_VDW_RADIUS }
+/// Per-atom radii in Å (see [`radius_choice`]): the same numbers `atomcast render --radius` gives for
+/// the choice written out.
+pub fn radii(topology: &Topology, mode: RadiusMode, radius: f32) -> Vec<f32> {
+    radius_choice(mode, radius).radii(topology)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::Atom;
+    use crate::io::{Atom, Element};
 
     fn atom(element: Element, resnum: i64, chain: &str) -> Atom {
         Atom { element, residue_number: resnum, residue_name: "ALA".into(), chain: chain.into(), ..Atom::default() }

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::app::appearance::{ColorMode, DEFAULT_RADIUS, RadiusMode};
+use crate::app::appearance::{self, ColorMode, RadiusMode};
 use crate::camera::{Camera, DEFAULT_FOV_Y_DEG, Projection};
 use crate::render::{Light, ShaderVersion};
 
@@ -21,7 +21,8 @@ pub struct RenderCommand<'a> {
     pub camera: Camera,
     /// The shader version that draws.
     pub version: ShaderVersion,
-    /// Fixed radius (Å), or the van der Waals radii scaled by `radius` / [`DEFAULT_RADIUS`].
+    /// Fixed radius (Å), or the van der Waals radii scaled by `radius` / 1.2 Å
+    /// ([`appearance::radius_choice`]).
     pub radius_mode: RadiusMode,
     /// The radius slider, Å.
     pub radius: f32,
@@ -33,6 +34,8 @@ pub struct RenderCommand<'a> {
     pub background: [f32; 3],
     /// Whether the periodic cell's edges are drawn.
     pub cell: bool,
+    /// `best`'s depth cue and its strength (`None`: off).
+    pub depth_cue: Option<f32>,
     /// The selection drawn (`None`: every atom).
     pub selection: Option<&'a str>,
     /// Whether the selection measures the frame (`within`, x, y, z) and was made when it was
@@ -76,10 +79,7 @@ impl RenderCommand<'_> {
         if self.version != ShaderVersion::Best {
             w.extend(["--shader".into(), self.version.name().into()]);
         }
-        match self.radius_mode {
-            RadiusMode::Fixed => w.extend(["--radius".into(), self.radius.to_string()]),
-            RadiusMode::VanDerWaals => w.extend(["--radius".into(), "vdw".into()]),
-        }
+        w.extend(["--radius".into(), appearance::radius_choice(self.radius_mode, self.radius).to_string()]);
         w.extend(["--color".into(), self.color.name().into()]);
         if self.light != Light::default() {
             let Light { direction: [x, y, z], intensity } = self.light;
@@ -89,6 +89,11 @@ impl RenderCommand<'_> {
         w.extend(["--background".into(), format!("{r},{g},{b}")]);
         if self.cell {
             w.push("--cell".into());
+        }
+        match self.depth_cue {
+            Some(s) if s == crate::render::DepthCue::DEFAULT_STRENGTH => w.push("--depth-cue".into()),
+            Some(s) => w.push(format!("--depth-cue={s}")),
+            None => {}
         }
         if let Some(s) = self.selection {
             w.extend(["--select".into(), s.into()]);
@@ -118,12 +123,6 @@ impl RenderCommand<'_> {
             out.push(format!(
                 "the selection as it was made when applied: render measures `within` and x, y, z at frame {}",
                 self.frame
-            ));
-        }
-        if self.radius_mode == RadiusMode::VanDerWaals && self.radius != DEFAULT_RADIUS {
-            out.push(format!(
-                "the van der Waals radii at the slider's {} Å (render's `vdw` is them at its {DEFAULT_RADIUS} Å)",
-                self.radius
             ));
         }
         if let Projection::Orthographic { height } = self.camera.projection {
@@ -205,6 +204,7 @@ mod tests {
             light: Light { direction: [-0.3, -0.2, 1.0], intensity: 0.75 },
             background: [1.0, 0.95, 1.0 / 3.0],
             cell: true,
+            depth_cue: Some(0.4),
             selection: Some("protein and name CA 'C1*'"),
             selection_measured_earlier: false,
             update_selection: true,
@@ -238,6 +238,7 @@ mod tests {
         assert_eq!(args.light, Some(c.light));
         assert_eq!(args.background, c.background);
         assert!(args.cell);
+        assert_eq!(args.depth_cue, Some(0.4));
         assert_eq!(args.shown.select.as_deref(), Some("protein and name CA 'C1*'"));
         assert!(args.shown.update_selection);
         assert_eq!(args.shown.center.as_deref(), Some("resname LIG"));
@@ -245,8 +246,9 @@ mod tests {
         assert!(c.left_out().is_empty(), "{:?}", c.left_out());
     }
 
-    /// What render cannot say is named: van der Waals radii scaled by the slider, and an
-    /// orthographic height render's `--ortho` would not make. The defaults are left unsaid.
+    /// What render cannot say is named: a selection measured at another frame, and an orthographic
+    /// height render's `--ortho` would not make. The defaults are left unsaid. Van der Waals radii
+    /// scaled by the slider are said, to the bit.
     #[test]
     fn what_render_cannot_say_is_named_and_defaults_are_left_out() {
         let files = [PathBuf::from("a.pdb")];
@@ -256,23 +258,46 @@ mod tests {
         c.camera.projection = Projection::Orthographic { height: 10.0 };
         c.selection_measured_earlier = true;
         let said = c.left_out();
-        assert_eq!(said.len(), 3, "{said:?}");
-        assert!(said[0].contains("at frame 7"), "{said:?}");
-        assert!(said[1].contains("slider's 1.8 Å") && said[2].contains("height 10 Å"), "{said:?}");
+        assert_eq!(said.len(), 2, "{said:?}");
+        assert!(said[0].contains("at frame 7") && said[1].contains("height 10 Å"), "{said:?}");
+        // the slider's 1.8 Å stands for 1.5 × the van der Waals radii, and render reads back the
+        // very radii the window draws with
+        let Ok(Cli { command: Some(Command::Render(scaled)), .. }) = Cli::try_parse_from(c.words()) else {
+            panic!("not a render command: {}", c.line())
+        };
+        assert_eq!(scaled.radius, crate::render::RadiusChoice::Vdw(1.8 / 1.2));
+        let t = crate::io::Topology {
+            atoms: [crate::io::Element::C, crate::io::Element::H, crate::io::Element::UNKNOWN]
+                .map(|element| crate::io::Atom { element, ..crate::io::Atom::default() })
+                .to_vec(),
+            bonds: vec![],
+        };
+        let window = appearance::radii(&t, c.radius_mode, c.radius);
+        let bits = |v: &[f32]| v.iter().map(|r| r.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&scaled.radius.radii(&t)), bits(&window));
+        assert!((window[0] - 1.5 * crate::io::Element::C.vdw_radius()).abs() < 1e-6, "{window:?}");
         c.selection_measured_earlier = false;
         // the orthographic view O makes from the 45° one is render's
         c.camera = Camera { projection: Projection::Perspective { fov_y_deg: DEFAULT_FOV_Y_DEG }, ..c.camera };
         c.camera = c.camera.toggled_projection();
-        c.radius = DEFAULT_RADIUS;
+        c.radius = appearance::DEFAULT_RADIUS;
         assert!(c.left_out().is_empty(), "{:?}", c.left_out());
         assert!(c.words().contains(&"--ortho".to_string()));
         c.camera = c.camera.toggled_projection();
-        (c.version, c.light, c.selection, c.whole, c.cell) =
-            (ShaderVersion::Best, Light::default(), None, false, false);
+        (c.version, c.light, c.selection, c.whole, c.cell, c.depth_cue) =
+            (ShaderVersion::Best, Light::default(), None, false, false, None);
         let line = c.line();
-        for absent in
-            ["--fov", "--shader", "--light", "--select", "--update-selection", "--whole", "--center", "--cell"]
-        {
+        for absent in [
+            "--fov",
+            "--shader",
+            "--light",
+            "--select",
+            "--update-selection",
+            "--whole",
+            "--center",
+            "--cell",
+            "--depth-cue",
+        ] {
             assert!(!line.contains(absent), "{absent} in {line}");
         }
         assert!(line.contains("--radius vdw"), "{line}");

@@ -66,6 +66,9 @@ pub struct PanelState {
     pub follow: bool,
     /// Whether the periodic cell's edges are drawn (where the frame has a cell).
     pub show_cell: bool,
+    /// Whether `best` cues depth (VMD's depth cue, PyMOL's fog), and how strongly (0–1).
+    pub depth_cue: bool,
+    pub depth_cue_strength: f32,
     /// Whether molecules are drawn whole across the periodic cell ([`crate::pbc`]).
     pub whole: bool,
     /// The expression, being edited, whose atoms' centre the whole molecules are put around
@@ -123,6 +126,8 @@ impl PanelState {
             light: Light::default(),
             follow: false,
             show_cell: false,
+            depth_cue: false,
+            depth_cue_strength: crate::render::DepthCue::DEFAULT_STRENGTH,
             whole: false,
             center: String::new(),
             center_error: None,
@@ -244,7 +249,12 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
     egui::CollapsingHeader::new("Playback").default_open(true).show(ui, |ui| playback_section(ui, state, now));
 
     egui::CollapsingHeader::new("Appearance").default_open(true).show(ui, |ui| {
-        ui.add(egui::Slider::new(&mut state.radius, 0.2..=4.0).text("radius (Å)"));
+        // van der Waals radii: the slider scales them, at 1.2 Å as they are (VMD's sphere scale)
+        let radius_text = match state.radius_mode {
+            RadiusMode::Fixed => "radius (Å)".to_string(),
+            RadiusMode::VanDerWaals => format!("× {:.2} van der Waals", state.radius / DEFAULT_RADIUS),
+        };
+        ui.add(egui::Slider::new(&mut state.radius, 0.2..=4.0).text(radius_text));
         ui.horizontal(|ui| {
             for m in [RadiusMode::Fixed, RadiusMode::VanDerWaals] {
                 ui.radio_value(&mut state.radius_mode, m, m.name());
@@ -273,7 +283,16 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             });
             ui.add(egui::Slider::new(&mut state.light.intensity, 0.0..=2.0).text("intensity"));
         });
-        ui.checkbox(&mut state.orthographic, "orthographic (O)");
+        let best = state.version == ShaderVersion::Best;
+        ui.horizontal(|ui| {
+            ui.checkbox(&mut state.orthographic, "orthographic (O)");
+            ui.add_enabled(best, egui::Checkbox::new(&mut state.depth_cue, "depth cue (D)"))
+                .on_hover_text("colours fade toward the background with depth, as VMD's depth cue and PyMOL's fog")
+                .on_disabled_hover_text("best only");
+        });
+        if best && state.depth_cue {
+            ui.add(egui::Slider::new(&mut state.depth_cue_strength, 0.0..=1.0).text("strength"));
+        }
         let has_cell = state.facts.cell.is_some();
         ui.add_enabled(has_cell, egui::Checkbox::new(&mut state.show_cell, "periodic cell (C)"))
             .on_disabled_hover_text("the file gives no periodic cell");
@@ -556,6 +575,7 @@ Left / Right   step one frame
 Home / End     first / last frame
 0-4, 5         shader version v0-v4, best
 C              periodic cell on / off
+D              depth cue on / off (best)
 W              whole molecules on / off
 O              orthographic / perspective
 R              fitted view

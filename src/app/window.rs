@@ -116,6 +116,8 @@ pub struct ViewerOptions {
     pub follow: bool,
     /// Start with the periodic cell's edges drawn.
     pub cell: bool,
+    /// Start with `best`'s depth cue on, of this strength.
+    pub depth_cue: Option<f32>,
     /// Start in an orthographic projection.
     pub ortho: bool,
     /// Start with molecules made whole across the periodic cell.
@@ -154,6 +156,7 @@ impl Default for ViewerOptions {
             bench: None,
             follow: false,
             cell: false,
+            depth_cue: None,
             ortho: false,
             selection: None,
             center: None,
@@ -377,6 +380,7 @@ impl Viewer {
             radius_mode: self.state.radius_mode,
             shader_dir: self.options.shader_dir.clone(),
             cell: self.state.show_cell,
+            depth_cue: self.state.depth_cue.then_some(self.state.depth_cue_strength),
             ortho: self.state.orthographic,
             background: Some(self.state.background),
             ..ViewerOptions::default()
@@ -426,6 +430,9 @@ impl Viewer {
         state.radius_mode = options.radius_mode;
         state.color_mode = options.color_mode.unwrap_or_else(|| ColorMode::for_topology(&topology));
         state.show_cell = options.cell;
+        if let Some(strength) = options.depth_cue {
+            (state.depth_cue, state.depth_cue_strength) = (true, strength);
+        }
         state.whole = options.whole;
         state.center = options.center.as_ref().map_or_else(String::new, |c| c.text().to_string());
         state.background = options.background.unwrap_or(panel::DEFAULT_BACKGROUND);
@@ -833,6 +840,7 @@ impl Viewer {
                     }
                 }
                 "c" | "C" => self.state.show_cell = !self.state.show_cell,
+                "d" | "D" => self.state.depth_cue = !self.state.depth_cue,
                 // as the panel's toggle, only where the file gives a cell
                 "w" | "W" if self.state.facts.cell.is_some() => self.state.whole = !self.state.whole,
                 "o" | "O" => self.state.orthographic = !self.state.orthographic,
@@ -1121,6 +1129,7 @@ impl Viewer {
         params.background = Some(self.state.background);
         params.light = self.state.light;
         params.cell = self.cell.filter(|_| self.state.show_cell);
+        g.renderer.set_depth_cue(if self.state.depth_cue { self.state.depth_cue_strength } else { 0.0 });
         unsafe {
             g.gl.disable(glow::SCISSOR_TEST);
         }
@@ -1155,6 +1164,7 @@ impl Viewer {
                 light: params.light,
                 background: self.state.background,
                 cell: params.cell.is_some(),
+                depth_cue: self.state.depth_cue.then_some(self.state.depth_cue_strength),
                 selection: self.selection.as_ref().map(Selection::text),
                 selection_measured_earlier: self.selection.as_ref().is_some_and(|s| s.moves() && !update),
                 update_selection: update,

@@ -38,7 +38,8 @@ pub struct RenderArgs {
     /// `--eye`, `--target`, `--up`, `--fov`.
     #[command(flatten)]
     pub camera: super::CameraArgs,
-    /// Sphere radius in Å, or `vdw` for element van der Waals radii.
+    /// Sphere radius in Å, or `vdw` for element van der Waals radii, `vdw:0.5` for them scaled (VMD's
+    /// sphere scale, PyMOL's `sphere_scale`).
     #[arg(long, default_value = "1.2")]
     pub radius: RadiusChoice,
     /// Colour by element, uniform, residue, chain or type (the atom name: a LAMMPS type) [default:
@@ -52,6 +53,11 @@ pub struct RenderArgs {
     /// Draw the periodic cell's edges over the atoms (where the file gives a cell).
     #[arg(long)]
     pub cell: bool,
+    /// Depth cueing of `best` (VMD's depth cue, PyMOL's fog): colours blend toward the background
+    /// from the front of the atoms to their back, where they take this share of it (0–1;
+    /// `--depth-cue` alone: 0.75).
+    #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "0.75", value_name = "STRENGTH", value_parser = parse_strength)]
+    pub depth_cue: Option<f32>,
     /// `--select`, `--whole`.
     #[command(flatten)]
     pub shown: super::ShownArgs,
@@ -70,6 +76,14 @@ pub struct RenderArgs {
     /// Output PNG file (a folder with --frames).
     #[arg(short = 'o', long = "output", value_name = "OUT")]
     pub output: PathBuf,
+}
+
+/// Parse a strength between 0 and 1.
+pub fn parse_strength(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
+        _ => Err(format!("strength `{s}` is not a number from 0 to 1")),
+    }
 }
 
 /// Parse `WIDTHxHEIGHT`.
@@ -195,6 +209,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         let mut params = DrawParams::new(camera, width, height, args.shader);
         params.background = Some(args.background);
         params.light = args.light.unwrap_or_default();
+        renderer.set_depth_cue(args.depth_cue.unwrap_or(0.0));
         let many = args.frames.is_some() && args.frame.is_none();
         if many {
             std::fs::create_dir_all(&args.output)

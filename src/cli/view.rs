@@ -59,7 +59,8 @@ pub struct ViewArgs {
     /// Window size in pixels, WxH.
     #[arg(long, default_value = "1280x800", value_parser = parse_size)]
     pub size: (u32, u32),
-    /// Sphere radius in Å, or `vdw` for van der Waals radii.
+    /// Sphere radius in Å, or `vdw` for element van der Waals radii, `vdw:0.5` for them scaled (VMD's
+    /// sphere scale, PyMOL's `sphere_scale`).
     #[arg(long, default_value = "1.2")]
     pub radius: RadiusChoice,
     /// Colour by element, uniform, residue, chain or type (the atom name: a LAMMPS type) [default:
@@ -83,6 +84,11 @@ pub struct ViewArgs {
     /// them.
     #[arg(long)]
     pub cell: bool,
+    /// Depth cueing of `best` (VMD's depth cue, PyMOL's fog): colours blend toward the background
+    /// from the front of the atoms to their back, where they take this share of it (0–1;
+    /// `--depth-cue` alone: 0.75). The panel and the D key toggle it.
+    #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "0.75", value_name = "STRENGTH", value_parser = super::render::parse_strength)]
+    pub depth_cue: Option<f32>,
     /// `--select`, `--whole` (the panel, and the W key for `--whole`, change them).
     #[command(flatten)]
     pub shown: super::ShownArgs,
@@ -138,7 +144,7 @@ impl ViewArgs {
     pub fn options(&self, files: Vec<PathBuf>) -> ViewerOptions {
         let (radius_mode, radius) = match self.radius {
             RadiusChoice::Fixed(r) => (RadiusMode::Fixed, r),
-            RadiusChoice::Vdw => (RadiusMode::VanDerWaals, crate::app::appearance::DEFAULT_RADIUS),
+            RadiusChoice::Vdw(k) => (RadiusMode::VanDerWaals, crate::app::appearance::DEFAULT_RADIUS * k),
         };
         ViewerOptions {
             files,
@@ -160,6 +166,7 @@ impl ViewArgs {
             bench: None,
             follow: self.follow,
             cell: self.cell,
+            depth_cue: self.depth_cue,
             ortho: self.ortho,
             selection: None,
             center: None,

@@ -635,6 +635,9 @@ impl BestRenderer {
             gl.uniform_2_f32(loc("HalfExtent").as_ref(), half_extent.0 as f32, half_extent.1 as f32);
             gl.uniform_3_f32_slice(loc("LightDirection").as_ref(), &params.light.direction);
             gl.uniform_1_f32(loc("LightIntensity").as_ref(), params.light.intensity);
+            let (colour, range) = params.depth_cue.map_or(([0.0; 3], [0.0; 3]), |c| (c.colour, c.uniform(0.0)));
+            gl.uniform_3_f32_slice(loc("CueColour").as_ref(), &colour);
+            gl.uniform_3_f32_slice(loc("CueRange").as_ref(), &range);
             gl.uniform_1_i32(loc("ChunkEye").as_ref(), 0);
             gl.active_texture(glow::TEXTURE0);
             gl.bind_texture(glow::TEXTURE_BUFFER, Some(self.chunk_texture));

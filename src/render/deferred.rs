@@ -898,6 +898,12 @@ impl DeferredRenderer {
             gl.uniform_4_f32(loc("PixelRay").as_ref(), sx as f32, sy as f32, -v.tan_x as f32, -v.tan_y as f32);
             gl.uniform_3_f32_slice(loc("LightDirection").as_ref(), &params.light.direction);
             gl.uniform_1_f32(loc("LightIntensity").as_ref(), params.light.intensity);
+            // the depth cue in distances from this pass's eye (an orthographic one lies behind
+            // the camera's)
+            let shift = (v.eye - params.camera.eye).dot(params.camera.forward());
+            let (colour, range) = params.depth_cue.map_or(([0.0; 3], [0.0; 3]), |c| (c.colour, c.uniform(shift)));
+            gl.uniform_3_f32_slice(loc("CueColour").as_ref(), &colour);
+            gl.uniform_3_f32_slice(loc("CueRange").as_ref(), &range);
         }
     }
 

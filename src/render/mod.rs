@@ -23,7 +23,7 @@ pub use cell::{CellBox, CellLines};
 pub use headless::Headless;
 pub use molecule::MoleculeRenderer;
 pub use shaders::{GlslHeader, ShaderSource, ShaderVersion};
-pub use spheres::{DEFAULT_RADIUS, DrawParams, Light, RenderStats, SphereRenderer};
+pub use spheres::{DEFAULT_RADIUS, DepthCue, DrawParams, Light, RenderStats, SphereRenderer};
 
 use std::path::Path;
 
@@ -62,13 +62,14 @@ impl Radii {
 }
 
 /// How big each sphere is: one radius for all (`--radius 1.2`, the default) or element van der Waals
-/// radii (`--radius vdw`).
+/// radii (`--radius vdw`), scaled (`--radius vdw:0.5`, VMD's sphere scale of its VDW drawing method,
+/// PyMOL's `sphere_scale`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum RadiusChoice {
     /// Every atom has this radius, Å.
     Fixed(f32),
-    /// Each atom has its element's van der Waals radius.
-    Vdw,
+    /// Each atom has its element's van der Waals radius times this scale.
+    Vdw(f32),
 }
 
 impl Default for RadiusChoice {
@@ -80,22 +81,43 @@ impl Default for RadiusChoice {
 impl std::str::FromStr for RadiusChoice {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        if s.trim().eq_ignore_ascii_case("vdw") {
-            return Ok(RadiusChoice::Vdw);
+        let positive = |v: &str| v.trim().parse::<f32>().ok().filter(|r| r.is_finite() && *r > 0.0);
+        let (word, scale) = s.trim().split_once(':').map_or((s.trim(), None), |(w, v)| (w, Some(v)));
+        if word.eq_ignore_ascii_case("vdw") {
+            return match scale.map(positive) {
+                None => Ok(RadiusChoice::VDW),
+                Some(Some(k)) => Ok(RadiusChoice::Vdw(k)),
+                Some(None) => Err(format!("radius `{s}`: the scale after `vdw:` is not a positive number")),
+            };
         }
-        match s.trim().parse::<f32>() {
-            Ok(r) if r.is_finite() && r > 0.0 => Ok(RadiusChoice::Fixed(r)),
-            _ => Err(format!("radius `{s}` is neither a positive number of Å nor `vdw`")),
+        match (scale, positive(s)) {
+            (None, Some(r)) => Ok(RadiusChoice::Fixed(r)),
+            _ => Err(format!("radius `{s}` is neither a positive number of Å nor `vdw` (or `vdw:SCALE`)")),
+        }
+    }
+}
+
+impl std::fmt::Display for RadiusChoice {
+    /// As [`RadiusChoice::from_str`](std::str::FromStr) reads it back, to the bit (Rust writes the
+    /// shortest decimal that parses to the same f32).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            RadiusChoice::Fixed(r) => write!(f, "{r}"),
+            RadiusChoice::Vdw(1.0) => write!(f, "vdw"),
+            RadiusChoice::Vdw(k) => write!(f, "vdw:{k}"),
         }
     }
 }
 
 impl RadiusChoice {
+    /// The van der Waals radii as they are.
+    pub const VDW: RadiusChoice = RadiusChoice::Vdw(1.0);
+
     /// Per-atom radii for `topology` (Å).
     pub fn radii(self, topology: &Topology) -> Vec<f32> {
         match self {
             RadiusChoice::Fixed(r) => vec![r; topology.len()],
-            RadiusChoice::Vdw => topology.atoms.iter().map(|a| a.element.vdw_radius()).collect(),
+            RadiusChoice::Vdw(k) => topology.atoms.iter().map(|a| a.element.vdw_radius() * k).collect(),
         }
     }
 
@@ -103,7 +125,7 @@ impl RadiusChoice {
     pub fn max_radius(self, topology: &Topology) -> f32 {
         match self {
             RadiusChoice::Fixed(r) => r,
-            RadiusChoice::Vdw => topology.atoms.iter().map(|a| a.element.vdw_radius()).fold(0.0, f32::max),
+            RadiusChoice::Vdw(k) => topology.atoms.iter().map(|a| a.element.vdw_radius() * k).fold(0.0, f32::max),
         }
     }
 
@@ -112,7 +134,7 @@ impl RadiusChoice {
     pub fn apply(self, gl: &glow::Context, renderer: &mut SphereRenderer, topology: &Topology) {
         match self {
             RadiusChoice::Fixed(r) => renderer.set_radius(r),
-            RadiusChoice::Vdw => renderer.set_radii(gl, &self.radii(topology)),
+            RadiusChoice::Vdw(_) => renderer.set_radii(gl, &self.radii(topology)),
         }
     }
 
@@ -120,7 +142,7 @@ impl RadiusChoice {
     pub fn apply_to(self, renderer: &mut MoleculeRenderer, topology: &Topology) {
         match self {
             RadiusChoice::Fixed(r) => renderer.set_radius(r),
-            RadiusChoice::Vdw => renderer.set_radii(&self.radii(topology)),
+            RadiusChoice::Vdw(_) => renderer.set_radii(&self.radii(topology)),
         }
     }
 }

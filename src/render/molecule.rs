@@ -16,8 +16,9 @@ use super::Radii;
 use super::best::{BestRenderer, ClipControl, Variant};
 use super::cell::CellLines;
 use super::shaders::ShaderVersion;
-use super::spheres::{DEFAULT_RADIUS, DrawParams, RenderStats, SphereRenderer};
+use super::spheres::{DEFAULT_RADIUS, DepthCue, DrawParams, RenderStats, SphereRenderer};
 use super::target::RenderTarget;
+use glam::DVec3;
 
 /// Which of the two renderers has the current data.
 #[derive(Debug, Clone, Copy, Default)]
@@ -43,6 +44,10 @@ pub struct MoleculeRenderer {
     revision: u64,
     /// The parameters and revision of the last [`MoleculeRenderer::draw_if_changed`] that drew.
     drawn: Option<(DrawParams, u64)>,
+    /// The strength of `best`'s depth cue (0: off), over the depth the atoms span.
+    depth_cue: f32,
+    /// The bounding box of `positions` (finite ones) and the revision it was taken at.
+    bounds: Option<(u64, Option<(DVec3, DVec3)>)>,
 }
 
 impl MoleculeRenderer {
@@ -78,6 +83,8 @@ impl MoleculeRenderer {
             last: ShaderVersion::Best,
             revision: 0,
             drawn: None,
+            depth_cue: 0.0,
+            bounds: None,
         })
     }
 
@@ -135,6 +142,36 @@ impl MoleculeRenderer {
         &self.positions
     }
 
+    /// Depth cueing for `best` (VMD's depth cue, PyMOL's fog) of this `strength` (0–1; 0 is off):
+    /// from the front of the atoms' bounding box, as the camera sees it, where colours are as
+    /// lit, to its back, where they take `strength` of the background ([`DepthCue::spanning`],
+    /// the box grown by the largest radius). A draw whose parameters carry a cue of their own
+    /// keeps that one.
+    pub fn set_depth_cue(&mut self, strength: f32) {
+        let strength = if strength.is_finite() { strength.clamp(0.0, 1.0) } else { 0.0 };
+        if strength != self.depth_cue {
+            self.depth_cue = strength;
+            self.revision += 1;
+        }
+    }
+
+    /// The bounding box of the finite atom centres last set (taken once per frame, where a depth
+    /// cue asks for it); `None` without one.
+    fn atom_bounds(&mut self) -> Option<(DVec3, DVec3)> {
+        if let Some((revision, bounds)) = self.bounds
+            && revision == self.revision
+        {
+            return bounds;
+        }
+        let finite = self.positions.iter().filter(|p| p.iter().all(|v| v.is_finite()));
+        let bounds = finite.fold(None, |b: Option<(DVec3, DVec3)>, p| {
+            let p = DVec3::from(p.map(f64::from));
+            Some(b.map_or((p, p), |(lo, hi)| (lo.min(p), hi.max(p))))
+        });
+        self.bounds = Some((self.revision, bounds));
+        bounds
+    }
+
     /// The largest radius in use (Å).
     pub fn max_radius(&self) -> f32 {
         self.radii.max()
@@ -159,10 +196,17 @@ impl MoleculeRenderer {
         // this draw may go anywhere: whatever `draw_if_changed` left is no longer known to be there
         self.drawn = None;
         self.last = params.version;
-        let data = (&self.colors, &self.radii, &self.positions);
         let best = params.version == ShaderVersion::Best;
+        let mut cued = *params;
+        if best && self.depth_cue > 0.0 && params.depth_cue.is_none() {
+            let pad = f64::from(self.radii.max());
+            let colour = params.background.unwrap_or_default();
+            cued.depth_cue =
+                self.atom_bounds().map(|b| DepthCue::spanning(&params.camera, b, pad, self.depth_cue, colour));
+        }
+        let data = (&self.colors, &self.radii, &self.positions);
         if best {
-            sync_and_draw(&mut self.best, &mut self.best_fresh, data, gl, params)?;
+            sync_and_draw(&mut self.best, &mut self.best_fresh, data, gl, &cued)?;
         } else {
             sync_and_draw(&mut self.stages, &mut self.stages_fresh, data, gl, params)?;
         }

@@ -85,6 +85,59 @@ pub struct DrawParams {
     pub clip_planes: Option<(f64, f64)>,
     /// The periodic cell to draw the edges of over the atoms; `None`: no cell.
     pub cell: Option<CellBox>,
+    /// Depth cueing of `best` (VMD's depth cue, PyMOL's fog); `None`: off. The teaching stages
+    /// ignore it.
+    pub depth_cue: Option<DepthCue>,
+}
+
+/// Depth cueing: a lit colour blends linearly toward `colour` with its distance from the eye
+/// along the view, from none at `start` to `strength` at `end` and beyond (VMD's linear depth
+/// cue, PyMOL's fog).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DepthCue {
+    /// Distance from the camera's eye along the view (Å) where the blend starts.
+    pub start: f64,
+    /// Distance where it reaches `strength`.
+    pub end: f64,
+    /// The share of `colour` at `end`, 0–1.
+    pub strength: f32,
+    /// The colour blended toward: the background.
+    pub colour: [f32; 3],
+}
+
+impl DepthCue {
+    /// The strength a user gets unless they ask for another: the farthest atoms keep a quarter of
+    /// their colour.
+    pub const DEFAULT_STRENGTH: f32 = 0.75;
+
+    /// Over the depth that the box `lo`–`hi` grown by `pad` spans seen from `camera` (from its
+    /// nearest corner, or the eye where the box holds it, to its farthest): the front of the atoms
+    /// keeps its colour and the back takes `strength` of `colour`.
+    pub fn spanning(camera: &Camera, (lo, hi): (DVec3, DVec3), pad: f64, strength: f32, colour: [f32; 3]) -> DepthCue {
+        let forward = camera.forward();
+        let (lo, hi) = (lo - DVec3::splat(pad), hi + DVec3::splat(pad));
+        let (mut near, mut far) = (f64::INFINITY, f64::NEG_INFINITY);
+        for k in 0..8 {
+            let corner = DVec3::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            );
+            let z = (corner - camera.eye).dot(forward);
+            (near, far) = (near.min(z), far.max(z));
+        }
+        // a perspective view sees nothing behind its eye; parallel rays do
+        if !camera.is_orthographic() {
+            near = near.max(0.0);
+        }
+        DepthCue { start: near, end: far.max(near + 1e-6), strength: strength.clamp(0.0, 1.0), colour }
+    }
+
+    /// The shaders' `CueRange` uniform for an eye `shift` Å further along the view than the
+    /// camera's: the start there, 1 / (end − start), the strength.
+    pub fn uniform(&self, shift: f64) -> [f32; 3] {
+        [(self.start - shift) as f32, (1.0 / (self.end - self.start)) as f32, self.strength]
+    }
 }
 
 impl DrawParams {
@@ -99,6 +152,7 @@ impl DrawParams {
             light: Light::default(),
             clip_planes: None,
             cell: None,
+            depth_cue: None,
         }
     }
 

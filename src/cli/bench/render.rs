@@ -59,7 +59,8 @@ pub struct RenderArgs {
     /// Unmeasured frames drawn first.
     #[arg(long, default_value_t = 2)]
     pub warmup: usize,
-    /// Sphere radius in Å, or `vdw`.
+    /// Sphere radius in Å, or `vdw` for element van der Waals radii, `vdw:0.5` for them scaled (VMD's
+    /// sphere scale, PyMOL's `sphere_scale`).
     #[arg(long, default_value = "1.2")]
     pub radius: RadiusChoice,
     /// Also time the f64 CPU reference ray caster at this size (`none` to skip; files only).
@@ -486,7 +487,7 @@ fn measure_pipelines(
                 forward.set_radius(r);
                 fast.set_radius(r);
             }
-            RadiusChoice::Vdw => {
+            RadiusChoice::Vdw(_) => {
                 forward.set_radii(gl, &radii);
                 fast.set_radii(&radii);
             }

@@ -19,6 +19,7 @@ use super::shaders::ShaderVersion;
 use super::spheres::{DEFAULT_RADIUS, DepthCue, DrawParams, RenderStats, SphereRenderer};
 use super::target::RenderTarget;
 use glam::DVec3;
+use rayon::prelude::*;
 
 /// Which of the two renderers has the current data.
 #[derive(Debug, Clone, Copy, Default)]
@@ -163,11 +164,27 @@ impl MoleculeRenderer {
         {
             return bounds;
         }
-        let finite = self.positions.iter().filter(|p| p.iter().all(|v| v.is_finite()));
-        let bounds = finite.fold(None, |b: Option<(DVec3, DVec3)>, p| {
-            let p = DVec3::from(p.map(f64::from));
-            Some(b.map_or((p, p), |(lo, hi)| (lo.min(p), hi.max(p))))
-        });
+        // f32 boxes per part on every core (a million atoms: 2–3 ms here, against 5.6–5.8 ms on one
+        // core; memory-bound), then one in f64
+        let part = |ps: &[[f32; 3]]| {
+            ps.iter().filter(|p| p.iter().all(|v| v.is_finite())).fold(None, |b: Option<([f32; 3], [f32; 3])>, &p| {
+                Some(b.map_or((p, p), |(lo, hi)| {
+                    (std::array::from_fn(|k| lo[k].min(p[k])), std::array::from_fn(|k| hi[k].max(p[k])))
+                }))
+            })
+        };
+        let join = |a: Option<([f32; 3], [f32; 3])>, b: Option<([f32; 3], [f32; 3])>| match (a, b) {
+            (Some((l0, h0)), Some((l1, h1))) => {
+                Some((std::array::from_fn(|k| l0[k].min(l1[k])), std::array::from_fn(|k| h0[k].max(h1[k]))))
+            }
+            (a, b) => a.or(b),
+        };
+        let bounds = self
+            .positions
+            .par_chunks(1 << 16)
+            .map(part)
+            .reduce(|| None, join)
+            .map(|(lo, hi)| (DVec3::from(lo.map(f64::from)), DVec3::from(hi.map(f64::from))));
         self.bounds = Some((self.revision, bounds));
         bounds
     }

@@ -1,6 +1,7 @@
 //! `atomcast render` end to end: the PNG it writes has the fitted default camera of DESIGN.md §3
 //! exactly (checked against the f64 reference), `--radius vdw:0.5` halves the van der Waals radii,
-//! `--depth-cue` blends toward the background with depth as its formula says,
+//! `--depth-cue` blends toward the background with depth as its formula says, `--color spectrum`
+//! ramps along the residues drawn,
 //! `--select` draws its atoms alone, `--frames` writes a folder of numbered PNGs, a file
 //! without elements is coloured by atom type, and bad input is an error naming the file.
 
@@ -397,6 +398,45 @@ fn a_lammps_dump_without_elements_is_coloured_by_type() {
     let e = atomcast().args(["render", "--color", "mood", "-o", "x.png"]).arg(data("1hvr.pdb")).output().unwrap();
     assert!(!e.status.success());
     assert!(String::from_utf8_lossy(&e.stderr).contains("`mood` is not element"));
+}
+
+/// `--color spectrum` ramps from blue to red along the residues drawn, as PyMOL's `spectrum`: the
+/// 214 residues of adk in flat v2 discs show only the ramp's colours, from near blue (the N
+/// terminus) to near red (the C terminus), in more than a hundred shades; a selection of ten
+/// residues spans the whole ramp again, in its ten stops (a palette colour would be the whole
+/// system's).
+#[test]
+fn the_spectrum_spans_the_residues_drawn() {
+    let dir = temp("spectrum");
+    // the ramp's colour at t, as a PNG stores it (the hue from 240° down to 0°, PyMOL's rainbow)
+    let stop = |t: f64| -> [u8; 3] {
+        let h = (1.0 - t) * 4.0;
+        let x = ((1.0 - (h % 2.0 - 1.0).abs()) * 255.0).round() as u8;
+        match h as u32 {
+            0 => [255, x, 0],
+            1 => [x, 255, 0],
+            2 => [0, 255, x],
+            3 => [0, x, 255],
+            _ => [0, 0, 255],
+        }
+    };
+    let all = drawn_colours("adk_open.pdb", &["--color", "spectrum"], &dir.path().join("all.png"));
+    let ramp: std::collections::BTreeSet<[u8; 3]> = (0..214).map(|k| stop(f64::from(k) / 213.0)).collect();
+    assert!(
+        all.keys().all(|c| ramp.contains(c)),
+        "a colour off the ramp: {:?}",
+        all.keys().find(|c| !ramp.contains(*c))
+    );
+    let bluest = all.keys().filter(|c| c[0] == 0 && c[2] == 255).map(|c| c[1]).min();
+    let reddest = all.keys().filter(|c| c[0] == 255 && c[2] == 0).map(|c| c[1]).min();
+    assert!(bluest < Some(64) && reddest < Some(64) && all.len() > 100, "{} shades, {bluest:?} {reddest:?}", all.len());
+    // ten residues: the ramp in ten stops, from blue to red again
+    let ten = ["--color", "spectrum", "--select", "resid 101 to 110"];
+    let some = drawn_colours("adk_open.pdb", &ten, &dir.path().join("ten.png"));
+    let stops: Vec<[u8; 3]> = (0..10).map(|k| stop(f64::from(k) / 9.0)).collect();
+    assert!(some.keys().all(|c| stops.contains(c)) && some.len() >= 8, "{some:?}");
+    assert!(some.contains_key(&stops[0]) || some.contains_key(&stops[1]), "the blue end: {some:?}");
+    assert!(some.contains_key(&stops[9]) || some.contains_key(&stops[8]), "the red end: {some:?}");
 }
 
 /// The "N pixels covered" of `atomcast bench render`'s pipeline table, and the FS inv/px column of

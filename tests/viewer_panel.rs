@@ -137,6 +137,24 @@ fn the_cell_toggle_works_only_where_the_file_gives_a_cell() {
     assert!(!h.state().show_cell);
 }
 
+/// The depth cue is `best`'s alone: its toggle works there, shows the strength while on, and is
+/// disabled under a teaching stage.
+#[test]
+fn the_depth_cue_toggle_works_for_best_only() {
+    let mut h = harness(3);
+    assert!(!h.state().depth_cue, "off by default");
+    assert_eq!(h.query_all_by_label("strength").count(), 0, "no strength while off");
+    click(&mut h, "depth cue (D)");
+    assert!(h.state().depth_cue);
+    assert!(h.query_all_by_label("strength").count() > 0, "the strength while on");
+    click(&mut h, "depth cue (D)");
+    assert!(!h.state().depth_cue);
+    h.state_mut().version = ShaderVersion::V4;
+    h.run();
+    click(&mut h, "depth cue (D)");
+    assert!(!h.state().depth_cue, "v4 draws no depth cue: the toggle is disabled");
+}
+
 #[test]
 fn every_colour_mode_is_a_button() {
     let mut h = harness(3);

@@ -1,4 +1,5 @@
-//! How atoms look: colour by element, uniformly, by residue, by chain or by atom type, and radius
+//! How atoms look: colour by element, uniformly, by residue, by chain, by atom type or along a
+//! spectrum, and radius
 //! fixed or van der Waals. Pure functions from the topology to per-atom arrays; no GL in here (the
 //! renderer uploads what these return, and only when the choice changes).
 
@@ -20,12 +21,23 @@ pub enum ColorMode {
     /// A palette colour per atom type: the atom's name (a LAMMPS `type` number, a GRO or PDB atom
     /// name), as OVITO colours particle types and VMD colours by `Name`.
     Type,
+    /// A ramp from blue to red along the residues of the atoms drawn (along the atoms where they
+    /// make one residue), as PyMOL's `spectrum` colours a chain from its N to its C terminus and
+    /// OVITO's colour coding does by a property.
+    Spectrum,
 }
 
 impl ColorMode {
     /// All modes, in panel order.
-    pub fn all() -> [ColorMode; 5] {
-        [ColorMode::Element, ColorMode::Uniform, ColorMode::Residue, ColorMode::Chain, ColorMode::Type]
+    pub fn all() -> [ColorMode; 6] {
+        [
+            ColorMode::Element,
+            ColorMode::Uniform,
+            ColorMode::Residue,
+            ColorMode::Chain,
+            ColorMode::Type,
+            ColorMode::Spectrum,
+        ]
     }
 
     /// The mode a word names (`--color`).
@@ -33,7 +45,7 @@ impl ColorMode {
         ColorMode::all()
             .into_iter()
             .find(|m| m.name() == s.trim())
-            .ok_or_else(|| format!("`{s}` is not element, uniform, residue, chain or type"))
+            .ok_or_else(|| format!("`{s}` is not element, uniform, residue, chain, type or spectrum"))
     }
 
     /// The mode to start in when none is asked for: by element, unless the file names no element
@@ -52,6 +64,7 @@ impl ColorMode {
             ColorMode::Residue => "residue",
             ColorMode::Chain => "chain",
             ColorMode::Type => "type",
+            ColorMode::Spectrum => "spectrum",
         }
     }
 }
@@ -98,28 +111,69 @@ const PALETTE: [[f32; 3]; 12] = [
     [1.0, 0.73, 0.47],
 ];
 
+/// Per-atom colours of the atoms drawn, whose topology is `shown`, for `mode`. `gather` takes an
+/// array of the whole system (`all`) to the atoms drawn. A palette colour is the whole system's,
+/// so that a residue, chain or type keeps its colour in any selection; the spectrum spans the
+/// atoms drawn.
+pub fn colours_drawn(
+    all: &Topology,
+    shown: &Topology,
+    mode: ColorMode,
+    gather: impl FnOnce(&[[f32; 3]]) -> Vec<[f32; 3]>,
+) -> Vec<[f32; 3]> {
+    if mode == ColorMode::Spectrum { colours(shown, mode) } else { gather(&colours(all, mode)) }
+}
+
+/// A rainbow from blue (`t` = 0) through cyan, green and yellow to red (`t` = 1): the hue from
+/// 240° down to 0° at full saturation and value, as PyMOL's `rainbow`.
+pub fn rainbow(t: f32) -> [f32; 3] {
+    let h = (1.0 - t.clamp(0.0, 1.0)) * 4.0; // sextants of the hue circle, 0 (red) to 4 (blue)
+    let x = 1.0 - (h % 2.0 - 1.0).abs();
+    match h as u32 {
+        0 => [1.0, x, 0.0],
+        1 => [x, 1.0, 0.0],
+        2 => [0.0, 1.0, x],
+        3 => [0.0, x, 1.0],
+        _ => [0.0, 0.0, 1.0],
+    }
+}
+
+/// The index of each atom's residue among the residues of `topology` in order (consecutive
+/// atoms with the same number, name and chain are one residue), and how many there are.
+fn residue_ordinals(topology: &Topology) -> (Vec<usize>, usize) {
+    let mut k = 0usize;
+    let mut prev: Option<(i64, &str, &str)> = None;
+    let ordinals = topology
+        .atoms
+        .iter()
+        .map(|a| {
+            let key = (a.residue_number, a.residue_name.as_str(), a.chain.as_str());
+            if prev.is_some_and(|p| p != key) {
+                k += 1;
+            }
+            prev = Some(key);
+            k
+        })
+        .collect();
+    (ordinals, if topology.atoms.is_empty() { 0 } else { k + 1 })
+}
+
 /// Per-atom RGB colours for `mode`.
 pub fn colours(topology: &Topology, mode: ColorMode) -> Vec<[f32; 3]> {
     let pick = |k: usize| PALETTE[k % PALETTE.len()];
     match mode {
         ColorMode::Element => topology.atoms.iter().map(|a| a.element.colour()).collect(),
         ColorMode::Uniform => vec![UNIFORM_COLOUR; topology.len()],
-        ColorMode::Residue => {
-            // consecutive atoms of one residue share a colour; the next residue takes the next one
-            let mut k = 0usize;
-            let mut prev: Option<(i64, &str, &str)> = None;
-            topology
-                .atoms
-                .iter()
-                .map(|a| {
-                    let key = (a.residue_number, a.residue_name.as_str(), a.chain.as_str());
-                    if prev.is_some_and(|p| p != key) {
-                        k += 1;
-                    }
-                    prev = Some(key);
-                    pick(k)
-                })
-                .collect()
+        // consecutive atoms of one residue share a colour; the next residue takes the next one
+        ColorMode::Residue => residue_ordinals(topology).0.into_iter().map(pick).collect(),
+        ColorMode::Spectrum => {
+            let (residues, count) = residue_ordinals(topology);
+            let ramp = |k: usize, n: usize| rainbow(if n > 1 { k as f32 / (n - 1) as f32 } else { 0.0 });
+            if count > 1 {
+                residues.into_iter().map(|k| ramp(k, count)).collect()
+            } else {
+                (0..topology.len()).map(|k| ramp(k, topology.len())).collect()
+            }
         }
         ColorMode::Chain => {
             let mut chains: Vec<&str> = Vec::new();
@@ -229,6 +283,47 @@ mod tests {
         assert_eq!(ColorMode::for_topology(&protein), ColorMode::Element);
         // a bare trajectory: no names either, nothing to tell the atoms apart by
         assert_eq!(ColorMode::for_topology(&Topology::unknown(3)), ColorMode::Element);
+    }
+
+    /// The rainbow's stops, as PyMOL's: blue, cyan, green, yellow, red, the hue falling all along.
+    #[test]
+    fn the_rainbow_runs_from_blue_to_red() {
+        let stops = [0.0, 0.25, 0.5, 0.75, 1.0].map(rainbow);
+        assert_eq!(stops, [[0.0, 0.0, 1.0], [0.0, 1.0, 1.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [1.0, 0.0, 0.0]]);
+        // the HSV hue in degrees, as any colour picker computes it
+        let hue = |[r, g, b]: [f32; 3]| {
+            let (max, min) = (r.max(g).max(b), r.min(g).min(b));
+            let d = max - min;
+            if max == r {
+                60.0 * ((g - b) / d).rem_euclid(6.0)
+            } else if max == g {
+                60.0 * ((b - r) / d + 2.0)
+            } else {
+                60.0 * ((r - g) / d + 4.0)
+            }
+        };
+        let hues: Vec<f32> = (0..=40).map(|k| hue(rainbow(k as f32 / 40.0))).collect();
+        assert!(hues.windows(2).all(|w| w[1] <= w[0]), "{hues:?}");
+        assert_eq!((rainbow(-1.0), rainbow(2.0)), (rainbow(0.0), rainbow(1.0)));
+    }
+
+    /// The spectrum follows the residues in order (one colour per residue, blue first, red last),
+    /// and the atoms where they make one residue.
+    #[test]
+    fn the_spectrum_follows_the_residues_or_else_the_atoms() {
+        let t = Topology {
+            atoms: vec![
+                atom(Element::N, 1, "A"),
+                atom(Element::C, 1, "A"),
+                atom(Element::C, 2, "A"),
+                atom(Element::O, 3, "A"),
+            ],
+            bonds: vec![],
+        };
+        assert_eq!(colours(&t, ColorMode::Spectrum), vec![rainbow(0.0), rainbow(0.0), rainbow(0.5), rainbow(1.0)]);
+        let one = Topology { atoms: vec![atom(Element::O, 7, ""); 3], bonds: vec![] };
+        assert_eq!(colours(&one, ColorMode::Spectrum), vec![rainbow(0.0), rainbow(0.5), rainbow(1.0)]);
+        assert_eq!(ColorMode::parse("spectrum"), Ok(ColorMode::Spectrum));
     }
 
     #[test]

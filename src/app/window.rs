@@ -984,11 +984,15 @@ impl Viewer {
         let Some(g) = &mut self.gfx else { return };
         if self.applied_colors != Some(self.state.color_mode) {
             // coloured as a whole, so that a residue or type keeps its colour in any selection
-            let colours = appearance::colours(&self.topology, self.state.color_mode);
-            match &self.selection {
-                Some(s) => g.renderer.set_colors(&s.gathered(&colours)),
-                None => g.renderer.set_colors(&colours),
-            }
+            // (the spectrum spans the atoms drawn)
+            let mode = self.state.color_mode;
+            let colours = match &self.selection {
+                Some(s) => {
+                    appearance::colours_drawn(&self.topology, &s.topology(&self.topology), mode, |all| s.gathered(all))
+                }
+                None => appearance::colours(&self.topology, mode),
+            };
+            g.renderer.set_colors(&colours);
             self.applied_colors = Some(self.state.color_mode);
         }
         let radii_choice = (self.state.radius_mode, self.state.radius);

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use glam::DVec3;
 
-use crate::app::appearance::{ColorMode, colours};
+use crate::app::appearance::{ColorMode, colours, colours_drawn};
 use crate::camera::{Camera, ViewChoice};
 use crate::cli::{FrameRange, Shown};
 use crate::io::{self, Frame};
@@ -42,7 +42,8 @@ pub struct RenderArgs {
     /// sphere scale, PyMOL's `sphere_scale`).
     #[arg(long, default_value = "1.2")]
     pub radius: RadiusChoice,
-    /// Colour by element, uniform, residue, chain or type (the atom name: a LAMMPS type) [default:
+    /// Colour by element, uniform, residue, chain, type (the atom name: a LAMMPS type) or spectrum
+    /// (blue to red along the residues drawn, as PyMOL's `spectrum`) [default:
     /// element, or type when the file names no element]
     #[arg(long, value_parser = ColorMode::parse)]
     pub color: Option<ColorMode>,
@@ -204,6 +205,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             renderer.reload_shaders(gl, Some(dir)).map_err(anyhow::Error::msg)?;
         }
         // colours of the whole system, so that a residue or type keeps its colour in any selection
+        // (the spectrum spans the atoms drawn)
         let mode = args.color.unwrap_or_else(|| ColorMode::for_topology(&system.topology));
         let all_colours = colours(&system.topology, mode);
         let mut params = DrawParams::new(camera, width, height, args.shader);
@@ -219,8 +221,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             // the colours and radii of the atoms shown: once, or again where the selection took
             // other atoms at this frame (`--update-selection`)
             if shown.read(reader, &system.topology, i, &mut frame)? || k == 0 {
-                renderer.set_colors(&shown.per_atom(&all_colours));
-                args.radius.apply_to(&mut renderer, &shown.topology(&system.topology));
+                let drawn = shown.topology(&system.topology);
+                renderer.set_colors(&colours_drawn(&system.topology, &drawn, mode, |_| shown.per_atom(&all_colours)));
+                args.radius.apply_to(&mut renderer, &drawn);
             }
             renderer.set_positions(&frame.positions);
             params.cell = CellBox::of_frame(&frame).filter(|_| args.cell);

@@ -63,7 +63,8 @@ pub struct ViewArgs {
     /// sphere scale, PyMOL's `sphere_scale`).
     #[arg(long, default_value = "1.2")]
     pub radius: RadiusChoice,
-    /// Colour by element, uniform, residue, chain or type (the atom name: a LAMMPS type) [default:
+    /// Colour by element, uniform, residue, chain, type (the atom name: a LAMMPS type) or spectrum
+    /// (blue to red along the residues drawn, as PyMOL's `spectrum`) [default:
     /// element, or type when the file names no element]
     #[arg(long, value_parser = ColorMode::parse)]
     pub color: Option<ColorMode>,

@@ -14,6 +14,7 @@ pub mod app;
 pub mod camera;
 pub mod cli;
 pub mod culling;
+pub mod fit;
 pub mod generate;
 pub mod intersect;
 pub mod io;

@@ -464,3 +464,86 @@ fn export_center_puts_each_molecule_nearest_the_protein() {
         }
     }
 }
+
+/// `--fit backbone` moves each frame rigidly so that adk's backbone (855 atoms, as the test finds
+/// them in the GRO file) lies as close as it can to where it lay at the first frame written: frame
+/// 0 is unchanged; every later frame keeps every distance between its atoms, puts the backbone's
+/// centroid where frame 0 has it, and has a backbone RMSD to frame 0 that no small turn of it
+/// lowers and that is far below the unfitted one (4.5–7.6 Å against 1.6–2.0 Å here, the protein
+/// having diffused and turned in its water). A fit on no atom is refused.
+#[test]
+fn export_fit_superposes_each_frame_on_the_first() {
+    let dir = temp_dir("export-fit");
+    let (gro, xtc) = (data("adk_oplsaa.gro"), data("adk_oplsaa.xtc"));
+    let frames_of = |extra: &[&str], name: &str| -> Vec<Vec<[f64; 3]>> {
+        let out = dir.path().join(name);
+        let mut args = vec!["export", s(&gro), s(&xtc), "--select", "protein", "--whole", "--frames", "0:10:3"];
+        args.extend_from_slice(extra);
+        args.extend(["-o", s(&out)]);
+        let o = atomcast(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = std::fs::read_to_string(&out).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let mut frames = Vec::new();
+        let mut at = 0;
+        while at < lines.len() {
+            let n: usize = lines[at].trim().parse().unwrap();
+            let xyz = |l: &&str| -> [f64; 3] {
+                let v: Vec<f64> = l.split_whitespace().skip(1).map(|v| v.parse().unwrap()).collect();
+                [v[0], v[1], v[2]]
+            };
+            frames.push(lines[at + 2..at + 2 + n].iter().map(xyz).collect());
+            at += n + 2;
+        }
+        frames
+    };
+    let raw = frames_of(&[], "raw.xyz");
+    let fitted = frames_of(&["--fit", "backbone"], "fitted.xyz");
+    assert_eq!((raw.len(), fitted.len()), (4, 4));
+    let gro_text = std::fs::read_to_string(&gro).unwrap();
+    let backbone: Vec<usize> = gro_text
+        .lines()
+        .skip(2)
+        .take(raw[0].len())
+        .enumerate()
+        .filter(|(_, l)| ["N", "CA", "C", "O"].contains(&l[10..15].trim()))
+        .map(|(i, _)| i)
+        .collect();
+    assert_eq!(backbone.len(), 855);
+    let d = |a: [f64; 3], b: [f64; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+    let centroid = |f: &[[f64; 3]]| -> [f64; 3] {
+        let n = backbone.len() as f64;
+        [0, 1, 2].map(|k| backbone.iter().map(|&i| f[i][k]).sum::<f64>() / n)
+    };
+    let rmsd = |a: &[[f64; 3]], b: &[[f64; 3]]| {
+        (backbone.iter().map(|&i| d(a[i], b[i]).powi(2)).sum::<f64>() / backbone.len() as f64).sqrt()
+    };
+    let worst = raw[0].iter().zip(&fitted[0]).map(|(a, b)| d(*a, *b)).fold(0.0, f64::max);
+    assert!(worst < 2e-3, "frame 0 moved by {worst} Å");
+    let c0 = centroid(&fitted[0]);
+    for k in 1..4 {
+        let (r, f) = (&raw[k], &fitted[k]);
+        for (i, j) in [(0, 3340), (17, 2100), (500, 501), (1200, 3000)] {
+            assert!((d(r[i], r[j]) - d(f[i], f[j])).abs() < 5e-3, "frame {k}: atoms {i}–{j} not rigidly moved");
+        }
+        assert!(d(centroid(f), c0) < 1e-3, "frame {k}: the backbone's centroid {:?} against {c0:?}", centroid(f));
+        let (before, after) = (rmsd(r, &raw[0]), rmsd(f, &fitted[0]));
+        assert!(before > 4.0 && after < 0.5 * before, "frame {k}: RMSD {before:.3} Å unfitted, {after:.3} Å fitted");
+        // no small turn about the centroid fits better
+        for (axis, angle) in [(0, 1e-3), (1, -1e-3), (2, 1e-3), (0, -1e-3)] {
+            let (sin, cos) = f64::sin_cos(angle);
+            let turned: Vec<[f64; 3]> = f
+                .iter()
+                .map(|p| {
+                    let mut q = [p[0] - c0[0], p[1] - c0[1], p[2] - c0[2]];
+                    let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
+                    (q[a], q[b]) = (cos * q[a] - sin * q[b], sin * q[a] + cos * q[b]);
+                    [q[0] + c0[0], q[1] + c0[1], q[2] + c0[2]]
+                })
+                .collect();
+            assert!(rmsd(&turned, &fitted[0]) >= after - 1e-4, "frame {k}: a turn about axis {axis} fits better");
+        }
+    }
+    let o = atomcast(&["export", s(&gro), "--fit", "resname NOPE", "-o", s(&dir.path().join("x.xyz"))]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("NOPE"));
+}

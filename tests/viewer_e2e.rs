@@ -305,8 +305,8 @@ fn a_centre_typed_on_the_panel_draws_what_center_draws() {
 /// I saves the scene alone at the panel's image size (1920×1080 here, not the window's), and
 /// prints the `atomcast render` command that draws it again: run by a shell, that command writes
 /// the same pixels. The view was turned by a drag first, and the window shows frame 3 of a
-/// selection coloured by residue with the cell and a depth cue, so each of those options has to be
-/// said.
+/// selection coloured by residue with the cell and a depth cue, its molecules whole and fitted onto
+/// frame 0 over the backbone, so each of those options has to be said.
 #[test]
 fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
     let x = Xvfb::start();
@@ -322,6 +322,11 @@ fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
         "--frame",
         "3",
         "--depth-cue=0.5",
+        "--whole",
+        "--fit",
+        "backbone",
+        "--fit-frame",
+        "0",
     ];
     let (mut viewer, window, said) = open_window(&x, dir.path(), &args);
     xdotool(&x, &["mousemove", "--window", &window, "800", "400", "mousedown", "1"]);
@@ -329,7 +334,7 @@ fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
     xdotool(&x, &["key", "i"]);
     let line = printed_line(&said, "image ");
     let (saved, command) = line.split_once(" (1920×1080), drawn again by: ").unwrap_or_else(|| panic!("{line}"));
-    assert!(line.contains(" --depth-cue=0.5 "), "{line}");
+    assert!(line.contains(" --depth-cue=0.5 ") && line.contains(" --fit backbone --fit-frame 0 "), "{line}");
     let saved = dir.path().join(saved.trim_start_matches("image "));
     let image = within_a_minute("the image was not written whole", || read_png(&saved));
     assert_eq!((image.0, image.1), (1920, 1080));

@@ -36,6 +36,8 @@ pub struct RenderCommand<'a> {
     pub cell: bool,
     /// `best`'s depth cue and its strength (`None`: off).
     pub depth_cue: Option<f32>,
+    /// The atoms every frame is fitted on (`--fit`) and the frame fitted onto.
+    pub fit: Option<(&'a str, usize)>,
     /// The selection drawn (`None`: every atom).
     pub selection: Option<&'a str>,
     /// Whether the selection measures the frame (`within`, x, y, z) and was made when it was
@@ -105,6 +107,9 @@ impl RenderCommand<'_> {
             (true, Some(c)) => w.extend(["--center".into(), c.into()]),
             (true, None) => w.push("--whole".into()),
             (false, _) => {}
+        }
+        if let Some((atoms, frame)) = self.fit {
+            w.extend(["--fit".into(), atoms.into(), "--fit-frame".into(), frame.to_string()]);
         }
         w.extend(["-o".into(), self.output.display().to_string()]);
         w
@@ -205,6 +210,7 @@ mod tests {
             background: [1.0, 0.95, 1.0 / 3.0],
             cell: true,
             depth_cue: Some(0.4),
+            fit: Some(("backbone and resid 2 to 9", 4)),
             selection: Some("protein and name CA 'C1*'"),
             selection_measured_earlier: false,
             update_selection: true,
@@ -242,6 +248,7 @@ mod tests {
         assert_eq!(args.shown.select.as_deref(), Some("protein and name CA 'C1*'"));
         assert!(args.shown.update_selection);
         assert_eq!(args.shown.center.as_deref(), Some("resname LIG"));
+        assert_eq!((args.shown.fit.as_deref(), args.shown.fit_frame), (Some("backbone and resid 2 to 9"), Some(4)));
         assert_eq!(args.output, output);
         assert!(c.left_out().is_empty(), "{:?}", c.left_out());
     }
@@ -284,8 +291,8 @@ mod tests {
         assert!(c.left_out().is_empty(), "{:?}", c.left_out());
         assert!(c.words().contains(&"--ortho".to_string()));
         c.camera = c.camera.toggled_projection();
-        (c.version, c.light, c.selection, c.whole, c.cell, c.depth_cue) =
-            (ShaderVersion::Best, Light::default(), None, false, false, None);
+        (c.version, c.light, c.selection, c.whole, c.cell, c.depth_cue, c.fit) =
+            (ShaderVersion::Best, Light::default(), None, false, false, None, None);
         let line = c.line();
         for absent in [
             "--fov",

@@ -45,6 +45,8 @@ pub struct FileFacts {
     pub cell: Option<[[f32; 3]; 3]>,
     /// Simulation time of the frame shown, ps.
     pub time: Option<f64>,
+    /// What every frame is fitted on (`--fit`): the selection's words and the frame fitted onto.
+    pub fit: Option<(String, usize)>,
 }
 
 /// Everything the panel edits or shows.
@@ -361,6 +363,9 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             );
             let f = &state.facts;
             ui.label(format!("{} of {} atoms shown", f.shown, f.atoms));
+            if let Some((atoms, frame)) = &f.fit {
+                ui.label(format!("fitted on `{atoms}` at frame {frame} (--fit)"));
+            }
             if let Some(e) = &state.selection_error {
                 ui.add(egui::Label::new(egui::RichText::new(e).color(egui::Color32::LIGHT_RED)).wrap());
             }

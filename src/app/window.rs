@@ -129,6 +129,8 @@ pub struct ViewerOptions {
     pub center: Option<Selection>,
     /// Make a selection that measures distances (`within`) again at every frame shown.
     pub update_selection: bool,
+    /// Fit every frame onto a frame over these atoms (`--fit`), after the molecules are arranged.
+    pub fit: Option<crate::fit::FitTo>,
     /// The scene's background, RGB 0–1 as written to the framebuffer (`None`:
     /// [`panel::DEFAULT_BACKGROUND`]).
     pub background: Option<[f32; 3]>,
@@ -161,6 +163,7 @@ impl Default for ViewerOptions {
             selection: None,
             center: None,
             update_selection: false,
+            fit: None,
             background: None,
             whole: false,
         }
@@ -455,6 +458,7 @@ impl Viewer {
         let update_selection = options.update_selection;
         let center = options.center.clone();
         state.facts.cell = first.cell;
+        state.facts.fit = options.fit.as_ref().map(|f| (f.atoms.text().to_string(), f.frame));
         state.facts.time = first.time;
         if options.play {
             state.playback.play(Instant::now());
@@ -646,7 +650,8 @@ impl Viewer {
     fn atoms_decoded(&self) -> usize {
         let update = self.state.update_selection;
         let read = |s: &Selection| s.atoms_read(update, Some(&self.molecules));
-        self.selection.as_ref().map_or(usize::MAX, read).max(self.center.as_ref().map_or(0, read))
+        let atoms = self.selection.as_ref().map_or(usize::MAX, read).max(self.center.as_ref().map_or(0, read));
+        atoms.max(self.options.fit.as_ref().map_or(0, |f| read(&f.atoms)))
     }
 
     /// Where the frame shown was decoded only in part ([`Viewer::atoms_decoded`]), read every
@@ -663,7 +668,7 @@ impl Viewer {
     /// Whether the renderer draws positions made from `frame` (molecules made whole, a selection)
     /// rather than the frame's own, which then moved to it.
     fn transformed(&self) -> bool {
-        self.selection.is_some() || self.applied_whole
+        self.selection.is_some() || self.applied_whole || self.options.fit.is_some()
     }
 
     /// Before a change of what is drawn: where the frame's positions moved to the renderer, the
@@ -686,6 +691,7 @@ impl Viewer {
     fn present(&mut self) -> Option<String> {
         let Viewer {
             gfx,
+            options,
             frame,
             selection,
             whole_positions,
@@ -701,17 +707,22 @@ impl Viewer {
         } = self;
         let g = gfx.as_mut()?;
         let cell = frame.cell.filter(|_| *applied_whole);
+        let fit = options.fit.as_ref().map(|f| &f.fit);
         let mut again = None;
         match selection {
             Some(s) => {
-                let all: &[[f32; 3]] = match cell {
-                    Some(cell) => {
-                        whole_positions.clear();
-                        whole_positions.extend_from_slice(&frame.positions);
+                let all: &[[f32; 3]] = if cell.is_some() || fit.is_some() {
+                    whole_positions.clear();
+                    whole_positions.extend_from_slice(&frame.positions);
+                    if let Some(cell) = cell {
                         pbc::arrange(whole_positions, cell, molecules, center.as_ref().map(Selection::atoms));
-                        whole_positions
                     }
-                    None => &frame.positions,
+                    if let Some(fit) = fit {
+                        fit.apply(whole_positions);
+                    }
+                    whole_positions
+                } else {
+                    &frame.positions
                 };
                 // (not on a frame decoded in part before the update was asked for: the update
                 // reads that frame again whole)
@@ -741,24 +752,34 @@ impl Viewer {
                 if let Some(cell) = cell {
                     pbc::arrange(shown, cell, molecules, center.as_ref().map(Selection::atoms));
                 }
+                if let Some(fit) = fit {
+                    fit.apply(shown);
+                }
             }
         }
         g.renderer.swap_positions(shown);
         again
     }
 
-    /// Every atom's positions as drawn (molecules made whole where they are), for `within`.
+    /// Every atom's positions as drawn (molecules made whole where they are, fitted), for `within`.
     fn all_positions_shown(&self) -> std::borrow::Cow<'_, [[f32; 3]]> {
         match (&self.selection, &self.gfx) {
             (None, Some(g)) => std::borrow::Cow::Borrowed(g.renderer.positions()),
-            _ => match self.frame.cell.filter(|_| self.applied_whole) {
-                Some(cell) => {
-                    let mut whole = self.frame.positions.clone();
-                    pbc::arrange(&mut whole, cell, &self.molecules, self.center.as_ref().map(Selection::atoms));
-                    std::borrow::Cow::Owned(whole)
+            _ => {
+                let cell = self.frame.cell.filter(|_| self.applied_whole);
+                let fit = self.options.fit.as_ref().map(|f| &f.fit);
+                if cell.is_none() && fit.is_none() {
+                    return std::borrow::Cow::Borrowed(&self.frame.positions);
                 }
-                None => std::borrow::Cow::Borrowed(&self.frame.positions),
-            },
+                let mut shown = self.frame.positions.clone();
+                if let Some(cell) = cell {
+                    pbc::arrange(&mut shown, cell, &self.molecules, self.center.as_ref().map(Selection::atoms));
+                }
+                if let Some(fit) = fit {
+                    fit.apply(&mut shown);
+                }
+                std::borrow::Cow::Owned(shown)
+            }
         }
     }
 
@@ -1169,6 +1190,7 @@ impl Viewer {
                 background: self.state.background,
                 cell: params.cell.is_some(),
                 depth_cue: self.state.depth_cue.then_some(self.state.depth_cue_strength),
+                fit: self.options.fit.as_ref().map(|f| (f.atoms.text(), f.frame)),
                 selection: self.selection.as_ref().map(Selection::text),
                 selection_measured_earlier: self.selection.as_ref().is_some_and(|s| s.moves() && !update),
                 update_selection: update,

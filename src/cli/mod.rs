@@ -164,6 +164,14 @@ pub struct ShownArgs {
     /// protein in one piece in the middle of its water. Needs a cell.
     #[arg(long, value_name = "EXPRESSION")]
     pub center: Option<String>,
+    /// Fit every frame onto the first frame shown over the atoms this selection matches: the
+    /// rotation and translation that bring them closest (least squares) move every atom, as `gmx
+    /// trjconv -fit rot+trans` and VMD's RMSD trajectory tool do. After `--whole` and `--center`.
+    #[arg(long, value_name = "EXPRESSION")]
+    pub fit: Option<String>,
+    /// The frame `--fit` fits onto (from 0) [default: the first frame shown]
+    #[arg(long, value_name = "N", requires = "fit")]
+    pub fit_frame: Option<usize>,
 }
 
 impl ShownArgs {
@@ -174,12 +182,14 @@ impl ShownArgs {
 }
 
 /// What a command shows of each frame it reads: the molecules made whole (`--whole`) and put
-/// around a centre (`--center`), then the atoms a selection matches (`--select`), made again at
-/// each frame with `--update-selection`. Of each frame only the atoms these need are read.
+/// around a centre (`--center`), fitted onto the first frame shown (`--fit`), then the atoms a
+/// selection matches (`--select`), made again at each frame with `--update-selection`. Of each frame only the atoms these need are read.
 pub struct Shown {
     molecules: Option<crate::pbc::Molecules>,
     /// The atoms whose centre the molecules are put around (`--center`).
     center: Option<crate::select::Selection>,
+    /// The atoms every frame is fitted on (`--fit`), and the fit onto the frame asked for.
+    fit: Option<crate::fit::FitTo>,
     selection: Option<crate::select::Selection>,
     /// Make a selection that moves again at each frame read.
     update: bool,
@@ -196,11 +206,12 @@ impl Shown {
         let mut shown = Shown {
             molecules: whole.then(|| crate::pbc::Molecules::of(&system.topology)),
             center: None,
+            fit: None,
             selection: None,
             update: args.update_selection,
             read: crate::io::Frame::default(),
         };
-        if select.is_none() && args.center.is_none() {
+        if select.is_none() && args.center.is_none() && args.fit.is_none() {
             return Ok(shown);
         }
         let reader = system.trajectory.as_ref();
@@ -225,6 +236,26 @@ impl Shown {
             }
             shown.center = Some(center);
         }
+        // the fit's atoms are chosen at the frame fitted onto, as it is shown
+        if let Some(text) = &args.fit {
+            let onto = args.fit_frame.unwrap_or(first);
+            let mut reference = crate::io::Frame::default();
+            let at = if onto == first {
+                &frame
+            } else {
+                reader.read_frame(onto, &mut reference)?;
+                arrange(shown.molecules.as_ref(), shown.center.as_ref(), &mut reference);
+                &reference
+            };
+            let atoms = render::shown_atoms(text, &system.topology, at, named)?;
+            let Some(fit) = crate::fit::Fit::new(&at.positions, atoms.atoms()) else {
+                anyhow::bail!(
+                    "--fit `{text}` needs three atoms with positions at frame {onto} of {}",
+                    reader.path().display()
+                )
+            };
+            shown.fit = Some(crate::fit::FitTo { atoms, frame: onto, fit });
+        }
         if let Some(text) = select {
             shown.selection = Some(render::shown_atoms(text, &system.topology, &frame, named)?);
         }
@@ -235,6 +266,11 @@ impl Shown {
     /// there are some.
     pub fn into_selections(self) -> (Option<crate::select::Selection>, Option<crate::select::Selection>) {
         (self.selection, self.center)
+    }
+
+    /// The atoms fitted on, the frame fitted onto and the fit (`--fit`), where there are some.
+    pub fn fit(&self) -> Option<&crate::fit::FitTo> {
+        self.fit.as_ref()
     }
 
     /// The atoms shown, as a topology (`all` itself without a selection).
@@ -267,9 +303,15 @@ impl Shown {
         let molecules = self.molecules.as_ref();
         let read = |s: &crate::select::Selection| s.atoms_read(self.update, molecules);
         let atoms = self.selection.as_ref().map_or(usize::MAX, read).max(self.center.as_ref().map_or(0, read));
+        let atoms = atoms.max(self.fit.as_ref().map_or(0, |f| read(&f.atoms)));
         let target = if self.selection.is_some() { &mut self.read } else { &mut *out };
         reader.read_frame_atoms(index, atoms, target)?;
         arrange(molecules, self.center.as_ref(), target);
+        if let Some(f) = &self.fit
+            && !f.fit.apply(&mut target.positions)
+        {
+            log::warn!("frame {index}: an atom fitted on has no position; the frame is not fitted");
+        }
         let mut changed = false;
         if let Some(s) = self.selection.as_mut().filter(|s| self.update && s.moves()) {
             let again = s.at(topology, &self.read.positions, self.read.cell).map_err(anyhow::Error::msg)?;

@@ -171,6 +171,7 @@ impl ViewArgs {
             ortho: self.ortho,
             selection: None,
             center: None,
+            fit: None,
             update_selection: self.shown.update_selection,
             background: self.background,
             whole: self.shown.makes_whole(),
@@ -194,7 +195,9 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     }
     let mut options = args.options(files);
     // the selection made at the frame the viewer starts at, as it is shown
-    (options.selection, options.center) = super::Shown::new(&args.shown, &system, args.frame)?.into_selections();
+    let shown = super::Shown::new(&args.shown, &system, args.frame)?;
+    options.fit = shown.fit().cloned();
+    (options.selection, options.center) = shown.into_selections();
     let screenshot = options.screenshot.clone();
     let report = crate::app::run(system, first, options)?;
     if let Some(path) = screenshot {

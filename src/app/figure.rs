@@ -308,6 +308,13 @@ mod tests {
             assert!(!line.contains(absent), "{absent} in {line}");
         }
         assert!(line.contains("--radius vdw"), "{line}");
+        // the depth cue at its default strength is `--depth-cue` alone, which reads back as it
+        c.depth_cue = Some(crate::render::DepthCue::DEFAULT_STRENGTH);
+        assert!(c.words().contains(&"--depth-cue".to_string()), "{}", c.line());
+        let Ok(Cli { command: Some(Command::Render(cued)), .. }) = Cli::try_parse_from(c.words()) else {
+            panic!("not a render command: {}", c.line())
+        };
+        assert_eq!(cued.depth_cue, Some(crate::render::DepthCue::DEFAULT_STRENGTH));
         assert_eq!(shell_quoted(""), "''");
         assert_eq!(shell_quoted("it's"), "'it'\\''s'");
     }

@@ -68,8 +68,9 @@ pub struct PanelState {
     pub follow: bool,
     /// Whether the periodic cell's edges are drawn (where the frame has a cell).
     pub show_cell: bool,
-    /// Whether `best` cues depth (VMD's depth cue, PyMOL's fog), and how strongly (0–1).
+    /// Whether `best` cues depth (VMD's depth cue, PyMOL's fog).
     pub depth_cue: bool,
+    /// How strongly: the share of the background at the back of the atoms (0–1).
     pub depth_cue_strength: f32,
     /// Whether molecules are drawn whole across the periodic cell ([`crate::pbc`]).
     pub whole: bool,

@@ -164,9 +164,10 @@ pub struct ShownArgs {
     /// protein in one piece in the middle of its water. Needs a cell.
     #[arg(long, value_name = "EXPRESSION")]
     pub center: Option<String>,
-    /// Fit every frame onto the first frame shown over the atoms this selection matches: the
-    /// rotation and translation that bring them closest (least squares) move every atom, as `gmx
-    /// trjconv -fit rot+trans` and VMD's RMSD trajectory tool do. After `--whole` and `--center`.
+    /// Fit every frame onto the first frame shown (or `--fit-frame`) over the atoms this
+    /// selection matches: the rotation and translation that bring them closest (least squares)
+    /// move every atom, as `gmx trjconv -fit rot+trans` and VMD's RMSD trajectory tool do. After
+    /// `--whole` and `--center`.
     #[arg(long, value_name = "EXPRESSION")]
     pub fit: Option<String>,
     /// The frame `--fit` fits onto (from 0) [default: the first frame shown]
@@ -182,8 +183,9 @@ impl ShownArgs {
 }
 
 /// What a command shows of each frame it reads: the molecules made whole (`--whole`) and put
-/// around a centre (`--center`), fitted onto the first frame shown (`--fit`), then the atoms a
-/// selection matches (`--select`), made again at each frame with `--update-selection`. Of each frame only the atoms these need are read.
+/// around a centre (`--center`), fitted onto a frame (`--fit`), then the atoms a selection matches
+/// (`--select`), made again at each frame with `--update-selection`. Of each frame only the atoms
+/// these need are read.
 pub struct Shown {
     molecules: Option<crate::pbc::Molecules>,
     /// The atoms whose centre the molecules are put around (`--center`).

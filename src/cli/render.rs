@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use glam::DVec3;
 
-use crate::app::appearance::{ColorMode, colours, colours_drawn};
+use crate::app::appearance::{ColorMode, colours_drawn};
 use crate::camera::{Camera, ViewChoice};
 use crate::cli::{FrameRange, Shown};
 use crate::io::{self, Frame};
@@ -207,7 +207,6 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         // colours of the whole system, so that a residue or type keeps its colour in any selection
         // (the spectrum spans the atoms drawn)
         let mode = args.color.unwrap_or_else(|| ColorMode::for_topology(&system.topology));
-        let all_colours = colours(&system.topology, mode);
         let mut params = DrawParams::new(camera, width, height, args.shader);
         params.background = Some(args.background);
         params.light = args.light.unwrap_or_default();
@@ -222,7 +221,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             // other atoms at this frame (`--update-selection`)
             if shown.read(reader, &system.topology, i, &mut frame)? || k == 0 {
                 let drawn = shown.topology(&system.topology);
-                renderer.set_colors(&colours_drawn(&system.topology, &drawn, mode, |_| shown.per_atom(&all_colours)));
+                renderer.set_colors(&colours_drawn(&system.topology, &drawn, mode, |all| shown.per_atom(all)));
                 args.radius.apply_to(&mut renderer, &drawn);
             }
             renderer.set_positions(&frame.positions);

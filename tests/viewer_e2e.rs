@@ -302,6 +302,45 @@ fn a_centre_typed_on_the_panel_draws_what_center_draws() {
     close_with_escape(&x, &mut viewer);
 }
 
+/// The atoms every frame is fitted on, typed on the panel (the field *fit on* under *Selection*,
+/// clicked where the panel's trace log says it lies) and entered at frame 0: one frame on, the
+/// scene is, to the pixel, the one `--fit backbone --fit-frame 0` opens with at frame 1, and far
+/// from frame 1 unfitted (the protein diffused and turned in 100 ps).
+#[test]
+fn a_fit_typed_on_the_panel_draws_what_fit_draws() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let view = ["--select", "protein", "--whole", "--eye", "60,60,150", "--target", "60,60,28"];
+    let args = [&[GRO, XTC][..], &view[..]].concat();
+    let (mut viewer, window, _) = open_window_logging(&x, dir.path(), &args, "atomcast::app::panel=trace");
+    // the panel is taller than the window: fold its first section (its header at the top left),
+    // and the field comes up into view; an image then, by which the panel was laid out again
+    // (and the field's place logged)
+    saved_by_key(&x, dir.path(), "before.png");
+    xdotool(&x, &["mousemove", "--window", &window, "60", "36", "click", "1"]);
+    saved_by_key(&x, dir.path(), "folded.png");
+    let log = std::fs::read_to_string(dir.path().join("viewer.log")).unwrap();
+    let at = log.lines().rev().find_map(|l| l.split_once("the fit's field at [")).map(|(_, rest)| rest);
+    let at = at.and_then(|r| r.split_once(']')).map(|(xy, _)| xy).unwrap_or_else(|| panic!("no field in {log}"));
+    let (fx, fy) = at.split_once(' ').unwrap();
+    let (fx, fy) = (fx.parse::<f32>().unwrap().round().to_string(), fy.parse::<f32>().unwrap().round().to_string());
+    xdotool(&x, &["mousemove", "--window", &window, &fx, &fy, "click", "1"]);
+    xdotool(&x, &["type", "--delay", "30", "backbone"]);
+    xdotool(&x, &["key", "Return"]);
+    // the field gives the keyboard back once Enter is taken; a key typed before that would go into it
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    xdotool(&x, &["mousemove", "--window", &window, "900", "400"]);
+    xdotool(&x, &["key", "Right"]);
+    let (w, _, typed) = saved_by_key(&x, dir.path(), "typed.png");
+    let flag_args = [&[GRO, XTC, "--frame", "1", "--fit", "backbone", "--fit-frame", "0"][..], &view[..]].concat();
+    let (_, _, flag) = screenshot(&x, "flag.png", &flag_args);
+    let (_, _, unfitted) = screenshot(&x, "unfitted.png", &[&[GRO, XTC, "--frame", "1"][..], &view[..]].concat());
+    assert!(differing_scene_pixels(w, &unfitted, &flag) > 10_000, "fitting moved no atom");
+    let differing = differing_scene_pixels(w, &typed, &flag);
+    assert_eq!(differing, 0, "typed on the panel (at {fx}, {fy}) and --fit differ");
+    close_with_escape(&x, &mut viewer);
+}
+
 /// I saves the scene alone at the panel's image size (1920×1080 here, not the window's), and
 /// prints the `atomcast render` command that draws it again: run by a shell, that command writes
 /// the same pixels. The view was turned by a drag first, and the window shows frame 3 of a

@@ -259,6 +259,30 @@ fn the_centre_of_whole_molecules_is_typed_and_applied_with_enter_or_its_button()
     h.get_by_label("`resname XYZ` matches no atom to centre on");
 }
 
+/// The atoms every frame is fitted on are typed under *Selection*: *Fit* asks the viewer for
+/// them, the fit made shows as a line, and the viewer's refusal in red.
+#[test]
+fn the_fit_is_typed_and_applied_with_its_button() {
+    let mut h = Harness::builder().with_size(egui::vec2(420.0, 1800.0)).build_ui_state(
+        |ui, (state, applied): &mut (PanelState, usize)| {
+            if show_side_panel(ui, state, Instant::now()).apply_fit {
+                *applied += 1;
+            }
+        },
+        (PanelState::new(3), 0),
+    );
+    h.state_mut().0.fit_atoms = "backbone".into();
+    h.run();
+    h.get_by_label("Fit").click();
+    h.run();
+    assert_eq!((h.state().0.fit_atoms.as_str(), h.state().1), ("backbone", 1));
+    h.state_mut().0.facts.fit = Some(("backbone".into(), 4));
+    h.state_mut().0.fit_error = Some("`name XX` matches fewer than three atoms to fit on".into());
+    h.run();
+    h.get_by_label("every frame fitted on `backbone` at frame 4");
+    h.get_by_label("`name XX` matches fewer than three atoms to fit on");
+}
+
 /// *Image (I)* asks the viewer for the scene alone, at the size its two fields hold (1920×1080
 /// until changed); the screenshot button asks for the window.
 #[test]

@@ -79,6 +79,11 @@ pub struct PanelState {
     pub center: String,
     /// Why the centre's expression last applied was refused.
     pub center_error: Option<String>,
+    /// The expression, being edited, of the atoms every frame is fitted on (`--fit`); empty: no
+    /// fit.
+    pub fit_atoms: String,
+    /// Why the last expression entered there could not fit the frames.
+    pub fit_error: Option<String>,
     /// Width and height of the image *Image (I)* saves, pixels.
     pub image_size: [u32; 2],
     /// The files to open in place of those shown (*Open*): a structure or trajectory, or a
@@ -134,6 +139,8 @@ impl PanelState {
             whole: false,
             center: String::new(),
             center_error: None,
+            fit_atoms: String::new(),
+            fit_error: None,
             image_size: DEFAULT_IMAGE_SIZE,
             open: String::new(),
             open_error: None,
@@ -175,6 +182,9 @@ pub struct PanelActions {
     /// Put the whole molecules around the atoms that [`PanelState::center`] matches (none where
     /// it is empty).
     pub apply_center: bool,
+    /// Fit every frame onto the frame shown over the atoms that [`PanelState::fit_atoms`] matches
+    /// (no fit where it is empty).
+    pub apply_fit: bool,
     /// Save the scene alone at [`PanelState::image_size`].
     pub image: bool,
     /// Open the files [`PanelState::open`] names in place of those shown.
@@ -364,8 +374,27 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             );
             let f = &state.facts;
             ui.label(format!("{} of {} atoms shown", f.shown, f.atoms));
-            if let Some((atoms, frame)) = &f.fit {
-                ui.label(format!("fitted on `{atoms}` at frame {frame} (--fit)"));
+            ui.horizontal(|ui| {
+                ui.label("fit on");
+                let edit = ui
+                    .add(egui::TextEdit::singleline(&mut state.fit_atoms).hint_text("nothing").desired_width(130.0))
+                    .on_hover_text(
+                        "an expression (--fit): every frame turned and moved so that these atoms lie as close \
+                         as they can to where they lie at the frame shown now, as gmx trjconv -fit rot+trans; \
+                         empty: no fit",
+                    );
+                // where it lies, for a test that types into it through the X server
+                log::trace!("the fit's field at {:?} points", edit.rect.center());
+                let entered = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+                if ui.small_button("Fit").clicked() || entered {
+                    actions.apply_fit = true;
+                }
+            });
+            if let Some(e) = &state.fit_error {
+                ui.add(egui::Label::new(egui::RichText::new(e).color(egui::Color32::LIGHT_RED)).wrap());
+            }
+            if let Some((atoms, frame)) = &state.facts.fit {
+                ui.label(format!("every frame fitted on `{atoms}` at frame {frame}"));
             }
             if let Some(e) = &state.selection_error {
                 ui.add(egui::Label::new(egui::RichText::new(e).color(egui::Color32::LIGHT_RED)).wrap());

@@ -459,6 +459,7 @@ impl Viewer {
         let center = options.center.clone();
         state.facts.cell = first.cell;
         state.facts.fit = options.fit.as_ref().map(|f| (f.atoms.text().to_string(), f.frame));
+        state.fit_atoms = options.fit.as_ref().map_or_else(String::new, |f| f.atoms.text().to_string());
         state.facts.time = first.time;
         if options.play {
             state.playback.play(Instant::now());
@@ -623,6 +624,44 @@ impl Viewer {
             self.present();
             self.fit_box = fitted_box(self.positions());
         }
+        self.request_redraw();
+    }
+
+    /// Fit every frame onto the frame shown over the atoms that the panel's expression matches
+    /// there, as `--fit` with `--fit-frame` at that frame does (the frame as shown: molecules made
+    /// whole and centred where they are); an empty expression turns the fit off.
+    fn apply_fit(&mut self) {
+        let text = self.state.fit_atoms.trim().to_string();
+        self.keep_full_frame();
+        let fit = if text.is_empty() {
+            None
+        } else {
+            if let Err(e) = self.read_every_atom() {
+                self.state.fit_error = Some(format!("cannot read every atom of the frame shown: {e}"));
+                return;
+            }
+            let mut shown = self.frame.positions.clone();
+            if let Some(cell) = self.frame.cell.filter(|_| self.applied_whole) {
+                pbc::arrange(&mut shown, cell, &self.molecules, self.center.as_ref().map(Selection::atoms));
+            }
+            let made = Selection::parse(&text, &self.topology, &shown, self.frame.cell).and_then(|s| {
+                let fit = crate::fit::Fit::new(&shown, s.atoms())
+                    .ok_or_else(|| format!("`{}` matches fewer than three atoms to fit on", s.text()))?;
+                Ok(crate::fit::FitTo { atoms: s, frame: self.shown.unwrap_or(0), fit })
+            });
+            match made {
+                Ok(f) => Some(f),
+                Err(e) => {
+                    self.state.fit_error = Some(e);
+                    return;
+                }
+            }
+        };
+        self.state.fit_error = None;
+        self.state.facts.fit = fit.as_ref().map(|f| (f.atoms.text().to_string(), f.frame));
+        self.options.fit = fit;
+        self.stream.set_atoms(self.atoms_decoded());
+        self.present();
         self.request_redraw();
     }
 
@@ -1134,6 +1173,9 @@ impl Viewer {
         self.pending_image |= actions.image;
         if actions.apply_selection {
             self.apply_selection();
+        }
+        if actions.apply_fit {
+            self.apply_fit();
         }
         if actions.apply_center {
             self.apply_center();

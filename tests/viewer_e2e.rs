@@ -280,17 +280,7 @@ fn a_centre_typed_on_the_panel_draws_what_center_draws() {
     let args = [GRO, XTC, "--cell"];
     let (mut viewer, window, _) = open_window_logging(&x, dir.path(), &args, "atomcast::app::panel=trace");
     let (w, _, before) = saved_by_key(&x, dir.path(), "before.png");
-    // the last place the field was laid out at (points; one pixel each under Xvfb)
-    let log = std::fs::read_to_string(dir.path().join("viewer.log")).unwrap();
-    let at = log.lines().rev().find_map(|l| l.split_once("the centre's field at [")).map(|(_, rest)| rest);
-    let at = at.and_then(|r| r.split_once(']')).map(|(xy, _)| xy).unwrap_or_else(|| panic!("no field in {log}"));
-    let (fx, fy) = at.split_once(' ').unwrap();
-    let (fx, fy) = (fx.parse::<f32>().unwrap().round().to_string(), fy.parse::<f32>().unwrap().round().to_string());
-    xdotool(&x, &["mousemove", "--window", &window, &fx, &fy, "click", "1"]);
-    xdotool(&x, &["type", "--delay", "30", "protein"]);
-    xdotool(&x, &["key", "Return"]);
-    // the field gives the keyboard back once Enter is taken; S typed before that would go into it
-    std::thread::sleep(std::time::Duration::from_secs(1));
+    let (fx, fy) = type_into_field(&x, dir.path(), &window, "centre", "protein");
     // the camera stays; R frames the atoms where they now are, as --center's first view does
     xdotool(&x, &["mousemove", "--window", &window, "800", "400"]);
     xdotool(&x, &["key", "r"]);
@@ -319,16 +309,7 @@ fn a_fit_typed_on_the_panel_draws_what_fit_draws() {
     saved_by_key(&x, dir.path(), "before.png");
     xdotool(&x, &["mousemove", "--window", &window, "60", "36", "click", "1"]);
     saved_by_key(&x, dir.path(), "folded.png");
-    let log = std::fs::read_to_string(dir.path().join("viewer.log")).unwrap();
-    let at = log.lines().rev().find_map(|l| l.split_once("the fit's field at [")).map(|(_, rest)| rest);
-    let at = at.and_then(|r| r.split_once(']')).map(|(xy, _)| xy).unwrap_or_else(|| panic!("no field in {log}"));
-    let (fx, fy) = at.split_once(' ').unwrap();
-    let (fx, fy) = (fx.parse::<f32>().unwrap().round().to_string(), fy.parse::<f32>().unwrap().round().to_string());
-    xdotool(&x, &["mousemove", "--window", &window, &fx, &fy, "click", "1"]);
-    xdotool(&x, &["type", "--delay", "30", "backbone"]);
-    xdotool(&x, &["key", "Return"]);
-    // the field gives the keyboard back once Enter is taken; a key typed before that would go into it
-    std::thread::sleep(std::time::Duration::from_secs(1));
+    let (fx, fy) = type_into_field(&x, dir.path(), &window, "fit", "backbone");
     xdotool(&x, &["mousemove", "--window", &window, "900", "400"]);
     xdotool(&x, &["key", "Right"]);
     let (w, _, typed) = saved_by_key(&x, dir.path(), "typed.png");
@@ -683,6 +664,24 @@ fn open_window_logging(x: &Xvfb, dir: &Path, args: &[&str], filter: &str) -> (Ru
     });
     xdotool(x, &["windowfocus", "--sync", &window]);
     (viewer, window, said)
+}
+
+/// Type `text` and Enter into the panel's field that the viewer's trace log (`open_window_logging`
+/// with `atomcast::app::panel=trace`) last placed as "the `name`'s field at [x y]" (points; one
+/// pixel each under Xvfb), clicked there first; returns where it clicked. The field gives the
+/// keyboard back once Enter is taken, so a key typed before that would go into it: this waits.
+fn type_into_field(x: &Xvfb, dir: &Path, window: &str, name: &str, text: &str) -> (String, String) {
+    let log = std::fs::read_to_string(dir.join("viewer.log")).unwrap();
+    let mark = format!("the {name}'s field at [");
+    let at = log.lines().rev().find_map(|l| l.split_once(mark.as_str())).map(|(_, rest)| rest);
+    let at = at.and_then(|r| r.split_once(']')).map(|(xy, _)| xy).unwrap_or_else(|| panic!("no {name} field in {log}"));
+    let (fx, fy) = at.split_once(' ').unwrap();
+    let (fx, fy) = (fx.parse::<f32>().unwrap().round().to_string(), fy.parse::<f32>().unwrap().round().to_string());
+    xdotool(x, &["mousemove", "--window", window, &fx, &fy, "click", "1"]);
+    xdotool(x, &["type", "--delay", "30", text]);
+    xdotool(x, &["key", "Return"]);
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    (fx, fy)
 }
 
 /// The first line the viewer printed that starts with `start`, waited for.

@@ -295,14 +295,16 @@ fn a_centre_typed_on_the_panel_draws_what_center_draws() {
 /// The atoms every frame is fitted on, typed on the panel (the field *fit on* under *Selection*,
 /// clicked where the panel's trace log says it lies) and entered at frame 0: one frame on, the
 /// scene is, to the pixel, the one `--fit backbone --fit-frame 0` opens with at frame 1, and far
-/// from frame 1 unfitted (the protein diffused and turned in 100 ps).
+/// from frame 1 unfitted (the protein diffused and turned in 100 ps). The RMSD the window gives
+/// there is the backbone's between frames 0 and 1 as `export --fit` writes them.
 #[test]
 fn a_fit_typed_on_the_panel_draws_what_fit_draws() {
     let x = Xvfb::start();
     let dir = temp_dir();
     let view = ["--select", "protein", "--whole", "--eye", "60,60,150", "--target", "60,60,28"];
     let args = [&[GRO, XTC][..], &view[..]].concat();
-    let (mut viewer, window, _) = open_window_logging(&x, dir.path(), &args, "atomcast::app::panel=trace");
+    let filter = "atomcast::app::panel=trace,atomcast::app::window=debug";
+    let (mut viewer, window, _) = open_window_logging(&x, dir.path(), &args, filter);
     // the panel is taller than the window: fold its first section (its header at the top left),
     // and the field comes up into view; an image then, by which the panel was laid out again
     // (and the field's place logged)
@@ -319,6 +321,43 @@ fn a_fit_typed_on_the_panel_draws_what_fit_draws() {
     assert!(differing_scene_pixels(w, &unfitted, &flag) > 10_000, "fitting moved no atom");
     let differing = differing_scene_pixels(w, &typed, &flag);
     assert_eq!(differing, 0, "typed on the panel (at {fx}, {fy}) and --fit differ");
+    // the RMSD the window gives for frame 1 is the backbone's in the frames `export --fit` writes,
+    // by the test's own arithmetic
+    let log = std::fs::read_to_string(dir.path().join("viewer.log")).unwrap();
+    let said = log.lines().rev().find_map(|l| l.split_once("fitted RMSD ")).map(|(_, rest)| rest.to_string());
+    let said = said.unwrap_or_else(|| panic!("no RMSD logged in {log}"));
+    assert!(said.ends_with("Å at frame 1"), "{said}");
+    let rmsd: f64 = said.split_whitespace().next().unwrap().parse().unwrap();
+    let xyz = dir.path().join("fitted.xyz");
+    let export = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args(["export", GRO, XTC, "--select", "protein", "--whole", "--fit", "backbone", "--fit-frame", "0"])
+        .args(["--frames", "0:2", "-o"])
+        .arg(&xyz)
+        .output()
+        .unwrap();
+    assert!(export.status.success(), "{}", String::from_utf8_lossy(&export.stderr));
+    let text = std::fs::read_to_string(&xyz).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let n: usize = lines[0].trim().parse().unwrap();
+    let atom = |frame: usize, i: usize| -> (String, [f64; 3]) {
+        let l = lines[frame * (n + 2) + 2 + i];
+        let mut w = l.split_whitespace();
+        let element = w.next().unwrap().to_string();
+        let v: Vec<f64> = w.map(|v| v.parse().unwrap()).collect();
+        (element, [v[0], v[1], v[2]])
+    };
+    let names: Vec<String> =
+        std::fs::read_to_string(GRO).unwrap().lines().skip(2).take(n).map(|l| l[10..15].trim().to_string()).collect();
+    let backbone: Vec<usize> = (0..n).filter(|&i| ["N", "CA", "C", "O"].contains(&names[i].as_str())).collect();
+    let squares: f64 = backbone
+        .iter()
+        .map(|&i| {
+            let (a, b) = (atom(0, i).1, atom(1, i).1);
+            (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>()
+        })
+        .sum();
+    let ours = (squares / backbone.len() as f64).sqrt();
+    assert!(ours > 1.0 && (ours - rmsd).abs() < 1e-3, "the window says {rmsd} Å, the exported frames {ours} Å");
     close_with_escape(&x, &mut viewer);
 }
 

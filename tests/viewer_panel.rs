@@ -260,7 +260,7 @@ fn the_centre_of_whole_molecules_is_typed_and_applied_with_enter_or_its_button()
 }
 
 /// The atoms every frame is fitted on are typed under *Selection*: *Fit* asks the viewer for
-/// them, the fit made shows as a line, and the viewer's refusal in red.
+/// them, the fit made shows as a line with the frame's RMSD, and the viewer's refusal in red.
 #[test]
 fn the_fit_is_typed_and_applied_with_its_button() {
     let mut h = Harness::builder().with_size(egui::vec2(420.0, 1800.0)).build_ui_state(
@@ -277,9 +277,11 @@ fn the_fit_is_typed_and_applied_with_its_button() {
     h.run();
     assert_eq!((h.state().0.fit_atoms.as_str(), h.state().1), ("backbone", 1));
     h.state_mut().0.facts.fit = Some(("backbone".into(), 4));
+    h.state_mut().0.facts.fit_rmsd = Some(1.98123);
     h.state_mut().0.fit_error = Some("`name XX` matches fewer than three atoms to fit on".into());
     h.run();
     h.get_by_label("every frame fitted on `backbone` at frame 4");
+    h.get_by_label("RMSD 1.981 Å from frame 4");
     h.get_by_label("`name XX` matches fewer than three atoms to fit on");
 }
 

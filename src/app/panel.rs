@@ -47,6 +47,9 @@ pub struct FileFacts {
     pub time: Option<f64>,
     /// What every frame is fitted on (`--fit`): the selection's words and the frame fitted onto.
     pub fit: Option<(String, usize)>,
+    /// The RMSD (Å) of the atoms fitted on, in the frame shown as fitted, from the frame fitted
+    /// onto (VMD's RMSD trajectory tool, frame by frame).
+    pub fit_rmsd: Option<f64>,
 }
 
 /// Everything the panel edits or shows.
@@ -395,6 +398,9 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             }
             if let Some((atoms, frame)) = &state.facts.fit {
                 ui.label(format!("every frame fitted on `{atoms}` at frame {frame}"));
+                if let Some(r) = state.facts.fit_rmsd {
+                    ui.label(format!("RMSD {r:.3} Å from frame {frame}"));
+                }
             }
             if let Some(e) = &state.selection_error {
                 ui.add(egui::Label::new(egui::RichText::new(e).color(egui::Color32::LIGHT_RED)).wrap());

@@ -659,6 +659,7 @@ impl Viewer {
         };
         self.state.fit_error = None;
         self.state.facts.fit = fit.as_ref().map(|f| (f.atoms.text().to_string(), f.frame));
+        self.state.facts.fit_rmsd = None;
         self.options.fit = fit;
         self.stream.set_atoms(self.atoms_decoded());
         self.present();
@@ -731,6 +732,7 @@ impl Viewer {
         let Viewer {
             gfx,
             options,
+            shown: shown_index,
             frame,
             selection,
             whole_positions,
@@ -758,6 +760,7 @@ impl Viewer {
                     }
                     if let Some(fit) = fit {
                         fit.apply(whole_positions);
+                        state.facts.fit_rmsd = fitted_rmsd(fit, whole_positions, *shown_index);
                     }
                     whole_positions
                 } else {
@@ -793,6 +796,7 @@ impl Viewer {
                 }
                 if let Some(fit) = fit {
                     fit.apply(shown);
+                    state.facts.fit_rmsd = fitted_rmsd(fit, shown, *shown_index);
                 }
             }
         }
@@ -998,6 +1002,7 @@ impl Viewer {
             // the frame moves from the stream to the renderer without a copy, or what is drawn of
             // it is made from it; its old positions go back to the stream with the next take
             let mut again = None;
+            self.shown = Some(wanted);
             if self.transformed() {
                 again = self.present();
             } else if let Some(g) = &mut self.gfx {
@@ -1006,7 +1011,6 @@ impl Viewer {
             if let Some(text) = again {
                 log::debug!("selection `{text}` made again at frame {wanted}: {} atoms drawn", self.positions().len());
             }
-            self.shown = Some(wanted);
             self.shown_count += 1;
             self.state.stats.decode_time = d.decode;
             self.state.facts.cell = self.frame.cell;
@@ -1705,6 +1709,14 @@ fn screenshot_path(stamp: u64, suffix: &str, taken: impl Fn(&Path) -> bool) -> P
         path = PathBuf::from(format!("atomcast-{stamp}{suffix}-{k}.png"));
     }
     path
+}
+
+/// The RMSD of the fitted atoms in `positions` (a frame as fitted) from the frame fitted onto,
+/// logged (`debug`) with the frame's index, as VMD's RMSD trajectory tool lists it frame by frame.
+fn fitted_rmsd(fit: &crate::fit::Fit, positions: &[[f32; 3]], frame: Option<usize>) -> Option<f64> {
+    let r = fit.rmsd(positions)?;
+    log::debug!("fitted RMSD {r:.4} Å at frame {}", frame.unwrap_or(0));
+    Some(r)
 }
 
 /// Draw the scene alone with `params` (the window's view at the image's size) into a target of

@@ -173,7 +173,9 @@ fn largest_eigenvector(mut a: [[f64; 4]; 4]) -> [f64; 4] {
             }
         }
     }
-    let best = (0..4).max_by(|&i, &j| a[i][i].total_cmp(&a[j][j])).unwrap_or(0);
+    // the first of equal eigenvalues: where every rotation fits as well (all the points at one
+    // place), the identity
+    let best = (1..4).fold(0, |best, i| if a[i][i] > a[best][best] { i } else { best });
     [v[0][best], v[1][best], v[2][best], v[3][best]]
 }
 
@@ -265,6 +267,21 @@ mod tests {
                 assert!(other >= best - 1e-6, "a nudge about {axis} by {delta} fits better: {other} < {best}");
             }
         }
+    }
+
+    /// Where every rotation fits as well (the atoms fitted all at one point), the fit only moves
+    /// the frame, without turning it.
+    #[test]
+    fn atoms_at_one_point_move_the_frame_without_turning_it() {
+        let mut frame = to_f32(&cloud(6));
+        for p in &mut frame[..3] {
+            *p = [1.0, 2.0, 3.0];
+        }
+        let fit = Fit::new(&frame, &[0, 1, 2]).expect("three atoms");
+        let mut moved: Vec<[f32; 3]> = frame.iter().map(|p| [p[0] + 5.0, p[1], p[2]]).collect();
+        assert!(fit.apply(&mut moved));
+        let worst = moved.iter().zip(&frame).map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).abs()).fold(0.0, f32::max));
+        assert!(worst.fold(0.0, f32::max) < 1e-5, "{moved:?}");
     }
 
     /// Too few atoms, or an atom without a position at a frame, leave the frame as it is.

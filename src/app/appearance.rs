@@ -111,17 +111,17 @@ const PALETTE: [[f32; 3]; 12] = [
     [1.0, 0.73, 0.47],
 ];
 
-/// Per-atom colours of the atoms drawn, whose topology is `shown`, for `mode`. `gather` takes an
-/// array of the whole system (`all`) to the atoms drawn. A palette colour is the whole system's,
-/// so that a residue, chain or type keeps its colour in any selection; the spectrum spans the
-/// atoms drawn.
-pub fn colours_drawn(
+/// Per-atom colours of the atoms drawn for `mode`. `gather` takes an array of the whole system
+/// (`all`) to the atoms drawn. A palette colour is the whole system's, so that a residue, chain or
+/// type keeps its colour in any selection; the spectrum spans the atoms drawn, whose topology
+/// `shown` makes only then (half a million atoms' took 75 ms).
+pub fn colours_drawn<'t>(
     all: &Topology,
-    shown: &Topology,
     mode: ColorMode,
+    shown: impl FnOnce() -> std::borrow::Cow<'t, Topology>,
     gather: impl FnOnce(&[[f32; 3]]) -> Vec<[f32; 3]>,
 ) -> Vec<[f32; 3]> {
-    if mode == ColorMode::Spectrum { colours(shown, mode) } else { gather(&colours(all, mode)) }
+    if mode == ColorMode::Spectrum { colours(&shown(), mode) } else { gather(&colours(all, mode)) }
 }
 
 /// A rainbow from blue (`t` = 0) through cyan, green and yellow to red (`t` = 1): the hue from

@@ -1052,7 +1052,8 @@ impl Viewer {
             let mode = self.state.color_mode;
             let colours = match &self.selection {
                 Some(s) => {
-                    appearance::colours_drawn(&self.topology, &s.topology(&self.topology), mode, |all| s.gathered(all))
+                    let drawn = || std::borrow::Cow::Owned(s.topology(&self.topology));
+                    appearance::colours_drawn(&self.topology, mode, drawn, |all| s.gathered(all))
                 }
                 None => appearance::colours(&self.topology, mode),
             };

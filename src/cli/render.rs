@@ -221,7 +221,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             // other atoms at this frame (`--update-selection`)
             if shown.read(reader, &system.topology, i, &mut frame)? || k == 0 {
                 let drawn = shown.topology(&system.topology);
-                renderer.set_colors(&colours_drawn(&system.topology, &drawn, mode, |all| shown.per_atom(all)));
+                let drawn_topology = || std::borrow::Cow::Borrowed(&*drawn);
+                renderer.set_colors(&colours_drawn(&system.topology, mode, drawn_topology, |all| shown.per_atom(all)));
                 args.radius.apply_to(&mut renderer, &drawn);
             }
             renderer.set_positions(&frame.positions);

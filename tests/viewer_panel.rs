@@ -406,3 +406,26 @@ fn picks_are_marked_over_the_scene_with_their_distances_and_angle() {
     assert_eq!(circles, 2);
     assert!(texts.iter().all(|t| !t.ends_with('°')) && texts.len() == 2, "{texts:?}");
 }
+
+/// In van der Waals mode the radius slider is the scale of the radii (VMD's sphere scale): the
+/// 1.2 Å the window stores reads 1, 0.6 Å reads 0.5, and the fixed radius's label is gone.
+#[test]
+fn the_van_der_waals_slider_reads_the_scale() {
+    use atomcast::app::appearance::RadiusMode;
+    let mut h = harness(1);
+    let value_of = |h: &Harness<'static, PanelState>, label: &str| -> Vec<String> {
+        h.query_all_by_label(label).filter_map(|n| n.value()).collect()
+    };
+    assert_eq!(value_of(&h, "radius (Å)"), ["1.20"]);
+    h.get_by_label("van der Waals").click();
+    h.run();
+    assert_eq!(h.state().radius_mode, RadiusMode::VanDerWaals);
+    assert!(h.query_by_label("radius (Å)").is_none());
+    assert_eq!(value_of(&h, "× van der Waals"), ["1.00"]);
+    h.state_mut().radius = 0.6;
+    h.run();
+    assert_eq!(value_of(&h, "× van der Waals"), ["0.50"]);
+    h.get_by_label("fixed").click();
+    h.run();
+    assert_eq!(value_of(&h, "radius (Å)"), ["0.60"]);
+}

@@ -265,12 +265,20 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
     egui::CollapsingHeader::new("Playback").default_open(true).show(ui, |ui| playback_section(ui, state, now));
 
     egui::CollapsingHeader::new("Appearance").default_open(true).show(ui, |ui| {
-        // van der Waals radii: the slider scales them, at 1.2 Å as they are (VMD's sphere scale)
-        let radius_text = match state.radius_mode {
-            RadiusMode::Fixed => "radius (Å)".to_string(),
-            RadiusMode::VanDerWaals => format!("× {:.2} van der Waals", state.radius / DEFAULT_RADIUS),
+        // van der Waals radii: the slider is their scale (VMD's sphere scale), 1 at 1.2 Å stored
+        match state.radius_mode {
+            RadiusMode::Fixed => ui.add(egui::Slider::new(&mut state.radius, 0.2..=4.0).text("radius (Å)")),
+            RadiusMode::VanDerWaals => {
+                let (radius, unit) = (&mut state.radius, f64::from(DEFAULT_RADIUS));
+                let scale = egui::Slider::from_get_set(0.2 / unit..=4.0 / unit, |set: Option<f64>| {
+                    if let Some(s) = set {
+                        *radius = (s * unit) as f32;
+                    }
+                    f64::from(*radius) / unit
+                });
+                ui.add(scale.text("× van der Waals"))
+            }
         };
-        ui.add(egui::Slider::new(&mut state.radius, 0.2..=4.0).text(radius_text));
         ui.horizontal(|ui| {
             for m in [RadiusMode::Fixed, RadiusMode::VanDerWaals] {
                 ui.radio_value(&mut state.radius_mode, m, m.name());

@@ -469,6 +469,7 @@ pub fn lj_droplet(params: &DropletParams) -> Droplet {
         residue_name: "AR".into(),
         residue_number: 0,
         chain: String::new(),
+        beta: 0.0,
     };
     let atoms = (0..n).map(|i| Atom { residue_number: i as i64 + 1, ..atom.clone() }).collect();
     Droplet {
@@ -529,6 +530,7 @@ pub fn random_box(n: usize, density: f64, seed: u64) -> RandomBox {
             residue_name: "RND".into(),
             residue_number: i as i64 + 1,
             chain: String::new(),
+            beta: 0.0,
         });
         base.push([(rng.uniform() * side) as f32, (rng.uniform() * side) as f32, (rng.uniform() * side) as f32]);
     }

@@ -218,6 +218,7 @@ mod tests {
             residue_name: residue.into(),
             residue_number: number,
             chain: String::new(),
+            beta: 0.0,
         }
     }
 

@@ -16,13 +16,14 @@
 //! FIELD      := name | type | resname | element | chain       (words; `*` matches any run;
 //!                                                               'as written'; "a regex")
 //!             | index | serial | resid                        (whole numbers, or `A to B`)
-//!             | (index | serial | resid | x | y | z) OP NUMBER
+//!             | (index | serial | resid | x | y | z | beta) OP NUMBER
 //! OP         := < | <= | > | >= | == | !=
 //! ```
 //!
 //! `index` counts atoms from 0 in the file's order, `serial` from 1 (the number the viewer shows for
 //! a picked atom). `x`, `y` and `z` are the atom's coordinates (Å) at the frame given: `z > 40`
-//! cuts a slab, and moves with the frame as `within` does. `type` is `name` under LAMMPS's word.
+//! cuts a slab, and moves with the frame as `within` does. `beta` is the temperature factor (a
+//! PDB's B-factor, 0 where the file gives none): `beta > 40`. `type` is `name` under LAMMPS's word.
 //! Names, residue names and chains compare as written (`*` any run), or in single quotes exactly
 //! as written, or in double quotes by a regular expression of the whole value, as VMD's do
 //! (`name "C[AB]"` is `^(?:C[AB])$`); elements by symbol, in any case. A field takes values up
@@ -84,7 +85,7 @@ const IONS: [&str; 36] = [
 ];
 
 /// The words of the grammar (keywords, fields and operators): they end a field's values.
-pub const GRAMMAR_WORDS: [&str; 28] = [
+pub const GRAMMAR_WORDS: [&str; 29] = [
     "and",
     "or",
     "not",
@@ -109,6 +110,7 @@ pub const GRAMMAR_WORDS: [&str; 28] = [
     "x",
     "y",
     "z",
+    "beta",
     "within",
     "exwithin",
     "pbwithin",
@@ -481,6 +483,10 @@ impl<'a> Parser<'a> {
                     atoms.iter().enumerate().map(|(i, a)| ranges.iter().any(|r| r.contains(&value(i, a)))).collect()
                 }
             }
+            "beta" => {
+                let (op, bound) = self.comparison(t, true)?.ok_or_else(|| self.error_at(t, "needs a comparison"))?;
+                atoms.iter().map(|a| compare(op, f64::from(a.beta), bound)).collect()
+            }
             "x" | "y" | "z" => {
                 let (op, bound) = self.comparison(t, true)?.ok_or_else(|| self.error_at(t, "needs a comparison"))?;
                 let axis = usize::from(t.text == "y") + 2 * usize::from(t.text == "z");
@@ -799,6 +805,7 @@ mod tests {
             residue_name: residue.into(),
             residue_number: number,
             chain: chain.into(),
+            beta: 0.0,
         }
     }
 
@@ -1007,6 +1014,25 @@ mod tests {
         assert!(!Selection::parse("resid < 2", &small(), &small_positions(), None).unwrap().moves());
         // atoms past the positions given have no coordinates: no comparison holds
         assert_eq!(Selection::parse("x > -100", &small(), &small_positions()[..3], None).unwrap().atoms(), [0, 1, 2]);
+    }
+
+    /// `beta` compares the temperature factor (VMD's `beta > 40`), does not move with the frame, and
+    /// needs a comparison.
+    #[test]
+    fn beta_compares_the_temperature_factor() {
+        let mut t = small();
+        for (i, a) in t.atoms.iter_mut().enumerate() {
+            a.beta = 10.0 * i as f32;
+        }
+        let pick = |text: &str| Selection::parse(text, &t, &small_positions(), None).map(|s| s.atoms().to_vec());
+        assert_eq!(pick("beta > 65"), Ok(vec![7, 8, 9]));
+        assert_eq!(pick("beta <= 10 or beta == 40"), Ok(vec![0, 1, 4]));
+        assert_eq!(pick("protein and beta >= 30"), Ok(vec![3, 4, 5]));
+        assert!(!Selection::parse("beta > 1", &t, &small_positions(), None).unwrap().moves());
+        let e = pick("beta 10").unwrap_err();
+        assert!(e.contains("`beta` needs a comparison"), "{e}");
+        // a file without temperature factors: every atom's is 0
+        assert_eq!(Selection::parse("beta == 0", &small(), &small_positions(), None).unwrap().atoms().len(), 10);
     }
 
     #[test]

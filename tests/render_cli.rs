@@ -1,7 +1,7 @@
 //! `atomcast render` end to end: the PNG it writes has the fitted default camera of DESIGN.md §3
 //! exactly (checked against the f64 reference), `--radius vdw:0.5` halves the van der Waals radii,
 //! `--depth-cue` blends toward the background with depth as its formula says, `--color spectrum`
-//! ramps along the residues drawn,
+//! ramps along the residues drawn, `--color beta` along the temperature factors the file gives,
 //! `--select` draws its atoms alone, `--frames` writes a folder of numbered PNGs, a file
 //! without elements is coloured by atom type, and bad input is an error naming the file.
 
@@ -437,6 +437,55 @@ fn the_spectrum_spans_the_residues_drawn() {
     assert!(some.keys().all(|c| stops.contains(c)) && some.len() >= 8, "{some:?}");
     assert!(some.contains_key(&stops[0]) || some.contains_key(&stops[1]), "the blue end: {some:?}");
     assert!(some.contains_key(&stops[9]) || some.contains_key(&stops[8]), "the red end: {some:?}");
+}
+
+/// `--color beta` colours 1HVR by its temperature factors, which the test reads from the file's
+/// columns 61–66: every colour drawn is the ramp's at (B − lowest) / (highest − lowest) of some
+/// atom, to the last bit of a byte; selected atoms (`beta > 40`) span the ramp again over their own
+/// range, so that their lowest is blue.
+#[test]
+fn beta_colours_follow_the_temperature_factors_in_the_file() {
+    let dir = temp("beta");
+    let text = std::fs::read_to_string(data("1hvr.pdb")).unwrap();
+    let betas: Vec<f64> = text
+        .lines()
+        .filter(|l| l.starts_with("ATOM") || l.starts_with("HETATM"))
+        .map(|l| l[60..66].trim().parse().unwrap())
+        .collect();
+    assert_eq!(betas.len(), 1890);
+    // PyMOL's rainbow at t as a PNG stores it (as in the_spectrum_spans_the_residues_drawn)
+    let stop = |t: f64| -> [i32; 3] {
+        let h = (1.0 - t) * 4.0;
+        let x = ((1.0 - (h % 2.0 - 1.0).abs()) * 255.0).round() as i32;
+        match h as u32 {
+            0 => [255, x, 0],
+            1 => [x, 255, 0],
+            2 => [0, 255, x],
+            3 => [0, x, 255],
+            _ => [0, 0, 255],
+        }
+    };
+    let ramp_over = |keep: &dyn Fn(f64) -> bool| -> Vec<[i32; 3]> {
+        let kept: Vec<f64> = betas.iter().copied().filter(|&b| keep(b)).collect();
+        let (lo, hi) = kept.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &b| (l.min(b), h.max(b)));
+        kept.iter().map(|b| stop((b - lo) / (hi - lo))).collect()
+    };
+    let on_ramp = |c: &[u8; 3], ramp: &[[i32; 3]]| {
+        ramp.iter().any(|r| r.iter().zip(c).all(|(a, &b)| (a - i32::from(b)).abs() <= 1))
+    };
+    let all = drawn_colours("1hvr.pdb", &["--color", "beta"], &dir.path().join("all.png"));
+    let ramp = ramp_over(&|_| true);
+    assert!(all.keys().all(|c| on_ramp(c, &ramp)), "off the ramp: {:?}", all.keys().find(|c| !on_ramp(c, &ramp)));
+    assert!(all.len() > 50, "{} shades", all.len());
+    let hot = drawn_colours("1hvr.pdb", &["--color", "beta", "--select", "beta > 40"], &dir.path().join("hot.png"));
+    let hot_ramp = ramp_over(&|b| b > 40.0);
+    assert!(
+        hot.keys().all(|c| on_ramp(c, &hot_ramp)),
+        "off the ramp: {:?}",
+        hot.keys().find(|c| !on_ramp(c, &hot_ramp))
+    );
+    assert!(hot.keys().any(|c| c[0] == 0 && c[2] == 255 && c[1] < 64), "the selection's lowest is blue: {hot:?}");
+    assert_ne!(hot, all);
 }
 
 /// The "N pixels covered" of `atomcast bench render`'s pipeline table, and the FS inv/px column of

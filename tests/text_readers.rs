@@ -138,6 +138,12 @@ fn pdb_1hvr_cell_elements_and_bonds() {
     assert_eq!(got, want);
     assert_eq!(top.atoms[0].chain, atom_lines[0][21..22].trim());
     assert_eq!(top.atoms[0].residue_name, atom_lines[0][17..20].trim());
+    // every atom's temperature factor, columns 61–66 as the test reads them
+    for (a, l) in top.atoms.iter().zip(&atom_lines) {
+        assert_eq!(a.beta, l[60..66].trim().parse::<f32>().unwrap(), "{l}");
+    }
+    let betas: std::collections::BTreeSet<u32> = top.atoms.iter().map(|a| a.beta.to_bits()).collect();
+    assert!(betas.len() > 100, "{} distinct temperature factors", betas.len());
     assert!(!top.bonds.is_empty());
     assert!(top.bonds.iter().all(|&[a, b]| a < b && (b as usize) < top.len()));
     // The file's first CONECT record, read here: its first two serials are bonded.
@@ -298,6 +304,7 @@ fn big_system(n: usize) -> (Topology, Frame) {
             residue_name: "SOL".into(),
             residue_number: (i / 3 + 1) as i64,
             chain: String::new(),
+            beta: 0.0,
         })
         .collect();
     let positions =

@@ -1,5 +1,5 @@
-//! How atoms look: colour by element, uniformly, by residue, by chain, by atom type or along a
-//! spectrum, and radius
+//! How atoms look: colour by element, uniformly, by residue, by chain, by atom type, along a
+//! spectrum or by temperature factor, and radius
 //! fixed or van der Waals. Pure functions from the topology to per-atom arrays; no GL in here (the
 //! renderer uploads what these return, and only when the choice changes).
 
@@ -25,11 +25,14 @@ pub enum ColorMode {
     /// make one residue), as PyMOL's `spectrum` colours a chain from its N to its C terminus and
     /// OVITO's colour coding does by a property.
     Spectrum,
+    /// The same ramp over the temperature factors (PDB B-factors) of the atoms drawn, lowest blue
+    /// and highest red, as VMD's `Beta` colouring and PyMOL's `spectrum b` do.
+    Beta,
 }
 
 impl ColorMode {
     /// All modes, in panel order.
-    pub fn all() -> [ColorMode; 6] {
+    pub fn all() -> [ColorMode; 7] {
         [
             ColorMode::Element,
             ColorMode::Uniform,
@@ -37,6 +40,7 @@ impl ColorMode {
             ColorMode::Chain,
             ColorMode::Type,
             ColorMode::Spectrum,
+            ColorMode::Beta,
         ]
     }
 
@@ -45,7 +49,7 @@ impl ColorMode {
         ColorMode::all()
             .into_iter()
             .find(|m| m.name() == s.trim())
-            .ok_or_else(|| format!("`{s}` is not element, uniform, residue, chain, type or spectrum"))
+            .ok_or_else(|| format!("`{s}` is not element, uniform, residue, chain, type, spectrum or beta"))
     }
 
     /// The mode to start in when none is asked for: by element, unless the file names no element
@@ -65,6 +69,7 @@ impl ColorMode {
             ColorMode::Chain => "chain",
             ColorMode::Type => "type",
             ColorMode::Spectrum => "spectrum",
+            ColorMode::Beta => "beta",
         }
     }
 }
@@ -113,15 +118,19 @@ const PALETTE: [[f32; 3]; 12] = [
 
 /// Per-atom colours of the atoms drawn for `mode`. `gather` takes an array of the whole system
 /// (`all`) to the atoms drawn. A palette colour is the whole system's, so that a residue, chain or
-/// type keeps its colour in any selection; the spectrum spans the atoms drawn, whose topology
-/// `shown` makes only then (half a million atoms' took 75 ms).
+/// type keeps its colour in any selection; the spectrum and the temperature factors' ramp span the
+/// atoms drawn, whose topology `shown` makes only then (half a million atoms' took 75 ms).
 pub fn colours_drawn<'t>(
     all: &Topology,
     mode: ColorMode,
     shown: impl FnOnce() -> std::borrow::Cow<'t, Topology>,
     gather: impl FnOnce(&[[f32; 3]]) -> Vec<[f32; 3]>,
 ) -> Vec<[f32; 3]> {
-    if mode == ColorMode::Spectrum { colours(&shown(), mode) } else { gather(&colours(all, mode)) }
+    if matches!(mode, ColorMode::Spectrum | ColorMode::Beta) {
+        colours(&shown(), mode)
+    } else {
+        gather(&colours(all, mode))
+    }
 }
 
 /// A rainbow from blue (`t` = 0) through cyan, green and yellow to red (`t` = 1): the hue from
@@ -174,6 +183,15 @@ pub fn colours(topology: &Topology, mode: ColorMode) -> Vec<[f32; 3]> {
             } else {
                 (0..topology.len()).map(|k| ramp(k, topology.len())).collect()
             }
+        }
+        ColorMode::Beta => {
+            // over the range of the atoms given; one value (or none) is the ramp's start
+            let (lo, hi) = topology
+                .atoms
+                .iter()
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), a| (lo.min(a.beta), hi.max(a.beta)));
+            let span = hi - lo;
+            topology.atoms.iter().map(|a| rainbow(if span > 0.0 { (a.beta - lo) / span } else { 0.0 })).collect()
         }
         ColorMode::Chain => {
             let mut chains: Vec<&str> = Vec::new();
@@ -324,6 +342,24 @@ mod tests {
         let one = Topology { atoms: vec![atom(Element::O, 7, ""); 3], bonds: vec![] };
         assert_eq!(colours(&one, ColorMode::Spectrum), vec![rainbow(0.0), rainbow(0.5), rainbow(1.0)]);
         assert_eq!(ColorMode::parse("spectrum"), Ok(ColorMode::Spectrum));
+    }
+
+    /// The temperature factors' ramp runs from the lowest (blue) to the highest (red) of the atoms
+    /// given, linear between; one value for all is the ramp's start.
+    #[test]
+    fn beta_colours_span_the_temperature_factors_given() {
+        let with = |b: &[f32]| Topology {
+            atoms: b.iter().map(|&beta| Atom { beta, ..atom(Element::C, 1, "A") }).collect(),
+            bonds: vec![],
+        };
+        let c = colours(&with(&[20.0, 10.0, 50.0, 30.0]), ColorMode::Beta);
+        assert_eq!(c, vec![rainbow(0.25), rainbow(0.0), rainbow(1.0), rainbow(0.5)]);
+        assert_eq!(colours(&with(&[7.0, 7.0]), ColorMode::Beta), vec![rainbow(0.0); 2]);
+        assert_eq!(ColorMode::parse("beta"), Ok(ColorMode::Beta));
+        // the drawn atoms' own range: a selection of the two lowest spans the whole ramp again
+        let all = with(&[20.0, 10.0, 50.0]);
+        let drawn = colours_drawn(&all, ColorMode::Beta, || std::borrow::Cow::Owned(with(&[20.0, 10.0])), |_| vec![]);
+        assert_eq!(drawn, vec![rainbow(1.0), rainbow(0.0)]);
     }
 
     #[test]

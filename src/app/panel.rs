@@ -692,6 +692,7 @@ mod tests {
             residue_name: "ALA".into(),
             residue_number: 45,
             chain: "A".into(),
+            beta: 0.0,
         };
         let t = Topology { atoms: vec![Atom::default(), ca], bonds: vec![] };
         assert_eq!(

@@ -143,7 +143,8 @@ pub struct ShownArgs {
     /// Keywords: all, none, protein, backbone, sidechain, nucleic, ion, water, hydrogen; fields:
     /// name, type, resname, element, chain (`H*` matches any run; `'O=C'` in single quotes is one
     /// value as written, `"C[AB]"` in double quotes a regular expression, as in VMD), index (from
-    /// 0), serial (from 1), resid (`A to B`, or `resid < 50`); x, y, z (Å: `z > 40`); `within D of
+    /// 0), serial (from 1), resid (`A to B`, or `resid < 50`); x, y, z (Å: `z > 40`); beta (the
+    /// temperature factor: `beta > 40`); `within D of
     /// …`, `exwithin D of …` (without … itself), `pbwithin D of …` (periodic images too) and `same
     /// residue as …`.
     /// Coordinates and distances are those of the first frame shown, unless `--update-selection`.

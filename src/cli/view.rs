@@ -63,9 +63,10 @@ pub struct ViewArgs {
     /// sphere scale, PyMOL's `sphere_scale`).
     #[arg(long, default_value = "1.2")]
     pub radius: RadiusChoice,
-    /// Colour by element, uniform, residue, chain, type (the atom name: a LAMMPS type) or spectrum
-    /// (blue to red along the residues drawn, as PyMOL's `spectrum`) [default:
-    /// element, or type when the file names no element]
+    /// Colour by element, uniform, residue, chain, type (the atom name: a LAMMPS type), spectrum
+    /// (blue to red along the residues drawn, as PyMOL's `spectrum`) or beta (blue to red from the
+    /// lowest temperature factor drawn to the highest, as VMD's Beta) [default: element, or type
+    /// when the file names no element]
     #[arg(long, value_parser = ColorMode::parse)]
     pub color: Option<ColorMode>,
     /// Save the window's image to PATH after `--after-frames` redraws and exit.

@@ -250,7 +250,7 @@ fn parse_atom(line: &[u8], w: usize) -> std::result::Result<Atom, String> {
     let residue_name = text::text(text::column(line, 5, 10));
     let name = text::text(text::column(line, 10, 15));
     let element = Element::guess_from_name(&name, &residue_name, false);
-    Ok(Atom { name, element, residue_name, residue_number, chain: String::new() })
+    Ok(Atom { name, element, residue_name, residue_number, ..Atom::default() })
 }
 
 /// Read the topology of the first frame (names, residues, elements guessed from names); only the

@@ -125,6 +125,9 @@ pub struct Atom {
     pub residue_number: i64,
     /// Chain identifier, empty where the file has none.
     pub chain: String,
+    /// Temperature factor (PDB `tempFactor`, columns 61–66 of the first model), Å²; 0 where the
+    /// file gives none, as VMD's `beta`.
+    pub beta: f32,
 }
 
 /// The static description of a system: its atoms and bonds.

@@ -1,7 +1,7 @@
 //! Protein Data Bank (PDB) files: reader.
 //!
 //! `ATOM`/`HETATM` records give the atoms (fixed columns; element from columns 77–78 or guessed from
-//! the name), `MODEL`/`ENDMDL` separate frames (an empty model is not a frame), `CRYST1` gives the
+//! the name; the temperature factor of the first model, 0 where blank), `MODEL`/`ENDMDL` separate frames (an empty model is not a frame), `CRYST1` gives the
 //! cell, `CONECT` the bonds. Only the first alternate location is kept (altloc blank or the first
 //! letter seen in the file). Serial numbers past 99,999 (hexadecimal or `*****`) are tolerated. Other
 //! records are skipped. Coordinates are Å. Never panics on file data.
@@ -231,6 +231,8 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
             residue_name,
             residue_number: text::parse_int(text::column(line, 22, 26)).unwrap_or(0),
             chain: text::text(text::column(line, 21, 22)),
+            // optional in practice: blank or unreadable is 0, as VMD reads it
+            beta: text::parse_f32(text::column(line, 60, 66)).unwrap_or(0.0),
         });
     }
     if atoms.len() != reader.atoms {

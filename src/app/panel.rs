@@ -591,7 +591,8 @@ pub fn show_pick_marks(ctx: &egui::Context, scene: egui::Rect, marks: &[Option<P
 }
 
 /// One line on atom `index` (0-based, file order) of `topology` at `position` (Å), as VMD prints a
-/// picked atom: its number (1-based), name, element, residue, chain and position.
+/// picked atom: its number (1-based), name, element, residue, chain, temperature factor (where the
+/// file gives one that is not 0) and position.
 pub fn describe_atom(topology: &crate::io::Topology, index: usize, position: [f32; 3]) -> String {
     let [x, y, z] = position;
     let mut s = format!("atom {}", index + 1);
@@ -607,6 +608,9 @@ pub fn describe_atom(topology: &crate::io::Topology, index: usize, position: [f3
         }
         if !a.chain.is_empty() {
             s.push_str(&format!(", chain {}", a.chain));
+        }
+        if a.beta != 0.0 {
+            s.push_str(&format!(", beta {:.2}", a.beta));
         }
     }
     s.push_str(&format!("\nat ({x:.3}, {y:.3}, {z:.3}) Å"));
@@ -701,6 +705,12 @@ mod tests {
         );
         // what a bare trajectory knows: the number and the position
         assert_eq!(describe_atom(&t, 0, [0.0; 3]), "atom 1\nat (0.000, 0.000, 0.000) Å");
+        // a PDB's temperature factor
+        let hot = Topology { atoms: vec![Atom { beta: 39.83, ..t.atoms[1].clone() }], bonds: vec![] };
+        assert_eq!(
+            describe_atom(&hot, 0, [0.0; 3]),
+            "atom 1 CA (C), ALA 45, chain A, beta 39.83\nat (0.000, 0.000, 0.000) Å"
+        );
     }
 
     #[test]

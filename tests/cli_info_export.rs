@@ -153,7 +153,11 @@ fn info_on_malformed_files_exits_1_naming_file_and_line() {
     assert!(String::from_utf8_lossy(&out.stderr).contains(&format!("{}:4)", p.display())));
     let out = atomcast(&["info", s(&d.path().join("does-not-exist.xyz"))]);
     assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("does-not-exist.xyz"));
+    // the file and the system's reason, each once, on one line
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("does-not-exist.xyz"), "{err}");
+    assert_eq!(err.matches("os error").count(), 1, "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
 }
 
 #[test]

@@ -58,14 +58,15 @@ pub enum Location {
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// The operating system refused an operation on the file.
-    #[error("{what}: {source} ({})", path.display())]
+    #[error("{what}: {os_error} ({})", path.display())]
     Io {
         /// What was being attempted.
         what: String,
         /// The file.
         path: PathBuf,
-        /// The OS error.
-        source: std::io::Error,
+        /// The OS error, in the message (not a source of its own, which a chain of errors would
+        /// print a second time).
+        os_error: std::io::Error,
     },
     /// The content of the file is malformed or unsupported.
     #[error("{what} ({})", Self::place(path, *at))]
@@ -97,7 +98,7 @@ impl Error {
 
     /// An I/O error while doing `what` on `path`.
     pub fn io(path: &Path, what: impl Into<String>, source: std::io::Error) -> Self {
-        Error::Io { what: what.into(), path: path.to_path_buf(), source }
+        Error::Io { what: what.into(), path: path.to_path_buf(), os_error: source }
     }
 
     fn place(path: &Path, at: Location) -> String {

@@ -2,6 +2,7 @@
 //! exactly (checked against the f64 reference), `--radius vdw:0.5` halves the van der Waals radii,
 //! `--depth-cue` blends toward the background with depth as its formula says, `--color spectrum`
 //! ramps along the residues drawn, `--color beta` along the temperature factors the file gives,
+//! `--antialias` averages an image drawn larger,
 //! `--select` draws its atoms alone, `--frames` writes a folder of numbered PNGs, a file
 //! without elements is coloured by atom type, and bad input is an error naming the file.
 
@@ -486,6 +487,57 @@ fn beta_colours_follow_the_temperature_factors_in_the_file() {
     );
     assert!(hot.keys().any(|c| c[0] == 0 && c[2] == 255 && c[1] < 64), "the selection's lowest is blue: {hot:?}");
     assert_ne!(hot, all);
+}
+
+/// `--antialias 3` draws the image three times wider and higher and averages each 3 × 3 block:
+/// the PNG is, to the byte, the test's own box filter of the image drawn at that size (the fitted
+/// camera depends on the aspect only, so the view is the same), with more than twice the shades
+/// of the plain image (the outlines' blends with the background); 9 is refused.
+#[test]
+fn antialiasing_averages_the_image_drawn_larger() {
+    let dir = temp("antialias");
+    let render = |size: &str, extra: &[&str], name: &str| {
+        let out = dir.path().join(name);
+        let o = atomcast()
+            .arg("render")
+            .arg(data("adk_open.pdb"))
+            .args(["--size", size])
+            .args(extra)
+            .arg("-o")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        read_png(&out)
+    };
+    let (w, h, smooth) = render("200x150", &["--antialias", "3"], "smooth.png");
+    assert_eq!((w, h), (200, 150));
+    let (bw, _, big) = render("600x450", &[], "big.png");
+    let mut want = Vec::with_capacity(smooth.len());
+    for y in 0..150usize {
+        for x in 0..200usize {
+            for c in 0..4 {
+                let sum: u32 =
+                    (0..9).map(|k| u32::from(big[((y * 3 + k / 3) * bw as usize + x * 3 + k % 3) * 4 + c])).sum();
+                want.push(((sum + 4) / 9) as u8);
+            }
+        }
+    }
+    let differ = smooth.iter().zip(&want).filter(|(a, b)| a != b).count();
+    assert_eq!(differ, 0, "{differ} bytes differ from the 3 × 3 mean of the 600x450 image");
+    // an outline pixel: some atom and some background, a share of each
+    let (_, _, plain) = render("200x150", &[], "plain.png");
+    let shades =
+        |img: &[u8]| img.chunks_exact(4).map(|p| [p[0], p[1], p[2]]).collect::<std::collections::HashSet<_>>().len();
+    assert!(shades(&smooth) > 2 * shades(&plain), "{} shades smoothed, {} plain", shades(&smooth), shades(&plain));
+    let e = atomcast()
+        .arg("render")
+        .arg(data("adk_open.pdb"))
+        .args(["--antialias", "9", "-o"])
+        .arg(dir.path().join("x.png"))
+        .output()
+        .unwrap();
+    assert!(!e.status.success());
 }
 
 /// The "N pixels covered" of `atomcast bench render`'s pipeline table, and the FS inv/px column of

@@ -410,6 +410,49 @@ fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
     close_with_escape(&x, &mut viewer);
 }
 
+/// The image (I) antialiased on the panel (its *aa* field at 2) is drawn twice as wide and high and
+/// averaged down, as `atomcast render --antialias 2` does: the command it prints says so and draws
+/// the same pixels, the cell's edges (drawn two pixels wide) included.
+#[test]
+fn an_antialiased_image_is_drawn_again_by_the_command_it_prints() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let args = [GRO, "--select", "protein", "--cell"];
+    let (mut viewer, window, said) = open_window_logging(&x, dir.path(), &args, "atomcast::app::panel=trace");
+    // the first section folded (its header at the top left), so that the field comes into view
+    saved_by_key(&x, dir.path(), "before.png");
+    xdotool(&x, &["mousemove", "--window", &window, "60", "36", "click", "1"]);
+    saved_by_key(&x, dir.path(), "folded.png");
+    let log = std::fs::read_to_string(dir.path().join("viewer.log")).unwrap();
+    let at = log.lines().rev().find_map(|l| l.split_once("the antialiasing's field at [")).map(|(_, r)| r.to_string());
+    let at = at.unwrap_or_else(|| panic!("no antialiasing field in {log}"));
+    let (fx, rest) = at.split_once(' ').unwrap();
+    let fy = rest.split_once(']').unwrap().0;
+    let (fx, fy) = (fx.parse::<f32>().unwrap().round().to_string(), fy.parse::<f32>().unwrap().round().to_string());
+    xdotool(&x, &["mousemove", "--window", &window, &fx, &fy, "click", "1"]);
+    xdotool(&x, &["key", "ctrl+a"]);
+    xdotool(&x, &["type", "--delay", "30", "2"]);
+    xdotool(&x, &["key", "Return"]);
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    xdotool(&x, &["mousemove", "--window", &window, "900", "400", "key", "i"]);
+    let line = printed_line(&said, "image ");
+    let (saved, command) = line.split_once(" (1920×1080), drawn again by: ").unwrap_or_else(|| panic!("{line}"));
+    assert!(line.contains(" --antialias 2 "), "the field at {fx}, {fy}: {line}");
+    let saved = dir.path().join(saved.trim_start_matches("image "));
+    let image = within_a_minute("the image was not written whole", || read_png(&saved));
+    std::fs::rename(&saved, dir.path().join("viewer.png")).unwrap();
+    let binary = env!("CARGO_BIN_EXE_atomcast");
+    let command = command.strip_prefix("atomcast ").unwrap_or_else(|| panic!("{command}"));
+    let out =
+        Command::new("sh").args(["-c", &format!("'{binary}' {command}")]).current_dir(dir.path()).output().unwrap();
+    assert!(out.status.success(), "{command}: {}", String::from_utf8_lossy(&out.stderr));
+    let again = read_png(&saved).unwrap();
+    assert!(atom_pixels(1920, 1080, &again.2) > 20_000, "the protein drawn");
+    let differing = image.2.chunks(3).zip(again.2.chunks(3)).filter(|(a, b)| a != b).count();
+    assert_eq!(differing, 0, "pixels differ between the window's image and `{command}`");
+    close_with_escape(&x, &mut viewer);
+}
+
 /// `--eye`, `--target`, `--up` and `--fov` open the viewer at that view (as `atomcast render`
 /// takes them): the command its image (I) prints names the same view, to the digit.
 #[test]
@@ -766,7 +809,7 @@ fn a_selected_atom_is_drawn_alone_and_picked_by_its_number_in_the_file() {
 /// The mouse as a user drives it, through the X server and winit: a drag across the scene turns
 /// the view (the image changes), the same drag back undoes it (the image returns, to the last bit
 /// but for a few pixels); wheel notches toward the scene zoom in (more of the scene is atoms) and
-/// as many away zoom back out; two screenshots in one second are two files. Each image is the one S
+/// as many away zoom back out (over the panel they zoom nothing); two screenshots in one second are two files. Each image is the one S
 /// saves, as a user would take it. The maps from pixels and notches to angles and distances are
 /// checked in `app/input.rs`; this checks that the window delivers them.
 #[test]
@@ -813,6 +856,14 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     let (_, _, out) = saved_by_key(&x, dir.path(), "out.png");
     let again = atom_pixels(w, h, &out);
     assert!(again.abs_diff(atoms) * 20 < atoms, "three notches out: {again} atom pixels against {atoms}");
+    // the wheel over the panel scrolls the panel, not the scene: turned at once after the cursor
+    // came onto it (before egui ran a frame that placed it there), and after a pause
+    xdotool(&x, &["mousemove", "--window", &window, "150", "250", "click", "--repeat", "3", "4"]);
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    xdotool(&x, &["click", "--repeat", "3", "5"]);
+    xdotool(&x, &["mousemove", "--window", &window, "560", "250"]);
+    let (_, _, still) = saved_by_key(&x, dir.path(), "still.png");
+    assert_eq!(differing_scene_pixels(w, &out, &still), 0, "the wheel over the panel moved the scene");
 
     // O: the orthographic view of the same camera, and back
     xdotool(&x, &["key", "o"]);

@@ -286,7 +286,7 @@ fn the_fit_is_typed_and_applied_with_its_button() {
 }
 
 /// *Image (I)* asks the viewer for the scene alone, at the size its two fields hold (1920×1080
-/// until changed); the screenshot button asks for the window.
+/// until changed) and the antialiasing of the third; the screenshot button asks for the window.
 #[test]
 fn the_image_button_asks_for_the_scene_at_the_size_of_its_fields() {
     let mut h = Harness::builder().with_size(egui::vec2(420.0, 1800.0)).build_ui_state(
@@ -304,9 +304,14 @@ fn the_image_button_asks_for_the_scene_at_the_size_of_its_fields() {
     h.get_by_label("Screenshot (S)").click();
     h.run();
     assert_eq!((h.state().1, h.state().2), (1, 1));
-    // the fields show the size
+    // the fields show the size, and the antialiasing (none until changed)
     h.get_by_value("w 1920");
     h.get_by_value("h 1080");
+    assert_eq!(h.state().0.image_antialias, 1);
+    h.get_by_value("aa 1");
+    h.state_mut().0.image_antialias = 3;
+    h.run();
+    h.get_by_value("aa 3");
 }
 
 /// The files to open are typed in the File section's field and asked for with Enter or *Open*;

@@ -51,6 +51,8 @@ pub struct RenderCommand<'a> {
     pub center: Option<&'a str>,
     /// Where the image is written.
     pub output: &'a Path,
+    /// Samples a pixel along each side (`--antialias`; 1: none).
+    pub antialias: u32,
 }
 
 impl RenderCommand<'_> {
@@ -80,6 +82,9 @@ impl RenderCommand<'_> {
         }
         if self.version != ShaderVersion::Best {
             w.extend(["--shader".into(), self.version.name().into()]);
+        }
+        if self.antialias > 1 {
+            w.extend(["--antialias".into(), self.antialias.to_string()]);
         }
         w.extend(["--radius".into(), appearance::radius_choice(self.radius_mode, self.radius).to_string()]);
         w.extend(["--color".into(), self.color.name().into()]);
@@ -217,6 +222,7 @@ mod tests {
             whole: true,
             center: Some("resname LIG"),
             output,
+            antialias: 3,
         }
     }
 
@@ -235,6 +241,7 @@ mod tests {
         };
         assert_eq!(args.files, files);
         assert_eq!((args.frame, args.size, args.shader), (Some(7), (3840, 2160), ShaderVersion::V4));
+        assert_eq!(args.antialias, 3);
         let view = args.camera.choice();
         assert_eq!((view.eye, view.target, view.up), (Some(c.camera.eye), Some(c.camera.target), Some(c.camera.up)));
         assert_eq!(view.fov.map(f64::to_bits), Some(30.000_000_1f64.to_bits()));

@@ -89,6 +89,8 @@ pub struct PanelState {
     pub fit_error: Option<String>,
     /// Width and height of the image *Image (I)* saves, pixels.
     pub image_size: [u32; 2],
+    /// Samples a pixel of that image along each side (antialiasing; 1: none).
+    pub image_antialias: u32,
     /// The files to open in place of those shown (*Open*): a structure or trajectory, or a
     /// topology then a trajectory, separated by spaces.
     pub open: String,
@@ -145,6 +147,7 @@ impl PanelState {
             fit_atoms: String::new(),
             fit_error: None,
             image_size: DEFAULT_IMAGE_SIZE,
+            image_antialias: 1,
             open: String::new(),
             open_error: None,
             focus_open: false,
@@ -359,6 +362,11 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             let [w, h] = &mut state.image_size;
             ui.add(egui::DragValue::new(w).range(16..=MAX_IMAGE_SIDE).speed(8.0).prefix("w "));
             ui.add(egui::DragValue::new(h).range(16..=MAX_IMAGE_SIDE).speed(8.0).prefix("h "));
+            let aa = ui
+                .add(egui::DragValue::new(&mut state.image_antialias).range(1..=8).speed(0.05).prefix("aa "))
+                .on_hover_text("antialiasing: drawn N times wider and higher, each N × N pixels averaged into one");
+            // where it lies, for a test that types into it through the X server
+            log::trace!("the antialiasing's field at {:?} points", aa.rect.center());
         });
         ui.checkbox(&mut state.show_help, "help (H)");
     });

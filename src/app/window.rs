@@ -1244,8 +1244,9 @@ impl Viewer {
                 whole,
                 center: self.center.as_ref().filter(|_| whole).map(Selection::text),
                 output: &path,
+                antialias: self.state.image_antialias.clamp(1, 8),
             };
-            self.state.status = save_image(g, &DrawParams { width, height, ..params }, &command);
+            self.state.status = save_image(g, &params, &command);
         }
         unsafe {
             g.gl.bind_framebuffer(glow::FRAMEBUFFER, None);
@@ -1427,7 +1428,7 @@ impl ApplicationHandler<UserEvent> for Viewer {
                 g.window.request_redraw();
             }
             WindowEvent::MouseInput { state, button, .. } => match state {
-                ElementState::Pressed if !response.consumed && !ctx.is_pointer_over_egui() => {
+                ElementState::Pressed if !response.consumed && over_scene(self.cursor, self.scene_left, &ctx) => {
                     self.drag = Some(button);
                     if button == MouseButton::Left
                         && self.double_click.click(Instant::now(), self.cursor)
@@ -1457,7 +1458,9 @@ impl ApplicationHandler<UserEvent> for Viewer {
                 ElementState::Released => self.drag = None,
                 ElementState::Pressed => {}
             },
-            WindowEvent::MouseWheel { delta, .. } if !response.consumed && !ctx.is_pointer_over_egui() => {
+            WindowEvent::MouseWheel { delta, .. }
+                if !response.consumed && over_scene(self.cursor, self.scene_left, &ctx) =>
+            {
                 let lines = match delta {
                     MouseScrollDelta::LineDelta(_, y) => f64::from(y),
                     MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
@@ -1723,13 +1726,23 @@ fn fitted_rmsd(fit: &crate::fit::Fit, positions: &[[f32; 3]], frame: Option<usiz
 /// Draw the scene alone with `params` (the window's view at the image's size) into a target of
 /// its own, write it to `command`'s output, and print the command that draws it again (and what
 /// it cannot say); the panel's status line.
+/// Draw the scene of `params` at the command's size (drawn larger and averaged down where it
+/// antialiases, as `atomcast render` does) and write it where the command says; what the status
+/// line says of it.
 fn save_image(g: &mut Gfx, params: &DrawParams, command: &RenderCommand) -> String {
-    let (width, height) = (params.width, params.height);
+    let ((width, height), n) = (command.size, command.antialias.max(1));
     let path = command.output;
+    let (drawn_width, drawn_height) = (width.saturating_mul(n), height.saturating_mul(n));
+    if drawn_width > panel::MAX_IMAGE_SIDE || drawn_height > panel::MAX_IMAGE_SIDE {
+        let most = panel::MAX_IMAGE_SIDE;
+        return format!("image of {width}×{height} with antialiasing {n} is too large: at most {most} a side drawn");
+    }
+    let drawn = DrawParams { width: drawn_width, height: drawn_height, line_width: n as f32, ..*params };
     let saved = g
         .renderer
-        .draw_image(&g.gl, params)
+        .draw_image(&g.gl, &drawn)
         .map_err(anyhow::Error::msg)
+        .map(|rgba| if n > 1 { crate::render::downsample(&rgba, drawn_width, drawn_height, n) } else { rgba })
         .and_then(|rgba| crate::render::write_png(path, width, height, &rgba));
     match saved {
         Ok(()) => {
@@ -1741,6 +1754,14 @@ fn save_image(g: &mut Gfx, params: &DrawParams, command: &RenderCommand) -> Stri
         }
         Err(e) => format!("image of {width}×{height} failed: {e:#}"),
     }
+}
+
+/// Whether the cursor (`cursor`, physical pixels) lies over the scene, right of the panel's
+/// `scene_left` pixels and under no egui window. By the cursor's own position too: egui places the
+/// pointer only when it runs a frame, so a wheel turned just after the cursor moved onto the panel
+/// zoomed the scene.
+fn over_scene(cursor: (f64, f64), scene_left: u32, ctx: &egui::Context) -> bool {
+    cursor.0 >= f64::from(scene_left) && !ctx.is_pointer_over_egui()
 }
 
 /// The longest interval, in seconds, that [`averaged_rate`] takes in.

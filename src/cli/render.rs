@@ -11,7 +11,9 @@ use crate::app::appearance::{ColorMode, colours_drawn};
 use crate::camera::{Camera, ViewChoice};
 use crate::cli::{FrameRange, Shown};
 use crate::io::{self, Frame};
-use crate::render::{CellBox, DrawParams, Headless, Light, MoleculeRenderer, RadiusChoice, ShaderVersion, write_png};
+use crate::render::{
+    CellBox, DrawParams, Headless, Light, MoleculeRenderer, RadiusChoice, ShaderVersion, downsample, write_png,
+};
 use crate::select::Selection;
 
 /// Arguments of `atomcast render`.
@@ -35,6 +37,10 @@ pub struct RenderArgs {
     /// Image size, `WIDTHxHEIGHT` in pixels.
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
     pub size: (u32, u32),
+    /// Smooth edges by supersampling: draw the image N times wider and higher, then average each
+    /// N × N block of pixels into one (1: off; OVITO's antialiasing level, PyMOL's `antialias`).
+    #[arg(long, default_value = "1", value_name = "N", value_parser = clap::value_parser!(u32).range(1..=8))]
+    pub antialias: u32,
     /// `--eye`, `--target`, `--up`, `--fov`.
     #[command(flatten)]
     pub camera: super::CameraArgs,
@@ -197,7 +203,16 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     // the orthographic view that shows at the target what the perspective one shows there
     let camera = if args.ortho { camera.toggled_projection() } else { camera };
 
-    let headless = Headless::new(width, height).map_err(|e| anyhow::anyhow!("cannot render headless: {e}"))?;
+    // drawn `antialias` times larger, then averaged down
+    let n = args.antialias.max(1);
+    let (drawn_width, drawn_height) = (width.saturating_mul(n), height.saturating_mul(n));
+    if drawn_width > 16384 || drawn_height > 16384 {
+        bail!(
+            "--size {width}x{height} with --antialias {n} draws {drawn_width}x{drawn_height} pixels: at most 16384 a side"
+        );
+    }
+    let headless =
+        Headless::new(drawn_width, drawn_height).map_err(|e| anyhow::anyhow!("cannot render headless: {e}"))?;
     let gl = headless.gl();
     let mut renderer = MoleculeRenderer::new(gl, headless.clip_control()).map_err(anyhow::Error::msg)?;
     let result = (|| -> anyhow::Result<()> {
@@ -208,7 +223,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         // colours of the whole system, so that a residue or type keeps its colour in any selection
         // (the spectrum spans the atoms drawn)
         let mode = args.color.unwrap_or_else(|| ColorMode::for_topology(&system.topology));
-        let mut params = DrawParams::new(camera, width, height, args.shader);
+        let mut params = DrawParams::new(camera, drawn_width, drawn_height, args.shader);
+        params.line_width = n as f32;
         params.background = Some(args.background);
         params.light = args.light.unwrap_or_default();
         renderer.set_depth_cue(args.depth_cue.unwrap_or(0.0));
@@ -231,6 +247,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             headless.bind();
             renderer.draw(gl, &params).map_err(anyhow::Error::msg)?;
             let pixels = headless.read_rgba();
+            let pixels = if n > 1 { downsample(&pixels, drawn_width, drawn_height, n) } else { pixels };
             let out = if many { args.output.join(format!("{i:06}.png")) } else { args.output.clone() };
             write_png(&out, width, height, &pixels)?;
             log::info!("frame {i} → {}", out.display());

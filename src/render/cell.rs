@@ -116,13 +116,16 @@ impl CellLines {
 
     /// Draw `cell`'s edges for `camera` into the bound framebuffer (viewport `width` × `height`),
     /// over what the atoms drew with `projected`: depth-tested against them, depth not written.
-    /// `clip_control` must be there for a reversed-Z `projected`.
+    /// `clip_control` must be there for a reversed-Z `projected`. The edges are `line_width`
+    /// pixels wide.
+    #[allow(clippy::too_many_arguments)]
     pub fn draw(
         &self,
         gl: &glow::Context,
         cell: &CellBox,
         camera: &Camera,
         (width, height): (u32, u32),
+        line_width: f32,
         projected: Projected,
         clip_control: Option<ClipControl>,
     ) {
@@ -152,7 +155,9 @@ impl CellLines {
             gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.corners));
             gl.buffer_sub_data_u8_slice(glow::ARRAY_BUFFER, 0, bytemuck::cast_slice(&eye));
             gl.bind_buffer(glow::ARRAY_BUFFER, None);
+            gl.line_width(line_width.max(1.0));
             gl.draw_elements(glow::LINES, EDGES.len() as i32, glow::UNSIGNED_SHORT, 0);
+            gl.line_width(1.0);
             gl.bind_vertex_array(None);
             gl.use_program(None);
             gl.depth_mask(true);

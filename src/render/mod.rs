@@ -152,6 +152,33 @@ pub fn element_colors(topology: &Topology) -> Vec<[f32; 3]> {
     topology.atoms.iter().map(|a| a.element.colour()).collect()
 }
 
+/// An RGBA8 image `factor` times smaller on each side: each pixel the mean of a `factor` × `factor`
+/// block of `rgba` (`width` × `height`, both multiples of `factor`), rounded to nearest (a box
+/// filter of supersampling). Anything short of `width` × `height` pixels reads as 0.
+pub fn downsample(rgba: &[u8], width: u32, height: u32, factor: u32) -> Vec<u8> {
+    let f = factor.max(1) as usize;
+    let (w, h) = (width as usize, height as usize);
+    let (ow, oh) = (w / f, h / f);
+    let n = (f * f) as u32;
+    let mut out = vec![0u8; ow * oh * 4];
+    for (k, px) in out.chunks_exact_mut(4).enumerate() {
+        let (x0, y0) = ((k % ow.max(1)) * f, (k / ow.max(1)) * f);
+        let mut sum = [0u32; 4];
+        for y in y0..y0 + f {
+            let row = rgba.get((y * w + x0) * 4..(y * w + x0 + f) * 4).unwrap_or_default();
+            for p in row.chunks_exact(4) {
+                for (s, &v) in sum.iter_mut().zip(p) {
+                    *s += u32::from(v);
+                }
+            }
+        }
+        for (o, s) in px.iter_mut().zip(sum) {
+            *o = ((s + n / 2) / n) as u8;
+        }
+    }
+    out
+}
+
 /// Write RGBA8 pixels (row 0 at the top) as a PNG file.
 pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> anyhow::Result<()> {
     let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;

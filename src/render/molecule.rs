@@ -229,7 +229,8 @@ impl MoleculeRenderer {
         }
         if let Some(cell) = &params.cell {
             let projected = if best { self.best.projected(params) } else { self.stages.projected(params) };
-            self.cell.draw(gl, cell, &params.camera, (params.width, params.height), projected, self.clip_control);
+            let size = (params.width, params.height);
+            self.cell.draw(gl, cell, &params.camera, size, params.line_width, projected, self.clip_control);
         }
         Ok(())
     }

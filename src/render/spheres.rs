@@ -88,6 +88,9 @@ pub struct DrawParams {
     /// Depth cueing of `best` (VMD's depth cue, PyMOL's fog); `None`: off. The teaching stages
     /// ignore it.
     pub depth_cue: Option<DepthCue>,
+    /// Width in pixels of the cell's edges (1; an image drawn N times larger, to be averaged down
+    /// N × N pixels to one, draws them N wide, so that they keep their width).
+    pub line_width: f32,
 }
 
 /// Depth cueing: a lit colour blends linearly toward `colour` with its distance from the eye
@@ -153,6 +156,7 @@ impl DrawParams {
             clip_planes: None,
             cell: None,
             depth_cue: None,
+            line_width: 1.0,
         }
     }
 

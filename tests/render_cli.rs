@@ -440,6 +440,45 @@ fn the_spectrum_spans_the_residues_drawn() {
     assert!(some.contains_key(&stops[9]) || some.contains_key(&stops[8]), "the red end: {some:?}");
 }
 
+/// A film's depth cue holds still: `--frames` blends every frame over the depths of the first
+/// frame's atoms (it says which), so frame 9 of the film is `--frame 9` with that
+/// `--depth-cue-range`, and not `--frame 9` alone, whose cue spans frame 9's own atoms.
+#[test]
+fn a_films_depth_cue_spans_the_first_frames_atoms() {
+    let dir = temp("cue-film");
+    let shown = ["--select", "protein", "--whole", "--depth-cue", "--size", "320x240"];
+    let run = |extra: &[&str], out: &Path| {
+        let o = atomcast()
+            .env("RUST_LOG", "atomcast=info")
+            .arg("render")
+            .args([data("adk_oplsaa.gro"), data("adk_oplsaa.xtc")])
+            .args(shown)
+            .args(extra)
+            .arg("-o")
+            .arg(out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).to_string()
+    };
+    let film = dir.path().join("film");
+    let said = run(&["--frames", "0:10:9"], &film);
+    let line = said.lines().find_map(|l| l.split_once("depth cue from ")).map(|(_, r)| r.to_string());
+    let line = line.unwrap_or_else(|| panic!("no range said: {said}"));
+    assert_eq!(said.matches("depth cue from ").count(), 1, "{said}");
+    let (start, rest) = line.split_once(" to ").unwrap();
+    let end = rest.split_once(' ').unwrap().0;
+    let range = format!("{start},{end}");
+    let ninth = read_png(&film.join("000009.png")).2;
+    let given = dir.path().join("given.png");
+    run(&["--frame", "9", "--depth-cue-range", &range], &given);
+    let own = dir.path().join("own.png");
+    run(&["--frame", "9"], &own);
+    let differ = |a: &[u8], b: &[u8]| a.chunks(4).zip(b.chunks(4)).filter(|(p, q)| p != q).count();
+    assert_eq!(differ(&ninth, &read_png(&given).2), 0, "frame 9 of the film and --depth-cue-range {range}");
+    assert!(differ(&ninth, &read_png(&own).2) > 1000, "frame 9's own box gives the same cue");
+}
+
 /// `--color beta` colours 1HVR by its temperature factors, which the test reads from the file's
 /// columns 61–66: every colour drawn is the ramp's at (B − lowest) / (highest − lowest) of some
 /// atom, to the last bit of a byte; selected atoms (`beta > 40`) span the ramp again over their own

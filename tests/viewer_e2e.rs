@@ -407,6 +407,17 @@ fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
     assert!(atom_pixels(1920, 1080, &again.2) > 20_000, "the protein drawn");
     let differing = image.2.chunks(3).zip(again.2.chunks(3)).filter(|(a, b)| a != b).count();
     assert_eq!(differing, 0, "pixels differ between the window's image and `{command}`");
+    // the depth cue holds still while the frames change: the next frame's image blends over the
+    // same depths
+    let range =
+        |line: &str| line.split_once("--depth-cue-range ").map(|(_, r)| r.split(' ').next().unwrap_or("").to_string());
+    assert!(range(&line).is_some(), "{line}");
+    xdotool(&x, &["mousemove", "--window", &window, "900", "400", "key", "Right"]);
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    xdotool(&x, &["key", "i"]);
+    let next = printed_line_number(&said, "image ", 1);
+    assert!(next.contains(" --frame 4 "), "{next}");
+    assert_eq!(range(&next), range(&line), "{next}");
     close_with_escape(&x, &mut viewer);
 }
 

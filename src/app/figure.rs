@@ -36,6 +36,9 @@ pub struct RenderCommand<'a> {
     pub cell: bool,
     /// `best`'s depth cue and its strength (`None`: off).
     pub depth_cue: Option<f32>,
+    /// The distances from the eye along the view over which the cue drew (Å: where it starts, where
+    /// it reaches its strength), written out so that render blends over the same depths.
+    pub depth_cue_range: Option<(f64, f64)>,
     /// The atoms every frame is fitted on (`--fit`) and the frame fitted onto.
     pub fit: Option<(&'a str, usize)>,
     /// The selection drawn (`None`: every atom).
@@ -101,6 +104,9 @@ impl RenderCommand<'_> {
             Some(s) if s == crate::render::DepthCue::DEFAULT_STRENGTH => w.push("--depth-cue".into()),
             Some(s) => w.push(format!("--depth-cue={s}")),
             None => {}
+        }
+        if let (Some(_), Some((start, end))) = (self.depth_cue, self.depth_cue_range) {
+            w.extend(["--depth-cue-range".into(), format!("{start},{end}")]);
         }
         if let Some(s) = self.selection {
             w.extend(["--select".into(), s.into()]);
@@ -215,6 +221,7 @@ mod tests {
             background: [1.0, 0.95, 1.0 / 3.0],
             cell: true,
             depth_cue: Some(0.4),
+            depth_cue_range: Some((12.345_678_901_234_5, 1.0 / 3.0 + 100.0)),
             fit: Some(("backbone and resid 2 to 9", 4)),
             selection: Some("protein and name CA 'C1*'"),
             selection_measured_earlier: false,
@@ -252,6 +259,8 @@ mod tests {
         assert_eq!(args.background, c.background);
         assert!(args.cell);
         assert_eq!(args.depth_cue, Some(0.4));
+        let range = args.depth_cue_range.map(|(a, b)| (a.to_bits(), b.to_bits()));
+        assert_eq!(range, Some((12.345_678_901_234_5f64.to_bits(), (1.0f64 / 3.0 + 100.0).to_bits())));
         assert_eq!(args.shown.select.as_deref(), Some("protein and name CA 'C1*'"));
         assert!(args.shown.update_selection);
         assert_eq!(args.shown.center.as_deref(), Some("resname LIG"));

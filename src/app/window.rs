@@ -1202,6 +1202,8 @@ impl Viewer {
         params.light = self.state.light;
         params.cell = self.cell.filter(|_| self.state.show_cell);
         g.renderer.set_depth_cue(if self.state.depth_cue { self.state.depth_cue_strength } else { 0.0 });
+        // over the box the view was fitted to, not each frame's: the cue holds still while playing
+        g.renderer.set_depth_cue_box(Some(self.fit_box));
         unsafe {
             g.gl.disable(glow::SCISSOR_TEST);
         }
@@ -1237,6 +1239,7 @@ impl Viewer {
                 background: self.state.background,
                 cell: params.cell.is_some(),
                 depth_cue: self.state.depth_cue.then_some(self.state.depth_cue_strength),
+                depth_cue_range: g.renderer.depth_cue(&params).map(|c| (c.start, c.end)),
                 fit: self.options.fit.as_ref().map(|f| (f.atoms.text(), f.frame)),
                 selection: self.selection.as_ref().map(Selection::text),
                 selection_measured_earlier: self.selection.as_ref().is_some_and(|s| s.moves() && !update),

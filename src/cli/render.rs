@@ -66,6 +66,11 @@ pub struct RenderArgs {
     /// `--depth-cue` alone: 0.75).
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "0.75", value_name = "STRENGTH", value_parser = parse_strength)]
     pub depth_cue: Option<f32>,
+    /// The depths the cue spans, `START,END`: distances from the eye along the view (Å) where it
+    /// starts and where it reaches its strength, as VMD's `cuestart` and `cueend` [default: the
+    /// front and back of the first frame's atoms, grown by the largest radius, for every frame]
+    #[arg(long, requires = "depth_cue", value_name = "START,END", value_parser = parse_range)]
+    pub depth_cue_range: Option<(f64, f64)>,
     /// `--select`, `--whole`.
     #[command(flatten)]
     pub shown: super::ShownArgs,
@@ -91,6 +96,15 @@ pub fn parse_strength(s: &str) -> Result<f32, String> {
     match s.trim().parse::<f32>() {
         Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
         _ => Err(format!("strength `{s}` is not a number from 0 to 1")),
+    }
+}
+
+/// Parse `START,END`: two numbers, the second larger.
+pub fn parse_range(s: &str) -> Result<(f64, f64), String> {
+    let parts: Vec<Result<f64, _>> = s.split(',').map(|p| p.trim().parse::<f64>()).collect();
+    match parts.as_slice() {
+        [Ok(a), Ok(b)] if a.is_finite() && b.is_finite() && a < b => Ok((*a, *b)),
+        _ => Err(format!("`{s}` is not two numbers START,END with START below END")),
     }
 }
 
@@ -228,6 +242,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         params.background = Some(args.background);
         params.light = args.light.unwrap_or_default();
         renderer.set_depth_cue(args.depth_cue.unwrap_or(0.0));
+        if let (Some(strength), Some((start, end))) = (args.depth_cue, args.depth_cue_range) {
+            let colour = args.background;
+            params.depth_cue = Some(crate::render::DepthCue { start, end, strength, colour });
+        }
         let many = args.frames.is_some() && args.frame.is_none();
         if many {
             std::fs::create_dir_all(&args.output)
@@ -243,6 +261,15 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
                 args.radius.apply_to(&mut renderer, &drawn);
             }
             renderer.set_positions(&frame.positions);
+            if k == 0 && args.depth_cue.is_some() {
+                // the first frame's box for every frame, so that a film's cue holds still
+                renderer.set_depth_cue_box(
+                    frame.bounding_box().map(|(lo, hi)| (lo.map(f64::from).into(), hi.map(f64::from).into())),
+                );
+                if let Some(cue) = renderer.depth_cue(&params) {
+                    log::info!("depth cue from {} to {} Å along the view", cue.start, cue.end);
+                }
+            }
             params.cell = CellBox::of_frame(&frame).filter(|_| args.cell);
             headless.bind();
             renderer.draw(gl, &params).map_err(anyhow::Error::msg)?;

@@ -47,6 +47,9 @@ pub struct MoleculeRenderer {
     drawn: Option<(DrawParams, u64)>,
     /// The strength of `best`'s depth cue (0: off), over the depth the atoms span.
     depth_cue: f32,
+    /// The box the depth cue spans, where the caller keeps one (the box the view was fitted to),
+    /// so that the cue holds still while a trajectory plays; `None`: each frame's own box.
+    cue_box: Option<(DVec3, DVec3)>,
     /// The bounding box of `positions` (finite ones) and the revision it was taken at.
     bounds: Option<(u64, Option<(DVec3, DVec3)>)>,
 }
@@ -85,6 +88,7 @@ impl MoleculeRenderer {
             revision: 0,
             drawn: None,
             depth_cue: 0.0,
+            cue_box: None,
             bounds: None,
         })
     }
@@ -156,6 +160,32 @@ impl MoleculeRenderer {
         }
     }
 
+    /// The box the depth cue spans instead of the atoms' own at each frame (`None`: theirs): VMD's
+    /// depth cue and PyMOL's fog stay where the view put them while a trajectory plays, where a
+    /// box taken anew at every frame makes the scene brighten and darken as the atoms wander.
+    pub fn set_depth_cue_box(&mut self, cue_box: Option<(DVec3, DVec3)>) {
+        if cue_box != self.cue_box {
+            self.cue_box = cue_box;
+            self.revision += 1;
+        }
+    }
+
+    /// The depth cue a draw with `params` makes (`None`: off, or not `best`, or no atom): the
+    /// parameters' own, or the one over the cue's box ([`MoleculeRenderer::set_depth_cue_box`],
+    /// else the atoms'), grown by the largest radius, as `camera` sees it.
+    pub fn depth_cue(&mut self, params: &DrawParams) -> Option<DepthCue> {
+        if params.version != ShaderVersion::Best {
+            return None;
+        }
+        if params.depth_cue.is_some() || self.depth_cue <= 0.0 {
+            return params.depth_cue;
+        }
+        let pad = f64::from(self.radii.max());
+        let colour = params.background.unwrap_or_default();
+        let over = self.cue_box.or_else(|| self.atom_bounds())?;
+        Some(DepthCue::spanning(&params.camera, over, pad, self.depth_cue, colour))
+    }
+
     /// The bounding box of the finite atom centres last set (taken once per frame, where a depth
     /// cue asks for it); `None` without one.
     fn atom_bounds(&mut self) -> Option<(DVec3, DVec3)> {
@@ -214,13 +244,7 @@ impl MoleculeRenderer {
         self.drawn = None;
         self.last = params.version;
         let best = params.version == ShaderVersion::Best;
-        let mut cued = *params;
-        if best && self.depth_cue > 0.0 && params.depth_cue.is_none() {
-            let pad = f64::from(self.radii.max());
-            let colour = params.background.unwrap_or_default();
-            cued.depth_cue =
-                self.atom_bounds().map(|b| DepthCue::spanning(&params.camera, b, pad, self.depth_cue, colour));
-        }
+        let cued = DrawParams { depth_cue: self.depth_cue(params), ..*params };
         let data = (&self.colors, &self.radii, &self.positions);
         if best {
             sync_and_draw(&mut self.best, &mut self.best_fresh, data, gl, &cued)?;

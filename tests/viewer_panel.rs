@@ -434,3 +434,16 @@ fn the_van_der_waals_slider_reads_the_scale() {
     h.run();
     assert_eq!(value_of(&h, "radius (Å)"), ["0.60"]);
 }
+
+/// The File section counts atoms and frames in words that agree with the count.
+#[test]
+fn the_file_section_counts_in_the_singular_for_one() {
+    let mut h = harness(1);
+    h.state_mut().facts.atoms = 1890;
+    h.run();
+    h.get_by_label("1890 atoms, 1 frame");
+    let mut h = harness(10);
+    h.state_mut().facts.atoms = 1;
+    h.run();
+    h.get_by_label("1 atom, 10 frames");
+}

@@ -449,7 +449,9 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
         for p in &f.files {
             ui.label(p.display().to_string());
         }
-        ui.label(format!("{} atoms, {} frames", f.atoms, state.playback.frame_count()));
+        let (atoms, frames) = (f.atoms, state.playback.frame_count());
+        let plural = |n: usize| if n == 1 { "" } else { "s" };
+        ui.label(format!("{atoms} atom{}, {frames} frame{}", plural(atoms), plural(frames)));
         match f.cell {
             Some(c) => {
                 for (name, row) in ["a", "b", "c"].iter().zip(c) {

@@ -363,18 +363,18 @@ fn the_light_option_sets_the_direction_and_intensity_of_best() {
 }
 
 /// The distinct colours of the drawn pixels (anything but the black background) of one render of
+/// `atomcast render INPUTS ARGS -o OUT`, which must succeed; what it logged at info level.
+fn render_ok(inputs: &[PathBuf], args: &[&str], out: &Path) -> String {
+    let mut command = atomcast();
+    command.env("RUST_LOG", "atomcast=info").arg("render").args(inputs).args(args).arg("-o").arg(out);
+    let o = command.output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
 /// `file` with `extra` arguments, flat-shaded (v2) so that each atom's colour is its own.
 fn drawn_colours(file: &str, extra: &[&str], out: &Path) -> std::collections::BTreeMap<[u8; 3], usize> {
-    let o = atomcast()
-        .arg("render")
-        .arg(data(file))
-        .args(["--shader", "v2", "--size", "320x240"])
-        .args(extra)
-        .arg("-o")
-        .arg(out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    render_ok(&[data(file)], &[&["--shader", "v2", "--size", "320x240"][..], extra].concat(), out);
     let mut colours = std::collections::BTreeMap::new();
     for p in read_png(out).2.chunks_exact(4).filter(|p| p[..3] != [0, 0, 0]) {
         *colours.entry([p[0], p[1], p[2]]).or_insert(0) += 1;
@@ -401,6 +401,20 @@ fn a_lammps_dump_without_elements_is_coloured_by_type() {
     assert!(String::from_utf8_lossy(&e.stderr).contains("`mood` is not element"));
 }
 
+/// The ramp's colour at `t` (0–1) as a PNG stores it: the hue from 240° down to 0° at full
+/// saturation and value, PyMOL's rainbow, stated here apart from `appearance::rainbow`.
+fn rainbow_stop(t: f64) -> [i32; 3] {
+    let h = (1.0 - t) * 4.0;
+    let x = ((1.0 - (h % 2.0 - 1.0).abs()) * 255.0).round() as i32;
+    match h as u32 {
+        0 => [255, x, 0],
+        1 => [x, 255, 0],
+        2 => [0, 255, x],
+        3 => [0, x, 255],
+        _ => [0, 0, 255],
+    }
+}
+
 /// `--color spectrum` ramps from blue to red along the residues drawn, as PyMOL's `spectrum`: the
 /// 214 residues of adk in flat v2 discs show only the ramp's colours, from near blue (the N
 /// terminus) to near red (the C terminus), in more than a hundred shades; a selection of ten
@@ -409,18 +423,7 @@ fn a_lammps_dump_without_elements_is_coloured_by_type() {
 #[test]
 fn the_spectrum_spans_the_residues_drawn() {
     let dir = temp("spectrum");
-    // the ramp's colour at t, as a PNG stores it (the hue from 240° down to 0°, PyMOL's rainbow)
-    let stop = |t: f64| -> [u8; 3] {
-        let h = (1.0 - t) * 4.0;
-        let x = ((1.0 - (h % 2.0 - 1.0).abs()) * 255.0).round() as u8;
-        match h as u32 {
-            0 => [255, x, 0],
-            1 => [x, 255, 0],
-            2 => [0, 255, x],
-            3 => [0, x, 255],
-            _ => [0, 0, 255],
-        }
-    };
+    let stop = |t: f64| rainbow_stop(t).map(|v| v as u8);
     let all = drawn_colours("adk_open.pdb", &["--color", "spectrum"], &dir.path().join("all.png"));
     let ramp: std::collections::BTreeSet<[u8; 3]> = (0..214).map(|k| stop(f64::from(k) / 213.0)).collect();
     assert!(
@@ -447,20 +450,8 @@ fn the_spectrum_spans_the_residues_drawn() {
 fn a_films_depth_cue_spans_the_first_frames_atoms() {
     let dir = temp("cue-film");
     let shown = ["--select", "protein", "--whole", "--depth-cue", "--size", "320x240"];
-    let run = |extra: &[&str], out: &Path| {
-        let o = atomcast()
-            .env("RUST_LOG", "atomcast=info")
-            .arg("render")
-            .args([data("adk_oplsaa.gro"), data("adk_oplsaa.xtc")])
-            .args(shown)
-            .args(extra)
-            .arg("-o")
-            .arg(out)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        String::from_utf8_lossy(&o.stderr).to_string()
-    };
+    let files = [data("adk_oplsaa.gro"), data("adk_oplsaa.xtc")];
+    let run = |extra: &[&str], out: &Path| render_ok(&files, &[&shown[..], extra].concat(), out);
     let film = dir.path().join("film");
     let said = run(&["--frames", "0:10:9"], &film);
     let line = said.lines().find_map(|l| l.split_once("depth cue from ")).map(|(_, r)| r.to_string());
@@ -493,18 +484,7 @@ fn beta_colours_follow_the_temperature_factors_in_the_file() {
         .map(|l| l[60..66].trim().parse().unwrap())
         .collect();
     assert_eq!(betas.len(), 1890);
-    // PyMOL's rainbow at t as a PNG stores it (as in the_spectrum_spans_the_residues_drawn)
-    let stop = |t: f64| -> [i32; 3] {
-        let h = (1.0 - t) * 4.0;
-        let x = ((1.0 - (h % 2.0 - 1.0).abs()) * 255.0).round() as i32;
-        match h as u32 {
-            0 => [255, x, 0],
-            1 => [x, 255, 0],
-            2 => [0, 255, x],
-            3 => [0, x, 255],
-            _ => [0, 0, 255],
-        }
-    };
+    let stop = rainbow_stop;
     let ramp_over = |keep: &dyn Fn(f64) -> bool| -> Vec<[i32; 3]> {
         let kept: Vec<f64> = betas.iter().copied().filter(|&b| keep(b)).collect();
         let (lo, hi) = kept.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &b| (l.min(b), h.max(b)));
@@ -537,16 +517,7 @@ fn antialiasing_averages_the_image_drawn_larger() {
     let dir = temp("antialias");
     let render = |size: &str, extra: &[&str], name: &str| {
         let out = dir.path().join(name);
-        let o = atomcast()
-            .arg("render")
-            .arg(data("adk_open.pdb"))
-            .args(["--size", size])
-            .args(extra)
-            .arg("-o")
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        render_ok(&[data("adk_open.pdb")], &[&["--size", size][..], extra].concat(), &out);
         read_png(&out)
     };
     let (w, h, smooth) = render("200x150", &["--antialias", "3"], "smooth.png");

@@ -392,21 +392,8 @@ fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
     xdotool(&x, &["mousemove", "--window", &window, "870", "430", "mouseup", "1"]);
     xdotool(&x, &["key", "i"]);
     let line = printed_line(&said, "image ");
-    let (saved, command) = line.split_once(" (1920×1080), drawn again by: ").unwrap_or_else(|| panic!("{line}"));
     assert!(line.contains(" --depth-cue=0.5 ") && line.contains(" --fit backbone --fit-frame 0 "), "{line}");
-    let saved = dir.path().join(saved.trim_start_matches("image "));
-    let image = within_a_minute("the image was not written whole", || read_png(&saved));
-    assert_eq!((image.0, image.1), (1920, 1080));
-    std::fs::rename(&saved, dir.path().join("viewer.png")).unwrap();
-    let binary = env!("CARGO_BIN_EXE_atomcast");
-    let command = command.strip_prefix("atomcast ").unwrap_or_else(|| panic!("{command}"));
-    let out =
-        Command::new("sh").args(["-c", &format!("'{binary}' {command}")]).current_dir(dir.path()).output().unwrap();
-    assert!(out.status.success(), "{command}: {}", String::from_utf8_lossy(&out.stderr));
-    let again = read_png(&saved).unwrap();
-    assert!(atom_pixels(1920, 1080, &again.2) > 20_000, "the protein drawn");
-    let differing = image.2.chunks(3).zip(again.2.chunks(3)).filter(|(a, b)| a != b).count();
-    assert_eq!(differing, 0, "pixels differ between the window's image and `{command}`");
+    assert_the_command_draws_the_image(dir.path(), &line);
     // the depth cue holds still while the frames change: the next frame's image blends over the
     // same depths
     let range =
@@ -447,21 +434,28 @@ fn an_antialiased_image_is_drawn_again_by_the_command_it_prints() {
     std::thread::sleep(std::time::Duration::from_secs(1));
     xdotool(&x, &["mousemove", "--window", &window, "900", "400", "key", "i"]);
     let line = printed_line(&said, "image ");
-    let (saved, command) = line.split_once(" (1920×1080), drawn again by: ").unwrap_or_else(|| panic!("{line}"));
     assert!(line.contains(" --antialias 2 "), "the field at {fx}, {fy}: {line}");
-    let saved = dir.path().join(saved.trim_start_matches("image "));
+    assert_the_command_draws_the_image(dir.path(), &line);
+    close_with_escape(&x, &mut viewer);
+}
+
+/// From the viewer's line `image FILE (1920×1080), drawn again by: atomcast render …` (run in
+/// `dir`): the image it saved, of the protein, and the one its command writes by `sh` in its place
+/// are the same pixels.
+fn assert_the_command_draws_the_image(dir: &Path, line: &str) {
+    let (saved, command) = line.split_once(" (1920×1080), drawn again by: ").unwrap_or_else(|| panic!("{line}"));
+    let saved = dir.join(saved.trim_start_matches("image "));
     let image = within_a_minute("the image was not written whole", || read_png(&saved));
-    std::fs::rename(&saved, dir.path().join("viewer.png")).unwrap();
+    assert_eq!((image.0, image.1), (1920, 1080));
+    std::fs::rename(&saved, dir.join("viewer.png")).unwrap();
     let binary = env!("CARGO_BIN_EXE_atomcast");
     let command = command.strip_prefix("atomcast ").unwrap_or_else(|| panic!("{command}"));
-    let out =
-        Command::new("sh").args(["-c", &format!("'{binary}' {command}")]).current_dir(dir.path()).output().unwrap();
+    let out = Command::new("sh").args(["-c", &format!("'{binary}' {command}")]).current_dir(dir).output().unwrap();
     assert!(out.status.success(), "{command}: {}", String::from_utf8_lossy(&out.stderr));
     let again = read_png(&saved).unwrap();
     assert!(atom_pixels(1920, 1080, &again.2) > 20_000, "the protein drawn");
     let differing = image.2.chunks(3).zip(again.2.chunks(3)).filter(|(a, b)| a != b).count();
     assert_eq!(differing, 0, "pixels differ between the window's image and `{command}`");
-    close_with_escape(&x, &mut viewer);
 }
 
 /// `--eye`, `--target`, `--up` and `--fov` open the viewer at that view (as `atomcast render`

@@ -1726,12 +1726,10 @@ fn fitted_rmsd(fit: &crate::fit::Fit, positions: &[[f32; 3]], frame: Option<usiz
     Some(r)
 }
 
-/// Draw the scene alone with `params` (the window's view at the image's size) into a target of
-/// its own, write it to `command`'s output, and print the command that draws it again (and what
-/// it cannot say); the panel's status line.
-/// Draw the scene of `params` at the command's size (drawn larger and averaged down where it
-/// antialiases, as `atomcast render` does) and write it where the command says; what the status
-/// line says of it.
+/// Draw the scene alone with `params` (the window's view) at `command`'s size into a target of its
+/// own (drawn `command.antialias` times larger and averaged down, as `atomcast render` does), write
+/// it to `command`'s output, and print the command that draws it again (and what it cannot say);
+/// the panel's status line.
 fn save_image(g: &mut Gfx, params: &DrawParams, command: &RenderCommand) -> String {
     let ((width, height), n) = (command.size, command.antialias.max(1));
     let path = command.output;

@@ -108,13 +108,16 @@ pub fn parse_range(s: &str) -> Result<(f64, f64), String> {
     }
 }
 
+/// The largest side of an image, in pixels, as drawn (antialiasing included).
+pub const MAX_SIDE: u32 = 16384;
+
 /// Parse `WIDTHxHEIGHT`.
 pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s.split_once(['x', 'X', '×']).ok_or_else(|| format!("size `{s}` is not WIDTHxHEIGHT"))?;
-    let num = |p: &str| p.trim().parse::<u32>().ok().filter(|&v| (1..=16384).contains(&v));
+    let num = |p: &str| p.trim().parse::<u32>().ok().filter(|&v| (1..=MAX_SIDE).contains(&v));
     match (num(w), num(h)) {
         (Some(w), Some(h)) => Ok((w, h)),
-        _ => Err(format!("size `{s}` needs two whole numbers of pixels from 1 to 16384")),
+        _ => Err(format!("size `{s}` needs two whole numbers of pixels from 1 to {MAX_SIDE}")),
     }
 }
 
@@ -220,9 +223,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     // drawn `antialias` times larger, then averaged down
     let n = args.antialias.max(1);
     let (drawn_width, drawn_height) = (width.saturating_mul(n), height.saturating_mul(n));
-    if drawn_width > 16384 || drawn_height > 16384 {
+    if drawn_width > MAX_SIDE || drawn_height > MAX_SIDE {
         bail!(
-            "--size {width}x{height} with --antialias {n} draws {drawn_width}x{drawn_height} pixels: at most 16384 a side"
+            "--size {width}x{height} with --antialias {n} draws {drawn_width}x{drawn_height} pixels: at most {MAX_SIDE} a side"
         );
     }
     let headless =

@@ -1,8 +1,8 @@
 //! Protein Data Bank (PDB) files: reader.
 //!
 //! `ATOM`/`HETATM` records give the atoms (fixed columns; element from columns 77–78 or guessed from
-//! the name; the temperature factor of the first model, 0 where blank), `MODEL`/`ENDMDL` separate frames (an empty model is not a frame), `CRYST1` gives the
-//! cell, `CONECT` the bonds. Only the first alternate location is kept (altloc blank or the first
+//! the name; the temperature factor of the first model, 0 where blank), `MODEL`/`ENDMDL` separate
+//! frames (an empty model is not a frame), `CRYST1` gives the cell, `CONECT` the bonds. Only the first alternate location is kept (altloc blank or the first
 //! letter seen in the file). Serial numbers past 99,999 (hexadecimal or `*****`) are tolerated. Other
 //! records are skipped. Coordinates are Å. Never panics on file data.
 

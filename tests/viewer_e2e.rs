@@ -394,6 +394,19 @@ fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
     let line = printed_line(&said, "image ");
     assert!(line.contains(" --depth-cue=0.5 ") && line.contains(" --fit backbone --fit-frame 0 "), "{line}");
     assert_the_command_draws_the_image(dir.path(), &line);
+    // the film it prints draws every frame in that view: its frame 3 is the image
+    let film = printed_line(&said, "  a film of its frames, one PNG each: ");
+    let film =
+        film.split_once("one PNG each: atomcast ").map(|(_, c)| c.to_string()).unwrap_or_else(|| panic!("{film}"));
+    assert!(film.contains(" --frames 0:10:1 "), "{film}");
+    let binary = env!("CARGO_BIN_EXE_atomcast");
+    let out = Command::new("sh").args(["-c", &format!("'{binary}' {film}")]).current_dir(dir.path()).output().unwrap();
+    assert!(out.status.success(), "{film}: {}", String::from_utf8_lossy(&out.stderr));
+    let folder = film.rsplit_once(" -o ").map(|(_, f)| f.trim_matches('\'')).unwrap_or_else(|| panic!("{film}"));
+    let third = read_png(&dir.path().join(folder).join("000003.png")).unwrap();
+    let image = read_png(&dir.path().join("viewer.png")).unwrap();
+    let differing = image.2.chunks(3).zip(third.2.chunks(3)).filter(|(a, b)| a != b).count();
+    assert_eq!(differing, 0, "frame 3 of `{film}` and the window's image differ");
     // the depth cue holds still while the frames change: the next frame's image blends over the
     // same depths
     let range =

@@ -62,13 +62,18 @@ impl RenderCommand<'_> {
     /// The command's words, unquoted, `atomcast` first. Numbers are written as Rust writes them
     /// (the shortest text that reads back to the same value), so the view read back is this one.
     pub fn words(&self) -> Vec<String> {
+        self.words_for(("--frame", self.frame.to_string()), self.output)
+    }
+
+    /// The words with `frames` (an option and its value) for the frames drawn and `output`.
+    fn words_for(&self, frames: (&str, String), output: &Path) -> Vec<String> {
         let mut w: Vec<String> = vec!["atomcast".into(), "render".into()];
         w.extend(self.files.iter().map(|f| f.display().to_string()));
         let vec3 = |v: glam::DVec3| format!("{},{},{}", v.x, v.y, v.z);
         let c = &self.camera;
         let (width, height) = self.size;
         for (option, value) in [
-            ("--frame", self.frame.to_string()),
+            frames,
             ("--size", format!("{width}x{height}")),
             ("--eye", vec3(c.eye)),
             ("--target", vec3(c.target)),
@@ -122,13 +127,26 @@ impl RenderCommand<'_> {
         if let Some((atoms, frame)) = self.fit {
             w.extend(["--fit".into(), atoms.into(), "--fit-frame".into(), frame.to_string()]);
         }
-        w.extend(["-o".into(), self.output.display().to_string()]);
+        w.extend(["-o".into(), output.display().to_string()]);
         w
     }
 
     /// The command as one line for a POSIX shell.
     pub fn line(&self) -> String {
         self.words().iter().map(|w| shell_quoted(w)).collect::<Vec<_>>().join(" ")
+    }
+
+    /// The film of the same view: the command's words with `--frames START:END:STEP` (END
+    /// exclusive) for `--frame`, and `folder` for the output, which render fills with one numbered
+    /// PNG per frame (VMD's movie maker, OVITO's animation). Its frame at the command's own is
+    /// the command's image.
+    pub fn film_words(&self, (start, end, step): (usize, usize, usize), folder: &Path) -> Vec<String> {
+        self.words_for(("--frames", format!("{start}:{end}:{step}")), folder)
+    }
+
+    /// [`RenderCommand::film_words`] as one line for a POSIX shell.
+    pub fn film_line(&self, frames: (usize, usize, usize), folder: &Path) -> String {
+        self.film_words(frames, folder).iter().map(|w| shell_quoted(w)).collect::<Vec<_>>().join(" ")
     }
 
     /// What the window draws with that the command cannot say, so that its image differs: empty
@@ -236,6 +254,31 @@ mod tests {
     /// The line, split as a shell splits it and read by atomcast's own command-line parser, gives
     /// back every value to the bit: the view, the size, the appearance and the expressions with
     /// their spaces and quotes.
+    /// The film's line is the command's with `--frames` for `--frame` and a folder for the PNG:
+    /// read back, every other option is the same.
+    #[test]
+    fn the_film_line_reads_back_as_the_frames_of_the_same_view() {
+        let files = [PathBuf::from("conf.gro"), PathBuf::from("traj.xtc")];
+        let (output, folder) = (PathBuf::from("figure.png"), PathBuf::from("my film"));
+        let c = command(&files, &output);
+        let words = shell_words(&c.film_line((2, 10, 3), &folder));
+        let Ok(Cli { command: Some(Command::Render(args)), .. }) = Cli::try_parse_from(&words) else {
+            panic!("not a render command: {words:?}")
+        };
+        assert_eq!(args.frame, None);
+        let frames = args.frames.map(|r| (r.start, r.end, r.step));
+        assert_eq!(frames, Some((2, Some(10), 3)));
+        assert_eq!(args.output, folder);
+        // the rest word for word
+        let strip = |mut w: Vec<String>| -> Vec<String> {
+            let at = w.iter().position(|x| x == "--frame" || x == "--frames").unwrap();
+            w.drain(at..at + 2);
+            w.truncate(w.len() - 2);
+            w
+        };
+        assert_eq!(strip(c.film_words((2, 10, 3), &folder)), strip(c.words()));
+    }
+
     #[test]
     fn the_line_reads_back_as_the_same_render_options() {
         let files = [PathBuf::from("my run/conf.gro"), PathBuf::from("traj's.xtc")];

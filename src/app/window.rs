@@ -1249,7 +1249,10 @@ impl Viewer {
                 output: &path,
                 antialias: self.state.image_antialias.clamp(1, 8),
             };
-            self.state.status = save_image(g, &params, &command);
+            // the film of every frame playback steps through, in the same view
+            let frames = self.state.playback.frame_count();
+            let film = (frames > 1).then(|| (0, frames, self.state.playback.stride().max(1)));
+            self.state.status = save_image(g, &params, &command, film);
         }
         unsafe {
             g.gl.bind_framebuffer(glow::FRAMEBUFFER, None);
@@ -1728,9 +1731,15 @@ fn fitted_rmsd(fit: &crate::fit::Fit, positions: &[[f32; 3]], frame: Option<usiz
 
 /// Draw the scene alone with `params` (the window's view) at `command`'s size into a target of its
 /// own (drawn `command.antialias` times larger and averaged down, as `atomcast render` does), write
-/// it to `command`'s output, and print the command that draws it again (and what it cannot say);
-/// the panel's status line.
-fn save_image(g: &mut Gfx, params: &DrawParams, command: &RenderCommand) -> String {
+/// it to `command`'s output, and print the command that draws it again, the one that draws `film`
+/// (its frames, as `--frames` takes them) in the same view, and what they cannot say; the panel's
+/// status line.
+fn save_image(
+    g: &mut Gfx,
+    params: &DrawParams,
+    command: &RenderCommand,
+    film: Option<(usize, usize, usize)>,
+) -> String {
     let ((width, height), n) = (command.size, command.antialias.max(1));
     let path = command.output;
     let (drawn_width, drawn_height) = (width.saturating_mul(n), height.saturating_mul(n));
@@ -1748,6 +1757,13 @@ fn save_image(g: &mut Gfx, params: &DrawParams, command: &RenderCommand) -> Stri
     match saved {
         Ok(()) => {
             println!("image {} ({width}×{height}), drawn again by: {}", path.display(), command.line());
+            if let Some(frames) = film {
+                let folder = path.with_extension("").with_file_name(format!(
+                    "{}-film",
+                    path.file_stem().map_or_else(|| "atomcast".into(), |s| s.to_string_lossy())
+                ));
+                println!("  a film of its frames, one PNG each: {}", command.film_line(frames, &folder));
+            }
             for missing in command.left_out() {
                 println!("  (which draws it without {missing})");
             }

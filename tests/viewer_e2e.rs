@@ -452,6 +452,24 @@ fn an_antialiased_image_is_drawn_again_by_the_command_it_prints() {
     close_with_escape(&x, &mut viewer);
 }
 
+/// `--whole --fit backbone --frame 3`: every frame the window shows is made whole before it is
+/// fitted, the first one included (it was fitted once as the file gives it, its protein in
+/// pieces, 22 Å RMSD from the frame fitted onto), and frame 3 lies on itself.
+#[test]
+fn the_first_frame_shown_is_whole_before_it_is_fitted() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let args = [GRO, XTC, "--whole", "--fit", "backbone", "--frame", "3"];
+    let (mut viewer, _window, _) = open_window_logging(&x, dir.path(), &args, "atomcast::app::window=debug");
+    saved_by_key(&x, dir.path(), "shown.png");
+    let log = std::fs::read_to_string(dir.path().join("viewer.log")).unwrap();
+    let said: Vec<&str> = log.lines().filter_map(|l| l.split_once("fitted RMSD ").map(|(_, r)| r)).collect();
+    let rmsd = |r: &str| r.split_whitespace().next().and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    assert!(said.iter().all(|r| rmsd(r) < 3.0), "{said:?}");
+    assert_eq!(said.last().copied(), Some("0.0000 Å at frame 3"), "{said:?}");
+    close_with_escape(&x, &mut viewer);
+}
+
 /// From the viewer's line `image FILE (1920×1080), drawn again by: atomcast render …` (run in
 /// `dir`): the image it saved, of the protein, and the one its command writes by `sh` in its place
 /// are the same pixels.

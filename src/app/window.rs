@@ -995,6 +995,19 @@ impl Viewer {
         if self.gfx.is_none() {
             return;
         }
+        if self.applied_whole != self.state.whole {
+            // molecules made whole (W, the panel), or as the file gives them again; before a new
+            // frame is taken, which is then shown so at once (`--whole --fit` fitted the first
+            // frame once as the file gives it, 22 Å from the frame fitted onto, then again)
+            self.keep_full_frame();
+            self.applied_whole = self.state.whole;
+            if self.transformed() {
+                self.present();
+            } else if let Some(g) = &mut self.gfx {
+                g.renderer.set_positions(&self.frame.positions);
+            }
+            self.fit_box = fitted_box(self.positions());
+        }
         let wanted = self.state.playback.current();
         if self.shown != Some(wanted)
             && let Some(d) = self.stream.take_frame(wanted, &mut self.frame)
@@ -1016,17 +1029,6 @@ impl Viewer {
             self.state.facts.cell = self.frame.cell;
             self.state.facts.time = self.frame.time;
             self.cell = CellBox::of_frame(&self.frame);
-        }
-        if self.applied_whole != self.state.whole {
-            // molecules made whole (W, the panel), or as the file gives them again
-            self.keep_full_frame();
-            self.applied_whole = self.state.whole;
-            if self.transformed() {
-                self.present();
-            } else if let Some(g) = &mut self.gfx {
-                g.renderer.set_positions(&self.frame.positions);
-            }
-            self.fit_box = fitted_box(self.positions());
         }
         if self.applied_update != self.state.update_selection {
             // "update every frame" turned on while paused: the selection is made again at once

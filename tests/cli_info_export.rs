@@ -551,3 +551,23 @@ fn export_fit_superposes_each_frame_on_the_first() {
     let o = atomcast(&["export", s(&gro), "--fit", "resname NOPE", "-o", s(&dir.path().join("x.xyz"))]);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("NOPE"));
 }
+
+/// A selection by coordinates with `--fit` measures the frame as it is shown, fitted: exported at
+/// frame 3 fitted onto frame 0, every atom of `protein and x > 60` lies past x = 60, and fewer
+/// than all of the protein's do, so the slab cuts it. Measured on the frame before its fit, 109
+/// of 1,710 did not.
+#[test]
+fn a_selection_by_coordinates_measures_the_fitted_frame() {
+    let dir = temp_dir("export-fit-slab");
+    let (gro, xtc) = (data("adk_oplsaa.gro"), data("adk_oplsaa.xtc"));
+    let out = dir.path().join("slab.xyz");
+    let args = ["export", s(&gro), s(&xtc), "--whole", "--fit", "backbone", "--fit-frame", "0", "--frames", "3:4"];
+    let o = atomcast(&[&args[..], &["--select", "protein and x > 60", "-o", s(&out)]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let xs: Vec<f64> =
+        text.lines().skip(2).map(|l| l.split_whitespace().nth(1).unwrap().parse::<f64>().unwrap()).collect();
+    assert!(xs.len() > 100 && xs.len() < 3341, "{} atoms", xs.len());
+    let inside = xs.iter().filter(|&&x| x <= 60.0).count();
+    assert_eq!(inside, 0, "{inside} of {} atoms at x ≤ 60 Å", xs.len());
+}

@@ -147,7 +147,8 @@ pub struct ShownArgs {
     /// temperature factor: `beta > 40`); `within D of
     /// …`, `exwithin D of …` (without … itself), `pbwithin D of …` (periodic images too) and `same
     /// residue as …`.
-    /// Coordinates and distances are those of the first frame shown, unless `--update-selection`.
+    /// Coordinates and distances are those of the first frame shown (made whole, centred and
+    /// fitted where asked), unless `--update-selection`.
     /// The fitted view frames the atoms drawn.
     #[arg(long, value_name = "EXPRESSION")]
     pub select: Option<String>,
@@ -260,6 +261,11 @@ impl Shown {
             shown.fit = Some(crate::fit::FitTo { atoms, frame: onto, fit });
         }
         if let Some(text) = select {
+            // measured where the frame is shown: fitted too, as the window and each frame made again
+            // with `--update-selection` measure it (`x > 60` is a slab of the fitted frame)
+            if let Some(f) = &shown.fit {
+                f.fit.apply(&mut frame.positions);
+            }
             shown.selection = Some(render::shown_atoms(text, &system.topology, &frame, named)?);
         }
         Ok(shown)

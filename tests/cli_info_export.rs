@@ -74,6 +74,16 @@ fn info_json_fields_on_a_pdb() {
         assert!((v["bbox"]["max"][k].as_f64().unwrap() - f64::from(hi[k])).abs() < 1e-4);
     }
     assert!(v["time"].is_null());
+    // the temperature factors' range, columns 61–66 as read here; a GRO file has none
+    let betas: Vec<f64> = text
+        .lines()
+        .filter(|l| l.starts_with("ATOM") || l.starts_with("HETATM"))
+        .map(|l| l[60..66].trim().parse().unwrap())
+        .collect();
+    let (lo, hi) = betas.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &b| (l.min(b), h.max(b)));
+    let range: Vec<f64> = v["beta"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    assert!((range[0] - lo).abs() < 1e-4 && (range[1] - hi).abs() < 1e-4, "{range:?} against {lo} – {hi}");
+    assert!(json(&["info", s(&data("adk_oplsaa.gro")), "--json"])["beta"].is_null());
 }
 
 #[test]

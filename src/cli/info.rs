@@ -93,6 +93,9 @@ pub struct Info {
     pub elements: BTreeMap<String, usize>,
     /// Bonds the topology gives.
     pub bonds: usize,
+    /// The lowest and highest temperature factor (a PDB's B-factors, Å²), where some atom's is not
+    /// 0: what `--color beta` spans.
+    pub beta: Option<[f32; 2]>,
     /// The cell of frame 0.
     pub cell: Option<CellInfo>,
     /// First and last frame time, where the file gives times.
@@ -155,11 +158,19 @@ pub fn gather(args: &InfoArgs) -> anyhow::Result<Info> {
         frames: reader.frame_count(),
         elements,
         bonds: system.topology.bonds.len(),
+        beta: beta_range(&system.topology),
         cell,
         time,
         bbox,
         warnings: system.warnings.clone(),
     })
+}
+
+/// The lowest and highest temperature factor of `topology`, where some atom's is not 0.
+fn beta_range(topology: &io::Topology) -> Option<[f32; 2]> {
+    let betas = topology.atoms.iter().map(|a| a.beta);
+    let (lo, hi) = betas.fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), b| (lo.min(b), hi.max(b)));
+    (topology.atoms.iter().any(|a| a.beta != 0.0)).then_some([lo, hi])
 }
 
 /// `12345678` → `12,345,678`.
@@ -189,6 +200,9 @@ fn print_text(info: &Info) {
     println!("elements:  {}", list.join(", "));
     if info.bonds > 0 {
         println!("bonds:     {}", grouped(info.bonds));
+    }
+    if let Some([lo, hi]) = info.beta {
+        println!("beta:      {lo:.2} – {hi:.2} Å² (temperature factors)");
     }
     match &info.cell {
         Some(c) => println!(

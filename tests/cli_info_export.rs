@@ -581,3 +581,27 @@ fn a_selection_by_coordinates_measures_the_fitted_frame() {
     let inside = xs.iter().filter(|&&x| x <= 60.0).count();
     assert_eq!(inside, 0, "{inside} of {} atoms at x ≤ 60 Å", xs.len());
 }
+
+/// `--select-frame` makes a selection that measures the frame at that frame: the waters within
+/// 3 Å of the protein at frame 0 are 2,371 atoms, written at frame 5 too, where its own such
+/// waters are another number; past the last frame it is an error naming the file.
+#[test]
+fn a_selection_is_made_at_the_frame_select_frame_names() {
+    let dir = temp_dir("select-frame");
+    let (gro, xtc) = (data("adk_oplsaa.gro"), data("adk_oplsaa.xtc"));
+    let atoms_written = |extra: &[&str]| -> usize {
+        let out = dir.path().join("shell.xyz");
+        let args = ["export", s(&gro), s(&xtc), "--select", "water and within 3 of protein", "-o", s(&out)];
+        let o = atomcast(&[&args[..], extra].concat());
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read_to_string(&out).unwrap().lines().next().unwrap().trim().parse().unwrap()
+    };
+    let at_0 = atoms_written(&["--frames", "0:1"]);
+    let at_5 = atoms_written(&["--frames", "5:6"]);
+    assert_ne!(at_0, at_5, "the shell is the same at both frames: no test");
+    assert_eq!(atoms_written(&["--frames", "5:6", "--select-frame", "0"]), at_0);
+    let o = atomcast(&["export", s(&gro), s(&xtc), "--select", "water", "--select-frame", "10", "-o", "/dev/null"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--select-frame 10") && err.contains("adk_oplsaa.xtc"), "{err}");
+}

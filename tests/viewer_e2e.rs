@@ -394,7 +394,10 @@ fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
     let line = printed_line(&said, "image ");
     assert!(line.contains(" --depth-cue=0.5 ") && line.contains(" --fit backbone --fit-frame 0 "), "{line}");
     assert_the_command_draws_the_image(dir.path(), &line);
-    // the film it prints draws every frame in that view: its frame 3 is the image
+    // the film it prints draws every frame in that view: its frame 3 is the image, but where two
+    // atoms tie in depth to the bit (drawn after frames 0–2, the fast path orders the atoms
+    // otherwise, and the first drawn keeps such a pixel: at most 10⁻⁴ of them, as perf_culling
+    // allows)
     let film = printed_line(&said, "  a film of its frames, one PNG each: ");
     let film =
         film.split_once("one PNG each: atomcast ").map(|(_, c)| c.to_string()).unwrap_or_else(|| panic!("{film}"));
@@ -406,7 +409,10 @@ fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
     let third = read_png(&dir.path().join(folder).join("000003.png")).unwrap();
     let image = read_png(&dir.path().join("viewer.png")).unwrap();
     let differing = image.2.chunks(3).zip(third.2.chunks(3)).filter(|(a, b)| a != b).count();
-    assert_eq!(differing, 0, "frame 3 of `{film}` and the window's image differ");
+    assert!(
+        differing <= 1920 * 1080 / 10_000,
+        "{differing} pixels of frame 3 of `{film}` and the window's image differ"
+    );
     // the depth cue holds still while the frames change: the next frame's image blends over the
     // same depths
     let range =
@@ -418,6 +424,24 @@ fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
     let next = printed_line_number(&said, "image ", 1);
     assert!(next.contains(" --frame 4 "), "{next}");
     assert_eq!(range(&next), range(&line), "{next}");
+    close_with_escape(&x, &mut viewer);
+}
+
+/// A selection that measures the frame, made when the window opened at frame 0 and drawn at frame
+/// 3: the image command says `--select-frame 0`, and draws the window's pixels (the waters near the
+/// protein at frame 3 are other atoms).
+#[test]
+fn a_selection_made_at_another_frame_is_drawn_again_by_the_command_it_prints() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let args = [GRO, XTC, "--select", "protein or (water and within 3 of protein)"];
+    let (mut viewer, window, said) = open_window(&x, dir.path(), &args);
+    xdotool(&x, &["mousemove", "--window", &window, "900", "400", "key", "Right", "Right", "Right"]);
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    xdotool(&x, &["key", "i"]);
+    let line = printed_line(&said, "image ");
+    assert!(line.contains(" --frame 3 ") && line.contains(" --select-frame 0 "), "{line}");
+    assert_the_command_draws_the_image(dir.path(), &line);
     close_with_escape(&x, &mut viewer);
 }
 

@@ -43,9 +43,9 @@ pub struct RenderCommand<'a> {
     pub fit: Option<(&'a str, usize)>,
     /// The selection drawn (`None`: every atom).
     pub selection: Option<&'a str>,
-    /// Whether the selection measures the frame (`within`, x, y, z) and was made when it was
-    /// applied, not at the frame shown (render makes it at `--frame`).
-    pub selection_measured_earlier: bool,
+    /// The frame a selection that measures the frame (`within`, x, y, z) was made at, where it is
+    /// not made again at every frame (`--select-frame`, where it is not the frame shown).
+    pub selection_frame: Option<usize>,
     /// Whether the selection is made again at every frame.
     pub update_selection: bool,
     /// Whether molecules are made whole across the cell.
@@ -118,6 +118,12 @@ impl RenderCommand<'_> {
             if self.update_selection {
                 w.push("--update-selection".into());
             }
+            match self.selection_frame {
+                Some(made) if made != self.frame && !self.update_selection => {
+                    w.extend(["--select-frame".into(), made.to_string()]);
+                }
+                _ => {}
+            }
         }
         match (self.whole, self.center) {
             (true, Some(c)) => w.extend(["--center".into(), c.into()]),
@@ -153,12 +159,6 @@ impl RenderCommand<'_> {
     /// where it draws the same.
     pub fn left_out(&self) -> Vec<String> {
         let mut out = Vec::new();
-        if self.selection_measured_earlier {
-            out.push(format!(
-                "the selection as it was made when applied: render measures `within` and x, y, z at frame {}",
-                self.frame
-            ));
-        }
         if let Projection::Orthographic { height } = self.camera.projection {
             // render's --ortho is as high as the 45° perspective view is at the target
             let theirs = 2.0 * self.camera.distance() * (DEFAULT_FOV_Y_DEG.to_radians() * 0.5).tan();
@@ -242,7 +242,7 @@ mod tests {
             depth_cue_range: Some((12.345_678_901_234_5, 1.0 / 3.0 + 100.0)),
             fit: Some(("backbone and resid 2 to 9", 4)),
             selection: Some("protein and name CA 'C1*'"),
-            selection_measured_earlier: false,
+            selection_frame: Some(2),
             update_selection: true,
             whole: true,
             center: Some("resname LIG"),
@@ -254,6 +254,25 @@ mod tests {
     /// The line, split as a shell splits it and read by atomcast's own command-line parser, gives
     /// back every value to the bit: the view, the size, the appearance and the expressions with
     /// their spaces and quotes.
+    /// A selection that measures the frame, made at another frame than the one shown and not made
+    /// again at every frame, is said with `--select-frame`; made at the frame shown, or again at
+    /// every frame, it needs none.
+    #[test]
+    fn a_selection_made_at_another_frame_says_which() {
+        let files = [PathBuf::from("a.gro"), PathBuf::from("a.xtc")];
+        let output = PathBuf::from("a.png");
+        let mut c = command(&files, &output);
+        c.update_selection = false;
+        let Ok(Cli { command: Some(Command::Render(args)), .. }) = Cli::try_parse_from(c.words()) else {
+            panic!("not a render command: {}", c.line())
+        };
+        assert_eq!((args.frame, args.shown.select_frame), (Some(7), Some(2)));
+        c.selection_frame = Some(7);
+        assert!(!c.words().contains(&"--select-frame".to_string()), "{}", c.line());
+        (c.selection_frame, c.update_selection) = (Some(2), true);
+        assert!(!c.words().contains(&"--select-frame".to_string()), "{}", c.line());
+    }
+
     /// The film's line is the command's with `--frames` for `--frame` and a folder for the PNG:
     /// read back, every other option is the same.
     #[test]
@@ -322,10 +341,9 @@ mod tests {
         let mut c = command(&files, &output);
         (c.radius_mode, c.radius) = (RadiusMode::VanDerWaals, 1.8);
         c.camera.projection = Projection::Orthographic { height: 10.0 };
-        c.selection_measured_earlier = true;
         let said = c.left_out();
-        assert_eq!(said.len(), 2, "{said:?}");
-        assert!(said[0].contains("at frame 7") && said[1].contains("height 10 Å"), "{said:?}");
+        assert_eq!(said.len(), 1, "{said:?}");
+        assert!(said[0].contains("height 10 Å"), "{said:?}");
         // the slider's 1.8 Å stands for 1.5 × the van der Waals radii, and render reads back the
         // very radii the window draws with
         let Ok(Cli { command: Some(Command::Render(scaled)), .. }) = Cli::try_parse_from(c.words()) else {
@@ -342,7 +360,6 @@ mod tests {
         let bits = |v: &[f32]| v.iter().map(|r| r.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&scaled.radius.radii(&t)), bits(&window));
         assert!((window[0] - 1.5 * crate::io::Element::C.vdw_radius()).abs() < 1e-6, "{window:?}");
-        c.selection_measured_earlier = false;
         // the orthographic view O makes from the 45° one is render's
         c.camera = Camera { projection: Projection::Perspective { fov_y_deg: DEFAULT_FOV_Y_DEG }, ..c.camera };
         c.camera = c.camera.toggled_projection();

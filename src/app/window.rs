@@ -124,6 +124,8 @@ pub struct ViewerOptions {
     pub whole: bool,
     /// Draw only these atoms (`None`: every atom).
     pub selection: Option<Selection>,
+    /// The frame the selection was made at (`--select-frame`, else the frame started at).
+    pub selection_frame: usize,
     /// Put each molecule, made whole, in its periodic image nearest the centre of these atoms
     /// (`--center`), while molecules are made whole.
     pub center: Option<Selection>,
@@ -161,6 +163,7 @@ impl Default for ViewerOptions {
             depth_cue: None,
             ortho: false,
             selection: None,
+            selection_frame: 0,
             center: None,
             update_selection: false,
             fit: None,
@@ -279,6 +282,9 @@ struct Viewer {
     picks: Vec<(usize, [f32; 3])>,
     /// The atoms drawn; `None` while every atom is.
     selection: Option<Selection>,
+    /// The frame the selection was made at: where one that measures the frame (`within`) took
+    /// its atoms, unless it is made again at every frame.
+    selection_frame: usize,
     /// The atoms whose centre the molecules are put around while they are made whole.
     center: Option<Selection>,
     /// The positions of the selection's atoms, gathered from `frame` (swapped with the
@@ -464,6 +470,7 @@ impl Viewer {
         if options.play {
             state.playback.play(Instant::now());
         }
+        let selection_frame = options.selection_frame;
         let fit_box = fitted_box(&first.positions);
         let aspect = f64::from(options.size.0.max(1)) / f64::from(options.size.1.max(1));
         let camera = Camera::fit(fit_box.0, fit_box.1, f64::from(options.radius), aspect);
@@ -494,6 +501,7 @@ impl Viewer {
             whole_positions: Vec::new(),
             picks: Vec::new(),
             selection: None,
+            selection_frame,
             center,
             shown_positions: Vec::new(),
             frame: first,
@@ -573,6 +581,7 @@ impl Viewer {
             }
             Ok(s) => {
                 self.state.selection_error = None;
+                self.selection_frame = self.shown.unwrap_or(0);
                 self.show_atoms(s);
             }
             Err(e) => self.state.selection_error = Some(e),
@@ -1244,7 +1253,7 @@ impl Viewer {
                 depth_cue_range: g.renderer.depth_cue(&params).map(|c| (c.start, c.end)),
                 fit: self.options.fit.as_ref().map(|f| (f.atoms.text(), f.frame)),
                 selection: self.selection.as_ref().map(Selection::text),
-                selection_measured_earlier: self.selection.as_ref().is_some_and(|s| s.moves() && !update),
+                selection_frame: self.selection.as_ref().filter(|s| s.moves() && !update).map(|_| self.selection_frame),
                 update_selection: update,
                 whole,
                 center: self.center.as_ref().filter(|_| whole).map(Selection::text),

@@ -157,6 +157,11 @@ pub struct ShownArgs {
     /// so that the atoms shown (or written) can differ from frame to frame.
     #[arg(long, requires = "select")]
     pub update_selection: bool,
+    /// The frame a selection that measures the frame (`within`, `x > 10`) is made at, as it is
+    /// shown there (from 0) [default: the first frame shown]: the waters `within 3 of protein`
+    /// at frame 0, drawn at every frame.
+    #[arg(long, value_name = "N", requires = "select", conflicts_with = "update_selection")]
+    pub select_frame: Option<usize>,
     /// Make molecules whole across the periodic cell (as `gmx trjconv -pbc mol`): a molecule that
     /// crosses a face shows in one piece.
     #[arg(long)]
@@ -262,7 +267,20 @@ impl Shown {
         }
         if let Some(text) = select {
             // measured where the frame is shown: fitted too, as the window and each frame made again
-            // with `--update-selection` measure it (`x > 60` is a slab of the fitted frame)
+            // with `--update-selection` measure it (`x > 60` is a slab of the fitted frame), at
+            // `--select-frame` where it is given
+            let at = args.select_frame.unwrap_or(first);
+            if at != first {
+                if at >= reader.frame_count() {
+                    anyhow::bail!(
+                        "--select-frame {at}: the trajectory has {} frames ({})",
+                        reader.frame_count(),
+                        reader.path().display()
+                    );
+                }
+                reader.read_frame(at, &mut frame)?;
+                arrange(shown.molecules.as_ref(), shown.center.as_ref(), &mut frame);
+            }
             if let Some(f) = &shown.fit {
                 f.fit.apply(&mut frame.positions);
             }

@@ -171,6 +171,7 @@ impl ViewArgs {
             depth_cue: self.depth_cue,
             ortho: self.ortho,
             selection: None,
+            selection_frame: self.frame,
             center: None,
             fit: None,
             update_selection: self.shown.update_selection,
@@ -197,6 +198,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     let mut options = args.options(files);
     // the selection made at the frame the viewer starts at, as it is shown
     let shown = super::Shown::new(&args.shown, &system, args.frame)?;
+    options.selection_frame = args.shown.select_frame.unwrap_or(args.frame);
     options.fit = shown.fit().cloned();
     (options.selection, options.center) = shown.into_selections();
     let screenshot = options.screenshot.clone();

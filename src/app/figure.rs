@@ -251,9 +251,6 @@ mod tests {
         }
     }
 
-    /// The line, split as a shell splits it and read by atomcast's own command-line parser, gives
-    /// back every value to the bit: the view, the size, the appearance and the expressions with
-    /// their spaces and quotes.
     /// A selection that measures the frame, made at another frame than the one shown and not made
     /// again at every frame, is said with `--select-frame`; made at the frame shown, or again at
     /// every frame, it needs none.
@@ -298,6 +295,9 @@ mod tests {
         assert_eq!(strip(c.film_words((2, 10, 3), &folder)), strip(c.words()));
     }
 
+    /// The line, split as a shell splits it and read by atomcast's own command-line parser, gives
+    /// back every value to the bit: the view, the size, the appearance and the expressions with
+    /// their spaces and quotes.
     #[test]
     fn the_line_reads_back_as_the_same_render_options() {
         let files = [PathBuf::from("my run/conf.gro"), PathBuf::from("traj's.xtc")];

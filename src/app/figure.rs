@@ -62,11 +62,12 @@ impl RenderCommand<'_> {
     /// The command's words, unquoted, `atomcast` first. Numbers are written as Rust writes them
     /// (the shortest text that reads back to the same value), so the view read back is this one.
     pub fn words(&self) -> Vec<String> {
-        self.words_for(("--frame", self.frame.to_string()), self.output)
+        self.words_for(("--frame", self.frame.to_string()), self.frame, self.output)
     }
 
-    /// The words with `frames` (an option and its value) for the frames drawn and `output`.
-    fn words_for(&self, frames: (&str, String), output: &Path) -> Vec<String> {
+    /// The words with `frames` (an option and its value) for the frames drawn, the first of which
+    /// is `first` (where render makes a selection unless told another frame), and `output`.
+    fn words_for(&self, frames: (&str, String), first: usize, output: &Path) -> Vec<String> {
         let mut w: Vec<String> = vec!["atomcast".into(), "render".into()];
         w.extend(self.files.iter().map(|f| f.display().to_string()));
         let vec3 = |v: glam::DVec3| format!("{},{},{}", v.x, v.y, v.z);
@@ -119,7 +120,7 @@ impl RenderCommand<'_> {
                 w.push("--update-selection".into());
             }
             match self.selection_frame {
-                Some(made) if made != self.frame && !self.update_selection => {
+                Some(made) if made != first && !self.update_selection => {
                     w.extend(["--select-frame".into(), made.to_string()]);
                 }
                 _ => {}
@@ -147,7 +148,7 @@ impl RenderCommand<'_> {
     /// PNG per frame (VMD's movie maker, OVITO's animation). Its frame at the command's own is
     /// the command's image.
     pub fn film_words(&self, (start, end, step): (usize, usize, usize), folder: &Path) -> Vec<String> {
-        self.words_for(("--frames", format!("{start}:{end}:{step}")), folder)
+        self.words_for(("--frames", format!("{start}:{end}:{step}")), start, folder)
     }
 
     /// [`RenderCommand::film_words`] as one line for a POSIX shell.
@@ -266,6 +267,9 @@ mod tests {
         assert_eq!((args.frame, args.shown.select_frame), (Some(7), Some(2)));
         c.selection_frame = Some(7);
         assert!(!c.words().contains(&"--select-frame".to_string()), "{}", c.line());
+        // the film starts at frame 0: made at 7, it says so
+        let film = c.film_words((0, 10, 1), Path::new("film"));
+        assert!(film.windows(2).any(|w| w == ["--select-frame", "7"]), "{film:?}");
         (c.selection_frame, c.update_selection) = (Some(2), true);
         assert!(!c.words().contains(&"--select-frame".to_string()), "{}", c.line());
     }

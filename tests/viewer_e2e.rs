@@ -413,34 +413,35 @@ fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
         differing <= 1920 * 1080 / 10_000,
         "{differing} pixels of frame 3 of `{film}` and the window's image differ"
     );
-    // the depth cue holds still while the frames change: the next frame's image blends over the
+    // the depth cue holds still while the frames change: the last frame's image blends over the
     // same depths
     let range =
         |line: &str| line.split_once("--depth-cue-range ").map(|(_, r)| r.split(' ').next().unwrap_or("").to_string());
     assert!(range(&line).is_some(), "{line}");
-    xdotool(&x, &["mousemove", "--window", &window, "900", "400", "key", "Right"]);
+    xdotool(&x, &["mousemove", "--window", &window, "900", "400", "key", "End"]);
     std::thread::sleep(std::time::Duration::from_secs(1));
     xdotool(&x, &["key", "i"]);
     let next = printed_line_number(&said, "image ", 1);
-    assert!(next.contains(" --frame 4 "), "{next}");
+    assert!(next.contains(" --frame 9 "), "{next}");
     assert_eq!(range(&next), range(&line), "{next}");
     close_with_escape(&x, &mut viewer);
 }
 
-/// A selection that measures the frame, made when the window opened at frame 0 and drawn at frame
-/// 3: the image command says `--select-frame 0`, and draws the window's pixels (the waters near the
-/// protein at frame 3 are other atoms).
+/// A selection that measures the frame, made when the window opened at frame 0 and drawn at the
+/// last frame: the image command says `--select-frame 0`, and draws the window's pixels (the waters
+/// near the protein at frame 9 are other atoms).
 #[test]
 fn a_selection_made_at_another_frame_is_drawn_again_by_the_command_it_prints() {
     let x = Xvfb::start();
     let dir = temp_dir();
     let args = [GRO, XTC, "--select", "protein or (water and within 3 of protein)"];
     let (mut viewer, window, said) = open_window(&x, dir.path(), &args);
-    xdotool(&x, &["mousemove", "--window", &window, "900", "400", "key", "Right", "Right", "Right"]);
+    // End: the last frame (one key, so that the X server's key repeat under load cannot step twice)
+    xdotool(&x, &["mousemove", "--window", &window, "900", "400", "key", "End"]);
     std::thread::sleep(std::time::Duration::from_secs(1));
     xdotool(&x, &["key", "i"]);
     let line = printed_line(&said, "image ");
-    assert!(line.contains(" --frame 3 ") && line.contains(" --select-frame 0 "), "{line}");
+    assert!(line.contains(" --frame 9 ") && line.contains(" --select-frame 0 "), "{line}");
     assert_the_command_draws_the_image(dir.path(), &line);
     close_with_escape(&x, &mut viewer);
 }

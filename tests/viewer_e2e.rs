@@ -495,6 +495,35 @@ fn the_first_frame_shown_is_whole_before_it_is_fitted() {
     close_with_escape(&x, &mut viewer);
 }
 
+/// A key held down repeats (the X server sends it again and again): → scrubs on through the
+/// frames, but S saves one screenshot and O turns the projection once, however long they are
+/// held.
+#[test]
+fn a_held_key_acts_once_but_the_frame_steps_scrub_on() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let (mut viewer, window, said) = open_window(&x, dir.path(), &[GRO, XTC]);
+    let hold = |key: &str| {
+        xdotool(&x, &["mousemove", "--window", &window, "900", "400", "keydown", key]);
+        std::thread::sleep(std::time::Duration::from_millis(2000));
+        xdotool(&x, &["keyup", key]);
+        std::thread::sleep(std::time::Duration::from_millis(500));
+    };
+    hold("s");
+    let saved = screenshots_in(dir.path(), 1);
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    assert_eq!(screenshots_in(dir.path(), 1).len(), saved.len(), "a held S saved more than one screenshot");
+    assert_eq!(saved.len(), 1, "{saved:?}");
+    hold("o");
+    hold("Right");
+    xdotool(&x, &["key", "i"]);
+    let line = printed_line(&said, "image ");
+    assert!(line.contains(" --ortho "), "a held O turned the projection an even number of times: {line}");
+    let frame: usize = line.split_once(" --frame ").and_then(|(_, r)| r.split(' ').next()).unwrap().parse().unwrap();
+    assert!(frame > 1, "a held → stepped to frame {frame} only: {line}");
+    close_with_escape(&x, &mut viewer);
+}
+
 /// From the viewer's line `image FILE (1920×1080), drawn again by: atomcast render …` (run in
 /// `dir`): the image it saved, of the protein, and the one its command writes by `sh` in its place
 /// are the same pixels.

@@ -634,7 +634,7 @@ right/middle drag  pan
 wheel          zoom toward the atom under the cursor
 double-click   recentre on the atom (the panel names it)
 Space          play / pause
-Left / Right   step one frame
+Left / Right   step one frame (held: scrub)
 Home / End     first / last frame
 0-4, 5         shader version v0-v4, best
 C              periodic cell on / off

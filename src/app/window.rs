@@ -1499,7 +1499,12 @@ impl ApplicationHandler<UserEvent> for Viewer {
             WindowEvent::KeyboardInput { event, .. }
                 if event.state == ElementState::Pressed && !response.consumed && !ctx.egui_wants_keyboard_input() =>
             {
-                self.handle_key(&event.logical_key, event_loop);
+                // a held key repeats: the frame steps scrub on, every other key acts once (held,
+                // S saved 21 screenshots in 2 s, and O flipped the projection back and forth)
+                let steps = matches!(event.logical_key, Key::Named(NamedKey::ArrowLeft | NamedKey::ArrowRight));
+                if !event.repeat || steps {
+                    self.handle_key(&event.logical_key, event_loop);
+                }
             }
             WindowEvent::DroppedFile(path) => self.open_dropped(path),
             _ => {}

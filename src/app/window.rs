@@ -762,13 +762,8 @@ impl Viewer {
         match selection {
             Some(s) => {
                 let all: &[[f32; 3]] = if cell.is_some() || fit.is_some() {
-                    whole_positions.clear();
-                    whole_positions.extend_from_slice(&frame.positions);
-                    if let Some(cell) = cell {
-                        pbc::arrange(whole_positions, cell, molecules, center.as_ref().map(Selection::atoms));
-                    }
+                    arranged_and_fitted(whole_positions, &frame.positions, cell, molecules, center.as_ref(), fit);
                     if let Some(fit) = fit {
-                        fit.apply(whole_positions);
                         state.facts.fit_rmsd = fitted_rmsd(fit, whole_positions, *shown_index);
                     }
                     whole_positions
@@ -798,13 +793,8 @@ impl Viewer {
                 s.gather(all, shown);
             }
             None => {
-                shown.clear();
-                shown.extend_from_slice(&frame.positions);
-                if let Some(cell) = cell {
-                    pbc::arrange(shown, cell, molecules, center.as_ref().map(Selection::atoms));
-                }
+                arranged_and_fitted(shown, &frame.positions, cell, molecules, center.as_ref(), fit);
                 if let Some(fit) = fit {
-                    fit.apply(shown);
                     state.facts.fit_rmsd = fitted_rmsd(fit, shown, *shown_index);
                 }
             }
@@ -823,13 +813,15 @@ impl Viewer {
                 if cell.is_none() && fit.is_none() {
                     return std::borrow::Cow::Borrowed(&self.frame.positions);
                 }
-                let mut shown = self.frame.positions.clone();
-                if let Some(cell) = cell {
-                    pbc::arrange(&mut shown, cell, &self.molecules, self.center.as_ref().map(Selection::atoms));
-                }
-                if let Some(fit) = fit {
-                    fit.apply(&mut shown);
-                }
+                let mut shown = Vec::new();
+                arranged_and_fitted(
+                    &mut shown,
+                    &self.frame.positions,
+                    cell,
+                    &self.molecules,
+                    self.center.as_ref(),
+                    fit,
+                );
                 std::borrow::Cow::Owned(shown)
             }
         }
@@ -1212,9 +1204,9 @@ impl Viewer {
         params.background = Some(self.state.background);
         params.light = self.state.light;
         params.cell = self.cell.filter(|_| self.state.show_cell);
-        g.renderer.set_depth_cue(if self.state.depth_cue { self.state.depth_cue_strength } else { 0.0 });
         // over the box the view was fitted to, not each frame's: the cue holds still while playing
-        g.renderer.set_depth_cue_box(Some(self.fit_box));
+        let strength = if self.state.depth_cue { self.state.depth_cue_strength } else { 0.0 };
+        g.renderer.set_depth_cue(strength, Some(self.fit_box));
         unsafe {
             g.gl.disable(glow::SCISSOR_TEST);
         }
@@ -1737,6 +1729,26 @@ fn screenshot_path(stamp: u64, suffix: &str, taken: impl Fn(&Path) -> bool) -> P
     path
 }
 
+/// Into `shown`, `positions` as the window draws them: the molecules made whole in `cell` (where
+/// there is one) around `center`'s atoms, then fitted.
+fn arranged_and_fitted(
+    shown: &mut Vec<[f32; 3]>,
+    positions: &[[f32; 3]],
+    cell: Option<crate::io::Cell>,
+    molecules: &pbc::Molecules,
+    center: Option<&Selection>,
+    fit: Option<&crate::fit::Fit>,
+) {
+    shown.clear();
+    shown.extend_from_slice(positions);
+    if let Some(cell) = cell {
+        pbc::arrange(shown, cell, molecules, center.map(Selection::atoms));
+    }
+    if let Some(fit) = fit {
+        fit.apply(shown);
+    }
+}
+
 /// The RMSD of the fitted atoms in `positions` (a frame as fitted) from the frame fitted onto,
 /// logged (`debug`) with the frame's index, as VMD's RMSD trajectory tool lists it frame by frame.
 fn fitted_rmsd(fit: &crate::fit::Fit, positions: &[[f32; 3]], frame: Option<usize>) -> Option<f64> {
@@ -1758,26 +1770,23 @@ fn save_image(
 ) -> String {
     let ((width, height), n) = (command.size, command.antialias.max(1));
     let path = command.output;
-    let (drawn_width, drawn_height) = (width.saturating_mul(n), height.saturating_mul(n));
-    if drawn_width > panel::MAX_IMAGE_SIDE || drawn_height > panel::MAX_IMAGE_SIDE {
+    let drawn = DrawParams { width, height, ..*params }.supersampled(n);
+    if drawn.width > panel::MAX_IMAGE_SIDE || drawn.height > panel::MAX_IMAGE_SIDE {
         let most = panel::MAX_IMAGE_SIDE;
         return format!("image of {width}×{height} with antialiasing {n} is too large: at most {most} a side drawn");
     }
-    let drawn = DrawParams { width: drawn_width, height: drawn_height, line_width: n as f32, ..*params };
     let saved = g
         .renderer
         .draw_image(&g.gl, &drawn)
         .map_err(anyhow::Error::msg)
-        .map(|rgba| if n > 1 { crate::render::downsample(&rgba, drawn_width, drawn_height, n) } else { rgba })
+        .map(|rgba| if n > 1 { crate::render::downsample(&rgba, drawn.width, drawn.height, n) } else { rgba })
         .and_then(|rgba| crate::render::write_png(path, width, height, &rgba));
     match saved {
         Ok(()) => {
             println!("image {} ({width}×{height}), drawn again by: {}", path.display(), command.line());
             if let Some(frames) = film {
-                let folder = path.with_extension("").with_file_name(format!(
-                    "{}-film",
-                    path.file_stem().map_or_else(|| "atomcast".into(), |s| s.to_string_lossy())
-                ));
+                let stem = path.file_stem().map_or_else(|| "atomcast".into(), |s| s.to_string_lossy());
+                let folder = path.with_file_name(format!("{stem}-film"));
                 println!("  a film of its frames, one PNG each: {}", command.film_line(frames, &folder));
             }
             for missing in command.left_out() {

@@ -222,7 +222,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
 
     // drawn `antialias` times larger, then averaged down
     let n = args.antialias.max(1);
-    let (drawn_width, drawn_height) = (width.saturating_mul(n), height.saturating_mul(n));
+    let mut params = DrawParams::new(camera, width, height, args.shader).supersampled(n);
+    let (drawn_width, drawn_height) = (params.width, params.height);
     if drawn_width > MAX_SIDE || drawn_height > MAX_SIDE {
         bail!(
             "--size {width}x{height} with --antialias {n} draws {drawn_width}x{drawn_height} pixels: at most {MAX_SIDE} a side"
@@ -240,11 +241,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         // colours of the whole system, so that a residue or type keeps its colour in any selection
         // (the spectrum spans the atoms drawn)
         let mode = args.color.unwrap_or_else(|| ColorMode::for_topology(&system.topology));
-        let mut params = DrawParams::new(camera, drawn_width, drawn_height, args.shader);
-        params.line_width = n as f32;
         params.background = Some(args.background);
         params.light = args.light.unwrap_or_default();
-        renderer.set_depth_cue(args.depth_cue.unwrap_or(0.0));
         if let (Some(strength), Some((start, end))) = (args.depth_cue, args.depth_cue_range) {
             let colour = args.background;
             params.depth_cue = Some(crate::render::DepthCue { start, end, strength, colour });
@@ -264,11 +262,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
                 args.radius.apply_to(&mut renderer, &drawn);
             }
             renderer.set_positions(&frame.positions);
-            if k == 0 && args.depth_cue.is_some() {
+            if let (0, Some(strength)) = (k, args.depth_cue) {
                 // the first frame's box for every frame, so that a film's cue holds still
-                renderer.set_depth_cue_box(
-                    frame.bounding_box().map(|(lo, hi)| (lo.map(f64::from).into(), hi.map(f64::from).into())),
-                );
+                let over = frame.bounding_box().map(|(lo, hi)| (lo.map(f64::from).into(), hi.map(f64::from).into()));
+                renderer.set_depth_cue(strength, over);
                 if let Some(cue) = renderer.depth_cue(&params) {
                     log::info!("depth cue from {} to {} Å along the view", cue.start, cue.end);
                 }

@@ -19,7 +19,6 @@ use super::shaders::ShaderVersion;
 use super::spheres::{DEFAULT_RADIUS, DepthCue, DrawParams, RenderStats, SphereRenderer};
 use super::target::RenderTarget;
 use glam::DVec3;
-use rayon::prelude::*;
 
 /// Which of the two renderers has the current data.
 #[derive(Debug, Clone, Copy, Default)]
@@ -45,13 +44,8 @@ pub struct MoleculeRenderer {
     revision: u64,
     /// The parameters and revision of the last [`MoleculeRenderer::draw_if_changed`] that drew.
     drawn: Option<(DrawParams, u64)>,
-    /// The strength of `best`'s depth cue (0: off), over the depth the atoms span.
-    depth_cue: f32,
-    /// The box the depth cue spans, where the caller keeps one (the box the view was fitted to),
-    /// so that the cue holds still while a trajectory plays; `None`: each frame's own box.
-    cue_box: Option<(DVec3, DVec3)>,
-    /// The bounding box of `positions` (finite ones) and the revision it was taken at.
-    bounds: Option<(u64, Option<(DVec3, DVec3)>)>,
+    /// The strength of `best`'s depth cue (0: off), and the box it spans (`None`: off).
+    depth_cue: (f32, Option<(DVec3, DVec3)>),
 }
 
 impl MoleculeRenderer {
@@ -87,9 +81,7 @@ impl MoleculeRenderer {
             last: ShaderVersion::Best,
             revision: 0,
             drawn: None,
-            depth_cue: 0.0,
-            cue_box: None,
-            bounds: None,
+            depth_cue: (0.0, None),
         })
     }
 
@@ -147,76 +139,36 @@ impl MoleculeRenderer {
         &self.positions
     }
 
-    /// Depth cueing for `best` (VMD's depth cue, PyMOL's fog) of this `strength` (0–1; 0 is off):
-    /// from the front of the atoms' bounding box, as the camera sees it, where colours are as
-    /// lit, to its back, where they take `strength` of the background ([`DepthCue::spanning`],
-    /// the box grown by the largest radius). A draw whose parameters carry a cue of their own
-    /// keeps that one.
-    pub fn set_depth_cue(&mut self, strength: f32) {
+    /// Depth cueing for `best` (VMD's depth cue, PyMOL's fog) of this `strength` (0–1; 0 is off)
+    /// over the box `over` (`None`: off): from its front, as the camera sees it, where colours
+    /// are as lit, to its back, where they take `strength` of the background
+    /// ([`DepthCue::spanning`], the box grown by the largest radius). The caller keeps the box (the
+    /// one the view was fitted to), so that the cue holds still while a trajectory plays, as
+    /// VMD's cue and PyMOL's fog do: a box taken anew at every frame makes the scene brighten and
+    /// darken as the atoms wander. A draw whose parameters carry a cue of their own keeps that one.
+    pub fn set_depth_cue(&mut self, strength: f32, over: Option<(DVec3, DVec3)>) {
         let strength = if strength.is_finite() { strength.clamp(0.0, 1.0) } else { 0.0 };
-        if strength != self.depth_cue {
-            self.depth_cue = strength;
+        if (strength, over) != self.depth_cue {
+            self.depth_cue = (strength, over);
             self.revision += 1;
         }
     }
 
-    /// The box the depth cue spans instead of the atoms' own at each frame (`None`: theirs): VMD's
-    /// depth cue and PyMOL's fog stay where the view put them while a trajectory plays, where a
-    /// box taken anew at every frame makes the scene brighten and darken as the atoms wander.
-    pub fn set_depth_cue_box(&mut self, cue_box: Option<(DVec3, DVec3)>) {
-        if cue_box != self.cue_box {
-            self.cue_box = cue_box;
-            self.revision += 1;
-        }
-    }
-
-    /// The depth cue a draw with `params` makes (`None`: off, or not `best`, or no atom): the
-    /// parameters' own, or the one over the cue's box ([`MoleculeRenderer::set_depth_cue_box`],
-    /// else the atoms'), grown by the largest radius, as `camera` sees it.
-    pub fn depth_cue(&mut self, params: &DrawParams) -> Option<DepthCue> {
+    /// The depth cue a draw with `params` makes (`None`: off, or not `best`): the parameters' own,
+    /// or the one [`MoleculeRenderer::set_depth_cue`] asked for, as `params.camera` sees it.
+    pub fn depth_cue(&self, params: &DrawParams) -> Option<DepthCue> {
         if params.version != ShaderVersion::Best {
             return None;
         }
-        if params.depth_cue.is_some() || self.depth_cue <= 0.0 {
-            return params.depth_cue;
-        }
-        let pad = f64::from(self.radii.max());
-        let colour = params.background.unwrap_or_default();
-        let over = self.cue_box.or_else(|| self.atom_bounds())?;
-        Some(DepthCue::spanning(&params.camera, over, pad, self.depth_cue, colour))
-    }
-
-    /// The bounding box of the finite atom centres last set (taken once per frame, where a depth
-    /// cue asks for it); `None` without one.
-    fn atom_bounds(&mut self) -> Option<(DVec3, DVec3)> {
-        if let Some((revision, bounds)) = self.bounds
-            && revision == self.revision
-        {
-            return bounds;
-        }
-        // f32 boxes per part on every core (a million atoms: 2–3 ms here, against 5.6–5.8 ms on one
-        // core; memory-bound), then one in f64
-        let part = |ps: &[[f32; 3]]| {
-            ps.iter().filter(|p| p.iter().all(|v| v.is_finite())).fold(None, |b: Option<([f32; 3], [f32; 3])>, &p| {
-                Some(b.map_or((p, p), |(lo, hi)| {
-                    (std::array::from_fn(|k| lo[k].min(p[k])), std::array::from_fn(|k| hi[k].max(p[k])))
-                }))
-            })
-        };
-        let join = |a: Option<([f32; 3], [f32; 3])>, b: Option<([f32; 3], [f32; 3])>| match (a, b) {
-            (Some((l0, h0)), Some((l1, h1))) => {
-                Some((std::array::from_fn(|k| l0[k].min(l1[k])), std::array::from_fn(|k| h0[k].max(h1[k]))))
+        match self.depth_cue {
+            _ if params.depth_cue.is_some() => params.depth_cue,
+            (strength, Some(over)) if strength > 0.0 => {
+                let pad = f64::from(self.radii.max());
+                let colour = params.background.unwrap_or_default();
+                Some(DepthCue::spanning(&params.camera, over, pad, strength, colour))
             }
-            (a, b) => a.or(b),
-        };
-        let bounds = self
-            .positions
-            .par_chunks(1 << 16)
-            .map(part)
-            .reduce(|| None, join)
-            .map(|(lo, hi)| (DVec3::from(lo.map(f64::from)), DVec3::from(hi.map(f64::from))));
-        self.bounds = Some((self.revision, bounds));
-        bounds
+            _ => None,
+        }
     }
 
     /// The largest radius in use (Å).

@@ -160,6 +160,18 @@ impl DrawParams {
         }
     }
 
+    /// The same view drawn `n` times wider and higher (the cell's edges `n` pixels wide), for
+    /// [`downsample`](super::downsample) to average back to this size: supersampling.
+    pub fn supersampled(&self, n: u32) -> DrawParams {
+        let n = n.max(1);
+        DrawParams {
+            width: self.width.saturating_mul(n),
+            height: self.height.saturating_mul(n),
+            line_width: self.line_width * n as f32,
+            ..*self
+        }
+    }
+
     /// Width over height.
     pub fn aspect(&self) -> f64 {
         f64::from(self.width.max(1)) / f64::from(self.height.max(1))

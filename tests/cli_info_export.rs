@@ -25,6 +25,13 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// `atomcast export ARGS -o OUT`, which must succeed; the file it wrote.
+fn exported(args: &[&str], out: &Path) -> String {
+    let o = atomcast(&[&["export"][..], args, &["-o", s(out)]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::read_to_string(out).unwrap()
+}
+
 fn json(args: &[&str]) -> serde_json::Value {
     let out = atomcast(args);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -294,12 +301,8 @@ fn export_update_selection_makes_a_within_selection_again_at_each_frame() {
     let text = "water and within 3 of resid 1 to 3";
     // each frame's atom lines: residue number and name, atom name (columns 1–15)
     let frames_of = |extra: &[&str], name: &str| -> Vec<Vec<String>> {
-        let out = dir.path().join(name);
-        let mut args = vec!["export", s(&gro), s(&xtc), "--frames", "0:4", "--select", text, "-o", s(&out)];
-        args.extend_from_slice(extra);
-        let o = atomcast(&args);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let written = std::fs::read_to_string(&out).unwrap();
+        let args = [s(&gro), s(&xtc), "--frames", "0:4", "--select", text];
+        let written = exported(&[&args[..], extra].concat(), &dir.path().join(name));
         let mut lines = written.lines();
         let mut frames = Vec::new();
         while lines.next().is_some() {
@@ -359,12 +362,7 @@ fn export_whole_joins_the_molecules_that_cross_the_cell() {
     let d = |a: [f64; 3], b: [f64; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
     // each frame's atom lines of a GRO file written with `extra`
     let frames_of = |extra: &[&str], name: &str| -> Vec<Vec<String>> {
-        let out = dir.path().join(name);
-        let mut args = vec!["export", s(&gro), s(&xtc), "--frames", "0:10:3", "-o", s(&out)];
-        args.extend_from_slice(extra);
-        let o = atomcast(&args);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let text = std::fs::read_to_string(&out).unwrap();
+        let text = exported(&[&[s(&gro), s(&xtc), "--frames", "0:10:3"][..], extra].concat(), &dir.path().join(name));
         let lines: Vec<&str> = text.lines().collect();
         let mut frames = Vec::new();
         let mut at = 0;
@@ -490,13 +488,8 @@ fn export_fit_superposes_each_frame_on_the_first() {
     let dir = temp_dir("export-fit");
     let (gro, xtc) = (data("adk_oplsaa.gro"), data("adk_oplsaa.xtc"));
     let frames_of = |extra: &[&str], name: &str| -> Vec<Vec<[f64; 3]>> {
-        let out = dir.path().join(name);
-        let mut args = vec!["export", s(&gro), s(&xtc), "--select", "protein", "--whole", "--frames", "0:10:3"];
-        args.extend_from_slice(extra);
-        args.extend(["-o", s(&out)]);
-        let o = atomcast(&args);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let text = std::fs::read_to_string(&out).unwrap();
+        let args = [s(&gro), s(&xtc), "--select", "protein", "--whole", "--frames", "0:10:3"];
+        let text = exported(&[&args[..], extra].concat(), &dir.path().join(name));
         let lines: Vec<&str> = text.lines().collect();
         let mut frames = Vec::new();
         let mut at = 0;
@@ -570,11 +563,8 @@ fn export_fit_superposes_each_frame_on_the_first() {
 fn a_selection_by_coordinates_measures_the_fitted_frame() {
     let dir = temp_dir("export-fit-slab");
     let (gro, xtc) = (data("adk_oplsaa.gro"), data("adk_oplsaa.xtc"));
-    let out = dir.path().join("slab.xyz");
-    let args = ["export", s(&gro), s(&xtc), "--whole", "--fit", "backbone", "--fit-frame", "0", "--frames", "3:4"];
-    let o = atomcast(&[&args[..], &["--select", "protein and x > 60", "-o", s(&out)]].concat());
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let text = std::fs::read_to_string(&out).unwrap();
+    let args = [s(&gro), s(&xtc), "--whole", "--fit", "backbone", "--fit-frame", "0", "--frames", "3:4"];
+    let text = exported(&[&args[..], &["--select", "protein and x > 60"]].concat(), &dir.path().join("slab.xyz"));
     let xs: Vec<f64> =
         text.lines().skip(2).map(|l| l.split_whitespace().nth(1).unwrap().parse::<f64>().unwrap()).collect();
     assert!(xs.len() > 100 && xs.len() < 3341, "{} atoms", xs.len());
@@ -590,11 +580,9 @@ fn a_selection_is_made_at_the_frame_select_frame_names() {
     let dir = temp_dir("select-frame");
     let (gro, xtc) = (data("adk_oplsaa.gro"), data("adk_oplsaa.xtc"));
     let atoms_written = |extra: &[&str]| -> usize {
-        let out = dir.path().join("shell.xyz");
-        let args = ["export", s(&gro), s(&xtc), "--select", "water and within 3 of protein", "-o", s(&out)];
-        let o = atomcast(&[&args[..], extra].concat());
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        std::fs::read_to_string(&out).unwrap().lines().next().unwrap().trim().parse().unwrap()
+        let args = [s(&gro), s(&xtc), "--select", "water and within 3 of protein"];
+        let text = exported(&[&args[..], extra].concat(), &dir.path().join("shell.xyz"));
+        text.lines().next().unwrap().trim().parse().unwrap()
     };
     let at_0 = atoms_written(&["--frames", "0:1"]);
     let at_5 = atoms_written(&["--frames", "5:6"]);

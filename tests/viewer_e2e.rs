@@ -459,17 +459,7 @@ fn an_antialiased_image_is_drawn_again_by_the_command_it_prints() {
     saved_by_key(&x, dir.path(), "before.png");
     xdotool(&x, &["mousemove", "--window", &window, "60", "36", "click", "1"]);
     saved_by_key(&x, dir.path(), "folded.png");
-    let log = std::fs::read_to_string(dir.path().join("viewer.log")).unwrap();
-    let at = log.lines().rev().find_map(|l| l.split_once("the antialiasing's field at [")).map(|(_, r)| r.to_string());
-    let at = at.unwrap_or_else(|| panic!("no antialiasing field in {log}"));
-    let (fx, rest) = at.split_once(' ').unwrap();
-    let fy = rest.split_once(']').unwrap().0;
-    let (fx, fy) = (fx.parse::<f32>().unwrap().round().to_string(), fy.parse::<f32>().unwrap().round().to_string());
-    xdotool(&x, &["mousemove", "--window", &window, &fx, &fy, "click", "1"]);
-    xdotool(&x, &["key", "ctrl+a"]);
-    xdotool(&x, &["type", "--delay", "30", "2"]);
-    xdotool(&x, &["key", "Return"]);
-    std::thread::sleep(std::time::Duration::from_secs(1));
+    let (fx, fy) = type_into_field(&x, dir.path(), &window, "antialiasing", "2");
     xdotool(&x, &["mousemove", "--window", &window, "900", "400", "key", "i"]);
     let line = printed_line(&said, "image ");
     assert!(line.contains(" --antialias 2 "), "the field at {fx}, {fy}: {line}");
@@ -840,7 +830,8 @@ fn open_window_logging(x: &Xvfb, dir: &Path, args: &[&str], filter: &str) -> (Ru
 
 /// Type `text` and Enter into the panel's field that the viewer's trace log (`open_window_logging`
 /// with `atomcast::app::panel=trace`) last placed as "the `name`'s field at [x y]" (points; one
-/// pixel each under Xvfb), clicked there first; returns where it clicked. The field gives the
+/// pixel each under Xvfb), clicked there first and all it held selected (`text` replaces it);
+/// returns where it clicked. The field gives the
 /// keyboard back once Enter is taken, so a key typed before that would go into it: this waits.
 fn type_into_field(x: &Xvfb, dir: &Path, window: &str, name: &str, text: &str) -> (String, String) {
     let log = std::fs::read_to_string(dir.join("viewer.log")).unwrap();
@@ -850,6 +841,7 @@ fn type_into_field(x: &Xvfb, dir: &Path, window: &str, name: &str, text: &str) -
     let (fx, fy) = at.split_once(' ').unwrap();
     let (fx, fy) = (fx.parse::<f32>().unwrap().round().to_string(), fy.parse::<f32>().unwrap().round().to_string());
     xdotool(x, &["mousemove", "--window", window, &fx, &fy, "click", "1"]);
+    xdotool(x, &["key", "ctrl+a"]);
     xdotool(x, &["type", "--delay", "30", text]);
     xdotool(x, &["key", "Return"]);
     std::thread::sleep(std::time::Duration::from_secs(1));

@@ -584,3 +584,30 @@ fn bench_render_counts_the_covered_pixels_whichever_rows_run() {
         assert!(playing_inv.parse::<f64>().is_ok_and(|v| v > 0.5), "playing row FS inv/px {playing_inv:?}");
     }
 }
+
+#[test]
+fn bench_render_tiles_a_trajectory_of_files() {
+    // adk_dims.dcd (3,341 atoms) three times over: 10,023 atoms, each frame tiled alike
+    let out = atomcast()
+        .args(["bench", "render", "--skip-stages", "--scene"])
+        .arg(data("adk_open.pdb"))
+        .arg(data("adk_dims.dcd"))
+        .args(["--tile", "10000", "--size", "320x180", "--frames", "1", "--warmup", "0", "--rows", "playing"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("adk_dims.dcd tiled 3×1×1 (10023 atoms)"), "{text}");
+    let playing = text.lines().find(|l| l.starts_with("final, trajectory playing")).unwrap_or_default();
+    assert!(playing.split_whitespace().any(|w| w.ends_with("/10023")), "{playing}");
+    // the adk system's shorthand keeps its name; a random box is made at its size
+    let out = atomcast()
+        .args(["bench", "render", "--skip-stages", "--skip-pipelines", "--scene", "tiled:100000"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("adk tiled 3×1×1 (143043 atoms)"), "{text}");
+    let out = atomcast().args(["bench", "render", "--scene", "synthetic:1000", "--tile", "5000"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--tile"));
+}

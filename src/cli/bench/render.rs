@@ -50,6 +50,12 @@ pub struct RenderArgs {
     /// the adk system tiled until it has at least N atoms.
     #[arg(long, num_args = 1..=2)]
     pub scene: Vec<PathBuf>,
+    /// Tile the scene's files along their cell (or bounding box and 3 Å) until they hold at least
+    /// N atoms, every frame alike: `--scene adk_open.pdb adk_dims.dcd --tile 1000000` is a
+    /// million-atom trajectory whose frames lie as close as the file's (`tiled:N` is the adk
+    /// system so tiled).
+    #[arg(long, value_name = "N")]
+    pub tile: Option<usize>,
     /// Image size, `WIDTHxHEIGHT`.
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
     pub size: (u32, u32),
@@ -154,44 +160,62 @@ pub struct Scene {
 }
 
 impl Scene {
-    /// Load or make the scene `spec` names (see [`RenderArgs::scene`]), keeping up to `max_frames`.
-    pub fn load(spec: &[PathBuf], max_frames: usize) -> anyhow::Result<Scene> {
+    /// Load or make the scene `spec` names (see [`RenderArgs::scene`]), keeping up to `max_frames`,
+    /// and tiled until it has at least `tile` atoms where that is given (files only).
+    pub fn load(spec: &[PathBuf], max_frames: usize, tile: Option<usize>) -> anyhow::Result<Scene> {
         let max_frames = max_frames.max(1);
         let text = spec.first().and_then(|p| p.to_str()).unwrap_or_default();
         if spec.len() == 1
             && let Some(n) = text.strip_prefix("synthetic:")
         {
             let n: usize = n.parse().map_err(|_| anyhow!("`{text}`: N of synthetic:N must be a whole number"))?;
+            if tile.is_some() {
+                bail!("--tile: a random box is made at its size; give synthetic:N the atoms wanted");
+            }
             return Ok(Scene::synthetic(n, max_frames));
         }
         if spec.len() == 1
             && let Some(n) = text.strip_prefix("tiled:")
         {
+            if tile.is_some() {
+                bail!("--tile: tiled:N is tiled already");
+            }
             let n: usize = n.parse().map_err(|_| anyhow!("`{text}`: N of tiled:N must be a whole number"))?;
             let adk: Vec<PathBuf> = DEFAULT_SCENE.iter().map(PathBuf::from).collect();
-            let base = Scene::from_files(&adk, max_frames)?;
-            let per = base.topology.len().max(1);
-            let counts = generate::tile_counts(n.div_ceil(per).max(1));
-            let first = base.frames.first().context("no frame")?;
-            let vectors = generate::tile_vectors(first);
-            let frames = base
-                .frames
-                .iter()
-                .map(|f| {
-                    let mut out = Frame::default();
-                    generate::tile_frame(f, &vectors, counts, &mut out);
-                    out
-                })
-                .collect();
-            let topology = generate::tile_topology(&base.topology, counts);
-            return Ok(Scene {
-                label: format!("adk tiled {}×{}×{} ({} atoms)", counts[0], counts[1], counts[2], topology.len()),
-                topology,
-                frames,
-                from_files: false,
-            });
+            let adk = Scene { label: "adk".into(), ..Scene::from_files(&adk, max_frames)? };
+            return adk.tiled(n);
         }
-        Scene::from_files(spec, max_frames)
+        let scene = Scene::from_files(spec, max_frames)?;
+        match tile {
+            Some(n) => scene.tiled(n),
+            None => Ok(scene),
+        }
+    }
+
+    /// This scene repeated along its cell (or its bounding box and 3 Å, without one) until it has
+    /// at least `n` atoms; every frame is tiled alike, so the copies move as the original does.
+    pub fn tiled(self, n: usize) -> anyhow::Result<Scene> {
+        let per = self.topology.len().max(1);
+        let counts = generate::tile_counts(n.div_ceil(per).max(1));
+        let first = self.frames.first().context("no frame")?;
+        let vectors = generate::tile_vectors(first);
+        let frames = self
+            .frames
+            .iter()
+            .map(|f| {
+                let mut out = Frame::default();
+                generate::tile_frame(f, &vectors, counts, &mut out);
+                out
+            })
+            .collect();
+        let topology = generate::tile_topology(&self.topology, counts);
+        let name = self.label.rsplit_once(" (").map_or(self.label.as_str(), |(name, _)| name);
+        Ok(Scene {
+            label: format!("{name} tiled {}×{}×{} ({} atoms)", counts[0], counts[1], counts[2], topology.len()),
+            topology,
+            frames,
+            from_files: false,
+        })
     }
 
     /// A random box of `n` atoms with `frames` jittered frames.
@@ -261,7 +285,7 @@ fn run_on(headless: &Headless, args: &RenderArgs) -> anyhow::Result<()> {
     let (width, height) = args.size;
     let need_frames = if args.skip_pipelines { 16 } else { args.trajectory_frames.max(16) };
     if !(args.skip_stages && args.skip_pipelines) || args.plot.is_none() {
-        let scene = Scene::load(&args.scene, need_frames)?;
+        let scene = Scene::load(&args.scene, need_frames, args.tile)?;
         println!(
             "bench render: {}, {} frames in memory, {width}×{height}, {}",
             scene.label,

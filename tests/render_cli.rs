@@ -611,3 +611,28 @@ fn bench_render_tiles_a_trajectory_of_files() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--tile"));
 }
+
+#[cfg(target_os = "linux")]
+#[test]
+fn sizes_past_the_machines_memory_are_refused_before_any_work() {
+    // 10^11 atoms need terabytes: a clear error and exit status 1, not the abort of a failed
+    // allocation (synthetic:3000000000 used to die asking for 264 GB)
+    let cases: [&[&str]; 4] = [
+        &["bench", "render", "--skip-stages", "--skip-pipelines", "--scene", "synthetic:100000000000"],
+        &["bench", "render", "--skip-stages", "--skip-pipelines", "--scene", "tiled:100000000000"],
+        &["generate", "random", "--atoms", "100000000000", "--frames", "1", "-o", "never-written.xtc"],
+        &["generate", "tile", "--copies", "1000000000", "-o", "never-written.gro"],
+    ];
+    for args in cases {
+        let mut cmd = atomcast();
+        cmd.args(args);
+        if args[1] == "tile" {
+            cmd.arg("--top").arg(data("adk_oplsaa.gro"));
+        }
+        let out = cmd.current_dir(std::env::temp_dir()).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains("GiB of memory, more than this machine's"), "{args:?}: {err}");
+        assert!(!std::env::temp_dir().join(args.last().unwrap_or(&"")).exists());
+    }
+}

@@ -95,6 +95,10 @@ pub struct TileArgs {
 }
 
 /// Run the command.
+/// Memory per atom written, bytes: its topology entry, one frame in and out, and the writer's
+/// share (an estimate for [`super::ensure_memory`]).
+const PER_ATOM_BYTES: u128 = std::mem::size_of::<crate::io::Atom>() as u128 + 64;
+
 pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     match args.kind {
         Kind::Sample(a) => {
@@ -102,6 +106,8 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
             write_sample(&a.out_dir, &params)
         }
         Kind::Random(a) => {
+            // the topology, one frame and the writer's buffer
+            super::ensure_memory(&format!("--atoms {}", a.atoms), a.atoms as u128 * PER_ATOM_BYTES)?;
             let system = generate::random_box(a.atoms, a.density, a.seed);
             if let Some(top) = &a.write_top {
                 write_frames(top, &system.topology, 1, |i, f| system.frame_into(i, f))?;
@@ -152,6 +158,8 @@ pub fn tile_to_file(
     };
     let source_frames = system.trajectory.frame_count();
     anyhow::ensure!(source_frames > 0, "{} has no complete frame", system.trajectory.path().display());
+    let atoms = system.topology.len() as u128 * copies as u128;
+    super::ensure_memory(&format!("--copies {copies} ({atoms} atoms)"), atoms * PER_ATOM_BYTES)?;
     let counts = generate::tile_counts(copies);
     let topology = generate::tile_topology(&system.topology, counts);
     let mut source = Frame::default();

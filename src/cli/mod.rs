@@ -63,6 +63,30 @@ pub fn main() -> ExitCode {
     }
 }
 
+/// Refuse, with an error naming `what`, work that would need more memory (`bytes`, an estimate)
+/// than the machine has (Linux: `MemTotal` of /proc/meminfo; elsewhere nothing is checked), rather
+/// than abort at a failed allocation part of the way in. For sizes the user asks for
+/// (`synthetic:N`, `--tile N`, `generate random --atoms N`); what files hold is bounded by them.
+pub fn ensure_memory(what: &str, bytes: u128) -> anyhow::Result<()> {
+    const GIB: f64 = (1u64 << 30) as f64;
+    match total_memory() {
+        Some(total) if bytes > total => anyhow::bail!(
+            "{what} needs about {:.1} GiB of memory, more than this machine's {:.1} GiB",
+            bytes as f64 / GIB,
+            total as f64 / GIB
+        ),
+        _ => Ok(()),
+    }
+}
+
+/// The machine's memory in bytes, where the system says.
+fn total_memory() -> Option<u128> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let kib: u128 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
 /// A frame selection `A:B:S` (start, exclusive end, stride; each part optional), as in Python slices.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct FrameRange {

@@ -159,6 +159,12 @@ pub struct Scene {
     pub from_files: bool,
 }
 
+/// Memory a scene of `atoms` atoms and `frames` frames needs in all, bytes (an estimate): its
+/// topology and frames, and ≈ 128 bytes an atom in the renderer (chunks, slots, GPU tables).
+fn scene_bytes(atoms: u128, frames: usize) -> u128 {
+    atoms * (std::mem::size_of::<crate::io::Atom>() as u128 + 12 * frames as u128 + 128)
+}
+
 impl Scene {
     /// Load or make the scene `spec` names (see [`RenderArgs::scene`]), keeping up to `max_frames`,
     /// and tiled until it has at least `tile` atoms where that is given (files only).
@@ -172,6 +178,7 @@ impl Scene {
             if tile.is_some() {
                 bail!("--tile: a random box is made at its size; give synthetic:N the atoms wanted");
             }
+            crate::cli::ensure_memory(&format!("`{text}`"), scene_bytes(n as u128, max_frames))?;
             return Ok(Scene::synthetic(n, max_frames));
         }
         if spec.len() == 1
@@ -196,7 +203,10 @@ impl Scene {
     /// at least `n` atoms; every frame is tiled alike, so the copies move as the original does.
     pub fn tiled(self, n: usize) -> anyhow::Result<Scene> {
         let per = self.topology.len().max(1);
-        let counts = generate::tile_counts(n.div_ceil(per).max(1));
+        let copies = n.div_ceil(per).max(1);
+        let atoms = copies as u128 * per as u128;
+        crate::cli::ensure_memory(&format!("tiling to {n} atoms"), scene_bytes(atoms, self.frames.len()))?;
+        let counts = generate::tile_counts(copies);
         let first = self.frames.first().context("no frame")?;
         let vectors = generate::tile_vectors(first);
         let frames = self

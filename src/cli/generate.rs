@@ -94,11 +94,11 @@ pub struct TileArgs {
     pub write_top: Option<PathBuf>,
 }
 
-/// Run the command.
 /// Memory per atom written, bytes: its topology entry, one frame in and out, and the writer's
 /// share (an estimate for [`super::ensure_memory`]).
 const PER_ATOM_BYTES: u128 = std::mem::size_of::<crate::io::Atom>() as u128 + 64;
 
+/// Run the command.
 pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     match args.kind {
         Kind::Sample(a) => {

@@ -461,6 +461,9 @@ pub struct DeferredRenderer {
     /// between frames.
     cpu_depth: Vec<std::sync::atomic::AtomicU32>,
     ids_readback: Vec<u32>,
+    /// One bit per slot, all clear between frames: the atoms the id read-back shows, so that the
+    /// seed comes out in slot order without a sort.
+    shown_slots: Vec<u64>,
 }
 
 impl DeferredRenderer {
@@ -554,6 +557,7 @@ impl DeferredRenderer {
                 depth_readback: Vec::new(),
                 cpu_depth: Vec::new(),
                 ids_readback: Vec::new(),
+                shown_slots: Vec::new(),
             })
         }
     }
@@ -1460,15 +1464,27 @@ impl DeferredRenderer {
                 *word |= 1 << (i % 64);
             }
         }
+        // then a bit per slot (a million atoms: 125 kB) for the atoms shown, read back in slot
+        // order: the seed sorted without a sort (each slot is drawn at most once a frame, `marks`)
+        let mut bits = std::mem::take(&mut self.shown_slots);
+        bits.resize(self.marks.len().div_ceil(64), 0);
+        for (i, &slot) in self.drawn_slots.iter().enumerate() {
+            if shown.get(i / 64).is_some_and(|word| word & (1 << (i % 64)) != 0)
+                && let Some(word) = bits.get_mut(slot as usize / 64)
+            {
+                *word |= 1 << (slot % 64);
+            }
+        }
+        // each word cleared as it is read: all clear again for the next frame
         self.seed.clear();
-        let shown_slots = self
-            .drawn_slots
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| shown.get(i / 64).is_some_and(|word| word & (1 << (i % 64)) != 0));
-        self.seed.extend(shown_slots.map(|(_, &slot)| slot));
-        // each slot is drawn at most once a frame (`marks`): sorting is all the seed needs
-        self.seed.par_sort_unstable();
+        for (k, word) in bits.iter_mut().enumerate() {
+            let mut w = std::mem::take(word);
+            while w != 0 {
+                self.seed.push((k * 64) as u32 + w.trailing_zeros());
+                w &= w - 1;
+            }
+        }
+        self.shown_slots = bits;
         self.ids_readback = ids;
     }
 

@@ -210,6 +210,26 @@ pub fn open_files(files: &[PathBuf], top: Option<&Path>) -> anyhow::Result<(Syst
     Ok((system, first))
 }
 
+/// What a file dropped on a window showing `shown` (its files, the topology first) opens, and
+/// the files it was opened from: a bare trajectory (XTC, TRR, DCD) that fits the topology shown
+/// is opened with it, as VMD loads data into a molecule; anything else, or a trajectory that does
+/// not fit, is opened alone ([`open_files`]'s error where that fails too).
+pub fn open_dropped_files(shown: &[PathBuf], path: &Path) -> (Vec<PathBuf>, anyhow::Result<(System, Frame)>) {
+    let bare = matches!(
+        crate::io::Format::from_extension(path),
+        Some(crate::io::Format::Xtc | crate::io::Format::Trr | crate::io::Format::Dcd)
+    );
+    if let Some(top) = shown.first().filter(|_| bare) {
+        let files = vec![top.clone(), path.to_path_buf()];
+        if let Ok(opened) = open_files(&files, None) {
+            return (files, Ok(opened));
+        }
+    }
+    let files = vec![path.to_path_buf()];
+    let opened = open_files(&files, None);
+    (files, opened)
+}
+
 /// Open the window on `system` (its first frame already read into `first`) and run until it closes.
 pub fn run(system: System, first: Frame, options: ViewerOptions) -> anyhow::Result<RunReport> {
     let event_loop = EventLoop::<UserEvent>::with_user_event().build().context("cannot open a window")?;
@@ -409,20 +429,13 @@ impl Viewer {
         self.request_redraw();
     }
 
-    /// A file dropped on the window: a bare trajectory (XTC, TRR, DCD) that fits the topology
-    /// shown is opened with it, as VMD loads data into a molecule; anything else is opened alone.
+    /// A file dropped on the window ([`open_dropped_files`]); where it cannot be opened, the
+    /// panel says why and what was shown stays.
     fn open_dropped(&mut self, path: PathBuf) {
-        let bare = matches!(
-            crate::io::Format::from_extension(&path),
-            Some(crate::io::Format::Xtc | crate::io::Format::Trr | crate::io::Format::Dcd)
-        );
-        if let Some(top) = self.render_files.first().filter(|_| bare) {
-            let files = [top.clone(), path.clone()];
-            if let Ok((system, first)) = open_files(&files, None) {
-                return self.show_system(&files, system, first);
-            }
+        match open_dropped_files(&self.render_files, &path) {
+            (files, Ok((system, first))) => self.show_system(&files, system, first),
+            (_, Err(e)) => self.state.open_error = Some(format!("{e:#}")),
         }
-        self.open(&[path]);
     }
 
     fn new(
@@ -1822,6 +1835,35 @@ mod tests {
         assert_eq!(screenshot_path(7, "", |_| true), PathBuf::from("atomcast-7-999.png"));
         let sized = |p: &Path| p == Path::new("atomcast-100-640x480.png");
         assert_eq!(screenshot_path(100, "-640x480", sized), PathBuf::from("atomcast-100-640x480-2.png"));
+    }
+
+    #[test]
+    fn a_dropped_file_is_opened_with_the_topology_shown_where_it_fits_and_alone_otherwise() {
+        let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+        let (gro, xtc, dcd) = (data.join("adk_oplsaa.gro"), data.join("adk_oplsaa.xtc"), data.join("adk_dims.dcd"));
+        let shown = [gro.clone(), xtc.clone()];
+        // a trajectory of the system shown: loaded into it (47,681 atoms, names from the GRO, 10 frames)
+        let (files, opened) = open_dropped_files(&shown, &xtc);
+        let (system, first) = opened.unwrap();
+        assert_eq!(files, [gro.clone(), xtc.clone()]);
+        assert_eq!((system.topology.len(), system.trajectory.frame_count(), first.positions.len()), (47681, 10, 47681));
+        assert_eq!(system.topology.atoms.first().map(|a| a.name.as_str()), Some("N"));
+        // a trajectory of another system (3,341 atoms): opened alone, its own atoms
+        let (files, opened) = open_dropped_files(&shown, &dcd);
+        let (system, first) = opened.unwrap();
+        assert_eq!(files, [dcd.clone()]);
+        assert_eq!((system.topology.len(), system.trajectory.frame_count(), first.positions.len()), (3341, 98, 3341));
+        // a structure: alone, whatever is shown
+        let pdb = data.join("1hvr.pdb");
+        let (files, opened) = open_dropped_files(&shown, &pdb);
+        assert_eq!(files, [pdb.clone()]);
+        assert!(opened.is_ok_and(|(s, _)| s.topology.len() > 1000));
+        // a damaged file: the error names it (the window keeps what it showed)
+        let bad = data.join("bad/empty.dcd");
+        let (files, opened) = open_dropped_files(&shown, &bad);
+        assert_eq!(files, [bad.clone()]);
+        let error = format!("{:#}", opened.err().unwrap());
+        assert!(error.contains("empty.dcd"), "{error}");
     }
 
     #[test]

@@ -1851,17 +1851,17 @@ mod tests {
         // a trajectory of another system (3,341 atoms): opened alone, its own atoms
         let (files, opened) = open_dropped_files(&shown, &dcd);
         let (system, first) = opened.unwrap();
-        assert_eq!(files, [dcd.clone()]);
+        assert_eq!(files, std::slice::from_ref(&dcd));
         assert_eq!((system.topology.len(), system.trajectory.frame_count(), first.positions.len()), (3341, 98, 3341));
         // a structure: alone, whatever is shown
         let pdb = data.join("1hvr.pdb");
         let (files, opened) = open_dropped_files(&shown, &pdb);
-        assert_eq!(files, [pdb.clone()]);
+        assert_eq!(files, std::slice::from_ref(&pdb));
         assert!(opened.is_ok_and(|(s, _)| s.topology.len() > 1000));
         // a damaged file: the error names it (the window keeps what it showed)
         let bad = data.join("bad/empty.dcd");
         let (files, opened) = open_dropped_files(&shown, &bad);
-        assert_eq!(files, [bad.clone()]);
+        assert_eq!(files, std::slice::from_ref(&bad));
         let error = format!("{:#}", opened.err().unwrap());
         assert!(error.contains("empty.dcd"), "{error}");
     }

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use atomcast::io::dcd::DcdReader;
 use atomcast::io::index_cache::IndexCache;
 use atomcast::io::trr::TrrReader;
-use atomcast::io::xtc::XtcReader;
+use atomcast::io::xtc::{XtcReader, XtcWriter};
 use atomcast::io::{Frame, TrajectoryReader};
 
 fn data(name: &str) -> PathBuf {
@@ -298,4 +298,95 @@ fn lying_and_unsupported_dcd_headers_are_refused() {
     // Not a DCD at all.
     std::fs::write(&p, [7u8; 300]).unwrap();
     assert_refused(DcdReader::open(&p), &["not a DCD"]);
+}
+
+/// A frame whose byte count lies puts the next header in the wrong place. The scan stops there,
+/// and the frame before it, which then does not decode, is dropped too: every frame the index
+/// keeps reads, and the warning names the damaged frame's byte. adk_oplsaa.xtc's frame 3 starts at
+/// byte 495,520; its 1995-format byte count is the word at +88.
+#[test]
+fn a_frame_whose_byte_count_lies_is_dropped_with_what_follows() {
+    let dir = temp_dir("nbytes-xtc");
+    let src = std::fs::read(data("adk_oplsaa.xtc")).unwrap();
+    let intact = all_frames(&open_xtc(&data("adk_oplsaa.xtc")).unwrap());
+    let frame3 = open_xtc(&data("adk_oplsaa.xtc")).unwrap().offsets()[3] as usize;
+    assert_eq!(frame3, 495_520);
+    let count_at = frame3 + 88;
+    let nbytes = u32::from_be_bytes(src[count_at..count_at + 4].try_into().unwrap());
+    for (name, value, byte) in [
+        // 100 bytes short: the next header is looked for inside frame 3's positions
+        ("short.xtc", (nbytes - 100).to_be_bytes(), frame3),
+        // negative: a count no 1995-format frame has (it read as 4 GB: "the file is cut")
+        ("negative.xtc", (-1i32).to_be_bytes(), count_at),
+    ] {
+        let p = patched(dir.path(), name, &src, &[(count_at, value)]);
+        let r = open_xtc(&p).unwrap();
+        assert_eq!(r.frame_count(), 3, "{name}: frames 0–2 kept");
+        assert_eq!(all_frames(&r), intact[..3].to_vec(), "{name}");
+        let warned = r.warnings().join("\n");
+        assert!(warned.contains(&format!("byte {byte}")) && warned.contains(name), "{name}: {warned}");
+        assert!(!warned.contains("cut or still being written"), "{name}: damage, not a cut file: {warned}");
+    }
+}
+
+/// Millions of atoms announced by a few compressed bytes are refused at the header, before a
+/// topology or a frame of that many atoms is allocated: a compressed atom takes at least 9 bits.
+/// (16 million atoms in 4 MB made a 1.6 GB process before.)
+#[test]
+fn more_atoms_than_compressed_bytes_are_refused() {
+    let dir = temp_dir("dense-xtc");
+    let src = std::fs::read(data("xtc_test_only_10_frame_10_atoms.xtc")).unwrap();
+    // frame 0's byte count, then as many atoms plus one
+    let nbytes = u32::from_be_bytes(src[88..92].try_into().unwrap());
+    let count = (nbytes + 1).to_be_bytes();
+    let p = patched(dir.path(), "dense.xtc", &src, &[(4, count), (52, count)]);
+    assert_refused(open_xtc(&p), &["cannot be held", "byte 88"]);
+}
+
+/// Coordinates that are not finite numbers are an error of their frame, naming its byte, as the
+/// text readers' are of their line; the frames before and after it still read. A NaN and an
+/// infinity written into frame 1 of a real DCD and TRR, and of an uncompressed XTC (up to 9 atoms).
+#[test]
+fn coordinates_that_are_not_numbers_are_an_error_of_their_frame() {
+    let dir = temp_dir("nan");
+    let (nan, inf) = (f32::NAN, f32::INFINITY);
+    // DCD: fixed-size frames after the header, each the X, Y and Z records of 3,341 floats
+    let dcd = DcdReader::open(&data("adk_dims.dcd")).unwrap();
+    let src = std::fs::read(data("adk_dims.dcd")).unwrap();
+    let frame_len = 3 * (4 * 3341 + 8);
+    let frame1 = src.len() - (dcd.frame_count() - 1) * frame_len;
+    let p = patched(dir.path(), "nan.dcd", &src, &[(frame1 + 4, nan.to_le_bytes()), (frame1 + 8, inf.to_le_bytes())]);
+    check_nan_frame(Box::new(DcdReader::open(&p).unwrap()), &all_frames(&dcd), frame1, "nan.dcd");
+    // TRR of 10 atoms: frames of 480 bytes, whose positions start 120 bytes in (after the 84-byte
+    // header and the 36-byte box), before the velocities and forces
+    let trr = open_trr(&data("trr_test_only_10_frame_10_atoms.trr")).unwrap();
+    let src = std::fs::read(data("trr_test_only_10_frame_10_atoms.trr")).unwrap();
+    assert_eq!(src.len(), 10 * 480);
+    let p = patched(dir.path(), "nan.trr", &src, &[(480 + 120, nan.to_be_bytes()), (480 + 136, inf.to_be_bytes())]);
+    check_nan_frame(Box::new(open_trr(&p).unwrap()), &all_frames(&trr), 480, "nan.trr");
+    // XTC of 4 atoms, written here: uncompressed nm floats after the 56-byte header
+    let small = dir.path().join("small.xtc");
+    let mut w = XtcWriter::create(&small).unwrap();
+    for k in 0..3 {
+        let positions = (0..4).map(|i| [i as f32, k as f32, 1.5]).collect();
+        w.write_frame(&Frame { positions, ..Frame::default() }).unwrap();
+    }
+    w.finish().unwrap();
+    let xtc = open_xtc(&small).unwrap();
+    let src = std::fs::read(&small).unwrap();
+    let f1 = xtc.offsets()[1] as usize;
+    assert_eq!(xtc.offsets()[2] as usize - f1, 56 + 4 * 12, "4 uncompressed atoms a frame");
+    let p = patched(dir.path(), "nan.xtc", &src, &[(f1 + 56, nan.to_be_bytes()), (f1 + 64, inf.to_be_bytes())]);
+    check_nan_frame(Box::new(open_xtc(&p).unwrap()), &all_frames(&xtc), f1, "nan.xtc");
+}
+
+fn check_nan_frame(r: Box<dyn TrajectoryReader>, intact: &[Frame], at: usize, name: &str) {
+    assert_eq!(r.frame_count(), intact.len(), "{name}: every frame is indexed");
+    let mut f = Frame::default();
+    r.read_frame(0, &mut f).unwrap();
+    assert_eq!(f, intact[0], "{name}: frame 0 reads as before");
+    let e = r.read_frame(1, &mut f).err().unwrap_or_else(|| panic!("{name}: frame 1 read")).to_string();
+    assert!(e.contains("not a finite number") && e.contains(&format!("byte {at}")) && e.contains(name), "{name}: {e}");
+    r.read_frame(2, &mut f).unwrap();
+    assert_eq!(f, intact[2], "{name}: frame 2 reads as before");
 }

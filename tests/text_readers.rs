@@ -376,8 +376,88 @@ fn format_is_detected_by_content_when_the_extension_lies() {
 }
 
 #[test]
-fn gro_topology_with_a_pdb_trajectory_share_atom_order() {
+fn a_topology_and_a_trajectory_of_different_systems_are_refused() {
     // adk_open.pdb and adk_oplsaa.gro are different systems: open_system must refuse the pairing.
     let err = io::open_system(Some(&data("adk_oplsaa.gro")), &data("adk_open.pdb")).err().unwrap();
     assert!(err.to_string().contains("atom counts differ"), "{err}");
+}
+
+#[test]
+fn a_pdb_topology_names_the_atoms_of_a_dcd_trajectory_in_its_order() {
+    // adk_open.pdb names the 3,341 atoms of adk_dims.dcd: atom k takes the name of the k-th ATOM
+    // record (columns 13–16), read here straight from the text
+    let system = io::open_system(Some(&data("adk_open.pdb")), &data("adk_dims.dcd")).unwrap();
+    let text = std::fs::read_to_string(data("adk_open.pdb")).unwrap();
+    let names: Vec<&str> = text
+        .lines()
+        .filter(|l| l.starts_with("ATOM  ") || l.starts_with("HETATM"))
+        .map(|l| l.get(12..16).unwrap().trim())
+        .collect();
+    assert_eq!(names.len(), 3341);
+    assert_eq!(system.topology.len(), names.len());
+    assert_eq!(system.trajectory.atom_count(), names.len());
+    assert_eq!(system.trajectory.frame_count(), 98);
+    for (k, (atom, name)) in system.topology.atoms.iter().zip(&names).enumerate() {
+        assert_eq!(atom.name, *name, "atom {k}");
+    }
+}
+
+/// An extended XYZ whose only property is `pos` has atom lines as short as `0 0 0`: 6 bytes, not
+/// the 8 of `X 0 0 0`, which the count check once took as the shortest, refusing 100 such atoms as
+/// more than the file could hold.
+#[test]
+fn an_extended_xyz_of_positions_alone_reads() {
+    let dir = temp_dir("xyz-pos");
+    let path = dir.path().join("pos.xyz");
+    let mut text = String::new();
+    for frame in 0..2 {
+        text.push_str("100\nProperties=pos:R:3\n");
+        for i in 0..100 {
+            text.push_str(&format!("{} {frame} 0\n", i % 10));
+        }
+    }
+    std::fs::write(&path, &text).unwrap();
+    let r = io::open_trajectory(&path).unwrap();
+    assert_eq!((r.atom_count(), r.frame_count()), (100, 2));
+    let mut f = Frame::default();
+    r.read_frame(1, &mut f).unwrap();
+    assert_eq!(f.positions[37], [7.0, 1.0, 0.0]);
+    // a last frame one atom line short is still found out: frame 0 is kept, and the warning names
+    // the line of frame 1's count (line 103)
+    std::fs::write(&path, text.replacen("9 1 0\n", "", 1)).unwrap();
+    let r = io::open_trajectory(&path).unwrap();
+    assert_eq!(r.frame_count(), 1);
+    let warned = r.warnings().join("\n");
+    assert!(warned.contains("cut short") && warned.contains("pos.xyz:103)"), "{warned}");
+}
+
+/// VMD writes a trajectory as PDB blocks each ended by `END`, with no `MODEL` records (as chemfiles
+/// reads them): each block is a frame. The first 30 atoms of adk_open.pdb in three blocks, moved by
+/// 1 Å along x from one to the next; it once read as one frame, without a warning.
+#[test]
+fn pdb_blocks_ended_by_end_are_frames() {
+    let source = std::fs::read_to_string(data("adk_open.pdb")).unwrap();
+    let atoms: Vec<&str> = source.lines().filter(|l| l.starts_with("ATOM  ")).take(30).collect();
+    let x0: f64 = atoms[0][30..38].trim().parse().unwrap();
+    let mut text = String::new();
+    for k in 0..3 {
+        text.push_str("CRYST1   60.000   60.000   60.000  90.00  90.00  90.00 P 1           1\n");
+        for line in &atoms {
+            let x: f64 = line[30..38].trim().parse().unwrap();
+            text.push_str(&format!("{}{:8.3}{}\n", &line[..30], x + k as f64, &line[38..]));
+        }
+        text.push_str("END\n");
+    }
+    let dir = temp_dir("pdb-end");
+    let path = dir.path().join("vmd.pdb");
+    std::fs::write(&path, &text).unwrap();
+    let r = io::open_trajectory(&path).unwrap();
+    assert_eq!((r.atom_count(), r.frame_count()), (30, 3));
+    assert!(r.warnings().is_empty(), "{:?}", r.warnings());
+    for k in 0..3 {
+        let mut f = Frame::default();
+        r.read_frame(k, &mut f).unwrap();
+        assert!((f64::from(f.positions[0][0]) - (x0 + k as f64)).abs() < 1e-4, "frame {k}: {:?}", f.positions[0]);
+    }
+    assert_eq!(io::read_topology(&path).unwrap().len(), 30);
 }

@@ -212,9 +212,28 @@ pub fn size_positions(positions: &mut Vec<[f32; 3]>, n: usize) {
     }
 }
 
-/// Whether a cell is absent (all zero), as XTC and TRR write a missing box.
+/// Whether a cell is absent (all zero), as XTC and TRR write a missing box, or not a cell at all (a
+/// value that is not a finite number).
 pub fn cell_or_none(cell: Cell) -> Option<Cell> {
-    if cell.iter().flatten().all(|&v| v == 0.0) { None } else { Some(cell) }
+    let values = cell.iter().flatten();
+    if values.clone().all(|&v| v == 0.0) || !values.clone().all(|v| v.is_finite()) { None } else { Some(cell) }
+}
+
+/// The first atom (from 0) with a coordinate that is not a finite number (NaN, or infinite: a value
+/// past f32's range once scaled to Å), as text readers refuse them; `None` when all are finite. One
+/// pass that compiles to vector compares, the atom looked for only when there is one.
+pub fn first_non_finite(positions: &[[f32; 3]]) -> Option<usize> {
+    let flat: &[f32] = bytemuck::cast_slice(positions);
+    if flat.iter().fold(true, |ok, v| ok & v.is_finite()) {
+        return None;
+    }
+    positions.iter().position(|p| !p.iter().all(|v| v.is_finite()))
+}
+
+/// The error of a frame at byte `at` whose atom `atom` (from 0) has a coordinate that is not a
+/// finite number.
+pub fn non_finite_error(path: &Path, at: u64, atom: usize) -> Error {
+    Error::at_byte(path, at, format!("atom {} of this frame has a coordinate that is not a finite number", atom + 1))
 }
 
 /// Lengths (Å) and the cosines of α (b,c), β (a,c), γ (a,b) of box vectors given as rows.
@@ -282,6 +301,8 @@ pub struct Indexed {
     pub complete: bool,
     /// Records skipped because they carry no positions.
     pub skipped: u64,
+    /// Whether the last scan stopped at a header that cannot be a frame of this file.
+    pub tail_damaged: bool,
     probe: ProbeFn,
 }
 
@@ -301,8 +322,15 @@ impl Indexed {
         if len == 0 {
             return Err(Error::in_file(path, "the file is empty"));
         }
-        let mut me =
-            Indexed { file, index: Default::default(), tail_warning: None, complete: false, skipped: 0, probe };
+        let mut me = Indexed {
+            file,
+            index: Default::default(),
+            tail_warning: None,
+            complete: false,
+            skipped: 0,
+            tail_damaged: false,
+            probe,
+        };
         if let Some(cached) = cache.load(path, tag, min_frame_bytes)
             && me.cached_index_is_sound(&cached, len)
         {
@@ -376,6 +404,7 @@ impl Indexed {
             }
         };
         self.complete = !matches!(end, ScanEnd::Limit);
+        self.tail_damaged = matches!(end, ScanEnd::Damaged(_));
         self.tail_warning = match &end {
             ScanEnd::Complete | ScanEnd::Limit => None,
             ScanEnd::Incomplete { at, bytes } => Some(format!(
@@ -386,6 +415,15 @@ impl Indexed {
             ScanEnd::Damaged(e) => Some(format!("{e}: this frame and everything after it are ignored")),
         };
         end
+    }
+
+    /// Take the last indexed frame off the index (it proved damaged when read), with `warning` as
+    /// the tail's: the frames before it stay.
+    pub fn drop_last(&mut self, warning: String) {
+        if let Some(at) = self.index.offsets.pop() {
+            self.index.end = at;
+            self.tail_warning = Some(warning);
+        }
     }
 
     /// Pick up frames appended since the last scan. Returns the frame count.

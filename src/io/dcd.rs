@@ -20,7 +20,9 @@ use std::io::{BufWriter, Write};
 use std::os::unix::fs::FileExt;
 use std::path::{Path, PathBuf};
 
-use super::binary::{BinaryFile, Bytes, Endian, lengths_cosines, size_positions, with_scratch};
+use super::binary::{
+    BinaryFile, Bytes, Endian, first_non_finite, lengths_cosines, non_finite_error, size_positions, with_scratch,
+};
 use super::{Error, Format, Frame, Result, TrajectoryReader, cell_from_lengths_angles};
 
 /// One AKMA time unit in ps.
@@ -236,7 +238,10 @@ impl DcdReader {
             fill_axis(self.endian, &mut out.positions, k, r.take(4 * n).unwrap_or_default());
             self.marker(&mut r, at, 4 * n as u64, what)?;
         }
-        Ok(())
+        match first_non_finite(&out.positions) {
+            Some(i) => Err(non_finite_error(self.file.path(), at, i)),
+            None => Ok(()),
+        }
     }
 
     /// The first `atoms` atoms (fewer than the file has) of the frame at byte `at`, with its cell:
@@ -263,7 +268,10 @@ impl DcdReader {
                 self.marker(&mut r, axis_at(k), 4 * self.atoms as u64, what)?;
                 fill_axis(self.endian, &mut out.positions, k, r.take(4 * atoms).unwrap_or_default());
             }
-            Ok(())
+            match first_non_finite(&out.positions) {
+                Some(i) => Err(non_finite_error(self.file.path(), at, i)),
+                None => Ok(()),
+            }
         })
     }
 
@@ -294,10 +302,7 @@ impl DcdReader {
         let [a, g, b, be, al, c] = u;
         let cosines = [g, be, al].iter().all(|x| (-1.0..=1.0).contains(x));
         let angle = |x: f64| if cosines { 90.0 - x.asin().to_degrees() } else { x };
-        let cell =
-            (a > 0.0 && b > 0.0 && c > 0.0).then(|| cell_from_lengths_angles(a, b, c, angle(al), angle(be), angle(g)));
-        // lengths past the f32 range make no cell
-        Ok(cell.filter(|c| c.iter().flatten().all(|v| v.is_finite())))
+        Ok(cell_from_lengths_angles(a, b, c, angle(al), angle(be), angle(g)))
     }
 
     /// Step and time of frame `index` (from the header's ISTART, NSAVC and DELTA).

@@ -30,17 +30,31 @@ pub type Cell = [[f32; 3]; 3];
 
 /// Box vectors (rows, Å: a along x, b in the xy plane) from lengths (Å) and angles α (b,c), β (a,c),
 /// γ (a,b) in degrees, as PDB's `CRYST1` and DCD's unit cell give them. A right angle gives exact
-/// zeros (its cosine, 6·10⁻¹⁷ in f64, is taken as zero), and γ of 0° or 180° no division by zero.
-pub fn cell_from_lengths_angles(a: f64, b: f64, c: f64, alpha: f64, beta: f64, gamma: f64) -> Cell {
+/// zeros (its cosine, 6·10⁻¹⁷ in f64, is taken as zero). `None` for what no cell has: a length
+/// that is not positive, an angle outside (0°, 180°), angles no three vectors make (one of them
+/// larger than the sum of the other two, or the three summing to 360° or more: the cell would have
+/// no volume), and lengths past f32's range.
+pub fn cell_from_lengths_angles(a: f64, b: f64, c: f64, alpha: f64, beta: f64, gamma: f64) -> Option<Cell> {
+    let inside = |x: f64| x > 0.0 && x < 180.0;
+    if !(a > 0.0 && b > 0.0 && c > 0.0 && inside(alpha) && inside(beta) && inside(gamma)) {
+        return None;
+    }
     let (ca, cb, cg) = (alpha.to_radians().cos(), beta.to_radians().cos(), gamma.to_radians().cos());
     // Exact right angles stay exactly zero.
     let clean = |x: f64| if x.abs() < 1e-12 { 0.0 } else { x };
     let (ca, cb, cg) = (clean(ca), clean(cb), clean(cg));
-    let sg = (1.0 - cg * cg).max(0.0).sqrt();
+    let sg = (1.0 - cg * cg).sqrt();
     let cx = c * cb;
-    let cy = if sg > 0.0 { c * (ca - cb * cg) / sg } else { 0.0 };
-    let cz = (c * c - cx * cx - cy * cy).max(0.0).sqrt();
-    [[a as f32, 0.0, 0.0], [(b * cg) as f32, (b * sg) as f32, 0.0], [cx as f32, cy as f32, cz as f32]]
+    let cy = c * (ca - cb * cg) / sg;
+    // the squared height of c over the ab plane: c² (1 − cos²α − cos²β − cos²γ + 2 cosα cosβ cosγ) / sin²γ
+    let cz2 = c * c - cx * cx - cy * cy;
+    // (a height below 10⁻⁶ of c is the rounding of zero: angles summing to 360°)
+    if cz2.is_nan() || cz2 <= c * c * 1e-12 {
+        return None;
+    }
+    let cell =
+        [[a as f32, 0.0, 0.0], [(b * cg) as f32, (b * sg) as f32, 0.0], [cx as f32, cy as f32, cz2.sqrt() as f32]];
+    cell.iter().flatten().all(|v| v.is_finite()).then_some(cell)
 }
 
 /// Where in a file something went wrong.
@@ -447,10 +461,11 @@ mod tests {
     /// GROMACS writes, a hexagonal cell); γ of 0° (a damaged file) still gives numbers.
     #[test]
     fn a_cell_from_lengths_and_angles_has_them() {
-        let cubic = cell_from_lengths_angles(80.017, 80.017, 80.017, 90.0, 90.0, 90.0);
+        let cubic = cell_from_lengths_angles(80.017, 80.017, 80.017, 90.0, 90.0, 90.0).unwrap();
         assert_eq!(cubic, [[80.017, 0.0, 0.0], [0.0, 80.017, 0.0], [0.0, 0.0, 80.017]]);
         for (lengths, angles) in [([80.0, 80.0, 80.0], [60.0, 60.0, 90.0]), ([45.2, 45.2, 62.8], [90.0, 90.0, 120.0])] {
-            let cell = cell_from_lengths_angles(lengths[0], lengths[1], lengths[2], angles[0], angles[1], angles[2]);
+            let cell =
+                cell_from_lengths_angles(lengths[0], lengths[1], lengths[2], angles[0], angles[1], angles[2]).unwrap();
             assert_eq!((cell[0][1], cell[0][2], cell[1][2]), (0.0, 0.0, 0.0), "a along x, b in the xy plane");
             let (l, cosines) = binary::lengths_cosines(&cell);
             for k in 0..3 {
@@ -458,7 +473,28 @@ mod tests {
                 assert!((cosines[k] - angles[k].to_radians().cos()).abs() < 1e-6, "{cosines:?} against {angles:?}");
             }
         }
-        let flat = cell_from_lengths_angles(10.0, 10.0, 10.0, 90.0, 90.0, 0.0);
-        assert!(flat.iter().flatten().all(|v| v.is_finite()), "{flat:?}");
+    }
+
+    /// What no three vectors make is no cell, where the height of c was clamped to 0 or taken of a
+    /// wrong sum before: CRYST1 `62.8 62.8 83.5 10 10 170` gave c = 943.5 Å.
+    #[test]
+    fn angles_no_cell_has_give_none() {
+        for (angles, why) in [
+            ([90.0, 90.0, 0.0], "γ of 0°"),
+            ([90.0, 90.0, 180.0], "γ of 180°"),
+            ([0.0, 0.0, 0.0], "all 0°"),
+            ([10.0, 10.0, 170.0], "γ past α + β"),
+            ([120.0, 120.0, 120.0], "a sum of 360°"),
+            ([1e300, 90.0, 90.0], "an angle of 10³⁰⁰°"),
+            ([f64::NAN, 90.0, 90.0], "NaN"),
+        ] {
+            let [al, be, ga] = angles;
+            assert_eq!(cell_from_lengths_angles(62.8, 62.8, 83.5, al, be, ga), None, "{why}");
+        }
+        assert_eq!(cell_from_lengths_angles(-1.0, 10.0, 10.0, 90.0, 90.0, 90.0), None, "a negative length");
+        assert_eq!(cell_from_lengths_angles(1e39, 10.0, 10.0, 90.0, 90.0, 90.0), None, "past f32");
+        // a valid skewed cell still has the length of c it was given
+        let cell = cell_from_lengths_angles(62.8, 62.8, 83.5, 100.0, 80.0, 60.0).unwrap();
+        assert!((binary::lengths_cosines(&cell).0[2] - 83.5).abs() < 1e-4);
     }
 }

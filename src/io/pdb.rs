@@ -2,7 +2,7 @@
 //!
 //! `ATOM`/`HETATM` records give the atoms (fixed columns; element from columns 77–78 or guessed from
 //! the name; the temperature factor of the first model, 0 where blank), `MODEL`/`ENDMDL` separate
-//! frames (an empty model is not a frame), `CRYST1` gives the cell, `CONECT` the bonds. Only the first alternate location is kept (altloc blank or the first
+//! frames (an empty model is not a frame), and so does `END`, as VMD writes a trajectory's frames, `CRYST1` gives the cell, `CONECT` the bonds. Only the first alternate location is kept (altloc blank or the first
 //! letter seen in the file). Serial numbers past 99,999 (hexadecimal or `*****`) are tolerated. Other
 //! records are skipped. Coordinates are Å. Never panics on file data.
 
@@ -54,12 +54,7 @@ pub fn parse_cryst1(line: &[u8]) -> Option<Cell> {
     if (*a - 1.0).abs() < 1e-6 && (*b - 1.0).abs() < 1e-6 && (*c - 1.0).abs() < 1e-6 {
         return None;
     }
-    if *a <= 0.0 || *b <= 0.0 || *c <= 0.0 {
-        return None;
-    }
-    // lengths past the f32 range make no cell
-    Some(cell_from_lengths_angles(*a, *b, *c, *alpha, *beta, *gamma))
-        .filter(|c| c.iter().flatten().all(|v| v.is_finite()))
+    cell_from_lengths_angles(*a, *b, *c, *alpha, *beta, *gamma)
 }
 
 /// A serial number: decimal, else hexadecimal (as VMD writes past 99,999); `None` for `*****`.
@@ -163,7 +158,14 @@ impl PdbReader {
                 }
                 (start, start_line, in_frame) = (end, line_no + 1, 0);
             } else if line.starts_with(b"END") {
-                break;
+                // VMD writes the frames of a trajectory as PDB blocks each ended by `END`, with no
+                // `MODEL`: `END` closes a frame, and atom records after it begin the next
+                let end = scan.offset();
+                if !close(end, start, start_line, in_frame, &mut frames)? {
+                    stop = true;
+                    break;
+                }
+                (start, start_line, in_frame) = (end, line_no + 1, 0);
             } else if cell.is_none() && line.starts_with(b"CRYST1") {
                 cell = parse_cryst1(line);
             }

@@ -16,7 +16,10 @@
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use super::binary::{BinaryFile, Bytes, Endian, Indexed, Probe, cell_or_none, size_positions, with_scratch};
+use super::binary::{
+    BinaryFile, Bytes, Endian, Indexed, Probe, cell_or_none, first_non_finite, non_finite_error, size_positions,
+    with_scratch,
+};
 use super::index_cache::IndexCache;
 use super::{Error, Format, Frame, Result, TrajectoryReader};
 
@@ -216,8 +219,11 @@ impl TrrReader {
                 *p = [it.next().unwrap_or(0.0), it.next().unwrap_or(0.0), it.next().unwrap_or(0.0)];
             }
         }
+        if let Some(i) = first_non_finite(&out.positions) {
+            return Err(non_finite_error(path, at, i));
+        }
         out.cell = if h.box_size > 0 { cell_or_none(cell) } else { None };
-        out.time = Some(h.time);
+        out.time = h.time.is_finite().then_some(h.time);
         out.step = Some(i64::from(h.step));
         Ok(())
     }

@@ -19,7 +19,9 @@ use std::io::{BufWriter, Write};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 
-use super::binary::{BinaryFile, Bytes, Endian, Indexed, Probe, cell_or_none, size_positions};
+use super::binary::{
+    BinaryFile, Bytes, Endian, Indexed, Probe, cell_or_none, first_non_finite, non_finite_error, size_positions,
+};
 use super::index_cache::IndexCache;
 use super::{Error, Format, Frame, Result, TrajectoryReader};
 
@@ -94,13 +96,18 @@ fn parse_header(path: &Path, at: u64, b: &[u8]) -> Result<Option<Header>> {
         }
         let nbytes = if magic == 1995 {
             let Some(n) = r.i32() else { return Ok(None) };
-            n as u32 as u64
+            let Ok(n) = u64::try_from(n) else {
+                return Err(bad(88, format!("negative byte count {n} of the compressed positions")));
+            };
+            n
         } else {
             let Some(n) = r.u64() else { return Ok(None) };
             n
         };
-        // Every compressed atom takes at least 2 bits: a count above 4 per byte is a lie.
-        if atoms > nbytes.saturating_mul(4) {
+        // Every compressed atom takes at least 9 bits (three small integers below 8, the smallest
+        // size index xdrfile's coder uses; the first atom of a run takes more): a count above one
+        // per byte is a lie.
+        if atoms > nbytes {
             return Err(bad(88, format!("{atoms} atoms cannot be held in {nbytes} bytes of compressed positions")));
         }
         data_at = r.pos() as u64;
@@ -155,8 +162,27 @@ impl XtcReader {
     pub fn open_with(path: &Path, cache: &IndexCache, quick: bool) -> Result<Self> {
         let indexed = Indexed::open(path, cache, TAG, MIN_FRAME, quick, probe)?;
         let mut me = XtcReader { indexed, warnings: Vec::new() };
+        me.check_the_frame_before_damage()?;
         me.update_warnings();
         Ok(me)
+    }
+
+    /// Where the scan stopped at a header that cannot be a frame, the frame before it may be the
+    /// damaged one: a byte count that lies puts the next header in the wrong place. That frame is
+    /// decoded once, and taken off the index where it fails, so that every frame indexed can be
+    /// read. An error when it is the only frame.
+    fn check_the_frame_before_damage(&mut self) -> Result<()> {
+        let Some(last) = self.indexed.index.offsets.len().checked_sub(1) else { return Ok(()) };
+        if !self.indexed.tail_damaged {
+            return Ok(());
+        }
+        if let Err(e) = self.read_frame(last, &mut Frame::default()) {
+            if last == 0 {
+                return Err(e);
+            }
+            self.indexed.drop_last(format!("{e}: this frame and everything after it are ignored"));
+        }
+        Ok(())
     }
 
     /// Whether the index reaches the end of the file (false after [`XtcReader::open_quick`] until a
@@ -253,8 +279,12 @@ impl XtcReader {
                 *p = [x * 10.0, y * 10.0, z * 10.0];
             }
         }
+        // uncompressed frames are not range-checked, and a tiny precision scales past f32's range
+        if let Some(i) = first_non_finite(&out.positions) {
+            return Err(non_finite_error(path, at, i));
+        }
         out.cell = cell_or_none(h.cell);
-        out.time = Some(f64::from(h.time));
+        out.time = h.time.is_finite().then_some(f64::from(h.time));
         out.step = Some(i64::from(h.step));
         Ok(())
     }
@@ -316,9 +346,10 @@ impl TrajectoryReader for XtcReader {
         &self.warnings
     }
     fn refresh(&mut self) -> Result<usize> {
-        let n = self.indexed.refresh()?;
+        self.indexed.refresh()?;
+        self.check_the_frame_before_damage()?;
         self.update_warnings();
-        Ok(n)
+        Ok(self.indexed.index.offsets.len())
     }
 }
 

@@ -11,8 +11,9 @@ use std::path::{Path, PathBuf};
 use super::text::{self, FrameEntry, Lines, Scanner};
 use super::{Atom, Cell, Element, Error, Format, Frame, Result, Topology};
 
-/// The shortest possible atom line, `X 0 0 0\n`.
-const MIN_ATOM_LINE: u64 = 8;
+/// The shortest possible atom line, `0 0 0\n`: an extended XYZ whose only property is
+/// `pos:R:3` names no element.
+const MIN_ATOM_LINE: u64 = 6;
 
 /// An indexed XYZ or extended XYZ trajectory.
 pub struct XyzReader {

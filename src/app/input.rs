@@ -20,9 +20,11 @@ pub const DOUBLE_CLICK_TIME: Duration = Duration::from_millis(400);
 /// Farthest, in pixels, the second click of a double-click may land from the first.
 pub const DOUBLE_CLICK_SLOP: f64 = 5.0;
 
-/// Turn the camera for a drag of (dx, dy) pixels: right turns the scene right, down tilts it down.
+/// Turn the scene about the target for a drag of (dx, dy) pixels, as if held under the pointer (as
+/// VMD and PyMOL turn it): a drag to the right brings the near side of the scene to the right, a
+/// drag down brings it down. The eye orbits the other way.
 pub fn orbit_drag(camera: &mut Camera, dx: f64, dy: f64) {
-    camera.orbit(-dx * ORBIT_PER_PIXEL, -dy * ORBIT_PER_PIXEL);
+    camera.orbit(dx * ORBIT_PER_PIXEL, dy * ORBIT_PER_PIXEL);
 }
 
 /// Slide the camera for a drag of (dx, dy) pixels in a viewport `height` pixels tall, so that the
@@ -122,23 +124,86 @@ mod tests {
     }
 
     #[test]
-    fn pan_keeps_the_view_direction_and_distance() {
-        let (mut cam, _) = scene();
-        let (f0, d0) = (cam.forward(), cam.distance());
-        pan_drag(&mut cam, 30.0, -12.0, 600);
-        assert!((cam.forward() - f0).length() < 1e-12);
-        assert!((cam.distance() - d0).abs() < 1e-9);
+    fn pan_keeps_the_view_and_the_point_at_the_targets_depth_under_the_cursor() {
+        let (w, h) = (800, 600);
+        for ortho in [false, true] {
+            let (mut cam, _) = scene();
+            if ortho {
+                cam = cam.toggled_projection();
+            }
+            let (f0, d0, target) = (cam.forward(), cam.distance(), cam.target);
+            let [x0, y0] = cam.project(target, w, h).unwrap();
+            assert!((x0 - 400.0).abs() < 1e-9 && (y0 - 300.0).abs() < 1e-9, "the target is at the centre");
+            // the pointer moved 30 px right and 12 px up
+            pan_drag(&mut cam, 30.0, -12.0, h);
+            assert!((cam.forward() - f0).length() < 1e-12);
+            assert!((cam.distance() - d0).abs() < 1e-9);
+            let [x, y] = cam.project(target, w, h).unwrap();
+            assert!(
+                (x - 430.0).abs() < 1e-6 && (y - 288.0).abs() < 1e-6,
+                "ortho {ortho}: the old target at ({x}, {y})"
+            );
+        }
     }
 
     #[test]
-    fn wheel_zoom_moves_toward_the_point() {
-        let (mut cam, _) = scene();
-        let d0 = cam.distance();
-        let target = cam.target;
-        wheel_zoom(&mut cam, 1.0, target);
-        assert!((cam.distance() - d0 * ZOOM_PER_LINE).abs() < 1e-9);
-        wheel_zoom(&mut cam, -1.0, target);
-        assert!((cam.distance() - d0).abs() < 1e-9);
+    fn wheel_zoom_keeps_the_point_under_the_cursor_and_scales_its_distance() {
+        let (w, h) = (800, 600);
+        for ortho in [false, true] {
+            let (mut cam, _) = scene();
+            if ortho {
+                cam = cam.toggled_projection();
+            }
+            // a point off the axis of view, as a picked atom is
+            let toward = cam.target + DVec3::new(2.5, -1.5, 0.5);
+            let before = cam.project(toward, w, h).unwrap();
+            let (d0, target0) = ((cam.eye - toward).length(), cam.target);
+            wheel_zoom(&mut cam, 1.0, toward);
+            let after = cam.project(toward, w, h).unwrap();
+            assert!(
+                (after[0] - before[0]).abs() < 1e-6 && (after[1] - before[1]).abs() < 1e-6,
+                "{before:?} → {after:?}"
+            );
+            assert!(((cam.eye - toward).length() - d0 * ZOOM_PER_LINE).abs() < 1e-9);
+            assert!((cam.target - target0).length() > 0.1, "the target moves toward the point too");
+            if let crate::camera::Projection::Orthographic { height } = cam.projection {
+                let (c, _) = scene();
+                let h0 = match c.toggled_projection().projection {
+                    crate::camera::Projection::Orthographic { height } => height,
+                    _ => unreachable!(),
+                };
+                assert!((height - h0 * ZOOM_PER_LINE).abs() < 1e-9, "the orthographic view narrows");
+            }
+            wheel_zoom(&mut cam, -1.0, toward);
+            assert!(((cam.eye - toward).length() - d0).abs() < 1e-9);
+            assert!((cam.target - target0).length() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn orbit_drag_turns_the_scene_with_the_pointer_about_the_target() {
+        let (w, h) = (800, 600);
+        for (dx, dy) in [(50.0, 0.0), (0.0, 40.0), (-25.0, -30.0)] {
+            let (mut cam, _) = scene();
+            let (target, offset0) = (cam.target, cam.eye - cam.target);
+            // a point between the target and the eye: it moves on screen as the near side of the
+            // scene does
+            let near = target + offset0 * 0.5;
+            orbit_drag(&mut cam, dx, dy);
+            assert!((cam.target - target).length() < 1e-12, "the target stays");
+            let offset = cam.eye - cam.target;
+            assert!((offset.length() - offset0.length()).abs() < 1e-9, "the distance stays");
+            // a turn about the up axis and one about the right axis, each of ORBIT_PER_PIXEL a pixel:
+            // the line of sight ends cos(yaw)·cos(pitch) of the way along the old one
+            let cos = offset.normalize().dot(offset0.normalize());
+            let expected = (dx * ORBIT_PER_PIXEL).cos() * (dy * ORBIT_PER_PIXEL).cos();
+            assert!((cos - expected).abs() < 1e-12, "({dx}, {dy}) px: cos {cos}, expected {expected}");
+            let [x, y] = cam.project(near, w, h).unwrap();
+            assert!((x - 400.0) * dx >= 0.0 && (x - 400.0).abs() > 1.0 || dx == 0.0, "({dx}, {dy}): x {x}");
+            assert!((y - 300.0) * dy >= 0.0 && (y - 300.0).abs() > 1.0 || dy == 0.0, "({dx}, {dy}): y {y}");
+            assert!(dx != 0.0 || (x - 400.0).abs() < 1e-6, "a vertical drag does not move it sideways: x {x}");
+            assert!(dy != 0.0 || (y - 300.0).abs() < 1e-6, "a sideways drag does not tilt: y {y}");
+        }
     }
 
     #[test]

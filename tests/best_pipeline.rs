@@ -273,6 +273,22 @@ fn the_forward_pass_catches_up_with_frames_only_the_fast_path_had() {
     let covered = fast.iter().filter(|&&i| i != 0).count();
     assert!(covered > 1000);
     assert!(mismatches(&fast, &forward) * 1000 <= covered, "{} of {covered} differ", mismatches(&fast, &forward));
+    // both show frame 97, not frame 0 (were both stale they would agree too)
+    let cast = |f: &Frame| {
+        reference::cast(
+            &cam,
+            320,
+            240,
+            &reference::centres_of(&f.positions),
+            Shape::Spheres(&vec![1.2; f.positions.len()]),
+        )
+    };
+    let (last, first) = (cast(&f1), cast(&f0));
+    assert!(mismatches(&first.ids(), &last.ids()) > 5000, "frames 0 and 97 look alike");
+    for (what, ids) in [("fast path", &fast), ("forward pass", &forward)] {
+        let bad = mismatches(ids, &last.ids());
+        assert!(bad * 1000 <= last.covered_count(), "the {what}: {bad} pixels differ from frame 97's reference");
+    }
     r.destroy(gl);
     target.destroy(gl);
     h.destroy();

@@ -163,8 +163,9 @@ fn a_molecule_far_from_the_origin_renders_as_at_the_origin() {
 
 /// Parallel rays see the same from anywhere on the view axis: the orthographic view with its eye
 /// 10⁵ Å back gives the image of the eye near the molecule. `best`'s fast path puts its depth's eye
-/// before the nearest atom whatever the camera's (the forward pass, depth fitted between planes 10⁵ Å
-/// away, is printed for comparison).
+/// before the nearest atom whatever the camera's. The control is the forward pass, whose depth is
+/// fitted between planes 10⁵ Å away: it loses depth precision there, and its image changes (137 of
+/// 131,009 pixels here).
 #[test]
 fn an_orthographic_view_from_far_along_its_axis_is_the_near_one() {
     let h = headless();
@@ -193,10 +194,9 @@ fn an_orthographic_view_from_far_along_its_axis_is_the_near_one() {
         target.destroy(gl);
         ids
     };
-    eprintln!(
-        "forward pass from 10⁵ Å back: {} of {covered} pixels differ",
-        differing(&forward(&cam), &forward(&far_cam))
-    );
+    let control = differing(&forward(&cam), &forward(&far_cam));
+    eprintln!("forward pass from 10⁵ Å back: {control} of {covered} pixels differ");
+    assert!(control > 0, "the control (the forward pass from 10⁵ Å back) saw no difference: the scene tests nothing");
 }
 
 /// Mean x (pixels) of the covered pixel centres: a sub-pixel measure of where the disc is.

@@ -491,6 +491,24 @@ fn index_cache_is_used_and_a_corrupt_one_ignored() {
     std::fs::write(&blocked, b"x").unwrap();
     let r = XtcReader::open_with(&path, &IndexCache::in_dir(&blocked.join("index")), false).unwrap();
     assert_eq!(r.frame_count(), 10);
+
+    // The second open reads the cache, not the file's headers: with frame 5's magic number
+    // scribbled over in place (the size and modification time kept, so the key still matches), a
+    // scan stops at frame 5, and the cached index still gives all 10 frames.
+    let again = XtcReader::open_with(&path, &cache, false).unwrap();
+    assert_eq!(again.offsets(), fresh.offsets(), "the index was cached again");
+    let mtime = std::fs::metadata(&path).unwrap().modified().unwrap();
+    let mut bytes = std::fs::read(&path).unwrap();
+    let at = fresh.offsets()[5] as usize;
+    bytes[at..at + 4].copy_from_slice(&[0; 4]);
+    std::fs::write(&path, &bytes).unwrap();
+    std::fs::File::options().write(true).open(&path).unwrap().set_modified(mtime).unwrap();
+    assert_eq!(std::fs::metadata(&path).unwrap().modified().unwrap(), mtime);
+    let scanned = XtcReader::open_with(&path, &IndexCache::disabled(), false).unwrap();
+    assert_eq!(scanned.frame_count(), 5, "a scan stops at the scribbled frame");
+    let cached = XtcReader::open_with(&path, &cache, false).unwrap();
+    assert_eq!(cached.frame_count(), 10, "the cached index was not used");
+    assert_eq!(cached.offsets(), fresh.offsets());
 }
 
 #[test]

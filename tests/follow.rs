@@ -74,8 +74,11 @@ fn follow(
     f.write_all(&sixth[..sixth.len() / 2]).unwrap();
     f.flush().unwrap();
 
-    // Prove that refresh does not reread what it indexed: scribble over frame 0's first bytes
-    // (DCD: inside frame 0's coordinates, after the header); refresh must not notice.
+    // Prove that refresh does not reread what it indexed: scribble over frame 0's first bytes, a
+    // header that a rescan would reject; refresh must not notice. (A DCD's frames all have one
+    // size, so its refresh reads only the file's size and the header's frame count: nothing of any
+    // frame, whether it rescanned or not. Its scribble, inside frame 0's coordinates, only shows
+    // that the frames after it still read.)
     let scribble_at = if name == "dcd" { complete.len() - 5 * (sixth.len()) + 8 } else { 0 };
     let mut bytes = std::fs::read(path).unwrap();
     let saved: Vec<u8> = bytes[scribble_at..scribble_at + 4].to_vec();

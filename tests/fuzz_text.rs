@@ -35,27 +35,27 @@ fn source(i: usize) -> (Vec<u8>, String) {
     (bytes, ext)
 }
 
-/// Open, read every frame, read the topology; report what happened, never panic.
-fn exercise(path: &std::path::Path) -> String {
-    let mut out = String::new();
+/// Open, read every frame, read the topology; the errors met, never a panic.
+fn exercise(path: &std::path::Path) -> Vec<String> {
+    let mut errors = Vec::new();
     match io::open_trajectory(path) {
         Ok(r) => {
             let mut f = Frame::default();
             for i in 0..r.frame_count() {
                 if let Err(e) = r.read_frame(i, &mut f) {
-                    out.push_str(&e.to_string());
+                    errors.push(e.to_string());
                 } else {
                     assert_eq!(f.positions.len(), r.atom_count());
                     assert!(f.positions.iter().flatten().all(|v| v.is_finite()));
                 }
             }
         }
-        Err(e) => out.push_str(&e.to_string()),
+        Err(e) => errors.push(e.to_string()),
     }
     if let Err(e) = io::read_topology(path) {
-        out.push_str(&e.to_string());
+        errors.push(e.to_string());
     }
-    out
+    errors
 }
 
 proptest! {
@@ -81,10 +81,10 @@ proptest! {
         let n = CASE.fetch_add(1, Ordering::Relaxed);
         let path = dir.path().join(format!("case{n}.{}", if renamed { "dat" } else { &ext }));
         std::fs::write(&path, &bytes).unwrap();
-        let errors = exercise(&path);
         // Every error names the file.
-        if !errors.is_empty() {
-            prop_assert!(errors.contains(&path.display().to_string()), "{}", errors);
+        let name = path.display().to_string();
+        for e in exercise(&path) {
+            prop_assert!(e.contains(&name), "{}", e);
         }
     }
 }

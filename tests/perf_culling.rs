@@ -547,7 +547,9 @@ fn an_orbiting_camera_with_the_seed_gives_the_unculled_image_every_frame() {
 
 /// The benchmark's two floors light the same pixels the same way: the shading pass alone, over the
 /// whole screen, and the same pass behind an early depth test (the G-buffer's depth copied into the
-/// target first). Were the copy missing, the early test would pass nowhere and the image be blank.
+/// target first). Each floor draws into a target cleared first, so that neither can pass by leaving
+/// the frame's image in place; were the depth copy missing, the early test would pass nowhere and
+/// the image be blank.
 #[test]
 fn the_early_depth_floor_lights_what_the_floor_lights() {
     let h = headless();
@@ -560,16 +562,22 @@ fn the_early_depth_floor_lights_what_the_floor_lights() {
     h.bind();
     r.draw(gl, &params).unwrap();
     let drawn = Image::read(&h);
+    // a blank target (a renderer of no atoms clears it), so that nothing left there can pass for
+    // a floor's work
+    let clear_target = |what: &str| {
+        let mut blank = DeferredRenderer::new(gl, h.clip_control(), Culling::ALL).unwrap();
+        blank.set_positions(gl, &[]);
+        h.bind();
+        blank.draw(gl, &params).unwrap();
+        blank.destroy(gl);
+        let cleared = Image::read(&h);
+        assert!(cleared.ids.iter().all(|&i| i == 0), "the target was not cleared before {what}");
+        assert!(differing(&drawn, &cleared).0 > 10_000, "the cleared target still shows the frame before {what}");
+    };
+    clear_target("the floor");
     r.shade_only(gl, &params).unwrap();
     let floor = Image::read(&h);
-    // a blank target first (a renderer of no atoms clears it), so that nothing the floor left can
-    // pass for the early floor's work
-    let mut blank = DeferredRenderer::new(gl, h.clip_control(), Culling::ALL).unwrap();
-    blank.set_positions(gl, &[]);
-    h.bind();
-    blank.draw(gl, &params).unwrap();
-    blank.destroy(gl);
-    assert!(h.read_ids().iter().all(|&i| i == 0), "the target was not cleared");
+    clear_target("the early floor");
     check_error(gl, "before the early floor").unwrap();
     r.shade_only_early_depth(gl, &params).unwrap();
     check_error(gl, "the early floor (the depth copy needs the same depth format)").unwrap();

@@ -580,8 +580,12 @@ fn bench_render_counts_the_covered_pixels_whichever_rows_run() {
     let (without, playing_inv) = bench_rows("playing");
     assert!(with_final > 1000, "the final image covers {with_final} pixels");
     assert_eq!(without, with_final);
+    // "n/a" only where the context lacks GL_ARB_pipeline_statistics_query, and then in every row
+    assert_eq!(final_inv == "n/a", playing_inv == "n/a", "final {final_inv:?}, playing {playing_inv:?}");
     if final_inv != "n/a" {
-        assert!(playing_inv.parse::<f64>().is_ok_and(|v| v > 0.5), "playing row FS inv/px {playing_inv:?}");
+        for (row, inv) in [("final", &final_inv), ("playing", &playing_inv)] {
+            assert!(inv.parse::<f64>().is_ok_and(|v| v > 0.5), "{row} row FS inv/px {inv:?}");
+        }
     }
 }
 

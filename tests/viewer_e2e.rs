@@ -625,8 +625,9 @@ fn ctrl_o_opens_other_files_in_the_same_window() {
 /// Every frame is shown by default, as VMD, PyMOL and OVITO play: adk played once at 1000 fps,
 /// far faster than a frame is read and drawn here, puts each of its 9 frames after the first on
 /// screen and ends on the last. With `--skip-frames` playback keeps time instead, so it reaches
-/// the last frame having shown fewer (1–3 here; on a machine that draws within a millisecond it
-/// could show them all, so that count is only bounded).
+/// the last frame having shown fewer (1–3 here): the 9 frames span 9 ms at 1000 fps, and no
+/// machine reads and draws each of adk's 47,681 atoms within the millisecond that showing them
+/// all would need.
 #[test]
 fn playing_shows_every_frame_unless_asked_to_skip() {
     let x = Xvfb::start();
@@ -654,7 +655,7 @@ fn playing_shows_every_frame_unless_asked_to_skip() {
     let (_, _, frame9) = screenshot(&x, "frame9.png", &[GRO, XTC, "--frame", "9", "--size", "640x480"]);
     assert_eq!(differing_scene_pixels(w, &last, &frame9), 0, "played to the last frame");
     let (skipping, (_, _, last)) = played("skipping.png", &["--skip-frames"]);
-    assert!((1..=9).contains(&skipping), "{skipping} frames shown after the first, skipping");
+    assert!((1..every).contains(&skipping), "{skipping} frames shown after the first, skipping");
     assert_eq!(differing_scene_pixels(w, &last, &frame9), 0, "skipping, played to the last frame too");
 }
 

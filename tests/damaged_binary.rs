@@ -358,12 +358,13 @@ fn coordinates_that_are_not_numbers_are_an_error_of_their_frame() {
     let p = patched(dir.path(), "nan.dcd", &src, &[(frame1 + 4, nan.to_le_bytes()), (frame1 + 8, inf.to_le_bytes())]);
     check_nan_frame(Box::new(DcdReader::open(&p).unwrap()), &all_frames(&dcd), frame1, "nan.dcd");
     // TRR of 10 atoms: frames of 480 bytes, whose positions start 120 bytes in (after the 84-byte
-    // header and the 36-byte box), before the velocities and forces
+    // header and the 36-byte box), before the velocities and forces. Atom 2's y, 10³⁸ nm, is a
+    // finite f32 that overflows once made Å.
     let trr = open_trr(&data("trr_test_only_10_frame_10_atoms.trr")).unwrap();
     let src = std::fs::read(data("trr_test_only_10_frame_10_atoms.trr")).unwrap();
     assert_eq!(src.len(), 10 * 480);
-    let p = patched(dir.path(), "nan.trr", &src, &[(480 + 120, nan.to_be_bytes()), (480 + 136, inf.to_be_bytes())]);
-    check_nan_frame(Box::new(open_trr(&p).unwrap()), &all_frames(&trr), 480, "nan.trr");
+    let p = patched(dir.path(), "huge.trr", &src, &[(480 + 120 + 16, 1e38f32.to_be_bytes())]);
+    check_nan_frame(Box::new(open_trr(&p).unwrap()), &all_frames(&trr), 480, "huge.trr");
     // XTC of 4 atoms, written here: uncompressed nm floats after the 56-byte header
     let small = dir.path().join("small.xtc");
     let mut w = XtcWriter::create(&small).unwrap();
@@ -387,6 +388,7 @@ fn check_nan_frame(r: Box<dyn TrajectoryReader>, intact: &[Frame], at: usize, na
     assert_eq!(f, intact[0], "{name}: frame 0 reads as before");
     let e = r.read_frame(1, &mut f).err().unwrap_or_else(|| panic!("{name}: frame 1 read")).to_string();
     assert!(e.contains("not a finite number") && e.contains(&format!("byte {at}")) && e.contains(name), "{name}: {e}");
+    assert!(e.contains(if name == "huge.trr" { "atom 2 " } else { "atom 1 " }), "{name}: {e}");
     r.read_frame(2, &mut f).unwrap();
     assert_eq!(f, intact[2], "{name}: frame 2 reads as before");
 }

@@ -219,14 +219,18 @@ pub fn cell_or_none(cell: Cell) -> Option<Cell> {
     if values.clone().all(|&v| v == 0.0) || !values.clone().all(|v| v.is_finite()) { None } else { Some(cell) }
 }
 
+/// Magnitude bits (an f32's bits, sign cleared) at or above which a value scaled by up to 16 (nm
+/// to Å is 10) may not be a finite number: 2¹²⁴, f32's largest power of two over 16, and NaN and
+/// the infinities lie above every finite magnitude. Readers keep the largest magnitude while they
+/// convert a frame's values (an integer `max` in a loop whose stores are what cost: a pass of its
+/// own over a million atoms cost 10–15 % of a DCD or TRR frame's read), and look for the atom
+/// ([`first_non_finite`]) only past it.
+pub const SUSPECT_MAGNITUDE: u32 = 0x7d80_0000;
+
 /// The first atom (from 0) with a coordinate that is not a finite number (NaN, or infinite: a value
-/// past f32's range once scaled to Å), as text readers refuse them; `None` when all are finite. One
-/// pass that compiles to vector compares, the atom looked for only when there is one.
+/// past f32's range once scaled to Å), as text readers refuse them; `None` when all are finite.
+/// Readers call it where what they read reached [`SUSPECT_MAGNITUDE`].
 pub fn first_non_finite(positions: &[[f32; 3]]) -> Option<usize> {
-    let flat: &[f32] = bytemuck::cast_slice(positions);
-    if flat.iter().fold(true, |ok, v| ok & v.is_finite()) {
-        return None;
-    }
     positions.iter().position(|p| !p.iter().all(|v| v.is_finite()))
 }
 

@@ -21,7 +21,8 @@ use std::os::unix::fs::FileExt;
 use std::path::{Path, PathBuf};
 
 use super::binary::{
-    BinaryFile, Bytes, Endian, first_non_finite, lengths_cosines, non_finite_error, size_positions, with_scratch,
+    BinaryFile, Bytes, Endian, SUSPECT_MAGNITUDE, first_non_finite, lengths_cosines, non_finite_error, size_positions,
+    with_scratch,
 };
 use super::{Error, Format, Frame, Result, TrajectoryReader, cell_from_lengths_angles};
 
@@ -233,10 +234,21 @@ impl DcdReader {
         let mut r = Bytes::new(raw, self.endian);
         out.cell = if self.has_cell { self.decode_cell(at, &mut r)? } else { None };
         size_positions(&mut out.positions, n);
+        let mut magnitude = 0;
         for (k, what) in ["X", "Y", "Z"].into_iter().enumerate() {
             self.marker(&mut r, at, 4 * n as u64, what)?;
-            fill_axis(self.endian, &mut out.positions, k, r.take(4 * n).unwrap_or_default());
+            let bytes = r.take(4 * n).unwrap_or_default();
+            magnitude = magnitude.max(fill_axis(self.endian, &mut out.positions, k, bytes));
             self.marker(&mut r, at, 4 * n as u64, what)?;
+        }
+        self.finite(at, magnitude, out)
+    }
+
+    /// An error naming the frame at byte `at` where one of its coordinates is not a finite number
+    /// (looked for where `magnitude`, the largest of the values read, says there may be one).
+    fn finite(&self, at: u64, magnitude: u32, out: &Frame) -> Result<()> {
+        if magnitude < SUSPECT_MAGNITUDE {
+            return Ok(());
         }
         match first_non_finite(&out.positions) {
             Some(i) => Err(non_finite_error(self.file.path(), at, i)),
@@ -263,15 +275,14 @@ impl DcdReader {
             }
             out.cell = if self.has_cell { self.decode_cell(at, &mut Bytes::new(cell, self.endian))? } else { None };
             size_positions(&mut out.positions, atoms);
+            let mut magnitude = 0;
             for (k, (chunk, what)) in axes.chunks_exact(part).zip(["X", "Y", "Z"]).enumerate() {
                 let mut r = Bytes::new(chunk, self.endian);
                 self.marker(&mut r, axis_at(k), 4 * self.atoms as u64, what)?;
-                fill_axis(self.endian, &mut out.positions, k, r.take(4 * atoms).unwrap_or_default());
+                let bytes = r.take(4 * atoms).unwrap_or_default();
+                magnitude = magnitude.max(fill_axis(self.endian, &mut out.positions, k, bytes));
             }
-            match first_non_finite(&out.positions) {
-                Some(i) => Err(non_finite_error(self.file.path(), at, i)),
-                None => Ok(()),
-            }
+            self.finite(at, magnitude, out)
         })
     }
 
@@ -326,19 +337,23 @@ impl DcdReader {
 }
 
 /// Coordinate `k` (0: x, 1: y, 2: z) of `positions` from `bytes`, 32-bit floats in `endian` order
-/// (as many as both hold).
-fn fill_axis(endian: Endian, positions: &mut [[f32; 3]], k: usize, bytes: &[u8]) {
-    let value = |c: &[u8]| {
+/// (as many as both hold); the largest magnitude bits (sign cleared) of those values.
+fn fill_axis(endian: Endian, positions: &mut [[f32; 3]], k: usize, bytes: &[u8]) -> u32 {
+    let word = |c: &[u8]| {
         <[u8; 4]>::try_from(c).map(|b| match endian {
-            Endian::Little => f32::from_le_bytes(b),
-            Endian::Big => f32::from_be_bytes(b),
+            Endian::Little => u32::from_le_bytes(b),
+            Endian::Big => u32::from_be_bytes(b),
         })
     };
+    // the magnitude bits kept in the loop that spreads the values (its stores are what cost)
+    let mut magnitude = 0;
     for (p, c) in positions.iter_mut().zip(bytes.chunks_exact(4)) {
-        if let (Some(v), Ok(x)) = (p.get_mut(k), value(c)) {
-            *v = x;
+        if let (Some(v), Ok(w)) = (p.get_mut(k), word(c)) {
+            *v = f32::from_bits(w);
+            magnitude = magnitude.max(w & 0x7fff_ffff);
         }
     }
+    magnitude
 }
 
 impl TrajectoryReader for DcdReader {

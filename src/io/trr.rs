@@ -17,8 +17,8 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use super::binary::{
-    BinaryFile, Bytes, Endian, Indexed, Probe, cell_or_none, first_non_finite, non_finite_error, size_positions,
-    with_scratch,
+    BinaryFile, Bytes, Endian, Indexed, Probe, SUSPECT_MAGNITUDE, cell_or_none, first_non_finite, non_finite_error,
+    size_positions, with_scratch,
 };
 use super::index_cache::IndexCache;
 use super::{Error, Format, Frame, Result, TrajectoryReader};
@@ -202,24 +202,31 @@ impl TrrReader {
         }
         let x = block(h.header_len + h.before_x, h.x_size.min(3 * h.real * n as u64));
         size_positions(&mut out.positions, n);
-        if real == 4 {
+        // the largest f32 magnitude bits, kept in the loop that converts them (its stores are what
+        // cost), or any f64 of 2¹¹³ or more (its first byte: sign and exponent)
+        let suspect = if real == 4 {
+            let mut magnitude = 0;
             for (p, c) in out.positions.iter_mut().zip(x.chunks_exact(12)) {
                 if let Ok(b) = <[u8; 12]>::try_from(c) {
                     let [a0, a1, a2, a3, b0, b1, b2, b3, c0, c1, c2, c3] = b;
-                    *p = [
-                        f32::from_be_bytes([a0, a1, a2, a3]) * 10.0,
-                        f32::from_be_bytes([b0, b1, b2, b3]) * 10.0,
-                        f32::from_be_bytes([c0, c1, c2, c3]) * 10.0,
+                    let w = [
+                        u32::from_be_bytes([a0, a1, a2, a3]),
+                        u32::from_be_bytes([b0, b1, b2, b3]),
+                        u32::from_be_bytes([c0, c1, c2, c3]),
                     ];
+                    *p = w.map(|w| f32::from_bits(w) * 10.0);
+                    magnitude = w.iter().fold(magnitude, |m, &w| m.max(w & 0x7fff_ffff));
                 }
             }
+            magnitude >= SUSPECT_MAGNITUDE
         } else {
             for (p, c) in out.positions.iter_mut().zip(x.chunks_exact(24)) {
                 let mut it = c.chunks_exact(8).map(|v| (number(v) as f64 * 10.0) as f32);
                 *p = [it.next().unwrap_or(0.0), it.next().unwrap_or(0.0), it.next().unwrap_or(0.0)];
             }
-        }
-        if let Some(i) = first_non_finite(&out.positions) {
+            x.chunks_exact(8).any(|v| v.first().is_some_and(|&b| b & 0x7f >= 0x47))
+        };
+        if suspect && let Some(i) = first_non_finite(&out.positions) {
             return Err(non_finite_error(path, at, i));
         }
         out.cell = if h.box_size > 0 { cell_or_none(cell) } else { None };

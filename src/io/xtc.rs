@@ -20,7 +20,8 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 
 use super::binary::{
-    BinaryFile, Bytes, Endian, Indexed, Probe, cell_or_none, first_non_finite, non_finite_error, size_positions,
+    BinaryFile, Bytes, Endian, Indexed, Probe, SUSPECT_MAGNITUDE, cell_or_none, first_non_finite, non_finite_error,
+    size_positions,
 };
 use super::index_cache::IndexCache;
 use super::{Error, Format, Frame, Result, TrajectoryReader};
@@ -274,13 +275,18 @@ impl XtcReader {
         }
         let s = &*s;
         size_positions(&mut out.positions, s.positions.len() / 3);
+        // uncompressed frames are not range-checked, and a tiny precision scales past f32's range:
+        // the largest magnitude bits are kept while the values are scaled
+        let mut magnitude = 0;
         for (p, c) in out.positions.iter_mut().zip(s.positions.chunks_exact(3)) {
             if let &[x, y, z] = c {
                 *p = [x * 10.0, y * 10.0, z * 10.0];
+                magnitude = [x, y, z].iter().fold(magnitude, |m, v| m.max(v.to_bits() & 0x7fff_ffff));
             }
         }
-        // uncompressed frames are not range-checked, and a tiny precision scales past f32's range
-        if let Some(i) = first_non_finite(&out.positions) {
+        if magnitude >= SUSPECT_MAGNITUDE
+            && let Some(i) = first_non_finite(&out.positions)
+        {
             return Err(non_finite_error(path, at, i));
         }
         out.cell = cell_or_none(h.cell);

@@ -162,31 +162,33 @@ fn parse_frame(path: &Path, buf: &[u8], first_line: u64, atoms: usize, wanted: u
     Ok(())
 }
 
-/// `key=value` pairs of an extended-XYZ comment line (values may be double-quoted).
-fn key_values(line: &[u8]) -> Vec<(&[u8], &[u8])> {
-    let mut out = Vec::new();
+/// `key=value` pairs of an extended-XYZ comment line (values may be double-quoted), one at a time:
+/// a comment of millions of pairs holds no list of them.
+fn key_values(line: &[u8]) -> impl Iterator<Item = (&[u8], &[u8])> {
     let mut rest = line;
-    while let Some(start) = rest.iter().position(|b| !b.is_ascii_whitespace()) {
-        rest = rest.get(start..).unwrap_or(&[]);
-        let key_end = rest.iter().position(|&b| b == b'=' || b.is_ascii_whitespace()).unwrap_or(rest.len());
-        let (key, after) = rest.split_at(key_end);
-        match after.split_first() {
-            Some((b'=', value_on)) => {
-                let (value, next) = if let Some(quoted) = value_on.strip_prefix(b"\"") {
-                    let end = memchr::memchr(b'"', quoted).unwrap_or(quoted.len());
-                    let (v, n) = quoted.split_at(end);
-                    (v, n.get(1..).unwrap_or(&[]))
-                } else {
-                    let end = value_on.iter().position(u8::is_ascii_whitespace).unwrap_or(value_on.len());
-                    value_on.split_at(end)
-                };
-                out.push((key, value));
-                rest = next;
+    std::iter::from_fn(move || {
+        while let Some(start) = rest.iter().position(|b| !b.is_ascii_whitespace()) {
+            rest = rest.get(start..).unwrap_or(&[]);
+            let key_end = rest.iter().position(|&b| b == b'=' || b.is_ascii_whitespace()).unwrap_or(rest.len());
+            let (key, after) = rest.split_at(key_end);
+            match after.split_first() {
+                Some((b'=', value_on)) => {
+                    let (value, next) = if let Some(quoted) = value_on.strip_prefix(b"\"") {
+                        let end = memchr::memchr(b'"', quoted).unwrap_or(quoted.len());
+                        let (v, n) = quoted.split_at(end);
+                        (v, n.get(1..).unwrap_or(&[]))
+                    } else {
+                        let end = value_on.iter().position(u8::is_ascii_whitespace).unwrap_or(value_on.len());
+                        value_on.split_at(end)
+                    };
+                    rest = next;
+                    return Some((key, value));
+                }
+                _ => rest = after,
             }
-            _ => rest = after,
         }
-    }
-    out
+        None
+    })
 }
 
 fn parse_comment(comment: &[u8]) -> std::result::Result<Layout, String> {
@@ -203,10 +205,11 @@ fn parse_comment(comment: &[u8]) -> std::result::Result<Layout, String> {
                 return Err(format!("Lattice must hold 9 finite numbers, found {}", text::shown(value)));
             }
         } else if key.eq_ignore_ascii_case(b"Properties") {
-            let parts: Vec<&[u8]> = value.split(|&b| b == b':').collect();
+            // name:type:count triples, taken three parts at a time (no list of the parts)
+            let mut parts = value.split(|&b| b == b':');
             let (mut col, mut species, mut pos) = (0usize, None, None);
-            for p in parts.chunks(3) {
-                let [name, _kind, count] = p else {
+            while let Some(name) = parts.next() {
+                let (Some(_kind), Some(count)) = (parts.next(), parts.next()) else {
                     return Err(format!("Properties must be name:type:count triples, found {}", text::shown(value)));
                 };
                 let count = text::parse_count(count)

@@ -139,7 +139,7 @@ struct Header<'a> {
 
 fn parse_box(path: &Path, lines: &mut Lines<'_>, head_line: u64, triclinic: bool) -> Result<SimBox> {
     let mut v = [[0.0f64; 3]; 3];
-    for row in &mut v {
+    for (row, axis) in v.iter_mut().zip(["x", "y", "z"]) {
         let (n, l) = lines.next().ok_or_else(|| Error::at_line(path, head_line, "the box bounds are cut short"))?;
         let want = if triclinic { 3 } else { 2 };
         let mut t = text::tokens(l);
@@ -148,6 +148,13 @@ fn parse_box(path: &Path, lines: &mut Lines<'_>, head_line: u64, triclinic: bool
             *slot = text::parse_f64(tok).ok_or_else(|| {
                 Error::at_line(path, n, format!("a box bound is not a finite number: {}", text::shown(tok)))
             })?;
+        }
+        if row[0] > row[1] {
+            return Err(Error::at_line(
+                path,
+                n,
+                format!("the box's lower {axis} bound {} lies above its upper bound {}", row[0], row[1]),
+            ));
         }
     }
     let [[xlo_b, xhi_b, xy], [ylo_b, yhi_b, xz], [zlo, zhi, yz]] = v;

@@ -200,7 +200,8 @@ fn parse_comment(comment: &[u8]) -> std::result::Result<Layout, String> {
         if key.eq_ignore_ascii_case(b"Lattice") {
             let v: Vec<f32> = text::tokens(value).map_while(text::parse_f32).collect();
             if let [ax, ay, az, bx, by, bz, cx, cy, cz] = v.as_slice() {
-                layout.cell = Some([[*ax, *ay, *az], [*bx, *by, *bz], [*cx, *cy, *cz]]);
+                // all zeros is no cell, as GRO, XTC and TRR write a missing box
+                layout.cell = super::binary::cell_or_none([[*ax, *ay, *az], [*bx, *by, *bz], [*cx, *cy, *cz]]);
             } else {
                 return Err(format!("Lattice must hold 9 finite numbers, found {}", text::shown(value)));
             }
@@ -362,5 +363,7 @@ mod tests {
         assert_eq!(l.time, Some(2.5));
         assert_eq!(parse_comment(b" frame 0 ").unwrap().pos, 1);
         assert!(parse_comment(br#"Lattice="1 2 nan""#).is_err());
+        // a box of zeros is no cell, as in GRO, XTC and TRR
+        assert_eq!(parse_comment(br#"Lattice="0 0 0 0 0 0 0 0 0" Properties=species:S:1:pos:R:3"#).unwrap().cell, None);
     }
 }

@@ -80,6 +80,9 @@ fn letters_where_numbers_belong() {
     assert_error_at(read_all(&p), &p, 11);
     let p = write(d.path(), "b.lammpstrj", b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 x\n0 1\nITEM: ATOMS id type x y z\n1 1 0 0 0\n");
     assert_error_at(read_all(&p), &p, 7);
+    // two atoms of one id (frames are matched atom by atom through the ids)
+    let p = write(d.path(), "d.lammpstrj", b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ATOMS id type x y z\n7 1 0 0 0\n7 1 1 0 0\n");
+    assert_error_at(read_all(&p), &p, 10);
     // a box whose lower bound lies above its upper one (it read as a box of the other way round)
     let p = write(d.path(), "c.lammpstrj", b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp pp\n0 1\n10 -10\n0 1\nITEM: ATOMS id type xs ys zs\n1 1 0.5 0.5 0.5\n");
     assert_error_at(read_all(&p), &p, 7);

@@ -255,11 +255,22 @@ fn pick<const N: usize>(line: &[u8], want: [usize; N], needed: usize) -> std::re
     Ok(out)
 }
 
-/// Put items in `id` order unless they already are.
-fn order_by_id<T>(items: &mut [(i64, T)]) {
-    if !items.windows(2).all(|w| matches!(w, [a, b] if a.0 <= b.0)) {
-        items.sort_by_key(|(id, _)| *id);
+/// Put items in `id` order unless they already are; an id that two items hold, if any (ids name
+/// atoms, so that frames in other orders match: two atoms of one id could be matched either way).
+fn order_by_id<T>(items: &mut [(i64, T)]) -> Option<i64> {
+    if items.windows(2).all(|w| matches!(w, [a, b] if a.0 < b.0)) {
+        return None;
     }
+    items.sort_by_key(|(id, _)| *id);
+    items.windows(2).find_map(|w| match w {
+        [a, b] if a.0 == b.0 => Some(a.0),
+        _ => None,
+    })
+}
+
+/// The error of a frame (its atoms from `line`) in which atom id `id` is given twice.
+fn duplicate_id(path: &Path, line: u64, id: i64) -> Error {
+    Error::at_line(path, line, format!("atom id {id} is given twice in this frame"))
 }
 
 impl super::TrajectoryReader for LammpsDumpReader {
@@ -316,7 +327,11 @@ impl super::TrajectoryReader for LammpsDumpReader {
         if atoms.len() != self.atoms {
             return Err(Error::at_line(path, h.region_line, format!("expected {} atom lines", self.atoms)));
         }
-        order_by_id(&mut atoms);
+        if let Some(id) = order_by_id(&mut atoms)
+            && cols.id.is_some()
+        {
+            return Err(duplicate_id(path, h.region_line, id));
+        }
         frame.positions.clear();
         frame.positions.extend(atoms.iter().map(|(_, p)| *p));
         frame.cell = sim_box.map(|b| b.cell());
@@ -350,6 +365,10 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
         Ok((id, Atom { name, element, ..Atom::default() }))
     })
     .map_err(|(n, m)| Error::at_line(path, n, m))?;
-    order_by_id(&mut atoms);
+    if let Some(id) = order_by_id(&mut atoms)
+        && cols.id.is_some()
+    {
+        return Err(duplicate_id(path, h.region_line, id));
+    }
     Ok(Topology { atoms: atoms.into_iter().map(|(_, a)| a).collect(), bonds: Vec::new() })
 }

@@ -240,25 +240,37 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
     if atoms.len() != reader.atoms {
         return Err(Error::at_line(path, entry.line, format!("expected {} atoms in the first model", reader.atoms)));
     }
+    // CONECT records, wherever they are (after the models, as a rule): the file is read in blocks
+    // of 1 MB, not whole (a million-atom PDB is 80 MB), and only lines that start with CONECT are
+    // looked at
     let mut bonds = Vec::new();
-    let whole = text::read_all(path)?;
-    if memchr::memmem::find(&whole, b"CONECT").is_some() {
-        for (_, line) in Lines::new(&whole, 1) {
-            if !line.starts_with(b"CONECT") {
-                continue;
-            }
-            let Some(&from) = parse_serial(text::column(line, 6, 11)).and_then(|s| serials.get(&s)) else { continue };
-            for (a, b) in [(11, 16), (16, 21), (21, 26), (26, 31)] {
-                if let Some(&to) = parse_serial(text::column(line, a, b)).and_then(|s| serials.get(&s))
-                    && to != from
-                {
-                    bonds.push([from.min(to), from.max(to)]);
-                }
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, "cannot open", e))?;
+    let mut lines = std::io::BufReader::with_capacity(1 << 20, file);
+    let mut line = Vec::new();
+    loop {
+        line.clear();
+        match std::io::BufRead::read_until(&mut lines, b'\n', &mut line) {
+            Ok(0) => break,
+            Ok(_) => {}
+            Err(e) => return Err(Error::io(path, "cannot read", e)),
+        }
+        if !line.starts_with(b"CONECT") {
+            continue;
+        }
+        while line.last().is_some_and(|b| matches!(b, b'\n' | b'\r')) {
+            line.pop();
+        }
+        let Some(&from) = parse_serial(text::column(&line, 6, 11)).and_then(|s| serials.get(&s)) else { continue };
+        for (a, b) in [(11, 16), (16, 21), (21, 26), (26, 31)] {
+            if let Some(&to) = parse_serial(text::column(&line, a, b)).and_then(|s| serials.get(&s))
+                && to != from
+            {
+                bonds.push([from.min(to), from.max(to)]);
             }
         }
-        bonds.sort_unstable();
-        bonds.dedup();
     }
+    bonds.sort_unstable();
+    bonds.dedup();
     Ok(Topology { atoms, bonds })
 }
 

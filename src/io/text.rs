@@ -186,11 +186,6 @@ pub fn parse_xyz(fields: [&[u8]; 3]) -> std::result::Result<[f32; 3], String> {
     Ok(out)
 }
 
-/// Read a whole file into memory.
-pub fn read_all(path: &Path) -> Result<Vec<u8>> {
-    std::fs::read(path).map_err(|e| Error::io(path, "cannot read", e))
-}
-
 /// Read the bytes of one indexed frame with a positioned read (no shared cursor).
 pub fn read_entry(file: &File, path: &Path, entry: &FrameEntry) -> Result<Vec<u8>> {
     let len = usize::try_from(entry.len).map_err(|_| Error::at_line(path, entry.line, "frame too large"))?;

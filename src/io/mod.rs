@@ -458,7 +458,7 @@ mod tests {
 
     /// Right angles give exact zeros off the diagonal (as `CRYST1 … 90.00 90.00 90.00` means), and
     /// any cell's vectors have the lengths and angles it was made from (the rhombic dodecahedron
-    /// GROMACS writes, a hexagonal cell); γ of 0° (a damaged file) still gives numbers.
+    /// GROMACS writes, a hexagonal cell).
     #[test]
     fn a_cell_from_lengths_and_angles_has_them() {
         let cubic = cell_from_lengths_angles(80.017, 80.017, 80.017, 90.0, 90.0, 90.0).unwrap();

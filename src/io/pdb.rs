@@ -1,10 +1,11 @@
 //! Protein Data Bank (PDB) files: reader.
 //!
 //! `ATOM`/`HETATM` records give the atoms (fixed columns; element from columns 77–78 or guessed from
-//! the name; the temperature factor of the first model, 0 where blank), `MODEL`/`ENDMDL` separate
-//! frames (an empty model is not a frame), and so does `END`, as VMD writes a trajectory's frames, `CRYST1` gives the cell, `CONECT` the bonds. Only the first alternate location is kept (altloc blank or the first
-//! letter seen in the file). Serial numbers past 99,999 (hexadecimal or `*****`) are tolerated. Other
-//! records are skipped. Coordinates are Å. Never panics on file data.
+//! the name; the temperature factor of the first model, 0 where blank). `MODEL`/`ENDMDL` separate
+//! frames (an empty model is not a frame), and so does `END`, as VMD writes a trajectory's frames.
+//! `CRYST1` gives the cell, `CONECT` the bonds. Only the first alternate location is kept (altloc
+//! blank or the first letter seen in the file). Serial numbers past 99,999 (hexadecimal or `*****`)
+//! are tolerated. Other records are skipped. Coordinates are Å. Never panics on file data.
 
 use std::collections::HashMap;
 use std::fs::File;

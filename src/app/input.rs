@@ -100,6 +100,7 @@ impl DoubleClick {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::camera::Projection::Orthographic;
 
     fn scene() -> (Camera, Vec<[f32; 3]>) {
         let positions = vec![[0.0, 0.0, 0.0], [5.0, 0.0, 0.0], [0.0, 0.0, -5.0]];
@@ -123,14 +124,17 @@ mod tests {
         assert_eq!(pick(&cam, &pos, |_| 1.2, (50, 50), (101, 101)).unwrap().0, 2);
     }
 
+    /// The scene's camera, in perspective or orthographic.
+    fn camera(ortho: bool) -> Camera {
+        let (cam, _) = scene();
+        if ortho { cam.toggled_projection() } else { cam }
+    }
+
     #[test]
     fn pan_keeps_the_view_and_the_point_at_the_targets_depth_under_the_cursor() {
         let (w, h) = (800, 600);
         for ortho in [false, true] {
-            let (mut cam, _) = scene();
-            if ortho {
-                cam = cam.toggled_projection();
-            }
+            let mut cam = camera(ortho);
             let (f0, d0, target) = (cam.forward(), cam.distance(), cam.target);
             let [x0, y0] = cam.project(target, w, h).unwrap();
             assert!((x0 - 400.0).abs() < 1e-9 && (y0 - 300.0).abs() < 1e-9, "the target is at the centre");
@@ -150,10 +154,7 @@ mod tests {
     fn wheel_zoom_keeps_the_point_under_the_cursor_and_scales_its_distance() {
         let (w, h) = (800, 600);
         for ortho in [false, true] {
-            let (mut cam, _) = scene();
-            if ortho {
-                cam = cam.toggled_projection();
-            }
+            let mut cam = camera(ortho);
             // a point off the axis of view, as a picked atom is
             let toward = cam.target + DVec3::new(2.5, -1.5, 0.5);
             let before = cam.project(toward, w, h).unwrap();
@@ -166,12 +167,7 @@ mod tests {
             );
             assert!(((cam.eye - toward).length() - d0 * ZOOM_PER_LINE).abs() < 1e-9);
             assert!((cam.target - target0).length() > 0.1, "the target moves toward the point too");
-            if let crate::camera::Projection::Orthographic { height } = cam.projection {
-                let (c, _) = scene();
-                let h0 = match c.toggled_projection().projection {
-                    crate::camera::Projection::Orthographic { height } => height,
-                    _ => unreachable!(),
-                };
+            if let (Orthographic { height }, Orthographic { height: h0 }) = (cam.projection, camera(true).projection) {
                 assert!((height - h0 * ZOOM_PER_LINE).abs() < 1e-9, "the orthographic view narrows");
             }
             wheel_zoom(&mut cam, -1.0, toward);

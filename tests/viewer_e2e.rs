@@ -289,7 +289,7 @@ fn a_centre_typed_on_the_panel_draws_what_center_draws() {
     assert!(differing_scene_pixels(w, &before, &flag) > 10_000, "centring moved no molecule");
     let differing = differing_scene_pixels(w, &typed, &flag);
     assert_eq!(differing, 0, "typed on the panel (at {fx}, {fy}) and --center differ");
-    close_with_escape(&x, &mut viewer);
+    quit(&x, &mut viewer);
 }
 
 /// The atoms every frame is fitted on, typed on the panel (the field *fit on* under *Selection*,
@@ -358,7 +358,7 @@ fn a_fit_typed_on_the_panel_draws_what_fit_draws() {
         .sum();
     let ours = (squares / backbone.len() as f64).sqrt();
     assert!(ours > 1.0 && (ours - rmsd).abs() < 1e-3, "the window says {rmsd} Å, the exported frames {ours} Å");
-    close_with_escape(&x, &mut viewer);
+    quit(&x, &mut viewer);
 }
 
 /// I saves the scene alone at the panel's image size (1920×1080 here, not the window's), and
@@ -424,7 +424,7 @@ fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
     let next = printed_line_number(&said, "image ", 1);
     assert!(next.contains(" --frame 9 "), "{next}");
     assert_eq!(range(&next), range(&line), "{next}");
-    close_with_escape(&x, &mut viewer);
+    quit(&x, &mut viewer);
 }
 
 /// A selection that measures the frame, made when the window opened at frame 0 and drawn at the
@@ -443,7 +443,7 @@ fn a_selection_made_at_another_frame_is_drawn_again_by_the_command_it_prints() {
     let line = printed_line(&said, "image ");
     assert!(line.contains(" --frame 9 ") && line.contains(" --select-frame 0 "), "{line}");
     assert_the_command_draws_the_image(dir.path(), &line);
-    close_with_escape(&x, &mut viewer);
+    quit(&x, &mut viewer);
 }
 
 /// The image (I) antialiased on the panel (its *aa* field at 2) is drawn twice as wide and high and
@@ -464,7 +464,7 @@ fn an_antialiased_image_is_drawn_again_by_the_command_it_prints() {
     let line = printed_line(&said, "image ");
     assert!(line.contains(" --antialias 2 "), "the field at {fx}, {fy}: {line}");
     assert_the_command_draws_the_image(dir.path(), &line);
-    close_with_escape(&x, &mut viewer);
+    quit(&x, &mut viewer);
 }
 
 /// `--whole --fit backbone --frame 3`: every frame the window shows is made whole before it is
@@ -482,7 +482,7 @@ fn the_first_frame_shown_is_whole_before_it_is_fitted() {
     let rmsd = |r: &str| r.split_whitespace().next().and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
     assert!(said.iter().all(|r| rmsd(r) < 3.0), "{said:?}");
     assert_eq!(said.last().copied(), Some("0.0000 Å at frame 3"), "{said:?}");
-    close_with_escape(&x, &mut viewer);
+    quit(&x, &mut viewer);
 }
 
 /// A key held down repeats (the X server sends it again and again): → scrubs on through the
@@ -511,7 +511,7 @@ fn a_held_key_acts_once_but_the_frame_steps_scrub_on() {
     assert!(line.contains(" --ortho "), "a held O turned the projection an even number of times: {line}");
     let frame: usize = line.split_once(" --frame ").and_then(|(_, r)| r.split(' ').next()).unwrap().parse().unwrap();
     assert!(frame > 1, "a held → stepped to frame {frame} only: {line}");
-    close_with_escape(&x, &mut viewer);
+    quit(&x, &mut viewer);
 }
 
 /// From the viewer's line `image FILE (1920×1080), drawn again by: atomcast render …` (run in
@@ -552,7 +552,7 @@ fn the_view_given_on_the_command_line_is_the_view_the_window_opens_at() {
     xdotool(&x, &["key", "o", "i"]);
     let again = printed_line_number(&said, "image ", 2);
     assert!(again.contains("--fov 30 ") && !again.contains("--ortho"), "{again}");
-    close_with_escape(&x, &mut viewer);
+    quit(&x, &mut viewer);
 }
 
 /// The picks follow the trajectory, as VMD's labels do: two atoms of adk picked at frame 0, then
@@ -588,13 +588,14 @@ fn picked_atoms_are_measured_again_at_each_frame() {
     let (a, b) = (atoms[0], atoms[1]);
     let want = format!("distance atom {a} – atom {b}: {:.3} Å at frame 1", p(a).distance(p(b)));
     assert!(line.ends_with(&want), "{line}, expected {want}");
-    close_with_escape(&x, &mut viewer);
+    quit(&x, &mut viewer);
 }
 
-/// Ctrl+O gives the keyboard to the panel's field of files to open (it holds those shown): a
-/// path typed over them and entered opens that file in the same window, and its scene is, to the
-/// pixel, the one the viewer opens with on it. A file that does not exist is refused and the
-/// scene stays.
+/// Ctrl+O gives the keyboard to the panel's field of files to open, the files shown selected: a
+/// path typed (over them: it once went after them) and entered opens that file in the same window,
+/// and its scene is, to the pixel, the one the viewer opens with on it. A file that does not exist
+/// is refused and the scene stays. A bare trajectory of the system shown opens with its topology,
+/// as a dropped one does (it once opened alone, every atom of unknown element).
 #[test]
 fn ctrl_o_opens_other_files_in_the_same_window() {
     let x = Xvfb::start();
@@ -605,7 +606,6 @@ fn ctrl_o_opens_other_files_in_the_same_window() {
     let open = |path: &str| {
         xdotool(&x, &["key", "ctrl+o"]);
         std::thread::sleep(std::time::Duration::from_millis(300));
-        xdotool(&x, &["key", "ctrl+a"]);
         xdotool(&x, &["type", "--delay", "10", path]);
         xdotool(&x, &["key", "Return"]);
         // Enter gives the keyboard back; S typed before that would go into the field
@@ -614,12 +614,15 @@ fn ctrl_o_opens_other_files_in_the_same_window() {
     open(&format!("{}/none.pdb", dir.path().display()));
     let (_, _, refused) = saved_by_key(&x, dir.path(), "refused.png");
     assert_eq!(differing_scene_pixels(w, &adk, &refused), 0, "a missing file changed the scene");
+    open(XTC);
+    let (_, _, reopened) = saved_by_key(&x, dir.path(), "reopened.png");
+    assert_eq!(differing_scene_pixels(w, &adk, &reopened), 0, "the XTC alone did not open with the GRO shown");
     open(hvr);
     let (_, _, opened) = saved_by_key(&x, dir.path(), "opened.png");
     let (_, _, fresh) = screenshot(&x, "fresh.png", &[hvr]);
     assert!(differing_scene_pixels(w, &adk, &fresh) > 10_000, "1HVR looks like adk");
     assert_eq!(differing_scene_pixels(w, &opened, &fresh), 0, "opened in the window and opened fresh differ");
-    close_with_escape(&x, &mut viewer);
+    quit(&x, &mut viewer);
 }
 
 /// Every frame is shown by default, as VMD, PyMOL and OVITO play: adk played once at 1000 fps,
@@ -786,10 +789,10 @@ fn differing_scene_pixels(w: u32, a: &[u8], b: &[u8]) -> usize {
     a.chunks(3).zip(b.chunks(3)).enumerate().filter(|&(i, (p, q))| (i as u32 % w) >= w * 2 / 5 && p != q).count()
 }
 
-/// Press Escape in the viewer and wait for it to exit, successfully.
-fn close_with_escape(x: &Xvfb, viewer: &mut Running) {
-    xdotool(x, &["key", "Escape"]);
-    let status = within_a_minute("the viewer did not exit on Escape", || viewer.0.try_wait().unwrap());
+/// Press Ctrl+Q in the viewer and wait for it to exit, successfully.
+fn quit(x: &Xvfb, viewer: &mut Running) {
+    xdotool(x, &["key", "ctrl+q"]);
+    let status = within_a_minute("the viewer did not exit on Ctrl+Q", || viewer.0.try_wait().unwrap());
     assert!(status.success(), "the viewer exited with {status}");
 }
 
@@ -886,7 +889,7 @@ fn a_selected_atom_is_drawn_alone_and_picked_by_its_number_in_the_file() {
     let expected =
         format!("picked atom 100 {name} (O), {resname} {resnum} at ({:.3}, {:.3}, {:.3}) Å", nm(0), nm(1), nm(2));
     assert_eq!(named, expected);
-    close_with_escape(&x, &mut viewer);
+    quit(&x, &mut viewer);
 }
 
 /// The mouse as a user drives it, through the X server and winit: a drag across the scene turns
@@ -986,7 +989,7 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     let (_, _, wrapped) = saved_by_key(&x, dir.path(), "wrapped.png");
     assert_eq!(differing_scene_pixels(w, &bare, &wrapped), 0, "W twice: the same image");
 
-    // a double-click on an atom recentres on it and names it
+    // a double-click on an atom names it (the view stays where it is)
     xdotool(&x, &["mousemove", "--window", &window, "560", "250", "click", "--repeat", "2", "--delay", "80", "1"]);
     let named = printed_line(&said, "picked atom ");
     assert!(named.contains(" at (") && named.contains('Å'), "{named}");
@@ -1016,6 +1019,28 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     xdotool(&x, &["key", "s"]);
     assert_eq!(screenshots_in(dir.path(), 2).len(), 2);
 
-    // Escape closes the window
-    close_with_escape(&x, &mut viewer);
+    // the picks left the view where it was: the image command I prints has the fitted target;
+    // F then centres on the last pick, whose printed position becomes the target
+    let target = |line: &str| -> [f64; 3] {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let at = words.iter().position(|w| *w == "--target").unwrap();
+        let v: Vec<f64> = words[at + 1].split(',').map(|c| c.parse().unwrap()).collect();
+        [v[0], v[1], v[2]]
+    };
+    xdotool(&x, &["key", "i"]);
+    let fitted = target(&printed_line_number(&said, "image ", 0));
+    let away = (0..3).map(|k| (fitted[k] - pb[k]).abs()).fold(0.0, f64::max);
+    assert!(away > 1.0, "the picks moved the view onto the last pick: target {fitted:?}, pick {pb:?}");
+    xdotool(&x, &["key", "f", "i"]);
+    let centred = target(&printed_line_number(&said, "image ", 1));
+    for k in 0..3 {
+        assert!((centred[k] - pb[k]).abs() < 1e-3, "F: target {centred:?}, last pick {pb:?}");
+    }
+
+    // Escape, pressed to dismiss something, never closes the window (it once quit at once, the
+    // view and the picks lost); Ctrl+Q does
+    xdotool(&x, &["key", "Escape"]);
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    assert!(viewer.0.try_wait().unwrap().is_none(), "Escape closed the viewer");
+    quit(&x, &mut viewer);
 }

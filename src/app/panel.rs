@@ -96,6 +96,8 @@ pub struct PanelState {
     pub open: String,
     /// Why the files last asked for could not be opened.
     pub open_error: Option<String>,
+    /// The error last scrolled into view (a new one is brought into view once).
+    open_error_seen: Option<String>,
     /// Give the keyboard to the field of files to open at the next frame (Ctrl+O).
     pub focus_open: bool,
     /// Orthographic projection (parallel rays) instead of perspective.
@@ -150,6 +152,7 @@ impl PanelState {
             image_antialias: 1,
             open: String::new(),
             open_error: None,
+            open_error_seen: None,
             focus_open: false,
             orthographic: false,
             selection: "all".into(),
@@ -268,9 +271,14 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
     egui::CollapsingHeader::new("Playback").default_open(true).show(ui, |ui| playback_section(ui, state, now));
 
     egui::CollapsingHeader::new("Appearance").default_open(true).show(ui, |ui| {
-        // van der Waals radii: the slider is their scale (VMD's sphere scale), 1 at 1.2 Å stored
+        // van der Waals radii: the slider is their scale (VMD's sphere scale), 1 at 1.2 Å stored.
+        // The sliders clamp what is dragged or typed on them, not a radius given on the command
+        // line (`--radius 10` stays 10 Å, as `atomcast render` draws it)
+        let edits = egui::SliderClamping::Edits;
         match state.radius_mode {
-            RadiusMode::Fixed => ui.add(egui::Slider::new(&mut state.radius, 0.2..=4.0).text("radius (Å)")),
+            RadiusMode::Fixed => {
+                ui.add(egui::Slider::new(&mut state.radius, 0.2..=4.0).clamping(edits).text("radius (Å)"))
+            }
             RadiusMode::VanDerWaals => {
                 let (radius, unit) = (&mut state.radius, f64::from(DEFAULT_RADIUS));
                 let scale = egui::Slider::from_get_set(0.2 / unit..=4.0 / unit, |set: Option<f64>| {
@@ -279,7 +287,7 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
                     }
                     f64::from(*radius) / unit
                 });
-                ui.add(scale.text("× van der Waals"))
+                ui.add(scale.clamping(edits).text("× van der Waals"))
             }
         };
         ui.horizontal(|ui| {
@@ -464,15 +472,25 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
         }
         ui.checkbox(&mut state.follow, "follow (look for appended frames)");
         ui.horizontal(|ui| {
-            let edit = ui
-                .add(egui::TextEdit::singleline(&mut state.open).hint_text("conf.gro traj.xtc").desired_width(170.0))
-                .on_hover_text(
-                    "a structure or trajectory, or a topology then a trajectory, separated by spaces (Ctrl+O); \
-                     or drop a file on the window",
-                );
+            let output = egui::TextEdit::singleline(&mut state.open)
+                .hint_text("conf.gro traj.xtc")
+                .desired_width(170.0)
+                .show(ui);
+            let edit = output.response.response.on_hover_text(
+                "a structure or trajectory, or a topology then a trajectory, separated by spaces (Ctrl+O); \
+                 or drop a file on the window",
+            );
             if std::mem::take(&mut state.focus_open) {
                 edit.request_focus();
                 edit.scroll_to_me(Some(egui::Align::Center));
+                // the files shown selected, so that what is typed replaces them
+                let mut text = output.state;
+                let all = egui::text::CCursorRange::two(
+                    egui::text::CCursor::new(0),
+                    egui::text::CCursor::new(state.open.chars().count()),
+                );
+                text.cursor.set_char_range(Some(all));
+                text.store(ui.ctx(), edit.id);
             }
             let entered = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
             if ui.button("Open").clicked() || entered {
@@ -480,7 +498,12 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             }
         });
         if let Some(e) = &state.open_error {
-            ui.add(egui::Label::new(egui::RichText::new(e).color(egui::Color32::LIGHT_RED)).wrap());
+            let shown = ui.add(egui::Label::new(egui::RichText::new(e).color(egui::Color32::LIGHT_RED)).wrap());
+            // a new error is brought into view, though the panel was scrolled elsewhere
+            if state.open_error_seen.as_ref() != Some(e) {
+                shown.scroll_to_me(None);
+                state.open_error_seen = Some(e.clone());
+            }
         }
     });
 
@@ -629,10 +652,11 @@ pub fn describe_atom(topology: &crate::io::Topology, index: usize, position: [f3
 
 /// The help overlay: every key and mouse action.
 pub const HELP: &str = "\
-left drag      orbit around the target
+left drag      turn the scene about the target
 right/middle drag  pan
 wheel          zoom toward the atom under the cursor
-double-click   recentre on the atom (the panel names it)
+double-click   name and mark the atom (distances, angles)
+F              centre on the last atom picked
 Space          play / pause
 Left / Right   step one frame (held: scrub)
 Home / End     first / last frame
@@ -646,7 +670,8 @@ S              screenshot (PNG)
 I              image of the scene at the panel's size,
                and the atomcast render command for it
 Ctrl+O         open other files (or drop one on the window)
-H or F1        this help";
+H or F1        this help (Esc closes it)
+Ctrl+Q         quit";
 
 /// Show the help overlay in the middle of the scene when `state.show_help`.
 pub fn show_help(ctx: &egui::Context, state: &mut PanelState) {

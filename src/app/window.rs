@@ -385,8 +385,13 @@ impl Viewer {
     /// Open `files` in this window in place of what it shows (the panel's *Open*, Ctrl+O, a file
     /// dropped on it): the view fitted to them, every atom shown, at frame 0, paused. The shader
     /// version, radius, projection, cell, background and playback settings stay. Files that
-    /// cannot be opened are refused on the panel, and what was shown stays.
+    /// cannot be opened are refused on the panel, and what was shown stays. One file alone is
+    /// opened as a dropped one is: a bare trajectory that fits the topology shown goes with it.
     fn open(&mut self, files: &[PathBuf]) {
+        if let [one] = files {
+            self.open_dropped(one.clone());
+            return;
+        }
         match open_files(files, None) {
             Ok((system, first)) => self.show_system(files, system, first),
             Err(e) => self.state.open_error = Some(format!("{e:#}")),
@@ -881,6 +886,16 @@ impl Viewer {
         self.stream.request(p.current(), p.direction() * p.stride() as isize, wrap);
     }
 
+    /// The last picked atom's centre (where the frame shown draws it: [`Self::refresh_picks`])
+    /// becomes the target, the point the view turns about; the eye keeps its offset. Nothing
+    /// without a pick.
+    fn centre_on_last_pick(&mut self) {
+        let Some(&(_, c)) = self.picks.last() else { return };
+        let shift = DVec3::from_array(c.map(f64::from)) - self.camera.target;
+        self.camera.target += shift;
+        self.camera.eye += shift;
+    }
+
     fn pick_at_cursor(&self) -> Option<(usize, DVec3)> {
         let (w, h) = self.scene_size();
         let r = self.state.radius;
@@ -893,7 +908,7 @@ impl Viewer {
         input::pick(&self.camera, self.positions(), |i| radii.get(i).copied().unwrap_or(r), pixel, (w, h))
     }
 
-    fn handle_key(&mut self, key: &Key, event_loop: &ActiveEventLoop) {
+    fn handle_key(&mut self, key: &Key) {
         let now = Instant::now();
         let p = &mut self.state.playback;
         match key {
@@ -903,13 +918,9 @@ impl Viewer {
             Key::Named(NamedKey::Home) => p.first(),
             Key::Named(NamedKey::End) => p.last(),
             Key::Named(NamedKey::F1) => self.state.show_help = !self.state.show_help,
-            Key::Named(NamedKey::Escape) => {
-                if self.state.show_help {
-                    self.state.show_help = false;
-                } else {
-                    event_loop.exit();
-                }
-            }
+            // Esc only closes what is open over the scene: the window closes with Ctrl+Q or its
+            // close button, never by a key pressed to dismiss something (as VMD and PyMOL keep it)
+            Key::Named(NamedKey::Escape) => self.state.show_help = false,
             Key::Character(c) => match c.as_str() {
                 "0" | "1" | "2" | "3" | "4" | "5" => {
                     let k = usize::from(c.as_bytes().first().copied().unwrap_or(b'0') - b'0');
@@ -923,6 +934,7 @@ impl Viewer {
                 "w" | "W" if self.state.facts.cell.is_some() => self.state.whole = !self.state.whole,
                 "o" | "O" => self.state.orthographic = !self.state.orthographic,
                 "r" | "R" => self.fit_view(),
+                "f" | "F" => self.centre_on_last_pick(),
                 "s" | "S" => self.save_screenshot_now(),
                 "i" | "I" => self.pending_image = true,
                 "h" | "H" => self.state.show_help = !self.state.show_help,
@@ -1115,6 +1127,10 @@ impl Viewer {
             }
         }
         if moved {
+            // the panel names the last pick where it is now, as the marks and measurements show it
+            if let Some(&(atom, p)) = self.picks.last() {
+                self.state.picked = Some(panel::describe_atom(&self.topology, atom, p));
+            }
             self.state.measured = panel::measurements(&self.picks);
             for m in &self.state.measured {
                 log::debug!("{m} at frame {}", self.shown.unwrap_or(0));
@@ -1457,10 +1473,8 @@ impl ApplicationHandler<UserEvent> for Viewer {
                         && let Some((i, _)) = self.pick_at_cursor()
                         && let Some(&c) = self.positions().get(i)
                     {
-                        // the picked atom's centre becomes the target; the eye keeps its offset
-                        let shift = DVec3::from_array(c.map(f64::from)) - self.camera.target;
-                        self.camera.target += shift;
-                        self.camera.eye += shift;
+                        // the view stays where it is, as VMD's and PyMOL's picks leave it, so that
+                        // the next atom is where it was seen (F centres on the last pick)
                         let atom = self.selection.as_ref().and_then(|s| s.atoms().get(i)).map_or(i, |&a| a as usize);
                         let picked = panel::describe_atom(&self.topology, atom, c);
                         // on the terminal too, as VMD prints a picked atom
@@ -1495,6 +1509,13 @@ impl ApplicationHandler<UserEvent> for Viewer {
             WindowEvent::KeyboardInput { event, .. }
                 if event.state == ElementState::Pressed
                     && self.ctrl
+                    && event.physical_key == PhysicalKey::Code(KeyCode::KeyQ) =>
+            {
+                event_loop.exit();
+            }
+            WindowEvent::KeyboardInput { event, .. }
+                if event.state == ElementState::Pressed
+                    && self.ctrl
                     && event.physical_key == PhysicalKey::Code(KeyCode::KeyO) =>
             {
                 // Ctrl+O: the keyboard to the panel's field of files to open
@@ -1508,7 +1529,7 @@ impl ApplicationHandler<UserEvent> for Viewer {
                 // S saved 21 screenshots in 2 s, and O flipped the projection back and forth)
                 let steps = matches!(event.logical_key, Key::Named(NamedKey::ArrowLeft | NamedKey::ArrowRight));
                 if !event.repeat || steps {
-                    self.handle_key(&event.logical_key, event_loop);
+                    self.handle_key(&event.logical_key);
                 }
             }
             WindowEvent::DroppedFile(path) => self.open_dropped(path),

@@ -435,6 +435,23 @@ fn the_van_der_waals_slider_reads_the_scale() {
     assert_eq!(value_of(&h, "radius (Å)"), ["0.60"]);
 }
 
+/// A radius given on the command line past the slider's range stays what was asked for, as
+/// `atomcast render` draws it (the slider clamped `--radius 10` to 4 Å); the slider's own range
+/// still bounds what is typed on it.
+#[test]
+fn a_radius_past_the_sliders_range_stays() {
+    use atomcast::app::appearance::RadiusMode;
+    let mut h = harness(1);
+    h.state_mut().radius = 10.0;
+    h.run();
+    h.run();
+    assert_eq!(h.state().radius, 10.0);
+    h.get_by_label("van der Waals").click();
+    h.run();
+    assert_eq!(h.state().radius_mode, RadiusMode::VanDerWaals);
+    assert_eq!(h.state().radius, 10.0, "the scale past its slider stays too");
+}
+
 /// The File section counts atoms and frames in words that agree with the count.
 #[test]
 fn the_file_section_counts_in_the_singular_for_one() {

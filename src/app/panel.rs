@@ -653,7 +653,7 @@ pub fn describe_atom(topology: &crate::io::Topology, index: usize, position: [f3
 /// The help overlay: every key and mouse action.
 pub const HELP: &str = "\
 left drag      turn the scene about the target
-right/middle drag  pan
+right/middle   pan (drag)
 wheel          zoom toward the atom under the cursor
 double-click   name and mark the atom (distances, angles)
 F              centre on the last atom picked
@@ -683,7 +683,8 @@ pub fn show_help(ctx: &egui::Context, state: &mut PanelState) {
         .resizable(false)
         .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
         .open(&mut state.show_help)
-        .show(ctx, |ui| ui.label(egui::RichText::new(HELP).monospace()));
+        // its lines are columns: never wrapped into each other
+        .show(ctx, |ui| ui.add(egui::Label::new(egui::RichText::new(HELP).monospace()).extend()));
 }
 
 fn human_bytes(b: u64) -> String {

@@ -435,6 +435,25 @@ fn the_van_der_waals_slider_reads_the_scale() {
     assert_eq!(value_of(&h, "radius (Å)"), ["0.60"]);
 }
 
+/// The picked atom's section has a Clear button (as VMD's Delete All of its labels), and only
+/// where there is a pick.
+#[test]
+fn the_picks_are_cleared_by_a_button() {
+    let mut h = Harness::builder().with_size(egui::vec2(420.0, 1800.0)).build_ui_state(
+        |ui, (state, cleared): &mut (PanelState, usize)| {
+            *cleared += usize::from(show_side_panel(ui, state, Instant::now()).clear_picks);
+        },
+        (PanelState::new(3), 0),
+    );
+    h.run();
+    assert!(h.query_by_label("Clear").is_none(), "a Clear button with no pick");
+    h.state_mut().0.picked = Some("atom 1 N (N), ALA 1\nat (0.000, 0.000, 0.000) Å".into());
+    h.run();
+    h.get_by_label("Clear").click();
+    h.run();
+    assert_eq!(h.state().1, 1);
+}
+
 /// A radius given on the command line past the slider's range stays what was asked for, as
 /// `atomcast render` draws it (the slider clamped `--radius 10` to 4 Å); the slider's own range
 /// still bounds what is typed on it.

@@ -198,6 +198,8 @@ pub struct PanelActions {
     pub image: bool,
     /// Open the files [`PanelState::open`] names in place of those shown.
     pub open: bool,
+    /// Forget the picked atoms, their marks and measurements.
+    pub clear_picks: bool,
     /// Right edge of the side panel, points: the scene is drawn to the right of it.
     pub panel_right: f32,
 }
@@ -448,6 +450,10 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             ui.label(p);
             for m in &state.measured {
                 ui.label(m);
+            }
+            // as VMD's Delete All of its labels
+            if ui.button("Clear").on_hover_text("forget the picks, their marks and measurements").clicked() {
+                actions.clear_picks = true;
             }
         });
     }

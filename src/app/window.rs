@@ -1217,6 +1217,12 @@ impl Viewer {
         if actions.apply_center {
             self.apply_center();
         }
+        if actions.clear_picks {
+            self.picks.clear();
+            self.state.picked = None;
+            self.state.measured.clear();
+            self.request_redraw();
+        }
         if actions.open {
             let files: Vec<PathBuf> = self.state.open.split_whitespace().map(PathBuf::from).collect();
             self.open(&files);

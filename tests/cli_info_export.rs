@@ -593,3 +593,16 @@ fn a_selection_is_made_at_the_frame_select_frame_names() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--select-frame 10") && err.contains("adk_oplsaa.xtc"), "{err}");
 }
+
+/// Frames asked for past the end of a one-frame file are refused in words that agree with the
+/// count ("has 1 frame", where it said "1 frames").
+#[test]
+fn frames_past_the_end_are_refused_in_agreeing_words() {
+    let dir = temp_dir("frames-words");
+    let out = dir.path().join("x.xyz");
+    let o = atomcast(&["export", s(&data("1hvr.pdb")), "-o", s(&out), "--frames", "5:9:1"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("the trajectory has 1 frame") && !err.contains("1 frames"), "{err}");
+    assert!(!out.exists(), "a file was written");
+}

@@ -46,7 +46,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let range = args.frames.unwrap_or(FrameRange { start: 0, end: None, step: 1 });
     let indices: Vec<usize> = range.indices(reader.frame_count()).collect();
     if indices.is_empty() {
-        anyhow::bail!("no frames selected: the trajectory has {} frames", reader.frame_count());
+        anyhow::bail!("no frames selected: the trajectory has {}", crate::io::frame_count_words(reader.frame_count()));
     }
     // the selection made at the first frame written; the atoms written, as a topology
     let mut shown = super::Shown::new(&args.shown, &system, indices.first().copied().unwrap_or(0))?;
@@ -84,7 +84,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
         eprintln!("warning: {warning}");
     }
     let atoms = if fewest < most { format!("{fewest} to {most}") } else { most.to_string() };
-    let frames = if indices.len() == 1 { "1 frame".to_string() } else { format!("{} frames", indices.len()) };
+    let frames = crate::io::frame_count_words(indices.len());
     eprintln!("wrote {frames} of {atoms} atoms to {}", out_path.display());
     Ok(())
 }

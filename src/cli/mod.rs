@@ -297,8 +297,8 @@ impl Shown {
             if at != first {
                 if at >= reader.frame_count() {
                     anyhow::bail!(
-                        "--select-frame {at}: the trajectory has {} frames ({})",
-                        reader.frame_count(),
+                        "--select-frame {at}: the trajectory has {} ({})",
+                        crate::io::frame_count_words(reader.frame_count()),
                         reader.path().display()
                     );
                 }

@@ -186,9 +186,9 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     let (files, system, first) = open(&args.files, args.top.as_deref())?;
     if args.frame >= system.trajectory.frame_count() {
         bail!(
-            "--frame {} is past the last frame ({} frames in {})",
+            "--frame {} is past the last frame ({} in {})",
             args.frame,
-            system.trajectory.frame_count(),
+            crate::io::frame_count_words(system.trajectory.frame_count()),
             system.trajectory.path().display()
         );
     }

@@ -442,7 +442,7 @@ impl Indexed {
         let start = *self.index.offsets.get(i).ok_or_else(|| {
             Error::in_file(
                 self.file.path(),
-                format!("frame {i} asked for, the file has {} frames", self.index.offsets.len()),
+                format!("frame {i} asked for, the file has {}", super::frame_count_words(self.index.offsets.len())),
             )
         })?;
         let next = self.index.offsets.get(i + 1).copied().unwrap_or(self.index.end);

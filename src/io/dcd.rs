@@ -329,7 +329,7 @@ impl DcdReader {
         if index >= self.frames {
             return Err(Error::in_file(
                 self.file.path(),
-                format!("frame {index} asked for, the file has {} frames", self.frames),
+                format!("frame {index} asked for, the file has {}", super::frame_count_words(self.frames)),
             ));
         }
         Ok(self.first + index as u64 * self.frame_len)

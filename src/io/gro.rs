@@ -220,7 +220,10 @@ impl super::TrajectoryReader for GroReader {
     /// time is its numbers.
     fn read_frame_atoms(&self, index: usize, atoms: usize, frame: &mut Frame) -> Result<()> {
         let entry = self.frames.get(index).ok_or_else(|| {
-            Error::in_file(&self.path, format!("frame {index} does not exist ({} frames)", self.frames.len()))
+            Error::in_file(
+                &self.path,
+                format!("frame {index} does not exist ({})", super::frame_count_words(self.frames.len())),
+            )
         })?;
         let buf = text::read_entry(&self.file, &self.path, entry)?;
         let path = &self.path;

@@ -288,7 +288,10 @@ impl super::TrajectoryReader for LammpsDumpReader {
     }
     fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
         let entry = self.frames.get(index).ok_or_else(|| {
-            Error::in_file(&self.path, format!("frame {index} does not exist ({} frames)", self.frames.len()))
+            Error::in_file(
+                &self.path,
+                format!("frame {index} does not exist ({})", super::frame_count_words(self.frames.len())),
+            )
         })?;
         let path = &self.path;
         let buf = text::read_entry(&self.file, path, entry)?;

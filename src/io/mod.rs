@@ -57,6 +57,11 @@ pub fn cell_from_lengths_angles(a: f64, b: f64, c: f64, alpha: f64, beta: f64, g
     cell.iter().flatten().all(|v| v.is_finite()).then_some(cell)
 }
 
+/// `n` frames in words: "1 frame", "98 frames" (for messages).
+pub fn frame_count_words(n: usize) -> String {
+    if n == 1 { "1 frame".into() } else { format!("{n} frames") }
+}
+
 /// Where in a file something went wrong.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Location {
@@ -473,6 +478,13 @@ mod tests {
                 assert!((cosines[k] - angles[k].to_radians().cos()).abs() < 1e-6, "{cosines:?} against {angles:?}");
             }
         }
+    }
+
+    #[test]
+    fn frame_counts_are_in_words_that_agree_with_them() {
+        assert_eq!(frame_count_words(1), "1 frame");
+        assert_eq!(frame_count_words(0), "0 frames");
+        assert_eq!(frame_count_words(98), "98 frames");
     }
 
     /// What no three vectors make is no cell, where the height of c was clamped to 0 or taken of a

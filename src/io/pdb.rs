@@ -71,7 +71,10 @@ impl PdbReader {
     /// the whole model are counted against the first's only where all of them are wanted.
     fn read_model(&self, index: usize, wanted: usize, frame: &mut Frame) -> Result<()> {
         let entry = self.frames.get(index).ok_or_else(|| {
-            Error::in_file(&self.path, format!("frame {index} does not exist ({} frames)", self.frames.len()))
+            Error::in_file(
+                &self.path,
+                format!("frame {index} does not exist ({})", super::frame_count_words(self.frames.len())),
+            )
         })?;
         let buf = text::read_entry(&self.file, &self.path, entry)?;
         frame.positions.clear();

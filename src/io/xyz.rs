@@ -108,7 +108,10 @@ impl super::TrajectoryReader for XyzReader {
     /// Only the first `atoms` atom lines are parsed: most of a large frame's time is its numbers.
     fn read_frame_atoms(&self, index: usize, atoms: usize, frame: &mut Frame) -> Result<()> {
         let entry = self.frames.get(index).ok_or_else(|| {
-            Error::in_file(&self.path, format!("frame {index} does not exist ({} frames)", self.frames.len()))
+            Error::in_file(
+                &self.path,
+                format!("frame {index} does not exist ({})", super::frame_count_words(self.frames.len())),
+            )
         })?;
         let buf = text::read_entry(&self.file, &self.path, entry)?;
         parse_frame(&self.path, &buf, entry.line, self.atoms, atoms, frame)

@@ -591,10 +591,14 @@ impl<'a> Parser<'a> {
         let mut i = 0;
         while let Some(&w) = words.get(i) {
             let lo = number(w)?;
-            if words.get(i + 1).is_some_and(|t| t.text == "to") {
+            if let Some(&to) = words.get(i + 1).filter(|t| t.text == "to") {
                 let hi = match words.get(i + 2) {
                     Some(&h) => number(h)?,
-                    None => return Err(self.error_at(w, "`to` needs a number after it")),
+                    // where the number is missing: the end of the text, or what follows `to`
+                    None if self.text.get(to.at + to.text.len()..).is_none_or(|rest| rest.trim().is_empty()) => {
+                        return Err(self.error_at_end("`to` needs a number after it"));
+                    }
+                    None => return Err(self.error_at(to, "needs a number after it")),
                 };
                 out.push(lo..=hi);
                 i += 3;
@@ -1193,7 +1197,8 @@ mod tests {
         let cases = [
             ("name", "at the end: `name` needs at least one value"),
             ("name and water", "`and` at column 6: `name` needs at least one value"),
-            ("resid 1 to", "`1` at column 7: `to` needs a number after it"),
+            ("resid 1 to", "at the end: `to` needs a number after it"),
+            ("resid 1 to and name CA", "`to` at column 9: needs a number after it"),
             ("index ten", "`ten` at column 7: not a whole number"),
             ("x 5", "`5` at column 3: `x` needs a comparison and a number (`x > 10`)"),
             ("z >", "at the end: `>` needs a number after it"),

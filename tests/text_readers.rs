@@ -461,3 +461,28 @@ fn pdb_blocks_ended_by_end_are_frames() {
     }
     assert_eq!(io::read_topology(&path).unwrap().len(), 30);
 }
+
+/// A CRYST1 record whose angles no three vectors make gives no cell, and says so, naming its line
+/// (1HVR's record with its angles made 10°, 10° and 170°: it once gave a cell with c = 943.5 Å, and
+/// then none, silently). The placeholder 1 Å cube of NMR files gives none without a word.
+#[test]
+fn an_impossible_cryst1_is_no_cell_and_a_warning_naming_its_line() {
+    let text = std::fs::read_to_string(data("1hvr.pdb")).unwrap();
+    let line = text.lines().position(|l| l.starts_with("CRYST1")).unwrap() + 1;
+    let record = text.lines().nth(line - 1).unwrap();
+    let impossible = format!("{}  10.00  10.00 170.00{}", &record[..33], &record[54..]);
+    let dir = temp_dir("cryst1");
+    let path = dir.path().join("impossible.pdb");
+    std::fs::write(&path, text.replacen(record, &impossible, 1)).unwrap();
+    let r = io::open_trajectory(&path).unwrap();
+    let mut f = Frame::default();
+    r.read_frame(0, &mut f).unwrap();
+    assert_eq!(f.cell, None);
+    let warned = r.warnings().join("\n");
+    assert!(warned.contains("CRYST1") && warned.contains(&format!("impossible.pdb:{line})")), "{warned}");
+    // the intact file has its cell and no such warning; the NMR ensemble's placeholder, no word
+    let intact = io::open_trajectory(&data("1hvr.pdb")).unwrap();
+    assert!(intact.warnings().iter().all(|w| !w.contains("CRYST1")), "{:?}", intact.warnings());
+    let nmr = io::open_trajectory(&data("nmr_neopetrosiamide.pdb")).unwrap();
+    assert!(nmr.warnings().iter().all(|w| !w.contains("CRYST1")), "{:?}", nmr.warnings());
+}

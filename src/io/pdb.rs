@@ -46,16 +46,37 @@ fn keep_altloc(line: &[u8], chosen: &mut u8) -> bool {
 /// The cell of a `CRYST1` record: a b c (Å) α β γ (degrees) → box vectors; the 1 Å cube that
 /// NMR and model files write as a placeholder is no cell.
 pub fn parse_cryst1(line: &[u8]) -> Option<Cell> {
+    let [a, b, c, alpha, beta, gamma] = cryst1_values(line)?;
+    if is_placeholder([a, b, c]) {
+        return None;
+    }
+    cell_from_lengths_angles(a, b, c, alpha, beta, gamma)
+}
+
+/// A b c α β γ of a `CRYST1` record (fixed columns, else the first six words after its name).
+fn cryst1_values(line: &[u8]) -> Option<[f64; 6]> {
     let fixed: Option<Vec<f64>> = [(6, 15), (15, 24), (24, 33), (33, 40), (40, 47), (47, 54)]
         .iter()
         .map(|&(a, b)| text::parse_f64(text::column(line, a, b)))
         .collect();
     let v = fixed.or_else(|| text::tokens(line).skip(1).take(6).map(text::parse_f64).collect())?;
-    let [a, b, c, alpha, beta, gamma] = v.as_slice() else { return None };
-    if (*a - 1.0).abs() < 1e-6 && (*b - 1.0).abs() < 1e-6 && (*c - 1.0).abs() < 1e-6 {
-        return None;
+    v.try_into().ok()
+}
+
+/// The 1 Å cube of NMR and model files: no cell, and meant as none.
+fn is_placeholder(lengths: [f64; 3]) -> bool {
+    lengths.iter().all(|l| (l - 1.0).abs() < 1e-6)
+}
+
+/// Why a `CRYST1` record gives no cell where it means one (not the placeholder cube): `None`
+/// where it gives a cell or is the placeholder.
+fn cryst1_trouble(line: &[u8]) -> Option<&'static str> {
+    match cryst1_values(line) {
+        None => Some("its six numbers do not read"),
+        Some([a, b, c, ..]) if is_placeholder([a, b, c]) => None,
+        Some(_) if parse_cryst1(line).is_none() => Some("no three vectors have these lengths and angles"),
+        Some(_) => None,
     }
-    cell_from_lengths_angles(*a, *b, *c, *alpha, *beta, *gamma)
 }
 
 /// A serial number: decimal, else hexadecimal (as VMD writes past 99,999); `None` for `*****`.
@@ -124,6 +145,7 @@ impl PdbReader {
         }
         let mut frames: Vec<FrameEntry> = Vec::new();
         let mut warnings = Vec::new();
+        let mut cryst1_warning = None;
         let (mut atoms, mut altloc, mut cell) = (0usize, 0u8, None);
         // The frame being scanned: its start (offset, line) and atoms seen.
         let (mut start, mut start_line, mut in_frame) = (0u64, 1u64, 0usize);
@@ -170,14 +192,18 @@ impl PdbReader {
                     break;
                 }
                 (start, start_line, in_frame) = (end, line_no + 1, 0);
-            } else if cell.is_none() && line.starts_with(b"CRYST1") {
+            } else if cell.is_none() && cryst1_warning.is_none() && line.starts_with(b"CRYST1") {
                 cell = parse_cryst1(line);
+                cryst1_warning = cryst1_trouble(line).map(|why| {
+                    Error::at_line(path, line_no, format!("the CRYST1 record gives no cell: {why}")).to_string()
+                });
             }
         }
         if !stop {
             let end = scan.offset();
             close(end, start, start_line, in_frame, &mut frames)?;
         }
+        warnings.extend(cryst1_warning);
         if frames.is_empty() {
             return Err(Error::in_file(path, "no ATOM or HETATM records found"));
         }

@@ -320,8 +320,12 @@ fn a_frame_whose_byte_count_lies_is_dropped_with_what_follows() {
         ("negative.xtc", (-1i32).to_be_bytes(), count_at),
     ] {
         let p = patched(dir.path(), name, &src, &[(count_at, value)]);
-        let r = open_xtc(&p).unwrap();
+        let mut r = open_xtc(&p).unwrap();
         assert_eq!(r.frame_count(), 3, "{name}: frames 0–2 kept");
+        // a refresh (following the file) stops at the same damage, and drops the same frame again
+        for _ in 0..2 {
+            assert_eq!(r.refresh().unwrap(), 3, "{name}: refreshed");
+        }
         assert_eq!(all_frames(&r), intact[..3].to_vec(), "{name}");
         let warned = r.warnings().join("\n");
         assert!(warned.contains(&format!("byte {byte}")) && warned.contains(name), "{name}: {warned}");

@@ -330,8 +330,9 @@ impl super::TrajectoryReader for LammpsDumpReader {
         if atoms.len() != self.atoms {
             return Err(Error::at_line(path, h.region_line, format!("expected {} atom lines", self.atoms)));
         }
-        if let Some(id) = order_by_id(&mut atoms)
-            && cols.id.is_some()
+        // without an id column the file's order is the atoms' (every id 0: nothing to sort)
+        if cols.id.is_some()
+            && let Some(id) = order_by_id(&mut atoms)
         {
             return Err(duplicate_id(path, h.region_line, id));
         }
@@ -368,8 +369,8 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
         Ok((id, Atom { name, element, ..Atom::default() }))
     })
     .map_err(|(n, m)| Error::at_line(path, n, m))?;
-    if let Some(id) = order_by_id(&mut atoms)
-        && cols.id.is_some()
+    if cols.id.is_some()
+        && let Some(id) = order_by_id(&mut atoms)
     {
         return Err(duplicate_id(path, h.region_line, id));
     }

@@ -145,6 +145,9 @@ thread_local! {
 pub struct XtcReader {
     indexed: Indexed,
     warnings: Vec<String>,
+    /// The frame last decoded before a damaged header (its byte), and the error it gave: a
+    /// refresh that stops at the same damage (once a second, following a file) decodes it once.
+    checked: Option<(u64, Option<String>)>,
 }
 
 impl XtcReader {
@@ -162,7 +165,7 @@ impl XtcReader {
     /// Open with an explicit index cache; `quick` indexes only frame 0.
     pub fn open_with(path: &Path, cache: &IndexCache, quick: bool) -> Result<Self> {
         let indexed = Indexed::open(path, cache, TAG, MIN_FRAME, quick, probe)?;
-        let mut me = XtcReader { indexed, warnings: Vec::new() };
+        let mut me = XtcReader { indexed, warnings: Vec::new(), checked: None };
         me.check_the_frame_before_damage()?;
         me.update_warnings();
         Ok(me)
@@ -173,14 +176,28 @@ impl XtcReader {
     /// decoded once, and taken off the index where it fails, so that every frame indexed can be
     /// read. An error when it is the only frame.
     fn check_the_frame_before_damage(&mut self) -> Result<()> {
-        let Some(last) = self.indexed.index.offsets.len().checked_sub(1) else { return Ok(()) };
+        let (Some(last), Some(&at)) =
+            (self.indexed.index.offsets.len().checked_sub(1), self.indexed.index.offsets.last())
+        else {
+            return Ok(());
+        };
         if !self.indexed.tail_damaged {
             return Ok(());
         }
-        if let Err(e) = self.read_frame(last, &mut Frame::default()) {
-            if last == 0 {
-                return Err(e);
+        let error = match &self.checked {
+            Some((checked, error)) if *checked == at => error.clone(),
+            _ => {
+                let error = match self.read_frame(last, &mut Frame::default()) {
+                    Ok(()) => None,
+                    // the only frame: the file is refused with its error
+                    Err(e) if last == 0 => return Err(e),
+                    Err(e) => Some(e.to_string()),
+                };
+                self.checked = Some((at, error.clone()));
+                error
             }
+        };
+        if let Some(e) = error {
             self.indexed.drop_last(format!("{e}: this frame and everything after it are ignored"));
         }
         Ok(())

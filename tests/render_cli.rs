@@ -589,6 +589,40 @@ fn bench_render_counts_the_covered_pixels_whichever_rows_run() {
     }
 }
 
+/// The "atoms submitted" column of `bench render`'s row `label` (N of `N/total`), and the whole
+/// output.
+fn submitted(rows: &str, label: &str) -> (usize, String) {
+    let out = atomcast()
+        .args(["bench", "render", "--skip-stages", "--scene", "synthetic:20000", "--size", "320x180"])
+        .args(["--frames", "2", "--warmup", "1", "--radius", "vdw", "--rows", rows])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(out.status.success(), "bench render --rows {rows} failed: {text}{}", String::from_utf8_lossy(&out.stderr));
+    let line = text.lines().find(|l| l.starts_with(label)).unwrap_or_else(|| panic!("no row {label:?} in {text}"));
+    let n = line.split_whitespace().find_map(|w| w.split_once('/').and_then(|(a, _)| a.parse().ok()));
+    (n.unwrap_or_else(|| panic!("no atoms submitted in {line:?}")), text)
+}
+
+#[test]
+fn bench_render_measures_the_static_frame_beside_the_playing_one() {
+    // with the playing row, the static one is drawn in alternation with it by a renderer of its
+    // own: that renderer must draw the static frame the row alone draws (the same radii, here
+    // each element's own)
+    let final_row = "final: deferred, all culling, points";
+    let (alone, text_alone) = submitted("final", final_row);
+    let (paired, text) = submitted("final,playing", final_row);
+    assert!(alone > 100, "{text_alone}");
+    assert_eq!(paired, alone, "the static frame beside the playing one submits other atoms:\n{text}");
+    assert!(!text_alone.contains("playing / static"), "{text_alone}");
+    let ratio = text.lines().find_map(|l| l.strip_prefix("playing / static: ")).unwrap_or_else(|| panic!("{text}"));
+    let value: f64 = ratio.split('×').next().and_then(|v| v.parse().ok()).unwrap_or_else(|| panic!("{ratio:?}"));
+    assert!(value.is_finite() && value > 0.0, "{ratio:?}");
+    // the rows keep the table's order
+    let at = |label: &str| text.find(label).unwrap_or_else(|| panic!("no {label:?} in {text}"));
+    assert!(at(final_row) < at("final, trajectory playing"), "{text}");
+}
+
 #[test]
 fn bench_render_tiles_a_trajectory_of_files() {
     // adk_dims.dcd (3,341 atoms) three times over: 10,023 atoms, each frame tiled alike

@@ -13,7 +13,9 @@
 //!   A second floor, the EARLY FLOOR, is the same pass behind an early depth test (the G-buffer's
 //!   depth copied into the target first), so that the background costs next to nothing: each row's
 //!   "×early" is its median over that one's. A scene whose two floors do not light the same pixels
-//!   the same way is an error.
+//!   the same way is an error. Where both the final row and the playing one run, their frames are
+//!   drawn in alternation, each row on a renderer of its own, and their ratio is printed under the
+//!   table: a shared machine's load then weighs on both alike.
 //! - `--plot FILE`: frame time against atom count (random boxes) for forward, final and both floors,
 //!   as PNG.
 
@@ -400,6 +402,42 @@ pub struct PipelineRow {
     pub early_floor: Duration,
 }
 
+/// The fast path's static frame: the row the playing one is a ratio to.
+const FINAL: Pipeline = Pipeline::Deferred(Culling::ALL);
+
+/// One row's timings while it is measured.
+struct Measured {
+    times: Vec<Duration>,
+    floor_times: Vec<Duration>,
+    early_times: Vec<Duration>,
+    /// Atoms submitted and bytes uploaded by the last frame.
+    last: (usize, u64),
+}
+
+impl Measured {
+    fn with_capacity(n: usize) -> Self {
+        Measured {
+            times: Vec::with_capacity(n),
+            floor_times: Vec::with_capacity(n),
+            early_times: Vec::with_capacity(n),
+            last: (0, 0),
+        }
+    }
+}
+
+/// The renderer row `p` draws with: the static twin of the playing row, where there is one (see
+/// `measure_pipelines`), for the static frame; `fast` for every other row.
+fn renderer_of<'a>(
+    p: Pipeline,
+    fast: &'a mut DeferredRenderer,
+    twin: &'a mut Option<DeferredRenderer>,
+) -> &'a mut DeferredRenderer {
+    match twin {
+        Some(twin) if p == FINAL => twin,
+        _ => fast,
+    }
+}
+
 /// What a pipeline row draws.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Pipeline {
@@ -512,6 +550,7 @@ fn measure_pipelines(
             bail!(e);
         }
     };
+    let mut still: Option<DeferredRenderer> = None;
     let result = (|| -> anyhow::Result<()> {
         forward.set_fast_path(gl, false).map_err(anyhow::Error::msg)?;
         forward.set_colors(gl, &colors);
@@ -546,21 +585,46 @@ fn measure_pipelines(
         if differ > 0 {
             bail!("the early-depth floor's image differs from the floor's in {differ} pixels (colour or id)");
         }
-        for &p in list {
-            match p {
-                Pipeline::Forward => forward.set_positions(gl, &first.positions),
-                Pipeline::Deferred(_) | Pipeline::QuadsOnly | Pipeline::Orbiting => {
-                    fast.set_positions(gl, &first.positions)
-                }
-                Pipeline::Floor | Pipeline::EarlyFloor => {
-                    fast.set_culling(Culling::ALL);
-                    fast.set_positions(gl, &first.positions);
-                    headless.bind();
-                    fast.draw(gl, &params).map_err(anyhow::Error::msg)?;
-                }
-                Pipeline::Playing(_) => {}
+        // the static frame of the fast path and the playing one are measured in alternation,
+        // frame by frame, each on a renderer of its own (its seed is its own last frame): the
+        // ratio of the two then sees the same load on a shared machine
+        let paired = list.contains(&FINAL) && list.iter().any(|p| matches!(p, Pipeline::Playing(_)));
+        if paired {
+            let mut twin = DeferredRenderer::new(gl, clip, Culling::ALL).map_err(anyhow::Error::msg)?;
+            twin.set_colors(&colors);
+            match args.radius {
+                RadiusChoice::Fixed(r) => twin.set_radius(r),
+                RadiusChoice::Vdw(_) => twin.set_radii(&radii),
             }
-            let mut draw = |p: Pipeline, i: usize| -> anyhow::Result<(usize, u64)> {
+            still = Some(twin);
+        }
+        for &p in list {
+            if paired && p == FINAL {
+                continue;
+            }
+            let group: Vec<Pipeline> =
+                if paired && matches!(p, Pipeline::Playing(_)) { vec![FINAL, p] } else { vec![p] };
+            for &q in &group {
+                let r = renderer_of(q, &mut fast, &mut still);
+                match q {
+                    Pipeline::Forward => forward.set_positions(gl, &first.positions),
+                    Pipeline::Deferred(_) | Pipeline::QuadsOnly | Pipeline::Orbiting => {
+                        r.set_positions(gl, &first.positions)
+                    }
+                    Pipeline::Floor | Pipeline::EarlyFloor => {
+                        r.set_culling(Culling::ALL);
+                        r.set_positions(gl, &first.positions);
+                        headless.bind();
+                        r.draw(gl, &params).map_err(anyhow::Error::msg)?;
+                    }
+                    Pipeline::Playing(_) => {}
+                }
+            }
+            let draw = |p: Pipeline,
+                        i: usize,
+                        fast: &mut DeferredRenderer,
+                        forward: &mut BestRenderer|
+             -> anyhow::Result<(usize, u64)> {
                 headless.bind();
                 match p {
                     Pipeline::Forward => {
@@ -604,10 +668,8 @@ fn measure_pipelines(
                     }
                 }
             };
-            let mut times = Vec::with_capacity(args.frames.max(1));
-            let mut floor_times = Vec::with_capacity(args.frames.max(1));
-            let mut early_times = Vec::with_capacity(args.frames.max(1));
-            let mut last = (0, 0);
+            let frames = args.frames.max(1);
+            let mut measured: Vec<Measured> = group.iter().map(|_| Measured::with_capacity(frames)).collect();
             let timed = |work: &mut dyn FnMut() -> anyhow::Result<(usize, u64)>| {
                 headless.finish();
                 let start = Instant::now();
@@ -615,38 +677,47 @@ fn measure_pipelines(
                 headless.finish();
                 out.map(|o| (o, start.elapsed()))
             };
-            for i in 0..args.warmup + args.frames.max(1) {
-                let (out, t) = timed(&mut || draw(p, i))?;
-                last = out;
-                // the floor right after each frame, so that the ratio sees the same load on a
-                // shared machine (it draws over the G-buffer the fast path left: the same image)
-                let (_, floor) = timed(&mut || draw(Pipeline::Floor, 0))?;
-                let (_, early) = timed(&mut || draw(Pipeline::EarlyFloor, 0))?;
-                if i >= args.warmup {
-                    times.push(t);
-                    floor_times.push(floor);
-                    early_times.push(early);
+            for i in 0..args.warmup + frames {
+                for (&q, m) in group.iter().zip(&mut measured) {
+                    let r = renderer_of(q, &mut fast, &mut still);
+                    let (out, t) = timed(&mut || draw(q, i, r, &mut forward))?;
+                    m.last = out;
+                    // the floor right after each frame, so that the ratio sees the same load on
+                    // a shared machine (it draws over the G-buffer the fast path left: the same
+                    // image)
+                    let (_, floor) = timed(&mut || draw(Pipeline::Floor, 0, r, &mut forward))?;
+                    let (_, early) = timed(&mut || draw(Pipeline::EarlyFloor, 0, r, &mut forward))?;
+                    if i >= args.warmup {
+                        m.times.push(t);
+                        m.floor_times.push(floor);
+                        m.early_times.push(early);
+                    }
                 }
             }
-            let fragment_invocations = if stats {
-                let (drawn, n) = fragment_invocations(gl, || draw(p, args.warmup + args.frames.max(1)));
-                drawn?;
-                n
-            } else {
-                None
-            };
-            rows.push(PipelineRow {
-                label: p.label(),
-                floor: Timing::from_times(floor_times, 0).median,
-                early_floor: Timing::from_times(early_times, 0).median,
-                timing: Timing::from_times(times, last.1),
-                atoms_submitted: last.0,
-                atoms: topology.len(),
-                fragment_invocations,
-                covered: 0,
-                is_floor: p.is_floor(),
-            });
+            for (&q, m) in group.iter().zip(measured) {
+                let r = renderer_of(q, &mut fast, &mut still);
+                let fragment_invocations = if stats {
+                    let (drawn, n) = fragment_invocations(gl, || draw(q, args.warmup + frames, r, &mut forward));
+                    drawn?;
+                    n
+                } else {
+                    None
+                };
+                rows.push(PipelineRow {
+                    label: q.label(),
+                    floor: Timing::from_times(m.floor_times, 0).median,
+                    early_floor: Timing::from_times(m.early_times, 0).median,
+                    timing: Timing::from_times(m.times, m.last.1),
+                    atoms_submitted: m.last.0,
+                    atoms: topology.len(),
+                    fragment_invocations,
+                    covered: 0,
+                    is_floor: q.is_floor(),
+                });
+            }
         }
+        // in the order of the list (a paired static row was measured beside the playing one)
+        rows.sort_by_key(|r| list.iter().position(|p| p.label() == r.label));
         for r in &mut rows {
             r.covered = covered;
         }
@@ -654,6 +725,9 @@ fn measure_pipelines(
     })();
     forward.destroy(gl);
     fast.destroy(gl);
+    if let Some(twin) = still {
+        twin.destroy(gl);
+    }
     result.map(|()| rows)
 }
 
@@ -683,6 +757,13 @@ fn print_pipelines(scene: &Scene, view: &str, rows: &[PipelineRow]) {
             if r.is_floor { "—".to_string() } else { format!("{}/{}", r.atoms_submitted, r.atoms) },
             inv,
             r.timing.bytes_per_frame
+        );
+    }
+    let row = |p: Pipeline| rows.iter().find(|r| r.label == p.label());
+    if let (Some(still), Some(played)) = (row(FINAL), row(Pipeline::Playing(Culling::ALL))) {
+        println!(
+            "playing / static: {:.2}× (their frames measured in alternation, each on a renderer of its own)",
+            over(played.timing.median, still.timing.median)
         );
     }
 }

@@ -468,7 +468,7 @@ pub fn lj_droplet(params: &DropletParams) -> Droplet {
         element: Element(18),
         residue_name: "AR".into(),
         residue_number: 0,
-        chain: String::new(),
+        chain: Default::default(),
         beta: 0.0,
     };
     let atoms = (0..n).map(|i| Atom { residue_number: i as i64 + 1, ..atom.clone() }).collect();
@@ -525,11 +525,11 @@ pub fn random_box(n: usize, density: f64, seed: u64) -> RandomBox {
             pick -= e.2;
         }
         atoms.push(Atom {
-            name: chosen.1.to_string(),
+            name: chosen.1.into(),
             element: Element(chosen.0),
             residue_name: "RND".into(),
             residue_number: i as i64 + 1,
-            chain: String::new(),
+            chain: Default::default(),
             beta: 0.0,
         });
         base.push([(rng.uniform() * side) as f32, (rng.uniform() * side) as f32, (rng.uniform() * side) as f32]);

@@ -217,7 +217,7 @@ mod tests {
             element: Element::UNKNOWN,
             residue_name: residue.into(),
             residue_number: number,
-            chain: String::new(),
+            chain: Default::default(),
             beta: 0.0,
         }
     }

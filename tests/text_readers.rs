@@ -299,11 +299,11 @@ fn big_system(n: usize) -> (Topology, Frame) {
     let names = [("OW", Element::O), ("HW1", Element::H), ("HW2", Element::H)];
     let atoms = (0..n)
         .map(|i| io::Atom {
-            name: names[i % 3].0.to_string(),
+            name: names[i % 3].0.into(),
             element: names[i % 3].1,
             residue_name: "SOL".into(),
             residue_number: (i / 3 + 1) as i64,
-            chain: String::new(),
+            chain: Default::default(),
             beta: 0.0,
         })
         .collect();
@@ -485,4 +485,22 @@ fn an_impossible_cryst1_is_no_cell_and_a_warning_naming_its_line() {
     assert!(intact.warnings().iter().all(|w| !w.contains("CRYST1")), "{:?}", intact.warnings());
     let nmr = io::open_trajectory(&data("nmr_neopetrosiamide.pdb")).unwrap();
     assert!(nmr.warnings().iter().all(|w| !w.contains("CRYST1")), "{:?}", nmr.warnings());
+}
+
+#[test]
+fn the_names_of_every_format_are_held_without_an_allocation_each() {
+    // a million atoms were three million small allocations (≈ 160 bytes an atom, `info` on the
+    // adk system tiled 21 times took 224 MB); the names are now held in place
+    for file in ["adk_oplsaa.gro", "1hvr.pdb", "2r9r-1b.xyz", "albite_triclinic.dump", "nmr_neopetrosiamide.pdb"] {
+        let top = io::read_topology(&data(file)).unwrap();
+        assert!(top.len() > 10, "{file}");
+        let named = top.atoms.iter().filter(|a| !a.name.is_empty()).count();
+        assert!(named == top.len(), "{file}: {named} of {} atoms named", top.len());
+        for (i, a) in top.atoms.iter().enumerate() {
+            for (field, n) in [("name", &a.name), ("residue name", &a.residue_name), ("chain", &a.chain)] {
+                assert!(!n.is_heap_allocated(), "{file}: atom {i}'s {field} {n:?} is allocated");
+            }
+        }
+    }
+    assert!(std::mem::size_of::<io::Atom>() <= 88, "an atom takes {} bytes", std::mem::size_of::<io::Atom>());
 }

@@ -250,8 +250,8 @@ fn parse_atom(line: &[u8], w: usize) -> std::result::Result<Atom, String> {
     parse_atom_coords(line, w)?;
     let residue_number = text::parse_int(text::column(line, 0, 5))
         .ok_or_else(|| format!("the residue number (columns 1–5) is not a number: {}", text::shown(line)))?;
-    let residue_name = text::text(text::column(line, 5, 10));
-    let name = text::text(text::column(line, 10, 15));
+    let residue_name = text::name(text::column(line, 5, 10));
+    let name = text::name(text::column(line, 10, 15));
     let element = Element::guess_from_name(&name, &residue_name, false);
     Ok(Atom { name, element, residue_name, residue_number, ..Atom::default() })
 }

@@ -363,9 +363,9 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
         let [id, element, kind] =
             pick(l, [cols.id.unwrap_or(none), cols.element.unwrap_or(none), cols.kind.unwrap_or(none)], cols.needed)?;
         let id = text::parse_int(id).unwrap_or(0);
-        let element_field = cols.element.map(|_| text::text(element));
+        let element_field = cols.element.map(|_| text::name(element));
         let element = element_field.as_deref().and_then(Element::from_symbol).unwrap_or(Element::UNKNOWN);
-        let name = element_field.or_else(|| cols.kind.map(|_| text::text(kind))).unwrap_or_default();
+        let name = element_field.or_else(|| cols.kind.map(|_| text::name(kind))).unwrap_or_default();
         Ok((id, Atom { name, element, ..Atom::default() }))
     })
     .map_err(|(n, m)| Error::at_line(path, n, m))?;

@@ -132,19 +132,23 @@ impl Error {
 /// Result of an input operation.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
+/// A name of a topology (an atom's, its residue's, its chain's): held in place up to 24 bytes, as
+/// every name the formats write is, so that a million atoms are not three million allocations.
+pub type Name = compact_str::CompactString;
+
 /// One atom of a [`Topology`].
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Atom {
     /// Atom name as the file gives it, trimmed (`CA`, `OW`, …).
-    pub name: String,
+    pub name: Name,
     /// Chemical element, given or guessed; [`Element::UNKNOWN`] where neither is possible.
     pub element: Element,
     /// Residue name (`ALA`, `SOL`, …), empty where the file has none.
-    pub residue_name: String,
+    pub residue_name: Name,
     /// Residue number as written (GRO and PDB wrap them; they are kept as written).
     pub residue_number: i64,
     /// Chain identifier, empty where the file has none.
-    pub chain: String,
+    pub chain: Name,
     /// Temperature factor (PDB `tempFactor`, columns 61–66 of the first model), Å²; 0 where the
     /// file gives none, as VMD's `beta`.
     pub beta: f32,

@@ -251,18 +251,18 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
         }
         let hetatm = line.starts_with(b"HETATM");
         let raw_name = String::from_utf8_lossy(text::column(line, 12, 16));
-        let residue_name = text::text(text::column(line, 17, 21));
+        let residue_name = text::name(text::column(line, 17, 21));
         let element = Element::from_symbol(&String::from_utf8_lossy(text::column(line, 76, 78)))
             .unwrap_or_else(|| Element::guess_from_name(&raw_name, &residue_name, hetatm));
         if let (Some(s), Ok(i)) = (parse_serial(text::column(line, 6, 11)), u32::try_from(atoms.len())) {
             serials.entry(s).or_insert(i);
         }
         atoms.push(Atom {
-            name: raw_name.trim().to_string(),
+            name: raw_name.trim().into(),
             element,
             residue_name,
             residue_number: text::parse_int(text::column(line, 22, 26)).unwrap_or(0),
-            chain: text::text(text::column(line, 21, 22)),
+            chain: text::name(text::column(line, 21, 22)),
             // optional in practice: blank or unreadable is 0, as VMD reads it
             beta: text::parse_f32(text::column(line, 60, 66)).unwrap_or(0.0),
         });

@@ -94,6 +94,12 @@ pub fn text(field: &[u8]) -> String {
     String::from_utf8_lossy(trim(field)).into_owned()
 }
 
+/// A field as a topology's [`Name`](super::Name), trimmed, invalid UTF-8 replaced: no allocation
+/// for the names every format writes.
+pub fn name(field: &[u8]) -> super::Name {
+    super::Name::from_utf8_lossy(trim(field))
+}
+
 /// The whitespace-separated tokens of a line.
 pub fn tokens(line: &[u8]) -> Tokens<'_> {
     Tokens { rest: line }

@@ -257,7 +257,7 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
     text::parse_lines(region, entry.line + 2, reader.atoms, &mut atoms, |l| {
         let species = if layout.species == usize::MAX { None } else { text::tokens(l).nth(layout.species) };
         Ok(match species {
-            Some(s) => Atom { name: text::text(s), element: species_element(s), ..Atom::default() },
+            Some(s) => Atom { name: text::name(s), element: species_element(s), ..Atom::default() },
             None => Atom::default(),
         })
     })

@@ -504,3 +504,28 @@ fn the_names_of_every_format_are_held_without_an_allocation_each() {
     }
     assert!(std::mem::size_of::<io::Atom>() <= 88, "an atom takes {} bytes", std::mem::size_of::<io::Atom>());
 }
+
+#[test]
+fn a_flat_box_is_no_cell() {
+    // a GRO box with a length of zero spans no volume: no molecule can be made whole in it, and
+    // it drew as a flat cell; it is now no cell, as a box of zeros is
+    let dir = temp_dir("flat-box");
+    let text = std::fs::read_to_string(data("two_water_gro_multiframe.gro")).unwrap();
+    let square = "  10.00000  10.00000  10.00000";
+    assert!(text.contains(square));
+    let read = |replacement: &str| {
+        let path = dir.path().join("box.gro");
+        std::fs::write(&path, text.replacen(square, replacement, 1)).unwrap();
+        let r = io::open_trajectory(&path).unwrap();
+        (frame(r.as_ref(), 0).cell, frame(r.as_ref(), 1).cell)
+    };
+    let (first, second) = read(square);
+    assert_eq!(first, Some([[100.0, 0.0, 0.0], [0.0, 100.0, 0.0], [0.0, 0.0, 100.0]]));
+    assert!(second.is_some());
+    // the other frames keep theirs
+    assert_eq!(read("  10.00000   0.00000  10.00000"), (None, second));
+    // three vectors in a plane: c = a + b
+    assert_eq!(read("  10.00000  10.00000   0.00000 0 0 0 0 10.00000 10.00000"), (None, second));
+    // a negative length is a left-handed cell, still a lattice
+    assert!(read("  10.00000 -10.00000  10.00000").0.is_some());
+}

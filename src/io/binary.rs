@@ -212,11 +212,17 @@ pub fn size_positions(positions: &mut Vec<[f32; 3]>, n: usize) {
     }
 }
 
-/// Whether a cell is absent (all zero), as XTC and TRR write a missing box, or not a cell at all (a
-/// value that is not a finite number).
+/// `None` where a cell is absent (all zero), as XTC and TRR write a missing box, or not a periodic
+/// cell at all: a value that is not a finite number, or vectors that span no volume (a length of
+/// zero, or three vectors in a plane: their volume below 10⁻⁶ of the product of their lengths), where
+/// no molecule could be made whole and the cell would draw flat.
 pub fn cell_or_none(cell: Cell) -> Option<Cell> {
-    let values = cell.iter().flatten();
-    if values.clone().all(|&v| v == 0.0) || !values.clone().all(|v| v.is_finite()) { None } else { Some(cell) }
+    if !cell.iter().flatten().all(|v| v.is_finite()) {
+        return None;
+    }
+    let [a, b, c] = cell.map(|r| glam::DVec3::from_array(r.map(f64::from)));
+    let volume = a.dot(b.cross(c)).abs();
+    (volume > 1e-6 * a.length() * b.length() * c.length()).then_some(cell)
 }
 
 /// Magnitude bits (an f32's bits, sign cleared) at or above which a value scaled by up to 16 (nm

@@ -197,7 +197,8 @@ fn parse_box(line: &[u8]) -> std::result::Result<Option<Cell>, String> {
         3 | 9 => [[s(v1x), s(v1y), s(v1z)], [s(v2x), s(v2y), s(v2z)], [s(v3x), s(v3y), s(v3z)]],
         _ => return Err(format!("the box line must hold 3 or 9 numbers, found {}", text::shown(line))),
     };
-    Ok(if v.iter().all(|&x| x == 0.0) { None } else { Some(cell) })
+    // all zeros is GROMACS's "no box"; a flat box is no periodic cell either
+    Ok(super::binary::cell_or_none(cell))
 }
 
 impl super::TrajectoryReader for GroReader {

@@ -338,7 +338,7 @@ impl super::TrajectoryReader for LammpsDumpReader {
         }
         frame.positions.clear();
         frame.positions.extend(atoms.iter().map(|(_, p)| *p));
-        frame.cell = sim_box.map(|b| b.cell());
+        frame.cell = sim_box.and_then(|b| super::binary::cell_or_none(b.cell()));
         frame.cell_origin = sim_box.map_or([0.0; 3], |b| b.origin.map(|o| o as f32));
         frame.time = h.time;
         frame.step = h.step;

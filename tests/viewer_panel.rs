@@ -483,3 +483,27 @@ fn the_file_section_counts_in_the_singular_for_one() {
     h.run();
     h.get_by_label("1 atom, 10 frames");
 }
+
+#[test]
+fn the_scene_rate_is_shown_only_while_the_scene_is_drawn() {
+    // a paused, unmoved scene is not drawn again: its last rate stayed on the panel as if it
+    // were still being drawn
+    for (ago, shown) in [
+        (Duration::ZERO, "scene: 9.8 fps, 12.50 ms a frame"),
+        (Duration::from_secs(5), "scene: idle, its last frame took 12.50 ms"),
+    ] {
+        let mut state = PanelState::new(10);
+        state.stats.scene_fps = 9.8;
+        state.stats.scene_time = Duration::from_micros(12_500);
+        state.stats.scene_drawn_at = Instant::now().checked_sub(ago);
+        let h = Harness::builder().with_size(egui::vec2(420.0, 1400.0)).build_ui_state(
+            |ui, state: &mut PanelState| {
+                show_side_panel(ui, state, Instant::now());
+            },
+            state,
+        );
+        h.get_by_label(shown);
+        let other = if ago.is_zero() { "scene: idle" } else { "scene: 9.8 fps" };
+        assert!(h.query_by_label_contains(other).is_none(), "{other:?} shown beside {shown:?}");
+    }
+}

@@ -10,6 +10,9 @@ use crate::app::appearance::{ColorMode, DEFAULT_RADIUS, RadiusMode};
 use crate::app::playback::{PlayMode, Playback};
 use crate::render::{Light, ShaderVersion};
 
+/// A scene not drawn for this long is idle in the statistics (no rate is shown for it).
+pub const SCENE_IDLE_AFTER: Duration = Duration::from_secs(1);
+
 /// Figures the statistics section shows, filled in by the window each frame.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Statistics {
@@ -22,6 +25,8 @@ pub struct Statistics {
     pub scene_fps: f64,
     /// CPU time of the last redraw that drew the scene.
     pub scene_time: Duration,
+    /// When the scene was last drawn: a rate is shown only while the scene is being drawn.
+    pub scene_drawn_at: Option<Instant>,
     /// Time the reader took to decode the frame shown.
     pub decode_time: Duration,
     /// Bytes sent to the GPU by the last redraw that drew the scene.
@@ -437,7 +442,13 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
 
     egui::CollapsingHeader::new("Statistics").default_open(true).show(ui, |ui| {
         let s = state.stats;
-        ui.label(format!("scene: {:.1} fps, {:.2} ms a frame", s.scene_fps, s.scene_time.as_secs_f64() * 1e3));
+        let ms = s.scene_time.as_secs_f64() * 1e3;
+        if s.scene_drawn_at.is_some_and(|t| now.saturating_duration_since(t) <= SCENE_IDLE_AFTER) {
+            ui.label(format!("scene: {:.1} fps, {ms:.2} ms a frame", s.scene_fps));
+        } else {
+            // a paused, unmoved scene is not drawn again: the last rate would be stale
+            ui.label(format!("scene: idle, its last frame took {ms:.2} ms"));
+        }
         ui.label(format!("window: {:.1} redraws/s, last {:.2} ms", s.fps, s.frame_time.as_secs_f64() * 1e3));
         ui.label(format!("decode {:.2} ms per frame", s.decode_time.as_secs_f64() * 1e3));
         ui.label(format!("{} uploaded per frame", human_bytes(s.bytes_per_frame)));

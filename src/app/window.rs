@@ -1340,6 +1340,7 @@ impl Viewer {
             self.last_scene_draw = Some(started);
             self.state.stats.scene_fps = self.scene_fps_avg;
             self.state.stats.scene_time = self.state.stats.frame_time;
+            self.state.stats.scene_drawn_at = Some(started);
             self.state.stats.bytes_per_frame = s.bytes_last_frame;
         }
         self.state.stats.atoms_drawn = s.atoms;

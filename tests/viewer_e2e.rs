@@ -588,6 +588,14 @@ fn picked_atoms_are_measured_again_at_each_frame() {
     let (a, b) = (atoms[0], atoms[1]);
     let want = format!("distance atom {a} – atom {b}: {:.3} Å at frame 1", p(a).distance(p(b)));
     assert!(line.ends_with(&want), "{line}, expected {want}");
+    // the panel's line on the last pick follows it too (it once kept frame 0's position)
+    let [px, py, pz] = frame.positions[b - 1];
+    let at = format!("at ({px:.3}, {py:.3}, {pz:.3}) Å at frame 1");
+    let picked = within_a_minute("the picked atom's line did not follow frame 1", || {
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        text.lines().find(|l| l.contains(&format!("picked atom {b} ")) && l.ends_with("at frame 1")).map(str::to_string)
+    });
+    assert!(picked.ends_with(&at), "{picked}, expected it to end {at}");
     quit(&x, &mut viewer);
 }
 

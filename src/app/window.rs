@@ -1129,7 +1129,9 @@ impl Viewer {
         if moved {
             // the panel names the last pick where it is now, as the marks and measurements show it
             if let Some(&(atom, p)) = self.picks.last() {
-                self.state.picked = Some(panel::describe_atom(&self.topology, atom, p));
+                let line = panel::describe_atom(&self.topology, atom, p);
+                log::debug!("picked {} at frame {}", line.replace('\n', " "), self.shown.unwrap_or(0));
+                self.state.picked = Some(line);
             }
             self.state.measured = panel::measurements(&self.picks);
             for m in &self.state.measured {

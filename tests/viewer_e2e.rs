@@ -900,6 +900,53 @@ fn a_selected_atom_is_drawn_alone_and_picked_by_its_number_in_the_file() {
     quit(&x, &mut viewer);
 }
 
+/// A double-click picks what the version shown draws there, as the image's picking ids name it:
+/// one atom of adk fitted, its sphere in best and its unit cube in v1 (side 1 Å, inside the
+/// sphere of 1.2 Å). Where best draws the sphere and v1 draws background, v1 picks nothing (a ray
+/// test on the spheres picked the atom there); on the cube it picks it. v0, whose cubes all sit at
+/// the origin, picks nothing and says why.
+#[test]
+fn a_double_click_picks_what_the_version_draws() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let args = [GRO, "--size", "800x500", "--select", "serial 100", "--background", "1,1,1"];
+    let (mut viewer, window, said) = open_window(&x, dir.path(), &args);
+    let (w, h, sphere) = saved_by_key(&x, dir.path(), "best.png");
+    xdotool(&x, &["key", "1"]);
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let (_, _, cube) = saved_by_key(&x, dir.path(), "v1.png");
+    let white = |img: &[u8], x: u32, y: u32| {
+        let i = ((y * w + x) * 3) as usize;
+        img[i..i + 3].iter().all(|&v| v > 240)
+    };
+    // along the middle row, right of the panel: where the sphere shows and the cube does not, and
+    // where the cube shows
+    let y = h / 2;
+    let row = (w * 2 / 5)..w;
+    let ring: Vec<u32> = row.clone().filter(|&x| !white(&sphere, x, y) && white(&cube, x, y)).collect();
+    let on_cube: Vec<u32> = row.filter(|&x| !white(&cube, x, y)).collect();
+    assert!(ring.len() > 20 && on_cube.len() > 20, "ring {} px, cube {} px along row {y}", ring.len(), on_cube.len());
+    let beside = ring.iter().copied().filter(|&x| x > *on_cube.last().unwrap()).collect::<Vec<_>>();
+    assert!(beside.len() > 10, "no sphere right of the cube along row {y}");
+    let double_click = |at: u32| {
+        let (sx, sy) = (at.to_string(), y.to_string());
+        xdotool(&x, &["mousemove", "--window", &window, &sx, &sy, "click", "--repeat", "2", "--delay", "80", "1"]);
+        std::thread::sleep(std::time::Duration::from_millis(700));
+    };
+    double_click(beside[beside.len() / 2]);
+    let text = std::fs::read_to_string(&said).unwrap();
+    assert!(!text.contains("picked atom"), "v1 picked an atom where it draws none: {text}");
+    double_click(on_cube[on_cube.len() / 2]);
+    let named = printed_line(&said, "picked atom ");
+    assert!(named.starts_with("picked atom 100 O (O)"), "{named}");
+    xdotool(&x, &["key", "0"]);
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    double_click(on_cube[on_cube.len() / 2]);
+    printed_line(&said, "v0 draws every atom's cube at the origin");
+    assert_eq!(std::fs::read_to_string(&said).unwrap().matches("picked atom").count(), 1);
+    quit(&x, &mut viewer);
+}
+
 /// The mouse as a user drives it, through the X server and winit: a drag across the scene turns
 /// the view (the image changes), the same drag back undoes it (the image returns, to the last bit
 /// but for a few pixels); wheel notches toward the scene zoom in (more of the scene is atoms) and

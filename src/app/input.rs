@@ -1,6 +1,6 @@
 //! Mouse navigation and picking, as pure functions of the camera and the current frame: orbit, pan and
-//! zoom amounts from pointer motion, the CPU ray pick of the atom under a pixel, and double-click
-//! detection. No GL and no window in here, so all of it is unit-testable.
+//! zoom amounts from pointer motion, the point of a picked atom under a pixel (the atom itself is
+//! the one the image's picking ids name there), and double-click detection. No GL and no window in here, so all of it is unit-testable.
 
 use std::time::{Duration, Instant};
 
@@ -44,39 +44,33 @@ pub fn wheel_zoom(camera: &mut Camera, lines: f64, toward: DVec3) {
     camera.zoom_toward(toward, ZOOM_PER_LINE.powf(lines.clamp(-10.0, 10.0)));
 }
 
-/// The nearest atom whose sphere the ray through pixel (x, y) of a `width`×`height` viewport hits,
-/// with the hit point: (atom index, world point). `radius(i)` gives atom i's radius.
-pub fn pick(
-    camera: &Camera,
-    positions: &[[f32; 3]],
-    radius: impl Fn(usize) -> f32,
-    pixel: (u32, u32),
-    viewport: (u32, u32),
-) -> Option<(usize, DVec3)> {
+/// Where the ray through pixel (x, y) of a `width`×`height` viewport meets the sphere of `radius`
+/// about `centre` (the point the eye sees), or `centre` where it misses it: an atom picked where its
+/// version draws it, which need not be its sphere (v1's cube reaches past a small one).
+pub fn point_on_atom(camera: &Camera, centre: [f32; 3], radius: f32, pixel: (u32, u32), viewport: (u32, u32)) -> DVec3 {
     let (w, h) = viewport;
+    let c = DVec3::from_array(centre.map(f64::from));
     if w == 0 || h == 0 {
-        return None;
+        return c;
     }
     let (origin, dir) = camera.pixel_ray(pixel.0.min(w - 1), pixel.1.min(h - 1), w, h);
-    let mut best: Option<(usize, f64)> = None;
-    for (i, p) in positions.iter().enumerate() {
-        let c = DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
-        let r = f64::from(radius(i));
-        let oc = origin - c;
-        let b = oc.dot(dir);
-        let q = oc - dir * b;
-        let disc = r * r - q.length_squared();
-        if disc < 0.0 {
-            continue;
-        }
-        let s = disc.sqrt();
-        // nearest root in front of the eye: −b − s, or −b + s from inside the sphere
-        let t = if -b - s > 0.0 { -b - s } else { -b + s };
-        if t > 0.0 && best.is_none_or(|(_, bt)| t < bt) {
-            best = Some((i, t));
-        }
+    ray_hit(origin, dir, c, f64::from(radius)).map_or(c, |t| origin + dir * t)
+}
+
+/// The distance along the ray (`origin`, unit `dir`) to the sphere it enters first in front of the
+/// eye (its far side from inside it), if it meets it.
+fn ray_hit(origin: DVec3, dir: DVec3, centre: DVec3, radius: f64) -> Option<f64> {
+    let oc = origin - centre;
+    let b = oc.dot(dir);
+    let q = oc - dir * b;
+    let disc = radius * radius - q.length_squared();
+    if disc < 0.0 {
+        return None;
     }
-    best.map(|(i, t)| (i, origin + dir * t))
+    let s = disc.sqrt();
+    // nearest root in front of the eye: −b − s, or −b + s from inside the sphere
+    let t = if -b - s > 0.0 { -b - s } else { -b + s };
+    (t > 0.0).then_some(t)
 }
 
 /// Recognises a double-click from a stream of clicks.
@@ -109,19 +103,26 @@ mod tests {
     }
 
     #[test]
-    fn pick_finds_the_nearest_sphere_under_the_pixel() {
+    fn a_picked_atom_is_seen_at_its_sphere_or_at_its_centre() {
         let (mut cam, pos) = scene();
         cam.target = DVec3::ZERO;
         cam.eye = DVec3::new(0.0, 0.0, 30.0);
-        // the centre ray passes through atom 0 (z = 0) and atom 2 (z = −5): atom 0 is nearer
-        let (i, p) = pick(&cam, &pos, |_| 1.2, (50, 50), (101, 101)).unwrap();
-        assert_eq!(i, 0);
-        assert!((p.z - 1.2).abs() < 1e-2, "hit point on the front of the sphere, got {p}");
-        // a corner ray misses everything
-        assert!(pick(&cam, &pos, |_| 1.2, (0, 0), (101, 101)).is_none());
-        // from behind, atom 2 is the nearer one
+        // the centre ray meets atom 0's sphere at its front, and atom 2's (z = −5) at its own
+        let p = point_on_atom(&cam, pos[0], 1.2, (50, 50), (101, 101));
+        assert!((p - DVec3::new(0.0, 0.0, 1.2)).length() < 1e-2, "front of atom 0, got {p}");
+        let p = point_on_atom(&cam, pos[2], 1.2, (50, 50), (101, 101));
+        assert!((p - DVec3::new(0.0, 0.0, -3.8)).length() < 1e-2, "front of atom 2, got {p}");
+        // a corner ray misses the sphere (a cube of v1 can reach past a small one): its centre
+        assert_eq!(point_on_atom(&cam, pos[0], 1.2, (0, 0), (101, 101)), DVec3::ZERO);
+        // from behind, the side of atom 2 that faces the eye
         cam.eye = DVec3::new(0.0, 0.0, -30.0);
-        assert_eq!(pick(&cam, &pos, |_| 1.2, (50, 50), (101, 101)).unwrap().0, 2);
+        let p = point_on_atom(&cam, pos[2], 1.2, (50, 50), (101, 101));
+        assert!((p - DVec3::new(0.0, 0.0, -6.2)).length() < 1e-2, "back of atom 2, got {p}");
+        // from inside the sphere, its far side
+        cam.eye = DVec3::new(0.0, 0.0, 0.5);
+        cam.target = DVec3::new(0.0, 0.0, -1.0);
+        let p = point_on_atom(&cam, pos[0], 1.2, (50, 50), (101, 101));
+        assert!((p - DVec3::new(0.0, 0.0, -1.2)).length() < 1e-2, "far side from inside, got {p}");
     }
 
     /// The scene's camera, in perspective or orthographic.

@@ -896,16 +896,21 @@ impl Viewer {
         self.camera.eye += shift;
     }
 
+    /// The atom drawn under the cursor, as the version shown draws it (v1's cubes, v2's discs, the
+    /// spheres of v4 and best), read from the picking ids of the scene's image, and the point of
+    /// its sphere there (its centre where the ray misses its sphere). None in v0, whose cubes all
+    /// sit at the origin.
     fn pick_at_cursor(&self) -> Option<(usize, DVec3)> {
-        let (w, h) = self.scene_size();
-        let r = self.state.radius;
-        let radii = &self.radii;
+        let g = self.gfx.as_ref()?;
         let x = self.cursor.0 - f64::from(self.scene_left);
-        if x < 0.0 {
+        if x < 0.0 || self.state.version == ShaderVersion::V0 {
             return None;
         }
         let pixel = (x as u32, self.cursor.1.max(0.0) as u32);
-        input::pick(&self.camera, self.positions(), |i| radii.get(i).copied().unwrap_or(r), pixel, (w, h))
+        let i = g.target.id_at(&g.gl, pixel.0, pixel.1)?.checked_sub(1)? as usize;
+        let &centre = self.positions().get(i)?;
+        let radius = self.radii.get(i).copied().unwrap_or(self.state.radius);
+        Some((i, input::point_on_atom(&self.camera, centre, radius, pixel, self.scene_size())))
     }
 
     fn handle_key(&mut self, key: &Key) {
@@ -1477,8 +1482,11 @@ impl ApplicationHandler<UserEvent> for Viewer {
             WindowEvent::MouseInput { state, button, .. } => match state {
                 ElementState::Pressed if !response.consumed && over_scene(self.cursor, self.scene_left, &ctx) => {
                     self.drag = Some(button);
-                    if button == MouseButton::Left
-                        && self.double_click.click(Instant::now(), self.cursor)
+                    let double = button == MouseButton::Left && self.double_click.click(Instant::now(), self.cursor);
+                    if double && self.state.version == ShaderVersion::V0 {
+                        println!("v0 draws every atom's cube at the origin: picks need v1 or later");
+                    }
+                    if double
                         && let Some((i, _)) = self.pick_at_cursor()
                         && let Some(&c) = self.positions().get(i)
                     {

@@ -187,6 +187,32 @@ impl RenderTarget {
         self.read(gl, Some(glow::COLOR_ATTACHMENT0), (glow::RGBA, glow::FLOAT))
     }
 
+    /// The picking id at pixel (`x`, `y`), row 0 at the top: the index + 1 of the atom drawn there
+    /// (0 for background); `None` outside the target.
+    pub fn id_at(&self, gl: &glow::Context, x: u32, y: u32) -> Option<u32> {
+        if x >= self.width || y >= self.height {
+            return None;
+        }
+        let mut id = [0u32; 1];
+        unsafe {
+            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(self.framebuffer));
+            gl.read_buffer(glow::COLOR_ATTACHMENT1);
+            gl.pixel_store_i32(glow::PACK_ALIGNMENT, 4);
+            gl.read_pixels(
+                x as i32,
+                (self.height - 1 - y) as i32,
+                1,
+                1,
+                glow::RED_INTEGER,
+                glow::UNSIGNED_INT,
+                glow::PixelPackData::Slice(Some(bytemuck::cast_slice_mut(&mut id))),
+            );
+            gl.read_buffer(glow::COLOR_ATTACHMENT0);
+            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, None);
+        }
+        Some(id[0])
+    }
+
     /// Picking ids (atom index + 1, 0 for background), row 0 at the top.
     pub fn read_ids(&self, gl: &glow::Context) -> Vec<u32> {
         self.read(gl, Some(glow::COLOR_ATTACHMENT1), (glow::RED_INTEGER, glow::UNSIGNED_INT))

@@ -1,6 +1,7 @@
 //! Mouse navigation and picking, as pure functions of the camera and the current frame: orbit, pan and
 //! zoom amounts from pointer motion, the point of a picked atom under a pixel (the atom itself is
-//! the one the image's picking ids name there), and double-click detection. No GL and no window in here, so all of it is unit-testable.
+//! the one the image's picking ids name there), and double-click detection. No GL and no window in
+//! here, so all of it is unit-testable.
 
 use std::time::{Duration, Instant};
 

@@ -550,7 +550,7 @@ fn measure_pipelines(
             bail!(e);
         }
     };
-    let mut still: Option<DeferredRenderer> = None;
+    let mut static_twin: Option<DeferredRenderer> = None;
     let result = (|| -> anyhow::Result<()> {
         forward.set_fast_path(gl, false).map_err(anyhow::Error::msg)?;
         forward.set_colors(gl, &colors);
@@ -596,7 +596,7 @@ fn measure_pipelines(
                 RadiusChoice::Fixed(r) => twin.set_radius(r),
                 RadiusChoice::Vdw(_) => twin.set_radii(&radii),
             }
-            still = Some(twin);
+            static_twin = Some(twin);
         }
         for &p in list {
             if paired && p == FINAL {
@@ -605,7 +605,7 @@ fn measure_pipelines(
             let group: Vec<Pipeline> =
                 if paired && matches!(p, Pipeline::Playing(_)) { vec![FINAL, p] } else { vec![p] };
             for &q in &group {
-                let r = renderer_of(q, &mut fast, &mut still);
+                let r = renderer_of(q, &mut fast, &mut static_twin);
                 match q {
                     Pipeline::Forward => forward.set_positions(gl, &first.positions),
                     Pipeline::Deferred(_) | Pipeline::QuadsOnly | Pipeline::Orbiting => {
@@ -679,7 +679,7 @@ fn measure_pipelines(
             };
             for i in 0..args.warmup + frames {
                 for (&q, m) in group.iter().zip(&mut measured) {
-                    let r = renderer_of(q, &mut fast, &mut still);
+                    let r = renderer_of(q, &mut fast, &mut static_twin);
                     let (out, t) = timed(&mut || draw(q, i, r, &mut forward))?;
                     m.last = out;
                     // the floor right after each frame, so that the ratio sees the same load on
@@ -695,7 +695,7 @@ fn measure_pipelines(
                 }
             }
             for (&q, m) in group.iter().zip(measured) {
-                let r = renderer_of(q, &mut fast, &mut still);
+                let r = renderer_of(q, &mut fast, &mut static_twin);
                 let fragment_invocations = if stats {
                     let (drawn, n) = fragment_invocations(gl, || draw(q, args.warmup + frames, r, &mut forward));
                     drawn?;
@@ -725,7 +725,7 @@ fn measure_pipelines(
     })();
     forward.destroy(gl);
     fast.destroy(gl);
-    if let Some(twin) = still {
+    if let Some(twin) = static_twin {
         twin.destroy(gl);
     }
     result.map(|()| rows)

@@ -1302,9 +1302,15 @@ impl Viewer {
         unsafe {
             g.gl.bind_framebuffer(glow::FRAMEBUFFER, None);
             g.gl.viewport(0, 0, w as i32, h as i32);
+            // the scene's image covers the window right of the panel: only the panel's part is
+            // cleared (a whole window's clear cost ≈ 1 ms a redraw here), and nothing reads the
+            // window's depth (the scene has its own, egui draws without it)
             let [r, gr, b] = self.state.background;
             g.gl.clear_color(r, gr, b, 1.0);
-            g.gl.clear(glow::COLOR_BUFFER_BIT | glow::DEPTH_BUFFER_BIT);
+            g.gl.enable(glow::SCISSOR_TEST);
+            g.gl.scissor(0, 0, self.scene_left.min(w) as i32, h as i32);
+            g.gl.clear(glow::COLOR_BUFFER_BIT);
+            g.gl.disable(glow::SCISSOR_TEST);
         }
         g.target.blit_color_to_window_at(&g.gl, self.scene_left, 0);
         g.egui.paint(&g.window);

@@ -887,6 +887,10 @@ fn a_selected_atom_is_drawn_alone_and_picked_by_its_number_in_the_file() {
     // one atom fitted: a disc over much of the scene
     let atoms = atom_pixels(w, h, &start);
     assert!(atoms > 10_000, "only {atoms} atom pixels for the one atom selected");
+    // the pointer over the panel first, then straight onto the atom: egui still places the pointer
+    // over the panel until it runs a frame, and the double-click was lost
+    xdotool(&x, &["mousemove", "--window", &window, "150", "480"]);
+    std::thread::sleep(std::time::Duration::from_millis(400));
     xdotool(&x, &["mousemove", "--window", &window, "560", "250", "click", "--repeat", "2", "--delay", "80", "1"]);
     let named = printed_line(&said, "picked atom ");
     // the atom's line in the file (two header lines first), its fields by column, nm → Å
@@ -897,6 +901,13 @@ fn a_selected_atom_is_drawn_alone_and_picked_by_its_number_in_the_file() {
     let expected =
         format!("picked atom 100 {name} (O), {resname} {resnum} at ({:.3}, {:.3}, {:.3}) Å", nm(0), nm(1), nm(2));
     assert_eq!(named, expected);
+    // the same atom again is one pick: no distance of 0 Å from itself
+    std::thread::sleep(std::time::Duration::from_millis(600));
+    xdotool(&x, &["click", "--repeat", "2", "--delay", "80", "1"]);
+    assert_eq!(printed_line_number(&said, "picked atom ", 1), expected);
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let text = std::fs::read_to_string(&said).unwrap();
+    assert!(!text.contains("distance"), "a distance of the atom from itself: {text}");
     quit(&x, &mut viewer);
 }
 
@@ -944,6 +955,45 @@ fn a_double_click_picks_what_the_version_draws() {
     double_click(on_cube[on_cube.len() / 2]);
     printed_line(&said, "v0 draws every atom's cube at the origin");
     assert_eq!(std::fs::read_to_string(&said).unwrap().matches("picked atom").count(), 1);
+    quit(&x, &mut viewer);
+}
+
+/// The panel's edge is grabbed a few pixels either side of it: a drag that starts just right of
+/// it, over the scene, widens the panel and leaves the view as it was (it also turned the scene).
+#[test]
+fn a_drag_from_the_panels_edge_resizes_the_panel_and_turns_nothing() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let (mut viewer, window, said) = open_window(&x, dir.path(), &[GRO, "--size", "800x500"]);
+    // where the scene starts along the bottom row: the first pixel of the scene's background
+    let scene_left = |name: &str| {
+        let (w, h, rgb) = saved_by_key(&x, dir.path(), name);
+        let px = |x: u32, y: u32| rgb[((y * w + x) * 3) as usize..((y * w + x) * 3 + 3) as usize].to_vec();
+        let background = px(w - 1, h - 1);
+        (0..w).find(|&x| px(x, h - 3) == background).unwrap()
+    };
+    let before = scene_left("before.png");
+    assert!((200..400).contains(&before), "the scene starts at x = {before}");
+    xdotool(&x, &["key", "i"]);
+    let view = printed_line(&said, "image ");
+    let eye = |line: &str| line.split("--eye ").nth(1).and_then(|r| r.split(' ').next()).unwrap().to_string();
+    let start = (before + 1).to_string();
+    // resting there first, as a hand does: egui grabs what the pointer was over
+    xdotool(&x, &["mousemove", "--window", &window, &start, "300"]);
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    xdotool(&x, &["mousedown", "1"]);
+    for step in 1..=6 {
+        let at = (before + 1 + 10 * step).to_string();
+        xdotool(&x, &["mousemove", "--window", &window, &at, "300"]);
+        std::thread::sleep(std::time::Duration::from_millis(60));
+    }
+    xdotool(&x, &["mouseup", "1"]);
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let after = scene_left("after.png");
+    assert!(after > before + 30, "the panel was not widened: the scene starts at {after}, was {before}");
+    xdotool(&x, &["key", "i"]);
+    let again = printed_line_number(&said, "image ", 1);
+    assert_eq!(eye(&again), eye(&view), "the view turned: {view} then {again}");
     quit(&x, &mut viewer);
 }
 

@@ -443,13 +443,20 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
     egui::CollapsingHeader::new("Statistics").default_open(true).show(ui, |ui| {
         let s = state.stats;
         let ms = s.scene_time.as_secs_f64() * 1e3;
-        if s.scene_drawn_at.is_some_and(|t| now.saturating_duration_since(t) <= SCENE_IDLE_AFTER) {
-            ui.label(format!("scene: {:.1} fps, {ms:.2} ms a frame", s.scene_fps));
+        // a paused, unmoved scene is not drawn again: the last rate would be stale; after a pause
+        // the rate is 0 until two draws give an interval
+        let drawing = s.scene_drawn_at.is_some_and(|t| now.saturating_duration_since(t) <= SCENE_IDLE_AFTER);
+        ui.label(match (drawing, s.scene_fps > 0.0) {
+            (true, true) => format!("scene: {:.1} fps, {ms:.2} ms a frame", s.scene_fps),
+            (true, false) => format!("scene: {ms:.2} ms a frame"),
+            (false, _) => format!("scene: idle, its last frame took {ms:.2} ms"),
+        });
+        let last = s.frame_time.as_secs_f64() * 1e3;
+        ui.label(if s.fps > 0.0 {
+            format!("window: {:.1} redraws/s, last {last:.2} ms", s.fps)
         } else {
-            // a paused, unmoved scene is not drawn again: the last rate would be stale
-            ui.label(format!("scene: idle, its last frame took {ms:.2} ms"));
-        }
-        ui.label(format!("window: {:.1} redraws/s, last {:.2} ms", s.fps, s.frame_time.as_secs_f64() * 1e3));
+            format!("window: last redraw {last:.2} ms")
+        });
         ui.label(format!("decode {:.2} ms per frame", s.decode_time.as_secs_f64() * 1e3));
         ui.label(format!("{} uploaded per frame", human_bytes(s.bytes_per_frame)));
         ui.label(format!("{} atoms drawn", s.atoms_drawn));
@@ -726,9 +733,12 @@ pub fn measurements(picks: &[(usize, [f32; 3])]) -> Vec<String> {
             .map(|&(a, p)| (a + 1, glam::DVec3::from_array(p.map(f64::from))))
     };
     let mut out = Vec::new();
-    if let (Some((b, pb)), Some((a, pa))) = (at(2), at(1)) {
+    // a measurement of one atom with itself (the same atom picked twice) measures nothing
+    if let (Some((b, pb)), Some((a, pa))) = (at(2), at(1))
+        && a != b
+    {
         out.push(format!("distance atom {b} – atom {a}: {:.3} Å", pa.distance(pb)));
-        if let Some((c, pc)) = at(3) {
+        if let Some((c, pc)) = at(3).filter(|&(c, _)| c != a && c != b) {
             let angle = (pc - pb).angle_between(pa - pb).to_degrees();
             out.push(format!("angle atom {c} – atom {b} – atom {a}: {angle:.2}°"));
         }
@@ -782,5 +792,12 @@ mod tests {
         let (o, h1, h2) = ([0.0f32, 0.0, 0.0], [0.9572f32, 0.0, 0.0], [-0.239_987f32, 0.926_627, 0.0]);
         let m = measurements(&[(0, [9.0; 3]), (1, h1), (0, o), (2, h2)]);
         assert_eq!(m, ["distance atom 1 – atom 3: 0.957 Å", "angle atom 2 – atom 1 – atom 3: 104.52°"]);
+        // an atom with itself measures nothing: no distance of 0, no angle of NaN (or of 0° for
+        // an atom, another and the first again)
+        assert!(measurements(&[(4, [3.0, 0.0, 0.0]), (4, [3.0, 0.0, 0.0])]).is_empty());
+        let back = [(4, [3.0, 0.0, 0.0]), (10, [0.0, 0.0, 0.0]), (4, [3.0, 0.0, 0.0])];
+        assert_eq!(measurements(&back), ["distance atom 11 – atom 5: 3.000 Å"]);
+        let again = [(7, [0.0, 4.0, 0.0]), (4, [3.0, 0.0, 0.0]), (4, [3.0, 0.0, 0.0])];
+        assert!(measurements(&again).is_empty());
     }
 }

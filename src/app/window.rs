@@ -1148,6 +1148,10 @@ impl Viewer {
     /// Where the picked atoms' centres land over the scene, in egui's points (oldest first;
     /// `None` behind the eye).
     fn pick_marks(&self, scene: (u32, u32), pixels_per_point: f32) -> Vec<Option<panel::PickMark>> {
+        if self.state.version == ShaderVersion::V0 {
+            // v0 draws every atom at the origin: a mark at an atom's centre would mark nothing drawn
+            return Vec::new();
+        }
         let ppp = f64::from(pixels_per_point.max(1e-3));
         self.picks
             .iter()
@@ -1486,7 +1490,7 @@ impl ApplicationHandler<UserEvent> for Viewer {
                 g.window.request_redraw();
             }
             WindowEvent::MouseInput { state, button, .. } => match state {
-                ElementState::Pressed if !response.consumed && over_scene(self.cursor, self.scene_left, &ctx) => {
+                ElementState::Pressed if over_scene(self.cursor, self.scene_left, &ctx) => {
                     self.drag = Some(button);
                     let double = button == MouseButton::Left && self.double_click.click(Instant::now(), self.cursor);
                     if double && self.state.version == ShaderVersion::V0 {
@@ -1503,7 +1507,11 @@ impl ApplicationHandler<UserEvent> for Viewer {
                         // on the terminal too, as VMD prints a picked atom
                         println!("picked {}", picked.replace('\n', " "));
                         self.state.picked = Some(picked);
-                        // the last three picks, for their distance and angle
+                        // the last three picks, for their distance and angle (the same atom picked
+                        // again is one pick: a distance of 0 and an angle of NaN measure nothing)
+                        if self.picks.last().is_some_and(|&(last, _)| last == atom) {
+                            self.picks.pop();
+                        }
                         self.picks.push((atom, c));
                         let old = self.picks.len().saturating_sub(3);
                         self.picks.drain(..old);
@@ -1517,9 +1525,7 @@ impl ApplicationHandler<UserEvent> for Viewer {
                 ElementState::Released => self.drag = None,
                 ElementState::Pressed => {}
             },
-            WindowEvent::MouseWheel { delta, .. }
-                if !response.consumed && over_scene(self.cursor, self.scene_left, &ctx) =>
-            {
+            WindowEvent::MouseWheel { delta, .. } if over_scene(self.cursor, self.scene_left, &ctx) => {
                 let lines = match delta {
                     MouseScrollDelta::LineDelta(_, y) => f64::from(y),
                     MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
@@ -1749,12 +1755,16 @@ fn save_png(gl: &glow::Context, w: u32, h: u32, path: &Path) -> anyhow::Result<(
 }
 
 /// A rate (per second) averaged over the intervals between events: `average` after one more event at
-/// `now`, the last at `last`. An interval longer than [`LONGEST_AVERAGED_INTERVAL`] is left out (the
-/// viewer sleeps while nothing changes; that pause is not a slow frame).
+/// `now`, the last at `last`. An interval longer than [`LONGEST_AVERAGED_INTERVAL`] is no rate (the
+/// viewer sleeps while nothing changes; that pause is not a slow frame), and the rate before it is
+/// forgotten: 0, until the next interval sets it again.
 fn averaged_rate(average: f64, last: Option<Instant>, now: Instant) -> f64 {
     let Some(last) = last else { return average };
     let dt = now.duration_since(last).as_secs_f64();
-    if dt <= 0.0 || dt > LONGEST_AVERAGED_INTERVAL {
+    if dt > LONGEST_AVERAGED_INTERVAL {
+        return 0.0;
+    }
+    if dt <= 0.0 {
         return average;
     }
     let inst = 1.0 / dt;
@@ -1855,12 +1865,23 @@ fn save_image(
     }
 }
 
-/// Whether the cursor (`cursor`, physical pixels) lies over the scene, right of the panel's
-/// `scene_left` pixels and under no egui window. By the cursor's own position too: egui places the
-/// pointer only when it runs a frame, so a wheel turned just after the cursor moved onto the panel
-/// zoomed the scene.
+/// Whether the cursor (`cursor`, physical pixels) lies over the scene: right of the panel's
+/// `scene_left` pixels and of its resize handle, with no egui window under it and egui not dragging.
+/// Both by the cursor's own position: egui places the pointer only when it runs a frame, so a wheel
+/// turned just after the cursor moved onto the panel zoomed the scene, and a double-click just after
+/// it moved off the panel was lost.
 fn over_scene(cursor: (f64, f64), scene_left: u32, ctx: &egui::Context) -> bool {
-    cursor.0 >= f64::from(scene_left) && !ctx.is_pointer_over_egui()
+    let ppp = f64::from(ctx.pixels_per_point().max(1e-3));
+    // the panel's resize handle reaches this far into the scene: a press there resizes the panel
+    let grab = f64::from(ctx.global_style().interaction.resize_grab_radius_side) * ppp;
+    if cursor.0 < f64::from(scene_left) + grab || ctx.egui_is_using_pointer() {
+        return false;
+    }
+    // an egui window over the scene (the help, a colour picker) where the cursor is now: egui's own
+    // hover state is its last frame's, and a press right after a jump off the panel was taken as
+    // one on the panel
+    let at = egui::pos2((cursor.0 / ppp) as f32, (cursor.1 / ppp) as f32);
+    ctx.layer_id_at(at).is_none_or(|l| l.order == egui::Order::Background)
 }
 
 /// The longest interval, in seconds, that [`averaged_rate`] takes in.
@@ -1922,8 +1943,10 @@ mod tests {
             rate = averaged_rate(rate, Some(at(100 * (k - 1))), at(100 * k));
         }
         assert!((rate - 10.0).abs() < 0.05, "{rate}");
-        // five seconds asleep, then a draw: not a rate of 0.2/s
-        assert_eq!(averaged_rate(rate, Some(at(6000)), at(11_000)), rate);
         assert_eq!(averaged_rate(rate, Some(at(6000)), at(6000)), rate, "no interval");
+        // five seconds asleep, then a draw: not a rate of 0.2/s, nor the rate of before the pause
+        // (it stayed on the panel as if the window still redrew at it); the next interval sets it
+        assert_eq!(averaged_rate(rate, Some(at(6000)), at(11_000)), 0.0);
+        assert!((averaged_rate(0.0, Some(at(11_000)), at(11_040)) - 25.0).abs() < 1e-9);
     }
 }

@@ -108,6 +108,14 @@ fn check_head_on(version: ShaderVersion, cam: Camera, offset: DVec3) {
     assert_eq!(d.id(at(10.0, 0.0, SIDE)), 1, "{what}: atom 1 in front of the edge");
     // the front top edge in front of atom 2, which shows around it
     assert!(d.edge_within(at(10.0, SIDE, SIDE), 1), "{what}: the edge in front of atom 2");
+    // and the picking ids under that edge are atom 2's: a double-click on the edge picks the atom
+    let (ex, ey) = at(10.0, SIDE, SIDE);
+    let under: Vec<u32> = (-1..=1)
+        .flat_map(|dy| (-1..=1).map(move |dx| (ex + dx, ey + dy)))
+        .filter(|&p| d.is_edge(p))
+        .map(|p| d.id(p))
+        .collect();
+    assert!(!under.is_empty() && under.iter().all(|&i| i == 2), "{what}: ids {under:?} under the edge over atom 2");
     assert_eq!(d.id(at(10.0, SIDE - 1.5, SIDE)), 2, "{what}: atom 2 behind the edge");
     // a back edge, behind nothing
     if !cam.is_orthographic() {

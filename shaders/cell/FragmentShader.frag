@@ -1,6 +1,7 @@
-// The cell's edges: one flat colour, and no atom in the picking target. DepthFromEye: the depth of
-// best's fast path in an orthographic view, Near / depth in front of its eye (which lies Shift behind
-// the camera's), nearest for what lies before that eye.
+// The cell's edges: one flat colour (the picking target keeps the atoms under them: its writes are
+// masked while the edges are drawn). DepthFromEye: the depth of best's fast path in an orthographic
+// view, Near / depth in front of its eye (which lies Shift behind the camera's), nearest for what
+// lies before that eye.
 
 uniform vec3 Colour;
 uniform bool DepthFromEye;
@@ -10,10 +11,8 @@ uniform float Shift;
 in float Depth;
 
 layout(location = 0) out vec4 FragColor;
-layout(location = 1) out uint AtomId;   // 0 = background: an edge is no atom
 
 void main() {
     FragColor = vec4(Colour, 1.0);
-    AtomId = 0u;
     gl_FragDepth = DepthFromEye ? Near / max(Depth + Shift, Near) : gl_FragCoord.z;
 }

@@ -155,9 +155,13 @@ impl CellLines {
             gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.corners));
             gl.buffer_sub_data_u8_slice(glow::ARRAY_BUFFER, 0, bytemuck::cast_slice(&eye));
             gl.bind_buffer(glow::ARRAY_BUFFER, None);
+            // the picking ids keep the atoms under the edges: a double-click on an edge over an
+            // atom picks the atom
+            gl.color_mask_draw_buffer(1, false, false, false, false);
             gl.line_width(line_width.max(1.0));
             gl.draw_elements(glow::LINES, EDGES.len() as i32, glow::UNSIGNED_SHORT, 0);
             gl.line_width(1.0);
+            gl.color_mask_draw_buffer(1, true, true, true, true);
             gl.bind_vertex_array(None);
             gl.use_program(None);
             gl.depth_mask(true);

@@ -674,3 +674,24 @@ fn sizes_past_the_machines_memory_are_refused_before_any_work() {
         assert!(!std::env::temp_dir().join(args.last().unwrap_or(&"")).exists());
     }
 }
+
+#[test]
+fn render_cell_says_when_the_frame_has_no_cell() {
+    // the NMR file's CRYST1 is the 1 Å placeholder: no cell, which `--cell` drew nothing of, silently
+    let dir = tempfile::tempdir().unwrap();
+    let run = |file: &str| {
+        let out = atomcast()
+            .args(["render", &data(file).to_string_lossy(), "--cell", "--size", "64x64", "-o"])
+            .arg(dir.path().join("cell.png"))
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8_lossy(&out.stderr).to_string()
+    };
+    let said = run("nmr_neopetrosiamide.pdb");
+    assert!(
+        said.contains("warning: --cell: frame 0 of") && said.contains("nmr_neopetrosiamide.pdb has no periodic cell"),
+        "{said}"
+    );
+    assert!(!run("1hvr.pdb").contains("--cell"), "1HVR has a cell");
+}

@@ -503,6 +503,11 @@ impl Viewer {
             figures: BenchFigures::default(),
         });
         let molecules = pbc::Molecules::of(&topology);
+        if options.cell && CellBox::of_frame(&first).is_none() {
+            // as `render --cell` says it: the option draws nothing until a frame gives a cell
+            let file = render_files.last().map_or_else(String::new, |f| f.display().to_string());
+            eprintln!("warning: --cell: frame {} of {file} has no periodic cell", options.frame);
+        }
         Viewer {
             options,
             topology,

@@ -606,3 +606,25 @@ fn frames_past_the_end_are_refused_in_agreeing_words() {
     assert!(err.contains("the trajectory has 1 frame") && !err.contains("1 frames"), "{err}");
     assert!(!out.exists(), "a file was written");
 }
+
+#[test]
+fn a_gro_written_from_names_past_ascii_keeps_its_columns() {
+    // GRO's columns count bytes: a name of characters past ASCII was clipped to 5 characters (more
+    // bytes), which moved every column after it, and the GRO written could not be read back
+    let d = temp_dir("export-unicode");
+    let src = d.path().join("names.xyz");
+    std::fs::write(&src, "3\nnames\nÅngström 1.0 2.0 3.0\nCα 4.0 5.0 6.0\nOW 7.0 8.0 9.0\n").unwrap();
+    let gro = d.path().join("names.gro");
+    let text = exported(&[s(&src)], &gro);
+    for line in text.lines().skip(2).take(3) {
+        assert_eq!(line.len(), 44, "an atom line of {} bytes: {line:?}", line.len());
+    }
+    let top = io::read_topology(&gro).unwrap();
+    let names: Vec<&str> = top.atoms.iter().map(|a| a.name.as_str()).collect();
+    // "Ångström" in 5 bytes: Å (2), n, g, s; "Cα" whole (3 bytes)
+    assert_eq!(names, ["Ångs", "Cα", "OW"]);
+    let r = io::open_trajectory(&gro).unwrap();
+    let mut f = Frame::default();
+    r.read_frame(0, &mut f).unwrap();
+    assert_eq!(f.positions, [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]]);
+}

@@ -274,11 +274,18 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
     Ok(Topology { atoms, bonds: Vec::new() })
 }
 
-fn clip(s: &str, n: usize) -> &str {
-    match s.char_indices().nth(n) {
-        Some((i, _)) => s.get(..i).unwrap_or(s),
-        None => s,
+/// `s` in a field of `n` bytes (GRO's columns count bytes, as GROMACS reads them): cut at the last
+/// character boundary that fits, and padded with spaces to `n` bytes, on the left (`right`) or the
+/// right. A name of characters past ASCII took 5 characters but more bytes, and moved every column
+/// after it.
+fn field(s: &str, n: usize, right: bool) -> String {
+    let mut end = s.len().min(n);
+    while !s.is_char_boundary(end) {
+        end -= 1;
     }
+    let cut = s.get(..end).unwrap_or_default();
+    let pad = " ".repeat(n - cut.len());
+    if right { pad + cut } else { cut.to_string() + &pad }
 }
 
 /// Write one frame as GRO: `%5d%-5s%5s%5d%8.3f%8.3f%8.3f` atom lines in nm, numbers wrapped mod
@@ -295,14 +302,14 @@ pub fn write_frame(
     let unknown = Atom::default();
     for (i, p) in frame.positions.iter().enumerate() {
         let a = topology.atoms.get(i).unwrap_or(&unknown);
-        let name = if a.name.trim().is_empty() { a.element.symbol() } else { clip(a.name.trim(), 5) };
-        let resname = if a.residue_name.trim().is_empty() { "UNK" } else { clip(a.residue_name.trim(), 5) };
+        let name = if a.name.trim().is_empty() { a.element.symbol() } else { a.name.trim() };
+        let resname = if a.residue_name.trim().is_empty() { "UNK" } else { a.residue_name.trim() };
         writeln!(
             w,
-            "{:>5}{:<5}{:>5}{:>5}{:8.3}{:8.3}{:8.3}",
+            "{:>5}{}{}{:>5}{:8.3}{:8.3}{:8.3}",
             a.residue_number.rem_euclid(100_000),
-            resname,
-            name,
+            field(resname, 5, false),
+            field(name, 5, true),
             (i + 1) % 100_000,
             p[0] / 10.0,
             p[1] / 10.0,

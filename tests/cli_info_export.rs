@@ -628,3 +628,32 @@ fn a_gro_written_from_names_past_ascii_keeps_its_columns() {
     r.read_frame(0, &mut f).unwrap();
     assert_eq!(f.positions, [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]]);
 }
+
+#[test]
+fn a_gro_refuses_a_coordinate_its_columns_cannot_hold() {
+    // −20,000 Å is −2,000 nm, nine characters where GRO has eight: the line's columns moved and the
+    // file could not be read back. The frame is refused before its first line, the one before it
+    // stays whole, and the error names the frame and the atom.
+    let d = temp_dir("export-far");
+    let src = d.path().join("far.xyz");
+    std::fs::write(&src, "2\nf0\nC 1 2 3\nO 4 5 6\n2\nf1\nC 4 5 6\nO -20000 2 3\n").unwrap();
+    let gro = d.path().join("far.gro");
+    let out = atomcast(&["export", s(&src), "-o", s(&gro)]);
+    assert_eq!(out.status.code(), Some(1));
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(said.contains("cannot write frame 1 to") && said.contains("atom 2's x is -2000 nm"), "{said}");
+    let r = io::open_trajectory(&gro).unwrap();
+    assert_eq!(r.frame_count(), 1);
+    let mut f = Frame::default();
+    r.read_frame(0, &mut f).unwrap();
+    assert_eq!(f.positions, [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
+    // as XYZ it is written, and the count of what was written is in words that agree with it
+    let out = atomcast(&["export", s(&src), "-o", s(&d.path().join("far_out.xyz"))]);
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("wrote 2 frames of 2 atoms to"));
+    let one = d.path().join("one.xyz");
+    std::fs::write(&one, "1\nf0\nC 1 2 3\n").unwrap();
+    let out = atomcast(&["export", s(&one), "-o", s(&d.path().join("one.gro"))]);
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(said.contains("wrote 1 frame of 1 atom to"), "{said}");
+}

@@ -75,7 +75,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
         } else {
             xyz::write_frame(&mut w, &topology, &frame, &title)
         };
-        written.with_context(|| format!("cannot write {}", out_path.display()))?;
+        written.with_context(|| format!("cannot write frame {i} to {}", out_path.display()))?;
         bar.inc(1);
     }
     w.flush().with_context(|| format!("cannot write {}", out_path.display()))?;
@@ -83,8 +83,12 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     for warning in &system.warnings {
         eprintln!("warning: {warning}");
     }
-    let atoms = if fewest < most { format!("{fewest} to {most}") } else { most.to_string() };
+    let atoms = match (fewest < most, most) {
+        (true, _) => format!("{fewest} to {most} atoms"),
+        (false, 1) => "1 atom".to_string(),
+        (false, n) => format!("{n} atoms"),
+    };
     let frames = crate::io::frame_count_words(indices.len());
-    eprintln!("wrote {frames} of {atoms} atoms to {}", out_path.display());
+    eprintln!("wrote {frames} of {atoms} to {}", out_path.display());
     Ok(())
 }

@@ -296,6 +296,25 @@ pub fn write_frame(
     frame: &Frame,
     title: &str,
 ) -> std::io::Result<()> {
+    // `%8.3f` holds −999.999 to 9999.999 nm: a wider number moved every column after it, and the
+    // file could not be read back. Checked before the frame's first line, so that the frames
+    // written before it stay whole.
+    for (i, p) in frame.positions.iter().enumerate() {
+        for (axis, &v) in ["x", "y", "z"].iter().zip(p) {
+            // the f32 that is printed, compared in f64 with where `%8.3f` would round to nine characters
+            let nm = v / 10.0;
+            if !(f64::from(nm) > -999.9995 && f64::from(nm) < 9999.9995) {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::InvalidData,
+                    format!(
+                        "atom {}'s {axis} is {nm} nm, which GRO's columns cannot hold (−999.999 to 9999.999 nm): \
+                         write XYZ instead",
+                        i + 1
+                    ),
+                ));
+            }
+        }
+    }
     let title: String = title.chars().map(|c| if c == '\n' || c == '\r' { ' ' } else { c }).collect();
     writeln!(w, "{title}")?;
     writeln!(w, "{:5}", frame.positions.len())?;

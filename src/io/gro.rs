@@ -274,18 +274,26 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
     Ok(Topology { atoms, bonds: Vec::new() })
 }
 
-/// `s` in a field of `n` bytes (GRO's columns count bytes, as GROMACS reads them): cut at the last
-/// character boundary that fits, and padded with spaces to `n` bytes, on the left (`right`) or the
+/// A name in a field of 5 bytes (GRO's columns count bytes, as GROMACS reads them): cut at the last
+/// character boundary that fits, and padded with spaces to 5 bytes, on the left (`right`) or the
 /// right. A name of characters past ASCII took 5 characters but more bytes, and moved every column
 /// after it.
-fn field(s: &str, n: usize, right: bool) -> String {
-    let mut end = s.len().min(n);
-    while !s.is_char_boundary(end) {
-        end -= 1;
+struct Field<'a> {
+    text: &'a str,
+    right: bool,
+}
+
+impl std::fmt::Display for Field<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        const SPACES: &str = "     ";
+        let mut end = self.text.len().min(SPACES.len());
+        while !self.text.is_char_boundary(end) {
+            end -= 1;
+        }
+        let cut = self.text.get(..end).unwrap_or_default();
+        let pad = SPACES.get(cut.len()..).unwrap_or_default();
+        if self.right { write!(f, "{pad}{cut}") } else { write!(f, "{cut}{pad}") }
     }
-    let cut = s.get(..end).unwrap_or_default();
-    let pad = " ".repeat(n - cut.len());
-    if right { pad + cut } else { cut.to_string() + &pad }
 }
 
 /// Write one frame as GRO: `%5d%-5s%5s%5d%8.3f%8.3f%8.3f` atom lines in nm, numbers wrapped mod
@@ -327,8 +335,8 @@ pub fn write_frame(
             w,
             "{:>5}{}{}{:>5}{:8.3}{:8.3}{:8.3}",
             a.residue_number.rem_euclid(100_000),
-            field(resname, 5, false),
-            field(name, 5, true),
+            Field { text: resname, right: false },
+            Field { text: name, right: true },
             (i + 1) % 100_000,
             p[0] / 10.0,
             p[1] / 10.0,

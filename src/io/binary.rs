@@ -230,20 +230,24 @@ pub fn cell_or_none(cell: Cell) -> Option<Cell> {
 /// the infinities lie above every finite magnitude. Readers keep the largest magnitude while they
 /// convert a frame's values (an integer `max` in a loop whose stores are what cost: a pass of its
 /// own over a million atoms cost 10–15 % of a DCD or TRR frame's read), and look for the atom
-/// ([`first_non_finite`]) only past it.
+/// ([`check_finite`]) only past it.
 pub const SUSPECT_MAGNITUDE: u32 = 0x7d80_0000;
 
-/// The first atom (from 0) with a coordinate that is not a finite number (NaN, or infinite: a value
-/// past f32's range once scaled to Å), as text readers refuse them; `None` when all are finite.
-/// Readers call it where what they read reached [`SUSPECT_MAGNITUDE`].
-pub fn first_non_finite(positions: &[[f32; 3]]) -> Option<usize> {
-    positions.iter().position(|p| !p.iter().all(|v| v.is_finite()))
-}
-
-/// The error of a frame at byte `at` whose atom `atom` (from 0) has a coordinate that is not a
-/// finite number.
-pub fn non_finite_error(path: &Path, at: u64, atom: usize) -> Error {
-    Error::at_byte(path, at, format!("atom {} of this frame has a coordinate that is not a finite number", atom + 1))
+/// The error of the frame at byte `at` where one of its `positions` is not a finite number (NaN, or
+/// infinite: a value past f32's range once scaled to Å), as text readers refuse them. Looked for
+/// only where the reader says it may be (`suspect`: what it read reached [`SUSPECT_MAGNITUDE`]).
+pub fn check_finite(path: &Path, at: u64, suspect: bool, positions: &[[f32; 3]]) -> Result<()> {
+    if !suspect {
+        return Ok(());
+    }
+    match positions.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
+        Some(atom) => Err(Error::at_byte(
+            path,
+            at,
+            format!("atom {} of this frame has a coordinate that is not a finite number", atom + 1),
+        )),
+        None => Ok(()),
+    }
 }
 
 /// Lengths (Å) and the cosines of α (b,c), β (a,c), γ (a,b) of box vectors given as rows.

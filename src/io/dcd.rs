@@ -21,8 +21,7 @@ use std::os::unix::fs::FileExt;
 use std::path::{Path, PathBuf};
 
 use super::binary::{
-    BinaryFile, Bytes, Endian, SUSPECT_MAGNITUDE, first_non_finite, lengths_cosines, non_finite_error, size_positions,
-    with_scratch,
+    BinaryFile, Bytes, Endian, SUSPECT_MAGNITUDE, check_finite, lengths_cosines, size_positions, with_scratch,
 };
 use super::{Error, Format, Frame, Result, TrajectoryReader, cell_from_lengths_angles};
 
@@ -241,19 +240,7 @@ impl DcdReader {
             magnitude = magnitude.max(fill_axis(self.endian, &mut out.positions, k, bytes));
             self.marker(&mut r, at, 4 * n as u64, what)?;
         }
-        self.finite(at, magnitude, out)
-    }
-
-    /// An error naming the frame at byte `at` where one of its coordinates is not a finite number
-    /// (looked for where `magnitude`, the largest of the values read, says there may be one).
-    fn finite(&self, at: u64, magnitude: u32, out: &Frame) -> Result<()> {
-        if magnitude < SUSPECT_MAGNITUDE {
-            return Ok(());
-        }
-        match first_non_finite(&out.positions) {
-            Some(i) => Err(non_finite_error(self.file.path(), at, i)),
-            None => Ok(()),
-        }
+        check_finite(self.file.path(), at, magnitude >= SUSPECT_MAGNITUDE, &out.positions)
     }
 
     /// The first `atoms` atoms (fewer than the file has) of the frame at byte `at`, with its cell:
@@ -282,7 +269,7 @@ impl DcdReader {
                 let bytes = r.take(4 * atoms).unwrap_or_default();
                 magnitude = magnitude.max(fill_axis(self.endian, &mut out.positions, k, bytes));
             }
-            self.finite(at, magnitude, out)
+            check_finite(self.file.path(), at, magnitude >= SUSPECT_MAGNITUDE, &out.positions)
         })
     }
 

@@ -17,8 +17,8 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use super::binary::{
-    BinaryFile, Bytes, Endian, Indexed, Probe, SUSPECT_MAGNITUDE, cell_or_none, first_non_finite, non_finite_error,
-    size_positions, with_scratch,
+    BinaryFile, Bytes, Endian, Indexed, Probe, SUSPECT_MAGNITUDE, cell_or_none, check_finite, size_positions,
+    with_scratch,
 };
 use super::index_cache::IndexCache;
 use super::{Error, Format, Frame, Result, TrajectoryReader};
@@ -226,9 +226,7 @@ impl TrrReader {
             }
             x.chunks_exact(8).any(|v| v.first().is_some_and(|&b| b & 0x7f >= 0x47))
         };
-        if suspect && let Some(i) = first_non_finite(&out.positions) {
-            return Err(non_finite_error(path, at, i));
-        }
+        check_finite(path, at, suspect, &out.positions)?;
         out.cell = if h.box_size > 0 { cell_or_none(cell) } else { None };
         out.time = h.time.is_finite().then_some(h.time);
         out.step = Some(i64::from(h.step));

@@ -20,8 +20,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 
 use super::binary::{
-    BinaryFile, Bytes, Endian, Indexed, Probe, SUSPECT_MAGNITUDE, cell_or_none, first_non_finite, non_finite_error,
-    size_positions,
+    BinaryFile, Bytes, Endian, Indexed, Probe, SUSPECT_MAGNITUDE, cell_or_none, check_finite, size_positions,
 };
 use super::index_cache::IndexCache;
 use super::{Error, Format, Frame, Result, TrajectoryReader};
@@ -301,11 +300,7 @@ impl XtcReader {
                 magnitude = [x, y, z].iter().fold(magnitude, |m, v| m.max(v.to_bits() & 0x7fff_ffff));
             }
         }
-        if magnitude >= SUSPECT_MAGNITUDE
-            && let Some(i) = first_non_finite(&out.positions)
-        {
-            return Err(non_finite_error(path, at, i));
-        }
+        check_finite(path, at, magnitude >= SUSPECT_MAGNITUDE, &out.positions)?;
         out.cell = cell_or_none(h.cell);
         out.time = h.time.is_finite().then_some(f64::from(h.time));
         out.step = Some(i64::from(h.step));

@@ -203,7 +203,7 @@ fn parse_comment(comment: &[u8]) -> std::result::Result<Layout, String> {
         if key.eq_ignore_ascii_case(b"Lattice") {
             let v: Vec<f32> = text::tokens(value).map_while(text::parse_f32).collect();
             if let [ax, ay, az, bx, by, bz, cx, cy, cz] = v.as_slice() {
-                // all zeros is no cell, as GRO, XTC and TRR write a missing box
+                // all zeros (as GRO, XTC and TRR write a missing box) or a flat box is no cell
                 layout.cell = super::binary::cell_or_none([[*ax, *ay, *az], [*bx, *by, *bz], [*cx, *cy, *cz]]);
             } else {
                 return Err(format!("Lattice must hold 9 finite numbers, found {}", text::shown(value)));

@@ -618,6 +618,15 @@ fn bench_render_measures_the_static_frame_beside_the_playing_one() {
     let ratio = text.lines().find_map(|l| l.strip_prefix("playing / static: ")).unwrap_or_else(|| panic!("{text}"));
     let value: f64 = ratio.split('×').next().and_then(|v| v.parse().ok()).unwrap_or_else(|| panic!("{ratio:?}"));
     assert!(value.is_finite() && value > 0.0, "{ratio:?}");
+    // and frame by frame: each playing frame over the static one drawn just before it
+    let paired = text
+        .lines()
+        .find_map(|l| l.strip_prefix("playing / static, frame by frame: median "))
+        .unwrap_or_else(|| panic!("no frame-by-frame ratio in {text}"));
+    let numbers: Vec<f64> = paired.split(['×', ',', '–', ' ']).filter_map(|w| w.parse().ok()).collect();
+    let [median, q1, q3] = numbers[..] else { panic!("{paired:?}") };
+    assert!(q1 > 0.0 && q1 <= median && median <= q3 && q3.is_finite(), "{paired:?}");
+    assert!(!text_alone.contains("frame by frame"), "{text_alone}");
     // the rows keep the table's order
     let at = |label: &str| text.find(label).unwrap_or_else(|| panic!("no {label:?} in {text}"));
     assert!(at(final_row) < at("final, trajectory playing"), "{text}");

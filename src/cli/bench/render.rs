@@ -400,6 +400,9 @@ pub struct PipelineRow {
     pub floor: Duration,
     /// Median of the early-depth floor, timed right after that.
     pub early_floor: Duration,
+    /// The playing row's frame times over the static row's frame drawn just before each (the two
+    /// drawn in alternation): their quartiles and median, `[q1, median, q3]`.
+    pub paired_ratios: Option<[f64; 3]>,
 }
 
 /// The fast path's static frame: the row the playing one is a ratio to.
@@ -694,6 +697,14 @@ fn measure_pipelines(
                     }
                 }
             }
+            // each playing frame over the static frame drawn just before it: the two saw the same
+            // load, where the medians of the rows may have seen different moments of it
+            let paired_ratios = match measured.as_slice() {
+                [still, played] if paired => Some(quartiles(
+                    still.times.iter().zip(&played.times).map(|(s, p)| p.as_secs_f64() / s.as_secs_f64()).collect(),
+                )),
+                _ => None,
+            };
             for (&q, m) in group.iter().zip(measured) {
                 let r = renderer_of(q, &mut fast, &mut static_twin);
                 let fragment_invocations = if stats {
@@ -713,6 +724,7 @@ fn measure_pipelines(
                     fragment_invocations,
                     covered: 0,
                     is_floor: q.is_floor(),
+                    paired_ratios: paired_ratios.filter(|_| matches!(q, Pipeline::Playing(_))),
                 });
             }
         }
@@ -765,7 +777,19 @@ fn print_pipelines(scene: &Scene, view: &str, rows: &[PipelineRow]) {
             "playing / static: {:.2}× (their frames measured in alternation, each on a renderer of its own)",
             over(played.timing.median, still.timing.median)
         );
+        if let Some([q1, median, q3]) = played.paired_ratios {
+            println!("playing / static, frame by frame: median {median:.2}×, quartiles {q1:.2}–{q3:.2}×");
+        }
     }
+}
+
+/// The first quartile, median and third quartile of `values` (NaN where there are none), each the
+/// value at that rank, as the medians of the table are.
+fn quartiles(mut values: Vec<f64>) -> [f64; 3] {
+    values.sort_by(f64::total_cmp);
+    let at = |k: usize| values.get(k).copied().unwrap_or(f64::NAN);
+    let n = values.len();
+    [at(n / 4), at(n / 2), at((3 * n) / 4)]
 }
 
 fn sweep_plot(headless: &Headless, path: &Path, args: &RenderArgs) -> anyhow::Result<()> {

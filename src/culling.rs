@@ -320,6 +320,11 @@ impl PixelBox {
     }
 }
 
+/// A depth stored as f32 bits, in f64.
+fn depth_of(cell: &AtomicU32) -> f64 {
+    f64::from(f32::from_bits(cell.load(Relaxed)))
+}
+
 /// Into `cell` (holding `bits`), reversed-Z `depth` rounded down to f32, where that is nearer: never
 /// nearer than what the GPU writes for the same hit.
 #[inline]
@@ -332,6 +337,15 @@ fn record_nearer(cell: &AtomicU32, bits: u32, depth: f64) {
     if f.to_bits() > bits {
         cell.store(f.to_bits(), Relaxed);
     }
+}
+
+/// The farthest depth of tile (`c`, `r`) and of its neighbours right, above and above right that
+/// exist, in a grid of `cols`×`rows` tiles of f32 bits: the 2×2 grid's entry there.
+fn around(farthest: &[AtomicU32], cols: usize, rows: usize, c: usize, r: usize) -> f32 {
+    let at = |c: usize, r: usize| {
+        if c < cols && r < rows { farthest.get(r * cols + c).map(|f| f32::from_bits(f.load(Relaxed))) } else { None }
+    };
+    [at(c, r), at(c + 1, r), at(c, r + 1), at(c + 1, r + 1)].into_iter().flatten().fold(f32::INFINITY, f32::min)
 }
 
 /// How far in front of an orthographic volume's eye the nearest atom is put, Å
@@ -362,17 +376,19 @@ fn ceil(x: f64) -> f64 {
 ///
 /// The image can be drawn into on the CPU as well ([`DepthTiles::draw_front`], from several threads
 /// at once): an atom accepted for drawing records the depth the GPU will write at least, so that
-/// atoms tested after it in the same round are tested against it too. Writes only make pixels
-/// nearer, so the tiles (not updated by them) stay conservative.
+/// atoms tested after it in the same round are tested against it too, and the tiles under it are
+/// made again from those pixels at once. Writes only make pixels and tiles nearer, so a tile made
+/// from pixels another thread is still writing stays conservative.
 #[derive(Debug)]
 pub struct DepthTiles {
     tile: u32,
     columns: u32,
     rows: u32,
-    farthest: Vec<f32>,
+    /// Per tile, its farthest depth as f32 bits (atomic, as the pixels are).
+    farthest: Vec<AtomicU32>,
     /// Per tile, the farthest depth of it and its neighbours right, above and above right (the
     /// tiles that exist): one look-up answers for any rectangle within those 2×2 tiles.
-    farthest2: Vec<f32>,
+    farthest2: Vec<AtomicU32>,
     width: u32,
     height: u32,
     /// The depth per pixel as f32 bits (depths are ≥ 0, so their bits order as they do); atomic so
@@ -382,12 +398,12 @@ pub struct DepthTiles {
 
 impl PartialEq for DepthTiles {
     fn eq(&self, other: &DepthTiles) -> bool {
-        let bits = |t: &DepthTiles| t.depth.iter().map(|p| p.load(Relaxed)).collect::<Vec<_>>();
+        let bits = |v: &[AtomicU32]| v.iter().map(|p| p.load(Relaxed)).collect::<Vec<_>>();
         (self.tile, self.columns, self.rows, self.width, self.height)
             == (other.tile, other.columns, other.rows, other.width, other.height)
-            && self.farthest == other.farthest
-            && self.farthest2 == other.farthest2
-            && bits(self) == bits(other)
+            && bits(&self.farthest) == bits(&other.farthest)
+            && bits(&self.farthest2) == bits(&other.farthest2)
+            && bits(&self.depth) == bits(&other.depth)
     }
 }
 
@@ -448,8 +464,8 @@ impl DepthTiles {
             tile,
             columns,
             rows,
-            farthest: vec![0.0; n],
-            farthest2: vec![0.0; n],
+            farthest: blank_image(n),
+            farthest2: blank_image(n),
             width,
             height,
             depth: image,
@@ -459,8 +475,8 @@ impl DepthTiles {
     }
 
     /// Make the tiles that meet the pixel rectangle `[x0, x1) × [y0, y1)` again from the image (after
-    /// [`DepthTiles::draw_front`] drew into it); the others keep their values. Without it the tiles
-    /// stay conservative, only less sharp.
+    /// a read-back into it); the others keep their values. What [`DepthTiles::draw_front`] and
+    /// [`DepthTiles::draw_behind`] draw makes its tiles again as it goes.
     pub fn refresh(&mut self, rect: [u32; 4]) {
         use rayon::prelude::*;
         let (w, t) = (self.width as usize, self.tile as usize);
@@ -473,25 +489,67 @@ impl DepthTiles {
         let tile_rows = self.farthest.par_chunks_mut(cols.max(1)).enumerate();
         tile_rows.skip(r0).take(r1.saturating_sub(r0)).for_each(|(r, out)| {
             let out = out.get_mut(c0..c1.min(out.len())).unwrap_or_default();
-            out.fill(f32::INFINITY);
+            for slot in out.iter_mut() {
+                *slot.get_mut() = f32::INFINITY.to_bits();
+            }
             for y in r * t..((r + 1) * t).min(height) {
                 for (c, slot) in (c0..).zip(out.iter_mut()) {
                     let (x0, x1) = (c * t, (c * t + t).min(w));
                     let px = pixels.get(y * w + x0..y * w + x1).unwrap_or_default();
-                    *slot = px.iter().map(|p| f32::from_bits(p.load(Relaxed))).fold(*slot, f32::min);
+                    let slot = slot.get_mut();
+                    *slot = px
+                        .iter()
+                        .map(|p| f32::from_bits(p.load(Relaxed)))
+                        .fold(f32::from_bits(*slot), f32::min)
+                        .to_bits();
                 }
             }
         });
         // a background tile's neighbourhood is background too: only the tiles made need the grid
-        let farthest = &self.farthest;
-        let at = |c: usize, r: usize| if c < cols && r < rows { farthest.get(r * cols + c).copied() } else { None };
         let grid_rows = self.farthest2.par_chunks_mut(cols.max(1)).enumerate();
+        let farthest = &self.farthest;
         grid_rows.skip(r0).take(r1.saturating_sub(r0)).for_each(|(r, out)| {
             for (c, slot) in (c0..).zip(out.get_mut(c0..c1.min(out.len())).unwrap_or_default()) {
-                let around = [at(c, r), at(c + 1, r), at(c, r + 1), at(c + 1, r + 1)];
-                *slot = around.into_iter().flatten().fold(f32::INFINITY, f32::min);
+                *slot.get_mut() = around(farthest, cols, rows, c, r).to_bits();
             }
         });
+    }
+
+    /// After depth was drawn into the pixels of `rect` ([`DepthTiles::draw_front`],
+    /// [`DepthTiles::draw_behind`]): the tiles that meet it, and the 2×2 grid over them, made again
+    /// from the pixels. A value is only ever raised (made nearer): one made by a thread that did not
+    /// yet see another's pixels is lower than the truth, and the other's raise wins.
+    fn tiles_drawn(&self, rect: [u32; 4]) {
+        let Some((c0, c1, r0, r1)) = self.tile_range(rect) else { return };
+        let (w, h, t) = (self.width as usize, self.height as usize, self.tile as usize);
+        let (cols, rows) = (self.columns as usize, self.rows as usize);
+        let [c0, c1, r0, r1] = [c0, c1, r0, r1].map(|v| v as usize);
+        // most writes leave a tile's farthest pixel as it was: then neither it nor the grid changes
+        let raise = |cell: &AtomicU32, depth: f32| {
+            let bits = depth.to_bits();
+            bits > cell.load(Relaxed) && cell.fetch_max(bits, Relaxed) < bits
+        };
+        for r in r0..=r1 {
+            for c in c0..=c1 {
+                let (x0, x1) = (c * t, (c * t + t).min(w));
+                let mut m = f32::INFINITY;
+                for y in r * t..((r + 1) * t).min(h) {
+                    let px = self.depth.get(y * w + x0..y * w + x1).unwrap_or_default();
+                    m = px.iter().map(|p| f32::from_bits(p.load(Relaxed))).fold(m, f32::min);
+                }
+                if !self.farthest.get(r * cols + c).is_some_and(|f| raise(f, m)) {
+                    continue;
+                }
+                // the grid's entries whose 2×2 tiles hold this one
+                for gr in r.saturating_sub(1)..=r {
+                    for gc in c.saturating_sub(1)..=c {
+                        if let Some(f) = self.farthest2.get(gr * cols + gc) {
+                            raise(f, around(&self.farthest, cols, rows, gc, gr));
+                        }
+                    }
+                }
+            }
+        }
     }
 
     /// The image as f32 depths into `out` (resized to the image, background outside `rect`, which
@@ -546,10 +604,10 @@ impl DepthTiles {
 
     /// [`DepthTiles::front_pixels`] for a sphere that will be drawn over (at least) the rectangle it
     /// returns: at each pixel found in front it also records the depth of the sphere taken
-    /// [`FRONT_MARGIN`] *smaller*, rounded down to f32, where that is nearer than the pixel's. The GPU
-    /// writes at least that depth there, so a sphere behind it is hidden. Safe to call from several
-    /// threads at once: a write that loses a race leaves a farther depth, which is still
-    /// conservative.
+    /// [`FRONT_MARGIN`] *smaller*, rounded down to f32, where that is nearer than the pixel's, and
+    /// makes the tiles under those pixels again. The GPU writes at least that depth there, so a
+    /// sphere behind it is hidden. Safe to call from several threads at once: a write that loses a
+    /// race leaves a farther depth, which is still conservative.
     pub fn draw_front(&self, volume: &ViewVolume, centre: DVec3, radius: f64, rect: [u32; 4]) -> Option<[u32; 4]> {
         self.scan::<true>(volume, centre, radius, rect)
     }
@@ -594,6 +652,7 @@ impl DepthTiles {
                     }
                 }
             }
+            self.tiles_drawn([x0, x1, y0, y1]);
             return;
         }
         for y in y0..y1 {
@@ -609,6 +668,7 @@ impl DepthTiles {
                 }
             }
         }
+        self.tiles_drawn([x0, x1, y0, y1]);
     }
 
     fn scan<const WRITE: bool>(
@@ -678,7 +738,11 @@ impl DepthTiles {
                 }
             }
         }
-        found.rect()
+        let found = found.rect();
+        if write && let Some(drawn) = found {
+            self.tiles_drawn(drawn);
+        }
+        found
     }
 
     /// [`DepthTiles::scan`] for parallel rays: the ray (a, b, −s) through a pixel centre meets the
@@ -734,7 +798,11 @@ impl DepthTiles {
                 }
             }
         }
-        found.rect()
+        let found = found.rect();
+        if write && let Some(drawn) = found {
+            self.tiles_drawn(drawn);
+        }
+        found
     }
 
     /// Whether every tile that meets the pixel rectangle `[x0, x1) × [y0, y1)` already holds depth
@@ -744,7 +812,7 @@ impl DepthTiles {
         for r in r0..=r1 {
             for c in c0..=c1 {
                 match self.farthest.get((r * self.columns + c) as usize) {
-                    Some(&f) if f64::from(f) > depth => {}
+                    Some(f) if depth_of(f) > depth => {}
                     _ => return false,
                 }
             }
@@ -791,7 +859,7 @@ impl DepthTiles {
         // within 2×2 tiles (most atoms of a few pixels): one look-up when they all hide it
         if c1 <= c0 + 1
             && r1 <= r0 + 1
-            && self.farthest2.get((r0 * self.columns + c0) as usize).is_some_and(|&f| f64::from(f) > depth)
+            && self.farthest2.get((r0 * self.columns + c0) as usize).is_some_and(|f| depth_of(f) > depth)
         {
             return None;
         }
@@ -799,7 +867,7 @@ impl DepthTiles {
         for r in r0..=r1 {
             for c in c0..=c1 {
                 match self.farthest.get((r * self.columns + c) as usize) {
-                    Some(&f) if f64::from(f) > depth => {}
+                    Some(f) if depth_of(f) > depth => {}
                     _ => {
                         lo_c = lo_c.min(c);
                         hi_c = hi_c.max(c);
@@ -830,7 +898,9 @@ impl DepthTiles {
         for r in r0..=r1 {
             let row = (r * self.columns) as usize;
             match self.farthest.get(row + c0 as usize..=row + c1 as usize) {
-                Some(tiles) => farthest = tiles.iter().copied().fold(farthest, f32::min),
+                Some(tiles) => {
+                    farthest = tiles.iter().map(|f| f32::from_bits(f.load(Relaxed))).fold(farthest, f32::min)
+                }
                 None => return 0.0,
             }
         }
@@ -1249,14 +1319,52 @@ mod tests {
             assert_eq!(tiles.front_pixels(&v, behind, 0.8, rect_of(behind, 0.8)), None);
             let front = DVec3::new(0.3, 0.2, -37.0);
             assert!(tiles.front_pixels(&v, front, 0.8, rect_of(front, 0.8)).is_some());
-            // the tiles know of the drawn depth only once made again from the image
-            let d_behind = v.nearest_depth(behind, 0.8);
-            assert!(tiles.unhidden(rect_of(behind, 0.8), d_behind).is_some(), "blank tiles hide nothing");
+            // the tiles under what was drawn were made again with it: as tiles made from the image
+            // are, and the sphere behind is hidden by them alone
+            assert!(tiles == DepthTiles::new(&image, w, h, 4), "the tiles drawn differ from the image's");
+            assert_eq!(tiles.unhidden(rect_of(behind, 0.8), v.nearest_depth(behind, 0.8)), None);
             tiles.refresh([0, w, 0, h]);
-            assert_eq!(tiles.unhidden(rect_of(behind, 0.8), d_behind), None);
+            assert!(tiles == DepthTiles::new(&image, w, h, 4), "made again from the image, the tiles change");
             // and the storage comes back blank for the next frame
             let blank = tiles.into_blank_image([0, w, 0, h]);
             assert!(blank.iter().all(|p| p.load(Relaxed) == 0));
+        }
+    }
+
+    #[test]
+    fn tiles_drawn_from_several_threads_at_once_never_claim_more_than_their_pixels() {
+        use rayon::prelude::*;
+        let v = volume();
+        let (w, h) = (v.width, v.height);
+        // many small spheres over a few tiles, drawn in parallel in no order: threads race on tiles
+        let mut state = 12345u64;
+        let mut uniform = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let spheres: Vec<DVec3> = (0..4000)
+            .map(|_| DVec3::new(uniform() * 18.0 - 9.0, uniform() * 10.0 - 5.0, -30.0 - uniform() * 4.0))
+            .collect();
+        for round in 0..4 {
+            let tiles = DepthTiles::new(&vec![0.0; (w * h) as usize], w, h, 4);
+            spheres.par_iter().skip(round).step_by(2).for_each(|&c| {
+                let rect = v.pixel_centres(v.screen_extent(c, 0.8).unwrap(), 0.01);
+                tiles.draw_front(&v, c, 0.8, rect);
+            });
+            let mut image = Vec::new();
+            tiles.copy_into(&mut image, [0, w, 0, h]);
+            let made = DepthTiles::new(&image, w, h, 4);
+            let bits = |v: &[AtomicU32]| v.iter().map(|f| f32::from_bits(f.load(Relaxed))).collect::<Vec<_>>();
+            let (live, truth) = (bits(&tiles.farthest), bits(&made.farthest));
+            let (live2, truth2) = (bits(&tiles.farthest2), bits(&made.farthest2));
+            assert!(live.iter().zip(&truth).all(|(l, t)| l <= t), "a tile nearer than its pixels");
+            assert!(live2.iter().zip(&truth2).all(|(l, t)| l <= t), "a 2×2 entry nearer than its pixels");
+            let covered = truth.iter().filter(|&&t| t > 0.0).count();
+            let sharp = live.iter().zip(&truth).filter(|&(l, t)| *t > 0.0 && l == t).count();
+            assert!(
+                covered > 100 && sharp * 10 >= covered * 9,
+                "{sharp} of {covered} covered tiles as sharp as the image's"
+            );
         }
     }
 
@@ -1289,6 +1397,8 @@ mod tests {
             // (much of the view in perspective; the parallel rays' view is wider)
             let least = if v.orthographic { 300 } else { 3_000 };
             assert!(recorded * 100 >= hit * 99 && hit > least, "{recorded} of {hit} pixels the sphere covers");
+            // the tiles under it were made again with it, as tiles made from the image are
+            assert!(tiles == DepthTiles::new(&image, w, h, 4), "the tiles drawn differ from the image's");
             // a sphere behind the far side, within the silhouette, is hidden pixel by pixel; one
             // between the near and the far side is not
             let behind = deeper(&v, c, r + 1.0);

@@ -27,11 +27,12 @@
 //! - **depth recorded on the CPU**: each atom a round accepts after its pixel test writes, into the
 //!   CPU's copy of the depth, the depth of its sphere shrunk by the test's margin
 //!   ([`DepthTiles::draw_front`]: never nearer than what the GPU will write), so the atoms tested
-//!   after it in the same round are tested against it; the round's points are then tested once more
-//!   against everything the round recorded. The depth is read back from the GPU only while the CPU
-//!   image lacks something drawn (the seed, atoms too large to test pixel by pixel); otherwise the
-//!   tiles are made again from the CPU image, without waiting for the GPU. So the first frame of a
-//!   view is culled almost as well as a seeded one.
+//!   after it in the same round are tested against it, and the tiles under it are made again from
+//!   those pixels at once, so that the atoms after it are dropped by a tile's look-up, not pixel by
+//!   pixel; the round's points are then tested once more against everything the round recorded. The
+//!   depth is read back from the GPU only while the CPU image lacks something drawn (the seed, atoms
+//!   too large to test pixel by pixel), without a wait otherwise. So the first frame of a view is
+//!   culled almost as well as a seeded one.
 //! - **points for small atoms**: an atom whose screen rectangle is at most [`POINT_MAX_PIXELS`] wide
 //!   and lies on screen is one `GL_POINTS` vertex whose square covers exactly the pixels whose centres
 //!   lie in that rectangle (the fragment shader rebuilds the pixel's ray from `gl_FragCoord`); the
@@ -1252,13 +1253,13 @@ impl DeferredRenderer {
         report.chunks_outside = outside;
         // rounds: after the seed, the chunks nearest first in batches of growing size, each tested
         // against the depth drawn before it. That depth is read back from the GPU when the CPU
-        // image lacks some of it (the seed's atoms, and atoms too large to test pixel by pixel);
-        // otherwise the atoms drawn recorded their own, and the tiles are only made again from it.
-        // Either is done once enough new atoms were drawn since the last: an older depth is still
-        // conservative, only less sharp. Without a seed (the first frame of a view) the first
-        // round starts from blank tiles. From among the atoms, where the nearest are too large to
-        // test pixel by pixel, the rounds start at NEAR_START_CHUNKS chunks and the far sides those
-        // atoms record stand for their depth (the tiles are made again from the image after each).
+        // image lacks some of it (the seed's atoms, and atoms too large to test pixel by pixel),
+        // once enough new atoms were drawn since the last: an older depth is still conservative,
+        // only less sharp. Otherwise the atoms drawn recorded their own depth, and the tiles under
+        // it, as they were drawn. Without a seed (the first frame of a view) the first round starts
+        // from blank tiles. From among the atoms, where the nearest are too large to test pixel by
+        // pixel, the rounds start at NEAR_START_CHUNKS chunks and the far sides those atoms record
+        // stand for their depth.
         let mut next = 0;
         let mut batch = if culling.occlusion { candidates.len().div_ceil(8).max(1) } else { candidates.len() };
         // the eye among the atoms: small rounds, each against what the last recorded
@@ -1287,12 +1288,8 @@ impl DeferredRenderer {
                 // nothing drawn yet (the image is background between frames)
                 let image = std::mem::take(&mut self.cpu_depth);
                 tiles = Some(DepthTiles::within(&[], image, g.width, g.height, OCCLUSION_TILE, [0; 4]));
-            } else if (unread >= REREAD_ATOMS || (among_atoms && unread > 0))
-                && let Some(t) = tiles.as_mut()
-            {
-                let time = std::time::Instant::now();
-                t.refresh(self.covered.unwrap_or([0; 4]));
-                log::trace!("tiles made again from the image in {:?}", time.elapsed());
+            } else if unread >= REREAD_ATOMS || (among_atoms && unread > 0) {
+                // the atoms drawn since recorded their depth, and the tiles under it with it
                 unread = 0;
             }
             let end = if reads >= OCCLUSION_ROUNDS { candidates.len() } else { (next + batch).min(candidates.len()) };

@@ -397,9 +397,17 @@ impl ChunkedPositions {
                     }
                 }
                 let same = lazy.reference.len() == self.order.len() && lazy.exact.len() == self.chunks.len();
+                // without a reference to measure the drift from, an f32 frame is bounded exactly in
+                // the pass that copies it
+                let mut boxed = false;
                 let drift = match positions.f32s() {
                     Some(new) if same => store_with_drift(new, &lazy.reference, &mut lazy.frame),
-                    _ => {
+                    Some(new) => {
+                        store_with_boxes(new, &mut lazy.frame, &lazy.chunk_of_file, self.chunks.len(), &mut lazy.boxes);
+                        boxed = true;
+                        f64::INFINITY
+                    }
+                    None => {
                         positions.store(&mut lazy.frame);
                         f64::INFINITY
                     }
@@ -418,7 +426,7 @@ impl ChunkedPositions {
                 if drift <= DRIFT_MAX {
                     self.bound_by_drift(drift);
                 } else {
-                    self.bound_in_file_order(keep_reference);
+                    self.bound_in_file_order(keep_reference, boxed);
                 }
                 log::trace!("chunks: frame stored {t1:?}, bounded {:?} (drift {drift:.3})", t0.elapsed() - t1);
             } else {
@@ -637,11 +645,13 @@ impl ChunkedPositions {
     /// million atoms: it stays in cache, where the gather in chunk order would miss it once per
     /// atom), then the boxes are merged per chunk. The box is grown by [`OFFSET_ROUNDING`] of the
     /// offsets so that it holds the centres as drawn, and the sphere is the box's circumscribed one.
-    fn bound_in_file_order(&mut self, keep_reference: bool) {
+    /// `boxed`: the boxes per run are made already ([`store_with_boxes`]).
+    fn bound_in_file_order(&mut self, keep_reference: bool, boxed: bool) {
         let Some(lazy) = &mut self.lazy else { return };
         let chunks = self.chunks.len();
         let boxes = &mut lazy.boxes;
         match &lazy.frame {
+            _ if boxed => {}
             StoredFrame::F32(v) => file_order_boxes(v.as_slice(), &lazy.chunk_of_file, chunks, boxes),
             StoredFrame::F64(v) => file_order_boxes(v.as_slice(), &lazy.chunk_of_file, chunks, boxes),
         }
@@ -700,8 +710,9 @@ impl ChunkedPositions {
                 let o = positions.at(i as usize).unwrap_or(chunk.origin) - chunk.origin;
                 *slot = [o.x as f32, o.y as f32, o.z as f32];
                 let o = widen_one(slot);
-                lo = lo.min(o);
-                hi = hi.max(o);
+                // a coordinate that is not a number is passed over (see file_order_boxes)
+                lo = o.min(lo);
+                hi = o.max(hi);
             }
             if members.is_empty() {
                 (lo, hi) = (DVec3::ZERO, DVec3::ZERO);
@@ -725,8 +736,7 @@ fn bound_chunk(chunk: &mut Chunk, lo: DVec3, hi: DVec3) {
 }
 
 /// Into `boxes`, per run of the file (one per core): the box of each of the `chunks` chunks' atoms
-/// in that run, (∞, −∞) where the run holds none. NaN coordinates are passed over by `min` and
-/// `max`.
+/// in that run, (∞, −∞) where the run holds none. A coordinate that is not a number is passed over.
 fn file_order_boxes<P: Positions + ?Sized>(
     positions: &P,
     chunk_of_file: &[u32],
@@ -741,10 +751,69 @@ fn file_order_boxes<P: Positions + ?Sized>(
         mine.resize(chunks, (DVec3::INFINITY, DVec3::NEG_INFINITY));
         for (i, &c) in (r * per_run..).zip(run) {
             if let (Some(b), Some(p)) = (mine.get_mut(c as usize), positions.at(i)) {
-                b.0 = b.0.min(p);
-                b.1 = b.1.max(p);
+                // glam's min and max give their argument where a comparison fails: the box's own
+                // coordinate then, where the position's is not a number
+                b.0 = p.min(b.0);
+                b.1 = p.max(b.1);
             }
         }
+    });
+}
+
+/// Into `frame`, a copy of `new`, and into `boxes` what [`file_order_boxes`] makes of it, in one pass
+/// over the atoms (each read once, copied and boxed): per run of the file (one per core), the box of
+/// each of the `chunks` chunks' atoms in that run. The boxes are taken in f32, exactly (a min or max
+/// of f32s is one of them), so a run's boxes take half the cache.
+fn store_with_boxes(
+    new: &[[f32; 3]],
+    frame: &mut StoredFrame,
+    chunk_of_file: &[u32],
+    chunks: usize,
+    boxes: &mut Vec<Vec<(DVec3, DVec3)>>,
+) {
+    if !matches!(frame, StoredFrame::F32(_)) {
+        *frame = StoredFrame::F32(Vec::new());
+    }
+    let StoredFrame::F32(into) = frame else { return };
+    into.resize(new.len(), [0.0; 3]);
+    let runs = rayon::current_num_threads().max(1);
+    let per_run = new.len().div_ceil(runs).max(1);
+    boxes.resize_with(new.len().div_ceil(per_run), Vec::new);
+    let parts = boxes.par_iter_mut().zip(into.par_chunks_mut(per_run)).zip(new.par_chunks(per_run));
+    parts.zip(chunk_of_file.par_chunks(per_run)).for_each(|(((mine, to), from), chunk_of)| {
+        const EMPTY: [f32; 6] =
+            [f32::INFINITY, f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY];
+        let mut b = vec![EMPTY; chunks];
+        // the box of the chunk of the atoms just seen, held here while the next atoms are of the
+        // same chunk (a file lists neighbours together): not stored and loaded again for each
+        let (mut current, mut held) = (usize::MAX, EMPTY);
+        for ((t, p), &c) in to.iter_mut().zip(from).zip(chunk_of) {
+            *t = *p;
+            let c = c as usize;
+            if c != current {
+                if let Some(stored) = b.get_mut(current) {
+                    *stored = held;
+                }
+                (current, held) = (c, b.get(c).copied().unwrap_or(EMPTY));
+            }
+            // a comparison that a NaN fails: it is passed over, as in file_order_boxes (one
+            // instruction each, where `f32::min` takes three)
+            let (lo, hi) = (|a: f32, b: f32| if a < b { a } else { b }, |a: f32, b: f32| if a > b { a } else { b });
+            held = [
+                lo(p[0], held[0]),
+                lo(p[1], held[1]),
+                lo(p[2], held[2]),
+                hi(p[0], held[3]),
+                hi(p[1], held[4]),
+                hi(p[2], held[5]),
+            ];
+        }
+        if let Some(stored) = b.get_mut(current) {
+            *stored = held;
+        }
+        let widen = |x: f32, y: f32, z: f32| DVec3::new(f64::from(x), f64::from(y), f64::from(z));
+        mine.clear();
+        mine.extend(b.iter().map(|b| (widen(b[0], b[1], b[2]), widen(b[3], b[4], b[5]))));
     });
 }
 
@@ -1223,10 +1292,15 @@ mod tests {
     /// Every centre as drawn (origin + f32 offset) lies in its chunk's box and sphere (to 10⁻⁹ Å:
     /// the f64 differences of this check round by 10⁻¹¹ Å at 10⁵ Å; the offsets' f32 rounding there
     /// is 10⁻⁷ Å).
+    /// Every atom with a position (all its coordinates numbers) lies in its chunk's box and sphere
+    /// (an infinite one, where an atom of the chunk is infinitely far, holds it).
     fn assert_bounds_hold(c: &ChunkedPositions) {
         for k in 0..c.len() {
             let p = c.position(k).unwrap();
             let ch = c.chunks()[c.chunk_of()[k] as usize];
+            if !p.is_finite() || ch.radius == f64::INFINITY {
+                continue;
+            }
             let outside = ((p - ch.center).abs() - ch.half_extent).max_element();
             assert!(outside <= 1e-9, "atom {k} is {outside:e} Å outside its chunk's box");
             assert!(p.distance(ch.center) <= ch.radius + 1e-9, "atom {k} outside its chunk's sphere");
@@ -1380,7 +1454,40 @@ mod tests {
         assert_eq!(lazy.update(&bad), Update::Offsets);
         assert!(!lazy.offsets_made());
         assert!(lazy.chunks().iter().all(|c| c.radius.is_finite()));
+        assert_bounds_hold(&lazy);
         assert!(lazy.offset(lazy.order().iter().position(|&i| i == 11).unwrap()).unwrap()[0].is_nan());
+    }
+
+    #[test]
+    fn an_f32_frame_is_bounded_in_its_copy_as_the_stored_frame_is_bounded_after() {
+        // the first two frames after a build have no reference to measure a drift from: an f32
+        // frame is then copied and bounded in one pass, an f64 one copied, then bounded
+        let narrow =
+            |v: &[DVec3]| -> Vec<[f32; 3]> { v.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect() };
+        let first = narrow(&cloud(20_000, DVec3::new(3e3, -40.0, 900.0)));
+        let mut a = ChunkedPositions::new_lazy(first.as_slice(), 64);
+        let mut b = ChunkedPositions::new_lazy(&widen(&first), 64);
+        assert_eq!(a.chunks(), b.chunks());
+        for step in 1..3 {
+            let mut moved: Vec<[f32; 3]> =
+                first.iter().enumerate().map(|(i, p)| p.map(|x| x + ((i * step) % 11) as f32 * 0.07)).collect();
+            // not numbers here and there, among the atoms of a chunk and at its start
+            for p in moved.iter_mut().skip(5).step_by(97) {
+                *p = [f32::NAN, p[1], f32::NAN];
+            }
+            moved[17 * step] = [f32::NAN, 0.0, f32::INFINITY];
+            assert_eq!(a.update(moved.as_slice()), Update::Offsets);
+            assert_eq!(b.update(&widen(&moved)), Update::Offsets);
+            let differs = a.chunks().iter().zip(b.chunks()).position(|(x, y)| x != y);
+            assert_eq!(differs, None, "frame {step}: the first chunk bounded otherwise");
+            // the NaN coordinates are passed over; the infinite one makes its chunk infinite
+            assert_eq!(a.chunks().iter().filter(|c| !c.radius.is_finite()).count(), 1, "frame {step}");
+            assert_bounds_hold(&a);
+            // eager chunks, bounded as they gather, pass them over too
+            let mut eager = ChunkedPositions::new(first.as_slice(), 64);
+            assert_eq!(eager.update(moved.as_slice()), Update::Offsets);
+            assert_bounds_hold(&eager);
+        }
     }
 
     #[test]

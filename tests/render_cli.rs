@@ -704,3 +704,33 @@ fn render_cell_says_when_the_frame_has_no_cell() {
     );
     assert!(!run("1hvr.pdb").contains("--cell"), "1HVR has a cell");
 }
+
+#[test]
+fn with_van_der_waals_radii_a_tip4p_water_shows_no_m_site() {
+    // adk_oplsaa.gro's waters are TIP4P: OW, HW1, HW2 and the massless M site MW, 0.15 Å from the
+    // oxygen. It has no van der Waals sphere: drawn with the radii, the waters are the image of
+    // their O and H alone (not covered by an unknown element's 2 Å sphere)
+    let dir = temp("tip4p");
+    let render = |select: &str, radius: &str, name: &str| {
+        let out = dir.path().join(name);
+        let run = atomcast()
+            .arg("render")
+            .arg(data("adk_oplsaa.gro"))
+            .args(["--select", select, "--radius", radius, "--size", "320x240", "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+        read_png(&out)
+    };
+    let waters = "water and within 6 of resid 50";
+    let all = render(waters, "vdw", "all.png");
+    let without_m = render(&format!("{waters} and not name MW"), "vdw", "without.png");
+    let background = all.2.get(..4).unwrap().to_vec();
+    assert!(all.2.chunks(4).filter(|p| *p != background.as_slice()).count() > 1000, "the waters drew nothing");
+    assert!(all == without_m, "the M sites show with van der Waals radii");
+    // with one radius for every atom, the M site is drawn as the file's other atoms are
+    let fixed = render(waters, "1.2", "fixed.png");
+    let fixed_without_m = render(&format!("{waters} and not name MW"), "1.2", "fixed-without.png");
+    assert!(fixed != fixed_without_m, "with a fixed radius the M sites are drawn");
+}

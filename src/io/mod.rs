@@ -154,6 +154,26 @@ pub struct Atom {
     pub beta: f32,
 }
 
+/// Names of the massless sites that water models and force fields add to carry a charge: TIP4P's
+/// M site (`MW` in GROMACS, `EPW` in AMBER), the lone pairs of TIP5P and of halogens (`LP1`,
+/// `LP2`, `EP1`, `EP2`). They have no van der Waals sphere.
+const VIRTUAL_SITE_NAMES: &[&str] = &["MW", "EPW", "EP", "EP1", "EP2", "LP", "LP1", "LP2"];
+
+impl Atom {
+    /// Whether the atom is a virtual site: no element, and a name of those sites (TIP4P's `MW`, a
+    /// lone pair's `LP1`). An atom the file gives an element is never one.
+    pub fn is_virtual_site(&self) -> bool {
+        self.element == Element::UNKNOWN && VIRTUAL_SITE_NAMES.contains(&self.name.as_str())
+    }
+
+    /// Van der Waals radius, Å: its element's ([`Element::vdw_radius`]), and 0 for a virtual site,
+    /// which has none (so that TIP4P's M site, 0.15 Å from the oxygen, does not cover it with the
+    /// 2 Å sphere of an unknown element).
+    pub fn vdw_radius(&self) -> f32 {
+        if self.is_virtual_site() { 0.0 } else { self.element.vdw_radius() }
+    }
+}
+
 /// The static description of a system: its atoms and bonds.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Topology {
@@ -464,6 +484,22 @@ pub fn split_files<'a>(files: &'a [PathBuf], top: Option<&'a Path>) -> Result<(O
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_virtual_site_is_a_site_name_without_an_element_and_has_no_sphere() {
+        let atom = |name: &str, element: Element| Atom { name: name.into(), element, ..Atom::default() };
+        for name in ["MW", "EPW", "LP1", "EP2"] {
+            assert!(atom(name, Element::UNKNOWN).is_virtual_site(), "{name}");
+            assert_eq!(atom(name, Element::UNKNOWN).vdw_radius(), 0.0, "{name}");
+        }
+        // an element the file gives wins; other unknown atoms keep the default sphere
+        assert!(!atom("MW", Element::O).is_virtual_site());
+        assert_eq!(atom("MW", Element::O).vdw_radius(), Element::O.vdw_radius());
+        assert!(!atom("BB", Element::UNKNOWN).is_virtual_site());
+        assert_eq!(atom("BB", Element::UNKNOWN).vdw_radius(), Element::DEFAULT_VDW_RADIUS);
+        // the names guessed from, as a GRO of TIP4P water names them
+        assert_eq!(Element::guess_from_name("MW", "SOL", false), Element::UNKNOWN);
+    }
 
     /// Right angles give exact zeros off the diagonal (as `CRYST1 … 90.00 90.00 90.00` means), and
     /// any cell's vectors have the lengths and angles it was made from (the rhombic dodecahedron

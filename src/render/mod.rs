@@ -117,7 +117,7 @@ impl RadiusChoice {
     pub fn radii(self, topology: &Topology) -> Vec<f32> {
         match self {
             RadiusChoice::Fixed(r) => vec![r; topology.len()],
-            RadiusChoice::Vdw(k) => topology.atoms.iter().map(|a| a.element.vdw_radius() * k).collect(),
+            RadiusChoice::Vdw(k) => topology.atoms.iter().map(|a| a.vdw_radius() * k).collect(),
         }
     }
 
@@ -125,7 +125,7 @@ impl RadiusChoice {
     pub fn max_radius(self, topology: &Topology) -> f32 {
         match self {
             RadiusChoice::Fixed(r) => r,
-            RadiusChoice::Vdw(k) => topology.atoms.iter().map(|a| a.element.vdw_radius() * k).fold(0.0, f32::max),
+            RadiusChoice::Vdw(k) => topology.atoms.iter().map(|a| a.vdw_radius() * k).fold(0.0, f32::max),
         }
     }
 

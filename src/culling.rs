@@ -1336,7 +1336,8 @@ mod tests {
         use rayon::prelude::*;
         let v = volume();
         let (w, h) = (v.width, v.height);
-        // many small spheres over a few tiles, drawn in parallel in no order: threads race on tiles
+        // 4,000 spheres over a part of the view, drawn from several threads in no order: threads race
+        // on the tiles they share
         let mut state = 12345u64;
         let mut uniform = move || {
             state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);

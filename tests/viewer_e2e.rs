@@ -699,7 +699,8 @@ fn playing_faster_than_frames_decode_still_shows_them() {
     assert!(out.status.success(), "viewer failed: {}", String::from_utf8_lossy(&out.stderr));
     let stdout = String::from_utf8_lossy(&out.stdout);
     let shown: u64 = stdout
-        .split_once(" redraws (")
+        .split_once(" at redraw ")
+        .and_then(|(_, rest)| rest.split_once('('))
         .and_then(|(_, rest)| rest.split_whitespace().next())
         .and_then(|n| n.parse().ok())
         .unwrap_or_else(|| panic!("no count of frames shown in {stdout:?}"));
@@ -1144,4 +1145,53 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     std::thread::sleep(std::time::Duration::from_secs(1));
     assert!(viewer.0.try_wait().unwrap().is_none(), "Escape closed the viewer");
     quit(&x, &mut viewer);
+}
+
+#[test]
+fn a_frame_that_cannot_be_read_is_an_error_not_another_frame() {
+    // frame 1 of a copy of adk_oplsaa.xtc damaged inside its compressed positions: the headers
+    // index all 10 frames, and only decoding frame 1 finds the damage
+    let dir = temp_dir();
+    let xtc = dir.path().join("damaged.xtc");
+    let mut bytes = std::fs::read(XTC).unwrap();
+    bytes[200_000..200_004].copy_from_slice(&[0xff; 4]);
+    std::fs::write(&xtc, &bytes).unwrap();
+    let x = Xvfb::start();
+    let view = |frame: &str, png: &str| {
+        let png = dir.path().join(png);
+        let mut child = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+            .arg(GRO)
+            .arg(&xtc)
+            .args(["--frame", frame, "--size", "320x240", "--screenshot", png.to_str().unwrap()])
+            .env("DISPLAY", &x.display)
+            .env("ATOMCAST_NO_INDEX_CACHE", "1")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // the viewer once waited for the damaged frame without end: a minute is far past a
+        // screenshot (about a second here), and then the test says so instead of hanging
+        let mut waited = 0;
+        while child.try_wait().unwrap().is_none() {
+            if waited > 600 {
+                let _ = child.kill();
+                panic!("the viewer still waits for frame {frame} after a minute");
+            }
+            std::thread::sleep(Duration::from_millis(100));
+            waited += 1;
+        }
+        (child.wait_with_output().unwrap(), png)
+    };
+    // a screenshot of frame 1 fails naming the frame, the file and the byte: it neither waits
+    // for ever nor saves the frame shown before as frame 1
+    let (out, png) = view("1", "one.png");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "a screenshot of a damaged frame succeeded: {stderr}");
+    assert!(stderr.contains("frame 1 cannot be read") && stderr.contains("damaged.xtc: byte 165188"), "{stderr}");
+    assert!(!png.exists(), "an image was saved for frame 1");
+    // the frames after it are read as before
+    let (out, png) = view("2", "two.png");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (w, h, rgb) = read_png(&png).unwrap();
+    assert!(atom_pixels(w, h, &rgb) > 1000, "frame 2 shows no atoms");
 }

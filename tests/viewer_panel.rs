@@ -507,3 +507,25 @@ fn the_scene_rate_is_shown_only_while_the_scene_is_drawn() {
         assert!(h.query_by_label_contains(other).is_none(), "{other:?} shown beside {shown:?}");
     }
 }
+
+#[test]
+fn a_frame_that_cannot_be_read_is_named_beside_the_frame_the_image_shows() {
+    let mut h = harness(10);
+    h.state_mut().playback.seek(1);
+    h.state_mut().facts.time = Some(0.0);
+    h.state_mut().facts.frame_shown = Some(0);
+    h.run();
+    // not yet known to fail: the frame line is the plain one
+    h.get_by_label("frame 1 of 10, t = 0.00 ps");
+    h.state_mut().facts.unreadable = Some((1, "the compressed positions are damaged (x.xtc: byte 165188)".into()));
+    h.run();
+    h.get_by_label(
+        "frame 1 of 10 cannot be read (the compressed positions are damaged (x.xtc: byte 165188)); the image shows frame 0, t = 0.00 ps",
+    );
+    // playback moved on to a frame that reads: the line is the plain one again
+    h.state_mut().playback.seek(2);
+    h.state_mut().facts.frame_shown = Some(2);
+    h.state_mut().facts.time = Some(200.0);
+    h.run();
+    h.get_by_label("frame 2 of 10, t = 200.00 ps");
+}

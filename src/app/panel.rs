@@ -50,6 +50,11 @@ pub struct FileFacts {
     pub cell: Option<[[f32; 3]; 3]>,
     /// Simulation time of the frame shown, ps.
     pub time: Option<f64>,
+    /// The frame the image shows (`None` before the first).
+    pub frame_shown: Option<usize>,
+    /// The frame playback is at, where it cannot be read, and why: the image then still shows
+    /// [`FileFacts::frame_shown`].
+    pub unreadable: Option<(usize, String)>,
     /// What every frame is fitted on (`--fit`): the selection's words and the frame fitted onto.
     pub fit: Option<(String, usize)>,
     /// The RMSD (Å) of the atoms fitted on, in the frame shown as fitted, from the frame fitted
@@ -592,11 +597,23 @@ fn playback_section(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) {
     if ui.add_enabled(last > 0, egui::Slider::new(&mut frame, 0..=last).text("frame")).changed() {
         p.seek(frame);
     }
-    let time = match state.facts.time {
+    ui.label(frame_line(&state.facts, p.current(), p.frame_count()));
+}
+
+/// The frame line under the playback controls: the frame playback is at and the time of the frame
+/// shown; where the frame cannot be read, that and why, and which frame the image still shows.
+fn frame_line(facts: &FileFacts, current: usize, count: usize) -> String {
+    let time = match facts.time {
         Some(t) => format!(", t = {t:.2} ps"),
         None => String::new(),
     };
-    ui.label(format!("frame {} of {}{time}", p.current(), p.frame_count()));
+    match (&facts.unreadable, facts.frame_shown) {
+        (Some((f, why)), shown) if *f == current => {
+            let image = shown.map_or("no frame".to_string(), |s| format!("frame {s}{time}"));
+            format!("frame {current} of {count} cannot be read ({why}); the image shows {image}")
+        }
+        _ => format!("frame {current} of {count}{time}"),
+    }
 }
 
 /// A picked atom as the scene shows it: where its centre lands over the scene (egui points) and

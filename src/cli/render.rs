@@ -200,7 +200,11 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         (None, None) => vec![0],
     };
     if let Some(&bad) = indices.iter().find(|&&i| i >= count) {
-        bail!("frame {bad} does not exist: the trajectory has {count} frames ({})", traj.display());
+        bail!(
+            "frame {bad} does not exist: the trajectory has {} ({})",
+            crate::io::frame_count_words(count),
+            traj.display()
+        );
     }
     if indices.is_empty() {
         bail!("the frame range selects no frame of {count} ({})", traj.display());

@@ -205,10 +205,10 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     let report = crate::app::run(system, first, options)?;
     if let Some(path) = screenshot {
         println!(
-            "saved {} after {} redraws ({} trajectory frames shown after the first)",
+            "saved {} at redraw {} ({} shown after the first)",
             path.display(),
             report.redraws,
-            report.frames_shown
+            crate::io::frame_count_words(report.frames_shown as usize)
         );
     }
     Ok(())

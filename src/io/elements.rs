@@ -65,7 +65,7 @@ const COVALENT_RADII: [f32; 96] = [
 
 /// Ion and residue names that name an element on their own (CHARMM, AMBER, GROMACS conventions),
 /// checked against the residue name and the atom name.
-const ION_NAMES: [(&str, u8); 22] = [
+const ION_NAMES: [(&str, u8); 23] = [
     ("NA", 11),
     ("SOD", 11),
     ("CL", 17),
@@ -88,6 +88,7 @@ const ION_NAMES: [(&str, u8); 22] = [
     ("RB", 37),
     ("CS", 55),
     ("BR", 35),
+    ("HG", 80),
 ];
 
 impl Element {
@@ -171,8 +172,9 @@ impl Element {
     /// Otherwise: water names (`OW`, `HW1`, `OH2`…) give O/H; an ion residue or HETATM whose atom is
     /// named like an ion (`NA`, `CL`, `K`, `MG`, `ZN`, `CA`, `SOD`, `CLA`…) gives the ion; digits and
     /// charges are stripped; a two-letter element is taken only where it cannot be a one-letter
-    /// element followed by a Greek position letter (`CD`, `NE`, `HG`, `CA` are C, N, H, C); else the
-    /// first letter. Unknown where nothing fits.
+    /// element followed by a Greek position letter (`CD`, `NE`, `HG`, `CA` are C, N, H, C), and never
+    /// from a name starting with H (`HO`, `HS`, `HF` are hydrogens of a hydroxyl, a thiol…, as VMD
+    /// and PyMOL take them); else the first letter. Unknown where nothing fits.
     pub fn guess_from_name(atom_name: &str, residue_name: &str, is_hetatm: bool) -> Element {
         let raw = atom_name.as_bytes();
         let mut name_buf = [0u8; 8];
@@ -222,7 +224,12 @@ impl Element {
         if let Some(second) = second {
             let greek_position = matches!(first, b'C' | b'N' | b'O' | b'H' | b'S')
                 && matches!(second, b'A' | b'B' | b'G' | b'D' | b'E' | b'Z' | b'H');
-            if !greek_position && let Some(e) = from(&[first, second]) {
+            // a name starting with H is a hydrogen (HO and HS on a hydroxyl or a thiol, HF, HN):
+            // holmium, hassium or hafnium come only from a column or an ion's residue, as above
+            if !greek_position
+                && first != b'H'
+                && let Some(e) = from(&[first, second])
+            {
                 return e;
             }
         }
@@ -295,6 +302,16 @@ mod tests {
         assert_eq!(g("CL1", "LIG", true), Element(17));
         assert_eq!(g("FE", "HEM", true), Element(26));
         assert_eq!(g("ZN", "ZN", true), Element(30));
+        // hydrogens whose second letter would make an element: a hydroxyl's, a thiol's, a lipid's
+        for (name, residue) in
+            [("HO", "SER"), ("HO1", "POPC"), ("HO4", "GLC"), ("HS", "CYS"), ("HF", "LIG"), ("HN", "ALA")]
+        {
+            assert_eq!(g(name, residue, false), Element::H, "{name} of {residue}");
+        }
+        // mercury as an ion, or in its PDB column; the H of a side chain's γ position stays H
+        assert_eq!(g("HG", "HG", false), Element(80));
+        assert_eq!(g("HG  ", "HG", true), Element(80));
+        assert_eq!(g("HG", "SER", false), Element::H);
         assert_eq!(g("", "", false), Element::UNKNOWN);
         assert_eq!(g("12", "", false), Element::UNKNOWN);
         assert_eq!(g("é€", "", false), Element::UNKNOWN);

@@ -657,3 +657,21 @@ fn a_gro_refuses_a_coordinate_its_columns_cannot_hold() {
     let said = String::from_utf8_lossy(&out.stderr);
     assert!(said.contains("wrote 1 frame of 1 atom to"), "{said}");
 }
+
+#[test]
+fn info_into_a_reader_that_stops_reading_ends_quietly() {
+    // `atomcast info … | head -1`: the reader's end is closed before info writes (the pipe's
+    // read end is dropped at once, while info still opens the file); println! panicked there
+    for file in ["1hvr.pdb", "adk_oplsaa.gro"] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+            .args(["info", s(&data(file))])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success() && !stderr.contains("panicked"), "{file}: {:?} {stderr}", out.status);
+    }
+}

@@ -186,58 +186,63 @@ pub fn grouped(n: usize) -> String {
     out
 }
 
-fn print_text(info: &Info) {
-    println!("file(s):   {}", info.files.join(" + "));
-    println!("format:    {}", info.format);
+/// The text `info` prints.
+fn text(info: &Info) -> Result<String, std::fmt::Error> {
+    use std::fmt::Write;
+    let mut out = String::new();
+    writeln!(out, "file(s):   {}", info.files.join(" + "))?;
+    writeln!(out, "format:    {}", info.format)?;
     if let Some(t) = &info.topology {
-        println!("topology:  {t}");
+        writeln!(out, "topology:  {t}")?;
     }
-    println!("atoms:     {}", grouped(info.atoms));
-    println!("frames:    {}", grouped(info.frames));
+    writeln!(out, "atoms:     {}", grouped(info.atoms))?;
+    writeln!(out, "frames:    {}", grouped(info.frames))?;
     let mut counts: Vec<(&String, &usize)> = info.elements.iter().collect();
     counts.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
     let list: Vec<String> = counts.iter().map(|(e, n)| format!("{e} {}", grouped(**n))).collect();
-    println!("elements:  {}", list.join(", "));
+    writeln!(out, "elements:  {}", list.join(", "))?;
     if info.bonds > 0 {
-        println!("bonds:     {}", grouped(info.bonds));
+        writeln!(out, "bonds:     {}", grouped(info.bonds))?;
     }
     if let Some([lo, hi]) = info.beta {
-        println!("beta:      {lo:.2} – {hi:.2} Å² (temperature factors)");
+        writeln!(out, "beta:      {lo:.2} – {hi:.2} Å² (temperature factors)")?;
     }
     match &info.cell {
-        Some(c) => println!(
+        Some(c) => writeln!(
+            out,
             "cell:      a {:.3} b {:.3} c {:.3} Å, α {:.2}° β {:.2}° γ {:.2}°",
             c.lengths[0], c.lengths[1], c.lengths[2], c.angles[0], c.angles[1], c.angles[2]
-        ),
-        None => println!("cell:      none"),
+        )?,
+        None => writeln!(out, "cell:      none")?,
     }
     if let Some(c) = info.cell.as_ref().filter(|c| c.origin != [0.0; 3]) {
-        println!("           from ({:.3}, {:.3}, {:.3}) Å", c.origin[0], c.origin[1], c.origin[2]);
+        writeln!(out, "           from ({:.3}, {:.3}, {:.3}) Å", c.origin[0], c.origin[1], c.origin[2])?;
     }
     match &info.time {
-        Some(t) => println!("time:      {} – {} ps", short(t.first), short(t.last)),
-        None => println!("time:      not given"),
+        Some(t) => writeln!(out, "time:      {} – {} ps", short(t.first), short(t.last))?,
+        None => writeln!(out, "time:      not given")?,
     }
     if let Some(b) = &info.bbox {
-        println!(
+        writeln!(
+            out,
             "bbox:      ({:.3}, {:.3}, {:.3}) – ({:.3}, {:.3}, {:.3}) Å (frame 0)",
             b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2]
-        );
+        )?;
     }
     for w in &info.warnings {
-        println!("warning:   {w}");
+        writeln!(out, "warning:   {w}")?;
     }
+    Ok(out)
 }
 
 /// Run the command.
 pub fn run(args: InfoArgs) -> anyhow::Result<()> {
     let info = gather(&args)?;
+    let mut text = if args.json { serde_json::to_string_pretty(&info)? } else { text(&info)? };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&info)?);
-    } else {
-        print_text(&info);
+        text.push('\n');
     }
-    Ok(())
+    super::print_out(&text)
 }
 
 /// A time for people: f32 times widened to f64 carry digits the file never had (900.0000610…).

@@ -63,6 +63,19 @@ pub fn main() -> ExitCode {
     }
 }
 
+/// Write `text` to standard output. A reader that stops reading (`atomcast info … | head -1`) is
+/// not an error: what it wanted it got, and the command ends quietly, as `head` expects.
+pub fn print_out(text: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(anyhow::Error::new(e).context("cannot write to standard output"))
+        }
+        _ => Ok(()),
+    }
+}
+
 /// Refuse, with an error naming `what`, work that would need more memory (`bytes`, an estimate)
 /// than the machine has (Linux: `MemTotal` of /proc/meminfo; elsewhere nothing is checked), rather
 /// than abort at a failed allocation part of the way in. For sizes the user asks for

@@ -20,6 +20,10 @@
 //! OP         := < | <= | > | >= | == | !=
 //! ```
 //!
+//! `protein` is, as in VMD, every residue with atoms named N, CA, C and a carbonyl O (OT1, OXT…),
+//! whatever its name (GROMACS's HISA and CYS2, AMBER's NALA, modified residues such as SEP and CSO),
+//! and the residues named as amino acids and their caps; `backbone` is its N, CA, C and O.
+//!
 //! `index` counts atoms from 0 in the file's order, `serial` from 1 (the number the viewer shows for
 //! a picked atom). `x`, `y` and `z` are the atom's coordinates (Å) at the frame given: `z > 40`
 //! cuts a slab, and moves with the frame as `within` does. `beta` is the temperature factor (a
@@ -385,6 +389,8 @@ impl<'a> Parser<'a> {
     fn factor_at(&mut self, t: Token<'a>) -> Result<Vec<bool>, String> {
         let atoms = &self.topology.atoms;
         let each = |f: &dyn Fn(&crate::io::Atom) -> bool| atoms.iter().map(f).collect::<Vec<bool>>();
+        // the atoms of protein residues, for the keywords that need them
+        let protein = || protein_atoms(atoms);
         let mask = match t.text {
             "not" => {
                 let mut m = self.factor()?;
@@ -443,16 +449,30 @@ impl<'a> Parser<'a> {
             }
             "all" => vec![true; atoms.len()],
             "none" => vec![false; atoms.len()],
-            "protein" => each(&|a| is_protein(&a.residue_name)),
-            "backbone" => each(&|a| {
-                let name = a.name.as_str();
-                (is_protein(&a.residue_name) && BACKBONE.contains(&name))
-                    || (NUCLEIC.contains(&a.residue_name.as_str()) && NUCLEIC_BACKBONE.contains(&name))
-            }),
-            "sidechain" => each(&|a| {
-                let name = a.name.as_str();
-                is_protein(&a.residue_name) && !BACKBONE.contains(&name) && !MAIN_CHAIN_OTHERS.contains(&name)
-            }),
+            "protein" => protein(),
+            "backbone" => {
+                let protein = protein();
+                atoms
+                    .iter()
+                    .zip(protein)
+                    .map(|(a, p)| {
+                        let name = a.name.as_str();
+                        (p && BACKBONE.contains(&name))
+                            || (NUCLEIC.contains(&a.residue_name.as_str()) && NUCLEIC_BACKBONE.contains(&name))
+                    })
+                    .collect()
+            }
+            "sidechain" => {
+                let protein = protein();
+                atoms
+                    .iter()
+                    .zip(protein)
+                    .map(|(a, p)| {
+                        let name = a.name.as_str();
+                        p && !BACKBONE.contains(&name) && !MAIN_CHAIN_OTHERS.contains(&name)
+                    })
+                    .collect()
+            }
             "nucleic" => each(&|a| NUCLEIC.contains(&a.residue_name.as_str())),
             "ion" | "ions" => each(&|a| IONS.contains(&a.residue_name.as_str())),
             "water" => each(&|a| WATER.contains(&a.residue_name.as_str())),
@@ -729,6 +749,32 @@ pub(crate) fn is_protein(residue_name: &str) -> bool {
     PROTEIN.contains(&residue_name)
 }
 
+/// Oxygen names of a protein residue's carbonyl: O, and the C-terminal ones.
+const CARBONYL_O: [&str; 7] = ["O", "OT1", "OT2", "OXT", "O1", "OC1", "OC2"];
+
+/// Per atom, whether it is in a protein residue: one whose name is an amino acid's
+/// ([`is_protein`]), or, as VMD decides, one with atoms named N, CA, C and a carbonyl O (OT1, OXT…),
+/// so that GROMACS's HISA, LYSH, CYS2, AMBER's NALA and CLYS and modified residues (SEP, CSO, HYP)
+/// are protein too. A residue is a run of atoms with the same chain, number and name.
+fn protein_atoms(atoms: &[crate::io::Atom]) -> Vec<bool> {
+    let mut out = vec![false; atoms.len()];
+    let mut start = 0;
+    while start < atoms.len() {
+        let key = atoms.get(start).map(residue_of);
+        let len =
+            atoms.get(start..).unwrap_or_default().iter().take_while(|a| Some(residue_of(a)) == key).count().max(1);
+        let run = atoms.get(start..start + len).unwrap_or_default();
+        let has = |names: &[&str]| run.iter().any(|a| names.contains(&a.name.as_str()));
+        let protein = run.first().is_some_and(|a| is_protein(&a.residue_name))
+            || (has(&["N"]) && has(&["CA"]) && has(&["C"]) && has(&CARBONYL_O));
+        if protein {
+            out.get_mut(start..start + len).unwrap_or_default().fill(true);
+        }
+        start += len;
+    }
+    out
+}
+
 /// What names an atom's residue: chain, number and name.
 pub(crate) fn residue_of(a: &crate::io::Atom) -> (&str, i64, &str) {
     (&a.chain, a.residue_number, &a.residue_name)
@@ -939,6 +985,33 @@ mod tests {
         assert_eq!(at("ion"), [15, 16]);
         assert_eq!(at("ions"), at("ion"));
         assert_eq!(at("not (protein or nucleic or ion or water)"), Vec::<u32>::new());
+    }
+
+    /// VMD's `protein`: a residue with N, CA, C and a carbonyl O, whatever its name (GROMACS's
+    /// protonation names, AMBER's termini, modified residues), as well as the amino acids' names.
+    #[test]
+    fn a_residue_with_a_backbone_is_protein_whatever_its_name() {
+        let mut atoms = Vec::new();
+        for (k, residue) in ["HISA", "CYS2", "NALA", "SEP"].iter().enumerate() {
+            let n = k as i64 + 1;
+            for (name, element) in [("N", "N"), ("CA", "C"), ("CB", "C"), ("C", "C"), ("O", "O")] {
+                atoms.push(atom(name, residue, n, "A", element));
+            }
+        }
+        // a C-terminal residue whose carbonyl is OT1/OT2, and a ligand with a C, N, and CA but no O
+        for (name, element) in [("N", "N"), ("CA", "C"), ("C", "C"), ("OT1", "O"), ("OT2", "O")] {
+            atoms.push(atom(name, "CLYS", 5, "A", element));
+        }
+        for (name, element) in [("N", "N"), ("CA", "C"), ("C", "C"), ("C1", "C")] {
+            atoms.push(atom(name, "LIG", 6, "A", element));
+        }
+        let t = Topology { atoms, bonds: Vec::new() };
+        let n = t.len();
+        let at = |text: &str| Selection::parse(text, &t, &vec![[0.0; 3]; n], None).unwrap().atoms().to_vec();
+        assert_eq!(at("protein"), (0..25).collect::<Vec<u32>>());
+        assert_eq!(at("backbone"), [0, 1, 3, 4, 5, 6, 8, 9, 10, 11, 13, 14, 15, 16, 18, 19, 20, 21, 22]);
+        assert_eq!(at("sidechain"), [2, 7, 12, 17]);
+        assert_eq!(at("not protein"), [25, 26, 27, 28]);
     }
 
     #[test]

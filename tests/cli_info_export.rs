@@ -675,3 +675,24 @@ fn info_into_a_reader_that_stops_reading_ends_quietly() {
         assert!(out.status.success() && !stderr.contains("panicked"), "{file}: {:?} {stderr}", out.status);
     }
 }
+
+#[test]
+fn frames_are_chosen_as_python_slices_choose_them() {
+    // xtc_test_only_10_frame_10_atoms.xtc: frame i at t = 0.5 i ps
+    let xtc = data("xtc_test_only_10_frame_10_atoms.xtc");
+    let d = temp_dir("slices");
+    let out = d.path().join("f.xyz");
+    let times = |frames: &str| -> Vec<String> {
+        let text = exported(&[s(&xtc), "--frames", frames], &out);
+        text.split_whitespace().filter_map(|w| w.strip_prefix("Time=")).map(str::to_string).collect()
+    };
+    assert_eq!(times("-3:"), ["3.5", "4", "4.5"], "the last three");
+    assert_eq!(times("::-4"), ["4.5", "2.5", "0.5"], "backward from the last");
+    assert_eq!(times("-1"), ["4.5"], "the last frame alone");
+    assert_eq!(times("1:-7"), ["0.5", "1"]);
+    // a single frame past either end is an error naming the file
+    let o = atomcast(&["export", s(&xtc), "--frames=-11", "-o", s(&out)]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("frame -11 does not exist: the trajectory has 10 frames"), "{err}");
+    assert!(err.contains("xtc_test_only_10_frame_10_atoms.xtc"), "{err}");
+}

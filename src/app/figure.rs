@@ -287,7 +287,7 @@ mod tests {
         };
         assert_eq!(args.frame, None);
         let frames = args.frames.map(|r| (r.start, r.end, r.step));
-        assert_eq!(frames, Some((2, Some(10), 3)));
+        assert_eq!(frames, Some((Some(2), Some(10), 3)));
         assert_eq!(args.output, folder);
         // the rest word for word
         let strip = |mut w: Vec<String>| -> Vec<String> {

@@ -20,8 +20,9 @@ pub struct ExportArgs {
     /// The topology (names, elements) for the trajectory, instead of naming it first.
     #[arg(long)]
     pub top: Option<PathBuf>,
-    /// Frames to write, `A:B:S` as in Python slices (default: all).
-    #[arg(long)]
+    /// Frames to write, `A:B:S` as in Python slices: `-10:` the last ten, `::-1` every frame
+    /// backward, `5` frame 5 alone (default: all).
+    #[arg(long, allow_hyphen_values = true)]
     pub frames: Option<FrameRange>,
     /// The output file (`.xyz`; `.gro` writes GRO).
     #[arg(short, long)]
@@ -43,8 +44,9 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     }
     let as_gro = Format::from_extension(out_path) == Some(Format::Gro);
     let reader = system.trajectory.as_ref();
-    let range = args.frames.unwrap_or(FrameRange { start: 0, end: None, step: 1 });
-    let indices: Vec<usize> = range.indices(reader.frame_count()).collect();
+    let range = args.frames.unwrap_or(FrameRange::ALL);
+    let named = args.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" + ");
+    let indices = range.indices(reader.frame_count()).map_err(|e| anyhow::anyhow!("--frames: {e} ({named})"))?;
     if indices.is_empty() {
         anyhow::bail!("no frames selected: the trajectory has {}", crate::io::frame_count_words(reader.frame_count()));
     }

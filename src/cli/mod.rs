@@ -100,22 +100,31 @@ fn total_memory() -> Option<u128> {
     Some(kib * 1024)
 }
 
-/// A frame selection `A:B:S` (start, exclusive end, stride; each part optional), as in Python slices.
+/// A frame selection `A:B:S` (start, exclusive end, step; each part optional), as in Python slices:
+/// a negative start or end counts from the end (`-1` the last frame, `-10:` the last ten), a
+/// negative step goes backward (`::-1` every frame, last first). `A` alone is the one frame A.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct FrameRange {
-    /// First frame.
-    pub start: usize,
-    /// One past the last frame; `None` for the end of the trajectory.
-    pub end: Option<usize>,
-    /// Step between frames (≥ 1).
-    pub step: usize,
+    /// First frame; `None` for the first (the last, going backward).
+    pub start: Option<isize>,
+    /// One past the last frame; `None` for past the end (before the first, going backward).
+    pub end: Option<isize>,
+    /// Step between frames (not 0).
+    pub step: isize,
+    /// `A` alone: the one frame A, which must exist.
+    pub single: bool,
+}
+
+impl FrameRange {
+    /// Every frame.
+    pub const ALL: FrameRange = FrameRange { start: None, end: None, step: 1, single: false };
 }
 
 impl std::str::FromStr for FrameRange {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
         let parts: Vec<&str> = s.split(':').collect();
-        let num = |p: &str, what: &str| -> Result<Option<usize>, String> {
+        let num = |p: &str, what: &str| -> Result<Option<isize>, String> {
             if p.trim().is_empty() {
                 Ok(None)
             } else {
@@ -125,7 +134,7 @@ impl std::str::FromStr for FrameRange {
         let (start, end, step) = match parts.as_slice() {
             [a] => {
                 let a = num(a, "frame")?.ok_or("empty frame range")?;
-                (Some(a), Some(a + 1), None)
+                return Ok(FrameRange { start: Some(a), end: None, step: 1, single: true });
             }
             [a, b] => (num(a, "start")?, num(b, "end")?, None),
             [a, b, c] => (num(a, "start")?, num(b, "end")?, num(c, "step")?),
@@ -133,17 +142,48 @@ impl std::str::FromStr for FrameRange {
         };
         let step = step.unwrap_or(1);
         if step == 0 {
-            return Err("the step of a frame range must be at least 1".into());
+            return Err("the step of a frame range cannot be 0".into());
         }
-        Ok(FrameRange { start: start.unwrap_or(0), end, step })
+        Ok(FrameRange { start, end, step, single: false })
     }
 }
 
 impl FrameRange {
-    /// The frame indices selected out of `count`.
-    pub fn indices(&self, count: usize) -> impl Iterator<Item = usize> + use<> {
-        let end = self.end.unwrap_or(count).min(count);
-        (self.start..end).step_by(self.step)
+    /// The frame indices selected out of `count`, as Python's slices select them (a slice past the
+    /// end selects what there is); an error where a single frame does not exist.
+    pub fn indices(&self, count: usize) -> Result<Vec<usize>, String> {
+        let n = isize::try_from(count).unwrap_or(isize::MAX);
+        let from_end = |i: isize| if i < 0 { i.saturating_add(n) } else { i };
+        if self.single {
+            let a = self.start.unwrap_or(0);
+            let i = from_end(a);
+            return match usize::try_from(i) {
+                Ok(i) if i < count => Ok(vec![i]),
+                _ => {
+                    Err(format!("frame {a} does not exist: the trajectory has {}", crate::io::frame_count_words(count)))
+                }
+            };
+        }
+        let step = self.step;
+        let mut out = Vec::new();
+        if step > 0 {
+            let lo = self.start.map_or(0, from_end).clamp(0, n);
+            let hi = self.end.map_or(n, from_end).clamp(0, n);
+            let mut i = lo;
+            while i < hi {
+                out.extend(usize::try_from(i).ok());
+                i = i.saturating_add(step);
+            }
+        } else {
+            let hi = self.start.map_or(n - 1, from_end).clamp(-1, n - 1);
+            let lo = self.end.map_or(-1, from_end).clamp(-1, n - 1);
+            let mut i = hi;
+            while i > lo {
+                out.extend(usize::try_from(i).ok());
+                i = i.saturating_add(step);
+            }
+        }
+        Ok(out)
     }
 }
 
@@ -406,16 +446,27 @@ mod tests {
     use super::FrameRange;
 
     #[test]
-    fn frame_ranges_parse_like_slices() {
-        let r: FrameRange = "2:9:3".parse().unwrap();
-        assert_eq!(r.indices(100).collect::<Vec<_>>(), vec![2, 5, 8]);
-        let r: FrameRange = "::2".parse().unwrap();
-        assert_eq!(r.indices(5).collect::<Vec<_>>(), vec![0, 2, 4]);
-        let r: FrameRange = "4".parse().unwrap();
-        assert_eq!(r.indices(10).collect::<Vec<_>>(), vec![4]);
+    fn frame_ranges_select_what_python_slices_select() {
+        let at = |text: &str, count: usize| text.parse::<FrameRange>().unwrap().indices(count);
+        // against Python: list(range(n))[slice]
+        assert_eq!(at("2:9:3", 100), Ok(vec![2, 5, 8]));
+        assert_eq!(at("::2", 5), Ok(vec![0, 2, 4]));
+        assert_eq!(at("5:", 3), Ok(vec![]));
+        assert_eq!(at("-3:", 10), Ok(vec![7, 8, 9]));
+        assert_eq!(at(":-8", 10), Ok(vec![0, 1]));
+        assert_eq!(at("::-1", 4), Ok(vec![3, 2, 1, 0]));
+        assert_eq!(at("-2::-3", 10), Ok(vec![8, 5, 2]));
+        assert_eq!(at("7:2:-2", 10), Ok(vec![7, 5, 3]));
+        assert_eq!(at("-100:100", 3), Ok(vec![0, 1, 2]));
+        assert_eq!(at("100::-1", 3), Ok(vec![2, 1, 0]));
+        assert_eq!(at("::-1", 0), Ok(vec![]));
+        // one frame, counted from either end, must exist
+        assert_eq!(at("4", 10), Ok(vec![4]));
+        assert_eq!(at("-1", 10), Ok(vec![9]));
+        assert_eq!(at("-10", 10), Ok(vec![0]));
+        assert_eq!(at("-11", 10), Err("frame -11 does not exist: the trajectory has 10 frames".into()));
+        assert_eq!(at("10", 10), Err("frame 10 does not exist: the trajectory has 10 frames".into()));
         assert!("1:2:0".parse::<FrameRange>().is_err());
         assert!("a:b".parse::<FrameRange>().is_err());
-        let r: FrameRange = "5:".parse().unwrap();
-        assert_eq!(r.indices(3).count(), 0);
     }
 }

@@ -28,8 +28,9 @@ pub struct RenderArgs {
     /// The frame to draw (0-based).
     #[arg(long, conflicts_with = "frames")]
     pub frame: Option<usize>,
-    /// Frames to draw, `A:B:S` (start, exclusive end, step); OUT is then a folder of numbered PNGs.
-    #[arg(long)]
+    /// Frames to draw, `A:B:S` (start, exclusive end, step) as in Python slices (`-10:` the last
+    /// ten, `::-1` backward); OUT is then a folder of numbered PNGs.
+    #[arg(long, allow_hyphen_values = true)]
     pub frames: Option<FrameRange>,
     /// Shader version that draws: `best` (exact anywhere), or a teaching stage v0, v1, v2, v3, v4.
     #[arg(long, default_value = "best")]
@@ -196,7 +197,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     }
     let indices: Vec<usize> = match (args.frame, args.frames) {
         (Some(f), _) => vec![f],
-        (None, Some(r)) => r.indices(count).collect(),
+        (None, Some(r)) => r.indices(count).map_err(|e| anyhow::anyhow!("--frames: {e} ({})", traj.display()))?,
         (None, None) => vec![0],
     };
     if let Some(&bad) = indices.iter().find(|&&i| i >= count) {

@@ -706,6 +706,25 @@ fn render_cell_says_when_the_frame_has_no_cell() {
 }
 
 #[test]
+fn render_depth_cue_says_when_the_version_draws_none() {
+    // only best draws the cue: a teaching stage drew the same image with or without it, silently
+    let dir = tempfile::tempdir().unwrap();
+    let run = |shader: &str| {
+        let out = atomcast()
+            .args(["render", &data("1hvr.pdb").to_string_lossy(), "--depth-cue=0.5", "--shader", shader])
+            .args(["--size", "64x64", "-o"])
+            .arg(dir.path().join("cue.png"))
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8_lossy(&out.stderr).to_string()
+    };
+    let said = run("v4");
+    assert!(said.contains("warning: --depth-cue: only best draws the depth cue; v4 draws without it"), "{said}");
+    assert!(!run("best").contains("--depth-cue"));
+}
+
+#[test]
 fn with_van_der_waals_radii_a_tip4p_water_shows_no_m_site() {
     // adk_oplsaa.gro's waters are TIP4P: OW, HW1, HW2 and the massless M site MW, 0.15 Å from the
     // oxygen. It has no van der Waals sphere: drawn with the radii, the waters are the image of

@@ -225,6 +225,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     // the orthographic view that shows at the target what the perspective one shows there
     let camera = if args.ortho { camera.toggled_projection() } else { camera };
 
+    if args.depth_cue.is_some() && args.shader != crate::render::ShaderVersion::Best {
+        eprintln!("warning: --depth-cue: only best draws the depth cue; {} draws without it", args.shader.name());
+    }
     // drawn `antialias` times larger, then averaged down
     let n = args.antialias.max(1);
     let mut params = DrawParams::new(camera, width, height, args.shader).supersampled(n);

@@ -43,7 +43,23 @@ pub enum Command {
 
 /// Parse the command line, run it, and turn an error into `error: …` on stderr and exit status 1.
 pub fn main() -> ExitCode {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    let mut logger = env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn"));
+    if std::env::var_os("RUST_LOG").is_none() {
+        // warnings as the commands print their own (`warning: …`), not as a log's lines with a
+        // time and a module; RUST_LOG, for tracing, keeps those
+        logger.format(|out, record| {
+            use std::io::Write;
+            let level = match record.level() {
+                log::Level::Error => "error",
+                log::Level::Warn => "warning",
+                log::Level::Info => "info",
+                log::Level::Debug => "debug",
+                log::Level::Trace => "trace",
+            };
+            writeln!(out, "{level}: {}", record.args())
+        });
+    }
+    logger.init();
     let cli = Cli::parse();
     let result = match cli.command {
         None => view::run(cli.view),

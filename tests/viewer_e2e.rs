@@ -94,6 +94,17 @@ fn screenshot(x: &Xvfb, name: &str, args: &[&str]) -> (u32, u32, Vec<u8>) {
     read_png(&png_path).unwrap()
 }
 
+/// The trajectory frames a `--screenshot` run says it showed after the first (`saved … at redraw
+/// 61 (9 frames shown after the first)`).
+fn frames_shown(stdout: &str) -> u64 {
+    stdout
+        .split_once(" at redraw ")
+        .and_then(|(_, rest)| rest.split_once('('))
+        .and_then(|(_, rest)| rest.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no count of frames shown in {stdout:?}"))
+}
+
 /// An RGB or RGBA PNG's (width, height, RGB bytes); `None` while it cannot be read whole (not yet
 /// written).
 fn read_png(path: &Path) -> Option<(u32, u32, Vec<u8>)> {
@@ -654,12 +665,7 @@ fn playing_shows_every_frame_unless_asked_to_skip() {
             .unwrap();
         let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
         assert!(out.status.success(), "viewer failed: {}", String::from_utf8_lossy(&out.stderr));
-        let shown: u64 = stdout
-            .split_once(" redraws (")
-            .and_then(|(_, rest)| rest.split_whitespace().next())
-            .and_then(|n| n.parse().ok())
-            .unwrap_or_else(|| panic!("no count of frames shown in {stdout:?}"));
-        (shown, read_png(&png).unwrap())
+        (frames_shown(&stdout), read_png(&png).unwrap())
     };
     let (every, (w, _, last)) = played("every.png", &[]);
     assert_eq!(every, 9, "frames shown after the first, playing every frame");
@@ -698,12 +704,7 @@ fn playing_faster_than_frames_decode_still_shows_them() {
         .unwrap();
     assert!(out.status.success(), "viewer failed: {}", String::from_utf8_lossy(&out.stderr));
     let stdout = String::from_utf8_lossy(&out.stdout);
-    let shown: u64 = stdout
-        .split_once(" at redraw ")
-        .and_then(|(_, rest)| rest.split_once('('))
-        .and_then(|(_, rest)| rest.split_whitespace().next())
-        .and_then(|n| n.parse().ok())
-        .unwrap_or_else(|| panic!("no count of frames shown in {stdout:?}"));
+    let shown = frames_shown(&stdout);
     assert!(shown >= 15, "only {shown} trajectory frames reached the screen in 60 redraws: {stdout}");
 }
 

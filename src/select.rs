@@ -389,8 +389,10 @@ impl<'a> Parser<'a> {
     fn factor_at(&mut self, t: Token<'a>) -> Result<Vec<bool>, String> {
         let atoms = &self.topology.atoms;
         let each = |f: &dyn Fn(&crate::io::Atom) -> bool| atoms.iter().map(f).collect::<Vec<bool>>();
-        // the atoms of protein residues, for the keywords that need them
-        let protein = || protein_atoms(atoms);
+        // each atom, and whether its residue is protein's (the keywords that need it)
+        let each_in_protein = |f: &dyn Fn(&crate::io::Atom, bool) -> bool| {
+            atoms.iter().zip(protein_atoms(atoms)).map(|(a, p)| f(a, p)).collect::<Vec<bool>>()
+        };
         let mask = match t.text {
             "not" => {
                 let mut m = self.factor()?;
@@ -449,30 +451,16 @@ impl<'a> Parser<'a> {
             }
             "all" => vec![true; atoms.len()],
             "none" => vec![false; atoms.len()],
-            "protein" => protein(),
-            "backbone" => {
-                let protein = protein();
-                atoms
-                    .iter()
-                    .zip(protein)
-                    .map(|(a, p)| {
-                        let name = a.name.as_str();
-                        (p && BACKBONE.contains(&name))
-                            || (NUCLEIC.contains(&a.residue_name.as_str()) && NUCLEIC_BACKBONE.contains(&name))
-                    })
-                    .collect()
-            }
-            "sidechain" => {
-                let protein = protein();
-                atoms
-                    .iter()
-                    .zip(protein)
-                    .map(|(a, p)| {
-                        let name = a.name.as_str();
-                        p && !BACKBONE.contains(&name) && !MAIN_CHAIN_OTHERS.contains(&name)
-                    })
-                    .collect()
-            }
+            "protein" => protein_atoms(atoms),
+            "backbone" => each_in_protein(&|a, protein| {
+                let name = a.name.as_str();
+                (protein && BACKBONE.contains(&name))
+                    || (NUCLEIC.contains(&a.residue_name.as_str()) && NUCLEIC_BACKBONE.contains(&name))
+            }),
+            "sidechain" => each_in_protein(&|a, protein| {
+                let name = a.name.as_str();
+                protein && !BACKBONE.contains(&name) && !MAIN_CHAIN_OTHERS.contains(&name)
+            }),
             "nucleic" => each(&|a| NUCLEIC.contains(&a.residue_name.as_str())),
             "ion" | "ions" => each(&|a| IONS.contains(&a.residue_name.as_str())),
             "water" => each(&|a| WATER.contains(&a.residue_name.as_str())),

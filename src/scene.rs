@@ -787,6 +787,9 @@ fn store_with_boxes(
         // the box of the chunk of the atoms just seen, held here while the next atoms are of the
         // same chunk (a file lists neighbours together): not stored and loaded again for each
         let (mut current, mut held) = (usize::MAX, EMPTY);
+        // a comparison that a NaN fails: it is passed over, as in file_order_boxes (one instruction
+        // each, where `f32::min` takes three)
+        let (lo, hi) = (|a: f32, b: f32| if a < b { a } else { b }, |a: f32, b: f32| if a > b { a } else { b });
         for ((t, p), &c) in to.iter_mut().zip(from).zip(chunk_of) {
             *t = *p;
             let c = c as usize;
@@ -796,9 +799,6 @@ fn store_with_boxes(
                 }
                 (current, held) = (c, b.get(c).copied().unwrap_or(EMPTY));
             }
-            // a comparison that a NaN fails: it is passed over, as in file_order_boxes (one
-            // instruction each, where `f32::min` takes three)
-            let (lo, hi) = (|a: f32, b: f32| if a < b { a } else { b }, |a: f32, b: f32| if a > b { a } else { b });
             held = [
                 lo(p[0], held[0]),
                 lo(p[1], held[1]),
@@ -1291,9 +1291,8 @@ mod tests {
 
     /// Every centre as drawn (origin + f32 offset) lies in its chunk's box and sphere (to 10⁻⁹ Å:
     /// the f64 differences of this check round by 10⁻¹¹ Å at 10⁵ Å; the offsets' f32 rounding there
-    /// is 10⁻⁷ Å).
-    /// Every atom with a position (all its coordinates numbers) lies in its chunk's box and sphere
-    /// (an infinite one, where an atom of the chunk is infinitely far, holds it).
+    /// is 10⁻⁷ Å). Atoms with a coordinate that is not a number have no place to check, and an
+    /// infinite chunk (one of its atoms infinitely far) holds every atom.
     fn assert_bounds_hold(c: &ChunkedPositions) {
         for k in 0..c.len() {
             let p = c.position(k).unwrap();

@@ -283,4 +283,9 @@ fn failing_frames_are_reported_once_and_not_retried() {
     let rest: Vec<String> = std::iter::from_fn(|| r.stream.take_error()).collect();
     assert!(rest.len() <= 1 && rest.iter().all(|e| e.contains("no frame 7")), "{rest:?}");
     assert_eq!(r.log.lock().unwrap().iter().filter(|&&i| i == 6).count(), 1, "frame 6 tried once");
+    // each failed frame keeps its own reason, which the panel quotes beside it
+    r.wait_until(|s| s.has_failed(7));
+    assert!(r.stream.failure(6).is_some_and(|e| e.contains("no frame 6")), "{:?}", r.stream.failure(6));
+    assert!(r.stream.failure(7).is_some_and(|e| e.contains("no frame 7")), "{:?}", r.stream.failure(7));
+    assert_eq!(r.stream.failure(4), None);
 }

@@ -46,7 +46,7 @@ struct State {
     capacity: usize,
     ring: Vec<Slot>,
     spare: Vec<Frame>,
-    failed: Vec<usize>,
+    failed: Vec<(usize, String)>,
     error: Option<String>,
     refresh: bool,
     quit: bool,
@@ -79,7 +79,9 @@ impl State {
     }
 
     fn next_job(&self) -> Option<usize> {
-        self.window().into_iter().find(|&i| !self.failed.contains(&i) && !self.ring.iter().any(|s| s.index == i))
+        self.window()
+            .into_iter()
+            .find(|&i| !self.failed.iter().any(|f| f.0 == i) && !self.ring.iter().any(|s| s.index == i))
     }
 
     /// Keep the ring's slots that `keep` accepts; the others' frames become spare buffers.
@@ -252,7 +254,12 @@ impl FrameStream {
     /// Whether reading frame `index` failed since it was last requested (see
     /// [`FrameStream::take_error`]).
     pub fn has_failed(&self, index: usize) -> bool {
-        self.shared.lock().failed.contains(&index)
+        self.failure(index).is_some()
+    }
+
+    /// Why reading frame `index` failed, where it did since it was last requested.
+    pub fn failure(&self, index: usize) -> Option<String> {
+        self.shared.lock().failed.iter().find(|f| f.0 == index).map(|f| f.1.clone())
     }
 
     /// Frames in the trajectory as the reader knows them (grows after [`FrameStream::refresh`]).
@@ -334,7 +341,7 @@ fn run_reader(shared: &Shared, notify: &Notify) {
                 }
             }
             Err(e) => {
-                s.failed.push(index);
+                s.failed.push((index, e.to_string()));
                 if s.error.is_none() {
                     s.error = Some(e.to_string());
                 }

@@ -339,8 +339,6 @@ struct Viewer {
     next_refresh: Option<Instant>,
     bench: Option<BenchState>,
     pending_screenshot: Option<PathBuf>,
-    /// The last read error of the stream (the panel names it beside the frame it stops).
-    read_error: Option<String>,
     /// Save the scene alone at the panel's image size at the next redraw (I, *Image*).
     pending_image: bool,
     /// Whether a Ctrl key is held.
@@ -552,7 +550,6 @@ impl Viewer {
             next_refresh: None,
             bench,
             pending_screenshot: None,
-            read_error: None,
             pending_image: false,
             ctrl: false,
             render_files,
@@ -1186,13 +1183,12 @@ impl Viewer {
         if let Some(e) = self.stream.take_error() {
             log::warn!("{e}");
             self.state.status = format!("read error: {e}");
-            self.read_error = Some(e);
         }
         // a frame that cannot be read: the panel says so, and which frame the image still shows
         let wanted = self.state.playback.current();
         self.state.facts.frame_shown = self.shown;
-        self.state.facts.unreadable = (self.shown != Some(wanted) && self.stream.has_failed(wanted))
-            .then(|| (wanted, self.read_error.clone().unwrap_or_else(|| "a read error".into())));
+        self.state.facts.unreadable =
+            self.stream.failure(wanted).filter(|_| self.shown != Some(wanted)).map(|why| (wanted, why));
         let Some(g) = &mut self.gfx else { return };
         let (w, h): (u32, u32) = g.window.inner_size().into();
         if w == 0 || h == 0 {

@@ -23,12 +23,15 @@ pub struct Molecules {
 
 impl Molecules {
     /// The molecules of `topology`: a new one starts where the residue (chain, number, name)
-    /// changes, unless both residues are amino acids of the same chain and the first holds no
-    /// C-terminal oxygen ([`C_TERMINAL_OXYGENS`]: two chains one after the other in a GRO file,
-    /// which names no chains, are two molecules).
+    /// changes, unless both residues are protein's (as the `protein` keyword decides:
+    /// [`crate::select::protein_atoms`]) of the same chain and the first holds no C-terminal oxygen
+    /// ([`C_TERMINAL_OXYGENS`]: two chains one after the other in a GRO file, which names no
+    /// chains, are two molecules).
     pub fn of(topology: &Topology) -> Molecules {
         let atoms = &topology.atoms;
         let residue = crate::select::residue_of;
+        let protein = crate::select::protein_atoms(atoms);
+        let in_protein = |i: usize| protein.get(i).copied().unwrap_or(false);
         let mut starts = Vec::new();
         // the residue of the atom before holds a C-terminal oxygen: its chain ends there
         let mut chain_ends = false;
@@ -37,13 +40,7 @@ impl Molecules {
             let new_residue = before.is_none_or(|b| residue(a) != residue(b));
             let starts_here = match before {
                 None => true,
-                Some(b) => {
-                    new_residue
-                        && !(a.chain == b.chain
-                            && !chain_ends
-                            && crate::select::is_protein(&a.residue_name)
-                            && crate::select::is_protein(&b.residue_name))
-                }
+                Some(b) => new_residue && !(a.chain == b.chain && !chain_ends && in_protein(i) && in_protein(i - 1)),
             };
             if starts_here {
                 starts.push(i as u32);
@@ -246,6 +243,16 @@ mod tests {
         assert_eq!(covers, [0, 4, 4, 4, 4, 6, 6, 7, 8, 8]);
         assert_eq!(m.cover(usize::MAX), 8);
         assert!(Molecules::of(&Topology::default()).is_empty());
+        // a chain whose residues GROMACS names for their protonation (HISA) or their disulfide
+        // (CYS2) is one molecule too: they are protein by their backbone atoms
+        let mut atoms = Vec::new();
+        for (k, residue) in ["ALA", "HISA", "CYS2"].iter().enumerate() {
+            for name in ["N", "CA", "C", "O"] {
+                atoms.push(atom(name, residue, k as i64 + 1));
+            }
+        }
+        let chain = Molecules::of(&Topology { atoms, bonds: vec![] });
+        assert_eq!((chain.len(), chain.cover(1)), (1, 12), "one molecule of the 12 atoms");
     }
 
     #[test]

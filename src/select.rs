@@ -744,7 +744,7 @@ const CARBONYL_O: [&str; 7] = ["O", "OT1", "OT2", "OXT", "O1", "OC1", "OC2"];
 /// ([`is_protein`]), or, as VMD decides, one with atoms named N, CA, C and a carbonyl O (OT1, OXT…),
 /// so that GROMACS's HISA, LYSH, CYS2, AMBER's NALA and CLYS and modified residues (SEP, CSO, HYP)
 /// are protein too. A residue is a run of atoms with the same chain, number and name.
-fn protein_atoms(atoms: &[crate::io::Atom]) -> Vec<bool> {
+pub(crate) fn protein_atoms(atoms: &[crate::io::Atom]) -> Vec<bool> {
     let mut out = vec![false; atoms.len()];
     let mut start = 0;
     while start < atoms.len() {

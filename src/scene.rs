@@ -44,6 +44,8 @@
 //! visible chunks is drawing a list of ranges. Test `center` ± (`radius` + largest atom radius)
 //! against the frustum; for occlusion, draw the bounding spheres of the chunks first.
 
+use std::sync::Arc;
+
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -83,21 +85,27 @@ pub trait Positions: Sync {
     fn f32s(&self) -> Option<&[[f32; 3]]> {
         None
     }
+    /// The positions as a [`SharedFrame`], where they were handed over so: lazy chunks keep it
+    /// instead of a copy.
+    fn shared(&self) -> Option<&SharedFrame> {
+        None
+    }
 }
 
 /// A frame's positions as they were given (f32 or f64 Å, file order): what chunks built by
 /// [`ChunkedPositions::new_lazy`] keep, to make offsets from only when a chunk's atoms are read.
 #[derive(Debug, Clone, PartialEq)]
 pub enum StoredFrame {
-    /// f32 Å, as a trajectory file holds them.
-    F32(Vec<[f32; 3]>),
+    /// f32 Å, as a trajectory file holds them; shared with whoever handed them over as a
+    /// [`SharedFrame`] (then nothing was copied), or the chunks' own copy.
+    F32(SharedFrame),
     /// f64 Å.
     F64(Vec<DVec3>),
 }
 
 impl Default for StoredFrame {
     fn default() -> Self {
-        StoredFrame::F32(Vec::new())
+        StoredFrame::F32(SharedFrame::default())
     }
 }
 
@@ -169,13 +177,51 @@ impl Positions for [[f32; 3]] {
         self.get(i).map(|p| DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])))
     }
     fn store(&self, into: &mut StoredFrame) {
-        match into {
-            StoredFrame::F32(v) => copy_in_parallel(self, v),
-            other => *other = StoredFrame::F32(self.to_vec()),
-        }
+        copy_in_parallel(self, own_f32s(into));
     }
     fn f32s(&self) -> Option<&[[f32; 3]]> {
         Some(self)
+    }
+}
+
+/// A frame's f32 positions (Å, file order) that their reader hands over without a copy: the lazy
+/// chunks keep the same allocation ([`Positions::shared`]). A million atoms are 12 MB, whose copy
+/// (its write) is a fifth of what a new frame costs the chunks.
+pub type SharedFrame = Arc<Vec<[f32; 3]>>;
+
+impl Positions for SharedFrame {
+    fn count(&self) -> usize {
+        self.len()
+    }
+    fn at(&self, i: usize) -> Option<DVec3> {
+        self.as_slice().at(i)
+    }
+    fn store(&self, into: &mut StoredFrame) {
+        *into = StoredFrame::F32(Arc::clone(self));
+    }
+    fn f32s(&self) -> Option<&[[f32; 3]]> {
+        Some(self)
+    }
+    fn shared(&self) -> Option<&SharedFrame> {
+        Some(self)
+    }
+}
+
+/// The f32 positions `frame` holds as its own to write into: its allocation where no one else
+/// shares it, else a new one (what was there stays with whoever shares it).
+fn own_f32s(frame: &mut StoredFrame) -> &mut Vec<[f32; 3]> {
+    match frame {
+        StoredFrame::F32(v) => {
+            if Arc::get_mut(v).is_none() {
+                *v = SharedFrame::default();
+            }
+            // not shared now: no copy is made
+            Arc::make_mut(v)
+        }
+        StoredFrame::F64(_) => {
+            *frame = StoredFrame::F32(SharedFrame::default());
+            own_f32s(frame)
+        }
     }
 }
 
@@ -255,23 +301,37 @@ const DRIFT_BACKOFF: u32 = 8;
 /// bounded by the reference's boxes grown by that much ([`ChunkedPositions::update`] of lazy chunks).
 pub const DRIFT_MAX: f64 = 1.0;
 
-/// Into `frame`, a copy of `new`; the largest move of any atom from `reference` along any axis (∞
-/// where a coordinate is not a number), in the same pass over the atoms.
-fn store_with_drift(new: &[[f32; 3]], reference: &[[f32; 3]], frame: &mut StoredFrame) -> f64 {
-    if !matches!(frame, StoredFrame::F32(_)) {
-        *frame = StoredFrame::F32(Vec::new());
-    }
-    let StoredFrame::F32(into) = frame else { return f64::INFINITY };
-    into.resize(new.len(), [0.0; 3]);
-    into.par_chunks_mut(1 << 16)
-        .zip(new.par_chunks(1 << 16))
-        .zip(reference.par_chunks(1 << 16))
-        .map(|((to, part), old)| {
-            to.copy_from_slice(part);
-            largest_difference(bytemuck::cast_slice(part), bytemuck::cast_slice(old))
-        })
-        .reduce(|| 0.0, f32::max)
-        .into()
+/// Into `frame`, `new`: the frame `shared` itself where it is one (nothing copied), else a copy of
+/// `new`. Returns the largest move of any atom from `reference` along any axis (∞ where a
+/// coordinate is not a number), measured in the same pass over the atoms as the copy.
+fn store_with_drift(
+    new: &[[f32; 3]],
+    shared: Option<&SharedFrame>,
+    reference: &[[f32; 3]],
+    frame: &mut StoredFrame,
+) -> f64 {
+    const PART: usize = 1 << 16;
+    let difference =
+        |part: &[[f32; 3]], old: &[[f32; 3]]| largest_difference(bytemuck::cast_slice(part), bytemuck::cast_slice(old));
+    let drift = if let Some(shared) = shared {
+        *frame = StoredFrame::F32(Arc::clone(shared));
+        new.par_chunks(PART)
+            .zip(reference.par_chunks(PART))
+            .map(|(part, old)| difference(part, old))
+            .reduce(|| 0.0, f32::max)
+    } else {
+        let into = own_f32s(frame);
+        into.resize(new.len(), [0.0; 3]);
+        into.par_chunks_mut(PART)
+            .zip(new.par_chunks(PART))
+            .zip(reference.par_chunks(PART))
+            .map(|((to, part), old)| {
+                to.copy_from_slice(part);
+                difference(part, old)
+            })
+            .reduce(|| 0.0, f32::max)
+    };
+    drift.into()
 }
 
 /// The largest |a − b| over the coordinates, infinite where either is not finite; in lanes of 8,
@@ -401,9 +461,10 @@ impl ChunkedPositions {
                 // the pass that copies it
                 let mut boxed = false;
                 let drift = match positions.f32s() {
-                    Some(new) if same => store_with_drift(new, &lazy.reference, &mut lazy.frame),
+                    Some(new) if same => store_with_drift(new, positions.shared(), &lazy.reference, &mut lazy.frame),
                     Some(new) => {
-                        store_with_boxes(new, &mut lazy.frame, &lazy.chunk_of_file, self.chunks.len(), &mut lazy.boxes);
+                        let (of, chunks) = (&lazy.chunk_of_file, self.chunks.len());
+                        store_with_boxes(new, positions.shared(), &mut lazy.frame, of, chunks, &mut lazy.boxes);
                         boxed = true;
                         f64::INFINITY
                     }
@@ -760,61 +821,74 @@ fn file_order_boxes<P: Positions + ?Sized>(
     });
 }
 
-/// Into `frame`, a copy of `new`, and into `boxes` what [`file_order_boxes`] makes of it, in one pass
-/// over the atoms (each read once, copied and boxed): per run of the file (one per core), the box of
-/// each of the `chunks` chunks' atoms in that run. The boxes are taken in f32, exactly (a min or max
-/// of f32s is one of them), so a run's boxes take half the cache.
+/// Into `frame`, `new` (the frame `shared` itself where it is one, else a copy), and into `boxes`
+/// what [`file_order_boxes`] makes of it, in one pass over the atoms (each read once, copied and
+/// boxed): per run of the file (one per core), the box of each of the `chunks` chunks' atoms in
+/// that run. The boxes are taken in f32, exactly (a min or max of f32s is one of them), so a run's
+/// boxes take half the cache.
 fn store_with_boxes(
     new: &[[f32; 3]],
+    shared: Option<&SharedFrame>,
     frame: &mut StoredFrame,
     chunk_of_file: &[u32],
     chunks: usize,
     boxes: &mut Vec<Vec<(DVec3, DVec3)>>,
 ) {
-    if !matches!(frame, StoredFrame::F32(_)) {
-        *frame = StoredFrame::F32(Vec::new());
-    }
-    let StoredFrame::F32(into) = frame else { return };
-    into.resize(new.len(), [0.0; 3]);
     let runs = rayon::current_num_threads().max(1);
     let per_run = new.len().div_ceil(runs).max(1);
     boxes.resize_with(new.len().div_ceil(per_run), Vec::new);
-    let parts = boxes.par_iter_mut().zip(into.par_chunks_mut(per_run)).zip(new.par_chunks(per_run));
-    parts.zip(chunk_of_file.par_chunks(per_run)).for_each(|(((mine, to), from), chunk_of)| {
-        const EMPTY: [f32; 6] =
-            [f32::INFINITY, f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY];
-        let mut b = vec![EMPTY; chunks];
-        // the box of the chunk of the atoms just seen, held here while the next atoms are of the
-        // same chunk (a file lists neighbours together): not stored and loaded again for each
-        let (mut current, mut held) = (usize::MAX, EMPTY);
-        // a comparison that a NaN fails: it is passed over, as in file_order_boxes (one instruction
-        // each, where `f32::min` takes three)
-        let (lo, hi) = (|a: f32, b: f32| if a < b { a } else { b }, |a: f32, b: f32| if a > b { a } else { b });
-        for ((t, p), &c) in to.iter_mut().zip(from).zip(chunk_of) {
-            *t = *p;
-            let c = c as usize;
-            if c != current {
-                if let Some(stored) = b.get_mut(current) {
-                    *stored = held;
-                }
-                (current, held) = (c, b.get(c).copied().unwrap_or(EMPTY));
+    let parts = boxes.par_iter_mut().zip(new.par_chunks(per_run)).zip(chunk_of_file.par_chunks(per_run));
+    if let Some(shared) = shared {
+        *frame = StoredFrame::F32(Arc::clone(shared));
+        parts.for_each(|((mine, from), chunk_of)| box_run(from.iter().zip(chunk_of), chunks, mine));
+    } else {
+        let into = own_f32s(frame);
+        into.resize(new.len(), [0.0; 3]);
+        parts.zip(into.par_chunks_mut(per_run)).for_each(|(((mine, from), chunk_of), to)| {
+            let copied = from.iter().zip(to).map(|(p, t)| {
+                *t = *p;
+                p
+            });
+            box_run(copied.zip(chunk_of), chunks, mine);
+        });
+    }
+}
+
+/// Into `boxes` (cleared first), the box of each of the `chunks` chunks' atoms of `atoms` (position,
+/// chunk), (∞, −∞) for a chunk with none; a coordinate that is not a number is passed over.
+fn box_run<'a>(atoms: impl Iterator<Item = (&'a [f32; 3], &'a u32)>, chunks: usize, boxes: &mut Vec<(DVec3, DVec3)>) {
+    const EMPTY: [f32; 6] =
+        [f32::INFINITY, f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY];
+    let mut b = vec![EMPTY; chunks];
+    // the box of the chunk of the atoms just seen, held here while the next atoms are of the
+    // same chunk (a file lists neighbours together): not stored and loaded again for each
+    let (mut current, mut held) = (usize::MAX, EMPTY);
+    // a comparison that a NaN fails: it is passed over, as in file_order_boxes (one instruction
+    // each, where `f32::min` takes three)
+    let (lo, hi) = (|a: f32, b: f32| if a < b { a } else { b }, |a: f32, b: f32| if a > b { a } else { b });
+    for (p, &c) in atoms {
+        let c = c as usize;
+        if c != current {
+            if let Some(stored) = b.get_mut(current) {
+                *stored = held;
             }
-            held = [
-                lo(p[0], held[0]),
-                lo(p[1], held[1]),
-                lo(p[2], held[2]),
-                hi(p[0], held[3]),
-                hi(p[1], held[4]),
-                hi(p[2], held[5]),
-            ];
+            (current, held) = (c, b.get(c).copied().unwrap_or(EMPTY));
         }
-        if let Some(stored) = b.get_mut(current) {
-            *stored = held;
-        }
-        let widen = |x: f32, y: f32, z: f32| DVec3::new(f64::from(x), f64::from(y), f64::from(z));
-        mine.clear();
-        mine.extend(b.iter().map(|b| (widen(b[0], b[1], b[2]), widen(b[3], b[4], b[5]))));
-    });
+        held = [
+            lo(p[0], held[0]),
+            lo(p[1], held[1]),
+            lo(p[2], held[2]),
+            hi(p[0], held[3]),
+            hi(p[1], held[4]),
+            hi(p[2], held[5]),
+        ];
+    }
+    if let Some(stored) = b.get_mut(current) {
+        *stored = held;
+    }
+    let widen = |x: f32, y: f32, z: f32| DVec3::new(f64::from(x), f64::from(y), f64::from(z));
+    boxes.clear();
+    boxes.extend(b.iter().map(|b| (widen(b[0], b[1], b[2]), widen(b[3], b[4], b[5]))));
 }
 
 /// Into `out`, one per atom of `members` (file order), the offsets from `origin` of those atoms in
@@ -1487,6 +1561,38 @@ mod tests {
             assert_eq!(eager.update(moved.as_slice()), Update::Offsets);
             assert_bounds_hold(&eager);
         }
+    }
+
+    #[test]
+    fn a_shared_frame_is_kept_without_a_copy_and_bounded_as_a_copy_is() {
+        let narrow =
+            |v: &[DVec3]| -> Vec<[f32; 3]> { v.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect() };
+        let first = narrow(&cloud(20_000, DVec3::new(-700.0, 40.0, 2e3)));
+        let mut copied = ChunkedPositions::new_lazy(first.as_slice(), 64);
+        let mut kept = ChunkedPositions::new_lazy(first.as_slice(), 64);
+        let mut last: Option<SharedFrame> = None;
+        // the first frames have no reference (bounded in the pass that copies them), the later ones
+        // are bounded by the drift from one
+        for step in 1..6 {
+            let moved: Vec<[f32; 3]> =
+                first.iter().enumerate().map(|(i, p)| p.map(|x| x + ((i * step) % 7) as f32 * 0.05)).collect();
+            let shared = SharedFrame::new(moved.clone());
+            assert_eq!(copied.update(moved.as_slice()), Update::Offsets);
+            assert_eq!(kept.update(&shared), Update::Offsets);
+            assert_eq!(Arc::strong_count(&shared), 2, "frame {step}: the chunks keep the frame itself");
+            if let Some(before) = last.replace(shared) {
+                assert_eq!(Arc::strong_count(&before), 1, "frame {step}: the frame before is let go");
+            }
+            let differs = copied.chunks().iter().zip(kept.chunks()).position(|(x, y)| x != y);
+            assert_eq!(differs, None, "frame {step}: the first chunk bounded otherwise");
+            assert_bounds_hold(&kept);
+            let slots: Vec<u32> = (0..first.len() as u32).step_by(13).collect();
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            copied.gather_slot_offsets(&slots, &mut a);
+            kept.gather_slot_offsets(&slots, &mut b);
+            assert_eq!(a, b, "frame {step}: the offsets made of the kept frame");
+        }
+        assert!(kept.lazy.as_ref().is_some_and(|l| l.drift > 0.0), "the last frames were bounded by their drift");
     }
 
     #[test]

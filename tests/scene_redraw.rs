@@ -57,7 +57,6 @@ fn the_scene_is_drawn_again_only_when_what_it_shows_changed() {
             Box::new(|r, _| {
                 let mut handed = a.positions.clone();
                 r.swap_positions(&mut handed);
-                assert_eq!(handed, b.positions, "the last frame's positions come back");
                 assert_eq!(r.positions(), a.positions.as_slice());
             }),
         ),
@@ -66,7 +65,7 @@ fn the_scene_is_drawn_again_only_when_what_it_shows_changed() {
             Box::new(|r, _| {
                 let mut handed = b.positions.clone();
                 r.swap_positions(&mut handed);
-                assert_eq!(handed, a.positions);
+                assert_eq!(r.positions(), b.positions.as_slice());
             }),
         ),
         ("other colours", Box::new(|r, _| r.set_colors(&vec![[0.2, 0.9, 0.1]; colors.len()]))),
@@ -104,5 +103,56 @@ fn the_scene_is_drawn_again_only_when_what_it_shows_changed() {
     r.destroy(gl);
     scene.destroy(gl);
     other.destroy(gl);
+    h.destroy();
+}
+
+/// A frame handed over is drawn by `best` without a copy: the fast path keeps the frame itself, and
+/// lets go of it as it takes the next. So the allocation a hand-over gives back is, from the fourth
+/// on, that of the frame handed over two before: never one the fast path still draws from. (The
+/// first frame builds the chunks and is not kept; the third finds no free allocation yet.)
+#[test]
+fn frames_handed_over_come_back_once_no_renderer_holds_them() {
+    let h = Headless::new(160, 120).unwrap_or_else(|e| panic!("no headless OpenGL context: {e}"));
+    let gl = h.gl();
+    let system = io::open_system(Some(std::path::Path::new(GRO)), std::path::Path::new(XTC)).unwrap();
+    let frames: Vec<Frame> = (0..system.trajectory.frame_count().min(6))
+        .map(|i| {
+            let mut f = Frame::default();
+            system.trajectory.read_frame(i, &mut f).unwrap();
+            f
+        })
+        .collect();
+    let (lo, hi) = frames[0].bounding_box().unwrap();
+    let cam = Camera::fit(DVec3::from_array(lo.map(f64::from)), DVec3::from_array(hi.map(f64::from)), 1.2, 4.0 / 3.0);
+    let params = DrawParams::new(cam, 160, 120, ShaderVersion::Best);
+    let colors = element_colors(&system.topology);
+    let mut r = MoleculeRenderer::new(gl, h.clip_control()).unwrap();
+    let mut fresh = MoleculeRenderer::new(gl, h.clip_control()).unwrap();
+    r.set_colors(&colors);
+    fresh.set_colors(&colors);
+    let target = RenderTarget::new(gl, 160, 120, ColorFormat::Rgba8, DepthFormat::Float32).unwrap();
+    let mut handed_over = Vec::new();
+    let mut buffer = Vec::new();
+    for (k, f) in frames.iter().enumerate() {
+        // the reader fills the allocation it was given back
+        buffer.clear();
+        buffer.extend_from_slice(&f.positions);
+        handed_over.push(buffer.as_ptr());
+        r.swap_positions(&mut buffer);
+        assert_eq!(r.positions(), f.positions.as_slice(), "frame {k}");
+        if k >= 3 {
+            assert!(buffer.capacity() >= f.positions.len(), "frame {k}: an allocation came back");
+            assert_eq!(buffer.as_ptr(), handed_over[k - 2], "frame {k}: the one handed over two frames before");
+        }
+        target.bind(gl);
+        r.draw(gl, &params).unwrap();
+        let drawn = target.read_ids(gl);
+        fresh.set_positions(&f.positions);
+        fresh.draw(gl, &params).unwrap();
+        assert_eq!(drawn, target.read_ids(gl), "frame {k}: the frame handed over is drawn as one set");
+    }
+    fresh.destroy(gl);
+    r.destroy(gl);
+    target.destroy(gl);
     h.destroy();
 }

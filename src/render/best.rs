@@ -25,7 +25,7 @@ use super::shaders::{GlslHeader, ShaderSource, build_program};
 use super::spheres::{CUBE_CORNERS, CUBE_INDICES, DEFAULT_RADIUS, DrawParams, RenderStats};
 use crate::camera::{Camera, Projection};
 use crate::intersect::RootForm;
-use crate::scene::{ChunkedPositions, DEFAULT_CHUNK_ATOMS, Positions, Update};
+use crate::scene::{ChunkedPositions, DEFAULT_CHUNK_ATOMS, Positions, SharedFrame, Update};
 
 /// Near plane of the reversed-Z path, Å. Reversed float depth keeps a relative precision of ~1e-7 at
 /// every distance, so this only sets where the near-plane cap cuts an atom the eye is in.
@@ -405,6 +405,12 @@ impl BestRenderer {
 
     /// One frame's positions (f32 Å, file order), as a [`Frame`](crate::io::Frame) holds them.
     pub fn set_positions(&mut self, gl: &glow::Context, positions: &[[f32; 3]]) {
+        self.take_positions(gl, positions);
+    }
+
+    /// [`BestRenderer::set_positions`] of a frame kept as it was handed over: the fast path copies
+    /// nothing (the forward pass uploads its offsets as ever).
+    pub fn set_shared_positions(&mut self, gl: &glow::Context, positions: &SharedFrame) {
         self.take_positions(gl, positions);
     }
 

@@ -71,7 +71,7 @@ use super::shaders::{GlslHeader, ShaderSource, build_program, folder_or_embedded
 use super::spheres::{DEFAULT_RADIUS, DrawParams};
 use crate::camera::Projection;
 use crate::culling::{DepthTiles, ViewVolume};
-use crate::scene::{Chunk, ChunkedPositions, Positions, Update};
+use crate::scene::{Chunk, ChunkedPositions, Positions, SharedFrame, Update};
 
 /// Atoms per chunk of the fast path: small, so that the chunk test drops most hidden atoms before
 /// the per-atom test.
@@ -633,6 +633,11 @@ impl DeferredRenderer {
 
     /// One frame's positions (f32 Å, file order).
     pub fn set_positions(&mut self, gl: &glow::Context, positions: &[[f32; 3]]) {
+        self.take_positions(gl, positions);
+    }
+
+    /// One frame's positions (f32 Å, file order), kept as they were handed over: nothing is copied.
+    pub fn set_shared_positions(&mut self, gl: &glow::Context, positions: &SharedFrame) {
         self.take_positions(gl, positions);
     }
 

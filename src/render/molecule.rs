@@ -11,6 +11,7 @@
 //! costs the panel's redraws nothing but a blit).
 
 use std::path::Path;
+use std::sync::Arc;
 
 use super::Radii;
 use super::best::{BestRenderer, ClipControl, Variant};
@@ -18,6 +19,7 @@ use super::cell::CellLines;
 use super::shaders::ShaderVersion;
 use super::spheres::{DEFAULT_RADIUS, DepthCue, DrawParams, RenderStats, SphereRenderer};
 use super::target::RenderTarget;
+use crate::scene::SharedFrame;
 use glam::DVec3;
 
 /// Which of the two renderers has the current data.
@@ -36,7 +38,11 @@ pub struct MoleculeRenderer {
     clip_control: Option<ClipControl>,
     colors: Vec<[f32; 3]>,
     radii: Radii,
-    positions: Vec<[f32; 3]>,
+    /// The frame drawn, shared with `best`'s fast path, which keeps it instead of a copy.
+    positions: SharedFrame,
+    /// The frame before, until the fast path lets go of it (as it takes the next): then its
+    /// allocation goes back to the caller of [`MoleculeRenderer::swap_positions`].
+    spare: Option<SharedFrame>,
     stages_fresh: Fresh,
     best_fresh: Fresh,
     last: ShaderVersion,
@@ -75,7 +81,8 @@ impl MoleculeRenderer {
             clip_control,
             colors: Vec::new(),
             radii: Radii::Uniform(DEFAULT_RADIUS),
-            positions: Vec::new(),
+            positions: SharedFrame::default(),
+            spare: None,
             stages_fresh: Fresh::default(),
             best_fresh: Fresh::default(),
             last: ShaderVersion::Best,
@@ -117,18 +124,31 @@ impl MoleculeRenderer {
 
     /// One frame's atom centres (Å). Uploaded (12 bytes per atom) by the next draw.
     pub fn set_positions(&mut self, positions: &[[f32; 3]]) {
-        self.positions.clear();
-        self.positions.extend_from_slice(positions);
+        match Arc::get_mut(&mut self.positions) {
+            Some(mine) => {
+                mine.clear();
+                mine.extend_from_slice(positions);
+            }
+            None => self.positions = SharedFrame::new(positions.to_vec()),
+        }
         self.revision += 1;
         self.stages_fresh.positions = false;
         self.best_fresh.positions = false;
     }
 
     /// [`MoleculeRenderer::set_positions`] without the copy: the renderer takes `positions` and
-    /// leaves its last frame's in their place (an allocation to read the next frame into). A
-    /// million-atom frame is 12 MB.
+    /// leaves in their place an allocation to read the next frame into: its last frame's, or, where
+    /// `best`'s fast path still holds that (it lets go as it takes the next), the one before. A
+    /// million-atom frame is 12 MB, and neither this nor the fast path copies it.
     pub fn swap_positions(&mut self, positions: &mut Vec<[f32; 3]>) {
-        std::mem::swap(&mut self.positions, positions);
+        let old = std::mem::replace(&mut self.positions, SharedFrame::new(std::mem::take(positions)));
+        *positions = match Arc::try_unwrap(old) {
+            Ok(free) => free,
+            Err(held) => {
+                let before = self.spare.replace(held);
+                before.and_then(|b| Arc::try_unwrap(b).ok()).unwrap_or_default()
+            }
+        };
         self.revision += 1;
         self.stages_fresh.positions = false;
         self.best_fresh.positions = false;
@@ -264,12 +284,12 @@ trait Backend {
     fn set_colors(&mut self, gl: &glow::Context, colors: &[[f32; 3]]);
     fn set_radius(&mut self, radius: f32);
     fn set_radii(&mut self, gl: &glow::Context, radii: &[f32]);
-    fn set_positions(&mut self, gl: &glow::Context, positions: &[[f32; 3]]);
+    fn set_positions(&mut self, gl: &glow::Context, positions: &SharedFrame);
     fn draw(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String>;
 }
 
 macro_rules! backend {
-    ($t:ty) => {
+    ($t:ty, $set_positions:ident) => {
         impl Backend for $t {
             fn set_colors(&mut self, gl: &glow::Context, colors: &[[f32; 3]]) {
                 <$t>::set_colors(self, gl, colors)
@@ -280,8 +300,8 @@ macro_rules! backend {
             fn set_radii(&mut self, gl: &glow::Context, radii: &[f32]) {
                 <$t>::set_radii(self, gl, radii)
             }
-            fn set_positions(&mut self, gl: &glow::Context, positions: &[[f32; 3]]) {
-                <$t>::set_positions(self, gl, positions)
+            fn set_positions(&mut self, gl: &glow::Context, positions: &SharedFrame) {
+                <$t>::$set_positions(self, gl, positions)
             }
             fn draw(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String> {
                 <$t>::draw(self, gl, params)
@@ -289,14 +309,14 @@ macro_rules! backend {
         }
     };
 }
-backend!(SphereRenderer);
-backend!(BestRenderer);
+backend!(SphereRenderer, set_positions);
+backend!(BestRenderer, set_shared_positions);
 
 /// Give `backend` whatever of (colours, radii, positions) it has not had yet, then draw.
 fn sync_and_draw(
     backend: &mut impl Backend,
     fresh: &mut Fresh,
-    (colors, radii, positions): (&Vec<[f32; 3]>, &Radii, &Vec<[f32; 3]>),
+    (colors, radii, positions): (&Vec<[f32; 3]>, &Radii, &SharedFrame),
     gl: &glow::Context,
     params: &DrawParams,
 ) -> Result<(), String> {

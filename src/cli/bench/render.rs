@@ -34,6 +34,7 @@ use crate::reference::{self, Shape};
 use crate::render::best::{BestRenderer, Variant};
 use crate::render::deferred::{Culling, DeferredRenderer, fragment_invocations, pipeline_statistics};
 use crate::render::{DrawParams, Headless, RadiusChoice, ShaderVersion, SphereRenderer, element_colors};
+use crate::scene::SharedFrame;
 
 /// The default scene: the 47,681-atom solvated adenylate kinase and its 10-frame XTC.
 const DEFAULT_SCENE: [&str; 2] = [
@@ -543,7 +544,13 @@ fn measure_pipelines(
     let clip = headless.clip_control();
     let stats = pipeline_statistics(gl);
     let first = scene.frames.first().context("no frame")?;
-    let playing: Vec<&Frame> = scene.frames.iter().take(args.trajectory_frames.max(2)).collect();
+    // the playing frames as a reader hands them over (the viewer's stream: nothing is copied)
+    let playing: Vec<SharedFrame> = scene
+        .frames
+        .iter()
+        .take(args.trajectory_frames.max(2))
+        .map(|f| SharedFrame::new(f.positions.clone()))
+        .collect();
     let mut rows = Vec::new();
     let mut forward = BestRenderer::new(gl, Variant::BEST, clip).map_err(anyhow::Error::msg)?;
     let mut fast = match DeferredRenderer::new(gl, clip, Culling::ALL) {
@@ -656,8 +663,10 @@ fn measure_pipelines(
                     }
                     Pipeline::Playing(c) => {
                         fast.set_culling(c);
-                        let f = playing.get(i % playing.len()).copied().unwrap_or(first);
-                        fast.set_positions(gl, &f.positions);
+                        match playing.get(i % playing.len()) {
+                            Some(f) => fast.set_shared_positions(gl, f),
+                            None => fast.set_positions(gl, &first.positions),
+                        }
                         fast.draw(gl, &params).map_err(anyhow::Error::msg)?;
                         Ok((fast.report().atoms_submitted, fast.report().bytes_uploaded))
                     }

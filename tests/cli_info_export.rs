@@ -641,7 +641,8 @@ fn a_gro_refuses_a_coordinate_its_columns_cannot_hold() {
     let out = atomcast(&["export", s(&src), "-o", s(&gro)]);
     assert_eq!(out.status.code(), Some(1));
     let said = String::from_utf8_lossy(&out.stderr);
-    assert!(said.contains("cannot write frame 1 to") && said.contains("atom 2's x is -2000 nm"), "{said}");
+    assert!(said.contains("cannot write frame 1: atom 2's x is -2000 nm") && said.contains(s(&gro)), "{said}");
+    assert!(said.contains("the frame before it is in"), "{said}");
     let r = io::open_trajectory(&gro).unwrap();
     assert_eq!(r.frame_count(), 1);
     let mut f = Frame::default();
@@ -695,4 +696,112 @@ fn frames_are_chosen_as_python_slices_choose_them() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("frame -11 does not exist: the trajectory has 10 frames"), "{err}");
     assert!(err.contains("xtc_test_only_10_frame_10_atoms.xtc"), "{err}");
+}
+
+/// `export -o NAME` writes the format NAME's extension names: each of XYZ, GRO, XTC, TRR and DCD
+/// reads back as that format with the frames, atoms, cell and positions written (to the format's
+/// precision: GRO 0.005 Å, XTC 0.005 Å); a name of a format atomcast cannot write is refused, and
+/// nothing is created.
+#[test]
+fn export_writes_the_format_its_output_is_named_for() {
+    let d = temp_dir("formats");
+    let (gro, xtc) = (data("adk_oplsaa.gro"), data("adk_oplsaa.xtc"));
+    let source = io::open_system(Some(&gro), &xtc).unwrap();
+    for (ext, format, tolerance) in [
+        ("xyz", "XYZ", 1e-4),
+        ("gro", "GRO", 5.01e-3),
+        ("xtc", "XTC", 5.01e-3),
+        ("trr", "TRR", 1e-4),
+        ("dcd", "DCD", 1e-4),
+    ] {
+        let out = d.path().join(format!("adk.{ext}"));
+        let o = atomcast(&["export", s(&gro), s(&xtc), "--frames", "2:8:2", "-o", s(&out)]);
+        assert!(o.status.success(), "{ext}: {}", String::from_utf8_lossy(&o.stderr));
+        let v = json(&["info", "--json", s(&out)]);
+        assert_eq!(v["format"], format, "{ext}");
+        assert_eq!((v["frames"].as_u64(), v["atoms"].as_u64()), (Some(3), Some(47_681)), "{ext}");
+        let back = io::open_trajectory(&out).unwrap();
+        for (k, i) in [2usize, 4, 6].into_iter().enumerate() {
+            let (mut a, mut b) = (Frame::default(), Frame::default());
+            source.trajectory.read_frame(i, &mut a).unwrap();
+            back.read_frame(k, &mut b).unwrap();
+            let worst =
+                a.positions.iter().zip(&b.positions).flat_map(|(p, q)| (0..3).map(move |c| (p[c] - q[c]).abs()));
+            let worst = worst.fold(0.0f32, f32::max);
+            assert!(worst <= tolerance, "{ext} frame {i}: a coordinate off by {worst} Å");
+            let (ca, cb) = (a.cell.unwrap(), b.cell.unwrap());
+            let cell_off = ca.iter().flatten().zip(cb.iter().flatten()).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max);
+            assert!(cell_off <= 1e-3, "{ext} frame {i}: the cell off by {cell_off} Å");
+        }
+    }
+    for ext in ["pdb", "lammpstrj", "txt"] {
+        let out = d.path().join(format!("adk.{ext}"));
+        let o = atomcast(&["export", s(&gro), "-o", s(&out)]);
+        assert_eq!(o.status.code(), Some(1), "{ext}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(".xyz, .gro, .xtc, .trr or .dcd") && err.contains(s(&out)), "{ext}: {err}");
+        assert!(!out.exists(), "{ext}: nothing is created");
+    }
+}
+
+/// Export stops at a frame it cannot read, and the frames before it are in the file, complete: a
+/// DCD's header counts them.
+#[test]
+fn an_export_that_meets_a_damaged_frame_keeps_the_frames_before_it() {
+    let d = temp_dir("export-damaged");
+    let lines: Vec<String> = std::fs::read_to_string(data("2r9r-1b.xyz")).unwrap().lines().map(String::from).collect();
+    // 1,286 lines a frame: damage an atom of frame 6
+    let mut damaged = lines.clone();
+    damaged[6 * 1286 + 40] = "H 1.0 2.0 zz".into();
+    let src = d.path().join("damaged.xyz");
+    std::fs::write(&src, damaged.join("\n") + "\n").unwrap();
+    for ext in ["xyz", "dcd", "xtc"] {
+        let out = d.path().join(format!("out.{ext}"));
+        let o = atomcast(&["export", s(&src), "-o", s(&out)]);
+        assert_eq!(o.status.code(), Some(1), "{ext}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(&format!("{}:{}", src.display(), 6 * 1286 + 41)), "{ext}: {err}");
+        assert!(err.contains("the 6 frames before it are in"), "{ext}: {err}");
+        let v = json(&["info", "--json", s(&out)]);
+        assert_eq!(v["frames"], 6, "{ext}");
+        // (no warning but that a DCD or XTC names no elements)
+        let warnings = v["warnings"].as_array().unwrap();
+        assert!(warnings.iter().all(|w| w.as_str().unwrap().contains("has no topology")), "{ext}: {v}");
+    }
+}
+
+/// A LAMMPS dump's atoms have types, not elements: XYZ writes them `X`, since a reader takes a
+/// number in the species column for an atomic number (a type 1 atom read back as hydrogen).
+#[test]
+fn lammps_types_are_written_to_xyz_as_unknown_elements() {
+    let d = temp_dir("lammps-xyz");
+    let out = d.path().join("dump.xyz");
+    let text = exported(&[s(&data("image_vf.lammpstrj"))], &out);
+    let species: std::collections::BTreeSet<&str> =
+        text.lines().skip(2).take(7).filter_map(|l| l.split_whitespace().next()).collect();
+    assert_eq!(species.into_iter().collect::<Vec<_>>(), ["X"], "{text}");
+    let v = json(&["info", "--json", s(&out)]);
+    assert_eq!(v["elements"], serde_json::json!({"X": 7}), "as the dump reads: {v}");
+}
+
+/// `info` on a file whose last frame is damaged reports it with a warning, and the time range up
+/// to the frame before, instead of failing: the frames before it are whole.
+#[test]
+fn info_on_a_file_whose_last_frame_is_damaged_warns_and_reports() {
+    let d = temp_dir("last-damaged");
+    let mut lines: Vec<String> =
+        std::fs::read_to_string(data("2r9r-1b.xyz")).unwrap().lines().map(String::from).collect();
+    lines[9 * 1286 + 1283] = "H 1.0 2.0 zz".into();
+    let p = d.path().join("lastbad.xyz");
+    std::fs::write(&p, lines.join("\n") + "\n").unwrap();
+    let out = atomcast(&["info", s(&p)]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("frames:    10"), "{text}");
+    assert!(
+        text.contains("the last frame, 9, cannot be read")
+            && text.contains(&format!("{}:{}", p.display(), 9 * 1286 + 1284)),
+        "{text}"
+    );
+    assert!(text.contains("the time range ends at frame 8"), "{text}");
 }

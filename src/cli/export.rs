@@ -1,15 +1,17 @@
-//! `atomcast export`: write frames of any readable trajectory as XYZ (Å, element symbols, extended-XYZ
-//! `Lattice=` where there is a cell), or as GRO when the output is named `.gro`.
+//! `atomcast export`: write frames of any readable trajectory in the format the output's name asks
+//! for ([`FrameWriter`]): XYZ (Å, element symbols, extended-XYZ `Lattice=` where there is a cell),
+//! GRO, XTC, TRR or DCD. Any other name is refused before anything is written.
 //!
 //! Reads through [`crate::io::TrajectoryReader`] only; never writes over an input file.
 
-use std::io::{BufWriter, IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use anyhow::Context;
 
 use crate::cli::FrameRange;
-use crate::io::{Format, Frame, gro, xyz};
+use crate::io::write::FrameWriter;
+use crate::io::{Format, Frame};
 
 /// Arguments of `atomcast export`.
 #[derive(Debug, clap::Args)]
@@ -24,7 +26,7 @@ pub struct ExportArgs {
     /// backward, `5` frame 5 alone (default: all).
     #[arg(long, allow_hyphen_values = true)]
     pub frames: Option<FrameRange>,
-    /// The output file (`.xyz`; `.gro` writes GRO).
+    /// The output file; its extension names the format: `.xyz`, `.gro`, `.xtc`, `.trr` or `.dcd`.
     #[arg(short, long)]
     pub output: PathBuf,
     /// `--select`, `--whole`.
@@ -42,7 +44,6 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     {
         anyhow::bail!("the output {} is one of the inputs", out_path.display());
     }
-    let as_gro = Format::from_extension(out_path) == Some(Format::Gro);
     let reader = system.trajectory.as_ref();
     let range = args.frames.unwrap_or(FrameRange::ALL);
     let named = args.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" + ");
@@ -55,33 +56,44 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let mut topology = shown.topology(&system.topology);
     // the fewest and most atoms a frame written holds (they differ with `--update-selection`)
     let (mut fewest, mut most) = (usize::MAX, 0);
-    let file = std::fs::File::create(out_path).with_context(|| format!("cannot create {}", out_path.display()))?;
-    let mut w = BufWriter::with_capacity(1 << 20, file);
+    let mut w = FrameWriter::create(out_path, topology.len())?;
+    let as_gro = w.format() == Format::Gro;
     let bar = if std::io::stderr().is_terminal() && indices.len() > 1 {
         indicatif::ProgressBar::new(indices.len() as u64)
     } else {
         indicatif::ProgressBar::hidden()
     };
     let mut frame = Frame::default();
-    for &i in &indices {
-        if shown.read(reader, &system.topology, i, &mut frame)? {
-            topology = shown.topology(&system.topology);
+    let mut written = 0;
+    let mut write_all = || -> anyhow::Result<()> {
+        for &i in &indices {
+            if shown.read(reader, &system.topology, i, &mut frame)? {
+                topology = shown.topology(&system.topology);
+            }
+            (fewest, most) = (fewest.min(topology.len()), most.max(topology.len()));
+            let title = match frame.time {
+                Some(t) if as_gro => format!("frame {i} t= {}", crate::io::time_text(t)),
+                _ => format!("frame {i}"),
+            };
+            w.write_frame(&topology, &frame, &title).with_context(|| format!("cannot write frame {i}"))?;
+            written += 1;
+            bar.inc(1);
         }
-        (fewest, most) = (fewest.min(topology.len()), most.max(topology.len()));
-        let title = match frame.time {
-            Some(t) if as_gro => format!("frame {i} t= {t}"),
-            _ => format!("frame {i}"),
-        };
-        let written = if as_gro {
-            gro::write_frame(&mut w, &topology, &frame, &title)
-        } else {
-            xyz::write_frame(&mut w, &topology, &frame, &title)
-        };
-        written.with_context(|| format!("cannot write frame {i} to {}", out_path.display()))?;
-        bar.inc(1);
-    }
-    w.flush().with_context(|| format!("cannot write {}", out_path.display()))?;
+        Ok(())
+    };
+    let outcome = write_all();
     bar.finish_and_clear();
+    // the frames written before a failure are kept, complete (a DCD's header counts them)
+    let finished = w.finish();
+    if let Err(e) = outcome {
+        let kept = match written {
+            0 => "no frame was written to".to_string(),
+            1 => "the frame before it is in".to_string(),
+            n => format!("the {n} frames before it are in"),
+        };
+        anyhow::bail!("{e:#}\n({kept} {})", out_path.display());
+    }
+    finished?;
     for warning in &system.warnings {
         eprintln!("warning: {warning}");
     }

@@ -135,19 +135,14 @@ pub fn gather(args: &InfoArgs) -> anyhow::Result<Info> {
         *elements.entry(a.element.symbol().to_string()).or_insert(0) += 1;
     }
     let (mut cell, mut time, mut bbox) = (None, None, None);
+    let mut warnings = system.warnings.clone();
     if reader.frame_count() > 0 {
         let mut first = Frame::default();
         reader.read_frame(0, &mut first).context("cannot read frame 0")?;
         cell = first.cell.map(|c| CellInfo::of(c, first.cell_origin));
         bbox = first.bounding_box().map(|(min, max)| BoundingBox { min, max });
-        let last_index = reader.frame_count() - 1;
-        let last_time = if last_index == 0 {
-            first.time
-        } else {
-            let mut last = Frame::default();
-            reader.read_frame(last_index, &mut last).with_context(|| format!("cannot read frame {last_index}"))?;
-            last.time
-        };
+        let (last_time, warning) = last_time(reader, &first);
+        warnings.extend(warning);
         time = first.time.zip(last_time).map(|(first, last)| TimeRange { first, last });
     }
     Ok(Info {
@@ -162,8 +157,46 @@ pub fn gather(args: &InfoArgs) -> anyhow::Result<Info> {
         cell,
         time,
         bbox,
-        warnings: system.warnings.clone(),
+        warnings,
     })
+}
+
+/// Frames [`last_time`] reads back from the end, past a damaged last frame, for a time range.
+const LAST_FRAMES_TRIED: usize = 16;
+
+/// The time of the last frame of `reader`, whose frame 0 is `first`; where that frame cannot be
+/// read (a file cut or damaged at its end), the time of the last of the frames before it that can
+/// be (trying [`LAST_FRAMES_TRIED`]), and a warning that says so.
+fn last_time(reader: &dyn io::TrajectoryReader, first: &Frame) -> (Option<f64>, Option<String>) {
+    let count = reader.frame_count();
+    let mut frame = Frame::default();
+    let mut damaged: Option<(usize, String)> = None;
+    for index in (1..count).rev().take(LAST_FRAMES_TRIED) {
+        match reader.read_frame(index, &mut frame) {
+            Ok(()) => {
+                let warning = damaged.map(|(last, e)| {
+                    format!("the last frame, {last}, cannot be read ({e}): the time range ends at frame {index}")
+                });
+                return (frame.time, warning);
+            }
+            Err(e) => {
+                damaged.get_or_insert((index, e.to_string()));
+            }
+        }
+    }
+    match damaged {
+        None => (first.time, None),
+        Some((last, e)) => {
+            let before = match (count - 1).min(LAST_FRAMES_TRIED) - 1 {
+                0 => String::new(),
+                1 => ", nor the frame before it".to_string(),
+                n => format!(", nor the {n} frames before it"),
+            };
+            let warning =
+                format!("the last frame, {last}, cannot be read ({e}){before}: the time range ends at frame 0");
+            (first.time, Some(warning))
+        }
+    }
 }
 
 /// The lowest and highest temperature factor of `topology`, where some atom's is not 0.

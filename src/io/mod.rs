@@ -17,6 +17,7 @@ pub mod lammps;
 pub mod pdb;
 pub mod text;
 pub mod trr;
+pub mod write;
 pub mod xtc;
 pub mod xyz;
 
@@ -230,6 +231,14 @@ impl Frame {
         }
         Some((lo, hi))
     }
+}
+
+/// A time in ps as text: the shortest that reads back as the same f32 where it is one (a time a
+/// trajectory file stores in f32, as XTC and TRR do, prints `100.00001`, not `100.00000762939453`),
+/// else the shortest for the f64.
+pub fn time_text(t: f64) -> String {
+    let narrow = t as f32;
+    if f64::from(narrow) == t { narrow.to_string() } else { t.to_string() }
 }
 
 /// The file formats atomcast reads.
@@ -518,6 +527,17 @@ mod tests {
                 assert!((cosines[k] - angles[k].to_radians().cos()).abs() < 1e-6, "{cosines:?} against {angles:?}");
             }
         }
+    }
+
+    #[test]
+    fn a_time_stored_in_f32_prints_as_the_f32_it_was() {
+        // XTC's 100 ps step after many steps, and DCD's 1 ps in f32, widened to f64
+        assert_eq!(time_text(f64::from(100.00001f32)), "100.00001");
+        assert_eq!(time_text(f64::from(0.99999994f32)), "0.99999994");
+        assert_eq!(time_text(2.5), "2.5");
+        // an f64 time that no f32 holds keeps its digits
+        assert_eq!(time_text(0.1), "0.1");
+        assert_eq!(time_text(1.0 / 3.0), "0.3333333333333333");
     }
 
     #[test]

@@ -303,10 +303,15 @@ impl XyzReader {
 }
 
 /// The symbol written for an atom: its element, else its name's first word, else `X`.
+/// The species column written for `atom`: its element's symbol, else its name where that is a word
+/// (a virtual site's `MW`), else `X`. A name of digits (a LAMMPS type) is written `X`: a reader
+/// takes a number there for an atomic number.
 fn atom_symbol(atom: Option<&Atom>) -> &str {
     match atom {
         Some(a) if a.element.is_known() => a.element.symbol(),
-        Some(a) => a.name.split_whitespace().next().unwrap_or("X"),
+        Some(a) => {
+            a.name.split_whitespace().next().filter(|w| w.starts_with(|c: char| c.is_ascii_alphabetic())).unwrap_or("X")
+        }
         None => "X",
     }
 }
@@ -326,7 +331,7 @@ pub fn write_frame(
         head.push_str(&format!("Lattice=\"{}\" Properties=species:S:1:pos:R:3 ", v.join(" ")));
     }
     if let Some(t) = frame.time {
-        head.push_str(&format!("Time={t} "));
+        head.push_str(&format!("Time={} ", super::time_text(t)));
     }
     writeln!(w, "{head}{comment}")?;
     for (i, p) in frame.positions.iter().enumerate() {

@@ -1,0 +1,89 @@
+//! [`FrameWriter`]: frames written in the format a file's name asks for (XYZ, GRO, XTC, TRR, DCD),
+//! for `atomcast export` and `atomcast generate` alike. A name whose format atomcast cannot write is
+//! refused before anything is created.
+
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use super::dcd::DcdWriter;
+use super::trr::TrrWriter;
+use super::xtc::XtcWriter;
+use super::{Error, Format, Frame, Result, Topology, gro, xyz};
+
+/// Writes frames, one after the other, to one file in one format (see the module documentation).
+pub enum FrameWriter {
+    /// XYZ (extended, with `Lattice=` where there is a cell) or GRO: text, a title per frame.
+    Text { format: Format, out: BufWriter<std::fs::File>, path: PathBuf },
+    /// XTC, with molly's encoder.
+    Xtc(XtcWriter),
+    /// TRR (positions and cell).
+    Trr(TrrWriter),
+    /// DCD (CHARMM, little-endian, with a cell): every frame has the first one's atom count.
+    Dcd(DcdWriter),
+}
+
+impl FrameWriter {
+    /// Create (or truncate) `path` for frames of `atoms` atoms (DCD fixes the count in its header;
+    /// the other formats take any count per frame), in the format its extension names. An error
+    /// naming the formats atomcast writes where it names another, or none.
+    pub fn create(path: &Path, atoms: usize) -> Result<FrameWriter> {
+        let format = Format::from_extension(path).ok_or_else(|| {
+            Error::in_file(path, "cannot tell the format to write: name the file .xyz, .gro, .xtc, .trr or .dcd")
+        })?;
+        Ok(match format {
+            Format::Xyz | Format::Gro => {
+                let file = std::fs::File::create(path).map_err(|e| Error::io(path, "cannot create", e))?;
+                FrameWriter::Text { format, out: BufWriter::with_capacity(1 << 20, file), path: path.to_path_buf() }
+            }
+            Format::Xtc => FrameWriter::Xtc(XtcWriter::create(path)?),
+            Format::Trr => FrameWriter::Trr(TrrWriter::create(path)?),
+            Format::Dcd => FrameWriter::Dcd(DcdWriter::create(path, atoms, true)?),
+            other => {
+                return Err(Error::in_file(
+                    path,
+                    format!("atomcast cannot write {other} files: name the file .xyz, .gro, .xtc, .trr or .dcd"),
+                ));
+            }
+        })
+    }
+
+    /// The format written.
+    pub fn format(&self) -> Format {
+        match self {
+            FrameWriter::Text { format, .. } => *format,
+            FrameWriter::Xtc(_) => Format::Xtc,
+            FrameWriter::Trr(_) => Format::Trr,
+            FrameWriter::Dcd(_) => Format::Dcd,
+        }
+    }
+
+    /// Append `frame`, whose atoms `topology` names (the text formats write names and elements;
+    /// the binary ones positions, cell, step and time only). `title` heads a text frame.
+    pub fn write_frame(&mut self, topology: &Topology, frame: &Frame, title: &str) -> Result<()> {
+        match self {
+            FrameWriter::Text { format, out, path } => {
+                let written = if *format == Format::Gro {
+                    gro::write_frame(out, topology, frame, title)
+                } else {
+                    xyz::write_frame(out, topology, frame, title)
+                };
+                // the writers' own refusals (a coordinate GRO's columns cannot hold) read as the
+                // OS's do: the reason, then the file
+                written.map_err(|e| Error::in_file(path, e.to_string()))
+            }
+            FrameWriter::Xtc(w) => w.write_frame(frame),
+            FrameWriter::Trr(w) => w.write_frame(frame),
+            FrameWriter::Dcd(w) => w.write_frame(frame),
+        }
+    }
+
+    /// Write out everything buffered (and a DCD's header counts).
+    pub fn finish(self) -> Result<()> {
+        match self {
+            FrameWriter::Text { mut out, path, .. } => out.flush().map_err(|e| Error::io(&path, "cannot write", e)),
+            FrameWriter::Xtc(w) => w.finish(),
+            FrameWriter::Trr(w) => w.finish(),
+            FrameWriter::Dcd(w) => w.finish(),
+        }
+    }
+}

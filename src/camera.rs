@@ -247,8 +247,9 @@ pub struct ViewChoice {
 }
 
 impl ViewChoice {
-    /// `fitted` with the parts given here in place of its own.
-    pub fn applied_to(&self, fitted: Camera) -> Camera {
+    /// `fitted` with the parts given here in place of its own: an error where the eye then sits on
+    /// the point it looks at (no direction to look in).
+    pub fn applied_to(&self, fitted: Camera) -> Result<Camera, String> {
         let mut camera = fitted;
         if let Some(t) = self.target {
             let offset = camera.eye - camera.target;
@@ -264,7 +265,14 @@ impl ViewChoice {
         if let Some(f) = self.fov {
             camera.projection = Projection::Perspective { fov_y_deg: f };
         }
-        camera
+        if camera.eye.distance(camera.target) <= f64::EPSILON * camera.target.abs().max_element().max(1.0) {
+            let t = camera.target;
+            return Err(format!(
+                "the eye is the point it looks at ({:.3},{:.3},{:.3}): give --eye and --target apart",
+                t.x, t.y, t.z
+            ));
+        }
+        Ok(camera)
     }
 }
 

@@ -753,3 +753,40 @@ fn with_van_der_waals_radii_a_tip4p_water_shows_no_m_site() {
     let fixed_without_m = render(&format!("{waters} and not name MW"), "1.2", "fixed-without.png");
     assert!(fixed != fixed_without_m, "with a fixed radius the M sites are drawn");
 }
+
+/// A view that sees nothing is refused, not drawn black: a field of view of 0° or of 180° and more
+/// (or not a number), and an eye on the point it looks at. Nothing is written.
+#[test]
+fn render_refuses_a_view_that_sees_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("never.png");
+    let cases: [(&[&str], &str); 6] = [
+        (&["--fov", "0"], "between 0 and 180"),
+        (&["--fov", "180"], "between 0 and 180"),
+        (&["--fov", "1000"], "between 0 and 180"),
+        (&["--fov", "nan"], "between 0 and 180"),
+        (&["--eye", "0,0,0", "--target", "0,0,0"], "the eye is the point it looks at"),
+        (&["--eye", "1.5,-2,3", "--target", "1.5,-2,3"], "(1.500,-2.000,3.000)"),
+    ];
+    for (args, said) in cases {
+        let o = atomcast()
+            .args(["render", &data("adk_open.pdb").to_string_lossy(), "--size", "64x48"])
+            .args(args)
+            .arg("-o")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(said), "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?}: nothing is written");
+    }
+    // a narrow view and a wide one still draw
+    for fov in ["1", "179"] {
+        let o = atomcast()
+            .args(["render", &data("adk_open.pdb").to_string_lossy(), "--size", "64x48", "--fov", fov, "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "--fov {fov}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+}

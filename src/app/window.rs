@@ -1216,7 +1216,13 @@ impl Viewer {
                 self.fit_view();
                 // the view the command line gave, in place of the fitted one's parts (once: R
                 // fits again)
-                self.camera = self.options.view.applied_to(self.camera);
+                match self.options.view.applied_to(self.camera) {
+                    Ok(camera) => self.camera = camera,
+                    Err(e) => {
+                        log::warn!("{e}: the fitted view instead");
+                        self.state.status = format!("{e}: the fitted view instead");
+                    }
+                }
             }
         }
         self.fitted_to_scene = true;

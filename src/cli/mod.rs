@@ -216,9 +216,17 @@ pub struct CameraArgs {
     /// Up direction `x,y,z`; default +Y.
     #[arg(long, value_parser = render::parse_vec3, allow_hyphen_values = true)]
     pub up: Option<glam::DVec3>,
-    /// Vertical field of view in degrees; default 45.
-    #[arg(long)]
+    /// Vertical field of view in degrees, more than 0 and less than 180; default 45.
+    #[arg(long, value_parser = parse_fov)]
     pub fov: Option<f64>,
+}
+
+/// Parse a field of view in degrees: a perspective sees less than a half-space, and something.
+pub fn parse_fov(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(f) if f > 0.0 && f < 180.0 => Ok(f),
+        _ => Err(format!("field of view `{s}` needs a number of degrees between 0 and 180")),
+    }
 }
 
 impl CameraArgs {
@@ -297,6 +305,8 @@ pub struct Shown {
     update: bool,
     /// The frame as read, where it is not the frame shown (a buffer kept).
     read: crate::io::Frame,
+    /// A frame without a cell to make molecules whole in was warned of (once).
+    told_no_cell: bool,
 }
 
 impl Shown {
@@ -312,6 +322,7 @@ impl Shown {
             selection: None,
             update: args.update_selection,
             read: crate::io::Frame::default(),
+            told_no_cell: false,
         };
         if select.is_none() && args.center.is_none() && args.fit.is_none() {
             return Ok(shown);
@@ -426,6 +437,14 @@ impl Shown {
         let atoms = atoms.max(self.fit.as_ref().map_or(0, |f| read(&f.atoms)));
         let target = if self.selection.is_some() { &mut self.read } else { &mut *out };
         reader.read_frame_atoms(index, atoms, target)?;
+        if molecules.is_some() && target.cell.is_none() && !self.told_no_cell {
+            // (--center refuses a frame without a cell at the start)
+            log::warn!(
+                "--whole: frame {index} of {} has no periodic cell: its molecules are as the file gives them",
+                reader.path().display()
+            );
+            self.told_no_cell = true;
+        }
         arrange(molecules, self.center.as_ref(), target);
         if let Some(f) = &self.fit
             && !f.fit.apply(&mut target.positions)

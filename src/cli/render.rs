@@ -25,9 +25,9 @@ pub struct RenderArgs {
     /// The topology (names, elements) for the trajectory, instead of naming it first.
     #[arg(long)]
     pub top: Option<PathBuf>,
-    /// The frame to draw (0-based).
-    #[arg(long, conflicts_with = "frames")]
-    pub frame: Option<usize>,
+    /// The frame to draw (0-based; `-1` the last, as in Python).
+    #[arg(long, conflicts_with = "frames", allow_hyphen_values = true)]
+    pub frame: Option<isize>,
     /// Frames to draw, `A:B:S` (start, exclusive end, step) as in Python slices (`-10:` the last
     /// ten, `::-1` backward); OUT is then a folder of numbered PNGs.
     #[arg(long, allow_hyphen_values = true)]
@@ -133,9 +133,10 @@ pub fn parse_vec3(s: &str) -> Result<DVec3, String> {
 
 /// Parse `R,G,B` with each part in 0–1.
 pub fn parse_color(s: &str) -> Result<[f32; 3], String> {
-    let v = parse_vec3(s)?;
+    let wrong = || format!("colour `{s}` needs three numbers R,G,B from 0 to 1");
+    let v = parse_vec3(s).map_err(|_| wrong())?;
     if [v.x, v.y, v.z].iter().any(|c| !(0.0..=1.0).contains(c)) {
-        return Err(format!("colour `{s}` needs three numbers from 0 to 1"));
+        return Err(wrong());
     }
     Ok([v.x as f32, v.y as f32, v.z as f32])
 }
@@ -160,8 +161,9 @@ pub fn parse_light(s: &str) -> Result<Light, String> {
 }
 
 /// The view the options ask for: the fitted camera of frame 0 (bounding box, largest radius, aspect)
-/// with any of eye, target, up and field of view replaced.
-pub fn choose_camera(frame0: &Frame, max_radius: f64, aspect: f64, view: &ViewChoice) -> Camera {
+/// with any of eye, target, up and field of view replaced (an error where the eye lands on the
+/// target).
+pub fn choose_camera(frame0: &Frame, max_radius: f64, aspect: f64, view: &ViewChoice) -> Result<Camera, String> {
     let (lo, hi) = frame0
         .bounding_box()
         .map(|(lo, hi)| (DVec3::from(lo.map(f64::from)), DVec3::from(hi.map(f64::from))))
@@ -196,7 +198,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         bail!("no complete frame to draw ({})", traj.display());
     }
     let indices: Vec<usize> = match (args.frame, args.frames) {
-        (Some(f), _) => vec![f],
+        (Some(f), _) => FrameRange { start: Some(f), end: None, step: 1, single: true }
+            .indices(count)
+            .map_err(|e| anyhow::anyhow!("--frame: {e} ({})", traj.display()))?,
         (None, Some(r)) => r.indices(count).map_err(|e| anyhow::anyhow!("--frames: {e} ({})", traj.display()))?,
         (None, None) => vec![0],
     };
@@ -221,7 +225,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         f64::from(args.radius.max_radius(&shown.topology(&system.topology))),
         f64::from(width) / f64::from(height),
         &view,
-    );
+    )
+    .map_err(anyhow::Error::msg)?;
     // the orthographic view that shows at the target what the perspective one shows there
     let camera = if args.ortho { camera.toggled_projection() } else { camera };
 

@@ -186,7 +186,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     let (files, system, first) = open(&args.files, args.top.as_deref())?;
     if args.frame >= system.trajectory.frame_count() {
         bail!(
-            "--frame {} is past the last frame ({} in {})",
+            "--frame: frame {} does not exist: the trajectory has {} ({})",
             args.frame,
             crate::io::frame_count_words(system.trajectory.frame_count()),
             system.trajectory.path().display()

@@ -260,6 +260,16 @@ pub enum Format {
     Dcd,
 }
 
+impl Format {
+    /// "a" or "an", as the format's name is said: an XTC, a DCD.
+    pub fn article(self) -> &'static str {
+        match self {
+            Format::Xyz | Format::Xtc => "an",
+            Format::Pdb | Format::Gro | Format::LammpsDump | Format::Trr | Format::Dcd => "a",
+        }
+    }
+}
+
 impl fmt::Display for Format {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
@@ -436,9 +446,10 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
         Format::Pdb => pdb::read_topology(path),
         Format::Gro => gro::read_topology(path),
         Format::LammpsDump => lammps::read_topology(path),
-        f @ (Format::Xtc | Format::Trr | Format::Dcd) => {
-            Err(Error::in_file(path, format!("a {f} file carries no topology; give a GRO or PDB file with it")))
-        }
+        f @ (Format::Xtc | Format::Trr | Format::Dcd) => Err(Error::in_file(
+            path,
+            format!("{} {f} file carries no topology; give a GRO or PDB file with it", f.article()),
+        )),
     }
 }
 

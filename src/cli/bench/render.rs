@@ -268,7 +268,7 @@ impl Scene {
     /// The camera of a named view (`fitted` or `inside`) at `aspect`.
     pub fn camera(&self, view: &str, max_radius: f64, aspect: f64) -> anyhow::Result<Camera> {
         let first = self.frames.first().context("no frame")?;
-        let fitted = choose_camera(first, max_radius, aspect, &ViewChoice::default());
+        let fitted = choose_camera(first, max_radius, aspect, &ViewChoice::default()).map_err(anyhow::Error::msg)?;
         match view {
             "fitted" => Ok(fitted),
             "inside" => {
@@ -330,7 +330,8 @@ fn stage_table(headless: &Headless, scene: &Scene, args: &RenderArgs) -> anyhow:
     let topology = &scene.topology;
     let first = scene.frames.first().context("no frame")?;
     let max_radius = f64::from(args.radius.max_radius(topology));
-    let camera = choose_camera(first, max_radius, f64::from(width) / f64::from(height), &ViewChoice::default());
+    let aspect = f64::from(width) / f64::from(height);
+    let camera = choose_camera(first, max_radius, aspect, &ViewChoice::default()).map_err(anyhow::Error::msg)?;
     let mut renderer = SphereRenderer::new(gl).map_err(anyhow::Error::msg)?;
     renderer.set_colors(gl, &element_colors(topology));
     args.radius.apply(gl, &mut renderer, topology);
@@ -366,7 +367,8 @@ fn reference_timing(scene: &Scene, args: &RenderArgs) -> anyhow::Result<()> {
     let first = scene.frames.first().context("no frame")?;
     let topology = &scene.topology;
     let max_radius = f64::from(args.radius.max_radius(topology));
-    let cam = choose_camera(first, max_radius, f64::from(rw) / f64::from(rh), &ViewChoice::default());
+    let aspect = f64::from(rw) / f64::from(rh);
+    let cam = choose_camera(first, max_radius, aspect, &ViewChoice::default()).map_err(anyhow::Error::msg)?;
     let centres = reference::centres_of(&first.positions);
     let radii: Vec<f64> = args.radius.radii(topology).into_iter().map(f64::from).collect();
     let start = Instant::now();

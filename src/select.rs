@@ -62,10 +62,11 @@ const PROTEIN: [&str; 39] = [
 const BACKBONE: [&str; 4] = ["N", "CA", "C", "O"];
 
 /// Atom names of a protein's main chain that are not its backbone: the amide and α hydrogens (H,
-/// HN, the N-terminal H1–H3; HA, glycine's HA2 and HA3) and the C-terminal oxygens. `sidechain` is
-/// what is left of a residue without these and the backbone, as GROMACS's SideChain group is.
-const MAIN_CHAIN_OTHERS: [&str; 13] =
-    ["H", "HN", "H1", "H2", "H3", "HA", "HA2", "HA3", "OXT", "OT1", "OT2", "OC1", "OC2"];
+/// HN, the N-terminal H1–H3; HA, and glycine's two: HA1 and HA2 in GROMACS's force fields, HA2
+/// and HA3 in the PDB's). With the C-terminal oxygens ([`crate::pbc::C_TERMINAL_OXYGENS`]),
+/// `sidechain` is what is left of a residue without these and the backbone, as GROMACS's SideChain
+/// group is.
+const MAIN_CHAIN_HYDROGENS: [&str; 9] = ["H", "HN", "H1", "H2", "H3", "HA", "HA1", "HA2", "HA3"];
 
 /// Residue names of nucleic acids: PDB's RNA and DNA, CHARMM's, and AMBER's (with their 5′ and 3′
 /// ends).
@@ -459,7 +460,10 @@ impl<'a> Parser<'a> {
             }),
             "sidechain" => each_in_protein(&|a, protein| {
                 let name = a.name.as_str();
-                protein && !BACKBONE.contains(&name) && !MAIN_CHAIN_OTHERS.contains(&name)
+                protein
+                    && !BACKBONE.contains(&name)
+                    && !MAIN_CHAIN_HYDROGENS.contains(&name)
+                    && !crate::pbc::C_TERMINAL_OXYGENS.contains(&name)
             }),
             "nucleic" => each(&|a| NUCLEIC.contains(&a.residue_name.as_str())),
             "ion" | "ions" => each(&|a| IONS.contains(&a.residue_name.as_str())),
@@ -1143,6 +1147,28 @@ mod tests {
         assert!(err.contains("too many periodic images"), "{err}");
         // a flat cell is no cell
         assert_eq!(near(1.0, Some([[3.0, 0.0, 0.0], [6.0, 0.0, 0.0], [0.0, 0.0, 3.0]])).unwrap().atoms(), [0]);
+    }
+
+    /// A glycine's side chain is its hydrogen on Cα's other side in no naming: GROMACS's OPLS-AA (HA1
+    /// HA2, and the C-terminal O1 O2 of adk's last residue, a glycine), CHARMM's (HA1 HA2) and the
+    /// PDB's (HA2 HA3). An alanine's is its methyl group, CB and three hydrogens.
+    #[test]
+    fn sidechain_takes_no_main_chain_atom_in_any_naming() {
+        let data = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/");
+        for file in ["adk_oplsaa.gro", "adk_open.pdb", "1hvr.pdb"] {
+            let path = std::path::PathBuf::from(format!("{data}{file}"));
+            let system = crate::io::open_system(None, &path).unwrap();
+            let mut frame = Frame::default();
+            system.trajectory.read_frame(0, &mut frame).unwrap();
+            let t = &system.topology;
+            let at = |text: &str| Selection::parse(text, t, &frame.positions, frame.cell).unwrap();
+            assert!(!at("resname GLY").is_empty(), "{file}: glycines");
+            assert_eq!(at("sidechain and resname GLY").len(), 0, "{file}");
+            let alanines = at("resname ALA and name CA").len();
+            assert!(alanines > 0, "{file}");
+            let hydrogens = if file == "1hvr.pdb" { 0 } else { 3 };
+            assert_eq!(at("sidechain and resname ALA").len(), alanines * (1 + hydrogens), "{file}");
+        }
     }
 
     /// `pbwithin` on the adk system's triclinic cell (a rhombic dodecahedron) against the test's

@@ -593,12 +593,15 @@ pub fn tile_counts(copies: usize) -> [usize; 3] {
     best
 }
 
+/// Whether `frame` has a cell to tile along (three vectors, none of them zero).
+pub fn has_cell(frame: &Frame) -> bool {
+    frame.cell.is_some_and(|cell| cell.iter().all(|row| row.iter().any(|x| *x != 0.0)))
+}
+
 /// The lattice vectors a tiling repeats a frame along: the frame's cell rows, or, without a cell, the
 /// edges of its bounding box plus 3 Å of spacing.
 pub fn tile_vectors(frame: &Frame) -> [[f64; 3]; 3] {
-    if let Some(cell) = frame.cell
-        && cell.iter().all(|row| row.iter().any(|x| *x != 0.0))
-    {
+    if let Some(cell) = frame.cell.filter(|_| has_cell(frame)) {
         return cell.map(|row| row.map(f64::from));
     }
     let (lo, hi) = frame.bounding_box().unwrap_or(([0.0; 3], [0.0; 3]));

@@ -316,3 +316,52 @@ fn bundled_sample_is_the_generated_droplet() {
         assert!((0..3).all(|k| (p[k] - q[k]).abs() <= 0.0051), "{p:?} vs {q:?}");
     }
 }
+
+/// `generate tile` of a trajectory whose cell changes (adk's pressure coupling: 80.017 Å at frame
+/// 0, 80.130 Å at frame 1) tiles each frame along its own cell: the copies are that frame's
+/// periodic images, and the cell written is its cell times the counts.
+#[test]
+fn a_tiled_trajectory_follows_each_frames_own_cell() {
+    let data = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data"));
+    let (gro, xtc) = (data.join("adk_oplsaa.gro"), data.join("adk_oplsaa.xtc"));
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("tiled.trr");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args(["generate", "tile", "--copies", "2", "--frames", "3", "--top"])
+        .arg(&gro)
+        .arg("--traj")
+        .arg(&xtc)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let source = io::open_system(Some(&gro), &xtc).unwrap();
+    let tiled = io::open_trajectory(&out).unwrap();
+    let counts = tile_counts(2);
+    let n = source.topology.len();
+    let mut cells = Vec::new();
+    for k in 0..3 {
+        let (mut a, mut b) = (Frame::default(), Frame::default());
+        source.trajectory.read_frame(k, &mut a).unwrap();
+        tiled.read_frame(k, &mut b).unwrap();
+        let cell = a.cell.unwrap();
+        cells.push(cell);
+        let written = b.cell.unwrap();
+        for r in 0..3 {
+            for d in 0..3 {
+                let want = cell[r][d] * counts[r] as f32;
+                assert!((written[r][d] - want).abs() < 1e-3, "frame {k}: cell [{r}][{d}] {} vs {want}", written[r][d]);
+            }
+        }
+        // the second copy is the first moved by the frame's own first cell vector (counts [2, 1, 1])
+        assert_eq!(counts, [2, 1, 1]);
+        for i in (0..n).step_by(97) {
+            for d in 0..3 {
+                let want = a.positions[i][d] + cell[0][d];
+                assert!((b.positions[n + i][d] - want).abs() < 1e-3, "frame {k} atom {i}: {:?}", b.positions[n + i]);
+            }
+        }
+    }
+    assert!((cells[1][0][0] - cells[0][0][0]).abs() > 0.05, "the source's cell changes: {cells:?}");
+}

@@ -164,8 +164,10 @@ pub fn tile_to_file(
     let topology = generate::tile_topology(&system.topology, counts);
     let mut source = Frame::default();
     system.trajectory.read_frame(0, &mut source)?;
-    // One lattice for every frame (the first frame's cell), so tiles never drift apart.
-    let vectors = generate::tile_vectors(&source);
+    // Each frame is tiled along its own cell (the periodic images the simulation had, whose cell
+    // may change under pressure coupling); a frame without a cell along the first frame's bounding
+    // box, one lattice for all, so that tiles do not jump as the box of the atoms changes.
+    let boxed = generate::tile_vectors(&source);
     eprintln!(
         "tiling {} atoms {}×{}×{} → {} atoms",
         system.topology.len(),
@@ -187,6 +189,7 @@ pub fn tile_to_file(
                 }
             }
         }
+        let vectors = if generate::has_cell(&source) { generate::tile_vectors(&source) } else { boxed };
         generate::tile_frame(&source, &vectors, counts, out);
         // Consecutive times 1 ps apart, even where the source frames are cycled backwards.
         out.time = Some(i as f64);

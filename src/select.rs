@@ -446,9 +446,16 @@ impl<'a> Parser<'a> {
                 self.expect("residue", "`same` needs `residue as`")?;
                 self.expect("as", "`same residue` needs `as`")?;
                 let of = self.factor()?;
-                let residues: HashSet<_> =
-                    atoms.iter().zip(&of).filter(|&(_, &m)| m).map(|(a, _)| residue_of(a)).collect();
-                each(&|a| residues.contains(&residue_of(a)))
+                // residues as VMD's `residue` takes them: runs of atoms, so that two residues
+                // whose numbers a GRO file wrapped past 99,999 (and which hold the same name) are two
+                let residue = residue_indices(atoms);
+                let mut held = vec![false; residue.last().map_or(0, |&r| r as usize + 1)];
+                for (&r, _) in residue.iter().zip(&of).filter(|&(_, &m)| m) {
+                    if let Some(h) = held.get_mut(r as usize) {
+                        *h = true;
+                    }
+                }
+                residue.iter().map(|&r| held.get(r as usize).copied().unwrap_or(false)).collect()
             }
             "all" => vec![true; atoms.len()],
             "none" => vec![false; atoms.len()],
@@ -765,6 +772,24 @@ pub(crate) fn protein_atoms(atoms: &[crate::io::Atom]) -> Vec<bool> {
         start += len;
     }
     out
+}
+
+/// Per atom, the index of its residue, counted from 0 in the file's order: a residue is a run of
+/// consecutive atoms with the same chain, number and name.
+pub(crate) fn residue_indices(atoms: &[crate::io::Atom]) -> Vec<u32> {
+    let mut index = 0u32;
+    let mut last = None;
+    atoms
+        .iter()
+        .map(|a| {
+            let key = residue_of(a);
+            if last.is_some_and(|l| l != key) {
+                index += 1;
+            }
+            last = Some(key);
+            index
+        })
+        .collect()
 }
 
 /// What names an atom's residue: chain, number and name.
@@ -1214,6 +1239,24 @@ mod tests {
             let plain = Selection::parse(&plain, t, &frame.positions, frame.cell).unwrap();
             assert!(plain.len() < got.len(), "{d} Å: the images reach atoms across the faces");
         }
+    }
+
+    /// A residue is a run of atoms: two waters both numbered 215 (a GRO file wraps its residue
+    /// numbers past 99,999, so the 100,215th is 215 again) are two residues, as VMD's `residue`
+    /// and MDAnalysis take them.
+    #[test]
+    fn same_residue_takes_the_run_of_atoms_not_every_residue_of_that_number() {
+        let water =
+            |n: i64| [atom("OW", "SOL", n, "", "O"), atom("HW1", "SOL", n, "", "H"), atom("HW2", "SOL", n, "", "H")];
+        let atoms: Vec<Atom> = [water(215), water(216), water(215)].concat();
+        let t = Topology { atoms, bonds: Vec::new() };
+        let positions: Vec<[f32; 3]> = (0..9).map(|i| [i as f32 * 50.0, 0.0, 0.0]).collect();
+        let at = |text: &str| Selection::parse(text, &t, &positions, None).unwrap().atoms().to_vec();
+        assert_eq!(at("same residue as index 0"), [0, 1, 2]);
+        assert_eq!(at("same residue as index 8"), [6, 7, 8]);
+        assert_eq!(at("same residue as index 4"), [3, 4, 5]);
+        // resid still means the number, wherever it is
+        assert_eq!(at("resid 215"), [0, 1, 2, 6, 7, 8]);
     }
 
     #[test]

@@ -348,19 +348,19 @@ fn a_tiled_trajectory_follows_each_frames_own_cell() {
         let cell = a.cell.unwrap();
         cells.push(cell);
         let written = b.cell.unwrap();
-        for r in 0..3 {
-            for d in 0..3 {
-                let want = cell[r][d] * counts[r] as f32;
-                assert!((written[r][d] - want).abs() < 1e-3, "frame {k}: cell [{r}][{d}] {} vs {want}", written[r][d]);
-            }
+        for (r, ((row, source), count)) in written.iter().zip(&cell).zip(counts).enumerate() {
+            let want = source.map(|x| x * count as f32);
+            assert!(
+                row.iter().zip(want).all(|(w, x)| (w - x).abs() < 1e-3),
+                "frame {k}: cell row {r} {row:?} vs {want:?}"
+            );
         }
         // the second copy is the first moved by the frame's own first cell vector (counts [2, 1, 1])
         assert_eq!(counts, [2, 1, 1]);
         for i in (0..n).step_by(97) {
-            for d in 0..3 {
-                let want = a.positions[i][d] + cell[0][d];
-                assert!((b.positions[n + i][d] - want).abs() < 1e-3, "frame {k} atom {i}: {:?}", b.positions[n + i]);
-            }
+            let want: [f32; 3] = std::array::from_fn(|d| a.positions[i][d] + cell[0][d]);
+            let got = b.positions[n + i];
+            assert!(got.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-3), "frame {k} atom {i}: {got:?} vs {want:?}");
         }
     }
     assert!((cells[1][0][0] - cells[0][0][0]).abs() > 0.05, "the source's cell changes: {cells:?}");

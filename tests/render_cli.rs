@@ -449,7 +449,9 @@ fn the_spectrum_spans_the_residues_drawn() {
 #[test]
 fn a_films_depth_cue_spans_the_first_frames_atoms() {
     let dir = temp("cue-film");
-    let shown = ["--select", "protein", "--whole", "--depth-cue", "--size", "320x240"];
+    // one view for all (`--frame 9` alone fits frame 9; the film fits its first frame)
+    let view = ["--eye", "60,40,250", "--target", "60,40,28", "--up", "0,1,0"];
+    let shown = [&["--select", "protein", "--whole", "--depth-cue", "--size", "320x240"][..], &view].concat();
     let files = [data("adk_oplsaa.gro"), data("adk_oplsaa.xtc")];
     let run = |extra: &[&str], out: &Path| render_ok(&files, &[&shown[..], extra].concat(), out);
     let film = dir.path().join("film");
@@ -788,5 +790,25 @@ fn render_refuses_a_view_that_sees_nothing() {
             .output()
             .unwrap();
         assert!(o.status.success(), "--fov {fov}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+}
+
+/// `render --frame N` fits frame N: this XTC's ten atoms drift far from where frame 0 has them,
+/// and its last frame, fitted on frame 0, was a black image.
+#[test]
+fn render_frame_fits_the_frame_it_draws() {
+    let dir = tempfile::tempdir().unwrap();
+    let xtc = data("xtc_test_only_10_frame_10_atoms.xtc");
+    for frame in ["0", "9", "-1"] {
+        let out = dir.path().join(format!("f{frame}.png"));
+        let o = atomcast()
+            .args(["render", &xtc.to_string_lossy(), "--size", "160x120", "--frame", frame, "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "--frame {frame}: {}", String::from_utf8_lossy(&o.stderr));
+        let (_, _, rgba) = read_png(&out);
+        let lit = rgba.chunks(4).filter(|p| p[..3].iter().any(|&c| c > 30)).count();
+        assert!(lit > 200, "--frame {frame}: {lit} lit pixels");
     }
 }

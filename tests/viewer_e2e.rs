@@ -481,6 +481,17 @@ fn an_antialiased_image_is_drawn_again_by_the_command_it_prints() {
 /// `--whole --fit backbone --frame 3`: every frame the window shows is made whole before it is
 /// fitted, the first one included (it was fitted once as the file gives it, its protein in
 /// pieces, 22 Å RMSD from the frame fitted onto), and frame 3 lies on itself.
+/// The window opens fitted to the frame it starts at: the last frame of this XTC lies far from its
+/// first (its ten atoms drift away), and a view fitted to frame 0 showed nothing of it.
+#[test]
+fn the_window_opens_fitted_to_the_frame_it_starts_at() {
+    let x = Xvfb::start();
+    let xtc = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/xtc_test_only_10_frame_10_atoms.xtc");
+    let (w, h, rgb) = screenshot(&x, "last.png", &[xtc, "--frame", "9", "--size", "900x600"]);
+    let n = atom_pixels(w, h, &rgb);
+    assert!(n > 500, "frame 9 shows only {n} atom pixels");
+}
+
 #[test]
 fn the_first_frame_shown_is_whole_before_it_is_fitted() {
     let x = Xvfb::start();
@@ -654,10 +665,14 @@ fn ctrl_o_opens_other_files_in_the_same_window() {
 fn playing_shows_every_frame_unless_asked_to_skip() {
     let x = Xvfb::start();
     let dir = temp_dir();
+    // one view for every run (the window fits the frame it opens at: frame 0 when it plays, frame
+    // 9 for the still one)
+    let view = ["--eye", "59.8,40.2,280", "--target", "59.8,40.2,28.3", "--up", "0,1,0"];
     let played = |name: &str, extra: &[&str]| {
         let png = dir.path().join(name);
         let out = Command::new(env!("CARGO_BIN_EXE_atomcast"))
             .args([GRO, XTC, "--play", "--mode", "once", "--fps", "1000", "--after-frames", "60"])
+            .args(view)
             .args(extra)
             .args(["--size", "640x480", "--screenshot", png.to_str().unwrap()])
             .env("DISPLAY", &x.display)
@@ -669,7 +684,8 @@ fn playing_shows_every_frame_unless_asked_to_skip() {
     };
     let (every, (w, _, last)) = played("every.png", &[]);
     assert_eq!(every, 9, "frames shown after the first, playing every frame");
-    let (_, _, frame9) = screenshot(&x, "frame9.png", &[GRO, XTC, "--frame", "9", "--size", "640x480"]);
+    let (_, _, frame9) =
+        screenshot(&x, "frame9.png", &[&[GRO, XTC, "--frame", "9", "--size", "640x480"][..], &view].concat());
     assert_eq!(differing_scene_pixels(w, &last, &frame9), 0, "played to the last frame");
     let (skipping, (_, _, last)) = played("skipping.png", &["--skip-frames"]);
     assert!((1..every).contains(&skipping), "{skipping} frames shown after the first, skipping");

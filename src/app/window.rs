@@ -285,7 +285,8 @@ struct Viewer {
     gfx: Option<Gfx>,
     state: PanelState,
     camera: Camera,
-    /// Bounding box of frame 0 and largest radius, for the fitted view.
+    /// Bounding box of the atoms drawn when the view was last fitted (the first frame shown, or the
+    /// frame shown at R), for the fitted view and the depth cue.
     fit_box: (DVec3, DVec3),
     /// The periodic cell of the frame shown.
     cell: Option<CellBox>,
@@ -577,6 +578,9 @@ impl Viewer {
     }
 
     fn fit_view(&mut self) {
+        // the atoms as the frame shown has them (VMD's reset view, OVITO's zoom all): a frame whose
+        // atoms moved far from the first is framed too
+        self.fit_box = fitted_box(self.positions());
         let (w, h) = self.scene_size();
         let aspect = f64::from(w.max(1)) / f64::from(h.max(1));
         let max_r = self.radii.iter().copied().fold(self.state.radius, f32::max);

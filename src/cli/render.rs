@@ -160,7 +160,8 @@ pub fn parse_light(s: &str) -> Result<Light, String> {
     Ok(Light { direction, intensity })
 }
 
-/// The view the options ask for: the fitted camera of frame 0 (bounding box, largest radius, aspect)
+/// The view the options ask for: the fitted camera of `frame0`, the first frame drawn (bounding box,
+/// largest radius, aspect)
 /// with any of eye, target, up and field of view replaced (an error where the eye lands on the
 /// target).
 pub fn choose_camera(frame0: &Frame, max_radius: f64, aspect: f64, view: &ViewChoice) -> Result<Camera, String> {
@@ -214,10 +215,12 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     if indices.is_empty() {
         bail!("the frame range selects no frame of {count} ({})", traj.display());
     }
-    // the selection made at the first frame drawn; frame 0 as shown fits the camera
-    let mut shown = Shown::new(&args.shown, &system, indices.first().copied().unwrap_or(0))?;
+    // the selection made at the first frame drawn, which, as shown, fits the camera of every frame
+    // drawn (as the window's R fits the frame it shows)
+    let first_drawn = indices.first().copied().unwrap_or(0);
+    let mut shown = Shown::new(&args.shown, &system, first_drawn)?;
     let mut frame = Frame::default();
-    shown.read(reader, &system.topology, 0, &mut frame)?;
+    shown.read(reader, &system.topology, first_drawn, &mut frame)?;
     let (width, height) = args.size;
     let view = args.camera.choice();
     let camera = choose_camera(

@@ -183,7 +183,7 @@ impl ViewArgs {
 
 /// Run the command.
 pub fn run(args: ViewArgs) -> anyhow::Result<()> {
-    let (files, system, first) = open(&args.files, args.top.as_deref())?;
+    let (files, system, mut first) = open(&args.files, args.top.as_deref())?;
     if args.frame >= system.trajectory.frame_count() {
         bail!(
             "--frame: frame {} does not exist: the trajectory has {} ({})",
@@ -194,6 +194,14 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     }
     if let Some(dir) = &args.shader_dir {
         crate::render::shaders::check_shader_dir(dir).map_err(anyhow::Error::msg)?;
+    }
+    // the window opens on the frame it starts at, fitted to it (where that frame cannot be read,
+    // on frame 0, and the panel says why)
+    if args.frame > 0 {
+        let mut start = Frame::default();
+        if system.trajectory.read_frame(args.frame, &mut start).is_ok() {
+            first = start;
+        }
     }
     let mut options = args.options(files);
     // the selection made at the frame the viewer starts at, as it is shown

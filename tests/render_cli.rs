@@ -782,6 +782,12 @@ fn render_refuses_a_view_that_sees_nothing() {
         assert!(!o.status.success() && err.contains(said), "{args:?}: {err}");
         assert!(!out.exists(), "{args:?}: nothing is written");
     }
+    // an image named for another format is refused, not written as PNG under its name
+    let jpg = dir.path().join("picture.jpg");
+    let o = atomcast().args(["render", &data("adk_open.pdb").to_string_lossy(), "-o"]).arg(&jpg).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("render writes PNG images: name the output .png"), "{err}");
+    assert!(!jpg.exists());
     // a narrow view and a wide one still draw
     for fov in ["1", "179"] {
         let o = atomcast()

@@ -87,7 +87,7 @@ pub struct RenderArgs {
     /// edges from `DIR/cell/`); a folder that `DIR` lacks keeps the built-in files.
     #[arg(long, value_name = "DIR")]
     pub shader_dir: Option<PathBuf>,
-    /// Output PNG file (a folder with --frames).
+    /// Output PNG file, named `.png` (a folder of numbered PNGs with --frames).
     #[arg(short = 'o', long = "output", value_name = "OUT")]
     pub output: PathBuf,
 }
@@ -188,6 +188,11 @@ pub fn shown_atoms(text: &str, topology: &io::Topology, frame: &Frame, file: &Pa
 
 /// Run the command.
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
+    let one_image = !(args.frames.is_some() && args.frame.is_none());
+    let png = args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    if one_image && !png {
+        bail!("render writes PNG images: name the output .png ({})", args.output.display());
+    }
     let (top, traj) = io::split_files(&args.files, args.top.as_deref()).map_err(anyhow::Error::msg)?;
     let system = io::open_system(top, traj)?;
     for w in &system.warnings {

@@ -818,3 +818,20 @@ fn render_frame_fits_the_frame_it_draws() {
         assert!(lit > 200, "--frame {frame}: {lit} lit pixels");
     }
 }
+
+/// `--whole` on a trajectory without a cell cannot make anything whole, and says so once, where it
+/// did nothing silently.
+#[test]
+fn whole_without_a_cell_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = atomcast()
+        .args(["render", &data("adk_open.pdb").to_string_lossy(), &data("adk_dims.dcd").to_string_lossy()])
+        .args(["--whole", "--frames", "0:3", "--size", "64x48", "-o"])
+        .arg(dir.path().join("film"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let said = format!("--whole: frame 0 of {} has no periodic cell", data("adk_dims.dcd").display());
+    assert_eq!(err.matches(&said).count(), 1, "{err}");
+}

@@ -771,7 +771,8 @@ fn an_export_that_meets_a_damaged_frame_keeps_the_frames_before_it() {
 }
 
 /// A LAMMPS dump's atoms have types, not elements: XYZ writes them `X`, since a reader takes a
-/// number in the species column for an atomic number (a type 1 atom read back as hydrogen).
+/// number in the species column for an atomic number (a type 1 atom read back as hydrogen). And
+/// the corner its cell starts from is written too.
 #[test]
 fn lammps_types_are_written_to_xyz_as_unknown_elements() {
     let d = temp_dir("lammps-xyz");
@@ -782,6 +783,23 @@ fn lammps_types_are_written_to_xyz_as_unknown_elements() {
     assert_eq!(species.into_iter().collect::<Vec<_>>(), ["X"], "{text}");
     let v = json(&["info", "--json", s(&out)]);
     assert_eq!(v["elements"], serde_json::json!({"X": 7}), "as the dump reads: {v}");
+    // a triclinic dump's cell starts off the origin: extended XYZ keeps where (OVITO's Origin=)
+    let dump = data("albite_triclinic.dump");
+    let out = d.path().join("albite.xyz");
+    exported(&[s(&dump)], &out);
+    let (a, b) = (json(&["info", "--json", s(&dump)]), json(&["info", "--json", s(&out)]));
+    assert_ne!(a["cell"]["origin"], serde_json::json!([0.0, 0.0, 0.0]), "{a}");
+    assert_eq!(a["cell"]["origin"], b["cell"]["origin"]);
+    let close = |x: &serde_json::Value, y: &serde_json::Value| (x.as_f64().unwrap() - y.as_f64().unwrap()).abs() < 1e-5;
+    let (va, vb) = (a["cell"]["vectors"].as_array().unwrap(), b["cell"]["vectors"].as_array().unwrap());
+    assert!(
+        va.iter().zip(vb).all(|(p, q)| p
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(q.as_array().unwrap())
+            .all(|(x, y)| close(x, y)))
+    );
 }
 
 /// `info` on a file whose last frame is damaged reports it with a warning, and the time range up

@@ -2,7 +2,9 @@
 //!
 //! A frame is a count line, a comment line and one line per atom (`symbol x y z …`). In extended
 //! XYZ the comment holds `key=value` pairs: `Lattice="ax ay az bx by bz cx cy cz"` (the cell),
-//! `Properties=species:S:1:pos:R:3:…` (where the columns are) and `Time=`. Coordinates are Å.
+//! `Properties=species:S:1:pos:R:3:…` (where the columns are), `Time=`, and OVITO's
+//! `Origin="x y z"` (the corner the cell's vectors start from, as a LAMMPS dump's `xlo ylo zlo`).
+//! Coordinates are Å.
 //! The index scan counts lines and never parses an atom line. Never panics on file data.
 
 use std::fs::File;
@@ -30,6 +32,7 @@ struct Layout {
     species: usize,
     pos: usize,
     cell: Option<Cell>,
+    origin: [f32; 3],
     time: Option<f64>,
     step: Option<i64>,
 }
@@ -160,6 +163,7 @@ fn parse_frame(path: &Path, buf: &[u8], first_line: u64, atoms: usize, wanted: u
         ));
     }
     frame.cell = layout.cell;
+    frame.cell_origin = layout.origin;
     frame.time = layout.time;
     frame.step = layout.step;
     Ok(())
@@ -195,7 +199,7 @@ fn key_values(line: &[u8]) -> impl Iterator<Item = (&[u8], &[u8])> {
 }
 
 fn parse_comment(comment: &[u8]) -> std::result::Result<Layout, String> {
-    let mut layout = Layout { species: 0, pos: 1, cell: None, time: None, step: None };
+    let mut layout = Layout { species: 0, pos: 1, cell: None, origin: [0.0; 3], time: None, step: None };
     if memchr::memchr(b'=', comment).is_none() {
         return Ok(layout);
     }
@@ -207,6 +211,12 @@ fn parse_comment(comment: &[u8]) -> std::result::Result<Layout, String> {
                 layout.cell = super::binary::cell_or_none([[*ax, *ay, *az], [*bx, *by, *bz], [*cx, *cy, *cz]]);
             } else {
                 return Err(format!("Lattice must hold 9 finite numbers, found {}", text::shown(value)));
+            }
+        } else if key.eq_ignore_ascii_case(b"Origin") {
+            let v: Vec<f32> = text::tokens(value).map_while(text::parse_f32).collect();
+            match v.as_slice() {
+                [x, y, z] if [x, y, z].iter().all(|c| c.is_finite()) => layout.origin = [*x, *y, *z],
+                _ => return Err(format!("Origin must hold 3 finite numbers, found {}", text::shown(value))),
             }
         } else if key.eq_ignore_ascii_case(b"Properties") {
             // name:type:count triples, taken three parts at a time (no list of the parts)
@@ -329,6 +339,10 @@ pub fn write_frame(
     if let Some(c) = frame.cell {
         let v: Vec<String> = c.iter().flatten().map(|x| format!("{x:.6}")).collect();
         head.push_str(&format!("Lattice=\"{}\" Properties=species:S:1:pos:R:3 ", v.join(" ")));
+        if frame.cell_origin != [0.0; 3] {
+            let [x, y, z] = frame.cell_origin;
+            head.push_str(&format!("Origin=\"{x} {y} {z}\" "));
+        }
     }
     if let Some(t) = frame.time {
         head.push_str(&format!("Time={} ", super::time_text(t)));

@@ -6,7 +6,7 @@
 use atomcast::camera::Camera;
 use atomcast::culling::{DepthTiles, ViewVolume};
 use atomcast::generate::random_box;
-use atomcast::scene::ChunkedPositions;
+use atomcast::scene::{ChunkedPositions, SharedFrame};
 use glam::DVec3;
 
 fn main() {
@@ -39,6 +39,20 @@ fn update_chunks(bencher: divan::Bencher, n: usize) {
 #[divan::bench(args = SIZES, sample_count = 10)]
 fn update_chunks_lazy(bencher: divan::Bencher, n: usize) {
     bench_updates(bencher, n, ChunkedPositions::new_lazy::<[[f32; 3]]>);
+}
+
+/// The same, each frame handed over as a `SharedFrame` (as the viewer's stream hands them over):
+/// kept, not copied.
+#[divan::bench(args = SIZES, sample_count = 10)]
+fn update_chunks_lazy_shared(bencher: divan::Bencher, n: usize) {
+    let (a, b) = frames(n);
+    let (a, b) = (SharedFrame::new(a), SharedFrame::new(b));
+    let mut chunks = ChunkedPositions::new_lazy(a.as_slice(), 64);
+    let mut flip = false;
+    bencher.bench_local(|| {
+        flip = !flip;
+        chunks.update(if flip { &b } else { &a })
+    });
 }
 
 /// Frames 0 and 1 taken in turn into chunks that `build` made of frame 0.

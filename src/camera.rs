@@ -248,7 +248,8 @@ pub struct ViewChoice {
 
 impl ViewChoice {
     /// `fitted` with the parts given here in place of its own: an error where the eye then sits on
-    /// the point it looks at (no direction to look in).
+    /// the point it looks at (no direction to look in), or looks along its up direction (no way is
+    /// up).
     pub fn applied_to(&self, fitted: Camera) -> Result<Camera, String> {
         let mut camera = fitted;
         if let Some(t) = self.target {
@@ -270,6 +271,17 @@ impl ViewChoice {
             return Err(format!(
                 "the eye is the point it looks at ({:.3},{:.3},{:.3}): give --eye and --target apart",
                 t.x, t.y, t.z
+            ));
+        }
+        if camera.up.length() == 0.0 {
+            return Err("the up direction is 0,0,0: give --up a direction".to_string());
+        }
+        let along = camera.up.cross(camera.target - camera.eye);
+        if along.length() <= 1e-9 * camera.up.length() * camera.eye.distance(camera.target) || !along.is_finite() {
+            let u = camera.up;
+            return Err(format!(
+                "the view looks along its up direction ({},{},{}): give --up across the line of sight",
+                u.x, u.y, u.z
             ));
         }
         Ok(camera)

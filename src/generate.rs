@@ -647,7 +647,7 @@ pub fn tile_topology(topology: &Topology, counts: [usize; 3]) -> Topology {
 }
 
 /// Tile `frame` `counts` times along `vectors` into `out` (reusing its allocation). The cell becomes
-/// the tiled cell (each vector times its count); time and step are kept.
+/// the tiled cell (each vector times its count), from the same corner; time and step are kept.
 pub fn tile_frame(frame: &Frame, vectors: &[[f64; 3]; 3], counts: [usize; 3], out: &mut Frame) {
     let shifts = tile_shifts(vectors, counts);
     let n = frame.positions.len();
@@ -660,6 +660,7 @@ pub fn tile_frame(frame: &Frame, vectors: &[[f64; 3]; 3], counts: [usize; 3], ou
         });
     }
     out.cell = Some(std::array::from_fn(|r| std::array::from_fn(|d| (vectors[r][d] * counts[r] as f64) as f32)));
+    out.cell_origin = frame.cell_origin;
     out.time = frame.time;
     out.step = frame.step;
 }

@@ -823,3 +823,101 @@ fn info_on_a_file_whose_last_frame_is_damaged_warns_and_reports() {
     );
     assert!(text.contains("the time range ends at frame 8"), "{text}");
 }
+
+/// An output that is one of the inputs by another name is refused, and the input stays whole:
+/// a hard link to it for `export`, the topology or the trajectory itself for `generate tile`
+/// (which deleted its input: it wrote over it, failed to read it, and removed what it wrote).
+#[test]
+fn an_output_that_is_an_input_by_any_name_is_refused() {
+    let d = temp_dir("same-file");
+    let source = data("two_water_gro_multiframe.gro");
+    let original = std::fs::read(&source).unwrap();
+    let input = d.path().join("in.gro");
+    std::fs::write(&input, &original).unwrap();
+    let link = d.path().join("link.gro");
+    std::fs::hard_link(&input, &link).unwrap();
+    let cases: [&[&str]; 4] = [
+        &["export", s(&link), "-o", s(&input)],
+        &["export", s(&input), "-o", s(&link)],
+        &["generate", "tile", "--top", s(&input), "--copies", "2", "-o", s(&input)],
+        &["generate", "tile", "--top", s(&source), "--traj", s(&link), "--copies", "2", "-o", s(&input)],
+    ];
+    for args in cases {
+        let o = atomcast(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains("is one of the inputs"), "{args:?}: {err}");
+        assert_eq!(std::fs::read(&input).unwrap(), original, "{args:?}: the input is intact");
+    }
+}
+
+/// XTC, TRR and DCD hold one atom count in a file, as atomcast reads them: a selection made again at
+/// every frame whose count changes is refused at the first frame that differs, naming the file and
+/// the formats that can hold it, and the frames before it are read back whole.
+#[test]
+fn a_changing_atom_count_is_refused_by_formats_of_one_count() {
+    let d = temp_dir("one-count");
+    let (gro, xtc) = (data("adk_oplsaa.gro"), data("adk_oplsaa.xtc"));
+    let shell = "water and same residue as within 3 of protein";
+    for (ext, format) in [("xtc", "an XTC"), ("trr", "a TRR"), ("dcd", "a DCD")] {
+        let out = d.path().join(format!("shell.{ext}"));
+        let o = atomcast(&["export", s(&gro), s(&xtc), "--select", shell, "--update-selection", "-o", s(&out)]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{ext}: {err}");
+        assert!(
+            err.contains(&format!("atoms given to {format} file of")) && err.contains("GRO and XYZ"),
+            "{ext}: {err}"
+        );
+        let v = json(&["info", "--json", s(&out)]);
+        assert_eq!(v["frames"], 1, "{ext}: the frame before the change");
+    }
+    // GRO gives every frame its own count
+    let out = d.path().join("shell.gro");
+    let o = atomcast(&["export", s(&gro), s(&xtc), "--select", shell, "--update-selection", "-o", s(&out)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// A selection made again at every frame may match nothing at the first frame, as at any other
+/// (adk's largest x is 119.80 Å at frame 0 and 120.13 Å at frame 1): the frame is written empty.
+/// Made once, such a selection is refused.
+#[test]
+fn a_selection_made_again_may_be_empty_at_the_first_frame() {
+    let d = temp_dir("empty-first");
+    let (gro, xtc) = (data("adk_oplsaa.gro"), data("adk_oplsaa.xtc"));
+    let out = d.path().join("slab.xyz");
+    let args = [s(&gro), s(&xtc), "--frames", "0:3", "--select", "x > 120"];
+    let o = atomcast(&[&["export"][..], &args, &["--update-selection", "-o", s(&out)]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.starts_with("0\n"), "frame 0 holds no atom: {}", &text[..40.min(text.len())]);
+    let o = atomcast(&[&["export"][..], &args, &["-o", s(&out)]].concat());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("matches none of the 47681 atoms"));
+    let film = d.path().join("film");
+    let o = atomcast(&[&["render"][..], &args, &["--update-selection", "--size", "64x48", "-o", s(&film)]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// Options with no meaning are refused before any work: a density of 0 or less, a rate of 0
+/// frames a second, a benchmark of no runs or no frames, a screenshot named for another format.
+#[test]
+fn options_with_no_meaning_are_refused() {
+    let d = temp_dir("no-meaning");
+    let out = d.path().join("never.xyz");
+    let pdb = data("1hvr.pdb");
+    let cases: [(&[&str], &str); 8] = [
+        (&["generate", "random", "--atoms", "10", "--density", "0", "-o", s(&out)], "more than 0"),
+        (&["generate", "random", "--atoms", "10", "--density=-1", "-o", s(&out)], "more than 0"),
+        (&["generate", "random", "--atoms", "10", "--density", "nan", "-o", s(&out)], "more than 0"),
+        (&["view", s(&pdb), "--fps", "0"], "from 0.1 to 1000"),
+        (&["view", s(&pdb), "--fps", "nan"], "from 0.1 to 1000"),
+        (&["view", s(&pdb), "--screenshot", "x.jpg"], "--screenshot writes a PNG image"),
+        (&["bench", "read", s(&pdb), "--repeat", "0"], "--repeat"),
+        (&["bench", "render", "--scene", "synthetic:100", "--frames", "0"], "--frames"),
+    ];
+    for (args, said) in cases {
+        let o = atomcast(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(said), "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?}");
+    }
+}

@@ -365,3 +365,26 @@ fn a_tiled_trajectory_follows_each_frames_own_cell() {
     }
     assert!((cells[1][0][0] - cells[0][0][0]).abs() > 0.05, "the source's cell changes: {cells:?}");
 }
+
+/// Tiles of a LAMMPS dump whose cell starts off the origin are tiled from that corner: the tiled
+/// cell starts where the dump's does (it started at 0, 0.32 Å off the atoms).
+#[test]
+fn a_tiled_cell_starts_where_the_source_cell_starts() {
+    let dump = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/albite_triclinic.dump"));
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("tiled.xyz");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args(["generate", "tile", "--copies", "4", "--top"])
+        .arg(&dump)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (source, tiled) = (io::open_trajectory(&dump).unwrap(), io::open_trajectory(&out).unwrap());
+    let (mut a, mut b) = (Frame::default(), Frame::default());
+    source.read_frame(0, &mut a).unwrap();
+    tiled.read_frame(0, &mut b).unwrap();
+    assert_ne!(a.cell_origin, [0.0; 3]);
+    assert_eq!(b.cell_origin, a.cell_origin);
+}

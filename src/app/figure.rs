@@ -181,6 +181,47 @@ pub fn shell_quoted(word: &str) -> String {
     format!("'{}'", word.replace('\'', "'\\''"))
 }
 
+/// The words of `line` as a POSIX shell splits them: at runs of white space, except inside single
+/// quotes (which keep every character as it is) or double quotes (where a backslash keeps the `"`
+/// or `\\` after it), a backslash outside quotes keeping the character after it. It reads back
+/// what [`shell_quoted`] writes; a quote left open runs to the end of the line.
+pub fn shell_words(line: &str) -> Vec<String> {
+    #[derive(Clone, Copy, PartialEq)]
+    enum In {
+        Plain,
+        Single,
+        Double,
+    }
+    let (mut words, mut word, mut within, mut any) = (Vec::new(), String::new(), In::Plain, false);
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (within, c) {
+            (In::Plain, '\\') => {
+                word.extend(chars.next());
+                any = true;
+            }
+            (In::Plain, '\'') => (within, any) = (In::Single, true),
+            (In::Plain, '"') => (within, any) = (In::Double, true),
+            (In::Single, '\'') | (In::Double, '"') => within = In::Plain,
+            (In::Double, '\\') if chars.peek().is_some_and(|&n| n == '"' || n == '\\') => word.extend(chars.next()),
+            (In::Plain, c) if c.is_whitespace() => {
+                if any {
+                    words.push(std::mem::take(&mut word));
+                }
+                any = false;
+            }
+            (_, c) => {
+                word.push(c);
+                any = true;
+            }
+        }
+    }
+    if any {
+        words.push(word);
+    }
+    words
+}
+
 #[cfg(test)]
 mod tests {
     use clap::Parser;
@@ -188,37 +229,14 @@ mod tests {
     use super::*;
     use crate::cli::{Cli, Command};
 
-    /// The words of a POSIX shell line of plain and single-quoted words, and backslashes outside
-    /// quotes (what `shell_quoted` writes), as the shell splits them.
-    fn shell_words(line: &str) -> Vec<String> {
-        let (mut words, mut word, mut quoted, mut any) = (Vec::new(), String::new(), false, false);
-        let mut chars = line.chars();
-        while let Some(c) = chars.next() {
-            match (c, quoted) {
-                ('\\', false) => {
-                    word.extend(chars.next());
-                    any = true;
-                }
-                ('\'', _) => {
-                    quoted = !quoted;
-                    any = true;
-                }
-                (' ', false) => {
-                    if any {
-                        words.push(std::mem::take(&mut word));
-                    }
-                    any = false;
-                }
-                (c, _) => {
-                    word.push(c);
-                    any = true;
-                }
-            }
-        }
-        if any {
-            words.push(word);
-        }
-        words
+    #[test]
+    fn shell_words_read_back_what_shell_quoted_writes() {
+        let words = ["plain", "my dir/1hvr.pdb", "it's", "", "tab\there", "a\"b"];
+        let line = words.iter().map(|w| shell_quoted(w)).collect::<Vec<_>>().join(" ");
+        assert_eq!(shell_words(&line), words);
+        assert_eq!(shell_words("  \"my dir/a.gro\"\tb\\ c.xtc "), ["my dir/a.gro", "b c.xtc"]);
+        assert_eq!(shell_words(r#""say \"hi\" \n""#), [r#"say "hi" \n"#]);
+        assert_eq!(shell_words("'open to the end"), ["open to the end"]);
     }
 
     fn command<'a>(files: &'a [PathBuf], output: &'a Path) -> RenderCommand<'a> {

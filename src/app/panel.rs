@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use crate::app::appearance::{ColorMode, DEFAULT_RADIUS, RadiusMode};
-use crate::app::playback::{PlayMode, Playback};
+use crate::app::playback::{MAX_FPS, MIN_FPS, PlayMode, Playback};
 use crate::render::{Light, ShaderVersion};
 
 /// A scene not drawn for this long is idle in the statistics (no rate is shown for it).
@@ -571,7 +571,7 @@ fn playback_section(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) {
         }
     });
     let mut fps = p.fps();
-    if ui.add(egui::Slider::new(&mut fps, 0.5..=120.0).logarithmic(true).text("fps")).changed() {
+    if ui.add(egui::Slider::new(&mut fps, MIN_FPS..=MAX_FPS).logarithmic(true).text("fps")).changed() {
         p.set_fps(fps, now);
     }
     let mut stride = p.stride();

@@ -42,6 +42,12 @@ impl PlayMode {
 /// Default playback rate, frames per second.
 pub const DEFAULT_FPS: f64 = 10.0;
 
+/// The slowest playback rate, frames per second (the panel's slider and `--fps` span the same).
+pub const MIN_FPS: f64 = 0.1;
+
+/// The fastest playback rate, frames per second.
+pub const MAX_FPS: f64 = 1000.0;
+
 /// The playback state: current frame, playing or paused, mode, rate and the time the next frame is due.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Playback {
@@ -185,9 +191,10 @@ impl Playback {
         }
     }
 
-    /// Change the rate (clamped to 0.1–1000 fps); a playing trajectory's next frame is rescheduled.
+    /// Change the rate (clamped to [`MIN_FPS`]–[`MAX_FPS`]); a playing trajectory's next frame is
+    /// rescheduled.
     pub fn set_fps(&mut self, fps: f64, now: Instant) {
-        self.fps = if fps.is_finite() { fps.clamp(0.1, 1000.0) } else { DEFAULT_FPS };
+        self.fps = if fps.is_finite() { fps.clamp(MIN_FPS, MAX_FPS) } else { DEFAULT_FPS };
         if self.playing {
             self.due = Some(now + self.period());
         }

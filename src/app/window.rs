@@ -32,7 +32,7 @@ use winit::keyboard::{Key, KeyCode, NamedKey, PhysicalKey};
 use winit::window::{Window, WindowId};
 
 use crate::app::appearance::{self, ColorMode, RadiusMode};
-use crate::app::figure::RenderCommand;
+use crate::app::figure::{self, RenderCommand};
 use crate::app::input::{self, DoubleClick};
 use crate::app::panel::{self, PanelState};
 use crate::app::playback::PlayMode;
@@ -1256,7 +1256,8 @@ impl Viewer {
             self.request_redraw();
         }
         if actions.open {
-            let files: Vec<PathBuf> = self.state.open.split_whitespace().map(PathBuf::from).collect();
+            // as a shell splits them: a path with a space is written in quotes
+            let files: Vec<PathBuf> = figure::shell_words(&self.state.open).into_iter().map(PathBuf::from).collect();
             self.open(&files);
         }
         self.upload();
@@ -1804,9 +1805,10 @@ fn unix_seconds() -> u64 {
     SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0)
 }
 
-/// The files as one line, separated by spaces (the panel's field of files to open).
+/// The files as one line, separated by spaces, each quoted as a shell would need it (the panel's
+/// field of files to open, which reads them back as a shell splits them).
 fn files_line(files: &[PathBuf]) -> String {
-    files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(" ")
+    files.iter().map(|f| figure::shell_quoted(&f.display().to_string())).collect::<Vec<_>>().join(" ")
 }
 
 /// Where S saves: `atomcast-<unix seconds><suffix>.png` in the working folder (I's suffix is the
@@ -1919,6 +1921,19 @@ const LONGEST_AVERAGED_INTERVAL: f64 = 2.0;
 mod tests {
     use super::*;
     use std::time::Duration;
+
+    /// The panel's field of files (Ctrl+O) holds the files shown, each quoted as a shell needs it,
+    /// and reads back as a shell splits it: a folder with a space in its name opened as "dir/…".
+    #[test]
+    fn the_field_of_files_reads_back_the_files_it_shows() {
+        let files = ["/tmp/my dir/1hvr.pdb", "it's.xtc", "plain.gro"].map(PathBuf::from);
+        let line = files_line(&files);
+        assert_eq!(line, "'/tmp/my dir/1hvr.pdb' 'it'\\''s.xtc' plain.gro");
+        let back: Vec<PathBuf> = figure::shell_words(&line).into_iter().map(PathBuf::from).collect();
+        assert_eq!(back, files);
+        let typed: Vec<String> = figure::shell_words("\"/tmp/my dir/1hvr.pdb\"  b.xtc");
+        assert_eq!(typed, ["/tmp/my dir/1hvr.pdb", "b.xtc"]);
+    }
 
     #[test]
     fn a_screenshot_within_the_same_second_gets_a_name_of_its_own() {

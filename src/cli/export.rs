@@ -38,12 +38,8 @@ pub struct ExportArgs {
 pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let system = super::info::open(&args.files, args.top.as_deref())?;
     let out_path = &args.output;
-    let inputs: Vec<PathBuf> = args.files.iter().chain(args.top.iter()).cloned().collect();
-    if let Ok(out) = out_path.canonicalize()
-        && inputs.iter().any(|p| p.canonicalize().ok().as_ref() == Some(&out))
-    {
-        anyhow::bail!("the output {} is one of the inputs", out_path.display());
-    }
+    let inputs: Vec<&std::path::Path> = args.files.iter().chain(args.top.iter()).map(PathBuf::as_path).collect();
+    super::refuse_writing_over(out_path, &inputs)?;
     let reader = system.trajectory.as_ref();
     let range = args.frames.unwrap_or(FrameRange::ALL);
     let named = args.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" + ");

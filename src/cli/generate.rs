@@ -57,8 +57,8 @@ pub struct RandomArgs {
     /// Number of frames.
     #[arg(long, default_value_t = 1)]
     pub frames: usize,
-    /// Atoms per Å³ (liquid water ≈ 0.1).
-    #[arg(long, default_value_t = 0.1)]
+    /// Atoms per Å³ (liquid water ≈ 0.1), more than 0.
+    #[arg(long, default_value_t = 0.1, value_parser = parse_density)]
     pub density: f64,
     /// Seed of positions, elements and jitter.
     #[arg(long, default_value_t = 1)]
@@ -141,6 +141,14 @@ pub fn write_sample(dir: &Path, params: &DropletParams) -> anyhow::Result<()> {
     write_frames(&dir.join("droplet.xtc"), &droplet.topology, frames.len(), copy)
 }
 
+/// Parse a number density, atoms per Å³: finite and more than 0.
+fn parse_density(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(d) if d.is_finite() && d > 0.0 => Ok(d),
+        _ => Err(format!("density `{s}` needs a number of atoms per Å³ more than 0")),
+    }
+}
+
 /// Tile `top` (frames from `traj`, or from `top` itself) `copies` times and write `frames` frames to
 /// `output`, plus the first tiled frame as GRO to `write_top` when given.
 pub fn tile_to_file(
@@ -152,6 +160,10 @@ pub fn tile_to_file(
     write_top: Option<&Path>,
 ) -> anyhow::Result<()> {
     anyhow::ensure!(copies >= 1, "--copies must be at least 1");
+    let inputs: Vec<&Path> = std::iter::once(top).chain(traj).collect();
+    for out in std::iter::once(output).chain(write_top) {
+        super::refuse_writing_over(out, &inputs)?;
+    }
     let system = match traj {
         Some(t) => io::open_system(Some(top), t)?,
         None => io::open_system(None, top)?,

@@ -8,6 +8,7 @@ pub mod info;
 pub mod render;
 pub mod view;
 
+use std::path::Path;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -31,7 +32,7 @@ pub enum Command {
     View(view::ViewArgs),
     /// Print atoms, frames, elements, cell, time range and bounding box.
     Info(info::InfoArgs),
-    /// Write frames as XYZ (Å, element symbols).
+    /// Write frames as XYZ, GRO, XTC, TRR or DCD (the output's extension names the format).
     Export(export::ExportArgs),
     /// Render frames to PNG, headless.
     Render(render::RenderArgs),
@@ -221,6 +222,31 @@ pub struct CameraArgs {
     pub fov: Option<f64>,
 }
 
+/// An error where `output` is one of `inputs`: the same file by any name (a path with `..`, a
+/// symbolic or a hard link), which writing it would empty before it is read. Nothing to refuse
+/// where `output` does not exist yet.
+pub fn refuse_writing_over(output: &Path, inputs: &[&Path]) -> anyhow::Result<()> {
+    if !output.exists() {
+        return Ok(());
+    }
+    if let Some(input) = inputs.iter().find(|input| same_file(output, input)) {
+        anyhow::bail!("the output {} is one of the inputs ({})", output.display(), input.display());
+    }
+    Ok(())
+}
+
+/// Whether `a` and `b` name one file: one device and inode where the system has them.
+fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(a), Ok(b)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return a.dev() == b.dev() && a.ino() == b.ino();
+        }
+    }
+    matches!((a.canonicalize(), b.canonicalize()), (Ok(a), Ok(b)) if a == b)
+}
+
 /// Parse a field of view in degrees: a perspective sees less than a half-space, and something.
 pub fn parse_fov(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
@@ -388,7 +414,8 @@ impl Shown {
             if let Some(f) = &shown.fit {
                 f.fit.apply(&mut frame.positions);
             }
-            shown.selection = Some(render::shown_atoms(text, &system.topology, &frame, named)?);
+            let again = args.update_selection;
+            shown.selection = Some(render::shown_atoms_made_again(text, &system.topology, &frame, named, again)?);
         }
         Ok(shown)
     }

@@ -179,8 +179,21 @@ pub fn choose_camera(frame0: &Frame, max_radius: f64, aspect: f64, view: &ViewCh
 /// The atoms `text` selects in `topology` (the atoms of `file`) at `frame`: an error where the
 /// expression makes no sense or matches no atom.
 pub fn shown_atoms(text: &str, topology: &io::Topology, frame: &Frame, file: &Path) -> anyhow::Result<Selection> {
+    shown_atoms_made_again(text, topology, frame, file, false)
+}
+
+/// [`shown_atoms`], where `again` says the selection is made again at every frame
+/// (`--update-selection`): then one that measures the frame (`within`, `x > 120`) may match no atom
+/// at this frame, as at any later one.
+pub fn shown_atoms_made_again(
+    text: &str,
+    topology: &io::Topology,
+    frame: &Frame,
+    file: &Path,
+    again: bool,
+) -> anyhow::Result<Selection> {
     let selection = Selection::parse(text, topology, &frame.positions, frame.cell).map_err(anyhow::Error::msg)?;
-    if selection.is_empty() {
+    if selection.is_empty() && !(again && selection.moves()) {
         bail!("selection `{}` matches none of the {} atoms of {}", selection.text(), topology.len(), file.display());
     }
     Ok(selection)
@@ -226,11 +239,20 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let mut shown = Shown::new(&args.shown, &system, first_drawn)?;
     let mut frame = Frame::default();
     shown.read(reader, &system.topology, first_drawn, &mut frame)?;
+    // a selection made again at every frame may hold no atom at the first: the view then frames
+    // every atom
+    let mut all = Frame::default();
+    let (fitted_on, radii_of) = if frame.positions.is_empty() {
+        reader.read_frame(first_drawn, &mut all)?;
+        (&all, std::borrow::Cow::Borrowed(&system.topology))
+    } else {
+        (&frame, shown.topology(&system.topology))
+    };
     let (width, height) = args.size;
     let view = args.camera.choice();
     let camera = choose_camera(
-        &frame,
-        f64::from(args.radius.max_radius(&shown.topology(&system.topology))),
+        fitted_on,
+        f64::from(args.radius.max_radius(&radii_of)),
         f64::from(width) / f64::from(height),
         &view,
     )

@@ -35,12 +35,12 @@ pub struct ViewArgs {
     /// Start playing.
     #[arg(long)]
     pub play: bool,
-    /// Frame to start at.
-    #[arg(long, default_value_t = 0)]
-    pub frame: usize,
+    /// Frame to start at (0-based; `-1` the last, as in Python).
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
+    pub frame: isize,
     /// Playback rate, frames per second: a ceiling. Every frame is shown (as VMD, PyMOL and OVITO
     /// play), and one that takes longer to read and draw delays the next
-    #[arg(long, default_value_t = crate::app::playback::DEFAULT_FPS)]
+    #[arg(long, default_value_t = crate::app::playback::DEFAULT_FPS, value_parser = parse_fps)]
     pub fps: f64,
     /// Keep the rate by skipping the frames whose time passed while a slow one was read and drawn,
     /// as a video player does. The panel has the same toggle
@@ -142,8 +142,8 @@ pub fn open(files: &[PathBuf], top: Option<&Path>) -> anyhow::Result<(Vec<PathBu
 }
 
 impl ViewArgs {
-    /// The viewer options these arguments ask for.
-    pub fn options(&self, files: Vec<PathBuf>) -> ViewerOptions {
+    /// The viewer options these arguments ask for, the window starting at frame `start`.
+    pub fn options(&self, files: Vec<PathBuf>, start: usize) -> ViewerOptions {
         let (radius_mode, radius) = match self.radius {
             RadiusChoice::Fixed(r) => (RadiusMode::Fixed, r),
             RadiusChoice::Vdw(k) => (RadiusMode::VanDerWaals, crate::app::appearance::DEFAULT_RADIUS * k),
@@ -153,7 +153,7 @@ impl ViewArgs {
             size: self.size,
             version: self.shader,
             play: self.play,
-            frame: self.frame,
+            frame: start,
             fps: self.fps,
             skip_frames: self.skip_frames,
             view: self.camera.choice(),
@@ -171,7 +171,7 @@ impl ViewArgs {
             depth_cue: self.depth_cue,
             ortho: self.ortho,
             selection: None,
-            selection_frame: self.frame,
+            selection_frame: start,
             center: None,
             fit: None,
             update_selection: self.shown.update_selection,
@@ -181,32 +181,46 @@ impl ViewArgs {
     }
 }
 
+/// Parse a playback rate: frames per second from [`MIN_FPS`](crate::app::playback::MIN_FPS) to
+/// [`MAX_FPS`](crate::app::playback::MAX_FPS), as the panel's slider spans.
+fn parse_fps(s: &str) -> Result<f64, String> {
+    use crate::app::playback::{MAX_FPS, MIN_FPS};
+    match s.trim().parse::<f64>() {
+        Ok(f) if (MIN_FPS..=MAX_FPS).contains(&f) => Ok(f),
+        _ => Err(format!("rate `{s}` needs a number of frames per second from {MIN_FPS} to {MAX_FPS}")),
+    }
+}
+
 /// Run the command.
 pub fn run(args: ViewArgs) -> anyhow::Result<()> {
-    let (files, system, mut first) = open(&args.files, args.top.as_deref())?;
-    if args.frame >= system.trajectory.frame_count() {
-        bail!(
-            "--frame: frame {} does not exist: the trajectory has {} ({})",
-            args.frame,
-            crate::io::frame_count_words(system.trajectory.frame_count()),
-            system.trajectory.path().display()
-        );
+    if let Some(path) = &args.screenshot
+        && !path.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"))
+    {
+        bail!("--screenshot writes a PNG image: name it .png ({})", path.display());
     }
+    let (files, system, mut first) = open(&args.files, args.top.as_deref())?;
+    let count = system.trajectory.frame_count();
+    let start = super::FrameRange { start: Some(args.frame), end: None, step: 1, single: true }
+        .indices(count)
+        .map_err(|e| anyhow::anyhow!("--frame: {e} ({})", system.trajectory.path().display()))?
+        .first()
+        .copied()
+        .unwrap_or(0);
     if let Some(dir) = &args.shader_dir {
         crate::render::shaders::check_shader_dir(dir).map_err(anyhow::Error::msg)?;
     }
     // the window opens on the frame it starts at, fitted to it (where that frame cannot be read,
     // on frame 0, and the panel says why)
-    if args.frame > 0 {
-        let mut start = Frame::default();
-        if system.trajectory.read_frame(args.frame, &mut start).is_ok() {
-            first = start;
+    if start > 0 {
+        let mut shown_first = Frame::default();
+        if system.trajectory.read_frame(start, &mut shown_first).is_ok() {
+            first = shown_first;
         }
     }
-    let mut options = args.options(files);
+    let mut options = args.options(files, start);
     // the selection made at the frame the viewer starts at, as it is shown
-    let shown = super::Shown::new(&args.shown, &system, args.frame)?;
-    options.selection_frame = args.shown.select_frame.unwrap_or(args.frame);
+    let shown = super::Shown::new(&args.shown, &system, start)?;
+    options.selection_frame = args.shown.select_frame.unwrap_or(start);
     options.fit = shown.fit().cloned();
     (options.selection, options.center) = shown.into_selections();
     let screenshot = options.screenshot.clone();

@@ -451,12 +451,7 @@ impl DcdWriter {
     /// Append one frame (positions and cell in Å).
     pub fn write_frame(&mut self, frame: &Frame) -> Result<()> {
         let n = self.atoms;
-        if frame.positions.len() != n {
-            return Err(Error::in_file(
-                &self.path,
-                format!("a frame of {} atoms given to a DCD file of {n} atoms", frame.positions.len()),
-            ));
-        }
+        super::one_atom_count(&self.path, super::Format::Dcd, &mut Some(n), frame.positions.len())?;
         if let Some(slot) = self.first.iter_mut().find(|s| s.is_none()) {
             *slot = Some((frame.step.unwrap_or(self.frames as i64), frame.time.unwrap_or(0.0)));
         }

@@ -241,6 +241,22 @@ pub fn time_text(t: f64) -> String {
     if f64::from(narrow) == t { narrow.to_string() } else { t.to_string() }
 }
 
+/// For a writer of a format whose frames all hold one atom count (as atomcast reads XTC, TRR and
+/// DCD): `atoms` of the frame to write against the first frame's, which `first` keeps; an error
+/// naming the file where they differ.
+pub(crate) fn one_atom_count(path: &Path, format: Format, first: &mut Option<usize>, atoms: usize) -> Result<()> {
+    match *first.get_or_insert(atoms) {
+        n if n == atoms => Ok(()),
+        n => Err(Error::in_file(
+            path,
+            format!(
+                "a frame of {atoms} atoms given to {} {format} file of {n}: its frames hold one atom count (GRO and XYZ give each frame its own)",
+                format.article()
+            ),
+        )),
+    }
+}
+
 /// The file formats atomcast reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Format {

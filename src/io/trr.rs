@@ -287,18 +287,23 @@ pub struct TrrWriter {
     out: BufWriter<std::fs::File>,
     buf: Vec<u8>,
     path: PathBuf,
+    /// The first frame's atom count, which every frame keeps.
+    atoms: Option<usize>,
 }
 
 impl TrrWriter {
     /// Create (or truncate) `path`.
     pub fn create(path: &Path) -> Result<Self> {
         let file = std::fs::File::create(path).map_err(|e| Error::io(path, "cannot create", e))?;
-        Ok(TrrWriter { out: BufWriter::with_capacity(1 << 20, file), buf: Vec::new(), path: path.to_path_buf() })
+        let out = BufWriter::with_capacity(1 << 20, file);
+        Ok(TrrWriter { out, buf: Vec::new(), path: path.to_path_buf(), atoms: None })
     }
 
-    /// Append one frame (positions and cell in Å; a missing cell is written as zeros).
+    /// Append one frame (positions and cell in Å; a missing cell is written as zeros), of as many
+    /// atoms as the first.
     pub fn write_frame(&mut self, frame: &Frame) -> Result<()> {
         let n = frame.positions.len();
+        super::one_atom_count(&self.path, super::Format::Trr, &mut self.atoms, n)?;
         let x_size = i32::try_from(n.saturating_mul(12))
             .map_err(|_| Error::in_file(&self.path, format!("{n} atoms do not fit a TRR frame")))?;
         let step = frame.step.unwrap_or(0);

@@ -376,6 +376,8 @@ pub struct XtcWriter {
     writer: molly::XTCWriter<BufWriter<std::fs::File>>,
     frame: molly::Frame,
     path: std::path::PathBuf,
+    /// The first frame's atom count, which every frame keeps.
+    atoms: Option<usize>,
 }
 
 impl XtcWriter {
@@ -389,11 +391,12 @@ impl XtcWriter {
         let file = std::fs::File::create(path).map_err(|e| Error::io(path, "cannot create", e))?;
         let writer = molly::XTCWriter::new(BufWriter::with_capacity(1 << 20, file));
         let frame = molly::Frame { precision, ..Default::default() };
-        Ok(XtcWriter { writer, frame, path: path.to_path_buf() })
+        Ok(XtcWriter { writer, frame, path: path.to_path_buf(), atoms: None })
     }
 
-    /// Append one frame (positions in Å; step and time default to 0).
+    /// Append one frame (positions in Å; step and time default to 0), of as many atoms as the first.
     pub fn write_frame(&mut self, frame: &Frame) -> Result<()> {
+        super::one_atom_count(&self.path, super::Format::Xtc, &mut self.atoms, frame.positions.len())?;
         let step = frame.step.unwrap_or(0);
         let step = u32::try_from(step)
             .map_err(|_| Error::in_file(&self.path, format!("step {step} does not fit an XTC frame")))?;

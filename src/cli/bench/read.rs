@@ -21,7 +21,7 @@ pub struct ReadArgs {
     /// Trajectory files to read.
     pub files: Vec<PathBuf>,
     /// Timed runs per file and mode; the table shows their median and the first.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = clap::builder::TypedValueParser::map(clap::value_parser!(u32).range(1..), |n| n as usize))]
     pub repeat: usize,
     /// Decode only the first N atoms of each frame, as a selection of them does (XTC's decoder
     /// stops there, GRO, PDB and XYZ parse only their lines, DCD and TRR read only those atoms'

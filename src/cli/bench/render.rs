@@ -63,7 +63,7 @@ pub struct RenderArgs {
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
     pub size: (u32, u32),
     /// Measured frames per case (the median is reported), after the warm-up.
-    #[arg(long, default_value_t = 11)]
+    #[arg(long, default_value_t = 11, value_parser = clap::builder::TypedValueParser::map(clap::value_parser!(u32).range(1..), |n| n as usize))]
     pub frames: usize,
     /// Unmeasured frames drawn first.
     #[arg(long, default_value_t = 2)]

@@ -648,6 +648,14 @@ fn a_gro_refuses_a_coordinate_its_columns_cannot_hold() {
     let mut f = Frame::default();
     r.read_frame(0, &mut f).unwrap();
     assert_eq!(f.positions, [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
+    // where the first frame cannot be written, no empty file is left behind
+    let first_far = d.path().join("first_far.xyz");
+    std::fs::write(&first_far, "1\nf0\nO -20000 2 3\n").unwrap();
+    let never = d.path().join("never.gro");
+    let out = atomcast(&["export", s(&first_far), "-o", s(&never)]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no frame was written, and nothing is left at"));
+    assert!(!never.exists());
     // as XYZ it is written, and the count of what was written is in words that agree with it
     let out = atomcast(&["export", s(&src), "-o", s(&d.path().join("far_out.xyz"))]);
     assert!(out.status.success());

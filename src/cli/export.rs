@@ -83,7 +83,11 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let finished = w.finish();
     if let Err(e) = outcome {
         let kept = match written {
-            0 => "no frame was written to".to_string(),
+            0 => {
+                // a file of no frame is no file any reader opens: not left behind
+                let _ = std::fs::remove_file(out_path);
+                "no frame was written, and nothing is left at".to_string()
+            }
             1 => "the frame before it is in".to_string(),
             n => format!("the {n} frames before it are in"),
         };

@@ -135,6 +135,12 @@ pub struct FrameRange {
 impl FrameRange {
     /// Every frame.
     pub const ALL: FrameRange = FrameRange { start: None, end: None, step: 1, single: false };
+
+    /// Frame `index` alone, counted from the end where it is negative (`-1` the last), as `--frame`
+    /// gives it.
+    pub fn one(index: isize) -> FrameRange {
+        FrameRange { start: Some(index), end: None, step: 1, single: true }
+    }
 }
 
 impl std::str::FromStr for FrameRange {

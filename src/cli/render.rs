@@ -161,9 +161,8 @@ pub fn parse_light(s: &str) -> Result<Light, String> {
 }
 
 /// The view the options ask for: the fitted camera of `frame0`, the first frame drawn (bounding box,
-/// largest radius, aspect)
-/// with any of eye, target, up and field of view replaced (an error where the eye lands on the
-/// target).
+/// largest radius, aspect), with any of eye, target, up and field of view replaced; an error where
+/// that view has no direction to look in or no way up ([`ViewChoice::applied_to`]).
 pub fn choose_camera(frame0: &Frame, max_radius: f64, aspect: f64, view: &ViewChoice) -> Result<Camera, String> {
     let (lo, hi) = frame0
         .bounding_box()
@@ -217,9 +216,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         bail!("no complete frame to draw ({})", traj.display());
     }
     let indices: Vec<usize> = match (args.frame, args.frames) {
-        (Some(f), _) => FrameRange { start: Some(f), end: None, step: 1, single: true }
-            .indices(count)
-            .map_err(|e| anyhow::anyhow!("--frame: {e} ({})", traj.display()))?,
+        (Some(f), _) => {
+            FrameRange::one(f).indices(count).map_err(|e| anyhow::anyhow!("--frame: {e} ({})", traj.display()))?
+        }
         (None, Some(r)) => r.indices(count).map_err(|e| anyhow::anyhow!("--frames: {e} ({})", traj.display()))?,
         (None, None) => vec![0],
     };

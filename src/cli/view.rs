@@ -200,7 +200,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     }
     let (files, system, mut first) = open(&args.files, args.top.as_deref())?;
     let count = system.trajectory.frame_count();
-    let start = super::FrameRange { start: Some(args.frame), end: None, step: 1, single: true }
+    let start = super::FrameRange::one(args.frame)
         .indices(count)
         .map_err(|e| anyhow::anyhow!("--frame: {e} ({})", system.trajectory.path().display()))?
         .first()

@@ -30,7 +30,7 @@ pub struct Cli {
 pub enum Command {
     /// Open FILES in the viewer (the default).
     View(view::ViewArgs),
-    /// Print atoms, frames, elements, cell, time range and bounding box.
+    /// Print atoms, frames, elements, bonds, temperature factors, cell, time range and bounding box.
     Info(info::InfoArgs),
     /// Write frames as XYZ, GRO, XTC, TRR or DCD (the output's extension names the format).
     Export(export::ExportArgs),
@@ -281,8 +281,8 @@ pub struct ShownArgs {
     /// …`, `exwithin D of …` (without … itself), `pbwithin D of …` (periodic images too) and `same
     /// residue as …`.
     /// Coordinates and distances are those of the first frame shown (made whole, centred and
-    /// fitted where asked), unless `--update-selection`.
-    /// The fitted view frames the atoms drawn.
+    /// fitted where asked), unless `--update-selection`. What is drawn or written is only these
+    /// atoms.
     #[arg(long, value_name = "EXPRESSION")]
     pub select: Option<String>,
     /// Make a selection that measures the frame (`within`, `x > 10`) again at every frame, as

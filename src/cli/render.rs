@@ -303,10 +303,13 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
                 renderer.set_colors(&colours_drawn(&system.topology, mode, drawn_topology, |all| shown.per_atom(all)));
                 args.radius.apply_to(&mut renderer, &drawn);
             }
-            renderer.set_positions(&frame.positions);
+            // the first frame's box for every frame, so that a film's cue holds still
+            let over = (k == 0 && args.depth_cue.is_some())
+                .then(|| frame.bounding_box().map(|(lo, hi)| (lo.map(f64::from).into(), hi.map(f64::from).into())))
+                .flatten();
+            // handed over, not copied: the next frame is read into the allocation given back
+            renderer.swap_positions(&mut frame.positions);
             if let (0, Some(strength)) = (k, args.depth_cue) {
-                // the first frame's box for every frame, so that a film's cue holds still
-                let over = frame.bounding_box().map(|(lo, hi)| (lo.map(f64::from).into(), hi.map(f64::from).into()));
                 renderer.set_depth_cue(strength, over);
                 if let Some(cue) = renderer.depth_cue(&params) {
                     log::info!("depth cue from {} to {} Å along the view", cue.start, cue.end);

@@ -448,14 +448,13 @@ impl<'a> Parser<'a> {
                 let of = self.factor()?;
                 // residues as VMD's `residue` takes them: runs of atoms, so that two residues
                 // whose numbers a GRO file wrapped past 99,999 (and which hold the same name) are two
-                let residue = residue_indices(atoms);
-                let mut held = vec![false; residue.last().map_or(0, |&r| r as usize + 1)];
-                for (&r, _) in residue.iter().zip(&of).filter(|&(_, &m)| m) {
-                    if let Some(h) = held.get_mut(r as usize) {
-                        *h = true;
+                let mut taken = vec![false; atoms.len()];
+                for run in residue_runs(atoms) {
+                    if of.get(run.clone()).is_some_and(|m| m.contains(&true)) {
+                        taken.get_mut(run).unwrap_or_default().fill(true);
                     }
                 }
-                residue.iter().map(|&r| held.get(r as usize).copied().unwrap_or(false)).collect()
+                taken
             }
             "all" => vec![true; atoms.len()],
             "none" => vec![false; atoms.len()],
@@ -757,39 +756,35 @@ const CARBONYL_O: [&str; 7] = ["O", "OT1", "OT2", "OXT", "O1", "OC1", "OC2"];
 /// are protein too. A residue is a run of atoms with the same chain, number and name.
 pub(crate) fn protein_atoms(atoms: &[crate::io::Atom]) -> Vec<bool> {
     let mut out = vec![false; atoms.len()];
-    let mut start = 0;
-    while start < atoms.len() {
-        let key = atoms.get(start).map(residue_of);
-        let len =
-            atoms.get(start..).unwrap_or_default().iter().take_while(|a| Some(residue_of(a)) == key).count().max(1);
-        let run = atoms.get(start..start + len).unwrap_or_default();
-        let has = |names: &[&str]| run.iter().any(|a| names.contains(&a.name.as_str()));
-        let protein = run.first().is_some_and(|a| is_protein(&a.residue_name))
+    for run in residue_runs(atoms) {
+        let residue = atoms.get(run.clone()).unwrap_or_default();
+        let has = |names: &[&str]| residue.iter().any(|a| names.contains(&a.name.as_str()));
+        let protein = residue.first().is_some_and(|a| is_protein(&a.residue_name))
             || (has(&["N"]) && has(&["CA"]) && has(&["C"]) && has(&CARBONYL_O));
         if protein {
-            out.get_mut(start..start + len).unwrap_or_default().fill(true);
+            out.get_mut(run).unwrap_or_default().fill(true);
         }
-        start += len;
     }
     out
 }
 
-/// Per atom, the index of its residue, counted from 0 in the file's order: a residue is a run of
-/// consecutive atoms with the same chain, number and name.
-pub(crate) fn residue_indices(atoms: &[crate::io::Atom]) -> Vec<u32> {
-    let mut index = 0u32;
-    let mut last = None;
-    atoms
-        .iter()
-        .map(|a| {
-            let key = residue_of(a);
-            if last.is_some_and(|l| l != key) {
-                index += 1;
-            }
-            last = Some(key);
-            index
-        })
-        .collect()
+/// The residues of `atoms`, in the file's order, as ranges of atoms: a residue is a run of
+/// consecutive atoms with the same chain, number and name (VMD's `residue`).
+pub(crate) fn residue_runs(atoms: &[crate::io::Atom]) -> Vec<std::ops::Range<usize>> {
+    let mut runs = Vec::new();
+    let mut start = 0;
+    for (i, pair) in atoms.windows(2).enumerate() {
+        if let [a, b] = pair
+            && residue_of(a) != residue_of(b)
+        {
+            runs.push(start..i + 1);
+            start = i + 1;
+        }
+    }
+    if start < atoms.len() {
+        runs.push(start..atoms.len());
+    }
+    runs
 }
 
 /// What names an atom's residue: chain, number and name.

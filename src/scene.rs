@@ -713,7 +713,7 @@ impl ChunkedPositions {
         let boxes = &mut lazy.boxes;
         match &lazy.frame {
             _ if boxed => {}
-            StoredFrame::F32(v) => file_order_boxes(v.as_slice(), &lazy.chunk_of_file, chunks, boxes),
+            StoredFrame::F32(v) => f32_boxes(v, &lazy.chunk_of_file, chunks, boxes),
             StoredFrame::F64(v) => file_order_boxes(v.as_slice(), &lazy.chunk_of_file, chunks, boxes),
         }
         lazy.exact.resize(chunks, (DVec3::ZERO, DVec3::ZERO));
@@ -796,17 +796,24 @@ fn bound_chunk(chunk: &mut Chunk, lo: DVec3, hi: DVec3) {
     chunk.radius = chunk.half_extent.length();
 }
 
+/// The atoms of each run of the file that the per-run boxes are taken over (one run per core), for
+/// `atoms` atoms; `boxes` is given one entry per run.
+fn split_into_runs(atoms: usize, boxes: &mut Vec<Vec<(DVec3, DVec3)>>) -> usize {
+    let per_run = atoms.div_ceil(rayon::current_num_threads().max(1)).max(1);
+    boxes.resize_with(atoms.div_ceil(per_run), Vec::new);
+    per_run
+}
+
 /// Into `boxes`, per run of the file (one per core): the box of each of the `chunks` chunks' atoms
 /// in that run, (∞, −∞) where the run holds none. A coordinate that is not a number is passed over.
+/// For f64 frames; an f32 frame's are taken in f32 ([`f32_boxes`]).
 fn file_order_boxes<P: Positions + ?Sized>(
     positions: &P,
     chunk_of_file: &[u32],
     chunks: usize,
     boxes: &mut Vec<Vec<(DVec3, DVec3)>>,
 ) {
-    let runs = rayon::current_num_threads().max(1);
-    let per_run = chunk_of_file.len().div_ceil(runs).max(1);
-    boxes.resize_with(chunk_of_file.len().div_ceil(per_run), Vec::new);
+    let per_run = split_into_runs(chunk_of_file.len(), boxes);
     boxes.par_iter_mut().zip(chunk_of_file.par_chunks(per_run)).enumerate().for_each(|(r, (mine, run))| {
         mine.clear();
         mine.resize(chunks, (DVec3::INFINITY, DVec3::NEG_INFINITY));
@@ -834,14 +841,12 @@ fn store_with_boxes(
     chunks: usize,
     boxes: &mut Vec<Vec<(DVec3, DVec3)>>,
 ) {
-    let runs = rayon::current_num_threads().max(1);
-    let per_run = new.len().div_ceil(runs).max(1);
-    boxes.resize_with(new.len().div_ceil(per_run), Vec::new);
-    let parts = boxes.par_iter_mut().zip(new.par_chunks(per_run)).zip(chunk_of_file.par_chunks(per_run));
     if let Some(shared) = shared {
         *frame = StoredFrame::F32(Arc::clone(shared));
-        parts.for_each(|((mine, from), chunk_of)| box_run(from.iter().zip(chunk_of), chunks, mine));
+        f32_boxes(new, chunk_of_file, chunks, boxes);
     } else {
+        let per_run = split_into_runs(new.len(), boxes);
+        let parts = boxes.par_iter_mut().zip(new.par_chunks(per_run)).zip(chunk_of_file.par_chunks(per_run));
         let into = own_f32s(frame);
         into.resize(new.len(), [0.0; 3]);
         parts.zip(into.par_chunks_mut(per_run)).for_each(|(((mine, from), chunk_of), to)| {
@@ -852,6 +857,13 @@ fn store_with_boxes(
             box_run(copied.zip(chunk_of), chunks, mine);
         });
     }
+}
+
+/// [`file_order_boxes`] of an f32 frame, the boxes taken in f32 ([`box_run`]).
+fn f32_boxes(positions: &[[f32; 3]], chunk_of_file: &[u32], chunks: usize, boxes: &mut Vec<Vec<(DVec3, DVec3)>>) {
+    let per_run = split_into_runs(positions.len(), boxes);
+    let parts = boxes.par_iter_mut().zip(positions.par_chunks(per_run)).zip(chunk_of_file.par_chunks(per_run));
+    parts.for_each(|((mine, from), chunk_of)| box_run(from.iter().zip(chunk_of), chunks, mine));
 }
 
 /// Into `boxes` (cleared first), the box of each of the `chunks` chunks' atoms of `atoms` (position,

@@ -177,6 +177,62 @@ fn xtc_round_trip() {
 }
 
 #[test]
+fn xtc_far_coordinates_are_written_as_they_are_or_refused() {
+    let dir = temp_dir("xtc-far");
+    // one atom far out: the frame's integer range is wider than 2^24, the encoder's large-size case,
+    // up to the most an integer holds (2^31 − 3 thousandths of a nm: 2.1e7 Å)
+    let mut f = synthetic(12, 1, false).remove(0);
+    for far in [5e5f32, -1e6, 2e7] {
+        f.positions[3][0] = far;
+        let path = dir.path().join("far.xtc");
+        let mut w = XtcWriter::create(&path).unwrap();
+        w.write_frame(&f).unwrap();
+        w.finish().unwrap();
+        let g = frame(&xtc(&path), 0);
+        // 0.005 Å of rounding, and f32's own spacing out there (2 Å at 2e7)
+        assert!((g.positions[3][0] - far).abs() <= 0.005 + far.abs() * 2.0 * f32::EPSILON, "{far}");
+        let others = |p: &[[f32; 3]]| [&p[..3], &p[4..]].concat();
+        assert!(max_diff(&others(&f.positions), &others(&g.positions)) <= 0.0051, "{far}");
+    }
+    // beyond an integer, or two atoms further apart than one can span: refused, the frames written
+    // before kept
+    for (k, far, words) in [(3, 1e8f32, "atom 4's x is 1e8 Å"), (5, -1.5e7, "the atoms' x spans")] {
+        let mut g = f.clone();
+        g.positions[3][0] = 1.5e7;
+        g.positions[k][0] = far;
+        let path = dir.path().join("refused.xtc");
+        let mut w = XtcWriter::create(&path).unwrap();
+        w.write_frame(&synthetic(12, 1, false)[0]).unwrap();
+        let e = w.write_frame(&g).unwrap_err().to_string();
+        assert!(e.contains(words) && e.contains("TRR or DCD") && e.contains("refused.xtc"), "{e}");
+        w.finish().unwrap();
+        assert_eq!(xtc(&path).frame_count(), 1);
+    }
+}
+
+#[test]
+fn xtc_steps_are_signed_32_bit_integers_both_ways() {
+    let dir = temp_dir("xtc-step");
+    let path = dir.path().join("steps.xtc");
+    let mut frames = synthetic(20, 3, false);
+    for (f, step) in frames.iter_mut().zip([-16_777_216, i64::from(i32::MAX), 0]) {
+        f.step = Some(step);
+    }
+    let mut w = XtcWriter::create(&path).unwrap();
+    for f in &frames {
+        w.write_frame(f).unwrap();
+    }
+    let mut past = frames[0].clone();
+    past.step = Some(1 << 31);
+    let e = w.write_frame(&past).unwrap_err().to_string();
+    assert!(e.contains("step 2147483648 does not fit an XTC frame"), "{e}");
+    w.finish().unwrap();
+    let r = xtc(&path);
+    let steps: Vec<Option<i64>> = (0..r.frame_count()).map(|i| frame(&r, i).step).collect();
+    assert_eq!(steps, [Some(-16_777_216), Some(i64::from(i32::MAX)), Some(0)]);
+}
+
+#[test]
 fn trr_round_trip() {
     let dir = temp_dir("trr");
     let path = dir.path().join("t.trr");

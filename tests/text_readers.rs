@@ -376,6 +376,36 @@ fn format_is_detected_by_content_when_the_extension_lies() {
 }
 
 #[test]
+fn a_utf8_byte_order_mark_is_not_part_of_the_first_line() {
+    // as a Windows editor saves a file: the mark, then the file as it was
+    let dir = temp_dir("bom");
+    for (name, atoms, frames) in
+        [("1hvr.pdb", 1890, 1), ("2r9r-1b.xyz", 1284, 10), ("image_vf.lammpstrj", 7, 3), ("adk_oplsaa.gro", 47681, 1)]
+    {
+        let p = dir.path().join(name);
+        let mut bytes = b"\xEF\xBB\xBF".to_vec();
+        bytes.extend(std::fs::read(data(name)).unwrap());
+        std::fs::write(&p, bytes).unwrap();
+        let with = io::open_system(None, &p).unwrap();
+        let without = io::open_system(None, &data(name)).unwrap();
+        assert_eq!((with.trajectory.atom_count(), with.trajectory.frame_count()), (atoms, frames), "{name}");
+        assert_eq!(frame(&*with.trajectory, frames - 1).positions, frame(&*without.trajectory, frames - 1).positions);
+        assert_eq!(with.topology.atoms, without.topology.atoms, "{name}");
+    }
+    // a PDB whose first line is an ATOM record keeps that atom
+    let p = dir.path().join("two.pdb");
+    std::fs::write(
+        &p,
+        "\u{FEFF}ATOM      1  CA  LYS A   1     111.252  98.373  98.187\n\
+         ATOM      2  CA  VAL A   2     111.203 101.742  96.430\nEND\n",
+    )
+    .unwrap();
+    let s = io::open_system(None, &p).unwrap();
+    assert_eq!(s.topology.len(), 2);
+    assert_eq!(frame(&*s.trajectory, 0).positions[0], [111.252, 98.373, 98.187]);
+}
+
+#[test]
 fn a_topology_and_a_trajectory_of_different_systems_are_refused() {
     // adk_open.pdb and adk_oplsaa.gro are different systems: open_system must refuse the pairing.
     let err = io::open_system(Some(&data("adk_oplsaa.gro")), &data("adk_open.pdb")).err().unwrap();

@@ -429,7 +429,7 @@ pub fn detect_format(path: &Path) -> Result<Format> {
     if head.is_empty() {
         return Err(Error::in_file(path, "the file is empty"));
     }
-    let sniffed = Format::sniff(&head);
+    let sniffed = Format::sniff(head.strip_prefix(text::UTF8_BOM).unwrap_or(&head));
     match (Format::from_extension(path), sniffed) {
         // Binary formats have magic numbers: trust the content over the name.
         (_, Some(s @ (Format::Xtc | Format::Trr | Format::Dcd))) => Ok(s),

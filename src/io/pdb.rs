@@ -148,7 +148,7 @@ impl PdbReader {
         let mut cryst1_warning = None;
         let (mut atoms, mut altloc, mut cell) = (0usize, 0u8, None);
         // The frame being scanned: its start (offset, line) and atoms seen.
-        let (mut start, mut start_line, mut in_frame) = (0u64, 1u64, 0usize);
+        let (mut start, mut start_line, mut in_frame) = (scan.offset(), 1u64, 0usize);
         let mut stop = false;
         let mut close = |end: u64, start: u64, line: u64, count: usize, frames: &mut Vec<FrameEntry>| -> Result<bool> {
             if count == 0 {

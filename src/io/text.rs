@@ -201,6 +201,9 @@ pub fn read_entry(file: &File, path: &Path, entry: &FrameEntry) -> Result<Vec<u8
     Ok(buf)
 }
 
+/// The UTF-8 byte-order mark, which a text file may start with.
+pub const UTF8_BOM: &[u8] = b"\xEF\xBB\xBF";
+
 /// A forward scanner over a file for building frame indexes: reads lines it must look at, skips
 /// lines it need not parse by counting newlines with memchr.
 pub struct Scanner {
@@ -217,8 +220,12 @@ impl Scanner {
         let file = File::open(path).map_err(|e| Error::io(path, "cannot open", e))?;
         let len = file.metadata().map_err(|e| Error::io(path, "cannot stat", e))?.len();
         let scan = file.try_clone().map_err(|e| Error::io(path, "cannot open", e))?;
-        let reader = BufReader::with_capacity(1 << 20, scan);
-        Ok((Scanner { reader, buf: Vec::new(), offset: 0, line: 1, len }, file))
+        let mut reader = BufReader::with_capacity(1 << 20, scan);
+        // a UTF-8 byte-order mark (as some Windows editors write) is not part of the first line
+        let bom = reader.fill_buf().map_err(|e| Error::io(path, "cannot read", e))?.starts_with(UTF8_BOM);
+        let offset = if bom { UTF8_BOM.len() as u64 } else { 0 };
+        reader.consume(offset as usize);
+        Ok((Scanner { reader, buf: Vec::new(), offset, line: 1, len }, file))
     }
 
     /// Length of the file in bytes.

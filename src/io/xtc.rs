@@ -313,9 +313,15 @@ impl XtcReader {
 /// comparisons): a million atoms are checked in ≈ 1 ms, where testing each value in f64
 /// took a tenth of the frame's decode.
 fn within_range(positions: &[f32], precision: f32, (lo, hi): ([i32; 3], [i32; 3])) -> bool {
+    // the decoder scales in f32, whose rounding can exceed a step far from the origin: a few of
+    // its units of the bound's magnitude more
     let step = 1.0 / f64::from(precision);
-    let lo: [f32; 3] = std::array::from_fn(|k| ((f64::from(lo[k]) - 1.0) * step) as f32);
-    let hi: [f32; 3] = std::array::from_fn(|k| ((f64::from(hi[k]) + 1.0) * step) as f32);
+    let bound = |n: i32, side: f64| {
+        let v = f64::from(n) * step;
+        (v + side * (step + 4.0 * f64::from(f32::EPSILON) * v.abs())) as f32
+    };
+    let lo: [f32; 3] = std::array::from_fn(|k| bound(lo[k], -1.0));
+    let hi: [f32; 3] = std::array::from_fn(|k| bound(hi[k], 1.0));
     let mut outside = false;
     for c in positions.chunks_exact(3) {
         for k in 0..3 {
@@ -397,10 +403,15 @@ impl XtcWriter {
     /// Append one frame (positions in Å; step and time default to 0), of as many atoms as the first.
     pub fn write_frame(&mut self, frame: &Frame) -> Result<()> {
         super::one_atom_count(&self.path, super::Format::Xtc, &mut self.atoms, frame.positions.len())?;
+        // the header's step is a signed 32-bit integer (GROMACS, libxdrfile), which molly keeps as
+        // its bits
         let step = frame.step.unwrap_or(0);
-        let step = u32::try_from(step)
+        let step = i32::try_from(step)
             .map_err(|_| Error::in_file(&self.path, format!("step {step} does not fit an XTC frame")))?;
-        self.frame.step = step;
+        self.frame.step = step as u32;
+        if frame.positions.len() > 9 {
+            compressible(&self.path, &frame.positions, self.frame.precision)?;
+        }
         self.frame.time = frame.time.unwrap_or(0.0) as f32;
         let cell = frame.cell.unwrap_or_default();
         for (dst, src) in self.frame.boxvec.iter_mut().zip(cell.iter().flatten()) {
@@ -420,6 +431,53 @@ impl XtcWriter {
     pub fn finish(mut self) -> Result<()> {
         self.writer.file.flush().map_err(|e| Error::io(&self.path, "cannot write", e))
     }
+}
+
+/// The largest integer a compressed coordinate (nm × precision) may be, and the largest range of
+/// them in a frame, as libxdrfile allows (`MAXABS`, `INT_MAX - 2`): beyond it the encoder's integers
+/// overflow, and molly's would saturate, so the file would hold other positions than these.
+const MAX_COMPRESSED: f64 = (i32::MAX - 2) as f64;
+
+/// Whether every coordinate of `positions` (Å) fits XTC's compressed integers at `precision`
+/// (per nm): an error naming the first atom that does not, checked before anything of the frame is
+/// written, so that the frames written before it stay whole.
+fn compressible(path: &Path, positions: &[[f32; 3]], precision: f32) -> Result<()> {
+    let scale = f64::from(precision) / 10.0;
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for (i, p) in positions.iter().enumerate() {
+        for (k, (&v, axis)) in p.iter().zip(["x", "y", "z"]).enumerate() {
+            // the integer molly's encoder makes, in its f32 arithmetic (nm as `write_frame` gives them)
+            let n = f64::from((v / 10.0 * precision).round());
+            if n.is_nan() || n.abs() >= MAX_COMPRESSED {
+                return Err(Error::in_file(
+                    path,
+                    format!(
+                        "atom {}'s {axis} is {v:e} Å, which XTC's compressed integers cannot hold at \
+                         {precision} per nm (at most {:e} Å): write TRR or DCD instead",
+                        i + 1,
+                        MAX_COMPRESSED / scale
+                    ),
+                ));
+            }
+            if let (Some(l), Some(h)) = (lo.get_mut(k), hi.get_mut(k)) {
+                (*l, *h) = (l.min(n), h.max(n));
+            }
+        }
+    }
+    for ((l, h), axis) in lo.iter().zip(&hi).zip(["x", "y", "z"]) {
+        if h - l >= MAX_COMPRESSED {
+            return Err(Error::in_file(
+                path,
+                format!(
+                    "the atoms' {axis} spans {:e} Å, more than XTC's compressed integers can hold at \
+                     {precision} per nm ({:e} Å): write TRR or DCD instead",
+                    (h - l) / scale,
+                    MAX_COMPRESSED / scale
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 thread_local! {

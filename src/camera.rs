@@ -35,6 +35,14 @@ pub struct Camera {
 /// Default vertical field of view, degrees.
 pub const DEFAULT_FOV_Y_DEG: f64 = 45.0;
 
+/// `v` scaled so that its largest component is ±1 (its direction, at a length from 1 to √3, so that
+/// neither a tiny nor a huge vector underflows or overflows in the products of the basis); `v` itself
+/// where it has no direction (zero, or not finite).
+fn scaled_direction(v: DVec3) -> DVec3 {
+    let largest = v.abs().max_element();
+    if largest > 0.0 && largest.is_finite() { v / largest } else { v }
+}
+
 impl Camera {
     /// The fitted view of DESIGN.md §3: target at the centre of the bounding box `lo..hi`, eye on +Z,
     /// up +Y, vertical field 45°, distance R / sin(φ/2) with R half the box diagonal plus the largest
@@ -67,7 +75,8 @@ impl Camera {
     /// Orthonormal (right, up, back) basis of the eye; `back` points from the target to the eye.
     pub fn basis(&self) -> (DVec3, DVec3, DVec3) {
         let back = -self.forward();
-        let mut right = self.up.cross(back);
+        // only the up vector's direction counts: at any length (1e-13 was taken as none here)
+        let mut right = scaled_direction(self.up).cross(back);
         if right.length_squared() < 1e-24 {
             // up parallel to the view direction: pick any perpendicular
             right = back.any_orthonormal_vector();
@@ -273,11 +282,20 @@ impl ViewChoice {
                 t.x, t.y, t.z
             ));
         }
-        if camera.up.length() == 0.0 {
+        let sight = camera.target - camera.eye;
+        if !sight.length().is_finite() {
+            let (e, t) = (camera.eye, camera.target);
+            return Err(format!(
+                "the eye ({},{},{}) and the point it looks at ({},{},{}) lie too far apart to draw: give them nearer",
+                e.x, e.y, e.z, t.x, t.y, t.z
+            ));
+        }
+        let up = scaled_direction(camera.up);
+        if up.length() == 0.0 {
             return Err("the up direction is 0,0,0: give --up a direction".to_string());
         }
-        let along = camera.up.cross(camera.target - camera.eye);
-        if along.length() <= 1e-9 * camera.up.length() * camera.eye.distance(camera.target) || !along.is_finite() {
+        let along = up.cross(sight);
+        if along.length() <= 1e-9 * up.length() * sight.length() || !along.is_finite() {
             let u = camera.up;
             return Err(format!(
                 "the view looks along its up direction ({},{},{}): give --up across the line of sight",

@@ -509,9 +509,14 @@ pub struct RandomBox {
     pub seed: u64,
 }
 
+/// The side of the cube, Å, in which `n` atoms have `density` atoms per Å³.
+pub fn random_box_side(n: usize, density: f64) -> f64 {
+    (n as f64 / density).cbrt()
+}
+
 /// `n` atoms uniformly at random in a cube holding `density` atoms per Å³ (liquid water is ≈ 0.1).
 pub fn random_box(n: usize, density: f64, seed: u64) -> RandomBox {
-    let side = (n as f64 / density.max(1e-9)).cbrt();
+    let side = random_box_side(n, density);
     let mut rng = SplitMix64::new(seed);
     let mut atoms = Vec::with_capacity(n);
     let mut base = Vec::with_capacity(n);

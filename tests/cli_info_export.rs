@@ -905,21 +905,27 @@ fn a_selection_made_again_may_be_empty_at_the_first_frame() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
-/// Options with no meaning are refused before any work: a density of 0 or less, a rate of 0
-/// frames a second, a benchmark of no runs or no frames, a screenshot named for another format.
+/// Options with no meaning are refused before any work: a density of 0 or less (or one whose box
+/// 32-bit coordinates cannot hold), a rate of 0 frames a second, a benchmark of no runs, no
+/// frames, no atoms or no threads, a screenshot named for another format.
 #[test]
 fn options_with_no_meaning_are_refused() {
     let d = temp_dir("no-meaning");
     let out = d.path().join("never.xyz");
     let pdb = data("1hvr.pdb");
-    let cases: [(&[&str], &str); 8] = [
+    let cases: [(&[&str], &str); 13] = [
         (&["generate", "random", "--atoms", "10", "--density", "0", "-o", s(&out)], "more than 0"),
+        (&["generate", "random", "--atoms", "10", "--density", "1e-20", "-o", s(&out)], "a box 1.000e7 Å wide"),
         (&["generate", "random", "--atoms", "10", "--density=-1", "-o", s(&out)], "more than 0"),
         (&["generate", "random", "--atoms", "10", "--density", "nan", "-o", s(&out)], "more than 0"),
         (&["view", s(&pdb), "--fps", "0"], "from 0.1 to 1000"),
         (&["view", s(&pdb), "--fps", "nan"], "from 0.1 to 1000"),
         (&["view", s(&pdb), "--screenshot", "x.jpg"], "--screenshot writes a PNG image"),
         (&["bench", "read", s(&pdb), "--repeat", "0"], "--repeat"),
+        (&["bench", "read", s(&pdb), "--atoms", "0"], "--atoms"),
+        (&["bench", "read", s(&pdb), "--threads", "0"], "--threads"),
+        (&["bench", "render", "--scene", s(&pdb), "--rows", "final,bogus"], "--rows: unknown row `bogus`"),
+        (&["bench", "render", "--scene", s(&pdb), "--view", "nowhere"], "--view: unknown view `nowhere`"),
         (&["bench", "render", "--scene", "synthetic:100", "--frames", "0"], "--frames"),
     ];
     for (args, said) in cases {
@@ -928,4 +934,12 @@ fn options_with_no_meaning_are_refused() {
         assert!(!o.status.success() && err.contains(said), "{args:?}: {err}");
         assert!(!out.exists(), "{args:?}");
     }
+    // a thin gas is as thin as asked (its density was taken as at least 1e-9 atoms per Å³)
+    let gas = d.path().join("gas.gro");
+    let o = atomcast(&["generate", "random", "--atoms", "1000", "--density", "1e-12", "-o", s(&gas)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut frame = atomcast::io::Frame::default();
+    atomcast::io::open_trajectory(&gas).unwrap().read_frame(0, &mut frame).unwrap();
+    let side = frame.cell.unwrap()[0][0];
+    assert!((side - 1e5).abs() < 1.0, "a box {side} Å wide");
 }

@@ -111,7 +111,8 @@ fn scaled_van_der_waals_radii_match_the_reference() {
     assert!(either > 5000 && share >= 0.999, "{share} of {either} pixels agree with the half-size reference");
     let (_, at_full_share) = agreement(&at_full.hits);
     assert!(at_full_share < 0.9, "{at_full_share} of the pixels agree with full-size radii too");
-    for bad in ["vdw:0", "vdw:x", "vdw:-1", "1.2:3"] {
+    // a radius beyond any atom's (the shaders' f32 overflowed from 1e9 Å) is refused too
+    for bad in ["vdw:0", "vdw:x", "vdw:-1", "1.2:3", "1e10", "1000.1", "vdw:101", "inf", "nan"] {
         let o = atomcast().arg("render").arg(data("1hvr.pdb")).args(["--radius", bad, "-o"]).arg(&out).output();
         let o = o.unwrap();
         let e = String::from_utf8_lossy(&o.stderr);
@@ -763,8 +764,10 @@ fn with_van_der_waals_radii_a_tip4p_water_shows_no_m_site() {
 fn render_refuses_a_view_that_sees_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("never.png");
-    let cases: [(&[&str], &str); 9] = [
+    let cases: [(&[&str], &str); 11] = [
         (&["--up", "0,0,0"], "the up direction is 0,0,0"),
+        (&["--eye", "1e300,0,0"], "lie too far apart to draw"),
+        (&["--target", "-1e308,0,0", "--eye", "1e308,0,0"], "lie too far apart to draw"),
         // the fitted view looks along −z
         (&["--up", "0,0,1"], "the view looks along its up direction (0,0,1)"),
         (&["--eye", "10,100,10", "--target", "10,0,10"], "the view looks along its up direction (0,1,0)"),
@@ -801,6 +804,24 @@ fn render_refuses_a_view_that_sees_nothing() {
             .output()
             .unwrap();
         assert!(o.status.success(), "--fov {fov}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    // only the up direction's direction counts: a tiny or huge vector draws the unit one's image
+    let up = |v: &str| {
+        let o = atomcast()
+            .args(["render", &data("1hvr.pdb").to_string_lossy(), "--size", "96x64", "--up", v, "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "--up {v}: {}", String::from_utf8_lossy(&o.stderr));
+        read_png(&out)
+    };
+    for (unit, scaled) in
+        [("1,0,0", ["1e-13,0,0", "1e-200,0,0", "1e200,0,0"]), ("0,1,0", ["0,1e-13,0", "0,3e-300,0", "0,7,0"])]
+    {
+        let expected = up(unit);
+        for v in scaled {
+            assert!(up(v) == expected, "--up {v} drew another image than --up {unit}");
+        }
     }
 }
 

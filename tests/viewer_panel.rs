@@ -155,6 +155,30 @@ fn the_depth_cue_toggle_works_for_best_only() {
     assert!(!h.state().depth_cue, "v4 draws no depth cue: the toggle is disabled");
 }
 
+/// A toggle's key obeys its checkbox's rule: no cell or whole molecules without a cell in the file,
+/// no depth cue under a teaching stage; with them, each key flips its toggle and back.
+#[test]
+fn keys_toggle_only_what_their_checkbox_could() {
+    let mut s = PanelState::new(3);
+    for key in ["c", "C", "w", "W"] {
+        assert!(!s.toggle_by_key(key), "{key} without a cell");
+    }
+    assert!(!s.show_cell && !s.whole);
+    s.version = ShaderVersion::V2;
+    assert!(!s.toggle_by_key("d") && !s.depth_cue, "D under v2");
+    s.version = ShaderVersion::Best;
+    s.facts.cell = Some([[10.0, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 0.0, 10.0]]);
+    for key in ["c", "d", "w", "o"] {
+        assert!(s.toggle_by_key(key), "{key}");
+    }
+    assert!(s.show_cell && s.depth_cue && s.whole && s.orthographic);
+    for key in ["C", "D", "W", "O"] {
+        assert!(s.toggle_by_key(key), "{key}");
+    }
+    assert!(!s.show_cell && !s.depth_cue && !s.whole && !s.orthographic);
+    assert!(!s.toggle_by_key("x"));
+}
+
 #[test]
 fn every_colour_mode_is_a_button() {
     let mut h = harness(3);
@@ -528,4 +552,29 @@ fn a_frame_that_cannot_be_read_is_named_beside_the_frame_the_image_shows() {
     h.state_mut().facts.time = Some(200.0);
     h.run();
     h.get_by_label("frame 2 of 10, t = 200.00 ps");
+}
+
+/// The help overlay sits in the middle of the scene, right of the panel, not of the whole window.
+#[test]
+fn the_help_sits_in_the_middle_of_the_scene() {
+    let scene = egui::Rect::from_min_max(egui::pos2(300.0, 0.0), egui::pos2(1280.0, 800.0));
+    let mut state = PanelState::new(3);
+    state.show_help = true;
+    let mut h = Harness::builder().with_size(egui::vec2(1280.0, 800.0)).build_ui_state(
+        move |ui, state: &mut PanelState| atomcast::app::panel::show_help(ui.ctx(), state, scene),
+        state,
+    );
+    h.run();
+    let help = h.get_by_label_contains("Ctrl+Q").rect();
+    let centre = help.center();
+    assert!(
+        (centre.x - scene.center().x).abs() < 40.0,
+        "the help's centre {centre:?}, the scene's {:?}",
+        scene.center()
+    );
+    assert!(
+        (centre.y - scene.center().y).abs() < 40.0,
+        "the help's centre {centre:?}, the scene's {:?}",
+        scene.center()
+    );
 }

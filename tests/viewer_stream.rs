@@ -288,4 +288,16 @@ fn failing_frames_are_reported_once_and_not_retried() {
     assert!(r.stream.failure(6).is_some_and(|e| e.contains("no frame 6")), "{:?}", r.stream.failure(6));
     assert!(r.stream.failure(7).is_some_and(|e| e.contains("no frame 7")), "{:?}", r.stream.failure(7));
     assert_eq!(r.stream.failure(4), None);
+    // a step to frame 7, still in the read-ahead window, does not read it again (each step of a
+    // playback toward a damaged frame read it, and warned, once more)
+    r.stream.request(7, 1, false);
+    assert_idle(&r);
+    let tries = |i: usize| r.log.lock().unwrap().iter().filter(|&&k| k == i).count();
+    assert_eq!((tries(6), tries(7)), (1, 1), "{:?}", r.log.lock().unwrap());
+    assert_eq!(r.stream.take_error(), None);
+    assert!(r.stream.failure(7).is_some() && r.stream.failure(6).is_none());
+    // frame 6 has left the window: asked for again, it is tried again (and fails again)
+    r.stream.request(6, 1, false);
+    r.wait_until(|s| s.has_failed(6));
+    assert_eq!((tries(6), tries(7)), (2, 1), "{:?}", r.log.lock().unwrap());
 }

@@ -179,6 +179,23 @@ impl PanelState {
             facts: FileFacts::default(),
         }
     }
+
+    /// The toggle a key stands for (C the periodic cell, D the depth cue, W whole molecules, O
+    /// orthographic), under the same rule as its checkbox: the cell's and whole molecules' only where
+    /// the file gives a cell, the depth cue only for best. Whether the key changed anything.
+    pub fn toggle_by_key(&mut self, key: &str) -> bool {
+        let has_cell = self.facts.cell.is_some();
+        let best = self.version == ShaderVersion::Best;
+        let toggle = match key {
+            "c" | "C" if has_cell => &mut self.show_cell,
+            "d" | "D" if best => &mut self.depth_cue,
+            "w" | "W" if has_cell => &mut self.whole,
+            "o" | "O" => &mut self.orthographic,
+            _ => return false,
+        };
+        *toggle = !*toggle;
+        true
+    }
 }
 
 /// The size of the image *Image (I)* saves until the panel changes it, pixels.
@@ -715,14 +732,15 @@ H or F1        this help (Esc closes it)
 Ctrl+Q         quit";
 
 /// Show the help overlay in the middle of the scene when `state.show_help`.
-pub fn show_help(ctx: &egui::Context, state: &mut PanelState) {
+pub fn show_help(ctx: &egui::Context, state: &mut PanelState, scene: egui::Rect) {
     if !state.show_help {
         return;
     }
     egui::Window::new("Help")
         .collapsible(false)
         .resizable(false)
-        .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
+        .pivot(egui::Align2::CENTER_CENTER)
+        .fixed_pos(scene.center())
         .open(&mut state.show_help)
         // its lines are columns: never wrapped into each other
         .show(ctx, |ui| ui.add(egui::Label::new(egui::RichText::new(HELP).monospace()).extend()));

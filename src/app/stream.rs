@@ -195,13 +195,15 @@ impl FrameStream {
             return;
         }
         let moved = s.wanted != index;
-        if moved {
-            s.failed.clear();
-        }
         s.wanted = index;
         s.step = step;
         s.wrap = wrap;
         let keep = s.window();
+        if moved {
+            // a frame that failed is tried again once it has left the read-ahead window (the next
+            // pass of a loop), not at every step toward it: each step read it, and said why, again
+            s.failed.retain(|f| keep.contains(&f.0));
+        }
         // a taken frame is gone: it waits in the ring only while it is the one wanted
         s.keep_slots(|slot| keep.contains(&slot.index) && !(moved && slot.taken));
         drop(s);
@@ -273,8 +275,8 @@ impl FrameStream {
         self.shared.wake.notify_all();
     }
 
-    /// The first read error not yet taken, once; failed frames are not retried until another frame is
-    /// requested.
+    /// The first read error not yet taken, once; a failed frame is not tried again while it stays in
+    /// the read-ahead window of the frames requested.
     pub fn take_error(&self) -> Option<String> {
         self.shared.lock().error.take()
     }

@@ -942,11 +942,11 @@ impl Viewer {
                         self.state.version = v;
                     }
                 }
-                "c" | "C" => self.state.show_cell = !self.state.show_cell,
-                "d" | "D" => self.state.depth_cue = !self.state.depth_cue,
-                // as the panel's toggle, only where the file gives a cell
-                "w" | "W" if self.state.facts.cell.is_some() => self.state.whole = !self.state.whole,
-                "o" | "O" => self.state.orthographic = !self.state.orthographic,
+                "c" | "C" | "d" | "D" | "w" | "W" | "o" | "O" => {
+                    if !self.state.toggle_by_key(c) {
+                        return;
+                    }
+                }
                 "r" | "R" => self.fit_view(),
                 "f" | "F" => self.centre_on_last_pick(),
                 "s" | "S" => self.save_screenshot_now(),
@@ -1210,7 +1210,7 @@ impl Viewer {
         g.egui.run(&g.window, |ui| {
             actions = panel::show_side_panel(ui, state, started);
             panel::show_pick_marks(ui.ctx(), scene, &marks);
-            panel::show_help(ui.ctx(), state);
+            panel::show_help(ui.ctx(), state, scene);
         });
         let ppp = f64::from(g.egui.egui_ctx.pixels_per_point());
         let panel_px = (f64::from(actions.panel_right) * ppp).round().clamp(0.0, f64::from(w.saturating_sub(1)));

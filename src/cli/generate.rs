@@ -108,6 +108,16 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         Kind::Random(a) => {
             // the topology, one frame and the writer's buffer
             super::ensure_memory(&format!("--atoms {}", a.atoms), a.atoms as u128 * PER_ATOM_BYTES)?;
+            let side = generate::random_box_side(a.atoms, a.density);
+            if side > MAX_BOX_SIDE {
+                anyhow::bail!(
+                    "--density {}: {} atoms would fill a box {side:.3e} Å wide, beyond the {MAX_BOX_SIDE:e} Å that \
+                     32-bit coordinates hold to 0.1 Å: give a density of at least {:.3e}",
+                    a.density,
+                    a.atoms,
+                    a.atoms as f64 / MAX_BOX_SIDE.powi(3)
+                );
+            }
             let system = generate::random_box(a.atoms, a.density, a.seed);
             if let Some(top) = &a.write_top {
                 write_frames(top, &system.topology, 1, |i, f| system.frame_into(i, f))?;
@@ -140,6 +150,9 @@ pub fn write_sample(dir: &Path, params: &DropletParams) -> anyhow::Result<()> {
     write_frames(&dir.join("droplet.gro"), &droplet.topology, 1, copy)?;
     write_frames(&dir.join("droplet.xtc"), &droplet.topology, frames.len(), copy)
 }
+
+/// The widest random box `generate random` makes, Å: f32 coordinates hold it to 0.1 Å.
+const MAX_BOX_SIDE: f64 = 1e6;
 
 /// Parse a number density, atoms per Å³: finite and more than 0.
 fn parse_density(s: &str) -> Result<f64, String> {

@@ -344,25 +344,22 @@ pub fn write_frame(
         )?;
     }
     let c = frame.cell.unwrap_or_default();
-    let nm = |x: f32| x / 10.0;
     let [[ax, ay, az], [bx, by, bz], [cx, cy, cz]] = c;
-    if [ay, az, bx, bz, cx, cy].iter().all(|&x| x == 0.0) {
-        writeln!(w, "{:10.5}{:10.5}{:10.5}", nm(ax), nm(by), nm(cz))
+    let values = if [ay, az, bx, bz, cx, cy].iter().all(|&x| x == 0.0) {
+        &[ax, by, cz][..]
     } else {
-        writeln!(
-            w,
-            "{:10.5}{:10.5}{:10.5}{:10.5}{:10.5}{:10.5}{:10.5}{:10.5}{:10.5}",
-            nm(ax),
-            nm(by),
-            nm(cz),
-            nm(ay),
-            nm(az),
-            nm(bx),
-            nm(bz),
-            nm(cx),
-            nm(cy)
-        )
-    }
+        &[ax, by, cz, ay, az, bx, bz, cx, cy][..]
+    };
+    // `%10.5f` as GROMACS writes it; a length of 10,000 nm or more takes more than its ten
+    // characters, and a space keeps it apart from the one before (GROMACS reads the line by words)
+    let line: String = values
+        .iter()
+        .map(|&x| {
+            let v = format!("{:10.5}", x / 10.0);
+            if v.len() > 10 { format!(" {v}") } else { v }
+        })
+        .collect();
+    writeln!(w, "{line}")
 }
 
 #[cfg(test)]

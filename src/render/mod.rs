@@ -78,21 +78,32 @@ impl Default for RadiusChoice {
     }
 }
 
+/// The largest radius an atom may be given, Å: far beyond any atom's, and far within what the
+/// shaders' f32 arithmetic draws (their squares and products of radii overflowed from 1e9 Å).
+pub const MAX_RADIUS: f32 = 1000.0;
+
+/// The largest scale of van der Waals radii (the largest, ≈ 3 Å, then stays within [`MAX_RADIUS`]).
+pub const MAX_VDW_SCALE: f32 = 100.0;
+
 impl std::str::FromStr for RadiusChoice {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        let positive = |v: &str| v.trim().parse::<f32>().ok().filter(|r| r.is_finite() && *r > 0.0);
+        let within = |v: &str, most: f32| v.trim().parse::<f32>().ok().filter(|r| *r > 0.0 && *r <= most);
         let (word, scale) = s.trim().split_once(':').map_or((s.trim(), None), |(w, v)| (w, Some(v)));
         if word.eq_ignore_ascii_case("vdw") {
-            return match scale.map(positive) {
+            return match scale.map(|k| within(k, MAX_VDW_SCALE)) {
                 None => Ok(RadiusChoice::VDW),
                 Some(Some(k)) => Ok(RadiusChoice::Vdw(k)),
-                Some(None) => Err(format!("radius `{s}`: the scale after `vdw:` is not a positive number")),
+                Some(None) => Err(format!(
+                    "radius `{s}`: the scale after `vdw:` is not a number more than 0 and at most {MAX_VDW_SCALE}"
+                )),
             };
         }
-        match (scale, positive(s)) {
+        match (scale, within(s, MAX_RADIUS)) {
             (None, Some(r)) => Ok(RadiusChoice::Fixed(r)),
-            _ => Err(format!("radius `{s}` is neither a positive number of Å nor `vdw` (or `vdw:SCALE`)")),
+            _ => Err(format!(
+                "radius `{s}` is neither a number of Å more than 0 and at most {MAX_RADIUS} nor `vdw` (or `vdw:SCALE`)"
+            )),
         }
     }
 }

@@ -26,10 +26,10 @@ pub struct ReadArgs {
     /// Decode only the first N atoms of each frame, as a selection of them does (XTC's decoder
     /// stops there, GRO, PDB and XYZ parse only their lines, DCD and TRR read only those atoms'
     /// values; LAMMPS dumps read the whole frame). Rates count the atoms asked for.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = clap::builder::TypedValueParser::map(clap::value_parser!(u64).range(1..), |n| n as usize))]
     pub atoms: Option<usize>,
     /// Worker threads of the parallel runs (default: one per core).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::builder::TypedValueParser::map(clap::value_parser!(u32).range(1..), |n| n as usize))]
     pub threads: Option<usize>,
     /// Instead of reading, write the standard inputs into this folder (keep it outside the repository).
     #[arg(long, value_name = "DIR")]

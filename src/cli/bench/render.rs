@@ -295,6 +295,11 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
 }
 
 fn run_on(headless: &Headless, args: &RenderArgs) -> anyhow::Result<()> {
+    // the table's rows and views checked before the stages' table is measured
+    chosen_rows(args)?;
+    if let Some(bad) = args.view.iter().find(|v| !VIEWS.contains(&v.as_str())) {
+        bail!("--view: unknown view `{bad}` ({})", VIEWS.join(" or "));
+    }
     let (width, height) = args.size;
     let need_frames = if args.skip_pipelines { 16 } else { args.trajectory_frames.max(16) };
     if !(args.skip_stages && args.skip_pipelines) || args.plot.is_none() {
@@ -503,6 +508,15 @@ pub fn pipelines(
     view: &str,
     args: &RenderArgs,
 ) -> anyhow::Result<Vec<PipelineRow>> {
+    measure_pipelines(headless, scene, view, args, &chosen_rows(args)?)
+}
+
+/// The views a pipeline table can be measured in.
+const VIEWS: [&str; 2] = ["fitted", "inside"];
+
+/// The rows `--rows` asks for (all where it is not given), the floors always; an error for a row
+/// that does not exist.
+fn chosen_rows(args: &RenderArgs) -> anyhow::Result<Vec<Pipeline>> {
     let list = [
         Pipeline::Forward,
         Pipeline::Deferred(Culling::NONE),
@@ -520,11 +534,10 @@ pub fn pipelines(
     if let Some(bad) = args.rows.iter().find(|r| !known.contains(&r.as_str())) {
         anyhow::bail!("--rows: unknown row `{bad}` (rows: {})", known.join(", "));
     }
-    let list: Vec<Pipeline> = list
+    Ok(list
         .into_iter()
         .filter(|p| p.is_floor() || args.rows.is_empty() || args.rows.iter().any(|r| r == p.key()))
-        .collect();
-    measure_pipelines(headless, scene, view, args, &list)
+        .collect())
 }
 
 fn measure_pipelines(

@@ -26,7 +26,9 @@ impl Molecules {
     /// changes, unless both residues are protein's (as the `protein` keyword decides:
     /// [`crate::select::protein_atoms`]) of the same chain and the first holds no C-terminal oxygen
     /// ([`C_TERMINAL_OXYGENS`]: two chains one after the other in a GRO file, which names no
-    /// chains, are two molecules).
+    /// chains, are two molecules). An atom the file gives no residue (no name and number 0: XYZ,
+    /// LAMMPS dumps) is a molecule of its own: nothing says what it is bonded to, and a gas or a
+    /// crystal of such atoms was chained, atom after atom, into one molecule across the cell.
     pub fn of(topology: &Topology) -> Molecules {
         let atoms = &topology.atoms;
         let residue = crate::select::residue_of;
@@ -37,7 +39,8 @@ impl Molecules {
         let mut chain_ends = false;
         for (i, a) in atoms.iter().enumerate() {
             let before = i.checked_sub(1).and_then(|p| atoms.get(p));
-            let new_residue = before.is_none_or(|b| residue(a) != residue(b));
+            let no_residue = a.residue_name.is_empty() && a.residue_number == 0;
+            let new_residue = no_residue || before.is_none_or(|b| residue(a) != residue(b));
             let starts_here = match before {
                 None => true,
                 Some(b) => new_residue && !(a.chain == b.chain && !chain_ends && in_protein(i) && in_protein(i - 1)),
@@ -116,17 +119,24 @@ pub fn make_whole(positions: &mut [[f32; 3]], cell: [[f32; 3]; 3], molecules: &M
 
 /// Move every molecule of `molecules` by whole cell vectors to its periodic image whose centre
 /// (the mean of its atoms) lies nearest `centre` (Å), then move every atom so that `centre` comes
-/// to the middle of the cell: as `gmx trjconv -pbc mol -center -ur compact`, once the molecules
+/// to the middle of the cell (its corner at `origin`, as LAMMPS's `xlo ylo zlo` and XYZ's `Origin=`
+/// put it; 0 for GROMACS's): as `gmx trjconv -pbc mol -center -ur compact`, once the molecules
 /// are whole ([`make_whole`] first). So the system fills the cell's compact shape (a rhombic
 /// dodecahedron's, for adk) around what was at `centre`, and the cell drawn holds it. Nothing
 /// moves where the cell is degenerate; a molecule with an atom whose position is not a number
 /// keeps its image.
-pub fn center_molecules(positions: &mut [[f32; 3]], cell: [[f32; 3]; 3], molecules: &Molecules, centre: DVec3) {
+pub fn center_molecules(
+    positions: &mut [[f32; 3]],
+    cell: [[f32; 3]; 3],
+    origin: [f32; 3],
+    molecules: &Molecules,
+    centre: DVec3,
+) {
     let Some((m, inverse)) = cell_matrix(cell) else { return };
     if !centre.is_finite() {
         return;
     }
-    let middle = m * DVec3::splat(0.5) - centre;
+    let middle = at(origin) + m * DVec3::splat(0.5) - centre;
     runs(positions, molecules).into_par_iter().with_min_len(256).for_each(|run| {
         let sum = run.iter().fold(DVec3::ZERO, |s, &p| s + at(p));
         let c = sum / run.len().max(1) as f64 - centre;
@@ -158,10 +168,16 @@ pub fn center_molecules(positions: &mut [[f32; 3]], cell: [[f32; 3]; 3], molecul
 
 /// [`make_whole`], then, with `around` (atom indices), [`center_molecules`] on the centre of those
 /// atoms: what `--whole` and `--center` ask of each frame.
-pub fn arrange(positions: &mut [[f32; 3]], cell: [[f32; 3]; 3], molecules: &Molecules, around: Option<&[u32]>) {
+pub fn arrange(
+    positions: &mut [[f32; 3]],
+    cell: [[f32; 3]; 3],
+    origin: [f32; 3],
+    molecules: &Molecules,
+    around: Option<&[u32]>,
+) {
     make_whole(positions, cell, molecules);
     if let Some(centre) = around.and_then(|atoms| centre_of(positions, atoms)) {
-        center_molecules(positions, cell, molecules, centre);
+        center_molecules(positions, cell, origin, molecules, centre);
     }
 }
 
@@ -328,7 +344,7 @@ mod tests {
         // around the first molecule's centre: it comes to the middle of the cell, (5, 5, 5)
         let centre = centre_of(&positions, &[0, 1]).unwrap();
         assert_eq!(centre, DVec3::new(1.5, 1.0, 1.0));
-        center_molecules(&mut positions, cell, &m, centre);
+        center_molecules(&mut positions, cell, [0.0; 3], &m, centre);
         let middle = DVec3::splat(5.0);
         for (k, pair) in positions.chunks(2).enumerate() {
             let c = (at(pair[0]) + at(pair[1])) / 2.0;
@@ -345,7 +361,7 @@ mod tests {
         let sheared = [[10.0f32, 0.0, 0.0], [6.0, 8.0, 0.0], [3.0, 3.0, 7.0]];
         let (mat, _) = cell_matrix(sheared).unwrap();
         let mut skewed = before.clone();
-        center_molecules(&mut skewed, sheared, &m, centre);
+        center_molecules(&mut skewed, sheared, [0.0; 3], &m, centre);
         let middle = mat * DVec3::splat(0.5);
         for pair in skewed.chunks(2) {
             let c = (at(pair[0]) + at(pair[1])) / 2.0 - middle;
@@ -357,10 +373,38 @@ mod tests {
         }
         // no cell (flat) moves nothing; a centre that is not a number neither
         let mut flat = before.clone();
-        center_molecules(&mut flat, [[10.0, 0.0, 0.0], [20.0, 0.0, 0.0], [0.0, 0.0, 10.0]], &m, centre);
+        center_molecules(&mut flat, [[10.0, 0.0, 0.0], [20.0, 0.0, 0.0], [0.0, 0.0, 10.0]], [0.0; 3], &m, centre);
         assert_eq!(flat, before);
-        center_molecules(&mut flat, cell, &m, DVec3::NAN);
+        center_molecules(&mut flat, cell, [0.0; 3], &m, DVec3::NAN);
         assert_eq!(flat, before);
         assert_eq!(centre_of(&before, &[]), None);
+        // a cell whose corner is not at 0 (LAMMPS's xlo ylo zlo): the centre comes to its middle
+        let mut shifted = before.clone();
+        center_molecules(&mut shifted, cell, [-10.0, -10.0, 2.0], &m, centre);
+        let middle = DVec3::new(-5.0, -5.0, 7.0);
+        assert!((centre_of(&shifted, &[0, 1]).unwrap() - middle).length() < 1e-5);
+        for (k, pair) in shifted.chunks(2).enumerate() {
+            let c = (at(pair[0]) + at(pair[1])) / 2.0;
+            assert!((c - middle).abs().max_element() <= 5.0, "molecule {k} at {c}");
+        }
+    }
+
+    #[test]
+    fn atoms_with_no_residue_are_each_a_molecule() {
+        // argon in a 10 Å cube, as an XYZ file gives it (no residues): each atom stays in its image
+        let t = Topology { atoms: vec![atom("Ar", "", 0); 4], bonds: vec![] };
+        let m = Molecules::of(&t);
+        assert_eq!(m.ranges().collect::<Vec<_>>(), [0..1, 1..2, 2..3, 3..4]);
+        let cell = [[10.0f32, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 0.0, 10.0]];
+        let before = vec![[1.0f32, 1.0, 1.0], [9.0, 9.0, 9.0], [1.0, 5.0, 5.0], [9.0, 5.0, 5.0]];
+        let mut whole = before.clone();
+        make_whole(&mut whole, cell, &m);
+        assert_eq!(whole, before);
+        // and around atom 0: each atom in its image nearest it, atom 0 in the middle
+        center_molecules(&mut whole, cell, [0.0; 3], &m, at(before[0]));
+        assert_eq!(whole, [[5.0, 5.0, 5.0], [3.0, 3.0, 3.0], [5.0, 9.0, 9.0], [3.0, 9.0, 9.0]]);
+        // a residue number alone (a PDB of unnamed residues) still groups its atoms
+        let numbered = Topology { atoms: vec![atom("C", "", 1), atom("O", "", 1), atom("C", "", 2)], bonds: vec![] };
+        assert_eq!(Molecules::of(&numbered).ranges().collect::<Vec<_>>(), [0..2, 2..3]);
     }
 }

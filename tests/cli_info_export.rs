@@ -943,3 +943,36 @@ fn options_with_no_meaning_are_refused() {
     let side = frame.cell.unwrap()[0][0];
     assert!((side - 1e5).abs() < 1.0, "a box {side} Å wide");
 }
+
+/// `--center` puts the centre in the middle of the cell where the cell's corner is (LAMMPS's `xlo
+/// ylo zlo`), not where a GROMACS cell's would be; and the atoms of a LAMMPS dump, which name no
+/// residue, are each a molecule of their own (they were chained into one across the cell).
+#[test]
+fn center_finds_the_middle_of_a_cell_whose_corner_is_not_at_0() {
+    let d = temp_dir("center-origin");
+    let out = d.path().join("centred.xyz");
+    let o = atomcast(&["export", s(&data("albite_triclinic.dump")), "--center", "all", "-o", s(&out)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut frame = atomcast::io::Frame::default();
+    atomcast::io::open_trajectory(&out).unwrap().read_frame(0, &mut frame).unwrap();
+    let cell = frame.cell.unwrap();
+    assert!(frame.cell_origin.iter().any(|&o| o != 0.0), "albite's cell has its corner at {:?}", frame.cell_origin);
+    let n = frame.positions.len() as f64;
+    for k in 0..3 {
+        let mean = frame.positions.iter().map(|p| f64::from(p[k])).sum::<f64>() / n;
+        let middle = f64::from(frame.cell_origin[k]) + cell.iter().map(|v| f64::from(v[k])).sum::<f64>() / 2.0;
+        assert!((mean - middle).abs() < 1e-3, "axis {k}: the atoms' centre {mean}, the cell's middle {middle}");
+    }
+    // made whole, a dump's atoms stay where they are: each in the cell, none chained to another
+    let whole = d.path().join("whole.xyz");
+    let o = atomcast(&["export", s(&data("image_vf.lammpstrj")), "--whole", "-o", s(&whole)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (mut before, mut after) = (atomcast::io::Frame::default(), atomcast::io::Frame::default());
+    atomcast::io::open_trajectory(&data("image_vf.lammpstrj")).unwrap().read_frame(0, &mut before).unwrap();
+    atomcast::io::open_trajectory(&whole).unwrap().read_frame(0, &mut after).unwrap();
+    // (XYZ keeps five decimals)
+    assert_eq!(before.positions.len(), after.positions.len());
+    for (i, (p, q)) in before.positions.iter().zip(&after.positions).enumerate() {
+        assert!((0..3).all(|k| (p[k] - q[k]).abs() < 1e-5), "atom {i} moved from {p:?} to {q:?}");
+    }
+}

@@ -635,7 +635,7 @@ impl Viewer {
                 return;
             }
             let mut whole = self.frame.positions.clone();
-            pbc::arrange(&mut whole, cell, &self.molecules, None);
+            pbc::arrange(&mut whole, cell, self.frame.cell_origin, &self.molecules, None);
             match Selection::parse(&text, &self.topology, &whole, Some(cell)) {
                 Ok(s) if s.is_empty() => {
                     self.state.center_error = Some(format!("`{}` matches no atom to centre on", s.text()));
@@ -678,7 +678,13 @@ impl Viewer {
             }
             let mut shown = self.frame.positions.clone();
             if let Some(cell) = self.frame.cell.filter(|_| self.applied_whole) {
-                pbc::arrange(&mut shown, cell, &self.molecules, self.center.as_ref().map(Selection::atoms));
+                pbc::arrange(
+                    &mut shown,
+                    cell,
+                    self.frame.cell_origin,
+                    &self.molecules,
+                    self.center.as_ref().map(Selection::atoms),
+                );
             }
             let made = Selection::parse(&text, &self.topology, &shown, self.frame.cell).and_then(|s| {
                 let fit = crate::fit::Fit::new(&shown, s.atoms())
@@ -783,7 +789,7 @@ impl Viewer {
             ..
         } = self;
         let g = gfx.as_mut()?;
-        let cell = frame.cell.filter(|_| *applied_whole);
+        let cell = frame.cell.filter(|_| *applied_whole).map(|c| (c, frame.cell_origin));
         let fit = options.fit.as_ref().map(|f| &f.fit);
         let mut again = None;
         match selection {
@@ -835,7 +841,7 @@ impl Viewer {
         match (&self.selection, &self.gfx) {
             (None, Some(g)) => std::borrow::Cow::Borrowed(g.renderer.positions()),
             _ => {
-                let cell = self.frame.cell.filter(|_| self.applied_whole);
+                let cell = self.frame.cell.filter(|_| self.applied_whole).map(|c| (c, self.frame.cell_origin));
                 let fit = self.options.fit.as_ref().map(|f| &f.fit);
                 if cell.is_none() && fit.is_none() {
                     return std::borrow::Cow::Borrowed(&self.frame.positions);
@@ -1831,15 +1837,15 @@ fn screenshot_path(stamp: u64, suffix: &str, taken: impl Fn(&Path) -> bool) -> P
 fn arranged_and_fitted(
     shown: &mut Vec<[f32; 3]>,
     positions: &[[f32; 3]],
-    cell: Option<crate::io::Cell>,
+    cell: Option<(crate::io::Cell, [f32; 3])>,
     molecules: &pbc::Molecules,
     center: Option<&Selection>,
     fit: Option<&crate::fit::Fit>,
 ) {
     shown.clear();
     shown.extend_from_slice(positions);
-    if let Some(cell) = cell {
-        pbc::arrange(shown, cell, molecules, center.map(Selection::atoms));
+    if let Some((cell, origin)) = cell {
+        pbc::arrange(shown, cell, origin, molecules, center.map(Selection::atoms));
     }
     if let Some(fit) = fit {
         fit.apply(shown);

@@ -377,7 +377,7 @@ impl Shown {
             };
             let center = render::shown_atoms(text, &system.topology, &frame, named)?;
             if let Some(centre) = crate::pbc::centre_of(&frame.positions, center.atoms()) {
-                crate::pbc::center_molecules(&mut frame.positions, cell, m, centre);
+                crate::pbc::center_molecules(&mut frame.positions, cell, frame.cell_origin, m, centre);
             }
             shown.center = Some(center);
         }
@@ -505,7 +505,7 @@ fn arrange(
     frame: &mut crate::io::Frame,
 ) {
     if let (Some(m), Some(cell)) = (molecules, frame.cell) {
-        crate::pbc::arrange(&mut frame.positions, cell, m, center.map(|c| c.atoms()));
+        crate::pbc::arrange(&mut frame.positions, cell, frame.cell_origin, m, center.map(|c| c.atoms()));
     }
 }
 

@@ -796,25 +796,22 @@ fn render_refuses_a_view_that_sees_nothing() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("render writes PNG images: name the output .png"), "{err}");
     assert!(!jpg.exists());
-    // a narrow view and a wide one still draw
-    for fov in ["1", "179"] {
+    // the image of `file` drawn with `option value`, which must draw
+    let drawn = |file: &str, option: &str, value: &str| {
         let o = atomcast()
-            .args(["render", &data("adk_open.pdb").to_string_lossy(), "--size", "64x48", "--fov", fov, "-o"])
+            .args(["render", &data(file).to_string_lossy(), "--size", "96x64", option, value, "-o"])
             .arg(&out)
             .output()
             .unwrap();
-        assert!(o.status.success(), "--fov {fov}: {}", String::from_utf8_lossy(&o.stderr));
-    }
-    // only the up direction's direction counts: a tiny or huge vector draws the unit one's image
-    let up = |v: &str| {
-        let o = atomcast()
-            .args(["render", &data("1hvr.pdb").to_string_lossy(), "--size", "96x64", "--up", v, "-o"])
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "--up {v}: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(o.status.success(), "{option} {value}: {}", String::from_utf8_lossy(&o.stderr));
         read_png(&out)
     };
+    // a narrow view and a wide one still draw
+    for fov in ["1", "179"] {
+        drawn("adk_open.pdb", "--fov", fov);
+    }
+    // only the up direction's direction counts: a tiny or huge vector draws the unit one's image
+    let up = |v: &str| drawn("1hvr.pdb", "--up", v);
     for (unit, scaled) in
         [("1,0,0", ["1e-13,0,0", "1e-200,0,0", "1e200,0,0"]), ("0,1,0", ["0,1e-13,0", "0,3e-300,0", "0,7,0"])]
     {

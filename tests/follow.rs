@@ -161,3 +161,75 @@ fn follow_dcd() {
         |p| Box::new(DcdReader::open(p).unwrap()),
     );
 }
+
+/// A job restarted (its file cut and written again from the start) and a file replaced at its path
+/// (a new run's output moved over it): `refresh` indexes each from its start, counts it in
+/// `restarts`, and reads the new frames, where it used to keep the old index (a frame that no longer
+/// existed) and then scan on from the old end, from the middle of a new frame.
+fn restart_and_replace(
+    name: &str,
+    tol: f32,
+    write: impl Fn(&Path, &[Frame]),
+    open: impl Fn(&Path) -> Box<dyn TrajectoryReader>,
+) {
+    let dir = temp_dir(&format!("{name}-restart"));
+    let path = dir.path().join(format!("run.{name}"));
+    let want = frames(30, 10);
+    write(&path, &want[..4]);
+    let mut r = open(&path);
+    assert_eq!((r.frame_count(), r.restarts()), (4, 0), "{name}");
+    // restarted: one frame, then more appended (written again whole, as a writer appending does)
+    write(&path, &want[5..6]);
+    assert_eq!((r.refresh().unwrap(), r.restarts()), (1, 1), "{name}: cut to one frame");
+    assert!(close(&read(r.as_ref(), 0), &want[5], tol), "{name}: the new frame 0");
+    write(&path, &want[5..9]);
+    assert_eq!((r.refresh().unwrap(), r.restarts()), (4, 1), "{name}: appended after the restart");
+    assert!(close(&read(r.as_ref(), 3), &want[8], tol), "{name}: the new frame 3");
+    // replaced by another file of as many frames
+    let other = dir.path().join(format!("other.{name}"));
+    write(&other, &want[6..10]);
+    std::fs::rename(&other, &path).unwrap();
+    assert_eq!((r.refresh().unwrap(), r.restarts()), (4, 2), "{name}: replaced");
+    assert!(close(&read(r.as_ref(), 0), &want[6], tol), "{name}: the replacing file's frame 0");
+    assert!(close(&read(r.as_ref(), 3), &want[9], tol), "{name}: the replacing file's frame 3");
+    // and frames of another system are refused
+    write(&other, &frames(31, 1));
+    std::fs::rename(&other, &path).unwrap();
+    let e = r.refresh().unwrap_err().to_string();
+    assert!(e.contains("31 atoms where it had 30"), "{name}: {e}");
+    assert_eq!(r.frame_count(), 0, "{name}");
+}
+
+#[test]
+fn a_restarted_or_replaced_file_is_read_from_its_start() {
+    restart_and_replace(
+        "xtc",
+        0.0051,
+        |p, f| {
+            let mut w = XtcWriter::create(p).unwrap();
+            f.iter().for_each(|f| w.write_frame(f).unwrap());
+            w.finish().unwrap();
+        },
+        |p| Box::new(XtcReader::open_with(p, &IndexCache::disabled(), false).unwrap()),
+    );
+    restart_and_replace(
+        "trr",
+        1e-4,
+        |p, f| {
+            let mut w = TrrWriter::create(p).unwrap();
+            f.iter().for_each(|f| w.write_frame(f).unwrap());
+            w.finish().unwrap();
+        },
+        |p| Box::new(TrrReader::open_with(p, &IndexCache::disabled(), false).unwrap()),
+    );
+    restart_and_replace(
+        "dcd",
+        1e-4,
+        |p, f| {
+            let mut w = DcdWriter::create(p, f[0].positions.len(), true).unwrap();
+            f.iter().for_each(|f| w.write_frame(f).unwrap());
+            w.finish().unwrap();
+        },
+        |p| Box::new(DcdReader::open(p).unwrap()),
+    );
+}

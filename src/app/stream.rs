@@ -49,6 +49,8 @@ struct State {
     failed: Vec<(usize, String)>,
     error: Option<String>,
     refresh: bool,
+    /// Refreshes that found the file written again from its start (or replaced).
+    restarts: u64,
     quit: bool,
     decoded: u64,
     decode_total: Duration,
@@ -167,6 +169,7 @@ impl FrameStream {
                 failed: Vec::new(),
                 error: None,
                 refresh: false,
+                restarts: 0,
                 quit: false,
                 decoded: 0,
                 decode_total: Duration::ZERO,
@@ -275,6 +278,12 @@ impl FrameStream {
         self.shared.wake.notify_all();
     }
 
+    /// How many times a refresh found the file written again from its start, or another file in
+    /// its place: a frame taken before the last of them is another file's.
+    pub fn restarts(&self) -> u64 {
+        self.shared.lock().restarts
+    }
+
     /// The first read error not yet taken, once; a failed frame is not tried again while it stays in
     /// the read-ahead window of the frames requested.
     pub fn take_error(&self) -> Option<String> {
@@ -311,8 +320,22 @@ fn run_reader(shared: &Shared, notify: &Notify) {
         if s.refresh {
             s.refresh = false;
             drop(s);
-            let result = shared.reader.write().unwrap_or_else(|e| e.into_inner()).refresh();
+            let (result, restarted, path) = {
+                let mut reader = shared.reader.write().unwrap_or_else(|e| e.into_inner());
+                let before = reader.restarts();
+                let result = reader.refresh();
+                (result, reader.restarts() != before, reader.path().display().to_string())
+            };
             let mut s = shared.lock();
+            if restarted {
+                // the frames held are another file's: none is kept, and none has failed yet
+                s.keep_slots(|_| false);
+                s.failed.clear();
+                s.restarts += 1;
+                s.error = Some(format!(
+                    "{path} was written again from its start (a restarted job?): its frames are read anew"
+                ));
+            }
             match result {
                 Ok(n) => s.frame_count = n,
                 Err(e) => s.error = Some(e.to_string()),

@@ -338,6 +338,9 @@ struct Viewer {
     shader_stamp: Vec<Option<SystemTime>>,
     next_shader_poll: Option<Instant>,
     next_refresh: Option<Instant>,
+    /// The stream's restarts seen ([`FrameStream::restarts`]): a frame shown before another is
+    /// another file's, and is read again.
+    stream_restarts: u64,
     bench: Option<BenchState>,
     pending_screenshot: Option<PathBuf>,
     /// Save the scene alone at the panel's image size at the next redraw (I, *Image*).
@@ -549,6 +552,7 @@ impl Viewer {
             shader_stamp: Vec::new(),
             next_shader_poll: None,
             next_refresh: None,
+            stream_restarts: 0,
             bench,
             pending_screenshot: None,
             pending_image: false,
@@ -1604,6 +1608,13 @@ impl ApplicationHandler<UserEvent> for Viewer {
     fn user_event(&mut self, _event_loop: &ActiveEventLoop, event: UserEvent) {
         match event {
             UserEvent::Stream => {
+                let restarts = self.stream.restarts();
+                if restarts != self.stream_restarts {
+                    // the file was written again: the frame on screen is another file's
+                    self.stream_restarts = restarts;
+                    self.shown = None;
+                    self.request_redraw();
+                }
                 let n = self.stream.frame_count();
                 if n != self.state.playback.frame_count() {
                     self.state.playback.set_frame_count(n);

@@ -151,6 +151,14 @@ impl BinaryFile {
         Ok(BinaryFile { file, path: path.to_path_buf() })
     }
 
+    /// Whether the path now names another file than the one opened (a new one moved over it);
+    /// `false` where the path cannot be looked at now (the open file is still read).
+    pub fn replaced(&self) -> bool {
+        use std::os::unix::fs::MetadataExt;
+        let (Ok(now), Ok(open)) = (std::fs::metadata(&self.path), self.file.metadata()) else { return false };
+        (now.dev(), now.ino()) != (open.dev(), open.ino())
+    }
+
     /// The file's path.
     pub fn path(&self) -> &Path {
         &self.path
@@ -317,6 +325,9 @@ pub struct Indexed {
     pub skipped: u64,
     /// Whether the last scan stopped at a header that cannot be a frame of this file.
     pub tail_damaged: bool,
+    /// How many times a refresh found the file cut shorter than its index or replaced, and
+    /// indexed it again from its start.
+    pub restarts: u64,
     probe: ProbeFn,
 }
 
@@ -343,6 +354,7 @@ impl Indexed {
             complete: false,
             skipped: 0,
             tail_damaged: false,
+            restarts: 0,
             probe,
         };
         if let Some(cached) = cache.load(path, tag, min_frame_bytes)
@@ -440,10 +452,43 @@ impl Indexed {
         }
     }
 
-    /// Pick up frames appended since the last scan. Returns the frame count.
+    /// Pick up frames appended since the last scan. Returns the frame count. A file replaced at its
+    /// path is opened again, and one cut shorter than the frames indexed, or whose last indexed
+    /// frame is no longer there (a restarted job writes it again from its start), is indexed again
+    /// from its start: scanning on from the old end read the
+    /// new frames from the middle of one. Frames of another atom count than before are an error,
+    /// the index then empty.
     pub fn refresh(&mut self) -> Result<usize> {
+        let replaced = self.file.replaced();
+        if replaced {
+            self.file = BinaryFile::open(&self.file.path)?;
+        }
         let len = self.file.size()?;
-        self.scan(None, len);
+        // the last frame indexed no longer where it was, as it was: the file was written again
+        let probe = self.probe;
+        let moved = self.index.offsets.last().is_some_and(|&at| {
+            at >= len
+                || !matches!(probe(&self.file, at, len), Ok(Probe::Frame { len: n, atoms })
+                    if at + n <= self.index.end && atoms == self.index.atoms)
+        });
+        if replaced || len < self.index.end || moved {
+            let atoms = self.index.atoms;
+            self.index = super::index_cache::FrameIndex { atoms, ..Default::default() };
+            self.skipped = 0;
+            self.restarts += 1;
+            self.scan(None, len);
+            if self.index.atoms != atoms {
+                let n = self.index.atoms;
+                self.index = super::index_cache::FrameIndex { atoms, ..Default::default() };
+                self.tail_warning = None;
+                return Err(Error::in_file(
+                    &self.file.path,
+                    format!("was written again, with frames of {n} atoms where it had {atoms}: open it again"),
+                ));
+            }
+        } else {
+            self.scan(None, len);
+        }
         Ok(self.index.offsets.len())
     }
 

@@ -47,6 +47,8 @@ pub struct DcdReader {
     delta: f64,
     header_warnings: Vec<String>,
     warnings: Vec<String>,
+    /// Refreshes that found the file written again from its start or replaced.
+    restarts: u64,
 }
 
 /// Read Fortran record `at`: its start marker, and where its payload starts; checks the end marker.
@@ -192,6 +194,7 @@ impl DcdReader {
             delta,
             header_warnings,
             warnings: Vec::new(),
+            restarts: 0,
         };
         me.count(file_len);
         Ok(me)
@@ -379,14 +382,39 @@ impl TrajectoryReader for DcdReader {
     fn warnings(&self) -> &[String] {
         &self.warnings
     }
+    fn restarts(&self) -> u64 {
+        self.restarts
+    }
     fn refresh(&mut self) -> Result<usize> {
+        // the header read again (a running NAMD updates its frame count there), and the frames
+        // counted from the size; a file replaced at its path, or cut shorter than the frames
+        // counted (a restarted job), is another file's from its first frame on
+        let path = self.file.path().to_path_buf();
         let len = self.file.size()?;
-        // A running NAMD updates NSET in the header: reread those 4 bytes, nothing else.
-        let mut m = [0u8; 4];
-        self.file.read_exact_at(&mut m, 8)?;
-        self.nset = i64::from(self.endian.i32(m));
-        self.count(len);
-        Ok(self.frames)
+        let restarted = self.file.replaced() || len < self.first + self.frames as u64 * self.frame_len;
+        if restarted {
+            self.restarts += 1;
+            self.frames = 0;
+        }
+        match DcdReader::open(&path) {
+            Ok(fresh) if fresh.atoms == self.atoms => {
+                *self = DcdReader { restarts: self.restarts, ..fresh };
+                Ok(self.frames)
+            }
+            Ok(fresh) => {
+                self.frames = 0;
+                Err(Error::in_file(
+                    &path,
+                    format!(
+                        "was written again, with frames of {} atoms where it had {}: open it again",
+                        fresh.atoms, self.atoms
+                    ),
+                ))
+            }
+            // a header still being written after a restart: no frame yet
+            Err(_) if self.frames == 0 => Ok(0),
+            Err(e) => Err(e),
+        }
     }
 }
 

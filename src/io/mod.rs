@@ -394,9 +394,16 @@ pub trait TrajectoryReader: Send + Sync {
     /// Problems found that did not stop the reader (a damaged tail, a skipped record, …).
     fn warnings(&self) -> &[String];
     /// Look for frames appended since the index was built (a simulation still writing), without
-    /// rescanning what is already indexed. Returns the new frame count.
+    /// rescanning what is already indexed. Returns the new frame count. A file cut shorter than
+    /// its index (a job restarted, writing it again from its start) or replaced at its path by
+    /// another is indexed again from its start, and [`TrajectoryReader::restarts`] counts it.
     fn refresh(&mut self) -> Result<usize> {
         Ok(self.frame_count())
+    }
+    /// How many times [`TrajectoryReader::refresh`] found the file written again from its start or
+    /// replaced, and indexed it again: the frames read before then are another file's.
+    fn restarts(&self) -> u64 {
+        0
     }
 }
 

@@ -275,6 +275,9 @@ impl TrajectoryReader for TrrReader {
     fn warnings(&self) -> &[String] {
         &self.warnings
     }
+    fn restarts(&self) -> u64 {
+        self.indexed.restarts
+    }
     fn refresh(&mut self) -> Result<usize> {
         let n = self.indexed.refresh()?;
         self.update_warnings();

@@ -118,7 +118,7 @@ fn parse_header(path: &Path, at: u64, b: &[u8]) -> Result<Option<Header>> {
 
 fn probe(file: &BinaryFile, at: u64, file_len: u64) -> Result<Probe> {
     let mut buf = [0u8; HEADER_1995 as usize + 4];
-    let want = (file_len - at).min(buf.len() as u64) as usize;
+    let want = file_len.saturating_sub(at).min(buf.len() as u64) as usize;
     let got = file.read_some_at(buf.get_mut(..want).unwrap_or_default(), at)?;
     match parse_header(file.path(), at, buf.get(..got).unwrap_or_default())? {
         None => Ok(Probe::Incomplete),
@@ -368,6 +368,9 @@ impl TrajectoryReader for XtcReader {
     }
     fn warnings(&self) -> &[String] {
         &self.warnings
+    }
+    fn restarts(&self) -> u64 {
+        self.indexed.restarts
     }
     fn refresh(&mut self) -> Result<usize> {
         self.indexed.refresh()?;

@@ -233,3 +233,70 @@ fn a_restarted_or_replaced_file_is_read_from_its_start() {
         |p| Box::new(DcdReader::open(p).unwrap()),
     );
 }
+
+/// Text trajectories are followed too (they were not: their frame count never changed): a real file
+/// written out bit by bit, often stopping in the middle of a line, shows at each refresh only whole
+/// frames, each the frame the whole file holds there, and all of them at the end; cut back to its
+/// start and written again (a restarted job), it counts a restart.
+#[test]
+fn text_trajectories_are_followed_a_line_at_a_time() {
+    let data = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data"));
+    for name in ["two_water_gro_multiframe.gro", "2r9r-1b.xyz", "image_vf.lammpstrj", "nmr_neopetrosiamide.pdb"] {
+        let bytes = std::fs::read(data.join(name)).unwrap();
+        let whole = atomcast::io::open_trajectory(&data.join(name)).unwrap();
+        let all: Vec<Frame> = (0..whole.frame_count()).map(|i| read(whole.as_ref(), i)).collect();
+        let dir = temp_dir("text");
+        let live = dir.path().join(name);
+        // opened on the first prefix past a third of the file that ends a line and holds a frame,
+        // then written on in 23 steps
+        let lines = bytes.iter().enumerate().filter(|&(_, &b)| b == b'\n').map(|(i, _)| i + 1);
+        let (first, mut r) = lines
+            .filter(|&end| end >= bytes.len() / 3)
+            .find_map(|end| {
+                std::fs::write(&live, &bytes[..end]).unwrap();
+                atomcast::io::open_trajectory(&live).ok().map(|r| (end, r))
+            })
+            .unwrap();
+        let mut seen = r.frame_count();
+        let mut file = std::fs::OpenOptions::new().append(true).open(&live).unwrap();
+        let steps: Vec<usize> = (1..=23).map(|k| first + (bytes.len() - first) * k / 23).collect();
+        let mut at = first;
+        for end in steps {
+            file.write_all(&bytes[at..end]).unwrap();
+            at = end;
+            let n = r.refresh().unwrap();
+            assert!(n >= seen && n <= all.len(), "{name}: {n} frames after {seen}, at byte {end}");
+            for (i, want) in all.iter().enumerate().take(n) {
+                assert_eq!(read(r.as_ref(), i).positions, want.positions, "{name}: frame {i} at byte {end}");
+            }
+            seen = n;
+        }
+        // a frame is taken once its last line ends: where the file's last line has no newline,
+        // its last frame waits for one (it could be `-3` of `-30.374`)
+        let whole = all.len() - usize::from(bytes.last() != Some(&b'\n'));
+        assert_eq!((seen, r.restarts()), (whole, 0), "{name}: every frame once written whole");
+        if whole < all.len() {
+            file.write_all(b"\n").unwrap();
+            assert_eq!(r.refresh().unwrap(), all.len(), "{name}: its last line ended");
+            assert_eq!(read(r.as_ref(), all.len() - 1).positions, all[all.len() - 1].positions, "{name}");
+        }
+        // a restarted job: the file cut back and written from its start again
+        std::fs::write(&live, &bytes[..first]).unwrap();
+        let n = r.refresh().unwrap();
+        assert!(n < all.len() && r.restarts() == 1, "{name}: {n} frames, {} restarts", r.restarts());
+        if n > 0 {
+            assert_eq!(read(r.as_ref(), n - 1).positions, all[n - 1].positions, "{name}");
+        }
+    }
+    // a frame's last line written in two pieces: not taken as `-3` in between
+    let dir = temp_dir("half-line");
+    let live = dir.path().join("half.xyz");
+    std::fs::write(&live, "2\nc\nH 0 0 0\nH 1 1 1\n").unwrap();
+    let mut r = atomcast::io::open_trajectory(&live).unwrap();
+    let mut file = std::fs::OpenOptions::new().append(true).open(&live).unwrap();
+    file.write_all(b"2\nc\nH 0 0 0\nH 1 1 -3").unwrap();
+    assert_eq!(r.refresh().unwrap(), 1);
+    file.write_all(b"0.374\n").unwrap();
+    assert_eq!(r.refresh().unwrap(), 2);
+    assert_eq!(read(r.as_ref(), 1).positions[1], [1.0, 1.0, -30.374]);
+}

@@ -25,6 +25,8 @@ pub struct GroReader {
     atoms: usize,
     frames: Vec<FrameEntry>,
     warnings: Vec<String>,
+    /// Refreshes that found the file written again from its start (or replaced).
+    restarts: u64,
 }
 
 impl GroReader {
@@ -106,7 +108,7 @@ impl GroReader {
         if frames.is_empty() {
             return Err(Error::in_file(path, "no GRO frame found"));
         }
-        Ok(GroReader { path: path.to_path_buf(), file, atoms, frames, warnings })
+        Ok(GroReader { path: path.to_path_buf(), file, atoms, frames, warnings, restarts: 0 })
     }
 }
 
@@ -201,6 +203,15 @@ fn parse_box(line: &[u8]) -> std::result::Result<Option<Cell>, String> {
     Ok(super::binary::cell_or_none(cell))
 }
 
+impl text::Reindex for GroReader {
+    fn reopen(path: &Path) -> Result<Self> {
+        Self::open(path)
+    }
+    fn index_parts(&mut self) -> text::IndexParts<'_> {
+        text::IndexParts { frames: &mut self.frames, atoms: self.atoms, restarts: &mut self.restarts, file: &self.file }
+    }
+}
+
 impl super::TrajectoryReader for GroReader {
     fn path(&self) -> &Path {
         &self.path
@@ -241,6 +252,13 @@ impl super::TrajectoryReader for GroReader {
         frame.time = text::value_after(parts.title, b"t=").and_then(text::parse_f64);
         frame.step = text::value_after(parts.title, b"step=").and_then(text::parse_int);
         Ok(())
+    }
+    fn refresh(&mut self) -> Result<usize> {
+        let path = self.path.clone();
+        text::refresh(self, &path)
+    }
+    fn restarts(&self) -> u64 {
+        self.restarts
     }
     fn warnings(&self) -> &[String] {
         &self.warnings

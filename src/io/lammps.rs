@@ -22,6 +22,8 @@ pub struct LammpsDumpReader {
     atoms: usize,
     frames: Vec<FrameEntry>,
     warnings: Vec<String>,
+    /// Refreshes that found the file written again from its start (or replaced).
+    restarts: u64,
 }
 
 impl LammpsDumpReader {
@@ -99,7 +101,7 @@ impl LammpsDumpReader {
         if frames.is_empty() {
             return Err(Error::in_file(path, "no LAMMPS dump frame found"));
         }
-        Ok(LammpsDumpReader { path: path.to_path_buf(), file, atoms, frames, warnings })
+        Ok(LammpsDumpReader { path: path.to_path_buf(), file, atoms, frames, warnings, restarts: 0 })
     }
 }
 
@@ -273,6 +275,15 @@ fn duplicate_id(path: &Path, line: u64, id: i64) -> Error {
     Error::at_line(path, line, format!("atom id {id} is given twice in this frame"))
 }
 
+impl text::Reindex for LammpsDumpReader {
+    fn reopen(path: &Path) -> Result<Self> {
+        Self::open(path)
+    }
+    fn index_parts(&mut self) -> text::IndexParts<'_> {
+        text::IndexParts { frames: &mut self.frames, atoms: self.atoms, restarts: &mut self.restarts, file: &self.file }
+    }
+}
+
 impl super::TrajectoryReader for LammpsDumpReader {
     fn path(&self) -> &Path {
         &self.path
@@ -343,6 +354,13 @@ impl super::TrajectoryReader for LammpsDumpReader {
         frame.time = h.time;
         frame.step = h.step;
         Ok(())
+    }
+    fn refresh(&mut self) -> Result<usize> {
+        let path = self.path.clone();
+        text::refresh(self, &path)
+    }
+    fn restarts(&self) -> u64 {
+        self.restarts
     }
     fn warnings(&self) -> &[String] {
         &self.warnings

@@ -25,6 +25,8 @@ pub struct PdbReader {
     altloc: u8,
     /// The first `CRYST1` of the file, for models that carry none.
     cell: Option<Cell>,
+    /// Refreshes that found the file written again from its start (or replaced).
+    restarts: u64,
 }
 
 fn is_atom_record(line: &[u8]) -> bool {
@@ -207,7 +209,16 @@ impl PdbReader {
         if frames.is_empty() {
             return Err(Error::in_file(path, "no ATOM or HETATM records found"));
         }
-        Ok(PdbReader { path: path.to_path_buf(), file, atoms, frames, warnings, altloc, cell })
+        Ok(PdbReader { path: path.to_path_buf(), file, atoms, frames, warnings, altloc, cell, restarts: 0 })
+    }
+}
+
+impl text::Reindex for PdbReader {
+    fn reopen(path: &Path) -> Result<Self> {
+        Self::open(path)
+    }
+    fn index_parts(&mut self) -> text::IndexParts<'_> {
+        text::IndexParts { frames: &mut self.frames, atoms: self.atoms, restarts: &mut self.restarts, file: &self.file }
     }
 }
 
@@ -231,6 +242,13 @@ impl super::TrajectoryReader for PdbReader {
     /// for a `CRYST1` record.
     fn read_frame_atoms(&self, index: usize, atoms: usize, frame: &mut Frame) -> Result<()> {
         self.read_model(index, atoms.min(self.atoms), frame)
+    }
+    fn refresh(&mut self) -> Result<usize> {
+        let path = self.path.clone();
+        text::refresh(self, &path)
+    }
+    fn restarts(&self) -> u64 {
+        self.restarts
     }
     fn warnings(&self) -> &[String] {
         &self.warnings

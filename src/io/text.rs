@@ -427,6 +427,86 @@ pub fn value_after<'a>(line: &'a [u8], key: &[u8]) -> Option<&'a [u8]> {
     tokens(line.get(at + key.len()..)?).next()
 }
 
+/// What [`refresh`] needs of a text trajectory reader: to index its file again from the start, and
+/// its index.
+pub trait Reindex: Sized {
+    /// Open and index `path` from its start.
+    fn reopen(path: &Path) -> Result<Self>;
+    /// The frames indexed, the atoms per frame, the count of restarts, and the open file.
+    fn index_parts(&mut self) -> IndexParts<'_>;
+}
+
+/// A text reader's index, as [`Reindex::index_parts`] lends it.
+pub struct IndexParts<'a> {
+    /// The frames indexed.
+    pub frames: &'a mut Vec<FrameEntry>,
+    /// Atoms per frame.
+    pub atoms: usize,
+    /// Refreshes that found the file written again from its start (or replaced).
+    pub restarts: &'a mut u64,
+    /// The file the frames are read from.
+    pub file: &'a File,
+}
+
+/// Follow a text trajectory still being written: the file indexed again from its start, which a
+/// scan that skips the atom lines makes cheap. Frames already indexed that are still there as they
+/// were are kept; a file cut shorter, changed before its end, or replaced at its path (a restarted
+/// job) counts as a restart, its frames from then on another file's. A new last frame that reaches
+/// the end of a file whose last line has no newline yet is left for a later refresh: its writer may
+/// be in the middle of that line (`-3` of `-30.374`), and a frame is taken once its last line ends.
+/// An empty file, or one whose first frame is still being written again,
+/// holds no frame. Returns the frame count.
+pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
+    use std::os::unix::fs::MetadataExt;
+    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, "cannot look at", e))?;
+    let (old_frames, atoms, restarts, identity) = {
+        let p = me.index_parts();
+        let identity = p.file.metadata().map(|m| (m.dev(), m.ino())).ok();
+        (p.frames.clone(), p.atoms, *p.restarts, identity)
+    };
+    let indexed_end = old_frames.last().map_or(0, |f| f.offset + f.len);
+    let replaced = identity.is_some_and(|id| id != (meta.dev(), meta.ino()));
+    let fresh = match meta.len() {
+        0 => None,
+        _ => match R::reopen(path) {
+            Ok(fresh) => Some(fresh),
+            // cut shorter and not yet a whole frame again: a job writing it from its start
+            Err(_) if replaced || meta.len() < indexed_end => None,
+            Err(e) => return Err(e),
+        },
+    };
+    let Some(mut fresh) = fresh else {
+        let p = me.index_parts();
+        if !p.frames.is_empty() {
+            *p.restarts += 1;
+            p.frames.clear();
+        }
+        return Ok(0);
+    };
+    let f = fresh.index_parts();
+    if f.atoms != atoms {
+        return Err(Error::in_file(
+            path,
+            format!("was written again, with frames of {} atoms where it had {atoms}: open it again", f.atoms),
+        ));
+    }
+    let restarted =
+        replaced || f.frames.len() < old_frames.len() || old_frames.iter().zip(f.frames.iter()).any(|(a, b)| a != b);
+    if (restarted || f.frames.len() > old_frames.len())
+        && f.frames.last().is_some_and(|l| l.offset + l.len == meta.len())
+    {
+        let mut last = [0u8; 1];
+        let ends_line = f.file.read_at(&mut last, meta.len() - 1).is_ok_and(|n| n == 1 && last[0] == b'\n');
+        if !ends_line {
+            f.frames.pop();
+        }
+    }
+    *f.restarts = restarts + u64::from(restarted);
+    let n = f.frames.len();
+    *me = fresh;
+    Ok(n)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -24,6 +24,8 @@ pub struct XyzReader {
     atoms: usize,
     frames: Vec<FrameEntry>,
     warnings: Vec<String>,
+    /// Refreshes that found the file written again from its start (or replaced).
+    restarts: u64,
 }
 
 /// Where the columns of an atom line are, and what the comment line says.
@@ -88,7 +90,16 @@ impl XyzReader {
         if frames.is_empty() {
             return Err(Error::in_file(path, "no XYZ frame found"));
         }
-        Ok(XyzReader { path: path.to_path_buf(), file, atoms, frames, warnings })
+        Ok(XyzReader { path: path.to_path_buf(), file, atoms, frames, warnings, restarts: 0 })
+    }
+}
+
+impl text::Reindex for XyzReader {
+    fn reopen(path: &Path) -> Result<Self> {
+        Self::open(path)
+    }
+    fn index_parts(&mut self) -> text::IndexParts<'_> {
+        text::IndexParts { frames: &mut self.frames, atoms: self.atoms, restarts: &mut self.restarts, file: &self.file }
     }
 }
 
@@ -118,6 +129,13 @@ impl super::TrajectoryReader for XyzReader {
         })?;
         let buf = text::read_entry(&self.file, &self.path, entry)?;
         parse_frame(&self.path, &buf, entry.line, self.atoms, atoms, frame)
+    }
+    fn refresh(&mut self) -> Result<usize> {
+        let path = self.path.clone();
+        text::refresh(self, &path)
+    }
+    fn restarts(&self) -> u64 {
+        self.restarts
     }
     fn warnings(&self) -> &[String] {
         &self.warnings
@@ -307,7 +325,14 @@ impl XyzReader {
                 return Err(Error::at_line(path, line, format!("the first frame is cut short: {n} atoms announced")));
             }
             let frames = vec![FrameEntry { offset, len: scan.offset() - offset, line }];
-            return Ok(XyzReader { path: path.to_path_buf(), file, atoms: n, frames, warnings: Vec::new() });
+            return Ok(XyzReader {
+                path: path.to_path_buf(),
+                file,
+                atoms: n,
+                frames,
+                warnings: Vec::new(),
+                restarts: 0,
+            });
         }
     }
 }

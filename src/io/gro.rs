@@ -27,6 +27,8 @@ pub struct GroReader {
     warnings: Vec<String>,
     /// Refreshes that found the file written again from its start (or replaced).
     restarts: u64,
+    /// The file's length and time as the last refresh indexed it ([`text::refresh`]).
+    seen: (u64, Option<std::time::SystemTime>),
 }
 
 impl GroReader {
@@ -108,7 +110,7 @@ impl GroReader {
         if frames.is_empty() {
             return Err(Error::in_file(path, "no GRO frame found"));
         }
-        Ok(GroReader { path: path.to_path_buf(), file, atoms, frames, warnings, restarts: 0 })
+        Ok(GroReader { path: path.to_path_buf(), file, atoms, frames, warnings, restarts: 0, seen: (0, None) })
     }
 }
 
@@ -208,7 +210,13 @@ impl text::Reindex for GroReader {
         Self::open(path)
     }
     fn index_parts(&mut self) -> text::IndexParts<'_> {
-        text::IndexParts { frames: &mut self.frames, atoms: self.atoms, restarts: &mut self.restarts, file: &self.file }
+        text::IndexParts {
+            frames: &mut self.frames,
+            atoms: self.atoms,
+            restarts: &mut self.restarts,
+            seen: &mut self.seen,
+            file: &self.file,
+        }
     }
 }
 

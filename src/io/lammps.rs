@@ -24,6 +24,8 @@ pub struct LammpsDumpReader {
     warnings: Vec<String>,
     /// Refreshes that found the file written again from its start (or replaced).
     restarts: u64,
+    /// The file's length and time as the last refresh indexed it ([`text::refresh`]).
+    seen: (u64, Option<std::time::SystemTime>),
 }
 
 impl LammpsDumpReader {
@@ -101,7 +103,7 @@ impl LammpsDumpReader {
         if frames.is_empty() {
             return Err(Error::in_file(path, "no LAMMPS dump frame found"));
         }
-        Ok(LammpsDumpReader { path: path.to_path_buf(), file, atoms, frames, warnings, restarts: 0 })
+        Ok(LammpsDumpReader { path: path.to_path_buf(), file, atoms, frames, warnings, restarts: 0, seen: (0, None) })
     }
 }
 
@@ -280,7 +282,13 @@ impl text::Reindex for LammpsDumpReader {
         Self::open(path)
     }
     fn index_parts(&mut self) -> text::IndexParts<'_> {
-        text::IndexParts { frames: &mut self.frames, atoms: self.atoms, restarts: &mut self.restarts, file: &self.file }
+        text::IndexParts {
+            frames: &mut self.frames,
+            atoms: self.atoms,
+            restarts: &mut self.restarts,
+            seen: &mut self.seen,
+            file: &self.file,
+        }
     }
 }
 

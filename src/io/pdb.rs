@@ -27,6 +27,8 @@ pub struct PdbReader {
     cell: Option<Cell>,
     /// Refreshes that found the file written again from its start (or replaced).
     restarts: u64,
+    /// The file's length and time as the last refresh indexed it ([`text::refresh`]).
+    seen: (u64, Option<std::time::SystemTime>),
 }
 
 fn is_atom_record(line: &[u8]) -> bool {
@@ -209,7 +211,17 @@ impl PdbReader {
         if frames.is_empty() {
             return Err(Error::in_file(path, "no ATOM or HETATM records found"));
         }
-        Ok(PdbReader { path: path.to_path_buf(), file, atoms, frames, warnings, altloc, cell, restarts: 0 })
+        Ok(PdbReader {
+            path: path.to_path_buf(),
+            file,
+            atoms,
+            frames,
+            warnings,
+            altloc,
+            cell,
+            restarts: 0,
+            seen: (0, None),
+        })
     }
 }
 
@@ -218,7 +230,13 @@ impl text::Reindex for PdbReader {
         Self::open(path)
     }
     fn index_parts(&mut self) -> text::IndexParts<'_> {
-        text::IndexParts { frames: &mut self.frames, atoms: self.atoms, restarts: &mut self.restarts, file: &self.file }
+        text::IndexParts {
+            frames: &mut self.frames,
+            atoms: self.atoms,
+            restarts: &mut self.restarts,
+            seen: &mut self.seen,
+            file: &self.file,
+        }
     }
 }
 

@@ -444,6 +444,8 @@ pub struct IndexParts<'a> {
     pub atoms: usize,
     /// Refreshes that found the file written again from its start (or replaced).
     pub restarts: &'a mut u64,
+    /// The file's length and modification time when a refresh last indexed it (none yet: 0).
+    pub seen: &'a mut (u64, Option<std::time::SystemTime>),
     /// The file the frames are read from.
     pub file: &'a File,
 }
@@ -459,9 +461,14 @@ pub struct IndexParts<'a> {
 pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
     use std::os::unix::fs::MetadataExt;
     let meta = std::fs::metadata(path).map_err(|e| Error::io(path, "cannot look at", e))?;
+    let stamp = (meta.len(), meta.modified().ok());
     let (old_frames, atoms, restarts, identity) = {
         let p = me.index_parts();
         let identity = p.file.metadata().map(|m| (m.dev(), m.ino())).ok();
+        // the same file as long and as old as at the last refresh: nothing to scan again
+        if identity == Some((meta.dev(), meta.ino())) && *p.seen == stamp && stamp.1.is_some() {
+            return Ok(p.frames.len());
+        }
         (p.frames.clone(), p.atoms, *p.restarts, identity)
     };
     let indexed_end = old_frames.last().map_or(0, |f| f.offset + f.len);
@@ -502,6 +509,7 @@ pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
         }
     }
     *f.restarts = restarts + u64::from(restarted);
+    *f.seen = stamp;
     let n = f.frames.len();
     *me = fresh;
     Ok(n)

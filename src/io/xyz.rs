@@ -26,6 +26,8 @@ pub struct XyzReader {
     warnings: Vec<String>,
     /// Refreshes that found the file written again from its start (or replaced).
     restarts: u64,
+    /// The file's length and time as the last refresh indexed it ([`text::refresh`]).
+    seen: (u64, Option<std::time::SystemTime>),
 }
 
 /// Where the columns of an atom line are, and what the comment line says.
@@ -90,7 +92,7 @@ impl XyzReader {
         if frames.is_empty() {
             return Err(Error::in_file(path, "no XYZ frame found"));
         }
-        Ok(XyzReader { path: path.to_path_buf(), file, atoms, frames, warnings, restarts: 0 })
+        Ok(XyzReader { path: path.to_path_buf(), file, atoms, frames, warnings, restarts: 0, seen: (0, None) })
     }
 }
 
@@ -99,7 +101,13 @@ impl text::Reindex for XyzReader {
         Self::open(path)
     }
     fn index_parts(&mut self) -> text::IndexParts<'_> {
-        text::IndexParts { frames: &mut self.frames, atoms: self.atoms, restarts: &mut self.restarts, file: &self.file }
+        text::IndexParts {
+            frames: &mut self.frames,
+            atoms: self.atoms,
+            restarts: &mut self.restarts,
+            seen: &mut self.seen,
+            file: &self.file,
+        }
     }
 }
 
@@ -332,6 +340,7 @@ impl XyzReader {
                 frames,
                 warnings: Vec::new(),
                 restarts: 0,
+                seen: (0, None),
             });
         }
     }

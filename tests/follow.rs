@@ -101,8 +101,9 @@ fn follow(
     for (i, w) in want.iter().enumerate().take(6) {
         assert!(close(&read(r.as_ref(), i), w, tol), "{name}: frame {i}");
     }
-    // Nothing new: the count stays.
+    // Nothing new: the count stays; and frames appended are no restart.
     assert_eq!(r.refresh().unwrap(), 6);
+    assert_eq!(r.restarts(), 0, "{name}: appending is no restart");
 }
 
 #[test]
@@ -185,11 +186,16 @@ fn restart_and_replace(
     write(&path, &want[5..9]);
     assert_eq!((r.refresh().unwrap(), r.restarts()), (4, 1), "{name}: appended after the restart");
     assert!(close(&read(r.as_ref(), 3), &want[8], tol), "{name}: the new frame 3");
+    // written again in place between two looks, as long as before (TRR's and DCD's frames are all
+    // of one size): the last frame's header tells
+    write(&path, &want[1..5]);
+    assert_eq!((r.refresh().unwrap(), r.restarts()), (4, 2), "{name}: written again, as long");
+    assert!(close(&read(r.as_ref(), 0), &want[1], tol), "{name}: the rewritten frame 0");
     // replaced by another file of as many frames
     let other = dir.path().join(format!("other.{name}"));
     write(&other, &want[6..10]);
     std::fs::rename(&other, &path).unwrap();
-    assert_eq!((r.refresh().unwrap(), r.restarts()), (4, 2), "{name}: replaced");
+    assert_eq!((r.refresh().unwrap(), r.restarts()), (4, 3), "{name}: replaced");
     assert!(close(&read(r.as_ref(), 0), &want[6], tol), "{name}: the replacing file's frame 0");
     assert!(close(&read(r.as_ref(), 3), &want[9], tol), "{name}: the replacing file's frame 3");
     // and frames of another system are refused

@@ -328,8 +328,14 @@ pub struct Indexed {
     /// How many times a refresh found the file cut shorter than its index or replaced, and
     /// indexed it again from its start.
     pub restarts: u64,
+    /// The first bytes of the last frame indexed (its header: step, time, …), as a refresh checks
+    /// them: a file written again with frames of the same sizes moves no offset.
+    last_header: Vec<u8>,
     probe: ProbeFn,
 }
+
+/// How many bytes of the last indexed frame [`Indexed::refresh`] compares.
+const HEADER_CHECK: usize = 128;
 
 impl Indexed {
     /// Open `path` and index it: from `cache` when it holds a valid index of this very file version,
@@ -355,6 +361,7 @@ impl Indexed {
             skipped: 0,
             tail_damaged: false,
             restarts: 0,
+            last_header: Vec::new(),
             probe,
         };
         if let Some(cached) = cache.load(path, tag, min_frame_bytes)
@@ -363,6 +370,7 @@ impl Indexed {
             me.index = cached;
             // The cache does not say how the tail ended: look at it again (one probe).
             me.scan(None, len);
+            me.last_header = me.last_frame_header();
             return Ok(me);
         }
         let end = me.scan(if quick { Some(1) } else { None }, len);
@@ -380,6 +388,7 @@ impl Indexed {
         if me.complete {
             cache.store(path, tag, &me.index);
         }
+        me.last_header = me.last_frame_header();
         Ok(me)
     }
 
@@ -449,6 +458,7 @@ impl Indexed {
         if let Some(at) = self.index.offsets.pop() {
             self.index.end = at;
             self.tail_warning = Some(warning);
+            self.last_header = self.last_frame_header();
         }
     }
 
@@ -470,7 +480,7 @@ impl Indexed {
             at >= len
                 || !matches!(probe(&self.file, at, len), Ok(Probe::Frame { len: n, atoms })
                     if at + n <= self.index.end && atoms == self.index.atoms)
-        });
+        }) || self.last_frame_header() != self.last_header;
         if replaced || len < self.index.end || moved {
             let atoms = self.index.atoms;
             self.index = super::index_cache::FrameIndex { atoms, ..Default::default() };
@@ -489,7 +499,18 @@ impl Indexed {
         } else {
             self.scan(None, len);
         }
+        self.last_header = self.last_frame_header();
         Ok(self.index.offsets.len())
+    }
+
+    /// The first [`HEADER_CHECK`] bytes of the last frame indexed, as many as the file holds (none
+    /// without a frame).
+    fn last_frame_header(&self) -> Vec<u8> {
+        let Some(&at) = self.index.offsets.last() else { return Vec::new() };
+        let mut head = vec![0u8; HEADER_CHECK];
+        let n = self.file.read_some_at(&mut head, at).unwrap_or(0);
+        head.truncate(n);
+        head
     }
 
     /// Byte range of frame `i`: its start, and the start of what follows it.

@@ -49,7 +49,13 @@ pub struct DcdReader {
     warnings: Vec<String>,
     /// Refreshes that found the file written again from its start or replaced.
     restarts: u64,
+    /// The first bytes of the last frame counted (its cell and first coordinates), as a refresh
+    /// checks them: a file written again with as many frames has the same size.
+    last_bytes: Vec<u8>,
 }
+
+/// How many bytes of the last frame [`DcdReader`]'s refresh compares.
+const FRAME_CHECK: usize = 128;
 
 /// Read Fortran record `at`: its start marker, and where its payload starts; checks the end marker.
 fn record(file: &BinaryFile, endian: Endian, at: u64, file_len: u64, what: &str) -> Result<(u64, u64)> {
@@ -195,8 +201,10 @@ impl DcdReader {
             header_warnings,
             warnings: Vec::new(),
             restarts: 0,
+            last_bytes: Vec::new(),
         };
         me.count(file_len);
+        me.last_bytes = me.last_frame_bytes();
         Ok(me)
     }
 
@@ -315,6 +323,15 @@ impl DcdReader {
     }
 
     /// An error unless frame `index` exists; the byte it starts at.
+    /// The first [`FRAME_CHECK`] bytes of the last frame counted, as the file holds them now.
+    fn last_frame_bytes(&self) -> Vec<u8> {
+        let Some(last) = self.frames.checked_sub(1) else { return Vec::new() };
+        let mut head = vec![0u8; FRAME_CHECK];
+        let n = self.file.read_some_at(&mut head, self.first + last as u64 * self.frame_len).unwrap_or(0);
+        head.truncate(n);
+        head
+    }
+
     fn frame_start(&self, index: usize) -> Result<u64> {
         if index >= self.frames {
             return Err(Error::in_file(
@@ -391,7 +408,9 @@ impl TrajectoryReader for DcdReader {
         // counted (a restarted job), is another file's from its first frame on
         let path = self.file.path().to_path_buf();
         let len = self.file.size()?;
-        let restarted = self.file.replaced() || len < self.first + self.frames as u64 * self.frame_len;
+        let restarted = self.file.replaced()
+            || len < self.first + self.frames as u64 * self.frame_len
+            || self.last_frame_bytes() != self.last_bytes;
         if restarted {
             self.restarts += 1;
             self.frames = 0;

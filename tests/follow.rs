@@ -1,6 +1,7 @@
 //! Following a trajectory that is still being written: frames appended after opening are picked up by
-//! `refresh`, which scans only from the end of the last indexed frame; a half-written frame is not
-//! counted until it is complete.
+//! `refresh` (XTC and TRR scan on from the end of the last indexed frame, DCD reads its header
+//! again, the text formats index the file again); a half-written frame is not counted until it is
+//! complete, and a file written again from its start or replaced counts as a restart.
 
 #![allow(clippy::unwrap_used)] // helpers outside #[test] functions unwrap too
 
@@ -305,4 +306,81 @@ fn text_trajectories_are_followed_a_line_at_a_time() {
     file.write_all(b"0.374\n").unwrap();
     assert_eq!(r.refresh().unwrap(), 2);
     assert_eq!(read(r.as_ref(), 1).positions[1], [1.0, 1.0, -30.374]);
+}
+
+/// Frames smaller than the bytes a refresh compares (three atoms): appending to them is no restart
+/// (the check read past the last frame's end, into the frames appended after it).
+#[test]
+fn appending_tiny_frames_is_no_restart() {
+    let dir = temp_dir("tiny");
+    let want = frames(3, 4);
+    let xtc = dir.path().join("tiny.xtc");
+    let mut w = XtcWriter::create(&xtc).unwrap();
+    want[..2].iter().for_each(|f| w.write_frame(f).unwrap());
+    w.flush().unwrap();
+    let mut r = XtcReader::open_with(&xtc, &IndexCache::disabled(), false).unwrap();
+    w.write_frame(&want[2]).unwrap();
+    w.flush().unwrap();
+    assert_eq!((r.refresh().unwrap(), r.restarts()), (3, 0), "xtc");
+    let dcd = dir.path().join("tiny.dcd");
+    let mut w = DcdWriter::create(&dcd, 3, true).unwrap();
+    want[..2].iter().for_each(|f| w.write_frame(f).unwrap());
+    w.flush().unwrap();
+    let mut r = DcdReader::open(&dcd).unwrap();
+    w.write_frame(&want[2]).unwrap();
+    w.flush().unwrap();
+    assert_eq!((r.refresh().unwrap(), r.restarts()), (3, 0), "dcd");
+}
+
+/// A PDB model is taken once its ENDMDL is written, not before (its ENDMDL then changed the entry
+/// and counted as a restart); a restart caught in the middle of its first model holds no frame.
+#[test]
+fn a_pdb_model_is_taken_once_ended() {
+    let dir = temp_dir("pdb-models");
+    let live = dir.path().join("models.pdb");
+    let atom = |k: usize, z: f32| {
+        format!("ATOM  {k:5}  CA  ALA A{k:4}    {:8.3}{:8.3}{z:8.3}  1.00  0.00           C\n", k as f32, 0.0)
+    };
+    let model = |m: usize, z: f32| format!("MODEL     {m:4}\n{}{}{}", atom(1, z), atom(2, z), atom(3, z));
+    std::fs::write(&live, format!("{}ENDMDL\n", model(1, 1.0))).unwrap();
+    let mut r = atomcast::io::open_trajectory(&live).unwrap();
+    let mut file = std::fs::OpenOptions::new().append(true).open(&live).unwrap();
+    file.write_all(model(2, 2.0).as_bytes()).unwrap();
+    assert_eq!(r.refresh().unwrap(), 1, "all its atoms, no ENDMDL yet");
+    file.write_all(b"ENDMDL\n").unwrap();
+    assert_eq!((r.refresh().unwrap(), r.restarts()), (2, 0), "ended");
+    assert_eq!(read(r.as_ref(), 1).positions[2], [3.0, 0.0, 2.0]);
+    // written again from its start: two of the first model's three atoms so far
+    std::fs::write(&live, format!("MODEL        1\n{}{}", atom(1, 5.0), atom(2, 5.0))).unwrap();
+    assert_eq!((r.refresh().unwrap(), r.restarts()), (0, 1), "the first model half written");
+    let mut file = std::fs::OpenOptions::new().append(true).open(&live).unwrap();
+    file.write_all(format!("{}ENDMDL\n", atom(3, 5.0)).as_bytes()).unwrap();
+    assert_eq!((r.refresh().unwrap(), r.restarts()), (1, 1), "the first model again");
+    assert_eq!(read(r.as_ref(), 0).positions[2], [3.0, 0.0, 5.0]);
+}
+
+/// A text file written again in place between two looks, frame for frame as long as before (GRO's
+/// fixed columns), is a restart: its offsets are the same, its last frame's bytes are not.
+#[test]
+fn a_text_file_written_again_as_long_is_a_restart() {
+    use atomcast::io::write::FrameWriter;
+    let dir = temp_dir("gro-again");
+    let live = dir.path().join("run.gro");
+    let want = frames(5, 4);
+    let topology = atomcast::io::Topology {
+        atoms: vec![atomcast::io::Atom { name: "CA".into(), residue_name: "ALA".into(), ..Default::default() }; 5],
+        bonds: vec![],
+    };
+    let write = |frames: &[Frame]| {
+        let mut w = FrameWriter::create(&live, 5).unwrap();
+        frames.iter().for_each(|f| w.write_frame(&topology, f, "run").unwrap());
+        w.finish().unwrap();
+    };
+    write(&want[..2]);
+    let mut r = atomcast::io::open_trajectory(&live).unwrap();
+    write(&want[..3]);
+    assert_eq!((r.refresh().unwrap(), r.restarts()), (3, 0), "appended");
+    write(&[want[3].clone(), want[1].clone(), want[0].clone()]);
+    assert_eq!((r.refresh().unwrap(), r.restarts()), (3, 1), "written again, as long");
+    assert!(close(&read(r.as_ref(), 0), &Frame { step: None, ..want[3].clone() }, 0.006));
 }

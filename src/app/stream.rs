@@ -51,6 +51,8 @@ struct State {
     refresh: bool,
     /// Refreshes that found the file written again from its start (or replaced).
     restarts: u64,
+    /// What the last restart found, for the panel (not an error).
+    notice: Option<String>,
     quit: bool,
     decoded: u64,
     decode_total: Duration,
@@ -170,6 +172,7 @@ impl FrameStream {
                 error: None,
                 refresh: false,
                 restarts: 0,
+                notice: None,
                 quit: false,
                 decoded: 0,
                 decode_total: Duration::ZERO,
@@ -284,6 +287,11 @@ impl FrameStream {
         self.shared.lock().restarts
     }
 
+    /// What the last refresh that found the file written again said of it, once (not an error).
+    pub fn take_notice(&self) -> Option<String> {
+        self.shared.lock().notice.take()
+    }
+
     /// The first read error not yet taken, once; a failed frame is not tried again while it stays in
     /// the read-ahead window of the frames requested.
     pub fn take_error(&self) -> Option<String> {
@@ -320,11 +328,11 @@ fn run_reader(shared: &Shared, notify: &Notify) {
         if s.refresh {
             s.refresh = false;
             drop(s);
-            let (result, restarted, path) = {
+            let (result, restarted, path, count) = {
                 let mut reader = shared.reader.write().unwrap_or_else(|e| e.into_inner());
                 let before = reader.restarts();
                 let result = reader.refresh();
-                (result, reader.restarts() != before, reader.path().display().to_string())
+                (result, reader.restarts() != before, reader.path().display().to_string(), reader.frame_count())
             };
             let mut s = shared.lock();
             if restarted {
@@ -332,13 +340,12 @@ fn run_reader(shared: &Shared, notify: &Notify) {
                 s.keep_slots(|_| false);
                 s.failed.clear();
                 s.restarts += 1;
-                s.error = Some(format!(
-                    "{path} was written again from its start (a restarted job?): its frames are read anew"
-                ));
+                s.notice = Some(format!("{path} changed before its end (written again from its start?): read anew"));
             }
-            match result {
-                Ok(n) => s.frame_count = n,
-                Err(e) => s.error = Some(e.to_string()),
+            // the count as the reader has it, an error or not (one may leave no frame)
+            s.frame_count = count;
+            if let Err(e) = result {
+                s.error = Some(e.to_string());
             }
             drop(s);
             notify();

@@ -1198,6 +1198,10 @@ impl Viewer {
             log::warn!("{e}");
             self.state.status = format!("read error: {e}");
         }
+        if let Some(n) = self.stream.take_notice() {
+            log::info!("{n}");
+            self.state.status = n;
+        }
         // a frame that cannot be read: the panel says so, and which frame the image still shows
         let wanted = self.state.playback.current();
         self.state.facts.frame_shown = self.shown;

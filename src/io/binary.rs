@@ -507,7 +507,9 @@ impl Indexed {
     /// without a frame).
     fn last_frame_header(&self) -> Vec<u8> {
         let Some(&at) = self.index.offsets.last() else { return Vec::new() };
-        let mut head = vec![0u8; HEADER_CHECK];
+        // no further than the frame itself: a tiny frame's next bytes are the frames appended after it
+        let own = usize::try_from(self.index.end.saturating_sub(at)).unwrap_or(HEADER_CHECK);
+        let mut head = vec![0u8; HEADER_CHECK.min(own)];
         let n = self.file.read_some_at(&mut head, at).unwrap_or(0);
         head.truncate(n);
         head

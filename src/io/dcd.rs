@@ -322,16 +322,17 @@ impl DcdReader {
             .then_some(step as f64 * self.delta * AKMA_PS);
     }
 
-    /// An error unless frame `index` exists; the byte it starts at.
-    /// The first [`FRAME_CHECK`] bytes of the last frame counted, as the file holds them now.
+    /// The first [`FRAME_CHECK`] bytes of the last frame counted (no more than the frame), as the
+    /// file holds them now.
     fn last_frame_bytes(&self) -> Vec<u8> {
         let Some(last) = self.frames.checked_sub(1) else { return Vec::new() };
-        let mut head = vec![0u8; FRAME_CHECK];
+        let mut head = vec![0u8; FRAME_CHECK.min(usize::try_from(self.frame_len).unwrap_or(FRAME_CHECK))];
         let n = self.file.read_some_at(&mut head, self.first + last as u64 * self.frame_len).unwrap_or(0);
         head.truncate(n);
         head
     }
 
+    /// An error unless frame `index` exists; the byte it starts at.
     fn frame_start(&self, index: usize) -> Result<u64> {
         if index >= self.frames {
             return Err(Error::in_file(
@@ -403,17 +404,20 @@ impl TrajectoryReader for DcdReader {
         self.restarts
     }
     fn refresh(&mut self) -> Result<usize> {
-        // the header read again (a running NAMD updates its frame count there), and the frames
-        // counted from the size; a file replaced at its path, or cut shorter than the frames
-        // counted (a restarted job), is another file's from its first frame on
+        // the header read again (a running NAMD updates its frame count there, and a restarted
+        // job writes it anew), and the frames counted from the size; a file replaced at its path,
+        // cut shorter than the frames counted, or whose last frame changed, is another file's from
+        // its first frame on
         let path = self.file.path().to_path_buf();
         let len = self.file.size()?;
         let restarted = self.file.replaced()
             || len < self.first + self.frames as u64 * self.frame_len
             || self.last_frame_bytes() != self.last_bytes;
-        if restarted {
+        // counted once: while a new header is still being written, there are no frames to lose
+        if restarted && self.frames > 0 {
             self.restarts += 1;
             self.frames = 0;
+            self.last_bytes.clear();
         }
         match DcdReader::open(&path) {
             Ok(fresh) if fresh.atoms == self.atoms => {
@@ -430,8 +434,8 @@ impl TrajectoryReader for DcdReader {
                     ),
                 ))
             }
-            // a header still being written after a restart: no frame yet
-            Err(_) if self.frames == 0 => Ok(0),
+            // a header still being written after a restart (shorter than the old one): no frame yet
+            Err(_) if self.frames == 0 && std::fs::metadata(&path).is_ok_and(|m| m.len() < self.first) => Ok(0),
             Err(e) => Err(e),
         }
     }

@@ -29,6 +29,8 @@ pub struct GroReader {
     restarts: u64,
     /// The file's length and time as the last refresh indexed it ([`text::refresh`]).
     seen: (u64, Option<std::time::SystemTime>),
+    /// The first bytes of the last frame as the last refresh indexed it ([`text::refresh`]).
+    check: Vec<u8>,
 }
 
 impl GroReader {
@@ -110,7 +112,16 @@ impl GroReader {
         if frames.is_empty() {
             return Err(Error::in_file(path, "no GRO frame found"));
         }
-        Ok(GroReader { path: path.to_path_buf(), file, atoms, frames, warnings, restarts: 0, seen: (0, None) })
+        Ok(GroReader {
+            path: path.to_path_buf(),
+            file,
+            atoms,
+            frames,
+            warnings,
+            restarts: 0,
+            seen: (0, None),
+            check: Vec::new(),
+        })
     }
 }
 
@@ -215,6 +226,7 @@ impl text::Reindex for GroReader {
             atoms: self.atoms,
             restarts: &mut self.restarts,
             seen: &mut self.seen,
+            check: &mut self.check,
             file: &self.file,
         }
     }

@@ -26,6 +26,8 @@ pub struct LammpsDumpReader {
     restarts: u64,
     /// The file's length and time as the last refresh indexed it ([`text::refresh`]).
     seen: (u64, Option<std::time::SystemTime>),
+    /// The first bytes of the last frame as the last refresh indexed it ([`text::refresh`]).
+    check: Vec<u8>,
 }
 
 impl LammpsDumpReader {
@@ -103,7 +105,16 @@ impl LammpsDumpReader {
         if frames.is_empty() {
             return Err(Error::in_file(path, "no LAMMPS dump frame found"));
         }
-        Ok(LammpsDumpReader { path: path.to_path_buf(), file, atoms, frames, warnings, restarts: 0, seen: (0, None) })
+        Ok(LammpsDumpReader {
+            path: path.to_path_buf(),
+            file,
+            atoms,
+            frames,
+            warnings,
+            restarts: 0,
+            seen: (0, None),
+            check: Vec::new(),
+        })
     }
 }
 
@@ -287,6 +298,7 @@ impl text::Reindex for LammpsDumpReader {
             atoms: self.atoms,
             restarts: &mut self.restarts,
             seen: &mut self.seen,
+            check: &mut self.check,
             file: &self.file,
         }
     }

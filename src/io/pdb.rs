@@ -29,6 +29,10 @@ pub struct PdbReader {
     restarts: u64,
     /// The file's length and time as the last refresh indexed it ([`text::refresh`]).
     seen: (u64, Option<std::time::SystemTime>),
+    /// The first bytes of the last frame as the last refresh indexed it ([`text::refresh`]).
+    check: Vec<u8>,
+    /// The last model was closed by the end of the file, not by its ENDMDL or END.
+    last_open: bool,
 }
 
 fn is_atom_record(line: &[u8]) -> bool {
@@ -203,9 +207,13 @@ impl PdbReader {
                 });
             }
         }
+        // a model the end of the file closed, not its ENDMDL or END: its writer may not be done
+        let mut last_open = false;
         if !stop {
             let end = scan.offset();
+            let before = frames.len();
             close(end, start, start_line, in_frame, &mut frames)?;
+            last_open = frames.len() > before;
         }
         warnings.extend(cryst1_warning);
         if frames.is_empty() {
@@ -221,6 +229,8 @@ impl PdbReader {
             cell,
             restarts: 0,
             seen: (0, None),
+            check: Vec::new(),
+            last_open,
         })
     }
 }
@@ -229,12 +239,16 @@ impl text::Reindex for PdbReader {
     fn reopen(path: &Path) -> Result<Self> {
         Self::open(path)
     }
+    fn last_open(&self) -> bool {
+        self.last_open
+    }
     fn index_parts(&mut self) -> text::IndexParts<'_> {
         text::IndexParts {
             frames: &mut self.frames,
             atoms: self.atoms,
             restarts: &mut self.restarts,
             seen: &mut self.seen,
+            check: &mut self.check,
             file: &self.file,
         }
     }

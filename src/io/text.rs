@@ -432,8 +432,13 @@ pub fn value_after<'a>(line: &'a [u8], key: &[u8]) -> Option<&'a [u8]> {
 pub trait Reindex: Sized {
     /// Open and index `path` from its start.
     fn reopen(path: &Path) -> Result<Self>;
-    /// The frames indexed, the atoms per frame, the count of restarts, and the open file.
+    /// The frames indexed, the atoms per frame, what the last refresh saw, and the open file.
     fn index_parts(&mut self) -> IndexParts<'_>;
+    /// Whether the last frame was closed by the end of the file rather than by a mark of its own
+    /// end (a PDB model without its ENDMDL or END yet), so that its writer may not be done with it.
+    fn last_open(&self) -> bool {
+        false
+    }
 }
 
 /// A text reader's index, as [`Reindex::index_parts`] lends it.
@@ -446,73 +451,107 @@ pub struct IndexParts<'a> {
     pub restarts: &'a mut u64,
     /// The file's length and modification time when a refresh last indexed it (none yet: 0).
     pub seen: &'a mut (u64, Option<std::time::SystemTime>),
+    /// The first bytes of the last frame when a refresh last indexed it (none yet: empty).
+    pub check: &'a mut Vec<u8>,
     /// The file the frames are read from.
     pub file: &'a File,
 }
 
+/// How many bytes of the last frame [`refresh`] compares.
+const FRAME_CHECK: u64 = 128;
+
+/// The first [`FRAME_CHECK`] bytes of `frame` (no more than it holds) as `file` holds them now.
+fn frame_check(file: &File, frame: Option<&FrameEntry>) -> Vec<u8> {
+    let Some(f) = frame else { return Vec::new() };
+    let mut head = vec![0u8; FRAME_CHECK.min(f.len) as usize];
+    let n = file.read_at(&mut head, f.offset).unwrap_or(0);
+    head.truncate(n);
+    head
+}
+
 /// Follow a text trajectory still being written: the file indexed again from its start, which a
-/// scan that skips the atom lines makes cheap. Frames already indexed that are still there as they
-/// were are kept; a file cut shorter, changed before its end, or replaced at its path (a restarted
-/// job) counts as a restart, its frames from then on another file's. A new last frame that reaches
-/// the end of a file whose last line has no newline yet is left for a later refresh: its writer may
-/// be in the middle of that line (`-3` of `-30.374`), and a frame is taken once its last line ends.
-/// An empty file, or one whose first frame is still being written again,
-/// holds no frame. Returns the frame count.
+/// scan that skips the atom lines makes cheap (a file as long and as old as at the last refresh is
+/// not scanned). Frames already indexed that are still there as they were are kept; a file cut
+/// shorter, changed before its end, or replaced at its path (a restarted job) counts as a restart,
+/// its frames from then on another file's. A new last frame whose last line has no newline yet, or
+/// that only the end of the file closed (a PDB model before its ENDMDL), is left for a later
+/// refresh: its writer may be in the middle of it (`-3` of `-30.374`). A file with no whole frame
+/// (empty, or its first frame being written again) holds none. Returns the frame count.
 pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
     use std::os::unix::fs::MetadataExt;
     let meta = std::fs::metadata(path).map_err(|e| Error::io(path, "cannot look at", e))?;
     let stamp = (meta.len(), meta.modified().ok());
-    let (old_frames, atoms, restarts, identity) = {
+    let (old_frames, atoms, restarts, replaced, rewritten) = {
         let p = me.index_parts();
         let identity = p.file.metadata().map(|m| (m.dev(), m.ino())).ok();
+        let replaced = identity.is_some_and(|id| id != (meta.dev(), meta.ino()));
         // the same file as long and as old as at the last refresh: nothing to scan again
-        if identity == Some((meta.dev(), meta.ino())) && *p.seen == stamp && stamp.1.is_some() {
+        if !replaced && *p.seen == stamp && stamp.1.is_some() {
             return Ok(p.frames.len());
         }
-        (p.frames.clone(), p.atoms, *p.restarts, identity)
+        // the last frame's first bytes changed: written again in place, perhaps as long
+        let rewritten = !p.check.is_empty() && frame_check(p.file, p.frames.last()) != *p.check;
+        (p.frames.clone(), p.atoms, *p.restarts, replaced, rewritten)
     };
     let indexed_end = old_frames.last().map_or(0, |f| f.offset + f.len);
-    let replaced = identity.is_some_and(|id| id != (meta.dev(), meta.ino()));
     let fresh = match meta.len() {
         0 => None,
         _ => match R::reopen(path) {
             Ok(fresh) => Some(fresh),
             // cut shorter and not yet a whole frame again: a job writing it from its start
-            Err(_) if replaced || meta.len() < indexed_end => None,
+            Err(_) if replaced || rewritten || meta.len() < indexed_end => None,
             Err(e) => return Err(e),
         },
     };
     let Some(mut fresh) = fresh else {
-        let p = me.index_parts();
-        if !p.frames.is_empty() {
-            *p.restarts += 1;
-            p.frames.clear();
-        }
+        forget_frames(me);
         return Ok(0);
     };
+    let open_end = fresh.last_open();
     let f = fresh.index_parts();
+    let restarted = replaced
+        || rewritten
+        || f.frames.len() < old_frames.len()
+        || old_frames.iter().zip(f.frames.iter()).any(|(a, b)| a != b);
+    if (restarted || f.frames.len() > old_frames.len())
+        && let Some(&last) = f.frames.last()
+    {
+        // its own last byte, read now: the writer may have added to it since the file was measured
+        let mut end = [0u8; 1];
+        let ends_line = last.len > 0 && f.file.read_at(&mut end, last.offset + last.len - 1).is_ok_and(|n| n == 1);
+        if open_end || !ends_line || end[0] != b'\n' {
+            f.frames.pop();
+        }
+    }
+    if f.frames.is_empty() {
+        forget_frames(me);
+        return Ok(0);
+    }
     if f.atoms != atoms {
+        forget_frames(me);
         return Err(Error::in_file(
             path,
             format!("was written again, with frames of {} atoms where it had {atoms}: open it again", f.atoms),
         ));
     }
-    let restarted =
-        replaced || f.frames.len() < old_frames.len() || old_frames.iter().zip(f.frames.iter()).any(|(a, b)| a != b);
-    if (restarted || f.frames.len() > old_frames.len())
-        && f.frames.last().is_some_and(|l| l.offset + l.len == meta.len())
-    {
-        let mut last = [0u8; 1];
-        let ends_line = f.file.read_at(&mut last, meta.len() - 1).is_ok_and(|n| n == 1 && last[0] == b'\n');
-        if !ends_line {
-            f.frames.pop();
-        }
-    }
     *f.restarts = restarts + u64::from(restarted);
     *f.seen = stamp;
+    *f.check = frame_check(f.file, f.frames.last());
     let n = f.frames.len();
     *me = fresh;
     Ok(n)
+}
+
+/// No frame left to read (the file cut, or holding another system): a restart where there were
+/// frames.
+fn forget_frames<R: Reindex>(me: &mut R) {
+    let p = me.index_parts();
+    if !p.frames.is_empty() {
+        *p.restarts += 1;
+        p.frames.clear();
+        p.check.clear();
+    }
+    *p.seen = (0, None);
 }
 
 #[cfg(test)]

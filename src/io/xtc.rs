@@ -373,7 +373,13 @@ impl TrajectoryReader for XtcReader {
         self.indexed.restarts
     }
     fn refresh(&mut self) -> Result<usize> {
-        self.indexed.refresh()?;
+        let restarts = self.indexed.restarts;
+        let refreshed = self.indexed.refresh();
+        if self.indexed.restarts != restarts {
+            // the damage check of the old file's last frame says nothing of the new one's
+            self.checked = None;
+        }
+        refreshed?;
         self.check_the_frame_before_damage()?;
         self.update_warnings();
         Ok(self.indexed.index.offsets.len())

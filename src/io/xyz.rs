@@ -28,6 +28,8 @@ pub struct XyzReader {
     restarts: u64,
     /// The file's length and time as the last refresh indexed it ([`text::refresh`]).
     seen: (u64, Option<std::time::SystemTime>),
+    /// The first bytes of the last frame as the last refresh indexed it ([`text::refresh`]).
+    check: Vec<u8>,
 }
 
 /// Where the columns of an atom line are, and what the comment line says.
@@ -92,7 +94,16 @@ impl XyzReader {
         if frames.is_empty() {
             return Err(Error::in_file(path, "no XYZ frame found"));
         }
-        Ok(XyzReader { path: path.to_path_buf(), file, atoms, frames, warnings, restarts: 0, seen: (0, None) })
+        Ok(XyzReader {
+            path: path.to_path_buf(),
+            file,
+            atoms,
+            frames,
+            warnings,
+            restarts: 0,
+            seen: (0, None),
+            check: Vec::new(),
+        })
     }
 }
 
@@ -106,6 +117,7 @@ impl text::Reindex for XyzReader {
             atoms: self.atoms,
             restarts: &mut self.restarts,
             seen: &mut self.seen,
+            check: &mut self.check,
             file: &self.file,
         }
     }
@@ -341,6 +353,7 @@ impl XyzReader {
                 warnings: Vec::new(),
                 restarts: 0,
                 seen: (0, None),
+                check: Vec::new(),
             });
         }
     }

@@ -25,12 +25,8 @@ pub struct GroReader {
     atoms: usize,
     frames: Vec<FrameEntry>,
     warnings: Vec<String>,
-    /// Refreshes that found the file written again from its start (or replaced).
-    restarts: u64,
-    /// The file's length and time as the last refresh indexed it ([`text::refresh`]).
-    seen: (u64, Option<std::time::SystemTime>),
-    /// The first bytes of the last frame as the last refresh indexed it ([`text::refresh`]).
-    check: Vec<u8>,
+    /// What following the file saw ([`text::refresh`]).
+    followed: text::Followed,
 }
 
 impl GroReader {
@@ -112,16 +108,7 @@ impl GroReader {
         if frames.is_empty() {
             return Err(Error::in_file(path, "no GRO frame found"));
         }
-        Ok(GroReader {
-            path: path.to_path_buf(),
-            file,
-            atoms,
-            frames,
-            warnings,
-            restarts: 0,
-            seen: (0, None),
-            check: Vec::new(),
-        })
+        Ok(GroReader { path: path.to_path_buf(), file, atoms, frames, warnings, followed: text::Followed::default() })
     }
 }
 
@@ -216,21 +203,7 @@ fn parse_box(line: &[u8]) -> std::result::Result<Option<Cell>, String> {
     Ok(super::binary::cell_or_none(cell))
 }
 
-impl text::Reindex for GroReader {
-    fn reopen(path: &Path) -> Result<Self> {
-        Self::open(path)
-    }
-    fn index_parts(&mut self) -> text::IndexParts<'_> {
-        text::IndexParts {
-            frames: &mut self.frames,
-            atoms: self.atoms,
-            restarts: &mut self.restarts,
-            seen: &mut self.seen,
-            check: &mut self.check,
-            file: &self.file,
-        }
-    }
-}
+text::reindex_by_fields!(GroReader);
 
 impl super::TrajectoryReader for GroReader {
     fn path(&self) -> &Path {
@@ -273,13 +246,7 @@ impl super::TrajectoryReader for GroReader {
         frame.step = text::value_after(parts.title, b"step=").and_then(text::parse_int);
         Ok(())
     }
-    fn refresh(&mut self) -> Result<usize> {
-        let path = self.path.clone();
-        text::refresh(self, &path)
-    }
-    fn restarts(&self) -> u64 {
-        self.restarts
-    }
+    text::refresh_by_reindex!();
     fn warnings(&self) -> &[String] {
         &self.warnings
     }

@@ -22,12 +22,8 @@ pub struct LammpsDumpReader {
     atoms: usize,
     frames: Vec<FrameEntry>,
     warnings: Vec<String>,
-    /// Refreshes that found the file written again from its start (or replaced).
-    restarts: u64,
-    /// The file's length and time as the last refresh indexed it ([`text::refresh`]).
-    seen: (u64, Option<std::time::SystemTime>),
-    /// The first bytes of the last frame as the last refresh indexed it ([`text::refresh`]).
-    check: Vec<u8>,
+    /// What following the file saw ([`text::refresh`]).
+    followed: text::Followed,
 }
 
 impl LammpsDumpReader {
@@ -111,9 +107,7 @@ impl LammpsDumpReader {
             atoms,
             frames,
             warnings,
-            restarts: 0,
-            seen: (0, None),
-            check: Vec::new(),
+            followed: text::Followed::default(),
         })
     }
 }
@@ -288,21 +282,7 @@ fn duplicate_id(path: &Path, line: u64, id: i64) -> Error {
     Error::at_line(path, line, format!("atom id {id} is given twice in this frame"))
 }
 
-impl text::Reindex for LammpsDumpReader {
-    fn reopen(path: &Path) -> Result<Self> {
-        Self::open(path)
-    }
-    fn index_parts(&mut self) -> text::IndexParts<'_> {
-        text::IndexParts {
-            frames: &mut self.frames,
-            atoms: self.atoms,
-            restarts: &mut self.restarts,
-            seen: &mut self.seen,
-            check: &mut self.check,
-            file: &self.file,
-        }
-    }
-}
+text::reindex_by_fields!(LammpsDumpReader);
 
 impl super::TrajectoryReader for LammpsDumpReader {
     fn path(&self) -> &Path {
@@ -375,13 +355,7 @@ impl super::TrajectoryReader for LammpsDumpReader {
         frame.step = h.step;
         Ok(())
     }
-    fn refresh(&mut self) -> Result<usize> {
-        let path = self.path.clone();
-        text::refresh(self, &path)
-    }
-    fn restarts(&self) -> u64 {
-        self.restarts
-    }
+    text::refresh_by_reindex!();
     fn warnings(&self) -> &[String] {
         &self.warnings
     }

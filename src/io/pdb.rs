@@ -25,12 +25,8 @@ pub struct PdbReader {
     altloc: u8,
     /// The first `CRYST1` of the file, for models that carry none.
     cell: Option<Cell>,
-    /// Refreshes that found the file written again from its start (or replaced).
-    restarts: u64,
-    /// The file's length and time as the last refresh indexed it ([`text::refresh`]).
-    seen: (u64, Option<std::time::SystemTime>),
-    /// The first bytes of the last frame as the last refresh indexed it ([`text::refresh`]).
-    check: Vec<u8>,
+    /// What following the file saw ([`text::refresh`]).
+    followed: text::Followed,
     /// The last model was closed by the end of the file, not by its ENDMDL or END.
     last_open: bool,
 }
@@ -227,32 +223,13 @@ impl PdbReader {
             warnings,
             altloc,
             cell,
-            restarts: 0,
-            seen: (0, None),
-            check: Vec::new(),
+            followed: text::Followed::default(),
             last_open,
         })
     }
 }
 
-impl text::Reindex for PdbReader {
-    fn reopen(path: &Path) -> Result<Self> {
-        Self::open(path)
-    }
-    fn last_open(&self) -> bool {
-        self.last_open
-    }
-    fn index_parts(&mut self) -> text::IndexParts<'_> {
-        text::IndexParts {
-            frames: &mut self.frames,
-            atoms: self.atoms,
-            restarts: &mut self.restarts,
-            seen: &mut self.seen,
-            check: &mut self.check,
-            file: &self.file,
-        }
-    }
-}
+text::reindex_by_fields!(PdbReader, last_open);
 
 impl super::TrajectoryReader for PdbReader {
     fn path(&self) -> &Path {
@@ -275,13 +252,7 @@ impl super::TrajectoryReader for PdbReader {
     fn read_frame_atoms(&self, index: usize, atoms: usize, frame: &mut Frame) -> Result<()> {
         self.read_model(index, atoms.min(self.atoms), frame)
     }
-    fn refresh(&mut self) -> Result<usize> {
-        let path = self.path.clone();
-        text::refresh(self, &path)
-    }
-    fn restarts(&self) -> u64 {
-        self.restarts
-    }
+    text::refresh_by_reindex!();
     fn warnings(&self) -> &[String] {
         &self.warnings
     }

@@ -441,21 +441,69 @@ pub trait Reindex: Sized {
     }
 }
 
+/// What [`refresh`] keeps of a text file between refreshes.
+#[derive(Debug, Default)]
+pub struct Followed {
+    /// Refreshes that found the file written again from its start (or replaced).
+    pub restarts: u64,
+    /// The file's length and modification time when a refresh last indexed it (none yet: 0).
+    seen: (u64, Option<std::time::SystemTime>),
+    /// The first bytes of the last frame when a refresh last indexed it (none yet: empty).
+    check: Vec<u8>,
+}
+
 /// A text reader's index, as [`Reindex::index_parts`] lends it.
 pub struct IndexParts<'a> {
     /// The frames indexed.
     pub frames: &'a mut Vec<FrameEntry>,
     /// Atoms per frame.
     pub atoms: usize,
-    /// Refreshes that found the file written again from its start (or replaced).
-    pub restarts: &'a mut u64,
-    /// The file's length and modification time when a refresh last indexed it (none yet: 0).
-    pub seen: &'a mut (u64, Option<std::time::SystemTime>),
-    /// The first bytes of the last frame when a refresh last indexed it (none yet: empty).
-    pub check: &'a mut Vec<u8>,
+    /// What the last refresh saw.
+    pub followed: &'a mut Followed,
     /// The file the frames are read from.
     pub file: &'a File,
 }
+
+/// [`Reindex`] for a text reader whose fields `frames`, `atoms`, `followed` and `file` are its index
+/// (and, given `last_open`, whose field of that name says [`Reindex::last_open`]).
+macro_rules! reindex_by_fields {
+    ($reader:ty $(, $last_open:ident)?) => {
+        impl $crate::io::text::Reindex for $reader {
+            fn reopen(path: &std::path::Path) -> $crate::io::Result<Self> {
+                Self::open(path)
+            }
+            fn index_parts(&mut self) -> $crate::io::text::IndexParts<'_> {
+                $crate::io::text::IndexParts {
+                    frames: &mut self.frames,
+                    atoms: self.atoms,
+                    followed: &mut self.followed,
+                    file: &self.file,
+                }
+            }
+            $(
+                fn last_open(&self) -> bool {
+                    self.$last_open
+                }
+            )?
+        }
+    };
+}
+pub(crate) use reindex_by_fields;
+
+/// The [`TrajectoryReader::refresh`](super::TrajectoryReader::refresh) and `restarts` of a text
+/// reader that is [`Reindex`] and keeps its path in `path`, inside its `TrajectoryReader` impl.
+macro_rules! refresh_by_reindex {
+    () => {
+        fn refresh(&mut self) -> $crate::io::Result<usize> {
+            let path = self.path.clone();
+            $crate::io::text::refresh(self, &path)
+        }
+        fn restarts(&self) -> u64 {
+            self.followed.restarts
+        }
+    };
+}
+pub(crate) use refresh_by_reindex;
 
 /// How many bytes of the last frame [`refresh`] compares.
 const FRAME_CHECK: u64 = 128;
@@ -486,12 +534,12 @@ pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
         let identity = p.file.metadata().map(|m| (m.dev(), m.ino())).ok();
         let replaced = identity.is_some_and(|id| id != (meta.dev(), meta.ino()));
         // the same file as long and as old as at the last refresh: nothing to scan again
-        if !replaced && *p.seen == stamp && stamp.1.is_some() {
+        if !replaced && p.followed.seen == stamp && stamp.1.is_some() {
             return Ok(p.frames.len());
         }
         // the last frame's first bytes changed: written again in place, perhaps as long
-        let rewritten = !p.check.is_empty() && frame_check(p.file, p.frames.last()) != *p.check;
-        (p.frames.clone(), p.atoms, *p.restarts, replaced, rewritten)
+        let rewritten = !p.followed.check.is_empty() && frame_check(p.file, p.frames.last()) != p.followed.check;
+        (p.frames.clone(), p.atoms, p.followed.restarts, replaced, rewritten)
     };
     let indexed_end = old_frames.last().map_or(0, |f| f.offset + f.len);
     let fresh = match meta.len() {
@@ -534,9 +582,11 @@ pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
             format!("was written again, with frames of {} atoms where it had {atoms}: open it again", f.atoms),
         ));
     }
-    *f.restarts = restarts + u64::from(restarted);
-    *f.seen = stamp;
-    *f.check = frame_check(f.file, f.frames.last());
+    *f.followed = Followed {
+        restarts: restarts + u64::from(restarted),
+        seen: stamp,
+        check: frame_check(f.file, f.frames.last()),
+    };
     let n = f.frames.len();
     *me = fresh;
     Ok(n)
@@ -547,11 +597,11 @@ pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
 fn forget_frames<R: Reindex>(me: &mut R) {
     let p = me.index_parts();
     if !p.frames.is_empty() {
-        *p.restarts += 1;
+        p.followed.restarts += 1;
         p.frames.clear();
-        p.check.clear();
     }
-    *p.seen = (0, None);
+    p.followed.seen = (0, None);
+    p.followed.check.clear();
 }
 
 #[cfg(test)]

@@ -24,12 +24,8 @@ pub struct XyzReader {
     atoms: usize,
     frames: Vec<FrameEntry>,
     warnings: Vec<String>,
-    /// Refreshes that found the file written again from its start (or replaced).
-    restarts: u64,
-    /// The file's length and time as the last refresh indexed it ([`text::refresh`]).
-    seen: (u64, Option<std::time::SystemTime>),
-    /// The first bytes of the last frame as the last refresh indexed it ([`text::refresh`]).
-    check: Vec<u8>,
+    /// What following the file saw ([`text::refresh`]).
+    followed: text::Followed,
 }
 
 /// Where the columns of an atom line are, and what the comment line says.
@@ -94,34 +90,11 @@ impl XyzReader {
         if frames.is_empty() {
             return Err(Error::in_file(path, "no XYZ frame found"));
         }
-        Ok(XyzReader {
-            path: path.to_path_buf(),
-            file,
-            atoms,
-            frames,
-            warnings,
-            restarts: 0,
-            seen: (0, None),
-            check: Vec::new(),
-        })
+        Ok(XyzReader { path: path.to_path_buf(), file, atoms, frames, warnings, followed: text::Followed::default() })
     }
 }
 
-impl text::Reindex for XyzReader {
-    fn reopen(path: &Path) -> Result<Self> {
-        Self::open(path)
-    }
-    fn index_parts(&mut self) -> text::IndexParts<'_> {
-        text::IndexParts {
-            frames: &mut self.frames,
-            atoms: self.atoms,
-            restarts: &mut self.restarts,
-            seen: &mut self.seen,
-            check: &mut self.check,
-            file: &self.file,
-        }
-    }
-}
+text::reindex_by_fields!(XyzReader);
 
 impl super::TrajectoryReader for XyzReader {
     fn path(&self) -> &Path {
@@ -150,13 +123,7 @@ impl super::TrajectoryReader for XyzReader {
         let buf = text::read_entry(&self.file, &self.path, entry)?;
         parse_frame(&self.path, &buf, entry.line, self.atoms, atoms, frame)
     }
-    fn refresh(&mut self) -> Result<usize> {
-        let path = self.path.clone();
-        text::refresh(self, &path)
-    }
-    fn restarts(&self) -> u64 {
-        self.restarts
-    }
+    text::refresh_by_reindex!();
     fn warnings(&self) -> &[String] {
         &self.warnings
     }
@@ -351,9 +318,7 @@ impl XyzReader {
                 atoms: n,
                 frames,
                 warnings: Vec::new(),
-                restarts: 0,
-                seen: (0, None),
-                check: Vec::new(),
+                followed: text::Followed::default(),
             });
         }
     }

@@ -886,8 +886,8 @@ fn a_changing_atom_count_is_refused_by_formats_of_one_count() {
 }
 
 /// A selection made again at every frame may match nothing at the first frame, as at any other
-/// (adk's largest x is 119.80 Å at frame 0 and 120.13 Å at frame 1): the frame is written empty.
-/// Made once, such a selection is refused.
+/// (adk's largest x is 119.80 Å at frame 0 and 120.13 Å at frame 1): the frame is written empty,
+/// and a warning says so once. Made once, such a selection is refused.
 #[test]
 fn a_selection_made_again_may_be_empty_at_the_first_frame() {
     let d = temp_dir("empty-first");
@@ -898,6 +898,10 @@ fn a_selection_made_again_may_be_empty_at_the_first_frame() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = std::fs::read_to_string(&out).unwrap();
     assert!(text.starts_with("0\n"), "frame 0 holds no atom: {}", &text[..40.min(text.len())]);
+    // and the user is told, once
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.matches("`x > 120` matches no atom at frame 0 of").count(), 1, "{err}");
+    assert_eq!(err.matches("matches no atom at frame").count(), 1, "{err}");
     let o = atomcast(&[&["export"][..], &args, &["-o", s(&out)]].concat());
     assert!(String::from_utf8_lossy(&o.stderr).contains("matches none of the 47681 atoms"));
     let film = d.path().join("film");

@@ -339,6 +339,8 @@ pub struct Shown {
     read: crate::io::Frame,
     /// A frame without a cell to make molecules whole in was warned of (once).
     told_no_cell: bool,
+    /// A frame at which the selection made again matched no atom was warned of (once).
+    told_empty: bool,
 }
 
 impl Shown {
@@ -355,6 +357,7 @@ impl Shown {
             update: args.update_selection,
             read: crate::io::Frame::default(),
             told_no_cell: false,
+            told_empty: false,
         };
         if select.is_none() && args.center.is_none() && args.fit.is_none() {
             return Ok(shown);
@@ -488,6 +491,14 @@ impl Shown {
         if let Some(s) = self.selection.as_mut().filter(|s| self.update && s.moves()) {
             let again = s.at(topology, &self.read.positions, self.read.cell).map_err(anyhow::Error::msg)?;
             changed = again.atoms() != s.atoms();
+            if again.is_empty() && !self.told_empty {
+                log::warn!(
+                    "--update-selection: `{}` matches no atom at frame {index} of {}: that frame holds none",
+                    again.text(),
+                    reader.path().display()
+                );
+                self.told_empty = true;
+            }
             *s = again;
         }
         if let Some(s) = &self.selection {

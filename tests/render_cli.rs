@@ -331,6 +331,29 @@ fn bad_input_is_an_error_naming_the_file() {
     assert!(e.contains("holds none of the shader folders") && e.contains("empty"), "{e}");
     let e = run(&["--radius", "big"]);
     assert!(e.contains("big"), "{e}");
+    // a shader folder whose v2 does not compile: v2 is refused, naming the file; v4 and best,
+    // which it leaves as built in, still draw (every version was compiled, and any error stopped all)
+    let broken = dir.path().join("broken");
+    std::fs::create_dir_all(broken.join("v2")).unwrap();
+    for file in ["VertexShader.vert", "FragmentShader.frag"] {
+        let text =
+            std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders/v2").join(file)).unwrap();
+        let text = if file.ends_with(".frag") { format!("{text}\nnot glsl;\n") } else { text };
+        std::fs::write(broken.join("v2").join(file), text).unwrap();
+    }
+    let e = run(&["--shader", "v2", "--shader-dir", broken.to_str().unwrap()]);
+    assert!(e.contains("v2") && e.contains("FragmentShader.frag"), "{e}");
+    for version in ["v4", "best"] {
+        let out = dir.path().join(format!("{version}.png"));
+        let o = atomcast()
+            .arg("render")
+            .arg(&pdb)
+            .args(["--size", "64x48", "--shader", version, "--shader-dir", broken.to_str().unwrap(), "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{version}: {}", String::from_utf8_lossy(&o.stderr));
+    }
 }
 
 /// `--light` is the panel's light: the default written out draws the same bytes; intensity 0

@@ -278,7 +278,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let result = (|| -> anyhow::Result<()> {
         if let Some(dir) = &args.shader_dir {
             crate::render::shaders::check_shader_dir(dir).map_err(anyhow::Error::msg)?;
-            renderer.reload_shaders(gl, Some(dir)).map_err(anyhow::Error::msg)?;
+            // only what this image draws: another version's broken file does not stop it
+            renderer.reload_shaders_for(gl, dir, args.shader, args.cell).map_err(anyhow::Error::msg)?;
         }
         // colours of the whole system, so that a residue or type keeps its colour in any selection
         // (the spectrum spans the atoms drawn)

@@ -209,6 +209,27 @@ impl MoleculeRenderer {
         if errors.is_empty() { Ok(()) } else { Err(errors.join("\n")) }
     }
 
+    /// [`MoleculeRenderer::reload_shaders`] of what one image needs: `version`'s programs (best's
+    /// fast path with best's) and, where `cell`, the cell's edges. The others keep the built-in
+    /// files, so that a folder whose other versions do not build still draws this one.
+    pub fn reload_shaders_for(
+        &mut self,
+        gl: &glow::Context,
+        dir: &Path,
+        version: ShaderVersion,
+        cell: bool,
+    ) -> Result<(), String> {
+        self.revision += 1;
+        let drawn = if version == ShaderVersion::Best {
+            self.best.reload_shaders(gl, Some(dir))
+        } else {
+            self.stages.reload_shaders_of(gl, Some(dir), |v| v == version)
+        };
+        let edges = if cell { self.cell.reload_shaders(gl, Some(dir)) } else { Ok(()) };
+        let errors: Vec<String> = [drawn, edges].into_iter().filter_map(Result::err).collect();
+        if errors.is_empty() { Ok(()) } else { Err(errors.join("\n")) }
+    }
+
     /// Draw every atom with `params.version` into the bound framebuffer, uploading first whatever that
     /// version's renderer lacks, then `params.cell`'s edges over them.
     pub fn draw(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<(), String> {

@@ -309,8 +309,18 @@ impl SphereRenderer {
     /// Rebuild every version's program from `dir/<version>/` (`None`: the embedded files). A version
     /// whose files fail to read, compile or link keeps its last good program; the error lists them.
     pub fn reload_shaders(&mut self, gl: &glow::Context, dir: Option<&Path>) -> Result<(), String> {
+        self.reload_shaders_of(gl, dir, |_| true)
+    }
+
+    /// [`SphereRenderer::reload_shaders`] for the versions `which` takes only.
+    pub fn reload_shaders_of(
+        &mut self,
+        gl: &glow::Context,
+        dir: Option<&Path>,
+        which: impl Fn(ShaderVersion) -> bool,
+    ) -> Result<(), String> {
         let mut errors = Vec::new();
-        for (version, program) in &mut self.programs {
+        for (version, program) in self.programs.iter_mut().filter(|(v, _)| which(*v)) {
             match version.source(dir).and_then(|s| build_program(gl, self.header, &s)) {
                 Ok(p) => {
                     unsafe { gl.delete_program(*program) };

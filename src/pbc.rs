@@ -24,7 +24,7 @@ pub struct Molecules {
 impl Molecules {
     /// The molecules of `topology`: a new one starts where the residue (chain, number, name)
     /// changes, unless both residues are protein's (as the `protein` keyword decides:
-    /// [`crate::select::protein_atoms`]) of the same chain and the first holds no C-terminal oxygen
+    /// `select::protein_atoms`) of the same chain and the first holds no C-terminal oxygen
     /// ([`C_TERMINAL_OXYGENS`]: two chains one after the other in a GRO file, which names no
     /// chains, are two molecules). An atom the file gives no residue (no name and number 0: XYZ,
     /// LAMMPS dumps) is a molecule of its own: nothing says what it is bonded to, and a gas or a

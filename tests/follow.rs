@@ -287,10 +287,15 @@ fn text_trajectories_are_followed_a_line_at_a_time() {
             assert_eq!(r.refresh().unwrap(), all.len(), "{name}: its last line ended");
             assert_eq!(read(r.as_ref(), all.len() - 1).positions, all[all.len() - 1].positions, "{name}");
         }
-        // a restarted job: the file cut back and written from its start again
+        // a restarted job: the file cut back and written from its start again, its first frame
+        // seen half written at two looks (no frame, and no error), then whole
+        for cut in [12, 40] {
+            std::fs::write(&live, &bytes[..cut]).unwrap();
+            assert_eq!(r.refresh().unwrap(), 0, "{name}: the first frame half written again");
+        }
         std::fs::write(&live, &bytes[..first]).unwrap();
         let n = r.refresh().unwrap();
-        assert!(n < all.len() && r.restarts() == 1, "{name}: {n} frames, {} restarts", r.restarts());
+        assert!(n > 0 && n < all.len() && r.restarts() == 1, "{name}: {n} frames, {} restarts", r.restarts());
         if n > 0 {
             assert_eq!(read(r.as_ref(), n - 1).positions, all[n - 1].positions, "{name}");
         }

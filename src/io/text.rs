@@ -546,8 +546,9 @@ pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
         0 => None,
         _ => match R::reopen(path) {
             Ok(fresh) => Some(fresh),
-            // cut shorter and not yet a whole frame again: a job writing it from its start
-            Err(_) if replaced || rewritten || meta.len() < indexed_end => None,
+            // cut shorter and not yet a whole frame again (a job writing it from its start), or no
+            // frame held since: its first frame is still being written
+            Err(_) if replaced || rewritten || meta.len() < indexed_end || old_frames.is_empty() => None,
             Err(e) => return Err(e),
         },
     };

@@ -168,12 +168,15 @@ fn follow_dcd() {
 /// (a new run's output moved over it): `refresh` indexes each from its start, counts it in
 /// `restarts`, and reads the new frames, where it used to keep the old index (a frame that no longer
 /// existed) and then scan on from the old end, from the middle of a new frame.
-fn restart_and_replace(
-    name: &str,
-    tol: f32,
-    write: impl Fn(&Path, &[Frame]),
-    open: impl Fn(&Path) -> Box<dyn TrajectoryReader>,
-) {
+fn restart_and_replace(name: &str, tol: f32, open: impl Fn(&Path) -> Box<dyn TrajectoryReader>) {
+    // written whole each time, as the file's extension names the format
+    let write = |p: &Path, frames: &[Frame]| {
+        let n = frames[0].positions.len();
+        let topology = atomcast::io::Topology { atoms: vec![atomcast::io::Atom::default(); n], bonds: vec![] };
+        let mut w = atomcast::io::write::FrameWriter::create(p, n).unwrap();
+        frames.iter().for_each(|f| w.write_frame(&topology, f, "run").unwrap());
+        w.finish().unwrap();
+    };
     let dir = temp_dir(&format!("{name}-restart"));
     let path = dir.path().join(format!("run.{name}"));
     let want = frames(30, 10);
@@ -209,36 +212,9 @@ fn restart_and_replace(
 
 #[test]
 fn a_restarted_or_replaced_file_is_read_from_its_start() {
-    restart_and_replace(
-        "xtc",
-        0.0051,
-        |p, f| {
-            let mut w = XtcWriter::create(p).unwrap();
-            f.iter().for_each(|f| w.write_frame(f).unwrap());
-            w.finish().unwrap();
-        },
-        |p| Box::new(XtcReader::open_with(p, &IndexCache::disabled(), false).unwrap()),
-    );
-    restart_and_replace(
-        "trr",
-        1e-4,
-        |p, f| {
-            let mut w = TrrWriter::create(p).unwrap();
-            f.iter().for_each(|f| w.write_frame(f).unwrap());
-            w.finish().unwrap();
-        },
-        |p| Box::new(TrrReader::open_with(p, &IndexCache::disabled(), false).unwrap()),
-    );
-    restart_and_replace(
-        "dcd",
-        1e-4,
-        |p, f| {
-            let mut w = DcdWriter::create(p, f[0].positions.len(), true).unwrap();
-            f.iter().for_each(|f| w.write_frame(f).unwrap());
-            w.finish().unwrap();
-        },
-        |p| Box::new(DcdReader::open(p).unwrap()),
-    );
+    restart_and_replace("xtc", 0.0051, |p| Box::new(XtcReader::open_with(p, &IndexCache::disabled(), false).unwrap()));
+    restart_and_replace("trr", 1e-4, |p| Box::new(TrrReader::open_with(p, &IndexCache::disabled(), false).unwrap()));
+    restart_and_replace("dcd", 1e-4, |p| Box::new(DcdReader::open(p).unwrap()));
 }
 
 /// Text trajectories are followed too (they were not: their frame count never changed): a real file

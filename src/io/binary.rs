@@ -180,6 +180,15 @@ impl BinaryFile {
         })
     }
 
+    /// Up to `len` bytes from `offset`, as many as the file holds (none where it cannot be read):
+    /// what a refresh compares of a frame to tell a file written again.
+    pub fn bytes_at(&self, offset: u64, len: usize) -> Vec<u8> {
+        let mut head = vec![0u8; len];
+        let n = self.read_some_at(&mut head, offset).unwrap_or(0);
+        head.truncate(n);
+        head
+    }
+
     /// Read up to `buf.len()` bytes from `offset`, as many as the file holds; returns how many.
     pub fn read_some_at(&self, buf: &mut [u8], offset: u64) -> Result<usize> {
         let mut done = 0;
@@ -509,10 +518,7 @@ impl Indexed {
         let Some(&at) = self.index.offsets.last() else { return Vec::new() };
         // no further than the frame itself: a tiny frame's next bytes are the frames appended after it
         let own = usize::try_from(self.index.end.saturating_sub(at)).unwrap_or(HEADER_CHECK);
-        let mut head = vec![0u8; HEADER_CHECK.min(own)];
-        let n = self.file.read_some_at(&mut head, at).unwrap_or(0);
-        head.truncate(n);
-        head
+        self.file.bytes_at(at, HEADER_CHECK.min(own))
     }
 
     /// Byte range of frame `i`: its start, and the start of what follows it.

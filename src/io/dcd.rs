@@ -326,10 +326,8 @@ impl DcdReader {
     /// file holds them now.
     fn last_frame_bytes(&self) -> Vec<u8> {
         let Some(last) = self.frames.checked_sub(1) else { return Vec::new() };
-        let mut head = vec![0u8; FRAME_CHECK.min(usize::try_from(self.frame_len).unwrap_or(FRAME_CHECK))];
-        let n = self.file.read_some_at(&mut head, self.first + last as u64 * self.frame_len).unwrap_or(0);
-        head.truncate(n);
-        head
+        let own = usize::try_from(self.frame_len).unwrap_or(FRAME_CHECK);
+        self.file.bytes_at(self.first + last as u64 * self.frame_len, FRAME_CHECK.min(own))
     }
 
     /// An error unless frame `index` exists; the byte it starts at.

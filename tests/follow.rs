@@ -365,3 +365,48 @@ fn a_text_file_written_again_as_long_is_a_restart() {
     assert_eq!((r.refresh().unwrap(), r.restarts()), (3, 1), "written again, as long");
     assert!(close(&read(r.as_ref(), 0), &Frame { step: None, ..want[3].clone() }, 0.006));
 }
+
+/// A refresh scans a growing text file from its last frame on, not from its start (a long file
+/// appended to once a second): a frame before the last, changed in place, is not looked at again,
+/// as the binary formats' refresh does not look at it (it reads the changed frame as it now is).
+/// Changed here is each file's first frame, where a scan from the start would stop.
+#[test]
+fn a_refresh_scans_a_text_file_from_its_last_frame_on() {
+    let data = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data"));
+    // what a scan from the start reads of the first frame, and the same bytes spoiled
+    let cases: [(&str, &[u8], &[u8]); 4] = [
+        ("two_water_gro_multiframe.gro", b"\n    6\n", b"\n    x\n"),
+        ("2r9r-1b.xyz", b"", b"x"),
+        ("image_vf.lammpstrj", b"ITEM: NUMBER OF ATOMS", b"ITEM: NUMBER OF ATOMx"),
+        ("nmr_neopetrosiamide.pdb", b"\nATOM  ", b"\nXTOM  "),
+    ];
+    for (name, marker, spoiled) in cases {
+        // three times over (its last line ended): frames enough before and after the cut
+        let mut one = std::fs::read(data.join(name)).unwrap();
+        if one.last() != Some(&b'\n') {
+            one.push(b'\n');
+        }
+        let bytes = one.repeat(3);
+        let dir = temp_dir("resume");
+        let live = dir.path().join(name);
+        std::fs::write(&live, &bytes).unwrap();
+        let whole = atomcast::io::open_trajectory(&live).unwrap();
+        let all: Vec<Frame> = (0..whole.frame_count()).map(|i| read(whole.as_ref(), i)).collect();
+        let half = bytes.len() / 2;
+        let cut = half + bytes.get(half..).unwrap().iter().position(|&b| b == b'\n').unwrap() + 1;
+        std::fs::write(&live, &bytes[..cut]).unwrap();
+        let mut r = atomcast::io::open_trajectory(&live).unwrap();
+        let opened = r.frame_count();
+        assert!(opened >= 2, "{name}: {opened} frames in the first half");
+        let at = memchr::memmem::find(&bytes, marker).unwrap();
+        let mut changed = bytes.clone();
+        changed[at..at + spoiled.len()].copy_from_slice(spoiled);
+        std::fs::write(&live, &changed).unwrap();
+        let from_start = atomcast::io::open_trajectory(&live).map(|r| r.frame_count()).ok();
+        assert!(from_start.is_none_or(|n| n < all.len()), "{name}: a scan from the start stops early");
+        assert_eq!((r.refresh().unwrap(), r.restarts()), (all.len(), 0), "{name}: scanned on from frame {}", opened - 1);
+        for (i, want) in all.iter().enumerate().skip(1) {
+            assert_eq!(read(r.as_ref(), i).positions, want.positions, "{name}: frame {i}");
+        }
+    }
+}

@@ -32,17 +32,22 @@ pub struct GroReader {
 impl GroReader {
     /// Open and index the file: one scan that reads titles, counts and box lines and skips atom lines.
     pub fn open(path: &Path) -> Result<Self> {
-        Self::index(path, usize::MAX)
+        Self::index(path, usize::MAX, text::Resume::default())
     }
 
-    fn index(path: &Path, max_frames: usize) -> Result<Self> {
-        let (mut scan, file) = Scanner::open(path)?;
+    /// Index the file on from where `from` says, keeping its frames ([`text::Reindex::resume`]).
+    fn index_from(&self, path: &Path, from: text::Resume) -> Result<Self> {
+        Self::index(path, usize::MAX, from)
+    }
+
+    fn index(path: &Path, max_frames: usize, from: text::Resume) -> Result<Self> {
+        let (mut scan, file) = Scanner::open_at(path, &from)?;
         if scan.file_len() == 0 {
             return Err(Error::in_file(path, "the file is empty"));
         }
-        let mut frames: Vec<FrameEntry> = Vec::new();
+        let mut frames: Vec<FrameEntry> = from.frames;
         let mut warnings = Vec::new();
-        let mut atoms = 0usize;
+        let mut atoms = from.atoms;
         'frames: while frames.len() < max_frames {
             let (mut offset, mut line) = (scan.offset(), scan.line());
             let Some(title) = scan.next_line(path)? else { break };
@@ -265,7 +270,7 @@ fn parse_atom(line: &[u8], w: usize) -> std::result::Result<Atom, String> {
 /// Read the topology of the first frame (names, residues, elements guessed from names); only the
 /// first frame is scanned.
 pub fn read_topology(path: &Path) -> Result<Topology> {
-    let reader = GroReader::index(path, 1)?;
+    let reader = GroReader::index(path, 1, text::Resume::default())?;
     let entry = reader.frames.first().ok_or_else(|| Error::in_file(path, "no GRO frame found"))?;
     let buf = text::read_entry(&reader.file, path, entry)?;
     let parts = split_frame(path, &buf, entry.line, reader.atoms)?;

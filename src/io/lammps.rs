@@ -29,17 +29,22 @@ pub struct LammpsDumpReader {
 impl LammpsDumpReader {
     /// Open and index the file: one scan over the `ITEM:` headers, skipping atom lines.
     pub fn open(path: &Path) -> Result<Self> {
-        Self::index(path, usize::MAX)
+        Self::index(path, usize::MAX, text::Resume::default())
     }
 
-    fn index(path: &Path, max_frames: usize) -> Result<Self> {
-        let (mut scan, file) = Scanner::open(path)?;
+    /// Index the file on from where `from` says, keeping its frames ([`text::Reindex::resume`]).
+    fn index_from(&self, path: &Path, from: text::Resume) -> Result<Self> {
+        Self::index(path, usize::MAX, from)
+    }
+
+    fn index(path: &Path, max_frames: usize, from: text::Resume) -> Result<Self> {
+        let (mut scan, file) = Scanner::open_at(path, &from)?;
         if scan.file_len() == 0 {
             return Err(Error::in_file(path, "the file is empty"));
         }
-        let mut frames: Vec<FrameEntry> = Vec::new();
+        let mut frames: Vec<FrameEntry> = from.frames;
         let mut warnings = Vec::new();
-        let mut atoms = 0usize;
+        let mut atoms = from.atoms;
         'frames: while frames.len() < max_frames {
             let (offset, line) = (scan.offset(), scan.line());
             let Some(l) = scan.next_line(path)? else { break };
@@ -364,7 +369,7 @@ impl super::TrajectoryReader for LammpsDumpReader {
 /// Read the atoms of the first frame in `id` order: element from the `element` column (else unknown),
 /// name the element or the `type` number.
 pub fn read_topology(path: &Path) -> Result<Topology> {
-    let reader = LammpsDumpReader::index(path, 1)?;
+    let reader = LammpsDumpReader::index(path, 1, text::Resume::default())?;
     let entry = reader.frames.first().ok_or_else(|| Error::in_file(path, "no LAMMPS dump frame found"))?;
     let buf = text::read_entry(&reader.file, path, entry)?;
     let h = parse_header(path, &buf, entry.line, reader.atoms)?;

@@ -25,6 +25,8 @@ pub struct PdbReader {
     altloc: u8,
     /// The first `CRYST1` of the file, for models that carry none.
     cell: Option<Cell>,
+    /// Why that `CRYST1` gives no cell, if it does not.
+    cryst1_warning: Option<String>,
     /// What following the file saw ([`text::refresh`]).
     followed: text::Followed,
     /// The last model was closed by the end of the file, not by its ENDMDL or END.
@@ -143,16 +145,28 @@ impl PdbReader {
 
     /// Open and index the file: one scan over the record names.
     pub fn open(path: &Path) -> Result<Self> {
-        let (mut scan, file) = Scanner::open(path)?;
+        Self::index(path, text::Resume::default(), (0, None, None))
+    }
+
+    /// Index the file on from where `from` says, keeping its frames and what the scan so far took
+    /// from the file's records: the alternate location chosen and the first `CRYST1`
+    /// ([`text::Reindex::resume`]).
+    fn index_from(&self, path: &Path, from: text::Resume) -> Result<Self> {
+        Self::index(path, from, (self.altloc, self.cell, self.cryst1_warning.clone()))
+    }
+
+    /// The scan, from `from`, with the alternate location, cell and `CRYST1` warning found before.
+    fn index(path: &Path, from: text::Resume, before: (u8, Option<Cell>, Option<String>)) -> Result<Self> {
+        let (mut scan, file) = Scanner::open_at(path, &from)?;
         if scan.file_len() == 0 {
             return Err(Error::in_file(path, "the file is empty"));
         }
-        let mut frames: Vec<FrameEntry> = Vec::new();
+        let mut frames: Vec<FrameEntry> = from.frames;
         let mut warnings = Vec::new();
-        let mut cryst1_warning = None;
-        let (mut atoms, mut altloc, mut cell) = (0usize, 0u8, None);
+        let (mut altloc, mut cell, mut cryst1_warning) = before;
+        let mut atoms = from.atoms;
         // The frame being scanned: its start (offset, line) and atoms seen.
-        let (mut start, mut start_line, mut in_frame) = (scan.offset(), 1u64, 0usize);
+        let (mut start, mut start_line, mut in_frame) = (scan.offset(), scan.line(), 0usize);
         let mut stop = false;
         let mut close = |end: u64, start: u64, line: u64, count: usize, frames: &mut Vec<FrameEntry>| -> Result<bool> {
             if count == 0 {
@@ -211,7 +225,7 @@ impl PdbReader {
             close(end, start, start_line, in_frame, &mut frames)?;
             last_open = frames.len() > before;
         }
-        warnings.extend(cryst1_warning);
+        warnings.extend(cryst1_warning.clone());
         if frames.is_empty() {
             return Err(Error::in_file(path, "no ATOM or HETATM records found"));
         }
@@ -223,6 +237,7 @@ impl PdbReader {
             warnings,
             altloc,
             cell,
+            cryst1_warning,
             followed: text::Followed::default(),
             last_open,
         })

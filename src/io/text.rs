@@ -6,7 +6,7 @@
 //! Nothing here may panic on any bytes, allocate per line, or allocate more than the file holds.
 
 use std::fs::File;
-use std::io::{BufRead, BufReader};
+use std::io::{BufRead, BufReader, Seek, SeekFrom};
 use std::os::unix::fs::FileExt;
 use std::path::Path;
 
@@ -26,6 +26,26 @@ pub struct FrameEntry {
     pub len: u64,
     /// 1-based line number of the frame's first line.
     pub line: u64,
+}
+
+/// Where a text reader's index scan starts: after `frames`, indexed before (at the start of the
+/// file where there are none), so that following a growing file scans only its end.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Resume {
+    /// The frames indexed before, kept as they are; the scan starts where the frame after the last
+    /// of them did (`next`).
+    pub frames: Vec<FrameEntry>,
+    /// The atoms of each of those frames (0 where there are none).
+    pub atoms: usize,
+    /// The frame the scan starts at, as indexed before: it is indexed again.
+    pub next: Option<FrameEntry>,
+}
+
+impl Resume {
+    /// Byte offset and 1-based line number the scan starts at.
+    pub fn start(&self) -> (u64, u64) {
+        self.next.map_or((0, 1), |f| (f.offset, f.line))
+    }
 }
 
 /// The lines of a buffer, each with its 1-based number, without the `\n` or `\r\n` terminator.
@@ -215,17 +235,28 @@ pub struct Scanner {
 }
 
 impl Scanner {
-    /// Open `path` for scanning.
+    /// Open `path` for scanning from its start.
     pub fn open(path: &Path) -> Result<(Scanner, File)> {
+        Self::open_at(path, &Resume::default())
+    }
+
+    /// Open `path` for scanning from where `from` says: the start of its frame after the frames it
+    /// keeps (the file's start where it keeps none).
+    pub fn open_at(path: &Path, from: &Resume) -> Result<(Scanner, File)> {
         let file = File::open(path).map_err(|e| Error::io(path, "cannot open", e))?;
         let len = file.metadata().map_err(|e| Error::io(path, "cannot stat", e))?.len();
-        let scan = file.try_clone().map_err(|e| Error::io(path, "cannot open", e))?;
+        let mut scan = file.try_clone().map_err(|e| Error::io(path, "cannot open", e))?;
+        let (offset, line) = from.start();
+        if offset > 0 {
+            scan.seek(SeekFrom::Start(offset)).map_err(|e| Error::io(path, "cannot read", e))?;
+        }
         let mut reader = BufReader::with_capacity(1 << 20, scan);
         // a UTF-8 byte-order mark (as some Windows editors write) is not part of the first line
-        let bom = reader.fill_buf().map_err(|e| Error::io(path, "cannot read", e))?.starts_with(UTF8_BOM);
-        let offset = if bom { UTF8_BOM.len() as u64 } else { 0 };
-        reader.consume(offset as usize);
-        Ok((Scanner { reader, buf: Vec::new(), offset, line: 1, len }, file))
+        let bom = offset == 0
+            && reader.fill_buf().map_err(|e| Error::io(path, "cannot read", e))?.starts_with(UTF8_BOM);
+        let skip = if bom { UTF8_BOM.len() } else { 0 };
+        reader.consume(skip);
+        Ok((Scanner { reader, buf: Vec::new(), offset: offset + skip as u64, line, len }, file))
     }
 
     /// Length of the file in bytes.
@@ -432,6 +463,9 @@ pub fn value_after<'a>(line: &'a [u8], key: &[u8]) -> Option<&'a [u8]> {
 pub trait Reindex: Sized {
     /// Open and index `path` from its start.
     fn reopen(path: &Path) -> Result<Self>;
+    /// Open `path` and index it from where `from` says, keeping its frames (and what this reader
+    /// took from the file's start, such as a PDB's first `CRYST1`).
+    fn resume(&self, path: &Path, from: Resume) -> Result<Self>;
     /// The frames indexed, the atoms per frame, what the last refresh saw, and the open file.
     fn index_parts(&mut self) -> IndexParts<'_>;
     /// Whether the last frame was closed by the end of the file rather than by a mark of its own
@@ -464,13 +498,17 @@ pub struct IndexParts<'a> {
     pub file: &'a File,
 }
 
-/// [`Reindex`] for a text reader whose fields `frames`, `atoms`, `followed` and `file` are its index
-/// (and, given `last_open`, whose field of that name says [`Reindex::last_open`]).
+/// [`Reindex`] for a text reader whose fields `frames`, `atoms`, `followed` and `file` are its index,
+/// whose method `index_from(&self, path, Resume)` resumes its scan (and, given `last_open`, whose
+/// field of that name says [`Reindex::last_open`]).
 macro_rules! reindex_by_fields {
     ($reader:ty $(, $last_open:ident)?) => {
         impl $crate::io::text::Reindex for $reader {
             fn reopen(path: &std::path::Path) -> $crate::io::Result<Self> {
                 Self::open(path)
+            }
+            fn resume(&self, path: &std::path::Path, from: $crate::io::text::Resume) -> $crate::io::Result<Self> {
+                self.index_from(path, from)
             }
             fn index_parts(&mut self) -> $crate::io::text::IndexParts<'_> {
                 $crate::io::text::IndexParts {
@@ -517,11 +555,12 @@ fn frame_check(file: &File, frame: Option<&FrameEntry>) -> Vec<u8> {
     head
 }
 
-/// Follow a text trajectory still being written: the file indexed again from its start, which a
-/// scan that skips the atom lines makes cheap (a file as long and as old as at the last refresh is
-/// not scanned). Frames already indexed that are still there as they were are kept; a file cut
-/// shorter, changed before its end, or replaced at its path (a restarted job) counts as a restart,
-/// its frames from then on another file's. A new last frame whose last line has no newline yet, or
+/// Follow a text trajectory still being written: the file indexed again from the start of its last
+/// frame, which is indexed again (a file as long and as old as at the last refresh is not scanned).
+/// The frames before it are kept; where the last frame is no longer as it was (its place, length,
+/// line or first bytes), or the file was cut shorter or replaced at its path (a restarted job), the
+/// whole file is indexed again from its start, and that counts as a restart where its frames
+/// differ, its frames from then on another file's. A new last frame whose last line has no newline yet, or
 /// that only the end of the file closed (a PDB model before its ENDMDL), is left for a later
 /// refresh: its writer may be in the middle of it (`-3` of `-30.374`). A file with no whole frame
 /// (empty, or its first frame being written again) holds none. Returns the frame count.
@@ -542,8 +581,17 @@ pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
         (p.frames.clone(), p.atoms, p.followed.restarts, replaced, rewritten)
     };
     let indexed_end = old_frames.last().map_or(0, |f| f.offset + f.len);
+    // the scan resumed at the last frame, which must come out as it was; else from the start
+    let resumed = match old_frames.split_last() {
+        Some((&last, kept)) if !replaced && !rewritten && meta.len() >= indexed_end => me
+            .resume(path, Resume { frames: kept.to_vec(), atoms, next: Some(last) })
+            .ok()
+            .and_then(|mut fresh| (fresh.index_parts().frames.get(kept.len()) == Some(&last)).then_some(fresh)),
+        _ => None,
+    };
     let fresh = match meta.len() {
         0 => None,
+        _ if resumed.is_some() => resumed,
         _ => match R::reopen(path) {
             Ok(fresh) => Some(fresh),
             // cut shorter and not yet a whole frame again (a job writing it from its start), or no

@@ -42,13 +42,22 @@ struct Layout {
 impl XyzReader {
     /// Open and index the file: one scan that reads count lines and skips the rest.
     pub fn open(path: &Path) -> Result<Self> {
-        let (mut scan, file) = Scanner::open(path)?;
+        Self::index(path, text::Resume::default())
+    }
+
+    /// Index the file on from where `from` says, keeping its frames ([`text::Reindex::resume`]).
+    fn index_from(&self, path: &Path, from: text::Resume) -> Result<Self> {
+        Self::index(path, from)
+    }
+
+    fn index(path: &Path, from: text::Resume) -> Result<Self> {
+        let (mut scan, file) = Scanner::open_at(path, &from)?;
         if scan.file_len() == 0 {
             return Err(Error::in_file(path, "the file is empty"));
         }
-        let mut frames: Vec<FrameEntry> = Vec::new();
+        let mut frames: Vec<FrameEntry> = from.frames;
         let mut warnings = Vec::new();
-        let mut atoms = 0usize;
+        let mut atoms = from.atoms;
         loop {
             let (offset, line) = (scan.offset(), scan.line());
             let Some(l) = scan.next_line(path)? else { break };

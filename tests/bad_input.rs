@@ -80,9 +80,9 @@ fn letters_where_numbers_belong() {
     assert_error_at(read_all(&p), &p, 11);
     let p = write(d.path(), "b.lammpstrj", b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 x\n0 1\nITEM: ATOMS id type x y z\n1 1 0 0 0\n");
     assert_error_at(read_all(&p), &p, 7);
-    // two atoms of one id (frames are matched atom by atom through the ids)
+    // two atoms of one id (frames are matched atom by atom through the ids): at its second line
     let p = write(d.path(), "d.lammpstrj", b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ATOMS id type x y z\n7 1 0 0 0\n7 1 1 0 0\n");
-    assert_error_at(read_all(&p), &p, 10);
+    assert_error_at(read_all(&p), &p, 11);
     // a box whose lower bound lies above its upper one (it read as a box of the other way round)
     let p = write(d.path(), "c.lammpstrj", b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp pp\n0 1\n10 -10\n0 1\nITEM: ATOMS id type xs ys zs\n1 1 0.5 0.5 0.5\n");
     assert_error_at(read_all(&p), &p, 7);
@@ -296,4 +296,65 @@ fn numbers_past_the_f32_range_are_refused_with_their_line() {
     assert_error_at(read_all(&p), &p, 4);
     let cryst = b"CRYST1 9.99E99   62.800   83.500  90.00  90.00 120.00 P 61 2 2     12\n";
     assert_eq!(pdb::parse_cryst1(cryst), None);
+}
+
+/// `lines` of a file with line `number` (1-based) replaced by `with`.
+fn with_line(text: &str, number: usize, with: &str) -> String {
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines[number - 1] = with;
+    lines.join("\n") + "\n"
+}
+
+/// A frame whose atom count was lowered is followed by one of its own atom lines where the next
+/// frame belongs: that frame is damage too, not a smaller system (frame 0: an error; a later
+/// frame: the frames before it kept).
+#[test]
+fn a_frame_that_holds_more_atoms_than_it_announces_is_damage() {
+    let d = temp_dir("more-atoms");
+    let xyz = std::fs::read_to_string(data("2r9r-1b.xyz")).unwrap();
+    let first = write(d.path(), "first.xyz", with_line(&xyz, 1, "1283").as_bytes());
+    // frame 0 is lines 1–1285 as announced; line 1286 is its 1284th atom
+    assert_error_at(read_all(&first), &first, 1286);
+    // frame 1's count, lowered, differs from frame 0's: the trajectory ends before frame 1
+    let second = write(d.path(), "second.xyz", with_line(&xyz, 1287, "1283").as_bytes());
+    let r = xyz::XyzReader::open(&second).unwrap();
+    assert_eq!(r.frame_count(), 1, "{:?}", r.warnings());
+    assert!(r.warnings()[0].contains(&format!("{}:1287", second.display())), "{:?}", r.warnings());
+
+    let dump = std::fs::read_to_string(data("image_vf.lammpstrj")).unwrap();
+    let first = write(d.path(), "first.lammpstrj", with_line(&dump, 4, "6").as_bytes());
+    // the atoms of frame 0 from line 10: its 7th is line 16
+    assert_error_at(read_all(&first), &first, 16);
+}
+
+/// A LAMMPS frame is its atoms in id order, so every frame must list the same ids, each once: an id
+/// changed in frame 1 is an error there (not atoms silently matched in another order), a repeated
+/// id is named at its second line, and a frame whose `ITEM: ATOMS` line is lost ends the trajectory
+/// before it (not the next frame's atoms read as its own).
+#[test]
+fn lammps_frames_list_the_same_atom_ids_each_once() {
+    let d = temp_dir("lammps-ids");
+    let dump = std::fs::read_to_string(data("image_vf.lammpstrj")).unwrap();
+    let lines: Vec<&str> = dump.lines().collect();
+    // frame 1 is lines 17–32, its atoms from line 26 (its header is as long as frame 0's: 9 lines)
+    assert!(lines[16].starts_with("ITEM: TIMESTEP") && lines[24].starts_with("ITEM: ATOMS"));
+    let (k, line) = lines.iter().enumerate().skip(25).find(|(_, l)| l.starts_with("4 ")).unwrap();
+    let changed = write(d.path(), "changed.lammpstrj", with_line(&dump, k + 1, &line.replacen('4', "9", 1)).as_bytes());
+    let r = lammps::LammpsDumpReader::open(&changed).unwrap();
+    let mut f = Frame::default();
+    r.read_frame(0, &mut f).unwrap();
+    let e = r.read_frame(1, &mut f).unwrap_err().to_string();
+    assert!(e.contains("atom id 9 is not one of frame 0's atoms") && e.contains(&format!(":{})", k + 1)), "{e}");
+    r.read_frame(2, &mut f).unwrap();
+
+    // id 4 first at line 10; line 15 given id 4 too
+    let twice = write(d.path(), "twice.lammpstrj", with_line(&dump, 15, &lines[14].replacen('5', "4", 1)).as_bytes());
+    let e = read_all(&twice).unwrap_err().to_string();
+    assert!(e.contains("atom id 4 is given twice"), "{e}");
+    assert_error_at(read_all(&twice), &twice, 15);
+
+    let lost = write(d.path(), "lost.lammpstrj", with_line(&dump, 25, "ITEM: ATOMZ id mol type").as_bytes());
+    let r = lammps::LammpsDumpReader::open(&lost).unwrap();
+    assert_eq!(r.frame_count(), 1, "{:?}", r.warnings());
+    assert!(r.warnings()[0].contains("no `ITEM: ATOMS` line"), "{:?}", r.warnings());
 }

@@ -404,7 +404,12 @@ fn a_refresh_scans_a_text_file_from_its_last_frame_on() {
         std::fs::write(&live, &changed).unwrap();
         let from_start = atomcast::io::open_trajectory(&live).map(|r| r.frame_count()).ok();
         assert!(from_start.is_none_or(|n| n < all.len()), "{name}: a scan from the start stops early");
-        assert_eq!((r.refresh().unwrap(), r.restarts()), (all.len(), 0), "{name}: scanned on from frame {}", opened - 1);
+        assert_eq!(
+            (r.refresh().unwrap(), r.restarts()),
+            (all.len(), 0),
+            "{name}: scanned on from frame {}",
+            opened - 1
+        );
         for (i, want) in all.iter().enumerate().skip(1) {
             assert_eq!(read(r.as_ref(), i).positions, want.positions, "{name}: frame {i}");
         }

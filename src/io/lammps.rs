@@ -24,6 +24,8 @@ pub struct LammpsDumpReader {
     warnings: Vec<String>,
     /// What following the file saw ([`text::refresh`]).
     followed: text::Followed,
+    /// The atom ids of frame 0 in order, once read: every frame must hold the same atoms.
+    first_ids: std::sync::OnceLock<Vec<i64>>,
 }
 
 impl LammpsDumpReader {
@@ -52,6 +54,20 @@ impl LammpsDumpReader {
                 continue;
             }
             if !l.starts_with(b"ITEM: TIMESTEP") {
+                // an atom line where the next frame belongs: the frame before holds more atoms
+                // than it announced, and is no whole frame either
+                if !l.starts_with(b"ITEM:")
+                    && let Some(last) = frames.pop()
+                {
+                    let what = format!(
+                        "frame {} (from line {}) announces {atoms} atoms, but an atom line follows them: {}",
+                        frames.len(),
+                        last.line,
+                        text::shown(l)
+                    );
+                    text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                    break;
+                }
                 let what = format!("expected `ITEM: TIMESTEP`, found {}", text::shown(l));
                 text::index_damage(path, frames.len(), &mut warnings, line, what)?;
                 break;
@@ -66,6 +82,12 @@ impl LammpsDumpReader {
                 };
                 if l.starts_with(b"ITEM: ATOMS") {
                     break;
+                }
+                // the next frame begins before this one's atoms: its `ITEM: ATOMS` line is lost
+                if l.starts_with(b"ITEM: TIMESTEP") {
+                    let what = format!("frame {} has no `ITEM: ATOMS` line before the next frame", frames.len());
+                    text::index_damage(path, frames.len(), &mut warnings, here, what)?;
+                    break 'frames;
                 }
                 if l.starts_with(b"ITEM: NUMBER OF ATOMS") {
                     let here = scan.line();
@@ -113,6 +135,7 @@ impl LammpsDumpReader {
             frames,
             warnings,
             followed: text::Followed::default(),
+            first_ids: std::sync::OnceLock::new(),
         })
     }
 }
@@ -282,9 +305,20 @@ fn order_by_id<T>(items: &mut [(i64, T)]) -> Option<i64> {
     })
 }
 
-/// The error of a frame (its atoms from `line`) in which atom id `id` is given twice.
-fn duplicate_id(path: &Path, line: u64, id: i64) -> Error {
+/// The error of a frame whose atom lines `region` (from line `first`, ids in column `column`) give
+/// atom id `id` twice: at the line that gives it the second time.
+fn duplicate_id(path: &Path, region: &[u8], first: u64, column: usize, id: i64) -> Error {
+    let line = line_of_id(region, first, column, id, 2).unwrap_or(first);
     Error::at_line(path, line, format!("atom id {id} is given twice in this frame"))
+}
+
+/// The number of the line of `region` (from line `first`) that gives atom id `id` in column
+/// `column` for the `nth` time (1: the first), if one does.
+fn line_of_id(region: &[u8], first: u64, column: usize, id: i64, nth: usize) -> Option<u64> {
+    Lines::new(region, first)
+        .filter(|(_, l)| text::tokens(l).nth(column).and_then(text::parse_int) == Some(id))
+        .nth(nth.checked_sub(1)?)
+        .map(|(n, _)| n)
 }
 
 text::reindex_by_fields!(LammpsDumpReader);
@@ -303,6 +337,31 @@ impl super::TrajectoryReader for LammpsDumpReader {
         self.frames.len()
     }
     fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
+        let (atoms, sim_box, h) = self.read_atoms(index)?;
+        frame.positions.clear();
+        frame.positions.extend(atoms.iter().map(|(_, p)| *p));
+        frame.cell = sim_box.and_then(|b| super::binary::cell_or_none(b.cell()));
+        frame.cell_origin = sim_box.map_or([0.0; 3], |b| b.origin.map(|o| o as f32));
+        frame.time = h.time;
+        frame.step = h.step;
+        Ok(())
+    }
+    text::refresh_by_reindex!();
+    fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+}
+
+/// What [`LammpsDumpReader::read_atoms`] tells of a frame besides its atoms.
+struct Told {
+    step: Option<i64>,
+    time: Option<f64>,
+}
+
+impl LammpsDumpReader {
+    /// The atoms of frame `index` in id order (id, position), its box, step and time; an error
+    /// where an id is given twice, or where the frame's ids are not frame 0's.
+    fn read_atoms(&self, index: usize) -> Result<(Vec<(i64, [f32; 3])>, Option<SimBox>, Told)> {
         let entry = self.frames.get(index).ok_or_else(|| {
             Error::in_file(
                 &self.path,
@@ -347,22 +406,31 @@ impl super::TrajectoryReader for LammpsDumpReader {
             return Err(Error::at_line(path, h.region_line, format!("expected {} atom lines", self.atoms)));
         }
         // without an id column the file's order is the atoms' (every id 0: nothing to sort)
-        if cols.id.is_some()
-            && let Some(id) = order_by_id(&mut atoms)
-        {
-            return Err(duplicate_id(path, h.region_line, id));
+        let Some(id_column) = cols.id else { return Ok((atoms, sim_box, Told { step: h.step, time: h.time })) };
+        if let Some(id) = order_by_id(&mut atoms) {
+            return Err(duplicate_id(path, h.region, h.region_line, id_column, id));
         }
-        frame.positions.clear();
-        frame.positions.extend(atoms.iter().map(|(_, p)| *p));
-        frame.cell = sim_box.and_then(|b| super::binary::cell_or_none(b.cell()));
-        frame.cell_origin = sim_box.map_or([0.0; 3], |b| b.origin.map(|o| o as f32));
-        frame.time = h.time;
-        frame.step = h.step;
-        Ok(())
-    }
-    text::refresh_by_reindex!();
-    fn warnings(&self) -> &[String] {
-        &self.warnings
+        if index > 0 {
+            let first = match self.first_ids.get() {
+                Some(ids) => ids,
+                None => {
+                    let ids = self.read_atoms(0)?.0.into_iter().map(|(id, _)| id).collect();
+                    self.first_ids.get_or_init(|| ids)
+                }
+            };
+            // both in id order, each id once, as many: where they differ, this frame holds an id
+            // that frame 0 does not
+            if atoms.iter().map(|(id, _)| id).ne(first.iter())
+                && let Some(&(id, _)) = atoms.iter().find(|(id, _)| first.binary_search(id).is_err())
+            {
+                let line = line_of_id(h.region, h.region_line, id_column, id, 1).unwrap_or(h.region_line);
+                let what = format!("atom id {id} is not one of frame 0's atoms: every frame must hold the same atoms");
+                return Err(Error::at_line(path, line, what));
+            }
+        } else {
+            let _ = self.first_ids.set(atoms.iter().map(|(id, _)| *id).collect());
+        }
+        Ok((atoms, sim_box, Told { step: h.step, time: h.time }))
     }
 }
 
@@ -386,10 +454,10 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
         Ok((id, Atom { name, element, ..Atom::default() }))
     })
     .map_err(|(n, m)| Error::at_line(path, n, m))?;
-    if cols.id.is_some()
+    if let Some(column) = cols.id
         && let Some(id) = order_by_id(&mut atoms)
     {
-        return Err(duplicate_id(path, h.region_line, id));
+        return Err(duplicate_id(path, h.region, h.region_line, column, id));
     }
     Ok(Topology { atoms: atoms.into_iter().map(|(_, a)| a).collect(), bonds: Vec::new() })
 }

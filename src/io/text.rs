@@ -252,8 +252,8 @@ impl Scanner {
         }
         let mut reader = BufReader::with_capacity(1 << 20, scan);
         // a UTF-8 byte-order mark (as some Windows editors write) is not part of the first line
-        let bom = offset == 0
-            && reader.fill_buf().map_err(|e| Error::io(path, "cannot read", e))?.starts_with(UTF8_BOM);
+        let bom =
+            offset == 0 && reader.fill_buf().map_err(|e| Error::io(path, "cannot read", e))?.starts_with(UTF8_BOM);
         let skip = if bom { UTF8_BOM.len() } else { 0 };
         reader.consume(skip);
         Ok((Scanner { reader, buf: Vec::new(), offset: offset + skip as u64, line, len }, file))

@@ -68,7 +68,17 @@ impl XyzReader {
             let n = match (toks.next().and_then(text::parse_count), toks.next()) {
                 (Some(n), None) => n,
                 _ => {
-                    let what = format!("expected the atom count of an XYZ frame, found {}", text::shown(l));
+                    // an atom line where the next frame's count belongs: the frame before holds
+                    // more atoms than it announced, and is no whole frame either
+                    let what = match looks_like_atom_line(l).then(|| frames.pop()).flatten() {
+                        Some(last) => format!(
+                            "frame {} (from line {}) announces {atoms} atoms, but an atom line follows them: {}",
+                            frames.len(),
+                            last.line,
+                            text::shown(l)
+                        ),
+                        None => format!("expected the atom count of an XYZ frame, found {}", text::shown(l)),
+                    };
                     text::index_damage(path, frames.len(), &mut warnings, line, what)?;
                     break;
                 }
@@ -101,6 +111,12 @@ impl XyzReader {
         }
         Ok(XyzReader { path: path.to_path_buf(), file, atoms, frames, warnings, followed: text::Followed::default() })
     }
+}
+
+/// Whether `line` reads as an atom line (three numbers among its first four fields: a position,
+/// after a species or not), not as a count or a stray word.
+fn looks_like_atom_line(line: &[u8]) -> bool {
+    text::tokens(line).take(4).filter(|t| text::parse_f64(t).is_some()).count() >= 3
 }
 
 text::reindex_by_fields!(XyzReader);

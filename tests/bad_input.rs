@@ -358,3 +358,41 @@ fn lammps_frames_list_the_same_atom_ids_each_once() {
     assert_eq!(r.frame_count(), 1, "{:?}", r.warnings());
     assert!(r.warnings()[0].contains("no `ITEM: ATOMS` line"), "{:?}", r.warnings());
 }
+
+/// A GRO frame that lost an atom line takes the next line for its box: the index reads each box
+/// line, so the damage is found at that frame (not one later, with the frame before it reported
+/// whole and then unreadable).
+#[test]
+fn a_gro_frame_that_lost_an_atom_line_is_damage_at_its_box_line() {
+    let d = temp_dir("gro-box");
+    let one = std::fs::read_to_string(data("two_water_gro_multiframe.gro")).unwrap();
+    let four = format!("{}\n{}\n", one.trim_end(), one.trim_end());
+    // frames of 9 lines (title, count, 6 atoms, box): frame 1 is lines 10–18; line 13 goes
+    let lines: Vec<&str> = four.lines().enumerate().filter(|&(i, _)| i != 12).map(|(_, l)| l).collect();
+    let p = write(d.path(), "lost.gro", (lines.join("\n") + "\n").as_bytes());
+    let r = gro::GroReader::open(&p).unwrap();
+    assert_eq!(r.frame_count(), 1, "{:?}", r.warnings());
+    assert!(r.warnings()[0].contains(&format!("{}:18)", p.display())), "{:?}", r.warnings());
+    assert_eq!(read_all(&p).unwrap(), 1);
+}
+
+/// A PDB atom record cut inside its z coordinate (columns 47–54) is refused at its line, not read
+/// as a shorter number; a file cut inside its first model (no ENDMDL) says it may be cut short.
+#[test]
+fn a_pdb_cut_inside_a_record_or_a_model_says_so() {
+    let d = temp_dir("pdb-cut");
+    let pdb = std::fs::read_to_string(data("nmr_neopetrosiamide.pdb")).unwrap();
+    let lines: Vec<&str> = pdb.lines().collect();
+    let k = lines.iter().position(|l| l.starts_with("ATOM")).unwrap() + 5;
+    let cut = write(d.path(), "cut.pdb", with_line(&pdb, k + 1, &lines[k][..52]).as_bytes());
+    assert_error_at(read_all(&cut), &cut, k as u64 + 1);
+    let model = lines.iter().position(|l| l.starts_with("MODEL")).unwrap();
+    let short = write(d.path(), "short.pdb", (lines[..model + 100].join("\n") + "\n").as_bytes());
+    let r = pdb::PdbReader::open(&short).unwrap();
+    assert_eq!(r.frame_count(), 1);
+    let told =
+        format!("model 1 has no ENDMDL: the file may be cut short inside it ({}:{})", short.display(), model + 1);
+    assert!(r.warnings().iter().any(|w| w.contains(&told)), "{:?}", r.warnings());
+    // whole, it says nothing of the kind
+    assert!(pdb::PdbReader::open(&data("nmr_neopetrosiamide.pdb")).unwrap().warnings().is_empty());
+}

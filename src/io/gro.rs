@@ -97,8 +97,15 @@ impl GroReader {
                 break;
             }
             let got = scan.skip_lines(path, n as u64)?;
-            let box_line = if got == n as u64 { scan.next_line(path)?.is_some() } else { false };
-            if !box_line {
+            let box_line = if got == n as u64 { scan.next_line(path)?.map(parse_box) } else { None };
+            // a box line that is none (an atom line, or the next frame's title): the frame has
+            // atom lines more or fewer than it announced
+            if let Some(Err(why)) = box_line {
+                let what = format!("frame {} does not end with a box line where its {n} atoms do: {why}", frames.len());
+                text::index_damage(path, frames.len(), &mut warnings, line + 2 + n as u64, what)?;
+                break;
+            }
+            if box_line.is_none() {
                 let what = format!(
                     "frame {} is cut short: {n} atoms announced, the file ends after {got} atom lines{}",
                     frames.len(),

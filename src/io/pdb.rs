@@ -119,6 +119,14 @@ impl PdbReader {
                 if !keep_altloc(line, &mut altloc) {
                     continue;
                 }
+                // right-justified in columns 31–54: a shorter line was cut inside them
+                if line.len() < 54 {
+                    let what = format!(
+                        "the atom record ends at column {}, inside its coordinates (columns 31–54)",
+                        line.len()
+                    );
+                    return Err(Error::at_line(&self.path, n, what));
+                }
                 let p = text::parse_xyz([
                     text::column(line, 30, 38),
                     text::column(line, 38, 46),
@@ -168,6 +176,8 @@ impl PdbReader {
         // The frame being scanned: its start (offset, line) and atoms seen.
         let (mut start, mut start_line, mut in_frame) = (scan.offset(), scan.line(), 0usize);
         let mut stop = false;
+        // a `MODEL` record opened the frame being scanned, and no `ENDMDL` or `END` closed it yet
+        let mut in_model = false;
         let mut close = |end: u64, start: u64, line: u64, count: usize, frames: &mut Vec<FrameEntry>| -> Result<bool> {
             if count == 0 {
                 return Ok(true);
@@ -194,7 +204,9 @@ impl PdbReader {
                     break;
                 }
                 (start, start_line, in_frame) = (offset, line_no, 0);
+                in_model = true;
             } else if line.starts_with(b"ENDMDL") {
+                in_model = false;
                 let end = scan.offset();
                 if !close(end, start, start_line, in_frame, &mut frames)? {
                     stop = true;
@@ -204,6 +216,7 @@ impl PdbReader {
             } else if line.starts_with(b"END") {
                 // VMD writes the frames of a trajectory as PDB blocks each ended by `END`, with no
                 // `MODEL`: `END` closes a frame, and atom records after it begin the next
+                in_model = false;
                 let end = scan.offset();
                 if !close(end, start, start_line, in_frame, &mut frames)? {
                     stop = true;
@@ -224,6 +237,10 @@ impl PdbReader {
             let before = frames.len();
             close(end, start, start_line, in_frame, &mut frames)?;
             last_open = frames.len() > before;
+            if last_open && in_model {
+                let what = format!("model {} has no ENDMDL: the file may be cut short inside it", frames.len());
+                warnings.push(Error::at_line(path, start_line, what).to_string());
+            }
         }
         warnings.extend(cryst1_warning.clone());
         if frames.is_empty() {

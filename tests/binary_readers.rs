@@ -548,11 +548,16 @@ fn index_cache_is_used_and_a_corrupt_one_ignored() {
     let r = XtcReader::open_with(&path, &IndexCache::in_dir(&blocked.join("index")), false).unwrap();
     assert_eq!(r.frame_count(), 10);
 
-    // The second open reads the cache, not the file's headers: with frame 5's magic number
-    // scribbled over in place (the size and modification time kept, so the key still matches), a
-    // scan stops at frame 5, and the cached index still gives all 10 frames.
-    let again = XtcReader::open_with(&path, &cache, false).unwrap();
-    assert_eq!(again.offsets(), fresh.offsets(), "the index was cached again");
+    // The second open reads the cache, not the file's headers: a quick open, which scans frame 0
+    // alone, has all 10 frames.
+    let quick = XtcReader::open_with(&path, &cache, true).unwrap();
+    assert_eq!((quick.frame_count(), quick.offsets()), (10, fresh.offsets()), "the cached index was used");
+    assert_eq!(XtcReader::open_with(&path, &IndexCache::disabled(), true).unwrap().frame_count(), 1);
+
+    // A file written again in place as long as before, its modification time then set back (as
+    // `cp -p`, `rsync -a` or `touch -r` do), is another version: its status-change time moved,
+    // so the cache misses and the file is scanned (frame 5's magic number scribbled over: a scan
+    // stops there, where the stale index would claim 10 frames).
     let mtime = std::fs::metadata(&path).unwrap().modified().unwrap();
     let mut bytes = std::fs::read(&path).unwrap();
     let at = fresh.offsets()[5] as usize;
@@ -560,11 +565,8 @@ fn index_cache_is_used_and_a_corrupt_one_ignored() {
     std::fs::write(&path, &bytes).unwrap();
     std::fs::File::options().write(true).open(&path).unwrap().set_modified(mtime).unwrap();
     assert_eq!(std::fs::metadata(&path).unwrap().modified().unwrap(), mtime);
-    let scanned = XtcReader::open_with(&path, &IndexCache::disabled(), false).unwrap();
-    assert_eq!(scanned.frame_count(), 5, "a scan stops at the scribbled frame");
     let cached = XtcReader::open_with(&path, &cache, false).unwrap();
-    assert_eq!(cached.frame_count(), 10, "the cached index was not used");
-    assert_eq!(cached.offsets(), fresh.offsets());
+    assert_eq!(cached.frame_count(), 5, "the stale index was not used");
 }
 
 #[test]

@@ -3,11 +3,13 @@
 //!
 //! Where: `dirs::cache_dir()/atomcast/index/`, or `$ATOMCAST_CACHE_DIR/index/`; `ATOMCAST_NO_INDEX_CACHE=1`
 //! turns the cache off. One file per trajectory, named by a hash of its canonical path; inside, the
-//! path, the file's size and modification time (the key: a file that changed in any of them misses),
-//! the atom count, the offsets and a checksum. Format (little endian): `b"ACIX"`, version `u32`,
-//! format tag `u32`, path length `u32`, path bytes, size `u64`, mtime in ns `u64`, atoms `u64`,
-//! frame count `u64`, end of the last frame `u64`, offsets `u64 × count`, FNV-1a-64 checksum `u64` of
-//! everything before it.
+//! path, the file's size, modification time, status-change time and inode (the key: a file that
+//! changed in any of them misses; the status-change time is one no copy or `touch` can set back, so a
+//! file written again as long, its mtime then set as before, misses too), the atom count, the
+//! offsets and a checksum. Format (little endian): `b"ACIX"`, version `u32`, format tag `u32`, path
+//! length `u32`, path bytes, size `u64`, mtime in ns `u64`, ctime in ns `u64`, inode `u64`, atoms
+//! `u64`, frame count `u64`, end of the last frame `u64`, offsets `u64 × count`, FNV-1a-64 checksum
+//! `u64` of everything before it.
 //!
 //! When an index is written, and no more than once a day (the mtime of a file `pruned` in the
 //! folder says when it last happened), the entries of trajectories that no longer exist are
@@ -25,7 +27,7 @@ use std::path::{Path, PathBuf};
 use std::time::UNIX_EPOCH;
 
 const MAGIC: &[u8; 4] = b"ACIX";
-const VERSION: u32 = 1;
+const VERSION: u32 = 2;
 
 /// Where (and whether) frame indexes are cached.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -49,17 +51,21 @@ pub struct FrameIndex {
     pub end: u64,
 }
 
-/// What identifies a version of a file: its canonical path, size and modification time.
+/// What identifies a version of a file: its canonical path, size, modification and status-change
+/// times, and inode.
 #[derive(Debug, Clone, PartialEq, Eq)]
 struct FileKey {
     path: Vec<u8>,
     size: u64,
     mtime_ns: u64,
+    ctime_ns: u64,
+    inode: u64,
 }
 
 impl FileKey {
     fn of(path: &Path) -> Option<FileKey> {
         use std::os::unix::ffi::OsStrExt;
+        use std::os::unix::fs::MetadataExt;
         let canonical = std::fs::canonicalize(path).ok()?;
         let meta = std::fs::metadata(&canonical).ok()?;
         let mtime = meta.modified().ok()?.duration_since(UNIX_EPOCH).ok()?;
@@ -67,6 +73,11 @@ impl FileKey {
             path: canonical.as_os_str().as_bytes().to_vec(),
             size: meta.len(),
             mtime_ns: u64::try_from(mtime.as_nanos()).ok()?,
+            ctime_ns: u64::try_from(meta.ctime())
+                .ok()?
+                .checked_mul(1_000_000_000)?
+                .checked_add(meta.ctime_nsec() as u64)?,
+            inode: meta.ino(),
         })
     }
 }
@@ -125,7 +136,8 @@ impl IndexCache {
         let key = FileKey::of(path)?;
         let file = self.file_for(&key)?;
         let max_frames = key.size / min_frame_bytes.max(1);
-        let max_len = 64 + key.path.len() as u64 + 8 * max_frames + 8;
+        // magic, version, tag and path length; seven u64s; the offsets; the checksum
+        let max_len = 16 + key.path.len() as u64 + 7 * 8 + 8 * max_frames + 8;
         if std::fs::metadata(&file).ok()?.len() > max_len {
             return None;
         }
@@ -192,13 +204,13 @@ fn prune(dir: &Path) {
 }
 
 fn encode(key: &FileKey, tag: u32, index: &FrameIndex) -> Vec<u8> {
-    let mut b = Vec::with_capacity(64 + key.path.len() + 8 * index.offsets.len());
+    let mut b = Vec::with_capacity(80 + key.path.len() + 8 * index.offsets.len());
     b.extend_from_slice(MAGIC);
     b.extend_from_slice(&VERSION.to_le_bytes());
     b.extend_from_slice(&tag.to_le_bytes());
     b.extend_from_slice(&(key.path.len() as u32).to_le_bytes());
     b.extend_from_slice(&key.path);
-    for v in [key.size, key.mtime_ns, index.atoms, index.offsets.len() as u64, index.end] {
+    for v in [key.size, key.mtime_ns, key.ctime_ns, key.inode, index.atoms, index.offsets.len() as u64, index.end] {
         b.extend_from_slice(&v.to_le_bytes());
     }
     for o in &index.offsets {
@@ -223,8 +235,9 @@ fn decode(bytes: &[u8], key: &FileKey, tag: u32) -> Option<FrameIndex> {
     if r.take(path_len)? != key.path.as_slice() {
         return None;
     }
-    let (size, mtime, atoms, count, end) = (r.u64()?, r.u64()?, r.u64()?, r.u64()?, r.u64()?);
-    if size != key.size || mtime != key.mtime_ns || end > size {
+    let (size, mtime, ctime, inode) = (r.u64()?, r.u64()?, r.u64()?, r.u64()?);
+    let (atoms, count, end) = (r.u64()?, r.u64()?, r.u64()?);
+    if (size, mtime, ctime, inode) != (key.size, key.mtime_ns, key.ctime_ns, key.inode) || end > size {
         return None;
     }
     let rest = body.len().checked_sub(r.pos())?;
@@ -247,7 +260,7 @@ mod tests {
     use super::*;
 
     fn key() -> FileKey {
-        FileKey { path: b"/data/run.xtc".to_vec(), size: 1000, mtime_ns: 42 }
+        FileKey { path: b"/data/run.xtc".to_vec(), size: 1000, mtime_ns: 42, ctime_ns: 43, inode: 7 }
     }
 
     #[test]
@@ -289,6 +302,8 @@ mod tests {
         assert_eq!(decode(&bytes, &key(), 2), None);
         assert_eq!(decode(&bytes, &FileKey { size: 1001, ..key() }, 1), None);
         assert_eq!(decode(&bytes, &FileKey { mtime_ns: 43, ..key() }, 1), None);
+        assert_eq!(decode(&bytes, &FileKey { ctime_ns: 44, ..key() }, 1), None);
+        assert_eq!(decode(&bytes, &FileKey { inode: 8, ..key() }, 1), None);
         for i in 0..bytes.len() {
             let mut bad = bytes.clone();
             bad[i] ^= 0x10;

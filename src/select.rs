@@ -27,7 +27,9 @@
 //! `index` counts atoms from 0 in the file's order, `serial` from 1 (the number the viewer shows for
 //! a picked atom). `x`, `y` and `z` are the atom's coordinates (Å) at the frame given: `z > 40`
 //! cuts a slab, and moves with the frame as `within` does. `beta` is the temperature factor (a
-//! PDB's B-factor, 0 where the file gives none): `beta > 40`. `type` is `name` under LAMMPS's word.
+//! PDB's B-factor, 0 where the file gives none): `beta > 40`. Both are f32s as read, compared with
+//! the f32 nearest the number typed (`z == 10.88` is the atom whose file says 10.880, as in
+//! MDAnalysis). `type` is `name` under LAMMPS's word.
 //! Names, residue names and chains compare as written (`*` any run), or in single quotes exactly
 //! as written, or in double quotes by a regular expression of the whole value, as VMD's do
 //! (`name "C[AB]"` is `^(?:C[AB])$`); elements by symbol, in any case. A field takes values up
@@ -334,6 +336,9 @@ struct Parser<'a> {
 /// The deepest nesting an expression may have (so that a pasted one cannot exhaust the stack).
 const MAX_DEPTH: usize = 200;
 
+/// The characters of an expression an error quotes.
+const SHOWN_CHARS: usize = 120;
+
 impl<'a> Parser<'a> {
     fn peek(&self) -> Option<Token<'a>> {
         self.tokens.get(self.next).copied()
@@ -347,11 +352,21 @@ impl<'a> Parser<'a> {
 
     fn error_at(&self, t: Token, what: &str) -> String {
         let column = self.text.get(..t.at).map_or(0, |s| s.chars().count()) + 1;
-        format!("selection `{}`: `{}` at column {column}: {what}", self.text.trim(), t.text)
+        format!("selection `{}`: `{}` at column {column}: {what}", self.shown(), t.text)
     }
 
     fn error_at_end(&self, what: &str) -> String {
-        format!("selection `{}`: at the end: {what}", self.text.trim())
+        format!("selection `{}`: at the end: {what}", self.shown())
+    }
+
+    /// The expression as an error quotes it: its first [`SHOWN_CHARS`] characters (a pasted one can
+    /// be long).
+    fn shown(&self) -> String {
+        let text = self.text.trim();
+        match text.char_indices().nth(SHOWN_CHARS) {
+            Some((cut, _)) => format!("{}…", text.get(..cut).unwrap_or(text)),
+            None => text.to_string(),
+        }
     }
 
     fn expression(&mut self) -> Result<Vec<bool>, String> {
@@ -501,12 +516,16 @@ impl<'a> Parser<'a> {
                     atoms.iter().enumerate().map(|(i, a)| ranges.iter().any(|r| r.contains(&value(i, a)))).collect()
                 }
             }
+            // the values are f32s as read: the number typed is taken as the f32 nearest it, so that
+            // `z == 10.88` matches the atom whose file says 10.880
             "beta" => {
                 let (op, bound) = self.comparison(t, true)?.ok_or_else(|| self.error_at(t, "needs a comparison"))?;
+                let bound = f64::from(bound as f32);
                 atoms.iter().map(|a| compare(op, f64::from(a.beta), bound)).collect()
             }
             "x" | "y" | "z" => {
                 let (op, bound) = self.comparison(t, true)?.ok_or_else(|| self.error_at(t, "needs a comparison"))?;
+                let bound = f64::from(bound as f32);
                 let axis = usize::from(t.text == "y") + 2 * usize::from(t.text == "z");
                 self.moves = true;
                 (0..atoms.len())
@@ -514,8 +533,15 @@ impl<'a> Parser<'a> {
                     .collect()
             }
             _ => {
-                let what = if t.text == ")" { "unexpected `)`" } else { "unknown word" };
-                return Err(self.error_at(t, &format!("{what}; expected one of {}", GRAMMAR_WORDS.join(", "))));
+                let what = match t.text {
+                    ")" => "unexpected `)`",
+                    w if GRAMMAR_WORDS.contains(&w) => "out of place: a term begins here",
+                    _ => "unknown word",
+                };
+                let starts = GRAMMAR_WORDS.iter().filter(|w| !["and", "or"].contains(w)).copied();
+                return Err(
+                    self.error_at(t, &format!("{what}; expected one of {}", starts.collect::<Vec<_>>().join(", ")))
+                );
             }
         };
         Ok(mask)
@@ -1312,13 +1338,17 @@ mod tests {
     fn a_bad_expression_is_refused_with_the_word_and_its_column() {
         let t = small();
         let err = |text: &str| Selection::parse(text, &t, &small_positions(), None).err().unwrap_or_default();
+        let starts: Vec<&str> = GRAMMAR_WORDS.iter().filter(|w| !["and", "or"].contains(w)).copied().collect();
         assert_eq!(
             err("protein and sugar"),
             format!(
                 "selection `protein and sugar`: `sugar` at column 13: unknown word; expected one of {}",
-                GRAMMAR_WORDS.join(", ")
+                starts.join(", ")
             )
         );
+        // a word of the grammar where a term belongs is no unknown word
+        assert!(err("name CA or or water").contains("`or` at column 12: out of place: a term begins here"));
+        assert!(err("and water").contains("`and` at column 1: out of place"));
         let cases = [
             ("name", "at the end: `name` needs at least one value"),
             ("name and water", "`and` at column 6: `name` needs at least one value"),
@@ -1346,10 +1376,31 @@ mod tests {
         let deep = format!("{}water{}", "(".repeat(100_000), ")".repeat(100_000));
         assert!(err(&deep).contains("nested more than 200 deep"), "{}", &err(&deep)[..80]);
         assert!(err(&"not ".repeat(100_000)).contains("nested more than 200 deep"));
+        // and quoted in its first 120 characters, not its 600,000
+        assert!(err(&"not ".repeat(100_000)).len() < 300, "{}", &err(&deep)[..300]);
         for (text, message) in cases {
             let e = err(text);
             assert!(e.starts_with(&format!("selection `{text}`: {message}")), "{text}: {e}");
         }
+    }
+
+    /// A coordinate or temperature factor is compared as read, in f32, with the f32 nearest the
+    /// number typed: the atom at x = 10.88 in its file is `x == 10.88` and `x <= 10.88` (10.88 in
+    /// f64 lies below the f32 10.88 was read as).
+    #[test]
+    fn coordinates_and_beta_compare_with_the_number_as_read() {
+        let mut t = small();
+        t.atoms[3].beta = 40.81;
+        let positions: Vec<[f32; 3]> = (0..10).map(|i| [10.88 + i as f32, -28.22, 49.469]).collect();
+        let at = |text: &str| Selection::parse(text, &t, &positions, None).unwrap().atoms().to_vec();
+        assert!(f64::from(10.88f32) > 10.88, "the case this test is about");
+        assert_eq!(at("x == 10.88"), [0]);
+        assert_eq!(at("x <= 10.88"), [0]);
+        assert_eq!(at("x < 10.88"), Vec::<u32>::new());
+        assert_eq!(at("y >= -28.22").len(), 10);
+        assert_eq!(at("z != 49.469"), Vec::<u32>::new());
+        assert_eq!(at("beta = 40.81"), [3]);
+        assert_eq!(at("x > 1e300 or x < -1e300"), Vec::<u32>::new());
     }
 
     #[test]

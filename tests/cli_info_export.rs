@@ -588,6 +588,8 @@ fn a_selection_is_made_at_the_frame_select_frame_names() {
     let at_5 = atoms_written(&["--frames", "5:6"]);
     assert_ne!(at_0, at_5, "the shell is the same at both frames: no test");
     assert_eq!(atoms_written(&["--frames", "5:6", "--select-frame", "0"]), at_0);
+    // from the end, as --frame counts: -5 of 10 frames is frame 5
+    assert_eq!(atoms_written(&["--frames", "0:1", "--select-frame", "-5"]), at_5);
     let o = atomcast(&["export", s(&gro), s(&xtc), "--select", "water", "--select-frame", "10", "-o", "/dev/null"]);
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);

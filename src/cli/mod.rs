@@ -291,10 +291,16 @@ pub struct ShownArgs {
     #[arg(long, requires = "select")]
     pub update_selection: bool,
     /// The frame a selection that measures the frame (`within`, `x > 10`) is made at, as it is
-    /// shown there (from 0) [default: the first frame shown]: the waters `within 3 of protein`
-    /// at frame 0, drawn at every frame.
-    #[arg(long, value_name = "N", requires = "select", conflicts_with = "update_selection")]
-    pub select_frame: Option<usize>,
+    /// shown there (from 0; `-1` the last, as in Python) [default: the first frame shown]: the
+    /// waters `within 3 of protein` at frame 0, drawn at every frame.
+    #[arg(
+        long,
+        value_name = "N",
+        requires = "select",
+        conflicts_with = "update_selection",
+        allow_hyphen_values = true
+    )]
+    pub select_frame: Option<isize>,
     /// Make molecules whole across the periodic cell (as `gmx trjconv -pbc mol`): a molecule that
     /// crosses a face shows in one piece.
     #[arg(long)]
@@ -317,6 +323,16 @@ pub struct ShownArgs {
 
 impl ShownArgs {
     /// Whether molecules are made whole: `--whole`, or `--center`, which needs them whole.
+    /// `--select-frame` among `count` frames (from the end where negative), if given; an error
+    /// naming `path` where there is no such frame.
+    pub fn select_frame_in(&self, count: usize, path: &Path) -> anyhow::Result<Option<usize>> {
+        let Some(n) = self.select_frame else { return Ok(None) };
+        let at = FrameRange::one(n)
+            .indices(count)
+            .map_err(|e| anyhow::anyhow!("--select-frame {n}: {e} ({})", path.display()))?;
+        Ok(at.first().copied())
+    }
+
     pub fn makes_whole(&self) -> bool {
         self.whole || self.center.is_some()
     }
@@ -408,15 +424,8 @@ impl Shown {
             // measured where the frame is shown: fitted too, as the window and each frame made again
             // with `--update-selection` measure it (`x > 60` is a slab of the fitted frame), at
             // `--select-frame` where it is given
-            let at = args.select_frame.unwrap_or(first);
+            let at = args.select_frame_in(reader.frame_count(), reader.path())?.unwrap_or(first);
             if at != first {
-                if at >= reader.frame_count() {
-                    anyhow::bail!(
-                        "--select-frame {at}: the trajectory has {} ({})",
-                        crate::io::frame_count_words(reader.frame_count()),
-                        reader.path().display()
-                    );
-                }
                 reader.read_frame(at, &mut frame)?;
                 arrange(shown.molecules.as_ref(), shown.center.as_ref(), &mut frame);
             }

@@ -217,7 +217,8 @@ pub struct CameraArgs {
     /// Eye position `x,y,z` (Å); default: the fitted view.
     #[arg(long, value_parser = render::parse_vec3, allow_hyphen_values = true)]
     pub eye: Option<glam::DVec3>,
-    /// Point looked at `x,y,z` (Å); default: the centre of the atoms shown (at the first frame shown).
+    /// Point looked at `x,y,z` (Å); default: the centre of the bounding box of the atoms shown (at
+    /// the first frame shown).
     #[arg(long, value_parser = render::parse_vec3, allow_hyphen_values = true)]
     pub target: Option<glam::DVec3>,
     /// Up direction `x,y,z`; default +Y.

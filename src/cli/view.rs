@@ -94,7 +94,9 @@ pub struct ViewArgs {
     /// `--select`, `--whole` (the panel, and the W key for `--whole`, change them).
     #[command(flatten)]
     pub shown: super::ShownArgs,
-    /// Background colour `R,G,B`, each 0–1 (white for a figure: `1,1,1`); the panel changes it.
+    /// Background colour `R,G,B`, each 0–1 (white for a figure: `1,1,1`); the panel changes it
+    /// [default: 0.08,0.09,0.11, where `atomcast render` draws on black; the image command, I, says
+    /// the colour]
     #[arg(long, value_parser = super::render::parse_color)]
     pub background: Option<[f32; 3]>,
 }

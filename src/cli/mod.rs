@@ -419,6 +419,22 @@ impl Shown {
                     reader.path().display()
                 )
             };
+            // a molecule fitted on that the file wraps across the cell's faces fits poorly, and no
+            // rigid motion mends it: say so once, where making it whole would move its atoms
+            if shown.molecules.is_none()
+                && let Some(cell) = at.cell
+            {
+                let mut whole = at.positions.clone();
+                crate::pbc::make_whole(&mut whole, cell, &crate::pbc::Molecules::of(&system.topology));
+                let at_index = |p: &[[f32; 3]], i: u32| p.get(i as usize).copied();
+                if atoms.atoms().iter().any(|&i| at_index(&whole, i) != at_index(&at.positions, i)) {
+                    log::warn!(
+                        "--fit `{text}`: its atoms cross the periodic cell's faces at frame {onto} of {}, and a \
+                         rigid fit cannot join them: add --whole",
+                        reader.path().display()
+                    );
+                }
+            }
             shown.fit = Some(crate::fit::FitTo { atoms, frame: onto, fit });
         }
         if let Some(text) = select {

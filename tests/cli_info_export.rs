@@ -49,6 +49,37 @@ fn info_text_reports_atoms_frames_and_cell() {
     assert!(text.contains("60.00°"), "{text}");
 }
 
+/// `info --check` reads every frame, as `gmx check` does: a frame in the middle whose coordinate
+/// was damaged (which `info` alone, reading frame 0 and the last, does not see) is named with its
+/// line, and the exit status is 1; a whole file says every frame was read.
+#[test]
+fn info_check_reads_every_frame_and_names_those_that_cannot_be_read() {
+    let dir = temp_dir("check");
+    let one = std::fs::read_to_string(data("two_water_gro_multiframe.gro")).unwrap();
+    let three = format!("{}\n{}\n", one.trim_end(), one.trim_end());
+    // frames of 9 lines: frame 2's first atom is line 21, its z in columns 37–44
+    let mut lines: Vec<String> = three.lines().map(String::from).collect();
+    lines[20].replace_range(36..44, "   x.113");
+    let damaged = dir.path().join("damaged.gro");
+    std::fs::write(&damaged, lines.join("\n") + "\n").unwrap();
+    let plain = atomcast(&["info", s(&damaged)]);
+    assert!(plain.status.success() && !String::from_utf8_lossy(&plain.stdout).contains("checked"));
+    let o = atomcast(&["info", "--check", s(&damaged)]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{text}");
+    assert!(text.contains("checked:   1 of 4 frames cannot be read"), "{text}");
+    assert!(
+        text.contains(&format!("frame 2: z coordinate is not a finite number: \"x.113\" ({}:21)", damaged.display())),
+        "{text}"
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("1 of 4 frames cannot be read"));
+    let o = atomcast(&["info", "--check", s(&data("adk_oplsaa.gro")), s(&data("adk_oplsaa.xtc"))]);
+    assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains("checked:   every frame read (10)"));
+    let v = json(&["info", "--check", "--json", s(&data("adk_oplsaa.gro")), s(&data("adk_oplsaa.xtc"))]);
+    assert_eq!((v["check"]["frames"].as_u64(), v["check"]["unreadable"].as_u64()), (Some(10), Some(0)));
+    assert!(json(&["info", "--json", s(&data("1hvr.pdb"))])["check"].is_null());
+}
+
 #[test]
 fn info_json_fields_on_a_pdb() {
     let path = data("1hvr.pdb");

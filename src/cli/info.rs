@@ -26,6 +26,10 @@ pub struct InfoArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Read every frame, as `gmx check` does, and say which cannot be read (exit 1 where any
+    /// cannot): without it only frame 0 and the last are read.
+    #[arg(long)]
+    pub check: bool,
 }
 
 /// The periodic cell of frame 0: vectors (Å), lengths (Å) and angles α β γ (degrees).
@@ -104,6 +108,37 @@ pub struct Info {
     pub bbox: Option<BoundingBox>,
     /// Problems that did not stop reading.
     pub warnings: Vec<String>,
+    /// With `--check`: the frames that cannot be read, each with why, in order (at most
+    /// [`CHECK_SHOWN`]), and how many there are.
+    pub check: Option<Check>,
+}
+
+/// What `info --check` found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Check {
+    /// Frames read.
+    pub frames: usize,
+    /// How many of them cannot be read.
+    pub unreadable: usize,
+    /// The first of those (at most [`CHECK_SHOWN`]): frame number and why.
+    pub first_unreadable: Vec<(usize, String)>,
+}
+
+/// The unreadable frames `info --check` names.
+pub const CHECK_SHOWN: usize = 10;
+
+/// Read every frame of `reader` on every core, each core with a frame buffer of its own.
+fn check_every_frame(reader: &dyn io::TrajectoryReader) -> Check {
+    use rayon::prelude::*;
+    let mut failed: Vec<(usize, String)> = (0..reader.frame_count())
+        .into_par_iter()
+        .map_init(Frame::default, |frame, i| reader.read_frame(i, frame).err().map(|e| (i, e.to_string())))
+        .flatten()
+        .collect();
+    failed.sort_by_key(|(i, _)| *i);
+    let unreadable = failed.len();
+    failed.truncate(CHECK_SHOWN);
+    Check { frames: reader.frame_count(), unreadable, first_unreadable: failed }
 }
 
 /// A spinner on stderr while `what` runs, only when stderr is a terminal.
@@ -145,6 +180,9 @@ pub fn gather(args: &InfoArgs) -> anyhow::Result<Info> {
         warnings.extend(warning);
         time = first.time.zip(last_time).map(|(first, last)| TimeRange { first, last });
     }
+    let check = args.check.then(|| {
+        with_spinner(format!("reading every frame of {}", reader.path().display()), || check_every_frame(reader))
+    });
     Ok(Info {
         files: args.files.iter().map(|p| p.display().to_string()).collect(),
         format: reader.format().to_string(),
@@ -158,6 +196,7 @@ pub fn gather(args: &InfoArgs) -> anyhow::Result<Info> {
         time,
         bbox,
         warnings,
+        check,
     })
 }
 
@@ -265,6 +304,20 @@ fn text(info: &Info) -> Result<String, std::fmt::Error> {
     for w in &info.warnings {
         writeln!(out, "warning:   {w}")?;
     }
+    if let Some(c) = &info.check {
+        match c.unreadable {
+            0 => writeln!(out, "checked:   every frame read ({})", grouped(c.frames))?,
+            n => {
+                writeln!(out, "checked:   {} of {} frames cannot be read", grouped(n), grouped(c.frames))?;
+                for (i, why) in &c.first_unreadable {
+                    writeln!(out, "           frame {i}: {why}")?;
+                }
+                if n > c.first_unreadable.len() {
+                    writeln!(out, "           and {} more", grouped(n - c.first_unreadable.len()))?;
+                }
+            }
+        }
+    }
     Ok(out)
 }
 
@@ -275,7 +328,18 @@ pub fn run(args: InfoArgs) -> anyhow::Result<()> {
     if args.json {
         text.push('\n');
     }
-    super::print_out(&text)
+    super::print_out(&text)?;
+    match &info.check {
+        Some(c) if c.unreadable > 0 => {
+            anyhow::bail!(
+                "{} of {} frames cannot be read ({})",
+                grouped(c.unreadable),
+                grouped(c.frames),
+                info.files.join(" + ")
+            )
+        }
+        _ => Ok(()),
+    }
 }
 
 /// A time for people: f32 times widened to f64 carry digits the file never had (900.0000610…).

@@ -53,6 +53,12 @@ impl Molecules {
         Molecules { starts, atoms: atoms.len() }
     }
 
+    /// `atoms` atoms as one molecule: a group of atoms (a selection's, say) made whole as a chain,
+    /// each atom in the image nearest the one before it.
+    pub fn one(atoms: usize) -> Molecules {
+        Molecules { starts: if atoms == 0 { Vec::new() } else { vec![0] }, atoms }
+    }
+
     /// How many molecules.
     pub fn len(&self) -> usize {
         self.starts.len()

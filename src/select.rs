@@ -535,7 +535,9 @@ impl<'a> Parser<'a> {
             _ => {
                 let what = match t.text {
                     ")" => "unexpected `)`",
-                    w if GRAMMAR_WORDS.contains(&w) => "out of place: a term begins here",
+                    w if GRAMMAR_WORDS.contains(&w) || ["to", "of", "as"].contains(&w) => {
+                        "out of place: a term begins here"
+                    }
                     _ => "unknown word",
                 };
                 let starts = GRAMMAR_WORDS.iter().filter(|w| !["and", "or"].contains(w)).copied();

@@ -321,6 +321,17 @@ fn a_frame_that_holds_more_atoms_than_it_announces_is_damage() {
     assert_eq!(r.frame_count(), 1, "{:?}", r.warnings());
     assert!(r.warnings()[0].contains(&format!("{}:1287", second.display())), "{:?}", r.warnings());
 
+    // frame 3 (lines 3862–5147) loses an atom line: its last "atom" is frame 4's count, and the
+    // line where a count belongs is frame 4's comment; frame 3 is damage, frames 0–2 are kept
+    let lines: Vec<&str> = xyz.lines().collect();
+    assert_eq!(lines[3 * 1286].trim(), "1284");
+    let lost: Vec<&str> = lines.iter().enumerate().filter(|&(i, _)| i != 3 * 1286 + 5).map(|(_, l)| *l).collect();
+    let lost = write(d.path(), "lost.xyz", (lost.join("\n") + "\n").as_bytes());
+    let r = xyz::XyzReader::open(&lost).unwrap();
+    assert_eq!(r.frame_count(), 3, "{:?}", r.warnings());
+    assert!(r.warnings()[0].contains("frame 3 (from line 3859) lacks an atom line"), "{:?}", r.warnings());
+    assert_eq!(read_all(&lost).unwrap(), 3);
+
     let dump = std::fs::read_to_string(data("image_vf.lammpstrj")).unwrap();
     let first = write(d.path(), "first.lammpstrj", with_line(&dump, 4, "6").as_bytes());
     // the atoms of frame 0 from line 10: its 7th is line 16

@@ -586,13 +586,15 @@ fn export_fit_superposes_each_frame_on_the_first() {
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("NOPE"));
     // the file wraps adk's chain across the cell's faces: a fit without --whole says to add it
     let out = dir.path().join("w.xyz");
-    let warned = |extra: &[&str]| {
-        let args = [&["export", s(&gro), "--fit", "backbone", "-o", s(&out)][..], extra].concat();
+    let warned = |fit: &str, extra: &[&str]| {
+        let args = [&["export", s(&gro), "--fit", fit, "-o", s(&out)][..], extra].concat();
         let o = atomcast(&args);
         assert!(o.status.success());
         String::from_utf8_lossy(&o.stderr).contains("a rigid fit cannot join them: add --whole")
     };
-    assert_eq!((warned(&[]), warned(&["--whole"])), (true, false));
+    assert_eq!((warned("backbone", &[]), warned("backbone", &["--whole"])), (true, false));
+    // 12 atoms in one piece, in another image than their molecule's first atom: nothing to join
+    assert!(!warned("index 1901 to 1912", &[]));
 }
 
 /// A selection by coordinates with `--fit` measures the frame as it is shown, fitted: exported at

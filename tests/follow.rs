@@ -276,6 +276,13 @@ fn text_trajectories_are_followed_a_line_at_a_time() {
             assert_eq!(read(r.as_ref(), n - 1).positions, all[n - 1].positions, "{name}");
         }
     }
+    // the next frame's first line begun (`ITE` of `ITEM: TIMESTEP`): no frame lost, no restart
+    let dir = temp_dir("lammps-header");
+    let live = dir.path().join("run.lammpstrj");
+    std::fs::copy(data.join("image_vf.lammpstrj"), &live).unwrap();
+    let mut r = atomcast::io::open_trajectory(&live).unwrap();
+    std::fs::OpenOptions::new().append(true).open(&live).unwrap().write_all(b"ITE").unwrap();
+    assert_eq!((r.refresh().unwrap(), r.restarts()), (3, 0), "a header begun");
     // a frame's last line written in two pieces: not taken as `-3` in between
     let dir = temp_dir("half-line");
     let live = dir.path().join("half.xyz");

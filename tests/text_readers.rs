@@ -559,3 +559,32 @@ fn a_flat_box_is_no_cell() {
     // a negative length is a left-handed cell, still a lattice
     assert!(read("  10.00000 -10.00000  10.00000").0.is_some());
 }
+
+/// LAMMPS writes `ITEM: UNITS` (in the first frame) and `ITEM: TIME` before `ITEM: TIMESTEP`
+/// (`dump_modify units yes time yes`): such a dump reads as the same frames, its times in ps from
+/// the units' (fs under `real`).
+#[test]
+fn lammps_units_and_time_items_come_before_the_timestep() {
+    let dir = temp_dir("lammps-units");
+    let plain = std::fs::read_to_string(data("image_vf.lammpstrj")).unwrap();
+    let mut dump = String::new();
+    for (k, frame) in plain.split("ITEM: TIMESTEP").skip(1).enumerate() {
+        if k == 0 {
+            dump.push_str("ITEM: UNITS\nreal\n");
+        }
+        dump.push_str(&format!("ITEM: TIME\n{}\nITEM: TIMESTEP{frame}", 500.0 * k as f64));
+    }
+    let path = dir.path().join("units.lammpstrj");
+    std::fs::write(&path, &dump).unwrap();
+    let (r, want) = (
+        lammps::LammpsDumpReader::open(&path).unwrap(),
+        lammps::LammpsDumpReader::open(&data("image_vf.lammpstrj")).unwrap(),
+    );
+    assert_eq!((r.frame_count(), r.warnings().len()), (3, 0), "{:?}", r.warnings());
+    for i in 0..3 {
+        let (mut a, mut b) = (Frame::default(), Frame::default());
+        r.read_frame(i, &mut a).unwrap();
+        want.read_frame(i, &mut b).unwrap();
+        assert_eq!((a.positions, a.step, a.time), (b.positions, b.step, Some(0.5 * i as f64)), "frame {i}");
+    }
+}

@@ -323,7 +323,6 @@ pub struct ShownArgs {
 }
 
 impl ShownArgs {
-    /// Whether molecules are made whole: `--whole`, or `--center`, which needs them whole.
     /// `--select-frame` among `count` frames (from the end where negative), if given; an error
     /// naming `path` where there is no such frame.
     pub fn select_frame_in(&self, count: usize, path: &Path) -> anyhow::Result<Option<usize>> {
@@ -334,6 +333,7 @@ impl ShownArgs {
         Ok(at.first().copied())
     }
 
+    /// Whether molecules are made whole: `--whole`, or `--center`, which needs them whole.
     pub fn makes_whole(&self) -> bool {
         self.whole || self.center.is_some()
     }
@@ -419,15 +419,18 @@ impl Shown {
                     reader.path().display()
                 )
             };
-            // a molecule fitted on that the file wraps across the cell's faces fits poorly, and no
-            // rigid motion mends it: say so once, where making it whole would move its atoms
+            // atoms fitted on that the file wraps across the cell's faces fit poorly, and no rigid
+            // motion mends them: say so once, where chaining them (in order, each in the image
+            // nearest the one before) would move some
             if shown.molecules.is_none()
                 && let Some(cell) = at.cell
             {
-                let mut whole = at.positions.clone();
-                crate::pbc::make_whole(&mut whole, cell, &crate::pbc::Molecules::of(&system.topology));
-                let at_index = |p: &[[f32; 3]], i: u32| p.get(i as usize).copied();
-                if atoms.atoms().iter().any(|&i| at_index(&whole, i) != at_index(&at.positions, i)) {
+                let picked: Vec<[f32; 3]> =
+                    atoms.atoms().iter().filter_map(|&i| at.positions.get(i as usize).copied()).collect();
+                let mut chained = picked.clone();
+                let group = crate::pbc::Molecules::one(chained.len());
+                crate::pbc::make_whole(&mut chained, cell, &group);
+                if chained != picked {
                     log::warn!(
                         "--fit `{text}`: its atoms cross the periodic cell's faces at frame {onto} of {}, and a \
                          rigid fit cannot join them: add --whole",

@@ -1,10 +1,12 @@
 //! LAMMPS text dumps (`dump atom` / `dump custom`): reader.
 //!
-//! A frame is `ITEM: TIMESTEP`, `ITEM: NUMBER OF ATOMS`, `ITEM: BOX BOUNDS` (orthogonal, or triclinic
-//! `xy xz yz` with bounds corrected for the tilt), optionally `ITEM: TIME`, then `ITEM: ATOMS` naming
+//! A frame is `ITEM: TIMESTEP` (after `ITEM: UNITS` in the first frame and `ITEM: TIME`, where
+//! `dump_modify units yes` and `time yes` write them), `ITEM: NUMBER OF ATOMS`, `ITEM: BOX BOUNDS`
+//! (orthogonal, or triclinic `xy xz yz` with bounds corrected for the tilt), then `ITEM: ATOMS` naming
 //! the columns in any order: `id`, `type`, `element`, and positions as `x y z`, `xu yu zu`
-//! (unwrapped), `xs ys zs` or `xsu ysu zsu` (scaled by the box). Atoms are reordered by `id`. Units are
-//! taken as Å ("real" and "metal"). Never panics on file data.
+//! (unwrapped), `xs ys zs` or `xsu ysu zsu` (scaled by the box). Atoms are reordered by `id`. Lengths
+//! are taken as Å ("real" and "metal"); `ITEM: TIME` is in the units `ITEM: UNITS` names (fs under
+//! "real", ps under "metal"), as given where it names none. Never panics on file data.
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -26,20 +28,37 @@ pub struct LammpsDumpReader {
     followed: text::Followed,
     /// The atom ids of frame 0 in order, once read: every frame must hold the same atoms.
     first_ids: std::sync::OnceLock<Vec<i64>>,
+    /// Picoseconds per unit of `ITEM: TIME`, from the first frame's `ITEM: UNITS` (fs under
+    /// `real` and `electron`, ps under `metal`); 1 where the file names no units (times as given).
+    ps_per_time: f64,
+}
+
+/// Picoseconds per unit of time of a LAMMPS unit style, where it has one.
+fn ps_per_time_unit(style: &[u8]) -> Option<f64> {
+    Some(match text::trim(style) {
+        b"real" | b"electron" => 1e-3,
+        b"metal" => 1.0,
+        b"nano" => 1e3,
+        b"micro" => 1e6,
+        b"si" | b"cgs" => 1e12,
+        _ => return None,
+    })
 }
 
 impl LammpsDumpReader {
     /// Open and index the file: one scan over the `ITEM:` headers, skipping atom lines.
     pub fn open(path: &Path) -> Result<Self> {
-        Self::index(path, usize::MAX, text::Resume::default())
+        Self::index(path, usize::MAX, text::Resume::default(), 1.0)
     }
 
-    /// Index the file on from where `from` says, keeping its frames ([`text::Reindex::resume`]).
+    /// Index the file on from where `from` says, keeping its frames and the first frame's units
+    /// ([`text::Reindex::resume`]).
     fn index_from(&self, path: &Path, from: text::Resume) -> Result<Self> {
-        Self::index(path, usize::MAX, from)
+        Self::index(path, usize::MAX, from, self.ps_per_time)
     }
 
-    fn index(path: &Path, max_frames: usize, from: text::Resume) -> Result<Self> {
+    /// The scan, from `from`, with the time unit found before (`ps_per_time`).
+    fn index(path: &Path, max_frames: usize, from: text::Resume, mut ps_per_time: f64) -> Result<Self> {
         let (mut scan, file) = Scanner::open_at(path, &from)?;
         if scan.file_len() == 0 {
             return Err(Error::in_file(path, "the file is empty"));
@@ -53,10 +72,12 @@ impl LammpsDumpReader {
             if text::trim(l).is_empty() {
                 continue;
             }
-            if !l.starts_with(b"ITEM: TIMESTEP") {
+            // LAMMPS writes `ITEM: UNITS` (first frame) and `ITEM: TIME` before the timestep
+            let mut timestep = l.starts_with(b"ITEM: TIMESTEP");
+            if !timestep && !starts_frame(l) {
                 // an atom line where the next frame belongs: the frame before holds more atoms
                 // than it announced, and is no whole frame either
-                if !l.starts_with(b"ITEM:")
+                if looks_like_atom_line(l)
                     && let Some(last) = frames.pop()
                 {
                     let what = format!(
@@ -72,6 +93,12 @@ impl LammpsDumpReader {
                 text::index_damage(path, frames.len(), &mut warnings, line, what)?;
                 break;
             }
+            if l.starts_with(b"ITEM: UNITS")
+                && frames.is_empty()
+                && let Some(style) = scan.next_line(path)?
+            {
+                ps_per_time = ps_per_time_unit(style).unwrap_or(1.0);
+            }
             let mut count = None;
             loop {
                 let here = scan.line();
@@ -84,7 +111,9 @@ impl LammpsDumpReader {
                     break;
                 }
                 // the next frame begins before this one's atoms: its `ITEM: ATOMS` line is lost
-                if l.starts_with(b"ITEM: TIMESTEP") {
+                if (timestep && starts_frame(l))
+                    || (l.starts_with(b"ITEM: TIMESTEP") && std::mem::replace(&mut timestep, true))
+                {
                     let what = format!("frame {} has no `ITEM: ATOMS` line before the next frame", frames.len());
                     text::index_damage(path, frames.len(), &mut warnings, here, what)?;
                     break 'frames;
@@ -136,8 +165,21 @@ impl LammpsDumpReader {
             warnings,
             followed: text::Followed::default(),
             first_ids: std::sync::OnceLock::new(),
+            ps_per_time,
         })
     }
+}
+
+/// Whether `line` is an item that begins a frame: `ITEM: TIMESTEP`, or `ITEM: UNITS` and `ITEM: TIME`,
+/// which LAMMPS writes before it (`dump_modify units yes`, `time yes`).
+fn starts_frame(line: &[u8]) -> bool {
+    line.starts_with(b"ITEM: TIMESTEP") || text::trim(line) == b"ITEM: TIME" || line.starts_with(b"ITEM: UNITS")
+}
+
+/// Whether `line` reads as an atom line (numbers: three of its first five fields), not as a piece
+/// of an `ITEM:` line being written.
+fn looks_like_atom_line(line: &[u8]) -> bool {
+    text::tokens(line).take(5).filter(|t| text::parse_f64(t).is_some()).count() >= 3
 }
 
 /// The simulation box: origin and the three edge vectors.
@@ -342,7 +384,7 @@ impl super::TrajectoryReader for LammpsDumpReader {
         frame.positions.extend(atoms.iter().map(|(_, p)| *p));
         frame.cell = sim_box.and_then(|b| super::binary::cell_or_none(b.cell()));
         frame.cell_origin = sim_box.map_or([0.0; 3], |b| b.origin.map(|o| o as f32));
-        frame.time = h.time;
+        frame.time = h.time.map(|t| t * self.ps_per_time);
         frame.step = h.step;
         Ok(())
     }
@@ -437,7 +479,7 @@ impl LammpsDumpReader {
 /// Read the atoms of the first frame in `id` order: element from the `element` column (else unknown),
 /// name the element or the `type` number.
 pub fn read_topology(path: &Path) -> Result<Topology> {
-    let reader = LammpsDumpReader::index(path, 1, text::Resume::default())?;
+    let reader = LammpsDumpReader::index(path, 1, text::Resume::default(), 1.0)?;
     let entry = reader.frames.first().ok_or_else(|| Error::in_file(path, "no LAMMPS dump frame found"))?;
     let buf = text::read_entry(&reader.file, path, entry)?;
     let h = parse_header(path, &buf, entry.line, reader.atoms)?;

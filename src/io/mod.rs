@@ -395,7 +395,8 @@ pub trait TrajectoryReader: Send + Sync {
     fn warnings(&self) -> &[String];
     /// Look for frames appended since the index was built (a simulation still writing): XTC and
     /// TRR scan on from the end of the last frame indexed, DCD reads its header again, the text
-    /// formats index the file again ([`text::refresh`]). Returns the new frame count. A file cut
+    /// formats index the file again from the start of its last frame ([`text::refresh`]). Returns
+    /// the new frame count. A file cut
     /// shorter than its index, changed before its end (a job restarted, writing it again from its
     /// start) or replaced at its path by another is indexed again from its start, and
     /// [`TrajectoryReader::restarts`] counts it. The default: no refresh, the count as it was.

@@ -70,14 +70,27 @@ impl XyzReader {
                 _ => {
                     // an atom line where the next frame's count belongs: the frame before holds
                     // more atoms than it announced, and is no whole frame either
-                    let what = match looks_like_atom_line(l).then(|| frames.pop()).flatten() {
-                        Some(last) => format!(
-                            "frame {} (from line {}) announces {atoms} atoms, but an atom line follows them: {}",
-                            frames.len(),
-                            last.line,
-                            text::shown(l)
-                        ),
-                        None => format!("expected the atom count of an XYZ frame, found {}", text::shown(l)),
+                    let shown = text::shown(l);
+                    let what = if looks_like_atom_line(l)
+                        && let Some(last) = frames.pop()
+                    {
+                        let line = last.line;
+                        format!(
+                            "frame {} (from line {line}) announces {atoms} atoms, but an atom line follows them: {shown}",
+                            frames.len()
+                        )
+                    } else if frames.last().is_some_and(|f| ends_with_count(&file, f, atoms))
+                        && let Some(last) = frames.pop()
+                    {
+                        // a frame that lost an atom line took the next frame's count for its last
+                        // atom, and this line is that frame's comment
+                        let line = last.line;
+                        format!(
+                            "frame {} (from line {line}) lacks an atom line: it ends with the next frame's count",
+                            frames.len()
+                        )
+                    } else {
+                        format!("expected the atom count of an XYZ frame, found {shown}")
                     };
                     text::index_damage(path, frames.len(), &mut warnings, line, what)?;
                     break;
@@ -111,6 +124,21 @@ impl XyzReader {
         }
         Ok(XyzReader { path: path.to_path_buf(), file, atoms, frames, warnings, followed: text::Followed::default() })
     }
+}
+
+/// Whether the last line of `frame` in `file` is an atom count of `atoms` alone (not an atom line).
+fn ends_with_count(file: &File, frame: &FrameEntry, atoms: usize) -> bool {
+    use std::os::unix::fs::FileExt;
+    let mut tail = [0u8; 64];
+    let n = frame.len.min(tail.len() as u64);
+    let Some(tail) = tail.get_mut(..n as usize) else { return false };
+    if file.read_exact_at(tail, frame.offset + frame.len - n).is_err() {
+        return false;
+    }
+    let body = tail.strip_suffix(b"\n").unwrap_or(tail);
+    let last = memchr::memrchr(b'\n', body).map_or(body, |i| body.get(i + 1..).unwrap_or_default());
+    let mut toks = text::tokens(last);
+    matches!((toks.next().and_then(text::parse_count), toks.next()), (Some(n), None) if n == atoms)
 }
 
 /// Whether `line` reads as an atom line (three numbers among its first four fields: a position,

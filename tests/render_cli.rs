@@ -881,3 +881,71 @@ fn whole_without_a_cell_says_so() {
     let said = format!("--whole: frame 0 of {} has no periodic cell", data("adk_dims.dcd").display());
     assert_eq!(err.matches(&said).count(), 1, "{err}");
 }
+
+/// A scene smaller than an ångström (atoms of 0.05 Å, fitted) draws every atom in `best` as the
+/// reference ray caster covers it: the near plane of `best`'s reversed Z lies far nearer the eye
+/// than the atoms (at 0.5 Å it cut them into flat discs, or away).
+#[test]
+fn a_scene_smaller_than_an_angstrom_is_drawn_whole() {
+    let dir = temp("tiny");
+    let xyz = dir.path().join("tiny.xyz");
+    std::fs::write(&xyz, "4\nc\nC 0 0 0\nC 0.06 0.02 0.01\nC 0.03 0.08 -0.02\nC 0.07 0.09 0.03\n").unwrap();
+    let out = dir.path().join("tiny.png");
+    let o = atomcast()
+        .arg("render")
+        .arg(&xyz)
+        .args(["--radius", "0.05", "--size", "160x120", "--background", "1,0,1", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (w, h, rgba) = read_png(&out);
+    let system = io::open_system(None, &xyz).unwrap();
+    let mut frame = Frame::default();
+    system.trajectory.read_frame(0, &mut frame).unwrap();
+    let (lo, hi) = frame.bounding_box().unwrap();
+    let cam = Camera::fit(DVec3::from(lo.map(f64::from)), DVec3::from(hi.map(f64::from)), 0.05, 160.0 / 120.0);
+    let radii = vec![0.05; 4];
+    let want = reference::cast(&cam, w, h, &reference::centres_of(&frame.positions), Shape::Spheres(&radii));
+    let drawn: Vec<bool> = rgba.chunks_exact(4).map(|p| p[..3] != [255, 0, 255]).collect();
+    let covered = want.hits.iter().filter(|h| h.is_some()).count();
+    let differ = drawn.iter().zip(&want.hits).filter(|(d, h)| **d != h.is_some()).count();
+    assert!(covered > 2000 && differ * 200 < covered, "{differ} of {covered} pixels differ from the reference");
+}
+
+/// The teaching stages fit their near plane to the atoms, not to the origin (only v0 draws there),
+/// and never past the nearest point of the atoms' box: a molecule at x = 10⁵ Å seen from 20 Å,
+/// and three atoms at the origin seen from 20 Å beside one 10⁵ Å away, cover in v1–v4 the pixels
+/// `best` covers (they were blank: the near plane lay 50–87 Å from the eye).
+#[test]
+fn the_teaching_stages_see_atoms_near_the_eye_far_from_the_origin() {
+    let dir = temp("near-far");
+    let scenes = [
+        ("far.xyz", "3\nc\nC 100000 0 0\nO 100001.2 0 0\nN 100000 1.3 0.5\n", "100000,0,20", "100000,0,0"),
+        ("outlier.xyz", "4\nc\nC 0 0 0\nO 1.2 0 0\nN 0 1.3 0.5\nC 100000 0 0\n", "0,0,20", "0,0,0"),
+    ];
+    for (name, text, eye, target) in scenes {
+        let xyz = dir.path().join(name);
+        std::fs::write(&xyz, text).unwrap();
+        let covered = |shader: &str| -> Vec<bool> {
+            let out = dir.path().join(format!("{name}-{shader}.png"));
+            let o = atomcast()
+                .arg("render")
+                .arg(&xyz)
+                .args(["--shader", shader, "--eye", eye, "--target", target, "--size", "160x120"])
+                .args(["--background", "1,0,1", "-o"])
+                .arg(&out)
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            read_png(&out).2.chunks_exact(4).map(|p| p[..3] != [255, 0, 255]).collect()
+        };
+        let best = covered("best");
+        let shown = best.iter().filter(|&&c| c).count();
+        assert!(shown > 300, "{name}: best covers {shown} pixels");
+        for shader in ["v2", "v4"] {
+            let differ = covered(shader).iter().zip(&best).filter(|(a, b)| a != b).count();
+            assert!(differ * 50 < shown, "{name}, {shader}: {differ} of {shown} pixels differ from best");
+        }
+    }
+}

@@ -28,8 +28,10 @@ use crate::intersect::RootForm;
 use crate::scene::{ChunkedPositions, DEFAULT_CHUNK_ATOMS, Positions, SharedFrame, Update};
 
 /// Near plane of the reversed-Z path, Å. Reversed float depth keeps a relative precision of ~1e-7 at
-/// every distance, so this only sets where the near-plane cap cuts an atom the eye is in.
-pub const REVERSED_Z_NEAR: f64 = 0.5;
+/// every distance, so this only sets where the near-plane cap cuts an atom the eye is in: close to
+/// the eye, so that a scene smaller than an ångström (whose fitted eye lies a fraction of one away)
+/// is not cut, nor a hole left where the eye sits just inside an atom's surface.
+pub const REVERSED_Z_NEAR: f64 = 1e-3;
 
 /// Which proxy the vertex shader builds around each atom.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

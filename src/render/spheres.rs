@@ -397,20 +397,28 @@ impl SphereRenderer {
         }
     }
 
-    /// Near and far planes that hold every proxy of the atoms last uploaded (and v0's cube at the
-    /// origin) for `camera`.
-    pub fn fitted_clip_planes(&self, camera: &Camera) -> (f64, f64) {
+    /// Near and far planes that hold every proxy of the atoms last uploaded for `camera` (and, for
+    /// `version` v0, its cube at the origin: the other stages draw nothing there).
+    pub fn fitted_clip_planes(&self, camera: &Camera, version: ShaderVersion) -> (f64, f64) {
         let pad = f64::from(self.max_radius()).max(0.5) * 3f64.sqrt() + 1e-3;
+        let origin = version == ShaderVersion::V0;
         let (lo, hi) = match self.bounds {
-            Some((lo, hi)) => (lo.min(DVec3::ZERO), hi.max(DVec3::ZERO)),
+            Some((lo, hi)) if origin => (lo.min(DVec3::ZERO), hi.max(DVec3::ZERO)),
+            Some(bounds) => bounds,
             None => (DVec3::ZERO, DVec3::ZERO),
         };
         let centre = (lo + hi) * 0.5;
         let radius = (hi - lo).length() * 0.5 + pad;
         let z = (centre - camera.eye).dot(camera.forward());
+        // no proxy lies nearer the eye than the box that holds them all (grown by the pad)
+        let outside = (lo - DVec3::splat(pad) - camera.eye).max(camera.eye - hi - DVec3::splat(pad)).max(DVec3::ZERO);
         match camera.projection {
             Projection::Perspective { .. } => {
-                let near = (z - radius).max(radius * 1e-3).max(1e-3);
+                // the depth buffer's precision asks for a near plane not too close (1e-3 of the
+                // scene's radius), but never past the box's nearest point: a far outlier atom
+                // widens the scene, and the atoms by the eye must not be cut for it
+                let floor = (radius * 1e-3).min(outside.length()).max(1e-3);
+                let near = (z - radius).max(floor);
                 let far = (z + radius).max(near * 2.0);
                 (near, far)
             }
@@ -420,7 +428,7 @@ impl SphereRenderer {
 
     /// The projection [`SphereRenderer::draw`] draws `params` with (standard depth).
     pub fn projected(&self, params: &DrawParams) -> Projected {
-        let (near, far) = params.clip_planes.unwrap_or_else(|| self.fitted_clip_planes(&params.camera));
+        let (near, far) = params.clip_planes.unwrap_or_else(|| self.fitted_clip_planes(&params.camera, params.version));
         let projection = to_f32(params.camera.projection_matrix(params.aspect(), near, far)).to_cols_array();
         Projected { projection, reversed: false, depth_from_eye: None }
     }

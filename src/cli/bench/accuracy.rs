@@ -174,7 +174,7 @@ impl Bench<'_> {
                     self.headless.finish();
                     times.push(t.elapsed().as_secs_f64() * 1e3);
                 }
-                let (near, far) = s.fitted_clip_planes(cam);
+                let (near, far) = s.fitted_clip_planes(cam, version);
                 let d = Drawn { ids: target.read_ids(gl), depth: target.read_depth(gl), near, far: Some(far), ms: 0.0 };
                 s.destroy(gl);
                 target.destroy(gl);

@@ -949,3 +949,44 @@ fn the_teaching_stages_see_atoms_near_the_eye_far_from_the_origin() {
         }
     }
 }
+
+/// At wide fields of view `best` covers what v4 (a cube proxy, its near plane fitted) covers: from
+/// inside a cube of 8 atoms at 160°, 170° and 179°, and an atom 75° off the axis at 170° (the near
+/// plane at 0.5 Å cut atoms the eye stood beside, whose centres lay behind it).
+#[test]
+fn best_covers_at_wide_fields_of_view_what_v4_covers() {
+    let dir = temp("wide");
+    // the corners of a cube 4 Å wide around the eye (none holds it), and an atom ahead
+    let cube = dir.path().join("cube.xyz");
+    let corners: Vec<String> = (0..8)
+        .map(|k| format!("C {} {} {}", 4 * (k & 1) - 2, 4 * ((k >> 1) & 1) - 2, 4 * ((k >> 2) & 1) - 2))
+        .collect();
+    std::fs::write(&cube, format!("9\nc\n{}\nC 0 0 -6\n", corners.join("\n"))).unwrap();
+    let aside = dir.path().join("aside.xyz");
+    std::fs::write(&aside, "2\nc\nC 0 3.8637 -1.0353\nO 0 0 -20\n").unwrap();
+    let cases = [
+        (&cube, "160", "0.1,0.2,0.3", "0.5,0.3,-1"),
+        (&cube, "170", "0.1,0.2,0.3", "0.5,0.3,-1"),
+        (&cube, "179", "0.1,0.2,0.3", "0.5,0.3,-1"),
+        (&aside, "170", "0,0,0", "0,0,-1"),
+    ];
+    for (xyz, fov, eye, target) in cases {
+        let covered = |shader: &str| -> Vec<bool> {
+            let out = dir.path().join(format!("{fov}-{shader}.png"));
+            let o = atomcast()
+                .arg("render")
+                .arg(xyz)
+                .args(["--shader", shader, "--fov", fov, "--eye", eye, "--target", target, "--size", "120x90"])
+                .args(["--background", "1,0,1", "-o"])
+                .arg(&out)
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            read_png(&out).2.chunks_exact(4).map(|p| p[..3] != [255, 0, 255]).collect()
+        };
+        let (best, v4) = (covered("best"), covered("v4"));
+        let shown = v4.iter().filter(|&&c| c).count();
+        let differ = best.iter().zip(&v4).filter(|(a, b)| a != b).count();
+        assert!(shown > 500 && differ * 100 < shown, "{fov}°: {differ} of {shown} pixels differ from v4");
+    }
+}

@@ -112,7 +112,7 @@ fn scaled_van_der_waals_radii_match_the_reference() {
     let (_, at_full_share) = agreement(&at_full.hits);
     assert!(at_full_share < 0.9, "{at_full_share} of the pixels agree with full-size radii too");
     // a radius beyond any atom's (the shaders' f32 overflowed from 1e9 Å) is refused too
-    for bad in ["vdw:0", "vdw:x", "vdw:-1", "1.2:3", "1e10", "1000.1", "vdw:101", "inf", "nan"] {
+    for bad in ["vdw:0", "vdw:x", "vdw:-1", "1.2:3", "1e10", "1000.1", "vdw:101", "inf", "nan", "1e-46", "1e-7"] {
         let o = atomcast().arg("render").arg(data("1hvr.pdb")).args(["--radius", bad, "-o"]).arg(&out).output();
         let o = o.unwrap();
         let e = String::from_utf8_lossy(&o.stderr);

@@ -112,6 +112,9 @@ pub fn parse_range(s: &str) -> Result<(f64, f64), String> {
 /// The largest side of an image, in pixels, as drawn (antialiasing included).
 pub const MAX_SIDE: u32 = 16384;
 
+/// Memory a drawn pixel costs, all buffers together (an estimate for [`super::ensure_memory`]).
+const BYTES_PER_PIXEL: u128 = 40;
+
 /// Parse `WIDTHxHEIGHT`.
 pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s.split_once(['x', 'X', '×']).ok_or_else(|| format!("size `{s}` is not WIDTHxHEIGHT"))?;
@@ -154,7 +157,10 @@ pub fn parse_light(s: &str) -> Result<Light, String> {
         [x, y, z, i] => ([x, y, z], i),
         _ => return Err(format!("light `{s}` needs 3 numbers (a direction) or 4 (and an intensity)")),
     };
-    if direction.iter().chain([&intensity]).any(|v| !v.is_finite()) || direction == [0.0; 3] || intensity < 0.0 {
+    if direction.iter().chain([&intensity]).any(|v| !v.is_finite()) {
+        return Err(format!("light `{s}`: every number must be finite (one is not, or overflows a 32-bit float)"));
+    }
+    if direction == [0.0; 3] || intensity < 0.0 {
         return Err(format!("light `{s}`: the direction must not be zero, and the intensity not negative"));
     }
     Ok(Light { direction, intensity })
@@ -271,6 +277,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             "--size {width}x{height} with --antialias {n} draws {drawn_width}x{drawn_height} pixels: at most {MAX_SIDE} a side"
         );
     }
+    // the target's colour, id and depth, the G-buffer, the read-backs and llvmpipe's own copies:
+    // 10.6 GB were measured for 16384 × 16384, ≈ 40 bytes a pixel drawn
+    let pixels = u128::from(drawn_width) * u128::from(drawn_height);
+    super::ensure_memory(&format!("an image drawn at {drawn_width}x{drawn_height}"), pixels * BYTES_PER_PIXEL)?;
     let headless =
         Headless::new(drawn_width, drawn_height).map_err(|e| anyhow::anyhow!("cannot render headless: {e}"))?;
     let gl = headless.gl();

@@ -82,27 +82,31 @@ impl Default for RadiusChoice {
 /// shaders' f32 arithmetic draws (their squares and products of radii overflowed from 1e9 Å).
 pub const MAX_RADIUS: f32 = 1000.0;
 
+/// The smallest radius (and van der Waals scale) taken: below it the shaders' squares of f32
+/// lengths lose every digit (a radius of 10⁻⁴⁶ Å is 0 in f32).
+pub const MIN_RADIUS: f32 = 1e-6;
+
 /// The largest scale of van der Waals radii (the largest, ≈ 3 Å, then stays within [`MAX_RADIUS`]).
 pub const MAX_VDW_SCALE: f32 = 100.0;
 
 impl std::str::FromStr for RadiusChoice {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        let within = |v: &str, most: f32| v.trim().parse::<f32>().ok().filter(|r| *r > 0.0 && *r <= most);
+        let within = |v: &str, most: f32| v.trim().parse::<f32>().ok().filter(|r| *r >= MIN_RADIUS && *r <= most);
         let (word, scale) = s.trim().split_once(':').map_or((s.trim(), None), |(w, v)| (w, Some(v)));
         if word.eq_ignore_ascii_case("vdw") {
             return match scale.map(|k| within(k, MAX_VDW_SCALE)) {
                 None => Ok(RadiusChoice::VDW),
                 Some(Some(k)) => Ok(RadiusChoice::Vdw(k)),
                 Some(None) => Err(format!(
-                    "radius `{s}`: the scale after `vdw:` is not a number more than 0 and at most {MAX_VDW_SCALE}"
+                    "radius `{s}`: the scale after `vdw:` is not a number from {MIN_RADIUS:e} to {MAX_VDW_SCALE}"
                 )),
             };
         }
         match (scale, within(s, MAX_RADIUS)) {
             (None, Some(r)) => Ok(RadiusChoice::Fixed(r)),
             _ => Err(format!(
-                "radius `{s}` is neither a number of Å more than 0 and at most {MAX_RADIUS} nor `vdw` (or `vdw:SCALE`)"
+                "radius `{s}` is neither a number of Å from {MIN_RADIUS:e} to {MAX_RADIUS} nor `vdw` (or `vdw:SCALE`)"
             )),
         }
     }

@@ -578,3 +578,39 @@ fn the_help_sits_in_the_middle_of_the_scene() {
         scene.center()
     );
 }
+
+/// Numbers typed into the panel's fields: a light direction typed to 0, 0, 0 keeps the last one (it
+/// lights nothing, and the image command's `--light` refuses it), `NaN` is no number (it went to
+/// the field's largest), and a van der Waals scale typed as `0.5` is 0.5 (each key's value went
+/// back into the field, and `0` became the smallest scale).
+#[test]
+fn numbers_typed_into_the_fields_are_taken_as_typed_or_refused() {
+    use atomcast::app::appearance::RadiusMode;
+    use egui::accesskit::Role;
+    let mut h = harness(3);
+    h.state_mut().light.direction = [0.0, 0.0, 1.0];
+    h.run();
+    let typed = |h: &mut Harness<'static, PanelState>, label: &str, text: &str| {
+        h.get_by_role_and_label(Role::SpinButton, label).focus();
+        h.run();
+        h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+        h.run();
+        h.get_by_role_and_label(Role::SpinButton, label).type_text(text);
+        h.run();
+        h.key_press(egui::Key::Enter);
+        h.run();
+    };
+    typed(&mut h, "x", "0.5");
+    assert_eq!(h.state().light.direction, [0.5, 0.0, 1.0], "a number typed is taken");
+    typed(&mut h, "x", "0");
+    typed(&mut h, "z", "0");
+    assert_eq!(h.state().light.direction, [0.0, 0.0, 1.0], "no direction: the last one stays");
+    typed(&mut h, "radius (Å)", "NaN");
+    assert_eq!(h.state().radius, 1.2);
+    typed(&mut h, "intensity", "nan");
+    assert_eq!(h.state().light.intensity, 1.0);
+    h.state_mut().radius_mode = RadiusMode::VanDerWaals;
+    h.run();
+    typed(&mut h, "× van der Waals", "0.5");
+    assert!((h.state().radius - 0.6).abs() < 1e-6, "scale 0.5 of 1.2 Å: {}", h.state().radius);
+}

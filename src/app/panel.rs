@@ -231,6 +231,12 @@ pub struct PanelActions {
     pub panel_right: f32,
 }
 
+/// A number typed into a panel field, where it is one and finite: `NaN` or `inf` is no value (it
+/// went to the field's largest).
+fn finite(text: &str) -> Option<f64> {
+    text.trim().parse::<f64>().ok().filter(|v| v.is_finite())
+}
+
 /// The scene's background until the panel changes it (`--background` on the command line).
 pub const DEFAULT_BACKGROUND: [f32; 3] = [0.08, 0.09, 0.11];
 
@@ -305,9 +311,12 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
         // line (`--radius 10` stays 10 Å, as `atomcast render` draws it)
         let edits = egui::SliderClamping::Edits;
         match state.radius_mode {
-            RadiusMode::Fixed => {
-                ui.add(egui::Slider::new(&mut state.radius, 0.2..=4.0).clamping(edits).text("radius (Å)"))
-            }
+            RadiusMode::Fixed => ui.add(
+                egui::Slider::new(&mut state.radius, 0.2..=4.0)
+                    .clamping(edits)
+                    .custom_parser(finite)
+                    .text("radius (Å)"),
+            ),
             RadiusMode::VanDerWaals => {
                 let (radius, unit) = (&mut state.radius, f64::from(DEFAULT_RADIUS));
                 let scale = egui::Slider::from_get_set(0.2 / unit..=4.0 / unit, |set: Option<f64>| {
@@ -316,7 +325,9 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
                     }
                     f64::from(*radius) / unit
                 });
-                ui.add(scale.clamping(edits).text("× van der Waals"))
+                // applied when the typing ends: each key's value went through f32 and back, and the text
+                // typed (`0.` of `0.5`) was put back as the clamped value
+                ui.add(scale.clamping(edits).custom_parser(finite).update_while_editing(false).text("× van der Waals"))
             }
         };
         ui.horizontal(|ui| {
@@ -341,11 +352,17 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
         ui.add_enabled_ui(matches!(state.version, ShaderVersion::V4 | ShaderVersion::Best), |ui| {
             ui.label("light (v4 and best, eye space)");
             ui.horizontal(|ui| {
+                // a direction of 0, 0, 0 lights nothing (and `--light` refuses it): the last one stays
+                let before = state.light.direction;
                 for (axis, v) in ["x", "y", "z"].iter().zip(state.light.direction.iter_mut()) {
-                    ui.add(egui::DragValue::new(v).speed(0.02).range(-1.0..=1.0).prefix(format!("{axis} ")));
+                    let field = egui::DragValue::new(v).speed(0.02).range(-1.0..=1.0).custom_parser(finite);
+                    ui.add(field.prefix(format!("{axis} ")));
+                }
+                if state.light.direction == [0.0; 3] {
+                    state.light.direction = before;
                 }
             });
-            ui.add(egui::Slider::new(&mut state.light.intensity, 0.0..=2.0).text("intensity"));
+            ui.add(egui::Slider::new(&mut state.light.intensity, 0.0..=2.0).custom_parser(finite).text("intensity"));
         });
         let best = state.version == ShaderVersion::Best;
         ui.horizontal(|ui| {
@@ -355,7 +372,7 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
                 .on_disabled_hover_text("best only");
         });
         if best && state.depth_cue {
-            ui.add(egui::Slider::new(&mut state.depth_cue_strength, 0.0..=1.0).text("strength"));
+            ui.add(egui::Slider::new(&mut state.depth_cue_strength, 0.0..=1.0).custom_parser(finite).text("strength"));
         }
         let has_cell = state.facts.cell.is_some();
         ui.add_enabled(has_cell, egui::Checkbox::new(&mut state.show_cell, "periodic cell (C)"))
@@ -397,10 +414,16 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             );
             actions.image = image.clicked();
             let [w, h] = &mut state.image_size;
-            ui.add(egui::DragValue::new(w).range(16..=MAX_IMAGE_SIDE).speed(8.0).prefix("w "));
-            ui.add(egui::DragValue::new(h).range(16..=MAX_IMAGE_SIDE).speed(8.0).prefix("h "));
+            ui.add(egui::DragValue::new(w).range(16..=MAX_IMAGE_SIDE).speed(8.0).custom_parser(finite).prefix("w "));
+            ui.add(egui::DragValue::new(h).range(16..=MAX_IMAGE_SIDE).speed(8.0).custom_parser(finite).prefix("h "));
             let aa = ui
-                .add(egui::DragValue::new(&mut state.image_antialias).range(1..=8).speed(0.05).prefix("aa "))
+                .add(
+                    egui::DragValue::new(&mut state.image_antialias)
+                        .range(1..=8)
+                        .speed(0.05)
+                        .custom_parser(finite)
+                        .prefix("aa "),
+                )
                 .on_hover_text("antialiasing: drawn N times wider and higher, each N × N pixels averaged into one");
             // where it lies, for a test that types into it through the X server
             log::trace!("the antialiasing's field at {:?} points", aa.rect.center());
@@ -588,13 +611,16 @@ fn playback_section(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) {
         }
     });
     let mut fps = p.fps();
-    if ui.add(egui::Slider::new(&mut fps, MIN_FPS..=MAX_FPS).logarithmic(true).text("fps")).changed() {
+    if ui
+        .add(egui::Slider::new(&mut fps, MIN_FPS..=MAX_FPS).logarithmic(true).custom_parser(finite).text("fps"))
+        .changed()
+    {
         p.set_fps(fps, now);
     }
     let mut stride = p.stride();
     let most = p.frame_count().max(1);
     ui.horizontal(|ui| {
-        let drag = egui::DragValue::new(&mut stride).range(1..=most).prefix("stride ");
+        let drag = egui::DragValue::new(&mut stride).range(1..=most).custom_parser(finite).prefix("stride ");
         let hover = "the frames a tick and the step buttons move (VMD's step): 10 plays every tenth frame";
         if ui.add(drag).on_hover_text(hover).changed() {
             p.set_stride(stride);
@@ -611,7 +637,7 @@ fn playback_section(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) {
     }
     let last = p.frame_count().saturating_sub(1);
     let mut frame = p.current();
-    if ui.add_enabled(last > 0, egui::Slider::new(&mut frame, 0..=last).text("frame")).changed() {
+    if ui.add_enabled(last > 0, egui::Slider::new(&mut frame, 0..=last).custom_parser(finite).text("frame")).changed() {
         p.seek(frame);
     }
     ui.label(frame_line(&state.facts, p.current(), p.frame_count()));

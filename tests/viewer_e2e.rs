@@ -435,6 +435,12 @@ fn the_image_i_saves_is_drawn_again_by_the_command_it_prints() {
     let next = printed_line_number(&said, "image ", 1);
     assert!(next.contains(" --frame 9 "), "{next}");
     assert_eq!(range(&next), range(&line), "{next}");
+    // under v4, which draws no depth cue, the command says none (render warned of it)
+    xdotool(&x, &["key", "4"]);
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    xdotool(&x, &["key", "i"]);
+    let v4 = printed_line_number(&said, "image ", 2);
+    assert!(v4.contains(" --shader v4 ") && !v4.contains("--depth-cue"), "{v4}");
     quit(&x, &mut viewer);
 }
 

@@ -507,11 +507,6 @@ impl Viewer {
             figures: BenchFigures::default(),
         });
         let molecules = pbc::Molecules::of(&topology);
-        if options.cell && CellBox::of_frame(&first).is_none() {
-            // as `render --cell` says it: the option draws nothing until a frame gives a cell
-            let file = render_files.last().map_or_else(String::new, |f| f.display().to_string());
-            eprintln!("warning: --cell: frame {} of {file} has no periodic cell", options.frame);
-        }
         Viewer {
             options,
             topology,
@@ -1323,7 +1318,9 @@ impl Viewer {
                 light: params.light,
                 background: self.state.background,
                 cell: params.cell.is_some(),
-                depth_cue: self.state.depth_cue.then_some(self.state.depth_cue_strength),
+                // only best draws the depth cue: the image of another version has none to say
+                depth_cue: (self.state.depth_cue && params.version == ShaderVersion::Best)
+                    .then_some(self.state.depth_cue_strength),
                 depth_cue_range: g.renderer.depth_cue(&params).map(|c| (c.start, c.end)),
                 fit: self.options.fit.as_ref().map(|f| (f.atoms.text(), f.frame)),
                 selection: self.selection.as_ref().map(Selection::text),

@@ -219,6 +219,12 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
             first = shown_first;
         }
     }
+    if args.cell && crate::render::CellBox::of_frame(&first).is_none() {
+        // as `render --cell` says it: the option draws nothing until a frame gives a cell (not
+        // said again for a file opened later in the window, the setting kept from before)
+        let file = system.trajectory.path().display();
+        eprintln!("warning: --cell: frame {start} of {file} has no periodic cell");
+    }
     let mut options = args.options(files, start);
     // the selection made at the frame the viewer starts at, as it is shown
     let shown = super::Shown::new(&args.shown, &system, start)?;

@@ -990,3 +990,27 @@ fn best_covers_at_wide_fields_of_view_what_v4_covers() {
         assert!(shown > 500 && differ * 100 < shown, "{fov}°: {differ} of {shown} pixels differ from v4");
     }
 }
+
+/// The cell's edges are light grey on a dark background and dark grey on a light one (on white,
+/// a figure's, the light grey all but vanished).
+#[test]
+fn the_cells_edges_stand_out_from_the_background() {
+    let dir = temp("cell-colour");
+    let edge_pixels = |background: &str, grey: f32| -> usize {
+        let out = dir.path().join(format!("{background}.png"));
+        let o = atomcast()
+            .arg("render")
+            .arg(data("albite_triclinic.dump"))
+            .args(["--cell", "--size", "400x300", "--background", background, "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let want = (grey * 255.0).round() as i32;
+        read_png(&out).2.chunks_exact(4).filter(|p| p[..3].iter().all(|&c| (i32::from(c) - want).abs() <= 1)).count()
+    };
+    use atomcast::render::cell::{CELL_COLOUR, CELL_COLOUR_ON_LIGHT};
+    assert!(edge_pixels("1,1,1", CELL_COLOUR_ON_LIGHT[0]) > 300);
+    assert_eq!(edge_pixels("1,1,1", CELL_COLOUR[0]), 0);
+    assert!(edge_pixels("0,0,0", CELL_COLOUR[0]) > 300);
+}

@@ -56,6 +56,16 @@ const EDGES: [u16; 24] = [0, 1, 2, 3, 4, 5, 6, 7, 0, 2, 1, 3, 4, 6, 5, 7, 0, 4, 
 /// The colour of the edges: a light grey, seen on the viewer's dark background and on black.
 pub const CELL_COLOUR: [f32; 3] = [0.75, 0.75, 0.75];
 
+/// The colour of the edges on a light background (white for a figure), where the light grey fades.
+pub const CELL_COLOUR_ON_LIGHT: [f32; 3] = [0.3, 0.3, 0.3];
+
+/// The colour of the edges over `background` (`None`: the caller's, taken as dark): the light grey,
+/// or the dark one where the background is light (its luminance past one half).
+pub fn edge_colour(background: Option<[f32; 3]>) -> [f32; 3] {
+    let light = background.is_some_and(|[r, g, b]| 0.2126 * r + 0.7152 * g + 0.0722 * b > 0.5);
+    if light { CELL_COLOUR_ON_LIGHT } else { CELL_COLOUR }
+}
+
 /// How the atoms were projected: what the edges must be drawn with to be depth-tested against them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Projected {
@@ -117,7 +127,7 @@ impl CellLines {
     /// Draw `cell`'s edges for `camera` into the bound framebuffer (viewport `width` × `height`),
     /// over what the atoms drew with `projected`: depth-tested against them, depth not written.
     /// `clip_control` must be there for a reversed-Z `projected`. The edges are `line_width`
-    /// pixels wide.
+    /// pixels wide, in `colour`.
     #[allow(clippy::too_many_arguments)]
     pub fn draw(
         &self,
@@ -125,7 +135,7 @@ impl CellLines {
         cell: &CellBox,
         camera: &Camera,
         (width, height): (u32, u32),
-        line_width: f32,
+        (line_width, colour): (f32, [f32; 3]),
         projected: Projected,
         clip_control: Option<ClipControl>,
     ) {
@@ -150,7 +160,7 @@ impl CellLines {
             gl.uniform_1_i32(loc("DepthFromEye").as_ref(), i32::from(projected.depth_from_eye.is_some()));
             gl.uniform_1_f32(loc("Near").as_ref(), near);
             gl.uniform_1_f32(loc("Shift").as_ref(), shift);
-            gl.uniform_3_f32_slice(loc("Colour").as_ref(), &CELL_COLOUR);
+            gl.uniform_3_f32_slice(loc("Colour").as_ref(), &colour);
             gl.bind_vertex_array(Some(self.vao));
             gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.corners));
             gl.buffer_sub_data_u8_slice(glow::ARRAY_BUFFER, 0, bytemuck::cast_slice(&eye));

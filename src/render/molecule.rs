@@ -247,7 +247,8 @@ impl MoleculeRenderer {
         if let Some(cell) = &params.cell {
             let projected = if best { self.best.projected(params) } else { self.stages.projected(params) };
             let size = (params.width, params.height);
-            self.cell.draw(gl, cell, &params.camera, size, params.line_width, projected, self.clip_control);
+            let line = (params.line_width, super::cell::edge_colour(params.background));
+            self.cell.draw(gl, cell, &params.camera, size, line, projected, self.clip_control);
         }
         Ok(())
     }

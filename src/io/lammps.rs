@@ -379,13 +379,14 @@ impl super::TrajectoryReader for LammpsDumpReader {
         self.frames.len()
     }
     fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
-        let (atoms, sim_box, h) = self.read_atoms(index)?;
+        let read = self.read_atoms(index)?;
+        let sim_box = read.sim_box;
         frame.positions.clear();
-        frame.positions.extend(atoms.iter().map(|(_, p)| *p));
+        frame.positions.extend(read.atoms.iter().map(|(_, p)| *p));
         frame.cell = sim_box.and_then(|b| super::binary::cell_or_none(b.cell()));
         frame.cell_origin = sim_box.map_or([0.0; 3], |b| b.origin.map(|o| o as f32));
-        frame.time = h.time.map(|t| t * self.ps_per_time);
-        frame.step = h.step;
+        frame.time = read.time.map(|t| t * self.ps_per_time);
+        frame.step = read.step;
         Ok(())
     }
     text::refresh_by_reindex!();
@@ -394,16 +395,20 @@ impl super::TrajectoryReader for LammpsDumpReader {
     }
 }
 
-/// What [`LammpsDumpReader::read_atoms`] tells of a frame besides its atoms.
-struct Told {
+/// A frame as [`LammpsDumpReader::read_atoms`] reads it.
+struct ReadFrame {
+    /// (id, position) in id order.
+    atoms: Vec<(i64, [f32; 3])>,
+    sim_box: Option<SimBox>,
     step: Option<i64>,
+    /// As the file gives it (in its units).
     time: Option<f64>,
 }
 
 impl LammpsDumpReader {
     /// The atoms of frame `index` in id order (id, position), its box, step and time; an error
     /// where an id is given twice, or where the frame's ids are not frame 0's.
-    fn read_atoms(&self, index: usize) -> Result<(Vec<(i64, [f32; 3])>, Option<SimBox>, Told)> {
+    fn read_atoms(&self, index: usize) -> Result<ReadFrame> {
         let entry = self.frames.get(index).ok_or_else(|| {
             Error::in_file(
                 &self.path,
@@ -448,7 +453,8 @@ impl LammpsDumpReader {
             return Err(Error::at_line(path, h.region_line, format!("expected {} atom lines", self.atoms)));
         }
         // without an id column the file's order is the atoms' (every id 0: nothing to sort)
-        let Some(id_column) = cols.id else { return Ok((atoms, sim_box, Told { step: h.step, time: h.time })) };
+        let done = |atoms| ReadFrame { atoms, sim_box, step: h.step, time: h.time };
+        let Some(id_column) = cols.id else { return Ok(done(atoms)) };
         if let Some(id) = order_by_id(&mut atoms) {
             return Err(duplicate_id(path, h.region, h.region_line, id_column, id));
         }
@@ -456,7 +462,7 @@ impl LammpsDumpReader {
             let first = match self.first_ids.get() {
                 Some(ids) => ids,
                 None => {
-                    let ids = self.read_atoms(0)?.0.into_iter().map(|(id, _)| id).collect();
+                    let ids = self.read_atoms(0)?.atoms.into_iter().map(|(id, _)| id).collect();
                     self.first_ids.get_or_init(|| ids)
                 }
             };
@@ -472,7 +478,7 @@ impl LammpsDumpReader {
         } else {
             let _ = self.first_ids.set(atoms.iter().map(|(id, _)| *id).collect());
         }
-        Ok((atoms, sim_box, Told { step: h.step, time: h.time }))
+        Ok(done(atoms))
     }
 }
 

@@ -39,6 +39,13 @@ fn read_png(path: &Path) -> (u32, u32, Vec<u8>) {
     (info.width, info.height, buf)
 }
 
+/// `atomcast render FILE ARGS -o OUT`, which must succeed: the RGBA pixels of OUT.
+fn rendered(file: &Path, args: &[&str], out: &Path) -> (u32, u32, Vec<u8>) {
+    let o = atomcast().arg("render").arg(file).args(args).arg("-o").arg(out).output().unwrap();
+    assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    read_png(out)
+}
+
 #[test]
 fn default_view_is_the_fitted_camera_exactly() {
     let dir = temp("fit");
@@ -890,16 +897,8 @@ fn a_scene_smaller_than_an_angstrom_is_drawn_whole() {
     let dir = temp("tiny");
     let xyz = dir.path().join("tiny.xyz");
     std::fs::write(&xyz, "4\nc\nC 0 0 0\nC 0.06 0.02 0.01\nC 0.03 0.08 -0.02\nC 0.07 0.09 0.03\n").unwrap();
-    let out = dir.path().join("tiny.png");
-    let o = atomcast()
-        .arg("render")
-        .arg(&xyz)
-        .args(["--radius", "0.05", "--size", "160x120", "--background", "1,0,1", "-o"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let (w, h, rgba) = read_png(&out);
+    let args = ["--radius", "0.05", "--size", "160x120", "--background", "1,0,1"];
+    let (w, h, rgba) = rendered(&xyz, &args, &dir.path().join("tiny.png"));
     let system = io::open_system(None, &xyz).unwrap();
     let mut frame = Frame::default();
     system.trajectory.read_frame(0, &mut frame).unwrap();
@@ -928,17 +927,10 @@ fn the_teaching_stages_see_atoms_near_the_eye_far_from_the_origin() {
         let xyz = dir.path().join(name);
         std::fs::write(&xyz, text).unwrap();
         let covered = |shader: &str| -> Vec<bool> {
+            let args =
+                ["--shader", shader, "--eye", eye, "--target", target, "--size", "160x120", "--background", "1,0,1"];
             let out = dir.path().join(format!("{name}-{shader}.png"));
-            let o = atomcast()
-                .arg("render")
-                .arg(&xyz)
-                .args(["--shader", shader, "--eye", eye, "--target", target, "--size", "160x120"])
-                .args(["--background", "1,0,1", "-o"])
-                .arg(&out)
-                .output()
-                .unwrap();
-            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-            read_png(&out).2.chunks_exact(4).map(|p| p[..3] != [255, 0, 255]).collect()
+            rendered(&xyz, &args, &out).2.chunks_exact(4).map(|p| p[..3] != [255, 0, 255]).collect()
         };
         let best = covered("best");
         let shown = best.iter().filter(|&&c| c).count();
@@ -972,17 +964,10 @@ fn best_covers_at_wide_fields_of_view_what_v4_covers() {
     ];
     for (xyz, fov, eye, target) in cases {
         let covered = |shader: &str| -> Vec<bool> {
+            let args = ["--shader", shader, "--fov", fov, "--eye", eye, "--target", target, "--size", "120x90"];
+            let args = [&args[..], &["--background", "1,0,1"]].concat();
             let out = dir.path().join(format!("{fov}-{shader}.png"));
-            let o = atomcast()
-                .arg("render")
-                .arg(xyz)
-                .args(["--shader", shader, "--fov", fov, "--eye", eye, "--target", target, "--size", "120x90"])
-                .args(["--background", "1,0,1", "-o"])
-                .arg(&out)
-                .output()
-                .unwrap();
-            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-            read_png(&out).2.chunks_exact(4).map(|p| p[..3] != [255, 0, 255]).collect()
+            rendered(xyz, &args, &out).2.chunks_exact(4).map(|p| p[..3] != [255, 0, 255]).collect()
         };
         let (best, v4) = (covered("best"), covered("v4"));
         let shown = v4.iter().filter(|&&c| c).count();
@@ -997,17 +982,11 @@ fn best_covers_at_wide_fields_of_view_what_v4_covers() {
 fn the_cells_edges_stand_out_from_the_background() {
     let dir = temp("cell-colour");
     let edge_pixels = |background: &str, grey: f32| -> usize {
-        let out = dir.path().join(format!("{background}.png"));
-        let o = atomcast()
-            .arg("render")
-            .arg(data("albite_triclinic.dump"))
-            .args(["--cell", "--size", "400x300", "--background", background, "-o"])
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let args = ["--cell", "--size", "400x300", "--background", background];
+        let (_, _, rgba) =
+            rendered(&data("albite_triclinic.dump"), &args, &dir.path().join(format!("{background}.png")));
         let want = (grey * 255.0).round() as i32;
-        read_png(&out).2.chunks_exact(4).filter(|p| p[..3].iter().all(|&c| (i32::from(c) - want).abs() <= 1)).count()
+        rgba.chunks_exact(4).filter(|p| p[..3].iter().all(|&c| (i32::from(c) - want).abs() <= 1)).count()
     };
     use atomcast::render::cell::{CELL_COLOUR, CELL_COLOUR_ON_LIGHT};
     assert!(edge_pixels("1,1,1", CELL_COLOUR_ON_LIGHT[0]) > 300);

@@ -136,7 +136,12 @@ fn ends_with_count(file: &File, frame: &FrameEntry, atoms: usize) -> bool {
         return false;
     }
     let body = tail.strip_suffix(b"\n").unwrap_or(tail);
-    let last = memchr::memrchr(b'\n', body).map_or(body, |i| body.get(i + 1..).unwrap_or_default());
+    // the whole last line: after a newline in what was read, or all of a frame that short
+    let last = match memchr::memrchr(b'\n', body) {
+        Some(i) => body.get(i + 1..).unwrap_or_default(),
+        None if n == frame.len => body,
+        None => return false,
+    };
     let mut toks = text::tokens(last);
     matches!((toks.next().and_then(text::parse_count), toks.next()), (Some(n), None) if n == atoms)
 }

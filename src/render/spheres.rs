@@ -415,9 +415,12 @@ impl SphereRenderer {
         match camera.projection {
             Projection::Perspective { .. } => {
                 // the depth buffer's precision asks for a near plane not too close (1e-3 of the
-                // scene's radius), but never past the box's nearest point: a far outlier atom
-                // widens the scene, and the atoms by the eye must not be cut for it
-                let floor = (radius * 1e-3).min(outside.length()).max(1e-3);
+                // scene's radius), but from an eye outside the box not past its nearest point
+                // (down to 1e-4 of the radius): a far outlier atom widens the scene, and the atoms
+                // by the eye must not be cut for it
+                let outside = outside.length();
+                let floor = if outside > 0.0 { outside.max(radius * 1e-4).min(radius * 1e-3) } else { radius * 1e-3 };
+                let floor = floor.max(1e-3);
                 let near = (z - radius).max(floor);
                 let far = (z + radius).max(near * 2.0);
                 (near, far)

@@ -53,10 +53,18 @@ impl Molecules {
         Molecules { starts, atoms: atoms.len() }
     }
 
-    /// `atoms` atoms as one molecule: a group of atoms (a selection's, say) made whole as a chain,
-    /// each atom in the image nearest the one before it.
-    pub fn one(atoms: usize) -> Molecules {
-        Molecules { starts: if atoms == 0 { Vec::new() } else { vec![0] }, atoms }
+    /// These molecules restricted to `atoms` (indices in ascending order), numbered as their place
+    /// in it: a selection's atoms of each molecule, made whole as a chain of their own.
+    pub fn restricted_to(&self, atoms: &[u32]) -> Molecules {
+        let (mut starts, mut molecule) = (Vec::new(), usize::MAX);
+        for (k, &a) in atoms.iter().enumerate() {
+            let m = self.starts.partition_point(|&s| s <= a);
+            if m != molecule {
+                starts.push(k as u32);
+                molecule = m;
+            }
+        }
+        Molecules { starts, atoms: atoms.len() }
     }
 
     /// How many molecules.

@@ -332,10 +332,30 @@ fn a_frame_that_holds_more_atoms_than_it_announces_is_damage() {
     assert!(r.warnings()[0].contains("frame 3 (from line 3859) lacks an atom line"), "{:?}", r.warnings());
     assert_eq!(read_all(&lost).unwrap(), 3);
 
+    // the same with the frames' comments bare numbers (steps): such a comment reads as a count
+    let numbered: Vec<String> = lines
+        .iter()
+        .enumerate()
+        .map(|(i, l)| if i % 1286 == 1 { (i / 1286).to_string() } else { l.to_string() })
+        .collect();
+    let numbered: Vec<&str> =
+        numbered.iter().enumerate().filter(|&(i, _)| i != 3 * 1286 + 5).map(|(_, l)| l.as_str()).collect();
+    let numbered = write(d.path(), "numbered.xyz", (numbered.join("\n") + "\n").as_bytes());
+    let r = xyz::XyzReader::open(&numbered).unwrap();
+    assert_eq!(r.frame_count(), 3, "{:?}", r.warnings());
+    assert!(r.warnings()[0].contains("frame 3 (from line 3859) lacks an atom line"), "{:?}", r.warnings());
+
     let dump = std::fs::read_to_string(data("image_vf.lammpstrj")).unwrap();
     let first = write(d.path(), "first.lammpstrj", with_line(&dump, 4, "6").as_bytes());
     // the atoms of frame 0 from line 10: its 7th is line 16
     assert_error_at(read_all(&first), &first, 16);
+    // frame 1 (lines 17–32) without its last three atom lines: it takes the first three lines of
+    // frame 2's header for them, and frame 1 is the damage (frame 0 kept)
+    let short: Vec<&str> = dump.lines().enumerate().filter(|&(i, _)| !(29..32).contains(&i)).map(|(_, l)| l).collect();
+    let short = write(d.path(), "short.lammpstrj", (short.join("\n") + "\n").as_bytes());
+    let r = lammps::LammpsDumpReader::open(&short).unwrap();
+    assert_eq!(r.frame_count(), 1, "{:?}", r.warnings());
+    assert!(r.warnings()[0].contains("frame 1 (from line 17) holds fewer atom lines than the 7"), "{:?}", r.warnings());
 }
 
 /// A LAMMPS frame is its atoms in id order, so every frame must list the same ids, each once: an id

@@ -595,6 +595,12 @@ fn export_fit_superposes_each_frame_on_the_first() {
     assert_eq!((warned("backbone", &[]), warned("backbone", &["--whole"])), (true, false));
     // 12 atoms in one piece, in another image than their molecule's first atom: nothing to join
     assert!(!warned("index 1901 to 1912", &[]));
+    // two whole waters more than half the cell apart: each is in one piece
+    let two = dir.path().join("two.gro");
+    let waters = "two waters\n    6\n    1SOL     OW    1   0.200   0.200   0.200\n    1SOL    HW1    2   0.290   0.200   0.200\n    1SOL    HW2    3   0.180   0.290   0.200\n    2SOL     OW    4   2.700   2.700   2.700\n    2SOL    HW1    5   2.790   2.700   2.700\n    2SOL    HW2    6   2.680   2.790   2.700\n   3.00000   3.00000   3.00000\n";
+    std::fs::write(&two, waters).unwrap();
+    let o = atomcast(&["export", s(&two), "--fit", "all", "-o", s(&out)]);
+    assert!(o.status.success() && !String::from_utf8_lossy(&o.stderr).contains("add --whole"), "{o:?}");
 }
 
 /// A selection by coordinates with `--fit` measures the frame as it is shown, fitted: exported at

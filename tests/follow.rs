@@ -281,8 +281,10 @@ fn text_trajectories_are_followed_a_line_at_a_time() {
     let live = dir.path().join("run.lammpstrj");
     std::fs::copy(data.join("image_vf.lammpstrj"), &live).unwrap();
     let mut r = atomcast::io::open_trajectory(&live).unwrap();
-    std::fs::OpenOptions::new().append(true).open(&live).unwrap().write_all(b"ITE").unwrap();
-    assert_eq!((r.refresh().unwrap(), r.restarts()), (3, 0), "a header begun");
+    for piece in [&b"ITE"[..], b"M: T"] {
+        std::fs::OpenOptions::new().append(true).open(&live).unwrap().write_all(piece).unwrap();
+        assert_eq!((r.refresh().unwrap(), r.restarts()), (3, 0), "a header begun");
+    }
     // a frame's last line written in two pieces: not taken as `-3` in between
     let dir = temp_dir("half-line");
     let live = dir.path().join("half.xyz");

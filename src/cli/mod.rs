@@ -420,16 +420,16 @@ impl Shown {
                 )
             };
             // atoms fitted on that the file wraps across the cell's faces fit poorly, and no rigid
-            // motion mends them: say so once, where chaining them (in order, each in the image
-            // nearest the one before) would move some
+            // motion mends them: say so once, where chaining each molecule's of them (in order,
+            // each in the image nearest the one before) would move some
             if shown.molecules.is_none()
                 && let Some(cell) = at.cell
+                && let Some(picked) =
+                    atoms.atoms().iter().map(|&i| at.positions.get(i as usize).copied()).collect::<Option<Vec<_>>>()
             {
-                let picked: Vec<[f32; 3]> =
-                    atoms.atoms().iter().filter_map(|&i| at.positions.get(i as usize).copied()).collect();
                 let mut chained = picked.clone();
-                let group = crate::pbc::Molecules::one(chained.len());
-                crate::pbc::make_whole(&mut chained, cell, &group);
+                let groups = crate::pbc::Molecules::of(&system.topology).restricted_to(atoms.atoms());
+                crate::pbc::make_whole(&mut chained, cell, &groups);
                 if chained != picked {
                     log::warn!(
                         "--fit `{text}`: its atoms cross the periodic cell's faces at frame {onto} of {}, and a \

@@ -75,21 +75,30 @@ impl LammpsDumpReader {
             // LAMMPS writes `ITEM: UNITS` (first frame) and `ITEM: TIME` before the timestep
             let mut timestep = l.starts_with(b"ITEM: TIMESTEP");
             if !timestep && !starts_frame(l) {
-                // an atom line where the next frame belongs: the frame before holds more atoms
-                // than it announced, and is no whole frame either
-                if looks_like_atom_line(l)
-                    && let Some(last) = frames.pop()
-                {
-                    let what = format!(
-                        "frame {} (from line {}) announces {atoms} atoms, but an atom line follows them: {}",
+                let (shown, atomish) = (text::shown(l), looks_like_atom_line(l));
+                // a whole line (a last one still being written may be the next frame's first)
+                let whole = scan.line_ended();
+                let what = match frames.pop() {
+                    // an atom line where the next frame belongs: the frame before holds more
+                    // atoms than it announced, and is no whole frame either
+                    Some(last) if atomish => format!(
+                        "frame {} (from line {}) announces {atoms} atoms, but an atom line follows them: {shown}",
                         frames.len(),
-                        last.line,
-                        text::shown(l)
-                    );
-                    text::index_damage(path, frames.len(), &mut warnings, line, what)?;
-                    break;
-                }
-                let what = format!("expected `ITEM: TIMESTEP`, found {}", text::shown(l));
+                        last.line
+                    ),
+                    // the frame before took the start of this frame's header for atom lines: it
+                    // holds fewer than it announced
+                    Some(last) if whole && ends_in_a_header(&file, &last) => format!(
+                        "frame {} (from line {}) holds fewer atom lines than the {atoms} it announces: the next \
+                         frame's header begins among them, and {shown} follows it",
+                        frames.len(),
+                        last.line
+                    ),
+                    last => {
+                        frames.extend(last);
+                        format!("expected `ITEM: TIMESTEP`, found {shown}")
+                    }
+                };
                 text::index_damage(path, frames.len(), &mut warnings, line, what)?;
                 break;
             }
@@ -174,6 +183,21 @@ impl LammpsDumpReader {
 /// which LAMMPS writes before it (`dump_modify units yes`, `time yes`).
 fn starts_frame(line: &[u8]) -> bool {
     line.starts_with(b"ITEM: TIMESTEP") || text::trim(line) == b"ITEM: TIME" || line.starts_with(b"ITEM: UNITS")
+}
+
+/// Whether the atom lines of `frame` in `file` end with `ITEM:` lines (the start of the next
+/// frame's header, taken for its last atom lines): looked for in its last 2 kB, after its own
+/// `ITEM: ATOMS` line where that lies within them.
+fn ends_in_a_header(file: &File, frame: &FrameEntry) -> bool {
+    use std::os::unix::fs::FileExt;
+    let mut tail = [0u8; 2048];
+    let n = frame.len.min(tail.len() as u64);
+    let Some(tail) = tail.get_mut(..n as usize) else { return false };
+    if file.read_exact_at(tail, frame.offset + frame.len - n).is_err() {
+        return false;
+    }
+    let atoms_from = memchr::memmem::rfind(tail, b"ITEM: ATOMS").map_or(0, |i| i + 1);
+    memchr::memmem::find(tail.get(atoms_from..).unwrap_or_default(), b"\nITEM:").is_some()
 }
 
 /// Whether `line` reads as an atom line (numbers: three of its first five fields), not as a piece

@@ -279,6 +279,12 @@ impl Scanner {
         self.len.saturating_sub(self.offset)
     }
 
+    /// Whether the line [`Scanner::next_line`] gave last ended with a newline (not the end of a file
+    /// whose last line is still being written, or has none).
+    pub fn line_ended(&self) -> bool {
+        self.buf.last() == Some(&b'\n')
+    }
+
     /// The next line, without its terminator; `None` at the end of the file.
     pub fn next_line(&mut self, path: &Path) -> Result<Option<&[u8]>> {
         self.buf.clear();

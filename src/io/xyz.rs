@@ -101,7 +101,19 @@ impl XyzReader {
                 break;
             }
             if !frames.is_empty() && n != atoms {
-                let what = format!("frame {} has {n} atoms where the first has {atoms}", frames.len());
+                // a frame that lost an atom line took the next frame's count for its last atom,
+                // and this number is that frame's comment (a step, say)
+                let what = if frames.last().is_some_and(|f| ends_with_count(&file, f, atoms))
+                    && let Some(last) = frames.pop()
+                {
+                    let line = last.line;
+                    format!(
+                        "frame {} (from line {line}) lacks an atom line: it ends with the next frame's count",
+                        frames.len()
+                    )
+                } else {
+                    format!("frame {} has {n} atoms where the first has {atoms}", frames.len())
+                };
                 text::index_damage(path, frames.len(), &mut warnings, line, what)?;
                 break;
             }

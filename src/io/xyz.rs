@@ -79,16 +79,8 @@ impl XyzReader {
                             "frame {} (from line {line}) announces {atoms} atoms, but an atom line follows them: {shown}",
                             frames.len()
                         )
-                    } else if frames.last().is_some_and(|f| ends_with_count(&file, f, atoms))
-                        && let Some(last) = frames.pop()
-                    {
-                        // a frame that lost an atom line took the next frame's count for its last
-                        // atom, and this line is that frame's comment
-                        let line = last.line;
-                        format!(
-                            "frame {} (from line {line}) lacks an atom line: it ends with the next frame's count",
-                            frames.len()
-                        )
+                    } else if let Some(what) = lost_atom_line(&file, &mut frames, atoms) {
+                        what
                     } else {
                         format!("expected the atom count of an XYZ frame, found {shown}")
                     };
@@ -101,19 +93,10 @@ impl XyzReader {
                 break;
             }
             if !frames.is_empty() && n != atoms {
-                // a frame that lost an atom line took the next frame's count for its last atom,
-                // and this number is that frame's comment (a step, say)
-                let what = if frames.last().is_some_and(|f| ends_with_count(&file, f, atoms))
-                    && let Some(last) = frames.pop()
-                {
-                    let line = last.line;
-                    format!(
-                        "frame {} (from line {line}) lacks an atom line: it ends with the next frame's count",
-                        frames.len()
-                    )
-                } else {
-                    format!("frame {} has {n} atoms where the first has {atoms}", frames.len())
-                };
+                // the number may be the comment (a step, say) of the frame after one that lost
+                // an atom line
+                let what = lost_atom_line(&file, &mut frames, atoms)
+                    .unwrap_or_else(|| format!("frame {} has {n} atoms where the first has {atoms}", frames.len()));
                 text::index_damage(path, frames.len(), &mut warnings, line, what)?;
                 break;
             }
@@ -136,6 +119,20 @@ impl XyzReader {
         }
         Ok(XyzReader { path: path.to_path_buf(), file, atoms, frames, warnings, followed: text::Followed::default() })
     }
+}
+
+/// Where the last of `frames` lost an atom line (it took the next frame's count for its last atom,
+/// and the line read now is that frame's comment): that frame taken off, and what to say of it.
+fn lost_atom_line(file: &File, frames: &mut Vec<FrameEntry>, atoms: usize) -> Option<String> {
+    if !frames.last().is_some_and(|f| ends_with_count(file, f, atoms)) {
+        return None;
+    }
+    let last = frames.pop()?;
+    Some(format!(
+        "frame {} (from line {}) lacks an atom line: it ends with the next frame's count",
+        frames.len(),
+        last.line
+    ))
 }
 
 /// Whether the last line of `frame` in `file` is an atom count of `atoms` alone (not an atom line).

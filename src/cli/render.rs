@@ -328,7 +328,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             }
             params.cell = CellBox::of_frame(&frame).filter(|_| args.cell);
             if args.cell && k == 0 && params.cell.is_none() {
-                eprintln!("warning: --cell: frame {i} of {} has no periodic cell", reader.path().display());
+                eprintln!(
+                    "warning: --cell: frame {i} of {} has no periodic cell (none given, or one of no volume)",
+                    reader.path().display()
+                );
             }
             headless.bind();
             renderer.draw(gl, &params).map_err(anyhow::Error::msg)?;

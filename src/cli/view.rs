@@ -223,7 +223,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
         // as `render --cell` says it: the option draws nothing until a frame gives a cell (not
         // said again for a file opened later in the window, the setting kept from before)
         let file = system.trajectory.path().display();
-        eprintln!("warning: --cell: frame {start} of {file} has no periodic cell");
+        eprintln!("warning: --cell: frame {start} of {file} has no periodic cell (none given, or one of no volume)");
     }
     let mut options = args.options(files, start);
     // the selection made at the frame the viewer starts at, as it is shown

@@ -398,8 +398,14 @@ impl Viewer {
         }
         match open_files(files, None) {
             Ok((system, first)) => self.show_system(files, system, first),
-            Err(e) => self.state.open_error = Some(format!("{e:#}")),
+            Err(e) => self.refuse_open(&e),
         }
+    }
+
+    /// Files that cannot be opened: the panel says why (and no longer what was opened before).
+    fn refuse_open(&mut self, e: &anyhow::Error) {
+        self.state.open_error = Some(format!("{e:#}"));
+        self.state.status.clear();
     }
 
     /// Show `system`, opened from `files` (its first frame read into `first`), in place of what
@@ -443,7 +449,7 @@ impl Viewer {
     fn open_dropped(&mut self, path: PathBuf) {
         match open_dropped_files(&self.render_files, &path) {
             (files, Ok((system, first))) => self.show_system(&files, system, first),
-            (_, Err(e)) => self.state.open_error = Some(format!("{e:#}")),
+            (_, Err(e)) => self.refuse_open(&e),
         }
     }
 

@@ -78,6 +78,16 @@ fn info_check_reads_every_frame_and_names_those_that_cannot_be_read() {
     let v = json(&["info", "--check", "--json", s(&data("adk_oplsaa.gro")), s(&data("adk_oplsaa.xtc"))]);
     assert_eq!((v["check"]["frames"].as_u64(), v["check"]["unreadable"].as_u64()), (Some(10), Some(0)));
     assert!(json(&["info", "--json", s(&data("1hvr.pdb"))])["check"].is_null());
+    // frames of another atom count after frame 0 (a selection made again at each frame, written
+    // as GRO): the reader keeps frame 0 and warns, and the check fails, though frame 0 reads
+    let mut two = one.trim_end().to_string() + "\n";
+    two.push_str("t\n    3\n    1SOL     OW    1   0.230   0.628   0.113\n    1SOL    HW1    2   0.137   0.626   0.150\n    1SOL    HW2    3   0.231   0.589   0.021\n   1.86206   1.86206   1.86206\n");
+    let varying = dir.path().join("varying.gro");
+    std::fs::write(&varying, two).unwrap();
+    let o = atomcast(&["info", "--check", s(&varying)]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{text}");
+    assert!(text.contains("checked:   every frame indexed read (2), but the reader warned of the file"), "{text}");
 }
 
 #[test]

@@ -27,7 +27,8 @@ pub struct InfoArgs {
     #[arg(long)]
     pub json: bool,
     /// Read every frame, as `gmx check` does, and say which cannot be read (exit 1 where any
-    /// cannot): without it only frame 0 and the last are read.
+    /// cannot, or where the reader warned of damage after the frames it kept): without it only
+    /// frame 0 and the last are read.
     #[arg(long)]
     pub check: bool,
 }
@@ -122,6 +123,16 @@ pub struct Check {
     pub unreadable: usize,
     /// The first of those (at most [`CHECK_SHOWN`]): frame number and why.
     pub first_unreadable: Vec<(usize, String)>,
+    /// What the reader warned of the file (damage after the frames kept, a header that promises
+    /// more frames, …): a check with any fails too, since the file holds more than was read.
+    pub reader_warnings: usize,
+}
+
+impl Check {
+    /// Whether the file passed: every frame read, and nothing warned of.
+    pub fn passed(&self) -> bool {
+        self.unreadable == 0 && self.reader_warnings == 0
+    }
 }
 
 /// The unreadable frames `info --check` names.
@@ -138,7 +149,12 @@ fn check_every_frame(reader: &dyn io::TrajectoryReader) -> Check {
     failed.sort_by_key(|(i, _)| *i);
     let unreadable = failed.len();
     failed.truncate(CHECK_SHOWN);
-    Check { frames: reader.frame_count(), unreadable, first_unreadable: failed }
+    Check {
+        frames: reader.frame_count(),
+        unreadable,
+        first_unreadable: failed,
+        reader_warnings: reader.warnings().len(),
+    }
 }
 
 /// A spinner on stderr while `what` runs, only when stderr is a terminal.
@@ -306,6 +322,11 @@ fn text(info: &Info) -> Result<String, std::fmt::Error> {
     }
     if let Some(c) = &info.check {
         match c.unreadable {
+            0 if c.reader_warnings > 0 => writeln!(
+                out,
+                "checked:   every frame indexed read ({}), but the reader warned of the file: see the warnings",
+                grouped(c.frames)
+            )?,
             0 => writeln!(out, "checked:   every frame read ({})", grouped(c.frames))?,
             n => {
                 writeln!(out, "checked:   {} of {} frames cannot be read", grouped(n), grouped(c.frames))?;
@@ -334,6 +355,13 @@ pub fn run(args: InfoArgs) -> anyhow::Result<()> {
             anyhow::bail!(
                 "{} of {} frames cannot be read ({})",
                 grouped(c.unreadable),
+                grouped(c.frames),
+                info.files.join(" + ")
+            )
+        }
+        Some(c) if !c.passed() => {
+            anyhow::bail!(
+                "{} frames read, but the reader warned of the file ({})",
                 grouped(c.frames),
                 info.files.join(" + ")
             )

@@ -27,7 +27,7 @@ pub struct LammpsDumpReader {
     /// What following the file saw ([`text::refresh`]).
     followed: text::Followed,
     /// The atom ids of frame 0 in order, once read: every frame must hold the same atoms.
-    first_ids: std::sync::OnceLock<Vec<i64>>,
+    first_ids: std::sync::OnceLock<std::sync::Arc<[i64]>>,
     /// Picoseconds per unit of `ITEM: TIME`, from the first frame's `ITEM: UNITS` (fs under
     /// `real` and `electron`, ps under `metal`); 1 where the file names no units (times as given).
     ps_per_time: f64,
@@ -54,7 +54,13 @@ impl LammpsDumpReader {
     /// Index the file on from where `from` says, keeping its frames and the first frame's units
     /// ([`text::Reindex::resume`]).
     fn index_from(&self, path: &Path, from: text::Resume) -> Result<Self> {
-        Self::index(path, usize::MAX, from, self.ps_per_time)
+        let resumed = Self::index(path, usize::MAX, from, self.ps_per_time)?;
+        // the frames before the last are as they were: frame 0's ids need not be read again at
+        // each refresh of a followed dump
+        if let Some(ids) = self.first_ids.get() {
+            let _ = resumed.first_ids.set(std::sync::Arc::clone(ids));
+        }
+        Ok(resumed)
     }
 
     /// The scan, from `from`, with the time unit found before (`ps_per_time`).
@@ -486,7 +492,7 @@ impl LammpsDumpReader {
             let first = match self.first_ids.get() {
                 Some(ids) => ids,
                 None => {
-                    let ids = self.read_atoms(0)?.atoms.into_iter().map(|(id, _)| id).collect();
+                    let ids = self.read_atoms(0)?.atoms.iter().map(|(id, _)| *id).collect();
                     self.first_ids.get_or_init(|| ids)
                 }
             };

@@ -289,6 +289,9 @@ const UNIT_DRAWN: u32 = 2;
 const UNIT_COLORS: u32 = 5;
 const UNIT_RADII: u32 = 7;
 
+/// Chunks a core takes at a time in a round ([`nearest_first`]).
+const ROUND_BLOCK: usize = 64;
+
 /// A chunk that passed the frustum test: sort key (distance of its nearest point), index, eye-space
 /// bounding sphere (atom radii included), and for the occlusion test the pixel rectangle its atoms
 /// can cover and their largest possible depth (from its bounding sphere and box, whichever is
@@ -1065,7 +1068,7 @@ impl DeferredRenderer {
             }
             out
         };
-        let mut round = merged(chunks.par_chunks(64).map(per_block));
+        let mut round = nearest_first(chunks, per_block);
         if let Some(t) = tiles {
             self.retest(&mut round, t, volume, exact_max);
         }
@@ -1642,6 +1645,32 @@ fn merged(parts: impl IndexedParallelIterator<Item = RoundAtoms>) -> RoundAtoms 
         all.append(part);
     }
     all
+}
+
+/// `per_block` over `chunks` (nearest first) in blocks of [`ROUND_BLOCK`], every core taking the
+/// nearest block left, put together in order. So the atoms nearest the eye are drawn into the CPU's
+/// depth first on both cores, and hide the chunks behind them, where halves of the list taken one per
+/// core would test the far half against a depth that the near half has not yet filled in.
+fn nearest_first(chunks: &[Candidate], per_block: impl Fn(&[Candidate]) -> RoundAtoms + Sync) -> RoundAtoms {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let blocks = chunks.len().div_ceil(ROUND_BLOCK);
+    let next = AtomicUsize::new(0);
+    let mut parts: Vec<(usize, RoundAtoms)> = rayon::broadcast(|_| {
+        let mut mine = Vec::new();
+        loop {
+            let b = next.fetch_add(1, Ordering::Relaxed);
+            if b >= blocks {
+                break mine;
+            }
+            let block = chunks.get(b * ROUND_BLOCK..((b + 1) * ROUND_BLOCK).min(chunks.len())).unwrap_or_default();
+            mine.push((b, per_block(block)));
+        }
+    })
+    .into_iter()
+    .flatten()
+    .collect();
+    parts.sort_unstable_by_key(|&(b, _)| b);
+    merged(parts.into_par_iter().map(|(_, part)| part))
 }
 
 /// The common part of two pixel rectangles (empty, `x0 >= x1` or `y0 >= y1`, when they miss).

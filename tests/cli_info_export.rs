@@ -835,6 +835,29 @@ fn an_export_that_meets_a_damaged_frame_keeps_the_frames_before_it() {
         // (no warning but that a DCD or XTC names no elements)
         let warnings = v["warnings"].as_array().unwrap();
         assert!(warnings.iter().all(|w| w.as_str().unwrap().contains("has no topology")), "{ext}: {v}");
+        assert!(!d.path().join(format!("out.{ext}.partial")).exists(), "{ext}: the partial file was renamed");
+    }
+    // over a file already there: that file is left as it was, and the frames written are beside it
+    for ext in ["gro", "trr"] {
+        let out = d.path().join(format!("old.{ext}"));
+        assert!(atomcast(&["export", s(&data("2r9r-1b.xyz")), "--frames", "0", "-o", s(&out)]).status.success());
+        let before = std::fs::read(&out).unwrap();
+        let o = atomcast(&["export", s(&src), "-o", s(&out)]);
+        assert_eq!(o.status.code(), Some(1), "{ext}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        let partial = d.path().join(format!("old.{ext}.partial"));
+        assert!(err.contains(&format!("the 6 frames before it are in {}", partial.display())), "{ext}: {err}");
+        assert!(err.contains(&format!("{} is as it was", out.display())), "{ext}: {err}");
+        assert_eq!(std::fs::read(&out).unwrap(), before, "{ext}: the file there is untouched");
+        // (its name gives no format: read under the output's)
+        let copy = d.path().join(format!("partial.{ext}"));
+        std::fs::copy(&partial, &copy).unwrap();
+        assert_eq!(json(&["info", "--json", s(&copy)])["frames"], 6, "{ext}");
+        // and a whole export replaces it, and says so
+        let o = atomcast(&["export", s(&data("2r9r-1b.xyz")), "-o", s(&out)]);
+        assert!(o.status.success(), "{ext}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains("(it replaced the file there)"), "{ext}");
+        assert_eq!(json(&["info", "--json", s(&out)])["frames"], 10, "{ext}");
     }
 }
 

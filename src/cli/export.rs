@@ -2,7 +2,9 @@
 //! for ([`FrameWriter`]): XYZ (Å, element symbols, extended-XYZ `Lattice=` where there is a cell),
 //! GRO, XTC, TRR or DCD. Any other name is refused before anything is written.
 //!
-//! Reads through [`crate::io::TrajectoryReader`] only; never writes over an input file.
+//! Reads through [`crate::io::TrajectoryReader`] only; never writes over an input file. The output
+//! is written to `<output>.partial` beside it and renamed to its name once complete, so a file
+//! already there is replaced only by a whole new one.
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -40,6 +42,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let out_path = &args.output;
     let inputs: Vec<&std::path::Path> = args.files.iter().chain(args.top.iter()).map(PathBuf::as_path).collect();
     super::refuse_writing_over(out_path, &inputs)?;
+    super::refuse_writing_over(&partial_path(out_path), &inputs)?;
     let reader = system.trajectory.as_ref();
     let range = args.frames.unwrap_or(FrameRange::ALL);
     let named = args.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" + ");
@@ -52,7 +55,11 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let mut topology = shown.topology(&system.topology);
     // the fewest and most atoms a frame written holds (they differ with `--update-selection`)
     let (mut fewest, mut most) = (usize::MAX, 0);
-    let mut w = FrameWriter::create(out_path, topology.len())?;
+    // written beside the output and renamed over it once complete: a file already there is lost
+    // only to a whole new one
+    let replaces = out_path.exists();
+    let partial = partial_path(out_path);
+    let mut w = FrameWriter::create_for(out_path, &partial, topology.len())?;
     let as_gro = w.format() == Format::Gro;
     let bar = if std::io::stderr().is_terminal() && indices.len() > 1 {
         indicatif::ProgressBar::new(indices.len() as u64)
@@ -81,19 +88,33 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     // the frames written before a failure are kept, complete (a DCD's header counts them)
     let finished = w.finish();
+    let outcome = outcome.and(finished.map_err(anyhow::Error::from));
+    let place = |what: &str| -> anyhow::Result<()> {
+        std::fs::rename(&partial, out_path).with_context(|| {
+            format!("{what} {}, but it cannot be renamed to {}", partial.display(), out_path.display())
+        })
+    };
     if let Err(e) = outcome {
-        let kept = match written {
-            0 => {
-                // a file of no frame is no file any reader opens: not left behind
-                let _ = std::fs::remove_file(out_path);
-                "no frame was written, and nothing is left at".to_string()
-            }
-            1 => "the frame before it is in".to_string(),
-            n => format!("the {n} frames before it are in"),
+        let frames = match written {
+            1 => "the frame before it is".to_string(),
+            n => format!("the {n} frames before it are"),
         };
-        anyhow::bail!("{e:#}\n({kept} {})", out_path.display());
+        let kept = if written == 0 {
+            // a file of no frame is no file any reader opens: not left behind
+            let _ = std::fs::remove_file(&partial);
+            match replaces {
+                true => format!("no frame was written, and {} is as it was", out_path.display()),
+                false => format!("no frame was written, and nothing is left at {}", out_path.display()),
+            }
+        } else if replaces {
+            format!("{frames} in {}; {} is as it was", partial.display(), out_path.display())
+        } else {
+            place(&format!("{frames} in"))?;
+            format!("{frames} in {}", out_path.display())
+        };
+        anyhow::bail!("{e:#}\n({kept})");
     }
-    finished?;
+    place("the frames were written to")?;
     for warning in &system.warnings {
         eprintln!("warning: {warning}");
     }
@@ -103,6 +124,15 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
         (false, n) => format!("{n} atoms"),
     };
     let frames = crate::io::frame_count_words(indices.len());
-    eprintln!("wrote {frames} of {atoms} to {}", out_path.display());
+    let replaced = if replaces { " (it replaced the file there)" } else { "" };
+    eprintln!("wrote {frames} of {atoms} to {}{replaced}", out_path.display());
     Ok(())
+}
+
+/// Where `output` is written until it is complete: `<output>.partial`, beside it (so the rename
+/// stays within one file system).
+fn partial_path(output: &std::path::Path) -> PathBuf {
+    let mut name = output.file_name().map(std::ffi::OsStr::to_os_string).unwrap_or_default();
+    name.push(".partial");
+    output.with_file_name(name)
 }

@@ -27,8 +27,14 @@ impl FrameWriter {
     /// the other formats take any count per frame), in the format its extension names. An error
     /// naming the formats atomcast writes where it names another, or none.
     pub fn create(path: &Path, atoms: usize) -> Result<FrameWriter> {
-        let format = Format::from_extension(path).ok_or_else(|| {
-            Error::in_file(path, "cannot tell the format to write: name the file .xyz, .gro, .xtc, .trr or .dcd")
+        FrameWriter::create_for(path, path, atoms)
+    }
+
+    /// [`FrameWriter::create`] for the file `named`, written at `path` (a file to be renamed to
+    /// `named` once it is complete): the format is the one `named`'s extension gives.
+    pub fn create_for(named: &Path, path: &Path, atoms: usize) -> Result<FrameWriter> {
+        let format = Format::from_extension(named).ok_or_else(|| {
+            Error::in_file(named, "cannot tell the format to write: name the file .xyz, .gro, .xtc, .trr or .dcd")
         })?;
         Ok(match format {
             Format::Xyz | Format::Gro => {
@@ -40,7 +46,7 @@ impl FrameWriter {
             Format::Dcd => FrameWriter::Dcd(DcdWriter::create(path, atoms, true)?),
             other => {
                 return Err(Error::in_file(
-                    path,
+                    named,
                     format!("atomcast cannot write {other} files: name the file .xyz, .gro, .xtc, .trr or .dcd"),
                 ));
             }

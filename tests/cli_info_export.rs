@@ -274,6 +274,19 @@ fn export_keeps_the_cell_and_can_write_gro() {
     let mut fg = Frame::default();
     g.read_frame(0, &mut fg).unwrap();
     assert!(fa.positions.iter().zip(&fg.positions).all(|(p, q)| (0..3).all(|c| (p[c] - q[c]).abs() < 5.01e-3)));
+    // an XTC's times and steps go into the titles, as GROMACS writes them, and are read back
+    let (xtc, frames) = (data("adk_oplsaa.xtc"), d.path().join("frames.gro"));
+    let o = atomcast(&["export", s(&src), s(&xtc), "--frames", "2:4", "-o", s(&frames)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (x, g) = (io::open_trajectory(&xtc).unwrap(), io::open_trajectory(&frames).unwrap());
+    for k in 0..2 {
+        x.read_frame(k + 2, &mut fa).unwrap();
+        g.read_frame(k, &mut fg).unwrap();
+        assert!(fa.step.is_some() && fa.time.is_some());
+        // (an XTC's time is an f32, written as its shortest decimal)
+        let narrow = |t: Option<f64>| t.map(|t| t as f32);
+        assert_eq!((fg.step, narrow(fg.time)), (fa.step, narrow(fa.time)), "frame {k}");
+    }
     // Nothing selected, and a malformed input: exit 1.
     let out = atomcast(&["export", s(&src), "--frames", "5:", "-o", s(&d.path().join("none.xyz"))]);
     assert_eq!(out.status.code(), Some(1));
@@ -859,6 +872,16 @@ fn an_export_that_meets_a_damaged_frame_keeps_the_frames_before_it() {
         assert!(String::from_utf8_lossy(&o.stderr).contains("(it replaced the file there)"), "{ext}");
         assert_eq!(json(&["info", "--json", s(&out)])["frames"], 10, "{ext}");
     }
+}
+
+/// Atoms of no residue (XYZ) are written to GRO as residue 1 `UNK`: GROMACS numbers residues from 1.
+#[test]
+fn atoms_of_no_residue_are_residue_1_in_gro() {
+    let d = temp_dir("gro-resid");
+    let out = d.path().join("one.gro");
+    let text = exported(&[s(&data("2r9r-1b.xyz")), "--frames", "0"], &out);
+    let residues: std::collections::BTreeSet<&str> = text.lines().skip(2).take(1284).map(|l| &l[..10]).collect();
+    assert_eq!(residues.into_iter().collect::<Vec<_>>(), ["    1UNK  "], "{}", &text[..300]);
 }
 
 /// A LAMMPS dump's atoms have types, not elements: XYZ writes them `X`, since a reader takes a

@@ -74,10 +74,14 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
                 topology = shown.topology(&system.topology);
             }
             (fewest, most) = (fewest.min(topology.len()), most.max(topology.len()));
-            let title = match frame.time {
-                Some(t) if as_gro => format!("frame {i} t= {}", crate::io::time_text(t)),
-                _ => format!("frame {i}"),
-            };
+            // GROMACS's own title: `t=` then `step=`, which the GRO reader takes back
+            let mut title = format!("frame {i}");
+            if let (Some(t), true) = (frame.time, as_gro) {
+                title += &format!(" t= {}", crate::io::time_text(t));
+            }
+            if let (Some(step), true) = (frame.step, as_gro) {
+                title += &format!(" step= {step}");
+            }
             w.write_frame(&topology, &frame, &title).with_context(|| format!("cannot write frame {i}"))?;
             written += 1;
             bar.inc(1);

@@ -347,11 +347,16 @@ pub fn write_frame(
     for (i, p) in frame.positions.iter().enumerate() {
         let a = topology.atoms.get(i).unwrap_or(&unknown);
         let name = if a.name.trim().is_empty() { a.element.symbol() } else { a.name.trim() };
-        let resname = if a.residue_name.trim().is_empty() { "UNK" } else { a.residue_name.trim() };
+        // an atom of no residue (XYZ, LAMMPS) is of residue 1 UNK, as GROMACS numbers from 1
+        let (resname, resid) = match a.residue_name.trim() {
+            "" if a.residue_number == 0 => ("UNK", 1),
+            "" => ("UNK", a.residue_number),
+            name => (name, a.residue_number),
+        };
         writeln!(
             w,
             "{:>5}{}{}{:>5}{:8.3}{:8.3}{:8.3}",
-            a.residue_number.rem_euclid(100_000),
+            resid.rem_euclid(100_000),
             Field { text: resname, right: false },
             Field { text: name, right: true },
             (i + 1) % 100_000,

@@ -567,24 +567,53 @@ fn a_flat_box_is_no_cell() {
 fn lammps_units_and_time_items_come_before_the_timestep() {
     let dir = temp_dir("lammps-units");
     let plain = std::fs::read_to_string(data("image_vf.lammpstrj")).unwrap();
-    let mut dump = String::new();
-    for (k, frame) in plain.split("ITEM: TIMESTEP").skip(1).enumerate() {
-        if k == 0 {
-            dump.push_str("ITEM: UNITS\nreal\n");
+    let want = lammps::LammpsDumpReader::open(&data("image_vf.lammpstrj")).unwrap();
+    // (style, Å per length, ps per time, warned): LAMMPS's `units` command
+    for (style, to_a, to_ps, warned) in [
+        ("real", 1.0, 1e-3, false),
+        ("nano", 10.0, 1e3, false),
+        ("electron", 0.529177210544, 1e-3, false),
+        ("lj", 1.0, 1.0, true),
+    ] {
+        let mut dump = String::new();
+        for (k, frame) in plain.split("ITEM: TIMESTEP").skip(1).enumerate() {
+            if k == 0 {
+                dump.push_str(&format!("ITEM: UNITS\n{style}\n"));
+            }
+            dump.push_str(&format!("ITEM: TIME\n{}\nITEM: TIMESTEP{frame}", 500.0 * k as f64));
         }
-        dump.push_str(&format!("ITEM: TIME\n{}\nITEM: TIMESTEP{frame}", 500.0 * k as f64));
-    }
-    let path = dir.path().join("units.lammpstrj");
-    std::fs::write(&path, &dump).unwrap();
-    let (r, want) = (
-        lammps::LammpsDumpReader::open(&path).unwrap(),
-        lammps::LammpsDumpReader::open(&data("image_vf.lammpstrj")).unwrap(),
-    );
-    assert_eq!((r.frame_count(), r.warnings().len()), (3, 0), "{:?}", r.warnings());
-    for i in 0..3 {
-        let (mut a, mut b) = (Frame::default(), Frame::default());
-        r.read_frame(i, &mut a).unwrap();
-        want.read_frame(i, &mut b).unwrap();
-        assert_eq!((a.positions, a.step, a.time), (b.positions, b.step, Some(0.5 * i as f64)), "frame {i}");
+        let path = dir.path().join(format!("{style}.lammpstrj"));
+        std::fs::write(&path, &dump).unwrap();
+        let r = lammps::LammpsDumpReader::open(&path).unwrap();
+        assert_eq!(r.frame_count(), 3, "{style}");
+        match warned {
+            false => assert!(r.warnings().is_empty(), "{style}: {:?}", r.warnings()),
+            true => assert!(
+                r.warnings().len() == 1
+                    && r.warnings()[0].contains("reduced units")
+                    && r.warnings()[0].contains("not converted"),
+                "{style}: {:?}",
+                r.warnings()
+            ),
+        }
+        let scaled = |v: f32| (f64::from(v) * to_a) as f32;
+        for i in 0..3 {
+            let (mut a, mut b) = (Frame::default(), Frame::default());
+            r.read_frame(i, &mut a).unwrap();
+            want.read_frame(i, &mut b).unwrap();
+            let positions: Vec<[f32; 3]> = b.positions.iter().map(|p| p.map(scaled)).collect();
+            assert_eq!(
+                (a.positions, a.step, a.time),
+                (positions, b.step, Some(500.0 * i as f64 * to_ps)),
+                "{style} {i}"
+            );
+            let (ca, cb) = (a.cell.unwrap(), b.cell.unwrap());
+            for (u, v) in ca.iter().flatten().zip(cb.iter().flatten()) {
+                assert!(
+                    (f64::from(*u) - f64::from(*v) * to_a).abs() <= 1e-6 * f64::from(*u).abs(),
+                    "{style} {i}: {ca:?} {cb:?}"
+                );
+            }
+        }
     }
 }

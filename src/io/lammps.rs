@@ -5,8 +5,10 @@
 //! (orthogonal, or triclinic `xy xz yz` with bounds corrected for the tilt), then `ITEM: ATOMS` naming
 //! the columns in any order: `id`, `type`, `element`, and positions as `x y z`, `xu yu zu`
 //! (unwrapped), `xs ys zs` or `xsu ysu zsu` (scaled by the box). Atoms are reordered by `id`. Lengths
-//! are taken as Å ("real" and "metal"); `ITEM: TIME` is in the units `ITEM: UNITS` names (fs under
-//! "real", ps under "metal"), as given where it names none. Never panics on file data.
+//! are Å and `ITEM: TIME` ps as atomcast shows them, converted from the unit style `ITEM: UNITS`
+//! names (Å and fs under "real", Å and ps under "metal", nm and ns under "nano", …); where it names
+//! none they are taken as Å and `ITEM: TIME` as given, and under "lj" (reduced units) or a style it
+//! does not know both are as given, with a warning. Never panics on file data.
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -28,33 +30,67 @@ pub struct LammpsDumpReader {
     followed: text::Followed,
     /// The atom ids of frame 0 in order, once read: every frame must hold the same atoms.
     first_ids: std::sync::OnceLock<std::sync::Arc<[i64]>>,
-    /// Picoseconds per unit of `ITEM: TIME`, from the first frame's `ITEM: UNITS` (fs under
-    /// `real` and `electron`, ps under `metal`); 1 where the file names no units (times as given).
-    ps_per_time: f64,
+    /// The units of the first frame's `ITEM: UNITS`.
+    units: Units,
 }
 
-/// Picoseconds per unit of time of a LAMMPS unit style, where it has one.
-fn ps_per_time_unit(style: &[u8]) -> Option<f64> {
-    Some(match text::trim(style) {
-        b"real" | b"electron" => 1e-3,
-        b"metal" => 1.0,
-        b"nano" => 1e3,
-        b"micro" => 1e6,
-        b"si" | b"cgs" => 1e12,
-        _ => return None,
-    })
+/// What a LAMMPS unit style (`ITEM: UNITS`) makes of the file's numbers.
+#[derive(Debug, Clone, PartialEq)]
+struct Units {
+    /// Picoseconds per unit of `ITEM: TIME` (fs under `real` and `electron`, ps under `metal`).
+    ps_per_time: f64,
+    /// Ångström per unit of length (nm under `nano`, m under `si`, the Bohr radius under `electron`).
+    angstrom_per_length: f64,
+    /// The style where it has no physical units (`lj`) or is not one atomcast knows: numbers as given.
+    unknown: Option<String>,
+}
+
+impl Default for Units {
+    /// No `ITEM: UNITS`: lengths taken as Å, times as given.
+    fn default() -> Self {
+        Units { ps_per_time: 1.0, angstrom_per_length: 1.0, unknown: None }
+    }
+}
+
+impl Units {
+    /// The units of style `style` (LAMMPS's `units` command).
+    fn of(style: &[u8]) -> Units {
+        let (ps_per_time, angstrom_per_length) = match text::trim(style) {
+            b"real" => (1e-3, 1.0),
+            b"metal" => (1.0, 1.0),
+            b"electron" => (1e-3, 0.529_177_210_544),
+            b"nano" => (1e3, 10.0),
+            b"micro" => (1e6, 1e4),
+            b"si" => (1e12, 1e10),
+            b"cgs" => (1e12, 1e8),
+            other => {
+                return Units { unknown: Some(String::from_utf8_lossy(other).into_owned()), ..Units::default() };
+            }
+        };
+        Units { ps_per_time, angstrom_per_length, unknown: None }
+    }
+
+    /// What a reader should be told of these units.
+    fn warning(&self, path: &Path) -> Option<String> {
+        let style = self.unknown.as_deref()?;
+        let why = if style == "lj" { "reduced units (σ, τ)".to_string() } else { format!("unit style `{style}`") };
+        Some(format!(
+            "{}: {why}: lengths are shown as Å and times as ps as the file gives them, not converted",
+            path.display()
+        ))
+    }
 }
 
 impl LammpsDumpReader {
     /// Open and index the file: one scan over the `ITEM:` headers, skipping atom lines.
     pub fn open(path: &Path) -> Result<Self> {
-        Self::index(path, usize::MAX, text::Resume::default(), 1.0)
+        Self::index(path, usize::MAX, text::Resume::default(), Units::default())
     }
 
     /// Index the file on from where `from` says, keeping its frames and the first frame's units
     /// ([`text::Reindex::resume`]).
     fn index_from(&self, path: &Path, from: text::Resume) -> Result<Self> {
-        let resumed = Self::index(path, usize::MAX, from, self.ps_per_time)?;
+        let resumed = Self::index(path, usize::MAX, from, self.units.clone())?;
         // the frames before the last are as they were: frame 0's ids need not be read again at
         // each refresh of a followed dump
         if let Some(ids) = self.first_ids.get() {
@@ -63,8 +99,8 @@ impl LammpsDumpReader {
         Ok(resumed)
     }
 
-    /// The scan, from `from`, with the time unit found before (`ps_per_time`).
-    fn index(path: &Path, max_frames: usize, from: text::Resume, mut ps_per_time: f64) -> Result<Self> {
+    /// The scan, from `from`, with the units found before (`units`).
+    fn index(path: &Path, max_frames: usize, from: text::Resume, mut units: Units) -> Result<Self> {
         let (mut scan, file) = Scanner::open_at(path, &from)?;
         if scan.file_len() == 0 {
             return Err(Error::in_file(path, "the file is empty"));
@@ -112,7 +148,7 @@ impl LammpsDumpReader {
                 && frames.is_empty()
                 && let Some(style) = scan.next_line(path)?
             {
-                ps_per_time = ps_per_time_unit(style).unwrap_or(1.0);
+                units = Units::of(style);
             }
             let mut count = None;
             loop {
@@ -172,6 +208,7 @@ impl LammpsDumpReader {
         if frames.is_empty() {
             return Err(Error::in_file(path, "no LAMMPS dump frame found"));
         }
+        warnings.splice(0..0, units.warning(path));
         Ok(LammpsDumpReader {
             path: path.to_path_buf(),
             file,
@@ -180,7 +217,7 @@ impl LammpsDumpReader {
             warnings,
             followed: text::Followed::default(),
             first_ids: std::sync::OnceLock::new(),
-            ps_per_time,
+            units,
         })
     }
 }
@@ -225,6 +262,13 @@ struct SimBox {
 }
 
 impl SimBox {
+    /// The box with every length times `k`.
+    fn scaled(self, k: f64) -> SimBox {
+        let SimBox { origin, a, b, c, xy, xz, yz } = self;
+        let origin = origin.map(|o| o * k);
+        SimBox { origin, a: a * k, b: b * k, c: c * k, xy: xy * k, xz: xz * k, yz: yz * k }
+    }
+
     fn cell(&self) -> Cell {
         let f = |x: f64| x as f32;
         [[f(self.a), 0.0, 0.0], [f(self.xy), f(self.b), 0.0], [f(self.xz), f(self.yz), f(self.c)]]
@@ -411,11 +455,17 @@ impl super::TrajectoryReader for LammpsDumpReader {
     fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
         let read = self.read_atoms(index)?;
         let sim_box = read.sim_box;
+        let to_a = self.units.angstrom_per_length;
         frame.positions.clear();
-        frame.positions.extend(read.atoms.iter().map(|(_, p)| *p));
+        if to_a == 1.0 {
+            frame.positions.extend(read.atoms.iter().map(|(_, p)| *p));
+        } else {
+            frame.positions.extend(read.atoms.iter().map(|(_, p)| p.map(|v| (f64::from(v) * to_a) as f32)));
+        }
+        let sim_box = sim_box.map(|b| b.scaled(to_a));
         frame.cell = sim_box.and_then(|b| super::binary::cell_or_none(b.cell()));
         frame.cell_origin = sim_box.map_or([0.0; 3], |b| b.origin.map(|o| o as f32));
-        frame.time = read.time.map(|t| t * self.ps_per_time);
+        frame.time = read.time.map(|t| t * self.units.ps_per_time);
         frame.step = read.step;
         Ok(())
     }
@@ -515,7 +565,7 @@ impl LammpsDumpReader {
 /// Read the atoms of the first frame in `id` order: element from the `element` column (else unknown),
 /// name the element or the `type` number.
 pub fn read_topology(path: &Path) -> Result<Topology> {
-    let reader = LammpsDumpReader::index(path, 1, text::Resume::default(), 1.0)?;
+    let reader = LammpsDumpReader::index(path, 1, text::Resume::default(), Units::default())?;
     let entry = reader.frames.first().ok_or_else(|| Error::in_file(path, "no LAMMPS dump frame found"))?;
     let buf = text::read_entry(&reader.file, path, entry)?;
     let h = parse_header(path, &buf, entry.line, reader.atoms)?;

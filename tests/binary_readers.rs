@@ -336,6 +336,15 @@ fn dcd_round_trip_with_and_without_cell() {
         }
         assert_eq!(frame(&r, 0).cell.is_some(), with_cell);
     }
+    // a single frame keeps its time too (as step × DELTA: there is no second frame to space them)
+    let path = dir.path().join("one.dcd");
+    let one = synthetic(200, 2, true).swap_remove(1);
+    let mut w = DcdWriter::create(&path, 200, true).unwrap();
+    w.write_frame(&one).unwrap();
+    w.finish().unwrap();
+    let g = frame(&DcdReader::open(&path).unwrap(), 0);
+    assert_eq!(g.step, one.step);
+    assert!((g.time.unwrap() - one.time.unwrap()).abs() < 1e-6 * one.time.unwrap(), "{:?} {:?}", g.time, one.time);
 }
 
 /// A DCD frame read for its first atoms only (the unit cell and the start of each of the X, Y

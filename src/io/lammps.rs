@@ -75,7 +75,7 @@ impl Units {
         let style = self.unknown.as_deref()?;
         let why = if style == "lj" { "reduced units (σ, τ)".to_string() } else { format!("unit style `{style}`") };
         Some(format!(
-            "{}: {why}: lengths are shown as Å and times as ps as the file gives them, not converted",
+            "{why}: lengths are shown as Å and times as ps as the file gives them, not converted ({})",
             path.display()
         ))
     }

@@ -874,6 +874,52 @@ fn an_export_that_meets_a_damaged_frame_keeps_the_frames_before_it() {
     }
 }
 
+/// An export over a file already there replaces that file as writing in place would: through a
+/// link (the link stays), keeping the file's permissions, refusing a file that cannot be written,
+/// and never over a partial file an earlier export left; a folder is refused before anything is
+/// written.
+#[cfg(unix)]
+#[test]
+fn an_export_over_a_file_keeps_its_link_and_permissions() {
+    use std::os::unix::fs::PermissionsExt;
+    let d = temp_dir("export-over");
+    let src = data("two_water_gro_multiframe.gro");
+    let (real, link) = (d.path().join("real.gro"), d.path().join("link.gro"));
+    std::fs::write(&real, "old\n").unwrap();
+    std::fs::set_permissions(&real, std::fs::Permissions::from_mode(0o600)).unwrap();
+    std::os::unix::fs::symlink(&real, &link).unwrap();
+    let leftover = d.path().join("real.gro.partial");
+    std::fs::write(&leftover, "an earlier export's frames\n").unwrap();
+    assert!(atomcast(&["export", s(&src), "-o", s(&link)]).status.success());
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink(), "the link stays a link");
+    assert_eq!(json(&["info", "--json", s(&real)])["frames"], 2, "the file it leads to is the new one");
+    assert_eq!(std::fs::metadata(&real).unwrap().permissions().mode() & 0o777, 0o600);
+    assert_eq!(std::fs::read_to_string(&leftover).unwrap(), "an earlier export's frames\n");
+    let names: Vec<_> = std::fs::read_dir(d.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(names.len(), 3, "no partial file is left: {names:?}");
+    for folder in [d.path().to_path_buf(), d.path().join("none.gro/")] {
+        let o = atomcast(&["export", s(&src), "-o", s(&folder)]);
+        assert_eq!(o.status.code(), Some(1));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("is a folder"), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 3, "nothing was written for a folder");
+}
+
+/// A coordinate GRO's columns cannot hold is refused before its frame's first line, naming the
+/// output (not the partial file it is written to) and the number as a person reads it.
+#[test]
+fn a_coordinate_too_large_for_gro_is_refused_by_name() {
+    let d = temp_dir("gro-large");
+    let src = d.path().join("far.xyz");
+    std::fs::write(&src, "2\nfar\nC 1e30 0 0\nC 1 1 1\n").unwrap();
+    let out = d.path().join("far.gro");
+    let o = atomcast(&["export", s(&src), "-o", s(&out)]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("atom 1's x is 1e29 nm") && err.contains(&format!("({})", out.display())), "{err}");
+    assert!(!err.contains(".partial") && !out.exists() && !d.path().join("far.gro.partial").exists(), "{err}");
+}
+
 /// Atoms of no residue (XYZ) are written to GRO as residue 1 `UNK`: GROMACS numbers residues from 1.
 #[test]
 fn atoms_of_no_residue_are_residue_1_in_gro() {

@@ -3,11 +3,12 @@
 //! GRO, XTC, TRR or DCD. Any other name is refused before anything is written.
 //!
 //! Reads through [`crate::io::TrajectoryReader`] only; never writes over an input file. The output
-//! is written to `<output>.partial` beside it and renamed to its name once complete, so a file
-//! already there is replaced only by a whole new one.
+//! is written to a new `<output>.partial` beside it and renamed to its name once complete, so a file
+//! already there is replaced only by a whole new one, with its permissions ([`Placement`]). Each
+//! frame is flushed as it is written, so a failure names the frames the file holds.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
@@ -42,7 +43,6 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let out_path = &args.output;
     let inputs: Vec<&std::path::Path> = args.files.iter().chain(args.top.iter()).map(PathBuf::as_path).collect();
     super::refuse_writing_over(out_path, &inputs)?;
-    super::refuse_writing_over(&partial_path(out_path), &inputs)?;
     let reader = system.trajectory.as_ref();
     let range = args.frames.unwrap_or(FrameRange::ALL);
     let named = args.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" + ");
@@ -55,11 +55,14 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let mut topology = shown.topology(&system.topology);
     // the fewest and most atoms a frame written holds (they differ with `--update-selection`)
     let (mut fewest, mut most) = (usize::MAX, 0);
-    // written beside the output and renamed over it once complete: a file already there is lost
-    // only to a whole new one
-    let replaces = out_path.exists();
-    let partial = partial_path(out_path);
-    let mut w = FrameWriter::create_for(out_path, &partial, topology.len())?;
+    let place = Placement::new(out_path)?;
+    let mut w = match FrameWriter::create_for(out_path, place.written(out_path), topology.len()) {
+        Ok(w) => w,
+        Err(e) => {
+            place.after_failure(out_path, 0);
+            return Err(e.into());
+        }
+    };
     let as_gro = w.format() == Format::Gro;
     let bar = if std::io::stderr().is_terminal() && indices.len() > 1 {
         indicatif::ProgressBar::new(indices.len() as u64)
@@ -83,6 +86,8 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
                 title += &format!(" step= {step}");
             }
             w.write_frame(&topology, &frame, &title).with_context(|| format!("cannot write frame {i}"))?;
+            // in the file, whatever happens to the frames after it
+            w.flush().with_context(|| format!("cannot write frame {i}"))?;
             written += 1;
             bar.inc(1);
         }
@@ -91,34 +96,13 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let outcome = write_all();
     bar.finish_and_clear();
     // the frames written before a failure are kept, complete (a DCD's header counts them)
-    let finished = w.finish();
-    let outcome = outcome.and(finished.map_err(anyhow::Error::from));
-    let place = |what: &str| -> anyhow::Result<()> {
-        std::fs::rename(&partial, out_path).with_context(|| {
-            format!("{what} {}, but it cannot be renamed to {}", partial.display(), out_path.display())
-        })
-    };
-    if let Err(e) = outcome {
-        let frames = match written {
-            1 => "the frame before it is".to_string(),
-            n => format!("the {n} frames before it are"),
-        };
-        let kept = if written == 0 {
-            // a file of no frame is no file any reader opens: not left behind
-            let _ = std::fs::remove_file(&partial);
-            match replaces {
-                true => format!("no frame was written, and {} is as it was", out_path.display()),
-                false => format!("no frame was written, and nothing is left at {}", out_path.display()),
-            }
-        } else if replaces {
-            format!("{frames} in {}; {} is as it was", partial.display(), out_path.display())
-        } else {
-            place(&format!("{frames} in"))?;
-            format!("{frames} in {}", out_path.display())
-        };
+    // (every frame counted was flushed: finishing writes no frame more)
+    let finished = w.finish().map_err(anyhow::Error::from);
+    if let Err(e) = outcome.and(finished) {
+        let kept = place.after_failure(out_path, written);
         anyhow::bail!("{e:#}\n({kept})");
     }
-    place("the frames were written to")?;
+    place.complete(out_path)?;
     for warning in &system.warnings {
         eprintln!("warning: {warning}");
     }
@@ -128,15 +112,151 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
         (false, n) => format!("{n} atoms"),
     };
     let frames = crate::io::frame_count_words(indices.len());
-    let replaced = if replaces { " (it replaced the file there)" } else { "" };
+    let replaced = if place.replaces() { " (it replaced the file there)" } else { "" };
     eprintln!("wrote {frames} of {atoms} to {}{replaced}", out_path.display());
     Ok(())
 }
 
-/// Where `output` is written until it is complete: `<output>.partial`, beside it (so the rename
-/// stays within one file system).
-fn partial_path(output: &std::path::Path) -> PathBuf {
-    let mut name = output.file_name().map(std::ffi::OsStr::to_os_string).unwrap_or_default();
-    name.push(".partial");
-    output.with_file_name(name)
+/// How the output is put in place: written beside the file it names (its links followed) and
+/// renamed over it once whole, so that a file already there is lost only to a whole new one; or,
+/// where that cannot be (its folder takes no new file, or the file has other names, hard links,
+/// that a rename would part from it), written in place as it is opened.
+enum Placement {
+    Beside {
+        /// The file written (`<name>.partial`, or `<name>.partial.N` beside a partial file left
+        /// by an earlier export).
+        partial: PathBuf,
+        /// The file it becomes: the output, or the file a link of that name leads to.
+        target: PathBuf,
+        /// The file already at `target`, if any (its permissions go to the new one).
+        old: Option<Box<std::fs::Metadata>>,
+    },
+    InPlace {
+        /// Whether a file was there.
+        replaces: bool,
+    },
+}
+
+impl Placement {
+    /// Where `output` is written: an error where it cannot be (a folder, a file that cannot be
+    /// written).
+    fn new(output: &Path) -> anyhow::Result<Placement> {
+        if output.is_dir() || output.as_os_str().as_encoded_bytes().ends_with(std::path::MAIN_SEPARATOR_STR.as_bytes())
+        {
+            anyhow::bail!("the output {} is a folder", output.display());
+        }
+        // a link's own file is replaced, and the link kept; a link that leads nowhere is created
+        // through, as opening it for writing does
+        let target = match std::fs::symlink_metadata(output) {
+            Ok(m) if m.file_type().is_symlink() => match std::fs::canonicalize(output) {
+                Ok(t) => t,
+                Err(_) => return Ok(Placement::InPlace { replaces: false }),
+            },
+            _ => output.to_path_buf(),
+        };
+        let old = std::fs::metadata(&target).ok().map(Box::new);
+        if old.is_some() {
+            // refused as writing in place would refuse it (a read-only file)
+            std::fs::OpenOptions::new()
+                .write(true)
+                .open(&target)
+                .with_context(|| format!("cannot write {}", output.display()))?;
+        }
+        #[cfg(unix)]
+        if let Some(m) = &old
+            && std::os::unix::fs::MetadataExt::nlink(m.as_ref()) > 1
+        {
+            return Ok(Placement::InPlace { replaces: true });
+        }
+        let mut name = target.file_name().map(std::ffi::OsStr::to_os_string).unwrap_or_default();
+        name.push(".partial");
+        for n in 0..100 {
+            let mut partial = target.with_file_name(&name);
+            if n > 0 {
+                partial.as_mut_os_string().push(format!(".{n}"));
+            }
+            // made new, so that no file already there (a partial file left by an earlier export)
+            // is written over
+            match std::fs::File::create_new(&partial) {
+                Ok(_) => return Ok(Placement::Beside { partial, target, old }),
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+                // the folder takes no new file: in place, as long as the file there can be written
+                Err(_) if old.is_some() => return Ok(Placement::InPlace { replaces: true }),
+                Err(e) => {
+                    return Err(e).with_context(|| format!("cannot create {}", output.display()));
+                }
+            }
+        }
+        anyhow::bail!("cannot create {}: a hundred partial files of it are in the way", output.display())
+    }
+
+    /// The file the frames are written to.
+    fn written<'a>(&'a self, output: &'a Path) -> &'a Path {
+        match self {
+            Placement::Beside { partial, .. } => partial,
+            Placement::InPlace { .. } => output,
+        }
+    }
+
+    /// Whether a file was at the output before.
+    fn replaces(&self) -> bool {
+        match self {
+            Placement::Beside { old, .. } => old.is_some(),
+            Placement::InPlace { replaces } => *replaces,
+        }
+    }
+
+    /// The whole file put at the output, with the permissions (and, where it may, the owner) of
+    /// the file it replaces.
+    fn complete(&self, output: &Path) -> anyhow::Result<()> {
+        let Placement::Beside { partial, target, old } = self else { return Ok(()) };
+        if let Some(old) = old {
+            // (as the owner's own: a file made by another user for this one keeps its mode)
+            let _ = std::fs::set_permissions(partial, old.permissions());
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::MetadataExt;
+                let _ = std::os::unix::fs::chown(partial, Some(old.uid()), Some(old.gid()));
+            }
+        }
+        std::fs::rename(partial, target).with_context(|| {
+            format!(
+                "the frames were written to {}, but it cannot be renamed to {}",
+                partial.display(),
+                output.display()
+            )
+        })
+    }
+
+    /// After a failure with `written` frames in the file: where they are, and what became of the
+    /// file that was at the output (as words for the message).
+    fn after_failure(&self, output: &Path, written: usize) -> String {
+        let frames = match written {
+            1 => "the frame before it is".to_string(),
+            n => format!("the {n} frames before it are"),
+        };
+        let out = output.display();
+        match self {
+            // a file of no frame is no file any reader opens: not left behind
+            Placement::Beside { partial, old, .. } if written == 0 => {
+                let _ = std::fs::remove_file(partial);
+                match old {
+                    Some(_) => format!("no frame was written, and {out} is as it was"),
+                    None => format!("no frame was written, and nothing is left at {out}"),
+                }
+            }
+            Placement::Beside { partial, old: Some(_), .. } => {
+                format!("{frames} in {}; {out} is as it was", partial.display())
+            }
+            Placement::Beside { partial, target, old: None } => match std::fs::rename(partial, target) {
+                Ok(()) => format!("{frames} in {out}"),
+                Err(e) => format!("{frames} in {}, which cannot be renamed to {out}: {e}", partial.display()),
+            },
+            Placement::InPlace { .. } if written == 0 => {
+                let _ = std::fs::remove_file(output);
+                format!("no frame was written, and nothing is left at {out}")
+            }
+            Placement::InPlace { .. } => format!("{frames} in {out}"),
+        }
+    }
 }

@@ -442,7 +442,7 @@ impl TrajectoryReader for DcdReader {
 /// Writes CHARMM little-endian DCD files, with or without a unit cell.
 pub struct DcdWriter {
     out: BufWriter<File>,
-    path: PathBuf,
+    pub(super) path: PathBuf,
     atoms: usize,
     with_cell: bool,
     frames: i32,

@@ -332,9 +332,11 @@ pub fn write_frame(
                 return Err(std::io::Error::new(
                     std::io::ErrorKind::InvalidData,
                     format!(
-                        "atom {}'s {axis} is {nm} nm, which GRO's columns cannot hold (−999.999 to 9999.999 nm): \
+                        "atom {}'s {axis} is {} nm, which GRO's columns cannot hold (−999.999 to 9999.999 nm): \
                          write XYZ instead",
-                        i + 1
+                        i + 1,
+                        // 1e30, not thirty-one digits
+                        if nm.abs() < 1e7 { nm.to_string() } else { format!("{nm:e}") }
                     ),
                 ));
             }

@@ -289,7 +289,7 @@ impl TrajectoryReader for TrrReader {
 pub struct TrrWriter {
     out: BufWriter<std::fs::File>,
     buf: Vec<u8>,
-    path: PathBuf,
+    pub(super) path: PathBuf,
     /// The first frame's atom count, which every frame keeps.
     atoms: Option<usize>,
 }

@@ -27,12 +27,25 @@ impl FrameWriter {
     /// the other formats take any count per frame), in the format its extension names. An error
     /// naming the formats atomcast writes where it names another, or none.
     pub fn create(path: &Path, atoms: usize) -> Result<FrameWriter> {
-        FrameWriter::create_for(path, path, atoms)
+        FrameWriter::create_at(path, path, atoms)
     }
 
     /// [`FrameWriter::create`] for the file `named`, written at `path` (a file to be renamed to
-    /// `named` once it is complete): the format is the one `named`'s extension gives.
+    /// `named` once it is complete): the format is the one `named`'s extension gives, and the
+    /// errors of the frames written name `named`.
     pub fn create_for(named: &Path, path: &Path, atoms: usize) -> Result<FrameWriter> {
+        let mut w = FrameWriter::create_at(named, path, atoms)?;
+        let named = named.to_path_buf();
+        match &mut w {
+            FrameWriter::Text { path, .. } => *path = named,
+            FrameWriter::Xtc(x) => x.path = named,
+            FrameWriter::Trr(t) => t.path = named,
+            FrameWriter::Dcd(d) => d.path = named,
+        }
+        Ok(w)
+    }
+
+    fn create_at(named: &Path, path: &Path, atoms: usize) -> Result<FrameWriter> {
         let format = Format::from_extension(named).ok_or_else(|| {
             Error::in_file(named, "cannot tell the format to write: name the file .xyz, .gro, .xtc, .trr or .dcd")
         })?;
@@ -80,6 +93,17 @@ impl FrameWriter {
             FrameWriter::Xtc(w) => w.write_frame(frame),
             FrameWriter::Trr(w) => w.write_frame(frame),
             FrameWriter::Dcd(w) => w.write_frame(frame),
+        }
+    }
+
+    /// Push the frames written so far to the file (and a DCD's header counts): they are then in
+    /// the file whatever happens to the frames after them. The writer stays open.
+    pub fn flush(&mut self) -> Result<()> {
+        match self {
+            FrameWriter::Text { out, path, .. } => out.flush().map_err(|e| Error::io(path, "cannot write", e)),
+            FrameWriter::Xtc(w) => w.flush(),
+            FrameWriter::Trr(w) => w.flush(),
+            FrameWriter::Dcd(w) => w.flush(),
         }
     }
 

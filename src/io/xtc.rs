@@ -390,7 +390,7 @@ impl TrajectoryReader for XtcReader {
 pub struct XtcWriter {
     writer: molly::XTCWriter<BufWriter<std::fs::File>>,
     frame: molly::Frame,
-    path: std::path::PathBuf,
+    pub(super) path: std::path::PathBuf,
     /// The first frame's atom count, which every frame keeps.
     atoms: Option<usize>,
 }

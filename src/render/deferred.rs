@@ -1655,20 +1655,25 @@ fn nearest_first(chunks: &[Candidate], per_block: impl Fn(&[Candidate]) -> Round
     use std::sync::atomic::{AtomicUsize, Ordering};
     let blocks = chunks.len().div_ceil(ROUND_BLOCK);
     let next = AtomicUsize::new(0);
-    let mut parts: Vec<(usize, RoundAtoms)> = rayon::broadcast(|_| {
-        let mut mine = Vec::new();
-        loop {
-            let b = next.fetch_add(1, Ordering::Relaxed);
-            if b >= blocks {
-                break mine;
+    // one taker per core, each a task of the pool (not a broadcast, which would wait for a core
+    // busy elsewhere, say decoding the next frame): a free core that runs two takes every block
+    let takers = rayon::current_num_threads().clamp(1, blocks.max(1));
+    let mut parts: Vec<(usize, RoundAtoms)> = (0..takers)
+        .into_par_iter()
+        .with_max_len(1)
+        .map(|_| {
+            let mut mine = Vec::new();
+            loop {
+                let b = next.fetch_add(1, Ordering::Relaxed);
+                if b >= blocks {
+                    break mine;
+                }
+                let block = chunks.get(b * ROUND_BLOCK..((b + 1) * ROUND_BLOCK).min(chunks.len())).unwrap_or_default();
+                mine.push((b, per_block(block)));
             }
-            let block = chunks.get(b * ROUND_BLOCK..((b + 1) * ROUND_BLOCK).min(chunks.len())).unwrap_or_default();
-            mine.push((b, per_block(block)));
-        }
-    })
-    .into_iter()
-    .flatten()
-    .collect();
+        })
+        .flatten()
+        .collect();
     parts.sort_unstable_by_key(|&(b, _)| b);
     merged(parts.into_par_iter().map(|(_, part)| part))
 }

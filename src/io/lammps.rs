@@ -524,7 +524,7 @@ impl LammpsDumpReader {
             let mut q = [0.0f32; 3];
             for ((o, v), axis) in q.iter_mut().zip(p).zip(["x", "y", "z"]) {
                 *o = text::finite_f32(v)
-                    .ok_or_else(|| format!("{axis} = {v:e} Å does not fit a 32-bit float: {}", text::shown(l)))?;
+                    .ok_or_else(|| format!("{axis} = {v:e} does not fit a 32-bit float: {}", text::shown(l)))?;
             }
             Ok((id, q))
         })

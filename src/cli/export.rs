@@ -180,11 +180,10 @@ impl Placement {
             match std::fs::File::create_new(&partial) {
                 Ok(_) => return Ok(Placement::Beside { partial, target, old }),
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
-                // the folder takes no new file: in place, as long as the file there can be written
-                Err(_) if old.is_some() => return Ok(Placement::InPlace { replaces: true }),
-                Err(e) => {
-                    return Err(e).with_context(|| format!("cannot create {}", output.display()));
-                }
+                // the folder takes no new file, or the name is too long for one more suffix: in
+                // place (the file there was found writable above; a new one's error comes when
+                // the writer creates it)
+                Err(_) => return Ok(Placement::InPlace { replaces: old.is_some() }),
             }
         }
         anyhow::bail!("cannot create {}: a hundred partial files of it are in the way", output.display())

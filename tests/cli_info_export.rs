@@ -903,6 +903,18 @@ fn an_export_over_a_file_keeps_its_link_and_permissions() {
         assert!(String::from_utf8_lossy(&o.stderr).contains("is a folder"), "{}", String::from_utf8_lossy(&o.stderr));
     }
     assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 3, "nothing was written for a folder");
+    // a file of two names is written in place (a rename would part them); a name atomcast cannot
+    // write leaves it as it was
+    let (one, two) = (d.path().join("one.gro"), d.path().join("two.gro"));
+    std::fs::write(&one, "old\n").unwrap();
+    std::fs::hard_link(&one, &two).unwrap();
+    assert!(atomcast(&["export", s(&src), "-o", s(&one)]).status.success());
+    assert_eq!(json(&["info", "--json", s(&two)])["frames"], 2, "both names hold the new file");
+    let (foo, bar) = (d.path().join("a.foo"), d.path().join("b.foo"));
+    std::fs::write(&foo, "old\n").unwrap();
+    std::fs::hard_link(&foo, &bar).unwrap();
+    assert_eq!(atomcast(&["export", s(&src), "-o", s(&foo)]).status.code(), Some(1));
+    assert_eq!(std::fs::read_to_string(&foo).unwrap(), "old\n");
 }
 
 /// A coordinate GRO's columns cannot hold is refused before its frame's first line, naming the

@@ -55,15 +55,13 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let mut topology = shown.topology(&system.topology);
     // the fewest and most atoms a frame written holds (they differ with `--update-selection`)
     let (mut fewest, mut most) = (usize::MAX, 0);
+    // a folder, then the name's format: nothing is made or touched for a name atomcast cannot write
+    if out_path.is_dir() || out_path.as_os_str().as_encoded_bytes().ends_with(std::path::MAIN_SEPARATOR_STR.as_bytes())
+    {
+        anyhow::bail!("the output {} is a folder", out_path.display());
+    }
+    let as_gro = FrameWriter::format_for(out_path)? == Format::Gro;
     let place = Placement::new(out_path)?;
-    let mut w = match FrameWriter::create_for(out_path, place.written(out_path), topology.len()) {
-        Ok(w) => w,
-        Err(e) => {
-            place.after_failure(out_path, 0);
-            return Err(e.into());
-        }
-    };
-    let as_gro = w.format() == Format::Gro;
     let bar = if std::io::stderr().is_terminal() && indices.len() > 1 {
         indicatif::ProgressBar::new(indices.len() as u64)
     } else {
@@ -71,6 +69,9 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     };
     let mut frame = Frame::default();
     let mut written = 0;
+    // made once the first frame is read, so that a file written in place is not emptied for a
+    // frame that cannot be read
+    let mut w: Option<FrameWriter> = None;
     let mut write_all = || -> anyhow::Result<()> {
         for &i in &indices {
             if shown.read(reader, &system.topology, i, &mut frame)? {
@@ -85,9 +86,13 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
             if let (Some(step), true) = (frame.step, as_gro) {
                 title += &format!(" step= {step}");
             }
-            w.write_frame(&topology, &frame, &title).with_context(|| format!("cannot write frame {i}"))?;
+            let out = match &mut w {
+                Some(out) => out,
+                None => w.insert(FrameWriter::create_for(out_path, place.written(out_path), topology.len())?),
+            };
+            out.write_frame(&topology, &frame, &title).with_context(|| format!("cannot write frame {i}"))?;
             // in the file, whatever happens to the frames after it
-            w.flush().with_context(|| format!("cannot write frame {i}"))?;
+            out.flush().with_context(|| format!("cannot write frame {i}"))?;
             written += 1;
             bar.inc(1);
         }
@@ -95,11 +100,12 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     };
     let outcome = write_all();
     bar.finish_and_clear();
-    // the frames written before a failure are kept, complete (a DCD's header counts them)
-    // (every frame counted was flushed: finishing writes no frame more)
-    let finished = w.finish().map_err(anyhow::Error::from);
+    // the frames written before a failure are kept, complete (a DCD's header counts them; every
+    // frame counted was flushed: finishing writes no frame more)
+    let opened = w.is_some();
+    let finished = w.map_or(Ok(()), FrameWriter::finish).map_err(anyhow::Error::from);
     if let Err(e) = outcome.and(finished) {
-        let kept = place.after_failure(out_path, written);
+        let kept = place.after_failure(out_path, written, opened);
         anyhow::bail!("{e:#}\n({kept})");
     }
     place.complete(out_path)?;
@@ -119,54 +125,53 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
 
 /// How the output is put in place: written beside the file it names (its links followed) and
 /// renamed over it once whole, so that a file already there is lost only to a whole new one; or,
-/// where that cannot be (its folder takes no new file, or the file has other names, hard links,
-/// that a rename would part from it), written in place as it is opened.
+/// where that cannot be, written in place as it is opened: a file with other names (hard links)
+/// that a rename would part from it, one that is no plain file (a device, a pipe), one of another
+/// owner that this user cannot give the new file, one in a folder that takes no new file.
 enum Placement {
     Beside {
         /// The file written (`<name>.partial`, or `<name>.partial.N` beside a partial file left
-        /// by an earlier export).
+        /// by an earlier export), made with the permissions and owner of the file it replaces.
         partial: PathBuf,
         /// The file it becomes: the output, or the file a link of that name leads to.
         target: PathBuf,
-        /// The file already at `target`, if any (its permissions go to the new one).
-        old: Option<Box<std::fs::Metadata>>,
+        /// Whether a file was at `target`.
+        replaces: bool,
     },
     InPlace {
-        /// Whether a file was there.
+        /// Whether something (a file, a link) was at the output.
         replaces: bool,
     },
 }
 
 impl Placement {
-    /// Where `output` is written: an error where it cannot be (a folder, a file that cannot be
+    /// Where `output` (no folder) is written: an error where it cannot be (a file that cannot be
     /// written).
     fn new(output: &Path) -> anyhow::Result<Placement> {
-        if output.is_dir() || output.as_os_str().as_encoded_bytes().ends_with(std::path::MAIN_SEPARATOR_STR.as_bytes())
-        {
-            anyhow::bail!("the output {} is a folder", output.display());
-        }
-        // a link's own file is replaced, and the link kept; a link that leads nowhere is created
-        // through, as opening it for writing does
+        let in_place = Placement::InPlace { replaces: std::fs::symlink_metadata(output).is_ok() };
+        // a link's own file is replaced, and the link kept; a link that leads nowhere (or round in
+        // a loop) is left to the writer, which opens through it or says why not
         let target = match std::fs::symlink_metadata(output) {
             Ok(m) if m.file_type().is_symlink() => match std::fs::canonicalize(output) {
                 Ok(t) => t,
-                Err(_) => return Ok(Placement::InPlace { replaces: false }),
+                Err(_) => return Ok(in_place),
             },
             _ => output.to_path_buf(),
         };
-        let old = std::fs::metadata(&target).ok().map(Box::new);
-        if old.is_some() {
+        let old = std::fs::metadata(&target).ok();
+        if let Some(old) = &old {
             // refused as writing in place would refuse it (a read-only file)
             std::fs::OpenOptions::new()
                 .write(true)
                 .open(&target)
                 .with_context(|| format!("cannot write {}", output.display()))?;
-        }
-        #[cfg(unix)]
-        if let Some(m) = &old
-            && std::os::unix::fs::MetadataExt::nlink(m.as_ref()) > 1
-        {
-            return Ok(Placement::InPlace { replaces: true });
+            if !old.is_file() {
+                return Ok(in_place);
+            }
+            #[cfg(unix)]
+            if std::os::unix::fs::MetadataExt::nlink(old) > 1 {
+                return Ok(in_place);
+            }
         }
         let mut name = target.file_name().map(std::ffi::OsStr::to_os_string).unwrap_or_default();
         name.push(".partial");
@@ -178,15 +183,47 @@ impl Placement {
             // made new, so that no file already there (a partial file left by an earlier export)
             // is written over
             match std::fs::File::create_new(&partial) {
-                Ok(_) => return Ok(Placement::Beside { partial, target, old }),
+                Ok(_) => {}
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
-                // the folder takes no new file, or the name is too long for one more suffix: in
-                // place (the file there was found writable above; a new one's error comes when
-                // the writer creates it)
-                Err(_) => return Ok(Placement::InPlace { replaces: old.is_some() }),
+                // the folder takes no new file, or the name no suffix more: in place (the file
+                // there was found writable above; a new one's error comes when the writer makes it)
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::PermissionDenied
+                            | std::io::ErrorKind::ReadOnlyFilesystem
+                            | std::io::ErrorKind::InvalidFilename
+                    ) =>
+                {
+                    return Ok(in_place);
+                }
+                Err(e) => return Err(e).with_context(|| format!("cannot create {}", partial.display())),
             }
+            if let Some(old) = &old
+                && !Placement::made_like(&partial, old)
+            {
+                let _ = std::fs::remove_file(&partial);
+                return Ok(in_place);
+            }
+            return Ok(Placement::Beside { partial, target, replaces: old.is_some() });
         }
         anyhow::bail!("cannot create {}: a hundred partial files of it are in the way", output.display())
+    }
+
+    /// Give `partial` the permissions and owner of `old`; `false` where it cannot have that owner
+    /// (a file of another user, where this one may not give files away).
+    fn made_like(partial: &Path, old: &std::fs::Metadata) -> bool {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::MetadataExt;
+            let Ok(new) = std::fs::metadata(partial) else { return false };
+            if (new.uid(), new.gid()) != (old.uid(), old.gid())
+                && std::os::unix::fs::chown(partial, Some(old.uid()), Some(old.gid())).is_err()
+            {
+                return false;
+            }
+        }
+        std::fs::set_permissions(partial, old.permissions()).is_ok()
     }
 
     /// The file the frames are written to.
@@ -200,24 +237,13 @@ impl Placement {
     /// Whether a file was at the output before.
     fn replaces(&self) -> bool {
         match self {
-            Placement::Beside { old, .. } => old.is_some(),
-            Placement::InPlace { replaces } => *replaces,
+            Placement::Beside { replaces, .. } | Placement::InPlace { replaces } => *replaces,
         }
     }
 
-    /// The whole file put at the output, with the permissions (and, where it may, the owner) of
-    /// the file it replaces.
+    /// The whole file put at the output.
     fn complete(&self, output: &Path) -> anyhow::Result<()> {
-        let Placement::Beside { partial, target, old } = self else { return Ok(()) };
-        if let Some(old) = old {
-            // (as the owner's own: a file made by another user for this one keeps its mode)
-            let _ = std::fs::set_permissions(partial, old.permissions());
-            #[cfg(unix)]
-            {
-                use std::os::unix::fs::MetadataExt;
-                let _ = std::os::unix::fs::chown(partial, Some(old.uid()), Some(old.gid()));
-            }
-        }
+        let Placement::Beside { partial, target, .. } = self else { return Ok(()) };
         std::fs::rename(partial, target).with_context(|| {
             format!(
                 "the frames were written to {}, but it cannot be renamed to {}",
@@ -227,33 +253,40 @@ impl Placement {
         })
     }
 
-    /// After a failure with `written` frames in the file: where they are, and what became of the
-    /// file that was at the output (as words for the message).
-    fn after_failure(&self, output: &Path, written: usize) -> String {
+    /// After a failure with `written` frames in the file (`opened`: the writer made or emptied
+    /// it): where they are, and what became of the file that was at the output (as words for the
+    /// message).
+    fn after_failure(&self, output: &Path, written: usize, opened: bool) -> String {
         let frames = match written {
             1 => "the frame before it is".to_string(),
             n => format!("the {n} frames before it are"),
         };
         let out = output.display();
+        let as_it_was = format!("no frame was written, and {out} is as it was");
+        let nothing = format!("no frame was written, and nothing is left at {out}");
         match self {
             // a file of no frame is no file any reader opens: not left behind
-            Placement::Beside { partial, old, .. } if written == 0 => {
+            Placement::Beside { partial, replaces, .. } if written == 0 => {
                 let _ = std::fs::remove_file(partial);
-                match old {
-                    Some(_) => format!("no frame was written, and {out} is as it was"),
-                    None => format!("no frame was written, and nothing is left at {out}"),
-                }
+                if *replaces { as_it_was } else { nothing }
             }
-            Placement::Beside { partial, old: Some(_), .. } => {
+            Placement::Beside { partial, replaces: true, .. } => {
                 format!("{frames} in {}; {out} is as it was", partial.display())
             }
-            Placement::Beside { partial, target, old: None } => match std::fs::rename(partial, target) {
+            Placement::Beside { partial, target, replaces: false } => match std::fs::rename(partial, target) {
                 Ok(()) => format!("{frames} in {out}"),
                 Err(e) => format!("{frames} in {}, which cannot be renamed to {out}: {e}", partial.display()),
             },
-            Placement::InPlace { .. } if written == 0 => {
-                let _ = std::fs::remove_file(output);
-                format!("no frame was written, and nothing is left at {out}")
+            Placement::InPlace { replaces: true } if written == 0 && opened => {
+                format!("no frame was written, and {out} is empty")
+            }
+            Placement::InPlace { replaces: true } if written == 0 => as_it_was,
+            Placement::InPlace { replaces: false } if written == 0 => {
+                // made here, if at all (nothing was at the output)
+                if opened {
+                    let _ = std::fs::remove_file(output);
+                }
+                nothing
             }
             Placement::InPlace { .. } => format!("{frames} in {out}"),
         }

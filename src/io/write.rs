@@ -45,10 +45,23 @@ impl FrameWriter {
         Ok(w)
     }
 
-    fn create_at(named: &Path, path: &Path, atoms: usize) -> Result<FrameWriter> {
-        let format = Format::from_extension(named).ok_or_else(|| {
-            Error::in_file(named, "cannot tell the format to write: name the file .xyz, .gro, .xtc, .trr or .dcd")
+    /// The format a file of this name is written in: an error naming the formats atomcast writes
+    /// where the name asks for another, or none.
+    pub fn format_for(path: &Path) -> Result<Format> {
+        let format = Format::from_extension(path).ok_or_else(|| {
+            Error::in_file(path, "cannot tell the format to write: name the file .xyz, .gro, .xtc, .trr or .dcd")
         })?;
+        match format {
+            Format::Xyz | Format::Gro | Format::Xtc | Format::Trr | Format::Dcd => Ok(format),
+            other => Err(Error::in_file(
+                path,
+                format!("atomcast cannot write {other} files: name the file .xyz, .gro, .xtc, .trr or .dcd"),
+            )),
+        }
+    }
+
+    fn create_at(named: &Path, path: &Path, atoms: usize) -> Result<FrameWriter> {
+        let format = FrameWriter::format_for(named)?;
         Ok(match format {
             Format::Xyz | Format::Gro => {
                 let file = std::fs::File::create(path).map_err(|e| Error::io(path, "cannot create", e))?;

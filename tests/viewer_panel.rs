@@ -236,6 +236,38 @@ fn a_selection_is_applied_from_a_preset_or_by_enter_and_its_error_is_shown() {
     assert!(h.state().0.update_selection);
 }
 
+/// A selection applied with Enter and refused keeps the keyboard, so that the keys typed next mend
+/// it instead of working the scene's shortcuts (S saves an image, O turns the projection); one
+/// taken lets it go, as Enter does.
+#[test]
+fn a_selection_refused_after_enter_keeps_the_keyboard() {
+    use egui_kittest::kittest::NodeT;
+    let mut h = Harness::builder().with_size(egui::vec2(420.0, 1800.0)).build_ui_state(
+        |ui, state: &mut PanelState| {
+            if show_side_panel(ui, state, Instant::now()).apply_selection {
+                // what the viewer answers to the expression
+                state.selection_error = (state.selection != "protein").then(|| "selection: unknown word".into());
+            }
+        },
+        PanelState::new(3),
+    );
+    let field = |h: &Harness<'static, PanelState>| {
+        h.get_all_by_role(egui::accesskit::Role::TextInput).next().unwrap().accesskit_node().is_focused()
+    };
+    for (typed, kept) in [("bogus stuff", true), ("protein", false)] {
+        h.state_mut().selection.clear();
+        h.run();
+        h.get_all_by_role(egui::accesskit::Role::TextInput).next().unwrap().focus();
+        h.run();
+        h.get_all_by_role(egui::accesskit::Role::TextInput).next().unwrap().type_text(typed);
+        h.run();
+        h.key_press(egui::Key::Enter);
+        h.run();
+        assert_eq!(h.state().selection, typed);
+        assert_eq!(field(&h), kept, "{typed}");
+    }
+}
+
 #[test]
 fn the_whole_molecules_toggle_works_only_where_the_file_gives_a_cell() {
     let mut h = harness(3);

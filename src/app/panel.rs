@@ -110,6 +110,9 @@ pub struct PanelState {
     open_error_seen: Option<String>,
     /// Give the keyboard to the field of files to open at the next frame (Ctrl+O).
     pub focus_open: bool,
+    /// The text field whose Enter applied it in the frame before: where that was refused, it
+    /// takes the keyboard back ([`keep_on_error`]).
+    entered: Option<TextField>,
     /// Orthographic projection (parallel rays) instead of perspective.
     pub orthographic: bool,
     /// The atom selection being edited: an expression in VMD's words ([`crate::select`]).
@@ -164,6 +167,7 @@ impl PanelState {
             open_error: None,
             open_error_seen: None,
             focus_open: false,
+            entered: None,
             orthographic: false,
             selection: "all".into(),
             selection_error: None,
@@ -254,21 +258,59 @@ within D of …, exwithin D of … (… left out), pbwithin D of … (periodic i
 same residue as … (at the frame shown); \
 and, or, not, ( ). Enter applies.";
 
+/// The panel's text fields that Enter applies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum TextField {
+    Selection,
+    Fit,
+    Centre,
+    Open,
+}
+
+/// For text field `field` (`edit`, with `error` the refusal of what it applied, if any): whether
+/// Enter applied it now, noted in `entered`; and where Enter applied it in the frame before and
+/// that was refused, the keyboard given back to it. So a mistake is mended without a click, and
+/// the keys typed next are not taken for the scene's shortcuts (S saved an image, O turned the
+/// projection).
+fn keep_on_error(
+    ui: &egui::Ui,
+    edit: &egui::Response,
+    field: TextField,
+    error: bool,
+    entered: &mut Option<TextField>,
+    before: Option<TextField>,
+) -> bool {
+    if before == Some(field) && error {
+        edit.request_focus();
+    }
+    let now = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+    if now {
+        *entered = Some(field);
+    }
+    now
+}
+
 /// Width the side panel opens with, points.
 pub const PANEL_WIDTH: f32 = 300.0;
 
 /// Show the panel as a left side panel of `ui`, editing `state`; `now` schedules playback.
 pub fn show_side_panel(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) -> PanelActions {
-    let shown = egui::Panel::left("atomcast-panel")
-        .default_size(PANEL_WIDTH)
-        .resizable(true)
-        .show(ui, |ui| egui::ScrollArea::vertical().show(ui, |ui| show_contents(ui, state, now)).inner);
+    let shown = egui::Panel::left("atomcast-panel").default_size(PANEL_WIDTH).resizable(true).show(ui, |ui| {
+        // the status line pinned below the scrolling controls: in view however they are scrolled
+        if !state.status.is_empty() {
+            egui::Panel::bottom("atomcast-status").show(ui, |ui| {
+                ui.add(egui::Label::new(&state.status).wrap());
+            });
+        }
+        egui::ScrollArea::vertical().show(ui, |ui| show_contents(ui, state, now)).inner
+    });
     PanelActions { panel_right: shown.response.rect.right(), ..shown.inner }
 }
 
 /// The panel's contents, into any `ui`.
 pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) -> PanelActions {
     let mut actions = PanelActions::default();
+    let before = state.entered.take();
     ui.heading("atomcast");
 
     egui::CollapsingHeader::new("Shader version")
@@ -392,7 +434,8 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
                     );
                 // where it lies, for a test that types into it through the X server
                 log::trace!("the centre's field at {:?} points", edit.rect.center());
-                let entered = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+                let error = state.center_error.is_some();
+                let entered = keep_on_error(ui, &edit, TextField::Centre, error, &mut state.entered, before);
                 if ui.small_button("Centre").clicked() || entered {
                     actions.apply_center = true;
                 }
@@ -436,7 +479,8 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
         .show(ui, |ui| {
             let edit =
                 ui.add(egui::TextEdit::singleline(&mut state.selection).hint_text("all").desired_width(f32::INFINITY));
-            let entered = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+            let error = state.selection_error.is_some();
+            let entered = keep_on_error(ui, &edit, TextField::Selection, error, &mut state.entered, before);
             ui.horizontal_wrapped(|ui| {
                 if ui.button("Apply").clicked() || entered {
                     actions.apply_selection = true;
@@ -464,7 +508,8 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
                     );
                 // where it lies, for a test that types into it through the X server
                 log::trace!("the fit's field at {:?} points", edit.rect.center());
-                let entered = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+                let error = state.fit_error.is_some();
+                let entered = keep_on_error(ui, &edit, TextField::Fit, error, &mut state.entered, before);
                 if ui.small_button("Fit").clicked() || entered {
                     actions.apply_fit = true;
                 }
@@ -561,7 +606,8 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
                 text.cursor.set_char_range(Some(all));
                 text.store(ui.ctx(), edit.id);
             }
-            let entered = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+            let error = state.open_error.is_some();
+            let entered = keep_on_error(ui, &edit, TextField::Open, error, &mut state.entered, before);
             if ui.button("Open").clicked() || entered {
                 actions.open = true;
             }
@@ -576,10 +622,6 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
         }
     });
 
-    if !state.status.is_empty() {
-        ui.separator();
-        ui.label(&state.status);
-    }
     actions
 }
 

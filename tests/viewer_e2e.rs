@@ -644,8 +644,11 @@ fn ctrl_o_opens_other_files_in_the_same_window() {
         std::thread::sleep(std::time::Duration::from_millis(300));
         xdotool(&x, &["type", "--delay", "10", path]);
         xdotool(&x, &["key", "Return"]);
-        // Enter gives the keyboard back; S typed before that would go into the field
         std::thread::sleep(std::time::Duration::from_secs(1));
+        // a refused file keeps the keyboard in the field (to mend the name); Escape gives it back,
+        // or S would go into the field
+        xdotool(&x, &["key", "Escape"]);
+        std::thread::sleep(std::time::Duration::from_millis(300));
     };
     open(&format!("{}/none.pdb", dir.path().display()));
     let (_, _, refused) = saved_by_key(&x, dir.path(), "refused.png");
@@ -870,12 +873,27 @@ fn open_window_logging(x: &Xvfb, dir: &Path, args: &[&str], filter: &str) -> (Ru
 /// returns where it clicked. The field gives the
 /// keyboard back once Enter is taken, so a key typed before that would go into it: this waits.
 fn type_into_field(x: &Xvfb, dir: &Path, window: &str, name: &str, text: &str) -> (String, String) {
-    let log = std::fs::read_to_string(dir.join("viewer.log")).unwrap();
-    let mark = format!("the {name}'s field at [");
-    let at = log.lines().rev().find_map(|l| l.split_once(mark.as_str())).map(|(_, rest)| rest);
-    let at = at.and_then(|r| r.split_once(']')).map(|(xy, _)| xy).unwrap_or_else(|| panic!("no {name} field in {log}"));
-    let (fx, fy) = at.split_once(' ').unwrap();
-    let (fx, fy) = (fx.parse::<f32>().unwrap().round().to_string(), fy.parse::<f32>().unwrap().round().to_string());
+    let place = || {
+        let log = std::fs::read_to_string(dir.join("viewer.log")).unwrap();
+        let mark = format!("the {name}'s field at [");
+        let at = log.lines().rev().find_map(|l| l.split_once(mark.as_str())).map(|(_, rest)| rest.to_string());
+        let at = at.and_then(|r| r.split_once(']').map(|(xy, _)| xy.to_string()));
+        let at = at.unwrap_or_else(|| panic!("no {name} field in {log}"));
+        let (fx, fy) = at.split_once(' ').unwrap();
+        (fx.parse::<f32>().unwrap().round(), fy.parse::<f32>().unwrap().round())
+    };
+    // a field below the panel's view (the window is 800 high, the status line pinned under the
+    // controls) is scrolled up to first, a few notches of the wheel over the panel at a time
+    let (mut fx, mut fy) = place();
+    for _ in 0..10 {
+        if fy < 740.0 {
+            break;
+        }
+        xdotool(x, &["mousemove", "--window", window, "150", "400", "click", "--repeat", "3", "5"]);
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        (fx, fy) = place();
+    }
+    let (fx, fy) = (fx.to_string(), fy.to_string());
     xdotool(x, &["mousemove", "--window", window, &fx, &fy, "click", "1"]);
     xdotool(x, &["key", "ctrl+a"]);
     xdotool(x, &["type", "--delay", "30", text]);

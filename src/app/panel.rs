@@ -660,7 +660,8 @@ fn playback_section(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) {
         p.set_fps(fps, now);
     }
     let mut stride = p.stride();
-    let most = p.frame_count().max(1);
+    // up to the last frame: a stride of it goes from end to end
+    let most = p.frame_count().saturating_sub(1).max(1);
     ui.horizontal(|ui| {
         let drag = egui::DragValue::new(&mut stride).range(1..=most).custom_parser(finite).prefix("stride ");
         let hover = "the frames a tick and the step buttons move (VMD's step): 10 plays every tenth frame";

@@ -268,7 +268,8 @@ impl Playback {
             self.pause();
             return 0;
         }
-        let s = self.stride;
+        // a stride past the last frame is one to it (looping, it would never leave frame 0)
+        let s = self.stride.min(last);
         let mut moved = 0;
         while moved < n {
             let cur = self.current;
@@ -457,6 +458,10 @@ mod tests {
         assert_eq!(p.current(), 0);
         p.set_stride(0);
         assert_eq!(p.stride(), 1);
+        // a stride of the whole trajectory or more goes from end to end (not 0 to 0 for ever)
+        for stride in [10, 1000] {
+            assert_eq!(played(10, PlayMode::Loop, stride, 4), (vec![0, 9, 0, 9, 0], true), "stride {stride}");
+        }
     }
 
     #[test]

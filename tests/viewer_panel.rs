@@ -469,7 +469,9 @@ fn picks_are_marked_over_the_scene_with_their_distances_and_angle() {
 }
 
 /// In van der Waals mode the radius slider is the scale of the radii (VMD's sphere scale): the
-/// 1.2 Å the window stores reads 1, 0.6 Å reads 0.5, and the fixed radius's label is gone.
+/// 1.2 Å the window stores reads 1, 0.6 Å reads 0.5, and the fixed radius's label is gone. Each
+/// mode keeps its own value: back to fixed, the fixed radius is the one left (a scale of 3 was a
+/// fixed radius of 3.6 Å).
 #[test]
 fn the_van_der_waals_slider_reads_the_scale() {
     use atomcast::app::appearance::RadiusMode;
@@ -488,7 +490,14 @@ fn the_van_der_waals_slider_reads_the_scale() {
     assert_eq!(value_of(&h, "× van der Waals"), ["0.50"]);
     h.get_by_label("fixed").click();
     h.run();
-    assert_eq!(value_of(&h, "radius (Å)"), ["0.60"]);
+    assert_eq!(value_of(&h, "radius (Å)"), ["1.20"]);
+    h.state_mut().radius = 2.0;
+    h.get_by_label("van der Waals").click();
+    h.run();
+    assert_eq!(value_of(&h, "× van der Waals"), ["0.50"]);
+    h.get_by_label("fixed").click();
+    h.run();
+    assert_eq!(h.state().radius, 2.0);
 }
 
 /// The picked atom's section has a Clear button (as VMD's Delete All of its labels), and only
@@ -524,7 +533,12 @@ fn a_radius_past_the_sliders_range_stays() {
     h.get_by_label("van der Waals").click();
     h.run();
     assert_eq!(h.state().radius_mode, RadiusMode::VanDerWaals);
-    assert_eq!(h.state().radius, 10.0, "the scale past its slider stays too");
+    h.state_mut().radius = 12.0;
+    h.run();
+    assert_eq!(h.state().radius, 12.0, "the scale past its slider stays too");
+    h.get_by_label("fixed").click();
+    h.run();
+    assert_eq!(h.state().radius, 10.0, "and the fixed radius");
 }
 
 /// The File section counts atoms and frames in words that agree with the count.

@@ -73,6 +73,9 @@ pub struct PanelState {
     pub radius: f32,
     /// Fixed or van der Waals radii.
     pub radius_mode: RadiusMode,
+    /// The slider's value in the other radius mode, given back when it is chosen again: a
+    /// van der Waals scale of 3 is no fixed radius of 3.6 Å.
+    other_radius: f32,
     /// How atoms are coloured.
     pub color_mode: ColorMode,
     /// Light of v4.
@@ -150,6 +153,7 @@ impl PanelState {
             playback: Playback::new(frame_count),
             radius: DEFAULT_RADIUS,
             radius_mode: RadiusMode::Fixed,
+            other_radius: DEFAULT_RADIUS,
             color_mode: ColorMode::Element,
             light: Light::default(),
             follow: false,
@@ -361,7 +365,7 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             ),
             RadiusMode::VanDerWaals => {
                 let (radius, unit) = (&mut state.radius, f64::from(DEFAULT_RADIUS));
-                let scale = egui::Slider::from_get_set(0.2 / unit..=4.0 / unit, |set: Option<f64>| {
+                let scale = egui::Slider::from_get_set(0.1..=3.0, |set: Option<f64>| {
                     if let Some(s) = set {
                         *radius = (s * unit) as f32;
                     }
@@ -373,8 +377,12 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             }
         };
         ui.horizontal(|ui| {
+            let before = state.radius_mode;
             for m in [RadiusMode::Fixed, RadiusMode::VanDerWaals] {
                 ui.radio_value(&mut state.radius_mode, m, m.name());
+            }
+            if state.radius_mode != before {
+                std::mem::swap(&mut state.radius, &mut state.other_radius);
             }
         });
         ui.label("colour by");

@@ -434,7 +434,7 @@ fn picks_are_marked_over_the_scene_with_their_distances_and_angle() {
     let scene = egui::Rect::from_min_max(egui::pos2(300.0, 0.0), egui::pos2(800.0, 600.0));
     let shapes_of = |marks: Vec<Option<PickMark>>| {
         let mut h = Harness::builder().with_size(egui::vec2(800.0, 600.0)).build_ui(move |ui| {
-            show_pick_marks(ui.ctx(), scene, &marks);
+            show_pick_marks(ui.ctx(), scene, &marks, [0.0; 3]);
         });
         h.run();
         let texts: Vec<String> = h
@@ -466,6 +466,10 @@ fn picks_are_marked_over_the_scene_with_their_distances_and_angle() {
     let (texts, circles, _) = shapes_of(hidden);
     assert_eq!(circles, 2);
     assert!(texts.iter().all(|t| !t.ends_with('°')) && texts.len() == 2, "{texts:?}");
+    // yellow over a dark background, violet over a light one (the yellow vanished on white)
+    use atomcast::app::panel::{PICK_COLOUR, PICK_COLOUR_ON_LIGHT, pick_colours};
+    assert_eq!(pick_colours([0.1, 0.1, 0.12]).0, PICK_COLOUR);
+    assert_eq!(pick_colours([1.0, 1.0, 1.0]), (PICK_COLOUR_ON_LIGHT, egui::Color32::WHITE));
 }
 
 /// In van der Waals mode the radius slider is the scale of the radii (VMD's sphere scale): the

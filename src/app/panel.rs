@@ -723,22 +723,39 @@ pub struct PickMark {
 /// The colour of the picks' marks: the yellow of PyMOL's distance dashes.
 pub const PICK_COLOUR: egui::Color32 = egui::Color32::from_rgb(255, 214, 10);
 
+/// The marks' colour over a light background, where the yellow all but vanishes: a deep violet,
+/// apart from the elements' colours.
+pub const PICK_COLOUR_ON_LIGHT: egui::Color32 = egui::Color32::from_rgb(110, 0, 190);
+
+/// The marks' colour and their labels' shadow over `background` (RGB 0–1): yellow on black, or,
+/// where the background is light (its luminance past one half), violet on white.
+pub fn pick_colours(background: [f32; 3]) -> (egui::Color32, egui::Color32) {
+    let [r, g, b] = background;
+    if 0.2126 * r + 0.7152 * g + 0.0722 * b > 0.5 {
+        (PICK_COLOUR_ON_LIGHT, egui::Color32::WHITE)
+    } else {
+        (PICK_COLOUR, egui::Color32::BLACK)
+    }
+}
+
 /// Over the scene, the picked atoms as VMD's and PyMOL's labels show them: a ring on each, a
 /// dashed line between each two picked one after the other with its length, and the angle at the
 /// middle one of three (`marks` oldest first; `None`: behind the eye, not drawn). They are painted
-/// over the atoms, never hidden by them, and only over the scene (`scene`, points).
-pub fn show_pick_marks(ctx: &egui::Context, scene: egui::Rect, marks: &[Option<PickMark>]) {
+/// over the atoms, never hidden by them, and only over the scene (`scene`, points), in colours
+/// that stand out from `background` ([`pick_colours`]).
+pub fn show_pick_marks(ctx: &egui::Context, scene: egui::Rect, marks: &[Option<PickMark>], background: [f32; 3]) {
     if marks.is_empty() {
         return;
     }
     let layer = egui::LayerId::new(egui::Order::Background, egui::Id::unique("atomcast-picks"));
     let painter = ctx.layer_painter(layer).with_clip_rect(scene);
-    let stroke = egui::Stroke::new(2.0, PICK_COLOUR);
+    let (colour, shadow) = pick_colours(background);
+    let stroke = egui::Stroke::new(2.0, colour);
     let font = egui::FontId::proportional(14.0);
     let label = |at: egui::Pos2, text: String| {
-        // a dark shadow under the text, for any background
-        painter.text(at + egui::vec2(1.0, 1.0), egui::Align2::CENTER_BOTTOM, &text, font.clone(), egui::Color32::BLACK);
-        painter.text(at, egui::Align2::CENTER_BOTTOM, text, font.clone(), PICK_COLOUR);
+        // a shadow under the text, for atoms of any colour under it
+        painter.text(at + egui::vec2(1.0, 1.0), egui::Align2::CENTER_BOTTOM, &text, font.clone(), shadow);
+        painter.text(at, egui::Align2::CENTER_BOTTOM, text, font.clone(), colour);
     };
     for m in marks.iter().flatten() {
         painter.circle_stroke(m.at, 6.0, stroke);

@@ -1224,7 +1224,7 @@ impl Viewer {
         let state = &mut self.state;
         g.egui.run(&g.window, |ui| {
             actions = panel::show_side_panel(ui, state, started);
-            panel::show_pick_marks(ui.ctx(), scene, &marks);
+            panel::show_pick_marks(ui.ctx(), scene, &marks, state.background);
             panel::show_help(ui.ctx(), state, scene);
         });
         let ppp = f64::from(g.egui.egui_ctx.pixels_per_point());

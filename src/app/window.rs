@@ -1271,9 +1271,16 @@ impl Viewer {
             self.request_redraw();
         }
         if actions.open {
-            // as a shell splits them: a path with a space is written in quotes
-            let files: Vec<PathBuf> = figure::shell_words(&self.state.open).into_iter().map(PathBuf::from).collect();
-            self.open(&files);
+            let files = typed_files(&self.state.open);
+            if files.len() > 2 {
+                let e = anyhow::anyhow!(
+                    "give at most two files: a topology and a trajectory (a path with a space goes in quotes: \
+                     \"my dir/conf.gro\")"
+                );
+                self.refuse_open(&e);
+            } else {
+                self.open(&files);
+            }
         }
         self.upload();
         let Some(g) = &mut self.gfx else { return };
@@ -1829,6 +1836,14 @@ fn unix_seconds() -> u64 {
     SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0)
 }
 
+/// The files typed into the panel's field, split as a shell splits them (a path with a space is
+/// written in quotes); where the whole text, unquoted, names a file, that file alone.
+fn typed_files(typed: &str) -> Vec<PathBuf> {
+    let files: Vec<PathBuf> = figure::shell_words(typed).into_iter().map(PathBuf::from).collect();
+    let whole = Path::new(typed.trim());
+    if files.len() > 1 && whole.is_file() { vec![whole.to_path_buf()] } else { files }
+}
+
 /// The files as one line, separated by spaces, each quoted as a shell would need it (the panel's
 /// field of files to open, which reads them back as a shell splits them).
 fn files_line(files: &[PathBuf]) -> String {
@@ -1957,6 +1972,12 @@ mod tests {
         assert_eq!(back, files);
         let typed: Vec<String> = figure::shell_words("\"/tmp/my dir/1hvr.pdb\"  b.xtc");
         assert_eq!(typed, ["/tmp/my dir/1hvr.pdb", "b.xtc"]);
+        // a path with spaces typed without quotes is that file, where it is one
+        let dir = tempfile::tempdir().unwrap();
+        let spaced = dir.path().join("two water.gro");
+        std::fs::write(&spaced, "").unwrap();
+        assert_eq!(typed_files(&format!(" {} ", spaced.display())), [spaced.clone()]);
+        assert_eq!(typed_files("a.gro b.xtc").len(), 2);
     }
 
     #[test]

@@ -1976,7 +1976,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let spaced = dir.path().join("two water.gro");
         std::fs::write(&spaced, "").unwrap();
-        assert_eq!(typed_files(&format!(" {} ", spaced.display())), [spaced.clone()]);
+        assert_eq!(typed_files(&format!(" {} ", spaced.display())), [spaced]);
         assert_eq!(typed_files("a.gro b.xtc").len(), 2);
     }
 

@@ -504,6 +504,16 @@ fn the_van_der_waals_slider_reads_the_scale() {
     assert_eq!(h.state().radius, 2.0);
 }
 
+/// The panel can be hidden from a button (and P), the scene then taking the whole window.
+#[test]
+fn the_panel_hides_from_its_button() {
+    let mut h = harness(3);
+    assert!(h.state().show_panel);
+    h.get_by_label("Hide panel (P)").click();
+    h.run();
+    assert!(!h.state().show_panel);
+}
+
 /// The picked atom's section has a Clear button (as VMD's Delete All of its labels), and only
 /// where there is a pick.
 #[test]

@@ -132,6 +132,8 @@ pub struct PanelState {
     pub background: [f32; 3],
     /// Whether the help overlay is shown.
     pub show_help: bool,
+    /// Whether the side panel is shown (P hides it, and the scene takes the whole window).
+    pub show_panel: bool,
     /// The `--shader-dir` folder, when shaders are loaded from files (enables reloading).
     pub shader_dir: Option<PathBuf>,
     /// The driver's log of the last failed shader reload; `None` after a good one.
@@ -180,6 +182,7 @@ impl PanelState {
             measured: Vec::new(),
             background: DEFAULT_BACKGROUND,
             show_help: false,
+            show_panel: true,
             shader_dir: None,
             shader_error: None,
             status: String::new(),
@@ -479,7 +482,13 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             // where it lies, for a test that types into it through the X server
             log::trace!("the antialiasing's field at {:?} points", aa.rect.center());
         });
-        ui.checkbox(&mut state.show_help, "help (H)");
+        ui.horizontal(|ui| {
+            ui.checkbox(&mut state.show_help, "help (H)");
+            if ui.button("Hide panel (P)").on_hover_text("the scene takes the whole window; P shows it again").clicked()
+            {
+                state.show_panel = false;
+            }
+        });
     });
 
     egui::CollapsingHeader::new("Selection")
@@ -823,6 +832,7 @@ I              image of the scene at the panel's size,
                and the atomcast render command for it
 Ctrl+O         open other files (or drop one on the window)
 H or F1        this help (Esc closes it)
+P              hide / show the panel
 Ctrl+Q         quit";
 
 /// Show the help overlay in the middle of the scene when `state.show_help`.

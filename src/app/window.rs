@@ -963,6 +963,7 @@ impl Viewer {
                 "s" | "S" => self.save_screenshot_now(),
                 "i" | "I" => self.pending_image = true,
                 "h" | "H" => self.state.show_help = !self.state.show_help,
+                "p" | "P" => self.state.show_panel = !self.state.show_panel,
                 _ => return,
             },
             _ => return,
@@ -1223,7 +1224,9 @@ impl Viewer {
         let Some(g) = &mut self.gfx else { return };
         let state = &mut self.state;
         g.egui.run(&g.window, |ui| {
-            actions = panel::show_side_panel(ui, state, started);
+            if state.show_panel {
+                actions = panel::show_side_panel(ui, state, started);
+            }
             panel::show_pick_marks(ui.ctx(), scene, &marks, state.background);
             panel::show_help(ui.ctx(), state, scene);
         });
@@ -1602,6 +1605,7 @@ impl ApplicationHandler<UserEvent> for Viewer {
             {
                 // Ctrl+O: the keyboard to the panel's field of files to open
                 self.state.focus_open = true;
+                self.state.show_panel = true;
                 g.window.request_redraw();
             }
             WindowEvent::KeyboardInput { event, .. }

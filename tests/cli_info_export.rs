@@ -932,6 +932,17 @@ fn a_coordinate_too_large_for_gro_is_refused_by_name() {
     assert!(!err.contains(".partial") && !out.exists() && !d.path().join("far.gro.partial").exists(), "{err}");
 }
 
+/// A topology and a trajectory that both do not exist are both named.
+#[test]
+fn two_missing_files_are_both_named() {
+    let d = temp_dir("missing");
+    let (a, b) = (d.path().join("conf.gro"), d.path().join("traj.xtc"));
+    let o = atomcast(&["info", s(&a), s(&b)]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(s(&a)) && err.contains(s(&b)), "{err}");
+}
+
 /// Atoms of no residue (XYZ) are written to GRO as residue 1 `UNK`: GROMACS numbers residues from 1.
 #[test]
 fn atoms_of_no_residue_are_residue_1_in_gro() {

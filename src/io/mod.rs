@@ -484,6 +484,13 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
 /// With `topology` given, atom names and elements come from it and the frames from `trajectory`; their
 /// atom counts must agree. A bare binary trajectory opens with atoms of unknown element.
 pub fn open_system(topology: Option<&Path>, trajectory: &Path) -> Result<System> {
+    // both missing: both named (the trajectory's error alone would hide the other)
+    if let Some(top) = topology
+        && std::fs::symlink_metadata(top).is_err()
+        && std::fs::symlink_metadata(trajectory).is_err()
+    {
+        return Err(Error::in_file(top, format!("neither this file nor {} exists", trajectory.display())));
+    }
     let reader = open_trajectory(trajectory)?;
     let mut warnings: Vec<String> = reader.warnings().to_vec();
     let (topology, topology_path) = match topology {

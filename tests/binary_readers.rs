@@ -345,6 +345,15 @@ fn dcd_round_trip_with_and_without_cell() {
     let g = frame(&DcdReader::open(&path).unwrap(), 0);
     assert_eq!(g.step, one.step);
     assert!((g.time.unwrap() - one.time.unwrap()).abs() < 1e-6 * one.time.unwrap(), "{:?} {:?}", g.time, one.time);
+    // frames whose steps fall (written backward) have no time a DCD can give: none, not made up
+    let path = dir.path().join("backward.dcd");
+    let mut w = DcdWriter::create(&path, 200, true).unwrap();
+    for f in synthetic(200, 3, true).iter().rev() {
+        w.write_frame(f).unwrap();
+    }
+    w.finish().unwrap();
+    let r = DcdReader::open(&path).unwrap();
+    assert!((0..3).all(|i| frame(&r, i).time.is_none()), "{:?}", frame(&r, 1).time);
 }
 
 /// A DCD frame read for its first atoms only (the unit cell and the start of each of the X, Y

@@ -596,17 +596,25 @@ fn lammps_units_and_time_items_come_before_the_timestep() {
                 r.warnings()
             ),
         }
-        let scaled = |v: f32| (f64::from(v) * to_a) as f32;
+        if style == "nano" {
+            // a length that fits f32 in nm but not in Å is refused at its line, not read as infinite
+            let far = dump.replacen("\n1 0 1 0 4.99944 ", "\n1 0 1 0 1e38 ", 1);
+            assert_ne!(far, dump);
+            let at = dir.path().join("far.lammpstrj");
+            std::fs::write(&at, &far).unwrap();
+            let err = lammps::LammpsDumpReader::open(&at).unwrap().read_frame(0, &mut Frame::default()).unwrap_err();
+            assert!(err.to_string().contains("does not fit a 32-bit float"), "{err}");
+        }
+        // the file's numbers times the factor, rounded once (to within f32's last bit of the
+        // rounded numbers times it)
+        let close = |u: f32, v: f32| (f64::from(u) - f64::from(v) * to_a).abs() <= 1e-6 * f64::from(u).abs();
         for i in 0..3 {
             let (mut a, mut b) = (Frame::default(), Frame::default());
             r.read_frame(i, &mut a).unwrap();
             want.read_frame(i, &mut b).unwrap();
-            let positions: Vec<[f32; 3]> = b.positions.iter().map(|p| p.map(scaled)).collect();
-            assert_eq!(
-                (a.positions, a.step, a.time),
-                (positions, b.step, Some(500.0 * i as f64 * to_ps)),
-                "{style} {i}"
-            );
+            let near = a.positions.iter().flatten().zip(b.positions.iter().flatten()).all(|(&u, &v)| close(u, v));
+            assert!(near && a.positions.len() == b.positions.len(), "{style} {i}: {:?} {:?}", a.positions, b.positions);
+            assert_eq!((a.step, a.time), (b.step, Some(500.0 * i as f64 * to_ps)), "{style} {i}");
             let (ca, cb) = (a.cell.unwrap(), b.cell.unwrap());
             for (u, v) in ca.iter().flatten().zip(cb.iter().flatten()) {
                 assert!(

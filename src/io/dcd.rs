@@ -542,8 +542,11 @@ impl DcdWriter {
             [Some((s0, t0)), Some((s1, t1))] if s1 > s0 => {
                 (s0, s1 - s0, ((t1 - t0) / (s1 - s0) as f64 / AKMA_PS) as f32)
             }
-            // one frame (or steps that do not grow): its own time, as step × DELTA, where it has a step
-            [Some((s0, t0)), _] if s0 > 0 && t0.is_finite() && t0 != 0.0 => (s0, 1, (t0 / s0 as f64 / AKMA_PS) as f32),
+            // one frame: its own time, as step × DELTA, where it has a step (frames whose steps do
+            // not grow have no time: ISTART + i × NSAVC cannot number them)
+            [Some((s0, t0)), None] if s0 > 0 && t0.is_finite() && t0 != 0.0 => {
+                (s0, 1, (t0 / s0 as f64 / AKMA_PS) as f32)
+            }
             [Some((s0, _)), _] => (s0, 1, 0.0),
             _ => (0, 1, 0.0),
         };

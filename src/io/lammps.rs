@@ -455,14 +455,10 @@ impl super::TrajectoryReader for LammpsDumpReader {
     fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
         let read = self.read_atoms(index)?;
         let sim_box = read.sim_box;
-        let to_a = self.units.angstrom_per_length;
+        // (the atoms are in Å already)
         frame.positions.clear();
-        if to_a == 1.0 {
-            frame.positions.extend(read.atoms.iter().map(|(_, p)| *p));
-        } else {
-            frame.positions.extend(read.atoms.iter().map(|(_, p)| p.map(|v| (f64::from(v) * to_a) as f32)));
-        }
-        let sim_box = sim_box.map(|b| b.scaled(to_a));
+        frame.positions.extend(read.atoms.iter().map(|(_, p)| *p));
+        let sim_box = sim_box.map(|b| b.scaled(self.units.angstrom_per_length));
         frame.cell = sim_box.and_then(|b| super::binary::cell_or_none(b.cell()));
         frame.cell_origin = sim_box.map_or([0.0; 3], |b| b.origin.map(|o| o as f32));
         frame.time = read.time.map(|t| t * self.units.ps_per_time);
@@ -504,6 +500,8 @@ impl LammpsDumpReader {
             return Err(Error::at_line(path, h.region_line - 1, "scaled coordinates without `ITEM: BOX BOUNDS`"));
         }
         let mut atoms: Vec<(i64, [f32; 3])> = Vec::new();
+        // Å per unit of length: converted here, so that a value whose Å pass f32 is refused at its line
+        let to_a = self.units.angstrom_per_length;
         text::parse_lines(h.region, h.region_line, self.atoms, &mut atoms, |l| {
             let [x, y, z, id] =
                 pick(l, [cols.pos[0], cols.pos[1], cols.pos[2], cols.id.unwrap_or(usize::MAX)], cols.needed)?;
@@ -523,8 +521,12 @@ impl LammpsDumpReader {
             };
             let mut q = [0.0f32; 3];
             for ((o, v), axis) in q.iter_mut().zip(p).zip(["x", "y", "z"]) {
-                *o = text::finite_f32(v)
-                    .ok_or_else(|| format!("{axis} = {v:e} does not fit a 32-bit float: {}", text::shown(l)))?;
+                *o = text::finite_f32(v * to_a).ok_or_else(|| match to_a == 1.0 {
+                    true => format!("{axis} = {v:e} does not fit a 32-bit float: {}", text::shown(l)),
+                    false => {
+                        format!("{axis} = {v:e}, {:e} Å, does not fit a 32-bit float: {}", v * to_a, text::shown(l))
+                    }
+                })?;
             }
             Ok((id, q))
         })

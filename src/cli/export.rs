@@ -69,6 +69,8 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     };
     let mut frame = Frame::default();
     let mut written = 0;
+    // the file's length after the last frame written whole (a plain file's)
+    let mut whole: Option<u64> = None;
     // made once the first frame is read, so that a file written in place is not emptied for a
     // frame that cannot be read
     let mut w: Option<FrameWriter> = None;
@@ -94,6 +96,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
             // in the file, whatever happens to the frames after it
             out.flush().with_context(|| format!("cannot write frame {i}"))?;
             written += 1;
+            whole = std::fs::metadata(place.written(out_path)).map(|m| m.len()).ok();
             bar.inc(1);
         }
         Ok(())
@@ -105,7 +108,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let opened = w.is_some();
     let finished = w.map_or(Ok(()), FrameWriter::finish).map_err(anyhow::Error::from);
     if let Err(e) = outcome.and(finished) {
-        let kept = place.after_failure(out_path, written, opened);
+        let kept = place.after_failure(out_path, written, opened, whole);
         anyhow::bail!("{e:#}\n({kept})");
     }
     place.complete(out_path)?;
@@ -139,8 +142,11 @@ enum Placement {
         replaces: bool,
     },
     InPlace {
-        /// Whether something (a file, a link) was at the output.
-        replaces: bool,
+        /// Whether anything (a file, a link, a device) was at the output: what was not is removed
+        /// again where no frame was written.
+        existed: bool,
+        /// Whether that is a plain file (what a message may call replaced, or empty).
+        plain: bool,
     },
 }
 
@@ -148,7 +154,10 @@ impl Placement {
     /// Where `output` (no folder) is written: an error where it cannot be (a file that cannot be
     /// written).
     fn new(output: &Path) -> anyhow::Result<Placement> {
-        let in_place = Placement::InPlace { replaces: std::fs::symlink_metadata(output).is_ok() };
+        let in_place = Placement::InPlace {
+            existed: std::fs::symlink_metadata(output).is_ok(),
+            plain: std::fs::metadata(output).is_ok_and(|m| m.is_file()),
+        };
         // a link's own file is replaced, and the link kept; a link that leads nowhere (or round in
         // a loop) is left to the writer, which opens through it or says why not
         let target = match std::fs::symlink_metadata(output) {
@@ -160,14 +169,16 @@ impl Placement {
         };
         let old = std::fs::metadata(&target).ok();
         if let Some(old) = &old {
+            // a device or a pipe is written as it is (opening a pipe to try it would end the
+            // reader's stream)
+            if !old.is_file() {
+                return Ok(in_place);
+            }
             // refused as writing in place would refuse it (a read-only file)
             std::fs::OpenOptions::new()
                 .write(true)
                 .open(&target)
                 .with_context(|| format!("cannot write {}", output.display()))?;
-            if !old.is_file() {
-                return Ok(in_place);
-            }
             #[cfg(unix)]
             if std::os::unix::fs::MetadataExt::nlink(old) > 1 {
                 return Ok(in_place);
@@ -193,6 +204,7 @@ impl Placement {
                         std::io::ErrorKind::PermissionDenied
                             | std::io::ErrorKind::ReadOnlyFilesystem
                             | std::io::ErrorKind::InvalidFilename
+                            | std::io::ErrorKind::NotFound
                     ) =>
                 {
                     return Ok(in_place);
@@ -234,10 +246,11 @@ impl Placement {
         }
     }
 
-    /// Whether a file was at the output before.
+    /// Whether a plain file was at the output before.
     fn replaces(&self) -> bool {
         match self {
-            Placement::Beside { replaces, .. } | Placement::InPlace { replaces } => *replaces,
+            Placement::Beside { replaces, .. } => *replaces,
+            Placement::InPlace { plain, .. } => *plain,
         }
     }
 
@@ -254,9 +267,18 @@ impl Placement {
     }
 
     /// After a failure with `written` frames in the file (`opened`: the writer made or emptied
-    /// it): where they are, and what became of the file that was at the output (as words for the
-    /// message).
-    fn after_failure(&self, output: &Path, written: usize, opened: bool) -> String {
+    /// it; `whole`: its length after the last of them): where they are, and what became of the
+    /// file that was at the output (as words for the message). What a failed frame left after them
+    /// is cut off, so that the file holds whole frames only.
+    fn after_failure(&self, output: &Path, written: usize, opened: bool, whole: Option<u64>) -> String {
+        if written > 0
+            && let Some(len) = whole
+        {
+            let file = self.written(output);
+            if std::fs::metadata(file).is_ok_and(|m| m.is_file() && m.len() > len) {
+                let _ = std::fs::OpenOptions::new().write(true).open(file).and_then(|f| f.set_len(len));
+            }
+        }
         let frames = match written {
             1 => "the frame before it is".to_string(),
             n => format!("the {n} frames before it are"),
@@ -277,17 +299,18 @@ impl Placement {
                 Ok(()) => format!("{frames} in {out}"),
                 Err(e) => format!("{frames} in {}, which cannot be renamed to {out}: {e}", partial.display()),
             },
-            Placement::InPlace { replaces: true } if written == 0 && opened => {
-                format!("no frame was written, and {out} is empty")
-            }
-            Placement::InPlace { replaces: true } if written == 0 => as_it_was,
-            Placement::InPlace { replaces: false } if written == 0 => {
+            Placement::InPlace { existed: false, .. } if written == 0 => {
                 // made here, if at all (nothing was at the output)
                 if opened {
                     let _ = std::fs::remove_file(output);
                 }
                 nothing
             }
+            Placement::InPlace { .. } if written == 0 && !opened => as_it_was,
+            Placement::InPlace { plain: true, .. } if written == 0 => {
+                format!("no frame was written, and {out} is empty")
+            }
+            Placement::InPlace { .. } if written == 0 => format!("no frame was written to {out}"),
             Placement::InPlace { .. } => format!("{frames} in {out}"),
         }
     }

@@ -116,6 +116,14 @@ impl Error {
         Error::Format { what: what.into(), path: path.to_path_buf(), at: Location::File }
     }
 
+    /// The same error, naming `path` as its file (a file written under another name first).
+    pub fn in_place_of(mut self, path: &Path) -> Self {
+        match &mut self {
+            Error::Io { path: p, .. } | Error::Format { path: p, .. } => *p = path.to_path_buf(),
+        }
+        self
+    }
+
     /// An I/O error while doing `what` on `path`.
     pub fn io(path: &Path, what: impl Into<String>, source: std::io::Error) -> Self {
         Error::Io { what: what.into(), path: path.to_path_buf(), os_error: source }

@@ -34,7 +34,7 @@ impl FrameWriter {
     /// `named` once it is complete): the format is the one `named`'s extension gives, and the
     /// errors of the frames written name `named`.
     pub fn create_for(named: &Path, path: &Path, atoms: usize) -> Result<FrameWriter> {
-        let mut w = FrameWriter::create_at(named, path, atoms)?;
+        let mut w = FrameWriter::create_at(named, path, atoms).map_err(|e| e.in_place_of(named))?;
         let named = named.to_path_buf();
         match &mut w {
             FrameWriter::Text { path, .. } => *path = named,

@@ -932,6 +932,36 @@ fn a_coordinate_too_large_for_gro_is_refused_by_name() {
     assert!(!err.contains(".partial") && !out.exists() && !d.path().join("far.gro.partial").exists(), "{err}");
 }
 
+/// An export that the file system stops partway (a file-size limit) says how many frames the file
+/// holds, and holds them whole: nothing of the frame that failed is left after them.
+#[cfg(unix)]
+#[test]
+fn an_export_stopped_partway_holds_whole_frames_only() {
+    let d = temp_dir("export-limit");
+    let (gro, xtc) = (data("adk_oplsaa.gro"), data("adk_oplsaa.xtc"));
+    for ext in ["xyz", "dcd"] {
+        let out = d.path().join(format!("cut.{ext}"));
+        // 5,000 KiB: two or three of adk's frames (1.9 MB of XYZ, 0.57 MB of DCD a frame)
+        let limit = if ext == "xyz" { 5000 } else { 1500 };
+        let script = format!(
+            "trap '' XFSZ; ulimit -f {limit}; exec {} export {} {} -o {}",
+            env!("CARGO_BIN_EXE_atomcast"),
+            s(&gro),
+            s(&xtc),
+            s(&out)
+        );
+        let o = Command::new("bash").args(["-c", &script]).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{ext}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        let said: u64 = err.split("(the ").nth(1).and_then(|r| r.split(' ').next()).unwrap().parse().unwrap();
+        assert!(said >= 2, "{ext}: {err}");
+        let v = json(&["info", "--json", s(&out)]);
+        assert_eq!(v["frames"], said, "{ext}: {err}");
+        let warnings = v["warnings"].as_array().unwrap();
+        assert!(warnings.iter().all(|w| w.as_str().unwrap().contains("has no topology")), "{ext}: {v}");
+    }
+}
+
 /// A topology and a trajectory that both do not exist are both named.
 #[test]
 fn two_missing_files_are_both_named() {

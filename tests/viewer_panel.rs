@@ -514,6 +514,34 @@ fn the_panel_hides_from_its_button() {
     assert!(!h.state().show_panel);
 }
 
+/// With the panel hidden, news (the status line, a refused file) shows over the scene for a few
+/// seconds after it changes, then the scene is clear; with the panel shown it is on the panel.
+#[test]
+fn news_shows_over_the_scene_while_the_panel_is_hidden() {
+    use atomcast::app::panel::show_status_over_scene;
+    let t0 = Instant::now();
+    let scene = egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(800.0, 600.0));
+    let mut h = Harness::builder().with_size(egui::vec2(800.0, 600.0)).build_ui_state(
+        move |ui, (state, now): &mut (PanelState, Instant)| {
+            show_status_over_scene(ui.ctx(), state, scene, *now);
+        },
+        (PanelState::new(3), t0),
+    );
+    h.state_mut().0.status = "saved atomcast-1.png".into();
+    h.run();
+    assert!(h.query_by_label("saved atomcast-1.png").is_none(), "shown over the scene with the panel there");
+    h.state_mut().0.show_panel = false;
+    h.state_mut().0.status = "saved atomcast-2.png".into();
+    h.run();
+    h.get_by_label("saved atomcast-2.png");
+    h.state_mut().1 = t0 + Duration::from_secs(7);
+    h.run();
+    assert!(h.query_by_label("saved atomcast-2.png").is_none(), "still shown after seven seconds");
+    h.state_mut().0.open_error = Some("cannot open: No such file (x.pdb)".into());
+    h.run();
+    h.get_by_label("cannot open: No such file (x.pdb)");
+}
+
 /// The picked atom's section has a Clear button (as VMD's Delete All of its labels), and only
 /// where there is a pick.
 #[test]

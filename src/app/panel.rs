@@ -134,6 +134,8 @@ pub struct PanelState {
     pub show_help: bool,
     /// Whether the side panel is shown (P hides it, and the scene takes the whole window).
     pub show_panel: bool,
+    /// The news last seen (status and refusal) and since when ([`show_status_over_scene`]).
+    news: Option<(String, Instant)>,
     /// The `--shader-dir` folder, when shaders are loaded from files (enables reloading).
     pub shader_dir: Option<PathBuf>,
     /// The driver's log of the last failed shader reload; `None` after a good one.
@@ -183,11 +185,21 @@ impl PanelState {
             background: DEFAULT_BACKGROUND,
             show_help: false,
             show_panel: true,
+            news: None,
             shader_dir: None,
             shader_error: None,
             status: String::new(),
             stats: Statistics::default(),
             facts: FileFacts::default(),
+        }
+    }
+
+    /// What the view of `before` keeps when other files open in its place: the panel shown or
+    /// hidden, and the other radius mode's value.
+    pub fn keep_view_of(&mut self, before: &PanelState) {
+        self.show_panel = before.show_panel;
+        if self.radius_mode == before.radius_mode {
+            self.other_radius = before.other_radius;
         }
     }
 
@@ -834,6 +846,41 @@ Ctrl+O         open other files (or drop one on the window)
 H or F1        this help (Esc closes it)
 P              hide / show the panel
 Ctrl+Q         quit";
+
+/// How long news shows over the scene with the panel hidden ([`show_status_over_scene`]).
+const NEWS_SHOWN: std::time::Duration = std::time::Duration::from_secs(6);
+
+/// With the panel hidden, its status line and a refused file's reason over the scene's bottom left
+/// corner (`scene`, points), for [`NEWS_SHOWN`] after they change (`now`): then the scene is clear.
+pub fn show_status_over_scene(ctx: &egui::Context, state: &mut PanelState, scene: egui::Rect, now: Instant) {
+    let lines: Vec<String> = [state.open_error.clone(), Some(state.status.clone())]
+        .into_iter()
+        .flatten()
+        .filter(|l| !l.is_empty())
+        .collect();
+    let news = lines.join("\n");
+    if state.news.as_ref().is_none_or(|(seen, _)| *seen != news) {
+        state.news = Some((news, now));
+    }
+    let since = state.news.as_ref().map_or(now, |(_, at)| *at);
+    let shown_for = now.saturating_duration_since(since);
+    if state.show_panel || lines.is_empty() || shown_for >= NEWS_SHOWN {
+        return;
+    }
+    // drawn again when it is to go
+    ctx.request_repaint_after(NEWS_SHOWN - shown_for);
+    egui::Area::new(egui::Id::unique("atomcast-status-over-scene"))
+        .fixed_pos(scene.left_bottom() + egui::vec2(8.0, -8.0))
+        .pivot(egui::Align2::LEFT_BOTTOM)
+        .show(ctx, |ui| {
+            egui::Frame::popup(ui.style()).show(ui, |ui| {
+                ui.set_max_width((scene.width() - 32.0).max(100.0));
+                for line in lines {
+                    ui.add(egui::Label::new(line).wrap());
+                }
+            });
+        });
+}
 
 /// Show the help overlay in the middle of the scene when `state.show_help`.
 pub fn show_help(ctx: &egui::Context, state: &mut PanelState, scene: egui::Rect) {

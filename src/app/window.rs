@@ -434,6 +434,7 @@ impl Viewer {
         opened.scene_left = self.scene_left;
         opened.state.image_size = self.state.image_size;
         opened.state.light = self.state.light;
+        opened.state.keep_view_of(&self.state);
         opened.state.status = format!("opened {}", files_line(files));
         // the old viewer's reader thread stops as it is dropped
         *self = opened;
@@ -1229,6 +1230,7 @@ impl Viewer {
             }
             panel::show_pick_marks(ui.ctx(), scene, &marks, state.background);
             panel::show_help(ui.ctx(), state, scene);
+            panel::show_status_over_scene(ui.ctx(), state, scene, Instant::now());
         });
         let ppp = f64::from(g.egui.egui_ctx.pixels_per_point());
         let panel_px = (f64::from(actions.panel_right) * ppp).round().clamp(0.0, f64::from(w.saturating_sub(1)));
@@ -1843,9 +1845,12 @@ fn unix_seconds() -> u64 {
 /// The files typed into the panel's field, split as a shell splits them (a path with a space is
 /// written in quotes); where the whole text, unquoted, names a file, that file alone.
 fn typed_files(typed: &str) -> Vec<PathBuf> {
-    let files: Vec<PathBuf> = figure::shell_words(typed).into_iter().map(PathBuf::from).collect();
     let whole = Path::new(typed.trim());
-    if files.len() > 1 && whole.is_file() { vec![whole.to_path_buf()] } else { files }
+    if whole.is_file() {
+        // (a quote in it, as in `Bob's run/conf.gro`, would otherwise run to the end of the line)
+        return vec![whole.to_path_buf()];
+    }
+    figure::shell_words(typed).into_iter().map(PathBuf::from).collect()
 }
 
 /// The files as one line, separated by spaces, each quoted as a shell would need it (the panel's
@@ -1982,6 +1987,9 @@ mod tests {
         std::fs::write(&spaced, "").unwrap();
         assert_eq!(typed_files(&format!(" {} ", spaced.display())), [spaced]);
         assert_eq!(typed_files("a.gro b.xtc").len(), 2);
+        let quoted = dir.path().join("Bob's run.gro");
+        std::fs::write(&quoted, "").unwrap();
+        assert_eq!(typed_files(&quoted.display().to_string()), [quoted]);
     }
 
     #[test]

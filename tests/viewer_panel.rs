@@ -540,6 +540,12 @@ fn news_shows_over_the_scene_while_the_panel_is_hidden() {
     h.state_mut().0.open_error = Some("cannot open: No such file (x.pdb)".into());
     h.run();
     h.get_by_label("cannot open: No such file (x.pdb)");
+    // a new status later shows alone: the refusal, old news by then, does not come back with it
+    h.state_mut().1 = t0 + Duration::from_secs(20);
+    h.state_mut().0.status = "saved atomcast-3.png".into();
+    h.run();
+    h.get_by_label("saved atomcast-3.png");
+    assert!(h.query_by_label("cannot open: No such file (x.pdb)").is_none(), "old news shown again");
 }
 
 /// The picked atom's section has a Clear button (as VMD's Delete All of its labels), and only

@@ -134,8 +134,9 @@ pub struct PanelState {
     pub show_help: bool,
     /// Whether the side panel is shown (P hides it, and the scene takes the whole window).
     pub show_panel: bool,
-    /// The news last seen (status and refusal) and since when ([`show_status_over_scene`]).
-    news: Option<(String, Instant)>,
+    /// The news last seen, a refused file's reason and the status line, each with since when
+    /// ([`show_status_over_scene`]).
+    news: [Option<(String, Instant)>; 2],
     /// The `--shader-dir` folder, when shaders are loaded from files (enables reloading).
     pub shader_dir: Option<PathBuf>,
     /// The driver's log of the last failed shader reload; `None` after a good one.
@@ -185,7 +186,7 @@ impl PanelState {
             background: DEFAULT_BACKGROUND,
             show_help: false,
             show_panel: true,
-            news: None,
+            news: [None, None],
             shader_dir: None,
             shader_error: None,
             status: String::new(),
@@ -853,22 +854,26 @@ const NEWS_SHOWN: std::time::Duration = std::time::Duration::from_secs(6);
 /// With the panel hidden, its status line and a refused file's reason over the scene's bottom left
 /// corner (`scene`, points), for [`NEWS_SHOWN`] after they change (`now`): then the scene is clear.
 pub fn show_status_over_scene(ctx: &egui::Context, state: &mut PanelState, scene: egui::Rect, now: Instant) {
-    let lines: Vec<String> = [state.open_error.clone(), Some(state.status.clone())]
-        .into_iter()
-        .flatten()
-        .filter(|l| !l.is_empty())
-        .collect();
-    let news = lines.join("\n");
-    if state.news.as_ref().is_none_or(|(seen, _)| *seen != news) {
-        state.news = Some((news, now));
+    // each line shown for its own while after it changed: an old refusal does not come back
+    // with a new status
+    let mut lines = Vec::new();
+    let mut until_gone = NEWS_SHOWN;
+    for (seen, line) in state.news.iter_mut().zip([state.open_error.clone().unwrap_or_default(), state.status.clone()])
+    {
+        if seen.as_ref().is_none_or(|(text, _)| *text != line) {
+            *seen = Some((line.clone(), now));
+        }
+        let shown_for = seen.as_ref().map_or(NEWS_SHOWN, |(_, at)| now.saturating_duration_since(*at));
+        if !line.is_empty() && shown_for < NEWS_SHOWN {
+            until_gone = until_gone.min(NEWS_SHOWN - shown_for);
+            lines.push(line);
+        }
     }
-    let since = state.news.as_ref().map_or(now, |(_, at)| *at);
-    let shown_for = now.saturating_duration_since(since);
-    if state.show_panel || lines.is_empty() || shown_for >= NEWS_SHOWN {
+    if state.show_panel || lines.is_empty() {
         return;
     }
-    // drawn again when it is to go
-    ctx.request_repaint_after(NEWS_SHOWN - shown_for);
+    // drawn again when the first of them is to go
+    ctx.request_repaint_after(until_gone);
     egui::Area::new(egui::Id::unique("atomcast-status-over-scene"))
         .fixed_pos(scene.left_bottom() + egui::vec2(8.0, -8.0))
         .pivot(egui::Align2::LEFT_BOTTOM)

@@ -433,6 +433,7 @@ impl Viewer {
         opened.gfx = self.gfx.take();
         opened.scene_left = self.scene_left;
         opened.state.image_size = self.state.image_size;
+        opened.state.image_antialias = self.state.image_antialias;
         opened.state.light = self.state.light;
         opened.state.keep_view_of(&self.state);
         opened.state.status = format!("opened {}", files_line(files));

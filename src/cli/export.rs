@@ -121,7 +121,13 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
         (false, n) => format!("{n} atoms"),
     };
     let frames = crate::io::frame_count_words(indices.len());
-    let replaced = if place.replaces() { " (it replaced the file there)" } else { "" };
+    let replaced = match &place {
+        Placement::Beside { target, replaces: true, .. } if target != out_path => {
+            format!(" (it replaced {}, which that link leads to)", target.display())
+        }
+        _ if place.replaces() => " (it replaced the file there)".to_string(),
+        _ => String::new(),
+    };
     eprintln!("wrote {frames} of {atoms} to {}{replaced}", out_path.display());
     Ok(())
 }

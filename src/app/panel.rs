@@ -750,10 +750,10 @@ pub const PICK_COLOUR: egui::Color32 = egui::Color32::from_rgb(255, 214, 10);
 pub const PICK_COLOUR_ON_LIGHT: egui::Color32 = egui::Color32::from_rgb(110, 0, 190);
 
 /// The marks' colour and their labels' shadow over `background` (RGB 0–1): yellow on black, or,
-/// where the background is light (its luminance past one half), violet on white.
+/// where the background is light ([`crate::render::cell::is_light`], as for the cell's edges),
+/// violet on white.
 pub fn pick_colours(background: [f32; 3]) -> (egui::Color32, egui::Color32) {
-    let [r, g, b] = background;
-    if 0.2126 * r + 0.7152 * g + 0.0722 * b > 0.5 {
+    if crate::render::cell::is_light(background) {
         (PICK_COLOUR_ON_LIGHT, egui::Color32::WHITE)
     } else {
         (PICK_COLOUR, egui::Color32::BLACK)

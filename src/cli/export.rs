@@ -160,13 +160,12 @@ impl Placement {
     /// Where `output` (no folder) is written: an error where it cannot be (a file that cannot be
     /// written).
     fn new(output: &Path) -> anyhow::Result<Placement> {
-        let in_place = Placement::InPlace {
-            existed: std::fs::symlink_metadata(output).is_ok(),
-            plain: std::fs::metadata(output).is_ok_and(|m| m.is_file()),
-        };
+        let link = std::fs::symlink_metadata(output);
+        let in_place =
+            Placement::InPlace { existed: link.is_ok(), plain: std::fs::metadata(output).is_ok_and(|m| m.is_file()) };
         // a link's own file is replaced, and the link kept; a link that leads nowhere (or round in
         // a loop) is left to the writer, which opens through it or says why not
-        let target = match std::fs::symlink_metadata(output) {
+        let target = match link {
             Ok(m) if m.file_type().is_symlink() => match std::fs::canonicalize(output) {
                 Ok(t) => t,
                 Err(_) => return Ok(in_place),

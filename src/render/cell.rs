@@ -59,11 +59,17 @@ pub const CELL_COLOUR: [f32; 3] = [0.75, 0.75, 0.75];
 /// The colour of the edges on a light background (white for a figure), where the light grey fades.
 pub const CELL_COLOUR_ON_LIGHT: [f32; 3] = [0.3, 0.3, 0.3];
 
+/// Whether `background` (RGB 0–1) is light: its luminance (Rec. 709) past one half. What is drawn
+/// over it (the cell's edges, the picks' marks) then takes a dark colour.
+pub fn is_light(background: [f32; 3]) -> bool {
+    let [r, g, b] = background;
+    0.2126 * r + 0.7152 * g + 0.0722 * b > 0.5
+}
+
 /// The colour of the edges over `background` (`None`: the caller's, taken as dark): the light grey,
-/// or the dark one where the background is light (its luminance past one half).
+/// or the dark one where the background is light ([`is_light`]).
 pub fn edge_colour(background: Option<[f32; 3]>) -> [f32; 3] {
-    let light = background.is_some_and(|[r, g, b]| 0.2126 * r + 0.7152 * g + 0.0722 * b > 0.5);
-    if light { CELL_COLOUR_ON_LIGHT } else { CELL_COLOUR }
+    if background.is_some_and(is_light) { CELL_COLOUR_ON_LIGHT } else { CELL_COLOUR }
 }
 
 /// How the atoms were projected: what the edges must be drawn with to be depth-tested against them.

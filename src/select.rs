@@ -8,13 +8,15 @@
 //!
 //! ```text
 //! expression := term ("or" term)*
-//! term       := factor ("and" factor)*
+//! term       := factor ("and"? factor)*                     (side by side: `and`, as in VMD)
 //! factor     := "not" factor | "(" expression ")" | KEYWORD | FIELD value+
 //!             | ("within" | "exwithin" | "pbwithin") DISTANCE "of" factor
 //!             | "same" "residue" "as" factor
 //! KEYWORD    := all | none | protein | backbone | sidechain | nucleic | ion | water | hydrogen
-//! FIELD      := name | type | resname | element | chain       (words; `*` matches any run;
-//!                                                               'as written'; "a regex")
+//! FIELD      := name | type | resname | chain                 (words; `*` matches any run;
+//!                                                               'as written'; "a regex";
+//!                                                               `A to B`, in byte order)
+//!             | element                                       (symbols)
 //!             | index | serial | resid                        (whole numbers, or `A to B`)
 //!             | (index | serial | resid | x | y | z | beta) OP NUMBER
 //! OP         := < | <= | > | >= | == | !=
@@ -32,8 +34,11 @@
 //! MDAnalysis). `type` is `name` under LAMMPS's word.
 //! Names, residue names and chains compare as written (`*` any run), or in single quotes exactly
 //! as written, or in double quotes by a regular expression of the whole value, as VMD's do
-//! (`name "C[AB]"` is `^(?:C[AB])$`); elements by symbol, in any case. A field takes values up
-//! to the next word of the grammar.
+//! (`name "C[AB]"` is `^(?:C[AB])$`), and `A to B` takes the values from A to B in the order of
+//! their bytes, as VMD compares strings (`resname ALA to CYS` is ALA, ARG, ASN, ASP and CYS);
+//! elements by symbol, in any case. A field takes values up to the next word of the grammar, and
+//! a factor right after another is joined to it by `and`, as VMD reads `protein (backbone or name
+//! H)` and `protein within 5 of nucleic`.
 //! `within D of X`: the atoms whose centre lies at most D Å from the centre of an atom of X (those
 //! included; no periodic images), at the positions given; `exwithin D of X`, as VMD's: the same
 //! without the atoms of X; `pbwithin D of X`, as VMD's: the same as `within`
@@ -123,6 +128,12 @@ pub const GRAMMAR_WORDS: [&str; 29] = [
     "pbwithin",
     "same",
 ];
+
+/// Whether a factor begins with the word `text`: `(` or a word of the grammar but `and` and `or`
+/// (so that two factors side by side are read as joined by `and`, as VMD reads them).
+fn starts_factor(text: &str) -> bool {
+    text == "(" || (GRAMMAR_WORDS.contains(&text) && !matches!(text, "and" | "or"))
+}
 
 /// The comparisons a number field takes (`resid < 50`, `z >= 12.5`); `=` is `==`.
 const COMPARISONS: [&str; 7] = ["<", "<=", ">", ">=", "==", "=", "!="];
@@ -379,10 +390,14 @@ impl<'a> Parser<'a> {
         Ok(mask)
     }
 
+    /// Factors joined by `and`, or side by side (VMD's `protein (backbone or name H)`, `protein
+    /// within 5 of nucleic`: two factors in a row are both true of the atoms matched).
     fn term(&mut self) -> Result<Vec<bool>, String> {
         let mut mask = self.factor()?;
-        while self.peek().is_some_and(|t| t.text == "and") {
-            self.take();
+        while let Some(t) = self.peek().filter(|t| t.text == "and" || starts_factor(t.text)) {
+            if t.text == "and" {
+                self.take();
+            }
             let other = self.factor()?;
             mask.iter_mut().zip(other).for_each(|(m, o)| *m &= o);
         }
@@ -610,23 +625,45 @@ impl<'a> Parser<'a> {
 
     /// The values after a text field: a word as a pattern where `*` is any run, a value in single
     /// quotes as written, one in double quotes as a regular expression of the whole value (VMD's:
-    /// `name "C[AB]"`, `resname "GL."`).
+    /// `name "C[AB]"`, `resname "GL."`), and `A to B` the values from A to B in the order of their
+    /// characters, both included (VMD's `resname ALA to CYS`: ALA, ARG, ASN, ASP and CYS).
     fn patterns(&mut self, field: Token) -> Result<Vec<Pattern<'a>>, String> {
         // the raw words (their quotes kept) of the values word_tokens takes
         let first = self.next;
         let values = self.word_tokens(field)?;
         let raw = self.tokens.get(first..first + values.len()).unwrap_or_default();
-        values
-            .iter()
-            .zip(raw)
-            .map(|(v, r)| match unquoted(r.text).1 {
-                None => Ok(Pattern::Glob(v.text)),
+        let is_to = |i: usize| raw.get(i).is_some_and(|r| r.text == "to");
+        let mut out = Vec::new();
+        let mut i = 0;
+        while let (Some(v), Some(r)) = (values.get(i), raw.get(i)) {
+            if is_to(i) {
+                let what = if i == 0 { "needs a value before it" } else { "needs a value after it" };
+                return Err(self.error_at(*r, what));
+            }
+            if is_to(i + 1) {
+                let Some(hi) = values.get(i + 2).filter(|_| !is_to(i + 2)) else {
+                    // where the value is missing: the end of the text, or what follows `to`
+                    return Err(match raw.get(i + 1) {
+                        Some(to) if i + 2 < values.len() || self.peek().is_some() => {
+                            self.error_at(*to, "needs a value after it")
+                        }
+                        _ => self.error_at_end("`to` needs a value after it"),
+                    });
+                };
+                out.push(Pattern::Range(v.text, hi.text));
+                i += 3;
+                continue;
+            }
+            out.push(match unquoted(r.text).1 {
+                None => Pattern::Glob(v.text),
                 Some('"') => regex::Regex::new(&format!("^(?:{})$", v.text)).map(Pattern::Regex).map_err(|e| {
                     self.error_at(*r, &format!("not a regular expression ({})", first_line(&e.to_string())))
-                }),
-                Some(_) => Ok(Pattern::Literal(v.text)),
-            })
-            .collect()
+                })?,
+                Some(_) => Pattern::Literal(v.text),
+            });
+            i += 1;
+        }
+        Ok(out)
     }
 
     /// Whole numbers and `A to B` ranges (inclusive) after `field`.
@@ -838,6 +875,8 @@ enum Pattern<'a> {
     Literal(&'a str),
     /// In double quotes: a regular expression, anchored at both ends.
     Regex(regex::Regex),
+    /// `A to B`: from A to B (both included) in the order of their bytes, as VMD compares strings.
+    Range(&'a str, &'a str),
 }
 
 impl Pattern<'_> {
@@ -846,6 +885,7 @@ impl Pattern<'_> {
             Pattern::Glob(p) => glob(p, text),
             Pattern::Literal(p) => *p == text,
             Pattern::Regex(r) => r.is_match(text),
+            Pattern::Range(lo, hi) => *lo <= text && text <= *hi,
         }
     }
 }
@@ -1336,6 +1376,26 @@ mod tests {
         assert_eq!(atoms("name CA and chain A"), vec![1]);
     }
 
+    /// VMD's string ranges (`resname ALA to CYS TYR`, its manual's example) in the order of the
+    /// bytes, and two factors side by side joined by `and` (`protein (backbone or name H)`).
+    #[test]
+    fn words_take_ranges_and_factors_side_by_side_are_joined_by_and() {
+        assert_eq!(atoms("resname ALA to GLY"), vec![0, 1, 2, 3, 4, 5]);
+        assert_eq!(atoms("resname GLY to SOL"), vec![4, 5, 6, 7, 8, 9]);
+        assert_eq!(atoms("resname ALA to ALA SOL"), vec![0, 1, 2, 3, 6, 7, 8]);
+        // byte order: C < CA < CB < FE < HA
+        assert_eq!(atoms("name C to CB"), vec![1, 3, 4]);
+        assert_eq!(atoms("name CB to HA"), vec![2, 3, 9]);
+        // a range whose ends are the wrong way round holds nothing; a quoted 'to' is a value
+        assert_eq!(atoms("resname SOL to ALA or name 'to' or chain B"), vec![4, 5]);
+        assert_eq!(atoms("protein (hydrogen or name CA)"), atoms("protein and (hydrogen or name CA)"));
+        assert_eq!(atoms("protein (hydrogen or name CA)"), vec![1, 2]);
+        assert_eq!(atoms("hydrogen within 1 of name OW"), vec![7]);
+        assert_eq!(atoms("not protein water"), vec![6, 7, 8]);
+        // side by side binds as `and` does: before `or`
+        assert_eq!(atoms("water hydrogen or resname HEM"), vec![7, 8, 9]);
+    }
+
     #[test]
     fn a_bad_expression_is_refused_with_the_word_and_its_column() {
         let t = small();
@@ -1365,7 +1425,11 @@ mod tests {
             ("(protein", "at the end: expected `)`"),
             ("protein)", "`)` at column 8: expected `and`, `or` or the end"),
             ("", "at the end: expected a keyword, a field or `(`"),
-            ("water water", "`water` at column 7: expected `and`, `or` or the end"),
+            ("water CA", "`CA` at column 7: expected `and`, `or` or the end"),
+            ("resname ALA to", "at the end: `to` needs a value after it"),
+            ("resname ALA to or water", "`to` at column 13: needs a value after it"),
+            ("resname to GLY", "`to` at column 9: needs a value before it"),
+            ("name CA to to CB", "`to` at column 9: needs a value after it"),
             ("name CA ) or water", "`)` at column 9: expected `and`, `or` or the end"),
             ("within five of water", "`five` at column 8: `within` needs a distance in Å"),
             ("within 5 water", "`water` at column 10: `within D` needs `of`"),

@@ -589,3 +589,41 @@ fn the_early_depth_floor_lights_what_the_floor_lights() {
     assert_eq!(differing(&floor, &early), (0, 0), "the early-depth floor differs from the floor");
     assert!(floor.depth == early.depth, "the early-depth floor left another depth");
 }
+
+/// An image far larger than the window (the viewer's I) leaves nothing of its size behind: the
+/// per-pixel buffers the fast path keeps between frames are made again at the window's size when it
+/// draws there next, so a 16384² image does not keep gigabytes for the rest of the session.
+#[test]
+fn the_buffers_of_a_large_image_are_given_back_at_the_next_smaller_draw() {
+    let (frame, colors) = adk_frame0();
+    let mut h = headless();
+    let gl = h.gl();
+    let mut r = DeferredRenderer::new(gl, h.clip_control(), Culling::ALL).unwrap();
+    r.set_colors(&colors);
+    r.set_positions(gl, &frame.positions);
+    let cam = fitted(&frame.positions);
+    let draw = |h: &mut Headless, r: &mut DeferredRenderer, w: u32, hh: u32| {
+        h.resize(w, hh).unwrap();
+        r.draw(h.gl(), &DrawParams::new(cam, w, hh, ShaderVersion::V4)).unwrap();
+        check_error(h.gl(), "draw").unwrap();
+        let covered = h.read_ids().iter().filter(|&&i| i != 0).count();
+        assert!(covered as u64 * 10 > u64::from(w) * u64::from(hh), "{w}×{hh}: only {covered} pixels covered");
+    };
+    // twice at each size: the second frame of a size is seeded, and reads back depth and ids
+    for _ in 0..2 {
+        draw(&mut h, &mut r, W, H);
+    }
+    let small = r.pixel_buffer_bytes();
+    let pixels = (W * H) as usize;
+    assert!(small >= 8 * pixels && small <= 16 * pixels, "{small} bytes for {pixels} pixels");
+    let (big_w, big_h) = (W * 4, H * 4);
+    for _ in 0..2 {
+        draw(&mut h, &mut r, big_w, big_h);
+    }
+    assert!(r.pixel_buffer_bytes() >= 8 * 16 * pixels, "the large image's buffers: {}", r.pixel_buffer_bytes());
+    for _ in 0..2 {
+        draw(&mut h, &mut r, W, H);
+    }
+    assert_eq!(r.pixel_buffer_bytes(), small, "the window's size again holds what it held before the image");
+    r.destroy(h.gl());
+}

@@ -691,6 +691,14 @@ impl DeferredRenderer {
         };
     }
 
+    /// Bytes the per-pixel buffers kept between frames take (the depth and id read-backs, the
+    /// CPU's depth image): about 12 bytes a pixel of the last size drawn.
+    pub fn pixel_buffer_bytes(&self) -> usize {
+        self.depth_readback.capacity() * size_of::<f32>()
+            + self.cpu_depth.capacity() * size_of::<std::sync::atomic::AtomicU32>()
+            + self.ids_readback.capacity() * size_of::<u32>()
+    }
+
     /// The chunks of the positions last set.
     pub fn chunks(&self) -> &ChunkedPositions {
         &self.chunks
@@ -730,6 +738,12 @@ impl DeferredRenderer {
             delete_gbuffer(gl, g);
         }
         self.seed.clear();
+        // the read-back buffers of another size say nothing of this one (the surface seed checks
+        // the depth's size), and those of an image far larger than the window (I, at 16384²: 3 GB)
+        // would be kept for nothing: made again at this size as needed
+        self.depth_readback = Vec::new();
+        self.cpu_depth = Vec::new();
+        self.ids_readback = Vec::new();
         unsafe {
             let framebuffer = gl.create_framebuffer()?;
             let ids = gl.create_texture()?;

@@ -194,14 +194,66 @@ pub fn downsample(rgba: &[u8], width: u32, height: u32, factor: u32) -> Vec<u8> 
     out
 }
 
-/// Write RGBA8 pixels (row 0 at the top) as a PNG file.
+/// Images of more pixels than this (4096²) are compressed with the PNG encoder's fast setting
+/// ([`png_compression`]).
+const FAST_PNG_PIXELS: u64 = 1 << 24;
+
+/// How an image of `width`×`height` is compressed: the encoder's default (`Balanced`) up to
+/// [`FAST_PNG_PIXELS`], `Fast` above. An 8192² image of the bundled sample then takes 4.4 s instead
+/// of 8.6 s to render and write (the deflate was half of it), for a file 1.6× larger (19 MB instead
+/// of 12); a window's own sizes keep the smaller files.
+fn png_compression(width: u32, height: u32) -> png::Compression {
+    if u64::from(width) * u64::from(height) > FAST_PNG_PIXELS {
+        png::Compression::Fast
+    } else {
+        png::Compression::Balanced
+    }
+}
+
+/// Write RGBA8 pixels (row 0 at the top) as a PNG file ([`png_compression`]).
 pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> anyhow::Result<()> {
     let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
     let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, height);
     encoder.set_color(png::ColorType::Rgba);
     encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png_compression(width, height));
     let mut writer = encoder.write_header().with_context(|| format!("cannot write {}", path.display()))?;
     writer.write_image_data(rgba).with_context(|| format!("cannot write {}", path.display()))?;
     writer.finish().with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A PNG of more than [`FAST_PNG_PIXELS`] (written with the fast setting) and one of fewer read
+    /// back to the same pixels, and the large one is still compressed (a molecule's image is mostly
+    /// flat background).
+    #[test]
+    fn pngs_large_and_small_read_back_to_their_pixels() {
+        let dir = tempfile::tempdir().unwrap();
+        for (width, height) in [(64, 48), (4100, 4100)] {
+            assert_eq!(matches!(png_compression(width, height), png::Compression::Fast), width > 4096);
+            // a background with a disc of shaded colour in it, as an image of atoms looks
+            let mut rgba = vec![0u8; width as usize * height as usize * 4];
+            let (cx, cy, r) = (f64::from(width) / 2.0, f64::from(height) / 3.0, f64::from(height) / 4.0);
+            for (i, px) in rgba.chunks_exact_mut(4).enumerate() {
+                let (x, y) = ((i % width as usize) as f64 - cx, (i / width as usize) as f64 - cy);
+                let d = (x * x + y * y).sqrt() / r;
+                let v = if d < 1.0 { (255.0 * (1.0 - d)) as u8 } else { 30 };
+                px.copy_from_slice(&[v, v / 2, 255 - v, 255]);
+            }
+            let path = dir.path().join(format!("{width}.png"));
+            write_png(&path, width, height, &rgba).unwrap();
+            let size = std::fs::metadata(&path).unwrap().len();
+            assert!(size * 8 < rgba.len() as u64, "{width}×{height}: {size} bytes for {} of pixels", rgba.len());
+            let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&path).unwrap()));
+            let mut reader = decoder.read_info().unwrap();
+            let mut back = vec![0u8; reader.output_buffer_size().unwrap()];
+            let info = reader.next_frame(&mut back).unwrap();
+            assert_eq!((info.width, info.height), (width, height));
+            assert!(back == rgba, "{width}×{height}: the pixels read back differ");
+        }
+    }
 }

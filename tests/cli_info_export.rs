@@ -973,6 +973,20 @@ fn two_missing_files_are_both_named() {
     assert!(err.contains(s(&a)) && err.contains(s(&b)), "{err}");
 }
 
+/// A bare trajectory named before its structure: the message says to name the topology first,
+/// with the files in that order, and that order works.
+#[test]
+fn a_trajectory_named_before_its_topology_is_refused_with_the_order_to_use() {
+    let (pdb, dcd) = (data("adk_open.pdb"), data("adk_dims.dcd"));
+    let o = atomcast(&["info", s(&dcd), s(&pdb)]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    let order = format!("name the topology first ({} {})", pdb.display(), dcd.display());
+    assert!(err.contains(s(&dcd)) && err.contains(&order), "{err}");
+    let o = atomcast(&["info", s(&pdb), s(&dcd)]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
 /// Atoms of no residue (XYZ) are written to GRO as residue 1 `UNK`: GROMACS numbers residues from 1.
 #[test]
 fn atoms_of_no_residue_are_residue_1_in_gro() {
@@ -1108,7 +1122,9 @@ fn a_selection_made_again_may_be_empty_at_the_first_frame() {
     assert_eq!(err.matches("`x > 120` matches no atom at frame 0 of").count(), 1, "{err}");
     assert_eq!(err.matches("matches no atom at frame").count(), 1, "{err}");
     let o = atomcast(&[&["export"][..], &args, &["-o", s(&out)]].concat());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("matches none of the 47681 atoms"));
+    // named by the frame it measured, since another frame may hold some
+    let frame0 = format!("matches none of the 47681 atoms of {} at frame 0 of {}", gro.display(), xtc.display());
+    assert!(String::from_utf8_lossy(&o.stderr).contains(&frame0), "{}", String::from_utf8_lossy(&o.stderr));
     let film = d.path().join("film");
     let o = atomcast(&[&["render"][..], &args, &["--update-selection", "--size", "64x48", "-o", s(&film)]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -1151,6 +1167,44 @@ fn options_with_no_meaning_are_refused() {
     atomcast::io::open_trajectory(&gas).unwrap().read_frame(0, &mut frame).unwrap();
     let side = frame.cell.unwrap()[0][0];
     assert!((side - 1e5).abs() < 1.0, "a box {side} Å wide");
+}
+
+/// A cell that starts away from 0 (albite's LAMMPS box, at xlo ylo zlo ≈ −0.32 Å) goes into GRO,
+/// XTC, TRR and DCD, which start every cell at 0, with its atoms moved by minus the corner: each
+/// atom keeps its place in the cell (its fractional coordinates), as MDAnalysis reads such a dump.
+/// A note says so once.
+#[test]
+fn a_cell_off_the_origin_is_written_from_0_with_its_atoms_moved_along() {
+    let d = temp_dir("origin-moved");
+    let dump = data("albite_triclinic.dump");
+    let mut before = atomcast::io::Frame::default();
+    atomcast::io::open_trajectory(&dump).unwrap().read_frame(0, &mut before).unwrap();
+    let corner = before.cell_origin;
+    assert!(corner.iter().all(|&c| c != 0.0), "albite's cell starts at {corner:?}");
+    let fractional = |f: &atomcast::io::Frame, p: [f32; 3]| {
+        let m = glam::DMat3::from_cols_array_2d(&f.cell.unwrap().map(|v| v.map(f64::from)));
+        m.inverse()
+            * (glam::DVec3::from_array(p.map(f64::from)) - glam::DVec3::from_array(f.cell_origin.map(f64::from)))
+    };
+    for (ext, tolerance) in [("gro", 1e-3), ("xtc", 1e-3), ("trr", 1e-5), ("dcd", 1e-5)] {
+        let out = d.path().join(format!("albite.{ext}"));
+        let o = atomcast(&["export", s(&dump), "-o", s(&out)]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(err.matches("written moved by minus that corner").count(), 1, "{ext}: {err}");
+        let mut after = atomcast::io::Frame::default();
+        atomcast::io::open_trajectory(&out).unwrap().read_frame(0, &mut after).unwrap();
+        assert_eq!(after.cell_origin, [0.0; 3], "{ext}");
+        assert_eq!(after.positions.len(), before.positions.len());
+        for (i, (&p, &q)) in before.positions.iter().zip(&after.positions).enumerate() {
+            let (a, b) = (fractional(&before, p), fractional(&after, q));
+            assert!((a - b).abs().max_element() < tolerance, "{ext}: atom {i} at {a} in the cell, written at {b}");
+        }
+    }
+    // XYZ keeps the corner, and the atoms where they were
+    let out = d.path().join("albite.xyz");
+    let o = atomcast(&["export", s(&dump), "-o", s(&out)]);
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("corner"), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 /// `--center` puts the centre in the middle of the cell where the cell's corner is (LAMMPS's `xlo

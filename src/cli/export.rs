@@ -60,7 +60,10 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     {
         anyhow::bail!("the output {} is a folder", out_path.display());
     }
-    let as_gro = FrameWriter::format_for(out_path)? == Format::Gro;
+    let format = FrameWriter::format_for(out_path)?;
+    let as_gro = format == Format::Gro;
+    // said once: a cell that starts away from 0 (a LAMMPS dump's) where the format has no corner
+    let mut told_origin = FrameWriter::keeps_cell_origin(format);
     let place = Placement::new(out_path)?;
     let bar = if std::io::stderr().is_terminal() && indices.len() > 1 {
         indicatif::ProgressBar::new(indices.len() as u64)
@@ -87,6 +90,14 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
             }
             if let (Some(step), true) = (frame.step, as_gro) {
                 title += &format!(" step= {step}");
+            }
+            if !told_origin && frame.cell.is_some() && frame.cell_origin != [0.0; 3] {
+                let [x, y, z] = frame.cell_origin;
+                eprintln!(
+                    "note: {format} cells start at 0, and frame {i}'s starts at ({x}, {y}, {z}) Å: its atoms are \
+                     written moved by minus that corner, so that they lie in the cell as before"
+                );
+                told_origin = true;
             }
             let out = match &mut w {
                 Some(out) => out,

@@ -395,7 +395,7 @@ impl Shown {
                     reader.path().display()
                 )
             };
-            let center = render::shown_atoms(text, &system.topology, &frame, named)?;
+            let center = render::shown_atoms(text, &system.topology, &frame, named, (first, reader.path()))?;
             if let Some(centre) = crate::pbc::centre_of(&frame.positions, center.atoms()) {
                 crate::pbc::center_molecules(&mut frame.positions, cell, frame.cell_origin, m, centre);
             }
@@ -412,7 +412,7 @@ impl Shown {
                 arrange(shown.molecules.as_ref(), shown.center.as_ref(), &mut reference);
                 &reference
             };
-            let atoms = render::shown_atoms(text, &system.topology, at, named)?;
+            let atoms = render::shown_atoms(text, &system.topology, at, named, (onto, reader.path()))?;
             let Some(fit) = crate::fit::Fit::new(&at.positions, atoms.atoms()) else {
                 anyhow::bail!(
                     "--fit `{text}` needs three atoms with positions at frame {onto} of {}",
@@ -452,8 +452,8 @@ impl Shown {
             if let Some(f) = &shown.fit {
                 f.fit.apply(&mut frame.positions);
             }
-            let again = args.update_selection;
-            shown.selection = Some(render::shown_atoms_made_again(text, &system.topology, &frame, named, again)?);
+            let (again, made) = (args.update_selection, (at, reader.path()));
+            shown.selection = Some(render::shown_atoms_made_again(text, &system.topology, &frame, named, made, again)?);
         }
         Ok(shown)
     }

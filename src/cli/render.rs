@@ -181,10 +181,17 @@ pub fn choose_camera(frame0: &Frame, max_radius: f64, aspect: f64, view: &ViewCh
     view.applied_to(fitted)
 }
 
-/// The atoms `text` selects in `topology` (the atoms of `file`) at `frame`: an error where the
-/// expression makes no sense or matches no atom.
-pub fn shown_atoms(text: &str, topology: &io::Topology, frame: &Frame, file: &Path) -> anyhow::Result<Selection> {
-    shown_atoms_made_again(text, topology, frame, file, false)
+/// The atoms `text` selects in `topology` (the atoms of `file`) at `frame` (frame `at.0` of the
+/// trajectory `at.1`): an error where the expression makes no sense or matches no atom (at that
+/// frame, where it measures the frame).
+pub fn shown_atoms(
+    text: &str,
+    topology: &io::Topology,
+    frame: &Frame,
+    file: &Path,
+    at: (usize, &Path),
+) -> anyhow::Result<Selection> {
+    shown_atoms_made_again(text, topology, frame, file, at, false)
 }
 
 /// [`shown_atoms`], where `again` says the selection is made again at every frame
@@ -195,11 +202,20 @@ pub fn shown_atoms_made_again(
     topology: &io::Topology,
     frame: &Frame,
     file: &Path,
+    (index, trajectory): (usize, &Path),
     again: bool,
 ) -> anyhow::Result<Selection> {
     let selection = Selection::parse(text, topology, &frame.positions, frame.cell).map_err(anyhow::Error::msg)?;
     if selection.is_empty() && !(again && selection.moves()) {
-        bail!("selection `{}` matches none of the {} atoms of {}", selection.text(), topology.len(), file.display());
+        let (text, atoms) = (selection.text(), topology.len());
+        if selection.moves() {
+            bail!(
+                "selection `{text}` matches none of the {atoms} atoms of {} at frame {index} of {}",
+                file.display(),
+                trajectory.display()
+            );
+        }
+        bail!("selection `{text}` matches none of the {atoms} atoms of {}", file.display());
     }
     Ok(selection)
 }

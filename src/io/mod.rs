@@ -499,6 +499,23 @@ pub fn open_system(topology: Option<&Path>, trajectory: &Path) -> Result<System>
     {
         return Err(Error::in_file(top, format!("neither this file nor {} exists", trajectory.display())));
     }
+    // a bare trajectory named before the structure it goes with: say so, not only that it carries
+    // no topology
+    if let Some(top) = topology
+        && let Ok(f @ (Format::Xtc | Format::Trr | Format::Dcd)) = detect_format(top)
+        && detect_format(trajectory).is_ok_and(|t| t.has_topology())
+    {
+        return Err(Error::in_file(
+            top,
+            format!(
+                "{} {f} file carries no topology, and {} does: name the topology first ({} {})",
+                f.article(),
+                trajectory.display(),
+                trajectory.display(),
+                top.display()
+            ),
+        ));
+    }
     let reader = open_trajectory(trajectory)?;
     let mut warnings: Vec<String> = reader.warnings().to_vec();
     let (topology, topology_path) = match topology {

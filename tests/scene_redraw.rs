@@ -156,3 +156,38 @@ fn frames_handed_over_come_back_once_no_renderer_holds_them() {
     target.destroy(gl);
     h.destroy();
 }
+
+/// An image at another size than the window (the viewer's I) leaves no buffers of its size in
+/// `best`'s fast path, and one at the window's own size keeps the window's (and its seed).
+#[test]
+fn an_image_of_another_size_gives_its_buffers_back() {
+    let h = Headless::new(160, 120).unwrap_or_else(|e| panic!("no headless OpenGL context: {e}"));
+    let gl = h.gl();
+    let system = io::open_system(Some(std::path::Path::new(GRO)), std::path::Path::new(XTC)).unwrap();
+    let mut a = Frame::default();
+    system.trajectory.read_frame(0, &mut a).unwrap();
+    let (lo, hi) = a.bounding_box().unwrap();
+    let cam = Camera::fit(DVec3::from_array(lo.map(f64::from)), DVec3::from_array(hi.map(f64::from)), 1.2, 4.0 / 3.0);
+    let mut r = MoleculeRenderer::new(gl, h.clip_control()).unwrap();
+    r.set_colors(&element_colors(&system.topology));
+    r.set_positions(&a.positions);
+    let window = DrawParams::new(cam, 160, 120, ShaderVersion::Best);
+    let scene = RenderTarget::new(gl, 160, 120, ColorFormat::Rgba8, DepthFormat::Float32).unwrap();
+    scene.bind(gl);
+    r.draw(gl, &window).unwrap();
+    assert!(r.best().fast_path(), "best draws through its fast path here");
+    assert_eq!(r.best().fast_gbuffer_size(), Some((160, 120)));
+    // the window's size: nothing given back
+    let same = r.draw_image(gl, &window).unwrap();
+    assert_eq!(same.len(), 160 * 120 * 4);
+    assert_eq!(r.best().fast_gbuffer_size(), Some((160, 120)));
+    // a larger image: drawn, then its buffers go
+    let large = r.draw_image(gl, &DrawParams { width: 1280, height: 960, ..window }).unwrap();
+    assert!(large.chunks_exact(4).filter(|p| p[..3] != large[..3]).count() > 10_000, "the droplet is in the image");
+    assert_eq!(r.best().fast_gbuffer_size(), None, "the image's G-buffer was given back");
+    scene.bind(gl);
+    r.draw(gl, &window).unwrap();
+    assert_eq!(r.best().fast_gbuffer_size(), Some((160, 120)), "the window's is made again");
+    scene.destroy(gl);
+    r.destroy(gl);
+}

@@ -30,6 +30,8 @@ pub struct ExportArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub frames: Option<FrameRange>,
     /// The output file; its extension names the format: `.xyz`, `.gro`, `.xtc`, `.trr` or `.dcd`.
+    /// Positions, the cell, time and step are written (and names, in XYZ and GRO); velocities and
+    /// forces are not (a TRR's are left behind).
     #[arg(short, long)]
     pub output: PathBuf,
     /// `--select`, `--whole`.

@@ -730,6 +730,19 @@ impl BestRenderer {
         }
     }
 
+    /// The size of the fast path's G-buffer (`None` without the fast path or before it drew).
+    pub fn fast_gbuffer_size(&self) -> Option<(u32, u32)> {
+        self.fast.as_ref().and_then(|f| f.gbuffer_size())
+    }
+
+    /// Give back the fast path's G-buffer and per-pixel buffers
+    /// ([`DeferredRenderer::release_gbuffer`](super::deferred::DeferredRenderer::release_gbuffer)).
+    pub fn release_fast_gbuffer(&mut self, gl: &glow::Context) {
+        if let Some(f) = &mut self.fast {
+            f.release_gbuffer(gl);
+        }
+    }
+
     /// Whether [`Variant::BEST`] draws through the fast path ([`BestRenderer::set_fast_path`]).
     pub fn fast_path(&self) -> bool {
         self.fast.is_some()

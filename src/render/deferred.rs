@@ -691,6 +691,23 @@ impl DeferredRenderer {
         };
     }
 
+    /// The size of the G-buffer the last draw made (`None` before the first, or once released).
+    pub fn gbuffer_size(&self) -> Option<(u32, u32)> {
+        self.gbuffer.map(|g| (g.width, g.height))
+    }
+
+    /// Give back the G-buffer and the per-pixel buffers of the last size drawn (say, after an image
+    /// far larger than the window): the next draw makes them again at its size, without a seed.
+    pub fn release_gbuffer(&mut self, gl: &glow::Context) {
+        if let Some(g) = self.gbuffer.take() {
+            delete_gbuffer(gl, g);
+        }
+        self.seed.clear();
+        self.depth_readback = Vec::new();
+        self.cpu_depth = Vec::new();
+        self.ids_readback = Vec::new();
+    }
+
     /// Bytes the per-pixel buffers kept between frames take (the depth and id read-backs, the
     /// CPU's depth image): about 12 bytes a pixel of the last size drawn.
     pub fn pixel_buffer_bytes(&self) -> usize {

@@ -256,9 +256,16 @@ impl MoleculeRenderer {
     /// Draw as [`MoleculeRenderer::draw`] does into a target of its own, `params.width` ×
     /// `params.height` (the window's view at any size, for a figure), and read it back: RGBA8, row
     /// 0 at the top. The framebuffer bound before is bound again. An error where GL cannot make a
-    /// target that large.
+    /// target that large. Where the image's size is not the window's, `best`'s fast path gives
+    /// back the buffers it made at that size once it has drawn (the window's next frame makes its
+    /// own again), so that a 16384² image keeps no gigabytes after.
     pub fn draw_image(&mut self, gl: &glow::Context, params: &DrawParams) -> Result<Vec<u8>, String> {
-        RenderTarget::draw_once(gl, params.width, params.height, || self.draw(gl, params))
+        let before = self.best.fast_gbuffer_size();
+        let image = RenderTarget::draw_once(gl, params.width, params.height, || self.draw(gl, params));
+        if self.best.fast_gbuffer_size() != before {
+            self.best.release_fast_gbuffer(gl);
+        }
+        image
     }
 
     /// [`MoleculeRenderer::draw`], unless the last call of this drew the same `params` and nothing

@@ -36,7 +36,7 @@
 //! as written, or in double quotes by a regular expression of the whole value, as VMD's do
 //! (`name "C[AB]"` is `^(?:C[AB])$`), and `A to B` takes the values from A to B in the order of
 //! their bytes, as VMD compares strings (`resname ALA to CYS` is ALA, ARG, ASN, ASP and CYS);
-//! elements by symbol, in any case. A field takes values up to the next word of the grammar, and
+//! elements by symbol, in any case (`X`: of no known element, as `info` counts them). A field takes values up to the next word of the grammar, and
 //! a factor right after another is joined to it by `and`, as VMD reads `protein (backbone or name
 //! H)` and `protein within 5 of nucleic`.
 //! `within D of X`: the atoms whose centre lies at most D Å from the centre of an atom of X (those
@@ -513,7 +513,12 @@ impl<'a> Parser<'a> {
             "element" => {
                 let mut wanted = HashSet::new();
                 for w in self.word_tokens(t)? {
-                    let e = Element::from_symbol(w.text).ok_or_else(|| self.error_at(w, "not an element symbol"))?;
+                    // X: an atom of no known element, as `info` lists them (VMD's X too)
+                    let e = match Element::from_symbol(w.text) {
+                        Some(e) => e,
+                        None if w.text.eq_ignore_ascii_case("X") => Element::UNKNOWN,
+                        None => return Err(self.error_at(w, "not an element symbol (X: of no known element)")),
+                    };
                     wanted.insert(e);
                 }
                 each(&|a| wanted.contains(&a.element))
@@ -1396,6 +1401,18 @@ mod tests {
         assert_eq!(atoms("water hydrogen or resname HEM"), vec![7, 8, 9]);
     }
 
+    /// `element X` is the atoms of no known element, the symbol `info` lists them under.
+    #[test]
+    fn element_x_is_the_atoms_of_no_known_element() {
+        let mut t = small();
+        t.atoms[9].element = Element::UNKNOWN;
+        let picked = |text: &str| Selection::parse(text, &t, &small_positions(), None).map(|s| s.atoms().to_vec());
+        assert_eq!(picked("element X"), Ok(vec![9]));
+        assert_eq!(picked("element x O"), Ok(vec![5, 6, 9]));
+        // the iron was made unknown: no atom is Fe now
+        assert_eq!(picked("element Fe"), Ok(vec![]));
+    }
+
     #[test]
     fn a_bad_expression_is_refused_with_the_word_and_its_column() {
         let t = small();
@@ -1421,7 +1438,7 @@ mod tests {
             ("z >", "at the end: `>` needs a number after it"),
             ("resid < ten", "`ten` at column 9: `<` needs a number after it"),
             ("resid < 5 6", "`6` at column 11: expected `and`, `or` or the end"),
-            ("element Qq", "`Qq` at column 9: not an element symbol"),
+            ("element Qq", "`Qq` at column 9: not an element symbol (X: of no known element)"),
             ("(protein", "at the end: expected `)`"),
             ("protein)", "`)` at column 8: expected `and`, `or` or the end"),
             ("", "at the end: expected a keyword, a field or `(`"),

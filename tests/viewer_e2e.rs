@@ -664,6 +664,52 @@ fn ctrl_o_opens_other_files_in_the_same_window() {
     quit(&x, &mut viewer);
 }
 
+/// A colouring chosen stays when other files open (Ctrl+O), as the radius and projection do:
+/// 1HVR by chain, then adk's PDB opened in the window, is adk's PDB opened by chain.
+#[test]
+fn a_colouring_chosen_stays_when_other_files_open() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let data = |name: &str| format!("{}/../shared/data/{name}", env!("CARGO_MANIFEST_DIR"));
+    let (hvr, adk) = (data("1hvr.pdb"), data("adk_open.pdb"));
+    let (mut viewer, _window, _) = open_window(&x, dir.path(), &[&hvr, "--color", "chain"]);
+    xdotool(&x, &["key", "ctrl+o"]);
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    xdotool(&x, &["type", "--delay", "10", &adk]);
+    xdotool(&x, &["key", "Return"]);
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    let (w, _, opened) = saved_by_key(&x, dir.path(), "opened.png");
+    let (_, _, by_chain) = screenshot(&x, "chain.png", &[&adk, "--color", "chain"]);
+    let (_, _, by_element) = screenshot(&x, "element.png", &[&adk]);
+    assert!(differing_scene_pixels(w, &by_chain, &by_element) > 10_000, "adk by chain looks as by element");
+    assert_eq!(differing_scene_pixels(w, &opened, &by_chain), 0, "the colouring chosen did not stay");
+    quit(&x, &mut viewer);
+}
+
+/// With the panel hidden (P), news shows over the scene for a while: "saved …" after S. A second
+/// S within that while saves the scene without it, the same pixels as the first.
+#[test]
+fn a_screenshot_with_the_panel_hidden_holds_no_news() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let (mut viewer, window, _) = open_window(&x, dir.path(), &[GRO]);
+    // the window takes keys once its first frames are drawn
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    xdotool(&x, &["mousemove", "--window", &window, "900", "400"]);
+    xdotool(&x, &["key", "p"]);
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    let (w, h, first) = saved_by_key(&x, dir.path(), "first.png");
+    let (_, _, second) = saved_by_key(&x, dir.path(), "second.png");
+    // no panel: its left part holds only the scene's background, its text gone
+    let background = first.get(..3).unwrap().to_vec();
+    let left: Vec<&[u8]> = first.chunks(3).enumerate().filter(|(i, _)| (*i as u32 % w) < 250).map(|(_, p)| p).collect();
+    assert!(left.iter().all(|p| *p == background), "the panel is not hidden");
+    assert!(atom_pixels(w, h, &first) > 10_000, "the scene shows atoms");
+    let differing = first.chunks(3).zip(second.chunks(3)).filter(|(p, q)| p != q).count();
+    assert_eq!(differing, 0, "the second screenshot differs from the first (the news of the first in it?)");
+    quit(&x, &mut viewer);
+}
+
 /// Every frame is shown by default, as VMD, PyMOL and OVITO play: adk played once at 1000 fps,
 /// far faster than a frame is read and drawn here, puts each of its 9 frames after the first on
 /// screen and ends on the last. With `--skip-frames` playback keeps time instead, so it reaches

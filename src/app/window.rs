@@ -427,6 +427,10 @@ impl Viewer {
             depth_cue: self.state.depth_cue.then_some(self.state.depth_cue_strength),
             ortho: self.state.orthographic,
             background: Some(self.state.background),
+            // a colouring chosen stays; the one a file starts with (by element, or by type where
+            // it names no element) is the new file's
+            color_mode: (self.state.color_mode != ColorMode::for_topology(&self.topology))
+                .then_some(self.state.color_mode),
             ..ViewerOptions::default()
         };
         let mut opened = Viewer::of_system(system, first, options, self.proxy.clone());
@@ -1223,6 +1227,9 @@ impl Viewer {
             egui::pos2(self.scene_left as f32 / ppp, 0.0),
             egui::pos2(w as f32 / ppp, h as f32 / ppp),
         );
+        // a screenshot (S) taken this redraw holds no news over the scene (the last one's
+        // "saved …"): what a user hides the panel for is a clean image
+        let screenshot_now = self.pending_screenshot.is_some();
         let Some(g) = &mut self.gfx else { return };
         let state = &mut self.state;
         g.egui.run(&g.window, |ui| {
@@ -1231,7 +1238,9 @@ impl Viewer {
             }
             panel::show_pick_marks(ui.ctx(), scene, &marks, state.background);
             panel::show_help(ui.ctx(), state, scene);
-            panel::show_status_over_scene(ui.ctx(), state, scene, Instant::now());
+            if !screenshot_now {
+                panel::show_status_over_scene(ui.ctx(), state, scene, Instant::now());
+            }
         });
         let ppp = f64::from(g.egui.egui_ctx.pixels_per_point());
         let panel_px = (f64::from(actions.panel_right) * ppp).round().clamp(0.0, f64::from(w.saturating_sub(1)));
@@ -1288,7 +1297,13 @@ impl Viewer {
                 self.open(&files);
             }
         }
+        let shown_to_panel = self.shown;
         self.upload();
+        if self.shown != shown_to_panel {
+            // a frame that came in after the panel was laid out (the last one of a film that
+            // plays once, say): the panel shows its time at the next redraw, not a frame late
+            self.request_redraw();
+        }
         let Some(g) = &mut self.gfx else { return };
         // the panel, the O key and --ortho set the projection; the camera follows it here, once
         if self.camera.is_orthographic() != self.state.orthographic {
@@ -1353,7 +1368,7 @@ impl Viewer {
             // the film of every frame playback steps through, in the same view
             let frames = self.state.playback.frame_count();
             let film = (frames > 1).then(|| (0, frames, self.state.playback.stride().max(1)));
-            self.state.status = save_image(g, &params, &command, film);
+            self.state.status = save_image(g, &params, &command, film, self.state.playback.mode());
         }
         unsafe {
             g.gl.bind_framebuffer(glow::FRAMEBUFFER, None);
@@ -1913,6 +1928,7 @@ fn save_image(
     params: &DrawParams,
     command: &RenderCommand,
     film: Option<(usize, usize, usize)>,
+    mode: PlayMode,
 ) -> String {
     let ((width, height), n) = (command.size, command.antialias.max(1));
     let path = command.output;
@@ -1934,6 +1950,13 @@ fn save_image(
                 let stem = path.file_stem().map_or_else(|| "atomcast".into(), |s| s.to_string_lossy());
                 let folder = path.with_file_name(format!("{stem}-film"));
                 println!("  a film of its frames, one PNG each: {}", command.film_line(frames, &folder));
+                if let Some(last) = film_passes_over_the_last(frames, mode) {
+                    let how = if mode == PlayMode::Once { "once" } else { "back and forth" };
+                    println!(
+                        "  (playing {how}, the window shows frame {last} too, which the stride passes over: \
+                         `--frame {last}` draws it)"
+                    );
+                }
             }
             for missing in command.left_out() {
                 println!("  (which draws it without {missing})");
@@ -1942,6 +1965,14 @@ fn save_image(
         }
         Err(e) => format!("image of {width}×{height} failed: {e:#}"),
     }
+}
+
+/// The last frame, where playback in `mode` shows it and the film `(start, end, step)` passes over
+/// it: playing once or bouncing, a stride that does not divide the frames ends on the last one
+/// (0, 10, …, 90, then 97), which no `--frames` slice from 0 by that stride holds.
+fn film_passes_over_the_last((start, end, step): (usize, usize, usize), mode: PlayMode) -> Option<usize> {
+    let last = end.checked_sub(1)?;
+    (mode != PlayMode::Loop && step > 0 && (last - start.min(last)) % step != 0).then_some(last)
 }
 
 /// Whether the cursor (`cursor`, physical pixels) lies over the scene: right of the panel's
@@ -1991,6 +2022,17 @@ mod tests {
         let quoted = dir.path().join("Bob's run.gro");
         std::fs::write(&quoted, "").unwrap();
         assert_eq!(typed_files(&quoted.display().to_string()), [quoted]);
+    }
+
+    /// Played once or bouncing by a stride that does not divide the frames, the window ends on the
+    /// last frame, which the film's slice passes over; looping, it never shows it.
+    #[test]
+    fn a_film_that_passes_over_the_last_frame_shown_says_so() {
+        assert_eq!(film_passes_over_the_last((0, 98, 10), PlayMode::Once), Some(97));
+        assert_eq!(film_passes_over_the_last((0, 98, 7), PlayMode::Bounce), Some(97));
+        assert_eq!(film_passes_over_the_last((0, 98, 10), PlayMode::Loop), None);
+        assert_eq!(film_passes_over_the_last((0, 99, 7), PlayMode::Once), None, "98 is 14 × 7");
+        assert_eq!(film_passes_over_the_last((0, 10, 1), PlayMode::Once), None);
     }
 
     #[test]

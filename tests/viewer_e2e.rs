@@ -677,12 +677,14 @@ fn a_colouring_chosen_stays_when_other_files_open() {
     std::thread::sleep(std::time::Duration::from_millis(300));
     xdotool(&x, &["type", "--delay", "10", &adk]);
     xdotool(&x, &["key", "Return"]);
-    std::thread::sleep(std::time::Duration::from_secs(1));
-    let (w, _, opened) = saved_by_key(&x, dir.path(), "opened.png");
-    let (_, _, by_chain) = screenshot(&x, "chain.png", &[&adk, "--color", "chain"]);
+    let (w, _, by_chain) = screenshot(&x, "chain.png", &[&adk, "--color", "chain"]);
     let (_, _, by_element) = screenshot(&x, "element.png", &[&adk]);
     assert!(differing_scene_pixels(w, &by_chain, &by_element) > 10_000, "adk by chain looks as by element");
-    assert_eq!(differing_scene_pixels(w, &opened, &by_chain), 0, "the colouring chosen did not stay");
+    // the window's screenshot, once the file is open and drawn (a loaded machine takes a while)
+    within_a_minute("the window did not show adk by chain (the colouring chosen did not stay?)", || {
+        let (_, _, opened) = saved_by_key(&x, dir.path(), "opened.png");
+        (differing_scene_pixels(w, &opened, &by_chain) == 0).then_some(())
+    });
     quit(&x, &mut viewer);
 }
 

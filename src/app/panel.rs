@@ -50,7 +50,8 @@ pub struct FileFacts {
     pub cell: Option<[[f32; 3]; 3]>,
     /// Simulation time of the frame shown, ps.
     pub time: Option<f64>,
-    /// The frame the image shows (`None` before the first).
+    /// The frame the image shows (`None` before the first; after a followed file was written
+    /// again, the last frame read of it until the new one has a frame).
     pub frame_shown: Option<usize>,
     /// The frame playback is at, where it cannot be read, and why: the image then still shows
     /// [`FileFacts::frame_shown`].
@@ -723,6 +724,13 @@ fn frame_line(facts: &FileFacts, current: usize, count: usize) -> String {
         Some(t) => format!(", t = {t:.2} ps"),
         None => String::new(),
     };
+    if count == 0 {
+        // a followed file written again from its start, its first frame not yet whole
+        return match facts.frame_shown {
+            Some(_) => format!("the file holds no whole frame now; the image shows the last one read{time}"),
+            None => "the file holds no whole frame yet".to_string(),
+        };
+    }
     match (&facts.unreadable, facts.frame_shown) {
         (Some((f, why)), shown) if *f == current => {
             let image = shown.map_or("no frame".to_string(), |s| format!("frame {s}{time}"));
@@ -940,6 +948,20 @@ pub fn measurements(picks: &[(usize, [f32; 3])]) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A followed file written again from its start holds no whole frame for a while: the line
+    /// says so, and that the image is the last frame read, not a "frame 0 of 0".
+    #[test]
+    fn the_frame_line_of_a_file_with_no_whole_frame_says_so() {
+        let mut facts = FileFacts { time: Some(12.5), frame_shown: Some(4), ..FileFacts::default() };
+        assert_eq!(frame_line(&facts, 4, 9), "frame 4 of 9, t = 12.50 ps");
+        assert_eq!(
+            frame_line(&facts, 0, 0),
+            "the file holds no whole frame now; the image shows the last one read, t = 12.50 ps"
+        );
+        facts.frame_shown = None;
+        assert_eq!(frame_line(&facts, 0, 0), "the file holds no whole frame yet");
+    }
     use crate::io::{Atom, Element, Topology};
 
     #[test]

@@ -1212,7 +1212,8 @@ impl Viewer {
         }
         // a frame that cannot be read: the panel says so, and which frame the image still shows
         let wanted = self.state.playback.current();
-        self.state.facts.frame_shown = self.shown;
+        // a followed file written again shows nothing new yet: the image is still its last frame
+        self.state.facts.frame_shown = self.shown.or(self.state.facts.frame_shown);
         self.state.facts.unreadable =
             self.stream.failure(wanted).filter(|_| self.shown != Some(wanted)).map(|why| (wanted, why));
         let Some(g) = &mut self.gfx else { return };

@@ -948,6 +948,7 @@ pub fn measurements(picks: &[(usize, [f32; 3])]) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::{Atom, Element, Topology};
 
     /// A followed file written again from its start holds no whole frame for a while: the line
     /// says so, and that the image is the last frame read, not a "frame 0 of 0".
@@ -962,7 +963,6 @@ mod tests {
         facts.frame_shown = None;
         assert_eq!(frame_line(&facts, 0, 0), "the file holds no whole frame yet");
     }
-    use crate::io::{Atom, Element, Topology};
 
     #[test]
     fn a_picked_atom_is_described_as_vmd_would() {

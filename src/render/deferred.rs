@@ -751,16 +751,10 @@ impl DeferredRenderer {
         {
             return Ok(g);
         }
-        if let Some(g) = self.gbuffer.take() {
-            delete_gbuffer(gl, g);
-        }
-        self.seed.clear();
         // the read-back buffers of another size say nothing of this one (the surface seed checks
         // the depth's size), and those of an image far larger than the window (I, at 16384²: 3 GB)
         // would be kept for nothing: made again at this size as needed
-        self.depth_readback = Vec::new();
-        self.cpu_depth = Vec::new();
-        self.ids_readback = Vec::new();
+        self.release_gbuffer(gl);
         unsafe {
             let framebuffer = gl.create_framebuffer()?;
             let ids = gl.create_texture()?;

@@ -8,10 +8,10 @@
 //!
 //! ```text
 //! expression := term ("or" term)*
-//! term       := factor ("and"? factor)*                     (side by side: `and`, as in VMD)
-//! factor     := "not" factor | "(" expression ")" | KEYWORD | FIELD value+
-//!             | ("within" | "exwithin" | "pbwithin") DISTANCE "of" factor
-//!             | "same" "residue" "as" factor
+//! term       := factor ("and" factor)*
+//! factor     := "not" factor | "(" expression ")" | KEYWORD [expression] | FIELD value+
+//!             | ("within" | "exwithin" | "pbwithin") DISTANCE "of" expression
+//!             | "same" "residue" "as" expression
 //! KEYWORD    := all | none | protein | backbone | sidechain | nucleic | ion | water | hydrogen
 //! FIELD      := name | type | resname | chain                 (words; `*` matches any run;
 //!                                                               'as written'; "a regex";
@@ -35,17 +35,24 @@
 //! Names, residue names and chains compare as written (`*` any run), or in single quotes exactly
 //! as written, or in double quotes by a regular expression of the whole value, as VMD's do
 //! (`name "C[AB]"` is `^(?:C[AB])$`), and `A to B` takes the values from A to B in the order of
-//! their bytes, as VMD compares strings (`resname ALA to CYS` is ALA, ARG, ASN, ASP and CYS);
-//! elements by symbol, in any case (`X`: of no known element, as `info` counts them). A field takes values up to the next word of the grammar, and
-//! a factor right after another is joined to it by `and`, as VMD reads `protein (backbone or name
-//! H)` and `protein within 5 of nucleic`.
+//! their bytes, as VMD compares strings (`resname ALA to CYS`: ALA, ARG, ASN, ASP, CYS and any
+//! other name between), or as numbers where A and B are whole numbers (a LAMMPS dump's `type 1 to
+//! 3`, which VMD would take 10 into); `'to'` is a value named to. Elements by symbol, in any case
+//! (`X`: of no known element, as `info` counts them). A field takes values up to the next word of
+//! the grammar.
 //! `within D of X`: the atoms whose centre lies at most D Å from the centre of an atom of X (those
 //! included; no periodic images), at the positions given; `exwithin D of X`, as VMD's: the same
 //! without the atoms of X; `pbwithin D of X`, as VMD's: the same as `within`
 //! with the periodic images of X in the frame's cell (triclinic too, and any D: as many layers of
 //! images as D reaches; `within` where the frame has no cell); `same residue as X`: every atom of a
-//! residue (chain, number and name) that holds an atom of X. They bind as `not` does: `water and
-//! within 5 of protein`, `within 3 of (resname HEM and name FE)`.
+//! residue (chain, number and name) that holds an atom of X.
+//!
+//! They bind as VMD's grammar binds them (its `AtomParser.y`): `not` tightest, then `and`, then
+//! `or`; X after `of` or `as` is all that follows up to a closing parenthesis (`within 3 of resname
+//! HEM and name FE` is within 3 Å of the haem's iron; `water and within 5 of protein`); and a
+//! keyword with a selection right after it is both, that selection reaching as far (`protein
+//! (backbone or name H)`, `protein within 5 of nucleic`, `protein name CA or name CB` the
+//! protein's CA and CB).
 
 use std::collections::HashSet;
 
@@ -129,8 +136,13 @@ pub const GRAMMAR_WORDS: [&str; 29] = [
     "same",
 ];
 
+/// The words that name atoms by themselves, VMD's `SINGLE` words; one with a selection right
+/// after it is both (`protein (backbone or name H)`).
+const KEYWORDS: [&str; 10] =
+    ["all", "none", "protein", "backbone", "sidechain", "nucleic", "ion", "ions", "water", "hydrogen"];
+
 /// Whether a factor begins with the word `text`: `(` or a word of the grammar but `and` and `or`
-/// (so that two factors side by side are read as joined by `and`, as VMD reads them).
+/// (after a keyword, such a word begins the selection joined to it).
 fn starts_factor(text: &str) -> bool {
     text == "(" || (GRAMMAR_WORDS.contains(&text) && !matches!(text, "and" | "or"))
 }
@@ -390,14 +402,10 @@ impl<'a> Parser<'a> {
         Ok(mask)
     }
 
-    /// Factors joined by `and`, or side by side (VMD's `protein (backbone or name H)`, `protein
-    /// within 5 of nucleic`: two factors in a row are both true of the atoms matched).
     fn term(&mut self) -> Result<Vec<bool>, String> {
         let mut mask = self.factor()?;
-        while let Some(t) = self.peek().filter(|t| t.text == "and" || starts_factor(t.text)) {
-            if t.text == "and" {
-                self.take();
-            }
+        while self.peek().is_some_and(|t| t.text == "and") {
+            self.take();
             let other = self.factor()?;
             mask.iter_mut().zip(other).for_each(|(m, o)| *m &= o);
         }
@@ -420,10 +428,6 @@ impl<'a> Parser<'a> {
     fn factor_at(&mut self, t: Token<'a>) -> Result<Vec<bool>, String> {
         let atoms = &self.topology.atoms;
         let each = |f: &dyn Fn(&crate::io::Atom) -> bool| atoms.iter().map(f).collect::<Vec<bool>>();
-        // each atom, and whether its residue is protein's (the keywords that need it)
-        let each_in_protein = |f: &dyn Fn(&crate::io::Atom, bool) -> bool| {
-            atoms.iter().zip(protein_atoms(atoms)).map(|(a, p)| f(a, p)).collect::<Vec<bool>>()
-        };
         let mask = match t.text {
             "not" => {
                 let mut m = self.factor()?;
@@ -451,7 +455,9 @@ impl<'a> Parser<'a> {
                     None => return Err(self.error_at_end(&format!("`{word}` needs a distance in Å"))),
                 };
                 self.expect("of", &format!("`{word} D` needs `of`"))?;
-                let of = self.factor()?;
+                // all that follows, as far as it goes (VMD's grammar: `within 3 of resname HEM and
+                // name FE` is within 3 Å of the haem's iron)
+                let of = self.expression()?;
                 self.moves = true;
                 let periodic = self.cell.filter(|_| word == "pbwithin").and_then(|c| PeriodicCell::new(c, distance));
                 match periodic {
@@ -475,7 +481,7 @@ impl<'a> Parser<'a> {
             "same" => {
                 self.expect("residue", "`same` needs `residue as`")?;
                 self.expect("as", "`same residue` needs `as`")?;
-                let of = self.factor()?;
+                let of = self.expression()?;
                 // residues as VMD's `residue` takes them: runs of atoms, so that two residues
                 // whose numbers a GRO file wrapped past 99,999 (and which hold the same name) are two
                 let mut taken = vec![false; atoms.len()];
@@ -486,25 +492,16 @@ impl<'a> Parser<'a> {
                 }
                 taken
             }
-            "all" => vec![true; atoms.len()],
-            "none" => vec![false; atoms.len()],
-            "protein" => protein_atoms(atoms),
-            "backbone" => each_in_protein(&|a, protein| {
-                let name = a.name.as_str();
-                (protein && BACKBONE.contains(&name))
-                    || (NUCLEIC.contains(&a.residue_name.as_str()) && NUCLEIC_BACKBONE.contains(&name))
-            }),
-            "sidechain" => each_in_protein(&|a, protein| {
-                let name = a.name.as_str();
-                protein
-                    && !BACKBONE.contains(&name)
-                    && !MAIN_CHAIN_HYDROGENS.contains(&name)
-                    && !crate::pbc::C_TERMINAL_OXYGENS.contains(&name)
-            }),
-            "nucleic" => each(&|a| NUCLEIC.contains(&a.residue_name.as_str())),
-            "ion" | "ions" => each(&|a| IONS.contains(&a.residue_name.as_str())),
-            "water" => each(&|a| WATER.contains(&a.residue_name.as_str())),
-            "hydrogen" => each(&|a| a.element == Element::from_symbol("H").unwrap_or(Element::UNKNOWN)),
+            // a keyword with a selection right after it: both, the selection reaching as far as
+            // it goes (VMD's `SINGLE selection`, below `or`: `protein name CA or name CB` is the
+            // protein's CA and CB)
+            k if KEYWORDS.contains(&k) && self.peek().is_some_and(|n| starts_factor(n.text)) => {
+                let mut m = self.keyword(k);
+                let rest = self.expression()?;
+                m.iter_mut().zip(rest).for_each(|(m, r)| *m &= r);
+                m
+            }
+            k if KEYWORDS.contains(&k) => self.keyword(k),
             "name" | "type" | "resname" | "chain" => {
                 let patterns = self.patterns(t)?;
                 let kind = t.text;
@@ -567,6 +564,38 @@ impl<'a> Parser<'a> {
             }
         };
         Ok(mask)
+    }
+
+    /// The atoms keyword `k` (one of [`KEYWORDS`]) names.
+    fn keyword(&self, k: &str) -> Vec<bool> {
+        let atoms = &self.topology.atoms;
+        let each = |f: &dyn Fn(&crate::io::Atom) -> bool| atoms.iter().map(f).collect::<Vec<bool>>();
+        // each atom, and whether its residue is protein's (the keywords that need it)
+        let each_in_protein = |f: &dyn Fn(&crate::io::Atom, bool) -> bool| {
+            atoms.iter().zip(protein_atoms(atoms)).map(|(a, p)| f(a, p)).collect::<Vec<bool>>()
+        };
+        match k {
+            "all" => vec![true; atoms.len()],
+            "none" => vec![false; atoms.len()],
+            "protein" => protein_atoms(atoms),
+            "backbone" => each_in_protein(&|a, protein| {
+                let name = a.name.as_str();
+                (protein && BACKBONE.contains(&name))
+                    || (NUCLEIC.contains(&a.residue_name.as_str()) && NUCLEIC_BACKBONE.contains(&name))
+            }),
+            "sidechain" => each_in_protein(&|a, protein| {
+                let name = a.name.as_str();
+                protein
+                    && !BACKBONE.contains(&name)
+                    && !MAIN_CHAIN_HYDROGENS.contains(&name)
+                    && !crate::pbc::C_TERMINAL_OXYGENS.contains(&name)
+            }),
+            "nucleic" => each(&|a| NUCLEIC.contains(&a.residue_name.as_str())),
+            "ion" | "ions" => each(&|a| IONS.contains(&a.residue_name.as_str())),
+            "water" => each(&|a| WATER.contains(&a.residue_name.as_str())),
+            "hydrogen" => each(&|a| a.element == Element::from_symbol("H").unwrap_or(Element::UNKNOWN)),
+            _ => vec![false; atoms.len()],
+        }
     }
 
     /// After `field`, a comparison and its number (`< 50`), where one follows; with `required`, an
@@ -638,12 +667,21 @@ impl<'a> Parser<'a> {
         let values = self.word_tokens(field)?;
         let raw = self.tokens.get(first..first + values.len()).unwrap_or_default();
         let is_to = |i: usize| raw.get(i).is_some_and(|r| r.text == "to");
+        // a range's ends are values as written: a pattern or a regular expression has no place
+        let plain = |i: usize| {
+            let r = raw.get(i).copied().unwrap_or(field);
+            match unquoted(r.text).1 {
+                Some('"') => Err(self.error_at(r, "a range takes values as written, not a regular expression")),
+                None if r.text.contains('*') => Err(self.error_at(r, "a range takes values as written, not a pattern")),
+                _ => Ok(()),
+            }
+        };
         let mut out = Vec::new();
         let mut i = 0;
         while let (Some(v), Some(r)) = (values.get(i), raw.get(i)) {
             if is_to(i) {
-                let what = if i == 0 { "needs a value before it" } else { "needs a value after it" };
-                return Err(self.error_at(*r, what));
+                // first, or right after a range (`A to B to C`): `to` joins two values
+                return Err(self.error_at(*r, "needs a value of its own before it (write 'to' for the value)"));
             }
             if is_to(i + 1) {
                 let Some(hi) = values.get(i + 2).filter(|_| !is_to(i + 2)) else {
@@ -655,6 +693,8 @@ impl<'a> Parser<'a> {
                         _ => self.error_at_end("`to` needs a value after it"),
                     });
                 };
+                plain(i)?;
+                plain(i + 2)?;
                 out.push(Pattern::Range(v.text, hi.text));
                 i += 3;
                 continue;
@@ -880,7 +920,9 @@ enum Pattern<'a> {
     Literal(&'a str),
     /// In double quotes: a regular expression, anchored at both ends.
     Regex(regex::Regex),
-    /// `A to B`: from A to B (both included) in the order of their bytes, as VMD compares strings.
+    /// `A to B`: from A to B (both included) in the order of their bytes, as VMD compares strings;
+    /// where A and B are whole numbers (a LAMMPS dump's types, `type 1 to 3`), the values that are
+    /// whole numbers from A to B, not 10 between 1 and 3.
     Range(&'a str, &'a str),
 }
 
@@ -890,7 +932,10 @@ impl Pattern<'_> {
             Pattern::Glob(p) => glob(p, text),
             Pattern::Literal(p) => *p == text,
             Pattern::Regex(r) => r.is_match(text),
-            Pattern::Range(lo, hi) => *lo <= text && text <= *hi,
+            Pattern::Range(lo, hi) => match (lo.parse::<i64>(), hi.parse::<i64>()) {
+                (Ok(lo), Ok(hi)) => text.parse::<i64>().is_ok_and(|v| (lo..=hi).contains(&v)),
+                _ => *lo <= text && text <= *hi,
+            },
         }
     }
 }
@@ -1382,9 +1427,9 @@ mod tests {
     }
 
     /// VMD's string ranges (`resname ALA to CYS TYR`, its manual's example) in the order of the
-    /// bytes, and two factors side by side joined by `and` (`protein (backbone or name H)`).
+    /// bytes, and whole numbers as numbers.
     #[test]
-    fn words_take_ranges_and_factors_side_by_side_are_joined_by_and() {
+    fn words_take_ranges() {
         assert_eq!(atoms("resname ALA to GLY"), vec![0, 1, 2, 3, 4, 5]);
         assert_eq!(atoms("resname GLY to SOL"), vec![4, 5, 6, 7, 8, 9]);
         assert_eq!(atoms("resname ALA to ALA SOL"), vec![0, 1, 2, 3, 6, 7, 8]);
@@ -1393,12 +1438,41 @@ mod tests {
         assert_eq!(atoms("name CB to HA"), vec![2, 3, 9]);
         // a range whose ends are the wrong way round holds nothing; a quoted 'to' is a value
         assert_eq!(atoms("resname SOL to ALA or name 'to' or chain B"), vec![4, 5]);
+        // whole numbers as whole numbers (a LAMMPS dump's types): 10 is not between 1 and 3
+        let typed = Topology {
+            atoms: (1..=12)
+                .map(|k| crate::io::Atom { name: k.to_string().into(), ..crate::io::Atom::default() })
+                .collect(),
+            bonds: vec![],
+        };
+        let types = |text: &str| Selection::parse(text, &typed, &[], None).map(|s| s.atoms().to_vec());
+        assert_eq!(types("type 1 to 3"), Ok(vec![0, 1, 2]));
+        assert_eq!(types("type 9 to 11 or name 'to'"), Ok(vec![8, 9, 10]));
+        // an end that is no number: byte order, where every digit comes before A
+        assert_eq!(types("type 1 to A"), Ok((0..12).collect()));
+    }
+
+    /// A keyword with a selection right after it is both, the selection reaching as far as it goes,
+    /// and `within … of`, `same residue as` take all that follows: VMD's grammar (`SINGLE
+    /// selection`, `WITHIN number OF selection`, both binding below `or`).
+    #[test]
+    fn a_keyword_and_the_selection_after_it_bind_as_vmd_binds_them() {
         assert_eq!(atoms("protein (hydrogen or name CA)"), atoms("protein and (hydrogen or name CA)"));
         assert_eq!(atoms("protein (hydrogen or name CA)"), vec![1, 2]);
+        assert_eq!(atoms("protein name CA or name C"), vec![1, 4]);
+        assert_eq!(atoms("water hydrogen or resname HEM"), vec![7, 8]);
         assert_eq!(atoms("hydrogen within 1 of name OW"), vec![7]);
-        assert_eq!(atoms("not protein water"), vec![6, 7, 8]);
-        // side by side binds as `and` does: before `or`
-        assert_eq!(atoms("water hydrogen or resname HEM"), vec![7, 8, 9]);
+        assert_eq!(atoms("not protein name CA"), vec![0, 2, 3, 4, 5, 6, 7, 8, 9]);
+        // everything after `of` or `as`, up to a closing parenthesis
+        assert_eq!(atoms("within 1 of name OW and resname SOL"), atoms("within 1 of (name OW and resname SOL)"));
+        assert_eq!(atoms("within 1 of name OW or name N"), vec![0, 1, 5, 6, 7]);
+        assert_eq!(atoms("(within 1 of name OW) or name N"), vec![0, 5, 6, 7]);
+        assert_eq!(atoms("same residue as name CA or name OW"), vec![0, 1, 2, 3, 6, 7, 8]);
+        assert_eq!(atoms("water and within 1 of name O"), vec![6]);
+        // a field's values then a keyword: no rule of VMD's joins them
+        let t = small();
+        let err = Selection::parse("name CA protein", &t, &small_positions(), None).err().unwrap_or_default();
+        assert!(err.contains("`protein` at column 9: expected `and`, `or` or the end"), "{err}");
     }
 
     /// `element X` is the atoms of no known element, the symbol `info` lists them under.
@@ -1445,8 +1519,11 @@ mod tests {
             ("water CA", "`CA` at column 7: expected `and`, `or` or the end"),
             ("resname ALA to", "at the end: `to` needs a value after it"),
             ("resname ALA to or water", "`to` at column 13: needs a value after it"),
-            ("resname to GLY", "`to` at column 9: needs a value before it"),
+            ("resname to GLY", "`to` at column 9: needs a value of its own before it (write 'to' for the value)"),
             ("name CA to to CB", "`to` at column 9: needs a value after it"),
+            ("name CA to CB to N", "`to` at column 15: needs a value of its own before it"),
+            ("name \"C.\" to CB", "`\"C.\"` at column 6: a range takes values as written, not a regular expression"),
+            ("name C to C*", "`C*` at column 11: a range takes values as written, not a pattern"),
             ("name CA ) or water", "`)` at column 9: expected `and`, `or` or the end"),
             ("within five of water", "`five` at column 8: `within` needs a distance in Å"),
             ("within 5 water", "`water` at column 10: `within D` needs `of`"),

@@ -981,7 +981,7 @@ fn a_trajectory_named_before_its_topology_is_refused_with_the_order_to_use() {
     let o = atomcast(&["info", s(&dcd), s(&pdb)]);
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
-    let order = format!("name the topology first ({} {})", pdb.display(), dcd.display());
+    let order = format!("give the topology first, as in `{} {}`", pdb.display(), dcd.display());
     assert!(err.contains(s(&dcd)) && err.contains(&order), "{err}");
     let o = atomcast(&["info", s(&pdb), s(&dcd)]);
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
@@ -1125,6 +1125,14 @@ fn a_selection_made_again_may_be_empty_at_the_first_frame() {
     // named by the frame it measured, since another frame may hold some
     let frame0 = format!("matches none of the 47681 atoms of {} at frame 0 of {}", gro.display(), xtc.display());
     assert!(String::from_utf8_lossy(&o.stderr).contains(&frame0), "{}", String::from_utf8_lossy(&o.stderr));
+    // one file, topology and frames alike: named once
+    let hvr = data("1hvr.pdb");
+    let o = atomcast(&["export", s(&hvr), "--select", "x > 1000", "-o", s(&out)]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.trim_end().ends_with(&format!("matches none of the 1890 atoms of {} at frame 0", hvr.display())),
+        "{err}"
+    );
     let film = d.path().join("film");
     let o = atomcast(&[&["render"][..], &args, &["--update-selection", "--size", "64x48", "-o", s(&film)]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -775,7 +775,7 @@ fn with_van_der_waals_radii_a_tip4p_water_shows_no_m_site() {
         assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
         read_png(&out)
     };
-    let waters = "water and within 6 of resid 50";
+    let waters = "water and (within 6 of resid 50)";
     let all = render(waters, "vdw", "all.png");
     let without_m = render(&format!("{waters} and not name MW"), "vdw", "without.png");
     let background = all.2.get(..4).unwrap().to_vec();

@@ -615,7 +615,9 @@ impl Viewer {
             Selection::parse(if text.is_empty() { "all" } else { text }, &self.topology, &all, self.frame.cell);
         match parsed {
             Ok(s) if s.is_empty() => {
-                self.state.selection_error = Some(format!("selection `{}` matches no atom", s.text()));
+                // one that measures the frame may match atoms at another
+                let at = if s.moves() { format!(" at frame {}", self.shown.unwrap_or(0)) } else { String::new() };
+                self.state.selection_error = Some(format!("selection `{}` matches no atom{at}", s.text()));
             }
             Ok(s) => {
                 self.state.selection_error = None;
@@ -1368,7 +1370,7 @@ impl Viewer {
             };
             // the film of every frame playback steps through, in the same view
             let frames = self.state.playback.frame_count();
-            let film = (frames > 1).then(|| (0, frames, self.state.playback.stride().max(1)));
+            let film = film_of(frames, self.state.playback.stride());
             self.state.status = save_image(g, &params, &command, film, self.state.playback.mode());
         }
         unsafe {
@@ -1952,11 +1954,19 @@ fn save_image(
                 let folder = path.with_file_name(format!("{stem}-film"));
                 println!("  a film of its frames, one PNG each: {}", command.film_line(frames, &folder));
                 if let Some(last) = film_passes_over_the_last(frames, mode) {
-                    let how = if mode == PlayMode::Once { "once" } else { "back and forth" };
-                    println!(
-                        "  (playing {how}, the window shows frame {last} too, which the stride passes over: \
-                         `--frame {last}` draws it)"
-                    );
+                    let step = frames.2;
+                    if mode == PlayMode::Once {
+                        println!(
+                            "  (playing once, the window ends on frame {last}, which the stride passes over: \
+                             `--frame {last}` draws it)"
+                        );
+                    } else {
+                        println!(
+                            "  (playing back and forth, the window turns at frame {last} and shows {last}, {}, … \
+                             on the way back, which the stride passes over: `--frames {last}::-{step}` draws them)",
+                            last.saturating_sub(step)
+                        );
+                    }
                 }
             }
             for missing in command.left_out() {
@@ -1968,9 +1978,17 @@ fn save_image(
     }
 }
 
+/// The film of the frames playback steps through by `stride` in a trajectory of `frames`, as
+/// `--frames` takes it (`start`, `end`, `step`): none for a single frame. A stride past the last
+/// frame steps to it, as playback does.
+fn film_of(frames: usize, stride: usize) -> Option<(usize, usize, usize)> {
+    (frames > 1).then(|| (0, frames, stride.clamp(1, frames - 1)))
+}
+
 /// The last frame, where playback in `mode` shows it and the film `(start, end, step)` passes over
 /// it: playing once or bouncing, a stride that does not divide the frames ends on the last one
-/// (0, 10, …, 90, then 97), which no `--frames` slice from 0 by that stride holds.
+/// (0, 10, …, 90, then 97; bouncing, 87, …, 7 on the way back), which no `--frames` slice from 0
+/// by that stride holds.
 fn film_passes_over_the_last((start, end, step): (usize, usize, usize), mode: PlayMode) -> Option<usize> {
     let last = end.checked_sub(1)?;
     (mode != PlayMode::Loop && step > 0 && (last - start.min(last)) % step != 0).then_some(last)
@@ -2034,6 +2052,11 @@ mod tests {
         assert_eq!(film_passes_over_the_last((0, 98, 10), PlayMode::Loop), None);
         assert_eq!(film_passes_over_the_last((0, 99, 7), PlayMode::Once), None, "98 is 14 × 7");
         assert_eq!(film_passes_over_the_last((0, 10, 1), PlayMode::Once), None);
+        // a stride past the last frame: 0 and the last, as playback alternates them
+        assert_eq!(film_of(98, 500), Some((0, 98, 97)));
+        assert_eq!(film_of(98, 10), Some((0, 98, 10)));
+        assert_eq!(film_of(98, 0), Some((0, 98, 1)));
+        assert_eq!(film_of(1, 10), None);
     }
 
     #[test]

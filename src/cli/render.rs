@@ -208,6 +208,9 @@ pub fn shown_atoms_made_again(
     let selection = Selection::parse(text, topology, &frame.positions, frame.cell).map_err(anyhow::Error::msg)?;
     if selection.is_empty() && !(again && selection.moves()) {
         let (text, atoms) = (selection.text(), topology.len());
+        if selection.moves() && trajectory == file {
+            bail!("selection `{text}` matches none of the {atoms} atoms of {} at frame {index}", file.display());
+        }
         if selection.moves() {
             bail!(
                 "selection `{text}` matches none of the {atoms} atoms of {} at frame {index} of {}",

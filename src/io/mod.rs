@@ -505,14 +505,13 @@ pub fn open_system(topology: Option<&Path>, trajectory: &Path) -> Result<System>
         && let Ok(f @ (Format::Xtc | Format::Trr | Format::Dcd)) = detect_format(top)
         && detect_format(trajectory).is_ok_and(|t| t.has_topology())
     {
+        let (structure, bare) = (trajectory.display(), top.display());
         return Err(Error::in_file(
             top,
             format!(
-                "{} {f} file carries no topology, and {} does: name the topology first ({} {})",
-                f.article(),
-                trajectory.display(),
-                trajectory.display(),
-                top.display()
+                "{} {f} file carries no topology and {structure} does: give the topology first, as in \
+                 `{structure} {bare}` (or `--top {structure} {bare}`)",
+                f.article()
             ),
         ));
     }

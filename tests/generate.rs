@@ -388,3 +388,38 @@ fn a_tiled_cell_starts_where_the_source_cell_starts() {
     assert_ne!(a.cell_origin, [0.0; 3]);
     assert_eq!(b.cell_origin, a.cell_origin);
 }
+
+/// `atomcast generate` refuses, before it writes or holds anything, what would give a file no
+/// reader takes (no atom, no frame), a topology that is none (a bare XTC as `--top`), a density
+/// past any matter's, and a sample whose frames would not fit in memory (it keeps them all), as
+/// `random` and `tile` refuse theirs: no panic, no abort, no giant allocation.
+#[test]
+fn generate_refuses_what_it_cannot_write_before_writing() {
+    let dir = scratch();
+    let run = |args: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_atomcast")).arg("generate").args(args).output().unwrap();
+        (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let out = dir.path().join("x.xyz");
+    let out = out.to_str().unwrap();
+    let sample = dir.path().join("sample");
+    let sample = sample.to_str().unwrap();
+    let (xtc, gro) = (shared("adk_oplsaa.xtc"), shared("two_water_gro_multiframe.gro"));
+    let cases: [(Vec<&str>, &str); 8] = [
+        (vec!["random", "--atoms", "5", "--frames", "0", "-o", out], "--frames must be at least 1"),
+        (vec!["random", "--atoms", "0", "-o", out], "--atoms must be at least 1"),
+        (vec!["random", "--atoms", "5", "--density", "1e30", "-o", out], "at most 10"),
+        (vec!["sample", "--out-dir", sample, "--atoms", "5", "--frames", "0"], "--frames must be at least 1"),
+        (vec!["sample", "--out-dir", sample, "--atoms", "100", "--frames", "18446744073709551615"], "GiB of memory"),
+        (vec!["sample", "--out-dir", sample, "--atoms", "4000000000", "--frames", "1"], "GiB of memory"),
+        (vec!["tile", "--top", xtc.to_str().unwrap(), "--copies", "2", "-o", out], "carries no topology"),
+        (vec!["tile", "--top", gro.to_str().unwrap(), "--copies", "2", "--frames", "0", "-o", out], "--frames must be"),
+    ];
+    for (args, message) in cases {
+        let (code, err) = run(&args);
+        // 1 for a refusal, 2 for a value the option's parser refuses (clap's usage error)
+        assert!(matches!(code, Some(1 | 2)), "{args:?}: {code:?}: {err}");
+        assert!(err.contains(message) && !err.contains("panicked"), "{args:?}: {err}");
+    }
+    assert!(!Path::new(out).exists() && !Path::new(sample).exists(), "nothing was written");
+}

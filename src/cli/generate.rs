@@ -57,7 +57,7 @@ pub struct RandomArgs {
     /// Number of frames.
     #[arg(long, default_value_t = 1)]
     pub frames: usize,
-    /// Atoms per Å³ (liquid water ≈ 0.1), more than 0.
+    /// Atoms per Å³ (liquid water ≈ 0.1), more than 0 and at most 10.
     #[arg(long, default_value_t = 0.1, value_parser = parse_density)]
     pub density: f64,
     /// Seed of positions, elements and jitter.
@@ -102,10 +102,15 @@ const PER_ATOM_BYTES: u128 = std::mem::size_of::<crate::io::Atom>() as u128 + 64
 pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     match args.kind {
         Kind::Sample(a) => {
+            at_least_one(a.atoms, a.frames)?;
+            // the topology, and every frame: the simulation keeps them all until they are written
+            let bytes = a.atoms as u128 * (PER_ATOM_BYTES + a.frames as u128 * FRAME_BYTES_PER_ATOM);
+            super::ensure_memory(&format!("--atoms {} --frames {}", a.atoms, a.frames), bytes)?;
             let params = DropletParams { atoms: a.atoms, frames: a.frames, seed: a.seed, ..DropletParams::default() };
             write_sample(&a.out_dir, &params)
         }
         Kind::Random(a) => {
+            at_least_one(a.atoms, a.frames)?;
             // the topology, one frame and the writer's buffer
             super::ensure_memory(&format!("--atoms {}", a.atoms), a.atoms as u128 * PER_ATOM_BYTES)?;
             let side = generate::random_box_side(a.atoms, a.density);
@@ -126,6 +131,17 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         }
         Kind::Tile(a) => tile_to_file(&a.top, a.traj.as_deref(), a.copies, a.frames, &a.output, a.write_top.as_deref()),
     }
+}
+
+/// Bytes an atom takes in each frame held in memory (three f32 and the vector's share).
+const FRAME_BYTES_PER_ATOM: u128 = 16;
+
+/// A file of no atom or no frame is one that no reader takes (atomcast's own refuses an empty
+/// file): refused before anything is written.
+fn at_least_one(atoms: usize, frames: usize) -> anyhow::Result<()> {
+    anyhow::ensure!(atoms >= 1, "--atoms must be at least 1");
+    anyhow::ensure!(frames >= 1, "--frames must be at least 1");
+    Ok(())
 }
 
 /// Simulate the droplet and write `dir/droplet.gro` (topology and first frame) and `dir/droplet.xtc`.
@@ -154,11 +170,15 @@ pub fn write_sample(dir: &Path, params: &DropletParams) -> anyhow::Result<()> {
 /// The widest random box `generate random` makes, Å: f32 coordinates hold it to 0.1 Å.
 const MAX_BOX_SIDE: f64 = 1e6;
 
-/// Parse a number density, atoms per Å³: finite and more than 0.
+/// The densest random box `generate random` makes, atoms per Å³: atoms 0.46 Å apart on average,
+/// a hundred times liquid water's (the densest solids hold about 0.2).
+const MAX_DENSITY: f64 = 10.0;
+
+/// Parse a number density, atoms per Å³: finite, more than 0 and at most [`MAX_DENSITY`].
 fn parse_density(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
-        Ok(d) if d.is_finite() && d > 0.0 => Ok(d),
-        _ => Err(format!("density `{s}` needs a number of atoms per Å³ more than 0")),
+        Ok(d) if d.is_finite() && d > 0.0 && d <= MAX_DENSITY => Ok(d),
+        _ => Err(format!("density `{s}` needs a number of atoms per Å³ more than 0 and at most {MAX_DENSITY}")),
     }
 }
 
@@ -173,6 +193,16 @@ pub fn tile_to_file(
     write_top: Option<&Path>,
 ) -> anyhow::Result<()> {
     anyhow::ensure!(copies >= 1, "--copies must be at least 1");
+    anyhow::ensure!(frames != Some(0), "--frames must be at least 1");
+    // names and elements come from --top: a bare trajectory has none
+    let format = io::detect_format(top)?;
+    anyhow::ensure!(
+        format.has_topology(),
+        "--top {}: {} {format} file carries no topology; give a GRO, PDB, XYZ or LAMMPS dump (and the \
+         trajectory with --traj)",
+        top.display(),
+        format.article()
+    );
     let inputs: Vec<&Path> = std::iter::once(top).chain(traj).collect();
     for out in std::iter::once(output).chain(write_top) {
         super::refuse_writing_over(out, &inputs)?;

@@ -21,6 +21,11 @@ struct Counting {
     broken_from: usize,
     log: Arc<Mutex<Vec<usize>>>,
     gate: Arc<AtomicUsize>,
+    /// What a refresh makes the reader warn of: `Some(true)` a warning new at each refresh (a frame
+    /// being written), `Some(false)` the same one each time (damage appended), `None` nothing.
+    warns: Option<bool>,
+    refreshes: usize,
+    warnings: Vec<String>,
 }
 
 impl TrajectoryReader for Counting {
@@ -57,10 +62,16 @@ impl TrajectoryReader for Counting {
         Ok(())
     }
     fn warnings(&self) -> &[String] {
-        &[]
+        &self.warnings
     }
     fn refresh(&mut self) -> Result<usize> {
         self.frames = self.grown;
+        self.refreshes += 1;
+        self.warnings = match self.warns {
+            Some(true) => vec![format!("frame {} is cut short after {} lines", self.frames, self.refreshes)],
+            Some(false) => vec![format!("not a frame at byte 656 after frame {}", self.frames)],
+            None => Vec::new(),
+        };
         Ok(self.frames)
     }
 }
@@ -77,6 +88,17 @@ fn rig(frames: usize, grown: usize, capacity: usize, open: bool) -> Rig {
 }
 
 fn rig_broken(frames: usize, grown: usize, broken_from: usize, capacity: usize, open: bool) -> Rig {
+    rig_warning(frames, grown, broken_from, capacity, open, None)
+}
+
+fn rig_warning(
+    frames: usize,
+    grown: usize,
+    broken_from: usize,
+    capacity: usize,
+    open: bool,
+    warns: Option<bool>,
+) -> Rig {
     let log = Arc::new(Mutex::new(Vec::new()));
     let gate = Arc::new(AtomicUsize::new(usize::from(open)));
     let reader = Counting {
@@ -86,6 +108,9 @@ fn rig_broken(frames: usize, grown: usize, broken_from: usize, capacity: usize, 
         broken_from,
         log: Arc::clone(&log),
         gate: Arc::clone(&gate),
+        warns,
+        refreshes: 0,
+        warnings: Vec::new(),
     };
     let (tx, ready) = mpsc::channel();
     let tx = Mutex::new(tx);
@@ -261,6 +286,34 @@ fn refresh_picks_up_appended_frames() {
     r.wait_until(|s| s.frame_count() == 8);
     r.stream.request(7, 1, false);
     r.wait_until(|s| s.has_frame(7));
+}
+
+/// Damage appended to a followed file (a warning that stays from one refresh to the next) is
+/// reported once, as an error the panel shows; a warning that changes at each refresh (a frame
+/// being written, cut short at another line each time) is not.
+#[test]
+fn damage_appended_to_a_followed_file_is_reported_once() {
+    let refreshed = |r: &Rig, n: usize| {
+        // the ring full (frames 0 and 1) and its notices taken: the next one is the refresh's
+        r.wait_until(|s| s.stats().decoded >= 2);
+        assert_idle(r);
+        while r.ready.try_recv().is_ok() {}
+        for _ in 0..n {
+            r.stream.refresh();
+            r.ready.recv_timeout(Duration::from_secs(60)).expect("the refresh was never done");
+        }
+    };
+    let damaged = rig_warning(5, 5, usize::MAX, 2, true, Some(false));
+    refreshed(&damaged, 1);
+    assert_eq!(damaged.stream.take_error(), None, "a warning seen once may be a frame being written");
+    refreshed(&damaged, 1);
+    let e = damaged.stream.take_error().unwrap_or_default();
+    assert!(e.contains("not a frame at byte 656") && e.contains("following reads no frame past it"), "{e}");
+    refreshed(&damaged, 2);
+    assert_eq!(damaged.stream.take_error(), None, "told once");
+    let writing = rig_warning(5, 5, usize::MAX, 2, true, Some(true));
+    refreshed(&writing, 4);
+    assert_eq!(writing.stream.take_error(), None, "a frame being written is no damage");
 }
 
 #[test]

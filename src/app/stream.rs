@@ -53,6 +53,10 @@ struct State {
     restarts: u64,
     /// What the last restart found, for the panel (not an error).
     notice: Option<String>,
+    /// What the reader warned of the file at the last refresh, and the warnings already reported
+    /// (see [`follow_warnings`]).
+    last_warnings: Vec<String>,
+    told_warnings: Vec<String>,
     quit: bool,
     decoded: u64,
     decode_total: Duration,
@@ -173,6 +177,8 @@ impl FrameStream {
                 refresh: false,
                 restarts: 0,
                 notice: None,
+                last_warnings: reader.warnings().to_vec(),
+                told_warnings: reader.warnings().to_vec(),
                 quit: false,
                 decoded: 0,
                 decode_total: Duration::ZERO,
@@ -316,6 +322,18 @@ impl Drop for FrameStream {
     }
 }
 
+/// The warnings of a followed file's reader (`now`, after a refresh) that were there at the
+/// refresh before too and are not told yet, joined: damage appended after its frames (bytes that
+/// are no frame), which stops following there. A warning seen once only is what a frame being
+/// written gives ("cut short"): it goes at the next refresh, as the frame is whole.
+fn follow_warnings(s: &mut State, now: Vec<String>) -> Option<String> {
+    let stayed: Vec<String> =
+        now.iter().filter(|w| s.last_warnings.contains(w) && !s.told_warnings.contains(w)).cloned().collect();
+    s.told_warnings.extend(stayed.iter().cloned());
+    s.last_warnings = now;
+    (!stayed.is_empty()).then(|| format!("{}; following reads no frame past it", stayed.join("; ")))
+}
+
 fn run_reader(shared: &Shared, notify: &Notify) {
     loop {
         let mut s = shared.lock();
@@ -328,13 +346,25 @@ fn run_reader(shared: &Shared, notify: &Notify) {
         if s.refresh {
             s.refresh = false;
             drop(s);
-            let (result, restarted, path, count) = {
+            let (result, restarted, path, count, warnings) = {
                 let mut reader = shared.reader.write().unwrap_or_else(|e| e.into_inner());
                 let before = reader.restarts();
                 let result = reader.refresh();
-                (result, reader.restarts() != before, reader.path().display().to_string(), reader.frame_count())
+                let warnings = reader.warnings().to_vec();
+                (
+                    result,
+                    reader.restarts() != before,
+                    reader.path().display().to_string(),
+                    reader.frame_count(),
+                    warnings,
+                )
             };
             let mut s = shared.lock();
+            if let Some(said) = follow_warnings(&mut s, warnings)
+                && s.error.is_none()
+            {
+                s.error = Some(said);
+            }
             if restarted {
                 // the frames held are another file's: none is kept, and none has failed yet
                 s.keep_slots(|_| false);

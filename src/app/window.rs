@@ -427,6 +427,8 @@ impl Viewer {
             depth_cue: self.state.depth_cue.then_some(self.state.depth_cue_strength),
             ortho: self.state.orthographic,
             background: Some(self.state.background),
+            // a file followed and opened again (written anew by a restarted job) is followed still
+            follow: self.state.follow,
             // a colouring chosen stays; the one a file starts with (by element, or by type where
             // it names no element) is the new file's
             color_mode: (self.state.color_mode != ColorMode::for_topology(&self.topology))

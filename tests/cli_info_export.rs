@@ -1247,3 +1247,27 @@ fn center_finds_the_middle_of_a_cell_whose_corner_is_not_at_0() {
         assert!((0..3).all(|k| (p[k] - q[k]).abs() < 1e-5), "atom {i} moved from {p:?} to {q:?}");
     }
 }
+
+/// A benchmark refuses at once what its end could not do or its rows could not mean (a plot that
+/// is no PNG or has no folder, a missing font, a reference of no pixels, zero repeats, frames or
+/// idle seconds), before the minutes of measuring, and says which option.
+#[test]
+fn benchmarks_refuse_what_they_cannot_do_before_measuring() {
+    let cases: [(&[&str], &str); 8] = [
+        (&["bench", "accuracy", "--repeats", "0"], "--repeats"),
+        (&["bench", "accuracy", "--plot", "/nonexistent-folder/a.png"], "no folder /nonexistent-folder"),
+        (&["bench", "accuracy", "--plot", "a.txt"], "--plot writes a PNG image"),
+        (&["bench", "accuracy", "--font", "/nonexistent.ttf"], "--font"),
+        (&["bench", "playback", "--frames", "0"], "--frames"),
+        (&["bench", "playback", "--idle", "0"], "0.1 or more"),
+        (&["bench", "render", "--trajectory-frames", "0"], "--trajectory-frames"),
+        (&["bench", "render", "--reference", "0x0"], "--reference: size `0x0`"),
+    ];
+    for (args, message) in cases {
+        let o = atomcast(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(matches!(o.status.code(), Some(1 | 2)), "{args:?}: {:?} {err}", o.status.code());
+        assert!(err.contains(message), "{args:?}: {err}");
+        assert!(o.stdout.is_empty(), "{args:?} measured before refusing: {}", String::from_utf8_lossy(&o.stdout));
+    }
+}

@@ -28,8 +28,8 @@ pub struct AccuracyArgs {
     /// Image size of the accuracy scene, `WIDTHxHEIGHT`.
     #[arg(long, default_value = "256x256", value_parser = crate::cli::render::parse_size)]
     pub size: (u32, u32),
-    /// Timed frames per variant (the median is reported).
-    #[arg(long, default_value = "5")]
+    /// Timed frames per variant (the median is reported), at least 1.
+    #[arg(long, default_value = "5", value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub repeats: usize,
     /// A system whose frame 0 is timed (e.g. `adk_oplsaa.gro`) at 640×360; default: the cluster.
     #[arg(long)]
@@ -236,6 +236,18 @@ fn score(drawn: &Drawn, reference: &reference::ReferenceImage, cam: &Camera) -> 
 
 /// Run the benchmark: print the table, write the plot (and the Markdown file).
 pub fn run(args: AccuracyArgs) -> anyhow::Result<()> {
+    // what the end writes, checked before the minutes of measuring
+    let png = args.plot.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    anyhow::ensure!(png, "--plot writes a PNG image: name it .png ({})", args.plot.display());
+    for out in std::iter::once(&args.plot).chain(&args.markdown).chain(&args.picture) {
+        let folder = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        anyhow::ensure!(folder.is_dir(), "cannot write {}: no folder {}", out.display(), folder.display());
+    }
+    anyhow::ensure!(
+        args.font.is_file(),
+        "the plot needs a TrueType font, and {} is none (--font)",
+        args.font.display()
+    );
     let headless = Headless::new(64, 64).map_err(|e| anyhow!("no headless OpenGL context: {e}"))?;
     let clip = headless.clip_control();
     let bench = Bench { headless: &headless, clip };

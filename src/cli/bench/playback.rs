@@ -16,11 +16,12 @@ use crate::app::{BenchScript, ViewerOptions};
 pub struct PlaybackArgs {
     /// A trajectory, or a topology then a trajectory; none: the bundled sample.
     pub files: Vec<PathBuf>,
-    /// Redraws timed in the static phase, and trajectory frames shown in the playing phase.
-    #[arg(long, default_value_t = 60)]
+    /// Redraws timed in the static phase, and trajectory frames shown in the playing phase (at
+    /// least 1).
+    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..))]
     pub frames: u32,
-    /// Seconds to sit paused and idle while measuring CPU time.
-    #[arg(long, default_value_t = 5.0)]
+    /// Seconds to sit paused and idle while measuring CPU time (0.1 or more).
+    #[arg(long, default_value_t = 5.0, value_parser = parse_idle)]
     pub idle: f64,
     /// Window size, WxH.
     #[arg(long, default_value = "1280x800", value_parser = crate::cli::view::parse_size)]
@@ -43,7 +44,7 @@ pub fn run(args: PlaybackArgs) -> anyhow::Result<()> {
     let options = ViewerOptions {
         files: files.clone(),
         size: args.size,
-        bench: Some(BenchScript { frames: args.frames.max(1), idle: Duration::from_secs_f64(args.idle.max(0.1)) }),
+        bench: Some(BenchScript { frames: args.frames, idle: Duration::from_secs_f64(args.idle) }),
         selection,
         center,
         update_selection: args.shown.update_selection,
@@ -87,4 +88,12 @@ pub fn run(args: PlaybackArgs) -> anyhow::Result<()> {
         f.idle_redraws
     );
     Ok(())
+}
+
+/// Parse the idle time, seconds: a number of 0.1 or more (a shorter idle measures nothing).
+fn parse_idle(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(t) if t.is_finite() && t >= 0.1 => Ok(t),
+        _ => Err(format!("`{s}` needs a number of seconds, 0.1 or more")),
+    }
 }

@@ -57,7 +57,7 @@ pub fn run(args: ReadArgs) -> anyhow::Result<()> {
     };
     let prefix = args.atoms.unwrap_or(usize::MAX);
     if let Some(n) = args.atoms {
-        println!("decoding the first {n} atoms of each frame only");
+        println!("decoding the first {n} atoms of each frame only (every atom of a file that holds fewer)");
     }
     println!(
         "reading every frame (open + decode), {repeat} runs per mode; rates in atom·frames/s, median (first run); \
@@ -110,7 +110,8 @@ pub fn run(args: ReadArgs) -> anyhow::Result<()> {
             "{:<28} {:>6} {:>10} {:>6} {:>9.1} {:>9.1} {:>18} {:>18} {:>6.2}× {:>9}",
             name,
             format.to_string(),
-            atoms,
+            // the atoms decoded, which the rates count
+            atoms.min(prefix),
             frames,
             median_of(&|r| r.open),
             median_of(&|r| r.read),

@@ -89,8 +89,8 @@ pub struct RenderArgs {
     /// Skip the pipeline table.
     #[arg(long)]
     pub skip_pipelines: bool,
-    /// Frames of the trajectory that the "playing" row cycles through (kept in memory).
-    #[arg(long, default_value_t = 4)]
+    /// Frames of the trajectory that the "playing" row cycles through (kept in memory), at least 1.
+    #[arg(long, default_value_t = 4, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub trajectory_frames: usize,
     /// Write a PNG plot of frame time against atom count (random boxes of `--sweep` sizes, fitted
     /// view): forward `best`, the final fast path, the floor and the early floor.
@@ -295,8 +295,11 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
 }
 
 fn run_on(headless: &Headless, args: &RenderArgs) -> anyhow::Result<()> {
-    // the table's rows and views checked before the stages' table is measured
+    // the table's rows, views and reference size checked before the stages' table is measured
     chosen_rows(args)?;
+    if args.reference != "none" {
+        parse_size(&args.reference).map_err(|e| anyhow!("--reference: {e}"))?;
+    }
     if let Some(bad) = args.view.iter().find(|v| !VIEWS.contains(&v.as_str())) {
         bail!("--view: unknown view `{bad}` ({})", VIEWS.join(" or "));
     }

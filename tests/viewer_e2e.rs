@@ -672,14 +672,16 @@ fn a_colouring_chosen_stays_when_other_files_open() {
     let dir = temp_dir();
     let data = |name: &str| format!("{}/../shared/data/{name}", env!("CARGO_MANIFEST_DIR"));
     let (hvr, adk) = (data("1hvr.pdb"), data("adk_open.pdb"));
+    // the fresh images first: a viewer started beside the window would take its keyboard (no
+    // window manager gives the focus back)
+    let (w, _, by_chain) = screenshot(&x, "chain.png", &[&adk, "--color", "chain"]);
+    let (_, _, by_element) = screenshot(&x, "element.png", &[&adk]);
+    assert!(differing_scene_pixels(w, &by_chain, &by_element) > 10_000, "adk by chain looks as by element");
     let (mut viewer, _window, _) = open_window(&x, dir.path(), &[&hvr, "--color", "chain"]);
     xdotool(&x, &["key", "ctrl+o"]);
     std::thread::sleep(std::time::Duration::from_millis(300));
     xdotool(&x, &["type", "--delay", "10", &adk]);
     xdotool(&x, &["key", "Return"]);
-    let (w, _, by_chain) = screenshot(&x, "chain.png", &[&adk, "--color", "chain"]);
-    let (_, _, by_element) = screenshot(&x, "element.png", &[&adk]);
-    assert!(differing_scene_pixels(w, &by_chain, &by_element) > 10_000, "adk by chain looks as by element");
     // the window's screenshot, once the file is open and drawn (a loaded machine takes a while)
     within_a_minute("the window did not show adk by chain (the colouring chosen did not stay?)", || {
         let (_, _, opened) = saved_by_key(&x, dir.path(), "opened.png");

@@ -61,6 +61,9 @@ pub struct Playback {
     skip_frames: bool,
     due: Option<Instant>,
     skipped: u64,
+    /// Paused because the frames went (a followed file written again by a restarted job): plays
+    /// on once there are frames to play again.
+    paused_for_frames: bool,
 }
 
 impl Playback {
@@ -77,6 +80,7 @@ impl Playback {
             skip_frames: false,
             due: None,
             skipped: 0,
+            paused_for_frames: false,
         }
     }
 
@@ -176,6 +180,7 @@ impl Playback {
     pub fn pause(&mut self) {
         self.playing = false;
         self.due = None;
+        self.paused_for_frames = false;
     }
 
     /// Play if paused, pause if playing.
@@ -223,11 +228,19 @@ impl Playback {
     }
 
     /// The trajectory grew or shrank (follow mode): keep the current frame where it still exists.
+    /// Fewer than two frames pause playback; where it was playing, it plays on once there are
+    /// two again (unless paused meanwhile).
     pub fn set_frame_count(&mut self, frame_count: usize) {
         self.frame_count = frame_count;
         self.current = self.current.min(self.last_index());
         if frame_count < 2 {
+            let was = self.playing || self.paused_for_frames;
             self.pause();
+            self.paused_for_frames = was;
+        } else if std::mem::take(&mut self.paused_for_frames) {
+            // the frames are back: on from where it is, as it played before they went
+            self.playing = true;
+            self.due = Some(Instant::now() + self.period());
         }
     }
 
@@ -310,6 +323,31 @@ mod tests {
 
     fn at(t0: Instant, secs: f64) -> Instant {
         t0 + Duration::from_secs_f64(secs)
+    }
+
+    /// A followed file written again from its start has no frame for a while: playing pauses,
+    /// and plays on once frames are back, where the user did not pause it meanwhile.
+    #[test]
+    fn playing_pauses_while_the_frames_are_gone_and_plays_on_when_they_are_back() {
+        let t0 = Instant::now();
+        let mut p = Playback::new(10);
+        p.play(t0);
+        p.set_frame_count(0);
+        assert!(!p.is_playing());
+        p.set_frame_count(1);
+        assert!(!p.is_playing(), "one frame is nothing to play");
+        p.set_frame_count(3);
+        assert!(p.is_playing(), "plays on with frames back");
+        // paused by the user while the frames were gone: stays paused
+        p.set_frame_count(0);
+        p.pause();
+        p.set_frame_count(5);
+        assert!(!p.is_playing());
+        // never playing: stays paused
+        let mut q = Playback::new(10);
+        q.set_frame_count(0);
+        q.set_frame_count(10);
+        assert!(!q.is_playing());
     }
 
     #[test]

@@ -690,6 +690,36 @@ fn a_colouring_chosen_stays_when_other_files_open() {
     quit(&x, &mut viewer);
 }
 
+/// `--follow` started before the job wrote a whole frame (here, before its trajectory exists)
+/// opens on the topology's own frame, says so, and waits: the image is the structure's, as the
+/// structure alone opens.
+#[test]
+fn following_a_trajectory_not_yet_written_shows_the_topology_meanwhile() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let missing = dir.path().join("traj.xtc");
+    let png = dir.path().join("waiting.png");
+    let out = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args(["view", "--follow", GRO, missing.to_str().unwrap(), "--screenshot", png.to_str().unwrap()])
+        .env("DISPLAY", &x.display)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("until it holds a whole frame") && err.contains("traj.xtc"), "{err}");
+    let (w, _, waiting) = read_png(&png).unwrap();
+    let (_, _, structure) = screenshot(&x, "structure.png", &[GRO]);
+    assert_eq!(differing_scene_pixels(w, &waiting, &structure), 0, "not the topology's frame");
+    // without --follow, a missing trajectory is an error naming it, as before
+    let plain = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args(["view", GRO, missing.to_str().unwrap(), "--screenshot", png.to_str().unwrap()])
+        .env("DISPLAY", &x.display)
+        .output()
+        .unwrap();
+    assert_eq!(plain.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&plain.stderr).contains("traj.xtc"));
+}
+
 /// With the panel hidden (P), news shows over the scene for a while: "saved …" after S. A second
 /// S within that while saves the scene without it, the same pixels as the first.
 #[test]

@@ -354,3 +354,45 @@ fn failing_frames_are_reported_once_and_not_retried() {
     r.wait_until(|s| s.has_failed(6));
     assert_eq!((tries(6), tries(7)), (2, 1), "{:?}", r.log.lock().unwrap());
 }
+
+/// A followed trajectory that does not exist yet ([`atomcast::io::waiting::Waiting`]) holds no
+/// frame; once the job has written it, a refresh opens it and its frames stream as any file's. One
+/// whose atoms are not the topology's is an error, reported.
+#[test]
+fn a_trajectory_waited_for_streams_once_it_is_written() {
+    use atomcast::io::waiting::Waiting;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("traj.xtc");
+    let xtc = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_oplsaa.xtc");
+    let (tx, ready) = mpsc::channel();
+    let tx = Mutex::new(tx);
+    let notify = move || {
+        let _ = tx.lock().unwrap().send(());
+    };
+    let stream = FrameStream::new(Box::new(Waiting::new(&path, 47_681).unwrap()), 2, Box::new(notify));
+    assert_eq!(stream.frame_count(), 0);
+    stream.refresh();
+    ready.recv_timeout(Duration::from_secs(60)).unwrap();
+    assert_eq!((stream.frame_count(), stream.take_error()), (0, None), "nothing yet, and no error");
+    std::fs::copy(xtc, &path).unwrap();
+    stream.refresh();
+    ready.recv_timeout(Duration::from_secs(60)).unwrap();
+    assert_eq!(stream.frame_count(), 10);
+    stream.request(3, 1, false);
+    while !stream.has_frame(3) {
+        ready.recv_timeout(Duration::from_secs(60)).expect("frame 3 never came");
+    }
+    // another system's frames: refused, said
+    let wrong = FrameStream::new(Box::new(Waiting::new(&path, 5).unwrap()), 2, Box::new(|| {}));
+    wrong.refresh();
+    let mut error = None;
+    for _ in 0..600 {
+        error = error.or_else(|| wrong.take_error());
+        if error.is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    assert!(error.is_some_and(|e| e.contains("47681 atoms where the topology has 5")));
+    assert_eq!(wrong.frame_count(), 0);
+}

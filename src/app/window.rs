@@ -469,6 +469,7 @@ impl Viewer {
         options: ViewerOptions,
         proxy: EventLoopProxy<UserEvent>,
     ) -> Viewer {
+        let has_frames = stream.frame_count() > 0;
         let mut state = PanelState::new(stream.frame_count());
         state.version = options.version;
         state.radius = options.radius;
@@ -540,8 +541,10 @@ impl Viewer {
             selection_frame,
             center,
             shown_positions: Vec::new(),
+            // none of the trajectory's where it has no frame yet (a followed job's: `first` is
+            // then its topology's), so that its first is taken once it comes
+            shown: has_frames.then_some(0),
             frame: first,
-            shown: Some(0),
             shown_count: 0,
             applied_colors: None,
             applied_radii: None,
@@ -1412,7 +1415,10 @@ impl Viewer {
             return;
         }
         if let Some(path) = &scripted
-            && (self.shown == Some(self.state.playback.current()) || self.state.playback.is_playing())
+            && (self.shown == Some(self.state.playback.current())
+                || self.state.playback.is_playing()
+                // a followed trajectory with no frame yet: its topology's frame, as the window shows
+                || self.state.playback.frame_count() == 0)
         {
             let result = save_png(&g.gl, w, h, path);
             if let Err(e) = result {

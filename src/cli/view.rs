@@ -76,7 +76,9 @@ pub struct ViewArgs {
     #[arg(long, default_value_t = 3)]
     pub after_frames: u32,
     /// Follow a trajectory that a running simulation is still writing: frames it appends are picked
-    /// up (once a second) without reading the file again from the start. The panel has the same toggle.
+    /// up (once a second) without reading the file again from the start. Given a topology, it may
+    /// start before the trajectory holds a whole frame (the topology's frame shows meanwhile). The
+    /// panel has the same toggle.
     #[arg(long)]
     pub follow: bool,
     /// Start in an orthographic projection (parallel rays). The panel and the O key toggle it.
@@ -143,6 +145,31 @@ pub fn open(files: &[PathBuf], top: Option<&Path>) -> anyhow::Result<(Vec<PathBu
     Ok((files, system, first))
 }
 
+/// [`open`] for `--follow`: where the trajectory cannot be opened or holds no whole frame yet (a
+/// job that has only begun: the file missing, empty, or its first frame being written) but the
+/// topology opens, the topology's own frame is shown and the trajectory waited for
+/// ([`crate::io::waiting::Waiting`]), the reason said on the terminal. A trajectory that opens
+/// with frames gets [`open`]'s answer (atom counts that differ, say).
+fn open_following(files: &[PathBuf], top: Option<&Path>) -> anyhow::Result<(Vec<PathBuf>, System, Frame)> {
+    let opened = open(files, top);
+    let Err(e) = opened else { return opened };
+    let Ok((Some(topology), trajectory)) = crate::io::split_files(files, top) else { return Err(e) };
+    let why = match crate::io::open_trajectory(trajectory) {
+        Ok(r) if r.frame_count() > 0 => return Err(e),
+        Ok(_) => "no whole frame".to_string(),
+        Err(why) => why.to_string(),
+    };
+    let Ok((mut system, first)) = crate::app::open_files(&[topology.to_path_buf()], None) else { return Err(e) };
+    system.trajectory = Box::new(crate::io::waiting::Waiting::new(trajectory, system.topology.len())?);
+    system.topology_path = Some(topology.to_path_buf());
+    eprintln!(
+        "following {} until it holds a whole frame ({why}); showing {} meanwhile",
+        trajectory.display(),
+        topology.display()
+    );
+    Ok((files.to_vec(), system, first))
+}
+
 impl ViewArgs {
     /// The viewer options these arguments ask for, the window starting at frame `start`.
     pub fn options(&self, files: Vec<PathBuf>, start: usize) -> ViewerOptions {
@@ -200,10 +227,15 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     {
         bail!("--screenshot writes a PNG image: name it .png ({})", path.display());
     }
-    let (files, system, mut first) = open(&args.files, args.top.as_deref())?;
+    let (files, system, mut first) = if args.follow {
+        open_following(&args.files, args.top.as_deref())?
+    } else {
+        open(&args.files, args.top.as_deref())?
+    };
     let count = system.trajectory.frame_count();
-    let start = super::FrameRange::one(args.frame)
-        .indices(count)
+    // a followed trajectory with no frame yet starts at its first, once there is one
+    let start = if count == 0 { Ok(vec![0]) } else { super::FrameRange::one(args.frame).indices(count) };
+    let start = start
         .map_err(|e| anyhow::anyhow!("--frame: {e} ({})", system.trajectory.path().display()))?
         .first()
         .copied()

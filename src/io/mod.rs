@@ -17,6 +17,7 @@ pub mod lammps;
 pub mod pdb;
 pub mod text;
 pub mod trr;
+pub mod waiting;
 pub mod write;
 pub mod xtc;
 pub mod xyz;

@@ -659,8 +659,9 @@ impl<'a> Parser<'a> {
 
     /// The values after a text field: a word as a pattern where `*` is any run, a value in single
     /// quotes as written, one in double quotes as a regular expression of the whole value (VMD's:
-    /// `name "C[AB]"`, `resname "GL."`), and `A to B` the values from A to B in the order of their
-    /// characters, both included (VMD's `resname ALA to CYS`: ALA, ARG, ASN, ASP and CYS).
+    /// `name "C[AB]"`, `resname "GL."`), and `A to B` the values from A to B, both included
+    /// ([`Pattern::Range`]: VMD's `resname ALA to CYS` holds ALA, ARG, ASN, ASP, CYS and any name
+    /// between).
     fn patterns(&mut self, field: Token) -> Result<Vec<Pattern<'a>>, String> {
         // the raw words (their quotes kept) of the values word_tokens takes
         let first = self.next;

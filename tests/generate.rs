@@ -405,13 +405,15 @@ fn generate_refuses_what_it_cannot_write_before_writing() {
     let sample = dir.path().join("sample");
     let sample = sample.to_str().unwrap();
     let (xtc, gro) = (shared("adk_oplsaa.xtc"), shared("two_water_gro_multiframe.gro"));
-    let cases: [(Vec<&str>, &str); 8] = [
+    let cases: [(Vec<&str>, &str); 9] = [
         (vec!["random", "--atoms", "5", "--frames", "0", "-o", out], "--frames must be at least 1"),
         (vec!["random", "--atoms", "0", "-o", out], "--atoms must be at least 1"),
         (vec!["random", "--atoms", "5", "--density", "1e30", "-o", out], "at most 10"),
         (vec!["sample", "--out-dir", sample, "--atoms", "5", "--frames", "0"], "--frames must be at least 1"),
         (vec!["sample", "--out-dir", sample, "--atoms", "100", "--frames", "18446744073709551615"], "GiB of memory"),
         (vec!["sample", "--out-dir", sample, "--atoms", "4000000000", "--frames", "1"], "GiB of memory"),
+        // one atom, but each frame held costs its own bookkeeping
+        (vec!["sample", "--out-dir", sample, "--atoms", "1", "--frames", "400000000"], "GiB of memory"),
         (vec!["tile", "--top", xtc.to_str().unwrap(), "--copies", "2", "-o", out], "carries no topology"),
         (vec!["tile", "--top", gro.to_str().unwrap(), "--copies", "2", "--frames", "0", "-o", out], "--frames must be"),
     ];

@@ -496,6 +496,16 @@ fn the_window_opens_fitted_to_the_frame_it_starts_at() {
     let (w, h, rgb) = screenshot(&x, "last.png", &[xtc, "--frame", "9", "--size", "900x600"]);
     let n = atom_pixels(w, h, &rgb);
     assert!(n > 500, "frame 9 shows only {n} atom pixels");
+    // the frame it opens on is the one it read to fit the view, not read and shown once more
+    let dir = temp_dir();
+    let png = dir.path().join("again.png");
+    let out = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args([xtc, "--frame", "9", "--size", "320x240", "--screenshot", png.to_str().unwrap()])
+        .env("DISPLAY", &x.display)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(frames_shown(&String::from_utf8_lossy(&out.stdout)), 0, "frame 9 was read and shown again");
 }
 
 #[test]
@@ -710,6 +720,14 @@ fn following_a_trajectory_not_yet_written_shows_the_topology_meanwhile() {
     let (w, _, waiting) = read_png(&png).unwrap();
     let (_, _, structure) = screenshot(&x, "structure.png", &[GRO]);
     assert_eq!(differing_scene_pixels(w, &waiting, &structure), 0, "not the topology's frame");
+    // a selection made at a frame cannot be made before there is one: refused, said why
+    let select = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args(["view", "--follow", GRO, missing.to_str().unwrap(), "--select", "protein"])
+        .env("DISPLAY", &x.display)
+        .output()
+        .unwrap();
+    assert_eq!(select.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&select.stderr).contains("holds none yet"));
     // without --follow, a missing trajectory is an error naming it, as before
     let plain = Command::new(env!("CARGO_BIN_EXE_atomcast"))
         .args(["view", GRO, missing.to_str().unwrap(), "--screenshot", png.to_str().unwrap()])

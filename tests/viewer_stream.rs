@@ -21,8 +21,8 @@ struct Counting {
     broken_from: usize,
     log: Arc<Mutex<Vec<usize>>>,
     gate: Arc<AtomicUsize>,
-    /// What a refresh makes the reader warn of: `Some(true)` a warning new at each refresh (a frame
-    /// being written), `Some(false)` the same one each time (damage appended), `None` nothing.
+    /// What a refresh makes the reader warn of: `Some(true)` a frame cut short (being written: no
+    /// damage), `Some(false)` bytes that are no frame (damage appended), `None` nothing.
     warns: Option<bool>,
     refreshes: usize,
     warnings: Vec<String>,
@@ -64,11 +64,14 @@ impl TrajectoryReader for Counting {
     fn warnings(&self) -> &[String] {
         &self.warnings
     }
+    fn damaged_tail(&self) -> Option<&str> {
+        self.warnings.first().map(String::as_str).filter(|_| self.warns == Some(false))
+    }
     fn refresh(&mut self) -> Result<usize> {
         self.frames = self.grown;
         self.refreshes += 1;
         self.warnings = match self.warns {
-            Some(true) => vec![format!("frame {} is cut short after {} lines", self.frames, self.refreshes)],
+            Some(true) => vec![format!("frame {} is cut short", self.frames)],
             Some(false) => vec![format!("not a frame at byte 656 after frame {}", self.frames)],
             None => Vec::new(),
         };
@@ -288,9 +291,9 @@ fn refresh_picks_up_appended_frames() {
     r.wait_until(|s| s.has_frame(7));
 }
 
-/// Damage appended to a followed file (a warning that stays from one refresh to the next) is
-/// reported once, as an error the panel shows; a warning that changes at each refresh (a frame
-/// being written, cut short at another line each time) is not.
+/// Damage appended to a followed file (bytes after its frames that cannot be a frame, there at
+/// two refreshes in a row) is reported once, as an error the panel shows; a frame cut short (a
+/// writer that paused inside it), however long it stays, is not.
 #[test]
 fn damage_appended_to_a_followed_file_is_reported_once() {
     let refreshed = |r: &Rig, n: usize| {
@@ -382,17 +385,26 @@ fn a_trajectory_waited_for_streams_once_it_is_written() {
     while !stream.has_frame(3) {
         ready.recv_timeout(Duration::from_secs(60)).expect("frame 3 never came");
     }
-    // another system's frames: refused, said
-    let wrong = FrameStream::new(Box::new(Waiting::new(&path, 5).unwrap()), 2, Box::new(|| {}));
-    wrong.refresh();
-    let mut error = None;
-    for _ in 0..600 {
-        error = error.or_else(|| wrong.take_error());
-        if error.is_some() {
-            break;
+    // another system's frames: taken for a frame still being written while the file changes,
+    // refused once it stays as it is, and said once
+    let (tx, told) = mpsc::channel();
+    let tx = Mutex::new(tx);
+    let notify = move || {
+        let _ = tx.lock().unwrap().send(());
+    };
+    let wrong = FrameStream::new(Box::new(Waiting::new(&path, 5).unwrap()), 2, Box::new(notify));
+    let refreshed = |n: usize| {
+        for _ in 0..n {
+            wrong.refresh();
+            told.recv_timeout(Duration::from_secs(60)).expect("the refresh was never done");
         }
-        std::thread::sleep(Duration::from_millis(100));
-    }
-    assert!(error.is_some_and(|e| e.contains("47681 atoms where the topology has 5")));
+    };
+    refreshed(1);
+    assert_eq!(wrong.take_error(), None, "the first look at a file may catch a frame being written");
+    refreshed(1);
+    let error = wrong.take_error().unwrap_or_default();
+    assert!(error.contains("47681 atoms where the topology has 5"), "{error}");
+    refreshed(2);
+    assert_eq!(wrong.take_error(), None, "said once");
     assert_eq!(wrong.frame_count(), 0);
 }

@@ -159,6 +159,8 @@ impl Playback {
     /// starts again at the first. A trajectory of one frame (or none) never plays.
     pub fn play(&mut self, now: Instant) {
         if self.frame_count < 2 {
+            // nothing to play yet (a followed file whose frames are to come): once there is
+            self.paused_for_frames = true;
             return;
         }
         if self.mode == PlayMode::Once && self.current == self.last_index() {
@@ -185,7 +187,8 @@ impl Playback {
 
     /// Play if paused, pause if playing.
     pub fn toggle(&mut self, now: Instant) {
-        if self.playing { self.pause() } else { self.play(now) }
+        // waiting to play once there are frames counts as playing: the toggle stops the wait
+        if self.playing || self.paused_for_frames { self.pause() } else { self.play(now) }
     }
 
     /// Change what happens at the ends. Leaving bounce turns the direction forward again.
@@ -348,6 +351,19 @@ mod tests {
         q.set_frame_count(0);
         q.set_frame_count(10);
         assert!(!q.is_playing());
+        // asked to play before there were frames (`--play --follow` on a job just begun): plays
+        // once there are
+        let mut r = Playback::new(0);
+        r.play(t0);
+        assert!(!r.is_playing());
+        r.set_frame_count(4);
+        assert!(r.is_playing());
+        // and the toggle (Space) while it waits calls the wait off
+        let mut u = Playback::new(1);
+        u.toggle(t0);
+        u.toggle(t0);
+        u.set_frame_count(4);
+        assert!(!u.is_playing());
     }
 
     #[test]

@@ -53,10 +53,10 @@ struct State {
     restarts: u64,
     /// What the last restart found, for the panel (not an error).
     notice: Option<String>,
-    /// What the reader warned of the file at the last refresh, and the warnings already reported
-    /// (see [`follow_warnings`]).
-    last_warnings: Vec<String>,
-    told_warnings: Vec<String>,
+    /// The damage the reader found after the file's frames at the last refresh, and the one
+    /// reported (see [`follow_damage`]).
+    last_damage: Option<String>,
+    told_damage: Option<String>,
     quit: bool,
     decoded: u64,
     decode_total: Duration,
@@ -177,8 +177,8 @@ impl FrameStream {
                 refresh: false,
                 restarts: 0,
                 notice: None,
-                last_warnings: reader.warnings().to_vec(),
-                told_warnings: reader.warnings().to_vec(),
+                last_damage: reader.damaged_tail().map(str::to_string),
+                told_damage: reader.damaged_tail().map(str::to_string),
                 quit: false,
                 decoded: 0,
                 decode_total: Duration::ZERO,
@@ -304,6 +304,13 @@ impl FrameStream {
         self.shared.lock().error.take()
     }
 
+    /// Whether an error or a notice waits to be taken ([`FrameStream::take_error`],
+    /// [`FrameStream::take_notice`]): the window draws again to show it.
+    pub fn has_news(&self) -> bool {
+        let s = self.shared.lock();
+        s.error.is_some() || s.notice.is_some()
+    }
+
     /// Counters of the reader thread.
     pub fn stats(&self) -> StreamStats {
         let s = self.shared.lock();
@@ -322,16 +329,19 @@ impl Drop for FrameStream {
     }
 }
 
-/// The warnings of a followed file's reader (`now`, after a refresh) that were there at the
-/// refresh before too and are not told yet, joined: damage appended after its frames (bytes that
-/// are no frame), which stops following there. A warning seen once only is what a frame being
-/// written gives ("cut short"): it goes at the next refresh, as the frame is whole.
-fn follow_warnings(s: &mut State, now: Vec<String>) -> Option<String> {
-    let stayed: Vec<String> =
-        now.iter().filter(|w| s.last_warnings.contains(w) && !s.told_warnings.contains(w)).cloned().collect();
-    s.told_warnings.extend(stayed.iter().cloned());
-    s.last_warnings = now;
-    (!stayed.is_empty()).then(|| format!("{}; following reads no frame past it", stayed.join("; ")))
+/// What to report of a followed file's damage (`now`, the reader's [`damaged_tail`] after a
+/// refresh: bytes after its frames that cannot be a frame, which following goes no further than):
+/// said once, where it was there at the refresh before too and is not told yet.
+///
+/// [`damaged_tail`]: crate::io::TrajectoryReader::damaged_tail
+fn follow_damage(s: &mut State, now: Option<String>) -> Option<String> {
+    let stayed = now.as_ref().filter(|d| s.last_damage.as_ref() == Some(*d) && s.told_damage.as_ref() != Some(*d));
+    let said = stayed.map(|d| format!("{d}; following reads no frame past it"));
+    if said.is_some() {
+        s.told_damage.clone_from(&now);
+    }
+    s.last_damage = now;
+    said
 }
 
 fn run_reader(shared: &Shared, notify: &Notify) {
@@ -346,23 +356,19 @@ fn run_reader(shared: &Shared, notify: &Notify) {
         if s.refresh {
             s.refresh = false;
             drop(s);
-            let (result, restarted, path, count, warnings) = {
+            let (result, restarted, path, count, damage) = {
                 let mut reader = shared.reader.write().unwrap_or_else(|e| e.into_inner());
                 let before = reader.restarts();
                 let result = reader.refresh();
-                let warnings = reader.warnings().to_vec();
-                (
-                    result,
-                    reader.restarts() != before,
-                    reader.path().display().to_string(),
-                    reader.frame_count(),
-                    warnings,
-                )
+                let damage = reader.damaged_tail().map(str::to_string);
+                (result, reader.restarts() != before, reader.path().display().to_string(), reader.frame_count(), damage)
             };
             let mut s = shared.lock();
-            if let Some(said) = follow_warnings(&mut s, warnings)
-                && s.error.is_none()
-            {
+            if restarted {
+                // another file's damage: none told yet
+                (s.last_damage, s.told_damage) = (None, None);
+            }
+            if let Some(said) = follow_damage(&mut s, damage) {
                 s.error = Some(said);
             }
             if restarted {

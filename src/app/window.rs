@@ -87,6 +87,9 @@ pub struct ViewerOptions {
     pub play: bool,
     /// Frame to start at.
     pub frame: usize,
+    /// Which frame of the trajectory the first frame handed to the window is (frame 0 unless
+    /// said; where `frame` could be read, that one, so that it is not read again).
+    pub first_is: usize,
     /// Playback rate, frames per second.
     pub fps: f64,
     /// Keep the rate by skipping frames, instead of showing every frame.
@@ -146,6 +149,7 @@ impl Default for ViewerOptions {
             version: ShaderVersion::Best,
             play: false,
             frame: 0,
+            first_is: 0,
             fps: crate::app::playback::DEFAULT_FPS,
             skip_frames: false,
             view: crate::camera::ViewChoice::default(),
@@ -469,7 +473,7 @@ impl Viewer {
         options: ViewerOptions,
         proxy: EventLoopProxy<UserEvent>,
     ) -> Viewer {
-        let has_frames = stream.frame_count() > 0;
+        let (has_frames, first_is) = (stream.frame_count() > 0, options.first_is);
         let mut state = PanelState::new(stream.frame_count());
         state.version = options.version;
         state.radius = options.radius;
@@ -543,7 +547,7 @@ impl Viewer {
             shown_positions: Vec::new(),
             // none of the trajectory's where it has no frame yet (a followed job's: `first` is
             // then its topology's), so that its first is taken once it comes
-            shown: has_frames.then_some(0),
+            shown: has_frames.then_some(first_is),
             frame: first,
             shown_count: 0,
             applied_colors: None,
@@ -1669,6 +1673,11 @@ impl ApplicationHandler<UserEvent> for Viewer {
                 }
                 let wanted = self.state.playback.current();
                 if self.shown != Some(wanted) && self.stream.has_frame(wanted) {
+                    self.request_redraw();
+                }
+                // a read error or a notice (damage appended to a followed file, its restart) shows
+                // at once, not at the next move of the mouse
+                if self.stream.has_news() {
                     self.request_redraw();
                 }
             }

@@ -103,8 +103,11 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     match args.kind {
         Kind::Sample(a) => {
             at_least_one(a.atoms, a.frames)?;
-            // the topology, and every frame: the simulation keeps them all until they are written
-            let bytes = a.atoms as u128 * (PER_ATOM_BYTES + a.frames as u128 * FRAME_BYTES_PER_ATOM);
+            // the topology, and every frame: the simulation keeps them all (and an energy each)
+            // until they are written
+            let per_frame = (std::mem::size_of::<Frame>() + std::mem::size_of::<generate::DropletEnergy>()) as u128;
+            let bytes = a.atoms as u128 * (PER_ATOM_BYTES + a.frames as u128 * FRAME_BYTES_PER_ATOM)
+                + a.frames as u128 * per_frame;
             super::ensure_memory(&format!("--atoms {} --frames {}", a.atoms, a.frames), bytes)?;
             let params = DropletParams { atoms: a.atoms, frames: a.frames, seed: a.seed, ..DropletParams::default() };
             write_sample(&a.out_dir, &params)

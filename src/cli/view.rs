@@ -154,13 +154,19 @@ fn open_following(files: &[PathBuf], top: Option<&Path>) -> anyhow::Result<(Vec<
     let opened = open(files, top);
     let Err(e) = opened else { return opened };
     let Ok((Some(topology), trajectory)) = crate::io::split_files(files, top) else { return Err(e) };
+    // a topology that names its atoms (a bare trajectory as the first file is refused as `open`
+    // refuses it)
+    if !crate::io::detect_format(topology).is_ok_and(|f| f.has_topology()) {
+        return Err(e);
+    }
     let why = match crate::io::open_trajectory(trajectory) {
         Ok(r) if r.frame_count() > 0 => return Err(e),
         Ok(_) => "no whole frame".to_string(),
         Err(why) => why.to_string(),
     };
     let Ok((mut system, first)) = crate::app::open_files(&[topology.to_path_buf()], None) else { return Err(e) };
-    system.trajectory = Box::new(crate::io::waiting::Waiting::new(trajectory, system.topology.len())?);
+    let Ok(waiting) = crate::io::waiting::Waiting::new(trajectory, system.topology.len()) else { return Err(e) };
+    system.trajectory = Box::new(waiting);
     system.topology_path = Some(topology.to_path_buf());
     eprintln!(
         "following {} until it holds a whole frame ({why}); showing {} meanwhile",
@@ -183,6 +189,7 @@ impl ViewArgs {
             version: self.shader,
             play: self.play,
             frame: start,
+            first_is: 0,
             fps: self.fps,
             skip_frames: self.skip_frames,
             view: self.camera.choice(),
@@ -233,6 +240,14 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
         open(&args.files, args.top.as_deref())?
     };
     let count = system.trajectory.frame_count();
+    let shown = &args.shown;
+    if count == 0 && (shown.select.is_some() || shown.center.is_some() || shown.fit.is_some()) {
+        bail!(
+            "--select, --center and --fit are made at a frame, and {} holds none yet: start without them (the \
+             panel makes them once a frame is there)",
+            system.trajectory.path().display()
+        );
+    }
     // a followed trajectory with no frame yet starts at its first, once there is one
     let start = if count == 0 { Ok(vec![0]) } else { super::FrameRange::one(args.frame).indices(count) };
     let start = start
@@ -245,10 +260,11 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     }
     // the window opens on the frame it starts at, fitted to it (where that frame cannot be read,
     // on frame 0, and the panel says why)
+    let mut first_is = 0;
     if start > 0 {
         let mut shown_first = Frame::default();
         if system.trajectory.read_frame(start, &mut shown_first).is_ok() {
-            first = shown_first;
+            (first, first_is) = (shown_first, start);
         }
     }
     if args.cell && crate::render::CellBox::of_frame(&first).is_none() {
@@ -258,6 +274,8 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
         eprintln!("warning: --cell: frame {start} of {file} has no periodic cell (none given, or one of no volume)");
     }
     let mut options = args.options(files, start);
+    // the window shows it without reading it again
+    options.first_is = first_is;
     // the selection made at the frame the viewer starts at, as it is shown
     let shown = super::Shown::new(&args.shown, &system, start)?;
     options.selection_frame = args.shown.select_frame_in(count, system.trajectory.path())?.unwrap_or(start);

@@ -402,6 +402,12 @@ pub trait TrajectoryReader: Send + Sync {
     }
     /// Problems found that did not stop the reader (a damaged tail, a skipped record, …).
     fn warnings(&self) -> &[String];
+    /// Where the frames end at bytes that cannot be a frame (not a frame cut short, which a writer
+    /// may still be finishing): what the reader warned of it. A followed file goes no further
+    /// there. The default: none known (text formats cannot tell the two apart from a refresh).
+    fn damaged_tail(&self) -> Option<&str> {
+        None
+    }
     /// Look for frames appended since the index was built (a simulation still writing): XTC and
     /// TRR scan on from the end of the last frame indexed, DCD reads its header again, the text
     /// formats index the file again from the start of its last frame ([`text::refresh`]). Returns

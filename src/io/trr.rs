@@ -275,6 +275,9 @@ impl TrajectoryReader for TrrReader {
     fn warnings(&self) -> &[String] {
         &self.warnings
     }
+    fn damaged_tail(&self) -> Option<&str> {
+        self.indexed.tail_warning.as_deref().filter(|_| self.indexed.tail_damaged)
+    }
     fn restarts(&self) -> u64 {
         self.indexed.restarts
     }

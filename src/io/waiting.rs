@@ -3,9 +3,14 @@
 //! frame until a refresh finds the file whole enough to open; from then on it is that file's own
 //! reader. No GL here.
 
+use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
+use std::time::SystemTime;
 
 use super::{Error, Format, Frame, Result, TrajectoryReader, open_trajectory};
+
+/// A file as a refresh saw it: length, time of the last change, inode.
+type Stamp = (u64, Option<SystemTime>, u64);
 
 /// A trajectory file that does not yet hold a whole frame (or does not exist yet), of `atoms`
 /// atoms (the topology's): no frame until [`TrajectoryReader::refresh`] opens it.
@@ -15,6 +20,9 @@ pub struct Waiting {
     atoms: usize,
     opened: Option<Box<dyn TrajectoryReader>>,
     warnings: Vec<String>,
+    /// The file at the last refresh, and the one whose atoms were refused (said once).
+    seen: Option<Stamp>,
+    refused: Option<Stamp>,
 }
 
 impl Waiting {
@@ -24,7 +32,15 @@ impl Waiting {
         let format = Format::from_extension(path).ok_or_else(|| {
             Error::in_file(path, "cannot tell the file format from its name (no frame to look at yet)")
         })?;
-        Ok(Waiting { path: path.to_path_buf(), format, atoms, opened: None, warnings: Vec::new() })
+        Ok(Waiting {
+            path: path.to_path_buf(),
+            format,
+            atoms,
+            opened: None,
+            warnings: Vec::new(),
+            seen: None,
+            refused: None,
+        })
     }
 }
 
@@ -56,15 +72,33 @@ impl TrajectoryReader for Waiting {
     fn warnings(&self) -> &[String] {
         self.opened.as_ref().map_or(&self.warnings, |r| r.warnings())
     }
+    fn damaged_tail(&self) -> Option<&str> {
+        self.opened.as_ref().and_then(|r| r.damaged_tail())
+    }
     /// Until the file opens: try to open it, which fails while it is missing, empty or its first
-    /// frame is not whole (nothing then: still waiting), and succeeds once a frame is (an error
-    /// where its atoms are not the topology's). Then the file's own refresh.
+    /// frame is not whole (nothing then: still waiting), and succeeds once a frame is. A text file
+    /// is tried only once it ends with a whole line (a writer in the middle of a number has not
+    /// written the frame), and atoms that are not the topology's are taken for a frame still being
+    /// written while the file changes, and refused (once) once it stays as it is. Then the file's
+    /// own refresh.
     fn refresh(&mut self) -> Result<usize> {
+        use std::os::unix::fs::MetadataExt;
         if let Some(r) = &mut self.opened {
             return r.refresh();
         }
+        let Ok(meta) = std::fs::metadata(&self.path) else { return Ok(0) };
+        let stamp = (meta.len(), meta.modified().ok(), meta.ino());
+        let settled = self.seen.replace(stamp) == Some(stamp);
+        let text = matches!(self.format, Format::Xyz | Format::Pdb | Format::Gro | Format::LammpsDump);
+        if meta.len() == 0 || self.refused == Some(stamp) || (text && !ends_with_a_whole_line(&self.path)) {
+            return Ok(0);
+        }
         let Ok(reader) = open_trajectory(&self.path) else { return Ok(0) };
         if reader.atom_count() != self.atoms {
+            if !settled {
+                return Ok(0);
+            }
+            self.refused = Some(stamp);
             return Err(Error::in_file(
                 &self.path,
                 format!("its frames hold {} atoms where the topology has {}", reader.atom_count(), self.atoms),
@@ -76,5 +110,47 @@ impl TrajectoryReader for Waiting {
     }
     fn restarts(&self) -> u64 {
         self.opened.as_ref().map_or(0, |r| r.restarts())
+    }
+}
+
+/// Whether the file's last byte ends a line.
+fn ends_with_a_whole_line(path: &Path) -> bool {
+    let mut last = [0u8; 1];
+    std::fs::File::open(path)
+        .and_then(|mut f| {
+            f.seek(SeekFrom::End(-1))?;
+            f.read_exact(&mut last)
+        })
+        .is_ok_and(|()| last[0] == b'\n')
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A text trajectory's first frame written in pieces: cut inside a number (no whole last
+    /// line), it is not taken, so that `-3` of `-30.482` is never read as -3; once its line ends
+    /// it is, and its atoms are the file's.
+    #[test]
+    fn a_text_frame_cut_inside_its_last_line_is_waited_for() {
+        let source = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/2r9r-1b.xyz"))
+            .unwrap_or_default();
+        let lines: Vec<&str> = source.lines().take(1286).collect();
+        assert_eq!(lines.len(), 1286, "2r9r-1b.xyz holds a frame of 1,284 atoms");
+        let whole = lines.join("\n") + "\n";
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("traj.xyz");
+        let mut w = Waiting::new(&path, 1284).unwrap();
+        assert_eq!(w.refresh().ok(), Some(0), "no file yet");
+        // the last atom line cut inside its last number
+        std::fs::write(&path, &whole[..whole.len() - 4]).unwrap();
+        assert_eq!(w.refresh().ok(), Some(0));
+        assert_eq!(w.refresh().ok(), Some(0), "still cut: still waiting");
+        std::fs::write(&path, &whole).unwrap();
+        assert_eq!(w.refresh().ok(), Some(1));
+        let mut f = Frame::default();
+        w.read_frame(0, &mut f).unwrap();
+        let z: f32 = lines[1285].split_whitespace().nth(3).unwrap().parse().unwrap();
+        assert_eq!(f.positions.last().map(|p| p[2]), Some(z));
     }
 }

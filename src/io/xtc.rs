@@ -369,6 +369,9 @@ impl TrajectoryReader for XtcReader {
     fn warnings(&self) -> &[String] {
         &self.warnings
     }
+    fn damaged_tail(&self) -> Option<&str> {
+        self.indexed.tail_warning.as_deref().filter(|_| self.indexed.tail_damaged)
+    }
     fn restarts(&self) -> u64 {
         self.indexed.restarts
     }

@@ -496,16 +496,6 @@ fn the_window_opens_fitted_to_the_frame_it_starts_at() {
     let (w, h, rgb) = screenshot(&x, "last.png", &[xtc, "--frame", "9", "--size", "900x600"]);
     let n = atom_pixels(w, h, &rgb);
     assert!(n > 500, "frame 9 shows only {n} atom pixels");
-    // the frame it opens on is the one it read to fit the view, not read and shown once more
-    let dir = temp_dir();
-    let png = dir.path().join("again.png");
-    let out = Command::new(env!("CARGO_BIN_EXE_atomcast"))
-        .args([xtc, "--frame", "9", "--size", "320x240", "--screenshot", png.to_str().unwrap()])
-        .env("DISPLAY", &x.display)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert_eq!(frames_shown(&String::from_utf8_lossy(&out.stdout)), 0, "frame 9 was read and shown again");
 }
 
 #[test]

@@ -87,9 +87,6 @@ pub struct ViewerOptions {
     pub play: bool,
     /// Frame to start at.
     pub frame: usize,
-    /// Which frame of the trajectory the first frame handed to the window is (frame 0 unless
-    /// said; where `frame` could be read, that one, so that it is not read again).
-    pub first_is: usize,
     /// Playback rate, frames per second.
     pub fps: f64,
     /// Keep the rate by skipping frames, instead of showing every frame.
@@ -149,7 +146,6 @@ impl Default for ViewerOptions {
             version: ShaderVersion::Best,
             play: false,
             frame: 0,
-            first_is: 0,
             fps: crate::app::playback::DEFAULT_FPS,
             skip_frames: false,
             view: crate::camera::ViewChoice::default(),
@@ -473,7 +469,7 @@ impl Viewer {
         options: ViewerOptions,
         proxy: EventLoopProxy<UserEvent>,
     ) -> Viewer {
-        let (has_frames, first_is) = (stream.frame_count() > 0, options.first_is);
+        let has_frames = stream.frame_count() > 0;
         let mut state = PanelState::new(stream.frame_count());
         state.version = options.version;
         state.radius = options.radius;
@@ -547,7 +543,7 @@ impl Viewer {
             shown_positions: Vec::new(),
             // none of the trajectory's where it has no frame yet (a followed job's: `first` is
             // then its topology's), so that its first is taken once it comes
-            shown: has_frames.then_some(first_is),
+            shown: has_frames.then_some(0),
             frame: first,
             shown_count: 0,
             applied_colors: None,

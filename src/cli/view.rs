@@ -189,7 +189,6 @@ impl ViewArgs {
             version: self.shader,
             play: self.play,
             frame: start,
-            first_is: 0,
             fps: self.fps,
             skip_frames: self.skip_frames,
             view: self.camera.choice(),
@@ -260,11 +259,10 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     }
     // the window opens on the frame it starts at, fitted to it (where that frame cannot be read,
     // on frame 0, and the panel says why)
-    let mut first_is = 0;
     if start > 0 {
         let mut shown_first = Frame::default();
         if system.trajectory.read_frame(start, &mut shown_first).is_ok() {
-            (first, first_is) = (shown_first, start);
+            first = shown_first;
         }
     }
     if args.cell && crate::render::CellBox::of_frame(&first).is_none() {
@@ -274,8 +272,6 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
         eprintln!("warning: --cell: frame {start} of {file} has no periodic cell (none given, or one of no volume)");
     }
     let mut options = args.options(files, start);
-    // the window shows it without reading it again
-    options.first_is = first_is;
     // the selection made at the frame the viewer starts at, as it is shown
     let shown = super::Shown::new(&args.shown, &system, start)?;
     options.selection_frame = args.shown.select_frame_in(count, system.trajectory.path())?.unwrap_or(start);

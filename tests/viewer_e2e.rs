@@ -678,6 +678,8 @@ fn a_colouring_chosen_stays_when_other_files_open() {
     let (_, _, by_element) = screenshot(&x, "element.png", &[&adk]);
     assert!(differing_scene_pixels(w, &by_chain, &by_element) > 10_000, "adk by chain looks as by element");
     let (mut viewer, _window, _) = open_window(&x, dir.path(), &[&hvr, "--color", "chain"]);
+    // a first screenshot: the window is up and takes keys (a Ctrl+O before it was lost)
+    saved_by_key(&x, dir.path(), "hvr.png");
     xdotool(&x, &["key", "ctrl+o"]);
     std::thread::sleep(std::time::Duration::from_millis(300));
     xdotool(&x, &["type", "--delay", "10", &adk]);

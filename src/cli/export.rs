@@ -65,7 +65,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let format = FrameWriter::format_for(out_path)?;
     let as_gro = format == Format::Gro;
     // said once: a cell that starts away from 0 (a LAMMPS dump's) where the format has no corner
-    let mut told_origin = FrameWriter::keeps_cell_origin(format);
+    let mut told_origin = false;
     let place = Placement::new(out_path)?;
     let bar = if std::io::stderr().is_terminal() && indices.len() > 1 {
         indicatif::ProgressBar::new(indices.len() as u64)
@@ -93,7 +93,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
             if let (Some(step), true) = (frame.step, as_gro) {
                 title += &format!(" step= {step}");
             }
-            if !told_origin && frame.cell.is_some() && frame.cell_origin != [0.0; 3] {
+            if !told_origin && FrameWriter::moves_to_origin(format, &frame) {
                 let [x, y, z] = frame.cell_origin;
                 eprintln!(
                     "note: {format} cells start at 0, and frame {i}'s starts at ({x}, {y}, {z}) Å: its atoms are \

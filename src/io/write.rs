@@ -89,21 +89,21 @@ impl FrameWriter {
         }
     }
 
-    /// Whether the format keeps the corner a cell starts from (XYZ's `Origin=`). The others start
-    /// every cell at 0: [`FrameWriter::write_frame`] moves a frame whose cell starts elsewhere (a
-    /// LAMMPS dump's `xlo ylo zlo`) by minus that corner, so that its atoms lie in the cell written.
-    pub fn keeps_cell_origin(format: Format) -> bool {
-        format == Format::Xyz
+    /// Whether `frame` goes into a file of `format` moved by minus the corner its cell starts
+    /// from: a cell away from 0 (a LAMMPS dump's `xlo ylo zlo`) where the format starts every cell
+    /// at 0 (all but XYZ, whose `Origin=` keeps the corner), so that the atoms lie in the cell
+    /// written.
+    pub fn moves_to_origin(format: Format, frame: &Frame) -> bool {
+        format != Format::Xyz && frame.cell.is_some() && frame.cell_origin != [0.0; 3]
     }
 
     /// Append `frame`, whose atoms `topology` names (the text formats write names and elements;
     /// the binary ones positions, cell, step and time only). `title` heads a text frame. A frame
     /// whose cell starts away from 0 is written moved by minus that corner where the format keeps
-    /// no corner ([`FrameWriter::keeps_cell_origin`]).
+    /// no corner ([`FrameWriter::moves_to_origin`]).
     pub fn write_frame(&mut self, topology: &Topology, frame: &Frame, title: &str) -> Result<()> {
         let moved;
-        let frame = if frame.cell.is_some() && frame.cell_origin != [0.0; 3] && !Self::keeps_cell_origin(self.format())
-        {
+        let frame = if Self::moves_to_origin(self.format(), frame) {
             let [ox, oy, oz] = frame.cell_origin;
             let positions = frame.positions.iter().map(|&[x, y, z]| [x - ox, y - oy, z - oz]).collect();
             moved = Frame { positions, cell: frame.cell, cell_origin: [0.0; 3], time: frame.time, step: frame.step };

@@ -665,6 +665,14 @@ fn a_selection_is_made_at_the_frame_select_frame_names() {
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--select-frame 10") && err.contains("adk_oplsaa.xtc"), "{err}");
+    // --fit-frame past the end names itself as well
+    let o = atomcast(&["export", s(&gro), s(&xtc), "--fit", "backbone", "--fit-frame", "10", "-o", "/dev/null"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--fit-frame 10") && err.contains("has 10 frames (") && err.contains("adk_oplsaa.xtc"),
+        "{err}"
+    );
 }
 
 /// Frames asked for past the end of a one-frame file are refused in words that agree with the

@@ -396,3 +396,100 @@ fn check_nan_frame(r: Box<dyn TrajectoryReader>, intact: &[Frame], at: usize, na
     r.read_frame(2, &mut f).unwrap();
     assert_eq!(f, intact[2], "{name}: frame 2 reads as before");
 }
+
+/// A TRR frame's first version-string length is the string's with its terminating zero (13 after
+/// GROMACS's 12): one that disagrees is damage at its byte. In frame 3 the three frames before it
+/// are kept and the warning names byte 1444; in frame 0 the file is refused.
+#[test]
+fn a_trr_version_string_length_that_lies_is_damage_at_its_byte() {
+    let dir = temp_dir("slen-trr");
+    let src = std::fs::read(data("trr_test_only_10_frame_10_atoms.trr")).unwrap();
+    let intact = all_frames(&open_trr(&data("trr_test_only_10_frame_10_atoms.trr")).unwrap());
+    let p = patched(dir.path(), "slen.trr", &src, &[(3 * 480 + 4, i32::MAX.to_be_bytes())]);
+    let r = open_trr(&p).unwrap();
+    assert_eq!(all_frames(&r), intact[..3].to_vec());
+    let warned = r.warnings().join("\n");
+    assert!(warned.contains("byte 1444") && warned.contains("version string"), "{warned}");
+    let p = patched(dir.path(), "slen0.trr", &src, &[(4, (-1i32).to_be_bytes())]);
+    assert_refused(open_trr(&p), &["byte 4", "version string length -1"]);
+}
+
+/// A 2023-format XTC gives its compressed byte count as 64 bits: a negative one is named as such,
+/// at its byte, not taken for a file cut short.
+#[test]
+fn a_negative_64_bit_xtc_byte_count_is_named() {
+    let dir = temp_dir("xtc2023");
+    let src = std::fs::read(data("xtc_test_only_10_frame_10_atoms.xtc")).unwrap();
+    let xtc = open_xtc(&data("xtc_test_only_10_frame_10_atoms.xtc")).unwrap();
+    // each frame as 2023 writes it: magic 2023, and the 32-bit count at byte 88 made 64 bits
+    let mut out = Vec::new();
+    let mut ends = xtc.offsets().to_vec();
+    ends.push(src.len() as u64);
+    for (k, w) in ends.windows(2).enumerate() {
+        let mut f = src[w[0] as usize..w[1] as usize].to_vec();
+        f[..4].copy_from_slice(&2023i32.to_be_bytes());
+        let count = i64::from(u32::from_be_bytes(f[88..92].try_into().unwrap()));
+        let count = if k == 2 { -5 } else { count };
+        f.splice(88..92, count.to_be_bytes());
+        out.extend(f);
+    }
+    let path = dir.path().join("neg2023.xtc");
+    std::fs::write(&path, &out).unwrap();
+    let r = open_xtc(&path).unwrap();
+    assert_eq!(all_frames(&r), all_frames(&xtc)[..2].to_vec(), "the frames before the damage read as before");
+    let at = 2 * (ends[1] - ends[0] + 4);
+    let warned = r.warnings().join("\n");
+    assert!(warned.contains("negative byte count -5") && warned.contains(&format!("byte {}", at + 88)), "{warned}");
+}
+
+/// A box that holds NaN is damage of its frame (as GRO and LAMMPS refuse one), named at the box's
+/// byte: not a frame without a cell. The other frames read as before. Frame 3 of a real XTC and
+/// TRR, and frame 1 of a DCD with a cell written here.
+#[test]
+fn a_box_that_is_not_a_number_is_an_error_of_its_frame() {
+    let dir = temp_dir("nan-box");
+    let nan = f32::NAN.to_be_bytes();
+    let check = |r: &dyn TrajectoryReader, intact: &[Frame], bad: usize, at: usize, name: &str| {
+        assert_eq!(r.frame_count(), intact.len(), "{name}: every frame is indexed");
+        for (i, want) in intact.iter().enumerate() {
+            let mut f = Frame::default();
+            match r.read_frame(i, &mut f) {
+                Ok(()) => assert!(i != bad && f == *want, "{name}: frame {i}"),
+                Err(e) => {
+                    let e = e.to_string();
+                    assert_eq!(i, bad, "{name}: {e}");
+                    assert!(e.contains("not a finite number") && e.contains(&format!("byte {at}")), "{name}: {e}");
+                }
+            }
+        }
+    };
+    let xtc = open_xtc(&data("xtc_test_only_10_frame_10_atoms.xtc")).unwrap();
+    assert!(all_frames(&xtc)[3].cell.is_some());
+    let src = std::fs::read(data("xtc_test_only_10_frame_10_atoms.xtc")).unwrap();
+    // the box follows magic, atoms, step and time; its second value is NaN
+    let at = xtc.offsets()[3] as usize + 16;
+    let p = patched(dir.path(), "box.xtc", &src, &[(at + 4, nan)]);
+    check(&open_xtc(&p).unwrap(), &all_frames(&xtc), 3, at, "box.xtc");
+    // TRR frames of 480 bytes, the box after an 84-byte header
+    let trr = open_trr(&data("trr_test_only_10_frame_10_atoms.trr")).unwrap();
+    assert!(all_frames(&trr)[3].cell.is_some());
+    let src = std::fs::read(data("trr_test_only_10_frame_10_atoms.trr")).unwrap();
+    let at = 3 * 480 + 84;
+    let p = patched(dir.path(), "box.trr", &src, &[(at, nan)]);
+    check(&open_trr(&p).unwrap(), &all_frames(&trr), 3, at, "box.trr");
+    // DCD: each frame opens with its unit-cell record (a marker, then A as a little-endian f64)
+    let path = dir.path().join("cell.dcd");
+    let mut w = atomcast::io::dcd::DcdWriter::create(&path, 4, true).unwrap();
+    for k in 0..3 {
+        let positions = (0..4).map(|i| [i as f32, k as f32, 1.5]).collect();
+        let cell = Some([[20.0, 0.0, 0.0], [0.0, 21.0, 0.0], [0.0, 0.0, 22.0]]);
+        w.write_frame(&Frame { positions, cell, ..Frame::default() }).unwrap();
+    }
+    w.finish().unwrap();
+    let dcd = DcdReader::open(&path).unwrap();
+    let src = std::fs::read(&path).unwrap();
+    let frame_len = 56 + 3 * (8 + 4 * 4);
+    let at = src.len() - 2 * frame_len;
+    let p = patched(dir.path(), "nan.dcd", &src, &[(at + 4, [0; 4]), (at + 8, [0, 0, 0xf8, 0x7f])]);
+    check(&DcdReader::open(&p).unwrap(), &all_frames(&dcd), 1, at, "nan.dcd");
+}

@@ -848,6 +848,22 @@ fn a_bad_file_is_an_error_naming_it_not_a_window() {
     assert!(err.starts_with("error: ") && err.contains("empty.dcd"), "{err}");
 }
 
+/// With no display the viewer says so in its own words (winit's name a line of its source), and
+/// what to do instead, after reading the file.
+#[test]
+fn no_display_is_an_error_that_says_what_to_do() {
+    let pdb = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/1hvr.pdb");
+    let out = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .arg(pdb)
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no display") && err.contains("xvfb-run") && !err.contains(".rs:"), "{err}");
+}
+
 /// `xdotool` on the test's display (XTest: the X server sees a real pointer and keyboard).
 fn xdotool(x: &Xvfb, args: &[&str]) {
     let out = Command::new("xdotool")

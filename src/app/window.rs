@@ -230,8 +230,21 @@ pub fn open_dropped_files(shown: &[PathBuf], path: &Path) -> (Vec<PathBuf>, anyh
     (files, opened)
 }
 
+/// An error that says what to do where there is no display to open a window on (winit's own
+/// names a line of its source).
+pub fn no_display_check() -> anyhow::Result<()> {
+    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
+        anyhow::bail!(
+            "cannot open a window: no display (neither DISPLAY nor WAYLAND_DISPLAY is set); run it under \
+             `xvfb-run`, or draw images headless with `atomcast render`"
+        );
+    }
+    Ok(())
+}
+
 /// Open the window on `system` (its first frame already read into `first`) and run until it closes.
 pub fn run(system: System, first: Frame, options: ViewerOptions) -> anyhow::Result<RunReport> {
+    no_display_check()?;
     let event_loop = EventLoop::<UserEvent>::with_user_event().build().context("cannot open a window")?;
     let proxy = event_loop.create_proxy();
     let mut viewer = Viewer::of_system(system, first, options, proxy);

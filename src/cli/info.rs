@@ -361,8 +361,8 @@ pub fn run(args: InfoArgs) -> anyhow::Result<()> {
         }
         Some(c) if !c.passed() => {
             anyhow::bail!(
-                "{} frames read, but the reader warned of the file ({})",
-                grouped(c.frames),
+                "{} read, but the reader warned of the file ({})",
+                crate::io::frame_count_words(c.frames),
                 info.files.join(" + ")
             )
         }

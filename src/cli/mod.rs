@@ -405,6 +405,13 @@ impl Shown {
         // the fit's atoms are chosen at the frame fitted onto, as it is shown
         if let Some(text) = &args.fit {
             let onto = args.fit_frame.unwrap_or(first);
+            if onto >= reader.frame_count() {
+                anyhow::bail!(
+                    "--fit-frame {onto}: frame {onto} does not exist: the file has {} ({})",
+                    crate::io::frame_count_words(reader.frame_count()),
+                    reader.path().display()
+                );
+            }
             let mut reference = crate::io::Frame::default();
             let at = if onto == first {
                 &frame

@@ -35,11 +35,12 @@ pub struct RenderArgs {
     /// Shader version that draws: `best` (exact anywhere), or a teaching stage v0, v1, v2, v3, v4.
     #[arg(long, default_value = "best")]
     pub shader: ShaderVersion,
-    /// Image size, `WIDTHxHEIGHT` in pixels.
+    /// Image size, `WIDTHxHEIGHT` in pixels: at most 16384 a side as drawn (`--antialias` included).
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
     pub size: (u32, u32),
     /// Smooth edges by supersampling: draw the image N times wider and higher, then average each
-    /// N × N block of pixels into one (1: off; OVITO's antialiasing level, PyMOL's `antialias`).
+    /// N × N block of pixels into one, N from 1 (off) to 8 (OVITO's antialiasing level, PyMOL's
+    /// `antialias`).
     #[arg(long, default_value = "1", value_name = "N", value_parser = clap::value_parser!(u32).range(1..=8))]
     pub antialias: u32,
     /// `--eye`, `--target`, `--up`, `--fov`.

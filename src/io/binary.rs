@@ -267,6 +267,15 @@ pub fn check_finite(path: &Path, at: u64, suspect: bool, positions: &[[f32; 3]])
     }
 }
 
+/// The error of a frame whose box (`values`, as the file gives them, from byte `at`) holds a value
+/// that is not a finite number: a damaged frame, not one without a cell (a box of zeros is that).
+pub fn check_finite_box(path: &Path, at: u64, values: impl IntoIterator<Item = f64>) -> Result<()> {
+    match values.into_iter().find(|v| !v.is_finite()) {
+        Some(v) => Err(Error::at_byte(path, at, format!("the frame's box holds {v}, not a finite number"))),
+        None => Ok(()),
+    }
+}
+
 /// Lengths (Å) and the cosines of α (b,c), β (a,c), γ (a,b) of box vectors given as rows.
 pub fn lengths_cosines(cell: &Cell) -> ([f64; 3], [f64; 3]) {
     let v = cell.map(|r| r.map(f64::from));

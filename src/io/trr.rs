@@ -17,8 +17,8 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use super::binary::{
-    BinaryFile, Bytes, Endian, Indexed, Probe, SUSPECT_MAGNITUDE, cell_or_none, check_finite, size_positions,
-    with_scratch,
+    BinaryFile, Bytes, Endian, Indexed, Probe, SUSPECT_MAGNITUDE, cell_or_none, check_finite, check_finite_box,
+    size_positions, with_scratch,
 };
 use super::index_cache::IndexCache;
 use super::{Error, Format, Frame, Result, TrajectoryReader};
@@ -54,9 +54,13 @@ fn parse_header(path: &Path, at: u64, b: &[u8]) -> Result<Option<Header>> {
     if magic != MAGIC {
         return Err(bad(0, format!("not a TRR frame: magic number {magic}, expected {MAGIC}")));
     }
-    let (Some(_slen), Some(len)) = (r.i32(), r.i32()) else { return Ok(None) };
+    let (Some(slen), Some(len)) = (r.i32(), r.i32()) else { return Ok(None) };
     if !(0..=128).contains(&len) {
         return Err(bad(8, format!("invalid version string length {len}")));
+    }
+    // the string's length with its terminating zero, then the string (GROMACS: 13, then 12)
+    if slen != len + 1 {
+        return Err(bad(4, format!("invalid version string length {slen}: the string after it holds {len} bytes")));
     }
     let len = len as usize;
     if r.skip(len + (4 - len % 4) % 4).is_none() {
@@ -227,6 +231,9 @@ impl TrrReader {
             x.chunks_exact(8).any(|v| v.first().is_some_and(|&b| b & 0x7f >= 0x47))
         };
         check_finite(path, at, suspect, &out.positions)?;
+        if h.box_size > 0 {
+            check_finite_box(path, at + h.header_len, cell.iter().flatten().map(|&v| f64::from(v)))?;
+        }
         out.cell = if h.box_size > 0 { cell_or_none(cell) } else { None };
         out.time = h.time.is_finite().then_some(h.time);
         out.step = Some(i64::from(h.step));

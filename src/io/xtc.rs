@@ -20,7 +20,8 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 
 use super::binary::{
-    BinaryFile, Bytes, Endian, Indexed, Probe, SUSPECT_MAGNITUDE, cell_or_none, check_finite, size_positions,
+    BinaryFile, Bytes, Endian, Indexed, Probe, SUSPECT_MAGNITUDE, cell_or_none, check_finite, check_finite_box,
+    size_positions,
 };
 use super::index_cache::IndexCache;
 use super::{Error, Format, Frame, Result, TrajectoryReader};
@@ -102,6 +103,10 @@ fn parse_header(path: &Path, at: u64, b: &[u8]) -> Result<Option<Header>> {
             n
         } else {
             let Some(n) = r.u64() else { return Ok(None) };
+            // (an i64 in xdrfile's writer)
+            if (n as i64) < 0 {
+                return Err(bad(88, format!("negative byte count {} of the compressed positions", n as i64)));
+            }
             n
         };
         // Every compressed atom takes at least 9 bits (three small integers below 8, the smallest
@@ -301,6 +306,8 @@ impl XtcReader {
             }
         }
         check_finite(path, at, magnitude >= SUSPECT_MAGNITUDE, &out.positions)?;
+        // (the box follows magic, atoms, step and time)
+        check_finite_box(path, at + 16, h.cell.iter().flatten().map(|&v| f64::from(v)))?;
         out.cell = cell_or_none(h.cell);
         out.time = h.time.is_finite().then_some(f64::from(h.time));
         out.step = Some(i64::from(h.step));

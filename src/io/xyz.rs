@@ -33,6 +33,8 @@ pub struct XyzReader {
 struct Layout {
     species: usize,
     pos: usize,
+    /// The columns `Properties` names in all (an atom line holds at least these).
+    columns: usize,
     cell: Option<Cell>,
     origin: [f32; 3],
     time: Option<f64>,
@@ -222,8 +224,11 @@ fn parse_frame(path: &Path, buf: &[u8], first_line: u64, atoms: usize, wanted: u
     text::parse_lines(region, first_line + 2, atoms, &mut frame.positions, |l| {
         let mut t = text::tokens(l);
         let fields = t.nth(pos).zip(t.next()).zip(t.next());
-        let ((x, y), z) =
-            fields.ok_or_else(|| format!("expected at least {} columns, found {}", pos + 3, text::shown(l)))?;
+        let too_few = || format!("expected at least {} columns, found {}", layout.columns, text::shown(l));
+        let ((x, y), z) = fields.ok_or_else(too_few)?;
+        if pos + 3 + t.count() < layout.columns {
+            return Err(too_few());
+        }
         text::parse_xyz([x, y, z])
     })
     .map_err(|(n, m)| Error::at_line(path, n, m))?;
@@ -242,8 +247,9 @@ fn parse_frame(path: &Path, buf: &[u8], first_line: u64, atoms: usize, wanted: u
 }
 
 /// `key=value` pairs of an extended-XYZ comment line (values may be double-quoted), one at a time:
-/// a comment of millions of pairs holds no list of them.
-fn key_values(line: &[u8]) -> impl Iterator<Item = (&[u8], &[u8])> {
+/// a comment of millions of pairs holds no list of them. With each, whether its value is whole
+/// (`false` for a quote that the line does not close).
+fn key_values(line: &[u8]) -> impl Iterator<Item = (&[u8], &[u8], bool)> {
     let mut rest = line;
     std::iter::from_fn(move || {
         while let Some(start) = rest.iter().position(|b| !b.is_ascii_whitespace()) {
@@ -252,16 +258,17 @@ fn key_values(line: &[u8]) -> impl Iterator<Item = (&[u8], &[u8])> {
             let (key, after) = rest.split_at(key_end);
             match after.split_first() {
                 Some((b'=', value_on)) => {
-                    let (value, next) = if let Some(quoted) = value_on.strip_prefix(b"\"") {
-                        let end = memchr::memchr(b'"', quoted).unwrap_or(quoted.len());
-                        let (v, n) = quoted.split_at(end);
-                        (v, n.get(1..).unwrap_or(&[]))
+                    let (value, next, closed) = if let Some(quoted) = value_on.strip_prefix(b"\"") {
+                        let close = memchr::memchr(b'"', quoted);
+                        let (v, n) = quoted.split_at(close.unwrap_or(quoted.len()));
+                        (v, n.get(1..).unwrap_or(&[]), close.is_some())
                     } else {
                         let end = value_on.iter().position(u8::is_ascii_whitespace).unwrap_or(value_on.len());
-                        value_on.split_at(end)
+                        let (v, n) = value_on.split_at(end);
+                        (v, n, true)
                     };
                     rest = next;
-                    return Some((key, value));
+                    return Some((key, value, closed));
                 }
                 _ => rest = after,
             }
@@ -271,11 +278,15 @@ fn key_values(line: &[u8]) -> impl Iterator<Item = (&[u8], &[u8])> {
 }
 
 fn parse_comment(comment: &[u8]) -> std::result::Result<Layout, String> {
-    let mut layout = Layout { species: 0, pos: 1, cell: None, origin: [0.0; 3], time: None, step: None };
+    let mut layout = Layout { species: 0, pos: 1, columns: 4, cell: None, origin: [0.0; 3], time: None, step: None };
     if memchr::memchr(b'=', comment).is_none() {
         return Ok(layout);
     }
-    for (key, value) in key_values(comment) {
+    for (key, value, closed) in key_values(comment) {
+        const READ: [&[u8]; 6] = [b"Lattice", b"Origin", b"Properties", b"Time", b"step", b"timestep"];
+        if !closed && READ.iter().any(|k| key.eq_ignore_ascii_case(k)) {
+            return Err(format!("the quote of {}= is not closed on the line", text::shown(key)));
+        }
         if key.eq_ignore_ascii_case(b"Lattice") {
             let v: Vec<f32> = text::tokens(value).map_while(text::parse_f32).collect();
             if let [ax, ay, az, bx, by, bz, cx, cy, cz] = v.as_slice() {
@@ -295,24 +306,42 @@ fn parse_comment(comment: &[u8]) -> std::result::Result<Layout, String> {
             let mut parts = value.split(|&b| b == b':');
             let (mut col, mut species, mut pos) = (0usize, None, None);
             while let Some(name) = parts.next() {
-                let (Some(_kind), Some(count)) = (parts.next(), parts.next()) else {
+                let (Some(kind), Some(count)) = (parts.next(), parts.next()) else {
                     return Err(format!("Properties must be name:type:count triples, found {}", text::shown(value)));
                 };
+                // the extended-XYZ types: string, real, integer, logical
+                if ![b"S", b"R", b"I", b"L"].iter().any(|k| kind.eq_ignore_ascii_case(*k)) {
+                    return Err(format!(
+                        "Properties: {} has type {}, not one of S, R, I, L",
+                        text::shown(name),
+                        text::shown(kind)
+                    ));
+                }
                 let count = text::parse_count(count)
                     .filter(|&c| c <= 1024)
                     .ok_or_else(|| format!("bad column count in Properties: {}", text::shown(value)))?;
                 if name.eq_ignore_ascii_case(b"species") || (species.is_none() && name.eq_ignore_ascii_case(b"Z")) {
                     species = Some(col);
                 }
-                if name.eq_ignore_ascii_case(b"pos") && count >= 3 {
+                if name.eq_ignore_ascii_case(b"pos") {
+                    if !(kind.eq_ignore_ascii_case(b"R") && count == 3) {
+                        return Err(format!("Properties: pos must be pos:R:3, found {}", text::shown(value)));
+                    }
                     pos = Some(col);
                 }
                 col += count;
             }
             layout.pos = pos.ok_or_else(|| "Properties has no pos:R:3 column".to_string())?;
+            layout.columns = col;
             layout.species = species.unwrap_or(usize::MAX);
         } else if key.eq_ignore_ascii_case(b"Time") {
-            layout.time = text::parse_f64(value);
+            // (free text after `Time=` in a plain comment is no time; a number that is not finite is
+            // a damaged one)
+            let number = fast_float2::parse::<f64, _>(text::trim(value)).ok();
+            if number.is_some_and(|t| !t.is_finite()) {
+                return Err(format!("Time must be a finite number, found {}", text::shown(value)));
+            }
+            layout.time = number;
         } else if key.eq_ignore_ascii_case(b"step") || key.eq_ignore_ascii_case(b"timestep") {
             layout.step = text::parse_int(value);
         }
@@ -466,5 +495,34 @@ mod tests {
         assert!(parse_comment(br#"Lattice="1 2 nan""#).is_err());
         // a box of zeros is no cell, as in GRO, XTC and TRR
         assert_eq!(parse_comment(br#"Lattice="0 0 0 0 0 0 0 0 0" Properties=species:S:1:pos:R:3"#).unwrap().cell, None);
+    }
+
+    #[test]
+    fn a_damaged_extended_comment_is_refused_by_what_is_wrong() {
+        let refused = |comment: &[u8], why: &str| {
+            let e = parse_comment(comment).unwrap_err();
+            assert!(e.contains(why), "{}: {e}", String::from_utf8_lossy(comment));
+        };
+        refused(br#"Lattice="10 0 0 0 10 0 0 0 10 Properties=species:S:1:pos:R:3"#, "not closed");
+        refused(b"Properties=species:S:1:pos:Q:3", "not one of S, R, I, L");
+        refused(b"Properties=species:S:1:pos:I:3", "pos:R:3");
+        refused(b"Properties=species:S:1:pos:R:2", "pos:R:3");
+        refused(b"Properties=species:S:1:pos:R:3 Time=nan", "finite");
+        // free text after Time= is a plain comment's, no time
+        assert_eq!(parse_comment(b"Time=later, step 5").unwrap().time, None);
+        // a quote left open in a key this reader does not read is the comment's business
+        assert_eq!(parse_comment(br#"Properties=species:S:1:pos:R:3 note="open"#).unwrap().columns, 4);
+        assert_eq!(parse_comment(b"Properties=species:S:1:pos:R:3:vel:R:3").unwrap().columns, 7);
+    }
+
+    #[test]
+    fn atom_lines_short_of_the_columns_properties_names_are_refused_with_their_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("short.xyz");
+        let frame = "2\nProperties=species:S:1:pos:R:3:vel:R:3\nO 0 0 0 1 1 1\nH 1 0 0 1 1\n";
+        std::fs::write(&path, frame).unwrap();
+        let reader = XyzReader::open(&path).unwrap();
+        let e = reader.read_frame(0, &mut Frame::default()).unwrap_err().to_string();
+        assert!(e.contains("short.xyz:4") && e.contains("at least 7 columns"), "{e}");
     }
 }

@@ -33,9 +33,7 @@ pub struct PlaybackArgs {
 
 /// Run the benchmark and print its table.
 pub fn run(args: PlaybackArgs) -> anyhow::Result<()> {
-    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
-        anyhow::bail!("bench playback needs a window: set DISPLAY (e.g. run it under `xvfb-run`)");
-    }
+    crate::app::window::no_display_check()?;
     let (files, system, first) = crate::cli::view::open(&args.files, None)?;
     let atoms = system.topology.len();
     let frames_in_file = system.trajectory.frame_count();

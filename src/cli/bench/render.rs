@@ -308,9 +308,10 @@ fn run_on(headless: &Headless, args: &RenderArgs) -> anyhow::Result<()> {
     if !(args.skip_stages && args.skip_pipelines) || args.plot.is_none() {
         let scene = Scene::load(&args.scene, need_frames, args.tile)?;
         println!(
-            "bench render: {}, {} frames in memory, {width}×{height}, {}",
+            "bench render: {}, {} frames in memory (the playing row cycles through {}), {width}×{height}, {}",
             scene.label,
             scene.frames.len(),
+            args.trajectory_frames.max(2).min(scene.frames.len()),
             headless.description()
         );
         if scene.from_files && !args.skip_stages {

@@ -664,6 +664,33 @@ fn ctrl_o_opens_other_files_in_the_same_window() {
     quit(&x, &mut viewer);
 }
 
+/// Files opened (Ctrl+O) while a trajectory plays go on playing, as the playback settings stay,
+/// and the window's title names them: once the title names adk's DIMS trajectory, screenshots a
+/// while apart show different frames.
+#[test]
+fn files_opened_while_playing_go_on_playing_under_their_name() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let (mut viewer, _window, _) = open_window(&x, dir.path(), &[GRO, XTC, "--play", "--fps", "20"]);
+    saved_by_key(&x, dir.path(), "playing.png");
+    xdotool(&x, &["key", "ctrl+o"]);
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    xdotool(&x, &["type", "--delay", "10", &format!("{PDB} {DCD}")]);
+    xdotool(&x, &["key", "Return"]);
+    within_a_minute("the window's title did not name the files opened", || {
+        let found =
+            Command::new("xdotool").args(["search", "--name", "adk_dims.dcd"]).env("DISPLAY", &x.display).output();
+        found.ok().filter(|o| o.status.success() && !o.stdout.is_empty()).map(|_| ())
+    });
+    let (w, _, first) = saved_by_key(&x, dir.path(), "first.png");
+    within_a_minute("the files opened did not play (paused after Ctrl+O?)", || {
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        let (_, _, later) = saved_by_key(&x, dir.path(), "later.png");
+        (differing_scene_pixels(w, &first, &later) > 0).then_some(())
+    });
+    quit(&x, &mut viewer);
+}
+
 /// A colouring chosen stays when other files open (Ctrl+O), as the radius and projection do:
 /// 1HVR by chain, then adk's PDB opened in the window, is adk's PDB opened by chain.
 #[test]

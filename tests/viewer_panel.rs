@@ -11,7 +11,7 @@ use atomcast::app::panel::{PanelState, show_side_panel};
 use atomcast::app::playback::PlayMode;
 use atomcast::render::ShaderVersion;
 use egui_kittest::Harness;
-use egui_kittest::kittest::Queryable;
+use egui_kittest::kittest::{NodeT, Queryable};
 
 fn harness(frames: usize) -> Harness<'static, PanelState> {
     Harness::builder().with_size(egui::vec2(420.0, 1400.0)).build_ui_state(
@@ -135,6 +135,24 @@ fn the_cell_toggle_works_only_where_the_file_gives_a_cell() {
     assert!(h.state().show_cell);
     click(&mut h, "periodic cell (C)");
     assert!(!h.state().show_cell);
+}
+
+/// Where the file gives no cell the cell and whole-molecule boxes show unticked (nothing is drawn
+/// or made whole), and the choice stays for the next file with a cell.
+#[test]
+fn without_a_cell_its_boxes_show_unticked_and_the_choice_stays() {
+    let mut h = harness(3);
+    (h.state_mut().show_cell, h.state_mut().whole) = (true, true);
+    h.run();
+    for label in ["periodic cell (C)", "whole molecules (W)"] {
+        let shown = format!("{:?}", h.get_by_label(label).accesskit_node().toggled());
+        assert!(shown.contains("False"), "{label}: {shown}");
+    }
+    assert!(h.state().show_cell && h.state().whole, "the choice is kept");
+    h.state_mut().facts.cell = Some([[30.0, 0.0, 0.0], [0.0, 30.0, 0.0], [0.0, 0.0, 30.0]]);
+    h.run();
+    let shown = format!("{:?}", h.get_by_label("periodic cell (C)").accesskit_node().toggled());
+    assert!(shown.contains("True"), "{shown}");
 }
 
 /// The depth cue is `best`'s alone: its toggle works there, shows the strength while on, and is
@@ -421,6 +439,18 @@ fn the_stride_field_sets_the_frames_a_step_moves() {
     assert_eq!(h.state().playback.current(), 7);
 }
 
+/// A stride longer than the file's frames (a 1-frame file opened on the way) is shown as it is and
+/// kept: the field clamps what is typed, not what it is given.
+#[test]
+fn a_stride_past_the_frames_stays() {
+    let mut h = harness(1);
+    h.state_mut().playback.set_stride(5);
+    h.run();
+    h.run();
+    h.get_by_value("stride 5");
+    assert_eq!(h.state().playback.stride(), 5);
+}
+
 /// The picks over the scene: a ring on each atom, a dashed line between each two picked one after
 /// the other with its length, and the angle at the middle one, as the terminal gives them; an atom
 /// behind the eye is not drawn, and nothing lies outside the scene.
@@ -600,6 +630,38 @@ fn the_file_section_counts_in_the_singular_for_one() {
     h.state_mut().facts.atoms = 1;
     h.run();
     h.get_by_label("1 atom, 10 frames");
+}
+
+/// What the readers warned of as the files were opened shows in the file section (a file cut
+/// inside a frame: the frames after it are missing).
+#[test]
+fn what_the_reader_warned_of_shows_in_the_file_section() {
+    let mut h = harness(1);
+    h.state_mut().facts.warnings = vec!["incomplete frame at byte 165188 ignored (cut.xtc)".into()];
+    h.run();
+    h.get_by_label("warning: incomplete frame at byte 165188 ignored (cut.xtc)");
+}
+
+/// The window's rate shows only while it redraws: once it has not redrawn for a second the line
+/// says so, as the scene's does, and the panel asks for the redraw that turns it idle.
+#[test]
+fn the_window_rate_is_shown_only_while_the_window_redraws() {
+    for (ago, shown) in [
+        (Duration::ZERO, "window: 82.9 redraws/s, last 3.00 ms"),
+        (Duration::from_secs(5), "window: idle, its last redraw took 3.00 ms"),
+    ] {
+        let mut state = PanelState::new(10);
+        state.stats.fps = 82.9;
+        state.stats.frame_time = Duration::from_millis(3);
+        state.stats.redrawn_at = Instant::now().checked_sub(ago);
+        let h = Harness::builder().with_size(egui::vec2(420.0, 1400.0)).build_ui_state(
+            |ui, state: &mut PanelState| {
+                show_side_panel(ui, state, Instant::now());
+            },
+            state,
+        );
+        h.get_by_label(shown);
+    }
 }
 
 #[test]

@@ -27,6 +27,8 @@ pub struct Statistics {
     pub scene_time: Duration,
     /// When the scene was last drawn: a rate is shown only while the scene is being drawn.
     pub scene_drawn_at: Option<Instant>,
+    /// When the window last redrew: its rate is shown only while it is redrawing.
+    pub redrawn_at: Option<Instant>,
     /// Time the reader took to decode the frame shown.
     pub decode_time: Duration,
     /// Bytes sent to the GPU by the last redraw that drew the scene.
@@ -61,6 +63,9 @@ pub struct FileFacts {
     /// The RMSD (Å) of the atoms fitted on, in the frame shown as fitted, from the frame fitted
     /// onto (VMD's RMSD trajectory tool, frame by frame).
     pub fit_rmsd: Option<f64>,
+    /// What the readers warned of as the files were opened (a file cut inside a frame, a header
+    /// that promises more frames than the file holds), as the terminal has it too.
+    pub warnings: Vec<String>,
 }
 
 /// Everything the panel edits or shows.
@@ -442,9 +447,14 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             ui.add(egui::Slider::new(&mut state.depth_cue_strength, 0.0..=1.0).custom_parser(finite).text("strength"));
         }
         let has_cell = state.facts.cell.is_some();
-        ui.add_enabled(has_cell, egui::Checkbox::new(&mut state.show_cell, "periodic cell (C)"))
+        // without a cell the boxes show unticked, as nothing is drawn or made whole; the choice
+        // stays for the next file that has one
+        let (mut no_cell, mut no_whole) = (false, false);
+        let (cell, whole) =
+            if has_cell { (&mut state.show_cell, &mut state.whole) } else { (&mut no_cell, &mut no_whole) };
+        ui.add_enabled(has_cell, egui::Checkbox::new(cell, "periodic cell (C)"))
             .on_disabled_hover_text("the file gives no periodic cell");
-        ui.add_enabled(has_cell, egui::Checkbox::new(&mut state.whole, "whole molecules (W)"))
+        ui.add_enabled(has_cell, egui::Checkbox::new(whole, "whole molecules (W)"))
             .on_hover_text("molecules that cross the cell's faces in one piece, as gmx trjconv -pbc mol")
             .on_disabled_hover_text("the file gives no periodic cell");
         if has_cell {
@@ -566,17 +576,24 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
         let ms = s.scene_time.as_secs_f64() * 1e3;
         // a paused, unmoved scene is not drawn again: the last rate would be stale; after a pause
         // the rate is 0 until two draws give an interval
-        let drawing = s.scene_drawn_at.is_some_and(|t| now.saturating_duration_since(t) <= SCENE_IDLE_AFTER);
+        let recent = |t: Option<Instant>| t.is_some_and(|t| now.saturating_duration_since(t) <= SCENE_IDLE_AFTER);
+        let (drawing, redrawing) = (recent(s.scene_drawn_at), recent(s.redrawn_at));
+        if drawing || redrawing {
+            // the lines turn idle of themselves: one redraw once a second has passed without one
+            ui.ctx().request_repaint_after(SCENE_IDLE_AFTER + Duration::from_millis(50));
+        }
         ui.label(match (drawing, s.scene_fps > 0.0) {
             (true, true) => format!("scene: {:.1} fps, {ms:.2} ms a frame", s.scene_fps),
             (true, false) => format!("scene: {ms:.2} ms a frame"),
             (false, _) => format!("scene: idle, its last frame took {ms:.2} ms"),
         });
         let last = s.frame_time.as_secs_f64() * 1e3;
-        ui.label(if s.fps > 0.0 {
+        ui.label(if redrawing && s.fps > 0.0 {
             format!("window: {:.1} redraws/s, last {last:.2} ms", s.fps)
-        } else {
+        } else if redrawing {
             format!("window: last redraw {last:.2} ms")
+        } else {
+            format!("window: idle, its last redraw took {last:.2} ms")
         });
         ui.label(format!("decode {:.2} ms per frame", s.decode_time.as_secs_f64() * 1e3));
         ui.label(format!("{} uploaded per frame", human_bytes(s.bytes_per_frame)));
@@ -605,6 +622,12 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
         let (atoms, frames) = (f.atoms, state.playback.frame_count());
         let plural = |n: usize| if n == 1 { "" } else { "s" };
         ui.label(format!("{atoms} atom{}, {frames} frame{}", plural(atoms), plural(frames)));
+        for w in f.warnings.iter().take(3) {
+            ui.add(egui::Label::new(egui::RichText::new(format!("warning: {w}")).color(egui::Color32::YELLOW)).wrap());
+        }
+        if f.warnings.len() > 3 {
+            ui.label(format!("and {} warnings more (the terminal has them)", f.warnings.len() - 3));
+        }
         match f.cell {
             Some(c) => {
                 for (name, row) in ["a", "b", "c"].iter().zip(c) {
@@ -694,7 +717,13 @@ fn playback_section(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) {
     // up to the last frame: a stride of it goes from end to end
     let most = p.frame_count().saturating_sub(1).max(1);
     ui.horizontal(|ui| {
-        let drag = egui::DragValue::new(&mut stride).range(1..=most).custom_parser(finite).prefix("stride ");
+        // (a stride longer than this file's frames stays what it was for the next file: clamped
+        // only as it is edited)
+        let drag = egui::DragValue::new(&mut stride)
+            .range(1..=most)
+            .clamp_existing_to_range(false)
+            .custom_parser(finite)
+            .prefix("stride ");
         let hover = "the frames a tick and the step buttons move (VMD's step): 10 plays every tenth frame";
         if ui.add(drag).on_hover_text(hover).changed() {
             p.set_stride(stride);

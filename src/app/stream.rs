@@ -276,6 +276,11 @@ impl FrameStream {
         self.shared.lock().failed.iter().find(|f| f.0 == index).map(|f| f.1.clone())
     }
 
+    /// The frame whose read failed with `why`, where one did (see [`FrameStream::take_error`]).
+    pub fn failed_frame(&self, why: &str) -> Option<usize> {
+        self.shared.lock().failed.iter().find(|f| f.1 == why).map(|f| f.0)
+    }
+
     /// Frames in the trajectory as the reader knows them (grows after [`FrameStream::refresh`]).
     pub fn frame_count(&self) -> usize {
         self.shared.lock().frame_count

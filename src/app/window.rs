@@ -343,6 +343,9 @@ struct Viewer {
     egui_repaint_at: Option<Instant>,
     last_redraw: Option<Instant>,
     fps_avg: f64,
+    /// The frame whose read error the status line tells of, where it tells of one, and whether
+    /// playback has been at that frame since.
+    read_error_of: Option<(usize, bool)>,
     /// The last redraw that drew the scene, and the scene draws per second (averaged).
     last_scene_draw: Option<Instant>,
     scene_fps_avg: f64,
@@ -379,6 +382,9 @@ const SHADER_POLL: Duration = Duration::from_millis(500);
 /// How often follow mode looks for appended frames.
 const FOLLOW_POLL: Duration = Duration::from_secs(1);
 
+/// How the status line starts where it tells of a frame that could not be read.
+const READ_ERROR: &str = "read error: ";
+
 impl Viewer {
     /// The viewer of `system` (its first frame read into `first`), its frames read by a thread
     /// of their own that wakes the event loop through `proxy`.
@@ -388,6 +394,9 @@ impl Viewer {
             Some(top) if top != trajectory => vec![top, trajectory],
             _ => vec![trajectory],
         };
+        // (a followed file's last frame still being written is no damage: the stream reports what
+        // is, as it follows)
+        let warnings = if options.follow { Vec::new() } else { system.warnings.clone() };
         let stream_proxy = proxy.clone();
         let stream = FrameStream::new(
             system.trajectory,
@@ -396,12 +405,15 @@ impl Viewer {
                 let _ = stream_proxy.send_event(UserEvent::Stream);
             }),
         );
-        Viewer::new(system.topology, render_files, first, stream, options, proxy)
+        let mut viewer = Viewer::new(system.topology, render_files, first, stream, options, proxy);
+        viewer.state.facts.warnings = warnings;
+        viewer
     }
 
     /// Open `files` in this window in place of what it shows (the panel's *Open*, Ctrl+O, a file
-    /// dropped on it): the view fitted to them, every atom shown, at frame 0, paused. The shader
-    /// version, radius, projection, cell, background and playback settings stay. Files that
+    /// dropped on it): the view fitted to them, every atom shown, at frame 0, playing where the
+    /// files before were playing (and the new ones have frames to play). The shader version,
+    /// radius, projection, cell, background and playback settings stay. Files that
     /// cannot be opened are refused on the panel, and what was shown stays. One file alone is
     /// opened as a dropped one is: a bare trajectory that fits the topology shown goes with it.
     fn open(&mut self, files: &[PathBuf]) {
@@ -425,6 +437,7 @@ impl Viewer {
     /// this window shows ([`Viewer::open`]).
     fn show_system(&mut self, files: &[PathBuf], system: System, first: Frame) {
         let p = &self.state.playback;
+        let playing = p.is_playing();
         let options = ViewerOptions {
             files: files.to_vec(),
             size: self.options.size,
@@ -456,10 +469,14 @@ impl Viewer {
         opened.state.light = self.state.light;
         opened.state.keep_view_of(&self.state);
         opened.state.status = format!("opened {}", files_line(files));
+        if playing && opened.state.playback.frame_count() > 1 {
+            opened.state.playback.play(Instant::now());
+        }
         // the old viewer's reader thread stops as it is dropped
         *self = opened;
         if let Some(g) = &mut self.gfx {
             g.renderer.set_positions(&self.frame.positions);
+            g.window.set_title(&window_title(files));
         }
         self.fit_view();
         self.request_redraw();
@@ -570,6 +587,7 @@ impl Viewer {
             egui_repaint_at: None,
             last_redraw: None,
             fps_avg: 0.0,
+            read_error_of: None,
             last_scene_draw: None,
             scene_fps_avg: 0.0,
             redraws: 0,
@@ -1007,12 +1025,8 @@ impl Viewer {
     /// Make the window, the GL context, egui and the renderer.
     fn create_gfx(&mut self, event_loop: &ActiveEventLoop) -> anyhow::Result<Gfx> {
         let (w, h) = self.options.size;
-        let title = match self.options.files.last() {
-            Some(f) => format!("atomcast — {}", f.display()),
-            None => "atomcast".to_string(),
-        };
         let attributes = Window::default_attributes()
-            .with_title(title)
+            .with_title(window_title(&self.options.files))
             .with_inner_size(winit::dpi::PhysicalSize::new(w.max(1), h.max(1)));
         let template = ConfigTemplateBuilder::new().with_depth_size(24).with_alpha_size(8);
         let (window, config) = DisplayBuilder::new()
@@ -1224,7 +1238,12 @@ impl Viewer {
         self.upload();
         if let Some(e) = self.stream.take_error() {
             log::warn!("{e}");
-            self.state.status = format!("read error: {e}");
+            let frame = self.stream.failed_frame(&e);
+            self.read_error_of = frame.map(|i| (i, false));
+            self.state.status = match frame {
+                Some(i) => format!("{READ_ERROR}frame {i}: {e}"),
+                None => format!("{READ_ERROR}{e}"),
+            };
         }
         if let Some(n) = self.stream.take_notice() {
             log::info!("{n}");
@@ -1236,6 +1255,19 @@ impl Viewer {
         self.state.facts.frame_shown = self.shown.or(self.state.facts.frame_shown);
         self.state.facts.unreadable =
             self.stream.failure(wanted).filter(|_| self.shown != Some(wanted)).map(|why| (wanted, why));
+        // a frame's read error is news of that frame: once playback has been there and shows
+        // another frame, the line no longer stands for what the image shows (damage found while
+        // following, of no one frame, stays)
+        if let Some((failed, been_there)) = &mut self.read_error_of {
+            if wanted == *failed {
+                *been_there = true;
+            } else if *been_there && self.shown == Some(wanted) {
+                self.read_error_of = None;
+                if self.state.status.starts_with(READ_ERROR) {
+                    self.state.status.clear();
+                }
+            }
+        }
         let Some(g) = &mut self.gfx else { return };
         let (w, h): (u32, u32) = g.window.inner_size().into();
         if w == 0 || h == 0 {
@@ -1449,6 +1481,7 @@ impl Viewer {
         self.last_redraw = Some(started);
         self.state.stats.fps = self.fps_avg;
         self.state.stats.frame_time = started.elapsed();
+        self.state.stats.redrawn_at = Some(started);
         if scene_drawn {
             // the scene's own rate: a redraw for the panel alone only copies the last image
             self.scene_fps_avg = averaged_rate(self.scene_fps_avg, self.last_scene_draw, started);
@@ -1592,7 +1625,11 @@ impl ApplicationHandler<UserEvent> for Viewer {
                     self.drag = Some(button);
                     let double = button == MouseButton::Left && self.double_click.click(Instant::now(), self.cursor);
                     if double && self.state.version == ShaderVersion::V0 {
-                        println!("v0 draws every atom's cube at the origin: picks need v1 or later");
+                        // on the panel too: its picked atom is still the last one, from a later stage
+                        let said = "v0 draws every atom's cube at the origin: picks need v1 or later";
+                        println!("{said}");
+                        self.state.status = said.to_string();
+                        g.window.request_redraw();
                     }
                     if double
                         && let Some((i, _)) = self.pick_at_cursor()
@@ -1880,6 +1917,14 @@ fn averaged_rate(average: f64, last: Option<Instant>, now: Instant) -> f64 {
     }
     let inst = 1.0 / dt;
     if average == 0.0 { inst } else { 0.9 * average + 0.1 * inst }
+}
+
+/// The window's title: the trajectory shown (the last of `files`).
+fn window_title(files: &[PathBuf]) -> String {
+    match files.last() {
+        Some(f) => format!("atomcast — {}", f.display()),
+        None => "atomcast".to_string(),
+    }
 }
 
 /// Seconds since 1970, as screenshots are named (0 on a clock set before it).

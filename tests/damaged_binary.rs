@@ -422,10 +422,11 @@ fn a_negative_64_bit_xtc_byte_count_is_named() {
     let src = std::fs::read(data("xtc_test_only_10_frame_10_atoms.xtc")).unwrap();
     let xtc = open_xtc(&data("xtc_test_only_10_frame_10_atoms.xtc")).unwrap();
     // each frame as 2023 writes it: magic 2023, and the 32-bit count at byte 88 made 64 bits
-    let mut out = Vec::new();
+    let (mut out, mut starts) = (Vec::new(), Vec::new());
     let mut ends = xtc.offsets().to_vec();
     ends.push(src.len() as u64);
     for (k, w) in ends.windows(2).enumerate() {
+        starts.push(out.len());
         let mut f = src[w[0] as usize..w[1] as usize].to_vec();
         f[..4].copy_from_slice(&2023i32.to_be_bytes());
         let count = i64::from(u32::from_be_bytes(f[88..92].try_into().unwrap()));
@@ -437,9 +438,9 @@ fn a_negative_64_bit_xtc_byte_count_is_named() {
     std::fs::write(&path, &out).unwrap();
     let r = open_xtc(&path).unwrap();
     assert_eq!(all_frames(&r), all_frames(&xtc)[..2].to_vec(), "the frames before the damage read as before");
-    let at = 2 * (ends[1] - ends[0] + 4);
     let warned = r.warnings().join("\n");
-    assert!(warned.contains("negative byte count -5") && warned.contains(&format!("byte {}", at + 88)), "{warned}");
+    let at = starts[2] + 88;
+    assert!(warned.contains("negative byte count -5") && warned.contains(&format!("byte {at}")), "{warned}");
 }
 
 /// A box that holds NaN is damage of its frame (as GRO and LAMMPS refuse one), named at the box's
@@ -489,7 +490,7 @@ fn a_box_that_is_not_a_number_is_an_error_of_its_frame() {
     let dcd = DcdReader::open(&path).unwrap();
     let src = std::fs::read(&path).unwrap();
     let frame_len = 56 + 3 * (8 + 4 * 4);
-    let at = src.len() - 2 * frame_len;
-    let p = patched(dir.path(), "nan.dcd", &src, &[(at + 4, [0; 4]), (at + 8, [0, 0, 0xf8, 0x7f])]);
+    let at = src.len() - 2 * frame_len + 4;
+    let p = patched(dir.path(), "nan.dcd", &src, &[(at, [0; 4]), (at + 4, [0, 0, 0xf8, 0x7f])]);
     check(&DcdReader::open(&p).unwrap(), &all_frames(&dcd), 1, at, "nan.dcd");
 }

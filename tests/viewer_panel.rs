@@ -661,6 +661,9 @@ fn the_window_rate_is_shown_only_while_the_window_redraws() {
             state,
         );
         h.get_by_label(shown);
+        // while it redraws, the panel asks for the redraw that will find it idle; idle, no more
+        let asked = h.ctx.repaint_causes().iter().any(|c| c.file.ends_with("panel.rs"));
+        assert_eq!(asked, ago.is_zero(), "{shown}: {:?}", h.ctx.repaint_causes());
     }
 }
 

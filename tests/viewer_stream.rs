@@ -310,8 +310,9 @@ fn damage_appended_to_a_followed_file_is_reported_once() {
     refreshed(&damaged, 1);
     assert_eq!(damaged.stream.take_error(), None, "a warning seen once may be a frame being written");
     refreshed(&damaged, 1);
-    let e = damaged.stream.take_error().unwrap_or_default();
+    let (e, frame) = damaged.stream.take_error_of_frame().unwrap_or_default();
     assert!(e.contains("not a frame at byte 656") && e.contains("following reads no frame past it"), "{e}");
+    assert_eq!(frame, None, "damage found while following is of the file, not of a frame");
     refreshed(&damaged, 2);
     assert_eq!(damaged.stream.take_error(), None, "told once");
     let writing = rig_warning(5, 5, usize::MAX, 2, true, Some(true));
@@ -330,10 +331,12 @@ fn failing_frames_are_reported_once_and_not_retried() {
     r.stream.request(6, 1, false);
     let mut err = None;
     r.wait_until(|s| {
-        err = err.take().or_else(|| s.take_error());
+        err = err.take().or_else(|| s.take_error_of_frame());
         err.is_some() && s.stats().decoded >= 4
     });
-    assert!(err.unwrap().contains("no frame 6"));
+    // the error names the frame it is of, however the read-ahead window has moved since
+    let (err, frame) = err.unwrap();
+    assert!(err.contains("no frame 6") && frame == Some(6), "{err} of {frame:?}");
     assert_idle(&r);
     // frame 7 (read ahead) failed too; each failure is reported once, then nothing
     let rest: Vec<String> = std::iter::from_fn(|| r.stream.take_error()).collect();

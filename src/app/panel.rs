@@ -447,8 +447,8 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
             ui.add(egui::Slider::new(&mut state.depth_cue_strength, 0.0..=1.0).custom_parser(finite).text("strength"));
         }
         let has_cell = state.facts.cell.is_some();
-        // without a cell the boxes show unticked, as nothing is drawn or made whole; the choice
-        // stays for the next file that has one
+        // without a cell the boxes show unticked, as nothing is drawn or made whole (the cell's
+        // choice goes on to the next file opened)
         let (mut no_cell, mut no_whole) = (false, false);
         let (cell, whole) =
             if has_cell { (&mut state.show_cell, &mut state.whole) } else { (&mut no_cell, &mut no_whole) };

@@ -119,6 +119,12 @@ impl Playback {
         self.stride
     }
 
+    /// The frames a tick moves in this file: the stride, or one to the last frame where the stride
+    /// is longer than the file (a stride kept from a longer file), at least 1.
+    pub fn effective_stride(&self) -> usize {
+        self.stride.min(self.last_index()).max(1)
+    }
+
     /// Move `stride` frames a tick and a step (at least 1).
     pub fn set_stride(&mut self, stride: usize) {
         self.stride = stride.max(1);
@@ -285,7 +291,7 @@ impl Playback {
             return 0;
         }
         // a stride past the last frame is one to it (looping, it would never leave frame 0)
-        let s = self.stride.min(last);
+        let s = self.effective_stride();
         let mut moved = 0;
         while moved < n {
             let cur = self.current;
@@ -474,6 +480,17 @@ mod tests {
         assert!(!p.tick(at(t0, 1.59)));
         assert!(p.tick(at(t0, 1.601)));
         assert_eq!((p.current(), p.skipped()), (6, 0));
+    }
+
+    /// A stride kept from a longer file moves one to the last frame here, and is what the reader
+    /// reads ahead by: a stride of 50 over 10 frames moves 9, over 1 frame 1.
+    #[test]
+    fn a_stride_longer_than_the_file_moves_to_its_last_frame() {
+        let mut p = Playback::new(10);
+        p.set_stride(50);
+        assert_eq!((p.stride(), p.effective_stride()), (50, 9));
+        p.set_frame_count(1);
+        assert_eq!((p.stride(), p.effective_stride()), (50, 1));
     }
 
     /// A stride of 3 shows every third frame, as VMD's step does: looping it starts again at

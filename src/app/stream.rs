@@ -48,6 +48,8 @@ struct State {
     spare: Vec<Frame>,
     failed: Vec<(usize, String)>,
     error: Option<String>,
+    /// The frame whose read [`State::error`] tells of, where it tells of one.
+    error_frame: Option<usize>,
     refresh: bool,
     /// Refreshes that found the file written again from its start (or replaced).
     restarts: u64,
@@ -174,6 +176,7 @@ impl FrameStream {
                 spare: Vec::new(),
                 failed: Vec::new(),
                 error: None,
+                error_frame: None,
                 refresh: false,
                 restarts: 0,
                 notice: None,
@@ -276,11 +279,6 @@ impl FrameStream {
         self.shared.lock().failed.iter().find(|f| f.0 == index).map(|f| f.1.clone())
     }
 
-    /// The frame whose read failed with `why`, where one did (see [`FrameStream::take_error`]).
-    pub fn failed_frame(&self, why: &str) -> Option<usize> {
-        self.shared.lock().failed.iter().find(|f| f.1 == why).map(|f| f.0)
-    }
-
     /// Frames in the trajectory as the reader knows them (grows after [`FrameStream::refresh`]).
     pub fn frame_count(&self) -> usize {
         self.shared.lock().frame_count
@@ -306,7 +304,15 @@ impl FrameStream {
     /// The first read error not yet taken, once; a failed frame is not tried again while it stays in
     /// the read-ahead window of the frames requested.
     pub fn take_error(&self) -> Option<String> {
-        self.shared.lock().error.take()
+        self.take_error_of_frame().map(|(e, _)| e)
+    }
+
+    /// [`FrameStream::take_error`], with the frame whose read failed where the error is of one
+    /// (not of the file as it is followed).
+    pub fn take_error_of_frame(&self) -> Option<(String, Option<usize>)> {
+        let mut s = self.shared.lock();
+        let frame = s.error_frame.take();
+        s.error.take().map(|e| (e, frame))
     }
 
     /// Whether an error or a notice waits to be taken ([`FrameStream::take_error`],
@@ -374,7 +380,7 @@ fn run_reader(shared: &Shared, notify: &Notify) {
                 (s.last_damage, s.told_damage) = (None, None);
             }
             if let Some(said) = follow_damage(&mut s, damage) {
-                s.error = Some(said);
+                (s.error, s.error_frame) = (Some(said), None);
             }
             if restarted {
                 // the frames held are another file's: none is kept, and none has failed yet
@@ -386,7 +392,7 @@ fn run_reader(shared: &Shared, notify: &Notify) {
             // the count as the reader has it, an error or not (one may leave no frame)
             s.frame_count = count;
             if let Err(e) = result {
-                s.error = Some(e.to_string());
+                (s.error, s.error_frame) = (Some(e.to_string()), None);
             }
             drop(s);
             notify();
@@ -416,7 +422,7 @@ fn run_reader(shared: &Shared, notify: &Notify) {
             Err(e) => {
                 s.failed.push((index, e.to_string()));
                 if s.error.is_none() {
-                    s.error = Some(e.to_string());
+                    (s.error, s.error_frame) = (Some(e.to_string()), Some(index));
                 }
                 s.spare.push(frame);
             }

@@ -947,7 +947,7 @@ impl Viewer {
     fn request_wanted(&self) {
         let p = &self.state.playback;
         let wrap = p.is_playing() && p.mode() == PlayMode::Loop;
-        self.stream.request(p.current(), p.direction() * p.stride() as isize, wrap);
+        self.stream.request(p.current(), p.direction() * p.effective_stride() as isize, wrap);
     }
 
     /// The last picked atom's centre (where the frame shown draws it: [`Self::refresh_picks`])
@@ -1236,9 +1236,8 @@ impl Viewer {
         }
         self.request_wanted();
         self.upload();
-        if let Some(e) = self.stream.take_error() {
+        if let Some((e, frame)) = self.stream.take_error_of_frame() {
             log::warn!("{e}");
-            let frame = self.stream.failed_frame(&e);
             self.read_error_of = frame.map(|i| (i, false));
             self.state.status = match frame {
                 Some(i) => format!("{READ_ERROR}frame {i}: {e}"),
@@ -1535,6 +1534,12 @@ impl Viewer {
             if now >= t {
                 self.stream.refresh();
                 self.next_refresh = Some(now + FOLLOW_POLL);
+                // what the readers said as the file was opened (its last frame cut) may be a frame
+                // still being written: from here the stream tells of what is damage, as it follows
+                if !self.state.facts.warnings.is_empty() {
+                    self.state.facts.warnings.clear();
+                    self.request_redraw();
+                }
             }
         } else {
             self.next_refresh = None;

@@ -361,8 +361,9 @@ pub fn run(args: InfoArgs) -> anyhow::Result<()> {
         }
         Some(c) if !c.passed() => {
             anyhow::bail!(
-                "{} read, but the reader warned of the file ({})",
-                crate::io::frame_count_words(c.frames),
+                "{} frame{} read, but the reader warned of the file ({})",
+                grouped(c.frames),
+                if c.frames == 1 { "" } else { "s" },
                 info.files.join(" + ")
             )
         }

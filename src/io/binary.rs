@@ -267,8 +267,9 @@ pub fn check_finite(path: &Path, at: u64, suspect: bool, positions: &[[f32; 3]])
     }
 }
 
-/// The error of a frame whose box (`values`, as the file gives them, from byte `at`) holds a value
-/// that is not a finite number: a damaged frame, not one without a cell (a box of zeros is that).
+/// The error of a frame whose box (`values` from byte `at`, as the reader has them: XTC's and TRR's
+/// made Å, where a value past f32's range once scaled is an infinity) holds a value that is not a
+/// finite number: a damaged frame, not one without a cell (a box of zeros is that).
 pub fn check_finite_box(path: &Path, at: u64, values: impl IntoIterator<Item = f64>) -> Result<()> {
     match values.into_iter().find(|v| !v.is_finite()) {
         Some(v) => Err(Error::at_byte(path, at, format!("the frame's box holds {v}, not a finite number"))),

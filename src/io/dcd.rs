@@ -308,7 +308,8 @@ impl DcdReader {
             *v = r.f64().unwrap_or(0.0);
         }
         self.marker(r, base, 48, "unit-cell")?;
-        super::binary::check_finite_box(self.file.path(), base, u)?;
+        // (the six values after the record's length marker)
+        super::binary::check_finite_box(self.file.path(), base + 4, u)?;
         let [a, g, b, be, al, c] = u;
         let cosines = [g, be, al].iter().all(|x| (-1.0..=1.0).contains(x));
         let angle = |x: f64| if cosines { 90.0 - x.asin().to_degrees() } else { x };

@@ -182,8 +182,10 @@ fn keys_toggle_only_what_their_checkbox_could() {
         assert!(!s.toggle_by_key(key), "{key} without a cell");
     }
     assert!(!s.show_cell && !s.whole);
+    assert!(s.status.contains("no periodic cell"), "{}", s.status);
     s.version = ShaderVersion::V2;
     assert!(!s.toggle_by_key("d") && !s.depth_cue, "D under v2");
+    assert!(s.status.contains("best's") && s.status.contains("v2"), "{}", s.status);
     s.version = ShaderVersion::Best;
     s.facts.cell = Some([[10.0, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 0.0, 10.0]]);
     for key in ["c", "d", "w", "o"] {

@@ -212,7 +212,8 @@ impl PanelState {
 
     /// The toggle a key stands for (C the periodic cell, D the depth cue, W whole molecules, O
     /// orthographic), under the same rule as its checkbox: the cell's and whole molecules' only where
-    /// the file gives a cell, the depth cue only for best. Whether the key changed anything.
+    /// the file gives a cell, the depth cue only for best. Whether the key changed anything; where
+    /// it cannot, the status line says why (the key would otherwise do nothing, silently).
     pub fn toggle_by_key(&mut self, key: &str) -> bool {
         let has_cell = self.facts.cell.is_some();
         let best = self.version == ShaderVersion::Best;
@@ -221,6 +222,14 @@ impl PanelState {
             "d" | "D" if best => &mut self.depth_cue,
             "w" | "W" if has_cell => &mut self.whole,
             "o" | "O" => &mut self.orthographic,
+            "c" | "C" | "w" | "W" => {
+                self.status = "the file gives no periodic cell: C and W need one".into();
+                return false;
+            }
+            "d" | "D" => {
+                self.status = format!("the depth cue is best's (key 5), not {}'s", self.version.name());
+                return false;
+            }
             _ => return false,
         };
         *toggle = !*toggle;
@@ -325,7 +334,8 @@ pub fn show_side_panel(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) 
         // the status line pinned below the scrolling controls: in view however they are scrolled
         if !state.status.is_empty() {
             egui::Panel::bottom("atomcast-status").show(ui, |ui| {
-                ui.add(egui::Label::new(&state.status).wrap());
+                // (not selectable: a click there took no field's keyboard, yet looked as if it had)
+                ui.add(egui::Label::new(&state.status).wrap().selectable(false));
             });
         }
         egui::ScrollArea::vertical().show(ui, |ui| show_contents(ui, state, now)).inner

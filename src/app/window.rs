@@ -998,9 +998,8 @@ impl Viewer {
                     }
                 }
                 "c" | "C" | "d" | "D" | "w" | "W" | "o" | "O" => {
-                    if !self.state.toggle_by_key(c) {
-                        return;
-                    }
+                    // a key refused says why on the status line, which needs a redraw
+                    let _ = self.state.toggle_by_key(c);
                 }
                 "r" | "R" => self.fit_view(),
                 "f" | "F" => self.centre_on_last_pick(),

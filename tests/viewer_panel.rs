@@ -775,3 +775,22 @@ fn numbers_typed_into_the_fields_are_taken_as_typed_or_refused() {
     typed(&mut h, "× van der Waals", "0.5");
     assert!((h.state().radius - 0.6).abs() < 1e-6, "scale 0.5 of 1.2 Å: {}", h.state().radius);
 }
+
+/// A window made too narrow for the panel narrows it only while it is so narrow: with room again
+/// the panel has the width it had (egui kept the narrow one: 278 of 300 points after a resize).
+#[test]
+fn the_panel_gets_its_width_back_when_the_window_does() {
+    let mut h = harness(10);
+    h.set_size(egui::vec2(1100.0, 700.0));
+    h.run();
+    let wide = h.state().panel_drawn.unwrap();
+    assert!((wide - 300.0).abs() < 2.0, "{wide}");
+    h.set_size(egui::vec2(200.0, 700.0));
+    h.run();
+    let narrow = h.state().panel_drawn.unwrap();
+    assert!(narrow < wide - 50.0, "the narrow window did not narrow the panel: {narrow}");
+    h.set_size(egui::vec2(1100.0, 700.0));
+    h.run();
+    h.run();
+    assert_eq!(h.state().panel_drawn, Some(wide), "the width did not come back");
+}

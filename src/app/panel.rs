@@ -140,6 +140,11 @@ pub struct PanelState {
     pub show_help: bool,
     /// Whether the side panel is shown (P hides it, and the scene takes the whole window).
     pub show_panel: bool,
+    /// The side panel's width as the user left it (points): a window made too narrow for it
+    /// narrows it only while it is so narrow.
+    pub panel_width: f32,
+    /// The side panel's width as the last pass drew it, points (`None` before the first).
+    pub panel_drawn: Option<f32>,
     /// The news last seen, a refused file's reason and the status line, each with since when
     /// ([`show_status_over_scene`]).
     news: [Option<(String, Instant)>; 2],
@@ -192,6 +197,8 @@ impl PanelState {
             background: DEFAULT_BACKGROUND,
             show_help: false,
             show_panel: true,
+            panel_width: PANEL_WIDTH,
+            panel_drawn: None,
             news: [None, None],
             shader_dir: None,
             shader_error: None,
@@ -330,7 +337,15 @@ pub const PANEL_WIDTH: f32 = 300.0;
 
 /// Show the panel as a left side panel of `ui`, editing `state`; `now` schedules playback.
 pub fn show_side_panel(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) -> PanelActions {
-    let shown = egui::Panel::left("atomcast-panel").default_size(PANEL_WIDTH).resizable(true).show(ui, |ui| {
+    // egui keeps the width a narrow window clamped the panel to; with room again, the width the
+    // user left it at comes back (one pass at that exact width, which egui then keeps)
+    let room = ui.available_width();
+    let mut panel = egui::Panel::left("atomcast-panel").default_size(PANEL_WIDTH).resizable(true);
+    let roomy = |width: f32| room >= width + MIN_SCENE_WIDTH;
+    if roomy(state.panel_width) && state.panel_drawn.is_some_and(|w| w + 0.5 < state.panel_width) {
+        panel = panel.exact_size(state.panel_width);
+    }
+    let shown = panel.show(ui, |ui| {
         // the status line pinned below the scrolling controls: in view however they are scrolled
         if !state.status.is_empty() {
             egui::Panel::bottom("atomcast-status").show(ui, |ui| {
@@ -340,8 +355,17 @@ pub fn show_side_panel(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) 
         }
         egui::ScrollArea::vertical().show(ui, |ui| show_contents(ui, state, now)).inner
     });
+    let width = shown.response.rect.width();
+    state.panel_drawn = Some(width);
+    if roomy(width) {
+        // a width the window did not force: the user's (dragged, or the one restored)
+        state.panel_width = width;
+    }
     PanelActions { panel_right: shown.response.rect.right(), ..shown.inner }
 }
+
+/// The scene's width, points, below which a window is too narrow for the panel's own width.
+const MIN_SCENE_WIDTH: f32 = 100.0;
 
 /// The panel's contents, into any `ui`.
 pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) -> PanelActions {

@@ -598,6 +598,9 @@ pub fn tile_counts(copies: usize) -> [usize; 3] {
     best
 }
 
+/// The spacing between copies tiled along a bounding box, Å.
+const BOX_SPACING: f64 = 3.0;
+
 /// Whether `frame` has a cell to tile along (three vectors, none of them zero).
 pub fn has_cell(frame: &Frame) -> bool {
     frame.cell.is_some_and(|cell| cell.iter().all(|row| row.iter().any(|x| *x != 0.0)))
@@ -610,7 +613,7 @@ pub fn tile_vectors(frame: &Frame) -> [[f64; 3]; 3] {
         return cell.map(|row| row.map(f64::from));
     }
     let (lo, hi) = frame.bounding_box().unwrap_or(([0.0; 3], [0.0; 3]));
-    let e = |k: usize| f64::from(hi[k] - lo[k]) + 3.0;
+    let e = |k: usize| f64::from(hi[k] - lo[k]) + BOX_SPACING;
     [[e(0), 0.0, 0.0], [0.0, e(1), 0.0], [0.0, 0.0, e(2)]]
 }
 
@@ -652,7 +655,9 @@ pub fn tile_topology(topology: &Topology, counts: [usize; 3]) -> Topology {
 }
 
 /// Tile `frame` `counts` times along `vectors` into `out` (reusing its allocation). The cell becomes
-/// the tiled cell (each vector times its count), from the same corner; time and step are kept.
+/// the tiled cell (each vector times its count), from the same corner; time and step are kept. A
+/// frame without a cell, tiled along its bounding box, gets that box's tiles as its cell, from half
+/// the spacing below the box's lowest corner: the cell holds every copy.
 pub fn tile_frame(frame: &Frame, vectors: &[[f64; 3]; 3], counts: [usize; 3], out: &mut Frame) {
     let shifts = tile_shifts(vectors, counts);
     let n = frame.positions.len();
@@ -665,7 +670,10 @@ pub fn tile_frame(frame: &Frame, vectors: &[[f64; 3]; 3], counts: [usize; 3], ou
         });
     }
     out.cell = Some(std::array::from_fn(|r| std::array::from_fn(|d| (vectors[r][d] * counts[r] as f64) as f32)));
-    out.cell_origin = frame.cell_origin;
+    out.cell_origin = match frame.bounding_box() {
+        Some((lo, _)) if !has_cell(frame) => lo.map(|v| v - BOX_SPACING as f32 / 2.0),
+        _ => frame.cell_origin,
+    };
     out.time = frame.time;
     out.step = frame.step;
 }

@@ -673,6 +673,14 @@ fn a_selection_is_made_at_the_frame_select_frame_names() {
         err.contains("--fit-frame 10") && err.contains("has 10 frames (") && err.contains("adk_oplsaa.xtc"),
         "{err}"
     );
+    // from the end, as --frame and --select-frame count: -1 of 10 frames is frame 9
+    let fitted = |onto: &str| {
+        let args =
+            [s(&gro), s(&xtc), "--select", "backbone", "--fit", "backbone", "--fit-frame", onto, "--frames", "0:2"];
+        exported(&args, &dir.path().join("fitted.xyz"))
+    };
+    assert_eq!(fitted("-1"), fitted("9"));
+    assert_ne!(fitted("-1"), fitted("0"), "the frame fitted onto changes nothing: no test");
 }
 
 /// Frames asked for past the end of a one-frame file are refused in words that agree with the
@@ -1183,6 +1191,18 @@ fn options_with_no_meaning_are_refused() {
     atomcast::io::open_trajectory(&gas).unwrap().read_frame(0, &mut frame).unwrap();
     let side = frame.cell.unwrap()[0][0];
     assert!((side - 1e5).abs() < 1.0, "a box {side} Å wide");
+    // a GRO whose columns cannot hold the box's first atom is refused, and no empty file is left
+    let wide = d.path().join("wide.gro");
+    let o = atomcast(&["generate", "random", "--atoms", "10", "--density", "1e-15", "-o", s(&wide)]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("GRO"), "{err}");
+    assert!(!wide.exists(), "a refused file was left behind");
+    // the topology --write-top writes is a GRO file
+    let top = d.path().join("top.xtc");
+    let o = atomcast(&["generate", "random", "--atoms", "10", "-o", s(&gas), "--write-top", s(&top)]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("no GRO file"), "{err}");
+    assert!(!top.exists());
 }
 
 /// A cell that starts away from 0 (albite's LAMMPS box, at xlo ylo zlo ≈ −0.32 Å) goes into GRO,

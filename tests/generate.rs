@@ -215,6 +215,26 @@ fn tiles_are_exact_translates_of_the_droplet() {
     assert_exact_tiles(&d.topology, &d.frames[0], [3, 2, 2]);
 }
 
+/// A frame without a cell (adk's DIMS DCD) tiles along its bounding box, and the cell it gets is
+/// those tiles from half a spacing below the box: every copy lies inside it, where the cell had
+/// started at 0 and left half the atoms outside.
+#[test]
+fn a_frame_without_a_cell_tiles_into_a_cell_that_holds_every_copy() {
+    let system = io::open_system(Some(&shared("adk_open.pdb")), &shared("adk_dims.dcd")).unwrap();
+    let mut frame = Frame::default();
+    system.trajectory.read_frame(0, &mut frame).unwrap();
+    assert_eq!(frame.cell, None);
+    let (_, f) = tiled(&system.topology, &frame, 3, 2, 1);
+    let cell = f.cell.unwrap();
+    let o = f.cell_origin;
+    for p in &f.positions {
+        for d in 0..3 {
+            let (lo, hi) = (o[d], o[d] + cell[d][d]);
+            assert!(p[d] > lo && p[d] < hi, "{p:?} outside the cell {o:?} + {cell:?}");
+        }
+    }
+}
+
 #[test]
 fn adk_tiles_to_a_million_atoms() {
     let system = io::open_system(None, &shared("adk_oplsaa.gro")).unwrap();

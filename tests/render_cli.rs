@@ -758,6 +758,25 @@ fn render_depth_cue_says_when_the_version_draws_none() {
 }
 
 #[test]
+fn render_light_says_when_the_version_is_not_lit() {
+    // v0–v3 draw flat colours: a light given to them changed nothing, silently
+    let dir = tempfile::tempdir().unwrap();
+    let run = |shader: &str| {
+        let out = atomcast()
+            .args(["render", &data("1hvr.pdb").to_string_lossy(), "--light", "1,0,0,0.2", "--shader", shader])
+            .args(["--size", "64x64", "-o"])
+            .arg(dir.path().join("lit.png"))
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8_lossy(&out.stderr).to_string()
+    };
+    let said = run("v2");
+    assert!(said.contains("warning: --light: only v4 and best are lit; v2 draws without it"), "{said}");
+    assert!(!run("v4").contains("--light") && !run("best").contains("--light"));
+}
+
+#[test]
 fn with_van_der_waals_radii_a_tip4p_water_shows_no_m_site() {
     // adk_oplsaa.gro's waters are TIP4P: OW, HW1, HW2 and the massless M site MW, 0.15 Å from the
     // oxygen. It has no van der Waals sphere: drawn with the radii, the waters are the image of
@@ -992,4 +1011,35 @@ fn the_cells_edges_stand_out_from_the_background() {
     assert!(edge_pixels("1,1,1", CELL_COLOUR_ON_LIGHT[0]) > 300);
     assert_eq!(edge_pixels("1,1,1", CELL_COLOUR[0]), 0);
     assert!(edge_pixels("0,0,0", CELL_COLOUR[0]) > 300);
+}
+
+/// Mistakes a VMD or PyMOL user makes on the command line get an error that names the option:
+/// a negative number after a space (clap took it for an option, and named another token), a
+/// depth cue's strength after a space (taken for a file), a film's folder named `.png`, and a
+/// selection that matches nothing (the same words came from --select, --center and --fit).
+#[test]
+fn command_line_mistakes_are_named_by_their_option() {
+    let dir = tempfile::tempdir().unwrap();
+    let pdb = data("1hvr.pdb").to_string_lossy().to_string();
+    let out = dir.path().join("x.png").to_string_lossy().to_string();
+    let cases: [(&[&str], &str); 6] = [
+        (&["--fov", "-10"], "invalid value '-10' for '--fov <FOV>'"),
+        (&["--radius", "-1"], "--radius"),
+        (&["--size", "-5x10"], "invalid value '-5x10' for '--size"),
+        (&["--depth-cue", "0.5"], "`--depth-cue=0.5`"),
+        (&["--select", "resname XYZ"], "--select: selection `resname XYZ` matches none"),
+        (&["--fit", "resname XYZ"], "--fit: selection `resname XYZ` matches none"),
+    ];
+    for (extra, said) in cases {
+        let size: &[&str] = if extra[0] == "--size" { &[] } else { &["--size", "32x32"] };
+        let o = atomcast().args(["render", &pdb, "-o", &out]).args(size).args(extra).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(said), "{extra:?}: {err}");
+        assert!(!err.contains("unexpected argument"), "{extra:?}: {err}");
+    }
+    let film = dir.path().join("film.png");
+    let o = atomcast().args(["render", &pdb, "--frames", "0:1", "-o"]).arg(&film).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("name the folder without .png"), "{err}");
+    assert!(!film.exists());
 }

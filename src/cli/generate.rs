@@ -66,8 +66,8 @@ pub struct RandomArgs {
     /// Output file; the format comes from the extension (xyz, gro, xtc, trr, dcd).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Also write the first frame as a GRO topology here (for binary outputs).
-    #[arg(long)]
+    /// Also write the first frame as a GRO topology here (for binary outputs), named `.gro`.
+    #[arg(long, value_parser = parse_gro_path)]
     pub write_top: Option<PathBuf>,
 }
 
@@ -89,14 +89,24 @@ pub struct TileArgs {
     /// Output file; the format comes from the extension (xyz, gro, xtc, trr, dcd).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Also write the first tiled frame as a GRO topology here (for binary outputs).
-    #[arg(long)]
+    /// Also write the first tiled frame as a GRO topology here (for binary outputs), named `.gro`.
+    #[arg(long, value_parser = parse_gro_path)]
     pub write_top: Option<PathBuf>,
 }
 
 /// Memory per atom written, bytes: its topology entry, one frame in and out, and the writer's
 /// share (an estimate for [`super::ensure_memory`]).
 const PER_ATOM_BYTES: u128 = std::mem::size_of::<crate::io::Atom>() as u128 + 64;
+
+/// A `--write-top` path: a GRO file, the topology (names, residues) a binary trajectory lacks.
+fn parse_gro_path(s: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(s);
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("gro")) {
+        Ok(path)
+    } else {
+        Err(format!("`{s}` is no GRO file: the topology is written as GRO, named .gro"))
+    }
+}
 
 /// Run the command.
 pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
@@ -226,6 +236,13 @@ pub fn tile_to_file(
     // may change under pressure coupling); a frame without a cell along the first frame's bounding
     // box, one lattice for all, so that tiles do not jump as the box of the atoms changes.
     let boxed = generate::tile_vectors(&source);
+    if !generate::has_cell(&source) {
+        eprintln!(
+            "{} gives no cell: the copies are tiled along its bounding box, 3 Å apart, and the output's \
+             cell is that box's tiles",
+            system.trajectory.path().display()
+        );
+    }
     eprintln!(
         "tiling {} atoms {}×{}×{} → {} atoms",
         system.topology.len(),
@@ -283,8 +300,15 @@ pub fn write_frames(
         ProgressBar::hidden()
     };
     let start = Instant::now();
-    generate::write_trajectory(path, topology, count, frame_at, |_| bar.inc(1))?;
+    let existed = std::fs::symlink_metadata(path).is_ok();
+    let written = generate::write_trajectory(path, topology, count, frame_at, |_| bar.inc(1));
     bar.finish_and_clear();
+    if written.is_err() && !existed {
+        // a file refused (its first frame, say, past what the format's columns hold) is not left
+        // behind, empty or cut
+        let _ = std::fs::remove_file(path);
+    }
+    written?;
     let seconds = start.elapsed().as_secs_f64();
     let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
     eprintln!(

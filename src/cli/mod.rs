@@ -11,6 +11,7 @@ pub mod view;
 use std::path::Path;
 use std::process::ExitCode;
 
+use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 
 /// A fast, exact molecular-dynamics trajectory viewer.
@@ -225,7 +226,7 @@ pub struct CameraArgs {
     #[arg(long, value_parser = render::parse_vec3, allow_hyphen_values = true)]
     pub up: Option<glam::DVec3>,
     /// Vertical field of view in degrees, more than 0 and less than 180; default 45.
-    #[arg(long, value_parser = parse_fov)]
+    #[arg(long, value_parser = parse_fov, allow_hyphen_values = true)]
     pub fov: Option<f64>,
 }
 
@@ -318,9 +319,10 @@ pub struct ShownArgs {
     /// `--whole` and `--center`.
     #[arg(long, value_name = "EXPRESSION")]
     pub fit: Option<String>,
-    /// The frame `--fit` fits onto (from 0) [default: the first frame shown]
-    #[arg(long, value_name = "N", requires = "fit")]
-    pub fit_frame: Option<usize>,
+    /// The frame `--fit` fits onto (from 0; `-1` the last, as in Python) [default: the first frame
+    /// shown]
+    #[arg(long, value_name = "N", requires = "fit", allow_hyphen_values = true)]
+    pub fit_frame: Option<isize>,
 }
 
 impl ShownArgs {
@@ -331,6 +333,16 @@ impl ShownArgs {
         let at = FrameRange::one(n)
             .indices(count)
             .map_err(|e| anyhow::anyhow!("--select-frame {n}: {e} ({})", path.display()))?;
+        Ok(at.first().copied())
+    }
+
+    /// `--fit-frame` among `count` frames (from the end where negative), if given; an error naming
+    /// `path` where there is no such frame.
+    pub fn fit_frame_in(&self, count: usize, path: &Path) -> anyhow::Result<Option<usize>> {
+        let Some(n) = self.fit_frame else { return Ok(None) };
+        let at = FrameRange::one(n)
+            .indices(count)
+            .map_err(|e| anyhow::anyhow!("--fit-frame {n}: {e} ({})", path.display()))?;
         Ok(at.first().copied())
     }
 
@@ -396,7 +408,8 @@ impl Shown {
                     reader.path().display()
                 )
             };
-            let center = render::shown_atoms(text, &system.topology, &frame, named, (first, reader.path()))?;
+            let center = render::shown_atoms(text, &system.topology, &frame, named, (first, reader.path()))
+                .context("--center")?;
             if let Some(centre) = crate::pbc::centre_of(&frame.positions, center.atoms()) {
                 crate::pbc::center_molecules(&mut frame.positions, cell, frame.cell_origin, m, centre);
             }
@@ -404,14 +417,7 @@ impl Shown {
         }
         // the fit's atoms are chosen at the frame fitted onto, as it is shown
         if let Some(text) = &args.fit {
-            let onto = args.fit_frame.unwrap_or(first);
-            if onto >= reader.frame_count() {
-                anyhow::bail!(
-                    "--fit-frame {onto}: frame {onto} does not exist: the file has {} ({})",
-                    crate::io::frame_count_words(reader.frame_count()),
-                    reader.path().display()
-                );
-            }
+            let onto = args.fit_frame_in(reader.frame_count(), reader.path())?.unwrap_or(first);
             let mut reference = crate::io::Frame::default();
             let at = if onto == first {
                 &frame
@@ -420,7 +426,8 @@ impl Shown {
                 arrange(shown.molecules.as_ref(), shown.center.as_ref(), &mut reference);
                 &reference
             };
-            let atoms = render::shown_atoms(text, &system.topology, at, named, (onto, reader.path()))?;
+            let atoms =
+                render::shown_atoms(text, &system.topology, at, named, (onto, reader.path())).context("--fit")?;
             let Some(fit) = crate::fit::Fit::new(&at.positions, atoms.atoms()) else {
                 anyhow::bail!(
                     "--fit `{text}` needs three atoms with positions at frame {onto} of {}",
@@ -461,7 +468,10 @@ impl Shown {
                 f.fit.apply(&mut frame.positions);
             }
             let (again, made) = (args.update_selection, (at, reader.path()));
-            shown.selection = Some(render::shown_atoms_made_again(text, &system.topology, &frame, named, made, again)?);
+            shown.selection = Some(
+                render::shown_atoms_made_again(text, &system.topology, &frame, named, made, again)
+                    .context("--select")?,
+            );
         }
         Ok(shown)
     }

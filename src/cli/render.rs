@@ -36,7 +36,7 @@ pub struct RenderArgs {
     #[arg(long, default_value = "best")]
     pub shader: ShaderVersion,
     /// Image size, `WIDTHxHEIGHT` in pixels: at most 16384 a side as drawn (`--antialias` included).
-    #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+    #[arg(long, default_value = "1280x720", value_parser = parse_size, allow_hyphen_values = true)]
     pub size: (u32, u32),
     /// Smooth edges by supersampling: draw the image N times wider and higher, then average each
     /// N × N block of pixels into one, N from 1 (off) to 8 (OVITO's antialiasing level, PyMOL's
@@ -48,7 +48,7 @@ pub struct RenderArgs {
     pub camera: super::CameraArgs,
     /// Sphere radius in Å, or `vdw` for element van der Waals radii, `vdw:0.5` for them scaled (VMD's
     /// sphere scale, PyMOL's `sphere_scale`).
-    #[arg(long, default_value = "1.2")]
+    #[arg(long, default_value = "1.2", allow_hyphen_values = true)]
     pub radius: RadiusChoice,
     /// Colour by element, uniform, residue, chain, type (the atom name: a LAMMPS type), spectrum
     /// (blue to red along the residues drawn, as PyMOL's `spectrum`) or beta (blue to red from the
@@ -57,7 +57,8 @@ pub struct RenderArgs {
     #[arg(long, value_parser = ColorMode::parse)]
     pub color: Option<ColorMode>,
     /// Orthographic projection (parallel rays), as high at every depth as the perspective view is
-    /// at the target's.
+    /// at the target's. Not with `--fov`, which has no angle to set here: to zoom, move `--eye`
+    /// nearer the target.
     #[arg(long, conflicts_with = "fov")]
     pub ortho: bool,
     /// Draw the periodic cell's edges over the atoms (where the file gives a cell).
@@ -71,7 +72,7 @@ pub struct RenderArgs {
     /// The depths the cue spans, `START,END`: distances from the eye along the view (Å) where it
     /// starts and where it reaches its strength, as VMD's `cuestart` and `cueend` [default: the
     /// front and back of the first frame's atoms, grown by the largest radius, for every frame]
-    #[arg(long, requires = "depth_cue", value_name = "START,END", value_parser = parse_range)]
+    #[arg(long, requires = "depth_cue", value_name = "START,END", value_parser = parse_range, allow_hyphen_values = true)]
     pub depth_cue_range: Option<(f64, f64)>,
     /// `--select`, `--whole`.
     #[command(flatten)]
@@ -224,12 +225,27 @@ pub fn shown_atoms_made_again(
     Ok(selection)
 }
 
+/// An error where `--depth-cue` was given and one of `files` is no file but a number: the strength
+/// written after a space (`--depth-cue 0.5`, as VMD's `display depthcue` reads), which the option
+/// takes only after `=`.
+pub fn strength_taken_for_a_file(files: &[PathBuf], depth_cue: Option<f32>) -> anyhow::Result<()> {
+    let number = files.iter().find(|f| !f.exists() && f.to_str().is_some_and(|s| s.parse::<f32>().is_ok()));
+    if let (Some(n), Some(_)) = (number, depth_cue) {
+        bail!("no file {}: a depth cue's strength is written `--depth-cue={}`", n.display(), n.display());
+    }
+    Ok(())
+}
+
 /// Run the command.
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
+    strength_taken_for_a_file(&args.files, args.depth_cue)?;
     let one_image = !(args.frames.is_some() && args.frame.is_none());
     let png = args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
     if one_image && !png {
         bail!("render writes PNG images: name the output .png ({})", args.output.display());
+    }
+    if !one_image && png && !args.output.is_dir() {
+        bail!("--frames writes a folder of numbered PNGs: name the folder without .png ({})", args.output.display());
     }
     let (top, traj) = io::split_files(&args.files, args.top.as_deref()).map_err(anyhow::Error::msg)?;
     let system = io::open_system(top, traj)?;
@@ -287,6 +303,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
 
     if args.depth_cue.is_some() && args.shader != crate::render::ShaderVersion::Best {
         eprintln!("warning: --depth-cue: only best draws the depth cue; {} draws without it", args.shader.name());
+    }
+    let lit = matches!(args.shader, crate::render::ShaderVersion::V4 | crate::render::ShaderVersion::Best);
+    if args.light.is_some() && !lit {
+        eprintln!("warning: --light: only v4 and best are lit; {} draws without it", args.shader.name());
     }
     // drawn `antialias` times larger, then averaged down
     let n = args.antialias.max(1);

@@ -57,11 +57,11 @@ pub struct ViewArgs {
     #[command(flatten)]
     pub camera: super::CameraArgs,
     /// Window size in pixels, WxH.
-    #[arg(long, default_value = "1280x800", value_parser = parse_size)]
+    #[arg(long, default_value = "1280x800", value_parser = parse_size, allow_hyphen_values = true)]
     pub size: (u32, u32),
     /// Sphere radius in Å, or `vdw` for element van der Waals radii, `vdw:0.5` for them scaled (VMD's
     /// sphere scale, PyMOL's `sphere_scale`).
-    #[arg(long, default_value = "1.2")]
+    #[arg(long, default_value = "1.2", allow_hyphen_values = true)]
     pub radius: RadiusChoice,
     /// Colour by element, uniform, residue, chain, type (the atom name: a LAMMPS type), spectrum
     /// (blue to red along the residues drawn, as PyMOL's `spectrum`) or beta (blue to red from the
@@ -228,6 +228,7 @@ fn parse_fps(s: &str) -> Result<f64, String> {
 
 /// Run the command.
 pub fn run(args: ViewArgs) -> anyhow::Result<()> {
+    super::render::strength_taken_for_a_file(&args.files, args.depth_cue)?;
     if let Some(path) = &args.screenshot
         && !path.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"))
     {

@@ -19,7 +19,7 @@ fn tiled(n: usize) -> (Vec<[f32; 3]>, Molecules, [[f32; 3]; 3]) {
     system.trajectory.read_frame(0, &mut f).unwrap_or_else(|e| panic!("{e}"));
     let counts = generate::tile_counts(n);
     let mut out = Frame::default();
-    generate::tile_frame(&f, &generate::tile_vectors(&f), counts, &mut out);
+    generate::tile_frame(&f, &generate::tile_lattice(&f), counts, &mut out);
     let topology = generate::tile_topology(&system.topology, counts);
     let cell = f.cell.unwrap_or_else(|| panic!("adk_oplsaa.gro gives a cell"));
     (out.positions, Molecules::of(&topology), cell)

@@ -606,15 +606,30 @@ pub fn has_cell(frame: &Frame) -> bool {
     frame.cell.is_some_and(|cell| cell.iter().all(|row| row.iter().any(|x| *x != 0.0)))
 }
 
-/// The lattice vectors a tiling repeats a frame along: the frame's cell rows, or, without a cell, the
-/// edges of its bounding box plus 3 Å of spacing.
-pub fn tile_vectors(frame: &Frame) -> [[f64; 3]; 3] {
+/// What a tiling repeats a frame along: lattice vectors (Å), and the corner the tiled cell starts
+/// at.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lattice {
+    /// The vectors, as rows.
+    pub vectors: [[f64; 3]; 3],
+    /// The tiled cell's corner (Å).
+    pub origin: [f32; 3],
+}
+
+/// The lattice a tiling repeats `frame` along: its cell rows from its cell's corner, or, without a
+/// cell, the edges of its bounding box plus 3 Å of spacing, from half the spacing below the box's
+/// lowest corner (so that the tiled cell holds every copy). Taken from one frame for a whole
+/// trajectory where its frames have no cell: the copies then move as the atoms do, no more.
+pub fn tile_lattice(frame: &Frame) -> Lattice {
     if let Some(cell) = frame.cell.filter(|_| has_cell(frame)) {
-        return cell.map(|row| row.map(f64::from));
+        return Lattice { vectors: cell.map(|row| row.map(f64::from)), origin: frame.cell_origin };
     }
     let (lo, hi) = frame.bounding_box().unwrap_or(([0.0; 3], [0.0; 3]));
     let e = |k: usize| f64::from(hi[k] - lo[k]) + BOX_SPACING;
-    [[e(0), 0.0, 0.0], [0.0, e(1), 0.0], [0.0, 0.0, e(2)]]
+    Lattice {
+        vectors: [[e(0), 0.0, 0.0], [0.0, e(1), 0.0], [0.0, 0.0, e(2)]],
+        origin: lo.map(|v| v - BOX_SPACING as f32 / 2.0),
+    }
 }
 
 /// The translation of each tile, in tile order (x fastest, then y, then z), in Å.
@@ -658,7 +673,8 @@ pub fn tile_topology(topology: &Topology, counts: [usize; 3]) -> Topology {
 /// the tiled cell (each vector times its count), from the same corner; time and step are kept. A
 /// frame without a cell, tiled along its bounding box, gets that box's tiles as its cell, from half
 /// the spacing below the box's lowest corner: the cell holds every copy.
-pub fn tile_frame(frame: &Frame, vectors: &[[f64; 3]; 3], counts: [usize; 3], out: &mut Frame) {
+pub fn tile_frame(frame: &Frame, lattice: &Lattice, counts: [usize; 3], out: &mut Frame) {
+    let vectors = &lattice.vectors;
     let shifts = tile_shifts(vectors, counts);
     let n = frame.positions.len();
     out.positions.resize(n * shifts.len(), [0.0; 3]);
@@ -670,10 +686,7 @@ pub fn tile_frame(frame: &Frame, vectors: &[[f64; 3]; 3], counts: [usize; 3], ou
         });
     }
     out.cell = Some(std::array::from_fn(|r| std::array::from_fn(|d| (vectors[r][d] * counts[r] as f64) as f32)));
-    out.cell_origin = match frame.bounding_box() {
-        Some((lo, _)) if !has_cell(frame) => lo.map(|v| v - BOX_SPACING as f32 / 2.0),
-        _ => frame.cell_origin,
-    };
+    out.cell_origin = lattice.origin;
     out.time = frame.time;
     out.step = frame.step;
 }
@@ -682,7 +695,7 @@ pub fn tile_frame(frame: &Frame, vectors: &[[f64; 3]; 3], counts: [usize; 3], ou
 pub fn tiled(topology: &Topology, frame: &Frame, nx: usize, ny: usize, nz: usize) -> (Topology, Frame) {
     let counts = [nx, ny, nz];
     let mut out = Frame::default();
-    tile_frame(frame, &tile_vectors(frame), counts, &mut out);
+    tile_frame(frame, &tile_lattice(frame), counts, &mut out);
     (tile_topology(topology, counts), out)
 }
 

@@ -215,22 +215,46 @@ fn tiles_are_exact_translates_of_the_droplet() {
     assert_exact_tiles(&d.topology, &d.frames[0], [3, 2, 2]);
 }
 
-/// A frame without a cell (adk's DIMS DCD) tiles along its bounding box, and the cell it gets is
-/// those tiles from half a spacing below the box: every copy lies inside it, where the cell had
-/// started at 0 and left half the atoms outside.
+/// A trajectory without a cell (adk's DIMS DCD) tiles along its first frame's bounding box, and
+/// the cell it gets is those tiles from half a spacing below that box: every copy lies inside it
+/// (it had started at 0 and left half the atoms outside), and the whole trajectory is moved by one
+/// shift, the same at every frame (not each frame by its own box's corner), as GRO starts the
+/// cell at 0.
 #[test]
-fn a_frame_without_a_cell_tiles_into_a_cell_that_holds_every_copy() {
-    let system = io::open_system(Some(&shared("adk_open.pdb")), &shared("adk_dims.dcd")).unwrap();
-    let mut frame = Frame::default();
-    system.trajectory.read_frame(0, &mut frame).unwrap();
-    assert_eq!(frame.cell, None);
-    let (_, f) = tiled(&system.topology, &frame, 3, 2, 1);
-    let cell = f.cell.unwrap();
-    let o = f.cell_origin;
-    for p in &f.positions {
+fn a_trajectory_without_a_cell_tiles_into_a_cell_that_holds_every_copy() {
+    let (pdb, dcd) = (shared("adk_open.pdb"), shared("adk_dims.dcd"));
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("tiled.gro");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args(["generate", "tile", "--copies", "2", "--frames", "4", "--top"])
+        .arg(&pdb)
+        .arg("--traj")
+        .arg(&dcd)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("gives no cell"), "no note of the cell made up");
+    let source = io::open_system(Some(&pdb), &dcd).unwrap();
+    let tiled = io::open_trajectory(&out).unwrap();
+    let mut shifts = Vec::new();
+    for k in 0..4 {
+        let (mut a, mut b) = (Frame::default(), Frame::default());
+        source.trajectory.read_frame(k, &mut a).unwrap();
+        tiled.read_frame(k, &mut b).unwrap();
+        assert_eq!(a.cell, None);
+        let cell = b.cell.unwrap();
+        for p in &b.positions {
+            for d in 0..3 {
+                assert!(p[d] > 0.0 && p[d] < cell[d][d], "frame {k}: {p:?} outside the cell {cell:?}");
+            }
+        }
+        shifts.push(std::array::from_fn::<f32, 3, _>(|d| b.positions[0][d] - a.positions[0][d]));
+    }
+    for s in &shifts {
         for d in 0..3 {
-            let (lo, hi) = (o[d], o[d] + cell[d][d]);
-            assert!(p[d] > lo && p[d] < hi, "{p:?} outside the cell {o:?} + {cell:?}");
+            assert!((s[d] - shifts[0][d]).abs() < 0.02, "the copies moved by {s:?} and {:?}", shifts[0]);
         }
     }
 }

@@ -777,20 +777,28 @@ fn numbers_typed_into_the_fields_are_taken_as_typed_or_refused() {
 }
 
 /// A window made too narrow for the panel narrows it only while it is so narrow: with room again
-/// the panel has the width it had (egui kept the narrow one: 278 of 300 points after a resize).
+/// the panel has the width it had (egui kept the narrow one: 278 of 300 points after a resize),
+/// whether the window comes back at once or is dragged wider a few points at a time; a width the
+/// user drags the panel to is the one that comes back.
 #[test]
 fn the_panel_gets_its_width_back_when_the_window_does() {
+    let drawn = |h: &Harness<'static, PanelState>| h.state().panel_drawn.unwrap().0;
     let mut h = harness(10);
     h.set_size(egui::vec2(1100.0, 700.0));
     h.run();
-    let wide = h.state().panel_drawn.unwrap();
+    let wide = drawn(&h);
     assert!((wide - 300.0).abs() < 2.0, "{wide}");
-    h.set_size(egui::vec2(200.0, 700.0));
-    h.run();
-    let narrow = h.state().panel_drawn.unwrap();
-    assert!(narrow < wide - 50.0, "the narrow window did not narrow the panel: {narrow}");
-    h.set_size(egui::vec2(1100.0, 700.0));
-    h.run();
-    h.run();
-    assert_eq!(h.state().panel_drawn, Some(wide), "the width did not come back");
+    for steps in [false, true] {
+        h.set_size(egui::vec2(200.0, 700.0));
+        h.run();
+        let narrow = drawn(&h);
+        assert!(narrow < wide - 50.0, "the narrow window did not narrow the panel: {narrow}");
+        let widths: Vec<f32> = if steps { (21..=110).map(|k| 10.0 * k as f32).collect() } else { vec![1100.0] };
+        for w in widths {
+            h.set_size(egui::vec2(w, 700.0));
+            h.run();
+        }
+        h.run();
+        assert_eq!(drawn(&h), wide, "the width did not come back (in steps: {steps})");
+    }
 }

@@ -143,8 +143,9 @@ pub struct PanelState {
     /// The side panel's width as the user left it (points): a window made too narrow for it
     /// narrows it only while it is so narrow.
     pub panel_width: f32,
-    /// The side panel's width as the last pass drew it, points (`None` before the first).
-    pub panel_drawn: Option<f32>,
+    /// The side panel's width as the last pass drew it, and the window's width then, points
+    /// (`None` before the first).
+    pub panel_drawn: Option<(f32, f32)>,
     /// The news last seen, a refused file's reason and the status line, each with since when
     /// ([`show_status_over_scene`]).
     news: [Option<(String, Instant)>; 2],
@@ -342,7 +343,7 @@ pub fn show_side_panel(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) 
     let room = ui.available_width();
     let mut panel = egui::Panel::left("atomcast-panel").default_size(PANEL_WIDTH).resizable(true);
     let roomy = |width: f32| room >= width + MIN_SCENE_WIDTH;
-    if roomy(state.panel_width) && state.panel_drawn.is_some_and(|w| w + 0.5 < state.panel_width) {
+    if roomy(state.panel_width) && state.panel_drawn.is_some_and(|(w, _)| w + 0.5 < state.panel_width) {
         panel = panel.exact_size(state.panel_width);
     }
     let shown = panel.show(ui, |ui| {
@@ -356,11 +357,15 @@ pub fn show_side_panel(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) 
         egui::ScrollArea::vertical().show(ui, |ui| show_contents(ui, state, now)).inner
     });
     let width = shown.response.rect.width();
-    state.panel_drawn = Some(width);
-    if roomy(width) {
-        // a width the window did not force: the user's (dragged, or the one restored)
+    // a width that changed while the window did not: the user's, dragged (a window resized
+    // narrows the panel, or lets egui keep it narrow, and says nothing of the user's width)
+    if let Some((before, window)) = state.panel_drawn
+        && window == room
+        && (before - width).abs() > 0.5
+    {
         state.panel_width = width;
     }
+    state.panel_drawn = Some((width, room));
     PanelActions { panel_right: shown.response.rect.right(), ..shown.inner }
 }
 

@@ -383,9 +383,13 @@ fn run_reader(shared: &Shared, notify: &Notify) {
                 (s.error, s.error_frame) = (Some(said), None);
             }
             if restarted {
-                // the frames held are another file's: none is kept, and none has failed yet
+                // the frames held are another file's: none is kept, and none has failed yet (an
+                // error of one of them not yet told is no news of this file)
                 s.keep_slots(|_| false);
                 s.failed.clear();
+                if s.error_frame.take().is_some() {
+                    s.error = None;
+                }
                 s.restarts += 1;
                 s.notice = Some(format!("{path} changed before its end (written again from its start?): read anew"));
             }

@@ -396,7 +396,10 @@ impl Viewer {
         };
         // (a followed file's last frame still being written is no damage: the stream reports what
         // is, as it follows)
-        let warnings = if options.follow { Vec::new() } else { system.warnings.clone() };
+        let mut warnings = system.warnings.clone();
+        if options.follow {
+            warnings.retain(|w| !w.contains(crate::io::CUT_OR_BEING_WRITTEN));
+        }
         let stream_proxy = proxy.clone();
         let stream = FrameStream::new(
             system.trajectory,
@@ -1533,10 +1536,12 @@ impl Viewer {
             if now >= t {
                 self.stream.refresh();
                 self.next_refresh = Some(now + FOLLOW_POLL);
-                // what the readers said as the file was opened (its last frame cut) may be a frame
-                // still being written: from here the stream tells of what is damage, as it follows
-                if !self.state.facts.warnings.is_empty() {
-                    self.state.facts.warnings.clear();
+                // what the readers said as the file was opened of its last frame (cut) may be a
+                // frame still being written: from here the stream tells of what is damage, as it
+                // follows (what they said of the rest stays)
+                let before = self.state.facts.warnings.len();
+                self.state.facts.warnings.retain(|w| !w.contains(crate::io::CUT_OR_BEING_WRITTEN));
+                if self.state.facts.warnings.len() != before {
                     self.request_redraw();
                 }
             }

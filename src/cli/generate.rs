@@ -235,7 +235,7 @@ pub fn tile_to_file(
     // Each frame is tiled along its own cell (the periodic images the simulation had, whose cell
     // may change under pressure coupling); a frame without a cell along the first frame's bounding
     // box, one lattice for all, so that tiles do not jump as the box of the atoms changes.
-    let boxed = generate::tile_vectors(&source);
+    let boxed = generate::tile_lattice(&source);
     if !generate::has_cell(&source) {
         eprintln!(
             "{} gives no cell: the copies are tiled along its bounding box, 3 Å apart, and the output's \
@@ -264,8 +264,8 @@ pub fn tile_to_file(
                 }
             }
         }
-        let vectors = if generate::has_cell(&source) { generate::tile_vectors(&source) } else { boxed };
-        generate::tile_frame(&source, &vectors, counts, out);
+        let lattice = if generate::has_cell(&source) { generate::tile_lattice(&source) } else { boxed };
+        generate::tile_frame(&source, &lattice, counts, out);
         // Consecutive times 1 ps apart, even where the source frames are cycled backwards.
         out.time = Some(i as f64);
         out.step = Some(i as i64);
@@ -304,8 +304,8 @@ pub fn write_frames(
     let written = generate::write_trajectory(path, topology, count, frame_at, |_| bar.inc(1));
     bar.finish_and_clear();
     if written.is_err() && !existed {
-        // a file refused (its first frame, say, past what the format's columns hold) is not left
-        // behind, empty or cut
+        // a new file refused (its first frame, say, past what the format's columns hold) is not
+        // left behind, empty or cut (one that was there is written in place: it stays, cut)
         let _ = std::fs::remove_file(path);
     }
     written?;

@@ -245,7 +245,11 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         bail!("render writes PNG images: name the output .png ({})", args.output.display());
     }
     if !one_image && png && !args.output.is_dir() {
-        bail!("--frames writes a folder of numbered PNGs: name the folder without .png ({})", args.output.display());
+        bail!(
+            "--frames writes a folder of numbered PNGs: name the folder without .png, or draw one frame with \
+             `--frame N` ({})",
+            args.output.display()
+        );
     }
     let (top, traj) = io::split_files(&args.files, args.top.as_deref()).map_err(anyhow::Error::msg)?;
     let system = io::open_system(top, traj)?;

@@ -462,8 +462,8 @@ impl Indexed {
         self.tail_warning = match &end {
             ScanEnd::Complete | ScanEnd::Limit => None,
             ScanEnd::Incomplete { at, bytes } => Some(format!(
-                "incomplete frame at byte {at} ({bytes} bytes to the end of the file) ignored: the file is cut \
-                 or still being written ({})",
+                "incomplete frame at byte {at} ({bytes} bytes to the end of the file) ignored: {} ({})",
+                super::CUT_OR_BEING_WRITTEN,
                 path.display()
             )),
             ScanEnd::Damaged(e) => Some(format!("{e}: this frame and everything after it are ignored")),

@@ -217,8 +217,9 @@ impl DcdReader {
         if tail > 0 {
             let at = self.first + self.frames as u64 * self.frame_len;
             self.warnings.push(format!(
-                "incomplete frame at byte {at} ({tail} of {} bytes) ignored: the file is cut or still being written ({path})",
-                self.frame_len
+                "incomplete frame at byte {at} ({tail} of {} bytes) ignored: {} ({path})",
+                self.frame_len,
+                super::CUT_OR_BEING_WRITTEN
             ));
         }
         if self.nset > 0 && self.nset != self.frames as i64 {

@@ -59,6 +59,11 @@ pub fn cell_from_lengths_angles(a: f64, b: f64, c: f64, alpha: f64, beta: f64, g
     cell.iter().flatten().all(|v| v.is_finite()).then_some(cell)
 }
 
+/// How a reader's warning of a last frame that the file ends inside closes: a file may be cut, or
+/// a simulation may still be writing it (a viewer that follows the file drops the warning: it then
+/// tells of damage as it finds it).
+pub const CUT_OR_BEING_WRITTEN: &str = "the file is cut or still being written";
+
 /// `n` frames in words: "1 frame", "98 frames" (for messages).
 pub fn frame_count_words(n: usize) -> String {
     if n == 1 { "1 frame".into() } else { format!("{n} frames") }

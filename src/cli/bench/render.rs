@@ -211,13 +211,13 @@ impl Scene {
         crate::cli::ensure_memory(&format!("tiling to {n} atoms"), scene_bytes(atoms, self.frames.len()))?;
         let counts = generate::tile_counts(copies);
         let first = self.frames.first().context("no frame")?;
-        let vectors = generate::tile_vectors(first);
+        let lattice = generate::tile_lattice(first);
         let frames = self
             .frames
             .iter()
             .map(|f| {
                 let mut out = Frame::default();
-                generate::tile_frame(f, &vectors, counts, &mut out);
+                generate::tile_frame(f, &lattice, counts, &mut out);
                 out
             })
             .collect();

@@ -325,25 +325,24 @@ pub struct ShownArgs {
     pub fit_frame: Option<isize>,
 }
 
+/// The frame an option (`name`) gives as `n` among `count` frames (from the end where negative),
+/// if given; an error naming the option and `path` where there is no such frame.
+fn frame_option(name: &str, n: Option<isize>, count: usize, path: &Path) -> anyhow::Result<Option<usize>> {
+    let Some(n) = n else { return Ok(None) };
+    let at = FrameRange::one(n).indices(count).map_err(|e| anyhow::anyhow!("{name} {n}: {e} ({})", path.display()))?;
+    Ok(at.first().copied())
+}
+
 impl ShownArgs {
     /// `--select-frame` among `count` frames (from the end where negative), if given; an error
     /// naming `path` where there is no such frame.
     pub fn select_frame_in(&self, count: usize, path: &Path) -> anyhow::Result<Option<usize>> {
-        let Some(n) = self.select_frame else { return Ok(None) };
-        let at = FrameRange::one(n)
-            .indices(count)
-            .map_err(|e| anyhow::anyhow!("--select-frame {n}: {e} ({})", path.display()))?;
-        Ok(at.first().copied())
+        frame_option("--select-frame", self.select_frame, count, path)
     }
 
-    /// `--fit-frame` among `count` frames (from the end where negative), if given; an error naming
-    /// `path` where there is no such frame.
+    /// `--fit-frame` among `count` frames, as [`ShownArgs::select_frame_in`].
     pub fn fit_frame_in(&self, count: usize, path: &Path) -> anyhow::Result<Option<usize>> {
-        let Some(n) = self.fit_frame else { return Ok(None) };
-        let at = FrameRange::one(n)
-            .indices(count)
-            .map_err(|e| anyhow::anyhow!("--fit-frame {n}: {e} ({})", path.display()))?;
-        Ok(at.first().copied())
+        frame_option("--fit-frame", self.fit_frame, count, path)
     }
 
     /// Whether molecules are made whole: `--whole`, or `--center`, which needs them whole.

@@ -691,6 +691,26 @@ fn files_opened_while_playing_go_on_playing_under_their_name() {
     quit(&x, &mut viewer);
 }
 
+/// A selection that measures the frame, made before W makes the molecules whole, is made again
+/// with them whole (as `atomcast render --whole --select …` makes it): the command the image
+/// prints draws the window's image. Before, the window kept the waters chosen with the molecules
+/// as the file has them, and 15,043 pixels differed.
+#[test]
+fn a_measuring_selection_is_made_again_when_w_makes_the_molecules_whole() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let args = [GRO, "--select", "protein or (water and same residue as within 3 of protein)"];
+    let (mut viewer, window, said) = open_window(&x, dir.path(), &args);
+    saved_by_key(&x, dir.path(), "before.png");
+    xdotool(&x, &["mousemove", "--window", &window, "900", "400", "key", "w"]);
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    xdotool(&x, &["key", "i"]);
+    let line = printed_line(&said, "image ");
+    assert!(line.contains(" --whole") && line.contains(" --select "), "{line}");
+    assert_the_command_draws_the_image(dir.path(), &line);
+    quit(&x, &mut viewer);
+}
+
 /// A colouring chosen stays when other files open (Ctrl+O), as the radius and projection do:
 /// 1HVR by chain, then adk's PDB opened in the window, is adk's PDB opened by chain.
 #[test]

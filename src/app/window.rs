@@ -643,12 +643,17 @@ impl Viewer {
     /// selection that makes no sense or matches nothing is refused on the panel, and the atoms
     /// drawn stay as they were. The camera stays too; the fitted view (R) frames the new atoms.
     fn apply_selection(&mut self) {
+        let text = self.state.selection.trim().to_string();
+        self.select(&text);
+    }
+
+    /// Draw only the atoms `text` matches at the frame shown, as it is shown ([`Viewer::apply_selection`]).
+    fn select(&mut self, text: &str) {
         // every atom's positions of the frame shown (`within` measures there)
         if let Err(e) = self.read_every_atom() {
             self.state.selection_error = Some(format!("cannot read every atom of the frame shown: {e}"));
             return;
         }
-        let text = self.state.selection.trim();
         let all = self.all_positions_shown();
         let parsed =
             Selection::parse(if text.is_empty() { "all" } else { text }, &self.topology, &all, self.frame.cell);
@@ -664,6 +669,23 @@ impl Viewer {
                 self.show_atoms(s);
             }
             Err(e) => self.state.selection_error = Some(e),
+        }
+    }
+
+    /// After the molecules were made whole, centred or fitted otherwise: a selection that measures
+    /// the frame (`within 3 of protein`) is made again at the frame shown, as it is shown now, as
+    /// `atomcast render` makes it with `--whole`, `--center` and `--fit` (and so the command the
+    /// image prints draws what the window does). The status line says so.
+    fn remake_measuring_selection(&mut self) {
+        let Some(text) = self.selection.as_ref().filter(|s| s.moves()).map(|s| s.text().to_string()) else {
+            return;
+        };
+        self.select(&text);
+        if self.state.selection_error.is_none() {
+            self.state.status = format!(
+                "selection `{text}` made again at frame {}, with the molecules as now shown",
+                self.shown.unwrap_or(0)
+            );
         }
     }
 
@@ -709,8 +731,10 @@ impl Viewer {
         }
         if self.applied_whole {
             // otherwise whole molecules, turned on above, present the frame at the next upload
+            // (which makes a measuring selection again)
             self.present();
             self.fit_box = fitted_box(self.positions());
+            self.remake_measuring_selection();
         }
         self.request_redraw();
     }
@@ -757,6 +781,7 @@ impl Viewer {
         self.options.fit = fit;
         self.stream.set_atoms(self.atoms_decoded());
         self.present();
+        self.remake_measuring_selection();
         self.request_redraw();
     }
 
@@ -1101,6 +1126,11 @@ impl Viewer {
                 g.renderer.set_positions(&self.frame.positions);
             }
             self.fit_box = fitted_box(self.positions());
+            if self.redraws > 0 {
+                // W (or the panel) after the first image: the command line's `--whole` made the
+                // selection as it asked (at its `--select-frame`)
+                self.remake_measuring_selection();
+            }
         }
         let wanted = self.state.playback.current();
         if self.shown != Some(wanted)

@@ -64,6 +64,9 @@ pub struct Playback {
     /// Paused because the frames went (a followed file written again by a restarted job): plays
     /// on once there are frames to play again.
     paused_for_frames: bool,
+    /// Playing once ended on the last frame (and nothing moved since): frames the file gains while
+    /// it is followed play on from there.
+    ended: bool,
 }
 
 impl Playback {
@@ -81,6 +84,7 @@ impl Playback {
             due: None,
             skipped: 0,
             paused_for_frames: false,
+            ended: false,
         }
     }
 
@@ -189,6 +193,7 @@ impl Playback {
         self.playing = false;
         self.due = None;
         self.paused_for_frames = false;
+        self.ended = false;
     }
 
     /// Play if paused, pause if playing.
@@ -217,6 +222,7 @@ impl Playback {
     /// Jump to frame `index` (clamped to the last frame). Playing continues from there.
     pub fn seek(&mut self, index: usize) {
         self.current = index.min(self.last_index());
+        self.ended = false;
     }
 
     /// Move `delta` strides (clamped at the ends) and pause, as a step key does.
@@ -238,9 +244,16 @@ impl Playback {
 
     /// The trajectory grew or shrank (follow mode): keep the current frame where it still exists.
     /// Fewer than two frames pause playback; where it was playing, it plays on once there are
-    /// two again (unless paused meanwhile).
+    /// two again (unless paused meanwhile). Playing once that ended on the last frame plays on
+    /// through the frames the file gained (unless moved or paused since).
     pub fn set_frame_count(&mut self, frame_count: usize) {
+        let grew = frame_count > self.frame_count;
         self.frame_count = frame_count;
+        if std::mem::take(&mut self.ended) && grew {
+            // played once to what was the end: on through the frames that came
+            self.playing = true;
+            self.due = Some(Instant::now() + self.period());
+        }
         self.current = self.current.min(self.last_index());
         if frame_count < 2 {
             let was = self.playing || self.paused_for_frames;
@@ -302,6 +315,7 @@ impl Playback {
                     self.current = (cur + s).min(last);
                     if self.current == last {
                         self.pause();
+                        self.ended = true;
                         break;
                     }
                 }
@@ -480,6 +494,33 @@ mod tests {
         assert!(!p.tick(at(t0, 1.59)));
         assert!(p.tick(at(t0, 1.601)));
         assert_eq!((p.current(), p.skipped()), (6, 0));
+    }
+
+    /// Playing once to the end of a followed file waits there: the frames it gains play on from
+    /// where it ended; paused or moved meanwhile, it stays.
+    #[test]
+    fn playing_once_to_the_end_of_a_growing_file_plays_on() {
+        let t0 = Instant::now();
+        let mut p = Playback::new(3);
+        p.set_mode(PlayMode::Once);
+        p.play(t0);
+        for k in 1..4 {
+            p.tick(t0 + p.period() * k);
+        }
+        assert_eq!((p.current(), p.is_playing()), (2, false), "ended on the last frame");
+        p.set_frame_count(5);
+        assert!(p.is_playing(), "the frames that came do not play");
+        assert_eq!(p.current(), 2, "it starts again from the first instead of playing on");
+        // moved by hand after the end: the file's new frames wait for Play
+        let mut q = Playback::new(3);
+        q.set_mode(PlayMode::Once);
+        q.play(t0);
+        for k in 1..4 {
+            q.tick(t0 + q.period() * k);
+        }
+        q.step(-1);
+        q.set_frame_count(5);
+        assert!(!q.is_playing());
     }
 
     /// A stride kept from a longer file moves one to the last frame here, and is what the reader

@@ -774,6 +774,11 @@ fn numbers_typed_into_the_fields_are_taken_as_typed_or_refused() {
     h.run();
     typed(&mut h, "× van der Waals", "0.5");
     assert!((h.state().radius - 0.6).abs() < 1e-6, "scale 0.5 of 1.2 Å: {}", h.state().radius);
+    // a frame from the end, as --frame takes it: -1 is the last of the 3
+    typed(&mut h, "frame", "-1");
+    assert_eq!(h.state().playback.current(), 2);
+    typed(&mut h, "frame", "-3");
+    assert_eq!(h.state().playback.current(), 0);
 }
 
 /// A window made too narrow for the panel narrows it only while it is so narrow: with room again

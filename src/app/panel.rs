@@ -779,7 +779,10 @@ fn playback_section(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) {
     }
     let last = p.frame_count().saturating_sub(1);
     let mut frame = p.current();
-    if ui.add_enabled(last > 0, egui::Slider::new(&mut frame, 0..=last).custom_parser(finite).text("frame")).changed() {
+    // a frame typed from the end (`-1` the last), as `--frame` takes it
+    let from_end = move |text: &str| finite(text).map(|v| if v < 0.0 { v + last as f64 + 1.0 } else { v });
+    if ui.add_enabled(last > 0, egui::Slider::new(&mut frame, 0..=last).custom_parser(from_end).text("frame")).changed()
+    {
         p.seek(frame);
     }
     ui.label(frame_line(&state.facts, p.current(), p.frame_count()));

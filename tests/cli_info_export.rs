@@ -1197,6 +1197,12 @@ fn options_with_no_meaning_are_refused() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("GRO"), "{err}");
     assert!(!wide.exists(), "a refused file was left behind");
+    // refused before the file is opened: one already there is left whole
+    std::fs::write(&wide, "kept").unwrap();
+    let o = atomcast(&["generate", "random", "--atoms", "10", "--density", "1e-15", "-o", s(&wide)]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("wider than the 9999.999 nm a GRO file's columns hold"), "{err}");
+    assert_eq!(std::fs::read_to_string(&wide).unwrap(), "kept");
     // the topology --write-top writes is a GRO file
     let top = d.path().join("top.xtc");
     let o = atomcast(&["generate", "random", "--atoms", "10", "-o", s(&gas), "--write-top", s(&top)]);

@@ -136,6 +136,21 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
                     a.atoms as f64 / MAX_BOX_SIDE.powi(3)
                 );
             }
+            // a GRO's columns hold up to 9999.999 nm: a box wider (by more than an Å) is refused
+            // before any file is made, where the writer would refuse an atom past them only after
+            // the file was opened (an existing one left cut)
+            let gro = |p: &Path| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("gro"));
+            if let Some(p) = std::iter::once(&a.output).chain(&a.write_top).find(|p| gro(p))
+                && side > GRO_MAX_NM * 10.0 + 1.0
+            {
+                anyhow::bail!(
+                    "--density {}: {} atoms fill a box {side:.1} Å wide, wider than the {GRO_MAX_NM} nm a GRO \
+                     file's columns hold ({})",
+                    a.density,
+                    a.atoms,
+                    p.display()
+                );
+            }
             let system = generate::random_box(a.atoms, a.density, a.seed);
             if let Some(top) = &a.write_top {
                 write_frames(top, &system.topology, 1, |i, f| system.frame_into(i, f))?;
@@ -179,6 +194,9 @@ pub fn write_sample(dir: &Path, params: &DropletParams) -> anyhow::Result<()> {
     write_frames(&dir.join("droplet.gro"), &droplet.topology, 1, copy)?;
     write_frames(&dir.join("droplet.xtc"), &droplet.topology, frames.len(), copy)
 }
+
+/// The largest coordinate a GRO file's columns hold, nm (`%8.3f`).
+const GRO_MAX_NM: f64 = 9999.999;
 
 /// The widest random box `generate random` makes, Å: f32 coordinates hold it to 0.1 Å.
 const MAX_BOX_SIDE: f64 = 1e6;

@@ -69,6 +69,12 @@ pub struct Playback {
     ended: bool,
 }
 
+/// The frames a stride moves among `frame_count` frames: the stride, or one to the last frame where
+/// it is longer than the file (a stride kept from a longer file), at least 1.
+pub fn stride_within(stride: usize, frame_count: usize) -> usize {
+    stride.min(frame_count.saturating_sub(1)).max(1)
+}
+
 impl Playback {
     /// Paused at frame 0 of `frame_count` frames, looping at [`DEFAULT_FPS`], every frame shown.
     pub fn new(frame_count: usize) -> Self {
@@ -123,10 +129,9 @@ impl Playback {
         self.stride
     }
 
-    /// The frames a tick moves in this file: the stride, or one to the last frame where the stride
-    /// is longer than the file (a stride kept from a longer file), at least 1.
+    /// The frames a tick moves in this file ([`stride_within`]).
     pub fn effective_stride(&self) -> usize {
-        self.stride.min(self.last_index()).max(1)
+        stride_within(self.stride, self.frame_count)
     }
 
     /// Move `stride` frames a tick and a step (at least 1).

@@ -2092,7 +2092,7 @@ fn save_image(
 /// `--frames` takes it (`start`, `end`, `step`): none for a single frame. A stride past the last
 /// frame steps to it, as playback does.
 fn film_of(frames: usize, stride: usize) -> Option<(usize, usize, usize)> {
-    (frames > 1).then(|| (0, frames, stride.clamp(1, frames - 1)))
+    (frames > 1).then(|| (0, frames, crate::app::playback::stride_within(stride, frames)))
 }
 
 /// The last frame, where playback in `mode` shows it and the film `(start, end, step)` passes over

@@ -10,6 +10,7 @@ use std::sync::OnceLock;
 use atomcast::generate::{
     self, ARGON_SIGMA, Droplet, DropletParams, RandomBox, lj_droplet, random_box, tile_counts, tiled,
 };
+use atomcast::io::write::FrameWriter;
 use atomcast::io::{self, Frame, Topology};
 
 /// The bundled sample's droplet, simulated once for all tests.
@@ -306,7 +307,18 @@ fn scratch() -> tempfile::TempDir {
 
 /// Write `frames` to `path`, read it back (with `top` as topology where given) and compare.
 fn round_trip(path: &Path, top: Option<&Path>, topology: &Topology, frames: &[Frame], tolerance: f32) {
-    generate::write_trajectory(path, topology, frames.len(), |i, f| f.clone_from(&frames[i]), |_| {}).unwrap();
+    let w = FrameWriter::create(path, topology.len()).unwrap();
+    generate::write_trajectory(
+        w,
+        topology,
+        frames.len(),
+        |i, f| {
+            f.clone_from(&frames[i]);
+            Ok(())
+        },
+        |_| {},
+    )
+    .unwrap();
     let system = io::open_system(top, path).unwrap();
     assert_eq!(system.topology.len(), topology.len(), "{}", path.display());
     assert_eq!(system.trajectory.frame_count(), frames.len(), "{}", path.display());
@@ -468,4 +480,49 @@ fn generate_refuses_what_it_cannot_write_before_writing() {
         assert!(err.contains(message) && !err.contains("panicked"), "{args:?}: {err}");
     }
     assert!(!Path::new(out).exists() && !Path::new(sample).exists(), "nothing was written");
+}
+
+/// `generate tile` whose source frame cannot be read part-way (adk's DIMS DCD with a NaN in frame
+/// 1) ends with that frame's error, and the output is all or nothing: a file that was at the
+/// output is as it was (it used to be written over, then removed), and a new one is not left.
+#[test]
+fn a_tile_whose_source_fails_part_way_leaves_the_output_as_it_was() {
+    let dir = scratch();
+    let src = std::fs::read(shared("adk_dims.dcd")).unwrap();
+    // DCD frames without a cell: X, Y and Z records of 3,341 floats each, after the header
+    let frame_len = 3 * (4 * 3341 + 8);
+    let frame1 = src.len() - 97 * frame_len;
+    let mut damaged = src.clone();
+    damaged[frame1 + 4..frame1 + 8].copy_from_slice(&f32::NAN.to_le_bytes());
+    let dcd = dir.path().join("nan.dcd");
+    std::fs::write(&dcd, &damaged).unwrap();
+    let (old, new) = (dir.path().join("old.xtc"), dir.path().join("new.xtc"));
+    std::fs::write(&old, b"an earlier file, kept").unwrap();
+    for out in [&old, &new] {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_atomcast"))
+            .args(["generate", "tile", "--copies", "2", "--frames", "3", "--top"])
+            .arg(shared("adk_open.pdb"))
+            .arg("--traj")
+            .arg(&dcd)
+            .arg("-o")
+            .arg(out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(err.contains("nan.dcd") && err.contains(&format!("byte {}", frame1)), "{err}");
+        let partials: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.contains(".partial"))
+            .collect();
+        assert!(partials.is_empty(), "{partials:?}");
+        if out == &old {
+            assert!(err.contains("old.xtc is as it was"), "{err}");
+            assert_eq!(std::fs::read(&old).unwrap(), b"an earlier file, kept");
+        } else {
+            assert!(err.contains("nothing is left at"), "{err}");
+            assert!(!new.exists());
+        }
+    }
 }

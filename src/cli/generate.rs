@@ -9,7 +9,9 @@ use std::time::Instant;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
+use super::placement::Placement;
 use crate::generate::{self, DropletParams};
+use crate::io::write::FrameWriter;
 use crate::io::{self, Frame, Topology};
 
 /// Arguments of `atomcast generate`.
@@ -153,9 +155,15 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
             }
             let system = generate::random_box(a.atoms, a.density, a.seed);
             if let Some(top) = &a.write_top {
-                write_frames(top, &system.topology, 1, |i, f| system.frame_into(i, f))?;
+                write_frames(top, &system.topology, 1, |i, f| {
+                    system.frame_into(i, f);
+                    Ok(())
+                })?;
             }
-            write_frames(&a.output, &system.topology, a.frames, |i, f| system.frame_into(i, f))
+            write_frames(&a.output, &system.topology, a.frames, |i, f| {
+                system.frame_into(i, f);
+                Ok(())
+            })
         }
         Kind::Tile(a) => tile_to_file(&a.top, a.traj.as_deref(), a.copies, a.frames, &a.output, a.write_top.as_deref()),
     }
@@ -190,6 +198,7 @@ pub fn write_sample(dir: &Path, params: &DropletParams) -> anyhow::Result<()> {
         if let Some(src) = frames.get(i) {
             f.clone_from(src);
         }
+        Ok(())
     };
     write_frames(&dir.join("droplet.gro"), &droplet.topology, 1, copy)?;
     write_frames(&dir.join("droplet.xtc"), &droplet.topology, frames.len(), copy)
@@ -271,41 +280,34 @@ pub fn tile_to_file(
     );
     let count = frames.unwrap_or(source_frames);
     let mut loaded = Some(0usize);
-    let mut failure: Option<io::Error> = None;
     let mut frame_at = |i: usize, out: &mut Frame| {
         let want = generate::ping_pong(i, source_frames);
         if loaded != Some(want) {
-            match system.trajectory.read_frame(want, &mut source) {
-                Ok(()) => loaded = Some(want),
-                Err(e) => {
-                    failure.get_or_insert(e);
-                }
-            }
+            system.trajectory.read_frame(want, &mut source)?;
+            loaded = Some(want);
         }
         let lattice = if generate::has_cell(&source) { generate::tile_lattice(&source) } else { boxed };
         generate::tile_frame(&source, &lattice, counts, out);
         // Consecutive times 1 ps apart, even where the source frames are cycled backwards.
         out.time = Some(i as f64);
         out.step = Some(i as i64);
+        Ok(())
     };
     if let Some(path) = write_top {
         write_frames(path, &topology, 1, &mut frame_at)?;
     }
-    write_frames(output, &topology, count, &mut frame_at)?;
-    if let Some(e) = failure {
-        // The file was written with a stale frame where the source failed: do not leave it behind.
-        let _ = std::fs::remove_file(output);
-        return Err(e.into());
-    }
-    Ok(())
+    write_frames(output, &topology, count, &mut frame_at)
 }
 
-/// Write `count` frames to `path` with a progress bar on a terminal, and report size and speed.
+/// Write `count` frames to `path` with a progress bar on a terminal, and report size and speed. The
+/// file is written beside `path` and renamed to it once whole ([`Placement`]): where a frame fails
+/// (a source frame that cannot be read, an atom past what the format's columns hold), a file that
+/// was at `path` stays as it was, and a new one is not left behind, empty or cut.
 pub fn write_frames(
     path: &Path,
     topology: &Topology,
     count: usize,
-    frame_at: impl FnMut(usize, &mut Frame),
+    frame_at: impl FnMut(usize, &mut Frame) -> io::Result<()>,
 ) -> anyhow::Result<()> {
     let bar = if std::io::stderr().is_terminal() {
         let bar = ProgressBar::new(count as u64);
@@ -318,15 +320,15 @@ pub fn write_frames(
         ProgressBar::hidden()
     };
     let start = Instant::now();
-    let existed = std::fs::symlink_metadata(path).is_ok();
-    let written = generate::write_trajectory(path, topology, count, frame_at, |_| bar.inc(1));
+    let place = Placement::new(path)?;
+    let written = FrameWriter::create_for(path, place.written(path), topology.len())
+        .and_then(|w| generate::write_trajectory(w, topology, count, frame_at, |_| bar.inc(1)));
     bar.finish_and_clear();
-    if written.is_err() && !existed {
-        // a new file refused (its first frame, say, past what the format's columns hold) is not
-        // left behind, empty or cut (one that was there is written in place: it stays, cut)
-        let _ = std::fs::remove_file(path);
+    if let Err(e) = written {
+        let kept = place.discard(path);
+        anyhow::bail!("{e}\n({kept})");
     }
-    written?;
+    place.complete(path)?;
     let seconds = start.elapsed().as_secs_f64();
     let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
     eprintln!(

@@ -398,7 +398,7 @@ impl Viewer {
         // is, as it follows)
         let mut warnings = system.warnings.clone();
         if options.follow {
-            warnings.retain(|w| !w.contains(crate::io::CUT_OR_BEING_WRITTEN));
+            crate::io::drop_cut_tail_warnings(&mut warnings);
         }
         let stream_proxy = proxy.clone();
         let stream = FrameStream::new(
@@ -1569,9 +1569,7 @@ impl Viewer {
                 // what the readers said as the file was opened of its last frame (cut) may be a
                 // frame still being written: from here the stream tells of what is damage, as it
                 // follows (what they said of the rest stays)
-                let before = self.state.facts.warnings.len();
-                self.state.facts.warnings.retain(|w| !w.contains(crate::io::CUT_OR_BEING_WRITTEN));
-                if self.state.facts.warnings.len() != before {
+                if crate::io::drop_cut_tail_warnings(&mut self.state.facts.warnings) {
                     self.request_redraw();
                 }
             }

@@ -64,6 +64,14 @@ pub fn cell_from_lengths_angles(a: f64, b: f64, c: f64, alpha: f64, beta: f64, g
 /// tells of damage as it finds it).
 pub const CUT_OR_BEING_WRITTEN: &str = "the file is cut or still being written";
 
+/// Drop from `warnings` those of a last frame that the file ends inside ([`CUT_OR_BEING_WRITTEN`]),
+/// as a viewer that follows a file does; whether any was dropped.
+pub fn drop_cut_tail_warnings(warnings: &mut Vec<String>) -> bool {
+    let before = warnings.len();
+    warnings.retain(|w| !w.contains(CUT_OR_BEING_WRITTEN));
+    warnings.len() != before
+}
+
 /// `n` frames in words: "1 frame", "98 frames" (for messages).
 pub fn frame_count_words(n: usize) -> String {
     if n == 1 { "1 frame".into() } else { format!("{n} frames") }

@@ -420,10 +420,10 @@ impl XyzReader {
     }
 }
 
-/// The symbol written for an atom: its element, else its name's first word, else `X`.
 /// The species column written for `atom`: its element's symbol, else its name where that is a word
 /// (a virtual site's `MW`), else `X`. A name of digits (a LAMMPS type) is written `X`: a reader
-/// takes a number there for an atomic number.
+/// takes a number there for an atomic number. (ASE takes only element symbols there, and refuses
+/// `MW`; atomcast reads it back as the site it is, with no sphere.)
 fn atom_symbol(atom: Option<&Atom>) -> &str {
     match atom {
         Some(a) if a.element.is_known() => a.element.symbol(),

@@ -35,9 +35,14 @@ fn clicking_a_version_switches_the_shader_and_shows_its_summary() {
     }
 }
 
+/// Back and Step stop at the ends playing once (or bouncing); looping they go round, as VMD's
+/// prev and next do in its loop style: Back at the first frame shows the last, Step at the last
+/// the first.
 #[test]
-fn step_buttons_stop_at_both_ends() {
+fn step_buttons_stop_at_the_ends_or_go_round_a_loop() {
     let mut h = harness(3);
+    h.get_by_label("once").click();
+    h.run();
     h.get_by_label("Back").click();
     h.run();
     assert_eq!(h.state().playback.current(), 0, "no frame before the first");
@@ -46,6 +51,14 @@ fn step_buttons_stop_at_both_ends() {
         h.run();
     }
     assert_eq!(h.state().playback.current(), 2, "no frame after the last");
+    h.get_by_label("loop").click();
+    h.run();
+    h.get_by_label("Step").click();
+    h.run();
+    assert_eq!(h.state().playback.current(), 0, "looping, the first frame comes after the last");
+    h.get_by_label("Back").click();
+    h.run();
+    assert_eq!(h.state().playback.current(), 2, "and the last before the first");
     h.get_by_label("First").click();
     h.run();
     assert_eq!(h.state().playback.current(), 0);
@@ -741,7 +754,7 @@ fn the_help_sits_in_the_middle_of_the_scene() {
 }
 
 /// Numbers typed into the panel's fields: a light direction typed to 0, 0, 0 keeps the last one (it
-/// lights nothing, and the image command's `--light` refuses it), `NaN` is no number (it went to
+/// lights nothing, and the image command's `--light` refuses it), and the status line says so; `NaN` is no number (it went to
 /// the field's largest), and a van der Waals scale typed as `0.5` is 0.5 (each key's value went
 /// back into the field, and `0` became the smallest scale).
 #[test]
@@ -766,6 +779,7 @@ fn numbers_typed_into_the_fields_are_taken_as_typed_or_refused() {
     typed(&mut h, "x", "0");
     typed(&mut h, "z", "0");
     assert_eq!(h.state().light.direction, [0.0, 0.0, 1.0], "no direction: the last one stays");
+    assert!(h.state().status.contains("lights nothing"), "said on the status line: {}", h.state().status);
     typed(&mut h, "radius (Å)", "NaN");
     assert_eq!(h.state().radius, 1.2);
     typed(&mut h, "intensity", "nan");

@@ -471,6 +471,7 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
                 }
                 if state.light.direction == [0.0; 3] {
                     state.light.direction = before;
+                    state.status = "a light direction of 0, 0, 0 lights nothing: the last one stays".into();
                 }
             });
             ui.add(egui::Slider::new(&mut state.light.intensity, 0.0..=2.0).custom_parser(finite).text("intensity"));

@@ -230,9 +230,28 @@ impl Playback {
         self.ended = false;
     }
 
-    /// Move `delta` strides (clamped at the ends) and pause, as a step key does.
+    /// Move `delta` strides and pause, as a step key does. Looping, a stride past the last frame
+    /// goes on at frame 0 and one back past frame 0 at the last, as a tick does (VMD's step in its
+    /// loop style); once and bouncing, the ends stop it.
     pub fn step(&mut self, delta: isize) {
         self.pause();
+        let last = self.last_index();
+        if self.mode == PlayMode::Loop && last > 0 {
+            let s = self.effective_stride();
+            let mut cur = self.current;
+            // stride by stride (the keys and buttons step by one; a turn of the loop is at most
+            // `last + 1` strides, which bounds the rest)
+            for _ in 0..delta.unsigned_abs().min(last + 1) {
+                cur = match delta > 0 {
+                    true if cur + s > last => 0,
+                    true => cur + s,
+                    false if cur < s => last,
+                    false => cur - s,
+                };
+            }
+            self.seek(cur);
+            return;
+        }
         let target = self.current.saturating_add_signed(delta.saturating_mul(self.stride as isize));
         self.seek(target);
     }
@@ -299,7 +318,7 @@ impl Playback {
     }
 
     /// Move `n` strides under the current mode; returns how many were moved (fewer where "once"
-    /// reaches the last frame). Past an end a stride stops there: looping, the next is frame 0;
+    /// reaches the last frame). A stride past the end: looping, the next is frame 0 (not the last);
     /// once, the last frame is shown and playback stops; bouncing, the end is shown and the
     /// direction turns. `n` is at most about a second of periods (a later tick restarts the clock).
     fn advance(&mut self, n: u64) -> u64 {
@@ -568,10 +587,36 @@ mod tests {
         p.play(t0);
         assert!(p.tick(at(t0, 0.301)));
         assert_eq!((p.current(), p.skipped()), (15, 2));
-        // the step keys move a stride, clamped at the ends; 0 is taken as 1
+        // the step keys move a stride; looping, past an end they go on at the other, as a tick
+        // does (VMD's step in its loop style)
         p.step(1);
         assert_eq!(p.current(), 20);
-        p.step(-5);
+        p.step(-4);
+        assert_eq!(p.current(), 0);
+        p.step(-1);
+        assert_eq!(p.current(), 99);
+        p.step(1);
+        assert_eq!(p.current(), 0);
+        p.seek(97);
+        p.step(1);
+        assert_eq!(p.current(), 0, "97 + 5 is past the end: frame 0, as a tick goes");
+        // once and bouncing, the ends stop them
+        for mode in [PlayMode::Once, PlayMode::Bounce] {
+            p.set_mode(mode);
+            p.seek(2);
+            p.step(-1);
+            assert_eq!(p.current(), 0, "{mode:?}");
+            p.seek(97);
+            p.step(1);
+            assert_eq!(p.current(), 99, "{mode:?}");
+        }
+        // a stride longer than the file steps from end to end
+        p.set_mode(PlayMode::Loop);
+        p.set_stride(1000);
+        p.first();
+        p.step(1);
+        assert_eq!(p.current(), 99);
+        p.step(1);
         assert_eq!(p.current(), 0);
         p.set_stride(0);
         assert_eq!(p.stride(), 1);
@@ -585,6 +630,7 @@ mod tests {
     fn step_and_seek_clamp_and_pause() {
         let t0 = Instant::now();
         let mut p = Playback::new(10);
+        p.set_mode(PlayMode::Once);
         p.play(t0);
         p.step(-3);
         assert_eq!(p.current(), 0);

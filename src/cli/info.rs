@@ -27,8 +27,9 @@ pub struct InfoArgs {
     #[arg(long)]
     pub json: bool,
     /// Read every frame, as `gmx check` does, and say which cannot be read (exit 1 where any
-    /// cannot, or where the reader warned of damage after the frames it kept): without it only
-    /// frame 0 and the last are read.
+    /// cannot, or where the reader warned of the file: damage after the frames it kept, or a
+    /// header that counts frames the file does not hold, a DCD's NSET, which a file cut at a
+    /// frame's end leaves): without it only frame 0 and the last are read.
     #[arg(long)]
     pub check: bool,
 }
@@ -124,7 +125,8 @@ pub struct Check {
     /// The first of those (at most [`CHECK_SHOWN`]): frame number and why.
     pub first_unreadable: Vec<(usize, String)>,
     /// What the reader warned of the file (damage after the frames kept, a header that promises
-    /// more frames, …): a check with any fails too, since the file holds more than was read.
+    /// more frames, …): a check with any fails too, since the file may hold more than was read
+    /// or have held more than it does.
     pub reader_warnings: usize,
 }
 

@@ -139,8 +139,8 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
                 );
             }
             // a GRO's columns hold up to 9999.999 nm: a box wider (by more than an Å) is refused
-            // before any file is made, where the writer would refuse an atom past them only after
-            // the file was opened (an existing one left cut)
+            // before anything is simulated or written, where the writer would refuse an atom past
+            // them only after writing frames (its file then thrown away)
             let gro = |p: &Path| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("gro"));
             if let Some(p) = std::iter::once(&a.output).chain(&a.write_top).find(|p| gro(p))
                 && side > GRO_MAX_NM * 10.0 + 1.0

@@ -1,9 +1,10 @@
 // deferred shading pass: every covered pixel once. The geometry pass left the index + 1 of the atom
-// it drew there (in this frame's stream of drawn atoms) and the hit's reversed-Z depth; the hit is
-// rebuilt on the pixel's ray at that depth (S.z = -Near / depth), the centre and the atom's index in
-// the file come from the stream, colour and radius by that index, and the colour is the best
-// pipeline's Blinn-Phong (same function, same constants). A hit inside its own atom is the near-plane
-// cap, lit facing the viewer as in `best`.
+// it drew there (in this frame's stream of drawn atoms) and the hit's reversed-Z depth. The centre and
+// the atom's index in the file come from the stream, colour and radius by that index; the hit is
+// found again on the pixel's ray from small terms (exact at any distance, as the geometry pass's
+// points find it), and the colour is the best pipeline's Blinn-Phong (same function, same constants).
+// A hit inside its own atom (told by its depth) is the near-plane cap, lit facing the viewer as in
+// `best`.
 //
 // EARLY_DEPTH (the benchmark's second floor): the target's depth already holds the G-buffer's, and
 // the triangle lies at the far plane with the depth test on, so the background fails the test
@@ -65,11 +66,30 @@ void main() {
     float z = Near / depth;
     vec3 S = Orthographic ? vec3(ndc * TanHalfFov, -z) : d * (z / -d.z);
     vec3 normal = S - c;
-    // the near-plane cap: best starts the ray at z = -1.001 Near inside the atom, so its depth is
-    // exactly 1 / 1.001 there and the hit lies within the sphere (never in an orthographic view:
-    // its eye lies behind every atom)
     if (!Orthographic && abs(depth - 1.0 / 1.001) < 1e-6 && dot(normal, normal) <= r * r * 1.0001) {
+        // the near-plane cap: best starts the ray at z = -1.001 Near inside the atom, so its depth
+        // is exactly 1 / 1.001 there and the hit lies within the sphere (never in an orthographic
+        // view: its eye lies behind every atom)
         normal = -d;
+    } else {
+        // the hit found again on the pixel's ray from small terms, as the geometry pass's points
+        // find it: `perp` is the small vector from the centre to the ray's closest approach, and
+        // the normal S - C = perp - sqrt(r^2 - |perp|^2) d is exact at any distance, where the hit
+        // rebuilt from the depth is good only to a float's step of its distance (rings of shading
+        // in a telephoto view). A pixel the rounding of the silhouette leaves outside keeps the
+        // depth's hit.
+        vec3 perp;
+        if (Orthographic) {
+            perp = vec3(ndc * TanHalfFov - c.xy, 0.0);
+        } else {
+            vec3 o = dot(c, d) * d - c;
+            perp = o - dot(o, d) * d;
+        }
+        float delta = r * r - dot(perp, perp);
+        if (delta >= 0.0) {
+            normal = perp - sqrt(delta) * d;
+            S = c + normal;
+        }
     }
     vec3 view = Orthographic ? vec3(0.0, 0.0, 1.0) : normalize(-S);
     FragColor = vec4(cued(light(texelFetch(Colors, k).rgb, view, normal), -S.z), 1.0);

@@ -494,3 +494,71 @@ fn a_box_that_is_not_a_number_is_an_error_of_its_frame() {
     let p = patched(dir.path(), "nan.dcd", &src, &[(at, [0; 4]), (at + 4, [0, 0, 0xf8, 0x7f])]);
     check(&DcdReader::open(&p).unwrap(), &all_frames(&dcd), 1, at, "nan.dcd");
 }
+
+/// A DCD of its header alone (no frame yet) backs its atom count with no byte; one that claims
+/// 2³¹ − 1 atoms asked for 189 GB to hold them as unknown atoms, and the program aborted. It is
+/// now refused, naming the file; an XTC whose first frame claims one atom per compressed byte
+/// (that many could just be written) asks ≈ 90 bytes an atom, and is refused where that is past
+/// the machine's memory. Run as the program, since an abort would take the test with it.
+#[test]
+fn an_atom_count_no_frame_backs_is_refused_not_aborted_on() {
+    let dir = temp_dir("count");
+    let src = std::fs::read(data("adk_dims.dcd")).unwrap();
+    let natoms_at = 92 + 252 + 4;
+    let mut header = src[..natoms_at + 8].to_vec();
+    header[natoms_at..natoms_at + 4].copy_from_slice(&i32::MAX.to_le_bytes());
+    let dcd = dir.path().join("header_only.dcd");
+    std::fs::write(&dcd, &header).unwrap();
+    // 3 atoms in the same header: a file of no frame, read as such
+    let mut small = header.clone();
+    small[natoms_at..natoms_at + 4].copy_from_slice(&3i32.to_le_bytes());
+    let small_path = dir.path().join("three.dcd");
+    std::fs::write(&small_path, &small).unwrap();
+    let run = |args: &[&std::ffi::OsStr]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_atomcast"))
+            .args(args)
+            .env("ATOMCAST_NO_INDEX_CACHE", "1")
+            .output()
+            .unwrap();
+        (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let (code, err) = run(&["info".as_ref(), dcd.as_os_str()]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("header_only.dcd") && err.contains("2147483647 atoms") && err.contains("GiB"), "{err}");
+    let (code, err) = run(&["info".as_ref(), small_path.as_os_str()]);
+    assert_eq!(code, Some(0), "{err}");
+    // export of a file of no frame names the file
+    let out = dir.path().join("o.xyz");
+    let (code, err) = run(&["export".as_ref(), small_path.as_os_str(), "-o".as_ref(), out.as_os_str()]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("three.dcd has 0 frames"), "{err}");
+    // an XTC whose first frame claims as many atoms as it has compressed bytes: a sparse file,
+    // so that it takes no disk
+    let n: i32 = 290_000_000;
+    let mut h = Vec::new();
+    for w in [1995i32, n, 0] {
+        h.extend_from_slice(&w.to_be_bytes());
+    }
+    h.extend_from_slice(&0f32.to_be_bytes());
+    for v in [3f32, 0., 0., 0., 3., 0., 0., 0., 3.] {
+        h.extend_from_slice(&v.to_be_bytes());
+    }
+    h.extend_from_slice(&n.to_be_bytes());
+    h.extend_from_slice(&1000f32.to_be_bytes());
+    for w in [0i32, 0, 0, 100, 100, 100, 20, n] {
+        h.extend_from_slice(&w.to_be_bytes());
+    }
+    let xtc = dir.path().join("lying.xtc");
+    let f = std::fs::File::create(&xtc).unwrap();
+    std::io::Write::write_all(&mut &f, &h).unwrap();
+    f.set_len(h.len() as u64 + n as u64).unwrap();
+    drop(f);
+    let (code, err) = run(&["info".as_ref(), xtc.as_os_str()]);
+    assert!(!err.contains("memory allocation") && code.is_some(), "aborted: {code:?} {err}");
+    // this machine's memory decides whether the atoms are refused; either way, no abort
+    let needed = n as u128 * std::mem::size_of::<atomcast::io::Atom>() as u128;
+    if atomcast::io::machine_memory().is_some_and(|m| m < needed) {
+        assert_eq!(code, Some(1), "{err}");
+        assert!(err.contains("lying.xtc") && err.contains("290000000 atoms"), "{err}");
+    }
+}

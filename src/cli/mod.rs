@@ -101,7 +101,7 @@ pub fn print_out(text: &str) -> anyhow::Result<()> {
 /// (`synthetic:N`, `--tile N`, `generate random --atoms N`); what files hold is bounded by them.
 pub fn ensure_memory(what: &str, bytes: u128) -> anyhow::Result<()> {
     const GIB: f64 = (1u64 << 30) as f64;
-    match total_memory() {
+    match crate::io::machine_memory() {
         Some(total) if bytes > total => anyhow::bail!(
             "{what} needs about {:.1} GiB of memory, more than this machine's {:.1} GiB",
             bytes as f64 / GIB,
@@ -111,13 +111,6 @@ pub fn ensure_memory(what: &str, bytes: u128) -> anyhow::Result<()> {
     }
 }
 
-/// The machine's memory in bytes, where the system says.
-fn total_memory() -> Option<u128> {
-    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
-    let kib: u128 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kib * 1024)
-}
 
 /// A frame selection `A:B:S` (start, exclusive end, step; each part optional), as in Python slices:
 /// a negative start or end counts from the end (`-1` the last frame, `-10:` the last ten), a

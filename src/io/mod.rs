@@ -72,6 +72,14 @@ pub fn drop_cut_tail_warnings(warnings: &mut Vec<String>) -> bool {
     warnings.len() != before
 }
 
+/// The machine's memory in bytes, where the system says (Linux's `/proc/meminfo`).
+pub fn machine_memory() -> Option<u128> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let kib: u128 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
 /// `n` frames in words: "1 frame", "98 frames" (for messages).
 pub fn frame_count_words(n: usize) -> String {
     if n == 1 { "1 frame".into() } else { format!("{n} frames") }
@@ -210,6 +218,32 @@ impl Topology {
     /// A topology of `n` atoms that nothing is known about (a bare trajectory).
     pub fn unknown(n: usize) -> Self {
         Topology { atoms: vec![Atom::default(); n], bonds: Vec::new() }
+    }
+
+    /// [`Topology::unknown`] for the atom count of the trajectory `path`: an error naming it where
+    /// the atoms would take more memory than the machine has, rather than an abort. A count is
+    /// checked against the bytes of the frames that carry it, but an atom known only by a name
+    /// takes ≈ 90 bytes where a compressed frame may give it one, and a file of no frame yet (a DCD
+    /// header) backs its count with none.
+    pub fn unknown_of(n: usize, path: &Path) -> Result<Self> {
+        let bytes = n as u128 * std::mem::size_of::<Atom>() as u128;
+        let refused = || {
+            Error::in_file(
+                path,
+                format!(
+                    "{n} atoms (the count the file gives) would take {:.1} GiB of memory to hold, more than this \
+                     machine has: give a topology (GRO, PDB) with the atoms, or check the file",
+                    bytes as f64 / (1u64 << 30) as f64
+                ),
+            )
+        };
+        if machine_memory().is_some_and(|total| bytes > total) {
+            return Err(refused());
+        }
+        let mut atoms = Vec::new();
+        atoms.try_reserve_exact(n).map_err(|_| refused())?;
+        atoms.resize(n, Atom::default());
+        Ok(Topology { atoms, bonds: Vec::new() })
     }
 
     /// Number of atoms.
@@ -560,7 +594,7 @@ pub fn open_system(topology: Option<&Path>, trajectory: &Path) -> Result<System>
                 "{} has no topology: atoms are of unknown element (give a GRO or PDB file too)",
                 trajectory.display()
             ));
-            (Topology::unknown(reader.atom_count()), None)
+            (Topology::unknown_of(reader.atom_count(), trajectory)?, None)
         }
     };
     Ok(System { topology, trajectory: reader, topology_path, warnings })

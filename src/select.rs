@@ -776,7 +776,9 @@ fn near_any(
                 (-1..=1).any(|y| {
                     (-1..=1).any(|z| {
                         cells
-                            .get(&(c + glam::I64Vec3::new(x, y, z)))
+                            // a cell index past i64's range saturates (3e38 Å over cells of
+                            // 1e-3 Å): the cells beside it saturate too, and the distance decides
+                            .get(&c.saturating_add(glam::I64Vec3::new(x, y, z)))
                             .is_some_and(|near| near.iter().any(|q| q.distance_squared(p) <= d2))
                     })
                 })
@@ -1371,6 +1373,15 @@ mod tests {
         assert_eq!(at("same residue as index 4"), [3, 4, 5]);
         // resid still means the number, wherever it is
         assert_eq!(at("resid 215"), [0, 1, 2, 6, 7, 8]);
+    }
+
+    #[test]
+    fn within_of_atoms_at_the_end_of_f32s_range_measures_without_overflow() {
+        // cells 1e-3 Å wide at 3e38 Å: the cell's index saturates, and the cells beside it overflowed
+        let t = Topology { atoms: vec![crate::io::Atom::default(); 3], bonds: vec![] };
+        let positions = [[3e38, 0.0, 0.0], [-3e38, 0.0, 0.0], [3e38, 0.0, 0.0]];
+        let s = Selection::parse("within 0.0005 of index 0", &t, &positions, None).unwrap();
+        assert_eq!(s.atoms(), &[0, 2]);
     }
 
     #[test]

@@ -427,3 +427,19 @@ fn a_pdb_cut_inside_a_record_or_a_model_says_so() {
     // whole, it says nothing of the kind
     assert!(pdb::PdbReader::open(&data("nmr_neopetrosiamide.pdb")).unwrap().warnings().is_empty());
 }
+
+/// A LAMMPS triclinic box whose tilts are wider than its bounds (xy 50 in albite's x bounds of
+/// 25 Å) leaves an edge of negative length: refused at its `BOX BOUNDS` line, where the reader took
+/// the cell's volume as it came (its sign dropped).
+#[test]
+fn a_lammps_box_tilted_past_its_bounds_is_refused() {
+    let d = temp_dir("lammps-tilt");
+    let dump = std::fs::read_to_string(data("albite_triclinic.dump")).unwrap();
+    let line = "-6.5875693349397721e+00 1.8337813315377392e+01 5.0e+01";
+    let tilted = write(d.path(), "tilted.dump", with_line(&dump, 6, line).as_bytes());
+    let e = read_all(&tilted).unwrap_err().to_string();
+    assert!(e.contains("wider than the box bounds") && e.contains("x edge"), "{e}");
+    assert_error_at(read_all(&tilted), &tilted, 5);
+    // the file as it is reads
+    assert_eq!(read_all(&data("albite_triclinic.dump")).unwrap(), 1);
+}

@@ -315,6 +315,20 @@ fn parse_box(path: &Path, lines: &mut Lines<'_>, head_line: u64, triclinic: bool
     let xhi = xhi_b - 0f64.max(xy).max(xz).max(xy + xz);
     let ylo = ylo_b - 0f64.min(yz);
     let yhi = yhi_b - 0f64.max(yz);
+    // the bounds hold the tilted box: tilts wider than the bounds leave an edge of negative length
+    // (LAMMPS never writes such a box)
+    if xhi < xlo || yhi < ylo {
+        return Err(Error::at_line(
+            path,
+            head_line,
+            format!(
+                "the tilts (xy {xy}, xz {xz}, yz {yz}) are wider than the box bounds below: they leave the box's {} \
+                 edge {} Å long",
+                if xhi < xlo { "x" } else { "y" },
+                if xhi < xlo { xhi - xlo } else { yhi - ylo }
+            ),
+        ));
+    }
     let b = SimBox { origin: [xlo, ylo, zlo], a: xhi - xlo, b: yhi - ylo, c: zhi - zlo, xy, xz, yz };
     // what the frame keeps, in f32
     let kept = [b.origin[0], b.origin[1], b.origin[2], b.a, b.b, b.c, xy, xz, yz];

@@ -33,6 +33,14 @@ pub struct PdbReader {
     last_open: bool,
 }
 
+/// A record's name: its first six columns, without the spaces that pad it (`END`, not `ENDROOT`
+/// or `ENDBRANCH`, the records that AutoDock's PDBQT adds).
+fn record_name(line: &[u8]) -> &[u8] {
+    let name = line.get(..6).unwrap_or(line);
+    let padded = name.iter().rposition(|c| !c.is_ascii_whitespace()).map_or(0, |k| k + 1);
+    name.get(..padded).unwrap_or(name)
+}
+
 fn is_atom_record(line: &[u8]) -> bool {
     line.starts_with(b"ATOM") || line.starts_with(b"HETATM")
 }
@@ -213,7 +221,7 @@ impl PdbReader {
                     break;
                 }
                 (start, start_line, in_frame) = (end, line_no + 1, 0);
-            } else if line.starts_with(b"END") {
+            } else if record_name(line) == b"END" {
                 // VMD writes the frames of a trajectory as PDB blocks each ended by `END`, with no
                 // `MODEL`: `END` closes a frame, and atom records after it begin the next
                 in_model = false;
@@ -395,6 +403,23 @@ mod tests {
         reader.read_frame_atoms(0, n - 1, &mut part).unwrap();
         PdbReader::open(nmr.as_ref()).unwrap().read_frame(0, &mut whole).unwrap();
         assert_eq!(part.positions[..], whole.positions[..n - 1]);
+    }
+
+    /// `END` closes a frame (VMD's trajectories); the records that only begin with the letters,
+    /// AutoDock's `ENDROOT` and `ENDBRANCH`, do not.
+    #[test]
+    fn only_an_end_record_ends_a_frame() {
+        assert_eq!(record_name(b"END"), b"END");
+        assert_eq!(record_name(b"END   \r"), b"END");
+        assert_eq!(record_name(b"ENDMDL"), b"ENDMDL");
+        assert_eq!(record_name(b"ENDROOT"), b"ENDROO");
+        let atom = |i: usize| format!("ATOM  {i:>5}  CA  ALA A   1    {:>8.3}   0.000   0.000  1.00  0.00           C\n", i as f32);
+        let text = format!("ROOT\n{}ENDROOT\nBRANCH   1   2\n{}ENDBRANCH   1   2\nEND\n{}{}END\n", atom(1), atom(2), atom(3), atom(4));
+        let dir = tempfile::Builder::new().prefix("atomcast-pdb-end-").tempdir().unwrap();
+        let path = dir.path().join("qt.pdb");
+        std::fs::write(&path, text).unwrap();
+        let reader = PdbReader::open(&path).unwrap();
+        assert_eq!((reader.frame_count(), reader.atom_count()), (2, 2), "{:?}", reader.warnings());
     }
 
     #[test]

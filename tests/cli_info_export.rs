@@ -1096,7 +1096,8 @@ fn an_output_that_is_an_input_by_any_name_is_refused() {
 
 /// XTC, TRR and DCD hold one atom count in a file, as atomcast reads them: a selection made again at
 /// every frame whose count changes is refused at the first frame that differs, naming the file and
-/// the formats that can hold it, and the frames before it are read back whole.
+/// the formats that can hold it, and the frames before it are read back whole. GRO takes them, with
+/// a note that readers of one system read only the frames before the first change.
 #[test]
 fn a_changing_atom_count_is_refused_by_formats_of_one_count() {
     let d = temp_dir("one-count");
@@ -1114,10 +1115,14 @@ fn a_changing_atom_count_is_refused_by_formats_of_one_count() {
         let v = json(&["info", "--json", s(&out)]);
         assert_eq!(v["frames"], 1, "{ext}: the frame before the change");
     }
-    // GRO gives every frame its own count
+    // GRO gives every frame its own count; a reader of one system (atomcast's own) reads the
+    // frames up to the first change only, and the export says so
     let out = d.path().join("shell.gro");
     let o = atomcast(&["export", s(&gro), s(&xtc), "--select", shell, "--update-selection", "-o", s(&out)]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("note: GRO gives each frame its own atom count") && err.contains("atomcast's"), "{err}");
+    assert_eq!(json(&["info", "--json", s(&out)])["frames"], 1);
 }
 
 /// A selection made again at every frame may match nothing at the first frame, as at any other

@@ -146,5 +146,11 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
         _ => String::new(),
     };
     eprintln!("wrote {frames} of {atoms} to {}{replaced}", out_path.display());
+    if fewest < most {
+        eprintln!(
+            "note: {format} gives each frame its own atom count, but readers that take one system (atomcast's, \
+             VMD's) read such a file only up to the first frame whose count differs"
+        );
+    }
     Ok(())
 }

@@ -299,6 +299,28 @@ fn a_depth_cue_draws_the_same_in_the_deferred_and_forward_paths() {
     h.destroy();
 }
 
+/// A telephoto view (the eye 1.4·10⁶ Å from one atom of 1.2 Å, a field of 10⁻⁴°): the shading
+/// pass found the hit again from the stored depth, good to a float's step of that distance
+/// (≈ 0.1 Å), and shaded the sphere in rings, dozens of levels off forward best's; it now finds the
+/// hit from small terms, as forward best and the geometry pass's points do.
+#[test]
+fn a_telephoto_view_is_shaded_as_forward_best_shades_it() {
+    let h = headless();
+    let pos = [[0.0f32, 0.0, 0.0]];
+    let colors = [[0.7f32, 0.7, 0.7]];
+    let target = DVec3::ZERO;
+    let distance: f64 = 1.4e6;
+    let fov_y_deg = 2.0 * (1.5 / distance).atan().to_degrees();
+    let projection = atomcast::camera::Projection::Perspective { fov_y_deg };
+    let cam = Camera { eye: DVec3::new(0.0, 0.0, distance), target, up: DVec3::Y, projection };
+    let (culled, _) = deferred(&h, Culling::ALL, DEFAULT_CHUNK_ATOMS, &cam, &pos, &colors);
+    let covered = culled.ids.iter().filter(|&&i| i != 0).count();
+    assert!(covered > 50_000, "the atom fills the view: {covered} pixels");
+    let fwd = forward(&h, &cam, &pos, &colors);
+    assert_deferred_like_forward("telephoto", &culled, &fwd);
+    h.destroy();
+}
+
 #[test]
 fn atoms_of_a_few_pixels_drawn_in_clusters_equal_unculled_and_forward() {
     // adk from three times the fitted distance: atoms ≈ 2–3 px across, so points draw up to four

@@ -277,6 +277,14 @@ impl ViewChoice {
         }
         if camera.eye.distance(camera.target) <= f64::EPSILON * camera.target.abs().max_element().max(1.0) {
             let t = camera.target;
+            if self.eye.is_none() && self.target.is_none() {
+                // the fitted eye, lost in the rounding of coordinates that far out
+                return Err(format!(
+                    "the atoms lie about {:.1e} Å from the origin, too far for 64-bit coordinates to put an eye apart \
+                     from them: move them nearer",
+                    t.abs().max_element()
+                ));
+            }
             return Err(format!(
                 "the eye is the point it looks at ({:.3},{:.3},{:.3}): give --eye and --target apart",
                 t.x, t.y, t.z
@@ -309,6 +317,21 @@ impl ViewChoice {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn atoms_too_far_out_to_fit_a_view_to_are_named_as_such() {
+        // at 1e17 Å a double's step is 16 Å: the fitted eye, a few Å away, rounds onto its target
+        let far = DVec3::new(1e17, 0.0, 0.0);
+        let fitted = Camera::fit(far, far, 1.2, 1.5);
+        let e = ViewChoice::default().applied_to(fitted).unwrap_err();
+        assert!(e.contains("1.0e17 Å from the origin") && e.contains("move them nearer"), "{e}");
+        // an eye given on its target is the user's to mend
+        let on = ViewChoice { eye: Some(far), ..ViewChoice::default() };
+        let e = on.applied_to(fitted).unwrap_err();
+        assert!(e.contains("give --eye and --target apart"), "{e}");
+        let near = Camera::fit(DVec3::ZERO, DVec3::ONE, 1.2, 1.5);
+        assert!(ViewChoice::default().applied_to(near).is_ok());
+    }
 
     #[test]
     fn fitted_camera_follows_design_formula() {

@@ -482,8 +482,8 @@ fn generate_refuses_what_it_cannot_write_before_writing() {
     assert!(!Path::new(out).exists() && !Path::new(sample).exists(), "nothing was written");
 }
 
-/// `generate tile` whose source frame cannot be read part-way (adk's DIMS DCD with a NaN in frame
-/// 1) ends with that frame's error, and the output is all or nothing: a file that was at the
+/// `generate tile` whose source frame cannot be read part-way (adk's DIMS DCD with a NaN in its
+/// frame 1) ends with that frame's error, and the output is all or nothing: a file that was at the
 /// output is as it was (it used to be written over, then removed), and a new one is not left.
 #[test]
 fn a_tile_whose_source_fails_part_way_leaves_the_output_as_it_was() {

@@ -51,10 +51,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let named = args.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" + ");
     let indices = range.indices(reader.frame_count()).map_err(|e| anyhow::anyhow!("--frames: {e} ({named})"))?;
     if indices.is_empty() {
-        anyhow::bail!(
-            "no frames selected: {named} has {}",
-            crate::io::frame_count_words(reader.frame_count())
-        );
+        anyhow::bail!("no frames selected: {named} has {}", crate::io::frame_count_words(reader.frame_count()));
     }
     // the selection made at the first frame written; the atoms written, as a topology
     let mut shown = super::Shown::new(&args.shown, &system, indices.first().copied().unwrap_or(0))?;

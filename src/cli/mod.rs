@@ -111,7 +111,6 @@ pub fn ensure_memory(what: &str, bytes: u128) -> anyhow::Result<()> {
     }
 }
 
-
 /// A frame selection `A:B:S` (start, exclusive end, step; each part optional), as in Python slices:
 /// a negative start or end counts from the end (`-1` the last frame, `-10:` the last ten), a
 /// negative step goes backward (`::-1` every frame, last first). `A` alone is the one frame A.

@@ -413,8 +413,16 @@ mod tests {
         assert_eq!(record_name(b"END   \r"), b"END");
         assert_eq!(record_name(b"ENDMDL"), b"ENDMDL");
         assert_eq!(record_name(b"ENDROOT"), b"ENDROO");
-        let atom = |i: usize| format!("ATOM  {i:>5}  CA  ALA A   1    {:>8.3}   0.000   0.000  1.00  0.00           C\n", i as f32);
-        let text = format!("ROOT\n{}ENDROOT\nBRANCH   1   2\n{}ENDBRANCH   1   2\nEND\n{}{}END\n", atom(1), atom(2), atom(3), atom(4));
+        let atom = |i: usize| {
+            format!("ATOM  {i:>5}  CA  ALA A   1    {:>8.3}   0.000   0.000  1.00  0.00           C\n", i as f32)
+        };
+        let text = format!(
+            "ROOT\n{}ENDROOT\nBRANCH   1   2\n{}ENDBRANCH   1   2\nEND\n{}{}END\n",
+            atom(1),
+            atom(2),
+            atom(3),
+            atom(4)
+        );
         let dir = tempfile::Builder::new().prefix("atomcast-pdb-end-").tempdir().unwrap();
         let path = dir.path().join("qt.pdb");
         std::fs::write(&path, text).unwrap();

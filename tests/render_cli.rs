@@ -260,27 +260,90 @@ fn a_selection_draws_its_atoms_alone_in_their_fitted_view() {
     assert!(!dir.path().join("x.png").exists(), "no image for a bad selection");
 }
 
+/// `--frames` writes a folder of PNGs numbered in the order drawn (as VMD's movie maker and
+/// PyMOL's `mpng` do, so that `ffmpeg -i %06d.png` runs through them): frames 0 and 45 are
+/// 000000.png and 000001.png, backward the other way round, each the image `--frame` draws. A
+/// folder that holds more numbered images than the film wrote is said to, and a file in the
+/// folder's place is named as such.
 #[test]
-fn frames_option_writes_numbered_pngs_and_the_molecule_moves() {
+fn frames_option_writes_pngs_numbered_in_the_order_drawn() {
     let dir = temp("frames");
     let out = dir.path().join("movie");
-    let status = atomcast()
+    let render = |frames: &[&str], out: &Path| {
+        let o = atomcast()
+            .arg("render")
+            .arg(data("adk_open.pdb"))
+            .arg(data("adk_dims.dcd"))
+            .args(frames)
+            .args(["--shader", "v3", "--size", "160x120", "--background", "0.2,0.4,0.6"])
+            // one camera for all (a film is fitted to its first frame, `--frame` to its own)
+            .args(["--eye", "-2,6,130", "--target", "-2,6,12", "-o"])
+            .arg(out)
+            .output()
+            .unwrap();
+        (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let names = |out: &Path| {
+        let mut names: Vec<String> =
+            std::fs::read_dir(out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        names.sort();
+        names
+    };
+    assert_eq!(render(&["--frames", "0:90:45"], &out).0, Some(0));
+    assert_eq!(names(&out), ["000000.png", "000001.png"]);
+    let (_, _, a) = read_png(&out.join("000000.png"));
+    let (_, _, b) = read_png(&out.join("000001.png"));
+    assert_eq!(&a[..4], &[51, 102, 153, 255], "the corner pixel has the background colour");
+    assert_ne!(a, b, "frame 45 is not frame 0");
+    let single = dir.path().join("45.png");
+    assert_eq!(render(&["--frame", "45"], &single).0, Some(0));
+    assert!(read_png(&single).2 == b, "the film's second image is frame 45's");
+    let back = dir.path().join("back");
+    assert_eq!(render(&["--frames", "45::-45"], &back).0, Some(0));
+    assert_eq!(names(&back), ["000000.png", "000001.png"]);
+    assert!(read_png(&back.join("000000.png")).2 == b && read_png(&back.join("000001.png")).2 == a);
+    // a shorter film into the first folder: the image it did not write is said to be there
+    let (code, err) = render(&["--frames", "0:1"], &out);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("also holds 1 numbered PNG that this film did not write (000001.png to 000001.png)"), "{err}");
+    let file = dir.path().join("afile");
+    std::fs::write(&file, b"").unwrap();
+    let (code, err) = render(&["--frames", "0:2"], &file);
+    assert_eq!(code, Some(1));
+    assert!(err.contains("afile is a file, not a folder"), "{err}");
+}
+
+/// A film over a frame that cannot be read ends at that frame, naming it and the images written
+/// before it (each whole: an image is written beside its name and renamed, so no `.partial` or
+/// cut PNG is left).
+#[test]
+fn a_film_over_a_damaged_frame_names_it_and_the_images_before_it() {
+    let dir = temp("film-damage");
+    let src = std::fs::read(data("adk_dims.dcd")).unwrap();
+    // DCD frames without a cell: X, Y and Z records of 3,341 floats, after the header
+    let frame_len = 3 * (4 * 3341 + 8);
+    let frame2 = src.len() - 96 * frame_len;
+    let mut damaged = src.clone();
+    damaged[frame2 + 4..frame2 + 8].copy_from_slice(&f32::NAN.to_le_bytes());
+    let dcd = dir.path().join("nan.dcd");
+    std::fs::write(&dcd, &damaged).unwrap();
+    let out = dir.path().join("film");
+    let o = atomcast()
         .arg("render")
         .arg(data("adk_open.pdb"))
-        .arg(data("adk_dims.dcd"))
-        .args(["--frames", "0:90:45", "--shader", "v3", "--size", "160x120", "--background", "0.2,0.4,0.6", "-o"])
+        .arg(&dcd)
+        .args(["--frames", "0:5", "--shader", "v3", "--size", "80x60", "-o"])
         .arg(&out)
-        .status()
+        .output()
         .unwrap();
-    assert!(status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("frame 2: ") && err.contains("nan.dcd"), "{err}");
+    assert!(err.contains("the 2 frames before it are") && err.contains("000001.png"), "{err}");
     let mut names: Vec<String> =
         std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     names.sort();
-    assert_eq!(names, ["000000.png", "000045.png"]);
-    let (_, _, a) = read_png(&out.join("000000.png"));
-    let (_, _, b) = read_png(&out.join("000045.png"));
-    assert_eq!(&a[..4], &[51, 102, 153, 255], "the corner pixel has the background colour");
-    assert_ne!(a, b, "frame 45 is not frame 0");
+    assert_eq!(names, ["000000.png", "000001.png"]);
 }
 
 /// `render --frames --update-selection` draws at each frame the atoms the selection takes there,

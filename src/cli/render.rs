@@ -89,7 +89,8 @@ pub struct RenderArgs {
     /// edges from `DIR/cell/`); a folder that `DIR` lacks keeps the built-in files.
     #[arg(long, value_name = "DIR")]
     pub shader_dir: Option<PathBuf>,
-    /// Output PNG file, named `.png` (a folder of numbered PNGs with --frames).
+    /// Output PNG file, named `.png` (with --frames, a folder of PNGs numbered from 000000.png in the
+    /// order drawn, whatever frames --frames takes).
     #[arg(short = 'o', long = "output", value_name = "OUT")]
     pub output: PathBuf,
 }
@@ -236,6 +237,40 @@ pub fn strength_taken_for_a_file(files: &[PathBuf], depth_cue: Option<f32>) -> a
     Ok(())
 }
 
+/// A film's `k`-th image in `folder`: numbered in the order drawn from 0 (`000000.png`,
+/// `000001.png`, …), as VMD's movie maker and PyMOL's `mpng` number theirs, so that an image
+/// sequence (`ffmpeg -i folder/%06d.png`) runs through them whatever frames `--frames` took.
+fn film_name(folder: &Path, k: usize) -> PathBuf {
+    folder.join(format!("{k:06}.png"))
+}
+
+/// Say where `folder` holds numbered PNGs past the `written` of this film (an earlier, longer film's):
+/// an image sequence read from it would run on into them. They are left as they are.
+fn note_older_film_images(folder: &Path, written: usize) {
+    let Ok(entries) = std::fs::read_dir(folder) else { return };
+    let mut older: Vec<usize> = entries
+        .filter_map(|e| e.ok())
+        .filter_map(|e| {
+            let name = e.file_name();
+            let stem = name.to_str()?.strip_suffix(".png")?.to_string();
+            (stem.len() == 6 && stem.bytes().all(|b| b.is_ascii_digit())).then(|| stem.parse().ok()).flatten()
+        })
+        .filter(|&k| k >= written)
+        .collect();
+    older.sort_unstable();
+    if let (Some(first), Some(last)) = (older.first(), older.last()) {
+        eprintln!(
+            "note: {} also holds {} numbered PNG{} that this film did not write ({} to {}): an image sequence \
+             read from the folder runs on into them",
+            folder.display(),
+            older.len(),
+            if older.len() == 1 { "" } else { "s" },
+            film_name(Path::new(""), *first).display(),
+            film_name(Path::new(""), *last).display()
+        );
+    }
+}
+
 /// Run the command.
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     strength_taken_for_a_file(&args.files, args.depth_cue)?;
@@ -346,13 +381,29 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         }
         let many = args.frames.is_some() && args.frame.is_none();
         if many {
+            if args.output.exists() && !args.output.is_dir() {
+                bail!("{} is a file, not a folder: --frames writes a folder of numbered PNGs", args.output.display());
+            }
             std::fs::create_dir_all(&args.output)
                 .with_context(|| format!("cannot create the folder {}", args.output.display()))?;
         }
         for (k, &i) in indices.iter().enumerate() {
             // the colours and radii of the atoms shown: once, or again where the selection took
             // other atoms at this frame (`--update-selection`)
-            if shown.read(reader, &system.topology, i, &mut frame)? || k == 0 {
+            let read = shown.read(reader, &system.topology, i, &mut frame).map_err(|e| {
+                let (first, last) = (film_name(&args.output, 0), film_name(&args.output, k.saturating_sub(1)));
+                match (many, k) {
+                    (false, _) => e,
+                    (true, 0) => anyhow::anyhow!("frame {i}: {e:#}\n(no image was written)"),
+                    (true, 1) => anyhow::anyhow!("frame {i}: {e:#}\n(the frame before it is {})", first.display()),
+                    (true, k) => anyhow::anyhow!(
+                        "frame {i}: {e:#}\n(the {k} frames before it are {} to {})",
+                        first.display(),
+                        last.display()
+                    ),
+                }
+            })?;
+            if read || k == 0 {
                 let drawn = shown.topology(&system.topology);
                 let drawn_topology = || std::borrow::Cow::Borrowed(&*drawn);
                 renderer.set_colors(&colours_drawn(&system.topology, mode, drawn_topology, |all| shown.per_atom(all)));
@@ -381,9 +432,12 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             renderer.draw(gl, &params).map_err(anyhow::Error::msg)?;
             let pixels = headless.read_rgba();
             let pixels = if n > 1 { downsample(&pixels, drawn_width, drawn_height, n) } else { pixels };
-            let out = if many { args.output.join(format!("{i:06}.png")) } else { args.output.clone() };
+            let out = if many { film_name(&args.output, k) } else { args.output.clone() };
             write_png(&out, width, height, &pixels)?;
             log::info!("frame {i} → {}", out.display());
+        }
+        if many {
+            note_older_film_images(&args.output, indices.len());
         }
         Ok(())
     })();

@@ -210,17 +210,39 @@ fn png_compression(width: u32, height: u32) -> png::Compression {
     }
 }
 
-/// Write RGBA8 pixels (row 0 at the top) as a PNG file ([`png_compression`]).
+/// Write RGBA8 pixels (row 0 at the top) as a PNG file ([`png_compression`]). The image is written
+/// to `<name>.partial` beside it and renamed once whole, so that a write cut short (an interrupted
+/// film, a full disk) leaves no PNG of that name half written, and an image already there is
+/// replaced only by a whole one; where the folder takes no new file, in place.
 pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> anyhow::Result<()> {
-    let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, height);
-    encoder.set_color(png::ColorType::Rgba);
-    encoder.set_depth(png::BitDepth::Eight);
-    encoder.set_compression(png_compression(width, height));
-    let mut writer = encoder.write_header().with_context(|| format!("cannot write {}", path.display()))?;
-    writer.write_image_data(rgba).with_context(|| format!("cannot write {}", path.display()))?;
-    writer.finish().with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
+    let mut name = path.file_name().map(std::ffi::OsStr::to_os_string).unwrap_or_default();
+    name.push(".partial");
+    let partial = path.with_file_name(name);
+    let beside = std::fs::File::create(&partial);
+    let (file, written) = match beside {
+        Ok(f) => (f, partial.as_path()),
+        Err(_) => (std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?, path),
+    };
+    let encoded = (|| -> anyhow::Result<()> {
+        let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, height);
+        encoder.set_color(png::ColorType::Rgba);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.set_compression(png_compression(width, height));
+        let mut writer = encoder.write_header().with_context(|| format!("cannot write {}", path.display()))?;
+        writer.write_image_data(rgba).with_context(|| format!("cannot write {}", path.display()))?;
+        writer.finish().with_context(|| format!("cannot write {}", path.display()))
+    })();
+    if written == path {
+        return encoded;
+    }
+    if let Err(e) = encoded {
+        let _ = std::fs::remove_file(&partial);
+        return Err(e);
+    }
+    std::fs::rename(&partial, path).with_context(|| {
+        let _ = std::fs::remove_file(&partial);
+        format!("cannot put the image at {}", path.display())
+    })
 }
 
 #[cfg(test)]

@@ -1388,4 +1388,21 @@ fn a_frame_that_cannot_be_read_is_an_error_not_another_frame() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let (w, h, rgb) = read_png(&png).unwrap();
     assert!(atom_pixels(w, h, &rgb) > 1000, "frame 2 shows no atoms");
+    // played round and round, the damage goes to the terminal once (it went each time playback
+    // passed the frame: 12 lines in 12 s); the status line still says it each time
+    let mut child = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .arg(GRO)
+        .arg(&xtc)
+        .args(["--play", "--fps", "60", "--size", "320x240"])
+        .env("DISPLAY", &x.display)
+        .env("ATOMCAST_NO_INDEX_CACHE", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(6));
+    let _ = child.kill();
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(stderr.matches("damaged.xtc: byte 165188").count(), 1, "{stderr}");
 }

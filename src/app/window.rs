@@ -346,6 +346,9 @@ struct Viewer {
     /// The frame whose read error the status line tells of, where it tells of one, and whether
     /// playback has been at that frame since.
     read_error_of: Option<(usize, bool)>,
+    /// The frames whose read error went to the terminal: once each, however often playback comes
+    /// back to them (the status line says it each time).
+    logged_read_errors: std::collections::HashSet<usize>,
     /// The last redraw that drew the scene, and the scene draws per second (averaged).
     last_scene_draw: Option<Instant>,
     scene_fps_avg: f64,
@@ -591,6 +594,7 @@ impl Viewer {
             last_redraw: None,
             fps_avg: 0.0,
             read_error_of: None,
+            logged_read_errors: std::collections::HashSet::new(),
             last_scene_draw: None,
             scene_fps_avg: 0.0,
             redraws: 0,
@@ -1269,7 +1273,9 @@ impl Viewer {
         self.request_wanted();
         self.upload();
         if let Some((e, frame)) = self.stream.take_error_of_frame() {
-            log::warn!("{e}");
+            if frame.is_none_or(|i| self.logged_read_errors.insert(i)) {
+                log::warn!("{e}");
+            }
             self.read_error_of = frame.map(|i| (i, false));
             self.state.status = match frame {
                 Some(i) => format!("{READ_ERROR}frame {i}: {e}"),

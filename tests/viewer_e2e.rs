@@ -777,6 +777,36 @@ fn following_a_trajectory_not_yet_written_shows_the_topology_meanwhile() {
     assert!(String::from_utf8_lossy(&plain.stderr).contains("traj.xtc"));
 }
 
+/// A trajectory whose last frame is cut (or still being written): opened, the terminal warns of
+/// the incomplete frame; followed, it does not (it said the frame was "ignored", and took it a
+/// second later), as the panel does not.
+#[test]
+fn a_followed_files_last_frame_being_written_is_no_warning_on_the_terminal() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let cut = dir.path().join("cut.xtc");
+    let bytes = std::fs::read(XTC).unwrap();
+    std::fs::write(&cut, &bytes[..bytes.len() - 1000]).unwrap();
+    let png = dir.path().join("cut.png");
+    let run = |follow: bool| {
+        let out = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+            .arg("view")
+            .args(follow.then_some("--follow"))
+            .args([GRO, cut.to_str().unwrap(), "--screenshot", png.to_str().unwrap()])
+            .env("DISPLAY", &x.display)
+            .env("ATOMCAST_NO_INDEX_CACHE", "1")
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "{err}");
+        err
+    };
+    let opened = run(false);
+    assert!(opened.contains("incomplete frame") && opened.contains("cut.xtc"), "{opened}");
+    let followed = run(true);
+    assert!(!followed.contains("incomplete frame"), "{followed}");
+}
+
 /// With the panel hidden (P), news shows over the scene for a while: "saved …" after S. A second
 /// S within that while saves the scene without it, the same pixels as the first.
 #[test]

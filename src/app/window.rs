@@ -195,13 +195,11 @@ enum UserEvent {
 
 /// Open `files` (one file, or a topology then a trajectory; `top` names the topology instead)
 /// and read their first frame, as the viewer opens them: an error naming the file where they
-/// cannot be read or hold no complete frame. What the readers warned of is logged.
+/// cannot be read or hold no complete frame. What the readers warned of is in the system's
+/// warnings, which the viewer that shows it logs.
 pub fn open_files(files: &[PathBuf], top: Option<&Path>) -> anyhow::Result<(System, Frame)> {
     let (topology, trajectory) = crate::io::split_files(files, top).map_err(|e| anyhow!(e))?;
     let system = crate::io::open_system(topology, trajectory)?;
-    for w in &system.warnings {
-        log::warn!("{w}");
-    }
     if system.trajectory.frame_count() == 0 {
         anyhow::bail!("no complete frame in {}", trajectory.display());
     }
@@ -397,11 +395,15 @@ impl Viewer {
             Some(top) if top != trajectory => vec![top, trajectory],
             _ => vec![trajectory],
         };
-        // (a followed file's last frame still being written is no damage: the stream reports what
-        // is, as it follows)
+        // what the readers warned of, on the panel and the terminal (a followed file's last frame
+        // still being written is no damage: the stream reports what is, as it follows; the
+        // terminal said it "ignored" a frame taken a second later)
         let mut warnings = system.warnings.clone();
         if options.follow {
             crate::io::drop_cut_tail_warnings(&mut warnings);
+        }
+        for w in &warnings {
+            log::warn!("{w}");
         }
         let stream_proxy = proxy.clone();
         let stream = FrameStream::new(

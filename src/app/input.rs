@@ -40,9 +40,28 @@ pub fn pan_drag(camera: &mut Camera, dx: f64, dy: f64, height: u32) {
     camera.pan(-dx * angstrom_per_pixel, dy * angstrom_per_pixel);
 }
 
-/// Zoom by `lines` wheel notches (positive: closer) toward `toward` (a picked point, or the target).
+/// Distance (Å) from the point under the cursor below which a perspective wheel notch stops
+/// shrinking its step with the distance: within about an atom of a surface the view is that atom.
+pub const ZOOM_NEAREST: f64 = 4.0;
+
+/// Zoom by `lines` wheel notches (positive: closer) toward `toward` (a picked point, or the target):
+/// the eye's distance to it is scaled by [`ZOOM_PER_LINE`] a notch. In perspective, within
+/// [`ZOOM_NEAREST`] of it a notch moves eye and target together along the line of sight by the
+/// step a notch takes at that distance (0.6 Å), so that the wheel flies through the surface into
+/// what lies behind it, as VMD's scale and OVITO's dolly pass the near plane into a system: each
+/// notch had taken 15 % of a distance that only shrank, and never reached the atom under the
+/// cursor.
 pub fn wheel_zoom(camera: &mut Camera, lines: f64, toward: DVec3) {
-    camera.zoom_toward(toward, ZOOM_PER_LINE.powf(lines.clamp(-10.0, 10.0)));
+    let lines = lines.clamp(-10.0, 10.0);
+    let perspective = matches!(camera.projection, crate::camera::Projection::Perspective { .. });
+    if !perspective || (camera.eye - toward).length() >= ZOOM_NEAREST {
+        camera.zoom_toward(toward, ZOOM_PER_LINE.powf(lines));
+        return;
+    }
+    let step = ZOOM_NEAREST * (1.0 - ZOOM_PER_LINE) * lines;
+    let sight = camera.forward();
+    camera.eye += sight * step;
+    camera.target += sight * step;
 }
 
 /// Where the ray through pixel (x, y) of a `width`×`height` viewport meets the sphere of `radius`
@@ -175,6 +194,36 @@ mod tests {
             wheel_zoom(&mut cam, -1.0, toward);
             assert!(((cam.eye - toward).length() - d0).abs() < 1e-9);
             assert!((cam.target - target0).length() < 1e-9);
+        }
+    }
+
+    /// Within [`ZOOM_NEAREST`] of the point under the cursor, a notch moves the eye by the step it
+    /// takes there along the line of sight, on through the point: the wheel flies into a dense
+    /// box, where each notch used to take 15 % of a distance that only shrank. Notches back take
+    /// the eye out again.
+    #[test]
+    fn wheel_zoom_passes_through_a_surface_close_under_the_cursor() {
+        let mut cam = camera(false);
+        // the surface the cursor is on: straight ahead, at the target
+        let surface = cam.target;
+        let (start, d0) = (cam.eye, cam.distance());
+        let ahead = |cam: &Camera| (surface - cam.eye).dot(cam.forward());
+        let mut notches = 0;
+        while ahead(&cam) > 0.0 {
+            wheel_zoom(&mut cam, 1.0, surface);
+            notches += 1;
+            assert!(notches < 60, "{notches} notches and the eye has not passed the surface: {} Å", ahead(&cam));
+        }
+        let step = ZOOM_NEAREST * (1.0 - ZOOM_PER_LINE);
+        assert!(ahead(&cam) > -step - 1e-9, "one step past it: {} Å", ahead(&cam));
+        assert!((cam.forward() - (surface - start).normalize()).length() < 1e-12, "the view stays");
+        // back out: past ZOOM_NEAREST the scaled zoom takes the eye back out, in about as many
+        // notches (a notch at either side of ZOOM_NEAREST is one kind or the other)
+        let mut back = 0;
+        while (cam.eye - surface).length() < d0 - 1e-6 {
+            wheel_zoom(&mut cam, -1.0, surface);
+            back += 1;
+            assert!(back <= notches + 2, "{back} notches back, {notches} in");
         }
     }
 

@@ -19,6 +19,7 @@ pub mod generate;
 pub mod intersect;
 pub mod io;
 pub mod pbc;
+pub mod placement;
 pub mod reference;
 pub mod render;
 pub mod scene;

@@ -692,7 +692,7 @@ fn frames_past_the_end_are_refused_in_agreeing_words() {
     let o = atomcast(&["export", s(&data("1hvr.pdb")), "-o", s(&out), "--frames", "5:9:1"]);
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("the trajectory has 1 frame") && !err.contains("1 frames"), "{err}");
+    assert!(err.contains("1hvr.pdb has 1 frame") && !err.contains("1 frames"), "{err}");
     assert!(!out.exists(), "a file was written");
 }
 

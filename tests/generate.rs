@@ -525,4 +525,23 @@ fn a_tile_whose_source_fails_part_way_leaves_the_output_as_it_was() {
             assert!(!new.exists());
         }
     }
+    // a link that leads to no file yet: the file it names is made beside, and not left cut
+    #[cfg(unix)]
+    {
+        let link = dir.path().join("link.xtc");
+        std::os::unix::fs::symlink("nowhere.xtc", &link).unwrap();
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_atomcast"))
+            .args(["generate", "tile", "--copies", "2", "--frames", "3", "--top"])
+            .arg(shared("adk_open.pdb"))
+            .arg("--traj")
+            .arg(&dcd)
+            .arg("-o")
+            .arg(&link)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(!dir.path().join("nowhere.xtc").exists(), "a cut file was left where the link leads: {err}");
+        assert!(std::fs::symlink_metadata(&link).is_ok_and(|m| m.file_type().is_symlink()));
+    }
 }

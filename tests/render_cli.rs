@@ -344,6 +344,18 @@ fn a_film_over_a_damaged_frame_names_it_and_the_images_before_it() {
         std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     names.sort();
     assert_eq!(names, ["000000.png", "000001.png"]);
+    // a film that starts at the damaged frame names it too, and says no image was written
+    let o = atomcast()
+        .arg("render")
+        .arg(data("adk_open.pdb"))
+        .arg(&dcd)
+        .args(["--frames", "2:5", "--shader", "v3", "--size", "80x60", "-o"])
+        .arg(dir.path().join("film2"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("frame 2: ") && err.contains("(no image was written)"), "{err}");
 }
 
 /// `render --frames --update-selection` draws at each frame the atoms the selection takes there,

@@ -54,14 +54,24 @@ pub const ZOOM_NEAREST: f64 = 4.0;
 pub fn wheel_zoom(camera: &mut Camera, lines: f64, toward: DVec3) {
     let lines = lines.clamp(-10.0, 10.0);
     let perspective = matches!(camera.projection, crate::camera::Projection::Perspective { .. });
-    if !perspective || (camera.eye - toward).length() >= ZOOM_NEAREST {
+    let distance = (camera.eye - toward).length();
+    if !perspective || distance >= ZOOM_NEAREST {
         camera.zoom_toward(toward, ZOOM_PER_LINE.powf(lines));
         return;
     }
-    let step = ZOOM_NEAREST * (1.0 - ZOOM_PER_LINE) * lines;
-    let sight = camera.forward();
-    camera.eye += sight * step;
-    camera.target += sight * step;
+    let step = ZOOM_NEAREST * (1.0 - ZOOM_PER_LINE) * lines.abs();
+    if lines > 0.0 {
+        let sight = camera.forward();
+        camera.eye += sight * step;
+        camera.target += sight * step;
+    } else if distance > 0.0 {
+        // back away from the point by at least the step, so that a distance the forward steps
+        // left (or one between the eye and a target with nothing under the cursor) grows again
+        let factor = ZOOM_PER_LINE.powf(lines).max((distance + step) / distance);
+        camera.zoom_toward(toward, factor);
+    } else {
+        camera.eye -= camera.forward() * step;
+    }
 }
 
 /// Where the ray through pixel (x, y) of a `width`×`height` viewport meets the sphere of `radius`
@@ -225,6 +235,20 @@ mod tests {
             back += 1;
             assert!(back <= notches + 2, "{back} notches back, {notches} in");
         }
+        // nothing under the cursor: the point is the target, which the forward steps carry along,
+        // so that the eye stays as close to it; backing out takes it away again
+        let mut cam = camera(false);
+        for _ in 0..40 {
+            let target = cam.target;
+            wheel_zoom(&mut cam, 1.0, target);
+        }
+        let close = cam.distance();
+        assert!(close < ZOOM_NEAREST, "{close}");
+        for _ in 0..3 {
+            let target = cam.target;
+            wheel_zoom(&mut cam, -1.0, target);
+        }
+        assert!(cam.distance() > close + 1.5, "backing out from the target: {} Å, from {close}", cam.distance());
     }
 
     #[test]

@@ -239,15 +239,23 @@ impl Playback {
         if self.mode == PlayMode::Loop && last > 0 {
             let s = self.effective_stride();
             let mut cur = self.current;
-            // stride by stride (the keys and buttons step by one; a turn of the loop is at most
-            // `last + 1` strides, which bounds the rest)
-            for _ in 0..delta.unsigned_abs().min(last + 1) {
-                cur = match delta > 0 {
-                    true if cur + s > last => 0,
-                    true => cur + s,
-                    false if cur < s => last,
-                    false => cur - s,
+            // stride by stride; once round an end the walk repeats every `last / s + 1` strides
+            // (0, s, 2s, … forward; last, last − s, … back), so what is left is taken modulo that
+            let mut left = delta.unsigned_abs();
+            let mut wrapped = false;
+            while left > 0 {
+                let (next, wrap) = match delta > 0 {
+                    true if cur + s > last => (0, true),
+                    true => (cur + s, false),
+                    false if cur < s => (last, true),
+                    false => (cur - s, false),
                 };
+                cur = next;
+                left -= 1;
+                if wrap && !wrapped {
+                    wrapped = true;
+                    left %= last / s + 1;
+                }
             }
             self.seek(cur);
             return;
@@ -609,6 +617,24 @@ mod tests {
             p.seek(97);
             p.step(1);
             assert_eq!(p.current(), 99, "{mode:?}");
+        }
+        // many strides at once land where as many single steps do (the walk repeats, so a
+        // stride count of any size takes no longer than a turn of the loop)
+        p.set_mode(PlayMode::Loop);
+        p.set_stride(7);
+        for (start, delta) in [(3, 40), (95, 999), (50, -333), (0, -1)] {
+            p.seek(start);
+            p.step(delta);
+            let at = p.current();
+            p.seek(start);
+            for _ in 0..delta.unsigned_abs() {
+                p.step(delta.signum());
+            }
+            assert_eq!(at, p.current(), "{start} by {delta}");
+        }
+        for delta in [isize::MAX, isize::MIN] {
+            p.step(delta);
+            assert!(p.current() < 100);
         }
         // a stride longer than the file steps from end to end
         p.set_mode(PlayMode::Loop);

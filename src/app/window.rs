@@ -200,11 +200,21 @@ enum UserEvent {
 pub fn open_files(files: &[PathBuf], top: Option<&Path>) -> anyhow::Result<(System, Frame)> {
     let (topology, trajectory) = crate::io::split_files(files, top).map_err(|e| anyhow!(e))?;
     let system = crate::io::open_system(topology, trajectory)?;
+    // what the readers warned of, where nothing is shown to log it (a DCD header's frames that
+    // are not there, with no frame to show)
+    let refused = |e: anyhow::Error| {
+        for w in &system.warnings {
+            log::warn!("{w}");
+        }
+        e
+    };
     if system.trajectory.frame_count() == 0 {
-        anyhow::bail!("no complete frame in {}", trajectory.display());
+        return Err(refused(anyhow!("no complete frame in {}", trajectory.display())));
     }
     let mut first = Frame::default();
-    system.trajectory.read_frame(0, &mut first).with_context(|| "cannot read the first frame".to_string())?;
+    if let Err(e) = system.trajectory.read_frame(0, &mut first) {
+        return Err(refused(anyhow::Error::from(e).context("cannot read the first frame")));
+    }
     Ok((system, first))
 }
 
@@ -2079,7 +2089,8 @@ fn save_image(
                     } else {
                         println!(
                             "  (playing back and forth, the window turns at frame {last} and shows {last}, {}, … \
-                             on the way back, which the stride passes over: `--frames {last}::-{step}` draws them)",
+                             on the way back, which the stride passes over: `--frames {last}::-{step}` draws them, \
+                             into a folder of their own, since a film numbers its images from 000000.png)",
                             last.saturating_sub(step)
                         );
                     }

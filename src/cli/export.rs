@@ -13,9 +13,9 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use crate::cli::FrameRange;
-use crate::cli::placement::Placement;
 use crate::io::write::FrameWriter;
 use crate::io::{Format, Frame};
+use crate::placement::Placement;
 
 /// Arguments of `atomcast export`.
 #[derive(Debug, clap::Args)]

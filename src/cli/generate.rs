@@ -9,10 +9,10 @@ use std::time::Instant;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::placement::Placement;
 use crate::generate::{self, DropletParams};
 use crate::io::write::FrameWriter;
 use crate::io::{self, Frame, Topology};
+use crate::placement::Placement;
 
 /// Arguments of `atomcast generate`.
 #[derive(Debug, clap::Args)]
@@ -126,6 +126,9 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         }
         Kind::Random(a) => {
             at_least_one(a.atoms, a.frames)?;
+            for out in std::iter::once(&a.output).chain(&a.write_top) {
+                FrameWriter::format_for(out)?;
+            }
             // the topology, one frame and the writer's buffer
             super::ensure_memory(&format!("--atoms {}", a.atoms), a.atoms as u128 * PER_ATOM_BYTES)?;
             let side = generate::random_box_side(a.atoms, a.density);
@@ -246,6 +249,8 @@ pub fn tile_to_file(
     let inputs: Vec<&Path> = std::iter::once(top).chain(traj).collect();
     for out in std::iter::once(output).chain(write_top) {
         super::refuse_writing_over(out, &inputs)?;
+        // a name of no format is refused before anything is written (not after --write-top's file)
+        FrameWriter::format_for(out)?;
     }
     let system = match traj {
         Some(t) => io::open_system(Some(top), t)?,

@@ -5,7 +5,6 @@ pub mod bench;
 pub mod export;
 pub mod generate;
 pub mod info;
-pub mod placement;
 pub mod render;
 pub mod view;
 

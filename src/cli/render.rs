@@ -318,7 +318,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let first_drawn = indices.first().copied().unwrap_or(0);
     let mut shown = Shown::new(&args.shown, &system, first_drawn)?;
     let mut frame = Frame::default();
-    shown.read(reader, &system.topology, first_drawn, &mut frame)?;
+    shown.read(reader, &system.topology, first_drawn, &mut frame).map_err(|e| match one_image {
+        true => e,
+        false => anyhow::anyhow!("frame {first_drawn}: {e:#}\n(no image was written)"),
+    })?;
     // a selection made again at every frame may hold no atom at the first: the view then frames
     // every atom
     let mut all = Frame::default();
@@ -392,6 +395,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             // other atoms at this frame (`--update-selection`)
             let read = shown.read(reader, &system.topology, i, &mut frame).map_err(|e| {
                 let (first, last) = (film_name(&args.output, 0), film_name(&args.output, k.saturating_sub(1)));
+                if many {
+                    note_older_film_images(&args.output, k);
+                }
                 match (many, k) {
                     (false, _) => e,
                     (true, 0) => anyhow::anyhow!("frame {i}: {e:#}\n(no image was written)"),

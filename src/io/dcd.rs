@@ -462,7 +462,7 @@ impl DcdWriter {
             .ok()
             .filter(|&n| n > 0 && (n as u64) * 4 < i32::MAX as u64)
             .ok_or_else(|| Error::in_file(path, format!("{atoms} atoms cannot be written to a DCD file")))?;
-        let file = File::create(path).map_err(|e| Error::io(path, "cannot create", e))?;
+        let file = File::create(path).map_err(|e| Error::io(path, "cannot create the file", e))?;
         let mut me = DcdWriter {
             out: BufWriter::with_capacity(1 << 20, file),
             path: path.to_path_buf(),

@@ -307,7 +307,7 @@ pub struct TrrWriter {
 impl TrrWriter {
     /// Create (or truncate) `path`.
     pub fn create(path: &Path) -> Result<Self> {
-        let file = std::fs::File::create(path).map_err(|e| Error::io(path, "cannot create", e))?;
+        let file = std::fs::File::create(path).map_err(|e| Error::io(path, "cannot create the file", e))?;
         let out = BufWriter::with_capacity(1 << 20, file);
         Ok(TrrWriter { out, buf: Vec::new(), path: path.to_path_buf(), atoms: None })
     }

@@ -64,7 +64,7 @@ impl FrameWriter {
         let format = FrameWriter::format_for(named)?;
         Ok(match format {
             Format::Xyz | Format::Gro => {
-                let file = std::fs::File::create(path).map_err(|e| Error::io(path, "cannot create", e))?;
+                let file = std::fs::File::create(path).map_err(|e| Error::io(path, "cannot create the file", e))?;
                 FrameWriter::Text { format, out: BufWriter::with_capacity(1 << 20, file), path: path.to_path_buf() }
             }
             Format::Xtc => FrameWriter::Xtc(XtcWriter::create(path)?),

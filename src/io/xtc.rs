@@ -413,7 +413,7 @@ impl XtcWriter {
 
     /// Create `path`, storing positions to `1 / precision` nm.
     pub fn with_precision(path: &Path, precision: f32) -> Result<Self> {
-        let file = std::fs::File::create(path).map_err(|e| Error::io(path, "cannot create", e))?;
+        let file = std::fs::File::create(path).map_err(|e| Error::io(path, "cannot create the file", e))?;
         let writer = molly::XTCWriter::new(BufWriter::with_capacity(1 << 20, file));
         let frame = molly::Frame { precision, ..Default::default() };
         Ok(XtcWriter { writer, frame, path: path.to_path_buf(), atoms: None })

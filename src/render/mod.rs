@@ -211,19 +211,15 @@ fn png_compression(width: u32, height: u32) -> png::Compression {
 }
 
 /// Write RGBA8 pixels (row 0 at the top) as a PNG file ([`png_compression`]). The image is written
-/// to `<name>.partial` beside it and renamed once whole, so that a write cut short (an interrupted
-/// film, a full disk) leaves no PNG of that name half written, and an image already there is
-/// replaced only by a whole one; where the folder takes no new file, in place.
+/// beside its name and renamed once whole ([`crate::placement::Placement`], as `export` writes), so
+/// that a write cut short (an interrupted film, a full disk) leaves no PNG of that name half
+/// written, and an image already there is replaced only by a whole one, with its permissions; a
+/// link keeps leading to it, and a file that may not be written is refused.
 pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> anyhow::Result<()> {
-    let mut name = path.file_name().map(std::ffi::OsStr::to_os_string).unwrap_or_default();
-    name.push(".partial");
-    let partial = path.with_file_name(name);
-    let beside = std::fs::File::create(&partial);
-    let (file, written) = match beside {
-        Ok(f) => (f, partial.as_path()),
-        Err(_) => (std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?, path),
-    };
+    let place = crate::placement::Placement::new(path)?;
+    let written = place.written(path);
     let encoded = (|| -> anyhow::Result<()> {
+        let file = std::fs::File::create(written).with_context(|| format!("cannot create {}", path.display()))?;
         let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, height);
         encoder.set_color(png::ColorType::Rgba);
         encoder.set_depth(png::BitDepth::Eight);
@@ -232,22 +228,36 @@ pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> anyhow::R
         writer.write_image_data(rgba).with_context(|| format!("cannot write {}", path.display()))?;
         writer.finish().with_context(|| format!("cannot write {}", path.display()))
     })();
-    if written == path {
-        return encoded;
-    }
     if let Err(e) = encoded {
-        let _ = std::fs::remove_file(&partial);
-        return Err(e);
+        let kept = place.discard(path);
+        return Err(anyhow::anyhow!("{e:#}\n({kept})"));
     }
-    std::fs::rename(&partial, path).with_context(|| {
-        let _ = std::fs::remove_file(&partial);
-        format!("cannot put the image at {}", path.display())
-    })
+    place.complete(path)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A PNG is written beside its name and renamed: a link to an image keeps leading to it (the
+    /// new one), and a `.partial` file that was there already is left as it was.
+    #[cfg(unix)]
+    #[test]
+    fn a_png_replaces_the_file_a_link_leads_to_and_leaves_partial_files_be() {
+        let dir = tempfile::tempdir().unwrap();
+        let (real, link) = (dir.path().join("real.png"), dir.path().join("link.png"));
+        std::fs::write(&real, b"old").unwrap();
+        std::os::unix::fs::symlink(&real, &link).unwrap();
+        let mine = dir.path().join("link.png.partial");
+        std::fs::write(&mine, b"a file of mine").unwrap();
+        let rgba = vec![200u8; 4 * 4 * 4];
+        write_png(&link, 4, 4, &rgba).unwrap();
+        assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink(), "the link stays a link");
+        assert!(std::fs::read(&real).unwrap().starts_with(b"\x89PNG"), "the file it leads to is the image");
+        assert_eq!(std::fs::read(&mine).unwrap(), b"a file of mine");
+        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names.len(), 3, "{names:?}");
+    }
 
     /// A PNG of more than [`FAST_PNG_PIXELS`] (written with the fast setting) and one of fewer read
     /// back to the same pixels, and the large one is still compressed (a molecule's image is mostly

@@ -1,6 +1,6 @@
-//! Where a command's output file is written: beside the file it names, renamed over it once whole,
-//! so that a file already there is lost only to a whole new one ([`Placement`]). `export` and
-//! `generate` write through it.
+//! Where an output file is written: beside the file it names, renamed over it once whole, so that a
+//! file already there is lost only to a whole new one ([`Placement`]). `export`, `generate` and
+//! every PNG ([`crate::render::write_png`]) write through it. No GL here.
 
 use std::path::{Path, PathBuf};
 
@@ -42,7 +42,22 @@ impl Placement {
         let target = match link {
             Ok(m) if m.file_type().is_symlink() => match std::fs::canonicalize(output) {
                 Ok(t) => t,
-                Err(_) => return Ok(in_place),
+                // a link that leads to no file yet: the file it names, made beside (one that leads
+                // round in a loop, or through a missing folder, is left to the writer)
+                Err(_) => {
+                    match std::fs::read_link(output).map(|to| output.parent().unwrap_or(Path::new("")).join(to)) {
+                        Ok(to)
+                            if to
+                                .parent()
+                                .map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p })
+                                .is_some_and(Path::is_dir)
+                                && std::fs::symlink_metadata(&to).is_err() =>
+                        {
+                            to
+                        }
+                        _ => return Ok(in_place),
+                    }
+                }
             },
             _ => output.to_path_buf(),
         };
@@ -159,7 +174,7 @@ impl Placement {
                 format!("nothing is left at {out}")
             }
             Placement::InPlace { plain: true, .. } => {
-                format!("{out} was written in place (a rename would part it from its other names) and is left cut")
+                format!("{out} was written in place (it could not be written beside and renamed) and is left cut")
             }
             Placement::InPlace { .. } => format!("{out} was written to as it is"),
         }

@@ -568,7 +568,7 @@ fn a_films_depth_cue_spans_the_first_frames_atoms() {
     let (start, rest) = line.split_once(" to ").unwrap();
     let end = rest.split_once(' ').unwrap().0;
     let range = format!("{start},{end}");
-    let ninth = read_png(&film.join("000009.png")).2;
+    let ninth = read_png(&film.join("000001.png")).2;
     let given = dir.path().join("given.png");
     run(&["--frame", "9", "--depth-cue-range", &range], &given);
     let own = dir.path().join("own.png");

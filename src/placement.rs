@@ -37,8 +37,7 @@ impl Placement {
         let link = std::fs::symlink_metadata(output);
         let in_place =
             Placement::InPlace { existed: link.is_ok(), plain: std::fs::metadata(output).is_ok_and(|m| m.is_file()) };
-        // a link's own file is replaced, and the link kept; a link that leads nowhere (or round in
-        // a loop) is left to the writer, which opens through it or says why not
+        // a link's own file is replaced, and the link kept
         let target = match link {
             Ok(m) if m.file_type().is_symlink() => match std::fs::canonicalize(output) {
                 Ok(t) => t,

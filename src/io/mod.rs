@@ -74,8 +74,18 @@ pub fn drop_cut_tail_warnings(warnings: &mut Vec<String>) -> bool {
 
 /// The machine's memory in bytes, where the system says (Linux's `/proc/meminfo`).
 pub fn machine_memory() -> Option<u128> {
+    meminfo("MemTotal:")
+}
+
+/// The memory free to take now, in bytes (Linux's `MemAvailable`: free memory and the cache the
+/// kernel may drop), where the system says.
+pub fn available_memory() -> Option<u128> {
+    meminfo("MemAvailable:")
+}
+
+fn meminfo(key: &str) -> Option<u128> {
     let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let line = text.lines().find(|l| l.starts_with(key))?;
     let kib: u128 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kib * 1024)
 }
@@ -221,7 +231,7 @@ impl Topology {
     }
 
     /// [`Topology::unknown`] for the atom count of the trajectory `path`: an error naming it where
-    /// the atoms would take more memory than the machine has, rather than an abort. A count is
+    /// the atoms would take more memory than the machine has free, rather than an abort. A count is
     /// checked against the bytes of the frames that carry it, but an atom known only by a name
     /// takes ≈ 90 bytes where a compressed frame may give it one, and a file of no frame yet (a DCD
     /// header) backs its count with none.
@@ -232,12 +242,14 @@ impl Topology {
                 path,
                 format!(
                     "{n} atoms (the count the file gives) would take {:.1} GiB of memory to hold, more than this \
-                     machine has: give a topology (GRO, PDB) with the atoms, or check the file",
+                     machine has free: give a topology (GRO, PDB) with the atoms, or check the file",
                     bytes as f64 / (1u64 << 30) as f64
                 ),
             )
         };
-        if machine_memory().is_some_and(|total| bytes > total) {
+        // against the memory free to take (MemAvailable, which counts the cache it may drop): a
+        // count between that and the machine's whole memory would be killed, not refused
+        if available_memory().or_else(machine_memory).is_some_and(|free| bytes > free) {
             return Err(refused());
         }
         let mut atoms = Vec::new();

@@ -34,6 +34,11 @@ impl Placement {
     /// Where `output` (no folder) is written: an error where it cannot be (a file that cannot be
     /// written).
     pub fn new(output: &Path) -> anyhow::Result<Placement> {
+        // a name that ends in a separator names a folder: no file is made for it (its `.partial`
+        // could not be renamed to it)
+        if output.as_os_str().as_encoded_bytes().ends_with(std::path::MAIN_SEPARATOR_STR.as_bytes()) {
+            anyhow::bail!("{} names a folder (it ends in {}), not a file", output.display(), std::path::MAIN_SEPARATOR);
+        }
         let link = std::fs::symlink_metadata(output);
         let in_place =
             Placement::InPlace { existed: link.is_ok(), plain: std::fs::metadata(output).is_ok_and(|m| m.is_file()) };
@@ -161,7 +166,9 @@ impl Placement {
 
     /// After a failure where no frame of the output is worth keeping (a generated file, whose
     /// every frame is asked for): the new file is removed, and the words say what is at the output.
-    pub fn discard(&self, output: &Path) -> String {
+    /// `opened`: whether the file was opened for writing (the writer made or emptied it) before the
+    /// failure; where not, a file written in place is as it was.
+    pub fn discard(&self, output: &Path, opened: bool) -> String {
         let out = output.display();
         match self {
             Placement::Beside { partial, replaces, .. } => {
@@ -169,13 +176,16 @@ impl Placement {
                 if *replaces { format!("{out} is as it was") } else { format!("nothing is left at {out}") }
             }
             Placement::InPlace { existed: false, .. } => {
-                let _ = std::fs::remove_file(output);
+                if opened {
+                    let _ = std::fs::remove_file(output);
+                }
                 format!("nothing is left at {out}")
             }
+            Placement::InPlace { .. } if !opened => format!("nothing was written to {out}"),
             Placement::InPlace { plain: true, .. } => {
                 format!("{out} was written in place (it could not be written beside and renamed) and is left cut")
             }
-            Placement::InPlace { .. } => format!("{out} was written to as it is"),
+            Placement::InPlace { .. } => format!("{out} (no plain file) was written to as it is"),
         }
     }
 

@@ -484,7 +484,8 @@ fn generate_refuses_what_it_cannot_write_before_writing() {
 
 /// `generate tile` whose source frame cannot be read part-way (adk's DIMS DCD with a NaN in its
 /// frame 1) ends with that frame's error, and the output is all or nothing: a file that was at the
-/// output is as it was (it used to be written over, then removed), and a new one is not left.
+/// output is as it was (it used to be written over, then removed), and a new one is not left; a
+/// `--write-top` GRO written before the failure is not put in place either.
 #[test]
 fn a_tile_whose_source_fails_part_way_leaves_the_output_as_it_was() {
     let dir = scratch();
@@ -525,6 +526,39 @@ fn a_tile_whose_source_fails_part_way_leaves_the_output_as_it_was() {
             assert!(!new.exists());
         }
     }
+    // a --write-top GRO written whole before the output failed is not put in place either
+    let top = dir.path().join("top.gro");
+    std::fs::write(&top, b"an earlier topology").unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args(["generate", "tile", "--copies", "2", "--frames", "3", "--top"])
+        .arg(shared("adk_open.pdb"))
+        .arg("--traj")
+        .arg(&dcd)
+        .arg("--write-top")
+        .arg(&top)
+        .arg("-o")
+        .arg(&new)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("top.gro is as it was"), "{err}");
+    assert_eq!(std::fs::read(&top).unwrap(), b"an earlier topology");
+    // a name that ends in a separator names a folder: refused before anything is made
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args(["generate", "random", "--atoms", "50", "-o"])
+        .arg(format!("{}/", old.display()))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("names a folder"), "{err}");
+    let partials: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".partial"))
+        .collect();
+    assert!(partials.is_empty(), "{partials:?}");
     // a link that leads to no file yet: the file it names is made beside, and not left cut
     #[cfg(unix)]
     {

@@ -66,9 +66,15 @@ pub fn wheel_zoom(camera: &mut Camera, lines: f64, toward: DVec3) {
         camera.target += sight * step;
     } else if distance > 0.0 {
         // back away from the point by at least the step, so that a distance the forward steps
-        // left (or one between the eye and a target with nothing under the cursor) grows again
-        let factor = ZOOM_PER_LINE.powf(lines).max((distance + step) / distance);
-        camera.zoom_toward(toward, factor);
+        // left grows again: the eye moves, and the target with it (scaled about the point, a
+        // target 4 Å off went 10⁸ Å away from an eye 10⁻⁸ Å from it), but for the target itself
+        // (nothing under the cursor), which stays, so that the eye leaves it
+        let farther = (distance * ZOOM_PER_LINE.powf(lines)).max(distance + step);
+        let moved = (camera.eye - toward) / distance * (farther - distance);
+        camera.eye += moved;
+        if camera.target != toward {
+            camera.target += moved;
+        }
     } else {
         camera.eye -= camera.forward() * step;
     }
@@ -249,6 +255,13 @@ mod tests {
             wheel_zoom(&mut cam, -1.0, target);
         }
         assert!(cam.distance() > close + 1.5, "backing out from the target: {} Å, from {close}", cam.distance());
+        // backing out from a point the eye all but touches (an atom it dollied onto) moves the
+        // eye and target by a step, not the target 10⁸ Å away
+        let mut cam = camera(false);
+        let (eye, target) = (cam.eye, cam.target);
+        let touched = eye + (target - eye).normalize() * 1e-8;
+        wheel_zoom(&mut cam, -1.0, touched);
+        assert!((cam.eye - eye).length() < 1.0 && (cam.target - target).length() < 1.0, "{cam:?}");
     }
 
     #[test]

@@ -157,16 +157,12 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
                 );
             }
             let system = generate::random_box(a.atoms, a.density, a.seed);
-            if let Some(top) = &a.write_top {
-                write_frames(top, &system.topology, 1, |i, f| {
-                    system.frame_into(i, f);
-                    Ok(())
-                })?;
-            }
-            write_frames(&a.output, &system.topology, a.frames, |i, f| {
+            let frame_at = |i: usize, f: &mut Frame| {
                 system.frame_into(i, f);
                 Ok(())
-            })
+            };
+            let top = a.write_top.as_ref().map(|top| write_beside(top, &system.topology, 1, frame_at)).transpose()?;
+            write_together(top, || write_beside(&a.output, &system.topology, a.frames, frame_at))
         }
         Kind::Tile(a) => tile_to_file(&a.top, a.traj.as_deref(), a.copies, a.frames, &a.output, a.write_top.as_deref()),
     }
@@ -203,8 +199,8 @@ pub fn write_sample(dir: &Path, params: &DropletParams) -> anyhow::Result<()> {
         }
         Ok(())
     };
-    write_frames(&dir.join("droplet.gro"), &droplet.topology, 1, copy)?;
-    write_frames(&dir.join("droplet.xtc"), &droplet.topology, frames.len(), copy)
+    let gro = write_beside(&dir.join("droplet.gro"), &droplet.topology, 1, copy)?;
+    write_together(Some(gro), || write_beside(&dir.join("droplet.xtc"), &droplet.topology, frames.len(), copy))
 }
 
 /// The largest coordinate a GRO file's columns hold, nm (`%8.3f`).
@@ -298,22 +294,72 @@ pub fn tile_to_file(
         out.step = Some(i as i64);
         Ok(())
     };
-    if let Some(path) = write_top {
-        write_frames(path, &topology, 1, &mut frame_at)?;
-    }
-    write_frames(output, &topology, count, &mut frame_at)
+    let top = write_top.map(|path| write_beside(path, &topology, 1, &mut frame_at)).transpose()?;
+    write_together(top, || write_beside(output, &topology, count, &mut frame_at))
 }
 
-/// Write `count` frames to `path` with a progress bar on a terminal, and report size and speed. The
-/// file is written beside `path` and renamed to it once whole ([`Placement`]): where a frame fails
-/// (a source frame that cannot be read, an atom past what the format's columns hold), a file that
-/// was at `path` stays as it was, and a new one is not left behind, empty or cut.
-pub fn write_frames(
+/// Files of one command put in place together: `first` (written, not yet renamed), then `second`
+/// written; where `second` fails, `first` is thrown away too, so that a failed run leaves every
+/// file that was there as it was (a `--write-top` GRO, the sample's `droplet.gro`).
+fn write_together(first: Option<Pending>, second: impl FnOnce() -> anyhow::Result<Pending>) -> anyhow::Result<()> {
+    match second() {
+        Ok(second) => {
+            if let Some(first) = first {
+                first.complete()?;
+            }
+            second.complete()
+        }
+        Err(e) => match first {
+            Some(first) => {
+                let kept = first.discard();
+                Err(anyhow::anyhow!("{e:#}\n({kept})"))
+            }
+            None => Err(e),
+        },
+    }
+}
+
+/// A file written beside its name ([`write_beside`]), not yet renamed to it.
+pub struct Pending {
+    place: Placement,
+    path: PathBuf,
+    atoms: usize,
+    frames: usize,
+    seconds: f64,
+}
+
+impl Pending {
+    /// Rename the file to its name, and report its size and speed.
+    pub fn complete(self) -> anyhow::Result<()> {
+        self.place.complete(&self.path)?;
+        let bytes = std::fs::metadata(&self.path).map(|m| m.len()).unwrap_or(0);
+        eprintln!(
+            "wrote {}: {} atoms × {} frames, {:.1} MB in {:.1} s",
+            self.path.display(),
+            self.atoms,
+            self.frames,
+            bytes as f64 / 1e6,
+            self.seconds
+        );
+        Ok(())
+    }
+
+    /// Throw the file away: what is at its name then (as words for a message).
+    pub fn discard(self) -> String {
+        self.place.discard(&self.path, true)
+    }
+}
+
+/// Write `count` frames beside `path` with a progress bar on a terminal ([`Placement`]), to be
+/// renamed to it once whole ([`Pending::complete`]): where a frame fails (a source frame that cannot
+/// be read, an atom past what the format's columns hold), an error, with the file thrown away, so
+/// that a file that was at `path` stays as it was and a new one is not left behind, empty or cut.
+pub fn write_beside(
     path: &Path,
     topology: &Topology,
     count: usize,
     frame_at: impl FnMut(usize, &mut Frame) -> io::Result<()>,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<Pending> {
     let bar = if std::io::stderr().is_terminal() {
         let bar = ProgressBar::new(count as u64);
         if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} frames, {eta} left") {
@@ -326,23 +372,16 @@ pub fn write_frames(
     };
     let start = Instant::now();
     let place = Placement::new(path)?;
-    let written = FrameWriter::create_for(path, place.written(path), topology.len())
-        .and_then(|w| generate::write_trajectory(w, topology, count, frame_at, |_| bar.inc(1)));
+    let mut opened = false;
+    let written = FrameWriter::create_for(path, place.written(path), topology.len()).and_then(|w| {
+        opened = true;
+        generate::write_trajectory(w, topology, count, frame_at, |_| bar.inc(1))
+    });
     bar.finish_and_clear();
     if let Err(e) = written {
-        let kept = place.discard(path);
+        let kept = place.discard(path, opened);
         anyhow::bail!("{e}\n({kept})");
     }
-    place.complete(path)?;
     let seconds = start.elapsed().as_secs_f64();
-    let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
-    eprintln!(
-        "wrote {}: {} atoms × {} frames, {:.1} MB in {:.1} s",
-        path.display(),
-        topology.len(),
-        count,
-        bytes as f64 / 1e6,
-        seconds
-    );
-    Ok(())
+    Ok(Pending { place, path: path.to_path_buf(), atoms: topology.len(), frames: count, seconds })
 }

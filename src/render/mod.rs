@@ -218,8 +218,10 @@ fn png_compression(width: u32, height: u32) -> png::Compression {
 pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> anyhow::Result<()> {
     let place = crate::placement::Placement::new(path)?;
     let written = place.written(path);
+    let mut opened = false;
     let encoded = (|| -> anyhow::Result<()> {
         let file = std::fs::File::create(written).with_context(|| format!("cannot create {}", path.display()))?;
+        opened = true;
         let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, height);
         encoder.set_color(png::ColorType::Rgba);
         encoder.set_depth(png::BitDepth::Eight);
@@ -229,7 +231,7 @@ pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> anyhow::R
         writer.finish().with_context(|| format!("cannot write {}", path.display()))
     })();
     if let Err(e) = encoded {
-        let kept = place.discard(path);
+        let kept = place.discard(path, opened);
         return Err(anyhow::anyhow!("{e:#}\n({kept})"));
     }
     place.complete(path)

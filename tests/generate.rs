@@ -488,6 +488,7 @@ fn generate_refuses_what_it_cannot_write_before_writing() {
 /// `--write-top` GRO written before the failure is not put in place either.
 #[test]
 fn a_tile_whose_source_fails_part_way_leaves_the_output_as_it_was() {
+    use std::ffi::OsStr;
     let dir = scratch();
     let src = std::fs::read(shared("adk_dims.dcd")).unwrap();
     // DCD frames without a cell: X, Y and Z records of 3,341 floats each, after the header
@@ -497,27 +498,30 @@ fn a_tile_whose_source_fails_part_way_leaves_the_output_as_it_was() {
     damaged[frame1 + 4..frame1 + 8].copy_from_slice(&f32::NAN.to_le_bytes());
     let dcd = dir.path().join("nan.dcd");
     std::fs::write(&dcd, &damaged).unwrap();
-    let (old, new) = (dir.path().join("old.xtc"), dir.path().join("new.xtc"));
-    std::fs::write(&old, b"an earlier file, kept").unwrap();
-    for out in [&old, &new] {
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_atomcast"))
-            .args(["generate", "tile", "--copies", "2", "--frames", "3", "--top"])
-            .arg(shared("adk_open.pdb"))
-            .arg("--traj")
-            .arg(&dcd)
-            .arg("-o")
-            .arg(out)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
+    // `generate` with `args`: it fails (exit 1), leaves no `.partial`, and its message is returned
+    let failing = |args: &[&OsStr]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_atomcast")).arg("generate").args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
         assert_eq!(o.status.code(), Some(1), "{err}");
-        assert!(err.contains("nan.dcd") && err.contains(&format!("byte {}", frame1)), "{err}");
         let partials: Vec<_> = std::fs::read_dir(dir.path())
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
             .filter(|n| n.contains(".partial"))
             .collect();
         assert!(partials.is_empty(), "{partials:?}");
+        err
+    };
+    let top = shared("adk_open.pdb");
+    let tile = |extra: &[&OsStr]| {
+        let args: Vec<&OsStr> = ["tile", "--copies", "2", "--frames", "3", "--top"].iter().map(OsStr::new).collect();
+        let source = [top.as_os_str(), OsStr::new("--traj"), dcd.as_os_str()];
+        failing(&[&args[..], &source, extra].concat())
+    };
+    let (old, new) = (dir.path().join("old.xtc"), dir.path().join("new.xtc"));
+    std::fs::write(&old, b"an earlier file, kept").unwrap();
+    for out in [&old, &new] {
+        let err = tile(&["-o".as_ref(), out.as_os_str()]);
+        assert!(err.contains("nan.dcd") && err.contains(&format!("byte {}", frame1)), "{err}");
         if out == &old {
             assert!(err.contains("old.xtc is as it was"), "{err}");
             assert_eq!(std::fs::read(&old).unwrap(), b"an earlier file, kept");
@@ -527,54 +531,21 @@ fn a_tile_whose_source_fails_part_way_leaves_the_output_as_it_was() {
         }
     }
     // a --write-top GRO written whole before the output failed is not put in place either
-    let top = dir.path().join("top.gro");
-    std::fs::write(&top, b"an earlier topology").unwrap();
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_atomcast"))
-        .args(["generate", "tile", "--copies", "2", "--frames", "3", "--top"])
-        .arg(shared("adk_open.pdb"))
-        .arg("--traj")
-        .arg(&dcd)
-        .arg("--write-top")
-        .arg(&top)
-        .arg("-o")
-        .arg(&new)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "{err}");
+    let gro = dir.path().join("top.gro");
+    std::fs::write(&gro, b"an earlier topology").unwrap();
+    let err = tile(&["--write-top".as_ref(), gro.as_os_str(), "-o".as_ref(), new.as_os_str()]);
     assert!(err.contains("top.gro is as it was"), "{err}");
-    assert_eq!(std::fs::read(&top).unwrap(), b"an earlier topology");
+    assert_eq!(std::fs::read(&gro).unwrap(), b"an earlier topology");
     // a name that ends in a separator names a folder: refused before anything is made
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_atomcast"))
-        .args(["generate", "random", "--atoms", "50", "-o"])
-        .arg(format!("{}/", old.display()))
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "{err}");
+    let slashed = format!("{}/", old.display());
+    let err = failing(&["random".as_ref(), "--atoms".as_ref(), "50".as_ref(), "-o".as_ref(), slashed.as_ref()]);
     assert!(err.contains("names a folder"), "{err}");
-    let partials: Vec<_> = std::fs::read_dir(dir.path())
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.contains(".partial"))
-        .collect();
-    assert!(partials.is_empty(), "{partials:?}");
     // a link that leads to no file yet: the file it names is made beside, and not left cut
     #[cfg(unix)]
     {
         let link = dir.path().join("link.xtc");
         std::os::unix::fs::symlink("nowhere.xtc", &link).unwrap();
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_atomcast"))
-            .args(["generate", "tile", "--copies", "2", "--frames", "3", "--top"])
-            .arg(shared("adk_open.pdb"))
-            .arg("--traj")
-            .arg(&dcd)
-            .arg("-o")
-            .arg(&link)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(1), "{err}");
+        let err = tile(&["-o".as_ref(), link.as_os_str()]);
         assert!(!dir.path().join("nowhere.xtc").exists(), "a cut file was left where the link leads: {err}");
         assert!(std::fs::symlink_metadata(&link).is_ok_and(|m| m.file_type().is_symlink()));
     }

@@ -48,20 +48,10 @@ impl Placement {
                 Ok(t) => t,
                 // a link that leads to no file yet: the file it names, made beside (one that leads
                 // round in a loop, or through a missing folder, is left to the writer)
-                Err(_) => {
-                    match std::fs::read_link(output).map(|to| output.parent().unwrap_or(Path::new("")).join(to)) {
-                        Ok(to)
-                            if to
-                                .parent()
-                                .map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p })
-                                .is_some_and(Path::is_dir)
-                                && std::fs::symlink_metadata(&to).is_err() =>
-                        {
-                            to
-                        }
-                        _ => return Ok(in_place),
-                    }
-                }
+                Err(_) => match dangling_target(output) {
+                    Some(to) => to,
+                    None => return Ok(in_place),
+                },
             },
             _ => output.to_path_buf(),
         };
@@ -237,4 +227,14 @@ impl Placement {
             Placement::InPlace { .. } => format!("{frames} in {out}"),
         }
     }
+}
+
+/// The file a link `output` names where it leads to nothing yet, in a folder that is there.
+fn dangling_target(output: &Path) -> Option<PathBuf> {
+    let to = output.parent().unwrap_or(Path::new("")).join(std::fs::read_link(output).ok()?);
+    let folder = match to.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    (folder.is_dir() && std::fs::symlink_metadata(&to).is_err()).then_some(to)
 }

@@ -271,6 +271,22 @@ fn note_older_film_images(folder: &Path, written: usize) {
     }
 }
 
+/// A film's frame `i`, its `k`-th image, that cannot be read: the error, naming the frame and the
+/// images written before it (and any older ones the folder holds).
+fn film_failure(folder: &Path, i: usize, k: usize, e: anyhow::Error) -> anyhow::Error {
+    note_older_film_images(folder, k);
+    let (first, last) = (film_name(folder, 0), film_name(folder, k.saturating_sub(1)));
+    match k {
+        0 => anyhow::anyhow!("frame {i}: {e:#}\n(no image was written)"),
+        1 => anyhow::anyhow!("frame {i}: {e:#}\n(the frame before it is {})", first.display()),
+        k => anyhow::anyhow!(
+            "frame {i}: {e:#}\n(the {k} frames before it are {} to {})",
+            first.display(),
+            last.display()
+        ),
+    }
+}
+
 /// Run the command.
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     strength_taken_for_a_file(&args.files, args.depth_cue)?;
@@ -320,7 +336,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let mut frame = Frame::default();
     shown.read(reader, &system.topology, first_drawn, &mut frame).map_err(|e| match one_image {
         true => e,
-        false => anyhow::anyhow!("frame {first_drawn}: {e:#}\n(no image was written)"),
+        false => film_failure(&args.output, first_drawn, 0, e),
     })?;
     // a selection made again at every frame may hold no atom at the first: the view then frames
     // every atom
@@ -393,22 +409,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         for (k, &i) in indices.iter().enumerate() {
             // the colours and radii of the atoms shown: once, or again where the selection took
             // other atoms at this frame (`--update-selection`)
-            let read = shown.read(reader, &system.topology, i, &mut frame).map_err(|e| {
-                let (first, last) = (film_name(&args.output, 0), film_name(&args.output, k.saturating_sub(1)));
-                if many {
-                    note_older_film_images(&args.output, k);
-                }
-                match (many, k) {
-                    (false, _) => e,
-                    (true, 0) => anyhow::anyhow!("frame {i}: {e:#}\n(no image was written)"),
-                    (true, 1) => anyhow::anyhow!("frame {i}: {e:#}\n(the frame before it is {})", first.display()),
-                    (true, k) => anyhow::anyhow!(
-                        "frame {i}: {e:#}\n(the {k} frames before it are {} to {})",
-                        first.display(),
-                        last.display()
-                    ),
-                }
-            })?;
+            let read = shown
+                .read(reader, &system.topology, i, &mut frame)
+                .map_err(|e| if many { film_failure(&args.output, i, k, e) } else { e })?;
             if read || k == 0 {
                 let drawn = shown.topology(&system.topology);
                 let drawn_topology = || std::borrow::Cow::Borrowed(&*drawn);

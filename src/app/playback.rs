@@ -69,6 +69,18 @@ pub struct Playback {
     ended: bool,
 }
 
+/// One stride of `s` from frame `cur` of frames 0..=`last`, looping (`forward` or back): the frame it
+/// lands on, and whether it went round an end (a stride past the last frame goes on at frame 0, one
+/// back past frame 0 at the last).
+fn loop_stride(cur: usize, s: usize, last: usize, forward: bool) -> (usize, bool) {
+    match forward {
+        true if cur + s > last => (0, true),
+        true => (cur + s, false),
+        false if cur < s => (last, true),
+        false => (cur - s, false),
+    }
+}
+
 /// The frames a stride moves among `frame_count` frames: the stride, or one to the last frame where
 /// it is longer than the file (a stride kept from a longer file), at least 1.
 pub fn stride_within(stride: usize, frame_count: usize) -> usize {
@@ -244,12 +256,7 @@ impl Playback {
             let mut left = delta.unsigned_abs();
             let mut wrapped = false;
             while left > 0 {
-                let (next, wrap) = match delta > 0 {
-                    true if cur + s > last => (0, true),
-                    true => (cur + s, false),
-                    false if cur < s => (last, true),
-                    false => (cur - s, false),
-                };
+                let (next, wrap) = loop_stride(cur, s, last, delta > 0);
                 cur = next;
                 left -= 1;
                 if wrap && !wrapped {
@@ -342,7 +349,7 @@ impl Playback {
             let cur = self.current;
             moved += 1;
             match self.mode {
-                PlayMode::Loop => self.current = if cur + s > last { 0 } else { cur + s },
+                PlayMode::Loop => self.current = loop_stride(cur, s, last, true).0,
                 PlayMode::Once => {
                     self.current = (cur + s).min(last);
                     if self.current == last {

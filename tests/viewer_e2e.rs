@@ -1435,4 +1435,25 @@ fn a_frame_that_cannot_be_read_is_an_error_not_another_frame() {
     let out = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(stderr.matches("damaged.xtc: byte 165188").count(), 1, "{stderr}");
+    // followed, and written again from its start by a restarted job (the same damage), it is
+    // another file's frame 1: its damage goes to the terminal once more, and only once
+    let mut child = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args(["view", "--follow", GRO, xtc.to_str().unwrap(), "--play", "--fps", "60", "--size", "320x240"])
+        .env("RUST_LOG", "info")
+        .env("DISPLAY", &x.display)
+        .env("ATOMCAST_NO_INDEX_CACHE", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(4));
+    let again = dir.path().join("again.xtc");
+    std::fs::write(&again, &bytes).unwrap();
+    std::fs::rename(&again, &xtc).unwrap();
+    std::thread::sleep(Duration::from_secs(6));
+    let _ = child.kill();
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("read anew"), "the file written again was not seen: {stderr}");
+    assert_eq!(stderr.matches("damaged.xtc: byte 165188").count(), 2, "{stderr}");
 }

@@ -1765,6 +1765,8 @@ impl ApplicationHandler<UserEvent> for Viewer {
                     // the file was written again: the frame on screen is another file's
                     self.stream_restarts = restarts;
                     self.shown = None;
+                    // its frames are new: a damaged one is news again, once
+                    self.logged_read_errors.clear();
                     self.request_redraw();
                 }
                 let n = self.stream.frame_count();

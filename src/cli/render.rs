@@ -408,10 +408,12 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         }
         for (k, &i) in indices.iter().enumerate() {
             // the colours and radii of the atoms shown: once, or again where the selection took
-            // other atoms at this frame (`--update-selection`)
-            let read = shown
-                .read(reader, &system.topology, i, &mut frame)
-                .map_err(|e| if many { film_failure(&args.output, i, k, e) } else { e })?;
+            // other atoms at this frame (`--update-selection`). The first frame drawn was read
+            // to fit the camera, and is read once
+            let read = k > 0
+                && shown
+                    .read(reader, &system.topology, i, &mut frame)
+                    .map_err(|e| if many { film_failure(&args.output, i, k, e) } else { e })?;
             if read || k == 0 {
                 let drawn = shown.topology(&system.topology);
                 let drawn_topology = || std::borrow::Cow::Borrowed(&*drawn);

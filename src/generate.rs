@@ -467,8 +467,7 @@ pub fn lj_droplet(params: &DropletParams) -> Droplet {
         element: Element(18),
         residue_name: "AR".into(),
         residue_number: 0,
-        chain: Default::default(),
-        beta: 0.0,
+        ..Atom::default()
     };
     let atoms = (0..n).map(|i| Atom { residue_number: i as i64 + 1, ..atom.clone() }).collect();
     Droplet {
@@ -533,8 +532,7 @@ pub fn random_box(n: usize, density: f64, seed: u64) -> RandomBox {
             element: Element(chosen.0),
             residue_name: "RND".into(),
             residue_number: i as i64 + 1,
-            chain: Default::default(),
-            beta: 0.0,
+            ..Atom::default()
         });
         base.push([(rng.uniform() * side) as f32, (rng.uniform() * side) as f32, (rng.uniform() * side) as f32]);
     }

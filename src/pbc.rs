@@ -22,8 +22,8 @@ pub struct Molecules {
 }
 
 impl Molecules {
-    /// The molecules of `topology`: a new one starts where the residue (chain, number, name)
-    /// changes, unless both residues are protein's (as the `protein` keyword decides:
+    /// The molecules of `topology`: a new one starts where the residue (chain, number, insertion
+    /// code, name) changes, unless both residues are protein's (as the `protein` keyword decides:
     /// `select::protein_atoms`) of the same chain and the first holds no C-terminal oxygen
     /// ([`C_TERMINAL_OXYGENS`]: two chains one after the other in a GRO file, which names no
     /// chains, are two molecules). An atom the file gives no residue (no name and number 0: XYZ,
@@ -39,8 +39,7 @@ impl Molecules {
         let mut chain_ends = false;
         for (i, a) in atoms.iter().enumerate() {
             let before = i.checked_sub(1).and_then(|p| atoms.get(p));
-            let no_residue = a.residue_name.is_empty() && a.residue_number == 0;
-            let new_residue = no_residue || before.is_none_or(|b| residue(a) != residue(b));
+            let new_residue = crate::select::has_no_residue(a) || before.is_none_or(|b| residue(a) != residue(b));
             let starts_here = match before {
                 None => true,
                 Some(b) => new_residue && !(a.chain == b.chain && !chain_ends && in_protein(i) && in_protein(i - 1)),
@@ -244,8 +243,7 @@ mod tests {
             element: Element::UNKNOWN,
             residue_name: residue.into(),
             residue_number: number,
-            chain: Default::default(),
-            beta: 0.0,
+            ..Atom::default()
         }
     }
 

@@ -19,12 +19,21 @@
 //!             | element                                       (symbols)
 //!             | index | serial | resid                        (whole numbers, or `A to B`)
 //!             | (index | serial | resid | x | y | z | beta) OP NUMBER
+//!             | (name | type | resname | chain) (WORD_OP | OP) VALUE
+//!             | element (eq | ne | == | !=) SYMBOL
 //! OP         := < | <= | > | >= | == | !=
+//! WORD_OP    := eq | ne | lt | le | gt | ge                (VMD's string comparisons)
 //! ```
+//!
+//! A text field compared takes one value: `resname ne SOL` (every residue but SOL), `name eq CA`,
+//! `resname lt LYS` (in the order of the words' bytes); `==`, `=` and `!=` compare it as written
+//! too, and `<`, `<=`, `>`, `>=` as a number (`type < 3`). A comparison among a field's values is
+//! refused (`name O=C` would read as O, = and C: `'O=C'` is the name).
 //!
 //! `protein` is, as in VMD, every residue with atoms named N, CA, C and a carbonyl O (OT1, OXT…),
 //! whatever its name (GROMACS's HISA and CYS2, AMBER's NALA, modified residues such as SEP and CSO),
-//! and the residues named as amino acids and their caps; `backbone` is its N, CA, C and O.
+//! and the residues named as amino acids and their caps; `backbone` is its N, CA, C and O, and
+//! the C-terminal oxygens (OT1, OT2, OXT, O1, O2; GROMOS's OC1, OC2), as VMD's.
 //!
 //! `index` counts atoms from 0 in the file's order, `serial` from 1 (the number the viewer shows for
 //! a picked atom). `x`, `y` and `z` are the atom's coordinates (Å) at the frame given: `z > 40`
@@ -45,7 +54,8 @@
 //! without the atoms of X; `pbwithin D of X`, as VMD's: the same as `within`
 //! with the periodic images of X in the frame's cell (triclinic too, and any D: as many layers of
 //! images as D reaches; `within` where the frame has no cell); `same residue as X`: every atom of a
-//! residue (chain, number and name) that holds an atom of X.
+//! residue (chain, number, insertion code and name; an atom of no residue is one of its own) that
+//! holds an atom of X.
 //!
 //! They bind as VMD's grammar binds them (its `AtomParser.y`): `not` tightest, then `and`, then
 //! `or`; X after `of` or `as` is all that follows up to a closing parenthesis (`within 3 of resname
@@ -72,15 +82,17 @@ const PROTEIN: [&str; 39] = [
     "MSE", "SEC", "PYL", "ACE", "NME", "NMA", "NH2",
 ];
 
-/// Atom names of the protein backbone.
+/// Atom names of the protein backbone (with the C-terminal oxygens,
+/// [`crate::pbc::C_TERMINAL_OXYGENS`], as VMD's terminal OT1, OT2, OXT, O1 and O2).
 const BACKBONE: [&str; 4] = ["N", "CA", "C", "O"];
 
 /// Atom names of a protein's main chain that are not its backbone: the amide and α hydrogens (H,
-/// HN, the N-terminal H1–H3; HA, and glycine's two: HA1 and HA2 in GROMACS's force fields, HA2
-/// and HA3 in the PDB's). With the C-terminal oxygens ([`crate::pbc::C_TERMINAL_OXYGENS`]),
+/// HN, the N-terminal H1–H3, CHARMM's HT1–HT3 and, on an N-terminal proline, HN1 and HN2; HA, and
+/// glycine's two: HA1 and HA2 in GROMACS's force fields, HA2 and HA3 in the PDB's).
 /// `sidechain` is what is left of a residue without these and the backbone, as GROMACS's SideChain
 /// group is.
-const MAIN_CHAIN_HYDROGENS: [&str; 9] = ["H", "HN", "H1", "H2", "H3", "HA", "HA1", "HA2", "HA3"];
+const MAIN_CHAIN_HYDROGENS: [&str; 14] =
+    ["H", "HN", "H1", "H2", "H3", "HT1", "HT2", "HT3", "HN1", "HN2", "HA", "HA1", "HA2", "HA3"];
 
 /// Residue names of nucleic acids: PDB's RNA and DNA, CHARMM's, and AMBER's (with their 5′ and 3′
 /// ends).
@@ -150,6 +162,28 @@ fn starts_factor(text: &str) -> bool {
 /// The comparisons a number field takes (`resid < 50`, `z >= 12.5`); `=` is `==`.
 const COMPARISONS: [&str; 7] = ["<", "<=", ">", ">=", "==", "=", "!="];
 
+/// VMD's comparisons of words: `resname ne SOL`, `name eq CA`; `lt`, `le`, `gt` and `ge` in the
+/// order of the words' bytes, as VMD compares strings.
+const WORD_COMPARISONS: [&str; 6] = ["eq", "ne", "lt", "le", "gt", "ge"];
+
+/// Whether `word` compares (a number or a word): it comes right after its field, not among values.
+fn is_comparison(word: &str) -> bool {
+    COMPARISONS.contains(&word) || WORD_COMPARISONS.contains(&word) || word == "=~"
+}
+
+/// Whether `text OP value` holds for a comparison of words `op` ([`WORD_COMPARISONS`], or `==`,
+/// `=` and `!=`, which compare words as written too).
+fn compare_words(op: &str, text: &str, value: &str) -> bool {
+    match op {
+        "ne" | "!=" => text != value,
+        "lt" => text < value,
+        "le" => text <= value,
+        "gt" => text > value,
+        "ge" => text >= value,
+        _ => text == value,
+    }
+}
+
 /// Whether `value OP bound` holds for the comparison `op` (one of [`COMPARISONS`]).
 fn compare(op: &str, value: f64, bound: f64) -> bool {
     match op {
@@ -184,8 +218,12 @@ impl Selection {
         cell: Option<Cell>,
     ) -> Result<Selection, String> {
         let tokens = tokens(text).map_err(|at| {
-            let column = text.get(..at).map_or(0, |s| s.chars().count()) + 1;
-            format!("selection `{}`: the quote at column {column} is not closed", text.trim())
+            let column = column_in_shown(text, at);
+            let how = match text.get(at..).and_then(|q| q.chars().next()) {
+                Some('\'') => " (a single quote closes where a word ends: a space or a parenthesis after it)",
+                _ => "",
+            };
+            format!("selection `{}`: the quote at column {column} is not closed{how}", text.trim())
         })?;
         let mut parser = Parser { text, tokens: &tokens, next: 0, topology, positions, cell, depth: 0, moves: false };
         let mask = parser.expression()?;
@@ -294,7 +332,7 @@ struct Token<'a> {
 fn tokens(text: &str) -> Result<Vec<Token<'_>>, usize> {
     let mut out = Vec::new();
     let mut start = None;
-    let is_op = |c: char| matches!(c, '<' | '>' | '=' | '!');
+    let is_op = |c: char| matches!(c, '<' | '>' | '=' | '!' | '~');
     let ends_word = |c: Option<char>| c.is_none_or(|c| c.is_whitespace() || c == '(' || c == ')');
     // the end of the quoted value being passed over
     let mut quoted_until = 0;
@@ -356,6 +394,13 @@ struct Parser<'a> {
     moves: bool,
 }
 
+/// The column (from 1, in characters) of byte `at` of `text` in the expression as an error quotes
+/// it: trimmed of the spaces before it.
+fn column_in_shown(text: &str, at: usize) -> usize {
+    let lead = text.len() - text.trim_start().len();
+    text.get(lead.min(at)..at).map_or(0, |s| s.chars().count()) + 1
+}
+
 /// The deepest nesting an expression may have (so that a pasted one cannot exhaust the stack).
 const MAX_DEPTH: usize = 200;
 
@@ -374,7 +419,7 @@ impl<'a> Parser<'a> {
     }
 
     fn error_at(&self, t: Token, what: &str) -> String {
-        let column = self.text.get(..t.at).map_or(0, |s| s.chars().count()) + 1;
+        let column = column_in_shown(self.text, t.at);
         format!("selection `{}`: `{}` at column {column}: {what}", self.shown(), t.text)
     }
 
@@ -503,9 +548,39 @@ impl<'a> Parser<'a> {
             }
             k if KEYWORDS.contains(&k) => self.keyword(k),
             "name" | "type" | "resname" | "chain" => {
-                let patterns = self.patterns(t)?;
                 let kind = t.text;
-                each(&|a| patterns.iter().any(|p| p.matches(text_field(a, kind))))
+                match self.word_comparison(t)? {
+                    // `<` and the like compare numbers (a LAMMPS dump's `type < 3`), as VMD's do
+                    Some((op, value)) if COMPARISONS.contains(&op.text) && !matches!(op.text, "==" | "=" | "!=") => {
+                        let bound = value.text.parse::<f64>().ok().filter(|b| b.is_finite()).ok_or_else(|| {
+                            self.error_at(
+                                value,
+                                &format!("`{}` compares numbers: words compare with lt, le, gt or ge", op.text),
+                            )
+                        })?;
+                        each(&|a| text_field(a, kind).parse::<f64>().is_ok_and(|v| compare(op.text, v, bound)))
+                    }
+                    Some((op, value)) => each(&|a| compare_words(op.text, text_field(a, kind), value.text)),
+                    None => {
+                        let patterns = self.patterns(t)?;
+                        each(&|a| patterns.iter().any(|p| p.matches(text_field(a, kind))))
+                    }
+                }
+            }
+            "element" if self.peek().is_some_and(|o| is_comparison(o.text)) => {
+                let Some((op, value)) = self.word_comparison(t)? else {
+                    return Err(self.error_at(t, "needs a symbol"));
+                };
+                if !matches!(op.text, "eq" | "==" | "=" | "ne" | "!=") {
+                    return Err(self.error_at(op, "an element compares only as equal (==, eq) or not (!=, ne)"));
+                }
+                let e = match Element::from_symbol(value.text) {
+                    Some(e) => e,
+                    None if value.text.eq_ignore_ascii_case("X") => Element::UNKNOWN,
+                    None => return Err(self.error_at(value, "not an element symbol (X: of no known element)")),
+                };
+                let equal = matches!(op.text, "eq" | "==" | "=");
+                each(&|a| (a.element == e) == equal)
             }
             "element" => {
                 let mut wanted = HashSet::new();
@@ -580,15 +655,15 @@ impl<'a> Parser<'a> {
             "protein" => protein_atoms(atoms),
             "backbone" => each_in_protein(&|a, protein| {
                 let name = a.name.as_str();
-                (protein && BACKBONE.contains(&name))
+                (protein && (BACKBONE.contains(&name) || crate::pbc::C_TERMINAL_OXYGENS.contains(&name)))
                     || (NUCLEIC.contains(&a.residue_name.as_str()) && NUCLEIC_BACKBONE.contains(&name))
             }),
             "sidechain" => each_in_protein(&|a, protein| {
                 let name = a.name.as_str();
                 protein
                     && !BACKBONE.contains(&name)
-                    && !MAIN_CHAIN_HYDROGENS.contains(&name)
                     && !crate::pbc::C_TERMINAL_OXYGENS.contains(&name)
+                    && !MAIN_CHAIN_HYDROGENS.contains(&name)
             }),
             "nucleic" => each(&|a| NUCLEIC.contains(&a.residue_name.as_str())),
             "ion" | "ions" => each(&|a| IONS.contains(&a.residue_name.as_str())),
@@ -623,6 +698,30 @@ impl<'a> Parser<'a> {
         }
     }
 
+    /// After a text field, a comparison and its one value (`resname ne SOL`, `name == CA`, `type <
+    /// 3`), where one follows; the value without its quotes.
+    fn word_comparison(&mut self, field: Token) -> Result<Option<(Token<'a>, Token<'a>)>, String> {
+        let Some(op) = self.peek().filter(|o| is_comparison(o.text)) else { return Ok(None) };
+        if op.text == "=~" {
+            return Err(self.error_at(op, "not taken: a regular expression goes in double quotes (`name \"C.*\"`)"));
+        }
+        self.take();
+        let what = format!("`{} {}` needs a value after it", field.text, op.text);
+        match self.take() {
+            // x, y and z are fields only before a comparison: here values (`chain == x`)
+            Some(v)
+                if v.text == "("
+                    || v.text == ")"
+                    || (GRAMMAR_WORDS.contains(&v.text) && !matches!(v.text, "x" | "y" | "z"))
+                    || is_comparison(v.text) =>
+            {
+                Err(self.error_at(v, &what))
+            }
+            Some(v) => Ok(Some((op, Token { text: unquoted(v.text).0, ..v }))),
+            None => Err(self.error_at_end(&what)),
+        }
+    }
+
     /// Take the word `word`, or fail with `what`.
     fn expect(&mut self, word: &str, what: &str) -> Result<(), String> {
         match self.take() {
@@ -639,9 +738,19 @@ impl<'a> Parser<'a> {
         while let Some(t) = self.peek() {
             // x, y and z end the values only as fields, before a comparison (`chain x` is a chain)
             let compared = self.tokens.get(self.next + 1).is_some_and(|n| COMPARISONS.contains(&n.text));
-            let field = GRAMMAR_WORDS.contains(&t.text) && (!matches!(t.text, "x" | "y" | "z") || compared);
-            if t.text == "(" || t.text == ")" || field {
+            let grammar = GRAMMAR_WORDS.contains(&t.text) && (!matches!(t.text, "x" | "y" | "z") || compared);
+            if t.text == "(" || t.text == ")" || grammar {
                 break;
+            }
+            // a comparison among values would be taken for one (`resname != SOL`, `name O=C`)
+            if is_comparison(t.text) {
+                let what = match out.is_empty() {
+                    true => format!("`{}` compares numbers with <, <=, >, >=, == and !=", field.text),
+                    false => {
+                        format!("a comparison comes right after its field, with one value (`{} != X`)", field.text)
+                    }
+                };
+                return Err(self.error_at(t, &what));
             }
             // a quoted value is the text between its quotes
             out.push(Token { text: unquoted(t.text).0, ..t });
@@ -866,7 +975,7 @@ const CARBONYL_O: [&str; 7] = ["O", "OT1", "OT2", "OXT", "O1", "OC1", "OC2"];
 /// Per atom, whether it is in a protein residue: one whose name is an amino acid's
 /// ([`is_protein`]), or, as VMD decides, one with atoms named N, CA, C and a carbonyl O (OT1, OXT…),
 /// so that GROMACS's HISA, LYSH, CYS2, AMBER's NALA and CLYS and modified residues (SEP, CSO, HYP)
-/// are protein too. A residue is a run of atoms with the same chain, number and name.
+/// are protein too. A residue is a run of atoms ([`residue_runs`]).
 pub(crate) fn protein_atoms(atoms: &[crate::io::Atom]) -> Vec<bool> {
     let mut out = vec![false; atoms.len()];
     for run in residue_runs(atoms) {
@@ -882,13 +991,15 @@ pub(crate) fn protein_atoms(atoms: &[crate::io::Atom]) -> Vec<bool> {
 }
 
 /// The residues of `atoms`, in the file's order, as ranges of atoms: a residue is a run of
-/// consecutive atoms with the same chain, number and name (VMD's `residue`).
+/// consecutive atoms with the same chain, number, insertion code and name (VMD's `residue`). An
+/// atom the file gives no residue (no name and number 0: XYZ, LAMMPS dumps) is one of its own, as
+/// VMD makes each unbonded atom one.
 pub(crate) fn residue_runs(atoms: &[crate::io::Atom]) -> Vec<std::ops::Range<usize>> {
     let mut runs = Vec::new();
     let mut start = 0;
     for (i, pair) in atoms.windows(2).enumerate() {
         if let [a, b] = pair
-            && residue_of(a) != residue_of(b)
+            && (residue_of(a) != residue_of(b) || has_no_residue(a))
         {
             runs.push(start..i + 1);
             start = i + 1;
@@ -900,9 +1011,14 @@ pub(crate) fn residue_runs(atoms: &[crate::io::Atom]) -> Vec<std::ops::Range<usi
     runs
 }
 
-/// What names an atom's residue: chain, number and name.
-pub(crate) fn residue_of(a: &crate::io::Atom) -> (&str, i64, &str) {
-    (&a.chain, a.residue_number, &a.residue_name)
+/// What names an atom's residue: chain, number, insertion code and name.
+pub(crate) fn residue_of(a: &crate::io::Atom) -> (&str, i64, Option<std::num::NonZeroU8>, &str) {
+    (&a.chain, a.residue_number, a.insertion_code, &a.residue_name)
+}
+
+/// Whether the file gives the atom no residue: no name and number 0 (XYZ, LAMMPS dumps).
+pub(crate) fn has_no_residue(a: &crate::io::Atom) -> bool {
+    a.residue_name.is_empty() && a.residue_number == 0
 }
 
 /// The atom's word that a text field (`name`, `type`, `resname`, `chain`) compares.
@@ -988,7 +1104,7 @@ mod tests {
             residue_name: residue.into(),
             residue_number: number,
             chain: chain.into(),
-            beta: 0.0,
+            ..Atom::default()
         }
     }
 
@@ -1111,10 +1227,11 @@ mod tests {
         };
         let at = |text: &str| Selection::parse(text, &t, &[[0.0; 3]; 18], None).unwrap().atoms().to_vec();
         assert_eq!(at("nucleic"), [0, 1, 2, 3, 4, 5, 6]);
-        assert_eq!(at("backbone"), [0, 1, 2, 5, 6, 7, 9, 13]);
+        // GROMOS's C-terminal OC1 is backbone, as VMD's OT1 and OXT are
+        assert_eq!(at("backbone"), [0, 1, 2, 5, 6, 7, 9, 13, 14]);
         assert_eq!(at("nucleic and not backbone"), [3, 4]);
         assert_eq!(at("sidechain"), [11, 12]);
-        assert_eq!(at("protein and not backbone and not sidechain"), [8, 10, 14]);
+        assert_eq!(at("protein and not backbone and not sidechain"), [8, 10]);
         assert_eq!(at("ion"), [15, 16]);
         assert_eq!(at("ions"), at("ion"));
         assert_eq!(at("not (protein or nucleic or ion or water)"), Vec::<u32>::new());
@@ -1142,7 +1259,7 @@ mod tests {
         let n = t.len();
         let at = |text: &str| Selection::parse(text, &t, &vec![[0.0; 3]; n], None).unwrap().atoms().to_vec();
         assert_eq!(at("protein"), (0..25).collect::<Vec<u32>>());
-        assert_eq!(at("backbone"), [0, 1, 3, 4, 5, 6, 8, 9, 10, 11, 13, 14, 15, 16, 18, 19, 20, 21, 22]);
+        assert_eq!(at("backbone"), [0, 1, 3, 4, 5, 6, 8, 9, 10, 11, 13, 14, 15, 16, 18, 19, 20, 21, 22, 23, 24]);
         assert_eq!(at("sidechain"), [2, 7, 12, 17]);
         assert_eq!(at("not protein"), [25, 26, 27, 28]);
     }
@@ -1309,7 +1426,23 @@ mod tests {
             assert!(alanines > 0, "{file}");
             let hydrogens = if file == "1hvr.pdb" { 0 } else { 3 };
             assert_eq!(at("sidechain and resname ALA").len(), alanines * (1 + hydrogens), "{file}");
+            // the backbone: N, CA, C, O of every residue, and a chain's C-terminal oxygens (O1 and
+            // O2, OT1 and OT2, OXT) in place of its last O, as VMD's backbone holds them
+            let (residues, chains) = (at("protein and name CA").len(), if file == "1hvr.pdb" { 2 } else { 1 });
+            assert_eq!(at("backbone").len(), 4 * residues + chains, "{file}");
+            // every protein atom is backbone, side chain, or a hydrogen of the main chain
+            assert_eq!(at("protein and not backbone and not sidechain and not hydrogen").len(), 0, "{file}");
         }
+        // the same protein in two force fields' names (OPLS's H1–H3, CHARMM's HT1–HT3 on the N
+        // terminus): the same side chains
+        let sidechains = |file: &str| {
+            let path = std::path::PathBuf::from(format!("{data}{file}"));
+            let system = crate::io::open_system(None, &path).unwrap();
+            let mut frame = Frame::default();
+            system.trajectory.read_frame(0, &mut frame).unwrap();
+            Selection::parse("sidechain", &system.topology, &frame.positions, frame.cell).unwrap().len()
+        };
+        assert_eq!(sidechains("adk_open.pdb"), sidechains("adk_oplsaa.gro"));
     }
 
     /// `pbwithin` on the adk system's triclinic cell (a rhombic dodecahedron) against the test's
@@ -1373,6 +1506,61 @@ mod tests {
         assert_eq!(at("same residue as index 4"), [3, 4, 5]);
         // resid still means the number, wherever it is
         assert_eq!(at("resid 215"), [0, 1, 2, 6, 7, 8]);
+    }
+
+    /// A residue of one number and name with an insertion code (82, then 82A) is another residue,
+    /// as VMD takes it; atoms a file gives no residue (XYZ, LAMMPS dumps) are each one of their own.
+    #[test]
+    fn same_residue_parts_insertion_codes_and_atoms_of_no_residue() {
+        let gly = |code: Option<std::num::NonZeroU8>| {
+            ["N", "CA", "C", "O"].map(|n| Atom { insertion_code: code, ..atom(n, "GLY", 82, "H", "") })
+        };
+        let a = std::num::NonZeroU8::new(b'A');
+        let bare = (0..3).map(|_| Atom { name: "C".into(), ..Atom::default() });
+        let atoms: Vec<Atom> = [gly(None), gly(a)].concat().into_iter().chain(bare).collect();
+        let t = Topology { atoms, bonds: Vec::new() };
+        let positions: Vec<[f32; 3]> = (0..11).map(|i| [i as f32 * 50.0, 0.0, 0.0]).collect();
+        let at = |text: &str| Selection::parse(text, &t, &positions, None).unwrap().atoms().to_vec();
+        assert_eq!(at("same residue as index 0"), [0, 1, 2, 3]);
+        assert_eq!(at("same residue as index 5"), [4, 5, 6, 7]);
+        assert_eq!(at("resid 82"), [0, 1, 2, 3, 4, 5, 6, 7]);
+        assert_eq!(at("same residue as index 9"), [9]);
+        assert_eq!(at("same residue as index 8 10"), [8, 10]);
+    }
+
+    /// VMD's comparisons of words after a text field, and a comparison among its values refused
+    /// (they were taken as values: `resname != SOL` gave the waters).
+    #[test]
+    fn words_compare_as_vmd_compares_strings() {
+        assert_eq!(atoms("resname ne SOL"), [0, 1, 2, 3, 4, 5, 9]);
+        assert_eq!(atoms("resname != SOL"), [0, 1, 2, 3, 4, 5, 9]);
+        assert_eq!(atoms("resname == SOL"), [6, 7, 8]);
+        assert_eq!(atoms("name eq CA"), [1]);
+        assert_eq!(atoms("resname lt HEM"), [0, 1, 2, 3, 4, 5]);
+        assert_eq!(atoms("resname le HEM and not resname lt HEM"), [9]);
+        assert_eq!(atoms("chain ge B"), [4, 5]);
+        assert_eq!(atoms("resname gt HEM"), [6, 7, 8]);
+        assert_eq!(atoms("name ne 'HW1' and water"), [6, 8]);
+        assert_eq!(atoms("element ne H"), [0, 1, 3, 4, 5, 6, 9]);
+        assert_eq!(atoms("element == fe"), [9]);
+        // `<` and the like compare numbers, as a LAMMPS dump's types are
+        let types =
+            Topology { atoms: ["1", "2", "10", "a"].map(|n| atom(n, "", 0, "", "")).to_vec(), bonds: Vec::new() };
+        let typed = |text: &str| Selection::parse(text, &types, &[[0.0; 3]; 4], None).unwrap().atoms().to_vec();
+        assert_eq!(typed("type < 3"), [0, 1]);
+        assert_eq!(typed("type >= 2"), [1, 2]);
+        assert_eq!(typed("type lt 2"), [0, 2]);
+        let refused = |text: &str, said: &str| match Selection::parse(text, &small(), &small_positions(), None) {
+            Ok(s) => panic!("`{text}` was taken: {:?}", s.atoms()),
+            Err(e) => assert!(e.contains(said), "`{text}`: {e}"),
+        };
+        refused("name O=C", "`=` at column 7: a comparison comes right after its field");
+        refused("name CA != CB", "`!=` at column 9");
+        refused("resname < SOL", "words compare with lt, le, gt or ge");
+        refused("resname ne", "at the end: `resname ne` needs a value");
+        refused("name =~ C", "a regular expression goes in double quotes");
+        refused("element lt H", "an element compares only as equal");
+        refused("resid eq 5", "`resid` compares numbers with <");
     }
 
     #[test]

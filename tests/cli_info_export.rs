@@ -531,11 +531,11 @@ fn export_center_puts_each_molecule_nearest_the_protein() {
     }
 }
 
-/// `--fit backbone` moves each frame rigidly so that adk's backbone (855 atoms, as the test finds
+/// `--fit backbone` moves each frame rigidly so that adk's backbone (857 atoms, as the test finds
 /// them in the GRO file) lies as close as it can to where it lay at the first frame written: frame
 /// 0 is unchanged; every later frame keeps every distance between its atoms, puts the backbone's
 /// centroid where frame 0 has it, and has a backbone RMSD to frame 0 that no small turn of it
-/// lowers and that is far below the unfitted one (4.5–7.6 Å against 1.6–2.0 Å here, the protein
+/// lowers and that is far below the unfitted one (4.6–7.6 Å against 1.6–2.0 Å here, the protein
 /// having diffused and turned in its water). A fit on no atom is refused.
 #[test]
 fn export_fit_superposes_each_frame_on_the_first() {
@@ -567,10 +567,11 @@ fn export_fit_superposes_each_frame_on_the_first() {
         .skip(2)
         .take(raw[0].len())
         .enumerate()
-        .filter(|(_, l)| ["N", "CA", "C", "O"].contains(&l[10..15].trim()))
+        // the last residue's carbonyl is O1 and O2 (OPLS's C terminus), backbone as VMD's OT1 and OXT
+        .filter(|(_, l)| ["N", "CA", "C", "O", "O1", "O2"].contains(&l[10..15].trim()))
         .map(|(i, _)| i)
         .collect();
-    assert_eq!(backbone.len(), 855);
+    assert_eq!(backbone.len(), 857);
     let d = |a: [f64; 3], b: [f64; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
     let centroid = |f: &[[f64; 3]]| -> [f64; 3] {
         let n = backbone.len() as f64;
@@ -839,6 +840,51 @@ fn export_writes_the_format_its_output_is_named_for() {
         assert!(err.contains(".xyz, .gro, .xtc, .trr or .dcd") && err.contains(s(&out)), "{ext}: {err}");
         assert!(!out.exists(), "{ext}: nothing is created");
     }
+}
+
+/// Damage that ends the frames the reader keeps (frame 3's byte count 100 bytes short: the scan
+/// stops there, as `a_frame_whose_byte_count_lies` shows) took frames that `::` asks for: export and
+/// a film fail, naming the byte, once the frames before it are written (they exited 0 with a
+/// warning). A range that ends before the damage is whole; a file merely cut short (a writer may be
+/// finishing it) still exports with a warning.
+#[test]
+fn frames_lost_to_damage_fail_the_export_after_the_frames_before_it() {
+    let d = temp_dir("export-damaged-tail");
+    let mut bytes = std::fs::read(data("adk_oplsaa.xtc")).unwrap();
+    let count_at = 495_520 + 88;
+    let nbytes = u32::from_be_bytes(bytes[count_at..count_at + 4].try_into().unwrap());
+    bytes[count_at..count_at + 4].copy_from_slice(&(nbytes - 100).to_be_bytes());
+    let src = d.path().join("damaged.xtc");
+    std::fs::write(&src, &bytes).unwrap();
+    let gro = data("adk_oplsaa.gro");
+    let out = d.path().join("all.xtc");
+    let o = atomcast(&["export", s(&gro), s(&src), "-o", s(&out)]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("damaged.xtc") && err.contains("byte 495520"), "{err}");
+    assert!(err.contains(&format!("the 3 frames before it are in {}", out.display())), "{err}");
+    assert_eq!(json(&["info", "--json", s(&gro), s(&out)])["frames"], 3);
+    for range in ["0:3", "1", "0:2"] {
+        let o = atomcast(&["export", s(&gro), s(&src), "--frames", range, "-o", s(&d.path().join("some.xtc"))]);
+        assert!(o.status.success(), "--frames {range}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    let o = atomcast(&["export", s(&gro), s(&src), "--frames", "-1", "-o", s(&d.path().join("last.xtc"))]);
+    assert_eq!(o.status.code(), Some(1), "the last frame is not frame 2: {}", String::from_utf8_lossy(&o.stderr));
+    let film = d.path().join("film");
+    let o = atomcast(&["render", s(&gro), s(&src), "--frames", "::", "--size", "64x48", "-o", s(&film)]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("frame 3: ") && err.contains("byte 495520") && err.contains("the 3 frames before it"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_dir(&film).unwrap().count(), 3);
+    // cut inside frame 3: the file may still be being written, and the export goes on
+    let cut = d.path().join("cut.xtc");
+    std::fs::write(&cut, &std::fs::read(data("adk_oplsaa.xtc")).unwrap()[..495_520 + 1000]).unwrap();
+    let o = atomcast(&["export", s(&gro), s(&cut), "-o", s(&d.path().join("cut_out.xtc"))]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && err.contains("cut or still being written"), "{err}");
 }
 
 /// Export stops at a frame it cannot read, and the frames before it are in the file, complete: a

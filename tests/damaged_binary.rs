@@ -237,9 +237,10 @@ fn lying_xtc_headers_are_refused_before_allocating() {
     // The two atom counts disagree.
     let p = patched(dir.path(), "two.xtc", &src, &[(4, 11i32.to_be_bytes())]);
     assert_refused(open_xtc(&p), &["byte 52"]);
-    // A compressed byte count beyond the file.
+    // A compressed byte count beyond the file, and beyond what 10 atoms can take: a lie, not a
+    // frame still being written
     let p = patched(dir.path(), "nbytes.xtc", &src, &[(88, 0x7fff_fff0u32.to_be_bytes())]);
-    assert_refused(open_xtc(&p), &["byte 0"]);
+    assert_refused(open_xtc(&p), &["more than 10 atoms take", "byte 88"]);
     // Millions of atoms in a few compressed bytes.
     let many = 50_000_000i32.to_be_bytes();
     let p = patched(dir.path(), "many.xtc", &src, &[(4, many), (52, many)]);
@@ -318,6 +319,9 @@ fn a_frame_whose_byte_count_lies_is_dropped_with_what_follows() {
         ("short.xtc", (nbytes - 100).to_be_bytes(), frame3),
         // negative: a count no 1995-format frame has (it read as 4 GB: "the file is cut")
         ("negative.xtc", (-1i32).to_be_bytes(), count_at),
+        // 2 GB for 47,681 atoms, more than they can take compressed (it read as a file cut short,
+        // which a follower would wait on for ever)
+        ("huge.xtc", 0x7fff_fff0u32.to_be_bytes(), count_at),
     ] {
         let p = patched(dir.path(), name, &src, &[(count_at, value)]);
         let mut r = open_xtc(&p).unwrap();
@@ -524,14 +528,30 @@ fn an_atom_count_no_frame_backs_is_refused_not_aborted_on() {
     };
     let (code, err) = run(&["info".as_ref(), dcd.as_os_str()]);
     assert_eq!(code, Some(1), "{err}");
-    assert!(err.contains("header_only.dcd") && err.contains("2147483647 atoms") && err.contains("GiB"), "{err}");
-    let (code, err) = run(&["info".as_ref(), small_path.as_os_str()]);
-    assert_eq!(code, Some(0), "{err}");
-    // export of a file of no frame names the file
+    assert!(
+        err.contains("header_only.dcd") && err.contains("2147483647 atoms") && err.contains("no topology"),
+        "{err}"
+    );
+    // 3 atoms or 20 million: the header alone backs neither (20 million took 1.7 GB), and each is
+    // refused at once, naming the file
+    let mut many = header.clone();
+    many[natoms_at..natoms_at + 4].copy_from_slice(&20_000_000i32.to_le_bytes());
+    let many_path = dir.path().join("many.dcd");
+    std::fs::write(&many_path, &many).unwrap();
+    for (path, n) in [(&small_path, "3"), (&many_path, "20000000")] {
+        let (code, err) = run(&["info".as_ref(), path.as_os_str()]);
+        assert_eq!(code, Some(1), "{err}");
+        assert!(err.contains(&format!("backs its {n} atoms")) && err.contains(&*path.to_string_lossy()), "{err}");
+    }
     let out = dir.path().join("o.xyz");
     let (code, err) = run(&["export".as_ref(), small_path.as_os_str(), "-o".as_ref(), out.as_os_str()]);
     assert_eq!(code, Some(1), "{err}");
-    assert!(err.contains("three.dcd has 0 frames"), "{err}");
+    assert!(err.contains("three.dcd") && err.contains("no complete frame"), "{err}");
+    // with a topology of its 3 atoms, the header alone is a file of no frame, read as such
+    let top = dir.path().join("three.xyz");
+    std::fs::write(&top, "3\n\nC 0 0 0\nC 1 0 0\nC 2 0 0\n").unwrap();
+    let (code, err) = run(&["info".as_ref(), top.as_os_str(), small_path.as_os_str()]);
+    assert_eq!(code, Some(0), "{err}");
     // an XTC whose first frame claims as many atoms as it has compressed bytes: a sparse file,
     // so that it takes no disk
     let n: i32 = 290_000_000;

@@ -56,7 +56,7 @@ fn system() -> (Topology, Vec<[f32; 3]>) {
         residue_name: residue.into(),
         residue_number: i as i64 / 2 + 1,
         chain: "A".into(),
-        beta: 0.0,
+        ..Atom::default()
     })
     .collect();
     let positions = (0..atoms.len()).map(|i| [i as f32, 0.0, 0.0]).collect();

@@ -303,8 +303,7 @@ fn big_system(n: usize) -> (Topology, Frame) {
             element: names[i % 3].1,
             residue_name: "SOL".into(),
             residue_number: (i / 3 + 1) as i64,
-            chain: Default::default(),
-            beta: 0.0,
+            ..io::Atom::default()
         })
         .collect();
     let positions =
@@ -373,6 +372,28 @@ fn format_is_detected_by_content_when_the_extension_lies() {
     let p = dir.path().join("frames.txt");
     std::fs::copy(data("2r9r-1b.xyz"), &p).unwrap();
     assert_eq!(io::open_trajectory(&p).unwrap().frame_count(), 10);
+    // an XYZ comment or a GRO title that starts as a PDB record does (`REMARK`, `TITLE`) is a
+    // comment: these files were refused as a PDB of no ATOM record
+    for (name, text, format) in [
+        ("remark.xyz", "2\nREMARK made by hand\nC 0 0 0\nO 1.2 0 0\n", Format::Xyz),
+        ("title.xyz", "2\nTITLE benzene fragment\nC 0 0 0\nO 1.2 0 0\n", Format::Xyz),
+        (
+            "title.gro",
+            "TITLE  water box\n    1\n    1SOL     OW    1   0.230   0.628   0.113\n   1.00000   1.00000   1.00000\n",
+            Format::Gro,
+        ),
+        (
+            "header",
+            "HEADER  a water\n    1\n    1SOL     OW    1   0.230   0.628   0.113\n   1.00000   1.00000   1.00000\n",
+            Format::Gro,
+        ),
+    ] {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        assert_eq!(io::detect_format(&p).unwrap(), format, "{name}");
+        let s = io::open_system(None, &p).unwrap();
+        assert_eq!(s.trajectory.frame_count(), 1, "{name}");
+    }
 }
 
 #[test]
@@ -624,4 +645,46 @@ fn lammps_units_and_time_items_come_before_the_timestep() {
             }
         }
     }
+}
+
+/// A PDB's insertion code (column 27) is kept: residue 82A after 82 is another residue, in
+/// `same residue as` and on the panel's line for a picked atom.
+#[test]
+fn pdb_insertion_codes_part_residues_of_one_number() {
+    let dir = temp_dir("icode");
+    let path = dir.path().join("kabat.pdb");
+    let mut text = String::new();
+    for (serial, (name, code)) in [("N", ' '), ("CA", ' '), ("N", 'A'), ("CA", 'A')].iter().enumerate() {
+        text.push_str(&format!(
+            "ATOM  {:>5} {:<4} GLY H  82{code}   {:>8.3}{:>8.3}{:>8.3}  1.00  0.00           {}\n",
+            serial + 1,
+            format!(" {name}"),
+            serial as f64 * 20.0,
+            0.0,
+            0.0,
+            &name[..1]
+        ));
+    }
+    text.push_str("END\n");
+    std::fs::write(&path, text).unwrap();
+    let system = io::open_system(None, &path).unwrap();
+    let codes: Vec<Option<char>> =
+        system.topology.atoms.iter().map(|a| a.insertion_code.map(|c| char::from(c.get()))).collect();
+    assert_eq!(codes, [None, None, Some('A'), Some('A')]);
+    let f = frame(system.trajectory.as_ref(), 0);
+    let same =
+        atomcast::select::Selection::parse("same residue as index 2", &system.topology, &f.positions, None).unwrap();
+    assert_eq!(same.atoms(), [2, 3]);
+    let line = atomcast::app::panel::describe_atom(&system.topology, 2, [0.0; 3]);
+    assert!(line.contains("GLY 82A"), "{line}");
+}
+
+/// A pipe named as a file is refused at once: opening it waited for a writer for ever.
+#[test]
+fn a_pipe_is_refused_not_waited_on() {
+    let dir = temp_dir("fifo");
+    let fifo = dir.path().join("pipe.gro");
+    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let e = io::open_system(None, &fifo).err().expect("a pipe was opened");
+    assert!(e.to_string().contains("not a file") && e.to_string().contains("pipe.gro"), "{e}");
 }

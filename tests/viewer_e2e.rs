@@ -359,7 +359,9 @@ fn a_fit_typed_on_the_panel_draws_what_fit_draws() {
     };
     let names: Vec<String> =
         std::fs::read_to_string(GRO).unwrap().lines().skip(2).take(n).map(|l| l[10..15].trim().to_string()).collect();
-    let backbone: Vec<usize> = (0..n).filter(|&i| ["N", "CA", "C", "O"].contains(&names[i].as_str())).collect();
+    // (the last residue's O1 and O2, OPLS's C terminus, are backbone as VMD's OT1 and OXT are)
+    let backbone: Vec<usize> =
+        (0..n).filter(|&i| ["N", "CA", "C", "O", "O1", "O2"].contains(&names[i].as_str())).collect();
     let squares: f64 = backbone
         .iter()
         .map(|&i| {

@@ -148,15 +148,16 @@ pub fn rainbow(t: f32) -> [f32; 3] {
 }
 
 /// The index of each atom's residue among the residues of `topology` in order (consecutive
-/// atoms with the same number, name and chain are one residue), and how many there are.
+/// atoms with the same chain, number, insertion code and name are one residue), and how many
+/// there are.
 fn residue_ordinals(topology: &Topology) -> (Vec<usize>, usize) {
     let mut k = 0usize;
-    let mut prev: Option<(i64, &str, &str)> = None;
+    let mut prev = None;
     let ordinals = topology
         .atoms
         .iter()
         .map(|a| {
-            let key = (a.residue_number, a.residue_name.as_str(), a.chain.as_str());
+            let key = crate::select::residue_of(a);
             if prev.is_some_and(|p| p != key) {
                 k += 1;
             }

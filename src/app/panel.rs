@@ -892,6 +892,7 @@ pub fn describe_atom(topology: &crate::io::Topology, index: usize, position: [f3
         }
         if !a.residue_name.is_empty() {
             s.push_str(&format!(", {} {}", a.residue_name, a.residue_number));
+            s.extend(a.insertion_code.map(|c| char::from(c.get())));
         }
         if !a.chain.is_empty() {
             s.push_str(&format!(", chain {}", a.chain));
@@ -1044,7 +1045,7 @@ mod tests {
             residue_name: "ALA".into(),
             residue_number: 45,
             chain: "A".into(),
-            beta: 0.0,
+            ..Atom::default()
         };
         let t = Topology { atoms: vec![Atom::default(), ca], bonds: vec![] };
         assert_eq!(

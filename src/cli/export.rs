@@ -115,7 +115,11 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
         }
         Ok(())
     };
-    let outcome = write_all();
+    // damage that ended the frames the reader kept (not a file cut short, which a writer may
+    // still be finishing) took frames that were asked for: the export fails, once the frames before
+    // it are written
+    let damaged = reader.damaged_tail().filter(|_| range.reaches_the_end(reader.frame_count()));
+    let outcome = write_all().and_then(|()| damaged.map_or(Ok(()), |d| Err(anyhow::anyhow!("{d}"))));
     bar.finish_and_clear();
     // the frames written before a failure are kept, complete (a DCD's header counts them; every
     // frame counted was flushed: finishing writes no frame more)

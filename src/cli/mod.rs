@@ -165,6 +165,17 @@ impl std::str::FromStr for FrameRange {
 }
 
 impl FrameRange {
+    /// Whether the frames selected out of `count` depend on where the frames end: a bound counted
+    /// from the end (`-1`), or a slice open past it (`::`, `5:`, `0:1000` of 10). A file whose
+    /// frames were cut short by damage then gives fewer than were asked for.
+    pub fn reaches_the_end(&self, count: usize) -> bool {
+        let n = isize::try_from(count).unwrap_or(isize::MAX);
+        let negative = self.start.is_some_and(|a| a < 0) || self.end.is_some_and(|b| b < 0);
+        negative
+            || (!self.single && self.step > 0 && self.end.is_none_or(|b| b > n))
+            || (!self.single && self.step < 0 && self.start.is_none_or(|a| a >= n))
+    }
+
     /// The frame indices selected out of `count`, as Python's slices select them (a slice past the
     /// end selects what there is); an error where a single frame does not exist.
     pub fn indices(&self, count: usize) -> Result<Vec<usize>, String> {
@@ -270,7 +281,7 @@ pub struct ShownArgs {
     /// Keywords: all, none, protein, backbone, sidechain, nucleic, ion, water, hydrogen; fields:
     /// name, type, resname, chain (`H*` matches any run; `'O=C'` in single quotes is one value as
     /// written, `"C[AB]"` in double quotes a regular expression, as in VMD; `ALA to CYS` the values
-    /// between), element (`X`: of no known element), index (from 0), serial (from 1), resid (`A to
+    /// between; `resname ne SOL`, `name eq CA`: VMD's eq, ne, lt, le, gt, ge), element (`X`: of no known element), index (from 0), serial (from 1), resid (`A to
     /// B`, or `resid < 50`); x, y, z (Å: `z > 40`); beta (the temperature factor: `beta > 40`);
     /// `within D of …`, `exwithin D of …` (without … itself), `pbwithin D of …` (periodic images
     /// too) and `same residue as …`, where … is all that follows, as in VMD. A keyword with a

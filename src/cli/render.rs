@@ -449,6 +449,12 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         }
         if many {
             note_older_film_images(&args.output, indices.len());
+            // damage that ended the frames the reader kept took frames the film asked for (as
+            // export fails there): said as a frame that cannot be read, after the images before it
+            let range = args.frames.unwrap_or(FrameRange::ALL);
+            if let Some(d) = reader.damaged_tail().filter(|_| range.reaches_the_end(count)) {
+                return Err(film_failure(&args.output, count, indices.len(), anyhow::anyhow!("{d}")));
+            }
         }
         Ok(())
     })();

@@ -190,6 +190,10 @@ pub struct Atom {
     pub residue_number: i64,
     /// Chain identifier, empty where the file has none.
     pub chain: Name,
+    /// Residue insertion code (PDB `iCode`, column 27: residue 82A after 82), a byte, `None` where
+    /// blank or the format has none. Two residues of one number and name are two where it
+    /// differs. (A byte, not a `char`: an atom stays 88 bytes.)
+    pub insertion_code: Option<std::num::NonZeroU8>,
     /// Temperature factor (PDB `tempFactor`, columns 61–66 of the first model), Å²; 0 where the
     /// file gives none, as VMD's `beta`.
     pub beta: f32,
@@ -411,19 +415,22 @@ impl Format {
         if text.starts_with("ITEM:") {
             return Some(Format::LammpsDump);
         }
+        // an atom count on the first line (XYZ) or the second (GRO, after its title) is the shape
+        // of those files, which no PDB has: before the records, so that an XYZ comment or a GRO
+        // title that starts `REMARK` or `TITLE` is not taken for one
+        let mut lines = text.lines();
+        let first = lines.next()?;
+        let second = lines.next();
+        if first.trim().parse::<u64>().is_ok() {
+            return Some(Format::Xyz);
+        }
+        if second.is_some_and(|l| l.trim().parse::<u64>().is_ok()) {
+            return Some(Format::Gro);
+        }
         const PDB_RECORDS: [&str; 10] =
             ["HEADER", "ATOM  ", "HETATM", "CRYST1", "MODEL ", "REMARK", "TITLE ", "COMPND", "EXPDTA", "AUTHOR"];
         if text.lines().take(5).any(|l| PDB_RECORDS.iter().any(|r| l.starts_with(r))) {
             return Some(Format::Pdb);
-        }
-        let mut lines = text.lines();
-        let first = lines.next()?;
-        let second = lines.next()?;
-        if first.trim().parse::<u64>().is_ok() {
-            return Some(Format::Xyz);
-        }
-        if second.trim().parse::<u64>().is_ok() {
-            return Some(Format::Gro);
         }
         None
     }
@@ -508,6 +515,11 @@ pub struct System {
 pub fn detect_format(path: &Path) -> Result<Format> {
     use std::io::Read;
     let mut head = Vec::with_capacity(1024);
+    // a pipe, a socket or a device: opening a pipe waits for a writer, and the readers read at
+    // offsets, which none of them has
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir()) {
+        return Err(Error::in_file(path, "not a file (a pipe, a socket or a device): atomcast reads files"));
+    }
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, "cannot open", e))?;
     file.take(1024).read_to_end(&mut head).map_err(|e| Error::io(path, "cannot read", e))?;
     if head.is_empty() {
@@ -601,6 +613,18 @@ pub fn open_system(topology: Option<&Path>, trajectory: &Path) -> Result<System>
             (t, Some(top.to_path_buf()))
         }
         None if reader.format().has_topology() => (read_topology(trajectory)?, Some(trajectory.to_path_buf())),
+        // a DCD of its header alone: nothing but the header backs its count, which would be taken
+        // as that many unknown atoms (20 million asked 1.7 GB of a 356-byte file)
+        None if reader.frame_count() == 0 => {
+            return Err(Error::in_file(
+                trajectory,
+                format!(
+                    "no complete frame yet, and no topology: nothing but the header backs its {} atoms (give a \
+                     topology, GRO or PDB, with the atoms)",
+                    reader.atom_count()
+                ),
+            ));
+        }
         None => {
             warnings.push(format!(
                 "{} has no topology: atoms are of unknown element (give a GRO or PDB file too)",

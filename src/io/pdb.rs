@@ -324,6 +324,10 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
             residue_name,
             residue_number: text::parse_int(text::column(line, 22, 26)).unwrap_or(0),
             chain: text::name(text::column(line, 21, 22)),
+            insertion_code: text::column(line, 26, 27)
+                .first()
+                .filter(|c| !c.is_ascii_whitespace())
+                .and_then(|&c| std::num::NonZeroU8::new(c)),
             // optional in practice: blank or unreadable is 0, as VMD reads it
             beta: text::parse_f32(text::column(line, 60, 66)).unwrap_or(0.0),
         });

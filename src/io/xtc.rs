@@ -27,6 +27,10 @@ use super::index_cache::IndexCache;
 use super::{Error, Format, Frame, Result, TrajectoryReader};
 
 const TAG: u32 = 1;
+/// The most bytes a compressed atom can take, rounded up (xdrfile's coder: at most three 32-bit
+/// integers and a few bits of flag and run size an atom; its buffer is 1.2 × 12 bytes an atom).
+const MAX_COMPRESSED_BYTES_PER_ATOM: u64 = 16;
+
 /// Bytes from a frame's start to its compressed data (1995 magic; 2023 has an 8-byte count).
 const HEADER_1995: u64 = 92;
 /// The most atoms an XTC frame can hold (GROMACS xdrf.h).
@@ -114,6 +118,17 @@ fn parse_header(path: &Path, at: u64, b: &[u8]) -> Result<Option<Header>> {
         // per byte is a lie.
         if atoms > nbytes {
             return Err(bad(88, format!("{atoms} atoms cannot be held in {nbytes} bytes of compressed positions")));
+        }
+        // and at most 13 bytes (three full-size integers, a flag and a run's size; xdrfile's
+        // buffer holds 14.4): a count past that is a lie too, not a frame still being written
+        if nbytes > MAX_COMPRESSED_BYTES_PER_ATOM.saturating_mul(atoms).saturating_add(64) {
+            return Err(bad(
+                88,
+                format!(
+                    "{nbytes} bytes of compressed positions are more than {atoms} atoms take (at most \
+                     {MAX_COMPRESSED_BYTES_PER_ATOM} bytes an atom)"
+                ),
+            ));
         }
         data_at = r.pos() as u64;
         data_at.saturating_add(nbytes).saturating_add((4 - nbytes % 4) % 4)

@@ -166,9 +166,12 @@ const COMPARISONS: [&str; 7] = ["<", "<=", ">", ">=", "==", "=", "!="];
 /// order of the words' bytes, as VMD compares strings.
 const WORD_COMPARISONS: [&str; 6] = ["eq", "ne", "lt", "le", "gt", "ge"];
 
-/// Whether `word` compares (a number or a word): it comes right after its field, not among values.
+/// Whether `word` compares (a number or a word), or is a run of the characters comparisons are
+/// made of (`=~`, `!~`, `~`, which are none): it comes right after its field, not among values.
 fn is_comparison(word: &str) -> bool {
-    COMPARISONS.contains(&word) || WORD_COMPARISONS.contains(&word) || word == "=~"
+    COMPARISONS.contains(&word)
+        || WORD_COMPARISONS.contains(&word)
+        || (!word.is_empty() && word.chars().all(|c| matches!(c, '<' | '>' | '=' | '!' | '~')))
 }
 
 /// Whether `text OP value` holds for a comparison of words `op` ([`WORD_COMPARISONS`], or `==`,
@@ -702,8 +705,12 @@ impl<'a> Parser<'a> {
     /// 3`), where one follows; the value without its quotes.
     fn word_comparison(&mut self, field: Token) -> Result<Option<(Token<'a>, Token<'a>)>, String> {
         let Some(op) = self.peek().filter(|o| is_comparison(o.text)) else { return Ok(None) };
-        if op.text == "=~" {
-            return Err(self.error_at(op, "not taken: a regular expression goes in double quotes (`name \"C.*\"`)"));
+        if !COMPARISONS.contains(&op.text) && !WORD_COMPARISONS.contains(&op.text) {
+            let what = match op.text.contains('~') {
+                true => "not taken: a regular expression goes in double quotes (`name \"C.*\"`)",
+                false => "not a comparison (<, <=, >, >=, ==, !=, or VMD's eq, ne, lt, le, gt, ge)",
+            };
+            return Err(self.error_at(op, what));
         }
         self.take();
         let what = format!("`{} {}` needs a value after it", field.text, op.text);
@@ -1559,6 +1566,9 @@ mod tests {
         refused("resname < SOL", "words compare with lt, le, gt or ge");
         refused("resname ne", "at the end: `resname ne` needs a value");
         refused("name =~ C", "a regular expression goes in double quotes");
+        refused("name ~C", "`~` at column 6: not taken: a regular expression goes in double quotes");
+        refused("name !~ C", "a regular expression goes in double quotes");
+        refused("resname <> SOL", "not a comparison");
         refused("element lt H", "an element compares only as equal");
         refused("resid eq 5", "`resid` compares numbers with <");
     }

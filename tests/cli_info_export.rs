@@ -864,12 +864,27 @@ fn frames_lost_to_damage_fail_the_export_after_the_frames_before_it() {
     assert!(err.contains("damaged.xtc") && err.contains("byte 495520"), "{err}");
     assert!(err.contains(&format!("the 3 frames before it are in {}", out.display())), "{err}");
     assert_eq!(json(&["info", "--json", s(&gro), s(&out)])["frames"], 3);
-    for range in ["0:3", "1", "0:2"] {
+    // ranges that end before the damage (`0:4:2`: its next frame, 4, is past its end)
+    for range in ["0:3", "1", "0:2", "0:4:2", "2:0:-1"] {
         let o = atomcast(&["export", s(&gro), s(&src), "--frames", range, "-o", s(&d.path().join("some.xtc"))]);
         assert!(o.status.success(), "--frames {range}: {}", String::from_utf8_lossy(&o.stderr));
     }
-    let o = atomcast(&["export", s(&gro), s(&src), "--frames", "-1", "-o", s(&d.path().join("last.xtc"))]);
-    assert_eq!(o.status.code(), Some(1), "the last frame is not frame 2: {}", String::from_utf8_lossy(&o.stderr));
+    // frames counted from the end are other frames than the file's last: refused, nothing written
+    // (`-1` wrote frame 2 as the last)
+    for range in ["-1", "-10:", "::-1", "3:1:-1"] {
+        let last = d.path().join("last.xtc");
+        let o = atomcast(&["export", s(&gro), s(&src), "--frames", range, "-o", s(&last)]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "--frames {range}: {err}");
+        assert!(err.contains("counts from the end") && err.contains("byte 495520"), "--frames {range}: {err}");
+        assert!(!last.exists(), "--frames {range}: a file was written");
+    }
+    for args in [&["--frame", "-1"][..], &["--select-frame", "-1", "--select", "protein"]] {
+        let o = atomcast(&[&["render", s(&gro), s(&src), "-o", s(&d.path().join("l.png"))][..], args].concat());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(&format!("{} -1 counts from the end", args[0])) && err.contains("byte 495520"), "{err}");
+    }
     let film = d.path().join("film");
     let o = atomcast(&["render", s(&gro), s(&src), "--frames", "::", "--size", "64x48", "-o", s(&film)]);
     let err = String::from_utf8_lossy(&o.stderr);

@@ -50,6 +50,9 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let range = args.frames.unwrap_or(FrameRange::ALL);
     let named = args.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" + ");
     let indices = range.indices(reader.frame_count()).map_err(|e| anyhow::anyhow!("--frames: {e} ({named})"))?;
+    if range.counts_from_the_end(reader.frame_count()) {
+        super::refuse_counting_from_a_damaged_end(reader, "--frames")?;
+    }
     if indices.is_empty() {
         anyhow::bail!("no frames selected: {named} has {}", crate::io::frame_count_words(reader.frame_count()));
     }
@@ -118,7 +121,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     // damage that ended the frames the reader kept (not a file cut short, which a writer may
     // still be finishing) took frames that were asked for: the export fails, once the frames before
     // it are written
-    let damaged = reader.damaged_tail().filter(|_| range.reaches_the_end(reader.frame_count()));
+    let damaged = reader.damaged_tail().filter(|_| range.goes_on_past(&indices));
     let outcome = write_all().and_then(|()| damaged.map_or(Ok(()), |d| Err(anyhow::anyhow!("{d}"))));
     bar.finish_and_clear();
     // the frames written before a failure are kept, complete (a DCD's header counts them; every

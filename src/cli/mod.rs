@@ -165,15 +165,23 @@ impl std::str::FromStr for FrameRange {
 }
 
 impl FrameRange {
-    /// Whether the frames selected out of `count` depend on where the frames end: a bound counted
-    /// from the end (`-1`), or a slice open past it (`::`, `5:`, `0:1000` of 10). A file whose
-    /// frames were cut short by damage then gives fewer than were asked for.
-    pub fn reaches_the_end(&self, count: usize) -> bool {
+    /// Whether the frames selected out of `count` are counted from where the frames end: a bound
+    /// counted from the end (`-1`, `-10:`), or a slice that goes backward from past it (`::-1`,
+    /// `3:1:-1` of 3). Where damage ended the frames early, those are other frames than asked for.
+    pub fn counts_from_the_end(&self, count: usize) -> bool {
         let n = isize::try_from(count).unwrap_or(isize::MAX);
-        let negative = self.start.is_some_and(|a| a < 0) || self.end.is_some_and(|b| b < 0);
-        negative
-            || (!self.single && self.step > 0 && self.end.is_none_or(|b| b > n))
+        self.start.is_some_and(|a| a < 0)
+            || self.end.is_some_and(|b| b < 0)
             || (!self.single && self.step < 0 && self.start.is_none_or(|a| a >= n))
+    }
+
+    /// Whether a forward slice whose frames `indices` selected would go on past the last of them
+    /// (`::`, `5:`, `0:1000` of 10; not `0:4:2` of 3, whose next frame, 4, is past its end): where
+    /// damage ended the frames early, frames it asked for are lost.
+    pub fn goes_on_past(&self, indices: &[usize]) -> bool {
+        let Some(&last) = indices.last() else { return false };
+        let next = isize::try_from(last).unwrap_or(isize::MAX).saturating_add(self.step);
+        !self.single && self.step > 0 && self.end.is_none_or(|b| next < b)
     }
 
     /// The frame indices selected out of `count`, as Python's slices select them (a slice past the
@@ -330,22 +338,40 @@ pub struct ShownArgs {
 
 /// The frame an option (`name`) gives as `n` among `count` frames (from the end where negative),
 /// if given; an error naming the option and `path` where there is no such frame.
-fn frame_option(name: &str, n: Option<isize>, count: usize, path: &Path) -> anyhow::Result<Option<usize>> {
+fn frame_option(
+    name: &str,
+    n: Option<isize>,
+    reader: &dyn crate::io::TrajectoryReader,
+) -> anyhow::Result<Option<usize>> {
     let Some(n) = n else { return Ok(None) };
+    let (count, path) = (reader.frame_count(), reader.path());
+    if n < 0 {
+        refuse_counting_from_a_damaged_end(reader, &format!("{name} {n}"))?;
+    }
     let at = FrameRange::one(n).indices(count).map_err(|e| anyhow::anyhow!("{name} {n}: {e} ({})", path.display()))?;
     Ok(at.first().copied())
+}
+
+/// Where damage ended the frames `reader` keeps (an XTC or TRR header that lies, not a file cut
+/// short, which a writer may still be finishing): an error for `what`, frames counted from the
+/// end, which are then other frames than the file's last.
+pub fn refuse_counting_from_a_damaged_end(reader: &dyn crate::io::TrajectoryReader, what: &str) -> anyhow::Result<()> {
+    match reader.damaged_tail() {
+        Some(d) => anyhow::bail!("{what} counts from the end of the frames, but damage ended them early: {d}"),
+        None => Ok(()),
+    }
 }
 
 impl ShownArgs {
     /// `--select-frame` among `count` frames (from the end where negative), if given; an error
     /// naming `path` where there is no such frame.
-    pub fn select_frame_in(&self, count: usize, path: &Path) -> anyhow::Result<Option<usize>> {
-        frame_option("--select-frame", self.select_frame, count, path)
+    pub fn select_frame_in(&self, reader: &dyn crate::io::TrajectoryReader) -> anyhow::Result<Option<usize>> {
+        frame_option("--select-frame", self.select_frame, reader)
     }
 
     /// `--fit-frame` among `count` frames, as [`ShownArgs::select_frame_in`].
-    pub fn fit_frame_in(&self, count: usize, path: &Path) -> anyhow::Result<Option<usize>> {
-        frame_option("--fit-frame", self.fit_frame, count, path)
+    pub fn fit_frame_in(&self, reader: &dyn crate::io::TrajectoryReader) -> anyhow::Result<Option<usize>> {
+        frame_option("--fit-frame", self.fit_frame, reader)
     }
 
     /// Whether molecules are made whole: `--whole`, or `--center`, which needs them whole.
@@ -419,7 +445,7 @@ impl Shown {
         }
         // the fit's atoms are chosen at the frame fitted onto, as it is shown
         if let Some(text) = &args.fit {
-            let onto = args.fit_frame_in(reader.frame_count(), reader.path())?.unwrap_or(first);
+            let onto = args.fit_frame_in(reader)?.unwrap_or(first);
             let mut reference = crate::io::Frame::default();
             let at = if onto == first {
                 &frame
@@ -461,7 +487,7 @@ impl Shown {
             // measured where the frame is shown: fitted too, as the window and each frame made again
             // with `--update-selection` measure it (`x > 60` is a slab of the fitted frame), at
             // `--select-frame` where it is given
-            let at = args.select_frame_in(reader.frame_count(), reader.path())?.unwrap_or(first);
+            let at = args.select_frame_in(reader)?.unwrap_or(first);
             if at != first {
                 reader.read_frame(at, &mut frame)?;
                 arrange(shown.molecules.as_ref(), shown.center.as_ref(), &mut frame);

@@ -319,6 +319,14 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         (None, Some(r)) => r.indices(count).map_err(|e| anyhow::anyhow!("--frames: {e} ({})", traj.display()))?,
         (None, None) => vec![0],
     };
+    let asked = match (args.frame, args.frames) {
+        (Some(f), _) => FrameRange::one(f),
+        (None, r) => r.unwrap_or(FrameRange::ALL),
+    };
+    if asked.counts_from_the_end(count) {
+        let what = args.frame.map_or_else(|| "--frames".to_string(), |f| format!("--frame {f}"));
+        crate::cli::refuse_counting_from_a_damaged_end(reader, &what)?;
+    }
     if let Some(&bad) = indices.iter().find(|&&i| i >= count) {
         bail!(
             "frame {bad} does not exist: the trajectory has {} ({})",
@@ -448,13 +456,12 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             log::info!("frame {i} → {}", out.display());
         }
         if many {
-            note_older_film_images(&args.output, indices.len());
             // damage that ended the frames the reader kept took frames the film asked for (as
             // export fails there): said as a frame that cannot be read, after the images before it
-            let range = args.frames.unwrap_or(FrameRange::ALL);
-            if let Some(d) = reader.damaged_tail().filter(|_| range.reaches_the_end(count)) {
+            if let Some(d) = reader.damaged_tail().filter(|_| asked.goes_on_past(&indices)) {
                 return Err(film_failure(&args.output, count, indices.len(), anyhow::anyhow!("{d}")));
             }
+            note_older_film_images(&args.output, indices.len());
         }
         Ok(())
     })();

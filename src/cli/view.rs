@@ -275,7 +275,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     let mut options = args.options(files, start);
     // the selection made at the frame the viewer starts at, as it is shown
     let shown = super::Shown::new(&args.shown, &system, start)?;
-    options.selection_frame = args.shown.select_frame_in(count, system.trajectory.path())?.unwrap_or(start);
+    options.selection_frame = args.shown.select_frame_in(system.trajectory.as_ref())?.unwrap_or(start);
     options.fit = shown.fit().cloned();
     (options.selection, options.center) = shown.into_selections();
     let screenshot = options.screenshot.clone();

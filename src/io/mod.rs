@@ -616,6 +616,10 @@ pub fn open_system(topology: Option<&Path>, trajectory: &Path) -> Result<System>
         // a DCD of its header alone: nothing but the header backs its count, which would be taken
         // as that many unknown atoms (20 million asked 1.7 GB of a 356-byte file)
         None if reader.frame_count() == 0 => {
+            // what the reader warned of (a header counting frames the file lacks) is said first
+            for w in &warnings {
+                log::warn!("{w}");
+            }
             return Err(Error::in_file(
                 trajectory,
                 format!(

@@ -119,8 +119,9 @@ fn parse_header(path: &Path, at: u64, b: &[u8]) -> Result<Option<Header>> {
         if atoms > nbytes {
             return Err(bad(88, format!("{atoms} atoms cannot be held in {nbytes} bytes of compressed positions")));
         }
-        // and at most 13 bytes (three full-size integers, a flag and a run's size; xdrfile's
-        // buffer holds 14.4): a count past that is a lie too, not a frame still being written
+        // and at most ≈ 13 bytes (three full-size integers, a flag and a run's size; xdrfile's
+        // buffer holds 14.4), taken as 16: a count past that is a lie too, not a frame still
+        // being written
         if nbytes > MAX_COMPRESSED_BYTES_PER_ATOM.saturating_mul(atoms).saturating_add(64) {
             return Err(bad(
                 88,

@@ -1420,42 +1420,37 @@ fn a_frame_that_cannot_be_read_is_an_error_not_another_frame() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let (w, h, rgb) = read_png(&png).unwrap();
     assert!(atom_pixels(w, h, &rgb) > 1000, "frame 2 shows no atoms");
+    // the viewer playing round and round at 60 fps for `seconds`, meanwhile `meanwhile` after 4 s:
+    // what it wrote on the terminal
+    let played = |args: &[&str], seconds: u64, meanwhile: &dyn Fn()| {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+            .args(args)
+            .args(["--play", "--fps", "60", "--size", "320x240"])
+            .env("RUST_LOG", "info")
+            .env("DISPLAY", &x.display)
+            .env("ATOMCAST_NO_INDEX_CACHE", "1")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_secs(4));
+        meanwhile();
+        std::thread::sleep(Duration::from_secs(seconds - 4));
+        let _ = child.kill();
+        String::from_utf8_lossy(&child.wait_with_output().unwrap().stderr).into_owned()
+    };
     // played round and round, the damage goes to the terminal once (it went each time playback
     // passed the frame: 12 lines in 12 s); the status line still says it each time
-    let mut child = Command::new(env!("CARGO_BIN_EXE_atomcast"))
-        .arg(GRO)
-        .arg(&xtc)
-        .args(["--play", "--fps", "60", "--size", "320x240"])
-        .env("DISPLAY", &x.display)
-        .env("ATOMCAST_NO_INDEX_CACHE", "1")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_secs(6));
-    let _ = child.kill();
-    let out = child.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = played(&[GRO, xtc.to_str().unwrap()], 6, &|| {});
     assert_eq!(stderr.matches("damaged.xtc: byte 165188").count(), 1, "{stderr}");
     // followed, and written again from its start by a restarted job (the same damage), it is
     // another file's frame 1: its damage goes to the terminal once more, and only once
-    let mut child = Command::new(env!("CARGO_BIN_EXE_atomcast"))
-        .args(["view", "--follow", GRO, xtc.to_str().unwrap(), "--play", "--fps", "60", "--size", "320x240"])
-        .env("RUST_LOG", "info")
-        .env("DISPLAY", &x.display)
-        .env("ATOMCAST_NO_INDEX_CACHE", "1")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_secs(4));
     let again = dir.path().join("again.xtc");
-    std::fs::write(&again, &bytes).unwrap();
-    std::fs::rename(&again, &xtc).unwrap();
-    std::thread::sleep(Duration::from_secs(6));
-    let _ = child.kill();
-    let out = child.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let rewrite = || {
+        std::fs::write(&again, &bytes).unwrap();
+        std::fs::rename(&again, &xtc).unwrap();
+    };
+    let stderr = played(&["view", "--follow", GRO, xtc.to_str().unwrap()], 10, &rewrite);
     assert!(stderr.contains("read anew"), "the file written again was not seen: {stderr}");
     assert_eq!(stderr.matches("damaged.xtc: byte 165188").count(), 2, "{stderr}");
 }

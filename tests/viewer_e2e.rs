@@ -1373,6 +1373,20 @@ fn a_mouse_drag_turns_the_view_and_the_wheel_zooms_it() {
     quit(&x, &mut viewer);
 }
 
+/// The viewer started on `x` with `args` and the environment `env`, its output piped, no index
+/// cache.
+fn spawn_viewer(x: &Xvfb, args: &[&str], env: &[(&str, &str)]) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_atomcast"))
+        .args(args)
+        .envs(env.iter().copied())
+        .env("DISPLAY", &x.display)
+        .env("ATOMCAST_NO_INDEX_CACHE", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 #[test]
 fn a_frame_that_cannot_be_read_is_an_error_not_another_frame() {
     // frame 1 of a copy of adk_oplsaa.xtc damaged inside its compressed positions: the headers
@@ -1385,16 +1399,9 @@ fn a_frame_that_cannot_be_read_is_an_error_not_another_frame() {
     let x = Xvfb::start();
     let view = |frame: &str, png: &str| {
         let png = dir.path().join(png);
-        let mut child = Command::new(env!("CARGO_BIN_EXE_atomcast"))
-            .arg(GRO)
-            .arg(&xtc)
-            .args(["--frame", frame, "--size", "320x240", "--screenshot", png.to_str().unwrap()])
-            .env("DISPLAY", &x.display)
-            .env("ATOMCAST_NO_INDEX_CACHE", "1")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
+        let xtc = xtc.to_str().unwrap();
+        let args = [GRO, xtc, "--frame", frame, "--size", "320x240", "--screenshot", png.to_str().unwrap()];
+        let mut child = spawn_viewer(&x, &args, &[]);
         // the viewer once waited for the damaged frame without end: a minute is far past a
         // screenshot (about a second here), and then the test says so instead of hanging
         let mut waited = 0;
@@ -1423,16 +1430,11 @@ fn a_frame_that_cannot_be_read_is_an_error_not_another_frame() {
     // the viewer playing round and round at 60 fps for `seconds`, meanwhile `meanwhile` after 4 s:
     // what it wrote on the terminal
     let played = |args: &[&str], seconds: u64, meanwhile: &dyn Fn()| {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_atomcast"))
-            .args(args)
-            .args(["--play", "--fps", "60", "--size", "320x240"])
-            .env("RUST_LOG", "info")
-            .env("DISPLAY", &x.display)
-            .env("ATOMCAST_NO_INDEX_CACHE", "1")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
+        let mut child = spawn_viewer(
+            &x,
+            &[args, &["--play", "--fps", "60", "--size", "320x240"]].concat(),
+            &[("RUST_LOG", "info")],
+        );
         std::thread::sleep(Duration::from_secs(4));
         meanwhile();
         std::thread::sleep(Duration::from_secs(seconds - 4));

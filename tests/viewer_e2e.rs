@@ -639,7 +639,9 @@ fn ctrl_o_opens_other_files_in_the_same_window() {
     let x = Xvfb::start();
     let dir = temp_dir();
     let hvr = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/1hvr.pdb");
-    let (mut viewer, _window, _) = open_window(&x, dir.path(), &[GRO, XTC]);
+    let (mut viewer, window, _) = open_window(&x, dir.path(), &[GRO, XTC]);
+    // the pointer over the scene, where it then stays
+    xdotool(&x, &["mousemove", "--window", &window, "700", "300"]);
     let (w, _, adk) = saved_by_key(&x, dir.path(), "adk.png");
     let open = |path: &str| {
         xdotool(&x, &["key", "ctrl+o"]);
@@ -660,6 +662,15 @@ fn ctrl_o_opens_other_files_in_the_same_window() {
     assert_eq!(differing_scene_pixels(w, &adk, &reopened), 0, "the XTC alone did not open with the GRO shown");
     open(hvr);
     let (_, _, opened) = saved_by_key(&x, dir.path(), "opened.png");
+    // the wheel zooms the file opened with the pointer where it was (it did nothing until the
+    // pointer moved: the new file's window state had the pointer at the corner, over the panel).
+    // Before another viewer opens, whose window the pointer would cross
+    for _ in 0..3 {
+        xdotool(&x, &["click", "4"]);
+    }
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let (_, _, zoomed) = saved_by_key(&x, dir.path(), "zoomed.png");
+    assert!(differing_scene_pixels(w, &opened, &zoomed) > 10_000, "the wheel did not zoom the file opened");
     let (_, _, fresh) = screenshot(&x, "fresh.png", &[hvr]);
     assert!(differing_scene_pixels(w, &adk, &fresh) > 10_000, "1HVR looks like adk");
     assert_eq!(differing_scene_pixels(w, &opened, &fresh), 0, "opened in the window and opened fresh differ");

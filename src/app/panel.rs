@@ -885,8 +885,11 @@ pub fn describe_atom(topology: &crate::io::Topology, index: usize, position: [f3
     let [x, y, z] = position;
     let mut s = format!("atom {}", index + 1);
     if let Some(a) = topology.atoms.get(index) {
-        if !a.name.is_empty() {
-            s.push_str(&format!(" {}", a.name));
+        // a LAMMPS dump names its atoms by their type, a number of no element
+        match a.name.as_str() {
+            "" => {}
+            n if !a.element.is_known() && n.bytes().all(|b| b.is_ascii_digit()) => s.push_str(&format!(", type {n}")),
+            n => s.push_str(&format!(" {n}")),
         }
         if a.element.is_known() {
             s.push_str(&format!(" ({})", a.element.symbol()));
@@ -914,7 +917,7 @@ wheel          zoom toward the atom under the cursor
 double-click   name and mark the atom (distances, angles)
 F              centre on the last atom picked
 Space          play / pause
-Left / Right   step one frame (held: scrub)
+Left / Right   step one stride, a frame unless set (held: scrub)
 Home / End     first / last frame
 0-4, 5         shader version v0-v4, best
 C              periodic cell on / off
@@ -1061,6 +1064,9 @@ mod tests {
             describe_atom(&hot, 0, [0.0; 3]),
             "atom 1 CA (C), ALA 45, chain A, beta 39.83\nat (0.000, 0.000, 0.000) Å"
         );
+        // a LAMMPS dump's atom: its type, said as one
+        let typed = Topology { atoms: vec![Atom { name: "2".into(), ..Atom::default() }], bonds: vec![] };
+        assert_eq!(describe_atom(&typed, 0, [0.0; 3]), "atom 1, type 2\nat (0.000, 0.000, 0.000) Å");
     }
 
     #[test]

@@ -482,6 +482,9 @@ impl Viewer {
         let mut opened = Viewer::of_system(system, first, options, self.proxy.clone());
         opened.gfx = self.gfx.take();
         opened.scene_left = self.scene_left;
+        // where the pointer is and the keys held: winit says so again only when they change (the
+        // wheel did nothing over the new file until the pointer moved)
+        (opened.cursor, opened.ctrl) = (self.cursor, self.ctrl);
         opened.state.image_size = self.state.image_size;
         opened.state.image_antialias = self.state.image_antialias;
         opened.state.light = self.state.light;

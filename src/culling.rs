@@ -377,8 +377,11 @@ fn ceil(x: f64) -> f64 {
 /// The image can be drawn into on the CPU as well ([`DepthTiles::draw_front`], from several threads
 /// at once): an atom accepted for drawing records the depth the GPU will write at least, so that
 /// atoms tested after it in the same round are tested against it too, and the tiles under it are
-/// made again from those pixels at once. Writes only make pixels and tiles nearer, so a tile made
-/// from pixels another thread is still writing stays conservative.
+/// made again from those pixels at once. Every depth written is one the GPU will write at least
+/// there, and tiles are only raised, to the farthest of pixels read: so each pixel and tile stays
+/// a bound of what the GPU draws. (Two threads writing one pixel can leave the farther of their
+/// depths, and a tile raised from the nearer one is then nearer than the pixel left: still a
+/// bound, since both spheres are drawn.)
 #[derive(Debug)]
 pub struct DepthTiles {
     tile: u32,
@@ -852,8 +855,8 @@ impl DepthTiles {
 
     /// The part of the pixel rectangle `[x0, x1) × [y0, y1)` where something at `depth` could still
     /// show: the rectangle clipped to the bounding box of its tiles that do not hide `depth`. `None`
-    /// when every tile hides it ([`DepthTiles::hides`]). Outside the returned rectangle every pixel
-    /// already holds nearer depth.
+    /// when every tile hides it ([`DepthTiles::hides`]). Outside the returned rectangle the GPU's
+    /// depth is nearer at every pixel (the tiles there say so).
     pub fn unhidden(&self, rect: [u32; 4], depth: f64) -> Option<[u32; 4]> {
         let Some((c0, c1, r0, r1)) = self.tile_range(rect) else { return Some(rect) };
         // within 2×2 tiles (most atoms of a few pixels): one look-up when they all hide it
@@ -1334,7 +1337,7 @@ mod tests {
     /// Threads race on the pixels they share: a write that loses keeps the farther depth, and a
     /// tile made from the winner's pixel may then be nearer than the pixel left. Both are still
     /// bounds of what the GPU draws (every depth written is one), so the invariant is against the
-    /// image the same spheres draw one after the other: no tile nearer than its tiles there.
+    /// image the same spheres draw one after the other: no pixel and no tile nearer than there.
     #[test]
     fn tiles_drawn_from_several_threads_at_once_never_claim_more_than_the_spheres_drawn() {
         use rayon::prelude::*;
@@ -1364,12 +1367,15 @@ mod tests {
             });
             let mut image = Vec::new();
             alone.copy_into(&mut image, [0, w, 0, h]);
+            let mut raced = Vec::new();
+            tiles.copy_into(&mut raced, [0, w, 0, h]);
+            assert!(raced.iter().zip(&image).all(|(r, a)| r <= a), "a pixel nearer than the spheres drawn");
             let made = DepthTiles::new(&image, w, h, 4);
             let bits = |v: &[AtomicU32]| v.iter().map(|f| f32::from_bits(f.load(Relaxed))).collect::<Vec<_>>();
             let (live, truth) = (bits(&tiles.farthest), bits(&made.farthest));
             let (live2, truth2) = (bits(&tiles.farthest2), bits(&made.farthest2));
-            assert!(live.iter().zip(&truth).all(|(l, t)| l <= t), "a tile nearer than its pixels");
-            assert!(live2.iter().zip(&truth2).all(|(l, t)| l <= t), "a 2×2 entry nearer than its pixels");
+            assert!(live.iter().zip(&truth).all(|(l, t)| l <= t), "a tile nearer than the spheres drawn");
+            assert!(live2.iter().zip(&truth2).all(|(l, t)| l <= t), "a 2×2 entry nearer than the spheres drawn");
             let covered = truth.iter().filter(|&&t| t > 0.0).count();
             let sharp = live.iter().zip(&truth).filter(|&(l, t)| *t > 0.0 && l == t).count();
             assert!(

@@ -174,6 +174,17 @@ fn is_comparison(word: &str) -> bool {
         || (!word.is_empty() && word.chars().all(|c| matches!(c, '<' | '>' | '=' | '!' | '~')))
 }
 
+/// Why a run of comparison characters ([`is_comparison`]) compares nothing (`=~`, `~`, `<>`).
+fn no_comparison(word: &str) -> Option<&'static str> {
+    if COMPARISONS.contains(&word) || WORD_COMPARISONS.contains(&word) || !is_comparison(word) {
+        return None;
+    }
+    Some(match word.contains('~') {
+        true => "not taken: a regular expression goes in double quotes (`name \"C.*\"`)",
+        false => "not a comparison (<, <=, >, >=, ==, !=, or VMD's eq, ne, lt, le, gt, ge)",
+    })
+}
+
 /// Whether `text OP value` holds for a comparison of words `op` ([`WORD_COMPARISONS`], or `==`,
 /// `=` and `!=`, which compare words as written too).
 fn compare_words(op: &str, text: &str, value: &str) -> bool {
@@ -705,11 +716,7 @@ impl<'a> Parser<'a> {
     /// 3`), where one follows; the value without its quotes.
     fn word_comparison(&mut self, field: Token) -> Result<Option<(Token<'a>, Token<'a>)>, String> {
         let Some(op) = self.peek().filter(|o| is_comparison(o.text)) else { return Ok(None) };
-        if !COMPARISONS.contains(&op.text) && !WORD_COMPARISONS.contains(&op.text) {
-            let what = match op.text.contains('~') {
-                true => "not taken: a regular expression goes in double quotes (`name \"C.*\"`)",
-                false => "not a comparison (<, <=, >, >=, ==, !=, or VMD's eq, ne, lt, le, gt, ge)",
-            };
+        if let Some(what) = no_comparison(op.text) {
             return Err(self.error_at(op, what));
         }
         self.take();
@@ -750,6 +757,9 @@ impl<'a> Parser<'a> {
                 break;
             }
             // a comparison among values would be taken for one (`resname != SOL`, `name O=C`)
+            if let Some(what) = no_comparison(t.text) {
+                return Err(self.error_at(t, what));
+            }
             if is_comparison(t.text) {
                 let what = match out.is_empty() {
                     true => format!("`{}` compares numbers with <, <=, >, >=, == and !=", field.text),
@@ -1569,6 +1579,7 @@ mod tests {
         refused("name ~C", "`~` at column 6: not taken: a regular expression goes in double quotes");
         refused("name !~ C", "a regular expression goes in double quotes");
         refused("resname <> SOL", "not a comparison");
+        refused("name CA ~", "`~` at column 9: not taken");
         refused("element lt H", "an element compares only as equal");
         refused("resid eq 5", "`resid` compares numbers with <");
     }

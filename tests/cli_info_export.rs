@@ -796,6 +796,30 @@ fn frames_are_chosen_as_python_slices_choose_them() {
     assert!(err.contains("xtc_test_only_10_frame_10_atoms.xtc"), "{err}");
 }
 
+/// DCD numbers its frames ISTART + i × NSAVC: frames written backward (or unevenly) cannot be
+/// numbered so, and the file gives them no step and no time, saying so, where it wrote steps
+/// 450000, 450001, … and no time without a word. Frames in step keep theirs.
+#[test]
+fn a_dcd_of_frames_out_of_step_gives_them_no_step() {
+    let d = temp_dir("dcd-steps");
+    let (gro, xtc) = (data("adk_oplsaa.gro"), data("adk_oplsaa.xtc"));
+    let out = d.path().join("f.dcd");
+    let export = |frames: &str| {
+        let o = atomcast(&["export", s(&gro), s(&xtc), "--frames", frames, "-o", s(&out)]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        (String::from_utf8_lossy(&o.stderr).into_owned(), json(&["info", "--json", s(&gro), s(&out)]))
+    };
+    // backward: no time, and said
+    let (err, v) = export("::-3");
+    assert!(err.contains("no step and no time"), "{err}");
+    assert!(v["time"].is_null(), "{v}");
+    // every third frame, forward: 0 to 900 ps, as the XTC has them
+    let (err, v) = export("::3");
+    assert!(!err.contains("no step"), "{err}");
+    let (first, last) = (v["time"]["first"].as_f64().unwrap(), v["time"]["last"].as_f64().unwrap());
+    assert!(first.abs() < 1e-2 && (last - 900.0).abs() < 1e-2, "{v}");
+}
+
 /// `export -o NAME` writes the format NAME's extension names: each of XYZ, GRO, XTC, TRR and DCD
 /// reads back as that format with the frames, atoms, cell and positions written (to the format's
 /// precision: GRO 0.005 Å, XTC 0.005 Å); a name of a format atomcast cannot write is refused, and
@@ -864,6 +888,18 @@ fn frames_lost_to_damage_fail_the_export_after_the_frames_before_it() {
     assert!(err.contains("damaged.xtc") && err.contains("byte 495520"), "{err}");
     assert!(err.contains(&format!("the 3 frames before it are in {}", out.display())), "{err}");
     assert_eq!(json(&["info", "--json", s(&gro), s(&out)])["frames"], 3);
+    // a slice that would go on past frame 2 within its end, and frames past the damage, say it
+    for range in ["0:1000", "0:5:2", "::2"] {
+        let o = atomcast(&["export", s(&gro), s(&src), "--frames", range, "-o", s(&d.path().join("past.xtc"))]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "--frames {range}: {err}");
+        assert!(err.contains("byte 495520") && err.contains("before it are in"), "--frames {range}: {err}");
+    }
+    for range in ["5:", "3"] {
+        let o = atomcast(&["export", s(&gro), s(&src), "--frames", range, "-o", s(&d.path().join("past.xtc"))]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("the frames end early, at damage") && err.contains("byte 495520"), "{range}: {err}");
+    }
     // ranges that end before the damage (`0:4:2`: its next frame, 4, is past its end)
     for range in ["0:3", "1", "0:2", "0:4:2", "2:0:-1"] {
         let o = atomcast(&["export", s(&gro), s(&src), "--frames", range, "-o", s(&d.path().join("some.xtc"))]);

@@ -49,12 +49,15 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let reader = system.trajectory.as_ref();
     let range = args.frames.unwrap_or(FrameRange::ALL);
     let named = args.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" + ");
-    let indices = range.indices(reader.frame_count()).map_err(|e| anyhow::anyhow!("--frames: {e} ({named})"))?;
     if range.counts_from_the_end(reader.frame_count()) {
         super::refuse_counting_from_a_damaged_end(reader, "--frames")?;
     }
+    let indices = range
+        .indices(reader.frame_count())
+        .map_err(|e| anyhow::anyhow!("{}", super::with_damage(reader, format!("--frames: {e} ({named})"))))?;
     if indices.is_empty() {
-        anyhow::bail!("no frames selected: {named} has {}", crate::io::frame_count_words(reader.frame_count()));
+        let words = crate::io::frame_count_words(reader.frame_count());
+        anyhow::bail!("{}", super::with_damage(reader, format!("no frames selected: {named} has {words}")));
     }
     // the selection made at the first frame written; the atoms written, as a topology
     let mut shown = super::Shown::new(&args.shown, &system, indices.first().copied().unwrap_or(0))?;

@@ -336,8 +336,9 @@ pub struct ShownArgs {
     pub fit_frame: Option<isize>,
 }
 
-/// The frame an option (`name`) gives as `n` among `count` frames (from the end where negative),
-/// if given; an error naming the option and `path` where there is no such frame.
+/// The frame an option (`name`) gives as `n` among the frames of `reader` (from the end where
+/// negative), if given; an error naming the option and the file where there is no such frame, and
+/// the damage where damage ended the frames early.
 fn frame_option(
     name: &str,
     n: Option<isize>,
@@ -348,8 +349,19 @@ fn frame_option(
     if n < 0 {
         refuse_counting_from_a_damaged_end(reader, &format!("{name} {n}"))?;
     }
-    let at = FrameRange::one(n).indices(count).map_err(|e| anyhow::anyhow!("{name} {n}: {e} ({})", path.display()))?;
+    let at = FrameRange::one(n)
+        .indices(count)
+        .map_err(|e| anyhow::anyhow!("{}", with_damage(reader, format!("{name} {n}: {e} ({})", path.display()))))?;
     Ok(at.first().copied())
+}
+
+/// `message` about the frames of `reader`, with the damage that ended them early where there is
+/// some (a frame past the last one kept is missing because of it, not absent from the file).
+pub fn with_damage(reader: &dyn crate::io::TrajectoryReader, message: String) -> String {
+    match reader.damaged_tail() {
+        Some(d) => format!("{message}\n(the frames end early, at damage: {d})"),
+        None => message,
+    }
 }
 
 /// Where damage ended the frames `reader` keeps (an XTC or TRR header that lies, not a file cut
@@ -363,13 +375,13 @@ pub fn refuse_counting_from_a_damaged_end(reader: &dyn crate::io::TrajectoryRead
 }
 
 impl ShownArgs {
-    /// `--select-frame` among `count` frames (from the end where negative), if given; an error
-    /// naming `path` where there is no such frame.
+    /// `--select-frame` among the frames of `reader` (from the end where negative), if given; an
+    /// error naming the file where there is no such frame ([`frame_option`]).
     pub fn select_frame_in(&self, reader: &dyn crate::io::TrajectoryReader) -> anyhow::Result<Option<usize>> {
         frame_option("--select-frame", self.select_frame, reader)
     }
 
-    /// `--fit-frame` among `count` frames, as [`ShownArgs::select_frame_in`].
+    /// `--fit-frame` among the frames of `reader`, as [`ShownArgs::select_frame_in`].
     pub fn fit_frame_in(&self, reader: &dyn crate::io::TrajectoryReader) -> anyhow::Result<Option<usize>> {
         frame_option("--fit-frame", self.fit_frame, reader)
     }
@@ -622,5 +634,30 @@ mod tests {
         assert_eq!(at("10", 10), Err("frame 10 does not exist: the trajectory has 10 frames".into()));
         assert!("1:2:0".parse::<FrameRange>().is_err());
         assert!("a:b".parse::<FrameRange>().is_err());
+    }
+
+    /// Of 3 frames kept before damage: which ranges count from the end (other frames than asked
+    /// for), and which would go on past the last frame kept (frames lost).
+    #[test]
+    fn a_range_counts_from_the_end_or_goes_on_past_it() {
+        let range = |text: &str| text.parse::<FrameRange>().unwrap();
+        let from_end = |text: &str| range(text).counts_from_the_end(3);
+        let past = |text: &str| {
+            let r = range(text);
+            r.indices(3).is_ok_and(|i| r.goes_on_past(&i))
+        };
+        for text in ["-1", "-10:", ":-1", "::-1", "3:1:-1", "5::-1"] {
+            assert!(from_end(text), "{text}");
+        }
+        for text in ["0:3", "2::-1", "2:0:-1", "1", "::", "0:1000"] {
+            assert!(!from_end(text), "{text}");
+        }
+        for text in ["::", "2:", "0:1000", "0:5:2", "::2", "0:4"] {
+            assert!(past(text), "{text}");
+        }
+        // 0:4:2 asks 0 and 2, its next frame (4) past its end; backward ranges end at frame 0
+        for text in ["0:3", ":3", "0:2", "0:4:2", "1", "2", "2::-1", "2:0:-1"] {
+            assert!(!past(text), "{text}");
+        }
     }
 }

@@ -451,6 +451,9 @@ pub struct DcdWriter {
     frames: i32,
     /// (step, time) of the first two frames, to write ISTART, NSAVC and DELTA.
     first: [Option<(i64, f64)>; 2],
+    /// Every frame so far lies where ISTART + i × NSAVC (and its time, DELTA) puts it: steps that
+    /// grow evenly. Where not, the header gives no step (NSAVC 0), so that no reader invents them.
+    even: bool,
     buf: Vec<u8>,
 }
 
@@ -470,6 +473,7 @@ impl DcdWriter {
             with_cell,
             frames: 0,
             first: [None, None],
+            even: true,
             buf: Vec::new(),
         };
         let e = Endian::Little;
@@ -504,8 +508,18 @@ impl DcdWriter {
     pub fn write_frame(&mut self, frame: &Frame) -> Result<()> {
         let n = self.atoms;
         super::one_atom_count(&self.path, super::Format::Dcd, &mut Some(n), frame.positions.len())?;
+        let (step, time) = (frame.step.unwrap_or(self.frames as i64), frame.time.unwrap_or(0.0));
         if let Some(slot) = self.first.iter_mut().find(|s| s.is_none()) {
-            *slot = Some((frame.step.unwrap_or(self.frames as i64), frame.time.unwrap_or(0.0)));
+            *slot = Some((step, time));
+        }
+        // frame i of steps s0 + i × (s1 − s0), growing, and times t0 + i × (t1 − t0)
+        if let [Some((s0, t0)), Some((s1, t1))] = self.first {
+            let i = i64::from(self.frames);
+            // (to far within a step: times stored as f32 round by 10⁻⁷ of themselves)
+            let time_off = (time - (t0 + i as f64 * (t1 - t0))).abs() > 1e-3 * (t1 - t0).abs() + 1e-6 * time.abs();
+            if s1 <= s0 || step != s0.saturating_add(i.saturating_mul(s1 - s0)) || time_off {
+                self.even = false;
+            }
         }
         let e = Endian::Little;
         let b = &mut self.buf;
@@ -542,6 +556,8 @@ impl DcdWriter {
     fn patch_header(&self, file: &File) -> Result<()> {
         let path = &self.path;
         let (istart, nsavc, delta) = match self.first {
+            // frames whose steps do not grow evenly (a backward or uneven range of frames): none
+            _ if !self.even => (0, 0, 0.0),
             [Some((s0, t0)), Some((s1, t1))] if s1 > s0 => {
                 (s0, s1 - s0, ((t1 - t0) / (s1 - s0) as f64 / AKMA_PS) as f32)
             }
@@ -564,8 +580,16 @@ impl DcdWriter {
         patch(44, e.f32_bytes(delta))
     }
 
-    /// Flush, and write the frame count, ISTART, NSAVC and DELTA into the header.
+    /// Flush, and write the frame count, ISTART, NSAVC and DELTA into the header. Frames whose
+    /// steps do not grow evenly are said to lose them.
     pub fn finish(mut self) -> Result<()> {
+        if !self.even {
+            log::warn!(
+                "{}: DCD numbers its frames ISTART + i × NSAVC, and these frames' steps do not grow evenly: \
+                 the file gives them no step and no time",
+                self.path.display()
+            );
+        }
         self.flush()
     }
 }

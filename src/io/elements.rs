@@ -204,6 +204,15 @@ impl Element {
         {
             return e;
         }
+        // a name that is a two-letter element's symbol as written (`Na`, `Cl`, `Zn`: an XYZ's species
+        // written into a GRO): that element. Organic atoms' names are capitals (`NA` is nitrogen A)
+        if let [a, b] = atom_name.trim().as_bytes()
+            && a.is_ascii_uppercase()
+            && b.is_ascii_lowercase()
+            && let Some(e) = from(&[*a, b.to_ascii_uppercase()])
+        {
+            return e;
+        }
         // PDB column alignment of the raw four-character field.
         if raw.len() == 4 {
             let first = raw.first().copied().unwrap_or(b' ');
@@ -312,6 +321,11 @@ mod tests {
         assert_eq!(g("HG", "HG", false), Element(80));
         assert_eq!(g("HG  ", "HG", true), Element(80));
         assert_eq!(g("HG", "SER", false), Element::H);
+        // a symbol as written, an XYZ's species in a GRO written from it: sodium was nitrogen
+        assert_eq!(g("Na", "UNK", false), Element(11));
+        assert_eq!(g("Cl", "UNK", false), Element(17));
+        assert_eq!(g("NA", "UNK", false), Element::N);
+        assert_eq!(g("Xx", "UNK", false), Element::UNKNOWN);
         assert_eq!(g("", "", false), Element::UNKNOWN);
         assert_eq!(g("12", "", false), Element::UNKNOWN);
         assert_eq!(g("é€", "", false), Element::UNKNOWN);

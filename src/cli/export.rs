@@ -31,8 +31,9 @@ pub struct ExportArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub frames: Option<FrameRange>,
     /// The output file; its extension names the format: `.xyz`, `.gro`, `.xtc`, `.trr` or `.dcd`.
-    /// Positions, the cell, time and step are written (and names, in XYZ and GRO); velocities and
-    /// forces are not (a TRR's are left behind).
+    /// Positions, the cell, time and step are written (the atoms' names and residues in GRO, their
+    /// elements in XYZ, as its species are; a DCD gives frames out of step, backward, no time);
+    /// velocities and forces are not (a TRR's are left behind).
     #[arg(short, long)]
     pub output: PathBuf,
     /// `--select`, `--whole`.

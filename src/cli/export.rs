@@ -32,7 +32,8 @@ pub struct ExportArgs {
     pub frames: Option<FrameRange>,
     /// The output file; its extension names the format: `.xyz`, `.gro`, `.xtc`, `.trr` or `.dcd`.
     /// Positions, the cell, time and step are written (the atoms' names and residues in GRO, their
-    /// elements in XYZ, as its species are; a DCD gives frames out of step, backward, no time);
+    /// elements in XYZ, as its species are; DCD gives frames out of step, a backward range, no
+    /// time);
     /// velocities and forces are not (a TRR's are left behind).
     #[arg(short, long)]
     pub output: PathBuf,

@@ -289,7 +289,8 @@ pub struct ShownArgs {
     /// Keywords: all, none, protein, backbone, sidechain, nucleic, ion, water, hydrogen; fields:
     /// name, type, resname, chain (`H*` matches any run; `'O=C'` in single quotes is one value as
     /// written, `"C[AB]"` in double quotes a regular expression, as in VMD; `ALA to CYS` the values
-    /// between; `resname ne SOL`, `name eq CA`: VMD's eq, ne, lt, le, gt, ge), element (`X`: of no known element), index (from 0), serial (from 1), resid (`A to
+    /// between; `resname ne SOL`, `name eq CA`: VMD's eq, ne, lt, le, gt, ge), element (`X`: of no
+    /// known element), index (from 0), serial (from 1), resid (`A to
     /// B`, or `resid < 50`); x, y, z (Å: `z > 40`); beta (the temperature factor: `beta > 40`);
     /// `within D of …`, `exwithin D of …` (without … itself), `pbwithin D of …` (periodic images
     /// too) and `same residue as …`, where … is all that follows, as in VMD. A keyword with a

@@ -515,7 +515,7 @@ impl DcdWriter {
         // frame i of steps s0 + i × (s1 − s0), growing, and times t0 + i × (t1 − t0)
         if let [Some((s0, t0)), Some((s1, t1))] = self.first {
             let i = i64::from(self.frames);
-            // (to far within a step: times stored as f32 round by 10⁻⁷ of themselves)
+            // (well within a step: times stored as f32 are off by 10⁻⁷ of themselves)
             let time_off = (time - (t0 + i as f64 * (t1 - t0))).abs() > 1e-3 * (t1 - t0).abs() + 1e-6 * time.abs();
             if s1 <= s0 || step != s0.saturating_add(i.saturating_mul(s1 - s0)) || time_off {
                 self.even = false;

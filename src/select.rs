@@ -88,11 +88,11 @@ const BACKBONE: [&str; 4] = ["N", "CA", "C", "O"];
 
 /// Atom names of a protein's main chain that are not its backbone: the amide and α hydrogens (H,
 /// HN, the N-terminal H1–H3, CHARMM's HT1–HT3 and, on an N-terminal proline, HN1 and HN2; HA, and
-/// glycine's two: HA1 and HA2 in GROMACS's force fields, HA2 and HA3 in the PDB's).
-/// `sidechain` is what is left of a residue without these and the backbone, as GROMACS's SideChain
-/// group is.
-const MAIN_CHAIN_HYDROGENS: [&str; 14] =
-    ["H", "HN", "H1", "H2", "H3", "HT1", "HT2", "HT3", "HN1", "HN2", "HA", "HA1", "HA2", "HA3"];
+/// glycine's two: HA1 and HA2 in GROMACS's force fields, HA2 and HA3 in the PDB's; the PDB's HXT on
+/// the C-terminal OXT). `sidechain` is what is left of a residue without these and the backbone, as
+/// GROMACS's SideChain group is.
+const MAIN_CHAIN_HYDROGENS: [&str; 15] =
+    ["H", "HN", "H1", "H2", "H3", "HT1", "HT2", "HT3", "HN1", "HN2", "HA", "HA1", "HA2", "HA3", "HXT"];
 
 /// Residue names of nucleic acids: PDB's RNA and DNA, CHARMM's, and AMBER's (with their 5′ and 3′
 /// ends).
@@ -1523,6 +1523,17 @@ mod tests {
         assert_eq!(at("same residue as index 4"), [3, 4, 5]);
         // resid still means the number, wherever it is
         assert_eq!(at("resid 215"), [0, 1, 2, 6, 7, 8]);
+    }
+
+    /// A C-terminal residue as the PDB names its atoms: OXT is backbone, and its hydrogen HXT is
+    /// the main chain's, not the side chain's (CB alone).
+    #[test]
+    fn a_c_terminus_is_main_chain_with_its_hydrogen() {
+        let names = ["N", "CA", "CB", "C", "O", "OXT", "HXT"];
+        let t = Topology { atoms: names.map(|n| atom(n, "MET", 1, "A", "")).to_vec(), bonds: Vec::new() };
+        let at = |text: &str| Selection::parse(text, &t, &[[0.0; 3]; 7], None).unwrap().atoms().to_vec();
+        assert_eq!(at("sidechain"), [2]);
+        assert_eq!(at("backbone"), [0, 1, 3, 4, 5]);
     }
 
     /// A residue of one number and name with an insertion code (82, then 82A) is another residue,

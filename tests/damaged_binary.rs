@@ -482,6 +482,19 @@ fn a_box_that_is_not_a_number_is_an_error_of_its_frame() {
     let at = 3 * 480 + 84;
     let p = patched(dir.path(), "box.trr", &src, &[(at, nan)]);
     check(&open_trr(&p).unwrap(), &all_frames(&trr), 3, at, "box.trr");
+    // a time that is not a number: an error of its frame, as XYZ's `Time=nan` is (it was read as
+    // no time, silently). XTC's follows magic, atoms and step; TRR's header ends with it and λ
+    let at = xtc.offsets()[3] as usize + 12;
+    let p = patched(
+        dir.path(),
+        "time.xtc",
+        &std::fs::read(data("xtc_test_only_10_frame_10_atoms.xtc")).unwrap(),
+        &[(at, nan)],
+    );
+    check(&open_xtc(&p).unwrap(), &all_frames(&xtc), 3, at, "time.xtc");
+    let at = 3 * 480 + 84 - 8;
+    let p = patched(dir.path(), "time.trr", &src, &[(at, nan)]);
+    check(&open_trr(&p).unwrap(), &all_frames(&trr), 3, at, "time.trr");
     // DCD: each frame opens with its unit-cell record (a marker, then A as a little-endian f64)
     let path = dir.path().join("cell.dcd");
     let mut w = atomcast::io::dcd::DcdWriter::create(&path, 4, true).unwrap();

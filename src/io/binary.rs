@@ -267,6 +267,15 @@ pub fn check_finite(path: &Path, at: u64, suspect: bool, positions: &[[f32; 3]])
     }
 }
 
+/// The error of a frame whose time (at byte `at`) is not a finite number (NaN or an infinity): a
+/// damaged frame, as the text formats refuse `Time=nan`, not one without a time.
+pub fn check_finite_time(path: &Path, at: u64, time: f64) -> Result<()> {
+    match time.is_finite() {
+        true => Ok(()),
+        false => Err(Error::at_byte(path, at, format!("the frame's time is {time}, not a finite number"))),
+    }
+}
+
 /// The error of a frame whose box (`values` from byte `at`, as the reader has them: XTC's and TRR's
 /// made Å, where a value past f32's range once scaled is an infinity) holds a value that is not a
 /// finite number: a damaged frame, not one without a cell (a box of zeros is that).

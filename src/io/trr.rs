@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 
 use super::binary::{
     BinaryFile, Bytes, Endian, Indexed, Probe, SUSPECT_MAGNITUDE, cell_or_none, check_finite, check_finite_box,
-    size_positions, with_scratch,
+    check_finite_time, size_positions, with_scratch,
 };
 use super::index_cache::IndexCache;
 use super::{Error, Format, Frame, Result, TrajectoryReader};
@@ -234,8 +234,10 @@ impl TrrReader {
         if h.box_size > 0 {
             check_finite_box(path, at + h.header_len, cell.iter().flatten().map(|&v| f64::from(v)))?;
         }
+        // the header ends with the time and λ, each a real
+        check_finite_time(path, at + h.header_len - 2 * h.real, h.time)?;
         out.cell = if h.box_size > 0 { cell_or_none(cell) } else { None };
-        out.time = h.time.is_finite().then_some(h.time);
+        out.time = Some(h.time);
         out.step = Some(i64::from(h.step));
         Ok(())
     }

@@ -21,7 +21,7 @@ use std::path::Path;
 
 use super::binary::{
     BinaryFile, Bytes, Endian, Indexed, Probe, SUSPECT_MAGNITUDE, cell_or_none, check_finite, check_finite_box,
-    size_positions,
+    check_finite_time, size_positions,
 };
 use super::index_cache::IndexCache;
 use super::{Error, Format, Frame, Result, TrajectoryReader};
@@ -324,8 +324,10 @@ impl XtcReader {
         check_finite(path, at, magnitude >= SUSPECT_MAGNITUDE, &out.positions)?;
         // (the box follows magic, atoms, step and time)
         check_finite_box(path, at + 16, h.cell.iter().flatten().map(|&v| f64::from(v)))?;
+        // (magic, atoms and step, then the time)
+        check_finite_time(path, at + 12, f64::from(h.time))?;
         out.cell = cell_or_none(h.cell);
-        out.time = h.time.is_finite().then_some(f64::from(h.time));
+        out.time = Some(f64::from(h.time));
         out.step = Some(i64::from(h.step));
         Ok(())
     }

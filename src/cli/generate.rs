@@ -334,10 +334,10 @@ impl Pending {
         self.place.complete(&self.path)?;
         let bytes = std::fs::metadata(&self.path).map(|m| m.len()).unwrap_or(0);
         eprintln!(
-            "wrote {}: {} atoms × {} frames, {:.1} MB in {:.1} s",
+            "wrote {}: {} atoms × {}, {:.1} MB in {:.1} s",
             self.path.display(),
             self.atoms,
-            self.frames,
+            crate::io::frame_count_words(self.frames),
             bytes as f64 / 1e6,
             self.seconds
         );

@@ -60,11 +60,18 @@ pub fn run(args: ReadArgs) -> anyhow::Result<()> {
         println!("decoding the first {n} atoms of each frame only (every atom of a file that holds fewer)");
     }
     println!(
-        "reading every frame (open + decode), {repeat} runs per mode; rates in atom·frames/s, median (first run); \
-         parallel on {threads} threads, sequential on 1; frame-index cache {cache}"
+        "reading every frame (open + decode), {repeat} run{} per mode; rates in atom·frames/s, median (first run); \
+         parallel on {threads} thread{}, sequential on 1; frame-index cache {cache}",
+        if repeat == 1 { "" } else { "s" },
+        if threads == 1 { "" } else { "s" }
     );
+    // the file column as wide as the longest name, the format's as "LAMMPS dump"
+    let name_of = |path: &std::path::Path| {
+        path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned())
+    };
+    let width = args.files.iter().map(|p| name_of(p).chars().count()).max().unwrap_or(0).max(28);
     println!(
-        "{:<28} {:>6} {:>10} {:>6} {:>9} {:>9} {:>18} {:>18} {:>7} {:>9}",
+        "{:<width$} {:>11} {:>10} {:>6} {:>9} {:>9} {:>18} {:>18} {:>7} {:>9}",
         "file", "format", "atoms", "frames", "open ms", "read ms", "parallel", "sequential", "speedup", "peak RSS"
     );
     for path in &args.files {
@@ -105,10 +112,9 @@ pub fn run(args: ReadArgs) -> anyhow::Result<()> {
         };
         let (par_median, par_first) = rate(&parallel);
         let (seq_median, seq_first) = rate(&sequential);
-        let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
         println!(
-            "{:<28} {:>6} {:>10} {:>6} {:>9.1} {:>9.1} {:>18} {:>18} {:>6.2}× {:>9}",
-            name,
+            "{:<width$} {:>11} {:>10} {:>6} {:>9.1} {:>9.1} {:>18} {:>18} {:>6.2}× {:>9}",
+            name_of(path),
             format.to_string(),
             // the atoms decoded, which the rates count
             atoms.min(prefix),

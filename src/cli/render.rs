@@ -312,21 +312,17 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     if count == 0 {
         bail!("no complete frame to draw ({})", traj.display());
     }
-    let indices: Vec<usize> = match (args.frame, args.frames) {
-        (Some(f), _) => {
-            FrameRange::one(f).indices(count).map_err(|e| anyhow::anyhow!("--frame: {e} ({})", traj.display()))?
-        }
-        (None, Some(r)) => r.indices(count).map_err(|e| anyhow::anyhow!("--frames: {e} ({})", traj.display()))?,
-        (None, None) => vec![0],
-    };
-    let asked = match (args.frame, args.frames) {
-        (Some(f), _) => FrameRange::one(f),
-        (None, r) => r.unwrap_or(FrameRange::ALL),
+    // the frames asked for, and the option that asks: `--frame`, `--frames`, or frame 0
+    let (asked, option) = match (args.frame, args.frames) {
+        (Some(f), _) => (FrameRange::one(f), "--frame"),
+        (None, Some(r)) => (r, "--frames"),
+        (None, None) => (FrameRange::one(0), "--frame"),
     };
     if asked.counts_from_the_end(count) {
-        let what = args.frame.map_or_else(|| "--frames".to_string(), |f| format!("--frame {f}"));
+        let what = args.frame.map_or_else(|| option.to_string(), |f| format!("{option} {f}"));
         crate::cli::refuse_counting_from_a_damaged_end(reader, &what)?;
     }
+    let indices = asked.indices(count).map_err(|e| anyhow::anyhow!("{option}: {e} ({})", traj.display()))?;
     if let Some(&bad) = indices.iter().find(|&&i| i >= count) {
         bail!(
             "frame {bad} does not exist: the trajectory has {} ({})",

@@ -375,7 +375,8 @@ fn bundled_sample_is_the_generated_droplet() {
 
 /// `generate tile` of a trajectory whose cell changes (adk's pressure coupling: 80.017 Å at frame
 /// 0, 80.130 Å at frame 1) tiles each frame along its own cell: the copies are that frame's
-/// periodic images, and the cell written is its cell times the counts.
+/// periodic images, and the cell written is its cell times the counts; its times and steps go on
+/// at the source's spacing.
 #[test]
 fn a_tiled_trajectory_follows_each_frames_own_cell() {
     let data = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data"));
@@ -401,6 +402,14 @@ fn a_tiled_trajectory_follows_each_frames_own_cell() {
         let (mut a, mut b) = (Frame::default(), Frame::default());
         source.trajectory.read_frame(k, &mut a).unwrap();
         tiled.read_frame(k, &mut b).unwrap();
+        // the times and steps go on at the source's spacing (100 ps between adk's stored frames)
+        let (mut s0, mut s1) = (Frame::default(), Frame::default());
+        source.trajectory.read_frame(0, &mut s0).unwrap();
+        source.trajectory.read_frame(1, &mut s1).unwrap();
+        let (dt, ds) = (s1.time.unwrap() - s0.time.unwrap(), s1.step.unwrap() - s0.step.unwrap());
+        assert!(dt > 99.0 && ds > 0, "adk's frames lie 100 ps apart: {dt} ps, {ds} steps");
+        assert_eq!(b.time, Some(k as f64 * dt), "frame {k}'s time");
+        assert_eq!(b.step, Some(k as i64 * ds), "frame {k}'s step");
         let cell = a.cell.unwrap();
         cells.push(cell);
         let written = b.cell.unwrap();

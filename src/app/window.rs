@@ -1,7 +1,7 @@
 //! The viewer window: a winit 0.30 event loop, a glutin 0.32 context made through glutin-winit, egui
 //! through egui_glow, and the `Viewer` that ties input, panel, playback and streaming to the
-//! renderer. GL is called here only to make the context, clear, and read the window back for
-//! screenshots; spheres are drawn by [`crate::render::MoleculeRenderer`] into an offscreen
+//! renderer. GL is called here only to make the context (the `unsafe` below); clearing the
+//! window and reading it back for screenshots are [`crate::render::target`]'s, and spheres are drawn by [`crate::render::MoleculeRenderer`] into an offscreen
 //! [`RenderTarget`] with a 32-bit float depth buffer (what `best`'s reversed-Z needs; the window's own
 //! depth buffer has 24 bits), whose colour is copied into the window to the right of the panel. No
 //! file parsing in here.
@@ -18,7 +18,6 @@ use std::time::{Duration, Instant, SystemTime};
 
 use anyhow::{Context as _, anyhow};
 use glam::DVec3;
-use glow::HasContext;
 use glutin::config::{ConfigTemplateBuilder, GlConfig};
 use glutin::context::{ContextApi, ContextAttributesBuilder, GlProfile, NotCurrentGlContext, PossiblyCurrentContext};
 use glutin::display::{GetGlDisplay, GlDisplay};
@@ -1423,9 +1422,7 @@ impl Viewer {
         // over the box the view was fitted to, not each frame's: the cue holds still while playing
         let strength = if self.state.depth_cue { self.state.depth_cue_strength } else { 0.0 };
         g.renderer.set_depth_cue(strength, Some(self.fit_box));
-        unsafe {
-            g.gl.disable(glow::SCISSOR_TEST);
-        }
+        crate::render::target::reset_after_ui(&g.gl);
         if self.bench.is_some_and(|b| matches!(b.phase, BenchPhase::Static(_))) {
             g.renderer.redraw_next(); // the benchmark times a full static frame
         }
@@ -1475,19 +1472,8 @@ impl Viewer {
             let film = film_of(frames, self.state.playback.stride());
             self.state.status = save_image(g, &params, &command, film, self.state.playback.mode());
         }
-        unsafe {
-            g.gl.bind_framebuffer(glow::FRAMEBUFFER, None);
-            g.gl.viewport(0, 0, w as i32, h as i32);
-            // the scene's image covers the window right of the panel: only the panel's part is
-            // cleared (a whole window's clear cost ≈ 1 ms a redraw here), and nothing reads the
-            // window's depth (the scene has its own, egui draws without it)
-            let [r, gr, b] = self.state.background;
-            g.gl.clear_color(r, gr, b, 1.0);
-            g.gl.enable(glow::SCISSOR_TEST);
-            g.gl.scissor(0, 0, self.scene_left.min(w) as i32, h as i32);
-            g.gl.clear(glow::COLOR_BUFFER_BIT);
-            g.gl.disable(glow::SCISSOR_TEST);
-        }
+        // the scene's image covers the window right of the panel: only the panel's part is cleared
+        crate::render::target::clear_window_left_of(&g.gl, (w, h), self.scene_left, self.state.background);
         g.target.blit_color_to_window_at(&g.gl, self.scene_left, 0);
         g.egui.paint(&g.window);
         self.redraws += 1;
@@ -1927,39 +1913,10 @@ fn shader_stamp(dir: &Path) -> Vec<Option<SystemTime>> {
         .collect()
 }
 
-/// Read the default framebuffer's back buffer (`w`×`h`) and save it as an RGB PNG, row 0 at the top.
+/// Save the window's back buffer (`w`×`h`) as a PNG ([`crate::render::write_png`]: written whole
+/// or not at all).
 fn save_png(gl: &glow::Context, w: u32, h: u32, path: &Path) -> anyhow::Result<()> {
-    let mut rgba = vec![0u8; w as usize * h as usize * 4];
-    unsafe {
-        gl.bind_framebuffer(glow::READ_FRAMEBUFFER, None);
-        gl.read_buffer(glow::BACK);
-        gl.pixel_store_i32(glow::PACK_ALIGNMENT, 1);
-        gl.read_pixels(
-            0,
-            0,
-            w as i32,
-            h as i32,
-            glow::RGBA,
-            glow::UNSIGNED_BYTE,
-            glow::PixelPackData::Slice(Some(&mut rgba)),
-        );
-    }
-    let row = w as usize * 4;
-    let mut rgb = Vec::with_capacity(w as usize * h as usize * 3);
-    for y in (0..h as usize).rev() {
-        let line = rgba.get(y * row..(y + 1) * row).unwrap_or(&[]);
-        for px in line.chunks_exact(4) {
-            rgb.extend_from_slice(px.get(..3).unwrap_or(&[0, 0, 0]));
-        }
-    }
-    let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
-    enc.set_color(png::ColorType::Rgb);
-    enc.set_depth(png::BitDepth::Eight);
-    let mut writer = enc.write_header().with_context(|| format!("cannot write {}", path.display()))?;
-    writer.write_image_data(&rgb).with_context(|| format!("cannot write {}", path.display()))?;
-    writer.finish().with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
+    crate::render::write_png(path, w, h, &crate::render::target::read_window_rgba(gl, w, h))
 }
 
 /// A rate (per second) averaged over the intervals between events: `average` after one more event at

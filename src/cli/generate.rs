@@ -79,7 +79,9 @@ pub struct TileArgs {
     /// The system to tile (GRO, PDB, XYZ): names, elements, and the frame when no --traj is given.
     #[arg(long)]
     pub top: PathBuf,
-    /// Its trajectory; its frames are tiled (cycled forwards and backwards when --frames asks for more).
+    /// Its trajectory; its frames are tiled (cycled forwards and backwards when --frames asks for more),
+    /// their times and steps going on at the spacing of its first two frames (1 ps and 1 step where
+    /// it gives none).
     #[arg(long)]
     pub traj: Option<PathBuf>,
     /// Number of copies; split into nx × ny × nz as close to a cube as its factors allow.
@@ -280,6 +282,7 @@ pub fn tile_to_file(
         topology.len()
     );
     let count = frames.unwrap_or(source_frames);
+    let spacing = source_spacing(system.trajectory.as_ref(), &source)?;
     let mut loaded = Some(0usize);
     let mut frame_at = |i: usize, out: &mut Frame| {
         let want = generate::ping_pong(i, source_frames);
@@ -289,13 +292,42 @@ pub fn tile_to_file(
         }
         let lattice = if generate::has_cell(&source) { generate::tile_lattice(&source) } else { boxed };
         generate::tile_frame(&source, &lattice, counts, out);
-        // Consecutive times 1 ps apart, even where the source frames are cycled backwards.
-        out.time = Some(i as f64);
-        out.step = Some(i as i64);
+        // The source's spacing, counted on, even where its frames are cycled backwards
+        out.time = Some(i as f64 * spacing.time);
+        out.step = i64::try_from(i).ok().and_then(|i| i.checked_mul(spacing.step));
         Ok(())
     };
     let top = write_top.map(|path| write_beside(path, &topology, 1, &mut frame_at)).transpose()?;
     write_together(top, || write_beside(output, &topology, count, &mut frame_at))
+}
+
+/// How far apart a tiled trajectory's frames are: its source's first two frames' time and step
+/// apart, where both go forwards, else 1 ps and 1 step.
+struct Spacing {
+    time: f64,
+    step: i64,
+}
+
+/// The [`Spacing`] of `trajectory`, whose frame 0 is `first`.
+fn source_spacing(trajectory: &dyn io::TrajectoryReader, first: &Frame) -> anyhow::Result<Spacing> {
+    let mut spacing = Spacing { time: 1.0, step: 1 };
+    if trajectory.frame_count() < 2 {
+        return Ok(spacing);
+    }
+    let mut second = Frame::default();
+    trajectory.read_frame(1, &mut second)?;
+    if let (Some(a), Some(b)) = (first.time, second.time)
+        && b - a > 0.0
+        && (b - a).is_finite()
+    {
+        spacing.time = b - a;
+    }
+    if let (Some(a), Some(b)) = (first.step, second.step)
+        && let Some(d) = b.checked_sub(a).filter(|&d| d > 0)
+    {
+        spacing.step = d;
+    }
+    Ok(spacing)
 }
 
 /// Files of one command put in place together: `first` (written, not yet renamed), then `second`

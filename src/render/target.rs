@@ -237,3 +237,54 @@ impl RenderTarget {
         read_image(gl, self.framebuffer, attachment, format, (self.width, self.height))
     }
 }
+
+/// Undo what a UI painter leaves on that the renderers assume off: egui paints with the scissor
+/// test enabled.
+pub fn reset_after_ui(gl: &glow::Context) {
+    unsafe { gl.disable(glow::SCISSOR_TEST) };
+}
+
+/// Make the window's default framebuffer (`width`×`height`) the target and clear, to `background`,
+/// only its strip left of `scene_left` (the panel's part): the scene's blit covers the rest, and
+/// nothing reads the window's depth. A whole window's clear costs ≈ 1 ms a redraw on llvmpipe.
+pub fn clear_window_left_of(gl: &glow::Context, (width, height): (u32, u32), scene_left: u32, background: [f32; 3]) {
+    let [r, g, b] = background;
+    unsafe {
+        gl.bind_framebuffer(glow::FRAMEBUFFER, None);
+        gl.viewport(0, 0, width as i32, height as i32);
+        gl.clear_color(r, g, b, 1.0);
+        gl.enable(glow::SCISSOR_TEST);
+        gl.scissor(0, 0, scene_left.min(width) as i32, height as i32);
+        gl.clear(glow::COLOR_BUFFER_BIT);
+        gl.disable(glow::SCISSOR_TEST);
+    }
+}
+
+/// The window's back buffer (`width`×`height`) as RGBA8, row 0 at the top (PNG order), what the
+/// next swap shows; opaque (alpha 255), whatever alpha the panel's blending left there.
+pub fn read_window_rgba(gl: &glow::Context, width: u32, height: u32) -> Vec<u8> {
+    let mut rgba = vec![0u8; width as usize * height as usize * 4];
+    unsafe {
+        gl.bind_framebuffer(glow::READ_FRAMEBUFFER, None);
+        gl.read_buffer(glow::BACK);
+        gl.pixel_store_i32(glow::PACK_ALIGNMENT, 1);
+        gl.read_pixels(
+            0,
+            0,
+            width as i32,
+            height as i32,
+            glow::RGBA,
+            glow::UNSIGNED_BYTE,
+            glow::PixelPackData::Slice(Some(&mut rgba)),
+        );
+    }
+    let row = width as usize * 4;
+    let mut top_first = Vec::with_capacity(rgba.len());
+    for line in rgba.chunks_exact(row.max(1)).rev() {
+        top_first.extend_from_slice(line);
+    }
+    for alpha in top_first.iter_mut().skip(3).step_by(4) {
+        *alpha = 255;
+    }
+    top_first
+}

@@ -226,17 +226,11 @@ fn generate_inputs(dir: &Path, source: &Path) -> anyhow::Result<()> {
             eprintln!("{} exists: kept (delete it to write it again)", path.display());
             continue;
         }
-        // Written under a temporary name first, so an interrupted run leaves no truncated input.
-        let partial = dir.join(format!("partial-{name}"));
-        match tile_to_file(&gro, Some(&xtc), copies, Some(frames), &partial, None) {
-            Ok(()) => {
-                std::fs::rename(&partial, &path).with_context(|| format!("cannot rename {}", partial.display()))?
-            }
-            Err(e) => {
-                let _ = std::fs::remove_file(&partial);
-                eprintln!("error: {e:#}");
-                failed.push(name);
-            }
+        // tile_to_file writes beside the name and renames once whole: an interrupted run leaves
+        // no truncated input under it
+        if let Err(e) = tile_to_file(&gro, Some(&xtc), copies, Some(frames), &path, None) {
+            eprintln!("error: {e:#}");
+            failed.push(name);
         }
     }
     anyhow::ensure!(failed.is_empty(), "could not write {}", failed.join(", "));

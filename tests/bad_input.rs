@@ -443,3 +443,81 @@ fn a_lammps_box_tilted_past_its_bounds_is_refused() {
     // the file as it is reads
     assert_eq!(read_all(&data("albite_triclinic.dump")).unwrap(), 1);
 }
+
+/// `lines` of `text` but those whose 0-based index `skip` holds, each ended by a newline.
+fn without_lines(text: &str, skip: impl Fn(usize) -> bool) -> String {
+    text.lines().enumerate().filter(|&(i, _)| !skip(i)).map(|(_, l)| format!("{l}\n")).collect()
+}
+
+/// Damage in the middle of a text file (a line lost, with whole frames after it) is not a file cut
+/// short, whose last frame a writer may still be finishing: the reader says where damage ended
+/// its frames ([`TrajectoryReader::damaged_tail`]), as the binary readers do, so that `export`
+/// fails once the frames before it are written and refuses frames counted from the end. A file cut
+/// inside its last frame keeps warning of a cut, and exports.
+#[test]
+fn damage_inside_a_text_file_is_not_a_cut_end() {
+    let d = temp_dir("mid-damage");
+    let xyz = std::fs::read_to_string(data("2r9r-1b.xyz")).unwrap();
+    let gro = std::fs::read_to_string(data("two_water_gro_multiframe.gro")).unwrap();
+    let gro = format!("{}\n{}\n", gro.trim_end(), gro.trim_end());
+    let pdb = std::fs::read_to_string(data("nmr_neopetrosiamide.pdb")).unwrap();
+    let model_2 = pdb.lines().enumerate().filter(|(_, l)| l.starts_with("MODEL")).nth(1).unwrap().0;
+    let dump = std::fs::read_to_string(data("image_vf.lammpstrj")).unwrap();
+    // (name, the file with a line lost in frame 1 or 3, the frames kept before it)
+    let damaged = [
+        ("lost.xyz", without_lines(&xyz, |i| i == 3 * 1286 + 5), 3),
+        ("lost.gro", without_lines(&gro, |i| i == 12), 1),
+        ("lost.pdb", without_lines(&pdb, |i| i == model_2 + 5), 1),
+        ("lost.lammpstrj", without_lines(&dump, |i| (29..32).contains(&i)), 1),
+    ];
+    let export = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_atomcast")).arg("export").args(args).output().unwrap()
+    };
+    for (name, text, kept) in damaged {
+        let p = write(d.path(), name, text.as_bytes());
+        let r = io::open_trajectory(&p).unwrap();
+        assert_eq!(r.frame_count(), kept, "{name}: {:?}", r.warnings());
+        let damage = r.damaged_tail().unwrap_or_else(|| panic!("{name}: no damage told: {:?}", r.warnings()));
+        assert!(damage.contains("the file is damaged there, not cut short"), "{name}: {damage}");
+        assert!(damage.contains(&format!("{}:", p.display())), "{name}: names no line: {damage}");
+        let out = d.path().join(format!("{name}.xyz"));
+        let o = export(&[p.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        let said = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && said.contains("damaged there"), "{name}: {said}");
+        // the frames before the damage were written, whole
+        assert_eq!(io::open_trajectory(&out).unwrap().frame_count(), kept, "{name}: {said}");
+        let o = export(&[p.to_str().unwrap(), "-o", out.to_str().unwrap(), "--frames", "-1"]);
+        let said = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && said.contains("counts from the end"), "{name}: {said}");
+    }
+    for (name, out) in [
+        ("2r9r-1b.xyz", "cut.xyz"),
+        ("nmr_neopetrosiamide.pdb", "cut.pdb"),
+        ("two_water_gro_multiframe.gro", "cut.gro"),
+        ("image_vf.lammpstrj", "cut.lammpstrj"),
+    ] {
+        let (p, frames) = cut_inside_last_frame(&data(name), d.path(), out, 0.5);
+        let r = io::open_trajectory(&p).unwrap();
+        assert_eq!((r.frame_count(), r.damaged_tail()), (frames - 1, None), "{name}: {:?}", r.warnings());
+        assert!(r.warnings().iter().any(|w| w.contains(io::CUT_OR_BEING_WRITTEN)), "{name}: {:?}", r.warnings());
+        let to = d.path().join(format!("{out}.xyz"));
+        let o = export(&[p.to_str().unwrap(), "-o", to.to_str().unwrap()]);
+        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+}
+
+/// A LAMMPS atom line with fewer columns than `ITEM: ATOMS` names (cut, or columns lost) is refused
+/// at its line, even where the columns atomcast reads (id, type, x y z) are all still there.
+#[test]
+fn a_lammps_atom_line_short_of_its_columns_is_refused() {
+    let d = temp_dir("lammps-columns");
+    let dump = std::fs::read_to_string(data("image_vf.lammpstrj")).unwrap();
+    let lines: Vec<&str> = dump.lines().collect();
+    assert_eq!(lines[8].split_whitespace().count() - 2, 16, "{}", lines[8]);
+    let short: String = lines[28].split_whitespace().take(7).collect::<Vec<_>>().join(" ");
+    let p = write(d.path(), "short.lammpstrj", with_line(&dump, 29, &short).as_bytes());
+    let r = lammps::LammpsDumpReader::open(&p).unwrap();
+    let e = r.read_frame(1, &mut Frame::default()).unwrap_err().to_string();
+    assert!(e.contains("expected the 16 columns `ITEM: ATOMS` names, found 7"), "{e}");
+    assert_error_at(read_all(&p), &p, 29);
+}

@@ -418,6 +418,29 @@ fn a_trr_version_string_length_that_lies_is_damage_at_its_byte() {
     assert_refused(open_trr(&p), &["byte 4", "version string length -1"]);
 }
 
+/// The sizes of a TRR header's ir, e, top and sym blocks, which no writer since GROMACS 4 fills
+/// (it writes 0): a size there is damage at its byte, not a frame past the end of the file that a
+/// writer is still finishing (frame 2's ir size, 32 MB in a 4.8 kB file), nor bytes to skip into
+/// the next frame (a size of 4). The frames before it are kept, and the reader tells the damage.
+#[test]
+fn a_trr_header_with_a_legacy_block_size_is_damage_at_its_byte() {
+    let dir = temp_dir("legacy-trr");
+    let src = std::fs::read(data("trr_test_only_10_frame_10_atoms.trr")).unwrap();
+    let intact = all_frames(&open_trr(&data("trr_test_only_10_frame_10_atoms.trr")).unwrap());
+    // the counts start at byte 24 of a frame (480 bytes each): ir, e, box, vir, pres, top, sym, …
+    for (name, size) in [("ir", 1i32 << 25), ("e", 4), ("top", 4), ("sym", 400)] {
+        let field = ["ir", "e", "box", "vir", "pres", "top", "sym"].iter().position(|&f| f == name).unwrap();
+        let at = 2 * 480 + 24 + 4 * field;
+        let p = patched(dir.path(), &format!("{name}.trr"), &src, &[(at, size.to_be_bytes())]);
+        let r = open_trr(&p).unwrap();
+        assert_eq!(all_frames(&r), intact[..2].to_vec(), "{name}");
+        let damage = r.damaged_tail().unwrap_or_else(|| panic!("{name}: no damage: {:?}", r.warnings()));
+        assert!(damage.contains(&format!("byte {at}")) && damage.contains(&format!("{name}_size {size}")), "{damage}");
+    }
+    let p = patched(dir.path(), "ir0.trr", &src, &[(24, 4i32.to_be_bytes())]);
+    assert_refused(open_trr(&p), &["byte 24", "ir_size 4"]);
+}
+
 /// A 2023-format XTC gives its compressed byte count as 64 bits: a negative one is named as such,
 /// at its byte, not taken for a file cut short.
 #[test]

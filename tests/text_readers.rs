@@ -607,16 +607,26 @@ fn lammps_units_and_time_items_come_before_the_timestep() {
         std::fs::write(&path, &dump).unwrap();
         let r = lammps::LammpsDumpReader::open(&path).unwrap();
         assert_eq!(r.frame_count(), 3, "{style}");
+        // reduced units are a note, not a problem of the file: a check of it passes
+        assert!(r.warnings().is_empty(), "{style}: {:?}", r.warnings());
         match warned {
-            false => assert!(r.warnings().is_empty(), "{style}: {:?}", r.warnings()),
+            false => assert!(r.notes().is_empty(), "{style}: {:?}", r.notes()),
             true => assert!(
-                r.warnings().len() == 1
-                    && r.warnings()[0].contains("reduced units")
-                    && r.warnings()[0].contains("not converted"),
+                r.notes().len() == 1
+                    && r.notes()[0].contains("reduced units")
+                    && r.notes()[0].contains("not converted"),
                 "{style}: {:?}",
-                r.warnings()
+                r.notes()
             ),
         }
+        let check = std::process::Command::new(env!("CARGO_BIN_EXE_atomcast"))
+            .args(["info", "--check"])
+            .arg(&path)
+            .output()
+            .unwrap();
+        let said = String::from_utf8_lossy(&check.stdout);
+        assert!(check.status.success(), "{style}: {said}{}", String::from_utf8_lossy(&check.stderr));
+        assert_eq!(said.contains("reduced units"), warned, "{style}: the note is shown: {said}");
         if style == "nano" {
             // a length that fits f32 in nm but not in Å is refused at its line, not read as infinite
             let far = dump.replacen("\n1 0 1 0 4.99944 ", "\n1 0 1 0 1e38 ", 1);

@@ -110,6 +110,9 @@ pub struct Info {
     pub bbox: Option<BoundingBox>,
     /// Problems that did not stop reading.
     pub warnings: Vec<String>,
+    /// What the reader says of how it reads the file, which is no problem of it (a LAMMPS dump's
+    /// reduced units): no reason for `--check` to fail.
+    pub notes: Vec<String>,
     /// With `--check`: the frames that cannot be read, each with why, in order (at most
     /// [`CHECK_SHOWN`]), and how many there are.
     pub check: Option<Check>,
@@ -188,7 +191,8 @@ pub fn gather(args: &InfoArgs) -> anyhow::Result<Info> {
         *elements.entry(a.element.symbol().to_string()).or_insert(0) += 1;
     }
     let (mut cell, mut time, mut bbox) = (None, None, None);
-    let mut warnings = system.warnings.clone();
+    let notes = reader.notes().to_vec();
+    let mut warnings: Vec<String> = system.warnings.iter().filter(|w| !notes.contains(w)).cloned().collect();
     if reader.frame_count() > 0 {
         let mut first = Frame::default();
         reader.read_frame(0, &mut first).context("cannot read frame 0")?;
@@ -214,6 +218,7 @@ pub fn gather(args: &InfoArgs) -> anyhow::Result<Info> {
         time,
         bbox,
         warnings,
+        notes,
         check,
     })
 }
@@ -318,6 +323,9 @@ fn text(info: &Info) -> Result<String, std::fmt::Error> {
             "bbox:      ({:.3}, {:.3}, {:.3}) – ({:.3}, {:.3}, {:.3}) Å (frame 0)",
             b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2]
         )?;
+    }
+    for n in &info.notes {
+        writeln!(out, "note:      {n}")?;
     }
     for w in &info.warnings {
         writeln!(out, "warning:   {w}")?;

@@ -25,6 +25,8 @@ pub struct GroReader {
     atoms: usize,
     frames: Vec<FrameEntry>,
     warnings: Vec<String>,
+    /// Damage that ended the frames early ([`text::stopped_at`]), not a file cut short.
+    damaged: Option<String>,
     /// What following the file saw ([`text::refresh`]).
     followed: text::Followed,
 }
@@ -47,6 +49,7 @@ impl GroReader {
         }
         let mut frames: Vec<FrameEntry> = from.frames;
         let mut warnings = Vec::new();
+        let mut stopped = None;
         let mut atoms = from.atoms;
         'frames: while frames.len() < max_frames {
             let (mut offset, mut line) = (scan.offset(), scan.line());
@@ -76,24 +79,24 @@ impl GroReader {
                     break 'frames; // blank lines at the end of the file
                 }
                 let what = format!("frame {} is cut short after its title", frames.len());
-                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
                 break;
             };
             let n = match count {
                 Ok(n) => n,
                 Err(shown) => {
                     let what = format!("expected the atom count of a GRO frame, found {shown}");
-                    text::index_damage(path, frames.len(), &mut warnings, line + 1, what)?;
+                    text::index_damage(path, frames.len(), &mut stopped, line + 1, what)?;
                     break;
                 }
             };
             if let Some(what) = text::count_too_large(n, scan.remaining(), MIN_ATOM_LINE) {
-                text::index_damage(path, frames.len(), &mut warnings, line + 1, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line + 1, what)?;
                 break;
             }
             if !frames.is_empty() && n != atoms {
                 let what = format!("frame {} has {n} atoms where the first has {atoms}", frames.len());
-                text::index_damage(path, frames.len(), &mut warnings, line + 1, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line + 1, what)?;
                 break;
             }
             let got = scan.skip_lines(path, n as u64)?;
@@ -102,7 +105,7 @@ impl GroReader {
             // atom lines more or fewer than it announced
             if let Some(Err(why)) = box_line {
                 let what = format!("frame {} does not end with a box line where its {n} atoms do: {why}", frames.len());
-                text::index_damage(path, frames.len(), &mut warnings, line + 2 + n as u64, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line + 2 + n as u64, what)?;
                 break;
             }
             if box_line.is_none() {
@@ -111,16 +114,25 @@ impl GroReader {
                     frames.len(),
                     if got == n as u64 { " and no box line" } else { "" }
                 );
-                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
                 break;
             }
             atoms = n;
             frames.push(FrameEntry { offset, len: scan.offset() - offset, line });
         }
+        let damaged = text::stopped_at(&frames, scan.file_len(), stopped, &mut warnings);
         if frames.is_empty() {
             return Err(Error::in_file(path, "no GRO frame found"));
         }
-        Ok(GroReader { path: path.to_path_buf(), file, atoms, frames, warnings, followed: text::Followed::default() })
+        Ok(GroReader {
+            path: path.to_path_buf(),
+            file,
+            atoms,
+            frames,
+            warnings,
+            damaged,
+            followed: text::Followed::default(),
+        })
     }
 }
 
@@ -261,6 +273,9 @@ impl super::TrajectoryReader for GroReader {
     text::refresh_by_reindex!();
     fn warnings(&self) -> &[String] {
         &self.warnings
+    }
+    fn damaged_tail(&self) -> Option<&str> {
+        self.damaged.as_deref()
     }
 }
 

@@ -26,6 +26,10 @@ pub struct LammpsDumpReader {
     atoms: usize,
     frames: Vec<FrameEntry>,
     warnings: Vec<String>,
+    /// What the reader says of the units ([`super::TrajectoryReader::notes`]).
+    notes: Vec<String>,
+    /// Damage that ended the frames early ([`text::stopped_at`]), not a file cut short.
+    damaged: Option<String>,
     /// What following the file saw ([`text::refresh`]).
     followed: text::Followed,
     /// The atom ids of frame 0 in order, once read: every frame must hold the same atoms.
@@ -107,6 +111,7 @@ impl LammpsDumpReader {
         }
         let mut frames: Vec<FrameEntry> = from.frames;
         let mut warnings = Vec::new();
+        let mut stopped = None;
         let mut atoms = from.atoms;
         'frames: while frames.len() < max_frames {
             let (offset, line) = (scan.offset(), scan.line());
@@ -141,7 +146,7 @@ impl LammpsDumpReader {
                         format!("expected `ITEM: TIMESTEP`, found {shown}")
                     }
                 };
-                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
                 break;
             }
             if l.starts_with(b"ITEM: UNITS")
@@ -155,7 +160,7 @@ impl LammpsDumpReader {
                 let here = scan.line();
                 let Some(l) = scan.next_line(path)? else {
                     let what = format!("frame {} is cut short before its atoms", frames.len());
-                    text::index_damage(path, frames.len(), &mut warnings, here, what)?;
+                    text::index_damage(path, frames.len(), &mut stopped, here, what)?;
                     break 'frames;
                 };
                 if l.starts_with(b"ITEM: ATOMS") {
@@ -166,7 +171,7 @@ impl LammpsDumpReader {
                     || (l.starts_with(b"ITEM: TIMESTEP") && std::mem::replace(&mut timestep, true))
                 {
                     let what = format!("frame {} has no `ITEM: ATOMS` line before the next frame", frames.len());
-                    text::index_damage(path, frames.len(), &mut warnings, here, what)?;
+                    text::index_damage(path, frames.len(), &mut stopped, here, what)?;
                     break 'frames;
                 }
                 if l.starts_with(b"ITEM: NUMBER OF ATOMS") {
@@ -174,23 +179,23 @@ impl LammpsDumpReader {
                     count = scan.next_line(path)?.and_then(text::parse_count);
                     if count.is_none() {
                         let what = "expected the number of atoms after `ITEM: NUMBER OF ATOMS`";
-                        text::index_damage(path, frames.len(), &mut warnings, here, what)?;
+                        text::index_damage(path, frames.len(), &mut stopped, here, what)?;
                         break 'frames;
                     }
                 }
             }
             let Some(n) = count else {
                 let what = "the frame has no `ITEM: NUMBER OF ATOMS`";
-                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
                 break;
             };
             if let Some(what) = text::count_too_large(n, scan.remaining(), MIN_ATOM_LINE) {
-                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
                 break;
             }
             if !frames.is_empty() && n != atoms {
                 let what = format!("frame {} has {n} atoms where the first has {atoms}", frames.len());
-                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
                 break;
             }
             let got = scan.skip_lines(path, n as u64)?;
@@ -199,22 +204,25 @@ impl LammpsDumpReader {
                     "frame {} is cut short: {n} atoms announced, the file ends after {got} atom lines",
                     frames.len()
                 );
-                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
                 break;
             }
             atoms = n;
             frames.push(FrameEntry { offset, len: scan.offset() - offset, line });
         }
+        let damaged = text::stopped_at(&frames, scan.file_len(), stopped, &mut warnings);
         if frames.is_empty() {
             return Err(Error::in_file(path, "no LAMMPS dump frame found"));
         }
-        warnings.splice(0..0, units.warning(path));
+        let notes = units.warning(path).into_iter().collect();
         Ok(LammpsDumpReader {
             path: path.to_path_buf(),
             file,
             atoms,
             frames,
             warnings,
+            notes,
+            damaged,
             followed: text::Followed::default(),
             first_ids: std::sync::OnceLock::new(),
             units,
@@ -377,7 +385,8 @@ struct Columns {
     kind: Option<usize>,
     pos: [usize; 3],
     scaled: bool,
-    /// One more than the largest column index used: a line must have at least this many fields.
+    /// The columns `ITEM: ATOMS` names: a line must have at least this many fields (LAMMPS writes
+    /// every one; a line with fewer is cut or damaged, whichever of them it still holds).
     needed: usize,
 }
 
@@ -392,7 +401,8 @@ fn find_columns(path: &Path, line: u64, cols: &[&[u8]]) -> Result<Columns> {
     for (names, scaled) in sets {
         if let (Some(x), Some(y), Some(z)) = (find(names[0]), find(names[1]), find(names[2])) {
             let (id, element, kind) = (find(b"id"), find(b"element"), find(b"type"));
-            let needed = [Some(x), Some(y), Some(z), id, element, kind].into_iter().flatten().max().unwrap_or(0) + 1;
+            let used = [Some(x), Some(y), Some(z), id, element, kind].into_iter().flatten().max().unwrap_or(0) + 1;
+            let needed = used.max(cols.len());
             return Ok(Columns { id, element, kind, pos: [x, y, z], scaled, needed });
         }
     }
@@ -417,7 +427,7 @@ fn pick<const N: usize>(line: &[u8], want: [usize; N], needed: usize) -> std::re
         seen = i + 1;
     }
     if seen < needed {
-        return Err(format!("expected at least {needed} columns, found {}", text::shown(line)));
+        return Err(format!("expected the {needed} columns `ITEM: ATOMS` names, found {seen}: {}", text::shown(line)));
     }
     Ok(out)
 }
@@ -482,6 +492,12 @@ impl super::TrajectoryReader for LammpsDumpReader {
     text::refresh_by_reindex!();
     fn warnings(&self) -> &[String] {
         &self.warnings
+    }
+    fn notes(&self) -> &[String] {
+        &self.notes
+    }
+    fn damaged_tail(&self) -> Option<&str> {
+        self.damaged.as_deref()
     }
 }
 

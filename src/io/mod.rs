@@ -468,6 +468,12 @@ pub trait TrajectoryReader: Send + Sync {
     }
     /// Problems found that did not stop the reader (a damaged tail, a skipped record, …).
     fn warnings(&self) -> &[String];
+    /// What a reader says of how it reads a file that is no problem of the file (a LAMMPS dump in
+    /// reduced units, whose numbers are shown as given): shown with the warnings, but no reason
+    /// for a check of the file to fail. The default: none.
+    fn notes(&self) -> &[String] {
+        &[]
+    }
     /// Where the frames end at bytes that cannot be a frame (not a frame cut short, which a writer
     /// may still be finishing): what the reader warned of it. A followed file goes no further
     /// there. The default: none known (text formats cannot tell the two apart from a refresh).
@@ -594,7 +600,7 @@ pub fn open_system(topology: Option<&Path>, trajectory: &Path) -> Result<System>
         ));
     }
     let reader = open_trajectory(trajectory)?;
-    let mut warnings: Vec<String> = reader.warnings().to_vec();
+    let mut warnings: Vec<String> = reader.notes().iter().chain(reader.warnings()).cloned().collect();
     let (topology, topology_path) = match topology {
         Some(top) => {
             let t = read_topology(top)?;

@@ -21,6 +21,8 @@ pub struct PdbReader {
     atoms: usize,
     frames: Vec<FrameEntry>,
     warnings: Vec<String>,
+    /// Damage that ended the frames early ([`text::stopped_at`]), not a file cut short.
+    damaged: Option<String>,
     /// The alternate location kept besides blank.
     altloc: u8,
     /// The first `CRYST1` of the file, for models that carry none.
@@ -179,6 +181,7 @@ impl PdbReader {
         }
         let mut frames: Vec<FrameEntry> = from.frames;
         let mut warnings = Vec::new();
+        let mut stopped = None;
         let (mut altloc, mut cell, mut cryst1_warning) = before;
         let mut atoms = from.atoms;
         // The frame being scanned: its start (offset, line) and atoms seen.
@@ -192,7 +195,7 @@ impl PdbReader {
             }
             if !frames.is_empty() && count != atoms {
                 let what = format!("model {} has {count} atoms where the first has {atoms}", frames.len() + 1);
-                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
                 return Ok(false);
             }
             atoms = count;
@@ -251,6 +254,7 @@ impl PdbReader {
             }
         }
         warnings.extend(cryst1_warning.clone());
+        let damaged = text::stopped_at(&frames, scan.file_len(), stopped, &mut warnings);
         if frames.is_empty() {
             return Err(Error::in_file(path, "no ATOM or HETATM records found"));
         }
@@ -260,6 +264,7 @@ impl PdbReader {
             atoms,
             frames,
             warnings,
+            damaged,
             altloc,
             cell,
             cryst1_warning,
@@ -295,6 +300,9 @@ impl super::TrajectoryReader for PdbReader {
     text::refresh_by_reindex!();
     fn warnings(&self) -> &[String] {
         &self.warnings
+    }
+    fn damaged_tail(&self) -> Option<&str> {
+        self.damaged.as_deref()
     }
 }
 

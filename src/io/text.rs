@@ -428,12 +428,13 @@ pub fn split_lines(buf: &[u8], count: usize) -> (&[u8], &[u8], usize) {
     (a, b, found)
 }
 
-/// Decide what a problem met while indexing means: an error when no complete frame precedes it, else a
-/// warning (the complete frames before it stay readable).
+/// Decide what a problem met while indexing means: an error when no complete frame precedes it, else
+/// what stopped the scan, into `stopped` (the complete frames before it stay readable), for
+/// [`stopped_at`] to tell damage from a file cut short.
 pub fn index_damage(
     path: &Path,
     complete: usize,
-    warnings: &mut Vec<String>,
+    stopped: &mut Option<String>,
     line: u64,
     what: impl Into<String>,
 ) -> Result<()> {
@@ -441,13 +442,41 @@ pub fn index_damage(
     if complete == 0 {
         return Err(Error::at_line(path, line, what));
     }
-    warnings.push(format!(
+    *stopped = Some(format!(
         "{what} ({}:{line}); the {complete} complete frame{} before it {} kept",
         path.display(),
         if complete == 1 { "" } else { "s" },
         if complete == 1 { "is" } else { "are" }
     ));
     Ok(())
+}
+
+/// What a scan that [`index_damage`] stopped (`stopped`) after the complete `frames` met, its
+/// warning put into `warnings`: damage (returned: what the warning says of it) where more bytes
+/// follow the last complete frame than a whole frame holds, so that the file goes on past the
+/// problem (a line lost or put in, a frame's atoms changed); else a last frame the file ends
+/// inside, cut short or still being written, as the binary readers tell one (`None`). A frame may
+/// be up to 1/32 longer than the last complete one (a title whose time grew a digit) and still be
+/// the cut one.
+pub fn stopped_at(
+    frames: &[FrameEntry],
+    file_len: u64,
+    stopped: Option<String>,
+    warnings: &mut Vec<String>,
+) -> Option<String> {
+    let stopped = stopped?;
+    let last = frames.last()?;
+    let after = file_len.saturating_sub(last.offset.saturating_add(last.len));
+    if after > last.len.saturating_add(last.len / 32) {
+        let damage = format!(
+            "{stopped}, and {after} bytes follow, more than a frame holds: the file is damaged there, not cut short"
+        );
+        warnings.push(damage.clone());
+        Some(damage)
+    } else {
+        warnings.push(format!("{stopped}: {}", super::CUT_OR_BEING_WRITTEN));
+        None
+    }
 }
 
 /// Why an atom count cannot be right, if the rest of the file (`remaining` bytes) could not hold that

@@ -72,9 +72,20 @@ fn parse_header(path: &Path, at: u64, b: &[u8]) -> Result<Option<Header>> {
         let Some(x) = r.i32() else { return Ok(None) };
         *v = x;
     }
-    let [ir, e, bx, vir, pres, top, sym, x, v, f, natoms, step, _nre] = c;
+    let [_ir, _e, bx, vir, pres, _top, _sym, x, v, f, natoms, step, _nre] = c;
     if let Some(i) = c.iter().take(11).position(|&s| s < 0) {
         return Err(bad(counts_at + 4 * i, format!("negative size or count {}", c.get(i).copied().unwrap_or(0))));
+    }
+    // ir, e, top and sym: blocks kept in the header for compatibility with GROMACS before 4, which
+    // no writer fills since and no reader reads (GROMACS and xdrfile skip nothing for them): a size
+    // there is a header that lies, not a frame a writer is still finishing
+    for (i, name) in [(0, "ir"), (1, "e"), (5, "top"), (6, "sym")] {
+        if let Some(&size) = c.get(i).filter(|&&size| size != 0) {
+            return Err(bad(
+                counts_at + 4 * i,
+                format!("{name}_size {size}: a block no TRR writer fills (GROMACS writes 0 there)"),
+            ));
+        }
     }
     let atoms = natoms as u64;
     let per_atom = |s: i32| if natoms > 0 { s as u64 / (3 * atoms) } else { 0 };
@@ -108,7 +119,7 @@ fn parse_header(path: &Path, at: u64, b: &[u8]) -> Result<Option<Header>> {
     let time = if real == 8 { r.f64() } else { r.f32().map(f64::from) };
     let (Some(time), Some(_lambda)) = (time, r.skip(real as usize)) else { return Ok(None) };
     let header_len = r.pos() as u64;
-    let blocks: u64 = [ir, e, bx, vir, pres, top, sym, x, v, f].iter().map(|&s| s as u64).sum();
+    let blocks: u64 = [bx, vir, pres, x, v, f].iter().map(|&s| s as u64).sum();
     Ok(Some(Header {
         header_len,
         real,

@@ -72,6 +72,9 @@ impl TrajectoryReader for Waiting {
     fn warnings(&self) -> &[String] {
         self.opened.as_ref().map_or(&self.warnings, |r| r.warnings())
     }
+    fn notes(&self) -> &[String] {
+        self.opened.as_ref().map_or(&[], |r| r.notes())
+    }
     fn damaged_tail(&self) -> Option<&str> {
         self.opened.as_ref().and_then(|r| r.damaged_tail())
     }

@@ -24,6 +24,8 @@ pub struct XyzReader {
     atoms: usize,
     frames: Vec<FrameEntry>,
     warnings: Vec<String>,
+    /// Damage that ended the frames early ([`text::stopped_at`]), not a file cut short.
+    damaged: Option<String>,
     /// What following the file saw ([`text::refresh`]).
     followed: text::Followed,
 }
@@ -59,6 +61,7 @@ impl XyzReader {
         }
         let mut frames: Vec<FrameEntry> = from.frames;
         let mut warnings = Vec::new();
+        let mut stopped = None;
         let mut atoms = from.atoms;
         loop {
             let (offset, line) = (scan.offset(), scan.line());
@@ -86,12 +89,12 @@ impl XyzReader {
                     } else {
                         format!("expected the atom count of an XYZ frame, found {shown}")
                     };
-                    text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                    text::index_damage(path, frames.len(), &mut stopped, line, what)?;
                     break;
                 }
             };
             if let Some(what) = text::count_too_large(n, scan.remaining(), MIN_ATOM_LINE) {
-                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
                 break;
             }
             if !frames.is_empty() && n != atoms {
@@ -99,7 +102,7 @@ impl XyzReader {
                 // an atom line
                 let what = lost_atom_line(&file, &mut frames, atoms)
                     .unwrap_or_else(|| format!("frame {} has {n} atoms where the first has {atoms}", frames.len()));
-                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
                 break;
             }
             let want = n as u64 + 1;
@@ -110,16 +113,25 @@ impl XyzReader {
                     frames.len(),
                     got.saturating_sub(1)
                 );
-                text::index_damage(path, frames.len(), &mut warnings, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
                 break;
             }
             atoms = n;
             frames.push(FrameEntry { offset, len: scan.offset() - offset, line });
         }
+        let damaged = text::stopped_at(&frames, scan.file_len(), stopped, &mut warnings);
         if frames.is_empty() {
             return Err(Error::in_file(path, "no XYZ frame found"));
         }
-        Ok(XyzReader { path: path.to_path_buf(), file, atoms, frames, warnings, followed: text::Followed::default() })
+        Ok(XyzReader {
+            path: path.to_path_buf(),
+            file,
+            atoms,
+            frames,
+            warnings,
+            damaged,
+            followed: text::Followed::default(),
+        })
     }
 }
 
@@ -195,6 +207,9 @@ impl super::TrajectoryReader for XyzReader {
     text::refresh_by_reindex!();
     fn warnings(&self) -> &[String] {
         &self.warnings
+    }
+    fn damaged_tail(&self) -> Option<&str> {
+        self.damaged.as_deref()
     }
 }
 
@@ -414,6 +429,7 @@ impl XyzReader {
                 atoms: n,
                 frames,
                 warnings: Vec::new(),
+                damaged: None,
                 followed: text::Followed::default(),
             });
         }

@@ -130,6 +130,19 @@ fn the_frame_slider_seeks() {
     h.get_by_label("frame 37 of 50");
 }
 
+/// A refused key's reason leaves the status line once the panel's version radio picks the version
+/// that key needs: the refusal no longer holds.
+#[test]
+fn a_version_picked_in_the_panel_clears_a_refusal() {
+    let mut h = harness(3);
+    h.state_mut().version = ShaderVersion::V2;
+    assert!(!h.state_mut().toggle_by_key("d"));
+    h.run();
+    assert!(h.state().status.contains("best's"), "{}", h.state().status);
+    click(&mut h, "best");
+    assert_eq!((h.state().version, h.state().status.as_str()), (ShaderVersion::Best, ""));
+}
+
 /// Click the widget labelled `label` and let the panel take it.
 fn click(h: &mut Harness<'static, PanelState>, label: &str) {
     h.get_by_label(label).click();
@@ -187,7 +200,8 @@ fn the_depth_cue_toggle_works_for_best_only() {
 }
 
 /// A toggle's key obeys its checkbox's rule: no cell or whole molecules without a cell in the file,
-/// no depth cue under a teaching stage; with them, each key flips its toggle and back.
+/// no depth cue under a teaching stage, and the status line says why until a key does something;
+/// with them, each key flips its toggle and back.
 #[test]
 fn keys_toggle_only_what_their_checkbox_could() {
     let mut s = PanelState::new(3);
@@ -201,9 +215,16 @@ fn keys_toggle_only_what_their_checkbox_could() {
     assert!(s.status.contains("best's") && s.status.contains("v2"), "{}", s.status);
     s.version = ShaderVersion::Best;
     s.facts.cell = Some([[10.0, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 0.0, 10.0]]);
+    // the refusal stays until a key does something, then goes: it no longer holds
+    assert!(s.status.contains("best's"), "{}", s.status);
     for key in ["c", "d", "w", "o"] {
         assert!(s.toggle_by_key(key), "{key}");
+        assert_eq!(s.status, "", "after {key}");
     }
+    // other news is not a refusal: a key leaves it
+    s.status = "saved atomcast-1.png".into();
+    s.acted();
+    assert_eq!(s.status, "saved atomcast-1.png");
     assert!(s.show_cell && s.depth_cue && s.whole && s.orthographic);
     for key in ["C", "D", "W", "O"] {
         assert!(s.toggle_by_key(key), "{key}");

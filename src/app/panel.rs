@@ -155,6 +155,10 @@ pub struct PanelState {
     pub shader_error: Option<String>,
     /// One line of news (a screenshot saved, a read error).
     pub status: String,
+    /// `status` says why a key or a pick did nothing ([`PanelState::refuse`]): the next key, pick
+    /// or version change that does something clears it ([`PanelState::acted`]), or it would go on
+    /// telling of a refusal that no longer holds.
+    status_refusal: bool,
     /// The statistics section.
     pub stats: Statistics,
     /// The file section.
@@ -204,6 +208,7 @@ impl PanelState {
             shader_dir: None,
             shader_error: None,
             status: String::new(),
+            status_refusal: false,
             stats: Statistics::default(),
             facts: FileFacts::default(),
         }
@@ -231,17 +236,32 @@ impl PanelState {
             "w" | "W" if has_cell => &mut self.whole,
             "o" | "O" => &mut self.orthographic,
             "c" | "C" | "w" | "W" => {
-                self.status = "the file gives no periodic cell: C and W need one".into();
+                self.refuse("the file gives no periodic cell: C and W need one".into());
                 return false;
             }
             "d" | "D" => {
-                self.status = format!("the depth cue is best's (key 5), not {}'s", self.version.name());
+                self.refuse(format!("the depth cue is best's (key 5), not {}'s", self.version.name()));
                 return false;
             }
             _ => return false,
         };
         *toggle = !*toggle;
+        self.acted();
         true
+    }
+
+    /// Say on the status line why a key or a pick did nothing, until the next one that does.
+    pub fn refuse(&mut self, why: String) {
+        self.status = why;
+        self.status_refusal = true;
+    }
+
+    /// A key, pick or version change did something: a refusal on the status line no longer holds,
+    /// and goes (other news stays).
+    pub fn acted(&mut self) {
+        if std::mem::take(&mut self.status_refusal) {
+            self.status.clear();
+        }
     }
 }
 
@@ -383,7 +403,9 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
         .default_open(true)
         .show(ui, |ui| {
             for &v in ShaderVersion::all() {
-                ui.radio_value(&mut state.version, v, v.name());
+                if ui.radio_value(&mut state.version, v, v.name()).changed() {
+                    state.acted();
+                }
                 ui.indent(v.name(), |ui| ui.small(v.summary()));
             }
             if let Some(dir) = &state.shader_dir {

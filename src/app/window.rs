@@ -1045,7 +1045,10 @@ impl Viewer {
                 }
                 "c" | "C" | "d" | "D" | "w" | "W" | "o" | "O" => {
                     // a key refused says why on the status line, which needs a redraw
-                    let _ = self.state.toggle_by_key(c);
+                    if !self.state.toggle_by_key(c) {
+                        self.request_redraw();
+                        return;
+                    }
                 }
                 "r" | "R" => self.fit_view(),
                 "f" | "F" => self.centre_on_last_pick(),
@@ -1057,6 +1060,8 @@ impl Viewer {
             },
             _ => return,
         }
+        // a key that did something: a refusal the status line still tells of no longer holds
+        self.state.acted();
         self.request_redraw();
     }
 
@@ -1672,7 +1677,7 @@ impl ApplicationHandler<UserEvent> for Viewer {
                         // on the panel too: its picked atom is still the last one, from a later stage
                         let said = "v0 draws every atom's cube at the origin: picks need v1 or later";
                         println!("{said}");
-                        self.state.status = said.to_string();
+                        self.state.refuse(said.to_string());
                         g.window.request_redraw();
                     }
                     if double
@@ -1686,6 +1691,7 @@ impl ApplicationHandler<UserEvent> for Viewer {
                         // on the terminal too, as VMD prints a picked atom
                         println!("picked {}", picked.replace('\n', " "));
                         self.state.picked = Some(picked);
+                        self.state.acted();
                         // the last three picks, for their distance and angle (the same atom picked
                         // again is one pick: a distance of 0 and an angle of NaN measure nothing)
                         if self.picks.last().is_some_and(|&(last, _)| last == atom) {
@@ -1701,7 +1707,16 @@ impl ApplicationHandler<UserEvent> for Viewer {
                         self.request_redraw();
                     }
                 }
-                ElementState::Released => self.drag = None,
+                ElementState::Released => {
+                    self.drag = None;
+                    if ctx.egui_is_using_pointer() {
+                        // the release that ends a drag of the panel's (its edge, a slider) is taken
+                        // in a pass of its own, where the pointer was let go: egui ends a drag at
+                        // its pass's last pointer position, and a move that comes with the release
+                        // in one batch of events would otherwise carry the panel's edge along
+                        self.redraw(event_loop);
+                    }
+                }
                 ElementState::Pressed => {}
             },
             WindowEvent::MouseWheel { delta, .. } if over_scene(self.cursor, self.scene_left, &ctx) => {

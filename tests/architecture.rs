@@ -10,11 +10,12 @@ fn sources(dir: &Path) -> Vec<(PathBuf, String)> {
     let mut todo = vec![dir.to_path_buf()];
     while let Some(d) = todo.pop() {
         for entry in std::fs::read_dir(&d).unwrap_or_else(|e| panic!("cannot list {}: {e}", d.display())) {
-            let path = entry.unwrap().path();
+            let path = entry.unwrap_or_else(|e| panic!("cannot list {}: {e}", d.display())).path();
             if path.is_dir() {
                 todo.push(path);
             } else if path.extension().is_some_and(|x| x == "rs") {
-                let text = std::fs::read_to_string(&path).unwrap();
+                let text =
+                    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
                 out.push((path, text));
             }
         }

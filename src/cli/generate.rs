@@ -282,7 +282,7 @@ pub fn tile_to_file(
         topology.len()
     );
     let count = frames.unwrap_or(source_frames);
-    let spacing = source_spacing(system.trajectory.as_ref(), &source)?;
+    let spacing = source_spacing(system.trajectory.as_ref(), &source);
     let mut loaded = Some(0usize);
     let mut frame_at = |i: usize, out: &mut Frame| {
         let want = generate::ping_pong(i, source_frames);
@@ -308,14 +308,14 @@ struct Spacing {
     step: i64,
 }
 
-/// The [`Spacing`] of `trajectory`, whose frame 0 is `first`.
-fn source_spacing(trajectory: &dyn io::TrajectoryReader, first: &Frame) -> anyhow::Result<Spacing> {
+/// The [`Spacing`] of `trajectory`, whose frame 0 is `first` (1 ps and 1 step where its frame 1
+/// cannot be read: the tiling then fails at that frame, with the output left as it was).
+fn source_spacing(trajectory: &dyn io::TrajectoryReader, first: &Frame) -> Spacing {
     let mut spacing = Spacing { time: 1.0, step: 1 };
-    if trajectory.frame_count() < 2 {
-        return Ok(spacing);
-    }
     let mut second = Frame::default();
-    trajectory.read_frame(1, &mut second)?;
+    if trajectory.frame_count() < 2 || trajectory.read_frame(1, &mut second).is_err() {
+        return spacing;
+    }
     if let (Some(a), Some(b)) = (first.time, second.time)
         && b - a > 0.0
         && (b - a).is_finite()
@@ -327,7 +327,7 @@ fn source_spacing(trajectory: &dyn io::TrajectoryReader, first: &Frame) -> anyho
     {
         spacing.step = d;
     }
-    Ok(spacing)
+    spacing
 }
 
 /// Files of one command put in place together: `first` (written, not yet renamed), then `second`

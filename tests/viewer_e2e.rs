@@ -515,6 +515,25 @@ fn the_first_frame_shown_is_whole_before_it_is_fitted() {
     quit(&x, &mut viewer);
 }
 
+/// R right after Home fits the first frame, as a window opened at it is fitted, not the frame
+/// still on screen while the first is read (it fitted frame 9's atoms, off the first's centre).
+#[test]
+fn the_fitted_view_asked_for_after_home_fits_the_first_frame() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let (mut viewer, _, _) = open_window(&x, dir.path(), &[GRO, XTC, "--frame", "0"]);
+    let (w, _, first) = saved_by_key(&x, dir.path(), "first.png");
+    quit(&x, &mut viewer);
+    let (mut viewer, window9, _) = open_window(&x, dir.path(), &[GRO, XTC, "--frame", "9"]);
+    let (_, _, ninth) = saved_by_key(&x, dir.path(), "ninth.png");
+    xdotool(&x, &["mousemove", "--window", &window9, "900", "400", "key", "--delay", "0", "Home", "r"]);
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let (_, _, fitted) = saved_by_key(&x, dir.path(), "fitted.png");
+    quit(&x, &mut viewer);
+    assert!(differing_scene_pixels(w, &first, &ninth) > 1000, "frames 0 and 9 look alike");
+    assert_eq!(differing_scene_pixels(w, &first, &fitted), 0, "Home then R differs from the window opened at frame 0");
+}
+
 /// A key held down repeats (the X server sends it again and again): → scrubs on through the
 /// frames, but S saves one screenshot and O turns the projection once, however long they are
 /// held.

@@ -371,6 +371,9 @@ struct Viewer {
     pending_screenshot: Option<PathBuf>,
     /// Save the scene alone at the panel's image size at the next redraw (I, *Image*).
     pending_image: bool,
+    /// The fitted view was asked for (R) while the frame playback is on was not yet on screen: it
+    /// fits that frame once it is ([`Viewer::ask_fitted_view`]).
+    fit_when_shown: bool,
     /// Whether a Ctrl key is held.
     ctrl: bool,
     /// The topology (where it is a file of its own) and the trajectory, as `atomcast render`
@@ -620,6 +623,7 @@ impl Viewer {
             bench,
             pending_screenshot: None,
             pending_image: false,
+            fit_when_shown: false,
             ctrl: false,
             render_files,
             idle_start_redraws: 0,
@@ -643,6 +647,17 @@ impl Viewer {
     fn scene_size(&self) -> (u32, u32) {
         let (w, h) = self.size();
         (w.saturating_sub(self.scene_left).max(1), h)
+    }
+
+    /// The fitted view of the frame playback is on: at once where that frame is on screen (or
+    /// cannot be read, or frames go by while playing), else once it is; R right after Home fitted
+    /// the frame still on screen, not the first.
+    fn ask_fitted_view(&mut self) {
+        if self.wanted_on_screen() || self.state.playback.is_playing() {
+            self.fit_view();
+        } else {
+            self.fit_when_shown = true;
+        }
     }
 
     fn fit_view(&mut self) {
@@ -1050,7 +1065,7 @@ impl Viewer {
                         return;
                     }
                 }
-                "r" | "R" => self.fit_view(),
+                "r" | "R" => self.ask_fitted_view(),
                 "f" | "F" => self.centre_on_last_pick(),
                 "s" | "S" => self.save_screenshot_now(),
                 "i" | "I" => self.pending_image = true,
@@ -1176,6 +1191,9 @@ impl Viewer {
             self.state.facts.cell = self.frame.cell;
             self.state.facts.time = self.frame.time;
             self.cell = CellBox::of_frame(&self.frame);
+            if std::mem::take(&mut self.fit_when_shown) {
+                self.fit_view();
+            }
         }
         if self.applied_update != self.state.update_selection {
             // "update every frame" turned on while paused: the selection is made again at once
@@ -1373,7 +1391,7 @@ impl Viewer {
             self.reload_shaders();
         }
         if actions.fit_view {
-            self.fit_view();
+            self.ask_fitted_view();
         }
         if actions.screenshot {
             self.save_screenshot_now();
@@ -1724,6 +1742,7 @@ impl ApplicationHandler<UserEvent> for Viewer {
                     MouseScrollDelta::LineDelta(_, y) => f64::from(y),
                     MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
                 };
+                log::debug!("wheel {delta:?}: {lines} lines");
                 let toward = self.pick_at_cursor().map_or(self.camera.target, |(_, p)| p);
                 input::wheel_zoom(&mut self.camera, lines, toward);
                 self.request_redraw();

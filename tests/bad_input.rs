@@ -478,7 +478,7 @@ fn damage_inside_a_text_file_is_not_a_cut_end() {
         let r = io::open_trajectory(&p).unwrap();
         assert_eq!(r.frame_count(), kept, "{name}: {:?}", r.warnings());
         let damage = r.damaged_tail().unwrap_or_else(|| panic!("{name}: no damage told: {:?}", r.warnings()));
-        assert!(damage.contains("the file is damaged there, not cut short"), "{name}: {damage}");
+        assert!(damage.contains("it is damaged there, not cut short"), "{name}: {damage}");
         assert!(damage.contains(&format!("{}:", p.display())), "{name}: names no line: {damage}");
         let out = d.path().join(format!("{name}.xyz"));
         let o = export(&[p.to_str().unwrap(), "-o", out.to_str().unwrap()]);
@@ -490,6 +490,21 @@ fn damage_inside_a_text_file_is_not_a_cut_end() {
         let said = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success() && said.contains("counts from the end"), "{name}: {said}");
     }
+    // frame sizes say nothing: a long first frame (a comment of 4 kB) before the damage, and a last
+    // frame longer than the one before it (its comment too) cut short
+    let comment = format!("Properties=species:S:1:pos:R:3 {}", "x".repeat(4000));
+    let frames: Vec<String> = (0..4)
+        .map(|k| format!("3\n{}\nO 0 0 {k}\nH 1 0 {k}\nH 0 1 {k}\n", if k == 0 { comment.as_str() } else { "c" }))
+        .collect();
+    let lost = frames.concat().replacen("H 1 0 1\n", "", 1);
+    let p = write(d.path(), "long-first.xyz", lost.as_bytes());
+    let r = io::open_trajectory(&p).unwrap();
+    assert!(r.frame_count() == 1 && r.damaged_tail().is_some(), "{:?}", r.warnings());
+    let mut longer = frames[..3].concat() + &frames[3].replacen("\nc\n", &format!("\n{comment}\n"), 1);
+    longer.truncate(longer.len() - 12);
+    let p = write(d.path(), "long-last.xyz", longer.as_bytes());
+    let r = io::open_trajectory(&p).unwrap();
+    assert_eq!((r.frame_count(), r.damaged_tail()), (3, None), "{:?}", r.warnings());
     for (name, out) in [
         ("2r9r-1b.xyz", "cut.xyz"),
         ("nmr_neopetrosiamide.pdb", "cut.pdb"),

@@ -79,24 +79,24 @@ impl GroReader {
                     break 'frames; // blank lines at the end of the file
                 }
                 let what = format!("frame {} is cut short after its title", frames.len());
-                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what, scan.remaining() == 0)?;
                 break;
             };
             let n = match count {
                 Ok(n) => n,
                 Err(shown) => {
                     let what = format!("expected the atom count of a GRO frame, found {shown}");
-                    text::index_damage(path, frames.len(), &mut stopped, line + 1, what)?;
+                    text::index_damage(path, frames.len(), &mut stopped, line + 1, what, scan.remaining() == 0)?;
                     break;
                 }
             };
             if let Some(what) = text::count_too_large(n, scan.remaining(), MIN_ATOM_LINE) {
-                text::index_damage(path, frames.len(), &mut stopped, line + 1, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line + 1, what, true)?;
                 break;
             }
             if !frames.is_empty() && n != atoms {
                 let what = format!("frame {} has {n} atoms where the first has {atoms}", frames.len());
-                text::index_damage(path, frames.len(), &mut stopped, line + 1, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line + 1, what, scan.remaining() == 0)?;
                 break;
             }
             let got = scan.skip_lines(path, n as u64)?;
@@ -105,7 +105,7 @@ impl GroReader {
             // atom lines more or fewer than it announced
             if let Some(Err(why)) = box_line {
                 let what = format!("frame {} does not end with a box line where its {n} atoms do: {why}", frames.len());
-                text::index_damage(path, frames.len(), &mut stopped, line + 2 + n as u64, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line + 2 + n as u64, what, scan.remaining() == 0)?;
                 break;
             }
             if box_line.is_none() {
@@ -114,13 +114,13 @@ impl GroReader {
                     frames.len(),
                     if got == n as u64 { " and no box line" } else { "" }
                 );
-                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what, scan.remaining() == 0)?;
                 break;
             }
             atoms = n;
             frames.push(FrameEntry { offset, len: scan.offset() - offset, line });
         }
-        let damaged = text::stopped_at(&frames, scan.file_len(), stopped, &mut warnings);
+        let damaged = text::stopped_at(stopped, &mut warnings);
         if frames.is_empty() {
             return Err(Error::in_file(path, "no GRO frame found"));
         }

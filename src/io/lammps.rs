@@ -146,7 +146,7 @@ impl LammpsDumpReader {
                         format!("expected `ITEM: TIMESTEP`, found {shown}")
                     }
                 };
-                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what, scan.remaining() == 0)?;
                 break;
             }
             if l.starts_with(b"ITEM: UNITS")
@@ -160,7 +160,7 @@ impl LammpsDumpReader {
                 let here = scan.line();
                 let Some(l) = scan.next_line(path)? else {
                     let what = format!("frame {} is cut short before its atoms", frames.len());
-                    text::index_damage(path, frames.len(), &mut stopped, here, what)?;
+                    text::index_damage(path, frames.len(), &mut stopped, here, what, scan.remaining() == 0)?;
                     break 'frames;
                 };
                 if l.starts_with(b"ITEM: ATOMS") {
@@ -171,7 +171,7 @@ impl LammpsDumpReader {
                     || (l.starts_with(b"ITEM: TIMESTEP") && std::mem::replace(&mut timestep, true))
                 {
                     let what = format!("frame {} has no `ITEM: ATOMS` line before the next frame", frames.len());
-                    text::index_damage(path, frames.len(), &mut stopped, here, what)?;
+                    text::index_damage(path, frames.len(), &mut stopped, here, what, scan.remaining() == 0)?;
                     break 'frames;
                 }
                 if l.starts_with(b"ITEM: NUMBER OF ATOMS") {
@@ -179,23 +179,23 @@ impl LammpsDumpReader {
                     count = scan.next_line(path)?.and_then(text::parse_count);
                     if count.is_none() {
                         let what = "expected the number of atoms after `ITEM: NUMBER OF ATOMS`";
-                        text::index_damage(path, frames.len(), &mut stopped, here, what)?;
+                        text::index_damage(path, frames.len(), &mut stopped, here, what, scan.remaining() == 0)?;
                         break 'frames;
                     }
                 }
             }
             let Some(n) = count else {
                 let what = "the frame has no `ITEM: NUMBER OF ATOMS`";
-                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what, scan.remaining() == 0)?;
                 break;
             };
             if let Some(what) = text::count_too_large(n, scan.remaining(), MIN_ATOM_LINE) {
-                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what, true)?;
                 break;
             }
             if !frames.is_empty() && n != atoms {
                 let what = format!("frame {} has {n} atoms where the first has {atoms}", frames.len());
-                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what, scan.remaining() == 0)?;
                 break;
             }
             let got = scan.skip_lines(path, n as u64)?;
@@ -204,13 +204,13 @@ impl LammpsDumpReader {
                     "frame {} is cut short: {n} atoms announced, the file ends after {got} atom lines",
                     frames.len()
                 );
-                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what, scan.remaining() == 0)?;
                 break;
             }
             atoms = n;
             frames.push(FrameEntry { offset, len: scan.offset() - offset, line });
         }
-        let damaged = text::stopped_at(&frames, scan.file_len(), stopped, &mut warnings);
+        let damaged = text::stopped_at(stopped, &mut warnings);
         if frames.is_empty() {
             return Err(Error::in_file(path, "no LAMMPS dump frame found"));
         }

@@ -189,13 +189,15 @@ impl PdbReader {
         let mut stop = false;
         // a `MODEL` record opened the frame being scanned, and no `ENDMDL` or `END` closed it yet
         let mut in_model = false;
+        let file_len = scan.file_len();
         let mut close = |end: u64, start: u64, line: u64, count: usize, frames: &mut Vec<FrameEntry>| -> Result<bool> {
             if count == 0 {
                 return Ok(true);
             }
             if !frames.is_empty() && count != atoms {
                 let what = format!("model {} has {count} atoms where the first has {atoms}", frames.len() + 1);
-                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
+                // a model the end of the file closes may be one still being written
+                text::index_damage(path, frames.len(), &mut stopped, line, what, end >= file_len)?;
                 return Ok(false);
             }
             atoms = count;
@@ -254,7 +256,7 @@ impl PdbReader {
             }
         }
         warnings.extend(cryst1_warning.clone());
-        let damaged = text::stopped_at(&frames, scan.file_len(), stopped, &mut warnings);
+        let damaged = text::stopped_at(stopped, &mut warnings);
         if frames.is_empty() {
             return Err(Error::in_file(path, "no ATOM or HETATM records found"));
         }

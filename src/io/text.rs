@@ -429,53 +429,47 @@ pub fn split_lines(buf: &[u8], count: usize) -> (&[u8], &[u8], usize) {
 }
 
 /// Decide what a problem met while indexing means: an error when no complete frame precedes it, else
-/// what stopped the scan, into `stopped` (the complete frames before it stay readable), for
-/// [`stopped_at`] to tell damage from a file cut short.
+/// what stopped the scan, into `stopped` (the complete frames before it stay readable), with
+/// whether the file `ended` there: the scan had read it to its end (a frame the file ends inside,
+/// a count the rest of it cannot hold, a last line cut short), as opposed to a line that is wrong
+/// with more of the file after it. [`stopped_at`] tells the two apart.
 pub fn index_damage(
     path: &Path,
     complete: usize,
-    stopped: &mut Option<String>,
+    stopped: &mut Option<(String, bool)>,
     line: u64,
     what: impl Into<String>,
+    ended: bool,
 ) -> Result<()> {
     let what = what.into();
     if complete == 0 {
         return Err(Error::at_line(path, line, what));
     }
-    *stopped = Some(format!(
+    let warning = format!(
         "{what} ({}:{line}); the {complete} complete frame{} before it {} kept",
         path.display(),
         if complete == 1 { "" } else { "s" },
         if complete == 1 { "is" } else { "are" }
-    ));
+    );
+    *stopped = Some((warning, ended));
     Ok(())
 }
 
-/// What a scan that [`index_damage`] stopped (`stopped`) after the complete `frames` met, its
-/// warning put into `warnings`: damage (returned: what the warning says of it) where more bytes
-/// follow the last complete frame than a whole frame holds, so that the file goes on past the
-/// problem (a line lost or put in, a frame's atoms changed); else a last frame the file ends
-/// inside, cut short or still being written, as the binary readers tell one (`None`). A frame may
-/// be up to 1/32 longer than the last complete one (a title whose time grew a digit) and still be
-/// the cut one.
-pub fn stopped_at(
-    frames: &[FrameEntry],
-    file_len: u64,
-    stopped: Option<String>,
-    warnings: &mut Vec<String>,
-) -> Option<String> {
-    let stopped = stopped?;
-    let last = frames.last()?;
-    let after = file_len.saturating_sub(last.offset.saturating_add(last.len));
-    if after > last.len.saturating_add(last.len / 32) {
-        let damage = format!(
-            "{stopped}, and {after} bytes follow, more than a frame holds: the file is damaged there, not cut short"
-        );
-        warnings.push(damage.clone());
-        Some(damage)
-    } else {
+/// What a scan that [`index_damage`] stopped (`stopped`) met, its warning put into `warnings`:
+/// damage (returned: what the warning says of it) where the file goes on after the problem (a
+/// line lost or put in, a frame of another atom count), as a binary reader finds a header that
+/// lies; else a last frame the file ends inside, cut short or still being written, which a reader
+/// following the file waits on (`None`). Frame sizes say nothing here: a frame may be longer than
+/// the one before it (a title whose time grew, velocities or an extended comment that begin).
+pub fn stopped_at(stopped: Option<(String, bool)>, warnings: &mut Vec<String>) -> Option<String> {
+    let (stopped, ended) = stopped?;
+    if ended {
         warnings.push(format!("{stopped}: {}", super::CUT_OR_BEING_WRITTEN));
         None
+    } else {
+        let damage = format!("{stopped}, and the file goes on after it: it is damaged there, not cut short");
+        warnings.push(damage.clone());
+        Some(damage)
     }
 }
 

@@ -89,12 +89,12 @@ impl XyzReader {
                     } else {
                         format!("expected the atom count of an XYZ frame, found {shown}")
                     };
-                    text::index_damage(path, frames.len(), &mut stopped, line, what)?;
+                    text::index_damage(path, frames.len(), &mut stopped, line, what, scan.remaining() == 0)?;
                     break;
                 }
             };
             if let Some(what) = text::count_too_large(n, scan.remaining(), MIN_ATOM_LINE) {
-                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what, true)?;
                 break;
             }
             if !frames.is_empty() && n != atoms {
@@ -102,7 +102,7 @@ impl XyzReader {
                 // an atom line
                 let what = lost_atom_line(&file, &mut frames, atoms)
                     .unwrap_or_else(|| format!("frame {} has {n} atoms where the first has {atoms}", frames.len()));
-                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what, scan.remaining() == 0)?;
                 break;
             }
             let want = n as u64 + 1;
@@ -113,13 +113,13 @@ impl XyzReader {
                     frames.len(),
                     got.saturating_sub(1)
                 );
-                text::index_damage(path, frames.len(), &mut stopped, line, what)?;
+                text::index_damage(path, frames.len(), &mut stopped, line, what, scan.remaining() == 0)?;
                 break;
             }
             atoms = n;
             frames.push(FrameEntry { offset, len: scan.offset() - offset, line });
         }
-        let damaged = text::stopped_at(&frames, scan.file_len(), stopped, &mut warnings);
+        let damaged = text::stopped_at(stopped, &mut warnings);
         if frames.is_empty() {
             return Err(Error::in_file(path, "no XYZ frame found"));
         }

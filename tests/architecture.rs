@@ -28,17 +28,27 @@ fn src() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("src")
 }
 
+/// The code of a line: what comes before a `//` comment.
+fn code(line: &str) -> &str {
+    line.split("//").next().unwrap_or_default()
+}
+
 #[test]
 fn only_render_calls_gl() {
     let all = sources(&src());
     assert!(all.len() > 20, "the crate's sources were not found under {}", src().display());
     let render = src().join("render");
-    let calling: Vec<_> = all
-        .iter()
-        .filter(|(p, text)| !p.starts_with(&render) && text.contains("HasContext"))
-        .map(|(p, _)| p.display().to_string())
-        .collect();
-    assert!(calling.is_empty(), "GL called outside src/render: {calling:?}");
+    // glow's `HasContext` is the trait every GL call goes through: outside `render` it is neither
+    // named nor brought in by a glob (`use glow::*`), and nothing else of glow is imported
+    let mut calling = Vec::new();
+    for (path, text) in all.iter().filter(|(p, _)| !p.starts_with(&render)) {
+        for line in text.lines().map(code) {
+            if line.contains("HasContext") || line.contains("use glow") || line.contains("glow::*") {
+                calling.push(format!("{}: {}", path.display(), line.trim()));
+            }
+        }
+    }
+    assert!(calling.is_empty(), "GL called outside src/render: {calling:#?}");
     let io_with_gl: Vec<_> = sources(&src().join("io"))
         .into_iter()
         .filter(|(_, text)| text.contains("glow"))
@@ -55,7 +65,10 @@ fn unsafe_only_in_render_and_the_window_context() {
         if path.starts_with(&render) {
             continue;
         }
-        let blocks: Vec<&str> = text.lines().filter(|l| l.contains("unsafe {") || l.contains("unsafe fn")).collect();
+        // every use of the word in code, whatever follows it (`unsafe{`, a brace on the next line),
+        // but for the lint's name (`#![allow(unsafe_code)]`)
+        let blocks: Vec<&str> =
+            text.lines().map(code).filter(|l| l.replace("unsafe_code", "").contains("unsafe")).collect();
         if path == window {
             // the glutin context, its surface and glow's loader: the three calls that make the context
             assert!(blocks.len() <= 3, "{}: unsafe beyond making the context: {blocks:#?}", path.display());

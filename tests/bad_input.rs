@@ -462,6 +462,8 @@ fn damage_inside_a_text_file_is_not_a_cut_end() {
     let gro = format!("{}\n{}\n", gro.trim_end(), gro.trim_end());
     let pdb = std::fs::read_to_string(data("nmr_neopetrosiamide.pdb")).unwrap();
     let model_2 = pdb.lines().enumerate().filter(|(_, l)| l.starts_with("MODEL")).nth(1).unwrap().0;
+    let model_3 = pdb.lines().enumerate().filter(|(_, l)| l.starts_with("MODEL")).nth(2).unwrap().0;
+    let end_3 = pdb.lines().enumerate().filter(|(_, l)| l.starts_with("ENDMDL")).nth(2).unwrap().0;
     let dump = std::fs::read_to_string(data("image_vf.lammpstrj")).unwrap();
     // (name, the file with a line lost in frame 1 or 3, the frames kept before it)
     let damaged = [
@@ -469,6 +471,10 @@ fn damage_inside_a_text_file_is_not_a_cut_end() {
         ("lost.gro", without_lines(&gro, |i| i == 12), 1),
         ("lost.pdb", without_lines(&pdb, |i| i == model_2 + 5), 1),
         ("lost.lammpstrj", without_lines(&dump, |i| (29..32).contains(&i)), 1),
+        // a count the rest of the file cannot hold, in frame 2 of 10: no writer still writing it
+        ("count.xyz", with_line(&xyz, 2 * 1286 + 1, "99999999"), 2),
+        // the last model whole (its ENDMDL the file's last line) but an atom short
+        ("last.pdb", without_lines(&pdb, |i| i == model_3 + 5 || i > end_3), 2),
     ];
     let export = |args: &[&str]| {
         std::process::Command::new(env!("CARGO_BIN_EXE_atomcast")).arg("export").args(args).output().unwrap()

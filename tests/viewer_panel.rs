@@ -221,16 +221,24 @@ fn keys_toggle_only_what_their_checkbox_could() {
         assert!(s.toggle_by_key(key), "{key}");
         assert_eq!(s.status, "", "after {key}");
     }
-    // other news is not a refusal: a key leaves it
+    // other news is not a refusal: a key leaves it, even where it came after a refusal
     s.status = "saved atomcast-1.png".into();
     s.acted();
     assert_eq!(s.status, "saved atomcast-1.png");
+
     assert!(s.show_cell && s.depth_cue && s.whole && s.orthographic);
     for key in ["C", "D", "W", "O"] {
         assert!(s.toggle_by_key(key), "{key}");
     }
     assert!(!s.show_cell && !s.depth_cue && !s.whole && !s.orthographic);
     assert!(!s.toggle_by_key("x"));
+    // news put on the line after a refusal stays when a key does something
+    s.version = ShaderVersion::V2;
+    assert!(!s.toggle_by_key("d"));
+    s.status = "cannot read frame 5".into();
+    s.version = ShaderVersion::Best;
+    assert!(s.toggle_by_key("d"));
+    assert_eq!(s.status, "cannot read frame 5");
 }
 
 #[test]

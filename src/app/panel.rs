@@ -155,10 +155,10 @@ pub struct PanelState {
     pub shader_error: Option<String>,
     /// One line of news (a screenshot saved, a read error).
     pub status: String,
-    /// `status` says why a key or a pick did nothing ([`PanelState::refuse`]): the next key, pick
-    /// or version change that does something clears it ([`PanelState::acted`]), or it would go on
-    /// telling of a refusal that no longer holds.
-    status_refusal: bool,
+    /// Why a key or a pick did nothing, as [`PanelState::refuse`] put it on the status line: the
+    /// next key, pick or version change that does something clears it there
+    /// ([`PanelState::acted`]), unless other news took the line since.
+    status_refusal: Option<String>,
     /// The statistics section.
     pub stats: Statistics,
     /// The file section.
@@ -208,7 +208,7 @@ impl PanelState {
             shader_dir: None,
             shader_error: None,
             status: String::new(),
-            status_refusal: false,
+            status_refusal: None,
             stats: Statistics::default(),
             facts: FileFacts::default(),
         }
@@ -252,14 +252,14 @@ impl PanelState {
 
     /// Say on the status line why a key or a pick did nothing, until the next one that does.
     pub fn refuse(&mut self, why: String) {
-        self.status = why;
-        self.status_refusal = true;
+        self.status.clone_from(&why);
+        self.status_refusal = Some(why);
     }
 
     /// A key, pick or version change did something: a refusal on the status line no longer holds,
-    /// and goes (other news stays).
+    /// and goes (other news stays, a read error or a screenshot saved since the refusal among it).
     pub fn acted(&mut self) {
-        if std::mem::take(&mut self.status_refusal) {
+        if self.status_refusal.take().is_some_and(|why| why == self.status) {
             self.status.clear();
         }
     }
@@ -494,7 +494,7 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
                 }
                 if state.light.direction == [0.0; 3] {
                     state.light.direction = before;
-                    state.status = "a light direction of 0, 0, 0 lights nothing: the last one stays".into();
+                    state.refuse("a light direction of 0, 0, 0 lights nothing: the last one stays".into());
                 }
             });
             ui.add(egui::Slider::new(&mut state.light.intensity, 0.0..=2.0).custom_parser(finite).text("intensity"));

@@ -1171,6 +1171,11 @@ impl Viewer {
             }
         }
         let wanted = self.state.playback.current();
+        if self.fit_when_shown && self.stream.has_failed(wanted) {
+            // the frame R waited for cannot be read: the frame on screen is fitted instead
+            self.fit_when_shown = false;
+            self.fit_view();
+        }
         if self.shown != Some(wanted)
             && let Some(d) = self.stream.take_frame(wanted, &mut self.frame)
         {
@@ -1680,6 +1685,10 @@ impl ApplicationHandler<UserEvent> for Viewer {
                 let (dx, dy) = (position.x - self.cursor.0, position.y - self.cursor.1);
                 self.cursor = (position.x, position.y);
                 let h = g.window.inner_size().height;
+                if self.drag.is_some() {
+                    // the view the user turns or moves is no longer one R waits to fit
+                    self.fit_when_shown = false;
+                }
                 match self.drag {
                     Some(MouseButton::Left) => input::orbit_drag(&mut self.camera, dx, dy),
                     Some(MouseButton::Right | MouseButton::Middle) => input::pan_drag(&mut self.camera, dx, dy, h),
@@ -1743,6 +1752,7 @@ impl ApplicationHandler<UserEvent> for Viewer {
                     MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
                 };
                 log::debug!("wheel {delta:?}: {lines} lines");
+                self.fit_when_shown = false;
                 let toward = self.pick_at_cursor().map_or(self.camera.target, |(_, p)| p);
                 input::wheel_zoom(&mut self.camera, lines, toward);
                 self.request_redraw();

@@ -189,13 +189,15 @@ impl LammpsDumpReader {
                 text::index_damage(path, frames.len(), &mut stopped, line, what, scan.remaining() == 0)?;
                 break;
             };
-            if let Some(what) = text::count_too_large(n, scan.remaining(), MIN_ATOM_LINE) {
-                text::index_damage(path, frames.len(), &mut stopped, line, what, true)?;
-                break;
-            }
             if !frames.is_empty() && n != atoms {
                 let what = format!("frame {} has {n} atoms where the first has {atoms}", frames.len());
                 text::index_damage(path, frames.len(), &mut stopped, line, what, scan.remaining() == 0)?;
+                break;
+            }
+            // (after the count check: a count the rest of the file cannot hold is a writer still
+            // writing that frame only where it is the count the frames have)
+            if let Some(what) = text::count_too_large(n, scan.remaining(), MIN_ATOM_LINE) {
+                text::index_damage(path, frames.len(), &mut stopped, line, what, true)?;
                 break;
             }
             let got = scan.skip_lines(path, n as u64)?;

@@ -476,7 +476,8 @@ pub trait TrajectoryReader: Send + Sync {
     }
     /// Where the frames end at bytes that cannot be a frame (not a frame cut short, which a writer
     /// may still be finishing): what the reader warned of it. A followed file goes no further
-    /// there. The default: none known (text formats cannot tell the two apart from a refresh).
+    /// there. The text formats tell it from a cut end by where their scan met the problem: with
+    /// more of the file after it, or at its end ([`text::stopped_at`]). The default: none known.
     fn damaged_tail(&self) -> Option<&str> {
         None
     }

@@ -190,14 +190,21 @@ impl PdbReader {
         // a `MODEL` record opened the frame being scanned, and no `ENDMDL` or `END` closed it yet
         let mut in_model = false;
         let file_len = scan.file_len();
-        let mut close = |end: u64, start: u64, line: u64, count: usize, frames: &mut Vec<FrameEntry>| -> Result<bool> {
+        // `marked`: a record (MODEL, ENDMDL, END) closes the frame, which proves it whole
+        let mut close = |end: u64,
+                         start: u64,
+                         line: u64,
+                         count: usize,
+                         frames: &mut Vec<FrameEntry>,
+                         marked: bool|
+         -> Result<bool> {
             if count == 0 {
                 return Ok(true);
             }
             if !frames.is_empty() && count != atoms {
                 let what = format!("model {} has {count} atoms where the first has {atoms}", frames.len() + 1);
-                // a model the end of the file closes may be one still being written
-                text::index_damage(path, frames.len(), &mut stopped, line, what, end >= file_len)?;
+                // a model that only the end of the file closes may be one still being written
+                text::index_damage(path, frames.len(), &mut stopped, line, what, !marked && end >= file_len)?;
                 return Ok(false);
             }
             atoms = count;
@@ -212,7 +219,7 @@ impl PdbReader {
                     in_frame += 1;
                 }
             } else if line.starts_with(b"MODEL") {
-                if !close(offset, start, start_line, in_frame, &mut frames)? {
+                if !close(offset, start, start_line, in_frame, &mut frames, true)? {
                     stop = true;
                     break;
                 }
@@ -221,7 +228,7 @@ impl PdbReader {
             } else if line.starts_with(b"ENDMDL") {
                 in_model = false;
                 let end = scan.offset();
-                if !close(end, start, start_line, in_frame, &mut frames)? {
+                if !close(end, start, start_line, in_frame, &mut frames, true)? {
                     stop = true;
                     break;
                 }
@@ -231,7 +238,7 @@ impl PdbReader {
                 // `MODEL`: `END` closes a frame, and atom records after it begin the next
                 in_model = false;
                 let end = scan.offset();
-                if !close(end, start, start_line, in_frame, &mut frames)? {
+                if !close(end, start, start_line, in_frame, &mut frames, true)? {
                     stop = true;
                     break;
                 }
@@ -248,7 +255,7 @@ impl PdbReader {
         if !stop {
             let end = scan.offset();
             let before = frames.len();
-            close(end, start, start_line, in_frame, &mut frames)?;
+            close(end, start, start_line, in_frame, &mut frames, false)?;
             last_open = frames.len() > before;
             if last_open && in_model {
                 let what = format!("model {} has no ENDMDL: the file may be cut short inside it", frames.len());

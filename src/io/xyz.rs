@@ -93,16 +93,18 @@ impl XyzReader {
                     break;
                 }
             };
-            if let Some(what) = text::count_too_large(n, scan.remaining(), MIN_ATOM_LINE) {
-                text::index_damage(path, frames.len(), &mut stopped, line, what, true)?;
-                break;
-            }
             if !frames.is_empty() && n != atoms {
                 // the number may be the comment (a step, say) of the frame after one that lost
                 // an atom line
                 let what = lost_atom_line(&file, &mut frames, atoms)
                     .unwrap_or_else(|| format!("frame {} has {n} atoms where the first has {atoms}", frames.len()));
                 text::index_damage(path, frames.len(), &mut stopped, line, what, scan.remaining() == 0)?;
+                break;
+            }
+            // (after the count check: a count the rest of the file cannot hold is a writer still
+            // writing that frame only where it is the count the frames have)
+            if let Some(what) = text::count_too_large(n, scan.remaining(), MIN_ATOM_LINE) {
+                text::index_damage(path, frames.len(), &mut stopped, line, what, true)?;
                 break;
             }
             let want = n as u64 + 1;

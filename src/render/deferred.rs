@@ -1800,7 +1800,7 @@ fn read_region<T: bytemuck::Pod>(
     buf: &mut Vec<T>,
     rect: Option<[u32; 4]>,
 ) {
-    read_pixels_into(gl, g.framebuffer, attachment, (format, kind), (g.width, g.height), rect, buf);
+    read_pixels_into(gl, Some(g.framebuffer), attachment, (format, kind), (g.width, g.height), rect, buf);
 }
 
 fn delete_gbuffer(gl: &glow::Context, g: GBuffer) {

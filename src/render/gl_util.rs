@@ -19,14 +19,15 @@ pub fn check_error(gl: &glow::Context, what: &str) -> Result<(), String> {
 }
 
 /// Read a rectangle `[x0, x1) × [y0, y1)` (GL window coordinates) of `framebuffer`'s `attachment`
-/// (`None`: its depth) into `buf`, a `width × height` image bottom row first, at the rectangle's
+/// (`None`: its depth; the framebuffer `None`: the window's, whose colour is `BACK`) into `buf`, a `width × height` image bottom row first, at the rectangle's
 /// place (`GL_PACK_ROW_LENGTH`). `buf` is resized to the image and zeroed first, so every pixel
 /// outside the rectangle reads 0; `rect: None` reads nothing. The rectangle is clipped to the image.
-/// Leaves the framebuffer's read buffer at `COLOR_ATTACHMENT0` and no framebuffer bound for reading.
+/// Leaves the framebuffer's read buffer at `COLOR_ATTACHMENT0` (the window's at `BACK`) and no
+/// framebuffer bound for reading.
 #[allow(clippy::too_many_arguments)]
 pub fn read_pixels_into<T: bytemuck::Pod>(
     gl: &glow::Context,
-    framebuffer: glow::Framebuffer,
+    framebuffer: Option<glow::Framebuffer>,
     attachment: Option<u32>,
     (format, kind): (u32, u32),
     (width, height): (u32, u32),
@@ -42,7 +43,7 @@ pub fn read_pixels_into<T: bytemuck::Pod>(
     }
     let Some(first) = buf.get_mut(y0 as usize * w + x0 as usize..) else { return };
     unsafe {
-        gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(framebuffer));
+        gl.bind_framebuffer(glow::READ_FRAMEBUFFER, framebuffer);
         if let Some(a) = attachment {
             gl.read_buffer(a);
         }
@@ -59,17 +60,17 @@ pub fn read_pixels_into<T: bytemuck::Pod>(
         );
         gl.pixel_store_i32(glow::PACK_ROW_LENGTH, 0);
         if attachment.is_some() {
-            gl.read_buffer(glow::COLOR_ATTACHMENT0);
+            gl.read_buffer(if framebuffer.is_some() { glow::COLOR_ATTACHMENT0 } else { glow::BACK });
         }
         gl.bind_framebuffer(glow::READ_FRAMEBUFFER, None);
     }
 }
 
-/// A whole `width × height` image of `framebuffer`'s `attachment` (`None`: its depth), row 0 at the
-/// top (PNG order; GL reads bottom row first).
+/// A whole `width × height` image of `framebuffer`'s `attachment` (as [`read_pixels_into`]), row 0
+/// at the top (PNG order; GL reads bottom row first).
 pub fn read_image<T: bytemuck::Pod>(
     gl: &glow::Context,
-    framebuffer: glow::Framebuffer,
+    framebuffer: Option<glow::Framebuffer>,
     attachment: Option<u32>,
     format: (u32, u32),
     (width, height): (u32, u32),

@@ -196,7 +196,7 @@ impl Headless {
     }
 
     fn read<T: bytemuck::Pod>(&self, attachment: Option<u32>, format: (u32, u32)) -> Vec<T> {
-        read_image(&self.gl, self.framebuffer, attachment, format, (self.width, self.height))
+        read_image(&self.gl, Some(self.framebuffer), attachment, format, (self.width, self.height))
     }
 
     /// Release the framebuffer and its attachments; the context goes when `self` is dropped.

@@ -234,7 +234,7 @@ impl RenderTarget {
     }
 
     fn read<T: bytemuck::Pod>(&self, gl: &glow::Context, attachment: Option<u32>, format: (u32, u32)) -> Vec<T> {
-        read_image(gl, self.framebuffer, attachment, format, (self.width, self.height))
+        read_image(gl, Some(self.framebuffer), attachment, format, (self.width, self.height))
     }
 }
 
@@ -263,28 +263,6 @@ pub fn clear_window_left_of(gl: &glow::Context, (width, height): (u32, u32), sce
 /// The window's back buffer (`width`×`height`) as RGBA8, row 0 at the top (PNG order), what the
 /// next swap shows; opaque (alpha 255), whatever alpha the panel's blending left there.
 pub fn read_window_rgba(gl: &glow::Context, width: u32, height: u32) -> Vec<u8> {
-    let mut rgba = vec![0u8; width as usize * height as usize * 4];
-    unsafe {
-        gl.bind_framebuffer(glow::READ_FRAMEBUFFER, None);
-        gl.read_buffer(glow::BACK);
-        gl.pixel_store_i32(glow::PACK_ALIGNMENT, 1);
-        gl.read_pixels(
-            0,
-            0,
-            width as i32,
-            height as i32,
-            glow::RGBA,
-            glow::UNSIGNED_BYTE,
-            glow::PixelPackData::Slice(Some(&mut rgba)),
-        );
-    }
-    let row = width as usize * 4;
-    let mut top_first = Vec::with_capacity(rgba.len());
-    for line in rgba.chunks_exact(row.max(1)).rev() {
-        top_first.extend_from_slice(line);
-    }
-    for alpha in top_first.iter_mut().skip(3).step_by(4) {
-        *alpha = 255;
-    }
-    top_first
+    let rgba: Vec<[u8; 4]> = read_image(gl, None, Some(glow::BACK), (glow::RGBA, glow::UNSIGNED_BYTE), (width, height));
+    rgba.into_iter().flat_map(|[r, g, b, _]| [r, g, b, 255]).collect()
 }

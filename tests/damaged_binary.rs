@@ -418,8 +418,8 @@ fn a_trr_version_string_length_that_lies_is_damage_at_its_byte() {
     assert_refused(open_trr(&p), &["byte 4", "version string length -1"]);
 }
 
-/// The sizes of a TRR header's ir, e, top and sym blocks, which no writer since GROMACS 4 fills
-/// (it writes 0): a size there is damage at its byte, not a frame past the end of the file that a
+/// The sizes of a TRR header's ir, e, top and sym blocks, which today's writers leave at 0 (the
+/// header keeps them for backward compatibility): a size there is damage at its byte, not a frame past the end of the file that a
 /// writer is still finishing (frame 2's ir size, 32 MB in a 4.8 kB file), nor bytes to skip into
 /// the next frame (a size of 4). The frames before it are kept, and the reader tells the damage.
 #[test]

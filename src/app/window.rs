@@ -1,7 +1,8 @@
 //! The viewer window: a winit 0.30 event loop, a glutin 0.32 context made through glutin-winit, egui
 //! through egui_glow, and the `Viewer` that ties input, panel, playback and streaming to the
 //! renderer. GL is called here only to make the context (the `unsafe` below); clearing the
-//! window and reading it back for screenshots are [`crate::render::target`]'s, and spheres are drawn by [`crate::render::MoleculeRenderer`] into an offscreen
+//! window and reading it back for screenshots are [`crate::render::target`]'s, and spheres are
+//! drawn by [`crate::render::MoleculeRenderer`] into an offscreen
 //! [`RenderTarget`] with a 32-bit float depth buffer (what `best`'s reversed-Z needs; the window's own
 //! depth buffer has 24 bits), whose colour is copied into the window to the right of the panel. No
 //! file parsing in here.

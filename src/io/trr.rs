@@ -76,9 +76,9 @@ fn parse_header(path: &Path, at: u64, b: &[u8]) -> Result<Option<Header>> {
     if let Some(i) = c.iter().take(11).position(|&s| s < 0) {
         return Err(bad(counts_at + 4 * i, format!("negative size or count {}", c.get(i).copied().unwrap_or(0))));
     }
-    // ir, e, top and sym: blocks kept in the header for compatibility with GROMACS before 4, which
-    // no writer fills since and no reader reads (GROMACS and xdrfile skip nothing for them): a size
-    // there is a header that lies, not a frame a writer is still finishing
+    // ir, e, top and sym: blocks the header keeps for backward compatibility (GROMACS's own name
+    // for them), which today's writers leave at 0 and no reader reads (GROMACS and xdrfile skip
+    // nothing for them): a size there is a header that lies, not a frame still being written
     for (i, name) in [(0, "ir"), (1, "e"), (5, "top"), (6, "sym")] {
         if let Some(&size) = c.get(i).filter(|&&size| size != 0) {
             return Err(bad(

@@ -827,7 +827,8 @@ fn numbers_typed_into_the_fields_are_taken_as_typed_or_refused() {
 /// A window made too narrow for the panel narrows it only while it is so narrow: with room again
 /// the panel has the width it had (egui kept the narrow one: 278 of 300 points after a resize),
 /// whether the window comes back at once or is dragged wider a few points at a time; a width the
-/// user drags the panel to is the one that comes back.
+/// user drags the panel to is the one that comes back. However narrow the window, the scene keeps
+/// 100 points of it (down to a panel of 120).
 #[test]
 fn the_panel_gets_its_width_back_when_the_window_does() {
     let drawn = |h: &Harness<'static, PanelState>| h.state().panel_drawn.unwrap().0;
@@ -841,6 +842,12 @@ fn the_panel_gets_its_width_back_when_the_window_does() {
         h.run();
         let narrow = drawn(&h);
         assert!(narrow < wide - 50.0, "the narrow window did not narrow the panel: {narrow}");
+        // and the scene keeps a width of its own (the panel covered all of a 250-point window)
+        h.set_size(egui::vec2(250.0, 700.0));
+        h.run();
+        assert!(drawn(&h) <= 150.5, "the panel leaves the scene {} of 250 points", 250.0 - drawn(&h));
+        h.set_size(egui::vec2(200.0, 700.0));
+        h.run();
         let widths: Vec<f32> = if steps { (21..=110).map(|k| 10.0 * k as f32).collect() } else { vec![1100.0] };
         for w in widths {
             h.set_size(egui::vec2(w, 700.0));

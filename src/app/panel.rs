@@ -362,7 +362,11 @@ pub fn show_side_panel(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) 
     // egui keeps the width a narrow window clamped the panel to; with room again, the width the
     // user left it at comes back (one pass at that exact width, which egui then keeps)
     let room = ui.available_width();
-    let mut panel = egui::Panel::left("atomcast-panel").default_size(PANEL_WIDTH).resizable(true);
+    // in a window too narrow for both, the scene keeps its least width (the panel then scrolls
+    // and wraps; P hides it), down to a panel of NARROWEST_PANEL
+    let widest = (room - MIN_SCENE_WIDTH).max(NARROWEST_PANEL);
+    let mut panel =
+        egui::Panel::left("atomcast-panel").default_size(PANEL_WIDTH.min(widest)).max_size(widest).resizable(true);
     let roomy = |width: f32| room >= width + MIN_SCENE_WIDTH;
     if roomy(state.panel_width) && state.panel_drawn.is_some_and(|(w, _)| w + 0.5 < state.panel_width) {
         panel = panel.exact_size(state.panel_width);
@@ -392,6 +396,9 @@ pub fn show_side_panel(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) 
 
 /// The scene's width, points, below which a window is too narrow for the panel's own width.
 const MIN_SCENE_WIDTH: f32 = 100.0;
+
+/// The panel's least width, points, however narrow the window.
+const NARROWEST_PANEL: f32 = 120.0;
 
 /// The panel's contents, into any `ui`.
 pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) -> PanelActions {

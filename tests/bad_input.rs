@@ -484,12 +484,12 @@ fn damage_inside_a_text_file_is_not_a_cut_end() {
         let r = io::open_trajectory(&p).unwrap();
         assert_eq!(r.frame_count(), kept, "{name}: {:?}", r.warnings());
         let damage = r.damaged_tail().unwrap_or_else(|| panic!("{name}: no damage told: {:?}", r.warnings()));
-        assert!(damage.contains("it is damaged there, not cut short"), "{name}: {damage}");
+        assert!(damage.contains("the file goes on after it: its frames end there"), "{name}: {damage}");
         assert!(damage.contains(&format!("{}:", p.display())), "{name}: names no line: {damage}");
         let out = d.path().join(format!("{name}.xyz"));
         let o = export(&[p.to_str().unwrap(), "-o", out.to_str().unwrap()]);
         let said = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success() && said.contains("damaged there"), "{name}: {said}");
+        assert!(!o.status.success() && said.contains("its frames end there"), "{name}: {said}");
         // the frames before the damage were written, whole
         assert_eq!(io::open_trajectory(&out).unwrap().frame_count(), kept, "{name}: {said}");
         let o = export(&[p.to_str().unwrap(), "-o", out.to_str().unwrap(), "--frames", "-1"]);

@@ -190,7 +190,10 @@ impl LammpsDumpReader {
                 break;
             };
             if !frames.is_empty() && n != atoms {
-                let what = format!("frame {} has {n} atoms where the first has {atoms}", frames.len());
+                let what = format!(
+                    "frame {} has {n} atoms where the first has {atoms} (a trajectory is read as frames of one atom count)",
+                    frames.len()
+                );
                 text::index_damage(path, frames.len(), &mut stopped, line, what, scan.remaining() == 0)?;
                 break;
             }

@@ -467,7 +467,7 @@ pub fn stopped_at(stopped: Option<(String, bool)>, warnings: &mut Vec<String>) -
         warnings.push(format!("{stopped}: {}", super::CUT_OR_BEING_WRITTEN));
         None
     } else {
-        let damage = format!("{stopped}, and the file goes on after it: it is damaged there, not cut short");
+        let damage = format!("{stopped}, and the file goes on after it: its frames end there (not a file cut short)");
         warnings.push(damage.clone());
         Some(damage)
     }

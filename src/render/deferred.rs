@@ -1256,6 +1256,7 @@ impl DeferredRenderer {
                     let job = scope.spawn(|| chunk_list(chunks.chunks(), &volume, pad, culling));
                     unread += self.draw_round(gl, params, frame, &mut drawn, &round, &mut report);
                     unrecorded += round.unrecorded;
+                    log::trace!("  seed draw submitted {:?}", t.elapsed());
                     job.join()
                 });
                 self.chunks = chunks;
@@ -1653,21 +1654,26 @@ fn chunk_list(chunks: &[Chunk], volume: &ViewVolume, pad: f64, culling: Culling)
     }
     let tsort = std::time::Instant::now();
     if culling.front_to_back || culling.occlusion {
-        // sorted as 16-byte (key, index) pairs, then put in that order: sorting the 80-byte
-        // candidates themselves moved five times the bytes (1.5 ms for 15.6k chunks)
-        let mut order: Vec<(u64, u32)> =
-            candidates.iter().enumerate().map(|(i, c)| (ordered_bits(c.key), i as u32)).collect();
+        // sorted as one integer a chunk, the key's f32 bits over the index, then put in that
+        // order: sorting the 80-byte candidates themselves moved ten times the bytes (1.5 ms for
+        // 15.6k chunks), and (f64 key, index) pairs took twice as long. Keys equal in f32 keep
+        // the chunks' order, an order as good for the rounds.
+        let mut order: Vec<u64> = candidates
+            .iter()
+            .enumerate()
+            .map(|(i, c)| u64::from(ordered_bits(c.key as f32)) << 32 | i as u64)
+            .collect();
         order.sort_unstable();
-        candidates = order.iter().filter_map(|&(_, i)| candidates.get(i as usize).copied()).collect();
+        candidates = order.iter().filter_map(|&k| candidates.get(k as u32 as usize).copied()).collect();
     }
     log::trace!("chunks bounded in {:?}, sorted in {:?}", tsort - t0, tsort.elapsed());
     (candidates, outside)
 }
 
-/// The bits of `x` as an integer that sorts as `f64::total_cmp` sorts the floats.
-fn ordered_bits(x: f64) -> u64 {
+/// The bits of `x` as an integer that sorts as `f32::total_cmp` sorts the floats.
+fn ordered_bits(x: f32) -> u32 {
     let bits = x.to_bits();
-    if bits >> 63 == 1 { !bits } else { bits | (1 << 63) }
+    if bits >> 31 == 1 { !bits } else { bits | (1 << 31) }
 }
 
 /// The rounds' atoms gathered in parallel, put together in order.
@@ -1979,9 +1985,9 @@ mod tests {
 
     #[test]
     fn ordered_bits_sort_as_total_cmp_sorts() {
-        let mut xs = vec![3.5, -0.0, 0.0, -1e300, 1e-300, f64::INFINITY, f64::NEG_INFINITY, -2.25, 7.0, -7.0, 1.0];
+        let mut xs = vec![3.5, -0.0, 0.0, -1e30, 1e-30, f32::INFINITY, f32::NEG_INFINITY, -2.25, 7.0, -7.0, 1.0];
         let mut by_bits = xs.clone();
-        xs.sort_by(f64::total_cmp);
+        xs.sort_by(f32::total_cmp);
         by_bits.sort_by_key(|&x| ordered_bits(x));
         assert_eq!(
             xs.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),

@@ -238,6 +238,25 @@ fn frames_with_a_different_atom_count_end_the_trajectory() {
     let r = xyz::XyzReader::open(&p).unwrap();
     assert_eq!(r.frame_count(), 2);
     assert!(r.warnings()[0].contains(&format!("{}:7", p.display())), "{:?}", r.warnings());
+    let said = "frame 2 has 2 atoms where the first has 1 (a trajectory is read as frames of one atom count)";
+    assert!(r.warnings()[0].contains(said), "{:?}", r.warnings());
+    // a GRO whose second frame lost a water, with a third frame after it
+    let gro = std::fs::read_to_string(data("two_water_gro_multiframe.gro")).unwrap();
+    let frames: Vec<&str> = gro.lines().collect();
+    let (first, second) = frames.split_at(frames.len() / 2);
+    let mut short = vec![second[0], "    3"];
+    short.extend(&second[2..5]);
+    short.push(second[8]);
+    let text = [first, &short[..], first].concat().join("\n") + "\n";
+    let p = write(d.path(), "c.gro", text.as_bytes());
+    let r = gro::GroReader::open(&p).unwrap();
+    assert_eq!(r.frame_count(), 1, "{:?}", r.warnings());
+    let said = "frame 1 has 3 atoms where the first has 6 (a trajectory is read as frames of one atom count)";
+    assert!(
+        r.warnings().iter().any(|w| w.contains(said) && w.contains(&format!("{}:", p.display()))),
+        "{:?}",
+        r.warnings()
+    );
 }
 
 #[test]

@@ -91,10 +91,7 @@ impl GroReader {
                 }
             };
             if !frames.is_empty() && n != atoms {
-                let what = format!(
-                    "frame {} has {n} atoms where the first has {atoms} (a trajectory is read as frames of one atom count)",
-                    frames.len()
-                );
+                let what = text::other_count("frame", frames.len(), n, atoms);
                 text::index_damage(path, frames.len(), &mut stopped, line + 1, what, scan.remaining() == 0)?;
                 break;
             }

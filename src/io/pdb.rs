@@ -202,10 +202,7 @@ impl PdbReader {
                 return Ok(true);
             }
             if !frames.is_empty() && count != atoms {
-                let what = format!(
-                    "model {} has {count} atoms where the first has {atoms} (a trajectory is read as frames of one atom count)",
-                    frames.len() + 1
-                );
+                let what = text::other_count("model", frames.len() + 1, count, atoms);
                 // a model that only the end of the file closes may be one still being written
                 text::index_damage(path, frames.len(), &mut stopped, line, what, !marked && end >= file_len)?;
                 return Ok(false);

@@ -428,6 +428,13 @@ pub fn split_lines(buf: &[u8], count: usize) -> (&[u8], &[u8], usize) {
     (a, b, found)
 }
 
+/// What a frame (`what`: "frame", "model") of another atom count than the first is called.
+pub fn other_count(what: &str, index: usize, count: usize, first: usize) -> String {
+    format!(
+        "{what} {index} has {count} atoms where the first has {first} (a trajectory is read as frames of one atom count)"
+    )
+}
+
 /// Decide what a problem met while indexing means: an error when no complete frame precedes it, else
 /// what stopped the scan, into `stopped` (the complete frames before it stay readable), with
 /// whether the file `ended` there: the scan had read it to its end (a frame the file ends inside,

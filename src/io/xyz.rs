@@ -97,7 +97,7 @@ impl XyzReader {
                 // the number may be the comment (a step, say) of the frame after one that lost
                 // an atom line
                 let what = lost_atom_line(&file, &mut frames, atoms)
-                    .unwrap_or_else(|| format!("frame {} has {n} atoms where the first has {atoms} (a trajectory is read as frames of one atom count)", frames.len()));
+                    .unwrap_or_else(|| text::other_count("frame", frames.len(), n, atoms));
                 text::index_damage(path, frames.len(), &mut stopped, line, what, scan.remaining() == 0)?;
                 break;
             }

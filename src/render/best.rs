@@ -513,19 +513,6 @@ impl BestRenderer {
         }
     }
 
-    /// The eye-space distance along the view axis (−z, Å) that a depth-buffer value `depth` written
-    /// by [`BestRenderer::draw`] with `params` stands for.
-    pub fn eye_depth(&self, params: &DrawParams, depth: f32) -> f64 {
-        let (near, far) = self.depth_planes(params);
-        let depth = f64::from(depth);
-        match (params.camera.projection, far) {
-            // linear: reversed from 1 at the near plane to 0 at the far one, or the other way round
-            (Projection::Orthographic { .. }, Some(far)) if self.reversed_z() => far - depth * (far - near),
-            (Projection::Orthographic { .. }, Some(far)) => near + depth * (far - near),
-            _ => eye_depth_of(depth, near, far),
-        }
-    }
-
     /// The projection [`BestRenderer::draw`] draws `params` with, forward or through the fast path:
     /// reversed-Z where the variant has it (an infinite far plane in perspective, linear between the
     /// planes in an orthographic view), else the standard depth of [`BestRenderer::depth_planes`].

@@ -33,8 +33,7 @@ pub struct ExportArgs {
     /// The output file; its extension names the format: `.xyz`, `.gro`, `.xtc`, `.trr` or `.dcd`.
     /// Positions, the cell, time and step are written (the atoms' names and residues in GRO, their
     /// elements in XYZ, as its species are; DCD gives frames out of step, a backward range, no
-    /// time);
-    /// velocities and forces are not (a TRR's are left behind).
+    /// time); velocities and forces are not (a TRR's are left behind).
     #[arg(short, long)]
     pub output: PathBuf,
     /// `--select`, `--whole`.

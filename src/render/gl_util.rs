@@ -19,9 +19,10 @@ pub fn check_error(gl: &glow::Context, what: &str) -> Result<(), String> {
 }
 
 /// Read a rectangle `[x0, x1) × [y0, y1)` (GL window coordinates) of `framebuffer`'s `attachment`
-/// (`None`: its depth; the framebuffer `None`: the window's, whose colour is `BACK`) into `buf`, a `width × height` image bottom row first, at the rectangle's
-/// place (`GL_PACK_ROW_LENGTH`). `buf` is resized to the image and zeroed first, so every pixel
-/// outside the rectangle reads 0; `rect: None` reads nothing. The rectangle is clipped to the image.
+/// (`None`: its depth; the framebuffer `None`: the window's, whose colour is `BACK`) into `buf`, a
+/// `width × height` image bottom row first, at the rectangle's place (`GL_PACK_ROW_LENGTH`). `buf`
+/// is resized to the image and zeroed first, so every pixel outside the rectangle reads 0; `rect:
+/// None` reads nothing. The rectangle is clipped to the image.
 /// Leaves the framebuffer's read buffer at `COLOR_ATTACHMENT0` (the window's at `BACK`) and no
 /// framebuffer bound for reading.
 #[allow(clippy::too_many_arguments)]

@@ -526,12 +526,17 @@ fn the_fitted_view_asked_for_after_home_fits_the_first_frame() {
     quit(&x, &mut viewer);
     let (mut viewer, window9, _) = open_window(&x, dir.path(), &[GRO, XTC, "--frame", "9"]);
     let (_, _, ninth) = saved_by_key(&x, dir.path(), "ninth.png");
-    xdotool(&x, &["mousemove", "--window", &window9, "900", "400", "key", "--delay", "0", "Home", "r"]);
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    let (_, _, fitted) = saved_by_key(&x, dir.path(), "fitted.png");
-    quit(&x, &mut viewer);
     assert!(differing_scene_pixels(w, &first, &ninth) > 1000, "frames 0 and 9 look alike");
-    assert_eq!(differing_scene_pixels(w, &first, &fitted), 0, "Home then R differs from the window opened at frame 0");
+    xdotool(&x, &["mousemove", "--window", &window9, "900", "400", "key", "--delay", "0", "Home", "r"]);
+    // frame 0 is read and fitted after the keys: screenshots until one shows it, or a minute
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    let mut differing = usize::MAX;
+    while differing > 0 && std::time::Instant::now() < deadline {
+        let (_, _, fitted) = saved_by_key(&x, dir.path(), "fitted.png");
+        differing = differing_scene_pixels(w, &first, &fitted);
+    }
+    quit(&x, &mut viewer);
+    assert_eq!(differing, 0, "Home then R still differs from the window opened at frame 0 after a minute");
 }
 
 /// A key held down repeats (the X server sends it again and again): → scrubs on through the

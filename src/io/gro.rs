@@ -7,8 +7,7 @@
 //! kept as written. The index scan parses only the count lines; large frames parse in parallel chunks.
 //! Never panics on file data.
 
-use std::fs::File;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::text::{self, FrameEntry, Lines, Scanner};
 use super::{Atom, Cell, Element, Error, Format, Frame, Result, Topology};
@@ -20,15 +19,7 @@ const COORDS: usize = 20;
 
 /// An indexed GRO trajectory.
 pub struct GroReader {
-    path: PathBuf,
-    file: File,
-    atoms: usize,
-    frames: Vec<FrameEntry>,
-    warnings: Vec<String>,
-    /// Damage that ended the frames early ([`text::stopped_at`]), not a file cut short.
-    damaged: Option<String>,
-    /// What following the file saw ([`text::refresh`]).
-    followed: text::Followed,
+    index: text::Index,
 }
 
 impl GroReader {
@@ -126,15 +117,7 @@ impl GroReader {
         if frames.is_empty() {
             return Err(Error::in_file(path, "no GRO frame found"));
         }
-        Ok(GroReader {
-            path: path.to_path_buf(),
-            file,
-            atoms,
-            frames,
-            warnings,
-            damaged,
-            followed: text::Followed::default(),
-        })
+        Ok(GroReader { index: text::Index::new(path, file, atoms, frames, warnings, damaged) })
     }
 }
 
@@ -229,20 +212,11 @@ fn parse_box(line: &[u8]) -> std::result::Result<Option<Cell>, String> {
     Ok(super::binary::cell_or_none(cell))
 }
 
-text::reindex_by_fields!(GroReader);
+text::reindex_by_index!(GroReader);
 
 impl super::TrajectoryReader for GroReader {
-    fn path(&self) -> &Path {
-        &self.path
-    }
     fn format(&self) -> Format {
         Format::Gro
-    }
-    fn atom_count(&self) -> usize {
-        self.atoms
-    }
-    fn frame_count(&self) -> usize {
-        self.frames.len()
     }
     fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
         self.read_frame_atoms(index, usize::MAX, frame)
@@ -250,17 +224,11 @@ impl super::TrajectoryReader for GroReader {
     /// Only the first `atoms` atom lines are parsed (the box line too): most of a large frame's
     /// time is its numbers.
     fn read_frame_atoms(&self, index: usize, atoms: usize, frame: &mut Frame) -> Result<()> {
-        let entry = self.frames.get(index).ok_or_else(|| {
-            Error::in_file(
-                &self.path,
-                format!("frame {index} does not exist ({})", super::frame_count_words(self.frames.len())),
-            )
-        })?;
-        let buf = text::read_entry(&self.file, &self.path, entry)?;
-        let path = &self.path;
-        let parts = split_frame(path, &buf, entry.line, self.atoms)?;
+        let (entry, buf) = self.index.read(index)?;
+        let path = &self.index.path;
+        let parts = split_frame(path, &buf, entry.line, self.index.atoms)?;
         let w = parts.width;
-        let wanted = atoms.min(self.atoms);
+        let wanted = atoms.min(self.index.atoms);
         let region = text::first_lines(parts.atom_region, wanted);
         text::parse_lines(region, entry.line + 2, wanted, &mut frame.positions, |l| parse_atom_coords(l, w))
             .map_err(|(n, m)| Error::at_line(path, n, m))?;
@@ -272,13 +240,7 @@ impl super::TrajectoryReader for GroReader {
         frame.step = text::value_after(parts.title, b"step=").and_then(text::parse_int);
         Ok(())
     }
-    text::refresh_by_reindex!();
-    fn warnings(&self) -> &[String] {
-        &self.warnings
-    }
-    fn damaged_tail(&self) -> Option<&str> {
-        self.damaged.as_deref()
-    }
+    text::answered_by_index!();
 }
 
 fn parse_atom(line: &[u8], w: usize) -> std::result::Result<Atom, String> {
@@ -295,15 +257,15 @@ fn parse_atom(line: &[u8], w: usize) -> std::result::Result<Atom, String> {
 /// first frame is scanned.
 pub fn read_topology(path: &Path) -> Result<Topology> {
     let reader = GroReader::index(path, 1, text::Resume::default())?;
-    let entry = reader.frames.first().ok_or_else(|| Error::in_file(path, "no GRO frame found"))?;
-    let buf = text::read_entry(&reader.file, path, entry)?;
-    let parts = split_frame(path, &buf, entry.line, reader.atoms)?;
+    let (entry, buf) = reader.index.read(0)?;
+    let wanted = reader.index.atoms;
+    let parts = split_frame(path, &buf, entry.line, wanted)?;
     let w = parts.width;
     let mut atoms = Vec::new();
-    text::parse_lines(parts.atom_region, entry.line + 2, reader.atoms, &mut atoms, |l| parse_atom(l, w))
+    text::parse_lines(parts.atom_region, entry.line + 2, wanted, &mut atoms, |l| parse_atom(l, w))
         .map_err(|(n, m)| Error::at_line(path, n, m))?;
-    if atoms.len() != reader.atoms {
-        return Err(Error::at_line(path, entry.line + 2, format!("expected {} atom lines", reader.atoms)));
+    if atoms.len() != wanted {
+        return Err(Error::at_line(path, entry.line + 2, format!("expected {wanted} atom lines")));
     }
     Ok(Topology { atoms, bonds: Vec::new() })
 }

@@ -11,7 +11,7 @@
 //! does not know both are as given, with a warning. Never panics on file data.
 
 use std::fs::File;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::text::{self, FrameEntry, Lines, Scanner};
 use super::{Atom, Cell, Element, Error, Format, Frame, Result, Topology};
@@ -21,17 +21,9 @@ const MIN_ATOM_LINE: u64 = 6;
 
 /// An indexed LAMMPS dump.
 pub struct LammpsDumpReader {
-    path: PathBuf,
-    file: File,
-    atoms: usize,
-    frames: Vec<FrameEntry>,
-    warnings: Vec<String>,
+    index: text::Index,
     /// What the reader says of the units ([`super::TrajectoryReader::notes`]).
     notes: Vec<String>,
-    /// Damage that ended the frames early ([`text::stopped_at`]), not a file cut short.
-    damaged: Option<String>,
-    /// What following the file saw ([`text::refresh`]).
-    followed: text::Followed,
     /// The atom ids of frame 0 in order, once read: every frame must hold the same atoms.
     first_ids: std::sync::OnceLock<std::sync::Arc<[i64]>>,
     /// The units of the first frame's `ITEM: UNITS`.
@@ -218,14 +210,8 @@ impl LammpsDumpReader {
         }
         let notes = units.warning(path).into_iter().collect();
         Ok(LammpsDumpReader {
-            path: path.to_path_buf(),
-            file,
-            atoms,
-            frames,
-            warnings,
+            index: text::Index::new(path, file, atoms, frames, warnings, damaged),
             notes,
-            damaged,
-            followed: text::Followed::default(),
             first_ids: std::sync::OnceLock::new(),
             units,
         })
@@ -463,20 +449,11 @@ fn line_of_id(region: &[u8], first: u64, column: usize, id: i64, nth: usize) -> 
         .map(|(n, _)| n)
 }
 
-text::reindex_by_fields!(LammpsDumpReader);
+text::reindex_by_index!(LammpsDumpReader);
 
 impl super::TrajectoryReader for LammpsDumpReader {
-    fn path(&self) -> &Path {
-        &self.path
-    }
     fn format(&self) -> Format {
         Format::LammpsDump
-    }
-    fn atom_count(&self) -> usize {
-        self.atoms
-    }
-    fn frame_count(&self) -> usize {
-        self.frames.len()
     }
     fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
         let read = self.read_atoms(index)?;
@@ -491,15 +468,9 @@ impl super::TrajectoryReader for LammpsDumpReader {
         frame.step = read.step;
         Ok(())
     }
-    text::refresh_by_reindex!();
-    fn warnings(&self) -> &[String] {
-        &self.warnings
-    }
+    text::answered_by_index!();
     fn notes(&self) -> &[String] {
         &self.notes
-    }
-    fn damaged_tail(&self) -> Option<&str> {
-        self.damaged.as_deref()
     }
 }
 
@@ -517,15 +488,9 @@ impl LammpsDumpReader {
     /// The atoms of frame `index` in id order (id, position), its box, step and time; an error
     /// where an id is given twice, or where the frame's ids are not frame 0's.
     fn read_atoms(&self, index: usize) -> Result<ReadFrame> {
-        let entry = self.frames.get(index).ok_or_else(|| {
-            Error::in_file(
-                &self.path,
-                format!("frame {index} does not exist ({})", super::frame_count_words(self.frames.len())),
-            )
-        })?;
-        let path = &self.path;
-        let buf = text::read_entry(&self.file, path, entry)?;
-        let h = parse_header(path, &buf, entry.line, self.atoms)?;
+        let (entry, buf) = self.index.read(index)?;
+        let path = &self.index.path;
+        let h = parse_header(path, &buf, entry.line, self.index.atoms)?;
         let cols = find_columns(path, h.region_line, &h.columns)?;
         let sim_box = h.sim_box;
         if cols.scaled && sim_box.is_none() {
@@ -534,7 +499,7 @@ impl LammpsDumpReader {
         let mut atoms: Vec<(i64, [f32; 3])> = Vec::new();
         // Å per unit of length: converted here, so that a value whose Å pass f32 is refused at its line
         let to_a = self.units.angstrom_per_length;
-        text::parse_lines(h.region, h.region_line, self.atoms, &mut atoms, |l| {
+        text::parse_lines(h.region, h.region_line, self.index.atoms, &mut atoms, |l| {
             let [x, y, z, id] =
                 pick(l, [cols.pos[0], cols.pos[1], cols.pos[2], cols.id.unwrap_or(usize::MAX)], cols.needed)?;
             let mut p = [0.0f64; 3];
@@ -563,8 +528,8 @@ impl LammpsDumpReader {
             Ok((id, q))
         })
         .map_err(|(n, m)| Error::at_line(path, n, m))?;
-        if atoms.len() != self.atoms {
-            return Err(Error::at_line(path, h.region_line, format!("expected {} atom lines", self.atoms)));
+        if atoms.len() != self.index.atoms {
+            return Err(Error::at_line(path, h.region_line, format!("expected {} atom lines", self.index.atoms)));
         }
         // without an id column the file's order is the atoms' (every id 0: nothing to sort)
         let done = |atoms| ReadFrame { atoms, sim_box, step: h.step, time: h.time };
@@ -600,12 +565,11 @@ impl LammpsDumpReader {
 /// name the element or the `type` number.
 pub fn read_topology(path: &Path) -> Result<Topology> {
     let reader = LammpsDumpReader::index(path, 1, text::Resume::default(), Units::default())?;
-    let entry = reader.frames.first().ok_or_else(|| Error::in_file(path, "no LAMMPS dump frame found"))?;
-    let buf = text::read_entry(&reader.file, path, entry)?;
-    let h = parse_header(path, &buf, entry.line, reader.atoms)?;
+    let (entry, buf) = reader.index.read(0)?;
+    let h = parse_header(path, &buf, entry.line, reader.index.atoms)?;
     let cols = find_columns(path, h.region_line, &h.columns)?;
     let mut atoms: Vec<(i64, Atom)> = Vec::new();
-    text::parse_lines(h.region, h.region_line, reader.atoms, &mut atoms, |l| {
+    text::parse_lines(h.region, h.region_line, reader.index.atoms, &mut atoms, |l| {
         let none = usize::MAX;
         let [id, element, kind] =
             pick(l, [cols.id.unwrap_or(none), cols.element.unwrap_or(none), cols.kind.unwrap_or(none)], cols.needed)?;

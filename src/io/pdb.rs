@@ -8,29 +8,20 @@
 //! are tolerated. Other records are skipped. Coordinates are Å. Never panics on file data.
 
 use std::collections::HashMap;
-use std::fs::File;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::text::{self, FrameEntry, Lines, Scanner};
 use super::{Atom, Cell, Element, Error, Format, Frame, Result, Topology, cell_from_lengths_angles};
 
 /// An indexed PDB file: one frame per non-empty model, or one frame for a file without models.
 pub struct PdbReader {
-    path: PathBuf,
-    file: File,
-    atoms: usize,
-    frames: Vec<FrameEntry>,
-    warnings: Vec<String>,
-    /// Damage that ended the frames early ([`text::stopped_at`]), not a file cut short.
-    damaged: Option<String>,
+    index: text::Index,
     /// The alternate location kept besides blank.
     altloc: u8,
     /// The first `CRYST1` of the file, for models that carry none.
     cell: Option<Cell>,
     /// Why that `CRYST1` gives no cell, if it does not.
     cryst1_warning: Option<String>,
-    /// What following the file saw ([`text::refresh`]).
-    followed: text::Followed,
     /// The last model was closed by the end of the file, not by its ENDMDL or END.
     last_open: bool,
 }
@@ -107,19 +98,14 @@ impl PdbReader {
     /// The first `wanted` atoms (at most the model's) of model `index`, and its cell: the atoms of
     /// the whole model are counted against the first's only where all of them are wanted.
     fn read_model(&self, index: usize, wanted: usize, frame: &mut Frame) -> Result<()> {
-        let entry = self.frames.get(index).ok_or_else(|| {
-            Error::in_file(
-                &self.path,
-                format!("frame {index} does not exist ({})", super::frame_count_words(self.frames.len())),
-            )
-        })?;
-        let buf = text::read_entry(&self.file, &self.path, entry)?;
+        let (entry, buf) = self.index.read(index)?;
+        let (path, atoms) = (&self.index.path, self.index.atoms);
         frame.positions.clear();
         frame.positions.reserve(wanted);
         frame.cell = self.cell;
         frame.time = None;
         frame.step = None;
-        let whole = wanted == self.atoms;
+        let whole = wanted == atoms;
         let mut altloc = self.altloc;
         for (n, line) in Lines::new(&buf, entry.line) {
             if is_atom_record(line) {
@@ -135,16 +121,16 @@ impl PdbReader {
                         "the atom record ends at column {}, inside its coordinates (columns 31–54)",
                         line.len()
                     );
-                    return Err(Error::at_line(&self.path, n, what));
+                    return Err(Error::at_line(path, n, what));
                 }
                 let p = text::parse_xyz([
                     text::column(line, 30, 38),
                     text::column(line, 38, 46),
                     text::column(line, 46, 54),
                 ])
-                .map_err(|m| Error::at_line(&self.path, n, m))?;
-                if frame.positions.len() == self.atoms {
-                    return Err(Error::at_line(&self.path, n, format!("more than {} atoms in this model", self.atoms)));
+                .map_err(|m| Error::at_line(path, n, m))?;
+                if frame.positions.len() == atoms {
+                    return Err(Error::at_line(path, n, format!("more than {atoms} atoms in this model")));
                 }
                 frame.positions.push(p);
             } else if line.starts_with(b"CRYST1") {
@@ -153,7 +139,7 @@ impl PdbReader {
         }
         if frame.positions.len() != wanted {
             return Err(Error::at_line(
-                &self.path,
+                path,
                 entry.line,
                 format!("expected {wanted} atoms in this model, found {}", frame.positions.len()),
             ));
@@ -268,59 +254,38 @@ impl PdbReader {
             return Err(Error::in_file(path, "no ATOM or HETATM records found"));
         }
         Ok(PdbReader {
-            path: path.to_path_buf(),
-            file,
-            atoms,
-            frames,
-            warnings,
-            damaged,
+            index: text::Index::new(path, file, atoms, frames, warnings, damaged),
             altloc,
             cell,
             cryst1_warning,
-            followed: text::Followed::default(),
             last_open,
         })
     }
 }
 
-text::reindex_by_fields!(PdbReader, last_open);
+text::reindex_by_index!(PdbReader, last_open);
 
 impl super::TrajectoryReader for PdbReader {
-    fn path(&self) -> &Path {
-        &self.path
-    }
     fn format(&self) -> Format {
         Format::Pdb
     }
-    fn atom_count(&self) -> usize {
-        self.atoms
-    }
-    fn frame_count(&self) -> usize {
-        self.frames.len()
-    }
     fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
-        self.read_model(index, self.atoms, frame)
+        self.read_model(index, self.index.atoms, frame)
     }
     /// Only the first `atoms` atom records are parsed; the rest of the model is only looked through
     /// for a `CRYST1` record.
     fn read_frame_atoms(&self, index: usize, atoms: usize, frame: &mut Frame) -> Result<()> {
-        self.read_model(index, atoms.min(self.atoms), frame)
+        self.read_model(index, atoms.min(self.index.atoms), frame)
     }
-    text::refresh_by_reindex!();
-    fn warnings(&self) -> &[String] {
-        &self.warnings
-    }
-    fn damaged_tail(&self) -> Option<&str> {
-        self.damaged.as_deref()
-    }
+    text::answered_by_index!();
 }
 
 /// Read the atoms of the first model, and the bonds of `CONECT` records (serials mapped to indices).
 pub fn read_topology(path: &Path) -> Result<Topology> {
     let reader = PdbReader::open(path)?;
-    let entry = reader.frames.first().ok_or_else(|| Error::in_file(path, "no ATOM or HETATM records found"))?;
-    let buf = text::read_entry(&reader.file, path, entry)?;
-    let mut atoms = Vec::with_capacity(reader.atoms);
+    let (entry, buf) = reader.index.read(0)?;
+    let wanted = reader.index.atoms;
+    let mut atoms = Vec::with_capacity(wanted);
     let mut serials: HashMap<i64, u32> = HashMap::new();
     let mut altloc = reader.altloc;
     for (_, line) in Lines::new(&buf, entry.line) {
@@ -349,8 +314,8 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
             beta: text::parse_f32(text::column(line, 60, 66)).unwrap_or(0.0),
         });
     }
-    if atoms.len() != reader.atoms {
-        return Err(Error::at_line(path, entry.line, format!("expected {} atoms in the first model", reader.atoms)));
+    if atoms.len() != wanted {
+        return Err(Error::at_line(path, entry.line, format!("expected {wanted} atoms in the first model")));
     }
     // CONECT records, wherever they are (after the models, as a rule): the file is read in blocks
     // of 1 MB, not whole (a million-atom PDB is 80 MB), and only lines that start with CONECT are

@@ -8,7 +8,7 @@
 use std::fs::File;
 use std::io::{BufRead, BufReader, Seek, SeekFrom};
 use std::os::unix::fs::FileExt;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
@@ -502,8 +502,8 @@ pub trait Reindex: Sized {
     /// Open `path` and index it from where `from` says, keeping its frames (and what this reader
     /// took from the file's start, such as a PDB's first `CRYST1`).
     fn resume(&self, path: &Path, from: Resume) -> Result<Self>;
-    /// The frames indexed, the atoms per frame, what the last refresh saw, and the open file.
-    fn index_parts(&mut self) -> IndexParts<'_>;
+    /// The reader's index.
+    fn index_mut(&mut self) -> &mut Index;
     /// Whether the last frame was closed by the end of the file rather than by a mark of its own
     /// end (a PDB model without its ENDMDL or END yet), so that its writer may not be done with it.
     fn last_open(&self) -> bool {
@@ -522,22 +522,57 @@ pub struct Followed {
     check: Vec<u8>,
 }
 
-/// A text reader's index, as [`Reindex::index_parts`] lends it.
-pub struct IndexParts<'a> {
-    /// The frames indexed.
-    pub frames: &'a mut Vec<FrameEntry>,
+/// What every text reader keeps of its file: its path, the file open, the atoms per frame, the
+/// frames indexed, what the index warns of, the damage that ended the frames early
+/// ([`stopped_at`]), and what following the file saw ([`refresh`]).
+#[derive(Debug)]
+pub struct Index {
+    /// The file's path, as it was opened.
+    pub path: PathBuf,
+    /// The file the frames are read from.
+    pub file: File,
     /// Atoms per frame.
     pub atoms: usize,
-    /// What the last refresh saw.
-    pub followed: &'a mut Followed,
-    /// The file the frames are read from.
-    pub file: &'a File,
+    /// The frames indexed.
+    pub frames: Vec<FrameEntry>,
+    /// What the index warns of.
+    pub warnings: Vec<String>,
+    /// Damage that ended the frames early, not a file cut short.
+    pub damaged: Option<String>,
+    /// What following the file saw.
+    pub followed: Followed,
 }
 
-/// [`Reindex`] for a text reader whose fields `frames`, `atoms`, `followed` and `file` are its index,
-/// whose method `index_from(&self, path, Resume)` resumes its scan (and, given `last_open`, whose
-/// field of that name says [`Reindex::last_open`]).
-macro_rules! reindex_by_fields {
+impl Index {
+    /// The index a scan of `path` (open as `file`) made, not yet followed.
+    pub fn new(
+        path: &Path,
+        file: File,
+        atoms: usize,
+        frames: Vec<FrameEntry>,
+        warnings: Vec<String>,
+        damaged: Option<String>,
+    ) -> Index {
+        Index { path: path.to_path_buf(), file, atoms, frames, warnings, damaged, followed: Followed::default() }
+    }
+
+    /// Frame `index`'s entry and its bytes, read from the file: an error naming the file where
+    /// there is no such frame, or where its bytes cannot be read.
+    pub fn read(&self, index: usize) -> Result<(FrameEntry, Vec<u8>)> {
+        let entry = *self.frames.get(index).ok_or_else(|| {
+            Error::in_file(
+                &self.path,
+                format!("frame {index} does not exist ({})", super::frame_count_words(self.frames.len())),
+            )
+        })?;
+        Ok((entry, read_entry(&self.file, &self.path, &entry)?))
+    }
+}
+
+/// [`Reindex`] for a text reader whose field `index` is its [`Index`] and whose method
+/// `index_from(&self, path, Resume)` resumes its scan (and, given `last_open`, whose field of that
+/// name says [`Reindex::last_open`]).
+macro_rules! reindex_by_index {
     ($reader:ty $(, $last_open:ident)?) => {
         impl $crate::io::text::Reindex for $reader {
             fn reopen(path: &std::path::Path) -> $crate::io::Result<Self> {
@@ -546,13 +581,8 @@ macro_rules! reindex_by_fields {
             fn resume(&self, path: &std::path::Path, from: $crate::io::text::Resume) -> $crate::io::Result<Self> {
                 self.index_from(path, from)
             }
-            fn index_parts(&mut self) -> $crate::io::text::IndexParts<'_> {
-                $crate::io::text::IndexParts {
-                    frames: &mut self.frames,
-                    atoms: self.atoms,
-                    followed: &mut self.followed,
-                    file: &self.file,
-                }
+            fn index_mut(&mut self) -> &mut $crate::io::text::Index {
+                &mut self.index
             }
             $(
                 fn last_open(&self) -> bool {
@@ -562,22 +592,38 @@ macro_rules! reindex_by_fields {
         }
     };
 }
-pub(crate) use reindex_by_fields;
+pub(crate) use reindex_by_index;
 
-/// The [`TrajectoryReader::refresh`](super::TrajectoryReader::refresh) and `restarts` of a text
-/// reader that is [`Reindex`] and keeps its path in `path`, inside its `TrajectoryReader` impl.
-macro_rules! refresh_by_reindex {
+/// The [`TrajectoryReader`](super::TrajectoryReader) methods a text reader that is [`Reindex`]
+/// answers from its [`Index`] (its field `index`), inside its `TrajectoryReader` impl: the path,
+/// the atom and frame counts, the warnings and damage, and following the file ([`refresh`]).
+macro_rules! answered_by_index {
     () => {
+        fn path(&self) -> &std::path::Path {
+            &self.index.path
+        }
+        fn atom_count(&self) -> usize {
+            self.index.atoms
+        }
+        fn frame_count(&self) -> usize {
+            self.index.frames.len()
+        }
+        fn warnings(&self) -> &[String] {
+            &self.index.warnings
+        }
+        fn damaged_tail(&self) -> Option<&str> {
+            self.index.damaged.as_deref()
+        }
         fn refresh(&mut self) -> $crate::io::Result<usize> {
-            let path = self.path.clone();
+            let path = self.index.path.clone();
             $crate::io::text::refresh(self, &path)
         }
         fn restarts(&self) -> u64 {
-            self.followed.restarts
+            self.index.followed.restarts
         }
     };
 }
-pub(crate) use refresh_by_reindex;
+pub(crate) use answered_by_index;
 
 /// How many bytes of the last frame [`refresh`] compares.
 const FRAME_CHECK: u64 = 128;
@@ -605,7 +651,7 @@ pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
     let meta = std::fs::metadata(path).map_err(|e| Error::io(path, "cannot look at", e))?;
     let stamp = (meta.len(), meta.modified().ok());
     let (old_frames, atoms, restarts, replaced, rewritten) = {
-        let p = me.index_parts();
+        let p = me.index_mut();
         let identity = p.file.metadata().map(|m| (m.dev(), m.ino())).ok();
         let replaced = identity.is_some_and(|id| id != (meta.dev(), meta.ino()));
         // the same file as long and as old as at the last refresh: nothing to scan again
@@ -613,7 +659,7 @@ pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
             return Ok(p.frames.len());
         }
         // the last frame's first bytes changed: written again in place, perhaps as long
-        let rewritten = !p.followed.check.is_empty() && frame_check(p.file, p.frames.last()) != p.followed.check;
+        let rewritten = !p.followed.check.is_empty() && frame_check(&p.file, p.frames.last()) != p.followed.check;
         (p.frames.clone(), p.atoms, p.followed.restarts, replaced, rewritten)
     };
     let indexed_end = old_frames.last().map_or(0, |f| f.offset + f.len);
@@ -622,7 +668,7 @@ pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
         Some((&last, kept)) if !replaced && !rewritten && meta.len() >= indexed_end => me
             .resume(path, Resume { frames: kept.to_vec(), atoms, next: Some(last) })
             .ok()
-            .and_then(|mut fresh| (fresh.index_parts().frames.get(kept.len()) == Some(&last)).then_some(fresh)),
+            .and_then(|mut fresh| (fresh.index_mut().frames.get(kept.len()) == Some(&last)).then_some(fresh)),
         _ => None,
     };
     let fresh = match meta.len() {
@@ -641,7 +687,7 @@ pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
         return Ok(0);
     };
     let open_end = fresh.last_open();
-    let f = fresh.index_parts();
+    let f = fresh.index_mut();
     let restarted = replaced
         || rewritten
         || f.frames.len() < old_frames.len()
@@ -667,10 +713,10 @@ pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
             format!("was written again, with frames of {} atoms where it had {atoms}: open it again", f.atoms),
         ));
     }
-    *f.followed = Followed {
+    f.followed = Followed {
         restarts: restarts + u64::from(restarted),
         seen: stamp,
-        check: frame_check(f.file, f.frames.last()),
+        check: frame_check(&f.file, f.frames.last()),
     };
     let n = f.frames.len();
     *me = fresh;
@@ -680,7 +726,7 @@ pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
 /// No frame left to read (the file cut, or holding another system): a restart where there were
 /// frames.
 fn forget_frames<R: Reindex>(me: &mut R) {
-    let p = me.index_parts();
+    let p = me.index_mut();
     if !p.frames.is_empty() {
         p.followed.restarts += 1;
         p.frames.clear();

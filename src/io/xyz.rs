@@ -8,7 +8,7 @@
 //! The index scan counts lines and never parses an atom line. Never panics on file data.
 
 use std::fs::File;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::text::{self, FrameEntry, Lines, Scanner};
 use super::{Atom, Cell, Element, Error, Format, Frame, Result, Topology};
@@ -19,15 +19,7 @@ const MIN_ATOM_LINE: u64 = 6;
 
 /// An indexed XYZ or extended XYZ trajectory.
 pub struct XyzReader {
-    path: PathBuf,
-    file: File,
-    atoms: usize,
-    frames: Vec<FrameEntry>,
-    warnings: Vec<String>,
-    /// Damage that ended the frames early ([`text::stopped_at`]), not a file cut short.
-    damaged: Option<String>,
-    /// What following the file saw ([`text::refresh`]).
-    followed: text::Followed,
+    index: text::Index,
 }
 
 /// Where the columns of an atom line are, and what the comment line says.
@@ -125,15 +117,7 @@ impl XyzReader {
         if frames.is_empty() {
             return Err(Error::in_file(path, "no XYZ frame found"));
         }
-        Ok(XyzReader {
-            path: path.to_path_buf(),
-            file,
-            atoms,
-            frames,
-            warnings,
-            damaged,
-            followed: text::Followed::default(),
-        })
+        Ok(XyzReader { index: text::Index::new(path, file, atoms, frames, warnings, damaged) })
     }
 }
 
@@ -177,42 +161,21 @@ fn looks_like_atom_line(line: &[u8]) -> bool {
     text::tokens(line).take(4).filter(|t| text::parse_f64(t).is_some()).count() >= 3
 }
 
-text::reindex_by_fields!(XyzReader);
+text::reindex_by_index!(XyzReader);
 
 impl super::TrajectoryReader for XyzReader {
-    fn path(&self) -> &Path {
-        &self.path
-    }
     fn format(&self) -> Format {
         Format::Xyz
-    }
-    fn atom_count(&self) -> usize {
-        self.atoms
-    }
-    fn frame_count(&self) -> usize {
-        self.frames.len()
     }
     fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
         self.read_frame_atoms(index, usize::MAX, frame)
     }
     /// Only the first `atoms` atom lines are parsed: most of a large frame's time is its numbers.
     fn read_frame_atoms(&self, index: usize, atoms: usize, frame: &mut Frame) -> Result<()> {
-        let entry = self.frames.get(index).ok_or_else(|| {
-            Error::in_file(
-                &self.path,
-                format!("frame {index} does not exist ({})", super::frame_count_words(self.frames.len())),
-            )
-        })?;
-        let buf = text::read_entry(&self.file, &self.path, entry)?;
-        parse_frame(&self.path, &buf, entry.line, self.atoms, atoms, frame)
+        let (entry, buf) = self.index.read(index)?;
+        parse_frame(&self.index.path, &buf, entry.line, self.index.atoms, atoms, frame)
     }
-    text::refresh_by_reindex!();
-    fn warnings(&self) -> &[String] {
-        &self.warnings
-    }
-    fn damaged_tail(&self) -> Option<&str> {
-        self.damaged.as_deref()
-    }
+    text::answered_by_index!();
 }
 
 /// Split a frame into its count, its comment layout and the atom-line region.
@@ -378,11 +341,11 @@ fn species_element(species: &[u8]) -> Element {
 /// Read the topology of the first frame (atom names are the species column, elements from it).
 pub fn read_topology(path: &Path) -> Result<Topology> {
     let reader = XyzReader::open_first(path)?;
-    let entry = reader.frames.first().ok_or_else(|| Error::in_file(path, "no XYZ frame found"))?;
-    let buf = text::read_entry(&reader.file, path, entry)?;
-    let (layout, region) = frame_head(path, &buf, entry.line, reader.atoms)?;
+    let (entry, buf) = reader.index.read(0)?;
+    let wanted = reader.index.atoms;
+    let (layout, region) = frame_head(path, &buf, entry.line, wanted)?;
     let mut atoms: Vec<Atom> = Vec::new();
-    text::parse_lines(region, entry.line + 2, reader.atoms, &mut atoms, |l| {
+    text::parse_lines(region, entry.line + 2, wanted, &mut atoms, |l| {
         let species = if layout.species == usize::MAX { None } else { text::tokens(l).nth(layout.species) };
         Ok(match species {
             Some(s) => Atom { name: text::name(s), element: species_element(s), ..Atom::default() },
@@ -390,8 +353,8 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
         })
     })
     .map_err(|(n, m)| Error::at_line(path, n, m))?;
-    if atoms.len() != reader.atoms {
-        return Err(Error::at_line(path, entry.line + 2, format!("expected {} atom lines", reader.atoms)));
+    if atoms.len() != wanted {
+        return Err(Error::at_line(path, entry.line + 2, format!("expected {wanted} atom lines")));
     }
     Ok(Topology { atoms, bonds: Vec::new() })
 }
@@ -425,15 +388,7 @@ impl XyzReader {
                 return Err(Error::at_line(path, line, format!("the first frame is cut short: {n} atoms announced")));
             }
             let frames = vec![FrameEntry { offset, len: scan.offset() - offset, line }];
-            return Ok(XyzReader {
-                path: path.to_path_buf(),
-                file,
-                atoms: n,
-                frames,
-                warnings: Vec::new(),
-                damaged: None,
-                followed: text::Followed::default(),
-            });
+            return Ok(XyzReader { index: text::Index::new(path, file, n, frames, Vec::new(), None) });
         }
     }
 }

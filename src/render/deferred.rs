@@ -88,12 +88,6 @@ pub const OCCLUSION_ROUNDS: usize = 4;
 /// drawn after the seed change no later test, so at 512 two reads a frame were pure cost.
 pub const REREAD_ATOMS: usize = 2048;
 
-/// A round that draws more atoms than this is flushed to the GPU at once, so that llvmpipe
-/// rasterizes them while the CPU collects the next round: a playing frame's rounds draw the
-/// thousands of atoms its seed lacked (3–5 % of such a frame, docs/performance.md). Smaller rounds
-/// wait for the next flush: flushing every round cost more than it saved.
-pub const FLUSH_ATOMS: usize = 1000;
-
 /// Largest pixel rectangle (pixels) that the per-atom occlusion test checks pixel by pixel (beyond
 /// it, the tiles alone decide).
 pub const EXACT_MAX_PIXELS: u64 = 1024;
@@ -1346,9 +1340,6 @@ impl DeferredRenderer {
             next = end;
             batch *= 2;
             unread += self.draw_round(gl, params, frame, &mut drawn, &round, &mut report);
-            if round.points.len() + round.quads.len() > FLUSH_ATOMS {
-                unsafe { gl.flush() };
-            }
             unrecorded += round.unrecorded;
             log::trace!(
                 "  collect {} chunks {:?} -> {} atoms, hidden chunks {} culled atoms {}, draw submit {:?}",

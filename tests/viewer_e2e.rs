@@ -539,6 +539,38 @@ fn the_fitted_view_asked_for_after_home_fits_the_first_frame() {
     assert_eq!(differing, 0, "Home then R still differs from the window opened at frame 0 after a minute");
 }
 
+/// Turning the view redraws the scene, not the panel: the panel's strip of the window is put back
+/// from the copy kept of it (`KeptPanel`; that its pixels are a full paint's is
+/// `tests/egui_kept_panel.rs`), and the screenshot after the turn shows the panel whole.
+#[test]
+fn turning_the_view_keeps_the_panel_and_paints_only_the_scene() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let (mut viewer, window, _) = open_window_logging(&x, dir.path(), &[GRO], "atomcast::app::egui_layer=trace");
+    // the panel scrolled down to its statistics, whose figures change at most every STATS_HELD
+    // (each redraw's time in them would make every redraw's panel another)
+    xdotool(&x, &["mousemove", "--window", &window, "150", "400", "click", "--repeat", "20", "--delay", "20", "5"]);
+    std::thread::sleep(std::time::Duration::from_millis(800));
+    let (w, h, before) = saved_by_key(&x, dir.path(), "before.png");
+    xdotool(&x, &["mousemove", "--window", &window, "800", "400", "mousedown", "1"]);
+    for step in 1..=20 {
+        xdotool(&x, &["mousemove", "--window", &window, &(800 + 6 * step).to_string(), "400"]);
+        std::thread::sleep(std::time::Duration::from_millis(40));
+    }
+    xdotool(&x, &["mouseup", "1"]);
+    let (_, _, after) = saved_by_key(&x, dir.path(), "after.png");
+    quit(&x, &mut viewer);
+    let log = std::fs::read_to_string(dir.path().join("viewer.log")).unwrap();
+    let kept = log.lines().filter(|l| l.contains("panel kept: its strip put back")).count();
+    assert!(kept >= 5, "the panel was painted again at every redraw of the turn ({kept} kept)");
+    assert!(differing_scene_pixels(w, &before, &after) > 1000, "the view did not turn");
+    // the panel's strip (the left 2/5 of the window holds it) is there after the turn: text, not
+    // background
+    let light =
+        after.chunks(3).enumerate().filter(|&(i, p)| (i as u32 % w) < w / 5 && p.iter().all(|&c| c > 150)).count();
+    assert!(light > 500 && h > 0, "no panel text after the turn ({light} light pixels)");
+}
+
 /// A key held down repeats (the X server sends it again and again): → scrubs on through the
 /// frames, but S saves one screenshot and O turns the projection once, however long they are
 /// held.

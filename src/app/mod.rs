@@ -1,9 +1,10 @@
 //! The viewer window: winit + glutin window and context, mouse and keyboard navigation, the egui panel,
 //! and playback of frames streamed from disk by a background thread. GL is called only through
-//! [`crate::render`] and in `window.rs` (context, egui painter, screenshots); everything else here —
+//! [`crate::render`] and in `window.rs` (context, screenshots) and `egui_layer.rs` (egui's painter); everything else here —
 //! playback, streaming, input maths, panel logic — is GL-free and unit-testable.
 
 pub mod appearance;
+pub mod egui_layer;
 pub mod figure;
 pub mod input;
 pub mod panel;

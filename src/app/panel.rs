@@ -13,7 +13,11 @@ use crate::render::{Light, ShaderVersion};
 /// A scene not drawn for this long is idle in the statistics (no rate is shown for it).
 pub const SCENE_IDLE_AFTER: Duration = Duration::from_secs(1);
 
-/// Figures the statistics section shows, filled in by the window each frame.
+/// The statistics section's figures change at most this often (the window holds them between), as
+/// frame-rate readouts do: a redraw that changes nothing else on the panel paints the same panel.
+pub const STATS_HELD: Duration = Duration::from_millis(500);
+
+/// Figures the statistics section shows, filled in by the window (at most every [`STATS_HELD`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Statistics {
     /// Window redraws per second, averaged over the last redraws (a redraw for the panel alone

@@ -32,9 +32,10 @@ use winit::keyboard::{Key, KeyCode, NamedKey, PhysicalKey};
 use winit::window::{Window, WindowId};
 
 use crate::app::appearance::{self, ColorMode, RadiusMode};
+use crate::app::egui_layer::EguiLayer;
 use crate::app::figure::{self, RenderCommand};
 use crate::app::input::{self, DoubleClick};
-use crate::app::panel::{self, PanelState};
+use crate::app::panel::{self, PanelState, STATS_HELD, Statistics};
 use crate::app::playback::PlayMode;
 use crate::app::stream::{DEFAULT_CAPACITY, FrameStream};
 use crate::camera::Camera;
@@ -270,7 +271,7 @@ struct Gfx {
     renderer: MoleculeRenderer,
     /// Where the scene is drawn before it is copied into the window.
     target: RenderTarget,
-    egui: egui_glow::EguiGlow,
+    egui: EguiLayer,
     gl: Arc<glow::Context>,
     surface: Surface<WindowSurface>,
     context: PossiblyCurrentContext,
@@ -351,6 +352,9 @@ struct Viewer {
     egui_repaint_at: Option<Instant>,
     last_redraw: Option<Instant>,
     fps_avg: f64,
+    /// The statistics as of the last redraw: the panel's copy ([`PanelState::stats`]) takes them at
+    /// most every [`STATS_HELD`].
+    live_stats: Statistics,
     /// The frame whose read error the status line tells of, where it tells of one, and whether
     /// playback has been at that frame since.
     read_error_of: Option<(usize, bool)>,
@@ -611,6 +615,7 @@ impl Viewer {
             egui_repaint_at: None,
             last_redraw: None,
             fps_avg: 0.0,
+            live_stats: Statistics::default(),
             read_error_of: None,
             logged_read_errors: std::collections::HashSet::new(),
             last_scene_draw: None,
@@ -1129,9 +1134,9 @@ impl Viewer {
         let _ = surface.set_swap_interval(&context, SwapInterval::Wait(NonZeroU32::MIN));
         let gl = unsafe { glow::Context::from_loader_function_cstr(|s| display.get_proc_address(s)) };
         let gl = Arc::new(gl);
-        let egui = egui_glow::EguiGlow::new(event_loop, Arc::clone(&gl), None, None, true);
+        let egui = EguiLayer::new(event_loop, &gl).map_err(|e| anyhow!("cannot set up egui: {e}"))?;
         let repaint_proxy = egui::mutex::Mutex::new(self.proxy.clone());
-        egui.egui_ctx.set_request_repaint_callback(move |info| {
+        egui.ctx().set_request_repaint_callback(move |info| {
             let _ = repaint_proxy.lock().send_event(UserEvent::Repaint(info.delay));
         });
         let clip_control = ClipControl::load(&gl, |s| display.get_proc_address(s));
@@ -1193,7 +1198,7 @@ impl Viewer {
                 log::debug!("selection `{text}` made again at frame {wanted}: {} atoms drawn", self.positions().len());
             }
             self.shown_count += 1;
-            self.state.stats.decode_time = d.decode;
+            self.live_stats.decode_time = d.decode;
             self.state.facts.cell = self.frame.cell;
             self.state.facts.time = self.frame.time;
             self.cell = CellBox::of_frame(&self.frame);
@@ -1354,7 +1359,7 @@ impl Viewer {
             return; // minimised: nothing to draw into
         }
         let mut actions = panel::PanelActions::default();
-        let ppp = g.egui.egui_ctx.pixels_per_point();
+        let ppp = g.egui.ctx().pixels_per_point();
         let marks = self.pick_marks(self.scene_size(), ppp);
         let scene = egui::Rect::from_min_max(
             egui::pos2(self.scene_left as f32 / ppp, 0.0),
@@ -1375,7 +1380,7 @@ impl Viewer {
                 panel::show_status_over_scene(ui.ctx(), state, scene, Instant::now());
             }
         });
-        let ppp = f64::from(g.egui.egui_ctx.pixels_per_point());
+        let ppp = f64::from(g.egui.ctx().pixels_per_point());
         let panel_px = (f64::from(actions.panel_right) * ppp).round().clamp(0.0, f64::from(w.saturating_sub(1)));
         if self.scene_left != panel_px as u32 {
             self.scene_left = panel_px as u32;
@@ -1504,7 +1509,7 @@ impl Viewer {
         // the scene's image covers the window right of the panel: only the panel's part is cleared
         crate::render::target::clear_window_left_of(&g.gl, (w, h), self.scene_left, self.state.background);
         g.target.blit_color_to_window_at(&g.gl, self.scene_left, 0);
-        g.egui.paint(&g.window);
+        g.egui.paint(&g.window, self.scene_left, self.state.background);
         self.redraws += 1;
         self.drawn_frames += 1;
         if self.redraws == 1 {
@@ -1546,20 +1551,26 @@ impl Viewer {
         let s = g.renderer.stats();
         self.fps_avg = averaged_rate(self.fps_avg, self.last_redraw, started);
         self.last_redraw = Some(started);
-        self.state.stats.fps = self.fps_avg;
-        self.state.stats.frame_time = started.elapsed();
-        self.state.stats.redrawn_at = Some(started);
+        let stats = &mut self.live_stats;
+        stats.fps = self.fps_avg;
+        stats.frame_time = started.elapsed();
+        stats.redrawn_at = Some(started);
         if scene_drawn {
             // the scene's own rate: a redraw for the panel alone only copies the last image
             self.scene_fps_avg = averaged_rate(self.scene_fps_avg, self.last_scene_draw, started);
             self.last_scene_draw = Some(started);
-            self.state.stats.scene_fps = self.scene_fps_avg;
-            self.state.stats.scene_time = self.state.stats.frame_time;
-            self.state.stats.scene_drawn_at = Some(started);
-            self.state.stats.bytes_per_frame = s.bytes_last_frame;
+            stats.scene_fps = self.scene_fps_avg;
+            stats.scene_time = stats.frame_time;
+            stats.scene_drawn_at = Some(started);
+            stats.bytes_per_frame = s.bytes_last_frame;
         }
-        self.state.stats.atoms_drawn = s.atoms;
-        self.state.stats.skipped = self.state.playback.skipped();
+        stats.atoms_drawn = s.atoms;
+        stats.skipped = self.state.playback.skipped();
+        // the figures on the panel change at most every STATS_HELD: a redraw that changes nothing
+        // else on it (an orbit, a zoom) then paints the same panel, which is kept (`EguiLayer`)
+        if self.state.stats.redrawn_at.is_none_or(|t| started.saturating_duration_since(t) >= STATS_HELD) {
+            self.state.stats = *stats;
+        }
         if let Some(b) = &mut self.bench {
             let arming = b.phase == BenchPhase::Idle && b.redraws_start != u64::MAX;
             if bench_after_redraw(b, started) {
@@ -1672,7 +1683,7 @@ impl ApplicationHandler<UserEvent> for Viewer {
         if response.repaint {
             g.window.request_redraw();
         }
-        let ctx = g.egui.egui_ctx.clone();
+        let ctx = g.egui.ctx().clone();
         match event {
             WindowEvent::CloseRequested => event_loop.exit(),
             WindowEvent::Resized(size) => {
@@ -1850,7 +1861,7 @@ impl ApplicationHandler<UserEvent> for Viewer {
     }
 
     fn exiting(&mut self, _event_loop: &ActiveEventLoop) {
-        if let Some(mut g) = self.gfx.take() {
+        if let Some(g) = self.gfx.take() {
             g.egui.destroy();
             g.renderer.destroy(&g.gl);
             g.target.destroy(&g.gl);

@@ -23,7 +23,7 @@ use super::gl_util::read_image;
 pub struct Headless {
     gl: glow::Context,
     _context: PossiblyCurrentContext,
-    _display: Display,
+    display: Display,
     framebuffer: glow::Framebuffer,
     color: glow::Renderbuffer,
     ids: glow::Renderbuffer,
@@ -95,18 +95,8 @@ impl Headless {
             let depth = gl.create_renderbuffer()?;
             (framebuffer, color, ids, depth)
         };
-        let mut headless = Headless {
-            gl,
-            _context: context,
-            _display: display,
-            framebuffer,
-            color,
-            ids,
-            depth,
-            width,
-            height,
-            description,
-        };
+        let mut headless =
+            Headless { gl, _context: context, display, framebuffer, color, ids, depth, width, height, description };
         headless.resize(width, height)?;
         Ok(headless)
     }
@@ -116,10 +106,22 @@ impl Headless {
         &self.gl
     }
 
+    /// Another handle on this context's GL functions, for code that keeps one of its own (egui's
+    /// painter).
+    pub fn gl_handle(&self) -> std::sync::Arc<glow::Context> {
+        let display = &self.display;
+        std::sync::Arc::new(unsafe {
+            glow::Context::from_loader_function(|name| match CString::new(name) {
+                Ok(c) => display.get_proc_address(&c),
+                Err(_) => std::ptr::null(),
+            })
+        })
+    }
+
     /// `glClipControl` of this context, where it has one (reversed-Z for `best`).
     pub fn clip_control(&self) -> Option<super::best::ClipControl> {
         use glutin::prelude::GlDisplay;
-        super::best::ClipControl::load(&self.gl, |name| self._display.get_proc_address(name))
+        super::best::ClipControl::load(&self.gl, |name| self.display.get_proc_address(name))
     }
 
     /// GL version, renderer and EGL device, for logs and benchmark headers.

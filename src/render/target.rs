@@ -238,6 +238,74 @@ impl RenderTarget {
     }
 }
 
+/// A copy of the left strip of a framebuffer (the window's side panel, as egui painted it), to put
+/// back unchanged at a later redraw instead of painting it again.
+pub struct FramebufferStrip {
+    framebuffer: glow::Framebuffer,
+    color: glow::Renderbuffer,
+    size: Option<(u32, u32)>,
+}
+
+impl FramebufferStrip {
+    /// An empty strip (it holds nothing until [`FramebufferStrip::store`]).
+    pub fn new(gl: &glow::Context) -> Result<FramebufferStrip, String> {
+        let (framebuffer, color) = unsafe { (gl.create_framebuffer()?, gl.create_renderbuffer()?) };
+        Ok(FramebufferStrip { framebuffer, color, size: None })
+    }
+
+    /// Copy the `width`×`height` strip at the lower left of `source` (`None`: the window's back
+    /// buffer) into the strip, pixel for pixel; leaves `source` bound.
+    pub fn store(&mut self, gl: &glow::Context, source: Option<glow::Framebuffer>, width: u32, height: u32) {
+        let (w, h) = (width.max(1) as i32, height.max(1) as i32);
+        unsafe {
+            if self.size != Some((width, height)) {
+                gl.bind_renderbuffer(glow::RENDERBUFFER, Some(self.color));
+                gl.renderbuffer_storage(glow::RENDERBUFFER, glow::RGBA8, w, h);
+                gl.bind_framebuffer(glow::FRAMEBUFFER, Some(self.framebuffer));
+                gl.framebuffer_renderbuffer(
+                    glow::FRAMEBUFFER,
+                    glow::COLOR_ATTACHMENT0,
+                    glow::RENDERBUFFER,
+                    Some(self.color),
+                );
+                self.size = Some((width, height));
+            }
+            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, source);
+            gl.read_buffer(if source.is_some() { glow::COLOR_ATTACHMENT0 } else { glow::BACK });
+            gl.bind_framebuffer(glow::DRAW_FRAMEBUFFER, Some(self.framebuffer));
+            gl.blit_framebuffer(0, 0, w, h, 0, 0, w, h, glow::COLOR_BUFFER_BIT, glow::NEAREST);
+            gl.bind_framebuffer(glow::FRAMEBUFFER, source);
+        }
+    }
+
+    /// Whether the strip holds a `width`×`height` copy.
+    pub fn holds(&self, width: u32, height: u32) -> bool {
+        self.size == Some((width, height))
+    }
+
+    /// Put the stored strip back at the lower left of `destination` (`None`: the window's default
+    /// framebuffer); leaves `destination` bound.
+    pub fn restore(&self, gl: &glow::Context, destination: Option<glow::Framebuffer>) {
+        let Some((w, h)) = self.size else { return };
+        let (w, h) = (w.max(1) as i32, h.max(1) as i32);
+        unsafe {
+            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(self.framebuffer));
+            gl.read_buffer(glow::COLOR_ATTACHMENT0);
+            gl.bind_framebuffer(glow::DRAW_FRAMEBUFFER, destination);
+            gl.blit_framebuffer(0, 0, w, h, 0, 0, w, h, glow::COLOR_BUFFER_BIT, glow::NEAREST);
+            gl.bind_framebuffer(glow::FRAMEBUFFER, destination);
+        }
+    }
+
+    /// Release the GL objects.
+    pub fn destroy(self, gl: &glow::Context) {
+        unsafe {
+            gl.delete_framebuffer(self.framebuffer);
+            gl.delete_renderbuffer(self.color);
+        }
+    }
+}
+
 /// Undo what a UI painter leaves on that the renderers assume off: egui paints with the scissor
 /// test enabled.
 pub fn reset_after_ui(gl: &glow::Context) {

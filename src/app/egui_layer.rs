@@ -1,0 +1,196 @@
+//! egui over the window, as egui_glow's `EguiGlow` runs and paints it, except that the side panel's
+//! pixels are kept: a redraw whose egui shapes are the last one's (an orbit or a zoom changes the
+//! scene, not the panel) puts the panel's strip of the window back from a copy and paints only
+//! what egui draws over the scene. On llvmpipe the panel's tessellation and raster are most of
+//! egui's time (≈ 4 of 5 ms a redraw at 1280×800), and the copy's blit takes a fraction of that.
+//! The panel's figures are held for [`super::panel::STATS_HELD`] so that they do not change every
+//! redraw.
+
+use std::sync::Arc;
+
+use egui::epaint::ClippedShape;
+use egui_glow::egui_winit::{self, winit};
+
+use crate::render::target::FramebufferStrip;
+
+/// What a paint's pixels in the panel's strip depend on besides the shapes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PaintSetting {
+    /// The framebuffer's size, pixels.
+    pub size: [u32; 2],
+    /// egui's pixels per point.
+    pub pixels_per_point: f32,
+    /// The panel's strip: the pixels left of this column (the scene starts there).
+    pub panel_px: u32,
+    /// The colour the strip was cleared to before egui painted.
+    pub background: [f32; 3],
+}
+
+/// The panel's strip of the last paint, and what it was painted from.
+pub struct KeptPanel {
+    strip: FramebufferStrip,
+    /// The last paint's shapes and setting.
+    last: Option<(Vec<ClippedShape>, PaintSetting)>,
+    /// The strip holds the pixels those shapes painted there.
+    valid: bool,
+    /// Paints that put the strip back (for the log and the tests).
+    pub reused: u64,
+}
+
+impl KeptPanel {
+    /// A panel with nothing kept yet.
+    pub fn new(gl: &glow::Context) -> Result<KeptPanel, String> {
+        Ok(KeptPanel { strip: FramebufferStrip::new(gl)?, last: None, valid: false, reused: 0 })
+    }
+
+    /// Paint `shapes` (with their textures' changes) into `target` (`None`: the window), bound,
+    /// whose strip left of `setting.panel_px` was cleared to `setting.background`. Where the shapes
+    /// and setting are the last paint's and nothing in egui's textures changed, the strip is put
+    /// back from its copy and only what lies right of it is painted: the same pixels as painting
+    /// everything. The copy is made at the first paint that repeats the one before, so a panel
+    /// that changes every redraw (a playing trajectory's frame line) costs no copies.
+    pub fn paint(
+        &mut self,
+        ctx: &egui::Context,
+        painter: &mut egui_glow::Painter,
+        target: Option<glow::Framebuffer>,
+        shapes: Vec<ClippedShape>,
+        mut textures: egui::TexturesDelta,
+        setting: PaintSetting,
+    ) {
+        let textures_changed = !textures.is_empty();
+        #[allow(clippy::iter_over_hash_type)] // each texture's deltas in order; textures in any
+        for (id, deltas) in textures.set.drain() {
+            for delta in deltas {
+                painter.set_texture(id, &delta);
+            }
+        }
+        let same = !textures_changed && self.last.as_ref().is_some_and(|(s, k)| *k == setting && *s == shapes);
+        let [_, height] = setting.size;
+        let strip = (setting.panel_px.min(setting.size[0]), height);
+        let ppp = setting.pixels_per_point;
+        if same && self.valid && strip.0 > 0 && self.strip.holds(strip.0, strip.1) {
+            self.strip.restore(painter.gl(), target);
+            let left = setting.panel_px as f32 / ppp;
+            let over_scene: Vec<ClippedShape> = shapes
+                .iter()
+                .filter(|s| s.clip_rect.max.x > left)
+                .map(|s| {
+                    let mut s = s.clone();
+                    s.clip_rect.min.x = s.clip_rect.min.x.max(left);
+                    s
+                })
+                .collect();
+            painter.paint_primitives(setting.size, ppp, &ctx.tessellate(over_scene, ppp));
+            self.reused += 1;
+            log::trace!("panel kept: its strip put back ({} times)", self.reused);
+        } else {
+            painter.paint_primitives(setting.size, ppp, &ctx.tessellate(shapes.clone(), ppp));
+            self.valid = same && strip.0 > 0;
+            if self.valid {
+                self.strip.store(painter.gl(), target, strip.0, strip.1);
+            }
+        }
+        #[allow(clippy::iter_over_hash_type)] // freed in any order
+        for id in textures.free.drain() {
+            painter.free_texture(id);
+        }
+        self.last = Some((shapes, setting));
+    }
+
+    /// Release the GL objects.
+    pub fn destroy(self, gl: &glow::Context) {
+        self.strip.destroy(gl);
+    }
+}
+
+/// egui in the window: egui_glow's context, input and painter, run here so that the shapes reach
+/// [`KeptPanel`].
+pub struct EguiLayer {
+    /// egui_glow's parts (its own `run` and `paint` are not used).
+    pub glow: egui_glow::EguiGlow,
+    viewport_info: egui::ViewportInfo,
+    shapes: Vec<ClippedShape>,
+    pixels_per_point: f32,
+    textures: egui::TexturesDelta,
+    /// The panel's strip, kept between paints.
+    pub kept: KeptPanel,
+}
+
+impl EguiLayer {
+    /// egui for the window whose GL context `gl` is current.
+    pub fn new(event_loop: &winit::event_loop::ActiveEventLoop, gl: &Arc<glow::Context>) -> Result<EguiLayer, String> {
+        let glow = egui_glow::EguiGlow::new(event_loop, Arc::clone(gl), None, None, true);
+        let kept = KeptPanel::new(gl)?;
+        Ok(EguiLayer {
+            glow,
+            viewport_info: egui::ViewportInfo::default(),
+            shapes: Vec::new(),
+            pixels_per_point: 1.0,
+            textures: egui::TexturesDelta::default(),
+            kept,
+        })
+    }
+
+    /// egui's context.
+    pub fn ctx(&self) -> &egui::Context {
+        &self.glow.egui_ctx
+    }
+
+    /// Hand a window event to egui.
+    pub fn on_window_event(
+        &mut self,
+        window: &winit::window::Window,
+        event: &winit::event::WindowEvent,
+    ) -> egui_winit::EventResponse {
+        self.glow.on_window_event(window, event)
+    }
+
+    /// Run the UI (as `EguiGlow::run`); [`EguiLayer::paint`] paints what it made.
+    pub fn run(&mut self, window: &winit::window::Window, run_ui: impl FnMut(&mut egui::Ui)) {
+        let raw_input = self.glow.egui_winit.take_egui_input(window);
+        let egui::FullOutput { platform_output, textures_delta, shapes, pixels_per_point, viewport_output } =
+            self.glow.egui_ctx.run_ui(raw_input, run_ui);
+        for (_, egui::ViewportOutput { commands, .. }) in viewport_output {
+            let mut asked = Default::default();
+            egui_winit::process_viewport_commands(
+                &self.glow.egui_ctx,
+                &mut self.viewport_info,
+                commands,
+                window,
+                &mut asked,
+            );
+            // as EguiGlow says of them (the panel asks for none)
+            #[allow(clippy::iter_over_hash_type)]
+            for action in asked {
+                log::warn!("{action:?} not supported by the viewer's egui");
+            }
+        }
+        self.glow.egui_winit.handle_platform_output(window, platform_output);
+        self.shapes = shapes;
+        self.pixels_per_point = pixels_per_point;
+        self.textures.append(textures_delta);
+    }
+
+    /// Paint the last run's shapes into the window's default framebuffer, bound, whose part left
+    /// of `panel_px` was cleared to `background` ([`KeptPanel::paint`]).
+    pub fn paint(&mut self, window: &winit::window::Window, panel_px: u32, background: [f32; 3]) {
+        let shapes = std::mem::take(&mut self.shapes);
+        let textures = std::mem::take(&mut self.textures);
+        let setting = PaintSetting {
+            size: window.inner_size().into(),
+            pixels_per_point: self.pixels_per_point,
+            panel_px,
+            background,
+        };
+        let ctx = self.glow.egui_ctx.clone();
+        self.kept.paint(&ctx, &mut self.glow.painter, None, shapes, textures, setting);
+    }
+
+    /// Release the GL objects.
+    pub fn destroy(mut self) {
+        let gl = Arc::clone(self.glow.painter.gl());
+        self.glow.destroy();
+        self.kept.destroy(&gl);
+    }
+}

@@ -1,0 +1,189 @@
+//! The side panel's pixels kept between redraws (`KeptPanel`): a paint that repeats the last one's
+//! shapes puts the panel's strip back from a copy and paints only what egui draws over the scene,
+//! and that gives the same pixels as painting everything, over any scene. Headless: the real panel
+//! and an egui label across its edge over the scene, painted by egui_glow's painter into a framebuffer object.
+
+#![allow(unsafe_code)] // the test's own framebuffer and its read-back
+
+use std::time::Instant;
+
+use atomcast::app::egui_layer::{KeptPanel, PaintSetting};
+use atomcast::app::panel::{PanelState, show_side_panel};
+use atomcast::render::Headless;
+use egui::epaint::ClippedShape;
+use glow::HasContext;
+
+const W: u32 = 900;
+const H: u32 = 600;
+const BACKGROUND: [f32; 3] = [0.1, 0.1, 0.12];
+
+/// One run of the real panel and a label over the scene: its shapes, texture changes and the
+/// panel's right edge (points).
+fn run(ctx: &egui::Context, state: &mut PanelState, over_scene: &str) -> (Vec<ClippedShape>, egui::TexturesDelta, f32) {
+    let input = egui::RawInput {
+        screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(W as f32, H as f32))),
+        ..Default::default()
+    };
+    let mut right = 0.0;
+    let out = ctx.run_ui(input, |ui| {
+        right = show_side_panel(ui, state, Instant::now()).panel_right;
+        // across the panel's edge, on a translucent fill: the part over the panel is the kept
+        // strip's, the rest is painted again, and a fill painted twice would show
+        egui::Area::new(egui::Id::unique("over the scene")).fixed_pos(egui::pos2(240.0, 300.0)).show(ui.ctx(), |ui| {
+            egui::Frame::new()
+                .fill(egui::Color32::from_rgba_unmultiplied(255, 255, 0, 90))
+                .inner_margin(8.0)
+                .show(ui, |ui| ui.label(over_scene));
+        });
+    });
+    (out.shapes, out.textures_delta, right)
+}
+
+/// A framebuffer to paint egui into, with egui's painter and context.
+struct Canvas {
+    h: Headless,
+    fbo: glow::Framebuffer,
+    painter: egui_glow::Painter,
+    ctx: egui::Context,
+}
+
+impl Canvas {
+    /// The framebuffer as the window stands before egui paints: the scene (`scene`, flat) right
+    /// of `panel_px`, the background left of it; then `kept` paints `frame`; the pixels, RGBA8.
+    fn paint(
+        &mut self,
+        kept: &mut KeptPanel,
+        frame: (Vec<ClippedShape>, egui::TexturesDelta),
+        panel_px: u32,
+        scene: [f32; 3],
+    ) -> Vec<u8> {
+        let gl = self.h.gl();
+        unsafe {
+            gl.bind_framebuffer(glow::FRAMEBUFFER, Some(self.fbo));
+            gl.viewport(0, 0, W as i32, H as i32);
+            gl.disable(glow::SCISSOR_TEST);
+            gl.clear_color(scene[0], scene[1], scene[2], 1.0);
+            gl.clear(glow::COLOR_BUFFER_BIT);
+            gl.enable(glow::SCISSOR_TEST);
+            gl.scissor(0, 0, panel_px as i32, H as i32);
+            gl.clear_color(BACKGROUND[0], BACKGROUND[1], BACKGROUND[2], 1.0);
+            gl.clear(glow::COLOR_BUFFER_BIT);
+            gl.disable(glow::SCISSOR_TEST);
+        }
+        let setting = PaintSetting { size: [W, H], pixels_per_point: 1.0, panel_px, background: BACKGROUND };
+        kept.paint(&self.ctx, &mut self.painter, Some(self.fbo), frame.0, frame.1, setting);
+        let mut pixels = vec![0u8; (W * H * 4) as usize];
+        unsafe {
+            gl.disable(glow::SCISSOR_TEST);
+            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(self.fbo));
+            gl.read_buffer(glow::COLOR_ATTACHMENT0);
+            gl.read_pixels(
+                0,
+                0,
+                W as i32,
+                H as i32,
+                glow::RGBA,
+                glow::UNSIGNED_BYTE,
+                glow::PixelPackData::Slice(Some(&mut pixels)),
+            );
+        }
+        pixels
+    }
+}
+
+fn differing(a: &[u8], b: &[u8]) -> usize {
+    a.chunks(4).zip(b.chunks(4)).filter(|(p, q)| p != q).count()
+}
+
+#[test]
+fn a_kept_panel_paints_the_pixels_of_a_full_paint_over_any_scene() {
+    let h = Headless::new(W, H).unwrap_or_else(|e| panic!("no headless OpenGL context: {e}"));
+    let gl = h.gl_handle();
+    let fbo = unsafe {
+        let fbo = gl.create_framebuffer().unwrap();
+        let color = gl.create_renderbuffer().unwrap();
+        gl.bind_renderbuffer(glow::RENDERBUFFER, Some(color));
+        gl.renderbuffer_storage(glow::RENDERBUFFER, glow::RGBA8, W as i32, H as i32);
+        gl.bind_framebuffer(glow::FRAMEBUFFER, Some(fbo));
+        gl.framebuffer_renderbuffer(glow::FRAMEBUFFER, glow::COLOR_ATTACHMENT0, glow::RENDERBUFFER, Some(color));
+        assert_eq!(gl.check_framebuffer_status(glow::FRAMEBUFFER), glow::FRAMEBUFFER_COMPLETE);
+        fbo
+    };
+    let painter = egui_glow::Painter::new(gl.clone(), "", None, true).unwrap();
+    let mut kept = KeptPanel::new(&gl).unwrap();
+    let mut c = Canvas { h, fbo, painter, ctx: egui::Context::default() };
+    let ctx = c.ctx.clone();
+    let mut state = PanelState::new(10);
+    // the first runs lay the panel out, make the font atlas and run egui's animations (one
+    // predicted 1/60 s a run) to their end: from then on a run repeats the last
+    let mut textures = egui::TexturesDelta::default();
+    let (mut shapes, t, mut right) = run(&ctx, &mut state, "over the scene");
+    textures.append(t);
+    let mut runs = 1;
+    loop {
+        let (again, t, r) = run(&ctx, &mut state, "over the scene");
+        textures.append(t);
+        runs += 1;
+        if again == shapes {
+            break;
+        }
+        assert!(runs < 300, "the panel's shapes still change from one run to the next after {runs} runs");
+        (shapes, right) = (again, r);
+    }
+    let panel_px = right.round() as u32;
+    assert!((100..W / 2).contains(&panel_px), "the panel ends at {panel_px} px");
+    let scene = [0.2, 0.4, 0.8];
+    let none = egui::TexturesDelta::default;
+
+    // a first paint and its repeat paint everything (the repeat keeps the strip), the third puts
+    // the strip back
+    let first = c.paint(&mut kept, (shapes.clone(), textures), panel_px, scene);
+    let second = c.paint(&mut kept, (shapes.clone(), none()), panel_px, scene);
+    assert_eq!(kept.reused, 0);
+    let third = c.paint(&mut kept, (shapes.clone(), none()), panel_px, scene);
+    assert_eq!(kept.reused, 1, "the third paint of the same shapes did not reuse the strip");
+    assert_eq!(differing(&first, &second), 0);
+    assert_eq!(differing(&second, &third), 0, "the kept strip differs from the panel painted");
+
+    // the panel is there (its pixels are not the background), and so is the label over the scene
+    let at = |img: &[u8], x: u32, y: u32| -> [u8; 4] {
+        let i = (((H - 1 - y) * W + x) * 4) as usize;
+        [img[i], img[i + 1], img[i + 2], img[i + 3]]
+    };
+    let panel_pixels =
+        (0..panel_px).flat_map(|x| (0..H).map(move |y| (x, y))).filter(|&(x, y)| at(&third, x, y)[0] > 100);
+    assert!(panel_pixels.count() > 2000, "no panel text in the kept strip");
+    let flat = scene.map(|c| (c * 255.0).round() as u8);
+    let over: usize = (panel_px + 1..panel_px + 100)
+        .flat_map(|x| (300..316).map(move |y| (x, y)))
+        .filter(|&(x, y)| at(&third, x, y)[..3] != flat[..])
+        .count();
+    assert!(over > 300, "the label over the scene is missing ({over} pixels)");
+
+    // the scene changed under the same panel (an orbit): the strip is put back, and the label
+    // painted over the new scene, as a full paint of it by a panel with nothing kept gives
+    let moved = [0.7, 0.3, 0.1];
+    let kept_paint = c.paint(&mut kept, (shapes.clone(), none()), panel_px, moved);
+    assert_eq!(kept.reused, 2);
+    let mut fresh = KeptPanel::new(&gl).unwrap();
+    let full = c.paint(&mut fresh, (shapes.clone(), none()), panel_px, moved);
+    assert_eq!(fresh.reused, 0);
+    assert_eq!(differing(&kept_paint, &full), 0, "a kept panel over a new scene differs from painting it all");
+    assert!(differing(&full, &third) > 10_000, "the scene did not change");
+
+    // other shapes (the label says something else): painted anew, not put back
+    // (any new glyphs go to the painter with it)
+    let (other, t, _) = run(&ctx, &mut state, "something else over the scene");
+    let changed = c.paint(&mut kept, (other.clone(), t), panel_px, moved);
+    assert_eq!(kept.reused, 2, "shapes that changed reused the strip");
+    let full = c.paint(&mut fresh, (other, none()), panel_px, moved);
+    assert_eq!(differing(&changed, &full), 0);
+    // the same shapes with the panel's strip narrower: painted anew
+    let narrower = c.paint(&mut kept, (shapes.clone(), none()), panel_px - 10, moved);
+    let again = c.paint(&mut kept, (shapes.clone(), none()), panel_px - 10, moved);
+    assert_eq!(kept.reused, 2, "a strip of another width was put back");
+    assert_eq!(differing(&narrower, &again), 0);
+    c.painter.destroy();
+    kept.destroy(&gl);
+    fresh.destroy(&gl);
+}

@@ -1,6 +1,6 @@
-//! The side panel's pixels kept between redraws (`KeptPanel`): a paint that repeats the last one's
-//! shapes puts the panel's strip back from a copy and paints only what egui draws over the scene,
-//! and that gives the same pixels as painting everything, over any scene. Headless: the real panel
+//! The side panel's pixels kept between redraws (`KeptPanel`): a paint puts the panel's strip back
+//! from a copy, paints again only the part of it where shapes changed, and paints what egui draws
+//! over the scene, and that gives the same pixels as painting everything, over any scene. Headless: the real panel
 //! and an egui label across its edge over the scene, painted by egui_glow's painter into a framebuffer object.
 
 #![allow(unsafe_code)] // the test's own framebuffer and its read-back
@@ -114,9 +114,14 @@ fn a_kept_panel_paints_the_pixels_of_a_full_paint_over_any_scene() {
     let mut c = Canvas { h, fbo, painter, ctx: egui::Context::default() };
     let ctx = c.ctx.clone();
     let mut state = PanelState::new(10);
-    // the first runs lay the panel out, make the font atlas and run egui's animations (one
-    // predicted 1/60 s a run) to their end: from then on a run repeats the last
+    // the first runs lay the panel out, make the font atlas (every frame's line once) and run
+    // egui's animations (one predicted 1/60 s a run) to their end: from then on a run repeats
     let mut textures = egui::TexturesDelta::default();
+    for frame in (0..10).rev() {
+        state.playback.seek(frame);
+        let (_, t, _) = run(&ctx, &mut state, "over the scene");
+        textures.append(t);
+    }
     let (mut shapes, t, mut right) = run(&ctx, &mut state, "over the scene");
     textures.append(t);
     let mut runs = 1;
@@ -135,15 +140,21 @@ fn a_kept_panel_paints_the_pixels_of_a_full_paint_over_any_scene() {
     let scene = [0.2, 0.4, 0.8];
     let none = egui::TexturesDelta::default;
 
-    // a first paint and its repeat paint everything (the repeat keeps the strip), the third puts
-    // the strip back
+    // the pixels of painting everything, by a panel with nothing kept
+    let reference = |c: &mut Canvas, frame: Vec<ClippedShape>, panel_px: u32, scene: [f32; 3]| {
+        let mut k = KeptPanel::new(&gl).unwrap();
+        let image = c.paint(&mut k, (frame, egui::TexturesDelta::default()), panel_px, scene);
+        assert_eq!((k.reused, k.patched), (0, 0));
+        k.destroy(&gl);
+        image
+    };
+
+    // a first paint paints everything and keeps the strip; its repeat puts the strip back
     let first = c.paint(&mut kept, (shapes.clone(), textures), panel_px, scene);
+    assert_eq!((kept.reused, kept.patched), (0, 0));
     let second = c.paint(&mut kept, (shapes.clone(), none()), panel_px, scene);
-    assert_eq!(kept.reused, 0);
-    let third = c.paint(&mut kept, (shapes.clone(), none()), panel_px, scene);
-    assert_eq!(kept.reused, 1, "the third paint of the same shapes did not reuse the strip");
-    assert_eq!(differing(&first, &second), 0);
-    assert_eq!(differing(&second, &third), 0, "the kept strip differs from the panel painted");
+    assert_eq!(kept.reused, 1, "the second paint of the same shapes did not reuse the strip");
+    assert_eq!(differing(&first, &second), 0, "the kept strip differs from the panel painted");
 
     // the panel is there (its pixels are not the background), and so is the label over the scene
     let at = |img: &[u8], x: u32, y: u32| -> [u8; 4] {
@@ -151,39 +162,55 @@ fn a_kept_panel_paints_the_pixels_of_a_full_paint_over_any_scene() {
         [img[i], img[i + 1], img[i + 2], img[i + 3]]
     };
     let panel_pixels =
-        (0..panel_px).flat_map(|x| (0..H).map(move |y| (x, y))).filter(|&(x, y)| at(&third, x, y)[0] > 100);
+        (0..panel_px).flat_map(|x| (0..H).map(move |y| (x, y))).filter(|&(x, y)| at(&second, x, y)[0] > 100);
     assert!(panel_pixels.count() > 2000, "no panel text in the kept strip");
     let flat = scene.map(|c| (c * 255.0).round() as u8);
     let over: usize = (panel_px + 1..panel_px + 100)
         .flat_map(|x| (300..316).map(move |y| (x, y)))
-        .filter(|&(x, y)| at(&third, x, y)[..3] != flat[..])
+        .filter(|&(x, y)| at(&second, x, y)[..3] != flat[..])
         .count();
     assert!(over > 300, "the label over the scene is missing ({over} pixels)");
 
     // the scene changed under the same panel (an orbit): the strip is put back, and the label
-    // painted over the new scene, as a full paint of it by a panel with nothing kept gives
+    // painted over the new scene
     let moved = [0.7, 0.3, 0.1];
-    let kept_paint = c.paint(&mut kept, (shapes.clone(), none()), panel_px, moved);
+    let turned = c.paint(&mut kept, (shapes.clone(), none()), panel_px, moved);
     assert_eq!(kept.reused, 2);
-    let mut fresh = KeptPanel::new(&gl).unwrap();
-    let full = c.paint(&mut fresh, (shapes.clone(), none()), panel_px, moved);
-    assert_eq!(fresh.reused, 0);
-    assert_eq!(differing(&kept_paint, &full), 0, "a kept panel over a new scene differs from painting it all");
-    assert!(differing(&full, &third) > 10_000, "the scene did not change");
+    let full = reference(&mut c, shapes.clone(), panel_px, moved);
+    assert_eq!(differing(&turned, &full), 0, "a kept panel over a new scene differs from painting it all");
+    assert!(differing(&full, &second) > 10_000, "the scene did not change");
 
-    // other shapes (the label says something else): painted anew, not put back
-    // (any new glyphs go to the painter with it)
+    // playback moved on: the frame line and the slider changed, and only their part of the strip
+    // is painted again
+    state.playback.seek(3);
+    let (playing, t, _) = run(&ctx, &mut state, "over the scene");
+    assert!(t.is_empty(), "frame 3's line needed new glyphs");
+    let (again, _, _) = run(&ctx, &mut state, "over the scene");
+    assert!(again == playing, "the panel at frame 3 still changes from one run to the next");
+    let patched = c.paint(&mut kept, (playing.clone(), none()), panel_px, moved);
+    assert_eq!((kept.reused, kept.patched), (2, 1), "the frame line's change was not painted alone");
+    let full = reference(&mut c, playing.clone(), panel_px, moved);
+    assert_eq!(differing(&patched, &full), 0, "a panel painted again in part differs from painting it all");
+    assert!(differing(&patched, &turned) > 50, "the panel did not change with the frame");
+
+    // the label across the panel's edge says something else: the part of it over the strip is
+    // painted again (any new glyphs go to the painter first: then all is painted)
     let (other, t, _) = run(&ctx, &mut state, "something else over the scene");
-    let changed = c.paint(&mut kept, (other.clone(), t), panel_px, moved);
-    assert_eq!(kept.reused, 2, "shapes that changed reused the strip");
-    let full = c.paint(&mut fresh, (other, none()), panel_px, moved);
-    assert_eq!(differing(&changed, &full), 0);
-    // the same shapes with the panel's strip narrower: painted anew
+    let relabelled = c.paint(&mut kept, (other.clone(), t), panel_px, moved);
+    let full = reference(&mut c, other.clone(), panel_px, moved);
+    assert_eq!(differing(&relabelled, &full), 0);
+    let before = kept.patched;
+    let back = c.paint(&mut kept, (playing.clone(), none()), panel_px, moved);
+    assert_eq!(kept.patched, before + 1, "the label's change was not painted alone");
+    assert_eq!(differing(&back, &patched), 0);
+
+    // the same shapes with the panel's strip narrower: painted anew, then kept
     let narrower = c.paint(&mut kept, (shapes.clone(), none()), panel_px - 10, moved);
+    let (reused, patched) = (kept.reused, kept.patched);
     let again = c.paint(&mut kept, (shapes.clone(), none()), panel_px - 10, moved);
-    assert_eq!(kept.reused, 2, "a strip of another width was put back");
+    assert_eq!((kept.reused, kept.patched), (reused + 1, patched), "a strip of another width was put back");
+    assert_eq!(differing(&narrower, &reference(&mut c, shapes.clone(), panel_px - 10, moved)), 0);
     assert_eq!(differing(&narrower, &again), 0);
     c.painter.destroy();
     kept.destroy(&gl);
-    fresh.destroy(&gl);
 }

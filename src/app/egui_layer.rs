@@ -1,10 +1,10 @@
 //! egui over the window, as egui_glow's `EguiGlow` runs and paints it, except that the side panel's
-//! pixels are kept: a redraw whose egui shapes are the last one's (an orbit or a zoom changes the
-//! scene, not the panel) puts the panel's strip of the window back from a copy and paints only
-//! what egui draws over the scene. On llvmpipe the panel's tessellation and raster are most of
-//! egui's time (≈ 4 of 5 ms a redraw at 1280×800), and the copy's blit takes a fraction of that.
-//! The panel's figures are held for [`super::panel::STATS_HELD`] so that they do not change every
-//! redraw.
+//! pixels are kept: a redraw puts the panel's strip of the window back from a copy, paints again
+//! only the part of it that the shapes which changed cover (none for an orbit or a zoom, the frame
+//! line and slider for a playing trajectory), and paints what egui draws over the scene. On
+//! llvmpipe the panel's tessellation and raster are most of egui's time (≈ 4 of 5 ms a redraw at
+//! 1280×800), and the copy's blit takes a fraction of that. The panel's figures are held for
+//! [`super::panel::STATS_HELD`] so that they do not change every redraw.
 
 use std::sync::Arc;
 
@@ -33,22 +33,65 @@ pub struct KeptPanel {
     last: Option<(Vec<ClippedShape>, PaintSetting)>,
     /// The strip holds the pixels those shapes painted there.
     valid: bool,
-    /// Paints that put the strip back (for the log and the tests).
+    /// Paints that put the strip back whole (for the log and the tests).
     pub reused: u64,
+    /// Paints that put the strip back and painted only the part of it that changed.
+    pub patched: u64,
+}
+
+/// Pixels around a changed shape's bounds that are painted again with it (egui's feathering
+/// reaches ≈ 1 px past a shape, a glyph may reach past its line).
+const CHANGE_MARGIN_PX: f32 = 4.0;
+
+/// The area (points) the shapes that differ between `old` and `new` cover, old and new, grown by
+/// [`CHANGE_MARGIN_PX`]: `Rect::NOTHING` where none differs; `None` where the lists cannot be
+/// compared shape by shape (other lengths, a transformed shape).
+fn changed_area(old: &[ClippedShape], new: &[ClippedShape], pixels_per_point: f32) -> Option<egui::Rect> {
+    if old.len() != new.len() {
+        return None;
+    }
+    let mut area = egui::Rect::NOTHING;
+    for (a, b) in old.iter().zip(new) {
+        if a == b {
+            continue;
+        }
+        for s in [a, b] {
+            if s.transform_after_tessellation != egui::emath::TSTransform::IDENTITY {
+                return None;
+            }
+            let covered = s.shape.visual_bounding_rect().intersect(s.clip_rect);
+            if covered.is_positive() {
+                area |= covered;
+            }
+        }
+    }
+    Some(if area.is_positive() { area.expand(CHANGE_MARGIN_PX / pixels_per_point) } else { egui::Rect::NOTHING })
+}
+
+/// `shapes` drawn only within `area` (points): each clipped to it, those outside it left out.
+fn clipped_to(shapes: &[ClippedShape], area: egui::Rect) -> Vec<ClippedShape> {
+    shapes
+        .iter()
+        .filter_map(|s| {
+            let clip = s.clip_rect.intersect(area);
+            clip.is_positive().then(|| ClippedShape { clip_rect: clip, ..s.clone() })
+        })
+        .collect()
 }
 
 impl KeptPanel {
     /// A panel with nothing kept yet.
     pub fn new(gl: &glow::Context) -> Result<KeptPanel, String> {
-        Ok(KeptPanel { strip: FramebufferStrip::new(gl)?, last: None, valid: false, reused: 0 })
+        Ok(KeptPanel { strip: FramebufferStrip::new(gl)?, last: None, valid: false, reused: 0, patched: 0 })
     }
 
     /// Paint `shapes` (with their textures' changes) into `target` (`None`: the window), bound,
-    /// whose strip left of `setting.panel_px` was cleared to `setting.background`. Where the shapes
-    /// and setting are the last paint's and nothing in egui's textures changed, the strip is put
-    /// back from its copy and only what lies right of it is painted: the same pixels as painting
-    /// everything. The copy is made at the first paint that repeats the one before, so a panel
-    /// that changes every redraw (a playing trajectory's frame line) costs no copies.
+    /// whose strip left of `setting.panel_px` was cleared to `setting.background`: the same pixels
+    /// as painting everything. Where the setting is the last paint's and nothing in egui's
+    /// textures changed, the strip is put back from its copy, and of it only the area that the
+    /// shapes which changed cover (a playing trajectory's frame line and slider) is cleared and
+    /// painted again, with every shape that reaches into it, clipped to it; then what lies right
+    /// of the strip is painted. The strip is copied after each paint that changed it.
     pub fn paint(
         &mut self,
         ctx: &egui::Context,
@@ -65,30 +108,60 @@ impl KeptPanel {
                 painter.set_texture(id, &delta);
             }
         }
-        let same = !textures_changed && self.last.as_ref().is_some_and(|(s, k)| *k == setting && *s == shapes);
         let [_, height] = setting.size;
         let strip = (setting.panel_px.min(setting.size[0]), height);
         let ppp = setting.pixels_per_point;
-        if same && self.valid && strip.0 > 0 && self.strip.holds(strip.0, strip.1) {
-            self.strip.restore(painter.gl(), target);
-            let left = setting.panel_px as f32 / ppp;
-            let over_scene: Vec<ClippedShape> = shapes
-                .iter()
-                .filter(|s| s.clip_rect.max.x > left)
-                .map(|s| {
-                    let mut s = s.clone();
-                    s.clip_rect.min.x = s.clip_rect.min.x.max(left);
-                    s
-                })
-                .collect();
-            painter.paint_primitives(setting.size, ppp, &ctx.tessellate(over_scene, ppp));
-            self.reused += 1;
-            log::trace!("panel kept: its strip put back ({} times)", self.reused);
-        } else {
-            painter.paint_primitives(setting.size, ppp, &ctx.tessellate(shapes.clone(), ppp));
-            self.valid = same && strip.0 > 0;
-            if self.valid {
-                self.strip.store(painter.gl(), target, strip.0, strip.1);
+        let kept = !textures_changed && self.valid && strip.0 > 0 && self.strip.holds(strip.0, strip.1);
+        let changed = match &self.last {
+            Some((old, k)) if kept && *k == setting => changed_area(old, &shapes, ppp),
+            _ => None,
+        };
+        // the strip in points, and the changed part of it in whole pixels
+        let strip_area =
+            egui::Rect::from_min_max(egui::Pos2::ZERO, egui::pos2(strip.0 as f32 / ppp, strip.1 as f32 / ppp));
+        let patch = changed.map(|c| {
+            let c = c.intersect(strip_area);
+            let px = |v: f32, round: fn(f32) -> f32| round(v * ppp) / ppp;
+            egui::Rect::from_min_max(
+                egui::pos2(px(c.min.x, f32::floor), px(c.min.y, f32::floor)),
+                egui::pos2(px(c.max.x, f32::ceil), px(c.max.y, f32::ceil)),
+            )
+        });
+        match patch {
+            // a large change is painted whole: as cheap, and no copy of the old strip is read
+            Some(p) if p.area() <= 0.5 * strip_area.area() => {
+                let gl = painter.gl().clone();
+                self.strip.restore(&gl, target);
+                let left = strip_area.max.x;
+                let mut again = Vec::new();
+                if p.is_positive() {
+                    let rect = [
+                        (p.min.x * ppp).round() as u32,
+                        (p.min.y * ppp).round() as u32,
+                        (p.max.x * ppp).round() as u32,
+                        (p.max.y * ppp).round() as u32,
+                    ];
+                    crate::render::target::clear_rect_from_top(&gl, target, strip.1, rect, setting.background);
+                    again = clipped_to(&shapes, p);
+                }
+                let scene = egui::Rect::from_min_max(egui::pos2(left, 0.0), egui::pos2(f32::INFINITY, f32::INFINITY));
+                again.extend(clipped_to(&shapes, scene));
+                painter.paint_primitives(setting.size, ppp, &ctx.tessellate(again, ppp));
+                if p.is_positive() {
+                    self.strip.store(&gl, target, strip.0, strip.1);
+                    self.patched += 1;
+                    log::trace!("panel kept: {p:?} of its strip painted again ({} times)", self.patched);
+                } else {
+                    self.reused += 1;
+                    log::trace!("panel kept: its strip put back ({} times)", self.reused);
+                }
+            }
+            _ => {
+                painter.paint_primitives(setting.size, ppp, &ctx.tessellate(shapes.clone(), ppp));
+                self.valid = strip.0 > 0;
+                if self.valid {
+                    self.strip.store(painter.gl(), target, strip.0, strip.1);
+                }
             }
         }
         #[allow(clippy::iter_over_hash_type)] // freed in any order

@@ -306,6 +306,29 @@ impl FramebufferStrip {
     }
 }
 
+/// Clear the rectangle `[x0, y0, x1, y1)` of `target` (`None`: the window), in pixels from the top
+/// left of a framebuffer `height` pixels high, to `background`, as [`clear_window_left_of`] clears
+/// the panel's strip; leaves `target` bound and the scissor test off.
+pub fn clear_rect_from_top(
+    gl: &glow::Context,
+    target: Option<glow::Framebuffer>,
+    height: u32,
+    [x0, y0, x1, y1]: [u32; 4],
+    background: [f32; 3],
+) {
+    let [r, g, b] = background;
+    let (x0, y0, x1, y1) = (x0 as i32, y0.min(height) as i32, x1 as i32, y1.min(height) as i32);
+    unsafe {
+        gl.bind_framebuffer(glow::FRAMEBUFFER, target);
+        gl.clear_color(r, g, b, 1.0);
+        gl.color_mask(true, true, true, true);
+        gl.enable(glow::SCISSOR_TEST);
+        gl.scissor(x0, height as i32 - y1, (x1 - x0).max(0), (y1 - y0).max(0));
+        gl.clear(glow::COLOR_BUFFER_BIT);
+        gl.disable(glow::SCISSOR_TEST);
+    }
+}
+
 /// Undo what a UI painter leaves on that the renderers assume off: egui paints with the scissor
 /// test enabled.
 pub fn reset_after_ui(gl: &glow::Context) {

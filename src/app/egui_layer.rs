@@ -2,9 +2,10 @@
 //! pixels are kept: a redraw puts the panel's strip of the window back from a copy, paints again
 //! only the part of it that the shapes which changed cover (none for an orbit or a zoom, the frame
 //! line and slider for a playing trajectory), and paints what egui draws over the scene. On
-//! llvmpipe the panel's tessellation and raster are most of egui's time (≈ 4 of 5 ms a redraw at
-//! 1280×800), and the copy's blit takes a fraction of that. The panel's figures are held for
-//! [`super::panel::STATS_HELD`] so that they do not change every redraw.
+//! llvmpipe, painting the whole panel took ≈ 4.3 ms of a redraw at 1280×800; putting it back takes
+//! ≈ 2.4 ms while the view turns and ≈ 2.7 ms playing, most of it the strip's blit (docs/viewer.md).
+//! The panel's figures are held for [`super::panel::STATS_HELD`] so that they do not change every
+//! redraw.
 
 use std::sync::Arc;
 

@@ -33,6 +33,16 @@ pub struct Headless {
     description: String,
 }
 
+/// The GL functions of `display`'s current context.
+fn gl_functions(display: &Display) -> glow::Context {
+    unsafe {
+        glow::Context::from_loader_function(|name| match CString::new(name) {
+            Ok(c) => display.get_proc_address(&c),
+            Err(_) => std::ptr::null(),
+        })
+    }
+}
+
 impl Headless {
     /// Make a context on the EGL software device (or, failing that, the first EGL device), core 4.5
     /// where offered, else core 3.3, and a `width`×`height` framebuffer, bound.
@@ -73,12 +83,7 @@ impl Headless {
         let context = context.ok_or_else(|| format!("cannot create an OpenGL core context ({last_error})"))?;
         let context =
             context.make_current_surfaceless().map_err(|e| format!("cannot make the context current: {e}"))?;
-        let gl = unsafe {
-            glow::Context::from_loader_function(|name| match CString::new(name) {
-                Ok(c) => display.get_proc_address(&c),
-                Err(_) => std::ptr::null(),
-            })
-        };
+        let gl = gl_functions(&display);
         let description = unsafe {
             format!(
                 "{} / {} ({})",
@@ -109,13 +114,7 @@ impl Headless {
     /// Another handle on this context's GL functions, for code that keeps one of its own (egui's
     /// painter).
     pub fn gl_handle(&self) -> std::sync::Arc<glow::Context> {
-        let display = &self.display;
-        std::sync::Arc::new(unsafe {
-            glow::Context::from_loader_function(|name| match CString::new(name) {
-                Ok(c) => display.get_proc_address(&c),
-                Err(_) => std::ptr::null(),
-            })
-        })
+        std::sync::Arc::new(gl_functions(&self.display))
     }
 
     /// `glClipControl` of this context, where it has one (reversed-Z for `best`).

@@ -14,14 +14,16 @@ use egui::epaint::ClippedShape;
 use glow::HasContext;
 
 const W: u32 = 900;
-const H: u32 = 600;
+/// Tall enough that at 1.5 pixels per point the panel's frame line (≈ 490 points down) shows.
+const H: u32 = 900;
 const BACKGROUND: [f32; 3] = [0.1, 0.1, 0.12];
 
 /// One run of the real panel and a label over the scene: its shapes, texture changes and the
 /// panel's right edge (points).
 fn run(ctx: &egui::Context, state: &mut PanelState, over_scene: &str) -> (Vec<ClippedShape>, egui::TexturesDelta, f32) {
+    let ppp = ctx.pixels_per_point();
     let input = egui::RawInput {
-        screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(W as f32, H as f32))),
+        screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(W as f32 / ppp, H as f32 / ppp))),
         ..Default::default()
     };
     let mut right = 0.0;
@@ -45,6 +47,7 @@ struct Canvas {
     fbo: glow::Framebuffer,
     painter: egui_glow::Painter,
     ctx: egui::Context,
+    pixels_per_point: f32,
 }
 
 impl Canvas {
@@ -70,7 +73,8 @@ impl Canvas {
             gl.clear(glow::COLOR_BUFFER_BIT);
             gl.disable(glow::SCISSOR_TEST);
         }
-        let setting = PaintSetting { size: [W, H], pixels_per_point: 1.0, panel_px, background: BACKGROUND };
+        let pixels_per_point = self.pixels_per_point;
+        let setting = PaintSetting { size: [W, H], pixels_per_point, panel_px, background: BACKGROUND };
         kept.paint(&self.ctx, &mut self.painter, Some(self.fbo), frame.0, frame.1, setting);
         let mut pixels = vec![0u8; (W * H * 4) as usize];
         unsafe {
@@ -97,6 +101,17 @@ fn differing(a: &[u8], b: &[u8]) -> usize {
 
 #[test]
 fn a_kept_panel_paints_the_pixels_of_a_full_paint_over_any_scene() {
+    kept_panel_at_scale(1.0);
+}
+
+/// The same at 1.5 pixels per point (a fractional desktop scale): the changed part's edges fall
+/// between points, and are rounded out to whole pixels.
+#[test]
+fn a_kept_panel_paints_the_pixels_of_a_full_paint_at_a_fractional_scale() {
+    kept_panel_at_scale(1.5);
+}
+
+fn kept_panel_at_scale(ppp: f32) {
     let h = Headless::new(W, H).unwrap_or_else(|e| panic!("no headless OpenGL context: {e}"));
     let gl = h.gl_handle();
     let fbo = unsafe {
@@ -111,8 +126,9 @@ fn a_kept_panel_paints_the_pixels_of_a_full_paint_over_any_scene() {
     };
     let painter = egui_glow::Painter::new(gl.clone(), "", None, true).unwrap();
     let mut kept = KeptPanel::new(&gl).unwrap();
-    let mut c = Canvas { h, fbo, painter, ctx: egui::Context::default() };
+    let mut c = Canvas { h, fbo, painter, ctx: egui::Context::default(), pixels_per_point: ppp };
     let ctx = c.ctx.clone();
+    ctx.set_pixels_per_point(ppp);
     let mut state = PanelState::new(10);
     // the first runs lay the panel out, make the font atlas (every frame's line once) and run
     // egui's animations (one predicted 1/60 s a run) to their end: from then on a run repeats
@@ -135,8 +151,8 @@ fn a_kept_panel_paints_the_pixels_of_a_full_paint_over_any_scene() {
         assert!(runs < 300, "the panel's shapes still change from one run to the next after {runs} runs");
         (shapes, right) = (again, r);
     }
-    let panel_px = right.round() as u32;
-    assert!((100..W / 2).contains(&panel_px), "the panel ends at {panel_px} px");
+    let panel_px = (right * ppp).round() as u32;
+    assert!((100..W * 3 / 5).contains(&panel_px), "the panel ends at {panel_px} px");
     let scene = [0.2, 0.4, 0.8];
     let none = egui::TexturesDelta::default;
 
@@ -165,8 +181,9 @@ fn a_kept_panel_paints_the_pixels_of_a_full_paint_over_any_scene() {
         (0..panel_px).flat_map(|x| (0..H).map(move |y| (x, y))).filter(|&(x, y)| at(&second, x, y)[0] > 100);
     assert!(panel_pixels.count() > 2000, "no panel text in the kept strip");
     let flat = scene.map(|c| (c * 255.0).round() as u8);
+    let rows = (300.0 * ppp) as u32..(316.0 * ppp) as u32;
     let over: usize = (panel_px + 1..panel_px + 100)
-        .flat_map(|x| (300..316).map(move |y| (x, y)))
+        .flat_map(|x| rows.clone().map(move |y| (x, y)))
         .filter(|&(x, y)| at(&second, x, y)[..3] != flat[..])
         .count();
     assert!(over > 300, "the label over the scene is missing ({over} pixels)");

@@ -4,6 +4,7 @@
 //! and an egui label across its edge over the scene, painted by egui_glow's painter into a framebuffer object.
 
 #![allow(unsafe_code)] // the test's own framebuffer and its read-back
+#![allow(clippy::unwrap_used)] // helpers outside #[test] functions unwrap too: a failure is a test failure
 
 use std::time::Instant;
 

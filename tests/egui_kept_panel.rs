@@ -1,7 +1,8 @@
 //! The side panel's pixels kept between redraws (`KeptPanel`): a paint puts the panel's strip back
 //! from a copy, paints again only the part of it where shapes changed, and paints what egui draws
-//! over the scene, and that gives the same pixels as painting everything, over any scene. Headless: the real panel
-//! and an egui label across its edge over the scene, painted by egui_glow's painter into a framebuffer object.
+//! over the scene, and that gives the same pixels as painting everything, over any scene.
+//! Headless: the real panel and an egui label across its edge over the scene, painted by
+//! egui_glow's painter into a framebuffer object.
 
 #![allow(unsafe_code)] // the test's own framebuffer and its read-back
 #![allow(clippy::unwrap_used)] // helpers outside #[test] functions unwrap too: a failure is a test failure

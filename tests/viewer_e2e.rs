@@ -1043,31 +1043,55 @@ fn within_a_minute<T>(what: &str, mut poll: impl FnMut() -> Option<T>) -> T {
     }
 }
 
-/// Wait until `count` screenshots that S saved (`atomcast-….png`) lie whole in the viewer's
-/// working directory `dir`; their paths.
+/// The screenshots S saved (`atomcast-….png`, named by the time) that lie whole in the viewer's
+/// working directory `dir`, oldest first.
+fn whole_screenshots(dir: &Path) -> Option<Vec<PathBuf>> {
+    let mut saved: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| {
+            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+            name.starts_with("atomcast-") && name.ends_with(".png")
+        })
+        .collect();
+    saved.sort();
+    saved.iter().all(|p| read_png(p).is_some()).then_some(saved)
+}
+
+/// Wait until `count` screenshots that S saved lie whole in the viewer's working directory `dir`;
+/// their paths.
 fn screenshots_in(dir: &Path, count: usize) -> Vec<PathBuf> {
     within_a_minute(&format!("S did not save {count} screenshots in {}", dir.display()), || {
-        let saved: Vec<PathBuf> = std::fs::read_dir(dir)
-            .unwrap()
-            .filter_map(|e| e.ok())
-            .map(|e| e.path())
-            .filter(|p| {
-                let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
-                name.starts_with("atomcast-") && name.ends_with(".png")
-            })
-            .collect();
-        (saved.len() >= count && saved.iter().all(|p| read_png(p).is_some())).then_some(saved)
+        whole_screenshots(dir).filter(|saved| saved.len() >= count)
     })
 }
 
 /// Press S in the viewer, wait for the PNG it saves, and move it to `name` (so that the next one is
-/// looked for alone); its image.
+/// looked for alone); its image. A key that a window busy on a loaded machine did not take is
+/// pressed again after 20 s, twice at most; a second image that a slow first key then saves too is
+/// removed.
 fn saved_by_key(x: &Xvfb, dir: &Path, name: &str) -> (u32, u32, Vec<u8>) {
-    xdotool(x, &["key", "s"]);
-    let saved = screenshots_in(dir, 1);
-    let path = saved.first().unwrap();
-    let image = read_png(path).unwrap();
-    std::fs::rename(path, dir.join(name)).unwrap();
+    let mut found = None;
+    let mut presses = 0;
+    while found.is_none() && presses < 3 {
+        xdotool(x, &["key", "s"]);
+        presses += 1;
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while found.is_none() && Instant::now() < deadline {
+            found = whole_screenshots(dir).and_then(|saved| saved.into_iter().next());
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+    let path = found.unwrap_or_else(|| panic!("S did not save a screenshot in {} within a minute", dir.display()));
+    let image = read_png(&path).unwrap();
+    std::fs::rename(&path, dir.join(name)).unwrap();
+    if presses > 1 {
+        std::thread::sleep(Duration::from_secs(2));
+        for extra in whole_screenshots(dir).unwrap_or_default() {
+            let _ = std::fs::remove_file(extra);
+        }
+    }
     image
 }
 

@@ -800,7 +800,13 @@ fn a_colouring_chosen_stays_when_other_files_open() {
     std::thread::sleep(std::time::Duration::from_millis(300));
     xdotool(&x, &["type", "--delay", "10", &adk]);
     xdotool(&x, &["key", "Return"]);
-    // the window's screenshot, once the file is open and drawn (a loaded machine takes a while)
+    // the file is open once the window's title names it: the field has then given the keyboard
+    // back (an S pressed before Enter was taken went into the field)
+    within_a_minute("the window's title does not name adk_open.pdb", || {
+        let found = Command::new("xdotool").args(["search", "--name", "adk_open"]).env("DISPLAY", &x.display).output();
+        found.ok().filter(|f| !f.stdout.is_empty()).map(|_| ())
+    });
+    // the window's screenshot, once the file is drawn (a loaded machine takes a while)
     within_a_minute("the window did not show adk by chain (the colouring chosen did not stay?)", || {
         let (_, _, opened) = saved_by_key(&x, dir.path(), "opened.png");
         (differing_scene_pixels(w, &opened, &by_chain) == 0).then_some(())

@@ -254,7 +254,7 @@ impl FramebufferStrip {
     }
 
     /// Copy the `width`×`height` strip at the lower left of `source` (`None`: the window's back
-    /// buffer) into the strip, pixel for pixel; leaves `source` bound.
+    /// buffer) into the strip, pixel for pixel; leaves `source` bound and the scissor test off.
     pub fn store(&mut self, gl: &glow::Context, source: Option<glow::Framebuffer>, width: u32, height: u32) {
         let (w, h) = (width.max(1) as i32, height.max(1) as i32);
         unsafe {
@@ -270,6 +270,8 @@ impl FramebufferStrip {
                 );
                 self.size = Some((width, height));
             }
+            // a blit obeys the scissor test, which a UI painter may leave on
+            gl.disable(glow::SCISSOR_TEST);
             gl.bind_framebuffer(glow::READ_FRAMEBUFFER, source);
             gl.read_buffer(if source.is_some() { glow::COLOR_ATTACHMENT0 } else { glow::BACK });
             gl.bind_framebuffer(glow::DRAW_FRAMEBUFFER, Some(self.framebuffer));
@@ -284,11 +286,12 @@ impl FramebufferStrip {
     }
 
     /// Put the stored strip back at the lower left of `destination` (`None`: the window's default
-    /// framebuffer); leaves `destination` bound.
+    /// framebuffer); leaves `destination` bound and the scissor test off.
     pub fn restore(&self, gl: &glow::Context, destination: Option<glow::Framebuffer>) {
         let Some((w, h)) = self.size else { return };
         let (w, h) = (w.max(1) as i32, h.max(1) as i32);
         unsafe {
+            gl.disable(glow::SCISSOR_TEST);
             gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(self.framebuffer));
             gl.read_buffer(glow::COLOR_ATTACHMENT0);
             gl.bind_framebuffer(glow::DRAW_FRAMEBUFFER, destination);

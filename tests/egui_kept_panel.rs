@@ -211,6 +211,10 @@ fn kept_panel_at_scale(ppp: f32) {
     let full = reference(&mut c, playing.clone(), panel_px, moved);
     assert_eq!(differing(&patched, &full), 0, "a panel painted again in part differs from painting it all");
     assert!(differing(&patched, &turned) > 50, "the panel did not change with the frame");
+    // the copy kept holds the part painted again: the next paint of the same shapes puts it back
+    let kept_again = c.paint(&mut kept, (playing.clone(), none()), panel_px, moved);
+    assert_eq!((kept.reused, kept.patched), (3, 1));
+    assert_eq!(differing(&kept_again, &full), 0, "the copy of a panel painted again in part is stale");
 
     // the label across the panel's edge says something else: the part of it over the strip is
     // painted again (any new glyphs go to the painter first: then all is painted)

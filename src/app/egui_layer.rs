@@ -3,7 +3,7 @@
 //! only the part of it that the shapes which changed cover (none for an orbit or a zoom, the frame
 //! line and slider for a playing trajectory), and paints what egui draws over the scene. On
 //! llvmpipe, painting the whole panel took ≈ 4.3 ms of a redraw at 1280×800; putting it back takes
-//! ≈ 2.4 ms while the view turns and ≈ 2.7 ms playing, most of it the strip's blit (docs/viewer.md).
+//! ≈ 2.4 ms while the view turns and ≈ 1.9 ms playing, most of it the strip's blit (docs/viewer.md).
 //! The panel's figures are held for [`super::panel::STATS_HELD`] so that they do not change every
 //! redraw.
 
@@ -92,7 +92,8 @@ impl KeptPanel {
     /// textures changed, the strip is put back from its copy, and of it only the area that the
     /// shapes which changed cover (a playing trajectory's frame line and slider) is cleared and
     /// painted again, with every shape that reaches into it, clipped to it; then what lies right
-    /// of the strip is painted. The strip is copied after each paint that changed it.
+    /// of the strip is painted. The strip is copied whole after a paint of everything, and only
+    /// its changed part after a paint of that part.
     pub fn paint(
         &mut self,
         ctx: &egui::Context,
@@ -135,6 +136,7 @@ impl KeptPanel {
                 self.strip.restore(&gl, target);
                 let left = strip_area.max.x;
                 let mut again = Vec::new();
+                let mut painted = None;
                 if p.is_positive() {
                     let rect = [
                         (p.min.x * ppp).round() as u32,
@@ -144,12 +146,13 @@ impl KeptPanel {
                     ];
                     crate::render::target::clear_rect_from_top(&gl, target, strip.1, rect, setting.background);
                     again = clipped_to(&shapes, p);
+                    painted = Some(rect);
                 }
                 let scene = egui::Rect::from_min_max(egui::pos2(left, 0.0), egui::pos2(f32::INFINITY, f32::INFINITY));
                 again.extend(clipped_to(&shapes, scene));
                 painter.paint_primitives(setting.size, ppp, &ctx.tessellate(again, ppp));
-                if p.is_positive() {
-                    self.strip.store(&gl, target, strip.0, strip.1);
+                if let Some(rect) = painted {
+                    self.strip.store_part(&gl, target, rect);
                     self.patched += 1;
                     log::trace!("panel kept: {p:?} of its strip painted again ({} times)", self.patched);
                 } else {

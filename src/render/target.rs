@@ -143,14 +143,7 @@ impl RenderTarget {
     /// Copy the colour, pixel for pixel, into the window's default framebuffer with its lower-left
     /// corner at (`x`, `y`) (GL window coordinates); leaves the default framebuffer bound.
     pub fn blit_color_to_window_at(&self, gl: &glow::Context, x: u32, y: u32) {
-        unsafe {
-            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(self.framebuffer));
-            gl.read_buffer(glow::COLOR_ATTACHMENT0);
-            gl.bind_framebuffer(glow::DRAW_FRAMEBUFFER, None);
-            let (x, y, w, h) = (x as i32, y as i32, self.width as i32, self.height as i32);
-            gl.blit_framebuffer(0, 0, w, h, x, y, x + w, y + h, glow::COLOR_BUFFER_BIT, glow::NEAREST);
-            gl.bind_framebuffer(glow::FRAMEBUFFER, None);
-        }
+        copy_color(gl, Some(self.framebuffer), None, [0, 0, self.width, self.height], (x, y));
     }
 
     /// Copy the colour into `destination` (`None`: the window's default framebuffer), scaled to
@@ -238,6 +231,29 @@ impl RenderTarget {
     }
 }
 
+/// Copy the colour of `source` (`None`: the window's back buffer) in `[x0, y0, x1, y1)` (GL window
+/// coordinates) into `destination` (`None`: the window's), pixel for pixel, with that rectangle's
+/// lower-left corner at `to`; leaves `destination` bound and the scissor test off (a blit obeys
+/// it, and a UI painter may leave it on).
+fn copy_color(
+    gl: &glow::Context,
+    source: Option<glow::Framebuffer>,
+    destination: Option<glow::Framebuffer>,
+    [x0, y0, x1, y1]: [u32; 4],
+    (x, y): (u32, u32),
+) {
+    let [x0, y0, x1, y1, x, y] = [x0, y0, x1, y1, x, y].map(|v| v as i32);
+    unsafe {
+        gl.disable(glow::SCISSOR_TEST);
+        gl.bind_framebuffer(glow::READ_FRAMEBUFFER, source);
+        gl.read_buffer(if source.is_some() { glow::COLOR_ATTACHMENT0 } else { glow::BACK });
+        gl.bind_framebuffer(glow::DRAW_FRAMEBUFFER, destination);
+        let (w, h) = (x1 - x0, y1 - y0);
+        gl.blit_framebuffer(x0, y0, x1, y1, x, y, x + w, y + h, glow::COLOR_BUFFER_BIT, glow::NEAREST);
+        gl.bind_framebuffer(glow::FRAMEBUFFER, destination);
+    }
+}
+
 /// A copy of the left strip of a framebuffer (the window's side panel, as egui painted it), to put
 /// back unchanged at a later redraw instead of painting it again.
 pub struct FramebufferStrip {
@@ -256,11 +272,10 @@ impl FramebufferStrip {
     /// Copy the `width`×`height` strip at the lower left of `source` (`None`: the window's back
     /// buffer) into the strip, pixel for pixel; leaves `source` bound and the scissor test off.
     pub fn store(&mut self, gl: &glow::Context, source: Option<glow::Framebuffer>, width: u32, height: u32) {
-        let (w, h) = (width.max(1) as i32, height.max(1) as i32);
-        unsafe {
-            if self.size != Some((width, height)) {
+        if self.size != Some((width, height)) {
+            unsafe {
                 gl.bind_renderbuffer(glow::RENDERBUFFER, Some(self.color));
-                gl.renderbuffer_storage(glow::RENDERBUFFER, glow::RGBA8, w, h);
+                gl.renderbuffer_storage(glow::RENDERBUFFER, glow::RGBA8, width.max(1) as i32, height.max(1) as i32);
                 gl.bind_framebuffer(glow::FRAMEBUFFER, Some(self.framebuffer));
                 gl.framebuffer_renderbuffer(
                     glow::FRAMEBUFFER,
@@ -268,16 +283,24 @@ impl FramebufferStrip {
                     glow::RENDERBUFFER,
                     Some(self.color),
                 );
-                self.size = Some((width, height));
             }
-            // a blit obeys the scissor test, which a UI painter may leave on
-            gl.disable(glow::SCISSOR_TEST);
-            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, source);
-            gl.read_buffer(if source.is_some() { glow::COLOR_ATTACHMENT0 } else { glow::BACK });
-            gl.bind_framebuffer(glow::DRAW_FRAMEBUFFER, Some(self.framebuffer));
-            gl.blit_framebuffer(0, 0, w, h, 0, 0, w, h, glow::COLOR_BUFFER_BIT, glow::NEAREST);
-            gl.bind_framebuffer(glow::FRAMEBUFFER, source);
+            self.size = Some((width, height));
         }
+        copy_color(gl, source, Some(self.framebuffer), [0, 0, width, height], (0, 0));
+        unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, source) };
+    }
+
+    /// Copy only the rectangle `[x0, y0, x1, y1)` (pixels from the top left) of `source` into the
+    /// strip it already holds (the part of the panel painted again); leaves `source` bound and the
+    /// scissor test off.
+    pub fn store_part(&self, gl: &glow::Context, source: Option<glow::Framebuffer>, [x0, y0, x1, y1]: [u32; 4]) {
+        let Some((w, h)) = self.size else { return };
+        let (x1, y1) = (x1.min(w), y1.min(h));
+        if x0 < x1 && y0 < y1 {
+            let rect = [x0, h - y1, x1, h - y0];
+            copy_color(gl, source, Some(self.framebuffer), rect, (rect[0], rect[1]));
+        }
+        unsafe { gl.bind_framebuffer(glow::FRAMEBUFFER, source) };
     }
 
     /// Whether the strip holds a `width`×`height` copy.
@@ -289,15 +312,7 @@ impl FramebufferStrip {
     /// framebuffer); leaves `destination` bound and the scissor test off.
     pub fn restore(&self, gl: &glow::Context, destination: Option<glow::Framebuffer>) {
         let Some((w, h)) = self.size else { return };
-        let (w, h) = (w.max(1) as i32, h.max(1) as i32);
-        unsafe {
-            gl.disable(glow::SCISSOR_TEST);
-            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(self.framebuffer));
-            gl.read_buffer(glow::COLOR_ATTACHMENT0);
-            gl.bind_framebuffer(glow::DRAW_FRAMEBUFFER, destination);
-            gl.blit_framebuffer(0, 0, w, h, 0, 0, w, h, glow::COLOR_BUFFER_BIT, glow::NEAREST);
-            gl.bind_framebuffer(glow::FRAMEBUFFER, destination);
-        }
+        copy_color(gl, Some(self.framebuffer), destination, [0, 0, w, h], (0, 0));
     }
 
     /// Release the GL objects.
@@ -310,8 +325,9 @@ impl FramebufferStrip {
 }
 
 /// Clear the rectangle `[x0, y0, x1, y1)` of `target` (`None`: the window), in pixels from the top
-/// left of a framebuffer `height` pixels high, to `background`, as [`clear_window_left_of`] clears
-/// the panel's strip; leaves `target` bound and the scissor test off.
+/// left of a framebuffer `height` pixels high, to `background` (opaque): the panel's strip whole
+/// ([`clear_window_left_of`]) or the part of it painted again; leaves `target` bound and the
+/// scissor test off.
 pub fn clear_rect_from_top(
     gl: &glow::Context,
     target: Option<glow::Framebuffer>,
@@ -342,16 +358,8 @@ pub fn reset_after_ui(gl: &glow::Context) {
 /// only its strip left of `scene_left` (the panel's part): the scene's blit covers the rest, and
 /// nothing reads the window's depth. A whole window's clear costs ≈ 1 ms a redraw on llvmpipe.
 pub fn clear_window_left_of(gl: &glow::Context, (width, height): (u32, u32), scene_left: u32, background: [f32; 3]) {
-    let [r, g, b] = background;
-    unsafe {
-        gl.bind_framebuffer(glow::FRAMEBUFFER, None);
-        gl.viewport(0, 0, width as i32, height as i32);
-        gl.clear_color(r, g, b, 1.0);
-        gl.enable(glow::SCISSOR_TEST);
-        gl.scissor(0, 0, scene_left.min(width) as i32, height as i32);
-        gl.clear(glow::COLOR_BUFFER_BIT);
-        gl.disable(glow::SCISSOR_TEST);
-    }
+    unsafe { gl.viewport(0, 0, width as i32, height as i32) };
+    clear_rect_from_top(gl, None, height, [0, 0, scene_left.min(width), height], background);
 }
 
 /// The window's back buffer (`width`×`height`) as RGBA8, row 0 at the top (PNG order), what the

@@ -767,13 +767,26 @@ impl ChunkedPositions {
             // one gather from the frame (file order, scattered), then passes over the chunk's own
             // offsets (contiguous): the bounds are those of the centres as drawn, origin + f32 offset
             let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
-            for (slot, &i) in offsets.iter_mut().zip(members) {
-                let o = positions.at(i as usize).unwrap_or(chunk.origin) - chunk.origin;
-                *slot = [o.x as f32, o.y as f32, o.z as f32];
+            let mut bound = |slot: &[f32; 3]| {
                 let o = widen_one(slot);
                 // a coordinate that is not a number is passed over (see file_order_boxes)
                 lo = o.min(lo);
                 hi = o.max(hi);
+            };
+            if let Some(frame) = positions.f32s() {
+                // the gather alone, a bare copy, keeps many reads in flight; fused with the
+                // arithmetic below it kept few (a million atoms, both ways in turn in one process:
+                // 5.0–7.6 ms a refresh so, 6.5–12.5 fused)
+                gather_f32s(frame, members, offsets);
+                for slot in offsets.iter_mut() {
+                    *slot = offset_from(chunk.origin, Some(widen_one(slot)));
+                    bound(slot);
+                }
+            } else {
+                for (slot, &i) in offsets.iter_mut().zip(members) {
+                    *slot = offset_from(chunk.origin, Some(positions.at(i as usize).unwrap_or(chunk.origin)));
+                    bound(slot);
+                }
             }
             if members.is_empty() {
                 (lo, hi) = (DVec3::ZERO, DVec3::ZERO);
@@ -917,6 +930,14 @@ fn offsets_in_frame(frame: &StoredFrame, origin: DVec3, members: &[u32], out: &m
                 *o = offset_from(origin, v.get(i as usize).copied());
             }
         }
+    }
+}
+
+/// Into `out`, one per atom of `members` (file order), its position in `frame` (NaN past the end):
+/// a bare copy, so that a gather in a scattered order keeps many reads in flight.
+fn gather_f32s(frame: &[[f32; 3]], members: &[u32], out: &mut [[f32; 3]]) {
+    for (o, &i) in out.iter_mut().zip(members) {
+        *o = frame.get(i as usize).copied().unwrap_or([f32::NAN; 3]);
     }
 }
 
@@ -1271,6 +1292,28 @@ mod tests {
         for &i in c.order() {
             assert!(!std::mem::replace(&mut seen[i as usize], true), "atom {i} twice");
         }
+    }
+
+    #[test]
+    fn an_f32_frame_is_chunked_as_the_same_frame_widened_to_f64() {
+        // the build gathers an f32 frame apart from its arithmetic (see `refresh`), an f64 one in
+        // the same loop: the two must give the same chunks, offsets and bounds, bit for bit, far
+        // from the origin and with atoms that have no number for a position
+        let mut narrow: Vec<[f32; 3]> =
+            cloud(30_000, DVec3::new(3e4, -1e3, 2e2)).iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect();
+        narrow[7] = [f32::NAN, 1.0, 2.0];
+        narrow[20_000] = [0.0, f32::INFINITY, 0.0];
+        let from_f32 = ChunkedPositions::new(narrow.as_slice(), 64);
+        let from_f64 = ChunkedPositions::new(&widen(&narrow), 64);
+        assert_eq!(from_f32.order(), from_f64.order());
+        assert_eq!(from_f32.chunks(), from_f64.chunks());
+        let (a, b): (Vec<[u32; 3]>, Vec<[u32; 3]>) = (
+            from_f32.offsets().iter().map(|o| o.map(f32::to_bits)).collect(),
+            from_f64.offsets().iter().map(|o| o.map(f32::to_bits)).collect(),
+        );
+        assert_eq!(a, b);
+        let slot = |c: &ChunkedPositions, i| c.order().iter().position(|&k| k == i).unwrap();
+        assert!(from_f32.offsets()[slot(&from_f32, 7)][0].is_nan());
     }
 
     #[test]

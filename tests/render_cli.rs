@@ -700,9 +700,15 @@ fn bench_render_counts_the_covered_pixels_whichever_rows_run() {
 /// The "atoms submitted" column of `bench render`'s row `label` (N of `N/total`), and the whole
 /// output.
 fn submitted(rows: &str, label: &str) -> (usize, String) {
+    submitted_with(rows, label, &[])
+}
+
+/// [`submitted`] with more arguments to `bench render`.
+fn submitted_with(rows: &str, label: &str, more: &[&str]) -> (usize, String) {
     let out = atomcast()
         .args(["bench", "render", "--skip-stages", "--scene", "synthetic:20000", "--size", "320x180"])
         .args(["--frames", "2", "--warmup", "1", "--radius", "vdw", "--rows", rows])
+        .args(more)
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout).to_string();
@@ -738,6 +744,22 @@ fn bench_render_measures_the_static_frame_beside_the_playing_one() {
     // the rows keep the table's order
     let at = |label: &str| text.find(label).unwrap_or_else(|| panic!("no {label:?} in {text}"));
     assert!(at(final_row) < at("final, trajectory playing"), "{text}");
+}
+
+#[test]
+fn bench_render_plays_one_frame_handed_over_again_as_the_static_frame() {
+    // `--trajectory-frames 1`: every playing draw is handed the same frame anew (it once cycled
+    // through 2 all the same). The frame is taken as a new one, yet it holds what the static frame
+    // holds, so the same atoms are drawn
+    let (static_atoms, text) = submitted_with("final,playing", "final: deferred", &["--trajectory-frames", "1"]);
+    assert!(text.contains("the playing row cycles through 1)"), "{text}");
+    let (playing_atoms, _) =
+        submitted_with("final,playing", "final, trajectory playing", &["--trajectory-frames", "1"]);
+    assert_eq!(playing_atoms, static_atoms, "{text}");
+    // two frames: the second differs, and other atoms are drawn
+    let (moved, text) = submitted_with("final,playing", "final, trajectory playing", &["--trajectory-frames", "2"]);
+    assert!(text.contains("the playing row cycles through 2)"), "{text}");
+    assert_ne!(moved, static_atoms, "{text}");
 }
 
 #[test]

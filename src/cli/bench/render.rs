@@ -90,6 +90,8 @@ pub struct RenderArgs {
     #[arg(long)]
     pub skip_pipelines: bool,
     /// Frames of the trajectory that the "playing" row cycles through (kept in memory), at least 1.
+    /// With 1 the same frame is handed over again at every draw: what a new frame costs apart
+    /// from what moved in it.
     #[arg(long, default_value_t = 4, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub trajectory_frames: usize,
     /// Write a PNG plot of frame time against atom count (random boxes of `--sweep` sizes, fitted
@@ -311,7 +313,7 @@ fn run_on(headless: &Headless, args: &RenderArgs) -> anyhow::Result<()> {
             "bench render: {}, {} frames in memory (the playing row cycles through {}), {width}×{height}, {}",
             scene.label,
             scene.frames.len(),
-            args.trajectory_frames.max(2).min(scene.frames.len()),
+            args.trajectory_frames.min(scene.frames.len()),
             headless.description()
         );
         if scene.from_files && !args.skip_stages {
@@ -564,12 +566,8 @@ fn measure_pipelines(
     let stats = pipeline_statistics(gl);
     let first = scene.frames.first().context("no frame")?;
     // the playing frames as a reader hands them over (the viewer's stream: nothing is copied)
-    let playing: Vec<SharedFrame> = scene
-        .frames
-        .iter()
-        .take(args.trajectory_frames.max(2))
-        .map(|f| SharedFrame::new(f.positions.clone()))
-        .collect();
+    let playing: Vec<SharedFrame> =
+        scene.frames.iter().take(args.trajectory_frames).map(|f| SharedFrame::new(f.positions.clone())).collect();
     let mut rows = Vec::new();
     let mut forward = BestRenderer::new(gl, Variant::BEST, clip).map_err(anyhow::Error::msg)?;
     let mut fast = match DeferredRenderer::new(gl, clip, Culling::ALL) {

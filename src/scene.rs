@@ -784,7 +784,7 @@ impl ChunkedPositions {
                 }
             } else {
                 for (slot, &i) in offsets.iter_mut().zip(members) {
-                    *slot = offset_from(chunk.origin, Some(positions.at(i as usize).unwrap_or(chunk.origin)));
+                    *slot = offset_from(chunk.origin, positions.at(i as usize));
                     bound(slot);
                 }
             }

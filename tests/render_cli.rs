@@ -700,11 +700,12 @@ fn bench_render_counts_the_covered_pixels_whichever_rows_run() {
 /// The "atoms submitted" column of `bench render`'s row `label` (N of `N/total`), and the whole
 /// output.
 fn submitted(rows: &str, label: &str) -> (usize, String) {
-    submitted_with(rows, label, &[])
+    let text = bench_text(rows, &[]);
+    (atoms_submitted(&text, label), text)
 }
 
-/// [`submitted`] with more arguments to `bench render`.
-fn submitted_with(rows: &str, label: &str, more: &[&str]) -> (usize, String) {
+/// The output of `bench render --rows ROWS` on a small random box, with more arguments.
+fn bench_text(rows: &str, more: &[&str]) -> String {
     let out = atomcast()
         .args(["bench", "render", "--skip-stages", "--scene", "synthetic:20000", "--size", "320x180"])
         .args(["--frames", "2", "--warmup", "1", "--radius", "vdw", "--rows", rows])
@@ -713,9 +714,14 @@ fn submitted_with(rows: &str, label: &str, more: &[&str]) -> (usize, String) {
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout).to_string();
     assert!(out.status.success(), "bench render --rows {rows} failed: {text}{}", String::from_utf8_lossy(&out.stderr));
+    text
+}
+
+/// The "atoms submitted" (N of `N/total`) of the row `label` in `bench render`'s output.
+fn atoms_submitted(text: &str, label: &str) -> usize {
     let line = text.lines().find(|l| l.starts_with(label)).unwrap_or_else(|| panic!("no row {label:?} in {text}"));
     let n = line.split_whitespace().find_map(|w| w.split_once('/').and_then(|(a, _)| a.parse().ok()));
-    (n.unwrap_or_else(|| panic!("no atoms submitted in {line:?}")), text)
+    n.unwrap_or_else(|| panic!("no atoms submitted in {line:?}"))
 }
 
 #[test]
@@ -751,15 +757,14 @@ fn bench_render_plays_one_frame_handed_over_again_as_the_static_frame() {
     // `--trajectory-frames 1`: every playing draw is handed the same frame anew (it once cycled
     // through 2 all the same). The frame is taken as a new one, yet it holds what the static frame
     // holds, so the same atoms are drawn
-    let (static_atoms, text) = submitted_with("final,playing", "final: deferred", &["--trajectory-frames", "1"]);
+    let (static_row, playing_row) = ("final: deferred", "final, trajectory playing");
+    let text = bench_text("final,playing", &["--trajectory-frames", "1"]);
     assert!(text.contains("the playing row cycles through 1)"), "{text}");
-    let (playing_atoms, _) =
-        submitted_with("final,playing", "final, trajectory playing", &["--trajectory-frames", "1"]);
-    assert_eq!(playing_atoms, static_atoms, "{text}");
+    assert_eq!(atoms_submitted(&text, playing_row), atoms_submitted(&text, static_row), "{text}");
     // two frames: the second differs, and other atoms are drawn
-    let (moved, text) = submitted_with("final,playing", "final, trajectory playing", &["--trajectory-frames", "2"]);
+    let text = bench_text("final,playing", &["--trajectory-frames", "2"]);
     assert!(text.contains("the playing row cycles through 2)"), "{text}");
-    assert_ne!(moved, static_atoms, "{text}");
+    assert_ne!(atoms_submitted(&text, playing_row), atoms_submitted(&text, static_row), "{text}");
 }
 
 #[test]

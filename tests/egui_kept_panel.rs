@@ -19,6 +19,9 @@ const W: u32 = 900;
 /// Tall enough that at 1.5 pixels per point the panel's frame line (≈ 490 points down) shows.
 const H: u32 = 900;
 const BACKGROUND: [f32; 3] = [0.1, 0.1, 0.12];
+/// What the window's back buffer holds under the panel's strip before egui paints (it is not
+/// cleared there: the kept panel puts its copy back, or clears and paints the strip whole).
+const STALE: [f32; 3] = [1.0, 0.0, 1.0];
 
 /// One run of the real panel and a label over the scene: its shapes, texture changes and the
 /// panel's right edge (points).
@@ -54,7 +57,9 @@ struct Canvas {
 
 impl Canvas {
     /// The framebuffer as the window stands before egui paints: the scene (`scene`, flat) right
-    /// of `panel_px`, the background left of it; then `kept` paints `frame`; the pixels, RGBA8.
+    /// of `panel_px`, and left of it whatever the back buffer held ([`STALE`]: the window clears
+    /// nothing there); then `kept` paints `frame`; the pixels, RGBA8. No pixel of the strip may
+    /// keep the stale colour.
     fn paint(
         &mut self,
         kept: &mut KeptPanel,
@@ -71,7 +76,7 @@ impl Canvas {
             gl.clear(glow::COLOR_BUFFER_BIT);
             gl.enable(glow::SCISSOR_TEST);
             gl.scissor(0, 0, panel_px as i32, H as i32);
-            gl.clear_color(BACKGROUND[0], BACKGROUND[1], BACKGROUND[2], 1.0);
+            gl.clear_color(STALE[0], STALE[1], STALE[2], 1.0);
             gl.clear(glow::COLOR_BUFFER_BIT);
             gl.disable(glow::SCISSOR_TEST);
         }
@@ -93,6 +98,10 @@ impl Canvas {
                 glow::PixelPackData::Slice(Some(&mut pixels)),
             );
         }
+        let stale = STALE.map(|c| (c * 255.0).round() as u8);
+        let left = pixels.chunks(4).enumerate().filter(|(i, _)| (*i as u32 % W) < panel_px);
+        let kept_stale = left.filter(|(_, p)| p[..3] == stale).count();
+        assert_eq!(kept_stale, 0, "{kept_stale} pixels of the panel's strip kept what the back buffer held");
         pixels
     }
 }

@@ -87,13 +87,15 @@ impl KeptPanel {
     }
 
     /// Paint `shapes` (with their textures' changes) into `target` (`None`: the window), bound,
-    /// whose strip left of `setting.panel_px` was cleared to `setting.background`: the same pixels
-    /// as painting everything. Where the setting is the last paint's and nothing in egui's
-    /// textures changed, the strip is put back from its copy, and of it only the area that the
-    /// shapes which changed cover (a playing trajectory's frame line and slider) is cleared and
-    /// painted again, with every shape that reaches into it, clipped to it; then what lies right
-    /// of the strip is painted. The strip is copied whole after a paint of everything, and only
-    /// its changed part after a paint of that part.
+    /// over a strip left of `setting.panel_px` of `setting.background`: the strip is cleared to it
+    /// here, where it is painted whole, so that a strip put back is not cleared first (≈ 0.6 ms a
+    /// redraw of a 300×800 strip on llvmpipe). The same pixels as painting everything. Where the
+    /// setting is the last paint's and nothing in egui's textures changed, the strip is put back
+    /// from its copy, and of it only the area that the shapes which changed cover (a playing
+    /// trajectory's frame line and slider) is cleared and painted again, with every shape that
+    /// reaches into it, clipped to it; then what lies right of the strip is painted. The strip
+    /// is copied whole after a paint of everything, and only its changed part after a paint of
+    /// that part.
     pub fn paint(
         &mut self,
         ctx: &egui::Context,
@@ -161,6 +163,14 @@ impl KeptPanel {
                 }
             }
             _ => {
+                let gl = painter.gl().clone();
+                crate::render::target::clear_rect_from_top(
+                    &gl,
+                    target,
+                    strip.1,
+                    [0, 0, strip.0, strip.1],
+                    setting.background,
+                );
                 painter.paint_primitives(setting.size, ppp, &ctx.tessellate(shapes.clone(), ppp));
                 self.valid = strip.0 > 0;
                 if self.valid {
@@ -249,8 +259,9 @@ impl EguiLayer {
         self.textures.append(textures_delta);
     }
 
-    /// Paint the last run's shapes into the window's default framebuffer, bound, whose part left
-    /// of `panel_px` was cleared to `background` ([`KeptPanel::paint`]).
+    /// Paint the last run's shapes into the window's default framebuffer, bound, over a panel
+    /// strip left of `panel_px` of `background` ([`KeptPanel::paint`] clears it where it paints
+    /// it whole).
     pub fn paint(&mut self, window: &winit::window::Window, panel_px: u32, background: [f32; 3]) {
         let shapes = std::mem::take(&mut self.shapes);
         let textures = std::mem::take(&mut self.textures);

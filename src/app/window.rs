@@ -1506,8 +1506,8 @@ impl Viewer {
             let film = film_of(frames, self.state.playback.stride());
             self.state.status = save_image(g, &params, &command, film, self.state.playback.mode());
         }
-        // the scene's image covers the window right of the panel: only the panel's part is cleared
-        crate::render::target::clear_window_left_of(&g.gl, (w, h), self.scene_left, self.state.background);
+        // the scene's image covers the window right of the panel, and egui's layer the panel's
+        // strip (put back from its copy, or cleared and painted whole): nothing is cleared here
         g.target.blit_color_to_window_at(&g.gl, self.scene_left, 0);
         g.egui.paint(&g.window, self.scene_left, self.state.background);
         self.redraws += 1;

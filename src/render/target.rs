@@ -325,9 +325,8 @@ impl FramebufferStrip {
 }
 
 /// Clear the rectangle `[x0, y0, x1, y1)` of `target` (`None`: the window), in pixels from the top
-/// left of a framebuffer `height` pixels high, to `background` (opaque): the panel's strip whole
-/// ([`clear_window_left_of`]) or the part of it painted again; leaves `target` bound and the
-/// scissor test off.
+/// left of a framebuffer `height` pixels high, to `background` (opaque): the panel's strip, whole
+/// or the part of it painted again; leaves `target` bound and the scissor test off.
 pub fn clear_rect_from_top(
     gl: &glow::Context,
     target: Option<glow::Framebuffer>,
@@ -352,14 +351,6 @@ pub fn clear_rect_from_top(
 /// test enabled.
 pub fn reset_after_ui(gl: &glow::Context) {
     unsafe { gl.disable(glow::SCISSOR_TEST) };
-}
-
-/// Make the window's default framebuffer (`width`×`height`) the target and clear, to `background`,
-/// only its strip left of `scene_left` (the panel's part): the scene's blit covers the rest, and
-/// nothing reads the window's depth. A whole window's clear costs ≈ 1 ms a redraw on llvmpipe.
-pub fn clear_window_left_of(gl: &glow::Context, (width, height): (u32, u32), scene_left: u32, background: [f32; 3]) {
-    unsafe { gl.viewport(0, 0, width as i32, height as i32) };
-    clear_rect_from_top(gl, None, height, [0, 0, scene_left.min(width), height], background);
 }
 
 /// The window's back buffer (`width`×`height`) as RGBA8, row 0 at the top (PNG order), what the

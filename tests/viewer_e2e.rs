@@ -564,8 +564,8 @@ fn turning_the_view_keeps_the_panel_and_paints_only_the_scene() {
     let kept = log.lines().filter(|l| l.contains("panel kept: its strip put back")).count();
     assert!(kept >= 5, "the panel was painted again at every redraw of the turn ({kept} kept)");
     assert!(differing_scene_pixels(w, &before, &after) > 1000, "the view did not turn");
-    // the panel's strip (the left 2/5 of the window holds it) is there after the turn: text, not
-    // background
+    // the panel's strip is there after the turn (the window's left fifth lies within it): text,
+    // not background
     let light =
         after.chunks(3).enumerate().filter(|&(i, p)| (i as u32 % w) < w / 5 && p.iter().all(|&c| c > 150)).count();
     assert!(light > 500 && h > 0, "no panel text after the turn ({light} light pixels)");

@@ -3,15 +3,21 @@
 //! numbers.
 //!
 //! # What a chunk is
-//! The atoms are sorted along a Morton (Z-order) curve of a cubic grid over their bounding box (a
-//! heavy atom and the hydrogens the file lists after it as one key, so that a water stays together
-//! and a solvated system sorts a third to a quarter of the keys), and the sorted list is cut like an
-//! octree: a run of more than `max_atoms` atoms is cut where the highest bit in which its first and
-//! last codes differ flips, that is at the middle plane of the grid cell that holds it. So each
-//! chunk is the atoms of one cell (or half-cell) of the grid: compact, at most `max_atoms` atoms,
-//! and fewer where the cell is sparse. A radix sort orders a million codes in ≈ 8–10 ms on two
-//! cores (rayon's `par_sort_unstable` took 17–29 ms, a k-d tree of median cuts 3–5 times longer
-//! still), so a trajectory whose atoms move far between frames can afford a re-chunk per frame.
+//! A run of the file that is compact already is a chunk as it stands: up to half of `max_atoms`
+//! consecutive atoms within [`RUN_REACH`] of their box's centre, as a protein, a lipid or a polymer
+//! lists its bonded atoms one after the other (32 of a protein's atoms span 6–9 Å). Those chunks come
+//! first, in the file's order, so that a new frame's positions are read into them as they lie in the
+//! frame, not fetched one cache line an atom. Every other atom (a water box's, whose waters no file
+//! lists by place, or a random box's) is sorted along a Morton (Z-order) curve of a cubic grid over
+//! the bounding box (a heavy atom and the hydrogens the file lists after it as one key, so that a
+//! water stays together and a solvated system sorts a third to a quarter of the keys), and the
+//! sorted list is cut like an octree: a run of more than `max_atoms` atoms is cut where the highest
+//! bit in which its first and last codes differ flips, that is at the middle plane of the grid cell
+//! that holds it. So each such chunk is the atoms of one cell (or half-cell) of the grid: compact,
+//! at most `max_atoms` atoms, and fewer where the cell is sparse. A radix sort orders a million
+//! codes in ≈ 8–10 ms on two cores (rayon's `par_sort_unstable` took 17–29 ms, a k-d tree of median
+//! cuts 3–5 times longer still), so a trajectory whose atoms move far between frames can afford a
+//! re-chunk per frame.
 //! (Runs of equal codes, atoms closer than a grid cell, fall back to median cuts across the longest
 //! side.) Each [`Chunk`] holds
 //! - `origin`, in f64 Å: the position of one of its atoms when the chunks were built. It stays fixed
@@ -399,10 +405,23 @@ impl ChunkedPositions {
     fn cut_into_chunks<P: Positions + ?Sized>(positions: &P, max_atoms: usize) -> ChunkedPositions {
         let t0 = std::time::Instant::now();
         let max_atoms = max_atoms.max(1);
-        let (mut order, codes) = morton_order(positions);
+        let n = positions.count();
+        let (starts, bbox) = groups(positions);
+        // the runs of the file that are compact chunks already come first, in the file's order;
+        // the other atoms after them, sorted and cut
+        let (runs, in_run) = molecular_runs(positions, &starts, max_atoms / 2);
+        let in_runs: usize = runs.iter().map(|&(first, end)| (end - first) as usize).sum();
+        let (sorted, codes) = morton_order(positions, &starts, &in_run, bbox, n.saturating_sub(in_runs));
         let t1 = t0.elapsed();
-        let mut ranges = Vec::new();
-        cut(positions, &mut order, &codes, 0, max_atoms, &mut ranges);
+        let mut order = Vec::with_capacity(n);
+        let mut ranges = Vec::with_capacity(runs.len() + sorted.len() / max_atoms + 1);
+        for &(first, end) in &runs {
+            ranges.push((order.len(), (end - first) as usize));
+            order.extend(first..end);
+        }
+        order.extend_from_slice(&sorted);
+        let rest = order.get_mut(in_runs..).unwrap_or_default();
+        cut(positions, rest, &codes, in_runs, max_atoms, &mut ranges);
         ranges.sort_unstable();
         // each chunk's origin: one of its atoms (any point near them keeps the offsets small)
         let chunks: Vec<Chunk> = ranges
@@ -426,7 +445,12 @@ impl ChunkedPositions {
             parts.push((k as u32, mine));
         }
         parts.into_par_iter().with_min_len(256).for_each(|(k, slots)| slots.fill(k));
-        log::trace!("chunks: codes sorted {t1:?}, cut {:?}", t0.elapsed() - t1);
+        log::trace!(
+            "chunks: {} atoms in {} runs, codes sorted {t1:?}, cut {:?}",
+            in_runs,
+            runs.len(),
+            t0.elapsed() - t1
+        );
         ChunkedPositions { chunks, order, chunk_of, offsets: Vec::new(), max_atoms, lazy: None }
     }
 
@@ -1016,19 +1040,101 @@ fn groups<P: Positions + ?Sized>(positions: &P) -> (Vec<u32>, (DVec3, DVec3)) {
     (starts, (lo, hi))
 }
 
-/// The atoms (file indices) sorted by the Morton code, on a cubic grid over their bounding box, of
-/// the first atom of their group ([`groups`]: a group keeps its file order), and the sorted codes.
-/// Groups whose first atom has a non-finite position get code 0.
-fn morton_order<P: Positions + ?Sized>(positions: &P) -> (Vec<u32>, Vec<u32>) {
-    let n = positions.count();
-    let (starts, (lo, hi)) = groups(positions);
+/// A run of the file ([`molecular_runs`]) is a chunk of its own where its atoms' box has a
+/// half-diagonal of at most this, Å: 32 consecutive atoms of a protein lie within 6–9 Å (adk with
+/// its hydrogens 6.9 Å, the median; 1hvr without them 8.7 Å), about what a cut chunk of the same
+/// atoms spans (6.4 Å), where 32 consecutive atoms of a water box, the waters listed in no order of
+/// place, span 50 Å.
+pub const RUN_REACH: f64 = 10.0;
+
+/// Runs of the file, (first atom, end atom) each, and per group whether it lies in one.
+type Runs = (Vec<(u32, u32)>, Vec<bool>);
+
+/// Groups per part of the file that [`molecular_runs`] takes on one core (a run ends with its part).
+const RUN_PART: usize = 1 << 14;
+
+/// The runs of the file that are chunks as they stand, and per group ([`groups`], whose `starts`
+/// are given) whether it lies in one. A run is consecutive groups of at least half and at most
+/// `run_atoms` atoms, taken greedily from the start of each part of the file, whose every position
+/// is a number and whose box's half-diagonal is at most [`RUN_REACH`]: (first atom, end atom),
+/// ascending. A molecule listed atom after bonded atom, as a protein, a lipid or a polymer is,
+/// makes such runs, and its chunks then need no sort, and are read from the frame in its own
+/// order: a frame's positions gathered into chunk order are then copied, not fetched one cache
+/// line each. Waters, which no file lists by place, are left to the sort.
+fn molecular_runs<P: Positions + ?Sized>(positions: &P, starts: &[u32], run_atoms: usize) -> Runs {
+    let groups = starts.len().saturating_sub(1);
+    let start = |g: usize| starts.get(g).map_or(0, |&s| s as usize);
+    let compact = |first: usize, end: usize| {
+        let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+        for i in first..end {
+            let Some(p) = positions.at(i).filter(|p| p.is_finite()) else { return false };
+            (lo, hi) = (lo.min(p), hi.max(p));
+            // a side longer than the diagonal may be: no need to read the rest (a run of waters
+            // is told after a few)
+            if (hi - lo).max_element() > 2.0 * RUN_REACH {
+                return false;
+            }
+        }
+        (hi - lo).length() * 0.5 <= RUN_REACH
+    };
+    let parts: Vec<Runs> = (0..groups.div_ceil(RUN_PART))
+        .into_par_iter()
+        .map(|part| {
+            let (from, to) = (part * RUN_PART, ((part + 1) * RUN_PART).min(groups));
+            let (mut runs, mut in_run) = (Vec::new(), vec![false; to - from]);
+            let mut g = from;
+            while g < to {
+                let first = start(g);
+                let mut end_group = g;
+                while end_group < to && start(end_group + 1).saturating_sub(first) <= run_atoms {
+                    end_group += 1;
+                }
+                let end = start(end_group);
+                if end_group == g {
+                    // a group larger than a run: the sort's
+                    g += 1;
+                    continue;
+                }
+                if 2 * (end - first) >= run_atoms && compact(first, end) {
+                    runs.push((first as u32, end as u32));
+                    if let Some(flags) = in_run.get_mut(g - from..end_group - from) {
+                        flags.fill(true);
+                    }
+                }
+                g = end_group;
+            }
+            (runs, in_run)
+        })
+        .collect();
+    let mut runs = Vec::with_capacity(parts.iter().map(|p| p.0.len()).sum());
+    let mut in_run = Vec::with_capacity(groups);
+    for (r, flags) in parts {
+        runs.extend(r);
+        in_run.extend(flags);
+    }
+    (runs, in_run)
+}
+
+/// The atoms (file indices) of the groups ([`groups`]: `starts`, and the box of the positions) that
+/// lie in no run (`in_run`, per group; `n` atoms in all), sorted by the Morton code, on a
+/// cubic grid over the box, of the first atom of their group (a group keeps its file order), and
+/// the sorted codes. Groups whose first atom has a non-finite position get code 0.
+fn morton_order<P: Positions + ?Sized>(
+    positions: &P,
+    starts: &[u32],
+    in_run: &[bool],
+    (lo, hi): (DVec3, DVec3),
+    n: usize,
+) -> (Vec<u32>, Vec<u32>) {
     let cells = f64::from((1u32 << MORTON_BITS) - 1);
     let scale = cells / (hi - lo).max_element().max(1e-9);
-    // a key per group: its code, its atoms less one (two bits), its first atom
+    // a key per group left to sort: its code, its atoms less one (two bits), its first atom
     let keys: Vec<u64> = starts
         .par_windows(2)
+        .zip(in_run.par_iter())
         .with_min_len(4096)
-        .map(|group| {
+        .filter(|&(_, &in_run)| !in_run)
+        .map(|(group, _)| {
             let (first, end) = (group.first().copied().unwrap_or(0), group.last().copied().unwrap_or(0));
             let code = positions.at(first as usize).filter(|p| p.is_finite()).map_or(0, |p| {
                 let q = ((p - lo) * scale).clamp(DVec3::ZERO, DVec3::splat(cells));
@@ -1396,6 +1502,49 @@ mod tests {
     }
 
     #[test]
+    fn compact_runs_of_the_file_are_chunks_in_its_order_and_the_rest_is_sorted() {
+        // a chain round a helix of radius 2.3 Å (3.6 atoms and 1.5 Å a turn, 3.5 Å from atom to
+        // atom: 32 atoms lie within 7.4 Å of their box's centre), then 2000 atoms scattered over a
+        // 200 Å box in no order of place
+        let mut next = uniform(7);
+        let mut pos: Vec<DVec3> = (0..1000)
+            .map(|i| {
+                let a = i as f64 * std::f64::consts::TAU / 3.6;
+                DVec3::new(2.3 * a.cos(), 2.3 * a.sin(), i as f64 * 1.5 / 3.6)
+            })
+            .collect();
+        pos.extend((0..2000).map(|_| DVec3::new(next(), next(), next()) * 200.0));
+        // an atom of no position: its run is not a run (it goes to the sort, with code 0)
+        pos[40] = DVec3::NAN;
+        let c = ChunkedPositions::new(&pos, 64);
+        let runs: Vec<&Chunk> = c
+            .chunks()
+            .iter()
+            .take_while(|ch| {
+                let atoms = &c.order()[ch.start..ch.start + ch.len];
+                ch.len >= 16 && atoms.windows(2).all(|w| w[1] == w[0] + 1)
+            })
+            .collect();
+        let in_runs: Vec<u32> = runs.iter().flat_map(|ch| c.order()[ch.start..ch.start + ch.len].to_vec()).collect();
+        // every run of 32 of the chain but the one with the NaN (and the last, whose 8 atoms of the
+        // chain and 24 scattered ones are not compact), in the file's order, first in the chunk
+        // order
+        let expected: Vec<u32> = (0..992).filter(|i| !(32..64).contains(i)).collect();
+        assert_eq!(in_runs, expected);
+        assert!(runs.iter().all(|ch| ch.len == 32 && ch.radius <= RUN_REACH));
+        // the rest sorted and cut: each atom once
+        let mut seen = vec![false; pos.len()];
+        for &i in c.order() {
+            assert!(!std::mem::replace(&mut seen[i as usize], true), "atom {i} twice");
+        }
+        assert!(seen.iter().all(|&s| s));
+        assert_bounds_hold(&c);
+        // chunks of one atom take runs of none: every atom is its own chunk
+        let one = ChunkedPositions::new(&pos[..100], 1);
+        assert_eq!(one.chunks().len(), 100);
+    }
+
+    #[test]
     fn chunks_are_compact_and_equal_positions_still_split() {
         // two clouds 1000 Å apart: no chunk spans the gap, and each is about as wide as a chunk of
         // its density can be
@@ -1406,11 +1555,16 @@ mod tests {
             assert!(ch.len <= 512 && ch.len > 0);
             assert!(ch.radius < 40.0, "a chunk spans {} Å", ch.radius);
         }
-        // every atom at one point: median cuts, chunks of 256..=512
-        let same = vec![DVec3::splat(3.0); 5000];
+        // every atom at one of two points 1000 Å apart, in turn (so that no run of the file is
+        // compact): at each point median cuts, chunks of 256..=512
+        let same: Vec<DVec3> = (0..5000).map(|i| DVec3::splat(3.0 + 1000.0 * (i % 2) as f64)).collect();
         let c = ChunkedPositions::new(&same, 512);
         assert!(c.chunks().iter().all(|ch| (256..=512).contains(&ch.len)));
         assert_eq!(c.chunks().iter().map(|ch| ch.len).sum::<usize>(), 5000);
+        // every atom at one point, in one run of the file: runs of 256 (and the last of 136)
+        let c = ChunkedPositions::new(&vec![DVec3::splat(3.0); 5000], 512);
+        assert_eq!(c.chunks().iter().map(|ch| ch.len).collect::<Vec<_>>(), [[256; 19].as_slice(), &[136]].concat());
+        assert_eq!(c.order(), (0..5000).collect::<Vec<u32>>());
         // non-finite positions do not break the cut
         let mut bad = cloud(3000, DVec3::ZERO);
         bad[17] = DVec3::new(f64::NAN, 0.0, f64::INFINITY);

@@ -49,7 +49,7 @@ fn a_protein_is_cut_in_the_files_order_and_its_water_by_place() {
             assert!(!runs_done, "the runs come first in the chunk order, then the sorted atoms");
             assert!(atoms.len() <= FAST_CHUNK_ATOMS / 2);
             // the box's half-diagonal, as the run was taken (grown by the rounding of the offsets)
-            assert!(chunk.radius <= RUN_REACH + 1e-4, "a run {} Å wide", chunk.radius);
+            assert!(chunk.radius <= RUN_REACH + 1e-4, "a run of half-diagonal {} Å", chunk.radius);
             protein_in_runs += atoms.iter().filter(|&&i| protein[i as usize]).count();
             water_in_runs += atoms.iter().filter(|&&i| water[i as usize]).count();
         } else {
@@ -58,8 +58,8 @@ fn a_protein_is_cut_in_the_files_order_and_its_water_by_place() {
     }
     assert!(seen.iter().all(|&s| s), "an atom in no chunk");
     // 32 consecutive atoms of adk (hydrogens included) lie within 6.9 Å of their box's centre (the
-    // median); the runs that straddle a turn of the chain wider than 10 Å, and the one that reaches
-    // into the first waters, are sorted instead
+    // median); the runs of it that spread wider than 10 Å, and the one that reaches into the first
+    // waters, are sorted instead
     assert!(protein_in_runs * 100 >= 3341 * 80, "{protein_in_runs} of adk's 3341 atoms in runs of the file");
     let waters = water.iter().filter(|&&w| w).count();
     assert!(water_in_runs * 100 <= waters, "{water_in_runs} of {waters} water atoms in runs of the file");

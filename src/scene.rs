@@ -411,16 +411,20 @@ impl ChunkedPositions {
         // the other atoms after them, sorted and cut
         let (runs, in_run) = molecular_runs(positions, &starts, max_atoms / 2);
         let in_runs: usize = runs.iter().map(|&(first, end)| (end - first) as usize).sum();
-        let (sorted, codes) = morton_order(positions, &starts, &in_run, bbox, n.saturating_sub(in_runs));
-        let t1 = t0.elapsed();
-        let mut order = Vec::with_capacity(n);
-        let mut ranges = Vec::with_capacity(runs.len() + sorted.len() / max_atoms + 1);
+        let mut order = vec![0u32; n];
+        let (in_order, rest) = order.split_at_mut(in_runs.min(n));
+        let mut ranges = Vec::with_capacity(runs.len() + rest.len() / max_atoms + 1);
+        let mut start = 0;
         for &(first, end) in &runs {
-            ranges.push((order.len(), (end - first) as usize));
-            order.extend(first..end);
+            let len = (end - first) as usize;
+            ranges.push((start, len));
+            for (slot, atom) in in_order.iter_mut().skip(start).zip(first..end) {
+                *slot = atom;
+            }
+            start += len;
         }
-        order.extend_from_slice(&sorted);
-        let rest = order.get_mut(in_runs..).unwrap_or_default();
+        let codes = morton_order(positions, &starts, &in_run, bbox, rest);
+        let t1 = t0.elapsed();
         cut(positions, rest, &codes, in_runs, max_atoms, &mut ranges);
         ranges.sort_unstable();
         // each chunk's origin: one of its atoms (any point near them keeps the offsets small)
@@ -1116,16 +1120,17 @@ fn molecular_runs<P: Positions + ?Sized>(positions: &P, starts: &[u32], run_atom
 }
 
 /// The atoms (file indices) of the groups ([`groups`]: `starts`, and the box of the positions) that
-/// lie in no run (`in_run`, per group; `n` atoms in all), sorted by the Morton code, on a
-/// cubic grid over the box, of the first atom of their group (a group keeps its file order), and
-/// the sorted codes. Groups whose first atom has a non-finite position get code 0.
+/// lie in no run (`in_run`, per group), into `order` (one slot per such atom), sorted by the
+/// Morton code, on a cubic grid over the box, of the first atom of their group (a group keeps its
+/// file order); returns the sorted codes. Groups whose first atom has a non-finite position get
+/// code 0.
 fn morton_order<P: Positions + ?Sized>(
     positions: &P,
     starts: &[u32],
     in_run: &[bool],
     (lo, hi): (DVec3, DVec3),
-    n: usize,
-) -> (Vec<u32>, Vec<u32>) {
+    order: &mut [u32],
+) -> Vec<u32> {
     let cells = f64::from((1u32 << MORTON_BITS) - 1);
     let scale = cells / (hi - lo).max_element().max(1e-9);
     // a key per group left to sort: its code, its atoms less one (two bits), its first atom
@@ -1147,9 +1152,9 @@ fn morton_order<P: Positions + ?Sized>(
     let keys = sort_keys(keys);
     // each sorted group's atoms, in blocks of groups on every core: a block's atoms are one range
     let group_of = |k: u64| (k as u32, ((k >> 32) & 3) as usize + 1, (k >> CODE_SHIFT) as u32);
-    let (mut order, mut codes) = (vec![0u32; n], vec![0u32; n]);
+    let mut codes = vec![0u32; order.len()];
     let mut blocks = Vec::with_capacity(keys.len().div_ceil(4096));
-    let (mut rest_order, mut rest_codes) = (order.as_mut_slice(), codes.as_mut_slice());
+    let (mut rest_order, mut rest_codes) = (order, codes.as_mut_slice());
     for block in keys.chunks(4096) {
         let atoms: usize = block.iter().map(|&k| group_of(k).1).sum();
         let atoms = atoms.min(rest_order.len());
@@ -1168,7 +1173,7 @@ fn morton_order<P: Positions + ?Sized>(
             }
         }
     });
-    (order, codes)
+    codes
 }
 
 /// A sort key holds the Morton code from this bit up (its top [`MORTON_BITS`] × 3 bits).

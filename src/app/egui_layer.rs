@@ -174,7 +174,7 @@ impl KeptPanel {
                 painter.paint_primitives(setting.size, ppp, &ctx.tessellate(shapes.clone(), ppp));
                 self.valid = strip.0 > 0;
                 if self.valid {
-                    self.strip.store(painter.gl(), target, strip.0, strip.1);
+                    self.strip.store(&gl, target, strip.0, strip.1);
                 }
             }
         }

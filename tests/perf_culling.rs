@@ -131,6 +131,11 @@ fn edge_only_differences(a: &[u32], b: &[u32]) -> Result<usize, (usize, usize)> 
 }
 
 /// Frame 0 of the adk trajectory and its element colours.
+/// How many atoms an image shows: its distinct ids other than background.
+fn distinct_ids(image: &Image) -> usize {
+    image.ids.iter().filter(|&&i| i != 0).collect::<std::collections::HashSet<_>>().len()
+}
+
 fn adk_frame0() -> (Frame, Vec<[f32; 3]>) {
     let system = io::open_system(Some(std::path::Path::new(GRO)), std::path::Path::new(XTC)).unwrap();
     let mut f = Frame::default();
@@ -155,7 +160,7 @@ fn check_scene(name: &str, cam: &Camera, pos: &[[f32; 3]], colors: &[[f32; 3]]) 
     let (culled, report) = deferred(&h, Culling::ALL, FAST_CHUNK_ATOMS, cam, pos, colors);
     let covered = culled.ids.iter().filter(|&&i| i != 0).count();
     assert!(covered > 1000, "{name}: only {covered} pixels covered: the view is wrong");
-    let shown = culled.ids.iter().filter(|&&i| i != 0).collect::<std::collections::HashSet<_>>().len();
+    let shown = distinct_ids(&culled);
     let ordered = Culling { front_to_back: true, ..Culling::NONE };
     let (all_ordered, _) = deferred(&h, ordered, FAST_CHUNK_ATOMS, cam, pos, colors);
     assert_eq!(differing(&culled, &all_ordered), (0, 0), "{name}: culled vs unculled (front to back); {report:?}");
@@ -432,14 +437,25 @@ fn culled_frames_follow_a_trajectory() {
         plain.draw(gl, &params).unwrap();
         let c = Image::read(&h);
         assert_eq!(differing(&a, &c), (0, 0), "frame {k}");
-        hidden += culled.report().chunks_hidden;
+        let report = culled.report();
+        hidden += report.chunks_hidden;
+        // the atoms shown, as the image's ids count them; a moved frame shows some the last one's
+        // seed did not draw (the first: all)
+        assert_eq!(report.atoms_shown, distinct_ids(&a), "frame {k}: atoms shown");
+        let unseeded = report.atoms_shown_unseeded;
+        assert!(if k == 0 { unseeded == report.atoms_shown } else { unseeded > 0 }, "frame {k}: {report:?}");
         // a new frame's offsets (after the first, which builds the chunks) are gathered where the
         // draw reads them, and made for every chunk by the second draw of the same frame (a paused
         // trajectory): the same image
         assert_eq!(culled.chunks().offsets_made(), k == 0, "frame {k}: offsets made before a second draw");
         culled.draw(gl, &params).unwrap();
         assert!(culled.chunks().offsets_made(), "frame {k}: the second draw made no offsets");
-        assert_eq!(differing(&Image::read(&h), &c), (0, 0), "frame {k}, drawn again");
+        let again = Image::read(&h);
+        assert_eq!(differing(&again, &c), (0, 0), "frame {k}, drawn again");
+        // the same frame and view again: its seed is all it shows
+        let report = culled.report();
+        assert_eq!(report.atoms_shown, distinct_ids(&again), "frame {k}, drawn again: atoms shown");
+        assert_eq!((report.atoms_shown_unseeded, report.atoms_seeded), (0, report.atoms_shown), "frame {k}, again");
     }
     assert!(hidden > 0, "occlusion never culled: {:?}", culled.report());
     culled.destroy(gl);

@@ -203,6 +203,13 @@ pub struct FrameReport {
     pub atoms_seeded: usize,
     /// Atoms dropped one by one (outside the view volume or hidden) in chunks that were kept.
     pub atoms_culled: usize,
+    /// Atoms the image shows (on at least one pixel), counted as the ids are read back for the
+    /// next frame's seed (with temporal occlusion culling; 0 without).
+    pub atoms_shown: usize,
+    /// Of those, the atoms the seed did not draw: what this frame shows that the last one did not
+    /// (after a re-chunk: that the surface seed missed). Each is found by the rounds' tests, so
+    /// this is the work a new frame adds to a redrawn one; 0 for an unchanged frame and view.
+    pub atoms_shown_unseeded: usize,
     /// Chunks in the scene.
     pub chunks: usize,
     /// Chunks dropped by the frustum test.
@@ -1495,6 +1502,13 @@ impl DeferredRenderer {
                 *word |= 1 << (i % 64);
             }
         }
+        // the seed's atoms are the first of the stream (its first round)
+        let seeded = self.report.atoms_seeded;
+        let count = |words: &[u64]| words.iter().map(|w| w.count_ones() as usize).sum::<usize>();
+        self.report.atoms_shown = count(&shown);
+        let seed_shown = count(shown.get(..seeded / 64).unwrap_or_default())
+            + shown.get(seeded / 64).map_or(0, |w| (w & ((1u64 << (seeded % 64)) - 1)).count_ones() as usize);
+        self.report.atoms_shown_unseeded = self.report.atoms_shown - seed_shown;
         // then a bit per slot (a million atoms: 125 kB) for the atoms shown, read back in slot
         // order: the seed sorted without a sort (each slot is drawn at most once a frame, `marks`)
         let mut bits = std::mem::take(&mut self.shown_slots);

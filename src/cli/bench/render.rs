@@ -417,6 +417,9 @@ pub struct PipelineRow {
     /// The playing row's frame times over the static row's frame drawn just before each (the two
     /// drawn in alternation): their quartiles and median, `[q1, median, q3]`.
     pub paired_ratios: Option<[f64; 3]>,
+    /// The fast path's rows (static and playing): per frame, the medians of the atoms the image
+    /// shows and of those the seed did not draw (what the frame added to the last one's).
+    pub shown: Option<[usize; 2]>,
 }
 
 /// The fast path's static frame: the row the playing one is a ratio to.
@@ -429,6 +432,9 @@ struct Measured {
     early_times: Vec<Duration>,
     /// Atoms submitted and bytes uploaded by the last frame.
     last: (usize, u64),
+    /// Per frame of the fast path's static and playing rows: atoms shown, and of those not drawn
+    /// by the seed.
+    shown: Vec<[usize; 2]>,
 }
 
 impl Measured {
@@ -438,6 +444,7 @@ impl Measured {
             floor_times: Vec::with_capacity(n),
             early_times: Vec::with_capacity(n),
             last: (0, 0),
+            shown: Vec::with_capacity(n),
         }
     }
 }
@@ -711,6 +718,10 @@ fn measure_pipelines(
                     let r = renderer_of(q, &mut fast, &mut static_twin);
                     let (out, t) = timed(&mut || draw(q, i, r, &mut forward))?;
                     m.last = out;
+                    if i >= args.warmup && (q == FINAL || matches!(q, Pipeline::Playing(_))) {
+                        let report = r.report();
+                        m.shown.push([report.atoms_shown, report.atoms_shown_unseeded]);
+                    }
                     // the floor right after each frame, so that the ratio sees the same load on
                     // a shared machine (it draws over the G-buffer the fast path left: the same
                     // image)
@@ -751,6 +762,7 @@ fn measure_pipelines(
                     covered: 0,
                     is_floor: q.is_floor(),
                     paired_ratios: paired_ratios.filter(|_| matches!(q, Pipeline::Playing(_))),
+                    shown: medians(m.shown),
                 });
             }
         }
@@ -806,7 +818,26 @@ fn print_pipelines(scene: &Scene, view: &str, rows: &[PipelineRow]) {
         if let Some([q1, median, q3]) = played.paired_ratios {
             println!("playing / static, frame by frame: median {median:.2}×, quartiles {q1:.2}–{q3:.2}×");
         }
+        // what a new frame adds: the atoms it shows that the last frame's seed did not draw, each
+        // found by the rounds' tests and drawn after the seed
+        if let (Some([shown, unseeded]), Some([still_shown, still_unseeded])) = (played.shown, still.shown) {
+            println!(
+                "atoms shown a frame (medians): playing {shown}, {unseeded} of them ({:.1} %) not drawn by the seed; \
+                 static {still_shown}, {still_unseeded} not drawn by the seed",
+                100.0 * unseeded as f64 / shown.max(1) as f64
+            );
+        }
     }
+}
+
+/// The medians of each column of `rows` (each the value at that rank, as the table's are); `None`
+/// where there are no rows.
+fn medians(mut rows: Vec<[usize; 2]>) -> Option<[usize; 2]> {
+    let mut column = |k: usize| {
+        rows.sort_by_key(|r| r[k]);
+        rows.get(rows.len() / 2).map(|r| r[k])
+    };
+    Some([column(0)?, column(1)?])
 }
 
 /// The first quartile, median and third quartile of `values` (NaN where there are none), each the

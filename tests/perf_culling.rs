@@ -130,12 +130,12 @@ fn edge_only_differences(a: &[u32], b: &[u32]) -> Result<usize, (usize, usize)> 
     Ok(count)
 }
 
-/// Frame 0 of the adk trajectory and its element colours.
 /// How many atoms an image shows: its distinct ids other than background.
 fn distinct_ids(image: &Image) -> usize {
     image.ids.iter().filter(|&&i| i != 0).collect::<std::collections::HashSet<_>>().len()
 }
 
+/// Frame 0 of the adk trajectory and its element colours.
 fn adk_frame0() -> (Frame, Vec<[f32; 3]>) {
     let system = io::open_system(Some(std::path::Path::new(GRO)), std::path::Path::new(XTC)).unwrap();
     let mut f = Frame::default();

@@ -269,6 +269,9 @@ pub struct ChunkedPositions {
     chunk_of: Vec<u32>,
     offsets: Vec<[f32; 3]>,
     max_atoms: usize,
+    /// How many chunks, the first, are runs of the file as it stands (`molecular_runs`): each
+    /// chunk's atoms are consecutive in the file, and the chunks follow each other in its order.
+    runs: usize,
     /// Chunks built by [`ChunkedPositions::new_lazy`]: the frame, and which chunks hold its offsets.
     lazy: Option<Lazy>,
 }
@@ -455,7 +458,7 @@ impl ChunkedPositions {
             runs.len(),
             t0.elapsed() - t1
         );
-        ChunkedPositions { chunks, order, chunk_of, offsets: Vec::new(), max_atoms, lazy: None }
+        ChunkedPositions { chunks, order, chunk_of, offsets: Vec::new(), max_atoms, runs: runs.len(), lazy: None }
     }
 
     /// Take a new frame's positions (file order). With the same atom count, the chunks and order
@@ -490,6 +493,11 @@ impl ChunkedPositions {
                 let mut boxed = false;
                 let drift = match positions.f32s() {
                     Some(new) if same => store_with_drift(new, positions.shared(), &lazy.reference, &mut lazy.frame),
+                    Some(new) if self.runs > 0 => {
+                        // the runs' chunks are bounded as their offsets are made, the rest after
+                        store_f32s(new, positions.shared(), &mut lazy.frame);
+                        f64::INFINITY
+                    }
                     Some(new) => {
                         let (of, chunks) = (&lazy.chunk_of_file, self.chunks.len());
                         store_with_boxes(new, positions.shared(), &mut lazy.frame, of, chunks, &mut lazy.boxes);
@@ -734,19 +742,39 @@ impl ChunkedPositions {
     /// million atoms: it stays in cache, where the gather in chunk order would miss it once per
     /// atom), then the boxes are merged per chunk. The box is grown by [`OFFSET_ROUNDING`] of the
     /// offsets so that it holds the centres as drawn, and the sphere is the box's circumscribed one.
-    /// `boxed`: the boxes per run are made already ([`store_with_boxes`]).
+    /// `boxed`: the boxes per run are made already ([`store_with_boxes`]). An f32 frame's runs
+    /// ([`ChunkedPositions::runs`]: chunks whose atoms the file lists together, in its order) are
+    /// bounded chunk by chunk instead, and their offsets made in the same pass ([`bound_runs`]):
+    /// their atoms are read in the file's order either way, and a playing frame reads most of them
+    /// again when it gathers their offsets (the DIMS adk system, 993k of its 1M atoms in runs: the
+    /// rounds' gathers from the frame took ≈ 10 ns an atom).
     fn bound_in_file_order(&mut self, keep_reference: bool, boxed: bool) {
         let Some(lazy) = &mut self.lazy else { return };
         let chunks = self.chunks.len();
+        let runs = match &lazy.frame {
+            StoredFrame::F32(_) if !boxed => self.runs.min(chunks),
+            _ => 0,
+        };
         let boxes = &mut lazy.boxes;
+        let (run_chunks, rest) = self.chunks.split_at_mut(runs);
         match &lazy.frame {
             _ if boxed => {}
+            StoredFrame::F32(v) if runs > 0 => {
+                loose_boxes(v, &lazy.chunk_of_file, run_chunks, &self.order, chunks, boxes)
+            }
             StoredFrame::F32(v) => f32_boxes(v, &lazy.chunk_of_file, chunks, boxes),
             StoredFrame::F64(v) => file_order_boxes(v.as_slice(), &lazy.chunk_of_file, chunks, boxes),
         }
         lazy.exact.resize(chunks, (DVec3::ZERO, DVec3::ZERO));
-        self.chunks.par_iter_mut().zip(lazy.exact.par_iter_mut()).enumerate().with_min_len(256).for_each(
+        lazy.made.resize(chunks, false);
+        let (run_exact, rest_exact) = lazy.exact.split_at_mut(runs);
+        if let StoredFrame::F32(v) = &lazy.frame {
+            let made = lazy.made.get_mut(..runs).unwrap_or_default();
+            bound_runs(v, run_chunks, &self.order, &mut self.offsets, run_exact, made);
+        }
+        rest.par_iter_mut().zip(rest_exact.par_iter_mut()).enumerate().with_min_len(256).for_each(
             |(k, (chunk, exact))| {
+                let k = k + runs;
                 let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
                 for part in boxes.iter() {
                     if let Some(&(l, h)) = part.get(k) {
@@ -826,6 +854,157 @@ impl ChunkedPositions {
             chunk.half_extent = (hi - lo) * 0.5;
         });
     }
+}
+
+/// Into `frame`, `new`: the frame `shared` itself where it is one (nothing copied), else a copy.
+fn store_f32s(new: &[[f32; 3]], shared: Option<&SharedFrame>, frame: &mut StoredFrame) {
+    match shared {
+        Some(shared) => *frame = StoredFrame::F32(Arc::clone(shared)),
+        None => copy_in_parallel(new, own_f32s(frame)),
+    }
+}
+
+/// Bound the chunks `runs` ([`ChunkedPositions::runs`], each a run of consecutive atoms of the
+/// file, the first chunks of the chunk order) at `frame`, as [`bound_chunk`] bounds a chunk from
+/// its atoms' box, and make their offsets, marking them `made`: one pass over each run, which lies
+/// in the frame as it lies in the chunk order. `exact` receives each box (see [`Lazy`]).
+fn bound_runs(
+    frame: &[[f32; 3]],
+    runs: &mut [Chunk],
+    order: &[u32],
+    offsets: &mut [[f32; 3]],
+    exact: &mut [(DVec3, DVec3)],
+    made: &mut [bool],
+) {
+    let mut work = Vec::with_capacity(runs.len());
+    let mut rest = offsets;
+    for ((chunk, exact), made) in runs.iter_mut().zip(exact).zip(made) {
+        let (mine, tail) = rest.split_at_mut(chunk.len.min(rest.len()));
+        rest = tail;
+        *made = true;
+        work.push((chunk, exact, mine));
+    }
+    work.into_par_iter().with_min_len(64).for_each(|(chunk, exact, offsets)| {
+        let first = order.get(chunk.start).map_or(frame.len(), |&i| i as usize);
+        let atoms = frame.get(first..first + offsets.len()).unwrap_or_default();
+        let (l, h) = offsets_and_box(chunk.origin, atoms, offsets);
+        offsets.iter_mut().skip(atoms.len()).for_each(|o| *o = [f32::NAN; 3]);
+        let (mut l, mut h) = (widen_one(&l), widen_one(&h));
+        if !l.cmple(h).all() {
+            // no atom, or none with a number for a position
+            (l, h) = (chunk.origin, chunk.origin);
+        }
+        *exact = (l, h);
+        bound_chunk(chunk, l, h);
+    });
+}
+
+/// Into `offsets`, one per atom of `atoms`, its offset from `origin` as [`offset_from`] makes it;
+/// returns the box of `atoms` (lowest, highest coordinates; a coordinate that is not a number is
+/// passed over, as in `box_run`). Where `origin` is a point of f32 coordinates (one of the atoms of
+/// an f32 frame, as a chunk's is), the offsets are made in f32, 8 atoms at a time, which compiles
+/// to vector code: the difference of two f32s rounded once to f32 is the difference taken in f64
+/// and rounded to f32 (a double rounding through a format of at least 2 × 24 + 2 bits gives the
+/// correctly rounded result: Figueroa, 1995).
+fn offsets_and_box(origin: DVec3, atoms: &[[f32; 3]], offsets: &mut [[f32; 3]]) -> ([f32; 3], [f32; 3]) {
+    // a comparison that a NaN fails passes it over (one instruction each, where `f32::min` takes three)
+    let (lo, hi) = (|a: f32, b: f32| if a < b { a } else { b }, |a: f32, b: f32| if a > b { a } else { b });
+    let o = [origin.x as f32, origin.y as f32, origin.z as f32];
+    if widen_one(&o) != origin {
+        let (mut l, mut h) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        for (out, p) in offsets.iter_mut().zip(atoms) {
+            *out = offset_from(origin, Some(widen_one(p)));
+            l = [lo(p[0], l[0]), lo(p[1], l[1]), lo(p[2], l[2])];
+            h = [hi(p[0], h[0]), hi(p[1], h[1]), hi(p[2], h[2])];
+        }
+        return (l, h);
+    }
+    // 8 atoms' coordinates a step, as one flat lane each (the origin's repeats every 3)
+    const LANES: usize = 24;
+    let pattern: [f32; LANES] = std::array::from_fn(|j| o.get(j % 3).copied().unwrap_or(0.0));
+    let (mut l, mut h) = ([f32::INFINITY; LANES], [f32::NEG_INFINITY; LANES]);
+    let n = atoms.len().min(offsets.len());
+    let from: &[f32] = bytemuck::cast_slice(atoms.get(..n).unwrap_or_default());
+    let into: &mut [f32] = bytemuck::cast_slice_mut(offsets.get_mut(..n).unwrap_or_default());
+    let mut step = |from: &[f32], into: &mut [f32]| {
+        for ((((x, out), c), l), h) in from.iter().zip(into).zip(&pattern).zip(&mut l).zip(&mut h) {
+            *out = x - c;
+            *l = lo(*x, *l);
+            *h = hi(*x, *h);
+        }
+    };
+    let (mut blocks, mut outs) = (from.chunks_exact(LANES), into.chunks_exact_mut(LANES));
+    for (x, out) in (&mut blocks).zip(&mut outs) {
+        step(x, out);
+    }
+    // the rest (fewer than 8 atoms), from the same lanes: each starts at an x
+    step(blocks.remainder(), outs.into_remainder());
+    let axis = |lanes: &[f32; LANES], pick: fn(f32, f32) -> f32, start: f32| {
+        let mut out = [start; 3];
+        for (j, &v) in lanes.iter().enumerate() {
+            if let Some(c) = out.get_mut(j % 3) {
+                *c = pick(v, *c);
+            }
+        }
+        out
+    };
+    (
+        axis(&l, |a, b| if a < b { a } else { b }, f32::INFINITY),
+        axis(&h, |a, b| if a > b { a } else { b }, f32::NEG_INFINITY),
+    )
+}
+
+/// Into `boxes`, per part of the file (one per core), the box of each of the `chunks` chunks'
+/// atoms among those of `frame` that lie in none of the chunks `runs` ([`bound_runs`] bounds
+/// those), as [`f32_boxes`] takes them of every atom.
+fn loose_boxes(
+    frame: &[[f32; 3]],
+    chunk_of_file: &[u32],
+    runs: &[Chunk],
+    order: &[u32],
+    chunks: usize,
+    boxes: &mut Vec<Vec<(DVec3, DVec3)>>,
+) {
+    // the atoms between the runs (which follow each other in the file's order), as ranges
+    let mut gaps = Vec::new();
+    let mut next = 0;
+    for run in runs {
+        let first = order.get(run.start).map_or(next, |&i| i as usize);
+        if first > next {
+            gaps.push(next..first);
+        }
+        next = next.max(first + run.len);
+    }
+    if next < frame.len() {
+        gaps.push(next..frame.len());
+    }
+    // cut into one part per core of about as many atoms each
+    let loose: usize = gaps.iter().map(|g| g.len()).sum();
+    let per_part = loose.div_ceil(rayon::current_num_threads().max(1)).max(1);
+    let (mut parts, mut part, mut filled) = (Vec::new(), Vec::new(), 0);
+    for mut gap in gaps {
+        while !gap.is_empty() {
+            let take = (per_part - filled).min(gap.len());
+            part.push(gap.start..gap.start + take);
+            gap.start += take;
+            filled += take;
+            if filled == per_part {
+                parts.push(std::mem::take(&mut part));
+                filled = 0;
+            }
+        }
+    }
+    if !part.is_empty() {
+        parts.push(part);
+    }
+    boxes.resize_with(parts.len(), Vec::new);
+    boxes.par_iter_mut().zip(&parts).for_each(|(mine, ranges)| {
+        let atoms = ranges.iter().flat_map(|r| {
+            let positions = frame.get(r.clone()).unwrap_or_default();
+            positions.iter().zip(chunk_of_file.get(r.clone()).unwrap_or_default())
+        });
+        box_run(atoms, chunks, mine);
+    });
 }
 
 /// `chunk`'s bounds from the box `lo`–`hi` of its atoms' positions, grown by [`OFFSET_ROUNDING`] of
@@ -1591,6 +1770,100 @@ mod tests {
             let outside = ((p - ch.center).abs() - ch.half_extent).max_element();
             assert!(outside <= 1e-9, "atom {k} is {outside:e} Å outside its chunk's box");
             assert!(p.distance(ch.center) <= ch.radius + 1e-9, "atom {k} outside its chunk's sphere");
+        }
+    }
+
+    /// The f32 difference of two f32s is the f64 one rounded to f32, bit for bit, whatever their
+    /// sizes (the offsets of a run are made so); and a run's offsets and box in f32 lanes are those
+    /// of the f64 loop, not-a-number coordinates and a ragged end included.
+    #[test]
+    fn offsets_made_in_f32_lanes_are_those_made_in_f64() {
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut bits = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for _ in 0..200_000 {
+            let (a, b) = (f32::from_bits(bits() as u32), f32::from_bits(bits() as u32));
+            let wide = (f64::from(a) - f64::from(b)) as f32;
+            assert!(wide.to_bits() == (a - b).to_bits() || (wide.is_nan() && (a - b).is_nan()), "{a:e} - {b:e}");
+        }
+        let origin = [1234.567f32, -0.001, 7.5e4];
+        for n in [0, 1, 7, 8, 9, 31, 32] {
+            let mut atoms: Vec<[f32; 3]> = (0..n)
+                .map(|i| origin.map(|o| o + ((bits() % 2001) as f32 - 1000.0) * 0.013 + i as f32 * 1e-3))
+                .collect();
+            if n > 3 {
+                atoms[2] = [f32::NAN, atoms[2][1], f32::NAN];
+            }
+            let o = widen_one(&origin);
+            let mut lanes = vec![[0.0; 3]; n];
+            let (l, h) = offsets_and_box(o, &atoms, &mut lanes);
+            let expected: Vec<[f32; 3]> = atoms.iter().map(|p| offset_from(o, Some(widen_one(p)))).collect();
+            let same = |a: &[f32; 3], b: &[f32; 3]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+            assert!(lanes.iter().zip(&expected).all(|(a, b)| same(a, b)), "{n} atoms");
+            // the f64 loop, for an origin of no f32 coordinates, gives the same offsets and box
+            let mut wide = vec![[0.0; 3]; n];
+            let (wl, wh) = offsets_and_box(o + DVec3::splat(1e-9), &atoms, &mut wide);
+            let finite = |v: [f32; 3]| v.iter().all(|x| x.is_finite());
+            if n > 0 {
+                assert!(finite(l) && finite(h) && same(&l, &wl) && same(&h, &wh), "{n} atoms: box");
+            }
+            let mut boxes = Vec::new();
+            let chunk_of = vec![0u32; n];
+            box_run(atoms.iter().zip(&chunk_of), 1, &mut boxes);
+            if let Some(&(bl, bh)) = boxes.first().filter(|_| n > 0) {
+                assert_eq!((widen_one(&l), widen_one(&h)), (bl, bh), "{n} atoms: box_run's box");
+            }
+        }
+    }
+
+    /// A lazy frame of f32 makes the offsets of the chunks that are runs of the file as it bounds
+    /// them: those chunks' offsets are made, equal the ones gathered from the frame, and every
+    /// chunk is bounded as an f64 frame (which has no such pass) bounds it.
+    #[test]
+    fn a_frames_runs_are_bounded_as_their_offsets_are_made() {
+        // a chain round a helix (runs of the file), then scattered atoms (sorted and cut), far
+        // from the origin
+        let mut next = uniform(11);
+        let mut pos: Vec<DVec3> = (0..2000)
+            .map(|i| {
+                let a = i as f64 * std::f64::consts::TAU / 3.6;
+                DVec3::new(4e3 + 2.3 * a.cos(), -900.0 + 2.3 * a.sin(), i as f64 * 1.5 / 3.6)
+            })
+            .collect();
+        pos.extend((0..3000).map(|_| DVec3::new(next(), next(), next()) * 150.0));
+        let narrow =
+            |v: &[DVec3]| -> Vec<[f32; 3]> { v.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect() };
+        let first = narrow(&pos);
+        let mut a = ChunkedPositions::new_lazy(first.as_slice(), 64);
+        let mut b = ChunkedPositions::new_lazy(&widen(&first), 64);
+        assert!(a.runs > 50, "{} runs", a.runs);
+        for step in 1..4 {
+            let mut moved: Vec<[f32; 3]> =
+                first.iter().enumerate().map(|(i, p)| p.map(|x| x + ((i * step) % 13) as f32 * 0.04)).collect();
+            moved[100 + step] = [f32::NAN, 0.0, f32::NAN];
+            let shared = SharedFrame::new(moved.clone());
+            assert_eq!(a.update(&shared), Update::Offsets);
+            assert_eq!(b.update(&widen(&moved)), Update::Offsets);
+            assert_eq!(a.chunks(), b.chunks(), "frame {step}: bounded otherwise");
+            assert_bounds_hold(&a);
+            for k in 0..a.chunks().len() {
+                let made = a.chunk_offsets(k);
+                assert_eq!(made.is_some(), k < a.runs, "frame {step}, chunk {k}");
+                let (mut from_frame, mut from_b) = (Vec::new(), Vec::new());
+                b.gather_offsets(k, &mut from_b);
+                if let Some(made) = made {
+                    from_frame.extend_from_slice(made);
+                    let same = from_frame
+                        .iter()
+                        .zip(&from_b)
+                        .all(|(x, y)| x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()));
+                    assert!(same, "frame {step}, chunk {k}: offsets");
+                }
+            }
         }
     }
 

@@ -410,6 +410,54 @@ fn frames_far_apart_re_chunk_and_still_equal_the_unculled_image() {
 }
 
 #[test]
+fn a_proteins_close_frames_bounded_with_their_runs_offsets_equal_the_unculled_image() {
+    // NAMD's adk in vacuum, frames ≈ 0.5 Å apart: the chunks stay, and most are runs of the file,
+    // whose offsets a new frame makes as it bounds them (the rest are gathered where drawn)
+    let pdb = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_open.pdb");
+    let dcd = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_dims.dcd");
+    let system = io::open_system(Some(std::path::Path::new(pdb)), std::path::Path::new(dcd)).unwrap();
+    let colors = element_colors(&system.topology);
+    let h = headless();
+    let gl = h.gl();
+    let (mut culled, mut plain) = culled_and_plain(&h, &colors);
+    let mut f = Frame::default();
+    system.trajectory.read_frame(0, &mut f).unwrap();
+    let params = DrawParams::new(fitted(&f.positions), W, H, ShaderVersion::V4);
+    let mut order = None;
+    for k in 0..4 {
+        system.trajectory.read_frame(k * 10, &mut f).unwrap();
+        culled.set_positions(gl, &f.positions);
+        plain.set_positions(gl, &f.positions);
+        let o = culled.chunks().order().to_vec();
+        if let Some(prev) = &order {
+            assert_eq!(prev, &o, "frame {k}: close frames must not re-split the chunks");
+        }
+        order = Some(o);
+        // the first chunk is a run of the file (its atoms consecutive in it)
+        let first = culled.chunks().chunks()[0];
+        let atoms = &culled.chunks().order()[first.start..first.start + first.len];
+        assert!(first.len >= 16 && atoms.windows(2).all(|w| w[1] == w[0] + 1), "frame {k}: no run first");
+        if (1..3).contains(&k) {
+            assert!(culled.chunks().chunk_offsets(0).is_some(), "frame {k}: the run's offsets are not made");
+        }
+        h.bind();
+        culled.draw(gl, &params).unwrap();
+        let a = Image::read(&h);
+        plain.draw(gl, &params).unwrap();
+        let c = Image::read(&h);
+        assert_eq!(differing(&a, &c), (0, 0), "frame {k}: {:?}", culled.report());
+        assert!(culled.report().atoms_submitted < f.positions.len() / 2, "frame {k}: {:?}", culled.report());
+        // and the forward pass, which draws the file's positions as they are
+        if k == 1 {
+            assert_deferred_like_forward("adk_dims frame 10", &a, &forward(&h, &params.camera, &f.positions, &colors));
+        }
+    }
+    culled.destroy(gl);
+    plain.destroy(gl);
+    h.destroy();
+}
+
+#[test]
 fn culled_frames_follow_a_trajectory() {
     // positions change frame to frame: the chunks are kept (bounds updated) and the image still
     // equals the unculled one

@@ -1548,6 +1548,17 @@ mod tests {
     use super::*;
 
     /// Numbers uniform in [0, 1) from a xorshift generator started at `state` (not 0).
+    /// `n` atoms of a chain round a helix of radius 2.3 Å about `axis` (3.6 atoms and 1.5 Å a turn,
+    /// 3.5 Å from atom to atom: 32 atoms lie within 7.4 Å of their box's centre), in the file's order.
+    fn helix(n: usize, axis: DVec3) -> Vec<DVec3> {
+        (0..n)
+            .map(|i| {
+                let a = i as f64 * std::f64::consts::TAU / 3.6;
+                axis + DVec3::new(2.3 * a.cos(), 2.3 * a.sin(), i as f64 * 1.5 / 3.6)
+            })
+            .collect()
+    }
+
     fn uniform(mut state: u64) -> impl FnMut() -> f64 {
         move || {
             state ^= state << 13;
@@ -1687,16 +1698,9 @@ mod tests {
 
     #[test]
     fn compact_runs_of_the_file_are_chunks_in_its_order_and_the_rest_is_sorted() {
-        // a chain round a helix of radius 2.3 Å (3.6 atoms and 1.5 Å a turn, 3.5 Å from atom to
-        // atom: 32 atoms lie within 7.4 Å of their box's centre), then 2000 atoms scattered over a
-        // 200 Å box in no order of place
+        // a chain round a helix, then 2000 atoms scattered over a 200 Å box in no order of place
         let mut next = uniform(7);
-        let mut pos: Vec<DVec3> = (0..1000)
-            .map(|i| {
-                let a = i as f64 * std::f64::consts::TAU / 3.6;
-                DVec3::new(2.3 * a.cos(), 2.3 * a.sin(), i as f64 * 1.5 / 3.6)
-            })
-            .collect();
+        let mut pos = helix(1000, DVec3::ZERO);
         pos.extend((0..2000).map(|_| DVec3::new(next(), next(), next()) * 200.0));
         // an atom of no position: its run is not a run (it goes to the sort, with code 0)
         pos[40] = DVec3::NAN;
@@ -1778,15 +1782,10 @@ mod tests {
     /// of the f64 loop, not-a-number coordinates and a ragged end included.
     #[test]
     fn offsets_made_in_f32_lanes_are_those_made_in_f64() {
-        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut bits = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = uniform(0x9e37_79b9_7f4a_7c15);
+        let mut bits = move || (next() * 4_294_967_296.0) as u32;
         for _ in 0..200_000 {
-            let (a, b) = (f32::from_bits(bits() as u32), f32::from_bits(bits() as u32));
+            let (a, b) = (f32::from_bits(bits()), f32::from_bits(bits()));
             let wide = (f64::from(a) - f64::from(b)) as f32;
             assert!(wide.to_bits() == (a - b).to_bits() || (wide.is_nan() && (a - b).is_nan()), "{a:e} - {b:e}");
         }
@@ -1828,12 +1827,7 @@ mod tests {
         // a chain round a helix (runs of the file), then scattered atoms (sorted and cut), far
         // from the origin
         let mut next = uniform(11);
-        let mut pos: Vec<DVec3> = (0..2000)
-            .map(|i| {
-                let a = i as f64 * std::f64::consts::TAU / 3.6;
-                DVec3::new(4e3 + 2.3 * a.cos(), -900.0 + 2.3 * a.sin(), i as f64 * 1.5 / 3.6)
-            })
-            .collect();
+        let mut pos = helix(2000, DVec3::new(4e3, -900.0, 0.0));
         pos.extend((0..3000).map(|_| DVec3::new(next(), next(), next()) * 150.0));
         let narrow =
             |v: &[DVec3]| -> Vec<[f32; 3]> { v.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect() };

@@ -369,44 +369,79 @@ fn random_box_fitted_and_inside_views_are_unchanged_by_culling() {
     );
 }
 
+/// A trajectory in the fitted view of its first frame, drawn frame by frame with every culling and
+/// with none.
+struct Played {
+    system: io::System,
+    h: Headless,
+    culled: DeferredRenderer,
+    plain: DeferredRenderer,
+    params: DrawParams,
+    frame: Frame,
+}
+
+impl Played {
+    fn open(topology: &str, trajectory: &str) -> Played {
+        let system = io::open_system(Some(std::path::Path::new(topology)), std::path::Path::new(trajectory)).unwrap();
+        let colors = element_colors(&system.topology);
+        let h = headless();
+        let (culled, plain) = culled_and_plain(&h, &colors);
+        let mut frame = Frame::default();
+        system.trajectory.read_frame(0, &mut frame).unwrap();
+        let params = DrawParams::new(fitted(&frame.positions), W, H, ShaderVersion::V4);
+        Played { system, h, culled, plain, params, frame }
+    }
+
+    /// Frame `k` into both renderers.
+    fn set(&mut self, k: usize) {
+        self.system.trajectory.read_frame(k, &mut self.frame).unwrap();
+        let gl = self.h.gl();
+        self.culled.set_positions(gl, &self.frame.positions);
+        self.plain.set_positions(gl, &self.frame.positions);
+    }
+
+    /// Both renderers' images of the frame set last; the culled one, once it equals the other.
+    fn draw(&mut self, what: &str) -> Image {
+        let gl = self.h.gl();
+        self.h.bind();
+        self.culled.draw(gl, &self.params).unwrap();
+        let a = Image::read(&self.h);
+        self.plain.draw(gl, &self.params).unwrap();
+        let c = Image::read(&self.h);
+        assert_eq!(differing(&a, &c), (0, 0), "{what}: {:?}", self.culled.report());
+        a
+    }
+
+    fn destroy(self) {
+        let gl = self.h.gl();
+        self.culled.destroy(gl);
+        self.plain.destroy(gl);
+        self.h.destroy();
+    }
+}
+
 #[test]
 fn frames_far_apart_re_chunk_and_still_equal_the_unculled_image() {
     // adk's stored frames are 100 ps apart: the water moves several Å, the chunks are rebuilt every
     // frame, and the first round is taken from the last frame's surface instead of its atoms
-    let system = io::open_system(Some(std::path::Path::new(GRO)), std::path::Path::new(XTC)).unwrap();
-    let colors = element_colors(&system.topology);
-    let h = headless();
-    let gl = h.gl();
-    let (mut culled, mut plain) = culled_and_plain(&h, &colors);
-    let mut f = Frame::default();
-    system.trajectory.read_frame(0, &mut f).unwrap();
-    let params = DrawParams::new(fitted(&f.positions), W, H, ShaderVersion::V4);
+    let mut p = Played::open(GRO, XTC);
     let mut rebuilt = 0;
     let mut order: Vec<u32> = Vec::new();
     for k in 0..4 {
-        system.trajectory.read_frame(k, &mut f).unwrap();
-        culled.set_positions(gl, &f.positions);
-        plain.set_positions(gl, &f.positions);
-        let o = culled.chunks().order().to_vec();
+        p.set(k);
+        let o = p.culled.chunks().order().to_vec();
         if k > 0 && o != order {
             rebuilt += 1;
         }
         order = o;
-        h.bind();
-        culled.draw(gl, &params).unwrap();
-        let a = Image::read(&h);
-        plain.draw(gl, &params).unwrap();
-        let c = Image::read(&h);
-        assert_eq!(differing(&a, &c), (0, 0), "frame {k}: {:?}", culled.report());
+        p.draw(&format!("frame {k}"));
         if k > 0 {
-            let r = culled.report();
-            assert!(r.atoms_seeded > 0 && r.atoms_submitted < f.positions.len() / 2, "frame {k}: {r:?}");
+            let r = p.culled.report();
+            assert!(r.atoms_seeded > 0 && r.atoms_submitted < p.frame.positions.len() / 2, "frame {k}: {r:?}");
         }
     }
     assert!(rebuilt >= 2, "the frames re-chunked only {rebuilt} times: the test misses its case");
-    culled.destroy(gl);
-    plain.destroy(gl);
-    h.destroy();
+    p.destroy();
 }
 
 #[test]
@@ -415,46 +450,33 @@ fn a_proteins_close_frames_bounded_with_their_runs_offsets_equal_the_unculled_im
     // whose offsets a new frame makes as it bounds them (the rest are gathered where drawn)
     let pdb = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_open.pdb");
     let dcd = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/adk_dims.dcd");
-    let system = io::open_system(Some(std::path::Path::new(pdb)), std::path::Path::new(dcd)).unwrap();
-    let colors = element_colors(&system.topology);
-    let h = headless();
-    let gl = h.gl();
-    let (mut culled, mut plain) = culled_and_plain(&h, &colors);
-    let mut f = Frame::default();
-    system.trajectory.read_frame(0, &mut f).unwrap();
-    let params = DrawParams::new(fitted(&f.positions), W, H, ShaderVersion::V4);
+    let mut p = Played::open(pdb, dcd);
     let mut order = None;
     for k in 0..4 {
-        system.trajectory.read_frame(k * 10, &mut f).unwrap();
-        culled.set_positions(gl, &f.positions);
-        plain.set_positions(gl, &f.positions);
-        let o = culled.chunks().order().to_vec();
+        p.set(k * 10);
+        let chunks = p.culled.chunks();
         if let Some(prev) = &order {
-            assert_eq!(prev, &o, "frame {k}: close frames must not re-split the chunks");
+            assert_eq!(prev, chunks.order(), "frame {k}: close frames must not re-split the chunks");
         }
-        order = Some(o);
+        order = Some(chunks.order().to_vec());
         // the first chunk is a run of the file (its atoms consecutive in it)
-        let first = culled.chunks().chunks()[0];
-        let atoms = &culled.chunks().order()[first.start..first.start + first.len];
+        let first = chunks.chunks()[0];
+        let atoms = &chunks.order()[first.start..first.start + first.len];
         assert!(first.len >= 16 && atoms.windows(2).all(|w| w[1] == w[0] + 1), "frame {k}: no run first");
         if (1..3).contains(&k) {
-            assert!(culled.chunks().chunk_offsets(0).is_some(), "frame {k}: the run's offsets are not made");
+            assert!(chunks.chunk_offsets(0).is_some(), "frame {k}: the run's offsets are not made");
         }
-        h.bind();
-        culled.draw(gl, &params).unwrap();
-        let a = Image::read(&h);
-        plain.draw(gl, &params).unwrap();
-        let c = Image::read(&h);
-        assert_eq!(differing(&a, &c), (0, 0), "frame {k}: {:?}", culled.report());
-        assert!(culled.report().atoms_submitted < f.positions.len() / 2, "frame {k}: {:?}", culled.report());
+        let a = p.draw(&format!("frame {k}"));
+        let r = p.culled.report();
+        assert!(r.atoms_submitted < p.frame.positions.len() / 2, "frame {k}: {r:?}");
         // and the forward pass, which draws the file's positions as they are
         if k == 1 {
-            assert_deferred_like_forward("adk_dims frame 10", &a, &forward(&h, &params.camera, &f.positions, &colors));
+            let colors = element_colors(&p.system.topology);
+            let fwd = forward(&p.h, &p.params.camera, &p.frame.positions, &colors);
+            assert_deferred_like_forward("adk_dims frame 10", &a, &fwd);
         }
     }
-    culled.destroy(gl);
-    plain.destroy(gl);
-    h.destroy();
+    p.destroy();
 }
 
 #[test]

@@ -884,10 +884,18 @@ fn bound_runs(
         *made = true;
         work.push((chunk, exact, mine));
     }
+    // a comparison that a NaN fails passes it over, as in `box_run`
+    let (lo, hi) = (|a: f32, b: f32| if a < b { a } else { b }, |a: f32, b: f32| if a > b { a } else { b });
     work.into_par_iter().with_min_len(64).for_each(|(chunk, exact, offsets)| {
         let first = order.get(chunk.start).map_or(frame.len(), |&i| i as usize);
         let atoms = frame.get(first..first + offsets.len()).unwrap_or_default();
-        let (l, h) = offsets_and_box(chunk.origin, atoms, offsets);
+        // the pass is bound by reading the frame: the offsets are made as the gather makes them
+        let (mut l, mut h) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        for (o, p) in offsets.iter_mut().zip(atoms) {
+            *o = offset_from(chunk.origin, Some(widen_one(p)));
+            l = [lo(p[0], l[0]), lo(p[1], l[1]), lo(p[2], l[2])];
+            h = [hi(p[0], h[0]), hi(p[1], h[1]), hi(p[2], h[2])];
+        }
         offsets.iter_mut().skip(atoms.len()).for_each(|o| *o = [f32::NAN; 3]);
         let (mut l, mut h) = (widen_one(&l), widen_one(&h));
         if !l.cmple(h).all() {
@@ -897,61 +905,6 @@ fn bound_runs(
         *exact = (l, h);
         bound_chunk(chunk, l, h);
     });
-}
-
-/// Into `offsets`, one per atom of `atoms`, its offset from `origin` as [`offset_from`] makes it;
-/// returns the box of `atoms` (lowest, highest coordinates; a coordinate that is not a number is
-/// passed over, as in `box_run`). Where `origin` is a point of f32 coordinates (one of the atoms of
-/// an f32 frame, as a chunk's is), the offsets are made in f32, 8 atoms at a time, which compiles
-/// to vector code: the difference of two f32s rounded once to f32 is the difference taken in f64
-/// and rounded to f32 (a double rounding through a format of at least 2 × 24 + 2 bits gives the
-/// correctly rounded result: Figueroa, 1995).
-fn offsets_and_box(origin: DVec3, atoms: &[[f32; 3]], offsets: &mut [[f32; 3]]) -> ([f32; 3], [f32; 3]) {
-    // a comparison that a NaN fails passes it over (one instruction each, where `f32::min` takes three)
-    let (lo, hi) = (|a: f32, b: f32| if a < b { a } else { b }, |a: f32, b: f32| if a > b { a } else { b });
-    let o = [origin.x as f32, origin.y as f32, origin.z as f32];
-    if widen_one(&o) != origin {
-        let (mut l, mut h) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-        for (out, p) in offsets.iter_mut().zip(atoms) {
-            *out = offset_from(origin, Some(widen_one(p)));
-            l = [lo(p[0], l[0]), lo(p[1], l[1]), lo(p[2], l[2])];
-            h = [hi(p[0], h[0]), hi(p[1], h[1]), hi(p[2], h[2])];
-        }
-        return (l, h);
-    }
-    // 8 atoms' coordinates a step, as one flat lane each (the origin's repeats every 3)
-    const LANES: usize = 24;
-    let pattern: [f32; LANES] = std::array::from_fn(|j| o.get(j % 3).copied().unwrap_or(0.0));
-    let (mut l, mut h) = ([f32::INFINITY; LANES], [f32::NEG_INFINITY; LANES]);
-    let n = atoms.len().min(offsets.len());
-    let from: &[f32] = bytemuck::cast_slice(atoms.get(..n).unwrap_or_default());
-    let into: &mut [f32] = bytemuck::cast_slice_mut(offsets.get_mut(..n).unwrap_or_default());
-    let mut step = |from: &[f32], into: &mut [f32]| {
-        for ((((x, out), c), l), h) in from.iter().zip(into).zip(&pattern).zip(&mut l).zip(&mut h) {
-            *out = x - c;
-            *l = lo(*x, *l);
-            *h = hi(*x, *h);
-        }
-    };
-    let (mut blocks, mut outs) = (from.chunks_exact(LANES), into.chunks_exact_mut(LANES));
-    for (x, out) in (&mut blocks).zip(&mut outs) {
-        step(x, out);
-    }
-    // the rest (fewer than 8 atoms), from the same lanes: each starts at an x
-    step(blocks.remainder(), outs.into_remainder());
-    let axis = |lanes: &[f32; LANES], pick: fn(f32, f32) -> f32, start: f32| {
-        let mut out = [start; 3];
-        for (j, &v) in lanes.iter().enumerate() {
-            if let Some(c) = out.get_mut(j % 3) {
-                *c = pick(v, *c);
-            }
-        }
-        out
-    };
-    (
-        axis(&l, |a, b| if a < b { a } else { b }, f32::INFINITY),
-        axis(&h, |a, b| if a > b { a } else { b }, f32::NEG_INFINITY),
-    )
 }
 
 /// Into `boxes`, per part of the file (one per core), the box of each of the `chunks` chunks'
@@ -1774,48 +1727,6 @@ mod tests {
             let outside = ((p - ch.center).abs() - ch.half_extent).max_element();
             assert!(outside <= 1e-9, "atom {k} is {outside:e} Å outside its chunk's box");
             assert!(p.distance(ch.center) <= ch.radius + 1e-9, "atom {k} outside its chunk's sphere");
-        }
-    }
-
-    /// The f32 difference of two f32s is the f64 one rounded to f32, bit for bit, whatever their
-    /// sizes (the offsets of a run are made so); and a run's offsets and box in f32 lanes are those
-    /// of the f64 loop, not-a-number coordinates and a ragged end included.
-    #[test]
-    fn offsets_made_in_f32_lanes_are_those_made_in_f64() {
-        let mut next = uniform(0x9e37_79b9_7f4a_7c15);
-        let mut bits = move || (next() * 4_294_967_296.0) as u32;
-        for _ in 0..200_000 {
-            let (a, b) = (f32::from_bits(bits()), f32::from_bits(bits()));
-            let wide = (f64::from(a) - f64::from(b)) as f32;
-            assert!(wide.to_bits() == (a - b).to_bits() || (wide.is_nan() && (a - b).is_nan()), "{a:e} - {b:e}");
-        }
-        let origin = [1234.567f32, -0.001, 7.5e4];
-        for n in [0, 1, 7, 8, 9, 31, 32] {
-            let mut atoms: Vec<[f32; 3]> = (0..n)
-                .map(|i| origin.map(|o| o + ((bits() % 2001) as f32 - 1000.0) * 0.013 + i as f32 * 1e-3))
-                .collect();
-            if n > 3 {
-                atoms[2] = [f32::NAN, atoms[2][1], f32::NAN];
-            }
-            let o = widen_one(&origin);
-            let mut lanes = vec![[0.0; 3]; n];
-            let (l, h) = offsets_and_box(o, &atoms, &mut lanes);
-            let expected: Vec<[f32; 3]> = atoms.iter().map(|p| offset_from(o, Some(widen_one(p)))).collect();
-            let same = |a: &[f32; 3], b: &[f32; 3]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
-            assert!(lanes.iter().zip(&expected).all(|(a, b)| same(a, b)), "{n} atoms");
-            // the f64 loop, for an origin of no f32 coordinates, gives the same offsets and box
-            let mut wide = vec![[0.0; 3]; n];
-            let (wl, wh) = offsets_and_box(o + DVec3::splat(1e-9), &atoms, &mut wide);
-            let finite = |v: [f32; 3]| v.iter().all(|x| x.is_finite());
-            if n > 0 {
-                assert!(finite(l) && finite(h) && same(&l, &wl) && same(&h, &wh), "{n} atoms: box");
-            }
-            let mut boxes = Vec::new();
-            let chunk_of = vec![0u32; n];
-            box_run(atoms.iter().zip(&chunk_of), 1, &mut boxes);
-            if let Some(&(bl, bh)) = boxes.first().filter(|_| n > 0) {
-                assert_eq!((widen_one(&l), widen_one(&h)), (bl, bh), "{n} atoms: box_run's box");
-            }
         }
     }
 

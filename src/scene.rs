@@ -1501,6 +1501,15 @@ mod tests {
     use super::*;
 
     /// Numbers uniform in [0, 1) from a xorshift generator started at `state` (not 0).
+    fn uniform(mut state: u64) -> impl FnMut() -> f64 {
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     /// `n` atoms of a chain round a helix of radius 2.3 Å about `axis` (3.6 atoms and 1.5 Å a turn,
     /// 3.5 Å from atom to atom: 32 atoms lie within 7.4 Å of their box's centre), in the file's order.
     fn helix(n: usize, axis: DVec3) -> Vec<DVec3> {
@@ -1510,15 +1519,6 @@ mod tests {
                 axis + DVec3::new(2.3 * a.cos(), 2.3 * a.sin(), i as f64 * 1.5 / 3.6)
             })
             .collect()
-    }
-
-    fn uniform(mut state: u64) -> impl FnMut() -> f64 {
-        move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        }
     }
 
     fn cloud(n: usize, shift: DVec3) -> Vec<DVec3> {
@@ -1758,13 +1758,13 @@ mod tests {
             for k in 0..a.chunks().len() {
                 let made = a.chunk_offsets(k);
                 assert_eq!(made.is_some(), k < a.runs, "frame {step}, chunk {k}");
-                let (mut from_frame, mut from_b) = (Vec::new(), Vec::new());
-                b.gather_offsets(k, &mut from_b);
+                // b's offsets, gathered from its f64 frame
+                let mut gathered = Vec::new();
+                b.gather_offsets(k, &mut gathered);
                 if let Some(made) = made {
-                    from_frame.extend_from_slice(made);
-                    let same = from_frame
+                    let same = made
                         .iter()
-                        .zip(&from_b)
+                        .zip(&gathered)
                         .all(|(x, y)| x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()));
                     assert!(same, "frame {step}, chunk {k}: offsets");
                 }

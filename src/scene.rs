@@ -299,12 +299,22 @@ struct Lazy {
     /// past [`DRIFT_MAX`] tends to go on doing so, and then measuring it (and keeping a reference)
     /// only costs.
     drift_backoff: u32,
+    /// The wait after the next drift measured too large: [`DRIFT_BACKOFF`] frames after one within
+    /// [`DRIFT_MAX`] (0 stands for it), doubled after each too large, up to [`DRIFT_BACKOFF_MAX`].
+    next_backoff: u32,
     /// The drift the chunks' boxes were grown by at the last update (0 for exact boxes).
     drift: f64,
 }
 
-/// Frames bounded exactly, without measuring the drift, after the drift was too large.
+/// Frames bounded exactly, without measuring the drift, after the drift was too large (the first
+/// time since it was small: the wait doubles each time it is too large again, up to
+/// [`DRIFT_BACKOFF_MAX`]). A protein's trajectory drifts past [`DRIFT_MAX`] from any frame within a
+/// few frames, and each measure copies a reference (12 MB for a million atoms) and reads it again
+/// with the next frame: ≈ 2.5 ms on the DIMS adk system, every ninth frame with a fixed wait.
 const DRIFT_BACKOFF: u32 = 8;
+
+/// The longest wait between two measures of the drift ([`DRIFT_BACKOFF`]).
+const DRIFT_BACKOFF_MAX: u32 = 256;
 
 /// How far (Å, per axis) every atom may have moved from the reference frame for the chunks to be
 /// bounded by the reference's boxes grown by that much ([`ChunkedPositions::update`] of lazy chunks).
@@ -510,7 +520,10 @@ impl ChunkedPositions {
                     }
                 };
                 if same && drift > DRIFT_MAX {
-                    lazy.drift_backoff = DRIFT_BACKOFF;
+                    lazy.drift_backoff = lazy.next_backoff.max(DRIFT_BACKOFF);
+                    lazy.next_backoff = (lazy.drift_backoff * 2).min(DRIFT_BACKOFF_MAX);
+                } else if same {
+                    lazy.next_backoff = DRIFT_BACKOFF;
                 }
                 // a reference for the next frame, unless the chunks are new (they may be rebuilt at
                 // once) or the drift was too large of late
@@ -1770,6 +1783,47 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A trajectory that drifts past [`DRIFT_MAX`] frame after frame measures its drift ever more
+    /// rarely (each wait twice the last, from [`DRIFT_BACKOFF`]); one that stays within it is
+    /// measured at every frame again, and its next drift too large waits [`DRIFT_BACKOFF`] again.
+    #[test]
+    fn a_drift_too_large_again_and_again_is_measured_ever_more_rarely() {
+        let base: Vec<[f32; 3]> =
+            cloud(20_000, DVec3::new(40.0, -10.0, 5.0)).iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect();
+        let shifted = |d: f32| -> Vec<[f32; 3]> { base.iter().map(|p| [p[0] + d, p[1], p[2] - d]).collect() };
+        let mut c = ChunkedPositions::new_lazy(base.as_slice(), 64);
+        // a frame whose update will measure the drift: one with a reference kept before it
+        let measures = |c: &ChunkedPositions| c.lazy.as_ref().is_some_and(|l| l.reference.len() == base.len());
+        let (mut measured, mut at) = (0, Vec::new());
+        // every frame 2 Å on (the chunks move whole: no rebuild)
+        for k in 1..=130 {
+            if measures(&c) {
+                measured += 1;
+                at.push(k);
+            }
+            assert_eq!(c.update(shifted(2.0 * k as f32).as_slice()), Update::Offsets, "frame {k}");
+        }
+        // with a fixed wait of 8 it measured 15 times; now at waits of 8, 16, 32, 64
+        assert!((3..=5).contains(&measured), "measured {measured} times, at frames {at:?}");
+        let gaps: Vec<usize> = at.windows(2).map(|w| w[1] - w[0]).collect();
+        assert!(gaps.windows(2).all(|g| g[1] > g[0]), "the waits do not grow: frames {at:?}");
+        // the same frame again until it is measured (drift 0), then every frame measured
+        let still = shifted(260.0);
+        let mut waited = 0;
+        while !measures(&c) {
+            assert_eq!(c.update(still.as_slice()), Update::Offsets);
+            waited += 1;
+            assert!(waited <= DRIFT_BACKOFF_MAX as usize + 2, "never measured again");
+        }
+        for _ in 0..3 {
+            assert_eq!(c.update(still.as_slice()), Update::Offsets);
+            assert!(measures(&c), "a frame within the drift is not measured at the next");
+        }
+        // a drift too large once more waits the first wait again
+        assert_eq!(c.update(shifted(262.0).as_slice()), Update::Offsets);
+        assert_eq!(c.lazy.as_ref().map(|l| l.drift_backoff), Some(DRIFT_BACKOFF - 1));
     }
 
     /// f32 frames whose atoms stay within [`DRIFT_MAX`] of a reference frame are bounded by its

@@ -781,7 +781,9 @@ impl ChunkedPositions {
         lazy.exact.resize(chunks, (DVec3::ZERO, DVec3::ZERO));
         lazy.made.resize(chunks, false);
         let (run_exact, rest_exact) = lazy.exact.split_at_mut(runs);
-        if let StoredFrame::F32(v) = &lazy.frame {
+        if let StoredFrame::F32(v) = &lazy.frame
+            && runs > 0
+        {
             let made = lazy.made.get_mut(..runs).unwrap_or_default();
             bound_runs(v, run_chunks, &self.order, &mut self.offsets, run_exact, made);
         }
@@ -897,8 +899,6 @@ fn bound_runs(
         *made = true;
         work.push((chunk, exact, mine));
     }
-    // a comparison that a NaN fails passes it over, as in `box_run`
-    let (lo, hi) = (|a: f32, b: f32| if a < b { a } else { b }, |a: f32, b: f32| if a > b { a } else { b });
     work.into_par_iter().with_min_len(64).for_each(|(chunk, exact, offsets)| {
         let first = order.get(chunk.start).map_or(frame.len(), |&i| i as usize);
         let atoms = frame.get(first..first + offsets.len()).unwrap_or_default();
@@ -906,8 +906,8 @@ fn bound_runs(
         let (mut l, mut h) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
         for (o, p) in offsets.iter_mut().zip(atoms) {
             *o = offset_from(chunk.origin, Some(widen_one(p)));
-            l = [lo(p[0], l[0]), lo(p[1], l[1]), lo(p[2], l[2])];
-            h = [hi(p[0], h[0]), hi(p[1], h[1]), hi(p[2], h[2])];
+            l = [lower(p[0], l[0]), lower(p[1], l[1]), lower(p[2], l[2])];
+            h = [higher(p[0], h[0]), higher(p[1], h[1]), higher(p[2], h[2])];
         }
         offsets.iter_mut().skip(atoms.len()).for_each(|o| *o = [f32::NAN; 3]);
         let (mut l, mut h) = (widen_one(&l), widen_one(&h));
@@ -1052,6 +1052,19 @@ fn f32_boxes(positions: &[[f32; 3]], chunk_of_file: &[u32], chunks: usize, boxes
     parts.for_each(|((mine, from), chunk_of)| box_run(from.iter().zip(chunk_of), chunks, mine));
 }
 
+/// The lower of a coordinate `p` and a box's bound `b`: `b` where `p` is not a number (the
+/// comparison fails), as in [`file_order_boxes`]; one instruction, where `f32::min` takes three.
+#[inline]
+fn lower(p: f32, b: f32) -> f32 {
+    if p < b { p } else { b }
+}
+
+/// The higher of `p` and `b`, passing a `p` that is not a number over ([`lower`]).
+#[inline]
+fn higher(p: f32, b: f32) -> f32 {
+    if p > b { p } else { b }
+}
+
 /// Into `boxes` (cleared first), the box of each of the `chunks` chunks' atoms of `atoms` (position,
 /// chunk), (∞, −∞) for a chunk with none; a coordinate that is not a number is passed over.
 fn box_run<'a>(atoms: impl Iterator<Item = (&'a [f32; 3], &'a u32)>, chunks: usize, boxes: &mut Vec<(DVec3, DVec3)>) {
@@ -1061,9 +1074,6 @@ fn box_run<'a>(atoms: impl Iterator<Item = (&'a [f32; 3], &'a u32)>, chunks: usi
     // the box of the chunk of the atoms just seen, held here while the next atoms are of the
     // same chunk (a file lists neighbours together): not stored and loaded again for each
     let (mut current, mut held) = (usize::MAX, EMPTY);
-    // a comparison that a NaN fails: it is passed over, as in file_order_boxes (one instruction
-    // each, where `f32::min` takes three)
-    let (lo, hi) = (|a: f32, b: f32| if a < b { a } else { b }, |a: f32, b: f32| if a > b { a } else { b });
     for (p, &c) in atoms {
         let c = c as usize;
         if c != current {
@@ -1073,12 +1083,12 @@ fn box_run<'a>(atoms: impl Iterator<Item = (&'a [f32; 3], &'a u32)>, chunks: usi
             (current, held) = (c, b.get(c).copied().unwrap_or(EMPTY));
         }
         held = [
-            lo(p[0], held[0]),
-            lo(p[1], held[1]),
-            lo(p[2], held[2]),
-            hi(p[0], held[3]),
-            hi(p[1], held[4]),
-            hi(p[2], held[5]),
+            lower(p[0], held[0]),
+            lower(p[1], held[1]),
+            lower(p[2], held[2]),
+            higher(p[0], held[3]),
+            higher(p[1], held[4]),
+            higher(p[2], held[5]),
         ];
     }
     if let Some(stored) = b.get_mut(current) {

@@ -20,7 +20,8 @@ const BAND_ROWS: u32 = 8;
 pub struct Hit {
     /// Index of the primitive (atom).
     pub atom: u32,
-    /// Distance from the ray origin to the hit along the unit ray, Å.
+    /// Distance from the ray origin to the hit along the unit ray, Å (orthographic: from the eye's
+    /// plane, negative for a hit on the near side of it).
     pub t: f64,
 }
 
@@ -77,7 +78,10 @@ pub fn centres_of(positions: &[[f32; 3]]) -> Vec<DVec3> {
 /// Cast one ray per pixel centre of a `width`×`height` image through `camera` against `shape` at
 /// every centre; the nearest hit in front of the ray origin wins (equal distances: the lower index,
 /// as a GL depth test `LESS` keeps the first drawn). A sphere or cube that contains the eye is not
-/// seen (the renderer culls back faces of proxies, so it shows nothing there either).
+/// seen (the renderer culls back faces of proxies, so it shows nothing there either). An
+/// orthographic view sees along its axis what lies on either side of the eye's plane, as the
+/// renderer's orthographic near plane lies in front of every atom: its rays start in front of them
+/// all.
 ///
 /// `Shape::Spheres` should hold one radius per centre; centres beyond the radii are skipped, as are
 /// non-finite centres and non-positive sizes. Never panics.
@@ -89,6 +93,24 @@ pub fn cast(camera: &Camera, width: u32, height: u32, centres: &[DVec3], shape: 
         Shape::Cubes(_) => centres.len(),
     };
     let bands = height.div_ceil(BAND_ROWS) as usize;
+    // orthographic: how far the rays start behind the eye's plane, in front of every atom
+    let pull = match camera.projection {
+        Projection::Orthographic { .. } => {
+            let ahead = -camera.basis().2;
+            (0..n)
+                .filter_map(|i| {
+                    let c = centres.get(i)?;
+                    let half = match shape {
+                        Shape::Spheres(radii) => *radii.get(i)?,
+                        Shape::Cubes(side) => side * 0.5 * 3f64.sqrt(),
+                    };
+                    (c.is_finite() && half > 0.0).then(|| half - (*c - camera.eye).dot(ahead))
+                })
+                .fold(0.0f64, f64::max)
+                * 2.0
+        }
+        Projection::Perspective { .. } => 0.0,
+    };
     let mut bins: Vec<Vec<(u32, [u32; 4])>> = vec![Vec::new(); bands];
     let projector = Projector::new(camera, width, height);
     for i in 0..n {
@@ -124,10 +146,12 @@ pub fn cast(camera: &Camera, width: u32, height: u32, centres: &[DVec3], shape: 
                 for y in y_lo.max(y0)..=y_hi.min(y1 - 1) {
                     for x in x_lo..=x_hi {
                         let (o, d) = camera.pixel_ray(x, y, width, height);
+                        let o = o - d * pull;
                         let t = match shape {
                             Shape::Spheres(radii) => ray_sphere(o, d, c, radii.get(i as usize).copied().unwrap_or(0.0)),
                             Shape::Cubes(side) => ray_cube(o, d, c, side * 0.5),
                         };
+                        let t = t.map(|t| t - pull);
                         let Some(t) = t else { continue };
                         let Some(slot) = out.get_mut(((y - y0) * width + x) as usize) else { continue };
                         let better = match slot {
@@ -331,5 +355,33 @@ mod tests {
             }
         }
         assert!(covered > 200 && covered < (w * h) as usize, "a scene with both hits and misses: {covered}");
+    }
+
+    /// An orthographic view shows, along its axis, the atoms on the near side of its eye's plane
+    /// too (the renderer's near plane lies in front of every atom): with the eye's plane through
+    /// the middle of a row of atoms along the axis, the nearest of them is seen, at a distance
+    /// told from that plane (negative in front of it), and an atom wholly in front is seen where
+    /// the perspective view from the same eye sees nothing.
+    #[test]
+    fn an_orthographic_view_sees_the_atoms_on_either_side_of_its_eye() {
+        let centres: Vec<DVec3> = (0..5).map(|k| DVec3::new(0.0, 0.0, 10.0 - 5.0 * f64::from(k))).collect();
+        let radii = [1.0; 5];
+        let eye = DVec3::new(0.0, 0.0, 1.0);
+        let perspective =
+            Camera { eye, target: DVec3::ZERO, up: DVec3::Y, projection: Projection::Perspective { fov_y_deg: 45.0 } };
+        let ortho = Camera { projection: Projection::Orthographic { height: 8.0 }, ..perspective };
+        let hit = cast(&ortho, 33, 33, &centres, Shape::Spheres(&radii)).at(16, 16).unwrap();
+        // the atom at z = 10, 9 Å in front of the eye's plane: its near side at z = 11
+        assert_eq!(hit.atom, 0);
+        assert!((hit.t + 10.0).abs() < 1e-9, "{hit:?}");
+        // the perspective view from there sees what lies ahead, past the atom at z = 0 whose surface
+        // the eye is on: the one at z = −5, its near side 5 Å ahead
+        let seen = cast(&perspective, 33, 33, &centres, Shape::Spheres(&radii)).at(16, 16).unwrap();
+        assert_eq!(seen.atom, 3);
+        assert!((seen.t - 5.0).abs() < 1e-9, "{seen:?}");
+        // the atoms wholly on the eye's near side alone
+        let near = &centres[..2];
+        assert_eq!(cast(&ortho, 33, 33, near, Shape::Spheres(&radii)).at(16, 16).map(|h| h.atom), Some(0));
+        assert_eq!(cast(&perspective, 33, 33, near, Shape::Spheres(&radii)).covered_count(), 0);
     }
 }

@@ -463,7 +463,7 @@ impl ChunkedPositions {
         }
         parts.into_par_iter().with_min_len(256).for_each(|(k, slots)| slots.fill(k));
         log::trace!(
-            "chunks: {} atoms in {} runs, codes sorted {t1:?}, cut {:?}",
+            "chunks: {} atoms in {} runs, groups, runs and sorted codes in {t1:?}, cut into chunks in {:?}",
             in_runs,
             runs.len(),
             t0.elapsed() - t1

@@ -605,3 +605,102 @@ fn quick_open_indexes_frame_zero_then_refresh_the_rest() {
     assert_eq!(t.frame_count(), 1);
     assert_eq!(t.refresh().unwrap(), 10);
 }
+
+/// One single-precision TRR record with a box, and positions and velocities as asked.
+fn trr_single_record(out: &mut Vec<u8>, step: i32, x: Option<&[[f32; 3]]>, v: Option<&[[f32; 3]]>) {
+    let n = x.or(v).map_or(0, |a| a.len()) as i32;
+    let int = |o: &mut Vec<u8>, v: i32| o.extend_from_slice(&v.to_be_bytes());
+    int(out, 1993);
+    int(out, 13);
+    int(out, 12);
+    out.extend_from_slice(b"GMX_trn_file");
+    let (xs, vs) = (x.map_or(0, |_| n * 12), v.map_or(0, |_| n * 12));
+    for s in [0, 0, 36, 0, 0, 0, 0, xs, vs, 0, n, step, 0] {
+        int(out, s);
+    }
+    out.extend_from_slice(&(step as f32 * 0.5).to_be_bytes());
+    out.extend_from_slice(&0.0f32.to_be_bytes());
+    for c in [5.0f32, 0.0, 0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 5.0] {
+        out.extend_from_slice(&c.to_be_bytes());
+    }
+    for p in x.into_iter().chain(v).flatten().flatten() {
+        out.extend_from_slice(&p.to_be_bytes());
+    }
+}
+
+/// GROMACS writes velocities (and forces) every `nstvout` steps, positions every `nstxout`: the
+/// records between the frames that carry no positions are passed over with a note, which is no
+/// reason for a check to fail, and the same note comes from the cached index.
+#[test]
+fn a_trr_with_records_of_velocities_only_is_no_damage() {
+    let dir = temp_dir("trr-vonly");
+    let path = dir.path().join("v.trr");
+    let x: Vec<[f32; 3]> = (0..50).map(|i| [i as f32 * 0.1, 0.2, 0.3]).collect();
+    let mut bytes = Vec::new();
+    let mut ends = Vec::new();
+    for step in 0..12 {
+        let frame = step % 4 == 0;
+        trr_single_record(&mut bytes, step, frame.then_some(&x[..]), Some(&x[..]));
+        if frame {
+            ends.push(bytes.len());
+        }
+    }
+    assert_eq!(ends.len(), 3);
+    std::fs::write(&path, &bytes).unwrap();
+    let cache = IndexCache::in_dir(&dir.path().join("cache"));
+    for pass in ["scanned", "cached"] {
+        let r = TrrReader::open_with(&path, &cache, false).unwrap();
+        assert_eq!(r.frame_count(), 3, "{pass}");
+        assert!(r.warnings().is_empty(), "{pass}: {:?}", r.warnings());
+        assert_eq!(r.notes().len(), 1, "{pass}: {:?}", r.notes());
+        assert!(r.notes()[0].starts_with("9 records without positions"), "{pass}: {:?}", r.notes());
+        for i in 0..3 {
+            let f = frame(&r, i);
+            assert_eq!(f.step, Some(4 * i as i64), "{pass}");
+            assert!(max_diff(&f.positions, &x.iter().map(|p| p.map(|v| v * 10.0)).collect::<Vec<_>>()) < 1e-5);
+        }
+    }
+    // the file cut inside the last frame: the frames before it, and the records after them, stay
+    let mut cut = bytes.clone();
+    cut.truncate(ends[2] - 1);
+    let cut_path = dir.path().join("cut.trr");
+    std::fs::write(&cut_path, &cut).unwrap();
+    let r = trr(&cut_path);
+    assert_eq!(r.frame_count(), 2);
+    assert_eq!(frame(&r, 1).step, Some(4));
+}
+
+/// GROMACS writes an XTC of more than 298,261,617 atoms with the magic 2023 and a 64-bit byte
+/// count: the adk trajectory rewritten so (every frame's magic, and its count widened) reads as the
+/// original, frame for frame, and is told an XTC by its first bytes alone.
+#[test]
+fn an_xtc_of_the_2023_magic_reads_as_the_same_frames() {
+    let original = data("adk_oplsaa.xtc");
+    let bytes = std::fs::read(&original).unwrap();
+    let r = xtc(&original);
+    let mut starts = r.offsets().to_vec();
+    starts.push(bytes.len() as u64);
+    let mut wide = Vec::with_capacity(bytes.len() + 4 * starts.len());
+    for w in starts.windows(2) {
+        let f = &bytes[w[0] as usize..w[1] as usize];
+        assert_eq!(i32::from_be_bytes(f[..4].try_into().unwrap()), 1995);
+        wide.extend_from_slice(&2023i32.to_be_bytes());
+        wide.extend_from_slice(&f[4..88]);
+        let n = i32::from_be_bytes(f[88..92].try_into().unwrap());
+        wide.extend_from_slice(&(n as u64).to_be_bytes());
+        wide.extend_from_slice(&f[92..]);
+    }
+    let dir = temp_dir("xtc-2023");
+    for name in ["adk2023.xtc", "adk2023.bin"] {
+        let path = dir.path().join(name);
+        std::fs::write(&path, &wide).unwrap();
+        let new = atomcast::io::open_trajectory(&path).unwrap();
+        assert_eq!((new.frame_count(), new.atom_count()), (r.frame_count(), r.atom_count()), "{name}");
+        assert!(new.warnings().is_empty(), "{name}: {:?}", new.warnings());
+        for i in 0..r.frame_count() {
+            let (a, b) = (frame(&r, i), frame(new.as_ref(), i));
+            assert_eq!(a.positions, b.positions, "{name} frame {i}");
+            assert_eq!((a.cell, a.time, a.step), (b.cell, b.time, b.step), "{name} frame {i}");
+        }
+    }
+}

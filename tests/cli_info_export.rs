@@ -287,6 +287,17 @@ fn export_keeps_the_cell_and_can_write_gro() {
         let narrow = |t: Option<f64>| t.map(|t| t as f32);
         assert_eq!((fg.step, narrow(fg.time)), (fa.step, narrow(fa.time)), "frame {k}");
     }
+    // and into an extended XYZ's comments, as `Time=` and `step=`
+    let frames = d.path().join("frames.xyz");
+    let o = atomcast(&["export", s(&src), s(&xtc), "--frames", "2:4", "-o", s(&frames)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let xyz = io::open_trajectory(&frames).unwrap();
+    for k in 0..2 {
+        x.read_frame(k + 2, &mut fa).unwrap();
+        xyz.read_frame(k, &mut fb).unwrap();
+        let narrow = |t: Option<f64>| t.map(|t| t as f32);
+        assert_eq!((fb.step, narrow(fb.time)), (fa.step, narrow(fa.time)), "xyz frame {k}");
+    }
     // Nothing selected, and a malformed input: exit 1.
     let out = atomcast(&["export", s(&src), "--frames", "5:", "-o", s(&d.path().join("none.xyz"))]);
     assert_eq!(out.status.code(), Some(1));

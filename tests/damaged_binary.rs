@@ -618,3 +618,38 @@ fn an_atom_count_no_frame_backs_is_refused_not_aborted_on() {
         assert!(err.contains("lying.xtc") && err.contains("290000000 atoms"), "{err}");
     }
 }
+
+/// A TRR frame whose header lies about a block's size (its box said to be absent) ends where no
+/// header starts: the frame before that place is the damaged one, not what follows it. Read as its
+/// header says, its positions would be its box's numbers; it is dropped with what follows, the
+/// frames before it read as written, and the warning names its header's byte.
+#[test]
+fn a_trr_frame_whose_block_size_lies_is_dropped_not_read_from_the_wrong_bytes() {
+    let intact_path = data("trr_test_only_10_frame_10_atoms.trr");
+    let bytes = std::fs::read(&intact_path).unwrap();
+    let intact = all_frames(&open_trr(&intact_path).unwrap());
+    let frame_len = bytes.len() / 10;
+    let dir = temp_dir("trr-box-lie");
+    for lying in [3usize, 9] {
+        // box_size is the third of the thirteen counts after the 24-byte magic and version string
+        let at = lying * frame_len;
+        let path = patched(dir.path(), "lie.trr", &bytes, &[(at + 24 + 8, 0i32.to_be_bytes())]);
+        let r = open_trr(&path).unwrap();
+        assert_eq!(r.frame_count(), lying, "box of frame {lying} said absent");
+        assert_eq!(all_frames(&r)[..], intact[..lying]);
+        let w = r.warnings().join("\n");
+        assert!(w.contains(&format!("byte {at}")) && w.contains("its header is damaged"), "{w}");
+        // damage, also where it is the last frame's and looks like a file cut short: a follower stops
+        assert!(r.damaged_tail().is_some(), "frame {lying}");
+    }
+    // the next frame's header damaged instead: the frame before it is whole and kept
+    let at = 4 * frame_len;
+    let path = patched(dir.path(), "next.trr", &bytes, &[(at, *b"XXXX")]);
+    let r = open_trr(&path).unwrap();
+    assert_eq!(r.frame_count(), 4);
+    assert_eq!(all_frames(&r)[..], intact[..4]);
+    // the first frame's: nothing can be read
+    let path = patched(dir.path(), "first.trr", &bytes, &[(24 + 8, 0i32.to_be_bytes())]);
+    let err = open_trr(&path).unwrap_err().to_string();
+    assert!(err.contains("byte 0") && err.contains("its header is damaged"), "{err}");
+}

@@ -910,22 +910,25 @@ fn with_van_der_waals_radii_a_tip4p_water_shows_no_m_site() {
 
 /// A view that sees nothing is refused, not drawn black: a field of view of 0° or of 180° and more
 /// (or not a number), an eye on the point it looks at; and one with no way up (an up direction of
-/// zero, or along the line of sight), which was turned silently. Nothing is written.
+/// zero, or along the line of sight), which was turned silently. So is a field of view under 1°,
+/// whose eye lies too far for 32-bit depth to order the atoms (`--ortho` is that view). Nothing is
+/// written.
 #[test]
 fn render_refuses_a_view_that_sees_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("never.png");
-    let cases: [(&[&str], &str); 11] = [
+    let cases: [(&[&str], &str); 12] = [
         (&["--up", "0,0,0"], "the up direction is 0,0,0"),
         (&["--eye", "1e300,0,0"], "lie too far apart to draw"),
         (&["--target", "-1e308,0,0", "--eye", "1e308,0,0"], "lie too far apart to draw"),
         // the fitted view looks along −z
         (&["--up", "0,0,1"], "the view looks along its up direction (0,0,1)"),
         (&["--eye", "10,100,10", "--target", "10,0,10"], "the view looks along its up direction (0,1,0)"),
-        (&["--fov", "0"], "between 0 and 180"),
-        (&["--fov", "180"], "between 0 and 180"),
-        (&["--fov", "1000"], "between 0 and 180"),
-        (&["--fov", "nan"], "between 0 and 180"),
+        (&["--fov", "0"], "between 1 and 180"),
+        (&["--fov", "180"], "between 1 and 180"),
+        (&["--fov", "1000"], "between 1 and 180"),
+        (&["--fov", "nan"], "between 1 and 180"),
+        (&["--fov", "0.001"], "use --ortho"),
         (&["--eye", "0,0,0", "--target", "0,0,0"], "the eye is the point it looks at"),
         (&["--eye", "1.5,-2,3", "--target", "1.5,-2,3"], "(1.500,-2.000,3.000)"),
     ];

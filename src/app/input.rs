@@ -90,6 +90,14 @@ pub fn point_on_atom(camera: &Camera, centre: [f32; 3], radius: f32, pixel: (u32
         return c;
     }
     let (origin, dir) = camera.pixel_ray(pixel.0.min(w - 1), pixel.1.min(h - 1), w, h);
+    // orthographic: the view shows the atom on either side of the eye's plane (its near plane lies
+    // in front of every atom), so the ray starts in front of it
+    let origin = match camera.projection {
+        crate::camera::Projection::Orthographic { .. } => {
+            origin + dir * ((c - origin).dot(dir) - 2.0 * f64::from(radius) - 1.0).min(0.0)
+        }
+        crate::camera::Projection::Perspective { .. } => origin,
+    };
     ray_hit(origin, dir, c, f64::from(radius)).map_or(c, |t| origin + dir * t)
 }
 
@@ -159,6 +167,15 @@ mod tests {
         cam.target = DVec3::new(0.0, 0.0, -1.0);
         let p = point_on_atom(&cam, pos[0], 1.2, (50, 50), (101, 101));
         assert!((p - DVec3::new(0.0, 0.0, -1.2)).length() < 1e-2, "far side from inside, got {p}");
+        // orthographic, the eye's plane inside or past the atom (a zoom moves it there): the side
+        // of the atom the view shows, which the renderer draws, not its centre
+        for z in [0.5, -0.5, -20.0] {
+            cam.eye = DVec3::new(0.0, 0.0, z);
+            cam.target = DVec3::new(0.0, 0.0, z - 1.0);
+            cam.projection = Orthographic { height: 10.0 };
+            let p = point_on_atom(&cam, pos[0], 1.2, (50, 50), (101, 101));
+            assert!((p - DVec3::new(0.0, 0.0, 1.2)).length() < 1e-2, "ortho from z = {z}: got {p}");
+        }
     }
 
     /// The scene's camera, in perspective or orthographic.

@@ -236,7 +236,8 @@ pub struct CameraArgs {
     /// Up direction `x,y,z`; default +Y.
     #[arg(long, value_parser = render::parse_vec3, allow_hyphen_values = true)]
     pub up: Option<glam::DVec3>,
-    /// Vertical field of view in degrees, more than 0 and less than 180; default 45.
+    /// Vertical field of view in degrees, at least 1 and less than 180; default 45 (narrower: use
+    /// `--ortho`, the view such a lens tends to).
     #[arg(long, value_parser = parse_fov, allow_hyphen_values = true)]
     pub fov: Option<f64>,
 }
@@ -266,11 +267,17 @@ fn same_file(a: &Path, b: &Path) -> bool {
     matches!((a.canonicalize(), b.canonicalize()), (Ok(a), Ok(b)) if a == b)
 }
 
-/// Parse a field of view in degrees: a perspective sees less than a half-space, and something.
+/// Parse a field of view in degrees: a perspective sees less than a half-space, and at least 1°. A
+/// narrower view puts its eye so far from what it frames (at 0.001°, 10⁵ times its radius) that
+/// 32-bit depth can no longer order the atoms (atoms behind showed through those in front), and
+/// it looks all but orthographic: `--ortho` is that view, exact.
 pub fn parse_fov(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
-        Ok(f) if f > 0.0 && f < 180.0 => Ok(f),
-        _ => Err(format!("field of view `{s}` needs a number of degrees between 0 and 180")),
+        Ok(f) if (1.0..180.0).contains(&f) => Ok(f),
+        Ok(f) if f > 0.0 && f < 1.0 => {
+            Err(format!("field of view `{s}` is narrower than 1°: use --ortho, the view a narrower lens tends to"))
+        }
+        _ => Err(format!("field of view `{s}` needs a number of degrees between 1 and 180")),
     }
 }
 

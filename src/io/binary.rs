@@ -349,8 +349,6 @@ pub struct Indexed {
     pub tail_warning: Option<String>,
     /// Whether the last scan reached the end of the file (or a damaged or incomplete frame).
     pub complete: bool,
-    /// Records skipped because they carry no positions.
-    pub skipped: u64,
     /// Whether the last scan stopped at a header that cannot be a frame of this file.
     pub tail_damaged: bool,
     /// How many times a refresh found the file cut shorter than its index or replaced, and
@@ -386,7 +384,6 @@ impl Indexed {
             index: Default::default(),
             tail_warning: None,
             complete: false,
-            skipped: 0,
             tail_damaged: false,
             restarts: 0,
             last_header: Vec::new(),
@@ -460,7 +457,7 @@ impl Indexed {
                 }
                 Ok(Probe::Skip { len }) => {
                     self.index.end = at + len;
-                    self.skipped += 1;
+                    self.index.skipped += 1;
                 }
                 Ok(Probe::Incomplete) => break ScanEnd::Incomplete { at, bytes: file_len - at },
                 Err(e) => break ScanEnd::Damaged(e),
@@ -512,7 +509,6 @@ impl Indexed {
         if replaced || len < self.index.end || moved {
             let atoms = self.index.atoms;
             self.index = super::index_cache::FrameIndex { atoms, ..Default::default() };
-            self.skipped = 0;
             self.restarts += 1;
             self.scan(None, len);
             if self.index.atoms != atoms {

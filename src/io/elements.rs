@@ -160,6 +160,13 @@ impl Element {
         self.index().and_then(|i| COVALENT_RADII.get(i)).copied().unwrap_or(Self::DEFAULT_COVALENT_RADIUS)
     }
 
+    /// Whether the element has a stable isotope (up to bismuth, but technetium and promethium): what
+    /// a two-letter guess from an atom's name may give. The others come only from an element column
+    /// or a symbol written as such (`Pu`, `Cm`).
+    pub fn occurs_in_molecules(self) -> bool {
+        self.is_known() && self.0 <= 83 && self.0 != 43 && self.0 != 61
+    }
+
     fn index(self) -> Option<usize> {
         self.is_known().then(|| usize::from(self.0) - 1)
     }
@@ -220,9 +227,13 @@ impl Element {
             if first == b' ' || first.is_ascii_digit() {
                 return from(&[second]).unwrap_or(Element::UNKNOWN);
             }
+            // (a four-character name starts in column 13 too: `HO12` and `HG11` are hydrogens of
+            // a ligand, not holmium and mercury; `FE  ` and `CL1 ` are iron and chlorine)
+            let four_letters = raw.get(2..4).is_some_and(|rest| rest.iter().all(u8::is_ascii_alphanumeric));
             if is_hetatm
                 && second.is_ascii_alphabetic()
-                && let Some(e) = from(&[first, second])
+                && !(first == b'H' && four_letters)
+                && let Some(e) = from(&[first, second]).filter(|e| e.occurs_in_molecules())
             {
                 return e;
             }
@@ -231,13 +242,16 @@ impl Element {
             return Element::UNKNOWN;
         };
         if let Some(second) = second {
-            let greek_position = matches!(first, b'C' | b'N' | b'O' | b'H' | b'S')
+            // (phosphorus too: ATP's PA, PB and PG are its α, β and γ phosphates)
+            let greek_position = matches!(first, b'C' | b'N' | b'O' | b'H' | b'S' | b'P')
                 && matches!(second, b'A' | b'B' | b'G' | b'D' | b'E' | b'Z' | b'H');
             // a name starting with H is a hydrogen (HO and HS on a hydroxyl or a thiol, HF, HN):
             // holmium, hassium or hafnium come only from a column or an ion's residue, as above
+            // and an element with no stable isotope is no atom's name: heme's CMA is a carbon, not
+            // curium, a lipid's CN1 not copernicium
             if !greek_position
                 && first != b'H'
-                && let Some(e) = from(&[first, second])
+                && let Some(e) = from(&[first, second]).filter(|e| e.occurs_in_molecules())
             {
                 return e;
             }
@@ -292,6 +306,7 @@ mod tests {
     #[test]
     fn guessing_follows_pdb_conventions() {
         let g = Element::guess_from_name;
+        let from_first = |name: &str| Element::from_symbol(&name[..1]).unwrap();
         assert_eq!(g(" CA ", "ALA", false), Element::C);
         assert_eq!(g("CA  ", "CA", true), Element(20));
         assert_eq!(g("CA", "ALA", false), Element::C);
@@ -325,6 +340,24 @@ mod tests {
         assert_eq!(g("Na", "UNK", false), Element(11));
         assert_eq!(g("Cl", "UNK", false), Element(17));
         assert_eq!(g("NA", "UNK", false), Element::N);
+        // ATP's α, β and γ phosphorus; heme's methyl and a lipid's choline carbons: no
+        // protactinium, lead, curium or copernicium from a name
+        for (name, residue) in
+            [("PA", "ATP"), ("PB", "ATP"), ("PG", "ATP"), ("CMA", "HEM"), ("CMB", "HEM"), ("CN1", "DPPC")]
+        {
+            assert_eq!(g(name, residue, false), from_first(name), "{name} of {residue}");
+        }
+        assert_eq!(g("CO", "B12", true), Element(27));
+        assert_eq!(g("SE  ", "MSE", true), Element(34));
+        assert_eq!(g("BR1", "LIG", false), Element(35));
+        // a ligand's four-character hydrogen names start in column 13 as a two-letter element does
+        for name in ["HO12", "HG11", "HS21", "HE2A"] {
+            assert_eq!(g(name, "LIG", true), Element::H, "{name}");
+        }
+        assert_eq!(g("FE1 ", "FES", true), Element(26));
+        assert_eq!(Element::from_symbol("Cm").map(Element::occurs_in_molecules), Some(false));
+        assert_eq!(Element::from_symbol("Bi").map(Element::occurs_in_molecules), Some(true));
+        assert_eq!(Element::from_symbol("Tc").map(Element::occurs_in_molecules), Some(false));
         assert_eq!(g("Xx", "UNK", false), Element::UNKNOWN);
         assert_eq!(g("", "", false), Element::UNKNOWN);
         assert_eq!(g("12", "", false), Element::UNKNOWN);

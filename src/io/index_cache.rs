@@ -27,7 +27,7 @@ use std::path::{Path, PathBuf};
 use std::time::UNIX_EPOCH;
 
 const MAGIC: &[u8; 4] = b"ACIX";
-const VERSION: u32 = 2;
+const VERSION: u32 = 3;
 
 /// Where (and whether) frame indexes are cached.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -49,6 +49,9 @@ pub struct FrameIndex {
     pub offsets: Vec<u64>,
     /// Byte offset just past the last complete frame.
     pub end: u64,
+    /// Records passed over between the frames because they carry no positions (a TRR's frames of
+    /// velocities or forces only).
+    pub skipped: u64,
 }
 
 /// What identifies a version of a file: its canonical path, size, modification and status-change
@@ -136,8 +139,8 @@ impl IndexCache {
         let key = FileKey::of(path)?;
         let file = self.file_for(&key)?;
         let max_frames = key.size / min_frame_bytes.max(1);
-        // magic, version, tag and path length; seven u64s; the offsets; the checksum
-        let max_len = 16 + key.path.len() as u64 + 7 * 8 + 8 * max_frames + 8;
+        // magic, version, tag and path length; eight u64s; the offsets; the checksum
+        let max_len = 16 + key.path.len() as u64 + 8 * 8 + 8 * max_frames + 8;
         if std::fs::metadata(&file).ok()?.len() > max_len {
             return None;
         }
@@ -210,7 +213,8 @@ fn encode(key: &FileKey, tag: u32, index: &FrameIndex) -> Vec<u8> {
     b.extend_from_slice(&tag.to_le_bytes());
     b.extend_from_slice(&(key.path.len() as u32).to_le_bytes());
     b.extend_from_slice(&key.path);
-    for v in [key.size, key.mtime_ns, key.ctime_ns, key.inode, index.atoms, index.offsets.len() as u64, index.end] {
+    let (count, end) = (index.offsets.len() as u64, index.end);
+    for v in [key.size, key.mtime_ns, key.ctime_ns, key.inode, index.atoms, count, end, index.skipped] {
         b.extend_from_slice(&v.to_le_bytes());
     }
     for o in &index.offsets {
@@ -236,7 +240,7 @@ fn decode(bytes: &[u8], key: &FileKey, tag: u32) -> Option<FrameIndex> {
         return None;
     }
     let (size, mtime, ctime, inode) = (r.u64()?, r.u64()?, r.u64()?, r.u64()?);
-    let (atoms, count, end) = (r.u64()?, r.u64()?, r.u64()?);
+    let (atoms, count, end, skipped) = (r.u64()?, r.u64()?, r.u64()?, r.u64()?);
     if (size, mtime, ctime, inode) != (key.size, key.mtime_ns, key.ctime_ns, key.inode) || end > size {
         return None;
     }
@@ -252,7 +256,7 @@ fn decode(bytes: &[u8], key: &FileKey, tag: u32) -> Option<FrameIndex> {
         }
         offsets.push(o);
     }
-    Some(FrameIndex { atoms, offsets, end })
+    Some(FrameIndex { atoms, offsets, end, skipped })
 }
 
 #[cfg(test)]
@@ -267,7 +271,7 @@ mod tests {
     fn writing_an_index_removes_those_of_trajectories_deleted() {
         let dir = tempfile::Builder::new().prefix("atomcast-index-cache-").tempdir().unwrap();
         let cache = IndexCache::in_dir(&dir.path().join("cache")).pruning_every(std::time::Duration::ZERO);
-        let index = FrameIndex { atoms: 1, offsets: vec![0], end: 8 };
+        let index = FrameIndex { atoms: 1, offsets: vec![0], end: 8, skipped: 0 };
         let (kept, gone) = (dir.path().join("kept.xtc"), dir.path().join("gone.xtc"));
         std::fs::write(&kept, [0u8; 8]).unwrap();
         std::fs::write(&gone, [0u8; 8]).unwrap();
@@ -295,7 +299,7 @@ mod tests {
 
     #[test]
     fn round_trip_and_rejections() {
-        let index = FrameIndex { atoms: 10, offsets: vec![0, 100, 250], end: 400 };
+        let index = FrameIndex { atoms: 10, offsets: vec![0, 100, 250], end: 400, skipped: 3 };
         let bytes = encode(&key(), 1, &index);
         assert_eq!(decode(&bytes, &key(), 1), Some(index.clone()));
         // Another format, another file version, a flipped bit, a truncation: all ignored.
@@ -311,11 +315,11 @@ mod tests {
             assert_eq!(decode(&bytes[..i], &key(), 1), None, "cut at {i}");
         }
         // Offsets out of order or past the end are refused even with a valid checksum.
-        let bad = FrameIndex { atoms: 10, offsets: vec![0, 250, 100], end: 400 };
+        let bad = FrameIndex { atoms: 10, offsets: vec![0, 250, 100], end: 400, skipped: 0 };
         assert_eq!(decode(&encode(&key(), 1, &bad), &key(), 1), None);
-        let bad = FrameIndex { atoms: 10, offsets: vec![0, 500], end: 400 };
+        let bad = FrameIndex { atoms: 10, offsets: vec![0, 500], end: 400, skipped: 0 };
         assert_eq!(decode(&encode(&key(), 1, &bad), &key(), 1), None);
-        let bad = FrameIndex { atoms: 10, offsets: vec![0, 500], end: 1200 };
+        let bad = FrameIndex { atoms: 10, offsets: vec![0, 500], end: 1200, skipped: 0 };
         assert_eq!(decode(&encode(&key(), 1, &bad), &key(), 1), None);
     }
 }

@@ -392,7 +392,7 @@ impl Format {
     pub fn sniff(head: &[u8]) -> Option<Format> {
         if head.len() >= 8 {
             let be = i32::from_be_bytes([head[0], head[1], head[2], head[3]]);
-            if be == 1995 {
+            if be == 1995 || be == 2023 {
                 return Some(Format::Xtc);
             }
             if be == 1993 {

@@ -3,9 +3,12 @@
 //! `ATOM`/`HETATM` records give the atoms (fixed columns; element from columns 77–78 or guessed from
 //! the name; the temperature factor of the first model, 0 where blank). `MODEL`/`ENDMDL` separate
 //! frames (an empty model is not a frame), and so does `END`, as VMD writes a trajectory's frames.
-//! `CRYST1` gives the cell, `CONECT` the bonds. Only the first alternate location is kept (altloc
-//! blank or the first letter seen in the file). Serial numbers past 99,999 (hexadecimal or `*****`)
-//! are tolerated. Other records are skipped. Coordinates are Å. Never panics on file data.
+//! `CRYST1` gives the cell (a frame's own where its records hold one, as `gmx trjconv` writes one
+//! before each `MODEL`), `CONECT` the bonds. Of an atom given at several alternate locations, the
+//! first listed is kept (altloc blank, or the first letter seen for that atom: an atom found only at
+//! location B is kept too). Serial and residue numbers past 99,999 and 9,999 (hybrid-36, as
+//! cctbx writes them; hexadecimal, as VMD and OpenMM do; `*****`) are tolerated. Other records are
+//! skipped. Coordinates are Å. Never panics on file data.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -16,8 +19,6 @@ use super::{Atom, Cell, Element, Error, Format, Frame, Result, Topology, cell_fr
 /// An indexed PDB file: one frame per non-empty model, or one frame for a file without models.
 pub struct PdbReader {
     index: text::Index,
-    /// The alternate location kept besides blank.
-    altloc: u8,
     /// The first `CRYST1` of the file, for models that carry none.
     cell: Option<Cell>,
     /// Why that `CRYST1` gives no cell, if it does not.
@@ -38,16 +39,29 @@ fn is_atom_record(line: &[u8]) -> bool {
     line.starts_with(b"ATOM") || line.starts_with(b"HETATM")
 }
 
-/// Whether an atom record's alternate location is kept; `chosen` is the first non-blank one seen.
-fn keep_altloc(line: &[u8], chosen: &mut u8) -> bool {
-    let alt = text::column(line, 16, 17).first().copied().unwrap_or(b' ');
-    if alt == b' ' {
-        return true;
+/// Which atom records of a frame are kept: every record without an alternate location, and of an
+/// atom given at several (its name, residue, chain, residue number and insertion code alike), the
+/// first listed. Keyed on the atom, not on one letter for the whole file: a water or an ion found
+/// only at location B is an atom of the structure. A frame's records start a new filter.
+#[derive(Default)]
+struct AltlocFilter {
+    seen: std::collections::HashSet<[u8; 14]>,
+}
+
+impl AltlocFilter {
+    fn keep(&mut self, line: &[u8]) -> bool {
+        let alt = text::column(line, 16, 17).first().copied().unwrap_or(b' ');
+        if alt == b' ' {
+            return true;
+        }
+        // columns 13–16 (name) and 18–27 (residue name, chain, residue number, insertion code)
+        let mut key = [b' '; 14];
+        let fields = text::column(line, 12, 16).iter().chain(text::column(line, 17, 27));
+        for (k, &b) in key.iter_mut().zip(fields) {
+            *k = b;
+        }
+        self.seen.insert(key)
     }
-    if *chosen == 0 {
-        *chosen = alt;
-    }
-    alt == *chosen
 }
 
 /// The cell of a `CRYST1` record: a b c (Å) α β γ (degrees) → box vectors; the 1 Å cube that
@@ -86,12 +100,59 @@ fn cryst1_trouble(line: &[u8]) -> Option<&'static str> {
     }
 }
 
-/// A serial number: decimal, else hexadecimal (as VMD writes past 99,999); `None` for `*****`.
-fn parse_serial(field: &[u8]) -> Option<i64> {
+/// A serial (`width` 5) or residue (`width` 4) number: decimal; past what the field holds in
+/// decimal, hybrid-36 (cctbx, and the PDB's own convention for large files: `A0000` follows
+/// `99999`), which reads OpenMM's shifted hexadecimal (`A000` follows `9999`) as distinct numbers
+/// in the same order, or else plain hexadecimal (VMD's serials: `186a0` is 100,000). `None` for
+/// `*****` or a blank field.
+fn parse_wide_number(field: &[u8], width: u32) -> Option<i64> {
     text::parse_int(field).or_else(|| {
-        let t = std::str::from_utf8(text::trim(field)).ok()?;
-        i64::from_str_radix(t, 16).ok()
+        let t = text::trim(field);
+        hybrid36(t, width).or_else(|| i64::from_str_radix(std::str::from_utf8(t).ok()?, 16).ok())
     })
+}
+
+/// A hybrid-36 number of `width` characters: upper-case base 36 from `A00…` (10^width on), then
+/// lower-case from `a00…`; `None` for anything else.
+fn hybrid36(t: &[u8], width: u32) -> Option<i64> {
+    let (&first, _) = t.split_first()?;
+    if t.len() != width as usize {
+        return None;
+    }
+    let upper = first.is_ascii_uppercase();
+    if !upper && !first.is_ascii_lowercase() {
+        return None;
+    }
+    let mut v: i64 = 0;
+    for &b in t {
+        let d = match b {
+            b'0'..=b'9' => b - b'0',
+            b'A'..=b'Z' if upper => b - b'A' + 10,
+            b'a'..=b'z' if !upper => b - b'a' + 10,
+            _ => return None,
+        };
+        v = v * 36 + i64::from(d);
+    }
+    let (decimal, block) = (10i64.pow(width), 26 * 36i64.pow(width - 1));
+    // `A00…` is 10 × 36^(width−1) in base 36: the numbers after the decimal ones
+    let from_a = v - 10 * 36i64.pow(width - 1);
+    Some(decimal + from_a + if upper { 0 } else { block })
+}
+
+/// What a `CONECT` record's serial is matched on: its number where it is decimal, else the field's
+/// own text (whatever encoding wrote it, the atom record wrote it alike).
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+enum SerialKey {
+    Number(i64),
+    Text(Vec<u8>),
+}
+
+fn serial_key(field: &[u8]) -> Option<SerialKey> {
+    let t = text::trim(field);
+    if t.is_empty() || t.iter().all(|&b| b == b'*') {
+        return None;
+    }
+    Some(text::parse_int(t).map_or_else(|| SerialKey::Text(t.to_vec()), SerialKey::Number))
 }
 
 impl PdbReader {
@@ -106,13 +167,13 @@ impl PdbReader {
         frame.time = None;
         frame.step = None;
         let whole = wanted == atoms;
-        let mut altloc = self.altloc;
+        let mut altloc = AltlocFilter::default();
         for (n, line) in Lines::new(&buf, entry.line) {
             if is_atom_record(line) {
                 if frame.positions.len() == wanted && !whole {
                     continue;
                 }
-                if !keep_altloc(line, &mut altloc) {
+                if !altloc.keep(line) {
                     continue;
                 }
                 // right-justified in columns 31–54: a shorter line was cut inside them
@@ -149,18 +210,17 @@ impl PdbReader {
 
     /// Open and index the file: one scan over the record names.
     pub fn open(path: &Path) -> Result<Self> {
-        Self::index(path, text::Resume::default(), (0, None, None))
+        Self::index(path, text::Resume::default(), (None, None))
     }
 
     /// Index the file on from where `from` says, keeping its frames and what the scan so far took
-    /// from the file's records: the alternate location chosen and the first `CRYST1`
-    /// ([`text::Reindex::resume`]).
+    /// from the file's records: the first `CRYST1` ([`text::Reindex::resume`]).
     fn index_from(&self, path: &Path, from: text::Resume) -> Result<Self> {
-        Self::index(path, from, (self.altloc, self.cell, self.cryst1_warning.clone()))
+        Self::index(path, from, (self.cell, self.cryst1_warning.clone()))
     }
 
-    /// The scan, from `from`, with the alternate location, cell and `CRYST1` warning found before.
-    fn index(path: &Path, from: text::Resume, before: (u8, Option<Cell>, Option<String>)) -> Result<Self> {
+    /// The scan, from `from`, with the cell and `CRYST1` warning found before.
+    fn index(path: &Path, from: text::Resume, before: (Option<Cell>, Option<String>)) -> Result<Self> {
         let (mut scan, file) = Scanner::open_at(path, &from)?;
         if scan.file_len() == 0 {
             return Err(Error::in_file(path, "the file is empty"));
@@ -168,13 +228,17 @@ impl PdbReader {
         let mut frames: Vec<FrameEntry> = from.frames;
         let mut warnings = Vec::new();
         let mut stopped = None;
-        let (mut altloc, mut cell, mut cryst1_warning) = before;
+        let (mut cell, mut cryst1_warning) = before;
+        // the alternate locations of the frame being scanned (read_model keeps the same atoms)
+        let mut altloc = AltlocFilter::default();
         let mut atoms = from.atoms;
         // The frame being scanned: its start (offset, line) and atoms seen.
         let (mut start, mut start_line, mut in_frame) = (scan.offset(), scan.line(), 0usize);
         let mut stop = false;
         // a `MODEL` record opened the frame being scanned, and no `ENDMDL` or `END` closed it yet
         let mut in_model = false;
+        // the line of the last MODEL record
+        let mut model_line = start_line;
         let file_len = scan.file_len();
         // `marked`: a record (MODEL, ENDMDL, END) closes the frame, which proves it whole
         let mut close = |end: u64,
@@ -201,7 +265,7 @@ impl PdbReader {
             let (offset, line_no) = (scan.offset(), scan.line());
             let Some(line) = scan.next_line(path)? else { break };
             if is_atom_record(line) {
-                if keep_altloc(line, &mut altloc) {
+                if altloc.keep(line) {
                     in_frame += 1;
                 }
             } else if line.starts_with(b"MODEL") {
@@ -209,8 +273,15 @@ impl PdbReader {
                     stop = true;
                     break;
                 }
-                (start, start_line, in_frame) = (offset, line_no, 0);
+                // a model after atoms begins a frame at its MODEL record; one after a frame's end
+                // (or the file's start) keeps the records before it, as `gmx trjconv` writes a
+                // frame's CRYST1 before its MODEL
+                if in_frame > 0 {
+                    (start, start_line, in_frame) = (offset, line_no, 0);
+                }
+                altloc = AltlocFilter::default();
                 in_model = true;
+                model_line = line_no;
             } else if line.starts_with(b"ENDMDL") {
                 in_model = false;
                 let end = scan.offset();
@@ -219,6 +290,7 @@ impl PdbReader {
                     break;
                 }
                 (start, start_line, in_frame) = (end, line_no + 1, 0);
+                altloc = AltlocFilter::default();
             } else if record_name(line) == b"END" {
                 // VMD writes the frames of a trajectory as PDB blocks each ended by `END`, with no
                 // `MODEL`: `END` closes a frame, and atom records after it begin the next
@@ -229,6 +301,7 @@ impl PdbReader {
                     break;
                 }
                 (start, start_line, in_frame) = (end, line_no + 1, 0);
+                altloc = AltlocFilter::default();
             } else if cell.is_none() && cryst1_warning.is_none() && line.starts_with(b"CRYST1") {
                 cell = parse_cryst1(line);
                 cryst1_warning = cryst1_trouble(line).map(|why| {
@@ -245,7 +318,7 @@ impl PdbReader {
             last_open = frames.len() > before;
             if last_open && in_model {
                 let what = format!("model {} has no ENDMDL: the file may be cut short inside it", frames.len());
-                warnings.push(Error::at_line(path, start_line, what).to_string());
+                warnings.push(Error::at_line(path, model_line, what).to_string());
             }
         }
         warnings.extend(cryst1_warning.clone());
@@ -255,7 +328,6 @@ impl PdbReader {
         }
         Ok(PdbReader {
             index: text::Index::new(path, file, atoms, frames, warnings, damaged),
-            altloc,
             cell,
             cryst1_warning,
             last_open,
@@ -286,10 +358,10 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
     let (entry, buf) = reader.index.read(0)?;
     let wanted = reader.index.atoms;
     let mut atoms = Vec::with_capacity(wanted);
-    let mut serials: HashMap<i64, u32> = HashMap::new();
-    let mut altloc = reader.altloc;
+    let mut serials: HashMap<SerialKey, u32> = HashMap::new();
+    let mut altloc = AltlocFilter::default();
     for (_, line) in Lines::new(&buf, entry.line) {
-        if !is_atom_record(line) || !keep_altloc(line, &mut altloc) {
+        if !is_atom_record(line) || !altloc.keep(line) {
             continue;
         }
         let hetatm = line.starts_with(b"HETATM");
@@ -297,14 +369,14 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
         let residue_name = text::name(text::column(line, 17, 21));
         let element = Element::from_symbol(&String::from_utf8_lossy(text::column(line, 76, 78)))
             .unwrap_or_else(|| Element::guess_from_name(&raw_name, &residue_name, hetatm));
-        if let (Some(s), Ok(i)) = (parse_serial(text::column(line, 6, 11)), u32::try_from(atoms.len())) {
+        if let (Some(s), Ok(i)) = (serial_key(text::column(line, 6, 11)), u32::try_from(atoms.len())) {
             serials.entry(s).or_insert(i);
         }
         atoms.push(Atom {
             name: raw_name.trim().into(),
             element,
             residue_name,
-            residue_number: text::parse_int(text::column(line, 22, 26)).unwrap_or(0),
+            residue_number: parse_wide_number(text::column(line, 22, 26), 4).unwrap_or(0),
             chain: text::name(text::column(line, 21, 22)),
             insertion_code: text::column(line, 26, 27)
                 .first()
@@ -337,9 +409,9 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
         while line.last().is_some_and(|b| matches!(b, b'\n' | b'\r')) {
             line.pop();
         }
-        let Some(&from) = parse_serial(text::column(&line, 6, 11)).and_then(|s| serials.get(&s)) else { continue };
+        let Some(&from) = serial_key(text::column(&line, 6, 11)).and_then(|s| serials.get(&s)) else { continue };
         for (a, b) in [(11, 16), (16, 21), (21, 26), (26, 31)] {
-            if let Some(&to) = parse_serial(text::column(&line, a, b)).and_then(|s| serials.get(&s))
+            if let Some(&to) = serial_key(text::column(&line, a, b)).and_then(|s| serials.get(&s))
                 && to != from
             {
                 bonds.push([from.min(to), from.max(to)]);
@@ -427,10 +499,88 @@ mod tests {
         assert_eq!(parse_cryst1(b"CRYST1"), None);
     }
 
+    /// Hybrid-36 (the wwPDB's and cctbx's numbers past the decimal ones), VMD's hexadecimal serials,
+    /// and OpenMM's shifted hexadecimal residue numbers, which hybrid-36 reads as distinct numbers
+    /// in their order.
     #[test]
-    fn serials_past_99999() {
-        assert_eq!(parse_serial(b"99999"), Some(99999));
-        assert_eq!(parse_serial(b"186A0"), Some(100_000));
-        assert_eq!(parse_serial(b"*****"), None);
+    fn numbers_past_the_decimal_ones() {
+        let serial = |t: &[u8]| parse_wide_number(t, 5);
+        let residue = |t: &[u8]| parse_wide_number(t, 4);
+        assert_eq!(serial(b"99999"), Some(99999));
+        assert_eq!(serial(b"A0000"), Some(100_000));
+        assert_eq!(serial(b"A0001"), Some(100_001));
+        assert_eq!(serial(b"ZZZZZ"), Some(100_000 + 26 * 36i64.pow(4) - 1));
+        assert_eq!(serial(b"a0000"), Some(100_000 + 26 * 36i64.pow(4)));
+        assert_eq!(serial(b"186A0"), Some(100_000));
+        assert_eq!(serial(b"*****"), None);
+        assert_eq!(serial(b"     "), None);
+        assert_eq!(residue(b"9999"), Some(9999));
+        assert_eq!(residue(b"A000"), Some(10_000));
+        assert_eq!(residue(b"A00Z"), Some(10_035));
+        assert_eq!(residue(b"A010"), Some(10_036));
+        // OpenMM's 10015 and 10016 (A00F, A010): still two numbers, in order
+        assert!(residue(b"A00F") < residue(b"A010"));
+        assert_eq!(residue(b" -12"), Some(-12));
+        // a CONECT serial matches its atom record's field whatever wrote it
+        assert_eq!(serial_key(b"A000H"), Some(SerialKey::Text(b"A000H".to_vec())));
+        assert_eq!(serial_key(b"   12"), serial_key(b"12   "));
+        assert_eq!(serial_key(b"*****"), None);
+    }
+
+    /// Of an atom given at several alternate locations the first is kept; an atom given only at
+    /// another letter than the first one seen is kept too (a water at B, an ion at C).
+    #[test]
+    fn each_atom_keeps_its_first_alternate_location() {
+        let atom = |serial: usize, name: &str, alt: char, residue: &str, number: usize, x: f32| {
+            format!(
+                "HETATM{serial:>5} {name:<4}{alt}{residue:>3} A{number:>4}    {x:>8.3}   0.000   0.000  0.50  0.00\n"
+            )
+        };
+        let text = [
+            atom(1, " CA ", 'A', "SER", 1, 1.0),
+            atom(2, " CA ", 'B', "SER", 1, 2.0),
+            atom(3, " CB ", ' ', "SER", 1, 3.0),
+            atom(4, " O  ", 'B', "HOH", 2, 4.0),
+            atom(5, "ZN  ", 'C', " ZN", 3, 5.0),
+            atom(6, " O  ", 'C', "HOH", 2, 6.0),
+            "END\n".to_string(),
+        ]
+        .concat();
+        let dir = tempfile::Builder::new().prefix("atomcast-pdb-altloc-").tempdir().unwrap();
+        let path = dir.path().join("alt.pdb");
+        std::fs::write(&path, text).unwrap();
+        let reader = PdbReader::open(&path).unwrap();
+        let mut frame = Frame::default();
+        reader.read_frame(0, &mut frame).unwrap();
+        let xs: Vec<f32> = frame.positions.iter().map(|p| p[0]).collect();
+        assert_eq!(xs, [1.0, 3.0, 4.0, 5.0]);
+        let top = read_topology(&path).unwrap();
+        let names: Vec<&str> = top.atoms.iter().map(|a| &*a.name).collect();
+        assert_eq!(names, ["CA", "CB", "O", "ZN"]);
+    }
+
+    /// `gmx trjconv` writes each frame's CRYST1 before its MODEL: each frame has its own cell (an
+    /// NPT trajectory's box changes); a frame without one has the file's first.
+    #[test]
+    fn a_cryst1_before_a_model_is_that_frames_cell() {
+        let cryst1 = |a: f32| format!("CRYST1{a:>9.3}{a:>9.3}{a:>9.3}  90.00  90.00  90.00 P 1           1\n");
+        let atom = "ATOM      1  CA  ALA A   1       1.000   2.000   3.000  1.00  0.00           C\n";
+        let text = format!(
+            "TITLE     frames t= 0.0\nREMARK    GENERATED BY TRJCONV\n{}MODEL        1\n{atom}TER\nENDMDL\n\
+             TITLE     t= 1.0\n{}MODEL        2\n{atom}TER\nENDMDL\nMODEL        3\n{atom}ENDMDL\n",
+            cryst1(30.0),
+            cryst1(40.0)
+        );
+        let dir = tempfile::Builder::new().prefix("atomcast-pdb-cryst1-").tempdir().unwrap();
+        let path = dir.path().join("gmx.pdb");
+        std::fs::write(&path, text).unwrap();
+        let reader = PdbReader::open(&path).unwrap();
+        assert_eq!(reader.frame_count(), 3);
+        let mut frame = Frame::default();
+        for (k, a) in [(0, 30.0), (1, 40.0), (2, 30.0)] {
+            reader.read_frame(k, &mut frame).unwrap();
+            assert_eq!(frame.cell.map(|c| c[0][0]), Some(a), "frame {k}");
+            assert_eq!(frame.positions, [[1.0, 2.0, 3.0]]);
+        }
     }
 }

@@ -4,7 +4,8 @@
 //! A frame is a header (magic 1993, the version string, the byte sizes of each block, atoms, step,
 //! time, λ) followed by the blocks it announces: box, virial, pressure, positions, velocities, forces.
 //! The precision is told by the block sizes (4 or 8 bytes a number). Only the box and the positions
-//! are kept; frames without positions (velocities or forces only) are skipped, with a warning.
+//! are kept; records without positions (velocities or forces only, as a run writes where its
+//! `nstvout` or `nstfout` differ from `nstxout`) are passed over, with a note: they are no damage.
 //!
 //! Opening scans headers only (one small read a frame) and caches the index
 //! ([`super::index_cache`]); [`TrrReader::open_quick`] indexes frame 0 only and
@@ -100,9 +101,11 @@ fn parse_header(path: &Path, at: u64, b: &[u8]) -> Result<Option<Header>> {
     } else {
         4
     };
+    // the field the precision was told from: the box's size, else the first vector block's
+    let told_by = [2, 7, 8, 9].into_iter().find(|&i| c.get(i).is_some_and(|&s| s > 0)).unwrap_or(10);
     if real != 4 && real != 8 {
         return Err(bad(
-            counts_at,
+            counts_at + 4 * told_by,
             format!(
                 "block sizes fit neither single nor double precision ({bx} box bytes, {x} position bytes, {natoms} atoms)"
             ),
@@ -110,9 +113,16 @@ fn parse_header(path: &Path, at: u64, b: &[u8]) -> Result<Option<Header>> {
     }
     let matrix = |s: i32| s == 0 || s as u64 == 9 * real;
     let vector = |s: i32| s == 0 || s as u64 == 3 * atoms * real;
-    if !(matrix(bx) && matrix(vir) && matrix(pres) && vector(x) && vector(v) && vector(f)) {
+    // the first size that disagrees with the precision and the atom count; where the vector blocks
+    // agree with each other and the matrices fit, the atom count is what lies
+    let fits = [(2, matrix(bx)), (3, matrix(vir)), (4, matrix(pres)), (7, vector(x)), (8, vector(v)), (9, vector(f))];
+    if let Some((i, _)) = fits.into_iter().find(|&(_, fits)| !fits) {
+        let mut vectors = [x, v, f].into_iter().filter(|&s| s > 0);
+        let first = vectors.next();
+        let alike = first.is_some_and(|s| vectors.all(|t| t == s) && (s as u64).is_multiple_of(3 * real));
+        let i = if i >= 7 && alike { 10 } else { i };
         return Err(bad(
-            counts_at,
+            counts_at + 4 * i,
             format!("block sizes ({bx} box, {x} position, {v} velocity, {f} force bytes) disagree with {natoms} atoms"),
         ));
     }
@@ -154,6 +164,7 @@ fn probe(file: &BinaryFile, at: u64, file_len: u64) -> Result<Probe> {
 pub struct TrrReader {
     indexed: Indexed,
     warnings: Vec<String>,
+    notes: Vec<String>,
 }
 
 impl TrrReader {
@@ -170,9 +181,64 @@ impl TrrReader {
     /// Open with an explicit index cache; `quick` indexes only the first frame.
     pub fn open_with(path: &Path, cache: &IndexCache, quick: bool) -> Result<Self> {
         let indexed = Indexed::open(path, cache, TAG, MIN_FRAME, quick, probe)?;
-        let mut me = TrrReader { indexed, warnings: Vec::new() };
+        let mut me = TrrReader { indexed, warnings: Vec::new(), notes: Vec::new() };
+        me.check_the_frame_before_damage()?;
         me.update_warnings();
         Ok(me)
+    }
+
+    /// Where the scan stopped at bytes that cannot be a frame header, the frame before them may be
+    /// the damaged one: a block size that lies puts its end, where the next header is looked for,
+    /// in the wrong place, and its positions would be read from the wrong bytes (its box's, say).
+    /// So where no header starts at that end but one starts (or the file ends) where a frame of its
+    /// atoms and precision would end with other blocks (up to three matrices and three vectors),
+    /// that frame is taken off the index: every frame indexed reads as written. An error when it is the only
+    /// frame.
+    fn check_the_frame_before_damage(&mut self) -> Result<()> {
+        let Some(&at) = self.indexed.index.offsets.last() else { return Ok(()) };
+        let (file, end) = (&self.indexed.file, self.indexed.index.end);
+        let len = file.size()?;
+        // a tail too short for a frame is the frame a writer is still writing, unless it is too
+        // long to be only the start of its header and not one
+        let cut = self.indexed.tail_warning.is_some() && len.saturating_sub(end) >= 24;
+        if !(self.indexed.tail_damaged || cut) {
+            return Ok(());
+        }
+        let starts_a_frame = |p: u64| {
+            let mut head = [0u8; 24];
+            let got = file.read_some_at(&mut head, p).unwrap_or(0);
+            got == head.len()
+                && head.get(..4) == Some(&MAGIC.to_be_bytes()[..])
+                && head.get(12..24) == Some(b"GMX_trn_file")
+        };
+        let Some(h) = read_header_at(file, at, len)? else { return Ok(()) };
+        if starts_a_frame(end) {
+            return Ok(());
+        }
+        let (matrix, vector) = (9 * h.real, 3 * h.atoms * h.real);
+        let elsewhere = (0..=3u64)
+            .flat_map(|k| (1..=3u64).map(move |m| at + h.header_len + k * matrix + m * vector))
+            .filter(|&p| p != end && p <= len)
+            .find(|&p| p == len || starts_a_frame(p));
+        let Some(next) = elsewhere else { return Ok(()) };
+        let frame = self.indexed.index.offsets.len() - 1;
+        let error = Error::at_byte(
+            file.path(),
+            at,
+            format!(
+                "frame {frame}'s block sizes end it at byte {end}, where no frame header starts, and a frame of its \
+                 {} atoms would end at byte {next}, where {}: its header is damaged",
+                h.atoms,
+                if next == len { "the file ends" } else { "one does" }
+            ),
+        );
+        if frame == 0 {
+            return Err(error);
+        }
+        self.indexed.drop_last(format!("{error}: this frame and everything after it are ignored"));
+        // damage, not a frame still being written: a follower waits on it no more
+        self.indexed.tail_damaged = true;
+        Ok(())
     }
 
     /// Whether the index reaches the end of the file.
@@ -181,15 +247,26 @@ impl TrrReader {
     }
 
     fn update_warnings(&mut self) {
-        self.warnings.clear();
-        if self.indexed.skipped > 0 {
-            self.warnings.push(format!(
-                "{} frames without positions skipped ({})",
-                self.indexed.skipped,
+        self.notes.clear();
+        let skipped = self.indexed.index.skipped;
+        if skipped > 0 {
+            self.notes.push(format!(
+                "{skipped} record{} without positions (velocities or forces only) passed over ({})",
+                if skipped == 1 { "" } else { "s" },
                 self.indexed.file.path().display()
             ));
         }
+        self.warnings.clear();
         self.warnings.extend(self.indexed.tail_warning.iter().cloned());
+    }
+
+    /// Bytes to read of the frame at `at`, whose index entry ends at `next`: all of it, unless the
+    /// records without positions that follow it lie there too (then its header says how long it is).
+    fn frame_len(&self, at: u64, next: u64) -> Result<u64> {
+        if self.indexed.index.skipped == 0 {
+            return Ok(next - at);
+        }
+        Ok(read_header_at(&self.indexed.file, at, next)?.map_or(next - at, |h| h.len.min(next - at)))
     }
 
     /// The first `atoms` atoms (every atom where that is more) of the frame at byte `at`, whose
@@ -269,9 +346,10 @@ impl TrajectoryReader for TrrReader {
     }
     fn read_frame(&self, index: usize, frame: &mut Frame) -> Result<()> {
         let (at, next) = self.indexed.range(index)?;
-        with_scratch((next - at) as usize, |raw| {
+        let len = self.frame_len(at, next)?;
+        with_scratch(len as usize, |raw| {
             self.indexed.file.read_exact_at(raw, at)?;
-            self.decode(at, raw, next - at, usize::MAX, frame)
+            self.decode(at, raw, len, usize::MAX, frame)
         })
     }
     /// Only the frame up to the first `atoms` atoms' positions is read: its header (one small read
@@ -295,6 +373,9 @@ impl TrajectoryReader for TrrReader {
     fn warnings(&self) -> &[String] {
         &self.warnings
     }
+    fn notes(&self) -> &[String] {
+        &self.notes
+    }
     fn damaged_tail(&self) -> Option<&str> {
         self.indexed.tail_warning.as_deref().filter(|_| self.indexed.tail_damaged)
     }
@@ -302,9 +383,10 @@ impl TrajectoryReader for TrrReader {
         self.indexed.restarts
     }
     fn refresh(&mut self) -> Result<usize> {
-        let n = self.indexed.refresh()?;
+        self.indexed.refresh()?;
+        self.check_the_frame_before_damage()?;
         self.update_warnings();
-        Ok(n)
+        Ok(self.indexed.index.offsets.len())
     }
 }
 

@@ -33,7 +33,8 @@ const MAX_COMPRESSED_BYTES_PER_ATOM: u64 = 16;
 
 /// Bytes from a frame's start to its compressed data (1995 magic; 2023 has an 8-byte count).
 const HEADER_1995: u64 = 92;
-/// The most atoms an XTC frame can hold (GROMACS xdrf.h).
+/// The most atoms a frame of the 1995 magic can hold (GROMACS xdrf.h): GROMACS writes the 2023
+/// magic, with a 64-bit byte count, for larger systems, and only for them.
 const MAX_ATOMS: u64 = molly::XTC_1995_MAX_NATOMS as u64;
 /// Fewest bytes of any frame: a header and no atom.
 const MIN_FRAME: u64 = 56;
@@ -68,8 +69,11 @@ fn parse_header(path: &Path, at: u64, b: &[u8]) -> Result<Option<Header>> {
     let Ok(atoms) = u64::try_from(atoms) else {
         return Err(bad(4, format!("negative atom count {atoms}")));
     };
-    if atoms > MAX_ATOMS {
-        return Err(bad(4, format!("atom count {atoms} exceeds what XTC can hold ({MAX_ATOMS})")));
+    if magic == 1995 && atoms > MAX_ATOMS {
+        return Err(bad(
+            4,
+            format!("atom count {atoms} exceeds what an XTC frame of magic 1995 can hold ({MAX_ATOMS})"),
+        ));
     }
     let mut cell = [[0f32; 3]; 3];
     for v in cell.iter_mut().flatten() {

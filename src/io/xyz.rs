@@ -428,6 +428,10 @@ pub fn write_frame(
     if let Some(t) = frame.time {
         head.push_str(&format!("Time={} ", super::time_text(t)));
     }
+    // (read back as the frame's step, as `timestep=` is too)
+    if let Some(step) = frame.step {
+        head.push_str(&format!("step={step} "));
+    }
     writeln!(w, "{head}{comment}")?;
     for (i, p) in frame.positions.iter().enumerate() {
         writeln!(w, "{:<2} {:.5} {:.5} {:.5}", atom_symbol(topology.atoms.get(i)), p[0], p[1], p[2])?;

@@ -1177,7 +1177,9 @@ fn info_on_a_file_whose_last_frame_is_damaged_warns_and_reports() {
 
 /// An output that is one of the inputs by another name is refused, and the input stays whole:
 /// a hard link to it for `export`, the topology or the trajectory itself for `generate tile`
-/// (which deleted its input: it wrote over it, failed to read it, and removed what it wrote).
+/// (which deleted its input: it wrote over it, failed to read it, and removed what it wrote), and
+/// for `render` and the viewer's `--screenshot` a structure whose name ends `.png` (read by its
+/// content; the image replaced it).
 #[test]
 fn an_output_that_is_an_input_by_any_name_is_refused() {
     let d = temp_dir("same-file");
@@ -1200,6 +1202,51 @@ fn an_output_that_is_an_input_by_any_name_is_refused() {
         assert!(err.contains("is one of the inputs"), "{args:?}: {err}");
         assert_eq!(std::fs::read(&input).unwrap(), original, "{args:?}: the input is intact");
     }
+    let pdb = std::fs::read(data("adk_open.pdb")).unwrap();
+    let named_png = d.path().join("in.png");
+    std::fs::write(&named_png, &pdb).unwrap();
+    let png_link = d.path().join("link.png");
+    std::fs::hard_link(&named_png, &png_link).unwrap();
+    let info = atomcast(&["info", s(&named_png)]);
+    assert!(String::from_utf8_lossy(&info.stdout).contains("PDB"), "read as the PDB it holds");
+    let cases: [&[&str]; 2] = [
+        &["render", s(&named_png), "--size", "32x24", "-o", s(&png_link)],
+        &["view", s(&png_link), "--screenshot", s(&named_png)],
+    ];
+    for args in cases {
+        let o = atomcast(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains("is one of the inputs"), "{args:?}: {err}");
+        assert_eq!(std::fs::read(&named_png).unwrap(), pdb, "{args:?}: the input is intact");
+    }
+}
+
+/// A selection made again at every frame that holds no atom at any frame writes no file: it wrote
+/// frames of no atoms, which no reader takes (an XTC of 0 atoms a frame), and exited 0. One that
+/// holds none at some frames only writes them, in a format that gives each frame its count.
+#[test]
+fn a_selection_made_again_that_never_holds_an_atom_writes_nothing() {
+    let d = temp_dir("empty-selection");
+    let (pdb, dcd) = (data("adk_open.pdb"), data("adk_dims.dcd"));
+    for ext in ["xtc", "gro", "xyz"] {
+        let none = d.path().join(format!("none.{ext}"));
+        let args = ["export", s(&pdb), s(&dcd), "--select", "x > 1000", "--update-selection", "-o", s(&none)];
+        let o = atomcast(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{ext}: {err}");
+        assert!(err.contains("no frame holds an atom of the selection"), "{ext}: {err}");
+        assert!(!none.exists(), "{ext}: nothing left");
+    }
+    // atom 0 lies at x = 2.3 Å in frame 0 and 12.3 Å in frame 1
+    let gro = data("two_water_gro_multiframe.gro");
+    let out = d.path().join("first.gro");
+    let o = atomcast(&["export", s(&gro), "--select", "index 0 and x < 5", "--update-selection", "-o", s(&out)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let counts: Vec<&str> =
+        text.lines().enumerate().filter(|(k, _)| [1, 5].contains(k)).map(|(_, l)| l.trim()).collect();
+    assert_eq!(counts, ["1", "0"], "{text}");
 }
 
 /// XTC, TRR and DCD hold one atom count in a file, as atomcast reads them: a selection made again at

@@ -120,6 +120,12 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
             whole = std::fs::metadata(place.written(out_path)).map(|m| m.len()).ok();
             bar.inc(1);
         }
+        // a selection made again at every frame may hold none at some (a GRO or an XYZ gives each
+        // frame its count), but a file of no atom at all is none that a reader takes: not left
+        if most == 0 && written > 0 {
+            written = 0;
+            anyhow::bail!("no frame holds an atom of the selection (made again at every frame)");
+        }
         Ok(())
     };
     // damage that ended the frames the reader kept (not a file cut short, which a writer may

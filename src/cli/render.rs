@@ -302,6 +302,11 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             args.output.display()
         );
     }
+    // an input read as a PDB or XYZ may be named .png too: the image must not replace it
+    let inputs: Vec<&Path> = args.files.iter().chain(args.top.iter()).map(PathBuf::as_path).collect();
+    if one_image {
+        super::refuse_writing_over(&args.output, &inputs)?;
+    }
     let (top, traj) = io::split_files(&args.files, args.top.as_deref()).map_err(anyhow::Error::msg)?;
     let system = io::open_system(top, traj)?;
     for w in &system.warnings {

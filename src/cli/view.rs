@@ -234,6 +234,10 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     {
         bail!("--screenshot writes a PNG image: name it .png ({})", path.display());
     }
+    if let Some(path) = &args.screenshot {
+        let inputs: Vec<&Path> = args.files.iter().chain(args.top.iter()).map(PathBuf::as_path).collect();
+        super::refuse_writing_over(path, &inputs)?;
+    }
     let (files, system, mut first) = if args.follow {
         open_following(&args.files, args.top.as_deref())?
     } else {

@@ -500,6 +500,65 @@ fn the_window_opens_fitted_to_the_frame_it_starts_at() {
     assert!(n > 500, "frame 9 shows only {n} atom pixels");
 }
 
+/// `--frame 9 --mode once --play`: playing once from the last frame starts again from the first,
+/// and the window shows it (or a frame after it). It kept frame 9's atoms on screen, named frame 0
+/// by the panel: the window took the frame it opened with for frame 0.
+#[test]
+fn a_play_once_from_the_last_frame_shows_the_first() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let (mut viewer, _, _) = open_window(&x, dir.path(), &[GRO, XTC, "--frame", "9"]);
+    let (w, _, last) = saved_by_key(&x, dir.path(), "last.png");
+    quit(&x, &mut viewer);
+    let played = [GRO, XTC, "--frame", "9", "--mode", "once", "--play", "--fps", "0.2"];
+    let (mut viewer, _, _) = open_window(&x, dir.path(), &played);
+    // (frame 0 is read in a few milliseconds; the next is due five seconds on)
+    std::thread::sleep(Duration::from_secs(1));
+    let (_, _, first) = saved_by_key(&x, dir.path(), "played.png");
+    quit(&x, &mut viewer);
+    let differ = differing_scene_pixels(w, &last, &first);
+    assert!(differ > 1000, "frame 9 still on screen after the play went back to frame 0 ({differ} pixels differ)");
+}
+
+/// A trajectory with a damaged frame, played for a screenshot: the playback moves past the frame
+/// (the one shown before it stays on screen), and the screenshot is taken, here while the
+/// playback is at the damaged frame it started at. It failed with "frame 3 cannot be read": the
+/// check that spares a paused window a wait without end stopped a playing one too.
+#[test]
+fn a_screenshot_while_playing_past_a_damaged_frame_is_taken() {
+    let x = Xvfb::start();
+    let dir = temp_dir();
+    let xyz = dir.path().join("damaged.xyz");
+    let frames: String = (0..8)
+        .map(|k| {
+            let x0 = if k == 3 { "x.xxx".to_string() } else { format!("{:.3}", k as f32 * 0.5) };
+            format!("2\nframe {k}\nC {x0} 0 0\nO 3 0 0\n")
+        })
+        .collect();
+    std::fs::write(&xyz, frames).unwrap();
+    let shot = |args: &[&str]| {
+        let png = dir.path().join("shot.png");
+        let _ = std::fs::remove_file(&png);
+        let out = Command::new(env!("CARGO_BIN_EXE_atomcast"))
+            .arg(&xyz)
+            .args(args)
+            .args(["--size", "640x400", "--screenshot"])
+            .arg(&png)
+            .env("DISPLAY", &x.display)
+            .output()
+            .unwrap();
+        (out.status.success(), String::from_utf8_lossy(&out.stderr).into_owned(), read_png(&png).is_some())
+    };
+    // playing: taken, at the frame it starts at (3, two seconds a frame) and as it plays on
+    for after in ["2", "12"] {
+        let (ok, err, saved) = shot(&["--frame", "3", "--play", "--fps", "0.5", "--after-frames", after]);
+        assert!(ok && saved, "after {after} redraws: {err}");
+    }
+    // paused at it: an error, not a wait without end
+    let (ok, err, saved) = shot(&["--frame", "3", "--after-frames", "2"]);
+    assert!(!ok && !saved && err.contains("frame 3 cannot be read"), "{err}");
+}
+
 #[test]
 fn the_first_frame_shown_is_whole_before_it_is_fitted() {
     let x = Xvfb::start();

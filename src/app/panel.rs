@@ -762,7 +762,8 @@ fn playback_section(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) {
         if ui.button("Back").clicked() {
             p.step(-1);
         }
-        let label = if p.is_playing() { "Pause" } else { "Play" };
+        // (waiting for a followed file's frames is playing: the button stops the wait)
+        let label = if p.is_playing_or_waiting() { "Pause" } else { "Play" };
         if ui.button(label).clicked() {
             p.toggle(now);
         }

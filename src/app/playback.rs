@@ -121,6 +121,12 @@ impl Playback {
         self.playing
     }
 
+    /// Whether playing, or waiting to play on once there are frames (a followed job that has
+    /// written none yet, a file cut shorter): what the Play button toggles, and names.
+    pub fn is_playing_or_waiting(&self) -> bool {
+        self.playing || self.paused_for_frames
+    }
+
     /// What happens at the ends.
     pub fn mode(&self) -> PlayMode {
         self.mode
@@ -216,7 +222,7 @@ impl Playback {
     /// Play if paused, pause if playing.
     pub fn toggle(&mut self, now: Instant) {
         // waiting to play once there are frames counts as playing: the toggle stops the wait
-        if self.playing || self.paused_for_frames { self.pause() } else { self.play(now) }
+        if self.is_playing_or_waiting() { self.pause() } else { self.play(now) }
     }
 
     /// Change what happens at the ends. Leaving bounce turns the direction forward again.
@@ -686,5 +692,24 @@ mod tests {
         p.play(Instant::now());
         assert!(!p.is_playing());
         assert_eq!(p.next_due(), None);
+    }
+
+    /// Waiting to play on once there are frames is what the Play button names "Pause" and stops:
+    /// it read "Play" while a followed job had written no frame, and a click on it stopped the
+    /// wait without a word.
+    #[test]
+    fn waiting_for_frames_is_playing_for_the_button() {
+        let now = Instant::now();
+        let mut p = Playback::new(0);
+        p.play(now);
+        assert!(!p.is_playing() && p.is_playing_or_waiting());
+        p.toggle(now);
+        assert!(!p.is_playing_or_waiting(), "the toggle stops the wait");
+        p.set_frame_count(8);
+        assert!(!p.is_playing(), "stopped, it does not start when the frames come");
+        let mut p = Playback::new(0);
+        p.play(now);
+        p.set_frame_count(8);
+        assert!(p.is_playing() && p.is_playing_or_waiting(), "waiting, it plays when they come");
     }
 }

@@ -88,6 +88,9 @@ pub struct ViewerOptions {
     pub play: bool,
     /// Frame to start at.
     pub frame: usize,
+    /// The frame whose positions the window opens with (`frame`, or 0 where `frame` could not be
+    /// read for them): the frame on screen until another is taken.
+    pub first_frame: usize,
     /// Playback rate, frames per second.
     pub fps: f64,
     /// Keep the rate by skipping frames, instead of showing every frame.
@@ -147,6 +150,7 @@ impl Default for ViewerOptions {
             version: ShaderVersion::Best,
             play: false,
             frame: 0,
+            first_frame: 0,
             fps: crate::app::playback::DEFAULT_FPS,
             skip_frames: false,
             view: crate::camera::ViewChoice::default(),
@@ -528,6 +532,7 @@ impl Viewer {
         proxy: EventLoopProxy<UserEvent>,
     ) -> Viewer {
         let has_frames = stream.frame_count() > 0;
+        let first_frame = options.first_frame;
         let mut state = PanelState::new(stream.frame_count());
         state.version = options.version;
         state.radius = options.radius;
@@ -600,8 +605,9 @@ impl Viewer {
             center,
             shown_positions: Vec::new(),
             // none of the trajectory's where it has no frame yet (a followed job's: `first` is
-            // then its topology's), so that its first is taken once it comes
-            shown: has_frames.then_some(0),
+            // then its topology's), so that its first is taken once it comes; else the one `first`
+            // is (`--frame N`'s: a play that starts again from frame 0 must take frame 0)
+            shown: has_frames.then_some(first_frame),
             frame: first,
             shown_count: 0,
             applied_colors: None,
@@ -1525,9 +1531,11 @@ impl Viewer {
             };
         }
         if scripted.is_some()
+            && !self.state.playback.is_playing()
             && let Some((frame, why)) = self.state.facts.unreadable.clone()
         {
             // a screenshot of a frame that cannot be read is an error, not a wait without end
+            // (playing, the playback moves past it: the frame shown before it is drawn)
             self.fail(event_loop, anyhow::anyhow!("frame {frame} cannot be read: {why}"));
             return;
         }

@@ -189,6 +189,8 @@ impl ViewArgs {
             version: self.shader,
             play: self.play,
             frame: start,
+            // (the frame read for the window to open with: `start` once it is read)
+            first_frame: 0,
             fps: self.fps,
             skip_frames: self.skip_frames,
             view: self.camera.choice(),
@@ -264,10 +266,11 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     }
     // the window opens on the frame it starts at, fitted to it (where that frame cannot be read,
     // on frame 0, and the panel says why)
+    let mut first_frame = 0;
     if start > 0 {
         let mut shown_first = Frame::default();
         if system.trajectory.read_frame(start, &mut shown_first).is_ok() {
-            first = shown_first;
+            (first, first_frame) = (shown_first, start);
         }
     }
     if args.cell && crate::render::CellBox::of_frame(&first).is_none() {
@@ -277,6 +280,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
         eprintln!("warning: --cell: frame {start} of {file} has no periodic cell (none given, or one of no volume)");
     }
     let mut options = args.options(files, start);
+    options.first_frame = first_frame;
     // the selection made at the frame the viewer starts at, as it is shown
     let shown = super::Shown::new(&args.shown, &system, start)?;
     options.selection_frame = args.shown.select_frame_in(system.trajectory.as_ref())?.unwrap_or(start);

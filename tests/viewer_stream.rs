@@ -26,6 +26,10 @@ struct Counting {
     warns: Option<bool>,
     refreshes: usize,
     warnings: Vec<String>,
+    /// From this refresh on, the file is written again with frames of another atom count: every
+    /// refresh finds it so, and refuses it
+    refused_from: usize,
+    restarts: u64,
 }
 
 impl TrajectoryReader for Counting {
@@ -67,9 +71,18 @@ impl TrajectoryReader for Counting {
     fn damaged_tail(&self) -> Option<&str> {
         self.warnings.first().map(String::as_str).filter(|_| self.warns == Some(false))
     }
+    fn restarts(&self) -> u64 {
+        self.restarts
+    }
     fn refresh(&mut self) -> Result<usize> {
         self.frames = self.grown;
         self.refreshes += 1;
+        if self.refreshes >= self.refused_from {
+            self.frames = 0;
+            self.restarts += 1;
+            let what = "was written again, with frames of 5 atoms where it had 3: open it again";
+            return Err(atomcast::io::Error::in_file(&self.path, what));
+        }
         self.warnings = match self.warns {
             Some(true) => vec![format!("frame {} is cut short", self.frames)],
             Some(false) => vec![format!("not a frame at byte 656 after frame {}", self.frames)],
@@ -102,6 +115,18 @@ fn rig_warning(
     open: bool,
     warns: Option<bool>,
 ) -> Rig {
+    rig_made(frames, grown, broken_from, capacity, open, warns, usize::MAX)
+}
+
+fn rig_made(
+    frames: usize,
+    grown: usize,
+    broken_from: usize,
+    capacity: usize,
+    open: bool,
+    warns: Option<bool>,
+    refused_from: usize,
+) -> Rig {
     let log = Arc::new(Mutex::new(Vec::new()));
     let gate = Arc::new(AtomicUsize::new(usize::from(open)));
     let reader = Counting {
@@ -114,6 +139,8 @@ fn rig_warning(
         warns,
         refreshes: 0,
         warnings: Vec::new(),
+        refused_from,
+        restarts: 0,
     };
     let (tx, ready) = mpsc::channel();
     let tx = Mutex::new(tx);
@@ -294,6 +321,35 @@ fn refresh_picks_up_appended_frames() {
 /// Damage appended to a followed file (bytes after its frames that cannot be a frame, there at
 /// two refreshes in a row) is reported once, as an error the panel shows; a frame cut short (a
 /// writer that paused inside it), however long it stays, is not.
+/// A followed file written again with frames of another atom count is refused at every refresh
+/// while it stays so: it is told once, as an error, not hidden under the notice of a restart, nor
+/// told again (and counted as another restart) every second.
+#[test]
+fn a_file_written_again_with_another_atom_count_is_told_once() {
+    let r = rig_made(5, 5, usize::MAX, 2, true, None, 2);
+    let refresh = |r: &Rig| {
+        while r.ready.try_recv().is_ok() {}
+        r.stream.refresh();
+        r.ready.recv_timeout(Duration::from_secs(60)).expect("the refresh was never done");
+    };
+    r.wait_until(|s| s.stats().decoded >= 2);
+    refresh(&r);
+    assert_eq!(r.stream.take_error(), None);
+    // the second refresh finds the file written again
+    refresh(&r);
+    r.wait_until(|s| s.frame_count() == 0);
+    let e = r.stream.take_error().unwrap_or_default();
+    assert!(e.contains("frames of 5 atoms where it had 3"), "{e:?}");
+    assert_eq!(r.stream.take_notice(), None, "the error is what is told");
+    let restarts = r.stream.restarts();
+    for _ in 0..3 {
+        refresh(&r);
+    }
+    assert_eq!(r.stream.take_error(), None, "told once");
+    assert_eq!(r.stream.take_notice(), None);
+    assert_eq!(r.stream.restarts(), restarts, "no restart counted for a file as it was");
+}
+
 #[test]
 fn damage_appended_to_a_followed_file_is_reported_once() {
     let refreshed = |r: &Rig, n: usize| {

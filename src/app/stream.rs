@@ -59,6 +59,9 @@ struct State {
     /// reported (see [`follow_damage`]).
     last_damage: Option<String>,
     told_damage: Option<String>,
+    /// The error the last refresh gave, told once: a file written again with another atom count
+    /// is refused at every refresh until it changes again.
+    told_refresh: Option<String>,
     quit: bool,
     decoded: u64,
     decode_total: Duration,
@@ -182,6 +185,7 @@ impl FrameStream {
                 notice: None,
                 last_damage: reader.damaged_tail().map(str::to_string),
                 told_damage: reader.damaged_tail().map(str::to_string),
+                told_refresh: None,
                 quit: false,
                 decoded: 0,
                 decode_total: Duration::ZERO,
@@ -375,6 +379,12 @@ fn run_reader(shared: &Shared, notify: &Notify) {
                 (result, reader.restarts() != before, reader.path().display().to_string(), reader.frame_count(), damage)
             };
             let mut s = shared.lock();
+            // the error told at the last refresh, found again (the file still as it was
+            // refused): nothing new, neither a restart nor an error
+            let error = result.as_ref().err().map(ToString::to_string);
+            let again = error.is_some() && error == s.told_refresh;
+            s.told_refresh.clone_from(&error);
+            let restarted = restarted && !again;
             if restarted {
                 // another file's damage: none told yet
                 (s.last_damage, s.told_damage) = (None, None);
@@ -391,12 +401,16 @@ fn run_reader(shared: &Shared, notify: &Notify) {
                     s.error = None;
                 }
                 s.restarts += 1;
-                s.notice = Some(format!("{path} changed before its end (written again from its start?): read anew"));
+                // (an error says more of it than this notice)
+                if error.is_none() {
+                    s.notice =
+                        Some(format!("{path} changed before its end (written again from its start?): read anew"));
+                }
             }
             // the count as the reader has it, an error or not (one may leave no frame)
             s.frame_count = count;
-            if let Err(e) = result {
-                (s.error, s.error_frame) = (Some(e.to_string()), None);
+            if let Some(e) = error.filter(|_| !again) {
+                (s.error, s.error_frame) = (Some(e), None);
             }
             drop(s);
             notify();

@@ -76,7 +76,8 @@ pub struct RenderArgs {
     #[arg(long, default_value = "512x384")]
     pub reference: String,
     /// Views of the pipeline table: `fitted` (DESIGN.md §3) and/or `inside` (the eye inside the
-    /// system, 0.3 of its depth in front of the centre, looking at the centre).
+    /// system, 0.3 of its depth in front of the centre, looking at the centre: in the widest gap
+    /// between the atoms within 3 Å of that point, not inside an atom).
     #[arg(long, value_delimiter = ',', default_value = "fitted")]
     pub view: Vec<String>,
     /// The pipeline table's views in an orthographic projection (the height that shows at the
@@ -279,13 +280,49 @@ impl Scene {
                 let centre = (lo + hi) * 0.5;
                 let mut c = fitted;
                 c.target = centre;
-                c.eye = centre + DVec3::new(0.0, 0.0, (hi.z - lo.z) * 0.3);
+                c.eye = clearing(&first.positions, centre + DVec3::new(0.0, 0.0, (hi.z - lo.z) * 0.3));
                 Ok(c)
             }
             other => bail!("unknown view `{other}` (fitted or inside)"),
         }
     }
 }
+
+/// Within [`CLEARING_REACH`] of `near`, the point (on a grid of [`CLEARING_STEP`]) whose nearest
+/// atom centre lies farthest: an eye among the atoms of a dense system, in the widest gap there,
+/// not inside an atom. A point taken anywhere in a liquid lies within a radius of some atom's
+/// centre about half the time, and the view from it is that atom's inside, the whole screen one
+/// sphere: no view from inside, and nothing for the culling to do.
+fn clearing(positions: &[[f32; 3]], near: DVec3) -> DVec3 {
+    // the atoms that can be nearest to a point of the grid, within the gap sought
+    let reach = CLEARING_REACH * 3f64.sqrt() + CLEARING_GAP;
+    let around: Vec<DVec3> = positions
+        .iter()
+        .map(|p| DVec3::from(p.map(f64::from)))
+        .filter(|p| p.is_finite() && p.distance_squared(near) <= reach * reach)
+        .collect();
+    let steps = (CLEARING_REACH / CLEARING_STEP).round() as i32;
+    let mut best = (f64::NEG_INFINITY, near);
+    for i in -steps..=steps {
+        for j in -steps..=steps {
+            for k in -steps..=steps {
+                let q = near + DVec3::new(f64::from(i), f64::from(j), f64::from(k)) * CLEARING_STEP;
+                let gap = around.iter().map(|p| p.distance_squared(q)).fold(CLEARING_GAP * CLEARING_GAP, f64::min);
+                if gap > best.0 {
+                    best = (gap, q);
+                }
+            }
+        }
+    }
+    best.1
+}
+
+/// How far from the nominal eye [`clearing`] looks, Å.
+const CLEARING_REACH: f64 = 3.0;
+/// Its grid's step, Å.
+const CLEARING_STEP: f64 = 0.25;
+/// A gap wider than this is as good as any, Å.
+const CLEARING_GAP: f64 = 4.0;
 
 /// Run the benchmark.
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {

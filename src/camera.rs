@@ -46,7 +46,7 @@ fn scaled_direction(v: DVec3) -> DVec3 {
 impl Camera {
     /// The fitted view of DESIGN.md §3: target at the centre of the bounding box `lo..hi`, eye on +Z,
     /// up +Y, vertical field 45°, distance R / sin(φ/2) with R half the box diagonal plus the largest
-    /// atom radius and φ the smaller of the vertical and horizontal fields.
+    /// atom radius (1 Å where that is 0) and φ the smaller of the vertical and horizontal fields.
     pub fn fit(lo: DVec3, hi: DVec3, max_radius: f64, aspect: f64) -> Camera {
         Self::fit_with_fov(lo, hi, max_radius, aspect, DEFAULT_FOV_Y_DEG)
     }
@@ -55,6 +55,9 @@ impl Camera {
     pub fn fit_with_fov(lo: DVec3, hi: DVec3, max_radius: f64, aspect: f64, fov_y_deg: f64) -> Camera {
         let target = (lo + hi) * 0.5;
         let radius = (hi - lo).length() * 0.5 + max_radius;
+        // what has no size (no atom, or one of radius 0: a virtual site's van der Waals one) is
+        // framed as a sphere of 1 Å, not from the point itself
+        let radius = if radius > 0.0 { radius } else { 1.0 };
         let fov_y = fov_y_deg.to_radians();
         let fov_x = 2.0 * ((fov_y * 0.5).tan() * aspect).atan();
         let phi = fov_y.min(fov_x);
@@ -317,6 +320,18 @@ impl ViewChoice {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A system of no size (one atom of radius 0, or none) is framed as a sphere of 1 Å: the eye
+    /// was put on the point it looks at, and the view refused as "too far for 64-bit coordinates".
+    #[test]
+    fn a_point_of_no_size_is_framed_as_one_of_an_angstrom() {
+        let p = DVec3::new(3.0, -2.0, 5.0);
+        let point = Camera::fit(p, p, 0.0, 1.5);
+        let sized = Camera::fit(p, p, 1.0, 1.5);
+        assert_eq!(point, sized);
+        assert!(point.eye.distance(p) > 2.0, "{point:?}");
+        assert!(ViewChoice::default().applied_to(point).is_ok());
+    }
 
     #[test]
     fn atoms_too_far_out_to_fit_a_view_to_are_named_as_such() {

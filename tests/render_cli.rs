@@ -438,7 +438,8 @@ fn bad_input_is_an_error_naming_the_file() {
     }
 }
 
-/// `--light` is the panel's light: the default written out draws the same bytes; intensity 0
+/// `--light` is the panel's light: the default written out, or scaled by any factor, draws the same
+/// bytes; intensity 0
 /// leaves the ambient term alone, one flat colour per element (a handful of colours where the
 /// lit spheres have thousands of shades); a zero direction or a wrong count is refused.
 #[test]
@@ -458,6 +459,17 @@ fn the_light_option_sets_the_direction_and_intensity_of_best() {
     let default = render("default.png", &[]);
     assert_eq!(render("written.png", &["--light", "-0.4,0.6,1,1"]), default);
     assert_eq!(render("three.png", &["--light", "-0.4,0.6,1"]), default, "intensity 1 where left out");
+    // only the direction counts: the default's scaled by 2⁻⁷⁰ or 2⁷⁰ (exactly, in f32), whose
+    // squared length f32 cannot hold (the shaders' `normalize` gave NaN and 0: black holes)
+    for scaled in [
+        "-3.3881318395042993e-22,5.082197885474194e-22,8.470329472543003e-22",
+        "-4.7223665532383894e20,7.083550005779445e20,1.1805916207174113e21",
+    ] {
+        for shader in ["best", "v4"] {
+            let reference = render(&format!("{shader}.png"), &["--shader", shader]);
+            assert!(render("scaled.png", &["--light", scaled, "--shader", shader]) == reference, "{shader}: {scaled}");
+        }
+    }
     let (lit, flat) = (colours(&default).len(), colours(&render("flat.png", &["--light", "0,0,1,0"])).len());
     assert!(lit > 500 && (1..=8).contains(&flat), "{lit} shades lit, {flat} colours at intensity 0");
     for bad in ["0,0,0", "1,2", "1,2,3,-1", "a,b,c"] {

@@ -1160,10 +1160,16 @@ fn saved_by_key(x: &Xvfb, dir: &Path, name: &str) -> (u32, u32, Vec<u8>) {
     image
 }
 
-/// Scene pixels (as [`atom_pixels`] counts them) that differ between two images of one size.
+/// Scene pixels that differ between two images of one size: right of the panel, which is about 300
+/// pixels wide whatever the window's size (its scroll bar, which fades in and out, lies at 290 in a
+/// window 640 wide: past 2/5 of it, where [`atom_pixels`] starts).
 fn differing_scene_pixels(w: u32, a: &[u8], b: &[u8]) -> usize {
-    a.chunks(3).zip(b.chunks(3)).enumerate().filter(|&(i, (p, q))| (i as u32 % w) >= w * 2 / 5 && p != q).count()
+    let left = (w * 2 / 5).max(PANEL_EDGE.min(w / 2));
+    a.chunks(3).zip(b.chunks(3)).enumerate().filter(|&(i, (p, q))| (i as u32 % w) >= left && p != q).count()
 }
+
+/// Past the panel's right edge (and its scroll bar), pixels.
+const PANEL_EDGE: u32 = 310;
 
 /// Press Ctrl+Q in the viewer and wait for it to exit, successfully.
 fn quit(x: &Xvfb, viewer: &mut Running) {

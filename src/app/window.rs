@@ -1321,7 +1321,9 @@ impl Viewer {
         if let Some(b) = &mut self.bench {
             bench_before_redraw(b, &mut self.state, started, self.shown_count, on_screen);
         }
-        if on_screen {
+        // (not before the first image is fitted: the window opens fitted to the frame it starts
+        // at, and a frame played to meanwhile was fitted instead)
+        if on_screen && self.fitted_to_scene {
             self.state.playback.tick(started);
         }
         self.request_wanted();

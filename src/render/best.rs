@@ -628,7 +628,7 @@ impl BestRenderer {
             gl.uniform_2_f32(loc("TanHalfFov").as_ref(), tan_x as f32, tan_y as f32);
             gl.uniform_1_i32(loc("Orthographic").as_ref(), i32::from(orthographic));
             gl.uniform_2_f32(loc("HalfExtent").as_ref(), half_extent.0 as f32, half_extent.1 as f32);
-            gl.uniform_3_f32_slice(loc("LightDirection").as_ref(), &params.light.direction);
+            gl.uniform_3_f32_slice(loc("LightDirection").as_ref(), &params.light.unit_direction());
             gl.uniform_1_f32(loc("LightIntensity").as_ref(), params.light.intensity);
             let (colour, range) = params.depth_cue.map_or(([0.0; 3], [0.0; 3]), |c| (c.colour, c.uniform(0.0)));
             gl.uniform_3_f32_slice(loc("CueColour").as_ref(), &colour);

@@ -941,7 +941,7 @@ impl DeferredRenderer {
             let v = &frame.volume;
             let (sx, sy) = (2.0 * v.tan_x / f64::from(params.width), 2.0 * v.tan_y / f64::from(params.height));
             gl.uniform_4_f32(loc("PixelRay").as_ref(), sx as f32, sy as f32, -v.tan_x as f32, -v.tan_y as f32);
-            gl.uniform_3_f32_slice(loc("LightDirection").as_ref(), &params.light.direction);
+            gl.uniform_3_f32_slice(loc("LightDirection").as_ref(), &params.light.unit_direction());
             gl.uniform_1_f32(loc("LightIntensity").as_ref(), params.light.intensity);
             // the depth cue in distances from this pass's eye (an orthographic one lies behind
             // the camera's)
@@ -1552,6 +1552,9 @@ impl DeferredRenderer {
                 }
             }
             let Some(over) = over.map(|r| intersect(r, [0, params.width, 0, params.height])) else {
+                // nothing drawn: the state as the lit path leaves it (the geometry pass's GREATER)
+                gl.depth_func(glow::LESS);
+                gl.depth_mask(true);
                 gl.disable(glow::PROGRAM_POINT_SIZE);
                 self.clip_control_set(false);
                 return;

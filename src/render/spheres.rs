@@ -64,6 +64,17 @@ impl Default for Light {
     }
 }
 
+impl Light {
+    /// The direction as the shaders take it: made unit in f64, where a length of 10⁻²⁰ or 10²⁰
+    /// (typed as such) squares past what f32 holds and `normalize` in the shader gave NaN or 0.
+    /// The default's where the direction is zero or not finite.
+    pub fn unit_direction(&self) -> [f32; 3] {
+        let d = glam::DVec3::from_array(self.direction.map(f64::from));
+        let unit = d / d.length();
+        if unit.is_finite() { unit.as_vec3().to_array() } else { Light::default().unit_direction() }
+    }
+}
+
 /// What one [`SphereRenderer::draw`] call draws and how.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DrawParams {
@@ -477,7 +488,7 @@ impl SphereRenderer {
             let loc = |name: &str| gl.get_uniform_location(program, name);
             gl.uniform_matrix_4_f32_slice(loc("ModelView").as_ref(), false, &model_view.to_cols_array());
             gl.uniform_matrix_4_f32_slice(loc("Projection").as_ref(), false, &projection.to_cols_array());
-            gl.uniform_3_f32_slice(loc("LightDirection").as_ref(), &light.direction);
+            gl.uniform_3_f32_slice(loc("LightDirection").as_ref(), &light.unit_direction());
             gl.uniform_1_f32(loc("LightIntensity").as_ref(), light.intensity);
             gl.uniform_1_i32(loc("Orthographic").as_ref(), i32::from(params.camera.is_orthographic()));
             gl.bind_vertex_array(Some(self.vao));

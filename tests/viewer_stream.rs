@@ -29,6 +29,8 @@ struct Counting {
     /// From this refresh on, the file is written again with frames of another atom count: every
     /// refresh finds it so, and refuses it
     refused_from: usize,
+    /// At this refresh, the file is found written again with frames of the same atom count
+    rewritten_at: usize,
     restarts: u64,
 }
 
@@ -77,6 +79,9 @@ impl TrajectoryReader for Counting {
     fn refresh(&mut self) -> Result<usize> {
         self.frames = self.grown;
         self.refreshes += 1;
+        if self.refreshes == self.rewritten_at {
+            self.restarts += 1;
+        }
         if self.refreshes >= self.refused_from {
             self.frames = 0;
             self.restarts += 1;
@@ -140,6 +145,7 @@ fn rig_made(
         refreshes: 0,
         warnings: Vec::new(),
         refused_from,
+        rewritten_at: usize::MAX,
         restarts: 0,
     };
     let (tx, ready) = mpsc::channel();
@@ -321,6 +327,46 @@ fn refresh_picks_up_appended_frames() {
 /// Damage appended to a followed file (bytes after its frames that cannot be a frame, there at
 /// two refreshes in a row) is reported once, as an error the panel shows; a frame cut short (a
 /// writer that paused inside it), however long it stays, is not.
+/// A frame taken says of which version of a followed file it is (the restarts counted when it was
+/// taken): a window that takes one of the new file's before the restart's event reaches it keeps
+/// it, where it had dropped it and waited for a frame the stream no longer reads.
+#[test]
+fn a_frame_taken_says_which_version_of_the_file_it_is_of() {
+    let log = Arc::new(Mutex::new(Vec::new()));
+    let gate = Arc::new(AtomicUsize::new(1));
+    let reader = Counting {
+        path: "counting.xyz".into(),
+        frames: 5,
+        grown: 5,
+        broken_from: usize::MAX,
+        log: Arc::clone(&log),
+        gate: Arc::clone(&gate),
+        warns: None,
+        refreshes: 0,
+        warnings: Vec::new(),
+        refused_from: usize::MAX,
+        rewritten_at: 1,
+        restarts: 0,
+    };
+    let (tx, ready) = mpsc::channel();
+    let tx = Mutex::new(tx);
+    let stream = FrameStream::new(
+        Box::new(reader),
+        2,
+        Box::new(move || {
+            let _ = tx.lock().unwrap().send(());
+        }),
+    );
+    let r = Rig { stream, log, gate, ready };
+    r.wait_until(|s| s.has_frame(0));
+    let mut f = Frame::default();
+    assert_eq!(r.stream.take_frame(0, &mut f).map(|d| d.restarts), Some(0));
+    r.stream.refresh();
+    r.wait_until(|s| s.restarts() == 1);
+    r.wait_until(|s| s.has_frame(0));
+    assert_eq!(r.stream.take_frame(0, &mut f).map(|d| d.restarts), Some(1), "a frame of the file written again");
+}
+
 /// A followed file written again with frames of another atom count is refused at every refresh
 /// while it stays so: it is told once, as an error, not hidden under the notice of a restart, nor
 /// told again (and counted as another restart) every second.

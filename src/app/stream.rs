@@ -142,6 +142,9 @@ impl Shared {
 pub struct Delivered {
     /// How long the reader took to decode this frame.
     pub decode: Duration,
+    /// The restarts counted when it was taken ([`FrameStream::restarts`]): of which version of a
+    /// followed file it is a frame.
+    pub restarts: u64,
 }
 
 /// Counters of the reader thread, for the statistics panel and the tests.
@@ -261,10 +264,11 @@ impl FrameStream {
     /// again if it is wanted again after another.
     pub fn take_frame(&self, index: usize, out: &mut Frame) -> Option<Delivered> {
         let mut s = self.shared.lock();
+        let restarts = s.restarts;
         let slot = s.ring.iter_mut().find(|s| s.index == index && !s.taken)?;
         std::mem::swap(out, &mut slot.frame);
         slot.taken = true;
-        Some(Delivered { decode: slot.decode })
+        Some(Delivered { decode: slot.decode, restarts })
     }
 
     /// Whether the ring holds frame `index` now (and it was not taken).

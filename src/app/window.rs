@@ -376,6 +376,8 @@ struct Viewer {
     /// The stream's restarts seen ([`FrameStream::restarts`]): a frame shown before another is
     /// another file's, and is read again.
     stream_restarts: u64,
+    /// The stream's restarts when the frame on screen was taken: of which version of the file it is.
+    shown_restarts: u64,
     bench: Option<BenchState>,
     pending_screenshot: Option<PathBuf>,
     /// Save the scene alone at the panel's image size at the next redraw (I, *Image*).
@@ -632,6 +634,7 @@ impl Viewer {
             next_shader_poll: None,
             next_refresh: None,
             stream_restarts: 0,
+            shown_restarts: 0,
             bench,
             pending_screenshot: None,
             pending_image: false,
@@ -1195,6 +1198,7 @@ impl Viewer {
             // it is made from it; its old positions go back to the stream with the next take
             let mut again = None;
             self.shown = Some(wanted);
+            self.shown_restarts = d.restarts;
             if self.transformed() {
                 again = self.present();
             } else if let Some(g) = &mut self.gfx {
@@ -1817,9 +1821,14 @@ impl ApplicationHandler<UserEvent> for Viewer {
             UserEvent::Stream => {
                 let restarts = self.stream.restarts();
                 if restarts != self.stream_restarts {
-                    // the file was written again: the frame on screen is another file's
+                    // the file was written again: the frame on screen is another file's, unless
+                    // a redraw took one of the new file's before this event came (its slot is
+                    // then taken: forgetting it left the playback waiting for a frame the stream
+                    // would not read again)
                     self.stream_restarts = restarts;
-                    self.shown = None;
+                    if self.shown_restarts != restarts {
+                        self.shown = None;
+                    }
                     // its frames are new: a damaged one is news again, once
                     self.logged_read_errors.clear();
                     self.request_redraw();

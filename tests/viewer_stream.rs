@@ -120,34 +120,31 @@ fn rig_warning(
     open: bool,
     warns: Option<bool>,
 ) -> Rig {
-    rig_made(frames, grown, broken_from, capacity, open, warns, usize::MAX)
+    rig_of(capacity, open, |c| {
+        (c.frames, c.grown, c.broken_from, c.warns) = (frames, grown, broken_from, warns);
+    })
 }
 
-fn rig_made(
-    frames: usize,
-    grown: usize,
-    broken_from: usize,
-    capacity: usize,
-    open: bool,
-    warns: Option<bool>,
-    refused_from: usize,
-) -> Rig {
+/// A stream of a ring of `capacity` frames (its reader's gate open or not) over a [`Counting`]
+/// reader as `tweak` makes it from 5 frames that do not grow, none broken and nothing warned of.
+fn rig_of(capacity: usize, open: bool, tweak: impl FnOnce(&mut Counting)) -> Rig {
     let log = Arc::new(Mutex::new(Vec::new()));
     let gate = Arc::new(AtomicUsize::new(usize::from(open)));
-    let reader = Counting {
+    let mut reader = Counting {
         path: "counting.xyz".into(),
-        frames,
-        grown,
-        broken_from,
+        frames: 5,
+        grown: 5,
+        broken_from: usize::MAX,
         log: Arc::clone(&log),
         gate: Arc::clone(&gate),
-        warns,
+        warns: None,
         refreshes: 0,
         warnings: Vec::new(),
-        refused_from,
+        refused_from: usize::MAX,
         rewritten_at: usize::MAX,
         restarts: 0,
     };
+    tweak(&mut reader);
     let (tx, ready) = mpsc::channel();
     let tx = Mutex::new(tx);
     let stream = FrameStream::new(
@@ -332,32 +329,7 @@ fn refresh_picks_up_appended_frames() {
 /// it, where it had dropped it and waited for a frame the stream no longer reads.
 #[test]
 fn a_frame_taken_says_which_version_of_the_file_it_is_of() {
-    let log = Arc::new(Mutex::new(Vec::new()));
-    let gate = Arc::new(AtomicUsize::new(1));
-    let reader = Counting {
-        path: "counting.xyz".into(),
-        frames: 5,
-        grown: 5,
-        broken_from: usize::MAX,
-        log: Arc::clone(&log),
-        gate: Arc::clone(&gate),
-        warns: None,
-        refreshes: 0,
-        warnings: Vec::new(),
-        refused_from: usize::MAX,
-        rewritten_at: 1,
-        restarts: 0,
-    };
-    let (tx, ready) = mpsc::channel();
-    let tx = Mutex::new(tx);
-    let stream = FrameStream::new(
-        Box::new(reader),
-        2,
-        Box::new(move || {
-            let _ = tx.lock().unwrap().send(());
-        }),
-    );
-    let r = Rig { stream, log, gate, ready };
+    let r = rig_of(2, true, |c| c.rewritten_at = 1);
     r.wait_until(|s| s.has_frame(0));
     let mut f = Frame::default();
     assert_eq!(r.stream.take_frame(0, &mut f).map(|d| d.restarts), Some(0));
@@ -372,7 +344,7 @@ fn a_frame_taken_says_which_version_of_the_file_it_is_of() {
 /// told again (and counted as another restart) every second.
 #[test]
 fn a_file_written_again_with_another_atom_count_is_told_once() {
-    let r = rig_made(5, 5, usize::MAX, 2, true, None, 2);
+    let r = rig_of(2, true, |c| c.refused_from = 2);
     let refresh = |r: &Rig| {
         while r.ready.try_recv().is_ok() {}
         r.stream.refresh();

@@ -177,8 +177,9 @@ fn open_following(files: &[PathBuf], top: Option<&Path>) -> anyhow::Result<(Vec<
 }
 
 impl ViewArgs {
-    /// The viewer options these arguments ask for, the window starting at frame `start`.
-    pub fn options(&self, files: Vec<PathBuf>, start: usize) -> ViewerOptions {
+    /// The viewer options these arguments ask for, the window starting at frame `start` with the
+    /// positions of frame `first_frame` (`start`, or 0 where `start` could not be read).
+    pub fn options(&self, files: Vec<PathBuf>, start: usize, first_frame: usize) -> ViewerOptions {
         let (radius_mode, radius) = match self.radius {
             RadiusChoice::Fixed(r) => (RadiusMode::Fixed, r),
             RadiusChoice::Vdw(k) => (RadiusMode::VanDerWaals, crate::app::appearance::DEFAULT_RADIUS * k),
@@ -189,8 +190,7 @@ impl ViewArgs {
             version: self.shader,
             play: self.play,
             frame: start,
-            // (the frame read for the window to open with: `start` once it is read)
-            first_frame: 0,
+            first_frame,
             fps: self.fps,
             skip_frames: self.skip_frames,
             view: self.camera.choice(),
@@ -279,8 +279,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
         let file = system.trajectory.path().display();
         eprintln!("warning: --cell: frame {start} of {file} has no periodic cell (none given, or one of no volume)");
     }
-    let mut options = args.options(files, start);
-    options.first_frame = first_frame;
+    let mut options = args.options(files, start, first_frame);
     // the selection made at the frame the viewer starts at, as it is shown
     let shown = super::Shown::new(&args.shown, &system, start)?;
     options.selection_frame = args.shown.select_frame_in(system.trajectory.as_ref())?.unwrap_or(start);

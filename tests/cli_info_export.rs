@@ -808,8 +808,10 @@ fn frames_are_chosen_as_python_slices_choose_them() {
 }
 
 /// DCD numbers its frames ISTART + i × NSAVC: frames written backward (or unevenly) cannot be
-/// numbered so, and the file gives them no step and no time, saying so, where it wrote steps
-/// 450000, 450001, … and no time without a word. Frames in step keep theirs.
+/// numbered so, and the file numbers them 0, 1, 2, … with no time, saying so, where it wrote steps
+/// 450000, 450001, … and no time without a word. NSAVC is 1, never 0: CHARMM and NAMD never write
+/// 0, and MDAnalysis 2.11 cannot open a file that has it (a division by zero). Frames in step keep
+/// theirs.
 #[test]
 fn a_dcd_of_frames_out_of_step_gives_them_no_step() {
     let d = temp_dir("dcd-steps");
@@ -820,10 +822,22 @@ fn a_dcd_of_frames_out_of_step_gives_them_no_step() {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         (String::from_utf8_lossy(&o.stderr).into_owned(), json(&["info", "--json", s(&gro), s(&out)]))
     };
-    // backward: no time, and said
+    // backward: no time, and said; the header's ISTART 0, NSAVC 1, DELTA 0 (bytes 12, 16 and 44)
     let (err, v) = export("::-3");
-    assert!(err.contains("no step and no time"), "{err}");
+    assert!(err.contains("numbers them 0, 1, 2, … and gives them no time"), "{err}");
     assert!(v["time"].is_null(), "{v}");
+    let header = std::fs::read(&out).unwrap();
+    let word = |at: usize| <[u8; 4]>::try_from(&header[at..at + 4]).unwrap();
+    assert_eq!((i32::from_le_bytes(word(12)), i32::from_le_bytes(word(16))), (0, 1), "ISTART, NSAVC");
+    assert_eq!(f32::from_le_bytes(word(44)), 0.0, "DELTA");
+    let mut frame = Frame::default();
+    let system = io::open_system(Some(&gro), &out).unwrap();
+    let mut steps = Vec::new();
+    for i in 0..system.trajectory.frame_count() {
+        system.trajectory.read_frame(i, &mut frame).unwrap();
+        steps.push(frame.step);
+    }
+    assert_eq!(steps, [Some(0), Some(1), Some(2), Some(3)], "frames 9, 6, 3, 0 numbered anew");
     // every third frame, forward: 0 to 900 ps, as the XTC has them
     let (err, v) = export("::3");
     assert!(!err.contains("no step"), "{err}");

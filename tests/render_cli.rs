@@ -1049,15 +1049,17 @@ fn a_scene_smaller_than_an_angstrom_is_drawn_whole() {
 }
 
 /// The teaching stages fit their near plane to the atoms, not to the origin (only v0 draws there),
-/// and never past the nearest point of the atoms' box: a molecule at x = 10⁵ Å seen from 20 Å,
-/// and three atoms at the origin seen from 20 Å beside one 10⁵ Å away, cover in v1–v4 the pixels
-/// `best` covers (they were blank: the near plane lay 50–87 Å from the eye).
+/// and never past the nearest atom ahead of the eye: a molecule at x = 10⁵ Å seen from 20 Å,
+/// three atoms at the origin seen from 20 Å beside one 10⁵ Å away, and the same with the eye
+/// inside the box that the far one makes, cover in v1–v4 the pixels `best` covers (they were
+/// blank: the near plane lay 50–87 Å from the eye).
 #[test]
 fn the_teaching_stages_see_atoms_near_the_eye_far_from_the_origin() {
     let dir = temp("near-far");
     let scenes = [
         ("far.xyz", "3\nc\nC 100000 0 0\nO 100001.2 0 0\nN 100000 1.3 0.5\n", "100000,0,20", "100000,0,0"),
         ("outlier.xyz", "4\nc\nC 0 0 0\nO 1.2 0 0\nN 0 1.3 0.5\nC 100000 0 0\n", "0,0,20", "0,0,0"),
+        ("inside.xyz", "4\nc\nC 0 0 0\nO 1.2 0 0\nN 0 1.3 0.5\nC 100000 100000 100000\n", "0,0,20", "0,0,0"),
     ];
     for (name, text, eye, target) in scenes {
         let xyz = dir.path().join(name);

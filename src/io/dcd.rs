@@ -556,8 +556,10 @@ impl DcdWriter {
     fn patch_header(&self, file: &File) -> Result<()> {
         let path = &self.path;
         let (istart, nsavc, delta) = match self.first {
-            // frames whose steps do not grow evenly (a backward or uneven range of frames): none
-            _ if !self.even => (0, 0, 0.0),
+            // frames whose steps do not grow evenly (a backward or uneven range of frames): numbered
+            // 0, 1, 2, … with no time, as frames that come without steps are (NSAVC 0 would say
+            // "no step" to atomcast, but CHARMM and NAMD never write it, and MDAnalysis divides by it)
+            _ if !self.even => (0, 1, 0.0),
             [Some((s0, t0)), Some((s1, t1))] if s1 > s0 => {
                 (s0, s1 - s0, ((t1 - t0) / (s1 - s0) as f64 / AKMA_PS) as f32)
             }
@@ -581,12 +583,12 @@ impl DcdWriter {
     }
 
     /// Flush, and write the frame count, ISTART, NSAVC and DELTA into the header. Frames whose
-    /// steps do not grow evenly are said to lose them.
+    /// steps do not grow evenly are said to lose them (numbered 0, 1, 2, … instead, with no time).
     pub fn finish(mut self) -> Result<()> {
         if !self.even {
             log::warn!(
                 "{}: DCD numbers its frames ISTART + i × NSAVC, and these frames' steps do not grow evenly: \
-                 the file gives them no step and no time",
+                 the file numbers them 0, 1, 2, … and gives them no time",
                 self.path.display()
             );
         }

@@ -237,6 +237,8 @@ pub struct SphereRenderer {
     positions_capacity: usize,
     radii: Radii,
     bounds: Option<(DVec3, DVec3)>,
+    /// The centres last uploaded, kept to fit the near plane to the nearest atom ahead of the eye.
+    centres: Vec<[f32; 3]>,
     stats: RenderStats,
     pending_bytes: u64,
 }
@@ -306,6 +308,7 @@ impl SphereRenderer {
                 positions_capacity: 0,
                 radii: Radii::Uniform(DEFAULT_RADIUS),
                 bounds: None,
+                centres: Vec::new(),
                 stats: RenderStats { bytes_uploaded: template, ..RenderStats::default() },
                 pending_bytes: template,
             })
@@ -391,6 +394,8 @@ impl SphereRenderer {
         }
         self.positions_len = positions.len();
         self.bounds = bounds_of(positions);
+        self.centres.clear();
+        self.centres.extend_from_slice(positions);
         self.count_upload(bytes.len());
         self.stats.position_uploads += 1;
     }
@@ -410,34 +415,63 @@ impl SphereRenderer {
 
     /// Near and far planes that hold every proxy of the atoms last uploaded for `camera` (and, for
     /// `version` v0, its cube at the origin: the other stages draw nothing there).
+    ///
+    /// In perspective the near plane lies at the nearest proxy ahead of the eye, found atom by atom
+    /// (a box around all of them says nothing of where they lie: one far outlier makes it wide,
+    /// and from an eye inside it the near plane was put 10⁻³ of its size ahead, past the atoms by
+    /// the eye). It comes no closer than 10⁻³ of the farthest proxy ahead, for the depth buffer's
+    /// precision, unless an atom's sphere lies wholly between the two: such an atom is not cut.
     pub fn fitted_clip_planes(&self, camera: &Camera, version: ShaderVersion) -> (f64, f64) {
-        let pad = f64::from(self.max_radius()).max(0.5) * 3f64.sqrt() + 1e-3;
+        let max_radius = f64::from(self.max_radius());
+        let pad = max_radius.max(0.5) * 3f64.sqrt() + 1e-3;
         let origin = version == ShaderVersion::V0;
-        let (lo, hi) = match self.bounds {
-            Some((lo, hi)) if origin => (lo.min(DVec3::ZERO), hi.max(DVec3::ZERO)),
-            Some(bounds) => bounds,
-            None => (DVec3::ZERO, DVec3::ZERO),
-        };
-        let centre = (lo + hi) * 0.5;
-        let radius = (hi - lo).length() * 0.5 + pad;
-        let z = (centre - camera.eye).dot(camera.forward());
-        // no proxy lies nearer the eye than the box that holds them all (grown by the pad)
-        let outside = (lo - DVec3::splat(pad) - camera.eye).max(camera.eye - hi - DVec3::splat(pad)).max(DVec3::ZERO);
         match camera.projection {
             Projection::Perspective { .. } => {
-                // the depth buffer's precision asks for a near plane not too close (1e-3 of the
-                // scene's radius), but from an eye outside the box not past its nearest point
-                // (down to 1e-4 of the radius): a far outlier atom widens the scene, and the atoms
-                // by the eye must not be cut for it
-                let outside = outside.length();
-                let floor = if outside > 0.0 { outside.max(radius * 1e-4).min(radius * 1e-3) } else { radius * 1e-3 };
-                let floor = floor.max(1e-3);
-                let near = (z - radius).max(floor);
-                let far = (z + radius).max(near * 2.0);
-                (near, far)
+                let Some(ahead) = self.depths_ahead(camera, pad, max_radius, origin) else {
+                    return (0.1, 100.0); // nothing ahead of the eye: nothing to draw
+                };
+                let floor = (ahead.farthest * 1e-3).max(1e-3);
+                let floor = if ahead.nearest_sphere > 0.0 { floor.min(ahead.nearest_sphere).max(1e-3) } else { floor };
+                let near = ahead.nearest_proxy.max(floor);
+                (near, ahead.farthest.max(near * 2.0))
             }
-            Projection::Orthographic { .. } => (z - radius, (z + radius).max(z - radius + 1e-3)),
+            Projection::Orthographic { .. } => {
+                let (lo, hi) = match self.bounds {
+                    Some((lo, hi)) if origin => (lo.min(DVec3::ZERO), hi.max(DVec3::ZERO)),
+                    Some(bounds) => bounds,
+                    None => (DVec3::ZERO, DVec3::ZERO),
+                };
+                let centre = (lo + hi) * 0.5;
+                let radius = (hi - lo).length() * 0.5 + pad;
+                let z = (centre - camera.eye).dot(camera.forward());
+                (z - radius, (z + radius).max(z - radius + 1e-3))
+            }
         }
+    }
+
+    /// Along the view axis: the nearest proxy (`pad` around its centre) and sphere (`radius`) of
+    /// the atoms whose proxy reaches ahead of the eye, and the farthest proxy; `None` where none
+    /// does. `origin` counts a centre at the origin too (v0's cube).
+    fn depths_ahead(&self, camera: &Camera, pad: f64, radius: f64, origin: bool) -> Option<DepthsAhead> {
+        let forward = camera.forward();
+        let eye = camera.eye;
+        let origin = origin.then_some([0.0f32; 3]);
+        let mut ahead: Option<DepthsAhead> = None;
+        for c in self.centres.iter().chain(origin.iter()) {
+            let z = (DVec3::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2])) - eye).dot(forward);
+            if !(z + pad > 0.0 && z.is_finite()) {
+                continue; // behind the eye, or no number
+            }
+            let d = ahead.get_or_insert(DepthsAhead {
+                nearest_proxy: f64::INFINITY,
+                nearest_sphere: f64::INFINITY,
+                farthest: f64::NEG_INFINITY,
+            });
+            d.nearest_proxy = d.nearest_proxy.min(z - pad);
+            d.nearest_sphere = d.nearest_sphere.min(z - radius);
+            d.farthest = d.farthest.max(z + pad);
+        }
+        ahead
     }
 
     /// The projection [`SphereRenderer::draw`] draws `params` with (standard depth).
@@ -542,6 +576,13 @@ impl SphereRenderer {
         self.stats.bytes_uploaded += bytes as u64;
         self.pending_bytes += bytes as u64;
     }
+}
+
+/// What [`SphereRenderer::fitted_clip_planes`] needs of the atoms ahead of the eye (Å along the view).
+struct DepthsAhead {
+    nearest_proxy: f64,
+    nearest_sphere: f64,
+    farthest: f64,
 }
 
 fn bounds_of(positions: &[[f32; 3]]) -> Option<(DVec3, DVec3)> {

@@ -217,6 +217,54 @@ fn a_restarted_or_replaced_file_is_read_from_its_start() {
     restart_and_replace("dcd", 1e-4, |p| Box::new(DcdReader::open(p).unwrap()));
 }
 
+/// A followed file written again with frames of another atom count is refused, and the refusal
+/// kept while the file stays as it was (its inode, length and modification time): a follower asks
+/// once a second, and each asking indexed the whole file again to refuse it again. Bytes changed
+/// under the same length and time are not read (the same refusal comes back); a file written again
+/// with the first count is followed again.
+#[test]
+fn a_refused_file_is_not_indexed_again_until_it_changes() {
+    let dir = temp_dir("refused");
+    let cache = IndexCache::disabled();
+    let openers: [(&str, fn(&Path, &IndexCache) -> Box<dyn TrajectoryReader>); 5] = [
+        ("xtc", |p, c| Box::new(XtcReader::open_with(p, c, false).unwrap())),
+        ("trr", |p, c| Box::new(TrrReader::open_with(p, c, false).unwrap())),
+        ("dcd", |p, _| Box::new(DcdReader::open(p).unwrap())),
+        ("gro", |p, _| atomcast::io::open_trajectory(p).unwrap()),
+        ("xyz", |p, _| atomcast::io::open_trajectory(p).unwrap()),
+    ];
+    for (name, open) in openers {
+        let write = |p: &Path, frames: &[Frame]| {
+            let n = frames[0].positions.len();
+            let atom = atomcast::io::Atom { name: "C".into(), ..Default::default() };
+            let topology = atomcast::io::Topology { atoms: vec![atom; n], bonds: vec![] };
+            let mut w = atomcast::io::write::FrameWriter::create(p, n).unwrap();
+            frames.iter().for_each(|f| w.write_frame(&topology, f, "run").unwrap());
+            w.finish().unwrap();
+        };
+        let path = dir.path().join(format!("run.{name}"));
+        write(&path, &frames(30, 3));
+        let mut r = open(&path, &cache);
+        assert_eq!(r.frame_count(), 3, "{name}");
+        write(&path, &frames(31, 2));
+        let refused = r.refresh().unwrap_err().to_string();
+        assert!(refused.contains("31 atoms where it had 30"), "{name}: {refused}");
+        assert_eq!(r.refresh().unwrap_err().to_string(), refused, "{name}: asked again");
+        // the same length and time, other bytes: not read again
+        let when = std::fs::metadata(&path).unwrap().modified().unwrap();
+        let len = std::fs::metadata(&path).unwrap().len() as usize;
+        std::fs::write(&path, vec![b'x'; len]).unwrap();
+        std::fs::File::options().write(true).open(&path).unwrap().set_modified(when).unwrap();
+        assert_eq!(r.refresh().unwrap_err().to_string(), refused, "{name}: the file as it was refused");
+        // written again with the first count: followed again
+        write(&path, &frames(30, 2));
+        assert_eq!(r.refresh().unwrap(), 2, "{name}: written again with 30 atoms a frame");
+        let (got, want) = (read(r.as_ref(), 1), &frames(30, 2)[1]);
+        let moved = got.positions.iter().zip(&want.positions).map(|(p, q)| (0..3).map(|k| (p[k] - q[k]).abs()));
+        assert!(moved.flatten().all(|d| d <= 0.0051), "{name}: frame 1 as written");
+    }
+}
+
 /// Text trajectories are followed too (they were not: their frame count never changed): a real file
 /// written out bit by bit, often stopping in the middle of a line, shows at each refresh only whole
 /// frames, each the frame the whole file holds there, and all of them at the end; cut back to its

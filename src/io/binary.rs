@@ -357,6 +357,8 @@ pub struct Indexed {
     /// The first bytes of the last frame indexed (its header: step, time, …), as a refresh checks
     /// them: a file written again with frames of the same sizes moves no offset.
     last_header: Vec<u8>,
+    /// The last refresh's refusal, kept while the file stays as it was.
+    refusal: super::Refusal,
     probe: ProbeFn,
 }
 
@@ -387,6 +389,7 @@ impl Indexed {
             tail_damaged: false,
             restarts: 0,
             last_header: Vec::new(),
+            refusal: Default::default(),
             probe,
         };
         if let Some(cached) = cache.load(path, tag, min_frame_bytes)
@@ -494,6 +497,10 @@ impl Indexed {
     /// new frames from the middle of one. Frames of another atom count than before are an error,
     /// the index then empty.
     pub fn refresh(&mut self) -> Result<usize> {
+        if let Some(e) = self.refusal.again(&self.file.path) {
+            return Err(e);
+        }
+        self.refusal.clear();
         let replaced = self.file.replaced();
         if replaced {
             self.file = BinaryFile::open(&self.file.path)?;
@@ -515,10 +522,8 @@ impl Indexed {
                 let n = self.index.atoms;
                 self.index = super::index_cache::FrameIndex { atoms, ..Default::default() };
                 self.tail_warning = None;
-                return Err(Error::in_file(
-                    &self.file.path,
-                    format!("was written again, with frames of {n} atoms where it had {atoms}: open it again"),
-                ));
+                let what = format!("was written again, with frames of {n} atoms where it had {atoms}: open it again");
+                return Err(self.refusal.refuse(&self.file.path, what));
             }
         } else {
             self.scan(None, len);

@@ -52,6 +52,8 @@ pub struct DcdReader {
     /// The first bytes of the last frame counted (its cell and first coordinates), as a refresh
     /// checks them: a file written again with as many frames has the same size.
     last_bytes: Vec<u8>,
+    /// The last refresh's refusal, kept while the file stays as it was.
+    refusal: super::Refusal,
 }
 
 /// How many bytes of the last frame [`DcdReader`]'s refresh compares.
@@ -202,6 +204,7 @@ impl DcdReader {
             warnings: Vec::new(),
             restarts: 0,
             last_bytes: Vec::new(),
+            refusal: Default::default(),
         };
         me.count(file_len);
         me.last_bytes = me.last_frame_bytes();
@@ -410,6 +413,10 @@ impl TrajectoryReader for DcdReader {
         // cut shorter than the frames counted, or whose last frame changed, is another file's from
         // its first frame on
         let path = self.file.path().to_path_buf();
+        if let Some(e) = self.refusal.again(&path) {
+            return Err(e);
+        }
+        self.refusal.clear();
         let len = self.file.size()?;
         let restarted = self.file.replaced()
             || len < self.first + self.frames as u64 * self.frame_len
@@ -427,13 +434,11 @@ impl TrajectoryReader for DcdReader {
             }
             Ok(fresh) => {
                 self.frames = 0;
-                Err(Error::in_file(
-                    &path,
-                    format!(
-                        "was written again, with frames of {} atoms where it had {}: open it again",
-                        fresh.atoms, self.atoms
-                    ),
-                ))
+                let what = format!(
+                    "was written again, with frames of {} atoms where it had {}: open it again",
+                    fresh.atoms, self.atoms
+                );
+                Err(self.refusal.refuse(&path, what))
             }
             // a header still being written after a restart (shorter than the old one): no frame yet
             Err(_) if self.frames == 0 && std::fs::metadata(&path).is_ok_and(|m| m.len() < self.first) => Ok(0),

@@ -106,6 +106,43 @@ pub enum Location {
     File,
 }
 
+/// A followed file's refusal at a refresh (written again with frames of another atom count),
+/// kept with the file's identity, length and modification time: a refresh that finds the file as
+/// it was when refused gives the same error without indexing it again (a 215 MB GRO's scan is
+/// 65–73 ms, and a follower looks once a second), and any change to it is looked at anew.
+#[derive(Debug, Default)]
+pub(crate) struct Refusal {
+    kept: Option<(FileStamp, String)>,
+}
+
+/// A file as `stat` sees it: device, inode, length, modification time.
+type FileStamp = (u64, u64, u64, std::time::SystemTime);
+
+fn file_stamp(path: &Path) -> Option<FileStamp> {
+    use std::os::unix::fs::MetadataExt;
+    let m = std::fs::metadata(path).ok()?;
+    Some((m.dev(), m.ino(), m.len(), m.modified().ok()?))
+}
+
+impl Refusal {
+    /// The kept refusal again, where the file at `path` is as it was when refused.
+    pub(crate) fn again(&self, path: &Path) -> Option<Error> {
+        let (stamp, what) = self.kept.as_ref()?;
+        (file_stamp(path).as_ref() == Some(stamp)).then(|| Error::in_file(path, what.clone()))
+    }
+
+    /// Refuse the file at `path` as it is now, for `what`: the error to return.
+    pub(crate) fn refuse(&mut self, path: &Path, what: String) -> Error {
+        self.kept = file_stamp(path).map(|stamp| (stamp, what.clone()));
+        Error::in_file(path, what)
+    }
+
+    /// Forget it: the file was taken.
+    pub(crate) fn clear(&mut self) {
+        self.kept = None;
+    }
+}
+
 /// An input error. Its `Display` is `<what> (<path>:<line>)` or `<what> (<path>: byte <offset>)`.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {

@@ -520,6 +520,8 @@ pub struct Followed {
     seen: (u64, Option<std::time::SystemTime>),
     /// The first bytes of the last frame when a refresh last indexed it (none yet: empty).
     check: Vec<u8>,
+    /// The last refresh's refusal, kept while the file stays as it was.
+    refusal: super::Refusal,
 }
 
 /// What every text reader keeps of its file: its path, the file open, the atoms per frame, the
@@ -648,6 +650,10 @@ fn frame_check(file: &File, frame: Option<&FrameEntry>) -> Vec<u8> {
 /// (empty, or its first frame being written again) holds none. Returns the frame count.
 pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
     use std::os::unix::fs::MetadataExt;
+    if let Some(e) = me.index_mut().followed.refusal.again(path) {
+        return Err(e);
+    }
+    me.index_mut().followed.refusal.clear();
     let meta = std::fs::metadata(path).map_err(|e| Error::io(path, "cannot look at", e))?;
     let stamp = (meta.len(), meta.modified().ok());
     let (old_frames, atoms, restarts, replaced, rewritten) = {
@@ -707,16 +713,15 @@ pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
         return Ok(0);
     }
     if f.atoms != atoms {
+        let what = format!("was written again, with frames of {} atoms where it had {atoms}: open it again", f.atoms);
         forget_frames(me);
-        return Err(Error::in_file(
-            path,
-            format!("was written again, with frames of {} atoms where it had {atoms}: open it again", f.atoms),
-        ));
+        return Err(me.index_mut().followed.refusal.refuse(path, what));
     }
     f.followed = Followed {
         restarts: restarts + u64::from(restarted),
         seen: stamp,
         check: frame_check(&f.file, f.frames.last()),
+        refusal: Default::default(),
     };
     let n = f.frames.len();
     *me = fresh;

@@ -438,7 +438,8 @@ impl ChunkedPositions {
         }
         let codes = morton_order(positions, &starts, &in_run, bbox, rest);
         let t1 = t0.elapsed();
-        cut(positions, rest, &codes, in_runs, max_atoms, &mut ranges);
+        let grid = Grid { finest: (bbox.1 - bbox.0).max_element().max(1e-9) / f64::from((1u32 << MORTON_BITS) - 1) };
+        cut(positions, rest, &codes, in_runs, (max_atoms, grid), &mut ranges);
         ranges.sort_unstable();
         // each chunk's origin: one of its atoms (any point near them keeps the offsets small)
         let chunks: Vec<Chunk> = ranges
@@ -1435,24 +1436,49 @@ fn spread(v: u32) -> u32 {
     x
 }
 
+/// A chunk's atoms lie within this many Å of each other (the diagonal of their box), wherever
+/// they lie: an atom is drawn at its chunk's origin (one of its atoms) plus an f32 offset, whose
+/// rounding, 2⁻²⁴ of its length, stays below 4·10⁻⁶ Å so. A chunk cut by count alone held atoms
+/// any distance apart (51 atoms in one chunk, one of them 10⁶ Å from the rest: their offsets were
+/// rounded to 0.06 Å, and the image changed by pixels).
+pub const MAX_CHUNK_SPAN: f64 = 64.0;
+
+/// The grid the Morton codes quantize positions to: the side (Å) of its finest cell.
+#[derive(Clone, Copy)]
+struct Grid {
+    finest: f64,
+}
+
+impl Grid {
+    /// The longest distance between two atoms of a run whose codes lie from `first` to `last`
+    /// (sorted): the diagonal of the grid cell of the bits they share, grown by a group's reach
+    /// on either side (a group's atoms take its first atom's code).
+    fn span(self, first: u32, last: u32) -> f64 {
+        // the codes' top 3 × MORTON_BITS bits, x first: bits shared from the top, per axis
+        let shared = ((first ^ last).leading_zeros().saturating_sub(32 - 3 * MORTON_BITS)).min(3 * MORTON_BITS);
+        let side = |bits: u32| self.finest * f64::from(1u32 << (MORTON_BITS - bits.min(MORTON_BITS)));
+        let cell = DVec3::new(side((shared + 2) / 3), side((shared + 1) / 3), side(shared / 3));
+        cell.length() + 2.0 * GROUP_REACH
+    }
+}
+
 /// Cut the Morton-sorted `order` (whose first element sits at `offset` of the whole order; `codes`
-/// its codes) into runs of at most `max_atoms`, pushing (start, len) of each: at the middle plane of
-/// the grid cell that holds a run, or, for a run of equal codes, by median cuts.
+/// its codes) into runs of at most `max_atoms` within [`MAX_CHUNK_SPAN`], pushing (start, len) of
+/// each: at the middle plane of the grid cell that holds a run, or, for a run of equal codes, by
+/// median cuts.
 fn cut<P: Positions + ?Sized>(
     positions: &P,
     order: &mut [u32],
     codes: &[u32],
     offset: usize,
-    max_atoms: usize,
+    (max_atoms, grid): (usize, Grid),
     out: &mut Vec<(usize, usize)>,
 ) {
-    if order.len() <= max_atoms {
-        if !order.is_empty() {
-            out.push((offset, order.len()));
-        }
+    let (Some(&first), Some(&last)) = (codes.first(), codes.last()) else { return };
+    if order.len() <= max_atoms && grid.span(first, last) <= MAX_CHUNK_SPAN {
+        out.push((offset, order.len()));
         return;
     }
-    let (Some(&first), Some(&last)) = (codes.first(), codes.last()) else { return };
     if first == last {
         split(positions, order, offset, max_atoms, out);
         return;
@@ -1463,17 +1489,18 @@ fn cut<P: Positions + ?Sized>(
     let mid = codes.partition_point(|&c| c & bit == 0);
     let (left, right) = order.split_at_mut(mid);
     let (codes_left, codes_right) = codes.split_at(mid);
+    let limits = (max_atoms, grid);
     if mid.min(codes.len() - mid) >= PARALLEL_CUT {
         // the two halves on two cores (a million atoms: 4.3–4.6 ms on one, 3.1 on two)
         let mut right_out = Vec::new();
         rayon::join(
-            || cut(positions, left, codes_left, offset, max_atoms, out),
-            || cut(positions, right, codes_right, offset + mid, max_atoms, &mut right_out),
+            || cut(positions, left, codes_left, offset, limits, out),
+            || cut(positions, right, codes_right, offset + mid, limits, &mut right_out),
         );
         out.append(&mut right_out);
     } else {
-        cut(positions, left, codes_left, offset, max_atoms, out);
-        cut(positions, right, codes_right, offset + mid, max_atoms, out);
+        cut(positions, left, codes_left, offset, limits, out);
+        cut(positions, right, codes_right, offset + mid, limits, out);
     }
 }
 
@@ -1488,7 +1515,7 @@ fn bounds(points: impl Iterator<Item = DVec3>) -> Option<(DVec3, DVec3)> {
 }
 
 /// Median-split `order` (whose first element sits at `offset` of the whole order) into ranges of at
-/// most `max_atoms`, pushing (start, len) of each leaf.
+/// most `max_atoms` within [`MAX_CHUNK_SPAN`], pushing (start, len) of each leaf.
 fn split<P: Positions + ?Sized>(
     positions: &P,
     order: &mut [u32],
@@ -1496,15 +1523,15 @@ fn split<P: Positions + ?Sized>(
     max_atoms: usize,
     out: &mut Vec<(usize, usize)>,
 ) {
-    if order.len() <= max_atoms {
+    let at = |i: u32| positions.at(i as usize).unwrap_or(DVec3::ZERO);
+    let (lo, hi) = bounds(order.iter().map(|&i| at(i)).filter(|p| p.is_finite())).unwrap_or((DVec3::ZERO, DVec3::ZERO));
+    let extent = hi - lo;
+    if order.len() <= 1 || (order.len() <= max_atoms && extent.length() <= MAX_CHUNK_SPAN) {
         if !order.is_empty() {
             out.push((offset, order.len()));
         }
         return;
     }
-    let at = |i: u32| positions.at(i as usize).unwrap_or(DVec3::ZERO);
-    let (lo, hi) = bounds(order.iter().map(|&i| at(i)).filter(|p| p.is_finite())).unwrap_or((DVec3::ZERO, DVec3::ZERO));
-    let extent = hi - lo;
     let axis = if extent.x >= extent.y && extent.x >= extent.z {
         0
     } else if extent.y >= extent.z {

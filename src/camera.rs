@@ -43,10 +43,17 @@ fn scaled_direction(v: DVec3) -> DVec3 {
     if largest > 0.0 && largest.is_finite() { v / largest } else { v }
 }
 
+/// The least gap, Å, between a fitted eye and the sphere it frames: ten times the near plane of
+/// `best` (10⁻³ Å ahead of the eye). Framed from R / sin(φ/2), a sphere of 10⁻⁴ Å (or one at a
+/// field of 179°, 4·10⁻⁵ of its radius away) lay within the near plane and was cut away, the
+/// image blank.
+pub const FIT_CLEARANCE: f64 = 0.01;
+
 impl Camera {
     /// The fitted view of DESIGN.md §3: target at the centre of the bounding box `lo..hi`, eye on +Z,
     /// up +Y, vertical field 45°, distance R / sin(φ/2) with R half the box diagonal plus the largest
-    /// atom radius (1 Å where that is 0) and φ the smaller of the vertical and horizontal fields.
+    /// atom radius (1 Å where that is 0) and φ the smaller of the vertical and horizontal fields, but
+    /// never nearer the sphere than [`FIT_CLEARANCE`].
     pub fn fit(lo: DVec3, hi: DVec3, max_radius: f64, aspect: f64) -> Camera {
         Self::fit_with_fov(lo, hi, max_radius, aspect, DEFAULT_FOV_Y_DEG)
     }
@@ -61,7 +68,7 @@ impl Camera {
         let fov_y = fov_y_deg.to_radians();
         let fov_x = 2.0 * ((fov_y * 0.5).tan() * aspect).atan();
         let phi = fov_y.min(fov_x);
-        let distance = radius / (phi * 0.5).sin();
+        let distance = (radius / (phi * 0.5).sin()).max(radius + FIT_CLEARANCE);
         Camera {
             eye: target + DVec3::new(0.0, 0.0, distance),
             target,

@@ -1080,6 +1080,40 @@ fn the_teaching_stages_see_atoms_near_the_eye_far_from_the_origin() {
     }
 }
 
+/// A lone atom of any radius the command line takes (10⁻³ Å up), at any field of view it takes, is
+/// framed where the near plane leaves it whole: framed from R / sin(φ/2), an atom of 10⁻³ Å (the
+/// eye 1.6·10⁻³ Å from its surface, taken down to 10⁻⁶ Å then) or of 0.25 Å at 179° (10⁻⁵ Å)
+/// lay within best's near plane, 10⁻³ Å ahead of the eye, and the image was blank or cut. Each
+/// covers what the f64 reference covers from the fitted eye; a smaller radius is refused.
+#[test]
+fn a_lone_atom_of_any_size_is_framed_whole() {
+    let dir = temp("lone");
+    let xyz = dir.path().join("one.xyz");
+    std::fs::write(&xyz, "1\nc\nC 0 0 0\n").unwrap();
+    for (radius, fov) in [("1e-3", "45"), ("2e-3", "90"), ("0.25", "179"), ("1.2", "179")] {
+        let args = ["--radius", radius, "--fov", fov, "--size", "160x100", "--background", "1,0,1"];
+        let out = dir.path().join(format!("{radius}-{fov}.png"));
+        let (w, h, rgba) = rendered(&xyz, &args, &out);
+        let drawn: Vec<bool> = rgba.chunks_exact(4).map(|p| p[..3] != [255, 0, 255]).collect();
+        let r: f64 = radius.parse().unwrap();
+        let cam = Camera::fit_with_fov(DVec3::ZERO, DVec3::ZERO, r, 1.6, fov.parse().unwrap());
+        let want = reference::cast(&cam, w, h, &[DVec3::ZERO], Shape::Spheres(&[r]));
+        let covered = want.hits.iter().filter(|h| h.is_some()).count();
+        let differ = drawn.iter().zip(&want.hits).filter(|(d, h)| **d != h.is_some()).count();
+        assert!(
+            covered > 0 && differ * 20 <= covered,
+            "radius {radius} at {fov}°: {differ} of {covered} pixels differ"
+        );
+    }
+    let o = atomcast()
+        .args(["render", xyz.to_str().unwrap(), "--radius", "1e-4", "-o"])
+        .arg(dir.path().join("no.png"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("from 1e-3 to 1000"), "{err}");
+}
+
 /// At wide fields of view `best` covers what v4 (a cube proxy, its near plane fitted) covers: from
 /// inside a cube of 8 atoms at 160°, 170° and 179°, and an atom 75° off the axis at 170° (the near
 /// plane at 0.5 Å cut atoms the eye stood beside, whose centres lay behind it).

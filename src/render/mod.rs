@@ -82,9 +82,11 @@ impl Default for RadiusChoice {
 /// shaders' f32 arithmetic draws (their squares and products of radii overflowed from 1e9 Å).
 pub const MAX_RADIUS: f32 = 1000.0;
 
-/// The smallest radius (and van der Waals scale) taken: below it the shaders' squares of f32
-/// lengths lose every digit (a radius of 10⁻⁴⁶ Å is 0 in f32).
-pub const MIN_RADIUS: f32 = 1e-6;
+/// The smallest radius (and van der Waals scale) taken, Å: a point, far below any atom's, that a
+/// fitted view ([`crate::camera::FIT_CLEARANCE`] from its surface) still draws as a disc of
+/// pixels. Below it a lone atom is framed from so near that it is smaller than a pixel, and in f32
+/// the shaders' squares of its lengths lose their digits (10⁻⁴⁶ Å is 0).
+pub const MIN_RADIUS: f32 = 1e-3;
 
 /// The largest scale of van der Waals radii (the largest, ≈ 3 Å, then stays within [`MAX_RADIUS`]).
 pub const MAX_VDW_SCALE: f32 = 100.0;

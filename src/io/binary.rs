@@ -261,7 +261,11 @@ pub fn check_finite(path: &Path, at: u64, suspect: bool, positions: &[[f32; 3]])
         Some(atom) => Err(Error::at_byte(
             path,
             at,
-            format!("atom {} of this frame has a coordinate that is not a finite number", atom + 1),
+            format!(
+                "atom {} of this frame has a coordinate that is not a finite number of Å (NaN or infinite, or \
+                 past a 32-bit float once converted)",
+                atom + 1
+            ),
         )),
         None => Ok(()),
     }

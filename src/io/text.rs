@@ -203,11 +203,18 @@ pub fn shown(field: &[u8]) -> String {
     format!("\"{out}\"")
 }
 
-/// Parse three finite coordinates from three fields, or say which one is wrong.
+/// Parse three finite coordinates from three fields, or say which one is wrong: not a number, or
+/// one past what a 32-bit float holds (`1e39` is finite, but no f32).
 pub fn parse_xyz(fields: [&[u8]; 3]) -> std::result::Result<[f32; 3], String> {
     let mut out = [0.0f32; 3];
     for ((o, f), axis) in out.iter_mut().zip(fields).zip(["x", "y", "z"]) {
-        *o = parse_f32(f).ok_or_else(|| format!("{axis} coordinate is not a finite number: {}", shown(f)))?;
+        *o = match parse_f32(f) {
+            Some(v) => v,
+            None if parse_f64(f).is_some() => {
+                return Err(format!("{axis} coordinate does not fit a 32-bit float in Å: {}", shown(f)));
+            }
+            None => return Err(format!("{axis} coordinate is not a finite number: {}", shown(f))),
+        };
     }
     Ok(out)
 }
@@ -743,6 +750,16 @@ fn forget_frames<R: Reindex>(me: &mut R) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A coordinate past f32's range is said to be so, not "not a finite number" (`1e39` is one).
+    #[test]
+    fn a_coordinate_past_f32_is_told_apart_from_no_number() {
+        let e = parse_xyz([b"1", b"1e39", b"2"]).unwrap_err();
+        assert!(e.starts_with("y coordinate does not fit a 32-bit float in Å"), "{e}");
+        let e = parse_xyz([b"1", b"2", b"nan"]).unwrap_err();
+        assert!(e.starts_with("z coordinate is not a finite number"), "{e}");
+        assert_eq!(parse_xyz([b"1", b"-3.4e38", b"2"]), Ok([1.0, -3.4e38, 2.0]));
+    }
 
     #[test]
     fn lines_are_numbered_and_stripped() {

@@ -1080,6 +1080,26 @@ fn the_teaching_stages_see_atoms_near_the_eye_far_from_the_origin() {
     }
 }
 
+/// A cell 10⁸ Å wide (a GRO box of 10⁷ nm) seen from 10 Å off one of its edges: the edge runs
+/// across the whole image, in best and in v4 (handed to llvmpipe whole, its f32 clipping cut it at
+/// 180 of 200 pixels; the edges are clipped to the view in f64 first).
+#[test]
+fn a_huge_cells_edge_crosses_the_whole_image() {
+    let dir = temp("huge-cell");
+    let gro = dir.path().join("huge.gro");
+    std::fs::write(&gro, "cell test\n    1\n    1SOL     OW    1   2.500   2.500   0.500\n   1e7   1e7   1e7\n")
+        .unwrap();
+    for shader in ["best", "v4"] {
+        let args = ["--shader", shader, "--cell", "--size", "200x200", "--eye", "25,1,10", "--target", "25,1,0"];
+        let out = dir.path().join(format!("{shader}.png"));
+        let (w, _, rgba) = rendered(&gro, &[&args[..], &["--fov", "90"]].concat(), &out);
+        // the edge at y = z = 0 lies 1 Å below the eye, 10 Å ahead: NDC y −0.1, row 110
+        let row: Vec<&[u8]> = rgba.chunks_exact(4).skip(110 * w as usize).take(w as usize).collect();
+        let grey = row.iter().filter(|p| p[0] > 150 && p[0] == p[1] && p[1] == p[2]).count();
+        assert!(grey >= 198, "{shader}: the edge covers {grey} of the row's {w} pixels");
+    }
+}
+
 /// A lone atom of any radius the command line takes (10⁻³ Å up), at any field of view it takes, is
 /// framed where the near plane leaves it whole: framed from R / sin(φ/2), an atom of 10⁻³ Å (the
 /// eye 1.6·10⁻³ Å from its surface, taken down to 10⁻⁶ Å then) or of 0.25 Å at 179° (10⁻⁵ Å)

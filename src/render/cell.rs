@@ -2,7 +2,8 @@
 //! depth-tested against it, in the projection and depth convention of the renderer that drew them
 //! (standard depth for v0–v4, reversed-Z for `best`). The corners are taken relative to the eye in
 //! f64 on the CPU, as `best` takes its chunk origins, so the box is where the atoms are however far
-//! the system lies from the origin. Shaders: `shaders/cell/`.
+//! the system lies from the origin, and each edge is clipped to the view there
+//! ([`visible_edges`]). Shaders: `shaders/cell/`.
 //!
 //! The near and far planes are the atoms' (a cell much larger than the atoms, or a damaged one,
 //! must not take their depth precision), so the edges are drawn with depth clamping: a part beyond
@@ -52,6 +53,44 @@ impl CellBox {
 
 /// The twelve edges as pairs of [`CellBox::corners`]: corners that differ in one bit.
 const EDGES: [u16; 24] = [0, 1, 2, 3, 4, 5, 6, 7, 0, 2, 1, 3, 4, 6, 5, 7, 0, 4, 1, 5, 2, 6, 3, 7];
+
+/// How far past the image's sides [`visible_edges`] keeps an edge, as a share of the view's half
+/// width: a wide line's pixels at the border stay, and GL clips what is left.
+const SIDE_MARGIN: f64 = 0.05;
+
+/// The parts of `cell`'s twelve edges within the view of `camera` through `projection` (eye space
+/// to clip space), as pairs of eye-space points: each edge clipped in f64 against the image's four
+/// sides (grown by [`SIDE_MARGIN`]) and the eye's plane. An edge handed to GL whole, 10⁸ Å long
+/// beside an eye 10 Å from it, came out of llvmpipe's f32 clipping cut short.
+pub fn visible_edges(cell: &CellBox, camera: &Camera, projection: &glam::DMat4) -> Vec<[[f32; 3]; 2]> {
+    let rotation = DMat3::from_mat4(camera.view_rotation());
+    let eye = cell.corners().map(|c| rotation * (c - camera.eye));
+    let grown = 1.0 + SIDE_MARGIN;
+    // signed distances (clip space) inside the view: both sides along x and y, and ahead of the eye
+    let inside = |p: DVec3| {
+        let c = *projection * p.extend(1.0);
+        [grown * c.w + c.x, grown * c.w - c.x, grown * c.w + c.y, grown * c.w - c.y, c.w - 1e-9 * c.w.abs().max(1.0)]
+    };
+    EDGES
+        .chunks_exact(2)
+        .filter_map(|pair| {
+            let (a, b) = (*eye.get(usize::from(*pair.first()?))?, *eye.get(usize::from(*pair.get(1)?))?);
+            let (mut t0, mut t1) = (0.0f64, 1.0f64);
+            for (fa, fb) in inside(a).into_iter().zip(inside(b)) {
+                if fa < 0.0 && fb < 0.0 {
+                    return None;
+                }
+                if fa < 0.0 {
+                    t0 = t0.max(fa / (fa - fb));
+                } else if fb < 0.0 {
+                    t1 = t1.min(fa / (fa - fb));
+                }
+            }
+            let at = |t: f64| (a + (b - a) * t).as_vec3().to_array();
+            (t0 <= t1 && (a - b).is_finite()).then(|| [at(t0), at(t1)])
+        })
+        .collect()
+}
 
 /// The colour of the edges: a light grey, seen on the viewer's dark background and on black.
 pub const CELL_COLOUR: [f32; 3] = [0.75, 0.75, 0.75];
@@ -103,8 +142,8 @@ pub fn source() -> ShaderSource {
 pub struct CellLines {
     program: glow::Program,
     vao: glow::VertexArray,
-    corners: glow::Buffer,
-    edges: glow::Buffer,
+    /// The visible parts of the edges, two eye-space points each.
+    segments: glow::Buffer,
 }
 
 impl CellLines {
@@ -112,21 +151,25 @@ impl CellLines {
     pub fn new(gl: &glow::Context) -> Result<CellLines, String> {
         let program = build_program(gl, GlslHeader::for_context(gl), &source())?;
         unsafe {
-            let made = (gl.create_vertex_array(), gl.create_buffer(), gl.create_buffer());
-            let (Ok(vao), Ok(corners), Ok(edges)) = made else {
+            let made = (gl.create_vertex_array(), gl.create_buffer());
+            let (Ok(vao), Ok(segments)) = made else {
+                if let Ok(vao) = made.0 {
+                    gl.delete_vertex_array(vao);
+                }
+                if let Ok(b) = made.1 {
+                    gl.delete_buffer(b);
+                }
                 gl.delete_program(program);
                 return Err("cannot make the cell's buffers".into());
             };
             gl.bind_vertex_array(Some(vao));
-            gl.bind_buffer(glow::ARRAY_BUFFER, Some(corners));
-            gl.buffer_data_size(glow::ARRAY_BUFFER, 8 * 12, glow::DYNAMIC_DRAW);
+            gl.bind_buffer(glow::ARRAY_BUFFER, Some(segments));
+            gl.buffer_data_size(glow::ARRAY_BUFFER, (EDGES.len() * 12) as i32, glow::DYNAMIC_DRAW);
             gl.enable_vertex_attrib_array(0);
             gl.vertex_attrib_pointer_f32(0, 3, glow::FLOAT, false, 12, 0);
-            gl.bind_buffer(glow::ELEMENT_ARRAY_BUFFER, Some(edges));
-            gl.buffer_data_u8_slice(glow::ELEMENT_ARRAY_BUFFER, bytemuck::cast_slice(&EDGES), glow::STATIC_DRAW);
             gl.bind_vertex_array(None);
             gl.bind_buffer(glow::ARRAY_BUFFER, None);
-            Ok(CellLines { program, vao, corners, edges })
+            Ok(CellLines { program, vao, segments })
         }
     }
 
@@ -145,8 +188,11 @@ impl CellLines {
         projected: Projected,
         clip_control: Option<ClipControl>,
     ) {
-        let rotation = DMat3::from_mat4(camera.view_rotation());
-        let eye: [[f32; 3]; 8] = cell.corners().map(|c| (rotation * (c - camera.eye)).as_vec3().to_array());
+        let projection = glam::Mat4::from_cols_array(&projected.projection).as_dmat4();
+        let edges = visible_edges(cell, camera, &projection);
+        if edges.is_empty() {
+            return;
+        }
         unsafe {
             if projected.reversed
                 && let Some(cc) = clip_control
@@ -168,14 +214,14 @@ impl CellLines {
             gl.uniform_1_f32(loc("Shift").as_ref(), shift);
             gl.uniform_3_f32_slice(loc("Colour").as_ref(), &colour);
             gl.bind_vertex_array(Some(self.vao));
-            gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.corners));
-            gl.buffer_sub_data_u8_slice(glow::ARRAY_BUFFER, 0, bytemuck::cast_slice(&eye));
+            gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.segments));
+            gl.buffer_sub_data_u8_slice(glow::ARRAY_BUFFER, 0, bytemuck::cast_slice(&edges));
             gl.bind_buffer(glow::ARRAY_BUFFER, None);
             // the picking ids keep the atoms under the edges: a double-click on an edge over an
             // atom picks the atom
             gl.color_mask_draw_buffer(1, false, false, false, false);
             gl.line_width(line_width.max(1.0));
-            gl.draw_elements(glow::LINES, EDGES.len() as i32, glow::UNSIGNED_SHORT, 0);
+            gl.draw_arrays(glow::LINES, 0, 2 * edges.len() as i32);
             gl.line_width(1.0);
             gl.color_mask_draw_buffer(1, true, true, true, true);
             gl.bind_vertex_array(None);
@@ -205,8 +251,7 @@ impl CellLines {
     pub fn destroy(self, gl: &glow::Context) {
         unsafe {
             gl.delete_program(self.program);
-            gl.delete_buffer(self.corners);
-            gl.delete_buffer(self.edges);
+            gl.delete_buffer(self.segments);
             gl.delete_vertex_array(self.vao);
         }
     }
@@ -234,6 +279,57 @@ mod tests {
             assert!(seen.insert((i.min(j), i.max(j))));
         }
         assert_eq!(seen.len(), 12);
+    }
+
+    /// The edges handed to GL are the parts within the view, clipped in f64: a cell 10⁸ Å wide seen
+    /// from 10 Å off its edge keeps that edge across the whole image (it came out of llvmpipe cut
+    /// at 90 % of the width, handed over whole), an edge behind the eye is dropped, and a cell in
+    /// view keeps its twelve edges as they are.
+    #[test]
+    fn the_edges_are_clipped_to_the_view_in_f64() {
+        let camera = Camera {
+            eye: DVec3::new(25.0, 1.0, 10.0),
+            target: DVec3::new(25.0, 1.0, 0.0),
+            up: DVec3::Y,
+            projection: crate::camera::Projection::Perspective { fov_y_deg: 90.0 },
+        };
+        let projection = camera.projection_matrix(1.0, 0.1, 1e9);
+        let ndc = |p: [f32; 3]| {
+            let c = projection * DVec3::from_array(p.map(f64::from)).extend(1.0);
+            (c.x / c.w, c.y / c.w, c.w)
+        };
+        let huge = CellBox { origin: DVec3::ZERO, vectors: [DVec3::X * 1e8, DVec3::Y * 1e8, DVec3::Z * 1e8] };
+        let edges = visible_edges(&huge, &camera, &projection);
+        for [a, b] in &edges {
+            for (x, y, w) in [ndc(*a), ndc(*b)] {
+                assert!(
+                    w > 0.0 && x.abs() <= 1.0 + SIDE_MARGIN + 1e-6 && y.abs() <= 1.0 + SIDE_MARGIN + 1e-6,
+                    "{a:?} {b:?}"
+                );
+            }
+        }
+        // the edge along a at b = c = 0: from the left side of the image to past its right
+        let along_a = edges
+            .iter()
+            .map(|&[a, b]| (ndc(a), ndc(b)))
+            .find(|((_, ya, _), (_, yb, _))| (ya + 0.1).abs() < 1e-6 && (yb + 0.1).abs() < 1e-6);
+        let ((xa, _, _), (xb, _, _)) = along_a.unwrap_or_else(|| panic!("the edge along a: {edges:?}"));
+        assert!(xa.min(xb) <= -1.0 && xa.max(xb) >= 1.0, "{xa} … {xb}");
+        // the face at z = 10⁸ Å lies wholly behind the eye (at z = 10): none of its four edges is kept
+        let behind = edges.iter().flatten().filter(|p| p[2] > 0.0).count();
+        assert!(behind == 0 && edges.len() <= 8, "{behind} points behind the eye, {} edges", edges.len());
+        // a cell in view: every edge whole
+        let small = CellBox {
+            origin: DVec3::new(20.0, -4.0, -6.0),
+            vectors: [DVec3::X * 10.0, DVec3::Y * 10.0, DVec3::Z * 10.0],
+        };
+        let edges = visible_edges(&small, &camera, &projection);
+        assert_eq!(edges.len(), 12);
+        let rotation = DMat3::from_mat4(camera.view_rotation());
+        let corners = small.corners().map(|c| (rotation * (c - camera.eye)).as_vec3().to_array());
+        for ([a, b], pair) in edges.iter().zip(EDGES.chunks_exact(2)) {
+            assert_eq!((*a, *b), (corners[usize::from(pair[0])], corners[usize::from(pair[1])]));
+        }
     }
 
     #[test]

@@ -1396,6 +1396,9 @@ impl Viewer {
         let panel_px = (f64::from(actions.panel_right) * ppp).round().clamp(0.0, f64::from(w.saturating_sub(1)));
         if self.scene_left != panel_px as u32 {
             self.scene_left = panel_px as u32;
+            // the marks and the words over the scene were laid out for the old edge: once more
+            // (a resize gives the panel its width back in this run, and nothing else may come)
+            g.window.request_redraw();
             if !self.fitted_to_scene {
                 self.fit_view();
                 // the view the command line gave, in place of the fitted one's parts (once: R

@@ -1457,7 +1457,7 @@ impl Grid {
         // the codes' top 3 × MORTON_BITS bits, x first: bits shared from the top, per axis
         let shared = ((first ^ last).leading_zeros().saturating_sub(32 - 3 * MORTON_BITS)).min(3 * MORTON_BITS);
         let side = |bits: u32| self.finest * f64::from(1u32 << (MORTON_BITS - bits.min(MORTON_BITS)));
-        let cell = DVec3::new(side((shared + 2) / 3), side((shared + 1) / 3), side(shared / 3));
+        let cell = DVec3::new(side(shared.div_ceil(3)), side((shared + 1) / 3), side(shared / 3));
         cell.length() + 2.0 * GROUP_REACH
     }
 }

@@ -226,7 +226,8 @@ fn a_restarted_or_replaced_file_is_read_from_its_start() {
 fn a_refused_file_is_not_indexed_again_until_it_changes() {
     let dir = temp_dir("refused");
     let cache = IndexCache::disabled();
-    let openers: [(&str, fn(&Path, &IndexCache) -> Box<dyn TrajectoryReader>); 5] = [
+    type Opener = fn(&Path, &IndexCache) -> Box<dyn TrajectoryReader>;
+    let openers: [(&str, Opener); 5] = [
         ("xtc", |p, c| Box::new(XtcReader::open_with(p, c, false).unwrap())),
         ("trr", |p, c| Box::new(TrrReader::open_with(p, c, false).unwrap())),
         ("dcd", |p, _| Box::new(DcdReader::open(p).unwrap())),

@@ -1,7 +1,7 @@
-//! A trajectory fitted onto a reference frame, as `gmx trjconv -fit rot+trans`, VMD's RMSD
-//! trajectory tool's *Align* and PyMOL's `intra_fit` fit it: at every frame the rotation and
-//! translation that bring the chosen atoms closest to where they were at the reference frame (least
-//! squares, equal weights) move every atom, so that a protein stays put while its water flows past.
+//! A trajectory fitted onto a reference frame, as VMD's RMSD trajectory tool's *Align* and PyMOL's
+//! `intra_fit` fit it (`gmx trjconv -fit rot+trans` the same, but weighing the atoms by mass): at
+//! every frame the rotation and translation that bring the chosen atoms closest to where they were
+//! at the reference frame (least squares, equal weights) move every atom, so that a protein stays put while its water flows past.
 //! No GL in here.
 //!
 //! The rotation is Kabsch's, found in Horn's quaternion form (J. Opt. Soc. Am. A 4, 629, 1987):

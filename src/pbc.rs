@@ -1,5 +1,5 @@
-//! Molecules made whole across the periodic cell, as `gmx trjconv -pbc mol` and VMD's `pbc unwrap`
-//! show them: a simulation writes each atom wrapped into the cell, so a molecule that crosses a face
+//! Molecules made whole across the periodic cell, as `gmx trjconv -pbc whole` and VMD's `pbc
+//! unwrap` show them: a simulation writes each atom wrapped into the cell, so a molecule that crosses a face
 //! shows in pieces on opposite sides. No GL and no file reading here.
 //!
 //! A molecule is a run of consecutive atoms ([`Molecules::of`]): one residue, or a chain of protein
@@ -133,8 +133,10 @@ pub fn make_whole(positions: &mut [[f32; 3]], cell: [[f32; 3]; 3], molecules: &M
 /// Move every molecule of `molecules` by whole cell vectors to its periodic image whose centre
 /// (the mean of its atoms) lies nearest `centre` (Å), then move every atom so that `centre` comes
 /// to the middle of the cell (its corner at `origin`, as LAMMPS's `xlo ylo zlo` and XYZ's `Origin=`
-/// put it; 0 for GROMACS's): as `gmx trjconv -pbc mol -center -ur compact`, once the molecules
-/// are whole ([`make_whole`] first). So the system fills the cell's compact shape (a rhombic
+/// put it; 0 for GROMACS's): much as `gmx trjconv -pbc mol -center -ur compact`, once the
+/// molecules are whole ([`make_whole`] first), which centres the group's bounding box instead and
+/// takes each molecule's centre of mass (a TIP4P water's massless site moves its mean, not its
+/// centre of mass, so a few waters near the boundary take the other image). So the system fills the cell's compact shape (a rhombic
 /// dodecahedron's, for adk) around what was at `centre`, and the cell drawn holds it. Nothing
 /// moves where the cell is degenerate; a molecule with an atom whose position is not a number
 /// keeps its image.

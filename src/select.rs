@@ -198,6 +198,35 @@ fn compare_words(op: &str, text: &str, value: &str) -> bool {
     }
 }
 
+/// A number typed against values held as f32s (coordinates, temperature factors), which stand for
+/// the decimals a file wrote: a value compares as the shortest decimal that reads back as it. So
+/// `z == 10.88` matches the atom whose file says 10.880 (its f32 is not the double 10.88), and
+/// `x > 2.9999999` the atom at 3.000 (the typed number, rounded to the f32 nearest it, was 3 and
+/// matched none), as VMD, which compares the file's numbers as doubles, has them.
+struct F32Bound {
+    typed: f64,
+    nearest: f32,
+    /// The shortest decimal of `nearest`, as a double.
+    decimal: f64,
+}
+
+impl F32Bound {
+    fn new(typed: f64) -> F32Bound {
+        let nearest = typed as f32;
+        let decimal = nearest.to_string().parse().unwrap_or(f64::from(nearest));
+        F32Bound { typed, nearest, decimal }
+    }
+
+    /// Whether `value OP` the number typed holds: where `value` is not the f32 the number rounds
+    /// to, the two order as the f32s do (rounding keeps order); where it is, as their decimals.
+    fn compare(&self, op: &str, value: f32) -> bool {
+        match value == self.nearest {
+            true => compare(op, self.decimal, self.typed),
+            false => compare(op, f64::from(value), f64::from(self.nearest)),
+        }
+    }
+}
+
 /// Whether `value OP bound` holds for the comparison `op` (one of [`COMPARISONS`]).
 fn compare(op: &str, value: f64, bound: f64) -> bool {
     match op {
@@ -622,21 +651,19 @@ impl<'a> Parser<'a> {
                     atoms.iter().enumerate().map(|(i, a)| ranges.iter().any(|r| r.contains(&value(i, a)))).collect()
                 }
             }
-            // the values are f32s as read: the number typed is taken as the f32 nearest it, so that
-            // `z == 10.88` matches the atom whose file says 10.880
+            // the values are f32s as read, compared as the decimals the file wrote ([`F32Bound`])
             "beta" => {
                 let (op, bound) = self.comparison(t, true)?.ok_or_else(|| self.error_at(t, "needs a comparison"))?;
-                let bound = f64::from(bound as f32);
-                atoms.iter().map(|a| compare(op, f64::from(a.beta), bound)).collect()
+                let bound = F32Bound::new(bound);
+                atoms.iter().map(|a| bound.compare(op, a.beta)).collect()
             }
             "x" | "y" | "z" => {
                 let (op, bound) = self.comparison(t, true)?.ok_or_else(|| self.error_at(t, "needs a comparison"))?;
-                let bound = f64::from(bound as f32);
+                let bound = F32Bound::new(bound);
                 let axis = usize::from(t.text == "y") + 2 * usize::from(t.text == "z");
                 self.moves = true;
-                (0..atoms.len())
-                    .map(|i| atom_at(self.positions, i).is_some_and(|p| compare(op, p[axis], bound)))
-                    .collect()
+                let at = |i: usize| self.positions.get(i).and_then(|p| p.get(axis)).copied().filter(|v| v.is_finite());
+                (0..atoms.len()).map(|i| at(i).is_some_and(|v| bound.compare(op, v))).collect()
             }
             _ => {
                 let what = match t.text {
@@ -1776,9 +1803,10 @@ mod tests {
         }
     }
 
-    /// A coordinate or temperature factor is compared as read, in f32, with the f32 nearest the
-    /// number typed: the atom at x = 10.88 in its file is `x == 10.88` and `x <= 10.88` (10.88 in
-    /// f64 lies below the f32 10.88 was read as).
+    /// A coordinate or temperature factor is compared as the decimal its file wrote: the atom at
+    /// x = 10.88 in its file is `x == 10.88` and `x <= 10.88` (10.88 in f64 lies below the f32
+    /// 10.88 was read as), and the atom at 3.000 is `x > 2.9999999` and not `x == 3.0000001`,
+    /// though both numbers round to its f32 (taken as that f32, the first matched none).
     #[test]
     fn coordinates_and_beta_compare_with_the_number_as_read() {
         let mut t = small();
@@ -1793,6 +1821,17 @@ mod tests {
         assert_eq!(at("z != 49.469"), Vec::<u32>::new());
         assert_eq!(at("beta = 40.81"), [3]);
         assert_eq!(at("x > 1e300 or x < -1e300"), Vec::<u32>::new());
+        let three: Vec<[f32; 3]> = vec![[3.0, 0.0, 0.0], [2.5, 0.0, 0.0], [3.5, 0.0, 0.0]];
+        let at = |text: &str| Selection::parse(text, &t, &three, None).unwrap().atoms().to_vec();
+        assert_eq!((2.9999999f64 as f32, 3.0000001f64 as f32), (3.0, 3.0), "the case this test is about");
+        assert_eq!(at("x > 2.9999999"), [0, 2]);
+        assert_eq!(at("x <= 2.9999999"), [1]);
+        assert_eq!(at("x == 3.0000001"), Vec::<u32>::new());
+        assert_eq!(at("x < 3.0000001"), [0, 1]);
+        assert_eq!(at("x >= 3"), [0, 2]);
+        t.atoms[1].beta = 3.0;
+        let at = |text: &str| Selection::parse(text, &t, &three, None).unwrap().atoms().to_vec();
+        assert_eq!(at("beta > 2.9999999"), [1, 3]);
     }
 
     #[test]

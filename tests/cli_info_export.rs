@@ -410,7 +410,7 @@ fn export_update_selection_makes_a_within_selection_again_at_each_frame() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("--select"), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
-/// `export --whole` makes the molecules whole across the cell, as `gmx trjconv -pbc mol` does: in
+/// `export --whole` makes the molecules whole across the cell, as `gmx trjconv -pbc whole` does: in
 /// adk_oplsaa's frames the protein crosses the rhombic dodecahedron's faces. As the file gives them,
 /// some protein atom lies more than 30 Å from the atom before it (a jump through the cell); made
 /// whole, none lies more than 12 Å from it. The waters, which GROMACS wrote whole, stay whole (each
@@ -457,7 +457,7 @@ fn export_whole_joins_the_molecules_that_cross_the_cell() {
     }
 }
 
-/// `--center protein` on adk's rhombic dodecahedron, as `gmx trjconv -pbc mol -center -ur compact`:
+/// `--center protein` on adk's rhombic dodecahedron, much as `gmx trjconv -pbc mol -center -ur compact`:
 /// at each frame written the protein's centre is the middle of the cell, and every molecule (the
 /// protein, each water, each ion: a residue here) lies at its periodic image nearest it, whole.
 /// Checked with the test's own arithmetic on the GRO that export wrote (nm, 3 decimals): no image

@@ -529,7 +529,7 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
         ui.add_enabled(has_cell, egui::Checkbox::new(cell, "periodic cell (C)"))
             .on_disabled_hover_text("the file gives no periodic cell");
         ui.add_enabled(has_cell, egui::Checkbox::new(whole, "whole molecules (W)"))
-            .on_hover_text("molecules that cross the cell's faces in one piece, as gmx trjconv -pbc mol")
+            .on_hover_text("molecules that cross the cell's faces in one piece, as gmx trjconv -pbc whole")
             .on_disabled_hover_text("the file gives no periodic cell");
         if has_cell {
             ui.horizontal(|ui| {
@@ -538,7 +538,7 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
                     .add(egui::TextEdit::singleline(&mut state.center).hint_text("as in the file").desired_width(110.0))
                     .on_hover_text(
                         "an expression (--center): each molecule in its periodic image nearest the centre of \
-                         these atoms, and that centre in the middle of the cell, as gmx trjconv -pbc mol \
+                         these atoms, and that centre in the middle of the cell, much as gmx trjconv -pbc mol \
                          -center -ur compact; whole molecules go on with it",
                     );
                 // where it lies, for a test that types into it through the X server
@@ -618,7 +618,7 @@ pub fn show_contents(ui: &mut egui::Ui, state: &mut PanelState, now: Instant) ->
                     .add(egui::TextEdit::singleline(&mut state.fit_atoms).hint_text("nothing").desired_width(130.0))
                     .on_hover_text(
                         "an expression (--fit): every frame turned and moved so that these atoms lie as close \
-                         as they can to where they lie at the frame shown now, as gmx trjconv -fit rot+trans; \
+                         as they can to where they lie at the frame shown now (equal weights, as VMD's RMSD tool); \
                          empty: no fit",
                     );
                 // where it lies, for a test that types into it through the X server

@@ -323,19 +323,22 @@ pub struct ShownArgs {
         allow_hyphen_values = true
     )]
     pub select_frame: Option<isize>,
-    /// Make molecules whole across the periodic cell (as `gmx trjconv -pbc mol`): a molecule that
-    /// crosses a face shows in one piece.
+    /// Make molecules whole across the periodic cell (as `gmx trjconv -pbc whole` and VMD's `pbc
+    /// unwrap`: each molecule's first atom stays where the file put it): a molecule that crosses a
+    /// face shows in one piece.
     #[arg(long)]
     pub whole: bool,
-    /// Put every molecule in its periodic image nearest the centre of the atoms this selection
-    /// matches, molecules made whole first (as `gmx trjconv -pbc mol -center -ur compact`): the
-    /// protein in one piece in the middle of its water. Needs a cell.
+    /// Put every molecule in its periodic image nearest the centre (the mean position) of the atoms
+    /// this selection matches, molecules made whole first, and that centre in the middle of the
+    /// cell: the protein in one piece in the middle of its water, much as `gmx trjconv -pbc mol
+    /// -center -ur compact` puts it (which centres the group's bounding box, and takes each
+    /// molecule's centre of mass). Needs a cell.
     #[arg(long, value_name = "EXPRESSION")]
     pub center: Option<String>,
     /// Fit every frame onto the first frame shown (or `--fit-frame`) over the atoms this
-    /// selection matches: the rotation and translation that bring them closest (least squares)
-    /// move every atom, as `gmx trjconv -fit rot+trans` and VMD's RMSD trajectory tool do. After
-    /// `--whole` and `--center`.
+    /// selection matches: the rotation and translation that bring them closest (least squares,
+    /// equal weights) move every atom, as VMD's RMSD trajectory tool does (`gmx trjconv -fit
+    /// rot+trans` weighs them by mass). After `--whole` and `--center`.
     #[arg(long, value_name = "EXPRESSION")]
     pub fit: Option<String>,
     /// The frame `--fit` fits onto (from 0; `-1` the last, as in Python) [default: the first frame

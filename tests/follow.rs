@@ -266,6 +266,45 @@ fn a_refused_file_is_not_indexed_again_until_it_changes() {
     }
 }
 
+/// A job that restarts empties its file first: frames of another atom count written after that,
+/// found at a later look than the emptying, are refused as well (an XTC or TRR took them, the
+/// index being empty: "frame 8 of 10" of a 10-atom file under a 3341-atom topology, and every draw
+/// failed), and frames of the first count after them are followed again.
+#[test]
+fn frames_of_another_count_after_the_file_was_emptied_are_refused() {
+    let dir = temp_dir("emptied");
+    let cache = IndexCache::disabled();
+    type Opener = fn(&Path, &IndexCache) -> Box<dyn TrajectoryReader>;
+    let openers: [(&str, Opener); 4] = [
+        ("xtc", |p, c| Box::new(XtcReader::open_with(p, c, false).unwrap())),
+        ("trr", |p, c| Box::new(TrrReader::open_with(p, c, false).unwrap())),
+        ("dcd", |p, _| Box::new(DcdReader::open(p).unwrap())),
+        ("gro", |p, _| atomcast::io::open_trajectory(p).unwrap()),
+    ];
+    for (name, open) in openers {
+        let write = |p: &Path, frames: &[Frame]| {
+            let n = frames[0].positions.len();
+            let atom = atomcast::io::Atom { name: "C".into(), ..Default::default() };
+            let topology = atomcast::io::Topology { atoms: vec![atom; n], bonds: vec![] };
+            let mut w = atomcast::io::write::FrameWriter::create(p, n).unwrap();
+            frames.iter().for_each(|f| w.write_frame(&topology, f, "run").unwrap());
+            w.finish().unwrap();
+        };
+        let path = dir.path().join(format!("run.{name}"));
+        write(&path, &frames(30, 4));
+        let mut r = open(&path, &cache);
+        std::fs::write(&path, b"").unwrap();
+        assert_eq!(r.refresh().unwrap(), 0, "{name}: emptied");
+        write(&path, &frames(10, 3));
+        let e = r.refresh().unwrap_err().to_string();
+        assert!(e.contains("10 atoms where it had 30"), "{name}: {e}");
+        assert_eq!((r.frame_count(), r.atom_count()), (0, 30), "{name}");
+        write(&path, &frames(30, 2));
+        assert_eq!(r.refresh().unwrap(), 2, "{name}: the first count again");
+        assert_eq!(read(r.as_ref(), 1).positions.len(), 30, "{name}");
+    }
+}
+
 /// Text trajectories are followed too (they were not: their frame count never changed): a real file
 /// written out bit by bit, often stopping in the middle of a line, shows at each refresh only whole
 /// frames, each the frame the whole file holds there, and all of them at the end; cut back to its

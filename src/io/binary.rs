@@ -517,20 +517,22 @@ impl Indexed {
                 || !matches!(probe(&self.file, at, len), Ok(Probe::Frame { len: n, atoms })
                     if at + n <= self.index.end && atoms == self.index.atoms)
         }) || self.last_frame_header() != self.last_header;
+        let atoms = self.index.atoms;
         if replaced || len < self.index.end || moved {
-            let atoms = self.index.atoms;
             self.index = super::index_cache::FrameIndex { atoms, ..Default::default() };
             self.restarts += 1;
-            self.scan(None, len);
-            if self.index.atoms != atoms {
-                let n = self.index.atoms;
-                self.index = super::index_cache::FrameIndex { atoms, ..Default::default() };
-                self.tail_warning = None;
-                let what = format!("was written again, with frames of {n} atoms where it had {atoms}: open it again");
-                return Err(self.refusal.refuse(&self.file.path, what));
-            }
-        } else {
-            self.scan(None, len);
+        }
+        self.scan(None, len);
+        // frames of another system, whether found by the restart's scan or by a later one (a file
+        // emptied by its job's restart, and its first new frames found at the next look: the scan
+        // of an empty index takes their count)
+        if self.index.atoms != atoms {
+            let n = self.index.atoms;
+            self.index = super::index_cache::FrameIndex { atoms, ..Default::default() };
+            self.tail_warning = None;
+            self.last_header = Vec::new();
+            let what = format!("was written again, with frames of {n} atoms where it had {atoms}: open it again");
+            return Err(self.refusal.refuse(&self.file.path, what));
         }
         self.last_header = self.last_frame_header();
         Ok(self.index.offsets.len())

@@ -305,6 +305,36 @@ fn frames_of_another_count_after_the_file_was_emptied_are_refused() {
     }
 }
 
+/// A followed text file opened while its last line is being written holds that frame back until
+/// a refresh finds the line ended: opened as it stood, the XYZ's last `-30.374`, written as far
+/// as `-3`, drew its atom at −3 Å, and when the line was done the frame's bytes no longer were
+/// what had been read: a restart was said ("written again from its start?") where none was.
+#[test]
+fn a_followed_text_file_opened_mid_line_holds_its_last_frame_back() {
+    let data = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data"));
+    let source = std::fs::read_to_string(data.join("2r9r-1b.xyz")).unwrap();
+    let lines: Vec<&str> = source.lines().take(2 * 1286).collect();
+    let whole = lines.join("\n") + "\n";
+    let dir = temp_dir("mid-line");
+    let path = dir.path().join("run.xyz");
+    // the last number cut two characters in, no newline
+    let last = lines[2 * 1286 - 1];
+    let z = last.split_whitespace().nth(3).unwrap();
+    let cut = whole.len() - 1 - (z.len() - 2);
+    std::fs::write(&path, &whole[..cut]).unwrap();
+    let mut r = atomcast::io::open_trajectory(&path).unwrap();
+    assert_eq!(r.frame_count(), 2, "opened as it stands");
+    assert!(r.hold_unfinished_last_frame());
+    assert_eq!(r.frame_count(), 1, "the frame being written is held back");
+    assert!(!r.hold_unfinished_last_frame(), "the first frame is whole");
+    assert_eq!(r.refresh().unwrap(), 1, "still mid-line");
+    std::fs::write(&path, &whole).unwrap();
+    assert_eq!(r.refresh().unwrap(), 2, "its line ended");
+    assert_eq!(r.restarts(), 0, "no restart");
+    let want: f32 = z.parse().unwrap();
+    assert_eq!(read(r.as_ref(), 1).positions.last().map(|p| p[2]), Some(want));
+}
+
 /// Text trajectories are followed too (they were not: their frame count never changed): a real file
 /// written out bit by bit, often stopping in the middle of a line, shows at each refresh only whole
 /// frames, each the frame the whole file holds there, and all of them at the end; cut back to its

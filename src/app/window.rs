@@ -466,7 +466,11 @@ impl Viewer {
 
     /// Show `system`, opened from `files` (its first frame read into `first`), in place of what
     /// this window shows ([`Viewer::open`]).
-    fn show_system(&mut self, files: &[PathBuf], system: System, first: Frame) {
+    fn show_system(&mut self, files: &[PathBuf], mut system: System, first: Frame) {
+        if self.state.follow && system.trajectory.frame_count() > 1 {
+            // a last frame still being written waits for a refresh ([`crate::cli::view`] too)
+            system.trajectory.hold_unfinished_last_frame();
+        }
         let p = &self.state.playback;
         let playing = p.is_playing();
         let options = ViewerOptions {

@@ -151,8 +151,17 @@ pub fn open(files: &[PathBuf], top: Option<&Path>) -> anyhow::Result<(Vec<PathBu
 /// ([`crate::io::waiting::Waiting`]), the reason said on the terminal. A trajectory that opens
 /// with frames gets [`open`]'s answer (atom counts that differ, say).
 fn open_following(files: &[PathBuf], top: Option<&Path>) -> anyhow::Result<(Vec<PathBuf>, System, Frame)> {
-    let opened = open(files, top);
-    let Err(e) = opened else { return opened };
+    let e = match open(files, top) {
+        Ok((files, mut system, first)) => {
+            // a last frame still being written (its last line not ended: `-3` of `-30.374`) waits
+            // for a refresh, as refresh leaves a new one; the first frame, the structure, stays
+            if system.trajectory.frame_count() > 1 {
+                system.trajectory.hold_unfinished_last_frame();
+            }
+            return Ok((files, system, first));
+        }
+        Err(e) => e,
+    };
     let Ok((Some(topology), trajectory)) = crate::io::split_files(files, top) else { return Err(e) };
     // a topology that names its atoms (a bare trajectory as the first file is refused as `open`
     // refuses it)

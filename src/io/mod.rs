@@ -533,6 +533,13 @@ pub trait TrajectoryReader: Send + Sync {
     fn restarts(&self) -> u64 {
         0
     }
+    /// For a file followed as a simulation writes it: leave out a last frame its writer may not be
+    /// done with (a text file's last line not ended yet, or a model its end closes), as
+    /// [`TrajectoryReader::refresh`] leaves one out, until a refresh finds it whole. Returns
+    /// whether one was left out. The default: none (a binary reader indexes whole frames only).
+    fn hold_unfinished_last_frame(&mut self) -> bool {
+        false
+    }
 }
 
 /// Iterate over every frame of a reader in order.

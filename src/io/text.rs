@@ -630,6 +630,9 @@ macro_rules! answered_by_index {
         fn restarts(&self) -> u64 {
             self.index.followed.restarts
         }
+        fn hold_unfinished_last_frame(&mut self) -> bool {
+            $crate::io::text::hold_unfinished(self)
+        }
     };
 }
 pub(crate) use answered_by_index;
@@ -705,15 +708,8 @@ pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
         || rewritten
         || f.frames.len() < old_frames.len()
         || old_frames.iter().zip(f.frames.iter()).any(|(a, b)| a != b);
-    if (restarted || f.frames.len() > old_frames.len())
-        && let Some(&last) = f.frames.last()
-    {
-        // its own last byte, read now: the writer may have added to it since the file was measured
-        let mut end = [0u8; 1];
-        let ends_line = last.len > 0 && f.file.read_at(&mut end, last.offset + last.len - 1).is_ok_and(|n| n == 1);
-        if open_end || !ends_line || end[0] != b'\n' {
-            f.frames.pop();
-        }
+    if (restarted || f.frames.len() > old_frames.len()) && last_frame_unfinished(f, open_end) {
+        f.frames.pop();
     }
     if f.frames.is_empty() {
         forget_frames(me);
@@ -733,6 +729,33 @@ pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
     let n = f.frames.len();
     *me = fresh;
     Ok(n)
+}
+
+/// Whether `index`'s last frame may still be being written: its last line not ended (read now,
+/// its own last byte: the writer may have added to it since the file was measured), or the frame
+/// closed only by the end of the file (`open_end`: a PDB model before its ENDMDL).
+fn last_frame_unfinished(index: &Index, open_end: bool) -> bool {
+    let Some(&last) = index.frames.last() else { return false };
+    let mut end = [0u8; 1];
+    let read = last.len > 0 && index.file.read_at(&mut end, last.offset + last.len - 1).is_ok_and(|n| n == 1);
+    open_end || !read || end[0] != b'\n'
+}
+
+/// For a file followed as it is written: leave out its last frame where it may be unfinished
+/// ([`last_frame_unfinished`]), as [`refresh`] leaves out a new one, until a refresh finds it
+/// whole. Opened as it stood, a followed XYZ whose last `-30.374` was written as far as `-3` drew
+/// that atom at −3 Å, and the frame's bytes changed under it when the line was done: "written
+/// again from its start?". Returns whether a frame was left out.
+pub fn hold_unfinished<R: Reindex>(me: &mut R) -> bool {
+    let open_end = me.last_open();
+    let index = me.index_mut();
+    if !last_frame_unfinished(index, open_end) {
+        return false;
+    }
+    index.frames.pop();
+    index.followed.seen = (0, None);
+    index.followed.check = frame_check(&index.file, index.frames.last());
+    true
 }
 
 /// No frame left to read (the file cut, or holding another system): a restart where there were

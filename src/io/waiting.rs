@@ -3,7 +3,6 @@
 //! frame until a refresh finds the file whole enough to open; from then on it is that file's own
 //! reader. No GL here.
 
-use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
@@ -79,9 +78,10 @@ impl TrajectoryReader for Waiting {
         self.opened.as_ref().and_then(|r| r.damaged_tail())
     }
     /// Until the file opens: try to open it, which fails while it is missing, empty or its first
-    /// frame is not whole (nothing then: still waiting), and succeeds once a frame is. A text file
-    /// is tried only once it ends with a whole line (a writer in the middle of a number has not
-    /// written the frame), and atoms that are not the topology's are taken for a frame still being
+    /// frame is not whole (nothing then: still waiting), and succeeds once a frame is. A text file's
+    /// last frame is left out while its last line is not ended
+    /// ([`TrajectoryReader::hold_unfinished_last_frame`]: a writer in the middle of a number has
+    /// not written the frame), and atoms that are not the topology's are taken for a frame still being
     /// written while the file changes, and refused (once) once it stays as it is. Then the file's
     /// own refresh.
     fn refresh(&mut self) -> Result<usize> {
@@ -92,11 +92,17 @@ impl TrajectoryReader for Waiting {
         let Ok(meta) = std::fs::metadata(&self.path) else { return Ok(0) };
         let stamp = (meta.len(), meta.modified().ok(), meta.ino());
         let settled = self.seen.replace(stamp) == Some(stamp);
-        let text = matches!(self.format, Format::Xyz | Format::Pdb | Format::Gro | Format::LammpsDump);
-        if meta.len() == 0 || self.refused == Some(stamp) || (text && !ends_with_a_whole_line(&self.path)) {
+        if meta.len() == 0 || self.refused == Some(stamp) {
             return Ok(0);
         }
-        let Ok(reader) = open_trajectory(&self.path) else { return Ok(0) };
+        // the whole frames it holds (a text file's last, its line not ended, is left for later:
+        // waiting for the whole file to end a line, a writer mostly mid-line when looked at was
+        // never taken)
+        let Ok(mut reader) = open_trajectory(&self.path) else { return Ok(0) };
+        reader.hold_unfinished_last_frame();
+        if reader.frame_count() == 0 {
+            return Ok(0);
+        }
         if reader.atom_count() != self.atoms {
             if !settled {
                 return Ok(0);
@@ -114,17 +120,9 @@ impl TrajectoryReader for Waiting {
     fn restarts(&self) -> u64 {
         self.opened.as_ref().map_or(0, |r| r.restarts())
     }
-}
-
-/// Whether the file's last byte ends a line.
-fn ends_with_a_whole_line(path: &Path) -> bool {
-    let mut last = [0u8; 1];
-    std::fs::File::open(path)
-        .and_then(|mut f| {
-            f.seek(SeekFrom::End(-1))?;
-            f.read_exact(&mut last)
-        })
-        .is_ok_and(|()| last[0] == b'\n')
+    fn hold_unfinished_last_frame(&mut self) -> bool {
+        self.opened.as_mut().is_some_and(|r| r.hold_unfinished_last_frame())
+    }
 }
 
 #[cfg(test)]
@@ -155,5 +153,30 @@ mod tests {
         w.read_frame(0, &mut f).unwrap();
         let z: f32 = lines[1285].split_whitespace().nth(3).unwrap().parse().unwrap();
         assert_eq!(f.positions.last().map(|p| p[2]), Some(z));
+    }
+
+    /// Whole frames, and the next being written (cut inside a line), are taken at once: the whole
+    /// ones (the file was opened only once it ended a line, so a writer mostly caught mid-line was
+    /// never taken), and the cut one once its line ends.
+    #[test]
+    fn whole_frames_before_one_being_written_are_taken() {
+        let source = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/2r9r-1b.xyz"))
+            .unwrap_or_default();
+        let lines: Vec<&str> = source.lines().take(3 * 1286).collect();
+        assert_eq!(lines.len(), 3 * 1286, "2r9r-1b.xyz holds three frames of 1,284 atoms");
+        let whole = lines.join("\n") + "\n";
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("traj.xyz");
+        let mut w = Waiting::new(&path, 1284).unwrap();
+        // two frames and the third's last line cut inside its last number
+        std::fs::write(&path, &whole[..whole.len() - 4]).unwrap();
+        assert_eq!(w.refresh().ok(), Some(2), "the two whole frames");
+        std::fs::write(&path, &whole).unwrap();
+        assert_eq!(w.refresh().ok(), Some(3), "the third once its line ends");
+        let mut f = Frame::default();
+        w.read_frame(2, &mut f).unwrap();
+        let z: f32 = lines[3 * 1286 - 1].split_whitespace().nth(3).unwrap().parse().unwrap();
+        assert_eq!(f.positions.last().map(|p| p[2]), Some(z));
+        assert_eq!(w.restarts(), 0, "no restart: the frames taken stayed as they were");
     }
 }

@@ -335,6 +335,48 @@ fn a_followed_text_file_opened_mid_line_holds_its_last_frame_back() {
     assert_eq!(read(r.as_ref(), 1).positions.last().map(|p| p[2]), Some(want));
 }
 
+/// DCD has no magic number, and its frames are counted from the file's size: rubbish appended to
+/// it was counted as frames (a followed file showed "frame 5 of 11" and failed at frame 10). The
+/// frames whose record markers are not a frame's are left out, said once as damage, as XTC and TRR
+/// say theirs. A restarted job's header, or its first frame, still being written is a quiet wait
+/// (it was "3341 atoms need 40172 bytes a frame, but the file holds only 5000 bytes of frames").
+#[test]
+fn a_dcd_leaves_out_rubbish_appended_and_waits_for_a_first_frame() {
+    let dir = temp_dir("dcd-rubbish");
+    let path = dir.path().join("run.dcd");
+    let want = frames(40, 6);
+    let mut w = DcdWriter::create(&path, 40, true).unwrap();
+    for f in &want[..4] {
+        w.write_frame(f).unwrap();
+    }
+    w.flush().unwrap();
+    let mut r = DcdReader::open(&path).unwrap();
+    assert_eq!(r.frame_count(), 4);
+    assert!(r.damaged_tail().is_none());
+    let frame_bytes = std::fs::metadata(&path).unwrap().len() / 4; // about a frame's size
+    let rubbish: Vec<u8> = (0..2 * frame_bytes + 17).map(|i| (i * 7919 % 251) as u8).collect();
+    std::fs::OpenOptions::new().append(true).open(&path).unwrap().write_all(&rubbish).unwrap();
+    assert_eq!(r.refresh().unwrap(), 4, "the rubbish is no frame");
+    let said = r.damaged_tail().map(str::to_string).unwrap_or_default();
+    assert!(said.contains("record markers") && said.contains("run.dcd"), "{said}");
+    assert!(close(&read(&r, 3), &want[3], 1e-4));
+    // opened afresh, the same
+    let fresh = DcdReader::open(&path).unwrap();
+    assert_eq!(fresh.frame_count(), 4);
+    assert!(fresh.warnings().iter().any(|w| w.contains("record markers")), "{:?}", fresh.warnings());
+
+    // a restart: the file written again from its start, its first frame not whole yet
+    let mut w = DcdWriter::create(&path, 40, true).unwrap();
+    w.write_frame(&want[0]).unwrap();
+    w.flush().unwrap();
+    let len = std::fs::metadata(&path).unwrap().len();
+    let bytes = std::fs::read(&path).unwrap();
+    std::fs::write(&path, &bytes[..len as usize - 100]).unwrap();
+    assert_eq!(r.refresh().unwrap(), 0, "its first frame being written: a wait, no error");
+    std::fs::write(&path, &bytes).unwrap();
+    assert_eq!(r.refresh().unwrap(), 1, "the first frame whole");
+}
+
 /// Text trajectories are followed too (they were not: their frame count never changed): a real file
 /// written out bit by bit, often stopping in the middle of a line, shows at each refresh only whole
 /// frames, each the frame the whole file holds there, and all of them at the end; cut back to its

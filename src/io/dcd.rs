@@ -54,6 +54,9 @@ pub struct DcdReader {
     last_bytes: Vec<u8>,
     /// The last refresh's refusal, kept while the file stays as it was.
     refusal: super::Refusal,
+    /// Bytes at the end that the size counted as frames but whose record markers are no frame's
+    /// (rubbish appended): what was said of them ([`TrajectoryReader::damaged_tail`]).
+    damage: Option<String>,
 }
 
 /// How many bytes of the last frame [`DcdReader`]'s refresh compares.
@@ -205,10 +208,57 @@ impl DcdReader {
             restarts: 0,
             last_bytes: Vec::new(),
             refusal: Default::default(),
+            damage: None,
         };
         me.count(file_len);
+        // rubbish appended is counted by the size: the frames from the end whose record markers
+        // are not a frame's are none (no magic number says so; the markers of each take 6–8 reads)
+        let mut whole = me.frames;
+        while whole > 0 && !me.frame_markers_hold(whole - 1) {
+            whole -= 1;
+        }
+        me.cut_frames_at(whole);
         me.last_bytes = me.last_frame_bytes();
         Ok(me)
+    }
+
+    /// Whether frame `k`'s record markers are where and what the header says: 48 around its unit
+    /// cell, 4 × the atoms around each coordinate record.
+    fn frame_markers_hold(&self, k: usize) -> bool {
+        let at = self.first + k as u64 * self.frame_len;
+        let coordinates = 4 * self.atoms as u64;
+        let cell = if self.has_cell { 56 } else { 0 };
+        let records = (self.frame_len - cell) / (8 + coordinates);
+        let mut marks = Vec::with_capacity(2 + 2 * records as usize);
+        if self.has_cell {
+            marks.extend([(at, 48), (at + 52, 48)]);
+        }
+        for r in 0..records {
+            let start = at + cell + r * (8 + coordinates);
+            marks.extend([(start, coordinates), (start + 4 + coordinates, coordinates)]);
+        }
+        marks.into_iter().all(|(offset, want)| {
+            let mut m = [0u8; 4];
+            self.file.read_exact_at(&mut m, offset).is_ok() && u64::try_from(self.endian.i32(m)).ok() == Some(want)
+        })
+    }
+
+    /// Keep the first `whole` frames where more were counted: the next is damage, said as the
+    /// other readers say it, and a followed file goes no further there.
+    fn cut_frames_at(&mut self, whole: usize) {
+        if whole >= self.frames {
+            return;
+        }
+        let at = self.first + whole as u64 * self.frame_len;
+        let e = Error::at_byte(
+            self.file.path(),
+            at,
+            format!("no frame of this file: its record markers are not those of {} atoms", self.atoms),
+        );
+        let said = format!("{e}: this frame and everything after it are ignored");
+        self.frames = whole;
+        self.warnings.push(said.clone());
+        self.damage = Some(said);
     }
 
     fn count(&mut self, file_len: u64) {
@@ -407,6 +457,9 @@ impl TrajectoryReader for DcdReader {
     fn restarts(&self) -> u64 {
         self.restarts
     }
+    fn damaged_tail(&self) -> Option<&str> {
+        self.damage.as_deref()
+    }
     fn refresh(&mut self) -> Result<usize> {
         // the header read again (a running NAMD updates its frame count there, and a restarted
         // job writes it anew), and the frames counted from the size; a file replaced at its path,
@@ -427,9 +480,15 @@ impl TrajectoryReader for DcdReader {
             self.frames = 0;
             self.last_bytes.clear();
         }
+        let counted = self.frames;
         match DcdReader::open(&path) {
             Ok(fresh) if fresh.atoms == self.atoms => {
                 *self = DcdReader { restarts: self.restarts, ..fresh };
+                // the frames new since the last look, each checked (rubbish followed by frames)
+                if let Some(bad) = (counted..self.frames).find(|&k| !self.frame_markers_hold(k)) {
+                    self.cut_frames_at(bad);
+                    self.last_bytes = self.last_frame_bytes();
+                }
                 Ok(self.frames)
             }
             Ok(fresh) => {
@@ -440,8 +499,14 @@ impl TrajectoryReader for DcdReader {
                 );
                 Err(self.refusal.refuse(&path, what))
             }
-            // a header still being written after a restart (shorter than the old one): no frame yet
-            Err(_) if self.frames == 0 && std::fs::metadata(&path).is_ok_and(|m| m.len() < self.first) => Ok(0),
+            // a header, or the first frame after it, still being written after a restart: no frame
+            // yet (the old header's layout: one of another system is refused once it is whole)
+            Err(_)
+                if self.frames == 0
+                    && std::fs::metadata(&path).is_ok_and(|m| m.len() < self.first + self.frame_len) =>
+            {
+                Ok(0)
+            }
             Err(e) => Err(e),
         }
     }

@@ -32,6 +32,9 @@ struct Counting {
     /// At this refresh, the file is found written again with frames of the same atom count
     rewritten_at: usize,
     restarts: u64,
+    /// The frames from `broken_from` read again once a restart was found (a restarted job's file
+    /// read at the old frames' places, before the restart was seen)
+    heals: bool,
 }
 
 impl TrajectoryReader for Counting {
@@ -56,7 +59,7 @@ impl TrajectoryReader for Counting {
         frame.positions.clear();
         frame.positions.resize(3, [index as f32, 0.0, 0.0]);
         frame.time = Some(index as f64 * 2.0);
-        if index >= self.broken_from {
+        if index >= self.broken_from && !(self.heals && self.restarts > 0) {
             return Err(atomcast::io::Error::in_file(&self.path, format!("no frame {index}")));
         }
         Ok(())
@@ -143,6 +146,7 @@ fn rig_of(capacity: usize, open: bool, tweak: impl FnOnce(&mut Counting)) -> Rig
         refused_from: usize::MAX,
         rewritten_at: usize::MAX,
         restarts: 0,
+        heals: false,
     };
     tweak(&mut reader);
     let (tx, ready) = mpsc::channel();
@@ -433,6 +437,37 @@ fn failing_frames_are_reported_once_and_not_retried() {
     r.stream.request(6, 1, false);
     r.wait_until(|s| s.has_failed(6));
     assert_eq!((tries(6), tries(7)), (2, 1), "{:?}", r.log.lock().unwrap());
+}
+
+/// A followed file's frame that cannot be read is told only once the reader has looked at the
+/// file again: where the file was written anew meanwhile (a restarted job's, read at the old
+/// frames' places) the failure is no news, and the restart is told; where it was not, the failure
+/// is told as it was (it was said in red at once, until the next look a second later told of the
+/// restart).
+#[test]
+fn a_followed_files_frame_that_fails_is_told_once_the_file_was_looked_at() {
+    for restart in [true, false] {
+        let r = rig_of(2, false, |c| {
+            (c.broken_from, c.heals) = (0, true);
+            c.rewritten_at = if restart { 1 } else { usize::MAX };
+        });
+        r.stream.set_following(true);
+        r.gate.store(1, Ordering::SeqCst);
+        let tries = || r.log.lock().unwrap().iter().filter(|&&k| k == 0).count();
+        if restart {
+            r.wait_until(|s| s.has_frame(0));
+            assert_eq!(r.stream.take_error(), None, "the failure of the old file's frame is no news");
+            let notice = r.stream.take_notice().unwrap_or_default();
+            assert!(notice.contains("written again from its start"), "{notice:?}");
+            assert_eq!(tries(), 2, "read, failed, the file looked at, read again");
+        } else {
+            r.wait_until(|s| s.has_failed(0) && s.has_failed(1));
+            let e = r.stream.take_error().unwrap_or_default();
+            assert!(e.contains("no frame 0"), "{e:?}");
+            assert_idle(&r);
+            assert_eq!(tries(), 1, "tried once");
+        }
+    }
 }
 
 /// A followed trajectory that does not exist yet ([`atomcast::io::waiting::Waiting`]) holds no

@@ -47,6 +47,11 @@ struct State {
     ring: Vec<Slot>,
     spare: Vec<Frame>,
     failed: Vec<(usize, String)>,
+    /// Whether the file is followed ([`FrameStream::set_following`]).
+    following: bool,
+    /// A followed file's frames that could not be read, not told until a refresh says whether the
+    /// file was written again meanwhile (their bytes then another file's: no error).
+    unconfirmed: Vec<(usize, String)>,
     error: Option<String>,
     /// The frame whose read [`State::error`] tells of, where it tells of one.
     error_frame: Option<usize>,
@@ -181,6 +186,8 @@ impl FrameStream {
                 ring: Vec::with_capacity(capacity),
                 spare: Vec::new(),
                 failed: Vec::new(),
+                following: false,
+                unconfirmed: Vec::new(),
                 error: None,
                 error_frame: None,
                 refresh: false,
@@ -292,6 +299,14 @@ impl FrameStream {
         self.shared.lock().frame_count
     }
 
+    /// Whether the file is followed: a frame of it that cannot be read is then told only once the
+    /// reader has looked at the file again and found it not written anew (a restarted job's file
+    /// read at the old frames' places failed there, said in red until the next look told of the
+    /// restart).
+    pub fn set_following(&self, on: bool) {
+        self.shared.lock().following = on;
+    }
+
     /// Ask the reader thread to look for frames appended to the file (follow mode).
     pub fn refresh(&self) {
         self.shared.lock().refresh = true;
@@ -396,6 +411,17 @@ fn run_reader(shared: &Shared, notify: &Notify) {
             if let Some(said) = follow_damage(&mut s, damage) {
                 (s.error, s.error_frame) = (Some(said), None);
             }
+            // the reads that failed since the last look: another file's bytes where it restarted,
+            // else failures of this one
+            let unconfirmed = std::mem::take(&mut s.unconfirmed);
+            if !restarted {
+                for (index, e) in unconfirmed {
+                    if s.error.is_none() {
+                        (s.error, s.error_frame) = (Some(e.clone()), Some(index));
+                    }
+                    s.failed.push((index, e));
+                }
+            }
             if restarted {
                 // the frames held are another file's: none is kept, and none has failed yet (an
                 // error of one of them not yet told is no news of this file)
@@ -440,6 +466,12 @@ fn run_reader(shared: &Shared, notify: &Notify) {
                 } else {
                     s.spare.push(frame);
                 }
+            }
+            Err(e) if s.following => {
+                // the file may have been written again since the last look: look first
+                s.unconfirmed.push((index, e.to_string()));
+                s.refresh = true;
+                s.spare.push(frame);
             }
             Err(e) => {
                 s.failed.push((index, e.to_string()));

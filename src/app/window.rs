@@ -1629,6 +1629,7 @@ impl Viewer {
             }
             self.next_shader_poll = Some(now + SHADER_POLL);
         }
+        self.stream.set_following(self.state.follow);
         if self.state.follow {
             let t = *self.next_refresh.get_or_insert(now + FOLLOW_POLL);
             if now >= t {

@@ -377,6 +377,50 @@ fn a_dcd_leaves_out_rubbish_appended_and_waits_for_a_first_frame() {
     assert_eq!(r.refresh().unwrap(), 1, "the first frame whole");
 }
 
+/// A followed file deleted (a job cleaning up before it writes the file anew) keeps its frames,
+/// read through the file held open, in every format (XTC and TRR did; GRO and DCD said "cannot
+/// look at … No such file" in red at every look), and a file written again at the path is one
+/// restart, not two (a GRO counted one as it found no frame, and another at the next look).
+#[test]
+fn a_deleted_file_keeps_its_frames_and_its_successor_is_one_restart() {
+    let dir = temp_dir("deleted");
+    let cache = IndexCache::disabled();
+    type Opener = fn(&Path, &IndexCache) -> Box<dyn TrajectoryReader>;
+    let openers: [(&str, Opener); 5] = [
+        ("xtc", |p, c| Box::new(XtcReader::open_with(p, c, false).unwrap())),
+        ("trr", |p, c| Box::new(TrrReader::open_with(p, c, false).unwrap())),
+        ("dcd", |p, _| Box::new(DcdReader::open(p).unwrap())),
+        ("gro", |p, _| atomcast::io::open_trajectory(p).unwrap()),
+        ("xyz", |p, _| atomcast::io::open_trajectory(p).unwrap()),
+    ];
+    for (name, open) in openers {
+        let write = |p: &Path, frames: &[Frame]| {
+            let n = frames[0].positions.len();
+            let atom = atomcast::io::Atom { name: "C".into(), ..Default::default() };
+            let topology = atomcast::io::Topology { atoms: vec![atom; n], bonds: vec![] };
+            let mut w = atomcast::io::write::FrameWriter::create(p, n).unwrap();
+            frames.iter().for_each(|f| w.write_frame(&topology, f, "run").unwrap());
+            w.finish().unwrap();
+        };
+        let path = dir.path().join(format!("run.{name}"));
+        let want = frames(30, 6);
+        write(&path, &want[..4]);
+        let mut r = open(&path, &cache);
+        std::fs::remove_file(&path).unwrap();
+        assert_eq!(r.refresh().unwrap(), 4, "{name}: deleted, the frames read stay");
+        assert_eq!(r.restarts(), 0, "{name}");
+        let moved = read(r.as_ref(), 3).positions;
+        assert!(moved.iter().zip(&want[3].positions).all(|(p, q)| (0..3).all(|k| (p[k] - q[k]).abs() <= 0.0051)));
+        // a new file at the path: first empty, then two frames
+        std::fs::write(&path, b"").unwrap();
+        assert_eq!(r.refresh().unwrap(), 0, "{name}: the new file holds no frame yet");
+        write(&path, &want[4..6]);
+        assert_eq!(r.refresh().unwrap(), 2, "{name}: its frames");
+        assert_eq!(r.refresh().unwrap(), 2, "{name}: looked at again");
+        assert_eq!(r.restarts(), 1, "{name}: one restart");
+    }
+}
+
 /// Text trajectories are followed too (they were not: their frame count never changed): a real file
 /// written out bit by bit, often stopping in the middle of a line, shows at each refresh only whole
 /// frames, each the frame the whole file holds there, and all of them at the end; cut back to its

@@ -469,6 +469,11 @@ impl TrajectoryReader for DcdReader {
         if let Some(e) = self.refusal.again(&path) {
             return Err(e);
         }
+        if std::fs::metadata(&path).is_err_and(|e| e.kind() == std::io::ErrorKind::NotFound) {
+            // deleted: the frames read stay readable through the file held open (as XTC's and
+            // TRR's do), until a file comes back at the path
+            return Ok(self.frames);
+        }
         self.refusal.clear();
         let len = self.file.size()?;
         let restarted = self.file.replaced()

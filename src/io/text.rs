@@ -664,7 +664,13 @@ pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
         return Err(e);
     }
     me.index_mut().followed.refusal.clear();
-    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, "cannot look at", e))?;
+    let meta = match std::fs::metadata(path) {
+        Ok(meta) => meta,
+        // deleted (a job cleaning up, or about to write it anew): the frames read stay readable
+        // through the file held open, as an XTC's do, until a file comes back at the path
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(me.index_mut().frames.len()),
+        Err(e) => return Err(Error::io(path, "cannot look at", e)),
+    };
     let stamp = (meta.len(), meta.modified().ok());
     let (old_frames, atoms, restarts, replaced, rewritten) = {
         let p = me.index_mut();
@@ -704,10 +710,13 @@ pub fn refresh<R: Reindex>(me: &mut R, path: &Path) -> Result<usize> {
     };
     let open_end = fresh.last_open();
     let f = fresh.index_mut();
-    let restarted = replaced
-        || rewritten
-        || f.frames.len() < old_frames.len()
-        || old_frames.iter().zip(f.frames.iter()).any(|(a, b)| a != b);
+    // (no frame held, none is lost: a file that came back after one of no frame, or none, is no
+    // restart again; it was counted as its frames were dropped)
+    let restarted = !old_frames.is_empty()
+        && (replaced
+            || rewritten
+            || f.frames.len() < old_frames.len()
+            || old_frames.iter().zip(f.frames.iter()).any(|(a, b)| a != b));
     if (restarted || f.frames.len() > old_frames.len()) && last_frame_unfinished(f, open_end) {
         f.frames.pop();
     }

@@ -48,6 +48,27 @@ fn close(a: &Frame, b: &Frame, tol: f32) -> bool {
         && a.positions.iter().zip(&b.positions).all(|(p, q)| (0..3).all(|k| (p[k] - q[k]).abs() <= tol))
 }
 
+/// Write `frames` to `p` whole, as the file's extension names the format (atoms named C, so that
+/// the text formats' readers take them as carbon).
+fn write_whole(p: &Path, frames: &[Frame]) {
+    let n = frames[0].positions.len();
+    let atom = atomcast::io::Atom { name: "C".into(), ..Default::default() };
+    let topology = atomcast::io::Topology { atoms: vec![atom; n], bonds: vec![] };
+    let mut w = atomcast::io::write::FrameWriter::create(p, n).unwrap();
+    frames.iter().for_each(|f| w.write_frame(&topology, f, "run").unwrap());
+    w.finish().unwrap();
+}
+
+/// Each format's reader of a file, by its extension (the binary ones without the index cache).
+type Opener = fn(&Path, &IndexCache) -> Box<dyn TrajectoryReader>;
+const OPENERS: [(&str, Opener); 5] = [
+    ("xtc", |p, c| Box::new(XtcReader::open_with(p, c, false).unwrap())),
+    ("trr", |p, c| Box::new(TrrReader::open_with(p, c, false).unwrap())),
+    ("dcd", |p, _| Box::new(DcdReader::open(p).unwrap())),
+    ("gro", |p, _| atomcast::io::open_trajectory(p).unwrap()),
+    ("xyz", |p, _| atomcast::io::open_trajectory(p).unwrap()),
+];
+
 /// Writer-agnostic driver: `write(i)` appends frame i through a live writer and flushes.
 fn follow(
     name: &str,
@@ -170,13 +191,7 @@ fn follow_dcd() {
 /// existed) and then scan on from the old end, from the middle of a new frame.
 fn restart_and_replace(name: &str, tol: f32, open: impl Fn(&Path) -> Box<dyn TrajectoryReader>) {
     // written whole each time, as the file's extension names the format
-    let write = |p: &Path, frames: &[Frame]| {
-        let n = frames[0].positions.len();
-        let topology = atomcast::io::Topology { atoms: vec![atomcast::io::Atom::default(); n], bonds: vec![] };
-        let mut w = atomcast::io::write::FrameWriter::create(p, n).unwrap();
-        frames.iter().for_each(|f| w.write_frame(&topology, f, "run").unwrap());
-        w.finish().unwrap();
-    };
+    let write = write_whole;
     let dir = temp_dir(&format!("{name}-restart"));
     let path = dir.path().join(format!("run.{name}"));
     let want = frames(30, 10);
@@ -226,28 +241,12 @@ fn a_restarted_or_replaced_file_is_read_from_its_start() {
 fn a_refused_file_is_not_indexed_again_until_it_changes() {
     let dir = temp_dir("refused");
     let cache = IndexCache::disabled();
-    type Opener = fn(&Path, &IndexCache) -> Box<dyn TrajectoryReader>;
-    let openers: [(&str, Opener); 5] = [
-        ("xtc", |p, c| Box::new(XtcReader::open_with(p, c, false).unwrap())),
-        ("trr", |p, c| Box::new(TrrReader::open_with(p, c, false).unwrap())),
-        ("dcd", |p, _| Box::new(DcdReader::open(p).unwrap())),
-        ("gro", |p, _| atomcast::io::open_trajectory(p).unwrap()),
-        ("xyz", |p, _| atomcast::io::open_trajectory(p).unwrap()),
-    ];
-    for (name, open) in openers {
-        let write = |p: &Path, frames: &[Frame]| {
-            let n = frames[0].positions.len();
-            let atom = atomcast::io::Atom { name: "C".into(), ..Default::default() };
-            let topology = atomcast::io::Topology { atoms: vec![atom; n], bonds: vec![] };
-            let mut w = atomcast::io::write::FrameWriter::create(p, n).unwrap();
-            frames.iter().for_each(|f| w.write_frame(&topology, f, "run").unwrap());
-            w.finish().unwrap();
-        };
+    for (name, open) in OPENERS {
         let path = dir.path().join(format!("run.{name}"));
-        write(&path, &frames(30, 3));
+        write_whole(&path, &frames(30, 3));
         let mut r = open(&path, &cache);
         assert_eq!(r.frame_count(), 3, "{name}");
-        write(&path, &frames(31, 2));
+        write_whole(&path, &frames(31, 2));
         let refused = r.refresh().unwrap_err().to_string();
         assert!(refused.contains("31 atoms where it had 30"), "{name}: {refused}");
         assert_eq!(r.refresh().unwrap_err().to_string(), refused, "{name}: asked again");
@@ -258,7 +257,7 @@ fn a_refused_file_is_not_indexed_again_until_it_changes() {
         std::fs::File::options().write(true).open(&path).unwrap().set_modified(when).unwrap();
         assert_eq!(r.refresh().unwrap_err().to_string(), refused, "{name}: the file as it was refused");
         // written again with the first count: followed again
-        write(&path, &frames(30, 2));
+        write_whole(&path, &frames(30, 2));
         assert_eq!(r.refresh().unwrap(), 2, "{name}: written again with 30 atoms a frame");
         let (got, want) = (read(r.as_ref(), 1), &frames(30, 2)[1]);
         let moved = got.positions.iter().zip(&want.positions).map(|(p, q)| (0..3).map(|k| (p[k] - q[k]).abs()));
@@ -274,32 +273,17 @@ fn a_refused_file_is_not_indexed_again_until_it_changes() {
 fn frames_of_another_count_after_the_file_was_emptied_are_refused() {
     let dir = temp_dir("emptied");
     let cache = IndexCache::disabled();
-    type Opener = fn(&Path, &IndexCache) -> Box<dyn TrajectoryReader>;
-    let openers: [(&str, Opener); 4] = [
-        ("xtc", |p, c| Box::new(XtcReader::open_with(p, c, false).unwrap())),
-        ("trr", |p, c| Box::new(TrrReader::open_with(p, c, false).unwrap())),
-        ("dcd", |p, _| Box::new(DcdReader::open(p).unwrap())),
-        ("gro", |p, _| atomcast::io::open_trajectory(p).unwrap()),
-    ];
-    for (name, open) in openers {
-        let write = |p: &Path, frames: &[Frame]| {
-            let n = frames[0].positions.len();
-            let atom = atomcast::io::Atom { name: "C".into(), ..Default::default() };
-            let topology = atomcast::io::Topology { atoms: vec![atom; n], bonds: vec![] };
-            let mut w = atomcast::io::write::FrameWriter::create(p, n).unwrap();
-            frames.iter().for_each(|f| w.write_frame(&topology, f, "run").unwrap());
-            w.finish().unwrap();
-        };
+    for (name, open) in OPENERS {
         let path = dir.path().join(format!("run.{name}"));
-        write(&path, &frames(30, 4));
+        write_whole(&path, &frames(30, 4));
         let mut r = open(&path, &cache);
         std::fs::write(&path, b"").unwrap();
         assert_eq!(r.refresh().unwrap(), 0, "{name}: emptied");
-        write(&path, &frames(10, 3));
+        write_whole(&path, &frames(10, 3));
         let e = r.refresh().unwrap_err().to_string();
         assert!(e.contains("10 atoms where it had 30"), "{name}: {e}");
         assert_eq!((r.frame_count(), r.atom_count()), (0, 30), "{name}");
-        write(&path, &frames(30, 2));
+        write_whole(&path, &frames(30, 2));
         assert_eq!(r.refresh().unwrap(), 2, "{name}: the first count again");
         assert_eq!(read(r.as_ref(), 1).positions.len(), 30, "{name}");
     }
@@ -385,26 +369,10 @@ fn a_dcd_leaves_out_rubbish_appended_and_waits_for_a_first_frame() {
 fn a_deleted_file_keeps_its_frames_and_its_successor_is_one_restart() {
     let dir = temp_dir("deleted");
     let cache = IndexCache::disabled();
-    type Opener = fn(&Path, &IndexCache) -> Box<dyn TrajectoryReader>;
-    let openers: [(&str, Opener); 5] = [
-        ("xtc", |p, c| Box::new(XtcReader::open_with(p, c, false).unwrap())),
-        ("trr", |p, c| Box::new(TrrReader::open_with(p, c, false).unwrap())),
-        ("dcd", |p, _| Box::new(DcdReader::open(p).unwrap())),
-        ("gro", |p, _| atomcast::io::open_trajectory(p).unwrap()),
-        ("xyz", |p, _| atomcast::io::open_trajectory(p).unwrap()),
-    ];
-    for (name, open) in openers {
-        let write = |p: &Path, frames: &[Frame]| {
-            let n = frames[0].positions.len();
-            let atom = atomcast::io::Atom { name: "C".into(), ..Default::default() };
-            let topology = atomcast::io::Topology { atoms: vec![atom; n], bonds: vec![] };
-            let mut w = atomcast::io::write::FrameWriter::create(p, n).unwrap();
-            frames.iter().for_each(|f| w.write_frame(&topology, f, "run").unwrap());
-            w.finish().unwrap();
-        };
+    for (name, open) in OPENERS {
         let path = dir.path().join(format!("run.{name}"));
         let want = frames(30, 6);
-        write(&path, &want[..4]);
+        write_whole(&path, &want[..4]);
         let mut r = open(&path, &cache);
         std::fs::remove_file(&path).unwrap();
         assert_eq!(r.refresh().unwrap(), 4, "{name}: deleted, the frames read stay");
@@ -414,7 +382,7 @@ fn a_deleted_file_keeps_its_frames_and_its_successor_is_one_restart() {
         // a new file at the path: first empty, then two frames
         std::fs::write(&path, b"").unwrap();
         assert_eq!(r.refresh().unwrap(), 0, "{name}: the new file holds no frame yet");
-        write(&path, &want[4..6]);
+        write_whole(&path, &want[4..6]);
         assert_eq!(r.refresh().unwrap(), 2, "{name}: its frames");
         assert_eq!(r.refresh().unwrap(), 2, "{name}: looked at again");
         assert_eq!(r.restarts(), 1, "{name}: one restart");

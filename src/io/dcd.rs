@@ -256,7 +256,10 @@ impl DcdReader {
             format!("no frame of this file: its record markers are not those of {} atoms", self.atoms),
         );
         let said = format!("{e}: this frame and everything after it are ignored");
+        let counted = self.nset_warning();
+        self.warnings.retain(|w| Some(w) != counted.as_ref());
         self.frames = whole;
+        self.warnings.extend(self.nset_warning());
         self.warnings.push(said.clone());
         self.damage = Some(said);
     }
@@ -275,12 +278,15 @@ impl DcdReader {
                 super::CUT_OR_BEING_WRITTEN
             ));
         }
-        if self.nset > 0 && self.nset != self.frames as i64 {
-            self.warnings.push(format!(
-                "the header says {} frames, the file holds {} complete frames ({path})",
-                self.nset, self.frames
-            ));
-        }
+        self.warnings.extend(self.nset_warning());
+    }
+
+    /// What to say where the header's frame count is not the frames counted.
+    fn nset_warning(&self) -> Option<String> {
+        (self.nset > 0 && self.nset != self.frames as i64).then(|| {
+            let path = self.file.path().display();
+            format!("the header says {} frames, the file holds {} complete frames ({path})", self.nset, self.frames)
+        })
     }
 
     /// Whether frames carry a unit cell.

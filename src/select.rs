@@ -38,9 +38,10 @@
 //! `index` counts atoms from 0 in the file's order, `serial` from 1 (the number the viewer shows for
 //! a picked atom). `x`, `y` and `z` are the atom's coordinates (Å) at the frame given: `z > 40`
 //! cuts a slab, and moves with the frame as `within` does. `beta` is the temperature factor (a
-//! PDB's B-factor, 0 where the file gives none): `beta > 40`. Both are f32s as read, compared with
-//! the f32 nearest the number typed (`z == 10.88` is the atom whose file says 10.880, as in
-//! MDAnalysis). `type` is `name` under LAMMPS's word.
+//! PDB's B-factor, 0 where the file gives none): `beta > 40`. Either takes values and ranges of
+//! them too, as VMD's numeric fields do (`beta 0`, `z 10 to 20`). Both are f32s as read, compared
+//! as the decimals the file wrote (`z == 10.88` is the atom whose file says 10.880, as in VMD,
+//! which reads them as doubles). `type` is `name` under LAMMPS's word.
 //! Names, residue names and chains compare as written (`*` any run), or in single quotes exactly
 //! as written, or in double quotes by a regular expression of the whole value, as VMD's do
 //! (`name "C[AB]"` is `^(?:C[AB])$`), and `A to B` takes the values from A to B in the order of
@@ -652,18 +653,17 @@ impl<'a> Parser<'a> {
                 }
             }
             // the values are f32s as read, compared as the decimals the file wrote ([`F32Bound`])
+            // (or values and ranges of them, as VMD's `beta 0`, `x 10 to 20`)
             "beta" => {
-                let (op, bound) = self.comparison(t, true)?.ok_or_else(|| self.error_at(t, "needs a comparison"))?;
-                let bound = F32Bound::new(bound);
-                atoms.iter().map(|a| bound.compare(op, a.beta)).collect()
+                let matches = self.number_test(t)?;
+                atoms.iter().map(|a| matches(a.beta)).collect()
             }
             "x" | "y" | "z" => {
-                let (op, bound) = self.comparison(t, true)?.ok_or_else(|| self.error_at(t, "needs a comparison"))?;
-                let bound = F32Bound::new(bound);
+                let matches = self.number_test(t)?;
                 let axis = usize::from(t.text == "y") + 2 * usize::from(t.text == "z");
                 self.moves = true;
                 let at = |i: usize| self.positions.get(i).and_then(|p| p.get(axis)).copied().filter(|v| v.is_finite());
-                (0..atoms.len()).map(|i| at(i).is_some_and(|v| bound.compare(op, v))).collect()
+                (0..atoms.len()).map(|i| at(i).is_some_and(&matches)).collect()
             }
             _ => {
                 let what = match t.text {
@@ -737,6 +737,60 @@ impl<'a> Parser<'a> {
             },
             None => Err(self.error_at_end(&what)),
         }
+    }
+
+    /// After a field of f32 values (`beta`, `x`, `y`, `z`): a comparison and its number (`x > 10`),
+    /// or values and ranges of them (`beta 0`, `x 10 to 20 30`, each end included, as VMD has
+    /// them); the test of a value, each number taken as [`F32Bound`] does.
+    fn number_test(&mut self, field: Token) -> Result<impl Fn(f32) -> bool + use<>, String> {
+        let tests: Vec<(&'static str, F32Bound, Option<F32Bound>)> = match self.comparison(field, false)? {
+            Some((op, bound)) => {
+                let op = COMPARISONS.iter().find(|&&c| c == op).copied().unwrap_or("==");
+                vec![(op, F32Bound::new(bound), None)]
+            }
+            None => {
+                if self.peek().is_none_or(|t| GRAMMAR_WORDS.contains(&t.text) || t.text == "(" || t.text == ")") {
+                    let what =
+                        format!("`{}` needs a comparison and a number (`{} > 10`), or values", field.text, field.text);
+                    return Err(match self.peek() {
+                        Some(t) => self.error_at(t, &what),
+                        None => self.error_at_end(&what),
+                    });
+                }
+                let words = self.word_tokens(field)?;
+                let number = |t: Token| {
+                    t.text
+                        .parse::<f64>()
+                        .ok()
+                        .filter(|v| v.is_finite())
+                        .map(F32Bound::new)
+                        .ok_or_else(|| self.error_at(t, "not a number"))
+                };
+                let mut out = Vec::new();
+                let mut i = 0;
+                while let Some(&w) = words.get(i) {
+                    let lo = number(w)?;
+                    if let Some(&to) = words.get(i + 1).filter(|t| t.text == "to") {
+                        let hi = match words.get(i + 2) {
+                            Some(&h) => number(h)?,
+                            None => return Err(self.error_at(to, "needs a number after it")),
+                        };
+                        out.push((">=", lo, Some(hi)));
+                        i += 3;
+                    } else {
+                        out.push(("==", lo, None));
+                        i += 1;
+                    }
+                }
+                out
+            }
+        };
+        Ok(move |v: f32| {
+            tests.iter().any(|(op, lo, hi)| match hi {
+                Some(hi) => lo.compare(">=", v) && hi.compare("<=", v),
+                None => lo.compare(op, v),
+            })
+        })
     }
 
     /// After a text field, a comparison and its one value (`resname ne SOL`, `name == CA`, `type <
@@ -1387,8 +1441,9 @@ mod tests {
         assert_eq!(Selection::parse("x > -100", &small(), &small_positions()[..3], None).unwrap().atoms(), [0, 1, 2]);
     }
 
-    /// `beta` compares the temperature factor (VMD's `beta > 40`), does not move with the frame, and
-    /// needs a comparison.
+    /// `beta` compares the temperature factor (VMD's `beta > 40`), or takes values and ranges of
+    /// them (`beta 0`, `beta 10 to 30 90`, as VMD's `mass 5 to 11.5`: they were refused), and does
+    /// not move with the frame.
     #[test]
     fn beta_compares_the_temperature_factor() {
         let mut t = small();
@@ -1400,8 +1455,17 @@ mod tests {
         assert_eq!(pick("beta <= 10 or beta == 40"), Ok(vec![0, 1, 4]));
         assert_eq!(pick("protein and beta >= 30"), Ok(vec![3, 4, 5]));
         assert!(!Selection::parse("beta > 1", &t, &small_positions(), None).unwrap().moves());
-        let e = pick("beta 10").unwrap_err();
-        assert!(e.contains("`beta` needs a comparison"), "{e}");
+        assert_eq!(pick("beta 10"), Ok(vec![1]));
+        assert_eq!(pick("beta 10 to 30 90"), Ok(vec![1, 2, 3, 9]));
+        assert_eq!(pick("beta 10.5 to 29.99 or beta 0"), Ok(vec![0, 2]));
+        assert_eq!(pick("beta 40 to 10"), Ok(vec![]), "a range the wrong way round holds nothing");
+        let e = pick("beta").unwrap_err();
+        assert!(e.contains("`beta` needs a comparison and a number (`beta > 10`), or values"), "{e}");
+        let e = pick("beta ten").unwrap_err();
+        assert!(e.contains("`ten` at column 6: not a number"), "{e}");
+        // and so x, y, z: small_positions has atom i at x = i
+        assert_eq!(pick("x 2 to 4"), Ok(vec![2, 3, 4]));
+        assert_eq!(pick("x 5 and y 0"), Ok(vec![5]));
         // a file without temperature factors: every atom's is 0
         assert_eq!(Selection::parse("beta == 0", &small(), &small_positions(), None).unwrap().atoms().len(), 10);
     }
@@ -1767,7 +1831,8 @@ mod tests {
             ("resid 1 to", "at the end: `to` needs a number after it"),
             ("resid 1 to and name CA", "`to` at column 9: needs a number after it"),
             ("index ten", "`ten` at column 7: not a whole number"),
-            ("x 5", "`5` at column 3: `x` needs a comparison and a number (`x > 10`)"),
+            ("x and water", "`and` at column 3: `x` needs a comparison and a number (`x > 10`), or values"),
+            ("x 1 to", "`to` at column 5: needs a number after it"),
             ("z >", "at the end: `>` needs a number after it"),
             ("resid < ten", "`ten` at column 9: `<` needs a number after it"),
             ("resid < 5 6", "`6` at column 11: expected `and`, `or` or the end"),

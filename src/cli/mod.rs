@@ -298,7 +298,7 @@ pub struct ShownArgs {
     /// written, `"C[AB]"` in double quotes a regular expression, as in VMD; `ALA to CYS` the values
     /// between; `resname ne SOL`, `name eq CA`: VMD's eq, ne, lt, le, gt, ge), element (`X`: of no
     /// known element), index (from 0), serial (from 1), resid (`A to
-    /// B`, or `resid < 50`); x, y, z (Å: `z > 40`); beta (the temperature factor: `beta > 40`);
+    /// B`, or `resid < 50`); x, y, z (Å: `z > 40`, `z 10 to 20`); beta (the temperature factor: `beta > 40`, `beta 0`);
     /// `within D of …`, `exwithin D of …` (without … itself), `pbwithin D of …` (periodic images
     /// too) and `same residue as …`, where … is all that follows, as in VMD. A keyword with a
     /// selection right after it is both: `protein (backbone or name H)`.

@@ -29,6 +29,8 @@ struct Counting {
     /// From this refresh on, the file is written again with frames of another atom count: every
     /// refresh finds it so, and refuses it
     refused_from: usize,
+    /// From this refresh on, frames of the first count again
+    refused_to: usize,
     /// At this refresh, the file is found written again with frames of the same atom count
     rewritten_at: usize,
     restarts: u64,
@@ -85,7 +87,7 @@ impl TrajectoryReader for Counting {
         if self.refreshes == self.rewritten_at {
             self.restarts += 1;
         }
-        if self.refreshes >= self.refused_from {
+        if self.refreshes >= self.refused_from && self.refreshes < self.refused_to {
             self.frames = 0;
             self.restarts += 1;
             let what = "was written again, with frames of 5 atoms where it had 3: open it again";
@@ -144,6 +146,7 @@ fn rig_of(capacity: usize, open: bool, tweak: impl FnOnce(&mut Counting)) -> Rig
         refreshes: 0,
         warnings: Vec::new(),
         refused_from: usize::MAX,
+        refused_to: usize::MAX,
         rewritten_at: usize::MAX,
         restarts: 0,
         heals: false,
@@ -370,6 +373,31 @@ fn a_file_written_again_with_another_atom_count_is_told_once() {
     assert_eq!(r.stream.take_error(), None, "told once");
     assert_eq!(r.stream.take_notice(), None);
     assert_eq!(r.stream.restarts(), restarts, "no restart counted for a file as it was");
+}
+
+/// A refused file written again with the system's own atom count is said to be read again (the
+/// refusal stood in red on the status line while its new frames played).
+#[test]
+fn a_refused_file_readable_again_is_said_to_be() {
+    let r = rig_of(2, true, |c| (c.refused_from, c.refused_to) = (1, 3));
+    let refresh = |r: &Rig| {
+        while r.ready.try_recv().is_ok() {}
+        r.stream.refresh();
+        r.ready.recv_timeout(Duration::from_secs(60)).expect("the refresh was never done");
+    };
+    r.wait_until(|s| s.stats().decoded >= 2);
+    refresh(&r);
+    r.wait_until(|s| s.frame_count() == 0);
+    assert!(r.stream.take_error().is_some_and(|e| e.contains("where it had 3")));
+    refresh(&r);
+    assert_eq!(r.stream.take_error(), None, "told once");
+    refresh(&r);
+    r.wait_until(|s| s.frame_count() == 5);
+    let notice = r.stream.take_notice().unwrap_or_default();
+    assert!(notice.contains("holds frames of its system again: 5 read on"), "{notice:?}");
+    assert_eq!(r.stream.take_error(), None);
+    refresh(&r);
+    assert_eq!(r.stream.take_notice(), None, "said once");
 }
 
 #[test]

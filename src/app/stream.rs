@@ -402,6 +402,9 @@ fn run_reader(shared: &Shared, notify: &Notify) {
             // refused): nothing new, neither a restart nor an error
             let error = result.as_ref().err().map(ToString::to_string);
             let again = error.is_some() && error == s.told_refresh;
+            // the file readable again after an error told (a job written again with the system's
+            // own atoms after another's): said, in place of the error that still stood
+            let readable_again = error.is_none() && s.told_refresh.is_some() && count > 0;
             s.told_refresh.clone_from(&error);
             let restarted = restarted && !again;
             if restarted {
@@ -436,6 +439,9 @@ fn run_reader(shared: &Shared, notify: &Notify) {
                     s.notice =
                         Some(format!("{path} changed before its end (written again from its start?): read anew"));
                 }
+            }
+            if readable_again && !restarted {
+                s.notice = Some(format!("{path} holds frames of its system again: {count} read on"));
             }
             // the count as the reader has it, an error or not (one may leave no frame)
             s.frame_count = count;

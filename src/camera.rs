@@ -295,6 +295,14 @@ impl ViewChoice {
                     t.abs().max_element()
                 ));
             }
+            if self.eye.is_none() {
+                // the fitted eye's offset lost in the rounding of a target given that far out
+                return Err(format!(
+                    "--target lies about {:.1e} Å from the origin, too far for 64-bit coordinates to put the fitted \
+                     eye apart from it: give --eye as well, or a target nearer",
+                    t.abs().max_element()
+                ));
+            }
             return Err(format!(
                 "the eye is the point it looks at ({:.3},{:.3},{:.3}): give --eye and --target apart",
                 t.x, t.y, t.z
@@ -351,6 +359,12 @@ mod tests {
         let on = ViewChoice { eye: Some(far), ..ViewChoice::default() };
         let e = on.applied_to(fitted).unwrap_err();
         assert!(e.contains("give --eye and --target apart"), "{e}");
+        // a target given that far, the eye left to the fit: the target is named, not an eye never
+        // given (it said "give --eye and --target apart")
+        let near = Camera::fit(DVec3::ZERO, DVec3::ONE, 1.2, 1.5);
+        let target = ViewChoice { target: Some(DVec3::new(1e20, 0.0, 0.0)), ..ViewChoice::default() };
+        let e = target.applied_to(near).unwrap_err();
+        assert!(e.contains("--target lies about 1.0e20 Å from the origin") && e.contains("give --eye as well"), "{e}");
         let near = Camera::fit(DVec3::ZERO, DVec3::ONE, 1.2, 1.5);
         assert!(ViewChoice::default().applied_to(near).is_ok());
     }

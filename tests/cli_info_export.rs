@@ -457,6 +457,28 @@ fn export_whole_joins_the_molecules_that_cross_the_cell() {
     }
 }
 
+/// `--whole` over atoms that name no molecules (a bare XTC: every atom one of its own) makes
+/// nothing whole, and says so, as it says so of a frame without a cell (it wrote the file as
+/// given without a word); with the topology it does not.
+#[test]
+fn whole_without_molecules_says_so() {
+    let dir = temp_dir("whole-bare");
+    let (gro, xtc) = (data("adk_oplsaa.gro"), data("adk_oplsaa.xtc"));
+    let out = dir.path().join("w.xtc");
+    let said = |args: &[&str]| {
+        let o = atomcast(&[&["export"], args, &["--whole", "--frames", "0", "-o", s(&out)]].concat());
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let bare = said(&[s(&xtc)]);
+    assert!(
+        bare.contains("--whole: ") && bare.contains("names no molecules") && bare.contains("adk_oplsaa.xtc"),
+        "{bare}"
+    );
+    let named = said(&[s(&gro), s(&xtc)]);
+    assert!(!named.contains("names no molecules"), "{named}");
+}
+
 /// `--center protein` on adk's rhombic dodecahedron, much as `gmx trjconv -pbc mol -center -ur compact`:
 /// at each frame written the protein's centre is the middle of the cell, and every molecule (the
 /// protein, each water, each ion: a residue here) lies at its periodic image nearest it, whole.

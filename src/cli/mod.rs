@@ -440,6 +440,18 @@ impl Shown {
             told_no_cell: false,
             told_empty: false,
         };
+        if let Some(m) = &shown.molecules
+            && m.len() == system.topology.len()
+            && m.len() > 1
+        {
+            // every atom a molecule of its own (a bare trajectory, or a file that names no
+            // residues): said, as a frame without a cell is, where it did nothing without a word
+            log::warn!(
+                "{}: {} names no molecules (no residues: every atom is one of its own), so none is made whole",
+                if args.whole { "--whole" } else { "--center" },
+                system.topology_path.as_deref().unwrap_or(system.trajectory.path()).display()
+            );
+        }
         if select.is_none() && args.center.is_none() && args.fit.is_none() {
             return Ok(shown);
         }

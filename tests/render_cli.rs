@@ -831,6 +831,34 @@ fn sizes_past_the_machines_memory_are_refused_before_any_work() {
     }
 }
 
+/// A generated trajectory larger than the free space of its disk is refused before anything is
+/// written (10 atoms × 10¹⁴ frames was taken and filled 41.7 GB in ten minutes), by the fewest
+/// bytes its format can take an atom; one that fits is written.
+#[test]
+fn a_generated_file_past_its_disks_free_space_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    for (args, out) in [
+        (&["random", "--atoms", "10", "--frames", "99999999999999"][..], "never.xtc"),
+        (&["tile", "--copies", "2", "--frames", "999999999999"], "never.gro"),
+    ] {
+        let path = dir.path().join(out);
+        let mut cmd = atomcast();
+        cmd.arg("generate").args(args).arg("-o").arg(&path);
+        if args[0] == "tile" {
+            cmd.arg("--top").arg(data("adk_oplsaa.gro"));
+        }
+        let o = cmd.output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains("writes at least") && err.contains("free") && err.contains(out), "{args:?}: {err}");
+        assert!(std::fs::read_dir(dir.path()).unwrap().next().is_none(), "{args:?}: something was written");
+    }
+    let path = dir.path().join("small.xtc");
+    let o =
+        atomcast().args(["generate", "random", "--atoms", "10", "--frames", "3", "-o"]).arg(&path).output().unwrap();
+    assert!(o.status.success() && path.exists(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
 #[test]
 fn render_cell_says_when_the_frame_has_no_cell() {
     // the NMR file's CRYST1 is the 1 Å placeholder: no cell, which `--cell` drew nothing of, silently

@@ -131,8 +131,10 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
             for out in std::iter::once(&a.output).chain(&a.write_top) {
                 FrameWriter::format_for(out)?;
             }
-            // the topology, one frame and the writer's buffer
+            // the topology, one frame and the writer's buffer; the file, on its disk
             super::ensure_memory(&format!("--atoms {}", a.atoms), a.atoms as u128 * PER_ATOM_BYTES)?;
+            let least = a.atoms as u128 * a.frames as u128 * super::least_bytes_per_atom(&a.output);
+            super::ensure_disk(&format!("--atoms {} --frames {}", a.atoms, a.frames), &a.output, least)?;
             let side = generate::random_box_side(a.atoms, a.density);
             if side > MAX_BOX_SIDE {
                 anyhow::bail!(
@@ -282,6 +284,8 @@ pub fn tile_to_file(
         topology.len()
     );
     let count = frames.unwrap_or(source_frames);
+    let least = topology.len() as u128 * count as u128 * super::least_bytes_per_atom(output);
+    super::ensure_disk(&format!("--copies {copies} --frames {count}"), output, least)?;
     let spacing = source_spacing(system.trajectory.as_ref(), &source);
     let mut loaded = Some(0usize);
     let mut frame_at = |i: usize, out: &mut Frame| {

@@ -110,6 +110,50 @@ pub fn ensure_memory(what: &str, bytes: u128) -> anyhow::Result<()> {
     }
 }
 
+/// Refuse, before anything is written, to write at least `bytes` to `out` where the disk that would
+/// hold it has less free: `generate random --frames 99999999999999` of 10 atoms was taken and filled
+/// 41.7 GB in ten minutes before it was stopped. Where the free space cannot be told, nothing.
+pub fn ensure_disk(what: &str, out: &Path, bytes: u128) -> anyhow::Result<()> {
+    let folder = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let Ok(disk) = rustix::fs::statvfs(folder) else { return Ok(()) };
+    let free = u128::from(disk.f_bavail) * u128::from(disk.f_frsize);
+    if bytes > free {
+        anyhow::bail!(
+            "{what} writes at least {} to {}, and its disk has {} free",
+            size(bytes),
+            out.display(),
+            size(free)
+        );
+    }
+    Ok(())
+}
+
+/// `bytes` in the decimal unit that keeps it under 1000 (`41.7 GB`, `1.0 PB`).
+fn size(bytes: u128) -> String {
+    let mut v = bytes as f64;
+    for unit in ["bytes", "kB", "MB", "GB", "TB", "PB"] {
+        if v < 1000.0 || unit == "PB" {
+            return if unit == "bytes" { format!("{bytes} bytes") } else { format!("{v:.1} {unit}") };
+        }
+        v /= 1000.0;
+    }
+    format!("{bytes} bytes")
+}
+
+/// The fewest bytes an atom takes in a frame of the format `out` is named for (an XTC's compressed
+/// atom at least 9 bits; a GRO or XYZ line at least its fixed columns), for [`ensure_disk`].
+pub fn least_bytes_per_atom(out: &Path) -> u128 {
+    match crate::io::Format::from_extension(out) {
+        Some(crate::io::Format::Xtc) => 1,
+        Some(crate::io::Format::Trr | crate::io::Format::Dcd) => 12,
+        Some(crate::io::Format::Gro) => 44,
+        _ => 8,
+    }
+}
+
 /// A frame selection `A:B:S` (start, exclusive end, step; each part optional), as in Python slices:
 /// a negative start or end counts from the end (`-1` the last frame, `-10:` the last ten), a
 /// negative step goes backward (`::-1` every frame, last first). `A` alone is the one frame A.

@@ -757,32 +757,9 @@ impl<'a> Parser<'a> {
                         None => self.error_at_end(&what),
                     });
                 }
-                let words = self.word_tokens(field)?;
-                let number = |t: Token| {
-                    t.text
-                        .parse::<f64>()
-                        .ok()
-                        .filter(|v| v.is_finite())
-                        .map(F32Bound::new)
-                        .ok_or_else(|| self.error_at(t, "not a number"))
-                };
-                let mut out = Vec::new();
-                let mut i = 0;
-                while let Some(&w) = words.get(i) {
-                    let lo = number(w)?;
-                    if let Some(&to) = words.get(i + 1).filter(|t| t.text == "to") {
-                        let hi = match words.get(i + 2) {
-                            Some(&h) => number(h)?,
-                            None => return Err(self.error_at(to, "needs a number after it")),
-                        };
-                        out.push((">=", lo, Some(hi)));
-                        i += 3;
-                    } else {
-                        out.push(("==", lo, None));
-                        i += 1;
-                    }
-                }
-                out
+                let parse = |t: Token| t.text.parse::<f64>().ok().filter(|v| v.is_finite()).map(F32Bound::new);
+                let ranges = self.numbers_and_ranges(field, parse, "not a number")?;
+                ranges.into_iter().map(|(lo, hi)| (if hi.is_some() { ">=" } else { "==" }, lo, hi)).collect()
             }
         };
         Ok(move |v: f32| {
@@ -921,8 +898,21 @@ impl<'a> Parser<'a> {
 
     /// Whole numbers and `A to B` ranges (inclusive) after `field`.
     fn ranges(&mut self, field: Token) -> Result<Vec<std::ops::RangeInclusive<i64>>, String> {
+        let parse = |t: Token| t.text.parse::<i64>().ok();
+        let ranges = self.numbers_and_ranges(field, parse, "not a whole number")?;
+        Ok(ranges.into_iter().map(|(lo, hi)| lo..=hi.unwrap_or(lo)).collect())
+    }
+
+    /// The values after `field`, each a number (`parse`; `not_one` where it is none) or a range
+    /// `A to B` of two: `(A, None)` or `(A, Some(B))`.
+    fn numbers_and_ranges<T>(
+        &mut self,
+        field: Token,
+        parse: impl Fn(Token) -> Option<T>,
+        not_one: &str,
+    ) -> Result<Vec<(T, Option<T>)>, String> {
         let words = self.word_tokens(field)?;
-        let number = |t: Token| t.text.parse::<i64>().map_err(|_| self.error_at(t, "not a whole number"));
+        let number = |t: Token| parse(t).ok_or_else(|| self.error_at(t, not_one));
         let mut out = Vec::new();
         let mut i = 0;
         while let Some(&w) = words.get(i) {
@@ -936,10 +926,10 @@ impl<'a> Parser<'a> {
                     }
                     None => return Err(self.error_at(to, "needs a number after it")),
                 };
-                out.push(lo..=hi);
+                out.push((lo, Some(hi)));
                 i += 3;
             } else {
-                out.push(lo..=lo);
+                out.push((lo, None));
                 i += 1;
             }
         }
@@ -1832,7 +1822,8 @@ mod tests {
             ("resid 1 to and name CA", "`to` at column 9: needs a number after it"),
             ("index ten", "`ten` at column 7: not a whole number"),
             ("x and water", "`and` at column 3: `x` needs a comparison and a number (`x > 10`), or values"),
-            ("x 1 to", "`to` at column 5: needs a number after it"),
+            ("x 1 to", "at the end: `to` needs a number after it"),
+            ("x 1 to and water", "`to` at column 5: needs a number after it"),
             ("z >", "at the end: `>` needs a number after it"),
             ("resid < ten", "`ten` at column 9: `<` needs a number after it"),
             ("resid < 5 6", "`6` at column 11: expected `and`, `or` or the end"),

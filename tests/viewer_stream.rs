@@ -165,6 +165,13 @@ fn rig_of(capacity: usize, open: bool, tweak: impl FnOnce(&mut Counting)) -> Rig
 }
 
 impl Rig {
+    /// Ask for a refresh, and wait until the stream has done it (its notification).
+    fn refreshed(&self) {
+        while self.ready.try_recv().is_ok() {}
+        self.stream.refresh();
+        self.ready.recv_timeout(Duration::from_secs(60)).expect("the refresh was never done");
+    }
+
     /// Wait for notifications until `done` holds.
     fn wait_until(&self, mut done: impl FnMut(&FrameStream) -> bool) {
         while !done(&self.stream) {
@@ -352,23 +359,18 @@ fn a_frame_taken_says_which_version_of_the_file_it_is_of() {
 #[test]
 fn a_file_written_again_with_another_atom_count_is_told_once() {
     let r = rig_of(2, true, |c| c.refused_from = 2);
-    let refresh = |r: &Rig| {
-        while r.ready.try_recv().is_ok() {}
-        r.stream.refresh();
-        r.ready.recv_timeout(Duration::from_secs(60)).expect("the refresh was never done");
-    };
     r.wait_until(|s| s.stats().decoded >= 2);
-    refresh(&r);
+    r.refreshed();
     assert_eq!(r.stream.take_error(), None);
     // the second refresh finds the file written again
-    refresh(&r);
+    r.refreshed();
     r.wait_until(|s| s.frame_count() == 0);
     let e = r.stream.take_error().unwrap_or_default();
     assert!(e.contains("frames of 5 atoms where it had 3"), "{e:?}");
     assert_eq!(r.stream.take_notice(), None, "the error is what is told");
     let restarts = r.stream.restarts();
     for _ in 0..3 {
-        refresh(&r);
+        r.refreshed();
     }
     assert_eq!(r.stream.take_error(), None, "told once");
     assert_eq!(r.stream.take_notice(), None);
@@ -380,23 +382,18 @@ fn a_file_written_again_with_another_atom_count_is_told_once() {
 #[test]
 fn a_refused_file_readable_again_is_said_to_be() {
     let r = rig_of(2, true, |c| (c.refused_from, c.refused_to) = (1, 3));
-    let refresh = |r: &Rig| {
-        while r.ready.try_recv().is_ok() {}
-        r.stream.refresh();
-        r.ready.recv_timeout(Duration::from_secs(60)).expect("the refresh was never done");
-    };
     r.wait_until(|s| s.stats().decoded >= 2);
-    refresh(&r);
+    r.refreshed();
     r.wait_until(|s| s.frame_count() == 0);
     assert!(r.stream.take_error().is_some_and(|e| e.contains("where it had 3")));
-    refresh(&r);
+    r.refreshed();
     assert_eq!(r.stream.take_error(), None, "told once");
-    refresh(&r);
+    r.refreshed();
     r.wait_until(|s| s.frame_count() == 5);
     let notice = r.stream.take_notice().unwrap_or_default();
     assert!(notice.contains("holds frames of its system again: 5 read on"), "{notice:?}");
     assert_eq!(r.stream.take_error(), None);
-    refresh(&r);
+    r.refreshed();
     assert_eq!(r.stream.take_notice(), None, "said once");
 }
 

@@ -426,6 +426,16 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `text` written to a fresh folder as `name`, and opened: the folder (removed when dropped),
+    /// the file's path and its reader.
+    fn written(name: &str, text: &str) -> (tempfile::TempDir, std::path::PathBuf, PdbReader) {
+        let dir = tempfile::Builder::new().prefix("atomcast-pdb-").tempdir().unwrap();
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        let reader = PdbReader::open(&path).unwrap();
+        (dir, path, reader)
+    }
     use crate::io::TrajectoryReader;
 
     /// The first atoms of a model read alone are those of the whole model, with its cell; a damaged
@@ -452,10 +462,7 @@ mod tests {
         let line = text[..last].lines().count() + 1;
         let mut damaged = text.clone();
         damaged.replace_range(last + 30..last + 38, "  broken");
-        let dir = tempfile::Builder::new().prefix("atomcast-pdb-prefix-").tempdir().unwrap();
-        let path = dir.path().join("tail.pdb");
-        std::fs::write(&path, damaged).unwrap();
-        let reader = PdbReader::open(&path).unwrap();
+        let (_dir, _, reader) = written("tail.pdb", &damaged);
         let err = reader.read_frame(0, &mut part).unwrap_err().to_string();
         assert!(err.contains(&format!("tail.pdb:{line}")), "{err}");
         reader.read_frame_atoms(0, n - 1, &mut part).unwrap();
@@ -481,10 +488,7 @@ mod tests {
             atom(3),
             atom(4)
         );
-        let dir = tempfile::Builder::new().prefix("atomcast-pdb-end-").tempdir().unwrap();
-        let path = dir.path().join("qt.pdb");
-        std::fs::write(&path, text).unwrap();
-        let reader = PdbReader::open(&path).unwrap();
+        let (_dir, _, reader) = written("qt.pdb", &text);
         assert_eq!((reader.frame_count(), reader.atom_count()), (2, 2), "{:?}", reader.warnings());
     }
 
@@ -546,10 +550,7 @@ mod tests {
             "END\n".to_string(),
         ]
         .concat();
-        let dir = tempfile::Builder::new().prefix("atomcast-pdb-altloc-").tempdir().unwrap();
-        let path = dir.path().join("alt.pdb");
-        std::fs::write(&path, text).unwrap();
-        let reader = PdbReader::open(&path).unwrap();
+        let (_dir, path, reader) = written("alt.pdb", &text);
         let mut frame = Frame::default();
         reader.read_frame(0, &mut frame).unwrap();
         let xs: Vec<f32> = frame.positions.iter().map(|p| p[0]).collect();
@@ -571,10 +572,7 @@ mod tests {
             cryst1(30.0),
             cryst1(40.0)
         );
-        let dir = tempfile::Builder::new().prefix("atomcast-pdb-cryst1-").tempdir().unwrap();
-        let path = dir.path().join("gmx.pdb");
-        std::fs::write(&path, text).unwrap();
-        let reader = PdbReader::open(&path).unwrap();
+        let (_dir, _, reader) = written("gmx.pdb", &text);
         assert_eq!(reader.frame_count(), 3);
         let mut frame = Frame::default();
         for (k, a) in [(0, 30.0), (1, 40.0), (2, 30.0)] {

@@ -1225,19 +1225,6 @@ fn an_output_that_is_an_input_by_any_name_is_refused() {
     std::fs::write(&input, &original).unwrap();
     let link = d.path().join("link.gro");
     std::fs::hard_link(&input, &link).unwrap();
-    let cases: [&[&str]; 4] = [
-        &["export", s(&link), "-o", s(&input)],
-        &["export", s(&input), "-o", s(&link)],
-        &["generate", "tile", "--top", s(&input), "--copies", "2", "-o", s(&input)],
-        &["generate", "tile", "--top", s(&source), "--traj", s(&link), "--copies", "2", "-o", s(&input)],
-    ];
-    for args in cases {
-        let o = atomcast(args);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
-        assert!(err.contains("is one of the inputs"), "{args:?}: {err}");
-        assert_eq!(std::fs::read(&input).unwrap(), original, "{args:?}: the input is intact");
-    }
     let pdb = std::fs::read(data("adk_open.pdb")).unwrap();
     let named_png = d.path().join("in.png");
     std::fs::write(&named_png, &pdb).unwrap();
@@ -1245,16 +1232,25 @@ fn an_output_that_is_an_input_by_any_name_is_refused() {
     std::fs::hard_link(&named_png, &png_link).unwrap();
     let info = atomcast(&["info", s(&named_png)]);
     assert!(String::from_utf8_lossy(&info.stdout).contains("PDB"), "read as the PDB it holds");
-    let cases: [&[&str]; 2] = [
-        &["render", s(&named_png), "--size", "32x24", "-o", s(&png_link)],
-        &["view", s(&png_link), "--screenshot", s(&named_png)],
+    // each command, and the input that must stay as it was
+    let cases: [(&[&str], &Path, &[u8]); 6] = [
+        (&["export", s(&link), "-o", s(&input)], &input, &original),
+        (&["export", s(&input), "-o", s(&link)], &input, &original),
+        (&["generate", "tile", "--top", s(&input), "--copies", "2", "-o", s(&input)], &input, &original),
+        (
+            &["generate", "tile", "--top", s(&source), "--traj", s(&link), "--copies", "2", "-o", s(&input)],
+            &input,
+            &original,
+        ),
+        (&["render", s(&named_png), "--size", "32x24", "-o", s(&png_link)], &named_png, &pdb),
+        (&["view", s(&png_link), "--screenshot", s(&named_png)], &named_png, &pdb),
     ];
-    for args in cases {
+    for (args, kept, was) in cases {
         let o = atomcast(args);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
         assert!(err.contains("is one of the inputs"), "{args:?}: {err}");
-        assert_eq!(std::fs::read(&named_png).unwrap(), pdb, "{args:?}: the input is intact");
+        assert_eq!(std::fs::read(kept).unwrap(), was, "{args:?}: the input is intact");
     }
 }
 

@@ -11,9 +11,11 @@
 //! term       := factor ("and" factor)*
 //! factor     := "not" factor | "(" expression ")" | KEYWORD [expression] | FIELD value+
 //!             | ("within" | "exwithin" | "pbwithin") DISTANCE "of" expression
-//!             | "same" "residue" "as" expression
+//!             | "same" SAME_FIELD "as" expression
+//! SAME_FIELD := residue | resid | resname | name | type | chain | element | index | serial
 //! KEYWORD    := all | none | protein | backbone | sidechain | nucleic | ion | water | hydrogen
-//! FIELD      := name | type | resname | chain                 (words; `*` matches any run;
+//! FIELD      := name | type | resname | chain                 (words; `*` matches any run,
+//!                                                               `?` any one character;
 //!                                                               'as written'; "a regex";
 //!                                                               `A to B`, in byte order)
 //!             | element                                       (symbols)
@@ -42,7 +44,7 @@
 //! them too, as VMD's numeric fields do (`beta 0`, `z 10 to 20`). Both are f32s as read, compared
 //! as the decimals the file wrote (`z == 10.88` is the atom whose file says 10.880, as in VMD,
 //! which reads them as doubles). `type` is `name` under LAMMPS's word.
-//! Names, residue names and chains compare as written (`*` any run), or in single quotes exactly
+//! Names, residue names and chains compare as written (`*` any run, `?` any one character), or in single quotes exactly
 //! as written, or in double quotes by a regular expression of the whole value, as VMD's do
 //! (`name "C[AB]"` is `^(?:C[AB])$`), and `A to B` takes the values from A to B in the order of
 //! their bytes, as VMD compares strings (`resname ALA to CYS`: ALA, ARG, ASN, ASP, CYS and any
@@ -56,7 +58,9 @@
 //! with the periodic images of X in the frame's cell (triclinic too, and any D: as many layers of
 //! images as D reaches; `within` where the frame has no cell); `same residue as X`: every atom of a
 //! residue (chain, number, insertion code and name; an atom of no residue is one of its own) that
-//! holds an atom of X.
+//! holds an atom of X; `same F as X` for another field F, as VMD's: every atom whose F is one an
+//! atom of X has (`same resname as within 3 of ligand`: every residue of those names, wherever it
+//! is; `same resid as`: of those numbers, in any chain).
 //!
 //! They bind as VMD's grammar binds them (its `AtomParser.y`): `not` tightest, then `and`, then
 //! `or`; X after `of` or `as` is all that follows up to a closing parenthesis (`within 3 of resname
@@ -568,18 +572,14 @@ impl<'a> Parser<'a> {
                 }
             }
             "same" => {
-                self.expect("residue", "`same` needs `residue as`")?;
-                self.expect("as", "`same residue` needs `as`")?;
+                let field = match self.take() {
+                    Some(f) if SAME_FIELDS.contains(&f.text) => f.text,
+                    Some(f) => return Err(self.error_at(f, SAME_NEEDS)),
+                    None => return Err(self.error_at_end(SAME_NEEDS)),
+                };
+                self.expect("as", &format!("`same {field}` needs `as`"))?;
                 let of = self.expression()?;
-                // residues as VMD's `residue` takes them: runs of atoms, so that two residues
-                // whose numbers a GRO file wrapped past 99,999 (and which hold the same name) are two
-                let mut taken = vec![false; atoms.len()];
-                for run in residue_runs(atoms) {
-                    if of.get(run.clone()).is_some_and(|m| m.contains(&true)) {
-                        taken.get_mut(run).unwrap_or_default().fill(true);
-                    }
-                }
-                taken
+                same_as(atoms, field, &of)
             }
             // a keyword with a selection right after it: both, the selection reaching as far as
             // it goes (VMD's `SINGLE selection`, below `or`: `protein name CA or name CB` is the
@@ -857,7 +857,9 @@ impl<'a> Parser<'a> {
             let r = raw.get(i).copied().unwrap_or(field);
             match unquoted(r.text).1 {
                 Some('"') => Err(self.error_at(r, "a range takes values as written, not a regular expression")),
-                None if r.text.contains('*') => Err(self.error_at(r, "a range takes values as written, not a pattern")),
+                None if r.text.contains(['*', '?']) => {
+                    Err(self.error_at(r, "a range takes values as written, not a pattern"))
+                }
                 _ => Ok(()),
             }
         };
@@ -1078,6 +1080,45 @@ pub(crate) fn protein_atoms(atoms: &[crate::io::Atom]) -> Vec<bool> {
     out
 }
 
+/// The fields `same FIELD as X` takes (VMD's `same` over its keywords).
+const SAME_FIELDS: [&str; 9] = ["residue", "resid", "resname", "name", "type", "chain", "element", "index", "serial"];
+
+/// What an error says where `same` is not followed by one of [`SAME_FIELDS`].
+const SAME_NEEDS: &str =
+    "`same` needs a field and `as`: residue, resid, resname, name, type, chain, element, index or serial";
+
+/// `same FIELD as X`, VMD's: every atom whose `field` has a value that an atom of `of` has.
+/// `residue` takes the runs of atoms that [`residue_runs`] makes (so that two residues whose
+/// numbers a GRO file wrapped past 99,999 are two, as VMD's `residue` keeps them); `index` and
+/// `serial` name one atom each, so they give `of` itself.
+fn same_as(atoms: &[crate::io::Atom], field: &str, of: &[bool]) -> Vec<bool> {
+    let chosen = || atoms.iter().zip(of).filter(|&(_, &o)| o).map(|(a, _)| a);
+    match field {
+        "residue" => {
+            let mut taken = vec![false; atoms.len()];
+            for run in residue_runs(atoms) {
+                if of.get(run.clone()).is_some_and(|m| m.contains(&true)) {
+                    taken.get_mut(run).unwrap_or_default().fill(true);
+                }
+            }
+            taken
+        }
+        "resid" => {
+            let numbers: HashSet<i64> = chosen().map(|a| a.residue_number).collect();
+            atoms.iter().map(|a| numbers.contains(&a.residue_number)).collect()
+        }
+        "element" => {
+            let elements: HashSet<Element> = chosen().map(|a| a.element).collect();
+            atoms.iter().map(|a| elements.contains(&a.element)).collect()
+        }
+        "resname" | "name" | "type" | "chain" => {
+            let words: HashSet<&str> = chosen().map(|a| text_field(a, field)).collect();
+            atoms.iter().map(|a| words.contains(text_field(a, field))).collect()
+        }
+        _ => of.to_vec(),
+    }
+}
+
 /// The residues of `atoms`, in the file's order, as ranges of atoms: a residue is a run of
 /// consecutive atoms with the same chain, number, insertion code and name (VMD's `residue`). An
 /// atom the file gives no residue (no name and number 0: XYZ, LAMMPS dumps) is one of its own, as
@@ -1165,19 +1206,36 @@ fn first_line(message: &str) -> &str {
     }
 }
 
-/// Whether `text` matches `pattern`, where `*` stands for any run of characters (none included).
+/// Whether `text` matches `pattern`, where `*` stands for any run of characters (none included)
+/// and `?` for any one character, as VMD's and a shell's wildcards do.
 fn glob(pattern: &str, text: &str) -> bool {
-    let Some((first, rest)) = pattern.split_once('*') else { return pattern == text };
-    let Some(mut left) = text.strip_prefix(first) else { return false };
-    let mut parts: Vec<&str> = rest.split('*').collect();
-    let last = parts.pop().unwrap_or_default();
-    for part in parts {
-        match left.find(part) {
-            Some(at) => left = left.get(at + part.len()..).unwrap_or_default(),
-            None => return false,
+    let pattern: Vec<char> = pattern.chars().collect();
+    let text: Vec<char> = text.chars().collect();
+    // the greedy match with one point to return to: the last `*` seen and where its run ended
+    let (mut p, mut t) = (0, 0);
+    let mut star: Option<(usize, usize)> = None;
+    while t < text.len() {
+        match pattern.get(p) {
+            Some('*') => {
+                star = Some((p, t));
+                p += 1;
+            }
+            Some(&c) if c == '?' || text.get(t) == Some(&c) => {
+                p += 1;
+                t += 1;
+            }
+            _ => match star {
+                // the last `*` takes one character more
+                Some((sp, st)) => {
+                    star = Some((sp, st + 1));
+                    p = sp + 1;
+                    t = st + 1;
+                }
+                None => return false,
+            },
         }
     }
-    left.len() >= last.len() && left.ends_with(last)
+    pattern.get(p..).is_some_and(|rest| rest.iter().all(|&c| c == '*'))
 }
 
 #[cfg(test)]
@@ -1843,8 +1901,11 @@ mod tests {
             ("within five of water", "`five` at column 8: `within` needs a distance in Å"),
             ("within 5 water", "`water` at column 10: `within D` needs `of`"),
             ("within 5 of", "at the end: expected a keyword"),
-            ("same resid as water", "`resid` at column 6: `same` needs `residue as`"),
+            ("same segid as water", "`segid` at column 6: `same` needs a field and `as`: residue, resid"),
+            ("same", "at the end: `same` needs a field and `as`"),
             ("same residue water", "`water` at column 14: `same residue` needs `as`"),
+            ("same resname of water", "`of` at column 14: `same resname` needs `as`"),
+            ("name C? to CB", "`C?` at column 6: a range takes values as written, not a pattern"),
             ("not", "at the end: expected a keyword"),
         ];
         // a pasted expression nested deeper than the parser goes is refused, not a stack overflow
@@ -1926,5 +1987,45 @@ mod tests {
         assert!(glob("H*", "HW1") && glob("*1", "HW1") && glob("H*1", "HW1") && glob("*", ""));
         assert!(glob("C*A*", "CA") && !glob("C*A*B", "CA") && !glob("O*", "HW1") && !glob("CA", "CB"));
         assert!(!glob("*AA", "A"));
+        // `?` is one character, of any width; `*` before a tail must back off to find it
+        assert!(glob("HW?", "HW1") && !glob("HW?", "HW") && !glob("HW?", "HW12") && glob("C?'", "C4'"));
+        assert!(glob("?", "é") && !glob("??", "é") && glob("*?1", "HW1") && !glob("*?1", "1"));
+        assert!(glob("*A*B", "xAyAzB") && !glob("*A*B", "xAyAzBc") && glob("a*a*a", "aaa") && !glob("a*a*a", "aa"));
+        assert!(glob("**", "") && glob("*?*", "x") && !glob("*?*", ""));
+    }
+
+    /// VMD's `same F as X` over the fields but `residue`: every atom whose F is one an atom of X
+    /// has, wherever it lies (`same resid` crosses chains, as VMD's does).
+    #[test]
+    fn same_field_as_takes_every_atom_of_the_values_of_the_selection() {
+        let atoms = vec![
+            atom("N", "ALA", 1, "A", "N"),
+            atom("CA", "ALA", 1, "A", "C"),
+            atom("N", "GLY", 2, "A", "N"),
+            atom("CA", "GLY", 2, "A", "C"),
+            atom("N", "ALA", 1, "B", "N"),
+            atom("CA", "ALA", 1, "B", "C"),
+            atom("OW", "SOL", 3, "", "O"),
+            atom("NA", "NA", 4, "", "Na"),
+        ];
+        let t = Topology { atoms, bonds: Vec::new() };
+        let positions: Vec<[f32; 3]> = (0..8).map(|i| [i as f32 * 50.0, 0.0, 0.0]).collect();
+        let at = |text: &str| Selection::parse(text, &t, &positions, None).unwrap().atoms().to_vec();
+        assert_eq!(at("same resname as index 0"), [0, 1, 4, 5]);
+        assert_eq!(at("same residue as index 0"), [0, 1]);
+        assert_eq!(at("same resid as index 3"), [2, 3]);
+        assert_eq!(at("same resid as index 5"), [0, 1, 4, 5]);
+        assert_eq!(at("same chain as index 2"), [0, 1, 2, 3]);
+        assert_eq!(at("same name as index 6 7"), [6, 7]);
+        assert_eq!(at("same element as resname SOL"), [6]);
+        assert_eq!(at("same element as index 2"), [0, 2, 4]);
+        assert_eq!(at("same type as index 1"), [1, 3, 5]);
+        assert_eq!(at("same index as name CA"), [1, 3, 5]);
+        assert!(at("same serial as none").is_empty());
+        // X is all that follows; `within` inside it still measures
+        assert_eq!(at("same resname as within 60 of index 7"), [6, 7]);
+        assert_eq!(at("not same chain as chain B"), [0, 1, 2, 3, 6, 7]);
+        // `?` in the values of a field
+        assert_eq!(at("resname ?L?"), [0, 1, 2, 3, 4, 5]);
     }
 }

@@ -317,13 +317,13 @@ pub const SELECTION_PRESETS: [&str; 4] = ["all", "not water", "protein", "not hy
 /// The selection words, for the panel's tooltip.
 const SELECTION_HELP: &str = "VMD's words: all, none, protein, backbone, sidechain, nucleic, ion, water, \
 hydrogen; \
-name, type, resname, element, chain (H* matches H1, HW2, …; 'O=C' in single quotes is one value \
+name, type, resname, element, chain (H* matches H1, HW2, …, HW? HW1 and HW2; 'O=C' in single quotes is one value \
 as written; \"C[AB]\" in double quotes a regular expression; resname ne SOL, name eq CA: VMD's eq ne lt le \
 gt ge; element ne H); \
 index (from 0), serial (from 1), \
 resid (N or A to B), and index, serial, resid, x, y, z with < <= > >= == != (z > 40); \
 within D of …, exwithin D of … (… left out), pbwithin D of … (periodic images too), \
-same residue as … (at the frame shown); \
+same residue as …, same F as … (F: resid, resname, name, type, chain, element; at the frame shown); \
 and, or, not, ( ). Enter applies.";
 
 /// The panel's text fields that Enter applies.

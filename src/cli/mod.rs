@@ -338,13 +338,14 @@ pub struct ShownArgs {
     /// Only the atoms this selection matches, in VMD's words: `protein`, `not water`, `name CA CB`,
     /// `resid 1 to 50 and backbone`, `element C N`, `(chain A or chain B) and not hydrogen`.
     /// Keywords: all, none, protein, backbone, sidechain, nucleic, ion, water, hydrogen; fields:
-    /// name, type, resname, chain (`H*` matches any run; `'O=C'` in single quotes is one value as
+    /// name, type, resname, chain (`H*` matches any run, `HW?` one character more; `'O=C'` in single quotes is one value as
     /// written, `"C[AB]"` in double quotes a regular expression, as in VMD; `ALA to CYS` the values
     /// between; `resname ne SOL`, `name eq CA`: VMD's eq, ne, lt, le, gt, ge), element (`X`: of no
     /// known element), index (from 0), serial (from 1), resid (`A to
     /// B`, or `resid < 50`); x, y, z (Å: `z > 40`, `z 10 to 20`); beta (the temperature factor: `beta > 40`, `beta 0`);
     /// `within D of …`, `exwithin D of …` (without … itself), `pbwithin D of …` (periodic images
-    /// too) and `same residue as …`, where … is all that follows, as in VMD. A keyword with a
+    /// too), `same residue as …` and `same F as …` (F: resid, resname, name, type, chain, element),
+    /// where … is all that follows, as in VMD. A keyword with a
     /// selection right after it is both: `protein (backbone or name H)`.
     /// Coordinates and distances are those of the first frame shown (made whole, centred and
     /// fitted where asked), unless `--update-selection`. What is drawn or written is only these

@@ -283,6 +283,121 @@ fn lammps_triclinic_scaled_coordinates_are_unscaled() {
     }
 }
 
+/// LAMMPS's general triclinic box (`ITEM: BOX BOUNDS abc origin`, rows `ax ay az xlo` …; its
+/// `dump_atom.cpp`, `header_item_triclinic_general`): the albite box turned by a rotation R about
+/// its origin, written in that form, with its atoms both as the file's fractions (`xs`, which the
+/// turn leaves as they are) and as turned positions (`x`). Both read as the restricted box's atoms
+/// turned by R, and the cell as its rows turned: same lengths and angles. (It was read as an
+/// orthogonal box of the first two numbers of each line.)
+#[test]
+fn lammps_general_triclinic_box_is_the_restricted_one_turned() {
+    let path = data("albite_triclinic.dump");
+    let restricted = frame(&lammps::LammpsDumpReader::open(&path).unwrap(), 0);
+    let (cell, origin) = (restricted.cell.unwrap(), restricted.cell_origin.map(f64::from));
+    // 30° about z, then 50° about x
+    let (c1, s1) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+    let (c2, s2) = (50f64.to_radians().cos(), 50f64.to_radians().sin());
+    let turn = |v: [f64; 3]| {
+        let [x, y, z] = [c1 * v[0] - s1 * v[1], s1 * v[0] + c1 * v[1], v[2]];
+        [x, c2 * y - s2 * z, s2 * y + c2 * z]
+    };
+    let turned_cell: Vec<[f64; 3]> = cell.iter().map(|r| turn(r.map(f64::from))).collect();
+    let about_origin = |p: [f32; 3]| {
+        let t = turn(std::array::from_fn(|k| f64::from(p[k]) - origin[k]));
+        std::array::from_fn::<f64, 3, _>(|k| t[k] + origin[k])
+    };
+    let text = lines(&path);
+    let header = text.iter().position(|l| l.starts_with("ITEM: BOX BOUNDS")).unwrap();
+    let atoms = text.iter().position(|l| l.starts_with("ITEM: ATOMS")).unwrap();
+    let mut general = text[..header].to_vec();
+    general.push("ITEM: BOX BOUNDS abc origin pp pp pp".into());
+    for (v, o) in turned_cell.iter().zip(origin) {
+        general.push(format!("{:.16e} {:.16e} {:.16e} {:.16e}", v[0], v[1], v[2], o));
+    }
+    let dir = temp_dir("general-triclinic");
+    // the atoms as fractions, as the file gives them
+    let scaled = dir.path().join("scaled.lammpstrj");
+    std::fs::write(&scaled, [general.clone(), text[atoms..].to_vec()].concat().join("\n") + "\n").unwrap();
+    // and as positions: each restricted position turned, by the atom's id
+    let ids: Vec<i64> = lammps_frames(&path)[0].iter().map(|(id, _)| *id).collect();
+    let mut cartesian = general;
+    cartesian.push("ITEM: ATOMS id type x y z".into());
+    for (id, p) in ids.iter().zip(&restricted.positions) {
+        let q = about_origin(*p);
+        cartesian.push(format!("{id} 1 {} {} {}", q[0], q[1], q[2]));
+    }
+    let cartesian_path = dir.path().join("cartesian.lammpstrj");
+    std::fs::write(&cartesian_path, cartesian.join("\n") + "\n").unwrap();
+    for file in [&scaled, &cartesian_path] {
+        let f = frame(&lammps::LammpsDumpReader::open(file).unwrap(), 0);
+        let got = f.cell.unwrap();
+        for (row, want) in got.iter().zip(&turned_cell) {
+            close(*row, *want, 1e-4);
+        }
+        close(f.cell_origin, origin, 1e-5);
+        assert_eq!(f.positions.len(), 17);
+        for (p, q) in f.positions.iter().zip(&restricted.positions) {
+            close(*p, about_origin(*q), 1e-3);
+        }
+        // the same cell: its lengths and angles are the restricted one's
+        let length = |v: [f32; 3]| v.iter().map(|&x| f64::from(x).powi(2)).sum::<f64>().sqrt();
+        let dot = |a: [f32; 3], b: [f32; 3]| (0..3).map(|k| f64::from(a[k]) * f64::from(b[k])).sum::<f64>();
+        for (i, j) in [(0, 1), (0, 2), (1, 2)] {
+            assert!((length(got[i]) - length(cell[i])).abs() < 1e-4);
+            assert!((dot(got[i], got[j]) - dot(cell[i], cell[j])).abs() < 1e-3);
+        }
+    }
+}
+
+/// A general triclinic cell written where readers take a along x and b in the xy plane (GRO,
+/// XTC, TRR, DCD): turned with its atoms, so that each atom keeps its place in the cell (its
+/// fractional coordinates) and the cell its lengths and angles; XYZ's `Lattice=` keeps it as it is.
+#[test]
+fn a_general_triclinic_cell_is_written_turned_with_its_atoms() {
+    let dir = temp_dir("general-written");
+    let path = dir.path().join("general.lammpstrj");
+    let atoms = ["1 1 1.0 2.0 3.0", "2 1 4.5 -1.0 7.25", "3 1 -2.0 9.0 0.5"];
+    let text = ["ITEM: TIMESTEP", "0", "ITEM: NUMBER OF ATOMS", "3", "ITEM: BOX BOUNDS abc origin pp pp pp"];
+    let rows = ["4.0 3.0 0.0 -1.0", "-2.0 11.0 1.0 -2.0", "3.0 4.0 12.0 -3.0", "ITEM: ATOMS id type x y z"];
+    std::fs::write(&path, [&text[..], &rows, &atoms].concat().join("\n") + "\n").unwrap();
+    let given = frame(&lammps::LammpsDumpReader::open(&path).unwrap(), 0);
+    let top = lammps::read_topology(&path).unwrap();
+    // fractional coordinates, from the cell's rows and its corner
+    let fractions = |f: &Frame| -> Vec<[f64; 3]> {
+        let c = f.cell.unwrap().map(|r| r.map(f64::from));
+        let m = glam::DMat3::from_cols(c[0].into(), c[1].into(), c[2].into()).inverse();
+        let o = glam::DVec3::from(f.cell_origin.map(f64::from));
+        f.positions.iter().map(|p| (m * (glam::DVec3::from(p.map(f64::from)) - o)).to_array()).collect()
+    };
+    let want = fractions(&given);
+    let metric = |f: &Frame| {
+        let c = f.cell.unwrap().map(|r| glam::DVec3::from(r.map(f64::from)));
+        [c[0].dot(c[0]), c[1].dot(c[1]), c[2].dot(c[2]), c[0].dot(c[1]), c[0].dot(c[2]), c[1].dot(c[2])]
+    };
+    for ext in ["gro", "xtc", "trr", "dcd", "xyz"] {
+        let out = dir.path().join(format!("out.{ext}"));
+        let mut w = io::write::FrameWriter::create(&out, 3).unwrap();
+        w.write_frame(&top, &given, "turned").unwrap();
+        w.flush().unwrap();
+        drop(w);
+        let back = frame(io::open_trajectory(&out).unwrap().as_ref(), 0);
+        let cell = back.cell.unwrap();
+        if ext == "xyz" {
+            close(cell[0], [4.0, 3.0, 0.0], 1e-5);
+        } else {
+            assert_eq!([cell[0][1], cell[0][2], cell[1][2]], [0.0; 3], "{ext}: a along x, b in the xy plane");
+            assert!(cell[1][1] > 0.0 && cell[2][2] > 0.0, "{ext}: {cell:?}");
+        }
+        for (got, want) in metric(&back).iter().zip(metric(&given)) {
+            assert!((got - want).abs() < 2e-3 * want.abs().max(1.0), "{ext}: {got} against {want}");
+        }
+        // GRO and XTC keep 0.01 Å: 0.005 Å in a cell edge 5 Å long
+        for (got, want) in fractions(&back).iter().zip(&want) {
+            assert!((0..3).all(|k| (got[k] - want[k]).abs() < 1.5e-3), "{ext}: {got:?} against {want:?}");
+        }
+    }
+}
+
 #[test]
 fn frames_read_in_parallel_equal_frames_read_in_sequence() {
     for name in ["2r9r-1b.xyz", "nmr_neopetrosiamide.pdb", "image_vf.lammpstrj", "two_water_gro_multiframe.gro"] {

@@ -74,6 +74,8 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let as_gro = format == Format::Gro;
     // said once: a cell that starts away from 0 (a LAMMPS dump's) where the format has no corner
     let mut told_origin = false;
+    // and a cell whose edges the format's readers would take in other axes (LAMMPS's general box)
+    let mut told_turn = false;
     let place = Placement::new(out_path)?;
     let bar = if std::io::stderr().is_terminal() && indices.len() > 1 {
         indicatif::ProgressBar::new(indices.len() as u64)
@@ -108,6 +110,13 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
                      written moved by minus that corner, so that they lie in the cell as before"
                 );
                 told_origin = true;
+            }
+            if !told_turn && FrameWriter::turns_to_standard(format, &frame) {
+                eprintln!(
+                    "note: {format} readers take a cell's a along x and b in the xy plane, and frame {i}'s cell points \
+                     elsewhere: its atoms and cell are written turned together (the same system in other axes)"
+                );
+                told_turn = true;
             }
             let out = match &mut w {
                 Some(out) => out,

@@ -2,7 +2,8 @@
 //!
 //! A frame is `ITEM: TIMESTEP` (after `ITEM: UNITS` in the first frame and `ITEM: TIME`, where
 //! `dump_modify units yes` and `time yes` write them), `ITEM: NUMBER OF ATOMS`, `ITEM: BOX BOUNDS`
-//! (orthogonal, or triclinic `xy xz yz` with bounds corrected for the tilt), then `ITEM: ATOMS` naming
+//! (orthogonal; triclinic `xy xz yz` with bounds corrected for the tilt; or LAMMPS's general
+//! triclinic `abc origin`, three edge vectors of any direction and the origin), then `ITEM: ATOMS` naming
 //! the columns in any order: `id`, `type`, `element`, and positions as `x y z`, `xu yu zu`
 //! (unwrapped), `xs ys zs` or `xsu ysu zsu` (scaled by the box). Atoms are reordered by `id`. Lengths
 //! are Å and `ITEM: TIME` ps as atomcast shows them, converted from the unit style `ITEM: UNITS`
@@ -245,34 +246,30 @@ fn looks_like_atom_line(line: &[u8]) -> bool {
     text::tokens(line).take(5).filter(|t| text::parse_f64(t).is_some()).count() >= 3
 }
 
-/// The simulation box: origin and the three edge vectors.
+/// The simulation box: origin and the three edge vectors (rows). A restricted triclinic box (the
+/// only kind before LAMMPS of 2024, and still its default) has a along x and b in the xy plane:
+/// `(a, 0, 0)`, `(xy, b, 0)`, `(xz, yz, c)`; a general one (`BOX BOUNDS abc origin`) any three.
 #[derive(Debug, Clone, Copy)]
 struct SimBox {
     origin: [f64; 3],
-    a: f64,
-    b: f64,
-    c: f64,
-    xy: f64,
-    xz: f64,
-    yz: f64,
+    vectors: [[f64; 3]; 3],
 }
 
 impl SimBox {
     /// The box with every length times `k`.
     fn scaled(self, k: f64) -> SimBox {
-        let SimBox { origin, a, b, c, xy, xz, yz } = self;
-        let origin = origin.map(|o| o * k);
-        SimBox { origin, a: a * k, b: b * k, c: c * k, xy: xy * k, xz: xz * k, yz: yz * k }
+        SimBox { origin: self.origin.map(|o| o * k), vectors: self.vectors.map(|v| v.map(|x| x * k)) }
     }
 
     fn cell(&self) -> Cell {
-        let f = |x: f64| x as f32;
-        [[f(self.a), 0.0, 0.0], [f(self.xy), f(self.b), 0.0], [f(self.xz), f(self.yz), f(self.c)]]
+        self.vectors.map(|v| v.map(|x| x as f32))
     }
 
+    /// The point at fractional coordinates `s` (LAMMPS's `xs ys zs`, which are fractions of the
+    /// edge vectors in either kind of box).
     fn unscale(&self, s: [f64; 3]) -> [f64; 3] {
-        let [o0, o1, o2] = self.origin;
-        [o0 + s[0] * self.a + s[1] * self.xy + s[2] * self.xz, o1 + s[1] * self.b + s[2] * self.yz, o2 + s[2] * self.c]
+        let [a, b, c] = self.vectors;
+        std::array::from_fn(|k| self.origin[k] + s[0] * a[k] + s[1] * b[k] + s[2] * c[k])
     }
 }
 
@@ -286,19 +283,50 @@ struct Header<'a> {
     region_line: u64,
 }
 
-fn parse_box(path: &Path, lines: &mut Lines<'_>, head_line: u64, triclinic: bool) -> Result<SimBox> {
-    let mut v = [[0.0f64; 3]; 3];
+/// How the lines after `ITEM: BOX BOUNDS` give the box.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum BoxForm {
+    /// `xlo xhi` on each line.
+    Orthogonal,
+    /// `xlo_bound xhi_bound xy`, `ylo_bound yhi_bound xz`, `zlo zhi yz` (header `xy xz yz`).
+    Restricted,
+    /// `ax ay az xlo`, `bx by bz ylo`, `cx cy cz zlo` (header `abc origin`: LAMMPS's general
+    /// triclinic box, `dump_modify triclinic/general yes`).
+    General,
+}
+
+impl BoxForm {
+    /// The form the header line `ITEM: BOX BOUNDS …` names.
+    fn of(header: &[u8]) -> BoxForm {
+        let words: Vec<&[u8]> = text::tokens(header).collect();
+        if words.contains(&&b"abc"[..]) {
+            BoxForm::General
+        } else if words.contains(&&b"xy"[..]) {
+            BoxForm::Restricted
+        } else {
+            BoxForm::Orthogonal
+        }
+    }
+}
+
+fn parse_box(path: &Path, lines: &mut Lines<'_>, head_line: u64, form: BoxForm) -> Result<SimBox> {
+    let mut v = [[0.0f64; 4]; 3];
+    let want = match form {
+        BoxForm::Orthogonal => 2,
+        BoxForm::Restricted => 3,
+        BoxForm::General => 4,
+    };
     for (row, axis) in v.iter_mut().zip(["x", "y", "z"]) {
         let (n, l) = lines.next().ok_or_else(|| Error::at_line(path, head_line, "the box bounds are cut short"))?;
-        let want = if triclinic { 3 } else { 2 };
         let mut t = text::tokens(l);
         for slot in row.iter_mut().take(want) {
             let tok = t.next().unwrap_or(&[]);
             *slot = text::parse_f64(tok).ok_or_else(|| {
-                Error::at_line(path, n, format!("a box bound is not a finite number: {}", text::shown(tok)))
+                let what = if form == BoxForm::General { "a box vector or origin" } else { "a box bound" };
+                Error::at_line(path, n, format!("{what} is not a finite number: {}", text::shown(tok)))
             })?;
         }
-        if row[0] > row[1] {
+        if form != BoxForm::General && row[0] > row[1] {
             return Err(Error::at_line(
                 path,
                 n,
@@ -306,29 +334,33 @@ fn parse_box(path: &Path, lines: &mut Lines<'_>, head_line: u64, triclinic: bool
             ));
         }
     }
-    let [[xlo_b, xhi_b, xy], [ylo_b, yhi_b, xz], [zlo, zhi, yz]] = v;
-    let xlo = xlo_b - 0f64.min(xy).min(xz).min(xy + xz);
-    let xhi = xhi_b - 0f64.max(xy).max(xz).max(xy + xz);
-    let ylo = ylo_b - 0f64.min(yz);
-    let yhi = yhi_b - 0f64.max(yz);
-    // the bounds hold the tilted box: tilts wider than the bounds leave an edge of negative length
-    // (LAMMPS never writes such a box)
-    if xhi < xlo || yhi < ylo {
-        return Err(Error::at_line(
-            path,
-            head_line,
-            format!(
-                "the tilts (xy {xy}, xz {xz}, yz {yz}) are wider than the box bounds below: they leave the box's {} \
-                 edge {} Å long",
-                if xhi < xlo { "x" } else { "y" },
-                if xhi < xlo { xhi - xlo } else { yhi - ylo }
-            ),
-        ));
-    }
-    let b = SimBox { origin: [xlo, ylo, zlo], a: xhi - xlo, b: yhi - ylo, c: zhi - zlo, xy, xz, yz };
+    let b = if form == BoxForm::General {
+        let [[ax, ay, az, xlo], [bx, by, bz, ylo], [cx, cy, cz, zlo]] = v;
+        SimBox { origin: [xlo, ylo, zlo], vectors: [[ax, ay, az], [bx, by, bz], [cx, cy, cz]] }
+    } else {
+        let [[xlo_b, xhi_b, xy, _], [ylo_b, yhi_b, xz, _], [zlo, zhi, yz, _]] = v;
+        let xlo = xlo_b - 0f64.min(xy).min(xz).min(xy + xz);
+        let xhi = xhi_b - 0f64.max(xy).max(xz).max(xy + xz);
+        let ylo = ylo_b - 0f64.min(yz);
+        let yhi = yhi_b - 0f64.max(yz);
+        // the bounds hold the tilted box: tilts wider than the bounds leave an edge of negative
+        // length (LAMMPS never writes such a box)
+        if xhi < xlo || yhi < ylo {
+            return Err(Error::at_line(
+                path,
+                head_line,
+                format!(
+                    "the tilts (xy {xy}, xz {xz}, yz {yz}) are wider than the box bounds below: they leave the box's \
+                     {} edge {} Å long",
+                    if xhi < xlo { "x" } else { "y" },
+                    if xhi < xlo { xhi - xlo } else { yhi - ylo }
+                ),
+            ));
+        }
+        SimBox { origin: [xlo, ylo, zlo], vectors: [[xhi - xlo, 0.0, 0.0], [xy, yhi - ylo, 0.0], [xz, yz, zhi - zlo]] }
+    };
     // what the frame keeps, in f32
-    let kept = [b.origin[0], b.origin[1], b.origin[2], b.a, b.b, b.c, xy, xz, yz];
-    if kept.iter().any(|&v| text::finite_f32(v).is_none()) {
+    if b.origin.iter().chain(b.vectors.as_flattened()).any(|&v| text::finite_f32(v).is_none()) {
         return Err(Error::at_line(path, head_line, "the box bounds below do not fit 32-bit floats"));
     }
     Ok(b)
@@ -354,8 +386,8 @@ fn parse_header<'a>(path: &Path, buf: &'a [u8], first_line: u64, atoms: usize) -
                 return Err(Error::at_line(path, m, format!("expected {atoms} atoms, found {}", text::shown(v))));
             }
         } else if l.starts_with(b"ITEM: BOX BOUNDS") {
-            let triclinic = memchr::memmem::find(l, b"xy").is_some();
-            h.sim_box = Some(parse_box(path, &mut lines, n, triclinic)?);
+            let form = BoxForm::of(l.get(b"ITEM: BOX BOUNDS".len()..).unwrap_or_default());
+            h.sim_box = Some(parse_box(path, &mut lines, n, form)?);
         } else if let Some(cols) = l.strip_prefix(b"ITEM: ATOMS") {
             h.columns = text::tokens(cols).collect();
             h.region_line = n + 1;

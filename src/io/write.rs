@@ -97,16 +97,50 @@ impl FrameWriter {
         format != Format::Xyz && frame.cell.is_some() && frame.cell_origin != [0.0; 3]
     }
 
+    /// Whether `frame` goes into a file of `format` turned, atoms and cell together, so that its
+    /// cell's a lies along +x and b in the xy plane with b's y above 0: the cell of a general
+    /// triclinic LAMMPS box, whose edges point anywhere, where the format's readers take a cell in
+    /// that orientation (GROMACS's GRO, XTC and TRR; DCD, whose lengths and angles place it so).
+    /// XYZ's `Lattice=` keeps any three vectors.
+    pub fn turns_to_standard(format: Format, frame: &Frame) -> bool {
+        format != Format::Xyz && frame.cell.is_some_and(|[a, b, _]| a[1] != 0.0 || a[2] != 0.0 || b[2] != 0.0)
+    }
+
     /// Append `frame`, whose atoms `topology` names (the text formats write names and elements;
     /// the binary ones positions, cell, step and time only). `title` heads a text frame. A frame
     /// whose cell starts away from 0 is written moved by minus that corner where the format keeps
-    /// no corner ([`FrameWriter::moves_to_origin`]).
+    /// no corner ([`FrameWriter::moves_to_origin`]), and one whose cell's edges point elsewhere
+    /// than the format's readers take them turned ([`FrameWriter::turns_to_standard`]).
     pub fn write_frame(&mut self, topology: &Topology, frame: &Frame, title: &str) -> Result<()> {
         let moved;
-        let frame = if Self::moves_to_origin(self.format(), frame) {
-            let [ox, oy, oz] = frame.cell_origin;
-            let positions = frame.positions.iter().map(|&[x, y, z]| [x - ox, y - oy, z - oz]).collect();
-            moved = Frame { positions, cell: frame.cell, cell_origin: [0.0; 3], time: frame.time, step: frame.step };
+        let frame = if Self::moves_to_origin(self.format(), frame) || Self::turns_to_standard(self.format(), frame) {
+            let corner = if Self::moves_to_origin(self.format(), frame) { frame.cell_origin } else { [0.0; 3] };
+            let corner = corner.map(f64::from);
+            let turn = frame.cell.filter(|_| Self::turns_to_standard(self.format(), frame)).and_then(standard_axes);
+            let place = |p: [f32; 3]| {
+                let d: [f64; 3] = std::array::from_fn(|k| f64::from(p[k]) - corner[k]);
+                let d = match turn {
+                    Some(axes) => axes.map(|e| e[0] * d[0] + e[1] * d[1] + e[2] * d[2]),
+                    None => d,
+                };
+                d.map(|x| x as f32)
+            };
+            let positions = frame.positions.iter().map(|&p| place(p)).collect();
+            // the cell's edges turned with the atoms (a vector: no corner to take off)
+            let cell = match (frame.cell, turn) {
+                (Some(cell), Some(axes)) => {
+                    let mut turned = cell.map(|v| {
+                        let v = v.map(f64::from);
+                        axes.map(|e| (e[0] * v[0] + e[1] * v[1] + e[2] * v[2]) as f32)
+                    });
+                    // zeros by the axes' making, not the rounding's 10⁻⁸ (a GRO's `-0.00000`)
+                    [turned[0][1], turned[0][2], turned[1][2]] = [0.0; 3];
+                    Some(turned)
+                }
+                (cell, _) => cell,
+            };
+            let cell_origin = if corner == [0.0; 3] { frame.cell_origin } else { [0.0; 3] };
+            moved = Frame { positions, cell, cell_origin, time: frame.time, step: frame.step };
             &moved
         } else {
             frame
@@ -148,4 +182,22 @@ impl FrameWriter {
             FrameWriter::Dcd(w) => w.finish(),
         }
     }
+}
+
+/// The axes (rows: unit vectors) in which `cell`'s a lies along x and b in the xy plane, y above
+/// 0: x along a, y along b's part across a, z their cross product; `None` where a and b are
+/// parallel or not numbers (then nothing is turned).
+fn standard_axes(cell: [[f32; 3]; 3]) -> Option<[[f64; 3]; 3]> {
+    let [a, b, _] = cell.map(|v| v.map(f64::from));
+    let dot = |u: [f64; 3], v: [f64; 3]| u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+    let unit = |u: [f64; 3]| {
+        let l = dot(u, u).sqrt();
+        (l.is_finite() && l > 0.0).then(|| u.map(|x| x / l))
+    };
+    let x = unit(a)?;
+    let along = dot(b, x);
+    let y = unit(std::array::from_fn(|k| b[k] - along * x[k]))?;
+    let z = [x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2], x[0] * y[1] - x[1] * y[0]];
+    // b nearly along a leaves a y of rounding: no axes worth turning into
+    (dot(b, y) > 1e-9 * dot(b, b).sqrt()).then_some([x, y, z])
 }

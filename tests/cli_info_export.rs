@@ -69,7 +69,7 @@ fn info_check_reads_every_frame_and_names_those_that_cannot_be_read() {
     assert_eq!(o.status.code(), Some(1), "{text}");
     assert!(text.contains("checked:   1 of 4 frames cannot be read"), "{text}");
     assert!(
-        text.contains(&format!("frame 2: z coordinate is not a finite number: \"x.113\" ({}:21)", damaged.display())),
+        text.contains(&format!("frame 2: z coordinate is not a number: \"x.113\" ({}:21)", damaged.display())),
         "{text}"
     );
     assert!(String::from_utf8_lossy(&o.stderr).contains("1 of 4 frames cannot be read"));
@@ -865,6 +865,30 @@ fn a_dcd_of_frames_out_of_step_gives_them_no_step() {
     assert!(!err.contains("no step"), "{err}");
     let (first, last) = (v["time"]["first"].as_f64().unwrap(), v["time"]["last"].as_f64().unwrap());
     assert!(first.abs() < 1e-2 && (last - 900.0).abs() < 1e-2, "{v}");
+}
+
+/// A time past a 32-bit float (an XYZ's `Time=1e308`, which XYZ keeps as a double) is refused by
+/// the XTC and TRR writers, whose headers hold f32: it was written as an infinity, a file that
+/// atomcast itself then refused to read ("the frame's time is inf").
+#[test]
+fn a_time_past_a_32_bit_float_is_refused_by_the_xtc_and_trr_writers() {
+    let d = temp_dir("f32-time");
+    let xyz = d.path().join("t.xyz");
+    std::fs::write(&xyz, "2\nTime=1e308\nH 0 0 0\nO 1 2 3\n").unwrap();
+    for ext in ["xtc", "trr"] {
+        let out = d.path().join(format!("t.{ext}"));
+        let o = atomcast(&["export", s(&xyz), "-o", s(&out)]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains("the time 1e308 ps does not fit"), "{ext}: {err}");
+        assert!(!out.exists(), "{ext}: nothing written");
+    }
+    // a time that fits is written, and reads back
+    std::fs::write(&xyz, "2\nTime=2.5e30\nH 0 0 0\nO 1 2 3\n").unwrap();
+    let out = d.path().join("t.xtc");
+    let o = atomcast(&["export", s(&xyz), "-o", s(&out)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v = json(&["info", "--json", s(&out)]);
+    assert!((v["time"]["first"].as_f64().unwrap() / 2.5e30 - 1.0).abs() < 1e-6, "{v}");
 }
 
 /// `export -o NAME` writes the format NAME's extension names: each of XYZ, GRO, XTC, TRR and DCD

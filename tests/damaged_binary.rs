@@ -648,6 +648,16 @@ fn a_trr_frame_whose_block_size_lies_is_dropped_not_read_from_the_wrong_bytes() 
     let r = open_trr(&path).unwrap();
     assert_eq!(r.frame_count(), 4);
     assert_eq!(all_frames(&r)[..], intact[..4]);
+    // a record that says it holds no positions (x_size 0, the eighth count) is passed over, and
+    // its lie ends it inside its own forces: the damage is that record's, and the frame before it,
+    // whose sizes brought the scan to a header, is kept (it was dropped as the damaged one)
+    let path = patched(dir.path(), "no-x.trr", &bytes, &[(5 * frame_len + 24 + 28, 0i32.to_be_bytes())]);
+    let r = open_trr(&path).unwrap();
+    assert_eq!(r.frame_count(), 5, "{:?}", r.warnings());
+    assert_eq!(all_frames(&r)[..], intact[..5]);
+    let w = r.warnings().join("\n");
+    let said = format!("byte {}): it and everything after it are ignored", 5 * frame_len);
+    assert!(w.contains("the record of no positions here ends") && w.contains(&said), "{w}");
     // the first frame's: nothing can be read
     let path = patched(dir.path(), "first.trr", &bytes, &[(24 + 8, 0i32.to_be_bytes())]);
     let err = open_trr(&path).unwrap_err().to_string();

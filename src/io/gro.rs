@@ -183,7 +183,7 @@ fn parse_atom_coords(line: &[u8], w: usize) -> std::result::Result<[f32; 3], Str
     for (k, (o, axis)) in out.iter_mut().zip(["x", "y", "z"]).enumerate() {
         let f = text::column(line, COORDS + k * w, COORDS + (k + 1) * w);
         let v = text::parse_f64(f)
-            .ok_or_else(|| format!("{axis} coordinate is not a finite number: {}", text::shown(f)))?;
+            .ok_or_else(|| format!("{axis} coordinate is {}: {}", text::not_a_number(f), text::shown(f)))?;
         *o = text::finite_f32(v * 10.0)
             .ok_or_else(|| format!("{axis} coordinate does not fit a 32-bit float in Å: {}", text::shown(f)))?;
     }

@@ -323,7 +323,7 @@ fn parse_box(path: &Path, lines: &mut Lines<'_>, head_line: u64, form: BoxForm) 
             let tok = t.next().unwrap_or(&[]);
             *slot = text::parse_f64(tok).ok_or_else(|| {
                 let what = if form == BoxForm::General { "a box vector or origin" } else { "a box bound" };
-                Error::at_line(path, n, format!("{what} is not a finite number: {}", text::shown(tok)))
+                Error::at_line(path, n, format!("{what} is {}: {}", text::not_a_number(tok), text::shown(tok)))
             })?;
         }
         if form != BoxForm::General && row[0] > row[1] {
@@ -537,7 +537,7 @@ impl LammpsDumpReader {
             let mut p = [0.0f64; 3];
             for ((o, v), axis) in p.iter_mut().zip([x, y, z]).zip(["x", "y", "z"]) {
                 *o = text::parse_f64(v)
-                    .ok_or_else(|| format!("{axis} coordinate is not a finite number: {}", text::shown(v)))?;
+                    .ok_or_else(|| format!("{axis} coordinate is {}: {}", text::not_a_number(v), text::shown(v)))?;
             }
             if let (true, Some(b)) = (cols.scaled, sim_box) {
                 p = b.unscale(p);

@@ -350,6 +350,19 @@ pub fn time_text(t: f64) -> String {
     if f64::from(narrow) == t { narrow.to_string() } else { t.to_string() }
 }
 
+/// A frame's time (ps) as the 32-bit float an XTC or single-precision TRR header holds (0 where
+/// the frame has none): an error where it is past that float's range, which would write an
+/// infinity that no reader takes back (an XYZ's `Time=1e308`).
+pub(crate) fn f32_time(path: &Path, format: Format, time: Option<f64>) -> Result<f32> {
+    let t = time.unwrap_or(0.0);
+    text::finite_f32(t).ok_or_else(|| {
+        Error::in_file(
+            path,
+            format!("the time {t:e} ps does not fit {} {format} frame's 32-bit float", format.article()),
+        )
+    })
+}
+
 /// For a writer of a format whose frames all hold one atom count (as atomcast reads XTC, TRR and
 /// DCD): `atoms` of the frame to write against the first frame's, which `first` keeps; an error
 /// naming the file where they differ.

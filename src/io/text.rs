@@ -196,11 +196,25 @@ pub fn parse_count(field: &[u8]) -> Option<usize> {
 /// How a field looks in an error message: quoted, at most 24 characters.
 pub fn shown(field: &[u8]) -> String {
     let s = String::from_utf8_lossy(trim(field));
-    let mut out: String = s.chars().take(24).collect();
+    // a control character (an escape sequence, a NUL) is quoted as its escape, not sent to the
+    // terminal, where it would clear the screen or set the window's title
+    let mut out = String::new();
+    for c in s.chars().take(24) {
+        if c.is_control() { out.extend(c.escape_default()) } else { out.push(c) }
+    }
     if s.chars().count() > 24 {
         out.push('…');
     }
     format!("\"{out}\"")
+}
+
+/// What a field that [`parse_f64`] refused is: "not a finite number" where it spells NaN or an
+/// infinity (`nan`, `inf`, `1e999`), "not a number" where it spells none (`1,5`, `0x10`).
+pub fn not_a_number(field: &[u8]) -> &'static str {
+    match fast_float2::parse::<f64, _>(trim(field)) {
+        Ok(v) if !v.is_finite() => "not a finite number",
+        _ => "not a number",
+    }
 }
 
 /// Parse three finite coordinates from three fields, or say which one is wrong: not a number, or
@@ -213,7 +227,7 @@ pub fn parse_xyz(fields: [&[u8]; 3]) -> std::result::Result<[f32; 3], String> {
             None if parse_f64(f).is_some() => {
                 return Err(format!("{axis} coordinate does not fit a 32-bit float in Å: {}", shown(f)));
             }
-            None => return Err(format!("{axis} coordinate is not a finite number: {}", shown(f))),
+            None => return Err(format!("{axis} coordinate is {}: {}", not_a_number(f), shown(f))),
         };
     }
     Ok(out)
@@ -791,6 +805,21 @@ mod tests {
         let e = parse_xyz([b"1", b"2", b"nan"]).unwrap_err();
         assert!(e.starts_with("z coordinate is not a finite number"), "{e}");
         assert_eq!(parse_xyz([b"1", b"-3.4e38", b"2"]), Ok([1.0, -3.4e38, 2.0]));
+        // and what spells no number at all is said to be none
+        for junk in [&b"1,5"[..], b"0x10", b"1_0", b"\x1b"] {
+            let e = parse_xyz([b"1", junk, b"2"]).unwrap_err();
+            assert!(e.starts_with("y coordinate is not a number: "), "{e}");
+        }
+        assert!(parse_xyz([b"-inf", b"0", b"0"]).unwrap_err().starts_with("x coordinate is not a finite number"));
+    }
+
+    /// Bytes of the file quoted in an error reach the terminal escaped: an escape sequence would
+    /// clear the screen or set its title, a NUL would cut the line in some terminals.
+    #[test]
+    fn control_characters_are_quoted_escaped() {
+        assert_eq!(shown(b"\x1b[2J\x1b]0;TITLE\x07"), r#""\u{1b}[2J\u{1b}]0;TITLE\u{7}""#);
+        assert_eq!(shown(b"0\x00456"), r#""0\u{0}456""#);
+        assert_eq!(shown("Å-é".as_bytes()), "\"Å-é\"");
     }
 
     #[test]

@@ -215,6 +215,25 @@ impl TrrReader {
         if starts_a_frame(end) {
             return Ok(());
         }
+        // a record passed over after it (velocities or forces only) began where its sizes end it:
+        // this frame's sizes held, and the damage is that record's or after it. Where the scan
+        // stopped right after one record passed over, the warning names that record's header
+        let next_record = at.saturating_add(h.len);
+        if next_record != end {
+            let passed_over = read_header_at(file, next_record, len).ok().flatten();
+            if let Some(p) = passed_over
+                && self.indexed.tail_warning.is_some()
+                && next_record.saturating_add(p.len) == end
+            {
+                let what = format!(
+                    "the record of no positions here ends, by its block sizes, at byte {end}, where no frame header \
+                     starts: its header is damaged"
+                );
+                let error = Error::at_byte(file.path(), next_record, what);
+                self.indexed.tail_warning = Some(format!("{error}: it and everything after it are ignored"));
+            }
+            return Ok(());
+        }
         let (matrix, vector) = (9 * h.real, 3 * h.atoms * h.real);
         let elsewhere = (0..=3u64)
             .flat_map(|k| (1..=3u64).map(move |m| at + h.header_len + k * matrix + m * vector))
@@ -417,6 +436,7 @@ impl TrrWriter {
         let step = frame.step.unwrap_or(0);
         let step = i32::try_from(step)
             .map_err(|_| Error::in_file(&self.path, format!("step {step} does not fit a TRR frame")))?;
+        let time = super::f32_time(&self.path, super::Format::Trr, frame.time)?;
         let b = &mut self.buf;
         b.clear();
         let int = |b: &mut Vec<u8>, v: i32| b.extend_from_slice(&v.to_be_bytes());
@@ -427,7 +447,7 @@ impl TrrWriter {
         for v in [0, 0, 36, 0, 0, 0, 0, x_size, 0, 0, n as i32, step, 0] {
             int(b, v);
         }
-        b.extend_from_slice(&(frame.time.unwrap_or(0.0) as f32).to_be_bytes());
+        b.extend_from_slice(&time.to_be_bytes());
         b.extend_from_slice(&0f32.to_be_bytes());
         for v in frame.cell.unwrap_or_default().iter().flatten() {
             b.extend_from_slice(&(v / 10.0).to_be_bytes());

@@ -453,7 +453,7 @@ impl XtcWriter {
         if frame.positions.len() > 9 {
             compressible(&self.path, &frame.positions, self.frame.precision)?;
         }
-        self.frame.time = frame.time.unwrap_or(0.0) as f32;
+        self.frame.time = super::f32_time(&self.path, super::Format::Xtc, frame.time)?;
         let cell = frame.cell.unwrap_or_default();
         for (dst, src) in self.frame.boxvec.iter_mut().zip(cell.iter().flatten()) {
             *dst = src / 10.0;

@@ -58,7 +58,23 @@ fn count_larger_than_the_file_is_refused_before_allocating() {
         "huge2.lammpstrj",
         b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n900000000\nITEM: ATOMS id x y z\n1 0 0 0\n",
     );
-    assert_error_at(read_all(&p), &p, 1);
+    // the count's own line, as GRO's and XYZ's are named
+    assert_error_at(read_all(&p), &p, 4);
+    // and a later frame's other count: its count line (20), not its `ITEM: TIMESTEP` (17)
+    let text = std::fs::read_to_string(data("image_vf.lammpstrj")).unwrap();
+    let mut lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[18], "ITEM: NUMBER OF ATOMS");
+    lines[19] = "8";
+    let p = write(d.path(), "other.lammpstrj", (lines.join("\n") + "\n").as_bytes());
+    let r = io::open_trajectory(&p).unwrap();
+    assert_eq!(r.frame_count(), 1);
+    let w = r.warnings().join("\n");
+    assert!(w.contains(&format!("{}:20)", p.display())), "{w}");
+    // an XYZ count over lines that cannot be atoms' is refused at its first atom line by the
+    // topology too, before an atom is made of each line (it took 17 times the file's size)
+    let p = write(d.path(), "junk.xyz", &[&b"100000\nc\n"[..], &b"xxxxx\n".repeat(100_000)].concat());
+    let e = xyz::read_topology(&p).unwrap_err().to_string();
+    assert!(e.contains(&format!("{}:3)", p.display())) && e.contains("expected at least 4 columns"), "{e}");
 }
 
 #[test]
@@ -150,7 +166,8 @@ fn a_single_frame_cut_short_is_refused_with_its_line() {
     );
     assert_error_at(read_all(&p), &p, 1);
     let p = write(d.path(), "s.lammpstrj", b"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n3\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ATOMS id type x y z\n1 1 0 0 0\n");
-    assert_error_at(read_all(&p), &p, 1);
+    // (the rest of the file cannot hold 3 atom lines: the count's line is named)
+    assert_error_at(read_all(&p), &p, 4);
     // A line cut in the middle of its coordinates.
     let p = write(
         d.path(),

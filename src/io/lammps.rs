@@ -148,7 +148,8 @@ impl LammpsDumpReader {
             {
                 units = Units::of(style);
             }
-            let mut count = None;
+            // the count, and its line (which errors of the count name)
+            let (mut count, mut count_line) = (None, line);
             loop {
                 let here = scan.line();
                 let Some(l) = scan.next_line(path)? else {
@@ -169,6 +170,7 @@ impl LammpsDumpReader {
                 }
                 if l.starts_with(b"ITEM: NUMBER OF ATOMS") {
                     let here = scan.line();
+                    count_line = here;
                     count = scan.next_line(path)?.and_then(text::parse_count);
                     if count.is_none() {
                         let what = "expected the number of atoms after `ITEM: NUMBER OF ATOMS`";
@@ -184,13 +186,13 @@ impl LammpsDumpReader {
             };
             if !frames.is_empty() && n != atoms {
                 let what = text::other_count("frame", frames.len(), n, atoms);
-                text::index_damage(path, frames.len(), &mut stopped, line, what, scan.remaining() == 0)?;
+                text::index_damage(path, frames.len(), &mut stopped, count_line, what, scan.remaining() == 0)?;
                 break;
             }
             // (after the count check: a count the rest of the file cannot hold is a writer still
             // writing that frame only where it is the count the frames have)
             if let Some(what) = text::count_too_large(n, scan.remaining(), MIN_ATOM_LINE) {
-                text::index_damage(path, frames.len(), &mut stopped, line, what, true)?;
+                text::index_damage(path, frames.len(), &mut stopped, count_line, what, true)?;
                 break;
             }
             let got = scan.skip_lines(path, n as u64)?;

@@ -346,6 +346,11 @@ pub fn read_topology(path: &Path) -> Result<Topology> {
     let (layout, region) = frame_head(path, &buf, entry.line, wanted)?;
     let mut atoms: Vec<Atom> = Vec::new();
     text::parse_lines(region, entry.line + 2, wanted, &mut atoms, |l| {
+        // a line that cannot be an atom's is refused here, before an atom is made of it: a file
+        // of short junk lines under a large count would make an 88-byte atom of each 6 bytes
+        if text::tokens(l).count() < layout.columns {
+            return Err(format!("expected at least {} columns, found {}", layout.columns, text::shown(l)));
+        }
         let species = if layout.species == usize::MAX { None } else { text::tokens(l).nth(layout.species) };
         Ok(match species {
             Some(s) => Atom { name: text::name(s), element: species_element(s), ..Atom::default() },

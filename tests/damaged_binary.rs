@@ -533,6 +533,32 @@ fn a_box_that_is_not_a_number_is_an_error_of_its_frame() {
     let at = src.len() - 2 * frame_len + 4;
     let p = patched(dir.path(), "nan.dcd", &src, &[(at, [0; 4]), (at + 4, [0, 0, 0xf8, 0x7f])]);
     check(&DcdReader::open(&p).unwrap(), &all_frames(&dcd), 1, at, "nan.dcd");
+    // lengths and angles no cell has (A 10³⁰⁸ Å, A −80 Å, a cosine of 5): an error of the frame
+    // too, naming the record; the frame was read without a cell, and `--check` passed the file
+    let f64_at = |v: f64| v.to_le_bytes();
+    for (name, offset, value) in [("huge.dcd", 0, 1e308), ("negative.dcd", 0, -80.0), ("cosine.dcd", 8, 5.0)] {
+        let mut b = src.clone();
+        b[at + offset..at + offset + 8].copy_from_slice(&f64_at(value));
+        let p = dir.path().join(name);
+        std::fs::write(&p, &b).unwrap();
+        let r = DcdReader::open(&p).unwrap();
+        let mut f = Frame::default();
+        let e = r.read_frame(1, &mut f).unwrap_err().to_string();
+        assert!(e.contains("is no cell") && e.contains(&format!("byte {at}")), "{name}: {e}");
+        r.read_frame(0, &mut f).unwrap();
+        assert_eq!(f, all_frames(&dcd)[0], "{name}");
+    }
+    // a record of three zero lengths is a writer's record of no cell: no error
+    let mut b = src.clone();
+    for k in [0, 16, 40] {
+        b[at + k..at + k + 8].copy_from_slice(&f64_at(0.0));
+    }
+    let p = dir.path().join("zeros.dcd");
+    std::fs::write(&p, &b).unwrap();
+    let mut f = Frame::default();
+    DcdReader::open(&p).unwrap().read_frame(1, &mut f).unwrap();
+    assert_eq!(f.cell, None);
+    assert_eq!(f.positions, all_frames(&dcd)[1].positions);
 }
 
 /// A DCD of its header alone (no frame yet) backs its atom count with no byte; one that claims

@@ -360,7 +360,9 @@ impl DcdReader {
     }
 
     /// The unit-cell record at `r` (whose start is byte `base` of the file), framed by its markers;
-    /// `None` where a length is not positive.
+    /// `None` where its three lengths are 0 (a writer's record of no cell). Lengths and angles no
+    /// cell has (a negative length, a cosine past 1, angles no three vectors make, a length past
+    /// f32's range) are an error of the frame, as a NaN is: damage, not a frame without a cell.
     fn decode_cell(&self, base: u64, r: &mut Bytes) -> Result<Option<super::Cell>> {
         self.marker(r, base, 48, "unit-cell")?;
         let mut u = [0f64; 6];
@@ -373,7 +375,21 @@ impl DcdReader {
         let [a, g, b, be, al, c] = u;
         let cosines = [g, be, al].iter().all(|x| (-1.0..=1.0).contains(x));
         let angle = |x: f64| if cosines { 90.0 - x.asin().to_degrees() } else { x };
-        Ok(cell_from_lengths_angles(a, b, c, angle(al), angle(be), angle(g)))
+        if [a, b, c] == [0.0; 3] {
+            return Ok(None);
+        }
+        match cell_from_lengths_angles(a, b, c, angle(al), angle(be), angle(g)) {
+            Some(cell) => Ok(Some(cell)),
+            None => Err(Error::at_byte(
+                self.file.path(),
+                base + 4,
+                format!(
+                    "the unit cell (a {a}, b {b}, c {c} Å, {} {al}, {be}, {g}) is no cell: a length not positive or \
+                     past a 32-bit float, or angles no three vectors make",
+                    if cosines { "cosines of α, β, γ" } else { "α, β, γ" }
+                ),
+            )),
+        }
     }
 
     /// Step and time of frame `index` (from the header's ISTART, NSAVC and DELTA).

@@ -146,18 +146,6 @@ pub struct Droplet {
     pub wall_radius: f64,
 }
 
-/// Lennard-Jones pair energy truncated at `CUTOFF` (2.5 σ) and shifted to zero there, in ε, for r² in σ².
-pub fn lj_pair_energy(r2: f64) -> f64 {
-    if r2 >= CUTOFF * CUTOFF {
-        return 0.0;
-    }
-    let lj = |r2: f64| {
-        let s6 = (1.0 / r2).powi(3);
-        4.0 * s6 * (s6 - 1.0)
-    };
-    lj(r2) - lj(CUTOFF * CUTOFF)
-}
-
 /// Energy of the container wall for an atom `r` σ from its centre, wall at `radius` σ, in ε.
 pub fn wall_energy(r: f64, radius: f64) -> f64 {
     if r > radius { 0.5 * WALL_STIFFNESS * (r - radius).powi(2) } else { 0.0 }

@@ -1031,7 +1031,9 @@ fn playing_faster_than_frames_decode_still_shows_them() {
     assert!(out.status.success(), "viewer failed: {}", String::from_utf8_lossy(&out.stderr));
     let stdout = String::from_utf8_lossy(&out.stdout);
     let shown = frames_shown(&stdout);
-    assert!(shown >= 15, "only {shown} trajectory frames reached the screen in 60 redraws: {stdout}");
+    // redraws, not time: a count far from the bug's 0–2, and clear of the 14 a heavily loaded
+    // machine once gave (a redraw that found its frame not yet decoded shows the one before)
+    assert!(shown >= 10, "only {shown} trajectory frames reached the screen in 60 redraws: {stdout}");
 }
 
 /// `bench playback` times trajectory frames, not redraws: its playing phase shows every frame it

@@ -8,7 +8,9 @@
 //! record, then per frame an optional unit-cell record of 6 doubles (A, cos γ, B, cos β, cos α, C —
 //! or the angles in degrees, as NAMD 2.5 wrote them; told apart as VMD's dcdplugin does) and one record
 //! each of X, Y and Z as 32-bit floats (and a 4th dimension, skipped). Every frame has the same size, so
-//! the frame count comes from the file size and opening reads nothing but the header.
+//! the frame count comes from the file size: opening reads the header, the first frame's record
+//! markers, and the markers of the last frames, walking back from the end past any that are not a
+//! frame's (rubbish appended, a frame cut short), which are left out and told.
 //!
 //! Refused, with a message saying so: fixed atoms (NAMNF > 0, which makes frames after the first
 //! shorter), 64-bit record markers, and header counts the file cannot hold — all before any

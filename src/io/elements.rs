@@ -110,11 +110,6 @@ impl Element {
     /// Covalent radius used where none is tabulated, in Å.
     pub const DEFAULT_COVALENT_RADIUS: f32 = 1.5;
 
-    /// The atomic number (0 for unknown).
-    pub fn atomic_number(self) -> u8 {
-        self.0
-    }
-
     /// Whether the element is known.
     pub fn is_known(self) -> bool {
         self.0 >= 1 && usize::from(self.0) <= SYMBOLS.len()

@@ -8,7 +8,8 @@
 //! file written again as long, its mtime then set as before, misses too), the atom count, the
 //! offsets and a checksum. Format (little endian): `b"ACIX"`, version `u32`, format tag `u32`, path
 //! length `u32`, path bytes, size `u64`, mtime in ns `u64`, ctime in ns `u64`, inode `u64`, atoms
-//! `u64`, frame count `u64`, end of the last frame `u64`, offsets `u64 × count`, FNV-1a-64 checksum
+//! `u64`, frame count `u64`, end of the last frame `u64`, records passed over `u64` (a TRR's of no
+//! positions), offsets `u64 × count`, FNV-1a-64 checksum
 //! `u64` of everything before it.
 //!
 //! When an index is written, and no more than once a day (the mtime of a file `pruned` in the

@@ -61,11 +61,6 @@ impl<'a> Lines<'a> {
         Lines { rest: data, next: first_line }
     }
 
-    /// The number the next line will have.
-    pub fn line_number(&self) -> u64 {
-        self.next
-    }
-
     /// What has not been returned yet.
     pub fn remainder(&self) -> &'a [u8] {
         self.rest
@@ -424,29 +419,6 @@ where
         }
     }
     Ok(())
-}
-
-/// Split `buf` after its first `count` lines: (those lines, the rest, number of lines found).
-pub fn split_lines(buf: &[u8], count: usize) -> (&[u8], &[u8], usize) {
-    let mut found = 0usize;
-    let mut end = 0usize;
-    if count == 0 {
-        return (&[], buf, 0);
-    }
-    for pos in memchr::memchr_iter(b'\n', buf) {
-        found += 1;
-        end = pos + 1;
-        if found == count {
-            let (a, b) = buf.split_at(end);
-            return (a, b, found);
-        }
-    }
-    if end < buf.len() {
-        found += 1;
-        end = buf.len();
-    }
-    let (a, b) = buf.split_at(end);
-    (a, b, found)
 }
 
 /// What a frame (`what`: "frame", "model") of another atom count than the first is called.

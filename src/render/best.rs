@@ -197,7 +197,6 @@ pub struct BestRenderer {
     chunk_texture: glow::Texture,
     program: glow::Program,
     header: GlslHeader,
-    requested: Variant,
     variant: Variant,
     clip_control: Option<ClipControl>,
     chunks: ChunkedPositions,
@@ -263,7 +262,6 @@ impl BestRenderer {
             chunk_texture,
             program,
             header,
-            requested: variant,
             variant: effective,
             clip_control,
             chunks: ChunkedPositions::default(),
@@ -336,30 +334,10 @@ impl BestRenderer {
         }
     }
 
-    /// The variant asked for.
-    pub fn requested_variant(&self) -> Variant {
-        self.requested
-    }
-
     /// The variant that draws: the one asked for, with reversed depth replaced by fitted standard
     /// depth where `glClipControl` is missing.
     pub fn variant(&self) -> Variant {
         self.variant
-    }
-
-    /// Switch to another variant (rebuilds the program; the data stay).
-    pub fn set_variant(&mut self, gl: &glow::Context, variant: Variant) -> Result<(), String> {
-        let effective = effective_variant(variant, self.clip_control.is_some());
-        let program = build_variant(gl, self.header, &effective)?;
-        unsafe { gl.delete_program(self.program) };
-        self.program = program;
-        let world_changed = effective.eye_relative != self.variant.eye_relative;
-        self.requested = variant;
-        self.variant = effective;
-        if world_changed && !self.chunks.is_empty() {
-            self.upload_offsets(gl);
-        }
-        Ok(())
     }
 
     /// Whether depth is reversed-Z in a float buffer (`true`) or standard (`false`).

@@ -606,11 +606,6 @@ impl DeferredRenderer {
         self.use_points = on;
     }
 
-    /// Forget the atoms the last frame showed, so that the next draw starts cold (benchmarks).
-    pub fn forget_seed(&mut self) {
-        self.seed.clear();
-    }
-
     /// Largest number of atoms per chunk (default [`FAST_CHUNK_ATOMS`]); re-chunks at the next
     /// positions.
     pub fn set_chunk_atoms(&mut self, max_atoms: usize) {

@@ -84,11 +84,6 @@ impl ShaderVersion {
         }
     }
 
-    /// Whether the fragment shader ray-casts a sphere (v2 on); v0 and v1 draw the cubes themselves.
-    pub fn ray_casts(self) -> bool {
-        matches!(self, ShaderVersion::V2 | ShaderVersion::V3 | ShaderVersion::V4 | ShaderVersion::Best)
-    }
-
     /// The shader files built into the binary (`shaders/<name>/` at build time).
     pub fn embedded(self) -> ShaderSource {
         let (vertex, fragment) = match self {

@@ -315,11 +315,6 @@ impl SphereRenderer {
         }
     }
 
-    /// The GLSL header the shaders are built with.
-    pub fn glsl_header(&self) -> GlslHeader {
-        self.header
-    }
-
     /// Rebuild every version's program from `dir/<version>/` (`None`: the embedded files). A version
     /// whose files fail to read, compile or link keeps its last good program; the error lists them.
     pub fn reload_shaders(&mut self, gl: &glow::Context, dir: Option<&Path>) -> Result<(), String> {

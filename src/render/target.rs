@@ -146,29 +146,6 @@ impl RenderTarget {
         copy_color(gl, Some(self.framebuffer), None, [0, 0, self.width, self.height], (x, y));
     }
 
-    /// Copy the colour into `destination` (`None`: the window's default framebuffer), scaled to
-    /// `width`×`height` at its origin; leaves `destination` bound.
-    pub fn blit_color_to(&self, gl: &glow::Context, destination: Option<glow::Framebuffer>, width: u32, height: u32) {
-        unsafe {
-            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(self.framebuffer));
-            gl.read_buffer(glow::COLOR_ATTACHMENT0);
-            gl.bind_framebuffer(glow::DRAW_FRAMEBUFFER, destination);
-            gl.blit_framebuffer(
-                0,
-                0,
-                self.width as i32,
-                self.height as i32,
-                0,
-                0,
-                width as i32,
-                height as i32,
-                glow::COLOR_BUFFER_BIT,
-                glow::NEAREST,
-            );
-            gl.bind_framebuffer(glow::FRAMEBUFFER, destination);
-        }
-    }
-
     /// Colour as RGBA8, row 0 at the top (PNG order).
     pub fn read_rgba8(&self, gl: &glow::Context) -> Vec<u8> {
         let rgba: Vec<[u8; 4]> = self.read(gl, Some(glow::COLOR_ATTACHMENT0), (glow::RGBA, glow::UNSIGNED_BYTE));

@@ -49,6 +49,16 @@ impl Motion {
     pub fn apply(&self, p: DVec3) -> DVec3 {
         self.rotation * (p - self.from) + self.to
     }
+
+    /// The periodic cell of atoms this motion moved: its edge vectors turned by the rotation (a
+    /// translation moves no vector). A selection that measures through the cell's images
+    /// (`pbwithin`) takes this one, not the file's, which no longer lines up with the atoms.
+    pub fn turned(&self, cell: crate::io::Cell) -> crate::io::Cell {
+        cell.map(|v| {
+            let t = self.rotation * DVec3::from(v.map(f64::from));
+            [t.x as f32, t.y as f32, t.z as f32]
+        })
+    }
 }
 
 impl Fit {
@@ -78,17 +88,17 @@ impl Fit {
         Some(Motion { rotation: kabsch(&centred, &self.reference), from, to: self.centroid })
     }
 
-    /// Fit `positions` (every atom of a frame, as shown) onto the reference, on every core; `false`
-    /// where the frame could not be fitted and was left as it is.
-    pub fn apply(&self, positions: &mut [[f32; 3]]) -> bool {
-        let Some(m) = self.motion(positions) else { return false };
+    /// Fit `positions` (every atom of a frame, as shown) onto the reference, on every core: the
+    /// motion that moved them, `None` where the frame could not be fitted and was left as it is.
+    pub fn apply(&self, positions: &mut [[f32; 3]]) -> Option<Motion> {
+        let m = self.motion(positions)?;
         positions.par_chunks_mut(1 << 14).for_each(|part| {
             for p in part {
                 let q = m.apply(DVec3::from(p.map(f64::from)));
                 *p = [q.x as f32, q.y as f32, q.z as f32];
             }
         });
-        true
+        Some(m)
     }
 
     /// The root-mean-square distance (Å) of the atoms fitted from the reference, in `positions`
@@ -232,7 +242,7 @@ mod tests {
         let turn = DMat3::from_axis_angle(DVec3::new(0.3, 1.0, -0.2).normalize(), 1.1);
         let mut moved = to_f32(&points.iter().map(|p| turn * *p + DVec3::new(40.0, -7.0, 3.0)).collect::<Vec<_>>());
         assert!(fit.rmsd(&moved).is_some_and(|r| r > 5.0));
-        assert!(fit.apply(&mut moved));
+        assert!(fit.apply(&mut moved).is_some());
         let worst = moved.iter().zip(&frame).map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).abs()).fold(0.0, f32::max));
         let worst = worst.fold(0.0, f32::max);
         assert!(worst < 1e-4, "an atom {worst} Å from where it was");
@@ -279,7 +289,7 @@ mod tests {
         }
         let fit = Fit::new(&frame, &[0, 1, 2]).expect("three atoms");
         let mut moved: Vec<[f32; 3]> = frame.iter().map(|p| [p[0] + 5.0, p[1], p[2]]).collect();
-        assert!(fit.apply(&mut moved));
+        assert!(fit.apply(&mut moved).is_some());
         let worst = moved.iter().zip(&frame).map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).abs()).fold(0.0, f32::max));
         assert!(worst.fold(0.0, f32::max) < 1e-5, "{moved:?}");
     }
@@ -293,10 +303,10 @@ mod tests {
         let mut broken = frame.clone();
         broken[2] = [f32::NAN, 0.0, 0.0];
         let before = broken.clone();
-        assert!(!fit.apply(&mut broken));
+        assert!(fit.apply(&mut broken).is_none());
         assert_eq!(format!("{broken:?}"), format!("{before:?}"));
         let mut short = frame[..2].to_vec();
-        assert!(!fit.apply(&mut short), "a frame read short of the atoms fitted");
+        assert!(fit.apply(&mut short).is_none(), "a frame read short of the atoms fitted");
         assert_eq!(fit.atoms_read(), 4);
     }
 }

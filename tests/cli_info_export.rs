@@ -867,6 +867,40 @@ fn a_dcd_of_frames_out_of_step_gives_them_no_step() {
     assert!(first.abs() < 1e-2 && (last - 900.0).abs() < 1e-2, "{v}");
 }
 
+/// `pbwithin` on fitted atoms measures through the cell turned with them: a rigid motion of the
+/// atoms and their lattice changes no periodic distance, so the waters within 6 Å of an atom near
+/// the cell's faces, images included, are the same with `--fit` as without. It searched the turned
+/// atoms with the file's cell (118 atoms became 25, or 159 with `--whole`).
+#[test]
+fn pbwithin_on_fitted_atoms_measures_through_the_cell_turned_with_them() {
+    let d = temp_dir("pbwithin-fit");
+    let (gro, xtc) = (data("adk_oplsaa.gro"), data("adk_oplsaa.xtc"));
+    let out = d.path().join("sel.gro");
+    let atoms_of = |extra: &[&str], select: &str| -> Vec<String> {
+        let mut args = vec!["export", s(&gro), s(&xtc), "--frames", "9", "--select", select, "-o", s(&out)];
+        args.extend_from_slice(extra);
+        let o = atomcast(&args);
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        // each atom by its residue and name (columns 1–15), which the fit does not move
+        let text = std::fs::read_to_string(&out).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        lines[2..lines.len() - 1].iter().map(|l| l[..15].to_string()).collect()
+    };
+    for atom in ["41871", "29207", "21671"] {
+        let select = format!("pbwithin 6 of index {atom}");
+        let plain = atoms_of(&[], &select);
+        assert!(plain.len() > 50, "{select}: {}", plain.len());
+        for extra in
+            [&["--fit", "backbone", "--fit-frame", "0"][..], &["--whole", "--fit", "backbone", "--fit-frame", "0"]]
+        {
+            assert_eq!(atoms_of(extra, &select), plain, "{select} {extra:?}");
+        }
+        // made again at the frame written, as well
+        let again = ["--fit", "backbone", "--fit-frame", "0", "--update-selection"];
+        assert_eq!(atoms_of(&again, &select), plain, "{select} --update-selection");
+    }
+}
+
 /// A time past a 32-bit float (an XYZ's `Time=1e308`, which XYZ keeps as a double) is refused by
 /// the XTC and TRR writers, whose headers hold f32: it was written as an infinity, a file that
 /// atomcast itself then refused to read ("the frame's time is inf").

@@ -706,9 +706,8 @@ impl Viewer {
             self.state.selection_error = Some(format!("cannot read every atom of the frame shown: {e}"));
             return;
         }
-        let all = self.all_positions_shown();
-        let parsed =
-            Selection::parse(if text.is_empty() { "all" } else { text }, &self.topology, &all, self.frame.cell);
+        let (all, cell) = self.all_positions_shown();
+        let parsed = Selection::parse(if text.is_empty() { "all" } else { text }, &self.topology, &all, cell);
         match parsed {
             Ok(s) if s.is_empty() => {
                 // one that measures the frame may match atoms at another
@@ -923,8 +922,12 @@ impl Viewer {
         let mut again = None;
         match selection {
             Some(s) => {
+                // the cell as the atoms lie in it: turned with them where they were fitted
+                let mut turned = frame.cell;
                 let all: &[[f32; 3]] = if cell.is_some() || fit.is_some() {
-                    arranged_and_fitted(whole_positions, &frame.positions, cell, molecules, center.as_ref(), fit);
+                    let motion =
+                        arranged_and_fitted(whole_positions, &frame.positions, cell, molecules, center.as_ref(), fit);
+                    turned = turned.map(|c| motion.map_or(c, |m| m.turned(c)));
                     if let Some(fit) = fit {
                         state.facts.fit_rmsd = fitted_rmsd(fit, whole_positions, *shown_index);
                     }
@@ -937,7 +940,7 @@ impl Viewer {
                 if state.update_selection
                     && s.moves()
                     && all.len() >= topology.len()
-                    && let Ok(made) = s.at(topology, all, frame.cell)
+                    && let Ok(made) = s.at(topology, all, turned)
                 {
                     again = Some(made.text().to_string());
                     if made.atoms() != s.atoms() {
@@ -966,27 +969,18 @@ impl Viewer {
     }
 
     /// Every atom's positions as drawn (molecules made whole where they are, fitted), for `within`.
-    fn all_positions_shown(&self) -> std::borrow::Cow<'_, [[f32; 3]]> {
-        match (&self.selection, &self.gfx) {
-            (None, Some(g)) => std::borrow::Cow::Borrowed(g.renderer.positions()),
-            _ => {
-                let cell = self.frame.cell.filter(|_| self.applied_whole).map(|c| (c, self.frame.cell_origin));
-                let fit = self.options.fit.as_ref().map(|f| &f.fit);
-                if cell.is_none() && fit.is_none() {
-                    return std::borrow::Cow::Borrowed(&self.frame.positions);
-                }
-                let mut shown = Vec::new();
-                arranged_and_fitted(
-                    &mut shown,
-                    &self.frame.positions,
-                    cell,
-                    &self.molecules,
-                    self.center.as_ref(),
-                    fit,
-                );
-                std::borrow::Cow::Owned(shown)
-            }
+    fn all_positions_shown(&self) -> (std::borrow::Cow<'_, [[f32; 3]]>, Option<crate::io::Cell>) {
+        let fit = self.options.fit.as_ref().map(|f| &f.fit);
+        let cell = self.frame.cell.filter(|_| self.applied_whole).map(|c| (c, self.frame.cell_origin));
+        if cell.is_none() && fit.is_none() {
+            return (std::borrow::Cow::Borrowed(&self.frame.positions), self.frame.cell);
         }
+        // the positions drawn are those made again here: whatever the renderer holds, the cell
+        // must be turned as they were
+        let mut shown = Vec::new();
+        let motion =
+            arranged_and_fitted(&mut shown, &self.frame.positions, cell, &self.molecules, self.center.as_ref(), fit);
+        (std::borrow::Cow::Owned(shown), self.frame.cell.map(|c| motion.map_or(c, |m| m.turned(c))))
     }
 
     fn request_redraw(&self) {
@@ -2065,7 +2059,7 @@ fn screenshot_path(stamp: u64, suffix: &str, taken: impl Fn(&Path) -> bool) -> P
 }
 
 /// Into `shown`, `positions` as the window draws them: the molecules made whole in `cell` (where
-/// there is one) around `center`'s atoms, then fitted.
+/// there is one) around `center`'s atoms, then fitted; the fit's motion, where it moved them.
 fn arranged_and_fitted(
     shown: &mut Vec<[f32; 3]>,
     positions: &[[f32; 3]],
@@ -2073,15 +2067,13 @@ fn arranged_and_fitted(
     molecules: &pbc::Molecules,
     center: Option<&Selection>,
     fit: Option<&crate::fit::Fit>,
-) {
+) -> Option<crate::fit::Motion> {
     shown.clear();
     shown.extend_from_slice(positions);
     if let Some((cell, origin)) = cell {
         pbc::arrange(shown, cell, origin, molecules, center.map(Selection::atoms));
     }
-    if let Some(fit) = fit {
-        fit.apply(shown);
-    }
+    fit.and_then(|fit| fit.apply(shown))
 }
 
 /// The RMSD of the fitted atoms in `positions` (a frame as fitted) from the frame fitted onto,

@@ -383,7 +383,8 @@ pub struct ShownArgs {
     /// Fit every frame onto the first frame shown (or `--fit-frame`) over the atoms this
     /// selection matches: the rotation and translation that bring them closest (least squares,
     /// equal weights) move every atom, as VMD's RMSD trajectory tool does (`gmx trjconv -fit
-    /// rot+trans` weighs them by mass). After `--whole` and `--center`.
+    /// rot+trans` weighs them by mass). After `--whole` and `--center`. The cell is kept as the file
+    /// gives it (as gmx writes the box); `pbwithin` measures through it turned with the atoms.
     #[arg(long, value_name = "EXPRESSION")]
     pub fit: Option<String>,
     /// The frame `--fit` fits onto (from 0; `-1` the last, as in Python) [default: the first frame
@@ -572,8 +573,11 @@ impl Shown {
                 reader.read_frame(at, &mut frame)?;
                 arrange(shown.molecules.as_ref(), shown.center.as_ref(), &mut frame);
             }
-            if let Some(f) = &shown.fit {
-                f.fit.apply(&mut frame.positions);
+            // (its cell turned with the atoms, for `pbwithin`: the file's no longer lines up)
+            if let Some(f) = &shown.fit
+                && let Some(m) = f.fit.apply(&mut frame.positions)
+            {
+                frame.cell = frame.cell.map(|c| m.turned(c));
             }
             let (again, made) = (args.update_selection, (at, reader.path()));
             shown.selection = Some(
@@ -637,14 +641,18 @@ impl Shown {
             self.told_no_cell = true;
         }
         arrange(molecules, self.center.as_ref(), target);
-        if let Some(f) = &self.fit
-            && !f.fit.apply(&mut target.positions)
-        {
-            log::warn!("frame {index}: an atom fitted on has no position; the frame is not fitted");
+        // the cell as the fitted atoms lie in it, for a selection made again (the frame keeps the
+        // file's, as it is written: `gmx trjconv -fit` writes the box as it was too)
+        let mut cell = target.cell;
+        if let Some(f) = &self.fit {
+            match f.fit.apply(&mut target.positions) {
+                Some(m) => cell = cell.map(|c| m.turned(c)),
+                None => log::warn!("frame {index}: an atom fitted on has no position; the frame is not fitted"),
+            }
         }
         let mut changed = false;
         if let Some(s) = self.selection.as_mut().filter(|s| self.update && s.moves()) {
-            let again = s.at(topology, &self.read.positions, self.read.cell).map_err(anyhow::Error::msg)?;
+            let again = s.at(topology, &self.read.positions, cell).map_err(anyhow::Error::msg)?;
             changed = again.atoms() != s.atoms();
             if again.is_empty() && !self.told_empty {
                 log::warn!(

@@ -175,6 +175,21 @@ impl Headless {
         unsafe { self.gl.bind_framebuffer(glow::FRAMEBUFFER, Some(self.framebuffer)) };
     }
 
+    /// Bind the offscreen framebuffer and clear it: colour to `rgba`, picking ids to 0 (no atom),
+    /// depth to `depth` (window depth 0–1). What a pass then leaves is its own.
+    pub fn clear(&self, rgba: [f32; 4], depth: f32) {
+        let gl = &self.gl;
+        unsafe {
+            gl.bind_framebuffer(glow::FRAMEBUFFER, Some(self.framebuffer));
+            gl.disable(glow::SCISSOR_TEST);
+            gl.color_mask(true, true, true, true);
+            gl.depth_mask(true);
+            gl.clear_buffer_f32_slice(glow::COLOR, 0, &rgba);
+            gl.clear_buffer_u32_slice(glow::COLOR, 1, &[0; 4]);
+            gl.clear_buffer_f32_slice(glow::DEPTH, 0, &[depth]);
+        }
+    }
+
     /// Wait for every GL command to finish (`glFinish`), for timing.
     pub fn finish(&self) {
         unsafe { self.gl.finish() };

@@ -342,6 +342,16 @@ fn run_on(headless: &Headless, args: &RenderArgs) -> anyhow::Result<()> {
     if let Some(bad) = args.view.iter().find(|v| !VIEWS.contains(&v.as_str())) {
         bail!("--view: unknown view `{bad}` ({})", VIEWS.join(" or "));
     }
+    // allowed (a quick look), but not figures to quote
+    if args.frames < 10 {
+        eprintln!("warning: --frames {}: a median of fewer than 10 frames is no figure to quote", args.frames);
+    }
+    if args.warmup == 0 {
+        eprintln!(
+            "warning: --warmup 0: the first frame measured is cold, and the playing row's first frame is the one \
+             the renderer already holds"
+        );
+    }
     let (width, height) = args.size;
     let need_frames = if args.skip_pipelines { 16 } else { args.trajectory_frames.max(16) };
     if !(args.skip_stages && args.skip_pipelines) || args.plot.is_none() {
@@ -457,6 +467,40 @@ pub struct PipelineRow {
     /// The fast path's rows (static and playing): per frame, the medians of the atoms the image
     /// shows and of those the seed did not draw (what the frame added to the last one's).
     pub shown: Option<[usize; 2]>,
+    /// The static row's image against no culling's (that row only).
+    pub culling_check: Option<CullingCheck>,
+}
+
+/// The fast path's image against the image of a renderer that culls nothing, both drawn once in
+/// the same run at the first frame: the issue's "0 differing pixels against no culling in a static
+/// view". A tie is a pixel two atoms reach at bit-identical depth: the depth test keeps the one
+/// drawn first, and culling draws in another order, so either may show (counted apart).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CullingCheck {
+    /// Pixels whose colour differs, ties left out.
+    pub colour: usize,
+    /// Pixels whose atom differs, ties left out.
+    pub ids: usize,
+    /// Ties.
+    pub ties: usize,
+}
+
+impl CullingCheck {
+    /// Compare two images, each (RGBA8, ids, depth) of the same size.
+    fn of(culled: (&[u8], &[u32], &[f32]), unculled: (&[u8], &[u32], &[f32])) -> CullingCheck {
+        let (mut colour, mut ids, mut ties) = (0, 0, 0);
+        let pixels =
+            culled.0.chunks(4).zip(culled.1).zip(culled.2).zip(unculled.0.chunks(4).zip(unculled.1).zip(unculled.2));
+        for (((c, i), d), ((uc, ui), ud)) in pixels {
+            if i != ui && d == ud {
+                ties += 1;
+                continue;
+            }
+            colour += usize::from(c != uc);
+            ids += usize::from(i != ui);
+        }
+        CullingCheck { colour, ids, ties }
+    }
 }
 
 /// The fast path's static frame: the row the playing one is a ratio to.
@@ -641,20 +685,47 @@ fn measure_pipelines(
         fast.set_positions(gl, &first.positions);
         headless.bind();
         fast.draw(gl, &params).map_err(anyhow::Error::msg)?;
-        // the pixels the final image covers (whichever rows were asked for)
-        let covered = headless.read_ids().iter().filter(|&&i| i != 0).count();
-        // the early floor must light what the floor lights, or its time says nothing
-        let image = |shade: &mut dyn FnMut() -> Result<(), String>| -> anyhow::Result<(Vec<u8>, Vec<u32>)> {
+        // the pixels the final image covers (whichever rows were asked for), and their colours
+        let (frame_colours, frame_ids) = (headless.read_rgba(), headless.read_ids());
+        let covered = frame_ids.iter().filter(|&&i| i != 0).count();
+        // the same frame drawn by a renderer that culls nothing
+        let culling_check = if list.contains(&FINAL) {
+            let frame_depth = headless.read_depth();
+            let mut unculled = DeferredRenderer::new(gl, clip, Culling::NONE).map_err(anyhow::Error::msg)?;
+            unculled.set_colors(&colors);
+            match args.radius {
+                RadiusChoice::Fixed(r) => unculled.set_radius(r),
+                RadiusChoice::Vdw(_) => unculled.set_radii(&radii),
+            }
+            unculled.set_positions(gl, &first.positions);
             headless.bind();
-            shade().map_err(anyhow::Error::msg)?;
-            Ok((headless.read_rgba(), headless.read_ids()))
+            let drawn = unculled.draw(gl, &params).map_err(anyhow::Error::msg);
+            let image = (headless.read_rgba(), headless.read_ids(), headless.read_depth());
+            unculled.destroy(gl);
+            drawn?;
+            Some(CullingCheck::of((&frame_colours, &frame_ids, &frame_depth), (&image.0, &image.1, &image.2)))
+        } else {
+            None
         };
-        let floor_image = image(&mut || fast.shade_only(gl, &params))?;
-        let early_image = image(&mut || fast.shade_only_early_depth(gl, &params))?;
-        let differ = floor_image.0.chunks(4).zip(early_image.0.chunks(4)).filter(|(a, b)| a != b).count()
-            + floor_image.1.iter().zip(&early_image.1).filter(|(a, b)| a != b).count();
-        if differ > 0 {
-            bail!("the early-depth floor's image differs from the floor's in {differ} pixels (colour or id)");
+        // each floor must light what the frame shows, or its time says nothing: drawn over a
+        // target cleared to a colour no frame has (and no id), so that a floor that drew nothing
+        // leaves that colour, not the frame's image
+        const UNLIT: [f32; 4] = [1.0, 0.0, 1.0, 0.5];
+        let image = |shade: &mut dyn FnMut() -> Result<(), String>| -> anyhow::Result<Vec<u8>> {
+            headless.clear(UNLIT, 1.0);
+            shade().map_err(anyhow::Error::msg)?;
+            Ok(headless.read_rgba())
+        };
+        for (name, floor) in [
+            ("floor", image(&mut || fast.shade_only(gl, &params))?),
+            ("early-depth floor", image(&mut || fast.shade_only_early_depth(gl, &params))?),
+        ] {
+            let covered_pixels =
+                frame_colours.chunks(4).zip(floor.chunks(4)).zip(&frame_ids).filter(|(_, id)| **id != 0);
+            let differ = covered_pixels.filter(|((a, b), _)| a != b).count();
+            if differ > 0 {
+                bail!("the {name}'s image differs from the frame's in {differ} of its {covered} covered pixels");
+            }
         }
         // the static frame of the fast path and the playing one are measured in alternation,
         // frame by frame, each on a renderer of its own (its seed is its own last frame): the
@@ -800,6 +871,7 @@ fn measure_pipelines(
                     is_floor: q.is_floor(),
                     paired_ratios: paired_ratios.filter(|_| matches!(q, Pipeline::Playing(_))),
                     shown: medians(m.shown),
+                    culling_check: culling_check.filter(|_| q == FINAL),
                 });
             }
         }
@@ -847,6 +919,12 @@ fn print_pipelines(scene: &Scene, view: &str, rows: &[PipelineRow]) {
         );
     }
     let row = |p: Pipeline| rows.iter().find(|r| r.label == p.label());
+    if let Some(CullingCheck { colour, ids, ties }) = row(FINAL).and_then(|r| r.culling_check) {
+        println!(
+            "final image against no culling (frame 0): {colour} pixels differ in colour, {ids} in atom ({ties} where two \
+             atoms meet at one depth and draw order picks)"
+        );
+    }
     if let (Some(still), Some(played)) = (row(FINAL), row(Pipeline::Playing(Culling::ALL))) {
         println!(
             "playing / static: {:.2}× (their frames measured in alternation, each on a renderer of its own)",

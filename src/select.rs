@@ -56,7 +56,8 @@
 //! included; no periodic images), at the positions given; `exwithin D of X`, as VMD's: the same
 //! without the atoms of X; `pbwithin D of X`, as VMD's: the same as `within`
 //! with the periodic images of X in the frame's cell (triclinic too, and any D: as many layers of
-//! images as D reaches; `within` where the frame has no cell); `same residue as X`: every atom of a
+//! images as D reaches, up to 1000 images of an atom, and every atom once D passes half the cell's
+//! edges summed; `within` where the frame has no cell); `same residue as X`: every atom of a
 //! residue (chain, number, insertion code and name; an atom of no residue is one of its own) that
 //! holds an atom of X; `same F as X` for another field F, as VMD's: every atom whose F is one an
 //! atom of X has (`same resname as within 3 of ligand`: every residue of those names, wherever it
@@ -557,9 +558,10 @@ impl<'a> Parser<'a> {
                     Some(cell) => match cell.within(self.positions, &of) {
                         Some(mask) => mask,
                         None => {
-                            return Err(
-                                self.error_at(t, &format!("{distance} Å reaches too many periodic images of the cell"))
-                            );
+                            return Err(self.error_at(
+                                t,
+                                &format!("{} Å reaches too many periodic images of the cell", number_text(distance)),
+                            ));
                         }
                     },
                     None if word == "exwithin" => {
@@ -606,8 +608,15 @@ impl<'a> Parser<'a> {
                     }
                     Some((op, value)) => each(&|a| compare_words(op.text, text_field(a, kind), value.text)),
                     None => {
-                        let patterns = self.patterns(t)?;
-                        each(&|a| patterns.iter().any(|p| p.matches(text_field(a, kind))))
+                        // words as written are looked up at once, the rest (wildcards, regular
+                        // expressions, ranges) tried in turn: 8,000 names cost what one does
+                        let (exact, others): (Vec<Pattern>, Vec<Pattern>) =
+                            self.patterns(t)?.into_iter().partition(|p| p.exact().is_some());
+                        let exact: HashSet<&str> = exact.iter().filter_map(Pattern::exact).collect();
+                        each(&|a| {
+                            let v = text_field(a, kind);
+                            exact.contains(v) || others.iter().any(|p| p.matches(v))
+                        })
                     }
                 }
             }
@@ -949,6 +958,12 @@ fn within(positions: &[[f32; 3]], of: &[bool], distance: f64) -> Vec<bool> {
 }
 
 /// Atom `i`'s centre, where it is given and a number.
+/// `v` as an error quotes it: as written up to a million, in exponent form past it (`1e30`, not
+/// thirty-one digits).
+fn number_text(v: f64) -> String {
+    if v.abs() < 1e6 { format!("{v}") } else { format!("{v:e}") }
+}
+
 fn atom_at(positions: &[[f32; 3]], i: usize) -> Option<DVec3> {
     positions.get(i).map(|p| DVec3::from_array(p.map(f64::from))).filter(|p| p.is_finite())
 }
@@ -1023,6 +1038,14 @@ impl PeriodicCell {
     /// than [`MAX_IMAGES`] images of each, or those images would be more than
     /// [`MAX_IMAGES_IN_ALL`] (the cell comes from the file: it may be tiny, or nearly flat).
     fn within(&self, positions: &[[f32; 3]], of: &[bool]) -> Option<Vec<bool>> {
+        // a distance past half the cell's edges summed reaches an image of every centre from any
+        // point (the difference of two points, moved by whole vectors, is at most half each edge
+        // along each): every atom with a position, whatever the images would number
+        let reach = 0.5 * (self.m.x_axis.length() + self.m.y_axis.length() + self.m.z_axis.length());
+        let any_centre = of.iter().enumerate().any(|(i, &m)| m && atom_at(positions, i).is_some());
+        if any_centre && self.distance >= reach {
+            return Some((0..of.len()).map(|i| atom_at(positions, i).is_some()).collect());
+        }
         // in f64 first: a margin of 1e20 must be refused before it becomes an integer
         let layers = self.margin.map(|m| 2.0 * m.ceil() + 1.0);
         // the images a centre has inside the cell grown by the margins: its volume in cells
@@ -1174,7 +1197,17 @@ enum Pattern<'a> {
     Range(&'a str, &'a str),
 }
 
-impl Pattern<'_> {
+impl<'a> Pattern<'a> {
+    /// The one value this pattern matches, where it matches one alone: a word without `*` or `?`,
+    /// or one in single quotes.
+    fn exact(&self) -> Option<&'a str> {
+        match *self {
+            Pattern::Glob(p) if !p.contains(['*', '?']) => Some(p),
+            Pattern::Literal(p) => Some(p),
+            _ => None,
+        }
+    }
+
     fn matches(&self, text: &str) -> bool {
         match self {
             Pattern::Glob(p) => glob(p, text),
@@ -1547,17 +1580,22 @@ mod tests {
         let near = |d: f64, cell| Selection::parse(&format!("pbwithin {d} of index 0"), &two, &lone, cell);
         assert_eq!(near(1.0, small_cell).unwrap().atoms(), [0]);
         assert_eq!(near(2.6, small_cell).unwrap().atoms(), [0, 1]); // √3 · 1.5 = 2.60 to its nearest image
+        // a distance past half the edges summed reaches every atom, however many images it spans
         let tiny = Some([[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]]);
-        let err = near(7.0, tiny).unwrap_err();
-        assert!(err.contains("too many periodic images") && err.contains("column 1"), "{err}");
+        assert_eq!(near(7.0, tiny).unwrap().atoms(), [0, 1]);
+        assert_eq!(near(1e30, small_cell).unwrap().atoms(), [0, 1]);
+        // short of that, more than 1000 images of one centre are refused
+        let needle = Some([[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 1000.0]]);
+        let err = near(7.0, needle).unwrap_err();
+        assert!(err.contains("7 Å reaches too many periodic images") && err.contains("column 1"), "{err}");
         // a cell that is a sliver along one axis and huge along another: refused, not overflowed
         let sliver = Some([[1.0, 0.0, 0.0], [0.0, 1e-20, 0.0], [0.0, 0.0, 1e20]]);
         assert!(near(10.0, sliver).unwrap_err().contains("too many periodic images"));
         // many centres, each with a few hundred images: refused before the memory is taken
         let crowd: Vec<[f32; 3]> = (0..100_000).map(|i| [(i % 11) as f32 * 0.1, 0.5, 0.5]).collect();
         let many = Topology { atoms: vec![t.atoms[0].clone(); crowd.len()], bonds: Vec::new() };
-        let cube = Some([[1.1, 0.0, 0.0], [0.0, 1.1, 0.0], [0.0, 0.0, 1.1]]);
-        let err = Selection::parse("pbwithin 4 of all", &many, &crowd, cube).unwrap_err();
+        let column = Some([[1.1, 0.0, 0.0], [0.0, 1.1, 0.0], [0.0, 0.0, 100.0]]);
+        let err = Selection::parse("pbwithin 7 of all", &many, &crowd, column).unwrap_err();
         assert!(err.contains("too many periodic images"), "{err}");
         // a flat cell is no cell
         assert_eq!(near(1.0, Some([[3.0, 0.0, 0.0], [6.0, 0.0, 0.0], [0.0, 0.0, 3.0]])).unwrap().atoms(), [0]);
@@ -2025,7 +2063,9 @@ mod tests {
         // X is all that follows; `within` inside it still measures
         assert_eq!(at("same resname as within 60 of index 7"), [6, 7]);
         assert_eq!(at("not same chain as chain B"), [0, 1, 2, 3, 6, 7]);
-        // `?` in the values of a field
+        // `?` in the values of a field; words as written (looked up in a set) beside patterns
         assert_eq!(at("resname ?L?"), [0, 1, 2, 3, 4, 5]);
+        assert_eq!(at("name CA 'N' O? N*"), [0, 1, 2, 3, 4, 5, 6, 7]);
+        assert_eq!(at("resname SOL \"N.\" XYZ"), [6, 7]);
     }
 }

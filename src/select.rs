@@ -560,7 +560,10 @@ impl<'a> Parser<'a> {
                         None => {
                             return Err(self.error_at(
                                 t,
-                                &format!("{} Å reaches too many periodic images of the cell", number_text(distance)),
+                                &format!(
+                                    "{} Å reaches too many periodic images of the cell",
+                                    crate::io::text::number_text(distance)
+                                ),
                             ));
                         }
                     },
@@ -958,12 +961,6 @@ fn within(positions: &[[f32; 3]], of: &[bool], distance: f64) -> Vec<bool> {
 }
 
 /// Atom `i`'s centre, where it is given and a number.
-/// `v` as an error quotes it: as written up to a million, in exponent form past it (`1e30`, not
-/// thirty-one digits).
-fn number_text(v: f64) -> String {
-    if v.abs() < 1e6 { format!("{v}") } else { format!("{v:e}") }
-}
-
 fn atom_at(positions: &[[f32; 3]], i: usize) -> Option<DVec3> {
     positions.get(i).map(|p| DVec3::from_array(p.map(f64::from))).filter(|p| p.is_finite())
 }

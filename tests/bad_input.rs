@@ -70,6 +70,14 @@ fn count_larger_than_the_file_is_refused_before_allocating() {
     assert_eq!(r.frame_count(), 1);
     let w = r.warnings().join("\n");
     assert!(w.contains(&format!("{}:20)", p.display())), "{w}");
+    // a unit style of control bytes is quoted escaped, as every value of a file is
+    let p = write(
+        d.path(),
+        "units.lammpstrj",
+        b"ITEM: UNITS\nre\x1b[2Jal\nITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: ATOMS id x y z\n1 0 0 0\n",
+    );
+    let notes = io::open_trajectory(&p).unwrap().notes().join("\n");
+    assert!(notes.contains(r#"unit style "re\u{1b}[2Jal""#) && !notes.contains('\x1b'), "{notes}");
     // an XYZ count over lines that cannot be atoms' is refused at its first atom line by the
     // topology too, before an atom is made of each line (it took 17 times the file's size)
     let p = write(d.path(), "junk.xyz", &[&b"100000\nc\n"[..], &b"xxxxx\n".repeat(100_000)].concat());

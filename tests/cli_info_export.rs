@@ -916,6 +916,13 @@ fn a_time_past_a_32_bit_float_is_refused_by_the_xtc_and_trr_writers() {
         assert!(!o.status.success() && err.contains("the time 1e308 ps does not fit"), "{ext}: {err}");
         assert!(!out.exists(), "{ext}: nothing written");
     }
+    // DCD keeps a time step (DELTA, f32): one past it is refused too, not written as infinity
+    let two = d.path().join("two.xyz");
+    std::fs::write(&two, "2\nTime=0\nH 0 0 0\nO 1 2 3\n2\nTime=1e38\nH 0 0 0\nO 1 2 3\n").unwrap();
+    let out = d.path().join("t.dcd");
+    let o = atomcast(&["export", s(&two), "-o", s(&out)]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("does not fit DCD's 32-bit DELTA"), "{err}");
     // a time that fits is written, and reads back
     std::fs::write(&xyz, "2\nTime=2.5e30\nH 0 0 0\nO 1 2 3\n").unwrap();
     let out = d.path().join("t.xtc");

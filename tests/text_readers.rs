@@ -354,11 +354,24 @@ fn lammps_general_triclinic_box_is_the_restricted_one_turned() {
 /// fractional coordinates) and the cell its lengths and angles; XYZ's `Lattice=` keeps it as it is.
 #[test]
 fn a_general_triclinic_cell_is_written_turned_with_its_atoms() {
+    // a cell turned every way, and two whose a lies along x already but whose b or c points
+    // down (turned 180° about x, and about z): those were written as they were, another crystal
+    let boxes = [
+        ["4.0 3.0 0.0 -1.0", "-2.0 11.0 1.0 -2.0", "3.0 4.0 12.0 -3.0"],
+        ["10.0 0.0 0.0 0.0", "3.0 -10.0 0.0 0.0", "2.0 -1.0 -10.0 0.0"],
+        ["-10.0 0.0 0.0 0.0", "-3.0 -10.0 0.0 0.0", "-2.0 -1.0 10.0 0.0"],
+    ];
+    for (k, rows) in boxes.iter().enumerate() {
+        written_turned(rows, &format!("box {k}"));
+    }
+}
+
+fn written_turned(rows: &[&str; 3], name: &str) {
     let dir = temp_dir("general-written");
     let path = dir.path().join("general.lammpstrj");
     let atoms = ["1 1 1.0 2.0 3.0", "2 1 4.5 -1.0 7.25", "3 1 -2.0 9.0 0.5"];
     let text = ["ITEM: TIMESTEP", "0", "ITEM: NUMBER OF ATOMS", "3", "ITEM: BOX BOUNDS abc origin pp pp pp"];
-    let rows = ["4.0 3.0 0.0 -1.0", "-2.0 11.0 1.0 -2.0", "3.0 4.0 12.0 -3.0", "ITEM: ATOMS id type x y z"];
+    let rows = [&rows[..], &["ITEM: ATOMS id type x y z"]].concat();
     std::fs::write(&path, [&text[..], &rows, &atoms].concat().join("\n") + "\n").unwrap();
     let given = frame(&lammps::LammpsDumpReader::open(&path).unwrap(), 0);
     let top = lammps::read_topology(&path).unwrap();
@@ -383,19 +396,39 @@ fn a_general_triclinic_cell_is_written_turned_with_its_atoms() {
         let back = frame(io::open_trajectory(&out).unwrap().as_ref(), 0);
         let cell = back.cell.unwrap();
         if ext == "xyz" {
-            close(cell[0], [4.0, 3.0, 0.0], 1e-5);
+            close(cell[0], given.cell.unwrap()[0].map(f64::from), 1e-5);
         } else {
-            assert_eq!([cell[0][1], cell[0][2], cell[1][2]], [0.0; 3], "{ext}: a along x, b in the xy plane");
-            assert!(cell[1][1] > 0.0 && cell[2][2] > 0.0, "{ext}: {cell:?}");
+            assert_eq!([cell[0][1], cell[0][2], cell[1][2]], [0.0; 3], "{name} {ext}: a along x, b in the xy plane");
+            assert!(cell[0][0] > 0.0 && cell[1][1] > 0.0 && cell[2][2] > 0.0, "{name} {ext}: {cell:?}");
         }
         for (got, want) in metric(&back).iter().zip(metric(&given)) {
-            assert!((got - want).abs() < 2e-3 * want.abs().max(1.0), "{ext}: {got} against {want}");
+            assert!((got - want).abs() < 2e-3 * want.abs().max(1.0), "{name} {ext}: {got} against {want}");
         }
         // GRO and XTC keep 0.01 Å: 0.005 Å in a cell edge 5 Å long
         for (got, want) in fractions(&back).iter().zip(&want) {
-            assert!((0..3).all(|k| (got[k] - want[k]).abs() < 1.5e-3), "{ext}: {got:?} against {want:?}");
+            assert!((0..3).all(|k| (got[k] - want[k]).abs() < 1.5e-3), "{name} {ext}: {got:?} against {want:?}");
         }
     }
+}
+
+/// A left-handed general box is none LAMMPS writes (it keeps a general box as a restricted one
+/// turned, which is right-handed): refused at its header's line, where it was written with a
+/// negative c_z, or mirrored into a DCD's lengths and angles.
+#[test]
+fn a_left_handed_general_box_is_refused() {
+    let dir = temp_dir("left-handed");
+    let path = dir.path().join("left.lammpstrj");
+    let text = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS abc origin pp pp pp\n\
+                10 0 0 0\n0 10 0 0\n2 1 -10 0\nITEM: ATOMS id type xs ys zs\n1 1 0.5 0.5 0.5\n";
+    std::fs::write(&path, text).unwrap();
+    let e = lammps::LammpsDumpReader::open(&path)
+        .and_then(|r| {
+            let mut f = Frame::default();
+            r.read_frame(0, &mut f)
+        })
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("left-handed") && e.contains(&format!("{}:5)", path.display())), "{e}");
 }
 
 #[test]

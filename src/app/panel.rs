@@ -323,7 +323,7 @@ gt ge; element ne H); \
 index (from 0), serial (from 1), \
 resid (N or A to B), and index, serial, resid, x, y, z with < <= > >= == != (z > 40); \
 within D of …, exwithin D of … (… left out), pbwithin D of … (periodic images too), \
-same residue as …, same F as … (F: resid, resname, name, type, chain, element; at the frame shown); \
+same residue as …, same F as … (F: resid, resname, name, type, chain, element, index, serial; at the frame shown); \
 and, or, not, ( ). Enter applies.";
 
 /// The panel's text fields that Enter applies.

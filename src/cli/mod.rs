@@ -344,7 +344,8 @@ pub struct ShownArgs {
     /// known element), index (from 0), serial (from 1), resid (`A to
     /// B`, or `resid < 50`); x, y, z (Å: `z > 40`, `z 10 to 20`); beta (the temperature factor: `beta > 40`, `beta 0`);
     /// `within D of …`, `exwithin D of …` (without … itself), `pbwithin D of …` (periodic images
-    /// too), `same residue as …` and `same F as …` (F: resid, resname, name, type, chain, element),
+    /// too), `same residue as …` and `same F as …` (F: resid, resname, name, type, chain, element,
+    /// index, serial),
     /// where … is all that follows, as in VMD. A keyword with a
     /// selection right after it is both: `protein (backbone or name H)`.
     /// Coordinates and distances are those of the first frame shown (made whole, centred and

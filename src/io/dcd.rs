@@ -382,15 +382,20 @@ impl DcdReader {
         }
         match cell_from_lengths_angles(a, b, c, angle(al), angle(be), angle(g)) {
             Some(cell) => Ok(Some(cell)),
-            None => Err(Error::at_byte(
-                self.file.path(),
-                base + 4,
+            None => Err(Error::at_byte(self.file.path(), base + 4, {
+                let n = super::text::number_text;
                 format!(
-                    "the unit cell (a {a}, b {b}, c {c} Å, {} {al}, {be}, {g}) is no cell: a length not positive or \
-                     past a 32-bit float, or angles no three vectors make",
-                    if cosines { "cosines of α, β, γ" } else { "α, β, γ" }
-                ),
-            )),
+                    "the unit cell (a {}, b {}, c {} Å, {} {}, {}, {}) is no cell: a length not positive or past \
+                         a 32-bit float, or angles no three vectors make",
+                    n(a),
+                    n(b),
+                    n(c),
+                    if cosines { "cosines of α, β, γ" } else { "α, β, γ" },
+                    n(al),
+                    n(be),
+                    n(g)
+                )
+            })),
         }
     }
 
@@ -670,6 +675,14 @@ impl DcdWriter {
             [Some((s0, _)), _] => (s0, 1, 0.0),
             _ => (0, 1, 0.0),
         };
+        // a time step past f32 (an XYZ's `Time=1e38` after `Time=0`) would write an infinite DELTA,
+        // which readers take for no time or an infinite one
+        if !delta.is_finite() {
+            return Err(Error::in_file(
+                path,
+                "the frames' time step does not fit DCD's 32-bit DELTA (in AKMA units of 48.9 fs)",
+            ));
+        }
         let e = Endian::Little;
         let fits = |v: i64| i32::try_from(v).unwrap_or(0);
         let patch =

@@ -61,7 +61,7 @@ impl Units {
             b"si" => (1e12, 1e10),
             b"cgs" => (1e12, 1e8),
             other => {
-                return Units { unknown: Some(String::from_utf8_lossy(other).into_owned()), ..Units::default() };
+                return Units { unknown: Some(text::shown(other)), ..Units::default() };
             }
         };
         Units { ps_per_time, angstrom_per_length, unknown: None }
@@ -70,7 +70,7 @@ impl Units {
     /// What a reader should be told of these units.
     fn warning(&self, path: &Path) -> Option<String> {
         let style = self.unknown.as_deref()?;
-        let why = if style == "lj" { "reduced units (σ, τ)".to_string() } else { format!("unit style `{style}`") };
+        let why = if style == "\"lj\"" { "reduced units (σ, τ)".to_string() } else { format!("unit style {style}") };
         Some(format!(
             "{why}: lengths are shown as Å and times as ps as the file gives them, not converted ({})",
             path.display()
@@ -338,6 +338,17 @@ fn parse_box(path: &Path, lines: &mut Lines<'_>, head_line: u64, form: BoxForm) 
     }
     let b = if form == BoxForm::General {
         let [[ax, ay, az, xlo], [bx, by, bz, ylo], [cx, cy, cz, zlo]] = v;
+        // LAMMPS keeps a general box as a restricted one turned (a along x, b in the xy plane, c
+        // with a +z coordinate: right-handed), and no turn changes handedness: a left-handed
+        // A, B, C is none it writes (and formats of lengths and angles could not keep it)
+        let volume = ax * (by * cz - bz * cy) - ay * (bx * cz - bz * cx) + az * (bx * cy - by * cx);
+        if volume < 0.0 {
+            return Err(Error::at_line(
+                path,
+                head_line,
+                "the general triclinic box's edge vectors below are left-handed (LAMMPS writes A, B, C right-handed)",
+            ));
+        }
         SimBox { origin: [xlo, ylo, zlo], vectors: [[ax, ay, az], [bx, by, bz], [cx, cy, cz]] }
     } else {
         let [[xlo_b, xhi_b, xy, _], [ylo_b, yhi_b, xz, _], [zlo, zhi, yz, _]] = v;
@@ -363,7 +374,8 @@ fn parse_box(path: &Path, lines: &mut Lines<'_>, head_line: u64, form: BoxForm) 
     };
     // what the frame keeps, in f32
     if b.origin.iter().chain(b.vectors.as_flattened()).any(|&v| text::finite_f32(v).is_none()) {
-        return Err(Error::at_line(path, head_line, "the box bounds below do not fit 32-bit floats"));
+        let what = if form == BoxForm::General { "edge vectors and origin" } else { "bounds" };
+        return Err(Error::at_line(path, head_line, format!("the box {what} below do not fit 32-bit floats")));
     }
     Ok(b)
 }

@@ -203,6 +203,12 @@ pub fn shown(field: &[u8]) -> String {
     format!("\"{out}\"")
 }
 
+/// `v` as an error quotes it: as written up to a million, in exponent form past it (`1e30`, not
+/// thirty-one digits).
+pub fn number_text(v: f64) -> String {
+    if v.abs() < 1e6 { format!("{v}") } else { format!("{v:e}") }
+}
+
 /// What a field that [`parse_f64`] refused is: "not a finite number" where it spells NaN or an
 /// infinity (`nan`, `inf`, `1e999`), "not a number" where it spells none (`1,5`, `0x10`).
 pub fn not_a_number(field: &[u8]) -> &'static str {

@@ -103,7 +103,8 @@ impl FrameWriter {
     /// that orientation (GROMACS's GRO, XTC and TRR; DCD, whose lengths and angles place it so).
     /// XYZ's `Lattice=` keeps any three vectors.
     pub fn turns_to_standard(format: Format, frame: &Frame) -> bool {
-        format != Format::Xyz && frame.cell.is_some_and(|[a, b, _]| a[1] != 0.0 || a[2] != 0.0 || b[2] != 0.0)
+        let standard = |[a, b, _]: super::Cell| a[0] > 0.0 && a[1] == 0.0 && a[2] == 0.0 && b[1] > 0.0 && b[2] == 0.0;
+        format != Format::Xyz && frame.cell.is_some_and(|c| !standard(c) && standard_axes(c).is_some())
     }
 
     /// Append `frame`, whose atoms `topology` names (the text formats write names and elements;

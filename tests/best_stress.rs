@@ -283,7 +283,8 @@ fn near_errors(h: &Headless, variant: Variant, fov: f64) -> (usize, usize) {
     let img = render(h, variant, &cam, &centres, &radii, w, ht);
     let bad_values = img.rgba.iter().flatten().chain(&img.depth).filter(|v| !v.is_finite()).count();
     let mut missing_cap = 0;
-    let near = atomcast::render::best::REVERSED_Z_NEAR * 1.001;
+    // the cap lies on the near plane (it lay 1.001 times as far, and cut the surface between)
+    let near = atomcast::render::best::REVERSED_Z_NEAR;
     for y in 0..ht {
         for x in 0..w {
             let (o, d) = cam.pixel_ray(x, y, w, ht);

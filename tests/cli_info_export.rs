@@ -865,6 +865,44 @@ fn a_dcd_of_frames_out_of_step_gives_them_no_step() {
     assert!(!err.contains("no step"), "{err}");
     let (first, last) = (v["time"]["first"].as_f64().unwrap(), v["time"]["last"].as_f64().unwrap());
     assert!(first.abs() < 1e-2 && (last - 900.0).abs() < 1e-2, "{v}");
+    // a clock offset from the step count (steps 1000, 1005, 1010 at 1000, 1002, 1004 ps): a reader
+    // makes step × DELTA of them (400 ps), so the file keeps the steps, gives no time, and says so;
+    // times that are their steps × 0.4 fs are kept
+    let gro_of = |frames: &[(f64, i64)]| {
+        let path = d.path().join("clock.gro");
+        let text: String = frames
+            .iter()
+            .map(|(t, step)| {
+                format!(
+                    "w t= {t} step= {step}\n    2\n    1SOL     OW    1   0.100   0.200   0.300\n    1SOL    HW1    2   \
+                     0.150   0.200   0.300\n   1.00000   1.00000   1.00000\n"
+                )
+            })
+            .collect();
+        std::fs::write(&path, text).unwrap();
+        path
+    };
+    let out = d.path().join("clock.dcd");
+    for (frames, timed) in [
+        (&[(1000.0, 1000), (1002.0, 1005), (1004.0, 1010)][..], false),
+        (&[(0.4, 1000), (0.402, 1005), (0.404, 1010)], true),
+    ] {
+        let gro = gro_of(frames);
+        let o = atomcast(&["export", s(&gro), "-o", s(&out)]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{err}");
+        assert_eq!(err.contains("gives them no time"), !timed, "{err}");
+        let v = json(&["info", "--json", s(&gro), s(&out)]);
+        let mut frame = Frame::default();
+        let system = io::open_system(Some(&gro), &out).unwrap();
+        system.trajectory.read_frame(2, &mut frame).unwrap();
+        assert_eq!(frame.step, Some(1010), "the steps are kept");
+        if timed {
+            assert!((v["time"]["last"].as_f64().unwrap() - 0.404).abs() < 1e-6, "{v}");
+        } else {
+            assert!(v["time"].is_null(), "{v}");
+        }
+    }
 }
 
 /// `pbwithin` on fitted atoms measures through the cell turned with them: a rigid motion of the
@@ -899,6 +937,42 @@ fn pbwithin_on_fitted_atoms_measures_through_the_cell_turned_with_them() {
         let again = ["--fit", "backbone", "--fit-frame", "0", "--update-selection"];
         assert_eq!(atoms_of(&again, &select), plain, "{select} --update-selection");
     }
+}
+
+/// Atoms of no residue (a LAMMPS dump's, an XYZ's) exported to GRO are each a residue of their
+/// own, `UNK` numbered from 1 as GROMACS numbers, as atomcast takes them: read back, `same residue as` takes one atom and `--whole` moves
+/// none, as on the dump. They were all written as residue 1 UNK, one molecule of seven atoms that
+/// `--whole` then moved 10 Å.
+#[test]
+fn atoms_of_no_residue_are_written_to_gro_as_residues_of_their_own() {
+    let d = temp_dir("gro-residues");
+    let dump = data("image_vf.lammpstrj");
+    let gro = d.path().join("image_vf.gro");
+    let o = atomcast(&["export", s(&dump), "-o", s(&gro)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let top = io::read_topology(&gro).unwrap();
+    let numbers: Vec<i64> = top.atoms.iter().map(|a| a.residue_number).collect();
+    assert_eq!(numbers, (1..=7).collect::<Vec<i64>>());
+    let positions = |files: &[&Path], extra: &[&str]| {
+        let out = d.path().join("out.xyz");
+        let mut args = vec!["export"];
+        args.extend(files.iter().map(|f| s(f)));
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--frames", "0", "-o", s(&out)]);
+        let o = atomcast(&args);
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        let mut f = Frame::default();
+        io::open_trajectory(&out).unwrap().read_frame(0, &mut f).unwrap();
+        f.positions
+    };
+    let plain = positions(&[&gro], &[]);
+    let whole = positions(&[&gro], &["--whole"]);
+    for (a, b) in plain.iter().zip(&whole) {
+        for k in 0..3 {
+            assert!((a[k] - b[k]).abs() < 1e-4, "--whole moved an atom of its own residue: {a:?} to {b:?}");
+        }
+    }
+    assert_eq!(positions(&[&gro], &["--select", "same residue as index 0"]).len(), 1);
 }
 
 /// A time past a 32-bit float (an XYZ's `Time=1e308`, which XYZ keeps as a double) is refused by
@@ -1210,16 +1284,6 @@ fn a_trajectory_named_before_its_topology_is_refused_with_the_order_to_use() {
     assert!(err.contains(s(&dcd)) && err.contains(&order), "{err}");
     let o = atomcast(&["info", s(&pdb), s(&dcd)]);
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
-}
-
-/// Atoms of no residue (XYZ) are written to GRO as residue 1 `UNK`: GROMACS numbers residues from 1.
-#[test]
-fn atoms_of_no_residue_are_residue_1_in_gro() {
-    let d = temp_dir("gro-resid");
-    let out = d.path().join("one.gro");
-    let text = exported(&[s(&data("2r9r-1b.xyz")), "--frames", "0"], &out);
-    let residues: std::collections::BTreeSet<&str> = text.lines().skip(2).take(1284).map(|l| &l[..10]).collect();
-    assert_eq!(residues.into_iter().collect::<Vec<_>>(), ["    1UNK  "], "{}", &text[..300]);
 }
 
 /// A LAMMPS dump's atoms have types, not elements: XYZ writes them `X`, since a reader takes a

@@ -1162,6 +1162,49 @@ fn a_lone_atom_of_any_size_is_framed_whole() {
     assert!(!o.status.success() && err.contains("from 1e-3 to 1000"), "{err}");
 }
 
+/// An eye within the near distance (10⁻³ Å) of an atom's surface sees the cap where the near plane
+/// cuts the atom, and the surface beyond the plane as it is: the cap's rays start on the near plane.
+/// They started 1.001 times as far, so the surface 1.000–1.001·10⁻³ Å away was cut away and drawn
+/// as the flat cap (14,586 of 30,000 pixels differed from a reference). Here, every pixel whose
+/// ray meets the surface beyond the near plane (the f64 reference's hit) is lit as the same view
+/// from 10⁻⁶ Å farther back, which draws no cap, lights it.
+#[test]
+fn an_eye_within_the_near_distance_sees_the_surface_beyond_the_plane() {
+    let dir = temp("near-band");
+    let xyz = dir.path().join("one.xyz");
+    std::fs::write(&xyz, "1\nc\nC 0 0 0\n").unwrap();
+    let r = f64::from(1.2f32);
+    let (w, h) = (200, 150);
+    let image = |gap: f64, name: &str| {
+        let eye = format!("0,0,{}", r + gap);
+        let args = ["--eye", &eye, "--target", "0,0,0", "--fov", "120", "--size", "200x150", "--background", "1,0,1"];
+        rendered(&xyz, &args, &dir.path().join(name)).2
+    };
+    let (capped, clear) = (image(0.9995e-3, "capped.png"), image(1.0005e-3, "clear.png"));
+    let cam = Camera {
+        eye: DVec3::new(0.0, 0.0, r + 0.9995e-3),
+        target: DVec3::ZERO,
+        up: DVec3::Y,
+        projection: atomcast::camera::Projection::Perspective { fov_y_deg: 120.0 },
+    };
+    let want = reference::cast(&cam, w, h, &[DVec3::ZERO], Shape::Spheres(&[r]));
+    let near = atomcast::render::best::REVERSED_Z_NEAR;
+    let (mut band, mut differ) = (0, 0);
+    for (k, hit) in want.hits.iter().enumerate() {
+        // the hit's depth along the view, which the near plane cuts
+        let (x, y) = ((k % w as usize) as u32, (k / w as usize) as u32);
+        let depth = |t: f64| t * -cam.pixel_ray(x, y, w, h).1.z;
+        // (the centre as drawn is an f32 of the eye-relative 1.201 Å: a tenth of a µÅ off, the width
+        // of many pixels here, where the surface's depth varies by 2 µÅ over the image)
+        let Some(hit) = hit.filter(|h| depth(h.t) > near + 5e-7) else { continue };
+        band += usize::from(depth(hit.t) < near * 1.001);
+        let (a, b) = (&capped[4 * k..4 * k + 3], &clear[4 * k..4 * k + 3]);
+        differ += usize::from(a.iter().zip(b).any(|(x, y)| x.abs_diff(*y) > 3));
+    }
+    assert!(band > 1000, "{band} pixels whose surface lies between the near plane and 1.001 times it");
+    assert_eq!(differ, 0, "{differ} pixels beyond the near plane not lit as the surface");
+}
+
 /// At wide fields of view `best` covers what v4 (a cube proxy, its near plane fitted) covers: from
 /// inside a cube of 8 atoms at 160°, 170° and 179°, and an atom 75° off the axis at 170° (the near
 /// plane at 0.5 Å cut atoms the eye stood beside, whose centres lay behind it).

@@ -92,9 +92,15 @@ void main() {
         P = vec3(Corner.xy * HalfExtent * 1.01, -(Near + 1e-3 * max(abs(Near), 1.0)));
         O = P - c;   // the cap is near the centre: small numbers
     } else if (degenerate) {
+        // the quad just beyond the near plane, where clipping keeps it whole; its rays start on the
+        // near plane itself (the quad's points scaled back along their rays to z = -Near), so that a
+        // surface between the two planes is drawn, not cut away with the cap
         float z = Near * 1.001;
-        P = vec3(Corner.x * TanHalfFov.x * z * 1.01, Corner.y * TanHalfFov.y * z * 1.01, -z);
+        vec3 quad = vec3(Corner.x * TanHalfFov.x * z * 1.01, Corner.y * TanHalfFov.y * z * 1.01, -z);
+        gl_Position = Projection * vec4(quad, 1.0);
+        P = quad / 1.001;
         O = P - c;   // c is near the eye here: small numbers, no cancellation
+        return;
     }
 #endif
     gl_Position = Projection * vec4(P, 1.0);

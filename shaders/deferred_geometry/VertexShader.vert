@@ -117,9 +117,13 @@ void main() {
         return;
     }
     if (degenerate) {
+        // as best's: the quad just beyond the near plane, its rays started on the plane itself
         float zn = Near * 1.001;
-        P = vec3(corner.x * TanHalfFov.x * zn * 1.01, corner.y * TanHalfFov.y * zn * 1.01, -zn);
+        vec3 quad = vec3(corner.x * TanHalfFov.x * zn * 1.01, corner.y * TanHalfFov.y * zn * 1.01, -zn);
+        gl_Position = Projection * vec4(quad, 1.0);
+        P = quad / 1.001;
         O = P - c;
+        return;
     }
     gl_Position = Projection * vec4(P, 1.0);
 #endif

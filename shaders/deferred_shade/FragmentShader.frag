@@ -66,10 +66,10 @@ void main() {
     float z = Near / depth;
     vec3 S = Orthographic ? vec3(ndc * TanHalfFov, -z) : d * (z / -d.z);
     vec3 normal = S - c;
-    if (!Orthographic && abs(depth - 1.0 / 1.001) < 1e-6 && dot(normal, normal) <= r * r * 1.0001) {
-        // the near-plane cap: best starts the ray at z = -1.001 Near inside the atom, so its depth
-        // is exactly 1 / 1.001 there and the hit lies within the sphere (never in an orthographic
-        // view: its eye lies behind every atom)
+    if (!Orthographic && abs(depth - 1.0) < 1e-6 && dot(normal, normal) <= r * r * 1.0001) {
+        // the near-plane cap: best starts the ray on the near plane inside the atom, so its depth
+        // is 1 there and the hit lies within the sphere (never in an orthographic view: its eye
+        // lies behind every atom)
         normal = -d;
     } else {
         // the hit found again on the pixel's ray from small terms, as the geometry pass's points

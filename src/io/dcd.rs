@@ -555,9 +555,13 @@ pub struct DcdWriter {
     frames: i32,
     /// (step, time) of the first two frames, to write ISTART, NSAVC and DELTA.
     first: [Option<(i64, f64)>; 2],
-    /// Every frame so far lies where ISTART + i × NSAVC (and its time, DELTA) puts it: steps that
-    /// grow evenly. Where not, the header gives no step (NSAVC 0), so that no reader invents them.
+    /// Every frame so far lies where ISTART + i × NSAVC puts it: steps that grow evenly. Where
+    /// not, the frames are numbered 0, 1, 2, … with no time, so that no reader invents steps.
     even: bool,
+    /// Every frame's time so far is its step × one time step (DELTA), as a reader makes it. Where
+    /// not (times that do not grow with the steps, or a clock offset from the step count: a run
+    /// started at 1000 ps from step 0), the header gives no time (DELTA 0), and says so.
+    timed: bool,
     buf: Vec<u8>,
 }
 
@@ -578,6 +582,7 @@ impl DcdWriter {
             frames: 0,
             first: [None, None],
             even: true,
+            timed: true,
             buf: Vec::new(),
         };
         let e = Endian::Little;
@@ -616,14 +621,22 @@ impl DcdWriter {
         if let Some(slot) = self.first.iter_mut().find(|s| s.is_none()) {
             *slot = Some((step, time));
         }
-        // frame i of steps s0 + i × (s1 − s0), growing, and times t0 + i × (t1 − t0)
-        if let [Some((s0, t0)), Some((s1, t1))] = self.first {
-            let i = i64::from(self.frames);
-            // (well within a step: times stored as f32 are off by 10⁻⁷ of themselves)
-            let time_off = (time - (t0 + i as f64 * (t1 - t0))).abs() > 1e-3 * (t1 - t0).abs() + 1e-6 * time.abs();
-            if s1 <= s0 || step != s0.saturating_add(i.saturating_mul(s1 - s0)) || time_off {
-                self.even = false;
+        // frame i of steps s0 + i × (s1 − s0), growing, and times that step × one time step
+        match self.first {
+            [Some((s0, t0)), Some((s1, t1))] => {
+                let i = i64::from(self.frames);
+                if s1 <= s0 || step != s0.saturating_add(i.saturating_mul(s1 - s0)) {
+                    self.even = false;
+                }
+                let delta = (t1 - t0) / (s1 - s0) as f64;
+                // (well within a step: times stored as f32 are off by 10⁻⁷ of themselves)
+                if (time - step as f64 * delta).abs() > 1e-3 * delta.abs() + 1e-6 * time.abs() {
+                    self.timed = false;
+                }
             }
+            // one frame: its time is step × DELTA only where it has a step, or no time
+            [Some((s0, t0)), None] if s0 == 0 && t0 != 0.0 => self.timed = false,
+            _ => {}
         }
         let e = Endian::Little;
         let b = &mut self.buf;
@@ -664,6 +677,7 @@ impl DcdWriter {
             // 0, 1, 2, … with no time, as frames that come without steps are (NSAVC 0 would say
             // "no step" to atomcast, but CHARMM and NAMD never write it, and MDAnalysis divides by it)
             _ if !self.even => (0, 1, 0.0),
+            [Some((s0, _)), Some((s1, _))] if !self.timed => (s0, s1 - s0, 0.0),
             [Some((s0, t0)), Some((s1, t1))] if s1 > s0 => {
                 (s0, s1 - s0, ((t1 - t0) / (s1 - s0) as f64 / AKMA_PS) as f32)
             }
@@ -702,6 +716,14 @@ impl DcdWriter {
                 "{}: DCD numbers its frames ISTART + i × NSAVC, and these frames' steps do not grow evenly: \
                  the file numbers them 0, 1, 2, … and gives them no time",
                 self.path.display()
+            );
+        } else if !self.timed {
+            let (step, time) = self.first[0].unwrap_or_default();
+            log::warn!(
+                "{}: DCD gives each frame the time step × DELTA, and these frames' times are not their steps times \
+                 one time step (frame 0: step {step} at {} ps): the file keeps their steps and gives them no time",
+                self.path.display(),
+                super::time_text(time)
             );
         }
         self.flush()

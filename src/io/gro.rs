@@ -328,9 +328,11 @@ pub fn write_frame(
     for (i, p) in frame.positions.iter().enumerate() {
         let a = topology.atoms.get(i).unwrap_or(&unknown);
         let name = if a.name.trim().is_empty() { a.element.symbol() } else { a.name.trim() };
-        // an atom of no residue (XYZ, LAMMPS) is of residue 1 UNK, as GROMACS numbers from 1
+        // an atom of no residue (XYZ, LAMMPS) is a residue of its own, as atomcast takes it (its
+        // molecule, `same residue as`): UNK numbered as the atom, from 1 as GROMACS numbers. (All
+        // in one residue 1, a GRO read back made them one molecule, which `--whole` then moved.)
         let (resname, resid) = match a.residue_name.trim() {
-            "" if a.residue_number == 0 => ("UNK", 1),
+            "" if a.residue_number == 0 => ("UNK", i as i64 + 1),
             "" => ("UNK", a.residue_number),
             name => (name, a.residue_number),
         };

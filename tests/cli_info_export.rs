@@ -975,6 +975,25 @@ fn atoms_of_no_residue_are_written_to_gro_as_residues_of_their_own() {
     assert_eq!(positions(&[&gro], &["--select", "same residue as index 0"]).len(), 1);
 }
 
+/// A left-handed cell (an extended XYZ's `Lattice=` may give one) exported where readers take a
+/// right-handed one is said to be so: written silently, a DCD's lengths and angles put its atom
+/// outside the cell read back. A right-handed cell is not.
+#[test]
+fn a_left_handed_cell_exported_is_warned_of() {
+    let d = temp_dir("left-handed");
+    for (lattice, left) in [("10 0 0 0 10 0 0 0 -10", true), ("10 0 0 0 10 0 0 0 10", false)] {
+        let xyz = d.path().join("given.xyz");
+        std::fs::write(&xyz, format!("1\nLattice=\"{lattice}\" Properties=species:S:1:pos:R:3\nO 1 2 -3\n")).unwrap();
+        for ext in ["gro", "xtc", "trr", "dcd", "xyz"] {
+            let out = d.path().join(format!("written.{ext}"));
+            let o = atomcast(&["export", s(&xyz), "-o", s(&out)]);
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert!(o.status.success(), "{ext}: {err}");
+            assert_eq!(err.contains("cell is left-handed"), left && ext != "xyz", "{lattice} {ext}: {err}");
+        }
+    }
+}
+
 /// A time past a 32-bit float (an XYZ's `Time=1e308`, which XYZ keeps as a double) is refused by
 /// the XTC and TRR writers, whose headers hold f32: it was written as an infinity, a file that
 /// atomcast itself then refused to read ("the frame's time is inf").

@@ -74,8 +74,9 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let as_gro = format == Format::Gro;
     // said once: a cell that starts away from 0 (a LAMMPS dump's) where the format has no corner
     let mut told_origin = false;
-    // and a cell whose edges the format's readers would take in other axes (LAMMPS's general box)
-    let mut told_turn = false;
+    // and a cell whose edges the format's readers would take in other axes (LAMMPS's general box),
+    // and one that is left-handed, which no turn makes right-handed
+    let (mut told_turn, mut told_left) = (false, false);
     let place = Placement::new(out_path)?;
     let bar = if std::io::stderr().is_terminal() && indices.len() > 1 {
         indicatif::ProgressBar::new(indices.len() as u64)
@@ -117,6 +118,18 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
                      elsewhere: its atoms and cell are written turned together (the same system in other axes)"
                 );
                 told_turn = true;
+            }
+            if !told_left && format != Format::Xyz && frame.cell.is_some_and(left_handed) {
+                let dcd = if format == Format::Dcd {
+                    ": DCD keeps its lengths and angles, which readers build right-handed, so the atoms will not lie in \
+                     the cell they read"
+                } else {
+                    ", written as it is (its c with a negative z)"
+                };
+                eprintln!(
+                    "warning: frame {i}'s cell is left-handed, and {format} readers take a right-handed one{dcd}"
+                );
+                told_left = true;
             }
             let out = match &mut w {
                 Some(out) => out,
@@ -176,4 +189,11 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// Whether `cell`'s edge vectors are left-handed (a · (b × c) < 0): a lattice still, but none that
+/// GROMACS's, CHARMM's or LAMMPS's writers make.
+fn left_handed([a, b, c]: crate::io::Cell) -> bool {
+    let [a, b, c] = [a, b, c].map(|v| glam::DVec3::from(v.map(f64::from)));
+    a.dot(b.cross(c)) < 0.0
 }

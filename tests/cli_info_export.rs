@@ -73,6 +73,26 @@ fn info_check_reads_every_frame_and_names_those_that_cannot_be_read() {
         "{text}"
     );
     assert!(String::from_utf8_lossy(&o.stderr).contains("1 of 4 frames cannot be read"));
+    // frame 0 the damaged one: the report all the same (it said only "cannot read frame 0"), in
+    // text and in JSON, without what frame 0 would have told
+    // (an XYZ: a GRO whose frame 0 is damaged is refused when it is opened)
+    let xyz = std::fs::read_to_string(data("2r9r-1b.xyz")).unwrap();
+    let mut lines: Vec<String> = xyz.lines().map(String::from).collect();
+    lines[4] = "H  abc 1.0 2.0".into();
+    let first = dir.path().join("first.xyz");
+    std::fs::write(&first, lines.join("\n") + "\n").unwrap();
+    let o = atomcast(&["info", "--check", s(&first)]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{text}");
+    assert!(
+        text.contains("checked:   1 of 10 frames cannot be read") && text.contains("frame 0: x coordinate"),
+        "{text}"
+    );
+    let o = atomcast(&["info", "--check", "--json", s(&first)]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!((v["check"]["unreadable"].as_u64(), v["cell"].is_null()), (Some(1), true), "{v}");
+    let o = atomcast(&["info", s(&first)]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("cannot read frame 0"));
     let o = atomcast(&["info", "--check", s(&data("adk_oplsaa.gro")), s(&data("adk_oplsaa.xtc"))]);
     assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains("checked:   every frame read (10)"));
     let v = json(&["info", "--check", "--json", s(&data("adk_oplsaa.gro")), s(&data("adk_oplsaa.xtc"))]);
@@ -1502,11 +1522,16 @@ fn options_with_no_meaning_are_refused() {
     let d = temp_dir("no-meaning");
     let out = d.path().join("never.xyz");
     let pdb = data("1hvr.pdb");
-    let cases: [(&[&str], &str); 13] = [
+    let cases: [(&[&str], &str); 16] = [
         (&["generate", "random", "--atoms", "10", "--density", "0", "-o", s(&out)], "more than 0"),
         (&["generate", "random", "--atoms", "10", "--density", "1e-20", "-o", s(&out)], "a box 1.000e7 Å wide"),
         (&["generate", "random", "--atoms", "10", "--density=-1", "-o", s(&out)], "more than 0"),
         (&["generate", "random", "--atoms", "10", "--density", "nan", "-o", s(&out)], "more than 0"),
+        // a negative number is the option's value, refused by its own words (it read as an
+        // argument of its own: "unexpected argument '-1' found")
+        (&["generate", "random", "--atoms", "10", "--density", "-1", "-o", s(&out)], "more than 0"),
+        (&["generate", "random", "--atoms", "-5", "-o", s(&out)], "invalid value '-5' for '--atoms"),
+        (&["generate", "random", "--atoms", "5", "--frames", "-3", "-o", s(&out)], "invalid value '-3' for '--frames"),
         (&["view", s(&pdb), "--fps", "0"], "from 0.1 to 1000"),
         (&["view", s(&pdb), "--fps", "nan"], "from 0.1 to 1000"),
         (&["view", s(&pdb), "--screenshot", "x.jpg"], "--screenshot writes a PNG image"),

@@ -40,13 +40,13 @@ pub struct SampleArgs {
     #[arg(long, default_value = "data")]
     pub out_dir: PathBuf,
     /// Number of argon atoms.
-    #[arg(long, default_value_t = DropletParams::default().atoms)]
+    #[arg(long, default_value_t = DropletParams::default().atoms, allow_negative_numbers = true)]
     pub atoms: usize,
     /// Number of frames.
-    #[arg(long, default_value_t = DropletParams::default().frames)]
+    #[arg(long, default_value_t = DropletParams::default().frames, allow_negative_numbers = true)]
     pub frames: usize,
     /// Seed of the starting velocities.
-    #[arg(long, default_value_t = DropletParams::default().seed)]
+    #[arg(long, default_value_t = DropletParams::default().seed, allow_negative_numbers = true)]
     pub seed: u64,
 }
 
@@ -54,16 +54,16 @@ pub struct SampleArgs {
 #[derive(Debug, clap::Args)]
 pub struct RandomArgs {
     /// Number of atoms.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub atoms: usize,
     /// Number of frames.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub frames: usize,
     /// Atoms per Å³ (liquid water ≈ 0.1), more than 0 and at most 10.
-    #[arg(long, default_value_t = 0.1, value_parser = parse_density)]
+    #[arg(long, default_value_t = 0.1, value_parser = parse_density, allow_negative_numbers = true)]
     pub density: f64,
     /// Seed of positions, elements and jitter.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub seed: u64,
     /// Output file; the format comes from the extension (xyz, gro, xtc, trr, dcd).
     #[arg(short, long)]
@@ -85,10 +85,10 @@ pub struct TileArgs {
     #[arg(long)]
     pub traj: Option<PathBuf>,
     /// Number of copies; split into nx × ny × nz as close to a cube as its factors allow.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub copies: usize,
     /// Number of frames to write (default: those of the source).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub frames: Option<usize>,
     /// Output file; the format comes from the extension (xyz, gro, xtc, trr, dcd).
     #[arg(short, long)]

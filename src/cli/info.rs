@@ -193,9 +193,18 @@ pub fn gather(args: &InfoArgs) -> anyhow::Result<Info> {
     let (mut cell, mut time, mut bbox) = (None, None, None);
     let notes = reader.notes().to_vec();
     let mut warnings: Vec<String> = system.warnings.iter().filter(|w| !notes.contains(w)).cloned().collect();
-    if reader.frame_count() > 0 {
-        let mut first = Frame::default();
-        reader.read_frame(0, &mut first).context("cannot read frame 0")?;
+    let mut first = Frame::default();
+    let first_read = match reader.frame_count() {
+        0 => false,
+        // `--check` reports the frames that cannot be read, the first among them: the report,
+        // without what frame 0 would have said (cell, box, times)
+        _ if args.check => reader.read_frame(0, &mut first).is_ok(),
+        _ => {
+            reader.read_frame(0, &mut first).context("cannot read frame 0")?;
+            true
+        }
+    };
+    if first_read {
         cell = first.cell.map(|c| CellInfo::of(c, first.cell_origin));
         bbox = first.bounding_box().map(|(min, max)| BoundingBox { min, max });
         let (last_time, warning) = last_time(reader, &first);

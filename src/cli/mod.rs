@@ -321,7 +321,7 @@ pub fn parse_fov(s: &str) -> Result<f64, String> {
         Ok(f) if f > 0.0 && f < 1.0 => {
             Err(format!("field of view `{s}` is narrower than 1°: use --ortho, the view a narrower lens tends to"))
         }
-        _ => Err(format!("field of view `{s}` needs a number of degrees between 1 and 180")),
+        _ => Err(format!("field of view `{s}` needs a number of degrees, at least 1 and less than 180")),
     }
 }
 

@@ -972,11 +972,17 @@ impl Viewer {
     fn all_positions_shown(&self) -> (std::borrow::Cow<'_, [[f32; 3]]>, Option<crate::io::Cell>) {
         let fit = self.options.fit.as_ref().map(|f| &f.fit);
         let cell = self.frame.cell.filter(|_| self.applied_whole).map(|c| (c, self.frame.cell_origin));
-        if cell.is_none() && fit.is_none() {
-            return (std::borrow::Cow::Borrowed(&self.frame.positions), self.frame.cell);
+        match (&self.selection, &self.gfx) {
+            _ if cell.is_none() && fit.is_none() => {
+                return (std::borrow::Cow::Borrowed(&self.frame.positions), self.frame.cell);
+            }
+            // every atom drawn, as arranged: the renderer holds them (unfitted: the file's cell)
+            (None, Some(g)) if fit.is_none() => {
+                return (std::borrow::Cow::Borrowed(g.renderer.positions()), self.frame.cell);
+            }
+            _ => {}
         }
-        // the positions drawn are those made again here: whatever the renderer holds, the cell
-        // must be turned as they were
+        // fitted: made again here, so that the cell is turned as the atoms were
         let mut shown = Vec::new();
         let motion =
             arranged_and_fitted(&mut shown, &self.frame.positions, cell, &self.molecules, self.center.as_ref(), fit);

@@ -113,34 +113,29 @@ impl FrameWriter {
     /// no corner ([`FrameWriter::moves_to_origin`]), and one whose cell's edges point elsewhere
     /// than the format's readers take them turned ([`FrameWriter::turns_to_standard`]).
     pub fn write_frame(&mut self, topology: &Topology, frame: &Frame, title: &str) -> Result<()> {
+        let format = self.format();
+        let moves = Self::moves_to_origin(format, frame);
+        let turn = frame.cell.filter(|_| Self::turns_to_standard(format, frame)).and_then(standard_axes);
         let moved;
-        let frame = if Self::moves_to_origin(self.format(), frame) || Self::turns_to_standard(self.format(), frame) {
-            let corner = if Self::moves_to_origin(self.format(), frame) { frame.cell_origin } else { [0.0; 3] };
-            let corner = corner.map(f64::from);
-            let turn = frame.cell.filter(|_| Self::turns_to_standard(self.format(), frame)).and_then(standard_axes);
-            let place = |p: [f32; 3]| {
-                let d: [f64; 3] = std::array::from_fn(|k| f64::from(p[k]) - corner[k]);
-                let d = match turn {
-                    Some(axes) => axes.map(|e| e[0] * d[0] + e[1] * d[1] + e[2] * d[2]),
-                    None => d,
-                };
-                d.map(|x| x as f32)
-            };
-            let positions = frame.positions.iter().map(|&p| place(p)).collect();
-            // the cell's edges turned with the atoms (a vector: no corner to take off)
-            let cell = match (frame.cell, turn) {
-                (Some(cell), Some(axes)) => {
-                    let mut turned = cell.map(|v| {
-                        let v = v.map(f64::from);
-                        axes.map(|e| (e[0] * v[0] + e[1] * v[1] + e[2] * v[2]) as f32)
-                    });
+        let frame = if moves || turn.is_some() {
+            let corner = if moves { frame.cell_origin.map(f64::from) } else { [0.0; 3] };
+            // a vector in the turned axes (as it is where there is no turn)
+            let turned = |v: [f64; 3]| turn.map_or(v, |axes| axes.map(|e| e[0] * v[0] + e[1] * v[1] + e[2] * v[2]));
+            let positions = frame
+                .positions
+                .iter()
+                .map(|p| turned(std::array::from_fn(|k| f64::from(p[k]) - corner[k])).map(|x| x as f32))
+                .collect();
+            // the cell's edges turned with the atoms (vectors: no corner to take off)
+            let cell = frame.cell.map(|cell| {
+                let mut edges = cell.map(|v| turned(v.map(f64::from)).map(|x| x as f32));
+                if turn.is_some() {
                     // zeros by the axes' making, not the rounding's 10⁻⁸ (a GRO's `-0.00000`)
-                    [turned[0][1], turned[0][2], turned[1][2]] = [0.0; 3];
-                    Some(turned)
+                    [edges[0][1], edges[0][2], edges[1][2]] = [0.0; 3];
                 }
-                (cell, _) => cell,
-            };
-            let cell_origin = if corner == [0.0; 3] { frame.cell_origin } else { [0.0; 3] };
+                edges
+            });
+            let cell_origin = if moves { [0.0; 3] } else { frame.cell_origin };
             moved = Frame { positions, cell, cell_origin, time: frame.time, step: frame.step };
             &moved
         } else {
